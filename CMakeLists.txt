@@ -1,0 +1,84 @@
+cmake_minimum_required(VERSION 3.18)
+project(vsds VERSION 0.1.0 LANGUAGES CXX)
+
+# Build options. Warnings are always on; -Werror is for CI (bash build.sh sets it when CI=true) so that
+# a user with a newer compiler is not blocked by a new warning.
+option(VSDS_WERROR "Treat compiler warnings as errors" OFF)
+option(VSDS_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(VSDS_BUILD_BENCHMARKS "Build the Google Benchmark programs under tests/bench" ON)
+set(VSDS_SHARED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared" CACHE PATH
+    "Reference material (spec, benchmark datasets); tests that need it skip when it is absent")
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+
+# ---- Dependencies (all Debian 12 packages; build.sh lists them) ----
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Ceres 2.0 REQUIRED)
+find_package(NLopt REQUIRED)
+find_package(CHOLMOD REQUIRED)
+find_package(nlohmann_json 3.9 REQUIRED)
+find_package(CLI11 2.0 REQUIRED)
+find_package(MATIO REQUIRED)
+find_package(OpenSSL REQUIRED)  # SHA-256 content hashes of configs and models
+find_package(ZLIB REQUIRED)     # CRC-32 of the rig UDP protocol
+find_package(Threads REQUIRED)
+find_package(LAPACK REQUIRED)
+find_path(LAPACKE_INCLUDE_DIR lapacke.h)
+find_library(LAPACKE_LIBRARY lapacke)
+if(NOT LAPACKE_INCLUDE_DIR OR NOT LAPACKE_LIBRARY)
+  message(FATAL_ERROR "LAPACKE not found (Debian package liblapacke-dev)")
+endif()
+add_library(vsds_lapacke INTERFACE)
+target_include_directories(vsds_lapacke INTERFACE "${LAPACKE_INCLUDE_DIR}")
+target_link_libraries(vsds_lapacke INTERFACE "${LAPACKE_LIBRARY}" LAPACK::LAPACK)
+add_library(vsds::lapacke ALIAS vsds_lapacke)
+
+# Comedi (DAQ cards) is optional: the backend is built when libcomedi-dev is installed.
+find_path(COMEDI_INCLUDE_DIR comedilib.h)
+find_library(COMEDI_LIBRARY comedi)
+if(COMEDI_INCLUDE_DIR AND COMEDI_LIBRARY)
+  set(VSDS_HAVE_COMEDI ON)
+else()
+  set(VSDS_HAVE_COMEDI OFF)
+endif()
+
+# Common compile settings, applied per target through this interface library (no global flags).
+add_library(vsds_build_flags INTERFACE)
+target_compile_features(vsds_build_flags INTERFACE cxx_std_17)
+target_compile_options(vsds_build_flags INTERFACE -Wall -Wextra -Wpedantic -Wno-deprecated-copy)
+if(VSDS_WERROR)
+  target_compile_options(vsds_build_flags INTERFACE -Werror)
+endif()
+add_library(vsds::build_flags ALIAS vsds_build_flags)
+
+# Helper: vsds_add_library(NAME SOURCES... DEPS ...) creates target vsds_NAME / alias vsds::NAME.
+function(vsds_add_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(vsds_${name} STATIC ${ARG_SOURCES})
+  add_library(vsds::${name} ALIAS vsds_${name})
+  target_include_directories(vsds_${name} PUBLIC "${PROJECT_SOURCE_DIR}/src")
+  target_link_libraries(vsds_${name} PUBLIC vsds::build_flags ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  set_target_properties(vsds_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+endfunction()
+
+# Every pipeline stage is one folder under src/ with its own CMakeLists.txt defining vsds::<stage>.
+file(GLOB vsds_stage_dirs LIST_DIRECTORIES true "${PROJECT_SOURCE_DIR}/src/*")
+list(SORT vsds_stage_dirs)
+foreach(dir ${vsds_stage_dirs})
+  if(EXISTS "${dir}/CMakeLists.txt")
+    add_subdirectory("${dir}")
+  endif()
+endforeach()
+
+add_subdirectory(apps)
+
+if(VSDS_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()

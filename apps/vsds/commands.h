@@ -1,0 +1,23 @@
+#pragma once
+// Subcommand registration for the vsds CLI. Each cmd_<name>.cc defines its subcommand and registers
+// it with a file-scope `const CommandRegistration kRegistration{"name", &AddFoo};`. The dispatcher
+// (main.cc) owns the list of planned commands with their one-line purpose and asks the registry for
+// each; commands without a registration answer "not implemented yet" (exit 2).
+//
+// An Add function creates its CLI11 subcommand with `app.add_subcommand(name, purpose)` and sets a
+// callback. Callbacks throw vsds::InputError for bad usage or input (exit 2) and
+// vsds::ComputationError when the computation fails (exit 1); they print reports to stdout.
+#include <CLI/CLI.hpp>
+
+namespace vsds::cli {
+
+using CommandRegistrar = void (*)(CLI::App& app, const char* name, const char* purpose);
+
+struct CommandRegistration {
+  CommandRegistration(const char* name, CommandRegistrar add);
+};
+
+// The registrar for `name`, or nullptr.
+CommandRegistrar FindCommand(const char* name);
+
+}  // namespace vsds::cli

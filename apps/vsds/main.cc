@@ -1,0 +1,86 @@
+// vsds: command-line entry point and subcommand dispatcher.
+#include <cstdio>
+#include <exception>
+#include <map>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "apps/vsds/commands.h"
+#include "common/error.h"
+#include "common/version.h"
+
+namespace vsds::cli {
+
+namespace {
+std::map<std::string, CommandRegistrar>& Registry() {
+  static std::map<std::string, CommandRegistrar> registry;
+  return registry;
+}
+}  // namespace
+
+CommandRegistration::CommandRegistration(const char* name, CommandRegistrar add) {
+  Registry()[name] = add;
+}
+
+CommandRegistrar FindCommand(const char* name) {
+  auto it = Registry().find(name);
+  return it == Registry().end() ? nullptr : it->second;
+}
+
+namespace {
+
+struct PlannedCommand {
+  const char* name;
+  const char* purpose;
+};
+
+// The planned subcommands, in workflow order. A command that no cmd_*.cc registers is the only
+// placeholder allowed in vsds: the dispatcher answers "not implemented yet" with exit status 2.
+const PlannedCommand kCommands[] = {
+    {"chirp", "Run a chirp identification experiment on the rig (airfoil restrained) and log it"},
+    {"identify", "Identify a state-space drive model from chirp logs (fit %, validation)"},
+    {"riccati", "Solve a continuous or discrete algebraic Riccati equation (JSON in, JSON out)"},
+    {"meso", "Evaluate and tune the MESO velocity observer for the rig's encoders"},
+    {"synthesize", "Synthesize UIE-LQG gains from a design file and emit the controller config"},
+    {"flutter", "Find the linear flutter and divergence boundaries of a scenario"},
+    {"run", "Execute a controller config on the rig (sim, ideal springs or UDP) with safety limits"},
+    {"rig-server", "Serve the simulated rig over the vsds UDP rig protocol"},
+    {"demo", "Run the whole workflow on the simulated rig and write the report"},
+};
+
+int Main(int argc, char** argv) {
+  CLI::App app{"vsds: system identification, controller design and a real-time runtime for "
+               "virtual stiffness-damping wind-tunnel rigs",
+               "vsds"};
+  app.set_version_flag("--version", std::string("vsds ") + kVersion);
+  app.require_subcommand(1, 1);
+  app.fallthrough(false);
+  for (const PlannedCommand& c : kCommands) {
+    if (CommandRegistrar add = FindCommand(c.name)) {
+      add(app, c.name, c.purpose);
+    } else {
+      CLI::App* sub = app.add_subcommand(c.name, c.purpose);
+      sub->allow_extras();
+      const std::string name = c.name;
+      sub->callback([name]() {
+        throw InputError("vsds " + name + ": not implemented yet");
+      });
+    }
+  }
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);  // prints help, version or the usage error
+    return code == 0 ? 0 : 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "vsds: error: %s\n", e.what());
+    return ExitStatusFor(e);
+  }
+  return 0;
+}
+
+}  // namespace
+}  // namespace vsds::cli
+
+int main(int argc, char** argv) { return vsds::cli::Main(argc, argv); }

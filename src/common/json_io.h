@@ -1,0 +1,88 @@
+#pragma once
+// JSON reading and writing for vsds files.
+//
+// Every vsds file carries "format": "vsds.<kind>/<version>". Loaders go through JsonReader, which
+// remembers the file and the key path so that every error names both, e.g.
+//   design.json: key 'dofs.plunge.lqi.output_weight': expected a number or a matrix, got a string
+// Matrices are arrays of rows ([[a11, a12], [a21, a22]]; a column vector is [[b1], [b2]]).
+#include <Eigen/Dense>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace vsds {
+
+using Json = nlohmann::json;
+
+// Converts a matrix to an array of rows. Non-finite entries are written as null (JSON has no NaN)
+// and rejected on reading.
+Json MatrixToJson(const Eigen::MatrixXd& m);
+// A vector as a flat JSON array (for pole lists etc., not for matrices).
+Json VectorToJson(const Eigen::VectorXd& v);
+
+// Parses an array of rows. `where` names the source for errors ("file: key 'A'"). Throws
+// InputError for non-arrays, empty or ragged rows, non-numbers and non-finite values.
+Eigen::MatrixXd MatrixFromJson(const Json& j, const std::string& where);
+
+// Reads and parses a JSON file; parse errors name the file, line and column. Throws InputError.
+Json ReadJsonFile(const std::string& path);
+// Parses JSON text from `source_name` (used in messages).
+Json ParseJson(const std::string& text, const std::string& source_name);
+
+// Pretty-prints `j` and writes it atomically (temp file + rename).
+void WriteJsonFileAtomically(const std::string& path, const Json& j);
+
+// A view of one JSON object inside a file, for loaders. All getters throw InputError naming the
+// file and the full key path when the key is missing or has the wrong type.
+class JsonReader {
+ public:
+  // `source` is the file name (or "<stdin>"), `path` the key path of `node` ("" for the root).
+  JsonReader(const Json& node, std::string source, std::string path = "");
+
+  // Reads `path` and wraps its root.
+  static JsonReader FromFile(const std::string& path, Json* storage);
+
+  bool Has(const std::string& key) const;
+  const Json& Raw() const { return node_; }
+  const std::string& source() const { return source_; }
+  // "file: key 'a.b'" (or "file" for the root), for composing messages.
+  std::string Where(const std::string& key = "") const;
+
+  JsonReader Child(const std::string& key) const;  // must be an object
+  std::vector<std::string> Keys() const;           // of this object, sorted
+
+  double GetDouble(const std::string& key) const;
+  double GetDouble(const std::string& key, double default_value) const;
+  // A number that must be > 0 (rates, time constants, weights that define norms).
+  double GetPositiveDouble(const std::string& key) const;
+  int GetInt(const std::string& key) const;
+  int GetInt(const std::string& key, int default_value) const;
+  bool GetBool(const std::string& key, bool default_value) const;
+  std::string GetString(const std::string& key) const;
+  std::string GetString(const std::string& key, const std::string& default_value) const;
+  Eigen::MatrixXd GetMatrix(const std::string& key) const;
+  // Flat array of numbers.
+  Eigen::VectorXd GetVector(const std::string& key) const;
+  // A scalar or a matrix: the scalar s becomes s·I of size n×n; a matrix must be n×n.
+  Eigen::MatrixXd GetScalarOrSquareMatrix(const std::string& key, int n) const;
+
+  // Checks "format" == "<kind>/<version>" for a supported version; returns the version.
+  // Missing key, a different kind or an unknown version → InputError naming the file and key.
+  int RequireFormat(const std::string& kind, const std::vector<int>& supported_versions) const;
+
+  [[noreturn]] void Fail(const std::string& key, const std::string& what) const;
+
+ private:
+  const Json& Get(const std::string& key) const;
+  std::string KeyPath(const std::string& key) const;
+
+  const Json& node_;
+  std::string source_;
+  std::string path_;
+};
+
+// The JSON type name of `j` ("a number", "a string", ...), for error messages.
+std::string JsonTypeName(const Json& j);
+
+}  // namespace vsds

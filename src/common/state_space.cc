@@ -1,0 +1,110 @@
+#include "common/state_space.h"
+
+#include <cmath>
+
+#include "common/error.h"
+#include "common/hash.h"
+
+namespace vsds {
+
+const char* TimeDomainName(TimeDomain d) {
+  return d == TimeDomain::kContinuous ? "continuous" : "discrete";
+}
+
+namespace {
+std::string Shape(const Eigen::MatrixXd& m) {
+  return std::to_string(m.rows()) + "x" + std::to_string(m.cols());
+}
+}  // namespace
+
+std::string StateSpaceModel::Validate() const {
+  const Eigen::Index n = A.rows();
+  if (n == 0 || A.cols() != n) return "A must be square and non-empty, got " + Shape(A);
+  if (B.rows() != n || B.cols() == 0) {
+    return "B must have " + std::to_string(n) + " rows (one per state), got " + Shape(B);
+  }
+  if (C.cols() != n || C.rows() == 0) {
+    return "C must have " + std::to_string(n) + " columns (one per state), got " + Shape(C);
+  }
+  if (D.rows() != C.rows() || D.cols() != B.cols()) {
+    return "D must be " + std::to_string(C.rows()) + "x" + std::to_string(B.cols()) +
+           " (outputs x inputs), got " + Shape(D);
+  }
+  if (!A.allFinite() || !B.allFinite() || !C.allFinite() || !D.allFinite()) {
+    return "matrices must be finite";
+  }
+  if (time_domain == TimeDomain::kDiscrete && !(sample_time_s > 0.0 && std::isfinite(sample_time_s))) {
+    return "a discrete model needs sample_time_s > 0";
+  }
+  return "";
+}
+
+Json ModelToJson(const StateSpaceModel& m) {
+  const std::string problem = m.Validate();
+  VSDS_CHECK(problem.empty(), "ModelToJson on an invalid model: " + problem);
+  Json j;
+  j["format"] = "vsds.model/1";
+  j["name"] = m.name;
+  j["time_domain"] = TimeDomainName(m.time_domain);
+  if (m.time_domain == TimeDomain::kDiscrete) j["sample_time_s"] = m.sample_time_s;
+  j["input"] = {{"name", m.input.name}, {"unit", m.input.unit}};
+  j["output"] = {{"name", m.output.name}, {"unit", m.output.unit}};
+  j["A"] = MatrixToJson(m.A);
+  j["B"] = MatrixToJson(m.B);
+  j["C"] = MatrixToJson(m.C);
+  j["D"] = MatrixToJson(m.D);
+  j["fit"] = m.fit;
+  j["identification"] = m.identification;
+  return j;
+}
+
+StateSpaceModel ModelFromJson(const JsonReader& r) {
+  r.RequireFormat("vsds.model", {1});
+  StateSpaceModel m;
+  m.name = r.GetString("name", "model");
+  const std::string domain = r.GetString("time_domain");
+  if (domain == "continuous") {
+    m.time_domain = TimeDomain::kContinuous;
+  } else if (domain == "discrete") {
+    m.time_domain = TimeDomain::kDiscrete;
+    m.sample_time_s = r.GetPositiveDouble("sample_time_s");
+  } else {
+    r.Fail("time_domain", "expected \"continuous\" or \"discrete\", got \"" + domain + "\"");
+  }
+  if (r.Has("input")) {
+    const JsonReader in = r.Child("input");
+    m.input = {in.GetString("name", "u"), in.GetString("unit", "")};
+  }
+  if (r.Has("output")) {
+    const JsonReader out = r.Child("output");
+    m.output = {out.GetString("name", "y"), out.GetString("unit", "")};
+  }
+  m.A = r.GetMatrix("A");
+  m.B = r.GetMatrix("B");
+  m.C = r.GetMatrix("C");
+  if (r.Has("D")) {
+    m.D = r.GetMatrix("D");
+  } else {
+    m.D = Eigen::MatrixXd::Zero(m.C.rows(), m.B.cols());
+  }
+  if (r.Has("fit")) m.fit = r.Child("fit").Raw();
+  if (r.Has("identification")) m.identification = r.Child("identification").Raw();
+  const std::string problem = m.Validate();
+  if (!problem.empty()) throw InputError(r.Where() + ": inconsistent model: " + problem);
+  return m;
+}
+
+StateSpaceModel LoadModel(const std::string& path) {
+  Json storage;
+  return ModelFromJson(JsonReader::FromFile(path, &storage));
+}
+
+void SaveModel(const std::string& path, const StateSpaceModel& model) {
+  WriteJsonFileAtomically(path, ModelToJson(model));
+}
+
+std::string ModelHash(const StateSpaceModel& model) {
+  return Sha256Hex(ModelToJson(model).dump());
+}
+
+}  // namespace vsds

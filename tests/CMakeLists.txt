@@ -1,0 +1,39 @@
+include(GoogleTest)
+
+# Shared test utilities: locating ../shared and the build's vsds binary, running the CLI.
+add_library(vsds_testing STATIC testing/test_paths.cc testing/cli_runner.cc)
+target_include_directories(vsds_testing PUBLIC "${PROJECT_SOURCE_DIR}/tests")
+target_link_libraries(vsds_testing PUBLIC vsds::build_flags GTest::gtest)
+target_compile_definitions(vsds_testing PRIVATE
+  VSDS_SHARED_DIR="${VSDS_SHARED_DIR}"
+  VSDS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  VSDS_BINARY="$<TARGET_FILE:vsds>")
+add_dependencies(vsds_testing vsds)
+
+# vsds_add_test(NAME SOURCES... DEPS ...): one GoogleTest executable per stage, discovered by CTest.
+function(vsds_add_test name)
+  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE vsds_testing GTest::gtest_main ${ARG_DEPS})
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/tests")
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 600)
+  endif()
+  gtest_discover_tests(${name} WORKING_DIRECTORY "${CMAKE_BINARY_DIR}"
+                       PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}"
+                       DISCOVERY_TIMEOUT 60)
+endfunction()
+
+file(GLOB vsds_test_dirs LIST_DIRECTORIES true "${CMAKE_CURRENT_SOURCE_DIR}/*")
+list(SORT vsds_test_dirs)
+foreach(dir ${vsds_test_dirs})
+  get_filename_component(leaf "${dir}" NAME)
+  if(EXISTS "${dir}/CMakeLists.txt" AND NOT leaf STREQUAL "bench")
+    add_subdirectory("${dir}")
+  endif()
+endforeach()
+
+if(VSDS_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

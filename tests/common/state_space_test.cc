@@ -1,0 +1,103 @@
+#include "common/state_space.h"
+
+#include <gtest/gtest.h>
+
+#include "common/error.h"
+#include "testing/cli_runner.h"
+#include "testing/test_paths.h"
+
+namespace vsds {
+namespace {
+
+StateSpaceModel PlungeModel() {
+  // Drive model of system.md section 3 (plunge).
+  StateSpaceModel m;
+  m.name = "plunge";
+  m.A.resize(2, 2);
+  m.A << -8.791, 364, -273.8, -165.9;
+  m.B.resize(2, 1);
+  m.B << 45.5, 29.19;
+  m.C.resize(1, 2);
+  m.C << 25.53, 3.903;
+  m.D = Eigen::MatrixXd::Zero(1, 1);
+  m.output = {"F", "N"};
+  m.fit = {{"estimation_percent", 93.9}};
+  return m;
+}
+
+TEST(StateSpaceModel, JsonRoundTripThroughFile) {
+  const std::string dir = testing::MakeTempDir("model");
+  const StateSpaceModel m = PlungeModel();
+  SaveModel(dir + "/plunge.json", m);
+  const StateSpaceModel back = LoadModel(dir + "/plunge.json");
+  EXPECT_EQ(back.A, m.A);
+  EXPECT_EQ(back.B, m.B);
+  EXPECT_EQ(back.C, m.C);
+  EXPECT_EQ(back.D, m.D);
+  EXPECT_EQ(back.name, "plunge");
+  EXPECT_EQ(back.output.unit, "N");
+  EXPECT_EQ(back.time_domain, TimeDomain::kContinuous);
+  EXPECT_DOUBLE_EQ(back.fit["estimation_percent"].get<double>(), 93.9);
+  EXPECT_EQ(ModelHash(back), ModelHash(m));
+}
+
+TEST(StateSpaceModel, DiscreteKeepsSampleTime) {
+  StateSpaceModel m = PlungeModel();
+  m.time_domain = TimeDomain::kDiscrete;
+  m.sample_time_s = 1e-4;
+  const StateSpaceModel back = ModelFromJson(JsonReader(ModelToJson(m), "x.json"));
+  EXPECT_EQ(back.time_domain, TimeDomain::kDiscrete);
+  EXPECT_DOUBLE_EQ(back.sample_time_s, 1e-4);
+}
+
+std::string ErrorOf(const Json& j) {
+  try {
+    ModelFromJson(JsonReader(j, "model.json"));
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(StateSpaceModel, MalformedFilesRejectedWithKeyNamed) {
+  const Json good = ModelToJson(PlungeModel());
+
+  Json v = good;
+  v["format"] = "vsds.model/7";
+  EXPECT_NE(ErrorOf(v).find("model.json: key 'format': unsupported version"), std::string::npos)
+      << ErrorOf(v);
+
+  v = good;
+  v.erase("A");
+  EXPECT_EQ(ErrorOf(v), "model.json: key 'A': missing required key");
+
+  v = good;
+  v["B"] = "45.5";
+  EXPECT_NE(ErrorOf(v).find("model.json: key 'B'"), std::string::npos) << ErrorOf(v);
+
+  v = good;
+  v["time_domain"] = "hybrid";
+  EXPECT_NE(ErrorOf(v).find("key 'time_domain'"), std::string::npos) << ErrorOf(v);
+
+  v = good;
+  v["time_domain"] = "discrete";  // without sample_time_s
+  EXPECT_NE(ErrorOf(v).find("key 'sample_time_s'"), std::string::npos) << ErrorOf(v);
+
+  v = good;
+  v["C"] = Json::parse("[[1, 2, 3]]");
+  EXPECT_NE(ErrorOf(v).find("C must have 2 columns"), std::string::npos) << ErrorOf(v);
+}
+
+TEST(StateSpaceModel, LoadMalformedFileNamesLine) {
+  const std::string dir = testing::MakeTempDir("model");
+  testing::WriteTextFile(dir + "/m.json", "{\"format\": \"vsds.model/1\",\n \"A\": [[1,]]}");
+  try {
+    LoadModel(dir + "/m.json");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("m.json:2:"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace vsds

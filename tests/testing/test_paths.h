@@ -1,0 +1,25 @@
+#pragma once
+// Locations the tests need. The shared reference material (../shared next to the checkout) is absent
+// in a user's clone: tests that need it call VSDS_REQUIRE_SHARED(), which skips with a message.
+#include <string>
+
+namespace vsds::testing {
+
+// ../shared (configurable with -DVSDS_SHARED_DIR); "" when it does not exist.
+std::string SharedDir();
+// Path of a benchmark dataset, e.g. BenchmarkData("dryer.dat"); "" when ../shared is absent.
+std::string BenchmarkData(const std::string& file);
+// The source tree (for data/ files).
+std::string SourceDir();
+// A fresh empty directory under the build tree's tmp/, unique per test.
+std::string MakeTempDir(const std::string& tag);
+
+}  // namespace vsds::testing
+
+#define VSDS_REQUIRE_SHARED()                                                              \
+  do {                                                                                     \
+    if (::vsds::testing::SharedDir().empty()) {                                            \
+      GTEST_SKIP() << "../shared is absent (a user's clone has none): skipping a test on " \
+                      "the shared reference data";                                         \
+    }                                                                                      \
+  } while (0)
