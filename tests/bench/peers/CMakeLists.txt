@@ -1,0 +1,24 @@
+# Side-by-side comparison of vsds with Octave (control package, SLICOT) and SciPy (issue 9).
+# Benchmark peers only: nothing in vsds or its test suite depends on them, and CTest never runs this.
+#   cmake --build build --target peers      (writes reports/benchmarks.md)
+
+# In-process timings of the vsds libraries, built once the stages it calls exist (see the .cc file).
+set(vsds_peers_deps vsds)
+if(TARGET vsds_synthesis)
+  add_executable(vsds_peers_timer vsds_peers_timer.cc)
+  target_link_libraries(vsds_peers_timer PRIVATE vsds::synthesis nlohmann_json::nlohmann_json)
+  foreach(stage identify observer config control runtime)
+    if(TARGET vsds_${stage})
+      target_link_libraries(vsds_peers_timer PRIVATE vsds::${stage})
+    endif()
+  endforeach()
+  set_target_properties(vsds_peers_timer PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bench")
+  list(APPEND vsds_peers_deps vsds_peers_timer)
+endif()
+
+add_custom_target(peers
+  COMMAND /usr/bin/python3 "${CMAKE_CURRENT_SOURCE_DIR}/run_peers.py" --build-dir "${CMAKE_BINARY_DIR}"
+  DEPENDS ${vsds_peers_deps}
+  WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}"
+  USES_TERMINAL
+  COMMENT "vsds vs Octave (control/SLICOT) and SciPy on identical inputs -> reports/benchmarks.md")

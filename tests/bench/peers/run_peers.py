@@ -1,0 +1,944 @@
+#!/usr/bin/python3
+"""vsds side by side with Octave (control package, SLICOT inside) and SciPy, on identical input files.
+
+    /usr/bin/python3 tests/bench/peers/run_peers.py            (or: cmake --build build --target peers)
+
+Writes reports/benchmarks.md. Installs the peers if missing (as root: apt-get install -y octave
+octave-control python3-scipy). Never part of vsds or of its test suite.
+
+How timings are taken (so the columns compare like with like):
+  * Octave and SciPy each run as ONE long-lived process (peers_octave_server.m, peers_scipy_server.py)
+    started before the first row; requests go over a pipe, so interpreter start-up, `pkg load control`
+    and imports are paid once and never timed. Each figure is the median of repeated calls timed inside
+    that process (tic/toc, time.perf_counter) around the call only.
+  * vsds: in-process too when the C++ timer (build/bench/vsds_peers_timer, built from
+    tests/bench/peers/vsds_peers_timer.cc when the vsds libraries it calls exist) is there; otherwise
+    repeated runs of the `vsds` CLI with the process start-up (median of `vsds --version` runs taken
+    right before) subtracted, which is stated per row.
+  * Within each row the tools run back to back (vsds, Octave, SciPy, then the next row), so slow drift
+    of a shared machine hits all three alike.
+"""
+import argparse
+import datetime
+import json
+import os
+import platform
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import peers_common as pc  # noqa: E402
+import riccati_examples  # noqa: E402
+
+REPO = os.path.abspath(os.path.join(HERE, "..", "..", ".."))
+NOT_AVAILABLE = "vsds side not available yet"
+# system.md section 5 / interfaces.md: gains must agree with Octave to this relative Frobenius norm.
+GAIN_AGREEMENT_TOLERANCE = 1e-9
+
+
+# ----------------------------------------------------------------------------------------------------
+# Peers: installation and the two long-lived servers
+# ----------------------------------------------------------------------------------------------------
+def ensure_peers(skip_install):
+  def have():
+    ok_oct = shutil.which("octave") is not None and subprocess.run(
+        ["octave", "--no-gui", "-q", "--no-window-system", "--eval", "pkg load control"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL).returncode in (0, 1) and subprocess.run(
+        ["octave", "--no-gui", "-q", "--no-window-system", "--eval",
+         "pkg load control; exit(isempty(which('care')))"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL).returncode == 0
+    ok_py = subprocess.run(["/usr/bin/python3", "-c", "import scipy.linalg, numpy"],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL).returncode == 0
+    return ok_oct and ok_py
+  if have():
+    return
+  cmd = ["apt-get", "install", "-y", "octave", "octave-control", "python3-scipy"]
+  if skip_install or os.geteuid() != 0:
+    sys.exit("run_peers: Octave+control or SciPy missing; as root run: apt-get update && " + " ".join(cmd))
+  env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
+  subprocess.run(["apt-get", "update", "-qq"], check=True, env=env)
+  subprocess.run(cmd, check=True, env=env)
+  if not have():
+    sys.exit("run_peers: peers still unusable after installing them")
+
+
+class Peer:
+  """One long-lived tool process answering JSON requests line by line."""
+
+  def __init__(self, name, argv, log_path):
+    self.name = name
+    self.log = open(log_path, "w")
+    self.proc = subprocess.Popen(argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self.log,
+                                 text=True, bufsize=1, cwd=HERE)
+
+  def ask(self, req):
+    # The blank line matters: Octave's fgetl(stdin) reads one character past the newline before it
+    # returns, so without a following character it would block until the next request.
+    self.proc.stdin.write(json.dumps(req) + "\n\n")
+    self.proc.stdin.flush()
+    while True:
+      line = self.proc.stdout.readline()
+      if not line:
+        raise RuntimeError("%s server died (log: %s)" % (self.name, self.log.name))
+      if line.startswith("@@PEERS "):
+        return json.loads(line[len("@@PEERS "):])
+
+  def close(self):
+    try:
+      self.proc.stdin.write('{"op":"quit"}\n')
+      self.proc.stdin.close()
+      self.proc.wait(timeout=30)
+    except Exception:  # noqa: BLE001 - best effort at exit
+      self.proc.kill()
+    self.log.close()
+
+
+# ----------------------------------------------------------------------------------------------------
+# vsds side
+# ----------------------------------------------------------------------------------------------------
+class Vsds:
+  def __init__(self, binary, timer, work):
+    self.binary = binary
+    self.timer = timer if timer and os.path.exists(timer) else None
+    self.work = work
+    self.available = {}
+
+  def run(self, args, timeout=600):
+    t0 = time.perf_counter()
+    p = subprocess.run([self.binary] + args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                       timeout=timeout)
+    return p.returncode, p.stdout, p.stderr, time.perf_counter() - t0
+
+  def has(self, command, probe_args):
+    """True when `vsds command` is implemented (the placeholder answers "not implemented yet")."""
+    if command not in self.available:
+      if not os.path.exists(self.binary):
+        self.available[command] = False
+      else:
+        rc, out, err, _ = self.run([command] + probe_args)
+        self.available[command] = "not implemented yet" not in err
+    return self.available[command]
+
+  def startup_s(self, repeats=15):
+    times = [self.run(["--version"])[3] for _ in range(repeats)]
+    return statistics.median(times)
+
+  def timed_cli(self, args, repeats, budget_s=2.0):
+    """Median wall time of repeated CLI runs minus the process start-up measured just before."""
+    startup = self.startup_s()
+    times = []
+    t0 = time.perf_counter()
+    while len(times) < repeats or (time.perf_counter() - t0 < budget_s and len(times) < 5 * repeats):
+      rc, _, err, dt = self.run(args)
+      if rc != 0:
+        raise RuntimeError(err.strip())
+      times.append(dt)
+    return max(statistics.median(times) - startup, 0.0), startup, len(times)
+
+  def timer_request(self, req):
+    """In-process timings from the C++ timer (one request per process; it repeats internally)."""
+    p = subprocess.run([self.timer], input=json.dumps(req), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                       text=True, timeout=600)
+    if p.returncode != 0:
+      raise RuntimeError(p.stderr.strip())
+    return json.loads(p.stdout)
+
+
+# ----------------------------------------------------------------------------------------------------
+# formatting helpers
+# ----------------------------------------------------------------------------------------------------
+def fmt_e(v):
+  if v is None:
+    return "—"
+  if isinstance(v, float) and np.isnan(v):
+    return "nan"
+  return "%.1e" % v
+
+
+def fmt_t(seconds):
+  if seconds is None:
+    return "—"
+  if seconds < 1e-3:
+    return "%.1f µs" % (seconds * 1e6)
+  if seconds < 1:
+    return "%.2f ms" % (seconds * 1e3)
+  return "%.2f s" % seconds
+
+
+def ratio(a, b, floor=0.0):
+  """a / b with both floored at `floor`; '—' when either is missing."""
+  if a is None or b is None or (isinstance(a, float) and np.isnan(a)) or (isinstance(b, float) and np.isnan(b)):
+    return "—"
+  a, b = max(a, floor), max(b, floor)
+  if b == 0:
+    return "—"
+  return "%.2g" % (a / b)
+
+
+def md_table(header, rows):
+  out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+  out += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+  return "\n".join(out)
+
+
+def write_json(path, obj):
+  with open(path + ".tmp", "w") as f:
+    json.dump(obj, f)
+    f.write("\n")
+  os.replace(path + ".tmp", path)
+
+
+def rows_of(m):
+  return np.atleast_2d(np.asarray(m, dtype=float)).tolist()
+
+
+# ----------------------------------------------------------------------------------------------------
+# Riccati: CAREX / DAREX accuracy and solve time
+# ----------------------------------------------------------------------------------------------------
+TIMING_EXAMPLES = ("CAREX 1.1", "CAREX 3.2 (n=8)", "CAREX 3.2 (n=64)", "DAREX 4.1 (n=2)", "DAREX 4.1 (n=8)",
+                   "DAREX 4.1 (n=64)")
+
+
+def load_problem_matrices(path):
+  with open(path) as f:
+    p = json.load(f)
+  A = np.array(p["A"], dtype=float)
+  B = np.array(p["B"], dtype=float).reshape(A.shape[0], -1)
+  R = np.array(p["R"], dtype=float).reshape(B.shape[1], B.shape[1])
+  S = np.array(p["S"], dtype=float).reshape(B.shape) if "S" in p else None
+  return A, B, np.array(p["Q"], dtype=float), R, S
+
+
+def vsds_riccati(vsds, problem, discrete, want_time, budget_s):
+  args = ["riccati", "--problem", problem] + (["--discrete"] if discrete else [])
+  rc, out, err, _ = vsds.run(args)
+  if rc != 0:
+    return {"ok": False, "error": (err.strip().splitlines() or ["exit %d" % rc])[-1]}
+  ans = json.loads(out)
+  res = {"ok": True, "X": ans["X"], "K": ans.get("K")}
+  if want_time:
+    if vsds.timer:
+      t = vsds.timer_request({"op": "riccati", "problem": problem, "discrete": discrete, "budget_s": budget_s})
+      res.update(time_s=t["time_s"], timing="in-process (vsds_peers_timer)")
+    else:
+      t, startup, n = vsds.timed_cli(args, repeats=15)
+      res.update(time_s=t, timing="CLI minus start-up %.2f ms (%d runs)" % (startup * 1e3, n))
+  return res
+
+
+def riccati_section(vsds, octave, scipy_peer, problems_dir, budget_s):
+  manifest = riccati_examples.generate(problems_dir)
+  have_vsds = vsds.has("riccati", ["--problem", manifest[0]["problem"]])
+  results = []
+  for ex in manifest:
+    A, B, Q, R, S = load_problem_matrices(ex["problem"])
+    want_time = ex["id"] in TIMING_EXAMPLES
+    row = {"example": ex, "tools": {}}
+    req = {"op": "riccati", "problem": ex["problem"], "discrete": ex["discrete"],
+           "budget_s": budget_s if want_time else 0.0, "max_repeats": 5000 if want_time else 5}
+    answers = {
+        "vsds": vsds_riccati(vsds, ex["problem"], ex["discrete"], want_time, budget_s) if have_vsds else None,
+        "Octave": octave.ask(req),
+        "SciPy": scipy_peer.ask(req),
+    }
+    for tool, a in answers.items():
+      if a is None:
+        row["tools"][tool] = None
+        continue
+      if not a.get("ok"):
+        row["tools"][tool] = {"error": a.get("error", "failed")}
+        continue
+      X = np.array(a["X"], dtype=float)
+      row["tools"][tool] = {
+          "rel_error": pc.relative_error(X, ex["X_exact"]),
+          "rel_residual": pc.riccati_relative_residual(A, B, Q, R, S, X, ex["discrete"]),
+          "time_s": a.get("time_s") if want_time else None, "timing": a.get("timing")}
+    results.append(row)
+    print("  %-18s %s" % (ex["id"], "  ".join(
+        "%s %s" % (t, fmt_e(v["rel_error"]) if v and "rel_error" in v else ("n/a" if v is None else "refused"))
+        for t, v in row["tools"].items())), flush=True)
+  return results, have_vsds
+
+
+def render_riccati(results, have_vsds):
+  lines = []
+  acc_rows = []
+  for row in results:
+    ex = row["example"]
+    cells = ["%s (%s, n=%d)" % (ex["id"], "DARE" if ex["discrete"] else "CARE", ex["n"])]
+    errs = {}
+    for tool in ("vsds", "Octave", "SciPy"):
+      v = row["tools"][tool]
+      if v is None:
+        cells.append(NOT_AVAILABLE)
+      elif "error" in v:
+        cells.append("refused: " + v["error"][:80].replace("|", "/"))
+      else:
+        errs[tool] = v["rel_error"]
+        cells.append("%s / %s" % (fmt_e(v["rel_error"]), fmt_e(v["rel_residual"])))
+    cells.append(ratio(errs.get("vsds"), errs.get("Octave"), pc.UNIT_ROUNDOFF))
+    cells.append(ratio(errs.get("vsds"), errs.get("SciPy"), pc.UNIT_ROUNDOFF))
+    acc_rows.append(cells)
+  lines.append(md_table(["example", "vsds err / resid", "Octave care/dare err / resid",
+                         "SciPy err / resid", "err vsds÷Octave", "err vsds÷SciPy"], acc_rows))
+  lines.append("")
+  lines.append("err = ‖X − X_exact‖_F / ‖X_exact‖_F; resid = ‖Res(X)‖_F / (sum of the norms of the terms of "
+               "the equation), evaluated in 80-bit long double. Ratios floor both errors at the unit "
+               "roundoff 1.1e-16; ≤ 1 means vsds is at least as accurate.")
+  lines.append("")
+  t_rows = []
+  for row in results:
+    ex = row["example"]
+    if ex["id"] not in TIMING_EXAMPLES:
+      continue
+    v, o, s = (row["tools"][t] for t in ("vsds", "Octave", "SciPy"))
+    tv = v.get("time_s") if v and "error" not in v else None
+    to = o.get("time_s") if o and "error" not in o else None
+    ts = s.get("time_s") if s and "error" not in s else None
+    t_rows.append(["%s %s n=%d" % ("DARE" if ex["discrete"] else "CARE", ex["id"], ex["n"]),
+                   NOT_AVAILABLE if v is None else fmt_t(tv), fmt_t(to), fmt_t(ts),
+                   ratio(to, tv), ratio(ts, tv), (v or {}).get("timing") or ("—" if v else "")])
+  lines.append(md_table(["solve", "vsds", "Octave", "SciPy", "Octave÷vsds", "SciPy÷vsds", "vsds timing"],
+                        t_rows))
+  lines.append("")
+  lines.append("Medians of repeated solves (each tool repeats for ~%s per problem, at least 5 calls). A ratio "
+               "above 1 means vsds is faster; below 1, slower.")
+  return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------------------------------
+# LQR / LQE gains of the two drive models
+# ----------------------------------------------------------------------------------------------------
+# system.md section 3: the source prototype's identified drive models (continuous, V -> N or N·m).
+SYSTEM_MD_DRIVE_MODELS = {
+    "plunge": {"A": [[-8.791, 364], [-273.8, -165.9]], "B": [[45.5], [29.19]], "C": [[25.53, 3.903]], "D": [[0]]},
+    "pitch": {"A": [[18.67, -464], [429.1, -716.3]], "B": [[5823], [7501]], "C": [[0.4412, -0.0669]], "D": [[0]]},
+}
+# interfaces.md's example design (vsds.design/1): the weights vsds synthesize applies by default.
+DESIGN_WEIGHTS = {"output_weight": 0.1, "integral_weight": 10.0, "input_weight": 1.0, "process_noise": 100.0,
+                  "measurement_noise": 1.0, "uie_state_weight": 1e5, "uie_output_weight": 1.0}
+
+
+def drive_models(notes):
+  """The models from data/models/ (vsds.model/1) when the synthesis stage has committed them, otherwise
+  the system.md table itself (the same numbers)."""
+  models = {}
+  for dof in ("plunge", "pitch"):
+    path = os.path.join(REPO, "data", "models", dof + ".json")
+    if os.path.exists(path):
+      with open(path) as f:
+        m = json.load(f)
+      models[dof] = {k: m[k] for k in ("A", "B", "C", "D")}
+      models[dof]["source"] = os.path.relpath(path, REPO)
+    else:
+      models[dof] = dict(SYSTEM_MD_DRIVE_MODELS[dof], source="system.md section 3 table")
+  notes.append("Drive models: " + "; ".join("%s from %s" % (d, m["source"]) for d, m in models.items()) + ".")
+  return models
+
+
+def gain_problems(models, out_dir):
+  """Writes, per DOF, the three Riccati designs vsds synthesize makes (interfaces.md), each as one file
+  that every tool reads: LQI regulator, Kalman gain (dual), UIE gain K_v on the pair (A - L C, C) (dual)."""
+  import scipy.linalg
+  w = DESIGN_WEIGHTS
+  problems = []
+  for dof, m in models.items():
+    A, B, C, D = (np.array(m[k], dtype=float) for k in ("A", "B", "C", "D"))
+    n = A.shape[0]
+    Aa = np.block([[A, np.zeros((n, 1))], [-C, np.zeros((1, 1))]])
+    Ba = np.vstack([B, -D])
+    Qa = np.block([[w["output_weight"] * C.T @ C, np.zeros((n, 1))],
+                   [np.zeros((1, n)), w["integral_weight"] * np.eye(1)]])
+    Ra = w["input_weight"] * np.eye(1)
+    p = os.path.join(out_dir, dof + "_lqi.json")
+    write_json(p, {"A": rows_of(Aa), "B": rows_of(Ba), "Q": rows_of(Qa), "R": rows_of(Ra)})
+    problems.append({"dof": dof, "design": "LQI regulator [Kx Kw]", "kind": "lqr", "problem": p})
+    # Kalman: A P + P A' - P C' Rn^-1 C P + Qn = 0  <=>  CARE of (A', C', Qn, Rn); L = K'.
+    Qn = w["process_noise"] * np.eye(n)
+    Rn = w["measurement_noise"] * np.eye(1)
+    p = os.path.join(out_dir, dof + "_kalman_dual.json")
+    write_json(p, {"A": rows_of(A.T), "B": rows_of(C.T), "Q": rows_of(Qn), "R": rows_of(Rn)})
+    pe = os.path.join(out_dir, dof + "_kalman_lqe.json")
+    write_json(pe, {"A": rows_of(A), "G": rows_of(np.eye(n)), "C": rows_of(C), "Qn": rows_of(Qn), "Rn": rows_of(Rn)})
+    problems.append({"dof": dof, "design": "Kalman gain L", "kind": "lqe", "problem": p, "lqe": pe})
+    # UIE: K_v from the Kalman-form design on (A - L C, C); L from SciPy here so the file is fixed input.
+    P = scipy.linalg.solve_continuous_are(A.T, C.T, Qn, Rn)
+    L = P @ C.T @ np.linalg.inv(Rn)
+    Al = A - L @ C
+    Qv = w["uie_state_weight"] * np.eye(n)
+    Rv = w["uie_output_weight"] * np.eye(1)
+    p = os.path.join(out_dir, dof + "_uie_dual.json")
+    write_json(p, {"A": rows_of(Al.T), "B": rows_of(C.T), "Q": rows_of(Qv), "R": rows_of(Rv)})
+    pe = os.path.join(out_dir, dof + "_uie_lqe.json")
+    write_json(pe, {"A": rows_of(Al), "G": rows_of(np.eye(n)), "C": rows_of(C), "Qn": rows_of(Qv), "Rn": rows_of(Rv)})
+    problems.append({"dof": dof, "design": "UIE gain K_v", "kind": "lqe", "problem": p, "lqe": pe})
+  return problems
+
+
+def gains_section(vsds, octave, scipy_peer, problems, have_vsds):
+  rows = []
+  for g in problems:
+    if g["kind"] == "lqr":
+      o = octave.ask({"op": "lqr", "problem": g["problem"]})
+      ko = o.get("K") if o.get("ok") else None
+    else:
+      o = octave.ask({"op": "lqe", "problem": g["lqe"]})
+      ko = np.array(o["L"]).T.tolist() if o.get("ok") else None  # compare as K = L'
+    s = scipy_peer.ask({"op": "riccati", "problem": g["problem"], "discrete": False, "budget_s": 0.0,
+                        "max_repeats": 5})
+    ks = s.get("K") if s.get("ok") else None
+    kv, verr = None, None
+    if have_vsds:
+      v = vsds_riccati(vsds, g["problem"], False, False, 0.0)
+      if v.get("ok") and v.get("K") is not None:
+        kv = v["K"]
+      else:
+        verr = v.get("error", "no K in the output")
+    rows.append({"g": g, "K_vsds": kv, "vsds_error": verr, "K_octave": ko,
+                 "octave_error": None if o.get("ok") else o.get("error"), "K_scipy": ks})
+  return rows
+
+
+def render_gains(rows, have_vsds):
+  out = []
+  for r in rows:
+    g = r["g"]
+    kv, ko, ks = r["K_vsds"], r["K_octave"], r["K_scipy"]
+    d_vo = pc.relative_difference(kv, ko) if kv is not None and ko is not None else None
+    d_so = pc.relative_difference(ks, ko) if ks is not None and ko is not None else None
+    if not have_vsds:
+      vcell, verdict = NOT_AVAILABLE, "—"
+    elif kv is None:
+      vcell, verdict = "failed: " + (r["vsds_error"] or "")[:60], "FAIL"
+    else:
+      vcell = np.array2string(np.array(kv).ravel(), precision=10, separator=", ")
+      verdict = "yes" if d_vo is not None and d_vo <= GAIN_AGREEMENT_TOLERANCE else "NO"
+    out.append(["%s: %s" % (g["dof"], g["design"]), vcell,
+                np.array2string(np.array(ko).ravel(), precision=10, separator=", ") if ko is not None
+                else "failed: " + str(r["octave_error"]), fmt_e(d_vo), fmt_e(d_so), verdict])
+  return (md_table(["DOF: design", "vsds gain", "Octave lqr/lqe gain", "‖vsds−Octave‖/‖Octave‖",
+                    "‖SciPy−Octave‖/‖Octave‖", "agrees to 1e-9"], out) +
+          "\n\nGains compared as the Riccati gain K (for the observer designs K = Lᵀ); all tools read the same "
+          "problem files (weights of interfaces.md's example design: LQI output 0.1, integral 10, input 1; "
+          "Kalman process 100·I, measurement 1; UIE state 1e5·I, output 1).")
+
+
+# ----------------------------------------------------------------------------------------------------
+# Identification: DaISy sets and a 200 000-sample chirp log
+# ----------------------------------------------------------------------------------------------------
+# Splits, orders and block rows of ../shared/data/benchmarks/README.md (its helper-computed baseline).
+# ballbeam is left out: the README records that plain n4sid gives unstable models there (integrating
+# plant), so a simulation fit says nothing.
+DAISY_SETS = [
+    {"name": "dryer", "file": "dryer.dat", "split": 500, "inputs": [1], "outputs": [2], "orders": [2, 3, 4], "s": 15},
+    {"name": "robot_arm", "file": "robot_arm.dat", "split": 512, "inputs": [1], "outputs": [2], "orders": [2, 4, 6],
+     "s": 20},
+    {"name": "flutter", "file": "flutter.dat", "split": 600, "inputs": [1], "outputs": [2], "orders": [2, 8], "s": 15},
+    {"name": "CD_player_arm", "file": "CD_player_arm.dat", "split": 1024, "inputs": [1, 2], "outputs": [3, 4],
+     "orders": [4], "s": 15},
+]
+CHIRP_SAMPLES = 200000
+CHIRP_RATE_HZ = 10000.0
+CHIRP_ORDER = 2
+CHIRP_BLOCK_ROWS = 15
+
+
+def prepare_daisy(shared, out_dir):
+  """Removes each column's mean over the whole record (as the README's baseline did) and writes the
+  estimation and validation parts as .dat files that vsds and Octave both read."""
+  prepared = []
+  for ds in DAISY_SETS:
+    src = os.path.join(shared, "data", "benchmarks", ds["file"])
+    if not os.path.exists(src):
+      continue
+    d = np.loadtxt(src)
+    d = d - d.mean(axis=0)
+    est = os.path.join(out_dir, ds["name"] + "_est.dat")
+    val = os.path.join(out_dir, ds["name"] + "_val.dat")
+    np.savetxt(est, d[:ds["split"]], fmt="%.17g")
+    np.savetxt(val, d[ds["split"]:], fmt="%.17g")
+    prepared.append(dict(ds, est=est, val=val, est_data=d[:ds["split"]], val_data=d[ds["split"]:],
+                         rows=len(d)))
+  return prepared
+
+
+def read_csv_log(path):
+  with open(path) as f:
+    lines = [l for l in f if l.strip() and not l.startswith("#")]
+  names = [c.strip() for c in lines[0].split(",")]
+  data = np.array([[float(v) for v in l.split(",")] for l in lines[1:]])
+  return names, data
+
+
+def split_csv_log(path, out_dir):
+  with open(path) as f:
+    all_lines = f.readlines()
+  meta = [l for l in all_lines if l.startswith("#")]
+  body = [l for l in all_lines if l.strip() and not l.startswith("#")]
+  header, rows = body[0], body[1:]
+  half = len(rows) // 2
+  est = os.path.join(out_dir, "chirp_est.csv")
+  val = os.path.join(out_dir, "chirp_val.csv")
+  for p, part in ((est, rows[:half]), (val, rows[half:])):
+    with open(p, "w") as f:
+      f.writelines(meta + [header] + part)
+  return est, val, len(rows)
+
+
+def standin_chirp_log(path):
+  """Used only when `vsds chirp` has not landed: the system.md plunge model (ZOH at 10 kHz) driven by a
+  logarithmic 1-100 Hz chirp, 1 % output noise. Labelled as a stand-in in the report."""
+  m = SYSTEM_MD_DRIVE_MODELS["plunge"]
+  A, B, C = (np.array(m[k], dtype=float) for k in ("A", "B", "C"))
+  T = 1.0 / CHIRP_RATE_HZ
+  Ad, Bd = pc.zoh(A, B, T)
+  t = np.arange(CHIRP_SAMPLES) * T
+  f0, f1, dur = 1.0, 100.0, CHIRP_SAMPLES * T
+  k = np.log(f1 / f0) / dur
+  u = 1.0 * np.sin(2 * np.pi * f0 * (np.exp(k * t) - 1) / k)
+  x = np.zeros(2)
+  y = np.empty(CHIRP_SAMPLES)
+  for i in range(CHIRP_SAMPLES):
+    y[i] = (C @ x)[0]
+    x = Ad @ x + Bd[:, 0] * u[i]
+  rng = np.random.default_rng(1)
+  y = y + 0.01 * np.std(y) * rng.standard_normal(CHIRP_SAMPLES)
+  with open(path, "w") as f:
+    f.write("# source: run_peers.py stand-in (system.md plunge model), not the simulated rig\n")
+    f.write("t,u,y\n")
+    for i in range(CHIRP_SAMPLES):
+      f.write("%.17g,%.17g,%.17g\n" % (t[i], u[i], y[i]))
+
+
+def model_matrices(model_json):
+  """(Ad, Bd, C, D) of a vsds.model/1 file, discretized by ZOH when continuous; plus its own fit block."""
+  A, B, C, D = (np.atleast_2d(np.array(model_json[k], dtype=float)) for k in ("A", "B", "C", "D"))
+  if model_json.get("time_domain", "continuous") == "continuous":
+    return A, B, C, D, "continuous"
+  return A, B, C, D, "discrete"
+
+
+def score(A, B, C, D, est_u, est_y, val_u, val_y):
+  fe, _ = pc.simulation_fit(A, B, C, D, est_u, est_y)
+  fv, stable = pc.simulation_fit(A, B, C, D, val_u, val_y)
+  return {"est_fit": fe, "val_fit": fv, "stable": stable}
+
+
+def ident_case(vsds, octave, have_identify, case, repeats):
+  """One identification row: vsds identify, Octave n4sid and moesp on the same files and order."""
+  out = {"case": case, "tools": {}}
+  eu, ey, vu, vy = case["est_u"], case["est_y"], case["val_u"], case["val_y"]
+  Ts = case["sample_time"]
+  if case.get("reuse_vsds"):
+    out["tools"]["vsds"] = {"same_as_above": True}
+  elif have_identify:
+    model_path = os.path.join(vsds.work, "ident_%s_n%d.json" % (case["name"], case["order"]))
+    args = ["identify", "--log", case["est"], "--validate", case["val"], "--order", str(case["order"]),
+            "--out", model_path]
+    args += case["vsds_args"]
+    rc, so, se, _ = vsds.run(args)
+    if rc != 0:
+      out["tools"]["vsds"] = {"error": (se.strip().splitlines() or ["exit %d" % rc])[-1]}
+    else:
+      with open(model_path) as f:
+        mj = json.load(f)
+      A, B, C, D, domain = model_matrices(mj)
+      if domain == "continuous":
+        A, B = pc.zoh(A, B, Ts)
+      r = score(A, B, C, D, eu, ey, vu, vy)
+      r["own_fit"] = mj.get("fit", {})
+      r["domain"] = domain
+      try:
+        t, startup, n = vsds.timed_cli(args, repeats=repeats, budget_s=0.0)
+        r["time_s"] = t
+        r["timing"] = "CLI minus start-up %.1f ms, %d runs" % (startup * 1e3, n)
+      except RuntimeError as e:
+        r["time_s"] = None
+        r["timing"] = str(e)
+      out["tools"]["vsds"] = r
+  else:
+    out["tools"]["vsds"] = None
+  for method in ("n4sid", "moesp"):
+    req = {"op": "ident", "est": case["est"], "format": case["format"], "input": case["oct_in"],
+           "output": case["oct_out"], "order": case["order"], "s": case["s"], "method": method,
+           "sample_time": Ts, "repeats": repeats, "decimate": case.get("decimate", 1)}
+    a = octave.ask(req)
+    if not a.get("ok"):
+      out["tools"]["Octave " + method] = {"error": a.get("error")}
+      continue
+    r = score(a["A"], a["B"], a["C"], a["D"], eu, ey, vu, vy)
+    r["time_s"] = a["time_s"]
+    r["note"] = a.get("note", "")
+    out["tools"]["Octave " + method] = r
+  print("  %-14s n=%d  %s" % (case["name"], case["order"], "  ".join(
+      "%s %s" % (t, ("%.1f" % v["val_fit"][0]) if v and "val_fit" in v else
+                 ("n/a" if v is None else ("same" if v.get("same_as_above") else "failed")))
+      for t, v in out["tools"].items())), flush=True)
+  return out
+
+
+def ident_section(vsds, octave, shared, work, repeats, notes):
+  ident_dir = os.path.join(work, "ident")
+  os.makedirs(ident_dir, exist_ok=True)
+  have_identify = vsds.has("identify", ["--log", "/nonexistent"])
+  cases = []
+  for ds in prepare_daisy(shared, ident_dir):
+    for order in ds["orders"]:
+      cases.append({
+          "name": ds["name"], "label": "%s (%d/%d)" % (ds["name"], ds["split"], ds["rows"] - ds["split"]),
+          "order": order, "s": ds["s"], "est": ds["est"], "val": ds["val"], "format": "dat",
+          "oct_in": ds["inputs"], "oct_out": ds["outputs"], "sample_time": 1.0,
+          "est_u": ds["est_data"][:, [i - 1 for i in ds["inputs"]]],
+          "est_y": ds["est_data"][:, [i - 1 for i in ds["outputs"]]],
+          "val_u": ds["val_data"][:, [i - 1 for i in ds["inputs"]]],
+          "val_y": ds["val_data"][:, [i - 1 for i in ds["outputs"]]],
+          "vsds_args": sum([["--input", str(i)] for i in ds["inputs"]], []) +
+                       sum([["--output", str(i)] for i in ds["outputs"]], []) +
+                       ["--sample-time", "1", "--time-domain", "discrete"],
+      })
+  # The chirp log of the simulated rig (vsds chirp), or a labelled stand-in when chirp has not landed.
+  chirp_path = os.path.join(ident_dir, "chirp_plunge.csv")
+  chirp_source = None
+  if vsds.has("chirp", ["--help-not-a-flag"]) and os.path.exists(vsds.binary):
+    rc, so, se, _ = vsds.run(["chirp", "--rig", "sim", "--dof", "plunge", "--duration",
+                              "%g" % (CHIRP_SAMPLES / CHIRP_RATE_HZ), "--rate-hz", "%g" % CHIRP_RATE_HZ,
+                              "--out", chirp_path])
+    if rc == 0:
+      chirp_source = "vsds chirp --rig sim --dof plunge --duration %g --rate-hz %g" % (
+          CHIRP_SAMPLES / CHIRP_RATE_HZ, CHIRP_RATE_HZ)
+    else:
+      notes.append("vsds chirp failed: " + se.strip()[-200:])
+  if chirp_source is None:
+    standin_chirp_log(chirp_path)
+    chirp_source = ("STAND-IN log: vsds chirp not available yet, so the system.md plunge model (ZOH at 10 kHz, "
+                    "1-100 Hz log chirp, 1 % noise) generated by run_peers.py")
+  notes.append("Chirp log: " + chirp_source + ".")
+  est, val, nrows = split_csv_log(chirp_path, ident_dir)
+  names, de = read_csv_log(est)
+  _, dv = read_csv_log(val)
+  ti, ui, yi = names.index("t"), names.index("u"), names.index("y")
+  Ts = float(np.median(np.diff(de[:, ti])))
+  cases.append({
+      "name": "chirp_plunge", "label": "chirp plunge, %d samples (%d/%d)" % (nrows, len(de), len(dv)),
+      "order": CHIRP_ORDER, "s": CHIRP_BLOCK_ROWS, "est": est, "val": val, "format": "csv",
+      "oct_in": ["u"], "oct_out": ["y"], "sample_time": Ts,
+      "est_u": de[:, [ui]], "est_y": de[:, [yi]], "val_u": dv[:, [ui]], "val_y": dv[:, [yi]],
+      "vsds_args": [],  # the product's default: continuous-time model, columns t,u,y
+  })
+  # At 10 kHz a 2nd-order subspace fit sees a nearly rank-deficient input Hankel matrix (SLICOT warns);
+  # a user of Octave would decimate, so Octave is also given every 10th sample (model converted back to
+  # the log's rate by d2c/c2d, scored on the same validation data). vsds always gets the full log.
+  cases.append(dict(cases[-1], label=cases[-1]["label"] + ", Octave on every 10th sample", decimate=10,
+                    reuse_vsds=True))
+  results = [ident_case(vsds, octave, have_identify, c, repeats if c["format"] == "dat" else max(1, repeats // 2))
+             for c in cases]
+  return results, have_identify
+
+
+def render_ident(results, have_identify):
+  def fit_cell(v):
+    if v is None:
+      return NOT_AVAILABLE
+    if v.get("same_as_above"):
+      return "(as above)"
+    if "error" in v:
+      return "failed: " + str(v["error"])[:70].replace("|", "/")
+    f = lambda xs: "/".join("%.1f" % x for x in xs)
+    return "%s (est %s)%s%s" % (f(v["val_fit"]), f(v["est_fit"]), "" if v["stable"] else " unstable",
+                                " ²" if v.get("note") else "")
+  rows = []
+  for r in results:
+    c, t = r["case"], r["tools"]
+    v, o, m = t.get("vsds"), t.get("Octave n4sid"), t.get("Octave moesp")
+    if v and v.get("same_as_above"):
+      v = next(x["tools"]["vsds"] for x in results if x["case"]["name"] == c["name"] and "decimate" not in x["case"])
+    tv = v.get("time_s") if v and "error" not in v else None
+    to = o.get("time_s") if o and "error" not in o else None
+    tm = m.get("time_s") if m and "error" not in m else None
+    dfit = "—"
+    if v and "val_fit" in v and o and "val_fit" in o:
+      dfit = "/".join("%+.1f" % (a - b) for a, b in zip(v["val_fit"], o["val_fit"]))
+    rows.append([c["label"], c["order"], fit_cell(v), fit_cell(o), fit_cell(m), dfit,
+                 NOT_AVAILABLE if v is None else fmt_t(tv),
+                 fmt_t(to), fmt_t(tm), ratio(to, tv)])
+  return (md_table(["data (est/val samples)", "order", "vsds val fit % (est)", "Octave n4sid val fit % (est)",
+                    "Octave moesp val fit % (est)", "vsds − n4sid (val)", "vsds time", "n4sid time",
+                    "moesp time", "n4sid÷vsds time"], rows) +
+          "\n\nFit % = 100·(1 − ‖y − ŷ‖/‖y − ȳ‖) of the *simulated* output on each part, initial state fitted "
+          "by least squares on that part, computed by run_peers.py for every model alike (a continuous "
+          "vsds model is discretized by ZOH at the log's sample time first); MIMO rows list one fit per "
+          "output. DaISy data: column means removed over the whole record, sample time 1, discrete models, "
+          "block rows s as in the benchmarks README. Times: Octave = median of in-process runs of "
+          "(read the file + n4sid/moesp); vsds = median wall time of `vsds identify` runs minus the "
+          "process start-up (so it includes reading the log, the validation simulation and writing the "
+          "model). A time ratio above 1 means vsds is faster. \"unstable\": the model has an eigenvalue "
+          "outside the unit circle (its simulation fit then means little). ² control 3.4's `moesp` stops in "
+          "SLICOT IB01BD (workspace, \"parameter number 30 is invalid\") at this (order, s); it was rerun with "
+          "the package's default s.")
+
+
+# ----------------------------------------------------------------------------------------------------
+# Runtime step: the per-period control law (MESO + reference + two UIE-LQG DOF controllers + limits)
+# ----------------------------------------------------------------------------------------------------
+STEP_RATE_HZ = 10000.0
+# system.md sections 2/4: case-1 virtual laws and the source's MESO parameters.
+CASE1_LAWS = {"plunge": {"stiffness_poly": [50.0, 0.0, 300.0], "damping": 14.0, "sign": -1.0},
+              "pitch": {"stiffness_poly": [0.3, 0.0, 30.0], "damping": 0.042, "sign": 1.0}}
+MESO = {"p1": 90.0, "p2": 20000.0, "p3": 80000.0}
+STANDIN_LIMITS = {"voltage_max_v": 10.0, "slew_v_per_s": 1e5}
+
+
+def law_from_controller_config(path):
+  """The discrete gain sets of a vsds.controller/1 file, in the law format both peers read."""
+  with open(path) as f:
+    cfg = json.load(f)
+  law = {"rate_hz": float(cfg["rate_hz"]), "meso": MESO, "dofs": {}, "source": os.path.relpath(path, REPO)}
+  meso = cfg.get("meso", {})
+  for k in ("p1", "p2", "p3"):
+    if k in meso:
+      law["meso"][k] = float(meso[k])
+  for dof in ("plunge", "pitch"):
+    d = cfg["dofs"][dof]
+    g = d["discrete"]
+    gf = g.get("Gf", {})
+    lim = d.get("limits", {})
+    vl = d.get("virtual", d.get("law", {})) or {}
+    law["dofs"][dof] = {
+        "Ad": g.get("A", d.get("plant", {}).get("A")), "Bd": g.get("B"), "C": g.get("C"),
+        "Kx": g["Kx"], "Kw": np.ravel(g["Kw"])[0], "Kr": np.ravel(g["Kr"])[0], "L": g["L"],
+        "Kd": np.ravel(g["Kd"])[0], "Afd": np.ravel(gf.get("A", g.get("Af")))[0],
+        "Bfd": np.ravel(gf.get("B", g.get("Bf")))[0], "Cf": np.ravel(gf.get("C", g.get("Cf")))[0],
+        "stiffness_poly": vl.get("stiffness_poly", CASE1_LAWS[dof]["stiffness_poly"]),
+        "damping": vl.get("damping", CASE1_LAWS[dof]["damping"]), "sign": CASE1_LAWS[dof]["sign"],
+        "voltage_max_v": lim.get("voltage_max_v", STANDIN_LIMITS["voltage_max_v"]),
+        "slew_v_per_s": lim.get("slew_v_per_s", STANDIN_LIMITS["slew_v_per_s"])}
+  return law
+
+
+def standin_law(models):
+  """Discrete UIE-LQG gains computed here (SciPy) from the drive models, only so the peers can be timed
+  before `vsds synthesize` lands; the step cost does not depend on the gain values."""
+  import scipy.linalg
+  T = 1.0 / STEP_RATE_HZ
+  law = {"rate_hz": STEP_RATE_HZ, "meso": MESO, "dofs": {}, "source": "stand-in gains (run_peers.py, SciPy)"}
+  w = DESIGN_WEIGHTS
+  for dof, m in models.items():
+    A, B, C = (np.array(m[k], dtype=float) for k in ("A", "B", "C"))
+    n = A.shape[0]
+    Ad, Bd = pc.zoh(A, B, T)
+    Aa = np.block([[Ad, np.zeros((n, 1))], [-T * C, np.eye(1)]])
+    Ba = np.vstack([Bd, np.zeros((1, 1))])
+    Qa = scipy.linalg.block_diag(w["output_weight"] * C.T @ C, w["integral_weight"] * np.eye(1)) * T
+    X = scipy.linalg.solve_discrete_are(Aa, Ba, Qa, w["input_weight"] * np.eye(1) * T)
+    K = np.linalg.solve(w["input_weight"] * T + Ba.T @ X @ Ba, Ba.T @ X @ Aa)
+    Kx, Kw = K[:, :n], K[0, n]
+    P = scipy.linalg.solve_discrete_are(Ad.T, C.T, w["process_noise"] * T * np.eye(n),
+                                        w["measurement_noise"] / T * np.eye(1))
+    L = Ad @ P @ C.T @ np.linalg.inv(C @ P @ C.T + w["measurement_noise"] / T)
+    Al = Ad - L @ C
+    Pv = scipy.linalg.solve_discrete_are(Al.T, C.T, w["uie_state_weight"] * T * np.eye(n), np.eye(1) / T)
+    Kv = Al @ Pv @ C.T @ np.linalg.inv(C @ Pv @ C.T + 1.0 / T)
+    Kd = (np.linalg.pinv(Bd) @ Kv)[0, 0]
+    Kr = 1.0 / (C @ np.linalg.solve(np.eye(n) - Ad + Bd @ Kx, Bd))[0, 0]
+    afd = np.exp(-T / 0.01)
+    law["dofs"][dof] = dict(
+        Ad=rows_of(Ad), Bd=rows_of(Bd), C=rows_of(C), Kx=rows_of(Kx), Kw=float(Kw), Kr=float(Kr), L=rows_of(L),
+        Kd=float(Kd), Afd=float(afd), Bfd=float(1 - afd), Cf=1.0, **CASE1_LAWS[dof], **STANDIN_LIMITS)
+  return law
+
+
+def step_section(vsds, octave, scipy_peer, models, work, quick, notes):
+  cfg_path = os.path.join(work, "controller.json")
+  law = None
+  if vsds.has("synthesize", ["--design", "/nonexistent"]):
+    design = os.path.join(REPO, "data", "design.json")
+    if os.path.exists(design):
+      rc, so, se, _ = vsds.run(["synthesize", "--design", design, "--out", cfg_path])
+      if rc == 0:
+        try:
+          law = law_from_controller_config(cfg_path)
+        except (KeyError, TypeError, IndexError) as e:
+          notes.append("could not read the controller config's discrete gains (%s); stand-in gains used" % e)
+      else:
+        notes.append("vsds synthesize failed (%s); stand-in gains used" % se.strip()[-160:])
+  if law is None:
+    law = standin_law(models)
+  law_path = os.path.join(work, "control_law.json")
+  write_json(law_path, law)
+  notes.append("Runtime step gains: " + law["source"] + ".")
+  res = {"law": law["source"]}
+  res["vsds"] = None
+  if vsds.timer:
+    try:
+      res["vsds"] = vsds.timer_request({"op": "step", "law": law_path,
+                                        "config": cfg_path if os.path.exists(cfg_path) else "",
+                                        "steps": 200000})
+    except RuntimeError as e:
+      res["vsds"] = {"error": str(e)}
+  steps_oct = 2000 if quick else 10000
+  steps_np = 5000 if quick else 20000
+  res["Octave"] = octave.ask({"op": "step", "law": law_path, "steps": steps_oct, "repeats": 3 if quick else 5})
+  res["NumPy"] = scipy_peer.ask({"op": "step", "law": law_path, "steps": steps_np, "repeats": 3 if quick else 5})
+  return res
+
+
+def render_step(res):
+  period = 1.0 / STEP_RATE_HZ
+  rows = []
+  tv = None
+  v = res["vsds"]
+  if v is not None and "error" not in v:
+    tv = v["time_per_step_s"]
+  for tool in ("vsds", "Octave", "NumPy"):
+    a = res[tool]
+    if a is None:
+      rows.append([tool, NOT_AVAILABLE, "—", "—", "—"])
+    elif "error" in a or not a.get("ok", True):
+      rows.append([tool, "failed: " + str(a.get("error"))[:80], "—", "—", "—"])
+    else:
+      t = a["time_per_step_s"]
+      rows.append([tool + ("" if tool == "vsds" else " (%d steps × %d)" % (a["steps"], a["repeats"])),
+                   "%.3g µs" % (t * 1e6), "%.1f %%" % (100 * t / period),
+                   "yes" if t < period else "NO", "1" if tool == "vsds" else ratio(t, tv)])
+  return (md_table(["implementation", "time per period", "share of the 100 µs period at 10 kHz",
+                    "fits in the period", "÷ vsds"], rows) +
+          "\n\nOne period = 2-DOF MESO update, the virtual spring-damper references, two UIE-LQG DOF "
+          "controller steps (estimator, integrator, UIE filter) and the slew/voltage limits; the same "
+          "equations and gains in each implementation (%s). Median over repeated runs of the loop inside "
+          "one process, divided by the number of periods; no I/O." % res["law"])
+
+
+# ----------------------------------------------------------------------------------------------------
+# Machine, versions, report
+# ----------------------------------------------------------------------------------------------------
+def machine_info():
+  info = {}
+  try:
+    out = subprocess.run(["lscpu"], stdout=subprocess.PIPE, text=True).stdout
+    for line in out.splitlines():
+      k, _, v = line.partition(":")
+      info[k.strip()] = v.strip()
+  except OSError:
+    pass
+  blas = ""
+  try:
+    q = subprocess.run(["update-alternatives", "--query", "libblas.so.3-x86_64-linux-gnu"],
+                       stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True).stdout
+    for line in q.splitlines():
+      if line.startswith("Value:"):
+        blas = line.split(":", 1)[1].strip()
+  except OSError:
+    pass
+  return {"cpu": info.get("Model name", platform.processor()), "cores": info.get("CPU(s)", str(os.cpu_count())),
+          "kernel": platform.release(), "blas": blas, "load": "%.2f %.2f %.2f" % os.getloadavg()}
+
+
+def vsds_version(vsds):
+  if not os.path.exists(vsds.binary):
+    return "not built"
+  rc, out, err, _ = vsds.run(["--version"])
+  git = subprocess.run(["git", "-C", REPO, "rev-parse", "--short", "HEAD"], stdout=subprocess.PIPE,
+                       stderr=subprocess.DEVNULL, text=True).stdout.strip()
+  return "%s (git %s)" % (out.strip() or err.strip(), git or "?")
+
+
+def write_report(path, sections, machine, versions, notes, started, elapsed_s, command):
+  lines = ["# vsds side by side with Octave (control, SLICOT) and SciPy", "",
+           "Generated by `%s` on %s UTC in %.0f s. Do not edit by hand: regenerate." % (
+               command, started.strftime("%Y-%m-%d %H:%M"), elapsed_s), "",
+           "## Machine and tools", "",
+           "- CPU: %s, %s cores (shared machine; load average at start %s); Linux %s" % (
+               machine["cpu"], machine["cores"], machine["load"], machine["kernel"]),
+           "- vsds: %s, Release build" % versions["vsds"],
+           "- Octave %s, control %s (care/dare/lqr/lqe/n4sid/moesp call SLICOT), BLAS seen by Octave: %s" % (
+               versions["octave"], versions["control"], versions["octave_blas"]),
+           "- Python %s, NumPy %s, SciPy %s; system BLAS alternative: %s" % (
+               versions["python"], versions["numpy"], versions["scipy"], machine["blas"] or "?"),
+           "",
+           "## How the numbers are taken", "",
+           "- Every tool reads the same input files (Riccati problems as `vsds riccati` JSON, identification "
+           "logs as .dat/.csv), written once per run under the build directory.",
+           "- Octave and SciPy each run as one long-lived process for the whole report "
+           "(`peers_octave_server.m`, `peers_scipy_server.py`, requests over a pipe): interpreter start-up, "
+           "`pkg load control` and imports are paid once, before any timing, and never timed. Each figure is "
+           "the median of repeated calls timed in-process around the call only.",
+           "- vsds is timed in-process by `vsds_peers_timer` where that program exists, otherwise as the "
+           "median wall time of repeated `vsds` CLI runs minus the median start-up of `vsds --version` "
+           "measured just before; each row's timing column says which.",
+           "- Rows run tool after tool back to back, so drift of the shared machine hits all tools alike.",
+           "- Accuracy and fit are scored by this script for every tool alike, never taken from a tool's own "
+           "report.", ""]
+  if notes:
+    lines += ["## Notes on this run", ""] + ["- " + n for n in notes] + [""]
+  for title, body in sections:
+    lines += ["## " + title, "", body, ""]
+  text = "\n".join(lines)
+  os.makedirs(os.path.dirname(path), exist_ok=True)
+  with open(path + ".tmp", "w") as f:
+    f.write(text)
+  os.replace(path + ".tmp", path)
+
+
+def main():
+  ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+  ap.add_argument("--build-dir", default=os.path.join(REPO, "build"), help="vsds build directory")
+  ap.add_argument("--out", default=os.path.join(REPO, "reports", "benchmarks.md"), help="report to write")
+  ap.add_argument("--shared", default=os.path.join(REPO, "..", "shared"), help="the ../shared reference folder")
+  ap.add_argument("--quick", action="store_true", help="fewer repeats (for trying the script out)")
+  ap.add_argument("--no-install", action="store_true", help="never apt-get; fail if a peer is missing")
+  args = ap.parse_args()
+  started = datetime.datetime.utcnow()
+  t_start = time.perf_counter()
+  ensure_peers(args.no_install)
+  work = os.path.join(os.path.abspath(args.build_dir), "peers")
+  os.makedirs(work, exist_ok=True)
+  vsds = Vsds(os.path.join(args.build_dir, "bin", "vsds"), os.path.join(args.build_dir, "bench", "vsds_peers_timer"),
+              work)
+  notes = []
+  if not os.path.exists(vsds.binary):
+    notes.append("no vsds binary at %s: every vsds column is empty" % vsds.binary)
+  octave = Peer("octave", ["octave", "--no-gui", "-q", "--no-window-system", "--norc",
+                           os.path.join(HERE, "peers_octave_server.m")], os.path.join(work, "octave.log"))
+  scipy_peer = Peer("scipy", ["/usr/bin/python3", os.path.join(HERE, "peers_scipy_server.py")],
+                    os.path.join(work, "scipy.log"))
+  try:
+    ov = octave.ask({"op": "versions"})
+    sv = scipy_peer.ask({"op": "versions"})
+    versions = {"vsds": vsds_version(vsds), "octave": ov["octave"], "control": ov["control"],
+                "octave_blas": ov["blas"], "python": sv["python"], "numpy": sv["numpy"], "scipy": sv["scipy"]}
+    budget = 0.2 if args.quick else 0.5
+    sections = []
+    print("riccati:", flush=True)
+    ric, have_ric = riccati_section(vsds, octave, scipy_peer, os.path.join(work, "riccati"), budget)
+    sections.append(("Riccati equations: CAREX / DAREX examples with closed-form solutions",
+                     render_riccati(ric, have_ric).replace("~%s", "~%.1f s" % budget)))
+    print("gains:", flush=True)
+    models = drive_models(notes)
+    gdir = os.path.join(work, "gains")
+    os.makedirs(gdir, exist_ok=True)
+    gains = gains_section(vsds, octave, scipy_peer, gain_problems(models, gdir), have_ric)
+    sections.append(("LQR / LQE gains of the two drive models (vsds riccati vs Octave lqr/lqe)",
+                     render_gains(gains, have_ric)))
+    print("identification:", flush=True)
+    ident, have_id = ident_section(vsds, octave, os.path.abspath(args.shared), work, 3 if args.quick else 5, notes)
+    sections.append(("Identification: validation fit and wall time (vsds identify vs Octave n4sid / moesp)",
+                     render_ident(ident, have_id)))
+    print("runtime step:", flush=True)
+    step = step_section(vsds, octave, scipy_peer, models, work, args.quick, notes)
+    sections.append(("Runtime step cost vs the same control law in Octave and NumPy", render_step(step)))
+  finally:
+    octave.close()
+    scipy_peer.close()
+  cmd = "/usr/bin/python3 tests/bench/peers/run_peers.py" + (" --quick" if args.quick else "")
+  write_report(args.out, sections, machine_info(), versions, notes, started, time.perf_counter() - t_start, cmd)
+  print("wrote", os.path.relpath(args.out, os.getcwd()))
+
+
+if __name__ == "__main__":
+  main()
