@@ -8,17 +8,32 @@ import scipy.linalg
 UNIT_ROUNDOFF = 2.0 ** -53
 
 
-def riccati_relative_residual(A, B, Q, R, S, X, discrete):
+def riccati_relative_residual(A, B, Q, R, S, X, discrete, G=None):
   """||Res(X)||_F / (sum of the Frobenius norms of the terms), evaluated in 80-bit long double so the
   evaluation's own rounding stays below what is being measured.
 
-  continuous: Res = Q + A'X + XA - (XB + S) R^-1 (B'X + S')
+  continuous: Res = Q + A'X + XA - (XB + S) R^-1 (B'X + S')       G form: Q + A'X + XA - X G X
   discrete:   Res = A'XA - X - (A'XB + S)(R + B'XB)^-1 (B'XA + S') + Q
+                                                                  G form: A'X (I + G X)^-1 A - X + Q
   """
   ld = np.longdouble
-  A, B, Q, R, X = (np.asarray(m, dtype=ld) for m in (A, B, Q, R, X))
-  S = np.zeros(B.shape, dtype=ld) if S is None else np.asarray(S, dtype=ld)
+  A, Q, X = (np.asarray(m, dtype=ld) for m in (A, Q, X))
+  n = A.shape[0]
   # X is scored as given: a non-symmetric answer is penalized, not repaired.
+  if G is not None:
+    G = np.asarray(G, dtype=ld)
+    if discrete:
+      AXA = A.T @ X @ _ld_solve(np.eye(n, dtype=ld) + G @ X, A)
+      res = AXA - X + Q
+      scale = _fro(AXA) + _fro(X) + _fro(Q)
+    else:
+      AX = A.T @ X
+      term = X @ G @ X
+      res = Q + AX + X @ A - term
+      scale = _fro(Q) + 2 * _fro(AX) + _fro(term)
+    return float(_fro(res) / scale) if scale > 0 else float(_fro(res))
+  B, R = np.asarray(B, dtype=ld), np.asarray(R, dtype=ld)
+  S = np.zeros(B.shape, dtype=ld) if S is None else np.asarray(S, dtype=ld)
   if discrete:
     AXA = A.T @ X @ A
     F = A.T @ X @ B + S

@@ -223,7 +223,12 @@ function op_step(req)
   % (see there for the equations); law file written by run_peers.py.
   law = jsondecode(fileread(req.law));
   T = 1 / law.rate_hz;
-  p1 = law.meso.p1; p2 = law.meso.p2; p3 = law.meso.p3;
+  % MESO as vsds runs it: held-n exact step, transition matrices tabulated on n = 0:1/64:1.
+  tab = law.meso_table;
+  nint = size(tab, 1) - 1;
+  for i = 1:nint + 1
+    Phi{i} = reshape(tab(i, :, :), 3, 3);
+  end
   names = {'plunge', 'pitch'};
   for k = 1:2
     d = law.dofs.(names{k});
@@ -241,20 +246,25 @@ function op_step(req)
   times = zeros(1, req.repeats);
   checksum = 0;
   for rep = 1:req.repeats
-    z1 = q_meas(1, :)'; z2 = [0; 0]; z3 = [0; 0];
+    Z = [q_meas(1, :); 0 0; 0 0];
     for k = 1:2
       st{k}.x = zeros(size(D{k}.Ad, 1), 1); st{k}.xw = 0; st{k}.xf = 0; st{k}.u = 0;
     end
     u_out = [0; 0];
     s = tic;
     for i = 1:n
-      % MESO (explicit Euler at the loop rate), 2-DOF
-      e = z1 - q_meas(i, :)';
-      g = 1 / sqrt(e' * e + 1);
-      z1n = z1 + T * (z2 - p1 * e);
-      z2n = z2 + T * (z3 - p2 * g * e);
-      z3 = z3 - T * p3 * g * e;
-      z1 = z1n; z2 = z2n;
+      % MESO: z <- [y;0;0] + Phi(n) (z - [y;0;0]), n = 1/sqrt(e'e + 1) held over the step
+      y2 = q_meas(i, :);
+      e = Z(1, :) - y2;
+      g = 1 / sqrt(e * e' + 1);
+      t = g * nint;
+      j = min(max(floor(t), 0), nint - 1);
+      w = t - j;
+      P = (1 - w) * Phi{j + 1} + w * Phi{j + 2};
+      Z(1, :) = Z(1, :) - y2;
+      Z = P * Z;
+      Z(1, :) = Z(1, :) + y2;
+      z1 = Z(1, :); z2 = Z(2, :);
       for k = 1:2
         d = D{k};
         c = st{k};

@@ -73,8 +73,9 @@ class DofState:
 def op_step(req):
   """The runtime's per-period control law (system.md sections 4-5, discrete form), for both DOFs:
 
-    MESO (explicit Euler at the loop rate T):  e = z1 - q;  g = 1/sqrt(e'e + 1)
-        z1 += T (z2 - p1 e);  z2 += T (z3 - p2 g e);  z3 += -T p3 g e
+    MESO as vsds runs it (observer/meso.h): e = z1 - q, g = 1/sqrt(e'e + 1) held over the step,
+        Z <- [q; 0; 0] + Phi(g) (Z - [q; 0; 0]) with Phi interpolated linearly in g between the 65
+        tabulated exact transitions expm(A(g_i) T)  (Z is 3x2: rows z1, z2, z3; one column per DOF)
     reference per DOF:  r = sign * (c z2 + k(z1) z1),  k(q) = sum k_i q^i
     UIE-LQG per DOF:    yhat = C x; innov = y - yhat; de = Cf xf + Kd innov
         uc = -Kx x - Kw xw + Kr r;  u = uc - de;  slew limit then voltage limit
@@ -84,7 +85,8 @@ def op_step(req):
   with open(req["law"]) as f:
     law = json.load(f)
   T = 1.0 / law["rate_hz"]
-  p1, p2, p3 = law["meso"]["p1"], law["meso"]["p2"], law["meso"]["p3"]
+  table = np.array(law["meso_table"])
+  nint = table.shape[0] - 1
   dofs = []
   for name in ("plunge", "pitch"):
     d = law["dofs"][name]
@@ -102,9 +104,8 @@ def op_step(req):
   times = []
   checksum = 0.0
   for _ in range(int(req["repeats"])):
-    z1 = q_meas[0].copy()
-    z2 = np.zeros(2)
-    z3 = np.zeros(2)
+    Z = np.zeros((3, 2))
+    Z[0] = q_meas[0]
     states = []
     for d in dofs:
       s = DofState()
@@ -114,12 +115,17 @@ def op_step(req):
     u_out = np.zeros(2)
     t0 = time.perf_counter()
     for i in range(n):
-      e = z1 - q_meas[i]
+      y2 = q_meas[i]
+      e = Z[0] - y2
       g = 1.0 / np.sqrt(e @ e + 1.0)
-      z1n = z1 + T * (z2 - p1 * e)
-      z2n = z2 + T * (z3 - p2 * g * e)
-      z3 = z3 - T * p3 * g * e
-      z1, z2 = z1n, z2n
+      t = g * nint
+      j = min(max(int(t), 0), nint - 1)
+      w = t - j
+      P = (1.0 - w) * table[j] + w * table[j + 1]
+      Z[0] -= y2
+      Z = P @ Z
+      Z[0] += y2
+      z1, z2 = Z[0], Z[1]
       for k in range(2):
         d = dofs[k]
         c = states[k]
