@@ -266,7 +266,8 @@ def riccati_manifest(problems_dir, notes):
 
 def cli_error(err, rc):
   """The last stderr line without the 'vsds: error: ' prefix."""
-  line = (err.strip().splitlines() or ["exit status %d" % rc])[-1]
+  lines = [l for l in err.strip().splitlines() if l.strip() and not l.startswith("Run with --help")]
+  line = (lines or ["exit status %d" % rc])[-1]
   return re.sub(r"^vsds: error: (\w+: )?", "", line)
 
 
@@ -736,7 +737,7 @@ def render_ident(results, have_identify):
     tm = m.get("time_s") if m and "error" not in m else None
     dfit = "—"
     if v and "val_fit" in v and o and "val_fit" in o:
-      dfit = "/".join("%+.1f" % (a - b) for a, b in zip(v["val_fit"], o["val_fit"]))
+      dfit = "/".join("—" if np.isnan(a - b) else "%+.1f" % (a - b) for a, b in zip(v["val_fit"], o["val_fit"]))
     rows.append([c["label"], c["order"], fit_cell(v), fit_cell(o), fit_cell(m), dfit,
                  NOT_AVAILABLE if v is None else fmt_t(tv),
                  fmt_t(to), fmt_t(tm), ratio(to, tv)])
