@@ -884,6 +884,19 @@ def step_section(vsds, octave, scipy_peer, models, work, quick, notes):
     except RuntimeError as e:
       notes.append("vsds_peers_timer step check failed: %s" % e)
   res["checksums"] = {k: v.get("checksum") for k, v in check.items() if v.get("ok", True)}
+  # The runtime engineer's own Google Benchmark of the loop, when built: its step figures are quoted as
+  # extra vsds rows (they may include more than the control law, e.g. the simulated rig or the logger).
+  res["runtime_bench"] = []
+  rb = os.path.join(os.path.dirname(vsds.timer or vsds.binary), "..", "bench", "runtime_bench")
+  if os.path.exists(rb):
+    p = subprocess.run([rb, "--benchmark_format=json", "--benchmark_min_time=0.2", "--benchmark_filter=[Ss]tep"],
+                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=600)
+    try:
+      for b in json.loads(p.stdout).get("benchmarks", []):
+        unit = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}[b.get("time_unit", "ns")]
+        res["runtime_bench"].append((b["name"], b["real_time"] * unit))
+    except (ValueError, KeyError):
+      notes.append("runtime_bench output not understood; its rows are left out")
   steps_oct = 2000 if quick else 10000
   steps_np = 5000 if quick else 20000
   res["Octave"] = octave.ask({"op": "step", "law": law_path, "steps": steps_oct, "repeats": 3 if quick else 5})
@@ -909,6 +922,9 @@ def render_step(res):
       rows.append([tool + ("" if tool == "vsds" else " (%d steps × %d)" % (a["steps"], a["repeats"])),
                    "%.3g µs" % (t * 1e6), "%.1f %%" % (100 * t / period),
                    "yes" if t < period else "NO", "1" if tool == "vsds" else ratio(t, tv)])
+  for name, t in res.get("runtime_bench", []):
+    rows.append(["vsds runtime_bench `%s`" % name, "%.3g µs" % (t * 1e6), "%.1f %%" % (100 * t / period),
+                 "yes" if t < period else "NO", ratio(t, tv)])
   return (md_table(["implementation", "time per period", "share of the 100 µs period at 10 kHz",
                     "fits in the period", "÷ vsds"], rows) +
           "\n\nOne period = 2-DOF MESO update, the virtual spring-damper references, two UIE-LQG DOF "
