@@ -869,11 +869,12 @@ def step_section(vsds, octave, scipy_peer, models, work, quick, notes):
   res["vsds"] = None
   if vsds.timer and os.path.exists(cfg_path):
     try:
-      res["vsds"] = vsds.timer_request({"op": "step", "law": law_path,
-                                        "config": cfg_path if os.path.exists(cfg_path) else "",
-                                        "steps": 200000})
+      res["vsds"] = vsds.timer_request({"op": "step", "law": law_path, "config": cfg_path, "steps": 200000})
     except RuntimeError as e:
-      res["vsds"] = {"error": str(e)}
+      if "unsupported op" in str(e):
+        notes.append("runtime step: vsds_peers_timer was built without the observer/control stages")
+      else:
+        res["vsds"] = {"error": str(e)}
   # Same law? Every implementation runs the same 2000 periods once; the final voltages must agree.
   check = {"Octave": octave.ask({"op": "step", "law": law_path, "steps": 2000, "repeats": 1}),
            "NumPy": scipy_peer.ask({"op": "step", "law": law_path, "steps": 2000, "repeats": 1})}
@@ -882,7 +883,8 @@ def step_section(vsds, octave, scipy_peer, models, work, quick, notes):
       check["vsds"] = vsds.timer_request({"op": "step", "law": law_path, "config": cfg_path, "steps": 2000,
                                           "repeats": 1})
     except RuntimeError as e:
-      notes.append("vsds_peers_timer step check failed: %s" % e)
+      if "unsupported op" not in str(e):
+        notes.append("vsds_peers_timer step check failed: %s" % e)
   res["checksums"] = {k: v.get("checksum") for k, v in check.items() if v.get("ok", True)}
   # The runtime engineer's own Google Benchmark of the loop, when built: its step figures are quoted as
   # extra vsds rows (they may include more than the control law, e.g. the simulated rig or the logger).
