@@ -5,7 +5,7 @@ add_executable(vsds main.cc ${vsds_cmd_sources})
 target_include_directories(vsds PRIVATE "${PROJECT_SOURCE_DIR}")
 target_link_libraries(vsds PRIVATE vsds::common CLI11::CLI11)
 # Each implemented stage adds its library here.
-foreach(stage ingest identify synthesis observer config sim analysis runtime report)
+foreach(stage ingest identify synthesis observer observer_tuning config sim analysis runtime report)
   if(TARGET vsds_${stage})
     target_link_libraries(vsds PRIVATE vsds::${stage})
   endif()

@@ -1,0 +1,178 @@
+// vsds meso tune|evaluate: tune the MESO velocity observer for the rig's encoders and compare it
+// with the hand-tuned gains, the best filtered derivative and the best linear ESO.
+#include <cstdio>
+#include <iostream>
+#include <string>
+
+#include "apps/vsds/commands.h"
+#include "common/error.h"
+#include "observer/meso_file.h"
+#include "observer_tuning/evaluation.h"
+#include "observer_tuning/motions.h"
+#include "observer_tuning/tuner.h"
+
+namespace vsds::cli {
+namespace {
+
+using observer_tuning::EvaluationOptions;
+
+struct RigFlags {
+  double rate_hz = 10000;
+  double counts_per_rev = 10000;
+  double plunge_m_per_motor_rev = observer_tuning::EncoderOptions{}.plunge_m_per_motor_rev;
+  double pitch_rad_per_motor_rev = observer_tuning::EncoderOptions{}.pitch_rad_per_motor_rev;
+  double position_noise_counts = 0;
+  double standstill_jitter_counts = EvaluationOptions{}.standstill_jitter_counts;
+  std::string log;
+};
+
+void AddRigFlags(CLI::App* sub, RigFlags* f) {
+  sub->add_option("--rate-hz", f->rate_hz, "Loop rate in Hz")->capture_default_str();
+  sub->add_option("--counts-per-rev", f->counts_per_rev,
+                  "Encoder counts per motor revolution (after quadrature decoding)")
+      ->capture_default_str();
+  sub->add_option("--plunge-m-per-motor-rev", f->plunge_m_per_motor_rev,
+                  "Plunge travel per motor revolution in m (default 0.132 m x 44/14)")
+      ->capture_default_str();
+  sub->add_option("--pitch-rad-per-motor-rev", f->pitch_rad_per_motor_rev,
+                  "Pitch rotation per motor revolution in rad (default 2 pi: direct drive)")
+      ->capture_default_str();
+  sub->add_option("--position-noise-counts", f->position_noise_counts,
+                  "Std of Gaussian position noise before quantization, in counts")
+      ->capture_default_str();
+  sub->add_option("--standstill-jitter-counts", f->standstill_jitter_counts,
+                  "Std of the vibration of the encoder at rest on a count edge, in counts")
+      ->capture_default_str();
+  sub->add_option("--log", f->log,
+                  "Also score on a CSV log with columns t,h_m,alpha_rad,h_dot_m_s,alpha_dot_rad_s "
+                  "sampled at the loop rate");
+}
+
+EvaluationOptions ToEvaluationOptions(const RigFlags& f, uint64_t seed) {
+  EvaluationOptions o;
+  o.rate_hz = f.rate_hz;
+  o.encoder.counts_per_rev = f.counts_per_rev;
+  o.encoder.plunge_m_per_motor_rev = f.plunge_m_per_motor_rev;
+  o.encoder.pitch_rad_per_motor_rev = f.pitch_rad_per_motor_rev;
+  o.encoder.position_noise_counts = f.position_noise_counts;
+  o.standstill_jitter_counts = f.standstill_jitter_counts;
+  o.seed = seed;
+  std::string why;
+  if (!o.IsValid(&why)) throw InputError("vsds meso: " + why);
+  return o;
+}
+
+observer_tuning::EvaluationSet MakeSet(const RigFlags& f, uint64_t seed) {
+  observer_tuning::EvaluationSet set(ToEvaluationOptions(f, seed));
+  if (!f.log.empty()) set.AddMotion(observer_tuning::LoadMotionLog(f.log, f.rate_hz));
+  return set;
+}
+
+std::string Header(const EvaluationOptions& o) {
+  const Eigen::Vector2d res = o.encoder.resolution();
+  char b[256];
+  std::snprintf(b, sizeof b,
+                "Observers at %g Hz; encoder %g counts/rev: plunge %.4g um/count, pitch %.4g "
+                "urad/count; position noise %g counts; standstill jitter %g counts\n",
+                o.rate_hz, o.encoder.counts_per_rev, 1e6 * res[0], 1e6 * res[1],
+                o.encoder.position_noise_counts, o.standstill_jitter_counts);
+  return b;
+}
+
+void AddMeso(CLI::App& app, const char* name, const char* purpose) {
+  CLI::App* meso = app.add_subcommand(name, purpose);
+  meso->require_subcommand(1, 1);
+
+  // ---- tune ----
+  CLI::App* tune = meso->add_subcommand(
+      "tune", "Choose p1, p2, p3 with NLopt (global CRS2/DIRECT, then COBYLA) and write vsds.meso/1");
+  auto rig = std::make_shared<RigFlags>();
+  auto topt = std::make_shared<observer_tuning::MesoTuneOptions>();
+  auto out = std::make_shared<std::string>();
+  auto seed = std::make_shared<uint64_t>(1);
+  auto global = std::make_shared<std::string>("crs2");
+  AddRigFlags(tune, rig.get());
+  tune->add_option("--seed", *seed, "Seed of the global stage (CRS2) and of the encoder noise")
+      ->capture_default_str();
+  tune->add_option("--max-phase-lag-deg", topt->max_phase_lag_deg,
+                   "Bound on the velocity phase lag at 2-3 Hz")->capture_default_str();
+  tune->add_option("--max-standstill-noise-counts-per-s", topt->max_standstill_noise_counts_per_s,
+                   "Bound on the RMS velocity at standstill, counts/s")->capture_default_str();
+  tune->add_option("--min-decay-rate-rad-s", topt->min_decay_rate_rad_s,
+                   "Minimum decay rate of the slowest observer pole")->capture_default_str();
+  tune->add_option("--global-evaluations", topt->global_evaluations, "Budget of the global stage")
+      ->capture_default_str();
+  tune->add_option("--local-evaluations", topt->local_evaluations, "Budget of the local polish")
+      ->capture_default_str();
+  tune->add_option("--global-algorithm", *global, "crs2 or direct")
+      ->check(CLI::IsMember({"crs2", "direct"}))->capture_default_str();
+  tune->add_option("--out", *out, "Output vsds.meso/1 file")->required();
+  tune->callback([=]() {
+    observer_tuning::MesoTuneOptions o = *topt;
+    o.seed = *seed;
+    o.global_algorithm = *global == "direct" ? observer_tuning::GlobalAlgorithm::kDirect
+                                             : observer_tuning::GlobalAlgorithm::kCrs2;
+    const observer_tuning::EvaluationSet set = MakeSet(*rig, *seed);
+    o.evaluation = set.options();
+    const observer_tuning::MesoTuneSummary s = observer_tuning::TuneMeso(o, set);
+    const observer_tuning::Comparison cmp = observer_tuning::CompareWithBaselines(s.params, set);
+    observer::MesoFile file;
+    file.params = s.params;
+    file.rate_hz = o.evaluation.rate_hz;
+    file.metrics = s.MetricsJson(o);
+    file.metrics["comparison"] = cmp.ToJson();
+    observer::SaveMesoFile(*out, file);
+    std::cout << s.FullReport() << "\n" << Header(set.options()) << cmp.Table()
+              << "wrote " << *out << "\n";
+  });
+
+  // ---- evaluate ----
+  CLI::App* eval = meso->add_subcommand(
+      "evaluate", "Compare a MESO with the hand-tuned gains, the best filtered derivative and the "
+                  "best linear ESO on the built-in test motions");
+  auto erig = std::make_shared<RigFlags>();
+  auto file = std::make_shared<std::string>();
+  auto p = std::make_shared<observer::MesoParams>();
+  auto json = std::make_shared<bool>(false);
+  auto eseed = std::make_shared<uint64_t>(1);
+  AddRigFlags(eval, erig.get());
+  CLI::Option* fopt = eval->add_option("--meso", *file, "vsds.meso/1 file");
+  CLI::Option* p1 = eval->add_option("--p1", p->p1, "MESO gain p1 (1/s)");
+  CLI::Option* p2 = eval->add_option("--p2", p->p2, "MESO gain p2 (1/s^2)");
+  CLI::Option* p3 = eval->add_option("--p3", p->p3, "MESO gain p3 (1/s^3)");
+  fopt->excludes(p1)->excludes(p2)->excludes(p3);
+  p1->needs(p2)->needs(p3);
+  p2->needs(p1)->needs(p3);
+  p3->needs(p1)->needs(p2);
+  eval->add_option("--seed", *eseed, "Seed of the encoder noise")->capture_default_str();
+  eval->add_flag("--json", *json, "Print the comparison as JSON");
+  eval->callback([=]() {
+    if (fopt->count() == 0 && p1->count() == 0) {
+      throw InputError("vsds meso evaluate: give --meso FILE or --p1 --p2 --p3");
+    }
+    observer::MesoParams params = *p;
+    if (fopt->count()) {
+      const observer::MesoFile f = observer::ReadMesoFile(*file);
+      params = f.params;
+    }
+    std::string why;
+    if (!params.IsValid(&why)) throw InputError("vsds meso evaluate: " + why);
+    const observer_tuning::EvaluationSet set = MakeSet(*erig, *eseed);
+    const observer_tuning::Comparison cmp = observer_tuning::CompareWithBaselines(params, set);
+    if (*json) {
+      Json j;
+      j["rate_hz"] = set.options().rate_hz;
+      j["resolution"] = {{"plunge_m_per_count", set.options().encoder.resolution()[0]},
+                         {"pitch_rad_per_count", set.options().encoder.resolution()[1]}};
+      j["observers"] = cmp.ToJson();
+      std::cout << j.dump(2) << "\n";
+    } else {
+      std::cout << Header(set.options()) << cmp.Table();
+    }
+  });
+}
+
+const CommandRegistration kRegistration{"meso", &AddMeso};
+
+}  // namespace
+}  // namespace vsds::cli

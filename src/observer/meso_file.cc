@@ -1,0 +1,45 @@
+#include "observer/meso_file.h"
+
+#include "common/error.h"
+
+namespace vsds::observer {
+
+MesoFile ReadMesoFile(const std::string& path) {
+  Json storage;
+  const JsonReader r = JsonReader::FromFile(path, &storage);
+  r.RequireFormat("vsds.meso", {1});
+  MesoFile f;
+  f.params.p1 = r.GetPositiveDouble("p1");
+  f.params.p2 = r.GetPositiveDouble("p2");
+  f.params.p3 = r.GetPositiveDouble("p3");
+  f.rate_hz = r.GetPositiveDouble("rate_hz");
+  if (!(f.params.p1 * f.params.p2 > f.params.p3)) {
+    r.Fail("p3", "expected p1·p2 > p3 (a stable observer), got p1·p2 = " +
+                     std::to_string(f.params.p1 * f.params.p2) +
+                     " and p3 = " + std::to_string(f.params.p3));
+  }
+  if (r.Has("metrics")) f.metrics = r.Child("metrics").Raw();
+  return f;
+}
+
+MesoParams LoadMesoFile(const std::string& path) { return ReadMesoFile(path).params; }
+
+Json MesoFileToJson(const MesoFile& f) {
+  Json j;
+  j["format"] = "vsds.meso/1";
+  j["p1"] = f.params.p1;
+  j["p2"] = f.params.p2;
+  j["p3"] = f.params.p3;
+  j["rate_hz"] = f.rate_hz;
+  j["metrics"] = f.metrics.is_null() ? Json::object() : f.metrics;
+  return j;
+}
+
+void SaveMesoFile(const std::string& path, const MesoFile& f) {
+  std::string why;
+  if (!f.params.IsValid(&why)) throw InputError(path + ": " + why);
+  if (!(f.rate_hz > 0.0)) throw InputError(path + ": rate_hz must be > 0");
+  WriteJsonFileAtomically(path, MesoFileToJson(f));
+}
+
+}  // namespace vsds::observer

@@ -1,0 +1,146 @@
+#pragma once
+// Scoring velocity observers on quantized encoder readings of known motions.
+//
+// Every observer is reset from the first measurement, stepped once per sample, and its estimate
+// after Step(y_k) is compared with the true state at t_k (the timing convention of
+// velocity_observer.h). Measurements are generated once per EvaluationSet (fixed seed), so every
+// candidate sees exactly the same encoder readings (common random numbers: the tuner compares
+// observers, not noise draws).
+#include <Eigen/Dense>
+#include <complex>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "common/json_io.h"
+#include "observer/filtered_derivative.h"
+#include "observer/meso.h"
+#include "observer_tuning/encoder.h"
+#include "observer_tuning/motions.h"
+
+namespace vsds::observer_tuning {
+
+struct EvaluationOptions {
+  double rate_hz = 10000;  // loop rate (system.md's default)
+  EncoderOptions encoder;  // resolution, transmission, optional position noise
+  // Frequencies of the phase-lag / gain-error sines (the source's flutter band).
+  std::vector<double> frequencies_hz = {2.0, 3.0};
+  // Sine amplitudes [m, rad]: mid-range LCO amplitudes (hundreds of counts).
+  Eigen::Vector2d sine_amplitude{0.01, 0.08};
+  // Standstill: the true position sits exactly on a count edge and vibration of this standard
+  // deviation (counts) makes the count toggle, the worst case of an encoder at rest.
+  double standstill_jitter_counts = 0.25;
+  double standstill_duration_s = 1.0;
+  uint64_t seed = 1;  // of the encoder noise
+  bool IsValid(std::string* error) const;
+};
+
+struct DofErrors {
+  double rms_velocity_error = NAN;  // over the scored part, m/s or rad/s
+  double peak_velocity_error = NAN;
+  double rms_true_velocity = NAN;
+  double rms_position_error = NAN;  // m or rad
+  double relative_rms_percent() const { return 100.0 * rms_velocity_error / rms_true_velocity; }
+};
+
+struct MotionScore {
+  std::string motion;
+  bool tuning = false;
+  DofErrors dof[2];
+};
+
+struct FrequencyScore {
+  double frequency_hz = NAN;
+  double phase_lag_deg[2] = {NAN, NAN};      // > 0: the estimate lags the true velocity
+  double gain_error_percent[2] = {NAN, NAN};  // 100 (|gain| − 1)
+};
+
+struct ObserverScore {
+  std::string observer;     // short name for tables
+  std::string description;  // parameters
+  std::vector<MotionScore> motions;
+  std::vector<FrequencyScore> frequencies;
+  double standstill_noise[2] = {NAN, NAN};                 // RMS velocity at rest, m/s and rad/s
+  double standstill_noise_counts_per_s[2] = {NAN, NAN};    // the same in counts/s
+  double mean_position_error_counts[2] = {NAN, NAN};  // RMS position error, mean over motions
+  double tuning_objective = NAN;      // mean relative RMS error (%) over tuning motions and DOFs
+  double validation_objective = NAN;  // the same over the validation motions
+  double max_phase_lag_deg = NAN;     // over frequencies and DOFs
+};
+
+// A motion with its encoder readings.
+struct PreparedMotion {
+  TestMotion motion;
+  Eigen::Matrix2Xd measured;
+  int first_scored_sample = 0;
+};
+
+// Scores one observer on one prepared motion.
+DofErrors ScoreDof(observer::VelocityObserver& obs, const PreparedMotion& m, int dof);
+void ScoreMotion(observer::VelocityObserver& obs, const PreparedMotion& m, DofErrors out[2]);
+
+// Least-squares fit of a sine at `frequency_hz` (plus offset) to `x` over whole periods at the end
+// of the record: returns the complex amplitude a with x ≈ Re(a e^{jωt}) (phasor).
+std::complex<double> FitPhasor(const Eigen::VectorXd& x, double frequency_hz, double rate_hz,
+                               int first_sample);
+
+// Analytic frequency response of the discrete observers relative to the true velocity, with the
+// timing convention above: G = v̂ / q̇ at f (1 = perfect). For the MESO this is its linearization
+// (n = 1), which is where it operates once the error is a few counts.
+std::complex<double> MesoVelocityResponse(const observer::MesoParams& p, double rate_hz,
+                                          double frequency_hz);
+std::complex<double> FilteredDerivativeResponse(double tau_s, double rate_hz, double frequency_hz);
+
+class EvaluationSet {
+ public:
+  // Builds the built-in motions, the sines and the standstill record. Throws InputError for
+  // invalid options.
+  explicit EvaluationSet(const EvaluationOptions& options);
+  // Adds a motion (e.g. from a log, scored as validation unless m.tuning).
+  void AddMotion(const TestMotion& m);
+
+  const EvaluationOptions& options() const { return options_; }
+  const std::vector<PreparedMotion>& motions() const { return motions_; }
+
+  // The full score of an observer.
+  ObserverScore Score(observer::VelocityObserver& obs, const std::string& name,
+                      const std::string& description) const;
+  // Mean relative RMS velocity error (%) over the tuning motions and both DOFs.
+  double TuningObjective(observer::VelocityObserver& obs) const;
+  // RMS velocity at standstill in counts/s, per DOF.
+  Eigen::Vector2d StandstillNoiseCountsPerS(observer::VelocityObserver& obs) const;
+
+ private:
+  PreparedMotion Prepare(const TestMotion& m, uint64_t seed, double extra_noise_counts) const;
+
+  EvaluationOptions options_;
+  std::vector<PreparedMotion> motions_;
+  std::vector<PreparedMotion> sines_;
+  PreparedMotion standstill_;
+};
+
+// The source's hand-tuned gains (system.md section 4).
+inline observer::MesoParams HandTunedMeso() { return observer::MesoParams{90, 20000, 80000}; }
+
+// The best filtered derivative / linear ESO for this set: the τ (ω) minimizing the tuning
+// objective, found by a log-spaced scan and golden-section refinement.
+struct BestBaseline {
+  double parameter = NAN;  // tau_s or bandwidth_rad_s
+  double tuning_objective = NAN;
+};
+BestBaseline BestFilteredDerivative(const EvaluationSet& set);
+BestBaseline BestLinearEso(const EvaluationSet& set);
+
+// The comparison table of `vsds meso evaluate|tune`: the candidate MESO, the hand-tuned MESO, the
+// best filtered derivative and the best linear ESO.
+struct Comparison {
+  std::vector<ObserverScore> observers;
+  std::string Table() const;   // fixed-width text, validation and tuning motions marked
+  Json ToJson() const;
+};
+Comparison CompareWithBaselines(const observer::MesoParams& candidate, const EvaluationSet& set);
+
+Json ScoreToJson(const ObserverScore& s);
+
+}  // namespace vsds::observer_tuning

@@ -1,0 +1,297 @@
+#include "observer_tuning/tuner.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <nlopt.hpp>
+#include <sstream>
+
+#include "common/error.h"
+
+namespace vsds::observer_tuning {
+
+using observer::MesoParams;
+
+namespace {
+// Frequencies where the phase-lag bound is checked (the flutter band, ends and middle).
+constexpr double kLagFrequenciesHz[3] = {2.0, 2.5, 3.0};
+// Weight of the exact penalty in the global stage (objective in %, violations normalized to their
+// bounds): a 1 % violation costs as much as 1 % of extra RMS error.
+constexpr double kPenaltyWeight = 100.0;
+// Value for an unstable candidate (p1 p2 ≤ p3): above any stable one's penalized objective,
+// increasing with the Routh–Hurwitz violation so that DIRECT/CRS2 see a slope back.
+constexpr double kUnstableValue = 1e6;
+// COBYLA: initial simplex of 0.2 decade, stop at 1e-4 decade (0.02 % in p).
+constexpr double kLocalInitialStepDecades = 0.2;
+constexpr double kLocalToleranceDecades = 1e-4;
+
+const char* ResultName(nlopt::result r) {
+  switch (r) {
+    case nlopt::SUCCESS: return "success";
+    case nlopt::STOPVAL_REACHED: return "stopval reached";
+    case nlopt::FTOL_REACHED: return "ftol reached";
+    case nlopt::XTOL_REACHED: return "xtol reached";
+    case nlopt::MAXEVAL_REACHED: return "evaluation budget used";
+    case nlopt::MAXTIME_REACHED: return "time budget used";
+    case nlopt::ROUNDOFF_LIMITED: return "roundoff limited";
+    case nlopt::FORCED_STOP: return "forced stop";
+    default: return "failure";
+  }
+}
+
+MesoParams FromLog(const double* x) {
+  return MesoParams{std::pow(10.0, x[0]), std::pow(10.0, x[1]), std::pow(10.0, x[2])};
+}
+
+struct Violations {
+  double stab, lag, noise;  // ≤ 0 when satisfied, normalized by the bound
+};
+
+Violations ViolationsOf(const MesoCandidateScore& s, const MesoTuneOptions& o) {
+  return {(o.min_decay_rate_rad_s - s.decay_rate_rad_s) / o.min_decay_rate_rad_s,
+          (s.phase_lag_deg - o.max_phase_lag_deg) / o.max_phase_lag_deg,
+          (s.standstill_noise_counts_per_s - o.max_standstill_noise_counts_per_s) /
+              o.max_standstill_noise_counts_per_s};
+}
+
+// Everything the NLopt callbacks need; caches the last point so that COBYLA's objective and
+// constraint calls at the same x simulate once.
+struct Problem {
+  const MesoTuneOptions* options;
+  const EvaluationSet* set;
+  std::vector<double> last_x;
+  MesoCandidateScore last;
+  int evaluations = 0;
+  bool have_best = false;
+  MesoParams best_params;
+  MesoCandidateScore best;
+
+  const MesoCandidateScore& At(const double* x) {
+    if (!last_x.empty() && std::equal(last_x.begin(), last_x.end(), x)) return last;
+    last_x.assign(x, x + 3);
+    const MesoParams p = FromLog(x);
+    last = ScoreMesoCandidate(p, *options, *set);
+    ++evaluations;
+    if (last.feasible && (!have_best || last.objective_percent < best.objective_percent)) {
+      have_best = true;
+      best = last;
+      best_params = p;
+    }
+    return last;
+  }
+};
+
+double PenalizedObjective(unsigned, const double* x, double*, void* data) {
+  Problem& pr = *static_cast<Problem*>(data);
+  const MesoCandidateScore& s = pr.At(x);
+  if (!s.stable) {
+    const MesoParams p = FromLog(x);
+    return kUnstableValue * (1.0 + std::log10(p.p3 / (p.p1 * p.p2)));
+  }
+  const Violations v = ViolationsOf(s, *pr.options);
+  return s.objective_percent +
+         kPenaltyWeight * (std::max(0.0, v.stab) + std::max(0.0, v.lag) + std::max(0.0, v.noise));
+}
+
+double LocalObjective(unsigned, const double* x, double*, void* data) {
+  Problem& pr = *static_cast<Problem*>(data);
+  const MesoCandidateScore& s = pr.At(x);
+  if (!s.stable) return kUnstableValue;
+  return s.objective_percent;
+}
+
+// Constraint callbacks: index into the Violations (unstable points violate the stability one).
+template <int kWhich>
+double Constraint(unsigned, const double* x, double*, void* data) {
+  Problem& pr = *static_cast<Problem*>(data);
+  const MesoCandidateScore& s = pr.At(x);
+  if (!s.stable) {
+    const MesoParams p = FromLog(x);
+    return kWhich == 0 ? 1.0 + std::log10(p.p3 / (p.p1 * p.p2)) : 0.0;
+  }
+  const Violations v = ViolationsOf(s, *pr.options);
+  return kWhich == 0 ? v.stab : kWhich == 1 ? v.lag : v.noise;
+}
+
+std::string Num(double x) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.6g", x);
+  return b;
+}
+}  // namespace
+
+bool MesoTuneOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& what) {
+    if (error) *error = what;
+    return false;
+  };
+  if (!evaluation.IsValid(error)) return false;
+  if (!(max_phase_lag_deg > 0 && max_phase_lag_deg < 90)) {
+    return fail("max_phase_lag_deg must be in (0, 90)");
+  }
+  if (!(max_standstill_noise_counts_per_s > 0) || !std::isfinite(max_standstill_noise_counts_per_s)) {
+    return fail("max_standstill_noise_counts_per_s must be a finite number > 0");
+  }
+  if (!(min_decay_rate_rad_s > 0) || !std::isfinite(min_decay_rate_rad_s)) {
+    return fail("min_decay_rate_rad_s must be a finite number > 0");
+  }
+  for (int i = 0; i < 3; ++i) {
+    if (!(log10_lower[i] < log10_upper[i]) || !std::isfinite(log10_lower[i]) ||
+        !std::isfinite(log10_upper[i])) {
+      return fail("the search box must have log10_lower < log10_upper for every p");
+    }
+  }
+  if (global_evaluations < 10) return fail("global_evaluations must be >= 10");
+  if (local_evaluations < 0) return fail("local_evaluations must be >= 0");
+  return true;
+}
+
+MesoCandidateScore ScoreMesoCandidate(const MesoParams& p, const MesoTuneOptions& o,
+                                      const EvaluationSet& set) {
+  MesoCandidateScore s;
+  const double rate = o.evaluation.rate_hz;
+  if (!p.IsValid(nullptr)) return s;  // unstable (or non-positive) gains: not simulated
+  s.stable = true;
+  const Eigen::Vector3cd poles = observer::LinearizedPoles(p);
+  s.decay_rate_rad_s = -poles.real().maxCoeff();
+  s.discrete_spectral_radius = std::exp(-s.decay_rate_rad_s / rate);
+  s.phase_lag_deg = -INFINITY;
+  for (double f : kLagFrequenciesHz) {
+    s.phase_lag_deg =
+        std::max(s.phase_lag_deg, -std::arg(MesoVelocityResponse(p, rate, f)) * 180.0 / kPi);
+  }
+  observer::DiscreteMeso meso(p, rate);
+  s.objective_percent = set.TuningObjective(meso);
+  s.standstill_noise_counts_per_s = set.StandstillNoiseCountsPerS(meso).maxCoeff();
+  if (!std::isfinite(s.objective_percent)) {
+    s.stable = false;
+    return s;
+  }
+  const Violations v = ViolationsOf(s, o);
+  s.feasible = v.stab <= 0 && v.lag <= 0 && v.noise <= 0;
+  return s;
+}
+
+MesoTuneSummary TuneMeso(const MesoTuneOptions& options, const EvaluationSet& set) {
+  std::string why;
+  if (!options.IsValid(&why)) throw InputError("meso tune: " + why);
+  const auto t0 = std::chrono::steady_clock::now();
+  MesoTuneSummary sum;
+  sum.run = true;
+  sum.seed = options.seed;
+  Problem pr{&options, &set, {}, {}, 0, false, {}, {}};
+  const std::vector<double> lo(options.log10_lower.data(), options.log10_lower.data() + 3);
+  const std::vector<double> hi(options.log10_upper.data(), options.log10_upper.data() + 3);
+
+  // ---- Stage 1: global, penalized ----
+  nlopt::srand(options.seed);
+  const bool direct = options.global_algorithm == GlobalAlgorithm::kDirect;
+  nlopt::opt global(direct ? nlopt::GN_DIRECT_L : nlopt::GN_CRS2_LM, 3);
+  sum.global_algorithm = direct ? "DIRECT-L" : "CRS2-LM";
+  global.set_lower_bounds(lo);
+  global.set_upper_bounds(hi);
+  global.set_min_objective(PenalizedObjective, &pr);
+  global.set_maxeval(options.global_evaluations);
+  std::vector<double> x(3);
+  for (int i = 0; i < 3; ++i) x[i] = 0.5 * (lo[i] + hi[i]);
+  double fx = 0;
+  try {
+    sum.global_result = ResultName(global.optimize(x, fx));
+  } catch (const std::exception& e) {
+    sum.global_result = std::string("NLopt error: ") + e.what();
+  }
+  sum.global_evaluations = pr.evaluations;
+  sum.global_best_objective_percent = fx;
+
+  // ---- Stage 2: local polish with real constraints ----
+  if (options.local_evaluations > 0) {
+    // Start from the best feasible point when the global stage found one (its penalized optimum
+    // can sit just outside the feasible set).
+    if (pr.have_best) {
+      x = {std::log10(pr.best_params.p1), std::log10(pr.best_params.p2),
+           std::log10(pr.best_params.p3)};
+    }
+    nlopt::opt local(nlopt::LN_COBYLA, 3);
+    sum.local_algorithm = "COBYLA";
+    local.set_lower_bounds(lo);
+    local.set_upper_bounds(hi);
+    local.set_min_objective(LocalObjective, &pr);
+    local.add_inequality_constraint(Constraint<0>, &pr, 0.0);
+    local.add_inequality_constraint(Constraint<1>, &pr, 0.0);
+    local.add_inequality_constraint(Constraint<2>, &pr, 0.0);
+    local.set_maxeval(options.local_evaluations);
+    local.set_initial_step(kLocalInitialStepDecades);
+    local.set_xtol_abs(kLocalToleranceDecades);
+    const int before = pr.evaluations;
+    try {
+      sum.local_result = ResultName(local.optimize(x, fx));
+    } catch (const std::exception& e) {
+      sum.local_result = std::string("NLopt error: ") + e.what();
+    }
+    sum.local_evaluations = pr.evaluations - before;
+  }
+  sum.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!pr.have_best) {
+    std::ostringstream o;
+    o << "meso tune: no gains in the search box meet the constraints (phase lag <= "
+      << options.max_phase_lag_deg << " deg at 2-3 Hz, standstill noise <= "
+      << options.max_standstill_noise_counts_per_s << " counts/s, decay >= "
+      << options.min_decay_rate_rad_s
+      << " rad/s) after " << pr.evaluations << " evaluations; relax a bound";
+    throw ComputationError(o.str());
+  }
+  sum.params = pr.best_params;
+  sum.score = pr.best;
+  return sum;
+}
+
+std::string MesoTuneSummary::BriefReport() const {
+  if (!run) return "MESO tuning: not run";
+  std::ostringstream o;
+  o << "MESO tuning: p1=" << Num(params.p1) << " p2=" << Num(params.p2) << " p3=" << Num(params.p3)
+    << "; objective " << Num(score.objective_percent) << " % (mean relative RMS velocity error on "
+    << "the tuning motions), phase lag " << Num(score.phase_lag_deg) << " deg, standstill "
+    << Num(score.standstill_noise_counts_per_s) << " counts/s; " << global_evaluations << "+"
+    << local_evaluations << " evaluations in " << Num(time_s) << " s";
+  return o.str();
+}
+
+std::string MesoTuneSummary::FullReport() const {
+  if (!run) return "MESO tuning: not run\n";
+  std::ostringstream o;
+  o << BriefReport() << "\n"
+    << "  global stage: " << global_algorithm << " (seed " << seed << "), " << global_evaluations
+    << " evaluations, " << global_result << ", best penalized objective "
+    << Num(global_best_objective_percent) << "\n"
+    << "  local stage:  " << local_algorithm << ", " << local_evaluations << " evaluations, "
+    << local_result << "\n"
+    << "  slowest pole decay " << Num(score.decay_rate_rad_s) << " rad/s, discrete spectral radius "
+    << Num(score.discrete_spectral_radius) << "\n";
+  return o.str();
+}
+
+Json MesoTuneSummary::MetricsJson(const MesoTuneOptions& o) const {
+  Json j;
+  j["objective"] = "mean relative RMS velocity error (%) over the tuning motions and both DOFs";
+  j["tuning_objective_percent"] = score.objective_percent;
+  j["phase_lag_deg_max_2_3_hz"] = score.phase_lag_deg;
+  j["standstill_noise_counts_per_s_max"] = score.standstill_noise_counts_per_s;
+  j["slowest_pole_decay_rad_s"] = score.decay_rate_rad_s;
+  j["discrete_spectral_radius"] = score.discrete_spectral_radius;
+  j["constraints"] = {{"max_phase_lag_deg", o.max_phase_lag_deg},
+                      {"max_standstill_noise_counts_per_s", o.max_standstill_noise_counts_per_s},
+                      {"min_decay_rate_rad_s", o.min_decay_rate_rad_s}};
+  j["encoder"] = {{"counts_per_rev", o.evaluation.encoder.counts_per_rev},
+                  {"plunge_m_per_motor_rev", o.evaluation.encoder.plunge_m_per_motor_rev},
+                  {"pitch_rad_per_motor_rev", o.evaluation.encoder.pitch_rad_per_motor_rev},
+                  {"position_noise_counts", o.evaluation.encoder.position_noise_counts}};
+  j["optimizer"] = {{"global", global_algorithm}, {"global_evaluations", global_evaluations},
+                    {"global_result", global_result}, {"local", local_algorithm},
+                    {"local_evaluations", local_evaluations}, {"local_result", local_result},
+                    {"seed", seed}, {"time_s", time_s}};
+  return j;
+}
+
+}  // namespace vsds::observer_tuning

@@ -1,0 +1,91 @@
+#pragma once
+// Automatic tuning of the MESO gains with NLopt (`vsds meso tune`).
+//
+// Problem: minimize the mean relative RMS velocity error (%) over the tuning motions and both DOFs
+// (EvaluationSet::TuningObjective) over x = log10([p1, p2, p3]) in a box, subject to
+//   g_stab:  slowest linearized pole decays at ≥ min_decay_rate_rad_s (the exact discretization maps
+//            it to |z| = exp(−σ T) < 1, so this is the discrete stability margin as well);
+//   g_lag:   phase lag of the discrete linearized observer ≤ max_phase_lag_deg at 2, 2.5 and 3 Hz;
+//   g_noise: RMS velocity at standstill (count toggling) ≤ max_standstill_noise_counts_per_s on both DOFs.
+// Search in log-space because the p's span decades and the objective is smooth in log p.
+// Stage 1 (global): CRS2 with local mutation (seeded) or DIRECT-L, neither of which takes
+// nonlinear constraints, on the objective plus an exact-penalty term on the normalized violations.
+// Stage 2 (local polish): COBYLA from the global best with the constraints as real inequality
+// constraints. The result is the best feasible point seen in either stage; with none feasible the
+// tuner throws ComputationError saying which constraint could not be met.
+#include <Eigen/Dense>
+#include <cstdint>
+#include <string>
+
+#include "common/json_io.h"
+#include "observer/meso.h"
+#include "observer_tuning/evaluation.h"
+
+namespace vsds::observer_tuning {
+
+enum class GlobalAlgorithm { kCrs2, kDirect };
+
+struct MesoTuneOptions {
+  // Rate, encoder, noise: the conditions the gains are tuned for.
+  EvaluationOptions evaluation;
+  // Upper bound on the phase lag of the velocity estimate at 2-3 Hz (the flutter band). The
+  // source's hand-tuned gains lag 3.3° there; 1° keeps the observer's share of the 4° phase budget
+  // of system.md section 6 small.
+  double max_phase_lag_deg = 1.0;
+  // Upper bound on the RMS velocity estimate of an encoder toggling between two counts at rest, in
+  // counts/s (plunge: × 41.5 µm, pitch: × 0.63 mrad with the default encoder). 50 counts/s is
+  // 2 mm/s on the plunge (0.03 N of c_h ḣ with c_h = 14 kg/s) and 31 mrad/s on the pitch
+  // (1.3 mN·m with c_α = 0.042): force-reference chatter at rest well below the transducer's noise.
+  double max_standstill_noise_counts_per_s = 50.0;
+  // Minimum decay rate of the slowest linearized pole (rad/s): a margin against the slow,
+  // nearly-uncontrollable pole the hand-tuned gains have (−4 rad/s), which makes the estimate
+  // drift after any disturbance.
+  double min_decay_rate_rad_s = 10.0;
+  // Search box, log10 of [p1, p2, p3]. The discretization is exact at any p, so the box only
+  // bounds the bandwidth (p1 ≤ 1e4 rad/s, i.e. well below the 10 kHz Nyquist rate).
+  Eigen::Vector3d log10_lower{0.0, 1.0, 1.0};
+  Eigen::Vector3d log10_upper{4.0, 8.0, 11.0};
+  GlobalAlgorithm global_algorithm = GlobalAlgorithm::kCrs2;
+  int global_evaluations = 1200;  // each costs one simulation of the tuning motions (~2 ms)
+  int local_evaluations = 300;
+  uint64_t seed = 1;  // CRS2's random population (DIRECT is deterministic)
+
+  bool IsValid(std::string* error) const;
+};
+
+// What one candidate scores (used by the tuner and reported).
+struct MesoCandidateScore {
+  bool stable = false;
+  double objective_percent = NAN;
+  double phase_lag_deg = NAN;            // max over 2, 2.5, 3 Hz
+  double standstill_noise_counts_per_s = NAN;  // max over DOFs
+  double decay_rate_rad_s = NAN;         // −max Re(pole)
+  double discrete_spectral_radius = NAN;
+  bool feasible = false;
+};
+MesoCandidateScore ScoreMesoCandidate(const observer::MesoParams& p, const MesoTuneOptions& options,
+                                      const EvaluationSet& set);
+
+struct MesoTuneSummary {
+  bool run = false;  // false: TuneMeso has not been called
+  observer::MesoParams params;
+  MesoCandidateScore score;
+  std::string global_algorithm = "not run";
+  std::string local_algorithm = "not run";
+  std::string global_result = "not run";  // NLopt's termination reason
+  std::string local_result = "not run";
+  int global_evaluations = 0;
+  int local_evaluations = 0;
+  double global_best_objective_percent = NAN;
+  uint64_t seed = 0;
+  double time_s = 0;
+
+  std::string BriefReport() const;
+  std::string FullReport() const;
+  Json MetricsJson(const MesoTuneOptions& options) const;  // the "metrics" of vsds.meso/1
+};
+
+// Throws InputError for invalid options, ComputationError when no feasible gains were found.
+MesoTuneSummary TuneMeso(const MesoTuneOptions& options, const EvaluationSet& set);
+
+}  // namespace vsds::observer_tuning
