@@ -11,18 +11,32 @@
 // For any fixed n in (0, 1] the polynomial is s³ + p1 s² + p2 n s + p3 n, which Routh–Hurwitz
 // makes stable iff p1 p2 > p3, independently of n: the normalization never destabilizes.
 //
-// Discrete implementation (what the runtime executes at rate_hz): the measurement is held over the
-// sample (zero-order hold) and so is n, evaluated from the error at the start of the step. In the
-// error coordinates ε = [ẑ1 − y, ẑ2, ẑ3] the held system is linear and homogeneous, ε̇ = A(n) ε,
-// so one step is exactly ε ← expm(A(n) T) ε. Why this scheme: explicit schemes (Euler, RK4) are
-// stable only while p1 T and the pole magnitudes times T stay small; with p's up to ~1e6 at 1 kHz
-// they diverge, and implicit Euler adds lag of order T·|pole|. The exact discretization has the
-// continuous poles mapped by z = exp(sT) for every p and every rate, so it is stable whenever the
-// continuous observer is, with no numerical lag. The n-dependence is tabulated at configuration
-// time (kTransitionTableIntervals + 1 values of n uniformly on [0, 1], each an exact expm) and
-// interpolated linearly in n at run time: in normal operation e is a few encoder counts, n ≈ 1 and
-// the table's last interval gives the exact linear step plus a first-order correction; the
-// interpolation error elsewhere is second order in the grid step (tested against expm).
+// Discrete implementation (what the runtime executes at rate_hz): exact discretization of the
+// continuous observer driven by the measurement interpolated linearly between samples (first-order
+// hold over [t_{k−1}, t_k]), with n held over the sample at its midpoint value. In the error
+// coordinates ε = [ẑ1 − y(t), ẑ2, ẑ3] with y(t) = y_{k−1} + s (t − t_{k−1}), s = (y_k − y_{k−1})/T:
+//
+//     ε̇ = A(n) ε + b s,   b = [−1, 0, 0]ᵀ   ⇒   ε(t_k) = Φ(n) ε(t_{k−1}) + γ(n) s,
+//     Φ(n) = expm(A(n) T),  γ(n) = ∫₀ᵀ expm(A(n) σ) dσ · b   (one augmented expm).
+//
+// Why this scheme:
+//  * Stability and accuracy at any stiffness: explicit schemes (Euler, RK4) are stable only while
+//    T·|pole| is small; with p's up to ~1e6 at 1 kHz they diverge, and implicit Euler adds lag of
+//    order T·|pole|. The exact discretization maps the poles by z = exp(sT) for every p and rate:
+//    it is stable whenever the continuous observer is, and adds no numerical lag.
+//  * Zero steady error on ramps: with the first-order hold a sampled ramp is reconstructed exactly,
+//    ε = [0, v, 0] is an exact fixed point, and the discrete observer converges to the true
+//    velocity with no O(T²) bias (a zero-order hold feeds a staircase and leaves one).
+//  * No prediction: the estimate after Step(y_k) is the state at t_k, the instant of the sample.
+//  * The nonlinearity: n depends on e only and is held over the sample at its value for the
+//    midpoint error (e(t_{k−1}) + e_predicted(t_k))/2, predicted with the start-of-step n. Holding
+//    n is exact when n is constant (normal operation: e is a few counts, n = 1 − O(1e-8)) and
+//    second order in the sample time otherwise.
+//  * Cost: Φ(n), γ(n) are tabulated at configuration time at kTransitionTableIntervals + 1 values
+//    of n uniform on [0, 1] and interpolated linearly at run time: no expm, no allocation in the
+//    step. Near n = 1 (normal operation) the interpolation is exact at n = 1 plus a first-order
+//    correction; its error is second order in the grid step (≤ 1e-3 relative for n ≥ 0.05, i.e.
+//    |e| ≤ 20 m or rad; below, where the slow poles move like √n, it stays stable but coarser).
 #include <Eigen/Dense>
 #include <array>
 #include <cstdint>
@@ -63,8 +77,10 @@ Eigen::Vector3cd DiscreteLinearizedPoles(const MesoParams& p, double rate_hz);
 
 // expm(A(n) / rate_hz), the exact held-n step.
 Eigen::Matrix3d ExactTransition(const MesoParams& p, double n, double rate_hz);
+// γ(n) = ∫₀ᵀ expm(A(n) σ) dσ · [−1, 0, 0]ᵀ, the response to the measurement's slope over a sample.
+Eigen::Vector3d ExactSlopeInput(const MesoParams& p, double n, double rate_hz);
 
-// Number of intervals of the n-table (65 exact transition matrices, 4.7 kB).
+// Number of intervals of the n-table (65 exact transition matrices and slope vectors, 6 kB).
 inline constexpr int kTransitionTableIntervals = 64;
 
 // The discrete MESO. The constructor throws InputError for invalid params or rate (configuration
@@ -85,19 +101,25 @@ class DiscreteMeso : public VelocityObserver {
   double rate_hz() const noexcept { return rate_hz_; }
   // Measurements ignored because they were not finite, since the last Reset.
   uint64_t rejected_samples() const noexcept { return rejected_; }
-  // The interpolated transition matrix the step uses for normalization n (for tests).
+  // The interpolated transition matrix and slope vector the step uses for normalization n.
   Eigen::Matrix3d TransitionFor(double n) const noexcept;
+  Eigen::Vector3d SlopeInputFor(double n) const noexcept;
 
  private:
+  // Advances from t_{k−1} to t_k with the measurement moving from y_prev_ to y.
+  void Advance(const Eigen::Vector2d& y) noexcept;
+
   MesoParams params_;
   double rate_hz_;
-  std::array<Eigen::Matrix3d, kTransitionTableIntervals + 1> table_;  // table_[i] = Φ(i / N)
+  std::array<Eigen::Matrix3d, kTransitionTableIntervals + 1> phi_;    // Φ(i/N)
+  std::array<Eigen::Vector3d, kTransitionTableIntervals + 1> gamma_;  // γ(i/N)
   MesoState z_ = MesoState::Zero();
+  Eigen::Vector2d y_prev_ = Eigen::Vector2d::Zero();
   uint64_t rejected_ = 0;
 };
 
 // Linear ESO baseline: the same structure without the normalization (n ≡ 1), gains 3ω, 3ω², ω³,
-// discretized exactly (expm). Real-time safe after construction.
+// discretized exactly in the same way (expm with first-order hold). Real-time safe.
 class LinearEso : public VelocityObserver {
  public:
   LinearEso(double bandwidth_rad_s, double rate_hz);
@@ -116,7 +138,9 @@ class LinearEso : public VelocityObserver {
   MesoParams gains_;
   double rate_hz_;
   Eigen::Matrix3d phi_;
+  Eigen::Vector3d gamma_;
   MesoState z_ = MesoState::Zero();
+  Eigen::Vector2d y_prev_ = Eigen::Vector2d::Zero();
 };
 
 }  // namespace vsds::observer

@@ -5,8 +5,8 @@
 // throws nothing and prints nothing. Sizes are fixed at compile time (two DOFs).
 //
 // Timing convention (the same for every implementation, and the one the evaluation uses): Step(y_k)
-// consumes the measurement of sample k; position()/velocity() afterwards are the estimates the
-// controller uses at sample k, and are compared with the true state at t_k.
+// consumes the measurement taken at t_k; position()/velocity() afterwards are the estimates of the
+// state at t_k (no prediction), used by the controller at sample k and compared with the truth at t_k.
 #include <Eigen/Dense>
 
 namespace vsds::observer {

@@ -101,14 +101,17 @@ std::complex<double> FitPhasor(const Eigen::VectorXd& x, double f_hz, double rat
 }
 
 std::complex<double> MesoVelocityResponse(const MesoParams& p, double rate_hz, double f_hz) {
-  const Eigen::Matrix3d phi = observer::ExactTransition(p, 1.0, rate_hz);
-  const Eigen::Matrix3cd phic = phi.cast<std::complex<double>>();
-  const Eigen::Vector3d gamma = (Eigen::Matrix3d::Identity() - phi).col(0);
+  // z_k = Φ (z_{k−1} − e1 y_{k−1}) + γ R (y_k − y_{k−1}) + e1 y_k (meso.h), so
+  // Z = (zI − Φ)⁻¹ (z e1 − Φ e1 + γ R (z − 1)) Y and v̂ = Z[1].
+  using C = std::complex<double>;
+  const Eigen::Matrix3cd phi = observer::ExactTransition(p, 1.0, rate_hz).cast<C>();
+  const Eigen::Vector3cd gamma = observer::ExactSlopeInput(p, 1.0, rate_hz).cast<C>();
+  const Eigen::Vector3cd e1(1.0, 0.0, 0.0);
   const double w = 2 * kPi * f_hz;
-  const std::complex<double> z = std::polar(1.0, w / rate_hz);
-  const Eigen::Vector3cd x =
-      (z * Eigen::Matrix3cd::Identity() - phic).partialPivLu().solve(gamma.cast<std::complex<double>>());
-  return z * x[1] / std::complex<double>(0.0, w);
+  const C z = std::polar(1.0, w / rate_hz);
+  const Eigen::Vector3cd rhs = z * e1 - phi * e1 + gamma * (rate_hz * (z - 1.0));
+  const Eigen::Vector3cd x = (z * Eigen::Matrix3cd::Identity() - phi).partialPivLu().solve(rhs);
+  return x[1] / C(0.0, w);
 }
 
 std::complex<double> FilteredDerivativeResponse(double tau_s, double rate_hz, double f_hz) {

@@ -46,8 +46,10 @@ struct MesoTuneOptions {
   Eigen::Vector3d log10_lower{0.0, 1.0, 1.0};
   Eigen::Vector3d log10_upper{4.0, 8.0, 11.0};
   GlobalAlgorithm global_algorithm = GlobalAlgorithm::kCrs2;
-  int global_evaluations = 1200;  // each costs one simulation of the tuning motions (~2 ms)
-  int local_evaluations = 300;
+  // Each evaluation simulates the tuning motions and the standstill record (~4 ms); CRS2 has
+  // converged to within 0.1 % of its final objective by ~600 evaluations on the default set.
+  int global_evaluations = 800;
+  int local_evaluations = 200;
   uint64_t seed = 1;  // CRS2's random population (DIRECT is deterministic)
 
   bool IsValid(std::string* error) const;
