@@ -100,6 +100,11 @@ void AddMeso(CLI::App& app, const char* name, const char* purpose) {
                    "Bound on the RMS velocity at standstill, counts/s")->capture_default_str();
   tune->add_option("--min-decay-rate-rad-s", topt->min_decay_rate_rad_s,
                    "Minimum decay rate of the slowest observer pole")->capture_default_str();
+  auto with_ref = std::make_shared<bool>(false);
+  tune->add_flag("--no-worse-than-reference", *with_ref,
+                 "Require every tuning motion to score at least as well as with the source's "
+                 "hand-tuned gains (90/20000/80000); needs a phase-lag bound of ~4.5 deg and a decay "
+                 "bound of ~1 rad/s with the default encoder");
   tune->add_option("--global-evaluations", topt->global_evaluations, "Budget of the global stage")
       ->capture_default_str();
   tune->add_option("--local-evaluations", topt->local_evaluations, "Budget of the local polish")
@@ -110,6 +115,7 @@ void AddMeso(CLI::App& app, const char* name, const char* purpose) {
   tune->callback([=]() {
     observer_tuning::MesoTuneOptions o = *topt;
     o.seed = *seed;
+    o.no_worse_than_reference = *with_ref;
     o.global_algorithm = *global == "direct" ? observer_tuning::GlobalAlgorithm::kDirect
                                              : observer_tuning::GlobalAlgorithm::kCrs2;
     const observer_tuning::EvaluationSet set = MakeSet(*rig, *seed);

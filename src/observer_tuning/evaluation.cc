@@ -165,16 +165,22 @@ void EvaluationSet::AddMotion(const TestMotion& m) {
   motions_.push_back(Prepare(m, options_.seed + 7777 * (motions_.size() + 1), 0.0));
 }
 
-double EvaluationSet::TuningObjective(VelocityObserver& obs) const {
-  double sum = 0;
-  int count = 0;
+std::vector<double> EvaluationSet::TuningErrors(VelocityObserver& obs) const {
+  std::vector<double> errors;
   for (const PreparedMotion& m : motions_) {
     if (!m.motion.tuning) continue;
     DofErrors e[2];
     ScoreMotion(obs, m, e);
-    for (int d = 0; d < 2; ++d, ++count) sum += e[d].relative_rms_percent();
+    for (int d = 0; d < 2; ++d) errors.push_back(e[d].relative_rms_percent());
   }
-  return count ? sum / count : NAN;
+  return errors;
+}
+
+double EvaluationSet::TuningObjective(VelocityObserver& obs) const {
+  const std::vector<double> e = TuningErrors(obs);
+  double sum = 0;
+  for (double x : e) sum += x;
+  return e.empty() ? NAN : sum / e.size();
 }
 
 Eigen::Vector2d EvaluationSet::StandstillNoiseCountsPerS(VelocityObserver& obs) const {

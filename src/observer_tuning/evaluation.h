@@ -108,6 +108,8 @@ class EvaluationSet {
                       const std::string& description) const;
   // Mean relative RMS velocity error (%) over the tuning motions and both DOFs.
   double TuningObjective(observer::VelocityObserver& obs) const;
+  // The individual relative RMS errors (%) behind it: tuning motion by motion, plunge then pitch.
+  std::vector<double> TuningErrors(observer::VelocityObserver& obs) const;
   // RMS velocity at standstill in counts/s, per DOF.
   Eigen::Vector2d StandstillNoiseCountsPerS(observer::VelocityObserver& obs) const;
 

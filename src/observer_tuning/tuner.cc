@@ -46,14 +46,15 @@ MesoParams FromLog(const double* x) {
 }
 
 struct Violations {
-  double stab, lag, noise;  // ≤ 0 when satisfied, normalized by the bound
+  double stab, lag, noise, ref;  // ≤ 0 when satisfied, normalized by the bound
 };
 
 Violations ViolationsOf(const MesoCandidateScore& s, const MesoTuneOptions& o) {
   return {(o.min_decay_rate_rad_s - s.decay_rate_rad_s) / o.min_decay_rate_rad_s,
           (s.phase_lag_deg - o.max_phase_lag_deg) / o.max_phase_lag_deg,
           (s.standstill_noise_counts_per_s - o.max_standstill_noise_counts_per_s) /
-              o.max_standstill_noise_counts_per_s};
+              o.max_standstill_noise_counts_per_s,
+          std::isfinite(s.reference_ratio_max) ? s.reference_ratio_max - 1.0 : 0.0};
 }
 
 // Everything the NLopt callbacks need; caches the last point so that COBYLA's objective and
@@ -61,6 +62,7 @@ Violations ViolationsOf(const MesoCandidateScore& s, const MesoTuneOptions& o) {
 struct Problem {
   const MesoTuneOptions* options;
   const EvaluationSet* set;
+  const std::vector<double>* reference_errors;
   std::vector<double> last_x;
   MesoCandidateScore last;
   int evaluations = 0;
@@ -72,7 +74,7 @@ struct Problem {
     if (!last_x.empty() && std::equal(last_x.begin(), last_x.end(), x)) return last;
     last_x.assign(x, x + 3);
     const MesoParams p = FromLog(x);
-    last = ScoreMesoCandidate(p, *options, *set);
+    last = ScoreMesoCandidate(p, *options, *set, reference_errors);
     ++evaluations;
     if (last.feasible && (!have_best || last.objective_percent < best.objective_percent)) {
       have_best = true;
@@ -92,7 +94,8 @@ double PenalizedObjective(unsigned, const double* x, double*, void* data) {
   }
   const Violations v = ViolationsOf(s, *pr.options);
   return s.objective_percent +
-         kPenaltyWeight * (std::max(0.0, v.stab) + std::max(0.0, v.lag) + std::max(0.0, v.noise));
+         kPenaltyWeight * (std::max(0.0, v.stab) + std::max(0.0, v.lag) + std::max(0.0, v.noise) +
+                           std::max(0.0, v.ref));
 }
 
 double LocalObjective(unsigned, const double* x, double*, void* data) {
@@ -112,7 +115,7 @@ double Constraint(unsigned, const double* x, double*, void* data) {
     return kWhich == 0 ? 1.0 + std::log10(p.p3 / (p.p1 * p.p2)) : 0.0;
   }
   const Violations v = ViolationsOf(s, *pr.options);
-  return kWhich == 0 ? v.stab : kWhich == 1 ? v.lag : v.noise;
+  return kWhich == 0 ? v.stab : kWhich == 1 ? v.lag : kWhich == 2 ? v.noise : v.ref;
 }
 
 std::string Num(double x) {
@@ -149,7 +152,8 @@ bool MesoTuneOptions::IsValid(std::string* error) const {
 }
 
 MesoCandidateScore ScoreMesoCandidate(const MesoParams& p, const MesoTuneOptions& o,
-                                      const EvaluationSet& set) {
+                                      const EvaluationSet& set,
+                                      const std::vector<double>* reference_errors) {
   MesoCandidateScore s;
   const double rate = o.evaluation.rate_hz;
   if (!p.IsValid(nullptr)) return s;  // unstable (or non-positive) gains: not simulated
@@ -163,14 +167,23 @@ MesoCandidateScore ScoreMesoCandidate(const MesoParams& p, const MesoTuneOptions
         std::max(s.phase_lag_deg, -std::arg(MesoVelocityResponse(p, rate, f)) * 180.0 / kPi);
   }
   observer::DiscreteMeso meso(p, rate);
-  s.objective_percent = set.TuningObjective(meso);
+  const std::vector<double> errors = set.TuningErrors(meso);
+  double sum = 0;
+  for (double e : errors) sum += e;
+  s.objective_percent = errors.empty() ? NAN : sum / errors.size();
+  if (reference_errors && reference_errors->size() == errors.size()) {
+    s.reference_ratio_max = 0;
+    for (size_t i = 0; i < errors.size(); ++i) {
+      s.reference_ratio_max = std::max(s.reference_ratio_max, errors[i] / (*reference_errors)[i]);
+    }
+  }
   s.standstill_noise_counts_per_s = set.StandstillNoiseCountsPerS(meso).maxCoeff();
   if (!std::isfinite(s.objective_percent)) {
     s.stable = false;
     return s;
   }
   const Violations v = ViolationsOf(s, o);
-  s.feasible = v.stab <= 0 && v.lag <= 0 && v.noise <= 0;
+  s.feasible = v.stab <= 0 && v.lag <= 0 && v.noise <= 0 && v.ref <= 0;
   return s;
 }
 
@@ -181,7 +194,15 @@ MesoTuneSummary TuneMeso(const MesoTuneOptions& options, const EvaluationSet& se
   MesoTuneSummary sum;
   sum.run = true;
   sum.seed = options.seed;
-  Problem pr{&options, &set, {}, {}, 0, false, {}, {}};
+  std::vector<double> reference_errors;
+  if (options.no_worse_than_reference) {
+    std::string ref_why;
+    if (!options.reference.IsValid(&ref_why)) throw InputError("meso tune: reference gains: " + ref_why);
+    observer::DiscreteMeso ref(options.reference, options.evaluation.rate_hz);
+    reference_errors = set.TuningErrors(ref);
+  }
+  Problem pr{&options, &set, options.no_worse_than_reference ? &reference_errors : nullptr,
+             {}, {}, 0, false, {}, {}};
   const std::vector<double> lo(options.log10_lower.data(), options.log10_lower.data() + 3);
   const std::vector<double> hi(options.log10_upper.data(), options.log10_upper.data() + 3);
 
@@ -221,6 +242,7 @@ MesoTuneSummary TuneMeso(const MesoTuneOptions& options, const EvaluationSet& se
     local.add_inequality_constraint(Constraint<0>, &pr, 0.0);
     local.add_inequality_constraint(Constraint<1>, &pr, 0.0);
     local.add_inequality_constraint(Constraint<2>, &pr, 0.0);
+    if (options.no_worse_than_reference) local.add_inequality_constraint(Constraint<3>, &pr, 0.0);
     local.set_maxeval(options.local_evaluations);
     local.set_initial_step(kLocalInitialStepDecades);
     local.set_xtol_abs(kLocalToleranceDecades);
@@ -238,8 +260,9 @@ MesoTuneSummary TuneMeso(const MesoTuneOptions& options, const EvaluationSet& se
     o << "meso tune: no gains in the search box meet the constraints (phase lag <= "
       << options.max_phase_lag_deg << " deg at 2-3 Hz, standstill noise <= "
       << options.max_standstill_noise_counts_per_s << " counts/s, decay >= "
-      << options.min_decay_rate_rad_s
-      << " rad/s) after " << pr.evaluations << " evaluations; relax a bound";
+      << options.min_decay_rate_rad_s << " rad/s"
+      << (options.no_worse_than_reference ? ", no tuning motion worse than the reference gains" : "")
+      << ") after " << pr.evaluations << " evaluations; relax a bound";
     throw ComputationError(o.str());
   }
   sum.params = pr.best_params;
@@ -269,6 +292,10 @@ std::string MesoTuneSummary::FullReport() const {
     << local_result << "\n"
     << "  slowest pole decay " << Num(score.decay_rate_rad_s) << " rad/s, discrete spectral radius "
     << Num(score.discrete_spectral_radius) << "\n";
+  if (std::isfinite(score.reference_ratio_max)) {
+    o << "  worst tuning-motion error relative to the reference gains: " << Num(score.reference_ratio_max)
+      << "\n";
+  }
   return o.str();
 }
 
@@ -280,9 +307,12 @@ Json MesoTuneSummary::MetricsJson(const MesoTuneOptions& o) const {
   j["standstill_noise_counts_per_s_max"] = score.standstill_noise_counts_per_s;
   j["slowest_pole_decay_rad_s"] = score.decay_rate_rad_s;
   j["discrete_spectral_radius"] = score.discrete_spectral_radius;
+  if (std::isfinite(score.reference_ratio_max)) j["reference_error_ratio_max"] = score.reference_ratio_max;
   j["constraints"] = {{"max_phase_lag_deg", o.max_phase_lag_deg},
                       {"max_standstill_noise_counts_per_s", o.max_standstill_noise_counts_per_s},
-                      {"min_decay_rate_rad_s", o.min_decay_rate_rad_s}};
+                      {"min_decay_rate_rad_s", o.min_decay_rate_rad_s},
+                      {"no_worse_than_reference", o.no_worse_than_reference},
+                      {"reference", {{"p1", o.reference.p1}, {"p2", o.reference.p2}, {"p3", o.reference.p3}}}};
   j["encoder"] = {{"counts_per_rev", o.evaluation.encoder.counts_per_rev},
                   {"plunge_m_per_motor_rev", o.evaluation.encoder.plunge_m_per_motor_rev},
                   {"pitch_rad_per_motor_rev", o.evaluation.encoder.pitch_rad_per_motor_rev},

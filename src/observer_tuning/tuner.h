@@ -6,7 +6,10 @@
 //   g_stab:  slowest linearized pole decays at ≥ min_decay_rate_rad_s (the exact discretization maps
 //            it to |z| = exp(−σ T) < 1, so this is the discrete stability margin as well);
 //   g_lag:   phase lag of the discrete linearized observer ≤ max_phase_lag_deg at 2, 2.5 and 3 Hz;
-//   g_noise: RMS velocity at standstill (count toggling) ≤ max_standstill_noise_counts_per_s on both DOFs.
+//   g_noise: RMS velocity at standstill (count toggling) ≤ max_standstill_noise_counts_per_s on both DOFs;
+//   g_ref:   (optional, off by default) on every tuning motion and DOF, the relative RMS error is no
+//            larger than that of a reference observer (the source's hand-tuned gains): the tuned
+//            gains must not trade one regime (e.g. low speed) for another.
 // Search in log-space because the p's span decades and the objective is smooth in log p.
 // Stage 1 (global): CRS2 with local mutation (seeded) or DIRECT-L, neither of which takes
 // nonlinear constraints, on the objective plus an exact-penalty term on the normalized violations.
@@ -41,6 +44,13 @@ struct MesoTuneOptions {
   // nearly-uncontrollable pole the hand-tuned gains have (−4 rad/s), which makes the estimate
   // drift after any disturbance.
   double min_decay_rate_rad_s = 10.0;
+  // Require no tuning motion (and DOF) to be scored worse than with `reference` gains. Without it
+  // the mean objective trades the low-speed motions (where a narrow, laggy observer wins) for the
+  // fast ones. With the default encoder this constraint is infeasible together with a phase-lag
+  // bound below ~4° (measured: lag ≤ 2.5° and no-worse-than-hand-tuned have no common point), so
+  // it is off by default and documented as the conservative alternative (README).
+  bool no_worse_than_reference = false;
+  observer::MesoParams reference{90, 20000, 80000};
   // Search box, log10 of [p1, p2, p3]. The discretization is exact at any p, so the box only
   // bounds the bandwidth (p1 ≤ 1e4 rad/s, i.e. well below the 10 kHz Nyquist rate).
   Eigen::Vector3d log10_lower{0.0, 1.0, 1.0};
@@ -63,10 +73,14 @@ struct MesoCandidateScore {
   double standstill_noise_counts_per_s = NAN;  // max over DOFs
   double decay_rate_rad_s = NAN;         // −max Re(pole)
   double discrete_spectral_radius = NAN;
+  // max over tuning motions and DOFs of error / reference error (≤ 1: no worse than the reference).
+  double reference_ratio_max = NAN;
   bool feasible = false;
 };
+// `reference_errors`: EvaluationSet::TuningErrors of the reference observer (nullptr: no g_ref).
 MesoCandidateScore ScoreMesoCandidate(const observer::MesoParams& p, const MesoTuneOptions& options,
-                                      const EvaluationSet& set);
+                                      const EvaluationSet& set,
+                                      const std::vector<double>* reference_errors = nullptr);
 
 struct MesoTuneSummary {
   bool run = false;  // false: TuneMeso has not been called

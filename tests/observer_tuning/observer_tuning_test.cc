@@ -195,6 +195,35 @@ TEST(Tuner, IsDeterministicForASeedAndSupportsDirect) {
   EXPECT_EQ(MesoTuneSummary{}.BriefReport(), "MESO tuning: not run");
 }
 
+// The conservative mode (README): no tuning motion worse than the hand-tuned gains. The result
+// must satisfy it on every tuning motion and DOF, and beat the hand-tuned gains on the mean.
+TEST(Tuner, NoWorseThanReferenceHoldsOnEveryTuningMotion) {
+  const EvaluationSet set{EvaluationOptions{}};
+  MesoTuneOptions o = LeanOptions(1);
+  o.global_evaluations = 250;
+  o.no_worse_than_reference = true;
+  o.max_phase_lag_deg = 4.5;
+  o.min_decay_rate_rad_s = 1.0;
+  const MesoTuneSummary s = TuneMeso(o, set);
+  DiscreteMeso tuned(s.params, 10000), hand(HandTunedMeso(), 10000);
+  const std::vector<double> et = set.TuningErrors(tuned), eh = set.TuningErrors(hand);
+  ASSERT_EQ(et.size(), 6u);
+  for (size_t i = 0; i < et.size(); ++i) EXPECT_LE(et[i], eh[i] * (1 + 1e-12)) << i;
+  EXPECT_LE(s.score.reference_ratio_max, 1.0);
+  EXPECT_LT(s.score.objective_percent, set.TuningObjective(hand));
+  // The same bounds without the reference constraint are infeasible at a 1° lag bound: the
+  // documented trade-off (message names the constraint).
+  o.max_phase_lag_deg = 1.0;
+  o.global_evaluations = 60;
+  o.local_evaluations = 10;
+  try {
+    TuneMeso(o, set);
+    ADD_FAILURE() << "expected infeasible";
+  } catch (const ComputationError& e) {
+    EXPECT_NE(std::string(e.what()).find("no tuning motion worse than the reference"), std::string::npos);
+  }
+}
+
 TEST(Tuner, ReportsInfeasibleBoundsAndInvalidOptions) {
   const EvaluationSet set{EvaluationOptions{}};
   MesoTuneOptions o = LeanOptions(1);
