@@ -32,7 +32,7 @@ struct MesoTuneOptions {
   // Rate, encoder, noise: the conditions the gains are tuned for.
   EvaluationOptions evaluation;
   // Upper bound on the phase lag of the velocity estimate at 2-3 Hz (the flutter band). The
-  // source's hand-tuned gains lag 3.3° there; 1° keeps the observer's share of the 4° phase budget
+  // source's hand-tuned gains lag 2.9° at 2 Hz and 4.6° at 3 Hz; 1° keeps the observer's share of the 4° budget
   // of system.md section 6 small.
   double max_phase_lag_deg = 1.0;
   // Upper bound on the RMS velocity estimate of an encoder toggling between two counts at rest, in
