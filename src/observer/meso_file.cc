@@ -35,6 +35,25 @@ Json MesoFileToJson(const MesoFile& f) {
   return j;
 }
 
+Json DiscreteMesoToJson(const MesoParams& params, double rate_hz) {
+  const DiscreteMeso meso(params, rate_hz);  // validates
+  Json j;
+  j["method"] =
+      "exact discretization (expm) with first-order hold of the measurement; normalization n held "
+      "at its midpoint value, tabulated on n in [0, 1]";
+  j["rate_hz"] = rate_hz;
+  j["sample_time_s"] = 1.0 / rate_hz;
+  j["Phi"] = MatrixToJson(ExactTransition(params, 1.0, rate_hz));
+  j["gamma"] = MatrixToJson(ExactSlopeInput(params, 1.0, rate_hz));
+  j["table_intervals"] = kTransitionTableIntervals;
+  const Eigen::Vector3cd z = DiscreteLinearizedPoles(params, rate_hz);
+  Json poles = Json::array();
+  for (int i = 0; i < 3; ++i) poles.push_back({z[i].real(), z[i].imag()});
+  j["discrete_poles"] = poles;
+  j["spectral_radius"] = z.cwiseAbs().maxCoeff();
+  return j;
+}
+
 void SaveMesoFile(const std::string& path, const MesoFile& f) {
   std::string why;
   if (!f.params.IsValid(&why)) throw InputError(path + ": " + why);

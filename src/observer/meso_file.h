@@ -25,4 +25,10 @@ MesoParams LoadMesoFile(const std::string& path);
 void SaveMesoFile(const std::string& path, const MesoFile& file);
 Json MesoFileToJson(const MesoFile& file);
 
+// The discretized observer as the runtime executes it, for the controller config's
+// "meso_discrete" block: {"method", "rate_hz", "sample_time_s", "Phi" (3×3, n = 1), "gamma" (3×1),
+// "table_intervals", "discrete_poles" ([[re, im], ...]), "spectral_radius"}. Throws InputError for
+// invalid params or rate.
+Json DiscreteMesoToJson(const MesoParams& params, double rate_hz);
+
 }  // namespace vsds::observer

@@ -341,6 +341,17 @@ TEST(RealTime, StepsAllocateNothing) {
   EXPECT_GE(g_allocations.load(), 1);
 }
 
+TEST(MesoFile, DiscreteDescriptionMatchesTheRuntimeObserver) {
+  const MesoParams p{1e4, 4.3e5, 1.2e8};
+  const Json j = DiscreteMesoToJson(p, 10000);
+  const Eigen::MatrixXd phi = MatrixFromJson(j["Phi"], "Phi");
+  const DiscreteMeso meso(p, 10000);
+  EXPECT_LT((phi - meso.TransitionFor(1.0)).cwiseAbs().maxCoeff(), 1e-11 * phi.cwiseAbs().maxCoeff());
+  EXPECT_LT(j["spectral_radius"].get<double>(), 1.0);
+  EXPECT_EQ(j["discrete_poles"].size(), 3u);
+  EXPECT_THROW(DiscreteMesoToJson(MesoParams{1, 1, 5}, 10000), InputError);
+}
+
 // ---- vsds.meso/1 ----
 TEST(MesoFile, RoundTripsAndValidates) {
   const std::string dir = testing::MakeTempDir("meso_file");

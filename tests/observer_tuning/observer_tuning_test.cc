@@ -141,6 +141,29 @@ TEST(Metrics, QuantizationMakesTheFilteredDerivativeWorseThanMesoAtLowSpeed) {
   EXPECT_GT(fd_coarse[0], 7.0 * fd_fine[0]);
 }
 
+// Position noise before quantization acts as dither: it raises the error of a fast filtered
+// derivative (τ = 1 ms: noise passes almost undiminished), but lowers the MESO's error at low speed, where pure quantization
+// gives a staircase that noise turns into an averageable signal (measured: hand-tuned MESO on
+// slow-b 17.3 % → 9.3 % plunge with 0.5 counts of noise). Same seed → same readings.
+TEST(Metrics, PositionNoiseIsDitherForMesoAndNoiseForTheFilteredDerivative) {
+  EvaluationOptions clean, noisy;
+  noisy.encoder.position_noise_counts = 0.5;
+  const EvaluationSet a(clean), b(noisy), b2(noisy);
+  auto motion = [](const EvaluationSet& set, const std::string& name) -> const PreparedMotion& {
+    for (const PreparedMotion& m : set.motions()) {
+      if (m.motion.name == name) return m;
+    }
+    throw std::runtime_error(name);
+  };
+  DiscreteMeso meso(HandTunedMeso(), 10000);
+  FilteredDerivative fd(0.001, 10000);
+  EXPECT_LT(ScoreDof(meso, motion(b, "slow-b"), 0).relative_rms_percent(),
+            0.7 * ScoreDof(meso, motion(a, "slow-b"), 0).relative_rms_percent());
+  EXPECT_GT(ScoreDof(fd, motion(b, "lco-a"), 0).rms_velocity_error,
+            1.5 * ScoreDof(fd, motion(a, "lco-a"), 0).rms_velocity_error);
+  EXPECT_EQ(b.TuningObjective(meso), b2.TuningObjective(meso));
+}
+
 // A lean budget (the full one is in the benchmark and the CLI): ~160 evaluations per run.
 MesoTuneOptions LeanOptions(uint64_t seed) {
   MesoTuneOptions o;
