@@ -336,7 +336,7 @@ Comparison CompareWithBaselines(const MesoParams& candidate, const EvaluationSet
 
 std::string Comparison::Table() const {
   std::ostringstream o;
-  constexpr int kLabel = 22, kCell = 22;
+  constexpr int kLabel = 26, kCell = 22;
   auto row = [&](const std::string& label, const std::function<std::string(const ObserverScore&)>& cell) {
     std::string line = label;
     line.resize(kLabel, ' ');
@@ -393,7 +393,7 @@ std::string Comparison::Table() const {
   row("standstill, counts/s", [](const ObserverScore& s) {
     return Pair("%.1f", s.standstill_noise_counts_per_s[0], s.standstill_noise_counts_per_s[1]);
   });
-  row("standstill, mm/s|mrad/s", [](const ObserverScore& s) {
+  row("standstill, mm/s, mrad/s", [](const ObserverScore& s) {
     return Pair("%.3g", 1e3 * s.standstill_noise[0], 1e3 * s.standstill_noise[1]);
   });
   row("position RMS, counts", [](const ObserverScore& s) {
