@@ -64,6 +64,7 @@ function(vsds_add_library name)
   target_include_directories(vsds_${name} PUBLIC "${PROJECT_SOURCE_DIR}/src")
   target_link_libraries(vsds_${name} PUBLIC vsds::build_flags ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
   set_target_properties(vsds_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  set_property(GLOBAL APPEND PROPERTY VSDS_STAGE_TARGETS vsds::${name})
 endfunction()
 
 # Every pipeline stage is one folder under src/ with its own CMakeLists.txt defining vsds::<stage>.

@@ -4,9 +4,6 @@ file(GLOB vsds_cmd_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.
 add_executable(vsds main.cc ${vsds_cmd_sources})
 target_include_directories(vsds PRIVATE "${PROJECT_SOURCE_DIR}")
 target_link_libraries(vsds PRIVATE vsds::common CLI11::CLI11)
-# Each implemented stage adds its library here.
-foreach(stage ingest identify synthesis observer config sim analysis runtime report)
-  if(TARGET vsds_${stage})
-    target_link_libraries(vsds PRIVATE vsds::${stage})
-  endif()
-endforeach()
+# The CLI links every stage library (vsds_add_library records them in VSDS_STAGE_TARGETS).
+get_property(vsds_stage_targets GLOBAL PROPERTY VSDS_STAGE_TARGETS)
+target_link_libraries(vsds PRIVATE ${vsds_stage_targets})
