@@ -1,4 +1,4 @@
 vsds_add_library(synthesis
-  SOURCES riccati.cc
-  DEPS vsds::common
+  SOURCES riccati.cc uie_lqg.cc design.cc
+  DEPS vsds::common vsds::config vsds::control
   PRIVATE_DEPS vsds::lapacke)

@@ -1,0 +1,36 @@
+// vsds synthesize: design file -> UIE-LQG gains per DOF (continuous + discrete at rate_hz,
+// sampled-data check) -> vsds.controller/1 config; prints the design report.
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include "apps/vsds/commands.h"
+#include "config/controller_config.h"
+#include "synthesis/design.h"
+
+namespace vsds::cli {
+namespace {
+
+struct SynthesizeArgs {
+  std::string design, out;
+};
+
+void AddSynthesize(CLI::App& app, const char* name, const char* purpose) {
+  auto args = std::make_shared<SynthesizeArgs>();
+  CLI::App* sub = app.add_subcommand(name, purpose);
+  sub->add_option("--design", args->design, "Design file (vsds.design/1)")->required();
+  sub->add_option("--out", args->out, "Controller config to write (vsds.controller/1)")->required();
+  sub->callback([args]() {
+    const synthesis::Design design = synthesis::LoadDesign(args->design);
+    const synthesis::SynthesisResult result = synthesis::Synthesize(design);
+    config::SaveControllerConfig(args->out, result.config);
+    const config::ControllerConfig written = config::LoadControllerConfig(args->out);
+    std::printf("%s", result.FullReport().c_str());
+    std::printf("wrote %s (content hash %s)\n", args->out.c_str(), written.content_hash.c_str());
+  });
+}
+
+const CommandRegistration kRegistration{"synthesize", &AddSynthesize};
+
+}  // namespace
+}  // namespace vsds::cli

@@ -1,0 +1,3 @@
+vsds_add_library(config
+  SOURCES controller_config.cc
+  DEPS vsds::common)

@@ -1,0 +1,252 @@
+#include "config/controller_config.h"
+
+#include <cmath>
+
+#include "common/error.h"
+#include "common/hash.h"
+
+namespace vsds::config {
+
+namespace {
+
+constexpr const char* kFormat = "vsds.controller/1";
+
+std::string Shape(const Eigen::MatrixXd& m) {
+  return std::to_string(m.rows()) + "x" + std::to_string(m.cols());
+}
+
+void RequireShape(const JsonReader& r, const std::string& key, const Eigen::MatrixXd& m,
+                  Eigen::Index rows, Eigen::Index cols) {
+  if (m.rows() != rows || m.cols() != cols) {
+    r.Fail(key, "expected a " + std::to_string(rows) + "x" + std::to_string(cols) +
+                    " matrix, got " + Shape(m));
+  }
+}
+
+Json LimitsToJson(const Limits& l) {
+  return Json{{"voltage_max_v", l.voltage_max_v},
+              {"slew_v_per_s", l.slew_v_per_s},
+              {"position_min", l.position_min},
+              {"position_max", l.position_max},
+              {"force_max", l.force_max}};
+}
+
+Limits LimitsFromJson(const JsonReader& r) {
+  Limits l;
+  l.voltage_max_v = r.GetPositiveDouble("voltage_max_v");
+  l.slew_v_per_s = r.GetPositiveDouble("slew_v_per_s");
+  l.position_min = r.GetDouble("position_min");
+  l.position_max = r.GetDouble("position_max");
+  if (!(l.position_min < l.position_max)) {
+    r.Fail("position_max", "expected position_max > position_min");
+  }
+  l.force_max = r.GetPositiveDouble("force_max");
+  return l;
+}
+
+Json LawToJson(const VirtualLaw& law) {
+  if (!law.given) return nullptr;
+  return Json{{"stiffness_poly", law.stiffness_poly}, {"damping", law.damping}};
+}
+
+VirtualLaw LawFromJson(const JsonReader& parent, const std::string& key) {
+  VirtualLaw law;
+  if (!parent.Has(key) || parent.Raw().at(key).is_null()) return law;
+  const JsonReader r = parent.Child(key);
+  const Eigen::VectorXd k = r.GetVector("stiffness_poly");
+  if (k.size() == 0) r.Fail("stiffness_poly", "expected at least one coefficient");
+  law.stiffness_poly.assign(k.data(), k.data() + k.size());
+  law.damping = r.GetDouble("damping");
+  law.given = true;
+  return law;
+}
+
+Json DofToJson(const DofConfig& d) {
+  Json j;
+  j["model"] = Json{{"path", d.model_path}, {"hash", d.model_hash}};
+  j["discretization_method"] = d.discretization_method;
+  j["continuous"] = GainSetToJson(d.continuous);
+  j["discrete"] = GainSetToJson(d.discrete);
+  j["limits"] = LimitsToJson(d.limits);
+  j["virtual"] = LawToJson(d.law);
+  j["closed_loop_poles"] = d.closed_loop_poles;
+  j["spectral_radius"] = d.spectral_radius;
+  j["stability_margin"] = d.stability_margin;
+  return j;
+}
+
+DofConfig DofFromJson(const JsonReader& r, const std::string& name) {
+  DofConfig d;
+  d.name = name;
+  const JsonReader model = r.Child("model");
+  d.model_path = model.GetString("path");
+  d.model_hash = model.GetString("hash");
+  d.discretization_method = r.GetString("discretization_method");
+  if (d.discretization_method != "dare" && d.discretization_method != "zoh" &&
+      d.discretization_method != "tustin") {
+    r.Fail("discretization_method", "expected \"dare\", \"zoh\" or \"tustin\", got \"" +
+                                        d.discretization_method + "\"");
+  }
+  d.continuous = GainSetFromJson(r.Child("continuous"));
+  d.discrete = GainSetFromJson(r.Child("discrete"));
+  if (d.continuous.sample_time_s != 0.0) {
+    r.Fail("continuous.sample_time_s", "expected 0 for the continuous gain set");
+  }
+  if (!(d.discrete.sample_time_s > 0.0)) {
+    r.Fail("discrete.sample_time_s", "expected a positive sample time for the discrete gain set");
+  }
+  d.limits = LimitsFromJson(r.Child("limits"));
+  d.law = LawFromJson(r, "virtual");
+  if (!r.Raw().contains("closed_loop_poles") || !r.Raw().at("closed_loop_poles").is_object()) {
+    r.Fail("closed_loop_poles", "expected an object {\"continuous\": ..., \"sampled\": ...}");
+  }
+  d.closed_loop_poles = r.Raw().at("closed_loop_poles");
+  d.spectral_radius = r.GetDouble("spectral_radius");
+  d.stability_margin = r.GetDouble("stability_margin");
+  return d;
+}
+
+}  // namespace
+
+Json GainSetToJson(const GainSet& g) {
+  Json j;
+  j["A"] = MatrixToJson(g.A);
+  j["B"] = MatrixToJson(g.B);
+  j["C"] = MatrixToJson(g.C);
+  j["D"] = MatrixToJson(g.D);
+  j["Kx"] = MatrixToJson(g.Kx);
+  j["Kw"] = MatrixToJson(g.Kw);
+  j["Kr"] = MatrixToJson(g.Kr);
+  j["L"] = MatrixToJson(g.L);
+  j["Kd"] = MatrixToJson(g.Kd);
+  j["Gf"] = Json{{"A", MatrixToJson(g.Af)}, {"B", MatrixToJson(g.Bf)}, {"C", MatrixToJson(g.Cf)}};
+  j["sample_time_s"] = g.sample_time_s;
+  return j;
+}
+
+GainSet GainSetFromJson(const JsonReader& r) {
+  GainSet g;
+  g.A = r.GetMatrix("A");
+  const Eigen::Index n = g.A.rows();
+  RequireShape(r, "A", g.A, n, n);
+  g.B = r.GetMatrix("B");
+  const Eigen::Index m = g.B.cols();
+  RequireShape(r, "B", g.B, n, m);
+  g.C = r.GetMatrix("C");
+  const Eigen::Index p = g.C.rows();
+  RequireShape(r, "C", g.C, p, n);
+  g.D = r.GetMatrix("D");
+  RequireShape(r, "D", g.D, p, m);
+  g.Kx = r.GetMatrix("Kx");
+  RequireShape(r, "Kx", g.Kx, m, n);
+  g.Kw = r.GetMatrix("Kw");
+  RequireShape(r, "Kw", g.Kw, m, p);
+  g.Kr = r.GetMatrix("Kr");
+  RequireShape(r, "Kr", g.Kr, m, p);
+  g.L = r.GetMatrix("L");
+  RequireShape(r, "L", g.L, n, p);
+  g.Kd = r.GetMatrix("Kd");
+  RequireShape(r, "Kd", g.Kd, m, p);
+  const JsonReader gf = r.Child("Gf");
+  g.Af = gf.GetMatrix("A");
+  const Eigen::Index nf = g.Af.rows();
+  RequireShape(gf, "A", g.Af, nf, nf);
+  g.Bf = gf.GetMatrix("B");
+  RequireShape(gf, "B", g.Bf, nf, m);
+  g.Cf = gf.GetMatrix("C");
+  RequireShape(gf, "C", g.Cf, m, nf);
+  g.sample_time_s = r.GetDouble("sample_time_s");
+  if (g.sample_time_s < 0.0) r.Fail("sample_time_s", "expected a sample time >= 0");
+  return g;
+}
+
+Json ControllerConfigToJson(const ControllerConfig& c) {
+  Json j = c.raw.is_object() ? c.raw : Json::object();
+  j.erase("content_hash");
+  j["format"] = kFormat;
+  j["rate_hz"] = c.rate_hz;
+  j["sample_time_s"] = 1.0 / c.rate_hz;
+  Json dofs = Json::object();
+  for (const auto& [name, d] : c.dofs) {
+    Json dj = DofToJson(d);
+    // Keep per-DOF extras (the design report) that raw carries.
+    if (j.contains("dofs") && j["dofs"].contains(name) && j["dofs"][name].is_object()) {
+      for (auto it = j["dofs"][name].begin(); it != j["dofs"][name].end(); ++it) {
+        if (!dj.contains(it.key())) dj[it.key()] = it.value();
+      }
+    }
+    dofs[name] = dj;
+  }
+  j["dofs"] = dofs;
+  Json meso = j.contains("meso") && j["meso"].is_object() ? j["meso"] : Json::object();
+  meso["p1"] = c.meso_p1;
+  meso["p2"] = c.meso_p2;
+  meso["p3"] = c.meso_p3;
+  meso["discrete"] = c.meso_discrete;
+  j["meso"] = meso;
+  j["content_hash"] = JsonContentHash(j, "content_hash");
+  return j;
+}
+
+void SaveControllerConfig(const std::string& path, const ControllerConfig& c) {
+  if (!(c.rate_hz > 0.0)) throw InputError(path + ": controller config needs rate_hz > 0");
+  if (c.dofs.empty()) throw InputError(path + ": controller config has no DOF");
+  WriteJsonFileAtomically(path, ControllerConfigToJson(c));
+}
+
+ControllerConfig ControllerConfigFromJson(const Json& j, const std::string& source) {
+  const JsonReader r(j, source);
+  if (!j.is_object()) throw InputError(source + ": expected a JSON object");
+  r.RequireFormat("vsds.controller", {1});
+  ControllerConfig c;
+  c.content_hash = r.GetString("content_hash");
+  const std::string actual = JsonContentHash(j, "content_hash");
+  if (actual != c.content_hash) {
+    r.Fail("content_hash", "does not match the content (stored " + c.content_hash.substr(0, 12) +
+                               "..., computed " + actual.substr(0, 12) +
+                               "...): the file was modified after synthesis; re-run vsds synthesize");
+  }
+  c.rate_hz = r.GetPositiveDouble("rate_hz");
+  const JsonReader dofs = r.Child("dofs");
+  for (const std::string& name : dofs.Keys()) {
+    if (name != "plunge" && name != "pitch") {
+      dofs.Fail(name, "unknown DOF (expected \"plunge\" or \"pitch\")");
+    }
+    DofConfig d = DofFromJson(dofs.Child(name), name);
+    if (std::abs(d.discrete.sample_time_s * c.rate_hz - 1.0) > 1e-9) {
+      dofs.Child(name).Child("discrete").Fail("sample_time_s", "expected 1/rate_hz");
+    }
+    c.dofs[name] = std::move(d);
+  }
+  if (c.dofs.empty()) r.Fail("dofs", "expected at least one DOF");
+  const JsonReader meso = r.Child("meso");
+  c.meso_p1 = meso.GetPositiveDouble("p1");
+  c.meso_p2 = meso.GetPositiveDouble("p2");
+  c.meso_p3 = meso.GetPositiveDouble("p3");
+  c.meso_discrete = meso.Child("discrete").Raw();
+  c.raw = j;
+  return c;
+}
+
+ControllerConfig LoadControllerConfig(const std::string& path) {
+  const Json j = ReadJsonFile(path);
+  return ControllerConfigFromJson(j, path);
+}
+
+MesoFile LoadMesoFile(const std::string& path) {
+  Json storage;
+  const JsonReader r = JsonReader::FromFile(path, &storage);
+  r.RequireFormat("vsds.meso", {1});
+  MesoFile f;
+  f.p1 = r.GetPositiveDouble("p1");
+  f.p2 = r.GetPositiveDouble("p2");
+  f.p3 = r.GetPositiveDouble("p3");
+  f.rate_hz = r.GetPositiveDouble("rate_hz");
+  if (r.Has("metrics")) {
+    if (!storage.at("metrics").is_object()) r.Fail("metrics", "expected an object");
+    f.metrics = storage.at("metrics");
+  }
+  return f;
+}
+
+}  // namespace vsds::config

@@ -1,0 +1,98 @@
+#pragma once
+// The controller config vsds.controller/1: what `vsds synthesize` emits and the runtime executes.
+//
+// One file holds, per DOF, the continuous and the discrete UIE-LQG gain sets with the plant they
+// were designed on, the discretization method, the source model (path and SHA-256), limits, the
+// virtual stiffness/damping law, the sampled-data closed-loop poles and stability margin; plus the
+// loop rate, the MESO parameters (continuous and as discretized) and a content hash. The hash is
+// SHA-256 of the compact JSON with "content_hash" removed (common/hash.h); the loader refuses a
+// file whose hash does not match, so a hand-edited gain cannot reach the rig unnoticed.
+//
+// Discrete gain set conventions (what control::DofController executes at sample time Ts):
+//   plant (design model)  z[k+1] = A z[k] + B u_c[k],  y[k] = C z[k]
+//     For the "dare" method z = [x; u_prev]: the ZOH plant augmented with the one-sample
+//     computation delay (u computed from y[k] acts during sample k+1). For "zoh"/"tustin"
+//     (continuous controller discretized) z = x.
+//   innovation e = y − C ẑ;  d̂_e = C_f x_f + K_d e;  u_c = −K_x ẑ − K_w x_w + K_r r;  u = u_c − d̂_e
+//   ẑ ← A ẑ + B u_c + L e;   x_w ← x_w + Ts (r − y);   x_f ← A_f x_f + B_f d̂_e
+#include <Eigen/Dense>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "common/json_io.h"
+
+namespace vsds::config {
+
+struct GainSet {
+  // Plant the gains were designed on: continuous, or (discrete set) the model the discrete
+  // controller's observer runs (see the header comment).
+  Eigen::MatrixXd A, B, C, D;
+  Eigen::MatrixXd Kx, Kw, Kr, L, Kd;
+  // G_f(s) = C_f (sI − A_f)⁻¹ B_f (continuous) or its discretization (discrete set).
+  Eigen::MatrixXd Af, Bf, Cf;
+  // 0 for the continuous set; 1/rate_hz for the discrete set.
+  double sample_time_s = 0.0;
+};
+
+struct Limits {
+  double voltage_max_v = 10.0;     // |u| clamp applied by the runtime
+  double slew_v_per_s = 1e5;       // |du/dt| clamp
+  double position_min = -1.0;      // m (plunge) or rad (pitch): safe-stop envelope
+  double position_max = 1.0;
+  double force_max = 1e3;          // |force_n| or |torque_nm| envelope: safe stop beyond it
+};
+
+struct VirtualLaw {
+  std::vector<double> stiffness_poly;  // k(q) = Σ k_i q^i; restoring force k(q)·q
+  double damping = 0.0;                // c in F = c q̇ + k(q) q
+  bool given = false;                  // false: the scenario supplies the law at run time
+};
+
+struct DofConfig {
+  std::string name;
+  GainSet continuous, discrete;
+  std::string discretization_method;  // "dare" (default), "zoh" or "tustin"
+  std::string model_path, model_hash;
+  Limits limits;
+  VirtualLaw law;
+  // {"continuous": [[re, im]...], "sampled": [[re, im]...]}: continuous closed loop (plant +
+  // continuous controller) and sampled-data loop (ZOH plant + delay + discrete controller).
+  Json closed_loop_poles = Json::object();
+  double spectral_radius = 0.0;   // of the sampled-data closed loop
+  double stability_margin = 0.0;  // 1 − spectral_radius
+};
+
+struct ControllerConfig {
+  double rate_hz = 0.0;
+  std::map<std::string, DofConfig> dofs;  // keys "plunge", "pitch"
+  double meso_p1 = 0.0, meso_p2 = 0.0, meso_p3 = 0.0;
+  // {"rate_hz", "sample_time_s", "p1", "p2", "p3", "source", ...}; the observer's discretized
+  // form is added by the observer stage.
+  Json meso_discrete = Json::object();
+  std::string content_hash;
+  // The whole document as read (or extra top-level keys to write: "design", "report", ...).
+  Json raw = Json::object();
+};
+
+// Verifies the format AND the content hash: InputError on mismatch, missing or ill-typed keys.
+ControllerConfig LoadControllerConfig(const std::string& path);
+ControllerConfig ControllerConfigFromJson(const Json& j, const std::string& source);
+// Computes the hash (stored into the written file), writes atomically.
+void SaveControllerConfig(const std::string& path, const ControllerConfig& config);
+// The document SaveControllerConfig writes, with "content_hash" filled in.
+Json ControllerConfigToJson(const ControllerConfig& config);
+
+Json GainSetToJson(const GainSet& g);
+GainSet GainSetFromJson(const JsonReader& r);
+
+// vsds.meso/1 {"format", "p1", "p2", "p3", "rate_hz", "metrics"} (the synthesis stage's reader;
+// the observer stage has its own LoadMesoFile with the same rules).
+struct MesoFile {
+  double p1 = 0.0, p2 = 0.0, p3 = 0.0;
+  double rate_hz = 0.0;
+  Json metrics = Json::object();
+};
+MesoFile LoadMesoFile(const std::string& path);
+
+}  // namespace vsds::config

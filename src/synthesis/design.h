@@ -1,0 +1,51 @@
+#pragma once
+// The design file vsds.design/1 (interfaces.md) and the whole-config synthesis behind
+// `vsds synthesize`: per DOF the UIE-LQG gains (uie_lqg.h), then one vsds.controller/1 config.
+#include <string>
+#include <vector>
+
+#include "common/state_space.h"
+#include "config/controller_config.h"
+#include "synthesis/uie_lqg.h"
+
+namespace vsds::synthesis {
+
+struct DesignDof {
+  std::string name;        // "plunge" | "pitch"
+  std::string model_path;  // as resolved (relative paths are relative to the design file)
+  StateSpaceModel model;
+  DofWeights weights;
+  config::Limits limits;
+  config::VirtualLaw law;
+};
+
+struct Design {
+  std::string path;
+  double rate_hz = 0.0;
+  std::string method = "dare";  // "discretization" key; default DARE on the ZOH plant
+  std::vector<DesignDof> dofs;
+  double meso_p1 = 0.0, meso_p2 = 0.0, meso_p3 = 0.0;
+  std::string meso_source = "design";  // "design" or the MESO file's path
+  double meso_file_rate_hz = 0.0;      // rate the MESO file was tuned at (0: literal p's)
+  Json meso_metrics = Json::object();
+  Json raw;
+};
+
+// Default limits when the design has no "limits" block for a DOF (documented in the README):
+// plunge ±10 V, 1e5 V/s, ±0.1 m, 100 N; pitch ±10 V, 1e5 V/s, ±0.6 rad, 5 N·m.
+config::Limits DefaultLimits(const std::string& dof_name);
+
+// Throws InputError naming the file and key (models and MESO files too).
+Design LoadDesign(const std::string& path);
+
+struct SynthesisResult {
+  config::ControllerConfig config;
+  std::vector<DofSynthesisSummary> dofs;
+  double time_s = 0.0;
+  std::string FullReport() const;
+};
+
+// `options.rate_hz` and `options.method` are taken from the design.
+SynthesisResult Synthesize(const Design& design, SynthesisOptions options = {});
+
+}  // namespace vsds::synthesis

@@ -1,0 +1,110 @@
+#pragma once
+// UIE-LQG gain synthesis for one DOF (system.md section 5, weight semantics of interfaces.md):
+//   u = u_c − d̂_e,  u_c = −K_x x̂ − K_w x_w + K_r r,  ẋ_w = r − y,
+//   x̂̇ = A x̂ + B u_c + L (y − C x̂),  d̂_e = d̂_ev + K_d (y − C x̂),  d̂_ev = G_f d̂_e.
+// Continuous gains by CARE; discrete gains at rate_hz either by DARE on the ZOH plant augmented
+// with the one-sample computation delay ("dare", the default) or by discretizing the continuous
+// controller ("zoh" exact for the observer and filter, "tustin" bilinear state transition).
+// Every discrete design is checked on the sampled-data loop: ZOH plant + one-sample delay +
+// discrete controller (exactly what control::DofController executes).
+#include <Eigen/Dense>
+#include <string>
+#include <vector>
+
+#include "common/state_space.h"
+#include "config/controller_config.h"
+#include "synthesis/riccati.h"
+
+namespace vsds::synthesis {
+
+// Weights as matrices (scalars expand to s·I). Shapes: p = outputs, m = inputs, n = states.
+struct DofWeights {
+  Eigen::MatrixXd lqi_output_weight;    // p×p: Q_x = Cᵀ W C
+  Eigen::MatrixXd lqi_integral_weight;  // p×p: weight on x_w
+  Eigen::MatrixXd lqi_input_weight;     // m×m: R
+  Eigen::MatrixXd kalman_process_noise;      // n×n covariance on the state
+  Eigen::MatrixXd kalman_measurement_noise;  // p×p
+  Eigen::MatrixXd uie_state_weight;   // n×n
+  Eigen::MatrixXd uie_output_weight;  // p×p
+  double filter_time_constant_s = 0.01;  // τ of G_f(s) = 1/(τ s + 1)
+
+  // Scalar weights (interfaces.md's form) expanded for a model's sizes.
+  static DofWeights FromScalars(int n, int m, int p, double output_weight, double integral_weight,
+                                double input_weight, double process_noise, double measurement_noise,
+                                double uie_state_weight, double uie_output_weight, double tau_s);
+  // Empty when consistent with (n, m, p); otherwise what is wrong.
+  std::string Validate(int n, int m, int p) const;
+};
+
+struct SynthesisOptions {
+  double rate_hz = 10000.0;        // loop rate of the discrete controller
+  std::string method = "dare";     // "dare" | "zoh" | "tustin"
+  RiccatiOptions riccati;          // for every CARE/DARE of the design
+  // When the sampled loop is unstable, search rates up to this for the lowest stable one.
+  double max_search_rate_hz = 2e6;
+  // Frequency grid for margins and tracking (log spaced, points per decade).
+  int points_per_decade = 400;
+
+  bool IsValid(std::string* error) const;
+};
+
+// Loop figures for one loop (continuous or sampled).
+struct LoopReport {
+  Eigen::VectorXcd closed_loop_poles;
+  double gain_margin_db = std::numeric_limits<double>::infinity();  // at the plant input
+  double gain_margin_frequency_hz = std::numeric_limits<double>::quiet_NaN();
+  double phase_margin_deg = std::numeric_limits<double>::infinity();
+  double crossover_frequency_hz = std::numeric_limits<double>::quiet_NaN();
+  double bandwidth_hz = std::numeric_limits<double>::quiet_NaN();  // |T(r→y)| −3 dB
+  double phase_lag_2hz_deg = std::numeric_limits<double>::quiet_NaN();
+  double phase_lag_3hz_deg = std::numeric_limits<double>::quiet_NaN();
+  double dc_gain = std::numeric_limits<double>::quiet_NaN();  // T(r→y) at 0
+};
+
+struct DofSynthesisSummary {
+  bool solved = false;
+  std::string message = "not run";
+  std::string name;
+  config::GainSet continuous, discrete;
+  std::string method;
+  LoopReport continuous_loop, sampled_loop;  // sampled: UIE-LQG with the delay
+  LoopReport sampled_lqg_loop;               // the same with d̂_e ≡ 0 (standard LQG)
+  double spectral_radius = std::numeric_limits<double>::quiet_NaN();
+  double stability_margin = std::numeric_limits<double>::quiet_NaN();  // 1 − ρ
+  double decay_rate_per_s = std::numeric_limits<double>::quiet_NaN();  // −ln ρ · rate
+  std::vector<std::string> riccati_reports;  // one brief line per Riccati solve
+  double time_s = 0.0;
+
+  std::string BriefReport() const;
+  std::string FullReport() const;
+};
+
+// Continuous UIE-LQG gains (K_x, K_w, K_r, L, K_d, G_f) on the model (D must be 0).
+config::GainSet ContinuousGains(const StateSpaceModel& model, const DofWeights& w,
+                                const RiccatiOptions& ro, std::vector<std::string>* reports);
+// Discrete gain set at sample time Ts by `method` (conventions in config/controller_config.h).
+config::GainSet DiscreteGains(const StateSpaceModel& model, const config::GainSet& continuous,
+                              const DofWeights& w, double Ts, const std::string& method,
+                              const RiccatiOptions& ro, std::vector<std::string>* reports);
+
+// A linear closed loop from r to y: x⁺ = A x + B r (or ẋ), y = C x.
+struct ClosedLoopSystem {
+  Eigen::MatrixXd A, B, C;
+  double sample_time_s = 0.0;  // 0: continuous
+};
+// Plant ZOH at Ts with the one-sample input delay + discrete controller.
+ClosedLoopSystem SampledClosedLoop(const StateSpaceModel& model, const config::GainSet& discrete,
+                                   bool use_uie);
+ClosedLoopSystem ContinuousClosedLoop(const StateSpaceModel& model, const config::GainSet& continuous,
+                                      bool use_uie);
+// Loop figures: poles, margins at the plant input, tracking bandwidth, phase lags.
+LoopReport AnalyzeLoop(const StateSpaceModel& model, const config::GainSet& gains, bool sampled,
+                       bool use_uie, int points_per_decade);
+
+// Full per-DOF synthesis. Throws InputError for a bad model/weights and ComputationError for
+// no stabilizing Riccati solution or an unstable sampled loop; the latter's message names the
+// lowest stable rate found (or that none up to max_search_rate_hz is) and the offending poles.
+DofSynthesisSummary SynthesizeDof(const std::string& name, const StateSpaceModel& model,
+                                  const DofWeights& w, const SynthesisOptions& options);
+
+}  // namespace vsds::synthesis
