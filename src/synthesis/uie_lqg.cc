@@ -392,6 +392,9 @@ LoopReport AnalyzeLoop(const StateSpaceModel& model, const config::GainSet& gain
   const ClosedLoopSystem cl = Close(P, K, Ts);
   LoopReport rep;
   rep.closed_loop_poles = Eigen::EigenSolver<MatrixXd>(cl.A, false).eigenvalues();
+  // Classical margins, bandwidth and phase lag are single-loop figures: MIMO loops get poles
+  // (and the spectral radius) only.
+  if (model.num_inputs() != 1 || model.num_outputs() != 1) return rep;
 
   const double f_lo = 0.01;
   const double f_hi = Ts > 0.0 ? 0.4999 / Ts : 1e5;

@@ -97,7 +97,8 @@ ClosedLoopSystem SampledClosedLoop(const StateSpaceModel& model, const config::G
                                    bool use_uie);
 ClosedLoopSystem ContinuousClosedLoop(const StateSpaceModel& model, const config::GainSet& continuous,
                                       bool use_uie);
-// Loop figures: poles, margins at the plant input, tracking bandwidth, phase lags.
+// Loop figures: poles, margins at the plant input, tracking bandwidth, phase lags (the last
+// four for SISO loops only; MIMO loops get poles, the rest stays NaN/inf).
 LoopReport AnalyzeLoop(const StateSpaceModel& model, const config::GainSet& gains, bool sampled,
                        bool use_uie, int points_per_decade);
 
