@@ -1,0 +1,175 @@
+#include "config/controller_config.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <string>
+
+#include "common/error.h"
+#include "common/hash.h"
+#include "testing/cli_runner.h"
+#include "testing/test_paths.h"
+
+namespace vsds::config {
+namespace {
+
+using Eigen::MatrixXd;
+
+GainSet SomeGains(int nz, double ts, double seed) {
+  GainSet g;
+  g.A = MatrixXd::Constant(nz, nz, 0.1 * seed);
+  g.A.diagonal().setConstant(0.9);
+  g.B = MatrixXd::Constant(nz, 1, 0.5);
+  g.C = MatrixXd::Constant(1, nz, 1.0 / 3.0);  // not exactly representable: tests round trip
+  g.D = MatrixXd::Zero(1, 1);
+  g.Kx = MatrixXd::Constant(1, nz, 1.2345678901234567 * seed);
+  g.Kw = MatrixXd::Constant(1, 1, -3.1622776601683795);
+  g.Kr = MatrixXd::Constant(1, 1, 0.39999);
+  g.L = MatrixXd::Constant(nz, 1, 1e-7 / 7.0);
+  g.Kd = MatrixXd::Constant(1, 1, 6.6);
+  g.Af = MatrixXd::Constant(1, 1, ts > 0 ? 0.99005 : -100.0);
+  g.Bf = MatrixXd::Constant(1, 1, ts > 0 ? 0.00995 : 100.0);
+  g.Cf = MatrixXd::Identity(1, 1);
+  g.sample_time_s = ts;
+  return g;
+}
+
+ControllerConfig SomeConfig() {
+  ControllerConfig c;
+  c.rate_hz = 10000.0;
+  for (const char* name : {"plunge", "pitch"}) {
+    DofConfig d;
+    d.name = name;
+    d.continuous = SomeGains(2, 0.0, 1.0);
+    d.discrete = SomeGains(3, 1e-4, 2.0);
+    d.discretization_method = "dare";
+    d.model_path = std::string("data/models/") + name + ".json";
+    d.model_hash = std::string(64, 'a');
+    d.limits.voltage_max_v = 9.5;
+    d.law.given = std::string(name) == "plunge";
+    d.law.stiffness_poly = {50, 0, 300};
+    d.law.damping = 14;
+    d.closed_loop_poles = Json{{"continuous", Json::array()}, {"sampled", Json::array({Json::array({0.5, 0.1})})}};
+    d.spectral_radius = 0.9992;
+    d.stability_margin = 0.0008;
+    c.dofs[name] = d;
+  }
+  c.meso_p1 = 90;
+  c.meso_p2 = 20000;
+  c.meso_p3 = 80000;
+  c.meso_discrete = Json{{"rate_hz", 10000.0}, {"sample_time_s", 1e-4}};
+  c.raw = Json{{"generator", "test"}, {"dofs", {{"plunge", {{"report", {{"x", 1}}}}}}}};
+  return c;
+}
+
+TEST(ControllerConfig, RoundTripsExactlyAndVerifiesHash) {
+  const std::string dir = vsds::testing::MakeTempDir("config");
+  const ControllerConfig c = SomeConfig();
+  SaveControllerConfig(dir + "/c.json", c);
+  const ControllerConfig r = LoadControllerConfig(dir + "/c.json");
+  EXPECT_EQ(r.content_hash.size(), 64u);
+  EXPECT_EQ(r.content_hash, JsonContentHash(ReadJsonFile(dir + "/c.json"), "content_hash"));
+  ASSERT_EQ(r.dofs.size(), 2u);
+  const DofConfig& a = c.dofs.at("plunge");
+  const DofConfig& b = r.dofs.at("plunge");
+  EXPECT_EQ(a.discrete.Kx, b.discrete.Kx);  // bit-exact: JSON doubles round-trip
+  EXPECT_EQ(a.discrete.C, b.discrete.C);
+  EXPECT_EQ(a.discrete.L, b.discrete.L);
+  EXPECT_EQ(a.continuous.Af, b.continuous.Af);
+  EXPECT_EQ(b.discrete.sample_time_s, 1e-4);
+  EXPECT_EQ(b.limits.voltage_max_v, 9.5);
+  EXPECT_TRUE(b.law.given);
+  EXPECT_FALSE(r.dofs.at("pitch").law.given);
+  EXPECT_EQ(b.law.stiffness_poly, (std::vector<double>{50, 0, 300}));
+  EXPECT_EQ(r.meso_p3, 80000.0);
+  EXPECT_EQ(r.raw["dofs"]["plunge"]["report"]["x"], 1);  // extras kept
+  EXPECT_EQ(r.raw["generator"], "test");
+  // Saving what was loaded reproduces the same hash.
+  SaveControllerConfig(dir + "/c2.json", r);
+  EXPECT_EQ(LoadControllerConfig(dir + "/c2.json").content_hash, r.content_hash);
+}
+
+TEST(ControllerConfig, TamperedFileIsRefusedNamingTheHash) {
+  const std::string dir = vsds::testing::MakeTempDir("config_tamper");
+  SaveControllerConfig(dir + "/c.json", SomeConfig());
+  Json j = ReadJsonFile(dir + "/c.json");
+  j["dofs"]["plunge"]["discrete"]["Kd"][0][0] = 7.0;
+  vsds::testing::WriteTextFile(dir + "/t.json", j.dump());
+  try {
+    LoadControllerConfig(dir + "/t.json");
+    ADD_FAILURE();
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("t.json: key 'content_hash'"), std::string::npos) << m;
+    EXPECT_NE(m.find("does not match"), std::string::npos) << m;
+  }
+}
+
+TEST(ControllerConfig, FormatAndKeysChecked) {
+  const std::string dir = vsds::testing::MakeTempDir("config_keys");
+  SaveControllerConfig(dir + "/c.json", SomeConfig());
+  const Json good = ReadJsonFile(dir + "/c.json");
+  auto expect_error = [&](Json j, const std::string& needle) {
+    j["content_hash"] = JsonContentHash(j, "content_hash");  // a consistent hash: other checks bite
+    try {
+      ControllerConfigFromJson(j, "x.json");
+      ADD_FAILURE() << needle;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  };
+  Json j = good;
+  j["format"] = "vsds.controller/2";
+  expect_error(j, "key 'format'");
+  j = good;
+  j["dofs"]["plunge"]["discrete"].erase("Kx");
+  expect_error(j, "key 'dofs.plunge.discrete.Kx'");
+  j = good;
+  j["dofs"]["plunge"]["discrete"]["L"] = Json::parse("[[1],[2]]");
+  expect_error(j, "key 'dofs.plunge.discrete.L': expected a 3x1 matrix");
+  j = good;
+  j["dofs"]["roll"] = j["dofs"]["plunge"];
+  expect_error(j, "key 'dofs.roll'");
+  j = good;
+  j["dofs"]["pitch"]["discretization_method"] = "euler";
+  expect_error(j, "discretization_method");
+  j = good;
+  j["dofs"]["pitch"]["discrete"]["sample_time_s"] = 2e-4;
+  expect_error(j, "expected 1/rate_hz");
+  j = good;
+  j["meso"]["p2"] = -1;
+  expect_error(j, "key 'meso.p2'");
+  j = good;
+  j["dofs"]["pitch"]["limits"]["position_max"] = -5;
+  expect_error(j, "position_max");
+}
+
+TEST(ControllerConfig, SaveIsAtomicAndRejectsEmpty) {
+  const std::string dir = vsds::testing::MakeTempDir("config_atomic");
+  ControllerConfig c;
+  c.rate_hz = 1000;
+  EXPECT_THROW(SaveControllerConfig(dir + "/c.json", c), InputError);
+  EXPECT_FALSE(std::filesystem::exists(dir + "/c.json"));
+  EXPECT_THROW(SaveControllerConfig(dir + "/missing_dir/c.json", SomeConfig()), InputError);
+}
+
+TEST(MesoFile, LoadsAndNamesBadKeys) {
+  const std::string dir = vsds::testing::MakeTempDir("meso");
+  vsds::testing::WriteTextFile(dir + "/m.json", R"({"format": "vsds.meso/1", "p1": 90, "p2": 2e4, "p3": 8e4, "rate_hz": 10000, "metrics": {"lag_ms": 0.3}})");
+  const MesoFile m = LoadMesoFile(dir + "/m.json");
+  EXPECT_EQ(m.p2, 2e4);
+  EXPECT_EQ(m.rate_hz, 10000.0);
+  EXPECT_EQ(m.metrics["lag_ms"], 0.3);
+  vsds::testing::WriteTextFile(dir + "/b.json", R"({"format": "vsds.meso/1", "p1": 90, "p2": "x", "p3": 8e4, "rate_hz": 10000})");
+  try {
+    LoadMesoFile(dir + "/b.json");
+    ADD_FAILURE();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("b.json: key 'p2'"), std::string::npos) << e.what();
+  }
+  vsds::testing::WriteTextFile(dir + "/f.json", R"({"format": "vsds.model/1"})");
+  EXPECT_THROW(LoadMesoFile(dir + "/f.json"), InputError);
+}
+
+}  // namespace
+}  // namespace vsds::config

@@ -1,0 +1,193 @@
+#include "control/dof_controller.h"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <limits>
+#include <new>
+
+#include "common/error.h"
+#include "common/linear_systems.h"
+#include "synthesis/design.h"
+#include "synthesis/uie_lqg.h"
+#include "testing/test_paths.h"
+
+// Counts heap allocations so the real-time test can assert that Step allocates nothing.
+static std::atomic<long> g_allocations{0};
+void* operator new(std::size_t n) {
+  ++g_allocations;
+  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace vsds::control {
+namespace {
+
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+constexpr double kPi = 3.14159265358979323846;
+
+struct Fixture {
+  StateSpaceModel model;
+  config::DofConfig dof;
+};
+
+Fixture Plunge(const std::string& method = "dare") {
+  const synthesis::Design d = synthesis::LoadDesign(vsds::testing::SourceDir() + "/data/designs/default.json");
+  for (const synthesis::DesignDof& dd : d.dofs) {
+    if (dd.name != "plunge") continue;
+    synthesis::SynthesisOptions o;
+    o.rate_hz = d.rate_hz;
+    o.method = method;
+    o.points_per_decade = 20;
+    const synthesis::DofSynthesisSummary s = synthesis::SynthesizeDof(dd.name, dd.model, dd.weights, o);
+    Fixture f;
+    f.model = dd.model;
+    f.dof.name = "plunge";
+    f.dof.continuous = s.continuous;
+    f.dof.discrete = s.discrete;
+    f.dof.discretization_method = method;
+    return f;
+  }
+  ADD_FAILURE() << "no plunge DOF in the default design";
+  return {};
+}
+
+// The plant as the rig presents it: ZOH at Ts, the command of sample k acts during sample k+1;
+// d_in is an input disturbance (friction, inertia: what the UIE is for).
+struct PlantSim {
+  DiscretePair zoh;
+  MatrixXd C;
+  VectorXd x;
+  double u_applied = 0.0;
+  PlantSim(const StateSpaceModel& m, double Ts) : zoh(DiscretizeZoh(m.A, m.B, Ts)), C(m.C), x(VectorXd::Zero(m.num_states())) {}
+  double y() const { return (C * x)(0); }
+  void Advance(double u_next, double d_in) {
+    x = zoh.Ad * x + zoh.Bd * (u_applied + d_in);
+    u_applied = u_next;
+  }
+};
+
+// The controller run sample by sample reproduces the sampled-data closed loop that synthesize
+// verified (same delay convention): one model of timing, checked once.
+TEST(DofController, MatchesTheVerifiedSampledClosedLoop) {
+  for (bool uie : {true, false}) {
+    for (const char* method : {"dare", "tustin"}) {
+      const Fixture f = Plunge(method);
+      DofController ctrl(f.dof, uie);
+      const double Ts = ctrl.sample_time_s();
+      PlantSim plant(f.model, Ts);
+      const synthesis::ClosedLoopSystem cl = synthesis::SampledClosedLoop(f.model, f.dof.discrete, uie);
+      VectorXd s = VectorXd::Zero(cl.A.rows());
+      double worst = 0.0, scale = 0.0;
+      for (int k = 0; k < 4000; ++k) {
+        const double r = 5.0 * std::sin(2 * kPi * 3.0 * k * Ts) + (k > 100 ? 2.0 : 0.0);
+        const double y = plant.y();
+        const double u = ctrl.Step(r, y);
+        plant.Advance(u, 0.0);
+        const double y_cl = (cl.C * s)(0);
+        s = cl.A * s + cl.B * r;
+        worst = std::max(worst, std::abs(y - y_cl));
+        scale = std::max(scale, std::abs(y_cl));
+      }
+      // Two evaluations of the same linear recursion in different orders: rounding only.
+      EXPECT_LE(worst, 1e-10 * scale) << method << (uie ? " uie" : " lqg");
+    }
+  }
+}
+
+TEST(DofController, TracksAStepWithIntegralAction) {
+  const Fixture f = Plunge();
+  DofController ctrl(f.dof, true);
+  PlantSim plant(f.model, ctrl.sample_time_s());
+  for (int k = 0; k < 20000; ++k) plant.Advance(ctrl.Step(10.0, plant.y()), 0.0);
+  EXPECT_NEAR(plant.y(), 10.0, 1e-6);
+  EXPECT_NEAR(ctrl.output_estimate(), plant.y(), 1e-6);
+}
+
+// A constant input disturbance d0 is what the UIE estimates: at steady state d̂_e = d0 and the
+// observer's innovation vanishes.
+TEST(DofController, UieEstimatesAConstantInputDisturbance) {
+  const Fixture f = Plunge();
+  DofController ctrl(f.dof, true);
+  PlantSim plant(f.model, ctrl.sample_time_s());
+  const double d0 = 0.7;  // V
+  for (int k = 0; k < 40000; ++k) plant.Advance(ctrl.Step(3.0, plant.y()), d0);
+  EXPECT_NEAR(ctrl.disturbance_estimate(), d0, 1e-4);
+  EXPECT_NEAR(plant.y(), 3.0, 1e-4);
+}
+
+// Under a 2 Hz input disturbance (friction/inertia the models miss) the UIE-LQG tracks a 3 Hz
+// force reference better than the standard LQG: the point of the UIE (system.md section 6).
+TEST(DofController, UieTracksBetterThanLqgUnderInputDisturbance) {
+  const Fixture f = Plunge();
+  double rms[2] = {0, 0};
+  for (int i = 0; i < 2; ++i) {
+    DofController ctrl(f.dof, i == 0);
+    const double Ts = ctrl.sample_time_s();
+    PlantSim plant(f.model, Ts);
+    double sum = 0.0;
+    int count = 0;
+    for (int k = 0; k < 30000; ++k) {
+      const double t = k * Ts;
+      const double r = 10.0 * std::sin(2 * kPi * 3.0 * t);
+      const double e = r - plant.y();
+      if (t > 1.0) {
+        sum += e * e;
+        ++count;
+      }
+      plant.Advance(ctrl.Step(r, plant.y()), 0.5 * std::sin(2 * kPi * 2.0 * t) + 0.2);
+    }
+    rms[i] = std::sqrt(sum / count);
+  }
+  EXPECT_LT(rms[0], 0.5 * rms[1]) << "UIE " << rms[0] << " LQG " << rms[1];
+}
+
+TEST(DofController, ResetRestartsAndBadSamplesAreIgnored) {
+  const Fixture f = Plunge();
+  DofController ctrl(f.dof, true);
+  double first[50], second[50];
+  for (int k = 0; k < 50; ++k) first[k] = ctrl.Step(1.0, 0.01 * k);
+  ctrl.Reset();
+  EXPECT_EQ(ctrl.disturbance_estimate(), 0.0);
+  for (int k = 0; k < 50; ++k) {
+    if (k == 20) {
+      EXPECT_EQ(ctrl.Step(std::numeric_limits<double>::quiet_NaN(), 0.0), 0.0);
+      EXPECT_EQ(ctrl.Step(1.0, std::numeric_limits<double>::infinity()), 0.0);
+    }
+    second[k] = ctrl.Step(1.0, 0.01 * k);
+  }
+  for (int k = 0; k < 50; ++k) EXPECT_EQ(first[k], second[k]) << k;
+}
+
+TEST(DofController, StepAndResetAllocateNothing) {
+  const Fixture f = Plunge();
+  DofController ctrl(f.dof, true);
+  const long before = g_allocations.load();
+  double acc = 0.0;
+  for (int k = 0; k < 1000; ++k) acc += ctrl.Step(1.0, 0.001 * k);
+  ctrl.Reset();
+  acc += ctrl.disturbance_estimate() + ctrl.output_estimate();
+  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_TRUE(std::isfinite(acc));
+}
+
+TEST(DofController, RefusesNonSisoAndInconsistentGainSets) {
+  Fixture f = Plunge();
+  config::DofConfig bad = f.dof;
+  bad.discrete.B = MatrixXd::Zero(bad.discrete.A.rows(), 2);
+  EXPECT_THROW(DofController(bad, true), InputError);
+  bad = f.dof;
+  bad.discrete.L = MatrixXd::Zero(1, 1);
+  EXPECT_THROW(DofController(bad, true), InputError);
+  bad = f.dof;
+  bad.discrete.sample_time_s = 0.0;
+  EXPECT_THROW(DofController(bad, false), InputError);
+}
+
+}  // namespace
+}  // namespace vsds::control
