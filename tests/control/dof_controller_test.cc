@@ -6,7 +6,6 @@
 #include <cmath>
 #include <cstdlib>
 #include <limits>
-#include <new>
 
 #include "common/error.h"
 #include "common/linear_systems.h"
@@ -14,15 +13,14 @@
 #include "synthesis/uie_lqg.h"
 #include "testing/test_paths.h"
 
-// Counts heap allocations so the real-time test can assert that Step allocates nothing.
+// Counts heap allocations so the real-time test can assert that Step allocates nothing. Eigen
+// and operator new both end in malloc, which glibc lets an executable interpose.
 static std::atomic<long> g_allocations{0};
-void* operator new(std::size_t n) {
-  ++g_allocations;
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
+extern "C" void* __libc_malloc(std::size_t n);
+extern "C" void* malloc(std::size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  return __libc_malloc(n);
 }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace vsds::control {
 namespace {
