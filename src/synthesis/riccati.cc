@@ -80,11 +80,18 @@ bool NotStable(cd lambda, bool discrete, double tol) {
   return discrete ? std::abs(lambda) >= 1.0 - tol : lambda.real() >= -tol * std::max(1.0, std::abs(lambda));
 }
 
-// Smallest singular value of a complex matrix relative to `scale`.
+// Smallest singular value of a complex matrix relative to `scale` (LAPACK zgesvd, values only:
+// an order of magnitude faster than a one-sided Jacobi SVD for the 64-state benchmarks).
 double RelativeSmallestSingularValue(const MatrixXcd& m, double scale) {
-  Eigen::JacobiSVD<MatrixXcd> svd(m);
-  const VectorXd s = svd.singularValues();
-  const double smin = s.size() == 0 ? 0.0 : s(s.size() - 1);
+  const lapack_int r = static_cast<lapack_int>(m.rows()), c = static_cast<lapack_int>(m.cols());
+  MatrixXcd a = m;  // column major, overwritten
+  VectorXd s(std::min(r, c));
+  VectorXd superb(std::max<lapack_int>(1, std::min(r, c)));
+  const lapack_int info = LAPACKE_zgesvd(LAPACK_COL_MAJOR, 'N', 'N', r, c,
+                                         reinterpret_cast<lapack_complex_double*>(a.data()), r,
+                                         s.data(), nullptr, 1, nullptr, 1, superb.data());
+  if (info != 0) throw ComputationError("riccati: SVD failed in the PBH test (zgesvd info " + std::to_string(info) + ")");
+  const double smin = s.size() == 0 ? 0.0 : s.minCoeff();
   return smin / std::max(scale, std::numeric_limits<double>::min());
 }
 
@@ -99,9 +106,7 @@ void CheckStabilizable(const MatrixXd& A, const MatrixXd& M, bool discrete, cons
     MatrixXcd pbh(n, n + M.cols());
     pbh.leftCols(n) = A.cast<cd>() - ev(i) * MatrixXcd::Identity(n, n);
     pbh.rightCols(M.cols()) = M.cast<cd>();
-    // rank of [A − λI, M] = rank of its (n × n) Gram matrix; SVD of the wide matrix directly.
-    Eigen::JacobiSVD<MatrixXcd> svd(pbh);
-    const double smin = svd.singularValues()(n - 1) / scale;
+    const double smin = RelativeSmallestSingularValue(pbh, scale);
     if (smin < o.rank_tolerance) {
       throw ComputationError(std::string("riccati: (A, ") + what +
                              ") is not stabilizable: the mode λ = " + ComplexText(ev(i)) +
@@ -163,8 +168,10 @@ void CheckProblem(const RiccatiProblem& p, bool discrete, const RiccatiOptions& 
     if (qmin < -o.psd_tolerance * std::max(1.0, p.Q.norm())) {
       throw InputError("riccati: Q is not positive semidefinite (smallest eigenvalue " + Num(qmin) + ")");
     }
-    CheckStabilizable(p.A, p.G, discrete, "G", o);
-    CheckDetectable(p.A, p.Q, discrete, o);
+    if (o.check_pbh) {
+      CheckStabilizable(p.A, p.G, discrete, "G", o);
+      CheckDetectable(p.A, p.Q, discrete, o);
+    }
     return;
   }
   if (p.B.rows() != n) throw InputError("riccati: B must have " + std::to_string(n) + " rows, got " + Shape(p.B));
@@ -201,6 +208,7 @@ void CheckProblem(const RiccatiProblem& p, bool discrete, const RiccatiOptions& 
     throw InputError("riccati: [Q S; S^T R] is not positive semidefinite (smallest eigenvalue " +
                      Num(wmin) + ")");
   }
+  if (!o.check_pbh) return;
   CheckStabilizable(p.A, p.B, discrete, "B", o);
   // Detectability of the effective pair: with R invertible the cross term is removed first.
   if (rmin > o.psd_tolerance * std::max(1.0, p.R.norm())) {
@@ -414,16 +422,69 @@ RiccatiProblem ScaleProblem(const RiccatiProblem& p, const VectorXd& t, double r
   return s;
 }
 
+// Bartels–Stewart on the complex Schur form F = U T Uᴴ, computed once and reused for several
+// right-hand sides. With F real, Fᵀ = U Tᴴ Uᴴ; the transformed unknown Y = Uᴴ N U solves a
+// lower-triangular recursion column by column.
+class SchurEquationSolver {
+ public:
+  SchurEquationSolver(const MatrixXd& F, bool stein) : stein_(stein), schur_(F) {
+    if (schur_.info() != Eigen::Success) throw ComputationError("riccati: Schur decomposition failed");
+    const MatrixXcd& T = schur_.matrixT();
+    const double scale = std::max(T.norm(), 1.0);
+    const Eigen::Index n = F.rows();
+    for (Eigen::Index j = 0; j < n; ++j) {
+      for (Eigen::Index i = 0; i < n; ++i) {
+        const cd d = stein ? T(j, j) * std::conj(T(i, i)) - 1.0 : std::conj(T(i, i)) + T(j, j);
+        if (std::abs(d) <= 1e3 * kEps * scale * (stein ? scale : 1.0)) {
+          throw ComputationError(std::string("riccati: the ") + (stein ? "Stein" : "Lyapunov") +
+                                 " operator is singular (eigenvalues " +
+                                 (stein ? "with λᵢλⱼ = 1" : "with λᵢ + λⱼ = 0") + ")");
+        }
+      }
+    }
+  }
+
+  MatrixXd Solve(const MatrixXd& M) const {
+    const MatrixXcd& T = schur_.matrixT();
+    const MatrixXcd& U = schur_.matrixU();
+    const Eigen::Index n = T.rows();
+    const MatrixXcd C = U.adjoint() * M.cast<cd>() * U;
+    const MatrixXcd Th = T.adjoint();  // lower triangular
+    MatrixXcd Y = MatrixXcd::Zero(n, n);
+    MatrixXcd Mj(n, n);
+    Eigen::VectorXcd acc(n), rhs(n);
+    for (Eigen::Index j = 0; j < n; ++j) {
+      acc.setZero();
+      for (Eigen::Index k = 0; k < j; ++k) acc += Y.col(k) * T(k, j);
+      if (stein_) {
+        Mj = T(j, j) * Th;
+        Mj.diagonal().array() -= 1.0;
+        rhs = C.col(j) - Th * acc;
+      } else {
+        Mj = Th;
+        Mj.diagonal().array() += T(j, j);
+        rhs = C.col(j) - acc;
+      }
+      Y.col(j) = Mj.triangularView<Eigen::Lower>().solve(rhs);
+    }
+    return (U * Y * U.adjoint()).real();
+  }
+
+ private:
+  bool stein_;
+  Eigen::ComplexSchur<MatrixXd> schur_;
+};
+
 // Power iteration for ‖Ω⁻¹‖ (Frobenius-induced) where Ω(N) = FᵀN + NF (continuous) or
 // FᵀNF − N (discrete). The adjoint of Ω is Ω with F replaced by Fᵀ.
 double InverseOperatorNormEstimate(const MatrixXd& F, bool discrete) {
   const Eigen::Index n = F.rows();
+  const SchurEquationSolver forward(F, discrete);
+  const SchurEquationSolver adjoint(F.transpose(), discrete);
   MatrixXd N = MatrixXd::Ones(n, n) / static_cast<double>(n);
   double est = 0.0;
-  const MatrixXd Ft = F.transpose();
-  for (int it = 0; it < 6; ++it) {
-    const MatrixXd Y = discrete ? SolveStein(F, N) : SolveLyapunov(F, N);
-    const MatrixXd Z = discrete ? SolveStein(Ft, Y) : SolveLyapunov(Ft, Y);
+  for (int it = 0; it < 5; ++it) {
+    const MatrixXd Z = adjoint.Solve(forward.Solve(N));
     const double zn = Z.norm();
     if (!(zn > 0.0) || !std::isfinite(zn)) break;
     est = std::sqrt(zn / N.norm());
@@ -573,49 +634,10 @@ MatrixXd DareResidual(const RiccatiProblem& p, const MatrixXd& X) {
          T * (p.R + p.B.transpose() * X * p.B).partialPivLu().solve(T.transpose()) + p.Q;
 }
 
-namespace {
-
-// Bartels–Stewart on the complex Schur form F = U T Uᴴ. With F real, Fᵀ = U Tᴴ Uᴴ; the
-// transformed unknown Y = Uᴴ N U solves a lower-triangular recursion column by column.
-MatrixXd SolveSchurEquation(const MatrixXd& F, const MatrixXd& M, bool stein) {
-  const Eigen::Index n = F.rows();
-  Eigen::ComplexSchur<MatrixXd> schur(F);
-  if (schur.info() != Eigen::Success) throw ComputationError("riccati: Schur decomposition failed");
-  const MatrixXcd& T = schur.matrixT();
-  const MatrixXcd& U = schur.matrixU();
-  const MatrixXcd C = U.adjoint() * M.cast<cd>() * U;
-  const MatrixXcd Th = T.adjoint();  // lower triangular
-  MatrixXcd Y = MatrixXcd::Zero(n, n);
-  const double scale = std::max(T.norm(), 1.0);
-  for (Eigen::Index j = 0; j < n; ++j) {
-    VectorXcd acc = VectorXcd::Zero(n);
-    for (Eigen::Index k = 0; k < j; ++k) acc += Y.col(k) * T(k, j);
-    MatrixXcd Mj;
-    VectorXcd rhs;
-    if (stein) {
-      Mj = T(j, j) * Th - MatrixXcd::Identity(n, n);
-      rhs = C.col(j) - Th * acc;
-    } else {
-      Mj = Th + T(j, j) * MatrixXcd::Identity(n, n);
-      rhs = C.col(j) - acc;
-    }
-    for (Eigen::Index i = 0; i < n; ++i) {
-      if (std::abs(Mj(i, i)) <= 1e3 * kEps * scale * (stein ? scale : 1.0)) {
-        throw ComputationError(std::string("riccati: the ") + (stein ? "Stein" : "Lyapunov") +
-                               " operator is singular (eigenvalues " +
-                               (stein ? "with λᵢλⱼ = 1" : "with λᵢ + λⱼ = 0") + ")");
-      }
-    }
-    Y.col(j) = Mj.triangularView<Eigen::Lower>().solve(rhs);
-  }
-  const MatrixXcd N = U * Y * U.adjoint();
-  return N.real();
+MatrixXd SolveLyapunov(const MatrixXd& F, const MatrixXd& M) {
+  return SchurEquationSolver(F, false).Solve(M);
 }
-
-}  // namespace
-
-MatrixXd SolveLyapunov(const MatrixXd& F, const MatrixXd& M) { return SolveSchurEquation(F, M, false); }
-MatrixXd SolveStein(const MatrixXd& F, const MatrixXd& M) { return SolveSchurEquation(F, M, true); }
+MatrixXd SolveStein(const MatrixXd& F, const MatrixXd& M) { return SchurEquationSolver(F, true).Solve(M); }
 
 RiccatiSummary SolveCare(const RiccatiProblem& problem, const RiccatiOptions& options) {
   return Solve(problem, false, options);

@@ -38,6 +38,11 @@ struct RiccatiOptions {
   // Fail when (Q, A) is not detectable (the stabilizing solution then need not be ⪰ 0). Modes
   // unobservable from Q on the stability boundary always fail: no stabilizing solution exists.
   bool require_detectable = true;
+  // Run the PBH stabilizability/detectability tests before solving. They cost one SVD per
+  // eigenvalue of A outside the stable region, O(n⁴) in all; without them a failure is still
+  // diagnosed (wrong stable/unstable split of the pencil, eigenvalues on the boundary) but the
+  // message cannot name the uncontrollable or unobservable mode.
+  bool check_pbh = true;
   // Relative asymmetry ‖M − Mᵀ‖_F / ‖M‖_F accepted for Q, R, G: user files hold rounded numbers.
   double symmetry_tolerance = 1e-10;
   // Relative smallest singular value under which a PBH matrix counts as rank deficient.
