@@ -158,6 +158,8 @@ SynthesisResult Synthesize(const Design& design, SynthesisOptions o) {
                   {"bandwidth_hz", num(l.bandwidth_hz)},
                   {"phase_lag_2hz_deg", num(l.phase_lag_2hz_deg)},
                   {"phase_lag_3hz_deg", num(l.phase_lag_3hz_deg)},
+                  {"magnitude_2hz", num(l.magnitude_2hz)},
+                  {"magnitude_3hz", num(l.magnitude_3hz)},
                   {"dc_gain", num(l.dc_gain)}};
     };
     raw["dofs"][dd.name]["report"] = Json{{"continuous", loop_json(s.continuous_loop)},

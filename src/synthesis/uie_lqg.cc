@@ -404,8 +404,11 @@ LoopReport AnalyzeLoop(const StateSpaceModel& model, const config::GainSet& gain
   const cd t0 = Response(cl.A, cl.B, cl.C, MatrixXd(), Ts > 0.0 ? cd(1.0, 0.0) : cd(0.0, 0.0));
   rep.dc_gain = std::abs(t0);
   auto T = [&](double f) { return Response(cl.A, cl.B, cl.C, MatrixXd(), FrequencyVariable(f, Ts)); };
-  rep.phase_lag_2hz_deg = -std::arg(T(2.0)) * 180.0 / kPi;
-  rep.phase_lag_3hz_deg = -std::arg(T(3.0)) * 180.0 / kPi;
+  const cd t2 = T(2.0), t3 = T(3.0);
+  rep.phase_lag_2hz_deg = -std::arg(t2) * 180.0 / kPi;
+  rep.phase_lag_3hz_deg = -std::arg(t3) * 180.0 / kPi;
+  rep.magnitude_2hz = std::abs(t2);
+  rep.magnitude_3hz = std::abs(t3);
   // Loop gain at the plant input: L = −K_y P (1 + L = 0 is the characteristic equation).
   auto loop = [&](double f) {
     const cd lam = FrequencyVariable(f, Ts);
@@ -503,7 +506,8 @@ std::string LoopText(const LoopReport& r, const char* title, double Ts) {
   if (std::isfinite(r.crossover_frequency_hz)) s << " at " << Num(r.crossover_frequency_hz, 4) << " Hz";
   s << " (loop broken at the plant input)\n      tracking: DC gain " << Num(r.dc_gain, 6)
     << ", bandwidth " << Num(r.bandwidth_hz, 4) << " Hz, phase lag r->y " << Num(r.phase_lag_2hz_deg, 4)
-    << " deg at 2 Hz, " << Num(r.phase_lag_3hz_deg, 4) << " deg at 3 Hz\n";
+    << " deg at 2 Hz, " << Num(r.phase_lag_3hz_deg, 4) << " deg at 3 Hz (negative: lead); |T| "
+    << Num(r.magnitude_2hz, 5) << " / " << Num(r.magnitude_3hz, 5) << " at 2 / 3 Hz\n";
   return s.str();
 }
 

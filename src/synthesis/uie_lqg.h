@@ -58,6 +58,8 @@ struct LoopReport {
   double bandwidth_hz = std::numeric_limits<double>::quiet_NaN();  // |T(r→y)| −3 dB
   double phase_lag_2hz_deg = std::numeric_limits<double>::quiet_NaN();
   double phase_lag_3hz_deg = std::numeric_limits<double>::quiet_NaN();
+  double magnitude_2hz = std::numeric_limits<double>::quiet_NaN();  // |T(r→y)| at 2 Hz
+  double magnitude_3hz = std::numeric_limits<double>::quiet_NaN();
   double dc_gain = std::numeric_limits<double>::quiet_NaN();  // T(r→y) at 0
 };
 
