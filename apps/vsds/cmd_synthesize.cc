@@ -13,6 +13,8 @@ namespace {
 
 struct SynthesizeArgs {
   std::string design, out;
+  double rate_hz = 0.0;        // 0: the design's rate_hz
+  std::string discretization;  // "": the design's
 };
 
 void AddSynthesize(CLI::App& app, const char* name, const char* purpose) {
@@ -20,8 +22,15 @@ void AddSynthesize(CLI::App& app, const char* name, const char* purpose) {
   CLI::App* sub = app.add_subcommand(name, purpose);
   sub->add_option("--design", args->design, "Design file (vsds.design/1)")->required();
   sub->add_option("--out", args->out, "Controller config to write (vsds.controller/1)")->required();
+  sub->add_option("--rate-hz", args->rate_hz, "Override the design's rate_hz")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--discretization", args->discretization,
+                  "Override the design's discretization: dare (default), zoh or tustin")
+      ->check(CLI::IsMember({"dare", "zoh", "tustin"}));
   sub->callback([args]() {
-    const synthesis::Design design = synthesis::LoadDesign(args->design);
+    synthesis::Design design = synthesis::LoadDesign(args->design);
+    if (args->rate_hz > 0.0) synthesis::OverrideRate(&design, args->rate_hz);
+    if (!args->discretization.empty()) design.method = args->discretization;
     const synthesis::SynthesisResult result = synthesis::Synthesize(design);
     config::SaveControllerConfig(args->out, result.config);
     const config::ControllerConfig written = config::LoadControllerConfig(args->out);

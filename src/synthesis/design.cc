@@ -122,6 +122,18 @@ Design LoadDesign(const std::string& path) {
   return d;
 }
 
+void OverrideRate(Design* d, double rate_hz) {
+  if (!(rate_hz > 0.0 && std::isfinite(rate_hz))) {
+    throw InputError("synthesize: --rate-hz must be a positive number");
+  }
+  if (d->meso_file_rate_hz > 0.0 && std::abs(d->meso_file_rate_hz - rate_hz) > 1e-9 * rate_hz) {
+    throw InputError("synthesize: --rate-hz " + std::to_string(rate_hz) + " differs from the rate_hz " +
+                     std::to_string(d->meso_file_rate_hz) + " the MESO file " + d->meso_source +
+                     " was tuned at: re-tune with vsds meso tune --rate-hz");
+  }
+  d->rate_hz = rate_hz;
+}
+
 SynthesisResult Synthesize(const Design& design, SynthesisOptions o) {
   const auto t0 = std::chrono::steady_clock::now();
   o.rate_hz = design.rate_hz;

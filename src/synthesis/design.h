@@ -38,6 +38,10 @@ config::Limits DefaultLimits(const std::string& dof_name);
 // Throws InputError naming the file and key (models and MESO files too).
 Design LoadDesign(const std::string& path);
 
+// Changes the loop rate after loading; InputError when the design's MESO file was tuned at a
+// different rate (its p's are rate-specific).
+void OverrideRate(Design* design, double rate_hz);
+
 struct SynthesisResult {
   config::ControllerConfig config;
   std::vector<DofSynthesisSummary> dofs;

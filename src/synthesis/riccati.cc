@@ -579,16 +579,21 @@ RiccatiSummary Solve(const RiccatiProblem& p, bool discrete, const RiccatiOption
   } catch (const ComputationError&) {
     omega_inv = std::numeric_limits<double>::infinity();
   }
+  // G = B R⁻¹ Bᵀ (the perturbed data); with a singular R (DARE only) the effective
+  // B (R + Bᵀ X B)⁻¹ Bᵀ stands in.
   MatrixXd Geff;
   if (p.has_b()) {
-    const MatrixXd Reff = discrete ? MatrixXd(p.R + p.B.transpose() * X * p.B) : p.R;
+    const bool r_invertible = MinEigenvalue(p.R) > o.psd_tolerance * std::max(1.0, p.R.norm());
+    const MatrixXd Reff = r_invertible ? p.R : MatrixXd(p.R + p.B.transpose() * X * p.B);
     Geff = p.B * Reff.partialPivLu().solve(p.B.transpose());
   } else {
     Geff = p.G;
   }
-  const double fa = discrete ? cl.F.norm() : 1.0;
+  // Continuous: Ω(ΔX) = −ΔQ − (ΔAᵀX + XΔA) + XΔGX. Discrete (G form, F = (I + GX)⁻¹A):
+  // Ω(ΔX) = −ΔQ − (ΔAᵀXF + FᵀXΔA) + (XF)ᵀΔG(XF). Hence ‖X‖ → ‖XF‖ in the A and G terms.
+  const double xa = discrete ? (X * cl.F).norm() : xn;
   s.condition_estimate =
-      xn > 0.0 ? omega_inv * (p.Q.norm() + 2.0 * p.A.norm() * xn * fa + Geff.norm() * xn * xn * fa * fa) / xn
+      xn > 0.0 ? omega_inv * (p.Q.norm() + 2.0 * p.A.norm() * xa + Geff.norm() * xa * xa) / xn
                : omega_inv * p.Q.norm();
   s.solved = true;
   s.message = std::string(discrete ? "DARE" : "CARE") + " solved (ordered QZ" +

@@ -75,8 +75,9 @@ struct RiccatiSummary {
   // ‖Res(X)‖_F divided by the sum of the Frobenius norms of the equation's terms.
   double relative_residual = std::numeric_limits<double>::quiet_NaN();
   double schur_residual_norm = std::numeric_limits<double>::quiet_NaN();  // before Newton
-  // First-order condition estimate of X (relative), Byers' bound with ‖Ω⁻¹‖ of the closed-loop
-  // Lyapunov (Stein) operator estimated by power iteration.
+  // First-order relative condition estimate of X: Byers' bound
+  // ‖Ω⁻¹‖(‖Q‖ + 2‖A‖‖X‖ + ‖G‖‖X‖²)/‖X‖ (CARE; ‖X‖ → ‖X F‖ in the A and G terms for the DARE)
+  // with ‖Ω⁻¹‖ of the closed-loop Lyapunov (Stein) operator estimated by power iteration.
   double condition_estimate = std::numeric_limits<double>::quiet_NaN();
   double stability_margin = std::numeric_limits<double>::quiet_NaN();  // −max Re λ or 1 − max|λ|
   int newton_steps = 0;

@@ -241,6 +241,14 @@ TEST(SynthesizeCli, BadDesignIsExit2UnstableIsExit1) {
   EXPECT_EQ(r.exit_status, 1);
   EXPECT_NE(r.err.find("lowest stable rate"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir + "/c.json"));
+  // The same through the overrides of the command line.
+  r = vsds::testing::RunVsds({"synthesize", "--design", vsds::testing::SourceDir() + "/data/designs/default.json",
+                              "--rate-hz", "500", "--discretization", "zoh", "--out", dir + "/c.json"});
+  EXPECT_EQ(r.exit_status, 1);
+  EXPECT_NE(r.err.find("at 500 Hz"), std::string::npos) << r.err;
+  r = vsds::testing::RunVsds({"synthesize", "--design", vsds::testing::SourceDir() + "/data/designs/default.json",
+                              "--discretization", "euler", "--out", dir + "/c.json"});
+  EXPECT_EQ(r.exit_status, 2);
   // MESO file with the wrong rate, and a good one.
   vsds::testing::WriteTextFile(dir + "/meso.json", R"({"format": "vsds.meso/1", "p1": 80, "p2": 15000, "p3": 60000, "rate_hz": 5000, "metrics": {}})");
   vsds::testing::WriteTextFile(dir + "/mesofile.json", R"({"format": "vsds.design/1", "rate_hz": 10000,
