@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <complex>
+#include <cstdio>
 #include <sstream>
 
 #include "common/error.h"
@@ -579,8 +580,10 @@ DofSynthesisSummary SynthesizeDof(const std::string& name, const StateSpaceModel
         const double mid = std::sqrt(lo * hi);
         if (SampledRadiusAt(model, s.continuous, w, mid, o) < 1.0) hi = mid; else lo = mid;
       }
-      msg << "; lowest stable rate found: " << Num(hi, 4) << " Hz (unstable at " << Num(lo, 4)
-          << " Hz); raise rate_hz or lower the LQI/Kalman/UIE weights";
+      char buf[160];
+      std::snprintf(buf, sizeof(buf), "; lowest stable rate found: %.0f Hz (unstable at %.0f Hz)",
+                    std::ceil(hi), std::floor(lo));
+      msg << buf << "; raise rate_hz or lower the LQI/Kalman/UIE weights";
     } else {
       msg << "; no stable rate up to " << Num(o.max_search_rate_hz, 4)
           << " Hz: lower the LQI/Kalman/UIE weights (slower closed-loop poles)";
