@@ -233,20 +233,4 @@ ControllerConfig LoadControllerConfig(const std::string& path) {
   return ControllerConfigFromJson(j, path);
 }
 
-MesoFile LoadMesoFile(const std::string& path) {
-  Json storage;
-  const JsonReader r = JsonReader::FromFile(path, &storage);
-  r.RequireFormat("vsds.meso", {1});
-  MesoFile f;
-  f.p1 = r.GetPositiveDouble("p1");
-  f.p2 = r.GetPositiveDouble("p2");
-  f.p3 = r.GetPositiveDouble("p3");
-  f.rate_hz = r.GetPositiveDouble("rate_hz");
-  if (r.Has("metrics")) {
-    if (!storage.at("metrics").is_object()) r.Fail("metrics", "expected an object");
-    f.metrics = storage.at("metrics");
-  }
-  return f;
-}
-
 }  // namespace vsds::config

@@ -86,13 +86,6 @@ Json ControllerConfigToJson(const ControllerConfig& config);
 Json GainSetToJson(const GainSet& g);
 GainSet GainSetFromJson(const JsonReader& r);
 
-// vsds.meso/1 {"format", "p1", "p2", "p3", "rate_hz", "metrics"} (the synthesis stage's reader;
-// the observer stage has its own LoadMesoFile with the same rules).
-struct MesoFile {
-  double p1 = 0.0, p2 = 0.0, p3 = 0.0;
-  double rate_hz = 0.0;
-  Json metrics = Json::object();
-};
-MesoFile LoadMesoFile(const std::string& path);
+// vsds.meso/1 files are read by observer::ReadMesoFile (src/observer/meso_file.h).
 
 }  // namespace vsds::config

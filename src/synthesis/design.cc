@@ -7,6 +7,7 @@
 
 #include "common/error.h"
 #include "common/version.h"
+#include "observer/meso_file.h"
 
 namespace vsds::synthesis {
 
@@ -98,9 +99,9 @@ Design LoadDesign(const std::string& path) {
   const JsonReader meso = r.Child("meso");
   if (meso.Has("file")) {
     const std::string mp = Resolve(path, meso.GetString("file"));
-    config::MesoFile f;
+    observer::MesoFile f;
     try {
-      f = config::LoadMesoFile(mp);
+      f = observer::ReadMesoFile(mp);
     } catch (const InputError& e) {
       throw InputError(meso.Where("file") + ": " + e.what());
     }
@@ -108,9 +109,9 @@ Design LoadDesign(const std::string& path) {
       meso.Fail("file", "the MESO file " + mp + " was tuned at rate_hz " + std::to_string(f.rate_hz) +
                             ", the design runs at " + std::to_string(d.rate_hz) + ": re-tune with vsds meso tune --rate-hz");
     }
-    d.meso_p1 = f.p1;
-    d.meso_p2 = f.p2;
-    d.meso_p3 = f.p3;
+    d.meso_p1 = f.params.p1;
+    d.meso_p2 = f.params.p2;
+    d.meso_p3 = f.params.p3;
     d.meso_source = mp;
     d.meso_file_rate_hz = f.rate_hz;
     d.meso_metrics = f.metrics;
@@ -185,12 +186,10 @@ SynthesisResult Synthesize(const Design& design, SynthesisOptions o) {
   c.meso_p1 = design.meso_p1;
   c.meso_p2 = design.meso_p2;
   c.meso_p3 = design.meso_p3;
-  c.meso_discrete = Json{{"rate_hz", design.rate_hz},
-                         {"sample_time_s", 1.0 / design.rate_hz},
-                         {"p1", design.meso_p1},
-                         {"p2", design.meso_p2},
-                         {"p3", design.meso_p3},
-                         {"source", design.meso_source}};
+  // The observer exactly as the runtime executes it at rate_hz (its own discretization).
+  c.meso_discrete = observer::DiscreteMesoToJson(
+      observer::MesoParams{design.meso_p1, design.meso_p2, design.meso_p3}, design.rate_hz);
+  c.meso_discrete["source"] = design.meso_source;
   raw["meso"] = Json{{"source", design.meso_source}, {"metrics", design.meso_metrics}};
   c.raw = raw;
   res.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -153,23 +153,5 @@ TEST(ControllerConfig, SaveIsAtomicAndRejectsEmpty) {
   EXPECT_THROW(SaveControllerConfig(dir + "/missing_dir/c.json", SomeConfig()), InputError);
 }
 
-TEST(MesoFile, LoadsAndNamesBadKeys) {
-  const std::string dir = vsds::testing::MakeTempDir("meso");
-  vsds::testing::WriteTextFile(dir + "/m.json", R"({"format": "vsds.meso/1", "p1": 90, "p2": 2e4, "p3": 8e4, "rate_hz": 10000, "metrics": {"lag_ms": 0.3}})");
-  const MesoFile m = LoadMesoFile(dir + "/m.json");
-  EXPECT_EQ(m.p2, 2e4);
-  EXPECT_EQ(m.rate_hz, 10000.0);
-  EXPECT_EQ(m.metrics["lag_ms"], 0.3);
-  vsds::testing::WriteTextFile(dir + "/b.json", R"({"format": "vsds.meso/1", "p1": 90, "p2": "x", "p3": 8e4, "rate_hz": 10000})");
-  try {
-    LoadMesoFile(dir + "/b.json");
-    ADD_FAILURE();
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("b.json: key 'p2'"), std::string::npos) << e.what();
-  }
-  vsds::testing::WriteTextFile(dir + "/f.json", R"({"format": "vsds.model/1"})");
-  EXPECT_THROW(LoadMesoFile(dir + "/f.json"), InputError);
-}
-
 }  // namespace
 }  // namespace vsds::config
