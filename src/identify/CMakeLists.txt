@@ -1,0 +1,3 @@
+vsds_add_library(identify
+  SOURCES subspace.cc model_structure.cc refine.cc validation.cc identify.cc
+  DEPS vsds::common vsds::ingest Eigen3::Eigen Ceres::ceres)

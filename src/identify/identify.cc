@@ -1,0 +1,608 @@
+#include "identify/identify.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <complex>
+#include <cstdio>
+#include <sstream>
+
+#include "common/error.h"
+#include "common/linear_systems.h"
+
+namespace vsds::identify {
+
+bool IdentifyOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (!auto_order && (order < 1 || order > kMaxOrder))
+    return fail("order must be 1.." + std::to_string(kMaxOrder) + " (or auto)");
+  if (auto_order && (max_auto_order < 1 || max_auto_order > kMaxOrder))
+    return fail("max_auto_order must be 1.." + std::to_string(kMaxOrder));
+  if (subspace_decimation < 0) return fail("subspace decimation must be >= 0 (0 = automatic)");
+  if (correlation_lags < 1) return fail("correlation lags must be >= 1");
+  if (frequency_points < 2) return fail("frequency points must be >= 2");
+  if (!(poorly_determined_relative_std > 0)) return fail("poorly_determined_relative_std must be > 0");
+  std::string sub;
+  if (!subspace.IsValid(&sub)) return fail(sub);
+  if (!refinement.IsValid(&sub)) return fail(sub);
+  return true;
+}
+
+namespace {
+
+double Seconds(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+std::string Fmt(const char* f, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
+
+std::vector<SubspaceExperiment> Refs(const std::vector<ingest::Log>& logs) {
+  std::vector<SubspaceExperiment> r;
+  for (const auto& l : logs) r.push_back({&l.u, &l.y});
+  return r;
+}
+
+void CheckSampleTimes(const std::vector<ingest::Log>& logs, double ts) {
+  // Relative 1e-6: logs of one rig at one rate agree to the digits their time stamps carry.
+  constexpr double kSampleTimeRelTol = 1e-6;
+  for (const auto& l : logs) {
+    if (std::abs(l.sample_time_s - ts) > kSampleTimeRelTol * ts) {
+      throw InputError(l.source + ": sample time " + Fmt("%.9g", l.sample_time_s) +
+                       " s differs from the first estimation log's " + Fmt("%.9g", ts) +
+                       " s (one model needs one sample time; resample or decimate)");
+    }
+  }
+}
+
+// The result for one order.
+struct Candidate {
+  StateSpaceModel model;
+  IdentifySummary summary;
+  double aic = std::numeric_limits<double>::quiet_NaN();
+};
+
+// Pole derivatives dλ_i/dθ_k = (V⁻¹ ∂A/∂θ_k V)_ii and the covariance of (Re, Im).
+void PoleStatistics(const ModelStructure& s, const Eigen::VectorXd& theta,
+                    const Eigen::MatrixXd& cov, bool cov_ok, IdentifySummary* sum) {
+  const int n = s.order, p = s.num_params();
+  std::vector<ParamJet> th(p);
+  for (int i = 0; i < p; ++i) th[i] = ParamJet(theta[i], i);
+  MatrixT<ParamJet> Aj, Bj, Cj, Dj;
+  BuildStateSpace(s, th.data(), &Aj, &Bj, &Cj, &Dj);
+  auto value = [](const MatrixT<ParamJet>& m) {
+    Eigen::MatrixXd v(m.rows(), m.cols());
+    for (Eigen::Index i = 0; i < m.size(); ++i) v.data()[i] = m.data()[i].a;
+    return v;
+  };
+  auto deriv = [](const MatrixT<ParamJet>& m, int k) {
+    Eigen::MatrixXd v(m.rows(), m.cols());
+    for (Eigen::Index i = 0; i < m.size(); ++i) v.data()[i] = m.data()[i].v[k];
+    return v;
+  };
+  const Eigen::MatrixXd A = value(Aj), B = value(Bj), C = value(Cj), D = value(Dj);
+  Eigen::EigenSolver<Eigen::MatrixXd> es(A);
+  const Eigen::VectorXcd lam = es.eigenvalues();
+  const Eigen::MatrixXcd V = es.eigenvectors();
+  Eigen::FullPivLU<Eigen::MatrixXcd> lu(V);
+  const bool have_cov = cov_ok && lu.isInvertible();
+  Eigen::MatrixXcd Vinv;
+  if (have_cov) Vinv = lu.inverse();
+  sum->poles.clear();
+  for (int i = 0; i < n; ++i) {
+    PoleEstimate pe;
+    pe.real = lam[i].real();
+    pe.imag = lam[i].imag();
+    std::complex<double> sc = lam[i];
+    if (s.time_domain == TimeDomain::kDiscrete) {
+      const std::complex<double> z = std::abs(lam[i]) > 0 ? lam[i] : std::complex<double>(1e-300);
+      sc = std::log(z) / s.sample_time_s;
+    }
+    pe.natural_frequency_hz = std::abs(sc) / (2 * M_PI);
+    pe.damping_ratio = std::abs(sc) > 0 ? -sc.real() / std::abs(sc) : 1.0;
+    if (have_cov) {
+      Eigen::RowVectorXd jr(p), ji(p);
+      for (int k = 0; k < p; ++k) {
+        const std::complex<double> d =
+            (Vinv.row(i) * deriv(Aj, k).cast<std::complex<double>>() * V.col(i))(0, 0);
+        jr[k] = d.real();
+        ji[k] = d.imag();
+      }
+      const double vr = (jr * cov * jr.transpose())(0, 0);
+      const double vi = (ji * cov * ji.transpose())(0, 0);
+      pe.std_real = std::sqrt(std::max(vr, 0.0));
+      pe.std_imag = std::sqrt(std::max(vi, 0.0));
+      pe.relative_std = std::sqrt(std::max(vr + vi, 0.0)) / std::max(std::abs(lam[i]), 1e-300);
+    }
+    sum->poles.push_back(pe);
+  }
+  // DC gain G = C M⁻¹ B + D, M = −A or I − A; dG = dC x + w dB + w dA x + dD, x = M⁻¹B, w = C M⁻¹.
+  const Eigen::MatrixXd M = s.time_domain == TimeDomain::kContinuous
+                                ? Eigen::MatrixXd(-A)
+                                : Eigen::MatrixXd(Eigen::MatrixXd::Identity(n, n) - A);
+  Eigen::FullPivLU<Eigen::MatrixXd> mlu(M);
+  if (!mlu.isInvertible()) return;
+  const Eigen::VectorXd x = mlu.solve(B);
+  const Eigen::RowVectorXd w = M.transpose().fullPivLu().solve(C.transpose()).transpose();
+  sum->dc_gain = C.row(0).dot(x) + D(0, 0);
+  if (have_cov || cov_ok) {
+    Eigen::RowVectorXd j(p);
+    for (int k = 0; k < p; ++k) {
+      j[k] = deriv(Cj, k).row(0).dot(x) + w.dot(deriv(Bj, k).col(0)) +
+             (w * deriv(Aj, k) * x)(0, 0) + deriv(Dj, k)(0, 0);
+    }
+    sum->dc_gain_std = std::sqrt(std::max((j * cov * j.transpose())(0, 0), 0.0));
+  }
+}
+
+Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOptions& o, int order,
+                        const std::vector<ingest::Log>& validation) {
+  const auto t_start = std::chrono::steady_clock::now();
+  Candidate c;
+  IdentifySummary& sum = c.summary;
+  const double ts = logs.front().sample_time_s;
+  ModelStructure s;
+  s.time_domain = o.time_domain;
+  s.order = order;
+  s.fit_d = o.fit_d;
+  s.sample_time_s = ts;
+  sum.order = order;
+  sum.time_domain = o.time_domain;
+  sum.sample_time_s = ts;
+  for (const auto& l : logs) sum.estimation_samples += l.num_samples();
+
+  // ---- 1-2. Subspace initialization ----
+  const auto t_sub = std::chrono::steady_clock::now();
+  int decimation = 1;
+  double band_lo = 0, band_hi = 0;
+  InputExcitedBand(logs.front().u, ts, &band_lo, &band_hi);
+  if (o.time_domain == TimeDomain::kContinuous) {
+    if (o.subspace_decimation > 0) {
+      decimation = o.subspace_decimation;
+    } else {
+      const double nyquist = 0.5 / ts;
+      // Factor 10 between the decimated Nyquist frequency and the excited band keeps the plant's
+      // response in the band (and the poles the band can reveal) well inside the decimated range.
+      constexpr double kNyquistOverBand = 10.0;
+      constexpr int kMaxAutoDecimation = 10;
+      decimation = std::clamp(static_cast<int>(nyquist / (kNyquistOverBand * band_hi)), 1,
+                              kMaxAutoDecimation);
+    }
+    // Keep enough decimated samples for the Hankel matrices.
+    int shortest = logs.front().num_samples();
+    for (const auto& l : logs) shortest = std::min(shortest, l.num_samples());
+    while (decimation > 1 && shortest / decimation < 400) --decimation;
+  }
+  std::vector<Eigen::VectorXd> du(logs.size()), dy(logs.size());
+  std::vector<SubspaceExperiment> sub_refs;
+  for (size_t e = 0; e < logs.size(); ++e) {
+    if (decimation > 1) {
+      du[e] = ingest::Decimate(logs[e].u, decimation);
+      dy[e] = ingest::Decimate(logs[e].y, decimation);
+      sub_refs.push_back({&du[e], &dy[e]});
+    } else {
+      sub_refs.push_back({&logs[e].u, &logs[e].y});
+    }
+  }
+  SubspaceOptions so = o.subspace;
+  so.estimate_d = o.fit_d;
+  const SubspaceResult sr = SubspaceIdentify(sub_refs, order, so);
+  sum.subspace_block_rows = sr.block_rows;
+  sum.subspace_decimation = decimation;
+  sum.subspace_singular_values = sr.singular_values;
+  StateSpaceModel init;
+  init.time_domain = TimeDomain::kDiscrete;
+  init.sample_time_s = ts * decimation;
+  init.A = sr.A;
+  init.B = sr.B;
+  init.C = sr.C;
+  init.D = sr.D;
+  if (o.time_domain == TimeDomain::kContinuous) init = DiscreteToContinuous(init);
+  bool stabilized = false;
+  Eigen::VectorXd theta0 = ParametersFromModel(&s, init, &stabilized);
+  sum.initial_model_stabilized = stabilized;
+  // Initial states of the structured start model, by least squares on each record.
+  const auto refs = Refs(logs);
+  Eigen::MatrixXd x0(order, static_cast<Eigen::Index>(logs.size()));
+  {
+    const DiscretizedModel dm = Discretize(s, theta0.data());
+    Eigen::VectorXd yy, ee;
+    double num = 0, den = 0;
+    for (size_t e = 0; e < logs.size(); ++e) {
+      x0.col(e) = EstimateInitialState(dm.Ad, dm.Bd, dm.C, dm.D, logs[e].u, logs[e].y);
+      const Eigen::VectorXd yhat = SimulateStructure(s, theta0, x0.col(e), logs[e].u);
+      num += (logs[e].y - yhat).squaredNorm();
+      den += (logs[e].y.array() - logs[e].y.mean()).square().sum();
+    }
+    sum.subspace_estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
+  }
+  sum.subspace_seconds = Seconds(t_sub);
+
+  // ---- 3. Refinement ----
+  const auto t_ref = std::chrono::steady_clock::now();
+  Eigen::VectorXd theta = theta0;
+  if (o.refine) {
+    sum.refinement = Refine(s, theta0, refs, x0, o.refinement);
+    theta = sum.refinement.theta;
+    x0 = sum.refinement.x0;
+  } else {
+    sum.refinement.termination = "refinement skipped";
+    sum.refinement.covariance_message = "refinement skipped";
+  }
+  sum.refinement_seconds = Seconds(t_ref);
+
+  // ---- 4. Validation ----
+  const auto t_val = std::chrono::steady_clock::now();
+  c.model = ModelFor(s, theta);
+  c.model.name = o.name;
+  c.model.input = o.input;
+  c.model.output = o.output;
+  double num = 0, den = 0;
+  for (size_t e = 0; e < logs.size(); ++e) {
+    const Eigen::VectorXd yhat = SimulateStructure(s, theta, x0.col(e), logs[e].u);
+    const Eigen::VectorXd res = logs[e].y - yhat;
+    ExperimentFit f;
+    f.source = logs[e].source;
+    f.samples = logs[e].num_samples();
+    f.sample_time_s = logs[e].sample_time_s;
+    f.fit_percent = FitPercent(logs[e].y, yhat);
+    f.whiteness = ResidualWhitenessTest(res, o.correlation_lags);
+    f.cross_correlation = InputResidualTest(logs[e].u, res, o.correlation_lags);
+    sum.estimation.push_back(f);
+    num += res.squaredNorm();
+    den += (logs[e].y.array() - logs[e].y.mean()).square().sum();
+  }
+  sum.estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
+  const int P = s.num_params() + order * static_cast<int>(logs.size());
+  c.aic = sum.estimation_samples * std::log(std::max(num, 1e-300) / sum.estimation_samples) + 2.0 * P;
+  const DiscretizedModel dm = Discretize(s, theta.data());
+  for (const auto& v : validation) {
+    const Eigen::VectorXd xv = EstimateInitialState(dm.Ad, dm.Bd, dm.C, dm.D, v.u, v.y);
+    const Eigen::VectorXd yhat = SimulateStructure(s, theta, xv, v.u);
+    const Eigen::VectorXd res = v.y - yhat;
+    ExperimentFit f;
+    f.source = v.source;
+    f.samples = v.num_samples();
+    f.sample_time_s = v.sample_time_s;
+    f.fit_percent = FitPercent(v.y, yhat);
+    f.whiteness = ResidualWhitenessTest(res, o.correlation_lags);
+    f.cross_correlation = InputResidualTest(v.u, res, o.correlation_lags);
+    sum.validation.push_back(f);
+    if (std::isnan(sum.validation_percent) || f.fit_percent < sum.validation_percent) {
+      sum.validation_percent = f.fit_percent;
+    }
+  }
+  PoleStatistics(s, theta, sum.refinement.theta_covariance, sum.refinement.covariance_ok, &sum);
+  sum.frequency = CompareFrequencyResponse(logs.front().u, logs.front().y, ts, c.model,
+                                           o.frequency_points);
+
+  // Warnings: what the user must not overlook.
+  const std::vector<double> pole_f = PoleFrequenciesHz(c.model);
+  for (size_t i = 0; i < pole_f.size(); ++i) {
+    // An octave of margin: a pole an octave beyond the excited band still shapes the response
+    // inside it measurably; further out its location is extrapolation.
+    if (pole_f[i] > 2.0 * band_hi || pole_f[i] < 0.5 * band_lo) {
+      sum.warnings.push_back("excitation: the input excites " + Fmt("%.3g", band_lo) + "-" +
+                             Fmt("%.3g", band_hi) + " Hz (99 % of its power) but the model has a pole at " +
+                             Fmt("%.3g", pole_f[i]) +
+                             " Hz outside that band: that pole is extrapolated, not measured");
+      break;
+    }
+  }
+  bool poorly = false;
+  for (const auto& pe : sum.poles) {
+    if (!(pe.relative_std <= o.poorly_determined_relative_std)) poorly = true;
+  }
+  if (poorly && o.refine) {
+    sum.warnings.push_back(
+        std::string("poles poorly determined: ") +
+        (sum.refinement.covariance_ok ? "relative standard deviation above " +
+                                            Fmt("%.0f", 100 * o.poorly_determined_relative_std) + " %"
+                                      : "parameter covariance unavailable (" +
+                                            sum.refinement.covariance_message + ")") +
+        "; do not design a controller on these pole locations without better excitation");
+  }
+  for (const auto* set : {&logs, &validation}) {
+    for (const auto& l : *set) {
+      double frac = 0;
+      if (LooksClipped(l.y, &frac)) {
+        sum.warnings.push_back(l.source + ": the output appears clipped (" + Fmt("%.2g", 100 * frac) +
+                               " % of samples at its extremes): saturation is not linear dynamics");
+      }
+    }
+  }
+  if (stabilized) {
+    sum.warnings.push_back("the subspace model was unstable; its unstable poles were reflected "
+                           "into the stable region before refinement");
+  }
+  if (o.refine && !sum.refinement.converged) {
+    sum.warnings.push_back("refinement stopped before convergence: " + sum.refinement.termination);
+  }
+  sum.validation_seconds = Seconds(t_val);
+  sum.total_seconds = Seconds(t_start);
+  sum.run = true;
+  return c;
+}
+
+std::string PoleText(const PoleEstimate& p, TimeDomain d) {
+  std::string s = Fmt("%.6g", p.real);
+  if (p.imag != 0) s += (p.imag > 0 ? " + " : " - ") + Fmt("%.6g", std::abs(p.imag)) + "j";
+  if (!std::isnan(p.std_real)) {
+    s += "  (std " + Fmt("%.2g", p.std_real);
+    if (p.imag != 0) s += ", " + Fmt("%.2g", p.std_imag) + "j";
+    s += ")";
+  }
+  s += "  f_n " + Fmt("%.4g", p.natural_frequency_hz) + " Hz, zeta " + Fmt("%.3g", p.damping_ratio);
+  (void)d;
+  return s;
+}
+
+}  // namespace
+
+IdentifyResult Identify(const std::vector<ingest::Log>& logs, const IdentifyOptions& options,
+                        const std::vector<ingest::Log>& validation) {
+  std::string err;
+  if (!options.IsValid(&err)) throw InputError("identify: " + err);
+  if (logs.empty()) throw InputError("identify: at least one estimation log is needed");
+  const double ts = logs.front().sample_time_s;
+  CheckSampleTimes(logs, ts);
+  CheckSampleTimes(validation, ts);
+  const auto t0 = std::chrono::steady_clock::now();
+  IdentifyResult result;
+  if (!options.auto_order) {
+    Candidate c = IdentifyOrder(logs, options, options.order, validation);
+    result.model = std::move(c.model);
+    result.summary = std::move(c.summary);
+  } else {
+    std::vector<Candidate> cands;
+    std::vector<OrderCandidate> table;
+    int best = -1;
+    for (int n = 1; n <= options.max_auto_order; ++n) {
+      OrderCandidate oc;
+      oc.order = n;
+      try {
+        cands.push_back(IdentifyOrder(logs, options, n, validation));
+      } catch (const ComputationError&) {
+        table.push_back(oc);  // NaN entries: this order failed
+        cands.emplace_back();
+        continue;
+      }
+      const Candidate& c = cands.back();
+      oc.estimation_percent = c.summary.estimation_percent;
+      oc.validation_percent = c.summary.validation_percent;
+      oc.aic = c.aic;
+      table.push_back(oc);
+      const int i = static_cast<int>(cands.size()) - 1;
+      if (best < 0) {
+        best = i;
+      } else if (!validation.empty()) {
+        if (oc.validation_percent > table[best].validation_percent) best = i;
+      } else if (oc.aic < table[best].aic) {
+        best = i;
+      }
+    }
+    if (best < 0) throw ComputationError("identify: no order in 1.." +
+                                         std::to_string(options.max_auto_order) + " gave a model");
+    table[best].selected = true;
+    result.model = std::move(cands[best].model);
+    result.summary = std::move(cands[best].summary);
+    result.summary.order_candidates = table;
+  }
+  result.summary.total_seconds = Seconds(t0);
+  result.model.fit = result.summary.FitJson();
+  result.model.identification = result.summary.DiagnosticsJson();
+  for (const auto& l : logs) {
+    result.model.identification["data"]["estimation"].push_back(
+        {{"source", l.source}, {"format", l.format}, {"samples", l.num_samples()},
+         {"raw_samples", l.raw_samples}, {"sample_time_s", l.sample_time_s},
+         {"worst_sampling_deviation_samples", l.worst_sampling_deviation},
+         {"detrend", ingest::DetrendName(l.detrend)}, {"decimation", l.decimation},
+         {"input_offset", l.input_offset}, {"output_offset", l.output_offset}});
+  }
+  for (const auto& l : validation) {
+    result.model.identification["data"]["validation"].push_back(
+        {{"source", l.source}, {"samples", l.num_samples()}, {"sample_time_s", l.sample_time_s}});
+  }
+  result.model.identification["options"] = {
+      {"order", options.auto_order ? Json("auto") : Json(options.order)},
+      {"time_domain", TimeDomainName(options.time_domain)},
+      {"fit_d", options.fit_d},
+      {"shooting", ShootingName(options.refinement.shooting)},
+      {"segment_samples", options.refinement.segment_samples},
+      {"refine", options.refine}};
+  const std::string problem = result.model.Validate();
+  if (!problem.empty()) throw ComputationError("identify produced an invalid model: " + problem);
+  return result;
+}
+
+// ---- Reports ----
+
+Json IdentifySummary::FitJson() const {
+  Json j = Json::object();
+  if (!run) return j;
+  j["estimation_percent"] = estimation_percent;
+  if (!validation.empty()) {
+    j["validation_percent"] = validation_percent;
+    Json per = Json::array();
+    for (const auto& v : validation) per.push_back({{"source", v.source}, {"percent", v.fit_percent}});
+    j["validation"] = per;
+  }
+  j["definition"] = "100*(1 - ||y - yhat|| / ||y - mean(y)||), yhat simulated from an initial "
+                    "state estimated by least squares on each record";
+  return j;
+}
+
+Json IdentifySummary::DiagnosticsJson() const {
+  Json j = Json::object();
+  if (!run) {
+    j["status"] = "not run";
+    return j;
+  }
+  j["method"] = "PO-MOESP subspace initialization + Ceres output-error refinement";
+  j["parameterization"] = time_domain == TimeDomain::kContinuous
+                              ? "Schwarz form, b_k = exp(theta_k) (stable by construction), exact ZOH"
+                              : "companion form from reflection coefficients tanh(theta_k) (stable by construction)";
+  j["subspace"] = {{"block_rows", subspace_block_rows},
+                   {"decimation", subspace_decimation},
+                   {"estimation_percent", subspace_estimation_percent},
+                   {"singular_values", VectorToJson(subspace_singular_values)},
+                   {"stabilized", initial_model_stabilized}};
+  const RefineResult& r = refinement;
+  j["refinement"] = {{"shooting", r.used_multiple_shooting ? "multiple + single polish" : "single"},
+                     {"segments", r.segments},
+                     {"multiple_shooting_iterations", r.multiple_shooting_iterations},
+                     {"single_shooting_iterations", r.single_shooting_iterations},
+                     {"initial_cost", r.initial_cost},
+                     {"final_cost", r.final_cost},
+                     {"converged", r.converged},
+                     {"termination", r.termination},
+                     {"covariance", r.covariance_message}};
+  Json poles_j = Json::array();
+  for (const auto& p : poles) {
+    Json pj = {{"real", p.real}, {"imag", p.imag}, {"natural_frequency_hz", p.natural_frequency_hz},
+               {"damping_ratio", p.damping_ratio}};
+    if (!std::isnan(p.std_real)) {
+      pj["std_real"] = p.std_real;
+      pj["std_imag"] = p.std_imag;
+      pj["relative_std"] = p.relative_std;
+    }
+    poles_j.push_back(pj);
+  }
+  j["poles"] = poles_j;
+  if (std::isfinite(dc_gain)) j["dc_gain"] = dc_gain;
+  if (std::isfinite(dc_gain_std)) j["dc_gain_std"] = dc_gain_std;
+  auto test_json = [](const CorrelationTest& t) {
+    return Json{{"pass", t.pass}, {"band_99", t.band}, {"worst", t.worst}, {"worst_lag", t.worst_lag},
+                {"lags_outside", t.lags_outside}, {"lags_tested", t.lags_tested}};
+  };
+  auto fits_json = [&](const std::vector<ExperimentFit>& fs) {
+    Json a = Json::array();
+    for (const auto& f : fs) {
+      a.push_back({{"source", f.source}, {"samples", f.samples}, {"fit_percent", f.fit_percent},
+                   {"residual_whiteness", test_json(f.whiteness)},
+                   {"input_residual_correlation", test_json(f.cross_correlation)}});
+    }
+    return a;
+  };
+  j["estimation"] = fits_json(estimation);
+  j["validation"] = fits_json(validation);
+  Json fr = Json::array();
+  for (const auto& p : frequency.points) {
+    fr.push_back({p.frequency_hz, p.empirical_magnitude, p.empirical_phase_deg, p.coherence,
+                  p.model_magnitude, p.model_phase_deg});
+  }
+  j["frequency_response"] = {
+      {"columns", {"frequency_hz", "empirical_magnitude", "empirical_phase_deg", "coherence",
+                   "model_magnitude", "model_phase_deg"}},
+      {"method", "Welch H1, Hann window, 50 % overlap"},
+      {"segment_samples", frequency.segment_samples},
+      {"segments", frequency.segments},
+      {"excited_band_hz", {frequency.excited_low_hz, frequency.excited_high_hz}},
+      {"median_relative_error", std::isfinite(frequency.median_relative_error)
+                                    ? Json(frequency.median_relative_error)
+                                    : Json(nullptr)},
+      {"points", fr}};
+  if (!order_candidates.empty()) {
+    Json t = Json::array();
+    for (const auto& c : order_candidates) {
+      t.push_back({{"order", c.order},
+                   {"estimation_percent", std::isfinite(c.estimation_percent) ? Json(c.estimation_percent) : Json(nullptr)},
+                   {"validation_percent", std::isfinite(c.validation_percent) ? Json(c.validation_percent) : Json(nullptr)},
+                   {"aic", std::isfinite(c.aic) ? Json(c.aic) : Json(nullptr)},
+                   {"selected", c.selected}});
+    }
+    j["order_selection"] = t;
+  }
+  j["warnings"] = warnings;
+  j["seconds"] = {{"subspace", subspace_seconds}, {"refinement", refinement_seconds},
+                  {"validation", validation_seconds}, {"total", total_seconds}};
+  return j;
+}
+
+std::string IdentifySummary::BriefReport() const {
+  if (!run) return "Identification: not run\n";
+  std::ostringstream os;
+  os << "vsds identify: order " << order << ", " << TimeDomainName(time_domain) << ", Ts "
+     << Fmt("%.6g", sample_time_s) << " s, " << estimation_samples << " samples in "
+     << estimation.size() << " log" << (estimation.size() == 1 ? "" : "s") << "\n";
+  os << "  fit (simulation, initial state estimated): estimation " << Fmt("%.2f", estimation_percent)
+     << " %";
+  for (const auto& v : validation) os << ", validation " << Fmt("%.2f", v.fit_percent) << " % (" << v.source << ")";
+  os << "\n";
+  os << "  subspace PO-MOESP (s = " << subspace_block_rows << ", decimation " << subspace_decimation
+     << "): " << Fmt("%.2f", subspace_estimation_percent) << " %\n";
+  os << "  refinement: "
+     << (refinement.used_multiple_shooting
+             ? "multiple shooting (" + std::to_string(refinement.segments) + " segments, " +
+                   std::to_string(refinement.multiple_shooting_iterations) + " it.) + single polish"
+             : std::string("single shooting"))
+     << ", " << refinement.single_shooting_iterations << " it., cost "
+     << Fmt("%.4g", refinement.initial_cost) << " -> " << Fmt("%.4g", refinement.final_cost) << ", "
+     << refinement.termination << "\n";
+  os << "  poles" << (time_domain == TimeDomain::kContinuous ? " [rad/s]" : " [z]") << ":\n";
+  for (const auto& p : poles) os << "    " << PoleText(p, time_domain) << "\n";
+  os << "  DC gain: " << Fmt("%.6g", dc_gain);
+  if (std::isfinite(dc_gain_std)) os << " (std " << Fmt("%.2g", dc_gain_std) << ")";
+  os << "\n";
+  if (!estimation.empty()) {
+    const auto& e = estimation.front();
+    os << "  residual tests (99 %): whiteness " << (e.whiteness.pass ? "pass" : "FAIL") << " ("
+       << e.whiteness.lags_outside << "/" << e.whiteness.lags_tested << " lags outside), "
+       << "input-residual " << (e.cross_correlation.pass ? "pass" : "FAIL") << " ("
+       << e.cross_correlation.lags_outside << "/" << e.cross_correlation.lags_tested << ")\n";
+  }
+  if (!order_candidates.empty()) {
+    os << "  order selection (" << (validation.empty() ? "AIC" : "validation fit") << "):\n";
+    os << "    order  estimation %  validation %         AIC\n";
+    for (const auto& c : order_candidates) {
+      os << "    " << Fmt("%5.0f", c.order) << "  " << Fmt("%12.2f", c.estimation_percent) << "  "
+         << Fmt("%12.2f", c.validation_percent) << "  " << Fmt("%10.1f", c.aic)
+         << (c.selected ? "  <- selected" : "") << "\n";
+    }
+  }
+  for (const auto& w : warnings) os << "  WARNING: " << w << "\n";
+  os << "  time: " << Fmt("%.3f", total_seconds) << " s (subspace " << Fmt("%.3f", subspace_seconds)
+     << ", refinement " << Fmt("%.3f", refinement_seconds) << ", validation "
+     << Fmt("%.3f", validation_seconds) << ")\n";
+  return os.str();
+}
+
+std::string IdentifySummary::FullReport() const {
+  if (!run) return "Identification: not run\n";
+  std::ostringstream os;
+  os << BriefReport() << "\n";
+  os << "Experiments:\n";
+  auto row = [&](const char* kind, const ExperimentFit& f) {
+    os << "  " << kind << " " << f.source << ": " << f.samples << " samples, fit "
+       << Fmt("%.3f", f.fit_percent) << " %, whiteness worst |r| " << Fmt("%.3g", f.whiteness.worst)
+       << " (band " << Fmt("%.3g", f.whiteness.band) << "), input-residual worst |r| "
+       << Fmt("%.3g", f.cross_correlation.worst) << " at lag " << f.cross_correlation.worst_lag
+       << " (band " << Fmt("%.3g", f.cross_correlation.band) << ")\n";
+  };
+  for (const auto& f : estimation) row("estimation", f);
+  for (const auto& f : validation) row("validation", f);
+  os << "Subspace singular values:";
+  for (Eigen::Index i = 0; i < subspace_singular_values.size(); ++i)
+    os << " " << Fmt("%.4g", subspace_singular_values[i]);
+  os << "\nCovariance: " << refinement.covariance_message << "\n";
+  os << "Frequency response (Welch, " << frequency.segments << " segments of "
+     << frequency.segment_samples << "; excited band " << Fmt("%.3g", frequency.excited_low_hz)
+     << "-" << Fmt("%.3g", frequency.excited_high_hz) << " Hz; median relative error "
+     << Fmt("%.3g", frequency.median_relative_error) << "):\n";
+  os << "     f [Hz]   |G| data  phase data  coherence  |G| model  phase model\n";
+  for (const auto& p : frequency.points) {
+    os << "  " << Fmt("%9.4g", p.frequency_hz) << "  " << Fmt("%9.4g", p.empirical_magnitude) << "  "
+       << Fmt("%10.1f", p.empirical_phase_deg) << "  " << Fmt("%9.3f", p.coherence) << "  "
+       << Fmt("%9.4g", p.model_magnitude) << "  " << Fmt("%11.1f", p.model_phase_deg) << "\n";
+  }
+  os << "\nCeres:\n" << refinement.ceres_full_report;
+  return os.str();
+}
+
+}  // namespace vsds::identify

@@ -1,0 +1,146 @@
+#pragma once
+// The parameterization the output-error refinement works in. SISO, order n, parameters
+//   θ = [denominator (n) | numerator c (n) | d (only when D is fitted)]
+// chosen so that (a) every parameter value is a stable model and every stable strictly proper
+// (or proper) transfer function of order n has one parameter vector up to the discrete
+// relabelling of equal structures, so there are no continuous redundant directions (a full
+// (A, B, C) has n² of them: the similarity transforms, which make the normal equations singular),
+// and (b) the map is smooth, so Ceres sees exact derivatives.
+//
+// Continuous: Schwarz form in normalized time s̃ = s/ω (ω = time_scale_rad_s, the geometric mean
+//   of the initial pole magnitudes, so that all entries are O(1)):
+//     A = ω·S(b),  S = tridiag(sub = -b_n..-b_2, diag = 0..0,-b_1, super = 1),  B = ω·e_n,
+//     C = c, D = d,  b_k = exp(θ_k).
+//   S is Hurwitz iff every b_k > 0 (Schwarz 1956; the b_k are ratios of Routh-array entries), so
+//   the exponential reparameterization makes stability unconditional without constraints.
+// Discrete: controllable companion form of the denominator z^n + a_1 z^{n-1} + ... + a_n built
+//   from reflection (Schur-Cohn / PARCOR) coefficients k_m = tanh(θ_m) ∈ (-1, 1) by the
+//   Levinson step-up recursion; the polynomial is Schur stable iff every |k_m| < 1.
+//   A = companion(a), B = e_1, C = c, D = d.
+#include <ceres/jet.h>
+
+#include <Eigen/Dense>
+#include <vector>
+
+#include "common/state_space.h"
+
+namespace vsds::identify {
+
+// Largest model order the refinement supports (the jets below are sized for it).
+constexpr int kMaxOrder = 8;
+constexpr int kMaxModelParams = 2 * kMaxOrder + 1;
+using ParamJet = ceres::Jet<double, kMaxModelParams>;
+
+struct ModelStructure {
+  TimeDomain time_domain = TimeDomain::kContinuous;
+  int order = 2;
+  bool fit_d = false;
+  // ω of the Schwarz form (continuous only).
+  double time_scale_rad_s = 1.0;
+  // The data's sample time (the ZOH step for continuous models; the model's for discrete ones).
+  double sample_time_s = 1.0;
+
+  int num_params() const { return 2 * order + (fit_d ? 1 : 0); }
+};
+
+template <typename T>
+using MatrixT = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
+
+// The model's matrices for parameters θ (continuous A, B, C, D or discrete ones).
+template <typename T>
+void BuildStateSpace(const ModelStructure& s, const T* theta, MatrixT<T>* A, MatrixT<T>* B,
+                     MatrixT<T>* C, MatrixT<T>* D) {
+  const int n = s.order;
+  *A = MatrixT<T>::Zero(n, n);
+  *B = MatrixT<T>::Zero(n, 1);
+  *C = MatrixT<T>::Zero(1, n);
+  *D = MatrixT<T>::Zero(1, 1);
+  if (s.time_domain == TimeDomain::kContinuous) {
+    using std::exp;
+    const double w = s.time_scale_rad_s;
+    for (int i = 0; i + 1 < n; ++i) {
+      (*A)(i, i + 1) = T(w);
+      (*A)(i + 1, i) = -w * exp(theta[n - 1 - i]);  // -b_{n-i}, b_k = exp(θ_{k-1})
+    }
+    (*A)(n - 1, n - 1) = -w * exp(theta[0]);  // -b_1
+    (*B)(n - 1, 0) = T(w);
+  } else {
+    using std::tanh;
+    // Step-up: a^(m)_i = a^(m-1)_i + k_m a^(m-1)_{m-i}, a^(m)_m = k_m.
+    std::vector<T> a(n + 1, T(0)), prev(n + 1, T(0));
+    a[0] = T(1);
+    for (int m = 1; m <= n; ++m) {
+      const T k = tanh(theta[m - 1]);
+      prev = a;
+      for (int i = 1; i < m; ++i) a[i] = prev[i] + k * prev[m - i];
+      a[m] = k;
+    }
+    for (int j = 0; j < n; ++j) (*A)(0, j) = -a[j + 1];
+    for (int i = 1; i < n; ++i) (*A)(i, i - 1) = T(1);
+    (*B)(0, 0) = T(1);
+  }
+  for (int j = 0; j < n; ++j) (*C)(0, j) = theta[n + j];
+  if (s.fit_d) (*D)(0, 0) = theta[2 * n];
+}
+
+inline double ScalarPart(double x) { return x; }
+template <int N>
+double ScalarPart(const ceres::Jet<double, N>& x) {
+  return x.a;
+}
+
+// expm(M) by scaling and squaring with a degree-16 Taylor polynomial on ‖M/2^k‖₁ ≤ 1/2 (truncation
+// error < 0.5^17/17! ≈ 2e-20, below double precision). Templated so that jets carry exact
+// derivatives of the discretization (the derivative of the approximation, equal to that of expm
+// to rounding).
+template <typename T>
+MatrixT<T> ExpmTaylor(const MatrixT<T>& M) {
+  const Eigen::Index n = M.rows();
+  double norm = 0.0;
+  for (Eigen::Index j = 0; j < n; ++j) {
+    double col = 0.0;
+    for (Eigen::Index i = 0; i < n; ++i) col += std::abs(ScalarPart(M(i, j)));
+    norm = std::max(norm, col);
+  }
+  int squarings = 0;
+  while (norm > 0.5) {
+    norm *= 0.5;
+    ++squarings;
+  }
+  const MatrixT<T> X = M * T(std::ldexp(1.0, -squarings));
+  MatrixT<T> result = MatrixT<T>::Identity(n, n);
+  MatrixT<T> term = MatrixT<T>::Identity(n, n);
+  constexpr int kTaylorDegree = 16;
+  for (int k = 1; k <= kTaylorDegree; ++k) {
+    term = (term * X) * T(1.0 / k);
+    result += term;
+  }
+  for (int i = 0; i < squarings; ++i) result = result * result;
+  return result;
+}
+
+// Discrete-time matrices (ZOH at sample_time_s for continuous structures) and their derivatives
+// with respect to every model parameter, for the sensitivity simulation.
+struct DiscretizedModel {
+  int n = 0, p = 0;
+  Eigen::MatrixXd Ad, Bd, C, D;
+  std::vector<Eigen::MatrixXd> dAd, dBd, dC, dD;  // one per parameter
+};
+DiscretizedModel Discretize(const ModelStructure& s, const double* theta);
+
+// The model (continuous or discrete, as the structure) for θ, as a StateSpaceModel.
+StateSpaceModel ModelFor(const ModelStructure& s, const Eigen::VectorXd& theta);
+
+// θ of the structure whose transfer function matches `model` (which must have the structure's
+// time domain and order). Unstable poles are first reflected into the stable region (a note is
+// set in *stabilized) because the structure only represents stable models. For continuous
+// structures this also sets s->time_scale_rad_s from the model's poles.
+Eigen::VectorXd ParametersFromModel(ModelStructure* s, const StateSpaceModel& model,
+                                    bool* stabilized);
+
+// The map from a discrete model to continuous time that inverts the ZOH: A = logm(Ad)/Ts (via the
+// eigen-decomposition; a negative real eigenvalue, which has no real logarithm, is replaced by
+// its magnitude), then B from B_d = ∫₀^Ts e^{Aσ}dσ B.
+StateSpaceModel DiscreteToContinuous(const StateSpaceModel& discrete);
+
+}  // namespace vsds::identify

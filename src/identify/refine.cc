@@ -1,0 +1,367 @@
+#include "identify/refine.h"
+
+#include <ceres/ceres.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <mutex>
+
+#include "common/error.h"
+
+namespace vsds::identify {
+
+const char* ShootingName(Shooting s) {
+  switch (s) {
+    case Shooting::kAuto: return "auto";
+    case Shooting::kSingle: return "single";
+    case Shooting::kMultiple: return "multiple";
+  }
+  return "?";
+}
+
+bool RefineOptions::IsValid(std::string* error) const {
+  auto fail = [&](const char* m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (auto_multiple_shooting_samples < 1) return fail("auto_multiple_shooting_samples must be > 0");
+  if (segment_samples < 10) return fail("multiple-shooting segments need at least 10 samples");
+  if (!(continuity_weight > 0)) return fail("continuity weight must be > 0");
+  if (max_iterations < 0 || polish_max_iterations < 0) return fail("iteration limits must be >= 0");
+  if (!(function_tolerance > 0) || !(parameter_tolerance > 0) || !(gradient_tolerance > 0))
+    return fail("tolerances must be > 0");
+  return true;
+}
+
+namespace {
+
+double Seconds(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// The discretization (and its parameter derivatives) for the most recent θ; every segment of an
+// evaluation shares it. Guarded by a mutex in case Ceres evaluates blocks on several threads.
+class DiscretizationCache {
+ public:
+  explicit DiscretizationCache(const ModelStructure& s) : s_(s) {}
+  std::shared_ptr<const DiscretizedModel> Get(const double* theta) {
+    std::lock_guard<std::mutex> lock(mu_);
+    const int p = s_.num_params();
+    bool same = last_ != nullptr;
+    for (int i = 0; same && i < p; ++i) same = theta_[i] == theta[i];
+    if (!same) {
+      theta_.assign(theta, theta + p);
+      last_ = std::make_shared<const DiscretizedModel>(Discretize(s_, theta));
+    }
+    return last_;
+  }
+
+ private:
+  ModelStructure s_;
+  std::mutex mu_;
+  std::vector<double> theta_;
+  std::shared_ptr<const DiscretizedModel> last_;
+};
+
+// Output error of one segment [begin, begin+length) simulated from the state parameter block,
+// plus (when `has_next`) the weighted continuity residual against the next segment's state.
+// Parameter blocks: θ (p), x_start (n)[, x_next (n)].
+class SegmentCost : public ceres::CostFunction {
+ public:
+  SegmentCost(DiscretizationCache* cache, int n, int p, const double* u, const double* y,
+              int length, bool has_next, double continuity_weight)
+      : cache_(cache), n_(n), p_(p), u_(u), y_(y), length_(length), has_next_(has_next),
+        w_(continuity_weight) {
+    set_num_residuals(length + (has_next ? n : 0));
+    mutable_parameter_block_sizes()->push_back(p);
+    mutable_parameter_block_sizes()->push_back(n);
+    if (has_next) mutable_parameter_block_sizes()->push_back(n);
+  }
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    const auto dm_ptr = cache_->Get(parameters[0]);
+    const DiscretizedModel& dm = *dm_ptr;
+    const int n = n_, p = p_;
+    double x[kMaxOrder], xn[kMaxOrder];
+    for (int i = 0; i < n; ++i) x[i] = parameters[1][i];
+    const double* Ad = dm.Ad.data();  // column-major n x n
+    const double* Bd = dm.Bd.data();
+    const double* C = dm.C.data();
+    const double D = dm.D(0, 0);
+    double* J_theta = jacobians != nullptr ? jacobians[0] : nullptr;
+    double* J_x = jacobians != nullptr ? jacobians[1] : nullptr;
+    const bool need_s = J_theta != nullptr || (has_next_ && jacobians != nullptr && jacobians[0]);
+    const bool need_sx = J_x != nullptr;
+    // S: n x p state sensitivity to θ (row-major: S[i*p + k]); Sx: n x n to x_start.
+    std::vector<double> S(need_s ? n * p : 0, 0.0), Sn(S.size());
+    std::vector<double> Sx(need_sx ? n * n : 0, 0.0), Sxn(Sx.size());
+    for (int i = 0; need_sx && i < n; ++i) Sx[i * n + i] = 1.0;
+    // Derivative matrices in flat form: dAd[k] column-major.
+    for (int t = 0; t < length_; ++t) {
+      const double ut = u_[t];
+      double yhat = D * ut;
+      for (int i = 0; i < n; ++i) yhat += C[i] * x[i];
+      residuals[t] = yhat - y_[t];
+      if (J_theta != nullptr) {
+        double* row = J_theta + static_cast<size_t>(t) * p;
+        for (int k = 0; k < p; ++k) {
+          const double* dC = dm.dC[k].data();
+          double v = dm.dD[k](0, 0) * ut;
+          for (int i = 0; i < n; ++i) v += dC[i] * x[i] + C[i] * S[i * p + k];
+          row[k] = v;
+        }
+      }
+      if (J_x != nullptr) {
+        double* row = J_x + static_cast<size_t>(t) * n;
+        for (int j = 0; j < n; ++j) {
+          double v = 0;
+          for (int i = 0; i < n; ++i) v += C[i] * Sx[i * n + j];
+          row[j] = v;
+        }
+      }
+      // Sensitivities before the state update (they use x[t]).
+      if (need_s) {
+        for (int k = 0; k < p; ++k) {
+          const double* dA = dm.dAd[k].data();
+          const double* dB = dm.dBd[k].data();
+          for (int i = 0; i < n; ++i) {
+            double v = dB[i] * ut;
+            for (int j = 0; j < n; ++j) v += Ad[j * n + i] * S[j * p + k] + dA[j * n + i] * x[j];
+            Sn[i * p + k] = v;
+          }
+        }
+        S.swap(Sn);
+      }
+      if (need_sx) {
+        for (int i = 0; i < n; ++i) {
+          for (int j = 0; j < n; ++j) {
+            double v = 0;
+            for (int l = 0; l < n; ++l) v += Ad[l * n + i] * Sx[l * n + j];
+            Sxn[i * n + j] = v;
+          }
+        }
+        Sx.swap(Sxn);
+      }
+      for (int i = 0; i < n; ++i) {
+        double v = Bd[i] * ut;
+        for (int j = 0; j < n; ++j) v += Ad[j * n + i] * x[j];
+        xn[i] = v;
+      }
+      for (int i = 0; i < n; ++i) x[i] = xn[i];
+    }
+    if (has_next_) {
+      const double* x_next = parameters[2];
+      for (int i = 0; i < n; ++i) residuals[length_ + i] = w_ * (x[i] - x_next[i]);
+      if (J_theta != nullptr) {
+        for (int i = 0; i < n; ++i) {
+          for (int k = 0; k < p; ++k) J_theta[(length_ + i) * p + k] = w_ * S[i * p + k];
+        }
+      }
+      if (J_x != nullptr) {
+        for (int i = 0; i < n; ++i) {
+          for (int j = 0; j < n; ++j) J_x[(length_ + i) * n + j] = w_ * Sx[i * n + j];
+        }
+      }
+      if (jacobians != nullptr && jacobians[2] != nullptr) {
+        // The outputs of this segment do not depend on the next segment's state.
+        std::fill(jacobians[2], jacobians[2] + static_cast<size_t>(length_) * n, 0.0);
+        for (int i = 0; i < n; ++i) {
+          for (int j = 0; j < n; ++j) jacobians[2][(length_ + i) * n + j] = i == j ? -w_ : 0.0;
+        }
+      }
+    }
+    return true;
+  }
+
+ private:
+  DiscretizationCache* cache_;
+  int n_, p_;
+  const double* u_;
+  const double* y_;
+  int length_;
+  bool has_next_;
+  double w_;
+};
+
+ceres::Solver::Options SolverOptions(const RefineOptions& o, bool sparse, int max_iterations) {
+  ceres::Solver::Options so;
+  so.minimizer_type = ceres::TRUST_REGION;
+  so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  so.linear_solver_type = sparse ? ceres::SPARSE_NORMAL_CHOLESKY : ceres::DENSE_QR;
+  so.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+  so.max_num_iterations = max_iterations;
+  so.function_tolerance = o.function_tolerance;
+  so.parameter_tolerance = o.parameter_tolerance;
+  so.gradient_tolerance = o.gradient_tolerance;
+  so.num_threads = 1;
+  so.logging_type = ceres::SILENT;
+  so.minimizer_progress_to_stdout = false;
+  return so;
+}
+
+}  // namespace
+
+Eigen::VectorXd SimulateStructure(const ModelStructure& s, const Eigen::VectorXd& theta,
+                                  const Eigen::VectorXd& x0, const Eigen::VectorXd& u) {
+  const DiscretizedModel dm = Discretize(s, theta.data());
+  const Eigen::Index n = dm.n;
+  Eigen::VectorXd y(u.size());
+  Eigen::VectorXd x = x0, xn(n);
+  for (Eigen::Index k = 0; k < u.size(); ++k) {
+    y[k] = dm.C.row(0).dot(x) + dm.D(0, 0) * u[k];
+    xn.noalias() = dm.Ad * x + dm.Bd.col(0) * u[k];
+    x.swap(xn);
+  }
+  return y;
+}
+
+RefineResult Refine(const ModelStructure& s, const Eigen::VectorXd& theta0,
+                    const std::vector<SubspaceExperiment>& experiments,
+                    const Eigen::MatrixXd& x0_init, const RefineOptions& options) {
+  std::string err;
+  if (!options.IsValid(&err)) throw InputError(err);
+  const int n = s.order, p = s.num_params();
+  const int num_exp = static_cast<int>(experiments.size());
+  VSDS_CHECK(theta0.size() == p, "Refine: θ0 size");
+  VSDS_CHECK(x0_init.rows() == n && x0_init.cols() == num_exp, "Refine: x0 shape");
+  RefineResult r;
+  r.theta = theta0;
+  r.x0 = x0_init;
+  Eigen::Index longest = 0, total = 0;
+  for (const auto& e : experiments) {
+    longest = std::max(longest, e.u->size());
+    total += e.u->size();
+  }
+  r.num_residuals = static_cast<int>(total);
+  r.num_parameters = p + n * num_exp;
+  bool multiple = options.shooting == Shooting::kMultiple ||
+                  (options.shooting == Shooting::kAuto &&
+                   longest > options.auto_multiple_shooting_samples);
+  if (multiple && longest < 2 * options.segment_samples) multiple = false;  // one segment = single
+
+  ceres::Problem::Options po;
+  po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+
+  // ---- Multiple shooting ----
+  if (multiple) {
+    const auto t0 = std::chrono::steady_clock::now();
+    r.used_multiple_shooting = true;
+    DiscretizationCache cache(s);
+    ceres::Problem problem(po);
+    Eigen::VectorXd theta = theta0;
+    const StateSpaceModel m0 = ModelFor(s, theta0);
+    const double w = options.continuity_weight * std::sqrt(double(options.segment_samples)) *
+                     std::max(m0.C.norm(), 1e-12);
+    const DiscretizedModel dm0 = Discretize(s, theta0.data());
+    std::vector<std::vector<Eigen::VectorXd>> states(num_exp);
+    for (int e = 0; e < num_exp; ++e) {
+      const Eigen::VectorXd& u = *experiments[e].u;
+      const Eigen::Index N = u.size();
+      const int L = options.segment_samples;
+      const int segs = static_cast<int>(std::max<Eigen::Index>(1, N / L));  // last one takes the rest
+      // Segment start states by simulating the start model (continuity holds at the start).
+      Eigen::VectorXd x = x0_init.col(e);
+      Eigen::Index k = 0;
+      for (int j = 0; j < segs; ++j) {
+        states[e].push_back(x);
+        const Eigen::Index end = j + 1 == segs ? N : k + L;
+        for (; k < end; ++k) x = dm0.Ad * x + dm0.Bd.col(0) * u[k];
+      }
+    }
+    for (int e = 0; e < num_exp; ++e) {
+      const Eigen::Index N = experiments[e].u->size();
+      const int segs = static_cast<int>(states[e].size());
+      const int L = options.segment_samples;
+      for (int j = 0; j < segs; ++j) {
+        const Eigen::Index begin = static_cast<Eigen::Index>(j) * L;
+        const int length = static_cast<int>(j + 1 == segs ? N - begin : L);
+        const bool has_next = j + 1 < segs;
+        auto* cost = new SegmentCost(&cache, n, p, experiments[e].u->data() + begin,
+                                     experiments[e].y->data() + begin, length, has_next, w);
+        std::vector<double*> blocks{theta.data(), states[e][j].data()};
+        if (has_next) blocks.push_back(states[e][j + 1].data());
+        problem.AddResidualBlock(cost, nullptr, blocks);
+        ++r.segments;
+      }
+    }
+    ceres::Solver::Summary summary;
+    ceres::Solve(SolverOptions(options, true, options.max_iterations), &problem, &summary);
+    r.multiple_shooting_iterations = static_cast<int>(summary.iterations.size()) - 1;
+    r.ceres_full_report = "Multiple shooting:\n" + summary.FullReport();
+    if (summary.IsSolutionUsable() && theta.allFinite()) {
+      r.theta = theta;
+      for (int e = 0; e < num_exp; ++e) r.x0.col(e) = states[e][0];
+    }
+    r.multiple_shooting_seconds = Seconds(t0);
+  }
+
+  // ---- Single shooting (the whole fit, or the polish after multiple shooting) ----
+  const auto t1 = std::chrono::steady_clock::now();
+  DiscretizationCache cache(s);
+  ceres::Problem problem(po);
+  Eigen::VectorXd theta = r.theta;
+  std::vector<Eigen::VectorXd> x0(num_exp);
+  for (int e = 0; e < num_exp; ++e) x0[e] = r.x0.col(e);
+  for (int e = 0; e < num_exp; ++e) {
+    auto* cost = new SegmentCost(&cache, n, p, experiments[e].u->data(), experiments[e].y->data(),
+                                 static_cast<int>(experiments[e].u->size()), false, 0.0);
+    problem.AddResidualBlock(cost, nullptr, theta.data(), x0[e].data());
+  }
+  {
+    // Cost at the subspace start, for the report.
+    DiscretizationCache c0(s);
+    double cost0 = 0;
+    for (int e = 0; e < num_exp; ++e) {
+      const Eigen::VectorXd yhat = SimulateStructure(s, theta0, x0_init.col(e), *experiments[e].u);
+      cost0 += 0.5 * (yhat - *experiments[e].y).squaredNorm();
+    }
+    r.initial_cost = cost0;
+  }
+  ceres::Solver::Summary summary;
+  ceres::Solve(SolverOptions(options, false,
+                             multiple ? options.polish_max_iterations : options.max_iterations),
+               &problem, &summary);
+  r.single_shooting_iterations = static_cast<int>(summary.iterations.size()) - 1;
+  r.single_shooting_seconds = Seconds(t1);
+  if (!summary.IsSolutionUsable() || !theta.allFinite()) {
+    throw ComputationError("output-error refinement failed: " + summary.message);
+  }
+  r.theta = theta;
+  for (int e = 0; e < num_exp; ++e) r.x0.col(e) = x0[e];
+  r.final_cost = summary.final_cost;
+  r.converged = summary.termination_type == ceres::CONVERGENCE;
+  r.termination = std::string(ceres::TerminationTypeToString(summary.termination_type)) + ": " +
+                  summary.message;
+  r.ceres_brief_report = summary.BriefReport();
+  r.ceres_full_report += (r.ceres_full_report.empty() ? "" : "\nSingle shooting:\n") +
+                         summary.FullReport();
+
+  if (options.compute_covariance) {
+    const auto t2 = std::chrono::steady_clock::now();
+    ceres::Covariance::Options co;
+    co.algorithm_type = ceres::SPARSE_QR;
+    co.num_threads = 1;
+    ceres::Covariance cov(co);
+    std::vector<std::pair<const double*, const double*>> blocks{{theta.data(), theta.data()}};
+    if (cov.Compute(blocks, &problem)) {
+      Eigen::MatrixXd C(p, p);
+      cov.GetCovarianceBlock(theta.data(), theta.data(), C.data());  // row-major, symmetric
+      const double dof = std::max<double>(1.0, static_cast<double>(total - r.num_parameters));
+      const double sigma2 = 2.0 * summary.final_cost / dof;
+      r.theta_covariance = C * sigma2;
+      r.covariance_ok = r.theta_covariance.allFinite();
+      r.covariance_message = r.covariance_ok ? "ok" : "non-finite covariance";
+    } else {
+      r.covariance_message = "rank-deficient Jacobian: parameters not identifiable from these data";
+    }
+    r.covariance_seconds = Seconds(t2);
+  } else {
+    r.covariance_message = "not requested";
+  }
+  return r;
+}
+
+}  // namespace vsds::identify

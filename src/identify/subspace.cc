@@ -1,0 +1,260 @@
+#include "identify/subspace.h"
+
+#include <algorithm>
+#include <cmath>
+#include <complex>
+
+#include "common/error.h"
+
+namespace vsds::identify {
+
+bool SubspaceOptions::IsValid(std::string* error) const {
+  if (block_rows < 0 || block_rows == 1) {
+    if (error) *error = "subspace block rows must be 0 (automatic) or >= 2";
+    return false;
+  }
+  if (gram_threshold_columns < 1) {
+    if (error) *error = "gram_threshold_columns must be positive";
+    return false;
+  }
+  return true;
+}
+
+namespace {
+
+// Moves eigenvalues on or outside the unit circle to their reflection 1/conj(λ) (same frequency,
+// mirrored damping), keeping A real. The subspace estimate of a lightly damped or integrating
+// plant can come out marginally unstable; the refinement starts from a stable model.
+Eigen::MatrixXd ReflectUnstable(const Eigen::MatrixXd& A, bool* changed) {
+  Eigen::EigenSolver<Eigen::MatrixXd> es(A);
+  Eigen::VectorXcd lambda = es.eigenvalues();
+  *changed = false;
+  // Keep a margin from the unit circle so that the reflected pole is strictly stable.
+  constexpr double kMaxRadius = 0.9999;
+  for (Eigen::Index i = 0; i < lambda.size(); ++i) {
+    double r = std::abs(lambda[i]);
+    if (r >= kMaxRadius) {
+      *changed = true;
+      std::complex<double> l = lambda[i];
+      if (r > 1.0) l = 1.0 / std::conj(l);
+      r = std::abs(l);
+      if (r > kMaxRadius) l *= kMaxRadius / r;
+      lambda[i] = l;
+    }
+  }
+  if (!*changed) return A;
+  const Eigen::MatrixXcd V = es.eigenvectors();
+  return (V * lambda.asDiagonal() * V.inverse()).real();
+}
+
+}  // namespace
+
+LinearFitResult FitBDx0(const Eigen::MatrixXd& A, const Eigen::MatrixXd& C,
+                        const std::vector<SubspaceExperiment>& experiments, bool estimate_d) {
+  const int n = static_cast<int>(A.rows());
+  const int num_exp = static_cast<int>(experiments.size());
+  Eigen::Index total = 0;
+  for (const auto& e : experiments) total += e.u->size();
+  const int p = n * num_exp + n + (estimate_d ? 1 : 0);
+  Eigen::MatrixXd Phi = Eigen::MatrixXd::Zero(total, p);
+  Eigen::VectorXd target(total);
+  Eigen::Index row = 0;
+  for (int e = 0; e < num_exp; ++e) {
+    const Eigen::VectorXd& u = *experiments[e].u;
+    const Eigen::VectorXd& y = *experiments[e].y;
+    Eigen::RowVectorXd free = C.row(0);       // C A^k: response to x0 = e_i
+    Eigen::MatrixXd X = Eigen::MatrixXd::Zero(n, n);  // column i: state driven through B = e_i
+    for (Eigen::Index k = 0; k < u.size(); ++k, ++row) {
+      Phi.block(row, n * e, 1, n) = free;
+      Phi.block(row, n * num_exp, 1, n) = C.row(0) * X;
+      if (estimate_d) Phi(row, p - 1) = u[k];
+      target[row] = y[k];
+      free = free * A;
+      X = A * X;
+      X.diagonal().array() += u[k];
+    }
+  }
+  const Eigen::VectorXd theta = Phi.colPivHouseholderQr().solve(target);
+  LinearFitResult r;
+  r.x0.resize(n, num_exp);
+  for (int e = 0; e < num_exp; ++e) r.x0.col(e) = theta.segment(n * e, n);
+  r.B = theta.segment(n * num_exp, n);
+  r.D = Eigen::MatrixXd::Constant(1, 1, estimate_d ? theta[p - 1] : 0.0);
+  return r;
+}
+
+Eigen::VectorXd EstimateInitialState(const Eigen::MatrixXd& Ad, const Eigen::MatrixXd& Bd,
+                                     const Eigen::MatrixXd& C, const Eigen::MatrixXd& D,
+                                     const Eigen::VectorXd& u, const Eigen::VectorXd& y) {
+  const Eigen::Index n = Ad.rows(), N = u.size();
+  Eigen::MatrixXd O(N, n);
+  Eigen::VectorXd r(N);
+  Eigen::RowVectorXd free = C.row(0);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
+  for (Eigen::Index k = 0; k < N; ++k) {
+    O.row(k) = free;
+    r[k] = y[k] - (C.row(0).dot(x) + D(0, 0) * u[k]);
+    free = free * Ad;
+    x = Ad * x + Bd.col(0) * u[k];
+  }
+  return O.colPivHouseholderQr().solve(r);
+}
+
+SubspaceResult SubspaceIdentify(const std::vector<SubspaceExperiment>& experiments, int order,
+                                const SubspaceOptions& options) {
+  std::string err;
+  if (!options.IsValid(&err)) throw InputError(err);
+  VSDS_CHECK(order >= 1, "SubspaceIdentify: order must be positive");
+  VSDS_CHECK(!experiments.empty(), "SubspaceIdentify: no experiments");
+  const int s = options.block_rows > 0 ? options.block_rows : std::max(10, 2 * order + 2);
+  if (s <= order) {
+    throw InputError("subspace block rows (" + std::to_string(s) + ") must exceed the order (" +
+                     std::to_string(order) + ")");
+  }
+  // Columns: j_e = N_e - 2s + 1 per experiment.
+  Eigen::Index cols = 0;
+  for (const auto& e : experiments) {
+    const Eigen::Index j = e.u->size() - 2 * s + 1;
+    if (j < 1) {
+      throw InputError("record of " + std::to_string(e.u->size()) +
+                       " samples is too short for subspace identification with " +
+                       std::to_string(s) + " block rows (needs > " + std::to_string(2 * s) + ")");
+    }
+    cols += j;
+  }
+  const int rows = 4 * s;  // SISO: U_f, U_p, Y_p, Y_f, s rows each
+  if (cols < rows) {
+    throw InputError("too few samples (" + std::to_string(cols + 2 * s - 1) +
+                     ") for subspace identification with " + std::to_string(s) +
+                     " block rows: need at least " + std::to_string(rows + 2 * s - 1));
+  }
+  // H^T: one row per Hankel column, columns [U_f | U_p | Y_p | Y_f].
+  Eigen::MatrixXd HT(cols, rows);
+  Eigen::Index c = 0;
+  for (const auto& e : experiments) {
+    const Eigen::VectorXd& u = *e.u;
+    const Eigen::VectorXd& y = *e.y;
+    const Eigen::Index j = u.size() - 2 * s + 1;
+    for (int i = 0; i < s; ++i) {
+      HT.block(c, i, j, 1) = u.segment(s + i, j);
+      HT.block(c, s + i, j, 1) = u.segment(i, j);
+      HT.block(c, 2 * s + i, j, 1) = y.segment(i, j);
+      HT.block(c, 3 * s + i, j, 1) = y.segment(s + i, j);
+    }
+    c += j;
+  }
+  Eigen::MatrixXd L;  // lower triangular, H = L Q^T
+  bool used_gram = false;
+  if (cols > options.gram_threshold_columns) {
+    Eigen::MatrixXd G = Eigen::MatrixXd::Zero(rows, rows);
+    G.selfadjointView<Eigen::Lower>().rankUpdate(HT.transpose());
+    Eigen::LLT<Eigen::MatrixXd> llt(G.selfadjointView<Eigen::Lower>());
+    if (llt.info() == Eigen::Success) {
+      L = llt.matrixL();
+      used_gram = true;
+    }
+  }
+  if (!used_gram) {
+    Eigen::HouseholderQR<Eigen::MatrixXd> qr(HT);
+    L = qr.matrixQR().topRows(rows).triangularView<Eigen::Upper>().transpose();
+  }
+  const Eigen::MatrixXd L32 = L.block(3 * s, s, s, 2 * s);
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(L32, Eigen::ComputeFullU);
+  const Eigen::MatrixXd Gamma = svd.matrixU().leftCols(order);
+  SubspaceResult r;
+  r.singular_values = svd.singularValues();
+  r.block_rows = s;
+  r.hankel_columns = static_cast<int>(cols);
+  r.used_gram = used_gram;
+  r.C = Gamma.topRows(1);
+  r.A = Gamma.topRows(s - 1).colPivHouseholderQr().solve(Gamma.bottomRows(s - 1));
+  if (!r.A.allFinite()) throw ComputationError("subspace identification produced a non-finite A");
+  bool changed = false;
+  r.A = ReflectUnstable(r.A, &changed);
+  if (options.bd_method == BdMethod::kSimulation) {
+    const LinearFitResult lin = FitBDx0(r.A, r.C, experiments, options.estimate_d);
+    r.B = lin.B;
+    r.D = lin.D;
+    r.x0 = lin.x0;
+    return r;
+  }
+  if (options.bd_method == BdMethod::kN4sidState) {
+    // N4SID-style: the state sequence X̂ = Γᵀ L32 L22⁻¹ W_p (the oblique projection of the future
+    // outputs on the past, in Γ's basis) makes y_{k+s} = C x̂_k + D u_{k+s} and
+    // x̂_{k+1} − A x̂_k = B u_{k+s} + K e_k linear regressions for D and then [B K].
+    const Eigen::MatrixXd L22 = L.block(s, s, 2 * s, 2 * s);
+    const Eigen::MatrixXd L32w = L.block(3 * s, s, s, 2 * s);
+    // Solve Z L22 = L32 for Z (L22 lower triangular); a pseudo-inverse guards rank deficiency.
+    const Eigen::MatrixXd Z =
+        L22.transpose().completeOrthogonalDecomposition().solve(L32w.transpose()).transpose();
+    const Eigen::MatrixXd G = Gamma.transpose() * Z;  // n x 2s
+    const Eigen::MatrixXd X = G * HT.middleCols(s, 2 * s).transpose();  // n x cols
+    // D (and the residual e) by least squares over all columns.
+    Eigen::VectorXd yk(cols), uk(cols);
+    c = 0;
+    for (const auto& e : experiments) {
+      const Eigen::Index j = e.u->size() - 2 * s + 1;
+      yk.segment(c, j) = e.y->segment(s, j);
+      uk.segment(c, j) = e.u->segment(s, j);
+      c += j;
+    }
+    const Eigen::VectorXd cx = (r.C * X).transpose();
+    double d = 0;
+    if (options.estimate_d) d = uk.dot(yk - cx) / std::max(uk.squaredNorm(), 1e-300);
+    const Eigen::VectorXd res = yk - cx - d * uk;
+    // [B K] from consecutive states within each experiment.
+    Eigen::Index rows_bk = 0;
+    for (const auto& e : experiments) rows_bk += e.u->size() - 2 * s;
+    Eigen::MatrixXd Phi(rows_bk, 2), Tgt(rows_bk, order);
+    Eigen::Index row = 0;
+    c = 0;
+    for (const auto& e : experiments) {
+      const Eigen::Index j = e.u->size() - 2 * s + 1;
+      for (Eigen::Index k = 0; k + 1 < j; ++k, ++row) {
+        Phi(row, 0) = uk[c + k];
+        Phi(row, 1) = res[c + k];
+        Tgt.row(row) = (X.col(c + k + 1) - r.A * X.col(c + k)).transpose();
+      }
+      c += j;
+    }
+    const Eigen::MatrixXd BK = Phi.colPivHouseholderQr().solve(Tgt);  // 2 x n
+    r.B = BK.row(0).transpose();
+    r.D = Eigen::MatrixXd::Constant(1, 1, d);
+  } else {
+    // MOESP B, D from the R factor: with U2 the orthogonal complement of Γ (U2ᵀ Γ = 0),
+    //   U2ᵀ L31 L11⁻¹ = U2ᵀ H_s(B, D),
+    // H_s the lower block-Toeplitz matrix of D, CB, CAB, ...: linear in (B, D).
+    const Eigen::MatrixXd U2 = svd.matrixU().rightCols(s - order);
+    const Eigen::MatrixXd L11 = L.block(0, 0, s, s);
+    const Eigen::MatrixXd L31 = L.block(3 * s, 0, s, s);
+    const Eigen::MatrixXd K = U2.transpose() * L31 *
+                              L11.triangularView<Eigen::Lower>().solve(Eigen::MatrixXd::Identity(s, s));
+    const int np = order + (options.estimate_d ? 1 : 0);
+    Eigen::MatrixXd Phi(K.size(), np);
+    std::vector<Eigen::RowVectorXd> cak(s);  // C A^k
+    cak[0] = r.C.row(0);
+    for (int k = 1; k < s; ++k) cak[k] = cak[k - 1] * r.A;
+    for (int q = 0; q < np; ++q) {
+      Eigen::MatrixXd T = Eigen::MatrixXd::Zero(s, s);
+      for (int i = 0; i < s; ++i) {
+        for (int j = 0; j < s; ++j) {
+          if (q < order && i > j) T(i, j) = cak[i - j - 1][q];
+          if (q == order && i == j) T(i, j) = 1.0;
+        }
+      }
+      const Eigen::MatrixXd UT = U2.transpose() * T;
+      Phi.col(q) = Eigen::Map<const Eigen::VectorXd>(UT.data(), UT.size());
+    }
+    const Eigen::VectorXd th =
+        Phi.colPivHouseholderQr().solve(Eigen::Map<const Eigen::VectorXd>(K.data(), K.size()));
+    r.B = th.head(order);
+    r.D = Eigen::MatrixXd::Constant(1, 1, options.estimate_d ? th[order] : 0.0);
+  }
+  r.x0.resize(order, static_cast<Eigen::Index>(experiments.size()));
+  for (size_t e = 0; e < experiments.size(); ++e) {
+    r.x0.col(e) = EstimateInitialState(r.A, r.B, r.C, r.D, *experiments[e].u, *experiments[e].y);
+  }
+  return r;
+}
+
+}  // namespace vsds::identify

@@ -1,0 +1,86 @@
+#pragma once
+// Subspace initialization: PO-MOESP (Verhaegen's MOESP with past inputs and outputs as the
+// instrument, the variant SLICOT IB01AD/IB01ND calls METH = 'M') for A and C, then B, D and one
+// initial state per experiment by linear least squares on the simulated output (the "simulation"
+// estimate of B, D, the approach of SLICOT IB01CD, rather than N4SID's state-sequence regression).
+//
+// Steps, for s block rows and each experiment's j = N - 2s + 1 Hankel columns (experiments stacked
+// side by side):
+//   H = [U_f; U_p; Y_p; Y_f] = L Q^T  (L lower triangular, from a QR of H^T, or from a Cholesky
+//   factor of H H^T for long records), with row blocks U_f (s·m), W_p = [U_p; Y_p] (s·(m+l)),
+//   Y_f (s·l). The column space of L_32 (rows Y_f, columns W_p) is the extended observability
+//   matrix Γ_s: its n leading left singular vectors give Γ; C = Γ(1:l, :) and A solves the
+//   shift-invariance equation Γ_up A = Γ_down in the least-squares sense.
+#include <Eigen/Dense>
+#include <vector>
+
+namespace vsds::identify {
+
+enum class BdMethod {
+  // B, D from the N4SID state sequence: X̂ = Γᵀ L32 L22⁻¹ W_p, then D from y = C x̂ + D u and
+  // [B K] from x̂_{k+1} − A x̂_k = B u + K e (the LTIToolbox "A, C via MOESP, B, D via N4SID"
+  // variant; SLICOT's IB01PX regression on the projections differs in detail).
+  kN4sidState,
+  // B, D from the R factor (MOESP): U2ᵀ L31 L11⁻¹ = U2ᵀ H_s(B, D), U2 ⟂ Γ. Consistent for
+  // open-loop data with colored noise.
+  kMoesp,
+  // B, D, x0 by least squares on the simulated output (SLICOT IB01CD's approach): minimizes the
+  // output error directly for the fixed A, C, so it is the best start for the output-error
+  // refinement (the default).
+  kSimulation,
+};
+
+struct SubspaceOptions {
+  // How B and D are estimated once A and C are known.
+  BdMethod bd_method = BdMethod::kSimulation;
+  // Block rows s of the Hankel matrices (the prediction horizon). 0 = automatic:
+  // max(10, 2·order + 2), the usual rule that s must exceed the order with margin.
+  int block_rows = 0;
+  // Estimate the feedthrough D (else D = 0, the strictly proper model the refinement fits by
+  // default).
+  bool estimate_d = false;
+  // Above this many Hankel columns the R factor comes from a Cholesky factorization of the Gram
+  // matrix H H^T (one pass, O(j·rows²) with a BLAS-3 product) instead of a Householder QR of H^T:
+  // 3-4x faster; the squared condition number is harmless at the sizes where it is used because
+  // only the dominant singular subspace is taken.
+  int gram_threshold_columns = 20000;
+
+  bool IsValid(std::string* error) const;
+};
+
+struct SubspaceExperiment {
+  const Eigen::VectorXd* u;  // input samples
+  const Eigen::VectorXd* y;  // output samples
+};
+
+struct SubspaceResult {
+  // Discrete model at the data's sample time.
+  Eigen::MatrixXd A, B, C, D;
+  // Initial state of each experiment (n x experiments).
+  Eigen::MatrixXd x0;
+  // Singular values of L_32 (order-selection evidence: a gap after the n-th).
+  Eigen::VectorXd singular_values;
+  int block_rows = 0;
+  int hankel_columns = 0;
+  bool used_gram = false;
+};
+
+// Throws InputError when the data are too short for `order` and the block rows.
+SubspaceResult SubspaceIdentify(const std::vector<SubspaceExperiment>& experiments, int order,
+                                const SubspaceOptions& options);
+
+// Least-squares B, D (when estimate_d) and x0 per experiment for given A, C: the output is linear
+// in them. Used after the subspace step and to re-fit B, D on other data. Returns B (n x 1), D
+// (1 x 1) and x0 (n x experiments).
+struct LinearFitResult {
+  Eigen::MatrixXd B, D, x0;
+};
+LinearFitResult FitBDx0(const Eigen::MatrixXd& A, const Eigen::MatrixXd& C,
+                        const std::vector<SubspaceExperiment>& experiments, bool estimate_d);
+
+// Least-squares initial state of a discrete model on one record (all else fixed).
+Eigen::VectorXd EstimateInitialState(const Eigen::MatrixXd& Ad, const Eigen::MatrixXd& Bd,
+                                     const Eigen::MatrixXd& C, const Eigen::MatrixXd& D,
+                                     const Eigen::VectorXd& u, const Eigen::VectorXd& y);
+
+}  // namespace vsds::identify

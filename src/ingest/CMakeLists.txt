@@ -1,0 +1,1 @@
+vsds_add_library(ingest SOURCES log.cc DEPS vsds::common Eigen3::Eigen PRIVATE_DEPS MATIO::matio)

@@ -1,0 +1,665 @@
+#include "ingest/log.h"
+
+#include <matio.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <memory>
+#include <sstream>
+
+#include "common/error.h"
+
+namespace vsds::ingest {
+
+const char* DetrendName(Detrend d) {
+  switch (d) {
+    case Detrend::kNone: return "none";
+    case Detrend::kMean: return "mean";
+    case Detrend::kLinear: return "linear";
+  }
+  return "?";
+}
+
+bool LogSelection::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    if (error) *error = m;
+    return false;
+  };
+  if (input.empty() || output.empty()) return fail("input and output columns must be named");
+  if (input == output) return fail("input and output select the same column '" + input + "'");
+  if (!(sample_time_s >= 0.0) || !std::isfinite(sample_time_s))
+    return fail("sample time must be > 0 (or 0 = from the time column)");
+  if (!(sampling_tolerance > 0.0 && sampling_tolerance < 0.5))
+    return fail("sampling tolerance must be in (0, 0.5) samples");
+  if (min_samples < 2) return fail("min_samples must be at least 2");
+  if (decimation < 1) return fail("decimation factor must be >= 1");
+  if (!std::isnan(window_start_s) && !std::isnan(window_end_s) && window_end_s <= window_start_s)
+    return fail("time window end must be after its start");
+  return true;
+}
+
+namespace {
+
+std::string Lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+std::string Extension(const std::string& path) {
+  const size_t slash = path.find_last_of('/');
+  const size_t dot = path.find_last_of('.');
+  if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) return "";
+  return Lower(path.substr(dot + 1));
+}
+
+std::string Trim(const std::string& s) {
+  size_t b = 0, e = s.size();
+  while (b < e && std::isspace(static_cast<unsigned char>(s[b]))) ++b;
+  while (e > b && std::isspace(static_cast<unsigned char>(s[e - 1]))) --e;
+  return s.substr(b, e - b);
+}
+
+// Parses a whole cell as a double; false when not a number. NaN/Inf parse (and are checked later
+// with their own message).
+bool ParseDouble(const std::string& cell, double* value) {
+  if (cell.empty()) return false;
+  errno = 0;
+  char* end = nullptr;
+  const double v = std::strtod(cell.c_str(), &end);
+  if (end != cell.c_str() + cell.size()) return false;
+  if (errno == ERANGE && std::isfinite(v) && v != 0.0) return false;
+  *value = v;
+  return true;
+}
+
+// A positive integer (1-based column index) or -1.
+int ParseIndex(const std::string& s) {
+  if (s.empty() || s.size() > 6) return -1;
+  for (char c : s) {
+    if (!std::isdigit(static_cast<unsigned char>(c))) return -1;
+  }
+  return std::atoi(s.c_str());
+}
+
+std::string FormatNumber(double v) {
+  std::ostringstream os;
+  os.precision(6);
+  os << v;
+  return os.str();
+}
+
+// Raw signals before preprocessing.
+struct RawSignals {
+  std::vector<double> t, u, y;
+  bool has_time = false;
+  // Location of sample k for messages: "file:LINE" for text, "file: sample k" for .mat.
+  std::vector<int> line_of_sample;  // text formats only
+  std::string format;
+  std::map<std::string, std::string> metadata;
+};
+
+std::string SampleWhere(const std::string& path, const RawSignals& raw, size_t k,
+                        const std::string& signal) {
+  if (!raw.line_of_sample.empty()) {
+    return path + ":" + std::to_string(raw.line_of_sample[k]) + ": column '" + signal + "'";
+  }
+  return path + ": signal '" + signal + "' sample " + std::to_string(k + 1);
+}
+
+void CheckFinite(const std::string& path, const RawSignals& raw, const std::vector<double>& v,
+                 const std::string& name) {
+  for (size_t k = 0; k < v.size(); ++k) {
+    if (!std::isfinite(v[k])) {
+      throw InputError(SampleWhere(path, raw, k, name) + ": " +
+                       (std::isnan(v[k]) ? "NaN" : "Inf") + " value; expected a finite number");
+    }
+  }
+}
+
+// Reads the file into memory (a clear error when it cannot be opened).
+std::string ReadWholeFile(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw InputError(path + ": cannot open log file");
+  std::ostringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+// Splits text into lines, keeping 1-based line numbers.
+std::vector<std::pair<int, std::string>> SplitLines(const std::string& text) {
+  std::vector<std::pair<int, std::string>> lines;
+  size_t pos = 0;
+  int number = 0;
+  while (pos < text.size()) {
+    size_t end = text.find('\n', pos);
+    if (end == std::string::npos) end = text.size();
+    std::string line = text.substr(pos, end - pos);
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    lines.emplace_back(++number, std::move(line));
+    pos = end + 1;
+  }
+  return lines;
+}
+
+std::vector<std::string> SplitCsv(const std::string& line) {
+  std::vector<std::string> cells;
+  size_t pos = 0;
+  while (true) {
+    const size_t comma = line.find(',', pos);
+    cells.push_back(Trim(line.substr(pos, comma == std::string::npos ? std::string::npos
+                                                                      : comma - pos)));
+    if (comma == std::string::npos) break;
+    pos = comma + 1;
+  }
+  return cells;
+}
+
+std::vector<std::string> SplitWhitespace(const std::string& line) {
+  std::vector<std::string> cells;
+  std::istringstream is(line);
+  std::string cell;
+  while (is >> cell) cells.push_back(cell);
+  return cells;
+}
+
+bool IsBlankOrComment(const std::string& line) {
+  const std::string t = Trim(line);
+  return t.empty() || t[0] == '#' || t[0] == '%';
+}
+
+// Text log: CSV with header (comma-separated, or whitespace-separated with a header row) or
+// headerless whitespace-separated numbers.
+RawSignals ReadText(const std::string& path, const LogSelection& sel, bool force_csv) {
+  const std::string text = ReadWholeFile(path);
+  const auto lines = SplitLines(text);
+  RawSignals raw;
+  size_t first = 0;
+  for (; first < lines.size(); ++first) {
+    const std::string t = Trim(lines[first].second);
+    if (!t.empty() && t[0] == '#') {
+      const size_t colon = t.find(':');
+      if (colon != std::string::npos) {
+        raw.metadata[Trim(t.substr(1, colon - 1))] = Trim(t.substr(colon + 1));
+      }
+      continue;
+    }
+    if (!IsBlankOrComment(t)) break;
+  }
+  if (first == lines.size()) throw InputError(path + ": no data lines (expected a log)");
+  const std::string& first_line = lines[first].second;
+  const bool comma = first_line.find(',') != std::string::npos;
+  auto split = [&](const std::string& l) { return comma ? SplitCsv(l) : SplitWhitespace(l); };
+  std::vector<std::string> first_cells = split(first_line);
+  double probe;
+  bool headerless = !force_csv;
+  for (const auto& c : first_cells) {
+    if (!ParseDouble(c, &probe)) headerless = false;
+  }
+  std::vector<std::string> names;
+  size_t data_begin = first;
+  if (headerless) {
+    for (size_t i = 0; i < first_cells.size(); ++i) names.push_back(std::to_string(i + 1));
+    raw.format = "text";
+  } else {
+    names = first_cells;
+    data_begin = first + 1;
+    raw.format = comma ? "csv" : "text with header";
+  }
+  const int width = static_cast<int>(names.size());
+
+  // Column selection.
+  auto column_of = [&](const std::string& what, const std::string& sel_name, bool required,
+                       const std::string& conventional_index) -> int {
+    if (headerless) {
+      int idx = ParseIndex(sel_name);
+      if (idx < 0 && !conventional_index.empty()) idx = ParseIndex(conventional_index);
+      if (idx < 0) {
+        if (!required) return -1;
+        throw InputError(path + ": headerless file: " + what + " column must be a 1-based index, got '" +
+                         sel_name + "'");
+      }
+      if (idx < 1 || idx > width) {
+        throw InputError(path + ":" + std::to_string(lines[first].first) + ": " + what +
+                         " column " + std::to_string(idx) + " does not exist (the file has " +
+                         std::to_string(width) + " columns)");
+      }
+      return idx - 1;
+    }
+    for (int i = 0; i < width; ++i) {
+      if (names[i] == sel_name) return i;
+    }
+    if (!required) return -1;
+    std::string avail;
+    for (const auto& n : names) avail += (avail.empty() ? "" : ", ") + n;
+    throw InputError(path + ":" + std::to_string(lines[first].first) + ": unknown " + what +
+                     " column '" + sel_name + "' (header has: " + avail + ")");
+  };
+  const int iu = column_of("input", sel.input, true, sel.input == "u" ? "1" : "");
+  const int iy = column_of("output", sel.output, true, sel.output == "y" ? "2" : "");
+  // A headerless file has a time column only when an index is given explicitly.
+  const int it = headerless ? (ParseIndex(sel.time) > 0 ? column_of("time", sel.time, true, "") : -1)
+                            : column_of("time", sel.time, false, "");
+  if (iu == iy) throw InputError(path + ": input and output select the same column");
+  raw.has_time = it >= 0;
+
+  const size_t expected = lines.size() - data_begin;
+  raw.u.reserve(expected);
+  raw.y.reserve(expected);
+  if (raw.has_time) raw.t.reserve(expected);
+  raw.line_of_sample.reserve(expected);
+  for (size_t li = data_begin; li < lines.size(); ++li) {
+    const auto& [number, line] = lines[li];
+    if (IsBlankOrComment(line)) continue;
+    const std::vector<std::string> cells = split(line);
+    const std::string where = path + ":" + std::to_string(number);
+    if (static_cast<int>(cells.size()) != width) {
+      throw InputError(where + ": ragged row: expected " + std::to_string(width) +
+                       " fields (as the " + (headerless ? "first row" : "header") + "), got " +
+                       std::to_string(cells.size()));
+    }
+    auto cell = [&](int col) {
+      double v;
+      if (headerless) {
+        // Every cell of a headerless numeric file must be a number.
+        for (int c = 0; c < width; ++c) {
+          if (!ParseDouble(cells[c], &v)) {
+            throw InputError(where + ": column " + std::to_string(c + 1) + ": non-numeric cell '" +
+                             cells[c] + "'; expected a number");
+          }
+        }
+      }
+      if (!ParseDouble(cells[col], &v)) {
+        throw InputError(where + ": column '" + names[col] + "': non-numeric cell '" + cells[col] +
+                         "'; expected a number");
+      }
+      return v;
+    };
+    raw.u.push_back(cell(iu));
+    raw.y.push_back(cell(iy));
+    if (raw.has_time) raw.t.push_back(cell(it));
+    raw.line_of_sample.push_back(number);
+  }
+  CheckFinite(path, raw, raw.u, names[iu]);
+  CheckFinite(path, raw, raw.y, names[iy]);
+  if (raw.has_time) CheckFinite(path, raw, raw.t, names[it]);
+  return raw;
+}
+
+// ---- MATLAB files through libmatio ----
+
+struct MatFileCloser {
+  void operator()(mat_t* m) const { Mat_Close(m); }
+};
+struct MatVarFreer {
+  void operator()(matvar_t* v) const { Mat_VarFree(v); }
+};
+using MatFile = std::unique_ptr<mat_t, MatFileCloser>;
+using MatVar = std::unique_ptr<matvar_t, MatVarFreer>;
+
+bool IsNumericClass(matio_classes c) {
+  switch (c) {
+    case MAT_C_DOUBLE: case MAT_C_SINGLE: case MAT_C_INT8: case MAT_C_UINT8: case MAT_C_INT16:
+    case MAT_C_UINT16: case MAT_C_INT32: case MAT_C_UINT32: case MAT_C_INT64: case MAT_C_UINT64:
+      return true;
+    default:
+      return false;
+  }
+}
+
+// A real numeric vector out of a matio variable (data loaded).
+std::vector<double> MatVector(const std::string& path, const std::string& name, matvar_t* v) {
+  if (v == nullptr) throw InputError(path + ": signal '" + name + "': missing");
+  if (!IsNumericClass(v->class_type) || v->isComplex) {
+    throw InputError(path + ": signal '" + name + "': expected a real numeric vector");
+  }
+  size_t n = 1, non_singleton = 0;
+  for (int d = 0; d < v->rank; ++d) {
+    n *= v->dims[d];
+    if (v->dims[d] > 1) ++non_singleton;
+  }
+  if (non_singleton > 1) {
+    throw InputError(path + ": signal '" + name + "': expected a vector, got a " +
+                     std::to_string(v->dims[0]) + "x" + std::to_string(v->dims[1]) + " matrix");
+  }
+  if (v->data == nullptr && n > 0) throw InputError(path + ": signal '" + name + "': no data");
+  std::vector<double> out(n);
+  for (size_t k = 0; k < n; ++k) {
+    switch (v->class_type) {
+      case MAT_C_DOUBLE: out[k] = static_cast<const double*>(v->data)[k]; break;
+      case MAT_C_SINGLE: out[k] = static_cast<const float*>(v->data)[k]; break;
+      case MAT_C_INT8: out[k] = static_cast<const int8_t*>(v->data)[k]; break;
+      case MAT_C_UINT8: out[k] = static_cast<const uint8_t*>(v->data)[k]; break;
+      case MAT_C_INT16: out[k] = static_cast<const int16_t*>(v->data)[k]; break;
+      case MAT_C_UINT16: out[k] = static_cast<const uint16_t*>(v->data)[k]; break;
+      case MAT_C_INT32: out[k] = static_cast<const int32_t*>(v->data)[k]; break;
+      case MAT_C_UINT32: out[k] = static_cast<const uint32_t*>(v->data)[k]; break;
+      case MAT_C_INT64: out[k] = static_cast<double>(static_cast<const int64_t*>(v->data)[k]); break;
+      case MAT_C_UINT64: out[k] = static_cast<double>(static_cast<const uint64_t*>(v->data)[k]); break;
+      default: break;
+    }
+  }
+  return out;
+}
+
+std::string MatString(matvar_t* v) {
+  if (v == nullptr || v->class_type != MAT_C_CHAR || v->data == nullptr) return "";
+  size_t n = 1;
+  for (int d = 0; d < v->rank; ++d) n *= v->dims[d];
+  std::string s;
+  if (v->data_type == MAT_T_UINT16 || v->data_type == MAT_T_UTF16 || v->data_size == 2) {
+    const uint16_t* p = static_cast<const uint16_t*>(v->data);
+    for (size_t k = 0; k < n; ++k) s.push_back(static_cast<char>(p[k] & 0x7f));
+  } else {
+    const char* p = static_cast<const char*>(v->data);
+    s.assign(p, p + n);
+  }
+  return s;
+}
+
+// The last component of a dSPACE signal path ("Model Root/Plant/y" → "y").
+std::string LastComponent(const std::string& s) {
+  const size_t slash = s.find_last_of("/\\");
+  std::string last = slash == std::string::npos ? s : s.substr(slash + 1);
+  if (last.size() >= 2 && last.front() == '"' && last.back() == '"') last = last.substr(1, last.size() - 2);
+  return Trim(last);
+}
+
+RawSignals ReadMat(const std::string& path, const LogSelection& sel) {
+  MatFile mat(Mat_Open(path.c_str(), MAT_ACC_RDONLY));
+  if (!mat) throw InputError(path + ": cannot open as a MATLAB .mat file (v5 or v7.3 expected)");
+  RawSignals raw;
+  const mat_ft version = Mat_GetVersion(mat.get());
+  raw.format = version == MAT_FT_MAT73 ? "mat-v7.3" : version == MAT_FT_MAT5 ? "mat-v5" : "mat-v4";
+
+  // Inventory of the top-level variables.
+  std::vector<std::string> names;
+  std::string dspace_struct;
+  while (true) {
+    MatVar info(Mat_VarReadNextInfo(mat.get()));
+    if (!info) break;
+    if (info->name == nullptr) continue;
+    names.push_back(info->name);
+    if (info->class_type == MAT_C_STRUCT && dspace_struct.empty()) {
+      char* const* fields = Mat_VarGetStructFieldnames(info.get());
+      const unsigned nf = Mat_VarGetNumberOfFields(info.get());
+      bool has_x = false, has_y = false;
+      for (unsigned f = 0; f < nf; ++f) {
+        if (fields[f] && std::string(fields[f]) == "X") has_x = true;
+        if (fields[f] && std::string(fields[f]) == "Y") has_y = true;
+      }
+      if (has_x && has_y) dspace_struct = info->name;
+    }
+  }
+  auto has_var = [&](const std::string& n) {
+    return std::find(names.begin(), names.end(), n) != names.end();
+  };
+  auto read_var = [&](const std::string& n) {
+    MatVar v(Mat_VarRead(mat.get(), n.c_str()));
+    if (!v) throw InputError(path + ": signal '" + n + "': cannot be read");
+    return MatVector(path, n, v.get());
+  };
+
+  if (has_var(sel.input) || has_var(sel.output) || dspace_struct.empty()) {
+    // Flat layout: one vector per signal.
+    for (const auto* s : {&sel.input, &sel.output}) {
+      if (!has_var(*s)) {
+        std::string avail;
+        for (const auto& n : names) avail += (avail.empty() ? "" : ", ") + n;
+        throw InputError(path + ": unknown signal '" + *s + "' (variables: " +
+                         (avail.empty() ? "none" : avail) + ")");
+      }
+    }
+    raw.u = read_var(sel.input);
+    raw.y = read_var(sel.output);
+    if (has_var(sel.time)) {
+      raw.t = read_var(sel.time);
+      raw.has_time = true;
+    }
+  } else {
+    raw.format += " dSPACE";
+    MatVar s(Mat_VarRead(mat.get(), dspace_struct.c_str()));
+    if (!s) throw InputError(path + ": struct '" + dspace_struct + "': cannot be read");
+    const std::string where = path + ": struct '" + dspace_struct + "'";
+    matvar_t* x = Mat_VarGetStructFieldByName(s.get(), "X", 0);
+    matvar_t* y = Mat_VarGetStructFieldByName(s.get(), "Y", 0);
+    if (x == nullptr || x->class_type != MAT_C_STRUCT || y == nullptr ||
+        y->class_type != MAT_C_STRUCT) {
+      throw InputError(where + ": expected struct fields X and Y (dSPACE ControlDesk layout)");
+    }
+    matvar_t* xdata = Mat_VarGetStructFieldByName(x, "Data", 0);
+    if (xdata == nullptr) throw InputError(where + ": X(1).Data (time) is missing");
+    raw.t = MatVector(path, dspace_struct + ".X(1).Data", xdata);
+    raw.has_time = true;
+    size_t ny = 1;
+    for (int d = 0; d < y->rank; ++d) ny *= y->dims[d];
+    std::vector<std::string> signal_names;
+    int iu = -1, iy = -1;
+    for (size_t k = 0; k < ny; ++k) {
+      const std::string full = MatString(Mat_VarGetStructFieldByName(y, "Name", k));
+      signal_names.push_back(full);
+      for (auto [sel_name, idx] : {std::pair<const std::string*, int*>{&sel.input, &iu},
+                                   std::pair<const std::string*, int*>{&sel.output, &iy}}) {
+        if (*idx < 0 && (full == *sel_name || LastComponent(full) == *sel_name)) {
+          *idx = static_cast<int>(k);
+        }
+      }
+    }
+    for (auto [sel_name, idx] : {std::pair<const std::string*, int>{&sel.input, iu},
+                                 std::pair<const std::string*, int>{&sel.output, iy}}) {
+      if (idx < 0) {
+        std::string avail;
+        for (const auto& n : signal_names) avail += (avail.empty() ? "" : ", ") + n;
+        throw InputError(where + ": unknown signal '" + *sel_name + "' (Y(k).Name: " +
+                         (avail.empty() ? "none" : avail) + ")");
+      }
+    }
+    raw.u = MatVector(path, sel.input, Mat_VarGetStructFieldByName(y, "Data", iu));
+    raw.y = MatVector(path, sel.output, Mat_VarGetStructFieldByName(y, "Data", iy));
+  }
+  const size_t n = raw.u.size();
+  auto check_len = [&](const std::vector<double>& v, const std::string& name) {
+    if (v.size() != n) {
+      throw InputError(path + ": signal '" + name + "' has " + std::to_string(v.size()) +
+                       " samples, signal '" + sel.input + "' has " + std::to_string(n));
+    }
+  };
+  check_len(raw.y, sel.output);
+  if (raw.has_time) check_len(raw.t, raw.format.find("dSPACE") != std::string::npos ? "X(1).Data" : sel.time);
+  CheckFinite(path, raw, raw.u, sel.input);
+  CheckFinite(path, raw, raw.y, sel.output);
+  if (raw.has_time) CheckFinite(path, raw, raw.t, sel.time);
+  return raw;
+}
+
+// Symmetric windowed-sinc low-pass for decimation by `factor`: cutoff at 80 % of the new Nyquist
+// frequency, Blackman window, 16 taps per decimation step on each side (stop-band attenuation
+// ~ 70 dB, enough for 16-bit-class transducer data).
+std::vector<double> DecimationFilter(int factor) {
+  const int half = 16 * factor;
+  const double fc = 0.8 / factor;  // cutoff as a fraction of the original Nyquist frequency
+  std::vector<double> h(2 * half + 1);
+  double sum = 0;
+  for (int k = -half; k <= half; ++k) {
+    const double x = M_PI * fc * k;
+    const double sinc = k == 0 ? 1.0 : std::sin(x) / x;
+    const double w = 0.42 + 0.5 * std::cos(M_PI * k / half) + 0.08 * std::cos(2 * M_PI * k / half);
+    h[k + half] = fc * sinc * w;
+    sum += h[k + half];
+  }
+  for (double& v : h) v /= sum;  // unit DC gain
+  return h;
+}
+
+Log Preprocess(const std::string& label, const std::string& format, std::vector<double> t,
+               bool has_time, std::vector<double> u, std::vector<double> y, double sample_time_s,
+               const LogSelection& sel, const std::vector<int>& line_of_sample,
+               double worst_dev) {
+  Log log;
+  log.source = label;
+  log.format = format;
+  log.input_name = sel.input;
+  log.output_name = sel.output;
+  log.raw_samples = static_cast<int>(u.size());
+  const double ts = sample_time_s;
+  // Window.
+  size_t begin = 0, end = u.size();
+  const double t0 = has_time ? t.front() : 0.0;
+  auto time_of = [&](size_t k) { return has_time ? t[k] : t0 + ts * static_cast<double>(k); };
+  if (!std::isnan(sel.window_start_s)) {
+    while (begin < end && time_of(begin) < sel.window_start_s - 1e-9 * ts) ++begin;
+  }
+  if (!std::isnan(sel.window_end_s)) {
+    while (end > begin && time_of(end - 1) > sel.window_end_s + 1e-9 * ts) --end;
+  }
+  log.start_time_s = begin < u.size() ? time_of(begin) : t0;
+  Eigen::VectorXd uu = Eigen::Map<Eigen::VectorXd>(u.data() + begin, end - begin);
+  Eigen::VectorXd yy = Eigen::Map<Eigen::VectorXd>(y.data() + begin, end - begin);
+  (void)line_of_sample;
+  if (sel.decimation > 1) {
+    uu = Decimate(uu, sel.decimation);
+    yy = Decimate(yy, sel.decimation);
+  }
+  log.decimation = sel.decimation;
+  log.sample_time_s = ts * sel.decimation;
+  if (uu.size() < sel.min_samples) {
+    throw InputError(label + ": too short: " + std::to_string(uu.size()) +
+                     " samples after windowing/decimation, at least " +
+                     std::to_string(sel.min_samples) + " needed");
+  }
+  log.detrend = sel.detrend;
+  const Eigen::Index n = uu.size();
+  if (sel.detrend == Detrend::kMean) {
+    log.input_offset = uu.mean();
+    log.output_offset = yy.mean();
+    uu.array() -= log.input_offset;
+    yy.array() -= log.output_offset;
+  } else if (sel.detrend == Detrend::kLinear) {
+    // Least-squares line a + b·t_k over the record, t_k = k·Ts from the first sample kept.
+    const Eigen::VectorXd k = Eigen::VectorXd::LinSpaced(n, 0.0, static_cast<double>(n - 1));
+    const double km = k.mean();
+    const double skk = (k.array() - km).square().sum();
+    for (auto [v, off, slope] : {std::tuple<Eigen::VectorXd*, double*, double*>{&uu, &log.input_offset, &log.input_slope},
+                                 std::tuple<Eigen::VectorXd*, double*, double*>{&yy, &log.output_offset, &log.output_slope}}) {
+      const double vm = v->mean();
+      const double b = skk > 0 ? ((k.array() - km) * (v->array() - vm)).sum() / skk : 0.0;
+      *off = vm - b * km;
+      *slope = b / log.sample_time_s;
+      v->array() -= *off + b * k.array();
+    }
+  }
+  log.u = std::move(uu);
+  log.y = std::move(yy);
+  log.worst_sampling_deviation = worst_dev;
+  return log;
+}
+
+}  // namespace
+
+Eigen::VectorXd Decimate(const Eigen::VectorXd& x, int factor) {
+  VSDS_CHECK(factor >= 1, "Decimate: factor must be >= 1");
+  if (factor == 1) return x;
+  const std::vector<double> h = DecimationFilter(factor);
+  const int half = static_cast<int>(h.size() / 2);
+  const Eigen::Index n = x.size();
+  const Eigen::Index m = (n + factor - 1) / factor;
+  Eigen::VectorXd out(m);
+  for (Eigen::Index j = 0; j < m; ++j) {
+    const Eigen::Index c = j * factor;
+    double acc = 0;
+    for (int k = -half; k <= half; ++k) {
+      Eigen::Index i = c + k;
+      // Odd (point) reflection at the ends keeps the filtered signal's level and slope there,
+      // which avoids the step a zero padding would create.
+      double v;
+      if (i < 0) {
+        v = 2 * x[0] - x[std::min<Eigen::Index>(-i, n - 1)];
+      } else if (i >= n) {
+        v = 2 * x[n - 1] - x[std::max<Eigen::Index>(2 * (n - 1) - i, 0)];
+      } else {
+        v = x[i];
+      }
+      acc += h[k + half] * v;
+    }
+    out[j] = acc;
+  }
+  return out;
+}
+
+Log MakeLog(const std::string& label, const Eigen::VectorXd& u, const Eigen::VectorXd& y,
+            double sample_time_s, const LogSelection& selection) {
+  std::string err;
+  if (!selection.IsValid(&err)) throw InputError(label + ": " + err);
+  if (u.size() != y.size()) {
+    throw InputError(label + ": input has " + std::to_string(u.size()) + " samples, output " +
+                     std::to_string(y.size()));
+  }
+  if (!u.allFinite() || !y.allFinite()) throw InputError(label + ": non-finite samples");
+  if (!(sample_time_s > 0) || !std::isfinite(sample_time_s))
+    throw InputError(label + ": sample time must be > 0");
+  std::vector<double> uu(u.data(), u.data() + u.size()), yy(y.data(), y.data() + y.size());
+  return Preprocess(label, "memory", {}, false, std::move(uu), std::move(yy), sample_time_s,
+                    selection, {}, 0.0);
+}
+
+Log LoadLog(const std::string& path, const LogSelection& sel) {
+  std::string err;
+  if (!sel.IsValid(&err)) throw InputError(path + ": " + err);
+  const std::string ext = Extension(path);
+  RawSignals raw = ext == "mat" ? ReadMat(path, sel) : ReadText(path, sel, ext == "csv");
+  const size_t n = raw.u.size();
+  if (n < static_cast<size_t>(sel.min_samples)) {
+    throw InputError(path + ": too short: " + std::to_string(n) + " samples, at least " +
+                     std::to_string(sel.min_samples) + " needed");
+  }
+  double ts = sel.sample_time_s;
+  double worst = 0.0;
+  if (raw.has_time) {
+    const std::string tname = raw.format.find("dSPACE") != std::string::npos ? "X(1).Data" : sel.time;
+    for (size_t k = 1; k < n; ++k) {
+      if (!(raw.t[k] > raw.t[k - 1])) {
+        throw InputError(SampleWhere(path, raw, k, tname) + ": time is not increasing (" +
+                         FormatNumber(raw.t[k]) + " after " + FormatNumber(raw.t[k - 1]) + ")");
+      }
+    }
+    const double ts_est = (raw.t[n - 1] - raw.t[0]) / static_cast<double>(n - 1);
+    size_t worst_k = 0;
+    for (size_t k = 0; k < n; ++k) {
+      const double dev = std::abs(raw.t[k] - raw.t[0] - ts_est * static_cast<double>(k)) / ts_est;
+      if (dev > worst) {
+        worst = dev;
+        worst_k = k;
+      }
+    }
+    if (worst > sel.sampling_tolerance) {
+      throw InputError(SampleWhere(path, raw, worst_k, tname) +
+                       ": non-uniform sampling: time deviates from the uniform grid (Ts = " +
+                       FormatNumber(ts_est) + " s) by " + FormatNumber(worst) +
+                       " samples; tolerance " + FormatNumber(sel.sampling_tolerance) +
+                       " (--sampling-tolerance)");
+    }
+    if (ts > 0 && std::abs(ts - ts_est) > sel.sampling_tolerance * ts / static_cast<double>(n)) {
+      // Over the whole record a wrong sample time accumulates: compare at the record's end.
+      if (std::abs(ts - ts_est) * static_cast<double>(n - 1) > sel.sampling_tolerance * ts) {
+        throw InputError(path + ": --sample-time " + FormatNumber(ts) +
+                         " s disagrees with the time column '" + tname + "' (" +
+                         FormatNumber(ts_est) + " s)");
+      }
+    }
+    ts = ts_est;
+  } else if (!(ts > 0)) {
+    throw InputError(path + ": the log has no time column" +
+                     (raw.format.rfind("text", 0) == 0 && raw.format == "text"
+                          ? std::string(" (headerless file)")
+                          : std::string(" '") + sel.time + "'") +
+                     ": give the sample time (--sample-time S)");
+  }
+  Log log = Preprocess(path, raw.format, std::move(raw.t), raw.has_time, std::move(raw.u),
+                       std::move(raw.y), ts, sel, raw.line_of_sample, worst);
+  log.metadata = std::move(raw.metadata);
+  return log;
+}
+
+}  // namespace vsds::ingest

@@ -1,0 +1,1 @@
+vsds_add_test(identify_test SOURCES subspace_test.cc identify_test.cc DEPS vsds::identify vsds::ingest)

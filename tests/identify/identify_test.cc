@@ -1,0 +1,199 @@
+// End-to-end identification: synthetic chirp logs from the drive models of system.md section 3
+// (exact ZOH simulation, so the true discrete system is known), and the DaISy real-data targets.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <complex>
+#include <random>
+
+#include "common/linear_systems.h"
+#include "identify/identify.h"
+#include "testing/test_paths.h"
+
+namespace vsds::identify {
+namespace {
+
+StateSpaceModel Plunge() {
+  StateSpaceModel m;
+  m.A = (Eigen::MatrixXd(2, 2) << -8.791, 364, -273.8, -165.9).finished();
+  m.B = (Eigen::MatrixXd(2, 1) << 45.5, 29.19).finished();
+  m.C = (Eigen::MatrixXd(1, 2) << 25.53, 3.903).finished();
+  m.D = Eigen::MatrixXd::Zero(1, 1);
+  return m;
+}
+
+StateSpaceModel Pitch() {
+  StateSpaceModel m;
+  m.A = (Eigen::MatrixXd(2, 2) << 18.67, -464, 429.1, -716.3).finished();
+  m.B = (Eigen::MatrixXd(2, 1) << 5823, 7501).finished();
+  m.C = (Eigen::MatrixXd(1, 2) << 0.4412, -0.0669).finished();
+  m.D = Eigen::MatrixXd::Zero(1, 1);
+  return m;
+}
+
+// Logarithmic chirp f0 → f1 over duration_s, amplitude 1 V, sampled at rate_hz.
+Eigen::VectorXd LogChirp(double f0, double f1, double duration_s, double rate_hz) {
+  const int n = static_cast<int>(duration_s * rate_hz);
+  Eigen::VectorXd u(n);
+  const double k = std::log(f1 / f0) / duration_s;
+  for (int i = 0; i < n; ++i) {
+    const double t = i / rate_hz;
+    u[i] = std::sin(2 * M_PI * f0 * (std::exp(k * t) - 1.0) / k);
+  }
+  return u;
+}
+
+Eigen::VectorXd Simulate(const StateSpaceModel& m, const Eigen::VectorXd& u, double ts) {
+  const DiscretePair d = DiscretizeZoh(m.A, m.B, ts);
+  return SimulateDiscrete(d.Ad, d.Bd, m.C, m.D, Eigen::VectorXd::Zero(m.num_states()), u).col(0);
+}
+
+// Largest relative pole error after matching poles by nearest neighbour.
+double WorstPoleError(const StateSpaceModel& est, const StateSpaceModel& truth) {
+  const Eigen::VectorXcd pe = Poles(est), pt = Poles(truth);
+  double worst = 0;
+  for (Eigen::Index i = 0; i < pt.size(); ++i) {
+    double best = 1e300;
+    for (Eigen::Index j = 0; j < pe.size(); ++j) best = std::min(best, std::abs(pe[j] - pt[i]));
+    worst = std::max(worst, best / std::abs(pt[i]));
+  }
+  return worst;
+}
+
+struct SyntheticCase {
+  const char* name;
+  StateSpaceModel model;
+};
+
+// Noiseless 1-150 Hz log chirp at 10 kHz: poles within 0.1 % and fit ≥ 99.9 % (the issue's
+// targets). 20 s = 200 000 samples for the plunge drive (the benchmark's size); 5 s for pitch to
+// keep the suite fast (same excitation band, a faster sweep).
+TEST(IdentifySynthetic, NoiselessDrivesIdentifyBack) {
+  constexpr double kRateHz = 10000, kTs = 1.0 / kRateHz;
+  constexpr double kPoleTol = 1e-3, kMinFit = 99.9;
+  for (const auto& [name, truth, duration] :
+       {std::tuple<const char*, StateSpaceModel, double>{"plunge", Plunge(), 20.0},
+        std::tuple<const char*, StateSpaceModel, double>{"pitch", Pitch(), 5.0}}) {
+    const Eigen::VectorXd u = LogChirp(1, 150, duration, kRateHz);
+    const Eigen::VectorXd y = Simulate(truth, u, kTs);
+    const ingest::Log log = ingest::MakeLog(name, u, y, kTs);
+    const IdentifyResult r = Identify({log}, IdentifyOptions());
+    SCOPED_TRACE(r.summary.BriefReport());
+    EXPECT_EQ(r.model.time_domain, TimeDomain::kContinuous);
+    EXPECT_LT(WorstPoleError(r.model, truth), kPoleTol) << name;
+    EXPECT_GE(r.summary.estimation_percent, kMinFit) << name;
+    EXPECT_NEAR(DcGain(r.model)(0, 0), DcGain(truth)(0, 0), 1e-3 * std::abs(DcGain(truth)(0, 0)));
+  }
+}
+
+// 30 dB SNR white sensor noise: fit consistent with the noise level (noise-to-signal 1/31.6 →
+// fit ≈ 100·(1 − 0.0316) = 96.8 %), poles within 2 %, and a validation log with its own noise.
+TEST(IdentifySynthetic, ThirtyDbNoise) {
+  constexpr double kRateHz = 10000, kTs = 1.0 / kRateHz;
+  const StateSpaceModel truth = Plunge();
+  std::mt19937 rng(42);
+  std::normal_distribution<double> g;
+  auto noisy = [&](double duration) {
+    const Eigen::VectorXd u = LogChirp(1, 150, duration, kRateHz);
+    Eigen::VectorXd y = Simulate(truth, u, kTs);
+    const double rms = std::sqrt((y.array() - y.mean()).square().mean());
+    const double sigma = rms / std::pow(10.0, 30.0 / 20.0);
+    for (Eigen::Index k = 0; k < y.size(); ++k) y[k] += sigma * g(rng);
+    return ingest::MakeLog("noisy", u, y, kTs);
+  };
+  const ingest::Log est = noisy(5.0), val = noisy(5.0);
+  const IdentifyResult r = Identify({est}, IdentifyOptions(), {val});
+  SCOPED_TRACE(r.summary.BriefReport());
+  const double expected_fit = 100.0 * (1.0 - std::pow(10.0, -30.0 / 20.0));
+  // The optimum leaves exactly the noise as residual: fit within 0.3 points of the noise bound
+  // (sampling variation of the noise's norm over 5e4 samples is ~0.01 points; 0.3 allows the
+  // estimation error of 4 + 2 parameters).
+  EXPECT_NEAR(r.summary.estimation_percent, expected_fit, 0.3);
+  EXPECT_NEAR(r.summary.validation_percent, expected_fit, 0.3);
+  EXPECT_LT(WorstPoleError(r.model, truth), 0.02);
+  // With white measurement noise the output-error residual is white and independent of u.
+  EXPECT_TRUE(r.summary.estimation.front().cross_correlation.pass);
+  // Pole standard deviations are reported and small with this excitation.
+  ASSERT_EQ(r.summary.poles.size(), 2u);
+  for (const auto& p : r.summary.poles) EXPECT_LT(p.relative_std, 0.01);
+}
+
+// The source's narrow 2-5 Hz chirp does not excite the 50-70 Hz poles: the report must say so.
+TEST(IdentifySynthetic, NarrowChirpIsFlaggedAsPoorlyDetermined) {
+  constexpr double kRateHz = 10000, kTs = 1.0 / kRateHz;
+  const StateSpaceModel truth = Plunge();
+  std::mt19937 rng(3);
+  std::normal_distribution<double> g;
+  const Eigen::VectorXd u = LogChirp(2, 5, 5.0, kRateHz);
+  Eigen::VectorXd y = Simulate(truth, u, kTs);
+  const double sigma = std::sqrt((y.array() - y.mean()).square().mean()) / 31.6;
+  for (Eigen::Index k = 0; k < y.size(); ++k) y[k] += sigma * g(rng);
+  const IdentifyResult r = Identify({ingest::MakeLog("narrow", u, y, kTs)}, IdentifyOptions());
+  const std::string report = r.summary.BriefReport();
+  SCOPED_TRACE(report);
+  bool excitation = false, poorly = false;
+  for (const auto& w : r.summary.warnings) {
+    excitation |= w.find("excitation") != std::string::npos;
+    poorly |= w.find("poorly determined") != std::string::npos;
+  }
+  EXPECT_TRUE(excitation);
+  EXPECT_TRUE(poorly);
+  double worst_rel_std = 0;
+  for (const auto& p : r.summary.poles) worst_rel_std = std::max(worst_rel_std, std::isnan(p.relative_std) ? 1e9 : p.relative_std);
+  EXPECT_GT(worst_rel_std, 0.10);
+  EXPECT_NE(report.find("WARNING"), std::string::npos);
+}
+
+// ---- DaISy real data (../shared/data/benchmarks/README.md): discrete models, Ts = 1,
+// estimate on the first part, validate on the rest. Targets of issue 3. ----
+struct RealCase {
+  const char* file;
+  int split, order, block_rows;
+  // Feedthrough: the robot arm's output is an acceleration, which responds to the torque input
+  // within the sample (D ≠ 0 physically); the dryer (transport delay) and the flutter data do not.
+  bool fit_d;
+  double min_validation_percent;
+};
+
+void RunRealCase(const RealCase& c) {
+  ingest::LogSelection sel;
+  sel.input = "1";
+  sel.output = "2";
+  sel.sample_time_s = 1.0;
+  sel.detrend = ingest::Detrend::kNone;
+  const ingest::Log all = ingest::LoadLog(testing::BenchmarkData(c.file), sel);
+  // Each part has its own mean removed (LogSelection's default detrend, what the CLI does with
+  // an estimation and a validation log).
+  const Eigen::VectorXd& u = all.u;
+  const Eigen::VectorXd& y = all.y;
+  const ingest::Log est = ingest::MakeLog(std::string(c.file) + "[est]", u.head(c.split), y.head(c.split), 1.0);
+  const ingest::Log val = ingest::MakeLog(std::string(c.file) + "[val]", u.tail(u.size() - c.split),
+                                          y.tail(y.size() - c.split), 1.0);
+  IdentifyOptions o;
+  o.order = c.order;
+  o.time_domain = TimeDomain::kDiscrete;
+  o.subspace.block_rows = c.block_rows;
+  o.fit_d = c.fit_d;
+  const IdentifyResult r = Identify({est}, o, {val});
+  SCOPED_TRACE(r.summary.BriefReport());
+  std::printf("%s order %d: estimation %.2f %%, validation %.2f %% (subspace %.2f %%)\n", c.file,
+              c.order, r.summary.estimation_percent, r.summary.validation_percent,
+              r.summary.subspace_estimation_percent);
+  EXPECT_GE(r.summary.validation_percent, c.min_validation_percent);
+}
+
+TEST(IdentifyRealData, Dryer) {
+  VSDS_REQUIRE_SHARED();
+  RunRealCase({"dryer.dat", 500, 3, 15, false, 89.5});
+}
+TEST(IdentifyRealData, RobotArm) {
+  VSDS_REQUIRE_SHARED();
+  RunRealCase({"robot_arm.dat", 512, 4, 20, true, 96.4});
+}
+TEST(IdentifyRealData, Flutter) {
+  VSDS_REQUIRE_SHARED();
+  RunRealCase({"flutter.dat", 600, 2, 15, false, 56.0});
+}
+
+}  // namespace
+}  // namespace vsds::identify
