@@ -1,0 +1,159 @@
+// vsds identify: chirp logs → vsds.model/1 (interfaces.md "vsds identify").
+#include <cstdio>
+#include <limits>
+#include <iostream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "apps/vsds/commands.h"
+#include "common/error.h"
+#include "common/state_space.h"
+#include "identify/identify.h"
+#include "ingest/log.h"
+
+namespace vsds::cli {
+namespace {
+
+struct IdentifyArgs {
+  std::vector<std::string> logs, validate;
+  std::string input = "u", output = "y", time = "t";
+  double sample_time_s = 0.0;
+  std::string order = "2";
+  std::string time_domain = "continuous";
+  std::string name = "model";
+  std::string out;
+  bool verbose = false;
+  std::string detrend = "mean";
+  int decimate = 1;
+  double start_s = std::numeric_limits<double>::quiet_NaN();
+  double end_s = std::numeric_limits<double>::quiet_NaN();
+  double sampling_tolerance = ingest::LogSelection().sampling_tolerance;
+  bool fit_d = false;
+  std::string shooting = "auto";
+  int block_rows = 0;
+  int segment_samples = identify::RefineOptions().segment_samples;
+  std::string input_unit = "V", output_unit = "";
+  bool no_refine = false;
+};
+
+void Run(const IdentifyArgs& a) {
+  ingest::LogSelection sel;
+  sel.input = a.input;
+  sel.output = a.output;
+  sel.time = a.time;
+  sel.sample_time_s = a.sample_time_s;
+  sel.sampling_tolerance = a.sampling_tolerance;
+  sel.decimation = a.decimate;
+  sel.window_start_s = a.start_s;
+  sel.window_end_s = a.end_s;
+  if (a.detrend == "none") {
+    sel.detrend = ingest::Detrend::kNone;
+  } else if (a.detrend == "mean") {
+    sel.detrend = ingest::Detrend::kMean;
+  } else if (a.detrend == "linear") {
+    sel.detrend = ingest::Detrend::kLinear;
+  } else {
+    throw InputError("--detrend: expected none, mean or linear, got '" + a.detrend + "'");
+  }
+  std::string err;
+  if (!sel.IsValid(&err)) throw InputError("vsds identify: " + err);
+
+  identify::IdentifyOptions o;
+  if (a.order == "auto") {
+    o.auto_order = true;
+  } else {
+    size_t pos = 0;
+    int n = 0;
+    try {
+      n = std::stoi(a.order, &pos);
+    } catch (const std::exception&) {
+      pos = 0;
+    }
+    if (pos != a.order.size() || n < 1 || n > identify::kMaxOrder) {
+      throw InputError("--order: expected an integer 1.." + std::to_string(identify::kMaxOrder) +
+                       " or 'auto', got '" + a.order + "'");
+    }
+    o.order = n;
+  }
+  if (a.time_domain == "continuous") {
+    o.time_domain = TimeDomain::kContinuous;
+  } else if (a.time_domain == "discrete") {
+    o.time_domain = TimeDomain::kDiscrete;
+  } else {
+    throw InputError("--time-domain: expected continuous or discrete, got '" + a.time_domain + "'");
+  }
+  if (a.shooting == "auto") {
+    o.refinement.shooting = identify::Shooting::kAuto;
+  } else if (a.shooting == "single") {
+    o.refinement.shooting = identify::Shooting::kSingle;
+  } else if (a.shooting == "multiple") {
+    o.refinement.shooting = identify::Shooting::kMultiple;
+  } else {
+    throw InputError("--shooting: expected auto, single or multiple, got '" + a.shooting + "'");
+  }
+  o.refinement.segment_samples = a.segment_samples;
+  o.subspace.block_rows = a.block_rows;
+  o.fit_d = a.fit_d;
+  o.refine = !a.no_refine;
+  o.name = a.name;
+  o.input = {a.input, a.input_unit};
+  o.output = {a.output, a.output_unit};
+  if (!o.IsValid(&err)) throw InputError("vsds identify: " + err);
+
+  std::vector<ingest::Log> logs, validation;
+  for (const auto& path : a.logs) logs.push_back(ingest::LoadLog(path, sel));
+  for (const auto& path : a.validate) validation.push_back(ingest::LoadLog(path, sel));
+  const identify::IdentifyResult r = identify::Identify(logs, o, validation);
+  SaveModel(a.out, r.model);
+  std::cout << (a.verbose ? r.summary.FullReport() : r.summary.BriefReport());
+  std::cout << "wrote " << a.out << "\n";
+}
+
+void AddIdentify(CLI::App& app, const char* name, const char* purpose) {
+  auto args = std::make_shared<IdentifyArgs>();
+  CLI::App* sub = app.add_subcommand(name, purpose);
+  sub->footer(
+      "Fit percent: 100*(1 - |y - yhat| / |y - mean(y)|) of the simulated output, initial state "
+      "estimated by least squares on each log.\nExamples:\n"
+      "  vsds identify --log chirp.csv --out plunge.json\n"
+      "  vsds identify --log dryer.dat --input 1 --output 2 --sample-time 1 --time-domain "
+      "discrete --order 3 --out dryer.json");
+  sub->add_option("--log", args->logs, "Estimation log (CSV, headerless .dat, .mat); repeat for "
+                                       "several experiments of one plant")
+      ->required();
+  sub->add_option("--input", args->input, "Input column: name, or 1-based index for headerless files")
+      ->capture_default_str();
+  sub->add_option("--output", args->output, "Output column: name or 1-based index")->capture_default_str();
+  sub->add_option("--time", args->time, "Time column (seconds)")->capture_default_str();
+  sub->add_option("--sample-time", args->sample_time_s,
+                  "Sample time in seconds (required without a time column)");
+  sub->add_option("--order", args->order, "Model order 1..8, or 'auto' (tries 1..4)")->capture_default_str();
+  sub->add_option("--time-domain", args->time_domain, "continuous or discrete")->capture_default_str();
+  sub->add_option("--validate", args->validate, "Validation log; repeatable");
+  sub->add_option("--name", args->name, "Model name written into the model file")->capture_default_str();
+  sub->add_option("--out", args->out, "Model file to write (vsds.model/1)")->required();
+  sub->add_flag("--verbose", args->verbose, "Full report (per-log tests, frequency response, Ceres)");
+  sub->add_option("--detrend", args->detrend, "none, mean or linear (applied to each log)")->capture_default_str();
+  sub->add_option("--decimate", args->decimate, "Anti-aliased decimation factor")->capture_default_str();
+  sub->add_option("--start", args->start_s, "Use samples from this time on (s)");
+  sub->add_option("--end", args->end_s, "Use samples up to this time (s)");
+  sub->add_option("--sampling-tolerance", args->sampling_tolerance,
+                  "Largest accepted time-stamp deviation from the uniform grid, in samples")
+      ->capture_default_str();
+  sub->add_flag("--fit-d", args->fit_d, "Estimate a feedthrough D (default D = 0)");
+  sub->add_option("--shooting", args->shooting, "auto, single or multiple")->capture_default_str();
+  sub->add_option("--segment-samples", args->segment_samples, "Multiple-shooting segment length")
+      ->capture_default_str();
+  sub->add_option("--block-rows", args->block_rows, "Subspace block rows (0 = automatic)")
+      ->capture_default_str();
+  sub->add_option("--input-unit", args->input_unit, "Unit of the input")->capture_default_str();
+  sub->add_option("--output-unit", args->output_unit, "Unit of the output (N, N*m)");
+  sub->add_flag("--no-refine", args->no_refine, "Stop after the subspace step (for comparison)");
+  sub->callback([args]() { Run(*args); });
+}
+
+const CommandRegistration kRegistration{"identify", &AddIdentify};
+
+}  // namespace
+}  // namespace vsds::cli

@@ -1,0 +1,315 @@
+// Log ingestion: every format of interfaces.md "Logs", every defect with its message (file and
+// line or signal), and the preprocessing. The .mat fixtures are written with libmatio itself.
+#include <gtest/gtest.h>
+#include <matio.h>
+
+#include <cmath>
+#include <fstream>
+#include <string>
+
+#include "common/error.h"
+#include "ingest/log.h"
+#include "testing/cli_runner.h"
+#include "testing/test_paths.h"
+
+namespace vsds::ingest {
+namespace {
+
+using testing::WriteTextFile;
+
+std::string Csv(int n, double ts = 1e-3) {
+  std::string s = "# rate_hz: 1000\n# rig: sim\nt,u,y,h_m\n";
+  for (int k = 0; k < n; ++k) {
+    char buf[128];
+    std::snprintf(buf, sizeof buf, "%.9f,%.6f,%.6f,%d\n", k * ts, std::sin(0.1 * k) + 1.0,
+                  2.0 * std::cos(0.1 * k) + 3.0, k);
+    s += buf;
+  }
+  return s;
+}
+
+// Asserts LoadLog throws InputError whose message contains every `parts`.
+void ExpectInputError(const std::string& path, const LogSelection& sel,
+                      const std::vector<std::string>& parts) {
+  try {
+    LoadLog(path, sel);
+    ADD_FAILURE() << "no error for " << path;
+  } catch (const InputError& e) {
+    for (const auto& p : parts) EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
+  }
+}
+
+TEST(IngestCsv, ReadsColumnsByNameWithMetadata) {
+  const std::string dir = testing::MakeTempDir("ingest");
+  const std::string path = dir + "/log.csv";
+  WriteTextFile(path, Csv(100));
+  LogSelection sel;
+  sel.detrend = Detrend::kNone;
+  const Log log = LoadLog(path, sel);
+  EXPECT_EQ(log.num_samples(), 100);
+  EXPECT_NEAR(log.sample_time_s, 1e-3, 1e-12);
+  EXPECT_EQ(log.metadata.at("rate_hz"), "1000");
+  EXPECT_NEAR(log.u[10], std::sin(1.0) + 1.0, 1e-6);
+  EXPECT_NEAR(log.y[10], 2.0 * std::cos(1.0) + 3.0, 1e-6);
+  EXPECT_LT(log.worst_sampling_deviation, 1e-4);
+  // Mean detrend (the default) removes the offsets and records them.
+  const Log d = LoadLog(path, LogSelection());
+  EXPECT_NEAR(d.u.mean(), 0.0, 1e-12);
+  EXPECT_NEAR(d.input_offset, log.u.mean(), 1e-12);
+  // Another column as output, by name.
+  sel.output = "h_m";
+  EXPECT_NEAR(LoadLog(path, sel).y[7], 7.0, 1e-12);
+}
+
+TEST(IngestCsv, DefectsNameFileAndLine) {
+  const std::string dir = testing::MakeTempDir("ingest");
+  const LogSelection sel;
+  auto with_line = [&](int data_row, const std::string& replacement) {
+    std::string text = Csv(50);
+    // Header is line 3; data row k is line 4 + k.
+    size_t pos = 0;
+    for (int i = 0; i < 3 + data_row; ++i) pos = text.find('\n', pos) + 1;
+    const size_t end = text.find('\n', pos);
+    text.replace(pos, end - pos, replacement);
+    const std::string path = dir + "/bad" + std::to_string(data_row) + std::to_string(replacement.size()) + ".csv";
+    WriteTextFile(path, text);
+    return path;
+  };
+  ExpectInputError(with_line(5, "0.005,nan,1,5"), sel, {":9:", "column 'u'", "NaN"});
+  ExpectInputError(with_line(6, "0.006,1,inf,6"), sel, {":10:", "column 'y'", "Inf"});
+  ExpectInputError(with_line(7, "0.007,abc,1,7"), sel, {":11:", "column 'u'", "non-numeric cell 'abc'"});
+  ExpectInputError(with_line(8, "0.008,1,2"), sel, {":12:", "ragged row", "expected 4 fields", "got 3"});
+  ExpectInputError(with_line(9, "0.002,1,2,9"), sel, {":13:", "not increasing"});
+  ExpectInputError(with_line(10, "0.0104,1,2,10"), sel, {":14:", "non-uniform sampling"});
+  LogSelection unknown;
+  unknown.output = "force";
+  const std::string good = dir + "/good.csv";
+  WriteTextFile(good, Csv(50));
+  ExpectInputError(good, unknown, {"good.csv:3:", "unknown output column 'force'", "t, u, y, h_m"});
+  const std::string shortf = dir + "/short.csv";
+  WriteTextFile(shortf, Csv(5));
+  ExpectInputError(shortf, LogSelection(), {"short.csv", "too short", "5 samples"});
+  ExpectInputError(dir + "/missing.csv", LogSelection(), {"missing.csv", "cannot open"});
+  // --sample-time that contradicts the time column.
+  LogSelection wrong_ts;
+  wrong_ts.sample_time_s = 2e-3;
+  ExpectInputError(good, wrong_ts, {"good.csv", "disagrees with the time column"});
+}
+
+TEST(IngestText, HeaderlessByIndexNeedsSampleTime) {
+  const std::string dir = testing::MakeTempDir("ingest");
+  const std::string path = dir + "/data.dat";
+  std::string text;
+  for (int k = 0; k < 40; ++k) text += "  " + std::to_string(k) + "   " + std::to_string(2 * k) + "  " + std::to_string(3 * k) + "\n";
+  WriteTextFile(path, text);
+  ExpectInputError(path, LogSelection(), {"data.dat", "no time column", "--sample-time"});
+  LogSelection sel;
+  sel.sample_time_s = 0.5;
+  sel.detrend = Detrend::kNone;
+  Log log = LoadLog(path, sel);  // defaults u, y = columns 1, 2
+  EXPECT_EQ(log.num_samples(), 40);
+  EXPECT_DOUBLE_EQ(log.y[3], 6.0);
+  sel.input = "3";
+  sel.output = "1";
+  log = LoadLog(path, sel);
+  EXPECT_DOUBLE_EQ(log.u[3], 9.0);
+  sel.output = "4";
+  ExpectInputError(path, sel, {"data.dat:1:", "output column 4 does not exist", "3 columns"});
+  sel.output = "force";
+  ExpectInputError(path, sel, {"data.dat", "1-based index", "'force'"});
+  WriteTextFile(path, text + "1 2\n");
+  sel.output = "2";
+  ExpectInputError(path, sel, {"data.dat:41:", "ragged row"});
+  WriteTextFile(path, text + "1 x 2\n");
+  ExpectInputError(path, sel, {"data.dat:41:", "non-numeric cell 'x'"});
+}
+
+TEST(IngestPreprocess, LinearDetrendWindowAndDecimation) {
+  const int n = 4000;
+  const double ts = 1e-3;
+  Eigen::VectorXd u(n), y(n);
+  for (int k = 0; k < n; ++k) {
+    const double t = k * ts;
+    u[k] = 2.0 + 0.5 * t;                                               // a pure trend
+    y[k] = std::sin(2 * M_PI * 5 * t) + std::sin(2 * M_PI * 200 * t);  // 200 Hz: above new Nyquist
+  }
+  LogSelection sel;
+  sel.detrend = Detrend::kLinear;
+  Log log = MakeLog("mem", u, y, ts, sel);
+  EXPECT_NEAR(log.input_slope, 0.5, 1e-12);
+  EXPECT_NEAR(log.input_offset, 2.0, 1e-12);
+  EXPECT_LT(log.u.cwiseAbs().maxCoeff(), 1e-12);
+  sel.detrend = Detrend::kNone;
+  sel.window_start_s = 1.0;
+  sel.window_end_s = 2.0;
+  log = MakeLog("mem", u, y, ts, sel);
+  EXPECT_EQ(log.num_samples(), 1001);
+  EXPECT_NEAR(log.start_time_s, 1.0, 1e-12);
+  // Decimation by 10 (new Nyquist 50 Hz): the 5 Hz sine passes unchanged (zero phase), the 200
+  // Hz one is removed by the anti-aliasing filter (~70 dB stop band).
+  LogSelection dec;
+  dec.detrend = Detrend::kNone;
+  dec.decimation = 10;
+  log = MakeLog("mem", u, y, ts, dec);
+  EXPECT_EQ(log.num_samples(), 400);
+  EXPECT_NEAR(log.sample_time_s, 1e-2, 1e-15);
+  double worst = 0;
+  for (int j = 40; j < 360; ++j) {  // away from the ends
+    worst = std::max(worst, std::abs(log.y[j] - std::sin(2 * M_PI * 5 * j * 1e-2)));
+  }
+  EXPECT_LT(worst, 2e-3);
+}
+
+// ---- MATLAB files, written with libmatio ----
+
+void WriteVector(mat_t* mat, const char* name, const Eigen::VectorXd& v) {
+  size_t dims[2] = {static_cast<size_t>(v.size()), 1};
+  matvar_t* var = Mat_VarCreate(name, MAT_C_DOUBLE, MAT_T_DOUBLE, 2, dims,
+                                const_cast<double*>(v.data()), 0);
+  ASSERT_NE(var, nullptr);
+  Mat_VarWrite(mat, var, MAT_COMPRESSION_NONE);
+  Mat_VarFree(var);
+}
+
+matvar_t* CharVar(const std::string& s) {
+  size_t dims[2] = {1, s.size()};
+  return Mat_VarCreate(nullptr, MAT_C_CHAR, MAT_T_UINT8, 2, dims, const_cast<char*>(s.data()), 0);
+}
+
+matvar_t* DoubleVar(const Eigen::VectorXd& v) {
+  size_t dims[2] = {1, static_cast<size_t>(v.size())};
+  return Mat_VarCreate(nullptr, MAT_C_DOUBLE, MAT_T_DOUBLE, 2, dims, const_cast<double*>(v.data()), 0);
+}
+
+struct MatFixture {
+  Eigen::VectorXd t, u, y;
+  MatFixture() : t(200), u(200), y(200) {
+    for (int k = 0; k < 200; ++k) {
+      t[k] = 0.5 + k * 1e-4;
+      u[k] = std::sin(0.05 * k);
+      y[k] = std::cos(0.05 * k);
+    }
+  }
+};
+
+std::string WriteFlatMat(const std::string& path, mat_ft version, const MatFixture& f) {
+  mat_t* mat = Mat_CreateVer(path.c_str(), nullptr, version);
+  EXPECT_NE(mat, nullptr);
+  WriteVector(mat, "t", f.t);
+  WriteVector(mat, "u", f.u);
+  WriteVector(mat, "y", f.y);
+  Mat_Close(mat);
+  return path;
+}
+
+// dSPACE ControlDesk export: struct with X(1).Data (time) and Y(k).Name / Y(k).Data.
+std::string WriteDspaceMat(const std::string& path, mat_ft version, const MatFixture& f) {
+  mat_t* mat = Mat_CreateVer(path.c_str(), nullptr, version);
+  EXPECT_NE(mat, nullptr);
+  const char* top_fields[] = {"X", "Y", "Description"};
+  size_t one[2] = {1, 1};
+  matvar_t* top = Mat_VarCreateStruct("chirp_run", 2, one, top_fields, 3);
+  const char* x_fields[] = {"Name", "Data"};
+  matvar_t* x = Mat_VarCreateStruct(nullptr, 2, one, x_fields, 2);
+  Mat_VarSetStructFieldByName(x, "Name", 0, CharVar("Time"));
+  Mat_VarSetStructFieldByName(x, "Data", 0, DoubleVar(f.t));
+  size_t three[2] = {1, 3};
+  matvar_t* y = Mat_VarCreateStruct(nullptr, 2, three, x_fields, 2);
+  const char* names[] = {"\"Model Root\"/Plant/u", "\"Model Root\"/Sensors/F", "Model Root/Other"};
+  const Eigen::VectorXd* data[] = {&f.u, &f.y, &f.t};
+  for (int k = 0; k < 3; ++k) {
+    Mat_VarSetStructFieldByName(y, "Name", k, CharVar(names[k]));
+    Mat_VarSetStructFieldByName(y, "Data", k, DoubleVar(*data[k]));
+  }
+  Mat_VarSetStructFieldByName(top, "X", 0, x);
+  Mat_VarSetStructFieldByName(top, "Y", 0, y);
+  Mat_VarSetStructFieldByName(top, "Description", 0, CharVar("chirp"));
+  Mat_VarWrite(mat, top, MAT_COMPRESSION_NONE);
+  Mat_VarFree(top);
+  Mat_Close(mat);
+  return path;
+}
+
+TEST(IngestMat, FlatAndDspaceLayoutsInV5AndV73) {
+  const std::string dir = testing::MakeTempDir("ingest");
+  const MatFixture f;
+  LogSelection sel;
+  sel.detrend = Detrend::kNone;
+  for (auto [version, tag] : {std::pair<mat_ft, const char*>{MAT_FT_MAT5, "v5"},
+                              std::pair<mat_ft, const char*>{MAT_FT_MAT73, "v7.3"}}) {
+    SCOPED_TRACE(tag);
+    const Log flat = LoadLog(WriteFlatMat(dir + "/flat_" + tag + ".mat", version, f), sel);
+    EXPECT_EQ(flat.format, std::string("mat-") + tag);
+    EXPECT_EQ(flat.num_samples(), 200);
+    EXPECT_NEAR(flat.sample_time_s, 1e-4, 1e-12);
+    EXPECT_NEAR(flat.start_time_s, 0.5, 1e-12);
+    EXPECT_DOUBLE_EQ(flat.y[17], f.y[17]);
+    LogSelection ds = sel;
+    ds.output = "F";  // matched against the last component of the dSPACE signal path
+    const Log d = LoadLog(WriteDspaceMat(dir + "/dspace_" + tag + ".mat", version, f), ds);
+    EXPECT_NE(d.format.find("dSPACE"), std::string::npos) << d.format;
+    EXPECT_DOUBLE_EQ(d.u[33], f.u[33]);
+    EXPECT_DOUBLE_EQ(d.y[33], f.y[33]);
+    ds.output = "force";
+    ExpectInputError(dir + "/dspace_" + tag + ".mat", ds,
+                     {"dspace_", "struct 'chirp_run'", "unknown signal 'force'", "Sensors/F"});
+    LogSelection bad = sel;
+    bad.output = "z";
+    ExpectInputError(dir + "/flat_" + tag + ".mat", bad, {"flat_", "unknown signal 'z'", "t, u, y"});
+  }
+}
+
+TEST(IngestMat, DefectsNameTheSignal) {
+  const std::string dir = testing::MakeTempDir("ingest");
+  MatFixture f;
+  f.y[42] = std::nan("");
+  ExpectInputError(WriteFlatMat(dir + "/nan.mat", MAT_FT_MAT5, f), LogSelection(),
+                   {"nan.mat", "signal 'y' sample 43", "NaN"});
+  MatFixture g;
+  g.t[100] = g.t[99];
+  ExpectInputError(WriteFlatMat(dir + "/time.mat", MAT_FT_MAT5, g), LogSelection(),
+                   {"time.mat", "signal 't' sample 101", "not increasing"});
+  MatFixture h;
+  mat_t* mat = Mat_CreateVer((dir + "/ragged.mat").c_str(), nullptr, MAT_FT_MAT5);
+  WriteVector(mat, "u", h.u);
+  WriteVector(mat, "y", h.y.head(150));
+  Mat_Close(mat);
+  ExpectInputError(dir + "/ragged.mat", LogSelection(), {"ragged.mat", "'y' has 150 samples", "'u' has 200"});
+  WriteTextFile(dir + "/garbage.mat", "this is not a mat file");
+  ExpectInputError(dir + "/garbage.mat", LogSelection(), {"garbage.mat", "cannot open as a MATLAB"});
+}
+
+// ---- The CLI: bad input → exit 2 with the one-line reason ----
+
+TEST(IngestCli, BadLogsExitTwoWithFileAndLine) {
+  const std::string dir = testing::MakeTempDir("ingest");
+  const std::string out = dir + "/m.json";
+  std::string text = Csv(60);
+  {
+    const size_t a = text.find("0.010000000,") + 12, b = text.find(',', a);
+    text.replace(a, b - a, "oops");  // the u cell of data row 10 (line 14)
+  }
+  WriteTextFile(dir + "/bad.csv", text);
+  auto r = testing::RunVsds({"identify", "--log", dir + "/bad.csv", "--out", out});
+  EXPECT_EQ(r.exit_status, 2) << r.err;
+  EXPECT_NE(r.err.find("bad.csv:14: column 'u': non-numeric cell"), std::string::npos) << r.err;
+  WriteTextFile(dir + "/good.csv", Csv(60));
+  r = testing::RunVsds({"identify", "--log", dir + "/good.csv", "--output", "F", "--out", out});
+  EXPECT_EQ(r.exit_status, 2);
+  EXPECT_NE(r.err.find("good.csv:3: unknown output column 'F'"), std::string::npos) << r.err;
+  r = testing::RunVsds({"identify", "--log", dir + "/good.csv", "--order", "x", "--out", out});
+  EXPECT_EQ(r.exit_status, 2);
+  EXPECT_NE(r.err.find("--order"), std::string::npos) << r.err;
+  r = testing::RunVsds({"identify", "--log", dir + "/good.csv", "--time-domain", "z", "--out", out});
+  EXPECT_EQ(r.exit_status, 2);
+  EXPECT_NE(r.err.find("--time-domain"), std::string::npos) << r.err;
+  r = testing::RunVsds({"identify", "--log", dir + "/none.csv", "--out", out});
+  EXPECT_EQ(r.exit_status, 2);
+  EXPECT_NE(r.err.find("none.csv: cannot open"), std::string::npos) << r.err;
+  r = testing::RunVsds({"identify", "--out", out});
+  EXPECT_EQ(r.exit_status, 2);  // --log is required
+  EXPECT_FALSE(std::ifstream(out).good()) << "nothing may be written on bad input";
+}
+
+}  // namespace
+}  // namespace vsds::ingest
