@@ -186,11 +186,18 @@ class SegmentCost : public ceres::CostFunction {
   double w_;
 };
 
-ceres::Solver::Options SolverOptions(const RefineOptions& o, bool sparse, int max_iterations) {
+ceres::Solver::Options SolverOptions(const RefineOptions& o, bool sparse, int max_iterations,
+                                     Eigen::Index num_residuals) {
   ceres::Solver::Options so;
   so.minimizer_type = ceres::TRUST_REGION;
   so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-  so.linear_solver_type = sparse ? ceres::SPARSE_NORMAL_CHOLESKY : ceres::DENSE_QR;
+  // Dense: QR for short records (robust for ill-conditioned Jacobians such as the DaISy sets);
+  // for long records the normal equations (a few parameters, Jacobi-scaled) are exact enough and
+  // an order of magnitude cheaper than a Householder QR of a 10^5-row matrix.
+  constexpr Eigen::Index kNormalEquationsResiduals = 20000;
+  so.linear_solver_type = sparse ? ceres::SPARSE_NORMAL_CHOLESKY
+                          : num_residuals > kNormalEquationsResiduals ? ceres::DENSE_NORMAL_CHOLESKY
+                                                                      : ceres::DENSE_QR;
   so.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
   so.max_num_iterations = max_iterations;
   so.function_tolerance = o.function_tolerance;
@@ -288,7 +295,7 @@ RefineResult Refine(const ModelStructure& s, const Eigen::VectorXd& theta0,
       }
     }
     ceres::Solver::Summary summary;
-    ceres::Solve(SolverOptions(options, true, options.max_iterations), &problem, &summary);
+    ceres::Solve(SolverOptions(options, true, options.max_iterations, total), &problem, &summary);
     r.multiple_shooting_iterations = static_cast<int>(summary.iterations.size()) - 1;
     r.ceres_full_report = "Multiple shooting:\n" + summary.FullReport();
     if (summary.IsSolutionUsable() && theta.allFinite()) {
@@ -322,7 +329,8 @@ RefineResult Refine(const ModelStructure& s, const Eigen::VectorXd& theta0,
   }
   ceres::Solver::Summary summary;
   ceres::Solve(SolverOptions(options, false,
-                             multiple ? options.polish_max_iterations : options.max_iterations),
+                             multiple ? options.polish_max_iterations : options.max_iterations,
+                             total),
                &problem, &summary);
   r.single_shooting_iterations = static_cast<int>(summary.iterations.size()) - 1;
   r.single_shooting_seconds = Seconds(t1);
@@ -342,7 +350,9 @@ RefineResult Refine(const ModelStructure& s, const Eigen::VectorXd& theta0,
   if (options.compute_covariance) {
     const auto t2 = std::chrono::steady_clock::now();
     ceres::Covariance::Options co;
-    co.algorithm_type = ceres::SPARSE_QR;
+    // θ and the initial states are a few dozen parameters at most: the dense SVD of the Jacobian
+    // is cheaper than SuiteSparse QR on this dense tall matrix and reports rank deficiency.
+    co.algorithm_type = ceres::DENSE_SVD;
     co.num_threads = 1;
     ceres::Covariance cov(co);
     std::vector<std::pair<const double*, const double*>> blocks{{theta.data(), theta.data()}};

@@ -62,19 +62,26 @@ LinearFitResult FitBDx0(const Eigen::MatrixXd& A, const Eigen::MatrixXd& C,
   for (int e = 0; e < num_exp; ++e) {
     const Eigen::VectorXd& u = *experiments[e].u;
     const Eigen::VectorXd& y = *experiments[e].y;
-    Eigen::RowVectorXd free = C.row(0);       // C A^k: response to x0 = e_i
-    Eigen::MatrixXd X = Eigen::MatrixXd::Zero(n, n);  // column i: state driven through B = e_i
+    // Preallocated buffers: no allocation inside the sample loop (records of 10^5 samples).
+    Eigen::RowVectorXd free = C.row(0), free_next(n);       // C A^k: response to x0 = e_i
+    Eigen::MatrixXd X = Eigen::MatrixXd::Zero(n, n), X_next(n, n);  // column i: driven via B = e_i
+    Eigen::RowVectorXd cx(n);
     for (Eigen::Index k = 0; k < u.size(); ++k, ++row) {
       Phi.block(row, n * e, 1, n) = free;
-      Phi.block(row, n * num_exp, 1, n) = C.row(0) * X;
+      cx.noalias() = C.row(0) * X;
+      Phi.block(row, n * num_exp, 1, n) = cx;
       if (estimate_d) Phi(row, p - 1) = u[k];
       target[row] = y[k];
-      free = free * A;
-      X = A * X;
+      free_next.noalias() = free * A;
+      free.swap(free_next);
+      X_next.noalias() = A * X;
+      X.swap(X_next);
       X.diagonal().array() += u[k];
     }
   }
-  const Eigen::VectorXd theta = Phi.colPivHouseholderQr().solve(target);
+  const Eigen::VectorXd theta =
+      total > 20000 ? Eigen::VectorXd((Phi.transpose() * Phi).ldlt().solve(Phi.transpose() * target))
+                    : Eigen::VectorXd(Phi.colPivHouseholderQr().solve(target));
   LinearFitResult r;
   r.x0.resize(n, num_exp);
   for (int e = 0; e < num_exp; ++e) r.x0.col(e) = theta.segment(n * e, n);
@@ -89,14 +96,20 @@ Eigen::VectorXd EstimateInitialState(const Eigen::MatrixXd& Ad, const Eigen::Mat
   const Eigen::Index n = Ad.rows(), N = u.size();
   Eigen::MatrixXd O(N, n);
   Eigen::VectorXd r(N);
-  Eigen::RowVectorXd free = C.row(0);
-  Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
+  Eigen::RowVectorXd free = C.row(0), free_next(n);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(n), x_next(n);
   for (Eigen::Index k = 0; k < N; ++k) {
     O.row(k) = free;
     r[k] = y[k] - (C.row(0).dot(x) + D(0, 0) * u[k]);
-    free = free * Ad;
-    x = Ad * x + Bd.col(0) * u[k];
+    free_next.noalias() = free * Ad;
+    free.swap(free_next);
+    x_next.noalias() = Ad * x;
+    x_next += Bd.col(0) * u[k];
+    x.swap(x_next);
   }
+  // Normal equations for long records (n unknowns; the free response of a stable model is
+  // well conditioned over many samples), QR otherwise.
+  if (N > 20000) return (O.transpose() * O).ldlt().solve(O.transpose() * r);
   return O.colPivHouseholderQr().solve(r);
 }
 

@@ -1,1 +1,2 @@
-vsds_add_test(identify_test SOURCES subspace_test.cc identify_test.cc DEPS vsds::identify vsds::ingest)
+vsds_add_test(identify_test SOURCES subspace_test.cc identify_test.cc cli_identify_test.cc
+              DEPS vsds::identify vsds::ingest)

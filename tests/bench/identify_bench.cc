@@ -1,0 +1,107 @@
+// Identification speed (issue 3): a 200 000-sample log (plunge drive of system.md section 3,
+// 1-150 Hz log chirp at 10 kHz for 20 s, 30 dB sensor noise), order 2, end to end: load the CSV,
+// initialize (subspace), refine (Ceres), validate. The parts are timed separately, and dense
+// (single shooting) against multiple shooting (SuiteSparse).
+//   build/bench/identify_bench --benchmark_min_time=1
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "common/linear_systems.h"
+#include "identify/identify.h"
+#include "ingest/log.h"
+
+namespace {
+
+using namespace vsds;
+
+struct Data {
+  Eigen::VectorXd u, y;
+  std::string csv_path;
+};
+
+const Data& Chirp200k() {
+  static const Data d = [] {
+    Data r;
+    constexpr double kRate = 10000, kDuration = 20;
+    const int n = static_cast<int>(kRate * kDuration);
+    r.u.resize(n);
+    const double k = std::log(150.0 / 1.0) / kDuration;
+    for (int i = 0; i < n; ++i) r.u[i] = std::sin(2 * M_PI * (std::exp(k * i / kRate) - 1.0) / k);
+    StateSpaceModel m;
+    m.A = (Eigen::MatrixXd(2, 2) << -8.791, 364, -273.8, -165.9).finished();
+    m.B = (Eigen::MatrixXd(2, 1) << 45.5, 29.19).finished();
+    m.C = (Eigen::MatrixXd(1, 2) << 25.53, 3.903).finished();
+    m.D = Eigen::MatrixXd::Zero(1, 1);
+    const DiscretePair p = DiscretizeZoh(m.A, m.B, 1 / kRate);
+    r.y = SimulateDiscrete(p.Ad, p.Bd, m.C, m.D, Eigen::VectorXd::Zero(2), r.u).col(0);
+    std::mt19937 rng(1);
+    std::normal_distribution<double> g;
+    const double sigma = std::sqrt((r.y.array() - r.y.mean()).square().mean()) / 31.6;
+    for (int i = 0; i < n; ++i) r.y[i] += sigma * g(rng);
+    r.csv_path = (std::filesystem::temp_directory_path() / "vsds_identify_bench.csv").string();
+    std::ofstream f(r.csv_path);
+    f << "# rate_hz: 10000\nt,u,y\n";
+    char buf[96];
+    for (int i = 0; i < n; ++i) {
+      std::snprintf(buf, sizeof buf, "%.4f,%.9g,%.9g\n", i / kRate, r.u[i], r.y[i]);
+      f << buf;
+    }
+    return r;
+  }();
+  return d;
+}
+
+identify::IdentifyOptions Options(identify::Shooting s) {
+  identify::IdentifyOptions o;
+  o.refinement.shooting = s;
+  return o;
+}
+
+void BM_LoadCsv200k(benchmark::State& state) {
+  const Data& d = Chirp200k();
+  for (auto _ : state) benchmark::DoNotOptimize(ingest::LoadLog(d.csv_path, ingest::LogSelection()));
+}
+BENCHMARK(BM_LoadCsv200k)->Unit(benchmark::kMillisecond);
+
+// End to end with the default (auto → multiple shooting for this length), parts as counters.
+void BM_IdentifyEndToEnd200k(benchmark::State& state) {
+  const Data& d = Chirp200k();
+  const auto shooting = static_cast<identify::Shooting>(state.range(0));
+  double sub = 0, ref = 0, val = 0, fit = 0;
+  for (auto _ : state) {
+    const ingest::Log log = ingest::LoadLog(d.csv_path, ingest::LogSelection());
+    const identify::IdentifyResult r = identify::Identify({log}, Options(shooting));
+    sub = r.summary.subspace_seconds;
+    ref = r.summary.refinement_seconds;
+    val = r.summary.validation_seconds;
+    fit = r.summary.estimation_percent;
+  }
+  state.counters["subspace_s"] = sub;
+  state.counters["refine_s"] = ref;
+  state.counters["validate_s"] = val;
+  state.counters["fit_pct"] = fit;
+  state.SetLabel(identify::ShootingName(shooting));
+}
+BENCHMARK(BM_IdentifyEndToEnd200k)
+    ->Arg(static_cast<int>(identify::Shooting::kSingle))
+    ->Arg(static_cast<int>(identify::Shooting::kMultiple))
+    ->Unit(benchmark::kMillisecond);
+
+// The subspace step alone (decimated data, as inside Identify).
+void BM_Subspace200k(benchmark::State& state) {
+  const Data& d = Chirp200k();
+  const ingest::Log log = ingest::MakeLog("bench", d.u, d.y, 1e-4);
+  identify::IdentifyOptions o;
+  o.refine = false;
+  for (auto _ : state) benchmark::DoNotOptimize(identify::Identify({log}, o));
+}
+BENCHMARK(BM_Subspace200k)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
