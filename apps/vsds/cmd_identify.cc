@@ -28,6 +28,8 @@ struct IdentifyArgs {
   int decimate = 1;
   double start_s = std::numeric_limits<double>::quiet_NaN();
   double end_s = std::numeric_limits<double>::quiet_NaN();
+  double validate_start_s = std::numeric_limits<double>::quiet_NaN();
+  double validate_end_s = std::numeric_limits<double>::quiet_NaN();
   double sampling_tolerance = ingest::LogSelection().sampling_tolerance;
   bool fit_d = false;
   std::string shooting = "auto";
@@ -103,7 +105,11 @@ void Run(const IdentifyArgs& a) {
 
   std::vector<ingest::Log> logs, validation;
   for (const auto& path : a.logs) logs.push_back(ingest::LoadLog(path, sel));
-  for (const auto& path : a.validate) validation.push_back(ingest::LoadLog(path, sel));
+  ingest::LogSelection vsel = sel;  // the estimation window does not apply to validation logs
+  vsel.window_start_s = a.validate_start_s;
+  vsel.window_end_s = a.validate_end_s;
+  if (!vsel.IsValid(&err)) throw InputError("vsds identify: validation window: " + err);
+  for (const auto& path : a.validate) validation.push_back(ingest::LoadLog(path, vsel));
   const identify::IdentifyResult r = identify::Identify(logs, o, validation);
   SaveModel(a.out, r.model);
   std::cout << (a.verbose ? r.summary.FullReport() : r.summary.BriefReport());
@@ -138,6 +144,10 @@ void AddIdentify(CLI::App& app, const char* name, const char* purpose) {
   sub->add_option("--decimate", args->decimate, "Anti-aliased decimation factor")->capture_default_str();
   sub->add_option("--start", args->start_s, "Use samples from this time on (s)");
   sub->add_option("--end", args->end_s, "Use samples up to this time (s)");
+  sub->add_option("--validate-start", args->validate_start_s,
+                  "Validation logs: use samples from this time on (s); with --end on the same "
+                  "file this splits one record into estimation and validation parts");
+  sub->add_option("--validate-end", args->validate_end_s, "Validation logs: use samples up to this time (s)");
   sub->add_option("--sampling-tolerance", args->sampling_tolerance,
                   "Largest accepted time-stamp deviation from the uniform grid, in samples")
       ->capture_default_str();

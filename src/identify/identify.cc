@@ -521,6 +521,9 @@ Json IdentifySummary::DiagnosticsJson() const {
   }
   j["warnings"] = warnings;
   j["seconds"] = {{"subspace", subspace_seconds}, {"refinement", refinement_seconds},
+                  {"refinement_multiple_shooting", refinement.multiple_shooting_seconds},
+                  {"refinement_single_shooting", refinement.single_shooting_seconds},
+                  {"refinement_covariance", refinement.covariance_seconds},
                   {"validation", validation_seconds}, {"total", total_seconds}};
   return j;
 }

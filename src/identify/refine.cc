@@ -186,6 +186,47 @@ class SegmentCost : public ceres::CostFunction {
   double w_;
 };
 
+// r = R (z − z*) over the concatenated parameter blocks: the compressed least-squares problem with
+// the normal equations RᵀR of the full one (for the covariance).
+class CompressedCost : public ceres::CostFunction {
+ public:
+  CompressedCost(const Eigen::MatrixXd& R, const std::vector<Eigen::VectorXd>& z_star,
+                 const std::vector<int>& sizes)
+      : R_(R), sizes_(sizes) {
+    for (const auto& v : z_star) z_star_.push_back(v);
+    set_num_residuals(static_cast<int>(R.rows()));
+    for (int s : sizes) mutable_parameter_block_sizes()->push_back(s);
+  }
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    const int P = static_cast<int>(R_.cols());
+    Eigen::VectorXd dz(P);
+    int off = 0;
+    for (size_t b = 0; b < sizes_.size(); ++b) {
+      for (int i = 0; i < sizes_[b]; ++i) dz[off + i] = parameters[b][i] - z_star_[b][i];
+      off += sizes_[b];
+    }
+    Eigen::Map<Eigen::VectorXd>(residuals, P) = R_ * dz;
+    if (jacobians != nullptr) {
+      off = 0;
+      for (size_t b = 0; b < sizes_.size(); ++b) {
+        if (jacobians[b] != nullptr) {
+          for (int row = 0; row < P; ++row) {
+            for (int i = 0; i < sizes_[b]; ++i) jacobians[b][row * sizes_[b] + i] = R_(row, off + i);
+          }
+        }
+        off += sizes_[b];
+      }
+    }
+    return true;
+  }
+
+ private:
+  Eigen::MatrixXd R_;
+  std::vector<Eigen::VectorXd> z_star_;
+  std::vector<int> sizes_;
+};
+
 ceres::Solver::Options SolverOptions(const RefineOptions& o, bool sparse, int max_iterations,
                                      Eigen::Index num_residuals) {
   ceres::Solver::Options so;
@@ -348,24 +389,59 @@ RefineResult Refine(const ModelStructure& s, const Eigen::VectorXd& theta0,
                          summary.FullReport();
 
   if (options.compute_covariance) {
+    // The covariance is (JᵀJ)⁻¹ at the optimum. JᵀJ of a long record is formed once from the
+    // problem's Jacobian (one evaluation), factored JᵀJ = RᵀR, and ceres::Covariance runs on the
+    // equivalent compressed problem r = R (z − z*), which has the same normal equations but P
+    // residuals instead of 10^5: same result, without a dense SVD of the full Jacobian.
     const auto t2 = std::chrono::steady_clock::now();
-    ceres::Covariance::Options co;
-    // θ and the initial states are a few dozen parameters at most: the dense SVD of the Jacobian
-    // is cheaper than SuiteSparse QR on this dense tall matrix and reports rank deficiency.
-    co.algorithm_type = ceres::DENSE_SVD;
-    co.num_threads = 1;
-    ceres::Covariance cov(co);
-    std::vector<std::pair<const double*, const double*>> blocks{{theta.data(), theta.data()}};
-    if (cov.Compute(blocks, &problem)) {
-      Eigen::MatrixXd C(p, p);
-      cov.GetCovarianceBlock(theta.data(), theta.data(), C.data());  // row-major, symmetric
-      const double dof = std::max<double>(1.0, static_cast<double>(total - r.num_parameters));
-      const double sigma2 = 2.0 * summary.final_cost / dof;
-      r.theta_covariance = C * sigma2;
-      r.covariance_ok = r.theta_covariance.allFinite();
-      r.covariance_message = r.covariance_ok ? "ok" : "non-finite covariance";
-    } else {
+    std::vector<double*> blocks{theta.data()};
+    std::vector<int> sizes{p};
+    for (int e = 0; e < num_exp; ++e) {
+      blocks.push_back(x0[e].data());
+      sizes.push_back(n);
+    }
+    ceres::Problem::EvaluateOptions eo;
+    eo.parameter_blocks = blocks;
+    eo.num_threads = 1;
+    ceres::CRSMatrix J;
+    problem.Evaluate(eo, nullptr, nullptr, nullptr, &J);
+    const int P = J.num_cols;
+    Eigen::MatrixXd JtJ = Eigen::MatrixXd::Zero(P, P);
+    for (int row = 0; row < J.num_rows; ++row) {
+      for (int a = J.rows[row]; a < J.rows[row + 1]; ++a) {
+        for (int b = a; b < J.rows[row + 1]; ++b) JtJ(J.cols[a], J.cols[b]) += J.values[a] * J.values[b];
+      }
+    }
+    JtJ = JtJ.selfadjointView<Eigen::Upper>();
+    Eigen::LLT<Eigen::MatrixXd> llt(JtJ);
+    if (llt.info() != Eigen::Success) {
       r.covariance_message = "rank-deficient Jacobian: parameters not identifiable from these data";
+    } else {
+      const Eigen::MatrixXd R = llt.matrixU();
+      ceres::Problem::Options cpo;
+      cpo.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+      ceres::Problem compressed(cpo);
+      std::vector<Eigen::VectorXd> z;
+      for (size_t i = 0; i < blocks.size(); ++i) z.emplace_back(Eigen::Map<Eigen::VectorXd>(blocks[i], sizes[i]));
+      std::vector<double*> zb;
+      for (auto& v : z) zb.push_back(v.data());
+      compressed.AddResidualBlock(new CompressedCost(R, z, sizes), nullptr, zb);
+      ceres::Covariance::Options co;
+      co.algorithm_type = ceres::DENSE_SVD;
+      co.num_threads = 1;
+      ceres::Covariance cov(co);
+      std::vector<std::pair<const double*, const double*>> pairs{{zb[0], zb[0]}};
+      if (cov.Compute(pairs, &compressed)) {
+        Eigen::MatrixXd C(p, p);
+        cov.GetCovarianceBlock(zb[0], zb[0], C.data());  // row-major, symmetric
+        const double dof = std::max<double>(1.0, static_cast<double>(total - r.num_parameters));
+        const double sigma2 = 2.0 * summary.final_cost / dof;
+        r.theta_covariance = C * sigma2;
+        r.covariance_ok = r.theta_covariance.allFinite();
+        r.covariance_message = r.covariance_ok ? "ok" : "non-finite covariance";
+      } else {
+        r.covariance_message = "rank-deficient Jacobian: parameters not identifiable from these data";
+      }
     }
     r.covariance_seconds = Seconds(t2);
   } else {
