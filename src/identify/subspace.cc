@@ -191,7 +191,71 @@ SubspaceResult SubspaceIdentify(const std::vector<SubspaceExperiment>& experimen
     r.x0 = lin.x0;
     return r;
   }
-  if (options.bd_method == BdMethod::kN4sidState) {
+  if (options.bd_method == BdMethod::kN4sid) {
+    // N4SID B, D (Van Overschee & De Moor's robust step, the regression SLICOT IB01PX solves), in
+    // the coordinates of Qᵀ (H = L Qᵀ, so least squares on L's rows equals least squares on the
+    // data). With Z_i = Y_f / [U_f; W_p] and Z_{i+1} = Y_f⁻ / [U_f; W_p; y_i]:
+    //   [Γ_{s-1}† Z_{i+1}; y_i] − [A; C] Γ_s† Z_i = K(B, D) U_f,
+    //   K = [[B, Γ_{s-1}† H_{s-1}] − A Γ_s† H_s;  [D, 0] − C Γ_s† H_s],
+    // H_k the lower-triangular Toeplitz matrix of D, CB, CAB, ...; K is linear in (B, D) and the
+    // fit is weighted by U_f's factor L11: min ‖R_res(:, U_f) − K(B, D) L11‖_F.
+    const int nl = order + 1;
+    const Eigen::MatrixXd Gs = Gamma;                         // s x n (orthonormal columns)
+    const Eigen::MatrixXd Gs1 = Gamma.topRows(s - 1);         // (s-1) x n
+    const Eigen::MatrixXd Gs1p = Gs1.completeOrthogonalDecomposition().pseudoInverse();
+    const int cols_l = 4 * s;
+    // Z_i coefficients: rows Y_f, columns U_f and W_p (first 3s).
+    Eigen::MatrixXd Zi = Eigen::MatrixXd::Zero(s, cols_l);
+    Zi.leftCols(3 * s) = L.block(3 * s, 0, s, 3 * s);
+    // Z_{i+1}: rows Y_f(2..s), columns up to and including y_i's (first 3s + 1).
+    Eigen::MatrixXd Zi1 = Eigen::MatrixXd::Zero(s - 1, cols_l);
+    Zi1.leftCols(3 * s + 1) = L.block(3 * s + 1, 0, s - 1, 3 * s + 1);
+    Eigen::MatrixXd lhs(nl, cols_l);
+    lhs.topRows(order) = Gs1p * Zi1;
+    lhs.bottomRows(1) = L.block(3 * s, 0, 1, cols_l);
+    Eigen::MatrixXd AC(nl, order);
+    AC.topRows(order) = r.A;
+    AC.bottomRows(1) = r.C;
+    const Eigen::MatrixXd res = lhs - AC * (Gs.transpose() * Zi);
+    const Eigen::MatrixXd target = res.leftCols(s);  // the U_f columns; the rest is noise
+    const Eigen::MatrixXd L11 = L.block(0, 0, s, s);
+    auto toeplitz = [&](int k, const Eigen::VectorXd& B, double D) {
+      Eigen::MatrixXd H = Eigen::MatrixXd::Zero(k, k);
+      Eigen::RowVectorXd ca = r.C.row(0);
+      std::vector<double> markov(k, 0.0);
+      markov[0] = D;
+      for (int j = 1; j < k; ++j) {
+        markov[j] = ca.dot(B);
+        ca = ca * r.A;
+      }
+      for (int i = 0; i < k; ++i)
+        for (int j = 0; j <= i; ++j) H(i, j) = markov[i - j];
+      return H;
+    };
+    auto K_of = [&](const Eigen::VectorXd& B, double D) {
+      Eigen::MatrixXd K = Eigen::MatrixXd::Zero(nl, s);
+      const Eigen::MatrixXd Hs = toeplitz(s, B, D), Hs1 = toeplitz(s - 1, B, D);
+      K.block(0, 0, order, 1) = B;
+      K.block(0, 1, order, s - 1) = Gs1p * Hs1;
+      K.topRows(order) -= r.A * Gs.transpose() * Hs;
+      K(order, 0) = D;
+      K.bottomRows(1) -= r.C * Gs.transpose() * Hs;
+      return K;
+    };
+    const int np = order + (options.estimate_d ? 1 : 0);
+    Eigen::MatrixXd Phi(nl * s, np);
+    for (int q = 0; q < np; ++q) {
+      Eigen::VectorXd B = Eigen::VectorXd::Zero(order);
+      double D = 0;
+      if (q < order) B[q] = 1; else D = 1;
+      const Eigen::MatrixXd KL = K_of(B, D) * L11;
+      Phi.col(q) = Eigen::Map<const Eigen::VectorXd>(KL.data(), KL.size());
+    }
+    const Eigen::VectorXd th = Phi.colPivHouseholderQr().solve(
+        Eigen::Map<const Eigen::VectorXd>(target.data(), target.size()));
+    r.B = th.head(order);
+    r.D = Eigen::MatrixXd::Constant(1, 1, options.estimate_d ? th[order] : 0.0);
+  } else if (options.bd_method == BdMethod::kN4sidState) {
     // N4SID-style: the state sequence X̂ = Γᵀ L32 L22⁻¹ W_p (the oblique projection of the future
     // outputs on the past, in Γ's basis) makes y_{k+s} = C x̂_k + D u_{k+s} and
     // x̂_{k+1} − A x̂_k = B u_{k+s} + K e_k linear regressions for D and then [B K].

@@ -17,6 +17,10 @@
 namespace vsds::identify {
 
 enum class BdMethod {
+  // N4SID B, D: Van Overschee & De Moor's regression on the projections
+  // [Γ_{s-1}† Z_{i+1}; y_i] − [A; C] Γ_s† Z_i = K(B, D) U_f (what SLICOT IB01BD's combined method,
+  // A, C via MOESP and B, D via N4SID, solves in IB01PX).
+  kN4sid,
   // B, D from the N4SID state sequence: X̂ = Γᵀ L32 L22⁻¹ W_p, then D from y = C x̂ + D u and
   // [B K] from x̂_{k+1} − A x̂_k = B u + K e (the LTIToolbox "A, C via MOESP, B, D via N4SID"
   // variant; SLICOT's IB01PX regression on the projections differs in detail).

@@ -52,11 +52,14 @@ TEST(Subspace, DryerMatchesSlicotIb01bd) {
     EXPECT_NEAR(eig[i].real(), ref[i].real(), kEigTol) << i;
     EXPECT_NEAR(eig[i].imag(), ref[i].imag(), kEigTol) << i;
   }
-  // D: SLICOT's -0.0041 comes from its N4SID B/D step (IB01PX, Kronecker-product regression on
-  // the oblique projections), which is not implemented here; the three B/D estimators we have
-  // give -0.0016..-0.0021 (D is weakly determined on this record: the plant has a transport
-  // delay). Checked: small and negative like the reference, within 2.5e-3 of it, not within the
-  // issue's 1e-3 (see src/identify/README.md).
+  // D: SLICOT's combined method takes B, D from the N4SID regression (IB01PX), our
+  // BdMethod::kN4sid: within the 1e-3 of -0.0041.
+  constexpr double kDTol = 1e-3;
+  o.bd_method = BdMethod::kN4sid;
+  const SubspaceResult rn = SubspaceIdentify({{&log.u, &log.y}}, 4, o);
+  EXPECT_NEAR(rn.D(0, 0), -0.0041, kDTol);
+  // The other estimators of B, D answer a different question (D is weakly determined on this
+  // record, which has a transport delay): small and negative, within 2.5e-3.
   constexpr double kDLooseTol = 2.5e-3;
   for (BdMethod m : {BdMethod::kSimulation, BdMethod::kMoesp, BdMethod::kN4sidState}) {
     o.bd_method = m;
