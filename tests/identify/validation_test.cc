@@ -1,0 +1,91 @@
+// Validation statistics against their defining properties: fit percent's definition, the 99 %
+// correlation bands' false-alarm behaviour on white noise, detection of structure, the Welch
+// estimate against a known system, and clipping detection.
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "common/linear_systems.h"
+#include "identify/validation.h"
+
+namespace vsds::identify {
+namespace {
+
+TEST(Validation, FitPercentDefinition) {
+  Eigen::VectorXd y(4), yhat(4);
+  y << 1, 2, 3, 4;      // mean 2.5, ‖y − ȳ‖ = sqrt(5)
+  yhat << 1, 2, 3, 5;   // ‖y − ŷ‖ = 1
+  EXPECT_NEAR(FitPercent(y, yhat), 100.0 * (1.0 - 1.0 / std::sqrt(5.0)), 1e-12);
+  EXPECT_DOUBLE_EQ(FitPercent(y, y), 100.0);
+  EXPECT_TRUE(std::isnan(FitPercent(Eigen::VectorXd::Ones(4), y)));
+}
+
+TEST(Validation, WhiteNoisePassesAndStructureFails) {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> g;
+  // Over 200 independent white records the per-record pass rate of a 25-lag test at 99 % per lag
+  // is about 0.99^25 = 78 %; require it to be between 60 and 95 % (binomial sd ~3 %).
+  int passes = 0;
+  for (int rep = 0; rep < 200; ++rep) {
+    Eigen::VectorXd e(2000), u(2000);
+    for (int k = 0; k < 2000; ++k) {
+      e[k] = g(rng);
+      u[k] = g(rng);
+    }
+    passes += ResidualWhitenessTest(e, 25).pass ? 1 : 0;
+  }
+  EXPECT_GT(passes, 120);
+  EXPECT_LT(passes, 190);
+  // An AR(1) residual with pole 0.5 fails clearly; a residual containing the input fails the
+  // cross-correlation test.
+  Eigen::VectorXd ar(5000), u(5000), e(5000);
+  double prev = 0;
+  for (int k = 0; k < 5000; ++k) {
+    prev = 0.5 * prev + g(rng);
+    ar[k] = prev;
+    u[k] = g(rng);
+  }
+  for (int k = 0; k < 5000; ++k) e[k] = g(rng) + (k >= 3 ? 0.2 * u[k - 3] : 0.0);
+  const CorrelationTest w = ResidualWhitenessTest(ar, 25);
+  EXPECT_FALSE(w.pass);
+  EXPECT_EQ(w.worst_lag, 1);
+  EXPECT_NEAR(w.worst, 0.5, 0.05);
+  const CorrelationTest x = InputResidualTest(u, e, 25);
+  EXPECT_FALSE(x.pass);
+  EXPECT_EQ(x.worst_lag, 3);
+}
+
+TEST(Validation, WelchMatchesKnownSystem) {
+  StateSpaceModel m;
+  m.A = (Eigen::MatrixXd(2, 2) << -8.791, 364, -273.8, -165.9).finished();
+  m.B = (Eigen::MatrixXd(2, 1) << 45.5, 29.19).finished();
+  m.C = (Eigen::MatrixXd(1, 2) << 25.53, 3.903).finished();
+  m.D = Eigen::MatrixXd::Zero(1, 1);
+  const double ts = 1e-3;
+  std::mt19937 rng(5);
+  std::normal_distribution<double> g;
+  Eigen::MatrixXd u(60000, 1);
+  for (int k = 0; k < u.rows(); ++k) u(k, 0) = g(rng);
+  const DiscretePair p = DiscretizeZoh(m.A, m.B, ts);
+  const Eigen::VectorXd y = SimulateDiscrete(p.Ad, p.Bd, m.C, m.D, Eigen::VectorXd::Zero(2), u).col(0);
+  const FrequencyComparison fc = CompareFrequencyResponse(u.col(0), y, ts, m, 20);
+  // Noiseless white input: coherence ≈ 1 and the H1 estimate equals the ZOH response up to the
+  // window's leakage on the resonance (a few %).
+  EXPECT_LT(fc.median_relative_error, 0.03);
+  EXPECT_GT(fc.points.front().coherence, 0.95);
+  // White input excites the whole band up to Nyquist.
+  EXPECT_GT(fc.excited_high_hz, 400.0);
+}
+
+TEST(Validation, ClippingDetection) {
+  Eigen::VectorXd y(1000);
+  for (int k = 0; k < 1000; ++k) y[k] = std::sin(0.05 * k);
+  double frac = 0;
+  EXPECT_FALSE(LooksClipped(y, &frac));
+  const Eigen::VectorXd clipped = y.cwiseMin(0.8).cwiseMax(-0.8);
+  EXPECT_TRUE(LooksClipped(clipped, &frac));
+  EXPECT_GT(frac, 0.2);
+}
+
+}  // namespace
+}  // namespace vsds::identify
