@@ -197,3 +197,25 @@ TEST(IdentifyRealData, Flutter) {
 
 }  // namespace
 }  // namespace vsds::identify
+
+namespace vsds::identify {
+namespace {
+
+// data/logs/pitch_chirp_*.csv were simulated by SciPy (cont2discrete ZOH, an implementation
+// independent of ours) from the pitch drive with 30 dB noise: the identified poles and DC gain
+// match the true ones within the noise's effect (2 %), the fits the 30 dB bound (96.84 %).
+TEST(IdentifySampleLogs, ScipyGeneratedPitchChirp) {
+  const std::string dir = testing::SourceDir() + "/data/logs/";
+  const ingest::Log est = ingest::LoadLog(dir + "pitch_chirp_est.csv", ingest::LogSelection());
+  const ingest::Log val = ingest::LoadLog(dir + "pitch_chirp_val.csv", ingest::LogSelection());
+  EXPECT_EQ(est.metadata.at("dof"), "pitch");
+  const IdentifyResult r = Identify({est}, IdentifyOptions(), {val});
+  SCOPED_TRACE(r.summary.BriefReport());
+  EXPECT_LT(WorstPoleError(r.model, Pitch()), 0.02);
+  EXPECT_NEAR(DcGain(r.model)(0, 0), DcGain(Pitch())(0, 0), 0.02 * std::abs(DcGain(Pitch())(0, 0)));
+  EXPECT_NEAR(r.summary.estimation_percent, 96.84, 0.5);
+  EXPECT_NEAR(r.summary.validation_percent, 96.84, 0.5);
+}
+
+}  // namespace
+}  // namespace vsds::identify
