@@ -219,3 +219,52 @@ TEST(IdentifySampleLogs, ScipyGeneratedPitchChirp) {
 
 }  // namespace
 }  // namespace vsds::identify
+
+namespace vsds::identify {
+namespace {
+
+// Multiple shooting (SuiteSparse, then the single-shooting polish) and plain single shooting reach
+// the same optimum on a noisy 4-s plunge chirp (40 000 samples, 20 segments).
+TEST(IdentifyShooting, MultipleAndSingleAgree) {
+  constexpr double kTs = 1e-4;
+  const Eigen::VectorXd u = LogChirp(1, 150, 4.0, 1 / kTs);
+  Eigen::VectorXd y = Simulate(Plunge(), u, kTs);
+  std::mt19937 rng(9);
+  std::normal_distribution<double> g;
+  const double sigma = std::sqrt(y.array().square().mean()) / 31.6;
+  for (Eigen::Index k = 0; k < y.size(); ++k) y[k] += sigma * g(rng);
+  const ingest::Log log = ingest::MakeLog("shoot", u, y, kTs);
+  IdentifyOptions single, multiple;
+  single.refinement.shooting = Shooting::kSingle;
+  multiple.refinement.shooting = Shooting::kMultiple;
+  const IdentifyResult a = Identify({log}, single), b = Identify({log}, multiple);
+  EXPECT_FALSE(a.summary.refinement.used_multiple_shooting);
+  EXPECT_TRUE(b.summary.refinement.used_multiple_shooting);
+  EXPECT_EQ(b.summary.refinement.segments, 20);
+  // Same minimum of the same cost: fits agree to 1e-6 points, poles to 1e-6 relative.
+  EXPECT_NEAR(a.summary.estimation_percent, b.summary.estimation_percent, 1e-6);
+  EXPECT_LT(WorstPoleError(a.model, b.model), 1e-6);
+}
+
+// --order auto without a validation log picks by AIC and never prefers order 1 for a 2nd-order
+// plant.
+TEST(IdentifyOrderAuto, AicWithoutValidation) {
+  constexpr double kTs = 1e-4;
+  const Eigen::VectorXd u = LogChirp(1, 150, 2.0, 1 / kTs);
+  Eigen::VectorXd y = Simulate(Pitch(), u, kTs);
+  std::mt19937 rng(10);
+  std::normal_distribution<double> g;
+  const double sigma = std::sqrt(y.array().square().mean()) / 31.6;
+  for (Eigen::Index k = 0; k < y.size(); ++k) y[k] += sigma * g(rng);
+  IdentifyOptions o;
+  o.auto_order = true;
+  const IdentifyResult r = Identify({ingest::MakeLog("auto", u, y, kTs)}, o);
+  ASSERT_EQ(r.summary.order_candidates.size(), 4u);
+  EXPECT_GE(r.model.num_states(), 2);
+  EXPECT_LT(r.summary.order_candidates[0].estimation_percent,
+            r.summary.order_candidates[1].estimation_percent - 5.0);
+  EXPECT_NE(r.summary.BriefReport().find("order selection (AIC)"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace vsds::identify
