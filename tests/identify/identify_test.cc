@@ -6,6 +6,7 @@
 #include <complex>
 #include <random>
 
+#include "common/error.h"
 #include "common/linear_systems.h"
 #include "identify/identify.h"
 #include "testing/test_paths.h"
@@ -264,6 +265,44 @@ TEST(IdentifyOrderAuto, AicWithoutValidation) {
   EXPECT_LT(r.summary.order_candidates[0].estimation_percent,
             r.summary.order_candidates[1].estimation_percent - 5.0);
   EXPECT_NE(r.summary.BriefReport().find("order selection (AIC)"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace vsds::identify
+
+namespace vsds::identify {
+namespace {
+
+// Two experiments of one plant (different chirps, different initial states): one model, one
+// initial state each; a log at another sample time is refused naming it.
+TEST(IdentifyExperiments, SeveralLogsOnePlant) {
+  constexpr double kTs = 1e-4;
+  const StateSpaceModel truth = Plunge();
+  const DiscretePair d = DiscretizeZoh(truth.A, truth.B, kTs);
+  // Explicit return type: the column of a temporary matrix must be copied, not referenced.
+  auto run = [&](double f0, double f1, const Eigen::Vector2d& x0) -> Eigen::VectorXd {
+    const Eigen::MatrixXd u = LogChirp(f0, f1, 1.5, 1 / kTs);
+    return SimulateDiscrete(d.Ad, d.Bd, truth.C, truth.D, x0, u).col(0);
+  };
+  const Eigen::VectorXd u1 = LogChirp(1, 150, 1.5, 1 / kTs), u2 = LogChirp(20, 120, 1.5, 1 / kTs);
+  ingest::LogSelection none;
+  none.detrend = ingest::Detrend::kNone;  // the free response of x0 is not an offset
+  const ingest::Log a = ingest::MakeLog("a", u1, run(1, 150, Eigen::Vector2d(0.01, -0.02)), kTs, none);
+  const ingest::Log b = ingest::MakeLog("b", u2, run(20, 120, Eigen::Vector2d(-0.03, 0.0)), kTs, none);
+  const IdentifyResult r = Identify({a, b}, IdentifyOptions());
+  SCOPED_TRACE(r.summary.BriefReport());
+  ASSERT_EQ(r.summary.estimation.size(), 2u);
+  EXPECT_GE(r.summary.estimation[0].fit_percent, 99.9);
+  EXPECT_GE(r.summary.estimation[1].fit_percent, 99.9);
+  EXPECT_LT(WorstPoleError(r.model, truth), 1e-3);
+  EXPECT_EQ(r.summary.refinement.x0.cols(), 2);
+  const ingest::Log c = ingest::MakeLog("slow.csv", u1, u1, 2 * kTs);
+  try {
+    Identify({a, c}, IdentifyOptions());
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("slow.csv: sample time"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
