@@ -1,6 +1,7 @@
 #include "identify/refine.h"
 
 #include <ceres/ceres.h>
+#include <glog/logging.h>
 
 #include <algorithm>
 #include <chrono>
@@ -271,6 +272,10 @@ RefineResult Refine(const ModelStructure& s, const Eigen::VectorXd& theta0,
                     const Eigen::MatrixXd& x0_init, const RefineOptions& options) {
   std::string err;
   if (!options.IsValid(&err)) throw InputError(err);
+  // Library code never prints: Ceres reports through glog (e.g. a rank-deficient covariance, which
+  // we return as covariance_message instead), so its messages below FATAL are silenced.
+  FLAGS_minloglevel = std::max(FLAGS_minloglevel, google::GLOG_FATAL);
+  FLAGS_logtostderr = false;
   const int n = s.order, p = s.num_params();
   const int num_exp = static_cast<int>(experiments.size());
   VSDS_CHECK(theta0.size() == p, "Refine: θ0 size");
