@@ -1,0 +1,309 @@
+// End-to-end identification: synthetic chirp logs from the drive models of system.md section 3
+// (exact ZOH simulation, so the true discrete system is known), and the DaISy real-data targets.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <complex>
+#include <random>
+
+#include "common/error.h"
+#include "common/linear_systems.h"
+#include "identify/identify.h"
+#include "testing/test_paths.h"
+
+namespace vsds::identify {
+namespace {
+
+StateSpaceModel Plunge() {
+  StateSpaceModel m;
+  m.A = (Eigen::MatrixXd(2, 2) << -8.791, 364, -273.8, -165.9).finished();
+  m.B = (Eigen::MatrixXd(2, 1) << 45.5, 29.19).finished();
+  m.C = (Eigen::MatrixXd(1, 2) << 25.53, 3.903).finished();
+  m.D = Eigen::MatrixXd::Zero(1, 1);
+  return m;
+}
+
+StateSpaceModel Pitch() {
+  StateSpaceModel m;
+  m.A = (Eigen::MatrixXd(2, 2) << 18.67, -464, 429.1, -716.3).finished();
+  m.B = (Eigen::MatrixXd(2, 1) << 5823, 7501).finished();
+  m.C = (Eigen::MatrixXd(1, 2) << 0.4412, -0.0669).finished();
+  m.D = Eigen::MatrixXd::Zero(1, 1);
+  return m;
+}
+
+// Logarithmic chirp f0 → f1 over duration_s, amplitude 1 V, sampled at rate_hz.
+Eigen::VectorXd LogChirp(double f0, double f1, double duration_s, double rate_hz) {
+  const int n = static_cast<int>(duration_s * rate_hz);
+  Eigen::VectorXd u(n);
+  const double k = std::log(f1 / f0) / duration_s;
+  for (int i = 0; i < n; ++i) {
+    const double t = i / rate_hz;
+    u[i] = std::sin(2 * M_PI * f0 * (std::exp(k * t) - 1.0) / k);
+  }
+  return u;
+}
+
+Eigen::VectorXd Simulate(const StateSpaceModel& m, const Eigen::VectorXd& u, double ts) {
+  const DiscretePair d = DiscretizeZoh(m.A, m.B, ts);
+  return SimulateDiscrete(d.Ad, d.Bd, m.C, m.D, Eigen::VectorXd::Zero(m.num_states()), u).col(0);
+}
+
+// Largest relative pole error after matching poles by nearest neighbour.
+double WorstPoleError(const StateSpaceModel& est, const StateSpaceModel& truth) {
+  const Eigen::VectorXcd pe = Poles(est), pt = Poles(truth);
+  double worst = 0;
+  for (Eigen::Index i = 0; i < pt.size(); ++i) {
+    double best = 1e300;
+    for (Eigen::Index j = 0; j < pe.size(); ++j) best = std::min(best, std::abs(pe[j] - pt[i]));
+    worst = std::max(worst, best / std::abs(pt[i]));
+  }
+  return worst;
+}
+
+struct SyntheticCase {
+  const char* name;
+  StateSpaceModel model;
+};
+
+// Noiseless 1-150 Hz log chirp at 10 kHz: poles within 0.1 % and fit ≥ 99.9 % (the issue's
+// targets). 20 s = 200 000 samples for the plunge drive (the benchmark's size); 5 s for pitch to
+// keep the suite fast (same excitation band, a faster sweep).
+TEST(IdentifySynthetic, NoiselessDrivesIdentifyBack) {
+  constexpr double kRateHz = 10000, kTs = 1.0 / kRateHz;
+  constexpr double kPoleTol = 1e-3, kMinFit = 99.9;
+  for (const auto& [name, truth, duration] :
+       {std::tuple<const char*, StateSpaceModel, double>{"plunge", Plunge(), 20.0},
+        std::tuple<const char*, StateSpaceModel, double>{"pitch", Pitch(), 5.0}}) {
+    const Eigen::VectorXd u = LogChirp(1, 150, duration, kRateHz);
+    const Eigen::VectorXd y = Simulate(truth, u, kTs);
+    const ingest::Log log = ingest::MakeLog(name, u, y, kTs);
+    const IdentifyResult r = Identify({log}, IdentifyOptions());
+    SCOPED_TRACE(r.summary.BriefReport());
+    EXPECT_EQ(r.model.time_domain, TimeDomain::kContinuous);
+    EXPECT_LT(WorstPoleError(r.model, truth), kPoleTol) << name;
+    EXPECT_GE(r.summary.estimation_percent, kMinFit) << name;
+    EXPECT_NEAR(DcGain(r.model)(0, 0), DcGain(truth)(0, 0), 1e-3 * std::abs(DcGain(truth)(0, 0)));
+  }
+}
+
+// 30 dB SNR white sensor noise: fit consistent with the noise level (noise-to-signal 1/31.6 →
+// fit ≈ 100·(1 − 0.0316) = 96.8 %), poles within 2 %, and a validation log with its own noise.
+TEST(IdentifySynthetic, ThirtyDbNoise) {
+  constexpr double kRateHz = 10000, kTs = 1.0 / kRateHz;
+  const StateSpaceModel truth = Plunge();
+  std::mt19937 rng(42);
+  std::normal_distribution<double> g;
+  auto noisy = [&](double duration) {
+    const Eigen::VectorXd u = LogChirp(1, 150, duration, kRateHz);
+    Eigen::VectorXd y = Simulate(truth, u, kTs);
+    const double rms = std::sqrt((y.array() - y.mean()).square().mean());
+    const double sigma = rms / std::pow(10.0, 30.0 / 20.0);
+    for (Eigen::Index k = 0; k < y.size(); ++k) y[k] += sigma * g(rng);
+    return ingest::MakeLog("noisy", u, y, kTs);
+  };
+  const ingest::Log est = noisy(5.0), val = noisy(5.0);
+  const IdentifyResult r = Identify({est}, IdentifyOptions(), {val});
+  SCOPED_TRACE(r.summary.BriefReport());
+  const double expected_fit = 100.0 * (1.0 - std::pow(10.0, -30.0 / 20.0));
+  // The optimum leaves exactly the noise as residual: fit within 0.3 points of the noise bound
+  // (sampling variation of the noise's norm over 5e4 samples is ~0.01 points; 0.3 allows the
+  // estimation error of 4 + 2 parameters).
+  EXPECT_NEAR(r.summary.estimation_percent, expected_fit, 0.3);
+  EXPECT_NEAR(r.summary.validation_percent, expected_fit, 0.3);
+  EXPECT_LT(WorstPoleError(r.model, truth), 0.02);
+  // With white measurement noise the output-error residual is white and independent of u.
+  EXPECT_TRUE(r.summary.estimation.front().cross_correlation.pass);
+  // Pole standard deviations are reported and small with this excitation.
+  ASSERT_EQ(r.summary.poles.size(), 2u);
+  for (const auto& p : r.summary.poles) EXPECT_LT(p.relative_std, 0.01);
+}
+
+// The source's narrow 2-5 Hz chirp does not excite the 50-70 Hz poles: the report must say so.
+TEST(IdentifySynthetic, NarrowChirpIsFlaggedAsPoorlyDetermined) {
+  constexpr double kRateHz = 10000, kTs = 1.0 / kRateHz;
+  const StateSpaceModel truth = Plunge();
+  std::mt19937 rng(3);
+  std::normal_distribution<double> g;
+  const Eigen::VectorXd u = LogChirp(2, 5, 5.0, kRateHz);
+  Eigen::VectorXd y = Simulate(truth, u, kTs);
+  const double sigma = std::sqrt((y.array() - y.mean()).square().mean()) / 31.6;
+  for (Eigen::Index k = 0; k < y.size(); ++k) y[k] += sigma * g(rng);
+  const IdentifyResult r = Identify({ingest::MakeLog("narrow", u, y, kTs)}, IdentifyOptions());
+  const std::string report = r.summary.BriefReport();
+  SCOPED_TRACE(report);
+  bool excitation = false, poorly = false;
+  for (const auto& w : r.summary.warnings) {
+    excitation |= w.find("excitation") != std::string::npos;
+    poorly |= w.find("poorly determined") != std::string::npos;
+  }
+  EXPECT_TRUE(excitation);
+  EXPECT_TRUE(poorly);
+  double worst_rel_std = 0;
+  for (const auto& p : r.summary.poles) worst_rel_std = std::max(worst_rel_std, std::isnan(p.relative_std) ? 1e9 : p.relative_std);
+  EXPECT_GT(worst_rel_std, 0.10);
+  EXPECT_NE(report.find("WARNING"), std::string::npos);
+}
+
+// ---- DaISy real data (../shared/data/benchmarks/README.md): discrete models, Ts = 1,
+// estimate on the first part, validate on the rest. Targets of issue 3. ----
+struct RealCase {
+  const char* file;
+  int split, order, block_rows;
+  // Feedthrough: the robot arm's output is an acceleration, which responds to the torque input
+  // within the sample (D ≠ 0 physically); the dryer (transport delay) and the flutter data do not.
+  bool fit_d;
+  double min_validation_percent;
+};
+
+void RunRealCase(const RealCase& c) {
+  ingest::LogSelection sel;
+  sel.input = "1";
+  sel.output = "2";
+  sel.sample_time_s = 1.0;
+  sel.detrend = ingest::Detrend::kNone;
+  const ingest::Log all = ingest::LoadLog(testing::BenchmarkData(c.file), sel);
+  // Each part has its own mean removed (LogSelection's default detrend, what the CLI does with
+  // an estimation and a validation log).
+  const Eigen::VectorXd& u = all.u;
+  const Eigen::VectorXd& y = all.y;
+  const ingest::Log est = ingest::MakeLog(std::string(c.file) + "[est]", u.head(c.split), y.head(c.split), 1.0);
+  const ingest::Log val = ingest::MakeLog(std::string(c.file) + "[val]", u.tail(u.size() - c.split),
+                                          y.tail(y.size() - c.split), 1.0);
+  IdentifyOptions o;
+  o.order = c.order;
+  o.time_domain = TimeDomain::kDiscrete;
+  o.subspace.block_rows = c.block_rows;
+  o.fit_d = c.fit_d;
+  const IdentifyResult r = Identify({est}, o, {val});
+  SCOPED_TRACE(r.summary.BriefReport());
+  std::printf("%s order %d: estimation %.2f %%, validation %.2f %% (subspace %.2f %%)\n", c.file,
+              c.order, r.summary.estimation_percent, r.summary.validation_percent,
+              r.summary.subspace_estimation_percent);
+  EXPECT_GE(r.summary.validation_percent, c.min_validation_percent);
+}
+
+TEST(IdentifyRealData, Dryer) {
+  VSDS_REQUIRE_SHARED();
+  RunRealCase({"dryer.dat", 500, 3, 15, false, 89.5});
+}
+TEST(IdentifyRealData, RobotArm) {
+  VSDS_REQUIRE_SHARED();
+  RunRealCase({"robot_arm.dat", 512, 4, 20, true, 96.4});
+}
+TEST(IdentifyRealData, Flutter) {
+  VSDS_REQUIRE_SHARED();
+  RunRealCase({"flutter.dat", 600, 2, 15, false, 56.0});
+}
+
+}  // namespace
+}  // namespace vsds::identify
+
+namespace vsds::identify {
+namespace {
+
+// data/logs/pitch_chirp_*.csv were simulated by SciPy (cont2discrete ZOH, an implementation
+// independent of ours) from the pitch drive with 30 dB noise: the identified poles and DC gain
+// match the true ones within the noise's effect (2 %), the fits the 30 dB bound (96.84 %).
+TEST(IdentifySampleLogs, ScipyGeneratedPitchChirp) {
+  const std::string dir = testing::SourceDir() + "/data/logs/";
+  const ingest::Log est = ingest::LoadLog(dir + "pitch_chirp_est.csv", ingest::LogSelection());
+  const ingest::Log val = ingest::LoadLog(dir + "pitch_chirp_val.csv", ingest::LogSelection());
+  EXPECT_EQ(est.metadata.at("dof"), "pitch");
+  const IdentifyResult r = Identify({est}, IdentifyOptions(), {val});
+  SCOPED_TRACE(r.summary.BriefReport());
+  EXPECT_LT(WorstPoleError(r.model, Pitch()), 0.02);
+  EXPECT_NEAR(DcGain(r.model)(0, 0), DcGain(Pitch())(0, 0), 0.02 * std::abs(DcGain(Pitch())(0, 0)));
+  EXPECT_NEAR(r.summary.estimation_percent, 96.84, 0.5);
+  EXPECT_NEAR(r.summary.validation_percent, 96.84, 0.5);
+}
+
+}  // namespace
+}  // namespace vsds::identify
+
+namespace vsds::identify {
+namespace {
+
+// Multiple shooting (SuiteSparse, then the single-shooting polish) and plain single shooting reach
+// the same optimum on a noisy 4-s plunge chirp (40 000 samples, 20 segments).
+TEST(IdentifyShooting, MultipleAndSingleAgree) {
+  constexpr double kTs = 1e-4;
+  const Eigen::VectorXd u = LogChirp(1, 150, 4.0, 1 / kTs);
+  Eigen::VectorXd y = Simulate(Plunge(), u, kTs);
+  std::mt19937 rng(9);
+  std::normal_distribution<double> g;
+  const double sigma = std::sqrt(y.array().square().mean()) / 31.6;
+  for (Eigen::Index k = 0; k < y.size(); ++k) y[k] += sigma * g(rng);
+  const ingest::Log log = ingest::MakeLog("shoot", u, y, kTs);
+  IdentifyOptions single, multiple;
+  single.refinement.shooting = Shooting::kSingle;
+  multiple.refinement.shooting = Shooting::kMultiple;
+  const IdentifyResult a = Identify({log}, single), b = Identify({log}, multiple);
+  EXPECT_FALSE(a.summary.refinement.used_multiple_shooting);
+  EXPECT_TRUE(b.summary.refinement.used_multiple_shooting);
+  EXPECT_EQ(b.summary.refinement.segments, 20);
+  // Same minimum of the same cost: fits agree to 1e-6 points, poles to 1e-6 relative.
+  EXPECT_NEAR(a.summary.estimation_percent, b.summary.estimation_percent, 1e-6);
+  EXPECT_LT(WorstPoleError(a.model, b.model), 1e-6);
+}
+
+// --order auto without a validation log picks by AIC and never prefers order 1 for a 2nd-order
+// plant.
+TEST(IdentifyOrderAuto, AicWithoutValidation) {
+  constexpr double kTs = 1e-4;
+  const Eigen::VectorXd u = LogChirp(1, 150, 2.0, 1 / kTs);
+  Eigen::VectorXd y = Simulate(Pitch(), u, kTs);
+  std::mt19937 rng(10);
+  std::normal_distribution<double> g;
+  const double sigma = std::sqrt(y.array().square().mean()) / 31.6;
+  for (Eigen::Index k = 0; k < y.size(); ++k) y[k] += sigma * g(rng);
+  IdentifyOptions o;
+  o.auto_order = true;
+  const IdentifyResult r = Identify({ingest::MakeLog("auto", u, y, kTs)}, o);
+  ASSERT_EQ(r.summary.order_candidates.size(), 4u);
+  EXPECT_GE(r.model.num_states(), 2);
+  EXPECT_LT(r.summary.order_candidates[0].estimation_percent,
+            r.summary.order_candidates[1].estimation_percent - 5.0);
+  EXPECT_NE(r.summary.BriefReport().find("order selection (AIC)"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace vsds::identify
+
+namespace vsds::identify {
+namespace {
+
+// Two experiments of one plant (different chirps, different initial states): one model, one
+// initial state each; a log at another sample time is refused naming it.
+TEST(IdentifyExperiments, SeveralLogsOnePlant) {
+  constexpr double kTs = 1e-4;
+  const StateSpaceModel truth = Plunge();
+  const DiscretePair d = DiscretizeZoh(truth.A, truth.B, kTs);
+  // Explicit return type: the column of a temporary matrix must be copied, not referenced.
+  auto run = [&](double f0, double f1, const Eigen::Vector2d& x0) -> Eigen::VectorXd {
+    const Eigen::MatrixXd u = LogChirp(f0, f1, 1.5, 1 / kTs);
+    return SimulateDiscrete(d.Ad, d.Bd, truth.C, truth.D, x0, u).col(0);
+  };
+  const Eigen::VectorXd u1 = LogChirp(1, 150, 1.5, 1 / kTs), u2 = LogChirp(20, 120, 1.5, 1 / kTs);
+  ingest::LogSelection none;
+  none.detrend = ingest::Detrend::kNone;  // the free response of x0 is not an offset
+  const ingest::Log a = ingest::MakeLog("a", u1, run(1, 150, Eigen::Vector2d(0.01, -0.02)), kTs, none);
+  const ingest::Log b = ingest::MakeLog("b", u2, run(20, 120, Eigen::Vector2d(-0.03, 0.0)), kTs, none);
+  const IdentifyResult r = Identify({a, b}, IdentifyOptions());
+  SCOPED_TRACE(r.summary.BriefReport());
+  ASSERT_EQ(r.summary.estimation.size(), 2u);
+  EXPECT_GE(r.summary.estimation[0].fit_percent, 99.9);
+  EXPECT_GE(r.summary.estimation[1].fit_percent, 99.9);
+  EXPECT_LT(WorstPoleError(r.model, truth), 1e-3);
+  EXPECT_EQ(r.summary.refinement.x0.cols(), 2);
+  const ingest::Log c = ingest::MakeLog("slow.csv", u1, u1, 2 * kTs);
+  try {
+    Identify({a, c}, IdentifyOptions());
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("slow.csv: sample time"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace vsds::identify
