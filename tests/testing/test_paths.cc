@@ -33,7 +33,7 @@ std::string MakeTempDir(const std::string& tag) {
   for (char& c : name) {
     if (c == '/') c = '_';
   }
-  const std::filesystem::path dir = std::filesystem::current_path() / "tmp" /
+  const std::filesystem::path dir = std::filesystem::path(VSDS_TEST_TMP_DIR) /
                                     (name + "_" + std::to_string(::getpid()) + "_" +
                                      std::to_string(counter++));
   std::filesystem::remove_all(dir);
