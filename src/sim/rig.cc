@@ -1,0 +1,401 @@
+#include "sim/rig.h"
+
+#include <cmath>
+#include <limits>
+
+#include "common/error.h"
+#include "common/json_io.h"
+#include "common/linear_systems.h"
+
+namespace vsds::sim {
+
+double FrictionParameters::Force(double v) const noexcept {
+  const double r = v / stribeck_velocity;
+  const double level = coulomb + (breakaway - coulomb) * std::exp(-r * r);
+  return level * std::tanh(v / smoothing_velocity) + viscous * v;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Loading
+
+namespace {
+
+// A parameter is a bare number or {"value": x, ...} (the committed files document unit, basis
+// and reason beside every value).
+double Param(const JsonReader& r, const std::string& key) {
+  if (r.Has(key) && r.Raw().at(key).is_object()) return r.Child(key).GetDouble("value");
+  return r.GetDouble(key);
+}
+double NonNegative(const JsonReader& r, const std::string& key) {
+  const double v = Param(r, key);
+  if (v < 0.0) r.Fail(key, "expected a value >= 0");
+  return v;
+}
+double Positive(const JsonReader& r, const std::string& key) {
+  const double v = Param(r, key);
+  if (!(v > 0.0)) r.Fail(key, "expected a value > 0");
+  return v;
+}
+
+DriveChainParameters ReadChain(const JsonReader& r, const std::string& name) {
+  DriveChainParameters c;
+  const JsonReader m = r.Child("drive_model");
+  c.drive.name = name;
+  c.drive.time_domain = TimeDomain::kContinuous;
+  c.drive.A = m.GetMatrix("A");
+  c.drive.B = m.GetMatrix("B");
+  c.drive.C = m.GetMatrix("C");
+  c.drive.D = m.Has("D") ? m.GetMatrix("D") : Eigen::MatrixXd::Zero(1, 1);
+  c.drive.output = {name == "plunge" ? "F" : "T", name == "plunge" ? "N" : "N*m"};
+  const std::string problem = c.drive.Validate();
+  if (!problem.empty()) m.Fail("", problem);
+  if (c.drive.num_inputs() != 1 || c.drive.num_outputs() != 1) {
+    m.Fail("", "expected a single-input single-output drive model (voltage -> force)");
+  }
+  if (c.drive.num_states() > kMaxDriveOrder) {
+    m.Fail("A", "expected a drive model of order <= " + std::to_string(kMaxDriveOrder));
+  }
+  if (Poles(c.drive).real().maxCoeff() >= 0.0) {
+    m.Fail("A", "expected a stable drive model (all poles in the left half-plane)");
+  }
+  c.moving_inertia = NonNegative(r, "moving_inertia");
+  const JsonReader f = r.Child("friction");
+  c.friction.viscous = NonNegative(f, "viscous");
+  c.friction.coulomb = NonNegative(f, "coulomb");
+  c.friction.breakaway = NonNegative(f, "breakaway");
+  if (c.friction.breakaway < c.friction.coulomb) {
+    f.Fail("breakaway", "expected a breakaway (Stribeck peak) level >= the Coulomb level");
+  }
+  c.friction.stribeck_velocity = Positive(f, "stribeck_velocity");
+  c.friction.smoothing_velocity = Positive(f, "smoothing_velocity");
+  c.voltage_limit_v = Positive(r, "voltage_limit_v");
+  c.input_noise_v = NonNegative(r, "input_noise_v");
+  c.input_noise_bandwidth_hz = Positive(r, "input_noise_bandwidth_hz");
+  const JsonReader t = r.Child("transducer");
+  c.transducer_noise = NonNegative(t, "noise");
+  c.transducer_resolution = NonNegative(t, "resolution");
+  c.transducer_bias = Param(t, "bias");
+  const JsonReader e = r.Child("encoder");
+  c.encoder_counts_per_rev = Positive(e, "counts_per_rev");
+  c.travel_per_motor_rev = Positive(e, "travel_per_motor_rev");
+  c.chirp_amplitude_v = Positive(r, "chirp_amplitude_v");
+  if (c.chirp_amplitude_v > c.voltage_limit_v) {
+    r.Fail("chirp_amplitude_v", "expected a chirp amplitude within the voltage limit");
+  }
+  return c;
+}
+
+}  // namespace
+
+std::string RigParameters::Validate() const {
+  if (io_delay_samples < 0 || io_delay_samples > 7) return "io_delay_samples must be 0..7";
+  if (!(max_step_s > 0.0)) return "max_step_s must be > 0";
+  for (const DriveChainParameters* c : {&plunge, &pitch}) {
+    const std::string p = c->drive.Validate();
+    if (!p.empty()) return c->drive.name + " drive model: " + p;
+    if (c->drive.num_states() > kMaxDriveOrder || c->drive.num_inputs() != 1 ||
+        c->drive.num_outputs() != 1) {
+      return c->drive.name + " drive model: expected SISO of order <= 4";
+    }
+    if (!(c->friction.stribeck_velocity > 0.0) || !(c->friction.smoothing_velocity > 0.0)) {
+      return "friction velocities must be > 0";
+    }
+    if (!(c->voltage_limit_v > 0.0) || !(c->encoder_counts_per_rev > 0.0) ||
+        !(c->travel_per_motor_rev > 0.0) || c->moving_inertia < 0.0) {
+      return "voltage limit, encoder and inertia must be positive";
+    }
+  }
+  return "";
+}
+
+RigParameters LoadRigParameters(const std::string& path) {
+  Json storage;
+  const JsonReader root = JsonReader::FromFile(path, &storage);
+  root.RequireFormat("vsds.rig", {1});
+  RigParameters rig;
+  rig.source_path = path;
+  rig.name = root.GetString("name");
+  const double delay = Param(root, "io_delay_samples");
+  if (delay < 0.0 || delay > 7.0 || delay != std::floor(delay)) {
+    root.Fail("io_delay_samples", "expected an integer number of periods 0..7");
+  }
+  rig.io_delay_samples = static_cast<int>(delay);
+  rig.max_step_s = Positive(root, "max_step_s");
+  rig.plunge = ReadChain(root.Child("plunge"), "plunge");
+  rig.pitch = ReadChain(root.Child("pitch"), "pitch");
+  return rig;
+}
+
+std::string DefaultRigParametersPath() { return VSDS_DEFAULT_RIG_PATH; }
+
+RigParameters DefaultRigParameters() { return LoadRigParameters(DefaultRigParametersPath()); }
+
+// ---------------------------------------------------------------------------------------------
+// SimulatedRig
+
+SimulatedRig::SimulatedRig(const RigParameters& rig, const Scenario& scenario,
+                           const RigOptions& options)
+    : rig_(rig), scenario_(scenario), options_(options) {
+  if (!(options.rate_hz > 0.0) || !std::isfinite(options.rate_hz)) {
+    throw InputError("simulated rig: rate_hz must be a positive number, got " +
+                     std::to_string(options.rate_hz));
+  }
+  const std::string problem = rig.Validate();
+  if (!problem.empty()) throw InputError("rig parameters " + rig.source_path + ": " + problem);
+  period_s_ = 1.0 / options.rate_hz;
+  substeps_ = std::max(1, static_cast<int>(std::ceil(period_s_ / rig.max_step_s - 1e-9)));
+  step_s_ = period_s_ / substeps_;
+  delay_ = rig.io_delay_samples;
+  added_mass_ << rig.plunge.moving_inertia, rig.pitch.moving_inertia;
+  InitChain(rig.plunge, &plunge_);
+  InitChain(rig.pitch, &pitch_);
+  Reset();
+}
+
+void SimulatedRig::InitChain(const DriveChainParameters& p, Chain* c) {
+  const int n = p.drive.num_states();
+  const DiscretePair full = DiscretizeZoh(p.drive.A, p.drive.B, step_s_);
+  const DiscretePair half = DiscretizeZoh(p.drive.A, p.drive.B, 0.5 * step_s_);
+  c->ad_full.setZero();
+  c->ad_half.setZero();
+  c->bd_full.setZero();
+  c->bd_half.setZero();
+  c->c.setZero();
+  c->ad_full.topLeftCorner(n, n) = full.Ad;
+  c->ad_half.topLeftCorner(n, n) = half.Ad;
+  c->bd_full.head(n) = full.Bd.col(0);
+  c->bd_half.head(n) = half.Bd.col(0);
+  c->c.head(n) = p.drive.C.row(0).transpose();
+  c->d = p.drive.D(0, 0);
+  c->moving_inertia = p.moving_inertia;
+  c->friction = p.friction;
+  c->voltage_limit_v = p.voltage_limit_v;
+  // AR(1) sampled at the loop rate with the first-order bandwidth's pole; gain keeps the RMS.
+  c->noise_phi = std::exp(-2.0 * M_PI * p.input_noise_bandwidth_hz * period_s_);
+  c->noise_gain = p.input_noise_v * std::sqrt(1.0 - c->noise_phi * c->noise_phi);
+  c->transducer_noise = p.transducer_noise;
+  c->transducer_resolution = p.transducer_resolution;
+  c->transducer_bias = p.transducer_bias;
+  c->q_per_count = p.q_per_count();
+}
+
+void SimulatedRig::Reset() noexcept {
+  rng_state_ = options_.seed * 0x9E3779B97F4A7C15ULL + 0x632BE59BD9B4E019ULL;
+  has_spare_gaussian_ = false;
+  for (Chain* c : {&plunge_, &pitch_}) {
+    c->x.setZero();
+    c->noise_v = 0.0;
+    for (double& v : c->pending_v) v = 0.0;
+  }
+  ring_pos_ = 0;
+  sequence_ = 0;
+  time_s_ = 0.0;
+  nonfinite_inputs_ = 0;
+  if (options_.restrained) {
+    x_.setZero();
+  } else {
+    const InitialState& in = scenario_.initial;
+    x_ << in.h_m, in.alpha_rad, in.h_dot_m_s, in.alpha_dot_rad_s;
+  }
+  truth_ = RigTruth{};
+  last_drive_input_v_[0] = last_drive_input_v_[1] = 0.0;
+  UpdateOutputs(options_.restrained ? AirfoilState(AirfoilState::Zero())
+                                    : Derivative(x_, Eigen::Vector2d::Zero()));
+}
+
+Eigen::Vector2d SimulatedRig::FrictionForce(const AirfoilState& x) const noexcept {
+  return Eigen::Vector2d(plunge_.friction.Force(x(2)), pitch_.friction.Force(x(3)));
+}
+
+AirfoilState SimulatedRig::Derivative(const AirfoilState& x,
+                                      const Eigen::Vector2d& drive_force) const noexcept {
+  return AirfoilDerivative(scenario_.airfoil, scenario_.airspeed_mps, x,
+                           drive_force + FrictionForce(x), added_mass_);
+}
+
+double SimulatedRig::NextGaussian() noexcept {
+  if (has_spare_gaussian_) {
+    has_spare_gaussian_ = false;
+    return spare_gaussian_;
+  }
+  auto next_uniform = [this]() {  // splitmix64 -> (0, 1]
+    uint64_t z = (rng_state_ += 0x9E3779B97F4A7C15ULL);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    z ^= z >> 31;
+    return (static_cast<double>(z >> 11) + 1.0) * (1.0 / 9007199254740992.0);
+  };
+  const double u1 = next_uniform();
+  const double u2 = next_uniform();
+  const double radius = std::sqrt(-2.0 * std::log(u1));
+  const double angle = 2.0 * M_PI * u2;
+  spare_gaussian_ = radius * std::sin(angle);
+  has_spare_gaussian_ = true;
+  return radius * std::cos(angle);
+}
+
+void SimulatedRig::UpdateOutputs(const AirfoilState& dx) noexcept {
+  const double f_d[2] = {plunge_.c.dot(plunge_.x), pitch_.c.dot(pitch_.x)};
+  // Feedthrough D of the drive model acts on the voltage applied in the period just finished.
+  const Eigen::Vector2d f_fric = FrictionForce(x_);
+  double f_s[2];
+  const Chain* chains[2] = {&plunge_, &pitch_};
+  for (int i = 0; i < 2; ++i) {
+    const Chain& c = *chains[i];
+    const double drive = f_d[i] + c.d * last_drive_input_v_[i];
+    f_s[i] = drive + c.moving_inertia * dx(2 + i) + f_fric(i);
+  }
+  truth_.time_s = time_s_;
+  truth_.h_m = x_(0);
+  truth_.alpha_rad = x_(1);
+  truth_.h_dot_m_s = x_(2);
+  truth_.alpha_dot_rad_s = x_(3);
+  truth_.drive_force_n = f_d[0] + plunge_.d * last_drive_input_v_[0];
+  truth_.drive_torque_nm = f_d[1] + pitch_.d * last_drive_input_v_[1];
+  truth_.force_n = f_s[0];
+  truth_.torque_nm = f_s[1];
+  double reading[2];
+  for (int i = 0; i < 2; ++i) {
+    const Chain& c = *chains[i];
+    double r = f_s[i] + c.transducer_bias + c.transducer_noise * NextGaussian();
+    if (c.transducer_resolution > 0.0) {
+      r = std::round(r / c.transducer_resolution) * c.transducer_resolution;
+    }
+    reading[i] = r;
+  }
+  measurement_.sequence = sequence_;
+  measurement_.time_s = time_s_;
+  measurement_.encoder_counts[0] = static_cast<int64_t>(std::floor(x_(0) / plunge_.q_per_count));
+  measurement_.encoder_counts[1] = static_cast<int64_t>(std::floor(x_(1) / pitch_.q_per_count));
+  measurement_.force_n = reading[0];
+  measurement_.torque_nm = reading[1];
+}
+
+void SimulatedRig::Step(double u_plunge_v, double u_pitch_v) noexcept {
+  constexpr int kRing = 8;
+  const double commanded[2] = {u_plunge_v, u_pitch_v};
+  Chain* chains[2] = {&plunge_, &pitch_};
+  double u_drive[2];
+  for (int i = 0; i < 2; ++i) {
+    Chain& c = *chains[i];
+    double u = commanded[i];
+    if (!std::isfinite(u)) {
+      u = 0.0;
+      ++nonfinite_inputs_;
+    }
+    c.pending_v[ring_pos_] = u;
+    const double applied = c.pending_v[(ring_pos_ - delay_ + kRing) % kRing];
+    const double saturated = std::clamp(applied, -c.voltage_limit_v, c.voltage_limit_v);
+    truth_.applied_voltage_v[i] = saturated;
+    c.noise_v = c.noise_phi * c.noise_v + c.noise_gain * NextGaussian();
+    u_drive[i] = saturated + c.noise_v;
+    last_drive_input_v_[i] = u_drive[i];
+  }
+  ring_pos_ = (ring_pos_ + 1) % kRing;
+
+  AirfoilState k1 = AirfoilState::Zero();
+  for (int s = 0; s < substeps_; ++s) {
+    // The drive states are linear in the held voltage: exact ZOH at the RK4 stage times.
+    const DriveState xh_p = plunge_.ad_half * plunge_.x + plunge_.bd_half * u_drive[0];
+    const DriveState xh_a = pitch_.ad_half * pitch_.x + pitch_.bd_half * u_drive[1];
+    const DriveState xf_p = plunge_.ad_full * plunge_.x + plunge_.bd_full * u_drive[0];
+    const DriveState xf_a = pitch_.ad_full * pitch_.x + pitch_.bd_full * u_drive[1];
+    if (!options_.restrained) {
+      const Eigen::Vector2d f0(plunge_.c.dot(plunge_.x) + plunge_.d * u_drive[0],
+                               pitch_.c.dot(pitch_.x) + pitch_.d * u_drive[1]);
+      const Eigen::Vector2d fh(plunge_.c.dot(xh_p) + plunge_.d * u_drive[0],
+                               pitch_.c.dot(xh_a) + pitch_.d * u_drive[1]);
+      const Eigen::Vector2d f1(plunge_.c.dot(xf_p) + plunge_.d * u_drive[0],
+                               pitch_.c.dot(xf_a) + pitch_.d * u_drive[1]);
+      const double h = step_s_;
+      k1 = Derivative(x_, f0);
+      const AirfoilState k2 = Derivative(x_ + 0.5 * h * k1, fh);
+      const AirfoilState k3 = Derivative(x_ + 0.5 * h * k2, fh);
+      const AirfoilState k4 = Derivative(x_ + h * k3, f1);
+      x_ += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    }
+    plunge_.x = xf_p;
+    pitch_.x = xf_a;
+  }
+  ++sequence_;
+  time_s_ = static_cast<double>(sequence_) * period_s_;
+  AirfoilState dx = AirfoilState::Zero();
+  if (!options_.restrained) {
+    const Eigen::Vector2d f_end(plunge_.c.dot(plunge_.x) + plunge_.d * u_drive[0],
+                                pitch_.c.dot(pitch_.x) + pitch_.d * u_drive[1]);
+    dx = Derivative(x_, f_end);
+  }
+  UpdateOutputs(dx);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Reference simulations
+
+namespace {
+
+template <typename SupportForce>
+Trajectory IntegrateAirfoil(const Scenario& s, double duration_s, double rate_hz,
+                            const Eigen::Vector2d& added_mass, SupportForce support,
+                            std::vector<double>* force_n, std::vector<double>* torque_nm) {
+  if (!(rate_hz > 0.0) || !(duration_s >= 0.0)) {
+    throw InputError("simulation: expected rate_hz > 0 and duration_s >= 0");
+  }
+  const double h = 1.0 / rate_hz;
+  const size_t n = static_cast<size_t>(std::floor(duration_s * rate_hz + 1e-9)) + 1;
+  Trajectory tr;
+  for (auto* v : {&tr.t, &tr.h, &tr.alpha, &tr.h_dot, &tr.alpha_dot}) v->reserve(n);
+  AirfoilState x;
+  x << s.initial.h_m, s.initial.alpha_rad, s.initial.h_dot_m_s, s.initial.alpha_dot_rad_s;
+  const double u = s.airspeed_mps;
+  auto f = [&](const AirfoilState& y) {
+    return AirfoilDerivative(s.airfoil, u, y, support(y), added_mass);
+  };
+  for (size_t k = 0; k < n; ++k) {
+    tr.t.push_back(static_cast<double>(k) * h);
+    tr.h.push_back(x(0));
+    tr.alpha.push_back(x(1));
+    tr.h_dot.push_back(x(2));
+    tr.alpha_dot.push_back(x(3));
+    const AirfoilState k1 = f(x);
+    if (force_n != nullptr || torque_nm != nullptr) {
+      const Eigen::Vector2d felt = support(x) + added_mass.cwiseProduct(k1.tail<2>());
+      if (force_n != nullptr) force_n->push_back(felt(0));
+      if (torque_nm != nullptr) torque_nm->push_back(felt(1));
+    }
+    if (k + 1 == n) break;
+    const AirfoilState k2 = f(x + 0.5 * h * k1);
+    const AirfoilState k3 = f(x + 0.5 * h * k2);
+    const AirfoilState k4 = f(x + h * k3);
+    x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    if (!x.allFinite()) {
+      throw ComputationError("simulation of scenario '" + s.name + "' diverged at t = " +
+                             std::to_string(tr.t.back()) + " s");
+    }
+  }
+  return tr;
+}
+
+}  // namespace
+
+Trajectory SimulateIdealSprings(const Scenario& scenario, double duration_s, double rate_hz) {
+  return IntegrateAirfoil(
+      scenario, duration_s, rate_hz, Eigen::Vector2d::Zero(),
+      [&](const AirfoilState& x) { return VirtualForce(scenario, x); }, nullptr, nullptr);
+}
+
+Trajectory SimulateUncompensatedRig(const Scenario& scenario, const RigParameters& rig,
+                                    double duration_s, double rate_hz,
+                                    std::vector<double>* force_n,
+                                    std::vector<double>* torque_nm) {
+  const Eigen::Vector2d added(rig.plunge.moving_inertia, rig.pitch.moving_inertia);
+  return IntegrateAirfoil(
+      scenario, duration_s, rate_hz, added,
+      [&](const AirfoilState& x) {
+        return Eigen::Vector2d(
+            VirtualForce(scenario, x) +
+            Eigen::Vector2d(rig.plunge.friction.Force(x(2)), rig.pitch.friction.Force(x(3))));
+      },
+      force_n, torque_nm);
+}
+
+}  // namespace vsds::sim

@@ -1,0 +1,1 @@
+vsds_add_test(sim_test SOURCES scenario_test.cc rig_test.cc chirp_test.cc DEPS vsds::sim)

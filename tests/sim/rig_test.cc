@@ -1,0 +1,245 @@
+#include "sim/rig.h"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+
+#include "common/error.h"
+#include "common/linear_systems.h"
+#include "sim/chirp.h"
+#include "testing/cli_runner.h"
+#include "testing/test_paths.h"
+
+// Counts heap allocations so the real-time contract of SimulatedRig::Step can be tested.
+static std::atomic<long> g_allocations{0};
+void* operator new(std::size_t n) {
+  ++g_allocations;
+  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace vsds::sim {
+namespace {
+
+Scenario Case(int n) {
+  return LoadScenario(testing::SourceDir() + "/data/scenarios/case" + std::to_string(n) + ".json");
+}
+
+RigParameters Noiseless() {
+  RigParameters r = DefaultRigParameters();
+  for (DriveChainParameters* c : {&r.plunge, &r.pitch}) {
+    c->input_noise_v = 0.0;
+    c->transducer_noise = 0.0;
+    c->transducer_resolution = 0.0;
+    c->transducer_bias = 0.0;
+  }
+  return r;
+}
+
+TEST(RigParameters, DefaultLoadsWithTheSourceDriveModelsAndEncoders) {
+  const RigParameters r = DefaultRigParameters();
+  EXPECT_EQ(r.name, "default");
+  EXPECT_EQ(r.io_delay_samples, 1);
+  EXPECT_DOUBLE_EQ(r.plunge.drive.A(1, 0), -273.8);
+  EXPECT_DOUBLE_EQ(r.pitch.drive.B(1, 0), 7501);
+  EXPECT_NEAR(r.plunge.q_per_count(), 0.132 * 44.0 / 14.0 / 10000.0, 1e-15);
+  EXPECT_NEAR(r.pitch.q_per_count(), 2 * M_PI / 10000.0, 1e-15);
+  EXPECT_TRUE(r.Validate().empty());
+}
+
+TEST(RigParameters, BadFileNamesFileAndKey) {
+  std::string text = testing::ReadTextFile(DefaultRigParametersPath());
+  const std::string from = "\"coulomb\": {\"value\": 0.8,";
+  const size_t at = text.find(from);
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, from.size(), "\"coulomb\": {\"value\": -0.8,");
+  const std::string path = testing::MakeTempDir("rig") + "/bad.json";
+  testing::WriteTextFile(path, text);
+  try {
+    LoadRigParameters(path);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("plunge.friction.coulomb"), std::string::npos)
+        << e.what();
+  }
+}
+
+// The restrained rig is the drive model plus the I/O delay: its transducer output must equal the
+// ZOH simulation of the drive model to roundoff (the RK4 stage values of the drive are exact ZOH).
+constexpr double kExactTol = 1e-9;
+
+TEST(SimulatedRig, RestrainedTransducerReadsTheDriveModel) {
+  const RigParameters rig = Noiseless();
+  RigOptions o;
+  o.restrained = true;
+  SimulatedRig sim(rig, RestrainedScenario(), o);
+  std::vector<double> u, y;
+  for (int k = 0; k < 3000; ++k) {
+    const double uk = std::sin(2 * M_PI * 7.0 * k * 1e-4) + 0.3 * std::sin(2 * M_PI * 61.0 * k * 1e-4);
+    y.push_back(sim.measurement().force_n);
+    u.push_back(uk);
+    sim.Step(uk, 0.0);
+    EXPECT_EQ(sim.truth().h_m, 0.0);
+  }
+  const std::vector<double> ref = SimulateModelOnInput(rig.plunge.drive, u, 1e4, 1);
+  double worst = 0.0, scale = 0.0;
+  for (size_t k = 0; k < y.size(); ++k) {
+    worst = std::max(worst, std::abs(y[k] - ref[k]));
+    scale = std::max(scale, std::abs(ref[k]));
+  }
+  EXPECT_LT(worst, kExactTol * scale);
+  EXPECT_GT(scale, 1.0);
+}
+
+TEST(SimulatedRig, VoltageActsOnePeriodLaterAndSaturates) {
+  RigOptions o;
+  o.restrained = true;
+  SimulatedRig sim(Noiseless(), RestrainedScenario(), o);
+  sim.Step(0.0, 100.0);
+  EXPECT_EQ(sim.truth().drive_torque_nm, 0.0);  // the commanded 100 V has not acted yet
+  sim.Step(0.0, 100.0);
+  EXPECT_DOUBLE_EQ(sim.truth().applied_voltage_v[1], 10.0);  // saturated at the ±10 V limit
+  EXPECT_GT(sim.truth().drive_torque_nm, 0.0);
+  EXPECT_EQ(sim.measurement().sequence, 2u);
+  EXPECT_NEAR(sim.measurement().time_s, 2e-4, 1e-15);
+}
+
+TEST(SimulatedRig, NonFiniteVoltageIsZeroAndCounted) {
+  RigOptions o;
+  o.restrained = true;
+  SimulatedRig sim(Noiseless(), RestrainedScenario(), o);
+  for (int k = 0; k < 5; ++k) sim.Step(std::nan(""), INFINITY);
+  EXPECT_EQ(sim.nonfinite_inputs(), 10u);
+  EXPECT_EQ(sim.truth().drive_force_n, 0.0);
+  EXPECT_TRUE(std::isfinite(sim.measurement().force_n));
+}
+
+TEST(SimulatedRig, SameSeedSameRunOtherSeedOtherNoise) {
+  const RigParameters rig = DefaultRigParameters();
+  const Scenario s = Case(1);
+  auto run = [&](uint64_t seed) {
+    RigOptions o;
+    o.seed = seed;
+    SimulatedRig sim(rig, s, o);
+    std::vector<double> out;
+    for (int k = 0; k < 500; ++k) {
+      sim.Step(0.5 * std::sin(k * 0.01), -0.05);
+      out.push_back(sim.measurement().force_n);
+      out.push_back(sim.measurement().torque_nm);
+    }
+    sim.Reset();
+    out.push_back(sim.measurement().time_s);
+    return out;
+  };
+  EXPECT_EQ(run(7), run(7));
+  EXPECT_NE(run(7), run(8));
+}
+
+// The transducer measures the internal force: the airfoil's own equation of motion, with F_s the
+// noiseless transducer force and q̈ from central differences of the true velocities (error
+// O(T² q⁗) ≈ 1e-7 relative at 10 kHz), must balance. 1e-4 of the force scale is far below what a
+// missing inertia or friction term (~10 % of the force) would leave. Samples within 20 smoothing
+// widths of a velocity reversal are skipped: there the smoothed Coulomb term changes q̈ within a
+// few samples and the central difference is not accurate.
+constexpr double kNewtonTol = 1e-4;
+
+TEST(SimulatedRig, TransducerForceIsTheForceTheAirfoilFeels) {
+  const Scenario s = Case(1);
+  SimulatedRig sim(Noiseless(), s, RigOptions{});
+  std::vector<RigTruth> tr;
+  for (int k = 0; k < 4000; ++k) {
+    const double t = k * 1e-4;
+    sim.Step(2.0 * std::sin(2 * M_PI * 3.0 * t), 0.1 * std::sin(2 * M_PI * 2.0 * t + 1.0));
+    tr.push_back(sim.truth());
+  }
+  double worst = 0.0, scale = 0.0;
+  const RigParameters rig = Noiseless();
+  int checked = 0;
+  for (size_t k = 1; k + 1 < tr.size(); k += 7) {
+    if (std::abs(tr[k].h_dot_m_s) < 20 * rig.plunge.friction.smoothing_velocity ||
+        std::abs(tr[k].alpha_dot_rad_s) < 20 * rig.pitch.friction.smoothing_velocity) {
+      continue;
+    }
+    ++checked;
+    const double T = 1e-4;
+    const Eigen::Vector2d qdd((tr[k + 1].h_dot_m_s - tr[k - 1].h_dot_m_s) / (2 * T),
+                              (tr[k + 1].alpha_dot_rad_s - tr[k - 1].alpha_dot_rad_s) / (2 * T));
+    AirfoilState x;
+    x << tr[k].h_m, tr[k].alpha_rad, tr[k].h_dot_m_s, tr[k].alpha_dot_rad_s;
+    const Eigen::Vector2d fs(tr[k].force_n, tr[k].torque_nm);
+    const Eigen::Vector2d residual = MassMatrix(s.airfoil, x(1)) * qdd +
+                                     CentripetalForce(s.airfoil, x) + fs -
+                                     AeroForce(s.airfoil, s.airspeed_mps, x);
+    worst = std::max(worst, residual.cwiseAbs().maxCoeff() / 1.0);
+    scale = std::max(scale, std::abs(fs(0)));
+  }
+  EXPECT_GT(scale, 1.0);
+  EXPECT_GT(checked, 400);
+  EXPECT_LT(worst, kNewtonTol * scale);
+  // ... and the drive force alone does not balance it: the rig's inertia and friction are felt.
+  const RigTruth& last = tr.back();
+  EXPECT_GT(std::abs(last.force_n - last.drive_force_n), 1e-3);
+}
+
+TEST(SimulatedRig, EncoderCountsQuantizeThePosition) {
+  RigParameters rig = Noiseless();
+  Scenario s = Case(1);
+  s.airspeed_mps = 0.0;
+  s.initial = {0.0123, -0.0457, 0.0, 0.0};
+  SimulatedRig sim(rig, s, RigOptions{});
+  const RigMeasurement& m = sim.measurement();
+  EXPECT_EQ(m.encoder_counts[0], static_cast<int64_t>(std::floor(0.0123 / rig.plunge.q_per_count())));
+  EXPECT_EQ(m.encoder_counts[1], static_cast<int64_t>(std::floor(-0.0457 / rig.pitch.q_per_count())));
+  EXPECT_NEAR(m.encoder_counts[0] * sim.plunge_m_per_count(), 0.0123, sim.plunge_m_per_count());
+}
+
+TEST(SimulatedRig, TransducerNoiseBiasAndResolutionAsConfigured) {
+  RigParameters rig = DefaultRigParameters();
+  rig.plunge.input_noise_v = 0.0;
+  RigOptions o;
+  o.restrained = true;
+  SimulatedRig sim(rig, RestrainedScenario(), o);
+  double sum = 0.0, sum2 = 0.0;
+  const int n = 20000;
+  for (int k = 0; k < n; ++k) {
+    sim.Step(0.0, 0.0);
+    const double r = sim.measurement().force_n;
+    EXPECT_NEAR(std::remainder(r, rig.plunge.transducer_resolution), 0.0, 1e-12);
+    sum += r;
+    sum2 += r * r;
+  }
+  const double mean = sum / n, sd = std::sqrt(sum2 / n - mean * mean);
+  // 5 standard errors of the mean; the RMS includes the quantization (res²/12).
+  const double expected_sd = std::hypot(rig.plunge.transducer_noise,
+                                        rig.plunge.transducer_resolution / std::sqrt(12.0));
+  EXPECT_NEAR(mean, rig.plunge.transducer_bias, 5 * expected_sd / std::sqrt(n));
+  EXPECT_NEAR(sd, expected_sd, 0.05 * expected_sd);
+}
+
+TEST(SimulatedRig, StepDoesNotAllocate) {
+  SimulatedRig sim(DefaultRigParameters(), Case(2), RigOptions{});
+  const long before = g_allocations.load();
+  double acc = 0.0;
+  for (int k = 0; k < 2000; ++k) {
+    sim.Step(0.1 * std::sin(k * 0.003), 0.01);
+    acc += sim.measurement().force_n + sim.truth().torque_nm;
+  }
+  sim.Reset();
+  EXPECT_EQ(g_allocations.load(), before);
+  EXPECT_TRUE(std::isfinite(acc));
+}
+
+TEST(SimulatedRig, RejectsBadOptions) {
+  RigOptions o;
+  o.rate_hz = 0.0;
+  EXPECT_THROW(SimulatedRig(DefaultRigParameters(), Case(1), o), InputError);
+}
+
+}  // namespace
+}  // namespace vsds::sim
