@@ -12,7 +12,10 @@ namespace vsds::sim {
 double FrictionParameters::Force(double v) const noexcept {
   const double r = v / stribeck_velocity;
   const double level = coulomb + (breakaway - coulomb) * std::exp(-r * r);
-  return level * std::tanh(v / smoothing_velocity) + viscous * v;
+  // Algebraic sigmoid v/√(v² + v_eps²) in place of sign(v): the same slope at zero as
+  // tanh(v/v_eps), smooth, and ~5x cheaper (it runs 8 times per simulated period).
+  const double s = v / smoothing_velocity;
+  return level * s / std::sqrt(1.0 + s * s) + viscous * v;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -149,6 +152,7 @@ SimulatedRig::SimulatedRig(const RigParameters& rig, const Scenario& scenario,
   added_mass_ << rig.plunge.moving_inertia, rig.pitch.moving_inertia;
   InitChain(rig.plunge, &plunge_);
   InitChain(rig.pitch, &pitch_);
+  fsal_valid_ = plunge_.d == 0.0 && pitch_.d == 0.0;
   Reset();
 }
 
@@ -199,18 +203,22 @@ void SimulatedRig::Reset() noexcept {
   }
   truth_ = RigTruth{};
   last_drive_input_v_[0] = last_drive_input_v_[1] = 0.0;
-  UpdateOutputs(options_.restrained ? AirfoilState(AirfoilState::Zero())
-                                    : Derivative(x_, Eigen::Vector2d::Zero()));
+  friction_.setZero();
+  dx_.setZero();
+  if (!options_.restrained) dx_ = Derivative(x_, Eigen::Vector2d::Zero(), &friction_);
+  UpdateOutputs(dx_);
 }
 
 Eigen::Vector2d SimulatedRig::FrictionForce(const AirfoilState& x) const noexcept {
   return Eigen::Vector2d(plunge_.friction.Force(x(2)), pitch_.friction.Force(x(3)));
 }
 
-AirfoilState SimulatedRig::Derivative(const AirfoilState& x,
-                                      const Eigen::Vector2d& drive_force) const noexcept {
-  return AirfoilDerivative(scenario_.airfoil, scenario_.airspeed_mps, x,
-                           drive_force + FrictionForce(x), added_mass_);
+AirfoilState SimulatedRig::Derivative(const AirfoilState& x, const Eigen::Vector2d& drive_force,
+                                      Eigen::Vector2d* friction) const noexcept {
+  const Eigen::Vector2d f = FrictionForce(x);
+  if (friction != nullptr) *friction = f;
+  return AirfoilDerivative(scenario_.airfoil, scenario_.airspeed_mps, x, drive_force + f,
+                           added_mass_);
 }
 
 double SimulatedRig::NextGaussian() noexcept {
@@ -237,7 +245,7 @@ double SimulatedRig::NextGaussian() noexcept {
 void SimulatedRig::UpdateOutputs(const AirfoilState& dx) noexcept {
   const double f_d[2] = {plunge_.c.dot(plunge_.x), pitch_.c.dot(pitch_.x)};
   // Feedthrough D of the drive model acts on the voltage applied in the period just finished.
-  const Eigen::Vector2d f_fric = FrictionForce(x_);
+  const Eigen::Vector2d& f_fric = friction_;
   double f_s[2];
   const Chain* chains[2] = {&plunge_, &pitch_};
   for (int i = 0; i < 2; ++i) {
@@ -308,10 +316,11 @@ void SimulatedRig::Step(double u_plunge_v, double u_pitch_v) noexcept {
       const Eigen::Vector2d f1(plunge_.c.dot(xf_p) + plunge_.d * u_drive[0],
                                pitch_.c.dot(xf_a) + pitch_.d * u_drive[1]);
       const double h = step_s_;
-      k1 = Derivative(x_, f0);
-      const AirfoilState k2 = Derivative(x_ + 0.5 * h * k1, fh);
-      const AirfoilState k3 = Derivative(x_ + 0.5 * h * k2, fh);
-      const AirfoilState k4 = Derivative(x_ + h * k3, f1);
+      // FSAL: without feedthrough the derivative at the end of the last step is this step's k1.
+      k1 = (s == 0 && fsal_valid_) ? dx_ : Derivative(x_, f0, nullptr);
+      const AirfoilState k2 = Derivative(x_ + 0.5 * h * k1, fh, nullptr);
+      const AirfoilState k3 = Derivative(x_ + 0.5 * h * k2, fh, nullptr);
+      const AirfoilState k4 = Derivative(x_ + h * k3, f1, nullptr);
       x_ += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
     }
     plunge_.x = xf_p;
@@ -319,13 +328,12 @@ void SimulatedRig::Step(double u_plunge_v, double u_pitch_v) noexcept {
   }
   ++sequence_;
   time_s_ = static_cast<double>(sequence_) * period_s_;
-  AirfoilState dx = AirfoilState::Zero();
   if (!options_.restrained) {
     const Eigen::Vector2d f_end(plunge_.c.dot(plunge_.x) + plunge_.d * u_drive[0],
                                 pitch_.c.dot(pitch_.x) + pitch_.d * u_drive[1]);
-    dx = Derivative(x_, f_end);
+    dx_ = Derivative(x_, f_end, &friction_);
   }
-  UpdateOutputs(dx);
+  UpdateOutputs(dx_);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -8,7 +8,8 @@
 //           the identified drive model (voltage -> force with the airfoil restrained), w an
 //           input-referred band-limited drive noise (amplifier, current loop, torque ripple)
 //   rig:    the moving rig parts (inertia m_r) between the motor and the transducer, with friction
-//           F_f(v) = (F_C + (F_S - F_C) exp(-(v/v_S)^2)) tanh(v/v_eps) + b v   (smooth Stribeck)
+//           F_f(v) = (F_C + (F_S - F_C) exp(-(v/v_S)^2)) σ(v/v_eps) + b v   (smooth Stribeck,
+//           σ(s) = s/√(1+s²) a smooth sign)
 //   transducer: measures the internal force between rig and airfoil,
 //           F_s = F_d + m_r q̈ + F_f(q̇)      (Newton on the rig parts moving with q)
 //           so the airfoil obeys M(α) q̈ + F_c + F_s = F_aero, i.e. it carries the rig's inertia and
@@ -30,13 +31,13 @@
 namespace vsds::sim {
 
 // Smooth viscous + Coulomb + Stribeck friction along one chain (N or N·m as a function of m/s or
-// rad/s). Smoothing with tanh keeps it integrable at a fixed step.
+// rad/s). The smooth sign σ(s) = s/√(1+s²) keeps it integrable at a fixed step.
 struct FrictionParameters {
   double viscous = 0.0;             // b: N·s/m or N·m·s/rad
   double coulomb = 0.0;             // F_C: sliding level
   double breakaway = 0.0;           // F_S >= F_C: level near zero speed (Stribeck peak)
   double stribeck_velocity = 1.0;   // v_S: speed over which the level falls from F_S to F_C
-  double smoothing_velocity = 1e-3; // v_eps: tanh width replacing sign(v)
+  double smoothing_velocity = 1e-3; // v_eps: width of the smooth sign
 
   double Force(double v) const noexcept;
 };
@@ -146,7 +147,9 @@ class SimulatedRig {
   };
   void InitChain(const DriveChainParameters& p, Chain* c);
   // Mechanical derivative with the given drive forces; also returns q̈ through dx.
-  AirfoilState Derivative(const AirfoilState& x, const Eigen::Vector2d& drive_force) const noexcept;
+  // `friction` (optional) receives F_f(q̇) at x.
+  AirfoilState Derivative(const AirfoilState& x, const Eigen::Vector2d& drive_force,
+                          Eigen::Vector2d* friction) const noexcept;
   Eigen::Vector2d FrictionForce(const AirfoilState& x) const noexcept;
   void UpdateOutputs(const AirfoilState& dx) noexcept;
   double NextGaussian() noexcept;
@@ -159,6 +162,9 @@ class SimulatedRig {
   Eigen::Vector2d added_mass_;
   Chain plunge_, pitch_;
   AirfoilState x_;
+  AirfoilState dx_ = AirfoilState::Zero();        // ẋ at x_ with the current drive force
+  Eigen::Vector2d friction_ = Eigen::Vector2d::Zero();  // F_f at x_
+  bool fsal_valid_ = false;  // no drive feedthrough: dx_ is the next step's first RK4 stage
   double time_s_ = 0.0;
   uint64_t sequence_ = 0;
   uint64_t rng_state_ = 0;
