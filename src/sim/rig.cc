@@ -1,8 +1,10 @@
 #include "sim/rig.h"
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
+#include "common/atomic_file.h"
 #include "common/error.h"
 #include "common/json_io.h"
 #include "common/linear_systems.h"
@@ -404,6 +406,20 @@ Trajectory SimulateUncompensatedRig(const Scenario& scenario, const RigParameter
             Eigen::Vector2d(rig.plunge.friction.Force(x(2)), rig.pitch.friction.Force(x(3))));
       },
       force_n, torque_nm);
+}
+
+void WriteTrajectoryCsv(const std::string& path, const Trajectory& tr,
+                        const std::string& description) {
+  WriteFileAtomically(path, [&](std::ostream& os) {
+    os << "# vsds airfoil trajectory\n# simulation: " << description << "\n";
+    os << "t,h_m,alpha_rad,h_dot_m_s,alpha_dot_rad_s\n";
+    char line[200];
+    for (size_t k = 0; k < tr.t.size(); ++k) {
+      std::snprintf(line, sizeof(line), "%.10g,%.10g,%.10g,%.10g,%.10g\n", tr.t[k], tr.h[k],
+                    tr.alpha[k], tr.h_dot[k], tr.alpha_dot[k]);
+      os << line;
+    }
+  });
 }
 
 }  // namespace vsds::sim

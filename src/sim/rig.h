@@ -185,6 +185,10 @@ struct Trajectory {
 };
 Trajectory SimulateIdealSprings(const Scenario& scenario, double duration_s, double rate_hz);
 
+// CSV t,h_m,alpha_rad,h_dot_m_s,alpha_dot_rad_s (written atomically) with `# key: value` lines.
+void WriteTrajectoryCsv(const std::string& path, const Trajectory& trajectory,
+                        const std::string& description);
+
 // The airfoil on the rig with drives that produce exactly the virtual law, F_d = c q̇ + k(q) q,
 // but no compensation of the rig's own inertia and friction: what the airfoil feels when the
 // controller regulates the drive force instead of the transducer force. Noise-free, RK4.
