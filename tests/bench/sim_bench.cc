@@ -1,6 +1,7 @@
-// Simulated-rig and analysis benchmarks. The headline number is sim_s_per_wall_s of the full rig
-// at 10 kHz (goal >= 200): simulated seconds per wall-clock second in lock-step, one Step per
-// loop period, with all noise sources, friction and the nonlinear airfoil active.
+// Simulated-rig and analysis benchmarks. The headline number is sim_s_per_s of the full rig at
+// 10 kHz (goal >= 200): simulated seconds per second in lock-step, one Step per loop period, with
+// all noise sources, friction and the nonlinear airfoil active. The plain registration divides by
+// CPU time (what the code costs); the /real_time one by wall time (what a loaded machine gives).
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -34,11 +35,12 @@ void BM_SimulatedRigStep(benchmark::State& state) {
     benchmark::DoNotOptimize(u_h);
     benchmark::DoNotOptimize(u_a);
   }
-  state.counters["sim_s_per_wall_s"] =
+  state.counters["sim_s_per_s"] =
       benchmark::Counter(static_cast<double>(state.iterations()) / o.rate_hz,
                          benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_SimulatedRigStep)->Arg(0)->Arg(1)->ArgName("restrained");
+BENCHMARK(BM_SimulatedRigStep)->Arg(0)->ArgName("restrained")->UseRealTime();
 
 void BM_IdealSprings60s(benchmark::State& state) {
   const vsds::sim::Scenario s = Case(1);
