@@ -235,6 +235,55 @@ TEST(SimulatedRig, StepDoesNotAllocate) {
   EXPECT_TRUE(std::isfinite(acc));
 }
 
+// End-to-end consistency of the rig model: a plain force loop (feedforward through the drive's DC
+// gain + PI on the transducer error, on the true state so that no observer is involved) that
+// tracks F_s to a few % lets the airfoil flutter into nearly the ideal-spring limit cycle, while the
+// same loop with the feedback off (F_d ≈ law, nothing compensates m_r q̈ + F_f) suppresses it.
+// Gains: kp = 3, ki = 1000 /s are stable with the one-sample delay and the 50-70 Hz drive poles.
+// Ideal-spring LCO amplitudes (lco_test.cc): case1 0.0876 rad, case2 0.0818 rad.
+double AlphaAmplitudeWithPiLoop(int scenario, double kp, double ki, double* nrmse_plunge) {
+  const Scenario s = Case(scenario);
+  const RigParameters rp = DefaultRigParameters();
+  SimulatedRig rig(rp, s, RigOptions{});
+  const double dc_gain[2] = {DcGain(rp.plunge.drive)(0, 0), DcGain(rp.pitch.drive)(0, 0)};
+  double integral[2] = {0, 0}, e2 = 0, r2 = 0, a_min = 1e9, a_max = -1e9;
+  const int n = 400000;  // 40 s at 10 kHz
+  for (int k = 0; k < n; ++k) {
+    const RigMeasurement& m = rig.measurement();
+    const RigTruth& tr = rig.truth();
+    const AirfoilState x(tr.h_m, tr.alpha_rad, tr.h_dot_m_s, tr.alpha_dot_rad_s);
+    const Eigen::Vector2d ref = VirtualForce(s, x);
+    const double measured[2] = {m.force_n, m.torque_nm};
+    double u[2];
+    for (int i = 0; i < 2; ++i) {
+      const double e = ref(i) - measured[i];
+      integral[i] += e * rig.period_s();
+      u[i] = (ref(i) + kp * e + ki * integral[i]) / dc_gain[i];
+    }
+    if (k >= 3 * n / 4) {
+      e2 += (tr.force_n - ref(0)) * (tr.force_n - ref(0));
+      r2 += ref(0) * ref(0);
+      a_min = std::min(a_min, tr.alpha_rad);
+      a_max = std::max(a_max, tr.alpha_rad);
+    }
+    rig.Step(u[0], u[1]);
+  }
+  *nrmse_plunge = std::sqrt(e2 / r2);
+  return 0.5 * (a_max - a_min);
+}
+
+TEST(SimulatedRig, GoodForceTrackingReproducesTheIdealLimitCycle) {
+  const double ideal[3] = {0, 0.0876, 0.0818};
+  for (int c : {1, 2}) {
+    double nrmse = 0.0;
+    const double tracked = AlphaAmplitudeWithPiLoop(c, 3.0, 1000.0, &nrmse);
+    EXPECT_NEAR(tracked, ideal[c], 0.15 * ideal[c]) << "case " << c;  // within 15 %
+    EXPECT_LT(nrmse, 0.10) << "case " << c;
+    const double open = AlphaAmplitudeWithPiLoop(c, 0.0, 0.0, &nrmse);
+    EXPECT_LT(open, 0.1 * ideal[c]) << "case " << c;  // no flutter without compensation
+  }
+}
+
 TEST(SimulatedRig, RejectsBadOptions) {
   RigOptions o;
   o.rate_hz = 0.0;
