@@ -23,7 +23,9 @@ bool ChirpOptions::IsValid(std::string* error) const {
     if (error != nullptr) *error = m;
     return false;
   };
-  if (!std::isfinite(amplitude_v)) return fail("amplitude must be finite");
+  if (!std::isfinite(amplitude_v) || amplitude_v < 0.0) {
+    return fail("amplitude must be a finite voltage > 0 (or 0 for the rig's default)");
+  }
   if (!(f0_hz > 0.0) || !(f1_hz > f0_hz)) return fail("expected 0 < f0 < f1");
   if (!(rate_hz > 0.0) || !std::isfinite(rate_hz)) return fail("rate must be > 0");
   if (f1_hz >= 0.5 * rate_hz) return fail("f1 must be below the Nyquist frequency rate/2");

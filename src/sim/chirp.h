@@ -20,7 +20,7 @@ enum class Sweep { kLog, kLinear };
 
 struct ChirpOptions {
   Dof dof = Dof::kPlunge;
-  // Peak drive voltage; <= 0 means the rig file's chirp_amplitude_v for the DOF (chosen so the
+  // Peak drive voltage; 0 means the rig file's chirp_amplitude_v for the DOF (chosen so the
   // force stays within the range the VSDS later works in).
   double amplitude_v = 0.0;
   // Default sweep covers the drive band: both drive models resonate at 50-70 Hz.

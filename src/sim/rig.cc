@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
 
 #include "common/atomic_file.h"
@@ -131,7 +132,12 @@ RigParameters LoadRigParameters(const std::string& path) {
   return rig;
 }
 
-std::string DefaultRigParametersPath() { return VSDS_DEFAULT_RIG_PATH; }
+std::string DefaultRigParametersPath() {
+  // An installed or relocated tree points VSDS_DATA_DIR at its data/ folder.
+  const char* dir = std::getenv("VSDS_DATA_DIR");
+  if (dir != nullptr && *dir != '\0') return std::string(dir) + "/rig/default.json";
+  return VSDS_DEFAULT_RIG_PATH;
+}
 
 RigParameters DefaultRigParameters() { return LoadRigParameters(DefaultRigParametersPath()); }
 

@@ -78,7 +78,8 @@ struct RigParameters {
 // Loads vsds.rig/1; every numeric parameter is a number or {"value": x, "unit": ..., "basis": ...,
 // "reason": ...}. InputError naming file and key.
 RigParameters LoadRigParameters(const std::string& path);
-// The committed default (data/rig/default.json in the source tree; path compiled in).
+// The committed default: $VSDS_DATA_DIR/rig/default.json when that variable is set, else
+// data/rig/default.json of the source tree (path compiled in).
 RigParameters DefaultRigParameters();
 std::string DefaultRigParametersPath();
 

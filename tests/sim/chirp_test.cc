@@ -62,6 +62,9 @@ TEST(Chirp, InvalidOptionsAreInputErrors) {
   EXPECT_FALSE(o.IsValid(&why));
   EXPECT_THROW(RunChirp(DefaultRigParameters(), o, nullptr), InputError);
   o = ChirpOptions{};
+  o.amplitude_v = -1.0;
+  EXPECT_FALSE(o.IsValid(&why));
+  o = ChirpOptions{};
   o.f1_hz = 6000.0;
   EXPECT_FALSE(o.IsValid(&why));
   EXPECT_NE(why.find("Nyquist"), std::string::npos);

@@ -284,6 +284,37 @@ TEST(SimulatedRig, GoodForceTrackingReproducesTheIdealLimitCycle) {
   }
 }
 
+// With aerodynamics, friction and drive forces off, the airfoil and the rig parts moving with it
+// keep their kinetic energy ½ q̇ᵀ(M(α) + diag(m_r))q̇; RK4 at 10 kHz holds it to roundoff-level
+// drift over 10 s (1e-9 relative would flag any inconsistency between the added mass in the
+// dynamics and in the transducer relation).
+constexpr double kRigEnergyTol = 1e-9;
+
+TEST(SimulatedRig, ConservesKineticEnergyWithEverythingDissipativeOff) {
+  RigParameters rig = Noiseless();
+  for (DriveChainParameters* c : {&rig.plunge, &rig.pitch}) {
+    c->friction.viscous = c->friction.coulomb = c->friction.breakaway = 0.0;
+  }
+  Scenario s = Case(1);
+  s.airspeed_mps = 0.0;
+  s.initial = {0.0, 0.1, 0.3, 2.0};
+  SimulatedRig sim(rig, s, RigOptions{});
+  const Eigen::Vector2d added(rig.plunge.moving_inertia, rig.pitch.moving_inertia);
+  auto energy = [&]() {
+    const RigTruth& t = sim.truth();
+    const Eigen::Vector2d qd(t.h_dot_m_s, t.alpha_dot_rad_s);
+    return 0.5 * qd.dot(MassMatrix(s.airfoil, t.alpha_rad, added) * qd);
+  };
+  const double e0 = energy();
+  double worst = 0.0;
+  for (int k = 0; k < 100000; ++k) {
+    sim.Step(0.0, 0.0);
+    worst = std::max(worst, std::abs(energy() - e0));
+  }
+  EXPECT_LT(worst / e0, kRigEnergyTol);
+  EXPECT_GT(std::abs(sim.truth().alpha_rad - 0.1), 1.0);  // it really rotated (free pitch)
+}
+
 TEST(SimulatedRig, RejectsBadOptions) {
   RigOptions o;
   o.rate_hz = 0.0;
