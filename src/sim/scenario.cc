@@ -99,15 +99,21 @@ Eigen::Vector2d VirtualForce(const Scenario& s, const AirfoilState& x) {
 AirfoilState AirfoilDerivative(const AirfoilParameters& p, double u, const AirfoilState& x,
                                const Eigen::Vector2d& support_force,
                                const Eigen::Vector2d& added_mass) {
-  const Eigen::Matrix2d m = MassMatrix(p, x(1), added_mass);
-  const Eigen::Vector2d rhs = AeroForce(p, u, x) - CentripetalForce(p, x) - support_force;
+  // Same terms as MassMatrix and CentripetalForce, with one sincos for both (this runs four
+  // times per simulated period).
+  const double c = std::cos(x(1)), s = std::sin(x(1));
+  const double m_r = p.mass_kg * p.r_alpha_m;
+  const double m00 = p.mass_kg + added_mass(0), m11 = p.inertia_kg_m2 + added_mass(1);
+  const double m01 = m_r * c;
+  const Eigen::Vector2d rhs = AeroForce(p, u, x) - support_force -
+                              Eigen::Vector2d(-m_r * x(3) * x(3) * s, 0.0);
   // 2x2 solve by Cramer's rule: M is symmetric positive definite (I_α > m_w r_α², checked on load).
-  const double det = m(0, 0) * m(1, 1) - m(0, 1) * m(1, 0);
+  const double det = m00 * m11 - m01 * m01;
   AirfoilState dx;
   dx(0) = x(2);
   dx(1) = x(3);
-  dx(2) = (m(1, 1) * rhs(0) - m(0, 1) * rhs(1)) / det;
-  dx(3) = (m(0, 0) * rhs(1) - m(1, 0) * rhs(0)) / det;
+  dx(2) = (m11 * rhs(0) - m01 * rhs(1)) / det;
+  dx(3) = (m00 * rhs(1) - m01 * rhs(0)) / det;
   return dx;
 }
 
