@@ -52,12 +52,13 @@ void AddChirp(CLI::App& app, const char* name, const char* purpose) {
                        "build does not include; use --rig sim");
     }
     if (a->rig != "sim") {
-      throw InputError("vsds chirp: --rig: expected 'sim' or udp://HOST:PORT, got '" + a->rig + "'");
+      throw InputError("vsds chirp: --rig: expected 'sim' or udp://HOST:PORT, got '" + a->rig +
+                       "'");
     }
     std::string why;
     if (!a->options.IsValid(&why)) throw InputError("vsds chirp: " + why);
-    const sim::RigParameters rig = a->rig_params.empty() ? sim::DefaultRigParameters()
-                                                         : sim::LoadRigParameters(a->rig_params);
+    const sim::RigParameters rig =
+        a->rig_params.empty() ? sim::DefaultRigParameters() : sim::LoadRigParameters(a->rig_params);
     sim::ChirpSummary summary;
     const sim::ChirpLog log = sim::RunChirp(rig, a->options, &summary);
     sim::WriteChirpLog(a->out, log);

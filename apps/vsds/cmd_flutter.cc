@@ -5,10 +5,10 @@
 
 #include "analysis/flutter.h"
 #include "analysis/lco.h"
-#include "common/json_io.h"
-#include "sim/rig.h"
 #include "apps/vsds/commands.h"
 #include "common/error.h"
+#include "common/json_io.h"
+#include "sim/rig.h"
 #include "sim/scenario.h"
 
 namespace vsds::cli {
@@ -30,8 +30,9 @@ void AddFlutter(CLI::App& app, const char* name, const char* purpose) {
   auto args = std::make_shared<FlutterArgs>();
   CLI::App* sub = app.add_subcommand(name, purpose);
   sub->add_option("--scenario", args->scenario, "Scenario file (vsds.scenario/1)")->required();
-  sub->add_flag("--json", args->json,
-                "Print {\"flutter_speed_mps\", \"flutter_frequency_hz\", \"divergence_speed_mps\"}");
+  sub->add_flag(
+      "--json", args->json,
+      "Print {\"flutter_speed_mps\", \"flutter_frequency_hz\", \"divergence_speed_mps\"}");
   sub->add_option("--vg", args->vg_path, "Write the V-g / V-f sweep (eigenvalues vs speed) as CSV");
   sub->add_option("--speed-min", args->options.speed_min_mps, "Sweep start, m/s")
       ->capture_default_str();
@@ -79,10 +80,10 @@ void AddFlutter(CLI::App& app, const char* name, const char* purpose) {
               : sim::SimulateIdealSprings(scenario, args->simulate_s, args->sim_rate_hz);
       lco = analysis::MeasureLco(tr.t, tr.h, tr.alpha);
       if (!args->trajectory_path.empty()) {
-        sim::WriteTrajectoryCsv(args->trajectory_path, tr,
-                                std::string(args->uncompensated ? "uncompensated rig"
-                                                                : "ideal springs") +
-                                    ", scenario " + args->scenario);
+        sim::WriteTrajectoryCsv(
+            args->trajectory_path, tr,
+            std::string(args->uncompensated ? "uncompensated rig" : "ideal springs") +
+                ", scenario " + args->scenario);
       }
     }
     if (args->json) {
@@ -104,8 +105,8 @@ void AddFlutter(CLI::App& app, const char* name, const char* purpose) {
     std::printf("%s\n", r.BriefReport().c_str());
     if (r.found) {
       const double margin = scenario.airspeed_mps / r.flutter_speed_mps - 1.0;
-      std::printf("scenario airspeed is %.2f %% %s the flutter boundary\n", 100.0 * std::abs(margin),
-                  margin >= 0.0 ? "above" : "below");
+      std::printf("scenario airspeed is %.2f %% %s the flutter boundary\n",
+                  100.0 * std::abs(margin), margin >= 0.0 ? "above" : "below");
     }
     if (args->uncompensated) {
       std::printf("(with the rig's moving inertia felt: +%.4g kg plunge, +%.4g kg m^2 pitch)\n",

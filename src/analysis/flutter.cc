@@ -124,9 +124,9 @@ FlutterResult FindFlutterBoundary(const sim::Scenario& s, const FlutterOptions& 
     if (i > 0) {
       if (!r.found && prev_flutter <= 0.0 && f_ind > 0.0) {
         r.found = true;
-        r.flutter_speed_mps = Bisect(
-            [&](double v) { return FlutterIndicator(Eigenvalues(s, v, added)); }, prev_u, u,
-            o.relative_tolerance, &r.eigen_evaluations);
+        r.flutter_speed_mps =
+            Bisect([&](double v) { return FlutterIndicator(Eigenvalues(s, v, added)); }, prev_u, u,
+                   o.relative_tolerance, &r.eigen_evaluations);
         const Eigen::Vector4cd at = Eigenvalues(s, r.flutter_speed_mps, added);
         double best = -std::numeric_limits<double>::infinity();
         for (int k = 0; k < 4; ++k) {
@@ -137,9 +137,8 @@ FlutterResult FindFlutterBoundary(const sim::Scenario& s, const FlutterOptions& 
         }
       }
       if (!r.divergence_speed_mps && (prev_div > 0.0) != (d_ind > 0.0)) {
-        r.divergence_speed_mps = Bisect(
-            [&](double v) { return DivergenceIndicator(s, v, added); }, prev_u, u,
-            o.relative_tolerance, &r.eigen_evaluations);
+        r.divergence_speed_mps = Bisect([&](double v) { return DivergenceIndicator(s, v, added); },
+                                        prev_u, u, o.relative_tolerance, &r.eigen_evaluations);
       }
     } else if (f_ind > 0.0) {
       throw ComputationError("flutter: the airfoil is already unstable at the sweep start U = " +
@@ -183,8 +182,8 @@ void WriteVgCsv(const std::string& path, const FlutterResult& r) {
           "continuity\n";
     os << "speed_mps";
     for (int i = 1; i <= 4; ++i) {
-      os << ",mode" << i << "_frequency_hz,mode" << i << "_damping_ratio,mode" << i
-         << "_real,mode" << i << "_imag";
+      os << ",mode" << i << "_frequency_hz,mode" << i << "_damping_ratio,mode" << i << "_real,mode"
+         << i << "_imag";
     }
     os << "\n";
     char b[96];
@@ -234,8 +233,7 @@ HurwitzBoundary HurwitzFlutterBoundary(const sim::Scenario& s, const FlutterOpti
     if (prev > 0.0 && d <= 0.0) {
       int evaluations = 0;
       hb.found = true;
-      hb.flutter_speed_mps =
-          Bisect(delta3, u - du, u, o.relative_tolerance, &evaluations);
+      hb.flutter_speed_mps = Bisect(delta3, u - du, u, o.relative_tolerance, &evaluations);
       const Eigen::Matrix<double, 5, 1> a =
           CharacteristicPolynomial(s, hb.flutter_speed_mps, o.added_mass);
       hb.flutter_frequency_hz = std::sqrt(a(1) / a(3)) / (2.0 * M_PI);

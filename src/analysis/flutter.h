@@ -57,10 +57,9 @@ void WriteVgCsv(const std::string& path, const FlutterResult& result);
 
 // Coefficients [a0, a1, a2, a3, a4] of det(M s² + C s + K) at airspeed U (expanded by hand: no
 // eigenvalues, no matrix inverse).
-Eigen::Matrix<double, 5, 1> CharacteristicPolynomial(const sim::Scenario& scenario,
-                                                     double airspeed_mps,
-                                                     const Eigen::Vector2d& added_mass =
-                                                         Eigen::Vector2d::Zero());
+Eigen::Matrix<double, 5, 1> CharacteristicPolynomial(
+    const sim::Scenario& scenario, double airspeed_mps,
+    const Eigen::Vector2d& added_mass = Eigen::Vector2d::Zero());
 
 // The independent algorithm: the lowest root of the Hurwitz determinant
 // Δ3 = a3 a2 a1 − a4 a1² − a3² a0 in the swept range, by bisection; frequency √(a1/a3).

@@ -21,10 +21,10 @@ struct LcoOptions {
 
 struct LcoMetrics {
   bool lco = false;
-  double h_amplitude_m = 0.0;        // half of peak-to-peak over the window
+  double h_amplitude_m = 0.0;  // half of peak-to-peak over the window
   double alpha_amplitude_rad = 0.0;
-  double frequency_hz = 0.0;         // from upward mean crossings of α
-  double amplitude_ratio = 0.0;      // α amplitude second half / first half of the window
+  double frequency_hz = 0.0;     // from upward mean crossings of α
+  double amplitude_ratio = 0.0;  // α amplitude second half / first half of the window
   int cycles = 0;
   std::string BriefReport() const;
 };

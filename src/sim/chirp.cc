@@ -85,7 +85,8 @@ ChirpLog RunChirp(const RigParameters& rig, const ChirpOptions& options, ChirpSu
   std::string why;
   if (!options.IsValid(&why)) throw InputError("chirp options: " + why);
   const DriveChainParameters& chain = options.dof == Dof::kPlunge ? rig.plunge : rig.pitch;
-  const double amplitude = options.amplitude_v > 0.0 ? options.amplitude_v : chain.chirp_amplitude_v;
+  const double amplitude =
+      options.amplitude_v > 0.0 ? options.amplitude_v : chain.chirp_amplitude_v;
   RigOptions ro;
   ro.rate_hz = options.rate_hz;
   ro.seed = options.seed;
@@ -151,9 +152,8 @@ ChirpLog RunChirp(const RigParameters& rig, const ChirpOptions& options, ChirpSu
     s.u_rms_v = std::sqrt(su / n);
     s.y_rms = std::sqrt(sy / n);
     s.saturated_fraction = static_cast<double>(saturated) / static_cast<double>(n);
-    s.true_model_fit_percent =
-        FitPercent(log.y, SimulateModelOnInput(chain.drive, log.u, options.rate_hz,
-                                               rig.io_delay_samples));
+    s.true_model_fit_percent = FitPercent(
+        log.y, SimulateModelOnInput(chain.drive, log.u, options.rate_hz, rig.io_delay_samples));
     *summary = s;
     log.metadata["true_drive_model_fit_percent"] = fmt(s.true_model_fit_percent);
   }

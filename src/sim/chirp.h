@@ -28,16 +28,16 @@ struct ChirpOptions {
   double f1_hz = 100.0;
   // Logarithmic spends equal time per decade, so the slow end is not starved of cycles.
   Sweep sweep = Sweep::kLog;
-  double duration_s = 20.0;   // long enough for ~20 cycles in the lowest octave at 1 Hz
-  double rate_hz = 10000.0;   // the loop rate: the rig's one-sample delay is then 0.1 ms
-  uint64_t seed = 1;          // noise seed (deterministic)
+  double duration_s = 20.0;  // long enough for ~20 cycles in the lowest octave at 1 Hz
+  double rate_hz = 10000.0;  // the loop rate: the rig's one-sample delay is then 0.1 ms
+  uint64_t seed = 1;         // noise seed (deterministic)
 
   bool IsValid(std::string* error) const;
 };
 
 struct ChirpLog {
-  std::vector<double> t, u, y;         // s, V (commanded), N or N·m (transducer)
-  std::vector<double> y_true;          // noiseless internal force (diagnostic column)
+  std::vector<double> t, u, y;                  // s, V (commanded), N or N·m (transducer)
+  std::vector<double> y_true;                   // noiseless internal force (diagnostic column)
   std::map<std::string, std::string> metadata;  // written as `# key: value`
 };
 
@@ -45,7 +45,7 @@ struct ChirpSummary {
   bool ran = false;
   size_t samples = 0;
   double u_rms_v = 0.0, y_rms = 0.0;
-  double saturated_fraction = 0.0;   // fraction of samples at the voltage limit
+  double saturated_fraction = 0.0;  // fraction of samples at the voltage limit
   // Fit percent of the rig's true drive model (ZOH at the log rate, with the rig's I/O delay,
   // zero initial state) against the logged y: the ceiling an identified order-2 model can reach
   // on this log; an independent check of the calibration that needs no identifier.

@@ -386,8 +386,8 @@ Trajectory IntegrateAirfoil(const Scenario& s, double duration_s, double rate_hz
     const AirfoilState k4 = f(x + h * k3);
     x += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
     if (!x.allFinite()) {
-      throw ComputationError("simulation of scenario '" + s.name + "' diverged at t = " +
-                             std::to_string(tr.t.back()) + " s");
+      throw ComputationError("simulation of scenario '" + s.name +
+                             "' diverged at t = " + std::to_string(tr.t.back()) + " s");
     }
   }
   return tr;
@@ -402,8 +402,7 @@ Trajectory SimulateIdealSprings(const Scenario& scenario, double duration_s, dou
 }
 
 Trajectory SimulateUncompensatedRig(const Scenario& scenario, const RigParameters& rig,
-                                    double duration_s, double rate_hz,
-                                    std::vector<double>* force_n,
+                                    double duration_s, double rate_hz, std::vector<double>* force_n,
                                     std::vector<double>* torque_nm) {
   const Eigen::Vector2d added(rig.plunge.moving_inertia, rig.pitch.moving_inertia);
   return IntegrateAirfoil(

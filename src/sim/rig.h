@@ -33,29 +33,29 @@ namespace vsds::sim {
 // Smooth viscous + Coulomb + Stribeck friction along one chain (N or N·m as a function of m/s or
 // rad/s). The smooth sign σ(s) = s/√(1+s²) keeps it integrable at a fixed step.
 struct FrictionParameters {
-  double viscous = 0.0;             // b: N·s/m or N·m·s/rad
-  double coulomb = 0.0;             // F_C: sliding level
-  double breakaway = 0.0;           // F_S >= F_C: level near zero speed (Stribeck peak)
-  double stribeck_velocity = 1.0;   // v_S: speed over which the level falls from F_S to F_C
-  double smoothing_velocity = 1e-3; // v_eps: width of the smooth sign
+  double viscous = 0.0;              // b: N·s/m or N·m·s/rad
+  double coulomb = 0.0;              // F_C: sliding level
+  double breakaway = 0.0;            // F_S >= F_C: level near zero speed (Stribeck peak)
+  double stribeck_velocity = 1.0;    // v_S: speed over which the level falls from F_S to F_C
+  double smoothing_velocity = 1e-3;  // v_eps: width of the smooth sign
 
   double Force(double v) const noexcept;
 };
 
 // One drive chain (plunge: linear, SI in N, m; pitch: rotary, N·m, rad).
 struct DriveChainParameters {
-  StateSpaceModel drive;                 // voltage -> force, continuous, order <= kMaxDriveOrder
-  double moving_inertia = 0.0;           // m_r: kg (plunge) or kg·m² (pitch)
+  StateSpaceModel drive;        // voltage -> force, continuous, order <= kMaxDriveOrder
+  double moving_inertia = 0.0;  // m_r: kg (plunge) or kg·m² (pitch)
   FrictionParameters friction;
-  double voltage_limit_v = 10.0;         // drive input saturation ±
-  double input_noise_v = 0.0;            // RMS of the input-referred drive noise w
-  double input_noise_bandwidth_hz = 100; // first-order bandwidth of w
-  double transducer_noise = 0.0;         // RMS of the transducer's white noise (N or N·m)
-  double transducer_resolution = 0.0;    // quantization step of the reading (0: none)
-  double transducer_bias = 0.0;          // residual offset after taring
-  double encoder_counts_per_rev = 10000; // motor encoder counts per motor revolution
-  double travel_per_motor_rev = 1.0;     // m (plunge) or rad (pitch) of q per motor revolution
-  double chirp_amplitude_v = 1.0;        // default chirp amplitude for identification
+  double voltage_limit_v = 10.0;          // drive input saturation ±
+  double input_noise_v = 0.0;             // RMS of the input-referred drive noise w
+  double input_noise_bandwidth_hz = 100;  // first-order bandwidth of w
+  double transducer_noise = 0.0;          // RMS of the transducer's white noise (N or N·m)
+  double transducer_resolution = 0.0;     // quantization step of the reading (0: none)
+  double transducer_bias = 0.0;           // residual offset after taring
+  double encoder_counts_per_rev = 10000;  // motor encoder counts per motor revolution
+  double travel_per_motor_rev = 1.0;      // m (plunge) or rad (pitch) of q per motor revolution
+  double chirp_amplitude_v = 1.0;         // default chirp amplitude for identification
 
   double q_per_count() const { return travel_per_motor_rev / encoder_counts_per_rev; }
 };
@@ -66,10 +66,10 @@ constexpr int kMaxDriveOrder = 4;
 struct RigParameters {
   std::string name = "rig";
   DriveChainParameters plunge, pitch;
-  int io_delay_samples = 1;        // periods between a commanded voltage and its action
-  double max_step_s = 1e-4;        // largest integration step; the rig divides its period by
-                                   // ceil(period / max_step_s)
-  std::string source_path;         // file it came from
+  int io_delay_samples = 1;  // periods between a commanded voltage and its action
+  double max_step_s = 1e-4;  // largest integration step; the rig divides its period by
+                             // ceil(period / max_step_s)
+  std::string source_path;   // file it came from
 
   // Empty when consistent, otherwise what is wrong.
   std::string Validate() const;
@@ -93,7 +93,7 @@ struct RigMeasurement {  // what the hardware gives the controller each period
 
 struct RigTruth {  // noiseless
   double time_s = 0.0, h_m = 0.0, alpha_rad = 0.0, h_dot_m_s = 0.0, alpha_dot_rad_s = 0.0;
-  double force_n = 0.0, torque_nm = 0.0;           // true internal force F_s felt by the airfoil
+  double force_n = 0.0, torque_nm = 0.0;              // true internal force F_s felt by the airfoil
   double drive_force_n = 0.0, drive_torque_nm = 0.0;  // F_d produced by the drives
   double applied_voltage_v[2] = {0.0, 0.0};           // after delay and saturation, before noise
 };
@@ -163,7 +163,7 @@ class SimulatedRig {
   Eigen::Vector2d added_mass_;
   Chain plunge_, pitch_;
   AirfoilState x_;
-  AirfoilState dx_ = AirfoilState::Zero();        // ẋ at x_ with the current drive force
+  AirfoilState dx_ = AirfoilState::Zero();              // ẋ at x_ with the current drive force
   Eigen::Vector2d friction_ = Eigen::Vector2d::Zero();  // F_f at x_
   bool fsal_valid_ = false;  // no drive feedthrough: dx_ is the next step's first RK4 stage
   double time_s_ = 0.0;

@@ -105,8 +105,8 @@ AirfoilState AirfoilDerivative(const AirfoilParameters& p, double u, const Airfo
   const double m_r = p.mass_kg * p.r_alpha_m;
   const double m00 = p.mass_kg + added_mass(0), m11 = p.inertia_kg_m2 + added_mass(1);
   const double m01 = m_r * c;
-  const Eigen::Vector2d rhs = AeroForce(p, u, x) - support_force -
-                              Eigen::Vector2d(-m_r * x(3) * x(3) * s, 0.0);
+  const Eigen::Vector2d rhs =
+      AeroForce(p, u, x) - support_force - Eigen::Vector2d(-m_r * x(3) * x(3) * s, 0.0);
   // 2x2 solve by Cramer's rule: M is symmetric positive definite (I_α > m_w r_α², checked on load).
   const double det = m00 * m11 - m01 * m01;
   AirfoilState dx;
@@ -146,8 +146,8 @@ LinearizedAirfoil LinearizeAboutEquilibrium(const Scenario& s, double u,
   if (u > 0.0) {
     const double b = p.semichord_m;
     const double q_dyn = p.air_density_kg_m3 * u * u * b * p.span_m;
-    const double lift_slope = q_dyn * p.cl_alpha;                          // ∂F_l/∂α_eff
-    const double moment_slope = q_dyn * b * p.cm_alpha_elastic_axis();     // ∂F_m/∂α_eff
+    const double lift_slope = q_dyn * p.cl_alpha;                       // ∂F_l/∂α_eff
+    const double moment_slope = q_dyn * b * p.cm_alpha_elastic_axis();  // ∂F_m/∂α_eff
     // ∂α_eff/∂[α, ḣ, α̇] = [1, 1/U, (0.5 - a) b / U]; F_aero = [-F_l, F_m] moves to the left.
     lin.K(0, 1) += lift_slope;
     lin.K(1, 1) -= moment_slope;

@@ -36,7 +36,7 @@ struct VirtualLaw {
   Eigen::VectorXd stiffness_poly;  // [k0, k1, k2, ...] in N/m·m^-i (plunge) or N·m/rad·rad^-i
   double damping = 0.0;            // c in kg/s (plunge) or kg·m²/s (pitch)
 
-  double Stiffness(double q) const;                        // k(q), Horner; no allocation
+  double Stiffness(double q) const;  // k(q), Horner; no allocation
   double Force(double q, double q_dot) const { return damping * q_dot + Stiffness(q) * q; }
   double LinearStiffness() const { return stiffness_poly.size() > 0 ? stiffness_poly(0) : 0.0; }
 };
@@ -60,7 +60,8 @@ struct Scenario {
 };
 
 // Loads and validates a scenario; InputError naming the file and key on any problem (missing or
-// ill-typed keys, non-positive masses/lengths/density, negative airspeed, |a| > 1, empty polynomial).
+// ill-typed keys, non-positive masses/lengths/density, negative airspeed, |a| > 1, empty
+// polynomial).
 Scenario LoadScenario(const std::string& path);
 
 // Airfoil state x = [h, α, ḣ, α̇].
@@ -97,8 +98,8 @@ struct LinearizedAirfoil {
   Eigen::Matrix2d M, C, K;  // second-order form
   Eigen::Matrix4d A;        // first-order form
 };
-LinearizedAirfoil LinearizeAboutEquilibrium(const Scenario& s, double airspeed_mps,
-                                            const Eigen::Vector2d& added_mass =
-                                                Eigen::Vector2d::Zero());
+LinearizedAirfoil LinearizeAboutEquilibrium(
+    const Scenario& s, double airspeed_mps,
+    const Eigen::Vector2d& added_mass = Eigen::Vector2d::Zero());
 
 }  // namespace vsds::sim

@@ -141,16 +141,16 @@ TEST(FlutterCli, TextReportAndBadInput) {
 
 TEST(FlutterCli, SimulateReportsTheLimitCycleAndWritesTheTrajectory) {
   const std::string traj = testing::MakeTempDir("flutter") + "/traj.csv";
-  testing::CliResult r = testing::RunVsds({"flutter", "--scenario", CasePath(1), "--json",
-                                           "--simulate", "40", "--trajectory", traj});
+  testing::CliResult r = testing::RunVsds(
+      {"flutter", "--scenario", CasePath(1), "--json", "--simulate", "40", "--trajectory", traj});
   ASSERT_EQ(r.exit_status, 0) << r.err;
   const Json j = Json::parse(r.out);
   EXPECT_TRUE(j.at("simulation").at("lco").get<bool>());
   EXPECT_NEAR(j.at("simulation").at("frequency_hz").get<double>(), 2.10, 0.05);
   EXPECT_NE(testing::ReadTextFile(traj).find("\nt,h_m,alpha_rad,h_dot_m_s,alpha_dot_rad_s\n"),
             std::string::npos);
-  r = testing::RunVsds({"flutter", "--scenario", CasePath(1), "--json", "--simulate", "40",
-                        "--uncompensated"});
+  r = testing::RunVsds(
+      {"flutter", "--scenario", CasePath(1), "--json", "--simulate", "40", "--uncompensated"});
   ASSERT_EQ(r.exit_status, 0) << r.err;
   EXPECT_FALSE(Json::parse(r.out).at("simulation").at("lco").get<bool>());
   r = testing::RunVsds({"flutter", "--scenario", CasePath(1), "--trajectory", traj});

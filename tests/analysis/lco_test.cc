@@ -93,8 +93,7 @@ TEST(UncompensatedRig, ForceFeltDiffersAndFlutterIsSuppressed) {
       sim::AirfoilState x;
       x << ideal.h[k], ideal.alpha[k], ideal.h_dot[k], ideal.alpha_dot[k];
       const Eigen::Vector2d f = sim::VirtualForce(s, x);
-      const Eigen::Vector2d qdd =
-          sim::AirfoilDerivative(s.airfoil, s.airspeed_mps, x, f).tail<2>();
+      const Eigen::Vector2d qdd = sim::AirfoilDerivative(s.airfoil, s.airspeed_mps, x, f).tail<2>();
       const Eigen::Vector2d extra(
           rig.plunge.moving_inertia * qdd(0) + rig.plunge.friction.Force(x(2)),
           rig.pitch.moving_inertia * qdd(1) + rig.pitch.friction.Force(x(3)));

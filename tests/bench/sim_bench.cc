@@ -35,9 +35,8 @@ void BM_SimulatedRigStep(benchmark::State& state) {
     benchmark::DoNotOptimize(u_h);
     benchmark::DoNotOptimize(u_a);
   }
-  state.counters["sim_s_per_s"] =
-      benchmark::Counter(static_cast<double>(state.iterations()) / o.rate_hz,
-                         benchmark::Counter::kIsRate);
+  state.counters["sim_s_per_s"] = benchmark::Counter(
+      static_cast<double>(state.iterations()) / o.rate_hz, benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_SimulatedRigStep)->Arg(0)->Arg(1)->ArgName("restrained");
 BENCHMARK(BM_SimulatedRigStep)->Arg(0)->ArgName("restrained")->UseRealTime();

@@ -72,9 +72,9 @@ TEST(Chirp, InvalidOptionsAreInputErrors) {
 
 TEST(ChirpCli, WritesALogIdentifyCanRead) {
   const std::string out = testing::MakeTempDir("chirp") + "/pitch.csv";
-  const testing::CliResult r = testing::RunVsds(
-      {"chirp", "--rig", "sim", "--dof", "pitch", "--f0", "2", "--f1", "5", "--duration", "2",
-       "--out", out});
+  const testing::CliResult r =
+      testing::RunVsds({"chirp", "--rig", "sim", "--dof", "pitch", "--f0", "2", "--f1", "5",
+                        "--duration", "2", "--out", out});
   ASSERT_EQ(r.exit_status, 0) << r.err;
   EXPECT_NE(r.out.find("true drive model fit"), std::string::npos) << r.out;
   std::ifstream in(out);
@@ -105,8 +105,8 @@ TEST(ChirpCli, BadUsageExitsTwoWithAReason) {
   r = testing::RunVsds({"chirp", "--dof", "plunge", "--f0", "5", "--f1", "2", "--out", out});
   EXPECT_EQ(r.exit_status, 2);
   EXPECT_NE(r.err.find("f0 < f1"), std::string::npos) << r.err;
-  r = testing::RunVsds({"chirp", "--dof", "plunge", "--rig-params", "/nonexistent.json",
-                        "--out", out});
+  r = testing::RunVsds(
+      {"chirp", "--dof", "plunge", "--rig-params", "/nonexistent.json", "--out", out});
   EXPECT_EQ(r.exit_status, 2);
   EXPECT_NE(r.err.find("/nonexistent.json"), std::string::npos) << r.err;
   EXPECT_FALSE(std::ifstream(out).good());  // nothing written

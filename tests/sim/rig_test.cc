@@ -65,8 +65,7 @@ TEST(RigParameters, BadFileNamesFileAndKey) {
     FAIL();
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("plunge.friction.coulomb"), std::string::npos)
-        << e.what();
+    EXPECT_NE(std::string(e.what()).find("plunge.friction.coulomb"), std::string::npos) << e.what();
   }
 }
 
@@ -81,7 +80,8 @@ TEST(SimulatedRig, RestrainedTransducerReadsTheDriveModel) {
   SimulatedRig sim(rig, RestrainedScenario(), o);
   std::vector<double> u, y;
   for (int k = 0; k < 3000; ++k) {
-    const double uk = std::sin(2 * M_PI * 7.0 * k * 1e-4) + 0.3 * std::sin(2 * M_PI * 61.0 * k * 1e-4);
+    const double uk =
+        std::sin(2 * M_PI * 7.0 * k * 1e-4) + 0.3 * std::sin(2 * M_PI * 61.0 * k * 1e-4);
     y.push_back(sim.measurement().force_n);
     u.push_back(uk);
     sim.Step(uk, 0.0);
@@ -194,8 +194,10 @@ TEST(SimulatedRig, EncoderCountsQuantizeThePosition) {
   s.initial = {0.0123, -0.0457, 0.0, 0.0};
   SimulatedRig sim(rig, s, RigOptions{});
   const RigMeasurement& m = sim.measurement();
-  EXPECT_EQ(m.encoder_counts[0], static_cast<int64_t>(std::floor(0.0123 / rig.plunge.q_per_count())));
-  EXPECT_EQ(m.encoder_counts[1], static_cast<int64_t>(std::floor(-0.0457 / rig.pitch.q_per_count())));
+  EXPECT_EQ(m.encoder_counts[0],
+            static_cast<int64_t>(std::floor(0.0123 / rig.plunge.q_per_count())));
+  EXPECT_EQ(m.encoder_counts[1],
+            static_cast<int64_t>(std::floor(-0.0457 / rig.pitch.q_per_count())));
   EXPECT_NEAR(m.encoder_counts[0] * sim.plunge_m_per_count(), 0.0123, sim.plunge_m_per_count());
 }
 
@@ -216,8 +218,8 @@ TEST(SimulatedRig, TransducerNoiseBiasAndResolutionAsConfigured) {
   }
   const double mean = sum / n, sd = std::sqrt(sum2 / n - mean * mean);
   // 5 standard errors of the mean; the RMS includes the quantization (res²/12).
-  const double expected_sd = std::hypot(rig.plunge.transducer_noise,
-                                        rig.plunge.transducer_resolution / std::sqrt(12.0));
+  const double expected_sd =
+      std::hypot(rig.plunge.transducer_noise, rig.plunge.transducer_resolution / std::sqrt(12.0));
   EXPECT_NEAR(mean, rig.plunge.transducer_bias, 5 * expected_sd / std::sqrt(n));
   EXPECT_NEAR(sd, expected_sd, 0.05 * expected_sd);
 }
@@ -237,8 +239,8 @@ TEST(SimulatedRig, StepDoesNotAllocate) {
 
 // End-to-end consistency of the rig model: a plain force loop (feedforward through the drive's DC
 // gain + PI on the transducer error, on the true state so that no observer is involved) that
-// tracks F_s to a few % lets the airfoil flutter into nearly the ideal-spring limit cycle, while the
-// same loop with the feedback off (F_d ≈ law, nothing compensates m_r q̈ + F_f) suppresses it.
+// tracks F_s to a few % lets the airfoil flutter into nearly the ideal-spring limit cycle, while
+// the same loop with the feedback off (F_d ≈ law, nothing compensates m_r q̈ + F_f) suppresses it.
 // Gains: kp = 3, ki = 1000 /s are stable with the one-sample delay and the 50-70 Hz drive poles.
 // Ideal-spring LCO amplitudes (lco_test.cc): case1 0.0876 rad, case2 0.0818 rad.
 double AlphaAmplitudeWithPiLoop(int scenario, double kp, double ki, double* nrmse_plunge) {

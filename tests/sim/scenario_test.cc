@@ -79,8 +79,9 @@ TEST(Linearization, MatchesFiniteDifferencesOfTheNonlinearModel) {
                      AirfoilDerivative(s.airfoil, u, xm, VirtualForce(s, xm))) /
                     (2 * step);
       }
-      EXPECT_LT((fd - a).norm(), kLinearizationTol * a.norm()) << "case " << c << " U " << u
-                                                                << "\n" << fd << "\n" << a;
+      EXPECT_LT((fd - a).norm(), kLinearizationTol * a.norm()) << "case " << c << " U " << u << "\n"
+                                                               << fd << "\n"
+                                                               << a;
     }
   }
 }
