@@ -75,26 +75,31 @@ constexpr double kExactTol = 1e-9;
 
 TEST(SimulatedRig, RestrainedTransducerReadsTheDriveModel) {
   const RigParameters rig = Noiseless();
-  RigOptions o;
-  o.restrained = true;
-  SimulatedRig sim(rig, RestrainedScenario(), o);
-  std::vector<double> u, y;
-  for (int k = 0; k < 3000; ++k) {
-    const double uk =
-        std::sin(2 * M_PI * 7.0 * k * 1e-4) + 0.3 * std::sin(2 * M_PI * 61.0 * k * 1e-4);
-    y.push_back(sim.measurement().force_n);
-    u.push_back(uk);
-    sim.Step(uk, 0.0);
-    EXPECT_EQ(sim.truth().h_m, 0.0);
+  // 10 kHz: one integration step per period; 1 kHz: ten substeps, which must compose exactly.
+  for (double rate_hz : {1e4, 1e3}) {
+    RigOptions o;
+    o.restrained = true;
+    o.rate_hz = rate_hz;
+    SimulatedRig sim(rig, RestrainedScenario(), o);
+    EXPECT_EQ(sim.substeps(), rate_hz == 1e4 ? 1 : 10);
+    std::vector<double> u, y;
+    for (int k = 0; k < 3000; ++k) {
+      const double t = k / rate_hz;
+      const double uk = std::sin(2 * M_PI * 7.0 * t) + 0.3 * std::sin(2 * M_PI * 61.0 * t);
+      y.push_back(sim.measurement().force_n);
+      u.push_back(uk);
+      sim.Step(uk, 0.0);
+      EXPECT_EQ(sim.truth().h_m, 0.0);
+    }
+    const std::vector<double> ref = SimulateModelOnInput(rig.plunge.drive, u, rate_hz, 1);
+    double worst = 0.0, scale = 0.0;
+    for (size_t k = 0; k < y.size(); ++k) {
+      worst = std::max(worst, std::abs(y[k] - ref[k]));
+      scale = std::max(scale, std::abs(ref[k]));
+    }
+    EXPECT_LT(worst, kExactTol * scale) << rate_hz;
+    EXPECT_GT(scale, 1.0);
   }
-  const std::vector<double> ref = SimulateModelOnInput(rig.plunge.drive, u, 1e4, 1);
-  double worst = 0.0, scale = 0.0;
-  for (size_t k = 0; k < y.size(); ++k) {
-    worst = std::max(worst, std::abs(y[k] - ref[k]));
-    scale = std::max(scale, std::abs(ref[k]));
-  }
-  EXPECT_LT(worst, kExactTol * scale);
-  EXPECT_GT(scale, 1.0);
 }
 
 TEST(SimulatedRig, VoltageActsOnePeriodLaterAndSaturates) {
