@@ -8,11 +8,10 @@ namespace vsds::analysis {
 
 struct LcoOptions {
   double window_fraction = 0.25;  // the last quarter of the record
-  // A steady oscillation smaller than this is not a flutter LCO (the encoder resolves 6e-4 rad,
-  // so 1e-3 rad is just above what a rig could see).
-  double min_alpha_amplitude_rad = 1e-3;
-  // Amplitudes in the two halves of the window may differ by at most this ratio for the motion
-  // to count as settled (10 %: a growing or decaying oscillation fails it).
+  // A steady oscillation smaller than this is not a flutter LCO. On the default rig with flutter
+  // suppressed (no compensation), drive noise alone keeps α moving by ~1e-3 rad (1-2 encoder
+  // counts); 5e-3 rad (0.29°, 8 counts) separates that from the 0.08 rad LCOs of the test cases.
+  double min_alpha_amplitude_rad = 5e-3;
   double max_amplitude_change = 0.10;
   int min_cycles = 3;  // at least this many full cycles inside the window
 
