@@ -9,7 +9,7 @@ namespace vsds::analysis {
 struct LcoOptions {
   double window_fraction = 0.25;  // the last quarter of the record
   // A steady oscillation smaller than this is not a flutter LCO. On the default rig with flutter
-  // suppressed (no compensation), drive noise alone keeps α moving by ~1e-3 rad (1-2 encoder
+  // suppressed (no compensation), drive noise alone keeps α moving by 1-2e-3 rad (2-3 encoder
   // counts); 5e-3 rad (0.29°, 8 counts) separates that from the 0.08 rad LCOs of the test cases.
   double min_alpha_amplitude_rad = 5e-3;
   double max_amplitude_change = 0.10;

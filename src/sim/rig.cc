@@ -213,6 +213,8 @@ void SimulatedRig::Reset() noexcept {
   }
   truth_ = RigTruth{};
   last_drive_input_v_[0] = last_drive_input_v_[1] = 0.0;
+  cos_alpha_ = std::cos(x_(1));
+  sin_alpha_ = std::sin(x_(1));
   friction_.setZero();
   dx_.setZero();
   if (!options_.restrained) dx_ = Derivative(x_, Eigen::Vector2d::Zero(), &friction_);
@@ -223,11 +225,32 @@ Eigen::Vector2d SimulatedRig::FrictionForce(const AirfoilState& x) const noexcep
   return Eigen::Vector2d(plunge_.friction.Force(x(2)), pitch_.friction.Force(x(3)));
 }
 
+namespace {
+// cos and sin of α0 + δ from those of α0. For the RK4 stages |δ| ≤ h |α̇| ~ 1e-3, where the
+// truncated series are exact to roundoff (next terms δ⁸/8! and δ⁹/9! < 1e-20 for |δ| < 1e-2); this
+// replaces three of the four sincos calls per step, the largest single cost of Step().
+inline void RotatedCosSin(double c0, double s0, double alpha0, double delta, double* c,
+                          double* s) noexcept {
+  if (std::abs(delta) < 1e-2) {
+    const double d2 = delta * delta;
+    const double cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0));
+    const double sd = delta * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)));
+    *c = c0 * cd - s0 * sd;
+    *s = s0 * cd + c0 * sd;
+  } else {
+    *c = std::cos(alpha0 + delta);
+    *s = std::sin(alpha0 + delta);
+  }
+}
+}  // namespace
+
 AirfoilState SimulatedRig::Derivative(const AirfoilState& x, const Eigen::Vector2d& drive_force,
                                       Eigen::Vector2d* friction) const noexcept {
+  double c, s;
+  RotatedCosSin(cos_alpha_, sin_alpha_, x_(1), x(1) - x_(1), &c, &s);
   const Eigen::Vector2d f = FrictionForce(x);
   if (friction != nullptr) *friction = f;
-  return AirfoilDerivative(scenario_.airfoil, scenario_.airspeed_mps, x, drive_force + f,
+  return AirfoilDerivative(scenario_.airfoil, scenario_.airspeed_mps, x, c, s, drive_force + f,
                            added_mass_);
 }
 
@@ -243,10 +266,22 @@ double SimulatedRig::NextGaussian() noexcept {
     z ^= z >> 31;
     return (static_cast<double>(z >> 11) + 1.0) * (1.0 / 9007199254740992.0);
   };
-  const double u1 = next_uniform();
-  const double u2 = next_uniform();
-  const double radius = std::sqrt(-2.0 * std::log(u1));
-  const double angle = 2.0 * M_PI * u2;
+  // Marsaglia's polar method: no trigonometry (Box–Muller's sin/cos were a fifth of the step).
+  // Each try is accepted with probability π/4; 64 rejections in a row (probability 1e-43) fall
+  // back to Box–Muller so the worst case stays bounded.
+  for (int attempt = 0; attempt < 64; ++attempt) {
+    const double a = 2.0 * next_uniform() - 1.0;
+    const double b = 2.0 * next_uniform() - 1.0;
+    const double r2 = a * a + b * b;
+    if (r2 < 1.0 && r2 > 0.0) {
+      const double factor = std::sqrt(-2.0 * std::log(r2) / r2);
+      spare_gaussian_ = b * factor;
+      has_spare_gaussian_ = true;
+      return a * factor;
+    }
+  }
+  const double radius = std::sqrt(-2.0 * std::log(next_uniform()));
+  const double angle = 2.0 * M_PI * next_uniform();
   spare_gaussian_ = radius * std::sin(angle);
   has_spare_gaussian_ = true;
   return radius * std::cos(angle);
@@ -332,6 +367,9 @@ void SimulatedRig::Step(double u_plunge_v, double u_pitch_v) noexcept {
       const AirfoilState k3 = Derivative(x_ + 0.5 * h * k2, fh, nullptr);
       const AirfoilState k4 = Derivative(x_ + h * k3, f1, nullptr);
       x_ += (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+      // Exact values at the new state (no accumulation of the rotations across steps).
+      cos_alpha_ = std::cos(x_(1));
+      sin_alpha_ = std::sin(x_(1));
     }
     plunge_.x = xf_p;
     pitch_.x = xf_a;

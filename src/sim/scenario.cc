@@ -99,9 +99,13 @@ Eigen::Vector2d VirtualForce(const Scenario& s, const AirfoilState& x) {
 AirfoilState AirfoilDerivative(const AirfoilParameters& p, double u, const AirfoilState& x,
                                const Eigen::Vector2d& support_force,
                                const Eigen::Vector2d& added_mass) {
-  // Same terms as MassMatrix and CentripetalForce, with one sincos for both (this runs four
-  // times per simulated period).
-  const double c = std::cos(x(1)), s = std::sin(x(1));
+  return AirfoilDerivative(p, u, x, std::cos(x(1)), std::sin(x(1)), support_force, added_mass);
+}
+
+AirfoilState AirfoilDerivative(const AirfoilParameters& p, double u, const AirfoilState& x,
+                               double c, double s, const Eigen::Vector2d& support_force,
+                               const Eigen::Vector2d& added_mass) {
+  // Same terms as MassMatrix and CentripetalForce, inlined.
   const double m_r = p.mass_kg * p.r_alpha_m;
   const double m00 = p.mass_kg + added_mass(0), m11 = p.inertia_kg_m2 + added_mass(1);
   const double m01 = m_r * c;

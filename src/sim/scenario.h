@@ -87,6 +87,13 @@ AirfoilState AirfoilDerivative(const AirfoilParameters& p, double airspeed_mps,
                                const AirfoilState& x, const Eigen::Vector2d& support_force,
                                const Eigen::Vector2d& added_mass = Eigen::Vector2d::Zero());
 
+// The same with cos α and sin α supplied by the caller (the simulated rig gets them cheaply by
+// rotating the values of the step's start state; they must belong to x(1)).
+AirfoilState AirfoilDerivative(const AirfoilParameters& p, double airspeed_mps,
+                               const AirfoilState& x, double cos_alpha, double sin_alpha,
+                               const Eigen::Vector2d& support_force,
+                               const Eigen::Vector2d& added_mass);
+
 // Total mechanical energy of the airfoil on the scenario's virtual springs (kinetic ½q̇ᵀMq̇ plus the
 // potential ∫k(q)q dq of the polynomial laws). Conserved when aerodynamics and damping are off.
 double MechanicalEnergy(const Scenario& s, const AirfoilState& x);
