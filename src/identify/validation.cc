@@ -46,6 +46,8 @@ CorrelationTest ResidualWhitenessTest(const Eigen::VectorXd& e, int max_lag) {
   for (int lag = 1; lag <= max_lag; ++lag) {
     const double r = Correlation(ec, ec, lag, norm);
     ++t.lags_tested;
+    t.lags.push_back(lag);
+    t.values.push_back(r);
     if (std::abs(r) > t.worst) {
       t.worst = std::abs(r);
       t.worst_lag = lag;
@@ -76,6 +78,8 @@ CorrelationTest InputResidualTest(const Eigen::VectorXd& u, const Eigen::VectorX
   for (int lag = -max_lag; lag <= max_lag; ++lag) {
     const double r = Correlation(ec, uc, lag, norm);
     ++t.lags_tested;
+    t.lags.push_back(lag);
+    t.values.push_back(r);
     if (std::abs(r) > t.worst) {
       t.worst = std::abs(r);
       t.worst_lag = lag;

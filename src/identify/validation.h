@@ -26,6 +26,9 @@ struct CorrelationTest {
   int lags_outside = 0;      // lags outside the band
   int lags_tested = 0;
   bool pass = false;         // no lag outside the band
+  // The normalized correlation at each tested lag (for plots of the test).
+  std::vector<int> lags;
+  std::vector<double> values;
 };
 
 // Normalized autocorrelation of the residual at lags 1..max_lag against ±z₀.₉₉₅/√N (whiteness).
