@@ -1,0 +1,18 @@
+# The bundled real-time runtime: loop, safety supervisor, timing, logging, rig backends (sim, ideal,
+# vsds UDP protocol client and server, ATI Net F/T RDT, Comedi when available), run summary.
+# Links neither Ceres nor NLopt.
+set(runtime_sources
+  control_law.cc log_writer.cc loop.cc metrics.cc netft.cc safety.cc timing.cc udp_protocol.cc
+  udp_rig.cc comedi_config.cc)
+if(VSDS_HAVE_COMEDI)
+  list(APPEND runtime_sources comedi_backend.cc)
+endif()
+vsds_add_library(runtime
+  SOURCES ${runtime_sources}
+  DEPS vsds::common Threads::Threads
+  PRIVATE_DEPS ZLIB::ZLIB)
+if(VSDS_HAVE_COMEDI)
+  target_compile_definitions(vsds_runtime PUBLIC VSDS_HAVE_COMEDI=1)
+  target_include_directories(vsds_runtime PRIVATE "${COMEDI_INCLUDE_DIR}")
+  target_link_libraries(vsds_runtime PRIVATE "${COMEDI_LIBRARY}")
+endif()

@@ -1,0 +1,105 @@
+#include "runtime/comedi_config.h"
+
+#include <cmath>
+
+#include "common/error.h"
+#include "common/json_io.h"
+
+namespace vsds::runtime {
+
+bool ComediBackendOptions::IsValid(std::string* error) const {
+  if (device.empty()) {
+    *error = "comedi: device is required";
+    return false;
+  }
+  if (analog_out.subdevice < 0 || encoders.subdevice < 0 ||
+      (!force_from_netft && analog_in.subdevice < 0)) {
+    *error = "comedi: analog_out, encoders and the force source need a subdevice";
+    return false;
+  }
+  if (!(plunge_m_per_count > 0) || !(pitch_rad_per_count > 0)) {
+    *error = "comedi: encoder scale factors must be > 0";
+    return false;
+  }
+  if (force_from_netft) return netft.IsValid(error);
+  for (int i = 0; i < 2; ++i) {
+    if (!std::isfinite(per_volt[i]) || per_volt[i] == 0 || !std::isfinite(offset_v[i])) {
+      *error = "comedi: force per_volt must be finite and nonzero, offset_v finite";
+      return false;
+    }
+  }
+  return true;
+}
+
+namespace {
+void ReadChannels(const JsonReader& r, ComediChannels* c) {
+  c->subdevice = r.GetInt("subdevice");
+  if (c->subdevice < 0) r.Fail("subdevice", "expected a subdevice index >= 0");
+  const Eigen::VectorXd ch = r.GetVector("channels");
+  if (ch.size() != 2) r.Fail("channels", "expected [plunge, pitch] (2 channel indices)");
+  for (int i = 0; i < 2; ++i) {
+    if (ch[i] < 0 || ch[i] != std::floor(ch[i])) r.Fail("channels", "expected channel indices >= 0");
+    c->channels[i] = int(ch[i]);
+  }
+  c->range = r.GetInt("range", 0);
+  const std::string aref = r.GetString("aref", "ground");
+  if (aref == "ground") c->aref = 0;
+  else if (aref == "common") c->aref = 1;
+  else if (aref == "diff") c->aref = 2;
+  else r.Fail("aref", "expected \"ground\", \"common\" or \"diff\"");
+}
+
+int AxisIndex(const JsonReader& r, const std::string& key, const std::string& def) {
+  static const char* kAxes[6] = {"Fx", "Fy", "Fz", "Tx", "Ty", "Tz"};
+  const std::string a = r.GetString(key, def);
+  for (int i = 0; i < 6; ++i)
+    if (a == kAxes[i]) return i;
+  r.Fail(key, "expected one of Fx, Fy, Fz, Tx, Ty, Tz");
+}
+}  // namespace
+
+ComediBackendOptions LoadComediConfig(const std::string& path) {
+  Json storage;
+  const JsonReader root = JsonReader::FromFile(path, &storage);
+  root.RequireFormat("vsds.comedi", {1});
+  ComediBackendOptions o;
+  o.device = root.GetString("device", o.device);
+  ReadChannels(root.Child("analog_out"), &o.analog_out);
+  const JsonReader enc = root.Child("encoders");
+  ReadChannels(enc, &o.encoders);
+  o.plunge_m_per_count = enc.GetPositiveDouble("plunge_m_per_count");
+  o.pitch_rad_per_count = enc.GetPositiveDouble("pitch_rad_per_count");
+  const JsonReader force = root.Child("force");
+  const std::string source = force.GetString("source");
+  if (source == "analog_in") {
+    ReadChannels(force, &o.analog_in);
+    const Eigen::VectorXd pv = force.GetVector("per_volt");
+    if (pv.size() != 2 || pv[0] == 0 || pv[1] == 0)
+      force.Fail("per_volt", "expected [N per V, N m per V], both nonzero");
+    o.per_volt[0] = pv[0];
+    o.per_volt[1] = pv[1];
+    if (force.Has("offset_v")) {
+      const Eigen::VectorXd off = force.GetVector("offset_v");
+      if (off.size() != 2) force.Fail("offset_v", "expected [plunge, pitch] offsets in V");
+      o.offset_v[0] = off[0];
+      o.offset_v[1] = off[1];
+    }
+  } else if (source == "netft") {
+    o.force_from_netft = true;
+    o.netft.host = force.GetString("host");
+    o.netft.port = force.GetInt("port", netft::kDefaultPort);
+    o.netft.counts_per_force = force.GetPositiveDouble("counts_per_force");
+    o.netft.counts_per_torque = force.GetPositiveDouble("counts_per_torque");
+    o.netft_axis[0] = AxisIndex(force, "plunge_axis", "Fz");
+    o.netft_axis[1] = AxisIndex(force, "pitch_axis", "Ty");
+    o.netft_sign[0] = force.GetDouble("plunge_sign", 1);
+    o.netft_sign[1] = force.GetDouble("pitch_sign", 1);
+  } else {
+    force.Fail("source", "expected \"analog_in\" or \"netft\"");
+  }
+  std::string error;
+  if (!o.IsValid(&error)) throw InputError(path + ": " + error);
+  return o;
+}
+
+}  // namespace vsds::runtime

@@ -1,0 +1,47 @@
+#pragma once
+// Configuration of the Comedi DAQ backend (`vsds.comedi/1`), loadable and checked without the
+// hardware or libcomedi; the backend itself (comedi_backend.h) is built only with libcomedi-dev.
+//
+// { "format": "vsds.comedi/1", "device": "/dev/comedi0",
+//   "analog_out": {"subdevice": 1, "channels": [0, 1], "range": 0},
+//   "encoders":   {"subdevice": 4, "channels": [0, 1],
+//                  "plunge_m_per_count": 4.148e-6, "pitch_rad_per_count": 6.283e-4},
+//   "force": {"source": "analog_in", "subdevice": 0, "channels": [0, 1], "range": 0,
+//             "aref": "ground"|"common"|"diff", "per_volt": [40.0, 2.0], "offset_v": [0, 0]}
+//        or {"source": "netft", "host": "192.168.1.1", "port": 49152, "counts_per_force": 1e6,
+//            "counts_per_torque": 1e6, "plunge_axis": "Fz", "pitch_axis": "Ty",
+//            "plunge_sign": 1, "pitch_sign": 1} }
+// Channel arrays are [plunge, pitch].
+#include <string>
+
+#include "runtime/netft.h"
+
+namespace vsds::runtime {
+
+struct ComediChannels {
+  int subdevice = -1;
+  int channels[2] = {0, 1};
+  int range = 0;
+  int aref = 0;  // AREF_GROUND = 0, AREF_COMMON = 1, AREF_DIFF = 2 (comedi.h values)
+};
+
+struct ComediBackendOptions {
+  std::string device = "/dev/comedi0";
+  ComediChannels analog_out;            // drive voltages
+  ComediChannels encoders;              // counter subdevice, counts read with comedi_data_read
+  double plunge_m_per_count = 0;
+  double pitch_rad_per_count = 0;
+  bool force_from_netft = false;
+  ComediChannels analog_in;             // force/torque amplifier outputs (when not Net F/T)
+  double per_volt[2] = {1, 1};          // N per V, N m per V
+  double offset_v[2] = {0, 0};
+  NetFtOptions netft;                   // when force_from_netft
+  int netft_axis[2] = {2, 4};           // indices into Fx Fy Fz Tx Ty Tz for [plunge, pitch]
+  double netft_sign[2] = {1, 1};
+  bool IsValid(std::string* error) const;
+};
+
+// Loads `vsds.comedi/1`; InputError naming the file and key.
+ComediBackendOptions LoadComediConfig(const std::string& path);
+
+}  // namespace vsds::runtime

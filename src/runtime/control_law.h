@@ -1,0 +1,51 @@
+#pragma once
+// The control-law side of the loop, behind small interfaces so the loop is independent of how the
+// observer and the force controllers are implemented (the bundled ones are adapters over
+// observer::VelocityObserver and control::DofController, see adapters.h; tests use doubles).
+// Every method is real-time safe: noexcept, no allocation, fixed sizes after construction.
+#include <cmath>
+#include <string>
+#include <vector>
+
+namespace vsds::runtime {
+
+// Position/velocity estimator for q = [h, alpha] from the encoder positions (MESO in the bundle).
+class StateEstimator {
+ public:
+  virtual ~StateEstimator() = default;
+  virtual void Reset(const double q_measured[2]) noexcept = 0;
+  virtual void Step(const double q_measured[2]) noexcept = 0;  // one sample at the loop rate
+  virtual void Estimate(double q_hat[2], double q_dot_hat[2]) const noexcept = 0;
+};
+
+// Force (or torque) controller of one DOF (UIE-LQG or LQG in the bundle).
+class ForceController {
+ public:
+  virtual ~ForceController() = default;
+  virtual void Reset() noexcept = 0;
+  // Drive voltage before the runtime's limits, from the reference and the measured force.
+  virtual double Step(double reference, double measured) noexcept = 0;
+  virtual double disturbance_estimate() const noexcept { return 0; }        // d_e, for the log
+  virtual double output_estimate() const noexcept { return std::nan(""); }  // y_hat, for the log
+};
+
+// Virtual spring-damper of one DOF: F = c q_dot + k(q) q with k(q) = sum_i k_i q^i. Fixed-size
+// storage so evaluation in the loop never allocates.
+struct VirtualLaw {
+  static constexpr int kMaxTerms = 8;
+  double stiffness_poly[kMaxTerms] = {0};
+  int terms = 0;
+  double damping = 0;
+
+  // Throws InputError (naming `what`) for more than kMaxTerms coefficients or non-finite values.
+  static VirtualLaw FromCoefficients(const std::vector<double>& stiffness_poly, double damping,
+                                     const std::string& what);
+  double Stiffness(double q) const noexcept {
+    double k = 0;
+    for (int i = terms - 1; i >= 0; --i) k = k * q + stiffness_poly[i];  // Horner
+    return k;
+  }
+  double Force(double q, double q_dot) const noexcept { return damping * q_dot + Stiffness(q) * q; }
+};
+
+}  // namespace vsds::runtime

@@ -1,0 +1,214 @@
+#include "runtime/loop.h"
+
+#include <cmath>
+#include <limits>
+
+namespace vsds::runtime {
+
+bool LoopOptions::IsValid(std::string* error) const {
+  if (!(rate_hz > 0) || !std::isfinite(rate_hz)) {
+    *error = "rate_hz must be > 0";
+    return false;
+  }
+  if (!(duration_s > 0) || !std::isfinite(duration_s)) {
+    *error = "duration must be > 0 s";
+    return false;
+  }
+  if (!(post_fault_s >= 0)) {
+    *error = "post_fault_s must be >= 0";
+    return false;
+  }
+  return realtime_options.IsValid(error);
+}
+
+void RunTrace::Reserve(size_t n) {
+  t_s.reserve(n);
+  law_scale.reserve(n);
+  for (int i = 0; i < 2; ++i) {
+    q[i].reserve(n);
+    measured[i].reserve(n);
+    target[i].reserve(n);
+  }
+}
+
+RuntimeLoop::RuntimeLoop(const LoopOptions& options, const LoopComponents& components)
+    : options_(options), c_(components), period_s_(1.0 / options.rate_hz) {
+  VSDS_CHECK(c_.rig && c_.estimator && c_.controllers[0] && c_.controllers[1] && c_.safety,
+             "RuntimeLoop: missing component");
+}
+
+bool RuntimeLoop::Prepare(const std::string& config_hash, std::string* error) {
+  if (!options_.IsValid(error)) return false;
+  // Arm first: a wrong config never touches the rig.
+  if (!c_.safety->Arm(config_hash, error)) {
+    result_.final_state = c_.safety->state();
+    result_.fault = c_.safety->fault();
+    return false;
+  }
+  if (!c_.rig->Start(error)) return false;
+  scale_[0] = c_.rig->plunge_m_per_count();
+  scale_[1] = c_.rig->pitch_rad_per_count();
+  if (!(scale_[0] > 0) || !(scale_[1] > 0)) {
+    *error = c_.rig->Describe() + ": encoder scale factors must be > 0";
+    return false;
+  }
+  const size_t n = options_.trace_capacity > 0
+                       ? options_.trace_capacity
+                       : size_t(std::ceil(options_.duration_s * options_.rate_hz)) + 1;
+  result_.trace.Reserve(n);
+  c_.controllers[0]->Reset();
+  c_.controllers[1]->Reset();
+  c_.safety->Start(0);
+  result_.started = true;
+  return true;
+}
+
+void RuntimeLoop::Step(double wake_latency_ns) noexcept {
+  const int64_t t0 = MonotonicNowNs();
+  const double t = double(k_) * period_s_;
+  SafetySupervisor& safety = *c_.safety;
+  if (c_.stop_request != nullptr && c_.stop_request->load(std::memory_order_relaxed) &&
+      safety.state() == SafetyState::kRunning) {
+    safety.RequestStop(t);
+    result_.stopped_by_request = true;
+  }
+  if (t >= options_.duration_s && safety.state() == SafetyState::kRunning) safety.RequestStop(t);
+
+  const ReadStatus status = c_.rig->Read(&frame_);
+  double q_meas[2] = {double(frame_.encoder_counts[0]) * scale_[0],
+                      double(frame_.encoder_counts[1]) * scale_[1]};
+  const double measured[2] = {frame_.force_n, frame_.torque_nm};
+  bool ok = safety.CheckSensors(status, frame_, q_meas, t);
+
+  const int64_t tc0 = MonotonicNowNs();
+  double q_hat[2] = {q_meas[0], q_meas[1]}, q_dot_hat[2] = {0, 0}, ref[2] = {0, 0};
+  double u_raw[2] = {0, 0};
+  if (ok) {
+    if (!estimator_initialized_) {
+      c_.estimator->Reset(q_meas);
+      estimator_initialized_ = true;
+    }
+    c_.estimator->Step(q_meas);
+    c_.estimator->Estimate(q_hat, q_dot_hat);
+    const double scale = safety.law_scale();
+    for (int i = 0; i < 2; ++i) ref[i] = scale * c_.laws[i].Force(q_hat[i], q_dot_hat[i]);
+    const double est[6] = {q_hat[0], q_hat[1], q_dot_hat[0], q_dot_hat[1], ref[0], ref[1]};
+    ok = safety.CheckFinite(est, 6, FaultReason::kNonFiniteEstimate, t);
+    const SafetyState s = safety.state();
+    if (ok && (s == SafetyState::kRunning || s == SafetyState::kStopping)) {
+      for (int i = 0; i < 2; ++i) u_raw[i] = c_.controllers[i]->Step(ref[i], measured[i]);
+    }
+  }
+  const int64_t tc1 = MonotonicNowNs();
+  DriveCommand cmd;
+  safety.LimitCommand(u_raw, cmd.u_v, t);
+  if (c_.rig->Write(cmd) != WriteStatus::kOk) safety.Fault(FaultReason::kBackendIo, t);
+  const int64_t t1 = MonotonicNowNs();
+
+  // Trace for the summary: the RUNNING phase only (the ramped stop is not the motion under test).
+  const SafetyState state_now = safety.state();
+  if (state_now == SafetyState::kRunning && result_.trace.t_s.size() < result_.trace.t_s.capacity()) {
+    RunTrace& tr = result_.trace;
+    const double scale = safety.law_scale();
+    tr.has_truth = frame_.has_truth;
+    tr.t_s.push_back(t);
+    tr.law_scale.push_back(scale);
+    const double qt[2] = {frame_.has_truth ? frame_.truth_h_m : q_meas[0],
+                          frame_.has_truth ? frame_.truth_alpha_rad : q_meas[1]};
+    const double qdt[2] = {frame_.has_truth ? frame_.truth_h_dot_m_s : q_dot_hat[0],
+                           frame_.has_truth ? frame_.truth_alpha_dot_rad_s : q_dot_hat[1]};
+    for (int i = 0; i < 2; ++i) {
+      tr.q[i].push_back(qt[i]);
+      tr.measured[i].push_back(measured[i]);
+      tr.target[i].push_back(scale * c_.laws[i].Force(qt[i], qdt[i]));
+    }
+  }
+
+  rec_.t_s = t;
+  rec_.sequence = frame_.sequence;
+  rec_.state = int32_t(state_now);
+  rec_.fault = int32_t(safety.fault());
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (int i = 0; i < 2; ++i) {
+    rec_.encoder_counts[i] = frame_.encoder_counts[i];
+    rec_.q_measured[i] = q_meas[i];
+    rec_.q_hat[i] = q_hat[i];
+    rec_.q_dot_hat[i] = q_dot_hat[i];
+    rec_.reference[i] = ref[i];
+    rec_.measured[i] = measured[i];
+    rec_.u_raw_v[i] = u_raw[i];
+    rec_.u_v[i] = cmd.u_v[i];
+    rec_.disturbance_v[i] = c_.controllers[i]->disturbance_estimate();
+    rec_.output_estimate[i] = c_.controllers[i]->output_estimate();
+  }
+  rec_.law_scale = safety.law_scale();
+  rec_.truth_q[0] = frame_.has_truth ? frame_.truth_h_m : nan;
+  rec_.truth_q[1] = frame_.has_truth ? frame_.truth_alpha_rad : nan;
+  rec_.truth_q_dot[0] = frame_.has_truth ? frame_.truth_h_dot_m_s : nan;
+  rec_.truth_q_dot[1] = frame_.has_truth ? frame_.truth_alpha_dot_rad_s : nan;
+  rec_.truth_measured[0] = frame_.has_truth ? frame_.truth_force_n : nan;
+  rec_.truth_measured[1] = frame_.has_truth ? frame_.truth_torque_nm : nan;
+  rec_.step_ns = double(t1 - t0);
+  rec_.wake_latency_ns = wake_latency_ns;
+  if (c_.log != nullptr) {
+    c_.log->Push(rec_);
+    ++result_.log_records_pushed;
+  }
+  result_.timing.step_ns.Add(double(t1 - t0));
+  result_.timing.control_ns.Add(double(tc1 - tc0));
+  if (options_.realtime) result_.timing.wake_latency_ns.Add(wake_latency_ns);
+  ++k_;
+  result_.periods = k_;
+}
+
+bool RuntimeLoop::Finished() const noexcept {
+  const SafetySupervisor& s = *c_.safety;
+  if (s.state() == SafetyState::kFault) {
+    return double(k_) * period_s_ >= s.fault_time_s() + options_.post_fault_s;
+  }
+  return s.stopped();
+}
+
+LoopResult RunLoop(const LoopOptions& options, const LoopComponents& components,
+                   const std::string& config_hash) {
+  RuntimeLoop loop(options, components);
+  std::string error;
+  if (!loop.Prepare(config_hash, &error)) {
+    LoopResult r = loop.result();
+    r.start_error = error;
+    components.rig->Stop();
+    return r;
+  }
+  // Hard bound on the periods: duration + the stop ramp + post-fault time + 1 s slack, so that a
+  // supervisor that never finishes (a bug) cannot run forever.
+  const SafetyOptions& so = components.safety->options();
+  const uint64_t max_periods = uint64_t(
+      std::ceil((options.duration_s + so.ramp_down_s + options.post_fault_s + 1.0) * options.rate_hz));
+  if (options.realtime) {
+    loop.result().realtime_setup = SetUpRealtime(options.realtime_options);
+    PeriodicTimer timer(options.rate_hz);
+    timer.Start();
+    while (!loop.Finished() && loop.period_index() < max_periods) {
+      const int64_t latency = timer.WaitNextPeriod();
+      loop.Step(double(latency));
+      const bool overrun = timer.EndPeriod(&loop.result().timing);
+      components.safety->ReportOverrun(overrun, double(loop.period_index()) / options.rate_hz);
+    }
+  } else {
+    while (!loop.Finished() && loop.period_index() < max_periods) {
+      loop.Step(0);
+      ++loop.result().timing.periods;
+    }
+  }
+  DriveCommand zero;
+  components.rig->Write(zero);
+  components.rig->Stop();
+  LoopResult r = std::move(loop.result());
+  r.final_state = components.safety->state();
+  r.fault = components.safety->fault();
+  r.fault_time_s = components.safety->fault_time_s();
+  r.stop_time_s = components.safety->stop_request_time_s();
+  return r;
+}
+
+}  // namespace vsds::runtime

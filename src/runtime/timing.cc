@@ -1,0 +1,144 @@
+#include "runtime/timing.h"
+
+#include <errno.h>
+#include <pthread.h>
+#include <sched.h>
+#include <sys/mman.h>
+#include <time.h>
+
+#include <cmath>
+#include <cstring>
+
+namespace vsds::runtime {
+
+int64_t MonotonicNowNs() noexcept {
+  timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return int64_t(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+
+namespace {
+constexpr double kBinRatio = 1.01;         // 1 % bins
+constexpr double kMaxHistogramNs = 1e11;   // 100 s; anything longer lands in the last bin
+const double kLogRatio = std::log(kBinRatio);
+const int kBins = int(std::ceil(std::log(kMaxHistogramNs) / std::log(kBinRatio))) + 2;
+}  // namespace
+
+DurationHistogram::DurationHistogram() : bins_(kBins, 0) {}
+
+void DurationHistogram::Add(double ns) noexcept {
+  if (!(ns >= 0)) ns = 0;
+  int b = ns < 1 ? 0 : 1 + int(std::log(ns) / kLogRatio);
+  if (b >= kBins) b = kBins - 1;
+  ++bins_[b];
+  ++count_;
+  sum_ns_ += ns;
+  if (ns > max_ns_) max_ns_ = ns;
+}
+
+double DurationHistogram::Percentile(double p) const noexcept {
+  if (count_ == 0) return 0;
+  const double target = p * double(count_);
+  uint64_t cum = 0;
+  for (int b = 0; b < kBins; ++b) {
+    cum += bins_[b];
+    if (double(cum) >= target && bins_[b] > 0) {
+      const double upper = b == 0 ? 1.0 : std::exp(double(b) * kLogRatio);
+      return upper < max_ns_ ? upper : max_ns_;
+    }
+  }
+  return max_ns_;
+}
+
+bool RealtimeOptions::IsValid(std::string* error) const {
+  if (fifo_priority < 0 || fifo_priority > 99) {
+    *error = "fifo_priority must be in [0, 99]";
+    return false;
+  }
+  if (cpu < -1) {
+    *error = "cpu must be -1 (no pinning) or a CPU index";
+    return false;
+  }
+  return true;
+}
+
+RealtimeSetupReport SetUpRealtime(const RealtimeOptions& options) {
+  RealtimeSetupReport report;
+  if (options.lock_memory) {
+    if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
+      report.memory_locked = true;
+    } else {
+      report.warnings.push_back(std::string("mlockall failed (") + std::strerror(errno) +
+                                "): page faults may add latency; raise RLIMIT_MEMLOCK");
+    }
+  }
+  if (options.fifo_priority > 0) {
+    sched_param sp{};
+    sp.sched_priority = options.fifo_priority;
+    const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+    if (rc == 0) {
+      report.fifo_scheduling = true;
+    } else {
+      report.warnings.push_back(std::string("SCHED_FIFO priority ") +
+                                std::to_string(options.fifo_priority) + " not permitted (" +
+                                std::strerror(rc) + "): running under the default scheduler");
+    }
+  }
+  if (options.cpu >= 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(options.cpu, &set);
+    const int rc = pthread_setaffinity_np(pthread_self(), sizeof(set), &set);
+    if (rc == 0) {
+      report.cpu_pinned = true;
+    } else {
+      report.warnings.push_back("cannot pin to CPU " + std::to_string(options.cpu) + " (" +
+                                std::strerror(rc) + "): not pinned");
+    }
+  }
+  return report;
+}
+
+PeriodicTimer::PeriodicTimer(double rate_hz)
+    : period_ns_(int64_t(std::llround(1e9 / rate_hz))) {}
+
+void PeriodicTimer::Start() noexcept {
+  deadline_ns_ = MonotonicNowNs() + period_ns_;
+  consecutive_ = 0;
+}
+
+int64_t PeriodicTimer::WaitNextPeriod() noexcept {
+  timespec ts;
+  ts.tv_sec = time_t(deadline_ns_ / 1000000000LL);
+  ts.tv_nsec = long(deadline_ns_ % 1000000000LL);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    // A signal (SIGINT for a ramped stop) interrupts the sleep: sleep again to the same deadline.
+  }
+  const int64_t late = MonotonicNowNs() - deadline_ns_;
+  return late > 0 ? late : 0;
+}
+
+bool PeriodicTimer::EndPeriod(TimingStats* stats) noexcept {
+  const int64_t now = MonotonicNowNs();
+  const int64_t next = deadline_ns_ + period_ns_;
+  ++stats->periods;
+  bool overrun = false;
+  if (now > next) {
+    overrun = true;
+    ++stats->overruns;
+    ++consecutive_;
+    if (consecutive_ > stats->longest_overrun_run) stats->longest_overrun_run = consecutive_;
+    const double lateness = double(now - next);
+    if (lateness > stats->worst_overrun_ns) stats->worst_overrun_ns = lateness;
+    // Skip the deadlines already in the past: the next period starts at the first future one.
+    const int64_t skipped = (now - next) / period_ns_ + 1;
+    stats->missed_periods += uint64_t(skipped);
+    deadline_ns_ = next + skipped * period_ns_;
+  } else {
+    consecutive_ = 0;
+    deadline_ns_ = next;
+  }
+  return overrun;
+}
+
+}  // namespace vsds::runtime

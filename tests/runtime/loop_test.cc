@@ -1,0 +1,260 @@
+// The runtime loop with test doubles (toy rig, difference estimator, inverse-gain controller):
+// wiring checked against a closed form, fault injection, ramped stop, no allocation per period.
+#include "runtime/loop.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+
+#include "alloc_counter.h"
+#include "doubles.h"
+#include "log_parse.h"
+#include "testing/test_paths.h"
+
+namespace vsds::runtime {
+namespace {
+
+using testing::FaultInjectingRig;
+using testing::ToyRig;
+
+constexpr double kRate = 10000;
+
+struct Harness {
+  ToyRig toy{ToyRig::Params()};
+  std::unique_ptr<FaultInjectingRig> faulty;
+  testing::DifferenceEstimator estimator{kRate};
+  testing::InverseGainController c0{ToyRig::Params().drive_gain[0]};
+  testing::InverseGainController c1{ToyRig::Params().drive_gain[1]};
+  SafetyOptions safety_options;
+  std::unique_ptr<SafetySupervisor> safety;
+  LoopOptions loop_options;
+  LogWriter log;
+  std::string log_path;
+  std::atomic<bool> stop{false};
+
+  Harness() {
+    safety_options.rate_hz = kRate;
+    safety_options.expected_config_hash = "cfg";
+    safety_options.ramp_up_s = 0;
+    safety_options.ramp_down_s = 0.02;
+    safety_options.dof[0].position_min = -0.05;
+    safety_options.dof[0].position_max = 0.05;
+    safety_options.dof[1].position_min = -0.5;
+    safety_options.dof[1].position_max = 0.5;
+    loop_options.rate_hz = kRate;
+    loop_options.duration_s = 0.5;
+    loop_options.post_fault_s = 0.002;
+  }
+  void Inject(FaultInjectingRig::Fault f, uint64_t from, uint64_t count = ~0ull) {
+    faulty.reset(new FaultInjectingRig(&toy, f, from, count));
+  }
+  LoopComponents Components() {
+    safety.reset(new SafetySupervisor(safety_options));
+    LoopComponents c;
+    c.rig = faulty ? static_cast<RigBackend*>(faulty.get()) : &toy;
+    c.estimator = &estimator;
+    c.controllers[0] = &c0;
+    c.controllers[1] = &c1;
+    c.laws[0] = VirtualLaw::FromCoefficients({50}, 14, "plunge");
+    c.laws[1] = VirtualLaw::FromCoefficients({0.3}, 0.042, "pitch");
+    c.safety = safety.get();
+    c.stop_request = &stop;
+    return c;
+  }
+  LoopResult Run(const std::string& hash = "cfg") {
+    LoopComponents c = Components();
+    log_path = vsds::testing::MakeTempDir("loop") + "/run.csv";
+    log.Open(log_path, {{"config_hash", hash}});
+    c.log = &log;
+    LoopResult r = RunLoop(loop_options, c, hash);
+    const LogWriterSummary s = log.Close({{"safe_stop", FaultReasonName(r.fault)}});
+    EXPECT_TRUE(s.closed_cleanly) << s.error;
+    EXPECT_EQ(s.records_dropped, 0u);
+    EXPECT_EQ(s.records_written, r.periods);
+    return r;
+  }
+};
+
+// Damped oscillator m q'' + c q' + k q = 0 from q(0) = q0, q'(0) = 0 (underdamped).
+double DampedOscillator(double m, double c, double k, double q0, double t) {
+  const double wn = std::sqrt(k / m), zeta = c / (2 * std::sqrt(k * m));
+  const double wd = wn * std::sqrt(1 - zeta * zeta);
+  return q0 * std::exp(-zeta * wn * t) * (std::cos(wd * t) + zeta * wn / wd * std::sin(wd * t));
+}
+
+TEST(RuntimeLoop, ToyAirfoilRidesTheVirtualSpringAsTheClosedFormSays) {
+  Harness h;
+  h.loop_options.duration_s = 1.0;
+  const LoopResult r = h.Run();
+  ASSERT_TRUE(r.started) << r.start_error;
+  EXPECT_EQ(r.final_state, SafetyState::kSafe);
+  EXPECT_EQ(r.fault, FaultReason::kNone);
+  EXPECT_GE(r.stop_time_s, 1.0 - 1e-9);
+  ASSERT_EQ(r.trace.size(), 10000u);
+  // The loop's only departures from the ideal spring are the one-sample actuation delay, the encoder
+  // quantization and the estimator's 2 ms velocity filter: 2 % of the initial amplitude covers them.
+  constexpr double kTrackingTol = 0.02;
+  const ToyRig::Params p;
+  double worst = 0;
+  for (size_t i = 0; i < r.trace.size(); i += 10) {
+    const double t = r.trace.t_s[i];
+    const double exact = DampedOscillator(p.mass[1], 0.042, 0.3, p.q0[1], t);
+    worst = std::max(worst, std::abs(r.trace.q[1][i] - exact));
+  }
+  EXPECT_LT(worst, kTrackingTol * p.q0[1]);
+  const testing::ParsedRunLog log = testing::ParseRunLog(h.log_path);
+  ASSERT_TRUE(log.readable) << log.problem;
+  EXPECT_EQ(log.rows.size(), r.periods);
+  EXPECT_EQ(log.meta.at("config_hash"), "cfg");
+  EXPECT_EQ(log.meta.at("safe_stop"), "none");
+  // Ramped stop: the law scale falls to zero over ramp_down_s after the duration.
+  EXPECT_EQ(log.At(log.rows.size() - 1, "law_scale"), 0.0);
+  EXPECT_NEAR(double(r.periods), (1.0 + 0.02) * kRate, 3);
+}
+
+// Index of the first log row in FAULT, checking it and every later row commands zero volts.
+size_t CheckFaultRowsZero(const testing::ParsedRunLog& log) {
+  size_t first = log.rows.size();
+  for (size_t i = 0; i < log.rows.size(); ++i) {
+    if (log.At(i, "state") == double(SafetyState::kFault)) {
+      first = i;
+      break;
+    }
+  }
+  for (size_t i = first; i < log.rows.size(); ++i) {
+    EXPECT_EQ(log.At(i, "u_plunge_v"), 0.0) << "row " << i;
+    EXPECT_EQ(log.At(i, "u_pitch_v"), 0.0) << "row " << i;
+  }
+  return first;
+}
+
+struct FaultCase {
+  FaultInjectingRig::Fault fault;
+  FaultReason expected;
+  uint64_t from;
+  uint64_t expected_fault_period;
+};
+
+TEST(RuntimeLoop, InjectedFaultsEndInFaultWithTheRightReasonAndZeroCommand) {
+  const FaultCase cases[] = {
+      {FaultInjectingRig::Fault::kNanForce, FaultReason::kNonFiniteSensor, 300, 300},
+      // Sensor freeze: no new sample; stale_sensor_periods = 20 -> the 21st stale period faults.
+      {FaultInjectingRig::Fault::kFreeze, FaultReason::kStaleSensor, 300, 320},
+      {FaultInjectingRig::Fault::kPositionOffset, FaultReason::kPositionEnvelope, 300, 300},
+      {FaultInjectingRig::Fault::kReadError, FaultReason::kBackendIo, 300, 300},
+  };
+  for (const FaultCase& fc : cases) {
+    Harness h;
+    h.Inject(fc.fault, fc.from);
+    const LoopResult r = h.Run();
+    ASSERT_TRUE(r.started);
+    EXPECT_EQ(r.final_state, SafetyState::kFault);
+    EXPECT_EQ(r.fault, fc.expected) << FaultReasonName(r.fault);
+    EXPECT_NEAR(r.fault_time_s, double(fc.expected_fault_period) / kRate, 1e-9);
+    // The rig got zero volts in the fault period itself.
+    EXPECT_EQ(h.faulty->last_.u_v[0], 0.0);
+    const testing::ParsedRunLog log = testing::ParseRunLog(h.log_path);
+    ASSERT_TRUE(log.readable) << log.problem;
+    ASSERT_EQ(log.rows.size(), r.periods);
+    const size_t first = CheckFaultRowsZero(log);
+    EXPECT_EQ(first, fc.expected_fault_period);
+    EXPECT_EQ(log.At(first, "fault"), double(fc.expected));
+    EXPECT_NE(log.At(first - 1, "u_pitch_v"), 0.0);  // it was driving up to the fault
+  }
+}
+
+TEST(RuntimeLoop, NanFromTheControllerFaultsInTheSamePeriod) {
+  Harness h;
+  h.c1.nan_after_ = 200;
+  const LoopResult r = h.Run();
+  EXPECT_EQ(r.fault, FaultReason::kNonFiniteCommand);
+  EXPECT_NEAR(r.fault_time_s, 200 / kRate, 1e-9);
+  const testing::ParsedRunLog log = testing::ParseRunLog(h.log_path);
+  ASSERT_TRUE(log.readable);
+  EXPECT_EQ(CheckFaultRowsZero(log), 200u);
+  EXPECT_TRUE(std::isnan(log.At(200, "u_raw_pitch_v")));  // the cause stays visible in the log
+}
+
+TEST(RuntimeLoop, WrongConfigHashNeverTouchesTheRig) {
+  Harness h;
+  const LoopResult r = h.Run("tampered");
+  EXPECT_FALSE(r.started);
+  EXPECT_EQ(r.fault, FaultReason::kConfigHashMismatch);
+  EXPECT_NE(r.start_error.find("does not match"), std::string::npos);
+  EXPECT_EQ(h.toy.writes(), 0u);  // arming is refused before the rig is started
+  const testing::ParsedRunLog log = testing::ParseRunLog(h.log_path);
+  ASSERT_TRUE(log.readable);
+  EXPECT_EQ(log.rows.size(), 0u);
+  EXPECT_EQ(log.meta.at("safe_stop"), "config_hash_mismatch");
+}
+
+TEST(RuntimeLoop, LateCycleBurstExhaustsTheOverrunBudget) {
+  Harness h;
+  h.loop_options.realtime = true;
+  h.loop_options.rate_hz = 1000;  // 1 ms periods: robust on a shared machine without RT kernel
+  h.loop_options.duration_s = 0.3;
+  h.loop_options.realtime_options.lock_memory = false;
+  h.loop_options.realtime_options.fifo_priority = 0;
+  h.safety_options.rate_hz = 1000;
+  h.safety_options.overrun_consecutive_max = 5;
+  h.safety_options.overrun_total_max = 1000000;
+  h.Inject(FaultInjectingRig::Fault::kBurstDelay, 100, 8);  // 8 periods of 3 ms work
+  const LoopResult r = h.Run();
+  ASSERT_TRUE(r.started);
+  EXPECT_EQ(r.fault, FaultReason::kOverrunConsecutive);
+  EXPECT_GE(r.timing.overruns, 5u);
+  EXPECT_GE(r.timing.longest_overrun_run, 5u);
+  EXPECT_GE(r.timing.worst_overrun_ns, 1.5e6);
+  EXPECT_GE(r.timing.wake_latency_ns.count(), 100u);
+  const testing::ParsedRunLog log = testing::ParseRunLog(h.log_path);
+  ASSERT_TRUE(log.readable);
+  const size_t first = CheckFaultRowsZero(log);
+  // The overrun of period k is known only after its write: the next period already writes zero.
+  EXPECT_LE(first, 100u + 5u);
+  EXPECT_GE(first, 100u + 1u);
+}
+
+TEST(RuntimeLoop, StopRequestRampsDownToSafe) {
+  Harness h;
+  h.loop_options.duration_s = 5;
+  LoopComponents c = h.Components();
+  RuntimeLoop loop(h.loop_options, c);
+  std::string e;
+  ASSERT_TRUE(loop.Prepare("cfg", &e)) << e;
+  for (int k = 0; k < 1000; ++k) loop.Step(0);
+  h.stop = true;  // what the SIGINT/SIGTERM handler does
+  int k = 0;
+  while (!loop.Finished() && k < 10000) {
+    loop.Step(0);
+    ++k;
+  }
+  EXPECT_TRUE(loop.Finished());
+  EXPECT_TRUE(loop.result().stopped_by_request);
+  EXPECT_EQ(loop.safety().state(), SafetyState::kSafe);
+  EXPECT_NEAR(k, 0.02 * kRate, 2);  // ramp_down_s
+}
+
+TEST(RuntimeLoop, StepAllocatesNothing) {
+  Harness h;
+  h.loop_options.duration_s = 2;
+  LoopComponents c = h.Components();
+  LogWriter log;
+  log.Open(vsds::testing::MakeTempDir("loop_alloc") + "/run.csv", {});
+  c.log = &log;
+  RuntimeLoop loop(h.loop_options, c);
+  std::string e;
+  ASSERT_TRUE(loop.Prepare("cfg", &e)) << e;
+  loop.Step(0);  // first period outside the count (nothing lazy should happen, but be fair)
+  uint64_t allocations = 0;
+  {
+    testing::AllocationCounter counter;
+    for (int k = 0; k < 5000; ++k) loop.Step(0);
+    allocations = counter.count();
+  }
+  EXPECT_EQ(allocations, 0u);
+  log.Close({});
+}
+
+}  // namespace
+}  // namespace vsds::runtime

@@ -1,0 +1,276 @@
+#include "runtime/safety.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+namespace vsds::runtime {
+namespace {
+
+constexpr double kRate = 1000;
+
+SafetyOptions Options() {
+  SafetyOptions o;
+  o.rate_hz = kRate;
+  o.ramp_up_s = 0.1;
+  o.ramp_down_s = 0.05;
+  o.expected_config_hash = "hash-1";
+  o.stale_sensor_periods = 3;
+  o.max_sequence_gap = 2;
+  o.overrun_consecutive_max = 3;
+  o.overrun_total_max = 5;
+  for (auto& d : o.dof) {
+    d.voltage_max_v = 5;
+    d.slew_v_per_s = 1000;  // 1 V per 1 ms period
+    d.position_min = -0.1;
+    d.position_max = 0.1;
+    d.force_max = 50;
+  }
+  return o;
+}
+
+struct Fixture {
+  SafetySupervisor s{Options()};
+  SensorFrame f;
+  double q[2] = {0, 0};
+  uint64_t seq = 0;
+  double t = 0;
+  void Arm() {
+    std::string e;
+    ASSERT_TRUE(s.Arm("hash-1", &e)) << e;
+    s.Start(0);
+  }
+  bool Period(ReadStatus st = ReadStatus::kNewSample) {
+    if (st == ReadStatus::kNewSample) f.sequence = ++seq;
+    t += 1 / kRate;
+    return s.CheckSensors(st, f, q, t);
+  }
+  void Limit(double a, double b, double out[2]) {
+    const double u[2] = {a, b};
+    s.LimitCommand(u, out, t);
+  }
+};
+
+TEST(Safety, StartsSafeAndArmsOnlyWithTheExpectedHash) {
+  SafetySupervisor s(Options());
+  EXPECT_EQ(s.state(), SafetyState::kSafe);
+  std::string e;
+  EXPECT_FALSE(s.Arm("other", &e));
+  EXPECT_NE(e.find("does not match"), std::string::npos);
+  EXPECT_EQ(s.state(), SafetyState::kFault);
+  EXPECT_EQ(s.fault(), FaultReason::kConfigHashMismatch);
+  EXPECT_STREQ(FaultReasonName(s.fault()), "config_hash_mismatch");
+  // Latched: arming again is refused until the explicit reset.
+  EXPECT_FALSE(s.Arm("hash-1", &e));
+  EXPECT_TRUE(s.ResetFault());
+  EXPECT_TRUE(s.Arm("hash-1", &e)) << e;
+  EXPECT_EQ(s.state(), SafetyState::kArmed);
+  s.Start(0);
+  EXPECT_EQ(s.state(), SafetyState::kRunning);
+}
+
+TEST(Safety, EmptyExpectedHashRefusesEverything) {
+  SafetyOptions o = Options();
+  o.expected_config_hash = "";
+  SafetySupervisor s(o);
+  std::string e;
+  EXPECT_FALSE(s.Arm("", &e));
+}
+
+TEST(Safety, SoftStartAndStopRampTheLawScale) {
+  Fixture x;
+  x.Arm();
+  double u[2];
+  double prev = -1;
+  int periods_to_full = 0;
+  while (x.s.law_scale() < 1 && periods_to_full < 1000) {
+    ASSERT_TRUE(x.Period());
+    x.Limit(0, 0, u);
+    EXPECT_GE(x.s.law_scale(), prev);  // monotone
+    prev = x.s.law_scale();
+    ++periods_to_full;
+  }
+  EXPECT_NEAR(periods_to_full, 0.1 * kRate, 1);  // ramp_up_s
+  x.s.RequestStop(x.t);
+  EXPECT_EQ(x.s.state(), SafetyState::kStopping);
+  int periods_to_zero = 0;
+  while (x.s.state() == SafetyState::kStopping && periods_to_zero < 1000) {
+    x.Period();
+    x.Limit(1, 1, u);
+    ++periods_to_zero;
+  }
+  EXPECT_NEAR(periods_to_zero, 0.05 * kRate, 1);
+  EXPECT_EQ(x.s.state(), SafetyState::kSafe);
+  EXPECT_TRUE(x.s.stopped());
+  EXPECT_EQ(x.s.law_scale(), 0);
+}
+
+TEST(Safety, SaturatesAndSlewLimits) {
+  Fixture x;
+  x.Arm();
+  double u[2];
+  x.Period();
+  x.Limit(100, -100, u);
+  EXPECT_DOUBLE_EQ(u[0], 1.0);  // slew: 1 V per period from 0
+  EXPECT_DOUBLE_EQ(u[1], -1.0);
+  for (int i = 0; i < 10; ++i) {
+    x.Period();
+    x.Limit(100, -100, u);
+  }
+  EXPECT_DOUBLE_EQ(u[0], 5.0);  // saturation
+  EXPECT_DOUBLE_EQ(u[1], -5.0);
+  x.Period();
+  x.Limit(4.5, -4.8, u);
+  EXPECT_DOUBLE_EQ(u[0], 4.5);
+  EXPECT_DOUBLE_EQ(u[1], -4.8);
+}
+
+TEST(Safety, NanCommandIsNeverLimitedIntoANumber) {
+  for (double bad : {std::nan(""), std::numeric_limits<double>::infinity(),
+                     -std::numeric_limits<double>::infinity()}) {
+    Fixture x;
+    x.Arm();
+    double u[2];
+    x.Period();
+    x.Limit(0.5, 0.5, u);
+    x.Period();
+    x.Limit(bad, 0.2, u);
+    EXPECT_EQ(x.s.state(), SafetyState::kFault);
+    // +-Inf must not saturate into a plausible 5 V.
+    EXPECT_EQ(x.s.fault(), FaultReason::kNonFiniteCommand);
+    EXPECT_EQ(u[0], 0.0);  // zero command in the same period
+    EXPECT_EQ(u[1], 0.0);
+  }
+}
+
+TEST(Safety, StaleSensorFaultsAfterTheConfiguredPeriods) {
+  Fixture x;
+  x.Arm();
+  ASSERT_TRUE(x.Period());
+  EXPECT_TRUE(x.Period(ReadStatus::kNoNewSample));
+  EXPECT_TRUE(x.Period(ReadStatus::kNoNewSample));
+  EXPECT_TRUE(x.Period(ReadStatus::kNoNewSample));
+  EXPECT_FALSE(x.Period(ReadStatus::kNoNewSample));  // 4th stale period > 3
+  EXPECT_EQ(x.s.fault(), FaultReason::kStaleSensor);
+  double u[2];
+  x.Limit(1, 1, u);
+  EXPECT_EQ(u[0], 0.0);
+}
+
+TEST(Safety, RepeatedSequenceCountsAsStale) {
+  Fixture x;
+  x.Arm();
+  ASSERT_TRUE(x.Period());
+  for (int i = 0; i < 3; ++i) EXPECT_TRUE(x.s.CheckSensors(ReadStatus::kNewSample, x.f, x.q, 0));
+  EXPECT_FALSE(x.s.CheckSensors(ReadStatus::kNewSample, x.f, x.q, 0));
+  EXPECT_EQ(x.s.fault(), FaultReason::kStaleSensor);
+}
+
+TEST(Safety, SequenceGapBeyondTheLimitFaults) {
+  Fixture x;
+  x.Arm();
+  ASSERT_TRUE(x.Period());
+  x.seq += 1;  // one lost sample: gap 2, accepted
+  ASSERT_TRUE(x.Period());
+  x.seq += 2;  // gap 3 > 2
+  EXPECT_FALSE(x.Period());
+  EXPECT_EQ(x.s.fault(), FaultReason::kSequenceGap);
+}
+
+TEST(Safety, NonFiniteSensorFaults) {
+  Fixture x;
+  x.Arm();
+  x.f.torque_nm = std::nan("");
+  EXPECT_FALSE(x.Period());
+  EXPECT_EQ(x.s.fault(), FaultReason::kNonFiniteSensor);
+}
+
+TEST(Safety, PositionAndForceEnvelopes) {
+  {
+    Fixture x;
+    x.Arm();
+    x.q[1] = 0.1000001;
+    EXPECT_FALSE(x.Period());
+    EXPECT_EQ(x.s.fault(), FaultReason::kPositionEnvelope);
+  }
+  {
+    Fixture x;
+    x.Arm();
+    x.f.force_n = -50.5;
+    EXPECT_FALSE(x.Period());
+    EXPECT_EQ(x.s.fault(), FaultReason::kForceEnvelope);
+  }
+}
+
+TEST(Safety, FrozenSensorDetectionWhenEnabled) {
+  SafetyOptions o = Options();
+  o.frozen_sensor_periods = 5;
+  SafetySupervisor s(o);
+  std::string e;
+  ASSERT_TRUE(s.Arm("hash-1", &e));
+  s.Start(0);
+  SensorFrame f;
+  f.force_n = 1.5;
+  f.torque_nm = 0.25;
+  double q[2] = {0, 0};
+  bool ok = true;
+  int periods = 0;
+  for (uint64_t k = 1; ok && k < 100; ++k) {
+    f.sequence = k;
+    ok = s.CheckSensors(ReadStatus::kNewSample, f, q, 0);
+    ++periods;
+  }
+  EXPECT_EQ(periods, 6);  // first sample + 5 identical repeats
+  EXPECT_EQ(s.fault(), FaultReason::kFrozenSensor);
+}
+
+TEST(Safety, OverrunBudgets) {
+  {
+    Fixture x;
+    x.Arm();
+    x.s.ReportOverrun(true, 0);
+    x.s.ReportOverrun(true, 0);
+    x.s.ReportOverrun(false, 0);  // breaks the run
+    x.s.ReportOverrun(true, 0);
+    x.s.ReportOverrun(true, 0);
+    EXPECT_EQ(x.s.state(), SafetyState::kRunning);
+    x.s.ReportOverrun(true, 0);  // 3 consecutive
+    EXPECT_EQ(x.s.fault(), FaultReason::kOverrunConsecutive);
+  }
+  {
+    Fixture x;
+    x.Arm();
+    for (int i = 0; i < 4; ++i) {
+      x.s.ReportOverrun(true, 0);
+      x.s.ReportOverrun(false, 0);
+    }
+    EXPECT_EQ(x.s.state(), SafetyState::kRunning);
+    x.s.ReportOverrun(true, 0);  // 5th in total
+    EXPECT_EQ(x.s.fault(), FaultReason::kOverrunTotal);
+  }
+}
+
+TEST(Safety, FirstFaultReasonIsLatched) {
+  Fixture x;
+  x.Arm();
+  x.s.Fault(FaultReason::kStaleSensor, 1.0);
+  x.s.Fault(FaultReason::kForceEnvelope, 2.0);
+  EXPECT_EQ(x.s.fault(), FaultReason::kStaleSensor);
+  EXPECT_EQ(x.s.fault_time_s(), 1.0);
+}
+
+TEST(Safety, OptionsValidation) {
+  std::string e;
+  EXPECT_TRUE(Options().IsValid(&e)) << e;
+  SafetyOptions o = Options();
+  o.dof[1].position_min = 0.2;
+  EXPECT_FALSE(o.IsValid(&e));
+  EXPECT_NE(e.find("pitch"), std::string::npos);
+  o = Options();
+  o.dof[0].voltage_max_v = std::nan("");
+  EXPECT_FALSE(o.IsValid(&e));
+}
+
+}  // namespace
+}  // namespace vsds::runtime

@@ -1,0 +1,100 @@
+#include "runtime/timing.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+#include <thread>
+
+namespace vsds::runtime {
+namespace {
+
+// Histogram bins are 1 % wide: a percentile is within 1 % (plus one bin) of the exact order statistic.
+constexpr double kHistogramRelTol = 0.011;
+
+TEST(DurationHistogram, PercentilesMatchSortedSamples) {
+  std::mt19937_64 rng(7);
+  std::lognormal_distribution<double> d(std::log(500.0), 0.6);
+  std::vector<double> xs(20000);
+  DurationHistogram h;
+  for (double& x : xs) {
+    x = d(rng);
+    h.Add(x);
+  }
+  std::sort(xs.begin(), xs.end());
+  for (double p : {0.5, 0.9, 0.99}) {
+    const double exact = xs[size_t(std::ceil(p * double(xs.size()))) - 1];
+    EXPECT_NEAR(h.Percentile(p), exact, kHistogramRelTol * exact) << "p=" << p;
+  }
+  EXPECT_DOUBLE_EQ(h.max_ns(), xs.back());
+  EXPECT_DOUBLE_EQ(h.Percentile(1.0), xs.back());
+  EXPECT_EQ(h.count(), xs.size());
+}
+
+TEST(DurationHistogram, EmptyIsZero) {
+  DurationHistogram h;
+  EXPECT_EQ(h.Percentile(0.5), 0);
+  EXPECT_EQ(h.max_ns(), 0);
+}
+
+void BusyWaitNs(int64_t ns) {
+  const int64_t until = MonotonicNowNs() + ns;
+  while (MonotonicNowNs() < until) {
+  }
+}
+
+// The accounting logic, with injected late periods (the machine has no RT kernel, so the other
+// periods may overrun too: the checks are lower bounds on what was injected).
+TEST(PeriodicTimer, CountsInjectedOverrunsAndSkipsMissedDeadlines) {
+  PeriodicTimer timer(1000);  // 1 ms
+  TimingStats stats;
+  timer.Start();
+  int injected = 0;
+  for (int k = 0; k < 40; ++k) {
+    timer.WaitNextPeriod();
+    if (k >= 20 && k < 24) {  // a burst of 4 periods of 2.5 ms work
+      BusyWaitNs(2500000);
+      ++injected;
+    }
+    timer.EndPeriod(&stats);
+  }
+  EXPECT_EQ(stats.periods, 40u);
+  EXPECT_GE(stats.overruns, uint64_t(injected));
+  EXPECT_GE(stats.longest_overrun_run, 4u);
+  EXPECT_GE(stats.worst_overrun_ns, 1.4e6);  // 2.5 ms work - 1 ms period, minus slack
+  // Each 2.5 ms period passes the next deadline and the one after: at least 2 skipped each.
+  EXPECT_GE(stats.missed_periods, uint64_t(2 * injected));
+}
+
+TEST(PeriodicTimer, AbsoluteDeadlinesKeepTheAverageRate) {
+  PeriodicTimer timer(2000);  // 0.5 ms
+  TimingStats stats;
+  timer.Start();
+  const int64_t t0 = MonotonicNowNs();
+  for (int k = 0; k < 200; ++k) {
+    timer.WaitNextPeriod();
+    timer.EndPeriod(&stats);
+  }
+  const double elapsed_s = double(MonotonicNowNs() - t0) * 1e-9;
+  // 200 periods of 0.5 ms = 0.1 s; absolute deadlines do not accumulate wake-up latency, so the
+  // elapsed time stays near 0.1 s plus at most the skipped periods.
+  EXPECT_GE(elapsed_s, 0.0995);
+  EXPECT_LE(elapsed_s, 0.1 + 0.0005 * double(stats.missed_periods) + 0.02);
+}
+
+TEST(Realtime, SetUpNeverFailsAndExplainsWhatWasRefused) {
+  RealtimeOptions o;
+  o.lock_memory = false;   // do not lock the test process's memory
+  o.fifo_priority = 0;
+  o.cpu = 0;
+  RealtimeSetupReport r;
+  std::thread t([&] { r = SetUpRealtime(o); });  // pin a scratch thread, not the test runner
+  t.join();
+  EXPECT_TRUE(r.cpu_pinned || !r.warnings.empty());
+  RealtimeOptions bad;
+  bad.fifo_priority = 200;
+  std::string e;
+  EXPECT_FALSE(bad.IsValid(&e));
+}
+
+}  // namespace
+}  // namespace vsds::runtime
