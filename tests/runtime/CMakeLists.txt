@@ -4,3 +4,10 @@ vsds_add_test(runtime_test
           comedi_config_test.cc alloc_counter.cc
   DEPS vsds::runtime
   TIMEOUT 120)
+# The runtime with the bundled sim/observer/control pieces (built once those stages are present).
+if(VSDS_RUNTIME_BUNDLE)
+  vsds_add_test(runtime_bundled_test
+    SOURCES bundled_test.cc alloc_counter.cc
+    DEPS vsds::runtime
+    TIMEOUT 300)
+endif()

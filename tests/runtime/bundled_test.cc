@@ -1,0 +1,349 @@
+// The runtime with the bundled pieces (simulated rig, MESO, UIE-LQG from `vsds synthesize` on the
+// committed default design, case 1 scenario): fault injection on the simulated rig, UDP against the
+// in-process rig, the CLI contract, and no allocation in the real step.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <thread>
+
+#include "alloc_counter.h"
+#include "common/error.h"
+#include "common/json_io.h"
+#include "doubles.h"
+#include "dropping_proxy.h"
+#include "log_parse.h"
+#include "runtime/bundled.h"
+#include "runtime/run.h"
+#include "runtime/udp_rig.h"
+#include "testing/cli_runner.h"
+#include "testing/test_paths.h"
+
+namespace vsds::runtime {
+namespace {
+
+using testing::FaultInjectingRig;
+
+std::string Case1() { return vsds::testing::SourceDir() + "/data/scenarios/case1.json"; }
+
+// One controller config for the whole suite, from the committed default design.
+class Bundled : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = vsds::testing::MakeTempDir("bundled");
+    config_ = dir_ + "/controller.json";
+    const auto r = vsds::testing::RunVsds(
+        {"synthesize", "--design", vsds::testing::SourceDir() + "/data/designs/default.json",
+         "--out", config_});
+    ASSERT_EQ(r.exit_status, 0) << r.err;
+  }
+  RunOptions Options(const std::string& tag, double duration_s) {
+    RunOptions o;
+    o.config_path = config_;
+    o.scenario_path = Case1();
+    o.duration_s = duration_s;
+    const std::string d = vsds::testing::MakeTempDir(tag);
+    o.log_path = d + "/run.csv";
+    o.summary_path = d + "/summary.json";
+    return o;
+  }
+  static std::string dir_, config_;
+};
+std::string Bundled::dir_, Bundled::config_;
+
+// The fault checks of the issue: FAULT with the reason, zero command from the fault period on
+// (at the latest one period after the cause), a complete and readable log, the summary's safe_stop.
+void ExpectFault(const RunReport& report, const RunOptions& o, FaultReason reason,
+                 size_t cause_period) {
+  EXPECT_EQ(report.final_state, "FAULT");
+  EXPECT_EQ(report.fault, FaultReasonName(reason));
+  const testing::ParsedRunLog log = testing::ParseRunLog(o.log_path);
+  ASSERT_TRUE(log.readable) << log.problem;
+  ASSERT_EQ(double(log.rows.size()), report.summary["periods"].get<double>());
+  EXPECT_EQ(log.meta.at("safe_stop"), FaultReasonName(reason));
+  EXPECT_EQ(log.meta.at("records_dropped"), "0");
+  EXPECT_EQ(log.meta.at("config_hash"), report.summary["config_hash"].get<std::string>());
+  size_t first = log.rows.size();
+  for (size_t i = 0; i < log.rows.size(); ++i) {
+    if (log.At(i, "state") == double(SafetyState::kFault)) {
+      first = i;
+      break;
+    }
+  }
+  ASSERT_LT(first, log.rows.size());
+  EXPECT_GE(first, cause_period);
+  EXPECT_LE(first, cause_period + 1);  // zero command within one period of the cause
+  EXPECT_EQ(log.At(first, "fault"), double(reason));
+  for (size_t i = first; i < log.rows.size(); ++i) {
+    ASSERT_EQ(log.At(i, "u_plunge_v"), 0.0) << "row " << i;
+    ASSERT_EQ(log.At(i, "u_pitch_v"), 0.0) << "row " << i;
+  }
+  const Json summary = ReadJsonFile(o.summary_path);
+  EXPECT_EQ(summary["safe_stop"]["reason"], FaultReasonName(reason));
+  EXPECT_EQ(summary["log"]["records_dropped"], 0);
+}
+
+TEST_F(Bundled, SensorFreezeFaultsStale) {
+  RunOptions o = Options("freeze", 0.5);
+  std::unique_ptr<FaultInjectingRig> f;
+  o.decorate_rig = [&](RigBackend* b) {
+    f.reset(new FaultInjectingRig(b, FaultInjectingRig::Fault::kFreeze, 2000));
+    return f.get();
+  };
+  const RunReport r = ExecuteRun(o);
+  ExpectFault(r, o, FaultReason::kStaleSensor, 2000 + 20);
+  EXPECT_EQ(f->last_.u_v[0], 0.0);
+}
+
+TEST_F(Bundled, NanFromASensorFaults) {
+  RunOptions o = Options("nan", 0.5);
+  std::unique_ptr<FaultInjectingRig> f;
+  o.decorate_rig = [&](RigBackend* b) {
+    f.reset(new FaultInjectingRig(b, FaultInjectingRig::Fault::kNanForce, 3000));
+    return f.get();
+  };
+  ExpectFault(ExecuteRun(o), o, FaultReason::kNonFiniteSensor, 3000);
+}
+
+TEST_F(Bundled, PositionEnvelopeBreachFaults) {
+  RunOptions o = Options("envelope", 0.5);
+  std::unique_ptr<FaultInjectingRig> f;
+  o.decorate_rig = [&](RigBackend* b) {
+    f.reset(new FaultInjectingRig(b, FaultInjectingRig::Fault::kPositionOffset, 2500));
+    f->offset_counts_ = 1000000;  // far outside the pitch envelope of the config
+    return f.get();
+  };
+  ExpectFault(ExecuteRun(o), o, FaultReason::kPositionEnvelope, 2500);
+}
+
+TEST_F(Bundled, LateCycleBurstFaultsOnTheOverrunBudget) {
+  RunOptions o = Options("burst", 0.4);
+  o.realtime = true;
+  o.realtime_options.lock_memory = false;
+  o.realtime_options.fifo_priority = 0;
+  o.overrun_total_max = 1000000;  // this machine has no RT kernel: only the burst may decide
+  std::unique_ptr<FaultInjectingRig> f;
+  o.decorate_rig = [&](RigBackend* b) {
+    f.reset(new FaultInjectingRig(b, FaultInjectingRig::Fault::kBurstDelay, 1000, 30));
+    f->delay_ns_ = 1000000;  // 1 ms of work in a 100 us period
+    return f.get();
+  };
+  const RunReport r = ExecuteRun(o);
+  EXPECT_EQ(r.fault, "overrun_consecutive");
+  // The 10th consecutive overrun is known after its period's write; the next period writes zero.
+  const testing::ParsedRunLog log = testing::ParseRunLog(o.log_path);
+  ASSERT_TRUE(log.readable) << log.problem;
+  size_t first = 0;
+  while (first < log.rows.size() && log.At(first, "state") != double(SafetyState::kFault)) ++first;
+  ASSERT_LT(first, log.rows.size());
+  EXPECT_LE(first, 1000u + 10u);
+  for (size_t i = first; i < log.rows.size(); ++i) ASSERT_EQ(log.At(i, "u_plunge_v"), 0.0);
+  const Json summary = ReadJsonFile(o.summary_path);
+  EXPECT_GE(summary["overruns"]["longest_consecutive"].get<int>(), 10);
+  EXPECT_GE(summary["wake_latency_ns"]["count"].get<int>(), 1000);
+}
+
+TEST_F(Bundled, WrongConfigHashIsRefusedBeforeArming) {
+  // A hand-edited gain: the content no longer matches the stored hash.
+  Json cfg = ReadJsonFile(config_);
+  Json& kx = cfg["dofs"]["plunge"]["discrete"]["Kx"];
+  kx[0][0] = kx[0][0].get<double>() * 1.5;
+  const std::string tampered = vsds::testing::MakeTempDir("tampered") + "/controller.json";
+  WriteJsonFileAtomically(tampered, cfg);
+  RunOptions o = Options("hash", 0.5);
+  o.config_path = tampered;
+  try {
+    ExecuteRun(o);
+    FAIL() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("content_hash"), std::string::npos) << e.what();
+  }
+  const testing::ParsedRunLog log = testing::ParseRunLog(o.log_path);
+  ASSERT_TRUE(log.readable) << log.problem;
+  EXPECT_EQ(log.rows.size(), 0u);  // never armed, nothing commanded
+  EXPECT_EQ(log.meta.at("safe_stop"), "config_hash_mismatch");
+  EXPECT_EQ(ReadJsonFile(o.summary_path)["safe_stop"]["reason"], "config_hash_mismatch");
+  // A correct file with a different pinned hash is refused the same way.
+  RunOptions pinned = Options("pinned", 0.5);
+  pinned.expected_config_hash = std::string(64, '0');
+  EXPECT_THROW(ExecuteRun(pinned), InputError);
+  // The CLI maps it to exit status 2 with the reason on one line.
+  const auto cli = vsds::testing::RunVsds(
+      {"run", "--config", tampered, "--scenario", Case1(), "--duration", "0.1"});
+  EXPECT_EQ(cli.exit_status, 2);
+  EXPECT_NE(cli.err.find("content_hash"), std::string::npos) << cli.err;
+}
+
+// A RigServer serving the simulated rig of case 1 in a thread.
+struct ServedSim {
+  sim::Scenario scenario = sim::LoadScenario(Case1());
+  SimRigBackend rig{sim::DefaultRigParameters(), scenario, sim::RigOptions()};
+  RigServer server{&rig, RigServerOptions()};
+  std::thread thread;
+  ServedSim() {
+    server.Bind();
+    thread = std::thread([this] { server.Serve(); });
+  }
+  ~ServedSim() {
+    server.RequestStop();
+    thread.join();
+  }
+};
+
+TEST_F(Bundled, DroppedUdpDatagramsBeyondTheWatchdogFaultStale) {
+  ServedSim served;
+  testing::DroppingProxy proxy(served.server.port(), 1500, 1000000);
+  RunOptions o = Options("udp_drop", 0.5);
+  o.rig = "udp://127.0.0.1:" + std::to_string(proxy.port());
+  o.udp_read_timeout_s = 0.002;
+  const RunReport r = ExecuteRun(o);
+  ExpectFault(r, o, FaultReason::kStaleSensor, 1500 + 20);
+  EXPECT_GT(proxy.dropped(), 0u);
+}
+
+// Done-criterion of the issue: 10 s of case 1 over udp://127.0.0.1 against the rig server gives
+// the in-process summary, with 0 lost records. In lock-step the network path carries the same
+// doubles bit for bit, so "within noise" is in fact equality; the tolerance only allows for
+// a different but equally valid rounding should the transport ever change.
+TEST_F(Bundled, TenSecondsOverUdpMatchTheInProcessRun) {
+  constexpr double kSummaryRelTol = 1e-9;
+  RunOptions local = Options("udp_local", 10);
+  const RunReport a = ExecuteRun(local);
+  ServedSim served;
+  RunOptions remote = Options("udp_remote", 10);
+  remote.rig = "udp://127.0.0.1:" + std::to_string(served.server.port());
+  const RunReport b = ExecuteRun(remote);
+  ASSERT_EQ(a.final_state, "SAFE");
+  ASSERT_EQ(b.final_state, "SAFE");
+  const Json& sa = a.summary;
+  const Json& sb = b.summary;
+  EXPECT_EQ(sa["periods"], sb["periods"]);
+  for (const char* dof : {"plunge", "pitch"}) {
+    for (const char* key : {"tracking_rms", "tracking_nrmse_percent", "phase_lag_deg"}) {
+      const double x = sa["dofs"][dof][key], y = sb["dofs"][dof][key];
+      EXPECT_NEAR(x, y, kSummaryRelTol * std::max(1.0, std::abs(x))) << dof << " " << key;
+    }
+  }
+  for (const char* key : {"h_amplitude_m", "alpha_amplitude_rad", "frequency_hz"}) {
+    const double x = sa["flutter"][key], y = sb["flutter"][key];
+    EXPECT_NEAR(x, y, kSummaryRelTol * std::max(1e-12, std::abs(x))) << key;
+  }
+  EXPECT_EQ(sa["flutter"]["lco"], sb["flutter"]["lco"]);
+  EXPECT_EQ(sb["log"]["records_dropped"], 0);
+  EXPECT_EQ(sb["log"]["records_written"], sb["periods"]);
+  EXPECT_EQ(sb["udp"]["lost"], 0);
+  EXPECT_EQ(sb["udp"]["bad_crc"], 0);
+}
+
+TEST_F(Bundled, IdealRigIsThePerfectSpring) {
+  RunOptions o = Options("ideal", 2);
+  o.rig = "ideal";
+  const RunReport r = ExecuteRun(o);
+  EXPECT_EQ(r.final_state, "SAFE");
+  // The "measured" force of the ideal rig is the law on the true state: after the soft start the
+  // tracking error is rounding only.
+  EXPECT_LT(r.summary["dofs"]["plunge"]["tracking_rms"].get<double>(), 1e-12);
+  EXPECT_LT(r.summary["dofs"]["pitch"]["tracking_rms"].get<double>(), 1e-12);
+}
+
+TEST_F(Bundled, RealStepAllocatesNothing) {
+  const config::ControllerConfig cfg = config::LoadControllerConfig(config_);
+  const sim::Scenario scenario = sim::LoadScenario(Case1());
+  SimRigBackend rig(sim::DefaultRigParameters(), scenario, sim::RigOptions());
+  observer::MesoParams mp;
+  mp.p1 = cfg.meso_p1;
+  mp.p2 = cfg.meso_p2;
+  mp.p3 = cfg.meso_p3;
+  MesoEstimator meso(mp, cfg.rate_hz);
+  UieLqgController c0(cfg.dofs.at("plunge"), true), c1(cfg.dofs.at("pitch"), true);
+  SafetyOptions so;
+  so.expected_config_hash = cfg.content_hash;
+  SafetySupervisor safety(so);
+  LoopOptions lo;
+  lo.duration_s = 2;
+  LoopComponents c;
+  c.rig = &rig;
+  c.estimator = &meso;
+  c.controllers[0] = &c0;
+  c.controllers[1] = &c1;
+  c.laws[0] = LawFor(cfg.dofs.at("plunge"), scenario.plunge, "plunge");
+  c.laws[1] = LawFor(cfg.dofs.at("pitch"), scenario.pitch, "pitch");
+  c.safety = &safety;
+  LogWriter log;
+  log.Open(vsds::testing::MakeTempDir("bundled_alloc") + "/run.csv", {});
+  c.log = &log;
+  RuntimeLoop loop(lo, c);
+  std::string e;
+  ASSERT_TRUE(loop.Prepare(cfg.content_hash, &e)) << e;
+  loop.Step(0);
+  uint64_t allocations = 0;
+  {
+    testing::AllocationCounter counter;
+    for (int k = 0; k < 5000; ++k) loop.Step(0);
+    allocations = counter.count();
+  }
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_EQ(safety.state(), SafetyState::kRunning);
+  log.Close({});
+}
+
+TEST_F(Bundled, CliRunWritesTheSummaryOfTheContract) {
+  const std::string d = vsds::testing::MakeTempDir("cli_run");
+  const auto r = vsds::testing::RunVsds({"run", "--config", config_, "--scenario", Case1(),
+                                         "--duration", "1", "--log", d + "/run.csv",
+                                         "--summary", d + "/s.json"});
+  ASSERT_EQ(r.exit_status, 0) << r.err;
+  const Json s = ReadJsonFile(d + "/s.json");
+  for (const char* key : {"deadline_misses", "step_time_ns", "tracking_rms",
+                          "tracking_nrmse_percent", "flutter", "phase_lag_deg", "safe_stop"}) {
+    EXPECT_TRUE(s.contains(key)) << key;
+  }
+  for (const char* key : {"p50", "p99", "max"}) EXPECT_TRUE(s["step_time_ns"].contains(key));
+  for (const char* key : {"lco", "h_amplitude_m", "alpha_amplitude_rad", "frequency_hz"})
+    EXPECT_TRUE(s["flutter"].contains(key));
+  EXPECT_TRUE(s["safe_stop"].is_null());
+  EXPECT_TRUE(s["tracking_rms"].contains("plunge"));
+  EXPECT_TRUE(s["phase_lag_deg"].contains("pitch"));
+  const testing::ParsedRunLog log = testing::ParseRunLog(d + "/run.csv");
+  ASSERT_TRUE(log.readable) << log.problem;
+  EXPECT_EQ(log.meta.at("rate_hz"), "10000");
+  EXPECT_EQ(log.meta.at("controller"), "uie-lqg");
+  EXPECT_GE(log.Col("u_plunge_v"), 0);
+  EXPECT_GE(log.Col("force_n"), 0);
+
+  const auto bad = vsds::testing::RunVsds({"run", "--config", config_, "--scenario", Case1(),
+                                           "--rig", "tcp://x:1"});
+  EXPECT_EQ(bad.exit_status, 2);
+  EXPECT_NE(bad.err.find("--rig"), std::string::npos) << bad.err;
+  const auto bad_ctl = vsds::testing::RunVsds({"run", "--config", config_, "--scenario", Case1(),
+                                               "--controller", "pid"});
+  EXPECT_EQ(bad_ctl.exit_status, 2);
+  const auto missing = vsds::testing::RunVsds({"run", "--config", d + "/none.json", "--scenario", Case1()});
+  EXPECT_EQ(missing.exit_status, 2);
+  EXPECT_NE(missing.err.find("none.json"), std::string::npos) << missing.err;
+}
+
+TEST_F(Bundled, CliRunAgainstCliRigServer) {
+  const std::string d = vsds::testing::MakeTempDir("cli_udp");
+  // A port unlikely to collide with a parallel test run.
+  const int port = 20000 + int(getpid() % 20000);
+  vsds::testing::CliResult server;
+  std::thread t([&] {
+    server = vsds::testing::RunVsds({"rig-server", "--scenario", Case1(), "--port",
+                                     std::to_string(port), "--once"});
+  });
+  usleep(300000);  // let it bind (the client also retries HELLO for 2 s)
+  const auto r = vsds::testing::RunVsds({"run", "--config", config_, "--scenario", Case1(),
+                                         "--rig", "udp://127.0.0.1:" + std::to_string(port),
+                                         "--duration", "0.5", "--summary", d + "/s.json"});
+  t.join();
+  ASSERT_EQ(r.exit_status, 0) << r.err;
+  EXPECT_EQ(server.exit_status, 0) << server.err;
+  EXPECT_NE(server.out.find("serving the simulated rig"), std::string::npos) << server.out;
+  const Json s = ReadJsonFile(d + "/s.json");
+  EXPECT_EQ(s["udp"]["lost"], 0);
+  EXPECT_EQ(s["final_state"], "SAFE");
+}
+
+}  // namespace
+}  // namespace vsds::runtime
