@@ -113,7 +113,8 @@ Json Udp(const UdpRigClient& c) {
               {"long", k.long_packets},     {"bad_magic", k.bad_magic},
               {"bad_version", k.bad_version}, {"bad_type", k.bad_type},
               {"bad_crc", k.bad_crc},       {"send_errors", c.send_errors()},
-              {"commands_sent", c.commands_sent()}};
+              {"commands_sent", c.commands_sent()},
+              {"reads_without_sample", c.reads_without_sample()}};
 }
 
 }  // namespace

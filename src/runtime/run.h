@@ -32,7 +32,9 @@ struct RunOptions {
   int max_sequence_gap = 10;            // watchdog: lost samples tolerated between two reads
   int overrun_consecutive_max = 10;     // overrun budget N consecutive
   int overrun_total_max = 1000;         // overrun budget M total
-  double udp_read_timeout_s = 0.05;     // lock-step wait for the rig server's answer
+  // Lock-step wait for the rig server's answer. Generous: lock-step is about reproducing the
+  // in-process run exactly, and a loaded machine can stall the server thread for tens of ms.
+  double udp_read_timeout_s = 0.5;
   const std::atomic<bool>* stop_request = nullptr;  // set by the app's SIGINT/SIGTERM handler
   // Decorates the rig backend (fault injection in tests, like ros2_control's mock hardware): called
   // with the built backend, returns the one the loop drives (not owned; must outlive the run).

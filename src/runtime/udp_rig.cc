@@ -189,7 +189,10 @@ ReadStatus UdpRigClient::Read(SensorFrame* frame) noexcept {
     ReceiveOne(0);
     if (counters_.accepted + counters_.malformed() + counters_.replayed == before) break;
   }
-  if (!fresh_) return ReadStatus::kNoNewSample;
+  if (!fresh_) {
+    ++reads_without_sample_;
+    return ReadStatus::kNoNewSample;
+  }
   fresh_ = false;
   *frame = latest_;
   return status_ == 0 ? ReadStatus::kNewSample : ReadStatus::kIoError;

@@ -46,6 +46,8 @@ class UdpRigClient : public RigBackend {
   const udp::PacketCounters& counters() const noexcept { return counters_; }
   uint64_t send_errors() const noexcept { return send_errors_; }
   uint64_t commands_sent() const noexcept { return command_sequence_; }
+  // Read() calls that returned no new sample (a late or lost answer).
+  uint64_t reads_without_sample() const noexcept { return reads_without_sample_; }
   const udp::Info& info() const noexcept { return info_; }
 
  private:
@@ -60,6 +62,7 @@ class UdpRigClient : public RigBackend {
   uint64_t last_server_sequence_ = 0;
   udp::PacketCounters counters_;
   uint64_t send_errors_ = 0;
+  uint64_t reads_without_sample_ = 0;
   udp::Info info_;
   bool have_info_ = false;
   bool have_sample_ = false;

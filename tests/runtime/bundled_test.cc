@@ -197,7 +197,9 @@ TEST_F(Bundled, DroppedUdpDatagramsBeyondTheWatchdogFaultStale) {
   o.rig = "udp://127.0.0.1:" + std::to_string(proxy.port());
   o.udp_read_timeout_s = 0.002;
   const RunReport r = ExecuteRun(o);
-  ExpectFault(r, o, FaultReason::kStaleSensor, 1500 + 20);
+  // Datagram 1500 from the server (0 is INFO, 1 the sample after HELLO, k + 1 the answer to the
+  // command of period k - 1) is the sample period 1499 would read: 20 stale periods are tolerated.
+  ExpectFault(r, o, FaultReason::kStaleSensor, 1499 + 20);
   EXPECT_GT(proxy.dropped(), 0u);
 }
 
@@ -232,6 +234,7 @@ TEST_F(Bundled, TenSecondsOverUdpMatchTheInProcessRun) {
   EXPECT_EQ(sb["log"]["records_dropped"], 0);
   EXPECT_EQ(sb["log"]["records_written"], sb["periods"]);
   EXPECT_EQ(sb["udp"]["lost"], 0);
+  EXPECT_EQ(sb["udp"]["reads_without_sample"], 0);
   EXPECT_EQ(sb["udp"]["bad_crc"], 0);
 }
 
@@ -258,6 +261,12 @@ TEST_F(Bundled, RealStepAllocatesNothing) {
   UieLqgController c0(cfg.dofs.at("plunge"), true), c1(cfg.dofs.at("pitch"), true);
   SafetyOptions so;
   so.expected_config_hash = cfg.content_hash;
+  so.ramp_up_s = 0.2;
+  const char* names[2] = {"plunge", "pitch"};
+  for (int i = 0; i < 2; ++i) {
+    const config::Limits& l = cfg.dofs.at(names[i]).limits;
+    so.dof[i] = {l.voltage_max_v, l.slew_v_per_s, l.position_min, l.position_max, l.force_max};
+  }
   SafetySupervisor safety(so);
   LoopOptions lo;
   lo.duration_s = 2;
@@ -283,7 +292,7 @@ TEST_F(Bundled, RealStepAllocatesNothing) {
     allocations = counter.count();
   }
   EXPECT_EQ(allocations, 0u);
-  EXPECT_EQ(safety.state(), SafetyState::kRunning);
+  EXPECT_EQ(safety.state(), SafetyState::kRunning) << FaultReasonName(safety.fault()) << " at " << safety.fault_time_s();
   log.Close({});
 }
 
