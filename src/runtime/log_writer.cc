@@ -66,6 +66,12 @@ bool LogWriter::Push(const LogRecord& record) noexcept {
   return false;
 }
 
+void LogWriter::WaitForSpace(size_t records) const noexcept {
+  while (file_ != nullptr && ring_.capacity() - ring_.SizeApprox() < records) {
+    std::this_thread::sleep_for(std::chrono::microseconds(100));
+  }
+}
+
 void LogWriter::WriterThread() {
   while (!stop_.load(std::memory_order_acquire)) {
     if (ring_.SizeApprox() == 0) {

@@ -80,6 +80,9 @@ class LogWriter {
   LogWriterSummary Close(const std::vector<std::pair<std::string, std::string>>& trailer);
 
   uint64_t dropped() const noexcept { return dropped_.load(std::memory_order_relaxed); }
+  // Producer side, NOT for real-time use: sleeps until at least `records` slots are free (lock-step
+  // runs have no deadline, so they wait for the disk instead of dropping records).
+  void WaitForSpace(size_t records) const noexcept;
   bool is_open() const noexcept { return file_ != nullptr; }
 
  private:

@@ -196,6 +196,8 @@ LoopResult RunLoop(const LoopOptions& options, const LoopComponents& components,
     }
   } else {
     while (!loop.Finished() && loop.period_index() < max_periods) {
+      // Lock-step has no deadline: wait for the log writer rather than drop records.
+      if (components.log != nullptr) components.log->WaitForSpace(1);
       loop.Step(0);
       ++loop.result().timing.periods;
     }

@@ -95,6 +95,7 @@ class RuntimeLoop {
 };
 
 // Runs the whole loop (Prepare, periods in lock-step or real time, rig Stop). Does not close the log.
+// Lock-step waits for log space (no record is ever dropped); real time never waits and counts drops.
 LoopResult RunLoop(const LoopOptions& options, const LoopComponents& components,
                    const std::string& config_hash);
 

@@ -231,6 +231,7 @@ TEST_F(Bundled, TenSecondsOverUdpMatchTheInProcessRun) {
     EXPECT_NEAR(x, y, kSummaryRelTol * std::max(1e-12, std::abs(x))) << key;
   }
   EXPECT_EQ(sa["flutter"]["lco"], sb["flutter"]["lco"]);
+  EXPECT_EQ(sa["log"]["records_dropped"], 0);
   EXPECT_EQ(sb["log"]["records_dropped"], 0);
   EXPECT_EQ(sb["log"]["records_written"], sb["periods"]);
   EXPECT_EQ(sb["udp"]["lost"], 0);

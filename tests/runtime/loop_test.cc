@@ -235,6 +235,24 @@ TEST(RuntimeLoop, StopRequestRampsDownToSafe) {
   EXPECT_NEAR(k, 0.02 * kRate, 2);  // ramp_down_s
 }
 
+TEST(RuntimeLoop, LockStepNeverDropsLogRecordsEvenWithASlowWriter) {
+  Harness h;
+  h.loop_options.duration_s = 0.2;
+  LoopComponents c = h.Components();
+  LogWriterOptions lw;
+  lw.ring_capacity = 16;
+  lw.idle_sleep_us = 5000;  // the writer wakes every 5 ms: 50 periods of lock-step would overflow
+  LogWriter log(lw);
+  const std::string path = vsds::testing::MakeTempDir("loop_slow_log") + "/run.csv";
+  log.Open(path, {});
+  c.log = &log;
+  const LoopResult r = RunLoop(h.loop_options, c, "cfg");
+  const LogWriterSummary s = log.Close({});
+  EXPECT_EQ(s.records_dropped, 0u);
+  EXPECT_EQ(s.records_written, r.periods);
+  EXPECT_EQ(testing::ParseRunLog(path).rows.size(), r.periods);
+}
+
 TEST(RuntimeLoop, StepAllocatesNothing) {
   Harness h;
   h.loop_options.duration_s = 2;
