@@ -22,7 +22,7 @@ void AddRunCommand(CLI::App& app, const char* name, const char* purpose) {
   sub->add_option("--config", options->config_path, "Controller config (vsds.controller/1)")->required();
   sub->add_option("--scenario", options->scenario_path,
                   "Scenario (vsds.scenario/1): airfoil, virtual laws, initial state")->required();
-  sub->add_option("--rig", options->rig, "sim | ideal | udp://HOST:PORT")->capture_default_str();
+  sub->add_option("--rig", options->rig, "sim | ideal | udp://HOST:PORT | comedi:CONFIG.json (vsds.comedi/1)")->capture_default_str();
   sub->add_option("--rig-params", options->rig_params_path,
                   "Simulated rig parameters (vsds.rig/1); default: the committed data/rig/default.json");
   sub->add_option("--controller", options->controller, "uie-lqg | lqg")->capture_default_str();

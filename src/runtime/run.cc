@@ -11,6 +11,10 @@
 #include "common/version.h"
 #include "config/controller_config.h"
 #include "runtime/bundled.h"
+#include "runtime/comedi_config.h"
+#if defined(VSDS_HAVE_COMEDI)
+#include "runtime/comedi_backend.h"
+#endif
 #include "runtime/metrics.h"
 #include "runtime/udp_rig.h"
 #include "sim/rig.h"
@@ -25,8 +29,9 @@ bool RunOptions::IsValid(std::string* error) const {
   };
   if (config_path.empty()) return fail("--config is required");
   if (scenario_path.empty()) return fail("--scenario is required");
-  if (rig != "sim" && rig != "ideal" && rig.compare(0, 6, "udp://") != 0)
-    return fail("--rig '" + rig + "': expected sim, ideal or udp://HOST:PORT");
+  if (rig != "sim" && rig != "ideal" && rig.compare(0, 6, "udp://") != 0 &&
+      rig.compare(0, 7, "comedi:") != 0)
+    return fail("--rig '" + rig + "': expected sim, ideal, udp://HOST:PORT or comedi:CONFIG.json");
   if (controller != "uie-lqg" && controller != "lqg")
     return fail("--controller '" + controller + "': expected uie-lqg or lqg");
   if (!(duration_s > 0) || !std::isfinite(duration_s) || duration_s > 86400)
@@ -203,6 +208,12 @@ RunReport ExecuteRun(const RunOptions& o) {
   } else if (o.rig == "ideal") {
     rig.reset(new IdealRigBackend(scenario, rig_params,
                                   o.duration_s + o.ramp_s + lo.post_fault_s + 1.0, rate_hz));
+  } else if (o.rig.compare(0, 7, "comedi:") == 0) {
+#if defined(VSDS_HAVE_COMEDI)
+    rig.reset(new ComediBackend(LoadComediConfig(o.rig.substr(7))));
+#else
+    throw InputError("--rig '" + o.rig + "': this vsds was built without libcomedi-dev");
+#endif
   } else {
     UdpRigClientOptions uo = ParseUdpRigUrl(o.rig);
     uo.rate_hz = rate_hz;

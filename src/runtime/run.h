@@ -17,7 +17,7 @@ namespace vsds::runtime {
 struct RunOptions {
   std::string config_path;              // vsds.controller/1 (required)
   std::string scenario_path;            // vsds.scenario/1 (required: airfoil, laws, initial state)
-  std::string rig = "sim";              // sim | ideal | udp://HOST:PORT
+  std::string rig = "sim";              // sim | ideal | udp://HOST:PORT | comedi:CONFIG.json
   std::string rig_params_path;          // vsds.rig/1 for the simulated rig; "" = the default
   std::string controller = "uie-lqg";   // uie-lqg | lqg (d_e = 0)
   double duration_s = 10;               // RUNNING time before the ramped stop
