@@ -76,6 +76,8 @@ std::string RunReport::BriefReport() const {
   return s.str();
 }
 
+std::string RunReport::FullReport() const { return BriefReport() + "\n" + summary.dump(2); }
+
 Json TimingToJson(const TimingStats& t, bool realtime) {
   auto hist = [](const DurationHistogram& h) {
     return Json{{"p50", h.Percentile(0.5)}, {"p99", h.Percentile(0.99)}, {"max", h.max_ns()},

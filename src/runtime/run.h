@@ -50,6 +50,7 @@ struct RunReport {
   double fault_time_s = 0;
   std::vector<std::string> warnings;    // real-time set-up refusals etc. (the app prints them)
   std::string BriefReport() const;
+  std::string FullReport() const;  // the summary JSON, pretty-printed
 };
 
 // Throws InputError for bad options/files (a config whose hash does not match is logged as a

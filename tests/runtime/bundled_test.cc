@@ -5,6 +5,10 @@
 
 #include <cmath>
 #include <fstream>
+#include <dirent.h>
+#include <signal.h>
+
+#include <chrono>
 #include <thread>
 
 #include "alloc_counter.h"
@@ -353,6 +357,62 @@ TEST_F(Bundled, CliRunAgainstCliRigServer) {
   const Json s = ReadJsonFile(d + "/s.json");
   EXPECT_EQ(s["udp"]["lost"], 0);
   EXPECT_EQ(s["final_state"], "SAFE");
+}
+
+// The pid of the running process whose command line contains `marker` (0 if none yet).
+pid_t FindProcessWith(const std::string& marker) {
+  DIR* d = opendir("/proc");
+  pid_t found = 0;
+  while (dirent* e = d != nullptr ? readdir(d) : nullptr) {
+    const pid_t pid = pid_t(std::atoi(e->d_name));
+    if (pid <= 0) continue;
+    std::ifstream f(std::string("/proc/") + e->d_name + "/cmdline", std::ios::binary);
+    std::string cmd((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    if (cmd.find(marker) != std::string::npos && cmd.find("vsds") != std::string::npos) {
+      found = pid;
+      break;
+    }
+  }
+  if (d != nullptr) closedir(d);
+  return found;
+}
+
+TEST_F(Bundled, SigintGivesARampedStop) {
+  const std::string d = vsds::testing::MakeTempDir("sigint");
+  vsds::testing::CliResult r;
+  std::thread t([&] {
+    r = vsds::testing::RunVsds({"run", "--config", config_, "--scenario", Case1(), "--duration",
+                                "30", "--realtime", "--overrun-total", "100000000",
+                                "--overrun-consecutive", "100000000", "--log", d + "/run.csv",
+                                "--summary", d + "/s.json"});
+  });
+  pid_t pid = 0;
+  for (int i = 0; i < 200 && pid == 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    pid = FindProcessWith(d + "/run.csv");
+  }
+  ASSERT_GT(pid, 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(600));
+  kill(pid, SIGINT);
+  t.join();
+  ASSERT_EQ(r.exit_status, 0) << r.err;
+  const Json s = ReadJsonFile(d + "/s.json");
+  EXPECT_EQ(s["final_state"], "SAFE");
+  EXPECT_EQ(s["safe_stop"]["reason"], "signal");
+  const double stop_s = s["safe_stop"]["time_s"];
+  EXPECT_GT(stop_s, 0.0);
+  EXPECT_LT(stop_s, 29.0);
+  const testing::ParsedRunLog log = testing::ParseRunLog(d + "/run.csv");
+  ASSERT_TRUE(log.readable) << log.problem;
+  EXPECT_EQ(log.meta.at("safe_stop"), "signal");
+  // The stop is a ramp, not a cut: the law scale falls smoothly over --ramp (0.2 s) to zero.
+  const size_t n = log.rows.size();
+  EXPECT_EQ(log.At(n - 1, "law_scale"), 0.0);
+  EXPECT_EQ(log.At(n - 1, "state"), double(SafetyState::kSafe));
+  const size_t mid = n - 1000;  // 0.1 s before the end: half-way down the ramp
+  EXPECT_GT(log.At(mid, "law_scale"), 0.2);
+  EXPECT_LT(log.At(mid, "law_scale"), 0.8);
+  EXPECT_NEAR(double(n) / 10000.0, stop_s + 0.2, 2e-3);
 }
 
 }  // namespace
