@@ -128,30 +128,30 @@ bool UdpRigClient::Start(std::string* error) {
   return true;
 }
 
-bool UdpRigClient::ReceiveOne(int64_t timeout_ns) noexcept {
+UdpRigClient::Received UdpRigClient::ReceiveOne(int64_t timeout_ns) noexcept {
   ssize_t n = recv(fd_, rx_, sizeof(rx_), MSG_DONTWAIT | MSG_TRUNC);
   if (n < 0) {
     if ((errno != EAGAIN && errno != EWOULDBLOCK && errno != ECONNREFUSED) || timeout_ns <= 0) {
-      return false;
+      return Received::kNothing;
     }
     pollfd p{fd_, POLLIN, 0};
     timespec ts{time_t(timeout_ns / 1000000000LL), long(timeout_ns % 1000000000LL)};
-    if (ppoll(&p, 1, &ts, nullptr) <= 0) return false;
+    if (ppoll(&p, 1, &ts, nullptr) <= 0) return Received::kNothing;
     n = recv(fd_, rx_, sizeof(rx_), MSG_DONTWAIT | MSG_TRUNC);
-    if (n < 0) return false;
+    if (n < 0) return Received::kNothing;
   }
   // MSG_TRUNC makes recv return the real length of an oversized datagram, so "long" is detected.
   udp::PacketType type;
   uint64_t seq;
   if (!udp::ValidateDatagram(rx_, size_t(n), &type, &seq,
                              &counters_)) {
-    return false;
+    return Received::kDropped;
   }
   if (type != udp::PacketType::kSensor && type != udp::PacketType::kInfo) {
     ++counters_.bad_type;
-    return false;
+    return Received::kDropped;
   }
-  if (!udp::AcceptSequence(seq, &last_server_sequence_, &counters_)) return false;
+  if (!udp::AcceptSequence(seq, &last_server_sequence_, &counters_)) return Received::kDropped;
   if (type == udp::PacketType::kInfo) {
     udp::Info info;
     udp::DecodeInfo(rx_, &info);
@@ -159,16 +159,17 @@ bool UdpRigClient::ReceiveOne(int64_t timeout_ns) noexcept {
       info_ = info;
       have_info_ = true;
     }
-    return false;
+    return Received::kDropped;
   }
   udp::Sensor s;
   udp::DecodeSensor(rx_, &s);
-  if (have_sample_ && s.frame.sequence <= latest_.sequence) return false;  // stale sample
+  // An older sample (a retried HELLO answered twice) never replaces a newer one.
+  if (have_sample_ && s.frame.sequence <= latest_.sequence) return Received::kDropped;
   latest_ = s.frame;
   status_ = s.status;
   have_sample_ = true;
   fresh_ = true;
-  return true;
+  return Received::kNewSample;
 }
 
 ReadStatus UdpRigClient::Read(SensorFrame* frame) noexcept {
@@ -184,10 +185,7 @@ ReadStatus UdpRigClient::Read(SensorFrame* frame) noexcept {
   }
   // Drain whatever else is queued: the newest sample wins.
   // Bounded: a flood of datagrams cannot keep the loop here (the socket buffer holds ~200).
-  for (int i = 0; i < 256; ++i) {
-    const uint64_t before = counters_.accepted + counters_.malformed() + counters_.replayed;
-    ReceiveOne(0);
-    if (counters_.accepted + counters_.malformed() + counters_.replayed == before) break;
+  for (int i = 0; i < 256 && ReceiveOne(0) != Received::kNothing; ++i) {
   }
   if (!fresh_) {
     ++reads_without_sample_;

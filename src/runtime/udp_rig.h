@@ -51,9 +51,10 @@ class UdpRigClient : public RigBackend {
   const udp::Info& info() const noexcept { return info_; }
 
  private:
-  // Receives and handles one datagram if present (waiting up to timeout_ns). Returns true when a new
-  // SENSOR sample was stored.
-  bool ReceiveOne(int64_t timeout_ns) noexcept;
+  enum class Received { kNothing, kDropped, kNewSample };
+  // Receives and handles one datagram if present (waiting up to timeout_ns): nothing arrived, a
+  // datagram was consumed but not a new sample (malformed, replayed, INFO, older), or a new sample.
+  Received ReceiveOne(int64_t timeout_ns) noexcept;
 
   UdpRigClientOptions options_;
   int fd_ = -1;
