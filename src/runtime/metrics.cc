@@ -1,6 +1,7 @@
 #include "runtime/metrics.h"
 
 #include <cmath>
+#include <algorithm>
 #include <complex>
 
 namespace vsds::runtime {
@@ -28,8 +29,9 @@ double DominantFrequencyHz(const std::vector<double>& x, size_t begin, size_t en
   if (end <= begin + 8 || end > x.size()) return 0;
   const size_t n = end - begin;
   const double duration = double(n) / rate_hz;
-  // Decimate the search (the band of interest is far below the loop rate): ~2 kHz effective rate.
-  const size_t stride = std::max<size_t>(1, size_t(rate_hz / 2000));
+  // Decimate the search (the band of interest is far below the loop rate): ~2 kHz effective rate,
+  // and at most 20000 samples per DFT evaluation.
+  const size_t stride = std::max<size_t>({1, size_t(rate_hz / 2000), n / 20000});
   const double df = 1.0 / (4 * duration);
   double best_f = 0, best_mag = 0;
   for (double f = f_min_hz; f <= f_max_hz; f += df) {
@@ -88,7 +90,9 @@ DofMetrics ComputeDofMetrics(const std::vector<double>& t_s, const std::vector<d
     m.tracking_rms = std::sqrt(se / double(n - first));
     m.tracking_nrmse_percent = st > 0 ? 100 * std::sqrt(se / st) : 0;
   }
-  const size_t begin = n - size_t(double(n) * options.analysis_fraction);
+  size_t window = size_t(double(n) * options.analysis_fraction);
+  window = std::min(window, size_t(options.max_analysis_s * rate_hz));
+  const size_t begin = n - window;
   m.dominant_frequency_hz =
       DominantFrequencyHz(x, begin, n, rate_hz, options.f_min_hz, options.f_max_hz);
   double mean_x = 0, var_x = 0;

@@ -36,6 +36,9 @@ struct MetricsOptions {
   double analysis_fraction = 0.25;  // phase over the last quarter, the same window as the LCO
   double f_min_hz = 0.2;          // dominant-frequency search band: flutter is 2-3 Hz
   double f_max_hz = 50;
+  // The phase window is the last quarter but at most this long: the DFT search costs
+  // O(window samples x window length), and 30 s hold 60-90 flutter cycles, plenty for the phase.
+  double max_analysis_s = 30;
 };
 
 // x: true displacement, measured: force, target: ideal spring force on the true state.

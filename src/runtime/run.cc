@@ -258,6 +258,20 @@ RunReport ExecuteRun(const RunOptions& o) {
   comp.laws[1] = LawFor(pitch, scenario.pitch, o.config_path + ": pitch");
   comp.safety = &safety;
   comp.stop_request = o.stop_request;
+  const sim::VirtualLaw* scenario_laws[2] = {&scenario.plunge, &scenario.pitch};
+  const config::DofConfig* dof_cfgs[2] = {&plunge, &pitch};
+  for (int i = 0; i < 2; ++i) {
+    const VirtualLaw from_scenario = LawFor(config::DofConfig(), *scenario_laws[i], "scenario");
+    const VirtualLaw& used = comp.laws[i];
+    bool same = used.terms == from_scenario.terms && used.damping == from_scenario.damping;
+    for (int t = 0; same && t < used.terms; ++t)
+      same = used.stiffness_poly[t] == from_scenario.stiffness_poly[t];
+    if (dof_cfgs[i]->law.given && !same) {
+      report.warnings.push_back(std::string(i == 0 ? "plunge" : "pitch") +
+                                ": the config's virtual law differs from the scenario's; the rig "
+                                "tracks the config's, --rig ideal integrates the scenario's");
+    }
+  }
   LogWriter log;
   if (!o.log_path.empty()) {
     log.Open(o.log_path, meta);
