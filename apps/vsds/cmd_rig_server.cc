@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "apps/vsds/commands.h"
+#include "common/atomic_file.h"
 #include "common/error.h"
 #include "runtime/bundled.h"
 #include "runtime/udp_rig.h"
@@ -23,6 +24,7 @@ struct RigServerArgs {
   double rate_hz = 10000;
   uint64_t seed = 1;
   bool once = false;
+  std::string port_file;
 };
 
 runtime::RigServer* g_server = nullptr;
@@ -40,6 +42,8 @@ void AddRigServerCommand(CLI::App& app, const char* name, const char* purpose) {
   sub->add_option("--rate-hz", a->rate_hz, "Loop rate the served rig steps at")->capture_default_str();
   sub->add_option("--seed", a->seed, "Noise seed")->capture_default_str();
   sub->add_flag("--once", a->once, "Exit after the first client session ends");
+  sub->add_option("--port-file", a->port_file,
+                  "Write the bound port to this file once listening (for scripts using --port 0)");
   sub->callback([a]() {
     const sim::Scenario scenario = sim::LoadScenario(a->scenario_path);
     const sim::RigParameters params = a->rig_params_path.empty()
@@ -66,6 +70,7 @@ void AddRigServerCommand(CLI::App& app, const char* name, const char* purpose) {
     std::printf("vsds rig-server: serving the simulated rig (%s) on udp://%s:%d at %g Hz\n",
                 scenario.name.c_str(), a->bind.c_str(), server.port(), a->rate_hz);
     std::fflush(stdout);
+    if (!a->port_file.empty()) WriteFileAtomically(a->port_file, std::to_string(server.port()) + "\n");
     const runtime::RigServerSummary summary = server.Serve();
     g_server = nullptr;
     std::printf("%s\n", summary.BriefReport().c_str());

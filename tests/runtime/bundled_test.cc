@@ -339,16 +339,25 @@ TEST_F(Bundled, CliRunWritesTheSummaryOfTheContract) {
 
 TEST_F(Bundled, CliRunAgainstCliRigServer) {
   const std::string d = vsds::testing::MakeTempDir("cli_udp");
-  // A port unlikely to collide with a parallel test run.
-  const int port = 20000 + int(getpid() % 20000);
+  // Any free port; the server tells it through --port-file.
+  const std::string port_file = d + "/port";
   vsds::testing::CliResult server;
   std::thread t([&] {
-    server = vsds::testing::RunVsds({"rig-server", "--scenario", Case1(), "--port",
-                                     std::to_string(port), "--once"});
+    server = vsds::testing::RunVsds({"rig-server", "--scenario", Case1(), "--port", "0",
+                                     "--port-file", port_file, "--once"});
   });
-  usleep(300000);  // let it bind (the client also retries HELLO for 2 s)
+  std::string port;
+  for (int i = 0; i < 500 && port.empty(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    std::ifstream f(port_file);
+    std::getline(f, port);
+  }
+  if (port.empty()) {
+    t.join();  // the server failed to start and exited
+    FAIL() << "rig-server did not start: " << server.err;
+  }
   const auto r = vsds::testing::RunVsds({"run", "--config", config_, "--scenario", Case1(),
-                                         "--rig", "udp://127.0.0.1:" + std::to_string(port),
+                                         "--rig", "udp://127.0.0.1:" + port,
                                          "--duration", "0.5", "--summary", d + "/s.json"});
   t.join();
   ASSERT_EQ(r.exit_status, 0) << r.err;
