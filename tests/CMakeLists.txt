@@ -7,6 +7,7 @@ target_link_libraries(vsds_testing PUBLIC vsds::build_flags GTest::gtest)
 target_compile_definitions(vsds_testing PRIVATE
   VSDS_SHARED_DIR="${VSDS_SHARED_DIR}"
   VSDS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  VSDS_TEST_TMP_DIR="${CMAKE_BINARY_DIR}/tmp"
   VSDS_BINARY="$<TARGET_FILE:vsds>")
 add_dependencies(vsds_testing vsds)
 

@@ -11,7 +11,8 @@ std::string SharedDir();
 std::string BenchmarkData(const std::string& file);
 // The source tree (for data/ files).
 std::string SourceDir();
-// A fresh empty directory under the build tree's tmp/, unique per test.
+// A fresh empty directory under the build tree's tmp/ (never the source tree, whatever the
+// working directory), unique per test.
 std::string MakeTempDir(const std::string& tag);
 
 }  // namespace vsds::testing
