@@ -18,6 +18,11 @@ if(TARGET vsds_synthesis)
   list(APPEND vsds_peers_deps vsds_peers_timer)
 endif()
 
+# The runtime stage's own step benchmark is quoted in the report when it exists.
+if(TARGET runtime_bench)
+  list(APPEND vsds_peers_deps runtime_bench)
+endif()
+
 add_custom_target(peers
   COMMAND /usr/bin/python3 "${CMAKE_CURRENT_SOURCE_DIR}/run_peers.py" --build-dir "${CMAKE_BINARY_DIR}"
   DEPENDS ${vsds_peers_deps}

@@ -891,7 +891,7 @@ def step_section(vsds, octave, scipy_peer, models, work, quick, notes):
   res["runtime_bench"] = []
   rb = os.path.join(os.path.dirname(vsds.timer or vsds.binary), "..", "bench", "runtime_bench")
   if os.path.exists(rb):
-    p = subprocess.run([rb, "--benchmark_format=json", "--benchmark_min_time=0.2", "--benchmark_filter=[Ss]tep"],
+    p = subprocess.run([rb, "--benchmark_format=json", "--benchmark_min_time=0.2", "--benchmark_filter=ControlStep|LoopPeriod"],
                        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=600)
     try:
       for b in json.loads(p.stdout).get("benchmarks", []):
