@@ -110,6 +110,8 @@ def simulation_fit(A, B, C, D, u, y):
   y = np.asarray(y, dtype=float).reshape(len(y), -1)
   N, n = len(u), A.shape[0]
   p = C.shape[0]
+  if not all(np.all(np.isfinite(m)) for m in (A, B, C, D)):
+    return [float("nan")] * p, False  # e.g. a d2c/c2d round trip that failed inside the peer
   stable = bool(np.max(np.abs(np.linalg.eigvals(A))) < 1.0) if n else True
   x = np.zeros(n)
   yz = np.empty((N, p))
