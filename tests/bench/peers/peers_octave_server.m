@@ -10,6 +10,7 @@
 %    "s":blockrows,"method":"n4sid"|"moesp","sample_time":Ts,"repeats":N}
 %   {"op":"step","law":FILE,"steps":N,"repeats":R}  the runtime control law, one period per iteration
 pkg load control
+crash_dumps_octave_core(false);  % never leave an octave-workspace file in the source tree
 more off
 page_screen_output(false);
 
