@@ -55,9 +55,7 @@ fi
 
 case "${1:-demo}" in
   demo)
-    # Until the end-to-end demo lands (issue 8), the main job shows the CLI and its version.
-    ./build/bin/vsds --version
-    ./build/bin/vsds --help
+    ./build/bin/vsds demo --out reports/demo
     ;;
   test)
     ctest --test-dir build --output-on-failure -j"$JOBS"

@@ -171,34 +171,43 @@ def fig_response(out_dir, case):
 
 
 def fig_flutter(out_dir, cases):
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(WIDTH_IN, 5.0), sharex=True)
+    """V-g / V-f from `vsds flutter --vg` data: one line per aeroelastic mode (the upper member of
+    each complex-conjugate eigenvalue pair), the scenario airspeeds marked."""
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(WIDTH_IN, 5.2), sharex=True)
     found = False
-    for case, speed in cases:
+    styles = {0: "-", 1: "--"}
+    for ci, (case, speed) in enumerate(cases):
         path = os.path.join(out_dir, f"flutter_{case}_vg.csv")
         if not os.path.exists(path):
             continue
         found = True
         d = read_csv(path)
-        modes = sorted({int(m) for m in d["mode"]})
-        for m in modes:
-            idx = [i for i, v in enumerate(d["mode"]) if int(v) == m]
-            u = [d["airspeed_mps"][i] for i in idx]
-            a1.plot(u, [d["damping_ratio"][i] for i in idx], lw=1.0, label=f"{case} mode {m + 1}")
-            a2.plot(u, [d["frequency_hz"][i] for i in idx], lw=1.0, label=f"{case} mode {m + 1}")
+        u = d["speed_mps"]
+        for m in range(1, 5):
+            imag = d[f"mode{m}_imag"]
+            if not any(v > 0 for v in imag):
+                continue  # the lower member of a conjugate pair throughout
+            zeta = [z if im > 0 else math.nan for z, im in zip(d[f"mode{m}_damping_ratio"], imag)]
+            freq = [f if im > 0 else math.nan for f, im in zip(d[f"mode{m}_frequency_hz"], imag)]
+            a1.plot(u, zeta, styles.get(ci, ":"), lw=1.0, label=f"{case}, mode {m}")
+            a2.plot(u, freq, styles.get(ci, ":"), lw=1.0, label=f"{case}, mode {m}")
         for ax in (a1, a2):
             ax.axvline(speed, ls=":", lw=1.0, color="k")
-        a1.text(speed, 0.0, f" {case}: {speed} m/s", fontsize=7, rotation=90, va="bottom")
+        a1.annotate(f"{case}: {speed} m/s", (speed, 0.0), xytext=(3, 6), textcoords="offset points",
+                    fontsize=7, rotation=90)
     if not found:
         plt.close(fig)
         return
     a1.axhline(0.0, color="k", lw=0.6)
-    a1.set_ylabel("damping ratio g [-]")
+    a1.set_ylabel("damping ratio ζ [-]")
+    a1.set_ylim(-0.1, 0.5)
     a2.set_ylabel("frequency [Hz]")
     a2.set_xlabel("airspeed U [m/s]")
+    a2.set_xlim(0, 30)
     a1.legend(fontsize=7, ncol=2)
     a1.grid(alpha=0.3)
     a2.grid(alpha=0.3)
-    a1.set_title("V-g / V-f diagram (linearized, virtual springs' linear parts)")
+    a1.set_title("V-g / V-f diagram (linearized airfoil on the virtual springs' linear parts)")
     save(fig, out_dir, "flutter_vg.png")
 
 

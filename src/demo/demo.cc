@@ -1,0 +1,571 @@
+#include "demo/demo.h"
+
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include <chrono>
+#include <cmath>
+#include <complex>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "analysis/flutter.h"
+#include "common/atomic_file.h"
+#include "common/error.h"
+#include "common/linear_systems.h"
+#include "common/version.h"
+#include "config/controller_config.h"
+#include "identify/identify.h"
+#include "identify/subspace.h"
+#include "identify/validation.h"
+#include "ingest/log.h"
+#include "observer/filtered_derivative.h"
+#include "observer/meso.h"
+#include "observer/meso_file.h"
+#include "observer_tuning/encoder.h"
+#include "observer_tuning/evaluation.h"
+#include "observer_tuning/motions.h"
+#include "observer_tuning/tuner.h"
+#include "runtime/run.h"
+#include "sim/chirp.h"
+#include "sim/rig.h"
+#include "sim/scenario.h"
+#include "synthesis/design.h"
+
+extern char** environ;
+
+namespace vsds::demo {
+
+namespace fs = std::filesystem;
+
+bool DemoOptions::IsValid(std::string* error) const {
+  if (out_dir.empty()) {
+    *error = "demo: --out must name a folder";
+    return false;
+  }
+  if (!(chirp_duration_s >= 2.0)) {
+    *error = "demo: chirp duration must be at least 2 s (a 1 Hz sweep start needs cycles)";
+    return false;
+  }
+  if (!(run_duration_s >= 4.0)) {
+    *error = "demo: run duration must be at least 4 s (metrics use the last quarter)";
+    return false;
+  }
+  if (!(rate_hz >= 1000.0 && rate_hz <= 20000.0)) {
+    *error = "demo: rate_hz must be within 1-20 kHz";
+    return false;
+  }
+  if (meso_global_evaluations < 10 || meso_local_evaluations < 0) {
+    *error = "demo: MESO tuning needs at least 10 global evaluations";
+    return false;
+  }
+  return true;
+}
+
+std::string DemoSummary::BriefReport() const {
+  std::ostringstream s;
+  if (!run) return "demo: not run";
+  s << "demo finished in " << std::round(total_seconds * 10) / 10 << " s: " << report_path;
+  for (const std::string& w : warnings) s << "\n  warning: " << w;
+  return s.str();
+}
+
+namespace {
+
+const char* const kDofs[2] = {"plunge", "pitch"};
+const char* const kControllers[2] = {"uie-lqg", "lqg"};
+
+std::string SourceDir(const DemoOptions& o) {
+  return o.source_dir.empty() ? std::string(VSDS_SOURCE_DIR) : o.source_dir;
+}
+
+std::string Fmt(double x, int digits = 4) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*g", digits, x);
+  return buf;
+}
+
+// Writes named columns as CSV, every `stride`-th row, atomically.
+void WriteColumns(const std::string& path, const std::vector<std::string>& names,
+                  const std::vector<const std::vector<double>*>& columns, size_t stride = 1) {
+  VSDS_CHECK(names.size() == columns.size() && !columns.empty(), "WriteColumns: shape");
+  WriteFileAtomically(path, [&](std::ostream& os) {
+    for (size_t i = 0; i < names.size(); ++i) os << (i ? "," : "") << names[i];
+    os << "\n";
+    char buf[32];
+    const size_t n = columns[0]->size();
+    for (size_t k = 0; k < n; k += stride) {
+      for (size_t i = 0; i < columns.size(); ++i) {
+        std::snprintf(buf, sizeof buf, "%.9g", (*columns[i])[k]);
+        os << (i ? "," : "") << buf;
+      }
+      os << "\n";
+    }
+  });
+}
+
+std::vector<double> ToStd(const Eigen::VectorXd& v) { return {v.data(), v.data() + v.size()}; }
+
+// Reads the named columns of a runtime log (`# ...` metadata, header row, numbers).
+std::map<std::string, std::vector<double>> ReadLogColumns(const std::string& path,
+                                                          const std::vector<std::string>& wanted) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot open the run log");
+  std::string line;
+  std::vector<std::string> header;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) header.push_back(cell);
+    break;
+  }
+  std::vector<int> index;
+  for (const std::string& w : wanted) {
+    int found = -1;
+    for (size_t i = 0; i < header.size(); ++i) {
+      if (header[i] == w) found = static_cast<int>(i);
+    }
+    if (found < 0) throw InputError(path + ": the run log has no column '" + w + "'");
+    index.push_back(found);
+  }
+  std::map<std::string, std::vector<double>> out;
+  std::vector<double> row;
+  size_t line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.empty() || line[0] == '#') continue;
+    row.clear();
+    const char* p = line.c_str();
+    while (*p != '\0') {
+      char* end = nullptr;
+      row.push_back(std::strtod(p, &end));
+      if (end == p) row.back() = std::nan("");
+      p = end;
+      while (*p != '\0' && *p != ',') ++p;
+      if (*p == ',') ++p;
+    }
+    if (row.size() < header.size()) {
+      throw InputError(path + ": data line " + std::to_string(line_no) + " has " +
+                       std::to_string(row.size()) + " cells, the header " +
+                       std::to_string(header.size()));
+    }
+    for (size_t i = 0; i < wanted.size(); ++i) out[wanted[i]].push_back(row[index[i]]);
+  }
+  return out;
+}
+
+double LawForce(const sim::VirtualLaw& law, double q, double q_dot) {
+  double k = 0.0, qp = 1.0;
+  for (Eigen::Index i = 0; i < law.stiffness_poly.size(); ++i) {
+    k += law.stiffness_poly(i) * qp;
+    qp *= q;
+  }
+  return law.damping * q_dot + k * q;
+}
+
+Json PolesJson(const StateSpaceModel& m) {
+  Json poles = Json::array();
+  const Eigen::VectorXcd p = Poles(m);
+  for (Eigen::Index i = 0; i < p.size(); ++i) {
+    const double wn = std::abs(p(i));
+    poles.push_back({{"real", p(i).real()},
+                     {"imag", p(i).imag()},
+                     {"natural_frequency_hz", wn / (2 * M_PI)},
+                     {"damping_ratio", wn > 0 ? -p(i).real() / wn : 0.0}});
+  }
+  return poles;
+}
+
+// Largest relative distance from each pole of `a` to the nearest pole of `b`.
+double PoleError(const StateSpaceModel& a, const StateSpaceModel& b) {
+  const Eigen::VectorXcd pa = Poles(a), pb = Poles(b);
+  double worst = 0.0;
+  for (Eigen::Index i = 0; i < pa.size(); ++i) {
+    double best = INFINITY;
+    for (Eigen::Index k = 0; k < pb.size(); ++k) best = std::min(best, std::abs(pa(i) - pb(k)));
+    worst = std::max(worst, best / std::abs(pb(0)));
+  }
+  return worst;
+}
+
+class Progress {
+ public:
+  Progress(const std::function<void(const std::string&)>& sink, DemoSummary* summary)
+      : sink_(sink), summary_(summary), start_(Clock::now()), step_start_(start_) {}
+  void Begin(const std::string& name) {
+    name_ = name;
+    step_start_ = Clock::now();
+    ++index_;
+    if (sink_) sink_("[" + std::to_string(index_) + "/7] " + name + " ...");
+  }
+  void End(const std::string& brief) {
+    const double s = Seconds(step_start_);
+    summary_->steps.push_back({name_, s, brief});
+    if (sink_) {
+      sink_("[" + std::to_string(index_) + "/7] " + name_ + " done in " + Fmt(s, 3) + " s (total " +
+            Fmt(Seconds(start_), 3) + " s): " + brief);
+    }
+  }
+  double Total() const { return Seconds(start_); }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  static double Seconds(Clock::time_point t0) {
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+  }
+  std::function<void(const std::string&)> sink_;
+  DemoSummary* summary_;
+  Clock::time_point start_, step_start_;
+  std::string name_;
+  int index_ = 0;
+};
+
+// ---- step 2 helpers: what the identification figures show ----
+void WriteIdentificationPlots(const std::string& out, const std::string& dof,
+                              const ingest::Log& val, const StateSpaceModel& model,
+                              const StateSpaceModel& true_drive, Json* result) {
+  const double ts = val.sample_time_s;
+  const DiscretePair d = DiscretizeZoh(model.A, model.B, ts);
+  const Eigen::VectorXd x0 = identify::EstimateInitialState(d.Ad, d.Bd, model.C, model.D, val.u, val.y);
+  const Eigen::MatrixXd yhat = SimulateDiscrete(d.Ad, d.Bd, model.C, model.D, x0, val.u);
+  const Eigen::VectorXd e = val.y - yhat.col(0);
+  std::vector<double> t(val.u.size());
+  for (size_t k = 0; k < t.size(); ++k) t[k] = static_cast<double>(k) * ts;
+  const std::vector<double> ym = ToStd(val.y), ys = ToStd(yhat.col(0));
+  // 10 kHz → 1 kHz in the figure data: the sweep ends at 100 Hz, 10 points per period remain.
+  WriteColumns(out + "/plot_ident_" + dof + "_time.csv", {"t_s", "y_measured", "y_simulated"},
+               {&t, &ym, &ys}, 10);
+
+  const identify::FrequencyComparison fm =
+      identify::CompareFrequencyResponse(val.u, val.y, ts, model, 80);
+  const identify::FrequencyComparison ft =
+      identify::CompareFrequencyResponse(val.u, val.y, ts, true_drive, 80);
+  std::vector<double> f, emag, eph, mmag, mph, tmag, tph;
+  for (size_t i = 0; i < fm.points.size() && i < ft.points.size(); ++i) {
+    f.push_back(fm.points[i].frequency_hz);
+    emag.push_back(20 * std::log10(fm.points[i].empirical_magnitude));
+    eph.push_back(fm.points[i].empirical_phase_deg);
+    mmag.push_back(20 * std::log10(fm.points[i].model_magnitude));
+    mph.push_back(fm.points[i].model_phase_deg);
+    tmag.push_back(20 * std::log10(ft.points[i].model_magnitude));
+    tph.push_back(ft.points[i].model_phase_deg);
+  }
+  WriteColumns(out + "/plot_ident_" + dof + "_bode.csv",
+               {"f_hz", "empirical_mag_db", "empirical_phase_deg", "model_mag_db",
+                "model_phase_deg", "true_mag_db", "true_phase_deg"},
+               {&f, &emag, &eph, &mmag, &mph, &tmag, &tph});
+
+  constexpr int kMaxLag = 50;  // 5 ms at 10 kHz: beyond the drive's slowest time constant
+  const identify::CorrelationTest w = identify::ResidualWhitenessTest(e, kMaxLag);
+  const identify::CorrelationTest x = identify::InputResidualTest(val.u, e, kMaxLag);
+  std::vector<double> lag, ac, cc, band;
+  for (size_t i = 0; i < w.lags.size(); ++i) {
+    lag.push_back(w.lags[i]);
+    ac.push_back(w.values[i]);
+    // Cross-correlation at the same positive lag (u leads e), the causal direction.
+    double v = 0.0;
+    for (size_t k = 0; k < x.lags.size(); ++k) {
+      if (x.lags[k] == w.lags[i]) v = x.values[k];
+    }
+    cc.push_back(v);
+    band.push_back(w.band);
+  }
+  WriteColumns(out + "/plot_ident_" + dof + "_residuals.csv",
+               {"lag", "autocorrelation", "cross_correlation", "band"}, {&lag, &ac, &cc, &band});
+  (*result)["validation_fit_recomputed_percent"] = identify::FitPercent(val.y, yhat.col(0));
+  (*result)["residual_whiteness"] = {{"pass", w.pass}, {"worst", w.worst}, {"band", w.band},
+                                     {"lags_outside", w.lags_outside}, {"lags", w.lags_tested}};
+  (*result)["input_residual"] = {{"pass", x.pass}, {"worst", x.worst}, {"band", x.band},
+                                 {"lags_outside", x.lags_outside}, {"lags", x.lags_tested}};
+  (*result)["frequency_median_relative_error"] = fm.median_relative_error;
+}
+
+// ---- step 3 helper: the close-up of the MESO against the filtered derivative ----
+void WriteMesoCloseup(const std::string& out, const observer::MesoParams& p, double tau_s,
+                      const observer_tuning::EvaluationOptions& eo) {
+  std::vector<observer_tuning::TestMotion> motions = observer_tuning::BuiltinMotions(eo.rate_hz);
+  const observer_tuning::TestMotion* m = nullptr;
+  for (const auto& c : motions) {
+    if (c.name == "lco-b") m = &c;
+  }
+  VSDS_CHECK(m != nullptr, "built-in motion lco-b missing");
+  observer_tuning::EncoderModel enc(eo.encoder, eo.seed);
+  observer::DiscreteMeso meso(p, eo.rate_hz);
+  observer::FilteredDerivative fd(tau_s, eo.rate_hz);
+  // A 0.4 s window after the observers settled, where the limit cycle passes through zero speed.
+  const int start = static_cast<int>(std::lround((m->warmup_s + 1.0) * eo.rate_hz));
+  const int end = std::min(m->samples(), start + static_cast<int>(0.4 * eo.rate_hz));
+  std::vector<double> t, h, he, hm, v, vd, vf, vm;
+  Eigen::Vector2d prev = Eigen::Vector2d::Zero();
+  for (int k = 0; k < end; ++k) {
+    const Eigen::Vector2d q = enc.Measure(m->q.col(k));
+    if (k == 0) {
+      meso.Reset(q);
+      fd.Reset(q);
+      prev = q;
+    } else {
+      meso.Step(q);
+      fd.Step(q);
+    }
+    if (k >= start) {
+      t.push_back(static_cast<double>(k - start) / eo.rate_hz);
+      h.push_back(m->q(0, k));
+      he.push_back(q(0));
+      hm.push_back(meso.position()(0));
+      v.push_back(m->v(0, k));
+      vd.push_back((q(0) - prev(0)) * eo.rate_hz);
+      vf.push_back(fd.velocity()(0));
+      vm.push_back(meso.velocity()(0));
+    }
+    prev = q;
+  }
+  WriteColumns(out + "/plot_meso_closeup.csv",
+               {"t_s", "h_true_m", "h_encoder_m", "h_meso_m", "v_true_m_s", "v_difference_m_s",
+                "v_filtered_derivative_m_s", "v_meso_m_s"},
+               {&t, &h, &he, &hm, &v, &vd, &vf, &vm});
+}
+
+// ---- step 5 helper: figure data from a run log ----
+void WriteRunPlot(const std::string& log_path, const std::string& plot_path,
+                  const sim::Scenario& s) {
+  const auto c = ReadLogColumns(
+      log_path, {"t", "law_scale", "force_n", "torque_nm", "true_h_m", "true_alpha_rad",
+                 "true_h_dot_m_s", "true_alpha_dot_rad_s", "h_m", "alpha_rad"});
+  const size_t n = c.at("t").size();
+  std::vector<double> h(n), a(n), fr(n), tr(n);
+  for (size_t k = 0; k < n; ++k) {
+    const bool truth = std::isfinite(c.at("true_h_m")[k]);
+    h[k] = truth ? c.at("true_h_m")[k] : c.at("h_m")[k];
+    a[k] = truth ? c.at("true_alpha_rad")[k] : c.at("alpha_rad")[k];
+    const double scale = c.at("law_scale")[k];
+    fr[k] = truth ? scale * LawForce(s.plunge, h[k], c.at("true_h_dot_m_s")[k]) : NAN;
+    tr[k] = truth ? scale * LawForce(s.pitch, a[k], c.at("true_alpha_dot_rad_s")[k]) : NAN;
+  }
+  // 10 kHz → 500 Hz in the figure data: the LCO is at 2-3 Hz, the force loop's error up to ~100 Hz.
+  WriteColumns(plot_path,
+               {"t_s", "h_m", "alpha_rad", "force_ref_n", "force_n", "torque_ref_nm", "torque_nm"},
+               {&c.at("t"), &h, &a, &fr, &c.at("force_n"), &tr, &c.at("torque_nm")}, 20);
+}
+
+bool RunPlotScript(const DemoOptions& o, std::string* why) {
+  const std::string script = SourceDir(o) + "/src/report/plot_demo.py";
+  std::vector<std::string> args = {o.python, script, o.out_dir};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  if (posix_spawn(&pid, o.python.c_str(), nullptr, nullptr, argv.data(), environ) != 0) {
+    *why = "cannot start " + o.python + " (install python3-matplotlib)";
+    return false;
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    *why = script + " failed (is python3-matplotlib installed?)";
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::string&)>& sink) {
+  std::string error;
+  if (!o.IsValid(&error)) throw InputError(error);
+  fs::create_directories(o.out_dir);
+  const std::string out = o.out_dir;
+  const std::string src = SourceDir(o);
+  DemoSummary summary;
+  Progress progress(sink, &summary);
+  Json& R = summary.results;
+  R["format"] = "vsds.demo-results/1";
+  R["vsds_version"] = kVersion;
+  R["options"] = {{"chirp_duration_s", o.chirp_duration_s}, {"run_duration_s", o.run_duration_s},
+                  {"rate_hz", o.rate_hz}, {"seed", o.seed}};
+
+  // 1. Chirp experiments, airfoil restrained: estimation (seed) and validation (seed + 1).
+  progress.Begin("chirp");
+  const sim::RigParameters rig = sim::DefaultRigParameters();
+  R["rig"] = {{"parameters", rig.source_path}, {"io_delay_samples", rig.io_delay_samples}};
+  for (int i = 0; i < 2; ++i) {
+    for (int v = 0; v < 2; ++v) {
+      sim::ChirpOptions co;
+      co.dof = i == 0 ? sim::Dof::kPlunge : sim::Dof::kPitch;
+      co.duration_s = o.chirp_duration_s;
+      co.rate_hz = o.rate_hz;
+      co.seed = o.seed + static_cast<uint64_t>(v);
+      sim::ChirpSummary cs;
+      const sim::ChirpLog log = sim::RunChirp(rig, co, &cs);
+      const std::string name = std::string("chirp_") + kDofs[i] + (v ? "_validation" : "") + ".csv";
+      sim::WriteChirpLog(out + "/" + name, log);
+      R["chirp"][kDofs[i]][v ? "validation" : "estimation"] = {
+          {"log", name}, {"samples", cs.samples}, {"u_rms_v", cs.u_rms_v},
+          {"true_drive_model_fit_percent", cs.true_model_fit_percent},
+          {"saturated_fraction", cs.saturated_fraction}, {"f0_hz", co.f0_hz}, {"f1_hz", co.f1_hz}};
+    }
+  }
+  progress.End("4 logs of " + Fmt(o.chirp_duration_s, 3) + " s at " + Fmt(o.rate_hz, 5) + " Hz");
+
+  // 2. Identify each drive (order 2, continuous), validated on the second chirp.
+  progress.Begin("identify");
+  std::string brief;
+  for (int i = 0; i < 2; ++i) {
+    const std::string dof = kDofs[i];
+    const ingest::Log est = ingest::LoadLog(out + "/chirp_" + dof + ".csv", ingest::LogSelection());
+    const ingest::Log val =
+        ingest::LoadLog(out + "/chirp_" + dof + "_validation.csv", ingest::LogSelection());
+    identify::IdentifyOptions io;
+    io.order = 2;
+    io.name = dof;
+    identify::IdentifyResult ir = identify::Identify({est}, io, {val});
+    ir.model.output = {"y", i == 0 ? "N" : "N*m"};
+    SaveModel(out + "/model_" + dof + ".json", ir.model);
+    WriteFileAtomically(out + "/identify_" + dof + ".txt", ir.summary.FullReport() + "\n");
+    const StateSpaceModel& truth = i == 0 ? rig.plunge.drive : rig.pitch.drive;
+    Json r = {{"model", "model_" + dof + ".json"},
+              {"estimation_percent", ir.summary.estimation_percent},
+              {"validation_percent", ir.summary.validation_percent},
+              {"poles", PolesJson(ir.model)},
+              {"true_poles", PolesJson(truth)},
+              {"pole_relative_error", PoleError(ir.model, truth)},
+              {"dc_gain", DcGain(ir.model)(0, 0)},
+              {"true_dc_gain", DcGain(truth)(0, 0)},
+              {"warnings", ir.summary.warnings},
+              {"seconds", ir.summary.total_seconds}};
+    WriteIdentificationPlots(out, dof, val, ir.model, truth, &r);
+    R["identification"][dof] = r;
+    brief += dof + " fit " + Fmt(ir.summary.estimation_percent) + " / " +
+             Fmt(ir.summary.validation_percent) + " % ";
+  }
+  progress.End(brief + "(estimation / validation)");
+
+  // 3. MESO tuning for the rig's encoders.
+  progress.Begin("meso");
+  observer_tuning::MesoTuneOptions mo;
+  mo.evaluation.rate_hz = o.rate_hz;
+  mo.evaluation.encoder.counts_per_rev = rig.plunge.encoder_counts_per_rev;
+  mo.evaluation.encoder.plunge_m_per_motor_rev = rig.plunge.travel_per_motor_rev;
+  mo.evaluation.encoder.pitch_rad_per_motor_rev = rig.pitch.travel_per_motor_rev;
+  mo.global_evaluations = o.meso_global_evaluations;
+  mo.local_evaluations = o.meso_local_evaluations;
+  mo.seed = o.seed;
+  if (std::abs(rig.plunge.encoder_counts_per_rev - rig.pitch.encoder_counts_per_rev) > 0) {
+    summary.warnings.push_back("the MESO evaluation assumes one encoder resolution for both motors; "
+                               "using the plunge encoder's");
+  }
+  const observer_tuning::EvaluationSet set(mo.evaluation);
+  const observer_tuning::MesoTuneSummary ts = observer_tuning::TuneMeso(mo, set);
+  observer::SaveMesoFile(out + "/meso.json", {ts.params, o.rate_hz, ts.MetricsJson(mo)});
+  const observer_tuning::Comparison cmp = observer_tuning::CompareWithBaselines(ts.params, set);
+  WriteFileAtomically(out + "/meso_comparison.txt", cmp.Table() + "\n");
+  const observer_tuning::BestBaseline best_fd = observer_tuning::BestFilteredDerivative(set);
+  WriteMesoCloseup(out, ts.params, best_fd.parameter, mo.evaluation);
+  R["meso"] = {{"p1", ts.params.p1}, {"p2", ts.params.p2}, {"p3", ts.params.p3},
+               {"file", "meso.json"}, {"tuning", ts.MetricsJson(mo)},
+               {"comparison", cmp.ToJson()}, {"best_filtered_derivative_tau_s", best_fd.parameter}};
+  progress.End("p = " + Fmt(ts.params.p1) + " / " + Fmt(ts.params.p2) + " / " + Fmt(ts.params.p3));
+
+  // 4. Synthesize from the default design's weights on the identified models and tuned MESO.
+  progress.Begin("synthesize");
+  Json design = ReadJsonFile(src + "/data/designs/tuned.json");
+  for (const char* dof : kDofs) {
+    if (!design["dofs"].contains(dof)) {
+      throw InputError(src + "/data/designs/tuned.json: key 'dofs." + dof + "': missing");
+    }
+    design["dofs"][dof]["model"] = std::string("model_") + dof + ".json";
+  }
+  design["rate_hz"] = o.rate_hz;
+  design["meso"] = {{"file", "meso.json"}};
+  WriteJsonFileAtomically(out + "/design.json", design);
+  const synthesis::SynthesisResult sr = synthesis::Synthesize(synthesis::LoadDesign(out + "/design.json"));
+  config::SaveControllerConfig(out + "/controller.json", sr.config);
+  WriteFileAtomically(out + "/synthesize_report.txt", sr.FullReport() + "\n");
+  for (const synthesis::DofSynthesisSummary& d : sr.dofs) {
+    R["synthesis"][d.name] = {
+        {"spectral_radius", d.spectral_radius},
+        {"stability_margin", d.stability_margin},
+        {"gain_margin_db", d.sampled_loop.gain_margin_db},
+        {"phase_margin_deg", d.sampled_loop.phase_margin_deg},
+        {"bandwidth_hz", d.sampled_loop.bandwidth_hz},
+        {"force_loop_phase_lag_2hz_deg", d.sampled_loop.phase_lag_2hz_deg},
+        {"force_loop_phase_lag_3hz_deg", d.sampled_loop.phase_lag_3hz_deg},
+        {"lqg_gain_margin_db", d.sampled_lqg_loop.gain_margin_db},
+        {"lqg_phase_margin_deg", d.sampled_lqg_loop.phase_margin_deg}};
+  }
+  // Loading verifies the content hash the runtime will check before arming.
+  const std::string hash = config::LoadControllerConfig(out + "/controller.json").content_hash;
+  R["controller_hash"] = hash;
+  progress.End("controller.json, content hash " + hash.substr(0, 16));
+
+  // 5. Closed-loop runs on the simulated rig, and the ideal-spring reference.
+  progress.Begin("run");
+  Json scenarios = Json::array();
+  for (const char* case_name : {"case1", "case2"}) {
+    const std::string scenario_path = src + "/data/scenarios/" + case_name + ".json";
+    const sim::Scenario scenario = sim::LoadScenario(scenario_path);
+    Json sc = {{"name", scenario.name}, {"airspeed_mps", scenario.airspeed_mps},
+               {"file", "data/scenarios/" + std::string(case_name) + ".json"}};
+    for (const char* ctrl : {"ideal", kControllers[0], kControllers[1]}) {
+      runtime::RunOptions ro;
+      ro.config_path = out + "/controller.json";
+      ro.scenario_path = scenario_path;
+      ro.rig = std::string(ctrl) == "ideal" ? "ideal" : "sim";
+      ro.controller = std::string(ctrl) == "ideal" ? "uie-lqg" : ctrl;
+      ro.duration_s = o.run_duration_s;
+      ro.seed = o.seed;
+      const std::string stem = std::string("run_") + case_name + "_" + ctrl;
+      ro.log_path = out + "/" + stem + ".csv";
+      ro.summary_path = out + "/summary_" + case_name + "_" + ctrl + ".json";
+      const runtime::RunReport rr = runtime::ExecuteRun(ro);
+      if (rr.fault != "none") {
+        summary.warnings.push_back(stem + " ended in FAULT: " + rr.fault);
+      }
+      WriteRunPlot(ro.log_path, out + "/plot_" + stem + ".csv", scenario);
+      sc["runs"][ctrl] = rr.summary;
+      sc["runs"][ctrl]["summary_file"] = "summary_" + std::string(case_name) + "_" + ctrl + ".json";
+    }
+    scenarios.push_back(sc);
+  }
+  R["scenarios"] = scenarios;
+  progress.End("2 scenarios x (ideal, UIE-LQG, LQG), " + Fmt(o.run_duration_s, 3) + " s each");
+
+  // 6. Linear flutter boundaries.
+  progress.Begin("flutter");
+  brief.clear();
+  for (Json& sc : R["scenarios"]) {
+    const std::string name = sc["name"].get<std::string>();
+    const sim::Scenario scenario = sim::LoadScenario(src + "/" + sc["file"].get<std::string>());
+    const analysis::FlutterResult fr = analysis::FindFlutterBoundary(scenario, {});
+    analysis::WriteVgCsv(out + "/flutter_" + name + "_vg.csv", fr);
+    sc["flutter"] = ParseJson(fr.ToJson(), "flutter");
+    sc["flutter"]["found"] = fr.found;
+    brief += name + " " + Fmt(fr.flutter_speed_mps) + " m/s at " + Fmt(fr.flutter_frequency_hz) +
+             " Hz; ";
+  }
+  progress.End(brief);
+
+  // 7. The report.
+  progress.Begin("report");
+  WriteJsonFileAtomically(out + "/results.json", R);
+  if (o.make_figures) {
+    std::string why;
+    if (!RunPlotScript(o, &why)) summary.warnings.push_back("figures not made: " + why);
+  }
+  summary.total_seconds = progress.Total();
+  R["total_seconds"] = summary.total_seconds;
+  R["steps"] = Json::array();
+  for (const DemoStep& s : summary.steps) R["steps"].push_back({{"name", s.name}, {"seconds", s.seconds}});
+  R["warnings"] = summary.warnings;
+  WriteJsonFileAtomically(out + "/results.json", R);
+  WriteReport(out, R);
+  summary.report_path = out + "/REPORT.md";
+  summary.run = true;
+  progress.End(summary.report_path);
+  return summary;
+}
+
+}  // namespace vsds::demo

@@ -1,0 +1,66 @@
+#pragma once
+// `vsds demo`: the whole workflow on the simulated rig, each step the same library call the CLI
+// subcommand makes, every artifact written into one folder so a user can re-run any step by hand:
+//   1 chirp     sim::RunChirp                both drives, airfoil restrained, + a validation chirp
+//   2 identify  identify::Identify           order 2, validated on the second chirp
+//   3 meso      observer_tuning::TuneMeso    for the rig's encoders at the loop rate
+//   4 synthesize synthesis::Synthesize       data/designs/tuned.json weights on the new models
+//   5 run       runtime::ExecuteRun          both scenarios: UIE-LQG, standard LQG, ideal springs
+//   6 flutter   analysis::FindFlutterBoundary
+//   7 report    REPORT.md + results.json + figures (src/report/plot_demo.py, python3-matplotlib)
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "common/json_io.h"
+
+namespace vsds::demo {
+
+struct DemoOptions {
+  // Output folder (created). Artifacts keep stable names, so a committed copy diffs cleanly.
+  std::string out_dir = "reports/demo";
+  // Source tree with data/ and src/report/plot_demo.py; "" = the tree this binary was built from.
+  std::string source_dir;
+  // Chirp duration per experiment: 20 s spans the 1-100 Hz log sweep with ~20 cycles in its
+  // lowest octave (the rig's default); shorter runs make the slow end of the fit less certain.
+  double chirp_duration_s = 20.0;
+  // Closed-loop run time per scenario and controller. The LCO of case 1/2 needs ~20-30 s to grow
+  // from α0 = 0.01 rad and the metrics use the last quarter, so 60 s leaves a settled window.
+  double run_duration_s = 60.0;
+  double rate_hz = 10000.0;  // loop rate of chirp, observer, controller and runs
+  uint64_t seed = 1;         // rig noise seed of the estimation chirp and the runs (+1: validation)
+  // NLopt budget of the MESO tuning (global, local evaluations); the defaults of vsds meso tune.
+  int meso_global_evaluations = 800;
+  int meso_local_evaluations = 200;
+  bool make_figures = true;  // run the plotting script (needs /usr/bin/python3 + matplotlib)
+  std::string python = "/usr/bin/python3";
+
+  bool IsValid(std::string* error) const;
+};
+
+struct DemoStep {
+  std::string name;
+  double seconds = 0.0;
+  std::string brief;  // one line of what came out
+};
+
+struct DemoSummary {
+  bool run = false;  // false: RunDemo was not called or failed before the end
+  std::vector<DemoStep> steps;
+  Json results = Json::object();  // what results.json holds (the report's numbers)
+  std::string report_path;
+  std::vector<std::string> warnings;
+  double total_seconds = 0.0;
+  std::string BriefReport() const;
+};
+
+// Progress lines ("[3/7] meso ... 7.4 s") go to `progress` as the steps finish (the app prints
+// them). Throws InputError for bad options or data files, ComputationError when a step fails.
+DemoSummary RunDemo(const DemoOptions& options,
+                    const std::function<void(const std::string&)>& progress);
+
+// Writes REPORT.md for `results` (results.json content) into out_dir. Used by RunDemo; public so
+// the report can be regenerated from an existing results.json.
+void WriteReport(const std::string& out_dir, const Json& results);
+
+}  // namespace vsds::demo

@@ -1,0 +1,1 @@
+vsds_add_test(demo_test SOURCES demo_test.cc DEPS vsds::demo TIMEOUT 900)

@@ -1,0 +1,127 @@
+// End-to-end: the whole workflow (chirp → identify → MESO tuning → synthesize → run → flutter →
+// report) on the simulated rig with shortened durations, asserting the source's claims in numbers.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include "demo/demo.h"
+#include "testing/cli_runner.h"
+#include "testing/test_paths.h"
+
+namespace vsds::demo {
+namespace {
+
+class DemoEndToEnd : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    DemoOptions o;
+    o.out_dir = vsds::testing::MakeTempDir("demo");
+    // Shortened: 10 s chirps still sweep 1-100 Hz; 40 s runs let the LCO grow (it settles within
+    // ~25 s from α0 = 0.01 rad) and leave the last quarter for the metrics; a smaller NLopt budget.
+    o.chirp_duration_s = 10;
+    o.run_duration_s = 40;
+    o.meso_global_evaluations = 200;
+    o.meso_local_evaluations = 60;
+    o.make_figures = false;
+    summary_ = new DemoSummary(RunDemo(o, nullptr));
+    out_ = new std::string(o.out_dir);
+  }
+  static void TearDownTestSuite() {
+    delete summary_;
+    delete out_;
+  }
+  static const Json& R() { return summary_->results; }
+  static DemoSummary* summary_;
+  static std::string* out_;
+};
+
+DemoSummary* DemoEndToEnd::summary_ = nullptr;
+std::string* DemoEndToEnd::out_ = nullptr;
+
+double Get(const Json& j, const char* a, const char* b) { return j.at(a).at(b).get<double>(); }
+
+TEST_F(DemoEndToEnd, EveryArtifactIsWritten) {
+  ASSERT_TRUE(summary_->run);
+  for (const char* f : {"chirp_plunge.csv", "chirp_pitch_validation.csv", "model_plunge.json",
+                        "model_pitch.json", "meso.json", "design.json", "controller.json",
+                        "summary_case1_uie-lqg.json", "summary_case2_lqg.json",
+                        "summary_case2_ideal.json", "flutter_case1_vg.csv", "results.json",
+                        "REPORT.md"}) {
+    EXPECT_TRUE(std::filesystem::exists(*out_ + "/" + f)) << f;
+  }
+  EXPECT_EQ(summary_->steps.size(), 7u);
+}
+
+TEST_F(DemoEndToEnd, BothDriveModelsFitAtLeast90Percent) {
+  for (const char* dof : {"plunge", "pitch"}) {
+    const Json& r = R()["identification"][dof];
+    EXPECT_GE(r["estimation_percent"].get<double>(), 90.0) << dof;
+    EXPECT_GE(r["validation_percent"].get<double>(), 90.0) << dof;
+    // The identified model is the rig's drive model (issue 6: within 10 % in poles and DC gain).
+    EXPECT_LE(r["pole_relative_error"].get<double>(), 0.10) << dof;
+    EXPECT_NEAR(r["dc_gain"].get<double>() / r["true_dc_gain"].get<double>(), 1.0, 0.10) << dof;
+  }
+}
+
+TEST_F(DemoEndToEnd, UieLqgReachesTheIdealLimitCycleAndLqgSuppressesIt) {
+  for (const Json& sc : R()["scenarios"]) {
+    const std::string name = sc["name"];
+    const Json& ideal = sc["runs"]["ideal"]["flutter"];
+    const Json& uie = sc["runs"]["uie-lqg"]["flutter"];
+    const Json& lqg = sc["runs"]["lqg"]["flutter"];
+    ASSERT_TRUE(ideal["lco"].get<bool>()) << name << ": the ideal springs must flutter";
+    EXPECT_TRUE(uie["lco"].get<bool>()) << name;
+    const double ratio_a = uie["alpha_amplitude_rad"].get<double>() /
+                           ideal["alpha_amplitude_rad"].get<double>();
+    const double ratio_h = uie["h_amplitude_m"].get<double>() / ideal["h_amplitude_m"].get<double>();
+    if (name == "case1") {
+      // Issue 8: within 25 % of the ideal-spring amplitude.
+      EXPECT_NEAR(ratio_a, 1.0, 0.25) << name;
+      EXPECT_NEAR(ratio_h, 1.0, 0.25) << name;
+    } else {
+      // Documented behaviour (data/designs/README.md, REPORT.md): in case 2 flutter starts and
+      // develops under UIE-LQG, but the limit cycle is about twice the ideal springs' pitch
+      // amplitude with every weight set tried; this bounds that finding so a regression shows.
+      EXPECT_GT(ratio_a, 1.5) << name;
+      EXPECT_LT(ratio_a, 2.5) << name;
+    }
+    // Standard LQG: the rig's inertia and friction leak into the felt force and flutter does not
+    // develop: its oscillation stays well below the ideal amplitude (half, at most).
+    EXPECT_LT(lqg["alpha_amplitude_rad"].get<double>(),
+              0.5 * ideal["alpha_amplitude_rad"].get<double>())
+        << name;
+    // No FAULT while running. Ramping the virtual stiffness down at the planned stop, above the
+    // flutter speed and in a large limit cycle (case 2), can trip the position envelope; that is
+    // the supervisor doing its job after the measured window (documented in REPORT.md).
+    for (const char* ctrl : {"uie-lqg", "lqg"}) {
+      const Json& stop = sc["runs"][ctrl]["safe_stop"];
+      if (!stop.is_null()) {
+        EXPECT_EQ(stop["reason"], "position_envelope") << name << " " << ctrl;
+        EXPECT_GE(stop["time_s"].get<double>(), 40.0) << name << " " << ctrl << ": during the run";
+      }
+    }
+  }
+}
+
+TEST_F(DemoEndToEnd, UieLqgTracksAtLeastThreeTimesBetterThanLqg) {
+  for (const Json& sc : R()["scenarios"]) {
+    const std::string name = sc["name"];
+    for (const char* dof : {"plunge", "pitch"}) {
+      const double uie = Get(sc["runs"]["uie-lqg"], "tracking_nrmse_percent", dof);
+      const double lqg = Get(sc["runs"]["lqg"], "tracking_nrmse_percent", dof);
+      EXPECT_GE(lqg, 3.0 * uie) << name << " " << dof << ": LQG " << lqg << " %, UIE-LQG " << uie;
+    }
+  }
+}
+
+TEST_F(DemoEndToEnd, ReportStatesTheClaimsWithNumbers) {
+  const std::string md = vsds::testing::ReadTextFile(*out_ + "/REPORT.md");
+  EXPECT_NE(md.find("What matches the source's claims"), std::string::npos);
+  EXPECT_NE(md.find("| case1 |"), std::string::npos);
+  EXPECT_NE(md.find("| case2 |"), std::string::npos);
+  EXPECT_EQ(md.find("nan"), std::string::npos) << "a NaN leaked into the report";
+}
+
+}  // namespace
+}  // namespace vsds::demo
