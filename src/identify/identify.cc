@@ -76,16 +76,8 @@ void PoleStatistics(const ModelStructure& s, const Eigen::VectorXd& theta,
   for (int i = 0; i < p; ++i) th[i] = ParamJet(theta[i], i);
   MatrixT<ParamJet> Aj, Bj, Cj, Dj;
   BuildStateSpace(s, th.data(), &Aj, &Bj, &Cj, &Dj);
-  auto value = [](const MatrixT<ParamJet>& m) {
-    Eigen::MatrixXd v(m.rows(), m.cols());
-    for (Eigen::Index i = 0; i < m.size(); ++i) v.data()[i] = m.data()[i].a;
-    return v;
-  };
-  auto deriv = [](const MatrixT<ParamJet>& m, int k) {
-    Eigen::MatrixXd v(m.rows(), m.cols());
-    for (Eigen::Index i = 0; i < m.size(); ++i) v.data()[i] = m.data()[i].v[k];
-    return v;
-  };
+  const auto value = [](const MatrixT<ParamJet>& m) { return JetValues(m); };
+  const auto deriv = [](const MatrixT<ParamJet>& m, int k) { return JetDerivatives(m, k); };
   const Eigen::MatrixXd A = value(Aj), B = value(Bj), C = value(Cj), D = value(Dj);
   Eigen::EigenSolver<Eigen::MatrixXd> es(A);
   const Eigen::VectorXcd lam = es.eigenvalues();

@@ -31,16 +31,8 @@ DiscretizedModel Discretize(const ModelStructure& s, const double* theta) {
   DiscretizedModel dm;
   dm.n = n;
   dm.p = p;
-  auto value = [](const MatrixT<ParamJet>& m) {
-    Eigen::MatrixXd v(m.rows(), m.cols());
-    for (Eigen::Index i = 0; i < m.size(); ++i) v.data()[i] = m.data()[i].a;
-    return v;
-  };
-  auto deriv = [](const MatrixT<ParamJet>& m, int k) {
-    Eigen::MatrixXd v(m.rows(), m.cols());
-    for (Eigen::Index i = 0; i < m.size(); ++i) v.data()[i] = m.data()[i].v[k];
-    return v;
-  };
+  const auto value = [](const MatrixT<ParamJet>& m) { return JetValues(m); };
+  const auto deriv = [](const MatrixT<ParamJet>& m, int k) { return JetDerivatives(m, k); };
   dm.Ad = value(Ad);
   dm.Bd = value(Bd);
   dm.C = value(C);

@@ -46,6 +46,18 @@ struct ModelStructure {
 template <typename T>
 using MatrixT = Eigen::Matrix<T, Eigen::Dynamic, Eigen::Dynamic>;
 
+// The values, and the derivatives with respect to parameter k, of a matrix of parameter jets.
+inline Eigen::MatrixXd JetValues(const MatrixT<ParamJet>& m) {
+  Eigen::MatrixXd v(m.rows(), m.cols());
+  for (Eigen::Index i = 0; i < m.size(); ++i) v.data()[i] = m.data()[i].a;
+  return v;
+}
+inline Eigen::MatrixXd JetDerivatives(const MatrixT<ParamJet>& m, int k) {
+  Eigen::MatrixXd v(m.rows(), m.cols());
+  for (Eigen::Index i = 0; i < m.size(); ++i) v.data()[i] = m.data()[i].v[k];
+  return v;
+}
+
 // The model's matrices for parameters θ (continuous A, B, C, D or discrete ones).
 template <typename T>
 void BuildStateSpace(const ModelStructure& s, const T* theta, MatrixT<T>* A, MatrixT<T>* B,

@@ -31,6 +31,18 @@ double Correlation(const Eigen::VectorXd& a, const Eigen::VectorXd& b, int lag, 
   return s / norm;
 }
 
+// Adds the correlation r at `lag` to the test (after its band is set).
+void Record(int lag, double r, CorrelationTest* t) {
+  ++t->lags_tested;
+  t->lags.push_back(lag);
+  t->values.push_back(r);
+  if (std::abs(r) > t->worst) {
+    t->worst = std::abs(r);
+    t->worst_lag = lag;
+  }
+  if (std::abs(r) > t->band) ++t->lags_outside;
+}
+
 }  // namespace
 
 CorrelationTest ResidualWhitenessTest(const Eigen::VectorXd& e, int max_lag) {
@@ -44,15 +56,7 @@ CorrelationTest ResidualWhitenessTest(const Eigen::VectorXd& e, int max_lag) {
   const double norm = ec.squaredNorm();
   if (!(norm > 0) || max_lag < 1) return t;
   for (int lag = 1; lag <= max_lag; ++lag) {
-    const double r = Correlation(ec, ec, lag, norm);
-    ++t.lags_tested;
-    t.lags.push_back(lag);
-    t.values.push_back(r);
-    if (std::abs(r) > t.worst) {
-      t.worst = std::abs(r);
-      t.worst_lag = lag;
-    }
-    if (std::abs(r) > t.band) ++t.lags_outside;
+    Record(lag, Correlation(ec, ec, lag, norm), &t);
   }
   t.pass = t.lags_outside == 0;
   return t;
@@ -76,15 +80,7 @@ CorrelationTest InputResidualTest(const Eigen::VectorXd& u, const Eigen::VectorX
   t.band = kNormalQuantile99 * std::sqrt(p / static_cast<double>(N));
   const double norm = std::sqrt(ne * nu);
   for (int lag = -max_lag; lag <= max_lag; ++lag) {
-    const double r = Correlation(ec, uc, lag, norm);
-    ++t.lags_tested;
-    t.lags.push_back(lag);
-    t.values.push_back(r);
-    if (std::abs(r) > t.worst) {
-      t.worst = std::abs(r);
-      t.worst_lag = lag;
-    }
-    if (std::abs(r) > t.band) ++t.lags_outside;
+    Record(lag, Correlation(ec, uc, lag, norm), &t);
   }
   t.pass = t.lags_outside == 0;
   return t;

@@ -126,13 +126,19 @@ def fig_tracking(out_dir, case):
             continue
         found = True
         d = read_csv(path)
+        # A 1 s close-up inside the measured window (the last quarter of the run), where the LCO
+        # has settled: the whole run at this scale would be a solid band.
+        t_end = max(d["t_s"])
+        t0 = 0.75 * t_end
+        idx = [i for i, t in enumerate(d["t_s"]) if t0 <= t <= t0 + 1.0]
+        d = {k: [v[i] for i in idx] for k, v in d.items()}
         for row, (ref, meas, label, unit) in enumerate(
                 (("force_ref_n", "force_n", "plunge force", "N"),
                  ("torque_ref_nm", "torque_nm", "pitch torque", "N·m"))):
             ax = axes[row][col]
             ax.plot(d["t_s"], d[ref], lw=1.0, label="reference F_s(true state)")
             ax.plot(d["t_s"], d[meas], lw=0.6, label="measured")
-            ax.set_title(f"{ctrl.upper()}: {label}", fontsize=9)
+            ax.set_title(f"{ctrl.upper()}: {label} (1 s close-up)", fontsize=9)
             ax.set_ylabel(f"[{unit}]")
             ax.grid(alpha=0.3)
             if row == 1:

@@ -12,50 +12,23 @@
 namespace vsds::demo {
 namespace {
 
-class DemoEndToEnd : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
-    DemoOptions o;
-    o.out_dir = vsds::testing::MakeTempDir("demo");
-    // Shortened: 10 s chirps still sweep 1-100 Hz; 40 s runs let the LCO grow (it settles within
-    // ~25 s from α0 = 0.01 rad) and leave the last quarter for the metrics; a smaller NLopt budget.
-    o.chirp_duration_s = 10;
-    o.run_duration_s = 40;
-    o.meso_global_evaluations = 200;
-    o.meso_local_evaluations = 60;
-    o.make_figures = false;
-    summary_ = new DemoSummary(RunDemo(o, nullptr));
-    out_ = new std::string(o.out_dir);
-  }
-  static void TearDownTestSuite() {
-    delete summary_;
-    delete out_;
-  }
-  static const Json& R() { return summary_->results; }
-  static DemoSummary* summary_;
-  static std::string* out_;
-};
-
-DemoSummary* DemoEndToEnd::summary_ = nullptr;
-std::string* DemoEndToEnd::out_ = nullptr;
-
 double Get(const Json& j, const char* a, const char* b) { return j.at(a).at(b).get<double>(); }
 
-TEST_F(DemoEndToEnd, EveryArtifactIsWritten) {
-  ASSERT_TRUE(summary_->run);
+void CheckEveryArtifactIsWritten([[maybe_unused]] const DemoSummary& summary, [[maybe_unused]] const std::string& out) {
+  ASSERT_TRUE(summary.run);
   for (const char* f : {"chirp_plunge.csv", "chirp_pitch_validation.csv", "model_plunge.json",
                         "model_pitch.json", "meso.json", "design.json", "controller.json",
                         "summary_case1_uie-lqg.json", "summary_case2_lqg.json",
                         "summary_case2_ideal.json", "flutter_case1_vg.csv", "results.json",
                         "REPORT.md"}) {
-    EXPECT_TRUE(std::filesystem::exists(*out_ + "/" + f)) << f;
+    EXPECT_TRUE(std::filesystem::exists(out + "/" + f)) << f;
   }
-  EXPECT_EQ(summary_->steps.size(), 7u);
+  EXPECT_EQ(summary.steps.size(), 7u);
 }
 
-TEST_F(DemoEndToEnd, BothDriveModelsFitAtLeast90Percent) {
+void CheckBothDriveModelsFitAtLeast90Percent([[maybe_unused]] const DemoSummary& summary, [[maybe_unused]] const std::string& out) {
   for (const char* dof : {"plunge", "pitch"}) {
-    const Json& r = R()["identification"][dof];
+    const Json& r = summary.results["identification"][dof];
     EXPECT_GE(r["estimation_percent"].get<double>(), 90.0) << dof;
     EXPECT_GE(r["validation_percent"].get<double>(), 90.0) << dof;
     // The identified model is the rig's drive model (issue 6: within 10 % in poles and DC gain).
@@ -64,8 +37,8 @@ TEST_F(DemoEndToEnd, BothDriveModelsFitAtLeast90Percent) {
   }
 }
 
-TEST_F(DemoEndToEnd, UieLqgReachesTheIdealLimitCycleAndLqgSuppressesIt) {
-  for (const Json& sc : R()["scenarios"]) {
+void CheckUieLqgReachesTheIdealLimitCycleAndLqgSuppressesIt([[maybe_unused]] const DemoSummary& summary, [[maybe_unused]] const std::string& out) {
+  for (const Json& sc : summary.results["scenarios"]) {
     const std::string name = sc["name"];
     const Json& ideal = sc["runs"]["ideal"]["flutter"];
     const Json& uie = sc["runs"]["uie-lqg"]["flutter"];
@@ -104,8 +77,8 @@ TEST_F(DemoEndToEnd, UieLqgReachesTheIdealLimitCycleAndLqgSuppressesIt) {
   }
 }
 
-TEST_F(DemoEndToEnd, UieLqgTracksAtLeastThreeTimesBetterThanLqg) {
-  for (const Json& sc : R()["scenarios"]) {
+void CheckUieLqgTracksAtLeastThreeTimesBetterThanLqg([[maybe_unused]] const DemoSummary& summary, [[maybe_unused]] const std::string& out) {
+  for (const Json& sc : summary.results["scenarios"]) {
     const std::string name = sc["name"];
     for (const char* dof : {"plunge", "pitch"}) {
       const double uie = Get(sc["runs"]["uie-lqg"], "tracking_nrmse_percent", dof);
@@ -115,12 +88,51 @@ TEST_F(DemoEndToEnd, UieLqgTracksAtLeastThreeTimesBetterThanLqg) {
   }
 }
 
-TEST_F(DemoEndToEnd, ReportStatesTheClaimsWithNumbers) {
-  const std::string md = vsds::testing::ReadTextFile(*out_ + "/REPORT.md");
+void CheckReportStatesTheClaimsWithNumbers([[maybe_unused]] const DemoSummary& summary, [[maybe_unused]] const std::string& out) {
+  const std::string md = vsds::testing::ReadTextFile(out + "/REPORT.md");
   EXPECT_NE(md.find("What matches the source's claims"), std::string::npos);
   EXPECT_NE(md.find("| case1 |"), std::string::npos);
   EXPECT_NE(md.find("| case2 |"), std::string::npos);
-  EXPECT_EQ(md.find("nan"), std::string::npos) << "a NaN leaked into the report";
+  // Numbers are formatted by the report; a non-finite one would print as "nan" / "inf" or, through
+  // its formatter, "n/a": none may appear in the tables of a complete run.
+  for (const char* bad : {" nan", "-nan", " inf", "n/a"}) {
+    EXPECT_EQ(md.find(bad), std::string::npos) << "'" << bad << "' in the report";
+  }
+}
+
+// One demo run (about a minute) serves every check: each check is a function, not its own TEST,
+// because CTest runs every TEST in a process of its own and would repeat the whole workflow.
+TEST(DemoEndToEnd, WholeWorkflowOnTheSimulatedRigMeetsTheClaims) {
+  DemoOptions o;
+  o.out_dir = vsds::testing::MakeTempDir("demo");
+  // Shortened: 10 s chirps still sweep 1-100 Hz; 40 s runs let the LCO grow (it settles within
+  // ~10 s from α0 = 0.01 rad) and leave the last quarter for the metrics; a smaller NLopt budget.
+  o.chirp_duration_s = 10;
+  o.run_duration_s = 40;
+  o.meso_global_evaluations = 200;
+  o.meso_local_evaluations = 60;
+  o.make_figures = false;
+  const DemoSummary summary = RunDemo(o, nullptr);
+  {
+    SCOPED_TRACE("EveryArtifactIsWritten");
+    CheckEveryArtifactIsWritten(summary, o.out_dir);
+  }
+  {
+    SCOPED_TRACE("BothDriveModelsFitAtLeast90Percent");
+    CheckBothDriveModelsFitAtLeast90Percent(summary, o.out_dir);
+  }
+  {
+    SCOPED_TRACE("UieLqgReachesTheIdealLimitCycleAndLqgSuppressesIt");
+    CheckUieLqgReachesTheIdealLimitCycleAndLqgSuppressesIt(summary, o.out_dir);
+  }
+  {
+    SCOPED_TRACE("UieLqgTracksAtLeastThreeTimesBetterThanLqg");
+    CheckUieLqgTracksAtLeastThreeTimesBetterThanLqg(summary, o.out_dir);
+  }
+  {
+    SCOPED_TRACE("ReportStatesTheClaimsWithNumbers");
+    CheckReportStatesTheClaimsWithNumbers(summary, o.out_dir);
+  }
 }
 
 }  // namespace
