@@ -1,5 +1,6 @@
 #include "common/linear_systems.h"
 
+#include <limits>
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "common/error.h"
@@ -44,6 +45,14 @@ Eigen::MatrixXd DcGain(const StateSpaceModel& m) {
                            ": its DC gain is infinite");
   }
   return m.C * lu.solve(m.B) + m.D;
+}
+
+double FitPercent(const Eigen::Ref<const Eigen::VectorXd>& y,
+                  const Eigen::Ref<const Eigen::VectorXd>& y_hat) {
+  VSDS_CHECK(y.size() == y_hat.size() && y.size() > 0, "FitPercent: sizes");
+  const double den = (y.array() - y.mean()).matrix().norm();
+  if (!(den > 0)) return std::numeric_limits<double>::quiet_NaN();
+  return 100.0 * (1.0 - (y - y_hat).norm() / den);
 }
 
 Eigen::MatrixXd SimulateDiscrete(const Eigen::MatrixXd& Ad, const Eigen::MatrixXd& Bd,

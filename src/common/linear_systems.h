@@ -23,6 +23,11 @@ Eigen::VectorXcd Poles(const StateSpaceModel& model);
 // ComputationError when the model has a pole at s = 0 / z = 1.
 Eigen::MatrixXd DcGain(const StateSpaceModel& model);
 
+// Normalized-RMSE fit in percent, 100·(1 − ‖y − ŷ‖ / ‖y − mean(y)‖) (interfaces.md); NaN when y
+// is constant (the fit is undefined).
+double FitPercent(const Eigen::Ref<const Eigen::VectorXd>& y,
+                  const Eigen::Ref<const Eigen::VectorXd>& y_hat);
+
 // Simulates a discrete model from x0 with inputs u (samples × inputs); returns samples × outputs.
 Eigen::MatrixXd SimulateDiscrete(const Eigen::MatrixXd& Ad, const Eigen::MatrixXd& Bd,
                                  const Eigen::MatrixXd& C, const Eigen::MatrixXd& D,

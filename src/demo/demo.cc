@@ -158,15 +158,6 @@ std::map<std::string, std::vector<double>> ReadLogColumns(const std::string& pat
   return out;
 }
 
-double LawForce(const sim::VirtualLaw& law, double q, double q_dot) {
-  double k = 0.0, qp = 1.0;
-  for (Eigen::Index i = 0; i < law.stiffness_poly.size(); ++i) {
-    k += law.stiffness_poly(i) * qp;
-    qp *= q;
-  }
-  return law.damping * q_dot + k * q;
-}
-
 Json PolesJson(const StateSpaceModel& m) {
   Json poles = Json::array();
   const Eigen::VectorXcd p = Poles(m);
@@ -342,8 +333,8 @@ void WriteRunPlot(const std::string& log_path, const std::string& plot_path,
     h[k] = truth ? c.at("true_h_m")[k] : c.at("h_m")[k];
     a[k] = truth ? c.at("true_alpha_rad")[k] : c.at("alpha_rad")[k];
     const double scale = c.at("law_scale")[k];
-    fr[k] = truth ? scale * LawForce(s.plunge, h[k], c.at("true_h_dot_m_s")[k]) : NAN;
-    tr[k] = truth ? scale * LawForce(s.pitch, a[k], c.at("true_alpha_dot_rad_s")[k]) : NAN;
+    fr[k] = truth ? scale * s.plunge.Force(h[k], c.at("true_h_dot_m_s")[k]) : NAN;
+    tr[k] = truth ? scale * s.pitch.Force(a[k], c.at("true_alpha_dot_rad_s")[k]) : NAN;
   }
   // 10 kHz → 500 Hz in the figure data: the LCO is at 2-3 Hz, the force loop's error up to ~100 Hz.
   WriteColumns(plot_path,

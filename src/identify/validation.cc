@@ -11,12 +11,6 @@
 
 namespace vsds::identify {
 
-double FitPercent(const Eigen::VectorXd& y, const Eigen::VectorXd& yhat) {
-  const double den = (y.array() - y.mean()).matrix().norm();
-  if (!(den > 0)) return std::numeric_limits<double>::quiet_NaN();
-  return 100.0 * (1.0 - (y - yhat).norm() / den);
-}
-
 namespace {
 
 // Normalized correlation Σ_k a[k] b[k−lag] / sqrt(Σa² Σb²) (lag may be negative).

@@ -6,13 +6,15 @@
 #include <string>
 #include <vector>
 
+#include "common/linear_systems.h"
+
 #include "common/state_space.h"
 
 namespace vsds::identify {
 
 // 100·(1 − ‖y − ŷ‖ / ‖y − mean(y)‖) (interfaces.md). −inf-free: a constant y gives −100·‖y−ŷ‖ >
 // ... guarded: returns NaN when ‖y − mean(y)‖ = 0.
-double FitPercent(const Eigen::VectorXd& y, const Eigen::VectorXd& yhat);
+using vsds::FitPercent;  // common/linear_systems.h
 
 // Two-sided 99 % quantile of the standard normal distribution: the band of a correlation test.
 constexpr double kNormalQuantile99 = 2.5758293035489004;

@@ -46,15 +46,9 @@ std::string ChirpSummary::BriefReport() const {
 
 double FitPercent(const std::vector<double>& y, const std::vector<double>& y_hat) {
   VSDS_CHECK(y.size() == y_hat.size() && !y.empty(), "FitPercent: sizes");
-  double mean = 0.0;
-  for (double v : y) mean += v;
-  mean /= static_cast<double>(y.size());
-  double e2 = 0.0, d2 = 0.0;
-  for (size_t i = 0; i < y.size(); ++i) {
-    e2 += (y[i] - y_hat[i]) * (y[i] - y_hat[i]);
-    d2 += (y[i] - mean) * (y[i] - mean);
-  }
-  return 100.0 * (1.0 - std::sqrt(e2 / d2));
+  const auto n = static_cast<Eigen::Index>(y.size());
+  return vsds::FitPercent(Eigen::Map<const Eigen::VectorXd>(y.data(), n),
+                          Eigen::Map<const Eigen::VectorXd>(y_hat.data(), n));
 }
 
 std::vector<double> SimulateModelOnInput(const StateSpaceModel& model, const std::vector<double>& u,

@@ -57,6 +57,7 @@ struct ChirpSummary {
 ChirpLog RunChirp(const RigParameters& rig, const ChirpOptions& options, ChirpSummary* summary);
 
 // 100·(1 − ‖y − ŷ‖ / ‖y − mean(y)‖).
+// vsds::FitPercent (common/linear_systems.h) on std::vector data.
 double FitPercent(const std::vector<double>& y, const std::vector<double>& y_hat);
 
 // Simulates a continuous SISO model under ZOH at rate_hz from zero state with `delay` samples of
