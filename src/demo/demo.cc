@@ -515,6 +515,7 @@ DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::st
       if (rr.fault != "none") {
         summary.warnings.push_back(stem + " ended in FAULT: " + rr.fault);
       }
+      for (const std::string& w : rr.warnings) summary.warnings.push_back(stem + ": " + w);
       WriteRunPlot(ro.log_path, out + "/plot_" + stem + ".csv", scenario);
       sc["runs"][ctrl] = rr.summary;
       sc["runs"][ctrl]["summary_file"] = "summary_" + std::string(case_name) + "_" + ctrl + ".json";

@@ -321,6 +321,9 @@ RunReport ExecuteRun(const RunOptions& o) {
   s["running_samples"] = r.trace.size();
   s["final_state"] = report.final_state;
   s["safe_stop"] = safe_stop;
+  // Every warning of the run (law mismatch, real-time set-up refusals), so a summary read later
+  // says what the printed run said.
+  s["warnings"] = report.warnings;
   s["realtime_setup"] = {{"memory_locked", r.realtime_setup.memory_locked},
                          {"fifo_scheduling", r.realtime_setup.fifo_scheduling},
                          {"cpu_pinned", r.realtime_setup.cpu_pinned},

@@ -48,31 +48,26 @@ void CheckUieLqgReachesTheIdealLimitCycleAndLqgSuppressesIt([[maybe_unused]] con
     const double ratio_a = uie["alpha_amplitude_rad"].get<double>() /
                            ideal["alpha_amplitude_rad"].get<double>();
     const double ratio_h = uie["h_amplitude_m"].get<double>() / ideal["h_amplitude_m"].get<double>();
-    if (name == "case1") {
-      // Issue 8: within 25 % of the ideal-spring amplitude.
-      EXPECT_NEAR(ratio_a, 1.0, 0.25) << name;
-      EXPECT_NEAR(ratio_h, 1.0, 0.25) << name;
-    } else {
-      // Documented behaviour (data/designs/README.md, REPORT.md): in case 2 flutter starts and
-      // develops under UIE-LQG, but the limit cycle is about twice the ideal springs' pitch
-      // amplitude with every weight set tried; this bounds that finding so a regression shows.
-      EXPECT_GT(ratio_a, 1.5) << name;
-      EXPECT_LT(ratio_a, 2.5) << name;
+    // Issue 8: within 25 % of the ideal-spring amplitude, in both scenarios.
+    EXPECT_NEAR(ratio_a, 1.0, 0.25) << name;
+    EXPECT_NEAR(ratio_h, 1.0, 0.25) << name;
+    // The rig must have tracked the scenario's own law (a design that bakes in another case's law
+    // makes the comparison with the ideal springs meaningless; vsds run warns about it).
+    for (const char* ctrl : {"uie-lqg", "lqg"}) {
+      for (const Json& w : sc["runs"][ctrl].value("warnings", Json::array())) {
+        EXPECT_EQ(w.get<std::string>().find("virtual law"), std::string::npos)
+            << name << " " << ctrl << ": " << w.get<std::string>();
+      }
     }
     // Standard LQG: the rig's inertia and friction leak into the felt force and flutter does not
     // develop: its oscillation stays well below the ideal amplitude (half, at most).
     EXPECT_LT(lqg["alpha_amplitude_rad"].get<double>(),
               0.5 * ideal["alpha_amplitude_rad"].get<double>())
         << name;
-    // No FAULT while running. Ramping the virtual stiffness down at the planned stop, above the
-    // flutter speed and in a large limit cycle (case 2), can trip the position envelope; that is
-    // the supervisor doing its job after the measured window (documented in REPORT.md).
+    // No FAULT, neither in the run nor in the ramped stop.
     for (const char* ctrl : {"uie-lqg", "lqg"}) {
-      const Json& stop = sc["runs"][ctrl]["safe_stop"];
-      if (!stop.is_null()) {
-        EXPECT_EQ(stop["reason"], "position_envelope") << name << " " << ctrl;
-        EXPECT_GE(stop["time_s"].get<double>(), 40.0) << name << " " << ctrl << ": during the run";
-      }
+      EXPECT_TRUE(sc["runs"][ctrl]["safe_stop"].is_null()) << name << " " << ctrl << ": "
+                                                          << sc["runs"][ctrl]["safe_stop"].dump();
     }
   }
 }
@@ -84,6 +79,10 @@ void CheckUieLqgTracksAtLeastThreeTimesBetterThanLqg([[maybe_unused]] const Demo
       const double uie = Get(sc["runs"]["uie-lqg"], "tracking_nrmse_percent", dof);
       const double lqg = Get(sc["runs"]["lqg"], "tracking_nrmse_percent", dof);
       EXPECT_GE(lqg, 3.0 * uie) << name << " " << dof << ": LQG " << lqg << " %, UIE-LQG " << uie;
+      // The source's claim: displacement-to-force phase lag at most 4 degrees at the 2-3 Hz LCO
+      // (either sign: a lead adds damping the ideal spring does not have).
+      const double lag = Get(sc["runs"]["uie-lqg"], "phase_lag_deg", dof);
+      EXPECT_LE(std::abs(lag), 4.0) << name << " " << dof;
     }
   }
 }
