@@ -224,11 +224,15 @@ function op_step(req)
   % (see there for the equations); law file written by run_peers.py.
   law = jsondecode(fileread(req.law));
   T = 1 / law.rate_hz;
-  % MESO as vsds runs it: held-n exact step, transition matrices tabulated on n = 0:1/64:1.
-  tab = law.meso_table;
+  % MESO as vsds runs it (observer/meso.h): exact step with a first-order hold of the measurement,
+  % n held at its midpoint value, Phi/gamma tabulated on n = 0:1/64:1 (see peers_scipy_server.py).
+  tab = law.meso_phi;
+  gtab = law.meso_gamma;
+  lin2 = law.meso_linear_region_squared_error;
   nint = size(tab, 1) - 1;
   for i = 1:nint + 1
     Phi{i} = reshape(tab(i, :, :), 3, 3);
+    Gam{i} = reshape(gtab(i, :), 3, 1);
   end
   names = {'plunge', 'pitch'};
   for k = 1:2
@@ -248,23 +252,37 @@ function op_step(req)
   checksum = 0;
   for rep = 1:req.repeats
     Z = [q_meas(1, :); 0 0; 0 0];
+    y_prev = q_meas(1, :);
     for k = 1:2
       st{k}.x = zeros(size(D{k}.Ad, 1), 1); st{k}.xw = 0; st{k}.xf = 0; st{k}.u = 0;
     end
     u_out = [0; 0];
     s = tic;
     for i = 1:n
-      % MESO: z <- [y;0;0] + Phi(n) (z - [y;0;0]), n = 1/sqrt(e'e + 1) held over the step
+      % MESO: E = Z - [y_prev; 0; 0]; E <- Phi(n) E + gamma(n) slope; Z = E + [y; 0; 0]
       y2 = q_meas(i, :);
-      e = Z(1, :) - y2;
-      g = 1 / sqrt(e * e' + 1);
-      t = g * nint;
-      j = min(max(floor(t), 0), nint - 1);
-      w = t - j;
-      P = (1 - w) * Phi{j + 1} + w * Phi{j + 2};
-      Z(1, :) = Z(1, :) - y2;
-      Z = P * Z;
+      E = Z;
+      E(1, :) = E(1, :) - y_prev;
+      slope = (y2 - y_prev) / T;
+      e0 = E(1, :);
+      if e0 * e0' < lin2
+        j = nint - 1; w = 1;
+      else
+        t = nint / sqrt(e0 * e0' + 1); j = min(max(floor(t), 0), nint - 1); w = t - j;
+      end
+      r0 = (1 - w) * Phi{j + 1}(1, :) + w * Phi{j + 2}(1, :);
+      g0 = (1 - w) * Gam{j + 1}(1) + w * Gam{j + 2}(1);
+      em = 0.5 * (e0 + (r0 * E + g0 * slope));
+      if em * em' < lin2
+        P = Phi{nint + 1}; G = Gam{nint + 1};
+      else
+        t = nint / sqrt(em * em' + 1); j = min(max(floor(t), 0), nint - 1); w = t - j;
+        P = (1 - w) * Phi{j + 1} + w * Phi{j + 2};
+        G = (1 - w) * Gam{j + 1} + w * Gam{j + 2};
+      end
+      Z = P * E + G * slope;
       Z(1, :) = Z(1, :) + y2;
+      y_prev = y2;
       z1 = Z(1, :); z2 = Z(2, :);
       for k = 1:2
         d = D{k};

@@ -73,9 +73,11 @@ class DofState:
 def op_step(req):
   """The runtime's per-period control law (system.md sections 4-5, discrete form), for both DOFs:
 
-    MESO as vsds runs it (observer/meso.h): e = z1 - q, g = 1/sqrt(e'e + 1) held over the step,
-        Z <- [q; 0; 0] + Phi(g) (Z - [q; 0; 0]) with Phi interpolated linearly in g between the 65
-        tabulated exact transitions expm(A(g_i) T)  (Z is 3x2: rows z1, z2, z3; one column per DOF)
+    MESO as vsds runs it (observer/meso.h): error coordinates E = Z - [q_prev; 0; 0], slope
+        s = (q - q_prev)/T, E <- Phi(n) E + gamma(n) s, Z = E + [q; 0; 0], with n = 1/sqrt(e'e + 1)
+        held at its value for the midpoint error (start error + error predicted with the start n)/2,
+        Phi/gamma interpolated linearly in n between the 65 tabulated exact nodes, and the exact
+        n = 1 node when e'e < 1e-6  (Z is 3x2: rows z1, z2, z3; one column per DOF)
     reference per DOF:  r = sign * (c z2 + k(z1) z1),  k(q) = sum k_i q^i
     UIE-LQG per DOF:    yhat = C x; innov = y - yhat; de = Cf xf + Kd innov
         uc = -Kx x - Kw xw + Kr r;  u = uc - de;  slew limit then voltage limit
@@ -85,8 +87,15 @@ def op_step(req):
   with open(req["law"]) as f:
     law = json.load(f)
   T = 1.0 / law["rate_hz"]
-  table = np.array(law["meso_table"])
+  table = np.array(law["meso_phi"])
+  gtab = np.array(law["meso_gamma"])
   nint = table.shape[0] - 1
+  lin2 = float(law["meso_linear_region_squared_error"])
+
+  def locate(nv):
+    t = nv * nint
+    j = min(max(int(t), 0), nint - 1)
+    return j, t - j
   dofs = []
   for name in ("plunge", "pitch"):
     d = law["dofs"][name]
@@ -106,6 +115,7 @@ def op_step(req):
   for _ in range(int(req["repeats"])):
     Z = np.zeros((3, 2))
     Z[0] = q_meas[0]
+    y_prev = q_meas[0].copy()
     states = []
     for d in dofs:
       s = DofState()
@@ -116,15 +126,23 @@ def op_step(req):
     t0 = time.perf_counter()
     for i in range(n):
       y2 = q_meas[i]
-      e = Z[0] - y2
-      g = 1.0 / np.sqrt(e @ e + 1.0)
-      t = g * nint
-      j = min(max(int(t), 0), nint - 1)
-      w = t - j
-      P = (1.0 - w) * table[j] + w * table[j + 1]
-      Z[0] -= y2
-      Z = P @ Z
+      E = Z.copy()
+      E[0] -= y_prev
+      slope = (y2 - y_prev) / T
+      e0 = E[0]
+      j, w = (nint - 1, 1.0) if e0 @ e0 < lin2 else locate(1.0 / np.sqrt(e0 @ e0 + 1.0))
+      r0 = (1.0 - w) * table[j][0] + w * table[j + 1][0]
+      g0 = (1.0 - w) * gtab[j][0] + w * gtab[j + 1][0]
+      em = 0.5 * (e0 + (r0 @ E + g0 * slope))
+      if em @ em < lin2:
+        P, G = table[nint], gtab[nint]
+      else:
+        j, w = locate(1.0 / np.sqrt(em @ em + 1.0))
+        P = (1.0 - w) * table[j] + w * table[j + 1]
+        G = (1.0 - w) * gtab[j] + w * gtab[j + 1]
+      Z = P @ E + np.outer(G, slope)
       Z[0] += y2
+      y_prev = y2
       z1, z2 = Z[0], Z[1]
       for k in range(2):
         d = dofs[k]

@@ -773,15 +773,20 @@ MESO_TABLE_INTERVALS = 64  # observer/meso.h kTransitionTableIntervals
 
 
 def meso_table(meso, rate_hz):
-  """expm(A(n) T) for n = 0, 1/64, ..., 1 with A(n) = [[-p1,1,0],[-p2 n,0,1],[-p3 n,0,0]]
-  (observer/meso.h's held-n exact discretization, which the peers' step evaluates the same way)."""
+  """Φ(n) = expm(A(n) T) and γ(n) = ∫₀ᵀ expm(A(n) σ) dσ · [-1, 0, 0]ᵀ for n = 0, 1/64, ..., 1, with
+  A(n) = [[-p1,1,0],[-p2 n,0,1],[-p3 n,0,0]]: observer/meso.h's exact discretization with a
+  first-order hold of the measurement (one augmented expm per node, as vsds computes it)."""
   import scipy.linalg
-  out = []
+  phi, gamma = [], []
   for i in range(MESO_TABLE_INTERVALS + 1):
     n = i / MESO_TABLE_INTERVALS
-    A = np.array([[-meso["p1"], 1, 0], [-meso["p2"] * n, 0, 1], [-meso["p3"] * n, 0, 0]])
-    out.append(scipy.linalg.expm(A / rate_hz).tolist())
-  return out
+    M = np.zeros((4, 4))
+    M[:3, :3] = np.array([[-meso["p1"], 1, 0], [-meso["p2"] * n, 0, 1], [-meso["p3"] * n, 0, 0]]) / rate_hz
+    M[0, 3] = -1.0 / rate_hz
+    E = scipy.linalg.expm(M)
+    phi.append(E[:3, :3].tolist())
+    gamma.append(E[:3, 3].tolist())
+  return {"phi": phi, "gamma": gamma}
 
 
 def law_from_controller_config(path):
@@ -861,7 +866,10 @@ def step_section(vsds, octave, scipy_peer, models, work, quick, notes):
         notes.append("vsds synthesize failed (%s); stand-in gains used" % se.strip()[-160:])
   if law is None:
     law = standin_law(models)
-  law["meso_table"] = meso_table(law["meso"], law["rate_hz"])
+  table = meso_table(law["meso"], law["rate_hz"])
+  law["meso_phi"], law["meso_gamma"] = table["phi"], table["gamma"]
+  # observer/meso.cc kLinearRegionSquaredError: below it the step uses the exact n = 1 node.
+  law["meso_linear_region_squared_error"] = 1e-6
   law_path = os.path.join(work, "control_law.json")
   write_json(law_path, law)
   notes.append("Runtime step gains: " + law["source"] + ".")
@@ -934,7 +942,7 @@ def render_step(res):
           "equations and gains in each implementation (%s). Median over repeated runs of the loop inside "
           "one process, divided by the number of periods; no I/O. The vsds row is "
           "observer::DiscreteMeso + control::DofController ×2 compiled (vsds_peers_timer); the peers run "
-          "the same held-n exact MESO step (same 65-entry transition table) and the same gain sets." % res["law"]
+          "the same exact MESO step (first-order hold of the measurement, n held at its midpoint value, the same 65-entry Φ/γ tables) and the same gain sets." % res["law"]
           + checksum_text(res.get("checksums", {})))
 
 
