@@ -19,6 +19,9 @@ void AddDemoCommand(CLI::App& app, const char* name, const char* purpose) {
   sub->add_option("--run-duration", opts->run_duration_s,
                   "Seconds per closed-loop run (the LCO metrics use the last quarter)")
       ->capture_default_str();
+  sub->add_option("--realtime-duration", opts->realtime_run_s,
+                  "Seconds of the extra real-time run for the timing figures (0: skip it)")
+      ->capture_default_str();
   sub->add_option("--rate-hz", opts->rate_hz, "Loop rate")->capture_default_str();
   sub->add_option("--seed", opts->seed, "Rig noise seed")->capture_default_str();
   sub->add_option("--meso-evaluations", opts->meso_global_evaluations,

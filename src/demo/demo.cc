@@ -54,6 +54,10 @@ bool DemoOptions::IsValid(std::string* error) const {
     *error = "demo: run duration must be at least 4 s (metrics use the last quarter)";
     return false;
   }
+  if (!(realtime_run_s == 0.0 || (realtime_run_s >= 1.0 && realtime_run_s <= 600.0))) {
+    *error = "demo: the real-time run must be 0 (skipped) or 1-600 s";
+    return false;
+  }
   if (!(rate_hz >= 1000.0 && rate_hz <= 20000.0)) {
     *error = "demo: rate_hz must be within 1-20 kHz";
     return false;
@@ -376,7 +380,7 @@ DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::st
   R["format"] = "vsds.demo-results/1";
   R["vsds_version"] = kVersion;
   R["options"] = {{"chirp_duration_s", o.chirp_duration_s}, {"run_duration_s", o.run_duration_s},
-                  {"rate_hz", o.rate_hz}, {"seed", o.seed}};
+                  {"realtime_run_s", o.realtime_run_s}, {"rate_hz", o.rate_hz}, {"seed", o.seed}};
 
   // 1. Chirp experiments, airfoil restrained: estimation (seed) and validation (seed + 1).
   progress.Begin("chirp");
@@ -523,7 +527,28 @@ DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::st
     scenarios.push_back(sc);
   }
   R["scenarios"] = scenarios;
-  progress.End("2 scenarios x (ideal, UIE-LQG, LQG), " + Fmt(o.run_duration_s, 3) + " s each");
+  std::string run_brief = "2 scenarios x (ideal, UIE-LQG, LQG), " + Fmt(o.run_duration_s, 3) + " s each";
+  if (o.realtime_run_s > 0) {
+    // The same run with the absolute-deadline loop timer: what the rig would see for timing.
+    runtime::RunOptions ro;
+    ro.config_path = out + "/controller.json";
+    ro.scenario_path = src + "/data/scenarios/case1.json";
+    ro.rig = "sim";
+    ro.controller = kControllers[0];
+    ro.duration_s = o.realtime_run_s;
+    ro.seed = o.seed;
+    ro.realtime = true;
+    ro.summary_path = out + "/summary_case1_uie-lqg_realtime.json";
+    const runtime::RunReport rr = runtime::ExecuteRun(ro);
+    if (rr.fault != "none") {
+      summary.warnings.push_back("real-time run ended in FAULT: " + rr.fault);
+    }
+    for (const std::string& w : rr.warnings) summary.warnings.push_back("real-time run: " + w);
+    R["realtime_run"] = rr.summary;
+    R["realtime_run"]["summary_file"] = "summary_case1_uie-lqg_realtime.json";
+    run_brief += "; real-time " + Fmt(o.realtime_run_s, 3) + " s, " + rr.final_state;
+  }
+  progress.End(run_brief);
 
   // 6. Linear flutter boundaries.
   progress.Begin("flutter");

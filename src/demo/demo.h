@@ -5,7 +5,8 @@
 //   2 identify  identify::Identify           order 2, validated on the second chirp
 //   3 meso      observer_tuning::TuneMeso    for the rig's encoders at the loop rate
 //   4 synthesize synthesis::Synthesize       data/designs/tuned.json weights on the new models
-//   5 run       runtime::ExecuteRun          both scenarios: UIE-LQG, standard LQG, ideal springs
+//   5 run       runtime::ExecuteRun          both scenarios: UIE-LQG, standard LQG, ideal springs;
+//                                            plus one short real-time run for the timing figures
 //   6 flutter   analysis::FindFlutterBoundary
 //   7 report    REPORT.md + results.json + figures (src/report/plot_demo.py, python3-matplotlib)
 #include <functional>
@@ -27,6 +28,11 @@ struct DemoOptions {
   // Closed-loop run time per scenario and controller. The LCO of case 1/2 needs ~20-30 s to grow
   // from α0 = 0.01 rad and the metrics use the last quarter, so 60 s leaves a settled window.
   double run_duration_s = 60.0;
+  // One more case-1 UIE-LQG run with the real-time loop timer (`vsds run --realtime`) for the
+  // report's step-time and overrun figures; 0 skips it. 5 s is 50 000 periods, enough for a
+  // p99 and a worst case, and short enough to stay inside the 1000-overrun budget on a loaded VM
+  // (~1 % of periods overrun here). Its motion is not used for the flutter figures.
+  double realtime_run_s = 5.0;
   double rate_hz = 10000.0;  // loop rate of chirp, observer, controller and runs
   uint64_t seed = 1;         // rig noise seed of the estimation chirp and the runs (+1: validation)
   // NLopt budget of the MESO tuning (global, local evaluations); the defaults of vsds meso tune.

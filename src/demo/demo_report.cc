@@ -259,8 +259,38 @@ void WriteReport(const std::string& out, const Json& R) {
     }
   }
   md << "\nLock-step runs have no deadline (they run as fast as possible), so misses are 0 by "
-        "construction; the real-time figures (`--realtime`, 10 kHz) are in the README's runtime "
-        "section.\n\n";
+        "construction.\n\n";
+  if (R.contains("realtime_run") && R["realtime_run"].is_object()) {
+    const Json& rt = R["realtime_run"];
+    const RunNumbers r = Numbers(rt);
+    const Json ov = rt.value("overruns", Json::object());
+    const Json wake = rt.value("wake_latency_ns", Json::object());
+    const Json setup = rt.value("realtime_setup", Json::object());
+    const double periods = Num(rt, "periods");
+    md << "### Real-time run (`--realtime`, " << F(Num(rt, "rate_hz"), 0) << " Hz, "
+       << F(Num(rt, "duration_s"), 0) << " s, case1 UIE-LQG)\n\n"
+       << "`vsds run --config controller.json --scenario data/scenarios/case1.json --rig sim "
+          "--realtime --duration "
+       << F(Num(rt, "duration_s"), 0)
+       << " --summary summary_case1_uie-lqg_realtime.json`: the loop sleeps to absolute "
+          "deadlines (clock_nanosleep on CLOCK_MONOTONIC) and the simulated rig is stepped "
+          "inside the period, so its cost counts against the budget.\n\n"
+       << "| periods | step p50 / p99 / max [ns] | wake latency p50 / p99 / max [µs] | "
+          "overruns (share) | longest run of overruns | memory locked / SCHED_FIFO / CPU pinned | "
+          "final state |\n|---|---|---|---|---|---|---|\n"
+       << "| " << F(periods, 0) << " | " << F(r.p50, 0) << " / " << F(r.p99, 0) << " / "
+       << F(r.max, 0) << " | " << F(Num(wake, "p50") / 1e3, 1) << " / "
+       << F(Num(wake, "p99") / 1e3, 1) << " / " << F(Num(wake, "max") / 1e3, 1) << " | "
+       << F(Num(ov, "total"), 0) << " (" << F(100.0 * Num(ov, "total") / periods, 2) << " %) | "
+       << F(Num(ov, "longest_consecutive"), 0) << " | "
+       << (setup.value("memory_locked", false) ? "yes" : "no") << " / "
+       << (setup.value("fifo_scheduling", false) ? "yes" : "no") << " / "
+       << (setup.value("cpu_pinned", false) ? "yes" : "no") << " | " << r.final_state << " |\n\n"
+       << "An overrun is a period whose work ended after its deadline; the supervisor faults after "
+          "10 consecutive or 1000 in total (`vsds run` options). This machine is a shared 2-core "
+          "VM without an RT kernel, so the worst case reflects its scheduler, not the loop's "
+          "cost (step p99 above).\n\n";
+  }
 
   // ---- claims
   bool fits = true;

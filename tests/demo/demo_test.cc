@@ -19,7 +19,8 @@ void CheckEveryArtifactIsWritten([[maybe_unused]] const DemoSummary& summary, [[
   for (const char* f : {"chirp_plunge.csv", "chirp_pitch_validation.csv", "model_plunge.json",
                         "model_pitch.json", "meso.json", "design.json", "controller.json",
                         "summary_case1_uie-lqg.json", "summary_case2_lqg.json",
-                        "summary_case2_ideal.json", "flutter_case1_vg.csv", "results.json",
+                        "summary_case2_ideal.json", "summary_case1_uie-lqg_realtime.json",
+                        "flutter_case1_vg.csv", "results.json",
                         "REPORT.md"}) {
     EXPECT_TRUE(std::filesystem::exists(out + "/" + f)) << f;
   }
@@ -108,6 +109,9 @@ TEST(DemoEndToEnd, WholeWorkflowOnTheSimulatedRigMeetsTheClaims) {
   // ~10 s from α0 = 0.01 rad) and leave the last quarter for the metrics; a smaller NLopt budget.
   o.chirp_duration_s = 10;
   o.run_duration_s = 40;
+  // The real-time run is only exercised (its timing figures are never asserted: a loaded CI
+  // machine may even fault it on the overrun budget, which the report then states).
+  o.realtime_run_s = 2;
   o.meso_global_evaluations = 200;
   o.meso_local_evaluations = 60;
   o.make_figures = false;
