@@ -11,6 +11,11 @@ const char* TimeDomainName(TimeDomain d) {
   return d == TimeDomain::kContinuous ? "continuous" : "discrete";
 }
 
+bool IsWholeNumberOfSamples(double delay_s, double sample_time_s) {
+  const double samples = delay_s / sample_time_s;
+  return std::abs(samples - std::round(samples)) <= kWholeSampleTolerance * std::max(1.0, samples);
+}
+
 namespace {
 std::string Shape(const Eigen::MatrixXd& m) {
   return std::to_string(m.rows()) + "x" + std::to_string(m.cols());
@@ -36,6 +41,14 @@ std::string StateSpaceModel::Validate() const {
   if (time_domain == TimeDomain::kDiscrete && !(sample_time_s > 0.0 && std::isfinite(sample_time_s))) {
     return "a discrete model needs sample_time_s > 0";
   }
+  if (!(input_delay_s >= 0.0 && std::isfinite(input_delay_s))) {
+    return "input_delay_s must be a finite number >= 0";
+  }
+  if (time_domain == TimeDomain::kDiscrete && input_delay_s > 0.0 &&
+      !IsWholeNumberOfSamples(input_delay_s, sample_time_s)) {
+    return "input_delay_s of a discrete model must be a whole number of samples (sample_time_s " +
+           std::to_string(sample_time_s) + " s)";
+  }
   return "";
 }
 
@@ -53,6 +66,7 @@ Json ModelToJson(const StateSpaceModel& m) {
   j["B"] = MatrixToJson(m.B);
   j["C"] = MatrixToJson(m.C);
   j["D"] = MatrixToJson(m.D);
+  if (m.input_delay_s != 0.0) j["input_delay_s"] = m.input_delay_s;
   j["fit"] = m.fit;
   j["identification"] = m.identification;
   return j;
@@ -86,6 +100,15 @@ StateSpaceModel ModelFromJson(const JsonReader& r) {
     m.D = r.GetMatrix("D");
   } else {
     m.D = Eigen::MatrixXd::Zero(m.C.rows(), m.B.cols());
+  }
+  if (r.Has("input_delay_s")) {
+    m.input_delay_s = r.GetDouble("input_delay_s");
+    if (!(m.input_delay_s >= 0.0)) r.Fail("input_delay_s", "expected a delay in seconds >= 0");
+    if (m.time_domain == TimeDomain::kDiscrete &&
+        !IsWholeNumberOfSamples(m.input_delay_s, m.sample_time_s)) {
+      r.Fail("input_delay_s", "a discrete model's delay must be a whole number of samples of " +
+                                  std::to_string(m.sample_time_s) + " s");
+    }
   }
   if (r.Has("fit")) m.fit = r.Child("fit").Raw();
   if (r.Has("identification")) m.identification = r.Child("identification").Raw();

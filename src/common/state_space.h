@@ -3,6 +3,9 @@
 // vsds.model/1 (see ../shared/spec/interfaces.md):
 //   continuous:  x' = A x + B u,          y = C x + D u
 //   discrete:    x[k+1] = A x[k] + B u[k], y[k] = C x[k] + D u[k],  sample time sample_time_s
+// with an optional pure input delay τ = input_delay_s (u(t − τ), u[k − τ/Ts]) in front of B and D.
+// JSON key "input_delay_s" (absent = 0, written only when nonzero so that delay-free files and their
+// hashes are unchanged); a discrete model's delay must be a whole number of samples.
 #include <Eigen/Dense>
 #include <string>
 
@@ -25,6 +28,10 @@ struct StateSpaceModel {
   // Sample time of a discrete model in seconds; 0 for continuous models.
   double sample_time_s = 0.0;
   Eigen::MatrixXd A, B, C, D;
+  // Pure input delay in seconds (dead time between the input and its action on the state and the
+  // feedthrough), >= 0. common/linear_systems.h discretizes it exactly (DiscretizeZohDelayed,
+  // DelayAugmentedDiscrete).
+  double input_delay_s = 0.0;
   SignalInfo input{"u", "V"};
   SignalInfo output{"y", ""};
   // Free-form blocks carried through unchanged: fit percentages and identification diagnostics.
@@ -38,6 +45,11 @@ struct StateSpaceModel {
   // Empty string when consistent; otherwise what is wrong (shapes, finiteness, sample time).
   std::string Validate() const;
 };
+
+// Relative tolerance of "a whole number of samples" for discrete delays: 1e-9 covers the rounding
+// of a delay written as d·Ts in decimal, far below any physical sub-sample delay.
+constexpr double kWholeSampleTolerance = 1e-9;
+bool IsWholeNumberOfSamples(double delay_s, double sample_time_s);
 
 // vsds.model/1. ModelFromJson validates and throws InputError naming the file and key.
 Json ModelToJson(const StateSpaceModel& model);
