@@ -16,8 +16,22 @@ DiscretizedModel Discretize(const ModelStructure& s, const double* theta) {
   for (int i = 0; i < p; ++i) th[i] = ParamJet(theta[i], i);
   MatrixT<ParamJet> A, B, C, D;
   BuildStateSpace(s, th.data(), &A, &B, &C, &D);
-  MatrixT<ParamJet> Ad, Bd;
-  if (s.time_domain == TimeDomain::kContinuous) {
+  MatrixT<ParamJet> Ad, Bd, Bd1;
+  if (s.time_domain == TimeDomain::kContinuous && s.has_fractional_delay()) {
+    // ε = fraction·Ts: Ad = e^{A(Ts−ε)} e^{Aε}, Γ₀ = ∫₀^{Ts−ε} e^{As} ds B,
+    // Γ₁ = e^{A(Ts−ε)} ∫₀^ε e^{As} ds B, from two exponentials of [A B; 0 0] (jets through both).
+    const ParamJet eps = (s.fit_delay ? th[s.delay_param_index()] : ParamJet(s.delay_fraction)) *
+                         ParamJet(s.sample_time_s);
+    MatrixT<ParamJet> M = MatrixT<ParamJet>::Zero(n + 1, n + 1);
+    M.topLeftCorner(n, n) = A;
+    M.topRightCorner(n, 1) = B;
+    const MatrixT<ParamJet> late = ExpmTaylor(MatrixT<ParamJet>(M * (ParamJet(s.sample_time_s) - eps)));
+    const MatrixT<ParamJet> early = ExpmTaylor(MatrixT<ParamJet>(M * eps));
+    const MatrixT<ParamJet> late_A = late.topLeftCorner(n, n);
+    Ad = late_A * early.topLeftCorner(n, n);
+    Bd = late.topRightCorner(n, 1);
+    Bd1 = late_A * early.topRightCorner(n, 1);
+  } else if (s.time_domain == TimeDomain::kContinuous) {
     MatrixT<ParamJet> M = MatrixT<ParamJet>::Zero(n + 1, n + 1);
     M.topLeftCorner(n, n) = A * ParamJet(s.sample_time_s);
     M.topRightCorner(n, 1) = B * ParamJet(s.sample_time_s);
@@ -43,6 +57,10 @@ DiscretizedModel Discretize(const ModelStructure& s, const double* theta) {
     dm.dC.push_back(deriv(C, k));
     dm.dD.push_back(deriv(D, k));
   }
+  if (Bd1.size() > 0) {
+    dm.Bd1 = value(Bd1);
+    for (int k = 0; k < p; ++k) dm.dBd1.push_back(deriv(Bd1, k));
+  }
   return dm;
 }
 
@@ -51,6 +69,7 @@ StateSpaceModel ModelFor(const ModelStructure& s, const Eigen::VectorXd& theta) 
   BuildStateSpace<double>(s, theta.data(), &m.A, &m.B, &m.C, &m.D);
   m.time_domain = s.time_domain;
   m.sample_time_s = s.time_domain == TimeDomain::kDiscrete ? s.sample_time_s : 0.0;
+  if (s.has_delay()) m.input_delay_s = s.DelaySeconds(theta.data());
   return m;
 }
 
@@ -177,6 +196,7 @@ Eigen::VectorXd ParametersFromModel(ModelStructure* s, const StateSpaceModel& mo
   // transfer function): c K = M, K = [B_s, A_s B_s, ...] in the same (scaled) time.
   theta.segment(n, n).setZero();
   if (s->fit_d) theta[2 * n] = model.D(0, 0);
+  if (s->fit_delay) theta[s->delay_param_index()] = s->delay_fraction;  // the start value
   StateSpaceModel structured = ModelFor(*s, theta);
   Eigen::MatrixXd As = structured.A, Bs = structured.B;
   if (s->time_domain == TimeDomain::kContinuous) {

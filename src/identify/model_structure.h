@@ -28,7 +28,8 @@ namespace vsds::identify {
 
 // Largest model order the refinement supports (the jets below are sized for it).
 constexpr int kMaxOrder = 8;
-constexpr int kMaxModelParams = 2 * kMaxOrder + 1;
+// 2n (denominator, numerator) + d + the input delay's fraction.
+constexpr int kMaxModelParams = 2 * kMaxOrder + 2;
 using ParamJet = ceres::Jet<double, kMaxModelParams>;
 
 struct ModelStructure {
@@ -40,7 +41,27 @@ struct ModelStructure {
   // The data's sample time (the ZOH step for continuous models; the model's for discrete ones).
   double sample_time_s = 1.0;
 
-  int num_params() const { return 2 * order + (fit_d ? 1 : 0); }
+  // Input delay τ = (delay_samples + delay_fraction)·sample_time_s (continuous structures; a
+  // discrete structure's delay is whole samples, delay_fraction = 0). With fit_delay the fraction
+  // is the last parameter θ[delay_param_index()] ∈ [0, 1] (bounded in the solver) instead of
+  // delay_fraction: the exact delayed ZOH (common/linear_systems.h DiscretizeZohDelayed) is smooth
+  // in ε = fraction·Ts, so its derivative is carried by the jets like the other parameters, and
+  // fraction 1 with d samples is the same model as fraction 0 with d + 1 (the outer search over d
+  // in identify.cc moves across that seam).
+  int delay_samples = 0;
+  double delay_fraction = 0.0;
+  bool fit_delay = false;
+
+  int num_params() const { return 2 * order + (fit_d ? 1 : 0) + (fit_delay ? 1 : 0); }
+  int delay_param_index() const { return 2 * order + (fit_d ? 1 : 0); }
+  bool has_delay() const { return fit_delay || delay_samples > 0 || delay_fraction > 0.0; }
+  // The Γ₁ u[k−d−1] term is present (a fractional delay, fixed or fitted).
+  bool has_fractional_delay() const { return fit_delay || delay_fraction > 0.0; }
+  // τ in seconds for parameters θ.
+  double DelaySeconds(const double* theta) const {
+    const double f = fit_delay ? theta[delay_param_index()] : delay_fraction;
+    return (delay_samples + f) * sample_time_s;
+  }
 };
 
 template <typename T>
@@ -133,10 +154,15 @@ MatrixT<T> ExpmTaylor(const MatrixT<T>& M) {
 
 // Discrete-time matrices (ZOH at sample_time_s for continuous structures) and their derivatives
 // with respect to every model parameter, for the sensitivity simulation.
+// With an input delay (ModelStructure::has_delay) the recursion is
+//   x[k+1] = Ad x[k] + Bd u[k−d] + Bd1 u[k−d−1]   (Bd = Γ₀, Bd1 = Γ₁; Bd1 empty without a
+// fractional delay).
 struct DiscretizedModel {
   int n = 0, p = 0;
   Eigen::MatrixXd Ad, Bd, C, D;
   std::vector<Eigen::MatrixXd> dAd, dBd, dC, dD;  // one per parameter
+  Eigen::MatrixXd Bd1;
+  std::vector<Eigen::MatrixXd> dBd1;
 };
 DiscretizedModel Discretize(const ModelStructure& s, const double* theta);
 
@@ -146,7 +172,9 @@ StateSpaceModel ModelFor(const ModelStructure& s, const Eigen::VectorXd& theta);
 // θ of the structure whose transfer function matches `model` (which must have the structure's
 // time domain and order). Unstable poles are first reflected into the stable region (a note is
 // set in *stabilized) because the structure only represents stable models. For continuous
-// structures this also sets s->time_scale_rad_s from the model's poles.
+// structures this also sets s->time_scale_rad_s from the model's poles. With s->fit_delay the
+// delay parameter starts at s->delay_fraction (the model's own input_delay_s is not used: the
+// structure's delay is what the data were shifted by).
 Eigen::VectorXd ParametersFromModel(ModelStructure* s, const StateSpaceModel& model,
                                     bool* stabilized);
 

@@ -69,12 +69,15 @@ class DiscretizationCache {
 // Output error of one segment [begin, begin+length) simulated from the state parameter block,
 // plus (when `has_next`) the weighted continuity residual against the next segment's state.
 // Parameter blocks: θ (p), x_start (n)[, x_next (n)].
+// With an input delay, u is u[k−d] (on Bd), u1 is u[k−d−1] (on Bd1; null without a fractional
+// delay) and ud is the input the feedthrough D sees (null: u).
 class SegmentCost : public ceres::CostFunction {
  public:
   SegmentCost(DiscretizationCache* cache, int n, int p, const double* u, const double* y,
-              int length, bool has_next, double continuity_weight)
+              int length, bool has_next, double continuity_weight, const double* u1 = nullptr,
+              const double* ud = nullptr)
       : cache_(cache), n_(n), p_(p), u_(u), y_(y), length_(length), has_next_(has_next),
-        w_(continuity_weight) {
+        w_(continuity_weight), u1_(u1), ud_(ud != nullptr ? ud : u) {
     set_num_residuals(length + (has_next ? n : 0));
     mutable_parameter_block_sizes()->push_back(p);
     mutable_parameter_block_sizes()->push_back(n);
@@ -92,6 +95,7 @@ class SegmentCost : public ceres::CostFunction {
     const double* Bd = dm.Bd.data();
     const double* C = dm.C.data();
     const double D = dm.D(0, 0);
+    const double* Bd1 = u1_ != nullptr ? dm.Bd1.data() : nullptr;
     double* J_theta = jacobians != nullptr ? jacobians[0] : nullptr;
     double* J_x = jacobians != nullptr ? jacobians[1] : nullptr;
     const bool need_s = J_theta != nullptr || (has_next_ && jacobians != nullptr && jacobians[0]);
@@ -103,14 +107,16 @@ class SegmentCost : public ceres::CostFunction {
     // Derivative matrices in flat form: dAd[k] column-major.
     for (int t = 0; t < length_; ++t) {
       const double ut = u_[t];
-      double yhat = D * ut;
+      const double u1t = u1_ != nullptr ? u1_[t] : 0.0;
+      const double udt = ud_[t];
+      double yhat = D * udt;
       for (int i = 0; i < n; ++i) yhat += C[i] * x[i];
       residuals[t] = yhat - y_[t];
       if (J_theta != nullptr) {
         double* row = J_theta + static_cast<size_t>(t) * p;
         for (int k = 0; k < p; ++k) {
           const double* dC = dm.dC[k].data();
-          double v = dm.dD[k](0, 0) * ut;
+          double v = dm.dD[k](0, 0) * udt;
           for (int i = 0; i < n; ++i) v += dC[i] * x[i] + C[i] * S[i * p + k];
           row[k] = v;
         }
@@ -128,8 +134,10 @@ class SegmentCost : public ceres::CostFunction {
         for (int k = 0; k < p; ++k) {
           const double* dA = dm.dAd[k].data();
           const double* dB = dm.dBd[k].data();
+          const double* dB1 = Bd1 != nullptr ? dm.dBd1[k].data() : nullptr;
           for (int i = 0; i < n; ++i) {
             double v = dB[i] * ut;
+            if (dB1 != nullptr) v += dB1[i] * u1t;
             for (int j = 0; j < n; ++j) v += Ad[j * n + i] * S[j * p + k] + dA[j * n + i] * x[j];
             Sn[i * p + k] = v;
           }
@@ -148,6 +156,7 @@ class SegmentCost : public ceres::CostFunction {
       }
       for (int i = 0; i < n; ++i) {
         double v = Bd[i] * ut;
+        if (Bd1 != nullptr) v += Bd1[i] * u1t;
         for (int j = 0; j < n; ++j) v += Ad[j * n + i] * x[j];
         xn[i] = v;
       }
@@ -185,7 +194,34 @@ class SegmentCost : public ceres::CostFunction {
   int length_;
   bool has_next_;
   double w_;
+  const double* u1_;
+  const double* ud_;
 };
+
+// The inputs the recursion of structure `s` sees for one experiment (see SegmentCost).
+// Pointers are computed on access, so the struct can be moved freely.
+struct StructureInputs {
+  const Eigen::VectorXd* original = nullptr;
+  bool shifted = false, fractional = false, feedthrough_on_u1 = false;
+  Eigen::VectorXd u0, u1;  // u[k−d], u[k−d−1] (empty when not needed)
+  const double* u() const { return shifted ? u0.data() : original->data(); }
+  const double* u1_ptr() const { return fractional ? u1.data() : nullptr; }
+  const double* ud() const { return feedthrough_on_u1 ? u1.data() : u(); }
+};
+StructureInputs InputsFor(const ModelStructure& s, const Eigen::VectorXd& u) {
+  StructureInputs in;
+  in.original = &u;
+  if (!s.has_delay()) return in;
+  in.shifted = true;
+  in.u0 = ShiftInput(u, s.delay_samples);
+  if (s.has_fractional_delay()) {
+    in.fractional = true;
+    in.u1 = ShiftInput(u, s.delay_samples + 1);
+    // The feedthrough sees u(t_k − τ), the value held since (k−d−1)Ts when ε > 0.
+    in.feedthrough_on_u1 = s.delay_fraction > 0.0 && !s.fit_delay;
+  }
+  return in;
+}
 
 // r = R (z − z*) over the concatenated parameter blocks: the compressed least-squares problem with
 // the normal equations RᵀR of the full one (for the covariance).
@@ -253,10 +289,28 @@ ceres::Solver::Options SolverOptions(const RefineOptions& o, bool sparse, int ma
 
 }  // namespace
 
+Eigen::VectorXd ShiftInput(const Eigen::VectorXd& u, int samples) {
+  Eigen::VectorXd v = Eigen::VectorXd::Zero(u.size());
+  if (samples < u.size()) v.tail(u.size() - samples) = u.head(u.size() - samples);
+  return v;
+}
+
 Eigen::VectorXd SimulateStructure(const ModelStructure& s, const Eigen::VectorXd& theta,
                                   const Eigen::VectorXd& x0, const Eigen::VectorXd& u) {
   const DiscretizedModel dm = Discretize(s, theta.data());
   const Eigen::Index n = dm.n;
+  if (s.has_delay()) {
+    const StructureInputs in = InputsFor(s, u);
+    Eigen::VectorXd y(u.size());
+    Eigen::VectorXd x = x0, xn(n);
+    for (Eigen::Index k = 0; k < u.size(); ++k) {
+      y[k] = dm.C.row(0).dot(x) + dm.D(0, 0) * in.ud()[k];
+      xn.noalias() = dm.Ad * x + dm.Bd.col(0) * in.u()[k];
+      if (in.u1_ptr() != nullptr) xn += dm.Bd1.col(0) * in.u1_ptr()[k];
+      x.swap(xn);
+    }
+    return y;
+  }
   Eigen::VectorXd y(u.size());
   Eigen::VectorXd x = x0, xn(n);
   for (Eigen::Index k = 0; k < u.size(); ++k) {
@@ -265,6 +319,17 @@ Eigen::VectorXd SimulateStructure(const ModelStructure& s, const Eigen::VectorXd
     x.swap(xn);
   }
   return y;
+}
+
+Eigen::VectorXd EstimateStructureInitialState(const ModelStructure& s, const Eigen::VectorXd& theta,
+                                              const Eigen::VectorXd& u, const Eigen::VectorXd& y) {
+  const DiscretizedModel dm = Discretize(s, theta.data());
+  if (!s.has_delay()) return EstimateInitialState(dm.Ad, dm.Bd, dm.C, dm.D, u, y);
+  // The free response fitted to what the forced response (through the delay) leaves: the same
+  // least squares with the input's contribution removed beforehand (B = 0, D = 0 there).
+  const Eigen::VectorXd forced = SimulateStructure(s, theta, Eigen::VectorXd::Zero(dm.n), u);
+  return EstimateInitialState(dm.Ad, Eigen::MatrixXd::Zero(dm.n, 1), dm.C,
+                              Eigen::MatrixXd::Zero(1, 1), u, y - forced);
 }
 
 RefineResult Refine(const ModelStructure& s, const Eigen::VectorXd& theta0,
@@ -297,6 +362,14 @@ RefineResult Refine(const ModelStructure& s, const Eigen::VectorXd& theta0,
 
   ceres::Problem::Options po;
   po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+  std::vector<StructureInputs> inputs;
+  for (const auto& e : experiments) inputs.push_back(InputsFor(s, *e.u));
+  // The delay fraction stays in [0, 1]; beyond it the integer part changes (identify.cc).
+  const auto bound_delay = [&](ceres::Problem* problem, double* theta) {
+    if (!s.fit_delay) return;
+    problem->SetParameterLowerBound(theta, s.delay_param_index(), 0.0);
+    problem->SetParameterUpperBound(theta, s.delay_param_index(), 1.0);
+  };
 
   // ---- Multiple shooting ----
   if (multiple) {
@@ -318,10 +391,14 @@ RefineResult Refine(const ModelStructure& s, const Eigen::VectorXd& theta0,
       // Segment start states by simulating the start model (continuity holds at the start).
       Eigen::VectorXd x = x0_init.col(e);
       Eigen::Index k = 0;
+      const StructureInputs& in = inputs[e];
       for (int j = 0; j < segs; ++j) {
         states[e].push_back(x);
         const Eigen::Index end = j + 1 == segs ? N : k + L;
-        for (; k < end; ++k) x = dm0.Ad * x + dm0.Bd.col(0) * u[k];
+        for (; k < end; ++k) {
+          x = dm0.Ad * x + dm0.Bd.col(0) * in.u()[k];
+          if (in.u1_ptr() != nullptr) x += dm0.Bd1.col(0) * in.u1_ptr()[k];
+        }
       }
     }
     for (int e = 0; e < num_exp; ++e) {
@@ -332,14 +409,18 @@ RefineResult Refine(const ModelStructure& s, const Eigen::VectorXd& theta0,
         const Eigen::Index begin = static_cast<Eigen::Index>(j) * L;
         const int length = static_cast<int>(j + 1 == segs ? N - begin : L);
         const bool has_next = j + 1 < segs;
-        auto* cost = new SegmentCost(&cache, n, p, experiments[e].u->data() + begin,
-                                     experiments[e].y->data() + begin, length, has_next, w);
+        const StructureInputs& in = inputs[e];
+        auto* cost = new SegmentCost(&cache, n, p, in.u() + begin, experiments[e].y->data() + begin,
+                                     length, has_next, w,
+                                     in.u1_ptr() != nullptr ? in.u1_ptr() + begin : nullptr,
+                                     in.ud() + begin);
         std::vector<double*> blocks{theta.data(), states[e][j].data()};
         if (has_next) blocks.push_back(states[e][j + 1].data());
         problem.AddResidualBlock(cost, nullptr, blocks);
         ++r.segments;
       }
     }
+    bound_delay(&problem, theta.data());
     ceres::Solver::Summary summary;
     ceres::Solve(SolverOptions(options, true, options.max_iterations, total), &problem, &summary);
     r.multiple_shooting_iterations = static_cast<int>(summary.iterations.size()) - 1;
@@ -359,10 +440,13 @@ RefineResult Refine(const ModelStructure& s, const Eigen::VectorXd& theta0,
   std::vector<Eigen::VectorXd> x0(num_exp);
   for (int e = 0; e < num_exp; ++e) x0[e] = r.x0.col(e);
   for (int e = 0; e < num_exp; ++e) {
-    auto* cost = new SegmentCost(&cache, n, p, experiments[e].u->data(), experiments[e].y->data(),
-                                 static_cast<int>(experiments[e].u->size()), false, 0.0);
+    const StructureInputs& in = inputs[e];
+    auto* cost = new SegmentCost(&cache, n, p, in.u(), experiments[e].y->data(),
+                                 static_cast<int>(experiments[e].u->size()), false, 0.0,
+                                 in.u1_ptr(), in.ud());
     problem.AddResidualBlock(cost, nullptr, theta.data(), x0[e].data());
   }
+  bound_delay(&problem, theta.data());
   {
     // Cost at the subspace start, for the report.
     DiscretizationCache c0(s);

@@ -79,8 +79,17 @@ RefineResult Refine(const ModelStructure& s, const Eigen::VectorXd& theta0,
                     const std::vector<SubspaceExperiment>& experiments,
                     const Eigen::MatrixXd& x0_init, const RefineOptions& options);
 
-// Simulated output of the structure's discrete model from x0.
+// Simulated output of the structure's discrete model from x0 (with its input delay: inputs
+// before the record's start are taken as 0).
 Eigen::VectorXd SimulateStructure(const ModelStructure& s, const Eigen::VectorXd& theta,
                                   const Eigen::VectorXd& x0, const Eigen::VectorXd& u);
+
+// u delayed by `samples` whole samples, zeros before the start: v[k] = u[k − samples].
+Eigen::VectorXd ShiftInput(const Eigen::VectorXd& u, int samples);
+
+// Least-squares initial state of the structure's model on one record (EstimateInitialState of
+// subspace.h, with the forced response simulated through the structure's input delay).
+Eigen::VectorXd EstimateStructureInitialState(const ModelStructure& s, const Eigen::VectorXd& theta,
+                                              const Eigen::VectorXd& u, const Eigen::VectorXd& y);
 
 }  // namespace vsds::identify

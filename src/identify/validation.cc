@@ -186,8 +186,8 @@ FrequencyComparison CompareFrequencyResponse(const Eigen::VectorXd& u, const Eig
   const auto& pyu = sp.pyu;
   fc.excited_low_hz = sp.lo_bin * df;
   fc.excited_high_hz = sp.hi_bin * df;
-  const StateSpaceModel md =
-      model.time_domain == TimeDomain::kContinuous ? ToDiscreteZoh(model, ts) : model;
+  // The delay-augmented discrete model carries the input delay's phase exactly.
+  const StateSpaceModel md = DelayAugmentedDiscrete(model, ts);
   const Eigen::Index n = md.A.rows();
   std::vector<double> rel_errors;
   int last_bin = -1;
