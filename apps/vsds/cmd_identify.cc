@@ -37,6 +37,8 @@ struct IdentifyArgs {
   int segment_samples = identify::RefineOptions().segment_samples;
   std::string input_unit = "V", output_unit = "";
   bool no_refine = false;
+  std::string input_delay = "0";
+  double max_input_delay_s = identify::IdentifyOptions().max_input_delay_s;
 };
 
 void Run(const IdentifyArgs& a) {
@@ -98,6 +100,26 @@ void Run(const IdentifyArgs& a) {
   o.subspace.block_rows = a.block_rows;
   o.fit_d = a.fit_d;
   o.refine = !a.no_refine;
+  if (a.input_delay == "auto") {
+    o.estimate_input_delay = true;
+  } else {
+    size_t pos = 0;
+    double tau = -1.0;
+    try {
+      tau = std::stod(a.input_delay, &pos);
+    } catch (const std::exception&) {
+      pos = 0;
+    }
+    if (pos != a.input_delay.size() || !(tau >= 0.0) || !std::isfinite(tau)) {
+      throw InputError("--input-delay: expected a delay in seconds >= 0 or 'auto', got '" +
+                       a.input_delay + "'");
+    }
+    o.input_delay_s = tau;
+  }
+  if (!(a.max_input_delay_s >= 0.0) || !std::isfinite(a.max_input_delay_s)) {
+    throw InputError("--max-input-delay: expected a delay in seconds >= 0");
+  }
+  o.max_input_delay_s = a.max_input_delay_s;
   o.name = a.name;
   o.input = {a.input, a.input_unit};
   o.output = {a.output, a.output_unit};
@@ -160,6 +182,13 @@ void AddIdentify(CLI::App& app, const char* name, const char* purpose) {
   sub->add_option("--input-unit", args->input_unit, "Unit of the input")->capture_default_str();
   sub->add_option("--output-unit", args->output_unit, "Unit of the output (N, N*m)");
   sub->add_flag("--no-refine", args->no_refine, "Stop after the subspace step (for comparison)");
+  sub->add_option("--input-delay", args->input_delay,
+                  "Input dead time in seconds (honoured in the fit and every simulation), or "
+                  "'auto' to estimate it (continuous models)")
+      ->capture_default_str();
+  sub->add_option("--max-input-delay", args->max_input_delay_s,
+                  "Largest delay --input-delay auto considers, seconds")
+      ->capture_default_str();
   sub->callback([args]() { Run(*args); });
 }
 

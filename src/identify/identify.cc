@@ -25,6 +25,18 @@ bool IdentifyOptions::IsValid(std::string* error) const {
   if (correlation_lags < 1) return fail("correlation lags must be >= 1");
   if (frequency_points < 2) return fail("frequency points must be >= 2");
   if (!(poorly_determined_relative_std > 0)) return fail("poorly_determined_relative_std must be > 0");
+  if (!(input_delay_s >= 0.0) || !std::isfinite(input_delay_s))
+    return fail("input delay must be a finite number of seconds >= 0");
+  if (!(max_input_delay_s >= 0.0) || !std::isfinite(max_input_delay_s))
+    return fail("maximum input delay must be a finite number of seconds >= 0");
+  if (estimate_input_delay && time_domain == TimeDomain::kDiscrete)
+    return fail("input delay estimation needs a continuous model (give a discrete model's delay "
+                "as a whole number of samples)");
+  if (estimate_input_delay && fit_d)
+    return fail("input delay estimation with a fitted feedthrough D is not supported (the "
+                "feedthrough's held input jumps with the delay fraction)");
+  if (estimate_input_delay && !refine)
+    return fail("input delay estimation needs the refinement (drop --no-refine)");
   std::string sub;
   if (!subspace.IsValid(&sub)) return fail(sub);
   if (!refinement.IsValid(&sub)) return fail(sub);
@@ -133,8 +145,19 @@ void PoleStatistics(const ModelStructure& s, const Eigen::VectorXd& theta,
   }
 }
 
+// The input delay one IdentifyOrder call works with: τ = (samples + fraction)·Ts, the fraction
+// fitted when `fit` (starting at `fraction`). `subspace_only` stops after the subspace step (the
+// delay search ranks whole-sample candidates by its fit).
+struct DelaySetting {
+  int samples = 0;
+  double fraction = 0.0;
+  bool fit = false;
+  bool subspace_only = false;
+};
+
 Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOptions& o, int order,
-                        const std::vector<ingest::Log>& validation) {
+                        const std::vector<ingest::Log>& validation,
+                        const DelaySetting& delay = DelaySetting()) {
   const auto t_start = std::chrono::steady_clock::now();
   Candidate c;
   IdentifySummary& sum = c.summary;
@@ -144,6 +167,9 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
   s.order = order;
   s.fit_d = o.fit_d;
   s.sample_time_s = ts;
+  s.delay_samples = delay.samples;
+  s.delay_fraction = delay.fraction;
+  s.fit_delay = delay.fit;
   sum.order = order;
   sum.time_domain = o.time_domain;
   sum.sample_time_s = ts;
@@ -171,15 +197,22 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
     for (const auto& l : logs) shortest = std::min(shortest, l.num_samples());
     while (decimation > 1 && shortest / decimation < 400) --decimation;
   }
-  std::vector<Eigen::VectorXd> du(logs.size()), dy(logs.size());
+  std::vector<Eigen::VectorXd> du(logs.size()), dy(logs.size()), su(logs.size());
   std::vector<SubspaceExperiment> sub_refs;
   for (size_t e = 0; e < logs.size(); ++e) {
+    // With an input delay the subspace step sees the input shifted by its whole samples (the
+    // fraction is left to the refinement).
+    const Eigen::VectorXd* ue = &logs[e].u;
+    if (delay.samples > 0) {
+      su[e] = ShiftInput(logs[e].u, delay.samples);
+      ue = &su[e];
+    }
     if (decimation > 1) {
-      du[e] = ingest::Decimate(logs[e].u, decimation);
+      du[e] = ingest::Decimate(*ue, decimation);
       dy[e] = ingest::Decimate(logs[e].y, decimation);
       sub_refs.push_back({&du[e], &dy[e]});
     } else {
-      sub_refs.push_back({&logs[e].u, &logs[e].y});
+      sub_refs.push_back({ue, &logs[e].y});
     }
   }
   SubspaceOptions so = o.subspace;
@@ -203,11 +236,9 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
   const auto refs = Refs(logs);
   Eigen::MatrixXd x0(order, static_cast<Eigen::Index>(logs.size()));
   {
-    const DiscretizedModel dm = Discretize(s, theta0.data());
-    Eigen::VectorXd yy, ee;
     double num = 0, den = 0;
     for (size_t e = 0; e < logs.size(); ++e) {
-      x0.col(e) = EstimateInitialState(dm.Ad, dm.Bd, dm.C, dm.D, logs[e].u, logs[e].y);
+      x0.col(e) = EstimateStructureInitialState(s, theta0, logs[e].u, logs[e].y);
       const Eigen::VectorXd yhat = SimulateStructure(s, theta0, x0.col(e), logs[e].u);
       num += (logs[e].y - yhat).squaredNorm();
       den += (logs[e].y.array() - logs[e].y.mean()).square().sum();
@@ -215,6 +246,10 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
     sum.subspace_estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
   }
   sum.subspace_seconds = Seconds(t_sub);
+  if (delay.subspace_only) {
+    c.model = ModelFor(s, theta0);
+    return c;
+  }
 
   // ---- 3. Refinement ----
   const auto t_ref = std::chrono::steady_clock::now();
@@ -228,6 +263,14 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
     sum.refinement.covariance_message = "refinement skipped";
   }
   sum.refinement_seconds = Seconds(t_ref);
+  sum.input_delay_s = s.DelaySeconds(theta.data());
+  sum.input_delay_estimated = s.fit_delay;
+  sum.input_delay_samples = s.delay_samples;
+  sum.input_delay_fraction = s.fit_delay ? theta[s.delay_param_index()] : s.delay_fraction;
+  if (s.fit_delay && sum.refinement.covariance_ok) {
+    const int k = s.delay_param_index();
+    sum.input_delay_std_s = std::sqrt(std::max(sum.refinement.theta_covariance(k, k), 0.0)) * ts;
+  }
 
   // ---- 4. Validation ----
   const auto t_val = std::chrono::steady_clock::now();
@@ -253,9 +296,8 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
   sum.estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
   const int P = s.num_params() + order * static_cast<int>(logs.size());
   c.aic = sum.estimation_samples * std::log(std::max(num, 1e-300) / sum.estimation_samples) + 2.0 * P;
-  const DiscretizedModel dm = Discretize(s, theta.data());
   for (const auto& v : validation) {
-    const Eigen::VectorXd xv = EstimateInitialState(dm.Ad, dm.Bd, dm.C, dm.D, v.u, v.y);
+    const Eigen::VectorXd xv = EstimateStructureInitialState(s, theta, v.u, v.y);
     const Eigen::VectorXd yhat = SimulateStructure(s, theta, xv, v.u);
     const Eigen::VectorXd res = v.y - yhat;
     ExperimentFit f;
@@ -322,6 +364,78 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
   return c;
 }
 
+// The input delay of the options for one order: fixed, or searched (IdentifyOptions explains how).
+Candidate IdentifyOrderWithDelay(const std::vector<ingest::Log>& logs, const IdentifyOptions& o,
+                                 int order, const std::vector<ingest::Log>& validation) {
+  const double ts = logs.front().sample_time_s;
+  if (!o.estimate_input_delay) {
+    DelaySetting fixed;
+    SplitDelay(o.input_delay_s, ts, &fixed.samples, &fixed.fraction);
+    if (o.time_domain == TimeDomain::kDiscrete && fixed.fraction != 0.0) {
+      throw InputError("identify: input delay " + Fmt("%.9g", o.input_delay_s) +
+                       " s: a discrete model's delay must be a whole number of samples of " +
+                       Fmt("%.9g", ts) + " s");
+    }
+    return IdentifyOrder(logs, o, order, validation, fixed);
+  }
+  const int max_d = static_cast<int>(std::floor(o.max_input_delay_s / ts + 1e-9));
+  std::vector<DelayCandidate> table(max_d + 1);
+  int start = -1;
+  for (int d = 0; d <= max_d; ++d) {
+    table[d].delay_samples = d;
+    DelaySetting rank;
+    rank.samples = d;
+    rank.subspace_only = true;
+    try {
+      table[d].subspace_percent =
+          IdentifyOrder(logs, o, order, validation, rank).summary.subspace_estimation_percent;
+    } catch (const ComputationError&) {
+      continue;  // NaN: this shift gave no subspace model
+    }
+    if (std::isfinite(table[d].subspace_percent) &&
+        (start < 0 || table[d].subspace_percent > table[start].subspace_percent)) {
+      start = d;
+    }
+  }
+  if (start < 0) {
+    throw ComputationError("identify: no whole-sample delay candidate 0.." + std::to_string(max_d) +
+                           " gave a subspace model");
+  }
+  // A fraction within this of 0 or 1 sits on the bound: the optimum lies in the neighbouring
+  // sample interval (the fraction's resolution in a converged fit is ~1e-6 or better).
+  constexpr double kOnBound = 1e-4;
+  Candidate best;
+  int best_d = -1;
+  double best_cost = std::numeric_limits<double>::infinity();
+  for (int d = start;;) {
+    DelaySetting fit;
+    fit.samples = d;
+    fit.fraction = 0.5;  // the middle of the sample interval: no side preferred
+    fit.fit = true;
+    Candidate c = IdentifyOrder(logs, o, order, validation, fit);
+    const double f = c.summary.input_delay_fraction;
+    const double cost = c.summary.refinement.final_cost;
+    table[d].refined = true;
+    table[d].fraction = f;
+    table[d].final_cost = cost;
+    if (!(cost < best_cost)) break;
+    best_cost = cost;
+    best = std::move(c);
+    best_d = d;
+    const int step = f < kOnBound && d > 0 ? -1 : (f > 1.0 - kOnBound && d < max_d ? 1 : 0);
+    if (step == 0 || table[d + step].refined) break;
+    d += step;
+  }
+  table[best_d].selected = true;
+  IdentifySummary& sum = best.summary;
+  sum.delay_candidates = table;
+  if (best_d == max_d && sum.input_delay_fraction > 1.0 - kOnBound) {
+    sum.warnings.push_back("the estimated input delay " + Fmt("%.4g", 1e3 * sum.input_delay_s) +
+                           " ms is at the top of the search range: raise --max-input-delay");
+  }
+  return best;
+}
+
 std::string PoleText(const PoleEstimate& p, TimeDomain d) {
   std::string s = Fmt("%.6g", p.real);
   if (p.imag != 0) s += (p.imag > 0 ? " + " : " - ") + Fmt("%.6g", std::abs(p.imag)) + "j";
@@ -348,7 +462,7 @@ IdentifyResult Identify(const std::vector<ingest::Log>& logs, const IdentifyOpti
   const auto t0 = std::chrono::steady_clock::now();
   IdentifyResult result;
   if (!options.auto_order) {
-    Candidate c = IdentifyOrder(logs, options, options.order, validation);
+    Candidate c = IdentifyOrderWithDelay(logs, options, options.order, validation);
     result.model = std::move(c.model);
     result.summary = std::move(c.summary);
   } else {
@@ -359,7 +473,7 @@ IdentifyResult Identify(const std::vector<ingest::Log>& logs, const IdentifyOpti
       OrderCandidate oc;
       oc.order = n;
       try {
-        cands.push_back(IdentifyOrder(logs, options, n, validation));
+        cands.push_back(IdentifyOrderWithDelay(logs, options, n, validation));
       } catch (const ComputationError&) {
         table.push_back(oc);  // NaN entries: this order failed
         cands.emplace_back();
@@ -408,6 +522,12 @@ IdentifyResult Identify(const std::vector<ingest::Log>& logs, const IdentifyOpti
       {"shooting", ShootingName(options.refinement.shooting)},
       {"segment_samples", options.refinement.segment_samples},
       {"refine", options.refine}};
+  if (options.estimate_input_delay) {
+    result.model.identification["options"]["input_delay"] = "auto";
+    result.model.identification["options"]["max_input_delay_s"] = options.max_input_delay_s;
+  } else if (options.input_delay_s != 0.0) {
+    result.model.identification["options"]["input_delay_s"] = options.input_delay_s;
+  }
   const std::string problem = result.model.Validate();
   if (!problem.empty()) throw ComputationError("identify produced an invalid model: " + problem);
   return result;
@@ -467,6 +587,29 @@ Json IdentifySummary::DiagnosticsJson() const {
     poles_j.push_back(pj);
   }
   j["poles"] = poles_j;
+  if (input_delay_estimated || input_delay_s != 0.0) {
+    Json d = {{"seconds", input_delay_s},
+              {"samples", input_delay_samples + input_delay_fraction},
+              {"estimated", input_delay_estimated}};
+    if (std::isfinite(input_delay_std_s)) d["std_s"] = input_delay_std_s;
+    if (!delay_candidates.empty()) {
+      Json t = Json::array();
+      for (const auto& c : delay_candidates) {
+        Json cj = {{"delay_samples", c.delay_samples},
+                   {"subspace_percent", std::isfinite(c.subspace_percent) ? Json(c.subspace_percent) : Json(nullptr)},
+                   {"refined", c.refined}, {"selected", c.selected}};
+        if (c.refined) {
+          cj["fraction"] = c.fraction;
+          cj["final_cost"] = c.final_cost;
+        }
+        t.push_back(cj);
+      }
+      d["search"] = {{"method", "whole samples ranked by subspace fit, fraction refined as a bounded "
+                                "Ceres parameter (exact delayed ZOH, jet derivatives)"},
+                     {"candidates", t}};
+    }
+    j["input_delay"] = d;
+  }
   if (std::isfinite(dc_gain)) j["dc_gain"] = dc_gain;
   if (std::isfinite(dc_gain_std)) j["dc_gain_std"] = dc_gain_std;
   auto test_json = [](const CorrelationTest& t) {
@@ -542,6 +685,21 @@ std::string IdentifySummary::BriefReport() const {
      << refinement.termination << "\n";
   os << "  poles" << (time_domain == TimeDomain::kContinuous ? " [rad/s]" : " [z]") << ":\n";
   for (const auto& p : poles) os << "    " << PoleText(p, time_domain) << "\n";
+  if (input_delay_estimated || input_delay_s != 0.0) {
+    os << "  input delay: " << Fmt("%.6g", 1e3 * input_delay_s) << " ms ("
+       << Fmt("%.4f", input_delay_samples + input_delay_fraction) << " samples";
+    if (input_delay_estimated) {
+      os << ", estimated";
+      if (std::isfinite(input_delay_std_s)) os << ", std " << Fmt("%.2g", 1e3 * input_delay_std_s) << " ms";
+      int refined = 0;
+      for (const auto& c : delay_candidates) refined += c.refined ? 1 : 0;
+      os << "; " << delay_candidates.size() << " whole-sample candidates ranked, " << refined
+         << " refined";
+    } else {
+      os << ", fixed";
+    }
+    os << ")\n";
+  }
   os << "  DC gain: " << Fmt("%.6g", dc_gain);
   if (std::isfinite(dc_gain_std)) os << " (std " << Fmt("%.2g", dc_gain_std) << ")";
   os << "\n";
@@ -586,6 +744,17 @@ std::string IdentifySummary::FullReport() const {
   for (Eigen::Index i = 0; i < subspace_singular_values.size(); ++i)
     os << " " << Fmt("%.4g", subspace_singular_values[i]);
   os << "\nCovariance: " << refinement.covariance_message << "\n";
+  if (!delay_candidates.empty()) {
+    os << "Input delay search (whole samples ranked by subspace fit; fraction refined):\n";
+    os << "    samples  subspace %   refined fraction     final cost\n";
+    for (const auto& c : delay_candidates) {
+      os << "    " << Fmt("%7.0f", c.delay_samples) << "  " << Fmt("%10.3f", c.subspace_percent);
+      if (c.refined) {
+        os << "  " << Fmt("%16.6f", c.fraction) << "  " << Fmt("%13.6g", c.final_cost);
+      }
+      os << (c.selected ? "  <- selected" : "") << "\n";
+    }
+  }
   os << "Frequency response (Welch, " << frequency.segments << " segments of "
      << frequency.segment_samples << "; excited band " << Fmt("%.3g", frequency.excited_low_hz)
      << "-" << Fmt("%.3g", frequency.excited_high_hz) << " Hz; median relative error "

@@ -59,6 +59,19 @@ struct IdentifyOptions {
   // A pole whose relative standard deviation exceeds this is reported as poorly determined.
   // 10 %: beyond it the controller design would rest on a pole location one cannot vouch for.
   double poorly_determined_relative_std = 0.10;
+  // Input delay (dead time) of the model, seconds, honoured in the subspace step (input shifted by
+  // its whole samples), the refinement (exact delayed ZOH) and every simulation and fit. A
+  // discrete model's delay must be a whole number of samples.
+  double input_delay_s = 0.0;
+  // Estimate the delay instead (continuous models): whole-sample candidates 0..max_input_delay_s
+  // are ranked by the fit of their subspace start model, then the best is refined with the
+  // fraction as a bounded parameter (exact jet derivatives through the delayed ZOH); a fraction
+  // that ends on a bound moves the integer part by one sample and refines again, until the
+  // optimum is inside a sample interval (or no neighbour lowers the cost).
+  bool estimate_input_delay = false;
+  // Upper end of the candidates. 1 ms is 10 samples at 10 kHz: DAC, amplifier and current-loop
+  // latencies of servo drives are 0.1-0.5 ms; a larger dead time needs this raised explicitly.
+  double max_input_delay_s = 1e-3;
   // Model name and signal descriptions written into the model file.
   std::string name = "model";
   SignalInfo input{"u", "V"};
@@ -91,6 +104,16 @@ struct OrderCandidate {
   bool selected = false;
 };
 
+// One whole-sample candidate of the delay search.
+struct DelayCandidate {
+  int delay_samples = 0;
+  double subspace_percent = std::numeric_limits<double>::quiet_NaN();  // ranking
+  bool refined = false;
+  double fraction = std::numeric_limits<double>::quiet_NaN();    // refined ε/Ts
+  double final_cost = std::numeric_limits<double>::quiet_NaN();  // refined ½Σr²
+  bool selected = false;
+};
+
 struct IdentifySummary {
   bool run = false;  // false: nothing below is meaningful ("not run")
   int order = 0;
@@ -107,6 +130,14 @@ struct IdentifySummary {
   bool initial_model_stabilized = false;
   // Refinement.
   RefineResult refinement;
+  // Input delay τ = (input_delay_samples + input_delay_fraction)·Ts, fixed or estimated; the
+  // standard deviation (from the parameter covariance) only when estimated.
+  double input_delay_s = 0;
+  int input_delay_samples = 0;
+  double input_delay_fraction = 0;
+  bool input_delay_estimated = false;
+  double input_delay_std_s = std::numeric_limits<double>::quiet_NaN();
+  std::vector<DelayCandidate> delay_candidates;  // the search (estimated delay only)
   // Results.
   std::vector<PoleEstimate> poles;
   double dc_gain = std::numeric_limits<double>::quiet_NaN();
