@@ -53,13 +53,15 @@ double FitPercent(const std::vector<double>& y, const std::vector<double>& y_hat
 
 std::vector<double> SimulateModelOnInput(const StateSpaceModel& model, const std::vector<double>& u,
                                          double rate_hz, int delay) {
-  const DiscretePair d = DiscretizeZoh(model.A, model.B, 1.0 / rate_hz);
-  Eigen::VectorXd x = Eigen::VectorXd::Zero(model.num_states());
+  // The model's own input_delay_s (exact delayed ZOH, as augmented input states) on top of the
+  // whole-period delay.
+  const StateSpaceModel d = DelayAugmentedDiscrete(model, 1.0 / rate_hz);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(d.num_states());
   std::vector<double> y(u.size());
   for (size_t k = 0; k < u.size(); ++k) {
     const double uk = k >= static_cast<size_t>(delay) ? u[k - delay] : 0.0;
-    y[k] = (model.C * x)(0) + model.D(0, 0) * uk;
-    x = d.Ad * x + d.Bd.col(0) * uk;
+    y[k] = (d.C * x)(0) + d.D(0, 0) * uk;
+    x = d.A * x + d.B.col(0) * uk;
   }
   return y;
 }

@@ -61,7 +61,7 @@ ChirpLog RunChirp(const RigParameters& rig, const ChirpOptions& options, ChirpSu
 double FitPercent(const std::vector<double>& y, const std::vector<double>& y_hat);
 
 // Simulates a continuous SISO model under ZOH at rate_hz from zero state with `delay` samples of
-// input delay (the rig's I/O delay).
+// input delay (the rig's I/O delay) plus the model's own input_delay_s (exact delayed ZOH).
 std::vector<double> SimulateModelOnInput(const StateSpaceModel& model, const std::vector<double>& u,
                                          double rate_hz, int delay);
 

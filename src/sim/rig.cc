@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <limits>
 
 #include "common/atomic_file.h"
@@ -48,13 +49,29 @@ double Positive(const JsonReader& r, const std::string& key) {
 DriveChainParameters ReadChain(const JsonReader& r, const std::string& name) {
   DriveChainParameters c;
   const JsonReader m = r.Child("drive_model");
+  if (m.Has("file")) {
+    // A vsds.model/1 file (e.g. what `vsds identify` wrote), relative to the rig file; its
+    // input_delay_s is honoured.
+    const std::filesystem::path file(m.GetString("file"));
+    const std::filesystem::path resolved =
+        file.is_absolute() ? file : std::filesystem::path(r.source()).parent_path() / file;
+    c.drive = LoadModel(resolved.string());
+    if (c.drive.time_domain != TimeDomain::kContinuous) {
+      m.Fail("file", "expected a continuous-time drive model, " + resolved.string() + " is discrete");
+    }
+  } else {
+    c.drive.time_domain = TimeDomain::kContinuous;
+    c.drive.A = m.GetMatrix("A");
+    c.drive.B = m.GetMatrix("B");
+    c.drive.C = m.GetMatrix("C");
+    c.drive.D = m.Has("D") ? m.GetMatrix("D") : Eigen::MatrixXd::Zero(1, 1);
+  }
   c.drive.name = name;
-  c.drive.time_domain = TimeDomain::kContinuous;
-  c.drive.A = m.GetMatrix("A");
-  c.drive.B = m.GetMatrix("B");
-  c.drive.C = m.GetMatrix("C");
-  c.drive.D = m.Has("D") ? m.GetMatrix("D") : Eigen::MatrixXd::Zero(1, 1);
   c.drive.output = {name == "plunge" ? "F" : "T", name == "plunge" ? "N" : "N*m"};
+  if (m.Has("input_delay_s")) {
+    c.drive.input_delay_s = Param(m, "input_delay_s");
+    if (!(c.drive.input_delay_s >= 0.0)) m.Fail("input_delay_s", "expected a delay in seconds >= 0");
+  }
   const std::string problem = c.drive.Validate();
   if (!problem.empty()) m.Fail("", problem);
   if (c.drive.num_inputs() != 1 || c.drive.num_outputs() != 1) {
@@ -168,6 +185,46 @@ SimulatedRig::SimulatedRig(const RigParameters& rig, const Scenario& scenario,
 
 void SimulatedRig::InitChain(const DriveChainParameters& p, Chain* c) {
   const int n = p.drive.num_states();
+  // The drive model's own input delay τ = d·period + ε: in each period the drive input switches
+  // from v[k−d−1] to v[k−d] at ε into the period, inside substep j = ⌊ε/h⌋ at s = ε − j·h; that
+  // substep gets exact two-piece ZOH maps x(L) = Φ(L) x + Φ(L−s)Γ(s) v_old + Γ(L−s) v_new.
+  int d = 0;
+  double fraction = 0.0;
+  SplitDelay(p.drive.input_delay_s, period_s_, &d, &fraction);
+  if (d > kMaxModelDelayPeriods) {
+    throw InputError("rig parameters " + rig_.source_path + ": " + p.drive.name +
+                     " drive model: input_delay_s " + std::to_string(p.drive.input_delay_s) +
+                     " s is more than " + std::to_string(kMaxModelDelayPeriods) +
+                     " loop periods at " + std::to_string(options_.rate_hz) + " Hz");
+  }
+  c->model_delay_periods = d;
+  c->has_model_delay = p.drive.input_delay_s > 0.0;
+  const double eps = fraction * period_s_;
+  c->switch_substep = fraction > 0.0 ? std::min(substeps_ - 1, static_cast<int>(eps / step_s_)) : 0;
+  c->switch_s = fraction > 0.0 ? eps - c->switch_substep * step_s_ : 0.0;
+  c->bsw_half_old.setZero();
+  c->bsw_half_new.setZero();
+  c->bsw_full_old.setZero();
+  c->bsw_full_new.setZero();
+  {
+    const double sw = c->switch_s, h = step_s_;
+    // Γ(L) and Φ(L) for the pieces (Γ(0) = 0, Φ(0) = I).
+    auto piece = [&](double L) {
+      return L > 0.0 ? DiscretizeZoh(p.drive.A, p.drive.B, L)
+                     : DiscretePair{Eigen::MatrixXd::Identity(n, n), Eigen::MatrixXd::Zero(n, 1)};
+    };
+    const DiscretePair before = piece(sw);
+    if (sw < 0.5 * h) {
+      const DiscretePair rest = piece(0.5 * h - sw);
+      c->bsw_half_old.head(n) = (rest.Ad * before.Bd).col(0);
+      c->bsw_half_new.head(n) = rest.Bd.col(0);
+    } else {
+      c->bsw_half_old.head(n) = piece(0.5 * h).Bd.col(0);
+    }
+    const DiscretePair rest = piece(h - sw);
+    c->bsw_full_old.head(n) = (rest.Ad * before.Bd).col(0);
+    c->bsw_full_new.head(n) = rest.Bd.col(0);
+  }
   const DiscretePair full = DiscretizeZoh(p.drive.A, p.drive.B, step_s_);
   const DiscretePair half = DiscretizeZoh(p.drive.A, p.drive.B, 0.5 * step_s_);
   c->ad_full.setZero();
@@ -200,8 +257,10 @@ void SimulatedRig::Reset() noexcept {
     c->x.setZero();
     c->noise_v = 0.0;
     for (double& v : c->pending_v) v = 0.0;
+    for (double& v : c->drive_input_v) v = 0.0;
   }
   ring_pos_ = 0;
+  drive_ring_pos_ = 0;
   sequence_ = 0;
   time_s_ = 0.0;
   nonfinite_inputs_ = 0;
@@ -328,7 +387,7 @@ void SimulatedRig::Step(double u_plunge_v, double u_pitch_v) noexcept {
   constexpr int kRing = 8;
   const double commanded[2] = {u_plunge_v, u_pitch_v};
   Chain* chains[2] = {&plunge_, &pitch_};
-  double u_drive[2];
+  double u_drive[2], u_old[2];
   for (int i = 0; i < 2; ++i) {
     Chain& c = *chains[i];
     double u = commanded[i];
@@ -342,22 +401,51 @@ void SimulatedRig::Step(double u_plunge_v, double u_pitch_v) noexcept {
     truth_.applied_voltage_v[i] = saturated;
     c.noise_v = c.noise_phi * c.noise_v + c.noise_gain * NextGaussian();
     u_drive[i] = saturated + c.noise_v;
+    // The drive model's own delay: this period's input switches from v[k−d−1] to v[k−d].
+    c.drive_input_v[drive_ring_pos_] = u_drive[i];
+    if (c.has_model_delay) {
+      u_old[i] = c.drive_input_v[(drive_ring_pos_ - c.model_delay_periods - 1 + kDriveRing) % kDriveRing];
+      u_drive[i] = c.drive_input_v[(drive_ring_pos_ - c.model_delay_periods + kDriveRing) % kDriveRing];
+    } else {
+      u_old[i] = u_drive[i];
+    }
     last_drive_input_v_[i] = u_drive[i];
   }
   ring_pos_ = (ring_pos_ + 1) % kRing;
+  drive_ring_pos_ = (drive_ring_pos_ + 1) % kDriveRing;
 
   AirfoilState k1 = AirfoilState::Zero();
   for (int s = 0; s < substeps_; ++s) {
-    // The drive states are linear in the held voltage: exact ZOH at the RK4 stage times.
-    const DriveState xh_p = plunge_.ad_half * plunge_.x + plunge_.bd_half * u_drive[0];
-    const DriveState xh_a = pitch_.ad_half * pitch_.x + pitch_.bd_half * u_drive[1];
-    const DriveState xf_p = plunge_.ad_full * plunge_.x + plunge_.bd_full * u_drive[0];
-    const DriveState xf_a = pitch_.ad_full * pitch_.x + pitch_.bd_full * u_drive[1];
+    // The drive states are linear in the held voltage: exact ZOH at the RK4 stage times (with
+    // the drive model's delay, the input held in this substep is v_old before the switch and
+    // v_new after it; the switching substep has its own two-piece maps).
+    DriveState xh_p, xh_a, xf_p, xf_a;
+    double v0[2], vh[2];  // input at the substep's start and middle (for the feedthrough)
+    DriveState* xh[2] = {&xh_p, &xh_a};
+    DriveState* xf[2] = {&xf_p, &xf_a};
+    for (int i = 0; i < 2; ++i) {
+      const Chain& c = *chains[i];
+      if (!c.has_model_delay || s > c.switch_substep ||
+          (s == c.switch_substep && c.switch_s == 0.0)) {
+        *xh[i] = c.ad_half * c.x + c.bd_half * u_drive[i];
+        *xf[i] = c.ad_full * c.x + c.bd_full * u_drive[i];
+        v0[i] = vh[i] = u_drive[i];
+      } else if (s < c.switch_substep) {
+        *xh[i] = c.ad_half * c.x + c.bd_half * u_old[i];
+        *xf[i] = c.ad_full * c.x + c.bd_full * u_old[i];
+        v0[i] = vh[i] = u_old[i];
+      } else {
+        *xh[i] = c.ad_half * c.x + c.bsw_half_old * u_old[i] + c.bsw_half_new * u_drive[i];
+        *xf[i] = c.ad_full * c.x + c.bsw_full_old * u_old[i] + c.bsw_full_new * u_drive[i];
+        v0[i] = u_old[i];
+        vh[i] = c.switch_s < 0.5 * step_s_ ? u_drive[i] : u_old[i];
+      }
+    }
     if (!options_.restrained) {
-      const Eigen::Vector2d f0(plunge_.c.dot(plunge_.x) + plunge_.d * u_drive[0],
-                               pitch_.c.dot(pitch_.x) + pitch_.d * u_drive[1]);
-      const Eigen::Vector2d fh(plunge_.c.dot(xh_p) + plunge_.d * u_drive[0],
-                               pitch_.c.dot(xh_a) + pitch_.d * u_drive[1]);
+      const Eigen::Vector2d f0(plunge_.c.dot(plunge_.x) + plunge_.d * v0[0],
+                               pitch_.c.dot(pitch_.x) + pitch_.d * v0[1]);
+      const Eigen::Vector2d fh(plunge_.c.dot(xh_p) + plunge_.d * vh[0],
+                               pitch_.c.dot(xh_a) + pitch_.d * vh[1]);
       const Eigen::Vector2d f1(plunge_.c.dot(xf_p) + plunge_.d * u_drive[0],
                                pitch_.c.dot(xf_a) + pitch_.d * u_drive[1]);
       const double h = step_s_;

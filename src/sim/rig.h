@@ -4,8 +4,9 @@
 // calibration of the default parameters (data/rig/default.json, vsds.rig/1).
 //
 // Per DOF the chain is a plant the controller cannot see inside:
-//   drive:  x_d' = A_d x_d + B_d (sat(u[k - delay]) + w),  F_d = C_d x_d + D_d (...)
-//           the identified drive model (voltage -> force with the airfoil restrained), w an
+//   drive:  x_d' = A_d x_d + B_d v(t − τ_d),  v = sat(u[k - delay]) + w,  F_d = C_d x_d + D_d (...)
+//           the identified drive model (voltage -> force with the airfoil restrained) with its
+//           own input_delay_s τ_d (exact: the held v switches inside the period), w an
 //           input-referred band-limited drive noise (amplifier, current loop, torque ripple)
 //   rig:    the moving rig parts (inertia m_r) between the motor and the transducer, with friction
 //           F_f(v) = (F_C + (F_S - F_C) exp(-(v/v_S)^2)) σ(v/v_eps) + b v   (smooth Stribeck,
@@ -130,6 +131,10 @@ class SimulatedRig {
  private:
   using DriveState = Eigen::Matrix<double, kMaxDriveOrder, 1>;
   using DriveMatrix = Eigen::Matrix<double, kMaxDriveOrder, kMaxDriveOrder>;
+  // Ring of past drive inputs for the drive model's delay: up to 62 loop periods (6.2 ms at
+  // 10 kHz, an order of magnitude beyond servo-drive latencies).
+  static constexpr int kDriveRing = 64;
+  static constexpr int kMaxModelDelayPeriods = kDriveRing - 2;
   struct Chain {
     DriveMatrix ad_full, ad_half;  // ZOH over one integration step / half a step
     DriveState bd_full, bd_half;
@@ -145,7 +150,16 @@ class SimulatedRig {
     DriveState x;
     double noise_v = 0.0;
     double pending_v[8] = {0};  // ring of commanded voltages for the I/O delay
+    // The drive model's own input_delay_s (on top of the I/O delay): d whole periods plus a
+    // switch at switch_s into substep switch_substep (InitChain).
+    bool has_model_delay = false;
+    int model_delay_periods = 0;
+    int switch_substep = 0;
+    double switch_s = 0.0;
+    DriveState bsw_half_old, bsw_half_new, bsw_full_old, bsw_full_new;
+    double drive_input_v[kDriveRing] = {0};  // ring of drive inputs v = sat(u) + w
   };
+
   void InitChain(const DriveChainParameters& p, Chain* c);
   // Mechanical derivative with the given drive forces; also returns q̈ through dx.
   // `friction` (optional) receives F_f(q̇) at x.
@@ -176,6 +190,7 @@ class SimulatedRig {
   int delay_ = 1;
   double last_drive_input_v_[2] = {0.0, 0.0};  // saturated voltage + drive noise, last period
   int ring_pos_ = 0;
+  int drive_ring_pos_ = 0;
   RigMeasurement measurement_;
   RigTruth truth_;
 };
