@@ -220,9 +220,10 @@ void WriteIdentificationPlots(const std::string& out, const std::string& dof,
                               const ingest::Log& val, const StateSpaceModel& model,
                               const StateSpaceModel& true_drive, Json* result) {
   const double ts = val.sample_time_s;
-  const DiscretePair d = DiscretizeZoh(model.A, model.B, ts);
-  const Eigen::VectorXd x0 = identify::EstimateInitialState(d.Ad, d.Bd, model.C, model.D, val.u, val.y);
-  const Eigen::MatrixXd yhat = SimulateDiscrete(d.Ad, d.Bd, model.C, model.D, x0, val.u);
+  // The delay-augmented ZOH model (identical to the plain ZOH one without input_delay_s).
+  const StateSpaceModel d = DelayAugmentedDiscrete(model, ts);
+  const Eigen::VectorXd x0 = identify::EstimateInitialState(d.A, d.B, d.C, d.D, val.u, val.y);
+  const Eigen::MatrixXd yhat = SimulateDiscrete(d.A, d.B, d.C, d.D, x0, val.u);
   const Eigen::VectorXd e = val.y - yhat.col(0);
   std::vector<double> t(val.u.size());
   for (size_t k = 0; k < t.size(); ++k) t[k] = static_cast<double>(k) * ts;

@@ -159,19 +159,20 @@ struct PlantSs {
   MatrixXd A, B, C;
 };
 
+// The sampled plant with every delay between the command and its action: the one-sample
+// computation delay plus the model's own input_delay_s, as one delay-augmented ZOH model
+// (common/linear_systems.h; with input_delay_s = 0 it is [x; u_prev], the plain one-sample case).
+// The continuous loop (Ts = 0) has no delay: a continuous state-space loop cannot represent one.
+StateSpaceModel SampledDesignPlant(const StateSpaceModel& model, double Ts) {
+  StateSpaceModel delayed = model;
+  delayed.input_delay_s = model.input_delay_s + Ts;
+  return DelayAugmentedDiscrete(delayed, Ts);
+}
+
 PlantSs TruePlant(const StateSpaceModel& model, double Ts) {
   if (Ts <= 0.0) return {model.A, model.B, model.C};
-  const Eigen::Index n = model.num_states(), m = model.num_inputs();
-  const DiscretePair d = DiscretizeZoh(model.A, model.B, Ts);
-  PlantSs p;
-  p.A = MatrixXd::Zero(n + m, n + m);
-  p.A.topLeftCorner(n, n) = d.Ad;
-  p.A.topRightCorner(n, m) = d.Bd;
-  p.B = MatrixXd::Zero(n + m, m);
-  p.B.bottomRows(m).setIdentity();
-  p.C = MatrixXd::Zero(model.num_outputs(), n + m);
-  p.C.leftCols(n) = model.C;
-  return p;
+  const StateSpaceModel p = SampledDesignPlant(model, Ts);
+  return {p.A, p.B, p.C};
 }
 
 ClosedLoopSystem Close(const PlantSs& P, const ControllerSs& K, double Ts) {
@@ -313,15 +314,15 @@ config::GainSet DiscreteGains(const StateSpaceModel& model, const config::GainSe
   const double tau = w.filter_time_constant_s;
   if (method == "dare") {
     const DiscretePair d = DiscretizeZoh(A, B, Ts);
-    const Eigen::Index nz = n + m;
-    // z = [x; u_prev]: the command computed at sample k acts during sample k+1.
-    g.A = MatrixXd::Zero(nz, nz);
-    g.A.topLeftCorner(n, n) = d.Ad;
-    g.A.topRightCorner(n, m) = d.Bd;
-    g.B = MatrixXd::Zero(nz, m);
-    g.B.bottomRows(m).setIdentity();
-    g.C = MatrixXd::Zero(p, nz);
-    g.C.leftCols(n) = C;
+    // z = [x; u_prev]: the command computed at sample k acts during sample k+1. A model with
+    // input_delay_s τ adds its delay states (exact delayed ZOH): z = [x; w_1..w_q], w_j = u[k−j],
+    // q = states of the delay τ + Ts, so the observer predicts through the whole dead time and the
+    // LQI is designed on the plant it will really drive.
+    const StateSpaceModel plant = SampledDesignPlant(model, Ts);
+    const Eigen::Index nz = plant.num_states();
+    g.A = plant.A;
+    g.B = plant.B;
+    g.C = plant.C;
     g.D = MatrixXd::Zero(p, m);
     // LQI: x_w⁺ = x_w + Ts (r − y). Weights are the continuous ones times Ts (the sampled
     // integral of the cost), so gains tend to the continuous ones as Ts → 0.
@@ -336,9 +337,9 @@ config::GainSet DiscreteGains(const StateSpaceModel& model, const config::GainSe
     g.Kx = K.leftCols(nz);
     g.Kw = K.rightCols(p);
     // Kalman: process noise W·Ts on x (none on the delay state, it is known), measurement V/Ts.
-    const MatrixXd Wd = BlockDiag(Ts * w.kalman_process_noise, MatrixXd::Zero(m, m));
+    const MatrixXd Wd = BlockDiag(Ts * w.kalman_process_noise, MatrixXd::Zero(nz - n, nz - n));
     g.L = EstimatorGain(g.A, g.C, Wd, w.kalman_measurement_noise / Ts, true, ro, "Kalman (DARE)", reports);
-    const MatrixXd Wu = BlockDiag(Ts * w.uie_state_weight, MatrixXd::Zero(m, m));
+    const MatrixXd Wu = BlockDiag(Ts * w.uie_state_weight, MatrixXd::Zero(nz - n, nz - n));
     const MatrixXd Lv = EstimatorGain(g.A - g.L * g.C, g.C, Wu, w.uie_output_weight / Ts, true, ro,
                                       "UIE (DARE)", reports);
     // The unknown input acts through the ZOH input matrix on x: K_d = Bd† L_v[x rows].
@@ -353,6 +354,12 @@ config::GainSet DiscreteGains(const StateSpaceModel& model, const config::GainSe
     return g;
   }
   // Continuous controller discretized: observer ẑ' = (A − L C) ẑ + B u_c + L y.
+  if (model.input_delay_s > 0.0) {
+    throw InputError("synthesize: model '" + model.name + "' has input_delay_s " +
+                     Num(model.input_delay_s) + " s: discretization \"" + method +
+                     "\" discretizes the continuous controller, which cannot represent a delay; "
+                     "use \"dare\" (designed on the delay-augmented sampled plant)");
+  }
   MatrixXd G(n, m + p);
   G << B, cont.L;
   const DiscretePair o = Discretize(A - cont.L * C, G, Ts, method);
@@ -540,6 +547,7 @@ DofSynthesisSummary SynthesizeDof(const std::string& name, const StateSpaceModel
   s.continuous_loop = AnalyzeLoop(model, s.continuous, false, true, o.points_per_decade);
   s.sampled_loop = AnalyzeLoop(model, s.discrete, true, true, o.points_per_decade);
   s.sampled_lqg_loop = AnalyzeLoop(model, s.discrete, true, false, o.points_per_decade);
+  s.plant_input_delay_s = model.input_delay_s;
   s.spectral_radius = SpectralRadius(s.sampled_loop.closed_loop_poles);
   s.stability_margin = 1.0 - s.spectral_radius;
   s.decay_rate_per_s = -std::log(s.spectral_radius) * o.rate_hz;
@@ -549,7 +557,9 @@ DofSynthesisSummary SynthesizeDof(const std::string& name, const StateSpaceModel
     std::ostringstream msg;
     msg.precision(5);
     msg << "synthesize: DOF '" << name << "': the sampled-data closed loop at " << o.rate_hz
-        << " Hz (ZOH plant + one-sample delay + discrete " << (s.spectral_radius < 1.0 ? "LQG" : "UIE-LQG")
+        << " Hz (ZOH plant + one-sample delay"
+        << (model.input_delay_s > 0.0 ? " + input delay " + Num(model.input_delay_s * 1e3, 4) + " ms" : "")
+        << " + discrete " << (s.spectral_radius < 1.0 ? "LQG" : "UIE-LQG")
         << " controller) is unstable: spectral radius "
         << (s.spectral_radius < 1.0 ? rho_lqg : s.spectral_radius) << "; unstable poles:";
     const VectorXcd& poles =
@@ -566,8 +576,16 @@ DofSynthesisSummary SynthesizeDof(const std::string& name, const StateSpaceModel
     }
     std::sort(fast.rbegin(), fast.rend());
     for (size_t i = 0; i < std::min<size_t>(3, fast.size()); ++i) msg << " " << Num(fast[i], 4) << " Hz";
-    // Lowest stable rate above the requested one: doubling, then bisection.
+    // Lowest stable rate above the requested one: doubling, then bisection. Not for a plant with
+    // an input delay: a faster loop removes only the computation delay, not the plant's own (and
+    // the delay-augmented design grows by τ·rate states per doubling).
     double lo = o.rate_hz, hi = 0.0;
+    if (model.input_delay_s > 0.0) {
+      msg << "; the plant's input delay of " << Num(model.input_delay_s * 1e3, 4)
+          << " ms limits the loop bandwidth whatever the rate: lower the UIE/LQI/Kalman weights "
+             "(slower closed-loop poles)";
+      throw ComputationError(msg.str());
+    }
     for (double r = 2.0 * o.rate_hz; r <= o.max_search_rate_hz * (1 + 1e-12); r *= 2.0) {
       if (SampledRadiusAt(model, s.continuous, w, r, o) < 1.0) {
         hi = r;
@@ -620,7 +638,10 @@ std::string DofSynthesisSummary::FullReport() const {
     << "^T Kd=" << MatText(discrete.Kd) << " Af=" << MatText(discrete.Af) << " Bf=" << MatText(discrete.Bf) << "\n";
   for (const std::string& r : riccati_reports) s << "    " << r << "\n";
   s << LoopText(continuous_loop, "continuous loop (plant + continuous UIE-LQG, no delay)", 0.0);
-  s << LoopText(sampled_loop, "sampled loop (ZOH plant + one-sample delay + discrete UIE-LQG)",
+  const std::string delay_text =
+      plant_input_delay_s > 0.0 ? " + model input delay " + Num(plant_input_delay_s * 1e3, 4) + " ms" : "";
+  s << LoopText(sampled_loop,
+                ("sampled loop (ZOH plant + one-sample delay" + delay_text + " + discrete UIE-LQG)").c_str(),
                 discrete.sample_time_s);
   s << "      spectral radius " << Num(spectral_radius, 8) << ", margin 1-rho " << Num(stability_margin, 4)
     << ", slowest decay " << Num(decay_rate_per_s, 4) << " 1/s\n";

@@ -7,6 +7,15 @@
 // controller ("zoh" exact for the observer and filter, "tustin" bilinear state transition).
 // Every discrete design is checked on the sampled-data loop: ZOH plant + one-sample delay +
 // discrete controller (exactly what control::DofController executes).
+//
+// Input delay (StateSpaceModel::input_delay_s = τ): the continuous design cannot represent a
+// dead time, so the continuous gains are designed on the delay-free model (and the continuous
+// loop report has no delay). The "dare" design works on the delay-augmented sampled plant
+// instead: z = [x; w_1..w_q] with w_j = u[k−j], the exact delayed ZOH of τ plus the one-sample
+// computation delay (common/linear_systems.h DelayAugmentedDiscrete), so the LQI, Kalman and
+// UIE gains all see the dead time and the estimator predicts through it; the sampled-data loop
+// check uses the same plant. "zoh"/"tustin" (the continuous controller discretized) refuse a
+// delayed model. DofController runs any state size (fixed at construction).
 #include <Eigen/Dense>
 #include <string>
 #include <vector>
@@ -74,6 +83,7 @@ struct DofSynthesisSummary {
   double spectral_radius = std::numeric_limits<double>::quiet_NaN();
   double stability_margin = std::numeric_limits<double>::quiet_NaN();  // 1 − ρ
   double decay_rate_per_s = std::numeric_limits<double>::quiet_NaN();  // −ln ρ · rate
+  double plant_input_delay_s = 0.0;  // the model's input_delay_s the sampled loop includes
   std::vector<std::string> riccati_reports;  // one brief line per Riccati solve
   double time_s = 0.0;
 
@@ -94,7 +104,8 @@ struct ClosedLoopSystem {
   Eigen::MatrixXd A, B, C;
   double sample_time_s = 0.0;  // 0: continuous
 };
-// Plant ZOH at Ts with the one-sample input delay + discrete controller.
+// Plant ZOH at Ts with the one-sample input delay (and the model's input_delay_s) + discrete
+// controller.
 ClosedLoopSystem SampledClosedLoop(const StateSpaceModel& model, const config::GainSet& discrete,
                                    bool use_uie);
 ClosedLoopSystem ContinuousClosedLoop(const StateSpaceModel& model, const config::GainSet& continuous,
