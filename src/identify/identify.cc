@@ -221,6 +221,20 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
   sum.subspace_block_rows = sr.block_rows;
   sum.subspace_decimation = decimation;
   sum.subspace_singular_values = sr.singular_values;
+  if (delay.subspace_only) {
+    // Ranking of a whole-sample delay candidate: the subspace model's simulation fit on the data
+    // it was estimated from (decimated), from its own least-squares initial state; the full-rate
+    // conversion and fit are not needed to compare candidates.
+    double num = 0, den = 0;
+    for (size_t e = 0; e < sub_refs.size(); ++e) {
+      const Eigen::VectorXd yhat =
+          SimulateDiscrete(sr.A, sr.B, sr.C, sr.D, sr.x0.col(e), *sub_refs[e].u).col(0);
+      num += (*sub_refs[e].y - yhat).squaredNorm();
+      den += (sub_refs[e].y->array() - sub_refs[e].y->mean()).square().sum();
+    }
+    sum.subspace_estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
+    return c;
+  }
   StateSpaceModel init;
   init.time_domain = TimeDomain::kDiscrete;
   init.sample_time_s = ts * decimation;
@@ -246,10 +260,6 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
     sum.subspace_estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
   }
   sum.subspace_seconds = Seconds(t_sub);
-  if (delay.subspace_only) {
-    c.model = ModelFor(s, theta0);
-    return c;
-  }
 
   // ---- 3. Refinement ----
   const auto t_ref = std::chrono::steady_clock::now();

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <random>
 
@@ -82,6 +83,9 @@ TEST(IdentifyInputDelay, AutoEstimatesTheDelayExactlyWithoutNoise) {
   o.estimate_input_delay = true;
   const IdentifyResult r = Identify({NoiselessLog()}, o);
   SCOPED_TRACE(r.summary.BriefReport());
+  std::printf("noise-free auto: delay %.6f ms (error %.3g us), pole error %.2g, fit %.4f %%\n",
+              1e3 * r.model.input_delay_s, 1e6 * (r.model.input_delay_s - kTrueDelayS),
+              WorstPoleError(r.model, PlungeModel()), r.summary.estimation_percent);
   EXPECT_NEAR(r.model.input_delay_s, kTrueDelayS, kNoiselessDelayTolS);
   EXPECT_NEAR(r.summary.input_delay_s, kTrueDelayS, kNoiselessDelayTolS);
   EXPECT_TRUE(r.summary.input_delay_estimated);
@@ -103,6 +107,8 @@ TEST(IdentifyInputDelay, FixedDelayAtTheTrueValueGivesTheSameModel) {
   o.input_delay_s = kTrueDelayS;
   const IdentifyResult r = Identify({NoiselessLog()}, o);
   SCOPED_TRACE(r.summary.BriefReport());
+  std::printf("noise-free fixed: pole error %.2g, fit %.4f %%\n", WorstPoleError(r.model, PlungeModel()),
+              r.summary.estimation_percent);
   EXPECT_EQ(r.model.input_delay_s, kTrueDelayS);
   EXPECT_FALSE(r.summary.input_delay_estimated);
   EXPECT_LT(WorstPoleError(r.model, PlungeModel()), kNoiselessPoleTol);
@@ -110,12 +116,15 @@ TEST(IdentifyInputDelay, FixedDelayAtTheTrueValueGivesTheSameModel) {
 }
 
 // Ignoring the dead time: the order-2 model cannot produce 3.7 samples of delay, and the
-// simulation fit drops visibly (measured 98.4 %, README) with biased poles.
+// simulation fit drops visibly (numbers in src/identify/README.md) with biased poles.
 TEST(IdentifyInputDelay, IgnoringTheDelayFitsVisiblyWorse) {
   const IdentifyResult r = Identify({NoiselessLog()}, IdentifyOptions());
   SCOPED_TRACE(r.summary.BriefReport());
+  std::printf("noise-free, delay ignored: pole error %.2g, fit %.4f %%\n",
+              WorstPoleError(r.model, PlungeModel()), r.summary.estimation_percent);
   EXPECT_EQ(r.model.input_delay_s, 0.0);
-  EXPECT_LT(r.summary.estimation_percent, 99.5);
+  EXPECT_LT(r.summary.estimation_percent, 99.5);                   // measured 95.9 %
+  EXPECT_GT(WorstPoleError(r.model, PlungeModel()), 10 * kNoiselessPoleTol);  // measured 2.3 %
   EXPECT_FALSE(r.model.identification.contains("input_delay"));
 }
 
@@ -137,6 +146,9 @@ TEST(IdentifyInputDelay, ThirtyDbNoiseAutoAndFixed) {
   o.estimate_input_delay = true;
   const IdentifyResult r = Identify({est}, o, {val});
   SCOPED_TRACE(r.summary.BriefReport());
+  std::printf("30 dB auto: delay %.5f ms (std %.2g ms), pole error %.2g, validation fit %.3f %%\n",
+              1e3 * r.model.input_delay_s, 1e3 * r.summary.input_delay_std_s,
+              WorstPoleError(r.model, PlungeModel()), r.summary.validation_percent);
   EXPECT_NEAR(r.model.input_delay_s, kTrueDelayS, kNoisyDelayRelTol * kTrueDelayS);
   EXPECT_LT(WorstPoleError(r.model, PlungeModel()), kNoisyPoleTol);
   // The reported standard deviation is finite, small, and consistent with the actual error
@@ -150,6 +162,8 @@ TEST(IdentifyInputDelay, ThirtyDbNoiseAutoAndFixed) {
   IdentifyOptions fixed;
   fixed.input_delay_s = kTrueDelayS;
   const IdentifyResult f = Identify({est}, fixed, {val});
+  std::printf("30 dB fixed: pole error %.2g, validation fit %.3f %%\n",
+              WorstPoleError(f.model, PlungeModel()), f.summary.validation_percent);
   EXPECT_LT(WorstPoleError(f.model, PlungeModel()), kNoisyPoleTol);
   EXPECT_NEAR(f.summary.validation_percent, noise_fit, 0.3);
 }
