@@ -414,6 +414,14 @@ Candidate IdentifyOrderWithDelay(const std::vector<ingest::Log>& logs, const Ide
   // A fraction within this of 0 or 1 sits on the bound: the optimum lies in the neighbouring
   // sample interval (the fraction's resolution in a converged fit is ~1e-6 or better).
   constexpr double kOnBound = 1e-4;
+  // While walking, a candidate whose fraction runs into a bound converges slowly (the projected
+  // steps shrink against it): 6 iterations tell the direction (2-4 suffice for an interior
+  // optimum from the subspace start); the selected candidate is re-run to convergence if needed.
+  constexpr int kWalkMaxIterations = 6;
+  IdentifyOptions walk = o;
+  walk.refinement.max_iterations = std::min(o.refinement.max_iterations, kWalkMaxIterations);
+  walk.refinement.polish_max_iterations =
+      std::min(o.refinement.polish_max_iterations, kWalkMaxIterations);
   Candidate best;
   int best_d = -1;
   double best_cost = std::numeric_limits<double>::infinity();
@@ -422,7 +430,7 @@ Candidate IdentifyOrderWithDelay(const std::vector<ingest::Log>& logs, const Ide
     fit.samples = d;
     fit.fraction = 0.5;  // the middle of the sample interval: no side preferred
     fit.fit = true;
-    Candidate c = IdentifyOrder(logs, o, order, validation, fit);
+    Candidate c = IdentifyOrder(logs, walk, order, validation, fit);
     const double f = c.summary.input_delay_fraction;
     const double cost = c.summary.refinement.final_cost;
     table[d].refined = true;
@@ -435,6 +443,15 @@ Candidate IdentifyOrderWithDelay(const std::vector<ingest::Log>& logs, const Ide
     const int step = f < kOnBound && d > 0 ? -1 : (f > 1.0 - kOnBound && d < max_d ? 1 : 0);
     if (step == 0 || table[d + step].refined) break;
     d += step;
+  }
+  if (!best.summary.refinement.converged) {
+    DelaySetting fit;
+    fit.samples = best_d;
+    fit.fraction = 0.5;
+    fit.fit = true;
+    best = IdentifyOrder(logs, o, order, validation, fit);
+    table[best_d].fraction = best.summary.input_delay_fraction;
+    table[best_d].final_cost = best.summary.refinement.final_cost;
   }
   table[best_d].selected = true;
   IdentifySummary& sum = best.summary;

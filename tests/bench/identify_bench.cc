@@ -102,6 +102,52 @@ void BM_Subspace200k(benchmark::State& state) {
 }
 BENCHMARK(BM_Subspace200k)->Unit(benchmark::kMillisecond);
 
+// The same record from the plunge drive with a 0.37 ms input delay (3.7 samples), 30 dB noise:
+// `--input-delay auto` (11 whole-sample candidates ranked by subspace fit, the fraction refined)
+// and the delay given (`--input-delay 0.00037`), end to end on the in-memory log.
+const ingest::Log& DelayedChirp200k() {
+  static const ingest::Log log = [] {
+    const Data& d = Chirp200k();
+    StateSpaceModel m;
+    m.A = (Eigen::MatrixXd(2, 2) << -8.791, 364, -273.8, -165.9).finished();
+    m.B = (Eigen::MatrixXd(2, 1) << 45.5, 29.19).finished();
+    m.C = (Eigen::MatrixXd(1, 2) << 25.53, 3.903).finished();
+    m.D = Eigen::MatrixXd::Zero(1, 1);
+    m.input_delay_s = 0.37e-3;
+    const StateSpaceModel a = DelayAugmentedDiscrete(m, 1e-4);
+    Eigen::VectorXd y =
+        SimulateDiscrete(a.A, a.B, a.C, a.D, Eigen::VectorXd::Zero(a.num_states()), d.u).col(0);
+    std::mt19937 rng(2);
+    std::normal_distribution<double> g;
+    const double sigma = std::sqrt((y.array() - y.mean()).square().mean()) / 31.6;
+    for (Eigen::Index i = 0; i < y.size(); ++i) y[i] += sigma * g(rng);
+    return ingest::MakeLog("delayed", d.u, y, 1e-4);
+  }();
+  return log;
+}
+
+void BM_IdentifyInputDelay200k(benchmark::State& state) {
+  const ingest::Log& log = DelayedChirp200k();
+  identify::IdentifyOptions o;
+  const bool estimate = state.range(0) != 0;
+  o.estimate_input_delay = estimate;
+  if (!estimate) o.input_delay_s = 0.37e-3;
+  double sub = 0, ref = 0, delay = 0, fit = 0;
+  for (auto _ : state) {
+    const identify::IdentifyResult r = identify::Identify({log}, o);
+    sub = r.summary.subspace_seconds;
+    ref = r.summary.refinement_seconds;
+    delay = r.summary.input_delay_s;
+    fit = r.summary.estimation_percent;
+  }
+  state.counters["last_subspace_s"] = sub;
+  state.counters["last_refine_s"] = ref;
+  state.counters["delay_us"] = 1e6 * delay;
+  state.counters["fit_pct"] = fit;
+  state.SetLabel(estimate ? "--input-delay auto" : "--input-delay 0.00037");
+}
+BENCHMARK(BM_IdentifyInputDelay200k)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
+
 }  // namespace
 
 BENCHMARK_MAIN();
