@@ -174,6 +174,33 @@ TEST(DofController, StepAndResetAllocateNothing) {
   EXPECT_TRUE(std::isfinite(acc));
 }
 
+// A plant model with an input delay gives a larger discrete design state ([x; 5 input states]
+// for 0.37 ms at 10 kHz): sizes are still fixed at construction and Step allocates nothing.
+TEST(DofController, DelayAugmentedStateIsAllocationFree) {
+  const synthesis::Design d = synthesis::LoadDesign(vsds::testing::SourceDir() + "/data/designs/default.json");
+  const synthesis::DesignDof& dd = d.dofs[0].name == "plunge" ? d.dofs[0] : d.dofs[1];
+  StateSpaceModel delayed = dd.model;
+  delayed.input_delay_s = 0.37e-3;
+  synthesis::DofWeights w = dd.weights;
+  w.uie_state_weight *= 1e-2;  // what 0.47 ms of total dead time supports (synthesis README)
+  synthesis::SynthesisOptions o;
+  o.rate_hz = d.rate_hz;
+  o.points_per_decade = 20;
+  const synthesis::DofSynthesisSummary s = synthesis::SynthesizeDof("plunge", delayed, w, o);
+  config::DofConfig dof;
+  dof.name = "plunge";
+  dof.continuous = s.continuous;
+  dof.discrete = s.discrete;
+  DofController ctrl(dof, true);
+  EXPECT_EQ(ctrl.num_states(), 7);
+  const long before = g_allocations.load();
+  double acc = 0.0;
+  for (int k = 0; k < 1000; ++k) acc += ctrl.Step(1.0, 0.001 * k);
+  ctrl.Reset();
+  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_TRUE(std::isfinite(acc));
+}
+
 TEST(DofController, RefusesNonSisoAndInconsistentGainSets) {
   Fixture f = Plunge();
   config::DofConfig bad = f.dof;

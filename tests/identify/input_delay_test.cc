@@ -168,6 +168,28 @@ TEST(IdentifyInputDelay, ThirtyDbNoiseAutoAndFixed) {
   EXPECT_NEAR(f.summary.validation_percent, noise_fit, 0.3);
 }
 
+// A discrete model with a whole-sample delay: the ZOH plant with 3 samples of dead time is exactly
+// an order-2 discrete model behind a 3-sample shift.
+TEST(IdentifyInputDelay, DiscreteModelWithWholeSampleDelay) {
+  StateSpaceModel truth = PlungeModel();
+  truth.input_delay_s = 3e-4;
+  const Eigen::VectorXd u = LogChirp(1, 150, 2.0);
+  const ingest::Log log = ingest::MakeLog("d3", u, SimulateDelayed(truth, u), kTs);
+  IdentifyOptions o;
+  o.time_domain = TimeDomain::kDiscrete;
+  o.input_delay_s = 3e-4;
+  const IdentifyResult r = Identify({log}, o);
+  SCOPED_TRACE(r.summary.BriefReport());
+  EXPECT_EQ(r.model.time_domain, TimeDomain::kDiscrete);
+  EXPECT_NEAR(r.model.input_delay_s, 3e-4, 1e-15);
+  EXPECT_TRUE(r.model.Validate().empty()) << r.model.Validate();
+  EXPECT_GE(r.summary.estimation_percent, kNoiselessMinFit);
+  // Its poles are those of the true ZOH plant. They sit near z = 1, where a relative error in z
+  // is Ts·|s| ≈ 0.03 times the relative error in s: 1e-6 in z is ~3e-5 in s, inside the 0.1 %.
+  const StateSpaceModel zoh = ToDiscreteZoh(PlungeModel(), kTs);
+  EXPECT_LT(WorstPoleError(r.model, zoh), 1e-6);
+}
+
 TEST(IdentifyInputDelay, OptionsRefusedWhereTheyCannotWork) {
   const ingest::Log& log = NoiselessLog();
   IdentifyOptions o;
