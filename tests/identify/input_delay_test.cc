@@ -89,6 +89,7 @@ TEST(IdentifyInputDelay, AutoEstimatesTheDelayExactlyWithoutNoise) {
   EXPECT_NEAR(r.model.input_delay_s, kTrueDelayS, kNoiselessDelayTolS);
   EXPECT_NEAR(r.summary.input_delay_s, kTrueDelayS, kNoiselessDelayTolS);
   EXPECT_TRUE(r.summary.input_delay_estimated);
+  EXPECT_TRUE(r.summary.refinement.used_multiple_shooting);  // 5·10^4 samples: multiple shooting
   EXPECT_EQ(r.summary.input_delay_samples, 3);
   EXPECT_LT(WorstPoleError(r.model, PlungeModel()), kNoiselessPoleTol);
   EXPECT_GE(r.summary.estimation_percent, kNoiselessMinFit);
