@@ -417,6 +417,9 @@ DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::st
     identify::IdentifyOptions io;
     io.order = 2;
     io.name = dof;
+    // The rig's command acts one period after it is logged (its I/O delay): estimated, not
+    // absorbed into the poles. Synthesis is told it is the loop's own computation delay.
+    io.estimate_input_delay = true;
     identify::IdentifyResult ir = identify::Identify({est}, io, {val});
     ir.model.output = {"y", i == 0 ? "N" : "N*m"};
     SaveModel(out + "/model_" + dof + ".json", ir.model);
@@ -428,6 +431,9 @@ DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::st
               {"poles", PolesJson(ir.model)},
               {"true_poles", PolesJson(truth)},
               {"pole_relative_error", PoleError(ir.model, truth)},
+              {"input_delay_s", ir.summary.input_delay_s},
+              {"input_delay_std_s", ir.summary.input_delay_std_s},
+              {"true_input_delay_s", (rig.io_delay_samples + truth.input_delay_s * o.rate_hz) / o.rate_hz},
               {"dc_gain", DcGain(ir.model)(0, 0)},
               {"true_dc_gain", DcGain(truth)(0, 0)},
               {"warnings", ir.summary.warnings},
@@ -476,6 +482,9 @@ DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::st
   }
   design["rate_hz"] = o.rate_hz;
   design["meso"] = {{"file", "meso.json"}};
+  // The identified delays are the rig's one-period I/O delay: the loop's own computation delay,
+  // which the DARE design adds itself.
+  design["model_delay_includes_computation_delay"] = true;
   WriteJsonFileAtomically(out + "/design.json", design);
   const synthesis::SynthesisResult sr = synthesis::Synthesize(synthesis::LoadDesign(out + "/design.json"));
   config::SaveControllerConfig(out + "/controller.json", sr.config);

@@ -105,11 +105,12 @@ void WriteReport(const std::string& out, const Json& R) {
   md << "## 1-2. Chirp experiments and identification\n\n"
      << "`vsds chirp --rig sim --dof DOF --duration " << G(Num(R["options"], "chirp_duration_s"))
      << " --out chirp_DOF.csv` (and `--seed 2` for the validation log), then "
-     << "`vsds identify --log chirp_DOF.csv --validate chirp_DOF_validation.csv --order 2 --name DOF "
-        "--out model_DOF.json`. Log sweep 1-100 Hz (both drive models resonate at 50-70 Hz).\n\n"
+     << "`vsds identify --log chirp_DOF.csv --validate chirp_DOF_validation.csv --order 2 "
+        "--input-delay auto --name DOF --out model_DOF.json`. Log sweep 1-100 Hz (both drive models resonate at 50-70 Hz).\n\n"
      << "| DOF | fit estimation [%] | fit validation [%] | ceiling: true drive model on the log [%] "
         "| poles identified (Hz, ζ) | poles of the rig's drive model | worst pole error | DC gain "
-        "(identified / true) | residual whiteness | input-residual |\n|---|---|---|---|---|---|---|---|---|---|\n";
+        "(identified / true) | input delay identified ± std / rig's [ms] | residual whiteness | "
+        "input-residual |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const char* dof : {"plunge", "pitch"}) {
     const Json& r = R["identification"][dof];
     auto poles = [](const Json& p) {
@@ -126,16 +127,20 @@ void WriteReport(const std::string& out, const Json& R) {
        << F(Num(R["chirp"][dof]["validation"], "true_drive_model_fit_percent")) << " | "
        << poles(r["poles"]) << " | " << poles(r["true_poles"]) << " | "
        << F(100 * Num(r, "pole_relative_error")) << " % | " << G(Num(r, "dc_gain")) << " / "
-       << G(Num(r, "true_dc_gain")) << " | "
+       << G(Num(r, "true_dc_gain")) << " | " << F(1e3 * Num(r, "input_delay_s"), 4) << " ± "
+       << F(1e3 * Num(r, "input_delay_std_s"), 4) << " / "
+       << F(1e3 * Num(r, "true_input_delay_s"), 4) << " | "
        << (r["residual_whiteness"].value("pass", false) ? "pass" : "fail") << " | "
        << (r["input_residual"].value("pass", false) ? "pass" : "fail") << " |\n";
   }
-  md << "\nThe fits sit below 100 % because of the rig's drive and transducer noise and its one-sample "
-        "I/O delay, which an order-2 model without delay cannot represent exactly: the third "
-        "column is the fit that the rig's own drive model reaches on the same validation log, the "
-        "ceiling for any identified model. The whiteness test fails for that reason too (the "
-        "drive noise is coloured); it is reported, not hidden. The source reports 93.88 % / "
-        "94.04 %.\n\n";
+  md << "\nThe fits sit below 100 % because of the rig's drive and transducer noise: the third "
+        "column is the fit that the rig's own drive model (with its I/O delay) reaches on the same "
+        "validation log, the ceiling for any identified model. The input delay is estimated "
+        "(`--input-delay auto`): it is the rig's one-period I/O delay, which a delay-free order-2 "
+        "model would absorb into its poles; `design.json` says so "
+        "(`model_delay_includes_computation_delay`), so synthesis does not count it twice. The "
+        "whiteness test fails because the drive noise is coloured; it is reported, not hidden. The "
+        "source reports 93.88 % / 94.04 %.\n\n";
   for (const char* dof : {"plunge", "pitch"}) {
     md << Figure(out, std::string("ident_") + dof + "_time.png", std::string(dof) + " time response")
        << Figure(out, std::string("ident_") + dof + "_bode.png", std::string(dof) + " Bode")

@@ -52,6 +52,8 @@ Design LoadDesign(const std::string& path) {
   if (d.method != "dare" && d.method != "zoh" && d.method != "tustin") {
     r.Fail("discretization", "expected \"dare\", \"zoh\" or \"tustin\", got \"" + d.method + "\"");
   }
+  d.model_delay_includes_computation_delay =
+      r.GetBool("model_delay_includes_computation_delay", false);
   const JsonReader dofs = r.Child("dofs");
   for (const std::string& name : dofs.Keys()) {
     if (name != "plunge" && name != "pitch") dofs.Fail(name, "unknown DOF (expected \"plunge\" or \"pitch\")");
@@ -147,7 +149,23 @@ SynthesisResult Synthesize(const Design& design, SynthesisOptions o) {
   raw["design"] = Json{{"path", design.path}, {"content", design.raw}};
   raw["dofs"] = Json::object();
   for (const DesignDof& dd : design.dofs) {
-    DofSynthesisSummary s = SynthesizeDof(dd.name, dd.model, dd.weights, o);
+    StateSpaceModel plant = dd.model;
+    if (design.model_delay_includes_computation_delay && plant.input_delay_s > 0.0) {
+      // Identified from a log of this loop: one period of the delay is the computation delay the
+      // design adds itself. Up to half a period shorter than that rounds to no extra delay (the
+      // estimate of a pure one-sample delay scatters around it); shorter still means the model
+      // was not identified that way.
+      const double period_s = 1.0 / o.rate_hz;
+      const double extra_s = plant.input_delay_s - period_s;
+      if (extra_s < -0.5 * period_s) {
+        throw InputError(design.path + ": model_delay_includes_computation_delay: model '" +
+                         dd.model_path + "' has input_delay_s " + std::to_string(plant.input_delay_s) +
+                         " s, less than half of the " + std::to_string(period_s) +
+                         " s computation delay it is said to include");
+      }
+      plant.input_delay_s = extra_s > 0.0 ? extra_s : 0.0;
+    }
+    DofSynthesisSummary s = SynthesizeDof(dd.name, plant, dd.weights, o);
     config::DofConfig dof;
     dof.name = dd.name;
     dof.continuous = s.continuous;

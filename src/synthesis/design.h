@@ -23,6 +23,12 @@ struct Design {
   std::string path;
   double rate_hz = 0.0;
   std::string method = "dare";  // "discretization" key; default DARE on the ZOH plant
+  // "model_delay_includes_computation_delay": the models' input_delay_s were identified from logs
+  // recorded by this loop (like `vsds chirp` logs: u[k] is logged at the instant it is commanded
+  // and acts one period later), so the identified delay already contains the one-sample
+  // computation delay that the DARE design adds; synthesize then removes one period from it
+  // instead of counting it twice. Default false: a model's delay is the plant's own.
+  bool model_delay_includes_computation_delay = false;
   std::vector<DesignDof> dofs;
   double meso_p1 = 0.0, meso_p2 = 0.0, meso_p3 = 0.0;
   std::string meso_source = "design";  // "design" or the MESO file's path

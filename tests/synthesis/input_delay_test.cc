@@ -9,15 +9,19 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <limits>
 
 #include "common/error.h"
+#include "common/json_io.h"
+#include "config/controller_config.h"
 #include "common/linear_systems.h"
 #include "control/dof_controller.h"
 #include "sim/chirp.h"
 #include "sim/rig.h"
 #include "synthesis/design.h"
 #include "synthesis/uie_lqg.h"
+#include "testing/cli_runner.h"
 #include "testing/test_paths.h"
 
 namespace vsds::synthesis {
@@ -200,6 +204,73 @@ TEST(SynthesizeInputDelay, ContinuousControllerDiscretizationsRefuseADelay) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("input_delay_s"), std::string::npos) << e.what();
   }
+}
+
+}  // namespace
+}  // namespace vsds::synthesis
+
+namespace vsds::synthesis {
+namespace {
+
+// A design whose two models are the repository's drive models with an input delay of
+// `delay_samples` periods, optionally flagged as identified from a log of this loop.
+std::string WriteDelayedDesign(const std::string& dir, double delay_samples, bool flag) {
+  const std::string models = vsds::testing::SourceDir() + "/data/models/";
+  for (const char* dof : {"plunge", "pitch"}) {
+    Json m = Json::parse(vsds::testing::ReadTextFile(models + dof + ".json"));
+    m["input_delay_s"] = delay_samples / kRateHz;
+    vsds::testing::WriteTextFile(dir + "/" + dof + ".json", m.dump());
+  }
+  Json d = Json::parse(
+      vsds::testing::ReadTextFile(vsds::testing::SourceDir() + "/data/designs/default.json"));
+  for (const char* dof : {"plunge", "pitch"}) {
+    d["dofs"][dof]["model"] = dir + "/" + dof + ".json";
+    // The delayed plant supports a 100x lower UIE weight (see DefaultPlunge above).
+    d["dofs"][dof]["uie"]["state_weight"] = 1e3;
+  }
+  d["meso"] = {{"p1", 90}, {"p2", 20000}, {"p3", 80000}};
+  if (flag) d["model_delay_includes_computation_delay"] = true;
+  const std::string path = dir + "/design.json";
+  vsds::testing::WriteTextFile(path, d.dump());
+  return path;
+}
+
+// One identified period of delay that is the loop's own computation delay is not counted twice:
+// the design equals the one on the delay-free models (same state size, same gains), while without
+// the flag the same models get one more delay state.
+TEST(SynthesizeInputDelay, ComputationDelayIdentifiedInTheModelIsNotCountedTwice) {
+  const std::string dir = vsds::testing::MakeTempDir("synth_delay_flag");
+  const std::string free_dir = dir + "/free", flagged_dir = dir + "/flagged", plain_dir = dir + "/plain";
+  for (const std::string& d : {free_dir, flagged_dir, plain_dir}) std::filesystem::create_directories(d);
+  // 0.97 periods: what `vsds identify --input-delay auto` finds on the simulated rig's chirp.
+  const std::string designs[3] = {WriteDelayedDesign(free_dir, 0.0, false),
+                                  WriteDelayedDesign(flagged_dir, 0.97, true),
+                                  WriteDelayedDesign(plain_dir, 0.97, false)};
+  config::ControllerConfig c[3];
+  for (int i = 0; i < 3; ++i) {
+    const auto r = vsds::testing::RunVsds(
+        {"synthesize", "--design", designs[i], "--out", designs[i] + ".controller.json"});
+    ASSERT_EQ(r.exit_status, 0) << r.err;
+    c[i] = config::LoadControllerConfig(designs[i] + ".controller.json");
+  }
+  for (const char* dof : {"plunge", "pitch"}) {
+    const Eigen::MatrixXd& k_free = c[0].dofs.at(dof).discrete.Kx;
+    const Eigen::MatrixXd& k_flag = c[1].dofs.at(dof).discrete.Kx;
+    ASSERT_EQ(k_flag.cols(), k_free.cols()) << dof;
+    // Same plant, same equations: equal to the Riccati solver's accuracy (1e-9 relative covers
+    // the Newton refinement's stopping point on gains of this conditioning).
+    EXPECT_LE((k_flag - k_free).norm(), 1e-9 * k_free.norm()) << dof;
+    EXPECT_EQ(c[2].dofs.at(dof).discrete.Kx.cols(), k_free.cols() + 1) << dof;
+  }
+}
+
+TEST(SynthesizeInputDelay, FlaggedDelayShorterThanTheComputationDelayIsExit2) {
+  const std::string dir = vsds::testing::MakeTempDir("synth_delay_flag_bad");
+  const std::string design = WriteDelayedDesign(dir, 0.3, true);
+  const auto r = vsds::testing::RunVsds({"synthesize", "--design", design, "--out", dir + "/c.json"});
+  EXPECT_EQ(r.exit_status, 2) << r.err;
+  EXPECT_NE(r.err.find("model_delay_includes_computation_delay"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("design.json"), std::string::npos) << r.err;
 }
 
 }  // namespace
