@@ -17,11 +17,29 @@
 // (Kleinman for the CARE, Hewer for the DARE: one Lyapunov/Stein equation per step) as long as
 // the residual keeps falling.
 //
-// Shapes, symmetry, R ≻ 0 (CARE) / R ⪰ 0 (DARE) and [Q S; Sᵀ R] ⪰ 0 are input conditions:
-// violations throw vsds::InputError naming the condition. Lack of stabilizability or
-// detectability, pencil eigenvalues on (or numerically on) the stability boundary and a failed
-// subspace extraction mean no stabilizing solution: vsds::ComputationError naming the condition.
+// Input conditions (vsds::InputError naming the condition): shapes, finiteness, symmetry of Q, R,
+// G; R ≻ 0 for the CARE, R ⪰ 0 for the DARE (R + Bᵀ X B ≻ 0 is what matters there); G ⪰ 0 in the
+// G form. Q and [Q S; Sᵀ R] may be indefinite (H∞-type and some LQ weights): the method needs only
+// the dichotomy of the pencil, not a non-negative cost.
+//
+// Existence conditions (vsds::ComputationError naming the condition; the CLI exits 1): a
+// stabilizing solution exists iff (A, B) (resp. (A, G)) is stabilizable and the Hamiltonian
+// (symplectic) pencil has no eigenvalue on the imaginary axis (unit circle). Checked as
+//   * stabilizability: PBH on every eigenvalue of A that is not strictly stable, against the left
+//     null space of B (G), so the test does not depend on how B is scaled;
+//   * modes of A on the boundary that are unobservable from Q (after removing the cross term):
+//     each is a pencil eigenvalue on the boundary, the only way that happens when Q ⪰ 0; tested
+//     against the null space of Q, so Q = 1e-12·I is full rank, exactly as Q = I;
+//   * every remaining boundary eigenvalue (possible with indefinite Q) by the pencil itself;
+//   * the stable subspace being a graph [I; X] (first block invertible), and the closed loop
+//     of the returned X being stable.
+// Detectability of (Q, A) is NOT an existence condition: without it the stabilizing X still
+// exists (it is then ⪰ 0 but singular, or for indefinite Q possibly indefinite), CAREX 2.4 and 2.6
+// being examples of tiny-but-nonzero Q that a norm-relative test misreads. It is available as an
+// opt-in design check (RiccatiOptions::require_detectable) for users who want X to be the unique
+// PSD solution, i.e. every unstable mode penalized.
 #include <Eigen/Dense>
+#include <limits>
 #include <string>
 
 #include "common/json_io.h"
@@ -33,24 +51,56 @@ struct RiccatiOptions {
   // experiments: unscaled problems like CAREX 2.3 lose digits.
   bool balance = true;
   // Maximum Newton (Kleinman/Hewer) refinement steps; each step is accepted only while the
-  // residual falls, so this is a cap, not a count.
+  // residual falls and the closed loop stays stable, so this is a cap, not a count.
   int max_newton_steps = 8;
-  // Fail when (Q, A) is not detectable (the stabilizing solution then need not be ⪰ 0). Modes
-  // unobservable from Q on the stability boundary always fail: no stabilizing solution exists.
-  bool require_detectable = true;
-  // Run the PBH stabilizability/detectability tests before solving. They cost one SVD per
-  // eigenvalue of A outside the stable region, O(n⁴) in all; without them a failure is still
-  // diagnosed (wrong stable/unstable split of the pencil, eigenvalues on the boundary) but the
-  // message cannot name the uncontrollable or unobservable mode.
+  // Newton is skipped when the Schur solution's relative residual (see RiccatiSummary) is already
+  // at or below this: a step then cannot lower the residual of a double-precision evaluation, and
+  // at n = 64 each step costs a real Schur form and a residual (about 20% of the solve). 4·eps
+  // (~1e-15) is the level a backward-stable subspace extraction reaches on well-scaled data.
+  double newton_skip_relative_residual = 4.0 * std::numeric_limits<double>::epsilon();
+  // After the double-precision Newton steps, when the first-order forward error bound
+  // (RiccatiSummary::forward_error_bound) still exceeds
+  // extended_refinement_error_bound, up to this many further Newton steps with the residual
+  // evaluated in double-double arithmetic (~32 digits). It recovers the digits a nearly singular
+  // closed-loop operator would otherwise lose to the rounding of the residual (CAREX 2.4: 1.6e-10
+  // → 1e-16). Each such step costs ~10x a double residual, so only problems that need it pay;
+  // 0 disables.
+  int max_extended_newton_steps = 3;
+  // See max_extended_newton_steps. 1e-15 (~10 ulps): below it a double-double residual cannot
+  // improve X stored in double by more than rounding.
+  double extended_refinement_error_bound = 1e-15;
+  // Always use the (2n + m) extended pencil with its QR compression. By default it is used only
+  // when R is singular or ill-conditioned (cond(R) > 1e4); otherwise G = B R⁻¹ Bᵀ is formed and the
+  // CARE uses the 2n Hamiltonian matrix with an ordered real Schur form (half the work of a QZ),
+  // the DARE the 2n symplectic pencil. The Newton steps on the original data absorb the
+  // u·cond(R) from forming G.
+  bool force_extended_pencil = false;
+  // Opt-in design check, off by default because it is not an existence condition: fail when an
+  // unstable mode of A is unobservable from Q (the stabilizing X then exists but is singular; for
+  // Q ⪰ 0 detectability is what makes X the unique PSD solution, i.e. every unstable mode is
+  // penalized). Modes unobservable from Q *on the boundary* always fail (no stabilizing solution).
+  bool require_detectable = false;
+  // Run the PBH stabilizability / boundary-mode tests before solving. They cost one small SVD per
+  // eigenvalue of A outside the stable region, restricted to the null space of B (Q), so nothing
+  // when B has full row rank (Q is nonsingular). Without them a failure is still diagnosed (wrong
+  // stable/unstable split of the pencil, eigenvalues on the boundary) but the message cannot name
+  // the uncontrollable or unobservable mode.
   bool check_pbh = true;
+  // Compute the condition estimate (Byers' bound, power iteration on the closed-loop Lyapunov /
+  // Stein operator in the Schur basis of the closed loop, which the solver has anyway): ~10
+  // quasi-triangular solves, a few percent of the solve at n = 64. Off leaves it NaN.
+  bool estimate_condition = true;
   // Relative asymmetry ‖M − Mᵀ‖_F / ‖M‖_F accepted for Q, R, G: user files hold rounded numbers.
   double symmetry_tolerance = 1e-10;
-  // Relative smallest singular value under which a PBH matrix counts as rank deficient.
+  // PBH: a mode counts as uncontrollable (unobservable) when the smallest singular value of
+  // (A − λI) restricted to the left null space of B (the null space of Q) is below this times
+  // max(‖A‖_F, |λ|). Null spaces are numerical: singular values (|eigenvalues|) at most
+  // max(rows, cols)·eps times the largest, LAPACK's usual rank rule.
   double rank_tolerance = 1e-10;
   // Relative distance ‖·‖ of a pencil eigenvalue to the imaginary axis / unit circle under which
   // it counts as on the boundary; eigenvalue pairs on the boundary are split by rounding alone.
   double boundary_tolerance = 1e-11;
-  // Relative tolerance for the semidefiniteness of Q, G and [Q S; Sᵀ R].
+  // Relative tolerance for the definiteness of R and G.
   double psd_tolerance = 1e-12;
 
   bool IsValid(std::string* error) const;
@@ -81,8 +131,20 @@ struct RiccatiSummary {
   double condition_estimate = std::numeric_limits<double>::quiet_NaN();
   double stability_margin = std::numeric_limits<double>::quiet_NaN();  // −max Re λ or 1 − max|λ|
   int newton_steps = 0;
+  int extended_newton_steps = 0;  // further steps with a double-double residual (not in newton_steps)
+  // First-order bound ‖Ω⁻¹‖·max(‖Res(X)‖, u·terms)/‖X‖ on the relative error of X before the
+  // double-double steps: a residual evaluated in double is known only to u times the sum of the
+  // norms of the equation's terms.
+  double forward_error_bound = std::numeric_limits<double>::quiet_NaN();
   double scaling_factor = 1.0;  // the scalar ρ with X = ρ X̃ in the scaled problem
   double time_s = 0.0;
+  // Per-phase wall times (s): input and PBH checks, scaling + pencil + ordered QZ + subspace
+  // solve, Newton refinement (including the closed loop's real Schur form the final poles and
+  // the condition estimate reuse), condition estimate.
+  double time_checks_s = 0.0;
+  double time_qz_s = 0.0;
+  double time_newton_s = 0.0;
+  double time_condition_s = 0.0;
 
   std::string BriefReport() const;
   std::string FullReport() const;
@@ -96,8 +158,9 @@ RiccatiSummary SolveDare(const RiccatiProblem& problem, const RiccatiOptions& op
 Eigen::MatrixXd CareResidual(const RiccatiProblem& p, const Eigen::MatrixXd& X);
 Eigen::MatrixXd DareResidual(const RiccatiProblem& p, const Eigen::MatrixXd& X);
 
-// Solutions of the linear matrix equations used by the Newton steps (complex Schur,
-// Bartels–Stewart). Throw ComputationError when the operator is singular.
+// Solutions of the linear matrix equations used by the Newton steps (Bartels–Stewart on the real
+// Schur form of F, LAPACK dgees; 1×1 and 2×2 diagonal blocks). Throw ComputationError when the
+// operator is (numerically) singular.
 //   Lyapunov: Fᵀ N + N F = M.     Stein: Fᵀ N F − N = M.
 Eigen::MatrixXd SolveLyapunov(const Eigen::MatrixXd& F, const Eigen::MatrixXd& M);
 Eigen::MatrixXd SolveStein(const Eigen::MatrixXd& F, const Eigen::MatrixXd& M);

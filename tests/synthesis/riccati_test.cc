@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 #include <string>
 
@@ -54,6 +55,58 @@ TEST_P(Benchmark, MatchesClosedFormSolution) {
 INSTANTIATE_TEST_SUITE_P(CarexDarex, Benchmark,
                          ::testing::Values("carex_1_1", "carex_1_2", "carex_2_3", "carex_3_2",
                                            "darex_1_1", "darex_1_3", "darex_2_1"));
+
+// CAREX 2.4 / 2.5 / 2.6 (tests/synthesis/reference/make_carex_boundary_cases.py): the examples a
+// wrong existence test refuses (2.4: Q = 1e-12·I; 2.5: indefinite Q; 2.6: Q eigenvalues spanning
+// 1e-14). Each tolerance is the larger of two named bounds: the first-order error that rounding
+// the data to double can cause, κ·u with κ the exact Byers condition number stored in the file
+// (any backward-stable solver is entitled to it), and issue 9's target, SLICOT's error on the same
+// file (reports/benchmarks.md, Octave care), floored at u as the report does. The test asserts
+// the tighter of them where vsds can meet it, see kBoundaryCases.
+constexpr double kUnitRoundoff = 1.1102230246251565e-16;
+
+struct BoundaryCase {
+  const char* file;
+  // SLICOT's (Octave care) relative error on this problem, reports/benchmarks.md.
+  double slicot_rel_err;
+  // Required relative error in X.
+  double tolerance;
+};
+
+// CAREX 2.4: κ = 3.4e6, but the rounding of the data (A = [[1+ε, 1], [1, 1+ε]], Q = ε²I) does not
+// excite the ill-conditioned direction and SLICOT reaches 7.9e-17: require ≤ max(SLICOT, u).
+// CAREX 2.6: κ = 10 (well conditioned once scaled): ≤ max(SLICOT 2.7e-15, κ·u) = 2.7e-15.
+// CAREX 2.5: at ε = 0 the closed loop of X_exact is exactly ±i (κ = ∞): the computed pencil
+// eigenvalues split by O(√u) and every solver's error is O(√u)·‖X‖ ≈ 1e-8; SLICOT 3.1e-8. We
+// require ≤ SLICOT's; Newton refinement (linear, rate ½, towards the boundary) does better.
+const BoundaryCase kBoundaryCases[] = {
+    {"carex_2_4", 7.9e-17, std::max(7.9e-17, kUnitRoundoff)},
+    {"carex_2_5", 3.1e-8, 3.1e-8},
+    {"carex_2_6", 2.7e-15, 2.7e-15},
+};
+
+class CarexBoundary : public ::testing::TestWithParam<BoundaryCase> {};
+
+TEST_P(CarexBoundary, SolvedToSlicotAccuracyOrBetter) {
+  const BoundaryCase& c = GetParam();
+  const std::string path = vsds::testing::SourceDir() + "/tests/synthesis/reference/" + c.file + ".json";
+  Json storage;
+  const JsonReader r = JsonReader::FromFile(path, &storage);
+  const MatrixXd exact = r.GetMatrix("X_exact");
+  const RiccatiProblem p = RiccatiProblemFromJson(r);
+  const RiccatiSummary s = SolveCare(p);
+  ASSERT_TRUE(s.solved);
+  const double rel = (s.X - exact).norm() / exact.norm();
+  EXPECT_LE(rel, c.tolerance) << c.file << " (SLICOT " << c.slicot_rel_err << ")\n" << s.FullReport();
+  EXPECT_GT(s.stability_margin, 0.0);
+  EXPECT_LE(s.relative_residual, kRandomRelResidual) << s.FullReport();
+  // The CLI solves the same file (exit 0), no precondition refuses it.
+  const auto cli = vsds::testing::RunVsds({"riccati", "--problem", path});
+  EXPECT_EQ(cli.exit_status, 0) << cli.err;
+}
+
+INSTANTIATE_TEST_SUITE_P(Carex, CarexBoundary, ::testing::ValuesIn(kBoundaryCases),
+                         [](const ::testing::TestParamInfo<BoundaryCase>& i) { return std::string(i.param.file); });
 
 // Random stabilizable, detectable problems with a cross term: W = [Q S; Sᵀ R] = MᵀM + εI ⪰ 0.
 RiccatiProblem RandomProblem(int n, int m, std::mt19937* rng, bool discrete) {
@@ -216,17 +269,32 @@ TEST(Preconditions, DefinitenessNamed) {
   ExpectMessage<InputError>([&] { SolveCare(p); }, "R is not positive definite");
   p.R(0, 0) = -1.0;
   ExpectMessage<InputError>([&] { SolveDare(p); }, "R is not positive semidefinite");
-  p = Simple();
-  p.S = (MatrixXd(2, 1) << 2.0, 0.0).finished();  // Q − S R⁻¹ Sᵀ has −3 at (0, 0)
-  ExpectMessage<InputError>([&] { SolveCare(p); }, "Q - S R^-1 S^T is not positive semidefinite");
   RiccatiProblem g;
   g.A = p.A;
   g.Q = MatrixXd::Identity(2, 2);
   g.G = -MatrixXd::Identity(2, 2);
   ExpectMessage<InputError>([&] { SolveCare(g); }, "G is not positive semidefinite");
-  g.G = MatrixXd::Identity(2, 2);
-  g.Q = -MatrixXd::Identity(2, 2);
-  ExpectMessage<InputError>([&] { SolveDare(g); }, "Q is not positive semidefinite");
+}
+
+// Indefinite weights are legitimate (H∞-type and some LQ problems): only the dichotomy matters.
+// Double integrator, R = 1, Q = diag(q1, q2), S = 0: X₁₂ = √q1, X₂₂ = √(q2 + 2√q1), X₁₁ =
+// X₁₂ X₂₂ (from the three scalar equations). With q2 = −1, q1 = 4: X₂₂ = √3, Q indefinite.
+TEST(IndefiniteWeights, CareWithIndefiniteQMatchesClosedForm) {
+  RiccatiProblem p = Simple();
+  p.Q = (MatrixXd(2, 2) << 4.0, 0.0, 0.0, -1.0).finished();
+  const RiccatiSummary s = SolveCare(p);
+  const double x12 = 2.0, x22 = std::sqrt(3.0);
+  const MatrixXd exact = (MatrixXd(2, 2) << x12 * x22, x12, x12, x22).finished();
+  // Closed loop s² + √3 s + 2 (poles (−√3 ± i√5)/2): well conditioned, the benchmark bound holds.
+  EXPECT_LE((s.X - exact).norm() / exact.norm(), kBenchmarkRelErr) << s.FullReport();
+  EXPECT_GT(s.stability_margin, 0.0);
+  // The same cost written with a cross term: [Q S; Sᵀ R] indefinite, Q − S R⁻¹ Sᵀ = diag(4, −1).
+  RiccatiProblem c = p;
+  c.S = (MatrixXd(2, 1) << 2.0, 0.0).finished();
+  c.Q = (MatrixXd(2, 2) << 8.0, 0.0, 0.0, -1.0).finished();
+  c.A = p.A + p.B * c.S.transpose();  // A − B R⁻¹ Sᵀ = the original A
+  const RiccatiSummary sc = SolveCare(c);
+  EXPECT_LE((sc.X - exact).norm() / exact.norm(), kBenchmarkRelErr) << sc.FullReport();
 }
 
 TEST(Preconditions, StabilizabilityNamed) {
@@ -238,16 +306,56 @@ TEST(Preconditions, StabilizabilityNamed) {
   ExpectMessage<ComputationError>([&] { SolveDare(p); }, "(A, B) is not stabilizable");
 }
 
-TEST(Preconditions, DetectabilityNamed) {
+// (Q, A) not detectable but a stabilizing solution exists: mode 1 is unstable and unseen by Q.
+// Decoupled scalar CAREs: mode 1: 2x − x² = 0 → x = 2 (stabilizing; x = 0 is not), mode −1:
+// −2x − x² + 1 = 0 → x = √2 − 1.
+TEST(Existence, UndetectableButSolvableIsSolved) {
   RiccatiProblem p = Simple();
   p.A = (MatrixXd(2, 2) << 1, 0, 0, -1).finished();
   p.B = MatrixXd::Identity(2, 2);
   p.R = MatrixXd::Identity(2, 2);
-  p.Q = (MatrixXd(2, 2) << 0, 0, 0, 1).finished();  // unstable mode 1 unseen by Q
-  ExpectMessage<ComputationError>([&] { SolveCare(p); }, "(Q, A) is not detectable");
+  p.Q = (MatrixXd(2, 2) << 0, 0, 0, 1).finished();
+  const RiccatiSummary s = SolveCare(p);
+  const MatrixXd exact = (MatrixXd(2, 2) << 2.0, 0.0, 0.0, std::sqrt(2.0) - 1.0).finished();
+  EXPECT_LE((s.X - exact).norm() / exact.norm(), kBenchmarkRelErr) << s.FullReport();
+  EXPECT_GT(s.stability_margin, 0.0);
+  // The DARE analogue: z = 2 unseen by Q; scalar DARE 4x − x − 4x²/(1 + x) = 0 → x = 3.
+  RiccatiProblem d = p;
+  d.A = (MatrixXd(2, 2) << 2, 0, 0, 0.5).finished();
+  const RiccatiSummary sd = SolveDare(d);
+  // Mode 0.5 (seen by Q): its scalar DARE 0.25x − x − 0.25x²/(1 + x) + 1 = 0, checked as is.
+  EXPECT_NEAR(sd.X(0, 0), 3.0, 3.0 * kBenchmarkRelErr) << sd.FullReport();
+  const double x2 = sd.X(1, 1);
+  EXPECT_NEAR(0.25 * x2 - x2 - 0.25 * x2 * x2 / (1.0 + x2) + 1.0, 0.0, 1e-14);
+  // Detectability stays available as an opt-in design check.
   RiccatiOptions o;
-  o.require_detectable = false;  // then the stabilizing (non-minimal) solution exists
-  EXPECT_TRUE(SolveCare(p, o).solved);
+  o.require_detectable = true;
+  ExpectMessage<ComputationError>([&] { SolveCare(p, o); }, "(Q, A) is not detectable");
+  ExpectMessage<ComputationError>([&] { SolveDare(d, o); }, "(Q, A) is not detectable");
+}
+
+// The PBH tests must not depend on how Q or B is scaled: (Q, A) with Q = 1e-12·I is as
+// observable as with Q = I, and (A, 1e-12·B) as stabilizable as (A, B). Scaling Q by c and
+// R by c scales X by c exactly (the equation is homogeneous), so X is checked against that.
+TEST(Existence, PbhTestsAreScaleInvariant) {
+  RiccatiProblem p = Simple();
+  p.A = (MatrixXd(2, 2) << 1, 1, 0, 2).finished();  // both modes unstable
+  const RiccatiSummary ref = SolveCare(p);
+  for (double c : {1e-12, 1e12}) {
+    RiccatiProblem q = p;
+    q.Q *= c;
+    q.R *= c;
+    RiccatiOptions o;
+    o.require_detectable = true;  // also the opt-in test must see Q = 1e-12·I as full rank
+    const RiccatiSummary s = SolveCare(q, o);
+    EXPECT_LE((s.X / c - ref.X).norm() / ref.X.norm(), 1e-13) << "c=" << c << "\n" << s.FullReport();
+    RiccatiProblem b = p;
+    b.B *= c;
+    b.R *= c * c;  // same G = B R⁻¹ Bᵀ, same X
+    const RiccatiSummary sb = SolveDare(b);
+    const RiccatiSummary refd = SolveDare(p);
+    EXPECT_LE((sb.X - refd.X).norm() / refd.X.norm(), 1e-13) << "c=" << c;
+  }
 }
 
 TEST(Preconditions, UnobservableModeOnTheBoundaryNamed) {
@@ -261,17 +369,20 @@ TEST(Preconditions, UnobservableModeOnTheBoundaryNamed) {
   ExpectMessage<ComputationError>([&] { SolveDare(p); }, "unobservable mode on the unit circle");
 }
 
+// With indefinite Q the pencil can reach the axis without any unobservable mode: A = 0, B = R = 1,
+// Q = −1 gives the Hamiltonian [[0, −1], [1, 0]] with eigenvalues ±i (the CARE −X² − 1 = 0 has no
+// real solution). Only the pencil test can see it.
 TEST(Preconditions, PencilEigenvaluesOnTheAxisNamed) {
-  // With the PBH tolerance disabled, a mode that is controllable only at 1e-20 makes the
-  // Hamiltonian's eigenvalues ±1e-20: on the imaginary axis numerically.
   RiccatiProblem p;
   p.A = MatrixXd::Zero(1, 1);
-  p.B = MatrixXd::Constant(1, 1, 1e-20);
+  p.B = MatrixXd::Identity(1, 1);
   p.R = MatrixXd::Identity(1, 1);
-  p.Q = MatrixXd::Identity(1, 1);
-  RiccatiOptions o;
-  o.rank_tolerance = 1e-300;
-  ExpectMessage<ComputationError>([&] { SolveCare(p, o); }, "eigenvalue on the imaginary axis");
+  p.Q = -MatrixXd::Identity(1, 1);
+  ExpectMessage<ComputationError>([&] { SolveCare(p); }, "eigenvalue on the imaginary axis");
+  // Discrete analogue: A = B = R = 1, Q = −1: the DARE x − x − x²/(1 + x) − 1 = 0 ⇔ x² + x + 1 = 0
+  // has no real root; the symplectic pencil's det is z² − z + 1, roots (1 ± i√3)/2 on the circle.
+  p.A = MatrixXd::Identity(1, 1);
+  ExpectMessage<ComputationError>([&] { SolveDare(p); }, "eigenvalue on the unit circle");
 }
 
 TEST(Preconditions, InvalidOptionsNamed) {
@@ -321,6 +432,23 @@ TEST(RiccatiCli, BadInputIsExit2AndNoSolutionIsExit1) {
   r = vsds::testing::RunVsds({"riccati", "--problem", dir + "/unstab.json"});
   EXPECT_EQ(r.exit_status, 1);
   EXPECT_NE(r.err.find("not stabilizable"), std::string::npos) << r.err;
+}
+
+// A mode on the imaginary axis unobservable from Q: no stabilizing solution → exit 1 (a
+// computation that cannot produce a result, interfaces.md), naming the mode.
+TEST(RiccatiCli, BoundaryModeIsExit1) {
+  const std::string dir = vsds::testing::MakeTempDir("riccati_cli_boundary");
+  // Undamped oscillator ±i, both states weighted by nothing: Q = 0.
+  vsds::testing::WriteTextFile(dir + "/axis.json",
+                               R"({"A": [[0, 1], [-1, 0]], "B": [[0], [1]], "R": [[1]], "Q": [[0, 0], [0, 0]]})");
+  const auto r = vsds::testing::RunVsds({"riccati", "--problem", dir + "/axis.json"});
+  EXPECT_EQ(r.exit_status, 1);
+  EXPECT_NE(r.err.find("unobservable mode on the imaginary axis"), std::string::npos) << r.err;
+  // The same with an indefinite Q that only the pencil can judge (A = 0, Q = −1): exit 1 too.
+  vsds::testing::WriteTextFile(dir + "/pencil.json", R"({"A": [[0]], "B": [[1]], "R": [[1]], "Q": [[-1]]})");
+  const auto rp = vsds::testing::RunVsds({"riccati", "--problem", dir + "/pencil.json"});
+  EXPECT_EQ(rp.exit_status, 1);
+  EXPECT_NE(rp.err.find("eigenvalue on the imaginary axis"), std::string::npos) << rp.err;
 }
 
 }  // namespace
