@@ -840,10 +840,14 @@ class SchurEquationSolver {
  public:
   SchurEquationSolver(RealSchurForm schur, bool stein) : stein_(stein), s_(std::move(schur)) {
     // Singular (to working precision) when λᵢ + λⱼ ≈ 0 (λᵢλⱼ ≈ 1): refuse rather than return
-    // a solution dominated by rounding. The threshold is relative to ‖T‖ (‖T‖² for Stein).
+    // a solution dominated by rounding. Computed eigenvalues are known to ~eps·‖T‖, which moves
+    // λᵢ + λⱼ by that much and λᵢλⱼ by that times max|λ|; 1e3 of those is "zero". (Not ‖T‖²
+    // for Stein: a non-normal closed loop like DAREX 2.3's, ‖T‖ = 1e7 with |λ| < 1, would
+    // read as singular and lose its Newton steps.)
     const VectorXcd& ev = s_.eigenvalues;
     const double scale = std::max(s_.T.norm(), 1.0);
-    const double thr = 1e3 * kEps * scale * (stein ? scale : 1.0);
+    const double lmax = ev.size() > 0 ? ev.cwiseAbs().maxCoeff() : 0.0;
+    const double thr = 1e3 * kEps * scale * (stein ? std::max(1.0, lmax) : 1.0);
     for (Eigen::Index j = 0; j < ev.size(); ++j) {
       for (Eigen::Index i = 0; i < ev.size(); ++i) {
         const cd d = stein ? ev(j) * std::conj(ev(i)) - 1.0 : std::conj(ev(i)) + ev(j);
@@ -967,10 +971,10 @@ RiccatiSummary Solve(const RiccatiProblem& p, bool discrete, const RiccatiOption
     return tn > 0.0 && r <= o.newton_skip_relative_residual * tn;
   };
   const bool skip_newton = at_rounding_level(rn, term_norm);
-  // One Newton step from X with the residual `r` (double or double-double); on success updates
-  // X, cl, schur, stable and returns true.
+  // One Newton step from X with the residual `r` (double or double-double); `accept(‖Res(Xn)‖,
+  // ‖N‖)` judges it. On success updates X, res, cl, schur, stable and returns true.
   auto newton_step = [&](const MatrixXd& r, const std::function<double(const MatrixXd&, MatrixXd*)>& measure,
-                         double current, double* next) {
+                         const std::function<bool(double, double)>& accept, double* next, double* step) {
     MatrixXd N;
     try {
       N = SchurEquationSolver(schur, discrete).Solve(-r);
@@ -981,7 +985,8 @@ RiccatiSummary Solve(const RiccatiProblem& p, bool discrete, const RiccatiOption
     if (!N.allFinite() || Xn == X) return false;  // the correction rounds away: converged
     MatrixXd rnew;
     const double rnn = measure(Xn, &rnew);
-    if (!(rnn < current)) return false;
+    *step = N.norm();
+    if (!accept(rnn, *step)) return false;
     ClosedLoop cln = closed_loop(Xn);
     if (!cln.F.allFinite()) return false;
     RealSchurForm schur_n = ComputeRealSchur(cln.F);
@@ -1000,8 +1005,9 @@ RiccatiSummary Solve(const RiccatiProblem& p, bool discrete, const RiccatiOption
     return r->norm();
   };
   for (int k = 0; k < o.max_newton_steps && rn > 0.0 && !skip_newton; ++k) {
-    double rnn = 0.0;
-    if (!newton_step(res, measure_double, rn, &rnn)) break;
+    double rnn = 0.0, step = 0.0;
+    auto falls = [&](double r_new, double) { return r_new < rn; };
+    if (!newton_step(res, measure_double, falls, &rnn, &step)) break;
     const double prev = rn;
     rn = rnn;
     ++s.newton_steps;
@@ -1037,12 +1043,21 @@ RiccatiSummary Solve(const RiccatiProblem& p, bool discrete, const RiccatiOption
       *r = ResidualDD(p, Xc, discrete);
       return r->size() > 0 ? r->norm() : std::numeric_limits<double>::infinity();
     };
+    // Judged by the corrections, not the residual: at this level the residual of the best double
+    // X can exceed that of a worse one (DAREX 2.1: the rounded exact solution has a larger
+    // residual than an X 6.5e-12 away), while Newton's corrections shrink until they round away.
+    // The first must be consistent with the error bound (a first-order correction is at most
+    // ‖Ω⁻¹‖‖Res‖; 10x for the estimate's slack), each next one at most half the previous.
+    double prev_step = 10.0 * s.forward_error_bound * xnorm;
     for (int k = 0; k < o.max_extended_newton_steps && rdd.size() > 0 && rddn > 0.0; ++k) {
-      res = rdd;
-      double next = 0.0;
-      if (!newton_step(rdd, measure_dd, rddn, &next)) break;
+      double next = 0.0, step = 0.0;
+      auto shrinks = [&](double r_new, double n_norm) {
+        return std::isfinite(r_new) && n_norm <= (k == 0 ? 1.0 : 0.5) * prev_step;
+      };
+      if (!newton_step(rdd, measure_dd, shrinks, &next, &step)) break;
       rdd = res;
       rddn = next;
+      prev_step = step;
       ++s.extended_newton_steps;
     }
     res = residual(X);  // report the double-precision residual, as CareResidual / DareResidual
