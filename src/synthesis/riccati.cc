@@ -805,17 +805,27 @@ MatrixXd SolveQuasiTriangular(const MatrixXd& T, const std::vector<Eigen::Index>
         R.leftCols(bj) -= W.leftCols(bj);
       }
     }
-    // Forward substitution over block rows (Tᵀ is lower quasi-triangular).
+    // Forward substitution over block rows (Tᵀ is lower quasi-triangular). The (at most 2 × 2)
+    // accumulations are plain dot products over contiguous columns: with Eigen's dynamic block
+    // expressions here the n² small blocks cost more than the O(n³) products above.
     for (size_t ib = 0; ib + 1 < blocks.size(); ++ib) {
       const Eigen::Index ci = blocks[ib], bi = blocks[ib + 1] - ci;
-      rhs.topLeftCorner(bi, bj) = R.block(ci, 0, bi, bj);
-      if (ci > 0) {
-        acc.topLeftCorner(bi, bj).noalias() =
-            T.block(0, ci, ci, bi).transpose() * Y.block(0, cj, ci, bj);
-        if (stein) {
-          rhs.topLeftCorner(bi, bj).noalias() -= acc.topLeftCorner(bi, bj) * T.block(cj, cj, bj, bj);
-        } else {
-          rhs.topLeftCorner(bi, bj) -= acc.topLeftCorner(bi, bj);
+      for (Eigen::Index c = 0; c < bj; ++c) {
+        const double* ycol = Y.data() + (cj + c) * n;  // column major: Y(0.., cj + c)
+        for (Eigen::Index r = 0; r < bi; ++r) {
+          const double* tcol = T.data() + (ci + r) * n;  // T(0.., ci + r)
+          double sum = 0.0;
+          for (Eigen::Index k = 0; k < ci; ++k) sum += tcol[k] * ycol[k];
+          acc(r, c) = sum;
+        }
+      }
+      for (Eigen::Index c = 0; c < bj; ++c) {
+        for (Eigen::Index r = 0; r < bi; ++r) {
+          double a = acc(r, c);
+          if (stein) {
+            a = acc(r, 0) * T(cj, cj + c) + (bj == 2 ? acc(r, 1) * T(cj + 1, cj + c) : 0.0);
+          }
+          rhs(r, c) = R(ci + r, c) - a;
         }
       }
       if (!SolveBlock(T, ci, bi, cj, bj, stein, rhs.topLeftCorner(bi, bj), Y.block(ci, cj, bi, bj))) {
@@ -1050,6 +1060,10 @@ RiccatiSummary Solve(const RiccatiProblem& p, bool discrete, const RiccatiOption
     // ‖Ω⁻¹‖‖Res‖; 10x for the estimate's slack), each next one at most half the previous.
     double prev_step = 10.0 * s.forward_error_bound * xnorm;
     for (int k = 0; k < o.max_extended_newton_steps && rdd.size() > 0 && rddn > 0.0; ++k) {
+      // With the accurate residual the same bound may already say "done" (DAREX 4.1: X is exact
+      // and its residual 0): no step, no Schur form to pay for.
+      // Below u the correction would be under half an ulp of X: nothing left to gain.
+      if (omega_inv * rddn / xnorm <= 0.5 * kEps) break;
       double next = 0.0, step = 0.0;
       auto shrinks = [&](double r_new, double n_norm) {
         return std::isfinite(r_new) && n_norm <= (k == 0 ? 1.0 : 0.5) * prev_step;
