@@ -14,6 +14,8 @@ struct RiccatiArgs {
   std::string problem;
   bool discrete = false;
   bool no_balance = false;
+  bool require_detectable = false;
+  bool extended_pencil = false;
 };
 
 void AddRiccati(CLI::App& app, const char* name, const char* purpose) {
@@ -23,12 +25,19 @@ void AddRiccati(CLI::App& app, const char* name, const char* purpose) {
                   "Problem JSON: {A, Q, B, R[, S]} or {A, G, Q}")->required();
   sub->add_flag("--discrete", args->discrete, "Solve the DARE instead of the CARE");
   sub->add_flag("--no-balance", args->no_balance, "Skip the scaling step (for experiments)");
+  sub->add_flag("--require-detectable", args->require_detectable,
+                "Also fail (exit 1) when an unstable mode is unobservable from Q (an opt-in design "
+                "check: the stabilizing solution exists without it)");
+  sub->add_flag("--extended-pencil", args->extended_pencil,
+                "Always use the (2n+m) extended pencil, even when R is well conditioned");
   sub->callback([args]() {
     Json storage;
     const JsonReader r = JsonReader::FromFile(args->problem, &storage);
     const synthesis::RiccatiProblem p = synthesis::RiccatiProblemFromJson(r);
     synthesis::RiccatiOptions o;
     o.balance = !args->no_balance;
+    o.require_detectable = args->require_detectable;
+    o.force_extended_pencil = args->extended_pencil;
     const synthesis::RiccatiSummary s =
         args->discrete ? synthesis::SolveDare(p, o) : synthesis::SolveCare(p, o);
     std::printf("%s\n", synthesis::RiccatiSummaryToJson(s).dump(2).c_str());

@@ -6,16 +6,20 @@
 //   G form (no B given): CARE  Aᵀ X + X A − X G X + Q = 0,
 //                        DARE  Aᵀ X (I + G X)⁻¹ A − X + Q = 0   (G = B R⁻¹ Bᵀ)
 //
-// Method: the stabilizing solution is read off the stable deflating subspace of the extended
-// (Hamiltonian / symplectic) pencil, computed by an ordered real QZ decomposition (LAPACK dgges
-// with a stable-eigenvalue selector). With B given the (2n+m) extended pencil is used and its
-// input columns are compressed away by a QR step, so R only needs to be invertible for the CARE;
-// the DARE accepts a singular R (R + Bᵀ X B ≻ 0 is what matters). Before the QZ the problem is
+// Method: the stabilizing solution is read off the stable invariant (deflating) subspace of the
+// Hamiltonian (symplectic) problem. With R well conditioned (cond(R) ≤ 1e4) or in the G form,
+// G = B R⁻¹ Bᵀ is formed and the CARE uses the 2n Hamiltonian matrix with an ordered real Schur
+// form (LAPACK dgees), the DARE the 2n symplectic pencil with an ordered QZ (dgges). Otherwise
+// (R singular or ill conditioned; or force_extended_pencil) the (2n+m) extended pencil is used and
+// its input columns compressed away by a QR step, so R only needs to be invertible for the CARE
+// and the DARE accepts a singular R (R + Bᵀ X B ≻ 0 is what matters). Before that the problem is
 // scaled by a diagonal state transformation obtained from balancing the Hamiltonian pattern
 // (constrained to the symplectic structure, powers of two so no rounding is introduced) and by a
 // scalar that equalizes ‖Q‖ and ‖G‖. The Schur solution is then refined by Newton steps
-// (Kleinman for the CARE, Hewer for the DARE: one Lyapunov/Stein equation per step) as long as
-// the residual keeps falling.
+// (Kleinman for the CARE, Hewer for the DARE: one Lyapunov/Stein equation per step, by
+// Bartels–Stewart on the real Schur form of the closed loop) as long as the residual falls and the
+// closed loop stays stable; when the resulting error bound is still above ~1e-15, a few more steps
+// use a residual evaluated in double-double arithmetic (see RiccatiOptions).
 //
 // Input conditions (vsds::InputError naming the condition): shapes, finiteness, symmetry of Q, R,
 // G; R ≻ 0 for the CARE, R ⪰ 0 for the DARE (R + Bᵀ X B ≻ 0 is what matters there); G ⪰ 0 in the

@@ -185,6 +185,24 @@ TEST(RandomProblems, GFormAgreesWithBForm) {
   }
 }
 
+// The two subspace paths (2n Hamiltonian / symplectic form with G = B R⁻¹ Bᵀ, and the (2n + m)
+// extended pencil) are independent computations of the same X.
+TEST(RandomProblems, ReducedFormAgreesWithExtendedPencil) {
+  std::mt19937 rng(2024);
+  RiccatiOptions extended;
+  extended.force_extended_pencil = true;
+  for (bool discrete : {false, true}) {
+    for (int n : {1, 3, 7, 12}) {
+      const RiccatiProblem p = RandomProblem(n, 2, &rng, discrete);
+      const RiccatiSummary a = discrete ? SolveDare(p) : SolveCare(p);
+      const RiccatiSummary b = discrete ? SolveDare(p, extended) : SolveCare(p, extended);
+      // Both end at a relative residual ≤ 1e-12 (above); with X's condition on these random
+      // problems (≤ ~1e3) that leaves agreement to ~1e-10.
+      EXPECT_LE((a.X - b.X).norm() / a.X.norm(), 1e-10) << "n=" << n << " discrete=" << discrete;
+    }
+  }
+}
+
 TEST(RandomProblems, NewtonRefinementNeverIncreasesTheResidual) {
   std::mt19937 rng(99);
   for (int n : {3, 8, 15}) {
@@ -444,6 +462,13 @@ TEST(RiccatiCli, BoundaryModeIsExit1) {
   const auto r = vsds::testing::RunVsds({"riccati", "--problem", dir + "/axis.json"});
   EXPECT_EQ(r.exit_status, 1);
   EXPECT_NE(r.err.find("unobservable mode on the imaginary axis"), std::string::npos) << r.err;
+  // --require-detectable: the opt-in check refuses an undetectable but solvable problem.
+  vsds::testing::WriteTextFile(dir + "/undet.json",
+                               R"({"A": [[1, 0], [0, -1]], "B": [[1, 0], [0, 1]], "R": [[1, 0], [0, 1]], "Q": [[0, 0], [0, 1]]})");
+  EXPECT_EQ(vsds::testing::RunVsds({"riccati", "--problem", dir + "/undet.json"}).exit_status, 0);
+  const auto rd = vsds::testing::RunVsds({"riccati", "--problem", dir + "/undet.json", "--require-detectable"});
+  EXPECT_EQ(rd.exit_status, 1);
+  EXPECT_NE(rd.err.find("(Q, A) is not detectable"), std::string::npos) << rd.err;
   // The same with an indefinite Q that only the pencil can judge (A = 0, Q = −1): exit 1 too.
   vsds::testing::WriteTextFile(dir + "/pencil.json", R"({"A": [[0]], "B": [[1]], "R": [[1]], "Q": [[-1]]})");
   const auto rp = vsds::testing::RunVsds({"riccati", "--problem", dir + "/pencil.json"});
