@@ -1185,7 +1185,9 @@ std::string RiccatiSummary::BriefReport() const {
   s.precision(3);
   s << (discrete ? "DARE" : "CARE") << ": n=" << X.rows() << ", residual " << residual_norm
     << " (relative " << relative_residual << "), condition ~" << condition_estimate << ", "
-    << newton_steps << " Newton step(s), margin " << stability_margin;
+    << newton_steps << " Newton step(s)";
+  if (extended_newton_steps > 0) s << " + " << extended_newton_steps << " double-double";
+  s << ", margin " << stability_margin;
   return s.str();
 }
 
