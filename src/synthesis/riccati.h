@@ -38,10 +38,11 @@
 //   * the stable subspace being a graph [I; X] (first block invertible), and the closed loop
 //     of the returned X being stable.
 // Detectability of (Q, A) is NOT an existence condition: without it the stabilizing X still
-// exists (it is then ⪰ 0 but singular, or for indefinite Q possibly indefinite), CAREX 2.4 and 2.6
-// being examples of tiny-but-nonzero Q that a norm-relative test misreads. It is available as an
-// opt-in design check (RiccatiOptions::require_detectable) for users who want X to be the unique
-// PSD solution, i.e. every unstable mode penalized.
+// exists and (for Q ⪰ 0) is ⪰ 0, but it is no longer the only PSD solution: others leave the
+// unstable mode Q does not see uncontrolled. (The former, required, check also misread CAREX 2.4
+// and 2.6, whose tiny but nonzero Q a norm-relative PBH tolerance took for rank deficient.) It
+// is available as an opt-in design check (RiccatiOptions::require_detectable) for users who want
+// X to be the unique PSD solution, i.e. every unstable mode penalized.
 #include <Eigen/Dense>
 #include <limits>
 #include <string>
@@ -80,8 +81,8 @@ struct RiccatiOptions {
   // u·cond(R) from forming G.
   bool force_extended_pencil = false;
   // Opt-in design check, off by default because it is not an existence condition: fail when an
-  // unstable mode of A is unobservable from Q (the stabilizing X then exists but is singular; for
-  // Q ⪰ 0 detectability is what makes X the unique PSD solution, i.e. every unstable mode is
+  // unstable mode of A is unobservable from Q (the stabilizing X then still exists; for Q ⪰ 0
+  // detectability is what makes it the unique PSD solution, i.e. every unstable mode is
   // penalized). Modes unobservable from Q *on the boundary* always fail (no stabilizing solution).
   bool require_detectable = false;
   // Run the PBH stabilizability / boundary-mode tests before solving. They cost one small SVD per
