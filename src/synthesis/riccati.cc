@@ -239,6 +239,12 @@ void CheckProblem(const RiccatiProblem& p, bool discrete, const RiccatiOptions& 
       throw InputError("riccati: G is not positive semidefinite (smallest eigenvalue " + Num(gmin) +
                        "); G = B R⁻¹ Bᵀ with R ≻ 0 is");
     }
+    if (o.require_psd_weights) {
+      const double qmin = MinEigenvalue(p.Q);
+      if (qmin < -o.psd_tolerance * std::max(1.0, p.Q.norm())) {
+        throw InputError("riccati: Q is not positive semidefinite (smallest eigenvalue " + Num(qmin) + ")");
+      }
+    }
     if (o.check_pbh) CheckPbh(p.A, p.G, true, p.Q, discrete, "G", o);
     return;
   }
@@ -264,7 +270,21 @@ void CheckProblem(const RiccatiProblem& p, bool discrete, const RiccatiOptions& 
   } else if (rmin < -o.psd_tolerance * rscale) {
     throw InputError("riccati: R is not positive semidefinite (smallest eigenvalue " + Num(rmin) + ")");
   }
-  // Q and [Q S; Sᵀ R] may be indefinite: no check.
+  // Q and [Q S; Sᵀ R] may be indefinite unless the caller asks otherwise.
+  if (o.require_psd_weights) {
+    MatrixXd W(n + m, n + m);
+    W << Sym(p.Q), S, S.transpose(), Sym(p.R);
+    const double wmin = MinEigenvalue(W);
+    if (wmin < -o.psd_tolerance * std::max(1.0, W.norm())) {
+      if (rmin > 0.0) {
+        const MatrixXd Qs = p.Q - S * p.R.ldlt().solve(S.transpose());
+        throw InputError("riccati: Q - S R^-1 S^T is not positive semidefinite (smallest eigenvalue " +
+                         Num(MinEigenvalue(Qs)) + ")");
+      }
+      throw InputError("riccati: [Q S; S^T R] is not positive semidefinite (smallest eigenvalue " +
+                       Num(wmin) + ")");
+    }
+  }
   if (!o.check_pbh) return;
   if (rmin > o.psd_tolerance * p.R.norm() && p.S.size() > 0) {
     const MatrixXd RinvSt = p.R.ldlt().solve(S.transpose());

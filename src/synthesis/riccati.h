@@ -24,7 +24,8 @@
 // Input conditions (vsds::InputError naming the condition): shapes, finiteness, symmetry of Q, R,
 // G; R ≻ 0 for the CARE, R ⪰ 0 for the DARE (R + Bᵀ X B ≻ 0 is what matters there); G ⪰ 0 in the
 // G form. Q and [Q S; Sᵀ R] may be indefinite (H∞-type and some LQ weights): the method needs only
-// the dichotomy of the pencil, not a non-negative cost.
+// the dichotomy of the pencil, not a non-negative cost (RiccatiOptions::require_psd_weights
+// restores the check for callers that want it).
 //
 // Existence conditions (vsds::ComputationError naming the condition; the CLI exits 1): a
 // stabilizing solution exists iff (A, B) (resp. (A, G)) is stabilizable and the Hamiltonian
@@ -85,6 +86,11 @@ struct RiccatiOptions {
   // detectability is what makes it the unique PSD solution, i.e. every unstable mode is
   // penalized). Modes unobservable from Q *on the boundary* always fail (no stabilizing solution).
   bool require_detectable = false;
+  // Refuse (InputError) an indefinite Q (G form) or [Q S; Sᵀ R] (B form): for callers whose
+  // weights are costs and covariances by construction, where a negative weight is a typo, not an
+  // H∞-type problem. Off by default (the solver needs only the dichotomy); synthesis turns it on
+  // (SynthesisOptions::riccati).
+  bool require_psd_weights = false;
   // Run the PBH stabilizability / boundary-mode tests before solving. They cost one small SVD per
   // eigenvalue of A outside the stable region, restricted to the null space of B (Q), so nothing
   // when B has full row rank (Q is nonsingular). Without them a failure is still diagnosed (wrong

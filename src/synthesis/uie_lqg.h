@@ -39,7 +39,9 @@ struct DofWeights {
 struct SynthesisOptions {
   double rate_hz = 10000.0;        // loop rate of the discrete controller
   std::string method = "dare";     // "dare" | "zoh" | "tustin"
-  RiccatiOptions riccati;          // for every CARE/DARE of the design
+  // For every CARE/DARE of the design. Design weights are costs and covariances: an indefinite one
+  // is refused (exit 2) rather than solved as an indefinite-weight problem.
+  RiccatiOptions riccati = [] { RiccatiOptions o; o.require_psd_weights = true; return o; }();
   // When the sampled loop is unstable, search rates up to this for the lowest stable one.
   double max_search_rate_hz = 2e6;
   // Frequency grid for margins and tracking (log spaced, points per decade).

@@ -8,6 +8,7 @@
 
 #include "common/error.h"
 #include "common/json_io.h"
+#include "synthesis/uie_lqg.h"
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"
 
@@ -292,6 +293,22 @@ TEST(Preconditions, DefinitenessNamed) {
   g.Q = MatrixXd::Identity(2, 2);
   g.G = -MatrixXd::Identity(2, 2);
   ExpectMessage<InputError>([&] { SolveCare(g); }, "G is not positive semidefinite");
+}
+
+// The opt-in PSD-weight check (synthesis uses it) keeps the old messages.
+TEST(Preconditions, PsdWeightsWhenRequired) {
+  RiccatiOptions o;
+  o.require_psd_weights = true;
+  RiccatiProblem p = Simple();
+  p.S = (MatrixXd(2, 1) << 2.0, 0.0).finished();  // Q − S R⁻¹ Sᵀ has −3 at (0, 0)
+  ExpectMessage<InputError>([&] { SolveCare(p, o); }, "Q - S R^-1 S^T is not positive semidefinite");
+  RiccatiProblem g;
+  g.A = p.A;
+  g.G = MatrixXd::Identity(2, 2);
+  g.Q = -MatrixXd::Identity(2, 2);
+  ExpectMessage<InputError>([&] { SolveDare(g, o); }, "Q is not positive semidefinite");
+  // Synthesis turns it on by default.
+  EXPECT_TRUE(SynthesisOptions().riccati.require_psd_weights);
 }
 
 // Indefinite weights are legitimate (H∞-type and some LQ problems): only the dichotomy matters.
