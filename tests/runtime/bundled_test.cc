@@ -418,10 +418,15 @@ TEST_F(Bundled, SigintGivesARampedStop) {
   const size_t n = log.rows.size();
   EXPECT_EQ(log.At(n - 1, "law_scale"), 0.0);
   EXPECT_EQ(log.At(n - 1, "state"), double(SafetyState::kSafe));
-  const size_t mid = n - 1000;  // 0.1 s before the end: half-way down the ramp
+  // Located by the logged time, not by row count: under load the real-time loop may skip
+  // periods it overran (they are counted as missed, not logged), so rows are not 0.1 ms apart.
+  const double t_end = log.At(n - 1, "t");
+  size_t mid = n - 1;
+  while (mid > 0 && log.At(mid, "t") > t_end - 0.1) --mid;  // 0.1 s before the end: mid-ramp
   EXPECT_GT(log.At(mid, "law_scale"), 0.2);
   EXPECT_LT(log.At(mid, "law_scale"), 0.8);
-  EXPECT_NEAR(double(n) / 10000.0, stop_s + 0.2, 2e-3);
+  // The ramp lasts 0.2 s from the stop (to within a few periods the loop may have overrun).
+  EXPECT_NEAR(t_end, stop_s + 0.2, 2e-3);
 }
 
 }  // namespace
