@@ -350,7 +350,11 @@ def render_riccati(results, have_vsds):
                "roundoff 1.1e-16; ≤ 1 means vsds is at least as accurate. ᴿ: problem file from the repository's "
                "data/riccati/ set (its own parameter); the others are generated with the BB01AD/BB02AD default "
                "parameters. G-form files are handed to Octave and SciPy as B = V·√Λ from G's eigendecomposition "
-               "with R = I (vsds reads G directly).")
+               "with R = I (vsds reads G directly). CAREX 2.5 at its default eps = 0 is a boundary case: the "
+               "closed loop of X_exact has its eigenvalues exactly at ±i, so in exact arithmetic there is no "
+               "stabilizing solution and every tool \"solves\" it only through rounding (vsds reports a "
+               "stability margin of ~1e-9 for it); its row measures agreement with the closed form, not a "
+               "well-posed solve.")
   lines.append("")
   t_rows = []
   for row in results:
