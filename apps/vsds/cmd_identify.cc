@@ -17,7 +17,9 @@ namespace {
 
 struct IdentifyArgs {
   std::vector<std::string> logs, validate;
-  std::string input = "u", output = "y", time = "t";
+  // One entry per channel; one input and one output = the SISO path.
+  std::vector<std::string> inputs{"u"}, outputs{"y"};
+  std::string time = "t";
   double sample_time_s = 0.0;
   std::string order = "2";
   std::string time_domain = "continuous";
@@ -35,14 +37,16 @@ struct IdentifyArgs {
   std::string shooting = "auto";
   int block_rows = 0;
   int segment_samples = identify::RefineOptions().segment_samples;
-  std::string input_unit = "V", output_unit = "";
+  // One unit for every channel, or one per channel.
+  std::vector<std::string> input_units{"V"}, output_units{""};
   bool no_refine = false;
+  bool single_start = false;
 };
 
 void Run(const IdentifyArgs& a) {
   ingest::LogSelection sel;
-  sel.input = a.input;
-  sel.output = a.output;
+  sel.input = a.inputs.front();
+  sel.output = a.outputs.front();
   sel.time = a.time;
   sel.sample_time_s = a.sample_time_s;
   sel.sampling_tolerance = a.sampling_tolerance;
@@ -99,18 +103,48 @@ void Run(const IdentifyArgs& a) {
   o.fit_d = a.fit_d;
   o.refine = !a.no_refine;
   o.name = a.name;
-  o.input = {a.input, a.input_unit};
-  o.output = {a.output, a.output_unit};
+  const auto units = [](const char* flag, const std::vector<std::string>& u, size_t channels,
+                        const char* what) {
+    if (u.size() != 1 && u.size() != channels) {
+      throw InputError(std::string(flag) + ": given " + std::to_string(u.size()) + " times for " +
+                       std::to_string(channels) + " " + what + " (give it once for all, or once "
+                       "per channel in the order of the channels)");
+    }
+    return [u](size_t i) { return u.size() == 1 ? u[0] : u[i]; };
+  };
+  const auto input_unit = units("--input-unit", a.input_units, a.inputs.size(), "inputs");
+  const auto output_unit = units("--output-unit", a.output_units, a.outputs.size(), "outputs");
+  o.input = {a.inputs.front(), input_unit(0)};
+  o.output = {a.outputs.front(), output_unit(0)};
+  const bool mimo = a.inputs.size() > 1 || a.outputs.size() > 1;
+  if (mimo) {
+    for (size_t i = 0; i < a.inputs.size(); ++i) o.inputs.push_back({a.inputs[i], input_unit(i)});
+    for (size_t i = 0; i < a.outputs.size(); ++i) o.outputs.push_back({a.outputs[i], output_unit(i)});
+    if (a.shooting == "multiple") {
+      throw InputError("--shooting multiple: MIMO identification uses single shooting only");
+    }
+  }
   if (!o.IsValid(&err)) throw InputError("vsds identify: " + err);
+  o.multi_start = !a.single_start;
 
-  std::vector<ingest::Log> logs, validation;
-  for (const auto& path : a.logs) logs.push_back(ingest::LoadLog(path, sel));
   ingest::LogSelection vsel = sel;  // the estimation window does not apply to validation logs
   vsel.window_start_s = a.validate_start_s;
   vsel.window_end_s = a.validate_end_s;
   if (!vsel.IsValid(&err)) throw InputError("vsds identify: validation window: " + err);
-  for (const auto& path : a.validate) validation.push_back(ingest::LoadLog(path, vsel));
-  const identify::IdentifyResult r = identify::Identify(logs, o, validation);
+  identify::IdentifyResult r;
+  if (mimo) {
+    std::vector<identify::MimoLog> logs, validation;
+    for (const auto& path : a.logs) logs.push_back(identify::LoadMimoLog(path, sel, a.inputs, a.outputs));
+    for (const auto& path : a.validate) {
+      validation.push_back(identify::LoadMimoLog(path, vsel, a.inputs, a.outputs));
+    }
+    r = identify::IdentifyMimo(logs, o, validation);
+  } else {
+    std::vector<ingest::Log> logs, validation;
+    for (const auto& path : a.logs) logs.push_back(ingest::LoadLog(path, sel));
+    for (const auto& path : a.validate) validation.push_back(ingest::LoadLog(path, vsel));
+    r = identify::Identify(logs, o, validation);
+  }
   SaveModel(a.out, r.model);
   std::cout << (a.verbose ? r.summary.FullReport() : r.summary.BriefReport());
   std::cout << "wrote " << a.out << "\n";
@@ -124,13 +158,19 @@ void AddIdentify(CLI::App& app, const char* name, const char* purpose) {
       "estimated by least squares on each log.\nExamples:\n"
       "  vsds identify --log chirp.csv --out plunge.json\n"
       "  vsds identify --log dryer.dat --input 1 --output 2 --sample-time 1 --time-domain "
-      "discrete --order 3 --out dryer.json");
+      "discrete --order 3 --out dryer.json\n"
+      "  vsds identify --log cd.dat --input 1 --input 2 --output 3 --output 4 --sample-time 1 "
+      "--time-domain discrete --order 4 --out cd.json   (MIMO: fit per output)");
   sub->add_option("--log", args->logs, "Estimation log (CSV, headerless .dat, .mat); repeat for "
                                        "several experiments of one plant")
       ->required();
-  sub->add_option("--input", args->input, "Input column: name, or 1-based index for headerless files")
+  sub->add_option("--input", args->inputs,
+                  "Input column: name, or 1-based index for headerless files; repeat for several "
+                  "inputs (MIMO)")
       ->capture_default_str();
-  sub->add_option("--output", args->output, "Output column: name or 1-based index")->capture_default_str();
+  sub->add_option("--output", args->outputs,
+                  "Output column: name or 1-based index; repeat for several outputs (MIMO)")
+      ->capture_default_str();
   sub->add_option("--time", args->time, "Time column (seconds)")->capture_default_str();
   sub->add_option("--sample-time", args->sample_time_s,
                   "Sample time in seconds (required without a time column)");
@@ -157,8 +197,13 @@ void AddIdentify(CLI::App& app, const char* name, const char* purpose) {
       ->capture_default_str();
   sub->add_option("--block-rows", args->block_rows, "Subspace block rows (0 = automatic)")
       ->capture_default_str();
-  sub->add_option("--input-unit", args->input_unit, "Unit of the input")->capture_default_str();
-  sub->add_option("--output-unit", args->output_unit, "Unit of the output (N, N*m)");
+  sub->add_option("--input-unit", args->input_units,
+                  "Unit of the input (once for all inputs, or once per input)")
+      ->capture_default_str();
+  sub->add_option("--output-unit", args->output_units,
+                  "Unit of the output (N, N*m; once for all outputs, or once per output)");
+  sub->add_flag("--single-start", args->single_start,
+                "Refine only the default subspace start (no multi-start initialization)");
   sub->add_flag("--no-refine", args->no_refine, "Stop after the subspace step (for comparison)");
   sub->callback([args]() { Run(*args); });
 }

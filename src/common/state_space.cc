@@ -30,6 +30,14 @@ std::string StateSpaceModel::Validate() const {
     return "D must be " + std::to_string(C.rows()) + "x" + std::to_string(B.cols()) +
            " (outputs x inputs), got " + Shape(D);
   }
+  if (!inputs.empty() && static_cast<Eigen::Index>(inputs.size()) != B.cols()) {
+    return "the input channel list has " + std::to_string(inputs.size()) + " entries for " +
+           std::to_string(B.cols()) + " inputs";
+  }
+  if (!outputs.empty() && static_cast<Eigen::Index>(outputs.size()) != C.rows()) {
+    return "the output channel list has " + std::to_string(outputs.size()) + " entries for " +
+           std::to_string(C.rows()) + " outputs";
+  }
   if (!A.allFinite() || !B.allFinite() || !C.allFinite() || !D.allFinite()) {
     return "matrices must be finite";
   }
@@ -47,8 +55,14 @@ Json ModelToJson(const StateSpaceModel& m) {
   j["name"] = m.name;
   j["time_domain"] = TimeDomainName(m.time_domain);
   if (m.time_domain == TimeDomain::kDiscrete) j["sample_time_s"] = m.sample_time_s;
-  j["input"] = {{"name", m.input.name}, {"unit", m.input.unit}};
-  j["output"] = {{"name", m.output.name}, {"unit", m.output.unit}};
+  auto channels = [](const SignalInfo& one, const std::vector<SignalInfo>& all) {
+    if (all.size() <= 1) return Json{{"name", one.name}, {"unit", one.unit}};
+    Json a = Json::array();
+    for (const auto& c : all) a.push_back({{"name", c.name}, {"unit", c.unit}});
+    return a;
+  };
+  j["input"] = channels(m.input, m.inputs);
+  j["output"] = channels(m.output, m.outputs);
   j["A"] = MatrixToJson(m.A);
   j["B"] = MatrixToJson(m.B);
   j["C"] = MatrixToJson(m.C);
@@ -71,14 +85,27 @@ StateSpaceModel ModelFromJson(const JsonReader& r) {
   } else {
     r.Fail("time_domain", "expected \"continuous\" or \"discrete\", got \"" + domain + "\"");
   }
-  if (r.Has("input")) {
-    const JsonReader in = r.Child("input");
-    m.input = {in.GetString("name", "u"), in.GetString("unit", "")};
-  }
-  if (r.Has("output")) {
-    const JsonReader out = r.Child("output");
-    m.output = {out.GetString("name", "y"), out.GetString("unit", "")};
-  }
+  // One object (SISO) or an array of objects, one per channel (MIMO).
+  auto read_channels = [&](const char* key, const char* default_name, SignalInfo* one,
+                           std::vector<SignalInfo>* all) {
+    if (!r.Has(key)) return;
+    const Json& node = r.Raw()[key];
+    if (node.is_array()) {
+      for (size_t i = 0; i < node.size(); ++i) {
+        const std::string path = std::string(key) + "[" + std::to_string(i) + "]";
+        if (!node[i].is_object()) r.Fail(path, "expected an object {\"name\", \"unit\"}");
+        const JsonReader c(node[i], r.source(), path);
+        all->push_back({c.GetString("name", default_name), c.GetString("unit", "")});
+      }
+      if (all->empty()) r.Fail(key, "expected at least one channel");
+      *one = all->front();
+    } else {
+      const JsonReader c = r.Child(key);
+      *one = {c.GetString("name", default_name), c.GetString("unit", "")};
+    }
+  };
+  read_channels("input", "u", &m.input, &m.inputs);
+  read_channels("output", "y", &m.output, &m.outputs);
   m.A = r.GetMatrix("A");
   m.B = r.GetMatrix("B");
   m.C = r.GetMatrix("C");

@@ -5,6 +5,7 @@
 //   discrete:    x[k+1] = A x[k] + B u[k], y[k] = C x[k] + D u[k],  sample time sample_time_s
 #include <Eigen/Dense>
 #include <string>
+#include <vector>
 
 #include "common/json_io.h"
 
@@ -27,6 +28,9 @@ struct StateSpaceModel {
   Eigen::MatrixXd A, B, C, D;
   SignalInfo input{"u", "V"};
   SignalInfo output{"y", ""};
+  // MIMO models: every channel (written as JSON arrays under "input"/"output"; `input`/`output`
+  // then hold the first channel). Empty for SISO models, whose file keeps the single objects.
+  std::vector<SignalInfo> inputs, outputs;
   // Free-form blocks carried through unchanged: fit percentages and identification diagnostics.
   Json fit = Json::object();
   Json identification = Json::object();

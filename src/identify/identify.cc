@@ -23,6 +23,7 @@ bool IdentifyOptions::IsValid(std::string* error) const {
     return fail("max_auto_order must be 1.." + std::to_string(kMaxOrder));
   if (subspace_decimation < 0) return fail("subspace decimation must be >= 0 (0 = automatic)");
   if (correlation_lags < 1) return fail("correlation lags must be >= 1");
+  if (multi_start_iterations < 1) return fail("multi_start_iterations must be >= 1");
   if (frequency_points < 2) return fail("frequency points must be >= 2");
   if (!(poorly_determined_relative_std > 0)) return fail("poorly_determined_relative_std must be > 0");
   std::string sub;
@@ -184,31 +185,93 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
   }
   SubspaceOptions so = o.subspace;
   so.estimate_d = o.fit_d;
-  const SubspaceResult sr = SubspaceIdentify(sub_refs, order, so);
-  sum.subspace_block_rows = sr.block_rows;
-  sum.subspace_decimation = decimation;
-  sum.subspace_singular_values = sr.singular_values;
-  StateSpaceModel init;
-  init.time_domain = TimeDomain::kDiscrete;
-  init.sample_time_s = ts * decimation;
-  init.A = sr.A;
-  init.B = sr.B;
-  init.C = sr.C;
-  init.D = sr.D;
-  if (o.time_domain == TimeDomain::kContinuous) init = DiscreteToContinuous(init);
-  bool stabilized = false;
-  Eigen::VectorXd theta0 = ParametersFromModel(&s, init, &stabilized);
-  sum.initial_model_stabilized = stabilized;
-  // Initial states of the structured start model, by least squares on each record.
-  const auto refs = Refs(logs);
-  Eigen::MatrixXd x0(order, static_cast<Eigen::Index>(logs.size()));
+  // The starts: the subspace model of the options first (what a single-start run uses), then,
+  // for the multi-start, PO-MOESP at 1.5x and 0.6x the block rows, the N4SID-weighted Γ, and the
+  // N4SID B, D regression. Unstable subspace models are reflected into the stable region (every
+  // start is a "stabilized-reflected" model when needed; the label says so).
+  const int s0 = so.block_rows > 0 ? so.block_rows : std::max(10, 2 * order + 2);
+  struct Spec {
+    SubspaceOptions options;
+    std::string label;
+  };
+  std::vector<Spec> specs;
   {
-    const DiscretizedModel dm = Discretize(s, theta0.data());
-    Eigen::VectorXd yy, ee;
+    SubspaceOptions first = so;
+    first.block_rows = s0;
+    specs.push_back({first, "PO-MOESP s=" + std::to_string(s0)});
+  }
+  if (o.multi_start) {
+    for (int sv : {static_cast<int>(std::lround(1.5 * s0)),
+                   std::max(order + 2, static_cast<int>(std::lround(0.6 * s0)))}) {
+      if (sv == s0) continue;
+      SubspaceOptions v = so;
+      v.block_rows = sv;
+      specs.push_back({v, "PO-MOESP s=" + std::to_string(sv)});
+    }
+    SubspaceOptions w = so;
+    w.block_rows = s0;
+    w.ac_weighting = AcWeighting::kN4sid;
+    specs.push_back({w, "N4SID-weighted s=" + std::to_string(s0)});
+    SubspaceOptions bd = so;
+    bd.block_rows = s0;
+    bd.bd_method = BdMethod::kN4sid;
+    specs.push_back({bd, "PO-MOESP s=" + std::to_string(s0) + ", N4SID B,D"});
+  }
+  struct Start {
+    ModelStructure structure;
+    Eigen::VectorXd theta;
+    Eigen::MatrixXd x0;
+    bool stabilized = false;
+    bool ok = false;
+  };
+  const auto refs = Refs(logs);
+  std::vector<Start> starts(specs.size());
+  for (size_t i = 0; i < specs.size(); ++i) {
+    StartCandidate sc;
+    sc.label = specs[i].label;
+    Start& st = starts[i];
+    try {
+      const SubspaceResult sr = SubspaceIdentify(sub_refs, order, specs[i].options);
+      if (i == 0) {
+        sum.subspace_block_rows = sr.block_rows;
+        sum.subspace_singular_values = sr.singular_values;
+      }
+      StateSpaceModel init;
+      init.time_domain = TimeDomain::kDiscrete;
+      init.sample_time_s = ts * decimation;
+      init.A = sr.A;
+      init.B = sr.B;
+      init.C = sr.C;
+      init.D = sr.D;
+      if (o.time_domain == TimeDomain::kContinuous) init = DiscreteToContinuous(init);
+      st.structure = s;
+      st.theta = ParametersFromModel(&st.structure, init, &st.stabilized);
+      if (st.stabilized) sc.label += " (reflected)";
+      // Initial states of the structured start model, by least squares on each record.
+      st.x0.resize(order, static_cast<Eigen::Index>(logs.size()));
+      const DiscretizedModel dm = Discretize(st.structure, st.theta.data());
+      double cost = 0;
+      for (size_t e = 0; e < logs.size(); ++e) {
+        st.x0.col(e) = EstimateInitialState(dm.Ad, dm.Bd, dm.C, dm.D, logs[e].u, logs[e].y);
+        const Eigen::VectorXd yhat = SimulateStructure(st.structure, st.theta, st.x0.col(e), logs[e].u);
+        cost += 0.5 * (logs[e].y - yhat).squaredNorm();
+      }
+      sc.start_cost = cost;
+      st.ok = std::isfinite(cost);
+      if (!st.ok) sc.failure = "non-finite cost";
+    } catch (const std::exception& e) {
+      if (i == 0) throw;  // the default start must exist (as without multi-start)
+      sc.failure = e.what();
+    }
+    sum.starts.push_back(sc);
+  }
+  {
+    // The default start's fit and stabilization (the report's "subspace" line).
+    const Start& st = starts.front();
+    sum.initial_model_stabilized = st.stabilized;
     double num = 0, den = 0;
     for (size_t e = 0; e < logs.size(); ++e) {
-      x0.col(e) = EstimateInitialState(dm.Ad, dm.Bd, dm.C, dm.D, logs[e].u, logs[e].y);
-      const Eigen::VectorXd yhat = SimulateStructure(s, theta0, x0.col(e), logs[e].u);
+      const Eigen::VectorXd yhat = SimulateStructure(st.structure, st.theta, st.x0.col(e), logs[e].u);
       num += (logs[e].y - yhat).squaredNorm();
       den += (logs[e].y.array() - logs[e].y.mean()).square().sum();
     }
@@ -216,11 +279,44 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
   }
   sum.subspace_seconds = Seconds(t_sub);
 
-  // ---- 3. Refinement ----
+  // ---- 3. Refinement: a short refinement of every start, the lowest estimation cost in full ----
   const auto t_ref = std::chrono::steady_clock::now();
-  Eigen::VectorXd theta = theta0;
+  int best = 0;
+  Eigen::VectorXd theta_start = starts.front().theta;
+  Eigen::MatrixXd x0 = starts.front().x0;
+  int usable = 0;
+  for (const auto& st : starts) usable += st.ok ? 1 : 0;
+  if (o.refine && usable > 1) {
+    RefineOptions short_opts = o.refinement;
+    short_opts.max_iterations = o.multi_start_iterations;
+    short_opts.polish_max_iterations = o.multi_start_iterations;
+    short_opts.compute_covariance = false;
+    double best_cost = std::numeric_limits<double>::infinity();
+    for (size_t i = 0; i < starts.size(); ++i) {
+      if (!starts[i].ok) continue;
+      try {
+        const RefineResult rr = Refine(starts[i].structure, starts[i].theta, refs, starts[i].x0, short_opts);
+        sum.starts[i].refined_cost = rr.final_cost;
+        if (rr.final_cost < best_cost) {
+          best_cost = rr.final_cost;
+          best = static_cast<int>(i);
+          theta_start = rr.theta;
+          x0 = rr.x0;
+        }
+      } catch (const ComputationError& e) {
+        sum.starts[i].failure = e.what();
+      }
+    }
+  }
+  s = starts[best].structure;
+  sum.starts[best].selected = true;
+  sum.winning_start = sum.starts[best].label;
+  Eigen::VectorXd theta = theta_start;
+  const bool stabilized = starts[best].stabilized;
   if (o.refine) {
-    sum.refinement = Refine(s, theta0, refs, x0, o.refinement);
+    sum.refinement = Refine(s, theta_start, refs, x0, o.refinement);
+    // The report's "cost a -> b" runs from the winning subspace model, not from its short refinement.
+    sum.refinement.initial_cost = sum.starts[best].start_cost;
     theta = sum.refinement.theta;
     x0 = sum.refinement.x0;
   } else {
@@ -418,6 +514,7 @@ IdentifyResult Identify(const std::vector<ingest::Log>& logs, const IdentifyOpti
 Json IdentifySummary::FitJson() const {
   Json j = Json::object();
   if (!run) return j;
+  if (mimo()) return MimoFitJson();
   j["estimation_percent"] = estimation_percent;
   if (!validation.empty()) {
     j["validation_percent"] = validation_percent;
@@ -436,6 +533,7 @@ Json IdentifySummary::DiagnosticsJson() const {
     j["status"] = "not run";
     return j;
   }
+  if (mimo()) return MimoDiagnosticsJson();
   j["method"] = "PO-MOESP subspace initialization + Ceres output-error refinement";
   j["parameterization"] = time_domain == TimeDomain::kContinuous
                               ? "Schwarz form, b_k = exp(theta_k) (stable by construction), exact ZOH"
@@ -522,6 +620,7 @@ Json IdentifySummary::DiagnosticsJson() const {
 
 std::string IdentifySummary::BriefReport() const {
   if (!run) return "Identification: not run\n";
+  if (mimo()) return MimoBriefReport();
   std::ostringstream os;
   os << "vsds identify: order " << order << ", " << TimeDomainName(time_domain) << ", Ts "
      << Fmt("%.6g", sample_time_s) << " s, " << estimation_samples << " samples in "
@@ -572,8 +671,28 @@ std::string IdentifySummary::FullReport() const {
   if (!run) return "Identification: not run\n";
   std::ostringstream os;
   os << BriefReport() << "\n";
+  if (!starts.empty()) {
+    os << "Initialization starts (short refinement of " << (starts.size() > 1 ? "each" : "one")
+       << ", the lowest estimation cost is refined fully):\n";
+    os << "  start                                   cost at start   after short refinement\n";
+    for (const auto& st : starts) {
+      char line[256];
+      std::snprintf(line, sizeof line, "  %-38s %14.6g %22.6g%s", st.label.c_str(), st.start_cost,
+                    st.refined_cost, st.selected ? "  <- refined fully" : "");
+      os << line << (st.failure.empty() ? "" : "  (failed: " + st.failure + ")") << "\n";
+    }
+  }
   os << "Experiments:\n";
   auto row = [&](const char* kind, const ExperimentFit& f) {
+    if (!f.output_fit_percent.empty()) {
+      os << "  " << kind << " " << f.source << ": " << f.samples << " samples";
+      for (size_t o = 0; o < f.output_fit_percent.size(); ++o) {
+        os << "; y" << o + 1 << " fit " << Fmt("%.3f", f.output_fit_percent[o]) << " %, whiteness worst |r| "
+           << Fmt("%.3g", f.output_whiteness[o].worst) << " (band " << Fmt("%.3g", f.output_whiteness[o].band) << ")";
+      }
+      os << "\n";
+      return;
+    }
     os << "  " << kind << " " << f.source << ": " << f.samples << " samples, fit "
        << Fmt("%.3f", f.fit_percent) << " %, whiteness worst |r| " << Fmt("%.3g", f.whiteness.worst)
        << " (band " << Fmt("%.3g", f.whiteness.band) << "), input-residual worst |r| "
@@ -586,6 +705,11 @@ std::string IdentifySummary::FullReport() const {
   for (Eigen::Index i = 0; i < subspace_singular_values.size(); ++i)
     os << " " << Fmt("%.4g", subspace_singular_values[i]);
   os << "\nCovariance: " << refinement.covariance_message << "\n";
+  if (mimo()) {
+    os << "Frequency response: not computed for MIMO models (SISO only)\n";
+    os << "\nCeres:\n" << refinement.ceres_full_report;
+    return os.str();
+  }
   os << "Frequency response (Welch, " << frequency.segments << " segments of "
      << frequency.segment_samples << "; excited band " << Fmt("%.3g", frequency.excited_low_hz)
      << "-" << Fmt("%.3g", frequency.excited_high_hz) << " Hz; median relative error "

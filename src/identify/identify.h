@@ -25,6 +25,7 @@
 
 #include "common/json_io.h"
 #include "common/state_space.h"
+#include "identify/mimo_refine.h"
 #include "identify/refine.h"
 #include "identify/subspace.h"
 #include "identify/validation.h"
@@ -45,6 +46,16 @@ struct IdentifyOptions {
   // Fit a feedthrough D (default D = 0: a drive cannot respond instantly to a voltage step).
   bool fit_d = false;
   SubspaceOptions subspace;
+  // Multi-start initialization: besides the subspace model of `subspace` (PO-MOESP, block rows as
+  // given), start from PO-MOESP at other block-row counts, from the N4SID-weighted subspace
+  // estimate and (SISO) from the N4SID B, D regression; each start gets a short refinement and
+  // the lowest *estimation* cost decides which one is refined fully (validation data never
+  // choose). false: only the first start, as before.
+  bool multi_start = true;
+  // Iterations of the short refinement of each start. 8: enough to tell a start in the basin of
+  // the global minimum from one stuck in a local one (they separate within a few LM steps on the
+  // DaISy sets), cheap beside the full refinement.
+  int multi_start_iterations = 8;
   // Decimation of the data for the subspace step of a continuous fit. 0 = automatic: the largest
   // factor ≤ 10 that keeps the decimated Nyquist frequency ≥ 10× the top of the excited band
   // (heavily oversampled data make the subspace problem ill-conditioned: all poles crowd at z=1).
@@ -63,6 +74,8 @@ struct IdentifyOptions {
   std::string name = "model";
   SignalInfo input{"u", "V"};
   SignalInfo output{"y", ""};
+  // MIMO (IdentifyMimo): one entry per input / output channel (names and units).
+  std::vector<SignalInfo> inputs, outputs;
 
   bool IsValid(std::string* error) const;
 };
@@ -81,6 +94,19 @@ struct ExperimentFit {
   double sample_time_s = 0;
   double fit_percent = std::numeric_limits<double>::quiet_NaN();
   CorrelationTest whiteness, cross_correlation;
+  // MIMO: fit, residual whiteness per output, and the residual of output o against input k at
+  // index o·m + k. (fit_percent, whiteness and cross_correlation then hold the worst output's.)
+  std::vector<double> output_fit_percent;
+  std::vector<CorrelationTest> output_whiteness, output_cross_correlation;
+};
+
+// One start of the multi-start initialization.
+struct StartCandidate {
+  std::string label;                                          // e.g. "PO-MOESP s=20"
+  double start_cost = std::numeric_limits<double>::quiet_NaN();    // ½Σr² of the subspace model
+  double refined_cost = std::numeric_limits<double>::quiet_NaN();  // after the short refinement
+  bool selected = false;
+  std::string failure;  // non-empty: this start could not be computed (why)
 };
 
 struct OrderCandidate {
@@ -115,12 +141,26 @@ struct IdentifySummary {
   std::vector<OrderCandidate> order_candidates;  // --order auto
   std::vector<std::string> warnings;
   double subspace_seconds = 0, refinement_seconds = 0, validation_seconds = 0, total_seconds = 0;
+  // Multi-start initialization (empty when a single start was used).
+  std::vector<StartCandidate> starts;
+  std::string winning_start = "not run";
+  // MIMO (IdentifyMimo). The scalar estimation/validation_percent are the worst output's there.
+  int num_inputs = 1, num_outputs = 1;
+  std::vector<double> estimation_output_percent;  // per output, all estimation logs together
+  std::vector<double> validation_output_percent;  // per output, worst validation log
+  Eigen::MatrixXd dc_gain_matrix, dc_gain_matrix_std;  // p x m
+  MimoRefineResult mimo_refinement;
+  bool mimo() const { return num_inputs > 1 || num_outputs > 1; }
 
   std::string BriefReport() const;
   std::string FullReport() const;
   // The "identification" block of the model file (diagnostics), and "fit".
   Json DiagnosticsJson() const;
   Json FitJson() const;
+  // The MIMO forms of the above (identify_mimo.cc); the public ones dispatch to them.
+  std::string MimoBriefReport() const;
+  Json MimoDiagnosticsJson() const;
+  Json MimoFitJson() const;
 };
 
 struct IdentifyResult {
@@ -133,5 +173,37 @@ struct IdentifyResult {
 // or options, ComputationError when no usable model results.
 IdentifyResult Identify(const std::vector<ingest::Log>& logs, const IdentifyOptions& options,
                         const std::vector<ingest::Log>& validation = {});
+
+// ---- MIMO (m inputs, p outputs; identify_mimo.cc) ----
+
+// One experiment with several input and output channels, preprocessed per channel as `Log`.
+struct MimoLog {
+  std::string source, format;
+  double sample_time_s = 0.0;
+  Eigen::MatrixXd u, y;  // N x m, N x p
+  std::vector<std::string> input_names, output_names;
+  std::vector<double> input_offsets, output_offsets;
+  ingest::Detrend detrend = ingest::Detrend::kNone;
+  int decimation = 1;
+  int raw_samples = 0;
+  int num_samples() const { return static_cast<int>(u.rows()); }
+};
+
+// Loads the named input and output columns of one file (each channel preprocessed as
+// `selection` says; selection.input/output are ignored). Unknown columns, a channel named twice
+// and an empty list are InputErrors naming the file.
+MimoLog LoadMimoLog(const std::string& path, const ingest::LogSelection& selection,
+                    const std::vector<std::string>& inputs, const std::vector<std::string>& outputs);
+
+// A MIMO log from signals in memory (no preprocessing).
+MimoLog MakeMimoLog(const std::string& label, const Eigen::MatrixXd& u, const Eigen::MatrixXd& y,
+                    double sample_time_s);
+
+// MIMO identification: multi-start PO-MOESP, output-error refinement in full (A, B, C, D) with
+// data-driven local coordinates (identify/mimo_refine.h), validation per output. options.inputs /
+// outputs name the channels (defaulting to the logs' names). SISO data should go through
+// Identify (its structured parameterization, multiple shooting and frequency response).
+IdentifyResult IdentifyMimo(const std::vector<MimoLog>& logs, const IdentifyOptions& options,
+                            const std::vector<MimoLog>& validation = {});
 
 }  // namespace vsds::identify

@@ -161,7 +161,8 @@ Eigen::VectorXd ParametersFromModel(ModelStructure* s, const StateSpaceModel& mo
     At /= w;
     Bt /= w;
   } else {
-    constexpr double kMaxRadius = 0.9999;
+    constexpr double kMaxRadius = 0.9999;  // of the start model, inside kMaxDiscretePoleRadius
+    static_assert(kMaxRadius < kMaxDiscretePoleRadius, "start radius beyond the structure's bound");
     for (Eigen::Index i = 0; i < n; ++i) {
       std::complex<double> l = poles[i];
       if (std::abs(l) >= kMaxRadius) {
@@ -169,7 +170,7 @@ Eigen::VectorXd ParametersFromModel(ModelStructure* s, const StateSpaceModel& mo
         if (std::abs(l) > 1.0) l = 1.0 / std::conj(l);
         if (std::abs(l) > kMaxRadius) l *= kMaxRadius / std::abs(l);
       }
-      poles[i] = l;
+      poles[i] = l / kMaxDiscretePoleRadius;  // the roots of q (see BuildStateSpace)
     }
     theta.head(n) = ReflectionFromPoly(PolyFromRoots(poles)).array().atanh();
   }

@@ -15,7 +15,11 @@
 //   the exponential reparameterization makes stability unconditional without constraints.
 // Discrete: controllable companion form of the denominator z^n + a_1 z^{n-1} + ... + a_n built
 //   from reflection (Schur-Cohn / PARCOR) coefficients k_m = tanh(θ_m) ∈ (-1, 1) by the
-//   Levinson step-up recursion; the polynomial is Schur stable iff every |k_m| < 1.
+//   Levinson step-up recursion; the polynomial q(w) is Schur stable iff every |k_m| < 1. The
+//   denominator is q scaled to radius r = kMaxDiscretePoleRadius, a_i = r^i q_i, i.e. its roots
+//   are r times those of q: every pole lies in |z| < r even when tanh(θ) rounds to ±1 (large |θ|,
+//   which a near-integrating mode drives the refinement to), so a marginal mode cannot turn into
+//   an unstable one by rounding (it used to: DaISy flutter order 8 came out with |z| > 1).
 //   A = companion(a), B = e_1, C = c, D = d.
 #include <ceres/jet.h>
 
@@ -25,6 +29,12 @@
 #include "common/state_space.h"
 
 namespace vsds::identify {
+
+// Bound on the pole radius of the discrete structure. 1 − 1e-5: a time constant of 10^5 samples,
+// beyond what any record of a stable plant can tell from an integrator (the DaISy records have
+// 10^3 samples; a 10 kHz drive log would need ζ < 3e-4 at 60 Hz to reach it), and far enough
+// from 1 that rounding in the companion form cannot push a pole across the unit circle.
+constexpr double kMaxDiscretePoleRadius = 1.0 - 1e-5;
 
 // Largest model order the refinement supports (the jets below are sized for it).
 constexpr int kMaxOrder = 8;
@@ -87,7 +97,11 @@ void BuildStateSpace(const ModelStructure& s, const T* theta, MatrixT<T>* A, Mat
       for (int i = 1; i < m; ++i) a[i] = prev[i] + k * prev[m - i];
       a[m] = k;
     }
-    for (int j = 0; j < n; ++j) (*A)(0, j) = -a[j + 1];
+    double scale = 1.0;  // r^(j+1)
+    for (int j = 0; j < n; ++j) {
+      scale *= kMaxDiscretePoleRadius;
+      (*A)(0, j) = -a[j + 1] * scale;
+    }
     for (int i = 1; i < n; ++i) (*A)(i, i - 1) = T(1);
     (*B)(0, 0) = T(1);
   }

@@ -47,6 +47,105 @@ Eigen::MatrixXd ReflectUnstable(const Eigen::MatrixXd& A, bool* changed) {
   return (V * lambda.asDiagonal() * V.inverse()).real();
 }
 
+// The Hankel data matrix H = [U_f; U_p; Y_p; Y_f] (block row i of U_f holds u_{k+s+i}, m rows;
+// of U_p u_{k+i}; of Y_p y_{k+i}, p rows; of Y_f y_{k+s+i}), its lower-triangular factor H = L Qᵀ,
+// and the left singular vectors of the weighted subspace that estimates Γ_s.
+struct HankelFactor {
+  int s = 0, m = 0, p = 0;
+  Eigen::Index cols = 0;
+  Eigen::MatrixXd HT, L;   // Hᵀ (one row per Hankel column) and L
+  bool used_gram = false;
+  Eigen::MatrixXd U;       // s·p x s·p left singular vectors (Γ = U(:, 1:n))
+  Eigen::VectorXd singular_values;
+};
+
+HankelFactor FactorHankel(const std::vector<MimoExperiment>& experiments, int order,
+                          const SubspaceOptions& options) {
+  VSDS_CHECK(order >= 1, "SubspaceIdentify: order must be positive");
+  VSDS_CHECK(!experiments.empty(), "SubspaceIdentify: no experiments");
+  HankelFactor f;
+  const int m = static_cast<int>(experiments.front().u.cols());
+  const int p = static_cast<int>(experiments.front().y.cols());
+  for (const auto& e : experiments) {
+    VSDS_CHECK(e.u.cols() == m && e.y.cols() == p && e.u.rows() == e.y.rows(),
+               "SubspaceIdentify: experiments disagree in channels or length");
+  }
+  // Automatic block rows: s·p must exceed the order with margin (max(10, 2n + 2) for SISO).
+  const int s = options.block_rows > 0 ? options.block_rows
+                                       : std::max(10, (2 * order + 2 + p - 1) / p);
+  if (s * p <= order) {
+    throw InputError("subspace block rows (" + std::to_string(s) + (p > 1 ? " x " + std::to_string(p) +
+                     " outputs" : std::string()) + ") must exceed the order (" +
+                     std::to_string(order) + ")");
+  }
+  // Columns: j_e = N_e - 2s + 1 per experiment.
+  Eigen::Index cols = 0;
+  for (const auto& e : experiments) {
+    const Eigen::Index j = e.u.rows() - 2 * s + 1;
+    if (j < 1) {
+      throw InputError("record of " + std::to_string(e.u.rows()) +
+                       " samples is too short for subspace identification with " +
+                       std::to_string(s) + " block rows (needs > " + std::to_string(2 * s) + ")");
+    }
+    cols += j;
+  }
+  const int rows = 2 * s * (m + p);
+  if (cols < rows) {
+    throw InputError("too few samples (" + std::to_string(cols + 2 * s - 1) +
+                     ") for subspace identification with " + std::to_string(s) +
+                     " block rows: need at least " + std::to_string(rows + 2 * s - 1));
+  }
+  const int uf = 0, up = s * m, yp = 2 * s * m, yf = 2 * s * m + s * p;
+  f.HT.resize(cols, rows);
+  Eigen::Index c = 0;
+  for (const auto& e : experiments) {
+    const Eigen::Index j = e.u.rows() - 2 * s + 1;
+    for (int i = 0; i < s; ++i) {
+      f.HT.block(c, uf + i * m, j, m) = e.u.middleRows(s + i, j);
+      f.HT.block(c, up + i * m, j, m) = e.u.middleRows(i, j);
+      f.HT.block(c, yp + i * p, j, p) = e.y.middleRows(i, j);
+      f.HT.block(c, yf + i * p, j, p) = e.y.middleRows(s + i, j);
+    }
+    c += j;
+  }
+  if (cols > options.gram_threshold_columns) {
+    Eigen::MatrixXd G = Eigen::MatrixXd::Zero(rows, rows);
+    G.selfadjointView<Eigen::Lower>().rankUpdate(f.HT.transpose());
+    Eigen::LLT<Eigen::MatrixXd> llt(G.selfadjointView<Eigen::Lower>());
+    if (llt.info() == Eigen::Success) {
+      f.L = llt.matrixL();
+      f.used_gram = true;
+    }
+  }
+  if (!f.used_gram) {
+    Eigen::HouseholderQR<Eigen::MatrixXd> qr(f.HT);
+    f.L = qr.matrixQR().topRows(rows).triangularView<Eigen::Upper>().transpose();
+  }
+  const int wp = s * (m + p);
+  const Eigen::MatrixXd L32 = f.L.block(yf, up, s * p, wp);
+  Eigen::MatrixXd W;
+  if (options.ac_weighting == AcWeighting::kMoesp) {
+    W = L32;
+  } else {
+    // O = L32 L22⁻¹ [L21 L22] (Q's U_f and W_p columns); L22 may be singular for a poorly
+    // exciting input, hence the minimum-norm solve.
+    const Eigen::MatrixXd L21 = f.L.block(up, uf, wp, s * m);
+    const Eigen::MatrixXd L22 = f.L.block(up, up, wp, wp);
+    const Eigen::MatrixXd X =
+        L22.transpose().completeOrthogonalDecomposition().solve(L32.transpose()).transpose();
+    W.resize(s * p, s * m + wp);
+    W << X * L21, L32;
+  }
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(W, Eigen::ComputeFullU);
+  f.U = svd.matrixU();
+  f.singular_values = svd.singularValues();
+  f.s = s;
+  f.m = m;
+  f.p = p;
+  f.cols = cols;
+  return f;
+}
+
 }  // namespace
 
 LinearFitResult FitBDx0(const Eigen::MatrixXd& A, const Eigen::MatrixXd& C,
@@ -119,66 +218,19 @@ SubspaceResult SubspaceIdentify(const std::vector<SubspaceExperiment>& experimen
   if (!options.IsValid(&err)) throw InputError(err);
   VSDS_CHECK(order >= 1, "SubspaceIdentify: order must be positive");
   VSDS_CHECK(!experiments.empty(), "SubspaceIdentify: no experiments");
-  const int s = options.block_rows > 0 ? options.block_rows : std::max(10, 2 * order + 2);
-  if (s <= order) {
-    throw InputError("subspace block rows (" + std::to_string(s) + ") must exceed the order (" +
-                     std::to_string(order) + ")");
-  }
-  // Columns: j_e = N_e - 2s + 1 per experiment.
-  Eigen::Index cols = 0;
-  for (const auto& e : experiments) {
-    const Eigen::Index j = e.u->size() - 2 * s + 1;
-    if (j < 1) {
-      throw InputError("record of " + std::to_string(e.u->size()) +
-                       " samples is too short for subspace identification with " +
-                       std::to_string(s) + " block rows (needs > " + std::to_string(2 * s) + ")");
-    }
-    cols += j;
-  }
-  const int rows = 4 * s;  // SISO: U_f, U_p, Y_p, Y_f, s rows each
-  if (cols < rows) {
-    throw InputError("too few samples (" + std::to_string(cols + 2 * s - 1) +
-                     ") for subspace identification with " + std::to_string(s) +
-                     " block rows: need at least " + std::to_string(rows + 2 * s - 1));
-  }
-  // H^T: one row per Hankel column, columns [U_f | U_p | Y_p | Y_f].
-  Eigen::MatrixXd HT(cols, rows);
-  Eigen::Index c = 0;
-  for (const auto& e : experiments) {
-    const Eigen::VectorXd& u = *e.u;
-    const Eigen::VectorXd& y = *e.y;
-    const Eigen::Index j = u.size() - 2 * s + 1;
-    for (int i = 0; i < s; ++i) {
-      HT.block(c, i, j, 1) = u.segment(s + i, j);
-      HT.block(c, s + i, j, 1) = u.segment(i, j);
-      HT.block(c, 2 * s + i, j, 1) = y.segment(i, j);
-      HT.block(c, 3 * s + i, j, 1) = y.segment(s + i, j);
-    }
-    c += j;
-  }
-  Eigen::MatrixXd L;  // lower triangular, H = L Q^T
-  bool used_gram = false;
-  if (cols > options.gram_threshold_columns) {
-    Eigen::MatrixXd G = Eigen::MatrixXd::Zero(rows, rows);
-    G.selfadjointView<Eigen::Lower>().rankUpdate(HT.transpose());
-    Eigen::LLT<Eigen::MatrixXd> llt(G.selfadjointView<Eigen::Lower>());
-    if (llt.info() == Eigen::Success) {
-      L = llt.matrixL();
-      used_gram = true;
-    }
-  }
-  if (!used_gram) {
-    Eigen::HouseholderQR<Eigen::MatrixXd> qr(HT);
-    L = qr.matrixQR().topRows(rows).triangularView<Eigen::Upper>().transpose();
-  }
-  const Eigen::MatrixXd L32 = L.block(3 * s, s, s, 2 * s);
-  Eigen::JacobiSVD<Eigen::MatrixXd> svd(L32, Eigen::ComputeFullU);
-  const Eigen::MatrixXd Gamma = svd.matrixU().leftCols(order);
+  std::vector<MimoExperiment> mimo;
+  for (const auto& e : experiments) mimo.emplace_back(*e.u, *e.y);
+  const HankelFactor hf = FactorHankel(mimo, order, options);
+  const int s = hf.s;
+  const Eigen::Index cols = hf.cols;
+  const Eigen::MatrixXd& HT = hf.HT;
+  const Eigen::MatrixXd& L = hf.L;
+  const Eigen::MatrixXd Gamma = hf.U.leftCols(order);
   SubspaceResult r;
-  r.singular_values = svd.singularValues();
+  r.singular_values = hf.singular_values;
   r.block_rows = s;
   r.hankel_columns = static_cast<int>(cols);
-  r.used_gram = used_gram;
+  r.used_gram = hf.used_gram;
   r.C = Gamma.topRows(1);
   r.A = Gamma.topRows(s - 1).colPivHouseholderQr().solve(Gamma.bottomRows(s - 1));
   if (!r.A.allFinite()) throw ComputationError("subspace identification produced a non-finite A");
@@ -268,7 +320,7 @@ SubspaceResult SubspaceIdentify(const std::vector<SubspaceExperiment>& experimen
     const Eigen::MatrixXd X = G * HT.middleCols(s, 2 * s).transpose();  // n x cols
     // D (and the residual e) by least squares over all columns.
     Eigen::VectorXd yk(cols), uk(cols);
-    c = 0;
+    Eigen::Index c = 0;
     for (const auto& e : experiments) {
       const Eigen::Index j = e.u->size() - 2 * s + 1;
       yk.segment(c, j) = e.y->segment(s, j);
@@ -301,7 +353,7 @@ SubspaceResult SubspaceIdentify(const std::vector<SubspaceExperiment>& experimen
     // MOESP B, D from the R factor: with U2 the orthogonal complement of Γ (U2ᵀ Γ = 0),
     //   U2ᵀ L31 L11⁻¹ = U2ᵀ H_s(B, D),
     // H_s the lower block-Toeplitz matrix of D, CB, CAB, ...: linear in (B, D).
-    const Eigen::MatrixXd U2 = svd.matrixU().rightCols(s - order);
+    const Eigen::MatrixXd U2 = hf.U.rightCols(s - order);
     const Eigen::MatrixXd L11 = L.block(0, 0, s, s);
     const Eigen::MatrixXd L31 = L.block(3 * s, 0, s, s);
     const Eigen::MatrixXd K = U2.transpose() * L31 *
@@ -331,6 +383,108 @@ SubspaceResult SubspaceIdentify(const std::vector<SubspaceExperiment>& experimen
   for (size_t e = 0; e < experiments.size(); ++e) {
     r.x0.col(e) = EstimateInitialState(r.A, r.B, r.C, r.D, *experiments[e].u, *experiments[e].y);
   }
+  return r;
+}
+
+// ---- MIMO ----
+
+LinearFitResult FitBDx0Mimo(const Eigen::MatrixXd& A, const Eigen::MatrixXd& C,
+                            const std::vector<MimoExperiment>& experiments, bool estimate_d) {
+  const int n = static_cast<int>(A.rows());
+  const int p = static_cast<int>(C.rows());
+  const int m = static_cast<int>(experiments.front().u.cols());
+  const int num_exp = static_cast<int>(experiments.size());
+  Eigen::Index total = 0;
+  for (const auto& e : experiments) total += e.u.rows();
+  // Unknowns: x0 of each experiment, vec(B) (column-major: B(i, k) at k·n + i), vec(D).
+  const int bx = n * num_exp, bd = bx + n * m;
+  const int np = bd + (estimate_d ? p * m : 0);
+  Eigen::MatrixXd Phi = Eigen::MatrixXd::Zero(total * p, np);
+  Eigen::VectorXd target(total * p);
+  Eigen::Index row = 0;
+  for (int e = 0; e < num_exp; ++e) {
+    const auto& u = experiments[e].u;
+    const auto& y = experiments[e].y;
+    // free = C A^t (response to x0 = e_i); X[k] column i = state driven by input k through e_i.
+    Eigen::MatrixXd free = C, free_next(p, n);
+    std::vector<Eigen::MatrixXd> X(m, Eigen::MatrixXd::Zero(n, n));
+    Eigen::MatrixXd X_next(n, n);
+    for (Eigen::Index t = 0; t < u.rows(); ++t, row += p) {
+      Phi.block(row, n * e, p, n) = free;
+      for (int k = 0; k < m; ++k) {
+        Phi.block(row, bx + k * n, p, n).noalias() = C * X[k];
+        if (estimate_d) {
+          for (int o = 0; o < p; ++o) Phi(row + o, bd + k * p + o) = u(t, k);
+        }
+        X_next.noalias() = A * X[k];
+        X[k].swap(X_next);
+        X[k].diagonal().array() += u(t, k);
+      }
+      target.segment(row, p) = y.row(t).transpose();
+      free_next.noalias() = free * A;
+      free.swap(free_next);
+    }
+  }
+  // Normal equations for long records (as FitBDx0), QR otherwise.
+  constexpr Eigen::Index kNormalEquationsRows = 20000;
+  const Eigen::VectorXd theta =
+      Phi.rows() > kNormalEquationsRows
+          ? Eigen::VectorXd((Phi.transpose() * Phi).ldlt().solve(Phi.transpose() * target))
+          : Eigen::VectorXd(Phi.colPivHouseholderQr().solve(target));
+  LinearFitResult r;
+  r.x0.resize(n, num_exp);
+  for (int e = 0; e < num_exp; ++e) r.x0.col(e) = theta.segment(n * e, n);
+  r.B = Eigen::Map<const Eigen::MatrixXd>(theta.data() + bx, n, m);
+  r.D = estimate_d ? Eigen::MatrixXd(Eigen::Map<const Eigen::MatrixXd>(theta.data() + bd, p, m))
+                   : Eigen::MatrixXd::Zero(p, m);
+  return r;
+}
+
+Eigen::VectorXd EstimateInitialStateMimo(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
+                                         const Eigen::MatrixXd& C, const Eigen::MatrixXd& D,
+                                         const MimoExperiment& experiment) {
+  const Eigen::Index n = A.rows(), p = C.rows(), N = experiment.u.rows();
+  Eigen::MatrixXd O(N * p, n);
+  Eigen::VectorXd r(N * p);
+  Eigen::MatrixXd free = C, free_next(p, n);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(n), x_next(n);
+  for (Eigen::Index t = 0; t < N; ++t) {
+    O.middleRows(t * p, p) = free;
+    r.segment(t * p, p) = experiment.y.row(t).transpose() - C * x - D * experiment.u.row(t).transpose();
+    free_next.noalias() = free * A;
+    free.swap(free_next);
+    x_next.noalias() = A * x;
+    x_next.noalias() += B * experiment.u.row(t).transpose();
+    x.swap(x_next);
+  }
+  constexpr Eigen::Index kNormalEquationsRows = 20000;
+  if (O.rows() > kNormalEquationsRows) return (O.transpose() * O).ldlt().solve(O.transpose() * r);
+  return O.colPivHouseholderQr().solve(r);
+}
+
+SubspaceResult SubspaceIdentifyMimo(const std::vector<MimoExperiment>& experiments, int order,
+                                    const SubspaceOptions& options) {
+  std::string err;
+  if (!options.IsValid(&err)) throw InputError(err);
+  VSDS_CHECK(options.bd_method == BdMethod::kSimulation,
+             "SubspaceIdentifyMimo: only the simulation B, D estimate is implemented for MIMO");
+  const HankelFactor hf = FactorHankel(experiments, order, options);
+  const int s = hf.s, p = hf.p;
+  const Eigen::MatrixXd Gamma = hf.U.leftCols(order);
+  SubspaceResult r;
+  r.singular_values = hf.singular_values;
+  r.block_rows = s;
+  r.hankel_columns = static_cast<int>(hf.cols);
+  r.used_gram = hf.used_gram;
+  r.C = Gamma.topRows(p);
+  r.A = Gamma.topRows((s - 1) * p).colPivHouseholderQr().solve(Gamma.bottomRows((s - 1) * p));
+  if (!r.A.allFinite()) throw ComputationError("subspace identification produced a non-finite A");
+  bool changed = false;
+  r.A = ReflectUnstable(r.A, &changed);
+  const LinearFitResult lin = FitBDx0Mimo(r.A, r.C, experiments, options.estimate_d);
+  r.B = lin.B;
+  r.D = lin.D;
+  r.x0 = lin.x0;
   return r;
 }
 

@@ -16,6 +16,18 @@
 
 namespace vsds::identify {
 
+// Weighting of the subspace whose n dominant left singular vectors give Γ.
+enum class AcWeighting {
+  // PO-MOESP: SVD of L_32, the future outputs with the future inputs projected out, instrumented
+  // by the past (W1 = I, W2 = Π⊥_{U_f}).
+  kMoesp,
+  // Unweighted N4SID (W1 = W2 = I): SVD of the oblique projection O = L_32 L_22⁻¹ W_p of the
+  // future outputs along U_f onto the past, i.e. of [L_32 L_22⁻¹ L_21, L_32] in Q's coordinates.
+  // A different (asymptotically equivalent) basis estimate that is more accurate on some data
+  // (the refinement's multi-start uses both).
+  kN4sid,
+};
+
 enum class BdMethod {
   // N4SID B, D: Van Overschee & De Moor's regression on the projections
   // [Γ_{s-1}† Z_{i+1}; y_i] − [A; C] Γ_s† Z_i = K(B, D) U_f (what SLICOT IB01BD's combined method,
@@ -35,7 +47,9 @@ enum class BdMethod {
 };
 
 struct SubspaceOptions {
-  // How B and D are estimated once A and C are known.
+  // Which weighting gives Γ (and so A and C).
+  AcWeighting ac_weighting = AcWeighting::kMoesp;
+  // How B and D are estimated once A and C are known (MIMO: kSimulation only).
   BdMethod bd_method = BdMethod::kSimulation;
   // Block rows s of the Hankel matrices (the prediction horizon). 0 = automatic:
   // max(10, 2·order + 2), the usual rule that s must exceed the order with margin.
@@ -55,6 +69,17 @@ struct SubspaceOptions {
 struct SubspaceExperiment {
   const Eigen::VectorXd* u;  // input samples
   const Eigen::VectorXd* y;  // output samples
+};
+
+// A multi-channel experiment: u is N x m (one column per input), y is N x p. Maps, so that SISO
+// vectors and MIMO matrices are both viewed without a copy.
+struct MimoExperiment {
+  Eigen::Map<const Eigen::MatrixXd> u;
+  Eigen::Map<const Eigen::MatrixXd> y;
+  MimoExperiment(const Eigen::MatrixXd& u_, const Eigen::MatrixXd& y_)
+      : u(u_.data(), u_.rows(), u_.cols()), y(y_.data(), y_.rows(), y_.cols()) {}
+  MimoExperiment(const Eigen::VectorXd& u_, const Eigen::VectorXd& y_)
+      : u(u_.data(), u_.size(), 1), y(y_.data(), y_.size(), 1) {}
 };
 
 struct SubspaceResult {
@@ -86,5 +111,21 @@ LinearFitResult FitBDx0(const Eigen::MatrixXd& A, const Eigen::MatrixXd& C,
 Eigen::VectorXd EstimateInitialState(const Eigen::MatrixXd& Ad, const Eigen::MatrixXd& Bd,
                                      const Eigen::MatrixXd& C, const Eigen::MatrixXd& D,
                                      const Eigen::VectorXd& u, const Eigen::VectorXd& y);
+
+// MIMO PO-MOESP (m inputs, p outputs; the same algorithm, block rows of m and p rows): A, C from
+// Γ (weighting as options.ac_weighting), B, D, x0 by least squares on the simulated output
+// (options.bd_method must be kSimulation). Unstable eigenvalues of A are reflected into the unit
+// disc, as for SISO.
+SubspaceResult SubspaceIdentifyMimo(const std::vector<MimoExperiment>& experiments, int order,
+                                    const SubspaceOptions& options);
+
+// MIMO least-squares B (n x m), D (p x m, zero unless estimate_d) and x0 (n x experiments).
+LinearFitResult FitBDx0Mimo(const Eigen::MatrixXd& A, const Eigen::MatrixXd& C,
+                            const std::vector<MimoExperiment>& experiments, bool estimate_d);
+
+// MIMO least-squares initial state of a discrete model (A, B, C, D) on one record.
+Eigen::VectorXd EstimateInitialStateMimo(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
+                                         const Eigen::MatrixXd& C, const Eigen::MatrixXd& D,
+                                         const MimoExperiment& experiment);
 
 }  // namespace vsds::identify

@@ -72,10 +72,13 @@ BENCHMARK(BM_LoadCsv200k)->Unit(benchmark::kMillisecond);
 void BM_IdentifyEndToEnd200k(benchmark::State& state) {
   const Data& d = Chirp200k();
   const auto shooting = static_cast<identify::Shooting>(state.range(0));
+  const bool multi_start = state.range(1) != 0;
   double sub = 0, ref = 0, val = 0, fit = 0;
   for (auto _ : state) {
     const ingest::Log log = ingest::LoadLog(d.csv_path, ingest::LogSelection());
-    const identify::IdentifyResult r = identify::Identify({log}, Options(shooting));
+    identify::IdentifyOptions o = Options(shooting);
+    o.multi_start = multi_start;
+    const identify::IdentifyResult r = identify::Identify({log}, o);
     sub = r.summary.subspace_seconds;
     ref = r.summary.refinement_seconds;
     val = r.summary.validation_seconds;
@@ -85,12 +88,45 @@ void BM_IdentifyEndToEnd200k(benchmark::State& state) {
   state.counters["refine_s"] = ref;
   state.counters["validate_s"] = val;
   state.counters["fit_pct"] = fit;
-  state.SetLabel(identify::ShootingName(shooting));
+  state.SetLabel(std::string(identify::ShootingName(shooting)) +
+                 (multi_start ? ", multi-start" : ", single start"));
 }
 BENCHMARK(BM_IdentifyEndToEnd200k)
-    ->Arg(static_cast<int>(identify::Shooting::kSingle))
-    ->Arg(static_cast<int>(identify::Shooting::kMultiple))
+    ->Args({static_cast<int>(identify::Shooting::kSingle), 1})
+    ->Args({static_cast<int>(identify::Shooting::kMultiple), 1})
+    ->Args({static_cast<int>(identify::Shooting::kMultiple), 0})
     ->Unit(benchmark::kMillisecond);
+
+// MIMO: a 2-input 2-output system of order 4 (two coupled modes), 1024 samples of white inputs
+// with 1 % output noise (the size of the DaISy CD-player arm estimation part), discrete, end to
+// end through IdentifyMimo (multi-start PO-MOESP + DDLC refinement + validation).
+void BM_IdentifyMimo2x2Order4(benchmark::State& state) {
+  StateSpaceModel m;
+  m.A = (Eigen::MatrixXd(4, 4) << 0.9, 0.3, 0, 0, -0.3, 0.9, 0, 0, 0, 0, 0.7, 0.2, 0, 0, -0.2, 0.7)
+            .finished();
+  m.B = (Eigen::MatrixXd(4, 2) << 1, 0, 0.5, 1, 0, 1, 1, -0.5).finished();
+  m.C = (Eigen::MatrixXd(2, 4) << 1, 0, 0.5, 0, 0, 0.7, 1, 0.3).finished();
+  m.D = Eigen::MatrixXd::Zero(2, 2);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> g;
+  Eigen::MatrixXd u(1024, 2);
+  for (Eigen::Index i = 0; i < u.size(); ++i) u.data()[i] = g(rng);
+  Eigen::MatrixXd y = SimulateDiscrete(m.A, m.B, m.C, m.D, Eigen::VectorXd::Zero(4), u);
+  for (Eigen::Index i = 0; i < y.size(); ++i) y.data()[i] += 0.01 * g(rng);
+  const identify::MimoLog log = identify::MakeMimoLog("bench", u, y, 1.0);
+  identify::IdentifyOptions o;
+  o.order = 4;
+  o.time_domain = TimeDomain::kDiscrete;
+  o.multi_start = state.range(0) != 0;
+  double fit = 0;
+  for (auto _ : state) {
+    const identify::IdentifyResult r = identify::IdentifyMimo({log}, o);
+    fit = r.summary.estimation_percent;
+  }
+  state.counters["worst_output_fit_pct"] = fit;
+  state.SetLabel(o.multi_start ? "multi-start" : "single start");
+}
+BENCHMARK(BM_IdentifyMimo2x2Order4)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
 
 // The subspace step alone (decimated data, as inside Identify).
 void BM_Subspace200k(benchmark::State& state) {

@@ -1,3 +1,3 @@
 vsds_add_test(identify_test SOURCES subspace_test.cc identify_test.cc cli_identify_test.cc
-              validation_test.cc
+              validation_test.cc mimo_test.cc
               DEPS vsds::identify vsds::ingest)

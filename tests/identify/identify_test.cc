@@ -156,7 +156,7 @@ struct RealCase {
   double min_validation_percent;
 };
 
-void RunRealCase(const RealCase& c) {
+IdentifyResult RunRealCase(const RealCase& c) {
   ingest::LogSelection sel;
   sel.input = "1";
   sel.output = "2";
@@ -181,6 +181,7 @@ void RunRealCase(const RealCase& c) {
               c.order, r.summary.estimation_percent, r.summary.validation_percent,
               r.summary.subspace_estimation_percent);
   EXPECT_GE(r.summary.validation_percent, c.min_validation_percent);
+  return r;
 }
 
 TEST(IdentifyRealData, Dryer) {
@@ -194,6 +195,15 @@ TEST(IdentifyRealData, RobotArm) {
 TEST(IdentifyRealData, Flutter) {
   VSDS_REQUIRE_SHARED();
   RunRealCase({"flutter.dat", 600, 2, 15, false, 56.0});
+}
+// Order 8 once came out unstable (|z| > 1: a reflection coefficient tanh(θ) rounded to ±1 and the
+// companion form put a pole across the unit circle). The structure now bounds every pole by
+// kMaxDiscretePoleRadius; the reported model must be stable.
+TEST(IdentifyRealData, FlutterOrderEightIsStable) {
+  VSDS_REQUIRE_SHARED();
+  const IdentifyResult r = RunRealCase({"flutter.dat", 600, 8, 15, false, 50.0});
+  EXPECT_LT(Poles(r.model).cwiseAbs().maxCoeff(), kMaxDiscretePoleRadius);
+  EXPECT_LT(Poles(r.model).cwiseAbs().maxCoeff(), 1.0);
 }
 
 }  // namespace

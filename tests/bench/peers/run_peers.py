@@ -665,7 +665,7 @@ def ident_section(vsds, octave, shared, work, repeats, notes):
           "vsds_args": sum([["--input", str(i)] for i in ds["inputs"]], []) +
                        sum([["--output", str(i)] for i in ds["outputs"]], []) +
                        ["--sample-time", "1", "--time-domain", "discrete", "--block-rows", str(ds["s"]),
-                        "--detrend", "none"],
+                        "--detrend", "none", "--fit-d"],
       })
   # Two chirp logs of the simulated rig (vsds chirp, noise seeds 1 and 2): the first to estimate on, the
   # second to validate on, each 200 000 samples covering the whole sweep (splitting one log sweep in
@@ -748,8 +748,11 @@ def render_ident(results, have_identify):
           "by least squares on that part, computed by run_peers.py for every model alike (a continuous "
           "vsds model is discretized by ZOH at the log's sample time first); MIMO rows list one fit per "
           "output. DaISy data: column means removed over the whole record, sample time 1, discrete models, "
-          "block rows s as in the benchmarks README (vsds: `--block-rows s --detrend none`, so both tools "
-          "fit exactly the file they are given; vsds then refines the subspace estimate by output error). Times: Octave = median of in-process runs of "
+          "block rows s as in the benchmarks README (vsds: `--block-rows s --detrend none --fit-d`, so both tools "
+          "fit exactly the file they are given and the same model class: Octave's n4sid estimates the "
+          "feedthrough D, so vsds fits D too on these rows (its default for drive models is D = 0); vsds "
+          "then refines the best of several subspace starts by output error). MIMO rows (CD_player_arm) "
+          "pass both inputs and both outputs to every tool (`--input 1 --input 2 --output 3 --output 4`). Times: Octave = median of in-process runs of "
           "(read the file + n4sid/moesp); vsds = median wall time of `vsds identify` runs minus the "
           "process start-up (so it includes reading the log, the validation simulation and writing the "
           "model). A time ratio above 1 means vsds is faster. \"unstable\": the model has an eigenvalue "

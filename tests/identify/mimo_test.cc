@@ -1,0 +1,303 @@
+// MIMO identification: a known 2x2 system of order 4 identified back, the DDLC refinement from a
+// perturbed start, the DaISy CD-player arm against Octave n4sid's validation fits, the model
+// file's channel arrays, and the CLI with several --input/--output (and its bad-input errors).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <complex>
+#include <random>
+
+#include "common/error.h"
+#include "common/linear_systems.h"
+#include "common/state_space.h"
+#include "identify/identify.h"
+#include "identify/mimo_refine.h"
+#include "testing/cli_runner.h"
+#include "testing/test_paths.h"
+
+namespace vsds::identify {
+namespace {
+
+// Noise-free data: the identified poles match the true ones to rounding of the subspace and
+// refinement steps; 1e-6 relative leaves three orders of magnitude above what we observe
+// (~1e-10) while catching any real error (a wrong Jacobian or basis stalls at ~1e-3).
+constexpr double kNoiseFreePoleRelTol = 1e-6;
+// Noise-free fit: issue 3's synthetic criterion.
+constexpr double kNoiseFreeFitPercent = 99.9;
+
+// A 2-input 2-output discrete system of order 4 with two modes (z = 0.9 ± 0.3j, 0.7 ± 0.2j)
+// coupled to both inputs and outputs.
+StateSpaceModel TwoByTwo() {
+  StateSpaceModel m;
+  m.time_domain = TimeDomain::kDiscrete;
+  m.sample_time_s = 1.0;
+  m.A = (Eigen::MatrixXd(4, 4) << 0.9, 0.3, 0, 0,  //
+         -0.3, 0.9, 0, 0,                           //
+         0, 0, 0.7, 0.2,                            //
+         0, 0, -0.2, 0.7)
+            .finished();
+  m.B = (Eigen::MatrixXd(4, 2) << 1, 0, 0.5, 1, 0, 1, 1, -0.5).finished();
+  m.C = (Eigen::MatrixXd(2, 4) << 1, 0, 0.5, 0, 0, 0.7, 1, 0.3).finished();
+  m.D = Eigen::MatrixXd::Zero(2, 2);
+  return m;
+}
+
+Eigen::MatrixXd WhiteInputs(int samples, int channels, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> g;
+  Eigen::MatrixXd u(samples, channels);
+  for (int i = 0; i < samples; ++i)
+    for (int k = 0; k < channels; ++k) u(i, k) = g(rng);
+  return u;
+}
+
+double WorstPoleError(const Eigen::VectorXcd& est, const Eigen::VectorXcd& truth) {
+  double worst = 0;
+  for (Eigen::Index i = 0; i < truth.size(); ++i) {
+    double best = 1e300;
+    for (Eigen::Index j = 0; j < est.size(); ++j) best = std::min(best, std::abs(est[j] - truth[i]));
+    worst = std::max(worst, best / std::abs(truth[i]));
+  }
+  return worst;
+}
+
+TEST(IdentifyMimo, KnownTwoByTwoOrderFourIdentifiesBack) {
+  const StateSpaceModel truth = TwoByTwo();
+  const Eigen::MatrixXd u = WhiteInputs(800, 2, 1), uv = WhiteInputs(600, 2, 2);
+  const Eigen::MatrixXd y = SimulateDiscrete(truth.A, truth.B, truth.C, truth.D, Eigen::VectorXd::Zero(4), u);
+  const Eigen::MatrixXd yv = SimulateDiscrete(truth.A, truth.B, truth.C, truth.D, Eigen::VectorXd::Zero(4), uv);
+  IdentifyOptions o;
+  o.order = 4;
+  o.time_domain = TimeDomain::kDiscrete;
+  const IdentifyResult r =
+      IdentifyMimo({MakeMimoLog("est", u, y, 1.0)}, o, {MakeMimoLog("val", uv, yv, 1.0)});
+  SCOPED_TRACE(r.summary.FullReport());
+  ASSERT_EQ(r.model.num_inputs(), 2);
+  ASSERT_EQ(r.model.num_outputs(), 2);
+  EXPECT_LT(WorstPoleError(Poles(r.model), Poles(truth)), kNoiseFreePoleRelTol);
+  ASSERT_EQ(r.summary.estimation_output_percent.size(), 2u);
+  ASSERT_EQ(r.summary.validation_output_percent.size(), 2u);
+  for (int j = 0; j < 2; ++j) {
+    EXPECT_GE(r.summary.estimation_output_percent[j], kNoiseFreeFitPercent);
+    EXPECT_GE(r.summary.validation_output_percent[j], kNoiseFreeFitPercent);
+  }
+  // The DC-gain matrix is the true one (G = C (I − A)⁻¹ B).
+  const Eigen::MatrixXd G = DcGain(truth);
+  EXPECT_LT((r.summary.dc_gain_matrix - G).norm() / G.norm(), kNoiseFreePoleRelTol);
+  // Several starts were tried and one was refined fully.
+  EXPECT_GE(r.summary.starts.size(), 3u);
+  EXPECT_EQ(std::count_if(r.summary.starts.begin(), r.summary.starts.end(),
+                          [](const StartCandidate& s) { return s.selected; }),
+            1);
+  // The model file block: one fit per output.
+  EXPECT_EQ(r.model.fit["estimation_percent"].size(), 2u);
+  EXPECT_EQ(r.model.fit["validation_percent"].size(), 2u);
+}
+
+// The refinement itself (exact Jacobians, DDLC basis, stability rejection): from a start 2 %
+// off in every entry it must return to the true transfer function.
+TEST(IdentifyMimo, DdlcRefinementRecoversFromPerturbedStart) {
+  const StateSpaceModel truth = TwoByTwo();
+  const Eigen::MatrixXd u = WhiteInputs(600, 2, 3);
+  const Eigen::MatrixXd y = SimulateDiscrete(truth.A, truth.B, truth.C, truth.D, Eigen::VectorXd::Zero(4), u);
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<double> d(-0.02, 0.02);
+  auto perturb = [&](Eigen::MatrixXd m) {
+    for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] += d(rng) * std::max(1.0, std::abs(m.data()[i]));
+    return m;
+  };
+  MimoStructure s;
+  s.n = 4;
+  s.m = 2;
+  s.p = 2;
+  const std::vector<MimoExperiment> ex{MimoExperiment(u, y)};
+  RefineOptions ro;
+  const MimoRefineResult r = RefineMimo(s, perturb(truth.A), perturb(truth.B), perturb(truth.C),
+                                        truth.D, ex, Eigen::MatrixXd::Zero(4, 1), ro);
+  SCOPED_TRACE(r.ceres_full_report);
+  EXPECT_LT(r.final_cost, 1e-10 * r.initial_cost);
+  StateSpaceModel est = truth;
+  est.A = r.A;
+  EXPECT_LT(WorstPoleError(Poles(est), Poles(truth)), kNoiseFreePoleRelTol);
+  // The basis is orthonormal and orthogonal to the similarity directions: a similarity
+  // transform of the result has (to first order) no component along it.
+  const Eigen::VectorXd z = PackMimo(s, r.A, r.B, r.C, r.D);
+  const Eigen::MatrixXd Q = SimilarityComplementBasis(s, z.data());
+  EXPECT_EQ(Q.cols(), s.tangent_size());
+  EXPECT_LT((Q.transpose() * Q - Eigen::MatrixXd::Identity(Q.cols(), Q.cols())).norm(), 1e-10);
+  const double eps = 1e-6;
+  Eigen::MatrixXd T = Eigen::MatrixXd::Identity(4, 4);
+  T(0, 2) += eps;
+  T(3, 1) -= eps;
+  const Eigen::MatrixXd Ti = T.inverse();
+  const Eigen::VectorXd zt = PackMimo(s, T * r.A * Ti, T * r.B, r.C * Ti, r.D);
+  // Second order in eps: ‖Qᵀ Δz‖ ~ eps² · ‖z‖.
+  EXPECT_LT((Q.transpose() * (zt - z)).norm(), 100 * eps * eps * z.norm());
+}
+
+// ---- DaISy CD-player arm (../shared/data/benchmarks/README.md): 2 inputs, 2 outputs, column
+// means removed over the record, estimate 1:1024, validate 1025:2048, s = 15, discrete, Ts = 1.
+// Octave n4sid at order 4 validates at [64.2 77.9] %: meet or beat per output. ----
+struct CdData {
+  MimoLog est, val;
+};
+CdData LoadCdPlayer() {
+  ingest::LogSelection sel;
+  sel.sample_time_s = 1.0;
+  sel.detrend = ingest::Detrend::kMean;  // whole-record means, as the README's baseline
+  const MimoLog all = LoadMimoLog(testing::BenchmarkData("CD_player_arm.dat"), sel, {"1", "2"}, {"3", "4"});
+  EXPECT_EQ(all.num_samples(), 2048);
+  return {MakeMimoLog("cd[est]", all.u.topRows(1024), all.y.topRows(1024), 1.0),
+          MakeMimoLog("cd[val]", all.u.bottomRows(1024), all.y.bottomRows(1024), 1.0)};
+}
+
+TEST(IdentifyMimoRealData, CdPlayerArmOrderFourBeatsN4sid) {
+  VSDS_REQUIRE_SHARED();
+  const CdData d = LoadCdPlayer();
+  IdentifyOptions o;
+  o.order = 4;
+  o.time_domain = TimeDomain::kDiscrete;
+  o.subspace.block_rows = 15;
+  const IdentifyResult r = IdentifyMimo({d.est}, o, {d.val});
+  SCOPED_TRACE(r.summary.FullReport());
+  std::printf("CD_player_arm order 4: estimation [%.2f %.2f] %%, validation [%.2f %.2f] %%, start %s\n",
+              r.summary.estimation_output_percent[0], r.summary.estimation_output_percent[1],
+              r.summary.validation_output_percent[0], r.summary.validation_output_percent[1],
+              r.summary.winning_start.c_str());
+  EXPECT_GE(r.summary.validation_output_percent[0], 64.2);
+  EXPECT_GE(r.summary.validation_output_percent[1], 77.9);
+  EXPECT_LT(SpectralRadius(r.model.A), 1.0);
+}
+
+TEST(IdentifyMimoRealData, CdPlayerArmOrderEightIsStable) {
+  VSDS_REQUIRE_SHARED();
+  const CdData d = LoadCdPlayer();
+  IdentifyOptions o;
+  o.order = 8;
+  o.time_domain = TimeDomain::kDiscrete;
+  o.subspace.block_rows = 15;
+  const IdentifyResult r = IdentifyMimo({d.est}, o, {d.val});
+  SCOPED_TRACE(r.summary.FullReport());
+  std::printf("CD_player_arm order 8: estimation [%.2f %.2f] %%, validation [%.2f %.2f] %%, start %s\n",
+              r.summary.estimation_output_percent[0], r.summary.estimation_output_percent[1],
+              r.summary.validation_output_percent[0], r.summary.validation_output_percent[1],
+              r.summary.winning_start.c_str());
+  EXPECT_LT(SpectralRadius(r.model.A), kMaxMimoPoleRadius);
+  // Order 8 (SLICOT's choice for this record) validates at least as well as n4sid's order 4.
+  EXPECT_GE(r.summary.validation_output_percent[0], 64.2);
+  EXPECT_GE(r.summary.validation_output_percent[1], 77.9);
+}
+
+// ---- The model file: channel arrays for MIMO, the single objects for SISO ----
+TEST(ModelFileChannels, MimoArraysRoundTripAndSisoUnchanged) {
+  const std::string dir = testing::MakeTempDir("mimo_model");
+  StateSpaceModel m = TwoByTwo();
+  m.inputs = {{"u1", "V"}, {"u2", "V"}};
+  m.outputs = {{"y1", "N"}, {"y2", "N*m"}};
+  m.input = m.inputs[0];
+  m.output = m.outputs[0];
+  SaveModel(dir + "/m.json", m);
+  const Json j = Json::parse(testing::ReadTextFile(dir + "/m.json"));
+  ASSERT_TRUE(j["input"].is_array());
+  EXPECT_EQ(j["output"][1]["unit"], "N*m");
+  const StateSpaceModel back = LoadModel(dir + "/m.json");
+  ASSERT_EQ(back.outputs.size(), 2u);
+  EXPECT_EQ(back.outputs[1].name, "y2");
+  EXPECT_EQ(back.input.name, "u1");
+  // SISO: the object form of interfaces.md.
+  StateSpaceModel siso;
+  siso.A = Eigen::MatrixXd::Constant(1, 1, -1);
+  siso.B = siso.C = Eigen::MatrixXd::Ones(1, 1);
+  siso.D = Eigen::MatrixXd::Zero(1, 1);
+  SaveModel(dir + "/s.json", siso);
+  const Json js = Json::parse(testing::ReadTextFile(dir + "/s.json"));
+  EXPECT_TRUE(js["input"].is_object());
+  EXPECT_EQ(js["input"]["name"], "u");
+  // A channel list that does not match B is an error naming the file and key.
+  testing::WriteTextFile(dir + "/bad.json", R"({"format": "vsds.model/1", "time_domain": "continuous",
+    "input": [{"name": "a"}, {"name": "b"}], "A": [[-1]], "B": [[1]], "C": [[1]]})");
+  try {
+    LoadModel(dir + "/bad.json");
+    ADD_FAILURE() << "expected InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.json"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("input channel list has 2 entries for 1 inputs"), std::string::npos)
+        << e.what();
+  }
+}
+
+// ---- CLI ----
+std::string MimoCsv(unsigned seed) {
+  const StateSpaceModel truth = TwoByTwo();
+  const Eigen::MatrixXd u = WhiteInputs(500, 2, seed);
+  const Eigen::MatrixXd y = SimulateDiscrete(truth.A, truth.B, truth.C, truth.D, Eigen::VectorXd::Zero(4), u);
+  std::string s = "t,u1,u2,y1,y2\n";
+  char buf[160];
+  for (int i = 0; i < 500; ++i) {
+    std::snprintf(buf, sizeof buf, "%d,%.17g,%.17g,%.17g,%.17g\n", i, u(i, 0), u(i, 1), y(i, 0), y(i, 1));
+    s += buf;
+  }
+  return s;
+}
+
+TEST(IdentifyMimoCli, SeveralInputsAndOutputs) {
+  const std::string dir = testing::MakeTempDir("identify_mimo_cli");
+  testing::WriteTextFile(dir + "/est.csv", MimoCsv(11));
+  testing::WriteTextFile(dir + "/val.csv", MimoCsv(12));
+  const std::string out = dir + "/m.json";
+  const auto r = testing::RunVsds({"identify", "--log", dir + "/est.csv", "--validate", dir + "/val.csv",
+                                   "--input", "u1", "--input", "u2", "--output", "y1", "--output", "y2",
+                                   "--output-unit", "N", "--output-unit", "N*m", "--detrend", "none",
+                                   "--time-domain",
+                                   "discrete", "--order", "4", "--verbose", "--out", out});
+  ASSERT_EQ(r.exit_status, 0) << r.err;
+  EXPECT_NE(r.out.find("2 inputs x 2 outputs"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("fit per output"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("<- refined fully"), std::string::npos) << r.out;
+  const StateSpaceModel m = LoadModel(out);
+  EXPECT_EQ(m.num_inputs(), 2);
+  EXPECT_EQ(m.num_outputs(), 2);
+  ASSERT_EQ(m.outputs.size(), 2u);
+  EXPECT_EQ(m.outputs[1].name, "y2");
+  EXPECT_EQ(m.outputs[1].unit, "N*m");
+  EXPECT_EQ(m.inputs[1].unit, "V");
+  for (int j = 0; j < 2; ++j) EXPECT_GE(m.fit["validation_percent"][j].get<double>(), kNoiseFreeFitPercent);
+}
+
+TEST(IdentifyMimoCli, BadChannelsAreInputErrors) {
+  const std::string dir = testing::MakeTempDir("identify_mimo_cli");
+  const std::string est = dir + "/est.csv";
+  testing::WriteTextFile(est, MimoCsv(13));
+  const auto base = [&](std::vector<std::string> extra) {
+    std::vector<std::string> a{"identify", "--log", est, "--time-domain", "discrete", "--order", "2",
+                               "--out", dir + "/x.json"};
+    a.insert(a.end(), extra.begin(), extra.end());
+    return testing::RunVsds(a);
+  };
+  // An unknown second input column: the message names the file and the column.
+  const auto unknown = base({"--input", "u1", "--input", "u3", "--output", "y1"});
+  EXPECT_EQ(unknown.exit_status, 2) << unknown.err;
+  EXPECT_NE(unknown.err.find("est.csv"), std::string::npos) << unknown.err;
+  EXPECT_NE(unknown.err.find("u3"), std::string::npos) << unknown.err;
+  // Units given neither once nor once per channel.
+  const auto units = base({"--input", "u1", "--input", "u2", "--output", "y1", "--output", "y2",
+                           "--input-unit", "V", "--input-unit", "A", "--input-unit", "V"});
+  EXPECT_EQ(units.exit_status, 2) << units.err;
+  EXPECT_NE(units.err.find("--input-unit: given 3 times for 2 inputs"), std::string::npos) << units.err;
+  // A channel named twice.
+  const auto twice = base({"--input", "u1", "--input", "u1", "--output", "y1"});
+  EXPECT_EQ(twice.exit_status, 2) << twice.err;
+  EXPECT_NE(twice.err.find("column 'u1' is named twice"), std::string::npos) << twice.err;
+  // A validation log without the second output.
+  testing::WriteTextFile(dir + "/val.csv", "t,u1,u2,y1\n0,1,2,3\n1,1,2,3\n2,1,2,3\n3,1,2,3\n4,1,2,3\n"
+                                           "5,1,2,3\n6,1,2,3\n7,1,2,3\n8,1,2,3\n9,1,2,3\n10,1,2,3\n"
+                                           "11,1,2,3\n12,1,2,3\n13,1,2,3\n14,1,2,3\n15,1,2,3\n16,1,2,3\n");
+  const auto val = base({"--input", "u1", "--input", "u2", "--output", "y1", "--output", "y2",
+                         "--validate", dir + "/val.csv"});
+  EXPECT_EQ(val.exit_status, 2) << val.err;
+  EXPECT_NE(val.err.find("val.csv"), std::string::npos) << val.err;
+  EXPECT_NE(val.err.find("y2"), std::string::npos) << val.err;
+}
+
+}  // namespace
+}  // namespace vsds::identify
