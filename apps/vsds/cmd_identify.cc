@@ -41,6 +41,7 @@ struct IdentifyArgs {
   std::vector<std::string> input_units{"V"}, output_units{""};
   bool no_refine = false;
   bool single_start = false;
+  bool multi_start = false;
 };
 
 void Run(const IdentifyArgs& a) {
@@ -125,7 +126,11 @@ void Run(const IdentifyArgs& a) {
     }
   }
   if (!o.IsValid(&err)) throw InputError("vsds identify: " + err);
+  if (a.single_start && a.multi_start) {
+    throw InputError("--single-start and --multi-start exclude each other");
+  }
   o.multi_start = !a.single_start;
+  o.force_multi_start = a.multi_start;
 
   ingest::LogSelection vsel = sel;  // the estimation window does not apply to validation logs
   vsel.window_start_s = a.validate_start_s;
@@ -204,6 +209,8 @@ void AddIdentify(CLI::App& app, const char* name, const char* purpose) {
                   "Unit of the output (N, N*m; once for all outputs, or once per output)");
   sub->add_flag("--single-start", args->single_start,
                 "Refine only the default subspace start (no multi-start initialization)");
+  sub->add_flag("--multi-start", args->multi_start,
+                "Multi-start initialization even on records over 20 000 samples (slower)");
   sub->add_flag("--no-refine", args->no_refine, "Stop after the subspace step (for comparison)");
   sub->callback([args]() { Run(*args); });
 }

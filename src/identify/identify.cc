@@ -24,6 +24,7 @@ bool IdentifyOptions::IsValid(std::string* error) const {
   if (subspace_decimation < 0) return fail("subspace decimation must be >= 0 (0 = automatic)");
   if (correlation_lags < 1) return fail("correlation lags must be >= 1");
   if (multi_start_iterations < 1) return fail("multi_start_iterations must be >= 1");
+  if (multi_start_max_samples < 0) return fail("multi_start_max_samples must be >= 0");
   if (frequency_points < 2) return fail("frequency points must be >= 2");
   if (!(poorly_determined_relative_std > 0)) return fail("poorly_determined_relative_std must be > 0");
   std::string sub;
@@ -200,7 +201,13 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
     first.block_rows = s0;
     specs.push_back({first, "PO-MOESP s=" + std::to_string(s0)});
   }
-  if (o.multi_start) {
+  const bool multi_start =
+      o.multi_start && (o.force_multi_start || sum.estimation_samples <= o.multi_start_max_samples);
+  if (o.multi_start && !multi_start) {
+    specs.front().label += " (single start: " + std::to_string(sum.estimation_samples) +
+                           " samples > " + std::to_string(o.multi_start_max_samples) + ")";
+  }
+  if (multi_start) {
     for (int sv : {static_cast<int>(std::lround(1.5 * s0)),
                    std::max(order + 2, static_cast<int>(std::lround(0.6 * s0)))}) {
       if (sv == s0) continue;

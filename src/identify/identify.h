@@ -56,6 +56,14 @@ struct IdentifyOptions {
   // the global minimum from one stuck in a local one (they separate within a few LM steps on the
   // DaISy sets), cheap beside the full refinement.
   int multi_start_iterations = 8;
+  // Above this many estimation samples (all logs together) only the default start is used, unless
+  // force_multi_start: on long records the subspace estimate is consistent and multiple shooting
+  // smooths the lightly damped cost surface, while five short refinements of 2·10^5 samples cost
+  // 4x the whole single-start identification (measured: 1.3 s vs 0.3 s end to end), beyond
+  // issue 3's 1 s budget. The DaISy-size records (10^3 samples), where local minima bite, always
+  // get the multi-start.
+  int multi_start_max_samples = 20000;
+  bool force_multi_start = false;
   // Decimation of the data for the subspace step of a continuous fit. 0 = automatic: the largest
   // factor ≤ 10 that keeps the decimated Nyquist frequency ≥ 10× the top of the excited band
   // (heavily oversampled data make the subspace problem ill-conditioned: all poles crowd at z=1).

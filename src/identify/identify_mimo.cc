@@ -220,7 +220,14 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
     std::string label;
   };
   std::vector<Spec> specs{{s0, AcWeighting::kMoesp, "PO-MOESP s=" + std::to_string(s0)}};
-  if (o.multi_start) {
+  // As the SISO path: long records get the default start only unless forced.
+  const bool multi_start =
+      o.multi_start && (o.force_multi_start || sum.estimation_samples <= o.multi_start_max_samples);
+  if (o.multi_start && !multi_start) {
+    specs.front().label += " (single start: " + std::to_string(sum.estimation_samples) +
+                           " samples > " + std::to_string(o.multi_start_max_samples) + ")";
+  }
+  if (multi_start) {
     const int s_min = order / p + 2;
     std::set<int> seen{s0};
     for (int sv : {static_cast<int>(std::lround(1.5 * s0)), std::max(s_min, static_cast<int>(std::lround(0.6 * s0)))}) {
@@ -263,7 +270,7 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
       sc.start_cost = SimulationCost(st.A, st.B, st.C, st.D, ex, &x0);
       starts.push_back(st);
     } catch (const std::exception& e) {
-      if (i == 0 && !o.multi_start) throw;
+      if (i == 0 && !multi_start) throw;
       sc.failure = e.what();
       starts.push_back({sc.label, {}, {}, {}, {}});
     }

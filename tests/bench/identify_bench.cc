@@ -72,12 +72,14 @@ BENCHMARK(BM_LoadCsv200k)->Unit(benchmark::kMillisecond);
 void BM_IdentifyEndToEnd200k(benchmark::State& state) {
   const Data& d = Chirp200k();
   const auto shooting = static_cast<identify::Shooting>(state.range(0));
-  const bool multi_start = state.range(1) != 0;
+  // 0: single start, 1: the default (single start above 20 000 samples), 2: forced multi-start.
+  const int starts = static_cast<int>(state.range(1));
   double sub = 0, ref = 0, val = 0, fit = 0;
   for (auto _ : state) {
     const ingest::Log log = ingest::LoadLog(d.csv_path, ingest::LogSelection());
     identify::IdentifyOptions o = Options(shooting);
-    o.multi_start = multi_start;
+    o.multi_start = starts != 0;
+    o.force_multi_start = starts == 2;
     const identify::IdentifyResult r = identify::Identify({log}, o);
     sub = r.summary.subspace_seconds;
     ref = r.summary.refinement_seconds;
@@ -89,12 +91,12 @@ void BM_IdentifyEndToEnd200k(benchmark::State& state) {
   state.counters["validate_s"] = val;
   state.counters["fit_pct"] = fit;
   state.SetLabel(std::string(identify::ShootingName(shooting)) +
-                 (multi_start ? ", multi-start" : ", single start"));
+                 (starts == 2 ? ", forced multi-start" : ", default starts"));
 }
 BENCHMARK(BM_IdentifyEndToEnd200k)
     ->Args({static_cast<int>(identify::Shooting::kSingle), 1})
     ->Args({static_cast<int>(identify::Shooting::kMultiple), 1})
-    ->Args({static_cast<int>(identify::Shooting::kMultiple), 0})
+    ->Args({static_cast<int>(identify::Shooting::kMultiple), 2})
     ->Unit(benchmark::kMillisecond);
 
 // MIMO: a 2-input 2-output system of order 4 (two coupled modes), 1024 samples of white inputs
