@@ -543,6 +543,10 @@ IdentifyResult IdentifyMimo(const std::vector<MimoLog>& logs, const IdentifyOpti
   std::string err;
   if (!options_in.IsValid(&err)) throw InputError("identify: " + err);
   if (logs.empty()) throw InputError("identify: at least one estimation log is needed");
+  if (options_in.estimate_input_delay || options_in.input_delay_s != 0.0) {
+    throw InputError("identify: an input delay is supported for SISO models only (one --input, "
+                     "one --output)");
+  }
   const double ts = logs.front().sample_time_s;
   const Eigen::Index m = logs.front().u.cols(), p = logs.front().y.cols();
   // Relative 1e-6, as CheckSampleTimes of the SISO path.

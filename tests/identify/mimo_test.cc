@@ -288,6 +288,11 @@ TEST(IdentifyMimoCli, BadChannelsAreInputErrors) {
   const auto twice = base({"--input", "u1", "--input", "u1", "--output", "y1"});
   EXPECT_EQ(twice.exit_status, 2) << twice.err;
   EXPECT_NE(twice.err.find("column 'u1' is named twice"), std::string::npos) << twice.err;
+  // An input delay is SISO-only.
+  const auto delay = base({"--input", "u1", "--input", "u2", "--output", "y1", "--input-delay", "2"});
+  EXPECT_EQ(delay.exit_status, 2) << delay.err;
+  EXPECT_NE(delay.err.find("input delay is supported for SISO models only"), std::string::npos)
+      << delay.err;
   // A validation log without the second output.
   testing::WriteTextFile(dir + "/val.csv", "t,u1,u2,y1\n0,1,2,3\n1,1,2,3\n2,1,2,3\n3,1,2,3\n4,1,2,3\n"
                                            "5,1,2,3\n6,1,2,3\n7,1,2,3\n8,1,2,3\n9,1,2,3\n10,1,2,3\n"
