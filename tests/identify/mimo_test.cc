@@ -94,6 +94,36 @@ TEST(IdentifyMimo, KnownTwoByTwoOrderFourIdentifiesBack) {
   EXPECT_EQ(r.model.fit["validation_percent"].size(), 2u);
 }
 
+// Continuous MIMO: the plunge and pitch drives of system.md side by side (2 inputs, 2 outputs,
+// order 4), white inputs at 2 kHz, exact ZOH data, no noise: the continuous model comes back
+// through the discrete fit and the inverse ZOH.
+TEST(IdentifyMimo, ContinuousTwoDrivesIdentifyBack) {
+  StateSpaceModel truth;
+  truth.A = Eigen::MatrixXd::Zero(4, 4);
+  truth.A.topLeftCorner(2, 2) << -8.791, 364, -273.8, -165.9;
+  truth.A.bottomRightCorner(2, 2) << 18.67, -464, 429.1, -716.3;
+  truth.B = Eigen::MatrixXd::Zero(4, 2);
+  truth.B.col(0).head(2) << 45.5, 29.19;
+  truth.B.col(1).tail(2) << 5823, 7501;
+  truth.C = Eigen::MatrixXd::Zero(2, 4);
+  truth.C.row(0).head(2) << 25.53, 3.903;
+  truth.C.row(1).tail(2) << 0.4412, -0.0669;
+  truth.D = Eigen::MatrixXd::Zero(2, 2);
+  constexpr double kTs = 5e-4;
+  const DiscretePair d = DiscretizeZoh(truth.A, truth.B, kTs);
+  const Eigen::MatrixXd u = WhiteInputs(2000, 2, 21);
+  const Eigen::MatrixXd y = SimulateDiscrete(d.Ad, d.Bd, truth.C, truth.D, Eigen::VectorXd::Zero(4), u);
+  IdentifyOptions o;
+  o.order = 4;
+  const IdentifyResult r = IdentifyMimo({MakeMimoLog("drives", u, y, kTs)}, o);
+  SCOPED_TRACE(r.summary.FullReport());
+  EXPECT_EQ(r.model.time_domain, TimeDomain::kContinuous);
+  EXPECT_LT(WorstPoleError(Poles(r.model), Poles(truth)), kNoiseFreePoleRelTol);
+  for (int j = 0; j < 2; ++j) EXPECT_GE(r.summary.estimation_output_percent[j], kNoiseFreeFitPercent);
+  const Eigen::MatrixXd G = DcGain(truth);
+  EXPECT_LT((DcGain(r.model) - G).norm() / G.norm(), kNoiseFreePoleRelTol);
+}
+
 // The refinement itself (exact Jacobians, DDLC basis, stability rejection): from a start 2 %
 // off in every entry it must return to the true transfer function.
 TEST(IdentifyMimo, DdlcRefinementRecoversFromPerturbedStart) {
