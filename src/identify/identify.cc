@@ -783,6 +783,10 @@ std::string IdentifySummary::BriefReport() const {
   os << "\n";
   os << "  subspace PO-MOESP (s = " << subspace_block_rows << ", decimation " << subspace_decimation
      << "): " << Fmt("%.2f", subspace_estimation_percent) << " %\n";
+  if (starts.size() > 1) {
+    os << "  start: " << winning_start << " (best of " << starts.size()
+       << " by estimation cost after a short refinement; --verbose lists them)\n";
+  }
   os << "  refinement: "
      << (refinement.used_multiple_shooting
              ? "multiple shooting (" + std::to_string(refinement.segments) + " segments, " +

@@ -755,7 +755,10 @@ std::string IdentifySummary::MimoBriefReport() const {
   os << "\n";
   os << "  subspace PO-MOESP (s = " << subspace_block_rows << ", decimation " << subspace_decimation
      << "): " << Fmt("%.2f", subspace_estimation_percent) << " % (all outputs together)\n";
-  if (starts.size() > 1) os << "  start: " << winning_start << " (best of " << starts.size() << " by estimation cost)\n";
+  if (starts.size() > 1) {
+    os << "  start: " << winning_start << " (best of " << starts.size()
+       << " by estimation cost after a short refinement; --verbose lists them)\n";
+  }
   os << "  refinement: single shooting, DDLC, " << refinement.single_shooting_iterations << " it., cost "
      << Fmt("%.4g", refinement.initial_cost) << " -> " << Fmt("%.4g", refinement.final_cost) << ", "
      << refinement.termination << "\n";
