@@ -219,6 +219,24 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
   }
   SubspaceOptions so = o.subspace;
   so.estimate_d = o.fit_d;
+  sum.subspace_decimation = decimation;
+  if (delay.subspace_only) {
+    const SubspaceResult sr = SubspaceIdentify(sub_refs, order, so);
+    sum.subspace_block_rows = sr.block_rows;
+    sum.subspace_singular_values = sr.singular_values;
+    // Ranking of a whole-sample delay candidate: the subspace model's simulation fit on the data
+    // it was estimated from (decimated), from its own least-squares initial state; the full-rate
+    // conversion and fit are not needed to compare candidates.
+    double num = 0, den = 0;
+    for (size_t e = 0; e < sub_refs.size(); ++e) {
+      const Eigen::VectorXd yhat =
+          SimulateDiscrete(sr.A, sr.B, sr.C, sr.D, sr.x0.col(e), *sub_refs[e].u).col(0);
+      num += (*sub_refs[e].y - yhat).squaredNorm();
+      den += (sub_refs[e].y->array() - sub_refs[e].y->mean()).square().sum();
+    }
+    sum.subspace_estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
+    return c;
+  }
   // The starts: the subspace model of the options first (what a single-start run uses), then,
   // for the multi-start, PO-MOESP at 1.5x and 0.6x the block rows, the N4SID-weighted Γ, and the
   // N4SID B, D regression. Unstable subspace models are reflected into the stable region (every
@@ -234,10 +252,9 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
     first.block_rows = s0;
     specs.push_back({first, "PO-MOESP s=" + std::to_string(s0)});
   }
-  // The delay search's subspace-only ranking needs the default start only.
-  const bool multi_start = o.multi_start && !delay.subspace_only &&
-                           (o.force_multi_start || sum.estimation_samples <= o.multi_start_max_samples);
-  if (o.multi_start && !multi_start && !delay.subspace_only) {
+  const bool multi_start =
+      o.multi_start && (o.force_multi_start || sum.estimation_samples <= o.multi_start_max_samples);
+  if (o.multi_start && !multi_start) {
     specs.front().label += " (single start: " + std::to_string(sum.estimation_samples) +
                            " samples > " + std::to_string(o.multi_start_max_samples) + ")";
   }
@@ -318,10 +335,6 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
     sum.subspace_estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
   }
   sum.subspace_seconds = Seconds(t_sub);
-  if (delay.subspace_only) {
-    c.model = ModelFor(starts.front().structure, starts.front().theta);
-    return c;
-  }
 
   // ---- 3. Refinement: a short refinement of every start, the lowest estimation cost in full ----
   const auto t_ref = std::chrono::steady_clock::now();
@@ -509,6 +522,14 @@ Candidate IdentifyOrderWithDelay(const std::vector<ingest::Log>& logs, const Ide
   // A fraction within this of 0 or 1 sits on the bound: the optimum lies in the neighbouring
   // sample interval (the fraction's resolution in a converged fit is ~1e-6 or better).
   constexpr double kOnBound = 1e-4;
+  // While walking, a candidate whose fraction runs into a bound converges slowly (the projected
+  // steps shrink against it): 6 iterations tell the direction (2-4 suffice for an interior
+  // optimum from the subspace start); the selected candidate is re-run to convergence if needed.
+  constexpr int kWalkMaxIterations = 6;
+  IdentifyOptions walk = o;
+  walk.refinement.max_iterations = std::min(o.refinement.max_iterations, kWalkMaxIterations);
+  walk.refinement.polish_max_iterations =
+      std::min(o.refinement.polish_max_iterations, kWalkMaxIterations);
   Candidate best;
   int best_d = -1;
   double best_cost = std::numeric_limits<double>::infinity();
@@ -517,7 +538,7 @@ Candidate IdentifyOrderWithDelay(const std::vector<ingest::Log>& logs, const Ide
     fit.samples = d;
     fit.fraction = 0.5;  // the middle of the sample interval: no side preferred
     fit.fit = true;
-    Candidate c = IdentifyOrder(logs, o, order, validation, fit);
+    Candidate c = IdentifyOrder(logs, walk, order, validation, fit);
     const double f = c.summary.input_delay_fraction;
     const double cost = c.summary.refinement.final_cost;
     table[d].refined = true;
@@ -530,6 +551,15 @@ Candidate IdentifyOrderWithDelay(const std::vector<ingest::Log>& logs, const Ide
     const int step = f < kOnBound && d > 0 ? -1 : (f > 1.0 - kOnBound && d < max_d ? 1 : 0);
     if (step == 0 || table[d + step].refined) break;
     d += step;
+  }
+  if (!best.summary.refinement.converged) {
+    DelaySetting fit;
+    fit.samples = best_d;
+    fit.fraction = 0.5;
+    fit.fit = true;
+    best = IdentifyOrder(logs, o, order, validation, fit);
+    table[best_d].fraction = best.summary.input_delay_fraction;
+    table[best_d].final_cost = best.summary.refinement.final_cost;
   }
   table[best_d].selected = true;
   IdentifySummary& sum = best.summary;

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <random>
 
@@ -82,9 +83,13 @@ TEST(IdentifyInputDelay, AutoEstimatesTheDelayExactlyWithoutNoise) {
   o.estimate_input_delay = true;
   const IdentifyResult r = Identify({NoiselessLog()}, o);
   SCOPED_TRACE(r.summary.BriefReport());
+  std::printf("noise-free auto: delay %.6f ms (error %.3g us), pole error %.2g, fit %.4f %%\n",
+              1e3 * r.model.input_delay_s, 1e6 * (r.model.input_delay_s - kTrueDelayS),
+              WorstPoleError(r.model, PlungeModel()), r.summary.estimation_percent);
   EXPECT_NEAR(r.model.input_delay_s, kTrueDelayS, kNoiselessDelayTolS);
   EXPECT_NEAR(r.summary.input_delay_s, kTrueDelayS, kNoiselessDelayTolS);
   EXPECT_TRUE(r.summary.input_delay_estimated);
+  EXPECT_TRUE(r.summary.refinement.used_multiple_shooting);  // 5·10^4 samples: multiple shooting
   EXPECT_EQ(r.summary.input_delay_samples, 3);
   EXPECT_LT(WorstPoleError(r.model, PlungeModel()), kNoiselessPoleTol);
   EXPECT_GE(r.summary.estimation_percent, kNoiselessMinFit);
@@ -103,6 +108,8 @@ TEST(IdentifyInputDelay, FixedDelayAtTheTrueValueGivesTheSameModel) {
   o.input_delay_s = kTrueDelayS;
   const IdentifyResult r = Identify({NoiselessLog()}, o);
   SCOPED_TRACE(r.summary.BriefReport());
+  std::printf("noise-free fixed: pole error %.2g, fit %.4f %%\n", WorstPoleError(r.model, PlungeModel()),
+              r.summary.estimation_percent);
   EXPECT_EQ(r.model.input_delay_s, kTrueDelayS);
   EXPECT_FALSE(r.summary.input_delay_estimated);
   EXPECT_LT(WorstPoleError(r.model, PlungeModel()), kNoiselessPoleTol);
@@ -110,12 +117,15 @@ TEST(IdentifyInputDelay, FixedDelayAtTheTrueValueGivesTheSameModel) {
 }
 
 // Ignoring the dead time: the order-2 model cannot produce 3.7 samples of delay, and the
-// simulation fit drops visibly (measured 98.4 %, README) with biased poles.
+// simulation fit drops visibly (numbers in src/identify/README.md) with biased poles.
 TEST(IdentifyInputDelay, IgnoringTheDelayFitsVisiblyWorse) {
   const IdentifyResult r = Identify({NoiselessLog()}, IdentifyOptions());
   SCOPED_TRACE(r.summary.BriefReport());
+  std::printf("noise-free, delay ignored: pole error %.2g, fit %.4f %%\n",
+              WorstPoleError(r.model, PlungeModel()), r.summary.estimation_percent);
   EXPECT_EQ(r.model.input_delay_s, 0.0);
-  EXPECT_LT(r.summary.estimation_percent, 99.5);
+  EXPECT_LT(r.summary.estimation_percent, 99.5);                   // measured 95.9 %
+  EXPECT_GT(WorstPoleError(r.model, PlungeModel()), 10 * kNoiselessPoleTol);  // measured 2.3 %
   EXPECT_FALSE(r.model.identification.contains("input_delay"));
 }
 
@@ -137,6 +147,9 @@ TEST(IdentifyInputDelay, ThirtyDbNoiseAutoAndFixed) {
   o.estimate_input_delay = true;
   const IdentifyResult r = Identify({est}, o, {val});
   SCOPED_TRACE(r.summary.BriefReport());
+  std::printf("30 dB auto: delay %.5f ms (std %.2g ms), pole error %.2g, validation fit %.3f %%\n",
+              1e3 * r.model.input_delay_s, 1e3 * r.summary.input_delay_std_s,
+              WorstPoleError(r.model, PlungeModel()), r.summary.validation_percent);
   EXPECT_NEAR(r.model.input_delay_s, kTrueDelayS, kNoisyDelayRelTol * kTrueDelayS);
   EXPECT_LT(WorstPoleError(r.model, PlungeModel()), kNoisyPoleTol);
   // The reported standard deviation is finite, small, and consistent with the actual error
@@ -150,8 +163,32 @@ TEST(IdentifyInputDelay, ThirtyDbNoiseAutoAndFixed) {
   IdentifyOptions fixed;
   fixed.input_delay_s = kTrueDelayS;
   const IdentifyResult f = Identify({est}, fixed, {val});
+  std::printf("30 dB fixed: pole error %.2g, validation fit %.3f %%\n",
+              WorstPoleError(f.model, PlungeModel()), f.summary.validation_percent);
   EXPECT_LT(WorstPoleError(f.model, PlungeModel()), kNoisyPoleTol);
   EXPECT_NEAR(f.summary.validation_percent, noise_fit, 0.3);
+}
+
+// A discrete model with a whole-sample delay: the ZOH plant with 3 samples of dead time is exactly
+// an order-2 discrete model behind a 3-sample shift.
+TEST(IdentifyInputDelay, DiscreteModelWithWholeSampleDelay) {
+  StateSpaceModel truth = PlungeModel();
+  truth.input_delay_s = 3e-4;
+  const Eigen::VectorXd u = LogChirp(1, 150, 2.0);
+  const ingest::Log log = ingest::MakeLog("d3", u, SimulateDelayed(truth, u), kTs);
+  IdentifyOptions o;
+  o.time_domain = TimeDomain::kDiscrete;
+  o.input_delay_s = 3e-4;
+  const IdentifyResult r = Identify({log}, o);
+  SCOPED_TRACE(r.summary.BriefReport());
+  EXPECT_EQ(r.model.time_domain, TimeDomain::kDiscrete);
+  EXPECT_NEAR(r.model.input_delay_s, 3e-4, 1e-15);
+  EXPECT_TRUE(r.model.Validate().empty()) << r.model.Validate();
+  EXPECT_GE(r.summary.estimation_percent, kNoiselessMinFit);
+  // Its poles are those of the true ZOH plant. They sit near z = 1, where a relative error in z
+  // is Ts·|s| ≈ 0.03 times the relative error in s: 1e-6 in z is ~3e-5 in s, inside the 0.1 %.
+  const StateSpaceModel zoh = ToDiscreteZoh(PlungeModel(), kTs);
+  EXPECT_LT(WorstPoleError(r.model, zoh), 1e-6);
 }
 
 TEST(IdentifyInputDelay, OptionsRefusedWhereTheyCannotWork) {
