@@ -8,6 +8,7 @@
 // hashes are unchanged); a discrete model's delay must be a whole number of samples.
 #include <Eigen/Dense>
 #include <string>
+#include <vector>
 
 #include "common/json_io.h"
 
@@ -34,6 +35,9 @@ struct StateSpaceModel {
   double input_delay_s = 0.0;
   SignalInfo input{"u", "V"};
   SignalInfo output{"y", ""};
+  // MIMO models: every channel (written as JSON arrays under "input"/"output"; `input`/`output`
+  // then hold the first channel). Empty for SISO models, whose file keeps the single objects.
+  std::vector<SignalInfo> inputs, outputs;
   // Free-form blocks carried through unchanged: fit percentages and identification diagnostics.
   Json fit = Json::object();
   Json identification = Json::object();
