@@ -706,8 +706,9 @@ def ident_section(vsds, octave, shared, work, repeats, notes):
       "order": CHIRP_ORDER, "s": CHIRP_BLOCK_ROWS, "est": est, "val": val, "format": "csv",
       "oct_in": ["u"], "oct_out": ["y"], "sample_time": Ts,
       "est_u": de[:, [ui]], "est_y": de[:, [yi]], "val_u": dv[:, [ui]], "val_y": dv[:, [yi]],
-      # the product's default otherwise: continuous-time model, columns t,u,y
-      "vsds_args": ["--detrend", "none", "--block-rows", str(CHIRP_BLOCK_ROWS)],
+      # the product's default otherwise (continuous-time model, columns t,u,y), with D fitted like
+      # n4sid's: the same model class for both tools, as on the DaISy rows
+      "vsds_args": ["--detrend", "none", "--block-rows", str(CHIRP_BLOCK_ROWS), "--fit-d"],
   })
   # At 10 kHz a 2nd-order subspace fit sees a nearly rank-deficient input Hankel matrix (SLICOT warns);
   # a user of Octave would decimate, so Octave is also given every 10th sample (model converted back to
@@ -754,7 +755,7 @@ def render_ident(results, have_identify):
           "output. DaISy data: column means removed over the whole record, sample time 1, discrete models, "
           "block rows s as in the benchmarks README (vsds: `--block-rows s --detrend none --fit-d`, so both tools "
           "fit exactly the file they are given and the same model class: Octave's n4sid estimates the "
-          "feedthrough D, so vsds fits D too on these rows (its default for drive models is D = 0); vsds "
+          "feedthrough D, so vsds fits D too on these rows and on the chirp rows (its default for drive models is D = 0); vsds "
           "then refines the best of several subspace starts by output error). MIMO rows (CD_player_arm) "
           "pass both inputs and both outputs to every tool (`--input 1 --input 2 --output 3 --output 4`). Times: Octave = median of in-process runs of "
           "(read the file + n4sid/moesp); vsds = median wall time of `vsds identify` runs minus the "
