@@ -1,4 +1,5 @@
 #include "identify/identify.h"
+#include "identify/report_json.h"
 
 #include <algorithm>
 #include <chrono>
@@ -712,18 +713,7 @@ Json IdentifySummary::DiagnosticsJson() const {
                      {"converged", r.converged},
                      {"termination", r.termination},
                      {"covariance", r.covariance_message}};
-  Json poles_j = Json::array();
-  for (const auto& p : poles) {
-    Json pj = {{"real", p.real}, {"imag", p.imag}, {"natural_frequency_hz", p.natural_frequency_hz},
-               {"damping_ratio", p.damping_ratio}};
-    if (!std::isnan(p.std_real)) {
-      pj["std_real"] = p.std_real;
-      pj["std_imag"] = p.std_imag;
-      pj["relative_std"] = p.relative_std;
-    }
-    poles_j.push_back(pj);
-  }
-  j["poles"] = poles_j;
+  j["poles"] = PolesToJson(poles);
   if (input_delay_estimated || input_delay_s != 0.0) {
     Json d = {{"seconds", input_delay_s},
               {"samples", input_delay_samples + input_delay_fraction},
@@ -749,16 +739,12 @@ Json IdentifySummary::DiagnosticsJson() const {
   }
   if (std::isfinite(dc_gain)) j["dc_gain"] = dc_gain;
   if (std::isfinite(dc_gain_std)) j["dc_gain_std"] = dc_gain_std;
-  auto test_json = [](const CorrelationTest& t) {
-    return Json{{"pass", t.pass}, {"band_99", t.band}, {"worst", t.worst}, {"worst_lag", t.worst_lag},
-                {"lags_outside", t.lags_outside}, {"lags_tested", t.lags_tested}};
-  };
   auto fits_json = [&](const std::vector<ExperimentFit>& fs) {
     Json a = Json::array();
     for (const auto& f : fs) {
       a.push_back({{"source", f.source}, {"samples", f.samples}, {"fit_percent", f.fit_percent},
-                   {"residual_whiteness", test_json(f.whiteness)},
-                   {"input_residual_correlation", test_json(f.cross_correlation)}});
+                   {"residual_whiteness", CorrelationTestToJson(f.whiteness)},
+                   {"input_residual_correlation", CorrelationTestToJson(f.cross_correlation)}});
     }
     return a;
   };
@@ -780,17 +766,7 @@ Json IdentifySummary::DiagnosticsJson() const {
                                     ? Json(frequency.median_relative_error)
                                     : Json(nullptr)},
       {"points", fr}};
-  if (!order_candidates.empty()) {
-    Json t = Json::array();
-    for (const auto& c : order_candidates) {
-      t.push_back({{"order", c.order},
-                   {"estimation_percent", std::isfinite(c.estimation_percent) ? Json(c.estimation_percent) : Json(nullptr)},
-                   {"validation_percent", std::isfinite(c.validation_percent) ? Json(c.validation_percent) : Json(nullptr)},
-                   {"aic", std::isfinite(c.aic) ? Json(c.aic) : Json(nullptr)},
-                   {"selected", c.selected}});
-    }
-    j["order_selection"] = t;
-  }
+  if (!order_candidates.empty()) j["order_selection"] = OrderSelectionToJson(order_candidates);
   j["warnings"] = warnings;
   j["seconds"] = {{"subspace", subspace_seconds}, {"refinement", refinement_seconds},
                   {"refinement_multiple_shooting", refinement.multiple_shooting_seconds},

@@ -11,6 +11,7 @@
 #include "common/error.h"
 #include "common/linear_systems.h"
 #include "identify/identify.h"
+#include "identify/report_json.h"
 #include "identify/model_structure.h"
 
 namespace vsds::identify {
@@ -693,30 +694,15 @@ Json IdentifySummary::MimoDiagnosticsJson() const {
                      {"converged", refinement.converged},
                      {"termination", refinement.termination},
                      {"covariance", refinement.covariance_message}};
-  Json poles_j = Json::array();
-  for (const auto& pl : poles) {
-    Json pj = {{"real", pl.real}, {"imag", pl.imag}, {"natural_frequency_hz", pl.natural_frequency_hz},
-               {"damping_ratio", pl.damping_ratio}};
-    if (!std::isnan(pl.std_real)) {
-      pj["std_real"] = pl.std_real;
-      pj["std_imag"] = pl.std_imag;
-      pj["relative_std"] = pl.relative_std;
-    }
-    poles_j.push_back(pj);
-  }
-  j["poles"] = poles_j;
+  j["poles"] = PolesToJson(poles);
   if (dc_gain_matrix.size() > 0) j["dc_gain"] = MatrixToJson(dc_gain_matrix);
   if (dc_gain_matrix_std.size() > 0) j["dc_gain_std"] = MatrixToJson(dc_gain_matrix_std);
-  auto test_json = [](const CorrelationTest& t) {
-    return Json{{"pass", t.pass}, {"band_99", t.band}, {"worst", t.worst}, {"worst_lag", t.worst_lag},
-                {"lags_outside", t.lags_outside}, {"lags_tested", t.lags_tested}};
-  };
   auto fits_json = [&](const std::vector<ExperimentFit>& fs) {
     Json a = Json::array();
     for (const auto& f : fs) {
       Json w = Json::array(), x = Json::array();
-      for (const auto& t : f.output_whiteness) w.push_back(test_json(t));
-      for (const auto& t : f.output_cross_correlation) x.push_back(test_json(t));
+      for (const auto& t : f.output_whiteness) w.push_back(CorrelationTestToJson(t));
+      for (const auto& t : f.output_cross_correlation) x.push_back(CorrelationTestToJson(t));
       a.push_back({{"source", f.source}, {"samples", f.samples}, {"fit_percent", f.output_fit_percent},
                    {"residual_whiteness", w},
                    {"input_residual_correlation", x},
@@ -726,17 +712,7 @@ Json IdentifySummary::MimoDiagnosticsJson() const {
   };
   j["estimation"] = fits_json(estimation);
   j["validation"] = fits_json(validation);
-  if (!order_candidates.empty()) {
-    Json t = Json::array();
-    for (const auto& c : order_candidates) {
-      t.push_back({{"order", c.order},
-                   {"estimation_percent", std::isfinite(c.estimation_percent) ? Json(c.estimation_percent) : Json(nullptr)},
-                   {"validation_percent", std::isfinite(c.validation_percent) ? Json(c.validation_percent) : Json(nullptr)},
-                   {"aic", std::isfinite(c.aic) ? Json(c.aic) : Json(nullptr)},
-                   {"selected", c.selected}});
-    }
-    j["order_selection"] = t;
-  }
+  if (!order_candidates.empty()) j["order_selection"] = OrderSelectionToJson(order_candidates);
   j["warnings"] = warnings;
   j["seconds"] = {{"subspace", subspace_seconds}, {"refinement", refinement_seconds},
                   {"validation", validation_seconds}, {"total", total_seconds}};
