@@ -1,4 +1,5 @@
 #include "identify/identify.h"
+#include "identify/order_selection.h"
 #include "identify/report_json.h"
 
 #include <algorithm>
@@ -602,38 +603,12 @@ IdentifyResult Identify(const std::vector<ingest::Log>& logs, const IdentifyOpti
     result.model = std::move(c.model);
     result.summary = std::move(c.summary);
   } else {
-    std::vector<Candidate> cands;
     std::vector<OrderCandidate> table;
-    int best = -1;
-    for (int n = 1; n <= options.max_auto_order; ++n) {
-      OrderCandidate oc;
-      oc.order = n;
-      try {
-        cands.push_back(IdentifyOrderWithDelay(logs, options, n, validation));
-      } catch (const ComputationError&) {
-        table.push_back(oc);  // NaN entries: this order failed
-        cands.emplace_back();
-        continue;
-      }
-      const Candidate& c = cands.back();
-      oc.estimation_percent = c.summary.estimation_percent;
-      oc.validation_percent = c.summary.validation_percent;
-      oc.aic = c.aic;
-      table.push_back(oc);
-      const int i = static_cast<int>(cands.size()) - 1;
-      if (best < 0) {
-        best = i;
-      } else if (!validation.empty()) {
-        if (oc.validation_percent > table[best].validation_percent) best = i;
-      } else if (oc.aic < table[best].aic) {
-        best = i;
-      }
-    }
-    if (best < 0) throw ComputationError("identify: no order in 1.." +
-                                         std::to_string(options.max_auto_order) + " gave a model");
-    table[best].selected = true;
-    result.model = std::move(cands[best].model);
-    result.summary = std::move(cands[best].summary);
+    Candidate c = SelectOrder<Candidate>(
+        options.max_auto_order, !validation.empty(),
+        [&](int n) { return IdentifyOrderWithDelay(logs, options, n, validation); }, &table);
+    result.model = std::move(c.model);
+    result.summary = std::move(c.summary);
     result.summary.order_candidates = table;
   }
   result.summary.total_seconds = Seconds(t0);

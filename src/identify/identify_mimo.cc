@@ -11,6 +11,7 @@
 #include "common/error.h"
 #include "common/linear_systems.h"
 #include "identify/identify.h"
+#include "identify/order_selection.h"
 #include "identify/report_json.h"
 #include "identify/model_structure.h"
 
@@ -585,34 +586,12 @@ IdentifyResult IdentifyMimo(const std::vector<MimoLog>& logs, const IdentifyOpti
     result.model = std::move(c.model);
     result.summary = std::move(c.summary);
   } else {
-    std::vector<MimoCandidate> cands;
     std::vector<OrderCandidate> table;
-    int best = -1;
-    for (int n = 1; n <= options.max_auto_order; ++n) {
-      OrderCandidate oc;
-      oc.order = n;
-      try {
-        cands.push_back(IdentifyMimoOrder(logs, options, n, validation));
-      } catch (const ComputationError&) {
-        table.push_back(oc);
-        cands.emplace_back();
-        continue;
-      }
-      const MimoCandidate& c = cands.back();
-      oc.estimation_percent = c.summary.estimation_percent;
-      oc.validation_percent = c.summary.validation_percent;
-      oc.aic = c.aic;
-      table.push_back(oc);
-      const int i = static_cast<int>(cands.size()) - 1;
-      if (best < 0 || (!validation.empty() ? oc.validation_percent > table[best].validation_percent
-                                           : oc.aic < table[best].aic)) {
-        best = i;
-      }
-    }
-    if (best < 0) throw ComputationError("identify: no order gave a model");
-    table[best].selected = true;
-    result.model = std::move(cands[best].model);
-    result.summary = std::move(cands[best].summary);
+    MimoCandidate c = SelectOrder<MimoCandidate>(
+        options.max_auto_order, !validation.empty(),
+        [&](int n) { return IdentifyMimoOrder(logs, options, n, validation); }, &table);
+    result.model = std::move(c.model);
+    result.summary = std::move(c.summary);
     result.summary.order_candidates = table;
   }
   result.summary.total_seconds = Seconds(t0);
