@@ -432,6 +432,12 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
       sum.validation_percent = f.fit_percent;
     }
   }
+  {
+    std::vector<Eigen::MatrixXd> est_u, val_u;
+    for (const auto& l : logs) est_u.emplace_back(l.u);
+    for (const auto& v : validation) val_u.emplace_back(v.u);
+    CheckValidationCoverage(est_u, val_u, ts, {o.input.name}, &sum);
+  }
   PoleStatistics(s, theta, sum.refinement.theta_covariance, sum.refinement.covariance_ok, &sum);
   sum.frequency = CompareFrequencyResponse(logs.front().u, logs.front().y, ts, c.model,
                                            o.frequency_points);
@@ -588,6 +594,19 @@ std::string PoleText(const PoleEstimate& p, TimeDomain d) {
 
 }  // namespace
 
+void CheckValidationCoverage(const std::vector<Eigen::MatrixXd>& est_u,
+                             const std::vector<Eigen::MatrixXd>& val_u, double ts,
+                             const std::vector<std::string>& input_names, IdentifySummary* sum) {
+  VSDS_CHECK(val_u.size() == sum->validation.size(), "CheckValidationCoverage: record count");
+  for (size_t i = 0; i < val_u.size(); ++i) {
+    ExperimentFit& f = sum->validation[i];
+    f.coverage = CompareExcitation(est_u, val_u[i], ts);
+    f.coverage_checked = true;
+    const std::string w = ExcitationCoverageWarning(f.source, f.coverage, input_names);
+    if (!w.empty()) sum->warnings.push_back(w);
+  }
+}
+
 IdentifyResult Identify(const std::vector<ingest::Log>& logs, const IdentifyOptions& options,
                         const std::vector<ingest::Log>& validation) {
   std::string err;
@@ -717,9 +736,11 @@ Json IdentifySummary::DiagnosticsJson() const {
   auto fits_json = [&](const std::vector<ExperimentFit>& fs) {
     Json a = Json::array();
     for (const auto& f : fs) {
-      a.push_back({{"source", f.source}, {"samples", f.samples}, {"fit_percent", f.fit_percent},
-                   {"residual_whiteness", CorrelationTestToJson(f.whiteness)},
-                   {"input_residual_correlation", CorrelationTestToJson(f.cross_correlation)}});
+      Json fj = {{"source", f.source}, {"samples", f.samples}, {"fit_percent", f.fit_percent},
+                 {"residual_whiteness", CorrelationTestToJson(f.whiteness)},
+                 {"input_residual_correlation", CorrelationTestToJson(f.cross_correlation)}};
+      AddCoverageJson(f, &fj);
+      a.push_back(fj);
     }
     return a;
   };
@@ -835,6 +856,13 @@ std::string IdentifySummary::FullReport() const {
     }
   }
   os << "Experiments:\n";
+  // Validation records: the share of the input's power where the estimation inputs are > 20 dB
+  // below their peak.
+  auto coverage = [](const ExperimentFit& f) {
+    return f.coverage_checked ? "; input power where the estimation input is poor: " +
+                                    Fmt("%.3g", 100 * f.coverage.uncovered_fraction) + " %"
+                              : std::string();
+  };
   auto row = [&](const char* kind, const ExperimentFit& f) {
     if (!f.output_fit_percent.empty()) {
       os << "  " << kind << " " << f.source << ": " << f.samples << " samples";
@@ -842,14 +870,14 @@ std::string IdentifySummary::FullReport() const {
         os << "; y" << o + 1 << " fit " << Fmt("%.3f", f.output_fit_percent[o]) << " %, whiteness worst |r| "
            << Fmt("%.3g", f.output_whiteness[o].worst) << " (band " << Fmt("%.3g", f.output_whiteness[o].band) << ")";
       }
-      os << "\n";
+      os << coverage(f) << "\n";
       return;
     }
     os << "  " << kind << " " << f.source << ": " << f.samples << " samples, fit "
        << Fmt("%.3f", f.fit_percent) << " %, whiteness worst |r| " << Fmt("%.3g", f.whiteness.worst)
        << " (band " << Fmt("%.3g", f.whiteness.band) << "), input-residual worst |r| "
        << Fmt("%.3g", f.cross_correlation.worst) << " at lag " << f.cross_correlation.worst_lag
-       << " (band " << Fmt("%.3g", f.cross_correlation.band) << ")\n";
+       << " (band " << Fmt("%.3g", f.cross_correlation.band) << ")" << coverage(f) << "\n";
   };
   for (const auto& f : estimation) row("estimation", f);
   for (const auto& f : validation) row("validation", f);

@@ -119,6 +119,10 @@ struct ExperimentFit {
   // index o·m + k. (fit_percent, whiteness and cross_correlation then hold the worst output's.)
   std::vector<double> output_fit_percent;
   std::vector<CorrelationTest> output_whiteness, output_cross_correlation;
+  // Validation records: how much of the input's power lies where the estimation data hardly
+  // excite (validation.h CompareExcitation).
+  bool coverage_checked = false;
+  ExcitationCoverage coverage;
 };
 
 // One start of the multi-start initialization.
@@ -206,6 +210,14 @@ struct IdentifyResult {
   StateSpaceModel model;
   IdentifySummary summary;
 };
+
+// Fills each validation record's coverage (CompareExcitation against all estimation inputs) and
+// adds the report's warning where too much of its input power is uncovered; the SISO and MIMO
+// paths share it. est_u / val_u: the records' input matrices (N×m), in the order of
+// sum->validation.
+void CheckValidationCoverage(const std::vector<Eigen::MatrixXd>& est_u,
+                             const std::vector<Eigen::MatrixXd>& val_u, double sample_time_s,
+                             const std::vector<std::string>& input_names, IdentifySummary* sum);
 
 // Identifies one model from the estimation logs (several experiments of one plant, same sample
 // time) and validates it on `validation` (may be empty). Throws InputError for inconsistent data

@@ -429,6 +429,12 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
       sum.validation_percent = f.fit_percent;
     }
   }
+  {
+    std::vector<Eigen::MatrixXd> est_u, val_u;
+    for (const auto& l : logs) est_u.push_back(l.u);
+    for (const auto& v : validation) val_u.push_back(v.u);
+    CheckValidationCoverage(est_u, val_u, ts, logs.front().input_names, &sum);
+  }
   MimoRefineResult stats = sum.mimo_refinement;
   stats.A = A;
   stats.B = B;
@@ -682,10 +688,12 @@ Json IdentifySummary::MimoDiagnosticsJson() const {
       Json w = Json::array(), x = Json::array();
       for (const auto& t : f.output_whiteness) w.push_back(CorrelationTestToJson(t));
       for (const auto& t : f.output_cross_correlation) x.push_back(CorrelationTestToJson(t));
-      a.push_back({{"source", f.source}, {"samples", f.samples}, {"fit_percent", f.output_fit_percent},
-                   {"residual_whiteness", w},
-                   {"input_residual_correlation", x},
-                   {"input_residual_correlation_index", "output o, input k at o*inputs + k"}});
+      Json fj = {{"source", f.source}, {"samples", f.samples}, {"fit_percent", f.output_fit_percent},
+                 {"residual_whiteness", w},
+                 {"input_residual_correlation", x},
+                 {"input_residual_correlation_index", "output o, input k at o*inputs + k"}};
+      AddCoverageJson(f, &fj);
+      a.push_back(fj);
     }
     return a;
   };

@@ -34,6 +34,18 @@ inline Json CorrelationTestToJson(const CorrelationTest& t) {
               {"lags_outside", t.lags_outside}, {"lags_tested", t.lags_tested}};
 }
 
+// A validation record's excitation coverage (absent when not checked).
+inline void AddCoverageJson(const ExperimentFit& f, Json* j) {
+  if (!f.coverage_checked) return;
+  const ExcitationCoverage& c = f.coverage;
+  Json cj = {{"uncovered_power_fraction", c.uncovered_fraction},
+             {"poor_excitation_relative_power", kPoorExcitationRelativePower},
+             {"input", c.input},
+             {"segment_samples", c.segment_samples}};
+  if (c.uncovered_high_hz > 0) cj["uncovered_band_hz"] = {c.uncovered_low_hz, c.uncovered_high_hz};
+  (*j)["input_coverage"] = cj;
+}
+
 // The --order auto table.
 inline Json OrderSelectionToJson(const std::vector<OrderCandidate>& candidates) {
   Json t = Json::array();

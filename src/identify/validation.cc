@@ -5,8 +5,11 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <cstdio>
 #include <limits>
+#include <sstream>
 
+#include "common/error.h"
 #include "common/linear_systems.h"
 
 namespace vsds::identify {
@@ -103,15 +106,23 @@ struct Spectra {
   int lo_bin = 1, hi_bin = 1;
 };
 
-Spectra Welch(const Eigen::VectorXd& u, const Eigen::VectorXd& y) {
+// Segment length: the largest power of two giving at least `min_segments` half-overlapping
+// segments of an N-sample record, at least 32 samples, at most 2^15 (resolution beyond what a
+// low-order model needs), never more than N.
+int WelchSegment(Eigen::Index N, int min_segments) {
+  int nfft = 32;
+  while (nfft * 2 <= 32768 && (N - 2 * nfft) / nfft + 1 >= min_segments) nfft *= 2;
+  return static_cast<int>(std::min<Eigen::Index>(nfft, N));
+}
+
+// Welch spectra with segments of `nfft` samples (0: WelchSegment(N, 8); the variance of the
+// estimate falls as 1/segments, and 8 keeps the H1 estimate's relative error near 10 % at
+// coherence 0.9).
+Spectra Welch(const Eigen::VectorXd& u, const Eigen::VectorXd& y, int nfft = 0) {
   Spectra sp;
   const Eigen::Index N = u.size();
-  // Segment: the largest power of two giving at least 8 half-overlapping segments (variance of
-  // the estimate ~ 1/segments), at least 32 samples, at most 2^15 (resolution beyond what a
-  // low-order model needs).
-  int nfft = 32;
-  while (nfft * 2 <= 32768 && (N - 2 * nfft) / nfft + 1 >= 8) nfft *= 2;
-  if (nfft > N) nfft = static_cast<int>(N);
+  if (nfft <= 0) nfft = WelchSegment(N, 8);
+  nfft = static_cast<int>(std::min<Eigen::Index>(nfft, N));
   const int hop = nfft / 2;
   const int segs = static_cast<int>((N - nfft) / hop + 1);
   sp.nfft = nfft;
@@ -224,6 +235,76 @@ FrequencyComparison CompareFrequencyResponse(const Eigen::VectorXd& u, const Eig
     fc.median_relative_error = rel_errors[rel_errors.size() / 2];
   }
   return fc;
+}
+
+ExcitationCoverage CompareExcitation(const std::vector<Eigen::MatrixXd>& estimation_inputs,
+                                     const Eigen::MatrixXd& validation_input, double ts) {
+  ExcitationCoverage worst;
+  VSDS_CHECK(!estimation_inputs.empty(), "CompareExcitation: no estimation records");
+  const Eigen::Index m = validation_input.cols();
+  constexpr int kMinSegments = 4;
+  int nfft = WelchSegment(validation_input.rows(), kMinSegments);
+  for (const auto& e : estimation_inputs) {
+    VSDS_CHECK(e.cols() == m, "CompareExcitation: input counts differ");
+    nfft = std::min(nfft, WelchSegment(e.rows(), kMinSegments));
+  }
+  worst.segment_samples = nfft;
+  const int bins = nfft / 2 + 1;
+  const double df = 1.0 / (nfft * ts);
+  for (Eigen::Index k = 0; k < m; ++k) {
+    std::vector<double> est(bins, 0.0);
+    for (const auto& e : estimation_inputs) {
+      const Eigen::VectorXd u = e.col(k);
+      const Spectra sp = Welch(u, u, nfft);
+      for (int b = 0; b < bins; ++b) est[b] += static_cast<double>(u.size()) * sp.puu[b] / sp.segs;
+    }
+    const Eigen::VectorXd v = validation_input.col(k);
+    const Spectra vs = Welch(v, v, nfft);
+    double est_peak = 0, val_peak = 0, val_total = 0;
+    for (int b = 1; b < bins; ++b) {
+      est_peak = std::max(est_peak, est[b]);
+      val_peak = std::max(val_peak, vs.puu[b]);
+      val_total += vs.puu[b];
+    }
+    if (!(val_total > 0) || !(est_peak > 0)) continue;  // a constant input: nothing to compare
+    ExcitationCoverage c;
+    c.input = static_cast<int>(k);
+    c.segment_samples = nfft;
+    double uncovered = 0;
+    bool any = false;
+    for (int b = 1; b < bins; ++b) {
+      if (est[b] >= kPoorExcitationRelativePower * est_peak) continue;
+      uncovered += vs.puu[b];
+      if (vs.puu[b] >= 1e-2 * val_peak) {
+        if (!any) c.uncovered_low_hz = b * df;
+        c.uncovered_high_hz = b * df;
+        any = true;
+      }
+    }
+    c.uncovered_fraction = uncovered / val_total;
+    if (c.uncovered_fraction > worst.uncovered_fraction) worst = c;
+  }
+  return worst;
+}
+
+std::string ExcitationCoverageWarning(const std::string& source, const ExcitationCoverage& c,
+                                      const std::vector<std::string>& input_names) {
+  if (c.uncovered_fraction < kUncoveredPowerWarning) return "";
+  std::ostringstream os;
+  os << source << ": " << std::lround(100 * c.uncovered_fraction) << " % of the power of its input";
+  if (input_names.size() > 1 && c.input < static_cast<int>(input_names.size())) {
+    os << " " << input_names[c.input];
+  }
+  os << " lies at frequencies the estimation input excites below "
+     << std::lround(100 * kPoorExcitationRelativePower) << " % of its peak power";
+  if (c.uncovered_high_hz > 0) {
+    char band[96];
+    std::snprintf(band, sizeof band, " (mainly %.3g-%.3g Hz)", c.uncovered_low_hz, c.uncovered_high_hz);
+    os << band;
+  }
+  os << ": its fit measures extrapolation beyond the estimation data, not how well the excited "
+        "dynamics were identified";
+  return os.str();
 }
 
 bool LooksClipped(const Eigen::VectorXd& y, double* fraction) {

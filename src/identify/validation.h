@@ -66,6 +66,44 @@ FrequencyComparison CompareFrequencyResponse(const Eigen::VectorXd& u, const Eig
 void InputExcitedBand(const Eigen::VectorXd& u, double sample_time_s, double* low_hz,
                       double* high_hz);
 
+// Does a validation log test the model where the estimation data determined it? A validation
+// input whose power lies at frequencies the estimation inputs hardly excite measures
+// extrapolation: the estimation cost barely weighs the response there, so any model that fits
+// the estimation data can be far off (DaISy flutter split 1:600 / 601:1024 is such a case: 92 %
+// of the validation input's power is at 0.094-0.11 Hz, where the estimation input has < 0.1 % of
+// its peak power).
+struct ExcitationCoverage {
+  // Share of the validation input's power (Welch, bins above DC) in bins where the estimation
+  // inputs' power is below kPoorExcitationRelativePower of its peak; MIMO: the worst input.
+  double uncovered_fraction = 0.0;
+  // The poorly excited bins that carry at least 1 % of the validation input's peak power.
+  double uncovered_low_hz = 0.0, uncovered_high_hz = 0.0;
+  int input = 0;             // 0-based input channel of the worst case
+  int segment_samples = 0;   // Welch segment (the same for both spectra)
+};
+
+// A bin whose estimation input power is below this fraction of the peak bin's is poorly excited.
+// 1 % (−20 dB): its share of the estimation cost is then ~1 % of the peak bin's for the same model
+// error, so the fit hardly constrains the response there. (The Hann window's leakage is below
+// −31 dB beyond two bins of a peak, so leakage alone does not hide a gap.)
+constexpr double kPoorExcitationRelativePower = 1e-2;
+// Above this share of uncovered validation power the identification report warns.
+constexpr double kUncoveredPowerWarning = 0.10;
+
+// Coverage of one validation record's inputs (N×m) by the estimation records' inputs (each N_e×m).
+// Both spectra use one Welch segment length: the largest power of two giving every record at
+// least 4 half-overlapping segments (resolution matters more than variance here: the test is a
+// 100× threshold on spectral shape, and the frequency response's 8-segment rule would blur a gap
+// of a 424-sample record into its neighbours). The estimation spectrum is Σ_e N_e·P_e(f), the
+// information each record carries at f.
+ExcitationCoverage CompareExcitation(const std::vector<Eigen::MatrixXd>& estimation_inputs,
+                                     const Eigen::MatrixXd& validation_input, double sample_time_s);
+
+// The report's warning for a validation record (empty when uncovered_fraction is below
+// kUncoveredPowerWarning).
+std::string ExcitationCoverageWarning(const std::string& source, const ExcitationCoverage& c,
+                                      const std::vector<std::string>& input_names);
+
 // True when the signal sits at its extreme value in runs (saturation of the transducer or the
 // amplifier), with the fraction of samples at the extremes.
 bool LooksClipped(const Eigen::VectorXd& y, double* fraction_at_extremes);

@@ -184,9 +184,20 @@ IdentifyResult RunRealCase(const RealCase& c) {
   return r;
 }
 
+bool HasCoverageWarning(const IdentifyResult& r) {
+  for (const auto& w : r.summary.warnings) {
+    if (w.find("measures extrapolation") != std::string::npos) return true;
+  }
+  return false;
+}
+
 TEST(IdentifyRealData, Dryer) {
   VSDS_REQUIRE_SHARED();
-  RunRealCase({"dryer.dat", 500, 3, 15, false, 89.5});
+  const IdentifyResult r = RunRealCase({"dryer.dat", 500, 3, 15, false, 89.5});
+  // The binary input has the same spectrum in both halves.
+  ASSERT_TRUE(r.summary.validation.at(0).coverage_checked);
+  EXPECT_LT(r.summary.validation[0].coverage.uncovered_fraction, 0.01);
+  EXPECT_FALSE(HasCoverageWarning(r));
 }
 TEST(IdentifyRealData, RobotArm) {
   VSDS_REQUIRE_SHARED();
@@ -194,7 +205,19 @@ TEST(IdentifyRealData, RobotArm) {
 }
 TEST(IdentifyRealData, Flutter) {
   VSDS_REQUIRE_SHARED();
-  RunRealCase({"flutter.dat", 600, 2, 15, false, 56.0});
+  const IdentifyResult r = RunRealCase({"flutter.dat", 600, 2, 15, false, 56.0});
+  // The validation part (601:1024) is driven at 0.094-0.11 Hz, where the estimation part's input
+  // has < 0.1 % of its peak power. Reference: SciPy 1.10 scipy.signal.welch (Hann, 128-sample
+  // segments, 50 % overlap, each part's mean removed), share of the validation input's power in
+  // the bins where the estimation input's is below 1 % of its peak: 0.9220341064287751. Same
+  // definition, independent FFT and averaging: agreement to 1e-9 (rounding of two Welch sums).
+  ASSERT_TRUE(r.summary.validation.at(0).coverage_checked);
+  const ExcitationCoverage& c = r.summary.validation[0].coverage;
+  EXPECT_NEAR(c.uncovered_fraction, 0.9220341064287751, 1e-9);
+  EXPECT_EQ(c.segment_samples, 128);
+  EXPECT_NEAR(c.uncovered_low_hz, 0.09375, 1e-12);
+  EXPECT_NEAR(c.uncovered_high_hz, 0.109375, 1e-12);
+  EXPECT_TRUE(HasCoverageWarning(r));
 }
 // Order 8 once came out unstable (|z| > 1: a reflection coefficient tanh(θ) rounded to ±1 and the
 // companion form put a pole across the unit circle). The structure now bounds every pole by

@@ -87,5 +87,58 @@ TEST(Validation, ClippingDetection) {
   EXPECT_GT(frac, 0.2);
 }
 
+// Excitation coverage against its definition: inputs made of equal-amplitude sinusoids with
+// random phases, whose power per band is known exactly (amplitude²/2 each).
+Eigen::MatrixXd Sinusoids(const std::vector<double>& freqs, int n, std::mt19937* rng) {
+  std::uniform_real_distribution<double> phase(0.0, 2 * M_PI);
+  Eigen::MatrixXd u = Eigen::MatrixXd::Zero(n, 1);
+  for (double f : freqs) {
+    const double ph = phase(*rng);
+    for (int k = 0; k < n; ++k) u(k, 0) += std::sin(2 * M_PI * f * k + ph);
+  }
+  return u;
+}
+
+std::vector<double> Band(double lo, double hi, int count) {
+  std::vector<double> f;
+  for (int i = 0; i < count; ++i) f.push_back(lo + (hi - lo) * i / (count - 1));
+  return f;
+}
+
+TEST(Validation, ExcitationCoverageDefinition) {
+  std::mt19937 rng(3);
+  const int n = 4096;
+  const std::vector<double> band_a = Band(0.02, 0.05, 20), band_b = Band(0.2, 0.3, 20);
+  const Eigen::MatrixXd est = Sinusoids(band_a, n, &rng);
+  // Disjoint band: all of the validation power is uncovered (Hann leakage from band B into the
+  // estimation band, 0.15 cycles/sample away, is below 1e-6 of it).
+  const ExcitationCoverage off = CompareExcitation({est}, Sinusoids(band_b, 2000, &rng), 1.0);
+  EXPECT_GT(off.uncovered_fraction, 0.999);
+  EXPECT_NEAR(off.uncovered_low_hz, 0.2, 0.01);
+  EXPECT_NEAR(off.uncovered_high_hz, 0.3, 0.01);
+  EXPECT_FALSE(ExcitationCoverageWarning("v.csv", off, {"u"}).empty());
+  // Same band, other phases: nothing uncovered, no warning.
+  const ExcitationCoverage same = CompareExcitation({est}, Sinusoids(band_a, 2000, &rng), 1.0);
+  EXPECT_LT(same.uncovered_fraction, 1e-3);
+  EXPECT_TRUE(ExcitationCoverageWarning("v.csv", same, {"u"}).empty());
+  // Half of the power in each: 0.5. Tolerance 0.02: the leakage of band A's edge tones beyond the
+  // estimation spectrum's own (equal) leakage, a fraction of a bin of 20 tones' mainlobes.
+  const Eigen::MatrixXd mixed = Sinusoids(band_a, 2000, &rng) + Sinusoids(band_b, 2000, &rng);
+  EXPECT_NEAR(CompareExcitation({est}, mixed, 1.0).uncovered_fraction, 0.5, 0.02);
+  // Two estimation records, one per band, cover both; the segment follows the shortest record
+  // (at least 4 half-overlapping segments: 512 samples of a 2000-sample record).
+  const ExcitationCoverage both =
+      CompareExcitation({est, Sinusoids(band_b, 3000, &rng)}, mixed, 1.0);
+  EXPECT_LT(both.uncovered_fraction, 1e-3);
+  EXPECT_EQ(both.segment_samples, 512);
+  // MIMO: the worst input is reported.
+  Eigen::MatrixXd est2(n, 2), val2(2000, 2);
+  est2 << est, Sinusoids(band_b, n, &rng);
+  val2 << Sinusoids(band_a, 2000, &rng), Sinusoids(band_a, 2000, &rng);
+  const ExcitationCoverage mimo = CompareExcitation({est2}, val2, 1.0);
+  EXPECT_EQ(mimo.input, 1);
+  EXPECT_GT(mimo.uncovered_fraction, 0.999);
+}
+
 }  // namespace
 }  // namespace vsds::identify

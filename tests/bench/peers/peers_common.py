@@ -131,3 +131,73 @@ def simulation_fit(A, B, C, D, u, y):
   fits = [float(100.0 * (1.0 - np.linalg.norm(y[:, j] - yhat[:, j]) / np.linalg.norm(y[:, j] - y[:, j].mean())))
           for j in range(p)]
   return fits, stable
+
+
+POOR_EXCITATION_RELATIVE_POWER = 1e-2  # identify/validation.h kPoorExcitationRelativePower
+
+
+def welch_segment(n, min_segments=4):
+  """identify/validation.cc WelchSegment: largest power of two (32 .. 2^15) giving at least
+  min_segments half-overlapping segments, never more than n."""
+  nfft = 32
+  while nfft * 2 <= 32768 and (n - 2 * nfft) // nfft + 1 >= min_segments:
+    nfft *= 2
+  return min(nfft, n)
+
+
+def uncovered_power_fraction(est_u, val_u):
+  """Share of the validation input's power (scipy.signal.welch, Hann, 50 % overlap, bins above DC)
+  in bins where the estimation input's power is below 1 % of its peak; the worst input column.
+  The same definition as vsds identify's coverage check, computed independently (SciPy's FFT and
+  averaging), so the report can show both."""
+  import scipy.signal
+  est_u = np.asarray(est_u, dtype=float).reshape(len(est_u), -1)
+  val_u = np.asarray(val_u, dtype=float).reshape(len(val_u), -1)
+  nfft = min(welch_segment(len(est_u)), welch_segment(len(val_u)))
+  worst = 0.0
+  for k in range(est_u.shape[1]):
+    _, pe = scipy.signal.welch(est_u[:, k] - est_u[:, k].mean(), window="hann", nperseg=nfft,
+                               noverlap=nfft // 2, detrend=False)
+    _, pv = scipy.signal.welch(val_u[:, k] - val_u[:, k].mean(), window="hann", nperseg=nfft,
+                               noverlap=nfft // 2, detrend=False)
+    pe, pv = pe[1:], pv[1:]
+    if pv.sum() <= 0 or pe.max() <= 0:
+      continue
+    poor = pe < POOR_EXCITATION_RELATIVE_POWER * pe.max()
+    worst = max(worst, float(pv[poor].sum() / pv.sum()))
+  return worst
+
+
+def least_squares_bd(A, C, u, y, fit_d=True):
+  """B and D that minimize the simulation error for given (A, C) on one record, with the initial
+  state estimated jointly (linear least squares: y = Σ_ik B_ik·y_ik + Σ_jk D_jk·u_k e_j + O x0)."""
+  A, C = np.atleast_2d(A), np.atleast_2d(C)
+  u = np.asarray(u, dtype=float).reshape(len(u), -1)
+  y = np.asarray(y, dtype=float).reshape(len(y), -1)
+  N, n, m, p = len(u), A.shape[0], u.shape[1], C.shape[0]
+  cols = []
+  for i in range(n):  # response to a unit entry B[i, k]
+    for k in range(m):
+      x = np.zeros(n)
+      r = np.empty((N, p))
+      for t in range(N):
+        r[t] = C @ x
+        x = A @ x
+        x[i] += u[t, k]
+      cols.append(r.reshape(-1))
+  if fit_d:
+    for j in range(p):
+      for k in range(m):
+        r = np.zeros((N, p))
+        r[:, j] = u[:, k]
+        cols.append(r.reshape(-1))
+  O = np.empty((N, p, n))
+  Ak = np.eye(n)
+  for t in range(N):
+    O[t] = C @ Ak
+    Ak = A @ Ak
+  Phi = np.column_stack(cols + [O.reshape(N * p, n)])
+  th, *_ = np.linalg.lstsq(Phi, y.reshape(-1), rcond=None)
+  B = th[:n * m].reshape(n, m)
+  D = th[n * m:n * m + p * m].reshape(p, m) if fit_d else np.zeros((p, m))
+  return B, D

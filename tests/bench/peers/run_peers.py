@@ -571,6 +571,9 @@ def ident_case(vsds, octave, have_identify, case, repeats):
   """One identification row: vsds identify, Octave n4sid and moesp on the same files and order."""
   out = {"case": case, "tools": {}}
   eu, ey, vu, vy = case["est_u"], case["est_y"], case["val_u"], case["val_y"]
+  # A data property, the same for every tool: how much of the validation input's power lies where
+  # the estimation input is > 20 dB below its peak (the validation fit there is extrapolation).
+  out["uncovered"] = pc.uncovered_power_fraction(eu, vu)
   Ts = case["sample_time"]
   if case.get("reuse_vsds"):
     out["tools"]["vsds"] = {"same_as_above": True}
@@ -591,6 +594,9 @@ def ident_case(vsds, octave, have_identify, case, repeats):
       r = score(A, B, C, D, eu, ey, vu, vy)
       r["own_fit"] = mj.get("fit", {})
       r["domain"] = domain
+      val_diag = mj.get("identification", {}).get("validation", [])
+      if val_diag and "input_coverage" in val_diag[0]:
+        r["uncovered"] = val_diag[0]["input_coverage"]["uncovered_power_fraction"]
       try:
         t, startup, n = vsds.timed_cli(args, repeats=repeats, budget_s=0.0)
         r["time_s"] = t
@@ -612,6 +618,11 @@ def ident_case(vsds, octave, have_identify, case, repeats):
     r = score(a["A"], a["B"], a["C"], a["D"], eu, ey, vu, vy)
     r["time_s"] = a["time_s"]
     r["note"] = a.get("note", "")
+    if method == "n4sid" and case["format"] == "dat":
+      # The same poles and output map with the B, D (and x0) that minimize the estimation record's
+      # simulation error: separates what n4sid's (A, C) give from what its B, D formula adds.
+      B2, D2 = pc.least_squares_bd(a["A"], a["C"], eu, ey, fit_d=True)
+      r["ls_bd"] = score(a["A"], B2, a["C"], D2, eu, ey, vu, vy)
     out["tools"]["Octave " + method] = r
   print("  %-14s n=%d  %s" % (case["name"], case["order"], "  ".join(
       "%s %s" % (t, ("%.1f" % v["val_fit"][0]) if v and "val_fit" in v else
@@ -703,12 +714,27 @@ def render_ident(results, have_identify):
     dfit = "—"
     if v and "val_fit" in v and o and "val_fit" in o:
       dfit = "/".join("—" if np.isnan(a - b) else "%+.1f" % (a - b) for a, b in zip(v["val_fit"], o["val_fit"]))
-    rows.append([c["label"], c["order"], fit_cell(v), fit_cell(o), fit_cell(m), dfit,
+    lsbd = fit_cell(o["ls_bd"]) if o and "ls_bd" in o else "—"
+    unc = "%.1f" % (100 * r["uncovered"])
+    if v and "uncovered" in v:
+      unc += " / %.1f" % (100 * v["uncovered"])
+    rows.append([c["label"], c["order"], fit_cell(v), fit_cell(o), lsbd, fit_cell(m), dfit, unc,
                  NOT_AVAILABLE if v is None else fmt_t(tv),
                  fmt_t(to), fmt_t(tm), ratio(to, tv)])
   return (md_table(["data (est/val samples)", "order", "vsds val fit % (est)", "Octave n4sid val fit % (est)",
-                    "Octave moesp val fit % (est)", "vsds − n4sid (val)", "vsds time", "n4sid time",
-                    "moesp time", "n4sid÷vsds time"], rows) +
+                    "n4sid (A, C) + least-squares B, D val fit % (est)",
+                    "Octave moesp val fit % (est)", "vsds − n4sid (val)",
+                    "val input power where est input < 1 % of peak, % (run_peers / vsds)",
+                    "vsds time", "n4sid time", "moesp time", "n4sid÷vsds time"], rows) +
+          "\n\nExtrapolation check: the share of the validation input's power (Welch, Hann, 50 % overlap, one "
+          "segment length for both parts) in frequency bins where the estimation input's power is below 1 % "
+          "of its peak, computed here with scipy.signal.welch and, independently, by `vsds identify` (its "
+          "model file's `identification.validation[].input_coverage`; it warns above 10 %). Where it is "
+          "large the validation fit measures extrapolation: the estimation cost hardly weighs the response "
+          "there. The \"n4sid (A, C) + least-squares B, D\" column keeps Octave's poles and output map and "
+          "replaces its B, D by the ones that minimize the estimation part's simulation error (x0 fitted "
+          "jointly, run_peers.py `least_squares_bd`): it shows how much of n4sid's validation fit comes "
+          "from its poles and how much from its B, D formula, which does not minimize that error." +
           "\n\nFit % = 100·(1 − ‖y − ŷ‖/‖y − ȳ‖) of the *simulated* output on each part, initial state fitted "
           "by least squares on that part, computed by run_peers.py for every model alike (a continuous "
           "vsds model is discretized by ZOH at the log's sample time first); MIMO rows list one fit per "
@@ -943,8 +969,13 @@ def summarize(ric, gains, ident, step):
               if r["tools"]["vsds"].get("time_s") and "time_s" in r["tools"]["Octave n4sid"]]
     rows.append(["Identification (%d dataset/order rows): validation fit vs Octave n4sid at the same order" %
                  len([r for r in ident if not r["case"].get("reuse_vsds")]),
-                 "ran on %d; fit ≥ n4sid's on %d; time n4sid÷vsds median %s" % (
-                     len(have), len(better), "%.2g" % statistics.median(ratios) if ratios else "—"),
+                 "ran on %d; fit ≥ n4sid's on %d%s; time n4sid÷vsds median %s" % (
+                     len(have), len(better), "".join(
+                         "; below it on %s n=%d (%.0f %% of that validation input's power is where the "
+                         "estimation input is < 1 %% of its peak: extrapolation)" % (
+                             r["case"]["name"], r["case"]["order"], 100 * r["uncovered"])
+                         for r in have if r not in better and "val_fit" in r["tools"]["Octave n4sid"]),
+                     "%.2g" % statistics.median(ratios) if ratios else "—"),
                  "n4sid and moesp rows in the table below", "no subspace identification in SciPy"])
   # step
   v = step.get("vsds")
