@@ -598,9 +598,25 @@ def ident_case(vsds, octave, have_identify, case, repeats):
       if val_diag and "input_coverage" in val_diag[0]:
         r["uncovered"] = val_diag[0]["input_coverage"]["uncovered_power_fraction"]
       try:
-        t, startup, n = vsds.timed_cli(args, repeats=repeats, budget_s=0.0)
-        r["time_s"] = t
-        r["timing"] = "CLI minus start-up %.1f ms, %d runs" % (startup * 1e3, n)
+        if vsds.timer:
+          va = case["vsds_args"]
+          t = vsds.timer_request({
+              "op": "ident", "est": case["est"], "val": case["val"],
+              "inputs": [str(x) for x in case["oct_in"]], "outputs": [str(x) for x in case["oct_out"]],
+              "sample_time": case["sample_time"] if case["format"] == "dat" else None,
+              "order": case["order"], "discrete": "discrete" in va, "block_rows": case["s"],
+              "fit_d": "--fit-d" in va, "repeats": repeats})
+          r["time_s"] = t["time_s"]
+          r["timing"] = "in-process (vsds_peers_timer), %d runs" % t["repeats"]
+          # The timed runs must be the run scored above (same options, same data).
+          own = mj.get("fit", {}).get("validation_percent")
+          if isinstance(own, (int, float)) and abs(own - t["validation_percent"]) > 1e-6:
+            raise RuntimeError("vsds_peers_timer's identification differs from the CLI's "
+                               "(validation %.6f vs %.6f %%)" % (t["validation_percent"], own))
+        else:
+          t, startup, n = vsds.timed_cli(args, repeats=repeats, budget_s=0.0)
+          r["time_s"] = t
+          r["timing"] = "CLI minus start-up %.1f ms, %d runs" % (startup * 1e3, n)
       except RuntimeError as e:
         r["time_s"] = None
         r["timing"] = str(e)
@@ -744,9 +760,10 @@ def render_ident(results, have_identify):
           "feedthrough D, so vsds fits D too on these rows and on the chirp rows (its default for drive models is D = 0); vsds "
           "then refines the best of several subspace starts by output error). MIMO rows (CD_player_arm) "
           "pass both inputs and both outputs to every tool (`--input 1 --input 2 --output 3 --output 4`). Times: Octave = median of in-process runs of "
-          "(read the file + n4sid/moesp); vsds = median wall time of `vsds identify` runs minus the "
-          "process start-up (so it includes reading the log, the validation simulation and writing the "
-          "model). A time ratio above 1 means vsds is faster. \"unstable\": the model has an eigenvalue "
+          "(read the file + n4sid/moesp); vsds = median of in-process runs of (read both logs + "
+          "identify::Identify, which includes the multi-start, the refinement, the covariance and the "
+          "validation) in vsds_peers_timer with the CLI's options, checked to give the CLI's validation "
+          "fit (without the timer: `vsds identify` wall time minus the process start-up). A time ratio above 1 means vsds is faster. \"unstable\": the model has an eigenvalue "
           "outside the unit circle (its simulation fit then means little). ² control 3.4's `moesp` stops in "
           "SLICOT IB01BD (workspace, \"parameter number 30 is invalid\") at this (order, s); it was rerun with "
           "the package's default s.")

@@ -9,6 +9,12 @@
 //       -> {"time_per_step_s", "time_per_step_min_s", "steps", "repeats", "checksum"}
 //       one period = DiscreteMeso::Step + the virtual spring-damper references + two
 //       DofController::Step (UIE-LQG) + slew/voltage limits, i.e. the law the peers evaluate.
+//   {"op":"ident","est":FILE,"val":FILE,"inputs":[..],"outputs":[..],"sample_time":S|null,
+//    "order":n,"discrete":bool,"block_rows":s,"fit_d":bool,"repeats":R}
+//       -> {"time_s": median, "time_min_s", "repeats", "validation_percent"}  of (read both logs +
+//       identify::Identify / IdentifyMimo with the CLI's defaults otherwise, detrend none), i.e.
+//       what `vsds identify` does minus writing the model file; the Octave column times (read the
+//       file + n4sid) the same way.
 // Exit status 2 for a bad request, 1 when the library throws.
 #include <algorithm>
 #include <chrono>
@@ -23,6 +29,10 @@
 #include "common/error.h"
 #include "common/json_io.h"
 #include "synthesis/riccati.h"
+#if VSDS_PEERS_HAVE_IDENT
+#include "identify/identify.h"
+#include "ingest/log.h"
+#endif
 #if VSDS_PEERS_HAVE_STEP
 #include "config/controller_config.h"
 #include "control/dof_controller.h"
@@ -65,6 +75,52 @@ vsds::Json TimeRiccati(const vsds::Json& req) {
           {"time_min_s", *std::min_element(times.begin(), times.end())},
           {"repeats", times.size()}};
 }
+
+#if VSDS_PEERS_HAVE_IDENT
+vsds::Json TimeIdentify(const vsds::Json& req) {
+  namespace id = vsds::identify;
+  const std::string est = req.at("est").get<std::string>(), val = req.at("val").get<std::string>();
+  const auto inputs = req.at("inputs").get<std::vector<std::string>>();
+  const auto outputs = req.at("outputs").get<std::vector<std::string>>();
+  vsds::ingest::LogSelection sel;
+  sel.input = inputs.front();
+  sel.output = outputs.front();
+  sel.detrend = vsds::ingest::Detrend::kNone;
+  if (req.contains("sample_time") && !req.at("sample_time").is_null()) {
+    sel.sample_time_s = req.at("sample_time").get<double>();
+  }
+  id::IdentifyOptions o;
+  o.order = req.at("order").get<int>();
+  o.time_domain = req.value("discrete", false) ? vsds::TimeDomain::kDiscrete : vsds::TimeDomain::kContinuous;
+  o.subspace.block_rows = req.value("block_rows", 0);
+  o.fit_d = req.value("fit_d", false);
+  const bool mimo = inputs.size() > 1 || outputs.size() > 1;
+  if (mimo) {
+    for (const auto& i : inputs) o.inputs.push_back({i, "V"});
+    for (const auto& j : outputs) o.outputs.push_back({j, ""});
+  }
+  const int repeats = req.value("repeats", 5);
+  std::vector<double> times;
+  double fit = 0.0;
+  for (int rep = 0; rep < repeats; ++rep) {
+    const Clock::time_point t0 = Clock::now();
+    id::IdentifyResult r;
+    if (mimo) {
+      r = id::IdentifyMimo({id::LoadMimoLog(est, sel, inputs, outputs)}, o,
+                           {id::LoadMimoLog(val, sel, inputs, outputs)});
+    } else {
+      r = id::Identify({vsds::ingest::LoadLog(est, sel)}, o, {vsds::ingest::LoadLog(val, sel)});
+    }
+    times.push_back(Seconds(Clock::now() - t0));
+    fit = r.summary.validation_percent;
+  }
+  g_sink = g_sink + fit;
+  return {{"time_s", Median(times)},
+          {"time_min_s", *std::min_element(times.begin(), times.end())},
+          {"repeats", times.size()},
+          {"validation_percent", fit}};
+}
+#endif
 
 #if VSDS_PEERS_HAVE_STEP
 struct DofLaw {
@@ -153,6 +209,10 @@ int main() {
     vsds::Json out;
     if (op == "riccati") {
       out = TimeRiccati(req);
+#if VSDS_PEERS_HAVE_IDENT
+    } else if (op == "ident") {
+      out = TimeIdentify(req);
+#endif
 #if VSDS_PEERS_HAVE_STEP
     } else if (op == "step") {
       out = TimeStep(req);
