@@ -3,12 +3,13 @@
 #include <matio.h>
 
 #include <algorithm>
-#include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <memory>
 #include <sstream>
+#include <string_view>
 
 #include "common/error.h"
 
@@ -55,22 +56,34 @@ std::string Extension(const std::string& path) {
   return Lower(path.substr(dot + 1));
 }
 
-std::string Trim(const std::string& s) {
+std::string_view TrimView(std::string_view s) {
   size_t b = 0, e = s.size();
   while (b < e && std::isspace(static_cast<unsigned char>(s[b]))) ++b;
   while (e > b && std::isspace(static_cast<unsigned char>(s[e - 1]))) --e;
   return s.substr(b, e - b);
 }
 
+std::string Trim(const std::string& s) { return std::string(TrimView(s)); }
+
 // Parses a whole cell as a double; false when not a number. NaN/Inf parse (and are checked later
-// with their own message).
-bool ParseDouble(const std::string& cell, double* value) {
+// with their own message). std::from_chars (correctly rounded, like strtod, but without the
+// string copy and locale) takes the common case; anything it does not accept completely (a
+// leading '+', hex floats, out-of-range values) goes through strtod, so what is accepted and the
+// values are exactly strtod's.
+bool ParseDouble(std::string_view cell, double* value) {
   if (cell.empty()) return false;
-  errno = 0;
+  double v = 0.0;
+  const auto [ptr, ec] = std::from_chars(cell.data(), cell.data() + cell.size(), v);
+  if (ec == std::errc() && ptr == cell.data() + cell.size()) {
+    *value = v;
+    return true;
+  }
+  // Out of range is not an error here: an underflow is strtod's (subnormal or zero) value, an
+  // overflow is ±Inf, which CheckFinite refuses with its line.
+  const std::string copy(cell);
   char* end = nullptr;
-  const double v = std::strtod(cell.c_str(), &end);
-  if (end != cell.c_str() + cell.size()) return false;
-  if (errno == ERANGE && std::isfinite(v) && v != 0.0) return false;
+  v = std::strtod(copy.c_str(), &end);
+  if (end != copy.c_str() + copy.size()) return false;
   *value = v;
   return true;
 }
@@ -121,52 +134,63 @@ void CheckFinite(const std::string& path, const RawSignals& raw, const std::vect
 
 // Reads the file into memory (a clear error when it cannot be opened).
 std::string ReadWholeFile(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
+  std::ifstream f(path, std::ios::binary | std::ios::ate);
   if (!f) throw InputError(path + ": cannot open log file");
-  std::ostringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
+  // One read into a buffer of the file's size (a stringstream copies a 10 MB log several times).
+  const std::streamoff size = f.tellg();
+  if (size < 0) throw InputError(path + ": cannot read log file");
+  std::string text(static_cast<size_t>(size), '\0');
+  f.seekg(0);
+  if (!f.read(text.data(), size)) throw InputError(path + ": cannot read log file");
+  return text;
 }
 
-// Splits text into lines, keeping 1-based line numbers.
-std::vector<std::pair<int, std::string>> SplitLines(const std::string& text) {
-  std::vector<std::pair<int, std::string>> lines;
+// Splits text into lines (views into it, without the line break), keeping 1-based line numbers.
+std::vector<std::pair<int, std::string_view>> SplitLines(std::string_view text) {
+  std::vector<std::pair<int, std::string_view>> lines;
+  lines.reserve(static_cast<size_t>(std::count(text.begin(), text.end(), '\n')) + 1);
   size_t pos = 0;
   int number = 0;
   while (pos < text.size()) {
     size_t end = text.find('\n', pos);
-    if (end == std::string::npos) end = text.size();
-    std::string line = text.substr(pos, end - pos);
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    lines.emplace_back(++number, std::move(line));
+    if (end == std::string_view::npos) end = text.size();
+    std::string_view line = text.substr(pos, end - pos);
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    lines.emplace_back(++number, line);
     pos = end + 1;
   }
   return lines;
 }
 
-std::vector<std::string> SplitCsv(const std::string& line) {
-  std::vector<std::string> cells;
+// Comma-separated cells, each trimmed, into `cells` (reused between rows: no allocation per row).
+void SplitCsv(std::string_view line, std::vector<std::string_view>* cells) {
+  cells->clear();
   size_t pos = 0;
   while (true) {
     const size_t comma = line.find(',', pos);
-    cells.push_back(Trim(line.substr(pos, comma == std::string::npos ? std::string::npos
-                                                                      : comma - pos)));
-    if (comma == std::string::npos) break;
+    cells->push_back(TrimView(line.substr(pos, comma == std::string_view::npos ? std::string_view::npos
+                                                                              : comma - pos)));
+    if (comma == std::string_view::npos) break;
     pos = comma + 1;
   }
-  return cells;
 }
 
-std::vector<std::string> SplitWhitespace(const std::string& line) {
-  std::vector<std::string> cells;
-  std::istringstream is(line);
-  std::string cell;
-  while (is >> cell) cells.push_back(cell);
-  return cells;
+// Whitespace-separated cells (isspace, as operator>> in the C locale).
+void SplitWhitespace(std::string_view line, std::vector<std::string_view>* cells) {
+  cells->clear();
+  size_t i = 0;
+  const size_t n = line.size();
+  while (true) {
+    while (i < n && std::isspace(static_cast<unsigned char>(line[i]))) ++i;
+    if (i == n) break;
+    const size_t b = i;
+    while (i < n && !std::isspace(static_cast<unsigned char>(line[i]))) ++i;
+    cells->push_back(line.substr(b, i - b));
+  }
 }
 
-bool IsBlankOrComment(const std::string& line) {
-  const std::string t = Trim(line);
+bool IsBlankOrComment(std::string_view line) {
+  const std::string_view t = TrimView(line);
   return t.empty() || t[0] == '#' || t[0] == '%';
 }
 
@@ -178,21 +202,29 @@ RawSignals ReadText(const std::string& path, const LogSelection& sel, bool force
   RawSignals raw;
   size_t first = 0;
   for (; first < lines.size(); ++first) {
-    const std::string t = Trim(lines[first].second);
+    const std::string_view t = TrimView(lines[first].second);
     if (!t.empty() && t[0] == '#') {
       const size_t colon = t.find(':');
-      if (colon != std::string::npos) {
-        raw.metadata[Trim(t.substr(1, colon - 1))] = Trim(t.substr(colon + 1));
+      if (colon != std::string_view::npos) {
+        raw.metadata[std::string(TrimView(t.substr(1, colon - 1)))] =
+            std::string(TrimView(t.substr(colon + 1)));
       }
       continue;
     }
     if (!IsBlankOrComment(t)) break;
   }
   if (first == lines.size()) throw InputError(path + ": no data lines (expected a log)");
-  const std::string& first_line = lines[first].second;
-  const bool comma = first_line.find(',') != std::string::npos;
-  auto split = [&](const std::string& l) { return comma ? SplitCsv(l) : SplitWhitespace(l); };
-  std::vector<std::string> first_cells = split(first_line);
+  const std::string_view first_line = lines[first].second;
+  const bool comma = first_line.find(',') != std::string_view::npos;
+  auto split = [&](std::string_view l, std::vector<std::string_view>* c) {
+    if (comma) {
+      SplitCsv(l, c);
+    } else {
+      SplitWhitespace(l, c);
+    }
+  };
+  std::vector<std::string_view> first_cells;
+  split(first_line, &first_cells);
   double probe;
   bool headerless = !force_csv;
   for (const auto& c : first_cells) {
@@ -204,7 +236,7 @@ RawSignals ReadText(const std::string& path, const LogSelection& sel, bool force
     for (size_t i = 0; i < first_cells.size(); ++i) names.push_back(std::to_string(i + 1));
     raw.format = "text";
   } else {
-    names = first_cells;
+    names.assign(first_cells.begin(), first_cells.end());
     data_begin = first + 1;
     raw.format = comma ? "csv" : "text with header";
   }
@@ -250,30 +282,34 @@ RawSignals ReadText(const std::string& path, const LogSelection& sel, bool force
   raw.y.reserve(expected);
   if (raw.has_time) raw.t.reserve(expected);
   raw.line_of_sample.reserve(expected);
+  std::vector<std::string_view> cells;
+  cells.reserve(names.size());
   for (size_t li = data_begin; li < lines.size(); ++li) {
     const auto& [number, line] = lines[li];
     if (IsBlankOrComment(line)) continue;
-    const std::vector<std::string> cells = split(line);
-    const std::string where = path + ":" + std::to_string(number);
+    split(line, &cells);
+    // Built only for a message (a string per row would cost more than parsing the row).
+    const auto where = [&, number = number] { return path + ":" + std::to_string(number); };
     if (static_cast<int>(cells.size()) != width) {
-      throw InputError(where + ": ragged row: expected " + std::to_string(width) +
+      throw InputError(where() + ": ragged row: expected " + std::to_string(width) +
                        " fields (as the " + (headerless ? "first row" : "header") + "), got " +
                        std::to_string(cells.size()));
     }
-    auto cell = [&](int col) {
-      double v;
-      if (headerless) {
-        // Every cell of a headerless numeric file must be a number.
-        for (int c = 0; c < width; ++c) {
-          if (!ParseDouble(cells[c], &v)) {
-            throw InputError(where + ": column " + std::to_string(c + 1) + ": non-numeric cell '" +
-                             cells[c] + "'; expected a number");
-          }
+    if (headerless) {
+      // Every cell of a headerless numeric file must be a number.
+      for (int c = 0; c < width; ++c) {
+        double v;
+        if (!ParseDouble(cells[c], &v)) {
+          throw InputError(where() + ": column " + std::to_string(c + 1) + ": non-numeric cell '" +
+                           std::string(cells[c]) + "'; expected a number");
         }
       }
+    }
+    auto cell = [&](int col) {
+      double v;
       if (!ParseDouble(cells[col], &v)) {
-        throw InputError(where + ": column '" + names[col] + "': non-numeric cell '" + cells[col] +
-                         "'; expected a number");
+        throw InputError(where() + ": column '" + names[col] + "': non-numeric cell '" +
+                         std::string(cells[col]) + "'; expected a number");
       }
       return v;
     };

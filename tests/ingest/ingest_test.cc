@@ -124,6 +124,39 @@ TEST(IngestText, HeaderlessByIndexNeedsSampleTime) {
   ExpectInputError(path, sel, {"data.dat:41:", "non-numeric cell 'x'"});
 }
 
+// Number syntax: the fast parser (std::from_chars) and its strtod fallback accept exactly what
+// strtod accepts, with strtod's values (both correctly rounded), tabs and CRLF included.
+TEST(IngestText, NumberSyntaxIsStrtods) {
+  const std::string dir = testing::MakeTempDir("ingest");
+  const std::string path = dir + "/numbers.csv";
+  const std::vector<std::string> cells = {"0.1", "+1.5", "-2.5e-3", "0x1p-2", "1e-400", "+4e-320", "4e-320",
+                                          "  7.25\t", "1E+2", ".5", "3."};
+  std::string text = "t,u,y\r\n";
+  for (size_t k = 0; k < 22; ++k) {
+    text += std::to_string(k) + "," + cells[k % cells.size()] + ",1\r\n";
+  }
+  WriteTextFile(path, text);
+  LogSelection sel;
+  sel.detrend = Detrend::kNone;
+  const Log log = LoadLog(path, sel);
+  ASSERT_EQ(log.num_samples(), 22);
+  for (size_t k = 0; k < 22; ++k) {
+    const std::string c = cells[k % cells.size()];
+    const size_t b = c.find_first_not_of(" \t"), e = c.find_last_not_of(" \t");
+    const double expected = std::strtod(c.substr(b, e - b + 1).c_str(), nullptr);
+    EXPECT_EQ(log.u[k], expected) << "cell '" << c << "'";
+  }
+  // Overflow parses as Inf and is refused as such, with its line.
+  WriteTextFile(path, "t,u,y\n0,1,1\n1,1e400,1\n" + std::string("2,1,1\n") + "3,1,1\n");
+  sel.min_samples = 2;
+  ExpectInputError(path, sel, {"numbers.csv:3:", "Inf value"});
+  // Not numbers: a trailing unit, two signs, an empty cell.
+  for (const std::string bad : {"1.5V", "+-1", ""}) {
+    WriteTextFile(path, "t,u,y\n0,1,1\n1," + bad + ",1\n");
+    ExpectInputError(path, sel, {"numbers.csv:3:", "non-numeric cell '" + bad + "'"});
+  }
+}
+
 TEST(IngestPreprocess, LinearDetrendWindowAndDecimation) {
   const int n = 4000;
   const double ts = 1e-3;
