@@ -443,6 +443,12 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
                                            o.frequency_points);
 
   // Warnings: what the user must not overlook.
+  {
+    double longest_s = 0;
+    for (const auto& l : logs) longest_s = std::max(longest_s, l.num_samples() * ts);
+    const std::string w = SlowPoleWarning(c.model, longest_s);
+    if (!w.empty()) sum.warnings.push_back(w);
+  }
   const std::vector<double> pole_f = PoleFrequenciesHz(c.model);
   for (size_t i = 0; i < pole_f.size(); ++i) {
     // An octave of margin: a pole an octave beyond the excited band still shapes the response

@@ -435,6 +435,12 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
     for (const auto& v : validation) val_u.push_back(v.u);
     CheckValidationCoverage(est_u, val_u, ts, logs.front().input_names, &sum);
   }
+  {
+    double longest_s = 0;
+    for (const auto& l : logs) longest_s = std::max(longest_s, l.num_samples() * ts);
+    const std::string w = SlowPoleWarning(c.model, longest_s);
+    if (!w.empty()) sum.warnings.push_back(w);
+  }
   MimoRefineResult stats = sum.mimo_refinement;
   stats.A = A;
   stats.B = B;

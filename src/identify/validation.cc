@@ -97,6 +97,32 @@ std::vector<double> PoleFrequenciesHz(const StateSpaceModel& model) {
   return f;
 }
 
+double SlowestDecaySeconds(const StateSpaceModel& model) {
+  const Eigen::VectorXcd p = Poles(model);
+  double slowest = 0.0;
+  for (Eigen::Index i = 0; i < p.size(); ++i) {
+    const double rate = model.time_domain == TimeDomain::kContinuous
+                            ? -p[i].real()
+                            : -std::log(std::max(std::abs(p[i]), 1e-300)) / model.sample_time_s;
+    const double tau = rate > 0 ? 1.0 / rate : std::numeric_limits<double>::infinity();
+    slowest = std::max(slowest, tau);
+  }
+  return slowest;
+}
+
+std::string SlowPoleWarning(const StateSpaceModel& model, double record_s) {
+  const double tau = SlowestDecaySeconds(model);
+  if (!(tau > kSlowPoleRecordMultiple * record_s)) return "";
+  char buf[512];
+  std::snprintf(buf, sizeof buf,
+                "a pole decays with time constant %.3g s, %.0f times the longest estimation record "
+                "(%.3g s): these data cannot tell it from an integrating or unstable mode. vsds fits "
+                "stable models only, so an integrating or unstable plant comes out as its best stable "
+                "approximation",
+                tau, tau / record_s, record_s);
+  return buf;
+}
+
 namespace {
 
 struct Spectra {

@@ -111,4 +111,19 @@ bool LooksClipped(const Eigen::VectorXd& y, double* fraction_at_extremes);
 // Natural frequencies in Hz of the model's poles (|s|/2π, or |ln z|/(2π Ts) for discrete models).
 std::vector<double> PoleFrequenciesHz(const StateSpaceModel& model);
 
+// A pole decaying this many times more slowly than the longest estimation record lasts cannot be
+// told apart from an integrating or unstable one by those data: over the record its free response
+// changes by less than 1 %. 100: e^(−1/100) = 0.99.
+constexpr double kSlowPoleRecordMultiple = 100.0;
+
+// The decay time constant of the model's slowest pole, in seconds (1/|Re λ| for continuous
+// models, −Ts/ln|z| for discrete ones; +inf for a pole on the stability boundary).
+double SlowestDecaySeconds(const StateSpaceModel& model);
+
+// The report's warning when SlowestDecaySeconds exceeds kSlowPoleRecordMultiple times
+// `record_s` (the longest estimation record); empty otherwise. Every vsds model structure is
+// stable, so an integrating or unstable plant comes out as its best stable approximation with a
+// pole at the edge: this says so.
+std::string SlowPoleWarning(const StateSpaceModel& model, double record_s);
+
 }  // namespace vsds::identify

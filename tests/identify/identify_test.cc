@@ -219,6 +219,18 @@ TEST(IdentifyRealData, Flutter) {
   EXPECT_NEAR(c.uncovered_high_hz, 0.109375, 1e-12);
   EXPECT_TRUE(HasCoverageWarning(r));
 }
+// Ball and beam (DaISy 96-004): an open-loop unstable, integrating plant; n4sid gives unstable
+// models (benchmarks README). vsds's structures are stable, so its model has a pole at the
+// structure's radius bound, and the report must say the data look integrating or unstable.
+TEST(IdentifyRealData, BallbeamIsReportedAsIntegratingOrUnstable) {
+  VSDS_REQUIRE_SHARED();
+  const IdentifyResult r = RunRealCase({"ballbeam.dat", 500, 2, 15, true, -1e9});
+  EXPECT_LT(Poles(r.model).cwiseAbs().maxCoeff(), 1.0);
+  bool warned = false;
+  for (const auto& w : r.summary.warnings) warned |= w.find("integrating or unstable") != std::string::npos;
+  EXPECT_TRUE(warned);
+}
+
 // Order 8 once came out unstable (|z| > 1: a reflection coefficient tanh(θ) rounded to ±1 and the
 // companion form put a pole across the unit circle). The structure now bounds every pole by
 // kMaxDiscretePoleRadius; the reported model must be stable.

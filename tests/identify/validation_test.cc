@@ -140,5 +140,28 @@ TEST(Validation, ExcitationCoverageDefinition) {
   EXPECT_GT(mimo.uncovered_fraction, 0.999);
 }
 
+// The slow-pole warning against its definition: time constant vs 100 record lengths.
+TEST(Validation, SlowPoleWarningAtOneHundredRecords) {
+  StateSpaceModel c;
+  c.A = (Eigen::MatrixXd(2, 2) << -1e-3, 0, 0, -50).finished();  // τ = 1000 s and 0.02 s
+  c.B = Eigen::MatrixXd::Ones(2, 1);
+  c.C = Eigen::MatrixXd::Ones(1, 2);
+  c.D = Eigen::MatrixXd::Zero(1, 1);
+  EXPECT_NEAR(SlowestDecaySeconds(c), 1000.0, 1e-9);
+  EXPECT_TRUE(SlowPoleWarning(c, 10.5).empty());   // 1000 s < 100 × 10.5 s
+  EXPECT_NE(SlowPoleWarning(c, 9.9).find("integrating or unstable"), std::string::npos);  // > 990 s
+  // Discrete: |z| = e^{-Ts/τ}; a pole on the unit circle never decays.
+  StateSpaceModel d = c;
+  d.time_domain = TimeDomain::kDiscrete;
+  d.sample_time_s = 0.1;
+  d.A = (Eigen::MatrixXd(2, 2) << std::exp(-0.1 / 250.0), 0, 0, 0.5).finished();
+  EXPECT_NEAR(SlowestDecaySeconds(d), 250.0, 1e-9);
+  EXPECT_FALSE(SlowPoleWarning(d, 2.0).empty());
+  EXPECT_TRUE(SlowPoleWarning(d, 3.0).empty());
+  d.A(0, 0) = 1.0;
+  EXPECT_TRUE(std::isinf(SlowestDecaySeconds(d)));
+  EXPECT_FALSE(SlowPoleWarning(d, 1e6).empty());
+}
+
 }  // namespace
 }  // namespace vsds::identify

@@ -491,9 +491,12 @@ def render_gains(rows, have_vsds):
 # Identification: DaISy sets and a 200 000-sample chirp log
 # ----------------------------------------------------------------------------------------------------
 # Splits, orders and block rows of ../shared/data/benchmarks/README.md (its helper-computed baseline).
-# ballbeam is left out: the README records that plain n4sid gives unstable models there (integrating
-# plant), so a simulation fit says nothing.
+# ballbeam: the README records that plain n4sid gives unstable models there (an open-loop unstable,
+# integrating plant measured in closed loop); its rows show what each tool does with such a plant
+# (vsds identifies stable models only), and the summary says so instead of counting them as a contest.
 DAISY_SETS = [
+    {"name": "ballbeam", "file": "ballbeam.dat", "split": 500, "inputs": [1], "outputs": [2], "orders": [2, 3, 4],
+     "s": 15},
     {"name": "dryer", "file": "dryer.dat", "split": 500, "inputs": [1], "outputs": [2], "orders": [2, 3, 4], "s": 15},
     {"name": "robot_arm", "file": "robot_arm.dat", "split": 512, "inputs": [1], "outputs": [2], "orders": [2, 4, 6],
      "s": 20},
@@ -975,6 +978,15 @@ def summarize(ric, gains, ident, step):
                  "largest relative difference to Octave %s (%s 1e-9)" % (fmt_e(max(d)), "within" if ok else "NOT within"),
                  "reference", "largest relative difference to Octave %s" % fmt_e(max(ds))])
   # identification
+  def below_reason(r):
+    """What the report knows about a row where vsds validates below n4sid."""
+    reasons = []
+    if r["uncovered"] >= 0.10:
+      reasons.append("%.0f %% of that validation input's power is where the estimation input is < 1 %% of its "
+                     "peak: extrapolation" % (100 * r["uncovered"]))
+    if not r["tools"]["Octave n4sid"].get("stable", True):
+      reasons.append("n4sid's model is unstable, as the plant is; vsds identifies stable models only")
+    return "; ".join(reasons) or "no data property explains it"
   have = [r for r in ident if r["tools"].get("vsds") and "val_fit" in r["tools"]["vsds"]
           and not r["case"].get("reuse_vsds")]
   if not any(r["tools"].get("vsds") is not None for r in ident):
@@ -988,9 +1000,7 @@ def summarize(ric, gains, ident, step):
                  len([r for r in ident if not r["case"].get("reuse_vsds")]),
                  "ran on %d; fit ≥ n4sid's on %d%s; time n4sid÷vsds median %s" % (
                      len(have), len(better), "".join(
-                         "; below it on %s n=%d (%.0f %% of that validation input's power is where the "
-                         "estimation input is < 1 %% of its peak: extrapolation)" % (
-                             r["case"]["name"], r["case"]["order"], 100 * r["uncovered"])
+                         "; below it on %s n=%d (%s)" % (r["case"]["name"], r["case"]["order"], below_reason(r))
                          for r in have if r not in better and "val_fit" in r["tools"]["Octave n4sid"]),
                      "%.2g" % statistics.median(ratios) if ratios else "—"),
                  "n4sid and moesp rows in the table below", "no subspace identification in SciPy"])
