@@ -984,24 +984,32 @@ def summarize(ric, gains, ident, step):
     if r["uncovered"] >= 0.10:
       reasons.append("%.0f %% of that validation input's power is where the estimation input is < 1 %% of its "
                      "peak: extrapolation" % (100 * r["uncovered"]))
-    if not r["tools"]["Octave n4sid"].get("stable", True):
-      reasons.append("n4sid's model is unstable, as the plant is; vsds identifies stable models only")
     return "; ".join(reasons) or "no data property explains it"
   have = [r for r in ident if r["tools"].get("vsds") and "val_fit" in r["tools"]["vsds"]
           and not r["case"].get("reuse_vsds")]
   if not any(r["tools"].get("vsds") is not None for r in ident):
     rows.append(["Identification validation fit and time", NOT_AVAILABLE, "", ""])
   else:
+    stable = [r for r in have if "val_fit" in r["tools"]["Octave n4sid"] and r["tools"]["Octave n4sid"]["stable"]]
+    unstable = [r for r in have if "val_fit" in r["tools"]["Octave n4sid"] and not r["tools"]["Octave n4sid"]["stable"]]
     better = [r for r in have if "val_fit" in r["tools"]["Octave n4sid"] and
               min(a - b for a, b in zip(r["tools"]["vsds"]["val_fit"], r["tools"]["Octave n4sid"]["val_fit"])) >= 0]
     ratios = [r["tools"]["Octave n4sid"]["time_s"] / r["tools"]["vsds"]["time_s"] for r in have
               if r["tools"]["vsds"].get("time_s") and "time_s" in r["tools"]["Octave n4sid"]]
     rows.append(["Identification (%d dataset/order rows): validation fit vs Octave n4sid at the same order" %
                  len([r for r in ident if not r["case"].get("reuse_vsds")]),
-                 "ran on %d; fit ≥ n4sid's on %d%s; time n4sid÷vsds median %s" % (
-                     len(have), len(better), "".join(
+                 "ran on %d; fit ≥ n4sid's on %d of the %d rows where n4sid's model is stable%s%s; "
+                 "time n4sid÷vsds median %s" % (
+                     len(have), len([r for r in better if r in stable]), len(stable), "".join(
                          "; below it on %s n=%d (%s)" % (r["case"]["name"], r["case"]["order"], below_reason(r))
-                         for r in have if r not in better and "val_fit" in r["tools"]["Octave n4sid"]),
+                         for r in stable if r not in better),
+                     ("; on the %d rows where n4sid's model is unstable (%s: the plant is), simulation fit is "
+                      "no like-for-like comparison: vsds's models are stable by construction and validate at "
+                      "%s %%, n4sid's unstable ones at %s %%" % (
+                          len(unstable), ", ".join(sorted({r["case"]["name"] for r in unstable})),
+                          "/".join("%.0f" % r["tools"]["vsds"]["val_fit"][0] for r in unstable),
+                          "/".join("%.0f" % r["tools"]["Octave n4sid"]["val_fit"][0] for r in unstable)))
+                     if unstable else "",
                      "%.2g" % statistics.median(ratios) if ratios else "—"),
                  "n4sid and moesp rows in the table below", "no subspace identification in SciPy"])
   # step
