@@ -34,6 +34,7 @@ struct IdentifyArgs {
   double validate_end_s = std::numeric_limits<double>::quiet_NaN();
   double sampling_tolerance = ingest::LogSelection().sampling_tolerance;
   bool fit_d = false;
+  bool allow_unstable = false;
   std::string shooting = "auto";
   int block_rows = 0;
   int segment_samples = identify::RefineOptions().segment_samples;
@@ -104,6 +105,7 @@ void Run(const IdentifyArgs& a) {
   o.refinement.segment_samples = a.segment_samples;
   o.subspace.block_rows = a.block_rows;
   o.fit_d = a.fit_d;
+  o.allow_unstable = a.allow_unstable;
   o.refine = !a.no_refine;
   if (a.input_delay == "auto") {
     o.estimate_input_delay = true;
@@ -145,6 +147,9 @@ void Run(const IdentifyArgs& a) {
     for (size_t i = 0; i < a.outputs.size(); ++i) o.outputs.push_back({a.outputs[i], output_unit(i)});
     if (a.shooting == "multiple") {
       throw InputError("--shooting multiple: MIMO identification uses single shooting only");
+    }
+    if (a.allow_unstable) {
+      throw InputError("--allow-unstable: MIMO identification fits stable models only");
     }
   }
   if (!o.IsValid(&err)) throw InputError("vsds identify: " + err);
@@ -219,6 +224,9 @@ void AddIdentify(CLI::App& app, const char* name, const char* purpose) {
                   "Largest accepted time-stamp deviation from the uniform grid, in samples")
       ->capture_default_str();
   sub->add_flag("--fit-d", args->fit_d, "Estimate a feedthrough D (default D = 0)");
+  sub->add_flag("--allow-unstable", args->allow_unstable,
+                "Discrete SISO models: admit unstable poles (open-loop unstable or integrating plants "
+                "measured in closed loop; default: stable models only)");
   sub->add_option("--shooting", args->shooting, "auto, single or multiple")->capture_default_str();
   sub->add_option("--segment-samples", args->segment_samples, "Multiple-shooting segment length")
       ->capture_default_str();

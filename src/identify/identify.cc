@@ -39,6 +39,9 @@ bool IdentifyOptions::IsValid(std::string* error) const {
   if (estimate_input_delay && fit_d)
     return fail("input delay estimation with a fitted feedthrough D is not supported (the "
                 "feedthrough's held input jumps with the delay fraction)");
+  if (allow_unstable && time_domain != TimeDomain::kDiscrete)
+    return fail("unstable models need a discrete model (the continuous structure is stable by "
+                "construction)");
   if (estimate_input_delay && !refine)
     return fail("input delay estimation needs the refinement (drop --no-refine)");
   std::string sub;
@@ -174,6 +177,11 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
   s.delay_samples = delay.samples;
   s.delay_fraction = delay.fraction;
   s.fit_delay = delay.fit;
+  if (o.allow_unstable) {
+    int longest = 0;
+    for (const auto& l : logs) longest = std::max(longest, l.num_samples());
+    s.max_pole_radius = UnstablePoleRadiusBound(longest);
+  }
   sum.order = order;
   sum.time_domain = o.time_domain;
   sum.sample_time_s = ts;
@@ -221,6 +229,7 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
   }
   SubspaceOptions so = o.subspace;
   so.estimate_d = o.fit_d;
+  so.keep_unstable = o.allow_unstable;
   sum.subspace_decimation = decimation;
   if (delay.subspace_only) {
     const SubspaceResult sr = SubspaceIdentify(sub_refs, order, so);
@@ -446,7 +455,7 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
   {
     double longest_s = 0;
     for (const auto& l : logs) longest_s = std::max(longest_s, l.num_samples() * ts);
-    const std::string w = SlowPoleWarning(c.model, longest_s);
+    const std::string w = SlowPoleWarning(c.model, longest_s, !o.allow_unstable);
     if (!w.empty()) sum.warnings.push_back(w);
   }
   const std::vector<double> pole_f = PoleFrequenciesHz(c.model);

@@ -45,6 +45,11 @@ struct IdentifyOptions {
   TimeDomain time_domain = TimeDomain::kContinuous;
   // Fit a feedthrough D (default D = 0: a drive cannot respond instantly to a voltage step).
   bool fit_d = false;
+  // Discrete SISO models only: admit unstable poles (up to model_structure.h
+  // UnstablePoleRadiusBound of the longest estimation record) for open-loop unstable or
+  // integrating plants identified from closed-loop data. Off by default: drive models are stable,
+  // and every structure then is stable by construction.
+  bool allow_unstable = false;
   SubspaceOptions subspace;
   // Multi-start initialization: besides the subspace model of `subspace` (PO-MOESP, block rows as
   // given), start from PO-MOESP at other block-row counts, from the N4SID-weighted subspace

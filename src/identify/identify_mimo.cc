@@ -438,7 +438,7 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
   {
     double longest_s = 0;
     for (const auto& l : logs) longest_s = std::max(longest_s, l.num_samples() * ts);
-    const std::string w = SlowPoleWarning(c.model, longest_s);
+    const std::string w = SlowPoleWarning(c.model, longest_s, true);
     if (!w.empty()) sum.warnings.push_back(w);
   }
   MimoRefineResult stats = sum.mimo_refinement;

@@ -147,6 +147,12 @@ Eigen::VectorXd ReflectionFromPoly(const Eigen::VectorXd& poly) {
 
 }  // namespace
 
+double UnstablePoleRadiusBound(int longest_record_samples) {
+  VSDS_CHECK(longest_record_samples > 0, "UnstablePoleRadiusBound: empty record");
+  return std::min(kMaxUnstableRadius,
+                  std::pow(kMaxUnstableGrowth, 1.0 / static_cast<double>(longest_record_samples)));
+}
+
 Eigen::VectorXd ParametersFromModel(ModelStructure* s, const StateSpaceModel& model,
                                     bool* stabilized) {
   const int n = s->order;
@@ -180,16 +186,19 @@ Eigen::VectorXd ParametersFromModel(ModelStructure* s, const StateSpaceModel& mo
     At /= w;
     Bt /= w;
   } else {
-    constexpr double kMaxRadius = 0.9999;  // of the start model, inside kMaxDiscretePoleRadius
-    static_assert(kMaxRadius < kMaxDiscretePoleRadius, "start radius beyond the structure's bound");
+    // The start model's poles stay 9e-5 inside the structure's bound (0.9999 for the stable
+    // bound): the reflection coefficients of a pole on the bound would be ±1, θ = ±inf.
+    constexpr double kStartMargin = 9e-5;
+    const double max_radius = s->max_pole_radius - kStartMargin;
+    const bool stable_structure = s->max_pole_radius <= 1.0;
     for (Eigen::Index i = 0; i < n; ++i) {
       std::complex<double> l = poles[i];
-      if (std::abs(l) >= kMaxRadius) {
+      if (std::abs(l) >= max_radius || (stable_structure && std::abs(l) > 1.0)) {
         *stabilized = true;
-        if (std::abs(l) > 1.0) l = 1.0 / std::conj(l);
-        if (std::abs(l) > kMaxRadius) l *= kMaxRadius / std::abs(l);
+        if (stable_structure && std::abs(l) > 1.0) l = 1.0 / std::conj(l);
+        if (std::abs(l) > max_radius) l *= max_radius / std::abs(l);
       }
-      poles[i] = l / kMaxDiscretePoleRadius;  // the roots of q (see BuildStateSpace)
+      poles[i] = l / s->max_pole_radius;  // the roots of q (see BuildStateSpace)
     }
     theta.head(n) = ReflectionFromPoly(PolyFromRoots(poles)).array().atanh();
   }

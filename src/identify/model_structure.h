@@ -16,7 +16,8 @@
 // Discrete: controllable companion form of the denominator z^n + a_1 z^{n-1} + ... + a_n built
 //   from reflection (Schur-Cohn / PARCOR) coefficients k_m = tanh(θ_m) ∈ (-1, 1) by the
 //   Levinson step-up recursion; the polynomial q(w) is Schur stable iff every |k_m| < 1. The
-//   denominator is q scaled to radius r = kMaxDiscretePoleRadius, a_i = r^i q_i, i.e. its roots
+//   denominator is q scaled to radius r = max_pole_radius (kMaxDiscretePoleRadius unless unstable
+//   models are allowed), a_i = r^i q_i, i.e. its roots
 //   are r times those of q: every pole lies in |z| < r even when tanh(θ) rounds to ±1 (large |θ|,
 //   which a near-integrating mode drives the refinement to), so a marginal mode cannot turn into
 //   an unstable one by rounding (it used to: DaISy flutter order 8 came out with |z| > 1).
@@ -35,6 +36,15 @@ namespace vsds::identify {
 // 10^3 samples; a 10 kHz drive log would need ζ < 3e-4 at 60 Hz to reach it), and far enough
 // from 1 that rounding in the companion form cannot push a pole across the unit circle.
 constexpr double kMaxDiscretePoleRadius = 1.0 - 1e-5;
+
+// With IdentifyOptions::allow_unstable the discrete bound is raised to the radius whose growth
+// over the longest estimation record is kMaxUnstableGrowth (r^N = 1e8, at most kMaxUnstableRadius):
+// an unstable mode must still be simulated over the record, and a free response that grows by
+// 1e8 keeps the least-squares initial state and the Jacobian within double precision's reach
+// (their conditioning scales with the growth squared, 1e16).
+constexpr double kMaxUnstableGrowth = 1e8;
+constexpr double kMaxUnstableRadius = 1.5;
+double UnstablePoleRadiusBound(int longest_record_samples);
 
 // Largest model order the refinement supports (the jets below are sized for it).
 constexpr int kMaxOrder = 8;
@@ -61,6 +71,9 @@ struct ModelStructure {
   int delay_samples = 0;
   double delay_fraction = 0.0;
   bool fit_delay = false;
+  // Discrete structures: every pole lies inside this radius (kMaxDiscretePoleRadius: stable;
+  // UnstablePoleRadiusBound with IdentifyOptions::allow_unstable).
+  double max_pole_radius = kMaxDiscretePoleRadius;
 
   int num_params() const { return 2 * order + (fit_d ? 1 : 0) + (fit_delay ? 1 : 0); }
   int delay_param_index() const { return 2 * order + (fit_d ? 1 : 0); }
@@ -120,7 +133,7 @@ void BuildStateSpace(const ModelStructure& s, const T* theta, MatrixT<T>* A, Mat
     }
     double scale = 1.0;  // r^(j+1)
     for (int j = 0; j < n; ++j) {
-      scale *= kMaxDiscretePoleRadius;
+      scale *= s.max_pole_radius;
       (*A)(0, j) = -a[j + 1] * scale;
     }
     for (int i = 1; i < n; ++i) (*A)(i, i - 1) = T(1);

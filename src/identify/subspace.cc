@@ -235,7 +235,7 @@ SubspaceResult SubspaceIdentify(const std::vector<SubspaceExperiment>& experimen
   r.A = Gamma.topRows(s - 1).colPivHouseholderQr().solve(Gamma.bottomRows(s - 1));
   if (!r.A.allFinite()) throw ComputationError("subspace identification produced a non-finite A");
   bool changed = false;
-  r.A = ReflectUnstable(r.A, &changed);
+  if (!options.keep_unstable) r.A = ReflectUnstable(r.A, &changed);
   if (options.bd_method == BdMethod::kSimulation) {
     const LinearFitResult lin = FitBDx0(r.A, r.C, experiments, options.estimate_d);
     r.B = lin.B;

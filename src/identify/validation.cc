@@ -110,10 +110,26 @@ double SlowestDecaySeconds(const StateSpaceModel& model) {
   return slowest;
 }
 
-std::string SlowPoleWarning(const StateSpaceModel& model, double record_s) {
+std::string SlowPoleWarning(const StateSpaceModel& model, double record_s, bool stable_structure) {
+  char buf[512];
+  if (!stable_structure) {
+    const Eigen::VectorXcd p = Poles(model);
+    double growth = 0;  // per second, of the fastest-growing mode
+    for (Eigen::Index i = 0; i < p.size(); ++i) {
+      growth = std::max(growth, model.time_domain == TimeDomain::kContinuous
+                                    ? p[i].real()
+                                    : std::log(std::abs(p[i])) / model.sample_time_s);
+    }
+    if (!(growth > 0)) return "";
+    std::snprintf(buf, sizeof buf,
+                  "the model is unstable (a mode grows by e every %.3g s, %.3g times over the "
+                  "longest estimation record): right for an open-loop unstable plant, but its "
+                  "simulations diverge and it needs a stabilizing loop",
+                  1.0 / growth, std::exp(growth * record_s));
+    return buf;
+  }
   const double tau = SlowestDecaySeconds(model);
   if (!(tau > kSlowPoleRecordMultiple * record_s)) return "";
-  char buf[512];
   std::snprintf(buf, sizeof buf,
                 "a pole decays with time constant %.3g s, %.0f times the longest estimation record "
                 "(%.3g s): these data cannot tell it from an integrating or unstable mode. vsds fits "

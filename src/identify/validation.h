@@ -121,9 +121,9 @@ constexpr double kSlowPoleRecordMultiple = 100.0;
 double SlowestDecaySeconds(const StateSpaceModel& model);
 
 // The report's warning when SlowestDecaySeconds exceeds kSlowPoleRecordMultiple times
-// `record_s` (the longest estimation record); empty otherwise. Every vsds model structure is
-// stable, so an integrating or unstable plant comes out as its best stable approximation with a
-// pole at the edge: this says so.
-std::string SlowPoleWarning(const StateSpaceModel& model, double record_s);
+// `record_s` (the longest estimation record); empty otherwise. With a stable structure an
+// integrating or unstable plant comes out as its best stable approximation with a pole at the
+// edge: this says so. Without (allow_unstable), an unstable model gets its own warning instead.
+std::string SlowPoleWarning(const StateSpaceModel& model, double record_s, bool stable_structure);
 
 }  // namespace vsds::identify

@@ -2,6 +2,8 @@
 // t,u,y + extras), a validation log, the model file of interfaces.md, and --order auto.
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include <cmath>
 #include <random>
 
@@ -101,6 +103,21 @@ TEST(IdentifyCli, DiscreteDatWithSampleTime) {
   EXPECT_EQ(m.time_domain, TimeDomain::kDiscrete);
   EXPECT_DOUBLE_EQ(m.sample_time_s, 1.0);
   for (Eigen::Index i = 0; i < 3; ++i) EXPECT_LT(std::abs(Poles(m)[i]), 1.0);
+}
+
+// --allow-unstable is for discrete SISO models; elsewhere it is refused with exit 2 and why.
+TEST(IdentifyCli, AllowUnstableOnlyForDiscreteSiso) {
+  const std::string dir = testing::MakeTempDir("identify_cli");
+  testing::WriteTextFile(dir + "/est.csv", ChirpCsv(1));
+  const std::string out = dir + "/m.json";
+  auto r = testing::RunVsds({"identify", "--log", dir + "/est.csv", "--allow-unstable", "--out", out});
+  EXPECT_EQ(r.exit_status, 2);
+  EXPECT_NE(r.err.find("unstable models need a discrete model"), std::string::npos) << r.err;
+  r = testing::RunVsds({"identify", "--log", dir + "/est.csv", "--input", "u", "--input", "t",
+                        "--output", "y", "--time-domain", "discrete", "--allow-unstable", "--out", out});
+  EXPECT_EQ(r.exit_status, 2);
+  EXPECT_NE(r.err.find("--allow-unstable: MIMO"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(out));
 }
 
 }  // namespace

@@ -145,6 +145,60 @@ TEST(IdentifySynthetic, NarrowChirpIsFlaggedAsPoorlyDetermined) {
   EXPECT_NE(report.find("WARNING"), std::string::npos);
 }
 
+// An open-loop unstable plant (poles 1.02 and 0.7) measured in closed loop under u = r − 0.6 y
+// (closed-loop poles inside the unit circle), r white: the data a lab gets from an unstable rig.
+// With allow_unstable the refinement recovers the true poles (noise-free data: the output-error
+// optimum is the plant itself; tolerance 1e-6, the refinement's convergence tolerance on a
+// 400-sample record); without it the stable structure cannot, and the report says the data look
+// integrating or unstable.
+TEST(IdentifySynthetic, UnstablePlantInClosedLoop) {
+  const Eigen::Vector2d true_poles(1.02, 0.7);
+  const double a1 = -(true_poles[0] + true_poles[1]), a2 = true_poles[0] * true_poles[1];
+  const double b1 = 0.5, b2 = 0.2;  // y[k] = -a1 y[k-1] - a2 y[k-2] + b1 u[k-1] + b2 u[k-2]
+  constexpr int kSamples = 400;
+  constexpr double kFeedback = 0.6;
+  std::mt19937 rng(17);
+  std::normal_distribution<double> g;
+  Eigen::VectorXd u = Eigen::VectorXd::Zero(kSamples), y = Eigen::VectorXd::Zero(kSamples);
+  for (int k = 0; k < kSamples; ++k) {
+    if (k >= 2) y[k] = -a1 * y[k - 1] - a2 * y[k - 2] + b1 * u[k - 1] + b2 * u[k - 2];
+    u[k] = g(rng) - kFeedback * y[k];
+  }
+  ASSERT_LT(y.cwiseAbs().maxCoeff(), 1e3);  // the loop is stable
+  // Raw signals: removing each signal's mean would add an offset the unstable mode amplifies.
+  ingest::LogSelection raw;
+  raw.detrend = ingest::Detrend::kNone;
+  const ingest::Log log = ingest::MakeLog("unstable[est]", u, y, 1.0, raw);
+  IdentifyOptions o;
+  o.order = 2;
+  o.time_domain = TimeDomain::kDiscrete;
+  o.allow_unstable = true;
+  const IdentifyResult r = Identify({log}, o);
+  SCOPED_TRACE(r.summary.BriefReport());
+  Eigen::VectorXd poles = Poles(r.model).real();
+  std::sort(poles.data(), poles.data() + poles.size(), std::greater<double>());
+  EXPECT_NEAR(poles[0], true_poles[0], 1e-6);
+  EXPECT_NEAR(poles[1], true_poles[1], 1e-6);
+  EXPECT_GT(r.summary.estimation_percent, 99.999);
+  bool unstable_warning = false;
+  for (const auto& w : r.summary.warnings) unstable_warning |= w.find("the model is unstable") != std::string::npos;
+  EXPECT_TRUE(unstable_warning);
+
+  o.allow_unstable = false;
+  const IdentifyResult s = Identify({log}, o);
+  EXPECT_LT(Poles(s.model).cwiseAbs().maxCoeff(), 1.0);
+  EXPECT_LT(s.summary.estimation_percent, 99.0);
+  bool slow_warning = false;
+  for (const auto& w : s.summary.warnings) slow_warning |= w.find("integrating or unstable") != std::string::npos;
+  EXPECT_TRUE(slow_warning);
+
+  o.time_domain = TimeDomain::kContinuous;
+  o.allow_unstable = true;
+  std::string err;
+  EXPECT_FALSE(o.IsValid(&err));
+  EXPECT_NE(err.find("discrete"), std::string::npos);
+}
+
 // ---- DaISy real data (../shared/data/benchmarks/README.md): discrete models, Ts = 1,
 // estimate on the first part, validate on the rest. Targets of issue 3. ----
 struct RealCase {

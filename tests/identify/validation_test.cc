@@ -148,19 +148,24 @@ TEST(Validation, SlowPoleWarningAtOneHundredRecords) {
   c.C = Eigen::MatrixXd::Ones(1, 2);
   c.D = Eigen::MatrixXd::Zero(1, 1);
   EXPECT_NEAR(SlowestDecaySeconds(c), 1000.0, 1e-9);
-  EXPECT_TRUE(SlowPoleWarning(c, 10.5).empty());   // 1000 s < 100 × 10.5 s
-  EXPECT_NE(SlowPoleWarning(c, 9.9).find("integrating or unstable"), std::string::npos);  // > 990 s
+  EXPECT_TRUE(SlowPoleWarning(c, 10.5, true).empty());   // 1000 s < 100 × 10.5 s
+  EXPECT_NE(SlowPoleWarning(c, 9.9, true).find("integrating or unstable"), std::string::npos);  // > 990 s
   // Discrete: |z| = e^{-Ts/τ}; a pole on the unit circle never decays.
   StateSpaceModel d = c;
   d.time_domain = TimeDomain::kDiscrete;
   d.sample_time_s = 0.1;
   d.A = (Eigen::MatrixXd(2, 2) << std::exp(-0.1 / 250.0), 0, 0, 0.5).finished();
   EXPECT_NEAR(SlowestDecaySeconds(d), 250.0, 1e-9);
-  EXPECT_FALSE(SlowPoleWarning(d, 2.0).empty());
-  EXPECT_TRUE(SlowPoleWarning(d, 3.0).empty());
+  EXPECT_FALSE(SlowPoleWarning(d, 2.0, true).empty());
+  EXPECT_TRUE(SlowPoleWarning(d, 3.0, true).empty());
   d.A(0, 0) = 1.0;
   EXPECT_TRUE(std::isinf(SlowestDecaySeconds(d)));
-  EXPECT_FALSE(SlowPoleWarning(d, 1e6).empty());
+  EXPECT_FALSE(SlowPoleWarning(d, 1e6, true).empty());
+  // Unstable models allowed: a stable model gets no warning, an unstable one its growth.
+  EXPECT_TRUE(SlowPoleWarning(d, 1e6, false).empty());
+  d.A(0, 0) = std::exp(0.1 * 0.5);  // grows by e every 2 s
+  const std::string w = SlowPoleWarning(d, 4.0, false);
+  EXPECT_NE(w.find("unstable (a mode grows by e every 2 s, 7.39 times"), std::string::npos) << w;
 }
 
 }  // namespace

@@ -491,12 +491,12 @@ def render_gains(rows, have_vsds):
 # Identification: DaISy sets and a 200 000-sample chirp log
 # ----------------------------------------------------------------------------------------------------
 # Splits, orders and block rows of ../shared/data/benchmarks/README.md (its helper-computed baseline).
-# ballbeam: the README records that plain n4sid gives unstable models there (an open-loop unstable,
-# integrating plant measured in closed loop); its rows show what each tool does with such a plant
-# (vsds identifies stable models only), and the summary says so instead of counting them as a contest.
+# ballbeam: the README records that plain n4sid gives unstable models there: the plant is open-loop
+# unstable (integrating), measured in closed loop. A user who knows that passes --allow-unstable to
+# vsds (its structures are stable otherwise), so the row compares the same model class.
 DAISY_SETS = [
     {"name": "ballbeam", "file": "ballbeam.dat", "split": 500, "inputs": [1], "outputs": [2], "orders": [2, 3, 4],
-     "s": 15},
+     "s": 15, "vsds_args": ["--allow-unstable"]},
     {"name": "dryer", "file": "dryer.dat", "split": 500, "inputs": [1], "outputs": [2], "orders": [2, 3, 4], "s": 15},
     {"name": "robot_arm", "file": "robot_arm.dat", "split": 512, "inputs": [1], "outputs": [2], "orders": [2, 4, 6],
      "s": 20},
@@ -608,7 +608,7 @@ def ident_case(vsds, octave, have_identify, case, repeats):
               "inputs": [str(x) for x in case["oct_in"]], "outputs": [str(x) for x in case["oct_out"]],
               "sample_time": case["sample_time"] if case["format"] == "dat" else None,
               "order": case["order"], "discrete": "discrete" in va, "block_rows": case["s"],
-              "fit_d": "--fit-d" in va, "repeats": repeats})
+              "fit_d": "--fit-d" in va, "allow_unstable": "--allow-unstable" in va, "repeats": repeats})
           r["time_s"] = t["time_s"]
           r["timing"] = "in-process (vsds_peers_timer), %d runs" % t["repeats"]
           # The timed runs must be the run scored above (same options, same data).
@@ -668,7 +668,7 @@ def ident_section(vsds, octave, shared, work, repeats, notes):
           "vsds_args": sum([["--input", str(i)] for i in ds["inputs"]], []) +
                        sum([["--output", str(i)] for i in ds["outputs"]], []) +
                        ["--sample-time", "1", "--time-domain", "discrete", "--block-rows", str(ds["s"]),
-                        "--detrend", "none", "--fit-d"],
+                        "--detrend", "none", "--fit-d"] + ds.get("vsds_args", []),
       })
   # Two chirp logs of the simulated rig (vsds chirp, noise seeds 1 and 2): the first to estimate on, the
   # second to validate on, each 200 000 samples covering the whole sweep (splitting one log sweep in
@@ -984,32 +984,32 @@ def summarize(ric, gains, ident, step):
     if r["uncovered"] >= 0.10:
       reasons.append("%.0f %% of that validation input's power is where the estimation input is < 1 %% of its "
                      "peak: extrapolation" % (100 * r["uncovered"]))
+    v, o = r["tools"]["vsds"], r["tools"]["Octave n4sid"]
+    if min(a - b for a, b in zip(v["est_fit"], o["est_fit"])) >= 0:
+      reasons.append("vsds fits the estimation part better, %s %% against %s %%" % (
+          "/".join("%.1f" % x for x in v["est_fit"]), "/".join("%.1f" % x for x in o["est_fit"])))
+    if not o.get("stable", True):
+      reasons.append("an open-loop unstable plant in closed loop: both models unstable" if not v.get("stable", True)
+                     else "n4sid's model is unstable, vsds's stable")
     return "; ".join(reasons) or "no data property explains it"
   have = [r for r in ident if r["tools"].get("vsds") and "val_fit" in r["tools"]["vsds"]
           and not r["case"].get("reuse_vsds")]
   if not any(r["tools"].get("vsds") is not None for r in ident):
     rows.append(["Identification validation fit and time", NOT_AVAILABLE, "", ""])
   else:
-    stable = [r for r in have if "val_fit" in r["tools"]["Octave n4sid"] and r["tools"]["Octave n4sid"]["stable"]]
-    unstable = [r for r in have if "val_fit" in r["tools"]["Octave n4sid"] and not r["tools"]["Octave n4sid"]["stable"]]
     better = [r for r in have if "val_fit" in r["tools"]["Octave n4sid"] and
               min(a - b for a, b in zip(r["tools"]["vsds"]["val_fit"], r["tools"]["Octave n4sid"]["val_fit"])) >= 0]
     ratios = [r["tools"]["Octave n4sid"]["time_s"] / r["tools"]["vsds"]["time_s"] for r in have
               if r["tools"]["vsds"].get("time_s") and "time_s" in r["tools"]["Octave n4sid"]]
     rows.append(["Identification (%d dataset/order rows): validation fit vs Octave n4sid at the same order" %
                  len([r for r in ident if not r["case"].get("reuse_vsds")]),
-                 "ran on %d; fit ≥ n4sid's on %d of the %d rows where n4sid's model is stable%s%s; "
-                 "time n4sid÷vsds median %s" % (
-                     len(have), len([r for r in better if r in stable]), len(stable), "".join(
-                         "; below it on %s n=%d (%s)" % (r["case"]["name"], r["case"]["order"], below_reason(r))
-                         for r in stable if r not in better),
-                     ("; on the %d rows where n4sid's model is unstable (%s: the plant is), simulation fit is "
-                      "no like-for-like comparison: vsds's models are stable by construction and validate at "
-                      "%s %%, n4sid's unstable ones at %s %%" % (
-                          len(unstable), ", ".join(sorted({r["case"]["name"] for r in unstable})),
-                          "/".join("%.0f" % r["tools"]["vsds"]["val_fit"][0] for r in unstable),
-                          "/".join("%.0f" % r["tools"]["Octave n4sid"]["val_fit"][0] for r in unstable)))
-                     if unstable else "",
+                 "ran on %d; fit ≥ n4sid's on %d%s; time n4sid÷vsds median %s" % (
+                     len(have), len(better), "".join(
+                         "; below it on %s n=%d by %.1f (%s)" % (
+                             r["case"]["name"], r["case"]["order"],
+                             r["tools"]["Octave n4sid"]["val_fit"][0] - r["tools"]["vsds"]["val_fit"][0],
+                             below_reason(r))
+                         for r in have if r not in better and "val_fit" in r["tools"]["Octave n4sid"]),
                      "%.2g" % statistics.median(ratios) if ratios else "—"),
                  "n4sid and moesp rows in the table below", "no subspace identification in SciPy"])
   # step
