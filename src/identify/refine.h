@@ -84,6 +84,17 @@ RefineResult Refine(const ModelStructure& s, const Eigen::VectorXd& theta0,
 Eigen::VectorXd SimulateStructure(const ModelStructure& s, const Eigen::VectorXd& theta,
                                   const Eigen::VectorXd& x0, const Eigen::VectorXd& u);
 
+// The simulated output of SimulateStructure and its exact derivatives with respect to θ (N × p)
+// and x0 (N × n), from the sensitivity recursion the refinement's Jacobian uses (one segment).
+struct StructureSensitivity {
+  Eigen::VectorXd y;
+  Eigen::MatrixXd d_theta, d_x0;
+};
+StructureSensitivity SimulateStructureSensitivity(const ModelStructure& s,
+                                                  const Eigen::VectorXd& theta,
+                                                  const Eigen::VectorXd& x0,
+                                                  const Eigen::VectorXd& u);
+
 // u delayed by `samples` whole samples, zeros before the start: v[k] = u[k − samples].
 Eigen::VectorXd ShiftInput(const Eigen::VectorXd& u, int samples);
 

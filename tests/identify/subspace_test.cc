@@ -9,6 +9,7 @@
 #include "common/error.h"
 #include "common/linear_systems.h"
 #include "identify/model_structure.h"
+#include "identify/refine.h"
 #include "identify/subspace.h"
 #include "ingest/log.h"
 #include "testing/test_paths.h"
@@ -205,6 +206,83 @@ TEST(ModelStructure, DiscretizationDerivativesMatchFiniteDifferences) {
     // Central differences with h = 1e-6 are accurate to ~1e-9 relative on O(1) entries.
     EXPECT_LT((fdA - dm.dAd[k]).norm(), 1e-7 * (1 + dm.dAd[k].norm())) << k;
     EXPECT_LT((fdB - dm.dBd[k]).norm(), 1e-7 * (1 + dm.dBd[k].norm())) << k;
+  }
+}
+
+// The refinement's sensitivity recursion (the sparse one: output rows from the structure's zero
+// pattern, x0 columns, the fractional-delay input, the widened unstable bound) against central
+// differences of SimulateStructure. Step 1e-6 on O(1) parameters: truncation ~1e-12 times the
+// third derivative, rounding ~1e-10 of |y|; each column must agree to 1e-6 of its norm (a wrong
+// or missing term is O(1) off).
+void ExpectSensitivitiesMatch(ModelStructure s, const StateSpaceModel& truth) {
+  std::mt19937 rng(23);
+  std::normal_distribution<double> g;
+  const int n_samples = 300;
+  Eigen::VectorXd u(n_samples);
+  for (int k = 0; k < n_samples; ++k) u[k] = g(rng);
+  bool stabilized = false;
+  Eigen::VectorXd theta = ParametersFromModel(&s, truth, &stabilized);
+  ASSERT_FALSE(stabilized);
+  if (s.fit_delay) theta[s.delay_param_index()] = 0.4;
+  const Eigen::VectorXd x0 = Eigen::VectorXd::LinSpaced(s.order, 0.3, -0.2);
+  const StructureSensitivity sens = SimulateStructureSensitivity(s, theta, x0, u);
+  EXPECT_LT((sens.y - SimulateStructure(s, theta, x0, u)).norm(), 1e-12 * sens.y.norm());
+  constexpr double kStep = 1e-6;
+  for (Eigen::Index k = 0; k < theta.size(); ++k) {
+    Eigen::VectorXd tp = theta, tm = theta;
+    tp[k] += kStep;
+    tm[k] -= kStep;
+    const Eigen::VectorXd fd =
+        (SimulateStructure(s, tp, x0, u) - SimulateStructure(s, tm, x0, u)) / (2 * kStep);
+    EXPECT_LT((fd - sens.d_theta.col(k)).norm(), 1e-6 * (1e-3 + fd.norm())) << "theta " << k;
+  }
+  for (int j = 0; j < s.order; ++j) {
+    Eigen::VectorXd xp = x0, xm = x0;
+    xp[j] += kStep;
+    xm[j] -= kStep;
+    const Eigen::VectorXd fd =
+        (SimulateStructure(s, theta, xp, u) - SimulateStructure(s, theta, xm, u)) / (2 * kStep);
+    EXPECT_LT((fd - sens.d_x0.col(j)).norm(), 1e-6 * (1e-3 + fd.norm())) << "x0 " << j;
+  }
+}
+
+TEST(Refine, SensitivitiesMatchCentralDifferences) {
+  StateSpaceModel d;  // discrete, order 4, with D: the companion structure's sparse path
+  d.time_domain = TimeDomain::kDiscrete;
+  d.sample_time_s = 1.0;
+  d.A = Eigen::MatrixXd::Zero(4, 4);
+  d.A(0, 0) = 0.7; d.A(0, 1) = 0.4; d.A(1, 0) = -0.4; d.A(1, 1) = 0.7; d.A(2, 2) = 0.5; d.A(3, 3) = -0.3;
+  d.B = (Eigen::MatrixXd(4, 1) << 1, 0.5, -1, 0.3).finished();
+  d.C = (Eigen::MatrixXd(1, 4) << 1, -0.5, 0.8, 0.2).finished();
+  d.D = (Eigen::MatrixXd(1, 1) << 0.1).finished();
+  ModelStructure sd;
+  sd.time_domain = TimeDomain::kDiscrete;
+  sd.order = 4;
+  sd.fit_d = true;
+  {
+    SCOPED_TRACE("discrete");
+    ExpectSensitivitiesMatch(sd, d);
+  }
+  {
+    SCOPED_TRACE("discrete, whole-sample delay, unstable bound");
+    sd.delay_samples = 2;
+    sd.max_pole_radius = 1.05;
+    d.A(3, 3) = 1.02;
+    ExpectSensitivitiesMatch(sd, d);
+  }
+  StateSpaceModel c;  // continuous, order 2, estimated fractional input delay (dense ZOH, Bd1)
+  c.A = (Eigen::MatrixXd(2, 2) << -8.791, 364, -273.8, -165.9).finished();
+  c.B = (Eigen::MatrixXd(2, 1) << 45.5, 29.19).finished();
+  c.C = (Eigen::MatrixXd(1, 2) << 25.53, 3.903).finished();
+  c.D = Eigen::MatrixXd::Zero(1, 1);
+  ModelStructure sc;
+  sc.order = 2;
+  sc.sample_time_s = 1e-3;
+  sc.delay_samples = 1;
+  sc.fit_delay = true;
+  {
+    SCOPED_TRACE("continuous, fitted delay");
+    ExpectSensitivitiesMatch(sc, c);
   }
 }
 
