@@ -130,6 +130,58 @@ void BM_IdentifyMimo2x2Order4(benchmark::State& state) {
 }
 BENCHMARK(BM_IdentifyMimo2x2Order4)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
 
+// A DaISy-sized discrete SISO record: 600 samples of a lightly damped order-8 system (modes at
+// 0.05, 0.07, 0.13 and 0.3 cycles/sample) driven by low-passed noise, 2 % output noise; order 8
+// with D, end to end through Identify (five subspace starts, short refinements, the full
+// refinement with covariance, validation on a second record). The discrete companion structure
+// is where the sparse sensitivity recursion pays: 66 ms before it, 29-41 ms after (two binaries
+// back to back on this machine, --benchmark_min_time=2; the spread is run to run).
+void BM_IdentifyDiscreteOrder8_600(benchmark::State& state) {
+  static const auto logs = [] {
+    const double f[4] = {0.05, 0.07, 0.13, 0.3}, r[4] = {0.98, 0.97, 0.95, 0.8};
+    StateSpaceModel m;
+    m.time_domain = TimeDomain::kDiscrete;
+    m.sample_time_s = 1.0;
+    m.A = Eigen::MatrixXd::Zero(8, 8);
+    for (int i = 0; i < 4; ++i) {
+      const double c = r[i] * std::cos(2 * M_PI * f[i]), sn = r[i] * std::sin(2 * M_PI * f[i]);
+      m.A(2 * i, 2 * i) = c;
+      m.A(2 * i, 2 * i + 1) = sn;
+      m.A(2 * i + 1, 2 * i) = -sn;
+      m.A(2 * i + 1, 2 * i + 1) = c;
+    }
+    m.B = Eigen::MatrixXd::Ones(8, 1);
+    m.C = (Eigen::MatrixXd(1, 8) << 1, 0.2, -0.5, 0.3, 0.8, -0.1, 0.4, 0.6).finished();
+    m.D = (Eigen::MatrixXd(1, 1) << 0.05).finished();
+    std::mt19937 rng(8);
+    std::normal_distribution<double> g;
+    std::vector<ingest::Log> out;
+    for (int rec = 0; rec < 2; ++rec) {
+      Eigen::MatrixXd u(600, 1);
+      double lp = 0;
+      for (int k = 0; k < 600; ++k) u(k, 0) = lp = 0.8 * lp + g(rng);
+      Eigen::VectorXd y = SimulateDiscrete(m.A, m.B, m.C, m.D, Eigen::VectorXd::Zero(8), u).col(0);
+      const double sigma = 0.02 * std::sqrt((y.array() - y.mean()).square().mean());
+      for (Eigen::Index k = 0; k < y.size(); ++k) y[k] += sigma * g(rng);
+      out.push_back(ingest::MakeLog(rec == 0 ? "est" : "val", u.col(0), y, 1.0));
+    }
+    return out;
+  }();
+  identify::IdentifyOptions o;
+  o.order = 8;
+  o.time_domain = TimeDomain::kDiscrete;
+  o.fit_d = true;
+  double fit = 0, ref = 0;
+  for (auto _ : state) {
+    const identify::IdentifyResult r = identify::Identify({logs[0]}, o, {logs[1]});
+    fit = r.summary.validation_percent;
+    ref = r.summary.refinement_seconds;
+  }
+  state.counters["val_fit_pct"] = fit;
+  state.counters["last_refine_s"] = ref;
+}
+BENCHMARK(BM_IdentifyDiscreteOrder8_600)->Unit(benchmark::kMillisecond);
+
 // The subspace step alone (decimated data, as inside Identify).
 void BM_Subspace200k(benchmark::State& state) {
   const Data& d = Chirp200k();
