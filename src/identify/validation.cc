@@ -132,9 +132,9 @@ std::string SlowPoleWarning(const StateSpaceModel& model, double record_s, bool 
   if (!(tau > kSlowPoleRecordMultiple * record_s)) return "";
   std::snprintf(buf, sizeof buf,
                 "a pole decays with time constant %.3g s, %.0f times the longest estimation record "
-                "(%.3g s): these data cannot tell it from an integrating or unstable mode. vsds fits "
-                "stable models only, so an integrating or unstable plant comes out as its best stable "
-                "approximation",
+                "(%.3g s): these data cannot tell it from an integrating or unstable mode. The model "
+                "structure is stable, so an integrating or unstable plant comes out as its best "
+                "stable approximation (discrete SISO models: --allow-unstable fits it as it is)",
                 tau, tau / record_s, record_s);
   return buf;
 }
