@@ -441,23 +441,12 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
       sum.validation_percent = f.fit_percent;
     }
   }
-  {
-    std::vector<Eigen::MatrixXd> est_u, val_u;
-    for (const auto& l : logs) est_u.emplace_back(l.u);
-    for (const auto& v : validation) val_u.emplace_back(v.u);
-    CheckValidationCoverage(est_u, val_u, ts, {o.input.name}, &sum);
-  }
+  CheckDataAgainstModel(logs, validation, ts, {o.input.name}, c.model, !o.allow_unstable, &sum);
   PoleStatistics(s, theta, sum.refinement.theta_covariance, sum.refinement.covariance_ok, &sum);
   sum.frequency = CompareFrequencyResponse(logs.front().u, logs.front().y, ts, c.model,
                                            o.frequency_points);
 
   // Warnings: what the user must not overlook.
-  {
-    double longest_s = 0;
-    for (const auto& l : logs) longest_s = std::max(longest_s, l.num_samples() * ts);
-    const std::string w = SlowPoleWarning(c.model, longest_s, !o.allow_unstable);
-    if (!w.empty()) sum.warnings.push_back(w);
-  }
   const std::vector<double> pole_f = PoleFrequenciesHz(c.model);
   for (size_t i = 0; i < pole_f.size(); ++i) {
     // An octave of margin: a pole an octave beyond the excited band still shapes the response

@@ -19,6 +19,7 @@
 //   identify::IdentifyResult r = identify::Identify(logs, options);
 //   SaveModel("plunge.json", r.model);  std::cout << r.summary.BriefReport();
 #include <Eigen/Dense>
+#include <algorithm>
 #include <limits>
 #include <string>
 #include <vector>
@@ -223,6 +224,26 @@ struct IdentifyResult {
 void CheckValidationCoverage(const std::vector<Eigen::MatrixXd>& est_u,
                              const std::vector<Eigen::MatrixXd>& val_u, double sample_time_s,
                              const std::vector<std::string>& input_names, IdentifySummary* sum);
+
+// The data checks the SISO (ingest::Log) and MIMO (MimoLog) paths share: each validation record's
+// coverage (CheckValidationCoverage) and the slow-pole / unstable-model warning of `model`
+// against the longest estimation record (validation.h SlowPoleWarning).
+template <typename LogT>
+void CheckDataAgainstModel(const std::vector<LogT>& logs, const std::vector<LogT>& validation,
+                           double sample_time_s, const std::vector<std::string>& input_names,
+                           const StateSpaceModel& model, bool stable_structure,
+                           IdentifySummary* sum) {
+  std::vector<Eigen::MatrixXd> est_u, val_u;
+  double longest_s = 0;
+  for (const auto& l : logs) {
+    est_u.emplace_back(l.u);
+    longest_s = std::max(longest_s, l.num_samples() * sample_time_s);
+  }
+  for (const auto& v : validation) val_u.emplace_back(v.u);
+  CheckValidationCoverage(est_u, val_u, sample_time_s, input_names, sum);
+  const std::string w = SlowPoleWarning(model, longest_s, stable_structure);
+  if (!w.empty()) sum->warnings.push_back(w);
+}
 
 // Identifies one model from the estimation logs (several experiments of one plant, same sample
 // time) and validates it on `validation` (may be empty). Throws InputError for inconsistent data

@@ -429,18 +429,7 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
       sum.validation_percent = f.fit_percent;
     }
   }
-  {
-    std::vector<Eigen::MatrixXd> est_u, val_u;
-    for (const auto& l : logs) est_u.push_back(l.u);
-    for (const auto& v : validation) val_u.push_back(v.u);
-    CheckValidationCoverage(est_u, val_u, ts, logs.front().input_names, &sum);
-  }
-  {
-    double longest_s = 0;
-    for (const auto& l : logs) longest_s = std::max(longest_s, l.num_samples() * ts);
-    const std::string w = SlowPoleWarning(c.model, longest_s, true);
-    if (!w.empty()) sum.warnings.push_back(w);
-  }
+  CheckDataAgainstModel(logs, validation, ts, logs.front().input_names, c.model, true, &sum);
   MimoRefineResult stats = sum.mimo_refinement;
   stats.A = A;
   stats.B = B;
