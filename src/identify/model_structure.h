@@ -197,8 +197,10 @@ DiscretizedModel Discretize(const ModelStructure& s, const double* theta);
 StateSpaceModel ModelFor(const ModelStructure& s, const Eigen::VectorXd& theta);
 
 // θ of the structure whose transfer function matches `model` (which must have the structure's
-// time domain and order). Unstable poles are first reflected into the stable region (a note is
-// set in *stabilized) because the structure only represents stable models. For continuous
+// time domain and order). Poles the structure cannot represent are first moved inside it (a note
+// is set in *stabilized): unstable ones are reflected into the stable region (the continuous
+// structure and the default discrete bound), and any pole beyond the discrete bound
+// max_pole_radius is scaled to just inside it. For continuous
 // structures this also sets s->time_scale_rad_s from the model's poles. With s->fit_delay the
 // delay parameter starts at s->delay_fraction (the model's own input_delay_s is not used: the
 // structure's delay is what the data were shifted by).
