@@ -45,8 +45,12 @@ double Seconds(std::chrono::steady_clock::time_point t0) {
 // The zero pattern of a discretization, which the sensitivity recursion skips: the discrete
 // companion structure's Ad has 2n − 1 nonzeros of n², its numerator and feedthrough parameters do
 // not enter Ad, Bd or Bd1, and ∂Ad/∂θ of a denominator parameter lives in the first row. That
-// takes the recursion from O(n²·p) to O(n²) per sample there (flutter, order 8: 6x), while a
-// continuous structure's dense ZOH matrices see the same work as a dense loop.
+// takes the recursion from O(n²·p) to O(n²) per sample there (measured end to end: DaISy flutter
+// order 8, 142 → 53 ms; identify_bench BM_IdentifyDiscreteOrder8_600, 66 → 29-41 ms), while a
+// continuous structure's dense ZOH matrices see the same work as a dense loop. The pattern is
+// recomputed for every θ, and S restarts at zero in every evaluation, so a parameter whose
+// derivatives vanish at this θ has a zero sensitivity over the whole evaluation: skipping it is
+// exact.
 struct Sparsity {
   std::vector<int> row_begin, a_col;  // CSR of Ad (row i: entries row_begin[i]..row_begin[i+1])
   std::vector<double> a_value;
@@ -79,7 +83,9 @@ Sparsity ComputeSparsity(const DiscretizedModel& dm) {
     std::vector<Sparsity::Entry> entries;
     for (Eigen::Index i = 0; i < n; ++i) {
       for (Eigen::Index j = 0; j < n; ++j) {
-        if (dm.dAd[k](i, j) != 0.0) entries.push_back({static_cast<int>(i), static_cast<int>(j), dm.dAd[k](i, j)});
+        if (dm.dAd[k](i, j) != 0.0) {
+          entries.push_back({static_cast<int>(i), static_cast<int>(j), dm.dAd[k](i, j)});
+        }
       }
     }
     sp.dA.push_back(std::move(entries));

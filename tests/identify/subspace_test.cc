@@ -227,22 +227,23 @@ void ExpectSensitivitiesMatch(ModelStructure s, const StateSpaceModel& truth) {
   const Eigen::VectorXd x0 = Eigen::VectorXd::LinSpaced(s.order, 0.3, -0.2);
   const StructureSensitivity sens = SimulateStructureSensitivity(s, theta, x0, u);
   EXPECT_LT((sens.y - SimulateStructure(s, theta, x0, u)).norm(), 1e-12 * sens.y.norm());
+  // Central differences over z = [θ; x0] against the analytic [∂y/∂θ  ∂y/∂x0].
+  const Eigen::Index p = theta.size();
+  Eigen::VectorXd z(p + s.order);
+  z << theta, x0;
+  Eigen::MatrixXd J(n_samples, z.size());
+  J << sens.d_theta, sens.d_x0;
+  const auto simulate = [&](const Eigen::VectorXd& v) {
+    return SimulateStructure(s, v.head(p), v.tail(s.order), u);
+  };
   constexpr double kStep = 1e-6;
-  for (Eigen::Index k = 0; k < theta.size(); ++k) {
-    Eigen::VectorXd tp = theta, tm = theta;
-    tp[k] += kStep;
-    tm[k] -= kStep;
-    const Eigen::VectorXd fd =
-        (SimulateStructure(s, tp, x0, u) - SimulateStructure(s, tm, x0, u)) / (2 * kStep);
-    EXPECT_LT((fd - sens.d_theta.col(k)).norm(), 1e-6 * (1e-3 + fd.norm())) << "theta " << k;
-  }
-  for (int j = 0; j < s.order; ++j) {
-    Eigen::VectorXd xp = x0, xm = x0;
-    xp[j] += kStep;
-    xm[j] -= kStep;
-    const Eigen::VectorXd fd =
-        (SimulateStructure(s, theta, xp, u) - SimulateStructure(s, theta, xm, u)) / (2 * kStep);
-    EXPECT_LT((fd - sens.d_x0.col(j)).norm(), 1e-6 * (1e-3 + fd.norm())) << "x0 " << j;
+  for (Eigen::Index k = 0; k < z.size(); ++k) {
+    Eigen::VectorXd zp = z, zm = z;
+    zp[k] += kStep;
+    zm[k] -= kStep;
+    const Eigen::VectorXd fd = (simulate(zp) - simulate(zm)) / (2 * kStep);
+    EXPECT_LT((fd - J.col(k)).norm(), 1e-6 * (1e-3 + fd.norm()))
+        << (k < p ? "theta " : "x0 ") << (k < p ? k : k - p);
   }
 }
 
