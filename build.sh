@@ -15,6 +15,7 @@ PACKAGES=(
   nlohmann-json3-dev libcli11-dev libmatio-dev liblapacke-dev libssl-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev libcomedi-dev
   python3 python3-matplotlib
+  clang-format
 )
 
 missing=()
@@ -34,6 +35,13 @@ if [ ${#missing[@]} -gt 0 ]; then
   apt-get update -qq
   apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 fi
+
+# The C++ sources clang-format checks (bash build.sh test) and rewrites (bash build.sh format).
+cxx_sources() {
+  local dirs=()
+  for d in src apps tests python; do [ -d "$d" ] && dirs+=("$d"); done
+  find "${dirs[@]}" \( -name '*.cc' -o -name '*.h' \) -print0
+}
 
 JOBS=${VSDS_JOBS:-2}
 mkdir -p build
@@ -58,15 +66,24 @@ case "${1:-demo}" in
     ./build/bin/vsds demo --out reports/demo
     ;;
   test)
+    # The tree is kept clang-formatted (.clang-format, Google style); an unformatted file fails here.
+    if ! cxx_sources | xargs -0 clang-format --dry-run -Werror 2>build/format.log; then
+      head -n 40 build/format.log >&2
+      echo "vsds: files not clang-formatted (run: bash build.sh format)" >&2
+      exit 1
+    fi
     ctest --test-dir build --output-on-failure -j"$JOBS"
     ;;
   build)
+    ;;
+  format)
+    cxx_sources | xargs -0 clang-format -i
     ;;
   bench)
     cmake --build build --target bench
     ;;
   *)
-    echo "usage: bash build.sh [demo|test|build|bench]" >&2
+    echo "usage: bash build.sh [demo|test|build|bench|format]" >&2
     exit 2
     ;;
 esac

@@ -31,9 +31,8 @@ void AddDemoCommand(CLI::App& app, const char* name, const char* purpose) {
   sub->add_option("--python", opts->python, "Python with matplotlib for the figures")
       ->capture_default_str();
   sub->callback([opts]() {
-    const demo::DemoSummary s = demo::RunDemo(*opts, [](const std::string& line) {
-      std::cout << line << std::endl;
-    });
+    const demo::DemoSummary s =
+        demo::RunDemo(*opts, [](const std::string& line) { std::cout << line << std::endl; });
     std::cout << s.BriefReport() << std::endl;
   });
 }

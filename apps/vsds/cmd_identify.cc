@@ -1,7 +1,7 @@
 // vsds identify: chirp logs → vsds.model/1 (interfaces.md "vsds identify").
 #include <cstdio>
-#include <limits>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -132,7 +132,8 @@ void Run(const IdentifyArgs& a) {
                         const char* what) {
     if (u.size() != 1 && u.size() != channels) {
       throw InputError(std::string(flag) + ": given " + std::to_string(u.size()) + " times for " +
-                       std::to_string(channels) + " " + what + " (give it once for all, or once "
+                       std::to_string(channels) + " " + what +
+                       " (give it once for all, or once "
                        "per channel in the order of the channels)");
     }
     return [u](size_t i) { return u.size() == 1 ? u[0] : u[i]; };
@@ -144,7 +145,8 @@ void Run(const IdentifyArgs& a) {
   const bool mimo = a.inputs.size() > 1 || a.outputs.size() > 1;
   if (mimo) {
     for (size_t i = 0; i < a.inputs.size(); ++i) o.inputs.push_back({a.inputs[i], input_unit(i)});
-    for (size_t i = 0; i < a.outputs.size(); ++i) o.outputs.push_back({a.outputs[i], output_unit(i)});
+    for (size_t i = 0; i < a.outputs.size(); ++i)
+      o.outputs.push_back({a.outputs[i], output_unit(i)});
     if (a.shooting == "multiple") {
       throw InputError("--shooting multiple: MIMO identification uses single shooting only");
     }
@@ -166,7 +168,8 @@ void Run(const IdentifyArgs& a) {
   identify::IdentifyResult r;
   if (mimo) {
     std::vector<identify::MimoLog> logs, validation;
-    for (const auto& path : a.logs) logs.push_back(identify::LoadMimoLog(path, sel, a.inputs, a.outputs));
+    for (const auto& path : a.logs)
+      logs.push_back(identify::LoadMimoLog(path, sel, a.inputs, a.outputs));
     for (const auto& path : a.validate) {
       validation.push_back(identify::LoadMimoLog(path, vsel, a.inputs, a.outputs));
     }
@@ -193,8 +196,9 @@ void AddIdentify(CLI::App& app, const char* name, const char* purpose) {
       "discrete --order 3 --out dryer.json\n"
       "  vsds identify --log cd.dat --input 1 --input 2 --output 3 --output 4 --sample-time 1 "
       "--time-domain discrete --order 4 --out cd.json   (MIMO: fit per output)");
-  sub->add_option("--log", args->logs, "Estimation log (CSV, headerless .dat, .mat); repeat for "
-                                       "several experiments of one plant")
+  sub->add_option("--log", args->logs,
+                  "Estimation log (CSV, headerless .dat, .mat); repeat for "
+                  "several experiments of one plant")
       ->required();
   sub->add_option("--input", args->inputs,
                   "Input column: name, or 1-based index for headerless files; repeat for several "
@@ -206,27 +210,35 @@ void AddIdentify(CLI::App& app, const char* name, const char* purpose) {
   sub->add_option("--time", args->time, "Time column (seconds)")->capture_default_str();
   sub->add_option("--sample-time", args->sample_time_s,
                   "Sample time in seconds (required without a time column)");
-  sub->add_option("--order", args->order, "Model order 1..8, or 'auto' (tries 1..4)")->capture_default_str();
-  sub->add_option("--time-domain", args->time_domain, "continuous or discrete")->capture_default_str();
+  sub->add_option("--order", args->order, "Model order 1..8, or 'auto' (tries 1..4)")
+      ->capture_default_str();
+  sub->add_option("--time-domain", args->time_domain, "continuous or discrete")
+      ->capture_default_str();
   sub->add_option("--validate", args->validate, "Validation log; repeatable");
-  sub->add_option("--name", args->name, "Model name written into the model file")->capture_default_str();
+  sub->add_option("--name", args->name, "Model name written into the model file")
+      ->capture_default_str();
   sub->add_option("--out", args->out, "Model file to write (vsds.model/1)")->required();
-  sub->add_flag("--verbose", args->verbose, "Full report (per-log tests, frequency response, Ceres)");
-  sub->add_option("--detrend", args->detrend, "none, mean or linear (applied to each log)")->capture_default_str();
-  sub->add_option("--decimate", args->decimate, "Anti-aliased decimation factor")->capture_default_str();
+  sub->add_flag("--verbose", args->verbose,
+                "Full report (per-log tests, frequency response, Ceres)");
+  sub->add_option("--detrend", args->detrend, "none, mean or linear (applied to each log)")
+      ->capture_default_str();
+  sub->add_option("--decimate", args->decimate, "Anti-aliased decimation factor")
+      ->capture_default_str();
   sub->add_option("--start", args->start_s, "Use samples from this time on (s)");
   sub->add_option("--end", args->end_s, "Use samples up to this time (s)");
   sub->add_option("--validate-start", args->validate_start_s,
                   "Validation logs: use samples from this time on (s); with --end on the same "
                   "file this splits one record into estimation and validation parts");
-  sub->add_option("--validate-end", args->validate_end_s, "Validation logs: use samples up to this time (s)");
+  sub->add_option("--validate-end", args->validate_end_s,
+                  "Validation logs: use samples up to this time (s)");
   sub->add_option("--sampling-tolerance", args->sampling_tolerance,
                   "Largest accepted time-stamp deviation from the uniform grid, in samples")
       ->capture_default_str();
   sub->add_flag("--fit-d", args->fit_d, "Estimate a feedthrough D (default D = 0)");
-  sub->add_flag("--allow-unstable", args->allow_unstable,
-                "Discrete SISO models: admit unstable poles (open-loop unstable or integrating plants "
-                "measured in closed loop; default: stable models only)");
+  sub->add_flag(
+      "--allow-unstable", args->allow_unstable,
+      "Discrete SISO models: admit unstable poles (open-loop unstable or integrating plants "
+      "measured in closed loop; default: stable models only)");
   sub->add_option("--shooting", args->shooting, "auto, single or multiple")->capture_default_str();
   sub->add_option("--segment-samples", args->segment_samples, "Multiple-shooting segment length")
       ->capture_default_str();

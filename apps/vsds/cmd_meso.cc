@@ -85,7 +85,8 @@ void AddMeso(CLI::App& app, const char* name, const char* purpose) {
 
   // ---- tune ----
   CLI::App* tune = meso->add_subcommand(
-      "tune", "Choose p1, p2, p3 with NLopt (global CRS2/DIRECT, then COBYLA) and write vsds.meso/1");
+      "tune",
+      "Choose p1, p2, p3 with NLopt (global CRS2/DIRECT, then COBYLA) and write vsds.meso/1");
   auto rig = std::make_shared<RigFlags>();
   auto topt = std::make_shared<observer_tuning::MesoTuneOptions>();
   auto out = std::make_shared<std::string>();
@@ -95,22 +96,27 @@ void AddMeso(CLI::App& app, const char* name, const char* purpose) {
   tune->add_option("--seed", *seed, "Seed of the global stage (CRS2) and of the encoder noise")
       ->capture_default_str();
   tune->add_option("--max-phase-lag-deg", topt->max_phase_lag_deg,
-                   "Bound on the velocity phase lag at 2-3 Hz")->capture_default_str();
+                   "Bound on the velocity phase lag at 2-3 Hz")
+      ->capture_default_str();
   tune->add_option("--max-standstill-noise-counts-per-s", topt->max_standstill_noise_counts_per_s,
-                   "Bound on the RMS velocity at standstill, counts/s")->capture_default_str();
+                   "Bound on the RMS velocity at standstill, counts/s")
+      ->capture_default_str();
   tune->add_option("--min-decay-rate-rad-s", topt->min_decay_rate_rad_s,
-                   "Minimum decay rate of the slowest observer pole")->capture_default_str();
+                   "Minimum decay rate of the slowest observer pole")
+      ->capture_default_str();
   auto with_ref = std::make_shared<bool>(false);
-  tune->add_flag("--no-worse-than-reference", *with_ref,
-                 "Require every tuning motion to score at least as well as with the source's "
-                 "hand-tuned gains (90/20000/80000); needs a phase-lag bound of ~4.5 deg and a decay "
-                 "bound of ~1 rad/s with the default encoder");
+  tune->add_flag(
+      "--no-worse-than-reference", *with_ref,
+      "Require every tuning motion to score at least as well as with the source's "
+      "hand-tuned gains (90/20000/80000); needs a phase-lag bound of ~4.5 deg and a decay "
+      "bound of ~1 rad/s with the default encoder");
   tune->add_option("--global-evaluations", topt->global_evaluations, "Budget of the global stage")
       ->capture_default_str();
   tune->add_option("--local-evaluations", topt->local_evaluations, "Budget of the local polish")
       ->capture_default_str();
   tune->add_option("--global-algorithm", *global, "crs2 or direct")
-      ->check(CLI::IsMember({"crs2", "direct"}))->capture_default_str();
+      ->check(CLI::IsMember({"crs2", "direct"}))
+      ->capture_default_str();
   tune->add_option("--out", *out, "Output vsds.meso/1 file")->required();
   tune->callback([=]() {
     observer_tuning::MesoTuneOptions o = *topt;
@@ -128,14 +134,15 @@ void AddMeso(CLI::App& app, const char* name, const char* purpose) {
     file.metrics = s.MetricsJson(o);
     file.metrics["comparison"] = cmp.ToJson();
     observer::SaveMesoFile(*out, file);
-    std::cout << s.FullReport() << "\n" << Header(set.options()) << cmp.Table()
-              << "wrote " << *out << "\n";
+    std::cout << s.FullReport() << "\n"
+              << Header(set.options()) << cmp.Table() << "wrote " << *out << "\n";
   });
 
   // ---- evaluate ----
   CLI::App* eval = meso->add_subcommand(
-      "evaluate", "Compare a MESO with the hand-tuned gains, the best filtered derivative and the "
-                  "best linear ESO on the built-in test motions");
+      "evaluate",
+      "Compare a MESO with the hand-tuned gains, the best filtered derivative and the "
+      "best linear ESO on the built-in test motions");
   auto erig = std::make_shared<RigFlags>();
   auto file = std::make_shared<std::string>();
   auto p = std::make_shared<observer::MesoParams>();

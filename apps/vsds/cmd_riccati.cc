@@ -21,8 +21,8 @@ struct RiccatiArgs {
 void AddRiccati(CLI::App& app, const char* name, const char* purpose) {
   auto args = std::make_shared<RiccatiArgs>();
   CLI::App* sub = app.add_subcommand(name, purpose);
-  sub->add_option("--problem", args->problem,
-                  "Problem JSON: {A, Q, B, R[, S]} or {A, G, Q}")->required();
+  sub->add_option("--problem", args->problem, "Problem JSON: {A, Q, B, R[, S]} or {A, G, Q}")
+      ->required();
   sub->add_flag("--discrete", args->discrete, "Solve the DARE instead of the CARE");
   sub->add_flag("--no-balance", args->no_balance, "Skip the scaling step (for experiments)");
   sub->add_flag("--require-detectable", args->require_detectable,

@@ -36,10 +36,14 @@ void AddRigServerCommand(CLI::App& app, const char* name, const char* purpose) {
   auto a = std::make_shared<RigServerArgs>();
   CLI::App* sub = app.add_subcommand(name, purpose);
   sub->add_option("--scenario", a->scenario_path, "Scenario (vsds.scenario/1)")->required();
-  sub->add_option("--rig-params", a->rig_params_path, "Rig parameters (vsds.rig/1); default: data/rig/default.json");
-  sub->add_option("--bind", a->bind, "Address to bind (loopback unless you mean it)")->capture_default_str();
-  sub->add_option("--port", a->port, "UDP port (0 = any free port, printed)")->capture_default_str();
-  sub->add_option("--rate-hz", a->rate_hz, "Loop rate the served rig steps at")->capture_default_str();
+  sub->add_option("--rig-params", a->rig_params_path,
+                  "Rig parameters (vsds.rig/1); default: data/rig/default.json");
+  sub->add_option("--bind", a->bind, "Address to bind (loopback unless you mean it)")
+      ->capture_default_str();
+  sub->add_option("--port", a->port, "UDP port (0 = any free port, printed)")
+      ->capture_default_str();
+  sub->add_option("--rate-hz", a->rate_hz, "Loop rate the served rig steps at")
+      ->capture_default_str();
   sub->add_option("--seed", a->seed, "Noise seed")->capture_default_str();
   sub->add_flag("--once", a->once, "Exit after the first client session ends");
   sub->add_option("--port-file", a->port_file,
@@ -62,7 +66,7 @@ void AddRigServerCommand(CLI::App& app, const char* name, const char* purpose) {
     runtime::RigServer server(&rig, so);
     server.Bind();
     g_server = &server;
-    struct sigaction sa{};
+    struct sigaction sa {};
     sa.sa_handler = OnServerStopSignal;
     sigemptyset(&sa.sa_mask);
     sigaction(SIGINT, &sa, nullptr);
@@ -70,7 +74,8 @@ void AddRigServerCommand(CLI::App& app, const char* name, const char* purpose) {
     std::printf("vsds rig-server: serving the simulated rig (%s) on udp://%s:%d at %g Hz\n",
                 scenario.name.c_str(), a->bind.c_str(), server.port(), a->rate_hz);
     std::fflush(stdout);
-    if (!a->port_file.empty()) WriteFileAtomically(a->port_file, std::to_string(server.port()) + "\n");
+    if (!a->port_file.empty())
+      WriteFileAtomically(a->port_file, std::to_string(server.port()) + "\n");
     const runtime::RigServerSummary summary = server.Serve();
     g_server = nullptr;
     std::printf("%s\n", summary.BriefReport().c_str());

@@ -19,21 +19,29 @@ extern "C" void OnStopSignal(int) { g_stop_request.store(true); }  // async-sign
 void AddRunCommand(CLI::App& app, const char* name, const char* purpose) {
   auto options = std::make_shared<runtime::RunOptions>();
   CLI::App* sub = app.add_subcommand(name, purpose);
-  sub->add_option("--config", options->config_path, "Controller config (vsds.controller/1)")->required();
+  sub->add_option("--config", options->config_path, "Controller config (vsds.controller/1)")
+      ->required();
   sub->add_option("--scenario", options->scenario_path,
-                  "Scenario (vsds.scenario/1): airfoil, virtual laws, initial state")->required();
-  sub->add_option("--rig", options->rig, "sim | ideal | udp://HOST:PORT | comedi:CONFIG.json (vsds.comedi/1)")->capture_default_str();
-  sub->add_option("--rig-params", options->rig_params_path,
-                  "Simulated rig parameters (vsds.rig/1); default: the committed data/rig/default.json");
+                  "Scenario (vsds.scenario/1): airfoil, virtual laws, initial state")
+      ->required();
+  sub->add_option("--rig", options->rig,
+                  "sim | ideal | udp://HOST:PORT | comedi:CONFIG.json (vsds.comedi/1)")
+      ->capture_default_str();
+  sub->add_option(
+      "--rig-params", options->rig_params_path,
+      "Simulated rig parameters (vsds.rig/1); default: the committed data/rig/default.json");
   sub->add_option("--controller", options->controller, "uie-lqg | lqg")->capture_default_str();
   sub->add_option("--duration", options->duration_s, "Running time in s (then a ramped stop)")
       ->capture_default_str();
   sub->add_flag("--realtime", options->realtime,
                 "Absolute-deadline periodic timer, mlockall, SCHED_FIFO (when permitted)");
-  sub->add_option("--cpu", options->realtime_options.cpu, "Pin the loop thread to this CPU (--realtime)");
+  sub->add_option("--cpu", options->realtime_options.cpu,
+                  "Pin the loop thread to this CPU (--realtime)");
   sub->add_option("--priority", options->realtime_options.fifo_priority,
-                  "SCHED_FIFO priority (--realtime; 0 = default scheduler)")->capture_default_str();
-  sub->add_option("--log", options->log_path, "CSV log (written as OUT.partial, renamed when complete)");
+                  "SCHED_FIFO priority (--realtime; 0 = default scheduler)")
+      ->capture_default_str();
+  sub->add_option("--log", options->log_path,
+                  "CSV log (written as OUT.partial, renamed when complete)");
   sub->add_option("--summary", options->summary_path, "Summary JSON");
   sub->add_option("--expect-hash", options->expected_config_hash,
                   "Refuse to arm unless the config's content hash is this one");
@@ -41,20 +49,24 @@ void AddRunCommand(CLI::App& app, const char* name, const char* purpose) {
   sub->add_option("--ramp", options->ramp_s, "Soft start/stop time of the virtual laws in s")
       ->capture_default_str();
   sub->add_option("--stale-periods", options->stale_sensor_periods,
-                  "Watchdog: periods without a new sample before FAULT")->capture_default_str();
+                  "Watchdog: periods without a new sample before FAULT")
+      ->capture_default_str();
   sub->add_option("--overrun-consecutive", options->overrun_consecutive_max,
-                  "Overrun budget: consecutive overruns before FAULT")->capture_default_str();
+                  "Overrun budget: consecutive overruns before FAULT")
+      ->capture_default_str();
   sub->add_option("--overrun-total", options->overrun_total_max,
-                  "Overrun budget: total overruns before FAULT")->capture_default_str();
+                  "Overrun budget: total overruns before FAULT")
+      ->capture_default_str();
   sub->callback([options]() {
-    struct sigaction sa{};
+    struct sigaction sa {};
     sa.sa_handler = OnStopSignal;
     sigemptyset(&sa.sa_mask);
     sigaction(SIGINT, &sa, nullptr);
     sigaction(SIGTERM, &sa, nullptr);
     options->stop_request = &g_stop_request;
     const runtime::RunReport report = runtime::ExecuteRun(*options);
-    for (const std::string& w : report.warnings) std::fprintf(stderr, "vsds run: warning: %s\n", w.c_str());
+    for (const std::string& w : report.warnings)
+      std::fprintf(stderr, "vsds run: warning: %s\n", w.c_str());
     std::printf("%s\n", report.BriefReport().c_str());
     std::fflush(stdout);
     if (report.fault != "none") {

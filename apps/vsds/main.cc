@@ -1,10 +1,9 @@
 // vsds: command-line entry point and subcommand dispatcher.
+#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <exception>
 #include <map>
 #include <string>
-
-#include <CLI/CLI.hpp>
 
 #include "apps/vsds/commands.h"
 #include "common/error.h"
@@ -44,15 +43,17 @@ const PlannedCommand kCommands[] = {
     {"meso", "Evaluate and tune the MESO velocity observer for the rig's encoders"},
     {"synthesize", "Synthesize UIE-LQG gains from a design file and emit the controller config"},
     {"flutter", "Find the linear flutter and divergence boundaries of a scenario"},
-    {"run", "Execute a controller config on the rig (sim, ideal springs or UDP) with safety limits"},
+    {"run",
+     "Execute a controller config on the rig (sim, ideal springs or UDP) with safety limits"},
     {"rig-server", "Serve the simulated rig over the vsds UDP rig protocol"},
     {"demo", "Run the whole workflow on the simulated rig and write the report"},
 };
 
 int Main(int argc, char** argv) {
-  CLI::App app{"vsds: system identification, controller design and a real-time runtime for "
-               "virtual stiffness-damping wind-tunnel rigs",
-               "vsds"};
+  CLI::App app{
+      "vsds: system identification, controller design and a real-time runtime for "
+      "virtual stiffness-damping wind-tunnel rigs",
+      "vsds"};
   app.set_version_flag("--version", std::string("vsds ") + kVersion);
   app.require_subcommand(1, 1);
   app.fallthrough(false);
@@ -63,9 +64,7 @@ int Main(int argc, char** argv) {
       CLI::App* sub = app.add_subcommand(c.name, c.purpose);
       sub->allow_extras();
       const std::string name = c.name;
-      sub->callback([name]() {
-        throw InputError("vsds " + name + ": not implemented yet");
-      });
+      sub->callback([name]() { throw InputError("vsds " + name + ": not implemented yet"); });
     }
   }
   try {

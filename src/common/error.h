@@ -1,7 +1,8 @@
 #pragma once
 // The vsds error policy (one for the whole library; README "Developer notes" repeats it):
 //
-//  * Bad user input (a file that does not parse, a missing or ill-typed key, an inconsistent option,
+//  * Bad user input (a file that does not parse, a missing or ill-typed key, an inconsistent
+//  option,
 //    a log with NaN or ragged rows) throws vsds::InputError. Its message is one line that names the
 //    file and the line or key and says what was expected. The CLI maps it to exit status 2.
 //  * A computation that ran on valid input but cannot produce a trustworthy result (no stabilizing
@@ -43,7 +44,7 @@ int ExitStatusFor(const std::exception& e);
 }  // namespace vsds
 
 // Internal invariant check: aborts with the location. Not for user-caused conditions.
-#define VSDS_CHECK(cond, msg)                                       \
-  do {                                                              \
+#define VSDS_CHECK(cond, msg)                                           \
+  do {                                                                  \
     if (!(cond)) ::vsds::CheckFailed(#cond, __FILE__, __LINE__, (msg)); \
   } while (0)

@@ -229,8 +229,8 @@ Eigen::VectorXd JsonReader::GetVector(const std::string& key) const {
   Eigen::VectorXd out(static_cast<Eigen::Index>(v.size()));
   for (size_t i = 0; i < v.size(); ++i) {
     if (!v[i].is_number()) {
-      Fail(key, "entry " + std::to_string(i + 1) + " is " + JsonTypeName(v[i]) +
-                    ", expected a number");
+      Fail(key,
+           "entry " + std::to_string(i + 1) + " is " + JsonTypeName(v[i]) + ", expected a number");
     }
     out(static_cast<Eigen::Index>(i)) = v[i].get<double>();
     if (!std::isfinite(out(static_cast<Eigen::Index>(i)))) {

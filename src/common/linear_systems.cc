@@ -99,7 +99,8 @@ StateSpaceModel DelayAugmentedDiscrete(const StateSpaceModel& model, double Ts) 
     }
     SplitDelay(model.input_delay_s, Ts, &d, &f);
     if (f != 0.0) {
-      throw InputError("model '" + model.name + "': key 'input_delay_s' of a discrete model must be "
+      throw InputError("model '" + model.name +
+                       "': key 'input_delay_s' of a discrete model must be "
                        "a whole number of samples");
     }
     Ad = model.A;

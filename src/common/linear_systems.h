@@ -25,11 +25,11 @@ StateSpaceModel ToDiscreteZoh(const StateSpaceModel& continuous, double Ts);
 // (Γ₀ + Γ₁ is the delay-free ZOH input matrix; ε = 0 gives Γ₁ = 0). Computed from the two
 // exponentials expm([A B; 0 0]·(Ts−ε)) and expm([A B; 0 0]·ε). InputError for τ < 0 or non-finite.
 struct DelayedDiscretePair {
-  Eigen::MatrixXd Ad;      // Φ
-  Eigen::MatrixXd Bd0;     // Γ₀: acts on u[k−d]
-  Eigen::MatrixXd Bd1;     // Γ₁: acts on u[k−d−1]
-  int delay_samples = 0;   // d
-  double fraction = 0.0;   // ε / Ts ∈ [0, 1)
+  Eigen::MatrixXd Ad;     // Φ
+  Eigen::MatrixXd Bd0;    // Γ₀: acts on u[k−d]
+  Eigen::MatrixXd Bd1;    // Γ₁: acts on u[k−d−1]
+  int delay_samples = 0;  // d
+  double fraction = 0.0;  // ε / Ts ∈ [0, 1)
 };
 DelayedDiscretePair DiscretizeZohDelayed(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
                                          double Ts, double input_delay_s);

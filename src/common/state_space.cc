@@ -46,7 +46,8 @@ std::string StateSpaceModel::Validate() const {
   if (!A.allFinite() || !B.allFinite() || !C.allFinite() || !D.allFinite()) {
     return "matrices must be finite";
   }
-  if (time_domain == TimeDomain::kDiscrete && !(sample_time_s > 0.0 && std::isfinite(sample_time_s))) {
+  if (time_domain == TimeDomain::kDiscrete &&
+      !(sample_time_s > 0.0 && std::isfinite(sample_time_s))) {
     return "a discrete model needs sample_time_s > 0";
   }
   if (!(input_delay_s >= 0.0 && std::isfinite(input_delay_s))) {
@@ -153,8 +154,6 @@ void SaveModel(const std::string& path, const StateSpaceModel& model) {
   WriteJsonFileAtomically(path, ModelToJson(model));
 }
 
-std::string ModelHash(const StateSpaceModel& model) {
-  return Sha256Hex(ModelToJson(model).dump());
-}
+std::string ModelHash(const StateSpaceModel& model) { return Sha256Hex(ModelToJson(model).dump()); }
 
 }  // namespace vsds

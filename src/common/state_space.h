@@ -4,8 +4,8 @@
 //   continuous:  x' = A x + B u,          y = C x + D u
 //   discrete:    x[k+1] = A x[k] + B u[k], y[k] = C x[k] + D u[k],  sample time sample_time_s
 // with an optional pure input delay τ = input_delay_s (u(t − τ), u[k − τ/Ts]) in front of B and D.
-// JSON key "input_delay_s" (absent = 0, written only when nonzero so that delay-free files and their
-// hashes are unchanged); a discrete model's delay must be a whole number of samples.
+// JSON key "input_delay_s" (absent = 0, written only when nonzero so that delay-free files and
+// their hashes are unchanged); a discrete model's delay must be a whole number of samples.
 #include <Eigen/Dense>
 #include <string>
 #include <vector>

@@ -84,8 +84,8 @@ DofConfig DofFromJson(const JsonReader& r, const std::string& name) {
   d.discretization_method = r.GetString("discretization_method");
   if (d.discretization_method != "dare" && d.discretization_method != "zoh" &&
       d.discretization_method != "tustin") {
-    r.Fail("discretization_method", "expected \"dare\", \"zoh\" or \"tustin\", got \"" +
-                                        d.discretization_method + "\"");
+    r.Fail("discretization_method",
+           "expected \"dare\", \"zoh\" or \"tustin\", got \"" + d.discretization_method + "\"");
   }
   d.continuous = GainSetFromJson(r.Child("continuous"));
   d.discrete = GainSetFromJson(r.Child("discrete"));
@@ -202,9 +202,10 @@ ControllerConfig ControllerConfigFromJson(const Json& j, const std::string& sour
   c.content_hash = r.GetString("content_hash");
   const std::string actual = JsonContentHash(j, "content_hash");
   if (actual != c.content_hash) {
-    r.Fail("content_hash", "does not match the content (stored " + c.content_hash.substr(0, 12) +
-                               "..., computed " + actual.substr(0, 12) +
-                               "...): the file was modified after synthesis; re-run vsds synthesize");
+    r.Fail("content_hash",
+           "does not match the content (stored " + c.content_hash.substr(0, 12) + "..., computed " +
+               actual.substr(0, 12) +
+               "...): the file was modified after synthesis; re-run vsds synthesize");
   }
   c.rate_hz = r.GetPositiveDouble("rate_hz");
   const JsonReader dofs = r.Child("dofs");

@@ -36,11 +36,11 @@ struct GainSet {
 };
 
 struct Limits {
-  double voltage_max_v = 10.0;     // |u| clamp applied by the runtime
-  double slew_v_per_s = 1e5;       // |du/dt| clamp
-  double position_min = -1.0;      // m (plunge) or rad (pitch): safe-stop envelope
+  double voltage_max_v = 10.0;  // |u| clamp applied by the runtime
+  double slew_v_per_s = 1e5;    // |du/dt| clamp
+  double position_min = -1.0;   // m (plunge) or rad (pitch): safe-stop envelope
   double position_max = 1.0;
-  double force_max = 1e3;          // |force_n| or |torque_nm| envelope: safe stop beyond it
+  double force_max = 1e3;  // |force_n| or |torque_nm| envelope: safe stop beyond it
 };
 
 struct VirtualLaw {

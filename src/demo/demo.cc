@@ -273,10 +273,16 @@ void WriteIdentificationPlots(const std::string& out, const std::string& dof,
   WriteColumns(out + "/plot_ident_" + dof + "_residuals.csv",
                {"lag", "autocorrelation", "cross_correlation", "band"}, {&lag, &ac, &cc, &band});
   (*result)["validation_fit_recomputed_percent"] = identify::FitPercent(val.y, yhat.col(0));
-  (*result)["residual_whiteness"] = {{"pass", w.pass}, {"worst", w.worst}, {"band", w.band},
-                                     {"lags_outside", w.lags_outside}, {"lags", w.lags_tested}};
-  (*result)["input_residual"] = {{"pass", x.pass}, {"worst", x.worst}, {"band", x.band},
-                                 {"lags_outside", x.lags_outside}, {"lags", x.lags_tested}};
+  (*result)["residual_whiteness"] = {{"pass", w.pass},
+                                     {"worst", w.worst},
+                                     {"band", w.band},
+                                     {"lags_outside", w.lags_outside},
+                                     {"lags", w.lags_tested}};
+  (*result)["input_residual"] = {{"pass", x.pass},
+                                 {"worst", x.worst},
+                                 {"band", x.band},
+                                 {"lags_outside", x.lags_outside},
+                                 {"lags", x.lags_tested}};
   (*result)["frequency_median_relative_error"] = fm.median_relative_error;
 }
 
@@ -380,8 +386,11 @@ DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::st
   Json& R = summary.results;
   R["format"] = "vsds.demo-results/1";
   R["vsds_version"] = kVersion;
-  R["options"] = {{"chirp_duration_s", o.chirp_duration_s}, {"run_duration_s", o.run_duration_s},
-                  {"realtime_run_s", o.realtime_run_s}, {"rate_hz", o.rate_hz}, {"seed", o.seed}};
+  R["options"] = {{"chirp_duration_s", o.chirp_duration_s},
+                  {"run_duration_s", o.run_duration_s},
+                  {"realtime_run_s", o.realtime_run_s},
+                  {"rate_hz", o.rate_hz},
+                  {"seed", o.seed}};
 
   // 1. Chirp experiments, airfoil restrained: estimation (seed) and validation (seed + 1).
   progress.Begin("chirp");
@@ -399,9 +408,13 @@ DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::st
       const std::string name = std::string("chirp_") + kDofs[i] + (v ? "_validation" : "") + ".csv";
       sim::WriteChirpLog(out + "/" + name, log);
       R["chirp"][kDofs[i]][v ? "validation" : "estimation"] = {
-          {"log", name}, {"samples", cs.samples}, {"u_rms_v", cs.u_rms_v},
+          {"log", name},
+          {"samples", cs.samples},
+          {"u_rms_v", cs.u_rms_v},
           {"true_drive_model_fit_percent", cs.true_model_fit_percent},
-          {"saturated_fraction", cs.saturated_fraction}, {"f0_hz", co.f0_hz}, {"f1_hz", co.f1_hz}};
+          {"saturated_fraction", cs.saturated_fraction},
+          {"f0_hz", co.f0_hz},
+          {"f1_hz", co.f1_hz}};
     }
   }
   progress.End("4 logs of " + Fmt(o.chirp_duration_s, 3) + " s at " + Fmt(o.rate_hz, 5) + " Hz");
@@ -433,7 +446,8 @@ DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::st
               {"pole_relative_error", PoleError(ir.model, truth)},
               {"input_delay_s", ir.summary.input_delay_s},
               {"input_delay_std_s", ir.summary.input_delay_std_s},
-              {"true_input_delay_s", (rig.io_delay_samples + truth.input_delay_s * o.rate_hz) / o.rate_hz},
+              {"true_input_delay_s",
+               (rig.io_delay_samples + truth.input_delay_s * o.rate_hz) / o.rate_hz},
               {"dc_gain", DcGain(ir.model)(0, 0)},
               {"true_dc_gain", DcGain(truth)(0, 0)},
               {"warnings", ir.summary.warnings},
@@ -456,8 +470,9 @@ DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::st
   mo.local_evaluations = o.meso_local_evaluations;
   mo.seed = o.seed;
   if (std::abs(rig.plunge.encoder_counts_per_rev - rig.pitch.encoder_counts_per_rev) > 0) {
-    summary.warnings.push_back("the MESO evaluation assumes one encoder resolution for both motors; "
-                               "using the plunge encoder's");
+    summary.warnings.push_back(
+        "the MESO evaluation assumes one encoder resolution for both motors; "
+        "using the plunge encoder's");
   }
   const observer_tuning::EvaluationSet set(mo.evaluation);
   const observer_tuning::MesoTuneSummary ts = observer_tuning::TuneMeso(mo, set);
@@ -466,9 +481,13 @@ DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::st
   WriteFileAtomically(out + "/meso_comparison.txt", cmp.Table() + "\n");
   const observer_tuning::BestBaseline best_fd = observer_tuning::BestFilteredDerivative(set);
   WriteMesoCloseup(out, ts.params, best_fd.parameter, mo.evaluation);
-  R["meso"] = {{"p1", ts.params.p1}, {"p2", ts.params.p2}, {"p3", ts.params.p3},
-               {"file", "meso.json"}, {"tuning", ts.MetricsJson(mo)},
-               {"comparison", cmp.ToJson()}, {"best_filtered_derivative_tau_s", best_fd.parameter}};
+  R["meso"] = {{"p1", ts.params.p1},
+               {"p2", ts.params.p2},
+               {"p3", ts.params.p3},
+               {"file", "meso.json"},
+               {"tuning", ts.MetricsJson(mo)},
+               {"comparison", cmp.ToJson()},
+               {"best_filtered_derivative_tau_s", best_fd.parameter}};
   progress.End("p = " + Fmt(ts.params.p1) + " / " + Fmt(ts.params.p2) + " / " + Fmt(ts.params.p3));
 
   // 4. Synthesize from the default design's weights on the identified models and tuned MESO.
@@ -486,20 +505,20 @@ DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::st
   // which the DARE design adds itself.
   design["model_delay_includes_computation_delay"] = true;
   WriteJsonFileAtomically(out + "/design.json", design);
-  const synthesis::SynthesisResult sr = synthesis::Synthesize(synthesis::LoadDesign(out + "/design.json"));
+  const synthesis::SynthesisResult sr =
+      synthesis::Synthesize(synthesis::LoadDesign(out + "/design.json"));
   config::SaveControllerConfig(out + "/controller.json", sr.config);
   WriteFileAtomically(out + "/synthesize_report.txt", sr.FullReport() + "\n");
   for (const synthesis::DofSynthesisSummary& d : sr.dofs) {
-    R["synthesis"][d.name] = {
-        {"spectral_radius", d.spectral_radius},
-        {"stability_margin", d.stability_margin},
-        {"gain_margin_db", d.sampled_loop.gain_margin_db},
-        {"phase_margin_deg", d.sampled_loop.phase_margin_deg},
-        {"bandwidth_hz", d.sampled_loop.bandwidth_hz},
-        {"force_loop_phase_lag_2hz_deg", d.sampled_loop.phase_lag_2hz_deg},
-        {"force_loop_phase_lag_3hz_deg", d.sampled_loop.phase_lag_3hz_deg},
-        {"lqg_gain_margin_db", d.sampled_lqg_loop.gain_margin_db},
-        {"lqg_phase_margin_deg", d.sampled_lqg_loop.phase_margin_deg}};
+    R["synthesis"][d.name] = {{"spectral_radius", d.spectral_radius},
+                              {"stability_margin", d.stability_margin},
+                              {"gain_margin_db", d.sampled_loop.gain_margin_db},
+                              {"phase_margin_deg", d.sampled_loop.phase_margin_deg},
+                              {"bandwidth_hz", d.sampled_loop.bandwidth_hz},
+                              {"force_loop_phase_lag_2hz_deg", d.sampled_loop.phase_lag_2hz_deg},
+                              {"force_loop_phase_lag_3hz_deg", d.sampled_loop.phase_lag_3hz_deg},
+                              {"lqg_gain_margin_db", d.sampled_lqg_loop.gain_margin_db},
+                              {"lqg_phase_margin_deg", d.sampled_lqg_loop.phase_margin_deg}};
   }
   // Loading verifies the content hash the runtime will check before arming.
   const std::string hash = config::LoadControllerConfig(out + "/controller.json").content_hash;
@@ -512,7 +531,8 @@ DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::st
   for (const char* case_name : {"case1", "case2"}) {
     const std::string scenario_path = src + "/data/scenarios/" + case_name + ".json";
     const sim::Scenario scenario = sim::LoadScenario(scenario_path);
-    Json sc = {{"name", scenario.name}, {"airspeed_mps", scenario.airspeed_mps},
+    Json sc = {{"name", scenario.name},
+               {"airspeed_mps", scenario.airspeed_mps},
                {"file", "data/scenarios/" + std::string(case_name) + ".json"}};
     for (const char* ctrl : {"ideal", kControllers[0], kControllers[1]}) {
       runtime::RunOptions ro;
@@ -537,7 +557,8 @@ DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::st
     scenarios.push_back(sc);
   }
   R["scenarios"] = scenarios;
-  std::string run_brief = "2 scenarios x (ideal, UIE-LQG, LQG), " + Fmt(o.run_duration_s, 3) + " s each";
+  std::string run_brief =
+      "2 scenarios x (ideal, UIE-LQG, LQG), " + Fmt(o.run_duration_s, 3) + " s each";
   if (o.realtime_run_s > 0) {
     // The same run with the absolute-deadline loop timer: what the rig would see for timing.
     runtime::RunOptions ro;
@@ -585,7 +606,8 @@ DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::st
   summary.total_seconds = progress.Total();
   R["total_seconds"] = summary.total_seconds;
   R["steps"] = Json::array();
-  for (const DemoStep& s : summary.steps) R["steps"].push_back({{"name", s.name}, {"seconds", s.seconds}});
+  for (const DemoStep& s : summary.steps)
+    R["steps"].push_back({{"name", s.name}, {"seconds", s.seconds}});
   R["warnings"] = summary.warnings;
   WriteJsonFileAtomically(out + "/results.json", R);
   WriteReport(out, R);

@@ -1,6 +1,4 @@
 #include "identify/identify.h"
-#include "identify/order_selection.h"
-#include "identify/report_json.h"
 
 #include <algorithm>
 #include <chrono>
@@ -11,6 +9,8 @@
 
 #include "common/error.h"
 #include "common/linear_systems.h"
+#include "identify/order_selection.h"
+#include "identify/report_json.h"
 
 namespace vsds::identify {
 
@@ -28,20 +28,24 @@ bool IdentifyOptions::IsValid(std::string* error) const {
   if (multi_start_iterations < 1) return fail("multi_start_iterations must be >= 1");
   if (multi_start_max_samples < 0) return fail("multi_start_max_samples must be >= 0");
   if (frequency_points < 2) return fail("frequency points must be >= 2");
-  if (!(poorly_determined_relative_std > 0)) return fail("poorly_determined_relative_std must be > 0");
+  if (!(poorly_determined_relative_std > 0))
+    return fail("poorly_determined_relative_std must be > 0");
   if (!(input_delay_s >= 0.0) || !std::isfinite(input_delay_s))
     return fail("input delay must be a finite number of seconds >= 0");
   if (!(max_input_delay_s >= 0.0) || !std::isfinite(max_input_delay_s))
     return fail("maximum input delay must be a finite number of seconds >= 0");
   if (estimate_input_delay && time_domain == TimeDomain::kDiscrete)
-    return fail("input delay estimation needs a continuous model (give a discrete model's delay "
-                "as a whole number of samples)");
+    return fail(
+        "input delay estimation needs a continuous model (give a discrete model's delay "
+        "as a whole number of samples)");
   if (estimate_input_delay && fit_d)
-    return fail("input delay estimation with a fitted feedthrough D is not supported (the "
-                "feedthrough's held input jumps with the delay fraction)");
+    return fail(
+        "input delay estimation with a fitted feedthrough D is not supported (the "
+        "feedthrough's held input jumps with the delay fraction)");
   if (allow_unstable && time_domain != TimeDomain::kDiscrete)
-    return fail("unstable models need a discrete model (the continuous structure is stable by "
-                "construction)");
+    return fail(
+        "unstable models need a discrete model (the continuous structure is stable by "
+        "construction)");
   if (estimate_input_delay && !refine)
     return fail("input delay estimation needs the refinement (drop --no-refine)");
   std::string sub;
@@ -321,7 +325,8 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
       double cost = 0;
       for (size_t e = 0; e < logs.size(); ++e) {
         st.x0.col(e) = EstimateStructureInitialState(st.structure, st.theta, logs[e].u, logs[e].y);
-        const Eigen::VectorXd yhat = SimulateStructure(st.structure, st.theta, st.x0.col(e), logs[e].u);
+        const Eigen::VectorXd yhat =
+            SimulateStructure(st.structure, st.theta, st.x0.col(e), logs[e].u);
         cost += 0.5 * (logs[e].y - yhat).squaredNorm();
       }
       sc.start_cost = cost;
@@ -339,7 +344,8 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
     sum.initial_model_stabilized = st.stabilized;
     double num = 0, den = 0;
     for (size_t e = 0; e < logs.size(); ++e) {
-      const Eigen::VectorXd yhat = SimulateStructure(st.structure, st.theta, st.x0.col(e), logs[e].u);
+      const Eigen::VectorXd yhat =
+          SimulateStructure(st.structure, st.theta, st.x0.col(e), logs[e].u);
       num += (logs[e].y - yhat).squaredNorm();
       den += (logs[e].y.array() - logs[e].y.mean()).square().sum();
     }
@@ -363,7 +369,8 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
     for (size_t i = 0; i < starts.size(); ++i) {
       if (!starts[i].ok) continue;
       try {
-        const RefineResult rr = Refine(starts[i].structure, starts[i].theta, refs, starts[i].x0, short_opts);
+        const RefineResult rr =
+            Refine(starts[i].structure, starts[i].theta, refs, starts[i].x0, short_opts);
         sum.starts[i].refined_cost = rr.final_cost;
         if (rr.final_cost < best_cost) {
           best_cost = rr.final_cost;
@@ -383,7 +390,8 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
   const bool stabilized = starts[best].stabilized;
   if (o.refine) {
     sum.refinement = Refine(s, theta_start, refs, x0, o.refinement);
-    // The report's "cost a -> b" runs from the winning subspace model, not from its short refinement.
+    // The report's "cost a -> b" runs from the winning subspace model, not from its short
+    // refinement.
     sum.refinement.initial_cost = sum.starts[best].start_cost;
     theta = sum.refinement.theta;
     x0 = sum.refinement.x0;
@@ -424,7 +432,8 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
   }
   sum.estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
   const int P = s.num_params() + order * static_cast<int>(logs.size());
-  c.aic = sum.estimation_samples * std::log(std::max(num, 1e-300) / sum.estimation_samples) + 2.0 * P;
+  c.aic =
+      sum.estimation_samples * std::log(std::max(num, 1e-300) / sum.estimation_samples) + 2.0 * P;
   for (const auto& v : validation) {
     const Eigen::VectorXd xv = EstimateStructureInitialState(s, theta, v.u, v.y);
     const Eigen::VectorXd yhat = SimulateStructure(s, theta, xv, v.u);
@@ -443,8 +452,8 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
   }
   CheckDataAgainstModel(logs, validation, ts, {o.input.name}, c.model, !o.allow_unstable, &sum);
   PoleStatistics(s, theta, sum.refinement.theta_covariance, sum.refinement.covariance_ok, &sum);
-  sum.frequency = CompareFrequencyResponse(logs.front().u, logs.front().y, ts, c.model,
-                                           o.frequency_points);
+  sum.frequency =
+      CompareFrequencyResponse(logs.front().u, logs.front().y, ts, c.model, o.frequency_points);
 
   // Warnings: what the user must not overlook.
   const std::vector<double> pole_f = PoleFrequenciesHz(c.model);
@@ -452,10 +461,10 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
     // An octave of margin: a pole an octave beyond the excited band still shapes the response
     // inside it measurably; further out its location is extrapolation.
     if (pole_f[i] > 2.0 * band_hi || pole_f[i] < 0.5 * band_lo) {
-      sum.warnings.push_back("excitation: the input excites " + Fmt("%.3g", band_lo) + "-" +
-                             Fmt("%.3g", band_hi) + " Hz (99 % of its power) but the model has a pole at " +
-                             Fmt("%.3g", pole_f[i]) +
-                             " Hz outside that band: that pole is extrapolated, not measured");
+      sum.warnings.push_back(
+          "excitation: the input excites " + Fmt("%.3g", band_lo) + "-" + Fmt("%.3g", band_hi) +
+          " Hz (99 % of its power) but the model has a pole at " + Fmt("%.3g", pole_f[i]) +
+          " Hz outside that band: that pole is extrapolated, not measured");
       break;
     }
   }
@@ -466,24 +475,26 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
   if (poorly && o.refine) {
     sum.warnings.push_back(
         std::string("poles poorly determined: ") +
-        (sum.refinement.covariance_ok ? "relative standard deviation above " +
-                                            Fmt("%.0f", 100 * o.poorly_determined_relative_std) + " %"
-                                      : "parameter covariance unavailable (" +
-                                            sum.refinement.covariance_message + ")") +
+        (sum.refinement.covariance_ok
+             ? "relative standard deviation above " +
+                   Fmt("%.0f", 100 * o.poorly_determined_relative_std) + " %"
+             : "parameter covariance unavailable (" + sum.refinement.covariance_message + ")") +
         "; do not design a controller on these pole locations without better excitation");
   }
   for (const auto* set : {&logs, &validation}) {
     for (const auto& l : *set) {
       double frac = 0;
       if (LooksClipped(l.y, &frac)) {
-        sum.warnings.push_back(l.source + ": the output appears clipped (" + Fmt("%.2g", 100 * frac) +
+        sum.warnings.push_back(l.source + ": the output appears clipped (" +
+                               Fmt("%.2g", 100 * frac) +
                                " % of samples at its extremes): saturation is not linear dynamics");
       }
     }
   }
   if (stabilized) {
-    sum.warnings.push_back("the subspace model was unstable; its unstable poles were reflected "
-                           "into the stable region before refinement");
+    sum.warnings.push_back(
+        "the subspace model was unstable; its unstable poles were reflected "
+        "into the stable region before refinement");
   }
   if (o.refine && !sum.refinement.converged) {
     sum.warnings.push_back("refinement stopped before convergence: " + sum.refinement.termination);
@@ -639,11 +650,16 @@ IdentifyResult Identify(const std::vector<ingest::Log>& logs, const IdentifyOpti
   result.model.identification = result.summary.DiagnosticsJson();
   for (const auto& l : logs) {
     result.model.identification["data"]["estimation"].push_back(
-        {{"source", l.source}, {"format", l.format}, {"samples", l.num_samples()},
-         {"raw_samples", l.raw_samples}, {"sample_time_s", l.sample_time_s},
+        {{"source", l.source},
+         {"format", l.format},
+         {"samples", l.num_samples()},
+         {"raw_samples", l.raw_samples},
+         {"sample_time_s", l.sample_time_s},
          {"worst_sampling_deviation_samples", l.worst_sampling_deviation},
-         {"detrend", ingest::DetrendName(l.detrend)}, {"decimation", l.decimation},
-         {"input_offset", l.input_offset}, {"output_offset", l.output_offset}});
+         {"detrend", ingest::DetrendName(l.detrend)},
+         {"decimation", l.decimation},
+         {"input_offset", l.input_offset},
+         {"output_offset", l.output_offset}});
   }
   for (const auto& l : validation) {
     result.model.identification["data"]["validation"].push_back(
@@ -677,11 +693,13 @@ Json IdentifySummary::FitJson() const {
   if (!validation.empty()) {
     j["validation_percent"] = validation_percent;
     Json per = Json::array();
-    for (const auto& v : validation) per.push_back({{"source", v.source}, {"percent", v.fit_percent}});
+    for (const auto& v : validation)
+      per.push_back({{"source", v.source}, {"percent", v.fit_percent}});
     j["validation"] = per;
   }
-  j["definition"] = "100*(1 - ||y - yhat|| / ||y - mean(y)||), yhat simulated from an initial "
-                    "state estimated by least squares on each record";
+  j["definition"] =
+      "100*(1 - ||y - yhat|| / ||y - mean(y)||), yhat simulated from an initial "
+      "state estimated by least squares on each record";
   return j;
 }
 
@@ -693,9 +711,10 @@ Json IdentifySummary::DiagnosticsJson() const {
   }
   if (mimo()) return MimoDiagnosticsJson();
   j["method"] = "PO-MOESP subspace initialization + Ceres output-error refinement";
-  j["parameterization"] = time_domain == TimeDomain::kContinuous
-                              ? "Schwarz form, b_k = exp(theta_k) (stable by construction), exact ZOH"
-                              : "companion form from reflection coefficients tanh(theta_k) (stable by construction)";
+  j["parameterization"] =
+      time_domain == TimeDomain::kContinuous
+          ? "Schwarz form, b_k = exp(theta_k) (stable by construction), exact ZOH"
+          : "companion form from reflection coefficients tanh(theta_k) (stable by construction)";
   j["subspace"] = {{"block_rows", subspace_block_rows},
                    {"decimation", subspace_decimation},
                    {"estimation_percent", subspace_estimation_percent},
@@ -721,16 +740,19 @@ Json IdentifySummary::DiagnosticsJson() const {
       Json t = Json::array();
       for (const auto& c : delay_candidates) {
         Json cj = {{"delay_samples", c.delay_samples},
-                   {"subspace_percent", std::isfinite(c.subspace_percent) ? Json(c.subspace_percent) : Json(nullptr)},
-                   {"refined", c.refined}, {"selected", c.selected}};
+                   {"subspace_percent",
+                    std::isfinite(c.subspace_percent) ? Json(c.subspace_percent) : Json(nullptr)},
+                   {"refined", c.refined},
+                   {"selected", c.selected}};
         if (c.refined) {
           cj["fraction"] = c.fraction;
           cj["final_cost"] = c.final_cost;
         }
         t.push_back(cj);
       }
-      d["search"] = {{"method", "whole samples ranked by subspace fit, fraction refined as a bounded "
-                                "Ceres parameter (exact delayed ZOH, jet derivatives)"},
+      d["search"] = {{"method",
+                      "whole samples ranked by subspace fit, fraction refined as a bounded "
+                      "Ceres parameter (exact delayed ZOH, jet derivatives)"},
                      {"candidates", t}};
     }
     j["input_delay"] = d;
@@ -740,7 +762,9 @@ Json IdentifySummary::DiagnosticsJson() const {
   auto fits_json = [&](const std::vector<ExperimentFit>& fs) {
     Json a = Json::array();
     for (const auto& f : fs) {
-      Json fj = {{"source", f.source}, {"samples", f.samples}, {"fit_percent", f.fit_percent},
+      Json fj = {{"source", f.source},
+                 {"samples", f.samples},
+                 {"fit_percent", f.fit_percent},
                  {"residual_whiteness", CorrelationTestToJson(f.whiteness)},
                  {"input_residual_correlation", CorrelationTestToJson(f.cross_correlation)}};
       AddCoverageJson(f, &fj);
@@ -756,8 +780,9 @@ Json IdentifySummary::DiagnosticsJson() const {
                   p.model_magnitude, p.model_phase_deg});
   }
   j["frequency_response"] = {
-      {"columns", {"frequency_hz", "empirical_magnitude", "empirical_phase_deg", "coherence",
-                   "model_magnitude", "model_phase_deg"}},
+      {"columns",
+       {"frequency_hz", "empirical_magnitude", "empirical_phase_deg", "coherence",
+        "model_magnitude", "model_phase_deg"}},
       {"method", "Welch H1, Hann window, 50 % overlap"},
       {"segment_samples", frequency.segment_samples},
       {"segments", frequency.segments},
@@ -768,11 +793,13 @@ Json IdentifySummary::DiagnosticsJson() const {
       {"points", fr}};
   if (!order_candidates.empty()) j["order_selection"] = OrderSelectionToJson(order_candidates);
   j["warnings"] = warnings;
-  j["seconds"] = {{"subspace", subspace_seconds}, {"refinement", refinement_seconds},
+  j["seconds"] = {{"subspace", subspace_seconds},
+                  {"refinement", refinement_seconds},
                   {"refinement_multiple_shooting", refinement.multiple_shooting_seconds},
                   {"refinement_single_shooting", refinement.single_shooting_seconds},
                   {"refinement_covariance", refinement.covariance_seconds},
-                  {"validation", validation_seconds}, {"total", total_seconds}};
+                  {"validation", validation_seconds},
+                  {"total", total_seconds}};
   return j;
 }
 
@@ -783,9 +810,10 @@ std::string IdentifySummary::BriefReport() const {
   os << "vsds identify: order " << order << ", " << TimeDomainName(time_domain) << ", Ts "
      << Fmt("%.6g", sample_time_s) << " s, " << estimation_samples << " samples in "
      << estimation.size() << " log" << (estimation.size() == 1 ? "" : "s") << "\n";
-  os << "  fit (simulation, initial state estimated): estimation " << Fmt("%.2f", estimation_percent)
-     << " %";
-  for (const auto& v : validation) os << ", validation " << Fmt("%.2f", v.fit_percent) << " % (" << v.source << ")";
+  os << "  fit (simulation, initial state estimated): estimation "
+     << Fmt("%.2f", estimation_percent) << " %";
+  for (const auto& v : validation)
+    os << ", validation " << Fmt("%.2f", v.fit_percent) << " % (" << v.source << ")";
   os << "\n";
   os << "  subspace PO-MOESP (s = " << subspace_block_rows << ", decimation " << subspace_decimation
      << "): " << Fmt("%.2f", subspace_estimation_percent) << " %\n";
@@ -808,7 +836,8 @@ std::string IdentifySummary::BriefReport() const {
        << Fmt("%.4f", input_delay_samples + input_delay_fraction) << " samples";
     if (input_delay_estimated) {
       os << ", estimated";
-      if (std::isfinite(input_delay_std_s)) os << ", std " << Fmt("%.2g", 1e3 * input_delay_std_s) << " ms";
+      if (std::isfinite(input_delay_std_s))
+        os << ", std " << Fmt("%.2g", 1e3 * input_delay_std_s) << " ms";
       int refined = 0;
       for (const auto& c : delay_candidates) refined += c.refined ? 1 : 0;
       os << "; " << delay_candidates.size() << " whole-sample candidates ranked, " << refined
@@ -871,8 +900,9 @@ std::string IdentifySummary::FullReport() const {
     if (!f.output_fit_percent.empty()) {
       os << "  " << kind << " " << f.source << ": " << f.samples << " samples";
       for (size_t o = 0; o < f.output_fit_percent.size(); ++o) {
-        os << "; y" << o + 1 << " fit " << Fmt("%.3f", f.output_fit_percent[o]) << " %, whiteness worst |r| "
-           << Fmt("%.3g", f.output_whiteness[o].worst) << " (band " << Fmt("%.3g", f.output_whiteness[o].band) << ")";
+        os << "; y" << o + 1 << " fit " << Fmt("%.3f", f.output_fit_percent[o])
+           << " %, whiteness worst |r| " << Fmt("%.3g", f.output_whiteness[o].worst) << " (band "
+           << Fmt("%.3g", f.output_whiteness[o].band) << ")";
       }
       os << coverage(f) << "\n";
       return;
@@ -911,8 +941,8 @@ std::string IdentifySummary::FullReport() const {
      << Fmt("%.3g", frequency.median_relative_error) << "):\n";
   os << "     f [Hz]   |G| data  phase data  coherence  |G| model  phase model\n";
   for (const auto& p : frequency.points) {
-    os << "  " << Fmt("%9.4g", p.frequency_hz) << "  " << Fmt("%9.4g", p.empirical_magnitude) << "  "
-       << Fmt("%10.1f", p.empirical_phase_deg) << "  " << Fmt("%9.3f", p.coherence) << "  "
+    os << "  " << Fmt("%9.4g", p.frequency_hz) << "  " << Fmt("%9.4g", p.empirical_magnitude)
+       << "  " << Fmt("%10.1f", p.empirical_phase_deg) << "  " << Fmt("%9.3f", p.coherence) << "  "
        << Fmt("%9.4g", p.model_magnitude) << "  " << Fmt("%11.1f", p.model_phase_deg) << "\n";
   }
   os << "\nCeres:\n" << refinement.ceres_full_report;

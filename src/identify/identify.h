@@ -111,7 +111,8 @@ struct PoleEstimate {
   double real = 0, imag = 0;
   double std_real = std::numeric_limits<double>::quiet_NaN();
   double std_imag = std::numeric_limits<double>::quiet_NaN();
-  double natural_frequency_hz = 0, damping_ratio = 0;  // of the continuous pole (discrete: via ln z/Ts)
+  double natural_frequency_hz = 0,
+         damping_ratio = 0;  // of the continuous pole (discrete: via ln z/Ts)
   double relative_std = std::numeric_limits<double>::quiet_NaN();  // |δλ| / |λ|
 };
 
@@ -133,7 +134,7 @@ struct ExperimentFit {
 
 // One start of the multi-start initialization.
 struct StartCandidate {
-  std::string label;                                          // e.g. "PO-MOESP s=20"
+  std::string label;                                               // e.g. "PO-MOESP s=20"
   double start_cost = std::numeric_limits<double>::quiet_NaN();    // ½Σr² of the subspace model
   double refined_cost = std::numeric_limits<double>::quiet_NaN();  // after the short refinement
   bool selected = false;
@@ -186,7 +187,7 @@ struct IdentifySummary {
   std::vector<PoleEstimate> poles;
   double dc_gain = std::numeric_limits<double>::quiet_NaN();
   double dc_gain_std = std::numeric_limits<double>::quiet_NaN();
-  FrequencyComparison frequency;  // on the first estimation log
+  FrequencyComparison frequency;                 // on the first estimation log
   std::vector<OrderCandidate> order_candidates;  // --order auto
   std::vector<std::string> warnings;
   double subspace_seconds = 0, refinement_seconds = 0, validation_seconds = 0, total_seconds = 0;
@@ -195,8 +196,8 @@ struct IdentifySummary {
   std::string winning_start = "not run";
   // MIMO (IdentifyMimo). The scalar estimation/validation_percent are the worst output's there.
   int num_inputs = 1, num_outputs = 1;
-  std::vector<double> estimation_output_percent;  // per output, all estimation logs together
-  std::vector<double> validation_output_percent;  // per output, worst validation log
+  std::vector<double> estimation_output_percent;       // per output, all estimation logs together
+  std::vector<double> validation_output_percent;       // per output, worst validation log
   Eigen::MatrixXd dc_gain_matrix, dc_gain_matrix_std;  // p x m
   MimoRefineResult mimo_refinement;
   bool mimo() const { return num_inputs > 1 || num_outputs > 1; }
@@ -270,7 +271,8 @@ struct MimoLog {
 // `selection` says; selection.input/output are ignored). Unknown columns, a channel named twice
 // and an empty list are InputErrors naming the file.
 MimoLog LoadMimoLog(const std::string& path, const ingest::LogSelection& selection,
-                    const std::vector<std::string>& inputs, const std::vector<std::string>& outputs);
+                    const std::vector<std::string>& inputs,
+                    const std::vector<std::string>& outputs);
 
 // A MIMO log from signals in memory (no preprocessing).
 MimoLog MakeMimoLog(const std::string& label, const Eigen::MatrixXd& u, const Eigen::MatrixXd& y,

@@ -11,9 +11,9 @@
 #include "common/error.h"
 #include "common/linear_systems.h"
 #include "identify/identify.h"
+#include "identify/model_structure.h"
 #include "identify/order_selection.h"
 #include "identify/report_json.h"
-#include "identify/model_structure.h"
 
 namespace vsds::identify {
 
@@ -108,7 +108,7 @@ void MimoPoleStatistics(const MimoStructure& s, const MimoRefineResult& r, TimeD
   const Eigen::MatrixXd M = Eigen::MatrixXd::Identity(n, n) - r.A;
   Eigen::FullPivLU<Eigen::MatrixXd> mlu(M);
   if (!mlu.isInvertible()) return;
-  const Eigen::MatrixXd X = mlu.solve(r.B);                                 // n x m
+  const Eigen::MatrixXd X = mlu.solve(r.B);                                                // n x m
   const Eigen::MatrixXd W = M.transpose().fullPivLu().solve(r.C.transpose()).transpose();  // p x n
   sum->dc_gain_matrix = r.C * X + r.D;
   sum->dc_gain = sum->dc_gain_matrix(0, 0);
@@ -124,7 +124,8 @@ void MimoPoleStatistics(const MimoStructure& s, const MimoRefineResult& r, TimeD
       for (int j = 0; j < n; ++j) g[cC + j * p + o] = X(j, k);
       if (s.fit_d) g[cD + k * p + o] = 1.0;
       const Eigen::RowVectorXd gt = g.transpose() * r.tangent_basis;
-      sum->dc_gain_matrix_std(o, k) = std::sqrt(std::max((gt * r.tangent_covariance * gt.transpose())(0, 0), 0.0));
+      sum->dc_gain_matrix_std(o, k) =
+          std::sqrt(std::max((gt * r.tangent_covariance * gt.transpose())(0, 0), 0.0));
     }
   }
   sum->dc_gain_std = sum->dc_gain_matrix_std(0, 0);
@@ -161,7 +162,8 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
   MimoCandidate c;
   IdentifySummary& sum = c.summary;
   const double ts = logs.front().sample_time_s;
-  const int m = static_cast<int>(logs.front().u.cols()), p = static_cast<int>(logs.front().y.cols());
+  const int m = static_cast<int>(logs.front().u.cols()),
+            p = static_cast<int>(logs.front().y.cols());
   MimoStructure s;
   s.n = order;
   s.m = m;
@@ -232,8 +234,10 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
   if (multi_start) {
     const int s_min = order / p + 2;
     std::set<int> seen{s0};
-    for (int sv : {static_cast<int>(std::lround(1.5 * s0)), std::max(s_min, static_cast<int>(std::lround(0.6 * s0)))}) {
-      if (seen.insert(sv).second) specs.push_back({sv, AcWeighting::kMoesp, "PO-MOESP s=" + std::to_string(sv)});
+    for (int sv : {static_cast<int>(std::lround(1.5 * s0)),
+                   std::max(s_min, static_cast<int>(std::lround(0.6 * s0)))}) {
+      if (seen.insert(sv).second)
+        specs.push_back({sv, AcWeighting::kMoesp, "PO-MOESP s=" + std::to_string(sv)});
     }
     specs.push_back({s0, AcWeighting::kN4sid, "N4SID-weighted s=" + std::to_string(s0)});
   }
@@ -284,7 +288,9 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
     int first = -1;
     for (size_t i = 0; i < starts.size() && first < 0; ++i)
       if (sum.starts[i].failure.empty()) first = static_cast<int>(i);
-    if (first < 0) throw ComputationError("identify: no subspace start could be computed: " + sum.starts[0].failure);
+    if (first < 0)
+      throw ComputationError("identify: no subspace start could be computed: " +
+                             sum.starts[0].failure);
     const MimoStart& st = starts[first];
     Eigen::MatrixXd x0;
     SimulationCost(st.A, st.B, st.C, st.D, ex, &x0);
@@ -423,7 +429,8 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
       sum.validation_output_percent = f.output_fit_percent;
     } else {
       for (int j = 0; j < p; ++j)
-        sum.validation_output_percent[j] = std::min(sum.validation_output_percent[j], f.output_fit_percent[j]);
+        sum.validation_output_percent[j] =
+            std::min(sum.validation_output_percent[j], f.output_fit_percent[j]);
     }
     if (std::isnan(sum.validation_percent) || f.fit_percent < sum.validation_percent) {
       sum.validation_percent = f.fit_percent;
@@ -443,10 +450,10 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
   if (poorly && o.refine) {
     sum.warnings.push_back(
         std::string("poles poorly determined: ") +
-        (sum.refinement.covariance_ok ? "relative standard deviation above " +
-                                            Fmt("%.0f", 100 * o.poorly_determined_relative_std) + " %"
-                                      : "parameter covariance unavailable (" +
-                                            sum.refinement.covariance_message + ")") +
+        (sum.refinement.covariance_ok
+             ? "relative standard deviation above " +
+                   Fmt("%.0f", 100 * o.poorly_determined_relative_std) + " %"
+             : "parameter covariance unavailable (" + sum.refinement.covariance_message + ")") +
         "; do not design a controller on these pole locations without better excitation");
   }
   for (const auto* set : {&logs, &validation}) {
@@ -472,7 +479,8 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
 }  // namespace
 
 MimoLog LoadMimoLog(const std::string& path, const ingest::LogSelection& selection,
-                    const std::vector<std::string>& inputs, const std::vector<std::string>& outputs) {
+                    const std::vector<std::string>& inputs,
+                    const std::vector<std::string>& outputs) {
   if (inputs.empty() || outputs.empty()) {
     throw InputError(path + ": at least one input and one output column are needed");
   }
@@ -547,8 +555,9 @@ IdentifyResult IdentifyMimo(const std::vector<MimoLog>& logs, const IdentifyOpti
   if (!options_in.IsValid(&err)) throw InputError("identify: " + err);
   if (logs.empty()) throw InputError("identify: at least one estimation log is needed");
   if (options_in.estimate_input_delay || options_in.input_delay_s != 0.0) {
-    throw InputError("identify: an input delay is supported for SISO models only (one --input, "
-                     "one --output)");
+    throw InputError(
+        "identify: an input delay is supported for SISO models only (one --input, "
+        "one --output)");
   }
   const double ts = logs.front().sample_time_s;
   const Eigen::Index m = logs.front().u.cols(), p = logs.front().y.cols();
@@ -569,10 +578,12 @@ IdentifyResult IdentifyMimo(const std::vector<MimoLog>& logs, const IdentifyOpti
   }
   IdentifyOptions options = options_in;
   if (options.inputs.empty()) {
-    for (const auto& n : logs.front().input_names) options.inputs.push_back({n, options.input.unit});
+    for (const auto& n : logs.front().input_names)
+      options.inputs.push_back({n, options.input.unit});
   }
   if (options.outputs.empty()) {
-    for (const auto& n : logs.front().output_names) options.outputs.push_back({n, options.output.unit});
+    for (const auto& n : logs.front().output_names)
+      options.outputs.push_back({n, options.output.unit});
   }
   if (static_cast<Eigen::Index>(options.inputs.size()) != m ||
       static_cast<Eigen::Index>(options.outputs.size()) != p) {
@@ -600,11 +611,17 @@ IdentifyResult IdentifyMimo(const std::vector<MimoLog>& logs, const IdentifyOpti
   result.model.identification = result.summary.DiagnosticsJson();
   for (const auto& l : logs) {
     result.model.identification["data"]["estimation"].push_back(
-        {{"source", l.source}, {"format", l.format}, {"samples", l.num_samples()},
-         {"raw_samples", l.raw_samples}, {"sample_time_s", l.sample_time_s},
-         {"detrend", ingest::DetrendName(l.detrend)}, {"decimation", l.decimation},
-         {"inputs", l.input_names}, {"outputs", l.output_names},
-         {"input_offsets", l.input_offsets}, {"output_offsets", l.output_offsets}});
+        {{"source", l.source},
+         {"format", l.format},
+         {"samples", l.num_samples()},
+         {"raw_samples", l.raw_samples},
+         {"sample_time_s", l.sample_time_s},
+         {"detrend", ingest::DetrendName(l.detrend)},
+         {"decimation", l.decimation},
+         {"inputs", l.input_names},
+         {"outputs", l.output_names},
+         {"input_offsets", l.input_offsets},
+         {"output_offsets", l.output_offsets}});
   }
   for (const auto& l : validation) {
     result.model.identification["data"]["validation"].push_back(
@@ -631,11 +648,13 @@ Json IdentifySummary::MimoFitJson() const {
   if (!validation.empty()) {
     j["validation_percent"] = validation_output_percent;
     Json per = Json::array();
-    for (const auto& v : validation) per.push_back({{"source", v.source}, {"percent", v.output_fit_percent}});
+    for (const auto& v : validation)
+      per.push_back({{"source", v.source}, {"percent", v.output_fit_percent}});
     j["validation"] = per;
   }
-  j["definition"] = "per output channel: 100*(1 - ||y_i - yhat_i|| / ||y_i - mean(y_i)||), yhat "
-                    "simulated from an initial state estimated by least squares on each record";
+  j["definition"] =
+      "per output channel: 100*(1 - ||y_i - yhat_i|| / ||y_i - mean(y_i)||), yhat "
+      "simulated from an initial state estimated by least squares on each record";
   return j;
 }
 
@@ -645,9 +664,11 @@ Json IdentifySummary::MimoDiagnosticsJson() const {
     j["status"] = "not run";
     return j;
   }
-  j["method"] = "multi-start PO-MOESP subspace initialization + Ceres output-error refinement (MIMO)";
-  j["parameterization"] = "full discrete (A, B, C, D) with data-driven local coordinates "
-                          "(updates orthogonal to the similarity orbit); stability by step rejection";
+  j["method"] =
+      "multi-start PO-MOESP subspace initialization + Ceres output-error refinement (MIMO)";
+  j["parameterization"] =
+      "full discrete (A, B, C, D) with data-driven local coordinates "
+      "(updates orthogonal to the similarity orbit); stability by step rejection";
   if (time_domain == TimeDomain::kContinuous) {
     j["parameterization"] = j["parameterization"].get<std::string>() +
                             "; continuous model by the inverse ZOH of the discrete fit";
@@ -683,7 +704,9 @@ Json IdentifySummary::MimoDiagnosticsJson() const {
       Json w = Json::array(), x = Json::array();
       for (const auto& t : f.output_whiteness) w.push_back(CorrelationTestToJson(t));
       for (const auto& t : f.output_cross_correlation) x.push_back(CorrelationTestToJson(t));
-      Json fj = {{"source", f.source}, {"samples", f.samples}, {"fit_percent", f.output_fit_percent},
+      Json fj = {{"source", f.source},
+                 {"samples", f.samples},
+                 {"fit_percent", f.output_fit_percent},
                  {"residual_whiteness", w},
                  {"input_residual_correlation", x},
                  {"input_residual_correlation_index", "output o, input k at o*inputs + k"}};
@@ -696,8 +719,10 @@ Json IdentifySummary::MimoDiagnosticsJson() const {
   j["validation"] = fits_json(validation);
   if (!order_candidates.empty()) j["order_selection"] = OrderSelectionToJson(order_candidates);
   j["warnings"] = warnings;
-  j["seconds"] = {{"subspace", subspace_seconds}, {"refinement", refinement_seconds},
-                  {"validation", validation_seconds}, {"total", total_seconds}};
+  j["seconds"] = {{"subspace", subspace_seconds},
+                  {"refinement", refinement_seconds},
+                  {"validation", validation_seconds},
+                  {"total", total_seconds}};
   return j;
 }
 
@@ -709,7 +734,8 @@ std::string IdentifySummary::MimoBriefReport() const {
      << (estimation.size() == 1 ? "" : "s") << "\n";
   os << "  fit per output (simulation, initial state estimated): estimation "
      << JoinPercent(estimation_output_percent) << " %";
-  for (const auto& v : validation) os << ", validation " << JoinPercent(v.output_fit_percent) << " % (" << v.source << ")";
+  for (const auto& v : validation)
+    os << ", validation " << JoinPercent(v.output_fit_percent) << " % (" << v.source << ")";
   os << "\n";
   os << "  subspace PO-MOESP (s = " << subspace_block_rows << ", decimation " << subspace_decimation
      << "): " << Fmt("%.2f", subspace_estimation_percent) << " % (all outputs together)\n";
@@ -717,9 +743,9 @@ std::string IdentifySummary::MimoBriefReport() const {
     os << "  start: " << winning_start << " (best of " << starts.size()
        << " by estimation cost after a short refinement; --verbose lists them)\n";
   }
-  os << "  refinement: single shooting, DDLC, " << refinement.single_shooting_iterations << " it., cost "
-     << Fmt("%.4g", refinement.initial_cost) << " -> " << Fmt("%.4g", refinement.final_cost) << ", "
-     << refinement.termination << "\n";
+  os << "  refinement: single shooting, DDLC, " << refinement.single_shooting_iterations
+     << " it., cost " << Fmt("%.4g", refinement.initial_cost) << " -> "
+     << Fmt("%.4g", refinement.final_cost) << ", " << refinement.termination << "\n";
   os << "  poles" << (time_domain == TimeDomain::kContinuous ? " [rad/s]" : " [z]") << ":\n";
   for (const auto& pl : poles) {
     std::string t = Fmt("%.6g", pl.real);
@@ -729,7 +755,8 @@ std::string IdentifySummary::MimoBriefReport() const {
       if (pl.imag != 0) t += ", " + Fmt("%.2g", pl.std_imag) + "j";
       t += ")";
     }
-    t += "  f_n " + Fmt("%.4g", pl.natural_frequency_hz) + " Hz, zeta " + Fmt("%.3g", pl.damping_ratio);
+    t += "  f_n " + Fmt("%.4g", pl.natural_frequency_hz) + " Hz, zeta " +
+         Fmt("%.3g", pl.damping_ratio);
     os << "    " << t << "\n";
   }
   if (dc_gain_matrix.size() > 0) {
@@ -738,7 +765,8 @@ std::string IdentifySummary::MimoBriefReport() const {
       os << (i ? "; " : " ");
       for (Eigen::Index k = 0; k < dc_gain_matrix.cols(); ++k) {
         os << (k ? " " : "") << Fmt("%.6g", dc_gain_matrix(i, k));
-        if (dc_gain_matrix_std.size() > 0) os << " (std " << Fmt("%.2g", dc_gain_matrix_std(i, k)) << ")";
+        if (dc_gain_matrix_std.size() > 0)
+          os << " (std " << Fmt("%.2g", dc_gain_matrix_std(i, k)) << ")";
       }
     }
     os << "\n";
@@ -754,14 +782,15 @@ std::string IdentifySummary::MimoBriefReport() const {
         xt += e.output_cross_correlation[o * m + k].lags_tested;
       }
       os << (o ? ";" : "") << " y" << o + 1 << " whiteness "
-         << (e.output_whiteness[o].pass ? "pass" : "FAIL") << " (" << e.output_whiteness[o].lags_outside
-         << "/" << e.output_whiteness[o].lags_tested << "), input-residual "
-         << (xo == 0 ? "pass" : "FAIL") << " (" << xo << "/" << xt << ")";
+         << (e.output_whiteness[o].pass ? "pass" : "FAIL") << " ("
+         << e.output_whiteness[o].lags_outside << "/" << e.output_whiteness[o].lags_tested
+         << "), input-residual " << (xo == 0 ? "pass" : "FAIL") << " (" << xo << "/" << xt << ")";
     }
     os << "\n";
   }
   if (!order_candidates.empty()) {
-    os << "  order selection (" << (validation.empty() ? "AIC" : "validation fit, worst output") << "):\n";
+    os << "  order selection (" << (validation.empty() ? "AIC" : "validation fit, worst output")
+       << "):\n";
     os << "    order  estimation %  validation %         AIC\n";
     for (const auto& c : order_candidates) {
       os << "    " << Fmt("%5.0f", c.order) << "  " << Fmt("%12.2f", c.estimation_percent) << "  "

@@ -210,7 +210,8 @@ class MimoCost : public ceres::CostFunction {
 
 Eigen::MatrixXd SimulateMimo(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
                              const Eigen::MatrixXd& C, const Eigen::MatrixXd& D,
-                             const Eigen::VectorXd& x0, const Eigen::Ref<const Eigen::MatrixXd>& u) {
+                             const Eigen::VectorXd& x0,
+                             const Eigen::Ref<const Eigen::MatrixXd>& u) {
   const Eigen::Index N = u.rows();
   Eigen::MatrixXd y(N, C.rows());
   Eigen::VectorXd x = x0, xn(x0.size());
@@ -226,7 +227,8 @@ Eigen::MatrixXd SimulateMimo(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
 
 MimoRefineResult RefineMimo(const MimoStructure& s, const Eigen::MatrixXd& A0,
                             const Eigen::MatrixXd& B0, const Eigen::MatrixXd& C0,
-                            const Eigen::MatrixXd& D0, const std::vector<MimoExperiment>& experiments,
+                            const Eigen::MatrixXd& D0,
+                            const std::vector<MimoExperiment>& experiments,
                             const Eigen::MatrixXd& x0_init, const RefineOptions& options) {
   std::string err;
   if (!options.IsValid(&err)) throw InputError(err);

@@ -57,8 +57,8 @@ void UnpackMimo(const MimoStructure& s, const double* z, Eigen::MatrixXd* A, Eig
 Eigen::MatrixXd SimilarityComplementBasis(const MimoStructure& s, const double* z);
 
 struct MimoRefineResult {
-  Eigen::MatrixXd A, B, C, D;  // discrete, at the data's sample time
-  Eigen::MatrixXd x0;          // n x experiments
+  Eigen::MatrixXd A, B, C, D;                   // discrete, at the data's sample time
+  Eigen::MatrixXd x0;                           // n x experiments
   double initial_cost = 0.0, final_cost = 0.0;  // ½ Σ r²
   int iterations = 0;
   bool converged = false;
@@ -77,7 +77,8 @@ struct MimoRefineResult {
 // start states x0_init (n x experiments). Uses options.max_iterations and the tolerances.
 MimoRefineResult RefineMimo(const MimoStructure& s, const Eigen::MatrixXd& A0,
                             const Eigen::MatrixXd& B0, const Eigen::MatrixXd& C0,
-                            const Eigen::MatrixXd& D0, const std::vector<MimoExperiment>& experiments,
+                            const Eigen::MatrixXd& D0,
+                            const std::vector<MimoExperiment>& experiments,
                             const Eigen::MatrixXd& x0_init, const RefineOptions& options);
 
 // Simulated output (N x p) of the discrete model from x0.

@@ -25,7 +25,8 @@ DiscretizedModel Discretize(const ModelStructure& s, const double* theta) {
     MatrixT<ParamJet> M = MatrixT<ParamJet>::Zero(n + 1, n + 1);
     M.topLeftCorner(n, n) = A;
     M.topRightCorner(n, 1) = B;
-    const MatrixT<ParamJet> late = ExpmTaylor(MatrixT<ParamJet>(M * (ParamJet(s.sample_time_s) - eps)));
+    const MatrixT<ParamJet> late =
+        ExpmTaylor(MatrixT<ParamJet>(M * (ParamJet(s.sample_time_s) - eps)));
     const MatrixT<ParamJet> early = ExpmTaylor(MatrixT<ParamJet>(M * eps));
     const MatrixT<ParamJet> late_A = late.topLeftCorner(n, n);
     Ad = late_A * early.topLeftCorner(n, n);
@@ -167,7 +168,8 @@ Eigen::VectorXd ParametersFromModel(ModelStructure* s, const StateSpaceModel& mo
     // make it zero (1e-3 of the Nyquist rate is far below anything the data can resolve).
     const double floor_rad_s = 1e-3 * M_PI / s->sample_time_s;
     double log_sum = 0.0;
-    for (Eigen::Index i = 0; i < n; ++i) log_sum += std::log(std::max(std::abs(poles[i]), floor_rad_s));
+    for (Eigen::Index i = 0; i < n; ++i)
+      log_sum += std::log(std::max(std::abs(poles[i]), floor_rad_s));
     const double w = std::exp(log_sum / n);
     s->time_scale_rad_s = w;
     // Poles in the closed right half-plane are mirrored; a minimum damping margin of 1e-4 of the
@@ -224,8 +226,9 @@ Eigen::VectorXd ParametersFromModel(ModelStructure* s, const StateSpaceModel& mo
   }
   theta.segment(n, n) = K.transpose().fullPivLu().solve(M.transpose());
   if (!theta.allFinite()) {
-    throw ComputationError("the initial model cannot be put into the refinement's structure "
-                           "(non-finite parameters)");
+    throw ComputationError(
+        "the initial model cannot be put into the refinement's structure "
+        "(non-finite parameters)");
   }
   return theta;
 }
@@ -252,8 +255,9 @@ StateSpaceModel DiscreteToContinuous(const StateSpaceModel& d) {
   c.sample_time_s = 0.0;
   Eigen::FullPivLU<Eigen::MatrixXcd> lu(V);
   if (!lu.isInvertible()) {
-    throw ComputationError("the subspace model has a defective A (repeated poles): cannot convert "
-                           "it to continuous time; try another order or --time-domain discrete");
+    throw ComputationError(
+        "the subspace model has a defective A (repeated poles): cannot convert "
+        "it to continuous time; try another order or --time-domain discrete");
   }
   c.A = (V * sv.asDiagonal() * lu.inverse()).real();
   const DiscretePair gamma = DiscretizeZoh(c.A, Eigen::MatrixXd::Identity(n, n), ts);

@@ -15,9 +15,12 @@ namespace vsds::identify {
 
 const char* ShootingName(Shooting s) {
   switch (s) {
-    case Shooting::kAuto: return "auto";
-    case Shooting::kSingle: return "single";
-    case Shooting::kMultiple: return "multiple";
+    case Shooting::kAuto:
+      return "auto";
+    case Shooting::kSingle:
+      return "single";
+    case Shooting::kMultiple:
+      return "multiple";
   }
   return "?";
 }
@@ -136,8 +139,16 @@ class SegmentCost : public ceres::CostFunction {
   SegmentCost(DiscretizationCache* cache, int n, int p, const double* u, const double* y,
               int length, bool has_next, double continuity_weight, const double* u1 = nullptr,
               const double* ud = nullptr)
-      : cache_(cache), n_(n), p_(p), u_(u), y_(y), length_(length), has_next_(has_next),
-        w_(continuity_weight), u1_(u1), ud_(ud != nullptr ? ud : u) {
+      : cache_(cache),
+        n_(n),
+        p_(p),
+        u_(u),
+        y_(y),
+        length_(length),
+        has_next_(has_next),
+        w_(continuity_weight),
+        u1_(u1),
+        ud_(ud != nullptr ? ud : u) {
     set_num_residuals(length + (has_next ? n : 0));
     mutable_parameter_block_sizes()->push_back(p);
     mutable_parameter_block_sizes()->push_back(n);
@@ -230,7 +241,8 @@ class SegmentCost : public ceres::CostFunction {
       for (int i = 0; i < n; ++i) {
         double v = Bd[i] * ut;
         if (Bd1 != nullptr) v += Bd1[i] * u1t;
-        for (int e = sp.row_begin[i]; e < sp.row_begin[i + 1]; ++e) v += sp.a_value[e] * x[sp.a_col[e]];
+        for (int e = sp.row_begin[i]; e < sp.row_begin[i + 1]; ++e)
+          v += sp.a_value[e] * x[sp.a_col[e]];
         xn[i] = v;
       }
       for (int i = 0; i < n; ++i) x[i] = xn[i];
@@ -324,7 +336,8 @@ class CompressedCost : public ceres::CostFunction {
       for (size_t b = 0; b < sizes_.size(); ++b) {
         if (jacobians[b] != nullptr) {
           for (int row = 0; row < P; ++row) {
-            for (int i = 0; i < sizes_[b]; ++i) jacobians[b][row * sizes_[b] + i] = R_(row, off + i);
+            for (int i = 0; i < sizes_[b]; ++i)
+              jacobians[b][row * sizes_[b] + i] = R_(row, off + i);
           }
         }
         off += sizes_[b];
@@ -454,9 +467,9 @@ RefineResult Refine(const ModelStructure& s, const Eigen::VectorXd& theta0,
   }
   r.num_residuals = static_cast<int>(total);
   r.num_parameters = p + n * num_exp;
-  bool multiple = options.shooting == Shooting::kMultiple ||
-                  (options.shooting == Shooting::kAuto &&
-                   longest > options.auto_multiple_shooting_samples);
+  bool multiple =
+      options.shooting == Shooting::kMultiple ||
+      (options.shooting == Shooting::kAuto && longest > options.auto_multiple_shooting_samples);
   if (multiple && longest < 2 * options.segment_samples) multiple = false;  // one segment = single
 
   ceres::Problem::Options po;
@@ -486,7 +499,8 @@ RefineResult Refine(const ModelStructure& s, const Eigen::VectorXd& theta0,
       const Eigen::VectorXd& u = *experiments[e].u;
       const Eigen::Index N = u.size();
       const int L = options.segment_samples;
-      const int segs = static_cast<int>(std::max<Eigen::Index>(1, N / L));  // last one takes the rest
+      const int segs =
+          static_cast<int>(std::max<Eigen::Index>(1, N / L));  // last one takes the rest
       // Segment start states by simulating the start model (continuity holds at the start).
       Eigen::VectorXd x = x0_init.col(e);
       Eigen::Index k = 0;
@@ -509,10 +523,9 @@ RefineResult Refine(const ModelStructure& s, const Eigen::VectorXd& theta0,
         const int length = static_cast<int>(j + 1 == segs ? N - begin : L);
         const bool has_next = j + 1 < segs;
         const StructureInputs& in = inputs[e];
-        auto* cost = new SegmentCost(&cache, n, p, in.u() + begin, experiments[e].y->data() + begin,
-                                     length, has_next, w,
-                                     in.u1_ptr() != nullptr ? in.u1_ptr() + begin : nullptr,
-                                     in.ud() + begin);
+        auto* cost = new SegmentCost(
+            &cache, n, p, in.u() + begin, experiments[e].y->data() + begin, length, has_next, w,
+            in.u1_ptr() != nullptr ? in.u1_ptr() + begin : nullptr, in.ud() + begin);
         std::vector<double*> blocks{theta.data(), states[e][j].data()};
         if (has_next) blocks.push_back(states[e][j + 1].data());
         problem.AddResidualBlock(cost, nullptr, blocks);
@@ -557,10 +570,10 @@ RefineResult Refine(const ModelStructure& s, const Eigen::VectorXd& theta0,
     r.initial_cost = cost0;
   }
   ceres::Solver::Summary summary;
-  ceres::Solve(SolverOptions(options, false,
-                             multiple ? options.polish_max_iterations : options.max_iterations,
-                             total),
-               &problem, &summary);
+  ceres::Solve(
+      SolverOptions(options, false,
+                    multiple ? options.polish_max_iterations : options.max_iterations, total),
+      &problem, &summary);
   r.single_shooting_iterations = static_cast<int>(summary.iterations.size()) - 1;
   r.single_shooting_seconds = Seconds(t1);
   if (!summary.IsSolutionUsable() || !theta.allFinite()) {
@@ -573,8 +586,8 @@ RefineResult Refine(const ModelStructure& s, const Eigen::VectorXd& theta0,
   r.termination = std::string(ceres::TerminationTypeToString(summary.termination_type)) + ": " +
                   summary.message;
   r.ceres_brief_report = summary.BriefReport();
-  r.ceres_full_report += (r.ceres_full_report.empty() ? "" : "\nSingle shooting:\n") +
-                         summary.FullReport();
+  r.ceres_full_report +=
+      (r.ceres_full_report.empty() ? "" : "\nSingle shooting:\n") + summary.FullReport();
 
   if (options.compute_covariance) {
     // The covariance is (JᵀJ)⁻¹ at the optimum. JᵀJ of a long record is formed once from the
@@ -597,7 +610,8 @@ RefineResult Refine(const ModelStructure& s, const Eigen::VectorXd& theta0,
     Eigen::MatrixXd JtJ = Eigen::MatrixXd::Zero(P, P);
     for (int row = 0; row < J.num_rows; ++row) {
       for (int a = J.rows[row]; a < J.rows[row + 1]; ++a) {
-        for (int b = a; b < J.rows[row + 1]; ++b) JtJ(J.cols[a], J.cols[b]) += J.values[a] * J.values[b];
+        for (int b = a; b < J.rows[row + 1]; ++b)
+          JtJ(J.cols[a], J.cols[b]) += J.values[a] * J.values[b];
       }
     }
     JtJ = JtJ.selfadjointView<Eigen::Upper>();
@@ -610,7 +624,8 @@ RefineResult Refine(const ModelStructure& s, const Eigen::VectorXd& theta0,
       cpo.cost_function_ownership = ceres::TAKE_OWNERSHIP;
       ceres::Problem compressed(cpo);
       std::vector<Eigen::VectorXd> z;
-      for (size_t i = 0; i < blocks.size(); ++i) z.emplace_back(Eigen::Map<Eigen::VectorXd>(blocks[i], sizes[i]));
+      for (size_t i = 0; i < blocks.size(); ++i)
+        z.emplace_back(Eigen::Map<Eigen::VectorXd>(blocks[i], sizes[i]));
       std::vector<double*> zb;
       for (auto& v : z) zb.push_back(v.data());
       compressed.AddResidualBlock(new CompressedCost(R, z, sizes), nullptr, zb);
@@ -628,7 +643,8 @@ RefineResult Refine(const ModelStructure& s, const Eigen::VectorXd& theta0,
         r.covariance_ok = r.theta_covariance.allFinite();
         r.covariance_message = r.covariance_ok ? "ok" : "non-finite covariance";
       } else {
-        r.covariance_message = "rank-deficient Jacobian: parameters not identifiable from these data";
+        r.covariance_message =
+            "rank-deficient Jacobian: parameters not identifiable from these data";
       }
     }
     r.covariance_seconds = Seconds(t2);

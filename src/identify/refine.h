@@ -57,8 +57,8 @@ struct RefineOptions {
 };
 
 struct RefineResult {
-  Eigen::VectorXd theta;        // model parameters
-  Eigen::MatrixXd x0;           // initial state per experiment (n x experiments)
+  Eigen::VectorXd theta;  // model parameters
+  Eigen::MatrixXd x0;     // initial state per experiment (n x experiments)
   // Covariance of θ scaled by the residual variance σ² = 2·cost/(N − P); empty if not computed.
   Eigen::MatrixXd theta_covariance;
   bool covariance_ok = false;

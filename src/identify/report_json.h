@@ -17,7 +17,9 @@ inline Json FiniteOrNull(double v) { return std::isfinite(v) ? Json(v) : Json(nu
 inline Json PolesToJson(const std::vector<PoleEstimate>& poles) {
   Json a = Json::array();
   for (const PoleEstimate& p : poles) {
-    Json pj = {{"real", p.real}, {"imag", p.imag}, {"natural_frequency_hz", p.natural_frequency_hz},
+    Json pj = {{"real", p.real},
+               {"imag", p.imag},
+               {"natural_frequency_hz", p.natural_frequency_hz},
                {"damping_ratio", p.damping_ratio}};
     if (!std::isnan(p.std_real)) {
       pj["std_real"] = p.std_real;
@@ -30,8 +32,12 @@ inline Json PolesToJson(const std::vector<PoleEstimate>& poles) {
 }
 
 inline Json CorrelationTestToJson(const CorrelationTest& t) {
-  return Json{{"pass", t.pass}, {"band_99", t.band}, {"worst", t.worst}, {"worst_lag", t.worst_lag},
-              {"lags_outside", t.lags_outside}, {"lags_tested", t.lags_tested}};
+  return Json{{"pass", t.pass},
+              {"band_99", t.band},
+              {"worst", t.worst},
+              {"worst_lag", t.worst_lag},
+              {"lags_outside", t.lags_outside},
+              {"lags_tested", t.lags_tested}};
 }
 
 // A validation record's excitation coverage (absent when not checked).

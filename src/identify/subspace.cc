@@ -53,9 +53,9 @@ Eigen::MatrixXd ReflectUnstable(const Eigen::MatrixXd& A, bool* changed) {
 struct HankelFactor {
   int s = 0, m = 0, p = 0;
   Eigen::Index cols = 0;
-  Eigen::MatrixXd HT, L;   // Hᵀ (one row per Hankel column) and L
+  Eigen::MatrixXd HT, L;  // Hᵀ (one row per Hankel column) and L
   bool used_gram = false;
-  Eigen::MatrixXd U;       // s·p x s·p left singular vectors (Γ = U(:, 1:n))
+  Eigen::MatrixXd U;  // s·p x s·p left singular vectors (Γ = U(:, 1:n))
   Eigen::VectorXd singular_values;
 };
 
@@ -71,12 +71,12 @@ HankelFactor FactorHankel(const std::vector<MimoExperiment>& experiments, int or
                "SubspaceIdentify: experiments disagree in channels or length");
   }
   // Automatic block rows: s·p must exceed the order with margin (max(10, 2n + 2) for SISO).
-  const int s = options.block_rows > 0 ? options.block_rows
-                                       : std::max(10, (2 * order + 2 + p - 1) / p);
+  const int s =
+      options.block_rows > 0 ? options.block_rows : std::max(10, (2 * order + 2 + p - 1) / p);
   if (s * p <= order) {
-    throw InputError("subspace block rows (" + std::to_string(s) + (p > 1 ? " x " + std::to_string(p) +
-                     " outputs" : std::string()) + ") must exceed the order (" +
-                     std::to_string(order) + ")");
+    throw InputError("subspace block rows (" + std::to_string(s) +
+                     (p > 1 ? " x " + std::to_string(p) + " outputs" : std::string()) +
+                     ") must exceed the order (" + std::to_string(order) + ")");
   }
   // Columns: j_e = N_e - 2s + 1 per experiment.
   Eigen::Index cols = 0;
@@ -162,7 +162,7 @@ LinearFitResult FitBDx0(const Eigen::MatrixXd& A, const Eigen::MatrixXd& C,
     const Eigen::VectorXd& u = *experiments[e].u;
     const Eigen::VectorXd& y = *experiments[e].y;
     // Preallocated buffers: no allocation inside the sample loop (records of 10^5 samples).
-    Eigen::RowVectorXd free = C.row(0), free_next(n);       // C A^k: response to x0 = e_i
+    Eigen::RowVectorXd free = C.row(0), free_next(n);               // C A^k: response to x0 = e_i
     Eigen::MatrixXd X = Eigen::MatrixXd::Zero(n, n), X_next(n, n);  // column i: driven via B = e_i
     Eigen::RowVectorXd cx(n);
     for (Eigen::Index k = 0; k < u.size(); ++k, ++row) {
@@ -179,8 +179,9 @@ LinearFitResult FitBDx0(const Eigen::MatrixXd& A, const Eigen::MatrixXd& C,
     }
   }
   const Eigen::VectorXd theta =
-      total > 20000 ? Eigen::VectorXd((Phi.transpose() * Phi).ldlt().solve(Phi.transpose() * target))
-                    : Eigen::VectorXd(Phi.colPivHouseholderQr().solve(target));
+      total > 20000
+          ? Eigen::VectorXd((Phi.transpose() * Phi).ldlt().solve(Phi.transpose() * target))
+          : Eigen::VectorXd(Phi.colPivHouseholderQr().solve(target));
   LinearFitResult r;
   r.x0.resize(n, num_exp);
   for (int e = 0; e < num_exp; ++e) r.x0.col(e) = theta.segment(n * e, n);
@@ -252,8 +253,8 @@ SubspaceResult SubspaceIdentify(const std::vector<SubspaceExperiment>& experimen
     // H_k the lower-triangular Toeplitz matrix of D, CB, CAB, ...; K is linear in (B, D) and the
     // fit is weighted by U_f's factor L11: min ‖R_res(:, U_f) − K(B, D) L11‖_F.
     const int nl = order + 1;
-    const Eigen::MatrixXd Gs = Gamma;                         // s x n (orthonormal columns)
-    const Eigen::MatrixXd Gs1 = Gamma.topRows(s - 1);         // (s-1) x n
+    const Eigen::MatrixXd Gs = Gamma;                  // s x n (orthonormal columns)
+    const Eigen::MatrixXd Gs1 = Gamma.topRows(s - 1);  // (s-1) x n
     const Eigen::MatrixXd Gs1p = Gs1.completeOrthogonalDecomposition().pseudoInverse();
     const int cols_l = 4 * s;
     // Z_i coefficients: rows Y_f, columns U_f and W_p (first 3s).
@@ -299,7 +300,10 @@ SubspaceResult SubspaceIdentify(const std::vector<SubspaceExperiment>& experimen
     for (int q = 0; q < np; ++q) {
       Eigen::VectorXd B = Eigen::VectorXd::Zero(order);
       double D = 0;
-      if (q < order) B[q] = 1; else D = 1;
+      if (q < order)
+        B[q] = 1;
+      else
+        D = 1;
       const Eigen::MatrixXd KL = K_of(B, D) * L11;
       Phi.col(q) = Eigen::Map<const Eigen::VectorXd>(KL.data(), KL.size());
     }
@@ -316,7 +320,7 @@ SubspaceResult SubspaceIdentify(const std::vector<SubspaceExperiment>& experimen
     // Solve Z L22 = L32 for Z (L22 lower triangular); a pseudo-inverse guards rank deficiency.
     const Eigen::MatrixXd Z =
         L22.transpose().completeOrthogonalDecomposition().solve(L32w.transpose()).transpose();
-    const Eigen::MatrixXd G = Gamma.transpose() * Z;  // n x 2s
+    const Eigen::MatrixXd G = Gamma.transpose() * Z;                    // n x 2s
     const Eigen::MatrixXd X = G * HT.middleCols(s, 2 * s).transpose();  // n x cols
     // D (and the residual e) by least squares over all columns.
     Eigen::VectorXd yk(cols), uk(cols);
@@ -356,8 +360,9 @@ SubspaceResult SubspaceIdentify(const std::vector<SubspaceExperiment>& experimen
     const Eigen::MatrixXd U2 = hf.U.rightCols(s - order);
     const Eigen::MatrixXd L11 = L.block(0, 0, s, s);
     const Eigen::MatrixXd L31 = L.block(3 * s, 0, s, s);
-    const Eigen::MatrixXd K = U2.transpose() * L31 *
-                              L11.triangularView<Eigen::Lower>().solve(Eigen::MatrixXd::Identity(s, s));
+    const Eigen::MatrixXd K =
+        U2.transpose() * L31 *
+        L11.triangularView<Eigen::Lower>().solve(Eigen::MatrixXd::Identity(s, s));
     const int np = order + (options.estimate_d ? 1 : 0);
     Eigen::MatrixXd Phi(K.size(), np);
     std::vector<Eigen::RowVectorXd> cak(s);  // C A^k
@@ -450,7 +455,8 @@ Eigen::VectorXd EstimateInitialStateMimo(const Eigen::MatrixXd& A, const Eigen::
   Eigen::VectorXd x = Eigen::VectorXd::Zero(n), x_next(n);
   for (Eigen::Index t = 0; t < N; ++t) {
     O.middleRows(t * p, p) = free;
-    r.segment(t * p, p) = experiment.y.row(t).transpose() - C * x - D * experiment.u.row(t).transpose();
+    r.segment(t * p, p) =
+        experiment.y.row(t).transpose() - C * x - D * experiment.u.row(t).transpose();
     free_next.noalias() = free * A;
     free.swap(free_next);
     x_next.noalias() = A * x;

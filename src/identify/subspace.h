@@ -57,8 +57,9 @@ struct SubspaceOptions {
   // Estimate the feedthrough D (else D = 0, the strictly proper model the refinement fits by
   // default).
   bool estimate_d = false;
-  // Keep eigenvalues of A on or outside the unit circle (SISO; for IdentifyOptions::allow_unstable).
-  // Default: reflect them into the unit disc, so that the refinement starts from a stable model.
+  // Keep eigenvalues of A on or outside the unit circle (SISO; for
+  // IdentifyOptions::allow_unstable). Default: reflect them into the unit disc, so that the
+  // refinement starts from a stable model.
   bool keep_unstable = false;
   // Above this many Hankel columns the R factor comes from a Cholesky factorization of the Gram
   // matrix H H^T (one pass, O(j·rows²) with a BLAS-3 product) instead of a Householder QR of H^T:

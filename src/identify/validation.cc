@@ -1,13 +1,12 @@
 #include "identify/validation.h"
 
-#include <unsupported/Eigen/FFT>
-
 #include <algorithm>
 #include <cmath>
 #include <complex>
 #include <cstdio>
 #include <limits>
 #include <sstream>
+#include <unsupported/Eigen/FFT>
 
 #include "common/error.h"
 #include "common/linear_systems.h"
@@ -130,12 +129,13 @@ std::string SlowPoleWarning(const StateSpaceModel& model, double record_s, bool 
   }
   const double tau = SlowestDecaySeconds(model);
   if (!(tau > kSlowPoleRecordMultiple * record_s)) return "";
-  std::snprintf(buf, sizeof buf,
-                "a pole decays with time constant %.3g s, %.0f times the longest estimation record "
-                "(%.3g s): these data cannot tell it from an integrating or unstable mode. The model "
-                "structure is stable, so an integrating or unstable plant comes out as its best "
-                "stable approximation (discrete SISO models: --allow-unstable fits it as it is)",
-                tau, tau / record_s, record_s);
+  std::snprintf(
+      buf, sizeof buf,
+      "a pole decays with time constant %.3g s, %.0f times the longest estimation record "
+      "(%.3g s): these data cannot tell it from an integrating or unstable mode. The model "
+      "structure is stable, so an integrating or unstable plant comes out as its best "
+      "stable approximation (discrete SISO models: --allow-unstable fits it as it is)",
+      tau, tau / record_s, record_s);
   return buf;
 }
 
@@ -258,22 +258,25 @@ FrequencyComparison CompareFrequencyResponse(const Eigen::VectorXd& u, const Eig
     pt.empirical_phase_deg = std::arg(g) * 180 / M_PI;
     pt.coherence = (puu[b] > 0 && pyy[b] > 0) ? std::norm(pyu[b]) / (puu[b] * pyy[b]) : 0.0;
     const std::complex<double> z = std::polar(1.0, 2 * M_PI * pt.frequency_hz * ts);
-    const Eigen::MatrixXcd M = z * Eigen::MatrixXcd::Identity(n, n) - md.A.cast<std::complex<double>>();
-    const std::complex<double> gm =
-        (md.C.cast<std::complex<double>>() *
-         M.fullPivLu().solve(md.B.cast<std::complex<double>>()))(0, 0) + md.D(0, 0);
+    const Eigen::MatrixXcd M =
+        z * Eigen::MatrixXcd::Identity(n, n) - md.A.cast<std::complex<double>>();
+    const std::complex<double> gm = (md.C.cast<std::complex<double>>() *
+                                     M.fullPivLu().solve(md.B.cast<std::complex<double>>()))(0, 0) +
+                                    md.D(0, 0);
     pt.model_magnitude = std::abs(gm);
     pt.model_phase_deg = std::arg(gm) * 180 / M_PI;
     // Coherence 0.9: the H1 estimate's relative standard error is then below ~10 % with 8+
     // segments, so a model error larger than that is visible.
     constexpr double kMinCoherence = 0.9;
-    if (pt.coherence >= kMinCoherence && std::abs(gm) > 0) rel_errors.push_back(std::abs(g - gm) / std::abs(gm));
+    if (pt.coherence >= kMinCoherence && std::abs(gm) > 0)
+      rel_errors.push_back(std::abs(g - gm) / std::abs(gm));
     fc.points.push_back(pt);
   }
   if (rel_errors.empty()) {
     fc.median_relative_error = std::numeric_limits<double>::quiet_NaN();
   } else {
-    std::nth_element(rel_errors.begin(), rel_errors.begin() + rel_errors.size() / 2, rel_errors.end());
+    std::nth_element(rel_errors.begin(), rel_errors.begin() + rel_errors.size() / 2,
+                     rel_errors.end());
     fc.median_relative_error = rel_errors[rel_errors.size() / 2];
   }
   return fc;
@@ -341,7 +344,8 @@ std::string ExcitationCoverageWarning(const std::string& source, const Excitatio
      << std::lround(100 * kPoorExcitationRelativePower) << " % of its peak power";
   if (c.uncovered_high_hz > 0) {
     char band[96];
-    std::snprintf(band, sizeof band, " (mainly %.3g-%.3g Hz)", c.uncovered_low_hz, c.uncovered_high_hz);
+    std::snprintf(band, sizeof band, " (mainly %.3g-%.3g Hz)", c.uncovered_low_hz,
+                  c.uncovered_high_hz);
     os << band;
   }
   os << ": its fit measures extrapolation beyond the estimation data, not how well the excited "

@@ -7,7 +7,6 @@
 #include <vector>
 
 #include "common/linear_systems.h"
-
 #include "common/state_space.h"
 
 namespace vsds::identify {
@@ -22,12 +21,12 @@ constexpr double kNormalQuantile99 = 2.5758293035489004;
 struct CorrelationTest {
   std::string name = "not run";
   int max_lag = 0;
-  double band = 0.0;         // 99 % band of the normalized correlation
-  double worst = 0.0;        // largest |normalized correlation| over the tested lags
+  double band = 0.0;   // 99 % band of the normalized correlation
+  double worst = 0.0;  // largest |normalized correlation| over the tested lags
   int worst_lag = 0;
-  int lags_outside = 0;      // lags outside the band
+  int lags_outside = 0;  // lags outside the band
   int lags_tested = 0;
-  bool pass = false;         // no lag outside the band
+  bool pass = false;  // no lag outside the band
   // The normalized correlation at each tested lag (for plots of the test).
   std::vector<int> lags;
   std::vector<double> values;
@@ -78,8 +77,8 @@ struct ExcitationCoverage {
   double uncovered_fraction = 0.0;
   // The poorly excited bins that carry at least 1 % of the validation input's peak power.
   double uncovered_low_hz = 0.0, uncovered_high_hz = 0.0;
-  int input = 0;             // 0-based input channel of the worst case
-  int segment_samples = 0;   // Welch segment (the same for both spectra)
+  int input = 0;            // 0-based input channel of the worst case
+  int segment_samples = 0;  // Welch segment (the same for both spectra)
 };
 
 // A bin whose estimation input power is below this fraction of the peak bin's is poorly excited.

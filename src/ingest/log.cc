@@ -17,9 +17,12 @@ namespace vsds::ingest {
 
 const char* DetrendName(Detrend d) {
   switch (d) {
-    case Detrend::kNone: return "none";
-    case Detrend::kMean: return "mean";
-    case Detrend::kLinear: return "linear";
+    case Detrend::kNone:
+      return "none";
+    case Detrend::kMean:
+      return "mean";
+    case Detrend::kLinear:
+      return "linear";
   }
   return "?";
 }
@@ -126,8 +129,8 @@ void CheckFinite(const std::string& path, const RawSignals& raw, const std::vect
                  const std::string& name) {
   for (size_t k = 0; k < v.size(); ++k) {
     if (!std::isfinite(v[k])) {
-      throw InputError(SampleWhere(path, raw, k, name) + ": " +
-                       (std::isnan(v[k]) ? "NaN" : "Inf") + " value; expected a finite number");
+      throw InputError(SampleWhere(path, raw, k, name) + ": " + (std::isnan(v[k]) ? "NaN" : "Inf") +
+                       " value; expected a finite number");
     }
   }
 }
@@ -168,8 +171,8 @@ void SplitCsv(std::string_view line, std::vector<std::string_view>* cells) {
   size_t pos = 0;
   while (true) {
     const size_t comma = line.find(',', pos);
-    cells->push_back(TrimView(line.substr(pos, comma == std::string_view::npos ? std::string_view::npos
-                                                                              : comma - pos)));
+    cells->push_back(TrimView(
+        line.substr(pos, comma == std::string_view::npos ? std::string_view::npos : comma - pos)));
     if (comma == std::string_view::npos) break;
     pos = comma + 1;
   }
@@ -250,8 +253,8 @@ RawSignals ReadText(const std::string& path, const LogSelection& sel, bool force
       if (idx < 0 && !conventional_index.empty()) idx = ParseIndex(conventional_index);
       if (idx < 0) {
         if (!required) return -1;
-        throw InputError(path + ": headerless file: " + what + " column must be a 1-based index, got '" +
-                         sel_name + "'");
+        throw InputError(path + ": headerless file: " + what +
+                         " column must be a 1-based index, got '" + sel_name + "'");
       }
       if (idx < 1 || idx > width) {
         throw InputError(path + ":" + std::to_string(lines[first].first) + ": " + what +
@@ -272,8 +275,9 @@ RawSignals ReadText(const std::string& path, const LogSelection& sel, bool force
   const int iu = column_of("input", sel.input, true, sel.input == "u" ? "1" : "");
   const int iy = column_of("output", sel.output, true, sel.output == "y" ? "2" : "");
   // A headerless file has a time column only when an index is given explicitly.
-  const int it = headerless ? (ParseIndex(sel.time) > 0 ? column_of("time", sel.time, true, "") : -1)
-                            : column_of("time", sel.time, false, "");
+  const int it = headerless
+                     ? (ParseIndex(sel.time) > 0 ? column_of("time", sel.time, true, "") : -1)
+                     : column_of("time", sel.time, false, "");
   if (iu == iy) throw InputError(path + ": input and output select the same column");
   raw.has_time = it >= 0;
 
@@ -337,8 +341,16 @@ using MatVar = std::unique_ptr<matvar_t, MatVarFreer>;
 
 bool IsNumericClass(matio_classes c) {
   switch (c) {
-    case MAT_C_DOUBLE: case MAT_C_SINGLE: case MAT_C_INT8: case MAT_C_UINT8: case MAT_C_INT16:
-    case MAT_C_UINT16: case MAT_C_INT32: case MAT_C_UINT32: case MAT_C_INT64: case MAT_C_UINT64:
+    case MAT_C_DOUBLE:
+    case MAT_C_SINGLE:
+    case MAT_C_INT8:
+    case MAT_C_UINT8:
+    case MAT_C_INT16:
+    case MAT_C_UINT16:
+    case MAT_C_INT32:
+    case MAT_C_UINT32:
+    case MAT_C_INT64:
+    case MAT_C_UINT64:
       return true;
     default:
       return false;
@@ -364,17 +376,38 @@ std::vector<double> MatVector(const std::string& path, const std::string& name, 
   std::vector<double> out(n);
   for (size_t k = 0; k < n; ++k) {
     switch (v->class_type) {
-      case MAT_C_DOUBLE: out[k] = static_cast<const double*>(v->data)[k]; break;
-      case MAT_C_SINGLE: out[k] = static_cast<const float*>(v->data)[k]; break;
-      case MAT_C_INT8: out[k] = static_cast<const int8_t*>(v->data)[k]; break;
-      case MAT_C_UINT8: out[k] = static_cast<const uint8_t*>(v->data)[k]; break;
-      case MAT_C_INT16: out[k] = static_cast<const int16_t*>(v->data)[k]; break;
-      case MAT_C_UINT16: out[k] = static_cast<const uint16_t*>(v->data)[k]; break;
-      case MAT_C_INT32: out[k] = static_cast<const int32_t*>(v->data)[k]; break;
-      case MAT_C_UINT32: out[k] = static_cast<const uint32_t*>(v->data)[k]; break;
-      case MAT_C_INT64: out[k] = static_cast<double>(static_cast<const int64_t*>(v->data)[k]); break;
-      case MAT_C_UINT64: out[k] = static_cast<double>(static_cast<const uint64_t*>(v->data)[k]); break;
-      default: break;
+      case MAT_C_DOUBLE:
+        out[k] = static_cast<const double*>(v->data)[k];
+        break;
+      case MAT_C_SINGLE:
+        out[k] = static_cast<const float*>(v->data)[k];
+        break;
+      case MAT_C_INT8:
+        out[k] = static_cast<const int8_t*>(v->data)[k];
+        break;
+      case MAT_C_UINT8:
+        out[k] = static_cast<const uint8_t*>(v->data)[k];
+        break;
+      case MAT_C_INT16:
+        out[k] = static_cast<const int16_t*>(v->data)[k];
+        break;
+      case MAT_C_UINT16:
+        out[k] = static_cast<const uint16_t*>(v->data)[k];
+        break;
+      case MAT_C_INT32:
+        out[k] = static_cast<const int32_t*>(v->data)[k];
+        break;
+      case MAT_C_UINT32:
+        out[k] = static_cast<const uint32_t*>(v->data)[k];
+        break;
+      case MAT_C_INT64:
+        out[k] = static_cast<double>(static_cast<const int64_t*>(v->data)[k]);
+        break;
+      case MAT_C_UINT64:
+        out[k] = static_cast<double>(static_cast<const uint64_t*>(v->data)[k]);
+        break;
+      default:
+        break;
     }
   }
   return out;
@@ -399,7 +432,8 @@ std::string MatString(matvar_t* v) {
 std::string LastComponent(const std::string& s) {
   const size_t slash = s.find_last_of("/\\");
   std::string last = slash == std::string::npos ? s : s.substr(slash + 1);
-  if (last.size() >= 2 && last.front() == '"' && last.back() == '"') last = last.substr(1, last.size() - 2);
+  if (last.size() >= 2 && last.front() == '"' && last.back() == '"')
+    last = last.substr(1, last.size() - 2);
   return Trim(last);
 }
 
@@ -444,8 +478,8 @@ RawSignals ReadMat(const std::string& path, const LogSelection& sel) {
       if (!has_var(*s)) {
         std::string avail;
         for (const auto& n : names) avail += (avail.empty() ? "" : ", ") + n;
-        throw InputError(path + ": unknown signal '" + *s + "' (variables: " +
-                         (avail.empty() ? "none" : avail) + ")");
+        throw InputError(path + ": unknown signal '" + *s +
+                         "' (variables: " + (avail.empty() ? "none" : avail) + ")");
       }
     }
     raw.u = read_var(sel.input);
@@ -488,8 +522,8 @@ RawSignals ReadMat(const std::string& path, const LogSelection& sel) {
       if (idx < 0) {
         std::string avail;
         for (const auto& n : signal_names) avail += (avail.empty() ? "" : ", ") + n;
-        throw InputError(where + ": unknown signal '" + *sel_name + "' (Y(k).Name: " +
-                         (avail.empty() ? "none" : avail) + ")");
+        throw InputError(where + ": unknown signal '" + *sel_name +
+                         "' (Y(k).Name: " + (avail.empty() ? "none" : avail) + ")");
       }
     }
     raw.u = MatVector(path, sel.input, Mat_VarGetStructFieldByName(y, "Data", iu));
@@ -503,7 +537,8 @@ RawSignals ReadMat(const std::string& path, const LogSelection& sel) {
     }
   };
   check_len(raw.y, sel.output);
-  if (raw.has_time) check_len(raw.t, raw.format.find("dSPACE") != std::string::npos ? "X(1).Data" : sel.time);
+  if (raw.has_time)
+    check_len(raw.t, raw.format.find("dSPACE") != std::string::npos ? "X(1).Data" : sel.time);
   CheckFinite(path, raw, raw.u, sel.input);
   CheckFinite(path, raw, raw.y, sel.output);
   if (raw.has_time) CheckFinite(path, raw, raw.t, sel.time);
@@ -531,8 +566,7 @@ std::vector<double> DecimationFilter(int factor) {
 
 Log Preprocess(const std::string& label, const std::string& format, std::vector<double> t,
                bool has_time, std::vector<double> u, std::vector<double> y, double sample_time_s,
-               const LogSelection& sel, const std::vector<int>& line_of_sample,
-               double worst_dev) {
+               const LogSelection& sel, const std::vector<int>& line_of_sample, double worst_dev) {
   Log log;
   log.source = label;
   log.format = format;
@@ -577,8 +611,10 @@ Log Preprocess(const std::string& label, const std::string& format, std::vector<
     const Eigen::VectorXd k = Eigen::VectorXd::LinSpaced(n, 0.0, static_cast<double>(n - 1));
     const double km = k.mean();
     const double skk = (k.array() - km).square().sum();
-    for (auto [v, off, slope] : {std::tuple<Eigen::VectorXd*, double*, double*>{&uu, &log.input_offset, &log.input_slope},
-                                 std::tuple<Eigen::VectorXd*, double*, double*>{&yy, &log.output_offset, &log.output_slope}}) {
+    for (auto [v, off, slope] :
+         {std::tuple<Eigen::VectorXd*, double*, double*>{&uu, &log.input_offset, &log.input_slope},
+          std::tuple<Eigen::VectorXd*, double*, double*>{&yy, &log.output_offset,
+                                                         &log.output_slope}}) {
       const double vm = v->mean();
       const double b = skk > 0 ? ((k.array() - km) * (v->array() - vm)).sum() / skk : 0.0;
       *off = vm - b * km;
@@ -653,7 +689,8 @@ Log LoadLog(const std::string& path, const LogSelection& sel) {
   double ts = sel.sample_time_s;
   double worst = 0.0;
   if (raw.has_time) {
-    const std::string tname = raw.format.find("dSPACE") != std::string::npos ? "X(1).Data" : sel.time;
+    const std::string tname =
+        raw.format.find("dSPACE") != std::string::npos ? "X(1).Data" : sel.time;
     for (size_t k = 1; k < n; ++k) {
       if (!(raw.t[k] > raw.t[k - 1])) {
         throw InputError(SampleWhere(path, raw, k, tname) + ": time is not increasing (" +

@@ -57,12 +57,12 @@ struct LogSelection {
 
 // One experiment: input and output sampled at sample_time_s, preprocessed as selected.
 struct Log {
-  std::string source;           // file path (or a label for logs built in memory)
-  std::string format;           // "csv", "text", "mat-v5", "mat-v7.3" (+ " dSPACE" for that layout)
+  std::string source;  // file path (or a label for logs built in memory)
+  std::string format;  // "csv", "text", "mat-v5", "mat-v7.3" (+ " dSPACE" for that layout)
   std::string input_name = "u";
   std::string output_name = "y";
   double sample_time_s = 0.0;
-  double start_time_s = 0.0;    // time of the first sample kept
+  double start_time_s = 0.0;  // time of the first sample kept
   Eigen::VectorXd u, y;
   // Worst deviation of the time stamps from the uniform grid, in samples (0 without time column).
   double worst_sampling_deviation = 0.0;
@@ -70,7 +70,7 @@ struct Log {
   double input_offset = 0.0, output_offset = 0.0, input_slope = 0.0, output_slope = 0.0;
   Detrend detrend = Detrend::kNone;
   int decimation = 1;
-  int raw_samples = 0;          // samples in the file before windowing/decimation
+  int raw_samples = 0;                          // samples in the file before windowing/decimation
   std::map<std::string, std::string> metadata;  // "# key: value" lines of a CSV log
 
   int num_samples() const { return static_cast<int>(u.size()); }

@@ -42,7 +42,7 @@ MesoState MesoDerivative(const MesoParams& p, const MesoState& z, const Eigen::V
 
 Eigen::Matrix3d MesoErrorDynamics(const MesoParams& p, double n) {
   Eigen::Matrix3d a;
-  a << -p.p1, 1.0, 0.0,  //
+  a << -p.p1, 1.0, 0.0,     //
       -p.p2 * n, 0.0, 1.0,  //
       -p.p3 * n, 0.0, 0.0;
   return a;
@@ -77,8 +77,7 @@ Eigen::Vector3d ExactSlopeInput(const MesoParams& p, double n, double rate_hz) {
 }
 
 Eigen::Vector3cd DiscreteLinearizedPoles(const MesoParams& p, double rate_hz) {
-  return Eigen::EigenSolver<Eigen::Matrix3d>(ExactTransition(p, 1.0, rate_hz), false)
-      .eigenvalues();
+  return Eigen::EigenSolver<Eigen::Matrix3d>(ExactTransition(p, 1.0, rate_hz), false).eigenvalues();
 }
 
 namespace {
@@ -233,7 +232,8 @@ void LinearEso::Reset(const Eigen::Vector2d& q) noexcept {
 }
 
 void LinearEso::Step(const Eigen::Vector2d& y) noexcept {
-  const Eigen::Vector2d yk = Finite(y) ? y : Eigen::Vector2d(y_prev_ + z_.row(1).transpose() / rate_hz_);
+  const Eigen::Vector2d yk =
+      Finite(y) ? y : Eigen::Vector2d(y_prev_ + z_.row(1).transpose() / rate_hz_);
   ApplyStep(phi_, gamma_, y_prev_, yk, rate_hz_, &z_);
   y_prev_ = yk;
 }

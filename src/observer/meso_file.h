@@ -2,7 +2,8 @@
 // vsds.meso/1: tuned MESO gains, the loop rate they were tuned for and the tuning metrics.
 //   {"format": "vsds.meso/1", "p1": 412.3, "p2": 6.1e4, "p3": 2.9e6, "rate_hz": 10000,
 //    "metrics": {...free-form numbers and objects...}}
-// `synthesize` accepts {"meso": {"file": "MESO.json"}} in place of literal p's and calls LoadMesoFile.
+// `synthesize` accepts {"meso": {"file": "MESO.json"}} in place of literal p's and calls
+// LoadMesoFile.
 #include <string>
 
 #include "common/json_io.h"
@@ -12,8 +13,8 @@ namespace vsds::observer {
 
 struct MesoFile {
   MesoParams params;
-  double rate_hz = 10000;          // loop rate the gains were tuned and checked at
-  Json metrics = Json::object();   // what the tuner measured (written as is)
+  double rate_hz = 10000;         // loop rate the gains were tuned and checked at
+  Json metrics = Json::object();  // what the tuner measured (written as is)
 };
 
 // Reads and validates a vsds.meso/1 file: format, p1..p3 positive numbers with p1 p2 > p3 (stable

@@ -6,7 +6,8 @@
 //
 // Timing convention (the same for every implementation, and the one the evaluation uses): Step(y_k)
 // consumes the measurement taken at t_k; position()/velocity() afterwards are the estimates of the
-// state at t_k (no prediction), used by the controller at sample k and compared with the truth at t_k.
+// state at t_k (no prediction), used by the controller at sample k and compared with the truth at
+// t_k.
 #include <Eigen/Dense>
 
 namespace vsds::observer {

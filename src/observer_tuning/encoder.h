@@ -31,7 +31,8 @@ class EncoderModel {
  public:
   EncoderModel(const EncoderOptions& options, uint64_t seed);
   Eigen::Vector2d Measure(const Eigen::Vector2d& q);
-  // Measurement with extra noise of `extra_noise_counts` (std, counts) on top of the configured one.
+  // Measurement with extra noise of `extra_noise_counts` (std, counts) on top of the configured
+  // one.
   Eigen::Vector2d Measure(const Eigen::Vector2d& q, double extra_noise_counts);
   const Eigen::Vector2d& resolution() const { return resolution_; }
 

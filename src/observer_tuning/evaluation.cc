@@ -129,9 +129,9 @@ EvaluationSet::EvaluationSet(const EvaluationOptions& options) : options_(option
     motions_.push_back(Prepare(m, options.seed + 1000 * (++k), 0.0));
   }
   for (double f : options.frequencies_hz) {
-    sines_.push_back(Prepare(SineMotion(f, options.sine_amplitude, kSineDurationS, kSineWarmupS,
-                                        options.rate_hz),
-                             options.seed + 1000 * (++k), 0.0));
+    sines_.push_back(Prepare(
+        SineMotion(f, options.sine_amplitude, kSineDurationS, kSineWarmupS, options.rate_hz),
+        options.seed + 1000 * (++k), 0.0));
   }
   const Eigen::Vector2d res = options.encoder.resolution();
   TestMotion still;
@@ -151,7 +151,8 @@ PreparedMotion EvaluationSet::Prepare(const TestMotion& m, uint64_t seed,
   p.motion = m;
   EncoderModel enc(options_.encoder, seed);
   p.measured.resize(2, m.samples());
-  for (int j = 0; j < m.samples(); ++j) p.measured.col(j) = enc.Measure(m.q.col(j), extra_noise_counts);
+  for (int j = 0; j < m.samples(); ++j)
+    p.measured.col(j) = enc.Measure(m.q.col(j), extra_noise_counts);
   p.first_scored_sample =
       std::min(m.samples() - 1, static_cast<int>(std::lround(m.warmup_s * m.rate_hz)));
   return p;
@@ -306,9 +307,7 @@ std::string Fmt(const char* f, double a) {
   std::snprintf(b, sizeof b, f, a);
   return b;
 }
-std::string Pair(const char* f, double a, double b) {
-  return Fmt(f, a) + " / " + Fmt(f, b);
-}
+std::string Pair(const char* f, double a, double b) { return Fmt(f, a) + " / " + Fmt(f, b); }
 std::string Describe(const MesoParams& p) {
   char b[128];
   std::snprintf(b, sizeof b, "p1=%.5g p2=%.5g p3=%.5g", p.p1, p.p2, p.p3);
@@ -322,22 +321,25 @@ Comparison CompareWithBaselines(const MesoParams& candidate, const EvaluationSet
   observer::DiscreteMeso meso(candidate, rate);
   c.observers.push_back(set.Score(meso, "MESO", Describe(candidate)));
   observer::DiscreteMeso hand(HandTunedMeso(), rate);
-  c.observers.push_back(set.Score(hand, "MESO hand-tuned", Describe(HandTunedMeso()) + " (source)"));
+  c.observers.push_back(
+      set.Score(hand, "MESO hand-tuned", Describe(HandTunedMeso()) + " (source)"));
   const BestBaseline fd = BestFilteredDerivative(set);
   FilteredDerivative fdo(fd.parameter, rate);
-  c.observers.push_back(set.Score(fdo, "filtered deriv.",
-                                  Fmt("tau=%.4g ms", 1e3 * fd.parameter) + " (best on tuning motions)"));
+  c.observers.push_back(
+      set.Score(fdo, "filtered deriv.",
+                Fmt("tau=%.4g ms", 1e3 * fd.parameter) + " (best on tuning motions)"));
   const BestBaseline le = BestLinearEso(set);
   LinearEso leo(le.parameter, rate);
-  c.observers.push_back(set.Score(leo, "linear ESO",
-                                  Fmt("omega=%.4g rad/s", le.parameter) + " (best on tuning motions)"));
+  c.observers.push_back(set.Score(
+      leo, "linear ESO", Fmt("omega=%.4g rad/s", le.parameter) + " (best on tuning motions)"));
   return c;
 }
 
 std::string Comparison::Table() const {
   std::ostringstream o;
   constexpr int kLabel = 26, kCell = 22;
-  auto row = [&](const std::string& label, const std::function<std::string(const ObserverScore&)>& cell) {
+  auto row = [&](const std::string& label,
+                 const std::function<std::string(const ObserverScore&)>& cell) {
     std::string line = label;
     line.resize(kLabel, ' ');
     for (const ObserverScore& s : observers) {
@@ -362,7 +364,8 @@ std::string Comparison::Table() const {
       });
     }
   }
-  row("  mean, validation", [](const ObserverScore& s) { return Fmt("%.3f", s.validation_objective); });
+  row("  mean, validation",
+      [](const ObserverScore& s) { return Fmt("%.3f", s.validation_objective); });
   row("  mean, tuning*", [](const ObserverScore& s) { return Fmt("%.3f", s.tuning_objective); });
   o << "RMS / peak velocity error on validation motions, mm/s / mrad/s\n";
   if (!observers.empty()) {

@@ -52,7 +52,7 @@ struct MotionScore {
 
 struct FrequencyScore {
   double frequency_hz = NAN;
-  double phase_lag_deg[2] = {NAN, NAN};      // > 0: the estimate lags the true velocity
+  double phase_lag_deg[2] = {NAN, NAN};       // > 0: the estimate lags the true velocity
   double gain_error_percent[2] = {NAN, NAN};  // 100 (|gain| − 1)
 };
 
@@ -61,9 +61,9 @@ struct ObserverScore {
   std::string description;  // parameters
   std::vector<MotionScore> motions;
   std::vector<FrequencyScore> frequencies;
-  double standstill_noise[2] = {NAN, NAN};                 // RMS velocity at rest, m/s and rad/s
-  double standstill_noise_counts_per_s[2] = {NAN, NAN};    // the same in counts/s
-  double mean_position_error_counts[2] = {NAN, NAN};  // RMS position error, mean over motions
+  double standstill_noise[2] = {NAN, NAN};               // RMS velocity at rest, m/s and rad/s
+  double standstill_noise_counts_per_s[2] = {NAN, NAN};  // the same in counts/s
+  double mean_position_error_counts[2] = {NAN, NAN};     // RMS position error, mean over motions
   double tuning_objective = NAN;      // mean relative RMS error (%) over tuning motions and DOFs
   double validation_objective = NAN;  // the same over the validation motions
   double max_phase_lag_deg = NAN;     // over frequencies and DOFs
@@ -138,7 +138,7 @@ BestBaseline BestLinearEso(const EvaluationSet& set);
 // best filtered derivative and the best linear ESO.
 struct Comparison {
   std::vector<ObserverScore> observers;
-  std::string Table() const;   // fixed-width text, validation and tuning motions marked
+  std::string Table() const;  // fixed-width text, validation and tuning motions marked
   Json ToJson() const;
 };
 Comparison CompareWithBaselines(const observer::MesoParams& candidate, const EvaluationSet& set);

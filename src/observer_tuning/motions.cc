@@ -37,8 +37,9 @@ TestMotion Allocate(const std::string& name, const std::string& description, boo
 // phases (low crest factor), plus a phase offset per DOF.
 TestMotion Multisine(const std::string& name, bool tuning, const std::vector<double>& f_hz,
                      double phase_offset, double rate_hz) {
-  TestMotion m = Allocate(name, "sum of sines " + std::to_string(f_hz.front()).substr(0, 3) + "-" +
-                                    std::to_string(f_hz.back()).substr(0, 3) + " Hz",
+  TestMotion m = Allocate(name,
+                          "sum of sines " + std::to_string(f_hz.front()).substr(0, 3) + "-" +
+                              std::to_string(f_hz.back()).substr(0, 3) + " Hz",
                           tuning, rate_hz, kDurationS, kWarmupS);
   const double v_amp[2] = {0.03, 0.15};  // per tone: m/s, rad/s
   const int k_tones = static_cast<int>(f_hz.size());
@@ -180,7 +181,8 @@ TestMotion LoadMotionLog(const std::string& path, double rate_hz) {
       for (int i = 0; i < static_cast<int>(cells.size()); ++i) column[cells[i]] = i;
       n_columns = static_cast<int>(cells.size());
       for (const char* name : kRequired) {
-        if (!column.count(name)) fail(std::string("header lacks the required column '") + name + "'");
+        if (!column.count(name))
+          fail(std::string("header lacks the required column '") + name + "'");
       }
       continue;
     }
@@ -193,7 +195,8 @@ TestMotion LoadMotionLog(const std::string& path, double rate_hz) {
       char* end = nullptr;
       r[k] = std::strtod(c.c_str(), &end);
       if (c.empty() || *end != '\0' || !std::isfinite(r[k])) {
-        fail(std::string("column '") + kRequired[k] + "': expected a finite number, got '" + c + "'");
+        fail(std::string("column '") + kRequired[k] + "': expected a finite number, got '" + c +
+             "'");
       }
     }
     if (!rows.empty()) {

@@ -13,9 +13,9 @@ struct TestMotion {
   std::string description;  // one line for tables and reports
   bool tuning = false;      // used by the tuner's objective (the others validate)
   double rate_hz = 0;
-  double warmup_s = 0;      // errors before this time are not scored (initial transient)
-  Eigen::Matrix2Xd q;       // [h_m; alpha_rad] per sample
-  Eigen::Matrix2Xd v;       // [h_dot_m_s; alpha_dot_rad_s]
+  double warmup_s = 0;  // errors before this time are not scored (initial transient)
+  Eigen::Matrix2Xd q;   // [h_m; alpha_rad] per sample
+  Eigen::Matrix2Xd v;   // [h_dot_m_s; alpha_dot_rad_s]
   int samples() const { return static_cast<int>(q.cols()); }
 };
 

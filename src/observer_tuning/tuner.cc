@@ -29,15 +29,24 @@ constexpr double kLocalToleranceDecades = 1e-4;
 
 const char* ResultName(nlopt::result r) {
   switch (r) {
-    case nlopt::SUCCESS: return "success";
-    case nlopt::STOPVAL_REACHED: return "stopval reached";
-    case nlopt::FTOL_REACHED: return "ftol reached";
-    case nlopt::XTOL_REACHED: return "xtol reached";
-    case nlopt::MAXEVAL_REACHED: return "evaluation budget used";
-    case nlopt::MAXTIME_REACHED: return "time budget used";
-    case nlopt::ROUNDOFF_LIMITED: return "roundoff limited";
-    case nlopt::FORCED_STOP: return "forced stop";
-    default: return "failure";
+    case nlopt::SUCCESS:
+      return "success";
+    case nlopt::STOPVAL_REACHED:
+      return "stopval reached";
+    case nlopt::FTOL_REACHED:
+      return "ftol reached";
+    case nlopt::XTOL_REACHED:
+      return "xtol reached";
+    case nlopt::MAXEVAL_REACHED:
+      return "evaluation budget used";
+    case nlopt::MAXTIME_REACHED:
+      return "time budget used";
+    case nlopt::ROUNDOFF_LIMITED:
+      return "roundoff limited";
+    case nlopt::FORCED_STOP:
+      return "forced stop";
+    default:
+      return "failure";
   }
 }
 
@@ -93,9 +102,8 @@ double PenalizedObjective(unsigned, const double* x, double*, void* data) {
     return kUnstableValue * (1.0 + std::log10(p.p3 / (p.p1 * p.p2)));
   }
   const Violations v = ViolationsOf(s, *pr.options);
-  return s.objective_percent +
-         kPenaltyWeight * (std::max(0.0, v.stab) + std::max(0.0, v.lag) + std::max(0.0, v.noise) +
-                           std::max(0.0, v.ref));
+  return s.objective_percent + kPenaltyWeight * (std::max(0.0, v.stab) + std::max(0.0, v.lag) +
+                                                 std::max(0.0, v.noise) + std::max(0.0, v.ref));
 }
 
 double LocalObjective(unsigned, const double* x, double*, void* data) {
@@ -134,7 +142,8 @@ bool MesoTuneOptions::IsValid(std::string* error) const {
   if (!(max_phase_lag_deg > 0 && max_phase_lag_deg < 90)) {
     return fail("max_phase_lag_deg must be in (0, 90)");
   }
-  if (!(max_standstill_noise_counts_per_s > 0) || !std::isfinite(max_standstill_noise_counts_per_s)) {
+  if (!(max_standstill_noise_counts_per_s > 0) ||
+      !std::isfinite(max_standstill_noise_counts_per_s)) {
     return fail("max_standstill_noise_counts_per_s must be a finite number > 0");
   }
   if (!(min_decay_rate_rad_s > 0) || !std::isfinite(min_decay_rate_rad_s)) {
@@ -197,12 +206,14 @@ MesoTuneSummary TuneMeso(const MesoTuneOptions& options, const EvaluationSet& se
   std::vector<double> reference_errors;
   if (options.no_worse_than_reference) {
     std::string ref_why;
-    if (!options.reference.IsValid(&ref_why)) throw InputError("meso tune: reference gains: " + ref_why);
+    if (!options.reference.IsValid(&ref_why))
+      throw InputError("meso tune: reference gains: " + ref_why);
     observer::DiscreteMeso ref(options.reference, options.evaluation.rate_hz);
     reference_errors = set.TuningErrors(ref);
   }
   Problem pr{&options, &set, options.no_worse_than_reference ? &reference_errors : nullptr,
-             {}, {}, 0, false, {}, {}};
+             {},       {},   0,
+             false,    {},   {}};
   const std::vector<double> lo(options.log10_lower.data(), options.log10_lower.data() + 3);
   const std::vector<double> hi(options.log10_upper.data(), options.log10_upper.data() + 3);
 
@@ -258,10 +269,11 @@ MesoTuneSummary TuneMeso(const MesoTuneOptions& options, const EvaluationSet& se
   if (!pr.have_best) {
     std::ostringstream o;
     o << "meso tune: no gains in the search box meet the constraints (phase lag <= "
-      << options.max_phase_lag_deg << " deg at 2-3 Hz, standstill noise <= "
-      << options.max_standstill_noise_counts_per_s << " counts/s, decay >= "
-      << options.min_decay_rate_rad_s << " rad/s"
-      << (options.no_worse_than_reference ? ", no tuning motion worse than the reference gains" : "")
+      << options.max_phase_lag_deg
+      << " deg at 2-3 Hz, standstill noise <= " << options.max_standstill_noise_counts_per_s
+      << " counts/s, decay >= " << options.min_decay_rate_rad_s << " rad/s"
+      << (options.no_worse_than_reference ? ", no tuning motion worse than the reference gains"
+                                          : "")
       << ") after " << pr.evaluations << " evaluations; relax a bound";
     throw ComputationError(o.str());
   }
@@ -293,8 +305,8 @@ std::string MesoTuneSummary::FullReport() const {
     << "  slowest pole decay " << Num(score.decay_rate_rad_s) << " rad/s, discrete spectral radius "
     << Num(score.discrete_spectral_radius) << "\n";
   if (std::isfinite(score.reference_ratio_max)) {
-    o << "  worst tuning-motion error relative to the reference gains: " << Num(score.reference_ratio_max)
-      << "\n";
+    o << "  worst tuning-motion error relative to the reference gains: "
+      << Num(score.reference_ratio_max) << "\n";
   }
   return o.str();
 }
@@ -307,20 +319,26 @@ Json MesoTuneSummary::MetricsJson(const MesoTuneOptions& o) const {
   j["standstill_noise_counts_per_s_max"] = score.standstill_noise_counts_per_s;
   j["slowest_pole_decay_rad_s"] = score.decay_rate_rad_s;
   j["discrete_spectral_radius"] = score.discrete_spectral_radius;
-  if (std::isfinite(score.reference_ratio_max)) j["reference_error_ratio_max"] = score.reference_ratio_max;
-  j["constraints"] = {{"max_phase_lag_deg", o.max_phase_lag_deg},
-                      {"max_standstill_noise_counts_per_s", o.max_standstill_noise_counts_per_s},
-                      {"min_decay_rate_rad_s", o.min_decay_rate_rad_s},
-                      {"no_worse_than_reference", o.no_worse_than_reference},
-                      {"reference", {{"p1", o.reference.p1}, {"p2", o.reference.p2}, {"p3", o.reference.p3}}}};
+  if (std::isfinite(score.reference_ratio_max))
+    j["reference_error_ratio_max"] = score.reference_ratio_max;
+  j["constraints"] = {
+      {"max_phase_lag_deg", o.max_phase_lag_deg},
+      {"max_standstill_noise_counts_per_s", o.max_standstill_noise_counts_per_s},
+      {"min_decay_rate_rad_s", o.min_decay_rate_rad_s},
+      {"no_worse_than_reference", o.no_worse_than_reference},
+      {"reference", {{"p1", o.reference.p1}, {"p2", o.reference.p2}, {"p3", o.reference.p3}}}};
   j["encoder"] = {{"counts_per_rev", o.evaluation.encoder.counts_per_rev},
                   {"plunge_m_per_motor_rev", o.evaluation.encoder.plunge_m_per_motor_rev},
                   {"pitch_rad_per_motor_rev", o.evaluation.encoder.pitch_rad_per_motor_rev},
                   {"position_noise_counts", o.evaluation.encoder.position_noise_counts}};
-  j["optimizer"] = {{"global", global_algorithm}, {"global_evaluations", global_evaluations},
-                    {"global_result", global_result}, {"local", local_algorithm},
-                    {"local_evaluations", local_evaluations}, {"local_result", local_result},
-                    {"seed", seed}, {"time_s", time_s}};
+  j["optimizer"] = {{"global", global_algorithm},
+                    {"global_evaluations", global_evaluations},
+                    {"global_result", global_result},
+                    {"local", local_algorithm},
+                    {"local_evaluations", local_evaluations},
+                    {"local_result", local_result},
+                    {"seed", seed},
+                    {"time_s", time_s}};
   return j;
 }
 

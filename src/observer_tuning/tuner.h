@@ -3,11 +3,13 @@
 //
 // Problem: minimize the mean relative RMS velocity error (%) over the tuning motions and both DOFs
 // (EvaluationSet::TuningObjective) over x = log10([p1, p2, p3]) in a box, subject to
-//   g_stab:  slowest linearized pole decays at ≥ min_decay_rate_rad_s (the exact discretization maps
+//   g_stab:  slowest linearized pole decays at ≥ min_decay_rate_rad_s (the exact discretization
+//   maps
 //            it to |z| = exp(−σ T) < 1, so this is the discrete stability margin as well);
 //   g_lag:   phase lag of the discrete linearized observer ≤ max_phase_lag_deg at 2, 2.5 and 3 Hz;
-//   g_noise: RMS velocity at standstill (count toggling) ≤ max_standstill_noise_counts_per_s on both DOFs;
-//   g_ref:   (optional, off by default) on every tuning motion and DOF, the relative RMS error is no
+//   g_noise: RMS velocity at standstill (count toggling) ≤ max_standstill_noise_counts_per_s on
+//   both DOFs; g_ref:   (optional, off by default) on every tuning motion and DOF, the relative RMS
+//   error is no
 //            larger than that of a reference observer (the source's hand-tuned gains): the tuned
 //            gains must not trade one regime (e.g. low speed) for another.
 // Search in log-space because the p's span decades and the objective is smooth in log p.
@@ -32,8 +34,8 @@ struct MesoTuneOptions {
   // Rate, encoder, noise: the conditions the gains are tuned for.
   EvaluationOptions evaluation;
   // Upper bound on the phase lag of the velocity estimate at 2-3 Hz (the flutter band). The
-  // source's hand-tuned gains lag 2.9° at 2 Hz and 4.6° at 3 Hz; 1° keeps the observer's share of the 4° budget
-  // of system.md section 6 small.
+  // source's hand-tuned gains lag 2.9° at 2 Hz and 4.6° at 3 Hz; 1° keeps the observer's share of
+  // the 4° budget of system.md section 6 small.
   double max_phase_lag_deg = 1.0;
   // Upper bound on the RMS velocity estimate of an encoder toggling between two counts at rest, in
   // counts/s (plunge: × 41.5 µm, pitch: × 0.63 mrad with the default encoder). 50 counts/s is
@@ -69,9 +71,9 @@ struct MesoTuneOptions {
 struct MesoCandidateScore {
   bool stable = false;
   double objective_percent = NAN;
-  double phase_lag_deg = NAN;            // max over 2, 2.5, 3 Hz
+  double phase_lag_deg = NAN;                  // max over 2, 2.5, 3 Hz
   double standstill_noise_counts_per_s = NAN;  // max over DOFs
-  double decay_rate_rad_s = NAN;         // −max Re(pole)
+  double decay_rate_rad_s = NAN;               // −max Re(pole)
   double discrete_spectral_radius = NAN;
   // max over tuning motions and DOFs of error / reference error (≤ 1: no worse than the reference).
   double reference_ratio_max = NAN;

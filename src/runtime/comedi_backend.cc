@@ -16,7 +16,7 @@ struct ComediBackend::Impl {
   lsampl_t ai_max[2] = {0, 0};
   lsampl_t counter_max[2] = {0, 0};
   lsampl_t last_raw[2] = {0, 0};
-  int64_t counts[2] = {0, 0};   // unwrapped
+  int64_t counts[2] = {0, 0};  // unwrapped
   uint64_t sequence = 0;
   int64_t t0_ns = 0;
   std::unique_ptr<NetFtClient> netft;
@@ -54,7 +54,8 @@ bool ComediBackend::Start(std::string* error) {
       return false;
     }
     if (comedi_data_read(m.dev, enc.subdevice, enc.channels[i], 0, 0, &m.last_raw[i]) < 0) {
-      *error = options_.device + ": cannot read encoder counter: " + comedi_strerror(comedi_errno());
+      *error =
+          options_.device + ": cannot read encoder counter: " + comedi_strerror(comedi_errno());
       Stop();
       return false;
     }

@@ -1,6 +1,6 @@
 #pragma once
-// Comedi DAQ backend: drive voltages on analog outputs, motor encoders on counter channels, force and
-// torque from analog inputs or an ATI Net F/T. Built only when libcomedi-dev is found
+// Comedi DAQ backend: drive voltages on analog outputs, motor encoders on counter channels, force
+// and torque from analog inputs or an ATI Net F/T. Built only when libcomedi-dev is found
 // (VSDS_HAVE_COMEDI); compile-tested in CI, no hardware test here.
 #include <memory>
 #include <string>

@@ -38,15 +38,20 @@ void ReadChannels(const JsonReader& r, ComediChannels* c) {
   const Eigen::VectorXd ch = r.GetVector("channels");
   if (ch.size() != 2) r.Fail("channels", "expected [plunge, pitch] (2 channel indices)");
   for (int i = 0; i < 2; ++i) {
-    if (ch[i] < 0 || ch[i] != std::floor(ch[i])) r.Fail("channels", "expected channel indices >= 0");
+    if (ch[i] < 0 || ch[i] != std::floor(ch[i]))
+      r.Fail("channels", "expected channel indices >= 0");
     c->channels[i] = int(ch[i]);
   }
   c->range = r.GetInt("range", 0);
   const std::string aref = r.GetString("aref", "ground");
-  if (aref == "ground") c->aref = 0;
-  else if (aref == "common") c->aref = 1;
-  else if (aref == "diff") c->aref = 2;
-  else r.Fail("aref", "expected \"ground\", \"common\" or \"diff\"");
+  if (aref == "ground")
+    c->aref = 0;
+  else if (aref == "common")
+    c->aref = 1;
+  else if (aref == "diff")
+    c->aref = 2;
+  else
+    r.Fail("aref", "expected \"ground\", \"common\" or \"diff\"");
 }
 
 int AxisIndex(const JsonReader& r, const std::string& key, const std::string& def) {

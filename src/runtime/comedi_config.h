@@ -27,16 +27,16 @@ struct ComediChannels {
 
 struct ComediBackendOptions {
   std::string device = "/dev/comedi0";
-  ComediChannels analog_out;            // drive voltages
-  ComediChannels encoders;              // counter subdevice, counts read with comedi_data_read
+  ComediChannels analog_out;  // drive voltages
+  ComediChannels encoders;    // counter subdevice, counts read with comedi_data_read
   double plunge_m_per_count = 0;
   double pitch_rad_per_count = 0;
   bool force_from_netft = false;
-  ComediChannels analog_in;             // force/torque amplifier outputs (when not Net F/T)
-  double per_volt[2] = {1, 1};          // N per V, N m per V
+  ComediChannels analog_in;     // force/torque amplifier outputs (when not Net F/T)
+  double per_volt[2] = {1, 1};  // N per V, N m per V
   double offset_v[2] = {0, 0};
-  NetFtOptions netft;                   // when force_from_netft
-  int netft_axis[2] = {2, 4};           // indices into Fx Fy Fz Tx Ty Tz for [plunge, pitch]
+  NetFtOptions netft;          // when force_from_netft
+  int netft_axis[2] = {2, 4};  // indices into Fx Fy Fz Tx Ty Tz for [plunge, pitch]
   double netft_sign[2] = {1, 1};
   bool IsValid(std::string* error) const;
 };

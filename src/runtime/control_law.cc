@@ -12,7 +12,8 @@ VirtualLaw VirtualLaw::FromCoefficients(const std::vector<double>& stiffness_pol
   }
   VirtualLaw law;
   for (size_t i = 0; i < stiffness_poly.size(); ++i) {
-    if (!std::isfinite(stiffness_poly[i])) throw InputError(what + ": non-finite stiffness coefficient");
+    if (!std::isfinite(stiffness_poly[i]))
+      throw InputError(what + ": non-finite stiffness coefficient");
     law.stiffness_poly[i] = stiffness_poly[i];
   }
   if (!std::isfinite(damping)) throw InputError(what + ": non-finite damping");

@@ -15,7 +15,8 @@ const char* LogHeader() {
   return "t,sequence,state,fault,enc_plunge,enc_pitch,h_m,alpha_rad,h_hat_m,alpha_hat_rad,"
          "h_dot_hat_m_s,alpha_dot_hat_rad_s,law_scale,ref_plunge_n,ref_pitch_nm,force_n,torque_nm,"
          "u_raw_plunge_v,u_raw_pitch_v,u_plunge_v,u_pitch_v,d_hat_plunge_v,d_hat_pitch_v,"
-         "y_hat_plunge_n,y_hat_pitch_nm,true_h_m,true_alpha_rad,true_h_dot_m_s,true_alpha_dot_rad_s,"
+         "y_hat_plunge_n,y_hat_pitch_nm,true_h_m,true_alpha_rad,true_h_dot_m_s,true_alpha_dot_rad_"
+         "s,"
          "true_force_n,true_torque_nm,step_ns,wake_latency_ns";
 }
 
@@ -54,7 +55,8 @@ void LogWriter::Open(const std::string& path,
     throw InputError(path + ": cannot create the log file " + partial_path_ + ": " +
                      std::strerror(errno));
   }
-  for (const auto& kv : metadata) std::fprintf(file_, "# %s: %s\n", kv.first.c_str(), kv.second.c_str());
+  for (const auto& kv : metadata)
+    std::fprintf(file_, "# %s: %s\n", kv.first.c_str(), kv.second.c_str());
   std::fprintf(file_, "%s\n", LogHeader());
   stop_.store(false);
   thread_ = std::thread([this] { WriterThread(); });
@@ -134,9 +136,9 @@ void LogWriter::WriteRecord(const LogRecord& r) {
   }
   s.push_back(',');
   AppendDouble(&s, r.law_scale);
-  const double* more[] = {r.reference,     r.measured, r.u_raw_v,     r.u_v,
-                          r.disturbance_v, r.output_estimate, r.truth_q, r.truth_q_dot,
-                          r.truth_measured};
+  const double* more[] = {r.reference, r.measured,      r.u_raw_v,
+                          r.u_v,       r.disturbance_v, r.output_estimate,
+                          r.truth_q,   r.truth_q_dot,   r.truth_measured};
   for (const double* p : more) {
     for (int i = 0; i < 2; ++i) {
       s.push_back(',');
@@ -159,7 +161,8 @@ LogWriterSummary LogWriter::Close(const std::vector<std::pair<std::string, std::
   summary.opened = true;
   stop_.store(true, std::memory_order_release);
   if (thread_.joinable()) thread_.join();
-  for (const auto& kv : trailer) std::fprintf(file_, "# %s: %s\n", kv.first.c_str(), kv.second.c_str());
+  for (const auto& kv : trailer)
+    std::fprintf(file_, "# %s: %s\n", kv.first.c_str(), kv.second.c_str());
   bool ok = !io_failed_ && std::fflush(file_) == 0 && fsync(fileno(file_)) == 0;
   ok = (std::fclose(file_) == 0) && ok;
   file_ = nullptr;

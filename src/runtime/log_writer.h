@@ -1,9 +1,10 @@
 #pragma once
-// Run log: the real-time loop pushes fixed-size LogRecords into a lock-free SPSC ring; a writer thread
-// drains it into CSV (the format `vsds identify` reads: `# key: value` metadata lines, one header
-// row, columns selected by name). The file is written as OUT.partial and renamed to OUT only on a
-// clean Close(), so a crash or kill leaves an obviously incomplete `.partial` and never a plausible
-// truncated log. Records that do not fit in the ring are dropped (never waited for) and counted.
+// Run log: the real-time loop pushes fixed-size LogRecords into a lock-free SPSC ring; a writer
+// thread drains it into CSV (the format `vsds identify` reads: `# key: value` metadata lines, one
+// header row, columns selected by name). The file is written as OUT.partial and renamed to OUT only
+// on a clean Close(), so a crash or kill leaves an obviously incomplete `.partial` and never a
+// plausible truncated log. Records that do not fit in the ring are dropped (never waited for) and
+// counted.
 #include <atomic>
 #include <cstdint>
 #include <cstdio>
@@ -18,33 +19,34 @@ namespace vsds::runtime {
 
 // One period of the loop. Plain data, copied into the ring.
 struct LogRecord {
-  double t_s = 0;                 // loop time since start
-  uint64_t sequence = 0;          // rig sample sequence
-  int32_t state = 0;              // SafetyState as int
-  int32_t fault = 0;              // FaultReason as int
+  double t_s = 0;         // loop time since start
+  uint64_t sequence = 0;  // rig sample sequence
+  int32_t state = 0;      // SafetyState as int
+  int32_t fault = 0;      // FaultReason as int
   int64_t encoder_counts[2] = {0, 0};
-  double q_measured[2] = {0, 0};  // h [m], alpha [rad] from the encoders
-  double q_hat[2] = {0, 0};       // observer position estimate
-  double q_dot_hat[2] = {0, 0};   // observer velocity estimate [m/s, rad/s]
-  double law_scale = 0;           // soft start/stop factor on the virtual laws, 0..1
-  double reference[2] = {0, 0};   // F_s(q_hat, q_dot_hat) [N, N m]
-  double measured[2] = {0, 0};    // force_n, torque_nm
-  double u_raw_v[2] = {0, 0};     // controller output before limits
-  double u_v[2] = {0, 0};         // drive voltage written
-  double disturbance_v[2] = {0, 0};   // UIE estimate d_e
-  double output_estimate[2] = {0, 0}; // controller's y_hat
-  double truth_q[2] = {0, 0};     // noiseless state when the rig knows it (else NaN)
+  double q_measured[2] = {0, 0};       // h [m], alpha [rad] from the encoders
+  double q_hat[2] = {0, 0};            // observer position estimate
+  double q_dot_hat[2] = {0, 0};        // observer velocity estimate [m/s, rad/s]
+  double law_scale = 0;                // soft start/stop factor on the virtual laws, 0..1
+  double reference[2] = {0, 0};        // F_s(q_hat, q_dot_hat) [N, N m]
+  double measured[2] = {0, 0};         // force_n, torque_nm
+  double u_raw_v[2] = {0, 0};          // controller output before limits
+  double u_v[2] = {0, 0};              // drive voltage written
+  double disturbance_v[2] = {0, 0};    // UIE estimate d_e
+  double output_estimate[2] = {0, 0};  // controller's y_hat
+  double truth_q[2] = {0, 0};          // noiseless state when the rig knows it (else NaN)
   double truth_q_dot[2] = {0, 0};
   double truth_measured[2] = {0, 0};
-  double step_ns = 0;             // computation time of this period
-  double wake_latency_ns = 0;     // real-time mode: lateness of the wake-up (0 in lock-step)
+  double step_ns = 0;          // computation time of this period
+  double wake_latency_ns = 0;  // real-time mode: lateness of the wake-up (0 in lock-step)
 };
 
 // The CSV column names, in order, joined by commas (no newline).
 const char* LogHeader();
 
 struct LogWriterOptions {
-  // Ring capacity in records. 65536 records hold 6.5 s of a 10 kHz loop, far more than a disk stall.
+  // Ring capacity in records. 65536 records hold 6.5 s of a 10 kHz loop, far more than a disk
+  // stall.
   size_t ring_capacity = 65536;
   // How long the writer sleeps when the ring is empty. Short enough that the ring never fills at
   // 10 kHz (1 ms = 10 records), long enough not to burn a core.
@@ -55,10 +57,10 @@ struct LogWriterOptions {
 struct LogWriterSummary {
   bool opened = false;
   uint64_t records_written = 0;
-  uint64_t records_dropped = 0;   // ring full when the loop pushed
-  bool closed_cleanly = false;    // renamed from .partial to the final name
-  std::string path;               // final path (or the .partial path if not closed cleanly)
-  std::string error;              // I/O failure, if any
+  uint64_t records_dropped = 0;  // ring full when the loop pushed
+  bool closed_cleanly = false;   // renamed from .partial to the final name
+  std::string path;              // final path (or the .partial path if not closed cleanly)
+  std::string error;             // I/O failure, if any
 };
 
 class LogWriter {
@@ -70,13 +72,15 @@ class LogWriter {
 
   // NOT real-time safe. Creates OUT.partial, writes the metadata and the header and starts the
   // writer thread. Throws InputError when the file cannot be created.
-  void Open(const std::string& path, const std::vector<std::pair<std::string, std::string>>& metadata);
+  void Open(const std::string& path,
+            const std::vector<std::pair<std::string, std::string>>& metadata);
 
   // Real-time safe: never blocks, allocates or throws. False (and counted) when the ring is full.
   bool Push(const LogRecord& record) noexcept;
 
-  // NOT real-time safe. Drains the ring, appends `trailer` as `# key: value` lines, flushes, fsyncs and
-  // renames OUT.partial to OUT. Returns the summary (also after an I/O error, which it reports).
+  // NOT real-time safe. Drains the ring, appends `trailer` as `# key: value` lines, flushes, fsyncs
+  // and renames OUT.partial to OUT. Returns the summary (also after an I/O error, which it
+  // reports).
   LogWriterSummary Close(const std::vector<std::pair<std::string, std::string>>& trailer);
 
   uint64_t dropped() const noexcept { return dropped_.load(std::memory_order_relaxed); }

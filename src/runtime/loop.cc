@@ -107,7 +107,8 @@ void RuntimeLoop::Step(double wake_latency_ns) noexcept {
 
   // Trace for the summary: the RUNNING phase only (the ramped stop is not the motion under test).
   const SafetyState state_now = safety.state();
-  if (state_now == SafetyState::kRunning && result_.trace.t_s.size() < result_.trace.t_s.capacity()) {
+  if (state_now == SafetyState::kRunning &&
+      result_.trace.t_s.size() < result_.trace.t_s.capacity()) {
     RunTrace& tr = result_.trace;
     const double scale = safety.law_scale();
     tr.has_truth = frame_.has_truth;
@@ -182,8 +183,8 @@ LoopResult RunLoop(const LoopOptions& options, const LoopComponents& components,
   // Hard bound on the periods: duration + the stop ramp + post-fault time + 1 s slack, so that a
   // supervisor that never finishes (a bug) cannot run forever.
   const SafetyOptions& so = components.safety->options();
-  const uint64_t max_periods = uint64_t(
-      std::ceil((options.duration_s + so.ramp_down_s + options.post_fault_s + 1.0) * options.rate_hz));
+  const uint64_t max_periods = uint64_t(std::ceil(
+      (options.duration_s + so.ramp_down_s + options.post_fault_s + 1.0) * options.rate_hz));
   if (options.realtime) {
     loop.result().realtime_setup = SetUpRealtime(options.realtime_options);
     PeriodicTimer timer(options.rate_hz);

@@ -3,8 +3,8 @@
 //   Read sensors -> safety checks (watchdogs, envelopes, NaN) -> estimator (MESO) ->
 //   reference F_s(q_hat, q_dot_hat) scaled by the soft start/stop -> force controller per DOF ->
 //   limits (saturation, slew, NaN -> FAULT) -> Write voltages -> log record + in-memory trace.
-// RuntimeLoop::Step() is the real-time part: no allocation, no exception, no printing (tested with a
-// counting operator new). RunLoop() wraps it with the set-up, the timer and the teardown.
+// RuntimeLoop::Step() is the real-time part: no allocation, no exception, no printing (tested with
+// a counting operator new). RunLoop() wraps it with the set-up, the timer and the teardown.
 #include <atomic>
 #include <cstdint>
 #include <string>
@@ -19,21 +19,21 @@
 namespace vsds::runtime {
 
 struct LoopOptions {
-  double rate_hz = 10000;         // loop rate (must equal the controller config's rate)
-  double duration_s = 10;         // RUNNING time; then the ramped stop (ramp_down_s) and the end
-  bool realtime = false;          // absolute-deadline timer; otherwise lock-step, as fast as possible
+  double rate_hz = 10000;  // loop rate (must equal the controller config's rate)
+  double duration_s = 10;  // RUNNING time; then the ramped stop (ramp_down_s) and the end
+  bool realtime = false;   // absolute-deadline timer; otherwise lock-step, as fast as possible
   RealtimeOptions realtime_options;
-  double post_fault_s = 0.01;     // after a FAULT keep commanding zero (and logging) this long
-  size_t trace_capacity = 0;      // in-memory trace samples for the summary; 0 = duration * rate + 1
+  double post_fault_s = 0.01;  // after a FAULT keep commanding zero (and logging) this long
+  size_t trace_capacity = 0;   // in-memory trace samples for the summary; 0 = duration * rate + 1
   bool IsValid(std::string* error) const;
 };
 
 // What the summary needs, one sample per RUNNING period (preallocated; fills up, never grows).
 struct RunTrace {
   std::vector<double> t_s;
-  std::vector<double> q[2];          // true position when the rig knows it, else the encoders
-  std::vector<double> measured[2];   // force_n / torque_nm
-  std::vector<double> target[2];     // law_scale * F_s on the true state (what a spring would give)
+  std::vector<double> q[2];         // true position when the rig knows it, else the encoders
+  std::vector<double> measured[2];  // force_n / torque_nm
+  std::vector<double> target[2];    // law_scale * F_s on the true state (what a spring would give)
   std::vector<double> law_scale;
   bool has_truth = false;
   size_t size() const { return t_s.size(); }
@@ -47,13 +47,13 @@ struct LoopComponents {
   ForceController* controllers[2] = {nullptr, nullptr};
   VirtualLaw laws[2];
   SafetySupervisor* safety = nullptr;
-  LogWriter* log = nullptr;                          // optional
-  const std::atomic<bool>* stop_request = nullptr;   // optional: set by SIGINT/SIGTERM
+  LogWriter* log = nullptr;                         // optional
+  const std::atomic<bool>* stop_request = nullptr;  // optional: set by SIGINT/SIGTERM
 };
 
 struct LoopResult {
-  bool started = false;             // the rig started and the supervisor armed
-  std::string start_error;          // why not
+  bool started = false;     // the rig started and the supervisor armed
+  std::string start_error;  // why not
   uint64_t periods = 0;
   TimingStats timing;
   RealtimeSetupReport realtime_setup;
@@ -94,8 +94,9 @@ class RuntimeLoop {
   LoopResult result_;
 };
 
-// Runs the whole loop (Prepare, periods in lock-step or real time, rig Stop). Does not close the log.
-// Lock-step waits for log space (no record is ever dropped); real time never waits and counts drops.
+// Runs the whole loop (Prepare, periods in lock-step or real time, rig Stop). Does not close the
+// log. Lock-step waits for log space (no record is ever dropped); real time never waits and counts
+// drops.
 LoopResult RunLoop(const LoopOptions& options, const LoopComponents& components,
                    const std::string& config_hash);
 

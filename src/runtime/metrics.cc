@@ -1,7 +1,7 @@
 #include "runtime/metrics.h"
 
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <complex>
 
 namespace vsds::runtime {
@@ -46,7 +46,8 @@ double DominantFrequencyHz(const std::vector<double>& x, size_t begin, size_t en
   const double g = (std::sqrt(5.0) - 1) / 2;
   for (int it = 0; it < 40; ++it) {
     const double c = b - g * (b - a), d = a + g * (b - a);
-    if (std::abs(Dft(x, begin, end, rate_hz, c, stride)) > std::abs(Dft(x, begin, end, rate_hz, d, stride))) {
+    if (std::abs(Dft(x, begin, end, rate_hz, c, stride)) >
+        std::abs(Dft(x, begin, end, rate_hz, d, stride))) {
       b = d;
     } else {
       a = c;

@@ -69,8 +69,9 @@ bool NetFtOptions::IsValid(std::string* error) const {
     return false;
   }
   if (!(counts_per_force > 0) || !(counts_per_torque > 0)) {
-    *error = "Net F/T: counts_per_force and counts_per_torque (the sensor's cfgcpf/cfgcpt) are "
-             "required and must be > 0";
+    *error =
+        "Net F/T: counts_per_force and counts_per_torque (the sensor's cfgcpf/cfgcpt) are "
+        "required and must be > 0";
     return false;
   }
   if (!(start_timeout_s > 0) || !(start_retry_s > 0)) {

@@ -1,14 +1,14 @@
 #pragma once
-// ATI Net F/T "RDT" UDP streaming client (port 49152; the protocol of rig-io.md, as implemented by the
-// public ROS drivers, without their known bugs):
+// ATI Net F/T "RDT" UDP streaming client (port 49152; the protocol of rig-io.md, as implemented by
+// the public ROS drivers, without their known bugs):
 //   request, 8 bytes big-endian: u16 0x1234 | u16 command | u32 sample_count (0 = infinite)
 //   record, 36 bytes big-endian: u32 rdt_sequence | u32 ft_sequence | u32 status |
 //                                i32 Fx Fy Fz Tx Ty Tz (counts)
 // Force [N] = counts / counts_per_force, torque [N m] = counts / counts_per_torque, both per sensor
 // (the sensor's cfgcpf / cfgcpt): required configuration, never defaulted. The full 32-bit
-// sample_count is sent; the sequence difference is signed 32-bit (wraparound-safe); Poll() drains the
-// non-blocking socket to the newest record each period instead of blocking; Start() re-sends the
-// start request until data arrives (UDP may lose it). A nonzero status word is a sensor fault.
+// sample_count is sent; the sequence difference is signed 32-bit (wraparound-safe); Poll() drains
+// the non-blocking socket to the newest record each period instead of blocking; Start() re-sends
+// the start request until data arrives (UDP may lose it). A nonzero status word is a sensor fault.
 #include <cstdint>
 #include <string>
 
@@ -41,18 +41,19 @@ struct RawRecord {
 void EncodeRequest(const Request& r, uint8_t out[kRequestBytes]) noexcept;
 bool DecodeRequest(const uint8_t* data, size_t size, Request* r) noexcept;  // false unless 8 bytes
 void EncodeRecord(const RawRecord& r, uint8_t out[kRecordBytes]) noexcept;
-bool DecodeRecord(const uint8_t* data, size_t size, RawRecord* r) noexcept;  // false unless 36 bytes
+bool DecodeRecord(const uint8_t* data, size_t size,
+                  RawRecord* r) noexcept;  // false unless 36 bytes
 // Signed 32-bit difference b - a, correct across the 2^32 wraparound.
 inline int32_t SequenceDifference(uint32_t a, uint32_t b) noexcept { return int32_t(b - a); }
 }  // namespace netft
 
 struct NetFtOptions {
-  std::string host;                 // sensor address (required)
+  std::string host;  // sensor address (required)
   int port = netft::kDefaultPort;
-  double counts_per_force = 0;      // cfgcpf of the sensor (required, > 0)
-  double counts_per_torque = 0;     // cfgcpt of the sensor (required, > 0)
-  double start_timeout_s = 1.0;     // Start() gives up after this long without a record
-  double start_retry_s = 0.05;      // the start request is re-sent at this interval
+  double counts_per_force = 0;   // cfgcpf of the sensor (required, > 0)
+  double counts_per_torque = 0;  // cfgcpt of the sensor (required, > 0)
+  double start_timeout_s = 1.0;  // Start() gives up after this long without a record
+  double start_retry_s = 0.05;   // the start request is re-sent at this interval
   bool IsValid(std::string* error) const;
 };
 
@@ -65,11 +66,11 @@ struct NetFtSample {
 };
 
 struct NetFtCounters {
-  uint64_t records = 0;       // accepted
-  uint64_t lost = 0;          // sum of positive sequence jumps above +1
-  uint64_t out_of_order = 0;  // duplicates and older records (signed difference <= 0)
-  uint64_t malformed = 0;     // datagrams not 36 bytes
-  uint64_t status_faults = 0; // records with a nonzero status word
+  uint64_t records = 0;        // accepted
+  uint64_t lost = 0;           // sum of positive sequence jumps above +1
+  uint64_t out_of_order = 0;   // duplicates and older records (signed difference <= 0)
+  uint64_t malformed = 0;      // datagrams not 36 bytes
+  uint64_t status_faults = 0;  // records with a nonzero status word
 };
 
 class NetFtClient {

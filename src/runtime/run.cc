@@ -80,8 +80,11 @@ std::string RunReport::FullReport() const { return BriefReport() + "\n" + summar
 
 Json TimingToJson(const TimingStats& t, bool realtime) {
   auto hist = [](const DurationHistogram& h) {
-    return Json{{"p50", h.Percentile(0.5)}, {"p99", h.Percentile(0.99)}, {"max", h.max_ns()},
-                {"mean", h.mean_ns()}, {"count", h.count()}};
+    return Json{{"p50", h.Percentile(0.5)},
+                {"p99", h.Percentile(0.99)},
+                {"max", h.max_ns()},
+                {"mean", h.mean_ns()},
+                {"count", h.count()}};
   };
   Json j;
   j["deadline_misses"] = t.overruns;
@@ -115,11 +118,16 @@ std::string Num(double v) {
 
 Json Udp(const UdpRigClient& c) {
   const udp::PacketCounters& k = c.counters();
-  return Json{{"accepted", k.accepted},     {"lost", k.lost},
-              {"replayed", k.replayed},     {"short", k.short_packets},
-              {"long", k.long_packets},     {"bad_magic", k.bad_magic},
-              {"bad_version", k.bad_version}, {"bad_type", k.bad_type},
-              {"bad_crc", k.bad_crc},       {"send_errors", c.send_errors()},
+  return Json{{"accepted", k.accepted},
+              {"lost", k.lost},
+              {"replayed", k.replayed},
+              {"short", k.short_packets},
+              {"long", k.long_packets},
+              {"bad_magic", k.bad_magic},
+              {"bad_version", k.bad_version},
+              {"bad_type", k.bad_type},
+              {"bad_crc", k.bad_crc},
+              {"send_errors", c.send_errors()},
               {"commands_sent", c.commands_sent()},
               {"reads_without_sample", c.reads_without_sample()}};
 }
@@ -133,25 +141,20 @@ RunReport ExecuteRun(const RunOptions& o) {
 
   // 1. Config hash, before anything else touches the rig.
   const Json raw = ReadJsonFile(o.config_path);
-  const std::string stored = raw.is_object() && raw.contains("content_hash") &&
-                                     raw["content_hash"].is_string()
-                                 ? raw["content_hash"].get<std::string>()
-                                 : std::string();
+  const std::string stored =
+      raw.is_object() && raw.contains("content_hash") && raw["content_hash"].is_string()
+          ? raw["content_hash"].get<std::string>()
+          : std::string();
   const std::string actual = JsonContentHash(raw, "content_hash");
   const std::string expected = o.expected_config_hash.empty() ? stored : o.expected_config_hash;
   const sim::Scenario scenario = sim::LoadScenario(o.scenario_path);
 
   std::vector<std::pair<std::string, std::string>> meta = {
-      {"format", "vsds.runlog/1"},
-      {"vsds_version", kVersion},
-      {"config", o.config_path},
-      {"config_hash", actual},
-      {"scenario", scenario.name},
-      {"rig", o.rig},
-      {"controller", o.controller},
-      {"realtime", o.realtime ? "true" : "false"},
-      {"duration_s", Num(o.duration_s)},
-      {"start_time", UtcNow()}};
+      {"format", "vsds.runlog/1"},       {"vsds_version", kVersion},
+      {"config", o.config_path},         {"config_hash", actual},
+      {"scenario", scenario.name},       {"rig", o.rig},
+      {"controller", o.controller},      {"realtime", o.realtime ? "true" : "false"},
+      {"duration_s", Num(o.duration_s)}, {"start_time", UtcNow()}};
 
   SafetyOptions so;
   so.expected_config_hash = expected;
@@ -162,7 +165,9 @@ RunReport ExecuteRun(const RunOptions& o) {
     LogWriter log;
     if (!o.log_path.empty()) {
       log.Open(o.log_path, meta);
-      log.Close({{"final_state", "FAULT"}, {"safe_stop", "config_hash_mismatch"}, {"records_dropped", "0"}});
+      log.Close({{"final_state", "FAULT"},
+                 {"safe_stop", "config_hash_mismatch"},
+                 {"records_dropped", "0"}});
     }
     report.final_state = "FAULT";
     report.fault = FaultReasonName(FaultReason::kConfigHashMismatch);
@@ -173,17 +178,18 @@ RunReport ExecuteRun(const RunOptions& o) {
                       {"safe_stop", {{"reason", report.fault}, {"time_s", 0.0}}},
                       {"periods", 0}};
     if (!o.summary_path.empty()) WriteJsonFileAtomically(o.summary_path, report.summary);
-    throw InputError(o.config_path + ": key 'content_hash': " +
-                     (stored != actual ? "the stored hash " + stored +
-                                             " does not match the content (" + actual + ")"
-                                       : "the config's hash " + actual +
-                                             " is not the expected " + expected) +
-                     "; refusing to arm");
+    throw InputError(
+        o.config_path + ": key 'content_hash': " +
+        (stored != actual
+             ? "the stored hash " + stored + " does not match the content (" + actual + ")"
+             : "the config's hash " + actual + " is not the expected " + expected) +
+        "; refusing to arm");
   }
   const config::ControllerConfig cfg = config::LoadControllerConfig(o.config_path);
   for (const char* dof : {"plunge", "pitch"}) {
     if (cfg.dofs.count(dof) == 0) {
-      throw InputError(o.config_path + ": key 'dofs." + dof + "': missing (the runtime drives both DOFs)");
+      throw InputError(o.config_path + ": key 'dofs." + dof +
+                       "': missing (the runtime drives both DOFs)");
     }
   }
   const double rate_hz = cfg.rate_hz;
@@ -292,8 +298,8 @@ RunReport ExecuteRun(const RunOptions& o) {
   if (comp.log != nullptr) {
     ls = log.Close({{"final_state", SafetyStateName(r.final_state)},
                     {"safe_stop", r.fault != FaultReason::kNone ? FaultReasonName(r.fault)
-                                  : r.stopped_by_request     ? "signal"
-                                                             : "none"},
+                                  : r.stopped_by_request        ? "signal"
+                                                                : "none"},
                     {"fault_time_s", Num(r.fault_time_s)},
                     {"records_dropped", std::to_string(log.dropped())}});
   }

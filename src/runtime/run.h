@@ -15,23 +15,23 @@
 namespace vsds::runtime {
 
 struct RunOptions {
-  std::string config_path;              // vsds.controller/1 (required)
-  std::string scenario_path;            // vsds.scenario/1 (required: airfoil, laws, initial state)
-  std::string rig = "sim";              // sim | ideal | udp://HOST:PORT | comedi:CONFIG.json
-  std::string rig_params_path;          // vsds.rig/1 for the simulated rig; "" = the default
-  std::string controller = "uie-lqg";   // uie-lqg | lqg (d_e = 0)
-  double duration_s = 10;               // RUNNING time before the ramped stop
-  bool realtime = false;                // absolute-deadline timer; else lock-step
-  RealtimeOptions realtime_options;     // mlockall / SCHED_FIFO / CPU, each when permitted
-  std::string log_path;                 // CSV log ("" = none)
-  std::string summary_path;             // summary JSON ("" = none; the report is still returned)
-  std::string expected_config_hash;     // "" = the hash stored in the config (verified)
-  uint64_t seed = 1;                    // simulated rig noise seed
-  double ramp_s = 0.2;                  // soft start and soft stop of the virtual laws
-  int stale_sensor_periods = 20;        // watchdog: 2 ms at 10 kHz
-  int max_sequence_gap = 10;            // watchdog: lost samples tolerated between two reads
-  int overrun_consecutive_max = 10;     // overrun budget N consecutive
-  int overrun_total_max = 1000;         // overrun budget M total
+  std::string config_path;             // vsds.controller/1 (required)
+  std::string scenario_path;           // vsds.scenario/1 (required: airfoil, laws, initial state)
+  std::string rig = "sim";             // sim | ideal | udp://HOST:PORT | comedi:CONFIG.json
+  std::string rig_params_path;         // vsds.rig/1 for the simulated rig; "" = the default
+  std::string controller = "uie-lqg";  // uie-lqg | lqg (d_e = 0)
+  double duration_s = 10;              // RUNNING time before the ramped stop
+  bool realtime = false;               // absolute-deadline timer; else lock-step
+  RealtimeOptions realtime_options;    // mlockall / SCHED_FIFO / CPU, each when permitted
+  std::string log_path;                // CSV log ("" = none)
+  std::string summary_path;            // summary JSON ("" = none; the report is still returned)
+  std::string expected_config_hash;    // "" = the hash stored in the config (verified)
+  uint64_t seed = 1;                   // simulated rig noise seed
+  double ramp_s = 0.2;                 // soft start and soft stop of the virtual laws
+  int stale_sensor_periods = 20;       // watchdog: 2 ms at 10 kHz
+  int max_sequence_gap = 10;           // watchdog: lost samples tolerated between two reads
+  int overrun_consecutive_max = 10;    // overrun budget N consecutive
+  int overrun_total_max = 1000;        // overrun budget M total
   // Lock-step wait for the rig server's answer. Generous: lock-step is about reproducing the
   // in-process run exactly, and a loaded machine can stall the server thread for tens of ms.
   double udp_read_timeout_s = 0.5;
@@ -43,12 +43,12 @@ struct RunOptions {
 };
 
 struct RunReport {
-  Json summary = Json::object();        // what --summary writes
+  Json summary = Json::object();  // what --summary writes
   bool started = false;
   std::string final_state = "not run";
-  std::string fault = "none";           // FaultReasonName
+  std::string fault = "none";  // FaultReasonName
   double fault_time_s = 0;
-  std::vector<std::string> warnings;    // real-time set-up refusals etc. (the app prints them)
+  std::vector<std::string> warnings;  // real-time set-up refusals etc. (the app prints them)
   std::string BriefReport() const;
   std::string FullReport() const;  // the summary JSON, pretty-printed
 };

@@ -7,30 +7,48 @@ namespace vsds::runtime {
 
 const char* FaultReasonName(FaultReason reason) noexcept {
   switch (reason) {
-    case FaultReason::kNone: return "none";
-    case FaultReason::kNonFiniteSensor: return "non_finite_sensor";
-    case FaultReason::kNonFiniteEstimate: return "non_finite_estimate";
-    case FaultReason::kNonFiniteCommand: return "non_finite_command";
-    case FaultReason::kStaleSensor: return "stale_sensor";
-    case FaultReason::kSequenceGap: return "sequence_gap";
-    case FaultReason::kFrozenSensor: return "frozen_sensor";
-    case FaultReason::kPositionEnvelope: return "position_envelope";
-    case FaultReason::kForceEnvelope: return "force_envelope";
-    case FaultReason::kOverrunConsecutive: return "overrun_consecutive";
-    case FaultReason::kOverrunTotal: return "overrun_total";
-    case FaultReason::kBackendIo: return "backend_io";
-    case FaultReason::kConfigHashMismatch: return "config_hash_mismatch";
+    case FaultReason::kNone:
+      return "none";
+    case FaultReason::kNonFiniteSensor:
+      return "non_finite_sensor";
+    case FaultReason::kNonFiniteEstimate:
+      return "non_finite_estimate";
+    case FaultReason::kNonFiniteCommand:
+      return "non_finite_command";
+    case FaultReason::kStaleSensor:
+      return "stale_sensor";
+    case FaultReason::kSequenceGap:
+      return "sequence_gap";
+    case FaultReason::kFrozenSensor:
+      return "frozen_sensor";
+    case FaultReason::kPositionEnvelope:
+      return "position_envelope";
+    case FaultReason::kForceEnvelope:
+      return "force_envelope";
+    case FaultReason::kOverrunConsecutive:
+      return "overrun_consecutive";
+    case FaultReason::kOverrunTotal:
+      return "overrun_total";
+    case FaultReason::kBackendIo:
+      return "backend_io";
+    case FaultReason::kConfigHashMismatch:
+      return "config_hash_mismatch";
   }
   return "unknown";
 }
 
 const char* SafetyStateName(SafetyState state) noexcept {
   switch (state) {
-    case SafetyState::kSafe: return "SAFE";
-    case SafetyState::kArmed: return "ARMED";
-    case SafetyState::kRunning: return "RUNNING";
-    case SafetyState::kStopping: return "STOPPING";
-    case SafetyState::kFault: return "FAULT";
+    case SafetyState::kSafe:
+      return "SAFE";
+    case SafetyState::kArmed:
+      return "ARMED";
+    case SafetyState::kRunning:
+      return "RUNNING";
+    case SafetyState::kStopping:
+      return "STOPPING";
+    case SafetyState::kFault:
+      return "FAULT";
   }
   return "UNKNOWN";
 }
@@ -52,7 +70,8 @@ bool SafetyOptions::IsValid(std::string* error) const {
     if (!(l.position_min < l.position_max) || !std::isfinite(l.position_min) ||
         !std::isfinite(l.position_max))
       return fail(n + " position envelope must satisfy position_min < position_max");
-    if (!(l.force_max > 0) || !std::isfinite(l.force_max)) return fail(n + " force_max must be > 0");
+    if (!(l.force_max > 0) || !std::isfinite(l.force_max))
+      return fail(n + " force_max must be > 0");
   }
   if (stale_sensor_periods < 1) return fail("stale_sensor_periods must be >= 1");
   if (max_sequence_gap < 1) return fail("max_sequence_gap must be >= 1");
@@ -127,8 +146,8 @@ bool SafetySupervisor::CheckSensors(ReadStatus status, const SensorFrame& frame,
     Fault(FaultReason::kBackendIo, t_s);
     return false;
   }
-  const bool is_new = status == ReadStatus::kNewSample &&
-                      (!have_sequence_ || frame.sequence > last_sequence_);
+  const bool is_new =
+      status == ReadStatus::kNewSample && (!have_sequence_ || frame.sequence > last_sequence_);
   if (!is_new) {
     // Stale input leads to the safe state, never to "hold the last value" for long.
     if (++stale_periods_ > options_.stale_sensor_periods) {
@@ -232,12 +251,16 @@ void SafetySupervisor::LimitCommand(const double u_raw_v[kDofs], double u_out_v[
     const DofSafetyLimits& l = options_.dof[i];
     double v = active ? u_raw_v[i] : 0.0;
     // Comparisons are false for NaN, so NaN passes through both limiters and is caught below.
-    if (v > l.voltage_max_v) v = l.voltage_max_v;
-    else if (v < -l.voltage_max_v) v = -l.voltage_max_v;
+    if (v > l.voltage_max_v)
+      v = l.voltage_max_v;
+    else if (v < -l.voltage_max_v)
+      v = -l.voltage_max_v;
     const double max_step = l.slew_v_per_s * period_s_;
     const double dv = v - u_prev_v_[i];
-    if (dv > max_step) v = u_prev_v_[i] + max_step;
-    else if (dv < -max_step) v = u_prev_v_[i] - max_step;
+    if (dv > max_step)
+      v = u_prev_v_[i] + max_step;
+    else if (dv < -max_step)
+      v = u_prev_v_[i] - max_step;
     u[i] = v;
   }
   if (!std::isfinite(u[0]) || !std::isfinite(u[1])) {

@@ -1,10 +1,11 @@
 #pragma once
 // Safety supervisor of the runtime: the state machine every period passes through, the command
-// limiters and the watchdogs. Modeled on LinuxCNC's estop_latch (start faulted/safe, latch every fault,
-// leave FAULT only on an explicit reset) and limit3 (saturation and slew limits that keep NaN as NaN
-// so a non-finite command is caught instead of turned into a plausible number).
+// limiters and the watchdogs. Modeled on LinuxCNC's estop_latch (start faulted/safe, latch every
+// fault, leave FAULT only on an explicit reset) and limit3 (saturation and slew limits that keep
+// NaN as NaN so a non-finite command is caught instead of turned into a plausible number).
 //
-//   SAFE --Arm(hash ok)--> ARMED --Start()--> RUNNING --RequestStop()--> STOPPING --ramp done--> SAFE
+//   SAFE --Arm(hash ok)--> ARMED --Start()--> RUNNING --RequestStop()--> STOPPING --ramp done-->
+//   SAFE
 //     any state --fault--> FAULT (latched; zero command in the same period; ResetFault() -> SAFE)
 //
 // In RUNNING the virtual stiffness/damping are multiplied by law_scale(), which ramps 0 -> 1 over
@@ -22,18 +23,18 @@ enum class SafetyState : int32_t { kSafe = 0, kArmed = 1, kRunning = 2, kStoppin
 // Reason codes of a FAULT (stable numbers: they appear in logs).
 enum class FaultReason : int32_t {
   kNone = 0,
-  kNonFiniteSensor = 1,     // NaN/Inf from a sensor
-  kNonFiniteEstimate = 2,   // NaN/Inf in the observer state or the reference
-  kNonFiniteCommand = 3,    // NaN/Inf from a controller (caught after the limiters)
-  kStaleSensor = 4,         // no new sample for more than stale_sensor_periods periods
-  kSequenceGap = 5,         // sample sequence jumped by more than max_sequence_gap
-  kFrozenSensor = 6,        // new samples but bit-identical force and torque for too long
-  kPositionEnvelope = 7,    // h or alpha outside [position_min, position_max]
-  kForceEnvelope = 8,       // |force| or |torque| above force_max
-  kOverrunConsecutive = 9,  // overrun budget: N consecutive
-  kOverrunTotal = 10,       // overrun budget: M in total
-  kBackendIo = 11,          // the rig backend reported an I/O error
-  kConfigHashMismatch = 12, // config content hash differs from the expected one: arming refused
+  kNonFiniteSensor = 1,      // NaN/Inf from a sensor
+  kNonFiniteEstimate = 2,    // NaN/Inf in the observer state or the reference
+  kNonFiniteCommand = 3,     // NaN/Inf from a controller (caught after the limiters)
+  kStaleSensor = 4,          // no new sample for more than stale_sensor_periods periods
+  kSequenceGap = 5,          // sample sequence jumped by more than max_sequence_gap
+  kFrozenSensor = 6,         // new samples but bit-identical force and torque for too long
+  kPositionEnvelope = 7,     // h or alpha outside [position_min, position_max]
+  kForceEnvelope = 8,        // |force| or |torque| above force_max
+  kOverrunConsecutive = 9,   // overrun budget: N consecutive
+  kOverrunTotal = 10,        // overrun budget: M in total
+  kBackendIo = 11,           // the rig backend reported an I/O error
+  kConfigHashMismatch = 12,  // config content hash differs from the expected one: arming refused
 };
 
 // "stale_sensor", "position_envelope", ... (static strings, real-time safe).
@@ -43,22 +44,22 @@ const char* SafetyStateName(SafetyState state) noexcept;
 constexpr int kDofs = 2;  // [plunge, pitch]
 
 struct DofSafetyLimits {
-  double voltage_max_v = 10;        // |u| saturation (drive amplifier input range)
-  double slew_v_per_s = 2e4;        // |du/dt| limit; 2 V per 100 us period at the default
-  double position_min = -0.05;      // envelope on the encoder position [m or rad]
+  double voltage_max_v = 10;    // |u| saturation (drive amplifier input range)
+  double slew_v_per_s = 2e4;    // |du/dt| limit; 2 V per 100 us period at the default
+  double position_min = -0.05;  // envelope on the encoder position [m or rad]
   double position_max = 0.05;
-  double force_max = 100;           // envelope on |force_n| or |torque_nm|
+  double force_max = 100;  // envelope on |force_n| or |torque_nm|
 };
 
 struct SafetyOptions {
-  double rate_hz = 10000;            // loop rate: converts slew limits and ramp times to periods
-  double ramp_up_s = 0.5;            // soft start of the virtual laws after Start()
-  double ramp_down_s = 0.5;          // soft stop after RequestStop()
-  DofSafetyLimits dof[kDofs];        // per DOF [plunge, pitch]
-  int stale_sensor_periods = 20;     // consecutive periods without a new sample before FAULT (2 ms)
-  int max_sequence_gap = 10;         // largest accepted jump of the sample sequence (lost samples + 1)
-  int frozen_sensor_periods = 0;     // bit-identical force AND torque this long -> FAULT; 0 = off
-                                     // (off by default: a quiet quantized transducer may repeat)
+  double rate_hz = 10000;         // loop rate: converts slew limits and ramp times to periods
+  double ramp_up_s = 0.5;         // soft start of the virtual laws after Start()
+  double ramp_down_s = 0.5;       // soft stop after RequestStop()
+  DofSafetyLimits dof[kDofs];     // per DOF [plunge, pitch]
+  int stale_sensor_periods = 20;  // consecutive periods without a new sample before FAULT (2 ms)
+  int max_sequence_gap = 10;      // largest accepted jump of the sample sequence (lost samples + 1)
+  int frozen_sensor_periods = 0;  // bit-identical force AND torque this long -> FAULT; 0 = off
+                                  // (off by default: a quiet quantized transducer may repeat)
   int overrun_consecutive_max = 10;  // this many overruns in a row -> FAULT
   int overrun_total_max = 1000;      // this many overruns in total -> FAULT
   std::string expected_config_hash;  // Arm() refuses any other hash; empty = refuse all
@@ -108,8 +109,8 @@ class SafetySupervisor {
   FaultReason fault_ = FaultReason::kNone;
   double fault_time_s_ = 0;
   double law_scale_ = 0;
-  double ramp_t_s_ = 0;     // time into the current ramp
-  double ramp_from_ = 0;    // scale at the start of the stop ramp
+  double ramp_t_s_ = 0;   // time into the current ramp
+  double ramp_from_ = 0;  // scale at the start of the stop ramp
   bool stopped_ = false;
   double stop_request_time_s_ = -1;
   double u_prev_v_[kDofs] = {0, 0};

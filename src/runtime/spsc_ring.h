@@ -1,8 +1,8 @@
 #pragma once
 // Lock-free single-producer / single-consumer ring of fixed-size, trivially copyable records.
 // The real-time loop is the only producer, the log writer thread the only consumer. Storage is
-// allocated once in the constructor; TryPush/TryPop never allocate, block or throw. When the ring is
-// full TryPush returns false and the caller counts the record as dropped (never waits).
+// allocated once in the constructor; TryPush/TryPop never allocate, block or throw. When the ring
+// is full TryPush returns false and the caller counts the record as dropped (never waits).
 #include <atomic>
 #include <cstddef>
 #include <memory>
@@ -14,7 +14,8 @@ namespace vsds::runtime {
 
 template <typename T>
 class SpscRing {
-  static_assert(std::is_trivially_copyable<T>::value, "ring records are copied with memcpy semantics");
+  static_assert(std::is_trivially_copyable<T>::value,
+                "ring records are copied with memcpy semantics");
 
  public:
   // `capacity` is rounded up to a power of two (index masking instead of a modulo).

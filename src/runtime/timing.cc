@@ -18,8 +18,8 @@ int64_t MonotonicNowNs() noexcept {
 }
 
 namespace {
-constexpr double kBinRatio = 1.01;         // 1 % bins
-constexpr double kMaxHistogramNs = 1e11;   // 100 s; anything longer lands in the last bin
+constexpr double kBinRatio = 1.01;        // 1 % bins
+constexpr double kMaxHistogramNs = 1e11;  // 100 s; anything longer lands in the last bin
 const double kLogRatio = std::log(kBinRatio);
 const int kBins = int(std::ceil(std::log(kMaxHistogramNs) / std::log(kBinRatio))) + 2;
 }  // namespace
@@ -99,8 +99,7 @@ RealtimeSetupReport SetUpRealtime(const RealtimeOptions& options) {
   return report;
 }
 
-PeriodicTimer::PeriodicTimer(double rate_hz)
-    : period_ns_(int64_t(std::llround(1e9 / rate_hz))) {}
+PeriodicTimer::PeriodicTimer(double rate_hz) : period_ns_(int64_t(std::llround(1e9 / rate_hz))) {}
 
 void PeriodicTimer::Start() noexcept {
   deadline_ns_ = MonotonicNowNs() + period_ns_;

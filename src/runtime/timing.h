@@ -1,9 +1,9 @@
 #pragma once
 // Periodic timing of the real-time loop: absolute-deadline sleeps (clock_nanosleep TIMER_ABSTIME on
 // CLOCK_MONOTONIC, so a late period does not push every later deadline back), process set-up for
-// real-time (mlockall, SCHED_FIFO, CPU affinity: each when permitted, otherwise a warning and go on),
-// and the accounting: overruns (total, worst, longest consecutive run), wake-up latency and step-time
-// histograms with p50/p99/max. All per-period methods are real-time safe.
+// real-time (mlockall, SCHED_FIFO, CPU affinity: each when permitted, otherwise a warning and go
+// on), and the accounting: overruns (total, worst, longest consecutive run), wake-up latency and
+// step-time histograms with p50/p99/max. All per-period methods are real-time safe.
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -14,7 +14,8 @@ namespace vsds::runtime {
 int64_t MonotonicNowNs() noexcept;
 
 // Histogram of durations in geometric bins 1 % wide from 1 ns to 100 s: percentiles are good to 1 %
-// without storing samples, and Add() is O(1) with no allocation (bins allocated in the constructor).
+// without storing samples, and Add() is O(1) with no allocation (bins allocated in the
+// constructor).
 class DurationHistogram {
  public:
   DurationHistogram();
@@ -33,9 +34,9 @@ class DurationHistogram {
 };
 
 struct RealtimeOptions {
-  bool lock_memory = true;   // mlockall(MCL_CURRENT | MCL_FUTURE): no page faults in the loop
-  int fifo_priority = 80;    // SCHED_FIFO priority of the loop thread; 0 = leave the scheduler alone
-  int cpu = -1;              // pin the loop thread to this CPU; -1 = no pinning
+  bool lock_memory = true;  // mlockall(MCL_CURRENT | MCL_FUTURE): no page faults in the loop
+  int fifo_priority = 80;   // SCHED_FIFO priority of the loop thread; 0 = leave the scheduler alone
+  int cpu = -1;             // pin the loop thread to this CPU; -1 = no pinning
   bool IsValid(std::string* error) const;
 };
 
@@ -46,20 +47,20 @@ struct RealtimeSetupReport {
   std::vector<std::string> warnings;  // what was not permitted and why (the caller prints them)
 };
 
-// NOT real-time safe. Call from the loop thread before the loop. Never fails: anything not permitted
-// (no CAP_SYS_NICE, RLIMIT_MEMLOCK, no such CPU) becomes a warning.
+// NOT real-time safe. Call from the loop thread before the loop. Never fails: anything not
+// permitted (no CAP_SYS_NICE, RLIMIT_MEMLOCK, no such CPU) becomes a warning.
 RealtimeSetupReport SetUpRealtime(const RealtimeOptions& options);
 
 // Per-run timing figures.
 struct TimingStats {
   uint64_t periods = 0;
-  uint64_t overruns = 0;                 // periods whose work ended after the next deadline
-  uint64_t longest_overrun_run = 0;      // longest run of consecutive overruns
-  uint64_t missed_periods = 0;           // deadlines skipped entirely after late periods
-  double worst_overrun_ns = 0;           // largest lateness past the next deadline
-  DurationHistogram step_ns;             // work per period (read -> write)
-  DurationHistogram control_ns;          // control computation only (observer, laws, controllers)
-  DurationHistogram wake_latency_ns;     // real-time mode: wake-up time minus deadline
+  uint64_t overruns = 0;              // periods whose work ended after the next deadline
+  uint64_t longest_overrun_run = 0;   // longest run of consecutive overruns
+  uint64_t missed_periods = 0;        // deadlines skipped entirely after late periods
+  double worst_overrun_ns = 0;        // largest lateness past the next deadline
+  DurationHistogram step_ns;          // work per period (read -> write)
+  DurationHistogram control_ns;       // control computation only (observer, laws, controllers)
+  DurationHistogram wake_latency_ns;  // real-time mode: wake-up time minus deadline
 };
 
 // Absolute-deadline periodic timer. Usage per period: WaitNextPeriod(); work; EndPeriod().
@@ -70,9 +71,9 @@ class PeriodicTimer {
   void Start() noexcept;
   // Sleeps until the current deadline; returns the wake-up latency in ns (>= 0).
   int64_t WaitNextPeriod() noexcept;
-  // Closes the period whose deadline was the last waited one. Returns true on an overrun (work ended
-  // after the following deadline); then the deadlines that already passed are skipped (counted as
-  // missed) instead of being run back-to-back to catch up.
+  // Closes the period whose deadline was the last waited one. Returns true on an overrun (work
+  // ended after the following deadline); then the deadlines that already passed are skipped
+  // (counted as missed) instead of being run back-to-back to catch up.
   bool EndPeriod(TimingStats* stats) noexcept;
   int64_t period_ns() const noexcept { return period_ns_; }
 

@@ -62,11 +62,16 @@ size_t Frame(PacketType type, uint64_t sequence, uint8_t* out) {
 
 size_t PayloadBytes(PacketType type) noexcept {
   switch (type) {
-    case PacketType::kHello: return 24;
-    case PacketType::kCommand: return 24;
-    case PacketType::kSensor: return 112;
-    case PacketType::kInfo: return 64;
-    case PacketType::kBye: return 24;
+    case PacketType::kHello:
+      return 24;
+    case PacketType::kCommand:
+      return 24;
+    case PacketType::kSensor:
+      return 112;
+    case PacketType::kInfo:
+      return 64;
+    case PacketType::kBye:
+      return 24;
   }
   return 0;
 }

@@ -10,8 +10,9 @@
 //
 // All integers little-endian, doubles IEEE-754 binary64 little-endian. Types and payloads:
 //   1 HELLO   client->server  24 B: f64 rate_hz, u64 client_nonce, u32 reserved, u32 reserved
-//   2 COMMAND client->server  24 B: f64 u_plunge_v, f64 u_pitch_v, u32 flags (bit0 zero-output), u32 0
-//   3 SENSOR  server->client 112 B: u64 sample_sequence, f64 time_s, i64 enc_plunge, i64 enc_pitch,
+//   2 COMMAND client->server  24 B: f64 u_plunge_v, f64 u_pitch_v, u32 flags (bit0 zero-output),
+//   u32 0 3 SENSOR  server->client 112 B: u64 sample_sequence, f64 time_s, i64 enc_plunge, i64
+//   enc_pitch,
 //             f64 force_n, f64 torque_nm, u32 status (0 ok), u32 flags (bit0 has_truth),
 //             f64 true_h_m, true_alpha_rad, true_h_dot_m_s, true_alpha_dot_rad_s, true_force_n,
 //             true_torque_nm, u64 command_sequence (the COMMAND this sample follows; 0 after HELLO)
@@ -19,9 +20,10 @@
 //             u64 client_nonce (echo), char[32] rig name (NUL padded)
 //   5 BYE     client->server  24 B: zeros (the server writes zero volts and ends the session)
 // packet_sequence starts at 1 and increases by one per datagram a side sends in a session; a
-// receiver drops any datagram whose sequence is not above the last one it accepted (replay, reorder)
-// and counts a jump above +1 as lost datagrams. Anything else malformed (short, long, bad magic,
-// wrong version, unknown type, payload length not the type's, bad CRC) is counted and dropped.
+// receiver drops any datagram whose sequence is not above the last one it accepted (replay,
+// reorder) and counts a jump above +1 as lost datagrams. Anything else malformed (short, long, bad
+// magic, wrong version, unknown type, payload length not the type's, bad CRC) is counted and
+// dropped.
 #include <cstddef>
 #include <cstdint>
 
@@ -66,29 +68,29 @@ struct Info {
 // Receive-side counters (what was dropped and why).
 struct PacketCounters {
   uint64_t accepted = 0;
-  uint64_t short_packets = 0;   // shorter than a header + CRC, or than its type's size
-  uint64_t long_packets = 0;    // longer than its type's size
+  uint64_t short_packets = 0;  // shorter than a header + CRC, or than its type's size
+  uint64_t long_packets = 0;   // longer than its type's size
   uint64_t bad_magic = 0;
   uint64_t bad_version = 0;
-  uint64_t bad_type = 0;        // unknown type, or a type this side does not accept
+  uint64_t bad_type = 0;  // unknown type, or a type this side does not accept
   uint64_t bad_crc = 0;
-  uint64_t replayed = 0;        // sequence not above the last accepted
-  uint64_t lost = 0;            // sum of sequence jumps above +1
+  uint64_t replayed = 0;  // sequence not above the last accepted
+  uint64_t lost = 0;      // sum of sequence jumps above +1
   uint64_t malformed() const noexcept {
     return short_packets + long_packets + bad_magic + bad_version + bad_type + bad_crc;
   }
 };
 
-// Encoders write exactly DatagramBytes(type) bytes into `out` (which must hold that many) and return
-// the count. Real-time safe.
+// Encoders write exactly DatagramBytes(type) bytes into `out` (which must hold that many) and
+// return the count. Real-time safe.
 size_t EncodeHello(uint64_t sequence, const Hello& m, uint8_t* out) noexcept;
 size_t EncodeCommand(uint64_t sequence, const Command& m, uint8_t* out) noexcept;
 size_t EncodeSensor(uint64_t sequence, const Sensor& m, uint8_t* out) noexcept;
 size_t EncodeInfo(uint64_t sequence, const Info& m, uint8_t* out) noexcept;
 size_t EncodeBye(uint64_t sequence, uint8_t* out) noexcept;
 
-// Validates framing (length, magic, version, type, CRC). On success stores the type and sequence and
-// returns true; otherwise bumps the matching counter and returns false. Real-time safe.
+// Validates framing (length, magic, version, type, CRC). On success stores the type and sequence
+// and returns true; otherwise bumps the matching counter and returns false. Real-time safe.
 bool ValidateDatagram(const uint8_t* data, size_t size, PacketType* type, uint64_t* sequence,
                       PacketCounters* counters) noexcept;
 

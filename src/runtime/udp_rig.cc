@@ -143,8 +143,7 @@ UdpRigClient::Received UdpRigClient::ReceiveOne(int64_t timeout_ns) noexcept {
   // MSG_TRUNC makes recv return the real length of an oversized datagram, so "long" is detected.
   udp::PacketType type;
   uint64_t seq;
-  if (!udp::ValidateDatagram(rx_, size_t(n), &type, &seq,
-                             &counters_)) {
+  if (!udp::ValidateDatagram(rx_, size_t(n), &type, &seq, &counters_)) {
     return Received::kDropped;
   }
   if (type != udp::PacketType::kSensor && type != udp::PacketType::kInfo) {
@@ -286,8 +285,8 @@ RigServerSummary RigServer::Serve() {
     if (poll(&p, 1, int(options_.poll_interval_s * 1000)) <= 0) continue;
     sockaddr_in from{};
     socklen_t from_len = sizeof(from);
-    const ssize_t n = recvfrom(fd_, rx, sizeof(rx), MSG_TRUNC, reinterpret_cast<sockaddr*>(&from),
-                               &from_len);
+    const ssize_t n =
+        recvfrom(fd_, rx, sizeof(rx), MSG_TRUNC, reinterpret_cast<sockaddr*>(&from), &from_len);
     if (n < 0) continue;
     udp::PacketType type;
     uint64_t seq;

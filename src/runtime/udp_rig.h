@@ -1,7 +1,7 @@
 #pragma once
-// Both ends of the vsds rig protocol (udp_protocol.h): UdpRigClient is the runtime's `udp://HOST:PORT`
-// backend; RigServer serves any local RigBackend (the simulated rig in `vsds rig-server`, or real
-// I/O on a separate machine) to one client at a time.
+// Both ends of the vsds rig protocol (udp_protocol.h): UdpRigClient is the runtime's
+// `udp://HOST:PORT` backend; RigServer serves any local RigBackend (the simulated rig in `vsds
+// rig-server`, or real I/O on a separate machine) to one client at a time.
 //
 // Lock-step semantics, identical to an in-process rig: the client's Write() sends a COMMAND, the
 // server applies it (the rig advances one period) and answers with the SENSOR sample the client's
@@ -18,13 +18,13 @@ namespace vsds::runtime {
 
 struct UdpRigClientOptions {
   std::string host = "127.0.0.1";  // server address (name or numeric)
-  int port = 0;                     // server UDP port
-  double rate_hz = 10000;           // announced in HELLO (the server may check it)
+  int port = 0;                    // server UDP port
+  double rate_hz = 10000;          // announced in HELLO (the server may check it)
   // Lock-step: how long Read() waits for the answer to the previous COMMAND. 0 = never wait (real-
   // time mode: the loop's own period is the wait). 50 ms covers a loaded loopback by far.
   double read_timeout_s = 0.05;
-  double start_timeout_s = 2.0;     // Start() gives up after this long without INFO + SENSOR
-  double hello_retry_s = 0.1;       // HELLO is re-sent at this interval (UDP may lose it)
+  double start_timeout_s = 2.0;  // Start() gives up after this long without INFO + SENSOR
+  double hello_retry_s = 0.1;    // HELLO is re-sent at this interval (UDP may lose it)
   bool IsValid(std::string* error) const;
 };
 
@@ -59,7 +59,7 @@ class UdpRigClient : public RigBackend {
   UdpRigClientOptions options_;
   int fd_ = -1;
   uint64_t nonce_ = 0;
-  uint64_t command_sequence_ = 0;   // our packet sequence
+  uint64_t command_sequence_ = 0;  // our packet sequence
   uint64_t last_server_sequence_ = 0;
   udp::PacketCounters counters_;
   uint64_t send_errors_ = 0;
@@ -67,7 +67,7 @@ class UdpRigClient : public RigBackend {
   udp::Info info_;
   bool have_info_ = false;
   bool have_sample_ = false;
-  bool fresh_ = false;              // a sample arrived since the last Read()
+  bool fresh_ = false;  // a sample arrived since the last Read()
   uint32_t status_ = 0;
   SensorFrame latest_;
   alignas(8) uint8_t rx_[udp::kMaxDatagramBytes];
@@ -76,19 +76,19 @@ class UdpRigClient : public RigBackend {
 
 struct RigServerOptions {
   std::string bind_host = "127.0.0.1";  // loopback by default: the rig I/O is not for the world
-  int port = 0;                          // 0 = any free port (see RigServer::port())
-  std::string rig_name = "sim";          // sent in INFO (max 31 characters)
-  double rate_hz = 10000;                // the served rig's period; HELLO with another rate is refused
-  bool exit_after_session = false;       // Serve() returns after the first client says BYE
-  double poll_interval_s = 0.05;         // how often Serve() checks RequestStop()
+  int port = 0;                         // 0 = any free port (see RigServer::port())
+  std::string rig_name = "sim";         // sent in INFO (max 31 characters)
+  double rate_hz = 10000;           // the served rig's period; HELLO with another rate is refused
+  bool exit_after_session = false;  // Serve() returns after the first client says BYE
+  double poll_interval_s = 0.05;    // how often Serve() checks RequestStop()
   bool IsValid(std::string* error) const;
 };
 
 struct RigServerSummary {
   uint64_t sessions = 0;
   uint64_t commands_applied = 0;
-  uint64_t foreign_packets = 0;       // from an address other than the session's client
-  uint64_t refused_hellos = 0;        // HELLO with a different rate
+  uint64_t foreign_packets = 0;  // from an address other than the session's client
+  uint64_t refused_hellos = 0;   // HELLO with a different rate
   uint64_t rig_start_failures = 0;
   udp::PacketCounters counters;
   std::string BriefReport() const;

@@ -57,7 +57,8 @@ DriveChainParameters ReadChain(const JsonReader& r, const std::string& name) {
         file.is_absolute() ? file : std::filesystem::path(r.source()).parent_path() / file;
     c.drive = LoadModel(resolved.string());
     if (c.drive.time_domain != TimeDomain::kContinuous) {
-      m.Fail("file", "expected a continuous-time drive model, " + resolved.string() + " is discrete");
+      m.Fail("file",
+             "expected a continuous-time drive model, " + resolved.string() + " is discrete");
     }
   } else {
     c.drive.time_domain = TimeDomain::kContinuous;
@@ -70,7 +71,8 @@ DriveChainParameters ReadChain(const JsonReader& r, const std::string& name) {
   c.drive.output = {name == "plunge" ? "F" : "T", name == "plunge" ? "N" : "N*m"};
   if (m.Has("input_delay_s")) {
     c.drive.input_delay_s = Param(m, "input_delay_s");
-    if (!(c.drive.input_delay_s >= 0.0)) m.Fail("input_delay_s", "expected a delay in seconds >= 0");
+    if (!(c.drive.input_delay_s >= 0.0))
+      m.Fail("input_delay_s", "expected a delay in seconds >= 0");
   }
   const std::string problem = c.drive.Validate();
   if (!problem.empty()) m.Fail("", problem);
@@ -404,8 +406,10 @@ void SimulatedRig::Step(double u_plunge_v, double u_pitch_v) noexcept {
     // The drive model's own delay: this period's input switches from v[k−d−1] to v[k−d].
     c.drive_input_v[drive_ring_pos_] = u_drive[i];
     if (c.has_model_delay) {
-      u_old[i] = c.drive_input_v[(drive_ring_pos_ - c.model_delay_periods - 1 + kDriveRing) % kDriveRing];
-      u_drive[i] = c.drive_input_v[(drive_ring_pos_ - c.model_delay_periods + kDriveRing) % kDriveRing];
+      u_old[i] =
+          c.drive_input_v[(drive_ring_pos_ - c.model_delay_periods - 1 + kDriveRing) % kDriveRing];
+      u_drive[i] =
+          c.drive_input_v[(drive_ring_pos_ - c.model_delay_periods + kDriveRing) % kDriveRing];
     } else {
       u_old[i] = u_drive[i];
     }

@@ -177,7 +177,7 @@ class SimulatedRig {
   Eigen::Vector2d added_mass_;
   Chain plunge_, pitch_;
   AirfoilState x_;
-  double cos_alpha_ = 1.0, sin_alpha_ = 0.0;  // of x_(1), exact
+  double cos_alpha_ = 1.0, sin_alpha_ = 0.0;            // of x_(1), exact
   AirfoilState dx_ = AirfoilState::Zero();              // ẋ at x_ with the current drive force
   Eigen::Vector2d friction_ = Eigen::Vector2d::Zero();  // F_f at x_
   bool fsal_valid_ = false;  // no drive feedthrough: dx_ is the next step's first RK4 stage

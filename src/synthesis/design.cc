@@ -56,7 +56,8 @@ Design LoadDesign(const std::string& path) {
       r.GetBool("model_delay_includes_computation_delay", false);
   const JsonReader dofs = r.Child("dofs");
   for (const std::string& name : dofs.Keys()) {
-    if (name != "plunge" && name != "pitch") dofs.Fail(name, "unknown DOF (expected \"plunge\" or \"pitch\")");
+    if (name != "plunge" && name != "pitch")
+      dofs.Fail(name, "unknown DOF (expected \"plunge\" or \"pitch\")");
     const JsonReader dr = dofs.Child(name);
     DesignDof dd;
     dd.name = name;
@@ -79,12 +80,16 @@ Design LoadDesign(const std::string& path) {
     dd.limits = DefaultLimits(name);
     if (dr.Has("limits")) {
       const JsonReader l = dr.Child("limits");
-      dd.limits.voltage_max_v = l.Has("voltage_max_v") ? l.GetPositiveDouble("voltage_max_v") : dd.limits.voltage_max_v;
-      dd.limits.slew_v_per_s = l.Has("slew_v_per_s") ? l.GetPositiveDouble("slew_v_per_s") : dd.limits.slew_v_per_s;
+      dd.limits.voltage_max_v =
+          l.Has("voltage_max_v") ? l.GetPositiveDouble("voltage_max_v") : dd.limits.voltage_max_v;
+      dd.limits.slew_v_per_s =
+          l.Has("slew_v_per_s") ? l.GetPositiveDouble("slew_v_per_s") : dd.limits.slew_v_per_s;
       dd.limits.position_min = l.GetDouble("position_min", dd.limits.position_min);
       dd.limits.position_max = l.GetDouble("position_max", dd.limits.position_max);
-      if (!(dd.limits.position_min < dd.limits.position_max)) l.Fail("position_max", "expected position_max > position_min");
-      dd.limits.force_max = l.Has("force_max") ? l.GetPositiveDouble("force_max") : dd.limits.force_max;
+      if (!(dd.limits.position_min < dd.limits.position_max))
+        l.Fail("position_max", "expected position_max > position_min");
+      dd.limits.force_max =
+          l.Has("force_max") ? l.GetPositiveDouble("force_max") : dd.limits.force_max;
     }
     if (dr.Has("virtual")) {
       const JsonReader v = dr.Child("virtual");
@@ -108,8 +113,9 @@ Design LoadDesign(const std::string& path) {
       throw InputError(meso.Where("file") + ": " + e.what());
     }
     if (std::abs(f.rate_hz - d.rate_hz) > 1e-9 * d.rate_hz) {
-      meso.Fail("file", "the MESO file " + mp + " was tuned at rate_hz " + std::to_string(f.rate_hz) +
-                            ", the design runs at " + std::to_string(d.rate_hz) + ": re-tune with vsds meso tune --rate-hz");
+      meso.Fail("file", "the MESO file " + mp + " was tuned at rate_hz " +
+                            std::to_string(f.rate_hz) + ", the design runs at " +
+                            std::to_string(d.rate_hz) + ": re-tune with vsds meso tune --rate-hz");
     }
     d.meso_p1 = f.params.p1;
     d.meso_p2 = f.params.p2;
@@ -130,8 +136,9 @@ void OverrideRate(Design* d, double rate_hz) {
     throw InputError("synthesize: --rate-hz must be a positive number");
   }
   if (d->meso_file_rate_hz > 0.0 && std::abs(d->meso_file_rate_hz - rate_hz) > 1e-9 * rate_hz) {
-    throw InputError("synthesize: --rate-hz " + std::to_string(rate_hz) + " differs from the rate_hz " +
-                     std::to_string(d->meso_file_rate_hz) + " the MESO file " + d->meso_source +
+    throw InputError("synthesize: --rate-hz " + std::to_string(rate_hz) +
+                     " differs from the rate_hz " + std::to_string(d->meso_file_rate_hz) +
+                     " the MESO file " + d->meso_source +
                      " was tuned at: re-tune with vsds meso tune --rate-hz");
   }
   d->rate_hz = rate_hz;
@@ -159,9 +166,9 @@ SynthesisResult Synthesize(const Design& design, SynthesisOptions o) {
       const double extra_s = plant.input_delay_s - period_s;
       if (extra_s < -0.5 * period_s) {
         throw InputError(design.path + ": model_delay_includes_computation_delay: model '" +
-                         dd.model_path + "' has input_delay_s " + std::to_string(plant.input_delay_s) +
-                         " s, less than half of the " + std::to_string(period_s) +
-                         " s computation delay it is said to include");
+                         dd.model_path + "' has input_delay_s " +
+                         std::to_string(plant.input_delay_s) + " s, less than half of the " +
+                         std::to_string(period_s) + " s computation delay it is said to include");
       }
       plant.input_delay_s = extra_s > 0.0 ? extra_s : 0.0;
     }
@@ -175,9 +182,10 @@ SynthesisResult Synthesize(const Design& design, SynthesisOptions o) {
     dof.model_hash = ModelHash(dd.model);
     dof.limits = dd.limits;
     dof.law = dd.law;
-    dof.closed_loop_poles = Json{{"continuous", ComplexVectorToJson(s.continuous_loop.closed_loop_poles)},
-                                 {"sampled", ComplexVectorToJson(s.sampled_loop.closed_loop_poles)},
-                                 {"sampled_lqg", ComplexVectorToJson(s.sampled_lqg_loop.closed_loop_poles)}};
+    dof.closed_loop_poles =
+        Json{{"continuous", ComplexVectorToJson(s.continuous_loop.closed_loop_poles)},
+             {"sampled", ComplexVectorToJson(s.sampled_loop.closed_loop_poles)},
+             {"sampled_lqg", ComplexVectorToJson(s.sampled_lqg_loop.closed_loop_poles)}};
     dof.spectral_radius = s.spectral_radius;
     dof.stability_margin = s.stability_margin;
     auto loop_json = [](const LoopReport& l) {

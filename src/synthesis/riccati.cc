@@ -80,7 +80,8 @@ void RequireFinite(const MatrixXd& m, const char* name) {
 
 // True when λ is on the unstable side or on the boundary (within tol).
 bool NotStable(cd lambda, bool discrete, double tol) {
-  return discrete ? std::abs(lambda) >= 1.0 - tol : lambda.real() >= -tol * std::max(1.0, std::abs(lambda));
+  return discrete ? std::abs(lambda) >= 1.0 - tol
+                  : lambda.real() >= -tol * std::max(1.0, std::abs(lambda));
 }
 
 // Eigenvalues of a real square matrix (LAPACK dgeev, no vectors).
@@ -92,7 +93,9 @@ VectorXcd Eigenvalues(const MatrixXd& m) {
   VectorXd wr(n), wi(n);
   const lapack_int info = LAPACKE_dgeev(LAPACK_COL_MAJOR, 'N', 'N', n, a.data(), n, wr.data(),
                                         wi.data(), nullptr, 1, nullptr, 1);
-  if (info != 0) throw ComputationError("riccati: eigenvalue computation failed (LAPACK dgeev info " + std::to_string(info) + ")");
+  if (info != 0)
+    throw ComputationError("riccati: eigenvalue computation failed (LAPACK dgeev info " +
+                           std::to_string(info) + ")");
   for (lapack_int i = 0; i < n; ++i) ev(i) = cd(wr(i), wi(i));
   return ev;
 }
@@ -114,7 +117,8 @@ MatrixXd SymmetricNullSpace(const MatrixXd& m) {
     if (mu(i) <= thr) keep.push_back(i);
   }
   MatrixXd basis(n, static_cast<Eigen::Index>(keep.size()));
-  for (size_t k = 0; k < keep.size(); ++k) basis.col(static_cast<Eigen::Index>(k)) = es.eigenvectors().col(keep[k]);
+  for (size_t k = 0; k < keep.size(); ++k)
+    basis.col(static_cast<Eigen::Index>(k)) = es.eigenvectors().col(keep[k]);
   return basis;
 }
 
@@ -127,7 +131,9 @@ MatrixXd LeftNullSpace(const MatrixXd& b) {
   VectorXd s(std::min(n, m)), superb(std::max<lapack_int>(1, std::min(n, m)));
   const lapack_int info = LAPACKE_dgesvd(LAPACK_COL_MAJOR, 'A', 'N', n, m, a.data(), n, s.data(),
                                          u.data(), n, nullptr, 1, superb.data());
-  if (info != 0) throw ComputationError("riccati: SVD of B failed (LAPACK dgesvd info " + std::to_string(info) + ")");
+  if (info != 0)
+    throw ComputationError("riccati: SVD of B failed (LAPACK dgesvd info " + std::to_string(info) +
+                           ")");
   const double thr = NullSpaceThreshold(n, m, s.size() > 0 ? s(0) : 0.0);
   Eigen::Index rank = 0;
   while (rank < s.size() && s(rank) > thr) ++rank;
@@ -144,7 +150,9 @@ double SmallestSingularValue(const MatrixXcd& m) {
   const lapack_int info = LAPACKE_zgesvd(LAPACK_COL_MAJOR, 'N', 'N', r, c,
                                          reinterpret_cast<lapack_complex_double*>(a.data()), r,
                                          s.data(), nullptr, 1, nullptr, 1, superb.data());
-  if (info != 0) throw ComputationError("riccati: SVD failed in the PBH test (zgesvd info " + std::to_string(info) + ")");
+  if (info != 0)
+    throw ComputationError("riccati: SVD failed in the PBH test (zgesvd info " +
+                           std::to_string(info) + ")");
   return s.minCoeff();
 }
 
@@ -182,9 +190,11 @@ constexpr double kBoundaryModeTolerance = 1e-10;
 void CheckPbh(const MatrixXd& Ar, const MatrixXd& control, bool control_is_symmetric,
               const MatrixXd& Qr, bool discrete, const char* control_name,
               const RiccatiOptions& o) {
-  const MatrixXd uncontrollable_dirs = control_is_symmetric ? SymmetricNullSpace(control) : LeftNullSpace(control);
+  const MatrixXd uncontrollable_dirs =
+      control_is_symmetric ? SymmetricNullSpace(control) : LeftNullSpace(control);
   const MatrixXd unobservable_dirs = SymmetricNullSpace(Qr);
-  if (uncontrollable_dirs.cols() == 0 && unobservable_dirs.cols() == 0) return;  // full rank: nothing to test
+  if (uncontrollable_dirs.cols() == 0 && unobservable_dirs.cols() == 0)
+    return;  // full rank: nothing to test
   const VectorXcd ev = Eigenvalues(Ar);
   const double a_norm = Ar.norm();
   const MatrixXd ArT = Ar.transpose();
@@ -206,16 +216,19 @@ void CheckPbh(const MatrixXd& Ar, const MatrixXd& control, bool control_is_symme
     if (BoundaryDistance(lambda, discrete, a_norm) <= kBoundaryModeTolerance) {
       throw ComputationError(
           "riccati: (Q, A) has an unobservable mode on the " +
-          std::string(discrete ? "unit circle" : "imaginary axis") + " at λ = " +
-          ComplexText(lambda) + " (PBH smallest singular value " + Num(r) +
+          std::string(discrete ? "unit circle" : "imaginary axis") +
+          " at λ = " + ComplexText(lambda) + " (PBH smallest singular value " + Num(r) +
           " relative to ‖A‖); the pencil has eigenvalues on the boundary and no stabilizing "
           "solution exists");
     }
     if (o.require_detectable) {
-      throw ComputationError("riccati: (Q, A) is not detectable: the unstable mode λ = " +
-                             ComplexText(lambda) + " is unobservable from Q (PBH smallest "
-                             "singular value " + Num(r) + " relative to ‖A‖); a stabilizing "
-                             "solution exists (require_detectable is an opt-in design check)");
+      throw ComputationError(
+          "riccati: (Q, A) is not detectable: the unstable mode λ = " + ComplexText(lambda) +
+          " is unobservable from Q (PBH smallest "
+          "singular value " +
+          Num(r) +
+          " relative to ‖A‖); a stabilizing "
+          "solution exists (require_detectable is an opt-in design check)");
     }
   }
 }
@@ -225,7 +238,8 @@ void CheckProblem(const RiccatiProblem& p, bool discrete, const RiccatiOptions& 
   std::string err;
   if (!o.IsValid(&err)) throw InputError("riccati: invalid options: " + err);
   const Eigen::Index n = p.A.rows();
-  if (n == 0 || p.A.cols() != n) throw InputError("riccati: A must be square and non-empty, got " + Shape(p.A));
+  if (n == 0 || p.A.cols() != n)
+    throw InputError("riccati: A must be square and non-empty, got " + Shape(p.A));
   RequireFinite(p.A, "A");
   RequireShape(p.Q, n, n, "Q");
   RequireFinite(p.Q, "Q");
@@ -242,13 +256,15 @@ void CheckProblem(const RiccatiProblem& p, bool discrete, const RiccatiOptions& 
     if (o.require_psd_weights) {
       const double qmin = MinEigenvalue(p.Q);
       if (qmin < -o.psd_tolerance * std::max(1.0, p.Q.norm())) {
-        throw InputError("riccati: Q is not positive semidefinite (smallest eigenvalue " + Num(qmin) + ")");
+        throw InputError("riccati: Q is not positive semidefinite (smallest eigenvalue " +
+                         Num(qmin) + ")");
       }
     }
     if (o.check_pbh) CheckPbh(p.A, p.G, true, p.Q, discrete, "G", o);
     return;
   }
-  if (p.B.rows() != n) throw InputError("riccati: B must have " + std::to_string(n) + " rows, got " + Shape(p.B));
+  if (p.B.rows() != n)
+    throw InputError("riccati: B must have " + std::to_string(n) + " rows, got " + Shape(p.B));
   const Eigen::Index m = p.B.cols();
   RequireFinite(p.B, "B");
   RequireShape(p.R, m, m, "R");
@@ -268,7 +284,8 @@ void CheckProblem(const RiccatiProblem& p, bool discrete, const RiccatiOptions& 
                        "); the CARE needs R ≻ 0");
     }
   } else if (rmin < -o.psd_tolerance * rscale) {
-    throw InputError("riccati: R is not positive semidefinite (smallest eigenvalue " + Num(rmin) + ")");
+    throw InputError("riccati: R is not positive semidefinite (smallest eigenvalue " + Num(rmin) +
+                     ")");
   }
   // Q and [Q S; Sᵀ R] may be indefinite unless the caller asks otherwise.
   if (o.require_psd_weights) {
@@ -278,8 +295,9 @@ void CheckProblem(const RiccatiProblem& p, bool discrete, const RiccatiOptions& 
     if (wmin < -o.psd_tolerance * std::max(1.0, W.norm())) {
       if (rmin > 0.0) {
         const MatrixXd Qs = p.Q - S * p.R.ldlt().solve(S.transpose());
-        throw InputError("riccati: Q - S R^-1 S^T is not positive semidefinite (smallest eigenvalue " +
-                         Num(MinEigenvalue(Qs)) + ")");
+        throw InputError(
+            "riccati: Q - S R^-1 S^T is not positive semidefinite (smallest eigenvalue " +
+            Num(MinEigenvalue(Qs)) + ")");
       }
       throw InputError("riccati: [Q S; S^T R] is not positive semidefinite (smallest eigenvalue " +
                        Num(wmin) + ")");
@@ -418,7 +436,9 @@ struct DDMatrix {
       for (Eigen::Index j = 0; j < cols; ++j) (*this)(i, j) = DD{m(i, j), 0.0};
   }
   DD& operator()(Eigen::Index i, Eigen::Index j) { return v[static_cast<size_t>(i * cols + j)]; }
-  const DD& operator()(Eigen::Index i, Eigen::Index j) const { return v[static_cast<size_t>(i * cols + j)]; }
+  const DD& operator()(Eigen::Index i, Eigen::Index j) const {
+    return v[static_cast<size_t>(i * cols + j)];
+  }
   MatrixXd Rounded() const {
     MatrixXd m(rows, cols);
     for (Eigen::Index i = 0; i < rows; ++i)
@@ -548,9 +568,9 @@ VectorXd StateScaling(const MatrixXd& A, const MatrixXd& G, const MatrixXd& Q) {
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Hr = H;
   lapack_int ilo = 0, ihi = 0;
   VectorXd scale(2 * n);
-  const lapack_int info = LAPACKE_dgebal(LAPACK_ROW_MAJOR, 'S', static_cast<lapack_int>(2 * n),
-                                         Hr.data(), static_cast<lapack_int>(2 * n), &ilo, &ihi,
-                                         scale.data());
+  const lapack_int info =
+      LAPACKE_dgebal(LAPACK_ROW_MAJOR, 'S', static_cast<lapack_int>(2 * n), Hr.data(),
+                     static_cast<lapack_int>(2 * n), &ilo, &ihi, scale.data());
   VectorXd t = VectorXd::Ones(n);
   if (info != 0) return t;
   for (Eigen::Index i = 0; i < n; ++i) {
@@ -583,10 +603,11 @@ void CheckDichotomy(const VectorXcd& eigenvalues, const VectorXd& beta, lapack_i
   }
   if (min_dist <= tol) {
     throw ComputationError(std::string("riccati: the ") +
-                           (discrete ? "symplectic pencil has an eigenvalue on the unit circle"
-                                     : "Hamiltonian pencil has an eigenvalue on the imaginary axis") +
-                           " (λ = " + ComplexText(closest) + ", relative distance " + Num(min_dist) +
-                           "): no stabilizing solution");
+                           (discrete
+                                ? "symplectic pencil has an eigenvalue on the unit circle"
+                                : "Hamiltonian pencil has an eigenvalue on the imaginary axis") +
+                           " (λ = " + ComplexText(closest) + ", relative distance " +
+                           Num(min_dist) + "): no stabilizing solution");
   }
   if (sdim != n) {
     throw ComputationError("riccati: the pencil has " + std::to_string(sdim) +
@@ -609,24 +630,27 @@ MatrixXd StableSubspace(const MatrixXd& L, const MatrixXd& M, bool discrete, dou
   lapack_int sdim = 0;
   if (M.size() == 0) {
     VSDS_CHECK(!discrete, "the unit-circle split needs the symplectic pencil");
-    const lapack_int info = LAPACKE_dgees(LAPACK_COL_MAJOR, 'V', 'S', SelectLeftHalfPlaneMatrix, N,
-                                          a.data(), N, &sdim, alphar.data(), alphai.data(),
-                                          vsr.data(), N);
+    const lapack_int info =
+        LAPACKE_dgees(LAPACK_COL_MAJOR, 'V', 'S', SelectLeftHalfPlaneMatrix, N, a.data(), N, &sdim,
+                      alphar.data(), alphai.data(), vsr.data(), N);
     if (info != 0) {
-      throw ComputationError("riccati: the ordered Schur decomposition of the Hamiltonian failed "
-                             "(LAPACK dgees info " + std::to_string(info) +
-                             (info == N + 2 ? ": reordering changed eigenvalues near the boundary)" : ")"));
+      throw ComputationError(
+          "riccati: the ordered Schur decomposition of the Hamiltonian failed "
+          "(LAPACK dgees info " +
+          std::to_string(info) +
+          (info == N + 2 ? ": reordering changed eigenvalues near the boundary)" : ")"));
     }
   } else {
     MatrixXd b = M, vsl(1, 1);
-    const lapack_int info = LAPACKE_dgges(
-        LAPACK_COL_MAJOR, 'N', 'V', 'S', discrete ? SelectInsideUnitCircle : SelectLeftHalfPlane, N,
-        a.data(), N, b.data(), N, &sdim, alphar.data(), alphai.data(), beta.data(), vsl.data(), 1,
-        vsr.data(), N);
+    const lapack_int info = LAPACKE_dgges(LAPACK_COL_MAJOR, 'N', 'V', 'S',
+                                          discrete ? SelectInsideUnitCircle : SelectLeftHalfPlane,
+                                          N, a.data(), N, b.data(), N, &sdim, alphar.data(),
+                                          alphai.data(), beta.data(), vsl.data(), 1, vsr.data(), N);
     if (info != 0) {
-      throw ComputationError("riccati: the ordered QZ decomposition failed (LAPACK dgges info " +
-                             std::to_string(info) +
-                             (info == N + 2 ? ": reordering changed eigenvalues near the boundary)" : ")"));
+      throw ComputationError(
+          "riccati: the ordered QZ decomposition failed (LAPACK dgges info " +
+          std::to_string(info) +
+          (info == N + 2 ? ": reordering changed eigenvalues near the boundary)" : ")"));
     }
   }
   eigenvalues->resize(N);
@@ -647,7 +671,8 @@ constexpr double kReducedFormMaxConditionR = 1e4;
 
 bool UseReducedForm(const RiccatiProblem& p, const RiccatiOptions& o) {
   if (!p.has_b() || o.force_extended_pencil) return !p.has_b();
-  const VectorXd ev = Eigen::SelfAdjointEigenSolver<MatrixXd>(Sym(p.R), Eigen::EigenvaluesOnly).eigenvalues();
+  const VectorXd ev =
+      Eigen::SelfAdjointEigenSolver<MatrixXd>(Sym(p.R), Eigen::EigenvaluesOnly).eigenvalues();
   return ev.minCoeff() > 0.0 && ev.maxCoeff() <= kReducedFormMaxConditionR * ev.minCoeff();
 }
 
@@ -705,8 +730,10 @@ MatrixXd SchurSolve(const RiccatiProblem& p, bool discrete, const RiccatiOptions
   Eigen::FullPivLU<MatrixXd> lu(U1.transpose());
   const double rc = lu.rcond();
   if (!(rc > 100.0 * kEps)) {
-    throw ComputationError("riccati: the stable subspace has a singular first block (reciprocal "
-                           "condition " + Num(rc) + "): no stabilizing solution of the form [I; X]");
+    throw ComputationError(
+        "riccati: the stable subspace has a singular first block (reciprocal "
+        "condition " +
+        Num(rc) + "): no stabilizing solution of the form [I; X]");
   }
   // X = U₂ U₁⁻¹  ⇔  U₁ᵀ Xᵀ = U₂ᵀ.
   const MatrixXd X = lu.solve(U2.transpose()).transpose();
@@ -744,9 +771,11 @@ RealSchurForm ComputeRealSchur(const MatrixXd& F) {
   s.U.resize(n, n);
   VectorXd wr(n), wi(n);
   lapack_int sdim = 0;
-  const lapack_int info = LAPACKE_dgees(LAPACK_COL_MAJOR, 'V', 'N', nullptr, n, s.T.data(), n, &sdim,
-                                        wr.data(), wi.data(), s.U.data(), n);
-  if (info != 0) throw ComputationError("riccati: real Schur decomposition failed (LAPACK dgees info " + std::to_string(info) + ")");
+  const lapack_int info = LAPACKE_dgees(LAPACK_COL_MAJOR, 'V', 'N', nullptr, n, s.T.data(), n,
+                                        &sdim, wr.data(), wi.data(), s.U.data(), n);
+  if (info != 0)
+    throw ComputationError("riccati: real Schur decomposition failed (LAPACK dgees info " +
+                           std::to_string(info) + ")");
   s.eigenvalues.resize(n);
   for (lapack_int i = 0; i < n; ++i) s.eigenvalues(i) = cd(wr(i), wi(i));
   return s;
@@ -848,7 +877,8 @@ MatrixXd SolveQuasiTriangular(const MatrixXd& T, const std::vector<Eigen::Index>
           rhs(r, c) = R(ci + r, c) - a;
         }
       }
-      if (!SolveBlock(T, ci, bi, cj, bj, stein, rhs.topLeftCorner(bi, bj), Y.block(ci, cj, bi, bj))) {
+      if (!SolveBlock(T, ci, bi, cj, bj, stein, rhs.topLeftCorner(bi, bj),
+                      Y.block(ci, cj, bi, bj))) {
         throw ComputationError(std::string("riccati: the ") + (stein ? "Stein" : "Lyapunov") +
                                " operator is singular (eigenvalues " +
                                (stein ? "with λᵢλⱼ = 1" : "with λᵢ + λⱼ = 0") + ")");
@@ -988,8 +1018,12 @@ RiccatiSummary Solve(const RiccatiProblem& p, bool discrete, const RiccatiOption
   auto residual = [&](const MatrixXd& Xc) {
     return discrete ? DareResidual(p, Xc) : CareResidual(p, Xc);
   };
-  auto terms = [&](const MatrixXd& Xc) { return discrete ? DareTermsNorm(p, Xc) : CareTermsNorm(p, Xc); };
-  auto closed_loop = [&](const MatrixXd& Xc) { return discrete ? DareClosedLoop(p, Xc) : CareClosedLoop(p, Xc); };
+  auto terms = [&](const MatrixXd& Xc) {
+    return discrete ? DareTermsNorm(p, Xc) : CareTermsNorm(p, Xc);
+  };
+  auto closed_loop = [&](const MatrixXd& Xc) {
+    return discrete ? DareClosedLoop(p, Xc) : CareClosedLoop(p, Xc);
+  };
   MatrixXd res = residual(X);
   double rn = res.norm();
   s.schur_residual_norm = rn;
@@ -1003,33 +1037,34 @@ RiccatiSummary Solve(const RiccatiProblem& p, bool discrete, const RiccatiOption
   const bool skip_newton = at_rounding_level(rn, term_norm);
   // One Newton step from X with the residual `r` (double or double-double); `accept(‖Res(Xn)‖,
   // ‖N‖)` judges it. On success updates X, res, cl, schur, stable and returns true.
-  auto newton_step = [&](const MatrixXd& r, const std::function<double(const MatrixXd&, MatrixXd*)>& measure,
-                         const std::function<bool(double, double)>& accept, double* next, double* step) {
-    MatrixXd N;
-    try {
-      N = SchurEquationSolver(schur, discrete).Solve(-r);
-    } catch (const ComputationError&) {
-      return false;  // singular operator at this iterate: keep it
-    }
-    const MatrixXd Xn = Sym(X + N);
-    if (!N.allFinite() || Xn == X) return false;  // the correction rounds away: converged
-    MatrixXd rnew;
-    const double rnn = measure(Xn, &rnew);
-    *step = N.norm();
-    if (!accept(rnn, *step)) return false;
-    ClosedLoop cln = closed_loop(Xn);
-    if (!cln.F.allFinite()) return false;
-    RealSchurForm schur_n = ComputeRealSchur(cln.F);
-    const bool stable_n = StabilityMargin(schur_n.eigenvalues, discrete) > 0.0;
-    if (stable && !stable_n) return false;
-    X = Xn;
-    cl = std::move(cln);
-    schur = std::move(schur_n);
-    stable = stable_n;
-    *next = rnn;
-    res = std::move(rnew);
-    return true;
-  };
+  auto newton_step =
+      [&](const MatrixXd& r, const std::function<double(const MatrixXd&, MatrixXd*)>& measure,
+          const std::function<bool(double, double)>& accept, double* next, double* step) {
+        MatrixXd N;
+        try {
+          N = SchurEquationSolver(schur, discrete).Solve(-r);
+        } catch (const ComputationError&) {
+          return false;  // singular operator at this iterate: keep it
+        }
+        const MatrixXd Xn = Sym(X + N);
+        if (!N.allFinite() || Xn == X) return false;  // the correction rounds away: converged
+        MatrixXd rnew;
+        const double rnn = measure(Xn, &rnew);
+        *step = N.norm();
+        if (!accept(rnn, *step)) return false;
+        ClosedLoop cln = closed_loop(Xn);
+        if (!cln.F.allFinite()) return false;
+        RealSchurForm schur_n = ComputeRealSchur(cln.F);
+        const bool stable_n = StabilityMargin(schur_n.eigenvalues, discrete) > 0.0;
+        if (stable && !stable_n) return false;
+        X = Xn;
+        cl = std::move(cln);
+        schur = std::move(schur_n);
+        stable = stable_n;
+        *next = rnn;
+        res = std::move(rnew);
+        return true;
+      };
   auto measure_double = [&](const MatrixXd& Xc, MatrixXd* r) {
     *r = residual(Xc);
     return r->norm();
@@ -1065,8 +1100,10 @@ RiccatiSummary Solve(const RiccatiProblem& p, bool discrete, const RiccatiOption
   // A residual evaluated in double is known only to ~u·(sum of the terms' norms), even when it
   // happens to round to 0 (CAREX 2.4), so that floor enters the bound.
   const double known_residual = std::max(rn, kEps * terms(X));
-  s.forward_error_bound = xnorm > 0.0 ? omega_inv * known_residual / xnorm : std::numeric_limits<double>::quiet_NaN();
-  if (o.max_extended_newton_steps > 0 && s.forward_error_bound > o.extended_refinement_error_bound) {
+  s.forward_error_bound =
+      xnorm > 0.0 ? omega_inv * known_residual / xnorm : std::numeric_limits<double>::quiet_NaN();
+  if (o.max_extended_newton_steps > 0 &&
+      s.forward_error_bound > o.extended_refinement_error_bound) {
     MatrixXd rdd = ResidualDD(p, X, discrete);
     double rddn = rdd.size() > 0 ? rdd.norm() : std::numeric_limits<double>::infinity();
     auto measure_dd = [&](const MatrixXd& Xc, MatrixXd* r) {
@@ -1108,10 +1145,12 @@ RiccatiSummary Solve(const RiccatiProblem& p, bool discrete, const RiccatiOption
   s.relative_residual = term_norm > 0.0 ? rn / term_norm : rn;
   s.stability_margin = StabilityMargin(s.closed_loop_poles, discrete);
   if (!(s.stability_margin > 0.0)) {
-    throw ComputationError("riccati: the computed solution does not stabilize the closed loop "
-                           "(largest " + std::string(discrete ? "|pole| " : "Re pole ") +
-                           Num(discrete ? 1.0 - s.stability_margin : -s.stability_margin) +
-                           "): no stabilizing solution");
+    throw ComputationError(
+        "riccati: the computed solution does not stabilize the closed loop "
+        "(largest " +
+        std::string(discrete ? "|pole| " : "Re pole ") +
+        Num(discrete ? 1.0 - s.stability_margin : -s.stability_margin) +
+        "): no stabilizing solution");
   }
   if (o.estimate_condition) {
     const auto t_cond = std::chrono::steady_clock::now();
@@ -1139,7 +1178,9 @@ RiccatiSummary Solve(const RiccatiProblem& p, bool discrete, const RiccatiOption
   s.message = std::string(discrete ? "DARE" : "CARE") + " solved (ordered QZ" +
               (o.balance ? " with scaling" : "") + ", " + std::to_string(s.newton_steps) +
               " Newton step(s)" +
-              (s.extended_newton_steps > 0 ? " + " + std::to_string(s.extended_newton_steps) + " with a double-double residual" : "") +
+              (s.extended_newton_steps > 0 ? " + " + std::to_string(s.extended_newton_steps) +
+                                                 " with a double-double residual"
+                                           : "") +
               (skip_newton ? ", skipped: Schur residual at rounding level" : "") + ")";
   s.time_s = Since(t0);
   return s;
@@ -1154,12 +1195,16 @@ bool RiccatiOptions::IsValid(std::string* error) const {
   };
   if (max_newton_steps < 0) return fail("max_newton_steps must be >= 0");
   if (max_extended_newton_steps < 0) return fail("max_extended_newton_steps must be >= 0");
-  if (!(extended_refinement_error_bound >= 0.0)) return fail("extended_refinement_error_bound must be >= 0");
+  if (!(extended_refinement_error_bound >= 0.0))
+    return fail("extended_refinement_error_bound must be >= 0");
   if (!(symmetry_tolerance >= 0.0)) return fail("symmetry_tolerance must be >= 0");
-  if (!(rank_tolerance > 0.0 && rank_tolerance < 1.0)) return fail("rank_tolerance must be in (0, 1)");
-  if (!(boundary_tolerance >= 0.0 && boundary_tolerance < 1.0)) return fail("boundary_tolerance must be in [0, 1)");
+  if (!(rank_tolerance > 0.0 && rank_tolerance < 1.0))
+    return fail("rank_tolerance must be in (0, 1)");
+  if (!(boundary_tolerance >= 0.0 && boundary_tolerance < 1.0))
+    return fail("boundary_tolerance must be in [0, 1)");
   if (!(psd_tolerance >= 0.0)) return fail("psd_tolerance must be >= 0");
-  if (!(newton_skip_relative_residual >= 0.0)) return fail("newton_skip_relative_residual must be >= 0");
+  if (!(newton_skip_relative_residual >= 0.0))
+    return fail("newton_skip_relative_residual must be >= 0");
   return true;
 }
 
@@ -1177,7 +1222,8 @@ MatrixXd CareResidual(const RiccatiProblem& p, const MatrixXd& X) {
 MatrixXd DareResidual(const RiccatiProblem& p, const MatrixXd& X) {
   const Eigen::Index n = p.A.rows();
   if (!p.has_b()) {
-    return p.A.transpose() * X * (MatrixXd::Identity(n, n) + p.G * X).partialPivLu().solve(p.A) - X + p.Q;
+    return p.A.transpose() * X * (MatrixXd::Identity(n, n) + p.G * X).partialPivLu().solve(p.A) -
+           X + p.Q;
   }
   const MatrixXd T = p.A.transpose() * X * p.B + CrossOrZero(p);
   return p.A.transpose() * X * p.A - X -
@@ -1225,7 +1271,8 @@ std::string RiccatiSummary::FullReport() const {
     << "  scaling factor rho     " << scaling_factor << "\n"
     << "  stability margin       " << stability_margin << "\n"
     << "  closed-loop poles     ";
-  for (Eigen::Index i = 0; i < closed_loop_poles.size(); ++i) s << " " << ComplexText(closed_loop_poles(i));
+  for (Eigen::Index i = 0; i < closed_loop_poles.size(); ++i)
+    s << " " << ComplexText(closed_loop_poles(i));
   s << "\n  time                   " << time_s << " s (checks " << time_checks_s << ", QZ "
     << time_qz_s << ", Newton " << time_newton_s << ", condition " << time_condition_s << ")\n";
   return s.str();
@@ -1250,12 +1297,17 @@ RiccatiProblem RiccatiProblemFromJson(const JsonReader& r) {
   // Shapes are user input: name the key.
   const Eigen::Index n = p.A.rows();
   if (p.A.cols() != n) r.Fail("A", "expected a square matrix, got " + Shape(p.A));
-  if (p.Q.rows() != n || p.Q.cols() != n) r.Fail("Q", "expected " + std::to_string(n) + "x" + std::to_string(n) + ", got " + Shape(p.Q));
+  if (p.Q.rows() != n || p.Q.cols() != n)
+    r.Fail("Q", "expected " + std::to_string(n) + "x" + std::to_string(n) + ", got " + Shape(p.Q));
   if (p.has_b()) {
     if (p.B.rows() != n) r.Fail("B", "expected " + std::to_string(n) + " rows, got " + Shape(p.B));
     const Eigen::Index m = p.B.cols();
-    if (p.R.rows() != m || p.R.cols() != m) r.Fail("R", "expected " + std::to_string(m) + "x" + std::to_string(m) + ", got " + Shape(p.R));
-    if (p.S.size() > 0 && (p.S.rows() != n || p.S.cols() != m)) r.Fail("S", "expected " + std::to_string(n) + "x" + std::to_string(m) + ", got " + Shape(p.S));
+    if (p.R.rows() != m || p.R.cols() != m)
+      r.Fail("R",
+             "expected " + std::to_string(m) + "x" + std::to_string(m) + ", got " + Shape(p.R));
+    if (p.S.size() > 0 && (p.S.rows() != n || p.S.cols() != m))
+      r.Fail("S",
+             "expected " + std::to_string(n) + "x" + std::to_string(m) + ", got " + Shape(p.S));
   } else if (p.G.rows() != n || p.G.cols() != n) {
     r.Fail("G", "expected " + std::to_string(n) + "x" + std::to_string(n) + ", got " + Shape(p.G));
   }
@@ -1283,7 +1335,9 @@ Json RiccatiSummaryToJson(const RiccatiSummary& s) {
   j["extended_newton_steps"] = s.extended_newton_steps;
   j["forward_error_bound"] = s.forward_error_bound;
   j["time_s"] = s.time_s;
-  j["phase_times_s"] = {{"checks", s.time_checks_s}, {"qz", s.time_qz_s}, {"newton", s.time_newton_s},
+  j["phase_times_s"] = {{"checks", s.time_checks_s},
+                        {"qz", s.time_qz_s},
+                        {"newton", s.time_newton_s},
                         {"condition", s.time_condition_s}};
   return j;
 }

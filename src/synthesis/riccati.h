@@ -132,7 +132,7 @@ struct RiccatiSummary {
   // closed loop is A − B K. Empty in G form.
   Eigen::MatrixXd K;
   Eigen::VectorXcd closed_loop_poles;  // eigenvalues of A − B K (or A − G X, (I + G X)⁻¹ A)
-  double residual_norm = std::numeric_limits<double>::quiet_NaN();      // ‖Res(X)‖_F
+  double residual_norm = std::numeric_limits<double>::quiet_NaN();  // ‖Res(X)‖_F
   // ‖Res(X)‖_F divided by the sum of the Frobenius norms of the equation's terms.
   double relative_residual = std::numeric_limits<double>::quiet_NaN();
   double schur_residual_norm = std::numeric_limits<double>::quiet_NaN();  // before Newton
@@ -142,7 +142,8 @@ struct RiccatiSummary {
   double condition_estimate = std::numeric_limits<double>::quiet_NaN();
   double stability_margin = std::numeric_limits<double>::quiet_NaN();  // −max Re λ or 1 − max|λ|
   int newton_steps = 0;
-  int extended_newton_steps = 0;  // further steps with a double-double residual (not in newton_steps)
+  int extended_newton_steps =
+      0;  // further steps with a double-double residual (not in newton_steps)
   // First-order bound ‖Ω⁻¹‖·max(‖Res(X)‖, u·terms)/‖X‖ on the relative error of X before the
   // double-double steps: a residual evaluated in double is known only to u times the sum of the
   // norms of the equation's terms.

@@ -36,9 +36,7 @@ std::string PoleText(cd z) {
   return s.str();
 }
 
-MatrixXd Pinv(const MatrixXd& M) {
-  return M.completeOrthogonalDecomposition().pseudoInverse();
-}
+MatrixXd Pinv(const MatrixXd& M) { return M.completeOrthogonalDecomposition().pseudoInverse(); }
 
 // Inverse for square well-conditioned M, pseudo-inverse otherwise; `what` names the quantity.
 MatrixXd InverseOrPinv(const MatrixXd& M, const std::string& what) {
@@ -99,7 +97,8 @@ MatrixXd BlockDiag(const MatrixXd& a, const MatrixXd& b) {
 }
 
 // (Φ, Γ) of ẋ = F x + G v at Ts: exact ZOH, or the bilinear state transition.
-DiscretePair Discretize(const MatrixXd& F, const MatrixXd& G, double Ts, const std::string& method) {
+DiscretePair Discretize(const MatrixXd& F, const MatrixXd& G, double Ts,
+                        const std::string& method) {
   if (method == "tustin") {
     const Eigen::Index n = F.rows();
     const MatrixXd I = MatrixXd::Identity(n, n);
@@ -233,11 +232,13 @@ std::string DofWeights::Validate(int n, int m, int p) const {
     }
     return "";
   };
-  for (const std::string& e :
-       {check(lqi_output_weight, p, "lqi.output_weight"), check(lqi_integral_weight, p, "lqi.integral_weight"),
-        check(lqi_input_weight, m, "lqi.input_weight"), check(kalman_process_noise, n, "kalman.process_noise"),
-        check(kalman_measurement_noise, p, "kalman.measurement_noise"),
-        check(uie_state_weight, n, "uie.state_weight"), check(uie_output_weight, p, "uie.output_weight")}) {
+  for (const std::string& e : {check(lqi_output_weight, p, "lqi.output_weight"),
+                               check(lqi_integral_weight, p, "lqi.integral_weight"),
+                               check(lqi_input_weight, m, "lqi.input_weight"),
+                               check(kalman_process_noise, n, "kalman.process_noise"),
+                               check(kalman_measurement_noise, p, "kalman.measurement_noise"),
+                               check(uie_state_weight, n, "uie.state_weight"),
+                               check(uie_output_weight, p, "uie.output_weight")}) {
     if (!e.empty()) return e;
   }
   if (!(filter_time_constant_s > 0.0)) return "uie.filter_time_constant_s must be > 0";
@@ -268,8 +269,9 @@ config::GainSet ContinuousGains(const StateSpaceModel& model, const DofWeights& 
     throw InputError("synthesize: model '" + model.name + "' must be continuous-time");
   }
   if (model.D.norm() != 0.0) {
-    throw InputError("synthesize: model '" + model.name +
-                     "': D must be zero (the UIE-LQG structure assumes a strictly proper drive model)");
+    throw InputError(
+        "synthesize: model '" + model.name +
+        "': D must be zero (the UIE-LQG structure assumes a strictly proper drive model)");
   }
   const int n = model.num_states(), m = model.num_inputs(), p = model.num_outputs();
   const std::string wbad = w.Validate(n, m, p);
@@ -287,7 +289,8 @@ config::GainSet ContinuousGains(const StateSpaceModel& model, const DofWeights& 
   Aa.bottomLeftCorner(p, n) = -C;
   Ba.topRows(n) = B;
   const MatrixXd Qa = BlockDiag(C.transpose() * w.lqi_output_weight * C, w.lqi_integral_weight);
-  const MatrixXd K = RegulatorGain(Aa, Ba, Qa, w.lqi_input_weight, false, ro, "LQI (continuous)", reports);
+  const MatrixXd K =
+      RegulatorGain(Aa, Ba, Qa, w.lqi_input_weight, false, ro, "LQI (continuous)", reports);
   g.Kx = K.leftCols(n);
   g.Kw = K.rightCols(p);
   g.L = EstimatorGain(A, C, w.kalman_process_noise, w.kalman_measurement_noise, false, ro,
@@ -333,12 +336,14 @@ config::GainSet DiscreteGains(const StateSpaceModel& model, const config::GainSe
     Ba.topRows(nz) = g.B;
     const MatrixXd Qa =
         Ts * BlockDiag(g.C.transpose() * w.lqi_output_weight * g.C, w.lqi_integral_weight);
-    const MatrixXd K = RegulatorGain(Aa, Ba, Qa, Ts * w.lqi_input_weight, true, ro, "LQI (DARE)", reports);
+    const MatrixXd K =
+        RegulatorGain(Aa, Ba, Qa, Ts * w.lqi_input_weight, true, ro, "LQI (DARE)", reports);
     g.Kx = K.leftCols(nz);
     g.Kw = K.rightCols(p);
     // Kalman: process noise W·Ts on x (none on the delay state, it is known), measurement V/Ts.
     const MatrixXd Wd = BlockDiag(Ts * w.kalman_process_noise, MatrixXd::Zero(nz - n, nz - n));
-    g.L = EstimatorGain(g.A, g.C, Wd, w.kalman_measurement_noise / Ts, true, ro, "Kalman (DARE)", reports);
+    g.L = EstimatorGain(g.A, g.C, Wd, w.kalman_measurement_noise / Ts, true, ro, "Kalman (DARE)",
+                        reports);
     const MatrixXd Wu = BlockDiag(Ts * w.uie_state_weight, MatrixXd::Zero(nz - n, nz - n));
     const MatrixXd Lv = EstimatorGain(g.A - g.L * g.C, g.C, Wu, w.uie_output_weight / Ts, true, ro,
                                       "UIE (DARE)", reports);
@@ -347,7 +352,8 @@ config::GainSet DiscreteGains(const StateSpaceModel& model, const config::GainSe
     const MatrixXd I = MatrixXd::Identity(nz, nz);
     g.Kr = InverseOrPinv(g.C * (I - g.A + g.B * g.Kx).partialPivLu().solve(g.B),
                          "the discrete DC gain C (I - A + B Kx)^-1 B");
-    const DiscretePair f = DiscretizeZoh(-MatrixXd::Identity(m, m) / tau, MatrixXd::Identity(m, m) / tau, Ts);
+    const DiscretePair f =
+        DiscretizeZoh(-MatrixXd::Identity(m, m) / tau, MatrixXd::Identity(m, m) / tau, Ts);
     g.Af = f.Ad;
     g.Bf = f.Bd;
     g.Cf = MatrixXd::Identity(m, m);
@@ -411,7 +417,9 @@ LoopReport AnalyzeLoop(const StateSpaceModel& model, const config::GainSet& gain
   // T(0): continuous λ = 0, discrete λ = 1.
   const cd t0 = Response(cl.A, cl.B, cl.C, MatrixXd(), Ts > 0.0 ? cd(1.0, 0.0) : cd(0.0, 0.0));
   rep.dc_gain = std::abs(t0);
-  auto T = [&](double f) { return Response(cl.A, cl.B, cl.C, MatrixXd(), FrequencyVariable(f, Ts)); };
+  auto T = [&](double f) {
+    return Response(cl.A, cl.B, cl.C, MatrixXd(), FrequencyVariable(f, Ts));
+  };
   const cd t2 = T(2.0), t3 = T(3.0);
   rep.phase_lag_2hz_deg = -std::arg(t2) * 180.0 / kPi;
   rep.phase_lag_3hz_deg = -std::arg(t3) * 180.0 / kPi;
@@ -480,10 +488,11 @@ double SpectralRadius(const VectorXcd& poles) {
 
 // Spectral radius of the sampled UIE-LQG loop designed at `rate_hz` (infinity when the design
 // itself fails at that rate).
-double SampledRadiusAt(const StateSpaceModel& model, const config::GainSet& cont, const DofWeights& w,
-                       double rate_hz, const SynthesisOptions& o) {
+double SampledRadiusAt(const StateSpaceModel& model, const config::GainSet& cont,
+                       const DofWeights& w, double rate_hz, const SynthesisOptions& o) {
   try {
-    const config::GainSet d = DiscreteGains(model, cont, w, 1.0 / rate_hz, o.method, o.riccati, nullptr);
+    const config::GainSet d =
+        DiscreteGains(model, cont, w, 1.0 / rate_hz, o.method, o.riccati, nullptr);
     const ClosedLoopSystem cl = SampledClosedLoop(model, d, true);
     return SpectralRadius(Eigen::EigenSolver<MatrixXd>(cl.A, false).eigenvalues());
   } catch (const ComputationError&) {
@@ -509,13 +518,16 @@ std::string LoopText(const LoopReport& r, const char* title, double Ts) {
     }
   }
   s << "\n      gain margin " << Num(r.gain_margin_db, 4) << " dB";
-  if (std::isfinite(r.gain_margin_frequency_hz)) s << " at " << Num(r.gain_margin_frequency_hz, 4) << " Hz";
+  if (std::isfinite(r.gain_margin_frequency_hz))
+    s << " at " << Num(r.gain_margin_frequency_hz, 4) << " Hz";
   s << ", phase margin " << Num(r.phase_margin_deg, 4) << " deg";
-  if (std::isfinite(r.crossover_frequency_hz)) s << " at " << Num(r.crossover_frequency_hz, 4) << " Hz";
+  if (std::isfinite(r.crossover_frequency_hz))
+    s << " at " << Num(r.crossover_frequency_hz, 4) << " Hz";
   s << " (loop broken at the plant input)\n      tracking: DC gain " << Num(r.dc_gain, 6)
-    << ", bandwidth " << Num(r.bandwidth_hz, 4) << " Hz, phase lag r->y " << Num(r.phase_lag_2hz_deg, 4)
-    << " deg at 2 Hz, " << Num(r.phase_lag_3hz_deg, 4) << " deg at 3 Hz (negative: lead); |T| "
-    << Num(r.magnitude_2hz, 5) << " / " << Num(r.magnitude_3hz, 5) << " at 2 / 3 Hz\n";
+    << ", bandwidth " << Num(r.bandwidth_hz, 4) << " Hz, phase lag r->y "
+    << Num(r.phase_lag_2hz_deg, 4) << " deg at 2 Hz, " << Num(r.phase_lag_3hz_deg, 4)
+    << " deg at 3 Hz (negative: lead); |T| " << Num(r.magnitude_2hz, 5) << " / "
+    << Num(r.magnitude_3hz, 5) << " at 2 / 3 Hz\n";
   return s.str();
 }
 
@@ -558,15 +570,18 @@ DofSynthesisSummary SynthesizeDof(const std::string& name, const StateSpaceModel
     msg.precision(5);
     msg << "synthesize: DOF '" << name << "': the sampled-data closed loop at " << o.rate_hz
         << " Hz (ZOH plant + one-sample delay"
-        << (model.input_delay_s > 0.0 ? " + input delay " + Num(model.input_delay_s * 1e3, 4) + " ms" : "")
+        << (model.input_delay_s > 0.0
+                ? " + input delay " + Num(model.input_delay_s * 1e3, 4) + " ms"
+                : "")
         << " + discrete " << (s.spectral_radius < 1.0 ? "LQG" : "UIE-LQG")
         << " controller) is unstable: spectral radius "
         << (s.spectral_radius < 1.0 ? rho_lqg : s.spectral_radius) << "; unstable poles:";
-    const VectorXcd& poles =
-        s.spectral_radius < 1.0 ? s.sampled_lqg_loop.closed_loop_poles : s.sampled_loop.closed_loop_poles;
+    const VectorXcd& poles = s.spectral_radius < 1.0 ? s.sampled_lqg_loop.closed_loop_poles
+                                                     : s.sampled_loop.closed_loop_poles;
     for (Eigen::Index i = 0; i < poles.size(); ++i) {
       if (std::abs(poles(i)) >= 1.0 && poles(i).imag() >= 0.0) {
-        msg << " z=" << PoleText(poles(i)) << " (" << Num(std::abs(std::log(poles(i)) / Ts) / (2 * kPi), 4) << " Hz)";
+        msg << " z=" << PoleText(poles(i)) << " ("
+            << Num(std::abs(std::log(poles(i)) / Ts) / (2 * kPi), 4) << " Hz)";
       }
     }
     msg << "; fastest continuous closed-loop poles:";
@@ -575,7 +590,8 @@ DofSynthesisSummary SynthesizeDof(const std::string& name, const StateSpaceModel
       fast.push_back(std::abs(s.continuous_loop.closed_loop_poles(i)) / (2 * kPi));
     }
     std::sort(fast.rbegin(), fast.rend());
-    for (size_t i = 0; i < std::min<size_t>(3, fast.size()); ++i) msg << " " << Num(fast[i], 4) << " Hz";
+    for (size_t i = 0; i < std::min<size_t>(3, fast.size()); ++i)
+      msg << " " << Num(fast[i], 4) << " Hz";
     // Lowest stable rate above the requested one: doubling, then bisection. Not for a plant with
     // an input delay: a faster loop removes only the computation delay, not the plant's own (and
     // the delay-augmented design grows by τ·rate states per doubling).
@@ -596,7 +612,10 @@ DofSynthesisSummary SynthesizeDof(const std::string& name, const StateSpaceModel
     if (hi > 0.0) {
       for (int it = 0; it < 14; ++it) {
         const double mid = std::sqrt(lo * hi);
-        if (SampledRadiusAt(model, s.continuous, w, mid, o) < 1.0) hi = mid; else lo = mid;
+        if (SampledRadiusAt(model, s.continuous, w, mid, o) < 1.0)
+          hi = mid;
+        else
+          lo = mid;
       }
       char buf[160];
       std::snprintf(buf, sizeof(buf), "; lowest stable rate found: %.0f Hz (unstable at %.0f Hz)",
@@ -619,9 +638,9 @@ std::string DofSynthesisSummary::BriefReport() const {
   std::ostringstream s;
   s.precision(4);
   s << name << ": " << message << ", sampled spectral radius " << spectral_radius << " (margin "
-    << stability_margin << ", decay " << decay_rate_per_s << " 1/s), PM " << sampled_loop.phase_margin_deg
-    << " deg, GM " << sampled_loop.gain_margin_db << " dB, lag " << sampled_loop.phase_lag_2hz_deg
-    << "/" << sampled_loop.phase_lag_3hz_deg << " deg at 2/3 Hz";
+    << stability_margin << ", decay " << decay_rate_per_s << " 1/s), PM "
+    << sampled_loop.phase_margin_deg << " deg, GM " << sampled_loop.gain_margin_db << " dB, lag "
+    << sampled_loop.phase_lag_2hz_deg << "/" << sampled_loop.phase_lag_3hz_deg << " deg at 2/3 Hz";
   return s.str();
 }
 
@@ -631,20 +650,27 @@ std::string DofSynthesisSummary::FullReport() const {
   s.precision(6);
   s << "  " << name << " (" << message << ", " << Num(time_s * 1e3, 3) << " ms)\n";
   s << "    continuous gains: Kx=" << MatText(continuous.Kx) << " Kw=" << MatText(continuous.Kw)
-    << " Kr=" << MatText(continuous.Kr) << "\n                      L=" << MatText(continuous.L.transpose())
-    << "^T Kd=" << MatText(continuous.Kd) << " Gf=1/(" << Num(-1.0 / continuous.Af(0, 0)) << " s + 1)\n";
+    << " Kr=" << MatText(continuous.Kr)
+    << "\n                      L=" << MatText(continuous.L.transpose())
+    << "^T Kd=" << MatText(continuous.Kd) << " Gf=1/(" << Num(-1.0 / continuous.Af(0, 0))
+    << " s + 1)\n";
   s << "    discrete gains:   Kx=" << MatText(discrete.Kx) << " Kw=" << MatText(discrete.Kw)
-    << " Kr=" << MatText(discrete.Kr) << "\n                      L=" << MatText(discrete.L.transpose())
-    << "^T Kd=" << MatText(discrete.Kd) << " Af=" << MatText(discrete.Af) << " Bf=" << MatText(discrete.Bf) << "\n";
+    << " Kr=" << MatText(discrete.Kr)
+    << "\n                      L=" << MatText(discrete.L.transpose())
+    << "^T Kd=" << MatText(discrete.Kd) << " Af=" << MatText(discrete.Af)
+    << " Bf=" << MatText(discrete.Bf) << "\n";
   for (const std::string& r : riccati_reports) s << "    " << r << "\n";
   s << LoopText(continuous_loop, "continuous loop (plant + continuous UIE-LQG, no delay)", 0.0);
   const std::string delay_text =
-      plant_input_delay_s > 0.0 ? " + model input delay " + Num(plant_input_delay_s * 1e3, 4) + " ms" : "";
-  s << LoopText(sampled_loop,
-                ("sampled loop (ZOH plant + one-sample delay" + delay_text + " + discrete UIE-LQG)").c_str(),
-                discrete.sample_time_s);
-  s << "      spectral radius " << Num(spectral_radius, 8) << ", margin 1-rho " << Num(stability_margin, 4)
-    << ", slowest decay " << Num(decay_rate_per_s, 4) << " 1/s\n";
+      plant_input_delay_s > 0.0
+          ? " + model input delay " + Num(plant_input_delay_s * 1e3, 4) + " ms"
+          : "";
+  s << LoopText(
+      sampled_loop,
+      ("sampled loop (ZOH plant + one-sample delay" + delay_text + " + discrete UIE-LQG)").c_str(),
+      discrete.sample_time_s);
+  s << "      spectral radius " << Num(spectral_radius, 8) << ", margin 1-rho "
+    << Num(stability_margin, 4) << ", slowest decay " << Num(decay_rate_per_s, 4) << " 1/s\n";
   s << LoopText(sampled_lqg_loop, "sampled loop, standard LQG (d_e = 0)", discrete.sample_time_s);
   return s.str();
 }

@@ -28,14 +28,14 @@ namespace vsds::synthesis {
 
 // Weights as matrices (scalars expand to s·I). Shapes: p = outputs, m = inputs, n = states.
 struct DofWeights {
-  Eigen::MatrixXd lqi_output_weight;    // p×p: Q_x = Cᵀ W C
-  Eigen::MatrixXd lqi_integral_weight;  // p×p: weight on x_w
-  Eigen::MatrixXd lqi_input_weight;     // m×m: R
+  Eigen::MatrixXd lqi_output_weight;         // p×p: Q_x = Cᵀ W C
+  Eigen::MatrixXd lqi_integral_weight;       // p×p: weight on x_w
+  Eigen::MatrixXd lqi_input_weight;          // m×m: R
   Eigen::MatrixXd kalman_process_noise;      // n×n covariance on the state
   Eigen::MatrixXd kalman_measurement_noise;  // p×p
-  Eigen::MatrixXd uie_state_weight;   // n×n
-  Eigen::MatrixXd uie_output_weight;  // p×p
-  double filter_time_constant_s = 0.01;  // τ of G_f(s) = 1/(τ s + 1)
+  Eigen::MatrixXd uie_state_weight;          // n×n
+  Eigen::MatrixXd uie_output_weight;         // p×p
+  double filter_time_constant_s = 0.01;      // τ of G_f(s) = 1/(τ s + 1)
 
   // Scalar weights (interfaces.md's form) expanded for a model's sizes.
   static DofWeights FromScalars(int n, int m, int p, double output_weight, double integral_weight,
@@ -46,11 +46,15 @@ struct DofWeights {
 };
 
 struct SynthesisOptions {
-  double rate_hz = 10000.0;        // loop rate of the discrete controller
-  std::string method = "dare";     // "dare" | "zoh" | "tustin"
+  double rate_hz = 10000.0;     // loop rate of the discrete controller
+  std::string method = "dare";  // "dare" | "zoh" | "tustin"
   // For every CARE/DARE of the design. Design weights are costs and covariances: an indefinite one
   // is refused (exit 2) rather than solved as an indefinite-weight problem.
-  RiccatiOptions riccati = [] { RiccatiOptions o; o.require_psd_weights = true; return o; }();
+  RiccatiOptions riccati = [] {
+    RiccatiOptions o;
+    o.require_psd_weights = true;
+    return o;
+  }();
   // When the sampled loop is unstable, search rates up to this for the lowest stable one.
   double max_search_rate_hz = 2e6;
   // Frequency grid for margins and tracking (log spaced, points per decade).
@@ -85,7 +89,7 @@ struct DofSynthesisSummary {
   double spectral_radius = std::numeric_limits<double>::quiet_NaN();
   double stability_margin = std::numeric_limits<double>::quiet_NaN();  // 1 − ρ
   double decay_rate_per_s = std::numeric_limits<double>::quiet_NaN();  // −ln ρ · rate
-  double plant_input_delay_s = 0.0;  // the model's input_delay_s the sampled loop includes
+  double plant_input_delay_s = 0.0;          // the model's input_delay_s the sampled loop includes
   std::vector<std::string> riccati_reports;  // one brief line per Riccati solve
   double time_s = 0.0;
 
@@ -110,8 +114,8 @@ struct ClosedLoopSystem {
 // controller.
 ClosedLoopSystem SampledClosedLoop(const StateSpaceModel& model, const config::GainSet& discrete,
                                    bool use_uie);
-ClosedLoopSystem ContinuousClosedLoop(const StateSpaceModel& model, const config::GainSet& continuous,
-                                      bool use_uie);
+ClosedLoopSystem ContinuousClosedLoop(const StateSpaceModel& model,
+                                      const config::GainSet& continuous, bool use_uie);
 // Loop figures: poles, margins at the plant input, tracking bandwidth, phase lags (the last
 // four for SISO loops only; MIMO loops get poles, the rest stays NaN/inf).
 LoopReport AnalyzeLoop(const StateSpaceModel& model, const config::GainSet& gains, bool sampled,

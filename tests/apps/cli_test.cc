@@ -8,7 +8,7 @@ namespace {
 
 using testing::RunVsds;
 
-const char* const kPlanned[] = {"identify", "riccati", "synthesize", "meso", "flutter",
+const char* const kPlanned[] = {"identify", "riccati", "synthesize", "meso",      "flutter",
                                 "chirp",    "run",     "demo",       "rig-server"};
 
 TEST(Cli, HelpListsEveryPlannedSubcommand) {

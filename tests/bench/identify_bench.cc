@@ -64,7 +64,8 @@ identify::IdentifyOptions Options(identify::Shooting s) {
 
 void BM_LoadCsv200k(benchmark::State& state) {
   const Data& d = Chirp200k();
-  for (auto _ : state) benchmark::DoNotOptimize(ingest::LoadLog(d.csv_path, ingest::LogSelection()));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(ingest::LoadLog(d.csv_path, ingest::LogSelection()));
 }
 BENCHMARK(BM_LoadCsv200k)->Unit(benchmark::kMillisecond);
 

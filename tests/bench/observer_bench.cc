@@ -12,7 +12,7 @@
 
 namespace {
 
-using namespace vsds::observer;       // NOLINT
+using namespace vsds::observer;         // NOLINT
 using namespace vsds::observer_tuning;  // NOLINT
 
 // Quantized sine at 10 kHz, precomputed so the loop measures the step only.
@@ -57,7 +57,8 @@ void BM_DiscreteMesoStepNonlinearRegion(benchmark::State& state) {
   DiscreteMeso meso(MesoParams{20, 150, 300}, 1e4);
   std::vector<Eigen::Vector2d> y(4096);
   for (size_t k = 0; k < y.size(); ++k) {
-    y[k] = Eigen::Vector2d(3.0 * std::sin(2 * M_PI * 2.44 * k / 1e4), 2.0 * std::cos(2 * M_PI * 3.66 * k / 1e4));
+    y[k] = Eigen::Vector2d(3.0 * std::sin(2 * M_PI * 2.44 * k / 1e4),
+                           2.0 * std::cos(2 * M_PI * 3.66 * k / 1e4));
   }
   meso.Reset(y[0]);
   size_t k = 0;

@@ -69,23 +69,32 @@ void RunRiccati(benchmark::State& state, const RiccatiProblem& p, bool discrete,
     newton += s.time_newton_s;
     cond += s.time_condition_s;
   }
-  const double k = 1e3 / static_cast<double>(std::max<benchmark::IterationCount>(1, state.iterations()));
+  const double k =
+      1e3 / static_cast<double>(std::max<benchmark::IterationCount>(1, state.iterations()));
   state.counters["checks_ms"] = checks * k;
   state.counters["qz_ms"] = qz * k;
   state.counters["newton_ms"] = newton * k;
   state.counters["cond_ms"] = cond * k;
 }
 
-void BM_CareCarex32(benchmark::State& state) { RunRiccati(state, Carex32(static_cast<int>(state.range(0))), false); }
+void BM_CareCarex32(benchmark::State& state) {
+  RunRiccati(state, Carex32(static_cast<int>(state.range(0))), false);
+}
 BENCHMARK(BM_CareCarex32)->Arg(2)->Arg(8)->Arg(64)->Unit(benchmark::kMicrosecond);
 
-void BM_DareDarex41(benchmark::State& state) { RunRiccati(state, Darex41(static_cast<int>(state.range(0))), true); }
+void BM_DareDarex41(benchmark::State& state) {
+  RunRiccati(state, Darex41(static_cast<int>(state.range(0))), true);
+}
 BENCHMARK(BM_DareDarex41)->Arg(2)->Arg(8)->Arg(64)->Unit(benchmark::kMicrosecond);
 
-void BM_Care(benchmark::State& state) { RunRiccati(state, Random(static_cast<int>(state.range(0)), false), false); }
+void BM_Care(benchmark::State& state) {
+  RunRiccati(state, Random(static_cast<int>(state.range(0)), false), false);
+}
 BENCHMARK(BM_Care)->Arg(2)->Arg(8)->Arg(64)->Unit(benchmark::kMicrosecond);
 
-void BM_Dare(benchmark::State& state) { RunRiccati(state, Random(static_cast<int>(state.range(0)), true), true); }
+void BM_Dare(benchmark::State& state) {
+  RunRiccati(state, Random(static_cast<int>(state.range(0)), true), true);
+}
 BENCHMARK(BM_Dare)->Arg(2)->Arg(8)->Arg(64)->Unit(benchmark::kMicrosecond);
 
 // The same with the optional parts off: no PBH pre-checks, no condition estimate (ordered Schur /
@@ -123,12 +132,14 @@ const vsds::synthesis::Design& DefaultDesign() {
 
 // Per DOF: 0 = pitch, 1 = plunge (sorted keys of the default design).
 void BM_SynthesizeDof(benchmark::State& state) {
-  const vsds::synthesis::DesignDof& dd = DefaultDesign().dofs.at(static_cast<size_t>(state.range(0)));
+  const vsds::synthesis::DesignDof& dd =
+      DefaultDesign().dofs.at(static_cast<size_t>(state.range(0)));
   vsds::synthesis::SynthesisOptions o;
   o.rate_hz = DefaultDesign().rate_hz;
   state.SetLabel(dd.name);
   for (auto _ : state) {
-    benchmark::DoNotOptimize(vsds::synthesis::SynthesizeDof(dd.name, dd.model, dd.weights, o).spectral_radius);
+    benchmark::DoNotOptimize(
+        vsds::synthesis::SynthesizeDof(dd.name, dd.model, dd.weights, o).spectral_radius);
   }
 }
 BENCHMARK(BM_SynthesizeDof)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);

@@ -155,8 +155,10 @@ TEST(DelayAugmentedDiscrete, DiscreteModelsNeedWholeSamples) {
   EXPECT_EQ(aug.num_states(), 4);
   // A pure two-sample shift of the delay-free discrete model's output.
   const Eigen::VectorXd u = RandomHeldInput(50);
-  const Eigen::VectorXd y = SimulateDiscrete(aug.A, aug.B, aug.C, aug.D, Eigen::VectorXd::Zero(4), u).col(0);
-  const Eigen::VectorXd y0 = SimulateDiscrete(d.A, d.B, d.C, d.D, Eigen::VectorXd::Zero(2), u).col(0);
+  const Eigen::VectorXd y =
+      SimulateDiscrete(aug.A, aug.B, aug.C, aug.D, Eigen::VectorXd::Zero(4), u).col(0);
+  const Eigen::VectorXd y0 =
+      SimulateDiscrete(d.A, d.B, d.C, d.D, Eigen::VectorXd::Zero(2), u).col(0);
   EXPECT_LT((y.tail(48) - y0.head(48)).norm(), 1e-12 * y0.norm());
   d.input_delay_s = 2.5e-4;
   EXPECT_FALSE(d.Validate().empty());
@@ -201,7 +203,8 @@ TEST(ModelInputDelay, BadValuesNameTheKey) {
             std::string::npos)
       << ErrorOf(v);
   v["input_delay_s"] = "0.3 ms";
-  EXPECT_NE(ErrorOf(v).find("model.json: key 'input_delay_s': expected a number"), std::string::npos)
+  EXPECT_NE(ErrorOf(v).find("model.json: key 'input_delay_s': expected a number"),
+            std::string::npos)
       << ErrorOf(v);
   v["input_delay_s"] = std::numeric_limits<double>::infinity();
   EXPECT_NE(ErrorOf(v).find("model.json: key 'input_delay_s': expected a finite number"),

@@ -80,8 +80,8 @@ TEST(ReadJsonFile, MissingFileIsInputError) {
 }
 
 TEST(JsonReader, ErrorsNameFileAndKeyPath) {
-  const Json j = ParseJson(R"({"format": "vsds.design/1", "dofs": {"plunge": {"w": "ten"}}})",
-                           "design.json");
+  const Json j =
+      ParseJson(R"({"format": "vsds.design/1", "dofs": {"plunge": {"w": "ten"}}})", "design.json");
   const JsonReader root(j, "design.json");
   const JsonReader plunge = root.Child("dofs").Child("plunge");
   try {

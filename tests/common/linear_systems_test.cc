@@ -15,8 +15,8 @@ constexpr double kExpTol = 1e-13;
 
 TEST(DiscretizeZoh, ScalarMatchesClosedForm) {
   const double a = -3.0, b = 2.0, T = 0.01;
-  const DiscretePair p = DiscretizeZoh(Eigen::MatrixXd::Constant(1, 1, a),
-                                       Eigen::MatrixXd::Constant(1, 1, b), T);
+  const DiscretePair p =
+      DiscretizeZoh(Eigen::MatrixXd::Constant(1, 1, a), Eigen::MatrixXd::Constant(1, 1, b), T);
   EXPECT_NEAR(p.Ad(0, 0), std::exp(a * T), kExpTol);
   EXPECT_NEAR(p.Bd(0, 0), (std::exp(a * T) - 1.0) / a * b, kExpTol);
 }

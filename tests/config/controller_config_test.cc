@@ -49,7 +49,8 @@ ControllerConfig SomeConfig() {
     d.law.given = std::string(name) == "plunge";
     d.law.stiffness_poly = {50, 0, 300};
     d.law.damping = 14;
-    d.closed_loop_poles = Json{{"continuous", Json::array()}, {"sampled", Json::array({Json::array({0.5, 0.1})})}};
+    d.closed_loop_poles =
+        Json{{"continuous", Json::array()}, {"sampled", Json::array({Json::array({0.5, 0.1})})}};
     d.spectral_radius = 0.9992;
     d.stability_margin = 0.0008;
     c.dofs[name] = d;

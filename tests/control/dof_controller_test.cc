@@ -35,14 +35,16 @@ struct Fixture {
 };
 
 Fixture Plunge(const std::string& method = "dare") {
-  const synthesis::Design d = synthesis::LoadDesign(vsds::testing::SourceDir() + "/data/designs/default.json");
+  const synthesis::Design d =
+      synthesis::LoadDesign(vsds::testing::SourceDir() + "/data/designs/default.json");
   for (const synthesis::DesignDof& dd : d.dofs) {
     if (dd.name != "plunge") continue;
     synthesis::SynthesisOptions o;
     o.rate_hz = d.rate_hz;
     o.method = method;
     o.points_per_decade = 20;
-    const synthesis::DofSynthesisSummary s = synthesis::SynthesizeDof(dd.name, dd.model, dd.weights, o);
+    const synthesis::DofSynthesisSummary s =
+        synthesis::SynthesizeDof(dd.name, dd.model, dd.weights, o);
     Fixture f;
     f.model = dd.model;
     f.dof.name = "plunge";
@@ -62,7 +64,8 @@ struct PlantSim {
   MatrixXd C;
   VectorXd x;
   double u_applied = 0.0;
-  PlantSim(const StateSpaceModel& m, double Ts) : zoh(DiscretizeZoh(m.A, m.B, Ts)), C(m.C), x(VectorXd::Zero(m.num_states())) {}
+  PlantSim(const StateSpaceModel& m, double Ts)
+      : zoh(DiscretizeZoh(m.A, m.B, Ts)), C(m.C), x(VectorXd::Zero(m.num_states())) {}
   double y() const { return (C * x)(0); }
   void Advance(double u_next, double d_in) {
     x = zoh.Ad * x + zoh.Bd * (u_applied + d_in);
@@ -79,7 +82,8 @@ TEST(DofController, MatchesTheVerifiedSampledClosedLoop) {
       DofController ctrl(f.dof, uie);
       const double Ts = ctrl.sample_time_s();
       PlantSim plant(f.model, Ts);
-      const synthesis::ClosedLoopSystem cl = synthesis::SampledClosedLoop(f.model, f.dof.discrete, uie);
+      const synthesis::ClosedLoopSystem cl =
+          synthesis::SampledClosedLoop(f.model, f.dof.discrete, uie);
       VectorXd s = VectorXd::Zero(cl.A.rows());
       double worst = 0.0, scale = 0.0;
       for (int k = 0; k < 4000; ++k) {
@@ -177,7 +181,8 @@ TEST(DofController, StepAndResetAllocateNothing) {
 // A plant model with an input delay gives a larger discrete design state ([x; 5 input states]
 // for 0.37 ms at 10 kHz): sizes are still fixed at construction and Step allocates nothing.
 TEST(DofController, DelayAugmentedStateIsAllocationFree) {
-  const synthesis::Design d = synthesis::LoadDesign(vsds::testing::SourceDir() + "/data/designs/default.json");
+  const synthesis::Design d =
+      synthesis::LoadDesign(vsds::testing::SourceDir() + "/data/designs/default.json");
   const synthesis::DesignDof& dd = d.dofs[0].name == "plunge" ? d.dofs[0] : d.dofs[1];
   StateSpaceModel delayed = dd.model;
   delayed.input_delay_s = 0.37e-3;

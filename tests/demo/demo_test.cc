@@ -1,11 +1,12 @@
 // End-to-end: the whole workflow (chirp → identify → MESO tuning → synthesize → run → flutter →
 // report) on the simulated rig with shortened durations, asserting the source's claims in numbers.
+#include "demo/demo.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <filesystem>
 
-#include "demo/demo.h"
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"
 
@@ -14,20 +15,21 @@ namespace {
 
 double Get(const Json& j, const char* a, const char* b) { return j.at(a).at(b).get<double>(); }
 
-void CheckEveryArtifactIsWritten([[maybe_unused]] const DemoSummary& summary, [[maybe_unused]] const std::string& out) {
+void CheckEveryArtifactIsWritten([[maybe_unused]] const DemoSummary& summary,
+                                 [[maybe_unused]] const std::string& out) {
   ASSERT_TRUE(summary.run);
-  for (const char* f : {"chirp_plunge.csv", "chirp_pitch_validation.csv", "model_plunge.json",
-                        "model_pitch.json", "meso.json", "design.json", "controller.json",
-                        "summary_case1_uie-lqg.json", "summary_case2_lqg.json",
-                        "summary_case2_ideal.json", "summary_case1_uie-lqg_realtime.json",
-                        "flutter_case1_vg.csv", "results.json",
-                        "REPORT.md"}) {
+  for (const char* f :
+       {"chirp_plunge.csv", "chirp_pitch_validation.csv", "model_plunge.json", "model_pitch.json",
+        "meso.json", "design.json", "controller.json", "summary_case1_uie-lqg.json",
+        "summary_case2_lqg.json", "summary_case2_ideal.json", "summary_case1_uie-lqg_realtime.json",
+        "flutter_case1_vg.csv", "results.json", "REPORT.md"}) {
     EXPECT_TRUE(std::filesystem::exists(out + "/" + f)) << f;
   }
   EXPECT_EQ(summary.steps.size(), 7u);
 }
 
-void CheckBothDriveModelsFitAtLeast90Percent([[maybe_unused]] const DemoSummary& summary, [[maybe_unused]] const std::string& out) {
+void CheckBothDriveModelsFitAtLeast90Percent([[maybe_unused]] const DemoSummary& summary,
+                                             [[maybe_unused]] const std::string& out) {
   for (const char* dof : {"plunge", "pitch"}) {
     const Json& r = summary.results["identification"][dof];
     EXPECT_GE(r["estimation_percent"].get<double>(), 90.0) << dof;
@@ -38,7 +40,8 @@ void CheckBothDriveModelsFitAtLeast90Percent([[maybe_unused]] const DemoSummary&
   }
 }
 
-void CheckUieLqgReachesTheIdealLimitCycleAndLqgSuppressesIt([[maybe_unused]] const DemoSummary& summary, [[maybe_unused]] const std::string& out) {
+void CheckUieLqgReachesTheIdealLimitCycleAndLqgSuppressesIt(
+    [[maybe_unused]] const DemoSummary& summary, [[maybe_unused]] const std::string& out) {
   for (const Json& sc : summary.results["scenarios"]) {
     const std::string name = sc["name"];
     const Json& ideal = sc["runs"]["ideal"]["flutter"];
@@ -46,9 +49,10 @@ void CheckUieLqgReachesTheIdealLimitCycleAndLqgSuppressesIt([[maybe_unused]] con
     const Json& lqg = sc["runs"]["lqg"]["flutter"];
     ASSERT_TRUE(ideal["lco"].get<bool>()) << name << ": the ideal springs must flutter";
     EXPECT_TRUE(uie["lco"].get<bool>()) << name;
-    const double ratio_a = uie["alpha_amplitude_rad"].get<double>() /
-                           ideal["alpha_amplitude_rad"].get<double>();
-    const double ratio_h = uie["h_amplitude_m"].get<double>() / ideal["h_amplitude_m"].get<double>();
+    const double ratio_a =
+        uie["alpha_amplitude_rad"].get<double>() / ideal["alpha_amplitude_rad"].get<double>();
+    const double ratio_h =
+        uie["h_amplitude_m"].get<double>() / ideal["h_amplitude_m"].get<double>();
     // Issue 8: within 25 % of the ideal-spring amplitude, in both scenarios.
     EXPECT_NEAR(ratio_a, 1.0, 0.25) << name;
     EXPECT_NEAR(ratio_h, 1.0, 0.25) << name;
@@ -67,13 +71,14 @@ void CheckUieLqgReachesTheIdealLimitCycleAndLqgSuppressesIt([[maybe_unused]] con
         << name;
     // No FAULT, neither in the run nor in the ramped stop.
     for (const char* ctrl : {"uie-lqg", "lqg"}) {
-      EXPECT_TRUE(sc["runs"][ctrl]["safe_stop"].is_null()) << name << " " << ctrl << ": "
-                                                          << sc["runs"][ctrl]["safe_stop"].dump();
+      EXPECT_TRUE(sc["runs"][ctrl]["safe_stop"].is_null())
+          << name << " " << ctrl << ": " << sc["runs"][ctrl]["safe_stop"].dump();
     }
   }
 }
 
-void CheckUieLqgTracksAtLeastThreeTimesBetterThanLqg([[maybe_unused]] const DemoSummary& summary, [[maybe_unused]] const std::string& out) {
+void CheckUieLqgTracksAtLeastThreeTimesBetterThanLqg([[maybe_unused]] const DemoSummary& summary,
+                                                     [[maybe_unused]] const std::string& out) {
   for (const Json& sc : summary.results["scenarios"]) {
     const std::string name = sc["name"];
     for (const char* dof : {"plunge", "pitch"}) {
@@ -88,7 +93,8 @@ void CheckUieLqgTracksAtLeastThreeTimesBetterThanLqg([[maybe_unused]] const Demo
   }
 }
 
-void CheckReportStatesTheClaimsWithNumbers([[maybe_unused]] const DemoSummary& summary, [[maybe_unused]] const std::string& out) {
+void CheckReportStatesTheClaimsWithNumbers([[maybe_unused]] const DemoSummary& summary,
+                                           [[maybe_unused]] const std::string& out) {
   const std::string md = vsds::testing::ReadTextFile(out + "/REPORT.md");
   EXPECT_NE(md.find("What matches the source's claims"), std::string::npos);
   EXPECT_NE(md.find("| case1 |"), std::string::npos);

@@ -2,9 +2,8 @@
 // t,u,y + extras), a validation log, the model file of interfaces.md, and --order auto.
 #include <gtest/gtest.h>
 
-#include <filesystem>
-
 #include <cmath>
+#include <filesystem>
 #include <random>
 
 #include "common/json_io.h"
@@ -27,7 +26,8 @@ std::string ChirpCsv(unsigned seed) {
   const int n = static_cast<int>(kRate * kDuration);
   Eigen::MatrixXd u(n, 1);
   const double k = std::log(150.0) / kDuration;
-  for (int i = 0; i < n; ++i) u(i, 0) = 0.5 * std::sin(2 * M_PI * (std::exp(k * i / kRate) - 1) / k);
+  for (int i = 0; i < n; ++i)
+    u(i, 0) = 0.5 * std::sin(2 * M_PI * (std::exp(k * i / kRate) - 1) / k);
   const DiscretePair p = DiscretizeZoh(m.A, m.B, 1 / kRate);
   Eigen::VectorXd y = SimulateDiscrete(p.Ad, p.Bd, m.C, m.D, Eigen::VectorXd::Zero(2), u).col(0);
   std::mt19937 rng(seed);
@@ -47,9 +47,9 @@ TEST(IdentifyCli, ChirpLogToModelFile) {
   testing::WriteTextFile(dir + "/est.csv", ChirpCsv(1));
   testing::WriteTextFile(dir + "/val.csv", ChirpCsv(2));
   const std::string out = dir + "/pitch.json";
-  const auto r = testing::RunVsds({"identify", "--log", dir + "/est.csv", "--validate",
-                                   dir + "/val.csv", "--name", "pitch", "--output-unit", "N*m",
-                                   "--out", out});
+  const auto r =
+      testing::RunVsds({"identify", "--log", dir + "/est.csv", "--validate", dir + "/val.csv",
+                        "--name", "pitch", "--output-unit", "N*m", "--out", out});
   ASSERT_EQ(r.exit_status, 0) << r.err;
   EXPECT_NE(r.out.find("validation"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("poles"), std::string::npos) << r.out;
@@ -68,7 +68,8 @@ TEST(IdentifyCli, ChirpLogToModelFile) {
   EXPECT_TRUE(m.identification.contains("frequency_response"));
   EXPECT_TRUE(m.identification["estimation"][0].contains("residual_whiteness"));
   // --verbose adds the frequency table and the Ceres report.
-  const auto v = testing::RunVsds({"identify", "--log", dir + "/est.csv", "--verbose", "--out", out});
+  const auto v =
+      testing::RunVsds({"identify", "--log", dir + "/est.csv", "--verbose", "--out", out});
   ASSERT_EQ(v.exit_status, 0) << v.err;
   EXPECT_NE(v.out.find("Frequency response"), std::string::npos);
   EXPECT_NE(v.out.find("Ceres"), std::string::npos);
@@ -94,10 +95,10 @@ TEST(IdentifyCli, OrderAutoPrintsTheTable) {
 TEST(IdentifyCli, DiscreteDatWithSampleTime) {
   VSDS_REQUIRE_SHARED();
   const std::string dir = testing::MakeTempDir("identify_cli");
-  const auto r = testing::RunVsds({"identify", "--log", testing::BenchmarkData("dryer.dat"),
-                                   "--input", "1", "--output", "2", "--sample-time", "1",
-                                   "--time-domain", "discrete", "--order", "3", "--out",
-                                   dir + "/dryer.json"});
+  const auto r =
+      testing::RunVsds({"identify", "--log", testing::BenchmarkData("dryer.dat"), "--input", "1",
+                        "--output", "2", "--sample-time", "1", "--time-domain", "discrete",
+                        "--order", "3", "--out", dir + "/dryer.json"});
   ASSERT_EQ(r.exit_status, 0) << r.err;
   const StateSpaceModel m = LoadModel(dir + "/dryer.json");
   EXPECT_EQ(m.time_domain, TimeDomain::kDiscrete);
@@ -110,11 +111,13 @@ TEST(IdentifyCli, AllowUnstableOnlyForDiscreteSiso) {
   const std::string dir = testing::MakeTempDir("identify_cli");
   testing::WriteTextFile(dir + "/est.csv", ChirpCsv(1));
   const std::string out = dir + "/m.json";
-  auto r = testing::RunVsds({"identify", "--log", dir + "/est.csv", "--allow-unstable", "--out", out});
+  auto r =
+      testing::RunVsds({"identify", "--log", dir + "/est.csv", "--allow-unstable", "--out", out});
   EXPECT_EQ(r.exit_status, 2);
   EXPECT_NE(r.err.find("unstable models need a discrete model"), std::string::npos) << r.err;
   r = testing::RunVsds({"identify", "--log", dir + "/est.csv", "--input", "u", "--input", "t",
-                        "--output", "y", "--time-domain", "discrete", "--allow-unstable", "--out", out});
+                        "--output", "y", "--time-domain", "discrete", "--allow-unstable", "--out",
+                        out});
   EXPECT_EQ(r.exit_status, 2);
   EXPECT_NE(r.err.find("--allow-unstable: MIMO"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(out));

@@ -1,5 +1,7 @@
 // End-to-end identification: synthetic chirp logs from the drive models of system.md section 3
 // (exact ZOH simulation, so the true discrete system is known), and the DaISy real-data targets.
+#include "identify/identify.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -8,7 +10,6 @@
 
 #include "common/error.h"
 #include "common/linear_systems.h"
-#include "identify/identify.h"
 #include "testing/test_paths.h"
 
 namespace vsds::identify {
@@ -140,7 +141,8 @@ TEST(IdentifySynthetic, NarrowChirpIsFlaggedAsPoorlyDetermined) {
   EXPECT_TRUE(excitation);
   EXPECT_TRUE(poorly);
   double worst_rel_std = 0;
-  for (const auto& p : r.summary.poles) worst_rel_std = std::max(worst_rel_std, std::isnan(p.relative_std) ? 1e9 : p.relative_std);
+  for (const auto& p : r.summary.poles)
+    worst_rel_std = std::max(worst_rel_std, std::isnan(p.relative_std) ? 1e9 : p.relative_std);
   EXPECT_GT(worst_rel_std, 0.10);
   EXPECT_NE(report.find("WARNING"), std::string::npos);
 }
@@ -181,7 +183,8 @@ TEST(IdentifySynthetic, UnstablePlantInClosedLoop) {
   EXPECT_NEAR(poles[1], true_poles[1], 1e-6);
   EXPECT_GT(r.summary.estimation_percent, 99.999);
   bool unstable_warning = false;
-  for (const auto& w : r.summary.warnings) unstable_warning |= w.find("the model is unstable") != std::string::npos;
+  for (const auto& w : r.summary.warnings)
+    unstable_warning |= w.find("the model is unstable") != std::string::npos;
   EXPECT_TRUE(unstable_warning);
 
   o.allow_unstable = false;
@@ -189,7 +192,8 @@ TEST(IdentifySynthetic, UnstablePlantInClosedLoop) {
   EXPECT_LT(Poles(s.model).cwiseAbs().maxCoeff(), 1.0);
   EXPECT_LT(s.summary.estimation_percent, 99.0);
   bool slow_warning = false;
-  for (const auto& w : s.summary.warnings) slow_warning |= w.find("integrating or unstable") != std::string::npos;
+  for (const auto& w : s.summary.warnings)
+    slow_warning |= w.find("integrating or unstable") != std::string::npos;
   EXPECT_TRUE(slow_warning);
 
   o.time_domain = TimeDomain::kContinuous;
@@ -221,7 +225,8 @@ IdentifyResult RunRealCase(const RealCase& c) {
   // an estimation and a validation log).
   const Eigen::VectorXd& u = all.u;
   const Eigen::VectorXd& y = all.y;
-  const ingest::Log est = ingest::MakeLog(std::string(c.file) + "[est]", u.head(c.split), y.head(c.split), 1.0);
+  const ingest::Log est =
+      ingest::MakeLog(std::string(c.file) + "[est]", u.head(c.split), y.head(c.split), 1.0);
   const ingest::Log val = ingest::MakeLog(std::string(c.file) + "[val]", u.tail(u.size() - c.split),
                                           y.tail(y.size() - c.split), 1.0);
   IdentifyOptions o;
@@ -281,7 +286,8 @@ TEST(IdentifyRealData, BallbeamIsReportedAsIntegratingOrUnstable) {
   const IdentifyResult r = RunRealCase({"ballbeam.dat", 500, 2, 15, true, -1e9});
   EXPECT_LT(Poles(r.model).cwiseAbs().maxCoeff(), 1.0);
   bool warned = false;
-  for (const auto& w : r.summary.warnings) warned |= w.find("integrating or unstable") != std::string::npos;
+  for (const auto& w : r.summary.warnings)
+    warned |= w.find("integrating or unstable") != std::string::npos;
   EXPECT_TRUE(warned);
 }
 
@@ -386,8 +392,10 @@ TEST(IdentifyExperiments, SeveralLogsOnePlant) {
   const Eigen::VectorXd u1 = LogChirp(1, 150, 1.5, 1 / kTs), u2 = LogChirp(20, 120, 1.5, 1 / kTs);
   ingest::LogSelection none;
   none.detrend = ingest::Detrend::kNone;  // the free response of x0 is not an offset
-  const ingest::Log a = ingest::MakeLog("a", u1, run(1, 150, Eigen::Vector2d(0.01, -0.02)), kTs, none);
-  const ingest::Log b = ingest::MakeLog("b", u2, run(20, 120, Eigen::Vector2d(-0.03, 0.0)), kTs, none);
+  const ingest::Log a =
+      ingest::MakeLog("a", u1, run(1, 150, Eigen::Vector2d(0.01, -0.02)), kTs, none);
+  const ingest::Log b =
+      ingest::MakeLog("b", u2, run(20, 120, Eigen::Vector2d(-0.03, 0.0)), kTs, none);
   const IdentifyResult r = Identify({a, b}, IdentifyOptions());
   SCOPED_TRACE(r.summary.BriefReport());
   ASSERT_EQ(r.summary.estimation.size(), 2u);

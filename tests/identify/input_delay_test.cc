@@ -39,7 +39,8 @@ Eigen::VectorXd LogChirp(double f0, double f1, double duration_s) {
   const int n = static_cast<int>(duration_s * kRateHz);
   Eigen::VectorXd u(n);
   const double k = std::log(f1 / f0) / duration_s;
-  for (int i = 0; i < n; ++i) u[i] = std::sin(2 * M_PI * f0 * (std::exp(k * i / kRateHz) - 1.0) / k);
+  for (int i = 0; i < n; ++i)
+    u[i] = std::sin(2 * M_PI * f0 * (std::exp(k * i / kRateHz) - 1.0) / k);
   return u;
 }
 
@@ -67,7 +68,8 @@ ingest::Log DelayedLog(double duration_s, double snr_db, unsigned seed) {
   if (snr_db > 0) {
     std::mt19937 rng(seed);
     std::normal_distribution<double> g;
-    const double sigma = std::sqrt((y.array() - y.mean()).square().mean()) / std::pow(10.0, snr_db / 20);
+    const double sigma =
+        std::sqrt((y.array() - y.mean()).square().mean()) / std::pow(10.0, snr_db / 20);
     for (Eigen::Index k = 0; k < y.size(); ++k) y[k] += sigma * g(rng);
   }
   return ingest::MakeLog("delayed", u, y, kTs);
@@ -108,8 +110,8 @@ TEST(IdentifyInputDelay, FixedDelayAtTheTrueValueGivesTheSameModel) {
   o.input_delay_s = kTrueDelayS;
   const IdentifyResult r = Identify({NoiselessLog()}, o);
   SCOPED_TRACE(r.summary.BriefReport());
-  std::printf("noise-free fixed: pole error %.2g, fit %.4f %%\n", WorstPoleError(r.model, PlungeModel()),
-              r.summary.estimation_percent);
+  std::printf("noise-free fixed: pole error %.2g, fit %.4f %%\n",
+              WorstPoleError(r.model, PlungeModel()), r.summary.estimation_percent);
   EXPECT_EQ(r.model.input_delay_s, kTrueDelayS);
   EXPECT_FALSE(r.summary.input_delay_estimated);
   EXPECT_LT(WorstPoleError(r.model, PlungeModel()), kNoiselessPoleTol);
@@ -124,7 +126,7 @@ TEST(IdentifyInputDelay, IgnoringTheDelayFitsVisiblyWorse) {
   std::printf("noise-free, delay ignored: pole error %.2g, fit %.4f %%\n",
               WorstPoleError(r.model, PlungeModel()), r.summary.estimation_percent);
   EXPECT_EQ(r.model.input_delay_s, 0.0);
-  EXPECT_LT(r.summary.estimation_percent, 99.5);                   // measured 95.9 %
+  EXPECT_LT(r.summary.estimation_percent, 99.5);                              // measured 95.9 %
   EXPECT_GT(WorstPoleError(r.model, PlungeModel()), 10 * kNoiselessPoleTol);  // measured 2.3 %
   EXPECT_FALSE(r.model.identification.contains("input_delay"));
 }
@@ -219,20 +221,22 @@ void WriteCsv(const std::string& path, const ingest::Log& log) {
   std::ofstream f(path);
   f << "t,u,y\n";
   f.precision(12);
-  for (Eigen::Index k = 0; k < log.u.size(); ++k) f << k * kTs << "," << log.u[k] << "," << log.y[k] << "\n";
+  for (Eigen::Index k = 0; k < log.u.size(); ++k)
+    f << k * kTs << "," << log.u[k] << "," << log.y[k] << "\n";
 }
 
 TEST(IdentifyInputDelayCli, AutoWritesTheDelayAndBadValuesExitWith2) {
   const std::string dir = testing::MakeTempDir("identify_delay_cli");
   WriteCsv(dir + "/est.csv", DelayedLog(2.0, 0, 0));
   const std::string out = dir + "/m.json";
-  const auto r = testing::RunVsds({"identify", "--log", dir + "/est.csv", "--input-delay", "auto",
-                                   "--out", out});
+  const auto r = testing::RunVsds(
+      {"identify", "--log", dir + "/est.csv", "--input-delay", "auto", "--out", out});
   ASSERT_EQ(r.exit_status, 0) << r.err;
   // The printed delay in ms.
   const size_t at = r.out.find("input delay: ");
   ASSERT_NE(at, std::string::npos) << r.out;
-  EXPECT_NEAR(std::stod(r.out.substr(at + 13)), 1e3 * kTrueDelayS, 1e3 * kNoiselessDelayTolS) << r.out;
+  EXPECT_NEAR(std::stod(r.out.substr(at + 13)), 1e3 * kTrueDelayS, 1e3 * kNoiselessDelayTolS)
+      << r.out;
   const StateSpaceModel m = LoadModel(out);
   EXPECT_NEAR(m.input_delay_s, kTrueDelayS, kNoiselessDelayTolS);
   const Json j = ReadJsonFile(out);
@@ -244,21 +248,21 @@ TEST(IdentifyInputDelayCli, AutoWritesTheDelayAndBadValuesExitWith2) {
   ASSERT_EQ(fixed.exit_status, 0) << fixed.err;
   EXPECT_EQ(LoadModel(dir + "/f.json").input_delay_s, 0.00037);
 
-  const auto bad = testing::RunVsds({"identify", "--log", dir + "/est.csv", "--input-delay", "3ms",
-                                     "--out", dir + "/x.json"});
+  const auto bad = testing::RunVsds(
+      {"identify", "--log", dir + "/est.csv", "--input-delay", "3ms", "--out", dir + "/x.json"});
   EXPECT_EQ(bad.exit_status, 2);
   EXPECT_NE(bad.err.find("--input-delay: expected a delay in seconds >= 0 or 'auto', got '3ms'"),
             std::string::npos)
       << bad.err;
-  const auto discrete = testing::RunVsds({"identify", "--log", dir + "/est.csv", "--input-delay",
-                                          "auto", "--time-domain", "discrete", "--out",
-                                          dir + "/x.json"});
+  const auto discrete =
+      testing::RunVsds({"identify", "--log", dir + "/est.csv", "--input-delay", "auto",
+                        "--time-domain", "discrete", "--out", dir + "/x.json"});
   EXPECT_EQ(discrete.exit_status, 2);
   EXPECT_NE(discrete.err.find("input delay estimation needs a continuous model"), std::string::npos)
       << discrete.err;
-  const auto negative = testing::RunVsds({"identify", "--log", dir + "/est.csv",
-                                          "--max-input-delay", "-1", "--input-delay", "auto",
-                                          "--out", dir + "/x.json"});
+  const auto negative =
+      testing::RunVsds({"identify", "--log", dir + "/est.csv", "--max-input-delay", "-1",
+                        "--input-delay", "auto", "--out", dir + "/x.json"});
   EXPECT_EQ(negative.exit_status, 2);
   EXPECT_NE(negative.err.find("--max-input-delay"), std::string::npos) << negative.err;
 }

@@ -32,8 +32,8 @@ StateSpaceModel TwoByTwo() {
   m.time_domain = TimeDomain::kDiscrete;
   m.sample_time_s = 1.0;
   m.A = (Eigen::MatrixXd(4, 4) << 0.9, 0.3, 0, 0,  //
-         -0.3, 0.9, 0, 0,                           //
-         0, 0, 0.7, 0.2,                            //
+         -0.3, 0.9, 0, 0,                          //
+         0, 0, 0.7, 0.2,                           //
          0, 0, -0.2, 0.7)
             .finished();
   m.B = (Eigen::MatrixXd(4, 2) << 1, 0, 0.5, 1, 0, 1, 1, -0.5).finished();
@@ -55,7 +55,8 @@ double WorstPoleError(const Eigen::VectorXcd& est, const Eigen::VectorXcd& truth
   double worst = 0;
   for (Eigen::Index i = 0; i < truth.size(); ++i) {
     double best = 1e300;
-    for (Eigen::Index j = 0; j < est.size(); ++j) best = std::min(best, std::abs(est[j] - truth[i]));
+    for (Eigen::Index j = 0; j < est.size(); ++j)
+      best = std::min(best, std::abs(est[j] - truth[i]));
     worst = std::max(worst, best / std::abs(truth[i]));
   }
   return worst;
@@ -64,8 +65,10 @@ double WorstPoleError(const Eigen::VectorXcd& est, const Eigen::VectorXcd& truth
 TEST(IdentifyMimo, KnownTwoByTwoOrderFourIdentifiesBack) {
   const StateSpaceModel truth = TwoByTwo();
   const Eigen::MatrixXd u = WhiteInputs(800, 2, 1), uv = WhiteInputs(600, 2, 2);
-  const Eigen::MatrixXd y = SimulateDiscrete(truth.A, truth.B, truth.C, truth.D, Eigen::VectorXd::Zero(4), u);
-  const Eigen::MatrixXd yv = SimulateDiscrete(truth.A, truth.B, truth.C, truth.D, Eigen::VectorXd::Zero(4), uv);
+  const Eigen::MatrixXd y =
+      SimulateDiscrete(truth.A, truth.B, truth.C, truth.D, Eigen::VectorXd::Zero(4), u);
+  const Eigen::MatrixXd yv =
+      SimulateDiscrete(truth.A, truth.B, truth.C, truth.D, Eigen::VectorXd::Zero(4), uv);
   IdentifyOptions o;
   o.order = 4;
   o.time_domain = TimeDomain::kDiscrete;
@@ -112,14 +115,16 @@ TEST(IdentifyMimo, ContinuousTwoDrivesIdentifyBack) {
   constexpr double kTs = 5e-4;
   const DiscretePair d = DiscretizeZoh(truth.A, truth.B, kTs);
   const Eigen::MatrixXd u = WhiteInputs(2000, 2, 21);
-  const Eigen::MatrixXd y = SimulateDiscrete(d.Ad, d.Bd, truth.C, truth.D, Eigen::VectorXd::Zero(4), u);
+  const Eigen::MatrixXd y =
+      SimulateDiscrete(d.Ad, d.Bd, truth.C, truth.D, Eigen::VectorXd::Zero(4), u);
   IdentifyOptions o;
   o.order = 4;
   const IdentifyResult r = IdentifyMimo({MakeMimoLog("drives", u, y, kTs)}, o);
   SCOPED_TRACE(r.summary.FullReport());
   EXPECT_EQ(r.model.time_domain, TimeDomain::kContinuous);
   EXPECT_LT(WorstPoleError(Poles(r.model), Poles(truth)), kNoiseFreePoleRelTol);
-  for (int j = 0; j < 2; ++j) EXPECT_GE(r.summary.estimation_output_percent[j], kNoiseFreeFitPercent);
+  for (int j = 0; j < 2; ++j)
+    EXPECT_GE(r.summary.estimation_output_percent[j], kNoiseFreeFitPercent);
   const Eigen::MatrixXd G = DcGain(truth);
   EXPECT_LT((DcGain(r.model) - G).norm() / G.norm(), kNoiseFreePoleRelTol);
 }
@@ -129,11 +134,13 @@ TEST(IdentifyMimo, ContinuousTwoDrivesIdentifyBack) {
 TEST(IdentifyMimo, DdlcRefinementRecoversFromPerturbedStart) {
   const StateSpaceModel truth = TwoByTwo();
   const Eigen::MatrixXd u = WhiteInputs(600, 2, 3);
-  const Eigen::MatrixXd y = SimulateDiscrete(truth.A, truth.B, truth.C, truth.D, Eigen::VectorXd::Zero(4), u);
+  const Eigen::MatrixXd y =
+      SimulateDiscrete(truth.A, truth.B, truth.C, truth.D, Eigen::VectorXd::Zero(4), u);
   std::mt19937 rng(4);
   std::uniform_real_distribution<double> d(-0.02, 0.02);
   auto perturb = [&](Eigen::MatrixXd m) {
-    for (Eigen::Index i = 0; i < m.size(); ++i) m.data()[i] += d(rng) * std::max(1.0, std::abs(m.data()[i]));
+    for (Eigen::Index i = 0; i < m.size(); ++i)
+      m.data()[i] += d(rng) * std::max(1.0, std::abs(m.data()[i]));
     return m;
   };
   MimoStructure s;
@@ -175,7 +182,8 @@ CdData LoadCdPlayer() {
   ingest::LogSelection sel;
   sel.sample_time_s = 1.0;
   sel.detrend = ingest::Detrend::kMean;  // whole-record means, as the README's baseline
-  const MimoLog all = LoadMimoLog(testing::BenchmarkData("CD_player_arm.dat"), sel, {"1", "2"}, {"3", "4"});
+  const MimoLog all =
+      LoadMimoLog(testing::BenchmarkData("CD_player_arm.dat"), sel, {"1", "2"}, {"3", "4"});
   EXPECT_EQ(all.num_samples(), 2048);
   return {MakeMimoLog("cd[est]", all.u.topRows(1024), all.y.topRows(1024), 1.0),
           MakeMimoLog("cd[val]", all.u.bottomRows(1024), all.y.bottomRows(1024), 1.0)};
@@ -190,10 +198,11 @@ TEST(IdentifyMimoRealData, CdPlayerArmOrderFourBeatsN4sid) {
   o.subspace.block_rows = 15;
   const IdentifyResult r = IdentifyMimo({d.est}, o, {d.val});
   SCOPED_TRACE(r.summary.FullReport());
-  std::printf("CD_player_arm order 4: estimation [%.2f %.2f] %%, validation [%.2f %.2f] %%, start %s\n",
-              r.summary.estimation_output_percent[0], r.summary.estimation_output_percent[1],
-              r.summary.validation_output_percent[0], r.summary.validation_output_percent[1],
-              r.summary.winning_start.c_str());
+  std::printf(
+      "CD_player_arm order 4: estimation [%.2f %.2f] %%, validation [%.2f %.2f] %%, start %s\n",
+      r.summary.estimation_output_percent[0], r.summary.estimation_output_percent[1],
+      r.summary.validation_output_percent[0], r.summary.validation_output_percent[1],
+      r.summary.winning_start.c_str());
   EXPECT_GE(r.summary.validation_output_percent[0], 64.2);
   EXPECT_GE(r.summary.validation_output_percent[1], 77.9);
   EXPECT_LT(SpectralRadius(r.model.A), 1.0);
@@ -208,10 +217,11 @@ TEST(IdentifyMimoRealData, CdPlayerArmOrderEightIsStable) {
   o.subspace.block_rows = 15;
   const IdentifyResult r = IdentifyMimo({d.est}, o, {d.val});
   SCOPED_TRACE(r.summary.FullReport());
-  std::printf("CD_player_arm order 8: estimation [%.2f %.2f] %%, validation [%.2f %.2f] %%, start %s\n",
-              r.summary.estimation_output_percent[0], r.summary.estimation_output_percent[1],
-              r.summary.validation_output_percent[0], r.summary.validation_output_percent[1],
-              r.summary.winning_start.c_str());
+  std::printf(
+      "CD_player_arm order 8: estimation [%.2f %.2f] %%, validation [%.2f %.2f] %%, start %s\n",
+      r.summary.estimation_output_percent[0], r.summary.estimation_output_percent[1],
+      r.summary.validation_output_percent[0], r.summary.validation_output_percent[1],
+      r.summary.winning_start.c_str());
   EXPECT_LT(SpectralRadius(r.model.A), kMaxMimoPoleRadius);
   // Order 8 (SLICOT's choice for this record) validates at least as well as n4sid's order 4.
   EXPECT_GE(r.summary.validation_output_percent[0], 64.2);
@@ -244,14 +254,16 @@ TEST(ModelFileChannels, MimoArraysRoundTripAndSisoUnchanged) {
   EXPECT_TRUE(js["input"].is_object());
   EXPECT_EQ(js["input"]["name"], "u");
   // A channel list that does not match B is an error naming the file and key.
-  testing::WriteTextFile(dir + "/bad.json", R"({"format": "vsds.model/1", "time_domain": "continuous",
+  testing::WriteTextFile(dir + "/bad.json",
+                         R"({"format": "vsds.model/1", "time_domain": "continuous",
     "input": [{"name": "a"}, {"name": "b"}], "A": [[-1]], "B": [[1]], "C": [[1]]})");
   try {
     LoadModel(dir + "/bad.json");
     ADD_FAILURE() << "expected InputError";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("bad.json"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("input channel list has 2 entries for 1 inputs"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("input channel list has 2 entries for 1 inputs"),
+              std::string::npos)
         << e.what();
   }
 }
@@ -260,11 +272,13 @@ TEST(ModelFileChannels, MimoArraysRoundTripAndSisoUnchanged) {
 std::string MimoCsv(unsigned seed) {
   const StateSpaceModel truth = TwoByTwo();
   const Eigen::MatrixXd u = WhiteInputs(500, 2, seed);
-  const Eigen::MatrixXd y = SimulateDiscrete(truth.A, truth.B, truth.C, truth.D, Eigen::VectorXd::Zero(4), u);
+  const Eigen::MatrixXd y =
+      SimulateDiscrete(truth.A, truth.B, truth.C, truth.D, Eigen::VectorXd::Zero(4), u);
   std::string s = "t,u1,u2,y1,y2\n";
   char buf[160];
   for (int i = 0; i < 500; ++i) {
-    std::snprintf(buf, sizeof buf, "%d,%.17g,%.17g,%.17g,%.17g\n", i, u(i, 0), u(i, 1), y(i, 0), y(i, 1));
+    std::snprintf(buf, sizeof buf, "%d,%.17g,%.17g,%.17g,%.17g\n", i, u(i, 0), u(i, 1), y(i, 0),
+                  y(i, 1));
     s += buf;
   }
   return s;
@@ -275,11 +289,32 @@ TEST(IdentifyMimoCli, SeveralInputsAndOutputs) {
   testing::WriteTextFile(dir + "/est.csv", MimoCsv(11));
   testing::WriteTextFile(dir + "/val.csv", MimoCsv(12));
   const std::string out = dir + "/m.json";
-  const auto r = testing::RunVsds({"identify", "--log", dir + "/est.csv", "--validate", dir + "/val.csv",
-                                   "--input", "u1", "--input", "u2", "--output", "y1", "--output", "y2",
-                                   "--output-unit", "N", "--output-unit", "N*m", "--detrend", "none",
+  const auto r = testing::RunVsds({"identify",
+                                   "--log",
+                                   dir + "/est.csv",
+                                   "--validate",
+                                   dir + "/val.csv",
+                                   "--input",
+                                   "u1",
+                                   "--input",
+                                   "u2",
+                                   "--output",
+                                   "y1",
+                                   "--output",
+                                   "y2",
+                                   "--output-unit",
+                                   "N",
+                                   "--output-unit",
+                                   "N*m",
+                                   "--detrend",
+                                   "none",
                                    "--time-domain",
-                                   "discrete", "--order", "4", "--verbose", "--out", out});
+                                   "discrete",
+                                   "--order",
+                                   "4",
+                                   "--verbose",
+                                   "--out",
+                                   out});
   ASSERT_EQ(r.exit_status, 0) << r.err;
   EXPECT_NE(r.out.find("2 inputs x 2 outputs"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("fit per output"), std::string::npos) << r.out;
@@ -291,7 +326,8 @@ TEST(IdentifyMimoCli, SeveralInputsAndOutputs) {
   EXPECT_EQ(m.outputs[1].name, "y2");
   EXPECT_EQ(m.outputs[1].unit, "N*m");
   EXPECT_EQ(m.inputs[1].unit, "V");
-  for (int j = 0; j < 2; ++j) EXPECT_GE(m.fit["validation_percent"][j].get<double>(), kNoiseFreeFitPercent);
+  for (int j = 0; j < 2; ++j)
+    EXPECT_GE(m.fit["validation_percent"][j].get<double>(), kNoiseFreeFitPercent);
 }
 
 TEST(IdentifyMimoCli, BadChannelsAreInputErrors) {
@@ -299,8 +335,8 @@ TEST(IdentifyMimoCli, BadChannelsAreInputErrors) {
   const std::string est = dir + "/est.csv";
   testing::WriteTextFile(est, MimoCsv(13));
   const auto base = [&](std::vector<std::string> extra) {
-    std::vector<std::string> a{"identify", "--log", est, "--time-domain", "discrete", "--order", "2",
-                               "--out", dir + "/x.json"};
+    std::vector<std::string> a{"identify", "--log", est,     "--time-domain", "discrete",
+                               "--order",  "2",     "--out", dir + "/x.json"};
     a.insert(a.end(), extra.begin(), extra.end());
     return testing::RunVsds(a);
   };
@@ -313,20 +349,23 @@ TEST(IdentifyMimoCli, BadChannelsAreInputErrors) {
   const auto units = base({"--input", "u1", "--input", "u2", "--output", "y1", "--output", "y2",
                            "--input-unit", "V", "--input-unit", "A", "--input-unit", "V"});
   EXPECT_EQ(units.exit_status, 2) << units.err;
-  EXPECT_NE(units.err.find("--input-unit: given 3 times for 2 inputs"), std::string::npos) << units.err;
+  EXPECT_NE(units.err.find("--input-unit: given 3 times for 2 inputs"), std::string::npos)
+      << units.err;
   // A channel named twice.
   const auto twice = base({"--input", "u1", "--input", "u1", "--output", "y1"});
   EXPECT_EQ(twice.exit_status, 2) << twice.err;
   EXPECT_NE(twice.err.find("column 'u1' is named twice"), std::string::npos) << twice.err;
   // An input delay is SISO-only.
-  const auto delay = base({"--input", "u1", "--input", "u2", "--output", "y1", "--input-delay", "2"});
+  const auto delay =
+      base({"--input", "u1", "--input", "u2", "--output", "y1", "--input-delay", "2"});
   EXPECT_EQ(delay.exit_status, 2) << delay.err;
   EXPECT_NE(delay.err.find("input delay is supported for SISO models only"), std::string::npos)
       << delay.err;
   // A validation log without the second output.
-  testing::WriteTextFile(dir + "/val.csv", "t,u1,u2,y1\n0,1,2,3\n1,1,2,3\n2,1,2,3\n3,1,2,3\n4,1,2,3\n"
-                                           "5,1,2,3\n6,1,2,3\n7,1,2,3\n8,1,2,3\n9,1,2,3\n10,1,2,3\n"
-                                           "11,1,2,3\n12,1,2,3\n13,1,2,3\n14,1,2,3\n15,1,2,3\n16,1,2,3\n");
+  testing::WriteTextFile(dir + "/val.csv",
+                         "t,u1,u2,y1\n0,1,2,3\n1,1,2,3\n2,1,2,3\n3,1,2,3\n4,1,2,3\n"
+                         "5,1,2,3\n6,1,2,3\n7,1,2,3\n8,1,2,3\n9,1,2,3\n10,1,2,3\n"
+                         "11,1,2,3\n12,1,2,3\n13,1,2,3\n14,1,2,3\n15,1,2,3\n16,1,2,3\n");
   const auto val = base({"--input", "u1", "--input", "u2", "--output", "y1", "--output", "y2",
                          "--validate", dir + "/val.csv"});
   EXPECT_EQ(val.exit_status, 2) << val.err;

@@ -1,5 +1,7 @@
 // Subspace initialization (PO-MOESP): the SLICOT IB01BD golden case on DaISy dryer.dat, exact
 // recovery on noiseless data, and the parameterization round trips the refinement relies on.
+#include "identify/subspace.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -10,7 +12,6 @@
 #include "common/linear_systems.h"
 #include "identify/model_structure.h"
 #include "identify/refine.h"
-#include "identify/subspace.h"
 #include "ingest/log.h"
 #include "testing/test_paths.h"
 
@@ -137,7 +138,12 @@ TEST(ModelStructure, SchwarzRoundTripOrderFour) {
   // Poles -1±3j, -2, -0.5 (rad/s) with a numerator.
   StateSpaceModel m;
   m.A = Eigen::MatrixXd::Zero(4, 4);
-  m.A(0, 0) = -1; m.A(0, 1) = 3; m.A(1, 0) = -3; m.A(1, 1) = -1; m.A(2, 2) = -2; m.A(3, 3) = -0.5;
+  m.A(0, 0) = -1;
+  m.A(0, 1) = 3;
+  m.A(1, 0) = -3;
+  m.A(1, 1) = -1;
+  m.A(2, 2) = -2;
+  m.A(3, 3) = -0.5;
   m.B = (Eigen::MatrixXd(4, 1) << 1, 0.5, -1, 2).finished();
   m.C = (Eigen::MatrixXd(1, 4) << 0.3, 1, 2, -0.7).finished();
   m.D = Eigen::MatrixXd::Zero(1, 1);
@@ -161,7 +167,11 @@ TEST(ModelStructure, DiscreteRoundTripAndStabilization) {
   m.time_domain = TimeDomain::kDiscrete;
   m.sample_time_s = 1.0;
   m.A = Eigen::MatrixXd::Zero(3, 3);
-  m.A(0, 0) = 0.6; m.A(0, 1) = 0.5; m.A(1, 0) = -0.5; m.A(1, 1) = 0.6; m.A(2, 2) = -0.4;
+  m.A(0, 0) = 0.6;
+  m.A(0, 1) = 0.5;
+  m.A(1, 0) = -0.5;
+  m.A(1, 1) = 0.6;
+  m.A(2, 2) = -0.4;
   m.B = (Eigen::MatrixXd(3, 1) << 1, 0, 1).finished();
   m.C = (Eigen::MatrixXd(1, 3) << 1, 2, 0.5).finished();
   m.D = Eigen::MatrixXd::Zero(1, 1);
@@ -252,7 +262,12 @@ TEST(Refine, SensitivitiesMatchCentralDifferences) {
   d.time_domain = TimeDomain::kDiscrete;
   d.sample_time_s = 1.0;
   d.A = Eigen::MatrixXd::Zero(4, 4);
-  d.A(0, 0) = 0.7; d.A(0, 1) = 0.4; d.A(1, 0) = -0.4; d.A(1, 1) = 0.7; d.A(2, 2) = 0.5; d.A(3, 3) = -0.3;
+  d.A(0, 0) = 0.7;
+  d.A(0, 1) = 0.4;
+  d.A(1, 0) = -0.4;
+  d.A(1, 1) = 0.7;
+  d.A(2, 2) = 0.5;
+  d.A(3, 3) = -0.3;
   d.B = (Eigen::MatrixXd(4, 1) << 1, 0.5, -1, 0.3).finished();
   d.C = (Eigen::MatrixXd(1, 4) << 1, -0.5, 0.8, 0.2).finished();
   d.D = (Eigen::MatrixXd(1, 1) << 0.1).finished();

@@ -1,20 +1,21 @@
 // Validation statistics against their defining properties: fit percent's definition, the 99 %
 // correlation bands' false-alarm behaviour on white noise, detection of structure, the Welch
 // estimate against a known system, and clipping detection.
+#include "identify/validation.h"
+
 #include <gtest/gtest.h>
 
 #include <random>
 
 #include "common/linear_systems.h"
-#include "identify/validation.h"
 
 namespace vsds::identify {
 namespace {
 
 TEST(Validation, FitPercentDefinition) {
   Eigen::VectorXd y(4), yhat(4);
-  y << 1, 2, 3, 4;      // mean 2.5, ‖y − ȳ‖ = sqrt(5)
-  yhat << 1, 2, 3, 5;   // ‖y − ŷ‖ = 1
+  y << 1, 2, 3, 4;     // mean 2.5, ‖y − ȳ‖ = sqrt(5)
+  yhat << 1, 2, 3, 5;  // ‖y − ŷ‖ = 1
   EXPECT_NEAR(FitPercent(y, yhat), 100.0 * (1.0 - 1.0 / std::sqrt(5.0)), 1e-12);
   EXPECT_DOUBLE_EQ(FitPercent(y, y), 100.0);
   EXPECT_TRUE(std::isnan(FitPercent(Eigen::VectorXd::Ones(4), y)));
@@ -67,7 +68,8 @@ TEST(Validation, WelchMatchesKnownSystem) {
   Eigen::MatrixXd u(60000, 1);
   for (int k = 0; k < u.rows(); ++k) u(k, 0) = g(rng);
   const DiscretePair p = DiscretizeZoh(m.A, m.B, ts);
-  const Eigen::VectorXd y = SimulateDiscrete(p.Ad, p.Bd, m.C, m.D, Eigen::VectorXd::Zero(2), u).col(0);
+  const Eigen::VectorXd y =
+      SimulateDiscrete(p.Ad, p.Bd, m.C, m.D, Eigen::VectorXd::Zero(2), u).col(0);
   const FrequencyComparison fc = CompareFrequencyResponse(u.col(0), y, ts, m, 20);
   // Noiseless white input: coherence ≈ 1 and the H1 estimate equals the ZOH response up to the
   // window's leakage on the resonance (a few %).
@@ -148,8 +150,9 @@ TEST(Validation, SlowPoleWarningAtOneHundredRecords) {
   c.C = Eigen::MatrixXd::Ones(1, 2);
   c.D = Eigen::MatrixXd::Zero(1, 1);
   EXPECT_NEAR(SlowestDecaySeconds(c), 1000.0, 1e-9);
-  EXPECT_TRUE(SlowPoleWarning(c, 10.5, true).empty());   // 1000 s < 100 × 10.5 s
-  EXPECT_NE(SlowPoleWarning(c, 9.9, true).find("integrating or unstable"), std::string::npos);  // > 990 s
+  EXPECT_TRUE(SlowPoleWarning(c, 10.5, true).empty());  // 1000 s < 100 × 10.5 s
+  EXPECT_NE(SlowPoleWarning(c, 9.9, true).find("integrating or unstable"),
+            std::string::npos);  // > 990 s
   // Discrete: |z| = e^{-Ts/τ}; a pole on the unit circle never decays.
   StateSpaceModel d = c;
   d.time_domain = TimeDomain::kDiscrete;

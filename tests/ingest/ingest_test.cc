@@ -35,7 +35,8 @@ void ExpectInputError(const std::string& path, const LogSelection& sel,
     LoadLog(path, sel);
     ADD_FAILURE() << "no error for " << path;
   } catch (const InputError& e) {
-    for (const auto& p : parts) EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
+    for (const auto& p : parts)
+      EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
   }
 }
 
@@ -71,14 +72,17 @@ TEST(IngestCsv, DefectsNameFileAndLine) {
     for (int i = 0; i < 3 + data_row; ++i) pos = text.find('\n', pos) + 1;
     const size_t end = text.find('\n', pos);
     text.replace(pos, end - pos, replacement);
-    const std::string path = dir + "/bad" + std::to_string(data_row) + std::to_string(replacement.size()) + ".csv";
+    const std::string path =
+        dir + "/bad" + std::to_string(data_row) + std::to_string(replacement.size()) + ".csv";
     WriteTextFile(path, text);
     return path;
   };
   ExpectInputError(with_line(5, "0.005,nan,1,5"), sel, {":9:", "column 'u'", "NaN"});
   ExpectInputError(with_line(6, "0.006,1,inf,6"), sel, {":10:", "column 'y'", "Inf"});
-  ExpectInputError(with_line(7, "0.007,abc,1,7"), sel, {":11:", "column 'u'", "non-numeric cell 'abc'"});
-  ExpectInputError(with_line(8, "0.008,1,2"), sel, {":12:", "ragged row", "expected 4 fields", "got 3"});
+  ExpectInputError(with_line(7, "0.007,abc,1,7"), sel,
+                   {":11:", "column 'u'", "non-numeric cell 'abc'"});
+  ExpectInputError(with_line(8, "0.008,1,2"), sel,
+                   {":12:", "ragged row", "expected 4 fields", "got 3"});
   ExpectInputError(with_line(9, "0.002,1,2,9"), sel, {":13:", "not increasing"});
   ExpectInputError(with_line(10, "0.0104,1,2,10"), sel, {":14:", "non-uniform sampling"});
   LogSelection unknown;
@@ -100,7 +104,9 @@ TEST(IngestText, HeaderlessByIndexNeedsSampleTime) {
   const std::string dir = testing::MakeTempDir("ingest");
   const std::string path = dir + "/data.dat";
   std::string text;
-  for (int k = 0; k < 40; ++k) text += "  " + std::to_string(k) + "   " + std::to_string(2 * k) + "  " + std::to_string(3 * k) + "\n";
+  for (int k = 0; k < 40; ++k)
+    text += "  " + std::to_string(k) + "   " + std::to_string(2 * k) + "  " +
+            std::to_string(3 * k) + "\n";
   WriteTextFile(path, text);
   ExpectInputError(path, LogSelection(), {"data.dat", "no time column", "--sample-time"});
   LogSelection sel;
@@ -129,8 +135,9 @@ TEST(IngestText, HeaderlessByIndexNeedsSampleTime) {
 TEST(IngestText, NumberSyntaxIsStrtods) {
   const std::string dir = testing::MakeTempDir("ingest");
   const std::string path = dir + "/numbers.csv";
-  const std::vector<std::string> cells = {"0.1", "+1.5", "-2.5e-3", "0x1p-2", "1e-400", "+4e-320", "4e-320",
-                                          "  7.25\t", "1E+2", ".5", "3."};
+  const std::vector<std::string> cells = {"0.1",    "+1.5",    "-2.5e-3", "0x1p-2",
+                                          "1e-400", "+4e-320", "4e-320",  "  7.25\t",
+                                          "1E+2",   ".5",      "3."};
   std::string text = "t,u,y\r\n";
   for (size_t k = 0; k < 22; ++k) {
     text += std::to_string(k) + "," + cells[k % cells.size()] + ",1\r\n";
@@ -163,7 +170,7 @@ TEST(IngestPreprocess, LinearDetrendWindowAndDecimation) {
   Eigen::VectorXd u(n), y(n);
   for (int k = 0; k < n; ++k) {
     const double t = k * ts;
-    u[k] = 2.0 + 0.5 * t;                                               // a pure trend
+    u[k] = 2.0 + 0.5 * t;                                              // a pure trend
     y[k] = std::sin(2 * M_PI * 5 * t) + std::sin(2 * M_PI * 200 * t);  // 200 Hz: above new Nyquist
   }
   LogSelection sel;
@@ -197,8 +204,8 @@ TEST(IngestPreprocess, LinearDetrendWindowAndDecimation) {
 
 void WriteVector(mat_t* mat, const char* name, const Eigen::VectorXd& v) {
   size_t dims[2] = {static_cast<size_t>(v.size()), 1};
-  matvar_t* var = Mat_VarCreate(name, MAT_C_DOUBLE, MAT_T_DOUBLE, 2, dims,
-                                const_cast<double*>(v.data()), 0);
+  matvar_t* var =
+      Mat_VarCreate(name, MAT_C_DOUBLE, MAT_T_DOUBLE, 2, dims, const_cast<double*>(v.data()), 0);
   ASSERT_NE(var, nullptr);
   Mat_VarWrite(mat, var, MAT_COMPRESSION_NONE);
   Mat_VarFree(var);
@@ -211,7 +218,8 @@ matvar_t* CharVar(const std::string& s) {
 
 matvar_t* DoubleVar(const Eigen::VectorXd& v) {
   size_t dims[2] = {1, static_cast<size_t>(v.size())};
-  return Mat_VarCreate(nullptr, MAT_C_DOUBLE, MAT_T_DOUBLE, 2, dims, const_cast<double*>(v.data()), 0);
+  return Mat_VarCreate(nullptr, MAT_C_DOUBLE, MAT_T_DOUBLE, 2, dims, const_cast<double*>(v.data()),
+                       0);
 }
 
 struct MatFixture {
@@ -288,7 +296,8 @@ TEST(IngestMat, FlatAndDspaceLayoutsInV5AndV73) {
                      {"dspace_", "struct 'chirp_run'", "unknown signal 'force'", "Sensors/F"});
     LogSelection bad = sel;
     bad.output = "z";
-    ExpectInputError(dir + "/flat_" + tag + ".mat", bad, {"flat_", "unknown signal 'z'", "t, u, y"});
+    ExpectInputError(dir + "/flat_" + tag + ".mat", bad,
+                     {"flat_", "unknown signal 'z'", "t, u, y"});
   }
 }
 
@@ -307,9 +316,11 @@ TEST(IngestMat, DefectsNameTheSignal) {
   WriteVector(mat, "u", h.u);
   WriteVector(mat, "y", h.y.head(150));
   Mat_Close(mat);
-  ExpectInputError(dir + "/ragged.mat", LogSelection(), {"ragged.mat", "'y' has 150 samples", "'u' has 200"});
+  ExpectInputError(dir + "/ragged.mat", LogSelection(),
+                   {"ragged.mat", "'y' has 150 samples", "'u' has 200"});
   WriteTextFile(dir + "/garbage.mat", "this is not a mat file");
-  ExpectInputError(dir + "/garbage.mat", LogSelection(), {"garbage.mat", "cannot open as a MATLAB"});
+  ExpectInputError(dir + "/garbage.mat", LogSelection(),
+                   {"garbage.mat", "cannot open as a MATLAB"});
 }
 
 // ---- The CLI: bad input → exit 2 with the one-line reason ----
@@ -333,7 +344,8 @@ TEST(IngestCli, BadLogsExitTwoWithFileAndLine) {
   r = testing::RunVsds({"identify", "--log", dir + "/good.csv", "--order", "x", "--out", out});
   EXPECT_EQ(r.exit_status, 2);
   EXPECT_NE(r.err.find("--order"), std::string::npos) << r.err;
-  r = testing::RunVsds({"identify", "--log", dir + "/good.csv", "--time-domain", "z", "--out", out});
+  r = testing::RunVsds(
+      {"identify", "--log", dir + "/good.csv", "--time-domain", "z", "--out", out});
   EXPECT_EQ(r.exit_status, 2);
   EXPECT_NE(r.err.find("--time-domain"), std::string::npos) << r.err;
   r = testing::RunVsds({"identify", "--log", dir + "/none.csv", "--out", out});

@@ -13,10 +13,10 @@
 
 #include "common/error.h"
 #include "common/linear_systems.h"
+#include "observer/alloc_counter.h"
 #include "observer/filtered_derivative.h"
 #include "observer/meso.h"
 #include "observer/meso_file.h"
-#include "observer/alloc_counter.h"
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"
 
@@ -42,14 +42,16 @@ std::vector<std::complex<double>> Sorted(const Eigen::Vector3cd& v) {
 
 TEST(MesoLinearization, PolesAreRootsOfTheCubicFromKnownRoots) {
   // (s + a)(s² + 2σ s + σ² + ω²) = s³ + p1 s² + p2 s + p3 with poles −a, −σ ± jω.
-  struct Case { double a, sigma, omega; };
+  struct Case {
+    double a, sigma, omega;
+  };
   for (const Case c : {Case{4.0, 43.0, 137.0}, Case{9950.0, 21.4, 106.0}, Case{250, 120, 60.0},
                        Case{1e3, 10.0, 900.0}}) {
     const double w2 = c.sigma * c.sigma + c.omega * c.omega;
     const MesoParams p{c.a + 2 * c.sigma, 2 * c.a * c.sigma + w2, c.a * w2};
     const auto got = Sorted(LinearizedPoles(p));
-    const std::vector<std::complex<double>> want = Sorted(Eigen::Vector3cd(
-        {-c.a, 0}, {-c.sigma, -c.omega}, {-c.sigma, c.omega}));
+    const std::vector<std::complex<double>> want =
+        Sorted(Eigen::Vector3cd({-c.a, 0}, {-c.sigma, -c.omega}, {-c.sigma, c.omega}));
     for (int i = 0; i < 3; ++i) {
       EXPECT_LT(std::abs(got[i] - want[i]), kPoleRelativeTolerance * std::abs(want[i]))
           << "a=" << c.a << " pole " << i << ": " << got[i] << " vs " << want[i];
@@ -59,9 +61,9 @@ TEST(MesoLinearization, PolesAreRootsOfTheCubicFromKnownRoots) {
     for (int i = 0; i < 3; ++i) {
       const std::complex<double> s = model_poles[i];
       const std::complex<double> residual = s * s * s + p.p1 * s * s + p.p2 * s + p.p3;
-      EXPECT_LT(std::abs(residual), kPoleRelativeTolerance * (p.p3 + p.p2 * std::abs(s) +
-                                                               p.p1 * std::norm(s) +
-                                                               std::pow(std::abs(s), 3)));
+      EXPECT_LT(std::abs(residual),
+                kPoleRelativeTolerance *
+                    (p.p3 + p.p2 * std::abs(s) + p.p1 * std::norm(s) + std::pow(std::abs(s), 3)));
     }
   }
 }
@@ -97,7 +99,9 @@ TEST(MesoLinearization, BandwidthGainsPutAllPolesAtMinusOmega) {
 // (well-conditioned even for the clustered poles of the bandwidth gains) against the one built
 // from exp(λ_i T) with the exactly known λ_i, and on det Φ = exp(trace(A) T) = exp(−p1 T).
 TEST(DiscreteMeso, DiscretePolesAreExpOfContinuousPolesAtAllRates) {
-  struct Case { double a, sigma, omega; };  // poles −a, −σ ± jω
+  struct Case {
+    double a, sigma, omega;
+  };  // poles −a, −σ ± jω
   for (const Case c : {Case{4.0712125, 42.96439375, 133.43247924}, Case{9950, 21.4, 106},
                        Case{100, 100, 0}, Case{1e3, 500, 800}, Case{1e4, 1e3, 3e3}}) {
     const double w2 = c.sigma * c.sigma + c.omega * c.omega;
@@ -117,7 +121,8 @@ TEST(DiscreteMeso, DiscretePolesAreExpOfContinuousPolesAtAllRates) {
       // Φ is amplified by its largest entries (up to ~1e5 here: the p3-row of the stiffest gains
       // at 1 kHz). 1e-12 · ‖Φ‖² bounds what we measured (1.3e-8 with ‖Φ‖ ≈ 4e4) with margin.
       const double kCoefficientTolerance = 1e-12 * std::max(1.0, phi.squaredNorm());
-      EXPECT_NEAR(c2, (z1 + z2 + z3).real(), kCoefficientTolerance) << "p1=" << p.p1 << " rate " << rate;
+      EXPECT_NEAR(c2, (z1 + z2 + z3).real(), kCoefficientTolerance)
+          << "p1=" << p.p1 << " rate " << rate;
       EXPECT_NEAR(c1, (z1 * z2 + z1 * z3 + z2 * z3).real(), kCoefficientTolerance);
       EXPECT_NEAR(c0, (z1 * z2 * z3).real(), kCoefficientTolerance);
       EXPECT_NEAR(c0, std::exp(-p.p1 * t), kCoefficientTolerance);
@@ -137,7 +142,8 @@ TEST(DiscreteMeso, TransitionTableMatchesExpmAndIsStableForEveryN) {
   // fault, not an operating point) — but the interpolated step must stay stable for every n.
   constexpr double kInterpolationTolerance = 1e-3;
   constexpr double kCoarseTolerance = 3e-2;
-  for (const MesoParams& p : {MesoParams{}, MesoParams{1e4, 4.3e5, 1.2e8}, MesoParams{3e3, 1e6, 1e6}}) {
+  for (const MesoParams& p :
+       {MesoParams{}, MesoParams{1e4, 4.3e5, 1.2e8}, MesoParams{3e3, 1e6, 1e6}}) {
     for (double rate : {1000.0, 10000.0}) {
       const DiscreteMeso meso(p, rate);
       for (double n : {1.0, 0.999, 0.97, 0.7, 0.5, 0.31, 0.05, 0.004, 0.0}) {
@@ -150,14 +156,16 @@ TEST(DiscreteMeso, TransitionTableMatchesExpmAndIsStableForEveryN) {
         EXPECT_LT((g_exact - meso.SlopeInputFor(n)).cwiseAbs().maxCoeff(),
                   tol * g_exact.cwiseAbs().maxCoeff());
         if (n > 0) {
-          const double radius = Eigen::EigenSolver<Eigen::Matrix3d>(table).eigenvalues().cwiseAbs().maxCoeff();
+          const double radius =
+              Eigen::EigenSolver<Eigen::Matrix3d>(table).eigenvalues().cwiseAbs().maxCoeff();
           EXPECT_LT(radius, 1.0) << "n=" << n;
         }
       }
       // n = 1 is a table node: the normal-operation step is the exact one (to the round-off of
       // the augmented expm that builds the table: 1.3e-12 relative measured for the stiffest case).
       const Eigen::Matrix3d exact1 = ExactTransition(p, 1.0, rate);
-      EXPECT_LT((meso.TransitionFor(1.0) - exact1).cwiseAbs().maxCoeff(), 1e-11 * exact1.cwiseAbs().maxCoeff());
+      EXPECT_LT((meso.TransitionFor(1.0) - exact1).cwiseAbs().maxCoeff(),
+                1e-11 * exact1.cwiseAbs().maxCoeff());
     }
   }
 }
@@ -179,7 +187,8 @@ TEST(DiscreteMeso, ResetInitializesFromTheFirstMeasurement) {
 TEST(DiscreteMeso, ConvergesOnAConstantVelocityRampToZeroSteadyError) {
   const Eigen::Vector2d v(0.25, -1.5);  // m/s, rad/s
   const Eigen::Vector2d q0(0.01, 0.2);
-  for (const MesoParams& p : {MesoParams{}, MesoParams{1e4, 4.3e5, 1.2e8}, MesoParams{3e3, 1e6, 1e8}}) {
+  for (const MesoParams& p :
+       {MesoParams{}, MesoParams{1e4, 4.3e5, 1.2e8}, MesoParams{3e3, 1e6, 1e8}}) {
     for (double rate : {1000.0, 10000.0, 20000.0}) {
       DiscreteMeso meso(p, rate);
       // 12 s: 50 time constants of the hand-tuned gains' slowest pole (−4.09 rad/s).
@@ -188,7 +197,8 @@ TEST(DiscreteMeso, ConvergesOnAConstantVelocityRampToZeroSteadyError) {
       for (int k = 0; k < n; ++k) meso.Step(q0 + v * (k / rate));
       // Zero steady error to round-off: the transient decays below 1e-12 relative after 50 time
       // constants (exp(-50) ≈ 2e-22), so what is left is floating-point error on values ~10.
-      EXPECT_LT((meso.velocity() - v).cwiseAbs().maxCoeff(), 1e-9) << "p1=" << p.p1 << " rate " << rate;
+      EXPECT_LT((meso.velocity() - v).cwiseAbs().maxCoeff(), 1e-9)
+          << "p1=" << p.p1 << " rate " << rate;
       // Position: the estimate after Step(y_k) is the state at t_k, so it converges to q(t_k).
       const Eigen::Vector2d q_last = q0 + v * ((n - 1) / rate);
       EXPECT_LT((meso.position() - q_last).cwiseAbs().maxCoeff(), 1e-9);
@@ -233,7 +243,8 @@ TEST(DiscreteMeso, MatchesTheContinuousModelWithTheNonlinearityActive) {
     n_min = std::min(n_min, 1.0 / std::sqrt(e.squaredNorm() + 1.0));
     const MesoState diff = meso.state() - z;
     for (int r = 0; r < 3; ++r) {
-      worst = std::max(worst, diff.row(r).cwiseAbs().maxCoeff() / (1.0 + z.row(r).cwiseAbs().maxCoeff()));
+      worst = std::max(worst,
+                       diff.row(r).cwiseAbs().maxCoeff() / (1.0 + z.row(r).cwiseAbs().maxCoeff()));
     }
     scale = std::max(scale, z.row(1).cwiseAbs().maxCoeff());
   }
@@ -300,8 +311,9 @@ TEST(FilteredDerivative, IsExactOnARampAndHasTheDocumentedPole) {
 TEST(LinearEso, EqualsMesoWithoutNormalization) {
   const double rate = 10000;
   LinearEso eso(150.0, rate);
-  EXPECT_LT((eso.transition() - ExactTransition(BandwidthGains(150.0), 1.0, rate)).cwiseAbs().maxCoeff(),
-            1e-15);
+  EXPECT_LT(
+      (eso.transition() - ExactTransition(BandwidthGains(150.0), 1.0, rate)).cwiseAbs().maxCoeff(),
+      1e-15);
   // With errors of micrometres (n = 1 − 1e-12) MESO and linear ESO agree to round-off.
   DiscreteMeso meso(BandwidthGains(150.0), rate);
   eso.Reset(Eigen::Vector2d::Zero());
@@ -346,7 +358,8 @@ TEST(MesoFile, DiscreteDescriptionMatchesTheRuntimeObserver) {
   const Json j = DiscreteMesoToJson(p, 10000);
   const Eigen::MatrixXd phi = MatrixFromJson(j["Phi"], "Phi");
   const DiscreteMeso meso(p, 10000);
-  EXPECT_LT((phi - meso.TransitionFor(1.0)).cwiseAbs().maxCoeff(), 1e-11 * phi.cwiseAbs().maxCoeff());
+  EXPECT_LT((phi - meso.TransitionFor(1.0)).cwiseAbs().maxCoeff(),
+            1e-11 * phi.cwiseAbs().maxCoeff());
   EXPECT_LT(j["spectral_radius"].get<double>(), 1.0);
   EXPECT_EQ(j["discrete_poles"].size(), 3u);
   EXPECT_THROW(DiscreteMesoToJson(MesoParams{1, 1, 5}, 10000), InputError);
@@ -380,14 +393,20 @@ TEST(MesoFile, RoundTripsAndValidates) {
     }
   };
   expect_error(R"({"format": "vsds.meso/1", "p1": 90, "p3": 80000, "rate_hz": 10000})", "'p2'");
-  expect_error(R"({"format": "vsds.meso/2", "p1": 90, "p2": 2e4, "p3": 8e4, "rate_hz": 1e4})", "format");
-  expect_error(R"({"format": "vsds.model/1", "p1": 90, "p2": 2e4, "p3": 8e4, "rate_hz": 1e4})", "format");
-  expect_error(R"({"format": "vsds.meso/1", "p1": "90", "p2": 2e4, "p3": 8e4, "rate_hz": 1e4})", "'p1'");
-  expect_error(R"({"format": "vsds.meso/1", "p1": -90, "p2": 2e4, "p3": 8e4, "rate_hz": 1e4})", "'p1'");
-  expect_error(R"({"format": "vsds.meso/1", "p1": 1, "p2": 2, "p3": 8e4, "rate_hz": 1e4})", "p1·p2 > p3");
+  expect_error(R"({"format": "vsds.meso/2", "p1": 90, "p2": 2e4, "p3": 8e4, "rate_hz": 1e4})",
+               "format");
+  expect_error(R"({"format": "vsds.model/1", "p1": 90, "p2": 2e4, "p3": 8e4, "rate_hz": 1e4})",
+               "format");
+  expect_error(R"({"format": "vsds.meso/1", "p1": "90", "p2": 2e4, "p3": 8e4, "rate_hz": 1e4})",
+               "'p1'");
+  expect_error(R"({"format": "vsds.meso/1", "p1": -90, "p2": 2e4, "p3": 8e4, "rate_hz": 1e4})",
+               "'p1'");
+  expect_error(R"({"format": "vsds.meso/1", "p1": 1, "p2": 2, "p3": 8e4, "rate_hz": 1e4})",
+               "p1·p2 > p3");
   expect_error(R"({"format": "vsds.meso/1", "p1": 90, "p2": 2e4, "p3": 8e4})", "'rate_hz'");
-  expect_error(R"({"format": "vsds.meso/1", "p1": 90, "p2": 2e4, "p3": 8e4, "rate_hz": 1e4, "metrics": 3})",
-               "'metrics'");
+  expect_error(
+      R"({"format": "vsds.meso/1", "p1": 90, "p2": 2e4, "p3": 8e4, "rate_hz": 1e4, "metrics": 3})",
+      "'metrics'");
   expect_error("{\"format\": \"vsds.meso/1\",", "bad.json");
 }
 

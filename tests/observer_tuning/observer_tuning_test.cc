@@ -34,7 +34,8 @@ TEST(Encoder, DefaultsAreTheRigAssumptionsAndQuantizeToTheNearestCount) {
   EXPECT_NEAR(o.resolution()[1], 2 * M_PI / 10000.0, 1e-18);
   EncoderModel enc(o, 1);
   const Eigen::Vector2d r = o.resolution();
-  EXPECT_EQ(enc.Measure(Eigen::Vector2d(3.4 * r[0], -7.6 * r[1])), Eigen::Vector2d(3 * r[0], -8 * r[1]));
+  EXPECT_EQ(enc.Measure(Eigen::Vector2d(3.4 * r[0], -7.6 * r[1])),
+            Eigen::Vector2d(3 * r[0], -8 * r[1]));
   std::string why;
   EncoderOptions bad;
   bad.counts_per_rev = -1;
@@ -89,11 +90,14 @@ TEST(Metrics, SimulatedFrequencyResponseMatchesAnalyticDiscreteAndContinuous) {
     const double f = s.frequencies[i].frequency_hz;
     const std::complex<double> g = MesoVelocityResponse(p, o.rate_hz, f);
     const std::complex<double> jw(0, 2 * M_PI * f);
-    const std::complex<double> gc = (p.p2 * jw + p.p3) / (jw * jw * jw + p.p1 * jw * jw + p.p2 * jw + p.p3);
+    const std::complex<double> gc =
+        (p.p2 * jw + p.p3) / (jw * jw * jw + p.p1 * jw * jw + p.p2 * jw + p.p3);
     // The phasor fit after 1 s leaves the −4 rad/s mode at exp(−4) of its start: ~1e-3 deg.
     constexpr double kSimulationToleranceDeg = 5e-3;
-    EXPECT_NEAR(s.frequencies[i].phase_lag_deg[0], -std::arg(g) * 180 / M_PI, kSimulationToleranceDeg);
-    EXPECT_NEAR(s.frequencies[i].phase_lag_deg[1], -std::arg(g) * 180 / M_PI, kSimulationToleranceDeg);
+    EXPECT_NEAR(s.frequencies[i].phase_lag_deg[0], -std::arg(g) * 180 / M_PI,
+                kSimulationToleranceDeg);
+    EXPECT_NEAR(s.frequencies[i].phase_lag_deg[1], -std::arg(g) * 180 / M_PI,
+                kSimulationToleranceDeg);
     EXPECT_NEAR(s.frequencies[i].gain_error_percent[0], 100 * (std::abs(g) - 1), 5e-2);
     // Discrete vs continuous: (ωT)² ≈ 4e-6 rad relative.
     EXPECT_NEAR(std::arg(g), std::arg(gc), 1e-4);
@@ -142,9 +146,10 @@ TEST(Metrics, QuantizationMakesTheFilteredDerivativeWorseThanMesoAtLowSpeed) {
 }
 
 // Position noise before quantization acts as dither: it raises the error of a fast filtered
-// derivative (τ = 1 ms: noise passes almost undiminished), but lowers the MESO's error at low speed, where pure quantization
-// gives a staircase that noise turns into an averageable signal (measured: hand-tuned MESO on
-// slow-b 17.3 % → 9.3 % plunge with 0.5 counts of noise). Same seed → same readings.
+// derivative (τ = 1 ms: noise passes almost undiminished), but lowers the MESO's error at low
+// speed, where pure quantization gives a staircase that noise turns into an averageable signal
+// (measured: hand-tuned MESO on slow-b 17.3 % → 9.3 % plunge with 0.5 counts of noise). Same seed →
+// same readings.
 TEST(Metrics, PositionNoiseIsDitherForMesoAndNoiseForTheFilteredDerivative) {
   EvaluationOptions clean, noisy;
   noisy.encoder.position_noise_counts = 0.5;
@@ -243,7 +248,8 @@ TEST(Tuner, NoWorseThanReferenceHoldsOnEveryTuningMotion) {
     TuneMeso(o, set);
     ADD_FAILURE() << "expected infeasible";
   } catch (const ComputationError& e) {
-    EXPECT_NE(std::string(e.what()).find("no tuning motion worse than the reference"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("no tuning motion worse than the reference"),
+              std::string::npos);
   }
 }
 
@@ -257,7 +263,8 @@ TEST(Tuner, ReportsInfeasibleBoundsAndInvalidOptions) {
     TuneMeso(o, set);
     FAIL() << "accepted infeasible bounds";
   } catch (const ComputationError& e) {
-    EXPECT_NE(std::string(e.what()).find("standstill noise <= 0.01"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("standstill noise <= 0.01"), std::string::npos)
+        << e.what();
   }
   o = LeanOptions(1);
   o.max_phase_lag_deg = -1;
@@ -268,9 +275,9 @@ TEST(Tuner, ReportsInfeasibleBoundsAndInvalidOptions) {
 TEST(MesoCli, TuneWritesAFileThatEvaluateAndLoadMesoFileAccept) {
   const std::string dir = testing::MakeTempDir("meso_cli");
   const std::string out = dir + "/meso.json";
-  const testing::CliResult t = testing::RunVsds(
-      {"meso", "tune", "--seed", "2", "--global-evaluations", "60", "--local-evaluations", "10",
-       "--out", out});
+  const testing::CliResult t =
+      testing::RunVsds({"meso", "tune", "--seed", "2", "--global-evaluations", "60",
+                        "--local-evaluations", "10", "--out", out});
   ASSERT_EQ(t.exit_status, 0) << t.err;
   EXPECT_NE(t.out.find("MESO tuning: p1="), std::string::npos) << t.out;
   EXPECT_NE(t.out.find("filtered deriv."), std::string::npos);
@@ -300,16 +307,20 @@ TEST(MesoCli, BadUsageAndInputExitWithStatus2) {
   expect2({"meso", "evaluate", "--p1", "90"}, "requires");
   expect2({"meso", "evaluate", "--meso", dir + "/missing.json"}, "missing.json");
   expect2({"meso", "evaluate", "--p1", "1", "--p2", "1", "--p3", "5"}, "p1·p2 must exceed p3");
-  expect2({"meso", "evaluate", "--p1", "90", "--p2", "2e4", "--p3", "8e4", "--counts-per-rev", "-5"},
-          "counts_per_rev");
+  expect2(
+      {"meso", "evaluate", "--p1", "90", "--p2", "2e4", "--p3", "8e4", "--counts-per-rev", "-5"},
+      "counts_per_rev");
   expect2({"meso", "tune"}, "--out");
-  testing::WriteTextFile(dir + "/log.csv", "# a log\nt,h_m,alpha_rad,h_dot_m_s,alpha_dot_rad_s\n"
-                                           "0,0,0,0,0\n0.0001,0,0,0,0\n0.0003,0,0,0,0\n");
-  expect2({"meso", "evaluate", "--p1", "90", "--p2", "2e4", "--p3", "8e4", "--log", dir + "/log.csv"},
-          "log.csv: line 5: sampling is not uniform");
+  testing::WriteTextFile(dir + "/log.csv",
+                         "# a log\nt,h_m,alpha_rad,h_dot_m_s,alpha_dot_rad_s\n"
+                         "0,0,0,0,0\n0.0001,0,0,0,0\n0.0003,0,0,0,0\n");
+  expect2(
+      {"meso", "evaluate", "--p1", "90", "--p2", "2e4", "--p3", "8e4", "--log", dir + "/log.csv"},
+      "log.csv: line 5: sampling is not uniform");
   testing::WriteTextFile(dir + "/log2.csv", "t,h_m,alpha_rad\n0,0,0\n");
-  expect2({"meso", "evaluate", "--p1", "90", "--p2", "2e4", "--p3", "8e4", "--log", dir + "/log2.csv"},
-          "log2.csv: line 1: header lacks the required column 'h_dot_m_s'");
+  expect2(
+      {"meso", "evaluate", "--p1", "90", "--p2", "2e4", "--p3", "8e4", "--log", dir + "/log2.csv"},
+      "log2.csv: line 1: header lacks the required column 'h_dot_m_s'");
 }
 
 TEST(MesoCli, EvaluatesALogWithTrueVelocity) {
@@ -323,8 +334,9 @@ TEST(MesoCli, EvaluatesALogWithTrueVelocity) {
         << 0.015 * w * std::cos(w * t) << "," << -0.1 * w * std::sin(w * t) << ",7\n";
   }
   csv.close();
-  const testing::CliResult r = testing::RunVsds(
-      {"meso", "evaluate", "--p1", "90", "--p2", "2e4", "--p3", "8e4", "--log", dir + "/lco.csv", "--json"});
+  const testing::CliResult r =
+      testing::RunVsds({"meso", "evaluate", "--p1", "90", "--p2", "2e4", "--p3", "8e4", "--log",
+                        dir + "/lco.csv", "--json"});
   ASSERT_EQ(r.exit_status, 0) << r.err;
   const Json j = ParseJson(r.out, "stdout");
   const Json& motions = j["observers"][0]["motions"];

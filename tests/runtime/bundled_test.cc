@@ -1,14 +1,15 @@
 // The runtime with the bundled pieces (simulated rig, MESO, UIE-LQG from `vsds synthesize` on the
 // committed default design, case 1 scenario): fault injection on the simulated rig, UDP against the
 // in-process rig, the CLI contract, and no allocation in the real step.
-#include <gtest/gtest.h>
+#include "runtime/bundled.h"
 
-#include <cmath>
-#include <fstream>
 #include <dirent.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 
 #include <chrono>
+#include <cmath>
+#include <fstream>
 #include <thread>
 
 #include "alloc_counter.h"
@@ -17,7 +18,6 @@
 #include "doubles.h"
 #include "dropping_proxy.h"
 #include "log_parse.h"
-#include "runtime/bundled.h"
 #include "runtime/run.h"
 #include "runtime/udp_rig.h"
 #include "testing/cli_runner.h"
@@ -297,15 +297,16 @@ TEST_F(Bundled, RealStepAllocatesNothing) {
     allocations = counter.count();
   }
   EXPECT_EQ(allocations, 0u);
-  EXPECT_EQ(safety.state(), SafetyState::kRunning) << FaultReasonName(safety.fault()) << " at " << safety.fault_time_s();
+  EXPECT_EQ(safety.state(), SafetyState::kRunning)
+      << FaultReasonName(safety.fault()) << " at " << safety.fault_time_s();
   log.Close({});
 }
 
 TEST_F(Bundled, CliRunWritesTheSummaryOfTheContract) {
   const std::string d = vsds::testing::MakeTempDir("cli_run");
-  const auto r = vsds::testing::RunVsds({"run", "--config", config_, "--scenario", Case1(),
-                                         "--duration", "1", "--log", d + "/run.csv",
-                                         "--summary", d + "/s.json"});
+  const auto r =
+      vsds::testing::RunVsds({"run", "--config", config_, "--scenario", Case1(), "--duration", "1",
+                              "--log", d + "/run.csv", "--summary", d + "/s.json"});
   ASSERT_EQ(r.exit_status, 0) << r.err;
   const Json s = ReadJsonFile(d + "/s.json");
   for (const char* key : {"deadline_misses", "step_time_ns", "tracking_rms",
@@ -325,14 +326,15 @@ TEST_F(Bundled, CliRunWritesTheSummaryOfTheContract) {
   EXPECT_GE(log.Col("u_plunge_v"), 0);
   EXPECT_GE(log.Col("force_n"), 0);
 
-  const auto bad = vsds::testing::RunVsds({"run", "--config", config_, "--scenario", Case1(),
-                                           "--rig", "tcp://x:1"});
+  const auto bad = vsds::testing::RunVsds(
+      {"run", "--config", config_, "--scenario", Case1(), "--rig", "tcp://x:1"});
   EXPECT_EQ(bad.exit_status, 2);
   EXPECT_NE(bad.err.find("--rig"), std::string::npos) << bad.err;
-  const auto bad_ctl = vsds::testing::RunVsds({"run", "--config", config_, "--scenario", Case1(),
-                                               "--controller", "pid"});
+  const auto bad_ctl = vsds::testing::RunVsds(
+      {"run", "--config", config_, "--scenario", Case1(), "--controller", "pid"});
   EXPECT_EQ(bad_ctl.exit_status, 2);
-  const auto missing = vsds::testing::RunVsds({"run", "--config", d + "/none.json", "--scenario", Case1()});
+  const auto missing =
+      vsds::testing::RunVsds({"run", "--config", d + "/none.json", "--scenario", Case1()});
   EXPECT_EQ(missing.exit_status, 2);
   EXPECT_NE(missing.err.find("none.json"), std::string::npos) << missing.err;
 }
@@ -343,8 +345,8 @@ TEST_F(Bundled, CliRunAgainstCliRigServer) {
   const std::string port_file = d + "/port";
   vsds::testing::CliResult server;
   std::thread t([&] {
-    server = vsds::testing::RunVsds({"rig-server", "--scenario", Case1(), "--port", "0",
-                                     "--port-file", port_file, "--once"});
+    server = vsds::testing::RunVsds(
+        {"rig-server", "--scenario", Case1(), "--port", "0", "--port-file", port_file, "--once"});
   });
   std::string port;
   for (int i = 0; i < 500 && port.empty(); ++i) {
@@ -356,9 +358,9 @@ TEST_F(Bundled, CliRunAgainstCliRigServer) {
     t.join();  // the server failed to start and exited
     FAIL() << "rig-server did not start: " << server.err;
   }
-  const auto r = vsds::testing::RunVsds({"run", "--config", config_, "--scenario", Case1(),
-                                         "--rig", "udp://127.0.0.1:" + port,
-                                         "--duration", "0.5", "--summary", d + "/s.json"});
+  const auto r = vsds::testing::RunVsds({"run", "--config", config_, "--scenario", Case1(), "--rig",
+                                         "udp://127.0.0.1:" + port, "--duration", "0.5",
+                                         "--summary", d + "/s.json"});
   t.join();
   ASSERT_EQ(r.exit_status, 0) << r.err;
   EXPECT_EQ(server.exit_status, 0) << server.err;

@@ -20,7 +20,7 @@ class ToyRig : public RigBackend {
   struct Params {
     double rate_hz = 10000;
     double mass[2] = {1.0, 0.01};
-    double drive_gain[2] = {10.0, 1.0};       // N/V, N m/V
+    double drive_gain[2] = {10.0, 1.0};  // N/V, N m/V
     double q0[2] = {0.01, 0.02};
     double m_per_count = 1e-6, rad_per_count = 1e-5;
   };
@@ -83,7 +83,8 @@ class ToyRig : public RigBackend {
 // Velocity by a first-order filtered difference of the encoder position.
 class DifferenceEstimator : public StateEstimator {
  public:
-  explicit DifferenceEstimator(double rate_hz, double tau_s = 0.002) : dt_(1 / rate_hz), tau_(tau_s) {}
+  explicit DifferenceEstimator(double rate_hz, double tau_s = 0.002)
+      : dt_(1 / rate_hz), tau_(tau_s) {}
   void Reset(const double q[2]) noexcept override {
     for (int i = 0; i < 2; ++i) {
       q_[i] = prev_[i] = q[i];

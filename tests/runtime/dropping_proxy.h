@@ -51,7 +51,8 @@ class DroppingProxy {
       if (poll(p, 2, 10) <= 0) continue;
       if (p[0].revents & POLLIN) {
         len = sizeof(client);
-        const ssize_t n = recvfrom(front_, buf, sizeof(buf), 0, reinterpret_cast<sockaddr*>(&client), &len);
+        const ssize_t n =
+            recvfrom(front_, buf, sizeof(buf), 0, reinterpret_cast<sockaddr*>(&client), &len);
         if (n > 0) send(back_, buf, size_t(n), 0);
       }
       if (p[1].revents & POLLIN) {

@@ -20,7 +20,9 @@ struct ParsedRunLog {
       if (columns[i] == name) return int(i);
     return -1;
   }
-  double At(size_t row, const std::string& name) const { return rows.at(row).at(size_t(Col(name))); }
+  double At(size_t row, const std::string& name) const {
+    return rows.at(row).at(size_t(Col(name)));
+  }
 };
 
 inline ParsedRunLog ParseRunLog(const std::string& path) {

@@ -92,8 +92,9 @@ TEST(RuntimeLoop, ToyAirfoilRidesTheVirtualSpringAsTheClosedFormSays) {
   EXPECT_EQ(r.fault, FaultReason::kNone);
   EXPECT_GE(r.stop_time_s, 1.0 - 1e-9);
   ASSERT_EQ(r.trace.size(), 10000u);
-  // The loop's only departures from the ideal spring are the one-sample actuation delay, the encoder
-  // quantization and the estimator's 2 ms velocity filter: 2 % of the initial amplitude covers them.
+  // The loop's only departures from the ideal spring are the one-sample actuation delay, the
+  // encoder quantization and the estimator's 2 ms velocity filter: 2 % of the initial amplitude
+  // covers them.
   constexpr double kTrackingTol = 0.02;
   const ToyRig::Params p;
   double worst = 0;

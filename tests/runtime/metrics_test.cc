@@ -15,7 +15,8 @@ constexpr double kPhaseTolDeg = 0.1;
 
 std::vector<double> Tone(double f, double phase, double amp, size_t n) {
   std::vector<double> x(n);
-  for (size_t i = 0; i < n; ++i) x[i] = amp * std::cos(2 * M_PI * f * double(i) / kRate + phase) + 0.3;
+  for (size_t i = 0; i < n; ++i)
+    x[i] = amp * std::cos(2 * M_PI * f * double(i) / kRate + phase) + 0.3;
   return x;
 }
 
@@ -35,7 +36,8 @@ TEST(Metrics, PhaseLagOfAShiftedForce) {
     x[i] = 0.01 * std::cos(w * t[i]);
     target[i] = k * x[i] - c * 0.01 * w * std::sin(w * t[i]);
     const double lead = std::atan2(c * w, k), amp = 0.01 * std::hypot(k, c * w);
-    measured[i] = amp * std::cos(w * t[i] + lead - 3 * M_PI / 180) + 0.05 * std::sin(2 * M_PI * 37 * t[i]);
+    measured[i] =
+        amp * std::cos(w * t[i] + lead - 3 * M_PI / 180) + 0.05 * std::sin(2 * M_PI * 37 * t[i]);
   }
   MetricsOptions o;
   o.skip_s = 0;

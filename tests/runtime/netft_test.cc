@@ -93,7 +93,7 @@ TEST(NetFtClient, DrainsToTheNewestRecordAndCountsLossAcrossWraparound) {
   usleep(20000);
   NetFtSample s;
   ASSERT_EQ(client.Poll(&s), ReadStatus::kNewSample);
-  EXPECT_EQ(s.rdt_sequence, 7u);       // the newest, not the oldest queued
+  EXPECT_EQ(s.rdt_sequence, 7u);  // the newest, not the oldest queued
   EXPECT_EQ(client.counters().records, 6u);
   EXPECT_EQ(client.counters().lost, 5u);  // one skipped before each of the 5
   EXPECT_EQ(client.counters().out_of_order, 0u);

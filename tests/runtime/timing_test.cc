@@ -8,7 +8,8 @@
 namespace vsds::runtime {
 namespace {
 
-// Histogram bins are 1 % wide: a percentile is within 1 % (plus one bin) of the exact order statistic.
+// Histogram bins are 1 % wide: a percentile is within 1 % (plus one bin) of the exact order
+// statistic.
 constexpr double kHistogramRelTol = 0.011;
 
 TEST(DurationHistogram, PercentilesMatchSortedSamples) {
@@ -83,7 +84,7 @@ TEST(PeriodicTimer, AbsoluteDeadlinesKeepTheAverageRate) {
 
 TEST(Realtime, SetUpNeverFailsAndExplainsWhatWasRefused) {
   RealtimeOptions o;
-  o.lock_memory = false;   // do not lock the test process's memory
+  o.lock_memory = false;  // do not lock the test process's memory
   o.fifo_priority = 0;
   o.cpu = 0;
   RealtimeSetupReport r;

@@ -56,8 +56,8 @@ TEST(UdpProtocol, DocumentedByteLayout) {
   EXPECT_EQ(std::memcmp(buf, "VSDR", 4), 0);
   EXPECT_EQ(buf[4], 1);  // version, little-endian u16
   EXPECT_EQ(buf[5], 0);
-  EXPECT_EQ(buf[6], 2);  // type COMMAND
-  EXPECT_EQ(buf[8], 24);  // payload bytes
+  EXPECT_EQ(buf[6], 2);      // type COMMAND
+  EXPECT_EQ(buf[8], 24);     // payload bytes
   EXPECT_EQ(buf[16], 0x0B);  // sequence, little-endian u64
   EXPECT_EQ(buf[17], 0x0A);
   EXPECT_EQ(buf[24 + 7], 0x3F);  // f64 1.0, little-endian: top byte last
@@ -75,7 +75,7 @@ TEST(UdpProtocol, MalformedDatagramsAreCountedByKind) {
   uint64_t seq;
   uint8_t bad[kMaxDatagramBytes + 8];
 
-  EXPECT_FALSE(ValidateDatagram(good, 10, &type, &seq, &c));  // shorter than a header
+  EXPECT_FALSE(ValidateDatagram(good, 10, &type, &seq, &c));     // shorter than a header
   EXPECT_FALSE(ValidateDatagram(good, n - 1, &type, &seq, &c));  // truncated
   std::memcpy(bad, good, n);
   bad[n] = 0;

@@ -14,9 +14,9 @@
 #include "doubles.h"
 #include "dropping_proxy.h"
 #include "log_parse.h"
+#include "runtime/loop.h"
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"
-#include "runtime/loop.h"
 
 namespace vsds::runtime {
 namespace {
@@ -108,11 +108,13 @@ struct EvilServer {
     uint8_t buf[256];
     pollfd p{fd, POLLIN, 0};
     if (poll(&p, 1, 2000) <= 0) return false;
-    const ssize_t n = recvfrom(fd, buf, sizeof(buf), 0, reinterpret_cast<sockaddr*>(&client), &client_len);
+    const ssize_t n =
+        recvfrom(fd, buf, sizeof(buf), 0, reinterpret_cast<sockaddr*>(&client), &client_len);
     udp::PacketCounters c;
     udp::PacketType t;
     uint64_t s;
-    if (!udp::ValidateDatagram(buf, size_t(n), &t, &s, &c) || t != udp::PacketType::kHello) return false;
+    if (!udp::ValidateDatagram(buf, size_t(n), &t, &s, &c) || t != udp::PacketType::kHello)
+      return false;
     udp::Hello h;
     udp::DecodeHello(buf, &h);
     nonce = h.client_nonce;
@@ -203,7 +205,8 @@ TEST(UdpRig, ServerRefusesAHelloWithAnotherRate) {
 // zero command within one period, and the log is complete.
 TEST(UdpRig, DroppedDatagramsBeyondTheWatchdogFaultStale) {
   ServedToyRig served;
-  testing::DroppingProxy proxy(served.server.port(), 500, 1000000);  // from the 500th answer on: all lost
+  testing::DroppingProxy proxy(served.server.port(), 500,
+                               1000000);  // from the 500th answer on: all lost
   UdpRigClientOptions co = ClientFor(proxy.port());
   co.read_timeout_s = 0.002;  // lock-step wait per period before declaring "no new sample"
   UdpRigClient client(co);

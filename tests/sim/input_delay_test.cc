@@ -116,9 +116,9 @@ TEST(RigInputDelay, DriveModelFromAModelFileWithItsDelay) {
         << e.what();
   }
   // Through the CLI: exit status 2 with the key named.
-  const auto r = testing::RunVsds({"chirp", "--rig", "sim", "--rig-params", dir + "/bad.json",
-                                   "--dof", "plunge", "--duration", "1", "--out",
-                                   dir + "/log.csv"});
+  const auto r =
+      testing::RunVsds({"chirp", "--rig", "sim", "--rig-params", dir + "/bad.json", "--dof",
+                        "plunge", "--duration", "1", "--out", dir + "/log.csv"});
   EXPECT_EQ(r.exit_status, 2) << r.err;
   EXPECT_NE(r.err.find("plunge.drive_model.input_delay_s"), std::string::npos) << r.err;
 }

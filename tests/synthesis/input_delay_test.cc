@@ -14,8 +14,8 @@
 
 #include "common/error.h"
 #include "common/json_io.h"
-#include "config/controller_config.h"
 #include "common/linear_systems.h"
+#include "config/controller_config.h"
 #include "control/dof_controller.h"
 #include "sim/chirp.h"
 #include "sim/rig.h"
@@ -107,7 +107,8 @@ TEST(SynthesizeInputDelay, DesignIncludesTheDelayStates) {
   EXPECT_EQ(s.discrete.Kx.cols(), 7);
   EXPECT_NE(s.FullReport().find("model input delay 0.37 ms"), std::string::npos);
   // Without a delay the design is unchanged: [x; u_prev].
-  const DofSynthesisSummary s0 = SynthesizeDof("plunge", DefaultPlunge().model, p.weights, Options());
+  const DofSynthesisSummary s0 =
+      SynthesizeDof("plunge", DefaultPlunge().model, p.weights, Options());
   EXPECT_EQ(s0.discrete.A.rows(), 3);
 }
 
@@ -138,9 +139,10 @@ TEST(SynthesizeInputDelay, DelayAwareDesignKeepsTheMarginsTheIgnorantOneLoses) {
   const Judged a = OnDelayedPlant(p.model, kTau, aware.discrete);
   const Judged i = OnDelayedPlant(p.model, kTau, ignorant.discrete);
   SCOPED_TRACE(aware.FullReport());
-  std::printf("1 ms: delay-aware rho %.6f PM %.1f deg GM %.1f dB tracking %.4f | ignorant rho %.6f "
-              "PM %.1f deg GM %.1f dB tracking %.4f\n",
-              a.rho, a.pm_deg, a.gm_db, a.tracking, i.rho, i.pm_deg, i.gm_db, i.tracking);
+  std::printf(
+      "1 ms: delay-aware rho %.6f PM %.1f deg GM %.1f dB tracking %.4f | ignorant rho %.6f "
+      "PM %.1f deg GM %.1f dB tracking %.4f\n",
+      a.rho, a.pm_deg, a.gm_db, a.tracking, i.rho, i.pm_deg, i.gm_db, i.tracking);
   EXPECT_TRUE(aware.solved);
   EXPECT_NEAR(a.rho, aware.spectral_radius, 1e-12);  // the summary's check is on the delayed plant
   EXPECT_LT(a.rho, 1.0);
@@ -167,9 +169,10 @@ TEST(SynthesizeInputDelay, WithTwoMillisecondsTheIgnorantDesignIsUnstable) {
   const DofSynthesisSummary ignorant = SynthesizeDof("plunge", p.model, p.weights, Options());
   const Judged a = OnDelayedPlant(p.model, kTau, aware.discrete);
   const Judged i = OnDelayedPlant(p.model, kTau, ignorant.discrete);
-  std::printf("2 ms: delay-aware rho %.6f PM %.1f deg GM %.1f dB tracking %.4f | ignorant rho %.6f "
-              "tracking %.4g\n",
-              a.rho, a.pm_deg, a.gm_db, a.tracking, i.rho, i.tracking);
+  std::printf(
+      "2 ms: delay-aware rho %.6f PM %.1f deg GM %.1f dB tracking %.4f | ignorant rho %.6f "
+      "tracking %.4g\n",
+      a.rho, a.pm_deg, a.gm_db, a.tracking, i.rho, i.tracking);
   EXPECT_LT(a.rho, 1.0);
   EXPECT_LT(a.tracking, 0.1);
   EXPECT_GT(i.rho, 1.0);
@@ -240,8 +243,10 @@ std::string WriteDelayedDesign(const std::string& dir, double delay_samples, boo
 // the flag the same models get one more delay state.
 TEST(SynthesizeInputDelay, ComputationDelayIdentifiedInTheModelIsNotCountedTwice) {
   const std::string dir = vsds::testing::MakeTempDir("synth_delay_flag");
-  const std::string free_dir = dir + "/free", flagged_dir = dir + "/flagged", plain_dir = dir + "/plain";
-  for (const std::string& d : {free_dir, flagged_dir, plain_dir}) std::filesystem::create_directories(d);
+  const std::string free_dir = dir + "/free", flagged_dir = dir + "/flagged",
+                    plain_dir = dir + "/plain";
+  for (const std::string& d : {free_dir, flagged_dir, plain_dir})
+    std::filesystem::create_directories(d);
   // 0.97 periods: what `vsds identify --input-delay auto` finds on the simulated rig's chirp.
   const std::string designs[3] = {WriteDelayedDesign(free_dir, 0.0, false),
                                   WriteDelayedDesign(flagged_dir, 0.97, true),
@@ -267,7 +272,8 @@ TEST(SynthesizeInputDelay, ComputationDelayIdentifiedInTheModelIsNotCountedTwice
 TEST(SynthesizeInputDelay, FlaggedDelayShorterThanTheComputationDelayIsExit2) {
   const std::string dir = vsds::testing::MakeTempDir("synth_delay_flag_bad");
   const std::string design = WriteDelayedDesign(dir, 0.3, true);
-  const auto r = vsds::testing::RunVsds({"synthesize", "--design", design, "--out", dir + "/c.json"});
+  const auto r =
+      vsds::testing::RunVsds({"synthesize", "--design", design, "--out", dir + "/c.json"});
   EXPECT_EQ(r.exit_status, 2) << r.err;
   EXPECT_NE(r.err.find("model_delay_includes_computation_delay"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("design.json"), std::string::npos) << r.err;

@@ -90,7 +90,8 @@ class CarexBoundary : public ::testing::TestWithParam<BoundaryCase> {};
 
 TEST_P(CarexBoundary, SolvedToSlicotAccuracyOrBetter) {
   const BoundaryCase& c = GetParam();
-  const std::string path = vsds::testing::SourceDir() + "/tests/synthesis/reference/" + c.file + ".json";
+  const std::string path =
+      vsds::testing::SourceDir() + "/tests/synthesis/reference/" + c.file + ".json";
   Json storage;
   const JsonReader r = JsonReader::FromFile(path, &storage);
   const MatrixXd exact = r.GetMatrix("X_exact");
@@ -98,7 +99,8 @@ TEST_P(CarexBoundary, SolvedToSlicotAccuracyOrBetter) {
   const RiccatiSummary s = SolveCare(p);
   ASSERT_TRUE(s.solved);
   const double rel = (s.X - exact).norm() / exact.norm();
-  EXPECT_LE(rel, c.tolerance) << c.file << " (SLICOT " << c.slicot_rel_err << ")\n" << s.FullReport();
+  EXPECT_LE(rel, c.tolerance) << c.file << " (SLICOT " << c.slicot_rel_err << ")\n"
+                              << s.FullReport();
   EXPECT_GT(s.stability_margin, 0.0);
   EXPECT_LE(s.relative_residual, kRandomRelResidual) << s.FullReport();
   // The CLI solves the same file (exit 0), no precondition refuses it.
@@ -107,7 +109,9 @@ TEST_P(CarexBoundary, SolvedToSlicotAccuracyOrBetter) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Carex, CarexBoundary, ::testing::ValuesIn(kBoundaryCases),
-                         [](const ::testing::TestParamInfo<BoundaryCase>& i) { return std::string(i.param.file); });
+                         [](const ::testing::TestParamInfo<BoundaryCase>& i) {
+                           return std::string(i.param.file);
+                         });
 
 // Random stabilizable, detectable problems with a cross term: W = [Q S; Sᵀ R] = MᵀM + εI ⪰ 0.
 RiccatiProblem RandomProblem(int n, int m, std::mt19937* rng, bool discrete) {
@@ -301,7 +305,8 @@ TEST(Preconditions, PsdWeightsWhenRequired) {
   o.require_psd_weights = true;
   RiccatiProblem p = Simple();
   p.S = (MatrixXd(2, 1) << 2.0, 0.0).finished();  // Q − S R⁻¹ Sᵀ has −3 at (0, 0)
-  ExpectMessage<InputError>([&] { SolveCare(p, o); }, "Q - S R^-1 S^T is not positive semidefinite");
+  ExpectMessage<InputError>([&] { SolveCare(p, o); },
+                            "Q - S R^-1 S^T is not positive semidefinite");
   RiccatiProblem g;
   g.A = p.A;
   g.G = MatrixXd::Identity(2, 2);
@@ -383,7 +388,8 @@ TEST(Existence, PbhTestsAreScaleInvariant) {
     RiccatiOptions o;
     o.require_detectable = true;  // also the opt-in test must see Q = 1e-12·I as full rank
     const RiccatiSummary s = SolveCare(q, o);
-    EXPECT_LE((s.X / c - ref.X).norm() / ref.X.norm(), 1e-13) << "c=" << c << "\n" << s.FullReport();
+    EXPECT_LE((s.X / c - ref.X).norm() / ref.X.norm(), 1e-13) << "c=" << c << "\n"
+                                                              << s.FullReport();
     RiccatiProblem b = p;
     b.B *= c;
     b.R *= c * c;  // same G = B R⁻¹ Bᵀ, same X
@@ -445,7 +451,8 @@ TEST(ProblemJson, RejectsAmbiguousAndMissingKeys) {
 
 TEST(RiccatiCli, SolvesAFileAndPrintsJson) {
   const auto r = vsds::testing::RunVsds(
-      {"riccati", "--problem", vsds::testing::SourceDir() + "/data/riccati/darex_1_1.json", "--discrete"});
+      {"riccati", "--problem", vsds::testing::SourceDir() + "/data/riccati/darex_1_1.json",
+       "--discrete"});
   ASSERT_EQ(r.exit_status, 0) << r.err;
   const Json j = Json::parse(r.out);
   for (const char* k : {"X", "K", "residual_norm", "relative_residual", "closed_loop_poles",
@@ -462,8 +469,9 @@ TEST(RiccatiCli, BadInputIsExit2AndNoSolutionIsExit1) {
   auto r = vsds::testing::RunVsds({"riccati", "--problem", dir + "/bad.json"});
   EXPECT_EQ(r.exit_status, 2);
   EXPECT_NE(r.err.find("key 'Q'"), std::string::npos) << r.err;
-  vsds::testing::WriteTextFile(dir + "/unstab.json",
-                               R"({"A": [[1, 0], [0, -1]], "B": [[0], [1]], "R": [[1]], "Q": [[1, 0], [0, 1]]})");
+  vsds::testing::WriteTextFile(
+      dir + "/unstab.json",
+      R"({"A": [[1, 0], [0, -1]], "B": [[0], [1]], "R": [[1]], "Q": [[1, 0], [0, 1]]})");
   r = vsds::testing::RunVsds({"riccati", "--problem", dir + "/unstab.json"});
   EXPECT_EQ(r.exit_status, 1);
   EXPECT_NE(r.err.find("not stabilizable"), std::string::npos) << r.err;
@@ -474,20 +482,24 @@ TEST(RiccatiCli, BadInputIsExit2AndNoSolutionIsExit1) {
 TEST(RiccatiCli, BoundaryModeIsExit1) {
   const std::string dir = vsds::testing::MakeTempDir("riccati_cli_boundary");
   // Undamped oscillator ±i, both states weighted by nothing: Q = 0.
-  vsds::testing::WriteTextFile(dir + "/axis.json",
-                               R"({"A": [[0, 1], [-1, 0]], "B": [[0], [1]], "R": [[1]], "Q": [[0, 0], [0, 0]]})");
+  vsds::testing::WriteTextFile(
+      dir + "/axis.json",
+      R"({"A": [[0, 1], [-1, 0]], "B": [[0], [1]], "R": [[1]], "Q": [[0, 0], [0, 0]]})");
   const auto r = vsds::testing::RunVsds({"riccati", "--problem", dir + "/axis.json"});
   EXPECT_EQ(r.exit_status, 1);
   EXPECT_NE(r.err.find("unobservable mode on the imaginary axis"), std::string::npos) << r.err;
   // --require-detectable: the opt-in check refuses an undetectable but solvable problem.
-  vsds::testing::WriteTextFile(dir + "/undet.json",
-                               R"({"A": [[1, 0], [0, -1]], "B": [[1, 0], [0, 1]], "R": [[1, 0], [0, 1]], "Q": [[0, 0], [0, 1]]})");
+  vsds::testing::WriteTextFile(
+      dir + "/undet.json",
+      R"({"A": [[1, 0], [0, -1]], "B": [[1, 0], [0, 1]], "R": [[1, 0], [0, 1]], "Q": [[0, 0], [0, 1]]})");
   EXPECT_EQ(vsds::testing::RunVsds({"riccati", "--problem", dir + "/undet.json"}).exit_status, 0);
-  const auto rd = vsds::testing::RunVsds({"riccati", "--problem", dir + "/undet.json", "--require-detectable"});
+  const auto rd =
+      vsds::testing::RunVsds({"riccati", "--problem", dir + "/undet.json", "--require-detectable"});
   EXPECT_EQ(rd.exit_status, 1);
   EXPECT_NE(rd.err.find("(Q, A) is not detectable"), std::string::npos) << rd.err;
   // The same with an indefinite Q that only the pencil can judge (A = 0, Q = −1): exit 1 too.
-  vsds::testing::WriteTextFile(dir + "/pencil.json", R"({"A": [[0]], "B": [[1]], "R": [[1]], "Q": [[-1]]})");
+  vsds::testing::WriteTextFile(dir + "/pencil.json",
+                               R"({"A": [[0]], "B": [[1]], "R": [[1]], "Q": [[-1]]})");
   const auto rp = vsds::testing::RunVsds({"riccati", "--problem", dir + "/pencil.json"});
   EXPECT_EQ(rp.exit_status, 1);
   EXPECT_NE(rp.err.find("eigenvalue on the imaginary axis"), std::string::npos) << rp.err;

@@ -31,7 +31,8 @@ struct Case {
 };
 
 std::vector<Case> LoadCases() {
-  const Json j = ReadJsonFile(vsds::testing::SourceDir() + "/tests/synthesis/reference/gains_reference.json");
+  const Json j =
+      ReadJsonFile(vsds::testing::SourceDir() + "/tests/synthesis/reference/gains_reference.json");
   std::vector<Case> out;
   for (const Json& c : j.at("cases")) {
     Case k;
@@ -61,7 +62,8 @@ void ExpectClose(const MatrixXd& ours, const Json& ref, const std::string& what)
   const MatrixXd r = MatrixFromJson(ref, what);
   ASSERT_EQ(ours.rows(), r.rows()) << what;
   ASSERT_EQ(ours.cols(), r.cols()) << what;
-  EXPECT_LE((ours - r).norm(), kGainRelTol * r.norm()) << what << "\nours " << ours << "\nref  " << r;
+  EXPECT_LE((ours - r).norm(), kGainRelTol * r.norm())
+      << what << "\nours " << ours << "\nref  " << r;
 }
 
 TEST(Gains, ContinuousMatchScipyReference) {
@@ -110,7 +112,8 @@ TEST(Gains, FeedforwardGivesUnitDcGain) {
   for (const Case& c : LoadCases()) {
     if (c.model.num_inputs() != 1) continue;
     const config::GainSet g = ContinuousGains(c.model, c.w, {}, nullptr);
-    const double dc = (c.model.C * (c.model.B * g.Kx - c.model.A).inverse() * c.model.B)(0, 0) * g.Kr(0, 0);
+    const double dc =
+        (c.model.C * (c.model.B * g.Kx - c.model.A).inverse() * c.model.B)(0, 0) * g.Kr(0, 0);
     EXPECT_NEAR(dc, 1.0, 1e-12) << c.name;
     const LoopReport lc = AnalyzeLoop(c.model, g, false, true, 50);
     EXPECT_NEAR(lc.dc_gain, 1.0, 1e-9) << c.name;
@@ -144,7 +147,8 @@ TEST(Gains, RejectsBadModelsAndWeights) {
     ContinuousGains(c.model, w, {}, nullptr);
     ADD_FAILURE();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("kalman.process_noise must be 2x2"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("kalman.process_noise must be 2x2"), std::string::npos)
+        << e.what();
   }
   w = c.w;
   w.filter_time_constant_s = 0.0;
@@ -227,37 +231,55 @@ TEST(SynthesizeCli, BadDesignIsExit2UnstableIsExit1) {
   const std::string dir = vsds::testing::MakeTempDir("synth_cli_bad");
   const std::string models = vsds::testing::SourceDir() + "/data/models/";
   const std::string dof =
-      R"("model": ")" + models + R"(plunge.json", "lqi": {"output_weight": 0.1, "integral_weight": 10, "input_weight": 1},
+      R"("model": ")" + models +
+      R"(plunge.json", "lqi": {"output_weight": 0.1, "integral_weight": 10, "input_weight": 1},
       "kalman": {"process_noise": 100, "measurement_noise": 1},
       "uie": {"state_weight": 1e5, "output_weight": 1, "filter_time_constant_s": 0.01})";
-  vsds::testing::WriteTextFile(dir + "/nolqi.json", R"({"format": "vsds.design/1", "rate_hz": 10000,
-      "dofs": {"plunge": {"model": ")" + models + R"(plunge.json"}}, "meso": {"p1": 90, "p2": 20000, "p3": 80000}})");
-  auto r = vsds::testing::RunVsds({"synthesize", "--design", dir + "/nolqi.json", "--out", dir + "/c.json"});
+  vsds::testing::WriteTextFile(
+      dir + "/nolqi.json", R"({"format": "vsds.design/1", "rate_hz": 10000,
+      "dofs": {"plunge": {"model": ")" +
+                               models +
+                               R"(plunge.json"}}, "meso": {"p1": 90, "p2": 20000, "p3": 80000}})");
+  auto r = vsds::testing::RunVsds(
+      {"synthesize", "--design", dir + "/nolqi.json", "--out", dir + "/c.json"});
   EXPECT_EQ(r.exit_status, 2);
   EXPECT_NE(r.err.find("key 'dofs.plunge.lqi'"), std::string::npos) << r.err;
-  vsds::testing::WriteTextFile(dir + "/slow.json", R"({"format": "vsds.design/1", "rate_hz": 500, "discretization": "zoh",
-      "dofs": {"plunge": {)" + dof + R"(}}, "meso": {"p1": 90, "p2": 20000, "p3": 80000}})");
-  r = vsds::testing::RunVsds({"synthesize", "--design", dir + "/slow.json", "--out", dir + "/c.json"});
+  vsds::testing::WriteTextFile(
+      dir + "/slow.json", R"({"format": "vsds.design/1", "rate_hz": 500, "discretization": "zoh",
+      "dofs": {"plunge": {)" + dof +
+                              R"(}}, "meso": {"p1": 90, "p2": 20000, "p3": 80000}})");
+  r = vsds::testing::RunVsds(
+      {"synthesize", "--design", dir + "/slow.json", "--out", dir + "/c.json"});
   EXPECT_EQ(r.exit_status, 1);
   EXPECT_NE(r.err.find("lowest stable rate"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(dir + "/c.json"));
   // The same through the overrides of the command line.
-  r = vsds::testing::RunVsds({"synthesize", "--design", vsds::testing::SourceDir() + "/data/designs/default.json",
-                              "--rate-hz", "500", "--discretization", "zoh", "--out", dir + "/c.json"});
+  r = vsds::testing::RunVsds(
+      {"synthesize", "--design", vsds::testing::SourceDir() + "/data/designs/default.json",
+       "--rate-hz", "500", "--discretization", "zoh", "--out", dir + "/c.json"});
   EXPECT_EQ(r.exit_status, 1);
   EXPECT_NE(r.err.find("at 500 Hz"), std::string::npos) << r.err;
-  r = vsds::testing::RunVsds({"synthesize", "--design", vsds::testing::SourceDir() + "/data/designs/default.json",
+  r = vsds::testing::RunVsds({"synthesize", "--design",
+                              vsds::testing::SourceDir() + "/data/designs/default.json",
                               "--discretization", "euler", "--out", dir + "/c.json"});
   EXPECT_EQ(r.exit_status, 2);
   // MESO file with the wrong rate, and a good one.
-  vsds::testing::WriteTextFile(dir + "/meso.json", R"({"format": "vsds.meso/1", "p1": 80, "p2": 15000, "p3": 60000, "rate_hz": 5000, "metrics": {}})");
-  vsds::testing::WriteTextFile(dir + "/mesofile.json", R"({"format": "vsds.design/1", "rate_hz": 10000,
-      "dofs": {"plunge": {)" + dof + R"(}}, "meso": {"file": "meso.json"}})");
-  r = vsds::testing::RunVsds({"synthesize", "--design", dir + "/mesofile.json", "--out", dir + "/c.json"});
+  vsds::testing::WriteTextFile(
+      dir + "/meso.json",
+      R"({"format": "vsds.meso/1", "p1": 80, "p2": 15000, "p3": 60000, "rate_hz": 5000, "metrics": {}})");
+  vsds::testing::WriteTextFile(dir + "/mesofile.json",
+                               R"({"format": "vsds.design/1", "rate_hz": 10000,
+      "dofs": {"plunge": {)" + dof +
+                                   R"(}}, "meso": {"file": "meso.json"}})");
+  r = vsds::testing::RunVsds(
+      {"synthesize", "--design", dir + "/mesofile.json", "--out", dir + "/c.json"});
   EXPECT_EQ(r.exit_status, 2);
   EXPECT_NE(r.err.find("tuned at rate_hz"), std::string::npos) << r.err;
-  vsds::testing::WriteTextFile(dir + "/meso.json", R"({"format": "vsds.meso/1", "p1": 80, "p2": 15000, "p3": 60000, "rate_hz": 10000, "metrics": {"rms": 1}})");
-  r = vsds::testing::RunVsds({"synthesize", "--design", dir + "/mesofile.json", "--out", dir + "/c.json"});
+  vsds::testing::WriteTextFile(
+      dir + "/meso.json",
+      R"({"format": "vsds.meso/1", "p1": 80, "p2": 15000, "p3": 60000, "rate_hz": 10000, "metrics": {"rms": 1}})");
+  r = vsds::testing::RunVsds(
+      {"synthesize", "--design", dir + "/mesofile.json", "--out", dir + "/c.json"});
   ASSERT_EQ(r.exit_status, 0) << r.err;
   const config::ControllerConfig c = config::LoadControllerConfig(dir + "/c.json");
   EXPECT_EQ(c.meso_p1, 80.0);

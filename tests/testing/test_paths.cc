@@ -33,9 +33,9 @@ std::string MakeTempDir(const std::string& tag) {
   for (char& c : name) {
     if (c == '/') c = '_';
   }
-  const std::filesystem::path dir = std::filesystem::path(VSDS_TEST_TMP_DIR) /
-                                    (name + "_" + std::to_string(::getpid()) + "_" +
-                                     std::to_string(counter++));
+  const std::filesystem::path dir =
+      std::filesystem::path(VSDS_TEST_TMP_DIR) /
+      (name + "_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir.string();

@@ -1,6 +1,7 @@
 #pragma once
-// Locations the tests need. The shared reference material (../shared next to the checkout) is absent
-// in a user's clone: tests that need it call VSDS_REQUIRE_SHARED(), which skips with a message.
+// Locations the tests need. The shared reference material (../shared next to the checkout) is
+// absent in a user's clone: tests that need it call VSDS_REQUIRE_SHARED(), which skips with a
+// message.
 #include <string>
 
 namespace vsds::testing {

@@ -4,7 +4,8 @@
 //
 // Reads one JSON request on stdin, prints one JSON object on stdout:
 //   {"op":"riccati","problem":FILE,"discrete":bool,"budget_s":S}
-//       -> {"time_s": median, "time_min_s", "repeats"}  of SolveCare/SolveDare on the parsed problem
+//       -> {"time_s": median, "time_min_s", "repeats"}  of SolveCare/SolveDare on the parsed
+//       problem
 //   {"op":"step","config":CONTROLLER.json,"law":LAW.json,"steps":N,"repeats":R}
 //       -> {"time_per_step_s", "time_per_step_min_s", "steps", "repeats", "checksum"}
 //       one period = DiscreteMeso::Step + the virtual spring-damper references + two
@@ -91,7 +92,8 @@ vsds::Json TimeIdentify(const vsds::Json& req) {
   }
   id::IdentifyOptions o;
   o.order = req.at("order").get<int>();
-  o.time_domain = req.value("discrete", false) ? vsds::TimeDomain::kDiscrete : vsds::TimeDomain::kContinuous;
+  o.time_domain =
+      req.value("discrete", false) ? vsds::TimeDomain::kDiscrete : vsds::TimeDomain::kContinuous;
   o.subspace.block_rows = req.value("block_rows", 0);
   o.fit_d = req.value("fit_d", false);
   o.allow_unstable = req.value("allow_unstable", false);
@@ -134,7 +136,8 @@ vsds::Json TimeStep(const vsds::Json& req) {
       vsds::config::LoadControllerConfig(req.at("config").get<std::string>());
   // The reference laws and limits as the peers use them (run_peers.py writes both from the config).
   vsds::Json law_storage;
-  const vsds::JsonReader law = vsds::JsonReader::FromFile(req.at("law").get<std::string>(), &law_storage);
+  const vsds::JsonReader law =
+      vsds::JsonReader::FromFile(req.at("law").get<std::string>(), &law_storage);
   const double rate_hz = cfg.rate_hz;
   const double T = 1.0 / rate_hz;
   const char* names[2] = {"plunge", "pitch"};
@@ -179,7 +182,8 @@ vsds::Json TimeStep(const vsds::Json& req) {
       for (int k = 0; k < 2; ++k) {
         const DofLaw& l = laws[k];
         double kq = 0.0;  // Horner: k(q) = Σ k_i q^i
-        for (auto it = l.stiffness_poly.rbegin(); it != l.stiffness_poly.rend(); ++it) kq = kq * qh[k] + *it;
+        for (auto it = l.stiffness_poly.rbegin(); it != l.stiffness_poly.rend(); ++it)
+          kq = kq * qh[k] + *it;
         const double r = l.sign * (l.damping * vh[k] + kq * qh[k]);
         double u = ctl[k].Step(r, f[i][k]);
         u = u_prev[k] + std::clamp(u - u_prev[k], -l.slew_v, l.slew_v);
@@ -204,7 +208,8 @@ vsds::Json TimeStep(const vsds::Json& req) {
 
 int main() {
   try {
-    const std::string text((std::istreambuf_iterator<char>(std::cin)), std::istreambuf_iterator<char>());
+    const std::string text((std::istreambuf_iterator<char>(std::cin)),
+                           std::istreambuf_iterator<char>());
     const vsds::Json req = vsds::Json::parse(text);
     const std::string op = req.at("op").get<std::string>();
     vsds::Json out;
