@@ -1,14 +1,12 @@
 // vsds rig-server: serve the simulated rig over the vsds UDP rig protocol (loopback by default).
-// Built with the runtime bundle (VSDS_RUNTIME_BUNDLE: sim, observer, control stages present).
-#if defined(VSDS_RUNTIME_BUNDLE)
 #include <csignal>
 #include <cstdio>
 #include <memory>
 
 #include "apps/vsds/commands.h"
+#include "bundle/sim_backend.h"
 #include "common/atomic_file.h"
 #include "common/error.h"
-#include "runtime/bundled.h"
 #include "runtime/udp_rig.h"
 #include "sim/rig.h"
 #include "sim/scenario.h"
@@ -56,7 +54,7 @@ void AddRigServerCommand(CLI::App& app, const char* name, const char* purpose) {
     sim::RigOptions ro;
     ro.rate_hz = a->rate_hz;
     ro.seed = a->seed;
-    runtime::SimRigBackend rig(params, scenario, ro);
+    bundle::SimRigBackend rig(params, scenario, ro);
     runtime::RigServerOptions so;
     so.bind_host = a->bind;
     so.port = a->port;
@@ -86,4 +84,3 @@ const CommandRegistration kRegistration{"rig-server", &AddRigServerCommand};
 
 }  // namespace
 }  // namespace vsds::cli
-#endif  // VSDS_RUNTIME_BUNDLE

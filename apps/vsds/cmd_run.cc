@@ -1,13 +1,12 @@
-// vsds run: execute a controller config on the rig (sim, ideal springs, or a UDP rig server).
-// Built with the runtime bundle (VSDS_RUNTIME_BUNDLE: sim, observer, control stages present).
-#if defined(VSDS_RUNTIME_BUNDLE)
+// vsds run: execute a controller config on a rig backend of the registry (bundle/backends.h).
 #include <csignal>
 #include <cstdio>
 #include <memory>
 
 #include "apps/vsds/commands.h"
+#include "bundle/backends.h"
+#include "bundle/run.h"
 #include "common/error.h"
-#include "runtime/run.h"
 
 namespace vsds::cli {
 namespace {
@@ -16,21 +15,35 @@ std::atomic<bool> g_stop_request{false};
 
 extern "C" void OnStopSignal(int) { g_stop_request.store(true); }  // async-signal-safe
 
+// --rig SPEC: any backend the registry knows (the check and the help both read it).
+CLI::Validator RigCheck() {
+  return CLI::Validator([](std::string& spec) { return bundle::RunBackends().Check(spec); },
+                        bundle::RunBackends().UsageList(), "RIG");
+}
+
 void AddRunCommand(CLI::App& app, const char* name, const char* purpose) {
-  auto options = std::make_shared<runtime::RunOptions>();
+  auto options = std::make_shared<bundle::RunOptions>();
   CLI::App* sub = app.add_subcommand(name, purpose);
   sub->add_option("--config", options->config_path, "Controller config (vsds.controller/1)")
       ->required();
   sub->add_option("--scenario", options->scenario_path,
                   "Scenario (vsds.scenario/1): airfoil, virtual laws, initial state")
       ->required();
-  sub->add_option("--rig", options->rig,
-                  "sim | ideal | udp://HOST:PORT | comedi:CONFIG.json (vsds.comedi/1)")
+  sub->add_option("--rig", options->rig, "Rig backend:\n" + bundle::RunBackends().HelpText())
+      ->check(RigCheck())
       ->capture_default_str();
   sub->add_option(
       "--rig-params", options->rig_params_path,
       "Simulated rig parameters (vsds.rig/1); default: the committed data/rig/default.json");
-  sub->add_option("--controller", options->controller, "uie-lqg | lqg")->capture_default_str();
+  // --controller NAME, checked and parsed by the enum's own name/parse pair.
+  sub->add_option_function<std::string>(
+         "--controller",
+         [options](const std::string& name) {
+           control::StringToControllerKind(name, &options->controller);
+         },
+         "uie-lqg (LQG + unknown-input estimator) | lqg (standard LQG, d_e = 0)")
+      ->check(CLI::IsMember(control::ControllerKindNames()))
+      ->default_str(control::ToString(options->controller));
   sub->add_option("--duration", options->duration_s, "Running time in s (then a ramped stop)")
       ->capture_default_str();
   sub->add_flag("--realtime", options->realtime,
@@ -64,7 +77,7 @@ void AddRunCommand(CLI::App& app, const char* name, const char* purpose) {
     sigaction(SIGINT, &sa, nullptr);
     sigaction(SIGTERM, &sa, nullptr);
     options->stop_request = &g_stop_request;
-    const runtime::RunReport report = runtime::ExecuteRun(*options);
+    const bundle::RunReport report = bundle::ExecuteRun(*options);
     for (const std::string& w : report.warnings)
       std::fprintf(stderr, "vsds run: warning: %s\n", w.c_str());
     std::printf("%s\n", report.BriefReport().c_str());
@@ -80,4 +93,3 @@ const CommandRegistration kRegistration{"run", &AddRunCommand};
 
 }  // namespace
 }  // namespace vsds::cli
-#endif  // VSDS_RUNTIME_BUNDLE

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "common/concepts_json.h"
 #include "common/error.h"
 #include "common/hash.h"
 
@@ -23,42 +24,13 @@ void RequireShape(const JsonReader& r, const std::string& key, const Eigen::Matr
   }
 }
 
-Json LimitsToJson(const Limits& l) {
-  return Json{{"voltage_max_v", l.voltage_max_v},
-              {"slew_v_per_s", l.slew_v_per_s},
-              {"position_min", l.position_min},
-              {"position_max", l.position_max},
-              {"force_max", l.force_max}};
+Json LawToJson(const std::optional<VirtualLaw>& law) {
+  return law ? VirtualLawToJson(*law) : Json(nullptr);
 }
 
-Limits LimitsFromJson(const JsonReader& r) {
-  Limits l;
-  l.voltage_max_v = r.GetPositiveDouble("voltage_max_v");
-  l.slew_v_per_s = r.GetPositiveDouble("slew_v_per_s");
-  l.position_min = r.GetDouble("position_min");
-  l.position_max = r.GetDouble("position_max");
-  if (!(l.position_min < l.position_max)) {
-    r.Fail("position_max", "expected position_max > position_min");
-  }
-  l.force_max = r.GetPositiveDouble("force_max");
-  return l;
-}
-
-Json LawToJson(const VirtualLaw& law) {
-  if (!law.given) return nullptr;
-  return Json{{"stiffness_poly", law.stiffness_poly}, {"damping", law.damping}};
-}
-
-VirtualLaw LawFromJson(const JsonReader& parent, const std::string& key) {
-  VirtualLaw law;
-  if (!parent.Has(key) || parent.Raw().at(key).is_null()) return law;
-  const JsonReader r = parent.Child(key);
-  const Eigen::VectorXd k = r.GetVector("stiffness_poly");
-  if (k.size() == 0) r.Fail("stiffness_poly", "expected at least one coefficient");
-  law.stiffness_poly.assign(k.data(), k.data() + k.size());
-  law.damping = r.GetDouble("damping");
-  law.given = true;
-  return law;
+std::optional<VirtualLaw> LawFromJson(const JsonReader& parent, const std::string& key) {
+  if (!parent.Has(key) || parent.Raw().at(key).is_null()) return std::nullopt;
+  return ReadVirtualLaw(parent.Child(key));
 }
 
 Json DofToJson(const DofConfig& d) {
@@ -95,7 +67,7 @@ DofConfig DofFromJson(const JsonReader& r, const std::string& name) {
   if (!(d.discrete.sample_time_s > 0.0)) {
     r.Fail("discrete.sample_time_s", "expected a positive sample time for the discrete gain set");
   }
-  d.limits = LimitsFromJson(r.Child("limits"));
+  d.limits = ReadLimits(r.Child("limits"));
   d.law = LawFromJson(r, "virtual");
   if (!r.Raw().contains("closed_loop_poles") || !r.Raw().at("closed_loop_poles").is_object()) {
     r.Fail("closed_loop_poles", "expected an object {\"continuous\": ..., \"sampled\": ...}");
@@ -179,9 +151,7 @@ Json ControllerConfigToJson(const ControllerConfig& c) {
   }
   j["dofs"] = dofs;
   Json meso = j.contains("meso") && j["meso"].is_object() ? j["meso"] : Json::object();
-  meso["p1"] = c.meso_p1;
-  meso["p2"] = c.meso_p2;
-  meso["p3"] = c.meso_p3;
+  WriteMesoGains(c.meso, &meso);
   meso["discrete"] = c.meso_discrete;
   j["meso"] = meso;
   j["content_hash"] = JsonContentHash(j, "content_hash");
@@ -221,9 +191,7 @@ ControllerConfig ControllerConfigFromJson(const Json& j, const std::string& sour
   }
   if (c.dofs.empty()) r.Fail("dofs", "expected at least one DOF");
   const JsonReader meso = r.Child("meso");
-  c.meso_p1 = meso.GetPositiveDouble("p1");
-  c.meso_p2 = meso.GetPositiveDouble("p2");
-  c.meso_p3 = meso.GetPositiveDouble("p3");
+  c.meso = ReadMesoGains(meso);
   c.meso_discrete = meso.Child("discrete").Raw();
   c.raw = j;
   return c;

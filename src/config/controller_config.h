@@ -17,45 +17,25 @@
 //   ẑ ← A ẑ + B u_c + L e;   x_w ← x_w + Ts (r − y);   x_f ← A_f x_f + B_f d̂_e
 #include <Eigen/Dense>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "common/json_io.h"
+#include "common/limits.h"
+#include "common/meso_gains.h"
+#include "common/virtual_law.h"
+#include "config/gain_set.h"
 
 namespace vsds::config {
-
-struct GainSet {
-  // Plant the gains were designed on: continuous, or (discrete set) the model the discrete
-  // controller's observer runs (see the header comment).
-  Eigen::MatrixXd A, B, C, D;
-  Eigen::MatrixXd Kx, Kw, Kr, L, Kd;
-  // G_f(s) = C_f (sI − A_f)⁻¹ B_f (continuous) or its discretization (discrete set).
-  Eigen::MatrixXd Af, Bf, Cf;
-  // 0 for the continuous set; 1/rate_hz for the discrete set.
-  double sample_time_s = 0.0;
-};
-
-struct Limits {
-  double voltage_max_v = 10.0;  // |u| clamp applied by the runtime
-  double slew_v_per_s = 1e5;    // |du/dt| clamp
-  double position_min = -1.0;   // m (plunge) or rad (pitch): safe-stop envelope
-  double position_max = 1.0;
-  double force_max = 1e3;  // |force_n| or |torque_nm| envelope: safe stop beyond it
-};
-
-struct VirtualLaw {
-  std::vector<double> stiffness_poly;  // k(q) = Σ k_i q^i; restoring force k(q)·q
-  double damping = 0.0;                // c in F = c q̇ + k(q) q
-  bool given = false;                  // false: the scenario supplies the law at run time
-};
 
 struct DofConfig {
   std::string name;
   GainSet continuous, discrete;
   std::string discretization_method;  // "dare" (default), "zoh" or "tustin"
   std::string model_path, model_hash;
-  Limits limits;
-  VirtualLaw law;
+  Limits limits;                  // what the runtime enforces (common/limits.h)
+  std::optional<VirtualLaw> law;  // none: the scenario supplies the law at run time
   // {"continuous": [[re, im]...], "sampled": [[re, im]...]}: continuous closed loop (plant +
   // continuous controller) and sampled-data loop (ZOH plant + delay + discrete controller).
   Json closed_loop_poles = Json::object();
@@ -66,7 +46,7 @@ struct DofConfig {
 struct ControllerConfig {
   double rate_hz = 0.0;
   std::map<std::string, DofConfig> dofs;  // keys "plunge", "pitch"
-  double meso_p1 = 0.0, meso_p2 = 0.0, meso_p3 = 0.0;
+  MesoGains meso;
   // {"rate_hz", "sample_time_s", "p1", "p2", "p3", "source", ...}; the observer's discretized
   // form is added by the observer stage.
   Json meso_discrete = Json::object();

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "common/error.h"
+#include "config/controller_config.h"
 
 namespace vsds::control {
 

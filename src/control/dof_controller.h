@@ -10,7 +10,11 @@
 // non-SISO gain set. Reset/Step/accessors: real-time safe (no allocation, no exception, no I/O).
 #include <Eigen/Dense>
 
-#include "config/controller_config.h"
+#include "config/gain_set.h"
+
+namespace vsds::config {
+struct DofConfig;  // config/controller_config.h (not included: it carries JSON)
+}  // namespace vsds::config
 
 namespace vsds::control {
 

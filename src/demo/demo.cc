@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "analysis/flutter.h"
+#include "bundle/run.h"
 #include "common/atomic_file.h"
 #include "common/error.h"
 #include "common/linear_systems.h"
@@ -29,7 +30,6 @@
 #include "observer_tuning/evaluation.h"
 #include "observer_tuning/motions.h"
 #include "observer_tuning/tuner.h"
-#include "runtime/run.h"
 #include "sim/chirp.h"
 #include "sim/rig.h"
 #include "sim/scenario.h"
@@ -535,23 +535,26 @@ DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::st
                {"airspeed_mps", scenario.airspeed_mps},
                {"file", "data/scenarios/" + std::string(case_name) + ".json"}};
     for (const char* ctrl : {"ideal", kControllers[0], kControllers[1]}) {
-      runtime::RunOptions ro;
+      bundle::RunOptions ro;
       ro.config_path = out + "/controller.json";
       ro.scenario_path = scenario_path;
       ro.rig = std::string(ctrl) == "ideal" ? "ideal" : "sim";
-      ro.controller = std::string(ctrl) == "ideal" ? "uie-lqg" : ctrl;
+      // The ideal rig ignores commands; its runs name the default controller.
+      if (!control::StringToControllerKind(ctrl, &ro.controller)) {
+        ro.controller = control::ControllerKind::kUieLqg;
+      }
       ro.duration_s = o.run_duration_s;
       ro.seed = o.seed;
       const std::string stem = std::string("run_") + case_name + "_" + ctrl;
       ro.log_path = out + "/" + stem + ".csv";
       ro.summary_path = out + "/summary_" + case_name + "_" + ctrl + ".json";
-      const runtime::RunReport rr = runtime::ExecuteRun(ro);
+      const bundle::RunReport rr = bundle::ExecuteRun(ro);
       if (rr.fault != "none") {
         summary.warnings.push_back(stem + " ended in FAULT: " + rr.fault);
       }
       for (const std::string& w : rr.warnings) summary.warnings.push_back(stem + ": " + w);
       WriteRunPlot(ro.log_path, out + "/plot_" + stem + ".csv", scenario);
-      sc["runs"][ctrl] = rr.summary;
+      sc["runs"][ctrl] = bundle::RunSummaryToJson(rr.summary);
       sc["runs"][ctrl]["summary_file"] = "summary_" + std::string(case_name) + "_" + ctrl + ".json";
     }
     scenarios.push_back(sc);
@@ -561,21 +564,21 @@ DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::st
       "2 scenarios x (ideal, UIE-LQG, LQG), " + Fmt(o.run_duration_s, 3) + " s each";
   if (o.realtime_run_s > 0) {
     // The same run with the absolute-deadline loop timer: what the rig would see for timing.
-    runtime::RunOptions ro;
+    bundle::RunOptions ro;
     ro.config_path = out + "/controller.json";
     ro.scenario_path = src + "/data/scenarios/case1.json";
     ro.rig = "sim";
-    ro.controller = kControllers[0];
+    ro.controller = control::ControllerKind::kUieLqg;
     ro.duration_s = o.realtime_run_s;
     ro.seed = o.seed;
     ro.realtime = true;
     ro.summary_path = out + "/summary_case1_uie-lqg_realtime.json";
-    const runtime::RunReport rr = runtime::ExecuteRun(ro);
+    const bundle::RunReport rr = bundle::ExecuteRun(ro);
     if (rr.fault != "none") {
       summary.warnings.push_back("real-time run ended in FAULT: " + rr.fault);
     }
     for (const std::string& w : rr.warnings) summary.warnings.push_back("real-time run: " + w);
-    R["realtime_run"] = rr.summary;
+    R["realtime_run"] = bundle::RunSummaryToJson(rr.summary);
     R["realtime_run"]["summary_file"] = "summary_case1_uie-lqg_realtime.json";
     run_brief += "; real-time " + Fmt(o.realtime_run_s, 3) + " s, " + rr.final_state;
   }

@@ -42,19 +42,18 @@
 #include <cstdint>
 #include <string>
 
-#include "common/state_space.h"
+#include "common/meso_gains.h"
 #include "observer/velocity_observer.h"
+
+namespace vsds {
+struct StateSpaceModel;  // common/state_space.h (not included: it carries JSON)
+}  // namespace vsds
 
 namespace vsds::observer {
 
-// Observer gains of system.md section 4 (defaults: the source's hand-tuned values).
-struct MesoParams {
-  double p1 = 90;     // 1/s
-  double p2 = 20000;  // 1/s²
-  double p3 = 80000;  // 1/s³
-  // All finite and > 0, and p1 p2 > p3 (the Routh–Hurwitz condition for a stable observer).
-  bool IsValid(std::string* error) const;
-};
+// Observer gains of system.md section 4: the one gains type (common/meso_gains.h; defaults: the
+// source's hand-tuned values).
+using MesoParams = MesoGains;
 
 // Gains of the bandwidth-parameterized linear ESO: all three poles at −ω (3ω, 3ω², ω³).
 MesoParams BandwidthGains(double bandwidth_rad_s);

@@ -1,5 +1,6 @@
 #include "observer/meso_file.h"
 
+#include "common/concepts_json.h"
 #include "common/error.h"
 
 namespace vsds::observer {
@@ -9,15 +10,8 @@ MesoFile ReadMesoFile(const std::string& path) {
   const JsonReader r = JsonReader::FromFile(path, &storage);
   r.RequireFormat("vsds.meso", {1});
   MesoFile f;
-  f.params.p1 = r.GetPositiveDouble("p1");
-  f.params.p2 = r.GetPositiveDouble("p2");
-  f.params.p3 = r.GetPositiveDouble("p3");
+  f.params = ReadMesoGains(r);
   f.rate_hz = r.GetPositiveDouble("rate_hz");
-  if (!(f.params.p1 * f.params.p2 > f.params.p3)) {
-    r.Fail("p3", "expected p1·p2 > p3 (a stable observer), got p1·p2 = " +
-                     std::to_string(f.params.p1 * f.params.p2) +
-                     " and p3 = " + std::to_string(f.params.p3));
-  }
   if (r.Has("metrics")) f.metrics = r.Child("metrics").Raw();
   return f;
 }
@@ -27,9 +21,7 @@ MesoParams LoadMesoFile(const std::string& path) { return ReadMesoFile(path).par
 Json MesoFileToJson(const MesoFile& f) {
   Json j;
   j["format"] = "vsds.meso/1";
-  j["p1"] = f.params.p1;
-  j["p2"] = f.params.p2;
-  j["p3"] = f.params.p3;
+  WriteMesoGains(f.params, &j);
   j["rate_hz"] = f.rate_hz;
   j["metrics"] = f.metrics.is_null() ? Json::object() : f.metrics;
   return j;

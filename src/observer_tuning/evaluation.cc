@@ -320,9 +320,9 @@ Comparison CompareWithBaselines(const MesoParams& candidate, const EvaluationSet
   Comparison c;
   observer::DiscreteMeso meso(candidate, rate);
   c.observers.push_back(set.Score(meso, "MESO", Describe(candidate)));
-  observer::DiscreteMeso hand(HandTunedMeso(), rate);
+  observer::DiscreteMeso hand(HandTunedMesoGains(), rate);
   c.observers.push_back(
-      set.Score(hand, "MESO hand-tuned", Describe(HandTunedMeso()) + " (source)"));
+      set.Score(hand, "MESO hand-tuned", Describe(HandTunedMesoGains()) + " (source)"));
   const BestBaseline fd = BestFilteredDerivative(set);
   FilteredDerivative fdo(fd.parameter, rate);
   c.observers.push_back(

@@ -122,9 +122,6 @@ class EvaluationSet {
   PreparedMotion standstill_;
 };
 
-// The source's hand-tuned gains (system.md section 4).
-inline observer::MesoParams HandTunedMeso() { return observer::MesoParams{90, 20000, 80000}; }
-
 // The best filtered derivative / linear ESO for this set: the τ (ω) minimizing the tuning
 // objective, found by a log-spaced scan and golden-section refinement.
 struct BestBaseline {

@@ -52,7 +52,7 @@ struct MesoTuneOptions {
   // bound below ~4° (measured: lag ≤ 2.5° and no-worse-than-hand-tuned have no common point), so
   // it is off by default and documented as the conservative alternative (README).
   bool no_worse_than_reference = false;
-  observer::MesoParams reference{90, 20000, 80000};
+  observer::MesoParams reference = HandTunedMesoGains();
   // Search box, log10 of [p1, p2, p3]. The discretization is exact at any p, so the box only
   // bounds the bandwidth (p1 ≤ 1e4 rad/s, i.e. well below the 10 kHz Nyquist rate).
   Eigen::Vector3d log10_lower{0.0, 1.0, 1.0};

@@ -167,4 +167,8 @@ void ComediBackend::Stop() noexcept {
   }
 }
 
+std::unique_ptr<RigBackend> MakeComediBackend(const ComediBackendOptions& options) {
+  return std::make_unique<ComediBackend>(options);
+}
+
 }  // namespace vsds::runtime

@@ -107,4 +107,20 @@ ComediBackendOptions LoadComediConfig(const std::string& path) {
   return o;
 }
 
+BackendEntry ComediBackendEntry() {
+  return {
+      "comedi:", "comedi:CONFIG.json",
+      "a DAQ card through Comedi (vsds.comedi/1): analog outputs, encoder counters, force from "
+      "analog inputs or a Net F/T; needs libcomedi-dev at build time",
+      [](const BackendRequest& r) {
+        return MakeComediBackend(LoadComediConfig(r.spec.substr(std::string("comedi:").size())));
+      }};
+}
+
+#if !defined(VSDS_HAVE_COMEDI)
+std::unique_ptr<RigBackend> MakeComediBackend(const ComediBackendOptions&) {
+  throw InputError("--rig comedi:...: this vsds was built without libcomedi-dev");
+}
+#endif
+
 }  // namespace vsds::runtime

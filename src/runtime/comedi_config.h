@@ -12,8 +12,10 @@
 //            "counts_per_torque": 1e6, "plunge_axis": "Fz", "pitch_axis": "Ty",
 //            "plunge_sign": 1, "pitch_sign": 1} }
 // Channel arrays are [plunge, pitch].
+#include <memory>
 #include <string>
 
+#include "runtime/backend_registry.h"
 #include "runtime/netft.h"
 
 namespace vsds::runtime {
@@ -43,5 +45,13 @@ struct ComediBackendOptions {
 
 // Loads `vsds.comedi/1`; InputError naming the file and key.
 ComediBackendOptions LoadComediConfig(const std::string& path);
+
+// The ComediBackend of comedi_backend.h; InputError when this vsds was built without
+// libcomedi-dev.
+std::unique_ptr<RigBackend> MakeComediBackend(const ComediBackendOptions& options);
+
+// `--rig comedi:CONFIG.json` (backend_registry.h): MakeComediBackend on the loaded config. Listed
+// whether or not libcomedi-dev was found (the factory says so when it was not).
+BackendEntry ComediBackendEntry();
 
 }  // namespace vsds::runtime

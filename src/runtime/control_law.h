@@ -1,11 +1,11 @@
 #pragma once
 // The control-law side of the loop, behind small interfaces so the loop is independent of how the
 // observer and the force controllers are implemented (the bundled ones are adapters over
-// observer::VelocityObserver and control::DofController, see adapters.h; tests use doubles).
+// observer::DiscreteMeso and control::DofController in src/bundle; tests use doubles).
 // Every method is real-time safe: noexcept, no allocation, fixed sizes after construction.
 #include <cmath>
-#include <string>
-#include <vector>
+
+#include "common/virtual_law.h"
 
 namespace vsds::runtime {
 
@@ -29,23 +29,7 @@ class ForceController {
   virtual double output_estimate() const noexcept { return std::nan(""); }  // y_hat, for the log
 };
 
-// Virtual spring-damper of one DOF: F = c q_dot + k(q) q with k(q) = sum_i k_i q^i. Fixed-size
-// storage so evaluation in the loop never allocates.
-struct VirtualLaw {
-  static constexpr int kMaxTerms = 8;
-  double stiffness_poly[kMaxTerms] = {0};
-  int terms = 0;
-  double damping = 0;
-
-  // Throws InputError (naming `what`) for more than kMaxTerms coefficients or non-finite values.
-  static VirtualLaw FromCoefficients(const std::vector<double>& stiffness_poly, double damping,
-                                     const std::string& what);
-  double Stiffness(double q) const noexcept {
-    double k = 0;
-    for (int i = terms - 1; i >= 0; --i) k = k * q + stiffness_poly[i];  // Horner
-    return k;
-  }
-  double Force(double q, double q_dot) const noexcept { return damping * q_dot + Stiffness(q) * q; }
-};
+// Virtual spring-damper of one DOF (common/virtual_law.h): fixed-size, evaluation never allocates.
+using vsds::VirtualLaw;
 
 }  // namespace vsds::runtime

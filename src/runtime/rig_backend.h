@@ -4,25 +4,19 @@
 // calls Read() and Write() once per period (real-time safe: no allocation, no exception, no
 // printing, bounded time).
 //
-// Backends: "sim" (in-process simulated rig), "ideal" (airfoil on perfect springs),
-// "udp://HOST:PORT" (the vsds rig protocol, see udp_protocol.h and README.md), "comedi" (DAQ card,
-// when built with libcomedi-dev). Tests wrap backends in fault injectors (tests/runtime).
+// Backends are registered by name in a BackendRegistry (backend_registry.h); the runtime knows
+// nothing else of them. Tests wrap backends in fault injectors (tests/runtime).
 #include <cstdint>
 #include <string>
+#include <utility>
+#include <vector>
+
+#include "common/sensor_frame.h"
 
 namespace vsds::runtime {
 
-// One period's sensor reading, in the rig's raw units plus what the backend knows of the truth.
-struct SensorFrame {
-  uint64_t sequence = 0;  // rig measurement sequence number; advances by 1 per new sample
-  double time_s = 0;      // rig time stamp of the sample
-  int64_t encoder_counts[2] = {0, 0};  // [plunge, pitch] motor encoder counts
-  double force_n = 0;                  // plunge transducer; perfect VSDS => c_h h' + k_h(h) h
-  double torque_nm = 0;                // pitch transducer; perfect VSDS => c_a a' + k_a(a) a
-  bool has_truth = false;  // simulated rigs know the noiseless state (for tracking metrics)
-  double truth_h_m = 0, truth_alpha_rad = 0, truth_h_dot_m_s = 0, truth_alpha_dot_rad_s = 0;
-  double truth_force_n = 0, truth_torque_nm = 0;
-};
+// One period's sensor reading (common/sensor_frame.h: the same type the simulated rig produces).
+using vsds::SensorFrame;
 
 // Outcome of one Read().
 enum class ReadStatus : uint8_t {
@@ -60,6 +54,11 @@ class RigBackend {
   // Scale factors of the encoder counts (constant after Start()).
   virtual double plunge_m_per_count() const noexcept = 0;
   virtual double pitch_rad_per_count() const noexcept = 0;
+
+  // NOT real-time safe (allocates). The backend's own counters for the run summary, under the key
+  // `diagnostics_key()` ("" = none): e.g. the UDP link's datagram counters.
+  virtual std::string diagnostics_key() const { return ""; }
+  virtual std::vector<std::pair<std::string, uint64_t>> Diagnostics() const { return {}; }
 };
 
 }  // namespace vsds::runtime

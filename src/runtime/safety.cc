@@ -62,16 +62,8 @@ bool SafetyOptions::IsValid(std::string* error) const {
   if (!(ramp_up_s >= 0) || !(ramp_down_s >= 0)) return fail("safety ramp times must be >= 0");
   static const char* kNames[kDofs] = {"plunge", "pitch"};
   for (int i = 0; i < kDofs; ++i) {
-    const DofSafetyLimits& l = dof[i];
-    const std::string n = kNames[i];
-    if (!(l.voltage_max_v > 0) || !std::isfinite(l.voltage_max_v))
-      return fail(n + " voltage_max_v must be a positive number");
-    if (!(l.slew_v_per_s > 0)) return fail(n + " slew_v_per_s must be > 0");
-    if (!(l.position_min < l.position_max) || !std::isfinite(l.position_min) ||
-        !std::isfinite(l.position_max))
-      return fail(n + " position envelope must satisfy position_min < position_max");
-    if (!(l.force_max > 0) || !std::isfinite(l.force_max))
-      return fail(n + " force_max must be > 0");
+    const std::string why = dof[i].Validate();
+    if (!why.empty()) return fail(std::string(kNames[i]) + " " + why);
   }
   if (stale_sensor_periods < 1) return fail("stale_sensor_periods must be >= 1");
   if (max_sequence_gap < 1) return fail("max_sequence_gap must be >= 1");
@@ -181,7 +173,7 @@ bool SafetySupervisor::CheckSensors(ReadStatus status, const SensorFrame& frame,
     return false;
   }
   for (int i = 0; i < kDofs; ++i) {
-    const DofSafetyLimits& l = options_.dof[i];
+    const Limits& l = options_.dof[i];
     if (q_measured[i] < l.position_min || q_measured[i] > l.position_max) {
       Fault(FaultReason::kPositionEnvelope, t_s);
       return false;
@@ -248,7 +240,7 @@ void SafetySupervisor::LimitCommand(const double u_raw_v[kDofs], double u_out_v[
   }
   double u[kDofs];
   for (int i = 0; i < kDofs; ++i) {
-    const DofSafetyLimits& l = options_.dof[i];
+    const Limits& l = options_.dof[i];
     double v = active ? u_raw_v[i] : 0.0;
     // Comparisons are false for NaN, so NaN passes through both limiters and is caught below.
     if (v > l.voltage_max_v)

@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <string>
 
+#include "common/limits.h"
 #include "runtime/rig_backend.h"
 
 namespace vsds::runtime {
@@ -43,19 +44,12 @@ const char* SafetyStateName(SafetyState state) noexcept;
 
 constexpr int kDofs = 2;  // [plunge, pitch]
 
-struct DofSafetyLimits {
-  double voltage_max_v = 10;    // |u| saturation (drive amplifier input range)
-  double slew_v_per_s = 2e4;    // |du/dt| limit; 2 V per 100 us period at the default
-  double position_min = -0.05;  // envelope on the encoder position [m or rad]
-  double position_max = 0.05;
-  double force_max = 100;  // envelope on |force_n| or |torque_nm|
-};
-
 struct SafetyOptions {
-  double rate_hz = 10000;         // loop rate: converts slew limits and ramp times to periods
-  double ramp_up_s = 0.5;         // soft start of the virtual laws after Start()
-  double ramp_down_s = 0.5;       // soft stop after RequestStop()
-  DofSafetyLimits dof[kDofs];     // per DOF [plunge, pitch]
+  double rate_hz = 10000;    // loop rate: converts slew limits and ramp times to periods
+  double ramp_up_s = 0.5;    // soft start of the virtual laws after Start()
+  double ramp_down_s = 0.5;  // soft stop after RequestStop()
+  // Per DOF [plunge, pitch] (common/limits.h; the run takes them from the controller config).
+  Limits dof[kDofs] = {DefaultPlungeLimits(), DefaultPitchLimits()};
   int stale_sensor_periods = 20;  // consecutive periods without a new sample before FAULT (2 ms)
   int max_sequence_gap = 10;      // largest accepted jump of the sample sequence (lost samples + 1)
   int frozen_sensor_periods = 0;  // bit-identical force AND torque this long -> FAULT; 0 = off

@@ -364,4 +364,30 @@ RigServerSummary RigServer::Serve() {
   return summary;
 }
 
+std::vector<std::pair<std::string, uint64_t>> UdpRigClient::Diagnostics() const {
+  const udp::PacketCounters& k = counters_;
+  return {{"accepted", k.accepted},
+          {"lost", k.lost},
+          {"replayed", k.replayed},
+          {"short", k.short_packets},
+          {"long", k.long_packets},
+          {"bad_magic", k.bad_magic},
+          {"bad_version", k.bad_version},
+          {"bad_type", k.bad_type},
+          {"bad_crc", k.bad_crc},
+          {"send_errors", send_errors_},
+          {"commands_sent", commands_sent()},
+          {"reads_without_sample", reads_without_sample_}};
+}
+
+BackendEntry UdpBackendEntry() {
+  return {"udp://", "udp://HOST:PORT", "the vsds rig protocol to a rig server (vsds rig-server)",
+          [](const BackendRequest& r) -> std::unique_ptr<RigBackend> {
+            UdpRigClientOptions o = ParseUdpRigUrl(r.spec);
+            o.rate_hz = r.rate_hz;
+            o.read_timeout_s = r.realtime ? 0 : r.read_timeout_s;
+            return std::make_unique<UdpRigClient>(o);
+          }};
+}
+
 }  // namespace vsds::runtime

@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <string>
 
+#include "runtime/backend_registry.h"
 #include "runtime/rig_backend.h"
 #include "runtime/udp_protocol.h"
 
@@ -42,6 +43,8 @@ class UdpRigClient : public RigBackend {
   void Stop() noexcept override;
   double plunge_m_per_count() const noexcept override { return info_.plunge_m_per_count; }
   double pitch_rad_per_count() const noexcept override { return info_.pitch_rad_per_count; }
+  std::string diagnostics_key() const override { return "udp"; }
+  std::vector<std::pair<std::string, uint64_t>> Diagnostics() const override;
 
   const udp::PacketCounters& counters() const noexcept { return counters_; }
   uint64_t send_errors() const noexcept { return send_errors_; }
@@ -114,5 +117,9 @@ class RigServer {
   int bound_port_ = 0;
   std::atomic<bool> stop_{false};
 };
+
+// `--rig udp://HOST:PORT` (backend_registry.h): a UdpRigClient at the loop rate; lock-step Read()
+// waits up to the request's read_timeout_s, real time never waits.
+BackendEntry UdpBackendEntry();
 
 }  // namespace vsds::runtime

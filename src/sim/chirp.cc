@@ -72,8 +72,8 @@ Scenario RestrainedScenario() {
   s.airspeed_mps = 0.0;
   // system.md section 2 (source wind-tunnel rig); unused while restrained except for validity.
   s.airfoil = AirfoilParameters{-0.569, 0.075, 0.26, 0.033, 1.225, 0.851, 2.431e-3, 6.573, 0.0};
-  s.plunge.stiffness_poly = Eigen::VectorXd::Zero(1);
-  s.pitch.stiffness_poly = Eigen::VectorXd::Zero(1);
+  s.plunge = VirtualLaw::FromCoefficients({0.0}, 0.0, "restrained plunge");
+  s.pitch = VirtualLaw::FromCoefficients({0.0}, 0.0, "restrained pitch");
   return s;
 }
 
@@ -106,7 +106,7 @@ ChirpLog RunChirp(const RigParameters& rig, const ChirpOptions& options, ChirpSu
             : 2.0 * M_PI * (options.f0_hz * t + 0.5 * (options.f1_hz - options.f0_hz) * t * t / T);
     const double u = amplitude * std::sin(phase);
     // Sample k: the sensors at t_k (before u_k acts), then u_k is commanded.
-    const RigMeasurement& m = sim.measurement();
+    const SensorFrame& m = sim.measurement();
     log.t[k] = t;
     log.u[k] = u;
     log.y[k] = plunge ? m.force_n : m.torque_nm;

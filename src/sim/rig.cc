@@ -383,6 +383,13 @@ void SimulatedRig::UpdateOutputs(const AirfoilState& dx) noexcept {
   measurement_.encoder_counts[1] = static_cast<int64_t>(std::floor(x_(1) / pitch_.q_per_count));
   measurement_.force_n = reading[0];
   measurement_.torque_nm = reading[1];
+  measurement_.has_truth = true;
+  measurement_.truth_h_m = truth_.h_m;
+  measurement_.truth_alpha_rad = truth_.alpha_rad;
+  measurement_.truth_h_dot_m_s = truth_.h_dot_m_s;
+  measurement_.truth_alpha_dot_rad_s = truth_.alpha_dot_rad_s;
+  measurement_.truth_force_n = truth_.force_n;
+  measurement_.truth_torque_nm = truth_.torque_nm;
 }
 
 void SimulatedRig::Step(double u_plunge_v, double u_pitch_v) noexcept {

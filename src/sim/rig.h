@@ -26,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "common/sensor_frame.h"
 #include "common/state_space.h"
 #include "sim/scenario.h"
 
@@ -84,14 +85,6 @@ RigParameters LoadRigParameters(const std::string& path);
 RigParameters DefaultRigParameters();
 std::string DefaultRigParametersPath();
 
-struct RigMeasurement {  // what the hardware gives the controller each period
-  uint64_t sequence = 0;
-  double time_s = 0.0;
-  int64_t encoder_counts[2] = {0, 0};  // [plunge, pitch] motor encoder counts
-  double force_n = 0.0;    // plunge transducer: perfect VSDS ⇒ force_n = c_h ḣ + k_h(h) h
-  double torque_nm = 0.0;  // pitch: perfect VSDS ⇒ torque_nm = c_α α̇ + k_α(α) α
-};
-
 struct RigTruth {  // noiseless
   double time_s = 0.0, h_m = 0.0, alpha_rad = 0.0, h_dot_m_s = 0.0, alpha_dot_rad_s = 0.0;
   double force_n = 0.0, torque_nm = 0.0;              // true internal force F_s felt by the airfoil
@@ -118,7 +111,9 @@ class SimulatedRig {
   // cannot output NaN) and counted in nonfinite_inputs().
   void Step(double u_plunge_v, double u_pitch_v) noexcept;
 
-  const RigMeasurement& measurement() const { return measurement_; }
+  // What the hardware gives the controller each period (common/sensor_frame.h, the type the
+  // runtime's backends return), with the noiseless truth filled in (has_truth).
+  const SensorFrame& measurement() const { return measurement_; }
   const RigTruth& truth() const { return truth_; }
   double plunge_m_per_count() const { return plunge_.q_per_count; }
   double pitch_rad_per_count() const { return pitch_.q_per_count; }
@@ -191,7 +186,7 @@ class SimulatedRig {
   double last_drive_input_v_[2] = {0.0, 0.0};  // saturated voltage + drive noise, last period
   int ring_pos_ = 0;
   int drive_ring_pos_ = 0;
-  RigMeasurement measurement_;
+  SensorFrame measurement_;
   RigTruth truth_;
 };
 

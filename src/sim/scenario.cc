@@ -2,29 +2,12 @@
 
 #include <cmath>
 
+#include "common/concepts_json.h"
 #include "common/error.h"
-#include "common/json_io.h"
 
 namespace vsds::sim {
 
-double VirtualLaw::Stiffness(double q) const {
-  double k = 0.0;
-  for (Eigen::Index i = stiffness_poly.size() - 1; i >= 0; --i) k = k * q + stiffness_poly(i);
-  return k;
-}
-
 namespace {
-
-VirtualLaw ReadLaw(const JsonReader& r) {
-  VirtualLaw law;
-  law.stiffness_poly = r.GetVector("stiffness_poly");
-  if (law.stiffness_poly.size() == 0) {
-    r.Fail("stiffness_poly", "expected at least one coefficient [k0, k1, ...], got an empty array");
-  }
-  law.damping = r.GetDouble("damping");
-  if (law.damping < 0.0) r.Fail("damping", "expected a damping >= 0");
-  return law;
-}
 
 double Positive(const JsonReader& r, const std::string& key) { return r.GetPositiveDouble(key); }
 
@@ -58,8 +41,8 @@ Scenario LoadScenario(const std::string& path) {
   p.cl_alpha = af.GetDouble("cl_alpha");
   p.cm_alpha = af.GetDouble("cm_alpha");
   const JsonReader v = root.Child("virtual");
-  s.plunge = ReadLaw(v.Child("plunge"));
-  s.pitch = ReadLaw(v.Child("pitch"));
+  s.plunge = ReadVirtualLaw(v.Child("plunge"));
+  s.pitch = ReadVirtualLaw(v.Child("pitch"));
   if (root.Has("initial")) {
     const JsonReader in = root.Child("initial");
     s.initial.h_m = in.GetDouble("h_m", 0.0);
@@ -126,8 +109,8 @@ namespace {
 double PotentialEnergy(const VirtualLaw& law, double q) {
   double e = 0.0;
   double qp = q * q;
-  for (Eigen::Index i = 0; i < law.stiffness_poly.size(); ++i) {
-    e += law.stiffness_poly(i) * qp / static_cast<double>(i + 2);
+  for (int i = 0; i < law.terms; ++i) {
+    e += law.stiffness_poly[i] * qp / static_cast<double>(i + 2);
     qp *= q;
   }
   return e;

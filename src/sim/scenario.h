@@ -13,7 +13,11 @@
 #include <Eigen/Dense>
 #include <string>
 
+#include "common/virtual_law.h"
+
 namespace vsds::sim {
+
+using vsds::VirtualLaw;
 
 // Airfoil section parameters (scenario "airfoil" block; names as in the JSON).
 struct AirfoilParameters {
@@ -31,16 +35,6 @@ struct AirfoilParameters {
   double cm_alpha_elastic_axis() const { return (0.5 + a) * cl_alpha + 2.0 * cm_alpha; }
 };
 
-// One DOF's virtual spring-damper: F = damping·q̇ + k(q)·q with k(q) = Σ stiffness_poly[i] qⁱ.
-struct VirtualLaw {
-  Eigen::VectorXd stiffness_poly;  // [k0, k1, k2, ...] in N/m·m^-i (plunge) or N·m/rad·rad^-i
-  double damping = 0.0;            // c in kg/s (plunge) or kg·m²/s (pitch)
-
-  double Stiffness(double q) const;  // k(q), Horner; no allocation
-  double Force(double q, double q_dot) const { return damping * q_dot + Stiffness(q) * q; }
-  double LinearStiffness() const { return stiffness_poly.size() > 0 ? stiffness_poly(0) : 0.0; }
-};
-
 struct InitialState {
   double h_m = 0.0;
   double alpha_rad = 0.0;
@@ -53,7 +47,7 @@ struct Scenario {
   std::string name;
   double airspeed_mps = 0.0;
   AirfoilParameters airfoil;
-  VirtualLaw plunge;  // "virtual.plunge"
+  VirtualLaw plunge;  // "virtual.plunge" (common/virtual_law.h)
   VirtualLaw pitch;   // "virtual.pitch"
   InitialState initial;
   std::string source_path;  // the file it was loaded from ("" when built in code)

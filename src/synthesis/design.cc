@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <sstream>
 
+#include "common/concepts_json.h"
 #include "common/error.h"
 #include "common/version.h"
 #include "observer/meso_file.h"
@@ -25,22 +26,6 @@ Eigen::MatrixXd Weight(const JsonReader& r, const std::string& key, int k) {
 }
 
 }  // namespace
-
-config::Limits DefaultLimits(const std::string& dof) {
-  config::Limits l;
-  l.voltage_max_v = 10.0;
-  l.slew_v_per_s = 1e5;
-  if (dof == "pitch") {
-    l.position_min = -0.6;
-    l.position_max = 0.6;
-    l.force_max = 5.0;
-  } else {
-    l.position_min = -0.1;
-    l.position_max = 0.1;
-    l.force_max = 100.0;
-  }
-  return l;
-}
 
 Design LoadDesign(const std::string& path) {
   Design d;
@@ -77,29 +62,10 @@ Design LoadDesign(const std::string& path) {
     dd.weights.uie_state_weight = Weight(uie, "state_weight", n);
     dd.weights.uie_output_weight = Weight(uie, "output_weight", p);
     dd.weights.filter_time_constant_s = uie.GetPositiveDouble("filter_time_constant_s");
-    dd.limits = DefaultLimits(name);
-    if (dr.Has("limits")) {
-      const JsonReader l = dr.Child("limits");
-      dd.limits.voltage_max_v =
-          l.Has("voltage_max_v") ? l.GetPositiveDouble("voltage_max_v") : dd.limits.voltage_max_v;
-      dd.limits.slew_v_per_s =
-          l.Has("slew_v_per_s") ? l.GetPositiveDouble("slew_v_per_s") : dd.limits.slew_v_per_s;
-      dd.limits.position_min = l.GetDouble("position_min", dd.limits.position_min);
-      dd.limits.position_max = l.GetDouble("position_max", dd.limits.position_max);
-      if (!(dd.limits.position_min < dd.limits.position_max))
-        l.Fail("position_max", "expected position_max > position_min");
-      dd.limits.force_max =
-          l.Has("force_max") ? l.GetPositiveDouble("force_max") : dd.limits.force_max;
-    }
-    if (dr.Has("virtual")) {
-      const JsonReader v = dr.Child("virtual");
-      const Eigen::VectorXd k = v.GetVector("stiffness_poly");
-      if (k.size() == 0) v.Fail("stiffness_poly", "expected at least one coefficient");
-      dd.law.stiffness_poly.assign(k.data(), k.data() + k.size());
-      dd.law.damping = v.GetDouble("damping");
-      if (dd.law.damping < 0.0) v.Fail("damping", "expected a damping >= 0");
-      dd.law.given = true;
-    }
+    // One set of defaults (common/limits.h, data/designs/README.md) for any key a design omits.
+    const Limits defaults = DefaultLimits(name);
+    dd.limits = dr.Has("limits") ? ReadLimits(dr.Child("limits"), &defaults) : defaults;
+    if (dr.Has("virtual")) dd.law = ReadVirtualLaw(dr.Child("virtual"));
     d.dofs.push_back(std::move(dd));
   }
   if (d.dofs.empty()) r.Fail("dofs", "expected at least one DOF");
@@ -117,16 +83,12 @@ Design LoadDesign(const std::string& path) {
                             std::to_string(f.rate_hz) + ", the design runs at " +
                             std::to_string(d.rate_hz) + ": re-tune with vsds meso tune --rate-hz");
     }
-    d.meso_p1 = f.params.p1;
-    d.meso_p2 = f.params.p2;
-    d.meso_p3 = f.params.p3;
+    d.meso = f.params;
     d.meso_source = mp;
     d.meso_file_rate_hz = f.rate_hz;
     d.meso_metrics = f.metrics;
   } else {
-    d.meso_p1 = meso.GetPositiveDouble("p1");
-    d.meso_p2 = meso.GetPositiveDouble("p2");
-    d.meso_p3 = meso.GetPositiveDouble("p3");
+    d.meso = ReadMesoGains(meso);
   }
   return d;
 }
@@ -209,12 +171,9 @@ SynthesisResult Synthesize(const Design& design, SynthesisOptions o) {
     c.dofs[dd.name] = dof;
     res.dofs.push_back(std::move(s));
   }
-  c.meso_p1 = design.meso_p1;
-  c.meso_p2 = design.meso_p2;
-  c.meso_p3 = design.meso_p3;
+  c.meso = design.meso;
   // The observer exactly as the runtime executes it at rate_hz (its own discretization).
-  c.meso_discrete = observer::DiscreteMesoToJson(
-      observer::MesoParams{design.meso_p1, design.meso_p2, design.meso_p3}, design.rate_hz);
+  c.meso_discrete = observer::DiscreteMesoToJson(design.meso, design.rate_hz);
   c.meso_discrete["source"] = design.meso_source;
   raw["meso"] = Json{{"source", design.meso_source}, {"metrics", design.meso_metrics}};
   c.raw = raw;
@@ -228,7 +187,7 @@ std::string SynthesisResult::FullReport() const {
   s << "vsds synthesize: " << dofs.size() << " DOF(s) at " << config.rate_hz << " Hz ("
     << (dofs.empty() ? std::string("?") : dofs.front().method) << ")\n";
   for (const DofSynthesisSummary& d : dofs) s << d.FullReport();
-  s << "  MESO: p1=" << config.meso_p1 << " p2=" << config.meso_p2 << " p3=" << config.meso_p3
+  s << "  MESO: p1=" << config.meso.p1 << " p2=" << config.meso.p2 << " p3=" << config.meso.p3
     << " at " << config.rate_hz << " Hz\n";
   s << "  total " << time_s * 1e3 << " ms\n";
   return s.str();

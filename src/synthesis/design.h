@@ -1,6 +1,7 @@
 #pragma once
 // The design file vsds.design/1 (interfaces.md) and the whole-config synthesis behind
 // `vsds synthesize`: per DOF the UIE-LQG gains (uie_lqg.h), then one vsds.controller/1 config.
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -15,8 +16,8 @@ struct DesignDof {
   std::string model_path;  // as resolved (relative paths are relative to the design file)
   StateSpaceModel model;
   DofWeights weights;
-  config::Limits limits;
-  config::VirtualLaw law;
+  Limits limits;                  // common/limits.h; DefaultLimits(name) for omitted keys
+  std::optional<VirtualLaw> law;  // "virtual" (optional: the scenario may supply it)
 };
 
 struct Design {
@@ -30,16 +31,12 @@ struct Design {
   // instead of counting it twice. Default false: a model's delay is the plant's own.
   bool model_delay_includes_computation_delay = false;
   std::vector<DesignDof> dofs;
-  double meso_p1 = 0.0, meso_p2 = 0.0, meso_p3 = 0.0;
+  MesoGains meso;
   std::string meso_source = "design";  // "design" or the MESO file's path
   double meso_file_rate_hz = 0.0;      // rate the MESO file was tuned at (0: literal p's)
   Json meso_metrics = Json::object();
   Json raw;
 };
-
-// Default limits when the design has no "limits" block for a DOF (documented in the README):
-// plunge ±10 V, 1e5 V/s, ±0.1 m, 100 N; pitch ±10 V, 1e5 V/s, ±0.6 rad, 5 N·m.
-config::Limits DefaultLimits(const std::string& dof_name);
 
 // Throws InputError naming the file and key (models and MESO files too).
 Design LoadDesign(const std::string& path);

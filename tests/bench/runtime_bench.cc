@@ -12,18 +12,16 @@
 #include <cmath>
 #include <memory>
 
+#include "bundle/adapters.h"
+#include "bundle/run.h"
+#include "bundle/sim_backend.h"
 #include "runtime/log_writer.h"
+#include "runtime/loop.h"
 #include "runtime/safety.h"
 #include "runtime/timing.h"
 #include "runtime/udp_protocol.h"
-#include "testing/test_paths.h"
-
-#if defined(VSDS_RUNTIME_BUNDLE) && __has_include("synthesis/design.h")
-#define VSDS_BENCH_BUNDLE 1
-#include "runtime/bundled.h"
-#include "runtime/loop.h"
 #include "synthesis/design.h"
-#endif
+#include "testing/test_paths.h"
 
 namespace vsds::runtime {
 namespace {
@@ -75,7 +73,12 @@ void BM_SafetyLimit(benchmark::State& state) {
 }
 BENCHMARK(BM_SafetyLimit);
 
-#ifdef VSDS_BENCH_BUNDLE
+using bundle::LawFor;
+using bundle::MesoEstimator;
+using bundle::SimRigBackend;
+using bundle::UieLqgController;
+constexpr control::ControllerKind kUie = control::ControllerKind::kUieLqg;
+
 struct Bundle {
   config::ControllerConfig cfg;
   sim::Scenario scenario;
@@ -94,14 +97,10 @@ Bundle& GetBundle() {
 
 void BM_ControlStep_UieLqgMeso(benchmark::State& state) {
   Bundle& b = GetBundle();
-  observer::MesoParams mp;
-  mp.p1 = b.cfg.meso_p1;
-  mp.p2 = b.cfg.meso_p2;
-  mp.p3 = b.cfg.meso_p3;
-  MesoEstimator meso(mp, b.cfg.rate_hz);
-  UieLqgController c0(b.cfg.dofs.at("plunge"), true), c1(b.cfg.dofs.at("pitch"), true);
-  const VirtualLaw laws[2] = {LawFor(b.cfg.dofs.at("plunge"), b.scenario.plunge, "plunge"),
-                              LawFor(b.cfg.dofs.at("pitch"), b.scenario.pitch, "pitch")};
+  MesoEstimator meso(b.cfg.meso, b.cfg.rate_hz);
+  UieLqgController c0(b.cfg.dofs.at("plunge"), kUie), c1(b.cfg.dofs.at("pitch"), kUie);
+  const VirtualLaw laws[2] = {LawFor(b.cfg.dofs.at("plunge"), b.scenario.plunge),
+                              LawFor(b.cfg.dofs.at("pitch"), b.scenario.pitch)};
   SafetyOptions so;
   so.expected_config_hash = "h";
   so.ramp_up_s = 0;
@@ -141,37 +140,23 @@ struct SimLoop {
   UieLqgController c0, c1;
   SafetySupervisor safety;
   LoopComponents comp;
-  static observer::MesoParams Meso(const config::ControllerConfig& c) {
-    observer::MesoParams p;
-    p.p1 = c.meso_p1;
-    p.p2 = c.meso_p2;
-    p.p3 = c.meso_p3;
-    return p;
-  }
   static SafetyOptions Safety(const config::ControllerConfig& c) {
-    SafetyOptions so;
-    so.rate_hz = c.rate_hz;
-    so.expected_config_hash = c.content_hash;
+    SafetyOptions so = bundle::SafetyOptionsFor(c);
     so.ramp_up_s = so.ramp_down_s = 0.2;
-    const char* names[2] = {"plunge", "pitch"};
-    for (int i = 0; i < 2; ++i) {
-      const config::Limits& l = c.dofs.at(names[i]).limits;
-      so.dof[i] = {l.voltage_max_v, l.slew_v_per_s, l.position_min, l.position_max, l.force_max};
-    }
     return so;
   }
   explicit SimLoop(Bundle& b)
       : rig(sim::DefaultRigParameters(), b.scenario, sim::RigOptions()),
-        meso(Meso(b.cfg), b.cfg.rate_hz),
-        c0(b.cfg.dofs.at("plunge"), true),
-        c1(b.cfg.dofs.at("pitch"), true),
+        meso(b.cfg.meso, b.cfg.rate_hz),
+        c0(b.cfg.dofs.at("plunge"), kUie),
+        c1(b.cfg.dofs.at("pitch"), kUie),
         safety(Safety(b.cfg)) {
     comp.rig = &rig;
     comp.estimator = &meso;
     comp.controllers[0] = &c0;
     comp.controllers[1] = &c1;
-    comp.laws[0] = LawFor(b.cfg.dofs.at("plunge"), b.scenario.plunge, "plunge");
-    comp.laws[1] = LawFor(b.cfg.dofs.at("pitch"), b.scenario.pitch, "pitch");
+    comp.laws[0] = LawFor(b.cfg.dofs.at("plunge"), b.scenario.plunge);
+    comp.laws[1] = LawFor(b.cfg.dofs.at("pitch"), b.scenario.pitch);
     comp.safety = &safety;
   }
 };
@@ -232,7 +217,6 @@ void BM_Realtime30s(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_Realtime30s)->Iterations(1)->Unit(benchmark::kSecond);
-#endif
 
 }  // namespace
 }  // namespace vsds::runtime

@@ -27,7 +27,7 @@ void BM_SimulatedRigStep(benchmark::State& state) {
   double u_h = 0.0, u_a = 0.0;
   for (auto _ : state) {
     rig.Step(u_h, u_a);
-    const vsds::sim::RigMeasurement& m = rig.measurement();
+    const vsds::SensorFrame& m = rig.measurement();
     const double h = m.encoder_counts[0] * rig.plunge_m_per_count();
     const double a = m.encoder_counts[1] * rig.pitch_rad_per_count();
     u_h = 0.05 * (50.0 * h - m.force_n) + 0.2 * std::sin(1e-3 * m.sequence);

@@ -45,19 +45,16 @@ ControllerConfig SomeConfig() {
     d.discretization_method = "dare";
     d.model_path = std::string("data/models/") + name + ".json";
     d.model_hash = std::string(64, 'a');
+    d.limits = vsds::DefaultLimits(name);
     d.limits.voltage_max_v = 9.5;
-    d.law.given = std::string(name) == "plunge";
-    d.law.stiffness_poly = {50, 0, 300};
-    d.law.damping = 14;
+    if (std::string(name) == "plunge") d.law = VirtualLaw::FromCoefficients({50, 0, 300}, 14, name);
     d.closed_loop_poles =
         Json{{"continuous", Json::array()}, {"sampled", Json::array({Json::array({0.5, 0.1})})}};
     d.spectral_radius = 0.9992;
     d.stability_margin = 0.0008;
     c.dofs[name] = d;
   }
-  c.meso_p1 = 90;
-  c.meso_p2 = 20000;
-  c.meso_p3 = 80000;
+  c.meso = vsds::MesoGains{90, 20000, 80000};
   c.meso_discrete = Json{{"rate_hz", 10000.0}, {"sample_time_s", 1e-4}};
   c.raw = Json{{"generator", "test"}, {"dofs", {{"plunge", {{"report", {{"x", 1}}}}}}}};
   return c;
@@ -79,10 +76,10 @@ TEST(ControllerConfig, RoundTripsExactlyAndVerifiesHash) {
   EXPECT_EQ(a.continuous.Af, b.continuous.Af);
   EXPECT_EQ(b.discrete.sample_time_s, 1e-4);
   EXPECT_EQ(b.limits.voltage_max_v, 9.5);
-  EXPECT_TRUE(b.law.given);
-  EXPECT_FALSE(r.dofs.at("pitch").law.given);
-  EXPECT_EQ(b.law.stiffness_poly, (std::vector<double>{50, 0, 300}));
-  EXPECT_EQ(r.meso_p3, 80000.0);
+  ASSERT_TRUE(b.law.has_value());
+  EXPECT_FALSE(r.dofs.at("pitch").law.has_value());
+  EXPECT_EQ(b.law->Coefficients(), (std::vector<double>{50, 0, 300}));
+  EXPECT_EQ(r.meso.p3, 80000.0);
   EXPECT_EQ(r.raw["dofs"]["plunge"]["report"]["x"], 1);  // extras kept
   EXPECT_EQ(r.raw["generator"], "test");
   // Saving what was loaded reproduces the same hash.

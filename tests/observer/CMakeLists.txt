@@ -1,1 +1,1 @@
-vsds_add_test(observer_test SOURCES observer_test.cc alloc_counter.cc DEPS vsds::observer)
+vsds_add_test(observer_test SOURCES observer_test.cc ../testing/alloc_counter.cc DEPS vsds::observer)

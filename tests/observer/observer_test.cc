@@ -13,17 +13,12 @@
 
 #include "common/error.h"
 #include "common/linear_systems.h"
-#include "observer/alloc_counter.h"
 #include "observer/filtered_derivative.h"
 #include "observer/meso.h"
 #include "observer/meso_file.h"
+#include "testing/alloc_counter.h"
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"
-
-namespace {
-using vsds::testing_alloc::g_allocations;
-using vsds::testing_alloc::g_counting;
-}  // namespace
 
 namespace vsds::observer {
 namespace {
@@ -331,26 +326,31 @@ TEST(RealTime, StepsAllocateNothing) {
   obs.push_back(std::make_unique<DiscreteMeso>(MesoParams{}, 10000));
   obs.push_back(std::make_unique<FilteredDerivative>(0.004, 10000));
   obs.push_back(std::make_unique<LinearEso>(200.0, 10000));
-  g_allocations = 0;
-  g_counting = true;
   double sink = 0;
-  for (auto& o : obs) {
-    o->Reset(Eigen::Vector2d(0.1, 0.2));
-    for (int k = 0; k < 10000; ++k) {
-      o->Step(Eigen::Vector2d(0.1 + 1e-3 * std::sin(k * 1e-3), 0.2 + (k % 7) * 1e-4));
-      sink += o->velocity()[0] + o->position()[1];
+  uint64_t allocations = 0;
+  {
+    vsds::testing::AllocationCounter counter;
+    for (auto& o : obs) {
+      o->Reset(Eigen::Vector2d(0.1, 0.2));
+      for (int k = 0; k < 10000; ++k) {
+        o->Step(Eigen::Vector2d(0.1 + 1e-3 * std::sin(k * 1e-3), 0.2 + (k % 7) * 1e-4));
+        sink += o->velocity()[0] + o->position()[1];
+      }
+      o->Step(Eigen::Vector2d(NAN, 0.0));
     }
-    o->Step(Eigen::Vector2d(NAN, 0.0));
+    allocations = counter.count();
   }
-  g_counting = false;
-  EXPECT_EQ(g_allocations.load(), 0);
+  EXPECT_EQ(allocations, 0u);
   EXPECT_TRUE(std::isfinite(sink));
   // The counter works (guards against a test that cannot fail).
-  g_counting = true;
-  auto* probe = new std::vector<int>(10);
-  g_counting = false;
-  delete probe;
-  EXPECT_GE(g_allocations.load(), 1);
+  uint64_t probe_allocations = 0;
+  {
+    vsds::testing::AllocationCounter counter;
+    auto* probe = new std::vector<int>(10);
+    probe_allocations = counter.count();
+    delete probe;
+  }
+  EXPECT_GE(probe_allocations, 1u);
 }
 
 TEST(MesoFile, DiscreteDescriptionMatchesTheRuntimeObserver) {

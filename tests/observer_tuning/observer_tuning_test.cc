@@ -80,7 +80,7 @@ TEST(Metrics, SimulatedFrequencyResponseMatchesAnalyticDiscreteAndContinuous) {
   EvaluationOptions o;
   o.encoder.counts_per_rev = 1e13;  // no quantization to speak of
   const EvaluationSet set(o);
-  const MesoParams p = HandTunedMeso();
+  const MesoParams p = HandTunedMesoGains();
   DiscreteMeso meso(p, o.rate_hz);
   const ObserverScore s = set.Score(meso, "meso", "");
   FilteredDerivative fd(0.004, o.rate_hz);
@@ -131,7 +131,7 @@ TEST(Metrics, QuantizationMakesTheFilteredDerivativeWorseThanMesoAtLowSpeed) {
     return Eigen::Vector2d(e[0].relative_rms_percent(), e[1].relative_rms_percent());
   };
   FilteredDerivative fd(tau_s, 10000);
-  DiscreteMeso meso(HandTunedMeso(), 10000);
+  DiscreteMeso meso(HandTunedMesoGains(), 10000);
   const Eigen::Vector2d fd_coarse = relative(fd, slow_b(set_coarse));
   const Eigen::Vector2d fd_fine = relative(fd, slow_b(set_fine));
   const Eigen::Vector2d meso_coarse = relative(meso, slow_b(set_coarse));
@@ -160,7 +160,7 @@ TEST(Metrics, PositionNoiseIsDitherForMesoAndNoiseForTheFilteredDerivative) {
     }
     throw std::runtime_error(name);
   };
-  DiscreteMeso meso(HandTunedMeso(), 10000);
+  DiscreteMeso meso(HandTunedMesoGains(), 10000);
   FilteredDerivative fd(0.001, 10000);
   EXPECT_LT(ScoreDof(meso, motion(b, "slow-b"), 0).relative_rms_percent(),
             0.7 * ScoreDof(meso, motion(a, "slow-b"), 0).relative_rms_percent());
@@ -180,7 +180,7 @@ MesoTuneOptions LeanOptions(uint64_t seed) {
 
 TEST(Tuner, ReturnsAStableFeasibleObserverFromSeveralSeeds) {
   const EvaluationSet set{EvaluationOptions{}};
-  DiscreteMeso hand(HandTunedMeso(), 10000);
+  DiscreteMeso hand(HandTunedMesoGains(), 10000);
   const double hand_objective = set.TuningObjective(hand);
   std::vector<double> objectives;
   for (uint64_t seed : {1u, 7u, 42u}) {
@@ -233,7 +233,7 @@ TEST(Tuner, NoWorseThanReferenceHoldsOnEveryTuningMotion) {
   o.max_phase_lag_deg = 4.5;
   o.min_decay_rate_rad_s = 1.0;
   const MesoTuneSummary s = TuneMeso(o, set);
-  DiscreteMeso tuned(s.params, 10000), hand(HandTunedMeso(), 10000);
+  DiscreteMeso tuned(s.params, 10000), hand(HandTunedMesoGains(), 10000);
   const std::vector<double> et = set.TuningErrors(tuned), eh = set.TuningErrors(hand);
   ASSERT_EQ(et.size(), 6u);
   for (size_t i = 0; i < et.size(); ++i) EXPECT_LE(et[i], eh[i] * (1 + 1e-12)) << i;

@@ -7,9 +7,9 @@
 #include <cmath>
 #include <memory>
 
-#include "alloc_counter.h"
 #include "doubles.h"
 #include "log_parse.h"
+#include "testing/alloc_counter.h"
 #include "testing/test_paths.h"
 
 namespace vsds::runtime {
@@ -267,7 +267,7 @@ TEST(RuntimeLoop, StepAllocatesNothing) {
   loop.Step(0);  // first period outside the count (nothing lazy should happen, but be fair)
   uint64_t allocations = 0;
   {
-    testing::AllocationCounter counter;
+    vsds::testing::AllocationCounter counter;
     for (int k = 0; k < 5000; ++k) loop.Step(0);
     allocations = counter.count();
   }

@@ -198,7 +198,7 @@ TEST(SimulatedRig, EncoderCountsQuantizeThePosition) {
   s.airspeed_mps = 0.0;
   s.initial = {0.0123, -0.0457, 0.0, 0.0};
   SimulatedRig sim(rig, s, RigOptions{});
-  const RigMeasurement& m = sim.measurement();
+  const SensorFrame& m = sim.measurement();
   EXPECT_EQ(m.encoder_counts[0],
             static_cast<int64_t>(std::floor(0.0123 / rig.plunge.q_per_count())));
   EXPECT_EQ(m.encoder_counts[1],
@@ -256,7 +256,7 @@ double AlphaAmplitudeWithPiLoop(int scenario, double kp, double ki, double* nrms
   double integral[2] = {0, 0}, e2 = 0, r2 = 0, a_min = 1e9, a_max = -1e9;
   const int n = 400000;  // 40 s at 10 kHz
   for (int k = 0; k < n; ++k) {
-    const RigMeasurement& m = rig.measurement();
+    const SensorFrame& m = rig.measurement();
     const RigTruth& tr = rig.truth();
     const AirfoilState x(tr.h_m, tr.alpha_rad, tr.h_dot_m_s, tr.alpha_dot_rad_s);
     const Eigen::Vector2d ref = VirtualForce(s, x);

@@ -222,8 +222,8 @@ TEST(SynthesizeCli, WritesALoadableConfigAndReport) {
   EXPECT_EQ(c.rate_hz, 10000.0);
   EXPECT_EQ(c.dofs.at("plunge").discretization_method, "dare");
   EXPECT_EQ(c.dofs.at("plunge").model_hash.size(), 64u);
-  EXPECT_TRUE(c.dofs.at("pitch").law.given);
-  EXPECT_EQ(c.meso_p2, 20000.0);
+  EXPECT_TRUE(c.dofs.at("pitch").law.has_value());
+  EXPECT_EQ(c.meso.p2, 20000.0);
   EXPECT_EQ(c.meso_discrete.at("sample_time_s").get<double>(), 1e-4);
 }
 
@@ -282,7 +282,7 @@ TEST(SynthesizeCli, BadDesignIsExit2UnstableIsExit1) {
       {"synthesize", "--design", dir + "/mesofile.json", "--out", dir + "/c.json"});
   ASSERT_EQ(r.exit_status, 0) << r.err;
   const config::ControllerConfig c = config::LoadControllerConfig(dir + "/c.json");
-  EXPECT_EQ(c.meso_p1, 80.0);
+  EXPECT_EQ(c.meso.p1, 80.0);
   EXPECT_NE(c.meso_discrete.at("source").get<std::string>().find("meso.json"), std::string::npos);
 }
 

@@ -151,11 +151,7 @@ vsds::Json TimeStep(const vsds::Json& req) {
     laws[k].voltage_max_v = d.GetDouble("voltage_max_v");
     laws[k].slew_v = d.GetDouble("slew_v_per_s") * T;
   }
-  vsds::observer::MesoParams mp;
-  mp.p1 = cfg.meso_p1;
-  mp.p2 = cfg.meso_p2;
-  mp.p3 = cfg.meso_p3;
-  vsds::observer::DiscreteMeso meso(mp, rate_hz);
+  vsds::observer::DiscreteMeso meso(cfg.meso, rate_hz);
   vsds::control::DofController ctl[2] = {vsds::control::DofController(cfg.dofs.at("plunge"), true),
                                          vsds::control::DofController(cfg.dofs.at("pitch"), true)};
   const int n = req.value("steps", 200000);

@@ -1,4 +1,4 @@
-#include "alloc_counter.h"
+#include "testing/alloc_counter.h"
 
 #include <cstdlib>
 #include <new>
@@ -8,6 +8,8 @@ thread_local bool g_counting = false;
 thread_local uint64_t g_allocations = 0;
 }  // namespace
 
+// Replacements (kept in their own translation unit so the compiler does not pair malloc/free
+// across inlined call sites and warn).
 void* operator new(std::size_t n) {
   if (g_counting) ++g_allocations;
   if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
@@ -23,11 +25,11 @@ void operator delete[](void* p) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
-namespace vsds::runtime::testing {
+namespace vsds::testing {
 AllocationCounter::AllocationCounter() {
   g_allocations = 0;
   g_counting = true;
 }
 AllocationCounter::~AllocationCounter() { g_counting = false; }
 uint64_t AllocationCounter::count() const { return g_allocations; }
-}  // namespace vsds::runtime::testing
+}  // namespace vsds::testing

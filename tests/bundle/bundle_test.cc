@@ -1,8 +1,6 @@
 // The runtime with the bundled pieces (simulated rig, MESO, UIE-LQG from `vsds synthesize` on the
 // committed default design, case 1 scenario): fault injection on the simulated rig, UDP against the
 // in-process rig, the CLI contract, and no allocation in the real step.
-#include "runtime/bundled.h"
-
 #include <dirent.h>
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -12,20 +10,27 @@
 #include <fstream>
 #include <thread>
 
-#include "alloc_counter.h"
+#include "bundle/adapters.h"
+#include "bundle/run.h"
+#include "bundle/sim_backend.h"
 #include "common/error.h"
 #include "common/json_io.h"
-#include "doubles.h"
-#include "dropping_proxy.h"
-#include "log_parse.h"
-#include "runtime/run.h"
+#include "runtime/doubles.h"
+#include "runtime/dropping_proxy.h"
+#include "runtime/log_parse.h"
 #include "runtime/udp_rig.h"
+#include "testing/alloc_counter.h"
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"
 
-namespace vsds::runtime {
+namespace vsds::bundle {
 namespace {
 
+using runtime::FaultReason;
+using runtime::FaultReasonName;
+using runtime::RigBackend;
+using runtime::SafetyState;
+namespace testing = runtime::testing;
 using testing::FaultInjectingRig;
 
 std::string Case1() { return vsds::testing::SourceDir() + "/data/scenarios/case1.json"; }
@@ -63,10 +68,10 @@ void ExpectFault(const RunReport& report, const RunOptions& o, FaultReason reaso
   EXPECT_EQ(report.fault, FaultReasonName(reason));
   const testing::ParsedRunLog log = testing::ParseRunLog(o.log_path);
   ASSERT_TRUE(log.readable) << log.problem;
-  ASSERT_EQ(double(log.rows.size()), report.summary["periods"].get<double>());
+  ASSERT_EQ(log.rows.size(), report.summary.periods);
   EXPECT_EQ(log.meta.at("safe_stop"), FaultReasonName(reason));
   EXPECT_EQ(log.meta.at("records_dropped"), "0");
-  EXPECT_EQ(log.meta.at("config_hash"), report.summary["config_hash"].get<std::string>());
+  EXPECT_EQ(log.meta.at("config_hash"), report.summary.config_hash);
   size_t first = log.rows.size();
   for (size_t i = 0; i < log.rows.size(); ++i) {
     if (log.At(i, "state") == double(SafetyState::kFault)) {
@@ -182,7 +187,7 @@ TEST_F(Bundled, WrongConfigHashIsRefusedBeforeArming) {
 struct ServedSim {
   sim::Scenario scenario = sim::LoadScenario(Case1());
   SimRigBackend rig{sim::DefaultRigParameters(), scenario, sim::RigOptions()};
-  RigServer server{&rig, RigServerOptions()};
+  runtime::RigServer server{&rig, runtime::RigServerOptions()};
   std::thread thread;
   ServedSim() {
     server.Bind();
@@ -221,8 +226,8 @@ TEST_F(Bundled, TenSecondsOverUdpMatchTheInProcessRun) {
   const RunReport b = ExecuteRun(remote);
   ASSERT_EQ(a.final_state, "SAFE");
   ASSERT_EQ(b.final_state, "SAFE");
-  const Json& sa = a.summary;
-  const Json& sb = b.summary;
+  const Json sa = RunSummaryToJson(a.summary);
+  const Json sb = RunSummaryToJson(b.summary);
   EXPECT_EQ(sa["periods"], sb["periods"]);
   for (const char* dof : {"plunge", "pitch"}) {
     for (const char* key : {"tracking_rms", "tracking_nrmse_percent", "phase_lag_deg"}) {
@@ -250,49 +255,40 @@ TEST_F(Bundled, IdealRigIsThePerfectSpring) {
   EXPECT_EQ(r.final_state, "SAFE");
   // The "measured" force of the ideal rig is the law on the true state: after the soft start the
   // tracking error is rounding only.
-  EXPECT_LT(r.summary["dofs"]["plunge"]["tracking_rms"].get<double>(), 1e-12);
-  EXPECT_LT(r.summary["dofs"]["pitch"]["tracking_rms"].get<double>(), 1e-12);
+  EXPECT_LT(r.summary.dofs[0].tracking_rms, 1e-12);
+  EXPECT_LT(r.summary.dofs[1].tracking_rms, 1e-12);
 }
 
 TEST_F(Bundled, RealStepAllocatesNothing) {
   const config::ControllerConfig cfg = config::LoadControllerConfig(config_);
   const sim::Scenario scenario = sim::LoadScenario(Case1());
   SimRigBackend rig(sim::DefaultRigParameters(), scenario, sim::RigOptions());
-  observer::MesoParams mp;
-  mp.p1 = cfg.meso_p1;
-  mp.p2 = cfg.meso_p2;
-  mp.p3 = cfg.meso_p3;
-  MesoEstimator meso(mp, cfg.rate_hz);
-  UieLqgController c0(cfg.dofs.at("plunge"), true), c1(cfg.dofs.at("pitch"), true);
-  SafetyOptions so;
-  so.expected_config_hash = cfg.content_hash;
+  MesoEstimator meso(cfg.meso, cfg.rate_hz);
+  UieLqgController c0(cfg.dofs.at("plunge"), control::ControllerKind::kUieLqg),
+      c1(cfg.dofs.at("pitch"), control::ControllerKind::kUieLqg);
+  runtime::SafetyOptions so = SafetyOptionsFor(cfg);
   so.ramp_up_s = 0.2;
-  const char* names[2] = {"plunge", "pitch"};
-  for (int i = 0; i < 2; ++i) {
-    const config::Limits& l = cfg.dofs.at(names[i]).limits;
-    so.dof[i] = {l.voltage_max_v, l.slew_v_per_s, l.position_min, l.position_max, l.force_max};
-  }
-  SafetySupervisor safety(so);
-  LoopOptions lo;
+  runtime::SafetySupervisor safety(so);
+  runtime::LoopOptions lo;
   lo.duration_s = 2;
-  LoopComponents c;
+  runtime::LoopComponents c;
   c.rig = &rig;
   c.estimator = &meso;
   c.controllers[0] = &c0;
   c.controllers[1] = &c1;
-  c.laws[0] = LawFor(cfg.dofs.at("plunge"), scenario.plunge, "plunge");
-  c.laws[1] = LawFor(cfg.dofs.at("pitch"), scenario.pitch, "pitch");
+  c.laws[0] = LawFor(cfg.dofs.at("plunge"), scenario.plunge);
+  c.laws[1] = LawFor(cfg.dofs.at("pitch"), scenario.pitch);
   c.safety = &safety;
-  LogWriter log;
+  runtime::LogWriter log;
   log.Open(vsds::testing::MakeTempDir("bundled_alloc") + "/run.csv", {});
   c.log = &log;
-  RuntimeLoop loop(lo, c);
+  runtime::RuntimeLoop loop(lo, c);
   std::string e;
   ASSERT_TRUE(loop.Prepare(cfg.content_hash, &e)) << e;
   loop.Step(0);
   uint64_t allocations = 0;
   {
-    testing::AllocationCounter counter;
+    vsds::testing::AllocationCounter counter;
     for (int k = 0; k < 5000; ++k) loop.Step(0);
     allocations = counter.count();
   }
@@ -432,4 +428,4 @@ TEST_F(Bundled, SigintGivesARampedStop) {
 }
 
 }  // namespace
-}  // namespace vsds::runtime
+}  // namespace vsds::bundle

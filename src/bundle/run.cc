@@ -1,0 +1,345 @@
+#include "bundle/run.h"
+
+#include <cmath>
+#include <ctime>
+#include <memory>
+#include <sstream>
+
+#include "bundle/adapters.h"
+#include "bundle/backends.h"
+#include "common/error.h"
+#include "common/hash.h"
+#include "common/version.h"
+#include "runtime/metrics.h"
+#include "sim/scenario.h"
+
+namespace vsds::bundle {
+
+using runtime::FaultReason;
+using runtime::LoopResult;
+using runtime::SafetyState;
+
+bool RunOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    *error = m;
+    return false;
+  };
+  if (config_path.empty()) return fail("--config is required");
+  if (scenario_path.empty()) return fail("--scenario is required");
+  const std::string rig_problem = RunBackends().Check(rig);
+  if (!rig_problem.empty()) return fail(rig_problem);
+  if (!(duration_s > 0) || !std::isfinite(duration_s) || duration_s > 86400)
+    return fail("--duration must be in (0, 86400] s");
+  if (!(ramp_s >= 0) || ramp_s > 60) return fail("--ramp must be in [0, 60] s");
+  if (stale_sensor_periods < 1 || max_sequence_gap < 1 || overrun_consecutive_max < 1 ||
+      overrun_total_max < 1)
+    return fail("watchdog periods and overrun budgets must be >= 1");
+  if (!(udp_read_timeout_s > 0)) return fail("UDP read timeout must be > 0");
+  return realtime_options.IsValid(error);
+}
+
+std::string RunReport::BriefReport() const {
+  const RunSummary& s = summary;
+  std::ostringstream o;
+  o << "run: " << final_state;
+  if (fault != "none") o << " (fault " << fault << " at t = " << fault_time_s << " s)";
+  o << ", " << s.periods << " periods";
+  if (!s.armed) return o.str();
+  const DurationFigures& st = s.timing.step_time_ns;
+  o << ", step p50/p99/max " << st.p50 << "/" << st.p99 << "/" << st.max << " ns"
+    << ", deadline misses " << s.timing.deadline_misses;
+  o << "\n  flutter: lco " << (s.flutter.lco ? "yes" : "no") << ", h " << s.flutter.h_amplitude_m
+    << " m, alpha " << s.flutter.alpha_amplitude_rad << " rad, " << s.flutter.frequency_hz << " Hz";
+  o << "\n  tracking NRMSE plunge " << s.dofs[0].tracking_nrmse_percent << " %, pitch "
+    << s.dofs[1].tracking_nrmse_percent << " %; phase lag plunge " << s.dofs[0].phase_lag_deg
+    << " deg, pitch " << s.dofs[1].phase_lag_deg << " deg";
+  if (s.log) {
+    o << "\n  log: " << s.log->records_written << " records, " << s.log->records_dropped
+      << " dropped";
+  }
+  return o.str();
+}
+
+std::string RunReport::FullReport() const {
+  return BriefReport() + "\n" + RunSummaryToJson(summary).dump(2);
+}
+
+VirtualLaw LawFor(const config::DofConfig& dof, const VirtualLaw& scenario_law) {
+  return dof.law ? *dof.law : scenario_law;
+}
+
+runtime::SafetyOptions SafetyOptionsFor(const config::ControllerConfig& cfg) {
+  runtime::SafetyOptions so;
+  so.rate_hz = cfg.rate_hz;
+  so.expected_config_hash = cfg.content_hash;
+  so.dof[0] = cfg.dofs.at("plunge").limits;
+  so.dof[1] = cfg.dofs.at("pitch").limits;
+  return so;
+}
+
+namespace {
+
+constexpr const char* kDofNames[2] = {"plunge", "pitch"};
+using LogMetadata = std::vector<std::pair<std::string, std::string>>;
+
+std::string UtcNow() {
+  const std::time_t now = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&now, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof(buf), "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+std::string Num(double v) {
+  std::ostringstream s;
+  s.precision(10);
+  s << v;
+  return s.str();
+}
+
+// Step 1: the config's content hash, before anything else touches the rig.
+struct HashCheck {
+  std::string stored, actual, expected;
+  bool ok() const { return stored == actual && actual == expected; }
+};
+
+HashCheck CheckConfigHash(const RunOptions& o) {
+  const Json raw = ReadJsonFile(o.config_path);
+  HashCheck h;
+  h.stored = raw.is_object() && raw.contains("content_hash") && raw["content_hash"].is_string()
+                 ? raw["content_hash"].get<std::string>()
+                 : std::string();
+  h.actual = JsonContentHash(raw, "content_hash");
+  h.expected = o.expected_config_hash.empty() ? h.stored : o.expected_config_hash;
+  return h;
+}
+
+LogMetadata RunLogMetadata(const RunOptions& o, const std::string& hash,
+                           const std::string& scenario) {
+  return {{"format", "vsds.runlog/1"},
+          {"vsds_version", kVersion},
+          {"config", o.config_path},
+          {"config_hash", hash},
+          {"scenario", scenario},
+          {"rig", o.rig},
+          {"controller", control::ToString(o.controller)},
+          {"realtime", o.realtime ? "true" : "false"},
+          {"duration_s", Num(o.duration_s)},
+          {"start_time", UtcNow()}};
+}
+
+// The supervisor refuses to arm: log the FAULT (complete log, summary), then report bad input.
+[[noreturn]] void RefuseToArm(const RunOptions& o, const HashCheck& h, const LogMetadata& meta) {
+  runtime::SafetyOptions so;
+  so.expected_config_hash = h.expected;
+  runtime::SafetySupervisor refuse(so);
+  std::string error;
+  refuse.Arm(h.actual, &error);
+  if (!o.log_path.empty()) {
+    runtime::LogWriter log;
+    log.Open(o.log_path, meta);
+    log.Close({{"final_state", "FAULT"},
+               {"safe_stop", "config_hash_mismatch"},
+               {"records_dropped", "0"}});
+  }
+  RunSummary s;
+  s.config_hash = h.actual;
+  s.expected_config_hash = h.expected;
+  s.final_state = "FAULT";
+  s.safe_stop = SafeStop{runtime::FaultReasonName(FaultReason::kConfigHashMismatch), 0.0};
+  if (!o.summary_path.empty()) WriteJsonFileAtomically(o.summary_path, RunSummaryToJson(s));
+  throw InputError(
+      o.config_path + ": key 'content_hash': " +
+      (h.stored != h.actual
+           ? "the stored hash " + h.stored + " does not match the content (" + h.actual + ")"
+           : "the config's hash " + h.actual + " is not the expected " + h.expected) +
+      "; refusing to arm");
+}
+
+config::ControllerConfig LoadBothDofs(const std::string& path) {
+  config::ControllerConfig cfg = config::LoadControllerConfig(path);
+  for (const char* dof : kDofNames) {
+    if (cfg.dofs.count(dof) == 0) {
+      throw InputError(path + ": key 'dofs." + dof + "': missing (the runtime drives both DOFs)");
+    }
+  }
+  return cfg;
+}
+
+// Step 2: the typed parts of one run, owned here; the loop sees them through its interfaces.
+struct RunParts {
+  runtime::LoopOptions loop;
+  std::unique_ptr<runtime::RigBackend> rig;
+  std::unique_ptr<MesoEstimator> estimator;
+  std::unique_ptr<UieLqgController> controllers[2];
+  std::unique_ptr<runtime::SafetySupervisor> safety;
+  VirtualLaw laws[2];
+  std::vector<std::string> warnings;
+};
+
+runtime::LoopOptions LoopOptionsFor(const RunOptions& o, double rate_hz) {
+  runtime::LoopOptions lo;
+  lo.rate_hz = rate_hz;
+  lo.duration_s = o.duration_s;
+  lo.realtime = o.realtime;
+  lo.realtime_options = o.realtime_options;
+  return lo;
+}
+
+std::unique_ptr<runtime::RigBackend> MakeBackend(const RunOptions& o,
+                                                 const runtime::LoopOptions& lo) {
+  runtime::BackendRequest req;
+  req.spec = o.rig;
+  req.rate_hz = lo.rate_hz;
+  req.realtime = o.realtime;
+  req.read_timeout_s = o.udp_read_timeout_s;
+  req.max_run_time_s = o.duration_s + o.ramp_s + lo.post_fault_s;
+  req.seed = o.seed;
+  req.scenario_path = o.scenario_path;
+  req.rig_params_path = o.rig_params_path;
+  return RunBackends().Create(req);
+}
+
+std::unique_ptr<runtime::SafetySupervisor> MakeSupervisor(const RunOptions& o,
+                                                          const config::ControllerConfig& cfg,
+                                                          const std::string& expected_hash) {
+  runtime::SafetyOptions so = SafetyOptionsFor(cfg);
+  so.expected_config_hash = expected_hash;
+  so.ramp_up_s = o.ramp_s;
+  so.ramp_down_s = o.ramp_s;
+  so.stale_sensor_periods = o.stale_sensor_periods;
+  so.max_sequence_gap = o.max_sequence_gap;
+  so.overrun_consecutive_max = o.overrun_consecutive_max;
+  so.overrun_total_max = o.overrun_total_max;
+  std::string error;
+  if (!so.IsValid(&error)) throw InputError(o.config_path + ": limits: " + error);
+  return std::make_unique<runtime::SafetySupervisor>(so);
+}
+
+RunParts AssembleParts(const RunOptions& o, const config::ControllerConfig& cfg,
+                       const sim::Scenario& scenario, const std::string& expected_hash) {
+  RunParts p;
+  p.loop = LoopOptionsFor(o, cfg.rate_hz);
+  p.rig = MakeBackend(o, p.loop);
+  p.estimator = std::make_unique<MesoEstimator>(cfg.meso, cfg.rate_hz);
+  const VirtualLaw* scenario_laws[2] = {&scenario.plunge, &scenario.pitch};
+  for (int i = 0; i < 2; ++i) {
+    const config::DofConfig& dof = cfg.dofs.at(kDofNames[i]);
+    p.controllers[i] = std::make_unique<UieLqgController>(dof, o.controller);
+    p.laws[i] = LawFor(dof, *scenario_laws[i]);
+    if (dof.law && *dof.law != *scenario_laws[i]) {
+      p.warnings.push_back(std::string(kDofNames[i]) +
+                           ": the config's virtual law differs from the scenario's; the rig "
+                           "tracks the config's, --rig ideal integrates the scenario's");
+    }
+  }
+  p.safety = MakeSupervisor(o, cfg, expected_hash);
+  return p;
+}
+
+runtime::LoopComponents Components(const RunOptions& o, RunParts& p) {
+  runtime::LoopComponents c;
+  c.rig = o.decorate_rig ? o.decorate_rig(p.rig.get()) : p.rig.get();
+  c.estimator = p.estimator.get();
+  c.controllers[0] = p.controllers[0].get();
+  c.controllers[1] = p.controllers[1].get();
+  c.laws[0] = p.laws[0];
+  c.laws[1] = p.laws[1];
+  c.safety = p.safety.get();
+  c.stop_request = o.stop_request;
+  return c;
+}
+
+std::optional<SafeStop> SafeStopOf(const LoopResult& r) {
+  if (r.fault != FaultReason::kNone) return SafeStop{FaultReasonName(r.fault), r.fault_time_s};
+  if (r.stopped_by_request) return SafeStop{"signal", r.stop_time_s};
+  if (!r.started) return SafeStop{"start_failed", 0.0};
+  return std::nullopt;
+}
+
+runtime::LogWriterSummary CloseLog(runtime::LogWriter* log, const LoopResult& r) {
+  return log->Close({{"final_state", SafetyStateName(r.final_state)},
+                     {"safe_stop", r.fault != FaultReason::kNone ? FaultReasonName(r.fault)
+                                   : r.stopped_by_request        ? "signal"
+                                                                 : "none"},
+                     {"fault_time_s", Num(r.fault_time_s)},
+                     {"records_dropped", std::to_string(log->dropped())}});
+}
+
+// Step 4: the figures of merit and diagnostics of the finished run.
+RunSummary Summarize(const RunOptions& o, const std::string& hash, const std::string& scenario,
+                     double rate_hz, const LoopResult& r, const std::vector<std::string>& warnings,
+                     const runtime::RigBackend& rig) {
+  RunSummary s;
+  s.armed = true;
+  s.timing = SummarizeTiming(r.timing, o.realtime);
+  s.vsds_version = kVersion;
+  s.config_hash = hash;
+  s.scenario = scenario;
+  s.rig = o.rig;
+  s.controller = control::ToString(o.controller);
+  s.rate_hz = rate_hz;
+  s.duration_s = o.duration_s;
+  s.realtime = o.realtime;
+  s.periods = r.periods;
+  s.running_samples = r.trace.size();
+  s.final_state = SafetyStateName(r.final_state);
+  s.safe_stop = SafeStopOf(r);
+  s.warnings = warnings;
+  s.realtime_setup = r.realtime_setup;
+  runtime::MetricsOptions mo;
+  mo.skip_s = o.ramp_s;
+  for (int i = 0; i < 2; ++i) {
+    s.dofs[i] = runtime::ComputeDofMetrics(r.trace.t_s, r.trace.q[i], r.trace.measured[i],
+                                           r.trace.target[i], rate_hz, mo);
+  }
+  s.tracking_against = r.trace.has_truth ? "true_state" : "encoder_and_observer";
+  s.flutter = analysis::MeasureLco(r.trace.t_s, r.trace.q[0], r.trace.q[1]);
+  if (!rig.diagnostics_key().empty())
+    s.backend = BackendDiagnostics{rig.diagnostics_key(), rig.Diagnostics()};
+  return s;
+}
+
+}  // namespace
+
+RunReport ExecuteRun(const RunOptions& o) {
+  std::string error;
+  if (!o.IsValid(&error)) throw InputError("vsds run: " + error);
+  const HashCheck hash = CheckConfigHash(o);
+  const sim::Scenario scenario = sim::LoadScenario(o.scenario_path);
+  LogMetadata meta = RunLogMetadata(o, hash.actual, scenario.name);
+  if (!hash.ok()) RefuseToArm(o, hash, meta);
+  const config::ControllerConfig cfg = LoadBothDofs(o.config_path);
+  meta.emplace_back("rate_hz", Num(cfg.rate_hz));
+
+  RunParts parts = AssembleParts(o, cfg, scenario, hash.expected);
+  runtime::LoopComponents comp = Components(o, parts);
+  runtime::LogWriter log;
+  if (!o.log_path.empty()) {
+    log.Open(o.log_path, meta);
+    comp.log = &log;
+  }
+
+  const LoopResult r = runtime::RunLoop(parts.loop, comp, hash.actual);
+  std::optional<runtime::LogWriterSummary> log_summary;
+  if (comp.log != nullptr) log_summary = CloseLog(&log, r);
+  if (!r.started) throw InputError("vsds run: " + parts.rig->Describe() + ": " + r.start_error);
+
+  RunReport report;
+  report.started = true;
+  report.final_state = SafetyStateName(r.final_state);
+  report.fault = FaultReasonName(r.fault);
+  report.fault_time_s = r.fault_time_s;
+  report.warnings = parts.warnings;
+  for (const std::string& w : r.realtime_setup.warnings) report.warnings.push_back(w);
+  report.summary =
+      Summarize(o, hash.actual, scenario.name, cfg.rate_hz, r, report.warnings, *parts.rig);
+  report.summary.log = log_summary;
+  if (!o.summary_path.empty()) {
+    WriteJsonFileAtomically(o.summary_path, RunSummaryToJson(report.summary));
+  }
+  return report;
+}
+
+}  // namespace vsds::bundle

@@ -1,0 +1,5 @@
+# The runtime with the bundled pieces (simulated rig, MESO, UIE-LQG, ExecuteRun, the run summary).
+vsds_add_test(bundle_test
+  SOURCES bundle_test.cc run_summary_test.cc ../testing/alloc_counter.cc
+  DEPS vsds::bundle vsds::synthesis
+  TIMEOUT 300)
