@@ -25,6 +25,9 @@ struct RigServerArgs {
   uint64_t seed = 1;
   bool once = false;
   std::string port_file;
+  std::string key_path;
+  double command_timeout_s = 0.2;
+  double session_timeout_s = 2.0;
 };
 
 runtime::RigServer* g_server = nullptr;
@@ -38,13 +41,25 @@ void AddRigServerCommand(CLI::App& app, const char* name, const char* purpose) {
   sub->add_option("--scenario", a->scenario_path, "Scenario (vsds.scenario/1)")->required();
   sub->add_option("--rig-params", a->rig_params_path,
                   "Rig parameters (vsds.rig/1); default: data/rig/default.json");
-  sub->add_option("--bind", a->bind, "Address to bind (loopback unless you mean it)")
+  sub->add_option("--bind", a->bind,
+                  "Address to bind (loopback unless you mean it: any other address is warned "
+                  "about)")
       ->capture_default_str();
   sub->add_option("--port", a->port, "UDP port (0 = any free port, printed)")
       ->capture_default_str();
   sub->add_option("--rate-hz", a->rate_hz, "Loop rate the served rig steps at")
       ->capture_default_str();
   sub->add_option("--seed", a->seed, "Noise seed")->capture_default_str();
+  sub->add_option("--key", a->key_path,
+                  "Shared key file of the pair (hex, e.g. `openssl rand -hex 32 > rig.key`); the "
+                  "client names the same file: --rig udp://HOST:PORT?key=FILE")
+      ->required();
+  sub->add_option("--command-timeout", a->command_timeout_s,
+                  "Zero the outputs after this long without a valid command (s)")
+      ->capture_default_str();
+  sub->add_option("--session-timeout", a->session_timeout_s,
+                  "End a session after this long without a datagram from its client (s)")
+      ->capture_default_str();
   sub->add_flag("--once", a->once, "Exit after the first client session ends");
   sub->add_option("--port-file", a->port_file,
                   "Write the bound port to this file once listening (for scripts using --port 0)");
@@ -63,6 +78,18 @@ void AddRigServerCommand(CLI::App& app, const char* name, const char* purpose) {
     so.rate_hz = a->rate_hz;
     so.rig_name = "sim:" + scenario.name.substr(0, 27);
     so.exit_after_session = a->once;
+    std::string key_warning;
+    so.key = runtime::udp::LoadKeyFile(a->key_path, &key_warning);
+    if (!key_warning.empty())
+      std::fprintf(stderr, "vsds rig-server: warning: %s\n", key_warning.c_str());
+    so.voltage_limit_v[0] = params.plunge.voltage_limit_v;  // the served rig's own input range
+    so.voltage_limit_v[1] = params.pitch.voltage_limit_v;
+    so.command_timeout_s = a->command_timeout_s;
+    so.session_timeout_s = a->session_timeout_s;
+    so.log = [](const std::string& line) {
+      std::fprintf(stderr, "vsds rig-server: %s\n", line.c_str());
+      std::fflush(stderr);
+    };
     runtime::RigServer server(&rig, so);
     server.Bind();
     g_server = &server;
@@ -71,8 +98,9 @@ void AddRigServerCommand(CLI::App& app, const char* name, const char* purpose) {
     sigemptyset(&sa.sa_mask);
     sigaction(SIGINT, &sa, nullptr);
     sigaction(SIGTERM, &sa, nullptr);
-    std::printf("vsds rig-server: serving the simulated rig (%s) on udp://%s:%d at %g Hz\n",
-                scenario.name.c_str(), a->bind.c_str(), server.port(), a->rate_hz);
+    std::printf("vsds rig-server: serving the simulated rig (%s) on udp://%s:%d at %g Hz%s\n",
+                scenario.name.c_str(), a->bind.c_str(), server.port(), a->rate_hz,
+                server.loopback() ? "" : " (NOT loopback: reachable from the network)");
     std::fflush(stdout);
     if (!a->port_file.empty())
       WriteFileAtomically(a->port_file, std::to_string(server.port()) + "\n");

@@ -24,7 +24,7 @@ endif()
 vsds_add_library(runtime
   SOURCES ${runtime_sources}
   DEPS ${runtime_deps}
-  PRIVATE_DEPS ZLIB::ZLIB)
+  PRIVATE_DEPS ZLIB::ZLIB OpenSSL::Crypto)
 if(VSDS_RUNTIME_BUNDLE)
   target_compile_definitions(vsds_runtime PUBLIC VSDS_RUNTIME_BUNDLE=1)
 endif()

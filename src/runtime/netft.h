@@ -9,6 +9,9 @@
 // sample_count is sent; the sequence difference is signed 32-bit (wraparound-safe); Poll() drains
 // the non-blocking socket to the newest record each period instead of blocking; Start() re-sends
 // the start request until data arrives (UDP may lose it). A nonzero status word is a sensor fault.
+// Only the sensor's address and port are heard: the socket is connect()ed to them, so the kernel
+// drops datagrams from any other source (another device or host streaming to our port) before the
+// client sees them (tests/runtime/netft_test.cc sends from other loopback addresses and ports).
 #include <cstdint>
 #include <string>
 

@@ -20,6 +20,9 @@ struct SensorFrame {
   double force_n = 0;                  // plunge transducer; perfect VSDS => c_h h' + k_h(h) h
   double torque_nm = 0;                // pitch transducer; perfect VSDS => c_a a' + k_a(a) a
   bool has_truth = false;  // simulated rigs know the noiseless state (for tracking metrics)
+  // Newer samples the backend received since the previous Read() and replaced by this one (a burst
+  // of queued answers drained at once): part of the sequence jump that was not lost.
+  uint32_t superseded = 0;
   double truth_h_m = 0, truth_alpha_rad = 0, truth_h_dot_m_s = 0, truth_alpha_dot_rad_s = 0;
   double truth_force_n = 0, truth_torque_nm = 0;
 };

@@ -37,7 +37,7 @@ bool RunOptions::IsValid(std::string* error) const {
   if (!(duration_s > 0) || !std::isfinite(duration_s) || duration_s > 86400)
     return fail("--duration must be in (0, 86400] s");
   if (!(ramp_s >= 0) || ramp_s > 60) return fail("--ramp must be in [0, 60] s");
-  if (stale_sensor_periods < 1 || max_sequence_gap < 1 || overrun_consecutive_max < 1 ||
+  if (stale_sensor_periods < 1 || max_sequence_gap < 0 || overrun_consecutive_max < 1 ||
       overrun_total_max < 1)
     return fail("watchdog periods and overrun budgets must be >= 1");
   if (!(udp_read_timeout_s > 0)) return fail("UDP read timeout must be > 0");

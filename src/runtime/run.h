@@ -29,9 +29,9 @@ struct RunOptions {
   uint64_t seed = 1;                   // simulated rig noise seed
   double ramp_s = 0.2;                 // soft start and soft stop of the virtual laws
   int stale_sensor_periods = 20;       // watchdog: 2 ms at 10 kHz
-  int max_sequence_gap = 10;           // watchdog: lost samples tolerated between two reads
-  int overrun_consecutive_max = 10;    // overrun budget N consecutive
-  int overrun_total_max = 1000;        // overrun budget M total
+  int max_sequence_gap = 0;  // watchdog: largest sequence jump from lost samples; 0 = stale budget
+  int overrun_consecutive_max = 10;  // overrun budget N consecutive
+  int overrun_total_max = 1000;      // overrun budget M total
   // Lock-step wait for the rig server's answer. Generous: lock-step is about reproducing the
   // in-process run exactly, and a loaded machine can stall the server thread for tens of ms.
   double udp_read_timeout_s = 0.5;

@@ -1,5 +1,6 @@
 #include "runtime/safety.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -74,7 +75,7 @@ bool SafetyOptions::IsValid(std::string* error) const {
       return fail(n + " force_max must be > 0");
   }
   if (stale_sensor_periods < 1) return fail("stale_sensor_periods must be >= 1");
-  if (max_sequence_gap < 1) return fail("max_sequence_gap must be >= 1");
+  if (max_sequence_gap < 0) return fail("max_sequence_gap must be >= 1 (0: the stale budget)");
   if (frozen_sensor_periods < 0) return fail("frozen_sensor_periods must be >= 0");
   if (overrun_consecutive_max < 1 || overrun_total_max < 1)
     return fail("overrun budgets must be >= 1");
@@ -82,7 +83,10 @@ bool SafetyOptions::IsValid(std::string* error) const {
 }
 
 SafetySupervisor::SafetySupervisor(const SafetyOptions& options)
-    : options_(options), period_s_(1.0 / options.rate_hz) {}
+    : options_(options),
+      period_s_(1.0 / options.rate_hz),
+      max_sequence_gap_(options.max_sequence_gap > 0 ? options.max_sequence_gap
+                                                     : options.stale_sensor_periods) {}
 
 bool SafetySupervisor::Arm(const std::string& config_hash, std::string* error) {
   if (state_ != SafetyState::kSafe) {
@@ -155,7 +159,11 @@ bool SafetySupervisor::CheckSensors(ReadStatus status, const SensorFrame& frame,
       return false;
     }
   } else {
-    if (have_sequence_ && frame.sequence - last_sequence_ > uint64_t(options_.max_sequence_gap)) {
+    // Samples the backend received but superseded (a burst drained at once) are not lost.
+    if (have_sequence_ &&
+        frame.sequence - last_sequence_ -
+                std::min<uint64_t>(frame.superseded, frame.sequence - last_sequence_ - 1) >
+            uint64_t(max_sequence_gap_)) {
       Fault(FaultReason::kSequenceGap, t_s);
       return false;
     }

@@ -57,9 +57,12 @@ struct SafetyOptions {
   double ramp_down_s = 0.5;       // soft stop after RequestStop()
   DofSafetyLimits dof[kDofs];     // per DOF [plunge, pitch]
   int stale_sensor_periods = 20;  // consecutive periods without a new sample before FAULT (2 ms)
-  int max_sequence_gap = 10;      // largest accepted jump of the sample sequence (lost samples + 1)
-  int frozen_sensor_periods = 0;  // bit-identical force AND torque this long -> FAULT; 0 = off
-                                  // (off by default: a quiet quantized transducer may repeat)
+  // Largest accepted jump of the sample sequence (lost samples + 1), not counting samples the
+  // backend received and superseded (SensorFrame::superseded). 0 = stale_sensor_periods: losing
+  // that many samples in a row is the same loss of information as that many stale periods.
+  int max_sequence_gap = 0;
+  int frozen_sensor_periods = 0;     // bit-identical force AND torque this long -> FAULT; 0 = off
+                                     // (off by default: a quiet quantized transducer may repeat)
   int overrun_consecutive_max = 10;  // this many overruns in a row -> FAULT
   int overrun_total_max = 1000;      // this many overruns in total -> FAULT
   std::string expected_config_hash;  // Arm() refuses any other hash; empty = refuse all
@@ -117,6 +120,7 @@ class SafetySupervisor {
   bool have_sequence_ = false;
   uint64_t last_sequence_ = 0;
   int stale_periods_ = 0;
+  int max_sequence_gap_ = 0;  // the effective budget (options or the stale budget)
   int frozen_periods_ = 0;
   double last_force_ = 0, last_torque_ = 0;
   int overrun_consecutive_ = 0;

@@ -1,8 +1,20 @@
 #include "runtime/udp_protocol.h"
 
+// The low-level SHA-256 calls are deprecated in OpenSSL 3 in favour of EVP, whose per-message
+// paths allocate (see Authenticator in the header); they remain supported throughout 3.x.
+#define OPENSSL_SUPPRESS_DEPRECATED
+#include <openssl/crypto.h>
+#include <openssl/rand.h>
+#include <openssl/sha.h>
+#include <sys/stat.h>
 #include <zlib.h>
 
+#include <cctype>
 #include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "common/error.h"
 
 namespace vsds::runtime::udp {
 
@@ -46,8 +58,9 @@ uint32_t Crc32(const uint8_t* data, size_t n) {
   return uint32_t(crc32(crc32(0L, Z_NULL, 0), data, uInt(n)));
 }
 
-// Writes header and CRC around a payload already placed at out + kHeaderBytes.
-size_t Frame(PacketType type, uint64_t sequence, uint8_t* out) {
+// Writes header, CRC and HMAC around a payload already placed at out + kHeaderBytes.
+size_t Frame(const Authenticator& auth, PacketType type, const SessionNonce& session,
+             uint64_t sequence, uint8_t* out) {
   const size_t payload = PayloadBytes(type);
   std::memcpy(out, kMagic, 4);
   PutU16(out + 4, kProtocolVersion);
@@ -55,10 +68,102 @@ size_t Frame(PacketType type, uint64_t sequence, uint8_t* out) {
   PutU32(out + 8, uint32_t(payload));
   PutU32(out + 12, 0);
   PutU64(out + 16, sequence);
-  PutU32(out + kHeaderBytes + payload, Crc32(out, kHeaderBytes + payload));
-  return kHeaderBytes + payload + kCrcBytes;
+  PutU64(out + 24, session.client);
+  PutU64(out + 32, session.server);
+  const size_t body = kHeaderBytes + payload;
+  PutU32(out + body, Crc32(out, body));
+  auth.Mac(out, body, out + body + kCrcBytes);
+  return body + kTrailerBytes;
 }
 }  // namespace
+
+uint64_t RandomNonce() {
+  uint64_t v = 0;
+  while (v == 0) {
+    unsigned char b[8];
+    VSDS_CHECK(RAND_bytes(b, 8) == 1, "RAND_bytes failed: no entropy for a session nonce");
+    std::memcpy(&v, b, 8);
+  }
+  return v;
+}
+
+std::vector<uint8_t> LoadKeyFile(const std::string& path, std::string* warning) {
+  std::ifstream in(path);
+  if (!in) throw InputError("rig key " + path + ": cannot read the file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  std::string text = ss.str();
+  size_t b = 0, e = text.size();
+  while (b < e && std::isspace(static_cast<unsigned char>(text[b]))) ++b;
+  while (e > b && std::isspace(static_cast<unsigned char>(text[e - 1]))) --e;
+  text = text.substr(b, e - b);
+  const auto expected = [&](const std::string& what) {
+    return InputError("rig key " + path + ": " + what +
+                      "; expected one line of at least 32 hexadecimal digits (e.g. `openssl rand "
+                      "-hex 32 > " +
+                      path + "`)");
+  };
+  if (text.size() < 32) throw expected(std::to_string(text.size()) + " characters");
+  if (text.size() % 2 != 0) throw expected("an odd number of hexadecimal digits");
+  std::vector<uint8_t> key;
+  for (size_t i = 0; i < text.size(); i += 2) {
+    if (!std::isxdigit(static_cast<unsigned char>(text[i])) ||
+        !std::isxdigit(static_cast<unsigned char>(text[i + 1]))) {
+      throw expected("character " + std::to_string(i + 1) + " is not a hexadecimal digit");
+    }
+    key.push_back(uint8_t(std::stoi(text.substr(i, 2), nullptr, 16)));
+  }
+  struct stat st {};
+  if (warning != nullptr && stat(path.c_str(), &st) == 0 && (st.st_mode & 077) != 0) {
+    *warning = "rig key " + path + " is readable by group or others (chmod 600 " + path + ")";
+  }
+  return key;
+}
+
+Authenticator::Authenticator(const std::vector<uint8_t>& key) {
+  static_assert(sizeof(SHA256_CTX) <= sizeof(inner_), "SHA256_CTX does not fit");
+  // RFC 2104: a key longer than the 64-byte block is hashed first; then zero-padded to a block.
+  uint8_t block[SHA256_CBLOCK] = {0};
+  if (key.size() > SHA256_CBLOCK) {
+    SHA256(key.data(), key.size(), block);
+  } else if (!key.empty()) {
+    std::memcpy(block, key.data(), key.size());
+  }
+  uint8_t ipad[SHA256_CBLOCK], opad[SHA256_CBLOCK];
+  for (size_t i = 0; i < SHA256_CBLOCK; ++i) {
+    ipad[i] = block[i] ^ 0x36;
+    opad[i] = block[i] ^ 0x5c;
+  }
+  SHA256_CTX inner, outer;
+  SHA256_Init(&inner);
+  SHA256_Update(&inner, ipad, sizeof(ipad));
+  SHA256_Init(&outer);
+  SHA256_Update(&outer, opad, sizeof(opad));
+  std::memcpy(inner_, &inner, sizeof(inner));
+  std::memcpy(outer_, &outer, sizeof(outer));
+  OPENSSL_cleanse(block, sizeof(block));
+  OPENSSL_cleanse(ipad, sizeof(ipad));
+  OPENSSL_cleanse(opad, sizeof(opad));
+  valid_ = !key.empty();
+}
+
+void Authenticator::Mac(const uint8_t* data, size_t n, uint8_t out[kMacBytes]) const noexcept {
+  SHA256_CTX c;
+  uint8_t inner_digest[SHA256_DIGEST_LENGTH];
+  std::memcpy(&c, inner_, sizeof(c));
+  SHA256_Update(&c, data, n);
+  SHA256_Final(inner_digest, &c);
+  std::memcpy(&c, outer_, sizeof(c));
+  SHA256_Update(&c, inner_digest, sizeof(inner_digest));
+  SHA256_Final(out, &c);
+}
+
+bool Authenticator::Verify(const uint8_t* data, size_t n, const uint8_t* mac) const noexcept {
+  if (!valid_) return false;
+  uint8_t expected[kMacBytes];
+  Mac(data, n, expected);
+  return CRYPTO_memcmp(expected, mac, kMacBytes) == 0;
+}
 
 size_t PayloadBytes(PacketType type) noexcept {
   switch (type) {
@@ -76,24 +181,27 @@ size_t PayloadBytes(PacketType type) noexcept {
   return 0;
 }
 
-size_t EncodeHello(uint64_t sequence, const Hello& m, uint8_t* out) noexcept {
+size_t EncodeHello(const Authenticator& auth, const SessionNonce& session, uint64_t sequence,
+                   const Hello& m, uint8_t* out) noexcept {
   uint8_t* p = out + kHeaderBytes;
-  std::memset(p, 0, PayloadBytes(PacketType::kHello));
   PutF64(p, m.rate_hz);
-  PutU64(p + 8, m.client_nonce);
-  return Frame(PacketType::kHello, sequence, out);
+  PutF64(p + 8, m.voltage_limit_v[0]);
+  PutF64(p + 16, m.voltage_limit_v[1]);
+  return Frame(auth, PacketType::kHello, session, sequence, out);
 }
 
-size_t EncodeCommand(uint64_t sequence, const Command& m, uint8_t* out) noexcept {
+size_t EncodeCommand(const Authenticator& auth, const SessionNonce& session, uint64_t sequence,
+                     const Command& m, uint8_t* out) noexcept {
   uint8_t* p = out + kHeaderBytes;
   PutF64(p, m.u_v[0]);
   PutF64(p + 8, m.u_v[1]);
   PutU32(p + 16, m.flags);
   PutU32(p + 20, 0);
-  return Frame(PacketType::kCommand, sequence, out);
+  return Frame(auth, PacketType::kCommand, session, sequence, out);
 }
 
-size_t EncodeSensor(uint64_t sequence, const Sensor& m, uint8_t* out) noexcept {
+size_t EncodeSensor(const Authenticator& auth, const SessionNonce& session, uint64_t sequence,
+                    const Sensor& m, uint8_t* out) noexcept {
   uint8_t* p = out + kHeaderBytes;
   const SensorFrame& f = m.frame;
   PutU64(p, f.sequence);
@@ -111,28 +219,30 @@ size_t EncodeSensor(uint64_t sequence, const Sensor& m, uint8_t* out) noexcept {
   PutF64(p + 88, f.truth_force_n);
   PutF64(p + 96, f.truth_torque_nm);
   PutU64(p + 104, m.command_sequence);
-  return Frame(PacketType::kSensor, sequence, out);
+  return Frame(auth, PacketType::kSensor, session, sequence, out);
 }
 
-size_t EncodeInfo(uint64_t sequence, const Info& m, uint8_t* out) noexcept {
+size_t EncodeInfo(const Authenticator& auth, const SessionNonce& session, uint64_t sequence,
+                  const Info& m, uint8_t* out) noexcept {
   uint8_t* p = out + kHeaderBytes;
   PutF64(p, m.plunge_m_per_count);
   PutF64(p + 8, m.pitch_rad_per_count);
   PutF64(p + 16, m.rate_hz);
-  PutU64(p + 24, m.client_nonce);
+  PutF64(p + 24, m.command_timeout_s);
   std::memcpy(p + 32, m.rig_name, 32);
   p[63] = 0;
-  return Frame(PacketType::kInfo, sequence, out);
+  return Frame(auth, PacketType::kInfo, session, sequence, out);
 }
 
-size_t EncodeBye(uint64_t sequence, uint8_t* out) noexcept {
+size_t EncodeBye(const Authenticator& auth, const SessionNonce& session, uint64_t sequence,
+                 uint8_t* out) noexcept {
   std::memset(out + kHeaderBytes, 0, PayloadBytes(PacketType::kBye));
-  return Frame(PacketType::kBye, sequence, out);
+  return Frame(auth, PacketType::kBye, session, sequence, out);
 }
 
-bool ValidateDatagram(const uint8_t* data, size_t size, PacketType* type, uint64_t* sequence,
+bool ValidateDatagram(const Authenticator& auth, const uint8_t* data, size_t size, Header* header,
                       PacketCounters* c) noexcept {
-  if (size < kHeaderBytes + kCrcBytes) {
+  if (size < kHeaderBytes + kTrailerBytes) {
     ++c->short_packets;
     return false;
   }
@@ -140,8 +250,10 @@ bool ValidateDatagram(const uint8_t* data, size_t size, PacketType* type, uint64
     ++c->bad_magic;
     return false;
   }
-  if (GetU16(data + 4) != kProtocolVersion) {
+  const uint16_t version = GetU16(data + 4);
+  if (version != kProtocolVersion) {
     ++c->bad_version;
+    c->last_bad_version = version;
     return false;
   }
   const auto t = PacketType(GetU16(data + 6));
@@ -150,7 +262,8 @@ bool ValidateDatagram(const uint8_t* data, size_t size, PacketType* type, uint64
     ++c->bad_type;
     return false;
   }
-  const size_t expected = kHeaderBytes + payload + kCrcBytes;
+  const size_t body = kHeaderBytes + payload;
+  const size_t expected = body + kTrailerBytes;
   if (size < expected) {
     ++c->short_packets;
     return false;
@@ -163,22 +276,33 @@ bool ValidateDatagram(const uint8_t* data, size_t size, PacketType* type, uint64
     ++c->bad_type;
     return false;
   }
-  if (GetU32(data + kHeaderBytes + payload) != Crc32(data, kHeaderBytes + payload)) {
+  if (GetU32(data + body) != Crc32(data, body)) {
     ++c->bad_crc;
     return false;
   }
-  *type = t;
-  *sequence = GetU64(data + 16);
+  if (!auth.Verify(data, body, data + body + kCrcBytes)) {
+    ++c->unauthenticated;
+    return false;
+  }
+  header->type = t;
+  header->sequence = GetU64(data + 16);
+  header->session.client = GetU64(data + 24);
+  header->session.server = GetU64(data + 32);
   return true;
 }
 
-bool AcceptSequence(uint64_t sequence, uint64_t* last_accepted, PacketCounters* c) noexcept {
-  if (sequence <= *last_accepted) {
+bool AcceptInSession(const Header& header, const SessionNonce& session, uint64_t* last_accepted,
+                     PacketCounters* c) noexcept {
+  if (header.session != session) {
+    ++c->cross_session;
+    return false;
+  }
+  if (header.sequence <= *last_accepted) {
     ++c->replayed;
     return false;
   }
-  c->lost += sequence - *last_accepted - 1;
-  *last_accepted = sequence;
+  c->lost += header.sequence - *last_accepted - 1;
+  *last_accepted = header.sequence;
   ++c->accepted;
   return true;
 }
@@ -186,7 +310,8 @@ bool AcceptSequence(uint64_t sequence, uint64_t* last_accepted, PacketCounters* 
 void DecodeHello(const uint8_t* data, Hello* m) noexcept {
   const uint8_t* p = data + kHeaderBytes;
   m->rate_hz = GetF64(p);
-  m->client_nonce = GetU64(p + 8);
+  m->voltage_limit_v[0] = GetF64(p + 8);
+  m->voltage_limit_v[1] = GetF64(p + 16);
 }
 
 void DecodeCommand(const uint8_t* data, Command* m) noexcept {
@@ -221,7 +346,7 @@ void DecodeInfo(const uint8_t* data, Info* m) noexcept {
   m->plunge_m_per_count = GetF64(p);
   m->pitch_rad_per_count = GetF64(p + 8);
   m->rate_hz = GetF64(p + 16);
-  m->client_nonce = GetU64(p + 24);
+  m->command_timeout_s = GetF64(p + 24);
   std::memcpy(m->rig_name, p + 32, 32);
   m->rig_name[31] = 0;
 }

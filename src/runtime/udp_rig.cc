@@ -9,8 +9,11 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <ctime>
+#include <iterator>
 #include <sstream>
 
 #include "common/error.h"
@@ -33,6 +36,20 @@ bool ResolveIpv4(const std::string& host, int port, sockaddr_in* addr, std::stri
   freeaddrinfo(res);
   return true;
 }
+
+std::string Endpoint(const sockaddr_in& a) {
+  char ip[INET_ADDRSTRLEN] = "?";
+  inet_ntop(AF_INET, &a.sin_addr, ip, sizeof(ip));
+  return std::string(ip) + ":" + std::to_string(ntohs(a.sin_port));
+}
+
+bool SameEndpoint(const sockaddr_in& a, const sockaddr_in& b) {
+  return a.sin_addr.s_addr == b.sin_addr.s_addr && a.sin_port == b.sin_port;
+}
+
+bool FiniteVoltageLimits(const double v[2]) {
+  return std::isfinite(v[0]) && std::isfinite(v[1]) && v[0] > 0 && v[1] > 0;
+}
 }  // namespace
 
 bool UdpRigClientOptions::IsValid(std::string* error) const {
@@ -44,8 +61,19 @@ bool UdpRigClientOptions::IsValid(std::string* error) const {
     *error = "udp rig: port must be in [1, 65535]";
     return false;
   }
-  if (!(rate_hz > 0) || !(read_timeout_s >= 0) || !(start_timeout_s > 0) || !(hello_retry_s > 0)) {
+  if (key_path.empty()) {
+    *error = "udp rig udp://" + host + ":" + std::to_string(port) +
+             ": no key: both ends sign every datagram with a shared key; name its file with "
+             "udp://HOST:PORT?key=FILE (the one `vsds rig-server --key FILE` uses)";
+    return false;
+  }
+  if (!(rate_hz > 0) || !std::isfinite(rate_hz) || !(read_timeout_s >= 0) ||
+      !(start_timeout_s > 0) || !(hello_retry_s > 0)) {
     *error = "udp rig: rate and timeouts must be positive";
+    return false;
+  }
+  if (!FiniteVoltageLimits(voltage_limit_v)) {
+    *error = "udp rig: voltage limits must be positive numbers";
     return false;
   }
   return true;
@@ -54,14 +82,24 @@ bool UdpRigClientOptions::IsValid(std::string* error) const {
 UdpRigClientOptions ParseUdpRigUrl(const std::string& url) {
   const std::string prefix = "udp://";
   if (url.compare(0, prefix.size(), prefix) != 0) {
-    throw InputError("--rig '" + url + "': expected sim, ideal or udp://HOST:PORT");
+    throw InputError("--rig '" + url + "': expected sim, ideal or udp://HOST:PORT?key=FILE");
   }
-  const std::string rest = url.substr(prefix.size());
+  std::string rest = url.substr(prefix.size());
+  UdpRigClientOptions o;
+  const size_t query = rest.find('?');
+  if (query != std::string::npos) {
+    const std::string q = rest.substr(query + 1);
+    rest = rest.substr(0, query);
+    if (q.compare(0, 4, "key=") != 0 || q.size() == 4) {
+      throw InputError("--rig '" + url + "': expected ?key=FILE after udp://HOST:PORT, got '?" + q +
+                       "'");
+    }
+    o.key_path = q.substr(4);
+  }
   const size_t colon = rest.rfind(':');
   if (colon == std::string::npos || colon == 0 || colon + 1 >= rest.size()) {
-    throw InputError("--rig '" + url + "': expected udp://HOST:PORT");
+    throw InputError("--rig '" + url + "': expected udp://HOST:PORT?key=FILE");
   }
-  UdpRigClientOptions o;
   o.host = rest.substr(0, colon);
   const std::string port = rest.substr(colon + 1);
   char* end = nullptr;
@@ -73,7 +111,11 @@ UdpRigClientOptions ParseUdpRigUrl(const std::string& url) {
   return o;
 }
 
-UdpRigClient::UdpRigClient(const UdpRigClientOptions& options) : options_(options) {}
+UdpRigClient::UdpRigClient(const UdpRigClientOptions& options) : options_(options) {
+  std::string error;
+  if (!options_.IsValid(&error)) throw InputError(error);
+  auth_ = udp::Authenticator(udp::LoadKeyFile(options_.key_path, &key_warning_));
+}
 
 UdpRigClient::~UdpRigClient() { Stop(); }
 
@@ -82,7 +124,6 @@ std::string UdpRigClient::Describe() const {
 }
 
 bool UdpRigClient::Start(std::string* error) {
-  if (!options_.IsValid(error)) return false;
   Stop();
   sockaddr_in addr{};
   if (!ResolveIpv4(options_.host, options_.port, &addr, error)) return false;
@@ -91,81 +132,117 @@ bool UdpRigClient::Start(std::string* error) {
     *error = std::string("udp rig: socket: ") + std::strerror(errno);
     return false;
   }
-  // connect() filters datagrams to the server's address and lets send/recv skip the address.
+  // connect(): the kernel delivers only datagrams from the server's address and port (any other
+  // source never reaches this socket) and send/recv skip the address.
   if (connect(fd_, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr)) != 0) {
     *error = Describe() + ": connect: " + std::strerror(errno);
-    Stop();
+    Close();
     return false;
   }
-  nonce_ = uint64_t(MonotonicNowNs()) ^ (uint64_t(getpid()) << 40);
-  command_sequence_ = 0;
+  session_ = udp::SessionNonce{udp::RandomNonce(), 0};
+  tx_sequence_ = 0;
+  commands_sent_ = 0;
   last_server_sequence_ = 0;
   counters_ = udp::PacketCounters();
   have_info_ = have_sample_ = fresh_ = false;
+  superseded_ = 0;
+  unreachable_ = false;
   const int64_t start = MonotonicNowNs();
   const int64_t deadline = start + int64_t(options_.start_timeout_s * 1e9);
   int64_t next_hello = start;
   while (!(have_info_ && have_sample_)) {
     const int64_t now = MonotonicNowNs();
     if (now >= deadline) {
-      *error = Describe() + ": no answer from the rig server within " +
-               std::to_string(options_.start_timeout_s) + " s (is `vsds rig-server` running?)";
-      Stop();
+      *error = Describe() + ": no valid answer from the rig server within " +
+               std::to_string(options_.start_timeout_s) + " s";
+      if (counters_.bad_version > 0) {
+        *error += ": it speaks protocol version " + std::to_string(counters_.last_bad_version) +
+                  ", this client version " + std::to_string(udp::kProtocolVersion) +
+                  " (update the older side)";
+      } else if (counters_.unauthenticated > 0) {
+        *error += ": " + std::to_string(counters_.unauthenticated) +
+                  " answer(s) not signed with our key (do both ends use the same key file?)";
+      } else {
+        *error += " (is `vsds rig-server` running, with the same key and --rate-hz?)";
+      }
+      Close();
       return false;
     }
     if (now >= next_hello) {
       udp::Hello hello;
       hello.rate_hz = options_.rate_hz;
-      hello.client_nonce = nonce_;
-      const size_t n = udp::EncodeHello(++command_sequence_, hello, tx_);
+      hello.voltage_limit_v[0] = options_.voltage_limit_v[0];
+      hello.voltage_limit_v[1] = options_.voltage_limit_v[1];
+      const size_t n = udp::EncodeHello(auth_, session_, ++tx_sequence_, hello, tx_);
       if (send(fd_, tx_, n, 0) < 0) ++send_errors_;
       next_hello = now + int64_t(options_.hello_retry_s * 1e9);
     }
     const int64_t wait = std::min(next_hello, deadline) - now;
-    ReceiveOne(wait > 0 ? wait : 0);
+    if (ReceiveOne(wait > 0 ? wait : 0) == Received::kNothing && unreachable_) {
+      unreachable_ = false;  // nobody listens yet: wait out the retry interval instead of spinning
+      const int64_t left = std::min(next_hello, deadline) - MonotonicNowNs();
+      if (left > 0) {
+        timespec ts{time_t(left / 1000000000LL), long(left % 1000000000LL)};
+        nanosleep(&ts, nullptr);
+      }
+    }
   }
   fresh_ = true;  // the first sample is for the first Read()
+  wait_budget_ns_ = int64_t(options_.read_timeout_s * 1e9);
   return true;
 }
 
 UdpRigClient::Received UdpRigClient::ReceiveOne(int64_t timeout_ns) noexcept {
   ssize_t n = recv(fd_, rx_, sizeof(rx_), MSG_DONTWAIT | MSG_TRUNC);
+  if (n < 0 && errno == ECONNREFUSED) {
+    // ICMP port unreachable for one of our datagrams: nobody listens at the server's port.
+    ++server_unreachable_;
+    unreachable_ = true;
+    return Received::kNothing;
+  }
   if (n < 0) {
-    if ((errno != EAGAIN && errno != EWOULDBLOCK && errno != ECONNREFUSED) || timeout_ns <= 0) {
-      return Received::kNothing;
-    }
+    if ((errno != EAGAIN && errno != EWOULDBLOCK) || timeout_ns <= 0) return Received::kNothing;
     pollfd p{fd_, POLLIN, 0};
     timespec ts{time_t(timeout_ns / 1000000000LL), long(timeout_ns % 1000000000LL)};
     if (ppoll(&p, 1, &ts, nullptr) <= 0) return Received::kNothing;
     n = recv(fd_, rx_, sizeof(rx_), MSG_DONTWAIT | MSG_TRUNC);
-    if (n < 0) return Received::kNothing;
+    if (n < 0) {
+      if (errno == ECONNREFUSED) {
+        ++server_unreachable_;
+        unreachable_ = true;
+      }
+      return Received::kNothing;
+    }
   }
+  unreachable_ = false;
   // MSG_TRUNC makes recv return the real length of an oversized datagram, so "long" is detected.
-  udp::PacketType type;
-  uint64_t seq;
-  if (!udp::ValidateDatagram(rx_, size_t(n), &type, &seq, &counters_)) {
-    return Received::kDropped;
-  }
-  if (type != udp::PacketType::kSensor && type != udp::PacketType::kInfo) {
+  udp::Header h;
+  if (!udp::ValidateDatagram(auth_, rx_, size_t(n), &h, &counters_)) return Received::kDropped;
+  if (h.type != udp::PacketType::kSensor && h.type != udp::PacketType::kInfo) {
     ++counters_.bad_type;
     return Received::kDropped;
   }
-  if (!udp::AcceptSequence(seq, &last_server_sequence_, &counters_)) return Received::kDropped;
-  if (type == udp::PacketType::kInfo) {
-    udp::Info info;
-    udp::DecodeInfo(rx_, &info);
-    if (info.client_nonce == nonce_) {
-      info_ = info;
-      have_info_ = true;
-    }
+  if (h.type == udp::PacketType::kInfo && !have_info_ && h.session.client == session_.client &&
+      h.session.server != 0) {
+    // The server's answer to our HELLO names the session: from now on only it is accepted.
+    session_.server = h.session.server;
+  }
+  if (!udp::AcceptInSession(h, session_, &last_server_sequence_, &counters_)) {
+    return Received::kDropped;
+  }
+  if (h.type == udp::PacketType::kInfo) {
+    udp::DecodeInfo(rx_, &info_);
+    have_info_ = true;
     return Received::kDropped;
   }
   udp::Sensor s;
   udp::DecodeSensor(rx_, &s);
   // An older sample (a retried HELLO answered twice) never replaces a newer one.
   if (have_sample_ && s.frame.sequence <= latest_.sequence) return Received::kDropped;
+  if (fresh_) ++superseded_;  // the previous new sample was never read: drained, not lost
   latest_ = s.frame;
   status_ = s.status;
+  if (status_ == udp::kStatusCommandRefused) ++commands_refused_;
   have_sample_ = true;
   fresh_ = true;
   return Received::kNewSample;
@@ -173,14 +250,17 @@ UdpRigClient::Received UdpRigClient::ReceiveOne(int64_t timeout_ns) noexcept {
 
 ReadStatus UdpRigClient::Read(SensorFrame* frame) noexcept {
   if (fd_ < 0) return ReadStatus::kIoError;
-  // Lock-step: wait (bounded) for the answer to the last command; real-time: do not wait at all.
-  if (!fresh_ && options_.read_timeout_s > 0) {
-    const int64_t deadline = MonotonicNowNs() + int64_t(options_.read_timeout_s * 1e9);
-    while (!fresh_) {
+  // Lock-step: wait (bounded by what is left of the budget) for the answer to the last command;
+  // real-time: do not wait at all. A closed port ends the wait at once.
+  if (!fresh_ && options_.read_timeout_s > 0 && wait_budget_ns_ > 0) {
+    const int64_t start = MonotonicNowNs();
+    const int64_t deadline = start + wait_budget_ns_;
+    while (!fresh_ && !unreachable_) {
       const int64_t left = deadline - MonotonicNowNs();
       if (left <= 0) break;
       ReceiveOne(left);
     }
+    wait_budget_ns_ = unreachable_ ? 0 : std::max<int64_t>(0, deadline - MonotonicNowNs());
   }
   // Drain whatever else is queued: the newest sample wins.
   // Bounded: a flood of datagrams cannot keep the loop here (the socket buffer holds ~200).
@@ -191,8 +271,11 @@ ReadStatus UdpRigClient::Read(SensorFrame* frame) noexcept {
     return ReadStatus::kNoNewSample;
   }
   fresh_ = false;
+  wait_budget_ns_ = int64_t(options_.read_timeout_s * 1e9);
   *frame = latest_;
-  return status_ == 0 ? ReadStatus::kNewSample : ReadStatus::kIoError;
+  frame->superseded = superseded_;
+  superseded_ = 0;
+  return status_ == udp::kStatusOk ? ReadStatus::kNewSample : ReadStatus::kIoError;
 }
 
 WriteStatus UdpRigClient::Write(const DriveCommand& command) noexcept {
@@ -200,18 +283,24 @@ WriteStatus UdpRigClient::Write(const DriveCommand& command) noexcept {
   udp::Command c;
   c.u_v[0] = command.u_v[0];
   c.u_v[1] = command.u_v[1];
-  const size_t n = udp::EncodeCommand(++command_sequence_, c, tx_);
+  const size_t n = udp::EncodeCommand(auth_, session_, ++tx_sequence_, c, tx_);
+  ++commands_sent_;
   // A lost or refused datagram is left to the stale-sensor watchdog, not an immediate fault.
   if (send(fd_, tx_, n, 0) < 0) ++send_errors_;
   return WriteStatus::kOk;
 }
 
-void UdpRigClient::Stop() noexcept {
+void UdpRigClient::Close() noexcept {
   if (fd_ < 0) return;
-  const size_t n = udp::EncodeBye(++command_sequence_, tx_);
-  if (send(fd_, tx_, n, 0) < 0) ++send_errors_;
   close(fd_);
   fd_ = -1;
+}
+
+void UdpRigClient::Stop() noexcept {
+  if (fd_ < 0) return;
+  const size_t n = udp::EncodeBye(auth_, session_, ++tx_sequence_, tx_);
+  if (send(fd_, tx_, n, 0) < 0) ++send_errors_;
+  Close();
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -220,12 +309,25 @@ bool RigServerOptions::IsValid(std::string* error) const {
     *error = "rig server: port must be in [0, 65535]";
     return false;
   }
+  if (key.size() < 16) {
+    *error = "rig server: a shared key of at least 16 bytes is required (--key FILE)";
+    return false;
+  }
   if (rig_name.size() > 31) {
     *error = "rig server: rig name longer than 31 characters";
     return false;
   }
-  if (!(rate_hz > 0) || !(poll_interval_s > 0)) {
+  if (!(rate_hz > 0) || !std::isfinite(rate_hz) || !(poll_interval_s > 0)) {
     *error = "rig server: rate_hz and poll_interval_s must be > 0";
+    return false;
+  }
+  if (!(command_timeout_s > 0) || !(session_timeout_s >= command_timeout_s) ||
+      !std::isfinite(session_timeout_s)) {
+    *error = "rig server: expected 0 < command timeout <= session timeout (finite)";
+    return false;
+  }
+  if (!FiniteVoltageLimits(voltage_limit_v)) {
+    *error = "rig server: voltage limits must be positive numbers";
     return false;
   }
   return true;
@@ -234,8 +336,12 @@ bool RigServerOptions::IsValid(std::string* error) const {
 std::string RigServerSummary::BriefReport() const {
   std::ostringstream s;
   s << "rig server: " << sessions << " session(s), " << commands_applied << " commands applied, "
-    << counters.malformed() << " malformed, " << counters.replayed << " replayed, " << counters.lost
-    << " lost, " << foreign_packets << " foreign datagrams";
+    << commands_refused << " refused, " << counters.malformed() << " malformed, "
+    << counters.unauthenticated << " unauthenticated, " << counters.cross_session
+    << " cross-session, " << counters.replayed << " replayed, " << counters.lost << " lost, "
+    << foreign_packets << " foreign, " << takeovers_refused << " takeover(s) refused, "
+    << refused_hellos << " HELLO(s) refused, " << watchdog_zeroings << " watchdog zeroing(s), "
+    << session_timeouts << " session timeout(s)";
   return s.str();
 }
 
@@ -246,9 +352,14 @@ RigServer::~RigServer() {
   if (fd_ >= 0) close(fd_);
 }
 
+void RigServer::Log(const std::string& line) const {
+  if (options_.log) options_.log(line);
+}
+
 void RigServer::Bind() {
   std::string error;
   if (!options_.IsValid(&error)) throw InputError(error);
+  auth_ = udp::Authenticator(options_.key);
   sockaddr_in addr{};
   if (!ResolveIpv4(options_.bind_host, options_.port, &addr, &error)) throw InputError(error);
   fd_ = socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
@@ -260,6 +371,12 @@ void RigServer::Bind() {
   socklen_t len = sizeof(addr);
   getsockname(fd_, reinterpret_cast<sockaddr*>(&addr), &len);
   bound_port_ = ntohs(addr.sin_port);
+  loopback_ = (ntohl(addr.sin_addr.s_addr) >> 24) == 127;  // 127.0.0.0/8
+  if (!loopback_) {
+    Log("warning: bound to " + Endpoint(addr) +
+        ", not a loopback address: hosts on that network can reach the rig (every datagram is "
+        "still authenticated with the key; keep the key file private)");
+  }
 }
 
 RigServerSummary RigServer::Serve() {
@@ -269,93 +386,192 @@ RigServerSummary RigServer::Serve() {
   uint8_t tx[udp::kMaxDatagramBytes];
   bool in_session = false;
   sockaddr_in client{};
-  uint64_t nonce = 0, last_client_seq = 0, tx_seq = 0;
+  udp::SessionNonce session;
+  uint64_t last_client_seq = 0, tx_seq = 0;
+  double limit_v[2] = {0, 0};  // this session's: min(client's announced, server's absolute)
+  int64_t last_command_ns = 0, last_valid_ns = 0;
+  bool zeroed = true;  // outputs are at zero volts (watchdog fired or no command yet applied)
+  bool refusal_logged = false;
+  // Client nonces of recent sessions: a replayed HELLO of an earlier session cannot start a new
+  // one.
+  uint64_t used_nonces[64] = {0};
+  size_t used_pos = 0;
   SensorFrame frame;
+  const int64_t command_timeout_ns = int64_t(options_.command_timeout_s * 1e9);
+  const int64_t session_timeout_ns = int64_t(options_.session_timeout_s * 1e9);
   auto send_to_client = [&](size_t n) {
     sendto(fd_, tx, n, 0, reinterpret_cast<const sockaddr*>(&client), sizeof(client));
   };
-  auto send_sample = [&](uint64_t command_sequence) {
-    udp::Sensor s;
-    s.frame = frame;
-    s.command_sequence = command_sequence;
-    send_to_client(udp::EncodeSensor(++tx_seq, s, tx));
+  auto zero_outputs = [&]() {
+    DriveCommand zero;
+    rig_->Write(zero);
+    zeroed = true;
+  };
+  auto end_session = [&](const std::string& why) {
+    if (!zeroed) zero_outputs();
+    in_session = false;
+    Log("session " + std::to_string(summary.sessions) + " with " + Endpoint(client) +
+        " ended: " + why);
   };
   while (!stop_.load()) {
+    // Wake for the next watchdog deadline even when nothing arrives.
+    int64_t wait_ns = int64_t(options_.poll_interval_s * 1e9);
+    if (in_session) {
+      const int64_t now = MonotonicNowNs();
+      if (!zeroed) wait_ns = std::min(wait_ns, last_command_ns + command_timeout_ns - now);
+      wait_ns = std::min(wait_ns, last_valid_ns + session_timeout_ns - now);
+      wait_ns = std::max<int64_t>(wait_ns, 0);
+    }
     pollfd p{fd_, POLLIN, 0};
-    if (poll(&p, 1, int(options_.poll_interval_s * 1000)) <= 0) continue;
+    timespec ts{time_t(wait_ns / 1000000000LL), long(wait_ns % 1000000000LL)};
+    const int ready = ppoll(&p, 1, &ts, nullptr);
+    if (in_session) {
+      const int64_t now = MonotonicNowNs();
+      if (!zeroed && now - last_command_ns >= command_timeout_ns) {
+        zero_outputs();
+        ++summary.watchdog_zeroings;
+        Log("command watchdog: no valid command from " + Endpoint(client) + " for " +
+            std::to_string(options_.command_timeout_s) + " s: outputs zeroed");
+      }
+      if (now - last_valid_ns >= session_timeout_ns) {
+        ++summary.session_timeouts;
+        end_session("no datagram for " + std::to_string(options_.session_timeout_s) + " s");
+        if (options_.exit_after_session) break;
+      }
+    }
+    if (ready <= 0) continue;
     sockaddr_in from{};
     socklen_t from_len = sizeof(from);
     const ssize_t n =
         recvfrom(fd_, rx, sizeof(rx), MSG_TRUNC, reinterpret_cast<sockaddr*>(&from), &from_len);
     if (n < 0) continue;
-    udp::PacketType type;
-    uint64_t seq;
-    if (!udp::ValidateDatagram(rx, size_t(n), &type, &seq, &summary.counters)) continue;
-    const bool from_client = in_session && from.sin_addr.s_addr == client.sin_addr.s_addr &&
-                             from.sin_port == client.sin_port;
-    if (type == udp::PacketType::kHello) {
+    udp::Header h;
+    const uint64_t bad_version_before = summary.counters.bad_version;
+    if (!udp::ValidateDatagram(auth_, rx, size_t(n), &h, &summary.counters)) {
+      if (summary.counters.bad_version > bad_version_before && bad_version_before == 0) {
+        Log("refused a protocol version " + std::to_string(summary.counters.last_bad_version) +
+            " datagram from " + Endpoint(from) + ": this server speaks version " +
+            std::to_string(udp::kProtocolVersion) + " (update the client)");
+      }
+      continue;
+    }
+    const bool from_client = in_session && SameEndpoint(from, client);
+    if (h.type == udp::PacketType::kHello) {
       udp::Hello hello;
       udp::DecodeHello(rx, &hello);
-      if (std::fabs(hello.rate_hz - options_.rate_hz) > 1e-9 * options_.rate_hz) {
-        ++summary.refused_hellos;
+      if (in_session && !from_client) {
+        ++summary.takeovers_refused;
+        Log("refused a HELLO from " + Endpoint(from) + ": the rig is in a session with " +
+            Endpoint(client));
         continue;
       }
-      if (from_client && hello.client_nonce == nonce) {
+      if (from_client && h.session.client == session.client) {
         // A retried HELLO of the current session (our answer was lost): answer again, no restart.
-        if (!udp::AcceptSequence(seq, &last_client_seq, &summary.counters)) continue;
+        if (!udp::AcceptInSession(h, udp::SessionNonce{session.client, 0}, &last_client_seq,
+                                  &summary.counters)) {
+          continue;
+        }
+        last_valid_ns = MonotonicNowNs();
       } else {
-        // A new session (a second client takes the rig over, as with a Net F/T stream).
+        std::string refusal;
+        if (!std::isfinite(hello.rate_hz) ||
+            std::fabs(hello.rate_hz - options_.rate_hz) > 1e-9 * options_.rate_hz) {
+          refusal = "rate_hz " + std::to_string(hello.rate_hz) + " (the rig runs at " +
+                    std::to_string(options_.rate_hz) + " Hz)";
+        } else if (!FiniteVoltageLimits(hello.voltage_limit_v)) {
+          refusal = "voltage limits not positive numbers";
+        } else if (h.session.client == 0 || h.session.server != 0) {
+          refusal = "malformed session nonce";
+        } else if (std::find(std::begin(used_nonces), std::end(used_nonces), h.session.client) !=
+                   std::end(used_nonces)) {
+          refusal = "the nonce of an earlier session (a replayed HELLO)";
+        }
+        if (!refusal.empty()) {
+          ++summary.refused_hellos;
+          Log("refused a HELLO from " + Endpoint(from) + ": " + refusal);
+          continue;
+        }
+        if (in_session) end_session("the client started a new session");
         std::string error;
         if (!rig_->Start(&error)) {
           ++summary.rig_start_failures;
+          Log("rig start failed: " + error);
           continue;
         }
         client = from;
-        nonce = hello.client_nonce;
-        last_client_seq = 0;
+        session = udp::SessionNonce{h.session.client, udp::RandomNonce()};
+        used_nonces[used_pos++ % 64] = h.session.client;
+        last_client_seq = h.sequence;
+        ++summary.counters.accepted;
         tx_seq = 0;
+        for (int i = 0; i < 2; ++i) {
+          limit_v[i] = std::min(hello.voltage_limit_v[i], options_.voltage_limit_v[i]);
+        }
         in_session = true;
+        zeroed = true;
+        refusal_logged = false;
+        last_command_ns = last_valid_ns = MonotonicNowNs();
         ++summary.sessions;
-        udp::AcceptSequence(seq, &last_client_seq, &summary.counters);
+        Log("session " + std::to_string(summary.sessions) + " with " + Endpoint(client) +
+            " (limits " + std::to_string(limit_v[0]) + " V, " + std::to_string(limit_v[1]) + " V)");
         if (rig_->Read(&frame) == ReadStatus::kIoError) continue;
       }
       udp::Info info;
       info.plunge_m_per_count = rig_->plunge_m_per_count();
       info.pitch_rad_per_count = rig_->pitch_rad_per_count();
       info.rate_hz = options_.rate_hz;
-      info.client_nonce = nonce;
+      info.command_timeout_s = options_.command_timeout_s;
       std::strncpy(info.rig_name, options_.rig_name.c_str(), sizeof(info.rig_name) - 1);
-      send_to_client(udp::EncodeInfo(++tx_seq, info, tx));
-      send_sample(0);
+      send_to_client(udp::EncodeInfo(auth_, session, ++tx_seq, info, tx));
+      udp::Sensor s;
+      s.frame = frame;
+      send_to_client(udp::EncodeSensor(auth_, session, ++tx_seq, s, tx));
       continue;
     }
     if (!from_client) {
       ++summary.foreign_packets;
       continue;
     }
-    if (type == udp::PacketType::kCommand) {
-      if (!udp::AcceptSequence(seq, &last_client_seq, &summary.counters)) continue;
+    if (h.type == udp::PacketType::kCommand) {
+      if (!udp::AcceptInSession(h, session, &last_client_seq, &summary.counters)) continue;
       udp::Command c;
       udp::DecodeCommand(rx, &c);
       DriveCommand dc;
+      uint32_t status = udp::kStatusOk;
       if ((c.flags & 1u) == 0) {
         dc.u_v[0] = c.u_v[0];
         dc.u_v[1] = c.u_v[1];
       }
-      uint32_t status = 0;
-      if (rig_->Write(dc) != WriteStatus::kOk) status = 1;
-      if (rig_->Read(&frame) == ReadStatus::kIoError) status = 1;
-      ++summary.commands_applied;
+      bool in_range = true;
+      for (int i = 0; i < 2; ++i) {
+        // Written so that NaN fails: only a finite value within the limit passes.
+        if (!(std::fabs(dc.u_v[i]) <= limit_v[i])) in_range = false;
+      }
+      if (!in_range) {
+        if (!refusal_logged) {
+          Log("refused command " + std::to_string(h.sequence) + " (" + std::to_string(dc.u_v[0]) +
+              " V, " + std::to_string(dc.u_v[1]) + " V): beyond the session's limits; zero volts");
+          refusal_logged = true;
+        }
+        ++summary.commands_refused;
+        dc = DriveCommand();
+        status = udp::kStatusCommandRefused;
+      } else {
+        ++summary.commands_applied;
+      }
+      if (rig_->Write(dc) != WriteStatus::kOk) status = udp::kStatusRigError;
+      if (rig_->Read(&frame) == ReadStatus::kIoError) status = udp::kStatusRigError;
+      last_command_ns = last_valid_ns = MonotonicNowNs();
+      zeroed = status == udp::kStatusCommandRefused;
       udp::Sensor s;
       s.frame = frame;
       s.status = status;
-      s.command_sequence = seq;
-      send_to_client(udp::EncodeSensor(++tx_seq, s, tx));
-    } else if (type == udp::PacketType::kBye) {
-      if (!udp::AcceptSequence(seq, &last_client_seq, &summary.counters)) continue;
-      DriveCommand zero;
-      rig_->Write(zero);
-      in_session = false;
+      s.command_sequence = h.sequence;
+      send_to_client(udp::EncodeSensor(auth_, session, ++tx_seq, s, tx));
+    } else if (h.type == udp::PacketType::kBye) {
+      if (!udp::AcceptInSession(h, session, &last_client_seq, &summary.counters)) continue;
+      zero_outputs();
+      end_session("BYE");
       if (options_.exit_after_session) break;
     } else {
       ++summary.counters.bad_type;  // INFO/SENSOR are server->client only

@@ -1,5 +1,5 @@
 vsds_add_library(sim
-  SOURCES scenario.cc rig.cc chirp.cc
+  SOURCES scenario.cc rig.cc chirp.cc end_stops.cc
   DEPS vsds::common Eigen3::Eigen)
 # The committed default rig parameters (DefaultRigParameters()).
 target_compile_definitions(vsds_sim PRIVATE

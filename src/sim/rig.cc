@@ -109,6 +109,16 @@ DriveChainParameters ReadChain(const JsonReader& r, const std::string& name) {
   if (c.chirp_amplitude_v > c.voltage_limit_v) {
     r.Fail("chirp_amplitude_v", "expected a chirp amplitude within the voltage limit");
   }
+  if (r.Has("end_stops")) {  // optional: a chain without it has no stops
+    const JsonReader s = r.Child("end_stops");
+    c.end_stops.enabled = true;
+    c.end_stops.travel_min = Param(s, "travel_min");
+    c.end_stops.travel_max = Param(s, "travel_max");
+    c.end_stops.stiffness = Param(s, "stiffness");
+    c.end_stops.restitution = Param(s, "restitution");
+    const std::string problem = c.end_stops.Validate();
+    if (!problem.empty()) s.Fail("", problem);
+  }
   return c;
 }
 
@@ -131,6 +141,8 @@ std::string RigParameters::Validate() const {
         !(c->travel_per_motor_rev > 0.0) || c->moving_inertia < 0.0) {
       return "voltage limit, encoder and inertia must be positive";
     }
+    const std::string stops = c->end_stops.Validate();
+    if (!stops.empty()) return c->drive.name + " " + stops;
   }
   return "";
 }
@@ -182,7 +194,38 @@ SimulatedRig::SimulatedRig(const RigParameters& rig, const Scenario& scenario,
   InitChain(rig.plunge, &plunge_);
   InitChain(rig.pitch, &pitch_);
   fsal_valid_ = plunge_.d == 0.0 && pitch_.d == 0.0;
+  ConfigureEndStops();
   Reset();
+}
+
+void SimulatedRig::ConfigureEndStops() {
+  // Apparent inertia of each DOF at an impact with the other DOF free (Schur complements of
+  // M(0) + diag(m_r)): the inertia the bumper decelerates, so the restitution is the configured
+  // one.
+  const Eigen::Matrix2d m = MassMatrix(scenario_.airfoil, 0.0, added_mass_);
+  const double inertia[2] = {m(0, 0) - m(0, 1) * m(1, 0) / m(1, 1),
+                             m(1, 1) - m(0, 1) * m(1, 0) / m(0, 0)};
+  const EndStopParameters params[2] = {rig_.plunge.end_stops, rig_.pitch.end_stops};
+  end_stops_.Configure(params, inertia);
+  const double q0[2] = {scenario_.initial.h_m, scenario_.initial.alpha_rad};
+  for (int i = 0; i < 2; ++i) {
+    const EndStopParameters& p = params[i];
+    if (!p.enabled) continue;
+    const std::string dof = i == 0 ? "plunge" : "pitch";
+    // Fewer than 20 integration steps per contact would make the impact an integration artifact.
+    const double t_c = ContactDuration(p.stiffness, inertia[i], p.restitution);
+    if (t_c < 20.0 * step_s_) {
+      throw InputError("rig parameters " + rig_.source_path + ": " + dof +
+                       " end stops: the contact lasts " + std::to_string(t_c) +
+                       " s, less than 20 integration steps of " + std::to_string(step_s_) +
+                       " s: lower the stiffness or max_step_s");
+    }
+    if (!options_.restrained && (q0[i] <= p.travel_min || q0[i] >= p.travel_max)) {
+      throw InputError("scenario " + scenario_.source_path + ": initial " + dof +
+                       " position is outside the rig's end stops [" + std::to_string(p.travel_min) +
+                       ", " + std::to_string(p.travel_max) + "]");
+    }
+  }
 }
 
 void SimulatedRig::InitChain(const DriveChainParameters& p, Chain* c) {
@@ -263,6 +306,7 @@ void SimulatedRig::Reset() noexcept {
   }
   ring_pos_ = 0;
   drive_ring_pos_ = 0;
+  end_stops_.Reset();
   sequence_ = 0;
   time_s_ = 0.0;
   nonfinite_inputs_ = 0;
@@ -309,7 +353,10 @@ AirfoilState SimulatedRig::Derivative(const AirfoilState& x, const Eigen::Vector
                                       Eigen::Vector2d* friction) const noexcept {
   double c, s;
   RotatedCosSin(cos_alpha_, sin_alpha_, x_(1), x(1) - x_(1), &c, &s);
-  const Eigen::Vector2d f = FrictionForce(x);
+  // The stops act on the rig's moving parts like friction does: the transducer reads them.
+  const Eigen::Vector2d f = end_stops_.enabled()
+                                ? Eigen::Vector2d(FrictionForce(x) + end_stops_.Force(x))
+                                : FrictionForce(x);
   if (friction != nullptr) *friction = f;
   return AirfoilDerivative(scenario_.airfoil, scenario_.airspeed_mps, x, c, s, drive_force + f,
                            added_mass_);
@@ -462,6 +509,7 @@ void SimulatedRig::Step(double u_plunge_v, double u_pitch_v) noexcept {
       // Exact values at the new state (no accumulation of the rotations across steps).
       cos_alpha_ = std::cos(x_(1));
       sin_alpha_ = std::sin(x_(1));
+      end_stops_.Observe(x_);
     }
     plunge_.x = xf_p;
     pitch_.x = xf_a;

@@ -18,6 +18,8 @@
 //   sensors: transducer reading = quantize(F_s + bias + noise); encoder counts = floor(q / res)
 //           (zero at the equilibrium the rig was homed to); the voltage commanded at one Step acts
 //           `io_delay_samples` periods later (DAC / computation latency).
+//   end stops: beyond its travel a DOF meets a stiff spring-damper bumper (end_stops.h) acting
+//           on the rig's moving parts, so the transducer reads the impact too.
 // With the airfoil restrained (chirp), q ≡ 0 and the transducer reads F_d: the drive model is what
 // identification sees.
 #include <Eigen/Dense>
@@ -27,6 +29,7 @@
 #include <vector>
 
 #include "common/state_space.h"
+#include "sim/end_stops.h"
 #include "sim/scenario.h"
 
 namespace vsds::sim {
@@ -57,6 +60,7 @@ struct DriveChainParameters {
   double encoder_counts_per_rev = 10000;  // motor encoder counts per motor revolution
   double travel_per_motor_rev = 1.0;      // m (plunge) or rad (pitch) of q per motor revolution
   double chirp_amplitude_v = 1.0;         // default chirp amplitude for identification
+  EndStopParameters end_stops;            // hard travel limits and bumpers (end_stops.h)
 
   double q_per_count() const { return travel_per_motor_rev / encoder_counts_per_rev; }
 };
@@ -125,6 +129,9 @@ class SimulatedRig {
   double period_s() const { return period_s_; }
   int substeps() const { return substeps_; }
   uint64_t nonfinite_inputs() const { return nonfinite_inputs_; }
+  // End-stop impacts and peak contact forces since Reset() (end_stops.h).
+  const EndStopStats& end_stop_stats() const { return end_stops_.stats(); }
+  const EndStops& end_stops() const { return end_stops_; }
   const Scenario& scenario() const { return scenario_; }
   const RigParameters& parameters() const { return rig_; }
 
@@ -161,6 +168,9 @@ class SimulatedRig {
   };
 
   void InitChain(const DriveChainParameters& p, Chain* c);
+  // Damping from the restitution and the DOF's apparent inertia; checks contact resolution and
+  // that the initial state lies within the travel (InputError otherwise).
+  void ConfigureEndStops();
   // Mechanical derivative with the given drive forces; also returns q̈ through dx.
   // `friction` (optional) receives F_f(q̇) at x.
   AirfoilState Derivative(const AirfoilState& x, const Eigen::Vector2d& drive_force,
@@ -176,6 +186,7 @@ class SimulatedRig {
   int substeps_ = 1;
   Eigen::Vector2d added_mass_;
   Chain plunge_, pitch_;
+  EndStops end_stops_;
   AirfoilState x_;
   double cos_alpha_ = 1.0, sin_alpha_ = 0.0;            // of x_(1), exact
   AirfoilState dx_ = AirfoilState::Zero();              // ẋ at x_ with the current drive force

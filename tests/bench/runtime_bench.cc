@@ -11,6 +11,7 @@
 
 #include <cmath>
 #include <memory>
+#include <vector>
 
 #include "runtime/log_writer.h"
 #include "runtime/safety.h"
@@ -33,12 +34,13 @@ void BM_UdpEncodeValidateDecodeSensor(benchmark::State& state) {
   udp::Sensor s;
   s.frame.force_n = 1.5;
   udp::PacketCounters c;
+  const udp::Authenticator auth(std::vector<uint8_t>(32, 0x5a));
+  const udp::SessionNonce session{1, 2};
   uint64_t seq = 0;
   for (auto _ : state) {
-    const size_t n = udp::EncodeSensor(++seq, s, buf);
-    udp::PacketType t;
-    uint64_t q;
-    udp::ValidateDatagram(buf, n, &t, &q, &c);
+    const size_t n = udp::EncodeSensor(auth, session, ++seq, s, buf);  // CRC + HMAC-SHA256
+    udp::Header h;
+    udp::ValidateDatagram(auth, buf, n, &h, &c);
     udp::DecodeSensor(buf, &s);
     benchmark::DoNotOptimize(s);
   }

@@ -20,6 +20,7 @@
 #include "log_parse.h"
 #include "runtime/run.h"
 #include "runtime/udp_rig.h"
+#include "test_key.h"
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"
 
@@ -182,8 +183,13 @@ TEST_F(Bundled, WrongConfigHashIsRefusedBeforeArming) {
 struct ServedSim {
   sim::Scenario scenario = sim::LoadScenario(Case1());
   SimRigBackend rig{sim::DefaultRigParameters(), scenario, sim::RigOptions()};
-  RigServer server{&rig, RigServerOptions()};
+  RigServer server{&rig, KeyedServerOptions()};
   std::thread thread;
+  static RigServerOptions KeyedServerOptions() {
+    RigServerOptions o;
+    o.key = testing::TestKey();
+    return o;
+  }
   ServedSim() {
     server.Bind();
     thread = std::thread([this] { server.Serve(); });
@@ -198,8 +204,8 @@ TEST_F(Bundled, DroppedUdpDatagramsBeyondTheWatchdogFaultStale) {
   ServedSim served;
   testing::DroppingProxy proxy(served.server.port(), 1500, 1000000);
   RunOptions o = Options("udp_drop", 0.5);
-  o.rig = "udp://127.0.0.1:" + std::to_string(proxy.port());
-  o.udp_read_timeout_s = 0.002;
+  o.rig = "udp://127.0.0.1:" + std::to_string(proxy.port()) + "?key=" + testing::WriteTestKeyFile();
+  o.udp_read_timeout_s = 0.05;  // the whole stale run waits this once (not per period)
   const RunReport r = ExecuteRun(o);
   // Datagram 1500 from the server (0 is INFO, 1 the sample after HELLO, k + 1 the answer to the
   // command of period k - 1) is the sample period 1499 would read: 20 stale periods are tolerated.
@@ -217,7 +223,8 @@ TEST_F(Bundled, TenSecondsOverUdpMatchTheInProcessRun) {
   const RunReport a = ExecuteRun(local);
   ServedSim served;
   RunOptions remote = Options("udp_remote", 10);
-  remote.rig = "udp://127.0.0.1:" + std::to_string(served.server.port());
+  remote.rig = "udp://127.0.0.1:" + std::to_string(served.server.port()) +
+               "?key=" + testing::WriteTestKeyFile();
   const RunReport b = ExecuteRun(remote);
   ASSERT_EQ(a.final_state, "SAFE");
   ASSERT_EQ(b.final_state, "SAFE");
@@ -343,10 +350,11 @@ TEST_F(Bundled, CliRunAgainstCliRigServer) {
   const std::string d = vsds::testing::MakeTempDir("cli_udp");
   // Any free port; the server tells it through --port-file.
   const std::string port_file = d + "/port";
+  const std::string key = testing::WriteTestKeyFile();
   vsds::testing::CliResult server;
   std::thread t([&] {
-    server = vsds::testing::RunVsds(
-        {"rig-server", "--scenario", Case1(), "--port", "0", "--port-file", port_file, "--once"});
+    server = vsds::testing::RunVsds({"rig-server", "--scenario", Case1(), "--port", "0",
+                                     "--port-file", port_file, "--once", "--key", key});
   });
   std::string port;
   for (int i = 0; i < 500 && port.empty(); ++i) {
@@ -359,8 +367,8 @@ TEST_F(Bundled, CliRunAgainstCliRigServer) {
     FAIL() << "rig-server did not start: " << server.err;
   }
   const auto r = vsds::testing::RunVsds({"run", "--config", config_, "--scenario", Case1(), "--rig",
-                                         "udp://127.0.0.1:" + port, "--duration", "0.5",
-                                         "--summary", d + "/s.json"});
+                                         "udp://127.0.0.1:" + port + "?key=" + key, "--duration",
+                                         "0.5", "--summary", d + "/s.json"});
   t.join();
   ASSERT_EQ(r.exit_status, 0) << r.err;
   EXPECT_EQ(server.exit_status, 0) << server.err;

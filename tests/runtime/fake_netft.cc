@@ -59,7 +59,19 @@ void FakeNetFtSensor::Run() {
   }
 }
 
-void FakeNetFtSensor::SendRecords(int n) {
+void FakeNetFtSensor::SendRecords(int n) { SendRecordsOn(fd_, n); }
+
+void FakeNetFtSensor::SendRecordsFrom(const char* source_ip, int n) {
+  const int fd = socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  inet_pton(AF_INET, source_ip, &a.sin_addr);
+  bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a));
+  SendRecordsOn(fd, n);
+  close(fd);
+}
+
+void FakeNetFtSensor::SendRecordsOn(int fd, int n) {
   std::lock_guard<std::mutex> l(mu_);
   for (int i = 0; i < n; ++i) {
     netft::RawRecord rec;
@@ -70,7 +82,7 @@ void FakeNetFtSensor::SendRecords(int n) {
     next_seq_ += o_.sequence_step;
     uint8_t out[netft::kRecordBytes];
     netft::EncodeRecord(rec, out);
-    sendto(fd_, out, sizeof(out), 0, reinterpret_cast<sockaddr*>(client_), client_len_);
+    sendto(fd, out, sizeof(out), 0, reinterpret_cast<sockaddr*>(client_), client_len_);
   }
 }
 

@@ -26,6 +26,9 @@ class FakeNetFtSensor {
   int port() const { return port_; }
   // Sends `n` records back-to-back to the streaming client (after a start was honoured).
   void SendRecords(int n);
+  // The same records (same sequence numbering), but from another socket bound to `source_ip`
+  // (a loopback address) and an ephemeral port: an impostor or a second device on the network.
+  void SendRecordsFrom(const char* source_ip, int n);
   int start_requests() const { return starts_.load(); }
   int stop_requests() const { return stops_.load(); }
   bool streaming() const { return streaming_.load(); }
@@ -33,6 +36,7 @@ class FakeNetFtSensor {
 
  private:
   void Run();
+  void SendRecordsOn(int fd, int n);
   Options o_;
   int fd_ = -1;
   int port_ = 0;

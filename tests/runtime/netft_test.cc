@@ -113,6 +113,31 @@ TEST(NetFtClient, NonzeroStatusIsAFault) {
   EXPECT_EQ(client.counters().status_faults, 1u);
 }
 
+// Records from any address or port but the sensor's never reach the client (its socket is
+// connected to the sensor, so the kernel drops them): another loopback address, and the sensor's
+// own address from another port. The genuine stream continues unaffected.
+TEST(NetFtClient, AcceptsRecordsOnlyFromTheSensorsAddressAndPort) {
+  testing::FakeNetFtSensor fake({});
+  NetFtClient client(ClientOptions(fake.port()));
+  std::string e;
+  ASSERT_TRUE(client.Start(&e)) << e;
+  NetFtSample s;
+  EXPECT_EQ(client.Poll(&s), ReadStatus::kNoNewSample);  // the start record was consumed
+  fake.set_status(0x80000001u);  // impostor records would also carry a fault...
+  fake.SendRecordsFrom("127.0.0.2", 3);
+  fake.SendRecordsFrom("127.0.0.1", 3);
+  usleep(20000);
+  EXPECT_EQ(client.Poll(&s), ReadStatus::kNoNewSample);  // ...but none arrived
+  EXPECT_EQ(client.counters().records, 1u);
+  EXPECT_EQ(client.counters().status_faults, 0u);
+  fake.set_status(0);
+  fake.SendRecords(1);  // the sensor itself: sequence 8 after the six impostor records
+  usleep(20000);
+  ASSERT_EQ(client.Poll(&s), ReadStatus::kNewSample);
+  EXPECT_EQ(s.rdt_sequence, 8u);
+  EXPECT_EQ(client.counters().records, 2u);
+}
+
 TEST(NetFtClient, RequiresCountsPerUnit) {
   NetFtOptions o = ClientOptions(49152);
   o.counts_per_force = 0;

@@ -156,7 +156,11 @@ constexpr double kNewtonTol = 1e-4;
 
 TEST(SimulatedRig, TransducerForceIsTheForceTheAirfoilFeels) {
   const Scenario s = Case(1);
-  SimulatedRig sim(Noiseless(), s, RigOptions{});
+  // Open loop the free airfoil reaches the default rig's end stops within the 0.4 s; their force
+  // jump at contact would defeat the central difference, so this balance runs without them.
+  RigParameters no_stops = Noiseless();
+  no_stops.plunge.end_stops.enabled = no_stops.pitch.end_stops.enabled = false;
+  SimulatedRig sim(no_stops, s, RigOptions{});
   std::vector<RigTruth> tr;
   for (int k = 0; k < 4000; ++k) {
     const double t = k * 1e-4;
@@ -301,6 +305,7 @@ TEST(SimulatedRig, ConservesKineticEnergyWithEverythingDissipativeOff) {
   RigParameters rig = Noiseless();
   for (DriveChainParameters* c : {&rig.plunge, &rig.pitch}) {
     c->friction.viscous = c->friction.coulomb = c->friction.breakaway = 0.0;
+    c->end_stops.enabled = false;  // the free pitch rotates through full turns, past any stop
   }
   Scenario s = Case(1);
   s.airspeed_mps = 0.0;
