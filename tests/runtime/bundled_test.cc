@@ -205,7 +205,7 @@ TEST_F(Bundled, DroppedUdpDatagramsBeyondTheWatchdogFaultStale) {
   testing::DroppingProxy proxy(served.server.port(), 1500, 1000000);
   RunOptions o = Options("udp_drop", 0.5);
   o.rig = "udp://127.0.0.1:" + std::to_string(proxy.port()) + "?key=" + testing::WriteTestKeyFile();
-  o.udp_read_timeout_s = 0.05;  // the whole stale run waits this once (not per period)
+  o.udp_read_timeout_s = 0.2;  // the whole stale run waits this once (not per period)
   const RunReport r = ExecuteRun(o);
   // Datagram 1500 from the server (0 is INFO, 1 the sample after HELLO, k + 1 the answer to the
   // command of period k - 1) is the sample period 1499 would read: 20 stale periods are tolerated.

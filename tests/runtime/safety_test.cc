@@ -178,6 +178,49 @@ TEST(Safety, SequenceGapBeyondTheLimitFaults) {
   EXPECT_EQ(x.s.fault(), FaultReason::kSequenceGap);
 }
 
+// Samples the backend received and superseded (a drained burst) are not lost: only the rest of
+// the jump counts against the budget.
+TEST(Safety, SupersededSamplesAreNotAGap) {
+  Fixture x;
+  x.Arm();
+  ASSERT_TRUE(x.Period());
+  x.seq += 11;  // jump 12: eleven of them received and superseded, none lost
+  x.f.superseded = 11;
+  ASSERT_TRUE(x.Period());
+  x.seq += 11;  // jump 12, ten superseded: one lost, gap 2, accepted
+  x.f.superseded = 10;
+  ASSERT_TRUE(x.Period());
+  x.seq += 11;  // jump 12, nine superseded: two lost, gap 3 > 2
+  x.f.superseded = 9;
+  EXPECT_FALSE(x.Period());
+  EXPECT_EQ(x.s.fault(), FaultReason::kSequenceGap);
+}
+
+// Unless set, the gap budget is the stale budget: stale_sensor_periods lost samples in a row are
+// tolerated, one more is a fault.
+TEST(Safety, SequenceGapBudgetFollowsTheStaleBudget) {
+  SafetyOptions o = Options();
+  o.max_sequence_gap = 0;
+  o.stale_sensor_periods = 7;
+  ASSERT_EQ(SafetyOptions().max_sequence_gap, 0);  // the default follows the stale budget
+  std::string e;
+  ASSERT_TRUE(o.IsValid(&e)) << e;
+  SafetySupervisor s(o);
+  ASSERT_TRUE(s.Arm("hash-1", &e));
+  s.Start(0);
+  SensorFrame f;
+  const double q[2] = {0, 0};
+  f.sequence = 1;
+  ASSERT_TRUE(s.CheckSensors(ReadStatus::kNewSample, f, q, 0));
+  f.sequence += 7;  // 6 lost: jump 7 = the budget
+  ASSERT_TRUE(s.CheckSensors(ReadStatus::kNewSample, f, q, 0.001));
+  f.sequence += 8;  // 7 lost: jump 8
+  EXPECT_FALSE(s.CheckSensors(ReadStatus::kNewSample, f, q, 0.002));
+  EXPECT_EQ(s.fault(), FaultReason::kSequenceGap);
+  o.max_sequence_gap = -1;
+  EXPECT_FALSE(o.IsValid(&e));
+}
+
 TEST(Safety, NonFiniteSensorFaults) {
   Fixture x;
   x.Arm();

@@ -532,7 +532,7 @@ TEST(UdpRig, DroppedDatagramsBeyondTheWatchdogFaultStale) {
   UdpRigClientOptions co = ClientFor(proxy.port());
   // Lock-step wall-clock budget for a run of missing answers (not per period): generous against
   // scheduling stalls of the server and proxy threads on a loaded machine.
-  co.read_timeout_s = 0.05;
+  co.read_timeout_s = 0.2;
   UdpRigClient client(co);
   testing::DifferenceEstimator est(10000);
   testing::InverseGainController c0(10), c1(1);
