@@ -180,16 +180,29 @@ void StartAgainst(EvilServer* evil, UdpRigClient* client) {
   ASSERT_TRUE(ok) << e;
 }
 
-TEST(UdpRig, MalformedDatagramsAreCountedAndDroppedNeverCrash) {
+// A real-time client (never waits: drains what is there) started against an EvilServer.
+struct AgainstEvil : ::testing::Test {
   EvilServer evil;
-  UdpRigClientOptions o = ClientFor(evil.port);
-  o.read_timeout_s = 0;  // real-time mode: drain what is there
-  UdpRigClient client(o);
-  StartAgainst(&evil, &client);
+  UdpRigClient client{Options(evil.port)};
   SensorFrame f;
-  ASSERT_EQ(client.Read(&f), ReadStatus::kNewSample);
-  EXPECT_EQ(f.sequence, 1u);
+  static UdpRigClientOptions Options(int port) {
+    UdpRigClientOptions o = ClientFor(port);
+    o.read_timeout_s = 0;
+    return o;
+  }
+  void SetUp() override {
+    StartAgainst(&evil, &client);
+    ASSERT_EQ(client.Read(&f), ReadStatus::kNewSample);
+    ASSERT_EQ(f.sequence, 1u);
+  }
+  // Read() after what was sent has arrived (20 ms on loopback).
+  ReadStatus ReadSettled() {
+    usleep(20000);
+    return client.Read(&f);
+  }
+};
 
+TEST_F(AgainstEvil, MalformedDatagramsAreCountedAndDroppedNeverCrash) {
   uint8_t buf[udp::kMaxDatagramBytes + 16];
   const size_t n = evil.Sensor(evil.auth, evil.session, 3, 2, 123.0, buf);
   uint8_t bad[udp::kMaxDatagramBytes + 16];
@@ -202,9 +215,8 @@ TEST(UdpRig, MalformedDatagramsAreCountedAndDroppedNeverCrash) {
   evil.Send(bad, n);  // bad CRC
   std::memcpy(bad, buf, n);
   bad[4] = 1;
-  evil.Send(bad, n);  // the old protocol version
-  usleep(20000);
-  EXPECT_EQ(client.Read(&f), ReadStatus::kNoNewSample);  // nothing valid arrived
+  evil.Send(bad, n);                                   // the old protocol version
+  EXPECT_EQ(ReadSettled(), ReadStatus::kNoNewSample);  // nothing valid arrived
   const udp::PacketCounters& c = client.counters();
   EXPECT_EQ(c.short_packets, 1u);
   EXPECT_EQ(c.long_packets, 1u);
@@ -212,22 +224,14 @@ TEST(UdpRig, MalformedDatagramsAreCountedAndDroppedNeverCrash) {
   EXPECT_EQ(c.bad_version, 1u);
   // A well-formed datagram after the garbage is accepted.
   evil.Send(buf, n);
-  usleep(20000);
-  ASSERT_EQ(client.Read(&f), ReadStatus::kNewSample);
+  ASSERT_EQ(ReadSettled(), ReadStatus::kNewSample);
   EXPECT_EQ(f.sequence, 2u);
   EXPECT_EQ(f.force_n, 123.0);
 }
 
 // Forged (another key), unauthenticated huge-sequence, replayed and cross-session samples never
 // reach the loop, each is counted by kind, and none of them locks the real server out.
-TEST(UdpRig, ClientDropsForgedReplayedAndCrossSessionSamples) {
-  EvilServer evil;
-  UdpRigClientOptions o = ClientFor(evil.port);
-  o.read_timeout_s = 0;
-  UdpRigClient client(o);
-  StartAgainst(&evil, &client);
-  SensorFrame f;
-  ASSERT_EQ(client.Read(&f), ReadStatus::kNewSample);
+TEST_F(AgainstEvil, ClientDropsForgedReplayedAndCrossSessionSamples) {
   uint8_t buf[udp::kMaxDatagramBytes];
   const udp::Authenticator wrong_key(testing::TestKey(9));
   // 1. Forged with the huge sequence 2^64-1 (and a plausible sample) under another key.
@@ -235,16 +239,14 @@ TEST(UdpRig, ClientDropsForgedReplayedAndCrossSessionSamples) {
   // 2. A genuine sample, then its exact replay.
   const size_t n = evil.Sensor(evil.auth, evil.session, 3, 2, 1.0, buf);
   evil.Send(buf, n);
-  usleep(20000);
-  ASSERT_EQ(client.Read(&f), ReadStatus::kNewSample);
+  ASSERT_EQ(ReadSettled(), ReadStatus::kNewSample);
   EXPECT_EQ(f.force_n, 1.0);
   evil.Send(buf, n);
   // 3. Authentic but of another (earlier) session: the same client nonce, another server nonce.
   udp::SessionNonce old_session = evil.session;
   old_session.server ^= 0xFF;
   evil.Send(buf, evil.Sensor(evil.auth, old_session, 4, 3, 666.0, buf));
-  usleep(20000);
-  EXPECT_EQ(client.Read(&f), ReadStatus::kNoNewSample);  // none of them reached the loop
+  EXPECT_EQ(ReadSettled(), ReadStatus::kNoNewSample);  // none of them reached the loop
   const udp::PacketCounters& c = client.counters();
   EXPECT_EQ(c.unauthenticated, 1u);
   EXPECT_EQ(c.replayed, 1u);
@@ -252,22 +254,14 @@ TEST(UdpRig, ClientDropsForgedReplayedAndCrossSessionSamples) {
   EXPECT_EQ(c.rejected(), 3u);
   // The forged 2^64-1 did not advance the window: the next genuine sample is accepted.
   evil.Send(buf, evil.Sensor(evil.auth, evil.session, 4, 3, 2.0, buf));
-  usleep(20000);
-  ASSERT_EQ(client.Read(&f), ReadStatus::kNewSample);
+  ASSERT_EQ(ReadSettled(), ReadStatus::kNewSample);
   EXPECT_EQ(f.force_n, 2.0);
   EXPECT_EQ(c.lost, 0u);
 }
 
 // Datagrams from any other source address or port never reach the client: its socket is
 // connected to the server's address, so the kernel drops them before the client sees them.
-TEST(UdpRig, ClientNeverSeesDatagramsFromAnotherSource) {
-  EvilServer evil;
-  UdpRigClientOptions o = ClientFor(evil.port);
-  o.read_timeout_s = 0;
-  UdpRigClient client(o);
-  StartAgainst(&evil, &client);
-  SensorFrame f;
-  ASSERT_EQ(client.Read(&f), ReadStatus::kNewSample);
+TEST_F(AgainstEvil, ClientNeverSeesDatagramsFromAnotherSource) {
   uint8_t buf[udp::kMaxDatagramBytes];
   const size_t n = evil.Sensor(evil.auth, evil.session, 3, 2, 666.0, buf);  // validly signed
   for (const char* ip : {"127.0.0.1", "127.0.0.2"}) {  // another port; another loopback address
@@ -279,23 +273,16 @@ TEST(UdpRig, ClientNeverSeesDatagramsFromAnotherSource) {
     sendto(other, buf, n, 0, reinterpret_cast<sockaddr*>(&evil.client), evil.client_len);
     close(other);
   }
-  usleep(20000);
-  EXPECT_EQ(client.Read(&f), ReadStatus::kNoNewSample);
+  EXPECT_EQ(ReadSettled(), ReadStatus::kNoNewSample);
   EXPECT_EQ(client.counters().rejected(), 0u);  // never even received
   evil.Send(buf, n);  // the same bytes from the server's own address are accepted
-  usleep(20000);
-  ASSERT_EQ(client.Read(&f), ReadStatus::kNewSample);
+  ASSERT_EQ(ReadSettled(), ReadStatus::kNewSample);
   EXPECT_EQ(f.force_n, 666.0);
 }
 
 // A burst of queued answers drained at once is not a gap: the client reports how many samples it
 // superseded, and the supervisor's sequence-gap check counts only what was actually lost.
-TEST(UdpRig, ADrainedBurstIsNotASequenceGapButRealLossIs) {
-  EvilServer evil;
-  UdpRigClientOptions o = ClientFor(evil.port);
-  o.read_timeout_s = 0;
-  UdpRigClient client(o);
-  StartAgainst(&evil, &client);
+TEST_F(AgainstEvil, ADrainedBurstIsNotASequenceGapButRealLossIs) {
   SafetyOptions so;
   so.expected_config_hash = "h";
   so.max_sequence_gap = 10;
@@ -304,8 +291,6 @@ TEST(UdpRig, ADrainedBurstIsNotASequenceGapButRealLossIs) {
   ASSERT_TRUE(safety.Arm("h", &e));
   safety.Start(0);
   const double q[2] = {0, 0};
-  SensorFrame f;
-  ASSERT_EQ(client.Read(&f), ReadStatus::kNewSample);
   ASSERT_TRUE(safety.CheckSensors(ReadStatus::kNewSample, f, q, 0));
   uint8_t buf[udp::kMaxDatagramBytes];
   uint64_t packet = 2;
@@ -313,16 +298,14 @@ TEST(UdpRig, ADrainedBurstIsNotASequenceGapButRealLossIs) {
   for (uint64_t sample = 2; sample <= 13; ++sample) {
     evil.Send(buf, evil.Sensor(evil.auth, evil.session, ++packet, sample, 0.0, buf));
   }
-  usleep(20000);
-  ASSERT_EQ(client.Read(&f), ReadStatus::kNewSample);
+  ASSERT_EQ(ReadSettled(), ReadStatus::kNewSample);
   EXPECT_EQ(f.sequence, 13u);
   EXPECT_EQ(f.superseded, 11u);
   EXPECT_TRUE(safety.CheckSensors(ReadStatus::kNewSample, f, q, 1e-4));
   EXPECT_EQ(client.counters().lost, 0u);
   // 12 samples the server never sent (a real loss): the same jump is a gap.
   evil.Send(buf, evil.Sensor(evil.auth, evil.session, ++packet, 26, 0.0, buf));
-  usleep(20000);
-  ASSERT_EQ(client.Read(&f), ReadStatus::kNewSample);
+  ASSERT_EQ(ReadSettled(), ReadStatus::kNewSample);
   EXPECT_EQ(f.superseded, 0u);
   EXPECT_FALSE(safety.CheckSensors(ReadStatus::kNewSample, f, q, 2e-4));
   EXPECT_EQ(safety.fault(), FaultReason::kSequenceGap);
@@ -523,6 +506,32 @@ TEST(UdpRig, ServerRefusesAHelloWithAnotherRate) {
   EXPECT_FALSE(client.Start(&e));
 }
 
+// The toy loop (finite-difference estimator, inverse-gain controllers) over `rig` in lock-step.
+LoopResult RunToyLoop(RigBackend* rig, double duration_s, LogWriter* log = nullptr,
+                      double post_fault_s = 0.01) {
+  testing::DifferenceEstimator est(10000);
+  testing::InverseGainController c0(10), c1(1);
+  SafetyOptions so;
+  so.expected_config_hash = "h";
+  so.stale_sensor_periods = 20;
+  so.ramp_up_s = 0.01;
+  SafetySupervisor safety(so);
+  LoopOptions lo;
+  lo.duration_s = duration_s;
+  lo.post_fault_s = post_fault_s;
+  lo.trace_capacity = 1000;
+  LoopComponents comp;
+  comp.rig = rig;
+  comp.estimator = &est;
+  comp.controllers[0] = &c0;
+  comp.controllers[1] = &c1;
+  comp.laws[0] = VirtualLaw::FromCoefficients({50}, 14, "plunge");
+  comp.laws[1] = VirtualLaw::FromCoefficients({0.3}, 0.042, "pitch");
+  comp.safety = &safety;
+  comp.log = log;
+  return RunLoop(lo, comp, "h");
+}
+
 // Fault injection: UDP answers lost beyond the stale-sensor watchdog end the run in FAULT with
 // zero command within one period, and the log is complete.
 TEST(UdpRig, DroppedDatagramsBeyondTheWatchdogFaultStale) {
@@ -534,29 +543,10 @@ TEST(UdpRig, DroppedDatagramsBeyondTheWatchdogFaultStale) {
   // scheduling stalls of the server and proxy threads on a loaded machine.
   co.read_timeout_s = 0.2;
   UdpRigClient client(co);
-  testing::DifferenceEstimator est(10000);
-  testing::InverseGainController c0(10), c1(1);
-  SafetyOptions so;
-  so.expected_config_hash = "h";
-  so.stale_sensor_periods = 20;
-  so.ramp_up_s = 0.01;
-  SafetySupervisor safety(so);
-  LoopOptions lo;
-  lo.duration_s = 1.0;
-  lo.post_fault_s = 0.001;
-  LoopComponents comp;
-  comp.rig = &client;
-  comp.estimator = &est;
-  comp.controllers[0] = &c0;
-  comp.controllers[1] = &c1;
-  comp.laws[0] = VirtualLaw::FromCoefficients({50}, 14, "plunge");
-  comp.laws[1] = VirtualLaw::FromCoefficients({0.3}, 0.042, "pitch");
-  comp.safety = &safety;
   const std::string path = vsds::testing::MakeTempDir("udp_drop") + "/run.csv";
   LogWriter log;
   log.Open(path, {{"rig", client.Describe()}});
-  comp.log = &log;
-  const LoopResult r = RunLoop(lo, comp, "h");
+  const LoopResult r = RunToyLoop(&client, 1.0, &log, 0.001);
   const LogWriterSummary ls = log.Close({});
   ASSERT_TRUE(r.started) << r.start_error;
   EXPECT_EQ(r.final_state, SafetyState::kFault);
@@ -585,30 +575,6 @@ TEST(UdpRig, DroppedDatagramsBeyondTheWatchdogFaultStale) {
     ASSERT_EQ(parsed.At(i, "u_plunge_v"), 0.0);  // zero command in the fault period and after
     ASSERT_EQ(parsed.At(i, "u_pitch_v"), 0.0);
   }
-}
-
-// The toy loop (finite-difference estimator, inverse-gain controllers) over `rig` in lock-step.
-LoopResult RunToyLoop(RigBackend* rig, double duration_s) {
-  testing::DifferenceEstimator est(10000);
-  testing::InverseGainController c0(10), c1(1);
-  SafetyOptions so;
-  so.expected_config_hash = "h";
-  so.stale_sensor_periods = 20;
-  so.ramp_up_s = 0.01;
-  SafetySupervisor safety(so);
-  LoopOptions lo;
-  lo.duration_s = duration_s;
-  lo.post_fault_s = 0.01;
-  lo.trace_capacity = 1000;
-  LoopComponents comp;
-  comp.rig = rig;
-  comp.estimator = &est;
-  comp.controllers[0] = &c0;
-  comp.controllers[1] = &c1;
-  comp.laws[0] = VirtualLaw::FromCoefficients({50}, 14, "plunge");
-  comp.laws[1] = VirtualLaw::FromCoefficients({0.3}, 0.042, "pitch");
-  comp.safety = &safety;
-  return RunLoop(lo, comp, "h");
 }
 
 // kill -9 of the server in the middle of a lock-step run (here: its socket closed mid-run). The

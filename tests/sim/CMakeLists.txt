@@ -1,3 +1,2 @@
-vsds_add_test(sim_test SOURCES scenario_test.cc rig_test.cc chirp_test.cc DEPS vsds::sim)
+vsds_add_test(sim_test SOURCES scenario_test.cc rig_test.cc chirp_test.cc end_stops_test.cc DEPS vsds::sim)
 vsds_add_test(sim_delay_test SOURCES input_delay_test.cc DEPS vsds::sim)
-vsds_add_test(sim_end_stops_test SOURCES end_stops_test.cc DEPS vsds::sim)

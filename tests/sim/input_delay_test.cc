@@ -10,6 +10,7 @@
 #include "common/json_io.h"
 #include "sim/chirp.h"
 #include "sim/rig.h"
+#include "sim_fixtures.h"
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"
 
@@ -21,16 +22,7 @@ namespace {
 // sample (~1e-3 relative at the 61 Hz component).
 constexpr double kExactTol = 1e-9;
 
-RigParameters Noiseless() {
-  RigParameters r = DefaultRigParameters();
-  for (DriveChainParameters* c : {&r.plunge, &r.pitch}) {
-    c->input_noise_v = 0.0;
-    c->transducer_noise = 0.0;
-    c->transducer_resolution = 0.0;
-    c->transducer_bias = 0.0;
-  }
-  return r;
-}
+RigParameters Noiseless() { return fixtures::NoiselessRig(); }
 
 struct RigRun {
   std::vector<double> u, y;

@@ -10,6 +10,7 @@
 #include "common/error.h"
 #include "common/linear_systems.h"
 #include "sim/chirp.h"
+#include "sim_fixtures.h"
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"
 
@@ -26,20 +27,9 @@ void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 namespace vsds::sim {
 namespace {
 
-Scenario Case(int n) {
-  return LoadScenario(testing::SourceDir() + "/data/scenarios/case" + std::to_string(n) + ".json");
-}
+using fixtures::Case;
 
-RigParameters Noiseless() {
-  RigParameters r = DefaultRigParameters();
-  for (DriveChainParameters* c : {&r.plunge, &r.pitch}) {
-    c->input_noise_v = 0.0;
-    c->transducer_noise = 0.0;
-    c->transducer_resolution = 0.0;
-    c->transducer_bias = 0.0;
-  }
-  return r;
-}
+RigParameters Noiseless() { return fixtures::NoiselessRig(); }
 
 TEST(RigParameters, DefaultLoadsWithTheSourceDriveModelsAndEncoders) {
   const RigParameters r = DefaultRigParameters();
@@ -235,15 +225,21 @@ TEST(SimulatedRig, TransducerNoiseBiasAndResolutionAsConfigured) {
 
 TEST(SimulatedRig, StepDoesNotAllocate) {
   SimulatedRig sim(DefaultRigParameters(), Case(2), RigOptions{});
+  // In contact with the end stops too: released from a fast swing, the airfoil hits them.
+  Scenario s = Case(2);
+  s.initial = {0.1, 0.6, 2.0, 20.0};
+  SimulatedRig released(DefaultRigParameters(), s, RigOptions{});
   const long before = g_allocations.load();
   double acc = 0.0;
   for (int k = 0; k < 2000; ++k) {
     sim.Step(0.1 * std::sin(k * 0.003), 0.01);
     acc += sim.measurement().force_n + sim.truth().torque_nm;
+    released.Step(0.0, 0.0);
   }
   sim.Reset();
   EXPECT_EQ(g_allocations.load(), before);
   EXPECT_TRUE(std::isfinite(acc));
+  EXPECT_GT(released.end_stop_stats().total_impacts(), 0u);
 }
 
 // End-to-end consistency of the rig model: a plain force loop (feedforward through the drive's DC
