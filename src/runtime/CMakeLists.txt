@@ -11,7 +11,7 @@ endif()
 vsds_add_library(runtime
   SOURCES ${runtime_sources}
   DEPS vsds::common Threads::Threads
-  PRIVATE_DEPS ZLIB::ZLIB)
+  PRIVATE_DEPS ZLIB::ZLIB OpenSSL::Crypto)
 if(VSDS_HAVE_COMEDI)
   target_compile_definitions(vsds_runtime PUBLIC VSDS_HAVE_COMEDI=1)
   target_include_directories(vsds_runtime PRIVATE "${COMEDI_INCLUDE_DIR}")
