@@ -1,29 +1,47 @@
 // vsds riccati: solve a CARE or DARE given as JSON, print the solution and diagnostics as JSON.
 #include <cstdio>
+#include <map>
 #include <memory>
 #include <string>
 
 #include "apps/vsds/commands.h"
 #include "common/json_io.h"
 #include "synthesis/riccati.h"
+#include "synthesis/riccati_io.h"
 
 namespace vsds::cli {
 namespace {
 
 struct RiccatiArgs {
   std::string problem;
-  bool discrete = false;
+  synthesis::RiccatiEquation equation = synthesis::RiccatiEquation::kCare;
+  bool discrete = false;  // --discrete: shorthand for --equation dare
   bool no_balance = false;
   bool require_detectable = false;
   bool extended_pencil = false;
 };
+
+// --equation's names ("CARE", "DARE", matched in any case), from the enum (synthesis/riccati.h).
+std::map<std::string, synthesis::RiccatiEquation> EquationsByName() {
+  std::map<std::string, synthesis::RiccatiEquation> names;
+  for (synthesis::RiccatiEquation e : synthesis::kAllRiccatiEquations) {
+    names[synthesis::ToString(e)] = e;
+  }
+  return names;
+}
 
 void AddRiccati(CLI::App& app, const char* name, const char* purpose) {
   auto args = std::make_shared<RiccatiArgs>();
   CLI::App* sub = app.add_subcommand(name, purpose);
   sub->add_option("--problem", args->problem, "Problem JSON: {A, Q, B, R[, S]} or {A, G, Q}")
       ->required();
-  sub->add_flag("--discrete", args->discrete, "Solve the DARE instead of the CARE");
+  CLI::Option* equation =
+      sub->add_option("--equation", args->equation,
+                      "Which equation: care (continuous, the default) or dare (discrete)")
+          ->transform(CLI::CheckedTransformer(EquationsByName(), CLI::ignore_case).description(""));
+  sub->add_flag("--discrete", args->discrete,
+                "Solve the DARE instead of the CARE (= --equation dare)")
+      ->excludes(equation);
   sub->add_flag("--no-balance", args->no_balance, "Skip the scaling step (for experiments)");
   sub->add_flag("--require-detectable", args->require_detectable,
                 "Also fail (exit 1) when an unstable mode is unobservable from Q (an opt-in design "
@@ -38,8 +56,8 @@ void AddRiccati(CLI::App& app, const char* name, const char* purpose) {
     o.balance = !args->no_balance;
     o.require_detectable = args->require_detectable;
     o.force_extended_pencil = args->extended_pencil;
-    const synthesis::RiccatiSummary s =
-        args->discrete ? synthesis::SolveDare(p, o) : synthesis::SolveCare(p, o);
+    const synthesis::RiccatiSummary s = synthesis::SolveRiccati(
+        args->discrete ? synthesis::RiccatiEquation::kDare : args->equation, p, o);
     std::printf("%s\n", synthesis::RiccatiSummaryToJson(s).dump(2).c_str());
   });
 }

@@ -1,11 +1,13 @@
 // vsds synthesize: design file -> UIE-LQG gains per DOF (continuous + discrete at rate_hz,
 // sampled-data check) -> vsds.controller/1 config; prints the design report.
 #include <cstdio>
+#include <map>
 #include <memory>
 #include <string>
 
 #include "apps/vsds/commands.h"
 #include "config/controller_config.h"
+#include "config/discretization.h"
 #include "synthesis/design.h"
 
 namespace vsds::cli {
@@ -13,9 +15,17 @@ namespace {
 
 struct SynthesizeArgs {
   std::string design, out;
-  double rate_hz = 0.0;        // 0: the design's rate_hz
-  std::string discretization;  // "": the design's
+  double rate_hz = 0.0;  // 0: the design's rate_hz
+  // Replaces the design's "discretization" when --discretization is given.
+  config::Discretization discretization = config::Discretization::kDare;
 };
+
+// --discretization's names, from the enum (config/discretization.h).
+std::map<std::string, config::Discretization> DiscretizationsByName() {
+  std::map<std::string, config::Discretization> names;
+  for (config::Discretization d : config::kAllDiscretizations) names[config::ToString(d)] = d;
+  return names;
+}
 
 void AddSynthesize(CLI::App& app, const char* name, const char* purpose) {
   auto args = std::make_shared<SynthesizeArgs>();
@@ -24,13 +34,14 @@ void AddSynthesize(CLI::App& app, const char* name, const char* purpose) {
   sub->add_option("--out", args->out, "Controller config to write (vsds.controller/1)")->required();
   sub->add_option("--rate-hz", args->rate_hz, "Override the design's rate_hz")
       ->check(CLI::PositiveNumber);
-  sub->add_option("--discretization", args->discretization,
-                  "Override the design's discretization: dare (default), zoh or tustin")
-      ->check(CLI::IsMember({"dare", "zoh", "tustin"}));
-  sub->callback([args]() {
+  CLI::Option* discretization =
+      sub->add_option("--discretization", args->discretization,
+                      "Override the design's discretization: dare (default), zoh or tustin")
+          ->transform(CLI::CheckedTransformer(DiscretizationsByName()).description(""));
+  sub->callback([args, discretization]() {
     synthesis::Design design = synthesis::LoadDesign(args->design);
     if (args->rate_hz > 0.0) synthesis::OverrideRate(&design, args->rate_hz);
-    if (!args->discretization.empty()) design.method = args->discretization;
+    if (discretization->count() > 0) design.method = args->discretization;
     const synthesis::SynthesisResult result = synthesis::Synthesize(design);
     config::SaveControllerConfig(args->out, result.config);
     const config::ControllerConfig written = config::LoadControllerConfig(args->out);

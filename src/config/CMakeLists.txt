@@ -1,3 +1,3 @@
 vsds_add_library(config
-  SOURCES controller_config.cc
+  SOURCES controller_config.cc discretization.cc
   DEPS vsds::common)

@@ -64,7 +64,7 @@ VirtualLaw LawFromJson(const JsonReader& parent, const std::string& key) {
 Json DofToJson(const DofConfig& d) {
   Json j;
   j["model"] = Json{{"path", d.model_path}, {"hash", d.model_hash}};
-  j["discretization_method"] = d.discretization_method;
+  j["discretization_method"] = ToString(d.discretization_method);
   j["continuous"] = GainSetToJson(d.continuous);
   j["discrete"] = GainSetToJson(d.discrete);
   j["limits"] = LimitsToJson(d.limits);
@@ -81,11 +81,9 @@ DofConfig DofFromJson(const JsonReader& r, const std::string& name) {
   const JsonReader model = r.Child("model");
   d.model_path = model.GetString("path");
   d.model_hash = model.GetString("hash");
-  d.discretization_method = r.GetString("discretization_method");
-  if (d.discretization_method != "dare" && d.discretization_method != "zoh" &&
-      d.discretization_method != "tustin") {
-    r.Fail("discretization_method",
-           "expected \"dare\", \"zoh\" or \"tustin\", got \"" + d.discretization_method + "\"");
+  const std::string method = r.GetString("discretization_method");
+  if (!StringToDiscretization(method, &d.discretization_method)) {
+    r.Fail("discretization_method", UnknownDiscretizationMessage(method));
   }
   d.continuous = GainSetFromJson(r.Child("continuous"));
   d.discrete = GainSetFromJson(r.Child("discrete"));

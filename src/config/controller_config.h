@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "common/json_io.h"
+#include "config/discretization.h"
 
 namespace vsds::config {
 
@@ -52,7 +53,7 @@ struct VirtualLaw {
 struct DofConfig {
   std::string name;
   GainSet continuous, discrete;
-  std::string discretization_method;  // "dare" (default), "zoh" or "tustin"
+  Discretization discretization_method = Discretization::kDare;
   std::string model_path, model_hash;
   Limits limits;
   VirtualLaw law;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <sstream>
+#include <utility>
 
 #include "common/error.h"
 #include "common/version.h"
@@ -42,92 +43,121 @@ config::Limits DefaultLimits(const std::string& dof) {
   return l;
 }
 
+namespace {
+
+// The "lqi", "kalman" and "uie" blocks of a DOF, sized for its model.
+DofWeights ReadWeights(const JsonReader& dr, const StateSpaceModel& model) {
+  const int n = model.num_states(), m = model.num_inputs(), p = model.num_outputs();
+  const JsonReader lqi = dr.Child("lqi"), kal = dr.Child("kalman"), uie = dr.Child("uie");
+  DofWeights w;
+  w.lqi_output_weight = Weight(lqi, "output_weight", p);
+  w.lqi_integral_weight = Weight(lqi, "integral_weight", p);
+  w.lqi_input_weight = Weight(lqi, "input_weight", m);
+  w.kalman_process_noise = Weight(kal, "process_noise", n);
+  w.kalman_measurement_noise = Weight(kal, "measurement_noise", p);
+  w.uie_state_weight = Weight(uie, "state_weight", n);
+  w.uie_output_weight = Weight(uie, "output_weight", p);
+  w.filter_time_constant_s = uie.GetPositiveDouble("filter_time_constant_s");
+  return w;
+}
+
+// The DOF's optional "limits" block over the defaults.
+config::Limits ReadLimits(const JsonReader& dr, const std::string& name) {
+  config::Limits limits = DefaultLimits(name);
+  if (!dr.Has("limits")) return limits;
+  const JsonReader l = dr.Child("limits");
+  limits.voltage_max_v =
+      l.Has("voltage_max_v") ? l.GetPositiveDouble("voltage_max_v") : limits.voltage_max_v;
+  limits.slew_v_per_s =
+      l.Has("slew_v_per_s") ? l.GetPositiveDouble("slew_v_per_s") : limits.slew_v_per_s;
+  limits.position_min = l.GetDouble("position_min", limits.position_min);
+  limits.position_max = l.GetDouble("position_max", limits.position_max);
+  if (!(limits.position_min < limits.position_max))
+    l.Fail("position_max", "expected position_max > position_min");
+  limits.force_max = l.Has("force_max") ? l.GetPositiveDouble("force_max") : limits.force_max;
+  return limits;
+}
+
+// The DOF's optional "virtual" block (stiffness polynomial and damping).
+config::VirtualLaw ReadVirtualLaw(const JsonReader& dr) {
+  config::VirtualLaw law;
+  if (!dr.Has("virtual")) return law;
+  const JsonReader v = dr.Child("virtual");
+  const Eigen::VectorXd k = v.GetVector("stiffness_poly");
+  if (k.size() == 0) v.Fail("stiffness_poly", "expected at least one coefficient");
+  law.stiffness_poly.assign(k.data(), k.data() + k.size());
+  law.damping = v.GetDouble("damping");
+  if (law.damping < 0.0) v.Fail("damping", "expected a damping >= 0");
+  law.given = true;
+  return law;
+}
+
+// One "dofs.<name>" entry: its model (relative to the design file), weights, limits and law.
+DesignDof ReadDof(const JsonReader& dofs, const std::string& name, const std::string& path) {
+  if (name != "plunge" && name != "pitch")
+    dofs.Fail(name, "unknown DOF (expected \"plunge\" or \"pitch\")");
+  const JsonReader dr = dofs.Child(name);
+  DesignDof dd;
+  dd.name = name;
+  dd.model_path = Resolve(path, dr.GetString("model"));
+  try {
+    dd.model = LoadModel(dd.model_path);
+  } catch (const InputError& e) {
+    throw InputError(dr.Where("model") + ": " + e.what());
+  }
+  dd.weights = ReadWeights(dr, dd.model);
+  dd.limits = ReadLimits(dr, name);
+  dd.law = ReadVirtualLaw(dr);
+  return dd;
+}
+
+// The "meso" block: literal p1, p2, p3 or {"file": MESO.json} tuned at the design's rate.
+void ReadMeso(const JsonReader& r, const std::string& path, Design* d) {
+  const JsonReader meso = r.Child("meso");
+  if (!meso.Has("file")) {
+    d->meso_p1 = meso.GetPositiveDouble("p1");
+    d->meso_p2 = meso.GetPositiveDouble("p2");
+    d->meso_p3 = meso.GetPositiveDouble("p3");
+    return;
+  }
+  const std::string mp = Resolve(path, meso.GetString("file"));
+  observer::MesoFile f;
+  try {
+    f = observer::ReadMesoFile(mp);
+  } catch (const InputError& e) {
+    throw InputError(meso.Where("file") + ": " + e.what());
+  }
+  if (std::abs(f.rate_hz - d->rate_hz) > 1e-9 * d->rate_hz) {
+    meso.Fail("file", "the MESO file " + mp + " was tuned at rate_hz " + std::to_string(f.rate_hz) +
+                          ", the design runs at " + std::to_string(d->rate_hz) +
+                          ": re-tune with vsds meso tune --rate-hz");
+  }
+  d->meso_p1 = f.params.p1;
+  d->meso_p2 = f.params.p2;
+  d->meso_p3 = f.params.p3;
+  d->meso_source = mp;
+  d->meso_file_rate_hz = f.rate_hz;
+  d->meso_metrics = f.metrics;
+}
+
+}  // namespace
+
 Design LoadDesign(const std::string& path) {
   Design d;
   d.path = path;
   const JsonReader r = JsonReader::FromFile(path, &d.raw);
   r.RequireFormat("vsds.design", {1});
   d.rate_hz = r.GetPositiveDouble("rate_hz");
-  d.method = r.GetString("discretization", "dare");
-  if (d.method != "dare" && d.method != "zoh" && d.method != "tustin") {
-    r.Fail("discretization", "expected \"dare\", \"zoh\" or \"tustin\", got \"" + d.method + "\"");
+  const std::string method = r.GetString("discretization", config::ToString(d.method));
+  if (!config::StringToDiscretization(method, &d.method)) {
+    r.Fail("discretization", config::UnknownDiscretizationMessage(method));
   }
   d.model_delay_includes_computation_delay =
       r.GetBool("model_delay_includes_computation_delay", false);
   const JsonReader dofs = r.Child("dofs");
-  for (const std::string& name : dofs.Keys()) {
-    if (name != "plunge" && name != "pitch")
-      dofs.Fail(name, "unknown DOF (expected \"plunge\" or \"pitch\")");
-    const JsonReader dr = dofs.Child(name);
-    DesignDof dd;
-    dd.name = name;
-    dd.model_path = Resolve(path, dr.GetString("model"));
-    try {
-      dd.model = LoadModel(dd.model_path);
-    } catch (const InputError& e) {
-      throw InputError(dr.Where("model") + ": " + e.what());
-    }
-    const int n = dd.model.num_states(), m = dd.model.num_inputs(), p = dd.model.num_outputs();
-    const JsonReader lqi = dr.Child("lqi"), kal = dr.Child("kalman"), uie = dr.Child("uie");
-    dd.weights.lqi_output_weight = Weight(lqi, "output_weight", p);
-    dd.weights.lqi_integral_weight = Weight(lqi, "integral_weight", p);
-    dd.weights.lqi_input_weight = Weight(lqi, "input_weight", m);
-    dd.weights.kalman_process_noise = Weight(kal, "process_noise", n);
-    dd.weights.kalman_measurement_noise = Weight(kal, "measurement_noise", p);
-    dd.weights.uie_state_weight = Weight(uie, "state_weight", n);
-    dd.weights.uie_output_weight = Weight(uie, "output_weight", p);
-    dd.weights.filter_time_constant_s = uie.GetPositiveDouble("filter_time_constant_s");
-    dd.limits = DefaultLimits(name);
-    if (dr.Has("limits")) {
-      const JsonReader l = dr.Child("limits");
-      dd.limits.voltage_max_v =
-          l.Has("voltage_max_v") ? l.GetPositiveDouble("voltage_max_v") : dd.limits.voltage_max_v;
-      dd.limits.slew_v_per_s =
-          l.Has("slew_v_per_s") ? l.GetPositiveDouble("slew_v_per_s") : dd.limits.slew_v_per_s;
-      dd.limits.position_min = l.GetDouble("position_min", dd.limits.position_min);
-      dd.limits.position_max = l.GetDouble("position_max", dd.limits.position_max);
-      if (!(dd.limits.position_min < dd.limits.position_max))
-        l.Fail("position_max", "expected position_max > position_min");
-      dd.limits.force_max =
-          l.Has("force_max") ? l.GetPositiveDouble("force_max") : dd.limits.force_max;
-    }
-    if (dr.Has("virtual")) {
-      const JsonReader v = dr.Child("virtual");
-      const Eigen::VectorXd k = v.GetVector("stiffness_poly");
-      if (k.size() == 0) v.Fail("stiffness_poly", "expected at least one coefficient");
-      dd.law.stiffness_poly.assign(k.data(), k.data() + k.size());
-      dd.law.damping = v.GetDouble("damping");
-      if (dd.law.damping < 0.0) v.Fail("damping", "expected a damping >= 0");
-      dd.law.given = true;
-    }
-    d.dofs.push_back(std::move(dd));
-  }
+  for (const std::string& name : dofs.Keys()) d.dofs.push_back(ReadDof(dofs, name, path));
   if (d.dofs.empty()) r.Fail("dofs", "expected at least one DOF");
-  const JsonReader meso = r.Child("meso");
-  if (meso.Has("file")) {
-    const std::string mp = Resolve(path, meso.GetString("file"));
-    observer::MesoFile f;
-    try {
-      f = observer::ReadMesoFile(mp);
-    } catch (const InputError& e) {
-      throw InputError(meso.Where("file") + ": " + e.what());
-    }
-    if (std::abs(f.rate_hz - d.rate_hz) > 1e-9 * d.rate_hz) {
-      meso.Fail("file", "the MESO file " + mp + " was tuned at rate_hz " +
-                            std::to_string(f.rate_hz) + ", the design runs at " +
-                            std::to_string(d.rate_hz) + ": re-tune with vsds meso tune --rate-hz");
-    }
-    d.meso_p1 = f.params.p1;
-    d.meso_p2 = f.params.p2;
-    d.meso_p3 = f.params.p3;
-    d.meso_source = mp;
-    d.meso_file_rate_hz = f.rate_hz;
-    d.meso_metrics = f.metrics;
-  } else {
-    d.meso_p1 = meso.GetPositiveDouble("p1");
-    d.meso_p2 = meso.GetPositiveDouble("p2");
-    d.meso_p3 = meso.GetPositiveDouble("p3");
-  }
+  ReadMeso(r, path, &d);
   return d;
 }
 
@@ -144,94 +174,79 @@ void OverrideRate(Design* d, double rate_hz) {
   d->rate_hz = rate_hz;
 }
 
+namespace {
+
+// The model a DOF is designed on. With model_delay_includes_computation_delay the model was
+// identified from a log of this loop: one period of its delay is the computation delay the design
+// adds itself. Up to half a period shorter than that rounds to no extra delay (the estimate of a
+// pure one-sample delay scatters around it); shorter still means the model was not identified
+// that way.
+StateSpaceModel DesignPlant(const Design& design, const DesignDof& dd, double rate_hz) {
+  StateSpaceModel plant = dd.model;
+  if (!design.model_delay_includes_computation_delay || !(plant.input_delay_s > 0.0)) return plant;
+  const double period_s = 1.0 / rate_hz;
+  const double extra_s = plant.input_delay_s - period_s;
+  if (extra_s < -0.5 * period_s) {
+    throw InputError(design.path + ": model_delay_includes_computation_delay: model '" +
+                     dd.model_path + "' has input_delay_s " + std::to_string(plant.input_delay_s) +
+                     " s, less than half of the " + std::to_string(period_s) +
+                     " s computation delay it is said to include");
+  }
+  plant.input_delay_s = extra_s > 0.0 ? extra_s : 0.0;
+  return plant;
+}
+
+// The DOF's entry of the controller config from its design and synthesis summary.
+config::DofConfig DofConfigFrom(const DesignDof& dd, const DofSynthesisSummary& s) {
+  config::DofConfig dof;
+  dof.name = dd.name;
+  dof.continuous = s.continuous;
+  dof.discrete = s.discrete;
+  dof.discretization_method = s.method;
+  dof.model_path = dd.model_path;
+  dof.model_hash = ModelHash(dd.model);
+  dof.limits = dd.limits;
+  dof.law = dd.law;
+  dof.closed_loop_poles = ClosedLoopPolesToJson(s);
+  dof.spectral_radius = s.spectral_radius;
+  dof.stability_margin = s.stability_margin;
+  return dof;
+}
+
+// The MESO parameters, continuous and as the runtime executes them at rate_hz (its own
+// discretization).
+void SetMeso(const Design& design, config::ControllerConfig* c) {
+  c->meso_p1 = design.meso_p1;
+  c->meso_p2 = design.meso_p2;
+  c->meso_p3 = design.meso_p3;
+  c->meso_discrete = observer::DiscreteMesoToJson(
+      observer::MesoParams{design.meso_p1, design.meso_p2, design.meso_p3}, design.rate_hz);
+  c->meso_discrete["source"] = design.meso_source;
+}
+
+}  // namespace
+
 SynthesisResult Synthesize(const Design& design, SynthesisOptions o) {
   const auto t0 = std::chrono::steady_clock::now();
   o.rate_hz = design.rate_hz;
   o.method = design.method;
   SynthesisResult res;
-  config::ControllerConfig& c = res.config;
-  c.rate_hz = design.rate_hz;
-  Json raw = Json::object();
-  raw["generator"] = std::string("vsds ") + kVersion + " synthesize";
-  raw["design"] = Json{{"path", design.path}, {"content", design.raw}};
-  raw["dofs"] = Json::object();
+  res.generator = std::string("vsds ") + kVersion + " synthesize";
+  res.design_path = design.path;
+  res.design_content = design.raw;
+  res.meso_source = design.meso_source;
+  res.meso_metrics = design.meso_metrics;
+  res.config.rate_hz = design.rate_hz;
   for (const DesignDof& dd : design.dofs) {
-    StateSpaceModel plant = dd.model;
-    if (design.model_delay_includes_computation_delay && plant.input_delay_s > 0.0) {
-      // Identified from a log of this loop: one period of the delay is the computation delay the
-      // design adds itself. Up to half a period shorter than that rounds to no extra delay (the
-      // estimate of a pure one-sample delay scatters around it); shorter still means the model
-      // was not identified that way.
-      const double period_s = 1.0 / o.rate_hz;
-      const double extra_s = plant.input_delay_s - period_s;
-      if (extra_s < -0.5 * period_s) {
-        throw InputError(design.path + ": model_delay_includes_computation_delay: model '" +
-                         dd.model_path + "' has input_delay_s " +
-                         std::to_string(plant.input_delay_s) + " s, less than half of the " +
-                         std::to_string(period_s) + " s computation delay it is said to include");
-      }
-      plant.input_delay_s = extra_s > 0.0 ? extra_s : 0.0;
-    }
-    DofSynthesisSummary s = SynthesizeDof(dd.name, plant, dd.weights, o);
-    config::DofConfig dof;
-    dof.name = dd.name;
-    dof.continuous = s.continuous;
-    dof.discrete = s.discrete;
-    dof.discretization_method = o.method;
-    dof.model_path = dd.model_path;
-    dof.model_hash = ModelHash(dd.model);
-    dof.limits = dd.limits;
-    dof.law = dd.law;
-    dof.closed_loop_poles =
-        Json{{"continuous", ComplexVectorToJson(s.continuous_loop.closed_loop_poles)},
-             {"sampled", ComplexVectorToJson(s.sampled_loop.closed_loop_poles)},
-             {"sampled_lqg", ComplexVectorToJson(s.sampled_lqg_loop.closed_loop_poles)}};
-    dof.spectral_radius = s.spectral_radius;
-    dof.stability_margin = s.stability_margin;
-    auto loop_json = [](const LoopReport& l) {
-      auto num = [](double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); };
-      return Json{{"gain_margin_db", num(l.gain_margin_db)},
-                  {"gain_margin_frequency_hz", num(l.gain_margin_frequency_hz)},
-                  {"phase_margin_deg", num(l.phase_margin_deg)},
-                  {"crossover_frequency_hz", num(l.crossover_frequency_hz)},
-                  {"bandwidth_hz", num(l.bandwidth_hz)},
-                  {"phase_lag_2hz_deg", num(l.phase_lag_2hz_deg)},
-                  {"phase_lag_3hz_deg", num(l.phase_lag_3hz_deg)},
-                  {"magnitude_2hz", num(l.magnitude_2hz)},
-                  {"magnitude_3hz", num(l.magnitude_3hz)},
-                  {"dc_gain", num(l.dc_gain)}};
-    };
-    raw["dofs"][dd.name]["report"] = Json{{"continuous", loop_json(s.continuous_loop)},
-                                          {"sampled", loop_json(s.sampled_loop)},
-                                          {"sampled_lqg", loop_json(s.sampled_lqg_loop)},
-                                          {"decay_rate_per_s", s.decay_rate_per_s},
-                                          {"riccati", s.riccati_reports}};
-    c.dofs[dd.name] = dof;
+    DofSynthesisSummary s =
+        SynthesizeDof(dd.name, DesignPlant(design, dd, o.rate_hz), dd.weights, o);
+    res.config.dofs[dd.name] = DofConfigFrom(dd, s);
     res.dofs.push_back(std::move(s));
   }
-  c.meso_p1 = design.meso_p1;
-  c.meso_p2 = design.meso_p2;
-  c.meso_p3 = design.meso_p3;
-  // The observer exactly as the runtime executes it at rate_hz (its own discretization).
-  c.meso_discrete = observer::DiscreteMesoToJson(
-      observer::MesoParams{design.meso_p1, design.meso_p2, design.meso_p3}, design.rate_hz);
-  c.meso_discrete["source"] = design.meso_source;
-  raw["meso"] = Json{{"source", design.meso_source}, {"metrics", design.meso_metrics}};
-  c.raw = raw;
+  SetMeso(design, &res.config);
+  res.config.raw = SynthesisReportToJson(res);
   res.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return res;
-}
-
-std::string SynthesisResult::FullReport() const {
-  std::ostringstream s;
-  s.precision(6);
-  s << "vsds synthesize: " << dofs.size() << " DOF(s) at " << config.rate_hz << " Hz ("
-    << (dofs.empty() ? std::string("?") : dofs.front().method) << ")\n";
-  for (const DofSynthesisSummary& d : dofs) s << d.FullReport();
-  s << "  MESO: p1=" << config.meso_p1 << " p2=" << config.meso_p2 << " p3=" << config.meso_p3
-    << " at " << config.rate_hz << " Hz\n";
-  s << "  total " << time_s * 1e3 << " ms\n";
-  return s.str();
 }
 
 }  // namespace vsds::synthesis

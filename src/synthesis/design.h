@@ -6,6 +6,8 @@
 
 #include "common/state_space.h"
 #include "config/controller_config.h"
+#include "config/discretization.h"
+#include "synthesis/synthesis_report.h"
 #include "synthesis/uie_lqg.h"
 
 namespace vsds::synthesis {
@@ -22,7 +24,8 @@ struct DesignDof {
 struct Design {
   std::string path;
   double rate_hz = 0.0;
-  std::string method = "dare";  // "discretization" key; default DARE on the ZOH plant
+  // "discretization" key; default DARE on the ZOH plant.
+  config::Discretization method = config::Discretization::kDare;
   // "model_delay_includes_computation_delay": the models' input_delay_s were identified from logs
   // recorded by this loop (like `vsds chirp` logs: u[k] is logged at the instant it is commanded
   // and acts one period later), so the identified delay already contains the one-sample
@@ -47,13 +50,6 @@ Design LoadDesign(const std::string& path);
 // Changes the loop rate after loading; InputError when the design's MESO file was tuned at a
 // different rate (its p's are rate-specific).
 void OverrideRate(Design* design, double rate_hz);
-
-struct SynthesisResult {
-  config::ControllerConfig config;
-  std::vector<DofSynthesisSummary> dofs;
-  double time_s = 0.0;
-  std::string FullReport() const;
-};
 
 // `options.rate_hz` and `options.method` are taken from the design.
 SynthesisResult Synthesize(const Design& design, SynthesisOptions options = {});

@@ -44,13 +44,24 @@
 // and 2.6, whose tiny but nonzero Q a norm-relative PBH tolerance took for rank deficient.) It
 // is available as an opt-in design check (RiccatiOptions::require_detectable) for users who want
 // X to be the unique PSD solution, i.e. every unstable mode penalized.
+//
+// The `vsds riccati` problem and result files are read and written by synthesis/riccati_io.h.
+// The implementation is split by concern under synthesis/internal/ (LAPACK wrappers, input and
+// PBH checks, the ordered Schur/QZ solve, Newton refinement, double-double residuals,
+// Bartels–Stewart, condition estimates); this header is the whole public API.
 #include <Eigen/Dense>
 #include <limits>
 #include <string>
 
-#include "common/json_io.h"
-
 namespace vsds::synthesis {
+
+// Which equation: the continuous (CARE) or the discrete (DARE) algebraic Riccati equation.
+enum class RiccatiEquation { kCare, kDare };
+constexpr RiccatiEquation kAllRiccatiEquations[] = {RiccatiEquation::kCare, RiccatiEquation::kDare};
+// "CARE" / "DARE".
+const char* ToString(RiccatiEquation equation);
+// Accepts "care"/"dare" in any case; false (and *equation unchanged) otherwise.
+bool StringToRiccatiEquation(const std::string& name, RiccatiEquation* equation);
 
 struct RiccatiOptions {
   // Scale the problem (state balancing + ‖Q‖/‖G‖ equalization) before the QZ. Off only for
@@ -126,7 +137,7 @@ struct RiccatiProblem {
 struct RiccatiSummary {
   bool solved = false;
   std::string message = "not run";
-  bool discrete = false;
+  RiccatiEquation equation = RiccatiEquation::kCare;
   Eigen::MatrixXd X;  // stabilizing solution (symmetric)
   // Gain when B is given: CARE K = R⁻¹(Bᵀ X + Sᵀ), DARE K = (R + Bᵀ X B)⁻¹(Bᵀ X A + Sᵀ); the
   // closed loop is A − B K. Empty in G form.
@@ -163,27 +174,23 @@ struct RiccatiSummary {
 };
 
 // Throws InputError / ComputationError as described above; a returned summary is solved.
+// Shapes: A n×n, B n×m, Q n×n, R m×m, S n×m (or empty), G n×n (G form); X n×n, K m×n.
+RiccatiSummary SolveRiccati(RiccatiEquation equation, const RiccatiProblem& problem,
+                            const RiccatiOptions& options = {});
 RiccatiSummary SolveCare(const RiccatiProblem& problem, const RiccatiOptions& options = {});
 RiccatiSummary SolveDare(const RiccatiProblem& problem, const RiccatiOptions& options = {});
 
 // Residual of the equation at X (same forms as above).
-Eigen::MatrixXd CareResidual(const RiccatiProblem& p, const Eigen::MatrixXd& X);
-Eigen::MatrixXd DareResidual(const RiccatiProblem& p, const Eigen::MatrixXd& X);
+Eigen::MatrixXd CareResidual(const RiccatiProblem& p, const Eigen::Ref<const Eigen::MatrixXd>& X);
+Eigen::MatrixXd DareResidual(const RiccatiProblem& p, const Eigen::Ref<const Eigen::MatrixXd>& X);
 
 // Solutions of the linear matrix equations used by the Newton steps (Bartels–Stewart on the real
 // Schur form of F, LAPACK dgees; 1×1 and 2×2 diagonal blocks). Throw ComputationError when the
 // operator is (numerically) singular.
 //   Lyapunov: Fᵀ N + N F = M.     Stein: Fᵀ N F − N = M.
-Eigen::MatrixXd SolveLyapunov(const Eigen::MatrixXd& F, const Eigen::MatrixXd& M);
-Eigen::MatrixXd SolveStein(const Eigen::MatrixXd& F, const Eigen::MatrixXd& M);
-
-// The `vsds riccati` problem file: {"A","Q","B","R"[,"S"]} or {"A","G","Q"}; an optional
-// "format": "vsds.riccati/1" and free "name"/"source"/"X_exact" keys are accepted.
-RiccatiProblem RiccatiProblemFromJson(const JsonReader& reader);
-// {"X","K"?, "residual_norm", "relative_residual", "closed_loop_poles": [[re, im]...],
-//  "condition_estimate", ...}
-Json RiccatiSummaryToJson(const RiccatiSummary& summary);
-// [[re, im], ...]
-Json ComplexVectorToJson(const Eigen::VectorXcd& v);
+Eigen::MatrixXd SolveLyapunov(const Eigen::Ref<const Eigen::MatrixXd>& F,
+                              const Eigen::Ref<const Eigen::MatrixXd>& M);
+Eigen::MatrixXd SolveStein(const Eigen::Ref<const Eigen::MatrixXd>& F,
+                           const Eigen::Ref<const Eigen::MatrixXd>& M);
 
 }  // namespace vsds::synthesis

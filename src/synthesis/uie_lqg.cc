@@ -9,6 +9,7 @@
 
 #include "common/error.h"
 #include "common/linear_systems.h"
+#include "synthesis/internal/numeric_text.h"
 
 namespace vsds::synthesis {
 
@@ -18,23 +19,13 @@ using Eigen::MatrixXcd;
 using Eigen::MatrixXd;
 using Eigen::VectorXcd;
 using cd = std::complex<double>;
+using config::Discretization;
+using internal::Num;
 
 constexpr double kPi = 3.14159265358979323846;
 
-std::string Num(double v, int precision = 6) {
-  std::ostringstream s;
-  s.precision(precision);
-  s << v;
-  return s.str();
-}
-
-std::string PoleText(cd z) {
-  std::ostringstream s;
-  s.precision(5);
-  s << z.real();
-  if (z.imag() != 0.0) s << (z.imag() < 0 ? "-" : "+") << std::abs(z.imag()) << "i";
-  return s.str();
-}
+// A pole for the reports: 5 digits, real poles without "+0i".
+std::string PoleText(cd z) { return internal::ComplexText(z, 5, true); }
 
 MatrixXd Pinv(const MatrixXd& M) { return M.completeOrthogonalDecomposition().pseudoInverse(); }
 
@@ -49,6 +40,10 @@ MatrixXd InverseOrPinv(const MatrixXd& M, const std::string& what) {
   return Pinv(M);
 }
 
+RiccatiEquation Equation(bool discrete) {
+  return discrete ? RiccatiEquation::kDare : RiccatiEquation::kCare;
+}
+
 // Gain of a dual (estimator-form) Riccati design for the pair (A, C): L = P Cᵀ V⁻¹ (continuous) or
 // the predictor gain A P Cᵀ (V + C P Cᵀ)⁻¹ (discrete).
 MatrixXd EstimatorGain(const MatrixXd& A, const MatrixXd& C, const MatrixXd& W, const MatrixXd& V,
@@ -60,7 +55,7 @@ MatrixXd EstimatorGain(const MatrixXd& A, const MatrixXd& C, const MatrixXd& W, 
   p.Q = W;
   p.R = V;
   try {
-    const RiccatiSummary s = discrete ? SolveDare(p, ro) : SolveCare(p, ro);
+    const RiccatiSummary s = SolveRiccati(Equation(discrete), p, ro);
     if (reports) reports->push_back(what + ": " + s.BriefReport());
     return s.K.transpose();
   } catch (const ComputationError& e) {
@@ -79,7 +74,7 @@ MatrixXd RegulatorGain(const MatrixXd& A, const MatrixXd& B, const MatrixXd& Q, 
   p.Q = Q;
   p.R = R;
   try {
-    const RiccatiSummary s = discrete ? SolveDare(p, ro) : SolveCare(p, ro);
+    const RiccatiSummary s = SolveRiccati(Equation(discrete), p, ro);
     if (reports) reports->push_back(what + ": " + s.BriefReport());
     return s.K;
   } catch (const ComputationError& e) {
@@ -97,9 +92,8 @@ MatrixXd BlockDiag(const MatrixXd& a, const MatrixXd& b) {
 }
 
 // (Φ, Γ) of ẋ = F x + G v at Ts: exact ZOH, or the bilinear state transition.
-DiscretePair Discretize(const MatrixXd& F, const MatrixXd& G, double Ts,
-                        const std::string& method) {
-  if (method == "tustin") {
+DiscretePair Discretize(const MatrixXd& F, const MatrixXd& G, double Ts, Discretization method) {
+  if (method == Discretization::kTustin) {
     const Eigen::Index n = F.rows();
     const MatrixXd I = MatrixXd::Identity(n, n);
     Eigen::PartialPivLU<MatrixXd> lu(I - 0.5 * Ts * F);
@@ -251,9 +245,6 @@ bool SynthesisOptions::IsValid(std::string* error) const {
     return false;
   };
   if (!(rate_hz > 0.0 && std::isfinite(rate_hz))) return fail("rate_hz must be a positive number");
-  if (method != "dare" && method != "zoh" && method != "tustin") {
-    return fail("method must be \"dare\", \"zoh\" or \"tustin\", got \"" + method + "\"");
-  }
   if (!(max_search_rate_hz >= rate_hz)) return fail("max_search_rate_hz must be >= rate_hz");
   if (points_per_decade < 10) return fail("points_per_decade must be >= 10");
   std::string e;
@@ -307,65 +298,76 @@ config::GainSet ContinuousGains(const StateSpaceModel& model, const DofWeights& 
   return g;
 }
 
-config::GainSet DiscreteGains(const StateSpaceModel& model, const config::GainSet& cont,
-                              const DofWeights& w, double Ts, const std::string& method,
-                              const RiccatiOptions& ro, std::vector<std::string>* reports) {
+namespace {
+
+// The "dare" design at Ts on the delay-augmented ZOH plant: LQI, Kalman and UIE gains by DARE,
+// the DC gain K_r of the sampled loop and the ZOH of G_f.
+config::GainSet DareGains(const StateSpaceModel& model, const DofWeights& w, double Ts,
+                          const RiccatiOptions& ro, std::vector<std::string>* reports) {
   const Eigen::Index n = model.num_states(), m = model.num_inputs(), p = model.num_outputs();
-  const MatrixXd &A = model.A, &B = model.B, &C = model.C;
   config::GainSet g;
   g.sample_time_s = Ts;
   const double tau = w.filter_time_constant_s;
-  if (method == "dare") {
-    const DiscretePair d = DiscretizeZoh(A, B, Ts);
-    // z = [x; u_prev]: the command computed at sample k acts during sample k+1. A model with
-    // input_delay_s τ adds its delay states (exact delayed ZOH): z = [x; w_1..w_q], w_j = u[k−j],
-    // q = states of the delay τ + Ts, so the observer predicts through the whole dead time and the
-    // LQI is designed on the plant it will really drive.
-    const StateSpaceModel plant = SampledDesignPlant(model, Ts);
-    const Eigen::Index nz = plant.num_states();
-    g.A = plant.A;
-    g.B = plant.B;
-    g.C = plant.C;
-    g.D = MatrixXd::Zero(p, m);
-    // LQI: x_w⁺ = x_w + Ts (r − y). Weights are the continuous ones times Ts (the sampled
-    // integral of the cost), so gains tend to the continuous ones as Ts → 0.
-    MatrixXd Aa = MatrixXd::Zero(nz + p, nz + p), Ba = MatrixXd::Zero(nz + p, m);
-    Aa.topLeftCorner(nz, nz) = g.A;
-    Aa.bottomLeftCorner(p, nz) = -Ts * g.C;
-    Aa.bottomRightCorner(p, p).setIdentity();
-    Ba.topRows(nz) = g.B;
-    const MatrixXd Qa =
-        Ts * BlockDiag(g.C.transpose() * w.lqi_output_weight * g.C, w.lqi_integral_weight);
-    const MatrixXd K =
-        RegulatorGain(Aa, Ba, Qa, Ts * w.lqi_input_weight, true, ro, "LQI (DARE)", reports);
-    g.Kx = K.leftCols(nz);
-    g.Kw = K.rightCols(p);
-    // Kalman: process noise W·Ts on x (none on the delay state, it is known), measurement V/Ts.
-    const MatrixXd Wd = BlockDiag(Ts * w.kalman_process_noise, MatrixXd::Zero(nz - n, nz - n));
-    g.L = EstimatorGain(g.A, g.C, Wd, w.kalman_measurement_noise / Ts, true, ro, "Kalman (DARE)",
-                        reports);
-    const MatrixXd Wu = BlockDiag(Ts * w.uie_state_weight, MatrixXd::Zero(nz - n, nz - n));
-    const MatrixXd Lv = EstimatorGain(g.A - g.L * g.C, g.C, Wu, w.uie_output_weight / Ts, true, ro,
-                                      "UIE (DARE)", reports);
-    // The unknown input acts through the ZOH input matrix on x: K_d = Bd† L_v[x rows].
-    g.Kd = Pinv(d.Bd) * Lv.topRows(n);
-    const MatrixXd I = MatrixXd::Identity(nz, nz);
-    g.Kr = InverseOrPinv(g.C * (I - g.A + g.B * g.Kx).partialPivLu().solve(g.B),
-                         "the discrete DC gain C (I - A + B Kx)^-1 B");
-    const DiscretePair f =
-        DiscretizeZoh(-MatrixXd::Identity(m, m) / tau, MatrixXd::Identity(m, m) / tau, Ts);
-    g.Af = f.Ad;
-    g.Bf = f.Bd;
-    g.Cf = MatrixXd::Identity(m, m);
-    return g;
-  }
-  // Continuous controller discretized: observer ẑ' = (A − L C) ẑ + B u_c + L y.
+  const DiscretePair d = DiscretizeZoh(model.A, model.B, Ts);
+  // z = [x; u_prev]: the command computed at sample k acts during sample k+1. A model with
+  // input_delay_s τ adds its delay states (exact delayed ZOH): z = [x; w_1..w_q], w_j = u[k−j],
+  // q = states of the delay τ + Ts, so the observer predicts through the whole dead time and the
+  // LQI is designed on the plant it will really drive.
+  const StateSpaceModel plant = SampledDesignPlant(model, Ts);
+  const Eigen::Index nz = plant.num_states();
+  g.A = plant.A;
+  g.B = plant.B;
+  g.C = plant.C;
+  g.D = MatrixXd::Zero(p, m);
+  // LQI: x_w⁺ = x_w + Ts (r − y). Weights are the continuous ones times Ts (the sampled
+  // integral of the cost), so gains tend to the continuous ones as Ts → 0.
+  MatrixXd Aa = MatrixXd::Zero(nz + p, nz + p), Ba = MatrixXd::Zero(nz + p, m);
+  Aa.topLeftCorner(nz, nz) = g.A;
+  Aa.bottomLeftCorner(p, nz) = -Ts * g.C;
+  Aa.bottomRightCorner(p, p).setIdentity();
+  Ba.topRows(nz) = g.B;
+  const MatrixXd Qa =
+      Ts * BlockDiag(g.C.transpose() * w.lqi_output_weight * g.C, w.lqi_integral_weight);
+  const MatrixXd K =
+      RegulatorGain(Aa, Ba, Qa, Ts * w.lqi_input_weight, true, ro, "LQI (DARE)", reports);
+  g.Kx = K.leftCols(nz);
+  g.Kw = K.rightCols(p);
+  // Kalman: process noise W·Ts on x (none on the delay state, it is known), measurement V/Ts.
+  const MatrixXd Wd = BlockDiag(Ts * w.kalman_process_noise, MatrixXd::Zero(nz - n, nz - n));
+  g.L = EstimatorGain(g.A, g.C, Wd, w.kalman_measurement_noise / Ts, true, ro, "Kalman (DARE)",
+                      reports);
+  const MatrixXd Wu = BlockDiag(Ts * w.uie_state_weight, MatrixXd::Zero(nz - n, nz - n));
+  const MatrixXd Lv = EstimatorGain(g.A - g.L * g.C, g.C, Wu, w.uie_output_weight / Ts, true, ro,
+                                    "UIE (DARE)", reports);
+  // The unknown input acts through the ZOH input matrix on x: K_d = Bd† L_v[x rows].
+  g.Kd = Pinv(d.Bd) * Lv.topRows(n);
+  const MatrixXd I = MatrixXd::Identity(nz, nz);
+  g.Kr = InverseOrPinv(g.C * (I - g.A + g.B * g.Kx).partialPivLu().solve(g.B),
+                       "the discrete DC gain C (I - A + B Kx)^-1 B");
+  const DiscretePair f =
+      DiscretizeZoh(-MatrixXd::Identity(m, m) / tau, MatrixXd::Identity(m, m) / tau, Ts);
+  g.Af = f.Ad;
+  g.Bf = f.Bd;
+  g.Cf = MatrixXd::Identity(m, m);
+  return g;
+}
+
+// The continuous controller discretized at Ts ("zoh" or "tustin"): observer
+// ẑ' = (A − L C) ẑ + B u_c + L y and G_f; the feedback gains are the continuous ones.
+config::GainSet DiscretizedControllerGains(const StateSpaceModel& model,
+                                           const config::GainSet& cont, double Ts,
+                                           Discretization method,
+                                           std::vector<std::string>* reports) {
+  const Eigen::Index n = model.num_states(), m = model.num_inputs(), p = model.num_outputs();
+  const MatrixXd &A = model.A, &B = model.B, &C = model.C;
   if (model.input_delay_s > 0.0) {
     throw InputError("synthesize: model '" + model.name + "' has input_delay_s " +
-                     Num(model.input_delay_s) + " s: discretization \"" + method +
+                     Num(model.input_delay_s) + " s: discretization \"" + ToString(method) +
                      "\" discretizes the continuous controller, which cannot represent a delay; "
                      "use \"dare\" (designed on the delay-augmented sampled plant)");
   }
+  config::GainSet g;
+  g.sample_time_s = Ts;
   MatrixXd G(n, m + p);
   G << B, cont.L;
   const DiscretePair o = Discretize(A - cont.L * C, G, Ts, method);
@@ -382,8 +384,20 @@ config::GainSet DiscreteGains(const StateSpaceModel& model, const config::GainSe
   g.Af = f.Ad;
   g.Bf = f.Bd;
   g.Cf = cont.Cf;
-  if (reports) reports->push_back("discrete gains: continuous controller discretized by " + method);
+  if (reports) {
+    reports->push_back(std::string("discrete gains: continuous controller discretized by ") +
+                       ToString(method));
+  }
   return g;
+}
+
+}  // namespace
+
+config::GainSet DiscreteGains(const StateSpaceModel& model, const config::GainSet& cont,
+                              const DofWeights& w, double Ts, Discretization method,
+                              const RiccatiOptions& ro, std::vector<std::string>* reports) {
+  if (method == Discretization::kDare) return DareGains(model, w, Ts, ro, reports);
+  return DiscretizedControllerGains(model, cont, Ts, method, reports);
 }
 
 ClosedLoopSystem SampledClosedLoop(const StateSpaceModel& model, const config::GainSet& discrete,
@@ -398,6 +412,97 @@ ClosedLoopSystem ContinuousClosedLoop(const StateSpaceModel& model, const config
   return Close(TruePlant(model, 0.0), ControllerStateSpace(cont, use_uie), 0.0);
 }
 
+namespace {
+
+// Tracking figures of T(r→y): |T| at DC (continuous λ = 0, discrete λ = 1) and the phase lag and
+// magnitude at 2 and 3 Hz.
+void TrackingFigures(const ClosedLoopSystem& cl, LoopReport* rep) {
+  const double Ts = cl.sample_time_s;
+  const cd t0 = Response(cl.A, cl.B, cl.C, MatrixXd(), Ts > 0.0 ? cd(1.0, 0.0) : cd(0.0, 0.0));
+  rep->dc_gain = std::abs(t0);
+  const cd t2 = Response(cl.A, cl.B, cl.C, MatrixXd(), FrequencyVariable(2.0, Ts));
+  const cd t3 = Response(cl.A, cl.B, cl.C, MatrixXd(), FrequencyVariable(3.0, Ts));
+  rep->phase_lag_2hz_deg = -std::arg(t2) * 180.0 / kPi;
+  rep->phase_lag_3hz_deg = -std::arg(t3) * 180.0 / kPi;
+  rep->magnitude_2hz = std::abs(t2);
+  rep->magnitude_3hz = std::abs(t3);
+}
+
+// One point of the frequency sweep: the loop gain at the plant input and |T(r→y)|.
+struct SweepPoint {
+  double f_hz;
+  cd loop;
+  double tracking;
+};
+
+// Phase crossover between two sweep points (L crosses the negative real axis): keeps the gain
+// margin of smallest magnitude.
+void UpdateGainMargin(const SweepPoint& a, const SweepPoint& b, LoopReport* rep) {
+  if ((a.loop.imag() > 0.0) == (b.loop.imag() > 0.0) || a.loop.imag() == 0.0) return;
+  const double t = a.loop.imag() / (a.loop.imag() - b.loop.imag());
+  const double re = a.loop.real() + t * (b.loop.real() - a.loop.real());
+  if (!(re < 0.0)) return;
+  const double gm = -20.0 * std::log10(-re);
+  if (std::abs(gm) < std::abs(rep->gain_margin_db)) {
+    rep->gain_margin_db = gm;
+    rep->gain_margin_frequency_hz = a.f_hz + t * (b.f_hz - a.f_hz);
+  }
+}
+
+// Gain crossover |L| = 1 between two sweep points: keeps the phase margin of smallest magnitude.
+void UpdatePhaseMargin(const SweepPoint& a, const SweepPoint& b, LoopReport* rep) {
+  const double m0 = std::abs(a.loop), m1 = std::abs(b.loop);
+  if (!((m0 - 1.0) * (m1 - 1.0) < 0.0)) return;
+  const double t = (1.0 - m0) / (m1 - m0);
+  const double fc = a.f_hz + t * (b.f_hz - a.f_hz);
+  const cd lc = a.loop + t * (b.loop - a.loop);
+  const double pm = WrapDeg(180.0 + std::arg(lc) * 180.0 / kPi);
+  if (std::abs(pm) < std::abs(rep->phase_margin_deg)) {
+    rep->phase_margin_deg = pm;
+    rep->crossover_frequency_hz = fc;
+  }
+}
+
+// Margins at the plant input and the −3 dB tracking bandwidth from a log-spaced sweep from
+// 0.01 Hz to Nyquist (1e5 Hz for a continuous loop), crossings interpolated linearly.
+void SweepMargins(const PlantSs& P, const ControllerSs& K, const ClosedLoopSystem& cl,
+                  int points_per_decade, LoopReport* rep) {
+  const double Ts = cl.sample_time_s;
+  const double f_lo = 0.01;
+  const double f_hi = Ts > 0.0 ? 0.4999 / Ts : 1e5;
+  const int npts = static_cast<int>(std::ceil(std::log10(f_hi / f_lo) * points_per_decade)) + 1;
+  auto T = [&](double f) {
+    return Response(cl.A, cl.B, cl.C, MatrixXd(), FrequencyVariable(f, Ts));
+  };
+  // Loop gain at the plant input: L = −K_y P (1 + L = 0 is the characteristic equation).
+  auto loop = [&](double f) {
+    const cd lam = FrequencyVariable(f, Ts);
+    const cd pv = Response(P.A, P.B, P.C, MatrixXd(), lam);
+    const cd kv = Response(K.Ak, K.By, K.Ck, K.Dy, lam);
+    return -kv * pv;
+  };
+  SweepPoint prev{f_lo, loop(f_lo), std::abs(T(f_lo))};
+  bool bw_found = false;
+  const double bw_level = rep->dc_gain / std::sqrt(2.0);
+  for (int i = 1; i < npts; ++i) {
+    const double f = f_lo * std::pow(f_hi / f_lo, static_cast<double>(i) / (npts - 1));
+    SweepPoint cur{f, loop(f), prev.tracking};
+    UpdateGainMargin(prev, cur, rep);
+    UpdatePhaseMargin(prev, cur, rep);
+    if (!bw_found) {
+      cur.tracking = std::abs(T(f));
+      if (cur.tracking < bw_level && prev.tracking >= bw_level) {
+        rep->bandwidth_hz = prev.f_hz + (bw_level - prev.tracking) /
+                                            (cur.tracking - prev.tracking) * (f - prev.f_hz);
+        bw_found = true;
+      }
+    }
+    prev = cur;
+  }
+}
+
+}  // namespace
+
 LoopReport AnalyzeLoop(const StateSpaceModel& model, const config::GainSet& gains, bool sampled,
                        bool use_uie, int points_per_decade) {
   const double Ts = sampled ? gains.sample_time_s : 0.0;
@@ -409,72 +514,8 @@ LoopReport AnalyzeLoop(const StateSpaceModel& model, const config::GainSet& gain
   // Classical margins, bandwidth and phase lag are single-loop figures: MIMO loops get poles
   // (and the spectral radius) only.
   if (model.num_inputs() != 1 || model.num_outputs() != 1) return rep;
-
-  const double f_lo = 0.01;
-  const double f_hi = Ts > 0.0 ? 0.4999 / Ts : 1e5;
-  const int npts = static_cast<int>(std::ceil(std::log10(f_hi / f_lo) * points_per_decade)) + 1;
-  const MatrixXd zero_d = MatrixXd::Zero(1, 1);
-  // T(0): continuous λ = 0, discrete λ = 1.
-  const cd t0 = Response(cl.A, cl.B, cl.C, MatrixXd(), Ts > 0.0 ? cd(1.0, 0.0) : cd(0.0, 0.0));
-  rep.dc_gain = std::abs(t0);
-  auto T = [&](double f) {
-    return Response(cl.A, cl.B, cl.C, MatrixXd(), FrequencyVariable(f, Ts));
-  };
-  const cd t2 = T(2.0), t3 = T(3.0);
-  rep.phase_lag_2hz_deg = -std::arg(t2) * 180.0 / kPi;
-  rep.phase_lag_3hz_deg = -std::arg(t3) * 180.0 / kPi;
-  rep.magnitude_2hz = std::abs(t2);
-  rep.magnitude_3hz = std::abs(t3);
-  // Loop gain at the plant input: L = −K_y P (1 + L = 0 is the characteristic equation).
-  auto loop = [&](double f) {
-    const cd lam = FrequencyVariable(f, Ts);
-    const cd pv = Response(P.A, P.B, P.C, MatrixXd(), lam);
-    const cd kv = Response(K.Ak, K.By, K.Ck, K.Dy, lam);
-    return -kv * pv;
-  };
-  double prev_f = f_lo;
-  cd prev_l = loop(f_lo);
-  double prev_t = std::abs(T(f_lo));
-  bool bw_found = false;
-  const double bw_level = rep.dc_gain / std::sqrt(2.0);
-  for (int i = 1; i < npts; ++i) {
-    const double f = f_lo * std::pow(f_hi / f_lo, static_cast<double>(i) / (npts - 1));
-    const cd l = loop(f);
-    // Phase crossover: L crosses the negative real axis.
-    if ((prev_l.imag() > 0.0) != (l.imag() > 0.0) && prev_l.imag() != 0.0) {
-      const double a = prev_l.imag() / (prev_l.imag() - l.imag());
-      const double re = prev_l.real() + a * (l.real() - prev_l.real());
-      if (re < 0.0) {
-        const double gm = -20.0 * std::log10(-re);
-        if (std::abs(gm) < std::abs(rep.gain_margin_db)) {
-          rep.gain_margin_db = gm;
-          rep.gain_margin_frequency_hz = prev_f + a * (f - prev_f);
-        }
-      }
-    }
-    // Gain crossover |L| = 1.
-    const double m0 = std::abs(prev_l), m1 = std::abs(l);
-    if ((m0 - 1.0) * (m1 - 1.0) < 0.0) {
-      const double a = (1.0 - m0) / (m1 - m0);
-      const double fc = prev_f + a * (f - prev_f);
-      const cd lc = prev_l + a * (l - prev_l);
-      const double pm = WrapDeg(180.0 + std::arg(lc) * 180.0 / kPi);
-      if (std::abs(pm) < std::abs(rep.phase_margin_deg)) {
-        rep.phase_margin_deg = pm;
-        rep.crossover_frequency_hz = fc;
-      }
-    }
-    if (!bw_found) {
-      const double tv = std::abs(T(f));
-      if (tv < bw_level && prev_t >= bw_level) {
-        rep.bandwidth_hz = prev_f + (bw_level - prev_t) / (tv - prev_t) * (f - prev_f);
-        bw_found = true;
-      }
-      prev_t = tv;
-    }
-    prev_f = f;
-    prev_l = l;
-  }
+  TrackingFigures(cl, &rep);
+  SweepMargins(P, K, cl, points_per_decade, &rep);
   return rep;
 }
 
@@ -543,6 +584,93 @@ std::string MatText(const MatrixXd& m) {
   return s.str();
 }
 
+// The unstable poles (one of each conjugate pair) as " z=... (f Hz)".
+std::string UnstablePolesText(const VectorXcd& poles, double Ts) {
+  std::ostringstream msg;
+  msg.precision(5);
+  for (Eigen::Index i = 0; i < poles.size(); ++i) {
+    if (std::abs(poles(i)) >= 1.0 && poles(i).imag() >= 0.0) {
+      msg << " z=" << PoleText(poles(i)) << " ("
+          << Num(std::abs(std::log(poles(i)) / Ts) / (2 * kPi), 4) << " Hz)";
+    }
+  }
+  return msg.str();
+}
+
+// The three fastest continuous closed-loop poles as " f Hz" each, fastest first.
+std::string FastestPolesText(const VectorXcd& continuous_poles) {
+  std::vector<double> fast;
+  for (Eigen::Index i = 0; i < continuous_poles.size(); ++i) {
+    fast.push_back(std::abs(continuous_poles(i)) / (2 * kPi));
+  }
+  std::sort(fast.rbegin(), fast.rend());
+  std::string text;
+  for (size_t i = 0; i < std::min<size_t>(3, fast.size()); ++i)
+    text += " " + Num(fast[i], 4) + " Hz";
+  return text;
+}
+
+// Lowest stable rate above the requested one (doubling, then bisection), as the end of the
+// unstable-loop message with the advice that follows from it.
+std::string LowestStableRateAdvice(const StateSpaceModel& model, const config::GainSet& cont,
+                                   const DofWeights& w, const SynthesisOptions& o) {
+  double lo = o.rate_hz, hi = 0.0;
+  for (double r = 2.0 * o.rate_hz; r <= o.max_search_rate_hz * (1 + 1e-12); r *= 2.0) {
+    if (SampledRadiusAt(model, cont, w, r, o) < 1.0) {
+      hi = r;
+      break;
+    }
+    lo = r;
+  }
+  if (!(hi > 0.0)) {
+    return "; no stable rate up to " + Num(o.max_search_rate_hz, 4) +
+           " Hz: lower the LQI/Kalman/UIE weights (slower closed-loop poles)";
+  }
+  for (int it = 0; it < 14; ++it) {
+    const double mid = std::sqrt(lo * hi);
+    if (SampledRadiusAt(model, cont, w, mid, o) < 1.0)
+      hi = mid;
+    else
+      lo = mid;
+  }
+  char buf[160];
+  std::snprintf(buf, sizeof(buf), "; lowest stable rate found: %.0f Hz (unstable at %.0f Hz)",
+                std::ceil(hi), std::floor(lo));
+  return std::string(buf) + "; raise rate_hz or lower the LQI/Kalman/UIE weights";
+}
+
+// ComputationError for an unstable sampled-data loop (UIE-LQG, or else its LQG part): the
+// offending poles, the fast continuous poles behind them and what to change. No rate search for
+// a plant with an input delay: a faster loop removes only the computation delay, not the plant's
+// own (and the delay-augmented design grows by τ·rate states per doubling).
+[[noreturn]] void ThrowUnstableSampledLoop(const DofSynthesisSummary& s,
+                                           const StateSpaceModel& model, const DofWeights& w,
+                                           const SynthesisOptions& o, double rho_lqg) {
+  const bool lqg_unstable = s.spectral_radius < 1.0;
+  std::ostringstream msg;
+  msg.precision(5);
+  msg << "synthesize: DOF '" << s.name << "': the sampled-data closed loop at " << o.rate_hz
+      << " Hz (ZOH plant + one-sample delay"
+      << (model.input_delay_s > 0.0 ? " + input delay " + Num(model.input_delay_s * 1e3, 4) + " ms"
+                                    : "")
+      << " + discrete " << (lqg_unstable ? "LQG" : "UIE-LQG")
+      << " controller) is unstable: spectral radius "
+      << (lqg_unstable ? rho_lqg : s.spectral_radius) << "; unstable poles:"
+      << UnstablePolesText(
+             lqg_unstable ? s.sampled_lqg_loop.closed_loop_poles : s.sampled_loop.closed_loop_poles,
+             1.0 / o.rate_hz)
+      << "; fastest continuous closed-loop poles:"
+      << FastestPolesText(s.continuous_loop.closed_loop_poles);
+  if (model.input_delay_s > 0.0) {
+    msg << "; the plant's input delay of " << Num(model.input_delay_s * 1e3, 4)
+        << " ms limits the loop bandwidth whatever the rate: lower the UIE/LQI/Kalman weights "
+           "(slower closed-loop poles)";
+  } else {
+    msg << LowestStableRateAdvice(model, s.continuous, w, o);
+  }
+  throw ComputationError(msg.str());
+}
+
 }  // namespace
 
 DofSynthesisSummary SynthesizeDof(const std::string& name, const StateSpaceModel& model,
@@ -554,8 +682,8 @@ DofSynthesisSummary SynthesizeDof(const std::string& name, const StateSpaceModel
   s.name = name;
   s.method = o.method;
   s.continuous = ContinuousGains(model, w, o.riccati, &s.riccati_reports);
-  const double Ts = 1.0 / o.rate_hz;
-  s.discrete = DiscreteGains(model, s.continuous, w, Ts, o.method, o.riccati, &s.riccati_reports);
+  s.discrete = DiscreteGains(model, s.continuous, w, 1.0 / o.rate_hz, o.method, o.riccati,
+                             &s.riccati_reports);
   s.continuous_loop = AnalyzeLoop(model, s.continuous, false, true, o.points_per_decade);
   s.sampled_loop = AnalyzeLoop(model, s.discrete, true, true, o.points_per_decade);
   s.sampled_lqg_loop = AnalyzeLoop(model, s.discrete, true, false, o.points_per_decade);
@@ -565,70 +693,10 @@ DofSynthesisSummary SynthesizeDof(const std::string& name, const StateSpaceModel
   s.decay_rate_per_s = -std::log(s.spectral_radius) * o.rate_hz;
   const double rho_lqg = SpectralRadius(s.sampled_lqg_loop.closed_loop_poles);
   if (!(s.spectral_radius < 1.0) || !(rho_lqg < 1.0)) {
-    // Offending poles and the fast continuous poles behind them.
-    std::ostringstream msg;
-    msg.precision(5);
-    msg << "synthesize: DOF '" << name << "': the sampled-data closed loop at " << o.rate_hz
-        << " Hz (ZOH plant + one-sample delay"
-        << (model.input_delay_s > 0.0
-                ? " + input delay " + Num(model.input_delay_s * 1e3, 4) + " ms"
-                : "")
-        << " + discrete " << (s.spectral_radius < 1.0 ? "LQG" : "UIE-LQG")
-        << " controller) is unstable: spectral radius "
-        << (s.spectral_radius < 1.0 ? rho_lqg : s.spectral_radius) << "; unstable poles:";
-    const VectorXcd& poles = s.spectral_radius < 1.0 ? s.sampled_lqg_loop.closed_loop_poles
-                                                     : s.sampled_loop.closed_loop_poles;
-    for (Eigen::Index i = 0; i < poles.size(); ++i) {
-      if (std::abs(poles(i)) >= 1.0 && poles(i).imag() >= 0.0) {
-        msg << " z=" << PoleText(poles(i)) << " ("
-            << Num(std::abs(std::log(poles(i)) / Ts) / (2 * kPi), 4) << " Hz)";
-      }
-    }
-    msg << "; fastest continuous closed-loop poles:";
-    std::vector<double> fast;
-    for (Eigen::Index i = 0; i < s.continuous_loop.closed_loop_poles.size(); ++i) {
-      fast.push_back(std::abs(s.continuous_loop.closed_loop_poles(i)) / (2 * kPi));
-    }
-    std::sort(fast.rbegin(), fast.rend());
-    for (size_t i = 0; i < std::min<size_t>(3, fast.size()); ++i)
-      msg << " " << Num(fast[i], 4) << " Hz";
-    // Lowest stable rate above the requested one: doubling, then bisection. Not for a plant with
-    // an input delay: a faster loop removes only the computation delay, not the plant's own (and
-    // the delay-augmented design grows by τ·rate states per doubling).
-    double lo = o.rate_hz, hi = 0.0;
-    if (model.input_delay_s > 0.0) {
-      msg << "; the plant's input delay of " << Num(model.input_delay_s * 1e3, 4)
-          << " ms limits the loop bandwidth whatever the rate: lower the UIE/LQI/Kalman weights "
-             "(slower closed-loop poles)";
-      throw ComputationError(msg.str());
-    }
-    for (double r = 2.0 * o.rate_hz; r <= o.max_search_rate_hz * (1 + 1e-12); r *= 2.0) {
-      if (SampledRadiusAt(model, s.continuous, w, r, o) < 1.0) {
-        hi = r;
-        break;
-      }
-      lo = r;
-    }
-    if (hi > 0.0) {
-      for (int it = 0; it < 14; ++it) {
-        const double mid = std::sqrt(lo * hi);
-        if (SampledRadiusAt(model, s.continuous, w, mid, o) < 1.0)
-          hi = mid;
-        else
-          lo = mid;
-      }
-      char buf[160];
-      std::snprintf(buf, sizeof(buf), "; lowest stable rate found: %.0f Hz (unstable at %.0f Hz)",
-                    std::ceil(hi), std::floor(lo));
-      msg << buf << "; raise rate_hz or lower the LQI/Kalman/UIE weights";
-    } else {
-      msg << "; no stable rate up to " << Num(o.max_search_rate_hz, 4)
-          << " Hz: lower the LQI/Kalman/UIE weights (slower closed-loop poles)";
-    }
-    throw ComputationError(msg.str());
+    ThrowUnstableSampledLoop(s, model, w, o, rho_lqg);
   }
   s.solved = true;
-  s.message = "synthesized (" + o.method + " at " + Num(o.rate_hz) + " Hz)";
+  s.message = std::string("synthesized (") + ToString(o.method) + " at " + Num(o.rate_hz) + " Hz)";
   s.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return s;
 }

@@ -22,6 +22,7 @@
 
 #include "common/state_space.h"
 #include "config/controller_config.h"
+#include "config/discretization.h"
 #include "synthesis/riccati.h"
 
 namespace vsds::synthesis {
@@ -46,8 +47,8 @@ struct DofWeights {
 };
 
 struct SynthesisOptions {
-  double rate_hz = 10000.0;     // loop rate of the discrete controller
-  std::string method = "dare";  // "dare" | "zoh" | "tustin"
+  double rate_hz = 10000.0;  // loop rate of the discrete controller
+  config::Discretization method = config::Discretization::kDare;
   // For every CARE/DARE of the design. Design weights are costs and covariances: an indefinite one
   // is refused (exit 2) rather than solved as an indefinite-weight problem.
   RiccatiOptions riccati = [] {
@@ -83,7 +84,7 @@ struct DofSynthesisSummary {
   std::string message = "not run";
   std::string name;
   config::GainSet continuous, discrete;
-  std::string method;
+  config::Discretization method = config::Discretization::kDare;
   LoopReport continuous_loop, sampled_loop;  // sampled: UIE-LQG with the delay
   LoopReport sampled_lqg_loop;               // the same with d̂_e ≡ 0 (standard LQG)
   double spectral_radius = std::numeric_limits<double>::quiet_NaN();
@@ -102,7 +103,7 @@ config::GainSet ContinuousGains(const StateSpaceModel& model, const DofWeights& 
                                 const RiccatiOptions& ro, std::vector<std::string>* reports);
 // Discrete gain set at sample time Ts by `method` (conventions in config/controller_config.h).
 config::GainSet DiscreteGains(const StateSpaceModel& model, const config::GainSet& continuous,
-                              const DofWeights& w, double Ts, const std::string& method,
+                              const DofWeights& w, double Ts, config::Discretization method,
                               const RiccatiOptions& ro, std::vector<std::string>* reports);
 
 // A linear closed loop from r to y: x⁺ = A x + B r (or ẋ), y = C x.

@@ -42,7 +42,7 @@ ControllerConfig SomeConfig() {
     d.name = name;
     d.continuous = SomeGains(2, 0.0, 1.0);
     d.discrete = SomeGains(3, 1e-4, 2.0);
-    d.discretization_method = "dare";
+    d.discretization_method = Discretization::kDare;
     d.model_path = std::string("data/models/") + name + ".json";
     d.model_hash = std::string(64, 'a');
     d.limits.voltage_max_v = 9.5;

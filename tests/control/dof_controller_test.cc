@@ -34,7 +34,7 @@ struct Fixture {
   config::DofConfig dof;
 };
 
-Fixture Plunge(const std::string& method = "dare") {
+Fixture Plunge(config::Discretization method = config::Discretization::kDare) {
   const synthesis::Design d =
       synthesis::LoadDesign(vsds::testing::SourceDir() + "/data/designs/default.json");
   for (const synthesis::DesignDof& dd : d.dofs) {
@@ -77,7 +77,8 @@ struct PlantSim {
 // verified (same delay convention): one model of timing, checked once.
 TEST(DofController, MatchesTheVerifiedSampledClosedLoop) {
   for (bool uie : {true, false}) {
-    for (const char* method : {"dare", "tustin"}) {
+    for (config::Discretization method :
+         {config::Discretization::kDare, config::Discretization::kTustin}) {
       const Fixture f = Plunge(method);
       DofController ctrl(f.dof, uie);
       const double Ts = ctrl.sample_time_s();
@@ -97,7 +98,7 @@ TEST(DofController, MatchesTheVerifiedSampledClosedLoop) {
         scale = std::max(scale, std::abs(y_cl));
       }
       // Two evaluations of the same linear recursion in different orders: rounding only.
-      EXPECT_LE(worst, 1e-10 * scale) << method << (uie ? " uie" : " lqg");
+      EXPECT_LE(worst, 1e-10 * scale) << config::ToString(method) << (uie ? " uie" : " lqg");
     }
   }
 }

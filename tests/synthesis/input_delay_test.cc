@@ -200,7 +200,7 @@ TEST(SynthesizeInputDelay, ContinuousControllerDiscretizationsRefuseADelay) {
   Plunge p = DefaultPlunge();
   p.model.input_delay_s = kDelayS;
   SynthesisOptions o = Options();
-  o.method = "tustin";
+  o.method = config::Discretization::kTustin;
   try {
     SynthesizeDof("plunge", p.model, p.weights, o);
     FAIL();

@@ -8,6 +8,7 @@
 
 #include "common/error.h"
 #include "common/json_io.h"
+#include "synthesis/riccati_io.h"
 #include "synthesis/uie_lqg.h"
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"

@@ -84,7 +84,8 @@ TEST(Gains, DiscreteDareMatchScipyReference) {
   for (const Case& c : LoadCases()) {
     SCOPED_TRACE(c.name);
     const config::GainSet cont = ContinuousGains(c.model, c.w, {}, nullptr);
-    const config::GainSet g = DiscreteGains(c.model, cont, c.w, 1e-4, "dare", {}, nullptr);
+    const config::GainSet g =
+        DiscreteGains(c.model, cont, c.w, 1e-4, config::Discretization::kDare, {}, nullptr);
     ExpectClose(g.Kx, c.discrete["Kx"], c.name + " Kx");
     ExpectClose(g.Kw, c.discrete["Kw"], c.name + " Kw");
     ExpectClose(g.L, c.discrete["L"], c.name + " L");
@@ -96,8 +97,8 @@ TEST(Gains, DiscreteDareMatchScipyReference) {
 TEST(Gains, SampledLoopsStableForAllCasesAndMethods) {
   for (const Case& c : LoadCases()) {
     const config::GainSet cont = ContinuousGains(c.model, c.w, {}, nullptr);
-    for (const char* method : {"dare", "zoh", "tustin"}) {
-      SCOPED_TRACE(c.name + " " + method);
+    for (config::Discretization method : config::kAllDiscretizations) {
+      SCOPED_TRACE(c.name + " " + config::ToString(method));
       const config::GainSet d = DiscreteGains(c.model, cont, c.w, 1e-4, method, {}, nullptr);
       const ClosedLoopSystem cl = SampledClosedLoop(c.model, d, true);
       const Eigen::VectorXcd ev = Eigen::EigenSolver<MatrixXd>(cl.A, false).eigenvalues();
@@ -117,7 +118,8 @@ TEST(Gains, FeedforwardGivesUnitDcGain) {
     EXPECT_NEAR(dc, 1.0, 1e-12) << c.name;
     const LoopReport lc = AnalyzeLoop(c.model, g, false, true, 50);
     EXPECT_NEAR(lc.dc_gain, 1.0, 1e-9) << c.name;
-    const config::GainSet d = DiscreteGains(c.model, g, c.w, 1e-4, "dare", {}, nullptr);
+    const config::GainSet d =
+        DiscreteGains(c.model, g, c.w, 1e-4, config::Discretization::kDare, {}, nullptr);
     const LoopReport ls = AnalyzeLoop(c.model, d, true, true, 50);
     EXPECT_NEAR(ls.dc_gain, 1.0, 1e-9) << c.name;
   }
@@ -127,7 +129,8 @@ TEST(Gains, FeedforwardGivesUnitDcGain) {
 TEST(Gains, DiscreteTendsToContinuousAtHighRates) {
   const Case c = LoadCases().front();  // plunge
   const config::GainSet cont = ContinuousGains(c.model, c.w, {}, nullptr);
-  const config::GainSet d = DiscreteGains(c.model, cont, c.w, 1e-6, "dare", {}, nullptr);
+  const config::GainSet d =
+      DiscreteGains(c.model, cont, c.w, 1e-6, config::Discretization::kDare, {}, nullptr);
   const int n = c.model.num_states();
   // 1 MHz: first-order effects of the sampling and the 1 µs delay are ~1e-3 relative.
   EXPECT_LE((d.Kx.leftCols(n) - cont.Kx).norm(), 2e-2 * cont.Kx.norm());
@@ -182,7 +185,7 @@ TEST(SynthesizeDof, UnstableSampledLoopNamesLowestStableRateAndPoles) {
   // one-sample delay it never modelled) it cannot be stable. (The "dare" method designs for the
   // delay and the rate, so it is stable by construction on an exact model.)
   o.rate_hz = 500.0;
-  o.method = "zoh";
+  o.method = config::Discretization::kZoh;
   o.points_per_decade = 30;
   try {
     SynthesizeDof("plunge", plunge.model, plunge.weights, o);
@@ -220,7 +223,7 @@ TEST(SynthesizeCli, WritesALoadableConfigAndReport) {
   const config::ControllerConfig c = config::LoadControllerConfig(dir + "/controller.json");
   EXPECT_EQ(c.dofs.size(), 2u);
   EXPECT_EQ(c.rate_hz, 10000.0);
-  EXPECT_EQ(c.dofs.at("plunge").discretization_method, "dare");
+  EXPECT_EQ(c.dofs.at("plunge").discretization_method, config::Discretization::kDare);
   EXPECT_EQ(c.dofs.at("plunge").model_hash.size(), 64u);
   EXPECT_TRUE(c.dofs.at("pitch").law.given);
   EXPECT_EQ(c.meso_p2, 20000.0);

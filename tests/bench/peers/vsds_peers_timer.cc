@@ -30,6 +30,7 @@
 #include "common/error.h"
 #include "common/json_io.h"
 #include "synthesis/riccati.h"
+#include "synthesis/riccati_io.h"
 #if VSDS_PEERS_HAVE_IDENT
 #include "identify/identify.h"
 #include "ingest/log.h"

@@ -1,0 +1,42 @@
+#include "synthesis/internal/numeric_text.h"
+
+#include <sstream>
+
+namespace vsds::synthesis::internal {
+
+std::string Num(double v, int precision) {
+  std::ostringstream s;
+  s.precision(precision);
+  s << v;
+  return s.str();
+}
+
+std::string Shape(const Eigen::MatrixXd& m) {
+  return std::to_string(m.rows()) + "x" + std::to_string(m.cols());
+}
+
+std::string ComplexText(std::complex<double> z, int precision, bool omit_zero_imaginary) {
+  std::ostringstream s;
+  s.precision(precision);
+  s << z.real();
+  if (!omit_zero_imaginary || z.imag() != 0.0) {
+    s << (z.imag() < 0 ? "-" : "+") << std::abs(z.imag()) << "i";
+  }
+  return s.str();
+}
+
+Eigen::MatrixXd Sym(const Eigen::MatrixXd& m) { return 0.5 * (m + m.transpose()); }
+
+double RelativeAsymmetry(const Eigen::MatrixXd& m) {
+  const double n = m.norm();
+  return n == 0.0 ? 0.0 : (m - m.transpose()).norm() / n;
+}
+
+double MinEigenvalue(const Eigen::MatrixXd& m) {
+  if (m.size() == 0) return 0.0;
+  return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Sym(m), Eigen::EigenvaluesOnly)
+      .eigenvalues()
+      .minCoeff();
+}
+
+}  // namespace vsds::synthesis::internal

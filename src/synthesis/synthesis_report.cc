@@ -1,0 +1,66 @@
+#include "synthesis/synthesis_report.h"
+
+#include <cmath>
+#include <sstream>
+
+#include "synthesis/riccati_io.h"
+
+namespace vsds::synthesis {
+
+namespace {
+
+Json NumberOrNull(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
+
+}  // namespace
+
+Json LoopReportToJson(const LoopReport& l) {
+  return Json{{"gain_margin_db", NumberOrNull(l.gain_margin_db)},
+              {"gain_margin_frequency_hz", NumberOrNull(l.gain_margin_frequency_hz)},
+              {"phase_margin_deg", NumberOrNull(l.phase_margin_deg)},
+              {"crossover_frequency_hz", NumberOrNull(l.crossover_frequency_hz)},
+              {"bandwidth_hz", NumberOrNull(l.bandwidth_hz)},
+              {"phase_lag_2hz_deg", NumberOrNull(l.phase_lag_2hz_deg)},
+              {"phase_lag_3hz_deg", NumberOrNull(l.phase_lag_3hz_deg)},
+              {"magnitude_2hz", NumberOrNull(l.magnitude_2hz)},
+              {"magnitude_3hz", NumberOrNull(l.magnitude_3hz)},
+              {"dc_gain", NumberOrNull(l.dc_gain)}};
+}
+
+Json DofReportToJson(const DofSynthesisSummary& s) {
+  return Json{{"continuous", LoopReportToJson(s.continuous_loop)},
+              {"sampled", LoopReportToJson(s.sampled_loop)},
+              {"sampled_lqg", LoopReportToJson(s.sampled_lqg_loop)},
+              {"decay_rate_per_s", s.decay_rate_per_s},
+              {"riccati", s.riccati_reports}};
+}
+
+Json ClosedLoopPolesToJson(const DofSynthesisSummary& s) {
+  return Json{{"continuous", ComplexVectorToJson(s.continuous_loop.closed_loop_poles)},
+              {"sampled", ComplexVectorToJson(s.sampled_loop.closed_loop_poles)},
+              {"sampled_lqg", ComplexVectorToJson(s.sampled_lqg_loop.closed_loop_poles)}};
+}
+
+Json SynthesisReportToJson(const SynthesisResult& r) {
+  Json j = Json::object();
+  j["generator"] = r.generator;
+  j["design"] = Json{{"path", r.design_path}, {"content", r.design_content}};
+  j["dofs"] = Json::object();
+  for (const DofSynthesisSummary& s : r.dofs) j["dofs"][s.name]["report"] = DofReportToJson(s);
+  j["meso"] = Json{{"source", r.meso_source}, {"metrics", r.meso_metrics}};
+  return j;
+}
+
+std::string SynthesisResult::FullReport() const {
+  std::ostringstream s;
+  s.precision(6);
+  s << "vsds synthesize: " << dofs.size() << " DOF(s) at " << config.rate_hz << " Hz ("
+    << (dofs.empty() ? std::string("?") : std::string(config::ToString(dofs.front().method)))
+    << ")\n";
+  for (const DofSynthesisSummary& d : dofs) s << d.FullReport();
+  s << "  MESO: p1=" << config.meso_p1 << " p2=" << config.meso_p2 << " p3=" << config.meso_p3
+    << " at " << config.rate_hz << " Hz\n";
+  s << "  total " << time_s * 1e3 << " ms\n";
+  return s.str();
+}
+
+}  // namespace vsds::synthesis
