@@ -26,13 +26,14 @@
 #include "common/meso_gains.h"
 #include "common/virtual_law.h"
 #include "config/gain_set.h"
+#include "config/discretization.h"
 
 namespace vsds::config {
 
 struct DofConfig {
   std::string name;
   GainSet continuous, discrete;
-  std::string discretization_method;  // "dare" (default), "zoh" or "tustin"
+  Discretization discretization_method = Discretization::kDare;
   std::string model_path, model_hash;
   Limits limits;                  // what the runtime enforces (common/limits.h)
   std::optional<VirtualLaw> law;  // none: the scenario supplies the law at run time
