@@ -15,6 +15,7 @@ endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(VsdsStageBoundaries)
 
 # ---- Dependencies (all Debian 12 packages; build.sh lists them) ----
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -83,3 +84,9 @@ if(VSDS_BUILD_TESTS)
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
 endif()
+
+# An include that crosses the stage rules fails configuration (cmake/VsdsStageBoundaries.cmake);
+# the rules and the layout picture the README embeds are written into the build directory.
+get_property(vsds_stage_targets GLOBAL PROPERTY VSDS_STAGE_TARGETS)
+vsds_check_stage_boundaries(STAGES ${vsds_stage_targets} CONSUMER_DIRS apps tests
+  RULES "${CMAKE_BINARY_DIR}/stage_rules.cmake" GRAPH "${CMAKE_BINARY_DIR}/stage_graph.md")

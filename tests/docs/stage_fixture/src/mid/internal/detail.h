@@ -1,0 +1,2 @@
+#pragma once
+inline int Detail() { return 2; }

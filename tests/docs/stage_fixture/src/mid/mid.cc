@@ -1,0 +1,6 @@
+#include "mid/mid.h"
+
+#include "low/low.h"
+#include "mid/internal/detail.h"
+
+int Mid() { return Low() + Detail(); }

@@ -1,0 +1,1 @@
+fixture_stage(other PRIVATE_DEPS fx::low)

@@ -1,0 +1,5 @@
+#include "other/other.h"
+
+#include "low/low.h"
+
+int Other() { return Low(); }

@@ -1,0 +1,3 @@
+add_subdirectory(mid)
+add_subdirectory(low)
+add_subdirectory(other)

@@ -1,0 +1,3 @@
+#include "low/low.h"
+
+int main() { return Low() == 1 ? 0 : 1; }
