@@ -2,7 +2,8 @@
 # vsds set-up, build and run. The README's two commands:
 #   bash build.sh demo   install what is missing, build, run the main job (the demo report)
 #   bash build.sh test   install what is missing, build, run the whole test suite
-# Also: bash build.sh build (set-up and build only), bash build.sh bench (run the benchmarks).
+# Also: bash build.sh build (set-up and build only), bash build.sh bench (run the benchmarks and
+# write their tables to reports/bench/).
 # Idempotent: packages already installed are not touched, an up-to-date build does nothing.
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -80,7 +81,9 @@ case "${1:-demo}" in
     cxx_sources | xargs -0 clang-format -i
     ;;
   bench)
-    cmake --build build --target bench
+    # Every tests/bench/*_bench program, one table per stage into reports/bench/ (stamped with the
+    # commit, date, CPU and load; the READMEs link to or embed them).
+    /usr/bin/python3 tests/bench/make_tables.py --build-dir build
     ;;
   *)
     echo "usage: bash build.sh [demo|test|build|bench|format]" >&2

@@ -1,7 +1,9 @@
 # Benchmarks (Google Benchmark). Not part of CTest's pass/fail: timings live here, never in tests.
-# Run them all with: cmake --build build --target bench
+# Run them all and write one table per stage into reports/bench/ (make_tables.py, which the READMEs
+# link to or embed): cmake --build build --target bench (= bash build.sh bench). One program, without
+# writing tables: cmake --build build --target run_<stage>_bench.
 file(GLOB vsds_bench_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cc")
-add_custom_target(bench)
+set(vsds_bench_programs "")
 foreach(src ${vsds_bench_sources})
   get_filename_component(name "${src}" NAME_WE)
   add_executable(${name} "${src}")
@@ -10,6 +12,12 @@ foreach(src ${vsds_bench_sources})
   target_link_libraries(${name} PRIVATE ${vsds_stage_targets})
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bench")
   add_custom_target(run_${name} COMMAND ${name} --benchmark_min_time=0.2 DEPENDS ${name})
-  add_dependencies(bench run_${name})
+  list(APPEND vsds_bench_programs ${name})
 endforeach()
+add_custom_target(bench
+  COMMAND /usr/bin/python3 "${CMAKE_CURRENT_SOURCE_DIR}/make_tables.py" --build-dir "${CMAKE_BINARY_DIR}"
+  DEPENDS ${vsds_bench_programs}
+  WORKING_DIRECTORY "${PROJECT_SOURCE_DIR}"
+  USES_TERMINAL
+  COMMENT "Benchmarks -> reports/bench/<stage>.md (tests/bench/make_tables.py)")
 add_subdirectory(peers)

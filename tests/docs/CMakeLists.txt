@@ -12,3 +12,16 @@ add_test(NAME stage_include_rules_fixture
                  "-DWORK=${CMAKE_BINARY_DIR}/tmp/stage_fixture"
                  -P "${CMAKE_CURRENT_SOURCE_DIR}/stage_boundaries_test.cmake")
 set_tests_properties(stage_include_rules stage_include_rules_fixture PROPERTIES LABELS docs TIMEOUT 120)
+
+# The READMEs: embedded generated blocks equal their files (the layout picture above included),
+# links resolve, the demo and benchmark tables are what their JSON sources render to, and no
+# measured figure is hand-copied into prose.
+add_test(NAME readme_generated_blocks
+         COMMAND /usr/bin/python3 "${CMAKE_CURRENT_SOURCE_DIR}/readme_blocks.py" check
+                 --build-dir "${CMAKE_BINARY_DIR}")
+set_tests_properties(readme_generated_blocks PROPERTIES LABELS docs TIMEOUT 60)
+# The README check itself fails on a stale block, a hand-edited table, a missing result key, a
+# broken link and a measured figure in prose, and passes otherwise (a throwaway tree).
+add_test(NAME readme_generated_blocks_selftest
+         COMMAND /usr/bin/python3 "${CMAKE_CURRENT_SOURCE_DIR}/readme_blocks_test.py")
+set_tests_properties(readme_generated_blocks_selftest PROPERTIES LABELS docs TIMEOUT 120)
