@@ -449,8 +449,10 @@ def main():
     if errors:
         print(f"readme_blocks: {len(errors)} problem(s)", file=sys.stderr)
         return 1
+    _, pending = load_allowlist()
     print(f"readme_blocks: {len(readmes())} READMEs: generated blocks current, links resolve, "
-          "no hand-copied measurement in prose")
+          f"no hand-copied measurement in prose outside {len(pending)} pending README(s) "
+          "holding their recorded counts")
     return 0
 
 
