@@ -41,9 +41,12 @@ UNIT_TEXT = {"ns": "ns", "us": "µs", "ms": "ms", "s": "s"}
 
 
 def significant(x, digits=4):
-    """x with `digits` significant digits, without exponent for ordinary magnitudes."""
-    if x == 0 or not math.isfinite(x):
+    """x with `digits` significant digits, without exponent for ordinary magnitudes; whole
+    numbers (counts) as integers."""
+    if not math.isfinite(x):
         return str(x)
+    if x == int(x) and abs(x) < 1e6:
+        return str(int(x))
     magnitude = math.floor(math.log10(abs(x)))
     if magnitude >= 6 or magnitude < -4:
         return f"{x:.{digits - 1}e}"

@@ -38,7 +38,7 @@ After the table.
 BENCH = {
     "context": {"date": "2026-01-01T00:00:00", "num_cpus": 2, "load_avg": [0.1, 0.1, 0.1]},
     "benchmarks": [{"name": "BM_X", "run_type": "iteration", "iterations": 10, "real_time": 12.5,
-                    "cpu_time": 12.0, "time_unit": "ns", "p99_ns": 20.0}],
+                    "cpu_time": 12.0, "time_unit": "ns", "p99_ns": 20.0, "ratio": 0.125}],
     "vsds_stamp": {"commit": "abc1234", "date": "2026-01-01 00:00 UTC", "cpu_model": "Test CPU",
                    "arguments": ["--benchmark_min_time=0.2"]},
 }
@@ -82,7 +82,7 @@ class ReadmeBlocksTest(unittest.TestCase):
         self.assert_check(True)
         readme = self.read("README.md")
         self.assertIn("| case1 | UIE-LQG | yes |", readme)
-        self.assertIn("| `BM_X` | 12.5 ns | 12.0 ns | 10 | p99_ns = 20.00 |", readme)
+        self.assertIn("| `BM_X` | 12.5 ns | 12 ns | 10 | p99_ns = 20; ratio = 0.1250 |", readme)
         self.assertIn("Commit abc1234, 2026-01-01 00:00 UTC, Test CPU (2 CPUs)", readme)
 
     def test_edited_block_fails(self):
