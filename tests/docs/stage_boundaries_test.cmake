@@ -17,8 +17,10 @@ file(REMOVE_RECURSE "${WORK}")
 file(COPY "${FIXTURE}/" DESTINATION "${src}")
 
 set(failures "")
+set(never_link "")  # the fixture's NEVER_LINK rules (a cache variable of the fixture project)
 function(configure_fixture result_var output_var)
   execute_process(COMMAND "${CMAKE_COMMAND}" -S "${src}" -B "${bin}" "-DVSDS_MODULE=${MODULE}"
+                          "-DFIXTURE_NEVER_LINK=${never_link}"
                   RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
   set(${result_var} ${rc} PARENT_SCOPE)
   set(${output_var} "${out}${err}" PARENT_SCOPE)
@@ -94,6 +96,18 @@ expect_case(test_internal tests/low/low_test.cc "#include \"mid/internal/detail.
 # Several violations are all reported.
 expect_case(two src/low/low.h "#include \"mid/mid.h\"\n#include \"top/top.h\"" fail
   "2 include\\(s\\) cross" "src/low/low.h:3:" "src/low/low.h:4:")
+
+# NEVER_LINK: top reaches low through mid's public link, and other links low privately: both are on
+# their link lines; mid is on neither other's nor low's.
+set(never_link "top=fx::low;other=fx::low")
+expect_case(never_link_reached - "" fail
+  "stage 'top' must never link fx::low, and links it: fx_top -> fx_mid -> fx_low"
+  "stage 'other' must never link fx::low, and links it: fx_other -> fx_low")
+set(never_link "other=fx::mid;low=fx::top")
+expect_case(never_link_not_reached - "" pass)
+set(never_link "nostage=fx::low")
+expect_case(never_link_bad_rule - "" fail "NEVER_LINK 'nostage=fx::low': expected")
+set(never_link "")
 
 # Script mode (the CTest re-scan): an include added after the last configure is caught.
 configure_fixture(rc out)

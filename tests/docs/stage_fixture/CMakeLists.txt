@@ -18,4 +18,5 @@ add_subdirectory(apps/tool)
 add_subdirectory(tests)
 get_property(stages GLOBAL PROPERTY FX_STAGES)
 vsds_check_stage_boundaries(STAGES ${stages} CONSUMER_DIRS apps tests
-  RULES "${CMAKE_BINARY_DIR}/stage_rules.cmake" GRAPH "${CMAKE_BINARY_DIR}/stage_graph.md")
+  RULES "${CMAKE_BINARY_DIR}/stage_rules.cmake" GRAPH "${CMAKE_BINARY_DIR}/stage_graph.md"
+  NEVER_LINK ${FIXTURE_NEVER_LINK})
