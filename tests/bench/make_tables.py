@@ -7,7 +7,8 @@
 For every built `<build>/bench/<stage>_bench` it runs the program with Google Benchmark's JSON
 output and writes
 
-    reports/bench/<stage>.json   the program's JSON output, as it came (the source of the table)
+    reports/bench/<stage>.json   the program's JSON output plus a `vsds_stamp` (commit, date, CPU
+                                 model, arguments): the source of the table
     reports/bench/<stage>.md     the table rendered from it, stamped with the commit, the date, the
                                  CPU model and the load average, so a reader sees how old it is
 

@@ -401,6 +401,7 @@ def check_pending(readme, figures, limit):
 
 
 def update(build_dir):
+    write_if_changed = load_make_tables().write_if_changed
     if os.path.exists(DEMO_RESULTS):
         os.makedirs(DEMO_TABLES, exist_ok=True)
     for name, text in (render_demo_tables() if os.path.exists(DEMO_RESULTS) else {}).items():
@@ -423,14 +424,6 @@ def update(build_dir):
         write_if_changed(path, "\n".join(lines) + "\n")
     if missing:
         raise SystemExit("\n".join(missing))
-
-
-def write_if_changed(path, text):
-    if not os.path.exists(path) or read(path) != text:
-        tmp = path + ".tmp"
-        with open(tmp, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
 
 
 def main():
