@@ -399,7 +399,14 @@ TEST_F(Bundled, SigintGivesARampedStop) {
     pid = FindProcessWith(d + "/run.csv");
   }
   ASSERT_GT(pid, 0);
-  std::this_thread::sleep_for(std::chrono::milliseconds(600));
+  // Signal once the loop has run a while (the log has grown past ~3000 rows of ~330 bytes), not
+  // after a fixed wall time: on a loaded machine the start-up alone can take longer than that.
+  const std::string partial = d + "/run.csv.partial";
+  for (int i = 0; i < 1000; ++i) {
+    std::ifstream f(partial, std::ios::binary | std::ios::ate);
+    if (f.good() && f.tellg() > std::streamoff(1 << 20)) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
   kill(pid, SIGINT);
   t.join();
   ASSERT_EQ(r.exit_status, 0) << r.err;
