@@ -91,4 +91,5 @@ endif()
 get_property(vsds_stage_targets GLOBAL PROPERTY VSDS_STAGE_TARGETS)
 vsds_check_stage_boundaries(STAGES ${vsds_stage_targets} CONSUMER_DIRS apps tests
   RULES "${CMAKE_BINARY_DIR}/stage_rules.cmake" GRAPH "${CMAKE_BINARY_DIR}/stage_graph.md"
-  NEVER_LINK runtime=Ceres::ceres runtime=NLopt::nlopt)
+  NEVER_LINK runtime=Ceres::ceres runtime=NLopt::nlopt runtime=vsds::sim runtime=vsds::analysis
+             runtime=vsds::observer_tuning)
