@@ -496,6 +496,43 @@ TEST(UdpRig, StartTimesOutWithoutAServer) {
   EXPECT_NE(e.find("no valid answer"), std::string::npos) << e;
 }
 
+// A server of another protocol version is named in the start error, not a silent timeout.
+TEST(UdpRig, StartNamesAServerOfAnotherProtocolVersion) {
+  EvilServer old;
+  UdpRigClientOptions o = ClientFor(old.port);
+  o.start_timeout_s = 0.3;
+  UdpRigClient client(o);
+  std::string e;
+  bool ok = true;
+  std::thread starter([&] { ok = client.Start(&e); });
+  ASSERT_TRUE(old.ReceiveHello());
+  uint8_t buf[udp::kMaxDatagramBytes];
+  const size_t n = old.Sensor(old.auth, old.session, 1, 1, 0.0, buf);
+  buf[4] = 1;  // what a version-1 server would put there
+  old.Send(buf, n);
+  starter.join();
+  EXPECT_FALSE(ok);
+  EXPECT_NE(e.find("protocol version 1, this client version 2"), std::string::npos) << e;
+}
+
+// Loopback is the whole 127.0.0.0/8: no warning there (binding a non-loopback address in a test
+// would open a port to the network, so that branch is exercised by hand: `--bind 0.0.0.0`).
+TEST(UdpRig, ServerOnAnyLoopbackAddressIsNotWarnedAbout) {
+  RigServerOptions o = ServedToyRig::Opts();
+  o.bind_host = "127.0.0.2";
+  std::vector<std::string> events;
+  o.log = [&](const std::string& line) { events.push_back(line); };
+  ToyRig rig{ToyRig::Params()};
+  RigServer server(&rig, o);
+  server.Bind();
+  EXPECT_TRUE(server.loopback());
+  EXPECT_TRUE(events.empty());
+  RigServerOptions keyless = ServedToyRig::Opts();
+  keyless.key.clear();
+  RigServer refused(&rig, keyless);
+  EXPECT_THROW(refused.Bind(), InputError);  // no unauthenticated server
+}
+
 TEST(UdpRig, ServerRefusesAHelloWithAnotherRate) {
   ServedToyRig served;
   UdpRigClientOptions o = ClientFor(served.server.port());
