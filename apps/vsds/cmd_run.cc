@@ -64,6 +64,11 @@ void AddRunCommand(CLI::App& app, const char* name, const char* purpose) {
   sub->add_option("--stale-periods", options->stale_sensor_periods,
                   "Watchdog: periods without a new sample before FAULT")
       ->capture_default_str();
+  sub->add_option("--max-sequence-gap", options->max_sequence_gap,
+                  "Watchdog: largest jump of the rig's sample sequence from samples actually lost "
+                  "(0 = the stale budget, --stale-periods)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   sub->add_option("--overrun-consecutive", options->overrun_consecutive_max,
                   "Overrun budget: consecutive overruns before FAULT")
       ->capture_default_str();

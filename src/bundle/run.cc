@@ -7,6 +7,7 @@
 
 #include "bundle/adapters.h"
 #include "bundle/backends.h"
+#include "bundle/sim_backend.h"
 #include "common/error.h"
 #include "common/hash.h"
 #include "common/version.h"
@@ -188,7 +189,8 @@ runtime::LoopOptions LoopOptionsFor(const RunOptions& o, double rate_hz) {
 }
 
 std::unique_ptr<runtime::RigBackend> MakeBackend(const RunOptions& o,
-                                                 const runtime::LoopOptions& lo) {
+                                                 const runtime::LoopOptions& lo,
+                                                 const config::ControllerConfig& cfg) {
   runtime::BackendRequest req;
   req.spec = o.rig;
   req.rate_hz = lo.rate_hz;
@@ -198,6 +200,7 @@ std::unique_ptr<runtime::RigBackend> MakeBackend(const RunOptions& o,
   req.seed = o.seed;
   req.scenario_path = o.scenario_path;
   req.rig_params_path = o.rig_params_path;
+  for (int i = 0; i < 2; ++i) req.voltage_max_v[i] = cfg.dofs.at(kDofNames[i]).limits.voltage_max_v;
   return RunBackends().Create(req);
 }
 
@@ -221,7 +224,8 @@ RunParts AssembleParts(const RunOptions& o, const config::ControllerConfig& cfg,
                        const sim::Scenario& scenario, const std::string& expected_hash) {
   RunParts p;
   p.loop = LoopOptionsFor(o, cfg.rate_hz);
-  p.rig = MakeBackend(o, p.loop);
+  p.rig = MakeBackend(o, p.loop, cfg);
+  for (const std::string& w : p.rig->Warnings()) p.warnings.push_back(w);
   p.estimator = std::make_unique<MesoEstimator>(cfg.meso, cfg.rate_hz);
   const VirtualLaw* scenario_laws[2] = {&scenario.plunge, &scenario.pitch};
   for (int i = 0; i < 2; ++i) {
@@ -298,6 +302,15 @@ RunSummary Summarize(const RunOptions& o, const std::string& hash, const std::st
   s.flutter = analysis::MeasureLco(r.trace.t_s, r.trace.q[0], r.trace.q[1]);
   if (!rig.diagnostics_key().empty())
     s.backend = BackendDiagnostics{rig.diagnostics_key(), rig.Diagnostics()};
+  if (const auto* sim_rig = dynamic_cast<const SimRigBackend*>(&rig)) {
+    const sim::EndStopStats& st = sim_rig->rig().end_stop_stats();
+    EndStopSummary e;
+    for (int i = 0; i < 2; ++i) {
+      e.impacts[i] = st.impacts[i];
+      e.peak_force[i] = st.peak_force[i];
+    }
+    s.end_stops = e;
+  }
   return s;
 }
 

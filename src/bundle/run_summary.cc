@@ -214,6 +214,12 @@ Json RunSummaryToJson(const RunSummary& s) {
   j["tracking_against"] = s.tracking_against;
   j["flutter"] = ToJson(s.flutter);
   j["log"] = s.log ? ToJson(*s.log) : Json(nullptr);
+  if (s.end_stops) {
+    const EndStopSummary& e = *s.end_stops;
+    j["end_stops"] =
+        Json{{"plunge", Json{{"impacts", e.impacts[0]}, {"peak_force_n", e.peak_force[0]}}},
+             {"pitch", Json{{"impacts", e.impacts[1]}, {"peak_torque_nm", e.peak_force[1]}}}};
+  }
   if (s.backend) {
     Json b = Json::object();
     for (const auto& [name, value] : s.backend->counters) b[name] = value;
@@ -256,6 +262,16 @@ RunSummary RunSummaryFromJson(const Json& j, const std::string& source) {
   s.tracking_against = r.GetString("tracking_against");
   s.flutter = ReadLco(r.Child("flutter"));
   if (!IsNull(r, "log")) s.log = ReadLog(r.Child("log"));
+  if (r.Has("end_stops")) {
+    const JsonReader e = r.Child("end_stops");
+    const JsonReader ep = e.Child("plunge"), ea = e.Child("pitch");
+    EndStopSummary es;
+    es.impacts[0] = U64(ep, "impacts");
+    es.impacts[1] = U64(ea, "impacts");
+    es.peak_force[0] = ep.GetDouble("peak_force_n");
+    es.peak_force[1] = ea.GetDouble("peak_torque_nm");
+    s.end_stops = es;
+  }
   if (r.Has("udp")) {
     BackendDiagnostics b;
     b.key = "udp";

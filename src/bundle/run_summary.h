@@ -47,6 +47,13 @@ struct BackendDiagnostics {
   std::vector<std::pair<std::string, uint64_t>> counters;
 };
 
+// The simulated rig's end stops (sim/end_stops.h) over the run: what a real rig's hard stops would
+// have taken. Present for `--rig sim` only.
+struct EndStopSummary {
+  uint64_t impacts[2] = {0, 0};       // [plunge, pitch]: entries into contact
+  double peak_force[2] = {0.0, 0.0};  // largest contact force: N (plunge), N·m (pitch)
+};
+
 struct RunSummary {
   // False: arming was refused (config hash) and only the identification fields, safe_stop and
   // periods = 0 are meaningful (and written).
@@ -69,6 +76,7 @@ struct RunSummary {
   analysis::LcoMetrics flutter;                  // over the last quarter of the run
   std::optional<runtime::LogWriterSummary> log;  // none: no --log
   std::optional<BackendDiagnostics> backend;
+  std::optional<EndStopSummary> end_stops;  // simulated rig only
 };
 
 // The `--summary` document (interfaces.md).

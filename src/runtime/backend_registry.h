@@ -27,6 +27,8 @@ struct BackendRequest {
   uint64_t seed = 1;            // noise seed of simulated backends
   std::string scenario_path;    // vsds.scenario/1 of the run (simulated backends: airfoil, state)
   std::string rig_params_path;  // vsds.rig/1 for simulated backends; "" = the default
+  // The config's voltage limits [plunge, pitch]: a remote rig range-checks commands against them.
+  double voltage_max_v[2] = {10, 10};
 };
 
 using BackendFactory = std::function<std::unique_ptr<RigBackend>(const BackendRequest&)>;

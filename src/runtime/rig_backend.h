@@ -59,6 +59,8 @@ class RigBackend {
   // `diagnostics_key()` ("" = none): e.g. the UDP link's datagram counters.
   virtual std::string diagnostics_key() const { return ""; }
   virtual std::vector<std::pair<std::string, uint64_t>> Diagnostics() const { return {}; }
+  // NOT real-time safe. Set-up warnings the operator should see (e.g. a key file others can read).
+  virtual std::vector<std::string> Warnings() const { return {}; }
 };
 
 }  // namespace vsds::runtime

@@ -591,6 +591,10 @@ std::vector<std::pair<std::string, uint64_t>> UdpRigClient::Diagnostics() const 
           {"bad_version", k.bad_version},
           {"bad_type", k.bad_type},
           {"bad_crc", k.bad_crc},
+          {"unauthenticated", k.unauthenticated},
+          {"cross_session", k.cross_session},
+          {"server_unreachable", server_unreachable_},
+          {"commands_refused", commands_refused_},
           {"send_errors", send_errors_},
           {"commands_sent", commands_sent()},
           {"reads_without_sample", reads_without_sample_}};
@@ -602,6 +606,8 @@ BackendEntry UdpBackendEntry() {
             UdpRigClientOptions o = ParseUdpRigUrl(r.spec);
             o.rate_hz = r.rate_hz;
             o.read_timeout_s = r.realtime ? 0 : r.read_timeout_s;
+            o.voltage_limit_v[0] = r.voltage_max_v[0];
+            o.voltage_limit_v[1] = r.voltage_max_v[1];
             return std::make_unique<UdpRigClient>(o);
           }};
 }

@@ -56,6 +56,10 @@ class UdpRigClient : public RigBackend {
   double pitch_rad_per_count() const noexcept override { return info_.pitch_rad_per_count; }
   std::string diagnostics_key() const override { return "udp"; }
   std::vector<std::pair<std::string, uint64_t>> Diagnostics() const override;
+  std::vector<std::string> Warnings() const override {
+    return key_warning_.empty() ? std::vector<std::string>{}
+                                : std::vector<std::string>{key_warning_};
+  }
 
   const udp::PacketCounters& counters() const noexcept { return counters_; }
   uint64_t send_errors() const noexcept { return send_errors_; }

@@ -70,7 +70,7 @@ TEST(UdpAuth, MacAndVerifyDoNotAllocate) {
   const Authenticator a(testing::TestKey());
   uint8_t buf[kMaxDatagramBytes];
   Sensor s;
-  testing::AllocationCounter count;
+  vsds::testing::AllocationCounter count;
   Header h;
   PacketCounters c;
   bool ok = true;
