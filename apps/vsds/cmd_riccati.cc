@@ -1,6 +1,5 @@
 // vsds riccati: solve a CARE or DARE given as JSON, print the solution and diagnostics as JSON.
 #include <cstdio>
-#include <map>
 #include <memory>
 #include <string>
 
@@ -21,13 +20,19 @@ struct RiccatiArgs {
   bool extended_pencil = false;
 };
 
-// --equation's names ("CARE", "DARE", matched in any case), from the enum (synthesis/riccati.h).
-std::map<std::string, synthesis::RiccatiEquation> EquationsByName() {
-  std::map<std::string, synthesis::RiccatiEquation> names;
-  for (synthesis::RiccatiEquation e : synthesis::kAllRiccatiEquations) {
-    names[synthesis::ToString(e)] = e;
-  }
-  return names;
+// --equation through the enum's own parse (synthesis/riccati.h: "care" or "dare", any case); the
+// option then holds the enum's value.
+CLI::Validator EquationName() {
+  return CLI::Validator(
+      [](std::string& value) {
+        synthesis::RiccatiEquation e = synthesis::RiccatiEquation::kCare;
+        if (!synthesis::StringToRiccatiEquation(value, &e)) {
+          return "expected care or dare, got \"" + value + "\"";
+        }
+        value = std::to_string(static_cast<int>(e));
+        return std::string();
+      },
+      "");
 }
 
 void AddRiccati(CLI::App& app, const char* name, const char* purpose) {
@@ -38,7 +43,7 @@ void AddRiccati(CLI::App& app, const char* name, const char* purpose) {
   CLI::Option* equation =
       sub->add_option("--equation", args->equation,
                       "Which equation: care (continuous, the default) or dare (discrete)")
-          ->transform(CLI::CheckedTransformer(EquationsByName(), CLI::ignore_case).description(""));
+          ->transform(EquationName());
   sub->add_flag("--discrete", args->discrete,
                 "Solve the DARE instead of the CARE (= --equation dare)")
       ->excludes(equation);

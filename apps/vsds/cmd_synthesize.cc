@@ -1,7 +1,6 @@
 // vsds synthesize: design file -> UIE-LQG gains per DOF (continuous + discrete at rate_hz,
 // sampled-data check) -> vsds.controller/1 config; prints the design report.
 #include <cstdio>
-#include <map>
 #include <memory>
 #include <string>
 
@@ -20,11 +19,19 @@ struct SynthesizeArgs {
   config::Discretization discretization = config::Discretization::kDare;
 };
 
-// --discretization's names, from the enum (config/discretization.h).
-std::map<std::string, config::Discretization> DiscretizationsByName() {
-  std::map<std::string, config::Discretization> names;
-  for (config::Discretization d : config::kAllDiscretizations) names[config::ToString(d)] = d;
-  return names;
+// --discretization through the enum's own parse (config/discretization.h): the accepted names and
+// the refusal message are the design file's; the option then holds the enum's value.
+CLI::Validator DiscretizationName() {
+  return CLI::Validator(
+      [](std::string& value) {
+        config::Discretization d = config::Discretization::kDare;
+        if (!config::StringToDiscretization(value, &d)) {
+          return config::UnknownDiscretizationMessage(value);
+        }
+        value = std::to_string(static_cast<int>(d));
+        return std::string();
+      },
+      "");
 }
 
 void AddSynthesize(CLI::App& app, const char* name, const char* purpose) {
@@ -37,7 +44,7 @@ void AddSynthesize(CLI::App& app, const char* name, const char* purpose) {
   CLI::Option* discretization =
       sub->add_option("--discretization", args->discretization,
                       "Override the design's discretization: dare (default), zoh or tustin")
-          ->transform(CLI::CheckedTransformer(DiscretizationsByName()).description(""));
+          ->transform(DiscretizationName());
   sub->callback([args, discretization]() {
     synthesis::Design design = synthesis::LoadDesign(args->design);
     if (args->rate_hz > 0.0) synthesis::OverrideRate(&design, args->rate_hz);

@@ -126,14 +126,28 @@ TEST(SynthesisCli, RiccatiEquationOptionFromTheEnum) {
   EXPECT_EQ(
       vsds::testing::RunVsds({"riccati", "--problem", problem, "--equation", "DARE"}).exit_status,
       0);
-  EXPECT_EQ(vsds::testing::RunVsds({"riccati", "--problem", problem, "--equation", "lyapunov"})
-                .exit_status,
-            2);
+  // Names only (not the enum's integers), refused with the accepted ones.
+  for (const char* bad : {"lyapunov", "1"}) {
+    const auto r = vsds::testing::RunVsds({"riccati", "--problem", problem, "--equation", bad});
+    EXPECT_EQ(r.exit_status, 2) << bad;
+    EXPECT_NE(r.err.find("expected care or dare"), std::string::npos) << r.err;
+  }
   // --discrete is --equation dare: both at once is a usage error.
   EXPECT_EQ(
       vsds::testing::RunVsds({"riccati", "--problem", problem, "--discrete", "--equation", "care"})
           .exit_status,
       2);
+}
+
+TEST(SynthesisCli, DiscretizationOptionFromTheEnum) {
+  const std::string dir = vsds::testing::MakeTempDir("synth_types_cli");
+  const std::string design = vsds::testing::SourceDir() + "/data/designs/default.json";
+  for (const char* bad : {"euler", "1", "DARE"}) {
+    const auto r = vsds::testing::RunVsds(
+        {"synthesize", "--design", design, "--discretization", bad, "--out", dir + "/c.json"});
+    EXPECT_EQ(r.exit_status, 2) << bad;
+    EXPECT_NE(r.err.find(config::UnknownDiscretizationMessage(bad)), std::string::npos) << r.err;
+  }
 }
 
 }  // namespace

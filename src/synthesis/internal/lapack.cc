@@ -39,6 +39,17 @@ std::string ReorderingNote(lapack_int info, lapack_int n) {
   return info == n + 2 ? ": reordering changed eigenvalues near the boundary)" : ")";
 }
 
+// The outputs of an N × N ordered decomposition, sized for LAPACK to fill (β = 1: a Schur form
+// has no infinite eigenvalues).
+OrderedDecomposition Allocated(lapack_int N) {
+  OrderedDecomposition d;
+  d.right_vectors.resize(N, N);
+  d.alphar.resize(N);
+  d.alphai.resize(N);
+  d.beta = VectorXd::Ones(N);
+  return d;
+}
+
 }  // namespace
 
 VectorXcd Eigenvalues(const MatrixXd& m) {
@@ -114,11 +125,7 @@ RealSchurForm RealSchur(const MatrixXd& F) {
 OrderedDecomposition OrderedRealSchur(const MatrixXd& L) {
   const lapack_int N = static_cast<lapack_int>(L.rows());
   MatrixXd a = L;
-  OrderedDecomposition d;
-  d.right_vectors.resize(N, N);
-  d.alphar.resize(N);
-  d.alphai.resize(N);
-  d.beta = VectorXd::Ones(N);
+  OrderedDecomposition d = Allocated(N);
   lapack_int sdim = 0;
   const lapack_int info =
       LAPACKE_dgees(LAPACK_COL_MAJOR, 'V', 'S', SelectLeftHalfPlaneMatrix, N, a.data(), N, &sdim,
@@ -136,11 +143,7 @@ OrderedDecomposition OrderedRealSchur(const MatrixXd& L) {
 OrderedDecomposition OrderedQz(const MatrixXd& L, const MatrixXd& M, StableRegion region) {
   const lapack_int N = static_cast<lapack_int>(L.rows());
   MatrixXd a = L, b = M, vsl(1, 1);
-  OrderedDecomposition d;
-  d.right_vectors.resize(N, N);
-  d.alphar.resize(N);
-  d.alphai.resize(N);
-  d.beta = VectorXd::Ones(N);
+  OrderedDecomposition d = Allocated(N);
   lapack_int sdim = 0;
   const lapack_int info = LAPACKE_dgges(
       LAPACK_COL_MAJOR, 'N', 'V', 'S',
