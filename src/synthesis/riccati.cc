@@ -87,7 +87,8 @@ RiccatiSummary Solve(const RiccatiProblem& p, RiccatiEquation equation, const Ri
   const auto t_newton = Clock::now();
   internal::NewtonRefinement newton(p, discrete, std::move(schur.X));
   s.schur_residual_norm = newton.residual_norm();
-  const bool skip_newton = newton.AtRoundingLevel(newton.residual_norm(), newton.terms_norm(), o);
+  const bool skip_newton =
+      internal::AtRoundingLevel(newton.residual_norm(), newton.terms_norm(), o);
   s.newton_steps = newton.RefineInDouble(o, skip_newton);
   // ‖Ω⁻¹‖ of the closed loop, for the error bound that decides the double-double steps and for
   // the condition estimate.

@@ -21,8 +21,7 @@ NewtonRefinement::NewtonRefinement(const RiccatiProblem& p, bool discrete, Matri
   stable_ = StabilityMargin(schur_.eigenvalues, discrete_) > 0.0;
 }
 
-bool NewtonRefinement::AtRoundingLevel(double residual_norm, double terms_norm,
-                                       const RiccatiOptions& o) const {
+bool AtRoundingLevel(double residual_norm, double terms_norm, const RiccatiOptions& o) {
   return terms_norm > 0.0 && residual_norm <= o.newton_skip_relative_residual * terms_norm;
 }
 

@@ -10,6 +10,10 @@
 
 namespace vsds::synthesis::internal {
 
+// True when ‖Res(X)‖ ≤ options.newton_skip_relative_residual · (sum of the terms' norms): a
+// double-precision Newton step cannot lower it further.
+bool AtRoundingLevel(double residual_norm, double terms_norm, const RiccatiOptions& o);
+
 // The iterate X with its residual, closed loop and the closed loop's real Schur form (which
 // serves the next step, the reported poles and the condition estimate). An iterate is accepted
 // only if its closed loop is stable too (or the current one is not): near-boundary problems such
@@ -19,10 +23,6 @@ class NewtonRefinement {
  public:
   // Evaluates the residual, closed loop and Schur form at the starting X (the Schur solution).
   NewtonRefinement(const RiccatiProblem& p, bool discrete, Eigen::MatrixXd X);
-
-  // True when ‖Res(X)‖ ≤ options.newton_skip_relative_residual · (sum of the terms' norms):
-  // a double-precision step cannot lower it further.
-  bool AtRoundingLevel(double residual_norm, double terms_norm, const RiccatiOptions& o) const;
 
   // Up to options.max_newton_steps steps with the residual in double while it falls (and
   // converges at least 2x per step); returns the number accepted. `skip` (the start is at the
