@@ -6,6 +6,12 @@ project(vsds VERSION 0.1.0 LANGUAGES CXX)
 option(VSDS_WERROR "Treat compiler warnings as errors" OFF)
 option(VSDS_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(VSDS_BUILD_BENCHMARKS "Build the Google Benchmark programs under tests/bench" ON)
+# Checking builds (bash build.sh sanitize sets both, with clang, in build-sanitize/): every target
+# compiled with AddressSanitizer + UndefinedBehaviorSanitizer (undefined behaviour aborts), and
+# the libFuzzer targets of tests/fuzz (clang only; the libraries then carry coverage
+# instrumentation for the fuzzer).
+option(VSDS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(VSDS_FUZZ "Build the libFuzzer targets under tests/fuzz (clang; implies VSDS_SANITIZE)" OFF)
 set(VSDS_SHARED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared" CACHE PATH
     "Reference material (spec, benchmark datasets); tests that need it skip when it is absent")
 
@@ -53,6 +59,19 @@ target_compile_features(vsds_build_flags INTERFACE cxx_std_17)
 target_compile_options(vsds_build_flags INTERFACE -Wall -Wextra -Wpedantic -Wno-deprecated-copy)
 if(VSDS_WERROR)
   target_compile_options(vsds_build_flags INTERFACE -Werror)
+endif()
+if(VSDS_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "VSDS_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  set(VSDS_SANITIZE ON)
+  target_compile_options(vsds_build_flags INTERFACE -fsanitize=fuzzer-no-link)
+endif()
+if(VSDS_SANITIZE)
+  set(vsds_sanitize_flags -fsanitize=address,undefined -fno-sanitize-recover=undefined
+                          -fno-omit-frame-pointer)
+  target_compile_options(vsds_build_flags INTERFACE ${vsds_sanitize_flags} -g1)
+  target_link_options(vsds_build_flags INTERFACE ${vsds_sanitize_flags})
 endif()
 add_library(vsds::build_flags ALIAS vsds_build_flags)
 

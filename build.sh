@@ -2,7 +2,11 @@
 # vsds set-up, build and run. The README's two commands:
 #   bash build.sh demo   install what is missing, build, run the main job (the demo report)
 #   bash build.sh test   install what is missing, build, run the whole test suite
-# Also: bash build.sh build (set-up and build only), bash build.sh bench (run the benchmarks).
+# Also: bash build.sh build (set-up and build only), bash build.sh bench (run the benchmarks),
+#   bash build.sh sanitize (clang AddressSanitizer + UBSan build in build-sanitize/: the test suite
+#   and every libFuzzer target of tests/fuzz, its corpus and VSDS_FUZZ_SECONDS (20) of new inputs).
+#   bash build.sh test runs the sanitize stage after the normal suite (VSDS_SKIP_SANITIZE=1 skips it
+#   for a quick local run; CI never sets it).
 # Idempotent: packages already installed are not touched, an up-to-date build does nothing.
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -16,6 +20,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev libcomedi-dev
   python3 python3-matplotlib
   clang-format
+  clang libclang-rt-14-dev
 )
 
 missing=()
@@ -61,6 +66,50 @@ if ! cmake --build build -j"$JOBS" >build/build.log 2>&1; then
   exit 1
 fi
 
+# The checking build: the suite under AddressSanitizer + UBSan, then the fuzz targets. Its own
+# folder and compiler (clang, for libFuzzer); the normal build above stays g++.
+sanitize_stage() {
+  local dir=build-sanitize
+  mkdir -p "$dir"
+  if [ ! -f "$dir/CMakeCache.txt" ] || [ "${CI:-}" = "true" ]; then
+    local args=(-S . -B "$dir" -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -DNDEBUG"
+      -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DVSDS_FUZZ=ON
+      -DVSDS_BUILD_BENCHMARKS=OFF)
+    if command -v ccache >/dev/null; then args+=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
+    if ! cmake "${args[@]}" >"$dir/configure.log" 2>&1; then
+      cat "$dir/configure.log" >&2
+      echo "vsds: sanitize configure failed (log: $dir/configure.log)" >&2
+      return 1
+    fi
+  fi
+  if ! cmake --build "$dir" -j"$JOBS" >"$dir/build.log" 2>&1; then
+    grep -E -B2 -A12 'error|Error' "$dir/build.log" | head -n 200 >&2 || tail -n 100 "$dir/build.log" >&2
+    echo "vsds: sanitize build failed (full log: $dir/build.log)" >&2
+    return 1
+  fi
+  # Undefined behaviour and memory errors abort the test that hit them, with a stack trace.
+  export ASAN_OPTIONS="abort_on_error=1:detect_leaks=1:strict_string_checks=1:check_initialization_order=1"
+  export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+  ctest --test-dir "$dir" --output-on-failure -j"$JOBS"
+  # New inputs for a bounded time per target, from its committed corpus; new interesting inputs go
+  # to a scratch folder (the committed corpus stays as reviewed), crashes to fuzz-artifacts/.
+  local seconds=${VSDS_FUZZ_SECONDS:-20} failed=0
+  mkdir -p "$dir/fuzz-artifacts"
+  while read -r target; do
+    [ -n "$target" ] || continue
+    local scratch="$dir/fuzz-new/$target"
+    mkdir -p "$scratch"
+    if ! "$dir/fuzz/$target" -max_total_time="$seconds" -seed=1 -rss_limit_mb=2048 -timeout=20 \
+        -artifact_prefix="$dir/fuzz-artifacts/$target-" "$scratch" "tests/fuzz/corpus/$target" \
+        >"$dir/fuzz-$target.log" 2>&1; then
+      tail -n 40 "$dir/fuzz-$target.log" >&2
+      echo "vsds: fuzz target $target failed (log: $dir/fuzz-$target.log; reproducer in $dir/fuzz-artifacts/)" >&2
+      failed=1
+    fi
+  done <"$dir/fuzz/targets.txt"
+  return $failed
+}
+
 case "${1:-demo}" in
   demo)
     ./build/bin/vsds demo --out reports/demo
@@ -73,6 +122,10 @@ case "${1:-demo}" in
       exit 1
     fi
     ctest --test-dir build --output-on-failure -j"$JOBS"
+    if [ "${VSDS_SKIP_SANITIZE:-}" != "1" ]; then sanitize_stage; fi
+    ;;
+  sanitize)
+    sanitize_stage
     ;;
   build)
     ;;
@@ -83,7 +136,7 @@ case "${1:-demo}" in
     cmake --build build --target bench
     ;;
   *)
-    echo "usage: bash build.sh [demo|test|build|bench|format]" >&2
+    echo "usage: bash build.sh [demo|test|build|bench|format|sanitize]" >&2
     exit 2
     ;;
 esac

@@ -3,7 +3,12 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "common/text.h"
+
 namespace vsds {
+
+Error::Error(const std::string& what)
+    : std::runtime_error(EscapeText(what, /*escape_backslash=*/false)) {}
 
 int ExitStatusFor(const std::exception& e) {
   if (dynamic_cast<const InputError*>(&e) != nullptr) return 2;

@@ -19,9 +19,12 @@
 
 namespace vsds {
 
+// Every message is passed through EscapeText (common/text.h): a user-supplied name with a newline
+// or a non-UTF-8 byte cannot break the one-line rule or the terminal; it shows as \n or \xHH.
 class Error : public std::runtime_error {
  public:
-  using std::runtime_error::runtime_error;
+  explicit Error(const std::string& what);
+  explicit Error(const char* what) : Error(std::string(what)) {}
 };
 
 // Bad usage or bad input: exit status 2.

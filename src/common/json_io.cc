@@ -1,11 +1,13 @@
 #include "common/json_io.h"
 
+#include <algorithm>
+#include <climits>
 #include <cmath>
-#include <fstream>
-#include <sstream>
 
 #include "common/atomic_file.h"
 #include "common/error.h"
+#include "common/read_file.h"
+#include "common/text.h"
 
 namespace vsds {
 
@@ -91,39 +93,203 @@ Eigen::MatrixXd MatrixFromJson(const Json& j, const std::string& where) {
   return m;
 }
 
-Json ParseJson(const std::string& text, const std::string& source_name) {
-  try {
-    return Json::parse(text);
-  } catch (const Json::parse_error& e) {
-    // nlohmann reports a byte offset; translate it to line and column for the user.
-    size_t line = 1, col = 1;
-    const size_t end = std::min<size_t>(e.byte > 0 ? e.byte - 1 : 0, text.size());
-    for (size_t i = 0; i < end; ++i) {
-      if (text[i] == '\n') {
-        ++line;
-        col = 1;
+namespace {
+
+// "file:LINE:COL" for a byte offset into `text` (nlohmann reports offsets; users want lines).
+std::string TextPosition(const std::string& text, size_t byte_offset,
+                         const std::string& source_name) {
+  size_t line = 1, col = 1;
+  const size_t end = std::min(byte_offset, text.size());
+  for (size_t i = 0; i < end; ++i) {
+    if (text[i] == '\n') {
+      ++line;
+      col = 1;
+    } else {
+      ++col;
+    }
+  }
+  return source_name + ":" + std::to_string(line) + ":" + std::to_string(col);
+}
+
+// Builds the document from nlohmann's SAX events, so that the checks happen while parsing, before
+// any value is copied or dumped: nesting deeper than kMaxJsonDepth (nlohmann's parser is
+// iterative, but copying and dumping a document recurse once per level, and 100 000 nested '['
+// overflow the stack there), and a key that appears twice in one object (nlohmann keeps the last
+// one silently). Every failure is recorded with the key path where it happened and parsing stops.
+class StrictJsonBuilder : public nlohmann::json_sax<Json> {
+ public:
+  explicit StrictJsonBuilder(Json* root) : root_(root) {}
+
+  bool null() override { return AddValue(nullptr); }
+  bool boolean(bool v) override { return AddValue(v); }
+  bool number_integer(number_integer_t v) override { return AddValue(v); }
+  bool number_unsigned(number_unsigned_t v) override { return AddValue(v); }
+  bool number_float(number_float_t v, const string_t&) override { return AddValue(v); }
+  bool string(string_t& v) override { return AddValue(std::move(v)); }
+  bool binary(binary_t& v) override { return AddValue(Json::binary(std::move(v))); }
+
+  bool start_object(std::size_t) override { return Open(Json::object()); }
+  bool start_array(std::size_t) override { return Open(Json::array()); }
+  bool end_object() override { return Close(); }
+  bool end_array() override { return Close(); }
+
+  bool key(string_t& k) override {
+    if (stack_.back().node->contains(k)) {
+      return Refuse("key '" + PathWith(k) +
+                    "' appears twice in one object (JSON keys must be unique)");
+    }
+    key_ = std::move(k);
+    return true;
+  }
+
+  bool parse_error(std::size_t position, const std::string&, const Json::exception& ex) override {
+    error_offset_ = position > 0 ? position - 1 : 0;
+    std::string what = ex.what();
+    // nlohmann's "[json.exception.parse_error.101] parse error at line 1, column 4: ..." carries
+    // its own position and id; the caller puts the line and column in front.
+    if (ex.id == 406) {
+      // out_of_range.406: a number beyond the double range (1e400).
+      const size_t q = what.find('\'');
+      const std::string token = q == std::string::npos ? "" : what.substr(q);
+      what = "number " + token + " is outside the range of a double (about ±1.8e308)";
+    } else {
+      const size_t colon = what.find(": ", what.find("parse error"));
+      if (what.find("parse error") != std::string::npos && colon != std::string::npos) {
+        what = "parse error: " + what.substr(colon + 2);
       } else {
-        ++col;
+        const size_t bracket = what.find("] ");
+        if (bracket != std::string::npos) what = what.substr(bracket + 2);
       }
     }
-    std::string what = e.what();
-    const size_t pos = what.find("parse error");
-    if (pos != std::string::npos) what = what.substr(pos);
-    throw InputError(source_name + ":" + std::to_string(line) + ":" + std::to_string(col) +
-                     ": invalid JSON: " + what);
+    // A number out of range is the value of the pending key; other errors are placed at their
+    // innermost open container.
+    const std::string at = ex.id == 406 ? PathWith(ChildName()) : CurrentPath();
+    error_ = (at.empty() ? "" : "key '" + at + "': ") + what;
+    return false;
   }
+
+  // Set when the parse was refused: the message, and the byte offset when nlohmann knew it.
+  const std::string& error() const { return error_; }
+  std::optional<size_t> error_offset() const { return error_offset_; }
+
+ private:
+  struct Level {
+    Json* node;
+    std::string name;  // the key or [index] of this container in its parent ("" for the root)
+  };
+
+  // Where the next value goes: the root, the end of an array, or under key_ in an object.
+  Json* Slot() {
+    if (stack_.empty()) return root_;
+    Json* parent = stack_.back().node;
+    if (parent->is_array()) {
+      parent->push_back(nullptr);
+      return &parent->back();
+    }
+    return &(*parent)[key_];
+  }
+
+  std::string ChildName() const {
+    if (stack_.empty()) return "";
+    const Json* parent = stack_.back().node;
+    if (parent->is_array()) return "[" + std::to_string(parent->size()) + "]";
+    return key_;
+  }
+
+  bool AddValue(Json v) {
+    *Slot() = std::move(v);
+    return true;
+  }
+
+  bool Open(Json empty) {
+    if (stack_.size() >= kMaxJsonDepth) {
+      return Refuse("nesting deeper than " + std::to_string(kMaxJsonDepth) + " levels at key '" +
+                    PathWith(ChildName()) + "' (vsds files nest a few levels)");
+    }
+    std::string name = ChildName();
+    Json* slot = Slot();
+    *slot = std::move(empty);
+    stack_.push_back({slot, std::move(name)});
+    return true;
+  }
+
+  bool Close() {
+    stack_.pop_back();
+    return true;
+  }
+
+  // The key path of the innermost open container ("dofs.plunge.A[1]"), abbreviated in the middle
+  // past a few dozen components.
+  std::string CurrentPath() const {
+    std::string p;
+    const size_t n = stack_.size();
+    for (size_t i = 1; i < n; ++i) {
+      if (n > 24 && i == 8) {
+        p += "...";
+        i = n - 8;
+      }
+      const std::string& name = stack_[i].name;
+      if (!p.empty() && name[0] != '[') p += ".";
+      p += name;
+    }
+    return p;
+  }
+
+  std::string PathWith(const std::string& child) const {
+    std::string p = CurrentPath();
+    if (!p.empty() && !child.empty() && child[0] != '[') p += ".";
+    return p + child;
+  }
+
+  bool Refuse(const std::string& what) {
+    error_ = what;
+    return false;
+  }
+
+  Json* root_;
+  std::vector<Level> stack_;
+  std::string key_;
+  std::string error_;
+  std::optional<size_t> error_offset_;
+};
+
+}  // namespace
+
+Json ParseJson(const std::string& text, const std::string& source_name) {
+  Json root;
+  StrictJsonBuilder builder(&root);
+  bool ok = false;
+  try {
+    ok = Json::sax_parse(text, &builder, Json::input_format_t::json, /*strict=*/true);
+  } catch (const Json::exception& e) {
+    // sax_parse reports through parse_error(); this is a defensive net so that no library
+    // exception ever reaches the user raw.
+    throw InputError(source_name + ": invalid JSON: " + e.what());
+  }
+  if (!ok) {
+    if (builder.error_offset()) {
+      throw InputError(TextPosition(text, *builder.error_offset(), source_name) +
+                       ": invalid JSON: " + builder.error());
+    }
+    throw InputError(source_name + ": " + builder.error());
+  }
+  return root;
 }
 
 Json ReadJsonFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open file for reading");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ParseJson(ss.str(), path);
+  return ParseJson(ReadRegularFile(path, "JSON file"), path);
 }
 
 void WriteJsonFileAtomically(const std::string& path, const Json& j) {
-  WriteFileAtomically(path, j.dump(2) + "\n");
+  std::string text;
+  try {
+    text = j.dump(2);
+  } catch (const Json::type_error& e) {
+    // type_error.316: a string (a --name, a path) that is not UTF-8; JSON cannot hold it.
+    throw InputError(path + ": cannot write: a text value is not valid UTF-8 (" +
+                     std::string(e.what()).substr(std::string(e.what()).find("] ") + 2) + ")");
+  }
+  WriteFileAtomically(path, text + "\n");
 }
 
 JsonReader::JsonReader(const Json& node, std::string source, std::string path)
@@ -188,13 +354,21 @@ double JsonReader::GetDouble(const std::string& key, double default_value) const
 
 double JsonReader::GetPositiveDouble(const std::string& key) const {
   const double x = GetDouble(key);
-  if (!(x > 0.0)) Fail(key, "expected a positive number, got " + std::to_string(x));
+  if (!(x > 0.0)) Fail(key, "expected a positive number, got " + FormatDouble(x));
   return x;
 }
 
 int JsonReader::GetInt(const std::string& key) const {
   const Json& v = Get(key);
   if (!v.is_number_integer()) Fail(key, "expected an integer, got " + JsonTypeName(v));
+  // Range-checked: get<int>() would wrap 4294967297 to 1.
+  const bool fits = v.is_number_unsigned() ? v.get<Json::number_unsigned_t>() <= INT_MAX
+                                           : v.get<Json::number_integer_t>() >= INT_MIN &&
+                                                 v.get<Json::number_integer_t>() <= INT_MAX;
+  if (!fits) {
+    Fail(key, "integer " + v.dump() + " is outside the accepted range [" + std::to_string(INT_MIN) +
+                  ", " + std::to_string(INT_MAX) + "]");
+  }
   return v.get<int>();
 }
 
@@ -261,21 +435,23 @@ int JsonReader::RequireFormat(const std::string& kind,
   if (format.compare(0, prefix.size(), prefix) != 0) {
     Fail("format", "expected \"" + kind + "/<version>\", got \"" + format + "\"");
   }
-  const std::string ver = format.substr(prefix.size());
-  int version = -1;
-  try {
-    size_t used = 0;
-    version = std::stoi(ver, &used);
-    if (used != ver.size()) version = -1;
-  } catch (const std::exception&) {
-    version = -1;
-  }
+  // Exact spelling: "vsds.design/1" only (not "/ 1", "/01" or "/1.0"), compared as text.
   for (int v : supported_versions) {
-    if (v == version) return version;
+    if (format == prefix + std::to_string(v)) return v;
   }
   std::string list;
   for (int v : supported_versions) list += (list.empty() ? "" : ", ") + prefix + std::to_string(v);
   Fail("format", "unsupported version \"" + format + "\" (this vsds reads " + list + ")");
+}
+
+void JsonReader::RequireKnownKeys(std::initializer_list<std::string_view> allowed) const {
+  for (auto it = node_.begin(); it != node_.end(); ++it) {
+    if (std::find(allowed.begin(), allowed.end(), it.key()) != allowed.end()) continue;
+    std::string list;
+    for (std::string_view a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
+    Fail(it.key(), "unknown key (a typo here would silently fall back to a default); expected " +
+                       (list.empty() ? std::string("no keys") : "one of: " + list));
+  }
 }
 
 }  // namespace vsds

@@ -6,9 +6,11 @@
 //   design.json: key 'dofs.plunge.lqi.output_weight': expected a number or a matrix, got a string
 // Matrices are arrays of rows ([[a11, a12], [a21, a22]]; a column vector is [[b1], [b2]]).
 #include <Eigen/Dense>
+#include <initializer_list>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace vsds {
@@ -25,9 +27,17 @@ Json VectorToJson(const Eigen::VectorXd& v);
 // InputError for non-arrays, empty or ragged rows, non-numbers and non-finite values.
 Eigen::MatrixXd MatrixFromJson(const Json& j, const std::string& where);
 
-// Reads and parses a JSON file; parse errors name the file, line and column. Throws InputError.
+// Deepest nesting of arrays and objects accepted. vsds files nest at most about 8 levels (a matrix
+// row inside a DOF inside "dofs"); deeper input is refused while parsing, before anything recurses
+// over it (copying or dumping 100 000 levels overflows the stack).
+inline constexpr size_t kMaxJsonDepth = 64;
+
+// Reads and parses a JSON file (which must be a regular file). Throws InputError.
 Json ReadJsonFile(const std::string& path);
-// Parses JSON text from `source_name` (used in messages).
+// Parses JSON text from `source_name` (used in messages), strictly: syntax errors and numbers
+// beyond the double range (1e400) name the line, column and key path; nesting deeper than
+// kMaxJsonDepth and a key repeated within one object are refused naming the key path. No
+// nlohmann exception escapes: every failure is an InputError.
 Json ParseJson(const std::string& text, const std::string& source_name);
 
 // Pretty-prints `j` and writes it atomically (temp file + rename).
@@ -56,6 +66,7 @@ class JsonReader {
   double GetDouble(const std::string& key, double default_value) const;
   // A number that must be > 0 (rates, time constants, weights that define norms).
   double GetPositiveDouble(const std::string& key) const;
+  // An integer in the range of int (4294967297 is refused, not wrapped to 1).
   int GetInt(const std::string& key) const;
   int GetInt(const std::string& key, int default_value) const;
   bool GetBool(const std::string& key, bool default_value) const;
@@ -67,9 +78,13 @@ class JsonReader {
   // A scalar or a matrix: the scalar s becomes s·I of size n×n; a matrix must be n×n.
   Eigen::MatrixXd GetScalarOrSquareMatrix(const std::string& key, int n) const;
 
-  // Checks "format" == "<kind>/<version>" for a supported version; returns the version.
+  // Checks "format" == "<kind>/<version>" exactly, for a supported version; returns the version.
   // Missing key, a different kind or an unknown version → InputError naming the file and key.
   int RequireFormat(const std::string& kind, const std::vector<int>& supported_versions) const;
+
+  // Refuses any key of this object not in `allowed`, naming it and the allowed ones. For objects
+  // where a misspelt key would silently fall back to a default (limits, safety settings).
+  void RequireKnownKeys(std::initializer_list<std::string_view> allowed) const;
 
   [[noreturn]] void Fail(const std::string& key, const std::string& what) const;
 

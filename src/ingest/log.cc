@@ -1,5 +1,6 @@
 #include "ingest/log.h"
 
+#include <hdf5.h>
 #include <matio.h>
 
 #include <algorithm>
@@ -12,6 +13,9 @@
 #include <string_view>
 
 #include "common/error.h"
+#include "common/log_metadata.h"
+#include "common/read_file.h"
+#include "common/text.h"
 
 namespace vsds::ingest {
 
@@ -135,19 +139,6 @@ void CheckFinite(const std::string& path, const RawSignals& raw, const std::vect
   }
 }
 
-// Reads the file into memory (a clear error when it cannot be opened).
-std::string ReadWholeFile(const std::string& path) {
-  std::ifstream f(path, std::ios::binary | std::ios::ate);
-  if (!f) throw InputError(path + ": cannot open log file");
-  // One read into a buffer of the file's size (a stringstream copies a 10 MB log several times).
-  const std::streamoff size = f.tellg();
-  if (size < 0) throw InputError(path + ": cannot read log file");
-  std::string text(static_cast<size_t>(size), '\0');
-  f.seekg(0);
-  if (!f.read(text.data(), size)) throw InputError(path + ": cannot read log file");
-  return text;
-}
-
 // Splits text into lines (views into it, without the line break), keeping 1-based line numbers.
 std::vector<std::pair<int, std::string_view>> SplitLines(std::string_view text) {
   std::vector<std::pair<int, std::string_view>> lines;
@@ -200,17 +191,27 @@ bool IsBlankOrComment(std::string_view line) {
 // Text log: CSV with header (comma-separated, or whitespace-separated with a header row) or
 // headerless whitespace-separated numbers.
 RawSignals ReadText(const std::string& path, const LogSelection& sel, bool force_csv) {
-  const std::string text = ReadWholeFile(path);
-  const auto lines = SplitLines(text);
+  const std::string text = ReadRegularFile(path, "log file");
+  std::string_view body = text;
+  // A UTF-8 byte order mark (spreadsheet exports write one) is not part of the first column name.
+  if (body.substr(0, 3) == "\xEF\xBB\xBF") body.remove_prefix(3);
+  const auto lines = SplitLines(body);
   RawSignals raw;
   size_t first = 0;
+  std::map<std::string, int> metadata_line;
   for (; first < lines.size(); ++first) {
     const std::string_view t = TrimView(lines[first].second);
     if (!t.empty() && t[0] == '#') {
-      const size_t colon = t.find(':');
-      if (colon != std::string_view::npos) {
-        raw.metadata[std::string(TrimView(t.substr(1, colon - 1)))] =
-            std::string(TrimView(t.substr(colon + 1)));
+      std::string key, value, error;
+      if (ParseMetadataLine(t, &key, &value, &error)) {
+        const std::string at = path + ":" + std::to_string(lines[first].first) + ": ";
+        if (!error.empty()) throw InputError(at + error);
+        const auto [it, inserted] = metadata_line.emplace(key, lines[first].first);
+        if (!inserted) {
+          throw InputError(at + "metadata '" + key + "' given twice (first at line " +
+                           std::to_string(it->second) + "); a log has one header");
+        }
+        raw.metadata[key] = std::move(value);
       }
       continue;
     }
@@ -240,6 +241,16 @@ RawSignals ReadText(const std::string& path, const LogSelection& sel, bool force
     raw.format = "text";
   } else {
     names.assign(first_cells.begin(), first_cells.end());
+    for (size_t i = 0; i < names.size(); ++i) {
+      for (size_t k = 0; k < i; ++k) {
+        if (names[k] == names[i]) {
+          throw InputError(path + ":" + std::to_string(lines[first].first) +
+                           ": duplicate column '" + names[i] + "' (columns " +
+                           std::to_string(k + 1) + " and " + std::to_string(i + 1) +
+                           "); column names must be unique");
+        }
+      }
+    }
     data_begin = first + 1;
     raw.format = comma ? "csv" : "text with header";
   }
@@ -357,22 +368,72 @@ bool IsNumericClass(matio_classes c) {
   }
 }
 
+// Every count, size and pointer matio hands back comes from the file: a corrupt file makes them
+// anything (null dims or field names, ranks of billions, dims whose product overflows). Each is
+// checked before it is used.
+
+// Number of elements (product of the dims) in *n; false when the dims are absent or overflow.
+bool MatNumel(const matvar_t* v, size_t* n) {
+  if (v == nullptr || v->rank < 0 || (v->rank > 0 && v->dims == nullptr)) return false;
+  size_t count = 1;
+  for (int d = 0; d < v->rank; ++d) {
+    const size_t dim = v->dims[d];
+    if (dim != 0 && count > std::numeric_limits<size_t>::max() / dim) return false;
+    count *= dim;
+  }
+  *n = count;
+  return true;
+}
+
+// A struct whose field names and element pointers can be used: Mat_VarGetStructFieldByName
+// strcmp()s every field name and indexes the data array without checking either.
+bool MatStructIsSane(const matvar_t* v) {
+  if (v == nullptr || v->class_type != MAT_C_STRUCT) return false;
+  size_t numel = 0;
+  if (!MatNumel(v, &numel)) return false;
+  const unsigned nf = Mat_VarGetNumberOfFields(const_cast<matvar_t*>(v));
+  if (nf == 0) return true;
+  char* const* names = Mat_VarGetStructFieldnames(v);
+  if (names == nullptr) return false;
+  for (unsigned f = 0; f < nf; ++f) {
+    if (names[f] == nullptr) return false;
+  }
+  if (numel == 0) return true;
+  if (numel > std::numeric_limits<size_t>::max() / nf / sizeof(matvar_t*)) return false;
+  return v->data != nullptr && v->nbytes >= numel * nf * sizeof(matvar_t*);
+}
+
+// Field `name` of element `index` of struct `v`, or null (also when `v` is not a sane struct).
+matvar_t* MatField(matvar_t* v, const char* name, size_t index) {
+  size_t numel = 0;
+  if (!MatStructIsSane(v) || !MatNumel(v, &numel) || index >= numel) return nullptr;
+  return Mat_VarGetStructFieldByName(v, name, index);
+}
+
 // A real numeric vector out of a matio variable (data loaded).
 std::vector<double> MatVector(const std::string& path, const std::string& name, matvar_t* v) {
   if (v == nullptr) throw InputError(path + ": signal '" + name + "': missing");
   if (!IsNumericClass(v->class_type) || v->isComplex) {
     throw InputError(path + ": signal '" + name + "': expected a real numeric vector");
   }
-  size_t n = 1, non_singleton = 0;
+  size_t n = 0;
+  if (!MatNumel(v, &n)) {
+    throw InputError(path + ": signal '" + name + "': corrupt dimensions (file damaged?)");
+  }
+  size_t non_singleton = 0;
   for (int d = 0; d < v->rank; ++d) {
-    n *= v->dims[d];
     if (v->dims[d] > 1) ++non_singleton;
   }
   if (non_singleton > 1) {
     throw InputError(path + ": signal '" + name + "': expected a vector, got a " +
                      std::to_string(v->dims[0]) + "x" + std::to_string(v->dims[1]) + " matrix");
   }
-  if (v->data == nullptr && n > 0) throw InputError(path + ": signal '" + name + "': no data");
+  const size_t element = Mat_SizeOfClass(v->class_type);
+  if (n > 0 && (v->data == nullptr || element == 0 ||
+                n > std::numeric_limits<size_t>::max() / element || v->nbytes < n * element)) {
+    throw InputError(path + ": signal '" + name + "': " + std::to_string(n) +
+                     " samples declared but the data is missing or shorter (file damaged?)");
+  }
   std::vector<double> out(n);
   for (size_t k = 0; k < n; ++k) {
     switch (v->class_type) {
@@ -413,12 +474,17 @@ std::vector<double> MatVector(const std::string& path, const std::string& name, 
   return out;
 }
 
+// The text of a char array, or "" when `v` is not one or its data does not hold its dims.
 std::string MatString(matvar_t* v) {
   if (v == nullptr || v->class_type != MAT_C_CHAR || v->data == nullptr) return "";
-  size_t n = 1;
-  for (int d = 0; d < v->rank; ++d) n *= v->dims[d];
+  size_t n = 0;
+  if (!MatNumel(v, &n)) return "";
+  const bool wide =
+      v->data_type == MAT_T_UINT16 || v->data_type == MAT_T_UTF16 || v->data_size == 2;
+  const size_t width = wide ? 2 : 1;
+  if (n > v->nbytes / width) return "";
   std::string s;
-  if (v->data_type == MAT_T_UINT16 || v->data_type == MAT_T_UTF16 || v->data_size == 2) {
+  if (wide) {
     const uint16_t* p = static_cast<const uint16_t*>(v->data);
     for (size_t k = 0; k < n; ++k) s.push_back(static_cast<char>(p[k] & 0x7f));
   } else {
@@ -426,6 +492,183 @@ std::string MatString(matvar_t* v) {
     s.assign(p, p + n);
   }
   return s;
+}
+
+// libmatio trusts the dims of a v5 struct or cell: Mat_VarReadNextInfo allocates and walks
+// dims-product × fields entries before it notices the file holds far fewer (one byte of a 1.6 kB
+// dSPACE file turned into 16.7 million elements: 40 s and 400 MB; a second byte, 4.3 billion).
+// This walks the element tree of an uncompressed v5 file first and refuses any matrix whose
+// declared children cannot fit in the bytes it spans (each child needs at least its 8-byte tag).
+// Compressed elements (miCOMPRESSED) and v7.3 files are left to the library.
+class MatV5Walker {
+ public:
+  explicit MatV5Walker(const std::string& bytes) : b_(bytes) {}
+
+  // "" when the file is plausible (or not an uncompressed v5 file), else what is wrong.
+  std::string Check() {
+    if (b_.size() < 128) return "";
+    if (b_[126] == 'I' && b_[127] == 'M') {
+      swap_ = false;
+    } else if (b_[126] == 'M' && b_[127] == 'I') {
+      swap_ = true;
+    } else {
+      return "";  // v4 or not a MAT file: matio decides
+    }
+    const uint16_t version = U16(124);
+    if (version != 0x0100) return "";  // 0x0200 is v7.3 (HDF5)
+    size_t pos = 128;
+    while (pos + 8 <= b_.size()) {
+      const uint32_t type = U32(pos), size = U32(pos + 4);
+      if (static_cast<size_t>(size) > b_.size() - pos - 8) return "";  // truncated: matio says so
+      if (type == kMiMatrix && !Matrix(pos + 8, size, 0)) return error_;
+      pos += 8 + Padded(size);
+    }
+    return "";
+  }
+
+ private:
+  static constexpr uint32_t kMiMatrix = 14, kMiInt32 = 5, kMiInt8 = 1, kMiUint32 = 6;
+  static constexpr int kMaxDepth = 32;
+
+  static size_t Padded(size_t n) { return (n + 7) & ~size_t{7}; }
+  uint16_t U16(size_t at) const {
+    const auto c = [&](size_t k) {
+      return static_cast<uint16_t>(static_cast<uint8_t>(b_[at + k]));
+    };
+    return swap_ ? static_cast<uint16_t>(c(0) << 8 | c(1))
+                 : static_cast<uint16_t>(c(1) << 8 | c(0));
+  }
+  uint32_t U32(size_t at) const {
+    uint32_t v = 0;
+    for (int k = 0; k < 4; ++k) {
+      const uint32_t c = static_cast<uint8_t>(b_[at + (swap_ ? k : 3 - k)]);
+      v = v << 8 | c;
+    }
+    return v;
+  }
+
+  bool Fail(const std::string& what) {
+    error_ = what;
+    return false;
+  }
+
+  // One sub-element at *pos within [.., end): its type, data offset and size; advances *pos.
+  // Handles the small data element format (size in the upper half of the type word).
+  bool Sub(size_t* pos, size_t end, uint32_t* type, size_t* data, size_t* size) {
+    if (*pos + 8 > end) return Fail("a matrix element ends inside its header");
+    const uint32_t word = U32(*pos);
+    if ((word >> 16) != 0) {
+      *type = word & 0xFFFF;
+      *size = word >> 16;
+      if (*size > 4) return Fail("a small data element claims more than 4 bytes");
+      *data = *pos + 4;
+      *pos += 8;
+      return true;
+    }
+    *type = word;
+    *size = U32(*pos + 4);
+    *data = *pos + 8;
+    if (*size > end - *data) return Fail("a sub-element is longer than its matrix");
+    *pos = *data + Padded(*size);
+    if (*pos > end) *pos = end;
+    return true;
+  }
+
+  // The miMATRIX whose data is [at, at + size).
+  bool Matrix(size_t at, size_t size, int depth) {
+    if (depth > kMaxDepth) return Fail("structs nested deeper than 32 levels");
+    const size_t end = at + size;
+    if (size == 0) return true;  // an empty element (an empty struct field)
+    size_t pos = at, data = 0, n = 0;
+    uint32_t type = 0;
+    if (!Sub(&pos, end, &type, &data, &n)) return false;  // array flags
+    if (type != kMiUint32 || n < 8) return Fail("a matrix without array flags");
+    const uint32_t cls = U32(data) & 0xFF;
+    if (!Sub(&pos, end, &type, &data, &n)) return false;  // dims
+    if (type != kMiInt32 || n < 8 || n % 4 != 0) return Fail("a matrix without dimensions");
+    uint64_t numel = 1;
+    bool saturated = false;
+    for (size_t k = 0; k < n / 4; ++k) {
+      const int32_t d = static_cast<int32_t>(U32(data + 4 * k));
+      if (d < 0) return Fail("a negative dimension");
+      numel *= static_cast<uint64_t>(d);
+      if (numel > b_.size()) {  // saturate: more than the file can hold, whatever the rest says
+        numel = b_.size() + 1;
+        saturated = true;
+      }
+    }
+    if (!Sub(&pos, end, &type, &data, &n)) return false;  // array name
+    const bool is_struct = cls == 2 || cls == 3;          // mxSTRUCT_CLASS, mxOBJECT_CLASS
+    const bool is_cell = cls == 1;                        // mxCELL_CLASS
+    if (!is_struct && !is_cell) return true;              // numeric, char, sparse: matio checks
+    uint64_t fields = 1;
+    if (is_struct) {
+      if (cls == 3 && !Sub(&pos, end, &type, &data, &n)) return false;  // class name
+      if (!Sub(&pos, end, &type, &data, &n)) return false;              // field name length
+      if (type != kMiInt32 || n != 4) return Fail("a struct without its field name length");
+      const uint32_t name_len = U32(data);
+      if (!Sub(&pos, end, &type, &data, &n)) return false;  // field names
+      if (type != kMiInt8) return Fail("a struct without field names");
+      if (name_len == 0) {
+        if (n != 0) return Fail("struct field names of length 0");
+        fields = 0;
+      } else {
+        fields = n / name_len;
+      }
+    }
+    if (fields > 0 && numel > std::numeric_limits<uint64_t>::max() / fields) {
+      return Fail("a struct whose element count overflows");
+    }
+    const uint64_t children = numel * fields;
+    if (children > (end - pos) / 8) {
+      return Fail("a " + std::string(is_cell ? "cell array" : "struct") + " declares " +
+                  (saturated ? "more than " + std::to_string(b_.size()) : std::to_string(numel)) +
+                  " elements" +
+                  (is_struct ? " of " + std::to_string(fields) + " fields" : std::string()) +
+                  " but its " + std::to_string(size) + " bytes cannot hold them");
+    }
+    for (uint64_t c = 0; c < children; ++c) {
+      if (pos + 8 > end) return Fail("a struct or cell ends before its last element");
+      const uint32_t ctype = U32(pos), csize = U32(pos + 4);
+      if (ctype != kMiMatrix) return Fail("a struct or cell element that is not a matrix");
+      if (csize > end - pos - 8) return Fail("a struct or cell element longer than its parent");
+      if (!Matrix(pos + 8, csize, depth + 1)) return false;
+      pos += 8 + Padded(csize);
+      if (pos > end) pos = end;
+    }
+    return true;
+  }
+
+  const std::string& b_;
+  bool swap_ = false;
+  std::string error_;
+};
+
+// matio reports problems of a damaged file through its log (to stderr by default) and HDF5 (v7.3
+// files) prints its multi-line error stack: both are routed here instead, and the last matio
+// message is added to the one-line InputError.
+thread_local std::string mat_last_message;
+
+void MatLog(int, char* message) {
+  if (message != nullptr) mat_last_message = message;
+}
+
+void QuietMatioAndHdf5() {
+  static const bool once = [] {
+    Mat_LogInitFunc("vsds", MatLog);
+    return true;
+  }();
+  (void)once;
+  // Not once: an HDF5 library initialised later (by matio's first v7.3 open) would restore its
+  // default printing; turning the automatic error stack printing off is idempotent and cheap.
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  mat_last_message.clear();
+}
+
+// " (matio: <last message>)" when matio complained, for messages about unreadable data.
+std::string MatDiagnostic() {
+  if (mat_last_message.empty()) return "";
+  return " (matio: " + mat_last_message + ")";
 }
 
 // The last component of a dSPACE signal path ("Model Root/Plant/y" → "y").
@@ -438,8 +681,18 @@ std::string LastComponent(const std::string& s) {
 }
 
 RawSignals ReadMat(const std::string& path, const LogSelection& sel) {
+  {
+    const std::string defect = MatV5Walker(ReadRegularFile(path, "log file")).Check();
+    if (!defect.empty()) {
+      throw InputError(path + ": corrupt MATLAB v5 file: " + defect + " (file damaged?)");
+    }
+  }
+  QuietMatioAndHdf5();
   MatFile mat(Mat_Open(path.c_str(), MAT_ACC_RDONLY));
-  if (!mat) throw InputError(path + ": cannot open as a MATLAB .mat file (v5 or v7.3 expected)");
+  if (!mat) {
+    throw InputError(path + ": cannot open as a MATLAB .mat file (v5 or v7.3 expected)" +
+                     MatDiagnostic());
+  }
   RawSignals raw;
   const mat_ft version = Mat_GetVersion(mat.get());
   raw.format = version == MAT_FT_MAT73 ? "mat-v7.3" : version == MAT_FT_MAT5 ? "mat-v5" : "mat-v4";
@@ -452,7 +705,7 @@ RawSignals ReadMat(const std::string& path, const LogSelection& sel) {
     if (!info) break;
     if (info->name == nullptr) continue;
     names.push_back(info->name);
-    if (info->class_type == MAT_C_STRUCT && dspace_struct.empty()) {
+    if (info->class_type == MAT_C_STRUCT && dspace_struct.empty() && MatStructIsSane(info.get())) {
       char* const* fields = Mat_VarGetStructFieldnames(info.get());
       const unsigned nf = Mat_VarGetNumberOfFields(info.get());
       bool has_x = false, has_y = false;
@@ -468,7 +721,7 @@ RawSignals ReadMat(const std::string& path, const LogSelection& sel) {
   };
   auto read_var = [&](const std::string& n) {
     MatVar v(Mat_VarRead(mat.get(), n.c_str()));
-    if (!v) throw InputError(path + ": signal '" + n + "': cannot be read");
+    if (!v) throw InputError(path + ": signal '" + n + "': cannot be read" + MatDiagnostic());
     return MatVector(path, n, v.get());
   };
 
@@ -491,24 +744,28 @@ RawSignals ReadMat(const std::string& path, const LogSelection& sel) {
   } else {
     raw.format += " dSPACE";
     MatVar s(Mat_VarRead(mat.get(), dspace_struct.c_str()));
-    if (!s) throw InputError(path + ": struct '" + dspace_struct + "': cannot be read");
+    if (!s) {
+      throw InputError(path + ": struct '" + dspace_struct + "': cannot be read" + MatDiagnostic());
+    }
     const std::string where = path + ": struct '" + dspace_struct + "'";
-    matvar_t* x = Mat_VarGetStructFieldByName(s.get(), "X", 0);
-    matvar_t* y = Mat_VarGetStructFieldByName(s.get(), "Y", 0);
-    if (x == nullptr || x->class_type != MAT_C_STRUCT || y == nullptr ||
-        y->class_type != MAT_C_STRUCT) {
+    if (!MatStructIsSane(s.get())) {
+      throw InputError(where + ": corrupt struct (field names or elements missing; file damaged?)");
+    }
+    matvar_t* x = MatField(s.get(), "X", 0);
+    matvar_t* y = MatField(s.get(), "Y", 0);
+    if (!MatStructIsSane(x) || !MatStructIsSane(y)) {
       throw InputError(where + ": expected struct fields X and Y (dSPACE ControlDesk layout)");
     }
-    matvar_t* xdata = Mat_VarGetStructFieldByName(x, "Data", 0);
+    matvar_t* xdata = MatField(x, "Data", 0);
     if (xdata == nullptr) throw InputError(where + ": X(1).Data (time) is missing");
     raw.t = MatVector(path, dspace_struct + ".X(1).Data", xdata);
     raw.has_time = true;
-    size_t ny = 1;
-    for (int d = 0; d < y->rank; ++d) ny *= y->dims[d];
+    size_t ny = 0;
+    if (!MatNumel(y, &ny)) throw InputError(where + ": Y has corrupt dimensions (file damaged?)");
     std::vector<std::string> signal_names;
     int iu = -1, iy = -1;
     for (size_t k = 0; k < ny; ++k) {
-      const std::string full = MatString(Mat_VarGetStructFieldByName(y, "Name", k));
+      const std::string full = MatString(MatField(y, "Name", k));
       signal_names.push_back(full);
       for (auto [sel_name, idx] : {std::pair<const std::string*, int*>{&sel.input, &iu},
                                    std::pair<const std::string*, int*>{&sel.output, &iy}}) {
@@ -526,8 +783,8 @@ RawSignals ReadMat(const std::string& path, const LogSelection& sel) {
                          "' (Y(k).Name: " + (avail.empty() ? "none" : avail) + ")");
       }
     }
-    raw.u = MatVector(path, sel.input, Mat_VarGetStructFieldByName(y, "Data", iu));
-    raw.y = MatVector(path, sel.output, Mat_VarGetStructFieldByName(y, "Data", iy));
+    raw.u = MatVector(path, sel.input, MatField(y, "Data", static_cast<size_t>(iu)));
+    raw.y = MatVector(path, sel.output, MatField(y, "Data", static_cast<size_t>(iy)));
   }
   const size_t n = raw.u.size();
   auto check_len = [&](const std::vector<double>& v, const std::string& name) {

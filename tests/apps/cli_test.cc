@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "testing/cli_runner.h"
+#include "testing/test_paths.h"
 
 namespace vsds {
 namespace {
@@ -35,6 +36,73 @@ TEST(Cli, BadUsageIsExitTwo) {
   EXPECT_EQ(RunVsds({}).exit_status, 2);
   EXPECT_EQ(RunVsds({"no-such-command"}).exit_status, 2);
   EXPECT_EQ(RunVsds({"--no-such-flag"}).exit_status, 2);
+}
+
+// ---- Issue 19: hostile input reaches the user as exit 2 and one line naming the file ----
+
+std::string DataFile(const std::string& rel) { return testing::SourceDir() + "/data/" + rel; }
+
+std::string ReplaceFirst(std::string s, const std::string& from, const std::string& to) {
+  const size_t at = s.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  if (at != std::string::npos) s.replace(at, from.size(), to);
+  return s;
+}
+
+void ExpectOneLineInputError(const testing::CliResult& r, const std::string& fragment) {
+  EXPECT_EQ(r.exit_status, 2) << r.err;
+  EXPECT_NE(r.err.find(fragment), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << "one line: " << r.err;
+  EXPECT_EQ(r.err.find("json.exception"), std::string::npos) << r.err;
+}
+
+TEST(CliHostileInput, NumberOverflowInAScenarioNamesFileLineAndKey) {
+  const std::string dir = testing::MakeTempDir("cli_hostile");
+  const std::string scenario = testing::ReadTextFile(DataFile("scenarios/case1.json"));
+  const std::string path = dir + "/overflow.json";
+  testing::WriteTextFile(path, ReplaceFirst(scenario, "14.8", "1e400"));
+  ExpectOneLineInputError(testing::RunVsds({"flutter", "--scenario", path}),
+                          "key 'airspeed_mps': number '1e400' is outside the range");
+}
+
+TEST(CliHostileInput, DeepNestingIsRefusedNotACrash) {
+  const std::string dir = testing::MakeTempDir("cli_hostile");
+  const std::string path = dir + "/deep.json";
+  testing::WriteTextFile(path, "{\"format\": \"vsds.controller/1\", \"dofs\": " +
+                                   std::string(100000, '[') + std::string(100000, ']') + "}");
+  ExpectOneLineInputError(
+      testing::RunVsds({"run", "--config", path, "--scenario", DataFile("scenarios/case1.json")}),
+      path + ": nesting deeper than 64 levels at key 'dofs[0]");
+}
+
+TEST(CliHostileInput, DuplicateKeysAndLooseVersionsAreRefused) {
+  const std::string dir = testing::MakeTempDir("cli_hostile");
+  const std::string scenario = testing::ReadTextFile(DataFile("scenarios/case1.json"));
+  testing::WriteTextFile(dir + "/dup.json", ReplaceFirst(scenario, "\"airspeed_mps\"",
+                                                         "\"name\": \"x\", \"airspeed_mps\""));
+  ExpectOneLineInputError(testing::RunVsds({"flutter", "--scenario", dir + "/dup.json"}),
+                          "key 'name' appears twice");
+  testing::WriteTextFile(dir + "/ver.json",
+                         ReplaceFirst(scenario, "vsds.scenario/1", "vsds.scenario/ 1"));
+  ExpectOneLineInputError(testing::RunVsds({"flutter", "--scenario", dir + "/ver.json"}),
+                          "key 'format': unsupported version");
+}
+
+TEST(CliHostileInput, DirectoryAsLogAndDeviceAsOutput) {
+  const std::string dir = testing::MakeTempDir("cli_hostile");
+  ExpectOneLineInputError(testing::RunVsds({"identify", "--log", dir, "--out", dir + "/m.json"}),
+                          dir + ": is a directory, expected a log file");
+  ExpectOneLineInputError(
+      testing::RunVsds(
+          {"synthesize", "--design", DataFile("designs/default.json"), "--out", "/dev/null"}),
+      "/dev/null: is a character device, expected a regular file");
+}
+
+TEST(CliHostileInput, NonUtf8InAMessageIsEscaped) {
+  const std::string dir = testing::MakeTempDir("cli_hostile");
+  const auto r =
+      testing::RunVsds({"identify", "--log", dir + "/n\xff\x1b[2Jo.csv", "--out", dir + "/m.json"});
+  ExpectOneLineInputError(r, "n\\xFF\\x1B[2Jo.csv: cannot open log file");
 }
 
 }  // namespace

@@ -2,13 +2,17 @@
 // line or signal), and the preprocessing. The .mat fixtures are written with libmatio itself.
 #include <gtest/gtest.h>
 #include <matio.h>
+#include <sys/stat.h>
 
 #include <cmath>
 #include <fstream>
+#include <iterator>
 #include <string>
 
 #include "common/error.h"
+#include "common/log_metadata.h"
 #include "ingest/log.h"
+#include "ingest/mat_fixtures.h"
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"
 
@@ -202,75 +206,6 @@ TEST(IngestPreprocess, LinearDetrendWindowAndDecimation) {
 
 // ---- MATLAB files, written with libmatio ----
 
-void WriteVector(mat_t* mat, const char* name, const Eigen::VectorXd& v) {
-  size_t dims[2] = {static_cast<size_t>(v.size()), 1};
-  matvar_t* var =
-      Mat_VarCreate(name, MAT_C_DOUBLE, MAT_T_DOUBLE, 2, dims, const_cast<double*>(v.data()), 0);
-  ASSERT_NE(var, nullptr);
-  Mat_VarWrite(mat, var, MAT_COMPRESSION_NONE);
-  Mat_VarFree(var);
-}
-
-matvar_t* CharVar(const std::string& s) {
-  size_t dims[2] = {1, s.size()};
-  return Mat_VarCreate(nullptr, MAT_C_CHAR, MAT_T_UINT8, 2, dims, const_cast<char*>(s.data()), 0);
-}
-
-matvar_t* DoubleVar(const Eigen::VectorXd& v) {
-  size_t dims[2] = {1, static_cast<size_t>(v.size())};
-  return Mat_VarCreate(nullptr, MAT_C_DOUBLE, MAT_T_DOUBLE, 2, dims, const_cast<double*>(v.data()),
-                       0);
-}
-
-struct MatFixture {
-  Eigen::VectorXd t, u, y;
-  MatFixture() : t(200), u(200), y(200) {
-    for (int k = 0; k < 200; ++k) {
-      t[k] = 0.5 + k * 1e-4;
-      u[k] = std::sin(0.05 * k);
-      y[k] = std::cos(0.05 * k);
-    }
-  }
-};
-
-std::string WriteFlatMat(const std::string& path, mat_ft version, const MatFixture& f) {
-  mat_t* mat = Mat_CreateVer(path.c_str(), nullptr, version);
-  EXPECT_NE(mat, nullptr);
-  WriteVector(mat, "t", f.t);
-  WriteVector(mat, "u", f.u);
-  WriteVector(mat, "y", f.y);
-  Mat_Close(mat);
-  return path;
-}
-
-// dSPACE ControlDesk export: struct with X(1).Data (time) and Y(k).Name / Y(k).Data.
-std::string WriteDspaceMat(const std::string& path, mat_ft version, const MatFixture& f) {
-  mat_t* mat = Mat_CreateVer(path.c_str(), nullptr, version);
-  EXPECT_NE(mat, nullptr);
-  const char* top_fields[] = {"X", "Y", "Description"};
-  size_t one[2] = {1, 1};
-  matvar_t* top = Mat_VarCreateStruct("chirp_run", 2, one, top_fields, 3);
-  const char* x_fields[] = {"Name", "Data"};
-  matvar_t* x = Mat_VarCreateStruct(nullptr, 2, one, x_fields, 2);
-  Mat_VarSetStructFieldByName(x, "Name", 0, CharVar("Time"));
-  Mat_VarSetStructFieldByName(x, "Data", 0, DoubleVar(f.t));
-  size_t three[2] = {1, 3};
-  matvar_t* y = Mat_VarCreateStruct(nullptr, 2, three, x_fields, 2);
-  const char* names[] = {"\"Model Root\"/Plant/u", "\"Model Root\"/Sensors/F", "Model Root/Other"};
-  const Eigen::VectorXd* data[] = {&f.u, &f.y, &f.t};
-  for (int k = 0; k < 3; ++k) {
-    Mat_VarSetStructFieldByName(y, "Name", k, CharVar(names[k]));
-    Mat_VarSetStructFieldByName(y, "Data", k, DoubleVar(*data[k]));
-  }
-  Mat_VarSetStructFieldByName(top, "X", 0, x);
-  Mat_VarSetStructFieldByName(top, "Y", 0, y);
-  Mat_VarSetStructFieldByName(top, "Description", 0, CharVar("chirp"));
-  Mat_VarWrite(mat, top, MAT_COMPRESSION_NONE);
-  Mat_VarFree(top);
-  Mat_Close(mat);
-  return path;
-}
-
 TEST(IngestMat, FlatAndDspaceLayoutsInV5AndV73) {
   const std::string dir = testing::MakeTempDir("ingest");
   const MatFixture f;
@@ -321,6 +256,132 @@ TEST(IngestMat, DefectsNameTheSignal) {
   WriteTextFile(dir + "/garbage.mat", "this is not a mat file");
   ExpectInputError(dir + "/garbage.mat", LogSelection(),
                    {"garbage.mat", "cannot open as a MATLAB"});
+}
+
+// ---- Issue 19: hostile and damaged inputs ----
+
+std::string ReadBytes(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+}
+
+void WriteBytes(const std::string& path, const std::string& bytes) {
+  std::ofstream f(path, std::ios::binary | std::ios::trunc);
+  f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+}
+
+// Loads `path`; a damaged file may load (a byte in the data changed a sample) or be refused with
+// an InputError naming the file, and nothing else (no crash, no other exception type).
+void ExpectLoadsOrInputError(const std::string& path, const LogSelection& sel,
+                             const std::string& what) {
+  try {
+    LoadLog(path, sel);
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << what << ": " << e.what();
+    EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << what << ": " << e.what();
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << what << ": not an InputError: " << e.what();
+  }
+}
+
+// The reproducer was one byte-mutated dSPACE-layout v5 file (SIGSEGV on a null field-name
+// pointer). Every single-byte change of such a file, to 0xFF and with its top bit flipped, and
+// every seventh truncation, is either read or refused with an InputError: a deterministic sweep
+// over the whole file.
+TEST(IngestMat, EveryByteMutationOfADspaceFileIsSafe) {
+  const std::string dir = testing::MakeTempDir("ingest");
+  const MatFixture f(20);
+  const std::string original = ReadBytes(WriteDspaceMat(dir + "/ds.mat", MAT_FT_MAT5, f));
+  ASSERT_GT(original.size(), 128u);
+  LogSelection sel;
+  sel.output = "F";
+  sel.min_samples = 2;
+  const std::string path = dir + "/mutant.mat";
+  for (size_t i = 128; i < original.size(); ++i) {  // bytes 0..127 are the text header
+    for (int v : {0xFF, (static_cast<unsigned char>(original[i]) ^ 0x80)}) {
+      std::string m = original;
+      m[i] = static_cast<char>(v);
+      WriteBytes(path, m);
+      ExpectLoadsOrInputError(path, sel, "byte " + std::to_string(i) + " = " + std::to_string(v));
+    }
+  }
+  for (size_t n = 0; n < original.size(); n += 7) {
+    WriteBytes(path, original.substr(0, n));
+    ExpectLoadsOrInputError(path, sel, "truncated to " + std::to_string(n));
+  }
+}
+
+// HDF5 printed its multi-line error stack on a damaged v7.3 file; now only the one-line error.
+TEST(IngestMat, DamagedV73FileGivesOneLineAndNoHdf5Stack) {
+  const std::string dir = testing::MakeTempDir("ingest");
+  const std::string good = WriteFlatMat(dir + "/v73.mat", MAT_FT_MAT73, MatFixture());
+  std::string bytes = ReadBytes(good);
+  ASSERT_GT(bytes.size(), 1024u);
+  bytes.resize(bytes.size() / 2);
+  WriteBytes(dir + "/half.mat", bytes);
+  ::testing::internal::CaptureStderr();
+  ExpectLoadsOrInputError(dir + "/half.mat", LogSelection(), "half a v7.3 file");
+  const std::string err = ::testing::internal::GetCapturedStderr();
+  EXPECT_EQ(err, "") << "diagnostics printed by a library";
+}
+
+TEST(IngestCsv, Utf8ByteOrderMarkIsStripped) {
+  const std::string dir = testing::MakeTempDir("ingest");
+  const std::string csv = Csv(40);
+  WriteTextFile(dir + "/bom.csv", "\xEF\xBB\xBF" + csv.substr(csv.find("t,u,y")));
+  const Log log = LoadLog(dir + "/bom.csv", LogSelection());
+  EXPECT_EQ(log.num_samples(), 40);
+  WriteTextFile(dir + "/bom_meta.csv", "\xEF\xBB\xBF" + Csv(40));
+  EXPECT_EQ(LoadLog(dir + "/bom_meta.csv", LogSelection()).metadata.at("rate_hz"), "1000");
+}
+
+TEST(IngestCsv, DuplicateColumnsAreReported) {
+  const std::string dir = testing::MakeTempDir("ingest");
+  std::string text = Csv(40);
+  text.replace(text.find("t,u,y,h_m"), 9, "t,u,y,u");
+  WriteTextFile(dir + "/dup.csv", text);
+  ExpectInputError(dir + "/dup.csv", LogSelection(),
+                   {"dup.csv:3: duplicate column 'u' (columns 2 and 4)"});
+}
+
+TEST(IngestCsv, DirectoryOrFifoAsLogIsAClearError) {
+  const std::string dir = testing::MakeTempDir("ingest");
+  ExpectInputError(dir, LogSelection(), {dir + ": is a directory, expected a log file"});
+  ::mkdir((dir + "/d.csv").c_str(), 0755);
+  ExpectInputError(dir + "/d.csv", LogSelection(), {"d.csv: is a directory"});
+  ::mkdir((dir + "/d.mat").c_str(), 0755);
+  ExpectInputError(dir + "/d.mat", LogSelection(), {"d.mat: is a directory"});
+  ASSERT_EQ(::mkfifo((dir + "/f.csv").c_str(), 0644), 0);
+  ExpectInputError(dir + "/f.csv", LogSelection(), {"f.csv: is a FIFO"});  // and does not block
+}
+
+// A metadata value with a newline and a fake header, written through FormatMetadataLine, reads
+// back as the same value and the log stays readable.
+TEST(IngestCsv, EscapedMetadataRoundTripsAndCannotInject) {
+  const std::string dir = testing::MakeTempDir("ingest");
+  const std::string evil = "case1\nt,u,y\n1,2,3\n# rate_hz: 1";
+  std::string text = Csv(40);
+  text.insert(0, FormatMetadataLine("scenario", evil));
+  WriteTextFile(dir + "/meta.csv", text);
+  const Log log = LoadLog(dir + "/meta.csv", LogSelection());
+  EXPECT_EQ(log.num_samples(), 40);
+  EXPECT_EQ(log.metadata.at("scenario"), evil);
+  EXPECT_EQ(log.metadata.at("rate_hz"), "1000");
+}
+
+TEST(IngestCsv, MalformedMetadataIsRefusedWithLine) {
+  const std::string dir = testing::MakeTempDir("ingest");
+  WriteTextFile(dir + "/esc.csv", "# rig: sim\n# config: C:\\x\n" + Csv(40));
+  ExpectInputError(dir + "/esc.csv", LogSelection(),
+                   {"esc.csv:2: metadata 'config': malformed value"});
+  WriteTextFile(dir + "/twice.csv", "# rig: udp\n" + Csv(40));
+  ExpectInputError(dir + "/twice.csv", LogSelection(),
+                   {"twice.csv:3: metadata 'rig' given twice (first at line 1)"});
+  WriteTextFile(dir + "/ctl.csv", std::string("# rig: s\x1bim\n") + Csv(40).substr(25));
+  ExpectInputError(dir + "/ctl.csv", LogSelection(), {"ctl.csv:1: metadata 'rig'"});
+  // Free-form comments (no key before a colon) stay comments.
+  WriteTextFile(dir + "/comment.csv", "# vsds chirp log\n# a note: C:\\x\n" + Csv(40));
+  EXPECT_EQ(LoadLog(dir + "/comment.csv", LogSelection()).num_samples(), 40);
 }
 
 // ---- The CLI: bad input → exit 2 with the one-line reason ----

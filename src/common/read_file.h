@@ -1,0 +1,18 @@
+#pragma once
+// Reading a whole input file (a log, a JSON file) into memory, for every reader of vsds. A path
+// that is a directory, a FIFO or a device is refused up front with a message saying so (reading a
+// directory "succeeds" with zero bytes through iostreams, and a FIFO can block forever).
+#include <string>
+
+namespace vsds {
+
+// The contents of the regular file `path`. `what` names the kind of file for messages ("log
+// file", "JSON file"). Throws InputError naming the path: missing, unreadable, not a regular
+// file, or larger than `max_bytes` (the guard against a 100 GB "log" exhausting memory).
+std::string ReadRegularFile(const std::string& path, const std::string& what,
+                            size_t max_bytes = size_t{4} << 30);
+
+// "a directory", "a FIFO", "a character device", ... for a st_mode (messages).
+const char* FileTypeName(unsigned mode);
+
+}  // namespace vsds

@@ -1,0 +1,27 @@
+#pragma once
+// Text that comes from users (file contents, flags, key names) and goes into messages or into the
+// line-oriented metadata of logs: one escaping for both, so that neither a non-UTF-8 byte nor a
+// control character (a newline that would end a message or fake a log line) gets through raw.
+#include <string>
+#include <string_view>
+
+namespace vsds {
+
+// True when `s` is well-formed UTF-8 (no overlong forms, no surrogates, nothing above U+10FFFF).
+bool IsValidUtf8(std::string_view s);
+
+// `s` with every byte that is not part of a well-formed UTF-8 sequence, and every control
+// character (U+0000..U+001F, U+007F), replaced by an escape: \n, \r, \t, or \xHH. With
+// `escape_backslash` a backslash becomes "\\" too, which makes the escaping reversible
+// (UnescapeText); messages leave backslashes alone (they are readable and never ambiguous there).
+std::string EscapeText(std::string_view s, bool escape_backslash);
+
+// Inverse of EscapeText(s, true): "\\", "\n", "\r", "\t" and "\xHH" are decoded. A raw control
+// character, a backslash followed by anything else, or a truncated "\x" makes it return false
+// with the 0-based byte offset of the defect in `*bad_offset`.
+bool UnescapeText(std::string_view s, std::string* out, size_t* bad_offset);
+
+// A double for a message: shortest round-trip %g-style form ("1e+308", never 309 digits of %f).
+std::string FormatDouble(double v);
+
+}  // namespace vsds
