@@ -1,4 +1,6 @@
 // vsds identify: chirp logs → vsds.model/1 (interfaces.md "vsds identify").
+#include <array>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <limits>
@@ -10,157 +12,148 @@
 #include "common/error.h"
 #include "common/state_space.h"
 #include "identify/identify.h"
+#include "identify/types.h"
 #include "ingest/log.h"
 
 namespace vsds::cli {
 namespace {
 
+// The flags: the library's option structs bound directly where a flag is one option (enums
+// through the name tables of identify/types.h), strings only where a flag carries two kinds of
+// value (--order N|auto, --input-delay S|auto).
 struct IdentifyArgs {
   std::vector<std::string> logs, validate;
   // One entry per channel; one input and one output = the SISO path.
   std::vector<std::string> inputs{"u"}, outputs{"y"};
-  std::string time = "t";
-  double sample_time_s = 0.0;
+  ingest::LogSelection selection;
+  identify::IdentifyOptions options;
   std::string order = "2";
-  std::string time_domain = "continuous";
-  std::string name = "model";
   std::string out;
   bool verbose = false;
-  std::string detrend = "mean";
-  int decimate = 1;
-  double start_s = std::numeric_limits<double>::quiet_NaN();
-  double end_s = std::numeric_limits<double>::quiet_NaN();
   double validate_start_s = std::numeric_limits<double>::quiet_NaN();
   double validate_end_s = std::numeric_limits<double>::quiet_NaN();
-  double sampling_tolerance = ingest::LogSelection().sampling_tolerance;
-  bool fit_d = false;
-  bool allow_unstable = false;
-  std::string shooting = "auto";
-  int block_rows = 0;
-  int segment_samples = identify::RefineOptions().segment_samples;
   // One unit for every channel, or one per channel.
   std::vector<std::string> input_units{"V"}, output_units{""};
   bool no_refine = false;
   bool single_start = false;
   bool multi_start = false;
   std::string input_delay = "0";
-  double max_input_delay_s = identify::IdentifyOptions().max_input_delay_s;
 };
 
-void Run(const IdentifyArgs& a) {
-  ingest::LogSelection sel;
-  sel.input = a.inputs.front();
-  sel.output = a.outputs.front();
-  sel.time = a.time;
-  sel.sample_time_s = a.sample_time_s;
-  sel.sampling_tolerance = a.sampling_tolerance;
-  sel.decimation = a.decimate;
-  sel.window_start_s = a.start_s;
-  sel.window_end_s = a.end_s;
-  if (a.detrend == "none") {
-    sel.detrend = ingest::Detrend::kNone;
-  } else if (a.detrend == "mean") {
-    sel.detrend = ingest::Detrend::kMean;
-  } else if (a.detrend == "linear") {
-    sel.detrend = ingest::Detrend::kLinear;
-  } else {
-    throw InputError("--detrend: expected none, mean or linear, got '" + a.detrend + "'");
-  }
-  std::string err;
-  if (!sel.IsValid(&err)) throw InputError("vsds identify: " + err);
+// Largest --decimate factor: beyond 1000 a 10 kHz log keeps less than 10 Hz of bandwidth, below
+// the drives' dynamics, and the anti-aliasing filter's length grows with the factor.
+constexpr int kMaxLogDecimation = 1000;
 
-  identify::IdentifyOptions o;
-  if (a.order == "auto") {
-    o.auto_order = true;
-  } else {
-    size_t pos = 0;
-    int n = 0;
-    try {
-      n = std::stoi(a.order, &pos);
-    } catch (const std::exception&) {
-      pos = 0;
-    }
-    if (pos != a.order.size() || n < 1 || n > identify::kMaxOrder) {
-      throw InputError("--order: expected an integer 1.." + std::to_string(identify::kMaxOrder) +
-                       " or 'auto', got '" + a.order + "'");
-    }
-    o.order = n;
+// A CLI11 transformer from an enum's name table: the name becomes the enum's value, anything
+// else is "expected a, b or c, got 'x'" (CLI11 prefixes the flag).
+template <typename Enum, size_t N>
+CLI::Validator EnumChoice(const std::array<Enum, N>& values, const char* (*to_string)(Enum)) {
+  const std::string list = identify::EnumNameList(values, to_string);
+  const auto map = identify::EnumNameMap(values, to_string);
+  return CLI::Validator(
+      [map, list](std::string& input) -> std::string {
+        const auto it = map.find(input);
+        if (it == map.end()) return "expected " + list + ", got '" + input + "'";
+        input = std::to_string(static_cast<int>(it->second));
+        return std::string();
+      },
+      "{" + list + "}");
+}
+
+// --order: an integer 1..kMaxOrder or "auto".
+CLI::Validator OrderChoice() {
+  return CLI::Validator(
+      [](std::string& input) -> std::string {
+        if (input == "auto") return std::string();
+        size_t pos = 0;
+        int n = 0;
+        try {
+          n = std::stoi(input, &pos);
+        } catch (const std::exception&) {
+          pos = 0;
+        }
+        if (pos == input.size() && n >= 1 && n <= identify::kMaxOrder) return std::string();
+        return "expected an integer 1.." + std::to_string(identify::kMaxOrder) +
+               " or 'auto', got '" + input + "'";
+      },
+      "1.." + std::to_string(identify::kMaxOrder) + "|auto");
+}
+
+// A finite number of seconds >= 0, or "auto" when allowed.
+CLI::Validator Seconds(bool allow_auto) {
+  return CLI::Validator(
+      [allow_auto](std::string& input) -> std::string {
+        if (allow_auto && input == "auto") return std::string();
+        size_t pos = 0;
+        double v = -1.0;
+        try {
+          v = std::stod(input, &pos);
+        } catch (const std::exception&) {
+          pos = 0;
+        }
+        if (pos == input.size() && v >= 0.0 && std::isfinite(v)) return std::string();
+        return std::string("expected a delay in seconds >= 0") + (allow_auto ? " or 'auto'" : "") +
+               ", got '" + input + "'";
+      },
+      allow_auto ? "SECONDS|auto" : "SECONDS");
+}
+
+// --input-unit / --output-unit: once for all channels or once per channel.
+std::vector<SignalInfo> Channels(const char* flag, const std::vector<std::string>& names,
+                                 const std::vector<std::string>& units, const char* what) {
+  if (units.size() != 1 && units.size() != names.size()) {
+    throw InputError(std::string(flag) + ": given " + std::to_string(units.size()) + " times for " +
+                     std::to_string(names.size()) + " " + what +
+                     " (give it once for all, or once per channel in the order of the channels)");
   }
-  if (a.time_domain == "continuous") {
-    o.time_domain = TimeDomain::kContinuous;
-  } else if (a.time_domain == "discrete") {
-    o.time_domain = TimeDomain::kDiscrete;
-  } else {
-    throw InputError("--time-domain: expected continuous or discrete, got '" + a.time_domain + "'");
-  }
-  if (a.shooting == "auto") {
-    o.refinement.shooting = identify::Shooting::kAuto;
-  } else if (a.shooting == "single") {
-    o.refinement.shooting = identify::Shooting::kSingle;
-  } else if (a.shooting == "multiple") {
-    o.refinement.shooting = identify::Shooting::kMultiple;
-  } else {
-    throw InputError("--shooting: expected auto, single or multiple, got '" + a.shooting + "'");
-  }
-  o.refinement.segment_samples = a.segment_samples;
-  o.subspace.block_rows = a.block_rows;
-  o.fit_d = a.fit_d;
-  o.allow_unstable = a.allow_unstable;
+  std::vector<SignalInfo> r;
+  for (size_t i = 0; i < names.size(); ++i)
+    r.push_back({names[i], units.size() == 1 ? units[0] : units[i]});
+  return r;
+}
+
+// The options from the flags that are not bound directly, checked.
+identify::IdentifyOptions Options(const IdentifyArgs& a, bool mimo) {
+  identify::IdentifyOptions o = a.options;
+  o.auto_order = a.order == "auto";
+  if (!o.auto_order) o.order = std::stoi(a.order);  // checked by OrderChoice
+  o.estimate_input_delay = a.input_delay == "auto";
+  if (!o.estimate_input_delay) o.input_delay_s = std::stod(a.input_delay);  // checked by Seconds
   o.refine = !a.no_refine;
-  if (a.input_delay == "auto") {
-    o.estimate_input_delay = true;
-  } else {
-    size_t pos = 0;
-    double tau = -1.0;
-    try {
-      tau = std::stod(a.input_delay, &pos);
-    } catch (const std::exception&) {
-      pos = 0;
-    }
-    if (pos != a.input_delay.size() || !(tau >= 0.0) || !std::isfinite(tau)) {
-      throw InputError("--input-delay: expected a delay in seconds >= 0 or 'auto', got '" +
-                       a.input_delay + "'");
-    }
-    o.input_delay_s = tau;
-  }
-  if (!(a.max_input_delay_s >= 0.0) || !std::isfinite(a.max_input_delay_s)) {
-    throw InputError("--max-input-delay: expected a delay in seconds >= 0");
-  }
-  o.max_input_delay_s = a.max_input_delay_s;
-  o.name = a.name;
-  const auto units = [](const char* flag, const std::vector<std::string>& u, size_t channels,
-                        const char* what) {
-    if (u.size() != 1 && u.size() != channels) {
-      throw InputError(std::string(flag) + ": given " + std::to_string(u.size()) + " times for " +
-                       std::to_string(channels) + " " + what +
-                       " (give it once for all, or once "
-                       "per channel in the order of the channels)");
-    }
-    return [u](size_t i) { return u.size() == 1 ? u[0] : u[i]; };
-  };
-  const auto input_unit = units("--input-unit", a.input_units, a.inputs.size(), "inputs");
-  const auto output_unit = units("--output-unit", a.output_units, a.outputs.size(), "outputs");
-  o.input = {a.inputs.front(), input_unit(0)};
-  o.output = {a.outputs.front(), output_unit(0)};
-  const bool mimo = a.inputs.size() > 1 || a.outputs.size() > 1;
+  const std::vector<SignalInfo> inputs =
+      Channels("--input-unit", a.inputs, a.input_units, "inputs");
+  const std::vector<SignalInfo> outputs =
+      Channels("--output-unit", a.outputs, a.output_units, "outputs");
+  o.input = inputs.front();
+  o.output = outputs.front();
   if (mimo) {
-    for (size_t i = 0; i < a.inputs.size(); ++i) o.inputs.push_back({a.inputs[i], input_unit(i)});
-    for (size_t i = 0; i < a.outputs.size(); ++i)
-      o.outputs.push_back({a.outputs[i], output_unit(i)});
-    if (a.shooting == "multiple") {
+    o.inputs = inputs;
+    o.outputs = outputs;
+    if (o.refinement.shooting == identify::Shooting::kMultiple) {
       throw InputError("--shooting multiple: MIMO identification uses single shooting only");
     }
-    if (a.allow_unstable) {
+    if (o.allow_unstable) {
       throw InputError("--allow-unstable: MIMO identification fits stable models only");
     }
   }
+  std::string err;
   if (!o.IsValid(&err)) throw InputError("vsds identify: " + err);
   if (a.single_start && a.multi_start) {
     throw InputError("--single-start and --multi-start exclude each other");
   }
   o.multi_start = !a.single_start;
   o.force_multi_start = a.multi_start;
+  return o;
+}
 
+void Run(const IdentifyArgs& a) {
+  ingest::LogSelection sel = a.selection;
+  sel.input = a.inputs.front();
+  sel.output = a.outputs.front();
+  std::string err;
+  if (!sel.IsValid(&err)) throw InputError("vsds identify: " + err);
+  const bool mimo = a.inputs.size() > 1 || a.outputs.size() > 1;
+  const identify::IdentifyOptions o = Options(a, mimo);
   ingest::LogSelection vsel = sel;  // the estimation window does not apply to validation logs
   vsel.window_start_s = a.validate_start_s;
   vsel.window_end_s = a.validate_end_s;
@@ -207,43 +200,57 @@ void AddIdentify(CLI::App& app, const char* name, const char* purpose) {
   sub->add_option("--output", args->outputs,
                   "Output column: name or 1-based index; repeat for several outputs (MIMO)")
       ->capture_default_str();
-  sub->add_option("--time", args->time, "Time column (seconds)")->capture_default_str();
-  sub->add_option("--sample-time", args->sample_time_s,
+  sub->add_option("--time", args->selection.time, "Time column (seconds)")->capture_default_str();
+  sub->add_option("--sample-time", args->selection.sample_time_s,
                   "Sample time in seconds (required without a time column)");
   sub->add_option("--order", args->order, "Model order 1..8, or 'auto' (tries 1..4)")
+      ->check(OrderChoice())
       ->capture_default_str();
-  sub->add_option("--time-domain", args->time_domain, "continuous or discrete")
-      ->capture_default_str();
+  sub->add_option("--time-domain", args->options.time_domain,
+                  "continuous or discrete (default continuous)")
+      ->transform(EnumChoice(identify::kTimeDomains, TimeDomainName));
   sub->add_option("--validate", args->validate, "Validation log; repeatable");
-  sub->add_option("--name", args->name, "Model name written into the model file")
+  sub->add_option("--name", args->options.name, "Model name written into the model file")
       ->capture_default_str();
   sub->add_option("--out", args->out, "Model file to write (vsds.model/1)")->required();
   sub->add_flag("--verbose", args->verbose,
                 "Full report (per-log tests, frequency response, Ceres)");
-  sub->add_option("--detrend", args->detrend, "none, mean or linear (applied to each log)")
+  sub->add_option("--detrend", args->selection.detrend,
+                  "none, mean or linear (applied to each log; default mean)")
+      ->transform(EnumChoice(identify::kDetrends, ingest::DetrendName));
+  sub->add_option("--decimate", args->selection.decimation, "Anti-aliased decimation factor")
+      ->check(CLI::Range(1, kMaxLogDecimation))
       ->capture_default_str();
-  sub->add_option("--decimate", args->decimate, "Anti-aliased decimation factor")
-      ->capture_default_str();
-  sub->add_option("--start", args->start_s, "Use samples from this time on (s)");
-  sub->add_option("--end", args->end_s, "Use samples up to this time (s)");
+  sub->add_option("--start", args->selection.window_start_s, "Use samples from this time on (s)");
+  sub->add_option("--end", args->selection.window_end_s, "Use samples up to this time (s)");
   sub->add_option("--validate-start", args->validate_start_s,
                   "Validation logs: use samples from this time on (s); with --end on the same "
                   "file this splits one record into estimation and validation parts");
   sub->add_option("--validate-end", args->validate_end_s,
                   "Validation logs: use samples up to this time (s)");
-  sub->add_option("--sampling-tolerance", args->sampling_tolerance,
+  sub->add_option("--sampling-tolerance", args->selection.sampling_tolerance,
                   "Largest accepted time-stamp deviation from the uniform grid, in samples")
       ->capture_default_str();
-  sub->add_flag("--fit-d", args->fit_d, "Estimate a feedthrough D (default D = 0)");
+  sub->add_flag("--fit-d", args->options.fit_d, "Estimate a feedthrough D (default D = 0)");
   sub->add_flag(
-      "--allow-unstable", args->allow_unstable,
+      "--allow-unstable", args->options.allow_unstable,
       "Discrete SISO models: admit unstable poles (open-loop unstable or integrating plants "
       "measured in closed loop; default: stable models only)");
-  sub->add_option("--shooting", args->shooting, "auto, single or multiple")->capture_default_str();
-  sub->add_option("--segment-samples", args->segment_samples, "Multiple-shooting segment length")
+  sub->add_option("--shooting", args->options.refinement.shooting,
+                  "auto, single or multiple (default auto)")
+      ->transform(EnumChoice(identify::kShootings, identify::ShootingToString));
+  sub->add_option("--segment-samples", args->options.refinement.segment_samples,
+                  "Multiple-shooting segment length")
       ->capture_default_str();
-  sub->add_option("--block-rows", args->block_rows, "Subspace block rows (0 = automatic)")
+  sub->add_option("--block-rows", args->options.subspace.block_rows,
+                  "Subspace block rows (0 = automatic)")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  sub->add_option("--robust-loss", args->options.refinement.robust_loss,
+                  "Loss on each output residual of the refinement: none, huber or cauchy "
+                  "(default none); its scale comes from the MAD of the residuals, so a few "
+                  "glitches cannot decide the model (SISO)")
+      ->transform(EnumChoice(identify::kRobustLosses, identify::RobustLossToString));
   sub->add_option("--input-unit", args->input_units,
                   "Unit of the input (once for all inputs, or once per input)")
       ->capture_default_str();
@@ -257,9 +264,11 @@ void AddIdentify(CLI::App& app, const char* name, const char* purpose) {
   sub->add_option("--input-delay", args->input_delay,
                   "Input dead time in seconds (honoured in the fit and every simulation), or "
                   "'auto' to estimate it (continuous models)")
+      ->check(Seconds(true))
       ->capture_default_str();
-  sub->add_option("--max-input-delay", args->max_input_delay_s,
+  sub->add_option("--max-input-delay", args->options.max_input_delay_s,
                   "Largest delay --input-delay auto considers, seconds")
+      ->check(Seconds(false))
       ->capture_default_str();
   sub->callback([args]() { Run(*args); });
 }

@@ -9,8 +9,11 @@
 
 #include "common/error.h"
 #include "common/linear_systems.h"
-#include "identify/order_selection.h"
-#include "identify/report_json.h"
+#include "identify/internal/model_structure.h"
+#include "identify/internal/order_selection.h"
+#include "identify/internal/pipeline.h"
+#include "identify/internal/refine.h"
+#include "identify/internal/report_json.h"
 
 namespace vsds::identify {
 
@@ -48,6 +51,9 @@ bool IdentifyOptions::IsValid(std::string* error) const {
         "construction)");
   if (estimate_input_delay && !refine)
     return fail("input delay estimation needs the refinement (drop --no-refine)");
+  if (!(robust_scale_sigmas >= 0.0) || !std::isfinite(robust_scale_sigmas))
+    return fail("robust_scale_sigmas must be a finite number >= 0 (0 = the loss's own tuning)");
+  if (!(outlier_threshold_sigmas > 0.0)) return fail("outlier_threshold_sigmas must be > 0");
   std::string sub;
   if (!subspace.IsValid(&sub)) return fail(sub);
   if (!refinement.IsValid(&sub)) return fail(sub);
@@ -55,16 +61,6 @@ bool IdentifyOptions::IsValid(std::string* error) const {
 }
 
 namespace {
-
-double Seconds(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-std::string Fmt(const char* f, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, f, v);
-  return buf;
-}
 
 std::vector<SubspaceExperiment> Refs(const std::vector<ingest::Log>& logs) {
   std::vector<SubspaceExperiment> r;
@@ -166,18 +162,16 @@ struct DelaySetting {
   bool subspace_only = false;
 };
 
-Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOptions& o, int order,
-                        const std::vector<ingest::Log>& validation,
-                        const DelaySetting& delay = DelaySetting()) {
-  const auto t_start = std::chrono::steady_clock::now();
-  Candidate c;
-  IdentifySummary& sum = c.summary;
-  const double ts = logs.front().sample_time_s;
+// ---- The steps of IdentifyOrder ----
+
+// The parameterization for one order and delay (model_structure.h).
+ModelStructure MakeStructure(const std::vector<ingest::Log>& logs, const IdentifyOptions& o,
+                             int order, const DelaySetting& delay) {
   ModelStructure s;
   s.time_domain = o.time_domain;
   s.order = order;
   s.fit_d = o.fit_d;
-  s.sample_time_s = ts;
+  s.sample_time_s = logs.front().sample_time_s;
   s.delay_samples = delay.samples;
   s.delay_fraction = delay.fraction;
   s.fit_delay = delay.fit;
@@ -186,6 +180,493 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
     for (const auto& l : logs) longest = std::max(longest, l.num_samples());
     s.max_pole_radius = UnstablePoleRadiusBound(longest);
   }
+  return s;
+}
+
+// The records as the subspace step sees them: the input shifted by the whole samples of the
+// delay (the fraction is left to the refinement), decimated for a continuous fit. `refs` points
+// into the vectors, so the struct is filled in place and never copied.
+struct SubspaceData {
+  int decimation = 1;
+  double band_lo_hz = 0, band_hi_hz = 0;  // the first log's excited band
+  std::vector<Eigen::VectorXd> du, dy, su;
+  std::vector<SubspaceExperiment> refs;
+  SubspaceData() = default;
+  SubspaceData(const SubspaceData&) = delete;
+  SubspaceData& operator=(const SubspaceData&) = delete;
+};
+
+// Decimation of a continuous fit's subspace step: as given, or the largest factor ≤ 10 keeping
+// the decimated Nyquist frequency ≥ 10× the top of the excited band, with ≥ 400 samples left.
+int SubspaceDecimation(const std::vector<ingest::Log>& logs, const IdentifyOptions& o,
+                       double band_hi_hz) {
+  if (o.time_domain != TimeDomain::kContinuous) return 1;
+  int decimation = o.subspace_decimation;
+  if (decimation <= 0) {
+    const double nyquist = 0.5 / logs.front().sample_time_s;
+    // Factor 10 between the decimated Nyquist frequency and the excited band keeps the plant's
+    // response in the band (and the poles the band can reveal) well inside the decimated range.
+    constexpr double kNyquistOverBand = 10.0;
+    constexpr int kMaxAutoDecimation = 10;
+    decimation = std::clamp(static_cast<int>(nyquist / (kNyquistOverBand * band_hi_hz)), 1,
+                            kMaxAutoDecimation);
+  }
+  // Keep enough decimated samples for the Hankel matrices.
+  int shortest = logs.front().num_samples();
+  for (const auto& l : logs) shortest = std::min(shortest, l.num_samples());
+  while (decimation > 1 && shortest / decimation < 400) --decimation;
+  return decimation;
+}
+
+void PrepareSubspaceData(const std::vector<ingest::Log>& logs, const IdentifyOptions& o,
+                         const DelaySetting& delay, SubspaceData* d) {
+  InputExcitedBand(logs.front().u, logs.front().sample_time_s, &d->band_lo_hz, &d->band_hi_hz);
+  d->decimation = SubspaceDecimation(logs, o, d->band_hi_hz);
+  d->du.resize(logs.size());
+  d->dy.resize(logs.size());
+  d->su.resize(logs.size());
+  for (size_t e = 0; e < logs.size(); ++e) {
+    const Eigen::VectorXd* ue = &logs[e].u;
+    if (delay.samples > 0) {
+      d->su[e] = ShiftInput(logs[e].u, delay.samples);
+      ue = &d->su[e];
+    }
+    if (d->decimation > 1) {
+      d->du[e] = ingest::Decimate(*ue, d->decimation);
+      d->dy[e] = ingest::Decimate(logs[e].y, d->decimation);
+      d->refs.push_back({&d->du[e], &d->dy[e]});
+    } else {
+      d->refs.push_back({ue, &logs[e].y});
+    }
+  }
+}
+
+// The subspace options of the fit: the user's, with D and unstable poles as the fit wants.
+SubspaceOptions FitSubspaceOptions(const IdentifyOptions& o) {
+  SubspaceOptions so = o.subspace;
+  so.estimate_d = o.fit_d;
+  so.keep_unstable = o.allow_unstable;
+  return so;
+}
+
+// Ranking of a whole-sample delay candidate: the subspace model's simulation fit on the data it
+// was estimated from (decimated), from its own least-squares initial state; the full-rate
+// conversion and fit are not needed to compare candidates.
+void RankBySubspaceFit(const SubspaceData& d, int order, const SubspaceOptions& so,
+                       IdentifySummary* sum) {
+  const SubspaceResult sr = SubspaceIdentify(d.refs, order, so);
+  sum->subspace_block_rows = sr.block_rows;
+  sum->subspace_singular_values = sr.singular_values;
+  double num = 0, den = 0;
+  for (size_t e = 0; e < d.refs.size(); ++e) {
+    const Eigen::VectorXd yhat =
+        SimulateDiscrete(sr.A, sr.B, sr.C, sr.D, sr.x0.col(e), *d.refs[e].u).col(0);
+    num += (*d.refs[e].y - yhat).squaredNorm();
+    den += (d.refs[e].y->array() - d.refs[e].y->mean()).square().sum();
+  }
+  sum->subspace_estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
+}
+
+struct StartSpec {
+  SubspaceOptions options;
+  std::string label;
+};
+
+// The starts: the subspace model of the options first (what a single-start run uses), then, for
+// the multi-start, PO-MOESP at 1.5x and 0.6x the block rows, the N4SID-weighted Γ, and the N4SID
+// B, D regression.
+std::vector<StartSpec> StartSpecs(const SubspaceOptions& so, const IdentifyOptions& o, int order,
+                                  int estimation_samples) {
+  const int s0 = so.block_rows > 0 ? so.block_rows : std::max(10, 2 * order + 2);
+  std::vector<StartSpec> specs;
+  SubspaceOptions first = so;
+  first.block_rows = s0;
+  specs.push_back({first, "PO-MOESP s=" + std::to_string(s0)});
+  const bool multi_start =
+      o.multi_start && (o.force_multi_start || estimation_samples <= o.multi_start_max_samples);
+  if (o.multi_start && !multi_start) {
+    specs.front().label += " (single start: " + std::to_string(estimation_samples) + " samples > " +
+                           std::to_string(o.multi_start_max_samples) + ")";
+  }
+  if (!multi_start) return specs;
+  for (int sv : {static_cast<int>(std::lround(1.5 * s0)),
+                 std::max(order + 2, static_cast<int>(std::lround(0.6 * s0)))}) {
+    if (sv == s0) continue;
+    SubspaceOptions v = so;
+    v.block_rows = sv;
+    specs.push_back({v, "PO-MOESP s=" + std::to_string(sv)});
+  }
+  SubspaceOptions w = so;
+  w.block_rows = s0;
+  w.ac_weighting = AcWeighting::kN4sid;
+  specs.push_back({w, "N4SID-weighted s=" + std::to_string(s0)});
+  SubspaceOptions bd = so;
+  bd.block_rows = s0;
+  bd.bd_method = BdMethod::kN4sid;
+  specs.push_back({bd, "PO-MOESP s=" + std::to_string(s0) + ", N4SID B,D"});
+  return specs;
+}
+
+// One start: the structured parameters of a subspace model and its initial states.
+struct Start {
+  ModelStructure structure;
+  Eigen::VectorXd theta;
+  Eigen::MatrixXd x0;
+  bool stabilized = false;
+  bool ok = false;
+};
+
+// Residuals y − ŷ of the structure at θ on each record, from the initial states x0 (columns).
+std::vector<Eigen::VectorXd> StructureResiduals(const ModelStructure& s,
+                                                const Eigen::VectorXd& theta,
+                                                const Eigen::MatrixXd& x0,
+                                                const std::vector<ingest::Log>& logs) {
+  std::vector<Eigen::VectorXd> r;
+  for (size_t e = 0; e < logs.size(); ++e) {
+    r.push_back(logs[e].y -
+                SimulateStructure(s, theta, x0.col(static_cast<Eigen::Index>(e)), logs[e].u));
+  }
+  return r;
+}
+
+// The start of one spec (unstable subspace models reflected into the stable region, the label
+// then says so), with its cost ½Σr² from least-squares initial states.
+Start ComputeStart(const StartSpec& spec, const SubspaceData& d, const ModelStructure& s, int order,
+                   const std::vector<ingest::Log>& logs, bool first, StartCandidate* sc,
+                   IdentifySummary* sum) {
+  Start st;
+  const SubspaceResult sr = SubspaceIdentify(d.refs, order, spec.options);
+  if (first) {
+    sum->subspace_block_rows = sr.block_rows;
+    sum->subspace_singular_values = sr.singular_values;
+  }
+  StateSpaceModel init;
+  init.time_domain = TimeDomain::kDiscrete;
+  init.sample_time_s = s.sample_time_s * d.decimation;
+  init.A = sr.A;
+  init.B = sr.B;
+  init.C = sr.C;
+  init.D = sr.D;
+  if (s.time_domain == TimeDomain::kContinuous) init = DiscreteToContinuous(init);
+  st.structure = s;
+  st.theta = ParametersFromModel(&st.structure, init, &st.stabilized);
+  if (st.stabilized) sc->label += " (reflected)";
+  st.x0.resize(order, static_cast<Eigen::Index>(logs.size()));
+  double cost = 0;
+  for (size_t e = 0; e < logs.size(); ++e) {
+    st.x0.col(e) = EstimateStructureInitialState(st.structure, st.theta, logs[e].u, logs[e].y);
+    const Eigen::VectorXd yhat = SimulateStructure(st.structure, st.theta, st.x0.col(e), logs[e].u);
+    cost += 0.5 * (logs[e].y - yhat).squaredNorm();
+  }
+  sc->start_cost = cost;
+  st.ok = std::isfinite(cost);
+  if (!st.ok) sc->failure = "non-finite cost";
+  return st;
+}
+
+std::vector<Start> ComputeStarts(const std::vector<StartSpec>& specs, const SubspaceData& d,
+                                 const ModelStructure& s, int order,
+                                 const std::vector<ingest::Log>& logs, IdentifySummary* sum) {
+  std::vector<Start> starts(specs.size());
+  for (size_t i = 0; i < specs.size(); ++i) {
+    StartCandidate sc;
+    sc.label = specs[i].label;
+    try {
+      starts[i] = ComputeStart(specs[i], d, s, order, logs, i == 0, &sc, sum);
+    } catch (const std::exception& e) {
+      if (i == 0) throw;  // the default start must exist (as without multi-start)
+      sc.failure = e.what();
+    }
+    sum->starts.push_back(sc);
+  }
+  return starts;
+}
+
+// The default start's fit and stabilization (the report's "subspace" line).
+void ReportDefaultStart(const Start& st, const std::vector<ingest::Log>& logs,
+                        IdentifySummary* sum) {
+  sum->initial_model_stabilized = st.stabilized;
+  double num = 0, den = 0;
+  const auto res = StructureResiduals(st.structure, st.theta, st.x0, logs);
+  for (size_t e = 0; e < logs.size(); ++e) {
+    num += res[e].squaredNorm();
+    den += (logs[e].y.array() - logs[e].y.mean()).square().sum();
+  }
+  sum->subspace_estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
+}
+
+// 1.4826·MAD of the structure's residuals on all estimation records.
+double ResidualSigma(const ModelStructure& s, const Eigen::VectorXd& theta,
+                     const Eigen::MatrixXd& x0, const std::vector<ingest::Log>& logs) {
+  const auto res = StructureResiduals(s, theta, x0, logs);
+  Eigen::Index total = 0;
+  for (const auto& r : res) total += r.size();
+  Eigen::VectorXd all(total);
+  Eigen::Index k = 0;
+  for (const auto& r : res) {
+    all.segment(k, r.size()) = r;
+    k += r.size();
+  }
+  return RobustSigma(all);
+}
+
+// The scale of the robust loss for the residual noise σ: the loss's 95 %-efficiency tuning
+// constant (Huber 1.345 σ, Cauchy 2.385 σ; Holland & Welsch 1977) or robust_scale_sigmas · σ.
+double RobustScale(const IdentifyOptions& o, double sigma) {
+  const double c = o.robust_scale_sigmas > 0                        ? o.robust_scale_sigmas
+                   : o.refinement.robust_loss == RobustLoss::kHuber ? 1.345
+                                                                    : 2.385;
+  // A noise-free record has σ = 0; the scale then is a tiny fraction of the output's spread
+  // (the loss is quadratic for every residual the noise-free fit leaves).
+  return c * std::max(sigma, 1e-12);
+}
+
+// The refinement options of the fit, with the robust loss's scale from the start's residuals.
+RefineOptions FitRefineOptions(const IdentifyOptions& o, const Start& start,
+                               const std::vector<ingest::Log>& logs, IdentifySummary* sum) {
+  RefineOptions ro = o.refinement;
+  if (ro.robust_loss == RobustLoss::kNone || !o.refine) return ro;
+  sum->robust.loss = ro.robust_loss;
+  if (ro.robust_scale > 0) {
+    sum->robust.scale = ro.robust_scale;
+    sum->robust.scale_source = "given";
+    return ro;
+  }
+  sum->robust.noise_sigma = ResidualSigma(start.structure, start.theta, start.x0, logs);
+  if (!std::isfinite(sum->robust.noise_sigma)) {
+    throw ComputationError("the subspace start's residuals are not finite: no robust scale");
+  }
+  ro.robust_scale = RobustScale(o, sum->robust.noise_sigma);
+  sum->robust.scale = ro.robust_scale;
+  sum->robust.scale_source = "1.4826*MAD of the subspace start's residuals";
+  return ro;
+}
+
+// A short refinement of every usable start; the lowest estimation cost wins (index returned,
+// its refined θ and x0 in *theta, *x0). With one usable start (or no refinement) the default.
+int SelectStart(const std::vector<Start>& starts, const std::vector<SubspaceExperiment>& refs,
+                const IdentifyOptions& o, const RefineOptions& ro, IdentifySummary* sum,
+                Eigen::VectorXd* theta, Eigen::MatrixXd* x0) {
+  int best = 0;
+  *theta = starts.front().theta;
+  *x0 = starts.front().x0;
+  int usable = 0;
+  for (const auto& st : starts) usable += st.ok ? 1 : 0;
+  if (!o.refine || usable <= 1) return best;
+  RefineOptions short_opts = ro;
+  short_opts.max_iterations = o.multi_start_iterations;
+  short_opts.polish_max_iterations = o.multi_start_iterations;
+  short_opts.compute_covariance = false;
+  double best_cost = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < starts.size(); ++i) {
+    if (!starts[i].ok) continue;
+    try {
+      const RefineResult rr =
+          Refine(starts[i].structure, starts[i].theta, refs, starts[i].x0, short_opts);
+      sum->starts[i].refined_cost = rr.final_cost;
+      if (rr.final_cost < best_cost) {
+        best_cost = rr.final_cost;
+        best = static_cast<int>(i);
+        *theta = rr.theta;
+        *x0 = rr.x0;
+      }
+    } catch (const ComputationError& e) {
+      sum->starts[i].failure = e.what();
+    }
+  }
+  return best;
+}
+
+// The full refinement from the selected start. With a robust loss whose scale came from the
+// data, the scale is re-estimated from the refined model's residuals and the fit repeated until
+// it moves by less than 10 % (at most 3 rounds: the start's residuals overstate the noise when
+// the start is poor; the refined ones are the estimate the loss should use).
+RefineResult RefineFully(const ModelStructure& s, const Eigen::VectorXd& theta_start,
+                         const Eigen::MatrixXd& x0_start,
+                         const std::vector<SubspaceExperiment>& refs,
+                         const std::vector<ingest::Log>& logs, const IdentifyOptions& o,
+                         RefineOptions ro, IdentifySummary* sum) {
+  RefineResult r = Refine(s, theta_start, refs, x0_start, ro);
+  sum->robust.rounds = 1;
+  const bool rescale = ro.robust_loss != RobustLoss::kNone && o.refinement.robust_scale <= 0;
+  constexpr int kMaxRobustRounds = 3;
+  constexpr double kScaleSettled = 0.10;
+  while (rescale && sum->robust.rounds < kMaxRobustRounds) {
+    const double sigma = ResidualSigma(s, r.theta, r.x0, logs);
+    const double scale = RobustScale(o, sigma);
+    if (std::abs(scale - ro.robust_scale) <= kScaleSettled * ro.robust_scale) break;
+    ro.robust_scale = scale;
+    sum->robust.noise_sigma = sigma;
+    sum->robust.scale = scale;
+    sum->robust.scale_source = "1.4826*MAD of the refined model's residuals";
+    const double initial_cost = r.initial_cost;
+    r = Refine(s, r.theta, refs, r.x0, ro);
+    r.initial_cost = initial_cost;
+    ++sum->robust.rounds;
+  }
+  return r;
+}
+
+// Outliers of the structure's residuals on the estimation (and validation) records.
+OutlierReport StructureOutliers(const ModelStructure& s, const Eigen::VectorXd& theta,
+                                const Eigen::MatrixXd& x0, const std::vector<ingest::Log>& logs,
+                                double threshold) {
+  std::vector<ResidualRecord> records;
+  const auto res = StructureResiduals(s, theta, x0, logs);
+  for (size_t e = 0; e < logs.size(); ++e) {
+    records.push_back({logs[e].source, logs[e].start_time_s, logs[e].sample_time_s, res[e]});
+  }
+  return FindOutliers(records, threshold);
+}
+
+// Step 3: a short refinement of every start, the lowest estimation cost in full. A refinement
+// that fails (diverges: every step refused) is a ComputationError naming the records and, when
+// the start's residuals have outliers, where they are.
+void RefineStep(const std::vector<Start>& starts, const std::vector<ingest::Log>& logs,
+                const IdentifyOptions& o, ModelStructure* s, Eigen::VectorXd* theta,
+                Eigen::MatrixXd* x0, bool* stabilized, IdentifySummary* sum) {
+  const auto t_ref = std::chrono::steady_clock::now();
+  const auto refs = Refs(logs);
+  const RefineOptions ro = FitRefineOptions(o, starts.front(), logs, sum);
+  Eigen::VectorXd theta_start;
+  const int best = SelectStart(starts, refs, o, ro, sum, &theta_start, x0);
+  *s = starts[best].structure;
+  sum->starts[best].selected = true;
+  sum->winning_start = sum->starts[best].label;
+  *theta = theta_start;
+  *stabilized = starts[best].stabilized;
+  if (o.refine) {
+    try {
+      sum->refinement = RefineFully(*s, theta_start, *x0, refs, logs, o, ro, sum);
+    } catch (const ComputationError& e) {
+      const OutlierReport out =
+          StructureOutliers(starts[best].structure, starts[best].theta, starts[best].x0, logs,
+                            o.outlier_threshold_sigmas);
+      std::string why = OneLine(e.what());
+      if (out.count > 0)
+        why += "; the start model's residuals show " + OutlierWarning(out, ro.robust_loss);
+      throw ComputationError(why);
+    }
+    // The report's "cost a -> b" runs from the winning subspace model, not from its short
+    // refinement (with a robust loss both ends are of the robust cost, from the full solve).
+    if (ro.robust_loss == RobustLoss::kNone) {
+      sum->refinement.initial_cost = sum->starts[best].start_cost;
+    }
+    *theta = sum->refinement.theta;
+    *x0 = sum->refinement.x0;
+  } else {
+    sum->refinement.termination = "refinement skipped";
+    sum->refinement.covariance_message = "refinement skipped";
+  }
+  sum->refinement_seconds = SecondsSince(t_ref);
+}
+
+void ReportDelay(const ModelStructure& s, const Eigen::VectorXd& theta, IdentifySummary* sum) {
+  sum->input_delay_s = s.DelaySeconds(theta.data());
+  sum->input_delay_estimated = s.fit_delay;
+  sum->input_delay_samples = s.delay_samples;
+  sum->input_delay_fraction = s.fit_delay ? theta[s.delay_param_index()] : s.delay_fraction;
+  if (s.fit_delay && sum->refinement.covariance_ok) {
+    const int k = s.delay_param_index();
+    sum->input_delay_std_s =
+        std::sqrt(std::max(sum->refinement.theta_covariance(k, k), 0.0)) * s.sample_time_s;
+  }
+}
+
+ExperimentFit EvaluateRecord(const ingest::Log& l, const Eigen::VectorXd& yhat, int lags) {
+  const Eigen::VectorXd res = l.y - yhat;
+  ExperimentFit f;
+  f.source = l.source;
+  f.samples = l.num_samples();
+  f.sample_time_s = l.sample_time_s;
+  f.fit_percent = FitPercent(l.y, yhat);
+  f.whiteness = ResidualWhitenessTest(res, lags);
+  f.cross_correlation = InputResidualTest(l.u, res, lags);
+  return f;
+}
+
+// Step 4a: fits and residual tests on every record, the AIC, the outliers.
+void EvaluateFits(const ModelStructure& s, const Eigen::VectorXd& theta, const Eigen::MatrixXd& x0,
+                  const std::vector<ingest::Log>& logs, const std::vector<ingest::Log>& validation,
+                  const IdentifyOptions& o, IdentifySummary* sum, double* aic) {
+  double num = 0, den = 0;
+  std::vector<ResidualRecord> records;
+  for (size_t e = 0; e < logs.size(); ++e) {
+    const Eigen::VectorXd yhat = SimulateStructure(s, theta, x0.col(e), logs[e].u);
+    sum->estimation.push_back(EvaluateRecord(logs[e], yhat, o.correlation_lags));
+    const Eigen::VectorXd res = logs[e].y - yhat;
+    num += res.squaredNorm();
+    den += (logs[e].y.array() - logs[e].y.mean()).square().sum();
+    records.push_back({logs[e].source, logs[e].start_time_s, logs[e].sample_time_s, res});
+  }
+  sum->estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
+  const int P = s.num_params() + s.order * static_cast<int>(logs.size());
+  *aic =
+      sum->estimation_samples * std::log(std::max(num, 1e-300) / sum->estimation_samples) + 2.0 * P;
+  for (const auto& v : validation) {
+    const Eigen::VectorXd xv = EstimateStructureInitialState(s, theta, v.u, v.y);
+    const Eigen::VectorXd yhat = SimulateStructure(s, theta, xv, v.u);
+    const ExperimentFit f = EvaluateRecord(v, yhat, o.correlation_lags);
+    sum->validation.push_back(f);
+    if (std::isnan(sum->validation_percent) || f.fit_percent < sum->validation_percent) {
+      sum->validation_percent = f.fit_percent;
+    }
+    records.push_back({v.source, v.start_time_s, v.sample_time_s, v.y - yhat});
+  }
+  sum->outliers = FindOutliers(records, o.outlier_threshold_sigmas);
+}
+
+// Step 4b: what the user must not overlook.
+void AddWarnings(const StateSpaceModel& model, const SubspaceData& d,
+                 const std::vector<ingest::Log>& logs, const std::vector<ingest::Log>& validation,
+                 const IdentifyOptions& o, bool stabilized, IdentifySummary* sum) {
+  const std::vector<double> pole_f = PoleFrequenciesHz(model);
+  for (size_t i = 0; i < pole_f.size(); ++i) {
+    // An octave of margin: a pole an octave beyond the excited band still shapes the response
+    // inside it measurably; further out its location is extrapolation.
+    if (pole_f[i] > 2.0 * d.band_hi_hz || pole_f[i] < 0.5 * d.band_lo_hz) {
+      sum->warnings.push_back("excitation: the input excites " + Fmt("%.3g", d.band_lo_hz) + "-" +
+                              Fmt("%.3g", d.band_hi_hz) +
+                              " Hz (99 % of its power) but the model has a pole at " +
+                              Fmt("%.3g", pole_f[i]) +
+                              " Hz outside that band: that pole is extrapolated, not measured");
+      break;
+    }
+  }
+  const std::string poorly = PoorlyDeterminedWarning(*sum, o);
+  if (!poorly.empty()) sum->warnings.push_back(poorly);
+  for (const auto* set : {&logs, &validation}) {
+    for (const auto& l : *set) {
+      double frac = 0;
+      if (LooksClipped(l.y, &frac)) {
+        sum->warnings.push_back(
+            l.source + ": the output appears clipped (" + Fmt("%.2g", 100 * frac) +
+            " % of samples at its extremes): saturation is not linear dynamics");
+      }
+    }
+  }
+  const std::string outliers = OutlierWarning(sum->outliers, sum->robust.loss);
+  if (!outliers.empty()) sum->warnings.push_back(outliers);
+  if (stabilized) {
+    sum->warnings.push_back(
+        "the subspace model was unstable; its unstable poles were reflected "
+        "into the stable region before refinement");
+  }
+  if (o.refine && !sum->refinement.converged) {
+    sum->warnings.push_back("refinement stopped before convergence: " +
+                            sum->refinement.termination);
+  }
+}
+
+// One order with one delay setting: subspace starts (1-2), refinement (3), validation (4).
+Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOptions& o, int order,
+                        const std::vector<ingest::Log>& validation,
+                        const DelaySetting& delay = DelaySetting()) {
+  const auto t_start = std::chrono::steady_clock::now();
+  Candidate c;
+  IdentifySummary& sum = c.summary;
+  const double ts = logs.front().sample_time_s;
+  ModelStructure s = MakeStructure(logs, o, order, delay);
   sum.order = order;
   sum.time_domain = o.time_domain;
   sum.sample_time_s = ts;
@@ -193,221 +674,25 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
 
   // ---- 1-2. Subspace initialization ----
   const auto t_sub = std::chrono::steady_clock::now();
-  int decimation = 1;
-  double band_lo = 0, band_hi = 0;
-  InputExcitedBand(logs.front().u, ts, &band_lo, &band_hi);
-  if (o.time_domain == TimeDomain::kContinuous) {
-    if (o.subspace_decimation > 0) {
-      decimation = o.subspace_decimation;
-    } else {
-      const double nyquist = 0.5 / ts;
-      // Factor 10 between the decimated Nyquist frequency and the excited band keeps the plant's
-      // response in the band (and the poles the band can reveal) well inside the decimated range.
-      constexpr double kNyquistOverBand = 10.0;
-      constexpr int kMaxAutoDecimation = 10;
-      decimation = std::clamp(static_cast<int>(nyquist / (kNyquistOverBand * band_hi)), 1,
-                              kMaxAutoDecimation);
-    }
-    // Keep enough decimated samples for the Hankel matrices.
-    int shortest = logs.front().num_samples();
-    for (const auto& l : logs) shortest = std::min(shortest, l.num_samples());
-    while (decimation > 1 && shortest / decimation < 400) --decimation;
-  }
-  std::vector<Eigen::VectorXd> du(logs.size()), dy(logs.size()), su(logs.size());
-  std::vector<SubspaceExperiment> sub_refs;
-  for (size_t e = 0; e < logs.size(); ++e) {
-    // With an input delay the subspace step sees the input shifted by its whole samples (the
-    // fraction is left to the refinement).
-    const Eigen::VectorXd* ue = &logs[e].u;
-    if (delay.samples > 0) {
-      su[e] = ShiftInput(logs[e].u, delay.samples);
-      ue = &su[e];
-    }
-    if (decimation > 1) {
-      du[e] = ingest::Decimate(*ue, decimation);
-      dy[e] = ingest::Decimate(logs[e].y, decimation);
-      sub_refs.push_back({&du[e], &dy[e]});
-    } else {
-      sub_refs.push_back({ue, &logs[e].y});
-    }
-  }
-  SubspaceOptions so = o.subspace;
-  so.estimate_d = o.fit_d;
-  so.keep_unstable = o.allow_unstable;
-  sum.subspace_decimation = decimation;
+  SubspaceData d;
+  PrepareSubspaceData(logs, o, delay, &d);
+  const SubspaceOptions so = FitSubspaceOptions(o);
+  sum.subspace_decimation = d.decimation;
   if (delay.subspace_only) {
-    const SubspaceResult sr = SubspaceIdentify(sub_refs, order, so);
-    sum.subspace_block_rows = sr.block_rows;
-    sum.subspace_singular_values = sr.singular_values;
-    // Ranking of a whole-sample delay candidate: the subspace model's simulation fit on the data
-    // it was estimated from (decimated), from its own least-squares initial state; the full-rate
-    // conversion and fit are not needed to compare candidates.
-    double num = 0, den = 0;
-    for (size_t e = 0; e < sub_refs.size(); ++e) {
-      const Eigen::VectorXd yhat =
-          SimulateDiscrete(sr.A, sr.B, sr.C, sr.D, sr.x0.col(e), *sub_refs[e].u).col(0);
-      num += (*sub_refs[e].y - yhat).squaredNorm();
-      den += (sub_refs[e].y->array() - sub_refs[e].y->mean()).square().sum();
-    }
-    sum.subspace_estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
+    RankBySubspaceFit(d, order, so, &sum);
     return c;
   }
-  // The starts: the subspace model of the options first (what a single-start run uses), then,
-  // for the multi-start, PO-MOESP at 1.5x and 0.6x the block rows, the N4SID-weighted Γ, and the
-  // N4SID B, D regression. Unstable subspace models are reflected into the stable region (every
-  // start is a "stabilized-reflected" model when needed; the label says so).
-  const int s0 = so.block_rows > 0 ? so.block_rows : std::max(10, 2 * order + 2);
-  struct Spec {
-    SubspaceOptions options;
-    std::string label;
-  };
-  std::vector<Spec> specs;
-  {
-    SubspaceOptions first = so;
-    first.block_rows = s0;
-    specs.push_back({first, "PO-MOESP s=" + std::to_string(s0)});
-  }
-  const bool multi_start =
-      o.multi_start && (o.force_multi_start || sum.estimation_samples <= o.multi_start_max_samples);
-  if (o.multi_start && !multi_start) {
-    specs.front().label += " (single start: " + std::to_string(sum.estimation_samples) +
-                           " samples > " + std::to_string(o.multi_start_max_samples) + ")";
-  }
-  if (multi_start) {
-    for (int sv : {static_cast<int>(std::lround(1.5 * s0)),
-                   std::max(order + 2, static_cast<int>(std::lround(0.6 * s0)))}) {
-      if (sv == s0) continue;
-      SubspaceOptions v = so;
-      v.block_rows = sv;
-      specs.push_back({v, "PO-MOESP s=" + std::to_string(sv)});
-    }
-    SubspaceOptions w = so;
-    w.block_rows = s0;
-    w.ac_weighting = AcWeighting::kN4sid;
-    specs.push_back({w, "N4SID-weighted s=" + std::to_string(s0)});
-    SubspaceOptions bd = so;
-    bd.block_rows = s0;
-    bd.bd_method = BdMethod::kN4sid;
-    specs.push_back({bd, "PO-MOESP s=" + std::to_string(s0) + ", N4SID B,D"});
-  }
-  struct Start {
-    ModelStructure structure;
-    Eigen::VectorXd theta;
-    Eigen::MatrixXd x0;
-    bool stabilized = false;
-    bool ok = false;
-  };
-  const auto refs = Refs(logs);
-  std::vector<Start> starts(specs.size());
-  for (size_t i = 0; i < specs.size(); ++i) {
-    StartCandidate sc;
-    sc.label = specs[i].label;
-    Start& st = starts[i];
-    try {
-      const SubspaceResult sr = SubspaceIdentify(sub_refs, order, specs[i].options);
-      if (i == 0) {
-        sum.subspace_block_rows = sr.block_rows;
-        sum.subspace_singular_values = sr.singular_values;
-      }
-      StateSpaceModel init;
-      init.time_domain = TimeDomain::kDiscrete;
-      init.sample_time_s = ts * decimation;
-      init.A = sr.A;
-      init.B = sr.B;
-      init.C = sr.C;
-      init.D = sr.D;
-      if (o.time_domain == TimeDomain::kContinuous) init = DiscreteToContinuous(init);
-      st.structure = s;
-      st.theta = ParametersFromModel(&st.structure, init, &st.stabilized);
-      if (st.stabilized) sc.label += " (reflected)";
-      // Initial states of the structured start model, by least squares on each record.
-      st.x0.resize(order, static_cast<Eigen::Index>(logs.size()));
-      double cost = 0;
-      for (size_t e = 0; e < logs.size(); ++e) {
-        st.x0.col(e) = EstimateStructureInitialState(st.structure, st.theta, logs[e].u, logs[e].y);
-        const Eigen::VectorXd yhat =
-            SimulateStructure(st.structure, st.theta, st.x0.col(e), logs[e].u);
-        cost += 0.5 * (logs[e].y - yhat).squaredNorm();
-      }
-      sc.start_cost = cost;
-      st.ok = std::isfinite(cost);
-      if (!st.ok) sc.failure = "non-finite cost";
-    } catch (const std::exception& e) {
-      if (i == 0) throw;  // the default start must exist (as without multi-start)
-      sc.failure = e.what();
-    }
-    sum.starts.push_back(sc);
-  }
-  {
-    // The default start's fit and stabilization (the report's "subspace" line).
-    const Start& st = starts.front();
-    sum.initial_model_stabilized = st.stabilized;
-    double num = 0, den = 0;
-    for (size_t e = 0; e < logs.size(); ++e) {
-      const Eigen::VectorXd yhat =
-          SimulateStructure(st.structure, st.theta, st.x0.col(e), logs[e].u);
-      num += (logs[e].y - yhat).squaredNorm();
-      den += (logs[e].y.array() - logs[e].y.mean()).square().sum();
-    }
-    sum.subspace_estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
-  }
-  sum.subspace_seconds = Seconds(t_sub);
+  const std::vector<Start> starts =
+      ComputeStarts(StartSpecs(so, o, order, sum.estimation_samples), d, s, order, logs, &sum);
+  ReportDefaultStart(starts.front(), logs, &sum);
+  sum.subspace_seconds = SecondsSince(t_sub);
 
-  // ---- 3. Refinement: a short refinement of every start, the lowest estimation cost in full ----
-  const auto t_ref = std::chrono::steady_clock::now();
-  int best = 0;
-  Eigen::VectorXd theta_start = starts.front().theta;
-  Eigen::MatrixXd x0 = starts.front().x0;
-  int usable = 0;
-  for (const auto& st : starts) usable += st.ok ? 1 : 0;
-  if (o.refine && usable > 1) {
-    RefineOptions short_opts = o.refinement;
-    short_opts.max_iterations = o.multi_start_iterations;
-    short_opts.polish_max_iterations = o.multi_start_iterations;
-    short_opts.compute_covariance = false;
-    double best_cost = std::numeric_limits<double>::infinity();
-    for (size_t i = 0; i < starts.size(); ++i) {
-      if (!starts[i].ok) continue;
-      try {
-        const RefineResult rr =
-            Refine(starts[i].structure, starts[i].theta, refs, starts[i].x0, short_opts);
-        sum.starts[i].refined_cost = rr.final_cost;
-        if (rr.final_cost < best_cost) {
-          best_cost = rr.final_cost;
-          best = static_cast<int>(i);
-          theta_start = rr.theta;
-          x0 = rr.x0;
-        }
-      } catch (const ComputationError& e) {
-        sum.starts[i].failure = e.what();
-      }
-    }
-  }
-  s = starts[best].structure;
-  sum.starts[best].selected = true;
-  sum.winning_start = sum.starts[best].label;
-  Eigen::VectorXd theta = theta_start;
-  const bool stabilized = starts[best].stabilized;
-  if (o.refine) {
-    sum.refinement = Refine(s, theta_start, refs, x0, o.refinement);
-    // The report's "cost a -> b" runs from the winning subspace model, not from its short
-    // refinement.
-    sum.refinement.initial_cost = sum.starts[best].start_cost;
-    theta = sum.refinement.theta;
-    x0 = sum.refinement.x0;
-  } else {
-    sum.refinement.termination = "refinement skipped";
-    sum.refinement.covariance_message = "refinement skipped";
-  }
-  sum.refinement_seconds = Seconds(t_ref);
-  sum.input_delay_s = s.DelaySeconds(theta.data());
-  sum.input_delay_estimated = s.fit_delay;
-  sum.input_delay_samples = s.delay_samples;
-  sum.input_delay_fraction = s.fit_delay ? theta[s.delay_param_index()] : s.delay_fraction;
-  if (s.fit_delay && sum.refinement.covariance_ok) {
-    const int k = s.delay_param_index();
-    sum.input_delay_std_s = std::sqrt(std::max(sum.refinement.theta_covariance(k, k), 0.0)) * ts;
-  }
+  // ---- 3. Refinement ----
+  Eigen::VectorXd theta;
+  Eigen::MatrixXd x0;
+  bool stabilized = false;
+  RefineStep(starts, logs, o, &s, &theta, &x0, &stabilized, &sum);
+  ReportDelay(s, theta, &sum);
 
   // ---- 4. Validation ----
   const auto t_val = std::chrono::steady_clock::now();
@@ -415,94 +700,92 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
   c.model.name = o.name;
   c.model.input = o.input;
   c.model.output = o.output;
-  double num = 0, den = 0;
-  for (size_t e = 0; e < logs.size(); ++e) {
-    const Eigen::VectorXd yhat = SimulateStructure(s, theta, x0.col(e), logs[e].u);
-    const Eigen::VectorXd res = logs[e].y - yhat;
-    ExperimentFit f;
-    f.source = logs[e].source;
-    f.samples = logs[e].num_samples();
-    f.sample_time_s = logs[e].sample_time_s;
-    f.fit_percent = FitPercent(logs[e].y, yhat);
-    f.whiteness = ResidualWhitenessTest(res, o.correlation_lags);
-    f.cross_correlation = InputResidualTest(logs[e].u, res, o.correlation_lags);
-    sum.estimation.push_back(f);
-    num += res.squaredNorm();
-    den += (logs[e].y.array() - logs[e].y.mean()).square().sum();
-  }
-  sum.estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
-  const int P = s.num_params() + order * static_cast<int>(logs.size());
-  c.aic =
-      sum.estimation_samples * std::log(std::max(num, 1e-300) / sum.estimation_samples) + 2.0 * P;
-  for (const auto& v : validation) {
-    const Eigen::VectorXd xv = EstimateStructureInitialState(s, theta, v.u, v.y);
-    const Eigen::VectorXd yhat = SimulateStructure(s, theta, xv, v.u);
-    const Eigen::VectorXd res = v.y - yhat;
-    ExperimentFit f;
-    f.source = v.source;
-    f.samples = v.num_samples();
-    f.sample_time_s = v.sample_time_s;
-    f.fit_percent = FitPercent(v.y, yhat);
-    f.whiteness = ResidualWhitenessTest(res, o.correlation_lags);
-    f.cross_correlation = InputResidualTest(v.u, res, o.correlation_lags);
-    sum.validation.push_back(f);
-    if (std::isnan(sum.validation_percent) || f.fit_percent < sum.validation_percent) {
-      sum.validation_percent = f.fit_percent;
-    }
-  }
+  EvaluateFits(s, theta, x0, logs, validation, o, &sum, &c.aic);
   CheckDataAgainstModel(logs, validation, ts, {o.input.name}, c.model, !o.allow_unstable, &sum);
   PoleStatistics(s, theta, sum.refinement.theta_covariance, sum.refinement.covariance_ok, &sum);
   sum.frequency =
       CompareFrequencyResponse(logs.front().u, logs.front().y, ts, c.model, o.frequency_points);
-
-  // Warnings: what the user must not overlook.
-  const std::vector<double> pole_f = PoleFrequenciesHz(c.model);
-  for (size_t i = 0; i < pole_f.size(); ++i) {
-    // An octave of margin: a pole an octave beyond the excited band still shapes the response
-    // inside it measurably; further out its location is extrapolation.
-    if (pole_f[i] > 2.0 * band_hi || pole_f[i] < 0.5 * band_lo) {
-      sum.warnings.push_back(
-          "excitation: the input excites " + Fmt("%.3g", band_lo) + "-" + Fmt("%.3g", band_hi) +
-          " Hz (99 % of its power) but the model has a pole at " + Fmt("%.3g", pole_f[i]) +
-          " Hz outside that band: that pole is extrapolated, not measured");
-      break;
-    }
-  }
-  bool poorly = false;
-  for (const auto& pe : sum.poles) {
-    if (!(pe.relative_std <= o.poorly_determined_relative_std)) poorly = true;
-  }
-  if (poorly && o.refine) {
-    sum.warnings.push_back(
-        std::string("poles poorly determined: ") +
-        (sum.refinement.covariance_ok
-             ? "relative standard deviation above " +
-                   Fmt("%.0f", 100 * o.poorly_determined_relative_std) + " %"
-             : "parameter covariance unavailable (" + sum.refinement.covariance_message + ")") +
-        "; do not design a controller on these pole locations without better excitation");
-  }
-  for (const auto* set : {&logs, &validation}) {
-    for (const auto& l : *set) {
-      double frac = 0;
-      if (LooksClipped(l.y, &frac)) {
-        sum.warnings.push_back(l.source + ": the output appears clipped (" +
-                               Fmt("%.2g", 100 * frac) +
-                               " % of samples at its extremes): saturation is not linear dynamics");
-      }
-    }
-  }
-  if (stabilized) {
-    sum.warnings.push_back(
-        "the subspace model was unstable; its unstable poles were reflected "
-        "into the stable region before refinement");
-  }
-  if (o.refine && !sum.refinement.converged) {
-    sum.warnings.push_back("refinement stopped before convergence: " + sum.refinement.termination);
-  }
-  sum.validation_seconds = Seconds(t_val);
-  sum.total_seconds = Seconds(t_start);
+  AddWarnings(c.model, d, logs, validation, o, stabilized, &sum);
+  sum.validation_seconds = SecondsSince(t_val);
+  sum.total_seconds = SecondsSince(t_start);
   sum.run = true;
   return c;
+}
+
+// ---- The input delay search ----
+
+// A fraction within this of 0 or 1 sits on the bound: the optimum lies in the neighbouring
+// sample interval (the fraction's resolution in a converged fit is ~1e-6 or better).
+constexpr double kOnBound = 1e-4;
+
+// Whole-sample candidates 0..max_d ranked by their subspace fit; the index of the best (-1: none).
+int RankDelayCandidates(const std::vector<ingest::Log>& logs, const IdentifyOptions& o, int order,
+                        const std::vector<ingest::Log>& validation,
+                        std::vector<DelayCandidate>* table) {
+  int start = -1;
+  for (int d = 0; d < static_cast<int>(table->size()); ++d) {
+    DelayCandidate& t = (*table)[d];
+    t.delay_samples = d;
+    DelaySetting rank;
+    rank.samples = d;
+    rank.subspace_only = true;
+    try {
+      t.subspace_percent =
+          IdentifyOrder(logs, o, order, validation, rank).summary.subspace_estimation_percent;
+    } catch (const ComputationError&) {
+      continue;  // NaN: this shift gave no subspace model
+    }
+    if (std::isfinite(t.subspace_percent) &&
+        (start < 0 || t.subspace_percent > (*table)[start].subspace_percent)) {
+      start = d;
+    }
+  }
+  return start;
+}
+
+Candidate FitDelayFraction(const std::vector<ingest::Log>& logs, const IdentifyOptions& o,
+                           int order, const std::vector<ingest::Log>& validation, int samples) {
+  DelaySetting fit;
+  fit.samples = samples;
+  fit.fraction = 0.5;  // the middle of the sample interval: no side preferred
+  fit.fit = true;
+  return IdentifyOrder(logs, o, order, validation, fit);
+}
+
+// From the best-ranked candidate, refine the fraction and walk one sample at a time while the
+// fraction ends on a bound and the cost falls; the best candidate's index in *best_d.
+Candidate WalkDelay(const std::vector<ingest::Log>& logs, const IdentifyOptions& o, int order,
+                    const std::vector<ingest::Log>& validation, int start,
+                    std::vector<DelayCandidate>* table, int* best_d) {
+  // While walking, a candidate whose fraction runs into a bound converges slowly (the projected
+  // steps shrink against it): 6 iterations tell the direction (2-4 suffice for an interior
+  // optimum from the subspace start); the selected candidate is re-run to convergence if needed.
+  constexpr int kWalkMaxIterations = 6;
+  IdentifyOptions walk = o;
+  walk.refinement.max_iterations = std::min(o.refinement.max_iterations, kWalkMaxIterations);
+  walk.refinement.polish_max_iterations =
+      std::min(o.refinement.polish_max_iterations, kWalkMaxIterations);
+  const int max_d = static_cast<int>(table->size()) - 1;
+  Candidate best;
+  *best_d = -1;
+  double best_cost = std::numeric_limits<double>::infinity();
+  for (int d = start;;) {
+    Candidate c = FitDelayFraction(logs, walk, order, validation, d);
+    const double f = c.summary.input_delay_fraction;
+    const double cost = c.summary.refinement.final_cost;
+    DelayCandidate& t = (*table)[d];
+    t.refined = true;
+    t.fraction = f;
+    t.final_cost = cost;
+    if (!(cost < best_cost)) break;
+    best_cost = cost;
+    best = std::move(c);
+    *best_d = d;
+    const int step = f < kOnBound && d > 0 ? -1 : (f > 1.0 - kOnBound && d < max_d ? 1 : 0);
+    if (step == 0 || (*table)[d + step].refined) break;
+    d += step;
+  }
+  return best;
 }
 
 // The input delay of the options for one order: fixed, or searched (IdentifyOptions explains how).
@@ -513,7 +796,7 @@ Candidate IdentifyOrderWithDelay(const std::vector<ingest::Log>& logs, const Ide
     DelaySetting fixed;
     SplitDelay(o.input_delay_s, ts, &fixed.samples, &fixed.fraction);
     if (o.time_domain == TimeDomain::kDiscrete && fixed.fraction != 0.0) {
-      throw InputError("identify: input delay " + Fmt("%.9g", o.input_delay_s) +
+      throw InputError("identify: --input-delay " + Fmt("%.9g", o.input_delay_s) +
                        " s: a discrete model's delay must be a whole number of samples of " +
                        Fmt("%.9g", ts) + " s");
     }
@@ -521,66 +804,15 @@ Candidate IdentifyOrderWithDelay(const std::vector<ingest::Log>& logs, const Ide
   }
   const int max_d = static_cast<int>(std::floor(o.max_input_delay_s / ts + 1e-9));
   std::vector<DelayCandidate> table(max_d + 1);
-  int start = -1;
-  for (int d = 0; d <= max_d; ++d) {
-    table[d].delay_samples = d;
-    DelaySetting rank;
-    rank.samples = d;
-    rank.subspace_only = true;
-    try {
-      table[d].subspace_percent =
-          IdentifyOrder(logs, o, order, validation, rank).summary.subspace_estimation_percent;
-    } catch (const ComputationError&) {
-      continue;  // NaN: this shift gave no subspace model
-    }
-    if (std::isfinite(table[d].subspace_percent) &&
-        (start < 0 || table[d].subspace_percent > table[start].subspace_percent)) {
-      start = d;
-    }
-  }
+  const int start = RankDelayCandidates(logs, o, order, validation, &table);
   if (start < 0) {
     throw ComputationError("identify: no whole-sample delay candidate 0.." + std::to_string(max_d) +
                            " gave a subspace model");
   }
-  // A fraction within this of 0 or 1 sits on the bound: the optimum lies in the neighbouring
-  // sample interval (the fraction's resolution in a converged fit is ~1e-6 or better).
-  constexpr double kOnBound = 1e-4;
-  // While walking, a candidate whose fraction runs into a bound converges slowly (the projected
-  // steps shrink against it): 6 iterations tell the direction (2-4 suffice for an interior
-  // optimum from the subspace start); the selected candidate is re-run to convergence if needed.
-  constexpr int kWalkMaxIterations = 6;
-  IdentifyOptions walk = o;
-  walk.refinement.max_iterations = std::min(o.refinement.max_iterations, kWalkMaxIterations);
-  walk.refinement.polish_max_iterations =
-      std::min(o.refinement.polish_max_iterations, kWalkMaxIterations);
-  Candidate best;
   int best_d = -1;
-  double best_cost = std::numeric_limits<double>::infinity();
-  for (int d = start;;) {
-    DelaySetting fit;
-    fit.samples = d;
-    fit.fraction = 0.5;  // the middle of the sample interval: no side preferred
-    fit.fit = true;
-    Candidate c = IdentifyOrder(logs, walk, order, validation, fit);
-    const double f = c.summary.input_delay_fraction;
-    const double cost = c.summary.refinement.final_cost;
-    table[d].refined = true;
-    table[d].fraction = f;
-    table[d].final_cost = cost;
-    if (!(cost < best_cost)) break;
-    best_cost = cost;
-    best = std::move(c);
-    best_d = d;
-    const int step = f < kOnBound && d > 0 ? -1 : (f > 1.0 - kOnBound && d < max_d ? 1 : 0);
-    if (step == 0 || table[d + step].refined) break;
-    d += step;
-  }
+  Candidate best = WalkDelay(logs, o, order, validation, start, &table, &best_d);
   if (!best.summary.refinement.converged) {
-    DelaySetting fit;
-    fit.samples = best_d;
-    fit.fraction = 0.5;
-    fit.fit = true;
-    best = IdentifyOrder(logs, o, order, validation, fit);
+    best = FitDelayFraction(logs, o, order, validation, best_d);
     table[best_d].fraction = best.summary.input_delay_fraction;
     table[best_d].final_cost = best.summary.refinement.final_cost;
   }
@@ -594,33 +826,38 @@ Candidate IdentifyOrderWithDelay(const std::vector<ingest::Log>& logs, const Ide
   return best;
 }
 
-std::string PoleText(const PoleEstimate& p, TimeDomain d) {
-  std::string s = Fmt("%.6g", p.real);
-  if (p.imag != 0) s += (p.imag > 0 ? " + " : " - ") + Fmt("%.6g", std::abs(p.imag)) + "j";
-  if (!std::isnan(p.std_real)) {
-    s += "  (std " + Fmt("%.2g", p.std_real);
-    if (p.imag != 0) s += ", " + Fmt("%.2g", p.std_imag) + "j";
-    s += ")";
+RecordInfo RecordOf(const ingest::Log& l) {
+  RecordInfo r;
+  r.source = l.source;
+  r.format = l.format;
+  r.samples = l.num_samples();
+  r.raw_samples = l.raw_samples;
+  r.sample_time_s = l.sample_time_s;
+  r.worst_sampling_deviation_samples = l.worst_sampling_deviation;
+  r.detrend = l.detrend;
+  r.decimation = l.decimation;
+  r.inputs = {l.input_name};
+  r.outputs = {l.output_name};
+  r.input_offsets = {l.input_offset};
+  r.output_offsets = {l.output_offset};
+  return r;
+}
+
+// The order of the options, or --order auto's choice with its table.
+Candidate IdentifyOrders(const std::vector<ingest::Log>& logs, const IdentifyOptions& options,
+                         const std::vector<ingest::Log>& validation) {
+  if (!options.auto_order) {
+    return IdentifyOrderWithDelay(logs, options, options.order, validation);
   }
-  s += "  f_n " + Fmt("%.4g", p.natural_frequency_hz) + " Hz, zeta " + Fmt("%.3g", p.damping_ratio);
-  (void)d;
-  return s;
+  std::vector<OrderCandidate> table;
+  Candidate c = SelectOrder<Candidate>(
+      options.max_auto_order, !validation.empty(),
+      [&](int n) { return IdentifyOrderWithDelay(logs, options, n, validation); }, &table);
+  c.summary.order_candidates = table;
+  return c;
 }
 
 }  // namespace
-
-void CheckValidationCoverage(const std::vector<Eigen::MatrixXd>& est_u,
-                             const std::vector<Eigen::MatrixXd>& val_u, double ts,
-                             const std::vector<std::string>& input_names, IdentifySummary* sum) {
-  VSDS_CHECK(val_u.size() == sum->validation.size(), "CheckValidationCoverage: record count");
-  for (size_t i = 0; i < val_u.size(); ++i) {
-    ExperimentFit& f = sum->validation[i];
-    f.coverage = CompareExcitation(est_u, val_u[i], ts);
-    f.coverage_checked = true;
-    const std::string w = ExcitationCoverageWarning(f.source, f.coverage, input_names);
-    if (!w.empty()) sum->warnings.push_back(w);
-  }
-}
 
 IdentifyResult Identify(const std::vector<ingest::Log>& logs, const IdentifyOptions& options,
                         const std::vector<ingest::Log>& validation) {
@@ -630,323 +867,30 @@ IdentifyResult Identify(const std::vector<ingest::Log>& logs, const IdentifyOpti
   const double ts = logs.front().sample_time_s;
   CheckSampleTimes(logs, ts);
   CheckSampleTimes(validation, ts);
+  int shortest = logs.front().num_samples();
+  for (const auto& l : logs) shortest = std::min(shortest, l.num_samples());
+  CheckOptionsAgainstData(options, shortest, 1, 1, ts);
   const auto t0 = std::chrono::steady_clock::now();
+  Candidate c;
+  try {
+    c = IdentifyOrders(logs, options, validation);
+  } catch (const ComputationError& e) {
+    throw ComputationError(
+        "identify " + logs.front().source +
+        (logs.size() > 1 ? " (+" + std::to_string(logs.size() - 1) + " logs)" : std::string()) +
+        ": " + OneLine(e.what()));
+  }
   IdentifyResult result;
-  if (!options.auto_order) {
-    Candidate c = IdentifyOrderWithDelay(logs, options, options.order, validation);
-    result.model = std::move(c.model);
-    result.summary = std::move(c.summary);
-  } else {
-    std::vector<OrderCandidate> table;
-    Candidate c = SelectOrder<Candidate>(
-        options.max_auto_order, !validation.empty(),
-        [&](int n) { return IdentifyOrderWithDelay(logs, options, n, validation); }, &table);
-    result.model = std::move(c.model);
-    result.summary = std::move(c.summary);
-    result.summary.order_candidates = table;
-  }
-  result.summary.total_seconds = Seconds(t0);
-  result.model.fit = result.summary.FitJson();
-  result.model.identification = result.summary.DiagnosticsJson();
-  for (const auto& l : logs) {
-    result.model.identification["data"]["estimation"].push_back(
-        {{"source", l.source},
-         {"format", l.format},
-         {"samples", l.num_samples()},
-         {"raw_samples", l.raw_samples},
-         {"sample_time_s", l.sample_time_s},
-         {"worst_sampling_deviation_samples", l.worst_sampling_deviation},
-         {"detrend", ingest::DetrendName(l.detrend)},
-         {"decimation", l.decimation},
-         {"input_offset", l.input_offset},
-         {"output_offset", l.output_offset}});
-  }
-  for (const auto& l : validation) {
-    result.model.identification["data"]["validation"].push_back(
-        {{"source", l.source}, {"samples", l.num_samples()}, {"sample_time_s", l.sample_time_s}});
-  }
-  result.model.identification["options"] = {
-      {"order", options.auto_order ? Json("auto") : Json(options.order)},
-      {"time_domain", TimeDomainName(options.time_domain)},
-      {"fit_d", options.fit_d},
-      {"shooting", ShootingName(options.refinement.shooting)},
-      {"segment_samples", options.refinement.segment_samples},
-      {"refine", options.refine}};
-  if (options.estimate_input_delay) {
-    result.model.identification["options"]["input_delay"] = "auto";
-    result.model.identification["options"]["max_input_delay_s"] = options.max_input_delay_s;
-  } else if (options.input_delay_s != 0.0) {
-    result.model.identification["options"]["input_delay_s"] = options.input_delay_s;
-  }
+  result.model = std::move(c.model);
+  result.summary = std::move(c.summary);
+  result.summary.total_seconds = SecondsSince(t0);
+  result.summary.options = options;
+  for (const auto& l : logs) result.summary.estimation_data.push_back(RecordOf(l));
+  for (const auto& l : validation) result.summary.validation_data.push_back(RecordOf(l));
+  AttachReport(result.summary, &result.model);
   const std::string problem = result.model.Validate();
   if (!problem.empty()) throw ComputationError("identify produced an invalid model: " + problem);
   return result;
-}
-
-// ---- Reports ----
-
-Json IdentifySummary::FitJson() const {
-  Json j = Json::object();
-  if (!run) return j;
-  if (mimo()) return MimoFitJson();
-  j["estimation_percent"] = estimation_percent;
-  if (!validation.empty()) {
-    j["validation_percent"] = validation_percent;
-    Json per = Json::array();
-    for (const auto& v : validation)
-      per.push_back({{"source", v.source}, {"percent", v.fit_percent}});
-    j["validation"] = per;
-  }
-  j["definition"] =
-      "100*(1 - ||y - yhat|| / ||y - mean(y)||), yhat simulated from an initial "
-      "state estimated by least squares on each record";
-  return j;
-}
-
-Json IdentifySummary::DiagnosticsJson() const {
-  Json j = Json::object();
-  if (!run) {
-    j["status"] = "not run";
-    return j;
-  }
-  if (mimo()) return MimoDiagnosticsJson();
-  j["method"] = "PO-MOESP subspace initialization + Ceres output-error refinement";
-  j["parameterization"] =
-      time_domain == TimeDomain::kContinuous
-          ? "Schwarz form, b_k = exp(theta_k) (stable by construction), exact ZOH"
-          : "companion form from reflection coefficients tanh(theta_k) (stable by construction)";
-  j["subspace"] = {{"block_rows", subspace_block_rows},
-                   {"decimation", subspace_decimation},
-                   {"estimation_percent", subspace_estimation_percent},
-                   {"singular_values", VectorToJson(subspace_singular_values)},
-                   {"stabilized", initial_model_stabilized}};
-  const RefineResult& r = refinement;
-  j["refinement"] = {{"shooting", r.used_multiple_shooting ? "multiple + single polish" : "single"},
-                     {"segments", r.segments},
-                     {"multiple_shooting_iterations", r.multiple_shooting_iterations},
-                     {"single_shooting_iterations", r.single_shooting_iterations},
-                     {"initial_cost", r.initial_cost},
-                     {"final_cost", r.final_cost},
-                     {"converged", r.converged},
-                     {"termination", r.termination},
-                     {"covariance", r.covariance_message}};
-  j["poles"] = PolesToJson(poles);
-  if (input_delay_estimated || input_delay_s != 0.0) {
-    Json d = {{"seconds", input_delay_s},
-              {"samples", input_delay_samples + input_delay_fraction},
-              {"estimated", input_delay_estimated}};
-    if (std::isfinite(input_delay_std_s)) d["std_s"] = input_delay_std_s;
-    if (!delay_candidates.empty()) {
-      Json t = Json::array();
-      for (const auto& c : delay_candidates) {
-        Json cj = {{"delay_samples", c.delay_samples},
-                   {"subspace_percent",
-                    std::isfinite(c.subspace_percent) ? Json(c.subspace_percent) : Json(nullptr)},
-                   {"refined", c.refined},
-                   {"selected", c.selected}};
-        if (c.refined) {
-          cj["fraction"] = c.fraction;
-          cj["final_cost"] = c.final_cost;
-        }
-        t.push_back(cj);
-      }
-      d["search"] = {{"method",
-                      "whole samples ranked by subspace fit, fraction refined as a bounded "
-                      "Ceres parameter (exact delayed ZOH, jet derivatives)"},
-                     {"candidates", t}};
-    }
-    j["input_delay"] = d;
-  }
-  if (std::isfinite(dc_gain)) j["dc_gain"] = dc_gain;
-  if (std::isfinite(dc_gain_std)) j["dc_gain_std"] = dc_gain_std;
-  auto fits_json = [&](const std::vector<ExperimentFit>& fs) {
-    Json a = Json::array();
-    for (const auto& f : fs) {
-      Json fj = {{"source", f.source},
-                 {"samples", f.samples},
-                 {"fit_percent", f.fit_percent},
-                 {"residual_whiteness", CorrelationTestToJson(f.whiteness)},
-                 {"input_residual_correlation", CorrelationTestToJson(f.cross_correlation)}};
-      AddCoverageJson(f, &fj);
-      a.push_back(fj);
-    }
-    return a;
-  };
-  j["estimation"] = fits_json(estimation);
-  j["validation"] = fits_json(validation);
-  Json fr = Json::array();
-  for (const auto& p : frequency.points) {
-    fr.push_back({p.frequency_hz, p.empirical_magnitude, p.empirical_phase_deg, p.coherence,
-                  p.model_magnitude, p.model_phase_deg});
-  }
-  j["frequency_response"] = {
-      {"columns",
-       {"frequency_hz", "empirical_magnitude", "empirical_phase_deg", "coherence",
-        "model_magnitude", "model_phase_deg"}},
-      {"method", "Welch H1, Hann window, 50 % overlap"},
-      {"segment_samples", frequency.segment_samples},
-      {"segments", frequency.segments},
-      {"excited_band_hz", {frequency.excited_low_hz, frequency.excited_high_hz}},
-      {"median_relative_error", std::isfinite(frequency.median_relative_error)
-                                    ? Json(frequency.median_relative_error)
-                                    : Json(nullptr)},
-      {"points", fr}};
-  if (!order_candidates.empty()) j["order_selection"] = OrderSelectionToJson(order_candidates);
-  j["warnings"] = warnings;
-  j["seconds"] = {{"subspace", subspace_seconds},
-                  {"refinement", refinement_seconds},
-                  {"refinement_multiple_shooting", refinement.multiple_shooting_seconds},
-                  {"refinement_single_shooting", refinement.single_shooting_seconds},
-                  {"refinement_covariance", refinement.covariance_seconds},
-                  {"validation", validation_seconds},
-                  {"total", total_seconds}};
-  return j;
-}
-
-std::string IdentifySummary::BriefReport() const {
-  if (!run) return "Identification: not run\n";
-  if (mimo()) return MimoBriefReport();
-  std::ostringstream os;
-  os << "vsds identify: order " << order << ", " << TimeDomainName(time_domain) << ", Ts "
-     << Fmt("%.6g", sample_time_s) << " s, " << estimation_samples << " samples in "
-     << estimation.size() << " log" << (estimation.size() == 1 ? "" : "s") << "\n";
-  os << "  fit (simulation, initial state estimated): estimation "
-     << Fmt("%.2f", estimation_percent) << " %";
-  for (const auto& v : validation)
-    os << ", validation " << Fmt("%.2f", v.fit_percent) << " % (" << v.source << ")";
-  os << "\n";
-  os << "  subspace PO-MOESP (s = " << subspace_block_rows << ", decimation " << subspace_decimation
-     << "): " << Fmt("%.2f", subspace_estimation_percent) << " %\n";
-  if (starts.size() > 1) {
-    os << "  start: " << winning_start << " (best of " << starts.size()
-       << " by estimation cost after a short refinement; --verbose lists them)\n";
-  }
-  os << "  refinement: "
-     << (refinement.used_multiple_shooting
-             ? "multiple shooting (" + std::to_string(refinement.segments) + " segments, " +
-                   std::to_string(refinement.multiple_shooting_iterations) + " it.) + single polish"
-             : std::string("single shooting"))
-     << ", " << refinement.single_shooting_iterations << " it., cost "
-     << Fmt("%.4g", refinement.initial_cost) << " -> " << Fmt("%.4g", refinement.final_cost) << ", "
-     << refinement.termination << "\n";
-  os << "  poles" << (time_domain == TimeDomain::kContinuous ? " [rad/s]" : " [z]") << ":\n";
-  for (const auto& p : poles) os << "    " << PoleText(p, time_domain) << "\n";
-  if (input_delay_estimated || input_delay_s != 0.0) {
-    os << "  input delay: " << Fmt("%.6g", 1e3 * input_delay_s) << " ms ("
-       << Fmt("%.4f", input_delay_samples + input_delay_fraction) << " samples";
-    if (input_delay_estimated) {
-      os << ", estimated";
-      if (std::isfinite(input_delay_std_s))
-        os << ", std " << Fmt("%.2g", 1e3 * input_delay_std_s) << " ms";
-      int refined = 0;
-      for (const auto& c : delay_candidates) refined += c.refined ? 1 : 0;
-      os << "; " << delay_candidates.size() << " whole-sample candidates ranked, " << refined
-         << " refined";
-    } else {
-      os << ", fixed";
-    }
-    os << ")\n";
-  }
-  os << "  DC gain: " << Fmt("%.6g", dc_gain);
-  if (std::isfinite(dc_gain_std)) os << " (std " << Fmt("%.2g", dc_gain_std) << ")";
-  os << "\n";
-  if (!estimation.empty()) {
-    const auto& e = estimation.front();
-    os << "  residual tests (99 %): whiteness " << (e.whiteness.pass ? "pass" : "FAIL") << " ("
-       << e.whiteness.lags_outside << "/" << e.whiteness.lags_tested << " lags outside), "
-       << "input-residual " << (e.cross_correlation.pass ? "pass" : "FAIL") << " ("
-       << e.cross_correlation.lags_outside << "/" << e.cross_correlation.lags_tested << ")\n";
-  }
-  if (!order_candidates.empty()) {
-    os << "  order selection (" << (validation.empty() ? "AIC" : "validation fit") << "):\n";
-    os << "    order  estimation %  validation %         AIC\n";
-    for (const auto& c : order_candidates) {
-      os << "    " << Fmt("%5.0f", c.order) << "  " << Fmt("%12.2f", c.estimation_percent) << "  "
-         << Fmt("%12.2f", c.validation_percent) << "  " << Fmt("%10.1f", c.aic)
-         << (c.selected ? "  <- selected" : "") << "\n";
-    }
-  }
-  for (const auto& w : warnings) os << "  WARNING: " << w << "\n";
-  os << "  time: " << Fmt("%.3f", total_seconds) << " s (subspace " << Fmt("%.3f", subspace_seconds)
-     << ", refinement " << Fmt("%.3f", refinement_seconds) << ", validation "
-     << Fmt("%.3f", validation_seconds) << ")\n";
-  return os.str();
-}
-
-std::string IdentifySummary::FullReport() const {
-  if (!run) return "Identification: not run\n";
-  std::ostringstream os;
-  os << BriefReport() << "\n";
-  if (!starts.empty()) {
-    os << "Initialization starts (short refinement of " << (starts.size() > 1 ? "each" : "one")
-       << ", the lowest estimation cost is refined fully):\n";
-    os << "  start                                   cost at start   after short refinement\n";
-    for (const auto& st : starts) {
-      char line[256];
-      std::snprintf(line, sizeof line, "  %-38s %14.6g %22.6g%s", st.label.c_str(), st.start_cost,
-                    st.refined_cost, st.selected ? "  <- refined fully" : "");
-      os << line << (st.failure.empty() ? "" : "  (failed: " + st.failure + ")") << "\n";
-    }
-  }
-  os << "Experiments:\n";
-  // Validation records: the share of the input's power where the estimation inputs are > 20 dB
-  // below their peak.
-  auto coverage = [](const ExperimentFit& f) {
-    return f.coverage_checked ? "; input power where the estimation input is poor: " +
-                                    Fmt("%.3g", 100 * f.coverage.uncovered_fraction) + " %"
-                              : std::string();
-  };
-  auto row = [&](const char* kind, const ExperimentFit& f) {
-    if (!f.output_fit_percent.empty()) {
-      os << "  " << kind << " " << f.source << ": " << f.samples << " samples";
-      for (size_t o = 0; o < f.output_fit_percent.size(); ++o) {
-        os << "; y" << o + 1 << " fit " << Fmt("%.3f", f.output_fit_percent[o])
-           << " %, whiteness worst |r| " << Fmt("%.3g", f.output_whiteness[o].worst) << " (band "
-           << Fmt("%.3g", f.output_whiteness[o].band) << ")";
-      }
-      os << coverage(f) << "\n";
-      return;
-    }
-    os << "  " << kind << " " << f.source << ": " << f.samples << " samples, fit "
-       << Fmt("%.3f", f.fit_percent) << " %, whiteness worst |r| " << Fmt("%.3g", f.whiteness.worst)
-       << " (band " << Fmt("%.3g", f.whiteness.band) << "), input-residual worst |r| "
-       << Fmt("%.3g", f.cross_correlation.worst) << " at lag " << f.cross_correlation.worst_lag
-       << " (band " << Fmt("%.3g", f.cross_correlation.band) << ")" << coverage(f) << "\n";
-  };
-  for (const auto& f : estimation) row("estimation", f);
-  for (const auto& f : validation) row("validation", f);
-  os << "Subspace singular values:";
-  for (Eigen::Index i = 0; i < subspace_singular_values.size(); ++i)
-    os << " " << Fmt("%.4g", subspace_singular_values[i]);
-  os << "\nCovariance: " << refinement.covariance_message << "\n";
-  if (mimo()) {
-    os << "Frequency response: not computed for MIMO models (SISO only)\n";
-    os << "\nCeres:\n" << refinement.ceres_full_report;
-    return os.str();
-  }
-  if (!delay_candidates.empty()) {
-    os << "Input delay search (whole samples ranked by subspace fit; fraction refined):\n";
-    os << "    samples  subspace %   refined fraction     final cost\n";
-    for (const auto& c : delay_candidates) {
-      os << "    " << Fmt("%7.0f", c.delay_samples) << "  " << Fmt("%10.3f", c.subspace_percent);
-      if (c.refined) {
-        os << "  " << Fmt("%16.6f", c.fraction) << "  " << Fmt("%13.6g", c.final_cost);
-      }
-      os << (c.selected ? "  <- selected" : "") << "\n";
-    }
-  }
-  os << "Frequency response (Welch, " << frequency.segments << " segments of "
-     << frequency.segment_samples << "; excited band " << Fmt("%.3g", frequency.excited_low_hz)
-     << "-" << Fmt("%.3g", frequency.excited_high_hz) << " Hz; median relative error "
-     << Fmt("%.3g", frequency.median_relative_error) << "):\n";
-  os << "     f [Hz]   |G| data  phase data  coherence  |G| model  phase model\n";
-  for (const auto& p : frequency.points) {
-    os << "  " << Fmt("%9.4g", p.frequency_hz) << "  " << Fmt("%9.4g", p.empirical_magnitude)
-       << "  " << Fmt("%10.1f", p.empirical_phase_deg) << "  " << Fmt("%9.3f", p.coherence) << "  "
-       << Fmt("%9.4g", p.model_magnitude) << "  " << Fmt("%11.1f", p.model_phase_deg) << "\n";
-  }
-  os << "\nCeres:\n" << refinement.ceres_full_report;
-  return os.str();
 }
 
 }  // namespace vsds::identify

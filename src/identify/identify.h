@@ -18,17 +18,21 @@
 //   identify::IdentifyOptions options;           // order 2, continuous
 //   identify::IdentifyResult r = identify::Identify(logs, options);
 //   SaveModel("plunge.json", r.model);  std::cout << r.summary.BriefReport();
+//
+// This header, identify/types.h, identify/refine_types.h, identify/subspace.h and
+// identify/validation.h are the stage's public API (no Ceres, no JSON of their own); the
+// parameterization, the Ceres refinement and the report's JSON writer are internal
+// (identify/internal/).
 #include <Eigen/Dense>
 #include <algorithm>
 #include <limits>
 #include <string>
 #include <vector>
 
-#include "common/json_io.h"
 #include "common/state_space.h"
-#include "identify/mimo_refine.h"
-#include "identify/refine.h"
+#include "identify/refine_types.h"
 #include "identify/subspace.h"
+#include "identify/types.h"
 #include "identify/validation.h"
 #include "ingest/log.h"
 
@@ -76,7 +80,17 @@ struct IdentifyOptions {
   int subspace_decimation = 0;
   // Output-error refinement (skipping it leaves the subspace model, for comparison).
   bool refine = true;
+  // refinement.robust_loss: a robust loss (SISO), whose scale (refinement.robust_scale = 0:
+  // automatic) is robust_scale_mads times the MAD-based noise estimate 1.4826·MAD of the start
+  // model's residuals, re-estimated from the refined model's residuals until it settles.
   RefineOptions refinement;
+  // 0: the tuning constant of the loss for 95 % efficiency at Gaussian noise (Huber 1.345,
+  // Cauchy 2.385, in units of the robust noise σ); > 0: this many σ instead.
+  double robust_scale_sigmas = 0.0;
+  // Outliers reported: residuals of the identified model more than this many robust σ
+  // (1.4826·MAD) from their median. 6: a Gaussian residual exceeds it with probability 2e-9, i.e.
+  // once in 10^3 records of 2·10^5 samples, so a reported sample is a glitch, not noise.
+  double outlier_threshold_sigmas = 6.0;
   // Lags of the residual tests.
   int correlation_lags = 25;
   // Frequency points of the empirical-vs-model comparison.
@@ -159,8 +173,54 @@ struct DelayCandidate {
   bool selected = false;
 };
 
+// One record as identification used it (the model file's "data" block).
+struct RecordInfo {
+  std::string source, format;
+  int samples = 0, raw_samples = 0;
+  double sample_time_s = 0;
+  double worst_sampling_deviation_samples = 0;  // SISO logs (time column) only
+  ingest::Detrend detrend = ingest::Detrend::kNone;
+  int decimation = 1;
+  std::vector<std::string> inputs, outputs;
+  std::vector<double> input_offsets, output_offsets;  // what detrending removed, per channel
+};
+
+// A sample whose residual lies far outside the residuals' robust spread (a sensor glitch, a
+// dropped or corrupted sample).
+struct Outlier {
+  std::string source;
+  int index = 0;        // 0-based sample of the record
+  double time_s = 0;    // in the log's time
+  double residual = 0;  // y − ŷ, output units (MIMO: the output with the largest excursion)
+  double robust_sigmas = 0;
+};
+struct OutlierReport {
+  bool checked = false;
+  double threshold_sigmas = 0, noise_sigma = 0;  // noise σ = 1.4826·MAD of the residuals
+  int count = 0;                                 // over all records
+  // The first kMaxListedOutliers. Empty when count exceeds kMaxGlitchFraction of the samples:
+  // the residuals are then heavy-tailed (model error, non-Gaussian noise) rather than a few
+  // glitches, and no sample is singled out (the count stays, no warning is given).
+  std::vector<Outlier> samples;
+};
+constexpr int kMaxListedOutliers = 20;
+
+// The robust loss as it was applied (loss kNone: least squares).
+struct RobustFitReport {
+  RobustLoss loss = RobustLoss::kNone;
+  double scale = 0;        // the loss's scale a, output units
+  double noise_sigma = 0;  // 1.4826·MAD of the residuals it was derived from
+  std::string scale_source = "not run";
+  int rounds = 0;  // refinements until the scale settled
+};
+
 struct IdentifySummary {
   bool run = false;  // false: nothing below is meaningful ("not run")
+  // The options identification ran with (the report's "options" block) and the records it used.
+  IdentifyOptions options;
+  std::vector<RecordInfo> estimation_data, validation_data;
+  RobustFitReport robust;
+  OutlierReport outliers;
   int order = 0;
   TimeDomain time_domain = TimeDomain::kContinuous;
   double sample_time_s = 0;
@@ -202,49 +262,16 @@ struct IdentifySummary {
   MimoRefineResult mimo_refinement;
   bool mimo() const { return num_inputs > 1 || num_outputs > 1; }
 
+  // Text reports (report.cc); the model file's JSON blocks come from the one writer of
+  // identify/internal/report_json.h.
   std::string BriefReport() const;
   std::string FullReport() const;
-  // The "identification" block of the model file (diagnostics), and "fit".
-  Json DiagnosticsJson() const;
-  Json FitJson() const;
-  // The MIMO forms of the above (identify_mimo.cc); the public ones dispatch to them.
-  std::string MimoBriefReport() const;
-  Json MimoDiagnosticsJson() const;
-  Json MimoFitJson() const;
 };
 
 struct IdentifyResult {
   StateSpaceModel model;
   IdentifySummary summary;
 };
-
-// Fills each validation record's coverage (CompareExcitation against all estimation inputs) and
-// adds the report's warning where too much of its input power is uncovered; the SISO and MIMO
-// paths share it. est_u / val_u: the records' input matrices (N×m), in the order of
-// sum->validation.
-void CheckValidationCoverage(const std::vector<Eigen::MatrixXd>& est_u,
-                             const std::vector<Eigen::MatrixXd>& val_u, double sample_time_s,
-                             const std::vector<std::string>& input_names, IdentifySummary* sum);
-
-// The data checks the SISO (ingest::Log) and MIMO (MimoLog) paths share: each validation record's
-// coverage (CheckValidationCoverage) and the slow-pole / unstable-model warning of `model`
-// against the longest estimation record (validation.h SlowPoleWarning).
-template <typename LogT>
-void CheckDataAgainstModel(const std::vector<LogT>& logs, const std::vector<LogT>& validation,
-                           double sample_time_s, const std::vector<std::string>& input_names,
-                           const StateSpaceModel& model, bool stable_structure,
-                           IdentifySummary* sum) {
-  std::vector<Eigen::MatrixXd> est_u, val_u;
-  double longest_s = 0;
-  for (const auto& l : logs) {
-    est_u.emplace_back(l.u);
-    longest_s = std::max(longest_s, l.num_samples() * sample_time_s);
-  }
-  for (const auto& v : validation) val_u.emplace_back(v.u);
-  CheckValidationCoverage(est_u, val_u, sample_time_s, input_names, sum);
-  const std::string w = SlowPoleWarning(model, longest_s, stable_structure);
-  if (!w.empty()) sum->warnings.push_back(w);
-}
 
 // Identifies one model from the estimation logs (several experiments of one plant, same sample
 // time) and validates it on `validation` (may be empty). Throws InputError for inconsistent data

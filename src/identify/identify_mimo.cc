@@ -11,29 +11,15 @@
 #include "common/error.h"
 #include "common/linear_systems.h"
 #include "identify/identify.h"
-#include "identify/model_structure.h"
-#include "identify/order_selection.h"
-#include "identify/report_json.h"
+#include "identify/internal/mimo_refine.h"
+#include "identify/internal/model_structure.h"
+#include "identify/internal/order_selection.h"
+#include "identify/internal/pipeline.h"
+#include "identify/internal/report_json.h"
 
 namespace vsds::identify {
 
 namespace {
-
-double Seconds(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-std::string Fmt(const char* f, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, f, v);
-  return buf;
-}
-
-std::string JoinPercent(const std::vector<double>& v) {
-  std::string s = "[";
-  for (size_t i = 0; i < v.size(); ++i) s += (i ? " " : "") + Fmt("%.2f", v[i]);
-  return s + "]";
-}
 
 std::vector<MimoExperiment> Experiments(const std::vector<MimoLog>& logs) {
   std::vector<MimoExperiment> r;
@@ -301,7 +287,7 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
     }
     sum.subspace_estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
   }
-  sum.subspace_seconds = Seconds(t_sub);
+  sum.subspace_seconds = SecondsSince(t_sub);
 
   // ---- Refinement: short refinement of every start, the best by estimation cost in full ----
   const auto t_ref = std::chrono::steady_clock::now();
@@ -383,7 +369,7 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
     sum.mimo_refinement.C = C;
     sum.mimo_refinement.D = D;
   }
-  sum.refinement_seconds = Seconds(t_ref);
+  sum.refinement_seconds = SecondsSince(t_ref);
 
   // ---- Validation ----
   const auto t_val = std::chrono::steady_clock::now();
@@ -402,9 +388,11 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
   c.model.outputs = o.outputs;
   double num_total = 0;
   std::vector<double> num(p, 0.0), den(p, 0.0);
+  std::vector<ResidualRecord> records;
   for (size_t e = 0; e < logs.size(); ++e) {
     const Eigen::MatrixXd yhat = SimulateMimo(A, B, C, D, x0.col(e), logs[e].u);
     sum.estimation.push_back(EvaluateRecord(logs[e], yhat, o.correlation_lags));
+    records.push_back({logs[e].source, 0.0, ts, logs[e].y - yhat});
     for (int j = 0; j < p; ++j) {
       num[j] += (logs[e].y.col(j) - yhat.col(j)).squaredNorm();
       den[j] += (logs[e].y.col(j).array() - logs[e].y.col(j).mean()).square().sum();
@@ -424,6 +412,7 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
     const Eigen::VectorXd xv = EstimateInitialStateMimo(A, B, C, D, ve);
     const Eigen::MatrixXd yhat = SimulateMimo(A, B, C, D, xv, v.u);
     sum.validation.push_back(EvaluateRecord(v, yhat, o.correlation_lags));
+    records.push_back({v.source, 0.0, ts, v.y - yhat});
     const ExperimentFit& f = sum.validation.back();
     if (sum.validation_output_percent.empty()) {
       sum.validation_output_percent = f.output_fit_percent;
@@ -443,19 +432,8 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
   stats.C = C;
   stats.D = D;
   MimoPoleStatistics(s, stats, o.time_domain, ts, &sum);
-  bool poorly = false;
-  for (const auto& pe : sum.poles) {
-    if (!(pe.relative_std <= o.poorly_determined_relative_std)) poorly = true;
-  }
-  if (poorly && o.refine) {
-    sum.warnings.push_back(
-        std::string("poles poorly determined: ") +
-        (sum.refinement.covariance_ok
-             ? "relative standard deviation above " +
-                   Fmt("%.0f", 100 * o.poorly_determined_relative_std) + " %"
-             : "parameter covariance unavailable (" + sum.refinement.covariance_message + ")") +
-        "; do not design a controller on these pole locations without better excitation");
-  }
+  const std::string poorly = PoorlyDeterminedWarning(sum, o);
+  if (!poorly.empty()) sum.warnings.push_back(poorly);
   for (const auto* set : {&logs, &validation}) {
     for (const auto& l : *set) {
       for (int j = 0; j < p; ++j) {
@@ -467,13 +445,32 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
       }
     }
   }
+  sum.outliers = FindOutliers(records, o.outlier_threshold_sigmas);
+  const std::string outliers = OutlierWarning(sum.outliers, RobustLoss::kNone);
+  if (!outliers.empty()) sum.warnings.push_back(outliers);
   if (o.refine && !sum.refinement.converged) {
     sum.warnings.push_back("refinement stopped before convergence: " + sum.refinement.termination);
   }
-  sum.validation_seconds = Seconds(t_val);
-  sum.total_seconds = Seconds(t_start);
+  sum.validation_seconds = SecondsSince(t_val);
+  sum.total_seconds = SecondsSince(t_start);
   sum.run = true;
   return c;
+}
+
+RecordInfo RecordOf(const MimoLog& l) {
+  RecordInfo r;
+  r.source = l.source;
+  r.format = l.format;
+  r.samples = l.num_samples();
+  r.raw_samples = l.raw_samples;
+  r.sample_time_s = l.sample_time_s;
+  r.detrend = l.detrend;
+  r.decimation = l.decimation;
+  r.inputs = l.input_names;
+  r.outputs = l.output_names;
+  r.input_offsets = l.input_offsets;
+  r.output_offsets = l.output_offsets;
+  return r;
 }
 
 }  // namespace
@@ -559,8 +556,16 @@ IdentifyResult IdentifyMimo(const std::vector<MimoLog>& logs, const IdentifyOpti
         "identify: an input delay is supported for SISO models only (one --input, "
         "one --output)");
   }
+  if (options_in.refinement.robust_loss != RobustLoss::kNone) {
+    throw InputError(
+        "identify: --robust-loss is supported for SISO models only (one --input, "
+        "one --output); MIMO fits report outliers but use least squares");
+  }
   const double ts = logs.front().sample_time_s;
   const Eigen::Index m = logs.front().u.cols(), p = logs.front().y.cols();
+  int shortest = logs.front().num_samples();
+  for (const auto& l : logs) shortest = std::min(shortest, l.num_samples());
+  CheckOptionsAgainstData(options_in, shortest, static_cast<int>(m), static_cast<int>(p), ts);
   // Relative 1e-6, as CheckSampleTimes of the SISO path.
   constexpr double kSampleTimeRelTol = 1e-6;
   for (const auto* set : {&logs, &validation}) {
@@ -606,203 +611,14 @@ IdentifyResult IdentifyMimo(const std::vector<MimoLog>& logs, const IdentifyOpti
     result.summary = std::move(c.summary);
     result.summary.order_candidates = table;
   }
-  result.summary.total_seconds = Seconds(t0);
-  result.model.fit = result.summary.FitJson();
-  result.model.identification = result.summary.DiagnosticsJson();
-  for (const auto& l : logs) {
-    result.model.identification["data"]["estimation"].push_back(
-        {{"source", l.source},
-         {"format", l.format},
-         {"samples", l.num_samples()},
-         {"raw_samples", l.raw_samples},
-         {"sample_time_s", l.sample_time_s},
-         {"detrend", ingest::DetrendName(l.detrend)},
-         {"decimation", l.decimation},
-         {"inputs", l.input_names},
-         {"outputs", l.output_names},
-         {"input_offsets", l.input_offsets},
-         {"output_offsets", l.output_offsets}});
-  }
-  for (const auto& l : validation) {
-    result.model.identification["data"]["validation"].push_back(
-        {{"source", l.source}, {"samples", l.num_samples()}, {"sample_time_s", l.sample_time_s}});
-  }
-  result.model.identification["options"] = {
-      {"order", options.auto_order ? Json("auto") : Json(options.order)},
-      {"time_domain", TimeDomainName(options.time_domain)},
-      {"fit_d", options.fit_d},
-      {"shooting", "single"},
-      {"multi_start", options.multi_start},
-      {"refine", options.refine}};
+  result.summary.total_seconds = SecondsSince(t0);
+  result.summary.options = options;
+  for (const auto& l : logs) result.summary.estimation_data.push_back(RecordOf(l));
+  for (const auto& l : validation) result.summary.validation_data.push_back(RecordOf(l));
+  AttachReport(result.summary, &result.model);
   const std::string problem = result.model.Validate();
   if (!problem.empty()) throw ComputationError("identify produced an invalid model: " + problem);
   return result;
-}
-
-// ---- MIMO reports (IdentifySummary dispatches here when mimo()) ----
-
-Json IdentifySummary::MimoFitJson() const {
-  Json j = Json::object();
-  if (!run) return j;
-  j["estimation_percent"] = estimation_output_percent;
-  if (!validation.empty()) {
-    j["validation_percent"] = validation_output_percent;
-    Json per = Json::array();
-    for (const auto& v : validation)
-      per.push_back({{"source", v.source}, {"percent", v.output_fit_percent}});
-    j["validation"] = per;
-  }
-  j["definition"] =
-      "per output channel: 100*(1 - ||y_i - yhat_i|| / ||y_i - mean(y_i)||), yhat "
-      "simulated from an initial state estimated by least squares on each record";
-  return j;
-}
-
-Json IdentifySummary::MimoDiagnosticsJson() const {
-  Json j = Json::object();
-  if (!run) {
-    j["status"] = "not run";
-    return j;
-  }
-  j["method"] =
-      "multi-start PO-MOESP subspace initialization + Ceres output-error refinement (MIMO)";
-  j["parameterization"] =
-      "full discrete (A, B, C, D) with data-driven local coordinates "
-      "(updates orthogonal to the similarity orbit); stability by step rejection";
-  if (time_domain == TimeDomain::kContinuous) {
-    j["parameterization"] = j["parameterization"].get<std::string>() +
-                            "; continuous model by the inverse ZOH of the discrete fit";
-  }
-  j["channels"] = {{"inputs", num_inputs}, {"outputs", num_outputs}};
-  j["subspace"] = {{"block_rows", subspace_block_rows},
-                   {"decimation", subspace_decimation},
-                   {"estimation_percent", subspace_estimation_percent},
-                   {"singular_values", VectorToJson(subspace_singular_values)}};
-  Json st = Json::array();
-  for (const auto& s : starts) {
-    Json e = {{"label", s.label}, {"selected", s.selected}};
-    e["start_cost"] = std::isfinite(s.start_cost) ? Json(s.start_cost) : Json(nullptr);
-    e["refined_cost"] = std::isfinite(s.refined_cost) ? Json(s.refined_cost) : Json(nullptr);
-    if (!s.failure.empty()) e["failure"] = s.failure;
-    st.push_back(e);
-  }
-  j["starts"] = st;
-  j["winning_start"] = winning_start;
-  j["refinement"] = {{"shooting", "single"},
-                     {"iterations", refinement.single_shooting_iterations},
-                     {"initial_cost", refinement.initial_cost},
-                     {"final_cost", refinement.final_cost},
-                     {"converged", refinement.converged},
-                     {"termination", refinement.termination},
-                     {"covariance", refinement.covariance_message}};
-  j["poles"] = PolesToJson(poles);
-  if (dc_gain_matrix.size() > 0) j["dc_gain"] = MatrixToJson(dc_gain_matrix);
-  if (dc_gain_matrix_std.size() > 0) j["dc_gain_std"] = MatrixToJson(dc_gain_matrix_std);
-  auto fits_json = [&](const std::vector<ExperimentFit>& fs) {
-    Json a = Json::array();
-    for (const auto& f : fs) {
-      Json w = Json::array(), x = Json::array();
-      for (const auto& t : f.output_whiteness) w.push_back(CorrelationTestToJson(t));
-      for (const auto& t : f.output_cross_correlation) x.push_back(CorrelationTestToJson(t));
-      Json fj = {{"source", f.source},
-                 {"samples", f.samples},
-                 {"fit_percent", f.output_fit_percent},
-                 {"residual_whiteness", w},
-                 {"input_residual_correlation", x},
-                 {"input_residual_correlation_index", "output o, input k at o*inputs + k"}};
-      AddCoverageJson(f, &fj);
-      a.push_back(fj);
-    }
-    return a;
-  };
-  j["estimation"] = fits_json(estimation);
-  j["validation"] = fits_json(validation);
-  if (!order_candidates.empty()) j["order_selection"] = OrderSelectionToJson(order_candidates);
-  j["warnings"] = warnings;
-  j["seconds"] = {{"subspace", subspace_seconds},
-                  {"refinement", refinement_seconds},
-                  {"validation", validation_seconds},
-                  {"total", total_seconds}};
-  return j;
-}
-
-std::string IdentifySummary::MimoBriefReport() const {
-  std::ostringstream os;
-  os << "vsds identify: order " << order << ", " << TimeDomainName(time_domain) << ", "
-     << num_inputs << " inputs x " << num_outputs << " outputs, Ts " << Fmt("%.6g", sample_time_s)
-     << " s, " << estimation_samples << " samples in " << estimation.size() << " log"
-     << (estimation.size() == 1 ? "" : "s") << "\n";
-  os << "  fit per output (simulation, initial state estimated): estimation "
-     << JoinPercent(estimation_output_percent) << " %";
-  for (const auto& v : validation)
-    os << ", validation " << JoinPercent(v.output_fit_percent) << " % (" << v.source << ")";
-  os << "\n";
-  os << "  subspace PO-MOESP (s = " << subspace_block_rows << ", decimation " << subspace_decimation
-     << "): " << Fmt("%.2f", subspace_estimation_percent) << " % (all outputs together)\n";
-  if (starts.size() > 1) {
-    os << "  start: " << winning_start << " (best of " << starts.size()
-       << " by estimation cost after a short refinement; --verbose lists them)\n";
-  }
-  os << "  refinement: single shooting, DDLC, " << refinement.single_shooting_iterations
-     << " it., cost " << Fmt("%.4g", refinement.initial_cost) << " -> "
-     << Fmt("%.4g", refinement.final_cost) << ", " << refinement.termination << "\n";
-  os << "  poles" << (time_domain == TimeDomain::kContinuous ? " [rad/s]" : " [z]") << ":\n";
-  for (const auto& pl : poles) {
-    std::string t = Fmt("%.6g", pl.real);
-    if (pl.imag != 0) t += (pl.imag > 0 ? " + " : " - ") + Fmt("%.6g", std::abs(pl.imag)) + "j";
-    if (!std::isnan(pl.std_real)) {
-      t += "  (std " + Fmt("%.2g", pl.std_real);
-      if (pl.imag != 0) t += ", " + Fmt("%.2g", pl.std_imag) + "j";
-      t += ")";
-    }
-    t += "  f_n " + Fmt("%.4g", pl.natural_frequency_hz) + " Hz, zeta " +
-         Fmt("%.3g", pl.damping_ratio);
-    os << "    " << t << "\n";
-  }
-  if (dc_gain_matrix.size() > 0) {
-    os << "  DC gain (outputs x inputs):";
-    for (Eigen::Index i = 0; i < dc_gain_matrix.rows(); ++i) {
-      os << (i ? "; " : " ");
-      for (Eigen::Index k = 0; k < dc_gain_matrix.cols(); ++k) {
-        os << (k ? " " : "") << Fmt("%.6g", dc_gain_matrix(i, k));
-        if (dc_gain_matrix_std.size() > 0)
-          os << " (std " << Fmt("%.2g", dc_gain_matrix_std(i, k)) << ")";
-      }
-    }
-    os << "\n";
-  }
-  if (!estimation.empty()) {
-    const auto& e = estimation.front();
-    os << "  residual tests (99 %) per output:";
-    const int m = num_inputs;
-    for (size_t o = 0; o < e.output_whiteness.size(); ++o) {
-      int xo = 0, xt = 0;
-      for (int k = 0; k < m; ++k) {
-        xo += e.output_cross_correlation[o * m + k].lags_outside;
-        xt += e.output_cross_correlation[o * m + k].lags_tested;
-      }
-      os << (o ? ";" : "") << " y" << o + 1 << " whiteness "
-         << (e.output_whiteness[o].pass ? "pass" : "FAIL") << " ("
-         << e.output_whiteness[o].lags_outside << "/" << e.output_whiteness[o].lags_tested
-         << "), input-residual " << (xo == 0 ? "pass" : "FAIL") << " (" << xo << "/" << xt << ")";
-    }
-    os << "\n";
-  }
-  if (!order_candidates.empty()) {
-    os << "  order selection (" << (validation.empty() ? "AIC" : "validation fit, worst output")
-       << "):\n";
-    os << "    order  estimation %  validation %         AIC\n";
-    for (const auto& c : order_candidates) {
-      os << "    " << Fmt("%5.0f", c.order) << "  " << Fmt("%12.2f", c.estimation_percent) << "  "
-         << Fmt("%12.2f", c.validation_percent) << "  " << Fmt("%10.1f", c.aic)
-         << (c.selected ? "  <- selected" : "") << "\n";
-    }
-  }
-  for (const auto& w : warnings) os << "  WARNING: " << w << "\n";
-  os << "  time: " << Fmt("%.3f", total_seconds) << " s (subspace " << Fmt("%.3f", subspace_seconds)
-     << ", refinement " << Fmt("%.3f", refinement_seconds) << ", validation "
-     << Fmt("%.3f", validation_seconds) << ")\n";
-  return os.str();
 }
 
 }  // namespace vsds::identify

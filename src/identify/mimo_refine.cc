@@ -1,4 +1,4 @@
-#include "identify/mimo_refine.h"
+#include "identify/internal/mimo_refine.h"
 
 #include <ceres/ceres.h>
 #include <glog/logging.h>
@@ -9,6 +9,7 @@
 #include <mutex>
 
 #include "common/error.h"
+#include "identify/internal/pipeline.h"
 
 namespace vsds::identify {
 
@@ -77,10 +78,6 @@ Eigen::MatrixXd SimilarityComplementBasis(const MimoStructure& s, const double* 
 }
 
 namespace {
-
-double Seconds(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 // DDLC: Plus(z, δ) = z + Q⊥(z) δ, re-centred at every point Ceres asks about. The basis of the
 // most recent point is cached (Ceres asks for PlusJacobian and Plus at the same iterate).
@@ -282,7 +279,7 @@ MimoRefineResult RefineMimo(const MimoStructure& s, const Eigen::MatrixXd& A0,
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
   if (!summary.IsSolutionUsable() || !z.allFinite()) {
-    throw ComputationError("MIMO output-error refinement failed: " + summary.message);
+    throw ComputationError("MIMO output-error refinement failed: " + OneLine(summary.message));
   }
   UnpackMimo(s, z.data(), &r.A, &r.B, &r.C, &r.D);
   r.x0.resize(n, num_exp);
@@ -291,7 +288,7 @@ MimoRefineResult RefineMimo(const MimoStructure& s, const Eigen::MatrixXd& A0,
   r.iterations = static_cast<int>(summary.iterations.size()) - 1;
   r.converged = summary.termination_type == ceres::CONVERGENCE;
   r.termination = std::string(ceres::TerminationTypeToString(summary.termination_type)) + ": " +
-                  summary.message;
+                  OneLine(summary.message);
   r.ceres_brief_report = summary.BriefReport();
   r.ceres_full_report = summary.FullReport();
 
@@ -330,7 +327,7 @@ MimoRefineResult RefineMimo(const MimoStructure& s, const Eigen::MatrixXd& A0,
   } else {
     r.covariance_message = "not requested";
   }
-  r.seconds = Seconds(t0);
+  r.seconds = SecondsSince(t0);
   return r;
 }
 

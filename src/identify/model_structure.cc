@@ -1,4 +1,4 @@
-#include "identify/model_structure.h"
+#include "identify/internal/model_structure.h"
 
 #include <algorithm>
 #include <cmath>
@@ -63,6 +63,14 @@ DiscretizedModel Discretize(const ModelStructure& s, const double* theta) {
     for (int k = 0; k < p; ++k) dm.dBd1.push_back(deriv(Bd1, k));
   }
   return dm;
+}
+
+bool DiscretizedModel::AllFinite() const {
+  const auto finite = [](const std::vector<Eigen::MatrixXd>& v) {
+    return std::all_of(v.begin(), v.end(), [](const Eigen::MatrixXd& m) { return m.allFinite(); });
+  };
+  return Ad.allFinite() && Bd.allFinite() && C.allFinite() && D.allFinite() && Bd1.allFinite() &&
+         finite(dAd) && finite(dBd) && finite(dC) && finite(dD) && finite(dBd1);
 }
 
 StateSpaceModel ModelFor(const ModelStructure& s, const Eigen::VectorXd& theta) {

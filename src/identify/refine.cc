@@ -1,4 +1,4 @@
-#include "identify/refine.h"
+#include "identify/internal/refine.h"
 
 #include <ceres/ceres.h>
 #include <glog/logging.h>
@@ -10,20 +10,9 @@
 #include <mutex>
 
 #include "common/error.h"
+#include "identify/internal/pipeline.h"
 
 namespace vsds::identify {
-
-const char* ShootingName(Shooting s) {
-  switch (s) {
-    case Shooting::kAuto:
-      return "auto";
-    case Shooting::kSingle:
-      return "single";
-    case Shooting::kMultiple:
-      return "multiple";
-  }
-  return "?";
-}
 
 bool RefineOptions::IsValid(std::string* error) const {
   auto fail = [&](const char* m) {
@@ -36,14 +25,12 @@ bool RefineOptions::IsValid(std::string* error) const {
   if (max_iterations < 0 || polish_max_iterations < 0) return fail("iteration limits must be >= 0");
   if (!(function_tolerance > 0) || !(parameter_tolerance > 0) || !(gradient_tolerance > 0))
     return fail("tolerances must be > 0");
+  if (!(robust_scale >= 0) || !std::isfinite(robust_scale))
+    return fail("robust loss scale must be a finite number >= 0");
   return true;
 }
 
 namespace {
-
-double Seconds(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 // The zero pattern of a discretization, which the sensitivity recursion skips: the discrete
 // companion structure's Ad has 2n − 1 nonzeros of n², its numerator and feedthrough parameters do
@@ -96,9 +83,17 @@ Sparsity ComputeSparsity(const DiscretizedModel& dm) {
   return sp;
 }
 
+bool AllFinite(const double* v, size_t size) {
+  for (size_t i = 0; i < size; ++i) {
+    if (!std::isfinite(v[i])) return false;
+  }
+  return true;
+}
+
 // A discretization with its zero pattern (computed once per θ).
 struct CachedDiscretization {
   DiscretizedModel dm;
+  bool finite = true;
   Sparsity sp;
 };
 
@@ -116,6 +111,7 @@ class DiscretizationCache {
       theta_.assign(theta, theta + p);
       auto c = std::make_shared<CachedDiscretization>();
       c->dm = Discretize(s_, theta);
+      c->finite = c->dm.AllFinite();
       c->sp = ComputeSparsity(c->dm);
       last_ = std::move(c);
     }
@@ -138,8 +134,9 @@ class SegmentCost : public ceres::CostFunction {
  public:
   SegmentCost(DiscretizationCache* cache, int n, int p, const double* u, const double* y,
               int length, bool has_next, double continuity_weight, const double* u1 = nullptr,
-              const double* ud = nullptr)
-      : cache_(cache),
+              const double* ud = nullptr, const ceres::LossFunction* loss = nullptr)
+      : loss_(loss),
+        cache_(cache),
         n_(n),
         p_(p),
         u_(u),
@@ -159,6 +156,9 @@ class SegmentCost : public ceres::CostFunction {
                 double** jacobians) const override {
     const auto cached = cache_->Get(parameters[0]);
     const DiscretizedModel& dm = cached->dm;
+    // A step to parameters whose discretization overflowed is refused (Ceres shrinks its trust
+    // region), as is one whose simulation overflows (checked on the residuals below).
+    if (!cached->finite) return false;
     const Sparsity& sp = cached->sp;
     const int n = n_, p = p_;
     double x[kMaxOrder], xn[kMaxOrder];
@@ -207,6 +207,7 @@ class SegmentCost : public ceres::CostFunction {
           row[j] = v;
         }
       }
+      if (loss_ != nullptr) Robustify(t, residuals, J_theta, J_x);
       // Sensitivities before the state update (they use x[t]):
       // S⁺ = Ad S + ∂Ad/∂θ x + ∂Bd/∂θ u (+ ∂Bd1/∂θ u1), over the nonzeros of Ad and ∂Ad/∂θ.
       if (need_s) {
@@ -270,10 +271,37 @@ class SegmentCost : public ceres::CostFunction {
         }
       }
     }
+    // An overflowed simulation (or sensitivity) is a refused step, not a cost for Ceres to
+    // report about: the refinement never sees a non-finite number.
+    const int rows = num_residuals();
+    if (!AllFinite(residuals, rows)) return false;
+    if (J_theta != nullptr && !AllFinite(J_theta, static_cast<size_t>(rows) * p)) return false;
+    if (J_x != nullptr && !AllFinite(J_x, static_cast<size_t>(rows) * n)) return false;
     return true;
   }
 
  private:
+  // The robust loss (not owned; null: least squares) on output residual t, in place: r → sign(r)
+  // sqrt(ρ(r²)) and its Jacobian rows by the exact derivative ρ'(r²)|r|/sqrt(ρ(r²)) (sqrt(ρ'(0))
+  // at r = 0, where ρ(s) ≈ ρ'(0) s), so the solver's ½Σr̃² is ½Σρ(r²).
+  void Robustify(int t, double* residuals, double* J_theta, double* J_x) const {
+    const double r = residuals[t];
+    double rho[3];
+    loss_->Evaluate(r * r, rho);
+    const double root = std::sqrt(rho[0]);
+    const double scale = root > 0 ? rho[1] * std::abs(r) / root : std::sqrt(rho[1]);
+    residuals[t] = std::copysign(root, r);
+    if (J_theta != nullptr) {
+      double* row = J_theta + static_cast<size_t>(t) * p_;
+      for (int k = 0; k < p_; ++k) row[k] *= scale;
+    }
+    if (J_x != nullptr) {
+      double* row = J_x + static_cast<size_t>(t) * n_;
+      for (int j = 0; j < n_; ++j) row[j] *= scale;
+    }
+  }
+
+  const ceres::LossFunction* loss_;
   DiscretizationCache* cache_;
   int n_, p_;
   const double* u_;
@@ -444,11 +472,219 @@ Eigen::VectorXd EstimateStructureInitialState(const ModelStructure& s, const Eig
                               Eigen::MatrixXd::Zero(1, 1), u, y - forced);
 }
 
+namespace {
+
+// The per-sample loss of the options (null: least squares). Ceres' own loss functions; the
+// SegmentCosts apply them sample by sample and do not own them.
+std::unique_ptr<ceres::LossFunction> MakeLoss(const RefineOptions& o) {
+  switch (o.robust_loss) {
+    case RobustLoss::kNone:
+      return nullptr;
+    case RobustLoss::kHuber:
+      return std::make_unique<ceres::HuberLoss>(o.robust_scale);
+    case RobustLoss::kCauchy:
+      return std::make_unique<ceres::CauchyLoss>(o.robust_scale);
+  }
+  return nullptr;
+}
+
+// ½Σρ(r²) (½Σr² without a loss) of the structure at θ from x0 on the experiments.
+double Cost(const ModelStructure& s, const Eigen::VectorXd& theta,
+            const std::vector<SubspaceExperiment>& experiments, const Eigen::MatrixXd& x0,
+            const ceres::LossFunction* loss) {
+  double cost = 0;
+  for (size_t e = 0; e < experiments.size(); ++e) {
+    const Eigen::VectorXd r =
+        SimulateStructure(s, theta, x0.col(static_cast<Eigen::Index>(e)), *experiments[e].u) -
+        *experiments[e].y;
+    if (loss == nullptr) {
+      cost += 0.5 * r.squaredNorm();
+      continue;
+    }
+    for (Eigen::Index k = 0; k < r.size(); ++k) {
+      double rho[3];
+      loss->Evaluate(r[k] * r[k], rho);
+      cost += 0.5 * rho[0];
+    }
+  }
+  return cost;
+}
+
+// The delay fraction stays in [0, 1]; beyond it the integer part changes (identify.cc).
+void BoundDelay(const ModelStructure& s, ceres::Problem* problem, double* theta) {
+  if (!s.fit_delay) return;
+  problem->SetParameterLowerBound(theta, s.delay_param_index(), 0.0);
+  problem->SetParameterUpperBound(theta, s.delay_param_index(), 1.0);
+}
+
+// The multiple-shooting solve (refine.h): segments of options.segment_samples, each with its
+// start state as a parameter block, tied by weighted continuity residuals. On success r->theta
+// and r->x0 hold its result (the single-shooting polish starts there).
+void MultipleShooting(const ModelStructure& s, const Eigen::VectorXd& theta0,
+                      const std::vector<SubspaceExperiment>& experiments,
+                      const std::vector<StructureInputs>& inputs, const Eigen::MatrixXd& x0_init,
+                      const RefineOptions& options, const ceres::LossFunction* loss,
+                      Eigen::Index total, RefineResult* r) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const int n = s.order, p = s.num_params();
+  const int num_exp = static_cast<int>(experiments.size());
+  const int L = options.segment_samples;
+  r->used_multiple_shooting = true;
+  ceres::Problem::Options po;
+  po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+  DiscretizationCache cache(s);
+  ceres::Problem problem(po);
+  Eigen::VectorXd theta = theta0;
+  const StateSpaceModel m0 = ModelFor(s, theta0);
+  const double w = options.continuity_weight * std::sqrt(double(L)) * std::max(m0.C.norm(), 1e-12);
+  const DiscretizedModel dm0 = Discretize(s, theta0.data());
+  // Segment start states by simulating the start model (continuity holds at the start); the
+  // last segment of each experiment takes the rest.
+  std::vector<std::vector<Eigen::VectorXd>> states(num_exp);
+  for (int e = 0; e < num_exp; ++e) {
+    const Eigen::Index N = experiments[e].u->size();
+    const int segs = static_cast<int>(std::max<Eigen::Index>(1, N / L));
+    Eigen::VectorXd x = x0_init.col(e);
+    Eigen::Index k = 0;
+    const StructureInputs& in = inputs[e];
+    for (int j = 0; j < segs; ++j) {
+      states[e].push_back(x);
+      const Eigen::Index end = j + 1 == segs ? N : k + L;
+      for (; k < end; ++k) {
+        x = dm0.Ad * x + dm0.Bd.col(0) * in.u()[k];
+        if (in.u1_ptr() != nullptr) x += dm0.Bd1.col(0) * in.u1_ptr()[k];
+      }
+    }
+  }
+  for (int e = 0; e < num_exp; ++e) {
+    const Eigen::Index N = experiments[e].u->size();
+    const int segs = static_cast<int>(states[e].size());
+    const StructureInputs& in = inputs[e];
+    for (int j = 0; j < segs; ++j) {
+      const Eigen::Index begin = static_cast<Eigen::Index>(j) * L;
+      const int length = static_cast<int>(j + 1 == segs ? N - begin : L);
+      const bool has_next = j + 1 < segs;
+      auto* cost = new SegmentCost(
+          &cache, n, p, in.u() + begin, experiments[e].y->data() + begin, length, has_next, w,
+          in.u1_ptr() != nullptr ? in.u1_ptr() + begin : nullptr, in.ud() + begin, loss);
+      std::vector<double*> blocks{theta.data(), states[e][j].data()};
+      if (has_next) blocks.push_back(states[e][j + 1].data());
+      problem.AddResidualBlock(cost, nullptr, blocks);
+      ++r->segments;
+    }
+  }
+  BoundDelay(s, &problem, theta.data());
+  ceres::Solver::Summary summary;
+  ceres::Solve(SolverOptions(options, true, options.max_iterations, total), &problem, &summary);
+  r->multiple_shooting_iterations = static_cast<int>(summary.iterations.size()) - 1;
+  r->ceres_full_report = "Multiple shooting:\n" + summary.FullReport();
+  if (summary.IsSolutionUsable() && theta.allFinite()) {
+    r->theta = theta;
+    for (int e = 0; e < num_exp; ++e) r->x0.col(e) = states[e][0];
+  }
+  r->multiple_shooting_seconds = SecondsSince(t0);
+}
+
+// The single-shooting problem: θ and one initial state per experiment, one residual block per
+// experiment. Its blocks point into theta and x0, so it is built in place and never copied.
+struct SingleShootingProblem {
+  DiscretizationCache cache;
+  ceres::Problem problem;
+  Eigen::VectorXd theta;
+  std::vector<Eigen::VectorXd> x0;
+
+  SingleShootingProblem(const ModelStructure& s, const std::vector<SubspaceExperiment>& experiments,
+                        const std::vector<StructureInputs>& inputs, const RefineResult& start,
+                        const ceres::LossFunction* loss)
+      : cache(s), problem(Options()), theta(start.theta) {
+    const int n = s.order, p = s.num_params();
+    for (Eigen::Index e = 0; e < start.x0.cols(); ++e) x0.push_back(start.x0.col(e));
+    for (size_t e = 0; e < experiments.size(); ++e) {
+      const StructureInputs& in = inputs[e];
+      auto* cost = new SegmentCost(&cache, n, p, in.u(), experiments[e].y->data(),
+                                   static_cast<int>(experiments[e].u->size()), false, 0.0,
+                                   in.u1_ptr(), in.ud(), loss);
+      problem.AddResidualBlock(cost, nullptr, theta.data(), x0[e].data());
+    }
+    BoundDelay(s, &problem, theta.data());
+  }
+  static ceres::Problem::Options Options() {
+    ceres::Problem::Options po;
+    po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+    return po;
+  }
+};
+
+// The covariance is (JᵀJ)⁻¹ at the optimum, scaled by σ² = 2·cost/(N − P). JᵀJ of a long record is
+// formed once from the problem's Jacobian (one evaluation), factored JᵀJ = RᵀR, and
+// ceres::Covariance runs on the equivalent compressed problem r = R (z − z*), which has the same
+// normal equations but P residuals instead of 10^5: same result, without a dense SVD of the full
+// Jacobian. With a robust loss J is the robustified Jacobian (outliers down-weighted), the usual
+// sandwich-free approximation of an M-estimate's covariance.
+void Covariance(SingleShootingProblem* ssp, int p, int n, Eigen::Index total, double final_cost,
+                RefineResult* r) {
+  const auto t2 = std::chrono::steady_clock::now();
+  std::vector<double*> blocks{ssp->theta.data()};
+  std::vector<int> sizes{p};
+  for (auto& x : ssp->x0) {
+    blocks.push_back(x.data());
+    sizes.push_back(n);
+  }
+  ceres::Problem::EvaluateOptions eo;
+  eo.parameter_blocks = blocks;
+  eo.num_threads = 1;
+  ceres::CRSMatrix J;
+  ssp->problem.Evaluate(eo, nullptr, nullptr, nullptr, &J);
+  const int P = J.num_cols;
+  Eigen::MatrixXd JtJ = Eigen::MatrixXd::Zero(P, P);
+  for (int row = 0; row < J.num_rows; ++row) {
+    for (int a = J.rows[row]; a < J.rows[row + 1]; ++a) {
+      for (int b = a; b < J.rows[row + 1]; ++b)
+        JtJ(J.cols[a], J.cols[b]) += J.values[a] * J.values[b];
+    }
+  }
+  JtJ = JtJ.selfadjointView<Eigen::Upper>();
+  Eigen::LLT<Eigen::MatrixXd> llt(JtJ);
+  r->covariance_message = "rank-deficient Jacobian: parameters not identifiable from these data";
+  if (llt.info() == Eigen::Success) {
+    const Eigen::MatrixXd R = llt.matrixU();
+    ceres::Problem::Options cpo;
+    cpo.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+    ceres::Problem compressed(cpo);
+    std::vector<Eigen::VectorXd> z;
+    for (size_t i = 0; i < blocks.size(); ++i)
+      z.emplace_back(Eigen::Map<Eigen::VectorXd>(blocks[i], sizes[i]));
+    std::vector<double*> zb;
+    for (auto& v : z) zb.push_back(v.data());
+    compressed.AddResidualBlock(new CompressedCost(R, z, sizes), nullptr, zb);
+    ceres::Covariance::Options co;
+    co.algorithm_type = ceres::DENSE_SVD;
+    co.num_threads = 1;
+    ceres::Covariance cov(co);
+    std::vector<std::pair<const double*, const double*>> pairs{{zb[0], zb[0]}};
+    if (cov.Compute(pairs, &compressed)) {
+      Eigen::MatrixXd C(p, p);
+      cov.GetCovarianceBlock(zb[0], zb[0], C.data());  // row-major, symmetric
+      const double dof = std::max<double>(1.0, static_cast<double>(total - r->num_parameters));
+      const double sigma2 = 2.0 * final_cost / dof;
+      r->theta_covariance = C * sigma2;
+      r->covariance_ok = r->theta_covariance.allFinite();
+      r->covariance_message = r->covariance_ok ? "ok" : "non-finite covariance";
+    }
+  }
+  r->covariance_seconds = SecondsSince(t2);
+}
+
+}  // namespace
+
 RefineResult Refine(const ModelStructure& s, const Eigen::VectorXd& theta0,
                     const std::vector<SubspaceExperiment>& experiments,
                     const Eigen::MatrixXd& x0_init, const RefineOptions& options) {
   std::string err;
   if (!options.IsValid(&err)) throw InputError(err);
+  if (options.robust_loss != RobustLoss::kNone && !(options.robust_scale > 0)) {
+    throw InputError("a robust loss needs a scale > 0 (RefineOptions::robust_scale)");
+  }
   // Library code never prints: Ceres reports through glog (e.g. a rank-deficient covariance, which
   // we return as covariance_message instead), so its messages below FATAL are silenced.
   FLAGS_minloglevel = std::max(FLAGS_minloglevel, google::GLOG_FATAL);
@@ -471,183 +707,43 @@ RefineResult Refine(const ModelStructure& s, const Eigen::VectorXd& theta0,
       options.shooting == Shooting::kMultiple ||
       (options.shooting == Shooting::kAuto && longest > options.auto_multiple_shooting_samples);
   if (multiple && longest < 2 * options.segment_samples) multiple = false;  // one segment = single
-
-  ceres::Problem::Options po;
-  po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
   std::vector<StructureInputs> inputs;
   for (const auto& e : experiments) inputs.push_back(InputsFor(s, *e.u));
-  // The delay fraction stays in [0, 1]; beyond it the integer part changes (identify.cc).
-  const auto bound_delay = [&](ceres::Problem* problem, double* theta) {
-    if (!s.fit_delay) return;
-    problem->SetParameterLowerBound(theta, s.delay_param_index(), 0.0);
-    problem->SetParameterUpperBound(theta, s.delay_param_index(), 1.0);
-  };
-
-  // ---- Multiple shooting ----
-  if (multiple) {
-    const auto t0 = std::chrono::steady_clock::now();
-    r.used_multiple_shooting = true;
-    DiscretizationCache cache(s);
-    ceres::Problem problem(po);
-    Eigen::VectorXd theta = theta0;
-    const StateSpaceModel m0 = ModelFor(s, theta0);
-    const double w = options.continuity_weight * std::sqrt(double(options.segment_samples)) *
-                     std::max(m0.C.norm(), 1e-12);
-    const DiscretizedModel dm0 = Discretize(s, theta0.data());
-    std::vector<std::vector<Eigen::VectorXd>> states(num_exp);
-    for (int e = 0; e < num_exp; ++e) {
-      const Eigen::VectorXd& u = *experiments[e].u;
-      const Eigen::Index N = u.size();
-      const int L = options.segment_samples;
-      const int segs =
-          static_cast<int>(std::max<Eigen::Index>(1, N / L));  // last one takes the rest
-      // Segment start states by simulating the start model (continuity holds at the start).
-      Eigen::VectorXd x = x0_init.col(e);
-      Eigen::Index k = 0;
-      const StructureInputs& in = inputs[e];
-      for (int j = 0; j < segs; ++j) {
-        states[e].push_back(x);
-        const Eigen::Index end = j + 1 == segs ? N : k + L;
-        for (; k < end; ++k) {
-          x = dm0.Ad * x + dm0.Bd.col(0) * in.u()[k];
-          if (in.u1_ptr() != nullptr) x += dm0.Bd1.col(0) * in.u1_ptr()[k];
-        }
-      }
-    }
-    for (int e = 0; e < num_exp; ++e) {
-      const Eigen::Index N = experiments[e].u->size();
-      const int segs = static_cast<int>(states[e].size());
-      const int L = options.segment_samples;
-      for (int j = 0; j < segs; ++j) {
-        const Eigen::Index begin = static_cast<Eigen::Index>(j) * L;
-        const int length = static_cast<int>(j + 1 == segs ? N - begin : L);
-        const bool has_next = j + 1 < segs;
-        const StructureInputs& in = inputs[e];
-        auto* cost = new SegmentCost(
-            &cache, n, p, in.u() + begin, experiments[e].y->data() + begin, length, has_next, w,
-            in.u1_ptr() != nullptr ? in.u1_ptr() + begin : nullptr, in.ud() + begin);
-        std::vector<double*> blocks{theta.data(), states[e][j].data()};
-        if (has_next) blocks.push_back(states[e][j + 1].data());
-        problem.AddResidualBlock(cost, nullptr, blocks);
-        ++r.segments;
-      }
-    }
-    bound_delay(&problem, theta.data());
-    ceres::Solver::Summary summary;
-    ceres::Solve(SolverOptions(options, true, options.max_iterations, total), &problem, &summary);
-    r.multiple_shooting_iterations = static_cast<int>(summary.iterations.size()) - 1;
-    r.ceres_full_report = "Multiple shooting:\n" + summary.FullReport();
-    if (summary.IsSolutionUsable() && theta.allFinite()) {
-      r.theta = theta;
-      for (int e = 0; e < num_exp; ++e) r.x0.col(e) = states[e][0];
-    }
-    r.multiple_shooting_seconds = Seconds(t0);
-  }
+  const std::unique_ptr<ceres::LossFunction> loss = MakeLoss(options);
+  if (multiple)
+    MultipleShooting(s, theta0, experiments, inputs, x0_init, options, loss.get(), total, &r);
 
   // ---- Single shooting (the whole fit, or the polish after multiple shooting) ----
   const auto t1 = std::chrono::steady_clock::now();
-  DiscretizationCache cache(s);
-  ceres::Problem problem(po);
-  Eigen::VectorXd theta = r.theta;
-  std::vector<Eigen::VectorXd> x0(num_exp);
-  for (int e = 0; e < num_exp; ++e) x0[e] = r.x0.col(e);
-  for (int e = 0; e < num_exp; ++e) {
-    const StructureInputs& in = inputs[e];
-    auto* cost = new SegmentCost(&cache, n, p, in.u(), experiments[e].y->data(),
-                                 static_cast<int>(experiments[e].u->size()), false, 0.0,
-                                 in.u1_ptr(), in.ud());
-    problem.AddResidualBlock(cost, nullptr, theta.data(), x0[e].data());
-  }
-  bound_delay(&problem, theta.data());
-  {
-    // Cost at the subspace start, for the report.
-    DiscretizationCache c0(s);
-    double cost0 = 0;
-    for (int e = 0; e < num_exp; ++e) {
-      const Eigen::VectorXd yhat = SimulateStructure(s, theta0, x0_init.col(e), *experiments[e].u);
-      cost0 += 0.5 * (yhat - *experiments[e].y).squaredNorm();
-    }
-    r.initial_cost = cost0;
-  }
+  SingleShootingProblem ssp(s, experiments, inputs, r, loss.get());
+  r.initial_cost =
+      Cost(s, theta0, experiments, x0_init, loss.get());  // at the start, for the report
   ceres::Solver::Summary summary;
   ceres::Solve(
       SolverOptions(options, false,
                     multiple ? options.polish_max_iterations : options.max_iterations, total),
-      &problem, &summary);
+      &ssp.problem, &summary);
   r.single_shooting_iterations = static_cast<int>(summary.iterations.size()) - 1;
-  r.single_shooting_seconds = Seconds(t1);
-  if (!summary.IsSolutionUsable() || !theta.allFinite()) {
-    throw ComputationError("output-error refinement failed: " + summary.message);
+  r.single_shooting_seconds = SecondsSince(t1);
+  if (!summary.IsSolutionUsable() || !ssp.theta.allFinite()) {
+    throw ComputationError("output-error refinement failed (" +
+                           std::string(ceres::TerminationTypeToString(summary.termination_type)) +
+                           "): " + OneLine(summary.message) +
+                           (std::isfinite(r.initial_cost)
+                                ? std::string()
+                                : " (the start model's simulation is not finite)"));
   }
-  r.theta = theta;
-  for (int e = 0; e < num_exp; ++e) r.x0.col(e) = x0[e];
+  r.theta = ssp.theta;
+  for (int e = 0; e < num_exp; ++e) r.x0.col(e) = ssp.x0[e];
   r.final_cost = summary.final_cost;
   r.converged = summary.termination_type == ceres::CONVERGENCE;
   r.termination = std::string(ceres::TerminationTypeToString(summary.termination_type)) + ": " +
-                  summary.message;
+                  OneLine(summary.message);
   r.ceres_brief_report = summary.BriefReport();
   r.ceres_full_report +=
       (r.ceres_full_report.empty() ? "" : "\nSingle shooting:\n") + summary.FullReport();
-
   if (options.compute_covariance) {
-    // The covariance is (JᵀJ)⁻¹ at the optimum. JᵀJ of a long record is formed once from the
-    // problem's Jacobian (one evaluation), factored JᵀJ = RᵀR, and ceres::Covariance runs on the
-    // equivalent compressed problem r = R (z − z*), which has the same normal equations but P
-    // residuals instead of 10^5: same result, without a dense SVD of the full Jacobian.
-    const auto t2 = std::chrono::steady_clock::now();
-    std::vector<double*> blocks{theta.data()};
-    std::vector<int> sizes{p};
-    for (int e = 0; e < num_exp; ++e) {
-      blocks.push_back(x0[e].data());
-      sizes.push_back(n);
-    }
-    ceres::Problem::EvaluateOptions eo;
-    eo.parameter_blocks = blocks;
-    eo.num_threads = 1;
-    ceres::CRSMatrix J;
-    problem.Evaluate(eo, nullptr, nullptr, nullptr, &J);
-    const int P = J.num_cols;
-    Eigen::MatrixXd JtJ = Eigen::MatrixXd::Zero(P, P);
-    for (int row = 0; row < J.num_rows; ++row) {
-      for (int a = J.rows[row]; a < J.rows[row + 1]; ++a) {
-        for (int b = a; b < J.rows[row + 1]; ++b)
-          JtJ(J.cols[a], J.cols[b]) += J.values[a] * J.values[b];
-      }
-    }
-    JtJ = JtJ.selfadjointView<Eigen::Upper>();
-    Eigen::LLT<Eigen::MatrixXd> llt(JtJ);
-    if (llt.info() != Eigen::Success) {
-      r.covariance_message = "rank-deficient Jacobian: parameters not identifiable from these data";
-    } else {
-      const Eigen::MatrixXd R = llt.matrixU();
-      ceres::Problem::Options cpo;
-      cpo.cost_function_ownership = ceres::TAKE_OWNERSHIP;
-      ceres::Problem compressed(cpo);
-      std::vector<Eigen::VectorXd> z;
-      for (size_t i = 0; i < blocks.size(); ++i)
-        z.emplace_back(Eigen::Map<Eigen::VectorXd>(blocks[i], sizes[i]));
-      std::vector<double*> zb;
-      for (auto& v : z) zb.push_back(v.data());
-      compressed.AddResidualBlock(new CompressedCost(R, z, sizes), nullptr, zb);
-      ceres::Covariance::Options co;
-      co.algorithm_type = ceres::DENSE_SVD;
-      co.num_threads = 1;
-      ceres::Covariance cov(co);
-      std::vector<std::pair<const double*, const double*>> pairs{{zb[0], zb[0]}};
-      if (cov.Compute(pairs, &compressed)) {
-        Eigen::MatrixXd C(p, p);
-        cov.GetCovarianceBlock(zb[0], zb[0], C.data());  // row-major, symmetric
-        const double dof = std::max<double>(1.0, static_cast<double>(total - r.num_parameters));
-        const double sigma2 = 2.0 * summary.final_cost / dof;
-        r.theta_covariance = C * sigma2;
-        r.covariance_ok = r.theta_covariance.allFinite();
-        r.covariance_message = r.covariance_ok ? "ok" : "non-finite covariance";
-      } else {
-        r.covariance_message =
-            "rank-deficient Jacobian: parameters not identifiable from these data";
-      }
-    }
-    r.covariance_seconds = Seconds(t2);
+    Covariance(&ssp, p, n, total, summary.final_cost, &r);
   } else {
     r.covariance_message = "not requested";
   }

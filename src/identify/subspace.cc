@@ -71,8 +71,11 @@ HankelFactor FactorHankel(const std::vector<MimoExperiment>& experiments, int or
                "SubspaceIdentify: experiments disagree in channels or length");
   }
   // Automatic block rows: s·p must exceed the order with margin (max(10, 2n + 2) for SISO).
-  const int s =
-      options.block_rows > 0 ? options.block_rows : std::max(10, (2 * order + 2 + p - 1) / p);
+  // Sizes in 64 bits: a huge block-row count must reach the length checks below as the number it
+  // is (2s overflowed int once), and every size is checked against the data before it sizes H.
+  const Eigen::Index s = options.block_rows > 0
+                             ? Eigen::Index{options.block_rows}
+                             : Eigen::Index{std::max(10, (2 * order + 2 + p - 1) / p)};
   if (s * p <= order) {
     throw InputError("subspace block rows (" + std::to_string(s) +
                      (p > 1 ? " x " + std::to_string(p) + " outputs" : std::string()) +
@@ -89,13 +92,13 @@ HankelFactor FactorHankel(const std::vector<MimoExperiment>& experiments, int or
     }
     cols += j;
   }
-  const int rows = 2 * s * (m + p);
+  const Eigen::Index rows = 2 * s * (m + p);
   if (cols < rows) {
     throw InputError("too few samples (" + std::to_string(cols + 2 * s - 1) +
                      ") for subspace identification with " + std::to_string(s) +
                      " block rows: need at least " + std::to_string(rows + 2 * s - 1));
   }
-  const int uf = 0, up = s * m, yp = 2 * s * m, yf = 2 * s * m + s * p;
+  const Eigen::Index uf = 0, up = s * m, yp = 2 * s * m, yf = 2 * s * m + s * p;
   f.HT.resize(cols, rows);
   Eigen::Index c = 0;
   for (const auto& e : experiments) {
@@ -139,7 +142,7 @@ HankelFactor FactorHankel(const std::vector<MimoExperiment>& experiments, int or
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(W, Eigen::ComputeFullU);
   f.U = svd.matrixU();
   f.singular_values = svd.singularValues();
-  f.s = s;
+  f.s = static_cast<int>(s);  // s ≤ N/2 here (checked above)
   f.m = m;
   f.p = p;
   f.cols = cols;

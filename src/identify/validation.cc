@@ -376,7 +376,34 @@ bool LooksClipped(const Eigen::VectorXd& y, double* fraction) {
   *fraction = static_cast<double>(at) / static_cast<double>(y.size());
   // 0.5 % of the record in saturated runs is enough to bias a linear fit noticeably.
   constexpr double kClippedFraction = 0.005;
-  return static_cast<double>(in_runs) >= kClippedFraction * static_cast<double>(y.size());
+  if (static_cast<double>(in_runs) < kClippedFraction * static_cast<double>(y.size())) return false;
+  // A quantized sensor dwells at its top and bottom levels for several samples at every peak
+  // without any saturation. Clipping piles samples up at the extreme; quantization of a smooth
+  // signal does not: at its peak it spends about as long in the extreme level as in the level
+  // next to it (a sine whose peak lies anywhere in the top quantum spends at most 1/(√2 − 1) ≈
+  // 2.4 times as long in it as in the next one). So for quantized data the extreme level must
+  // hold more than kClippedLevelRatio times the samples of its neighbouring level to count.
+  constexpr double kClippedLevelRatio = 4.0;
+  const auto extreme_piles_up = [&](double level, double sign) {
+    // The quantum next to the extreme: the smallest step from the extreme to another sample.
+    double next = std::numeric_limits<double>::infinity();
+    for (Eigen::Index k = 0; k < y.size(); ++k) {
+      const double d = sign * (level - y[k]);
+      if (d > eps) next = std::min(next, d);
+    }
+    if (!std::isfinite(next)) return true;
+    Eigen::Index at_level = 0, at_next = 0;
+    for (Eigen::Index k = 0; k < y.size(); ++k) {
+      const double d = sign * (level - y[k]);
+      if (d <= eps) ++at_level;
+      if (std::abs(d - next) <= eps) ++at_next;
+    }
+    // Continuous-valued (unquantized) data have about one sample per value: the ratio test does not
+    // apply, and the runs above decided.
+    if (at_next < 3) return true;
+    return static_cast<double>(at_level) > kClippedLevelRatio * static_cast<double>(at_next);
+  };
+  return extreme_piles_up(hi, 1.0) || extreme_piles_up(lo, -1.0);
 }
 
 }  // namespace vsds::identify

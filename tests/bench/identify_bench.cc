@@ -91,7 +91,7 @@ void BM_IdentifyEndToEnd200k(benchmark::State& state) {
   state.counters["refine_s"] = ref;
   state.counters["validate_s"] = val;
   state.counters["fit_pct"] = fit;
-  state.SetLabel(std::string(identify::ShootingName(shooting)) +
+  state.SetLabel(std::string(identify::ShootingToString(shooting)) +
                  (starts == 2 ? ", forced multi-start" : ", default starts"));
 }
 BENCHMARK(BM_IdentifyEndToEnd200k)

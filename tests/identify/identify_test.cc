@@ -10,6 +10,7 @@
 
 #include "common/error.h"
 #include "common/linear_systems.h"
+#include "identify/internal/model_structure.h"
 #include "testing/test_paths.h"
 
 namespace vsds::identify {

@@ -11,7 +11,7 @@
 #include "common/linear_systems.h"
 #include "common/state_space.h"
 #include "identify/identify.h"
-#include "identify/mimo_refine.h"
+#include "identify/internal/mimo_refine.h"
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"
 

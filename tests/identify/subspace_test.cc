@@ -10,8 +10,8 @@
 
 #include "common/error.h"
 #include "common/linear_systems.h"
-#include "identify/model_structure.h"
-#include "identify/refine.h"
+#include "identify/internal/model_structure.h"
+#include "identify/internal/refine.h"
 #include "ingest/log.h"
 #include "testing/test_paths.h"
 

@@ -1,5 +1,6 @@
 #pragma once
-// The parameterization the output-error refinement works in. SISO, order n, parameters
+// Internal (Ceres jets). The parameterization the output-error refinement works in. SISO, order n,
+// parameters
 //   θ = [denominator (n) | numerator c (n) | d (only when D is fitted)]
 // chosen so that (a) every parameter value is a stable model and every stable strictly proper
 // (or proper) transfer function of order n has one parameter vector up to the discrete
@@ -25,9 +26,12 @@
 #include <ceres/jet.h>
 
 #include <Eigen/Dense>
+#include <cmath>
+#include <limits>
 #include <vector>
 
 #include "common/state_space.h"
+#include "identify/types.h"
 
 namespace vsds::identify {
 
@@ -46,8 +50,7 @@ constexpr double kMaxUnstableGrowth = 1e8;
 constexpr double kMaxUnstableRadius = 1.5;
 double UnstablePoleRadiusBound(int longest_record_samples);
 
-// Largest model order the refinement supports (the jets below are sized for it).
-constexpr int kMaxOrder = 8;
+// The jets below are sized for the largest order identification supports (kMaxOrder, types.h).
 // 2n (denominator, numerator) + d + the input delay's fraction.
 constexpr int kMaxModelParams = 2 * kMaxOrder + 2;
 using ParamJet = ceres::Jet<double, kMaxModelParams>;
@@ -162,6 +165,12 @@ MatrixT<T> ExpmTaylor(const MatrixT<T>& M) {
     for (Eigen::Index i = 0; i < n; ++i) col += std::abs(ScalarPart(M(i, j)));
     norm = std::max(norm, col);
   }
+  // A non-finite entry (an overflowed iterate of the refinement) has no exponential: NaN lets
+  // the caller see it (Discretize's callers refuse non-finite matrices) instead of halving an
+  // infinite norm forever. A finite norm needs at most ~1025 halvings (DBL_MAX ≈ 2^1024).
+  if (!std::isfinite(norm)) {
+    return MatrixT<T>::Constant(n, n, T(std::numeric_limits<double>::quiet_NaN()));
+  }
   int squarings = 0;
   while (norm > 0.5) {
     norm *= 0.5;
@@ -190,6 +199,9 @@ struct DiscretizedModel {
   std::vector<Eigen::MatrixXd> dAd, dBd, dC, dD;  // one per parameter
   Eigen::MatrixXd Bd1;
   std::vector<Eigen::MatrixXd> dBd1;
+  // Every matrix and derivative is finite: false for parameters far outside any sensible model
+  // (an overflowed exponential), which the refinement then refuses as a step.
+  bool AllFinite() const;
 };
 DiscretizedModel Discretize(const ModelStructure& s, const double* theta);
 

@@ -1,5 +1,5 @@
 #pragma once
-// MIMO output-error refinement (m inputs, p outputs) with Ceres.
+// Internal (Ceres). MIMO output-error refinement (m inputs, p outputs) with Ceres.
 //
 // Parameterization: full discrete (A, B, C, D) (D only when fitted), z = [vec A | vec B | vec C |
 // vec D], with data-driven local coordinates (DDLC; McKelvey & Helmersson 1997, Ribarits &
@@ -30,7 +30,7 @@
 #include <string>
 #include <vector>
 
-#include "identify/refine.h"
+#include "identify/refine_types.h"
 #include "identify/subspace.h"
 
 namespace vsds::identify {
@@ -55,23 +55,6 @@ void UnpackMimo(const MimoStructure& s, const double* z, Eigen::MatrixXd* A, Eig
 
 // Orthonormal basis (ambient x tangent) of the complement of the similarity tangent space at z.
 Eigen::MatrixXd SimilarityComplementBasis(const MimoStructure& s, const double* z);
-
-struct MimoRefineResult {
-  Eigen::MatrixXd A, B, C, D;                   // discrete, at the data's sample time
-  Eigen::MatrixXd x0;                           // n x experiments
-  double initial_cost = 0.0, final_cost = 0.0;  // ½ Σ r²
-  int iterations = 0;
-  bool converged = false;
-  std::string termination = "not run";
-  int num_residuals = 0, num_parameters = 0;  // parameters: tangent size + n per experiment
-  // Covariance of the tangent coordinates δ (at the optimum, basis `tangent_basis`) scaled by
-  // σ² = 2·cost/(N·p − P); empty if not computed.
-  Eigen::MatrixXd tangent_covariance, tangent_basis;
-  bool covariance_ok = false;
-  std::string covariance_message = "not run";
-  double seconds = 0.0;
-  std::string ceres_brief_report, ceres_full_report;
-};
 
 // Refines the discrete model (A0, B0, C0, D0) (A0 must be stable) on the experiments from the
 // start states x0_init (n x experiments). Uses options.max_iterations and the tolerances.

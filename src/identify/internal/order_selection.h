@@ -1,7 +1,8 @@
 #pragma once
-// `--order auto`, shared by the SISO and MIMO paths: identify every order 1..max_order, keep the
-// one with the best validation fit (or the lowest AIC when there is no validation log), and the
-// table of all of them. An order whose identification fails stays in the table with NaN entries.
+// Internal. `--order auto`, shared by the SISO and MIMO paths: identify every order 1..max_order,
+// keep the one with the best validation fit (or the lowest AIC when there is no validation log),
+// and the table of all of them. An order whose identification fails stays in the table with NaN
+// entries.
 #include <string>
 #include <utility>
 #include <vector>

@@ -1,0 +1,64 @@
+#pragma once
+// Internal (Ceres). Output-error refinement with Ceres: minimizes Σ_e Σ_k (ŷ_e[k](θ, x0_e) −
+// y_e[k])², ŷ simulated (not predicted) by the model of structure `s` at parameters θ from the
+// initial state x0_e of each experiment. Continuous structures are simulated through their exact
+// ZOH discretization at the data's sample time (the discretization is differentiated with jets; the
+// long simulation propagates the state sensitivities ∂x/∂θ, ∂x/∂x0 analytically alongside the
+// state, so every derivative is exact and no finite difference touches the record).
+//
+// With options.robust_loss each output residual r_k enters as sign(r)·sqrt(ρ(r²)) (ρ Ceres'
+// HuberLoss or CauchyLoss of scale options.robust_scale) with the exact derivative
+// ρ'(r²)·|r|/sqrt(ρ(r²)) · ∂r/∂θ, so the solver minimizes ½Σρ(r_k²) sample by sample (a Ceres
+// loss on a residual block would act on the block's whole squared norm, i.e. a whole record).
+// An evaluation whose discretization or simulation is not finite is refused as a step; a solve
+// that cannot move from a non-finite start is a ComputationError.
+//
+// Single shooting: one residual block per experiment, parameters θ and x0_e (dense QR).
+// Multiple shooting: each experiment is cut into segments of `segment_samples`; every segment's
+// initial state is a parameter block, and a weighted continuity residual w·(x_end,j − x_start,j+1)
+// ties consecutive segments. The Jacobian is block-banded (θ is shared, segment states couple only
+// neighbours), and its normal equations go through SuiteSparse (SPARSE_NORMAL_CHOLESKY). Each
+// segment's simulation only runs over a short horizon, which keeps the cost surface of a lightly
+// damped plant on a long record smooth (single shooting has many local minima there). It is
+// followed by a short single-shooting polish so that the reported model and fit are those of one
+// continuous simulation.
+#include <Eigen/Dense>
+#include <string>
+#include <vector>
+
+#include "identify/internal/model_structure.h"
+#include "identify/refine_types.h"
+#include "identify/subspace.h"
+
+namespace vsds::identify {
+
+// θ0: start (from ParametersFromModel); x0_init: n x experiments start states.
+RefineResult Refine(const ModelStructure& s, const Eigen::VectorXd& theta0,
+                    const std::vector<SubspaceExperiment>& experiments,
+                    const Eigen::MatrixXd& x0_init, const RefineOptions& options);
+
+// Simulated output of the structure's discrete model from x0 (with its input delay: inputs
+// before the record's start are taken as 0).
+Eigen::VectorXd SimulateStructure(const ModelStructure& s, const Eigen::VectorXd& theta,
+                                  const Eigen::VectorXd& x0, const Eigen::VectorXd& u);
+
+// The simulated output of SimulateStructure and its exact derivatives with respect to θ (N × p)
+// and x0 (N × n), from the sensitivity recursion the refinement's Jacobian uses (one segment).
+struct StructureSensitivity {
+  Eigen::VectorXd y;
+  Eigen::MatrixXd d_theta, d_x0;
+};
+StructureSensitivity SimulateStructureSensitivity(const ModelStructure& s,
+                                                  const Eigen::VectorXd& theta,
+                                                  const Eigen::VectorXd& x0,
+                                                  const Eigen::VectorXd& u);
+
+// u delayed by `samples` whole samples, zeros before the start: v[k] = u[k − samples].
+Eigen::VectorXd ShiftInput(const Eigen::VectorXd& u, int samples);
+
+// Least-squares initial state of the structure's model on one record (EstimateInitialState of
+// subspace.h, with the forced response simulated through the structure's input delay).
+Eigen::VectorXd EstimateStructureInitialState(const ModelStructure& s, const Eigen::VectorXd& theta,
+                                              const Eigen::VectorXd& u, const Eigen::VectorXd& y);
+
+}  // namespace vsds::identify

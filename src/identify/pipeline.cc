@@ -1,0 +1,186 @@
+#include "identify/internal/pipeline.h"
+
+#include <cmath>
+#include <cstdio>
+
+#include "common/error.h"
+#include "identify/validation.h"
+
+namespace vsds::identify {
+
+double SecondsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+std::string Fmt(const char* format, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, format, v);
+  return buf;
+}
+
+std::string OneLine(const std::string& message) {
+  std::string s;
+  bool blank = false;
+  for (char c : message) {
+    const bool space = c == '\n' || c == '\r' || c == '\t' || c == ' ';
+    if (space) {
+      blank = !s.empty();
+      continue;
+    }
+    if (blank) s += ' ';
+    blank = false;
+    s += c;
+  }
+  return s;
+}
+
+void CheckValidationCoverage(const std::vector<Eigen::MatrixXd>& est_u,
+                             const std::vector<Eigen::MatrixXd>& val_u, double ts,
+                             const std::vector<std::string>& input_names, IdentifySummary* sum) {
+  VSDS_CHECK(val_u.size() == sum->validation.size(), "CheckValidationCoverage: record count");
+  for (size_t i = 0; i < val_u.size(); ++i) {
+    ExperimentFit& f = sum->validation[i];
+    f.coverage = CompareExcitation(est_u, val_u[i], ts);
+    f.coverage_checked = true;
+    const std::string w = ExcitationCoverageWarning(f.source, f.coverage, input_names);
+    if (!w.empty()) sum->warnings.push_back(w);
+  }
+}
+
+void CheckOptionsAgainstData(const IdentifyOptions& o, int shortest, int inputs, int outputs,
+                             double ts) {
+  const double record_s = shortest * ts;
+  // Block rows s: the Hankel matrices need N − 2s + 1 columns for 2s(m + p) rows, so s can be at
+  // most (N + 1) / (2(m + p + 1)) on the shortest record.
+  const long long max_block_rows =
+      (static_cast<long long>(shortest) + 1) / (2LL * (inputs + outputs + 1));
+  if (o.subspace.block_rows > max_block_rows) {
+    throw InputError("identify: --block-rows " + std::to_string(o.subspace.block_rows) +
+                     ": the shortest estimation record (" + std::to_string(shortest) +
+                     " samples) allows at most " + std::to_string(max_block_rows) +
+                     " block rows (samples + 1 >= 2 * block rows * (inputs + outputs + 1))");
+  }
+  // A delay beyond half the record leaves less than half of it with any input response: no
+  // model can be told from such data. The comparison is in seconds, before any conversion to a
+  // sample count (1e300 s would overflow it).
+  const double max_delay_s = 0.5 * record_s;
+  if (!o.estimate_input_delay && o.input_delay_s > max_delay_s) {
+    throw InputError("identify: --input-delay " + Fmt("%.6g", o.input_delay_s) +
+                     " s: longer than half the shortest estimation record (" +
+                     Fmt("%.6g", record_s) + " s), so the input would hardly reach the output");
+  }
+  if (o.estimate_input_delay) {
+    if (o.max_input_delay_s > max_delay_s) {
+      throw InputError("identify: --max-input-delay " + Fmt("%.6g", o.max_input_delay_s) +
+                       " s: longer than half the shortest estimation record (" +
+                       Fmt("%.6g", record_s) + " s)");
+    }
+    const double candidates = std::floor(o.max_input_delay_s / ts + 1e-9) + 1;
+    if (candidates > kMaxDelayCandidates) {
+      throw InputError("identify: --max-input-delay " + Fmt("%.6g", o.max_input_delay_s) +
+                       " s is " + Fmt("%.0f", candidates) + " whole-sample candidates at Ts " +
+                       Fmt("%.6g", ts) + " s; at most " + std::to_string(kMaxDelayCandidates) +
+                       " are searched (give the delay with --input-delay, or decimate)");
+    }
+  }
+  if (o.subspace_decimation > 0 && shortest / o.subspace_decimation < 2 * (inputs + outputs + 1)) {
+    throw InputError("identify: subspace decimation " + std::to_string(o.subspace_decimation) +
+                     " leaves too few samples of the shortest record (" + std::to_string(shortest) +
+                     ")");
+  }
+}
+
+std::string PoorlyDeterminedWarning(const IdentifySummary& sum, const IdentifyOptions& o) {
+  bool poorly = false;
+  for (const auto& pe : sum.poles) {
+    if (!(pe.relative_std <= o.poorly_determined_relative_std)) poorly = true;
+  }
+  if (!poorly || !o.refine) return "";
+  return std::string("poles poorly determined: ") +
+         (sum.refinement.covariance_ok
+              ? "relative standard deviation above " +
+                    Fmt("%.0f", 100 * o.poorly_determined_relative_std) + " %"
+              : "parameter covariance unavailable (" + sum.refinement.covariance_message + ")") +
+         "; do not design a controller on these pole locations without better excitation";
+}
+
+double RobustSigma(const Eigen::Ref<const Eigen::VectorXd>& values) {
+  if (values.size() == 0) return 0.0;
+  std::vector<double> v(values.data(), values.data() + values.size());
+  const auto median = [](std::vector<double>* x) {
+    const size_t mid = x->size() / 2;
+    std::nth_element(x->begin(), x->begin() + mid, x->end());
+    double m = (*x)[mid];
+    if (x->size() % 2 == 0) m = 0.5 * (m + *std::max_element(x->begin(), x->begin() + mid));
+    return m;
+  };
+  const double med = median(&v);
+  for (double& x : v) x = std::abs(x - med);
+  // 1.4826 = 1/Φ⁻¹(3/4): the MAD of Gaussian noise times this is its standard deviation.
+  constexpr double kMadToSigma = 1.482602218505602;
+  return kMadToSigma * median(&v);
+}
+
+OutlierReport FindOutliers(const std::vector<ResidualRecord>& records, double threshold) {
+  OutlierReport rep;
+  rep.checked = true;
+  rep.threshold_sigmas = threshold;
+  if (records.empty()) return rep;
+  const Eigen::Index p = records.front().residual.cols();
+  Eigen::Index total = 0;
+  for (const auto& r : records) total += r.residual.rows();
+  std::vector<double> sigma(p), center(p);
+  for (Eigen::Index o = 0; o < p; ++o) {
+    Eigen::VectorXd all(total);
+    Eigen::Index k = 0;
+    for (const auto& r : records) {
+      all.segment(k, r.residual.rows()) = r.residual.col(o);
+      k += r.residual.rows();
+    }
+    std::vector<double> v(all.data(), all.data() + all.size());
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    center[o] = v[v.size() / 2];
+    sigma[o] = RobustSigma(all);
+  }
+  rep.noise_sigma = sigma[0];
+  for (const auto& r : records) {
+    for (Eigen::Index k = 0; k < r.residual.rows(); ++k) {
+      double worst = 0, worst_residual = 0;
+      for (Eigen::Index o = 0; o < p; ++o) {
+        if (!(sigma[o] > 0)) continue;
+        const double z = std::abs(r.residual(k, o) - center[o]) / sigma[o];
+        if (z > worst) {
+          worst = z;
+          worst_residual = r.residual(k, o);
+        }
+      }
+      if (!(worst > threshold)) continue;
+      ++rep.count;
+      if (static_cast<int>(rep.samples.size()) < kMaxListedOutliers) {
+        rep.samples.push_back({r.source, static_cast<int>(k),
+                               r.start_time_s + static_cast<double>(k) * r.sample_time_s,
+                               worst_residual, worst});
+      }
+    }
+  }
+  if (rep.count > kMaxGlitchFraction * static_cast<double>(total)) rep.samples.clear();
+  return rep;
+}
+
+std::string OutlierWarning(const OutlierReport& o, RobustLoss loss) {
+  if (!o.checked || o.count == 0 || o.samples.empty()) return "";
+  std::string s = std::to_string(o.count) + " sample" + (o.count == 1 ? "" : "s") +
+                  " with a residual beyond " + Fmt("%.3g", o.threshold_sigmas) +
+                  " robust sigma (outliers: glitches or corrupted samples) at";
+  for (size_t i = 0; i < o.samples.size(); ++i) {
+    s += (i ? ", " : " ") + o.samples[i].source + " t = " + Fmt("%.6g", o.samples[i].time_s) + " s";
+  }
+  if (o.count > static_cast<int>(o.samples.size())) s += ", ...";
+  s += loss == RobustLoss::kNone
+           ? "; they weigh on the least-squares fit: remove them or refit with --robust-loss "
+             "huber"
+           : std::string("; the ") + RobustLossToString(loss) + " loss down-weighted them";
+  return s;
+}
+
+}  // namespace vsds::identify

@@ -1,0 +1,71 @@
+#pragma once
+// The identification stage's modes as enums, each with a name/parse pair (the shape of Ceres'
+// types.h: XToString / StringToX), and the table of all values that help texts and the CLI's
+// transformers are built from, so a mode's spelling lives in exactly one place.
+#include <array>
+#include <map>
+#include <string>
+
+#include "common/state_space.h"
+#include "ingest/log.h"
+
+namespace vsds::identify {
+
+// Largest model order identification supports (the refinement's jets are sized for it).
+constexpr int kMaxOrder = 8;
+
+// How the output-error refinement simulates a long record (identify/refine_types.h RefineOptions).
+enum class Shooting { kAuto, kSingle, kMultiple };
+constexpr std::array<Shooting, 3> kShootings{Shooting::kAuto, Shooting::kSingle,
+                                             Shooting::kMultiple};
+const char* ShootingToString(Shooting s);  // "auto" / "single" / "multiple"
+bool StringToShooting(const std::string& name, Shooting* s);
+
+// Loss applied to each output residual of the refinement (Ceres' loss functions, per sample).
+enum class RobustLoss { kNone, kHuber, kCauchy };
+constexpr std::array<RobustLoss, 3> kRobustLosses{RobustLoss::kNone, RobustLoss::kHuber,
+                                                  RobustLoss::kCauchy};
+const char* RobustLossToString(RobustLoss l);  // "none" / "huber" / "cauchy"
+bool StringToRobustLoss(const std::string& name, RobustLoss* l);
+
+// The parse halves of the names common/state_space.h (TimeDomainName) and ingest/log.h
+// (DetrendName) define; they loop over those names, so the spelling stays theirs.
+constexpr std::array<TimeDomain, 2> kTimeDomains{TimeDomain::kContinuous, TimeDomain::kDiscrete};
+bool StringToTimeDomain(const std::string& name, TimeDomain* d);
+constexpr std::array<ingest::Detrend, 3> kDetrends{ingest::Detrend::kNone, ingest::Detrend::kMean,
+                                                   ingest::Detrend::kLinear};
+bool StringToDetrend(const std::string& name, ingest::Detrend* d);
+
+// name → value for every value of an enum (CLI11's CheckedTransformer takes this map).
+template <typename Enum, size_t N>
+std::map<std::string, Enum> EnumNameMap(const std::array<Enum, N>& values,
+                                        const char* (*to_string)(Enum)) {
+  std::map<std::string, Enum> m;
+  for (Enum v : values) m.emplace(to_string(v), v);
+  return m;
+}
+
+// "a, b or c": the accepted names, for messages.
+template <typename Enum, size_t N>
+std::string EnumNameList(const std::array<Enum, N>& values, const char* (*to_string)(Enum)) {
+  std::string s;
+  for (size_t i = 0; i < N; ++i) {
+    s += (i == 0 ? "" : i + 1 == N ? " or " : ", ") + std::string(to_string(values[i]));
+  }
+  return s;
+}
+
+// The parse of a name through the table: false (and *value untouched) for an unknown name.
+template <typename Enum, size_t N>
+bool StringToEnum(const std::string& name, const std::array<Enum, N>& values,
+                  const char* (*to_string)(Enum), Enum* value) {
+  for (Enum v : values) {
+    if (name == to_string(v)) {
+      *value = v;
+      return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace vsds::identify
