@@ -827,15 +827,8 @@ Candidate IdentifyOrderWithDelay(const std::vector<ingest::Log>& logs, const Ide
 }
 
 RecordInfo RecordOf(const ingest::Log& l) {
-  RecordInfo r;
-  r.source = l.source;
-  r.format = l.format;
-  r.samples = l.num_samples();
-  r.raw_samples = l.raw_samples;
-  r.sample_time_s = l.sample_time_s;
+  RecordInfo r = RecordCommon(l);
   r.worst_sampling_deviation_samples = l.worst_sampling_deviation;
-  r.detrend = l.detrend;
-  r.decimation = l.decimation;
   r.inputs = {l.input_name};
   r.outputs = {l.output_name};
   r.input_offsets = {l.input_offset};

@@ -458,14 +458,7 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
 }
 
 RecordInfo RecordOf(const MimoLog& l) {
-  RecordInfo r;
-  r.source = l.source;
-  r.format = l.format;
-  r.samples = l.num_samples();
-  r.raw_samples = l.raw_samples;
-  r.sample_time_s = l.sample_time_s;
-  r.detrend = l.detrend;
-  r.decimation = l.decimation;
+  RecordInfo r = RecordCommon(l);
   r.inputs = l.input_names;
   r.outputs = l.output_names;
   r.input_offsets = l.input_offsets;

@@ -169,6 +169,15 @@ void AddRobustnessJson(const IdentifySummary& s, Json* j) {
                       {"listed", list}};
 }
 
+// The refinement block's keys both paths share.
+Json RefinementJson(const RefineResult& r) {
+  return {{"initial_cost", r.initial_cost},
+          {"final_cost", r.final_cost},
+          {"converged", r.converged},
+          {"termination", r.termination},
+          {"covariance", r.covariance_message}};
+}
+
 Json SisoMethodJson(const IdentifySummary& s) {
   Json j = Json::object();
   j["method"] = "PO-MOESP subspace initialization + Ceres output-error refinement";
@@ -182,15 +191,11 @@ Json SisoMethodJson(const IdentifySummary& s) {
                    {"singular_values", VectorToJson(s.subspace_singular_values)},
                    {"stabilized", s.initial_model_stabilized}};
   const RefineResult& r = s.refinement;
-  j["refinement"] = {{"shooting", r.used_multiple_shooting ? "multiple + single polish" : "single"},
-                     {"segments", r.segments},
-                     {"multiple_shooting_iterations", r.multiple_shooting_iterations},
-                     {"single_shooting_iterations", r.single_shooting_iterations},
-                     {"initial_cost", r.initial_cost},
-                     {"final_cost", r.final_cost},
-                     {"converged", r.converged},
-                     {"termination", r.termination},
-                     {"covariance", r.covariance_message}};
+  j["refinement"] = RefinementJson(r);
+  j["refinement"]["shooting"] = r.used_multiple_shooting ? "multiple + single polish" : "single";
+  j["refinement"]["segments"] = r.segments;
+  j["refinement"]["multiple_shooting_iterations"] = r.multiple_shooting_iterations;
+  j["refinement"]["single_shooting_iterations"] = r.single_shooting_iterations;
   j["poles"] = PolesToJson(s.poles);
   if (s.input_delay_estimated || s.input_delay_s != 0.0) j["input_delay"] = InputDelayJson(s);
   if (std::isfinite(s.dc_gain)) j["dc_gain"] = s.dc_gain;
@@ -224,14 +229,9 @@ Json MimoMethodJson(const IdentifySummary& s) {
                    {"singular_values", VectorToJson(s.subspace_singular_values)}};
   j["starts"] = StartsJson(s.starts);
   j["winning_start"] = s.winning_start;
-  const RefineResult& r = s.refinement;
-  j["refinement"] = {{"shooting", "single"},
-                     {"iterations", r.single_shooting_iterations},
-                     {"initial_cost", r.initial_cost},
-                     {"final_cost", r.final_cost},
-                     {"converged", r.converged},
-                     {"termination", r.termination},
-                     {"covariance", r.covariance_message}};
+  j["refinement"] = RefinementJson(s.refinement);
+  j["refinement"]["shooting"] = "single";
+  j["refinement"]["iterations"] = s.refinement.single_shooting_iterations;
   j["poles"] = PolesToJson(s.poles);
   if (s.dc_gain_matrix.size() > 0) j["dc_gain"] = MatrixToJson(s.dc_gain_matrix);
   if (s.dc_gain_matrix_std.size() > 0) j["dc_gain_std"] = MatrixToJson(s.dc_gain_matrix_std);

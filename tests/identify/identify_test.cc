@@ -330,6 +330,61 @@ TEST(IdentifySampleLogs, ScipyGeneratedPitchChirp) {
 namespace vsds::identify {
 namespace {
 
+// Issue 19: the pitch drive, 2 s of a 1-150 Hz log chirp at 5 kHz with 30 dB noise and 5 glitches
+// of 50x the output's RMS (a sensor's bad samples).
+struct GlitchData {
+  ingest::Log clean, glitched;
+  StateSpaceModel truth;
+};
+GlitchData MakeGlitchData() {
+  constexpr double kRate = 5000;
+  const Eigen::VectorXd u = 0.5 * LogChirp(1.0, 150.0, 2.0, kRate);
+  Eigen::VectorXd y = Simulate(Pitch(), u, 1 / kRate);
+  const double rms = std::sqrt(y.array().square().mean());
+  std::mt19937 rng(7);
+  std::normal_distribution<double> g;
+  for (Eigen::Index i = 0; i < y.size(); ++i) y[i] += rms / 31.6 * g(rng);
+  Eigen::VectorXd yg = y;
+  for (int i : {1500, 3700, 5200, 7100, 9300}) yg[i] += (i % 2 ? -50.0 : 50.0) * rms;
+  GlitchData d;
+  d.clean = ingest::MakeLog("clean", u, y, 1 / kRate);
+  d.glitched = ingest::MakeLog("glitched", u, yg, 1 / kRate);
+  d.truth = Pitch();
+  return d;
+}
+
+TEST(IdentifyGlitch, RobustLossRecoversTheCleanPolesWherePlainLeastSquaresDoesNot) {
+  const GlitchData d = MakeGlitchData();
+  const IdentifyResult clean = Identify({d.clean}, IdentifyOptions());
+  const IdentifyResult plain = Identify({d.glitched}, IdentifyOptions());
+  IdentifyOptions huber_options;
+  huber_options.refinement.robust_loss = RobustLoss::kHuber;
+  const IdentifyResult huber = Identify({d.glitched}, huber_options);
+  IdentifyOptions cauchy_options;
+  cauchy_options.refinement.robust_loss = RobustLoss::kCauchy;
+  const IdentifyResult cauchy = Identify({d.glitched}, cauchy_options);
+  SCOPED_TRACE(clean.summary.BriefReport() + plain.summary.BriefReport() +
+               huber.summary.BriefReport() + cauchy.summary.BriefReport());
+  const double e_clean = WorstPoleError(clean.model, d.truth);
+  const double e_plain = WorstPoleError(plain.model, d.truth);
+  const double e_huber = WorstPoleError(huber.model, d.truth);
+  const double e_cauchy = WorstPoleError(cauchy.model, d.truth);
+  // The clean fit's pole error is the noise floor (30 dB on 10^4 samples: well below 1 %).
+  EXPECT_LT(e_clean, 0.01);
+  // The robust fits stay within 1.5x the clean fit's error (plus 0.1 % for rounding): the glitches
+  // no longer decide the model.
+  EXPECT_LT(e_huber, 1.5 * e_clean + 1e-3);
+  EXPECT_LT(e_cauchy, 1.5 * e_clean + 1e-3);
+  // Plain least squares is clearly worse: at least 3x the clean error.
+  EXPECT_GT(e_plain, 3.0 * e_clean);
+  // All five glitches reported, at their times (sample index / 5 kHz).
+  EXPECT_EQ(huber.summary.outliers.count, 5);
+  ASSERT_FALSE(huber.summary.outliers.samples.empty());
+  EXPECT_NEAR(huber.summary.outliers.samples[0].time_s, 1500 / 5000.0, 1e-12);
+  EXPECT_EQ(plain.summary.outliers.count, 5);
+  EXPECT_EQ(clean.summary.outliers.count, 0);
+}
+
 // Multiple shooting (SuiteSparse, then the single-shooting polish) and plain single shooting reach
 // the same optimum on a noisy 4-s plunge chirp (40 000 samples, 20 segments).
 TEST(IdentifyShooting, MultipleAndSingleAgree) {

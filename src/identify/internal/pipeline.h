@@ -47,6 +47,21 @@ void CheckDataAgainstModel(const std::vector<LogT>& logs, const std::vector<LogT
   if (!w.empty()) sum->warnings.push_back(w);
 }
 
+// The fields of a record both log types share (ingest::Log, MimoLog); the caller adds the
+// channel names and offsets.
+template <typename LogT>
+RecordInfo RecordCommon(const LogT& l) {
+  RecordInfo r;
+  r.source = l.source;
+  r.format = l.format;
+  r.samples = l.num_samples();
+  r.raw_samples = l.raw_samples;
+  r.sample_time_s = l.sample_time_s;
+  r.detrend = l.detrend;
+  r.decimation = l.decimation;
+  return r;
+}
+
 // Every size, delay and count of the options bounded against the data (the shortest estimation
 // record, its channels and sample time) before any of them sizes an allocation or a loop:
 // InputError naming the option's flag and the bound. Options valid on their own (IsValid) can
