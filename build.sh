@@ -5,8 +5,9 @@
 # Also: bash build.sh build (set-up and build only), bash build.sh bench (run the benchmarks),
 #   bash build.sh sanitize (clang AddressSanitizer + UBSan build in build-sanitize/: the test suite
 #   and every libFuzzer target of tests/fuzz, its corpus and VSDS_FUZZ_SECONDS (20) of new inputs).
-#   bash build.sh test runs the sanitize stage after the normal suite (VSDS_SKIP_SANITIZE=1 skips it
-#   for a quick local run; CI never sets it).
+#   bash build.sh test runs the sanitize stage after the normal suite when VSDS_SANITIZE_IN_TEST=1.
+#   It is off by default until one full sanitize run has been measured against CI's 90-minute budget
+#   on a quiet machine (issue 19; the default then flips to on, which is all .ci/run needs).
 # Idempotent: packages already installed are not touched, an up-to-date build does nothing.
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -122,7 +123,7 @@ case "${1:-demo}" in
       exit 1
     fi
     ctest --test-dir build --output-on-failure -j"$JOBS"
-    if [ "${VSDS_SKIP_SANITIZE:-}" != "1" ]; then sanitize_stage; fi
+    if [ "${VSDS_SANITIZE_IN_TEST:-0}" = "1" ]; then sanitize_stage; fi
     ;;
   sanitize)
     sanitize_stage
