@@ -519,8 +519,10 @@ class MatV5Walker {
     size_t pos = 128;
     while (pos + 8 <= b_.size()) {
       const uint32_t type = U32(pos), size = U32(pos + 4);
-      if (static_cast<size_t>(size) > b_.size() - pos - 8) return "";  // truncated: matio says so
-      if (type == kMiMatrix && !Matrix(pos + 8, size, 0)) return error_;
+      // A truncated last element is walked as far as the file goes: matio would otherwise trust
+      // its dims and spend seconds on what is not there.
+      const size_t avail = std::min<size_t>(size, b_.size() - pos - 8);
+      if (type == kMiMatrix && !Matrix(pos + 8, avail, 0)) return error_;
       pos += 8 + Padded(size);
     }
     return "";
@@ -531,6 +533,30 @@ class MatV5Walker {
   static constexpr int kMaxDepth = 32;
 
   static size_t Padded(size_t n) { return (n + 7) & ~size_t{7}; }
+  // Bytes per value of a v5 storage type (miINT8 ... miUTF32), 0 for others (left to matio).
+  static size_t StorageBytes(uint32_t type) {
+    switch (type) {
+      case 1:
+      case 2:
+      case 16:
+        return 1;  // miINT8, miUINT8, miUTF8
+      case 3:
+      case 4:
+      case 17:
+        return 2;  // miINT16, miUINT16, miUTF16
+      case 5:
+      case 6:
+      case 7:
+      case 18:
+        return 4;  // miINT32, miUINT32, miSINGLE, miUTF32
+      case 9:
+      case 12:
+      case 13:
+        return 8;  // miDOUBLE, miINT64, miUINT64
+      default:
+        return 0;
+    }
+  }
   uint16_t U16(size_t at) const {
     const auto c = [&](size_t k) {
       return static_cast<uint16_t>(static_cast<uint8_t>(b_[at + k]));
@@ -600,7 +626,19 @@ class MatV5Walker {
     if (!Sub(&pos, end, &type, &data, &n)) return false;  // array name
     const bool is_struct = cls == 2 || cls == 3;          // mxSTRUCT_CLASS, mxOBJECT_CLASS
     const bool is_cell = cls == 1;                        // mxCELL_CLASS
-    if (!is_struct && !is_cell) return true;              // numeric, char, sparse: matio checks
+    if (cls >= 4 && cls <= 15 && numel > 0) {
+      // Numeric or char: the real part must hold numel values of its storage type (matio
+      // allocates numel doubles first and reads later: 16 s for one mutated dims byte).
+      if (!Sub(&pos, end, &type, &data, &n)) return false;
+      const size_t width = StorageBytes(type);
+      if (width > 0 && numel > n / width) {
+        return Fail("an array declares " +
+                    (saturated ? "more than " + std::to_string(b_.size()) : std::to_string(numel)) +
+                    " values but holds " + std::to_string(n / width));
+      }
+      return true;
+    }
+    if (!is_struct && !is_cell) return true;  // sparse, function handles: matio checks
     uint64_t fields = 1;
     if (is_struct) {
       if (cls == 3 && !Sub(&pos, end, &type, &data, &n)) return false;  // class name
