@@ -5,6 +5,8 @@
 namespace vsds {
 
 VirtualLaw ReadVirtualLaw(const JsonReader& r) {
+  // Safety-relevant: a misspelt key must not silently leave a term at zero.
+  r.RequireKnownKeys({"stiffness_poly", "damping"});
   const Eigen::VectorXd k = r.GetVector("stiffness_poly");
   if (k.size() == 0) {
     r.Fail("stiffness_poly", "expected at least one coefficient [k0, k1, ...], got an empty array");
@@ -24,6 +26,9 @@ Json VirtualLawToJson(const VirtualLaw& law) {
 }
 
 Limits ReadLimits(const JsonReader& r, const Limits* defaults) {
+  // Safety-relevant: a misspelt limit must be refused, never fall back to its default.
+  r.RequireKnownKeys(
+      {"voltage_max_v", "slew_v_per_s", "position_min", "position_max", "force_max"});
   auto positive = [&](const char* key, double fallback) {
     return defaults != nullptr && !r.Has(key) ? fallback : r.GetPositiveDouble(key);
   };

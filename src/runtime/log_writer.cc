@@ -1,5 +1,7 @@
 #include "runtime/log_writer.h"
 
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <charconv>
@@ -8,6 +10,7 @@
 #include <cstring>
 
 #include "common/error.h"
+#include "common/log_metadata.h"
 
 namespace vsds::runtime {
 
@@ -50,13 +53,29 @@ void LogWriter::Open(const std::string& path,
   VSDS_CHECK(file_ == nullptr, "LogWriter::Open called twice");
   path_ = path;
   partial_path_ = path + ".partial";
-  file_ = std::fopen(partial_path_.c_str(), "w");
-  if (file_ == nullptr) {
-    throw InputError(path + ": cannot create the log file " + partial_path_ + ": " +
+  // The log may only replace a regular file, and is never written through a link: a stale
+  // .partial (or a link planted there) is removed, then created exclusively (O_EXCL|O_NOFOLLOW),
+  // so a link that reappears in between makes the open fail instead of redirecting the log.
+  struct stat st;
+  if (lstat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode) && !S_ISLNK(st.st_mode))
+    throw InputError(path +
+                     ": expected a regular file for the run log (it is a directory, device "
+                     "or FIFO)");
+  if (unlink(partial_path_.c_str()) != 0 && errno != ENOENT)
+    throw InputError(path + ": cannot remove the stale " + partial_path_ + ": " +
                      std::strerror(errno));
+  const int fd =
+      open(partial_path_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+  if (fd >= 0) file_ = fdopen(fd, "w");
+  if (file_ == nullptr) {
+    const int err = errno;
+    if (fd >= 0) close(fd);
+    throw InputError(path + ": cannot create the log file " + partial_path_ + ": " +
+                     std::strerror(err));
   }
+  // Metadata lines go through the one escaping format, so a value can never inject lines.
   for (const auto& kv : metadata)
-    std::fprintf(file_, "# %s: %s\n", kv.first.c_str(), kv.second.c_str());
+    std::fputs(FormatMetadataLine(kv.first, kv.second).c_str(), file_);
   std::fprintf(file_, "%s\n", LogHeader());
   stop_.store(false);
   thread_ = std::thread([this] { WriterThread(); });
@@ -161,8 +180,7 @@ LogWriterSummary LogWriter::Close(const std::vector<std::pair<std::string, std::
   summary.opened = true;
   stop_.store(true, std::memory_order_release);
   if (thread_.joinable()) thread_.join();
-  for (const auto& kv : trailer)
-    std::fprintf(file_, "# %s: %s\n", kv.first.c_str(), kv.second.c_str());
+  for (const auto& kv : trailer) std::fputs(FormatMetadataLine(kv.first, kv.second).c_str(), file_);
   bool ok = !io_failed_ && std::fflush(file_) == 0 && fsync(fileno(file_)) == 0;
   ok = (std::fclose(file_) == 0) && ok;
   file_ = nullptr;

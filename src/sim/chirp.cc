@@ -7,6 +7,7 @@
 #include "common/atomic_file.h"
 #include "common/error.h"
 #include "common/linear_systems.h"
+#include "common/log_metadata.h"
 
 namespace vsds::sim {
 
@@ -159,7 +160,7 @@ ChirpLog RunChirp(const RigParameters& rig, const ChirpOptions& options, ChirpSu
 void WriteChirpLog(const std::string& path, const ChirpLog& log) {
   WriteFileAtomically(path, [&](std::ostream& os) {
     os << "# vsds chirp log\n";
-    for (const auto& [k, v] : log.metadata) os << "# " << k << ": " << v << "\n";
+    for (const auto& [k, v] : log.metadata) os << FormatMetadataLine(k, v);
     os << "t,u,y,y_true\n";
     char line[160];
     for (size_t k = 0; k < log.t.size(); ++k) {

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "common/error.h"
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"
 
@@ -43,6 +44,34 @@ ParsedLog ParseLog(const std::string& path) {
 
 size_t Columns(const std::string& header) {
   return size_t(std::count(header.begin(), header.end(), ',')) + 1;
+}
+
+// Issue 19: a link planted at the .partial name is replaced, never written through (its target
+// keeps its content), and a metadata value cannot inject lines into the log.
+TEST(LogWriter, NeverWritesThroughAPlantedLinkAndEscapesMetadata) {
+  const std::string dir = vsds::testing::MakeTempDir("log_writer_link");
+  const std::string path = dir + "/run.csv";
+  const std::string victim = dir + "/victim.txt";
+  { std::ofstream(victim) << "keep me\n"; }
+  ASSERT_EQ(symlink(victim.c_str(), (path + ".partial").c_str()), 0);
+  LogWriter w;
+  w.Open(path, {{"scenario", "case1\n# fake: header\nt,u,y"}});
+  const LogWriterSummary s = w.Close({});
+  ASSERT_TRUE(s.closed_cleanly) << s.error;
+  std::ifstream in(victim);
+  std::string first;
+  std::getline(in, first);
+  EXPECT_EQ(first, "keep me");
+  const ParsedLog log = ParseLog(path);
+  ASSERT_EQ(log.comments.size(), 1u);  // the newline is escaped, not a second metadata line
+  EXPECT_EQ(log.comments[0], "# scenario: case1\\n# fake: header\\nt,u,y");
+  EXPECT_EQ(log.header.rfind("t,sequence,", 0), 0u);
+}
+
+TEST(LogWriter, RefusesADirectoryAsTheLog) {
+  const std::string dir = vsds::testing::MakeTempDir("log_writer_dir");
+  LogWriter w;
+  EXPECT_THROW(w.Open(dir, {}), InputError);
 }
 
 TEST(LogWriter, WritesPartialThenRenamesOnCleanClose) {
