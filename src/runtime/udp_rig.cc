@@ -601,7 +601,9 @@ std::vector<std::pair<std::string, uint64_t>> UdpRigClient::Diagnostics() const 
 }
 
 BackendEntry UdpBackendEntry() {
-  return {"udp://", "udp://HOST:PORT", "the vsds rig protocol to a rig server (vsds rig-server)",
+  return {"udp://", "udp://HOST:PORT?key=FILE",
+          "the vsds rig protocol to a rig server (vsds rig-server), every datagram signed with the "
+          "shared key in FILE",
           [](const BackendRequest& r) -> std::unique_ptr<RigBackend> {
             UdpRigClientOptions o = ParseUdpRigUrl(r.spec);
             o.rate_hz = r.rate_hz;

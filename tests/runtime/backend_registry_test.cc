@@ -8,6 +8,7 @@
 
 #include "common/error.h"
 #include "doubles.h"
+#include "runtime/test_key.h"
 #include "runtime/udp_rig.h"
 
 namespace vsds::runtime {
@@ -41,9 +42,12 @@ TEST(BackendRegistry, FindsByNameAndPrefixAndBuildsFromTheRequest) {
   ASSERT_NE(b, nullptr);
   EXPECT_EQ(b->Describe(), "toy");
   EXPECT_EQ(seen, 2500);
-  // A UDP backend is built from its URL (no socket traffic until Start()).
-  req.spec = "udp://127.0.0.1:5555";
+  // A UDP backend is built from its URL and key file (no socket traffic until Start()); without a
+  // key it is refused (both ends sign every datagram).
+  req.spec = "udp://127.0.0.1:5555?key=" + testing::WriteTestKeyFile();
   EXPECT_EQ(r.Create(req)->Describe(), "udp://127.0.0.1:5555");
+  req.spec = "udp://127.0.0.1:5555";
+  EXPECT_THROW(r.Create(req), InputError);
 }
 
 TEST(BackendRegistry, UnknownSpecsNameEveryBackend) {
@@ -51,15 +55,15 @@ TEST(BackendRegistry, UnknownSpecsNameEveryBackend) {
   BackendRegistry r;
   r.Add(ToyEntry(&seen));
   r.Add(UdpBackendEntry());
-  EXPECT_EQ(r.UsageList(), "toy or udp://HOST:PORT");
+  EXPECT_EQ(r.UsageList(), "toy or udp://HOST:PORT?key=FILE");
   EXPECT_EQ(r.Check("toy"), "");
-  EXPECT_EQ(r.Check("tcp://x:1"), "--rig 'tcp://x:1': expected toy or udp://HOST:PORT");
+  EXPECT_EQ(r.Check("tcp://x:1"), "--rig 'tcp://x:1': expected toy or udp://HOST:PORT?key=FILE");
   BackendRequest req;
   req.spec = "tcp://x:1";
   EXPECT_THROW(r.Create(req), InputError);
   // The help and the README table list every entry with its usage and help.
   EXPECT_NE(r.HelpText().find("toy  the toy rig of the tests"), std::string::npos);
-  EXPECT_NE(r.MarkdownTable().find("| `udp://HOST:PORT` |"), std::string::npos);
+  EXPECT_NE(r.MarkdownTable().find("| `udp://HOST:PORT?key=FILE` |"), std::string::npos);
 }
 
 TEST(BackendRegistry, RefusesDuplicatesAndEntriesWithoutFactory) {
