@@ -188,15 +188,22 @@ bool IsBlankOrComment(std::string_view line) {
   return t.empty() || t[0] == '#' || t[0] == '%';
 }
 
-// Text log: CSV with header (comma-separated, or whitespace-separated with a header row) or
-// headerless whitespace-separated numbers.
-RawSignals ReadText(const std::string& path, const LogSelection& sel, bool force_csv) {
-  const std::string text = ReadRegularFile(path, "log file");
-  std::string_view body = text;
-  // A UTF-8 byte order mark (spreadsheet exports write one) is not part of the first column name.
-  if (body.substr(0, 3) == "\xEF\xBB\xBF") body.remove_prefix(3);
-  const auto lines = SplitLines(body);
-  RawSignals raw;
+// Numbered lines of a text log (line number, text without the line end).
+using TextLines = std::vector<std::pair<int, std::string_view>>;
+
+// Splits one row with the file's separator (commas when the first data line has one).
+void SplitCells(bool comma, std::string_view line, std::vector<std::string_view>* cells) {
+  if (comma) {
+    SplitCsv(line, cells);
+  } else {
+    SplitWhitespace(line, cells);
+  }
+}
+
+// Metadata step of ReadText: the leading "# key: value" lines go into raw->metadata (a key given
+// twice is an InputError: a log has one header); blank and comment lines are skipped. Returns the
+// index of the first line that is neither, or throws when there is none.
+size_t ReadTextMetadata(const std::string& path, const TextLines& lines, RawSignals* raw) {
   size_t first = 0;
   std::map<std::string, int> metadata_line;
   for (; first < lines.size(); ++first) {
@@ -211,106 +218,138 @@ RawSignals ReadText(const std::string& path, const LogSelection& sel, bool force
           throw InputError(at + "metadata '" + key + "' given twice (first at line " +
                            std::to_string(it->second) + "); a log has one header");
         }
-        raw.metadata[key] = std::move(value);
+        raw->metadata[key] = std::move(value);
       }
       continue;
     }
     if (!IsBlankOrComment(t)) break;
   }
   if (first == lines.size()) throw InputError(path + ": no data lines (expected a log)");
-  const std::string_view first_line = lines[first].second;
-  const bool comma = first_line.find(',') != std::string_view::npos;
-  auto split = [&](std::string_view l, std::vector<std::string_view>* c) {
-    if (comma) {
-      SplitCsv(l, c);
-    } else {
-      SplitWhitespace(l, c);
-    }
-  };
-  std::vector<std::string_view> first_cells;
-  split(first_line, &first_cells);
-  double probe;
-  bool headerless = !force_csv;
-  for (const auto& c : first_cells) {
-    if (!ParseDouble(c, &probe)) headerless = false;
-  }
+  return first;
+}
+
+// The layout of a text log as read from its first data line.
+struct TextHeader {
+  bool comma = false;       // comma-separated (else whitespace-separated)
+  bool headerless = false;  // the first line is numbers: columns are named "1", "2", ...
   std::vector<std::string> names;
-  size_t data_begin = first;
-  if (headerless) {
-    for (size_t i = 0; i < first_cells.size(); ++i) names.push_back(std::to_string(i + 1));
-    raw.format = "text";
-  } else {
-    names.assign(first_cells.begin(), first_cells.end());
-    for (size_t i = 0; i < names.size(); ++i) {
-      for (size_t k = 0; k < i; ++k) {
-        if (names[k] == names[i]) {
-          throw InputError(path + ":" + std::to_string(lines[first].first) +
-                           ": duplicate column '" + names[i] + "' (columns " +
-                           std::to_string(k + 1) + " and " + std::to_string(i + 1) +
-                           "); column names must be unique");
-        }
-      }
-    }
-    data_begin = first + 1;
-    raw.format = comma ? "csv" : "text with header";
+  int line = 0;           // line number of the header (or first row), for messages
+  size_t data_begin = 0;  // index in the lines of the first data row
+  int width() const { return static_cast<int>(names.size()); }
+};
+
+// Header step of ReadText: separator, header or headerless (every cell of the first line a number,
+// unless force_csv), unique column names; sets raw->format.
+TextHeader ReadTextHeader(const std::string& path, const TextLines& lines, size_t first,
+                          bool force_csv, RawSignals* raw) {
+  TextHeader h;
+  const std::string_view first_line = lines[first].second;
+  h.line = lines[first].first;
+  h.comma = first_line.find(',') != std::string_view::npos;
+  std::vector<std::string_view> first_cells;
+  SplitCells(h.comma, first_line, &first_cells);
+  double probe;
+  h.headerless = !force_csv;
+  for (const auto& c : first_cells) {
+    if (!ParseDouble(c, &probe)) h.headerless = false;
   }
-  const int width = static_cast<int>(names.size());
-
-  // Column selection.
-  auto column_of = [&](const std::string& what, const std::string& sel_name, bool required,
-                       const std::string& conventional_index) -> int {
-    if (headerless) {
-      int idx = ParseIndex(sel_name);
-      if (idx < 0 && !conventional_index.empty()) idx = ParseIndex(conventional_index);
-      if (idx < 0) {
-        if (!required) return -1;
-        throw InputError(path + ": headerless file: " + what +
-                         " column must be a 1-based index, got '" + sel_name + "'");
+  h.data_begin = first;
+  if (h.headerless) {
+    for (size_t i = 0; i < first_cells.size(); ++i) h.names.push_back(std::to_string(i + 1));
+    raw->format = "text";
+    return h;
+  }
+  h.names.assign(first_cells.begin(), first_cells.end());
+  for (size_t i = 0; i < h.names.size(); ++i) {
+    for (size_t k = 0; k < i; ++k) {
+      if (h.names[k] == h.names[i]) {
+        throw InputError(path + ":" + std::to_string(h.line) + ": duplicate column '" + h.names[i] +
+                         "' (columns " + std::to_string(k + 1) + " and " + std::to_string(i + 1) +
+                         "); column names must be unique");
       }
-      if (idx < 1 || idx > width) {
-        throw InputError(path + ":" + std::to_string(lines[first].first) + ": " + what +
-                         " column " + std::to_string(idx) + " does not exist (the file has " +
-                         std::to_string(width) + " columns)");
-      }
-      return idx - 1;
     }
-    for (int i = 0; i < width; ++i) {
-      if (names[i] == sel_name) return i;
-    }
-    if (!required) return -1;
-    std::string avail;
-    for (const auto& n : names) avail += (avail.empty() ? "" : ", ") + n;
-    throw InputError(path + ":" + std::to_string(lines[first].first) + ": unknown " + what +
-                     " column '" + sel_name + "' (header has: " + avail + ")");
-  };
-  const int iu = column_of("input", sel.input, true, sel.input == "u" ? "1" : "");
-  const int iy = column_of("output", sel.output, true, sel.output == "y" ? "2" : "");
-  // A headerless file has a time column only when an index is given explicitly.
-  const int it = headerless
-                     ? (ParseIndex(sel.time) > 0 ? column_of("time", sel.time, true, "") : -1)
-                     : column_of("time", sel.time, false, "");
-  if (iu == iy) throw InputError(path + ": input and output select the same column");
-  raw.has_time = it >= 0;
+  }
+  h.data_begin = first + 1;
+  raw->format = h.comma ? "csv" : "text with header";
+  return h;
+}
 
-  const size_t expected = lines.size() - data_begin;
-  raw.u.reserve(expected);
-  raw.y.reserve(expected);
-  if (raw.has_time) raw.t.reserve(expected);
-  raw.line_of_sample.reserve(expected);
+// The 0-based column of one selected signal: a 1-based index in a headerless file (falling back
+// to the conventional index of the default name), a header name otherwise. -1 when not found
+// and not required; an InputError naming the choices when required.
+int TextColumnOf(const std::string& path, const TextHeader& h, const std::string& what,
+                 const std::string& sel_name, bool required,
+                 const std::string& conventional_index) {
+  const int width = h.width();
+  if (h.headerless) {
+    int idx = ParseIndex(sel_name);
+    if (idx < 0 && !conventional_index.empty()) idx = ParseIndex(conventional_index);
+    if (idx < 0) {
+      if (!required) return -1;
+      throw InputError(path + ": headerless file: " + what +
+                       " column must be a 1-based index, got '" + sel_name + "'");
+    }
+    if (idx < 1 || idx > width) {
+      throw InputError(path + ":" + std::to_string(h.line) + ": " + what + " column " +
+                       std::to_string(idx) + " does not exist (the file has " +
+                       std::to_string(width) + " columns)");
+    }
+    return idx - 1;
+  }
+  for (int i = 0; i < width; ++i) {
+    if (h.names[i] == sel_name) return i;
+  }
+  if (!required) return -1;
+  std::string avail;
+  for (const auto& n : h.names) avail += (avail.empty() ? "" : ", ") + n;
+  throw InputError(path + ":" + std::to_string(h.line) + ": unknown " + what + " column '" +
+                   sel_name + "' (header has: " + avail + ")");
+}
+
+// Selected columns of a text log (time -1: none).
+struct TextColumns {
+  int u = -1, y = -1, t = -1;
+};
+
+// Column selection step of ReadText. A headerless file has a time column only when an index is
+// given explicitly; input and output must differ.
+TextColumns SelectTextColumns(const std::string& path, const TextHeader& h,
+                              const LogSelection& sel) {
+  TextColumns c;
+  c.u = TextColumnOf(path, h, "input", sel.input, true, sel.input == "u" ? "1" : "");
+  c.y = TextColumnOf(path, h, "output", sel.output, true, sel.output == "y" ? "2" : "");
+  c.t = h.headerless
+            ? (ParseIndex(sel.time) > 0 ? TextColumnOf(path, h, "time", sel.time, true, "") : -1)
+            : TextColumnOf(path, h, "time", sel.time, false, "");
+  if (c.u == c.y) throw InputError(path + ": input and output select the same column");
+  return c;
+}
+
+// Rows step of ReadText: every non-blank, non-comment line after the header is a row of exactly
+// the header's width; the selected cells must be numbers (every cell, in a headerless file).
+// Cells are views into the file text, reused between rows (no allocation per row).
+void ReadTextRows(const std::string& path, const TextLines& lines, const TextHeader& h,
+                  const TextColumns& col, RawSignals* raw) {
+  const int width = h.width();
+  const size_t expected = lines.size() - h.data_begin;
+  raw->u.reserve(expected);
+  raw->y.reserve(expected);
+  if (raw->has_time) raw->t.reserve(expected);
+  raw->line_of_sample.reserve(expected);
   std::vector<std::string_view> cells;
-  cells.reserve(names.size());
-  for (size_t li = data_begin; li < lines.size(); ++li) {
+  cells.reserve(h.names.size());
+  for (size_t li = h.data_begin; li < lines.size(); ++li) {
     const auto& [number, line] = lines[li];
     if (IsBlankOrComment(line)) continue;
-    split(line, &cells);
+    SplitCells(h.comma, line, &cells);
     // Built only for a message (a string per row would cost more than parsing the row).
     const auto where = [&, number = number] { return path + ":" + std::to_string(number); };
     if (static_cast<int>(cells.size()) != width) {
       throw InputError(where() + ": ragged row: expected " + std::to_string(width) +
-                       " fields (as the " + (headerless ? "first row" : "header") + "), got " +
+                       " fields (as the " + (h.headerless ? "first row" : "header") + "), got " +
                        std::to_string(cells.size()));
     }
-    if (headerless) {
+    if (h.headerless) {
       // Every cell of a headerless numeric file must be a number.
       for (int c = 0; c < width; ++c) {
         double v;
@@ -320,22 +359,39 @@ RawSignals ReadText(const std::string& path, const LogSelection& sel, bool force
         }
       }
     }
-    auto cell = [&](int col) {
+    auto cell = [&](int c) {
       double v;
-      if (!ParseDouble(cells[col], &v)) {
-        throw InputError(where() + ": column '" + names[col] + "': non-numeric cell '" +
-                         std::string(cells[col]) + "'; expected a number");
+      if (!ParseDouble(cells[c], &v)) {
+        throw InputError(where() + ": column '" + h.names[c] + "': non-numeric cell '" +
+                         std::string(cells[c]) + "'; expected a number");
       }
       return v;
     };
-    raw.u.push_back(cell(iu));
-    raw.y.push_back(cell(iy));
-    if (raw.has_time) raw.t.push_back(cell(it));
-    raw.line_of_sample.push_back(number);
+    raw->u.push_back(cell(col.u));
+    raw->y.push_back(cell(col.y));
+    if (raw->has_time) raw->t.push_back(cell(col.t));
+    raw->line_of_sample.push_back(number);
   }
-  CheckFinite(path, raw, raw.u, names[iu]);
-  CheckFinite(path, raw, raw.y, names[iy]);
-  if (raw.has_time) CheckFinite(path, raw, raw.t, names[it]);
+}
+
+// Text log: CSV with header (comma-separated, or whitespace-separated with a header row) or
+// headerless whitespace-separated numbers. In named steps: metadata, header, column selection,
+// rows, finiteness.
+RawSignals ReadText(const std::string& path, const LogSelection& sel, bool force_csv) {
+  const std::string text = ReadRegularFile(path, "log file");
+  std::string_view body = text;
+  // A UTF-8 byte order mark (spreadsheet exports write one) is not part of the first column name.
+  if (body.substr(0, 3) == "\xEF\xBB\xBF") body.remove_prefix(3);
+  const TextLines lines = SplitLines(body);
+  RawSignals raw;
+  const size_t first = ReadTextMetadata(path, lines, &raw);
+  const TextHeader header = ReadTextHeader(path, lines, first, force_csv, &raw);
+  const TextColumns col = SelectTextColumns(path, header, sel);
+  raw.has_time = col.t >= 0;
+  ReadTextRows(path, lines, header, col, &raw);
+  CheckFinite(path, raw, raw.u, header.names[col.u]);
+  CheckFinite(path, raw, raw.y, header.names[col.y]);
+  if (raw.has_time) CheckFinite(path, raw, raw.t, header.names[col.t]);
   return raw;
 }
 
@@ -718,6 +774,146 @@ std::string LastComponent(const std::string& s) {
   return Trim(last);
 }
 
+// The top-level variables of a .mat file: every name, and the first struct with fields X and Y
+// (the dSPACE ControlDesk layout) when there is one. Read from the variable headers only, so the
+// signals are not loaded until the layout is known.
+struct MatInventory {
+  std::vector<std::string> names;
+  std::string dspace_struct;  // empty: no dSPACE-like struct
+  bool Has(const std::string& n) const {
+    return std::find(names.begin(), names.end(), n) != names.end();
+  }
+};
+
+// Variable lookup step of ReadMat: lists the variables and finds a dSPACE struct candidate.
+MatInventory ReadMatInventory(mat_t* mat) {
+  MatInventory inv;
+  while (true) {
+    MatVar info(Mat_VarReadNextInfo(mat));
+    if (!info) break;
+    if (info->name == nullptr) continue;
+    inv.names.push_back(info->name);
+    if (info->class_type == MAT_C_STRUCT && inv.dspace_struct.empty() &&
+        MatStructIsSane(info.get())) {
+      char* const* fields = Mat_VarGetStructFieldnames(info.get());
+      const unsigned nf = Mat_VarGetNumberOfFields(info.get());
+      bool has_x = false, has_y = false;
+      for (unsigned f = 0; f < nf; ++f) {
+        if (fields[f] && std::string(fields[f]) == "X") has_x = true;
+        if (fields[f] && std::string(fields[f]) == "Y") has_y = true;
+      }
+      if (has_x && has_y) inv.dspace_struct = info->name;
+    }
+  }
+  return inv;
+}
+
+// Plain-variable step of ReadMat (flat layout: one vector per signal): input and output must be
+// variables of the file, time is taken when a variable of that name exists.
+void ReadMatPlainVariables(const std::string& path, mat_t* mat, const MatInventory& inv,
+                           const LogSelection& sel, RawSignals* raw) {
+  auto read_var = [&](const std::string& n) {
+    MatVar v(Mat_VarRead(mat, n.c_str()));
+    if (!v) throw InputError(path + ": signal '" + n + "': cannot be read" + MatDiagnostic());
+    return MatVector(path, n, v.get());
+  };
+  for (const auto* s : {&sel.input, &sel.output}) {
+    if (!inv.Has(*s)) {
+      std::string avail;
+      for (const auto& n : inv.names) avail += (avail.empty() ? "" : ", ") + n;
+      throw InputError(path + ": unknown signal '" + *s +
+                       "' (variables: " + (avail.empty() ? "none" : avail) + ")");
+    }
+  }
+  raw->u = read_var(sel.input);
+  raw->y = read_var(sel.output);
+  if (inv.Has(sel.time)) {
+    raw->t = read_var(sel.time);
+    raw->has_time = true;
+  }
+}
+
+// Part of the dSPACE struct step: the indices in Y(k) of the selected input and output signals,
+// matched by full signal path or by its last component; an unknown name is an InputError listing
+// the Y(k).Name entries.
+void FindDspaceSignals(matvar_t* y, size_t ny, const std::string& where, const LogSelection& sel,
+                       int* iu, int* iy) {
+  std::vector<std::string> signal_names;
+  *iu = -1;
+  *iy = -1;
+  for (size_t k = 0; k < ny; ++k) {
+    const std::string full = MatString(MatField(y, "Name", k));
+    signal_names.push_back(full);
+    for (auto [sel_name, idx] : {std::pair<const std::string*, int*>{&sel.input, iu},
+                                 std::pair<const std::string*, int*>{&sel.output, iy}}) {
+      if (*idx < 0 && (full == *sel_name || LastComponent(full) == *sel_name)) {
+        *idx = static_cast<int>(k);
+      }
+    }
+  }
+  for (auto [sel_name, idx] : {std::pair<const std::string*, int>{&sel.input, *iu},
+                               std::pair<const std::string*, int>{&sel.output, *iy}}) {
+    if (idx < 0) {
+      std::string avail;
+      for (const auto& n : signal_names) avail += (avail.empty() ? "" : ", ") + n;
+      throw InputError(where + ": unknown signal '" + *sel_name +
+                       "' (Y(k).Name: " + (avail.empty() ? "none" : avail) + ")");
+    }
+  }
+}
+
+// dSPACE struct step of ReadMat (ControlDesk layout): time from X(1).Data, input and output from
+// the Y(k).Data whose Y(k).Name matches the selection. Every level is checked for sanity first,
+// because a damaged struct must be an InputError, not a crash inside matio.
+void ReadMatDspaceStruct(const std::string& path, mat_t* mat, const std::string& dspace_struct,
+                         const LogSelection& sel, RawSignals* raw) {
+  raw->format += " dSPACE";
+  MatVar s(Mat_VarRead(mat, dspace_struct.c_str()));
+  if (!s) {
+    throw InputError(path + ": struct '" + dspace_struct + "': cannot be read" + MatDiagnostic());
+  }
+  const std::string where = path + ": struct '" + dspace_struct + "'";
+  if (!MatStructIsSane(s.get())) {
+    throw InputError(where + ": corrupt struct (field names or elements missing; file damaged?)");
+  }
+  matvar_t* x = MatField(s.get(), "X", 0);
+  matvar_t* y = MatField(s.get(), "Y", 0);
+  if (!MatStructIsSane(x) || !MatStructIsSane(y)) {
+    throw InputError(where + ": expected struct fields X and Y (dSPACE ControlDesk layout)");
+  }
+  matvar_t* xdata = MatField(x, "Data", 0);
+  if (xdata == nullptr) throw InputError(where + ": X(1).Data (time) is missing");
+  raw->t = MatVector(path, dspace_struct + ".X(1).Data", xdata);
+  raw->has_time = true;
+  size_t ny = 0;
+  if (!MatNumel(y, &ny)) throw InputError(where + ": Y has corrupt dimensions (file damaged?)");
+  int iu = -1, iy = -1;
+  FindDspaceSignals(y, ny, where, sel, &iu, &iy);
+  raw->u = MatVector(path, sel.input, MatField(y, "Data", static_cast<size_t>(iu)));
+  raw->y = MatVector(path, sel.output, MatField(y, "Data", static_cast<size_t>(iy)));
+}
+
+// Final step of ReadMat: all signals have the input's length and only finite samples.
+void CheckMatSignals(const std::string& path, const LogSelection& sel, const RawSignals& raw) {
+  const size_t n = raw.u.size();
+  auto check_len = [&](const std::vector<double>& v, const std::string& name) {
+    if (v.size() != n) {
+      throw InputError(path + ": signal '" + name + "' has " + std::to_string(v.size()) +
+                       " samples, signal '" + sel.input + "' has " + std::to_string(n));
+    }
+  };
+  check_len(raw.y, sel.output);
+  if (raw.has_time)
+    check_len(raw.t, raw.format.find("dSPACE") != std::string::npos ? "X(1).Data" : sel.time);
+  CheckFinite(path, raw, raw.u, sel.input);
+  CheckFinite(path, raw, raw.y, sel.output);
+  if (raw.has_time) CheckFinite(path, raw, raw.t, sel.time);
+}
+
+// A .mat log in named steps: structural pre-check of v5 files (a damaged file is refused before
+// matio reads it), open, variable lookup, then the plain-variable or the dSPACE struct layout,
+// then the length/finiteness checks. The flat layout wins whenever the selected input or output
+// is a top-level variable.
 RawSignals ReadMat(const std::string& path, const LogSelection& sel) {
   {
     const std::string defect = MatV5Walker(ReadRegularFile(path, "log file")).Check();
@@ -734,109 +930,13 @@ RawSignals ReadMat(const std::string& path, const LogSelection& sel) {
   RawSignals raw;
   const mat_ft version = Mat_GetVersion(mat.get());
   raw.format = version == MAT_FT_MAT73 ? "mat-v7.3" : version == MAT_FT_MAT5 ? "mat-v5" : "mat-v4";
-
-  // Inventory of the top-level variables.
-  std::vector<std::string> names;
-  std::string dspace_struct;
-  while (true) {
-    MatVar info(Mat_VarReadNextInfo(mat.get()));
-    if (!info) break;
-    if (info->name == nullptr) continue;
-    names.push_back(info->name);
-    if (info->class_type == MAT_C_STRUCT && dspace_struct.empty() && MatStructIsSane(info.get())) {
-      char* const* fields = Mat_VarGetStructFieldnames(info.get());
-      const unsigned nf = Mat_VarGetNumberOfFields(info.get());
-      bool has_x = false, has_y = false;
-      for (unsigned f = 0; f < nf; ++f) {
-        if (fields[f] && std::string(fields[f]) == "X") has_x = true;
-        if (fields[f] && std::string(fields[f]) == "Y") has_y = true;
-      }
-      if (has_x && has_y) dspace_struct = info->name;
-    }
-  }
-  auto has_var = [&](const std::string& n) {
-    return std::find(names.begin(), names.end(), n) != names.end();
-  };
-  auto read_var = [&](const std::string& n) {
-    MatVar v(Mat_VarRead(mat.get(), n.c_str()));
-    if (!v) throw InputError(path + ": signal '" + n + "': cannot be read" + MatDiagnostic());
-    return MatVector(path, n, v.get());
-  };
-
-  if (has_var(sel.input) || has_var(sel.output) || dspace_struct.empty()) {
-    // Flat layout: one vector per signal.
-    for (const auto* s : {&sel.input, &sel.output}) {
-      if (!has_var(*s)) {
-        std::string avail;
-        for (const auto& n : names) avail += (avail.empty() ? "" : ", ") + n;
-        throw InputError(path + ": unknown signal '" + *s +
-                         "' (variables: " + (avail.empty() ? "none" : avail) + ")");
-      }
-    }
-    raw.u = read_var(sel.input);
-    raw.y = read_var(sel.output);
-    if (has_var(sel.time)) {
-      raw.t = read_var(sel.time);
-      raw.has_time = true;
-    }
+  const MatInventory inv = ReadMatInventory(mat.get());
+  if (inv.Has(sel.input) || inv.Has(sel.output) || inv.dspace_struct.empty()) {
+    ReadMatPlainVariables(path, mat.get(), inv, sel, &raw);
   } else {
-    raw.format += " dSPACE";
-    MatVar s(Mat_VarRead(mat.get(), dspace_struct.c_str()));
-    if (!s) {
-      throw InputError(path + ": struct '" + dspace_struct + "': cannot be read" + MatDiagnostic());
-    }
-    const std::string where = path + ": struct '" + dspace_struct + "'";
-    if (!MatStructIsSane(s.get())) {
-      throw InputError(where + ": corrupt struct (field names or elements missing; file damaged?)");
-    }
-    matvar_t* x = MatField(s.get(), "X", 0);
-    matvar_t* y = MatField(s.get(), "Y", 0);
-    if (!MatStructIsSane(x) || !MatStructIsSane(y)) {
-      throw InputError(where + ": expected struct fields X and Y (dSPACE ControlDesk layout)");
-    }
-    matvar_t* xdata = MatField(x, "Data", 0);
-    if (xdata == nullptr) throw InputError(where + ": X(1).Data (time) is missing");
-    raw.t = MatVector(path, dspace_struct + ".X(1).Data", xdata);
-    raw.has_time = true;
-    size_t ny = 0;
-    if (!MatNumel(y, &ny)) throw InputError(where + ": Y has corrupt dimensions (file damaged?)");
-    std::vector<std::string> signal_names;
-    int iu = -1, iy = -1;
-    for (size_t k = 0; k < ny; ++k) {
-      const std::string full = MatString(MatField(y, "Name", k));
-      signal_names.push_back(full);
-      for (auto [sel_name, idx] : {std::pair<const std::string*, int*>{&sel.input, &iu},
-                                   std::pair<const std::string*, int*>{&sel.output, &iy}}) {
-        if (*idx < 0 && (full == *sel_name || LastComponent(full) == *sel_name)) {
-          *idx = static_cast<int>(k);
-        }
-      }
-    }
-    for (auto [sel_name, idx] : {std::pair<const std::string*, int>{&sel.input, iu},
-                                 std::pair<const std::string*, int>{&sel.output, iy}}) {
-      if (idx < 0) {
-        std::string avail;
-        for (const auto& n : signal_names) avail += (avail.empty() ? "" : ", ") + n;
-        throw InputError(where + ": unknown signal '" + *sel_name +
-                         "' (Y(k).Name: " + (avail.empty() ? "none" : avail) + ")");
-      }
-    }
-    raw.u = MatVector(path, sel.input, MatField(y, "Data", static_cast<size_t>(iu)));
-    raw.y = MatVector(path, sel.output, MatField(y, "Data", static_cast<size_t>(iy)));
+    ReadMatDspaceStruct(path, mat.get(), inv.dspace_struct, sel, &raw);
   }
-  const size_t n = raw.u.size();
-  auto check_len = [&](const std::vector<double>& v, const std::string& name) {
-    if (v.size() != n) {
-      throw InputError(path + ": signal '" + name + "' has " + std::to_string(v.size()) +
-                       " samples, signal '" + sel.input + "' has " + std::to_string(n));
-    }
-  };
-  check_len(raw.y, sel.output);
-  if (raw.has_time)
-    check_len(raw.t, raw.format.find("dSPACE") != std::string::npos ? "X(1).Data" : sel.time);
-  CheckFinite(path, raw, raw.u, sel.input);
-  CheckFinite(path, raw, raw.y, sel.output);
-  if (raw.has_time) CheckFinite(path, raw, raw.t, sel.time);
+  CheckMatSignals(path, sel, raw);
   return raw;
 }
 

@@ -196,6 +196,88 @@ MesoCandidateScore ScoreMesoCandidate(const MesoParams& p, const MesoTuneOptions
   return s;
 }
 
+namespace {
+// The reference gains' error on every tuning motion, the bound of the no-worse-than-reference
+// constraint (InputError when the reference gains are invalid).
+std::vector<double> ReferenceErrors(const MesoTuneOptions& options, const EvaluationSet& set) {
+  std::string ref_why;
+  if (!options.reference.IsValid(&ref_why))
+    throw InputError("meso tune: reference gains: " + ref_why);
+  observer::DiscreteMeso ref(options.reference, options.evaluation.rate_hz);
+  return set.TuningErrors(ref);
+}
+
+// Stage 1: global search of the log10 box on the penalized objective (DIRECT-L or CRS2-LM,
+// seeded), from the centre of the box. Leaves its optimum in *x, *fx; an NLopt failure is
+// reported in the summary, not thrown, because stage 2 and the best feasible point still count.
+void RunGlobalStage(const MesoTuneOptions& options, const std::vector<double>& lo,
+                    const std::vector<double>& hi, Problem* pr, std::vector<double>* x, double* fx,
+                    MesoTuneSummary* sum) {
+  nlopt::srand(options.seed);
+  const bool direct = options.global_algorithm == GlobalAlgorithm::kDirect;
+  nlopt::opt global(direct ? nlopt::GN_DIRECT_L : nlopt::GN_CRS2_LM, 3);
+  sum->global_algorithm = direct ? "DIRECT-L" : "CRS2-LM";
+  global.set_lower_bounds(lo);
+  global.set_upper_bounds(hi);
+  global.set_min_objective(PenalizedObjective, pr);
+  global.set_maxeval(options.global_evaluations);
+  for (int i = 0; i < 3; ++i) (*x)[i] = 0.5 * (lo[i] + hi[i]);
+  try {
+    sum->global_result = ResultName(global.optimize(*x, *fx));
+  } catch (const std::exception& e) {
+    sum->global_result = std::string("NLopt error: ") + e.what();
+  }
+  sum->global_evaluations = pr->evaluations;
+  sum->global_best_objective_percent = *fx;
+}
+
+// Stage 2: local polish with COBYLA and the real inequality constraints, starting from the best
+// feasible point when the global stage found one (its penalized optimum can sit just outside the
+// feasible set), else from the global optimum in *x.
+void RunLocalStage(const MesoTuneOptions& options, const std::vector<double>& lo,
+                   const std::vector<double>& hi, Problem* pr, std::vector<double>* x, double* fx,
+                   MesoTuneSummary* sum) {
+  if (pr->have_best) {
+    *x = {std::log10(pr->best_params.p1), std::log10(pr->best_params.p2),
+          std::log10(pr->best_params.p3)};
+  }
+  nlopt::opt local(nlopt::LN_COBYLA, 3);
+  sum->local_algorithm = "COBYLA";
+  local.set_lower_bounds(lo);
+  local.set_upper_bounds(hi);
+  local.set_min_objective(LocalObjective, pr);
+  local.add_inequality_constraint(Constraint<0>, pr, 0.0);
+  local.add_inequality_constraint(Constraint<1>, pr, 0.0);
+  local.add_inequality_constraint(Constraint<2>, pr, 0.0);
+  if (options.no_worse_than_reference) local.add_inequality_constraint(Constraint<3>, pr, 0.0);
+  local.set_maxeval(options.local_evaluations);
+  local.set_initial_step(kLocalInitialStepDecades);
+  local.set_xtol_abs(kLocalToleranceDecades);
+  const int before = pr->evaluations;
+  try {
+    sum->local_result = ResultName(local.optimize(*x, *fx));
+  } catch (const std::exception& e) {
+    sum->local_result = std::string("NLopt error: ") + e.what();
+  }
+  sum->local_evaluations = pr->evaluations - before;
+}
+
+// The ComputationError when no evaluated point met every constraint: names the bounds so that
+// the user knows which to relax.
+[[noreturn]] void ThrowNoFeasibleGains(const MesoTuneOptions& options, int evaluations) {
+  std::ostringstream o;
+  o << "meso tune: no gains in the search box meet the constraints (phase lag <= "
+    << options.max_phase_lag_deg
+    << " deg at 2-3 Hz, standstill noise <= " << options.max_standstill_noise_counts_per_s
+    << " counts/s, decay >= " << options.min_decay_rate_rad_s << " rad/s"
+    << (options.no_worse_than_reference ? ", no tuning motion worse than the reference gains" : "")
+    << ") after " << evaluations << " evaluations; relax a bound";
+  throw ComputationError(o.str());
+}
+}  // namespace
+
+// Validation, reference errors, global stage, local stage; the result is the best feasible point
+// seen by any stage (Problem::At keeps it), not necessarily the last optimizer's answer.
 MesoTuneSummary TuneMeso(const MesoTuneOptions& options, const EvaluationSet& set) {
   std::string why;
   if (!options.IsValid(&why)) throw InputError("meso tune: " + why);
@@ -204,79 +286,18 @@ MesoTuneSummary TuneMeso(const MesoTuneOptions& options, const EvaluationSet& se
   sum.run = true;
   sum.seed = options.seed;
   std::vector<double> reference_errors;
-  if (options.no_worse_than_reference) {
-    std::string ref_why;
-    if (!options.reference.IsValid(&ref_why))
-      throw InputError("meso tune: reference gains: " + ref_why);
-    observer::DiscreteMeso ref(options.reference, options.evaluation.rate_hz);
-    reference_errors = set.TuningErrors(ref);
-  }
+  if (options.no_worse_than_reference) reference_errors = ReferenceErrors(options, set);
   Problem pr{&options, &set, options.no_worse_than_reference ? &reference_errors : nullptr,
              {},       {},   0,
              false,    {},   {}};
   const std::vector<double> lo(options.log10_lower.data(), options.log10_lower.data() + 3);
   const std::vector<double> hi(options.log10_upper.data(), options.log10_upper.data() + 3);
-
-  // ---- Stage 1: global, penalized ----
-  nlopt::srand(options.seed);
-  const bool direct = options.global_algorithm == GlobalAlgorithm::kDirect;
-  nlopt::opt global(direct ? nlopt::GN_DIRECT_L : nlopt::GN_CRS2_LM, 3);
-  sum.global_algorithm = direct ? "DIRECT-L" : "CRS2-LM";
-  global.set_lower_bounds(lo);
-  global.set_upper_bounds(hi);
-  global.set_min_objective(PenalizedObjective, &pr);
-  global.set_maxeval(options.global_evaluations);
   std::vector<double> x(3);
-  for (int i = 0; i < 3; ++i) x[i] = 0.5 * (lo[i] + hi[i]);
   double fx = 0;
-  try {
-    sum.global_result = ResultName(global.optimize(x, fx));
-  } catch (const std::exception& e) {
-    sum.global_result = std::string("NLopt error: ") + e.what();
-  }
-  sum.global_evaluations = pr.evaluations;
-  sum.global_best_objective_percent = fx;
-
-  // ---- Stage 2: local polish with real constraints ----
-  if (options.local_evaluations > 0) {
-    // Start from the best feasible point when the global stage found one (its penalized optimum
-    // can sit just outside the feasible set).
-    if (pr.have_best) {
-      x = {std::log10(pr.best_params.p1), std::log10(pr.best_params.p2),
-           std::log10(pr.best_params.p3)};
-    }
-    nlopt::opt local(nlopt::LN_COBYLA, 3);
-    sum.local_algorithm = "COBYLA";
-    local.set_lower_bounds(lo);
-    local.set_upper_bounds(hi);
-    local.set_min_objective(LocalObjective, &pr);
-    local.add_inequality_constraint(Constraint<0>, &pr, 0.0);
-    local.add_inequality_constraint(Constraint<1>, &pr, 0.0);
-    local.add_inequality_constraint(Constraint<2>, &pr, 0.0);
-    if (options.no_worse_than_reference) local.add_inequality_constraint(Constraint<3>, &pr, 0.0);
-    local.set_maxeval(options.local_evaluations);
-    local.set_initial_step(kLocalInitialStepDecades);
-    local.set_xtol_abs(kLocalToleranceDecades);
-    const int before = pr.evaluations;
-    try {
-      sum.local_result = ResultName(local.optimize(x, fx));
-    } catch (const std::exception& e) {
-      sum.local_result = std::string("NLopt error: ") + e.what();
-    }
-    sum.local_evaluations = pr.evaluations - before;
-  }
+  RunGlobalStage(options, lo, hi, &pr, &x, &fx, &sum);
+  if (options.local_evaluations > 0) RunLocalStage(options, lo, hi, &pr, &x, &fx, &sum);
   sum.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (!pr.have_best) {
-    std::ostringstream o;
-    o << "meso tune: no gains in the search box meet the constraints (phase lag <= "
-      << options.max_phase_lag_deg
-      << " deg at 2-3 Hz, standstill noise <= " << options.max_standstill_noise_counts_per_s
-      << " counts/s, decay >= " << options.min_decay_rate_rad_s << " rad/s"
-      << (options.no_worse_than_reference ? ", no tuning motion worse than the reference gains"
-                                          : "")
-      << ") after " << pr.evaluations << " evaluations; relax a bound";
-    throw ComputationError(o.str());
-  }
+  if (!pr.have_best) ThrowNoFeasibleGains(options, pr.evaluations);
   sum.params = pr.best_params;
   sum.score = pr.best;
   return sum;

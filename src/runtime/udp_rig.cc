@@ -50,6 +50,11 @@ bool SameEndpoint(const sockaddr_in& a, const sockaddr_in& b) {
 bool FiniteVoltageLimits(const double v[2]) {
   return std::isfinite(v[0]) && std::isfinite(v[1]) && v[0] > 0 && v[1] > 0;
 }
+
+// Writes a line to the server's log callback when there is one (RigServer::Log and ServeLoop).
+void LogTo(const RigServerOptions& options, const std::string& line) {
+  if (options.log) options.log(line);
+}
 }  // namespace
 
 bool UdpRigClientOptions::IsValid(std::string* error) const {
@@ -352,9 +357,7 @@ RigServer::~RigServer() {
   if (fd_ >= 0) close(fd_);
 }
 
-void RigServer::Log(const std::string& line) const {
-  if (options_.log) options_.log(line);
-}
+void RigServer::Log(const std::string& line) const { LogTo(options_, line); }
 
 void RigServer::Bind() {
   std::string error;
@@ -379,205 +382,302 @@ void RigServer::Bind() {
   }
 }
 
-RigServerSummary RigServer::Serve() {
-  VSDS_CHECK(fd_ >= 0, "RigServer::Serve before Bind");
-  RigServerSummary summary;
-  uint8_t rx[udp::kMaxDatagramBytes];
-  uint8_t tx[udp::kMaxDatagramBytes];
-  bool in_session = false;
-  sockaddr_in client{};
-  udp::SessionNonce session;
-  uint64_t last_client_seq = 0, tx_seq = 0;
-  double limit_v[2] = {0, 0};  // this session's: min(client's announced, server's absolute)
-  int64_t last_command_ns = 0, last_valid_ns = 0;
-  bool zeroed = true;  // outputs are at zero volts (watchdog fired or no command yet applied)
-  bool refusal_logged = false;
-  // Client nonces of recent sessions: a replayed HELLO of an earlier session cannot start a new
-  // one.
-  uint64_t used_nonces[64] = {0};
-  size_t used_pos = 0;
-  SensorFrame frame;
-  const int64_t command_timeout_ns = int64_t(options_.command_timeout_s * 1e9);
-  const int64_t session_timeout_ns = int64_t(options_.session_timeout_s * 1e9);
-  auto send_to_client = [&](size_t n) {
-    sendto(fd_, tx, n, 0, reinterpret_cast<const sockaddr*>(&client), sizeof(client));
-  };
-  auto zero_outputs = [&]() {
+namespace {
+// The state of one RigServer::Serve() call and its steps: wait for a datagram or the next
+// watchdog deadline, expire the session, receive and validate, then one step per message type
+// (HELLO, COMMAND, BYE). The session state lives here rather than in RigServer so that a Serve()
+// starts from no session, as before.
+class ServeLoop {
+ public:
+  ServeLoop(int fd, RigBackend* rig, const RigServerOptions& options,
+            const udp::Authenticator& auth)
+      : fd_(fd),
+        rig_(rig),
+        options_(options),
+        auth_(auth),
+        command_timeout_ns_(int64_t(options.command_timeout_s * 1e9)),
+        session_timeout_ns_(int64_t(options.session_timeout_s * 1e9)) {}
+
+  // Serves until `stop` (or the first session ends, with exit_after_session).
+  RigServerSummary Run(const std::atomic<bool>& stop) {
+    while (!stop.load()) {
+      const int64_t wait_ns = WaitNs();
+      pollfd p{fd_, POLLIN, 0};
+      timespec ts{time_t(wait_ns / 1000000000LL), long(wait_ns % 1000000000LL)};
+      const int ready = ppoll(&p, 1, &ts, nullptr);
+      if (CheckWatchdogs()) break;
+      if (ready <= 0) continue;
+      sockaddr_in from{};
+      udp::Header h;
+      if (!Receive(&from, &h)) continue;
+      if (HandleDatagram(from, h)) break;
+    }
+    return summary_;
+  }
+
+ private:
+  void Log(const std::string& line) const { LogTo(options_, line); }
+
+  void SendToClient(size_t n) {
+    sendto(fd_, tx_, n, 0, reinterpret_cast<const sockaddr*>(&client_), sizeof(client_));
+  }
+
+  void ZeroOutputs() {
     DriveCommand zero;
     rig_->Write(zero);
-    zeroed = true;
-  };
-  auto end_session = [&](const std::string& why) {
-    if (!zeroed) zero_outputs();
-    in_session = false;
-    Log("session " + std::to_string(summary.sessions) + " with " + Endpoint(client) +
+    zeroed_ = true;
+  }
+
+  void EndSession(const std::string& why) {
+    if (!zeroed_) ZeroOutputs();
+    in_session_ = false;
+    Log("session " + std::to_string(summary_.sessions) + " with " + Endpoint(client_) +
         " ended: " + why);
-  };
-  while (!stop_.load()) {
-    // Wake for the next watchdog deadline even when nothing arrives.
+  }
+
+  // How long to wait for a datagram: the poll interval (so that a stop request is seen), shorter
+  // when a watchdog deadline of the session comes first.
+  int64_t WaitNs() const {
     int64_t wait_ns = int64_t(options_.poll_interval_s * 1e9);
-    if (in_session) {
+    if (in_session_) {
       const int64_t now = MonotonicNowNs();
-      if (!zeroed) wait_ns = std::min(wait_ns, last_command_ns + command_timeout_ns - now);
-      wait_ns = std::min(wait_ns, last_valid_ns + session_timeout_ns - now);
+      if (!zeroed_) wait_ns = std::min(wait_ns, last_command_ns_ + command_timeout_ns_ - now);
+      wait_ns = std::min(wait_ns, last_valid_ns_ + session_timeout_ns_ - now);
       wait_ns = std::max<int64_t>(wait_ns, 0);
     }
-    pollfd p{fd_, POLLIN, 0};
-    timespec ts{time_t(wait_ns / 1000000000LL), long(wait_ns % 1000000000LL)};
-    const int ready = ppoll(&p, 1, &ts, nullptr);
-    if (in_session) {
-      const int64_t now = MonotonicNowNs();
-      if (!zeroed && now - last_command_ns >= command_timeout_ns) {
-        zero_outputs();
-        ++summary.watchdog_zeroings;
-        Log("command watchdog: no valid command from " + Endpoint(client) + " for " +
-            std::to_string(options_.command_timeout_s) + " s: outputs zeroed");
-      }
-      if (now - last_valid_ns >= session_timeout_ns) {
-        ++summary.session_timeouts;
-        end_session("no datagram for " + std::to_string(options_.session_timeout_s) + " s");
-        if (options_.exit_after_session) break;
-      }
+    return wait_ns;
+  }
+
+  // Watchdog step: zero the outputs when no valid command came for command_timeout_s, end the
+  // session when no valid datagram came for session_timeout_s. True when Serve must return.
+  bool CheckWatchdogs() {
+    if (!in_session_) return false;
+    const int64_t now = MonotonicNowNs();
+    if (!zeroed_ && now - last_command_ns_ >= command_timeout_ns_) {
+      ZeroOutputs();
+      ++summary_.watchdog_zeroings;
+      Log("command watchdog: no valid command from " + Endpoint(client_) + " for " +
+          std::to_string(options_.command_timeout_s) + " s: outputs zeroed");
     }
-    if (ready <= 0) continue;
-    sockaddr_in from{};
-    socklen_t from_len = sizeof(from);
+    if (now - last_valid_ns_ >= session_timeout_ns_) {
+      ++summary_.session_timeouts;
+      EndSession("no datagram for " + std::to_string(options_.session_timeout_s) + " s");
+      if (options_.exit_after_session) return true;
+    }
+    return false;
+  }
+
+  // Receive step: one datagram into rx_, validated (framing, version, authentication) into *h.
+  // False when there is nothing valid; the first foreign-version datagram is logged, because
+  // that is a client to update rather than noise.
+  bool Receive(sockaddr_in* from, udp::Header* h) {
+    socklen_t from_len = sizeof(*from);
     const ssize_t n =
-        recvfrom(fd_, rx, sizeof(rx), MSG_TRUNC, reinterpret_cast<sockaddr*>(&from), &from_len);
-    if (n < 0) continue;
-    udp::Header h;
-    const uint64_t bad_version_before = summary.counters.bad_version;
-    if (!udp::ValidateDatagram(auth_, rx, size_t(n), &h, &summary.counters)) {
-      if (summary.counters.bad_version > bad_version_before && bad_version_before == 0) {
-        Log("refused a protocol version " + std::to_string(summary.counters.last_bad_version) +
-            " datagram from " + Endpoint(from) + ": this server speaks version " +
+        recvfrom(fd_, rx_, sizeof(rx_), MSG_TRUNC, reinterpret_cast<sockaddr*>(from), &from_len);
+    if (n < 0) return false;
+    const uint64_t bad_version_before = summary_.counters.bad_version;
+    if (!udp::ValidateDatagram(auth_, rx_, size_t(n), h, &summary_.counters)) {
+      if (summary_.counters.bad_version > bad_version_before && bad_version_before == 0) {
+        Log("refused a protocol version " + std::to_string(summary_.counters.last_bad_version) +
+            " datagram from " + Endpoint(*from) + ": this server speaks version " +
             std::to_string(udp::kProtocolVersion) + " (update the client)");
       }
-      continue;
+      return false;
     }
-    const bool from_client = in_session && SameEndpoint(from, client);
+    return true;
+  }
+
+  // Dispatch step: HELLO from anyone, everything else only from the session's client. True when
+  // Serve must return.
+  bool HandleDatagram(const sockaddr_in& from, const udp::Header& h) {
+    const bool from_client = in_session_ && SameEndpoint(from, client_);
     if (h.type == udp::PacketType::kHello) {
-      udp::Hello hello;
-      udp::DecodeHello(rx, &hello);
-      if (in_session && !from_client) {
-        ++summary.takeovers_refused;
-        Log("refused a HELLO from " + Endpoint(from) + ": the rig is in a session with " +
-            Endpoint(client));
-        continue;
-      }
-      if (from_client && h.session.client == session.client) {
-        // A retried HELLO of the current session (our answer was lost): answer again, no restart.
-        if (!udp::AcceptInSession(h, udp::SessionNonce{session.client, 0}, &last_client_seq,
-                                  &summary.counters)) {
-          continue;
-        }
-        last_valid_ns = MonotonicNowNs();
-      } else {
-        std::string refusal;
-        if (!std::isfinite(hello.rate_hz) ||
-            std::fabs(hello.rate_hz - options_.rate_hz) > 1e-9 * options_.rate_hz) {
-          refusal = "rate_hz " + std::to_string(hello.rate_hz) + " (the rig runs at " +
-                    std::to_string(options_.rate_hz) + " Hz)";
-        } else if (!FiniteVoltageLimits(hello.voltage_limit_v)) {
-          refusal = "voltage limits not positive numbers";
-        } else if (h.session.client == 0 || h.session.server != 0) {
-          refusal = "malformed session nonce";
-        } else if (std::find(std::begin(used_nonces), std::end(used_nonces), h.session.client) !=
-                   std::end(used_nonces)) {
-          refusal = "the nonce of an earlier session (a replayed HELLO)";
-        }
-        if (!refusal.empty()) {
-          ++summary.refused_hellos;
-          Log("refused a HELLO from " + Endpoint(from) + ": " + refusal);
-          continue;
-        }
-        if (in_session) end_session("the client started a new session");
-        std::string error;
-        if (!rig_->Start(&error)) {
-          ++summary.rig_start_failures;
-          Log("rig start failed: " + error);
-          continue;
-        }
-        client = from;
-        session = udp::SessionNonce{h.session.client, udp::RandomNonce()};
-        used_nonces[used_pos++ % 64] = h.session.client;
-        last_client_seq = h.sequence;
-        ++summary.counters.accepted;
-        tx_seq = 0;
-        for (int i = 0; i < 2; ++i) {
-          limit_v[i] = std::min(hello.voltage_limit_v[i], options_.voltage_limit_v[i]);
-        }
-        in_session = true;
-        zeroed = true;
-        refusal_logged = false;
-        last_command_ns = last_valid_ns = MonotonicNowNs();
-        ++summary.sessions;
-        Log("session " + std::to_string(summary.sessions) + " with " + Endpoint(client) +
-            " (limits " + std::to_string(limit_v[0]) + " V, " + std::to_string(limit_v[1]) + " V)");
-        if (rig_->Read(&frame) == ReadStatus::kIoError) continue;
-      }
-      udp::Info info;
-      info.plunge_m_per_count = rig_->plunge_m_per_count();
-      info.pitch_rad_per_count = rig_->pitch_rad_per_count();
-      info.rate_hz = options_.rate_hz;
-      info.command_timeout_s = options_.command_timeout_s;
-      std::strncpy(info.rig_name, options_.rig_name.c_str(), sizeof(info.rig_name) - 1);
-      send_to_client(udp::EncodeInfo(auth_, session, ++tx_seq, info, tx));
-      udp::Sensor s;
-      s.frame = frame;
-      send_to_client(udp::EncodeSensor(auth_, session, ++tx_seq, s, tx));
-      continue;
+      HandleHello(from, h, from_client);
+      return false;
     }
     if (!from_client) {
-      ++summary.foreign_packets;
-      continue;
+      ++summary_.foreign_packets;
+      return false;
     }
     if (h.type == udp::PacketType::kCommand) {
-      if (!udp::AcceptInSession(h, session, &last_client_seq, &summary.counters)) continue;
-      udp::Command c;
-      udp::DecodeCommand(rx, &c);
-      DriveCommand dc;
-      uint32_t status = udp::kStatusOk;
-      if ((c.flags & 1u) == 0) {
-        dc.u_v[0] = c.u_v[0];
-        dc.u_v[1] = c.u_v[1];
-      }
-      bool in_range = true;
-      for (int i = 0; i < 2; ++i) {
-        // Written so that NaN fails: only a finite value within the limit passes.
-        if (!(std::fabs(dc.u_v[i]) <= limit_v[i])) in_range = false;
-      }
-      if (!in_range) {
-        if (!refusal_logged) {
-          Log("refused command " + std::to_string(h.sequence) + " (" + std::to_string(dc.u_v[0]) +
-              " V, " + std::to_string(dc.u_v[1]) + " V): beyond the session's limits; zero volts");
-          refusal_logged = true;
-        }
-        ++summary.commands_refused;
-        dc = DriveCommand();
-        status = udp::kStatusCommandRefused;
-      } else {
-        ++summary.commands_applied;
-      }
-      if (rig_->Write(dc) != WriteStatus::kOk) status = udp::kStatusRigError;
-      if (rig_->Read(&frame) == ReadStatus::kIoError) status = udp::kStatusRigError;
-      last_command_ns = last_valid_ns = MonotonicNowNs();
-      zeroed = status == udp::kStatusCommandRefused;
-      udp::Sensor s;
-      s.frame = frame;
-      s.status = status;
-      s.command_sequence = h.sequence;
-      send_to_client(udp::EncodeSensor(auth_, session, ++tx_seq, s, tx));
+      HandleCommand(h);
     } else if (h.type == udp::PacketType::kBye) {
-      if (!udp::AcceptInSession(h, session, &last_client_seq, &summary.counters)) continue;
-      zero_outputs();
-      end_session("BYE");
-      if (options_.exit_after_session) break;
+      return HandleBye(h);
     } else {
-      ++summary.counters.bad_type;  // INFO/SENSOR are server->client only
+      ++summary_.counters.bad_type;  // INFO/SENSOR are server->client only
     }
+    return false;
   }
-  return summary;
+
+  // HELLO step: a takeover by another endpoint is refused; a retried HELLO of the current session
+  // (our answer was lost) is answered again without a restart; any other HELLO starts a session.
+  // The answer is INFO then a first SENSOR.
+  void HandleHello(const sockaddr_in& from, const udp::Header& h, bool from_client) {
+    udp::Hello hello;
+    udp::DecodeHello(rx_, &hello);
+    if (in_session_ && !from_client) {
+      ++summary_.takeovers_refused;
+      Log("refused a HELLO from " + Endpoint(from) + ": the rig is in a session with " +
+          Endpoint(client_));
+      return;
+    }
+    if (from_client && h.session.client == session_.client) {
+      if (!udp::AcceptInSession(h, udp::SessionNonce{session_.client, 0}, &last_client_seq_,
+                                &summary_.counters)) {
+        return;
+      }
+      last_valid_ns_ = MonotonicNowNs();
+    } else if (!StartSession(from, h, hello)) {
+      return;
+    }
+    SendInfoAndSensor();
+  }
+
+  // Why a session-starting HELLO is refused (empty: accepted): the rate must be the rig's, the
+  // limits positive numbers, the nonce well-formed and not one of a recent session (a replay).
+  std::string HelloRefusal(const udp::Header& h, const udp::Hello& hello) const {
+    if (!std::isfinite(hello.rate_hz) ||
+        std::fabs(hello.rate_hz - options_.rate_hz) > 1e-9 * options_.rate_hz) {
+      return "rate_hz " + std::to_string(hello.rate_hz) + " (the rig runs at " +
+             std::to_string(options_.rate_hz) + " Hz)";
+    }
+    if (!FiniteVoltageLimits(hello.voltage_limit_v)) return "voltage limits not positive numbers";
+    if (h.session.client == 0 || h.session.server != 0) return "malformed session nonce";
+    if (std::find(std::begin(used_nonces_), std::end(used_nonces_), h.session.client) !=
+        std::end(used_nonces_)) {
+      return "the nonce of an earlier session (a replayed HELLO)";
+    }
+    return "";
+  }
+
+  // New-session step of HELLO: checks the HELLO, ends a running session, starts the rig and sets
+  // the session's nonce, sequence numbers and limits (the smaller of the client's and the
+  // server's). False when the HELLO gets no answer (refused, rig start or first read failed).
+  bool StartSession(const sockaddr_in& from, const udp::Header& h, const udp::Hello& hello) {
+    const std::string refusal = HelloRefusal(h, hello);
+    if (!refusal.empty()) {
+      ++summary_.refused_hellos;
+      Log("refused a HELLO from " + Endpoint(from) + ": " + refusal);
+      return false;
+    }
+    if (in_session_) EndSession("the client started a new session");
+    std::string error;
+    if (!rig_->Start(&error)) {
+      ++summary_.rig_start_failures;
+      Log("rig start failed: " + error);
+      return false;
+    }
+    client_ = from;
+    session_ = udp::SessionNonce{h.session.client, udp::RandomNonce()};
+    used_nonces_[used_pos_++ % 64] = h.session.client;
+    last_client_seq_ = h.sequence;
+    ++summary_.counters.accepted;
+    tx_seq_ = 0;
+    for (int i = 0; i < 2; ++i) {
+      limit_v_[i] = std::min(hello.voltage_limit_v[i], options_.voltage_limit_v[i]);
+    }
+    in_session_ = true;
+    zeroed_ = true;
+    refusal_logged_ = false;
+    last_command_ns_ = last_valid_ns_ = MonotonicNowNs();
+    ++summary_.sessions;
+    Log("session " + std::to_string(summary_.sessions) + " with " + Endpoint(client_) +
+        " (limits " + std::to_string(limit_v_[0]) + " V, " + std::to_string(limit_v_[1]) + " V)");
+    return rig_->Read(&frame_) != ReadStatus::kIoError;
+  }
+
+  // The answer to a HELLO: the rig's description, then the latest sensor frame.
+  void SendInfoAndSensor() {
+    udp::Info info;
+    info.plunge_m_per_count = rig_->plunge_m_per_count();
+    info.pitch_rad_per_count = rig_->pitch_rad_per_count();
+    info.rate_hz = options_.rate_hz;
+    info.command_timeout_s = options_.command_timeout_s;
+    std::strncpy(info.rig_name, options_.rig_name.c_str(), sizeof(info.rig_name) - 1);
+    SendToClient(udp::EncodeInfo(auth_, session_, ++tx_seq_, info, tx_));
+    udp::Sensor s;
+    s.frame = frame_;
+    SendToClient(udp::EncodeSensor(auth_, session_, ++tx_seq_, s, tx_));
+  }
+
+  // COMMAND step: a command within the session's limits is written to the rig, any other one is
+  // replaced by zero volts (logged once per session); the answer is the sensor frame read after
+  // the write, with the status and the command's sequence number.
+  void HandleCommand(const udp::Header& h) {
+    if (!udp::AcceptInSession(h, session_, &last_client_seq_, &summary_.counters)) return;
+    udp::Command c;
+    udp::DecodeCommand(rx_, &c);
+    DriveCommand dc;
+    uint32_t status = udp::kStatusOk;
+    if ((c.flags & 1u) == 0) {
+      dc.u_v[0] = c.u_v[0];
+      dc.u_v[1] = c.u_v[1];
+    }
+    bool in_range = true;
+    for (int i = 0; i < 2; ++i) {
+      // Written so that NaN fails: only a finite value within the limit passes.
+      if (!(std::fabs(dc.u_v[i]) <= limit_v_[i])) in_range = false;
+    }
+    if (!in_range) {
+      if (!refusal_logged_) {
+        Log("refused command " + std::to_string(h.sequence) + " (" + std::to_string(dc.u_v[0]) +
+            " V, " + std::to_string(dc.u_v[1]) + " V): beyond the session's limits; zero volts");
+        refusal_logged_ = true;
+      }
+      ++summary_.commands_refused;
+      dc = DriveCommand();
+      status = udp::kStatusCommandRefused;
+    } else {
+      ++summary_.commands_applied;
+    }
+    if (rig_->Write(dc) != WriteStatus::kOk) status = udp::kStatusRigError;
+    if (rig_->Read(&frame_) == ReadStatus::kIoError) status = udp::kStatusRigError;
+    last_command_ns_ = last_valid_ns_ = MonotonicNowNs();
+    zeroed_ = status == udp::kStatusCommandRefused;
+    udp::Sensor s;
+    s.frame = frame_;
+    s.status = status;
+    s.command_sequence = h.sequence;
+    SendToClient(udp::EncodeSensor(auth_, session_, ++tx_seq_, s, tx_));
+  }
+
+  // BYE step: zero the outputs and end the session. True when Serve must return.
+  bool HandleBye(const udp::Header& h) {
+    if (!udp::AcceptInSession(h, session_, &last_client_seq_, &summary_.counters)) return false;
+    ZeroOutputs();
+    EndSession("BYE");
+    return options_.exit_after_session;
+  }
+
+  const int fd_;
+  RigBackend* const rig_;
+  const RigServerOptions& options_;
+  const udp::Authenticator& auth_;
+  const int64_t command_timeout_ns_;
+  const int64_t session_timeout_ns_;
+  RigServerSummary summary_;
+  uint8_t rx_[udp::kMaxDatagramBytes];
+  uint8_t tx_[udp::kMaxDatagramBytes];
+  bool in_session_ = false;
+  sockaddr_in client_{};
+  udp::SessionNonce session_;
+  uint64_t last_client_seq_ = 0, tx_seq_ = 0;
+  double limit_v_[2] = {0, 0};  // this session's: min(client's announced, server's absolute)
+  int64_t last_command_ns_ = 0, last_valid_ns_ = 0;
+  bool zeroed_ = true;  // outputs are at zero volts (watchdog fired or no command yet applied)
+  bool refusal_logged_ = false;
+  // Client nonces of recent sessions: a replayed HELLO of an earlier session cannot start a new
+  // one.
+  uint64_t used_nonces_[64] = {0};
+  size_t used_pos_ = 0;
+  SensorFrame frame_;
+};
+}  // namespace
+
+RigServerSummary RigServer::Serve() {
+  VSDS_CHECK(fd_ >= 0, "RigServer::Serve before Bind");
+  ServeLoop loop(fd_, rig_, options_, auth_);
+  return loop.Run(stop_);
 }
 
 std::vector<std::pair<std::string, uint64_t>> UdpRigClient::Diagnostics() const {
