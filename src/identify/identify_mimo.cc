@@ -142,91 +142,155 @@ ExperimentFit EvaluateRecord(const MimoLog& log, const Eigen::MatrixXd& yhat, in
   return f;
 }
 
-MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const IdentifyOptions& o,
-                                int order, const std::vector<MimoLog>& validation) {
-  const auto t_start = std::chrono::steady_clock::now();
-  MimoCandidate c;
-  IdentifySummary& sum = c.summary;
-  const double ts = logs.front().sample_time_s;
-  const int m = static_cast<int>(logs.front().u.cols()),
-            p = static_cast<int>(logs.front().y.cols());
+// What every step of one order's identification reads: the records, the options, the model
+// structure, the sample time and the estimation experiments (views of `logs`, which must outlive
+// this).
+struct OrderInputs {
+  const std::vector<MimoLog>& logs;
+  const std::vector<MimoLog>& validation;
+  const IdentifyOptions& o;
+  MimoStructure s;
+  double ts;
+  std::vector<MimoExperiment> ex;
+};
+
+// The structure of an order-`order` model of these logs (sizes from the first record, D fitted
+// as the options say) and the summary's fields known before any fit.
+MimoStructure StartSummary(const std::vector<MimoLog>& logs, const IdentifyOptions& o, int order,
+                           IdentifySummary* sum) {
   MimoStructure s;
   s.n = order;
-  s.m = m;
-  s.p = p;
+  s.m = static_cast<int>(logs.front().u.cols());
+  s.p = static_cast<int>(logs.front().y.cols());
   s.fit_d = o.fit_d;
-  sum.order = order;
-  sum.time_domain = o.time_domain;
-  sum.sample_time_s = ts;
-  sum.num_inputs = m;
-  sum.num_outputs = p;
-  for (const auto& l : logs) sum.estimation_samples += l.num_samples();
-  const std::vector<MimoExperiment> ex = Experiments(logs);
+  sum->order = order;
+  sum->time_domain = o.time_domain;
+  sum->sample_time_s = logs.front().sample_time_s;
+  sum->num_inputs = s.m;
+  sum->num_outputs = s.p;
+  for (const auto& l : logs) sum->estimation_samples += l.num_samples();
+  return s;
+}
 
-  // ---- Subspace starts ----
-  const auto t_sub = std::chrono::steady_clock::now();
-  int decimation = 1;
-  if (o.time_domain == TimeDomain::kContinuous) {
-    // As the SISO path: decimate heavily oversampled data for the subspace step only.
-    double lo = 0, hi = 0;
-    InputExcitedBand(logs.front().u.col(0), ts, &lo, &hi);
-    constexpr double kNyquistOverBand = 10.0;
-    constexpr int kMaxAutoDecimation = 10;
-    decimation = o.subspace_decimation > 0
-                     ? o.subspace_decimation
-                     : std::clamp(static_cast<int>(0.5 / ts / (kNyquistOverBand * hi)), 1,
-                                  kMaxAutoDecimation);
-    int shortest = logs.front().num_samples();
-    for (const auto& l : logs) shortest = std::min(shortest, l.num_samples());
-    while (decimation > 1 && shortest / decimation < 400) --decimation;
-  }
-  std::vector<Eigen::MatrixXd> du(logs.size()), dy(logs.size());
-  std::vector<MimoExperiment> sub_ex;
+// The decimation of the data for the subspace step only: as the SISO path, heavily oversampled
+// data of a continuous model are decimated (the option, or Nyquist ≥ 10× the excited band, at
+// most 10, keeping ≥ 400 samples of the shortest record); discrete models use the log's rate.
+int SubspaceDecimation(const std::vector<MimoLog>& logs, const IdentifyOptions& o) {
+  if (o.time_domain != TimeDomain::kContinuous) return 1;
+  const double ts = logs.front().sample_time_s;
+  double lo = 0, hi = 0;
+  InputExcitedBand(logs.front().u.col(0), ts, &lo, &hi);
+  constexpr double kNyquistOverBand = 10.0;
+  constexpr int kMaxAutoDecimation = 10;
+  int decimation =
+      o.subspace_decimation > 0
+          ? o.subspace_decimation
+          : std::clamp(static_cast<int>(0.5 / ts / (kNyquistOverBand * hi)), 1, kMaxAutoDecimation);
+  int shortest = logs.front().num_samples();
+  for (const auto& l : logs) shortest = std::min(shortest, l.num_samples());
+  while (decimation > 1 && shortest / decimation < 400) --decimation;
+  return decimation;
+}
+
+// The subspace step's data: the records themselves, or each channel through the same
+// anti-aliasing decimator (equal output lengths). `ex` views `u` / `y` or the records.
+struct SubspaceData {
+  std::vector<Eigen::MatrixXd> u, y;
+  std::vector<MimoExperiment> ex;
+};
+void SubspaceExperiments(const std::vector<MimoLog>& logs, int decimation, SubspaceData* d) {
+  d->u.resize(logs.size());
+  d->y.resize(logs.size());
   for (size_t e = 0; e < logs.size(); ++e) {
-    if (decimation > 1) {
-      // Each channel through the same anti-aliasing decimator (equal output lengths).
-      for (int k = 0; k < m; ++k) {
-        const Eigen::VectorXd d = ingest::Decimate(logs[e].u.col(k), decimation);
-        if (k == 0) du[e].resize(d.size(), m);
-        du[e].col(k) = d;
-      }
-      for (int j = 0; j < p; ++j) {
-        const Eigen::VectorXd d = ingest::Decimate(logs[e].y.col(j), decimation);
-        if (j == 0) dy[e].resize(d.size(), p);
-        dy[e].col(j) = d;
-      }
-      sub_ex.emplace_back(du[e], dy[e]);
-    } else {
-      sub_ex.emplace_back(logs[e].u, logs[e].y);
+    if (decimation <= 1) {
+      d->ex.emplace_back(logs[e].u, logs[e].y);
+      continue;
     }
+    const int m = static_cast<int>(logs[e].u.cols()), p = static_cast<int>(logs[e].y.cols());
+    for (int k = 0; k < m; ++k) {
+      const Eigen::VectorXd c = ingest::Decimate(logs[e].u.col(k), decimation);
+      if (k == 0) d->u[e].resize(c.size(), m);
+      d->u[e].col(k) = c;
+    }
+    for (int j = 0; j < p; ++j) {
+      const Eigen::VectorXd c = ingest::Decimate(logs[e].y.col(j), decimation);
+      if (j == 0) d->y[e].resize(c.size(), p);
+      d->y[e].col(j) = c;
+    }
+    d->ex.emplace_back(d->u[e], d->y[e]);
   }
-  SubspaceOptions so = o.subspace;
-  so.estimate_d = o.fit_d;
-  so.bd_method = BdMethod::kSimulation;
-  const int s0 = so.block_rows > 0 ? so.block_rows : std::max(10, (2 * order + 2 + p - 1) / p);
-  struct Spec {
-    int s;
-    AcWeighting w;
-    std::string label;
-  };
-  std::vector<Spec> specs{{s0, AcWeighting::kMoesp, "PO-MOESP s=" + std::to_string(s0)}};
-  // As the SISO path: long records get the default start only unless forced.
-  const bool multi_start =
-      o.multi_start && (o.force_multi_start || sum.estimation_samples <= o.multi_start_max_samples);
+}
+
+// One subspace start: block rows, weighting and the label the report shows.
+struct StartSpec {
+  int s;
+  AcWeighting w;
+  std::string label;
+};
+
+// As the SISO path: long records get the default start only unless forced.
+bool UseMultiStart(const IdentifyOptions& o, int estimation_samples) {
+  return o.multi_start && (o.force_multi_start || estimation_samples <= o.multi_start_max_samples);
+}
+
+// The starts to compute: PO-MOESP at the default block rows s0 first; with several starts also
+// PO-MOESP at 1.5·s0 and 0.6·s0 (at least n/p + 2, each block-row count once) and N4SID-weighted
+// at s0. The single start's label says why when multi-start was asked for but not used.
+std::vector<StartSpec> StartSpecs(const IdentifyOptions& o, int order, int p,
+                                  int estimation_samples, bool multi_start) {
+  const int s0 =
+      o.subspace.block_rows > 0 ? o.subspace.block_rows : std::max(10, (2 * order + 2 + p - 1) / p);
+  std::vector<StartSpec> specs{{s0, AcWeighting::kMoesp, "PO-MOESP s=" + std::to_string(s0)}};
   if (o.multi_start && !multi_start) {
-    specs.front().label += " (single start: " + std::to_string(sum.estimation_samples) +
-                           " samples > " + std::to_string(o.multi_start_max_samples) + ")";
+    specs.front().label += " (single start: " + std::to_string(estimation_samples) + " samples > " +
+                           std::to_string(o.multi_start_max_samples) + ")";
   }
-  if (multi_start) {
-    const int s_min = order / p + 2;
-    std::set<int> seen{s0};
-    for (int sv : {static_cast<int>(std::lround(1.5 * s0)),
-                   std::max(s_min, static_cast<int>(std::lround(0.6 * s0)))}) {
-      if (seen.insert(sv).second)
-        specs.push_back({sv, AcWeighting::kMoesp, "PO-MOESP s=" + std::to_string(sv)});
-    }
-    specs.push_back({s0, AcWeighting::kN4sid, "N4SID-weighted s=" + std::to_string(s0)});
+  if (!multi_start) return specs;
+  const int s_min = order / p + 2;
+  std::set<int> seen{s0};
+  for (int sv : {static_cast<int>(std::lround(1.5 * s0)),
+                 std::max(s_min, static_cast<int>(std::lround(0.6 * s0)))}) {
+    if (seen.insert(sv).second)
+      specs.push_back({sv, AcWeighting::kMoesp, "PO-MOESP s=" + std::to_string(sv)});
   }
+  specs.push_back({s0, AcWeighting::kN4sid, "N4SID-weighted s=" + std::to_string(s0)});
+  return specs;
+}
+
+// A subspace model as a start of the refinement, whose domain is discrete at the log's rate: a
+// model of decimated data for a continuous fit goes decimated rate → continuous → ZOH at the
+// log's rate. ComputationError unless strictly stable.
+MimoStart StartAtLogRate(const SubspaceResult& sr, const std::string& label,
+                         const IdentifyOptions& o, double ts, int decimation) {
+  MimoStart st{label, sr.A, sr.B, sr.C, sr.D};
+  if (o.time_domain == TimeDomain::kContinuous && decimation > 1) {
+    StateSpaceModel dm;
+    dm.time_domain = TimeDomain::kDiscrete;
+    dm.sample_time_s = ts * decimation;
+    dm.A = sr.A;
+    dm.B = sr.B;
+    dm.C = sr.C;
+    dm.D = sr.D;
+    const StateSpaceModel cm = DiscreteToContinuous(dm);
+    const DiscretePair zoh = DiscretizeZoh(cm.A, cm.B, ts);
+    st.A = zoh.Ad;
+    st.B = zoh.Bd;
+  }
+  if (!(SpectralRadius(st.A) < kMaxMimoPoleRadius)) {
+    throw ComputationError("start model not strictly stable after reflection");
+  }
+  return st;
+}
+
+// Every start of `specs` with its simulation cost on the estimation data, in sum->starts (same
+// order as the result). A failing start is recorded as such (an empty model) unless it is the
+// only one; the first start's block rows and singular values are the report's.
+std::vector<MimoStart> ComputeStarts(const OrderInputs& in, const std::vector<StartSpec>& specs,
+                                     bool multi_start, const SubspaceData& sub, int decimation,
+                                     IdentifySummary* sum) {
+  SubspaceOptions so = in.o.subspace;
+  so.estimate_d = in.o.fit_d;
+  so.bd_method = BdMethod::kSimulation;
   std::vector<MimoStart> starts;
   for (size_t i = 0; i < specs.size(); ++i) {
     StartCandidate sc;
@@ -235,222 +299,303 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
     si.block_rows = specs[i].s;
     si.ac_weighting = specs[i].w;
     try {
-      const SubspaceResult sr = SubspaceIdentifyMimo(sub_ex, order, si);
+      const SubspaceResult sr = SubspaceIdentifyMimo(sub.ex, in.s.n, si);
       if (i == 0) {
-        sum.subspace_block_rows = sr.block_rows;
-        sum.subspace_singular_values = sr.singular_values;
+        sum->subspace_block_rows = sr.block_rows;
+        sum->subspace_singular_values = sr.singular_values;
       }
-      MimoStart st{sc.label, sr.A, sr.B, sr.C, sr.D};
-      if (o.time_domain == TimeDomain::kContinuous && decimation > 1) {
-        // The decimated-rate model → continuous → ZOH at the log's rate (the refinement's domain).
-        StateSpaceModel dm;
-        dm.time_domain = TimeDomain::kDiscrete;
-        dm.sample_time_s = ts * decimation;
-        dm.A = sr.A;
-        dm.B = sr.B;
-        dm.C = sr.C;
-        dm.D = sr.D;
-        const StateSpaceModel cm = DiscreteToContinuous(dm);
-        const DiscretePair zoh = DiscretizeZoh(cm.A, cm.B, ts);
-        st.A = zoh.Ad;
-        st.B = zoh.Bd;
-      }
-      if (!(SpectralRadius(st.A) < kMaxMimoPoleRadius)) {
-        throw ComputationError("start model not strictly stable after reflection");
-      }
+      const MimoStart st = StartAtLogRate(sr, sc.label, in.o, in.ts, decimation);
       Eigen::MatrixXd x0;
-      sc.start_cost = SimulationCost(st.A, st.B, st.C, st.D, ex, &x0);
+      sc.start_cost = SimulationCost(st.A, st.B, st.C, st.D, in.ex, &x0);
       starts.push_back(st);
     } catch (const std::exception& e) {
       if (i == 0 && !multi_start) throw;
       sc.failure = e.what();
       starts.push_back({sc.label, {}, {}, {}, {}});
     }
-    sum.starts.push_back(sc);
+    sum->starts.push_back(sc);
   }
-  sum.subspace_decimation = decimation;
-  // The first start's fit (what the single-start path reports as the subspace fit).
-  {
-    int first = -1;
-    for (size_t i = 0; i < starts.size() && first < 0; ++i)
-      if (sum.starts[i].failure.empty()) first = static_cast<int>(i);
-    if (first < 0)
-      throw ComputationError("identify: no subspace start could be computed: " +
-                             sum.starts[0].failure);
-    const MimoStart& st = starts[first];
-    Eigen::MatrixXd x0;
-    SimulationCost(st.A, st.B, st.C, st.D, ex, &x0);
-    double num = 0, den = 0;
-    for (size_t e = 0; e < logs.size(); ++e) {
-      num += (SimulateMimo(st.A, st.B, st.C, st.D, x0.col(e), logs[e].u) - logs[e].y).squaredNorm();
-      den += (logs[e].y.rowwise() - logs[e].y.colwise().mean()).squaredNorm();
-    }
-    sum.subspace_estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
-  }
-  sum.subspace_seconds = SecondsSince(t_sub);
+  return starts;
+}
 
-  // ---- Refinement: short refinement of every start, the best by estimation cost in full ----
-  const auto t_ref = std::chrono::steady_clock::now();
-  int best = -1;
-  MimoRefineResult best_short;
+// Index of the first start that has not failed, -1 when all have.
+int FirstUsableStart(const IdentifySummary& sum) {
+  for (size_t i = 0; i < sum.starts.size(); ++i)
+    if (sum.starts[i].failure.empty()) return static_cast<int>(i);
+  return -1;
+}
+
+// The first usable start's estimation fit (what the single-start path reports as the subspace
+// fit); ComputationError when no start could be computed.
+void FirstStartFit(const OrderInputs& in, const std::vector<MimoStart>& starts,
+                   IdentifySummary* sum) {
+  const int first = FirstUsableStart(*sum);
+  if (first < 0)
+    throw ComputationError("identify: no subspace start could be computed: " +
+                           sum->starts[0].failure);
+  const MimoStart& st = starts[first];
+  Eigen::MatrixXd x0;
+  SimulationCost(st.A, st.B, st.C, st.D, in.ex, &x0);
+  double num = 0, den = 0;
+  for (size_t e = 0; e < in.logs.size(); ++e) {
+    const MimoLog& l = in.logs[e];
+    num += (SimulateMimo(st.A, st.B, st.C, st.D, x0.col(e), l.u) - l.y).squaredNorm();
+    den += (l.y.rowwise() - l.y.colwise().mean()).squaredNorm();
+  }
+  sum->subspace_estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
+}
+
+// The discrete model (at the log's rate) the validation step evaluates, with the estimation
+// records' initial states (n × records).
+struct MimoFitted {
   Eigen::MatrixXd A, B, C, D, x0;
-  if (o.refine) {
-    RefineOptions short_opts = o.refinement;
-    short_opts.max_iterations = o.multi_start_iterations;
-    short_opts.compute_covariance = false;
-    const bool several = starts.size() > 1;
-    for (size_t i = 0; i < starts.size(); ++i) {
-      if (!sum.starts[i].failure.empty()) continue;
-      const MimoStart& st = starts[i];
-      Eigen::MatrixXd xs;
-      SimulationCost(st.A, st.B, st.C, st.D, ex, &xs);
-      if (!several) break;
-      try {
-        MimoRefineResult rr = RefineMimo(s, st.A, st.B, st.C, st.D, ex, xs, short_opts);
-        sum.starts[i].refined_cost = rr.final_cost;
-        if (best < 0 || rr.final_cost < best_short.final_cost) {
-          best = static_cast<int>(i);
-          best_short = std::move(rr);
-        }
-      } catch (const ComputationError& e) {
-        sum.starts[i].failure = e.what();
-      }
-    }
-    if (best < 0) {  // a single start: refine it directly
-      for (size_t i = 0; i < starts.size() && best < 0; ++i)
-        if (sum.starts[i].failure.empty()) best = static_cast<int>(i);
-      const MimoStart& st = starts[best];
-      SimulationCost(st.A, st.B, st.C, st.D, ex, &x0);
-      A = st.A;
-      B = st.B;
-      C = st.C;
-      D = st.D;
-    } else {
-      A = best_short.A;
-      B = best_short.B;
-      C = best_short.C;
-      D = best_short.D;
-      x0 = best_short.x0;
-    }
-    sum.starts[best].selected = true;
-    sum.winning_start = sum.starts[best].label;
-    sum.mimo_refinement = RefineMimo(s, A, B, C, D, ex, x0, o.refinement);
-    const double initial = sum.starts[best].start_cost;
-    sum.mimo_refinement.initial_cost = initial;
-    A = sum.mimo_refinement.A;
-    B = sum.mimo_refinement.B;
-    C = sum.mimo_refinement.C;
-    D = sum.mimo_refinement.D;
-    x0 = sum.mimo_refinement.x0;
-    sum.refinement.initial_cost = initial;
-    sum.refinement.final_cost = sum.mimo_refinement.final_cost;
-    sum.refinement.converged = sum.mimo_refinement.converged;
-    sum.refinement.termination = sum.mimo_refinement.termination;
-    sum.refinement.single_shooting_iterations = sum.mimo_refinement.iterations;
-    sum.refinement.covariance_ok = sum.mimo_refinement.covariance_ok;
-    sum.refinement.covariance_message = sum.mimo_refinement.covariance_message;
-    sum.refinement.ceres_brief_report = sum.mimo_refinement.ceres_brief_report;
-    sum.refinement.ceres_full_report = sum.mimo_refinement.ceres_full_report;
-  } else {
-    for (size_t i = 0; i < starts.size() && best < 0; ++i)
-      if (sum.starts[i].failure.empty()) best = static_cast<int>(i);
-    const MimoStart& st = starts[best];
-    A = st.A;
-    B = st.B;
-    C = st.C;
-    D = st.D;
-    SimulationCost(A, B, C, D, ex, &x0);
-    sum.starts[best].selected = true;
-    sum.winning_start = sum.starts[best].label;
-    sum.refinement.termination = "refinement skipped";
-    sum.refinement.covariance_message = "refinement skipped";
-    sum.mimo_refinement.A = A;
-    sum.mimo_refinement.B = B;
-    sum.mimo_refinement.C = C;
-    sum.mimo_refinement.D = D;
-  }
-  sum.refinement_seconds = SecondsSince(t_ref);
+};
 
-  // ---- Validation ----
-  const auto t_val = std::chrono::steady_clock::now();
+// A start as it stands, its initial states by least squares.
+MimoFitted FittedFromStart(const OrderInputs& in, const MimoStart& st) {
+  MimoFitted f{st.A, st.B, st.C, st.D, {}};
+  SimulationCost(f.A, f.B, f.C, f.D, in.ex, &f.x0);
+  return f;
+}
+
+// With several starts, a short refinement (options.multi_start_iterations, no covariance) of
+// each usable one, its cost in sum->starts; a failing one is marked failed. Returns the start of
+// the least refined cost, its result in *best_short; -1 with a single start (nothing refined).
+int ShortRefineStarts(const OrderInputs& in, const std::vector<MimoStart>& starts,
+                      IdentifySummary* sum, MimoRefineResult* best_short) {
+  RefineOptions short_opts = in.o.refinement;
+  short_opts.max_iterations = in.o.multi_start_iterations;
+  short_opts.compute_covariance = false;
+  const bool several = starts.size() > 1;
+  int best = -1;
+  for (size_t i = 0; i < starts.size(); ++i) {
+    if (!sum->starts[i].failure.empty()) continue;
+    const MimoStart& st = starts[i];
+    Eigen::MatrixXd xs;
+    SimulationCost(st.A, st.B, st.C, st.D, in.ex, &xs);
+    if (!several) break;
+    try {
+      MimoRefineResult rr = RefineMimo(in.s, st.A, st.B, st.C, st.D, in.ex, xs, short_opts);
+      sum->starts[i].refined_cost = rr.final_cost;
+      if (best < 0 || rr.final_cost < best_short->final_cost) {
+        best = static_cast<int>(i);
+        *best_short = std::move(rr);
+      }
+    } catch (const ComputationError& e) {
+      sum->starts[i].failure = e.what();
+    }
+  }
+  return best;
+}
+
+// The full refinement's figures in the report's generic refinement fields (shared with SISO);
+// `initial` is the winning start's cost.
+void CopyRefinementSummary(double initial, IdentifySummary* sum) {
+  const MimoRefineResult& r = sum->mimo_refinement;
+  sum->refinement.initial_cost = initial;
+  sum->refinement.final_cost = r.final_cost;
+  sum->refinement.converged = r.converged;
+  sum->refinement.termination = r.termination;
+  sum->refinement.single_shooting_iterations = r.iterations;
+  sum->refinement.covariance_ok = r.covariance_ok;
+  sum->refinement.covariance_message = r.covariance_message;
+  sum->refinement.ceres_brief_report = r.ceres_brief_report;
+  sum->refinement.ceres_full_report = r.ceres_full_report;
+}
+
+// Short refinement of every start, then the best by estimation cost (or the single start) in
+// full with the options' refinement settings; the winner is marked selected.
+MimoFitted RefineBestStart(const OrderInputs& in, const std::vector<MimoStart>& starts,
+                           IdentifySummary* sum) {
+  MimoRefineResult best_short;
+  int best = ShortRefineStarts(in, starts, sum, &best_short);
+  MimoFitted f;
+  if (best < 0) {  // a single start: refine it directly
+    best = FirstUsableStart(*sum);
+    f = FittedFromStart(in, starts[best]);
+  } else {
+    f = {best_short.A, best_short.B, best_short.C, best_short.D, best_short.x0};
+  }
+  sum->starts[best].selected = true;
+  sum->winning_start = sum->starts[best].label;
+  sum->mimo_refinement = RefineMimo(in.s, f.A, f.B, f.C, f.D, in.ex, f.x0, in.o.refinement);
+  const double initial = sum->starts[best].start_cost;
+  sum->mimo_refinement.initial_cost = initial;
+  const MimoRefineResult& r = sum->mimo_refinement;
+  f = {r.A, r.B, r.C, r.D, r.x0};
+  CopyRefinementSummary(initial, sum);
+  return f;
+}
+
+// --no-refine: the first usable start as it stands, marked selected, the refinement reported as
+// skipped.
+MimoFitted UnrefinedStart(const OrderInputs& in, const std::vector<MimoStart>& starts,
+                          IdentifySummary* sum) {
+  const int best = FirstUsableStart(*sum);
+  const MimoFitted f = FittedFromStart(in, starts[best]);
+  sum->starts[best].selected = true;
+  sum->winning_start = sum->starts[best].label;
+  sum->refinement.termination = "refinement skipped";
+  sum->refinement.covariance_message = "refinement skipped";
+  sum->mimo_refinement.A = f.A;
+  sum->mimo_refinement.B = f.B;
+  sum->mimo_refinement.C = f.C;
+  sum->mimo_refinement.D = f.D;
+  return f;
+}
+
+// The identified model in the options' time domain, named, with its channels.
+StateSpaceModel MimoModel(const OrderInputs& in, const MimoFitted& f) {
   StateSpaceModel discrete;
   discrete.time_domain = TimeDomain::kDiscrete;
-  discrete.sample_time_s = ts;
-  discrete.A = A;
-  discrete.B = B;
-  discrete.C = C;
-  discrete.D = D;
-  c.model = o.time_domain == TimeDomain::kContinuous ? DiscreteToContinuous(discrete) : discrete;
-  c.model.name = o.name;
-  if (!o.inputs.empty()) c.model.input = o.inputs.front();
-  if (!o.outputs.empty()) c.model.output = o.outputs.front();
-  c.model.inputs = o.inputs;
-  c.model.outputs = o.outputs;
+  discrete.sample_time_s = in.ts;
+  discrete.A = f.A;
+  discrete.B = f.B;
+  discrete.C = f.C;
+  discrete.D = f.D;
+  StateSpaceModel model =
+      in.o.time_domain == TimeDomain::kContinuous ? DiscreteToContinuous(discrete) : discrete;
+  model.name = in.o.name;
+  if (!in.o.inputs.empty()) model.input = in.o.inputs.front();
+  if (!in.o.outputs.empty()) model.output = in.o.outputs.front();
+  model.inputs = in.o.inputs;
+  model.outputs = in.o.outputs;
+  return model;
+}
+
+// Fits and residual tests of every estimation record (their residuals appended to *records),
+// the fit per output pooled over the records and the worst one. Returns the AIC of the fit
+// (N·p·ln(SSE / (N·p)) + 2·parameters, the initial states counted).
+double EvaluateEstimation(const OrderInputs& in, const MimoFitted& f, IdentifySummary* sum,
+                          std::vector<ResidualRecord>* records) {
+  const int p = in.s.p;
   double num_total = 0;
   std::vector<double> num(p, 0.0), den(p, 0.0);
-  std::vector<ResidualRecord> records;
-  for (size_t e = 0; e < logs.size(); ++e) {
-    const Eigen::MatrixXd yhat = SimulateMimo(A, B, C, D, x0.col(e), logs[e].u);
-    sum.estimation.push_back(EvaluateRecord(logs[e], yhat, o.correlation_lags));
-    records.push_back({logs[e].source, 0.0, ts, logs[e].y - yhat});
+  for (size_t e = 0; e < in.logs.size(); ++e) {
+    const MimoLog& l = in.logs[e];
+    const Eigen::MatrixXd yhat = SimulateMimo(f.A, f.B, f.C, f.D, f.x0.col(e), l.u);
+    sum->estimation.push_back(EvaluateRecord(l, yhat, in.o.correlation_lags));
+    records->push_back({l.source, 0.0, in.ts, l.y - yhat});
     for (int j = 0; j < p; ++j) {
-      num[j] += (logs[e].y.col(j) - yhat.col(j)).squaredNorm();
-      den[j] += (logs[e].y.col(j).array() - logs[e].y.col(j).mean()).square().sum();
+      num[j] += (l.y.col(j) - yhat.col(j)).squaredNorm();
+      den[j] += (l.y.col(j).array() - l.y.col(j).mean()).square().sum();
     }
   }
   for (int j = 0; j < p; ++j) {
-    sum.estimation_output_percent.push_back(100.0 * (1.0 - std::sqrt(num[j] / den[j])));
+    sum->estimation_output_percent.push_back(100.0 * (1.0 - std::sqrt(num[j] / den[j])));
     num_total += num[j];
   }
-  sum.estimation_percent =
-      *std::min_element(sum.estimation_output_percent.begin(), sum.estimation_output_percent.end());
-  const int P = s.tangent_size() + order * static_cast<int>(logs.size());
-  const double Np = static_cast<double>(sum.estimation_samples) * p;
-  c.aic = Np * std::log(std::max(num_total, 1e-300) / Np) + 2.0 * P;
-  for (const auto& v : validation) {
+  sum->estimation_percent = *std::min_element(sum->estimation_output_percent.begin(),
+                                              sum->estimation_output_percent.end());
+  const int P = in.s.tangent_size() + in.s.n * static_cast<int>(in.logs.size());
+  const double Np = static_cast<double>(sum->estimation_samples) * p;
+  return Np * std::log(std::max(num_total, 1e-300) / Np) + 2.0 * P;
+}
+
+// Fits and residual tests of every validation record (initial state by least squares, residuals
+// appended to *records); per output and overall, the worst record's fit is the report's.
+void EvaluateValidation(const OrderInputs& in, const MimoFitted& f, IdentifySummary* sum,
+                        std::vector<ResidualRecord>* records) {
+  for (const auto& v : in.validation) {
     const MimoExperiment ve(v.u, v.y);
-    const Eigen::VectorXd xv = EstimateInitialStateMimo(A, B, C, D, ve);
-    const Eigen::MatrixXd yhat = SimulateMimo(A, B, C, D, xv, v.u);
-    sum.validation.push_back(EvaluateRecord(v, yhat, o.correlation_lags));
-    records.push_back({v.source, 0.0, ts, v.y - yhat});
-    const ExperimentFit& f = sum.validation.back();
-    if (sum.validation_output_percent.empty()) {
-      sum.validation_output_percent = f.output_fit_percent;
+    const Eigen::VectorXd xv = EstimateInitialStateMimo(f.A, f.B, f.C, f.D, ve);
+    const Eigen::MatrixXd yhat = SimulateMimo(f.A, f.B, f.C, f.D, xv, v.u);
+    sum->validation.push_back(EvaluateRecord(v, yhat, in.o.correlation_lags));
+    records->push_back({v.source, 0.0, in.ts, v.y - yhat});
+    const ExperimentFit& fit = sum->validation.back();
+    if (sum->validation_output_percent.empty()) {
+      sum->validation_output_percent = fit.output_fit_percent;
     } else {
-      for (int j = 0; j < p; ++j)
-        sum.validation_output_percent[j] =
-            std::min(sum.validation_output_percent[j], f.output_fit_percent[j]);
+      for (int j = 0; j < in.s.p; ++j)
+        sum->validation_output_percent[j] =
+            std::min(sum->validation_output_percent[j], fit.output_fit_percent[j]);
     }
-    if (std::isnan(sum.validation_percent) || f.fit_percent < sum.validation_percent) {
-      sum.validation_percent = f.fit_percent;
+    if (std::isnan(sum->validation_percent) || fit.fit_percent < sum->validation_percent) {
+      sum->validation_percent = fit.fit_percent;
     }
   }
-  CheckDataAgainstModel(logs, validation, ts, logs.front().input_names, c.model, true, &sum);
-  MimoRefineResult stats = sum.mimo_refinement;
-  stats.A = A;
-  stats.B = B;
-  stats.C = C;
-  stats.D = D;
-  MimoPoleStatistics(s, stats, o.time_domain, ts, &sum);
-  const std::string poorly = PoorlyDeterminedWarning(sum, o);
-  if (!poorly.empty()) sum.warnings.push_back(poorly);
-  for (const auto* set : {&logs, &validation}) {
+}
+
+// Poles, DC gains and their standard deviations of the fitted model (the refinement's
+// covariance, when it has one), and the warning when they are poorly determined.
+void ModelStatistics(const OrderInputs& in, const MimoFitted& f, IdentifySummary* sum) {
+  MimoRefineResult stats = sum->mimo_refinement;
+  stats.A = f.A;
+  stats.B = f.B;
+  stats.C = f.C;
+  stats.D = f.D;
+  MimoPoleStatistics(in.s, stats, in.o.time_domain, in.ts, sum);
+  const std::string poorly = PoorlyDeterminedWarning(*sum, in.o);
+  if (!poorly.empty()) sum->warnings.push_back(poorly);
+}
+
+// A warning for every output of every record (estimation, then validation) that looks clipped.
+void ClippingWarnings(const OrderInputs& in, IdentifySummary* sum) {
+  for (const auto* set : {&in.logs, &in.validation}) {
     for (const auto& l : *set) {
-      for (int j = 0; j < p; ++j) {
+      for (int j = 0; j < in.s.p; ++j) {
         double frac = 0;
         if (LooksClipped(l.y.col(j), &frac)) {
-          sum.warnings.push_back(l.source + ": output " + l.output_names[j] + " appears clipped (" +
-                                 Fmt("%.2g", 100 * frac) + " % of samples at its extremes)");
+          sum->warnings.push_back(l.source + ": output " + l.output_names[j] +
+                                  " appears clipped (" + Fmt("%.2g", 100 * frac) +
+                                  " % of samples at its extremes)");
         }
       }
     }
   }
-  sum.outliers = FindOutliers(records, o.outlier_threshold_sigmas);
-  const std::string outliers = OutlierWarning(sum.outliers, RobustLoss::kNone);
-  if (!outliers.empty()) sum.warnings.push_back(outliers);
-  if (o.refine && !sum.refinement.converged) {
-    sum.warnings.push_back("refinement stopped before convergence: " + sum.refinement.termination);
+}
+
+// The outliers of all residuals (least squares: MIMO has no robust loss) and, when the
+// refinement ran but stopped early, the warning saying so.
+void OutlierAndConvergenceWarnings(const OrderInputs& in,
+                                   const std::vector<ResidualRecord>& records,
+                                   IdentifySummary* sum) {
+  sum->outliers = FindOutliers(records, in.o.outlier_threshold_sigmas);
+  const std::string outliers = OutlierWarning(sum->outliers, RobustLoss::kNone);
+  if (!outliers.empty()) sum->warnings.push_back(outliers);
+  if (in.o.refine && !sum->refinement.converged) {
+    sum->warnings.push_back("refinement stopped before convergence: " +
+                            sum->refinement.termination);
   }
+}
+
+// One order's identification: subspace starts (on decimated data for a heavily oversampled
+// continuous fit), their refinement, validation and the data checks, each step timed.
+MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const IdentifyOptions& o,
+                                int order, const std::vector<MimoLog>& validation) {
+  const auto t_start = std::chrono::steady_clock::now();
+  MimoCandidate c;
+  IdentifySummary& sum = c.summary;
+  const MimoStructure s = StartSummary(logs, o, order, &sum);
+  const OrderInputs in{logs, validation, o, s, logs.front().sample_time_s, Experiments(logs)};
+
+  const auto t_sub = std::chrono::steady_clock::now();
+  const int decimation = SubspaceDecimation(logs, o);
+  SubspaceData sub;
+  SubspaceExperiments(logs, decimation, &sub);
+  const bool multi_start = UseMultiStart(o, sum.estimation_samples);
+  const std::vector<StartSpec> specs =
+      StartSpecs(o, order, s.p, sum.estimation_samples, multi_start);
+  const std::vector<MimoStart> starts =
+      ComputeStarts(in, specs, multi_start, sub, decimation, &sum);
+  sum.subspace_decimation = decimation;
+  FirstStartFit(in, starts, &sum);
+  sum.subspace_seconds = SecondsSince(t_sub);
+
+  const auto t_ref = std::chrono::steady_clock::now();
+  const MimoFitted f =
+      o.refine ? RefineBestStart(in, starts, &sum) : UnrefinedStart(in, starts, &sum);
+  sum.refinement_seconds = SecondsSince(t_ref);
+
+  const auto t_val = std::chrono::steady_clock::now();
+  c.model = MimoModel(in, f);
+  std::vector<ResidualRecord> records;
+  c.aic = EvaluateEstimation(in, f, &sum, &records);
+  EvaluateValidation(in, f, &sum, &records);
+  CheckDataAgainstModel(logs, validation, in.ts, logs.front().input_names, c.model, true, &sum);
+  ModelStatistics(in, f, &sum);
+  ClippingWarnings(in, &sum);
+  OutlierAndConvergenceWarnings(in, records, &sum);
   sum.validation_seconds = SecondsSince(t_val);
   sum.total_seconds = SecondsSince(t_start);
   sum.run = true;

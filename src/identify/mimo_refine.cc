@@ -203,6 +203,115 @@ class MimoCost : public ceres::CostFunction {
   Eigen::Map<const Eigen::MatrixXd> u_, y_;
 };
 
+// The start fits the structure (x0 one column per experiment) and is strictly stable:
+// ComputationError otherwise, before Ceres sees anything.
+void CheckRefineStart(const MimoStructure& s, const Eigen::MatrixXd& A0, int num_exp,
+                      const Eigen::MatrixXd& x0_init) {
+  VSDS_CHECK(x0_init.rows() == s.n && x0_init.cols() == num_exp, "RefineMimo: x0 shape");
+  if (!(SpectralRadius(A0) < kMaxMimoPoleRadius)) {
+    throw ComputationError("MIMO refinement: the start model is not stable");
+  }
+}
+
+// One residual block per experiment on the shared parameters z (with the DDLC manifold) and the
+// experiment's initial state x0[e] (sized and filled here from x0_init). *costs views the blocks
+// (the problem owns them). Returns the number of residuals.
+Eigen::Index AddMimoResiduals(const MimoStructure& s,
+                              const std::vector<MimoExperiment>& experiments,
+                              const Eigen::MatrixXd& x0_init, Eigen::VectorXd* z,
+                              std::vector<Eigen::VectorXd>* x0, ceres::Problem* problem,
+                              std::vector<const MimoCost*>* costs) {
+  Eigen::Index total = 0;
+  x0->resize(experiments.size());
+  for (size_t e = 0; e < experiments.size(); ++e) {
+    (*x0)[e] = x0_init.col(static_cast<Eigen::Index>(e));
+    auto* cost = new MimoCost(s, experiments[e]);
+    costs->push_back(cost);
+    problem->AddResidualBlock(cost, nullptr, z->data(), (*x0)[e].data());
+    total += experiments[e].u.rows() * s.p;
+  }
+  problem->SetManifold(z->data(), new SimilarityComplementManifold(s));
+  return total;
+}
+
+// Levenberg-Marquardt, silent and single-threaded, with the options' limits and tolerances.
+ceres::Solver::Options MimoSolverOptions(const RefineOptions& options, Eigen::Index residuals) {
+  ceres::Solver::Options so;
+  so.minimizer_type = ceres::TRUST_REGION;
+  so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  // QR for short records (the DaISy sets are ill-conditioned), normal equations beyond 2·10^4
+  // residuals (as the SISO refinement).
+  constexpr Eigen::Index kNormalEquationsResiduals = 20000;
+  so.linear_solver_type =
+      residuals > kNormalEquationsResiduals ? ceres::DENSE_NORMAL_CHOLESKY : ceres::DENSE_QR;
+  so.max_num_iterations = options.max_iterations;
+  so.function_tolerance = options.function_tolerance;
+  so.parameter_tolerance = options.parameter_tolerance;
+  so.gradient_tolerance = options.gradient_tolerance;
+  so.num_threads = 1;
+  so.logging_type = ceres::SILENT;
+  so.minimizer_progress_to_stdout = false;
+  return so;
+}
+
+// The solution and how the solver ended into *r; ComputationError when it is not usable.
+void StoreSolution(const MimoStructure& s, const Eigen::VectorXd& z,
+                   const std::vector<Eigen::VectorXd>& x0, const ceres::Solver::Summary& summary,
+                   MimoRefineResult* r) {
+  if (!summary.IsSolutionUsable() || !z.allFinite()) {
+    throw ComputationError("MIMO output-error refinement failed: " + OneLine(summary.message));
+  }
+  UnpackMimo(s, z.data(), &r->A, &r->B, &r->C, &r->D);
+  r->x0.resize(s.n, static_cast<Eigen::Index>(x0.size()));
+  for (size_t e = 0; e < x0.size(); ++e) r->x0.col(static_cast<Eigen::Index>(e)) = x0[e];
+  r->final_cost = summary.final_cost;
+  r->iterations = static_cast<int>(summary.iterations.size()) - 1;
+  r->converged = summary.termination_type == ceres::CONVERGENCE;
+  r->termination = std::string(ceres::TerminationTypeToString(summary.termination_type)) + ": " +
+                   OneLine(summary.message);
+  r->ceres_brief_report = summary.BriefReport();
+  r->ceres_full_report = summary.FullReport();
+}
+
+// Covariance of the identifiable coordinates: J = [J_z Q⊥ | J_x0] at the optimum,
+// Σ = σ² (JᵀJ)⁻¹ with σ² = 2·cost / (residuals − parameters); the x0 blocks are marginalized by
+// taking the δ block of the inverse. A rank-deficient Jacobian is reported, not thrown.
+void MimoCovariance(const MimoStructure& s, const Eigen::VectorXd& z,
+                    const std::vector<Eigen::VectorXd>& x0,
+                    const std::vector<const MimoCost*>& costs, Eigen::Index total,
+                    MimoRefineResult* r) {
+  const int n = s.n, num_exp = static_cast<int>(x0.size());
+  const Eigen::MatrixXd Q = SimilarityComplementBasis(s, z.data());
+  const int T = s.tangent_size(), P = s.ambient_size();
+  const int cols = T + n * num_exp;
+  Eigen::MatrixXd JtJ = Eigen::MatrixXd::Zero(cols, cols);
+  bool ok = true;
+  for (int e = 0; e < num_exp && ok; ++e) {
+    const int rows = costs[e]->num_residuals();
+    std::vector<double> res(rows);
+    RowMajorMatrix Jz(rows, P), Jx(rows, n);
+    double* jac[2] = {Jz.data(), Jx.data()};
+    const double* params[2] = {z.data(), x0[e].data()};
+    ok = costs[e]->Evaluate(params, res.data(), jac);
+    Eigen::MatrixXd Je = Eigen::MatrixXd::Zero(rows, cols);
+    Je.leftCols(T) = Jz * Q;
+    Je.middleCols(T + n * e, n) = Jx;
+    JtJ.selfadjointView<Eigen::Lower>().rankUpdate(Je.transpose());
+  }
+  JtJ = JtJ.selfadjointView<Eigen::Lower>();
+  Eigen::LLT<Eigen::MatrixXd> llt(JtJ);
+  if (!ok || llt.info() != Eigen::Success) {
+    r->covariance_message = "rank-deficient Jacobian: parameters not identifiable from these data";
+    return;
+  }
+  const Eigen::MatrixXd inv = llt.solve(Eigen::MatrixXd::Identity(cols, cols));
+  const double dof = std::max<double>(1.0, static_cast<double>(total - r->num_parameters));
+  r->tangent_covariance = inv.topLeftCorner(T, T) * (2.0 * r->final_cost / dof);
+  r->tangent_basis = Q;
+  r->covariance_ok = r->tangent_covariance.allFinite();
+  r->covariance_message = r->covariance_ok ? "ok" : "non-finite covariance";
+}
+
 }  // namespace
 
 Eigen::MatrixXd SimulateMimo(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
@@ -232,98 +341,25 @@ MimoRefineResult RefineMimo(const MimoStructure& s, const Eigen::MatrixXd& A0,
   FLAGS_minloglevel = std::max(FLAGS_minloglevel, google::GLOG_FATAL);
   FLAGS_logtostderr = false;
   const auto t0 = std::chrono::steady_clock::now();
-  const int n = s.n, num_exp = static_cast<int>(experiments.size());
-  VSDS_CHECK(x0_init.rows() == n && x0_init.cols() == num_exp, "RefineMimo: x0 shape");
-  if (!(SpectralRadius(A0) < kMaxMimoPoleRadius)) {
-    throw ComputationError("MIMO refinement: the start model is not stable");
-  }
+  const int num_exp = static_cast<int>(experiments.size());
+  CheckRefineStart(s, A0, num_exp, x0_init);
   MimoRefineResult r;
   Eigen::VectorXd z = PackMimo(s, A0, B0, C0, D0);
-  std::vector<Eigen::VectorXd> x0(num_exp);
-  Eigen::Index total = 0;
+  std::vector<Eigen::VectorXd> x0;
   ceres::Problem::Options po;
   po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
   po.manifold_ownership = ceres::TAKE_OWNERSHIP;
   ceres::Problem problem(po);
   std::vector<const MimoCost*> costs;
-  for (int e = 0; e < num_exp; ++e) {
-    x0[e] = x0_init.col(e);
-    auto* cost = new MimoCost(s, experiments[e]);
-    costs.push_back(cost);
-    problem.AddResidualBlock(cost, nullptr, z.data(), x0[e].data());
-    total += experiments[e].u.rows() * s.p;
-  }
-  problem.SetManifold(z.data(), new SimilarityComplementManifold(s));
+  const Eigen::Index total = AddMimoResiduals(s, experiments, x0_init, &z, &x0, &problem, &costs);
   r.num_residuals = static_cast<int>(total);
-  r.num_parameters = s.tangent_size() + n * num_exp;
-  {
-    double c0 = 0;
-    problem.Evaluate(ceres::Problem::EvaluateOptions(), &c0, nullptr, nullptr, nullptr);
-    r.initial_cost = c0;
-  }
-  ceres::Solver::Options so;
-  so.minimizer_type = ceres::TRUST_REGION;
-  so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-  // QR for short records (the DaISy sets are ill-conditioned), normal equations beyond 2·10^4
-  // residuals (as the SISO refinement).
-  constexpr Eigen::Index kNormalEquationsResiduals = 20000;
-  so.linear_solver_type =
-      total > kNormalEquationsResiduals ? ceres::DENSE_NORMAL_CHOLESKY : ceres::DENSE_QR;
-  so.max_num_iterations = options.max_iterations;
-  so.function_tolerance = options.function_tolerance;
-  so.parameter_tolerance = options.parameter_tolerance;
-  so.gradient_tolerance = options.gradient_tolerance;
-  so.num_threads = 1;
-  so.logging_type = ceres::SILENT;
-  so.minimizer_progress_to_stdout = false;
+  r.num_parameters = s.tangent_size() + s.n * num_exp;
+  problem.Evaluate(ceres::Problem::EvaluateOptions(), &r.initial_cost, nullptr, nullptr, nullptr);
   ceres::Solver::Summary summary;
-  ceres::Solve(so, &problem, &summary);
-  if (!summary.IsSolutionUsable() || !z.allFinite()) {
-    throw ComputationError("MIMO output-error refinement failed: " + OneLine(summary.message));
-  }
-  UnpackMimo(s, z.data(), &r.A, &r.B, &r.C, &r.D);
-  r.x0.resize(n, num_exp);
-  for (int e = 0; e < num_exp; ++e) r.x0.col(e) = x0[e];
-  r.final_cost = summary.final_cost;
-  r.iterations = static_cast<int>(summary.iterations.size()) - 1;
-  r.converged = summary.termination_type == ceres::CONVERGENCE;
-  r.termination = std::string(ceres::TerminationTypeToString(summary.termination_type)) + ": " +
-                  OneLine(summary.message);
-  r.ceres_brief_report = summary.BriefReport();
-  r.ceres_full_report = summary.FullReport();
-
+  ceres::Solve(MimoSolverOptions(options, total), &problem, &summary);
+  StoreSolution(s, z, x0, summary, &r);
   if (options.compute_covariance) {
-    // Covariance of the identifiable coordinates: J = [J_z Q⊥ | J_x0] at the optimum,
-    // Σ = σ² (JᵀJ)⁻¹; the x0 blocks are marginalized by taking the δ block of the inverse.
-    const Eigen::MatrixXd Q = SimilarityComplementBasis(s, z.data());
-    const int T = s.tangent_size(), P = s.ambient_size();
-    const int cols = T + n * num_exp;
-    Eigen::MatrixXd JtJ = Eigen::MatrixXd::Zero(cols, cols);
-    bool ok = true;
-    for (int e = 0; e < num_exp && ok; ++e) {
-      const int rows = costs[e]->num_residuals();
-      std::vector<double> res(rows);
-      RowMajorMatrix Jz(rows, P), Jx(rows, n);
-      double* jac[2] = {Jz.data(), Jx.data()};
-      const double* params[2] = {z.data(), x0[e].data()};
-      ok = costs[e]->Evaluate(params, res.data(), jac);
-      Eigen::MatrixXd Je = Eigen::MatrixXd::Zero(rows, cols);
-      Je.leftCols(T) = Jz * Q;
-      Je.middleCols(T + n * e, n) = Jx;
-      JtJ.selfadjointView<Eigen::Lower>().rankUpdate(Je.transpose());
-    }
-    JtJ = JtJ.selfadjointView<Eigen::Lower>();
-    Eigen::LLT<Eigen::MatrixXd> llt(JtJ);
-    if (!ok || llt.info() != Eigen::Success) {
-      r.covariance_message = "rank-deficient Jacobian: parameters not identifiable from these data";
-    } else {
-      const Eigen::MatrixXd inv = llt.solve(Eigen::MatrixXd::Identity(cols, cols));
-      const double dof = std::max<double>(1.0, static_cast<double>(total - r.num_parameters));
-      r.tangent_covariance = inv.topLeftCorner(T, T) * (2.0 * summary.final_cost / dof);
-      r.tangent_basis = Q;
-      r.covariance_ok = r.tangent_covariance.allFinite();
-      r.covariance_message = r.covariance_ok ? "ok" : "non-finite covariance";
-    }
+    MimoCovariance(s, z, x0, costs, total, &r);
   } else {
     r.covariance_message = "not requested";
   }
