@@ -157,8 +157,10 @@ TEST(RunBackends, TheOptionsCheckReadsTheRegistry) {
   o.rig = "tcp://x:1";
   EXPECT_FALSE(o.IsValid(&error));
   EXPECT_EQ(error, "--rig 'tcp://x:1': expected " + RunBackends().UsageList());
+  // interfaces.md's --rig list, the UDP URI carrying the pair's key file (issue 20: both ends sign
+  // every datagram, so a keyless URI is refused when the backend is built).
   EXPECT_EQ(RunBackends().UsageList(),
-            "sim, ideal, udp://HOST:PORT or comedi:CONFIG.json");  // interfaces.md's --rig list
+            "sim, ideal, udp://HOST:PORT?key=FILE or comedi:CONFIG.json");
 }
 
 TEST(ControllerKind, NamesAndParsingArePairs) {
