@@ -25,8 +25,8 @@
 #include "common/limits.h"
 #include "common/meso_gains.h"
 #include "common/virtual_law.h"
-#include "config/gain_set.h"
 #include "config/discretization.h"
+#include "config/gain_set.h"
 
 namespace vsds::config {
 
