@@ -91,6 +91,12 @@ void AddRunCommand(CLI::App& app, const char* name, const char* purpose) {
       throw ComputationError("run ended in FAULT: " + report.fault + " at t = " +
                              std::to_string(report.fault_time_s) + " s (zero command written)");
     }
+    // A run whose log could not be written completely is not a success: the lab would lose the
+    // record without noticing (the summary says why; the incomplete log stays as .partial).
+    if (report.summary.log && !report.summary.log->error.empty()) {
+      throw ComputationError("run log failed: " + report.summary.log->error +
+                             " (the run itself ended " + report.final_state + ")");
+    }
   });
 }
 

@@ -4,6 +4,7 @@
 #include <dirent.h>
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sys/resource.h>
 
 #include <chrono>
 #include <cmath>
@@ -303,6 +304,28 @@ TEST_F(Bundled, RealStepAllocatesNothing) {
   EXPECT_EQ(safety.state(), SafetyState::kRunning)
       << FaultReasonName(safety.fault()) << " at " << safety.fault_time_s();
   log.Close({});
+}
+
+// Issue 19: a run whose log fails (here: the file-size limit, as a full disk would) exits non-zero
+// naming the log, never 0 with the error only in the summary.
+TEST_F(Bundled, CliRunWhoseLogFailsExitsNonZero) {
+  const std::string d = vsds::testing::MakeTempDir("cli_run_log_fails");
+  struct rlimit old_limit;
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &old_limit), 0);
+  struct rlimit small = old_limit;
+  small.rlim_cur = 256 * 1024;  // a 1 s run's log is ~3 MB; the summary and outputs are far smaller
+  signal(SIGXFSZ, SIG_IGN);     // a write past the limit then fails with EFBIG (inherited by vsds)
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &small), 0);
+  const auto r =
+      vsds::testing::RunVsds({"run", "--config", config_, "--scenario", Case1(), "--duration", "1",
+                              "--log", d + "/run.csv", "--summary", d + "/s.json"});
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &old_limit), 0);
+  signal(SIGXFSZ, SIG_DFL);
+  EXPECT_EQ(r.exit_status, 1) << r.err;
+  EXPECT_NE(r.err.find("run log failed"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("run.csv.partial"), std::string::npos) << r.err;
+  const Json s = ReadJsonFile(d + "/s.json");  // the summary is still written, with the error
+  EXPECT_FALSE(s.at("log").at("error").get<std::string>().empty());
 }
 
 TEST_F(Bundled, CliRunWritesTheSummaryOfTheContract) {
