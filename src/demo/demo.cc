@@ -373,29 +373,23 @@ bool RunPlotScript(const DemoOptions& o, std::string* why) {
   return true;
 }
 
-}  // namespace
+// ---- the workflow steps of RunDemo, in order; each fills its part of results.json ----
 
-DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::string&)>& sink) {
-  std::string error;
-  if (!o.IsValid(&error)) throw InputError(error);
-  fs::create_directories(o.out_dir);
-  const std::string out = o.out_dir;
-  const std::string src = SourceDir(o);
-  DemoSummary summary;
-  Progress progress(sink, &summary);
-  Json& R = summary.results;
-  R["format"] = "vsds.demo-results/1";
-  R["vsds_version"] = kVersion;
-  R["options"] = {{"chirp_duration_s", o.chirp_duration_s},
-                  {"run_duration_s", o.run_duration_s},
-                  {"realtime_run_s", o.realtime_run_s},
-                  {"rate_hz", o.rate_hz},
-                  {"seed", o.seed}};
+// The header of results.json: its format, the version that wrote it, and the demo's options.
+void StartResults(const DemoOptions& o, Json* R) {
+  (*R)["format"] = "vsds.demo-results/1";
+  (*R)["vsds_version"] = kVersion;
+  (*R)["options"] = {{"chirp_duration_s", o.chirp_duration_s},
+                     {"run_duration_s", o.run_duration_s},
+                     {"realtime_run_s", o.realtime_run_s},
+                     {"rate_hz", o.rate_hz},
+                     {"seed", o.seed}};
+}
 
-  // 1. Chirp experiments, airfoil restrained: estimation (seed) and validation (seed + 1).
-  progress.Begin("chirp");
-  const sim::RigParameters rig = sim::DefaultRigParameters();
-  R["rig"] = {{"parameters", rig.source_path}, {"io_delay_samples", rig.io_delay_samples}};
+// Step 1: chirp experiments, airfoil restrained, per DOF an estimation log (seed) and a
+// validation log (seed + 1), so identification is validated on noise it has not seen.
+std::string RunChirps(const DemoOptions& o, const sim::RigParameters& rig, Json* R) {
+  (*R)["rig"] = {{"parameters", rig.source_path}, {"io_delay_samples", rig.io_delay_samples}};
   for (int i = 0; i < 2; ++i) {
     for (int v = 0; v < 2; ++v) {
       sim::ChirpOptions co;
@@ -406,8 +400,8 @@ DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::st
       sim::ChirpSummary cs;
       const sim::ChirpLog log = sim::RunChirp(rig, co, &cs);
       const std::string name = std::string("chirp_") + kDofs[i] + (v ? "_validation" : "") + ".csv";
-      sim::WriteChirpLog(out + "/" + name, log);
-      R["chirp"][kDofs[i]][v ? "validation" : "estimation"] = {
+      sim::WriteChirpLog(o.out_dir + "/" + name, log);
+      (*R)["chirp"][kDofs[i]][v ? "validation" : "estimation"] = {
           {"log", name},
           {"samples", cs.samples},
           {"u_rms_v", cs.u_rms_v},
@@ -417,50 +411,65 @@ DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::st
           {"f1_hz", co.f1_hz}};
     }
   }
-  progress.End("4 logs of " + Fmt(o.chirp_duration_s, 3) + " s at " + Fmt(o.rate_hz, 5) + " Hz");
+  return "4 logs of " + Fmt(o.chirp_duration_s, 3) + " s at " + Fmt(o.rate_hz, 5) + " Hz";
+}
 
-  // 2. Identify each drive (order 2, continuous), validated on the second chirp.
-  progress.Begin("identify");
+// Step 2, one DOF (0 plunge, 1 pitch): identify its drive (order 2, continuous) from the
+// estimation chirp, validated on the second one; writes the model, its report and figure data, and
+// returns its results.json entry with the rig's true drive model alongside for comparison.
+Json IdentifyDrive(const DemoOptions& o, const sim::RigParameters& rig, int i) {
+  const std::string out = o.out_dir;
+  const std::string dof = kDofs[i];
+  const ingest::Log est = ingest::LoadLog(out + "/chirp_" + dof + ".csv", ingest::LogSelection());
+  const ingest::Log val =
+      ingest::LoadLog(out + "/chirp_" + dof + "_validation.csv", ingest::LogSelection());
+  identify::IdentifyOptions io;
+  io.order = 2;
+  io.name = dof;
+  // The rig's command acts one period after it is logged (its I/O delay): estimated, not
+  // absorbed into the poles. Synthesis is told it is the loop's own computation delay.
+  io.estimate_input_delay = true;
+  identify::IdentifyResult ir = identify::Identify({est}, io, {val});
+  ir.model.output = {"y", i == 0 ? "N" : "N*m"};
+  SaveModel(out + "/model_" + dof + ".json", ir.model);
+  WriteFileAtomically(out + "/identify_" + dof + ".txt", ir.summary.FullReport() + "\n");
+  const StateSpaceModel& truth = i == 0 ? rig.plunge.drive : rig.pitch.drive;
+  Json r = {
+      {"model", "model_" + dof + ".json"},
+      {"estimation_percent", ir.summary.estimation_percent},
+      {"validation_percent", ir.summary.validation_percent},
+      {"poles", PolesJson(ir.model)},
+      {"true_poles", PolesJson(truth)},
+      {"pole_relative_error", PoleError(ir.model, truth)},
+      {"input_delay_s", ir.summary.input_delay_s},
+      {"input_delay_std_s", ir.summary.input_delay_std_s},
+      {"true_input_delay_s", (rig.io_delay_samples + truth.input_delay_s * o.rate_hz) / o.rate_hz},
+      {"dc_gain", DcGain(ir.model)(0, 0)},
+      {"true_dc_gain", DcGain(truth)(0, 0)},
+      {"warnings", ir.summary.warnings},
+      {"seconds", ir.summary.total_seconds}};
+  WriteIdentificationPlots(out, dof, val, ir.model, truth, &r);
+  return r;
+}
+
+// Step 2: both drives identified; the brief line holds their estimation / validation fits.
+std::string IdentifyDrives(const DemoOptions& o, const sim::RigParameters& rig, Json* R) {
   std::string brief;
   for (int i = 0; i < 2; ++i) {
-    const std::string dof = kDofs[i];
-    const ingest::Log est = ingest::LoadLog(out + "/chirp_" + dof + ".csv", ingest::LogSelection());
-    const ingest::Log val =
-        ingest::LoadLog(out + "/chirp_" + dof + "_validation.csv", ingest::LogSelection());
-    identify::IdentifyOptions io;
-    io.order = 2;
-    io.name = dof;
-    // The rig's command acts one period after it is logged (its I/O delay): estimated, not
-    // absorbed into the poles. Synthesis is told it is the loop's own computation delay.
-    io.estimate_input_delay = true;
-    identify::IdentifyResult ir = identify::Identify({est}, io, {val});
-    ir.model.output = {"y", i == 0 ? "N" : "N*m"};
-    SaveModel(out + "/model_" + dof + ".json", ir.model);
-    WriteFileAtomically(out + "/identify_" + dof + ".txt", ir.summary.FullReport() + "\n");
-    const StateSpaceModel& truth = i == 0 ? rig.plunge.drive : rig.pitch.drive;
-    Json r = {{"model", "model_" + dof + ".json"},
-              {"estimation_percent", ir.summary.estimation_percent},
-              {"validation_percent", ir.summary.validation_percent},
-              {"poles", PolesJson(ir.model)},
-              {"true_poles", PolesJson(truth)},
-              {"pole_relative_error", PoleError(ir.model, truth)},
-              {"input_delay_s", ir.summary.input_delay_s},
-              {"input_delay_std_s", ir.summary.input_delay_std_s},
-              {"true_input_delay_s",
-               (rig.io_delay_samples + truth.input_delay_s * o.rate_hz) / o.rate_hz},
-              {"dc_gain", DcGain(ir.model)(0, 0)},
-              {"true_dc_gain", DcGain(truth)(0, 0)},
-              {"warnings", ir.summary.warnings},
-              {"seconds", ir.summary.total_seconds}};
-    WriteIdentificationPlots(out, dof, val, ir.model, truth, &r);
-    R["identification"][dof] = r;
-    brief += dof + " fit " + Fmt(ir.summary.estimation_percent) + " / " +
-             Fmt(ir.summary.validation_percent) + " % ";
+    const Json r = IdentifyDrive(o, rig, i);
+    // The fits as results.json holds them (a double round-trips exactly through Json).
+    brief += std::string(kDofs[i]) + " fit " + Fmt(r.at("estimation_percent").get<double>()) +
+             " / " + Fmt(r.at("validation_percent").get<double>()) + " % ";
+    (*R)["identification"][kDofs[i]] = r;
   }
-  progress.End(brief + "(estimation / validation)");
+  return brief + "(estimation / validation)";
+}
 
-  // 3. MESO tuning for the rig's encoders.
-  progress.Begin("meso");
+// Step 3: tune the MESO for the rig's encoders at the loop rate, compare it with the baseline
+// observers and write the close-up figure data against the best filtered derivative.
+std::string TuneObserver(const DemoOptions& o, const sim::RigParameters& rig, Json* R,
+                         std::vector<std::string>* warnings) {
+  const std::string out = o.out_dir;
   observer_tuning::MesoTuneOptions mo;
   mo.evaluation.rate_hz = o.rate_hz;
   mo.evaluation.encoder.counts_per_rev = rig.plunge.encoder_counts_per_rev;
@@ -470,7 +479,7 @@ DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::st
   mo.local_evaluations = o.meso_local_evaluations;
   mo.seed = o.seed;
   if (std::abs(rig.plunge.encoder_counts_per_rev - rig.pitch.encoder_counts_per_rev) > 0) {
-    summary.warnings.push_back(
+    warnings->push_back(
         "the MESO evaluation assumes one encoder resolution for both motors; "
         "using the plunge encoder's");
   }
@@ -481,17 +490,19 @@ DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::st
   WriteFileAtomically(out + "/meso_comparison.txt", cmp.Table() + "\n");
   const observer_tuning::BestBaseline best_fd = observer_tuning::BestFilteredDerivative(set);
   WriteMesoCloseup(out, ts.params, best_fd.parameter, mo.evaluation);
-  R["meso"] = {{"p1", ts.params.p1},
-               {"p2", ts.params.p2},
-               {"p3", ts.params.p3},
-               {"file", "meso.json"},
-               {"tuning", ts.MetricsJson(mo)},
-               {"comparison", cmp.ToJson()},
-               {"best_filtered_derivative_tau_s", best_fd.parameter}};
-  progress.End("p = " + Fmt(ts.params.p1) + " / " + Fmt(ts.params.p2) + " / " + Fmt(ts.params.p3));
+  (*R)["meso"] = {{"p1", ts.params.p1},
+                  {"p2", ts.params.p2},
+                  {"p3", ts.params.p3},
+                  {"file", "meso.json"},
+                  {"tuning", ts.MetricsJson(mo)},
+                  {"comparison", cmp.ToJson()},
+                  {"best_filtered_derivative_tau_s", best_fd.parameter}};
+  return "p = " + Fmt(ts.params.p1) + " / " + Fmt(ts.params.p2) + " / " + Fmt(ts.params.p3);
+}
 
-  // 4. Synthesize from the default design's weights on the identified models and tuned MESO.
-  progress.Begin("synthesize");
+// Step 4, first half: design.json = the weights of data/designs/tuned.json on the identified
+// models and the tuned MESO, at the demo's loop rate.
+void WriteDesign(const DemoOptions& o, const std::string& src) {
   Json design = ReadJsonFile(src + "/data/designs/tuned.json");
   for (const char* dof : kDofs) {
     if (!design["dofs"].contains(dof)) {
@@ -504,118 +515,190 @@ DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::st
   // The identified delays are the rig's one-period I/O delay: the loop's own computation delay,
   // which the DARE design adds itself.
   design["model_delay_includes_computation_delay"] = true;
-  WriteJsonFileAtomically(out + "/design.json", design);
+  WriteJsonFileAtomically(o.out_dir + "/design.json", design);
+}
+
+// Step 4: synthesize controller.json from design.json and record the loops' margins.
+std::string SynthesizeController(const DemoOptions& o, const std::string& src, Json* R) {
+  const std::string out = o.out_dir;
+  WriteDesign(o, src);
   const synthesis::SynthesisResult sr =
       synthesis::Synthesize(synthesis::LoadDesign(out + "/design.json"));
   config::SaveControllerConfig(out + "/controller.json", sr.config);
   WriteFileAtomically(out + "/synthesize_report.txt", sr.FullReport() + "\n");
   for (const synthesis::DofSynthesisSummary& d : sr.dofs) {
-    R["synthesis"][d.name] = {{"spectral_radius", d.spectral_radius},
-                              {"stability_margin", d.stability_margin},
-                              {"gain_margin_db", d.sampled_loop.gain_margin_db},
-                              {"phase_margin_deg", d.sampled_loop.phase_margin_deg},
-                              {"bandwidth_hz", d.sampled_loop.bandwidth_hz},
-                              {"force_loop_phase_lag_2hz_deg", d.sampled_loop.phase_lag_2hz_deg},
-                              {"force_loop_phase_lag_3hz_deg", d.sampled_loop.phase_lag_3hz_deg},
-                              {"lqg_gain_margin_db", d.sampled_lqg_loop.gain_margin_db},
-                              {"lqg_phase_margin_deg", d.sampled_lqg_loop.phase_margin_deg}};
+    (*R)["synthesis"][d.name] = {{"spectral_radius", d.spectral_radius},
+                                 {"stability_margin", d.stability_margin},
+                                 {"gain_margin_db", d.sampled_loop.gain_margin_db},
+                                 {"phase_margin_deg", d.sampled_loop.phase_margin_deg},
+                                 {"bandwidth_hz", d.sampled_loop.bandwidth_hz},
+                                 {"force_loop_phase_lag_2hz_deg", d.sampled_loop.phase_lag_2hz_deg},
+                                 {"force_loop_phase_lag_3hz_deg", d.sampled_loop.phase_lag_3hz_deg},
+                                 {"lqg_gain_margin_db", d.sampled_lqg_loop.gain_margin_db},
+                                 {"lqg_phase_margin_deg", d.sampled_lqg_loop.phase_margin_deg}};
   }
   // Loading verifies the content hash the runtime will check before arming.
   const std::string hash = config::LoadControllerConfig(out + "/controller.json").content_hash;
-  R["controller_hash"] = hash;
-  progress.End("controller.json, content hash " + hash.substr(0, 16));
+  (*R)["controller_hash"] = hash;
+  return "controller.json, content hash " + hash.substr(0, 16);
+}
 
-  // 5. Closed-loop runs on the simulated rig, and the ideal-spring reference.
-  progress.Begin("run");
+// Step 5, one run: scenario `case_name` under controller `ctrl` ("ideal": the ideal-spring rig)
+// for the run duration; writes log, summary and figure data, collects faults and warnings, and
+// returns the run's summary as results.json holds it.
+Json RunOneController(const DemoOptions& o, const std::string& src, const char* case_name,
+                      const sim::Scenario& scenario, const char* ctrl,
+                      std::vector<std::string>* warnings) {
+  const std::string out = o.out_dir;
+  bundle::RunOptions ro;
+  ro.config_path = out + "/controller.json";
+  ro.scenario_path = src + "/data/scenarios/" + case_name + ".json";
+  ro.rig = std::string(ctrl) == "ideal" ? "ideal" : "sim";
+  // The ideal rig ignores commands; its runs name the default controller.
+  if (!control::StringToControllerKind(ctrl, &ro.controller)) {
+    ro.controller = control::ControllerKind::kUieLqg;
+  }
+  ro.duration_s = o.run_duration_s;
+  ro.seed = o.seed;
+  const std::string stem = std::string("run_") + case_name + "_" + ctrl;
+  ro.log_path = out + "/" + stem + ".csv";
+  ro.summary_path = out + "/summary_" + case_name + "_" + ctrl + ".json";
+  const bundle::RunReport rr = bundle::ExecuteRun(ro);
+  if (rr.fault != "none") {
+    warnings->push_back(stem + " ended in FAULT: " + rr.fault);
+  }
+  for (const std::string& w : rr.warnings) warnings->push_back(stem + ": " + w);
+  WriteRunPlot(ro.log_path, out + "/plot_" + stem + ".csv", scenario);
+  Json run = bundle::RunSummaryToJson(rr.summary);
+  run["summary_file"] = "summary_" + std::string(case_name) + "_" + ctrl + ".json";
+  return run;
+}
+
+// Step 5: both scenarios under the ideal springs, UIE-LQG and standard LQG.
+void RunScenarios(const DemoOptions& o, const std::string& src, Json* R,
+                  std::vector<std::string>* warnings) {
   Json scenarios = Json::array();
   for (const char* case_name : {"case1", "case2"}) {
-    const std::string scenario_path = src + "/data/scenarios/" + case_name + ".json";
-    const sim::Scenario scenario = sim::LoadScenario(scenario_path);
+    const sim::Scenario scenario =
+        sim::LoadScenario(src + "/data/scenarios/" + case_name + ".json");
     Json sc = {{"name", scenario.name},
                {"airspeed_mps", scenario.airspeed_mps},
                {"file", "data/scenarios/" + std::string(case_name) + ".json"}};
     for (const char* ctrl : {"ideal", kControllers[0], kControllers[1]}) {
-      bundle::RunOptions ro;
-      ro.config_path = out + "/controller.json";
-      ro.scenario_path = scenario_path;
-      ro.rig = std::string(ctrl) == "ideal" ? "ideal" : "sim";
-      // The ideal rig ignores commands; its runs name the default controller.
-      if (!control::StringToControllerKind(ctrl, &ro.controller)) {
-        ro.controller = control::ControllerKind::kUieLqg;
-      }
-      ro.duration_s = o.run_duration_s;
-      ro.seed = o.seed;
-      const std::string stem = std::string("run_") + case_name + "_" + ctrl;
-      ro.log_path = out + "/" + stem + ".csv";
-      ro.summary_path = out + "/summary_" + case_name + "_" + ctrl + ".json";
-      const bundle::RunReport rr = bundle::ExecuteRun(ro);
-      if (rr.fault != "none") {
-        summary.warnings.push_back(stem + " ended in FAULT: " + rr.fault);
-      }
-      for (const std::string& w : rr.warnings) summary.warnings.push_back(stem + ": " + w);
-      WriteRunPlot(ro.log_path, out + "/plot_" + stem + ".csv", scenario);
-      sc["runs"][ctrl] = bundle::RunSummaryToJson(rr.summary);
-      sc["runs"][ctrl]["summary_file"] = "summary_" + std::string(case_name) + "_" + ctrl + ".json";
+      sc["runs"][ctrl] = RunOneController(o, src, case_name, scenario, ctrl, warnings);
     }
     scenarios.push_back(sc);
   }
-  R["scenarios"] = scenarios;
-  std::string run_brief =
+  (*R)["scenarios"] = scenarios;
+}
+
+// Step 5, last: the case-1 UIE-LQG run again with the absolute-deadline loop timer, for the
+// report's timing figures (what the rig would see); returns its final state.
+std::string RunRealtime(const DemoOptions& o, const std::string& src, Json* R,
+                        std::vector<std::string>* warnings) {
+  bundle::RunOptions ro;
+  ro.config_path = o.out_dir + "/controller.json";
+  ro.scenario_path = src + "/data/scenarios/case1.json";
+  ro.rig = "sim";
+  ro.controller = control::ControllerKind::kUieLqg;
+  ro.duration_s = o.realtime_run_s;
+  ro.seed = o.seed;
+  ro.realtime = true;
+  ro.summary_path = o.out_dir + "/summary_case1_uie-lqg_realtime.json";
+  const bundle::RunReport rr = bundle::ExecuteRun(ro);
+  if (rr.fault != "none") {
+    warnings->push_back("real-time run ended in FAULT: " + rr.fault);
+  }
+  for (const std::string& w : rr.warnings) warnings->push_back("real-time run: " + w);
+  (*R)["realtime_run"] = bundle::RunSummaryToJson(rr.summary);
+  (*R)["realtime_run"]["summary_file"] = "summary_case1_uie-lqg_realtime.json";
+  return rr.final_state;
+}
+
+// Step 5 as a whole: the lock-step runs, then (unless skipped) the real-time run.
+std::string RunClosedLoop(const DemoOptions& o, const std::string& src, Json* R,
+                          std::vector<std::string>* warnings) {
+  RunScenarios(o, src, R, warnings);
+  std::string brief =
       "2 scenarios x (ideal, UIE-LQG, LQG), " + Fmt(o.run_duration_s, 3) + " s each";
   if (o.realtime_run_s > 0) {
-    // The same run with the absolute-deadline loop timer: what the rig would see for timing.
-    bundle::RunOptions ro;
-    ro.config_path = out + "/controller.json";
-    ro.scenario_path = src + "/data/scenarios/case1.json";
-    ro.rig = "sim";
-    ro.controller = control::ControllerKind::kUieLqg;
-    ro.duration_s = o.realtime_run_s;
-    ro.seed = o.seed;
-    ro.realtime = true;
-    ro.summary_path = out + "/summary_case1_uie-lqg_realtime.json";
-    const bundle::RunReport rr = bundle::ExecuteRun(ro);
-    if (rr.fault != "none") {
-      summary.warnings.push_back("real-time run ended in FAULT: " + rr.fault);
-    }
-    for (const std::string& w : rr.warnings) summary.warnings.push_back("real-time run: " + w);
-    R["realtime_run"] = bundle::RunSummaryToJson(rr.summary);
-    R["realtime_run"]["summary_file"] = "summary_case1_uie-lqg_realtime.json";
-    run_brief += "; real-time " + Fmt(o.realtime_run_s, 3) + " s, " + rr.final_state;
+    const std::string final_state = RunRealtime(o, src, R, warnings);
+    brief += "; real-time " + Fmt(o.realtime_run_s, 3) + " s, " + final_state;
   }
-  progress.End(run_brief);
+  return brief;
+}
 
-  // 6. Linear flutter boundaries.
-  progress.Begin("flutter");
-  brief.clear();
-  for (Json& sc : R["scenarios"]) {
+// Step 6: the linear flutter boundary of each scenario (V-g data and the boundary's numbers).
+std::string FindFlutterBoundaries(const DemoOptions& o, const std::string& src, Json* R) {
+  std::string brief;
+  for (Json& sc : (*R)["scenarios"]) {
     const std::string name = sc["name"].get<std::string>();
     const sim::Scenario scenario = sim::LoadScenario(src + "/" + sc["file"].get<std::string>());
     const analysis::FlutterResult fr = analysis::FindFlutterBoundary(scenario, {});
-    analysis::WriteVgCsv(out + "/flutter_" + name + "_vg.csv", fr);
+    analysis::WriteVgCsv(o.out_dir + "/flutter_" + name + "_vg.csv", fr);
     sc["flutter"] = ParseJson(fr.ToJson(), "flutter");
     sc["flutter"]["found"] = fr.found;
     brief += name + " " + Fmt(fr.flutter_speed_mps) + " m/s at " + Fmt(fr.flutter_frequency_hz) +
              " Hz; ";
   }
-  progress.End(brief);
+  return brief;
+}
 
-  // 7. The report.
-  progress.Begin("report");
+// Step 7: results.json (written once before the figures, which the plotting script reads from
+// it, and again with the step times and warnings), the figures, then REPORT.md.
+void WriteResultsAndReport(const DemoOptions& o, const Progress& progress, DemoSummary* summary) {
+  const std::string out = o.out_dir;
+  Json& R = summary->results;
   WriteJsonFileAtomically(out + "/results.json", R);
   if (o.make_figures) {
     std::string why;
-    if (!RunPlotScript(o, &why)) summary.warnings.push_back("figures not made: " + why);
+    if (!RunPlotScript(o, &why)) summary->warnings.push_back("figures not made: " + why);
   }
-  summary.total_seconds = progress.Total();
-  R["total_seconds"] = summary.total_seconds;
+  summary->total_seconds = progress.Total();
+  R["total_seconds"] = summary->total_seconds;
   R["steps"] = Json::array();
-  for (const DemoStep& s : summary.steps)
+  for (const DemoStep& s : summary->steps)
     R["steps"].push_back({{"name", s.name}, {"seconds", s.seconds}});
-  R["warnings"] = summary.warnings;
+  R["warnings"] = summary->warnings;
   WriteJsonFileAtomically(out + "/results.json", R);
   WriteReport(out, R);
-  summary.report_path = out + "/REPORT.md";
-  summary.run = true;
+  summary->report_path = out + "/REPORT.md";
+  summary->run = true;
+}
+
+}  // namespace
+
+DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::string&)>& sink) {
+  std::string error;
+  if (!o.IsValid(&error)) throw InputError(error);
+  fs::create_directories(o.out_dir);
+  const std::string src = SourceDir(o);
+  DemoSummary summary;
+  Progress progress(sink, &summary);
+  Json* R = &summary.results;
+  StartResults(o, R);
+
+  progress.Begin("chirp");
+  const sim::RigParameters rig = sim::DefaultRigParameters();
+  progress.End(RunChirps(o, rig, R));
+
+  progress.Begin("identify");
+  progress.End(IdentifyDrives(o, rig, R));
+
+  progress.Begin("meso");
+  progress.End(TuneObserver(o, rig, R, &summary.warnings));
+
+  progress.Begin("synthesize");
+  progress.End(SynthesizeController(o, src, R));
+
+  progress.Begin("run");
+  progress.End(RunClosedLoop(o, src, R, &summary.warnings));
+
+  progress.Begin("flutter");
+  progress.End(FindFlutterBoundaries(o, src, R));
+
+  progress.Begin("report");
+  WriteResultsAndReport(o, progress, &summary);
   progress.End(summary.report_path);
   return summary;
 }
