@@ -1,14 +1,10 @@
 #include "runtime/log_writer.h"
 
-#include <fcntl.h>
-#include <sys/stat.h>
-#include <unistd.h>
-
 #include <charconv>
 #include <chrono>
 #include <cmath>
-#include <cstring>
 
+#include "common/atomic_file.h"
 #include "common/error.h"
 #include "common/log_metadata.h"
 
@@ -45,7 +41,7 @@ LogWriter::~LogWriter() {
     stop_.store(true);
     thread_.join();
   }
-  if (file_ != nullptr) std::fclose(file_);  // stays as .partial: not a clean close
+  file_.reset();  // not committed: stays as .partial, not a clean close
 }
 
 void LogWriter::Open(const std::string& path,
@@ -53,30 +49,18 @@ void LogWriter::Open(const std::string& path,
   VSDS_CHECK(file_ == nullptr, "LogWriter::Open called twice");
   path_ = path;
   partial_path_ = path + ".partial";
-  // The log may only replace a regular file, and is never written through a link: a stale
-  // .partial (or a link planted there) is removed, then created exclusively (O_EXCL|O_NOFOLLOW),
-  // so a link that reappears in between makes the open fail instead of redirecting the log.
-  struct stat st;
-  if (lstat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode) && !S_ISLNK(st.st_mode))
-    throw InputError(path +
-                     ": expected a regular file for the run log (it is a directory, device "
-                     "or FIFO)");
-  if (unlink(partial_path_.c_str()) != 0 && errno != ENOENT)
-    throw InputError(path + ": cannot remove the stale " + partial_path_ + ": " +
-                     std::strerror(errno));
-  const int fd =
-      open(partial_path_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
-  if (fd >= 0) file_ = fdopen(fd, "w");
-  if (file_ == nullptr) {
-    const int err = errno;
-    if (fd >= 0) close(fd);
-    throw InputError(path + ": cannot create the log file " + partial_path_ + ": " +
-                     std::strerror(err));
-  }
+  // The one safe-write facility: the log only replaces a regular file, its .partial is created
+  // exclusively (a planted link is never written through) and kept when the run's log fails.
+  AtomicFileWriter::Options fo;
+  fo.temporary_suffix = ".partial";
+  fo.keep_on_failure = true;
+  file_ = std::make_unique<AtomicFileWriter>(path, fo);
   // Metadata lines go through the one escaping format, so a value can never inject lines.
-  for (const auto& kv : metadata)
-    std::fputs(FormatMetadataLine(kv.first, kv.second).c_str(), file_);
-  std::fprintf(file_, "%s\n", LogHeader());
+  std::string head;
+  for (const auto& kv : metadata) head += FormatMetadataLine(kv.first, kv.second);
+  head += LogHeader();
+  head += '\n';
+  file_->Write(head);
   stop_.store(false);
   thread_ = std::thread([this] { WriterThread(); });
 }
@@ -169,7 +153,14 @@ void LogWriter::WriteRecord(const LogRecord& r) {
   s.push_back(',');
   AppendDouble(&s, r.wake_latency_ns);
   s.push_back('\n');
-  if (!io_failed_ && std::fwrite(s.data(), 1, s.size(), file_) != s.size()) io_failed_ = true;
+  if (!io_failed_) {
+    try {
+      file_->Write(s);
+    } catch (const Error& e) {  // disk full, size limit: reported by Close()
+      io_failed_ = true;
+      io_error_ = e.what();
+    }
+  }
   ++written_;
 }
 
@@ -180,20 +171,20 @@ LogWriterSummary LogWriter::Close(const std::vector<std::pair<std::string, std::
   summary.opened = true;
   stop_.store(true, std::memory_order_release);
   if (thread_.joinable()) thread_.join();
-  for (const auto& kv : trailer) std::fputs(FormatMetadataLine(kv.first, kv.second).c_str(), file_);
-  bool ok = !io_failed_ && std::fflush(file_) == 0 && fsync(fileno(file_)) == 0;
-  ok = (std::fclose(file_) == 0) && ok;
-  file_ = nullptr;
   summary.records_written = written_;
   summary.records_dropped = dropped_.load();
-  if (!ok) {
-    summary.error = partial_path_ + ": write failed: " + std::strerror(errno);
+  try {
+    if (io_failed_) throw Error(io_error_);
+    std::string tail;
+    for (const auto& kv : trailer) tail += FormatMetadataLine(kv.first, kv.second);
+    file_->Write(tail);
+    file_->Commit();
+  } catch (const Error& e) {
+    summary.error = e.what();
+    file_.reset();  // keeps the .partial
     return summary;
   }
-  if (std::rename(partial_path_.c_str(), path_.c_str()) != 0) {
-    summary.error = path_ + ": cannot rename from " + partial_path_ + ": " + std::strerror(errno);
-    return summary;
-  }
+  file_.reset();
   summary.closed_cleanly = true;
   summary.path = path_;
   return summary;

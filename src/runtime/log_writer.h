@@ -8,12 +8,17 @@
 #include <atomic>
 #include <cstdint>
 #include <cstdio>
+#include <memory>
 #include <string>
 #include <thread>
 #include <utility>
 #include <vector>
 
 #include "runtime/spsc_ring.h"
+
+namespace vsds {
+class AtomicFileWriter;  // common/atomic_file.h
+}
 
 namespace vsds::runtime {
 
@@ -96,14 +101,15 @@ class LogWriter {
 
   LogWriterOptions options_;
   SpscRing<LogRecord> ring_;
-  std::FILE* file_ = nullptr;
+  std::unique_ptr<AtomicFileWriter> file_;  // null: not open
   std::string path_, partial_path_;
   std::thread thread_;
   std::atomic<bool> stop_{false};
   std::atomic<uint64_t> dropped_{0};
   uint64_t written_ = 0;
   bool io_failed_ = false;
-  std::string line_;  // formatting buffer, writer thread only
+  std::string io_error_;  // the first write failure, writer thread only until Close()
+  std::string line_;      // formatting buffer, writer thread only
 };
 
 }  // namespace vsds::runtime
