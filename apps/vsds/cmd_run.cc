@@ -12,8 +12,10 @@ namespace vsds::cli {
 namespace {
 
 std::atomic<bool> g_stop_request{false};
+std::atomic<bool> g_wind_off{false};
 
 extern "C" void OnStopSignal(int) { g_stop_request.store(true); }  // async-signal-safe
+extern "C" void OnWindOffSignal(int) { g_wind_off.store(true); }   // async-signal-safe
 
 // --rig SPEC: any backend the registry knows (the check and the help both read it).
 CLI::Validator RigCheck() {
@@ -44,7 +46,9 @@ void AddRunCommand(CLI::App& app, const char* name, const char* purpose) {
          "uie-lqg (LQG + unknown-input estimator) | lqg (standard LQG, d_e = 0)")
       ->check(CLI::IsMember(control::ControllerKindNames()))
       ->default_str(control::ToString(options->controller));
-  sub->add_option("--duration", options->duration_s, "Running time in s (then a ramped stop)")
+  sub->add_option("--duration", options->duration_s,
+                  "Running time in s; then the stop sequence: blend into the restrain law, hold it "
+                  "until the rig's airspeed reads wind off (or SIGUSR1 confirms it), release")
       ->capture_default_str();
   sub->add_flag("--realtime", options->realtime,
                 "Absolute-deadline periodic timer, mlockall, SCHED_FIFO (when permitted)");
@@ -59,7 +63,9 @@ void AddRunCommand(CLI::App& app, const char* name, const char* purpose) {
   sub->add_option("--expect-hash", options->expected_config_hash,
                   "Refuse to arm unless the config's content hash is this one");
   sub->add_option("--seed", options->seed, "Simulated rig noise seed")->capture_default_str();
-  sub->add_option("--ramp", options->ramp_s, "Soft start/stop time of the virtual laws in s")
+  sub->add_option("--ramp", options->ramp_s,
+                  "Blend time in s: restrain -> virtual law at the start, back at the stop, and "
+                  "the release once the wind is off")
       ->capture_default_str();
   sub->add_option("--stale-periods", options->stale_sensor_periods,
                   "Watchdog: periods without a new sample before FAULT")
@@ -82,14 +88,23 @@ void AddRunCommand(CLI::App& app, const char* name, const char* purpose) {
     sigaction(SIGINT, &sa, nullptr);
     sigaction(SIGTERM, &sa, nullptr);
     options->stop_request = &g_stop_request;
+    // SIGUSR1: the operator confirms the wind is off (for rigs without an airspeed signal).
+    struct sigaction wo {};
+    wo.sa_handler = OnWindOffSignal;
+    sigemptyset(&wo.sa_mask);
+    sigaction(SIGUSR1, &wo, nullptr);
+    options->wind_off_confirmed = &g_wind_off;
     const bundle::RunReport report = bundle::ExecuteRun(*options);
     for (const std::string& w : report.warnings)
       std::fprintf(stderr, "vsds run: warning: %s\n", w.c_str());
     std::printf("%s\n", report.BriefReport().c_str());
     std::fflush(stdout);
     if (report.fault != "none") {
-      throw ComputationError("run ended in FAULT: " + report.fault + " at t = " +
-                             std::to_string(report.fault_time_s) + " s (zero command written)");
+      const bundle::StopSummary& st = report.summary.stop;
+      throw ComputationError("run ended by fault " + report.fault + " at t = " +
+                             std::to_string(report.fault_time_s) + " s (stop path " + st.path +
+                             (st.path == "restrain" ? ": airfoil restrained until wind off)"
+                                                    : ": zero volts, brake engaged)"));
     }
     // A run whose log could not be written completely is not a success: the lab would lose the
     // record without noticing (the summary says why; the incomplete log stays as .partial).

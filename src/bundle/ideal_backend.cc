@@ -18,6 +18,7 @@ IdealRigBackend::IdealRigBackend(const sim::Scenario& scenario, const sim::RigPa
 bool IdealRigBackend::Start(std::string*) {
   trajectory_ = sim::SimulateIdealSprings(scenario_, duration_s_, rate_hz_);
   k_ = 0;
+  wind_off_ = false;
   return !trajectory_.t.empty();
 }
 
@@ -39,11 +40,15 @@ runtime::ReadStatus IdealRigBackend::Read(SensorFrame* f) noexcept {
   f->truth_alpha_dot_rad_s = x[3];
   f->truth_force_n = force[0];
   f->truth_torque_nm = force[1];
+  // No tunnel model: the physical springs hold the airfoil whatever the wind does, so the wind
+  // reads off from the interlock on and the stop sequence ends after its two blends.
+  f->airspeed_mps = wind_off_ ? 0.0 : scenario_.airspeed_mps;
   return k_ < trajectory_.t.size() ? runtime::ReadStatus::kNewSample
                                    : runtime::ReadStatus::kNoNewSample;
 }
 
-runtime::WriteStatus IdealRigBackend::Write(const runtime::DriveCommand&) noexcept {
+runtime::WriteStatus IdealRigBackend::Write(const runtime::DriveCommand& c) noexcept {
+  if (c.tunnel_stop) wind_off_ = true;
   ++k_;
   return runtime::WriteStatus::kOk;
 }

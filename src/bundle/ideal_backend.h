@@ -29,6 +29,7 @@ class IdealRigBackend : public runtime::RigBackend {
   double m_per_count_, rad_per_count_;
   sim::Trajectory trajectory_;
   size_t k_ = 0;
+  bool wind_off_ = false;  // the interlock was asserted
 };
 
 // The registry entry: precomputes the request's max_run_time_s (+ 1 s) of the scenario.

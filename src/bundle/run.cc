@@ -46,6 +46,10 @@ std::string RunReport::BriefReport() const {
   if (fault != "none") o << " (fault " << fault << " at t = " << fault_time_s << " s)";
   o << ", " << s.periods << " periods";
   if (!s.armed) return o.str();
+  o << "\n  stop: " << s.stop.path << " (" << s.stop.cause << ")";
+  if (s.stop.held_s > 0) o << ", restrained " << s.stop.held_s << " s until wind off";
+  o << ", peak |h| " << s.stop.peak_h_m << " m, |alpha| " << s.stop.peak_alpha_rad << " rad";
+  if (s.stop.at_rest_after_s) o << ", at rest " << *s.stop.at_rest_after_s << " s after the stop";
   const DurationFigures& st = s.timing.step_time_ns;
   o << ", step p50/p99/max " << st.p50 << "/" << st.p99 << "/" << st.max << " ns"
     << ", deadline misses " << s.timing.deadline_misses;
@@ -75,6 +79,7 @@ runtime::SafetyOptions SafetyOptionsFor(const config::ControllerConfig& cfg) {
   so.expected_config_hash = cfg.content_hash;
   so.dof[0] = cfg.dofs.at("plunge").limits;
   so.dof[1] = cfg.dofs.at("pitch").limits;
+  so.wind_off_mps = cfg.restrain.wind_off_mps;
   return so;
 }
 
@@ -158,6 +163,28 @@ LogMetadata RunLogMetadata(const RunOptions& o, const std::string& hash,
       "; refusing to arm");
 }
 
+// The restrain laws were checked for one airfoil up to one airspeed (config::RestrainCheck): a
+// scenario beyond either would run with a restrain law nobody checked.
+void CheckRestrainCovers(const RunOptions& o, const config::ControllerConfig& cfg,
+                         const sim::Scenario& scenario) {
+  const config::RestrainCheck& c = cfg.restrain;
+  if (scenario.airspeed_mps > c.airspeed_max_mps) {
+    throw InputError(o.scenario_path + ": key 'airspeed_mps': " + Num(scenario.airspeed_mps) +
+                     " m/s is above the " + Num(c.airspeed_max_mps) +
+                     " m/s the config's restrain law was checked for (" + o.config_path +
+                     ", restrain.airspeed_max_mps); raise the design's restrain.airspeed_max_mps "
+                     "and re-run vsds synthesize");
+  }
+  if (scenario.airspeed_mps > 0 && ReadJsonFile(o.scenario_path).at("airfoil") != c.airfoil) {
+    throw InputError(o.scenario_path +
+                     ": key 'airfoil': differs from the airfoil the config's "
+                     "restrain law was checked on (" +
+                     c.airfoil_source +
+                     "); name this scenario in the design's restrain.airfoil and re-run vsds "
+                     "synthesize");
+  }
+}
+
 config::ControllerConfig LoadBothDofs(const std::string& path) {
   config::ControllerConfig cfg = config::LoadControllerConfig(path);
   for (const char* dof : kDofNames) {
@@ -176,6 +203,7 @@ struct RunParts {
   std::unique_ptr<UieLqgController> controllers[2];
   std::unique_ptr<runtime::SafetySupervisor> safety;
   VirtualLaw laws[2];
+  VirtualLaw restrain[2];
   std::vector<std::string> warnings;
 };
 
@@ -196,7 +224,8 @@ std::unique_ptr<runtime::RigBackend> MakeBackend(const RunOptions& o,
   req.rate_hz = lo.rate_hz;
   req.realtime = o.realtime;
   req.read_timeout_s = o.udp_read_timeout_s;
-  req.max_run_time_s = o.duration_s + o.ramp_s + lo.post_fault_s;
+  // The run without the restrained hold: RUNNING, the blend into the restrain law, its release.
+  req.max_run_time_s = o.duration_s + 2 * o.ramp_s + lo.post_fault_s;
   req.seed = o.seed;
   req.scenario_path = o.scenario_path;
   req.rig_params_path = o.rig_params_path;
@@ -232,6 +261,7 @@ RunParts AssembleParts(const RunOptions& o, const config::ControllerConfig& cfg,
     const config::DofConfig& dof = cfg.dofs.at(kDofNames[i]);
     p.controllers[i] = std::make_unique<UieLqgController>(dof, o.controller);
     p.laws[i] = LawFor(dof, *scenario_laws[i]);
+    p.restrain[i] = dof.restrain;
     if (dof.law && *dof.law != *scenario_laws[i]) {
       p.warnings.push_back(std::string(kDofNames[i]) +
                            ": the config's virtual law differs from the scenario's; the rig "
@@ -250,14 +280,17 @@ runtime::LoopComponents Components(const RunOptions& o, RunParts& p) {
   c.controllers[1] = p.controllers[1].get();
   c.laws[0] = p.laws[0];
   c.laws[1] = p.laws[1];
+  c.restrain[0] = p.restrain[0];
+  c.restrain[1] = p.restrain[1];
   c.safety = p.safety.get();
   c.stop_request = o.stop_request;
+  c.wind_off_confirmed = o.wind_off_confirmed;
   return c;
 }
 
 std::optional<SafeStop> SafeStopOf(const LoopResult& r) {
   if (r.fault != FaultReason::kNone) return SafeStop{FaultReasonName(r.fault), r.fault_time_s};
-  if (r.stopped_by_request) return SafeStop{"signal", r.stop_time_s};
+  if (r.stop.cause == runtime::StopCause::kSignal) return SafeStop{"signal", r.stop.request_s};
   if (!r.started) return SafeStop{"start_failed", 0.0};
   return std::nullopt;
 }
@@ -265,10 +298,34 @@ std::optional<SafeStop> SafeStopOf(const LoopResult& r) {
 runtime::LogWriterSummary CloseLog(runtime::LogWriter* log, const LoopResult& r) {
   return log->Close({{"final_state", SafetyStateName(r.final_state)},
                      {"safe_stop", r.fault != FaultReason::kNone ? FaultReasonName(r.fault)
-                                   : r.stopped_by_request        ? "signal"
-                                                                 : "none"},
+                                   : r.stop.cause == runtime::StopCause::kSignal ? "signal"
+                                                                                 : "none"},
+                     {"stop_path", runtime::StopPathName(r.stop)},
                      {"fault_time_s", Num(r.fault_time_s)},
                      {"records_dropped", std::to_string(log->dropped())}});
+}
+
+std::optional<double> Time(double t) { return t >= 0 ? std::optional<double>(t) : std::nullopt; }
+
+StopSummary SummarizeStop(const LoopResult& r, double rate_hz) {
+  StopSummary s;
+  s.path = runtime::StopPathName(r.stop);
+  s.cause = runtime::StopCauseName(r.stop.cause);
+  s.request_s = Time(r.stop.request_s);
+  s.restrained_s = Time(r.stop.restrained_s);
+  s.wind_off_s = Time(r.stop.wind_off_s);
+  s.released_s = Time(r.stop.released_s);
+  s.brake_s = Time(r.stop.brake_s);
+  s.tunnel_stop_s = Time(r.stop.tunnel_stop_s);
+  s.held_s = double(r.held_periods) / rate_hz;
+  s.peak_h_m = r.stop_motion.peak_abs_q[0];
+  s.peak_alpha_rad = r.stop_motion.peak_abs_q[1];
+  // At rest when the run ended: the last sample outside the tolerance was not the last period.
+  const double end_s = double(r.periods - 1) / rate_hz;
+  if (r.stop.request_s >= 0 && r.stop_motion.last_outside_rest_s < end_s - 0.5 / rate_hz) {
+    s.at_rest_after_s = r.stop_motion.at_rest_after_s;
+  }
+  return s;
 }
 
 // Step 4: the figures of merit and diagnostics of the finished run.
@@ -290,6 +347,7 @@ RunSummary Summarize(const RunOptions& o, const std::string& hash, const std::st
   s.running_samples = r.trace.size();
   s.final_state = SafetyStateName(r.final_state);
   s.safe_stop = SafeStopOf(r);
+  s.stop = SummarizeStop(r, rate_hz);
   s.warnings = warnings;
   s.realtime_setup = r.realtime_setup;
   runtime::MetricsOptions mo;
@@ -324,6 +382,7 @@ RunReport ExecuteRun(const RunOptions& o) {
   LogMetadata meta = RunLogMetadata(o, hash.actual, scenario.name);
   if (!hash.ok()) RefuseToArm(o, hash, meta);
   const config::ControllerConfig cfg = LoadBothDofs(o.config_path);
+  CheckRestrainCovers(o, cfg, scenario);
   meta.emplace_back("rate_hz", Num(cfg.rate_hz));
 
   RunParts parts = AssembleParts(o, cfg, scenario, hash.expected);

@@ -29,8 +29,8 @@ struct RunOptions {
   std::string summary_path;                   // summary JSON ("" = none; the report still has it)
   std::string expected_config_hash;           // "" = the hash stored in the config (verified)
   uint64_t seed = 1;                          // simulated rig noise seed
-  double ramp_s = 0.2;                        // soft start and soft stop of the virtual laws
-  int stale_sensor_periods = 20;              // watchdog: 2 ms at 10 kHz
+  double ramp_s = 0.2;  // blends restrain -> virtual law at the start, back at the stop, release
+  int stale_sensor_periods = 20;  // watchdog: 2 ms at 10 kHz
   int max_sequence_gap = 0;  // watchdog: largest sequence jump from lost samples; 0 = stale budget
   int overrun_consecutive_max = 10;  // overrun budget N consecutive
   int overrun_total_max = 1000;      // overrun budget M total
@@ -38,6 +38,9 @@ struct RunOptions {
   // in-process run exactly, and a loaded machine can stall the server thread for tens of ms.
   double udp_read_timeout_s = 0.5;
   const std::atomic<bool>* stop_request = nullptr;  // set by the app's SIGINT/SIGTERM handler
+  // The operator's "the wind is off" (SIGUSR1 in the app): releases a restrained airfoil on a rig
+  // without an airspeed signal.
+  const std::atomic<bool>* wind_off_confirmed = nullptr;
   // Decorates the rig backend (fault injection in tests, like ros2_control's mock hardware): called
   // with the built backend, returns the one the loop drives (not owned; must outlive the run).
   std::function<runtime::RigBackend*(runtime::RigBackend* built)> decorate_rig;

@@ -155,6 +155,45 @@ runtime::LogWriterSummary ReadLog(const JsonReader& r) {
   return l;
 }
 
+Json Optional(const std::optional<double>& v) { return v ? Json(*v) : Json(nullptr); }
+
+std::optional<double> ReadOptional(const JsonReader& r, const std::string& key) {
+  if (IsNull(r, key)) return std::nullopt;
+  return r.GetDouble(key);
+}
+
+Json ToJson(const StopSummary& s) {
+  return Json{{"path", s.path},
+              {"cause", s.cause},
+              {"request_s", Optional(s.request_s)},
+              {"restrained_s", Optional(s.restrained_s)},
+              {"wind_off_s", Optional(s.wind_off_s)},
+              {"released_s", Optional(s.released_s)},
+              {"brake_s", Optional(s.brake_s)},
+              {"tunnel_stop_s", Optional(s.tunnel_stop_s)},
+              {"held_s", s.held_s},
+              {"peak_h_m", s.peak_h_m},
+              {"peak_alpha_rad", s.peak_alpha_rad},
+              {"at_rest_after_s", Optional(s.at_rest_after_s)}};
+}
+
+StopSummary ReadStop(const JsonReader& r) {
+  StopSummary s;
+  s.path = r.GetString("path");
+  s.cause = r.GetString("cause");
+  s.request_s = ReadOptional(r, "request_s");
+  s.restrained_s = ReadOptional(r, "restrained_s");
+  s.wind_off_s = ReadOptional(r, "wind_off_s");
+  s.released_s = ReadOptional(r, "released_s");
+  s.brake_s = ReadOptional(r, "brake_s");
+  s.tunnel_stop_s = ReadOptional(r, "tunnel_stop_s");
+  s.held_s = r.GetDouble("held_s");
+  s.peak_h_m = r.GetDouble("peak_h_m");
+  s.peak_alpha_rad = r.GetDouble("peak_alpha_rad");
+  s.at_rest_after_s = ReadOptional(r, "at_rest_after_s");
+  return s;
+}
+
 }  // namespace
 
 TimingSummary SummarizeTiming(const runtime::TimingStats& t, bool realtime) {
@@ -194,6 +233,7 @@ Json RunSummaryToJson(const RunSummary& s) {
   j["running_samples"] = s.running_samples;
   j["final_state"] = s.final_state;
   j["safe_stop"] = ToJson(s.safe_stop);
+  j["stop"] = ToJson(s.stop);
   j["warnings"] = s.warnings;
   j["realtime_setup"] = {{"memory_locked", s.realtime_setup.memory_locked},
                          {"fifo_scheduling", s.realtime_setup.fifo_scheduling},
@@ -251,6 +291,7 @@ RunSummary RunSummaryFromJson(const Json& j, const std::string& source) {
   s.duration_s = r.GetDouble("duration_s");
   s.realtime = Bool(r, "realtime");
   s.running_samples = U64(r, "running_samples");
+  s.stop = ReadStop(r.Child("stop"));
   s.warnings = Strings(r, "warnings");
   const JsonReader setup = r.Child("realtime_setup");
   s.realtime_setup.memory_locked = Bool(setup, "memory_locked");

@@ -54,6 +54,19 @@ struct EndStopSummary {
   double peak_force[2] = {0.0, 0.0};  // largest contact force: N (plunge), N·m (pitch)
 };
 
+// The stop sequence (runtime/safety.h) and what the airfoil did during it. Times are loop times in
+// s, null when that step did not happen.
+struct StopSummary {
+  std::string path = "none";   // "restrain", "zero_and_brake" or "none" (StopPathName)
+  std::string cause = "none";  // StopCauseName: duration, signal, operator, fault
+  std::optional<double> request_s, restrained_s, wind_off_s, released_s, brake_s, tunnel_stop_s;
+  double held_s = 0;                      // time in RESTRAINED, waiting for the wind to go off
+  double peak_h_m = 0;                    // largest |h| from the stop request on
+  double peak_alpha_rad = 0;              // largest |alpha| from the stop request on
+  std::optional<double> at_rest_after_s;  // from the request until |q| stays within the rest
+                                          // tolerance (null: not at rest when the run ended)
+};
+
 struct RunSummary {
   // False: arming was refused (config hash) and only the identification fields, safe_stop and
   // periods = 0 are meaningful (and written).
@@ -68,6 +81,7 @@ struct RunSummary {
   uint64_t running_samples = 0;  // RUNNING periods in the trace
   std::string final_state = "not run";
   std::optional<SafeStop> safe_stop;  // none: the run ended by its duration
+  StopSummary stop;
   std::vector<std::string> warnings;  // every warning of the run (law mismatch, real-time set-up)
   runtime::RealtimeSetupReport realtime_setup;
   TimingSummary timing;

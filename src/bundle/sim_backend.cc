@@ -19,6 +19,9 @@ runtime::ReadStatus SimRigBackend::Read(SensorFrame* f) noexcept {
 }
 
 runtime::WriteStatus SimRigBackend::Write(const runtime::DriveCommand& c) noexcept {
+  // The simulated rig has no brake mechanism: the brake output is an event (the run log's brake
+  // column and the summary's stop block). The interlock spins the simulated tunnel down.
+  if (c.tunnel_stop) rig_.RequestWindOff();
   rig_.Step(c.u_v[0], c.u_v[1]);
   return runtime::WriteStatus::kOk;
 }

@@ -4,6 +4,7 @@
 // rig units, plus the noiseless truth when the rig knows it (simulated rigs; for tracking
 // metrics). Plain data, real-time safe to copy.
 #include <cstdint>
+#include <limits>
 
 namespace vsds {
 
@@ -19,6 +20,10 @@ struct SensorFrame {
   uint32_t superseded = 0;
   double truth_h_m = 0, truth_alpha_rad = 0, truth_h_dot_m_s = 0, truth_alpha_dot_rad_s = 0;
   double truth_force_n = 0, truth_torque_nm = 0;
+  // The tunnel's airspeed as the rig measures it (pitot / tunnel controller), m/s; NaN when the
+  // backend has no airspeed signal. The stop sequence releases the airfoil only once this reads
+  // "wind off" or the operator confirms it (runtime/safety.h).
+  double airspeed_mps = std::numeric_limits<double>::quiet_NaN();
 };
 
 }  // namespace vsds

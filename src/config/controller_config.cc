@@ -41,6 +41,7 @@ Json DofToJson(const DofConfig& d) {
   j["discrete"] = GainSetToJson(d.discrete);
   j["limits"] = LimitsToJson(d.limits);
   j["virtual"] = LawToJson(d.law);
+  j["restrain"] = VirtualLawToJson(d.restrain);
   j["closed_loop_poles"] = d.closed_loop_poles;
   j["spectral_radius"] = d.spectral_radius;
   j["stability_margin"] = d.stability_margin;
@@ -67,6 +68,12 @@ DofConfig DofFromJson(const JsonReader& r, const std::string& name) {
   }
   d.limits = ReadLimits(r.Child("limits"));
   d.law = LawFromJson(r, "virtual");
+  if (!r.Has("restrain")) {
+    r.Fail("restrain",
+           "missing (the restrain law that holds the airfoil when a run starts and stops; older "
+           "configs lack it): re-run vsds synthesize");
+  }
+  d.restrain = ReadVirtualLaw(r.Child("restrain"));
   if (!r.Raw().contains("closed_loop_poles") || !r.Raw().at("closed_loop_poles").is_object()) {
     r.Fail("closed_loop_poles", "expected an object {\"continuous\": ..., \"sampled\": ...}");
   }
@@ -74,6 +81,46 @@ DofConfig DofFromJson(const JsonReader& r, const std::string& name) {
   d.spectral_radius = r.GetDouble("spectral_radius");
   d.stability_margin = r.GetDouble("stability_margin");
   return d;
+}
+
+Json OptionalNumber(const std::optional<double>& v) { return v ? Json(*v) : Json(nullptr); }
+
+std::optional<double> ReadOptionalNumber(const JsonReader& r, const std::string& key) {
+  if (r.Raw().contains(key) && r.Raw().at(key).is_null()) return std::nullopt;
+  return r.GetDouble(key);
+}
+
+Json RestrainCheckToJson(const RestrainCheck& c) {
+  return Json{{"airspeed_max_mps", c.airspeed_max_mps},
+              {"margin", c.margin},
+              {"checked_up_to_mps", c.checked_up_to_mps},
+              {"flutter_speed_mps", OptionalNumber(c.flutter_speed_mps)},
+              {"divergence_speed_mps", OptionalNumber(c.divergence_speed_mps)},
+              {"sweep_max_mps", c.sweep_max_mps},
+              {"wind_off_mps", c.wind_off_mps},
+              {"airfoil", c.airfoil},
+              {"airfoil_source", c.airfoil_source}};
+}
+
+RestrainCheck RestrainCheckFromJson(const JsonReader& r) {
+  r.RequireKnownKeys({"airspeed_max_mps", "margin", "checked_up_to_mps", "flutter_speed_mps",
+                      "divergence_speed_mps", "sweep_max_mps", "wind_off_mps", "airfoil",
+                      "airfoil_source"});
+  RestrainCheck c;
+  c.airspeed_max_mps = r.GetDouble("airspeed_max_mps");
+  if (!(c.airspeed_max_mps >= 0)) r.Fail("airspeed_max_mps", "expected an airspeed >= 0 m/s");
+  c.margin = r.GetDouble("margin");
+  if (!(c.margin >= 1)) r.Fail("margin", "expected a margin >= 1");
+  c.checked_up_to_mps = r.GetDouble("checked_up_to_mps");
+  c.flutter_speed_mps = ReadOptionalNumber(r, "flutter_speed_mps");
+  c.divergence_speed_mps = ReadOptionalNumber(r, "divergence_speed_mps");
+  c.sweep_max_mps = r.GetDouble("sweep_max_mps");
+  c.wind_off_mps = r.GetDouble("wind_off_mps");
+  if (!(c.wind_off_mps >= 0)) r.Fail("wind_off_mps", "expected an airspeed >= 0 m/s");
+  if (!r.Has("airfoil")) r.Fail("airfoil", "missing (null when no airfoil was checked)");
+  c.airfoil = r.Raw().at("airfoil");
+  c.airfoil_source = r.GetString("airfoil_source");
+  return c;
 }
 
 }  // namespace
@@ -136,6 +183,7 @@ Json ControllerConfigToJson(const ControllerConfig& c) {
   j["format"] = kFormat;
   j["rate_hz"] = c.rate_hz;
   j["sample_time_s"] = 1.0 / c.rate_hz;
+  j["restrain"] = RestrainCheckToJson(c.restrain);
   Json dofs = Json::object();
   for (const auto& [name, d] : c.dofs) {
     Json dj = DofToJson(d);
@@ -176,6 +224,12 @@ ControllerConfig ControllerConfigFromJson(const Json& j, const std::string& sour
                "...): the file was modified after synthesis; re-run vsds synthesize");
   }
   c.rate_hz = r.GetPositiveDouble("rate_hz");
+  if (!r.Has("restrain")) {
+    r.Fail("restrain",
+           "missing (what the restrain laws were checked against; older configs lack it): re-run "
+           "vsds synthesize");
+  }
+  c.restrain = RestrainCheckFromJson(r.Child("restrain"));
   const JsonReader dofs = r.Child("dofs");
   for (const std::string& name : dofs.Keys()) {
     if (name != "plunge" && name != "pitch") {

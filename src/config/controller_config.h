@@ -37,6 +37,9 @@ struct DofConfig {
   std::string model_path, model_hash;
   Limits limits;                  // what the runtime enforces (common/limits.h)
   std::optional<VirtualLaw> law;  // none: the scenario supplies the law at run time
+  // The restrain law to the rest position q = 0 (runtime/safety.h): what holds the airfoil from the
+  // first period of a run and after every stop, designed and checked by `vsds synthesize`.
+  VirtualLaw restrain;
   // {"continuous": [[re, im]...], "sampled": [[re, im]...]}: continuous closed loop (plant +
   // continuous controller) and sampled-data loop (ZOH plant + delay + discrete controller).
   Json closed_loop_poles = Json::object();
@@ -44,8 +47,26 @@ struct DofConfig {
   double stability_margin = 0.0;  // 1 − spectral_radius
 };
 
+// What `vsds synthesize` checked the restrain laws against: the airfoil on the restrain laws as
+// ideal springs is free of flutter and divergence at every airspeed up to
+// margin * airspeed_max_mps. A run refuses a scenario faster than airspeed_max_mps or with another
+// airfoil (bundle/run.cc).
+struct RestrainCheck {
+  double airspeed_max_mps = 0.0;   // the campaign's highest airspeed (0: checked for no wind only)
+  double margin = 1.0;             // >= 1
+  double checked_up_to_mps = 0.0;  // margin * airspeed_max_mps
+  // Lowest flutter / divergence speed of the restrained airfoil in the checked sweep (null: none
+  // up to sweep_max_mps).
+  std::optional<double> flutter_speed_mps, divergence_speed_mps;
+  double sweep_max_mps = 0.0;
+  double wind_off_mps = 0.5;   // the airspeed at which the stop sequence may release the airfoil
+  Json airfoil = Json();       // the scenario "airfoil" block checked (null: none checked)
+  std::string airfoil_source;  // the scenario file it came from
+};
+
 struct ControllerConfig {
   double rate_hz = 0.0;
+  RestrainCheck restrain;
   std::map<std::string, DofConfig> dofs;  // keys "plunge", "pitch"
   MesoGains meso;
   // {"rate_hz", "sample_time_s", "p1", "p2", "p3", "source", ...}; the observer's discretized

@@ -515,6 +515,9 @@ void WriteDesign(const DemoOptions& o, const std::string& src) {
   // The identified delays are the rig's one-period I/O delay: the loop's own computation delay,
   // which the DARE design adds itself.
   design["model_delay_includes_computation_delay"] = true;
+  // The restrain law is checked on the source airfoil, named relative to the design's folder.
+  design["restrain"]["airfoil"] =
+      std::filesystem::proximate(src + "/data/scenarios/case1.json", o.out_dir).string();
   WriteJsonFileAtomically(o.out_dir + "/design.json", design);
 }
 

@@ -339,6 +339,29 @@ void WriteLockstepTiming(std::ostringstream& md, const Json& R) {
         "construction.\n\n";
 }
 
+// How each run stopped (runtime/safety.h): the stop sequence with the wind on, from the summaries.
+void WriteStops(std::ostringstream& md, const Json& R) {
+  md << "### The stop of each run (restrain law until the wind is off)\n\n"
+     << "| case | controller | stop path | cause | peak \\|h\\| after the stop [mm] | "
+        "peak \\|α\\| after the stop [deg] | at rest after [s] | held until wind off [s] | "
+        "end-stop impacts |\n|---|---|---|---|---|---|---|---|---|\n";
+  for (const Json& sc : Array(R, "scenarios")) {
+    for (const char* ctrl : {"uie-lqg", "lqg"}) {
+      const bundle::RunSummary r = Run(sc, ctrl);
+      const bundle::StopSummary& st = r.stop;
+      const uint64_t impacts =
+          r.end_stops ? r.end_stops->impacts[0] + r.end_stops->impacts[1] : uint64_t(0);
+      md << "| " << Str(sc, "name") << " | " << ctrl << " | " << st.path << " | " << st.cause
+         << " | " << F(st.peak_h_m * 1e3, 2) << " | " << F(st.peak_alpha_rad * 180 / M_PI, 2)
+         << " | " << (st.at_rest_after_s ? F(*st.at_rest_after_s, 2) : std::string("not at rest"))
+         << " | " << F(st.held_s, 2) << " | " << (r.end_stops ? F(double(impacts), 0) : "-")
+         << " |\n";
+    }
+  }
+  md << "\nAt rest: |h| ≤ 1 mm and |α| ≤ 0.5° from then on. The simulated tunnel spins down at "
+        "the rig file's tunnel.wind_down_mps_per_s once the stop asks for the wind off.\n\n";
+}
+
 // The real-time run's timing (step time, wake latency, overruns, RT setup), if the demo made one.
 void WriteRealtimeRun(std::ostringstream& md, const Json& R) {
   if (!R.contains("realtime_run")) return;
@@ -425,6 +448,7 @@ void WriteReport(const std::string& out, const Json& R) {
   RunClaims claims;
   WriteRunsAndFlutter(md, out, R, &claims);
   WriteLockstepTiming(md, R);
+  WriteStops(md, R);
   WriteRealtimeRun(md, R);
   WriteClaims(md, R, claims);
   WriteWarnings(md, R);

@@ -3,6 +3,7 @@
 #include <comedilib.h>
 
 #include <cmath>
+#include <limits>
 
 #include "runtime/timing.h"
 
@@ -21,7 +22,25 @@ struct ComediBackend::Impl {
   int64_t t0_ns = 0;
   std::unique_ptr<NetFtClient> netft;
   NetFtSample ft;
+  comedi_range* airspeed_range = nullptr;
+  lsampl_t airspeed_max = 0;
+  int outputs_written = -1;  // bit0 brake, bit1 tunnel stop as last written (-1: never)
 };
+
+std::vector<std::string> ComediBackend::Warnings() const {
+  std::vector<std::string> w;
+  if (options_.safety_outputs.subdevice < 0) {
+    w.push_back(options_.device +
+                ": no safety_outputs configured: a fault in which the loop cannot act zeroes the "
+                "drives but cannot engage the brake or stop the tunnel");
+  }
+  if (options_.airspeed.subdevice < 0) {
+    w.push_back(options_.device +
+                ": no airspeed input configured: after a stop the airfoil stays restrained until "
+                "the operator confirms the wind is off (kill -USR1 the vsds run process)");
+  }
+  return w;
+}
 
 ComediBackend::ComediBackend(const ComediBackendOptions& options)
     : options_(options), impl_(new Impl) {}
@@ -78,6 +97,26 @@ bool ComediBackend::Start(std::string* error) {
       return false;
     }
   }
+  const ComediDigitalOutputs& so = options_.safety_outputs;
+  if (so.subdevice >= 0 &&
+      (comedi_dio_config(m.dev, so.subdevice, so.brake_channel, COMEDI_OUTPUT) < 0 ||
+       comedi_dio_config(m.dev, so.subdevice, so.tunnel_stop_channel, COMEDI_OUTPUT) < 0)) {
+    *error = options_.device +
+             ": cannot configure the safety outputs: " + comedi_strerror(comedi_errno());
+    Stop();
+    return false;
+  }
+  const ComediAnalogInput& as = options_.airspeed;
+  if (as.subdevice >= 0) {
+    m.airspeed_range = comedi_get_range(m.dev, as.subdevice, as.channel, as.range);
+    m.airspeed_max = comedi_get_maxdata(m.dev, as.subdevice, as.channel);
+    if (m.airspeed_range == nullptr || m.airspeed_max == 0) {
+      *error = options_.device + ": airspeed input channel not available";
+      Stop();
+      return false;
+    }
+  }
+  m.outputs_written = -1;
   DriveCommand zero;
   if (Write(zero) != WriteStatus::kOk) {
     *error = options_.device + ": cannot write the analog outputs";
@@ -130,6 +169,17 @@ ReadStatus ComediBackend::Read(SensorFrame* frame) noexcept {
   frame->sequence = ++m.sequence;
   frame->time_s = double(MonotonicNowNs() - m.t0_ns) * 1e-9;
   frame->has_truth = false;
+  frame->airspeed_mps = std::numeric_limits<double>::quiet_NaN();
+  const ComediAnalogInput& as = options_.airspeed;
+  if (as.subdevice >= 0) {
+    lsampl_t raw = 0;
+    if (comedi_data_read(m.dev, as.subdevice, as.channel, as.range, as.aref, &raw) < 0) {
+      return ReadStatus::kIoError;
+    }
+    // Out of range gives NaN (COMEDI_OOR_NAN): the hold then continues, never a false "wind off".
+    frame->airspeed_mps =
+        as.per_volt * (comedi_to_phys(raw, m.airspeed_range, m.airspeed_max) - as.offset_v);
+  }
   return ReadStatus::kNewSample;
 }
 
@@ -144,6 +194,18 @@ WriteStatus ComediBackend::Write(const DriveCommand& command) noexcept {
     if (comedi_data_write(m.dev, ao.subdevice, ao.channels[i], ao.range, ao.aref, code) != 1) {
       return WriteStatus::kIoError;
     }
+  }
+  // The digital outputs only when they change: one syscall per edge, not per period.
+  const ComediDigitalOutputs& so = options_.safety_outputs;
+  const int want = (command.brake ? 1 : 0) | (command.tunnel_stop ? 2 : 0);
+  if (so.subdevice >= 0 && want != m.outputs_written) {
+    const unsigned on = so.active_high ? 1u : 0u, off = 1u - on;
+    if (comedi_dio_write(m.dev, so.subdevice, so.brake_channel, command.brake ? on : off) < 0 ||
+        comedi_dio_write(m.dev, so.subdevice, so.tunnel_stop_channel,
+                         command.tunnel_stop ? on : off) < 0) {
+      return WriteStatus::kIoError;
+    }
+    m.outputs_written = want;
   }
   return WriteStatus::kOk;
 }

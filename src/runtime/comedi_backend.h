@@ -4,6 +4,7 @@
 // (VSDS_HAVE_COMEDI); compile-tested in CI, no hardware test here.
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "runtime/comedi_config.h"
 #include "runtime/rig_backend.h"
@@ -19,6 +20,7 @@ class ComediBackend : public RigBackend {
   ReadStatus Read(SensorFrame* frame) noexcept override;
   WriteStatus Write(const DriveCommand& command) noexcept override;
   void Stop() noexcept override;
+  std::vector<std::string> Warnings() const override;
   double plunge_m_per_count() const noexcept override { return options_.plunge_m_per_count; }
   double pitch_rad_per_count() const noexcept override { return options_.pitch_rad_per_count; }
 

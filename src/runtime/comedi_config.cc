@@ -21,6 +21,17 @@ bool ComediBackendOptions::IsValid(std::string* error) const {
     *error = "comedi: encoder scale factors must be > 0";
     return false;
   }
+  if (safety_outputs.subdevice >= 0 &&
+      (safety_outputs.brake_channel < 0 || safety_outputs.tunnel_stop_channel < 0 ||
+       safety_outputs.brake_channel == safety_outputs.tunnel_stop_channel)) {
+    *error = "comedi: safety_outputs need two distinct channels >= 0";
+    return false;
+  }
+  if (airspeed.subdevice >= 0 && (!std::isfinite(airspeed.per_volt) || airspeed.per_volt == 0 ||
+                                  !std::isfinite(airspeed.offset_v))) {
+    *error = "comedi: airspeed mps_per_volt must be finite and nonzero, offset_v finite";
+    return false;
+  }
   if (force_from_netft) return netft.IsValid(error);
   for (int i = 0; i < 2; ++i) {
     if (!std::isfinite(per_volt[i]) || per_volt[i] == 0 || !std::isfinite(offset_v[i])) {
@@ -32,6 +43,40 @@ bool ComediBackendOptions::IsValid(std::string* error) const {
 }
 
 namespace {
+int Aref(const JsonReader& r) {
+  const std::string aref = r.GetString("aref", "ground");
+  if (aref == "ground") return 0;
+  if (aref == "common") return 1;
+  if (aref == "diff") return 2;
+  r.Fail("aref", "expected \"ground\", \"common\" or \"diff\"");
+}
+
+int Index(const JsonReader& r, const std::string& key) {
+  const int v = r.GetInt(key);
+  if (v < 0) r.Fail(key, "expected an index >= 0");
+  return v;
+}
+
+void ReadSafetyOutputs(const JsonReader& r, ComediDigitalOutputs* o) {
+  r.RequireKnownKeys({"subdevice", "brake_channel", "tunnel_stop_channel", "active_high"});
+  o->subdevice = Index(r, "subdevice");
+  o->brake_channel = Index(r, "brake_channel");
+  o->tunnel_stop_channel = Index(r, "tunnel_stop_channel");
+  o->active_high = r.GetBool("active_high", true);
+}
+
+void ReadAirspeed(const JsonReader& r, ComediAnalogInput* a) {
+  r.RequireKnownKeys({"subdevice", "channel", "range", "aref", "mps_per_volt", "offset_v"});
+  a->subdevice = Index(r, "subdevice");
+  a->channel = Index(r, "channel");
+  a->range = r.GetInt("range", 0);
+  a->aref = Aref(r);
+  a->per_volt = r.GetDouble("mps_per_volt");
+  if (!(a->per_volt != 0) || !std::isfinite(a->per_volt))
+    r.Fail("mps_per_volt", "expected a nonzero finite scale (m/s per V)");
+  a->offset_v = r.GetDouble("offset_v", 0.0);
+}
+
 void ReadChannels(const JsonReader& r, ComediChannels* c) {
   c->subdevice = r.GetInt("subdevice");
   if (c->subdevice < 0) r.Fail("subdevice", "expected a subdevice index >= 0");
@@ -43,15 +88,7 @@ void ReadChannels(const JsonReader& r, ComediChannels* c) {
     c->channels[i] = int(ch[i]);
   }
   c->range = r.GetInt("range", 0);
-  const std::string aref = r.GetString("aref", "ground");
-  if (aref == "ground")
-    c->aref = 0;
-  else if (aref == "common")
-    c->aref = 1;
-  else if (aref == "diff")
-    c->aref = 2;
-  else
-    r.Fail("aref", "expected \"ground\", \"common\" or \"diff\"");
+  c->aref = Aref(r);
 }
 
 int AxisIndex(const JsonReader& r, const std::string& key, const std::string& def) {
@@ -102,6 +139,9 @@ ComediBackendOptions LoadComediConfig(const std::string& path) {
   } else {
     force.Fail("source", "expected \"analog_in\" or \"netft\"");
   }
+  if (root.Has("safety_outputs"))
+    ReadSafetyOutputs(root.Child("safety_outputs"), &o.safety_outputs);
+  if (root.Has("airspeed")) ReadAirspeed(root.Child("airspeed"), &o.airspeed);
   std::string error;
   if (!o.IsValid(&error)) throw InputError(path + ": " + error);
   return o;

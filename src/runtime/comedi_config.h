@@ -10,8 +10,16 @@
 //             "aref": "ground"|"common"|"diff", "per_volt": [40.0, 2.0], "offset_v": [0, 0]}
 //        or {"source": "netft", "host": "192.168.1.1", "port": 49152, "counts_per_force": 1e6,
 //            "counts_per_torque": 1e6, "plunge_axis": "Fz", "pitch_axis": "Ty",
-//            "plunge_sign": 1, "pitch_sign": 1} }
-// Channel arrays are [plunge, pitch].
+//            "plunge_sign": 1, "pitch_sign": 1},
+//   "safety_outputs": {"subdevice": 2, "brake_channel": 0, "tunnel_stop_channel": 1,
+//                      "active_high": true},                              (optional, see below)
+//   "airspeed": {"subdevice": 0, "channel": 4, "range": 0, "aref": "ground",
+//                "mps_per_volt": 10.0, "offset_v": 0.0} }                   (optional)
+// Channel arrays are [plunge, pitch]. safety_outputs are digital outputs (comedi_dio_write) for the
+// airfoil's brake and the tunnel interlock (runtime/safety.h); without them a zero-and-brake fault
+// can only zero the drives, which the backend's Warnings() say. airspeed is an analog input
+// (pitot transducer or the tunnel controller's speed output); without it a restrained airfoil is
+// released only when the operator confirms the wind is off.
 #include <memory>
 #include <string>
 
@@ -27,6 +35,22 @@ struct ComediChannels {
   int aref = 0;  // AREF_GROUND = 0, AREF_COMMON = 1, AREF_DIFF = 2 (comedi.h values)
 };
 
+struct ComediDigitalOutputs {
+  int subdevice = -1;  // -1: none configured
+  int brake_channel = 0;
+  int tunnel_stop_channel = 1;
+  bool active_high = true;  // the asserted level
+};
+
+struct ComediAnalogInput {
+  int subdevice = -1;  // -1: none configured
+  int channel = 0;
+  int range = 0;
+  int aref = 0;
+  double per_volt = 1;  // m/s per V
+  double offset_v = 0;
+};
+
 struct ComediBackendOptions {
   std::string device = "/dev/comedi0";
   ComediChannels analog_out;  // drive voltages
@@ -40,6 +64,8 @@ struct ComediBackendOptions {
   NetFtOptions netft;          // when force_from_netft
   int netft_axis[2] = {2, 4};  // indices into Fx Fy Fz Tx Ty Tz for [plunge, pitch]
   double netft_sign[2] = {1, 1};
+  ComediDigitalOutputs safety_outputs;  // brake and tunnel interlock
+  ComediAnalogInput airspeed;           // the tunnel's airspeed signal
   bool IsValid(std::string* error) const;
 };
 

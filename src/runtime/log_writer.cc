@@ -16,7 +16,8 @@ const char* LogHeader() {
          "u_raw_plunge_v,u_raw_pitch_v,u_plunge_v,u_pitch_v,d_hat_plunge_v,d_hat_pitch_v,"
          "y_hat_plunge_n,y_hat_pitch_nm,true_h_m,true_alpha_rad,true_h_dot_m_s,true_alpha_dot_rad_"
          "s,"
-         "true_force_n,true_torque_nm,step_ns,wake_latency_ns";
+         "true_force_n,true_torque_nm,step_ns,wake_latency_ns,restrain_scale,brake,tunnel_stop,"
+         "airspeed_mps";
 }
 
 bool LogWriterOptions::IsValid(std::string* error) const {
@@ -152,6 +153,14 @@ void LogWriter::WriteRecord(const LogRecord& r) {
   AppendDouble(&s, r.step_ns);
   s.push_back(',');
   AppendDouble(&s, r.wake_latency_ns);
+  s.push_back(',');
+  AppendDouble(&s, r.restrain_scale);
+  s.push_back(',');
+  AppendInt(&s, r.brake);
+  s.push_back(',');
+  AppendInt(&s, r.tunnel_stop);
+  s.push_back(',');
+  AppendDouble(&s, r.airspeed_mps);
   s.push_back('\n');
   if (!io_failed_) {
     try {

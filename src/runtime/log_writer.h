@@ -32,7 +32,11 @@ struct LogRecord {
   double q_measured[2] = {0, 0};       // h [m], alpha [rad] from the encoders
   double q_hat[2] = {0, 0};            // observer position estimate
   double q_dot_hat[2] = {0, 0};        // observer velocity estimate [m/s, rad/s]
-  double law_scale = 0;                // soft start/stop factor on the virtual laws, 0..1
+  double law_scale = 0;                // blend weight of the virtual laws, 0..1 (safety.h)
+  double restrain_scale = 0;           // blend weight of the restrain laws, 0..1
+  int32_t brake = 0;                   // brake output asserted (1) this period
+  int32_t tunnel_stop = 0;             // tunnel interlock (wind off request) asserted (1)
+  double airspeed_mps = 0;             // the rig's airspeed reading (NaN: no signal)
   double reference[2] = {0, 0};        // F_s(q_hat, q_dot_hat) [N, N m]
   double measured[2] = {0, 0};         // force_n, torque_nm
   double u_raw_v[2] = {0, 0};          // controller output before limits

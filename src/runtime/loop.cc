@@ -1,5 +1,6 @@
 #include "runtime/loop.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -63,16 +64,43 @@ bool RuntimeLoop::Prepare(const std::string& config_hash, std::string* error) {
   return true;
 }
 
+void RuntimeLoop::TrackStopMotion(double t, const double q[2]) noexcept {
+  StopMotion& m = result_.stop_motion;
+  bool outside = false;
+  for (int i = 0; i < 2; ++i) {
+    const double a = std::fabs(q[i]);
+    if (a > m.peak_abs_q[i]) m.peak_abs_q[i] = a;
+    if (!(a <= options_.rest_tolerance[i])) outside = true;  // NaN counts as not at rest
+  }
+  if (outside) m.last_outside_rest_s = t;
+  const double request = c_.safety->stop().request_s;
+  m.at_rest_after_s =
+      m.last_outside_rest_s < 0 ? 0 : std::max(0.0, m.last_outside_rest_s - request);
+}
+
+void RuntimeLoop::MoveRestrainAnchor() noexcept {
+  const SafetySupervisor& s = *c_.safety;
+  if (s.stop().request_s < 0 || s.state() == SafetyState::kFault) return;
+  if (w_virtual_stop_ < 0) {
+    w_virtual_stop_ = s.virtual_weight();
+    anchor_stop_[0] = anchor_[0];
+    anchor_stop_[1] = anchor_[1];
+  }
+  // The anchor reaches q = 0 exactly when the virtual law's weight reaches 0: no force step.
+  // A stop in the very first period (virtual weight 0) keeps holding where the airfoil was.
+  const double f = w_virtual_stop_ > 0 ? s.virtual_weight() / w_virtual_stop_ : 1.0;
+  anchor_[0] = anchor_stop_[0] * f;
+  anchor_[1] = anchor_stop_[1] * f;
+}
+
 void RuntimeLoop::Step(double wake_latency_ns) noexcept {
   const int64_t t0 = MonotonicNowNs();
   const double t = double(k_) * period_s_;
   SafetySupervisor& safety = *c_.safety;
-  if (c_.stop_request != nullptr && c_.stop_request->load(std::memory_order_relaxed) &&
-      safety.state() == SafetyState::kRunning) {
-    safety.RequestStop(t);
-    result_.stopped_by_request = true;
+  if (c_.stop_request != nullptr && c_.stop_request->load(std::memory_order_relaxed)) {
+    safety.RequestStop(t, StopCause::kSignal);
   }
-  if (t >= options_.duration_s && safety.state() == SafetyState::kRunning) safety.RequestStop(t);
+  if (t >= options_.duration_s) safety.RequestStop(t, StopCause::kDuration);
 
   const ReadStatus status = c_.rig->Read(&frame_);
   double q_meas[2] = {double(frame_.encoder_counts[0]) * scale_[0],
@@ -87,43 +115,61 @@ void RuntimeLoop::Step(double wake_latency_ns) noexcept {
     if (!estimator_initialized_) {
       c_.estimator->Reset(q_meas);
       estimator_initialized_ = true;
+      anchor_[0] = q_meas[0];
+      anchor_[1] = q_meas[1];
     }
+    MoveRestrainAnchor();
     c_.estimator->Step(q_meas);
     c_.estimator->Estimate(q_hat, q_dot_hat);
-    const double scale = safety.law_scale();
-    for (int i = 0; i < 2; ++i) ref[i] = scale * c_.laws[i].Force(q_hat[i], q_dot_hat[i]);
+    const double wv = safety.virtual_weight(), wr = safety.restrain_weight();
+    for (int i = 0; i < 2; ++i) {
+      ref[i] = wv * c_.laws[i].Force(q_hat[i], q_dot_hat[i]) +
+               wr * c_.restrain[i].Force(q_hat[i] - anchor_[i], q_dot_hat[i]);
+    }
     const double est[6] = {q_hat[0], q_hat[1], q_dot_hat[0], q_dot_hat[1], ref[0], ref[1]};
     ok = safety.CheckFinite(est, 6, FaultReason::kNonFiniteEstimate, t);
-    const SafetyState s = safety.state();
-    if (ok && (s == SafetyState::kRunning || s == SafetyState::kStopping)) {
+    const bool wind_off =
+        c_.wind_off_confirmed != nullptr && c_.wind_off_confirmed->load(std::memory_order_relaxed);
+    safety.UpdateWind(frame_.airspeed_mps, wind_off, t);
+    if (ok && safety.acting()) {
       for (int i = 0; i < 2; ++i) u_raw[i] = c_.controllers[i]->Step(ref[i], measured[i]);
     }
   }
   const int64_t tc1 = MonotonicNowNs();
+  const double wv = safety.virtual_weight(), wr = safety.restrain_weight();  // of this period
   DriveCommand cmd;
-  safety.LimitCommand(u_raw, cmd.u_v, t);
-  if (c_.rig->Write(cmd) != WriteStatus::kOk) safety.Fault(FaultReason::kBackendIo, t);
+  safety.LimitCommand(u_raw, &cmd, t);
+  if (c_.rig->Write(cmd) != WriteStatus::kOk) {
+    safety.Fault(FaultReason::kBackendIo, t);
+    // The brake and the zero command go out in the same period (a best effort on a failed device).
+    DriveCommand brake;
+    brake.brake = brake.tunnel_stop = true;
+    c_.rig->Write(brake);
+  }
   const int64_t t1 = MonotonicNowNs();
-
-  // Trace for the summary: the RUNNING phase only (the ramped stop is not the motion under test).
+  // After the limiter and the write: a fault they found shows in this period's row.
   const SafetyState state_now = safety.state();
+
+  const double qt[2] = {frame_.has_truth ? frame_.truth_h_m : q_meas[0],
+                        frame_.has_truth ? frame_.truth_alpha_rad : q_meas[1]};
+  // Trace for the summary: the RUNNING phase only (the stop sequence is not the motion under test).
   if (state_now == SafetyState::kRunning &&
       result_.trace.t_s.size() < result_.trace.t_s.capacity()) {
     RunTrace& tr = result_.trace;
-    const double scale = safety.law_scale();
     tr.has_truth = frame_.has_truth;
     tr.t_s.push_back(t);
-    tr.law_scale.push_back(scale);
-    const double qt[2] = {frame_.has_truth ? frame_.truth_h_m : q_meas[0],
-                          frame_.has_truth ? frame_.truth_alpha_rad : q_meas[1]};
+    tr.law_scale.push_back(wv);
     const double qdt[2] = {frame_.has_truth ? frame_.truth_h_dot_m_s : q_dot_hat[0],
                            frame_.has_truth ? frame_.truth_alpha_dot_rad_s : q_dot_hat[1]};
     for (int i = 0; i < 2; ++i) {
       tr.q[i].push_back(qt[i]);
       tr.measured[i].push_back(measured[i]);
-      tr.target[i].push_back(scale * c_.laws[i].Force(qt[i], qdt[i]));
+      tr.target[i].push_back(wv * c_.laws[i].Force(qt[i], qdt[i]) +
+                             wr * c_.restrain[i].Force(qt[i] - anchor_[i], qdt[i]));
     }
   }
+  if (safety.stop().request_s >= 0) TrackStopMotion(t, qt);
+  if (state_now == SafetyState::kRestrained) ++result_.held_periods;
 
   rec_.t_s = t;
   rec_.sequence = frame_.sequence;
@@ -142,7 +188,11 @@ void RuntimeLoop::Step(double wake_latency_ns) noexcept {
     rec_.disturbance_v[i] = c_.controllers[i]->disturbance_estimate();
     rec_.output_estimate[i] = c_.controllers[i]->output_estimate();
   }
-  rec_.law_scale = safety.law_scale();
+  rec_.law_scale = wv;
+  rec_.restrain_scale = wr;
+  rec_.brake = cmd.brake ? 1 : 0;
+  rec_.tunnel_stop = cmd.tunnel_stop ? 1 : 0;
+  rec_.airspeed_mps = frame_.airspeed_mps;
   rec_.truth_q[0] = frame_.has_truth ? frame_.truth_h_m : nan;
   rec_.truth_q[1] = frame_.has_truth ? frame_.truth_alpha_rad : nan;
   rec_.truth_q_dot[0] = frame_.has_truth ? frame_.truth_h_dot_m_s : nan;
@@ -180,37 +230,45 @@ LoopResult RunLoop(const LoopOptions& options, const LoopComponents& components,
     components.rig->Stop();
     return r;
   }
-  // Hard bound on the periods: duration + the stop ramp + post-fault time + 1 s slack, so that a
-  // supervisor that never finishes (a bug) cannot run forever.
+  // Hard bound on the periods outside RESTRAINED: duration + the two blends of the stop sequence +
+  // post-fault time + 1 s slack, so that a supervisor that never finishes (a bug) cannot run
+  // forever. The restrained hold itself is not bounded: it lasts until the wind is off, because
+  // ending the run would release the airfoil with the wind on.
   const SafetyOptions& so = components.safety->options();
   const uint64_t max_periods = uint64_t(std::ceil(
-      (options.duration_s + so.ramp_down_s + options.post_fault_s + 1.0) * options.rate_hz));
+      (options.duration_s + 2 * so.ramp_down_s + options.post_fault_s + 1.0) * options.rate_hz));
+  auto within_bound = [&] {
+    return loop.period_index() - loop.result().held_periods < max_periods;
+  };
   if (options.realtime) {
     loop.result().realtime_setup = SetUpRealtime(options.realtime_options);
     PeriodicTimer timer(options.rate_hz);
     timer.Start();
-    while (!loop.Finished() && loop.period_index() < max_periods) {
+    while (!loop.Finished() && within_bound()) {
       const int64_t latency = timer.WaitNextPeriod();
       loop.Step(double(latency));
       const bool overrun = timer.EndPeriod(&loop.result().timing);
       components.safety->ReportOverrun(overrun, double(loop.period_index()) / options.rate_hz);
     }
   } else {
-    while (!loop.Finished() && loop.period_index() < max_periods) {
+    while (!loop.Finished() && within_bound()) {
       // Lock-step has no deadline: wait for the log writer rather than drop records.
       if (components.log != nullptr) components.log->WaitForSpace(1);
       loop.Step(0);
       ++loop.result().timing.periods;
     }
   }
-  DriveCommand zero;
-  components.rig->Write(zero);
+  // The last command keeps the safety outputs: a faulted rig stays braked.
+  DriveCommand last;
+  last.brake = components.safety->state() == SafetyState::kFault;
+  last.tunnel_stop = components.safety->stop().tunnel_stop_s >= 0;
+  components.rig->Write(last);
   components.rig->Stop();
   LoopResult r = std::move(loop.result());
   r.final_state = components.safety->state();
   r.fault = components.safety->fault();
   r.fault_time_s = components.safety->fault_time_s();
-  r.stop_time_s = components.safety->stop_request_time_s();
+  r.stop = components.safety->stop();
   return r;
 }
 

@@ -1,8 +1,9 @@
 #pragma once
 // The runtime loop. Per period:
 //   Read sensors -> safety checks (watchdogs, envelopes, NaN) -> estimator (MESO) ->
-//   reference F_s(q_hat, q_dot_hat) scaled by the soft start/stop -> force controller per DOF ->
-//   limits (saturation, slew, NaN -> FAULT) -> Write voltages -> log record + in-memory trace.
+//   reference w_v F_virtual(q_hat, q_dot_hat) + w_r F_restrain(q_hat, q_dot_hat) with the
+//   supervisor's blend weights -> force controller per DOF -> limits (saturation, slew, NaN ->
+//   FAULT), brake and tunnel outputs -> Write -> log record + in-memory trace.
 // RuntimeLoop::Step() is the real-time part: no allocation, no exception, no printing (tested with
 // a counting operator new). RunLoop() wraps it with the set-up, the timer and the teardown.
 #include <atomic>
@@ -20,11 +21,14 @@ namespace vsds::runtime {
 
 struct LoopOptions {
   double rate_hz = 10000;  // loop rate (must equal the controller config's rate)
-  double duration_s = 10;  // RUNNING time; then the ramped stop (ramp_down_s) and the end
+  double duration_s = 10;  // RUNNING time; then the stop sequence (safety.h) and the end
   bool realtime = false;   // absolute-deadline timer; otherwise lock-step, as fast as possible
   RealtimeOptions realtime_options;
   double post_fault_s = 0.01;  // after a FAULT keep commanding zero (and logging) this long
   size_t trace_capacity = 0;   // in-memory trace samples for the summary; 0 = duration * rate + 1
+  // The airfoil is "at rest" within these of the rest position q = 0 (plunge m, pitch rad): 1 mm
+  // and 0.5 deg, a tenth of the source's smallest LCO amplitudes.
+  double rest_tolerance[2] = {1e-3, 0.5 * 3.14159265358979323846 / 180};
   bool IsValid(std::string* error) const;
 };
 
@@ -33,8 +37,8 @@ struct RunTrace {
   std::vector<double> t_s;
   std::vector<double> q[2];         // true position when the rig knows it, else the encoders
   std::vector<double> measured[2];  // force_n / torque_nm
-  std::vector<double> target[2];    // law_scale * F_s on the true state (what a spring would give)
-  std::vector<double> law_scale;
+  std::vector<double> target[2];    // the blended laws on the true state (what a spring would give)
+  std::vector<double> law_scale;    // the virtual law's blend weight
   bool has_truth = false;
   size_t size() const { return t_s.size(); }
   void Reserve(size_t n);
@@ -46,9 +50,24 @@ struct LoopComponents {
   StateEstimator* estimator = nullptr;
   ForceController* controllers[2] = {nullptr, nullptr};
   VirtualLaw laws[2];
+  // The restrain law (controller config), anchored where the airfoil is at the first period (a
+  // run starts by holding it there, then releases it into the virtual law: the scenario's initial
+  // state is the classic hold-and-release tap) and moved to the rest position q = 0 during the
+  // stop's blend, in step with the virtual law's weight, so the stop ends holding q = 0.
+  VirtualLaw restrain[2];
   SafetySupervisor* safety = nullptr;
   LogWriter* log = nullptr;                         // optional
   const std::atomic<bool>* stop_request = nullptr;  // optional: set by SIGINT/SIGTERM
+  // Optional: the operator's "the wind is off" (SIGUSR1 in `vsds run`), for rigs without an
+  // airspeed signal.
+  const std::atomic<bool>* wind_off_confirmed = nullptr;
+};
+
+// The airfoil's motion from the stop request on (true state when the rig knows it, else encoders).
+struct StopMotion {
+  double peak_abs_q[2] = {0, 0};    // largest |h|, |alpha| after the stop request
+  double last_outside_rest_s = -1;  // last time |q| exceeded the rest tolerance (-1: never)
+  double at_rest_after_s = -1;      // last_outside_rest_s - stop request (0: at rest throughout)
 };
 
 struct LoopResult {
@@ -60,8 +79,9 @@ struct LoopResult {
   SafetyState final_state = SafetyState::kSafe;
   FaultReason fault = FaultReason::kNone;
   double fault_time_s = 0;
-  bool stopped_by_request = false;  // SIGINT/SIGTERM
-  double stop_time_s = -1;          // when the ramped stop began
+  StopRecord stop;            // the stop sequence (safety.h)
+  StopMotion stop_motion;     // what the airfoil did meanwhile
+  uint64_t held_periods = 0;  // periods in RESTRAINED (waiting for the wind to go off)
   uint64_t log_records_pushed = 0;
   RunTrace trace;
 };
@@ -74,7 +94,7 @@ class RuntimeLoop {
   bool Prepare(const std::string& config_hash, std::string* error);
   // Real-time safe: one period at loop time t = period_index / rate. `wake_latency_ns` is recorded.
   void Step(double wake_latency_ns) noexcept;
-  // True when the run is over (duration + ramp done, or post-fault time elapsed).
+  // True when the run is over (the stop sequence done, or post-fault time elapsed).
   bool Finished() const noexcept;
 
   LoopResult& result() noexcept { return result_; }
@@ -92,6 +112,11 @@ class RuntimeLoop {
   LogRecord rec_;
   double scale_[2] = {0, 0};
   LoopResult result_;
+  void TrackStopMotion(double t, const double q[2]) noexcept;
+  void MoveRestrainAnchor() noexcept;
+  double anchor_[2] = {0, 0};       // restrain law's rest position now
+  double anchor_stop_[2] = {0, 0};  // ... when the stop blend began
+  double w_virtual_stop_ = -1;      // virtual weight when the stop blend began (-1: not yet)
 };
 
 // Runs the whole loop (Prepare, periods in lock-step or real time, rig Stop). Does not close the

@@ -28,9 +28,12 @@ enum class ReadStatus : uint8_t {
 // Outcome of one Write().
 enum class WriteStatus : uint8_t { kOk = 0, kIoError };
 
-// Drive voltages for one period, [plunge, pitch] in V.
+// Drive voltages for one period, [plunge, pitch] in V, and the rig's safety outputs (digital
+// outputs on hardware, events on a simulated rig): the mechanical brake and the tunnel interlock.
 struct DriveCommand {
   double u_v[2] = {0, 0};
+  bool brake = false;        // engage the airfoil's mechanical brake (the loop cannot act)
+  bool tunnel_stop = false;  // ask the tunnel to take the wind off (every stop and fault)
 };
 
 class RigBackend {

@@ -50,8 +50,73 @@ const char* SafetyStateName(SafetyState state) noexcept {
       return "STOPPING";
     case SafetyState::kFault:
       return "FAULT";
+    case SafetyState::kRestrained:
+      return "RESTRAINED";
+    case SafetyState::kReleasing:
+      return "RELEASING";
   }
   return "UNKNOWN";
+}
+
+FaultReaction ReactionTo(FaultReason reason) noexcept {
+  switch (reason) {
+    case FaultReason::kNone:
+      return FaultReaction::kNone;
+    case FaultReason::kConfigHashMismatch:
+      return FaultReaction::kRefuseToArm;
+    // The sensors still tell the truth: the loop restrains the airfoil.
+    case FaultReason::kPositionEnvelope:
+    case FaultReason::kForceEnvelope:
+    case FaultReason::kOverrunConsecutive:
+    case FaultReason::kOverrunTotal:
+      return FaultReaction::kRestrain;
+    // No trustworthy measurement or no working controller/output: nothing can be regulated.
+    case FaultReason::kNonFiniteSensor:
+    case FaultReason::kNonFiniteEstimate:
+    case FaultReason::kNonFiniteCommand:
+    case FaultReason::kStaleSensor:
+    case FaultReason::kSequenceGap:
+    case FaultReason::kFrozenSensor:
+    case FaultReason::kBackendIo:
+      return FaultReaction::kZeroAndBrake;
+  }
+  return FaultReaction::kZeroAndBrake;  // an unknown code: the conservative reaction
+}
+
+const char* FaultReactionName(FaultReaction reaction) noexcept {
+  switch (reaction) {
+    case FaultReaction::kNone:
+      return "none";
+    case FaultReaction::kRefuseToArm:
+      return "refuse_to_arm";
+    case FaultReaction::kRestrain:
+      return "restrain";
+    case FaultReaction::kZeroAndBrake:
+      return "zero_and_brake";
+  }
+  return "unknown";
+}
+
+const char* StopCauseName(StopCause cause) noexcept {
+  switch (cause) {
+    case StopCause::kNone:
+      return "none";
+    case StopCause::kDuration:
+      return "duration";
+    case StopCause::kSignal:
+      return "signal";
+    case StopCause::kOperator:
+      return "operator";
+    case StopCause::kFault:
+      return "fault";
+  }
+  return "unknown";
+}
+
+const char* StopPathName(const StopRecord& stop) noexcept {
+  if (stop.brake_s >= 0) return "zero_and_brake";
+  if (stop.request_s >= 0) return "restrain";
+  return "none";
 }
 
 bool SafetyOptions::IsValid(std::string* error) const {
@@ -61,6 +126,8 @@ bool SafetyOptions::IsValid(std::string* error) const {
   };
   if (!(rate_hz > 0) || !std::isfinite(rate_hz)) return fail("safety rate_hz must be > 0");
   if (!(ramp_up_s >= 0) || !(ramp_down_s >= 0)) return fail("safety ramp times must be >= 0");
+  if (!(wind_off_mps >= 0) || !std::isfinite(wind_off_mps))
+    return fail("wind_off_mps must be a finite airspeed >= 0");
   static const char* kNames[kDofs] = {"plunge", "pitch"};
   for (int i = 0; i < kDofs; ++i) {
     const std::string why = dof[i].Validate();
@@ -96,39 +163,90 @@ bool SafetySupervisor::Arm(const std::string& config_hash, std::string* error) {
   return true;
 }
 
+bool SafetySupervisor::acting() const noexcept {
+  return state_ == SafetyState::kRunning || state_ == SafetyState::kStopping ||
+         state_ == SafetyState::kRestrained || state_ == SafetyState::kReleasing;
+}
+
 void SafetySupervisor::Start(double t_s) noexcept {
   (void)t_s;
   if (state_ != SafetyState::kArmed) return;
   state_ = SafetyState::kRunning;
   ramp_t_s_ = 0;
-  law_scale_ = options_.ramp_up_s > 0 ? 0 : 1;
+  // The restrain law holds the airfoil from the first period; the virtual law blends in.
+  w_virtual_ = options_.ramp_up_s > 0 ? 0 : 1;
+  w_restrain_ = 1 - w_virtual_;
 }
 
-void SafetySupervisor::RequestStop(double t_s) noexcept {
+void SafetySupervisor::BeginStop(double t_s, StopCause cause) noexcept {
+  state_ = SafetyState::kStopping;
+  ramp_t_s_ = 0;
+  ramp_from_ = w_virtual_;
+  stop_.cause = cause;
+  stop_.request_s = t_s;
+  if (stop_.tunnel_stop_s < 0) stop_.tunnel_stop_s = t_s;
+}
+
+void SafetySupervisor::RequestStop(double t_s, StopCause cause) noexcept {
   if (state_ == SafetyState::kRunning) {
-    state_ = SafetyState::kStopping;
-    ramp_t_s_ = 0;
-    ramp_from_ = law_scale_;
-    stop_request_time_s_ = t_s;
+    BeginStop(t_s, cause);
   } else if (state_ == SafetyState::kArmed) {
     state_ = SafetyState::kSafe;
     stopped_ = true;
-    stop_request_time_s_ = t_s;
+    stop_.cause = cause;
+    stop_.request_s = stop_.released_s = t_s;
+  }
+}
+
+void SafetySupervisor::UpdateWind(double airspeed_mps, bool operator_says_wind_off,
+                                  double t_s) noexcept {
+  if (state_ != SafetyState::kRestrained) return;
+  // NaN (no signal) compares false: only a reading or the operator releases the airfoil.
+  if (operator_says_wind_off || airspeed_mps <= options_.wind_off_mps) {
+    state_ = SafetyState::kReleasing;
+    ramp_t_s_ = 0;
+    stop_.wind_off_s = t_s;
+  }
+}
+
+void SafetySupervisor::EnterFault(double t_s) noexcept {
+  state_ = SafetyState::kFault;
+  w_virtual_ = w_restrain_ = 0;
+  if (stop_.brake_s < 0) stop_.brake_s = t_s;
+  if (stop_.tunnel_stop_s < 0) stop_.tunnel_stop_s = t_s;
+  if (stop_.request_s < 0) {
+    stop_.request_s = t_s;
+    stop_.cause = StopCause::kFault;
   }
 }
 
 void SafetySupervisor::Fault(FaultReason reason, double t_s) noexcept {
   if (state_ == SafetyState::kFault) return;  // latched: the first reason is the cause
-  state_ = SafetyState::kFault;
-  fault_ = reason;
-  fault_time_s_ = t_s;
-  law_scale_ = 0;
+  if (fault_ == FaultReason::kNone) {
+    fault_ = reason;
+    fault_time_s_ = t_s;
+  }
+  const FaultReaction reaction = ReactionTo(reason);
+  if (reaction == FaultReaction::kRefuseToArm) {  // the rig was never driven: no stop to record
+    state_ = SafetyState::kFault;
+    w_virtual_ = w_restrain_ = 0;
+    return;
+  }
+  if (reaction != FaultReaction::kRestrain || !acting()) {
+    EnterFault(t_s);
+  } else if (state_ == SafetyState::kRunning) {
+    BeginStop(t_s, StopCause::kFault);
+  }
+  // STOPPING, RESTRAINED, RELEASING: already on the restrain path; the first reason stays.
 }
 
 bool SafetySupervisor::ResetFault() noexcept {
-  if (state_ != SafetyState::kFault) return false;
+  const bool finished_with_fault = state_ == SafetyState::kSafe && fault_ != FaultReason::kNone;
+  if (state_ != SafetyState::kFault && !finished_with_fault) return false;
   state_ = SafetyState::kSafe;
   fault_ = FaultReason::kNone;
+  stop_ = StopRecord();
+  stopped_ = false;
   u_prev_v_[0] = u_prev_v_[1] = 0;
   have_sequence_ = false;
   stale_periods_ = frozen_periods_ = overrun_consecutive_ = overrun_total_ = 0;
@@ -138,6 +256,8 @@ bool SafetySupervisor::ResetFault() noexcept {
 bool SafetySupervisor::CheckSensors(ReadStatus status, const SensorFrame& frame,
                                     const double q_measured[kDofs], double t_s) noexcept {
   if (state_ == SafetyState::kFault) return false;
+  // Restrain-class faults keep the loop acting, so their checks end in `return CanAct()`.
+  auto can_act = [this] { return state_ != SafetyState::kFault; };
   if (status == ReadStatus::kIoError) {
     Fault(FaultReason::kBackendIo, t_s);
     return false;
@@ -184,13 +304,13 @@ bool SafetySupervisor::CheckSensors(ReadStatus status, const SensorFrame& frame,
     const Limits& l = options_.dof[i];
     if (q_measured[i] < l.position_min || q_measured[i] > l.position_max) {
       Fault(FaultReason::kPositionEnvelope, t_s);
-      return false;
+      return can_act();
     }
   }
   if (std::fabs(frame.force_n) > options_.dof[0].force_max ||
       std::fabs(frame.torque_nm) > options_.dof[1].force_max) {
     Fault(FaultReason::kForceEnvelope, t_s);
-    return false;
+    return can_act();
   }
   return true;
 }
@@ -217,33 +337,55 @@ double SmoothStep(double x) {
 }
 }  // namespace
 
-void SafetySupervisor::LimitCommand(const double u_raw_v[kDofs], double u_out_v[kDofs],
-                                    double t_s) noexcept {
-  // Ramp bookkeeping for the next period.
+void SafetySupervisor::AdvanceBlends(double t_s) noexcept {
+  ramp_t_s_ += period_s_;
   if (state_ == SafetyState::kRunning) {
-    ramp_t_s_ += period_s_;
-    law_scale_ = options_.ramp_up_s > 0 ? SmoothStep(ramp_t_s_ / options_.ramp_up_s) : 1;
+    w_virtual_ = options_.ramp_up_s > 0 ? SmoothStep(ramp_t_s_ / options_.ramp_up_s) : 1;
+    w_restrain_ = 1 - w_virtual_;
   } else if (state_ == SafetyState::kStopping) {
-    ramp_t_s_ += period_s_;
     const double x = options_.ramp_down_s > 0 ? ramp_t_s_ / options_.ramp_down_s : 1;
-    law_scale_ = ramp_from_ * (1 - SmoothStep(x));
+    w_virtual_ = ramp_from_ * (1 - SmoothStep(x));
+    w_restrain_ = 1 - w_virtual_;
     if (x >= 1) {
-      law_scale_ = 0;
+      w_virtual_ = 0;
+      w_restrain_ = 1;
+      state_ = SafetyState::kRestrained;
+      stop_.restrained_s = t_s;
+    }
+  } else if (state_ == SafetyState::kRestrained) {
+    w_virtual_ = 0;
+    w_restrain_ = 1;
+  } else if (state_ == SafetyState::kReleasing) {
+    const double x = options_.ramp_down_s > 0 ? ramp_t_s_ / options_.ramp_down_s : 1;
+    w_virtual_ = 0;
+    w_restrain_ = 1 - SmoothStep(x);
+    if (x >= 1) {
+      w_restrain_ = 0;
       state_ = SafetyState::kSafe;
       stopped_ = true;
+      stop_.released_s = t_s;
     }
   }
+}
+
+void SafetySupervisor::LimitCommand(const double u_raw_v[kDofs], DriveCommand* command,
+                                    double t_s) noexcept {
+  double* u_out_v = command->u_v;
+  // The tunnel interlock is asserted from the first stop or fault on, and stays.
+  command->tunnel_stop = stop_.tunnel_stop_s >= 0;
+  command->brake = state_ == SafetyState::kFault;
   if (state_ == SafetyState::kFault) {
     u_out_v[0] = u_out_v[1] = 0;  // zero command in the same period, no slewing
     u_prev_v_[0] = u_prev_v_[1] = 0;
     return;
   }
-  const bool active = state_ == SafetyState::kRunning || state_ == SafetyState::kStopping;
+  const bool active = acting();
   // +-Inf would saturate to a plausible finite voltage: reject non-finite input before limiting.
   if (active && (!std::isfinite(u_raw_v[0]) || !std::isfinite(u_raw_v[1]))) {
     Fault(FaultReason::kNonFiniteCommand, t_s);
     u_out_v[0] = u_out_v[1] = 0;
     u_prev_v_[0] = u_prev_v_[1] = 0;
+    command->brake = command->tunnel_stop = true;
     return;
   }
   double u[kDofs];
@@ -267,12 +409,16 @@ void SafetySupervisor::LimitCommand(const double u_raw_v[kDofs], double u_out_v[
     Fault(FaultReason::kNonFiniteCommand, t_s);
     u_out_v[0] = u_out_v[1] = 0;
     u_prev_v_[0] = u_prev_v_[1] = 0;
+    command->brake = command->tunnel_stop = true;
     return;
   }
   for (int i = 0; i < kDofs; ++i) u_out_v[i] = u_prev_v_[i] = u[i];
+  // Blend bookkeeping for the next period.
+  AdvanceBlends(t_s);
 }
 
 void SafetySupervisor::ReportOverrun(bool overrun, double t_s) noexcept {
+  if (!acting()) return;  // a stopped or faulted loop has no deadline budget to keep
   if (!overrun) {
     overrun_consecutive_ = 0;
     return;

@@ -10,8 +10,10 @@
 #include <zlib.h>
 
 #include <cctype>
+#include <cmath>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include "common/error.h"
@@ -172,7 +174,7 @@ size_t PayloadBytes(PacketType type) noexcept {
     case PacketType::kCommand:
       return 24;
     case PacketType::kSensor:
-      return 112;
+      return 120;
     case PacketType::kInfo:
       return 64;
     case PacketType::kBye:
@@ -211,7 +213,7 @@ size_t EncodeSensor(const Authenticator& auth, const SessionNonce& session, uint
   PutF64(p + 32, f.force_n);
   PutF64(p + 40, f.torque_nm);
   PutU32(p + 48, m.status);
-  PutU32(p + 52, f.has_truth ? 1u : 0u);
+  PutU32(p + 52, (f.has_truth ? 1u : 0u) | (std::isnan(f.airspeed_mps) ? 0u : 2u));
   PutF64(p + 56, f.truth_h_m);
   PutF64(p + 64, f.truth_alpha_rad);
   PutF64(p + 72, f.truth_h_dot_m_s);
@@ -219,6 +221,7 @@ size_t EncodeSensor(const Authenticator& auth, const SessionNonce& session, uint
   PutF64(p + 88, f.truth_force_n);
   PutF64(p + 96, f.truth_torque_nm);
   PutU64(p + 104, m.command_sequence);
+  PutF64(p + 112, f.airspeed_mps);
   return Frame(auth, PacketType::kSensor, session, sequence, out);
 }
 
@@ -331,7 +334,8 @@ void DecodeSensor(const uint8_t* data, Sensor* m) noexcept {
   f.force_n = GetF64(p + 32);
   f.torque_nm = GetF64(p + 40);
   m->status = GetU32(p + 48);
-  f.has_truth = (GetU32(p + 52) & 1u) != 0;
+  const uint32_t flags = GetU32(p + 52);
+  f.has_truth = (flags & 1u) != 0;
   f.truth_h_m = GetF64(p + 56);
   f.truth_alpha_rad = GetF64(p + 64);
   f.truth_h_dot_m_s = GetF64(p + 72);
@@ -339,6 +343,7 @@ void DecodeSensor(const uint8_t* data, Sensor* m) noexcept {
   f.truth_force_n = GetF64(p + 88);
   f.truth_torque_nm = GetF64(p + 96);
   m->command_sequence = GetU64(p + 104);
+  f.airspeed_mps = (flags & 2u) != 0 ? GetF64(p + 112) : std::numeric_limits<double>::quiet_NaN();
 }
 
 void DecodeInfo(const uint8_t* data, Info* m) noexcept {

@@ -1,10 +1,10 @@
 #pragma once
-// The vsds rig protocol (version 2): the runtime (client) and a rig I/O server exchange fixed-size
+// The vsds rig protocol (version 3): the runtime (client) and a rig I/O server exchange fixed-size
 // UDP datagrams, each authenticated with the pair's shared key. Every datagram is
 //
 //   header (40 bytes) | payload (fixed size per type) | CRC-32 (4 bytes) | HMAC-SHA256 (32 bytes)
 //
-//   header:  u8[4] magic "VSDR" | u16 version (=2) | u16 type | u32 payload_bytes | u32 flags (0)
+//   header:  u8[4] magic "VSDR" | u16 version (=3) | u16 type | u32 payload_bytes | u32 flags (0)
 //            | u64 packet_sequence | u64 client_nonce | u64 server_nonce
 //   CRC-32 (zlib/IEEE 802.3 polynomial) over header and payload: tells transmission damage apart
 //   from forgery in the counters (anyone can compute a CRC, so it authenticates nothing).
@@ -15,12 +15,13 @@
 //   1 HELLO   client->server  24 B: f64 rate_hz, f64 voltage_limit_plunge_v, f64
 //   voltage_limit_pitch_v
 //             (header: the client's fresh nonce, server_nonce 0)
-//   2 COMMAND client->server  24 B: f64 u_plunge_v, f64 u_pitch_v, u32 flags (bit0 zero-output),
-//   u32 0 3 SENSOR  server->client 112 B: u64 sample_sequence, f64 time_s, i64 enc_plunge, i64
-//   enc_pitch,
-//             f64 force_n, f64 torque_nm, u32 status (0 ok, 1 rig I/O error, 2 command refused),
-//             u32 flags (bit0 has_truth), f64 true_h_m, true_alpha_rad, true_h_dot_m_s,
-//             true_alpha_dot_rad_s, true_force_n, true_torque_nm, u64 command_sequence
+//   2 COMMAND client->server  24 B: f64 u_plunge_v, f64 u_pitch_v, u32 flags (bit0 zero-output,
+//             bit1 brake, bit2 tunnel stop), u32 0
+//   3 SENSOR  server->client 120 B: u64 sample_sequence, f64 time_s, i64 enc_plunge, i64
+//             enc_pitch, f64 force_n, f64 torque_nm, u32 status (0 ok, 1 rig I/O error, 2 command
+//             refused), u32 flags (bit0 has_truth, bit1 has airspeed), f64 true_h_m,
+//             true_alpha_rad, true_h_dot_m_s, true_alpha_dot_rad_s, true_force_n, true_torque_nm,
+//             u64 command_sequence, f64 airspeed_mps
 //   4 INFO    server->client  64 B: f64 plunge_m_per_count, f64 pitch_rad_per_count, f64 rate_hz,
 //             f64 command_timeout_s, char[32] rig name (NUL padded)
 //             (header: the client's nonce and the server's fresh nonce: the session)
@@ -41,7 +42,7 @@
 
 namespace vsds::runtime::udp {
 
-constexpr uint16_t kProtocolVersion = 2;
+constexpr uint16_t kProtocolVersion = 3;
 constexpr size_t kHeaderBytes = 40;
 constexpr size_t kCrcBytes = 4;
 constexpr size_t kMacBytes = 32;
@@ -103,9 +104,12 @@ struct Hello {
   double rate_hz = 0;
   double voltage_limit_v[2] = {0, 0};  // the client's own limits: the server refuses beyond them
 };
+constexpr uint32_t kCommandZeroOutput = 1u;
+constexpr uint32_t kCommandBrake = 2u;
+constexpr uint32_t kCommandTunnelStop = 4u;
 struct Command {
   double u_v[2] = {0, 0};
-  uint32_t flags = 0;
+  uint32_t flags = 0;  // kCommand* bits
 };
 struct Sensor {
   SensorFrame frame;

@@ -288,6 +288,8 @@ WriteStatus UdpRigClient::Write(const DriveCommand& command) noexcept {
   udp::Command c;
   c.u_v[0] = command.u_v[0];
   c.u_v[1] = command.u_v[1];
+  c.flags = (command.brake ? udp::kCommandBrake : 0u) |
+            (command.tunnel_stop ? udp::kCommandTunnelStop : 0u);
   const size_t n = udp::EncodeCommand(auth_, session_, ++tx_sequence_, c, tx_);
   ++commands_sent_;
   // A lost or refused datagram is left to the stale-sensor watchdog, not an immediate fault.
@@ -422,8 +424,11 @@ class ServeLoop {
     sendto(fd_, tx_, n, 0, reinterpret_cast<const sockaddr*>(&client_), sizeof(client_));
   }
 
-  void ZeroOutputs() {
+  // Zero volts; `lost_client` also engages the brake and stops the tunnel: nobody regulates the
+  // springs any more.
+  void ZeroOutputs(bool lost_client = false) {
     DriveCommand zero;
+    zero.brake = zero.tunnel_stop = lost_client;
     rig_->Write(zero);
     zeroed_ = true;
   }
@@ -454,10 +459,11 @@ class ServeLoop {
     if (!in_session_) return false;
     const int64_t now = MonotonicNowNs();
     if (!zeroed_ && now - last_command_ns_ >= command_timeout_ns_) {
-      ZeroOutputs();
+      ZeroOutputs(/*lost_client=*/true);
       ++summary_.watchdog_zeroings;
       Log("command watchdog: no valid command from " + Endpoint(client_) + " for " +
-          std::to_string(options_.command_timeout_s) + " s: outputs zeroed");
+          std::to_string(options_.command_timeout_s) +
+          " s: outputs zeroed, brake engaged, tunnel stop requested");
     }
     if (now - last_valid_ns_ >= session_timeout_ns_) {
       ++summary_.session_timeouts;
@@ -609,7 +615,7 @@ class ServeLoop {
     udp::DecodeCommand(rx_, &c);
     DriveCommand dc;
     uint32_t status = udp::kStatusOk;
-    if ((c.flags & 1u) == 0) {
+    if ((c.flags & udp::kCommandZeroOutput) == 0) {
       dc.u_v[0] = c.u_v[0];
       dc.u_v[1] = c.u_v[1];
     }
@@ -630,6 +636,9 @@ class ServeLoop {
     } else {
       ++summary_.commands_applied;
     }
+    // The safety outputs pass even with refused voltages: a refusal never lifts a brake.
+    dc.brake = (c.flags & udp::kCommandBrake) != 0;
+    dc.tunnel_stop = (c.flags & udp::kCommandTunnelStop) != 0;
     if (rig_->Write(dc) != WriteStatus::kOk) status = udp::kStatusRigError;
     if (rig_->Read(&frame_) == ReadStatus::kIoError) status = udp::kStatusRigError;
     last_command_ns_ = last_valid_ns_ = MonotonicNowNs();

@@ -127,6 +127,9 @@ DriveChainParameters ReadChain(const JsonReader& r, const std::string& name) {
 std::string RigParameters::Validate() const {
   if (io_delay_samples < 0 || io_delay_samples > 7) return "io_delay_samples must be 0..7";
   if (!(max_step_s > 0.0)) return "max_step_s must be > 0";
+  if (!(tunnel.wind_down_mps_per_s > 0.0) || !std::isfinite(tunnel.wind_down_mps_per_s)) {
+    return "tunnel.wind_down_mps_per_s must be > 0";
+  }
   for (const DriveChainParameters* c : {&plunge, &pitch}) {
     const std::string p = c->drive.Validate();
     if (!p.empty()) return c->drive.name + " drive model: " + p;
@@ -162,6 +165,9 @@ RigParameters LoadRigParameters(const std::string& path) {
   rig.max_step_s = Positive(root, "max_step_s");
   rig.plunge = ReadChain(root.Child("plunge"), "plunge");
   rig.pitch = ReadChain(root.Child("pitch"), "pitch");
+  if (root.Has("tunnel")) {
+    rig.tunnel.wind_down_mps_per_s = Positive(root.Child("tunnel"), "wind_down_mps_per_s");
+  }
   return rig;
 }
 
@@ -310,6 +316,8 @@ void SimulatedRig::Reset() noexcept {
   sequence_ = 0;
   time_s_ = 0.0;
   nonfinite_inputs_ = 0;
+  airspeed_mps_ = scenario_.airspeed_mps;
+  wind_off_requested_ = false;
   if (options_.restrained) {
     x_.setZero();
   } else {
@@ -358,8 +366,7 @@ AirfoilState SimulatedRig::Derivative(const AirfoilState& x, const Eigen::Vector
                                 ? Eigen::Vector2d(FrictionForce(x) + end_stops_.Force(x))
                                 : FrictionForce(x);
   if (friction != nullptr) *friction = f;
-  return AirfoilDerivative(scenario_.airfoil, scenario_.airspeed_mps, x, c, s, drive_force + f,
-                           added_mass_);
+  return AirfoilDerivative(scenario_.airfoil, airspeed_mps_, x, c, s, drive_force + f, added_mass_);
 }
 
 double SimulatedRig::NextGaussian() noexcept {
@@ -437,10 +444,17 @@ void SimulatedRig::UpdateOutputs(const AirfoilState& dx) noexcept {
   measurement_.truth_alpha_dot_rad_s = truth_.alpha_dot_rad_s;
   measurement_.truth_force_n = truth_.force_n;
   measurement_.truth_torque_nm = truth_.torque_nm;
+  measurement_.airspeed_mps = airspeed_mps_;
 }
 
 void SimulatedRig::Step(double u_plunge_v, double u_pitch_v) noexcept {
   constexpr int kRing = 8;
+  if (wind_off_requested_ && airspeed_mps_ > 0.0) {
+    // Constant within the period; the derivative carried over (FSAL) was at the old airspeed.
+    airspeed_mps_ = std::max(0.0, airspeed_mps_ - rig_.tunnel.wind_down_mps_per_s * period_s_);
+    dx_ =
+        Derivative(x_, Eigen::Vector2d(plunge_.c.dot(plunge_.x), pitch_.c.dot(pitch_.x)), nullptr);
+  }
   const double commanded[2] = {u_plunge_v, u_pitch_v};
   Chain* chains[2] = {&plunge_, &pitch_};
   double u_drive[2], u_old[2];

@@ -68,10 +68,17 @@ struct DriveChainParameters {
 
 constexpr int kMaxDriveOrder = 4;
 
+// The wind tunnel as the rig sees it: the airspeed holds at the scenario's until the runtime's
+// tunnel interlock asks for the wind off, then falls at a constant rate (the fan spinning down).
+struct TunnelParameters {
+  double wind_down_mps_per_s = 2.0;  // deceleration after the interlock (rig file: tunnel.*)
+};
+
 // vsds.rig/1.
 struct RigParameters {
   std::string name = "rig";
   DriveChainParameters plunge, pitch;
+  TunnelParameters tunnel;
   int io_delay_samples = 1;  // periods between a commanded voltage and its action
   double max_step_s = 1e-4;  // largest integration step; the rig divides its period by
                              // ceil(period / max_step_s)
@@ -114,6 +121,10 @@ class SimulatedRig {
   // no allocation, no exception, no output. Non-finite voltages are treated as 0 V (a real DAC
   // cannot output NaN) and counted in nonfinite_inputs().
   void Step(double u_plunge_v, double u_pitch_v) noexcept;
+  // The tunnel interlock: once asserted the airspeed falls at tunnel.wind_down_mps_per_s to zero
+  // (a tunnel does not restart on its own: releasing the request does not bring the wind back).
+  void RequestWindOff() noexcept { wind_off_requested_ = true; }
+  double airspeed_mps() const noexcept { return airspeed_mps_; }
 
   // What the hardware gives the controller each period (common/sensor_frame.h, the type the
   // runtime's backends return), with the noiseless truth filled in (has_truth).
@@ -193,6 +204,8 @@ class SimulatedRig {
   bool has_spare_gaussian_ = false;
   double spare_gaussian_ = 0.0;
   uint64_t nonfinite_inputs_ = 0;
+  double airspeed_mps_ = 0.0;  // the tunnel's, now
+  bool wind_off_requested_ = false;
   int delay_ = 1;
   double last_drive_input_v_[2] = {0.0, 0.0};  // saturated voltage + drive noise, last period
   int ring_pos_ = 0;

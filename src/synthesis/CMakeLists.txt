@@ -2,9 +2,11 @@
 # internal/ are the Riccati solver's implementation (namespace vsds::synthesis::internal), for
 # this stage and its tests only.
 vsds_add_library(synthesis
-  SOURCES riccati.cc riccati_io.cc uie_lqg.cc design.cc synthesis_report.cc
+  SOURCES riccati.cc riccati_io.cc uie_lqg.cc design.cc synthesis_report.cc restrain.cc
           internal/bartels_stewart.cc internal/condition.cc internal/double_double.cc
           internal/lapack.cc internal/newton.cc internal/numeric_text.cc
           internal/problem_checks.cc internal/residuals.cc internal/schur_solve.cc
-  DEPS vsds::common vsds::config vsds::control vsds::observer
+  DEPS vsds::common vsds::config vsds::control vsds::observer vsds::analysis vsds::sim
   PRIVATE_DEPS vsds::lapacke)
+target_compile_definitions(vsds_synthesis PRIVATE
+  VSDS_DEFAULT_AIRFOIL_PATH="${PROJECT_SOURCE_DIR}/data/scenarios/case1.json")

@@ -110,6 +110,12 @@ Design LoadDesign(const std::string& path) {
   for (const std::string& name : dofs.Keys()) d.dofs.push_back(ReadDof(dofs, name, path));
   if (d.dofs.empty()) r.Fail("dofs", "expected at least one DOF");
   ReadMeso(r, path, &d);
+  if (r.Has("restrain")) {
+    d.restrain = ReadRestrainDesign(r.Child("restrain"), path);
+  } else {
+    const Json no_wind = {{"airspeed_max_mps", 0.0}};
+    d.restrain = ReadRestrainDesign(JsonReader(no_wind, path, "restrain"), path);
+  }
   return d;
 }
 
@@ -159,6 +165,8 @@ config::DofConfig DofConfigFrom(const DesignDof& dd, const DofSynthesisSummary& 
   dof.model_hash = ModelHash(dd.model);
   dof.limits = dd.limits;
   dof.law = dd.law;
+  // Replaced by SetRestrain for a two-DOF design; a one-DOF config holds no airfoil.
+  dof.restrain = VirtualLaw::FromCoefficients({0.0}, 0.0, "restrain");
   dof.closed_loop_poles = ClosedLoopPolesToJson(s);
   dof.spectral_radius = s.spectral_radius;
   dof.stability_margin = s.stability_margin;
@@ -171,6 +179,17 @@ void SetMeso(const Design& design, config::ControllerConfig* c) {
   c->meso = design.meso;
   c->meso_discrete = observer::DiscreteMesoToJson(design.meso, design.rate_hz);
   c->meso_discrete["source"] = design.meso_source;
+}
+
+// The restrain laws (restrain.h), designed and checked on the design's airfoil.
+void SetRestrain(const Design& design, config::ControllerConfig* c) {
+  std::vector<RestrainDof> dofs;
+  for (const DesignDof& dd : design.dofs) dofs.push_back({dd.name, dd.limits, dd.model});
+  if (dofs.size() != 2) return;  // a one-DOF config drives no airfoil: the runtime refuses it
+  const RestrainResult r = DesignRestrain(design.restrain, dofs);
+  c->dofs.at("plunge").restrain = r.law[0];
+  c->dofs.at("pitch").restrain = r.law[1];
+  c->restrain = r.check;
 }
 
 }  // namespace
@@ -193,6 +212,7 @@ SynthesisResult Synthesize(const Design& design, SynthesisOptions o) {
     res.dofs.push_back(std::move(s));
   }
   SetMeso(design, &res.config);
+  SetRestrain(design, &res.config);
   res.config.raw = SynthesisReportToJson(res);
   res.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return res;

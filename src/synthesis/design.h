@@ -8,6 +8,7 @@
 #include "common/state_space.h"
 #include "config/controller_config.h"
 #include "config/discretization.h"
+#include "synthesis/restrain.h"
 #include "synthesis/synthesis_report.h"
 #include "synthesis/uie_lqg.h"
 
@@ -38,6 +39,9 @@ struct Design {
   std::string meso_source = "design";  // "design" or the MESO file's path
   double meso_file_rate_hz = 0.0;      // rate the MESO file was tuned at (0: literal p's)
   Json meso_metrics = Json::object();
+  // "restrain" (restrain.h); absent: the source airfoil, checked for no wind only (a run with
+  // wind is then refused until the design names its campaign's airspeed_max_mps).
+  RestrainDesign restrain;
   Json raw;
 };
 

@@ -64,12 +64,13 @@ void BM_SafetyLimit(benchmark::State& state) {
   s.Arm("h", &e);
   s.Start(0);
   SensorFrame f;
-  double q[2] = {0, 0}, u[2] = {0.1, -0.1}, out[2];
+  double q[2] = {0, 0}, u[2] = {0.1, -0.1};
+  DriveCommand out;
   uint64_t k = 0;
   for (auto _ : state) {
     f.sequence = ++k;
     s.CheckSensors(ReadStatus::kNewSample, f, q, 0);
-    s.LimitCommand(u, out, 0);
+    s.LimitCommand(u, &out, 0);
     benchmark::DoNotOptimize(out);
   }
 }
@@ -125,8 +126,8 @@ void BM_ControlStep_UieLqgMeso(benchmark::State& state) {
     meso.Estimate(qh, qd);
     const double r0 = laws[0].Force(qh[0], qd[0]), r1 = laws[1].Force(qh[1], qd[1]);
     const double u_raw[2] = {c0.Step(r0, 0.9 * r0), c1.Step(r1, 0.9 * r1)};
-    double u[2];
-    safety.LimitCommand(u_raw, u, t);
+    DriveCommand u;
+    safety.LimitCommand(u_raw, &u, t);
     hist.Add(double(MonotonicNowNs() - t0));
     benchmark::DoNotOptimize(u);
   }

@@ -37,6 +37,19 @@ using testing::FaultInjectingRig;
 
 std::string Case1() { return vsds::testing::SourceDir() + "/data/scenarios/case1.json"; }
 
+// The default rig with a tunnel that spins down in 0.7 s instead of 7 s (real-time runs wait for
+// the wind to go off in wall-clock time).
+std::string FastTunnelRig() {
+  static const std::string path = [] {
+    Json rig = ReadJsonFile(vsds::testing::SourceDir() + "/data/rig/default.json");
+    rig["tunnel"]["wind_down_mps_per_s"] = 20.0;
+    const std::string p = vsds::testing::MakeTempDir("fast_tunnel") + "/rig.json";
+    vsds::testing::WriteTextFile(p, rig.dump());
+    return p;
+  }();
+  return path;
+}
+
 // One controller config for the whole suite, from the committed default design.
 class Bundled : public ::testing::Test {
  protected:
@@ -124,7 +137,21 @@ TEST_F(Bundled, PositionEnvelopeBreachFaults) {
     f->offset_counts_ = 1000000;  // far outside the pitch envelope of the config
     return f.get();
   };
-  ExpectFault(ExecuteRun(o), o, FaultReason::kPositionEnvelope, 2500);
+  // The sensors are still trustworthy: the run restrains the airfoil (issue 20), it does not
+  // release it; the fault is latched and reported.
+  const RunReport r = ExecuteRun(o);
+  EXPECT_EQ(r.final_state, "SAFE");
+  EXPECT_EQ(r.fault, "position_envelope");
+  EXPECT_EQ(r.summary.stop.path, "restrain");
+  EXPECT_EQ(r.summary.stop.cause, "fault");
+  const testing::ParsedRunLog log = testing::ParseRunLog(o.log_path);
+  ASSERT_TRUE(log.readable) << log.problem;
+  EXPECT_EQ(log.meta.at("safe_stop"), "position_envelope");
+  EXPECT_EQ(log.meta.at("stop_path"), "restrain");
+  EXPECT_EQ(log.At(2500, "fault"), double(FaultReason::kPositionEnvelope));
+  EXPECT_EQ(log.At(2499, "fault"), 0.0);
+  EXPECT_EQ(log.At(2500, "state"), double(SafetyState::kStopping));
+  for (size_t i = 0; i < log.rows.size(); ++i) ASSERT_EQ(log.At(i, "brake"), 0.0) << i;
 }
 
 TEST_F(Bundled, LateCycleBurstFaultsOnTheOverrunBudget) {
@@ -144,9 +171,12 @@ TEST_F(Bundled, LateCycleBurstFaultsOnTheOverrunBudget) {
   // The 10th consecutive overrun is known after its period's write; the next period writes zero.
   const testing::ParsedRunLog log = testing::ParseRunLog(o.log_path);
   ASSERT_TRUE(log.readable) << log.problem;
+  // Overruns leave the sensors trustworthy: the stop blends into the restrain law (issue 20).
   size_t first = 0;
-  while (first < log.rows.size() && log.At(first, "state") != double(SafetyState::kFault)) ++first;
+  while (first < log.rows.size() && log.At(first, "fault") == 0.0) ++first;
   ASSERT_LT(first, log.rows.size());
+  EXPECT_EQ(log.At(first, "state"), double(SafetyState::kStopping));
+  EXPECT_EQ(r.summary.stop.path, "restrain");
   EXPECT_LE(first, 1000u + 10u);
   for (size_t i = first; i < log.rows.size(); ++i) ASSERT_EQ(log.At(i, "u_plunge_v"), 0.0);
   const Json summary = ReadJsonFile(o.summary_path);
@@ -420,9 +450,9 @@ TEST_F(Bundled, SigintGivesARampedStop) {
   vsds::testing::CliResult r;
   std::thread t([&] {
     r = vsds::testing::RunVsds({"run", "--config", config_, "--scenario", Case1(), "--duration",
-                                "30", "--realtime", "--overrun-total", "100000000",
-                                "--overrun-consecutive", "100000000", "--log", d + "/run.csv",
-                                "--summary", d + "/s.json"});
+                                "30", "--realtime", "--rig-params", FastTunnelRig(),
+                                "--overrun-total", "100000000", "--overrun-consecutive",
+                                "100000000", "--log", d + "/run.csv", "--summary", d + "/s.json"});
   });
   pid_t pid = 0;
   for (int i = 0; i < 200 && pid == 0; ++i) {
@@ -450,19 +480,29 @@ TEST_F(Bundled, SigintGivesARampedStop) {
   const testing::ParsedRunLog log = testing::ParseRunLog(d + "/run.csv");
   ASSERT_TRUE(log.readable) << log.problem;
   EXPECT_EQ(log.meta.at("safe_stop"), "signal");
-  // The stop is a ramp, not a cut: the law scale falls smoothly over --ramp (0.2 s) to zero.
+  // The stop is a blend, not a cut: over --ramp (0.2 s) the virtual law hands over to the
+  // restrain law (weights summing to 1), which holds until the simulated tunnel's airspeed reads
+  // wind off, then ramps out.
   const size_t n = log.rows.size();
   EXPECT_EQ(log.At(n - 1, "law_scale"), 0.0);
   EXPECT_EQ(log.At(n - 1, "state"), double(SafetyState::kSafe));
   // Located by the logged time, not by row count: under load the real-time loop may skip
   // periods it overran (they are counted as missed, not logged), so rows are not 0.1 ms apart.
-  const double t_end = log.At(n - 1, "t");
-  size_t mid = n - 1;
-  while (mid > 0 && log.At(mid, "t") > t_end - 0.1) --mid;  // 0.1 s before the end: mid-ramp
+  size_t mid = 0;
+  while (mid < n && log.At(mid, "t") < stop_s + 0.1) ++mid;  // 0.1 s after the stop: mid-blend
+  ASSERT_LT(mid, n);
   EXPECT_GT(log.At(mid, "law_scale"), 0.2);
   EXPECT_LT(log.At(mid, "law_scale"), 0.8);
-  // The ramp lasts 0.2 s from the stop (to within a few periods the loop may have overrun).
-  EXPECT_NEAR(t_end, stop_s + 0.2, 2e-3);
+  EXPECT_NEAR(log.At(mid, "law_scale") + log.At(mid, "restrain_scale"), 1.0, 1e-12);
+  EXPECT_EQ(log.At(mid, "tunnel_stop"), 1.0);
+  const Json& stop = s["stop"];
+  EXPECT_EQ(stop["path"], "restrain");
+  EXPECT_EQ(stop["cause"], "signal");
+  // Restrained 0.2 s after the stop (to within a few periods the loop may have overrun), held
+  // while the tunnel spins down at 20 m/s^2 from 14.8 m/s to 0.5 m/s, released 0.2 s later.
+  EXPECT_NEAR(stop["restrained_s"].get<double>(), stop_s + 0.2, 2e-3);
+  EXPECT_NEAR(stop["wind_off_s"].get<double>() - stop_s, (14.8 - 0.5) / 20.0, 0.01);
+  EXPECT_NEAR(log.At(n - 1, "t"), stop["wind_off_s"].get<double>() + 0.2, 2e-3);
 }
 
 }  // namespace

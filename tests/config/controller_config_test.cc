@@ -48,12 +48,21 @@ ControllerConfig SomeConfig() {
     d.limits = vsds::DefaultLimits(name);
     d.limits.voltage_max_v = 9.5;
     if (std::string(name) == "plunge") d.law = VirtualLaw::FromCoefficients({50, 0, 300}, 14, name);
+    d.restrain = VirtualLaw::FromCoefficients({std::string(name) == "plunge" ? 209.97 : 3.455},
+                                              std::string(name) == "plunge" ? 6.68 : 0.0458, name);
     d.closed_loop_poles =
         Json{{"continuous", Json::array()}, {"sampled", Json::array({Json::array({0.5, 0.1})})}};
     d.spectral_radius = 0.9992;
     d.stability_margin = 0.0008;
     c.dofs[name] = d;
   }
+  c.restrain.airspeed_max_mps = 21.0;
+  c.restrain.margin = 1.05;
+  c.restrain.checked_up_to_mps = 22.05;
+  c.restrain.flutter_speed_mps = 22.52;
+  c.restrain.sweep_max_mps = 60;
+  c.restrain.airfoil = Json{{"a", -0.569}, {"mass_kg", 0.851}};
+  c.restrain.airfoil_source = "data/scenarios/case1.json";
   c.meso = vsds::MesoGains{90, 20000, 80000};
   c.meso_discrete = Json{{"rate_hz", 10000.0}, {"sample_time_s", 1e-4}};
   c.raw = Json{{"generator", "test"}, {"dofs", {{"plunge", {{"report", {{"x", 1}}}}}}}};
@@ -80,6 +89,11 @@ TEST(ControllerConfig, RoundTripsExactlyAndVerifiesHash) {
   EXPECT_FALSE(r.dofs.at("pitch").law.has_value());
   EXPECT_EQ(b.law->Coefficients(), (std::vector<double>{50, 0, 300}));
   EXPECT_EQ(r.meso.p3, 80000.0);
+  EXPECT_EQ(r.dofs.at("pitch").restrain, c.dofs.at("pitch").restrain);
+  EXPECT_EQ(r.restrain.flutter_speed_mps, 22.52);
+  EXPECT_FALSE(r.restrain.divergence_speed_mps.has_value());
+  EXPECT_EQ(r.restrain.airfoil, c.restrain.airfoil);
+  EXPECT_EQ(r.restrain.wind_off_mps, 0.5);
   EXPECT_EQ(r.raw["dofs"]["plunge"]["report"]["x"], 1);  // extras kept
   EXPECT_EQ(r.raw["generator"], "test");
   // Saving what was loaded reproduces the same hash.
@@ -140,6 +154,18 @@ TEST(ControllerConfig, FormatAndKeysChecked) {
   j = good;
   j["dofs"]["pitch"]["limits"]["position_max"] = -5;
   expect_error(j, "position_max");
+  j = good;
+  j["dofs"]["pitch"].erase("restrain");
+  expect_error(j, "key 'dofs.pitch.restrain': missing");
+  j = good;
+  j.erase("restrain");
+  expect_error(j, "key 'restrain': missing");
+  j = good;
+  j["restrain"]["margin"] = 0.5;
+  expect_error(j, "key 'restrain.margin'");
+  j = good;
+  j["restrain"]["wind_off"] = 1;
+  expect_error(j, "wind_off");
 }
 
 TEST(ControllerConfig, SaveIsAtomicAndRejectsEmpty) {

@@ -29,6 +29,39 @@ TEST(ComediConfig, LoadsAnalogInForce) {
   EXPECT_FALSE(o.force_from_netft);
 }
 
+// The brake / tunnel interlock outputs and the airspeed input (issue 20), and their bad keys.
+TEST(ComediConfig, LoadsSafetyOutputsAndAirspeed) {
+  const std::string dir = vsds::testing::MakeTempDir("comedi_safety");
+  std::string j = kGood;
+  j = j.substr(0, j.rfind('}')) +
+      R"(, "safety_outputs": {"subdevice": 2, "brake_channel": 3, "tunnel_stop_channel": 4,
+                              "active_high": false},
+         "airspeed": {"subdevice": 0, "channel": 5, "mps_per_volt": 10, "offset_v": 0.1}})";
+  vsds::testing::WriteTextFile(dir + "/s.json", j);
+  const ComediBackendOptions o = LoadComediConfig(dir + "/s.json");
+  EXPECT_EQ(o.safety_outputs.subdevice, 2);
+  EXPECT_EQ(o.safety_outputs.brake_channel, 3);
+  EXPECT_EQ(o.safety_outputs.tunnel_stop_channel, 4);
+  EXPECT_FALSE(o.safety_outputs.active_high);
+  EXPECT_EQ(o.airspeed.channel, 5);
+  EXPECT_DOUBLE_EQ(o.airspeed.per_volt, 10);
+  EXPECT_DOUBLE_EQ(o.airspeed.offset_v, 0.1);
+  // Absent blocks: nothing configured (the backend warns).
+  vsds::testing::WriteTextFile(dir + "/g.json", kGood);
+  EXPECT_EQ(LoadComediConfig(dir + "/g.json").safety_outputs.subdevice, -1);
+  for (
+      const std::string& bad :
+      {std::string(
+           R"("safety_outputs": {"subdevice": 2, "brake_channel": 1, "tunnel_stop_channel": 1})"),
+       std::string(
+           R"("safety_outputs": {"subdevice": 2, "brake_channel": 1, "tunnel_stop_channel": 2, "polarity": 1})"),
+       std::string(R"("airspeed": {"subdevice": 0, "channel": 5, "mps_per_volt": 0})")}) {
+    const std::string k = kGood;
+    vsds::testing::WriteTextFile(dir + "/b.json", k.substr(0, k.rfind('}')) + ", " + bad + "}");
+    EXPECT_THROW(LoadComediConfig(dir + "/b.json"), InputError) << bad;
+  }
+}
+
 TEST(ComediConfig, LoadsNetFtForceAndNamesBadKeys) {
   const std::string dir = vsds::testing::MakeTempDir("comedi_netft");
   std::string j = kGood;

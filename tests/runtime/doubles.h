@@ -50,6 +50,7 @@ class ToyRig : public RigBackend {
     f->truth_alpha_dot_rad_s = v_[1];
     f->truth_force_n = f_[0];
     f->truth_torque_nm = f_[1];
+    f->airspeed_mps = 0;  // a bench rig: no wind, so a stop releases after its blend
     return ReadStatus::kNewSample;
   }
   WriteStatus Write(const DriveCommand& c) noexcept override {

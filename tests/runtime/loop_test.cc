@@ -58,6 +58,8 @@ struct Harness {
     c.controllers[1] = &c1;
     c.laws[0] = VirtualLaw::FromCoefficients({50}, 14, "plunge");
     c.laws[1] = VirtualLaw::FromCoefficients({0.3}, 0.042, "pitch");
+    c.restrain[0] = VirtualLaw::FromCoefficients({200}, 20, "restrain plunge");
+    c.restrain[1] = VirtualLaw::FromCoefficients({1.2}, 0.05, "restrain pitch");
     c.safety = safety.get();
     c.stop_request = &stop;
     return c;
@@ -90,7 +92,13 @@ TEST(RuntimeLoop, ToyAirfoilRidesTheVirtualSpringAsTheClosedFormSays) {
   ASSERT_TRUE(r.started) << r.start_error;
   EXPECT_EQ(r.final_state, SafetyState::kSafe);
   EXPECT_EQ(r.fault, FaultReason::kNone);
-  EXPECT_GE(r.stop_time_s, 1.0 - 1e-9);
+  EXPECT_GE(r.stop.request_s, 1.0 - 1e-9);
+  EXPECT_EQ(r.stop.cause, StopCause::kDuration);
+  EXPECT_STREQ(StopPathName(r.stop), "restrain");
+  // No wind on the bench: RESTRAINED for one period, then the release.
+  EXPECT_NEAR(r.stop.restrained_s - r.stop.request_s, 0.02, 2.0 / kRate);
+  EXPECT_NEAR(r.stop.released_s - r.stop.wind_off_s, 0.02, 2.0 / kRate);
+  EXPECT_LT(r.stop.brake_s, 0);
   ASSERT_EQ(r.trace.size(), 10000u);
   // The loop's only departures from the ideal spring are the one-sample actuation delay, the
   // encoder quantization and the estimator's 2 ms velocity filter: 2 % of the initial amplitude
@@ -109,9 +117,16 @@ TEST(RuntimeLoop, ToyAirfoilRidesTheVirtualSpringAsTheClosedFormSays) {
   EXPECT_EQ(log.rows.size(), r.periods);
   EXPECT_EQ(log.meta.at("config_hash"), "cfg");
   EXPECT_EQ(log.meta.at("safe_stop"), "none");
-  // Ramped stop: the law scale falls to zero over ramp_down_s after the duration.
+  // The stop blends into the restrain law (weights summing to 1), then releases it.
   EXPECT_EQ(log.At(log.rows.size() - 1, "law_scale"), 0.0);
-  EXPECT_NEAR(double(r.periods), (1.0 + 0.02) * kRate, 3);
+  EXPECT_EQ(log.At(log.rows.size() - 1, "restrain_scale"), 0.0);
+  for (size_t i = 0; i < log.rows.size(); ++i) {
+    const int state = int(log.At(i, "state"));
+    if (state == int(SafetyState::kRunning) || state == int(SafetyState::kStopping)) {
+      ASSERT_NEAR(log.At(i, "law_scale") + log.At(i, "restrain_scale"), 1.0, 1e-12) << i;
+    }
+  }
+  EXPECT_NEAR(double(r.periods), (1.0 + 0.02 + 0.02) * kRate, 4);
 }
 
 // Index of the first log row in FAULT, checking it and every later row commands zero volts.
@@ -142,7 +157,6 @@ TEST(RuntimeLoop, InjectedFaultsEndInFaultWithTheRightReasonAndZeroCommand) {
       {FaultInjectingRig::Fault::kNanForce, FaultReason::kNonFiniteSensor, 300, 300},
       // Sensor freeze: no new sample; stale_sensor_periods = 20 -> the 21st stale period faults.
       {FaultInjectingRig::Fault::kFreeze, FaultReason::kStaleSensor, 300, 320},
-      {FaultInjectingRig::Fault::kPositionOffset, FaultReason::kPositionEnvelope, 300, 300},
       {FaultInjectingRig::Fault::kReadError, FaultReason::kBackendIo, 300, 300},
   };
   for (const FaultCase& fc : cases) {
@@ -153,8 +167,10 @@ TEST(RuntimeLoop, InjectedFaultsEndInFaultWithTheRightReasonAndZeroCommand) {
     EXPECT_EQ(r.final_state, SafetyState::kFault);
     EXPECT_EQ(r.fault, fc.expected) << FaultReasonName(r.fault);
     EXPECT_NEAR(r.fault_time_s, double(fc.expected_fault_period) / kRate, 1e-9);
-    // The rig got zero volts in the fault period itself.
+    // The rig got zero volts and the brake in the fault period itself.
     EXPECT_EQ(h.faulty->last_.u_v[0], 0.0);
+    EXPECT_TRUE(h.faulty->last_.brake);
+    EXPECT_STREQ(StopPathName(r.stop), "zero_and_brake");
     const testing::ParsedRunLog log = testing::ParseRunLog(h.log_path);
     ASSERT_TRUE(log.readable) << log.problem;
     ASSERT_EQ(log.rows.size(), r.periods);
@@ -163,6 +179,25 @@ TEST(RuntimeLoop, InjectedFaultsEndInFaultWithTheRightReasonAndZeroCommand) {
     EXPECT_EQ(log.At(first, "fault"), double(fc.expected));
     EXPECT_NE(log.At(first - 1, "u_pitch_v"), 0.0);  // it was driving up to the fault
   }
+}
+
+// A position-envelope fault leaves the sensors trustworthy: the loop restrains, never brakes.
+TEST(RuntimeLoop, PositionEnvelopeFaultRestrainsInsteadOfReleasing) {
+  Harness h;
+  h.Inject(FaultInjectingRig::Fault::kPositionOffset, 300, 1);  // one glitch
+  const LoopResult r = h.Run();
+  ASSERT_TRUE(r.started);
+  EXPECT_EQ(r.final_state, SafetyState::kSafe);
+  EXPECT_EQ(r.fault, FaultReason::kPositionEnvelope);
+  EXPECT_NEAR(r.fault_time_s, 300 / kRate, 1e-9);
+  EXPECT_EQ(r.stop.cause, StopCause::kFault);
+  EXPECT_STREQ(StopPathName(r.stop), "restrain");
+  EXPECT_LT(r.stop.brake_s, 0);
+  const testing::ParsedRunLog log = testing::ParseRunLog(h.log_path);
+  ASSERT_TRUE(log.readable) << log.problem;
+  EXPECT_EQ(log.At(300, "state"), double(SafetyState::kStopping));
+  EXPECT_NE(log.At(302, "u_pitch_v"), 0.0);  // still acting (301 is the slew through zero)
+  for (size_t i = 0; i < log.rows.size(); ++i) ASSERT_EQ(log.At(i, "brake"), 0.0) << i;
 }
 
 TEST(RuntimeLoop, NanFromTheControllerFaultsInTheSamePeriod) {
@@ -208,12 +243,19 @@ TEST(RuntimeLoop, LateCycleBurstExhaustsTheOverrunBudget) {
   EXPECT_GE(r.timing.longest_overrun_run, 5u);
   EXPECT_GE(r.timing.worst_overrun_ns, 1.5e6);
   EXPECT_GE(r.timing.wake_latency_ns.count(), 100u);
+  // Overruns leave the sensors trustworthy: restrained, not released.
+  EXPECT_EQ(r.final_state, SafetyState::kSafe);
+  EXPECT_STREQ(StopPathName(r.stop), "restrain");
   const testing::ParsedRunLog log = testing::ParseRunLog(h.log_path);
   ASSERT_TRUE(log.readable);
-  const size_t first = CheckFaultRowsZero(log);
-  // The overrun of period k is known only after its write: the next period already writes zero.
+  size_t first = log.rows.size();
+  for (size_t i = 0; i < log.rows.size() && first == log.rows.size(); ++i) {
+    if (log.At(i, "fault") == double(FaultReason::kOverrunConsecutive)) first = i;
+  }
+  // The overrun of period k is known only after its write: the next period starts the stop.
   EXPECT_LE(first, 100u + 5u);
   EXPECT_GE(first, 100u + 1u);
+  EXPECT_EQ(log.At(first, "state"), double(SafetyState::kStopping));
 }
 
 TEST(RuntimeLoop, StopRequestRampsDownToSafe) {
@@ -231,9 +273,9 @@ TEST(RuntimeLoop, StopRequestRampsDownToSafe) {
     ++k;
   }
   EXPECT_TRUE(loop.Finished());
-  EXPECT_TRUE(loop.result().stopped_by_request);
+  EXPECT_EQ(loop.safety().stop().cause, StopCause::kSignal);
   EXPECT_EQ(loop.safety().state(), SafetyState::kSafe);
-  EXPECT_NEAR(k, 0.02 * kRate, 2);  // ramp_down_s
+  EXPECT_NEAR(k, 2 * 0.02 * kRate, 3);  // the blend into the restrain law, then its release
 }
 
 TEST(RuntimeLoop, LockStepNeverDropsLogRecordsEvenWithASlowWriter) {

@@ -3,7 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <limits>
+#include <regex>
+#include <sstream>
+
+#include "testing/test_paths.h"
 
 namespace vsds::runtime {
 namespace {
@@ -46,9 +51,12 @@ struct Fixture {
     t += 1 / kRate;
     return s.CheckSensors(st, f, q, t);
   }
+  DriveCommand cmd;
   void Limit(double a, double b, double out[2]) {
     const double u[2] = {a, b};
-    s.LimitCommand(u, out, t);
+    s.LimitCommand(u, &cmd, t);
+    out[0] = cmd.u_v[0];
+    out[1] = cmd.u_v[1];
   }
 };
 
@@ -78,32 +86,123 @@ TEST(Safety, EmptyExpectedHashRefusesEverything) {
   EXPECT_FALSE(s.Arm("", &e));
 }
 
-TEST(Safety, SoftStartAndStopRampTheLawScale) {
+// The restrain law holds from the first period and blends into the virtual law; a stop blends back
+// into it, holds it until the wind is off, then releases it. The weights sum to 1 throughout.
+TEST(Safety, StartBlendsFromTheRestrainLawAndStopHoldsItUntilWindOff) {
   Fixture x;
   x.Arm();
+  EXPECT_EQ(x.s.virtual_weight(), 0.0);
+  EXPECT_EQ(x.s.restrain_weight(), 1.0);
   double u[2];
   double prev = -1;
   int periods_to_full = 0;
-  while (x.s.law_scale() < 1 && periods_to_full < 1000) {
+  while (x.s.virtual_weight() < 1 && periods_to_full < 1000) {
     ASSERT_TRUE(x.Period());
     x.Limit(0, 0, u);
-    EXPECT_GE(x.s.law_scale(), prev);  // monotone
-    prev = x.s.law_scale();
+    EXPECT_GE(x.s.virtual_weight(), prev);  // monotone
+    EXPECT_DOUBLE_EQ(x.s.virtual_weight() + x.s.restrain_weight(), 1.0);
+    prev = x.s.virtual_weight();
     ++periods_to_full;
   }
   EXPECT_NEAR(periods_to_full, 0.1 * kRate, 1);  // ramp_up_s
-  x.s.RequestStop(x.t);
+  x.s.RequestStop(x.t, StopCause::kSignal);
   EXPECT_EQ(x.s.state(), SafetyState::kStopping);
-  int periods_to_zero = 0;
-  while (x.s.state() == SafetyState::kStopping && periods_to_zero < 1000) {
+  EXPECT_EQ(x.s.stop().cause, StopCause::kSignal);
+  int periods_to_restrained = 0;
+  while (x.s.state() == SafetyState::kStopping && periods_to_restrained < 1000) {
     x.Period();
+    x.s.UpdateWind(15.0, false, x.t);  // wind on: no effect yet
     x.Limit(1, 1, u);
-    ++periods_to_zero;
+    EXPECT_TRUE(x.cmd.tunnel_stop);  // the interlock is asked from the stop request on
+    EXPECT_FALSE(x.cmd.brake);
+    EXPECT_DOUBLE_EQ(x.s.virtual_weight() + x.s.restrain_weight(), 1.0);
+    ++periods_to_restrained;
   }
-  EXPECT_NEAR(periods_to_zero, 0.05 * kRate, 1);
+  EXPECT_NEAR(periods_to_restrained, 0.05 * kRate, 1);
+  EXPECT_EQ(x.s.state(), SafetyState::kRestrained);
+  // Held as long as the wind may be on: no signal (NaN) or an airspeed above wind_off_mps.
+  for (double airspeed : {std::nan(""), 14.8, 0.51}) {
+    for (int k = 0; k < 100; ++k) {
+      x.Period();
+      x.s.UpdateWind(airspeed, false, x.t);
+      x.Limit(1, 1, u);
+    }
+    EXPECT_EQ(x.s.state(), SafetyState::kRestrained) << airspeed;
+    EXPECT_EQ(x.s.restrain_weight(), 1.0);
+    EXPECT_NE(u[0], 0.0);  // still driving the restrain law
+  }
+  x.Period();
+  x.s.UpdateWind(0.4, false, x.t);
+  EXPECT_EQ(x.s.state(), SafetyState::kReleasing);
+  int periods_to_safe = 0;
+  while (x.s.state() == SafetyState::kReleasing && periods_to_safe < 1000) {
+    x.Limit(1, 1, u);
+    x.Period();
+    ++periods_to_safe;
+  }
+  EXPECT_NEAR(periods_to_safe, 0.05 * kRate, 1);
   EXPECT_EQ(x.s.state(), SafetyState::kSafe);
   EXPECT_TRUE(x.s.stopped());
-  EXPECT_EQ(x.s.law_scale(), 0);
+  EXPECT_EQ(x.s.restrain_weight(), 0.0);
+  EXPECT_STREQ(StopPathName(x.s.stop()), "restrain");
+}
+
+TEST(Safety, TheOperatorCanConfirmWindOffWithoutAnAirspeedSignal) {
+  Fixture x;
+  x.Arm();
+  double u[2];
+  x.s.RequestStop(x.t, StopCause::kDuration);
+  for (int k = 0; k < 60; ++k) {
+    x.Period();
+    x.Limit(0, 0, u);
+  }
+  ASSERT_EQ(x.s.state(), SafetyState::kRestrained);
+  x.s.UpdateWind(std::nan(""), true, x.t);
+  EXPECT_EQ(x.s.state(), SafetyState::kReleasing);
+}
+
+// Each fault code has one reaction; the README's safety table prints this mapping.
+TEST(Safety, FaultClassesSayWhetherTheLoopCanAct) {
+  EXPECT_EQ(ReactionTo(FaultReason::kConfigHashMismatch), FaultReaction::kRefuseToArm);
+  for (FaultReason r : {FaultReason::kPositionEnvelope, FaultReason::kForceEnvelope,
+                        FaultReason::kOverrunConsecutive, FaultReason::kOverrunTotal}) {
+    EXPECT_TRUE(LoopCanAct(r)) << FaultReasonName(r);
+  }
+  for (FaultReason r :
+       {FaultReason::kNonFiniteSensor, FaultReason::kNonFiniteEstimate,
+        FaultReason::kNonFiniteCommand, FaultReason::kStaleSensor, FaultReason::kSequenceGap,
+        FaultReason::kFrozenSensor, FaultReason::kBackendIo}) {
+    EXPECT_EQ(ReactionTo(r), FaultReaction::kZeroAndBrake) << FaultReasonName(r);
+  }
+  for (int i = 1; i < kFaultReasonCount; ++i) {
+    EXPECT_NE(ReactionTo(FaultReason(i)), FaultReaction::kNone) << i;
+  }
+}
+
+// A restrain-class fault keeps the loop acting: it blends into the restrain law like a stop and
+// latches its reason; a zero-and-brake fault during the hold still brakes in the same period.
+TEST(Safety, EnvelopeFaultRestrainsAndALaterSensorLossBrakes) {
+  Fixture x;
+  x.Arm();
+  double u[2];
+  ASSERT_TRUE(x.Period());
+  x.Limit(1, 1, u);
+  x.q[1] = 0.2;             // outside the pitch envelope
+  EXPECT_TRUE(x.Period());  // the loop can still act
+  EXPECT_EQ(x.s.fault(), FaultReason::kPositionEnvelope);
+  EXPECT_EQ(x.s.state(), SafetyState::kStopping);
+  EXPECT_EQ(x.s.stop().cause, StopCause::kFault);
+  x.Limit(1, 1, u);
+  EXPECT_NE(u[0], 0.0);
+  EXPECT_FALSE(x.cmd.brake);
+  for (int k = 0; k < 4; ++k) x.Period(ReadStatus::kNoNewSample);  // 4 > 3 stale periods
+  EXPECT_EQ(x.s.state(), SafetyState::kFault);
+  EXPECT_EQ(x.s.fault(), FaultReason::kPositionEnvelope);  // the first reason stays
+  x.Limit(1, 1, u);
+  EXPECT_TRUE(x.cmd.brake);
+  EXPECT_TRUE(x.cmd.tunnel_stop);
+  EXPECT_EQ(u[0], 0.0);
+  EXPECT_STREQ(StopPathName(x.s.stop()), "zero_and_brake");
 }
 
 TEST(Safety, SaturatesAndSlewLimits) {
@@ -141,6 +240,7 @@ TEST(Safety, NanCommandIsNeverLimitedIntoANumber) {
     EXPECT_EQ(x.s.fault(), FaultReason::kNonFiniteCommand);
     EXPECT_EQ(u[0], 0.0);  // zero command in the same period
     EXPECT_EQ(u[1], 0.0);
+    EXPECT_TRUE(x.cmd.brake);  // and the brake
   }
 }
 
@@ -156,6 +256,7 @@ TEST(Safety, StaleSensorFaultsAfterTheConfiguredPeriods) {
   double u[2];
   x.Limit(1, 1, u);
   EXPECT_EQ(u[0], 0.0);
+  EXPECT_TRUE(x.cmd.brake);
 }
 
 TEST(Safety, RepeatedSequenceCountsAsStale) {
@@ -234,15 +335,17 @@ TEST(Safety, PositionAndForceEnvelopes) {
     Fixture x;
     x.Arm();
     x.q[1] = 0.1000001;
-    EXPECT_FALSE(x.Period());
+    EXPECT_TRUE(x.Period());  // restrain class: the loop still acts
     EXPECT_EQ(x.s.fault(), FaultReason::kPositionEnvelope);
+    EXPECT_EQ(x.s.state(), SafetyState::kStopping);
   }
   {
     Fixture x;
     x.Arm();
     x.f.force_n = -50.5;
-    EXPECT_FALSE(x.Period());
+    EXPECT_TRUE(x.Period());
     EXPECT_EQ(x.s.fault(), FaultReason::kForceEnvelope);
+    EXPECT_EQ(x.s.state(), SafetyState::kStopping);
   }
 }
 
@@ -280,6 +383,7 @@ TEST(Safety, OverrunBudgets) {
     EXPECT_EQ(x.s.state(), SafetyState::kRunning);
     x.s.ReportOverrun(true, 0);  // 3 consecutive
     EXPECT_EQ(x.s.fault(), FaultReason::kOverrunConsecutive);
+    EXPECT_EQ(x.s.state(), SafetyState::kStopping);  // restrained, not released
   }
   {
     Fixture x;
@@ -301,6 +405,25 @@ TEST(Safety, FirstFaultReasonIsLatched) {
   x.s.Fault(FaultReason::kForceEnvelope, 2.0);
   EXPECT_EQ(x.s.fault(), FaultReason::kStaleSensor);
   EXPECT_EQ(x.s.fault_time_s(), 1.0);
+}
+
+// The README's fault-class table is the code's, row for row.
+TEST(Safety, ReadmeFaultTableMatchesTheCode) {
+  std::ifstream in(vsds::testing::SourceDir() + "/src/runtime/README.md");
+  ASSERT_TRUE(in.good());
+  std::stringstream text;
+  text << in.rdbuf();
+  const std::string s = text.str();
+  const std::regex row(R"(\n\| (\d+) \| `([a-z_]+)` \| ([a-z_]+) \|)");
+  int rows = 0;
+  for (auto it = std::sregex_iterator(s.begin(), s.end(), row); it != std::sregex_iterator();
+       ++it) {
+    const FaultReason r = FaultReason(std::stoi((*it)[1]));
+    EXPECT_EQ((*it)[2].str(), FaultReasonName(r));
+    EXPECT_EQ((*it)[3].str(), FaultReactionName(ReactionTo(r))) << FaultReasonName(r);
+    ++rows;
+  }
+  EXPECT_EQ(rows, kFaultReasonCount - 1);
 }
 
 TEST(Safety, OptionsValidation) {

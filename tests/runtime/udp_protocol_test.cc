@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <zlib.h>
 
+#include <cmath>
 #include <cstring>
 
 #include "test_key.h"
@@ -33,6 +34,7 @@ Sensor SampleSensor() {
   s.frame.truth_torque_nm = 0.06;
   s.status = 0;
   s.command_sequence = 77;
+  s.frame.airspeed_mps = 14.8;
   return s;
 }
 
@@ -41,7 +43,7 @@ TEST(UdpProtocol, SensorRoundTripIsBitExact) {
   const Sensor in = SampleSensor();
   const size_t n = EncodeSensor(Auth(), kSession, 9, in, buf);
   EXPECT_EQ(n, DatagramBytes(PacketType::kSensor));
-  EXPECT_EQ(n, 188u);
+  EXPECT_EQ(n, 196u);  // 40 header + 120 payload + 4 CRC + 32 HMAC
   PacketCounters c;
   Header h;
   ASSERT_TRUE(ValidateDatagram(Auth(), buf, n, &h, &c));
@@ -52,6 +54,27 @@ TEST(UdpProtocol, SensorRoundTripIsBitExact) {
   DecodeSensor(buf, &out);
   EXPECT_EQ(std::memcmp(&out.frame, &in.frame, sizeof(SensorFrame)), 0);
   EXPECT_EQ(out.command_sequence, 77u);
+  // No airspeed signal travels as "none" (NaN), never as a number.
+  Sensor quiet = in;
+  quiet.frame.airspeed_mps = std::nan("");
+  DecodeSensor(buf, &out);
+  const size_t m = EncodeSensor(Auth(), kSession, 10, quiet, buf);
+  ASSERT_TRUE(ValidateDatagram(Auth(), buf, m, &h, &c));
+  DecodeSensor(buf, &out);
+  EXPECT_TRUE(std::isnan(out.frame.airspeed_mps));
+}
+
+TEST(UdpProtocol, CommandCarriesTheBrakeAndTunnelStopBits) {
+  uint8_t buf[kMaxDatagramBytes];
+  Command c;
+  c.flags = kCommandBrake | kCommandTunnelStop;
+  const size_t n = EncodeCommand(Auth(), kSession, 3, c, buf);
+  PacketCounters counters;
+  Header h;
+  ASSERT_TRUE(ValidateDatagram(Auth(), buf, n, &h, &counters));
+  Command out;
+  DecodeCommand(buf, &out);
+  EXPECT_EQ(out.flags, 6u);
 }
 
 TEST(UdpProtocol, DocumentedByteLayout) {
@@ -62,7 +85,7 @@ TEST(UdpProtocol, DocumentedByteLayout) {
   const size_t n = EncodeCommand(Auth(), kSession, 0x0A0B, c, buf);
   ASSERT_EQ(n, 100u);  // 40 header + 24 payload + 4 CRC + 32 HMAC
   EXPECT_EQ(std::memcmp(buf, "VSDR", 4), 0);
-  EXPECT_EQ(buf[4], 2);  // version, little-endian u16
+  EXPECT_EQ(buf[4], 3);  // version, little-endian u16
   EXPECT_EQ(buf[5], 0);
   EXPECT_EQ(buf[6], 2);      // type COMMAND
   EXPECT_EQ(buf[8], 24);     // payload bytes

@@ -512,7 +512,7 @@ TEST(UdpRig, StartNamesAServerOfAnotherProtocolVersion) {
   old.Send(buf, n);
   starter.join();
   EXPECT_FALSE(ok);
-  EXPECT_NE(e.find("protocol version 1, this client version 2"), std::string::npos) << e;
+  EXPECT_NE(e.find("protocol version 1, this client version 3"), std::string::npos) << e;
 }
 
 // Loopback is the whole 127.0.0.0/8: no warning there (binding a non-loopback address in a test

@@ -232,6 +232,7 @@ std::string WriteDelayedDesign(const std::string& dir, double delay_samples, boo
     d["dofs"][dof]["uie"]["state_weight"] = 1e3;
   }
   d["meso"] = {{"p1", 90}, {"p2", 20000}, {"p3", 80000}};
+  d["restrain"]["airfoil"] = vsds::testing::SourceDir() + "/data/scenarios/case1.json";
   if (flag) d["model_delay_includes_computation_delay"] = true;
   const std::string path = dir + "/design.json";
   vsds::testing::WriteTextFile(path, d.dump());

@@ -1,0 +1,218 @@
+#include "synthesis/restrain.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <sstream>
+
+#include "analysis/flutter.h"
+#include "common/concepts_json.h"
+#include "common/error.h"
+#include "common/linear_systems.h"
+#include "sim/scenario.h"
+
+namespace vsds::synthesis {
+
+namespace {
+
+constexpr const char* kDofNames[2] = {"plunge", "pitch"};
+
+std::string ResolveNextTo(const std::string& design_path, const std::string& p) {
+  const std::filesystem::path fp(p);
+  if (fp.is_absolute()) return p;
+  return (std::filesystem::path(design_path).parent_path() / fp).lexically_normal().string();
+}
+
+// The source airfoil (system.md section 2) when a design names none: data/scenarios/case1.json,
+// or $VSDS_DATA_DIR/scenarios/case1.json for a relocated tree.
+std::string DefaultAirfoilPath() {
+  const char* dir = std::getenv("VSDS_DATA_DIR");
+  if (dir != nullptr && *dir != '\0') return std::string(dir) + "/scenarios/case1.json";
+  return VSDS_DEFAULT_AIRFOIL_PATH;
+}
+
+// One candidate's verdict.
+struct Verdict {
+  bool ok = false;
+  std::string why;  // the first condition it failed
+  analysis::FlutterResult flutter;
+};
+
+// The slowest pole of the drive model, Hz: a force loop renders a spring faithfully only well
+// below its drive's own dynamics.
+double SlowestPoleHz(const StateSpaceModel& m) {
+  const Eigen::VectorXcd poles = m.A.eigenvalues();
+  double f = std::numeric_limits<double>::infinity();
+  for (Eigen::Index i = 0; i < poles.size(); ++i) f = std::min(f, std::abs(poles[i]) / (2 * M_PI));
+  return f;
+}
+
+Verdict Check(const RestrainDesign& d, const sim::Scenario& airfoil, const VirtualLaw law[2],
+              const RestrainDof* dofs[2]) {
+  Verdict v;
+  const double inertia[2] = {airfoil.airfoil.mass_kg, airfoil.airfoil.inertia_kg_m2};
+  for (int i = 0; i < 2; ++i) {
+    const double f_r = std::sqrt(std::max(0.0, law[i].LinearStiffness()) / inertia[i]) / (2 * M_PI);
+    const double f_max = SlowestPoleHz(dofs[i]->model) / d.bandwidth_ratio;
+    if (f_r > f_max) {
+      v.why = std::string(kDofNames[i]) + ": restrain frequency " + std::to_string(f_r) +
+              " Hz is above 1/" + std::to_string(d.bandwidth_ratio) +
+              " of the drive's slowest pole (" + std::to_string(f_max) + " Hz)";
+      return v;
+    }
+    const Limits& l = dofs[i]->limits;
+    const double q_max = std::max(std::fabs(l.position_min), std::fabs(l.position_max));
+    const double hold = std::fabs(law[i].Stiffness(q_max) * q_max);
+    const double dc = std::fabs(DcGain(dofs[i]->model)(0, 0));
+    if (hold > dc * l.voltage_max_v) {
+      v.why = std::string(kDofNames[i]) + ": holding the envelope edge takes " +
+              std::to_string(hold) + ", more than the drive's " + std::to_string(dc) + " x " +
+              std::to_string(l.voltage_max_v) + " V";
+      return v;
+    }
+    if (hold > l.force_max) {
+      v.why = std::string(kDofNames[i]) + ": holding the envelope edge takes " +
+              std::to_string(hold) + ", beyond force_max " + std::to_string(l.force_max);
+      return v;
+    }
+  }
+  sim::Scenario s = airfoil;
+  s.plunge = law[0];
+  s.pitch = law[1];
+  analysis::FlutterOptions fo;
+  fo.speed_max_mps = std::max(fo.speed_max_mps, 2 * d.margin * d.airspeed_max_mps);
+  v.flutter = analysis::FindFlutterBoundary(s, fo);
+  const double need = d.margin * d.airspeed_max_mps;
+  if (v.flutter.found && v.flutter.flutter_speed_mps <= need) {
+    v.why = "the restrained airfoil flutters at " + std::to_string(v.flutter.flutter_speed_mps) +
+            " m/s, not above " + std::to_string(need) + " m/s";
+    return v;
+  }
+  if (v.flutter.divergence_speed_mps && *v.flutter.divergence_speed_mps <= need) {
+    v.why = "the restrained airfoil diverges at " +
+            std::to_string(*v.flutter.divergence_speed_mps) + " m/s, not above " +
+            std::to_string(need) + " m/s";
+    return v;
+  }
+  v.ok = true;
+  return v;
+}
+
+VirtualLaw LawFor(double inertia, double frequency_hz, double zeta, const std::string& what) {
+  const double w = 2 * M_PI * frequency_hz;
+  return VirtualLaw::FromCoefficients({inertia * w * w}, 2 * zeta * inertia * w, what);
+}
+
+}  // namespace
+
+RestrainDesign ReadRestrainDesign(const JsonReader& r, const std::string& design_path) {
+  r.RequireKnownKeys({"airfoil", "airspeed_max_mps", "margin", "wind_off_mps", "damping_ratio",
+                      "frequencies_hz", "bandwidth_ratio", "plunge", "pitch"});
+  RestrainDesign d;
+  d.airfoil_path =
+      r.Has("airfoil") ? ResolveNextTo(design_path, r.GetString("airfoil")) : DefaultAirfoilPath();
+  d.airspeed_max_mps = r.GetDouble("airspeed_max_mps");
+  if (!(d.airspeed_max_mps >= 0) || !std::isfinite(d.airspeed_max_mps))
+    r.Fail("airspeed_max_mps", "expected the campaign's highest airspeed, >= 0 m/s");
+  d.margin = r.GetDouble("margin", d.margin);
+  if (!(d.margin >= 1) || d.margin > 10) r.Fail("margin", "expected a margin in [1, 10]");
+  d.wind_off_mps = r.GetDouble("wind_off_mps", d.wind_off_mps);
+  if (!(d.wind_off_mps >= 0) || !(d.wind_off_mps < 5))
+    r.Fail("wind_off_mps", "expected an airspeed in [0, 5) m/s");
+  d.bandwidth_ratio = r.GetDouble("bandwidth_ratio", d.bandwidth_ratio);
+  if (!(d.bandwidth_ratio >= 2) || d.bandwidth_ratio > 100)
+    r.Fail("bandwidth_ratio", "expected a ratio in [2, 100]");
+  d.damping_ratio = r.GetDouble("damping_ratio", d.damping_ratio);
+  if (!(d.damping_ratio > 0) || d.damping_ratio > 2)
+    r.Fail("damping_ratio", "expected a damping ratio in (0, 2]");
+  if (r.Has("frequencies_hz")) {
+    const Eigen::VectorXd f = r.GetVector("frequencies_hz");
+    if (f.size() == 0) r.Fail("frequencies_hz", "expected at least one frequency");
+    d.frequencies_hz.assign(f.data(), f.data() + f.size());
+    for (double x : d.frequencies_hz) {
+      if (!(x > 0) || x > 50) r.Fail("frequencies_hz", "expected frequencies in (0, 50] Hz");
+    }
+    std::sort(d.frequencies_hz.begin(), d.frequencies_hz.end());
+  }
+  for (int i = 0; i < 2; ++i) {
+    if (r.Has(kDofNames[i])) d.law[i] = ReadVirtualLaw(r.Child(kDofNames[i]));
+  }
+  return d;
+}
+
+RestrainResult DesignRestrain(const RestrainDesign& d, const std::vector<RestrainDof>& dofs) {
+  const RestrainDof* by_dof[2] = {nullptr, nullptr};
+  for (const RestrainDof& x : dofs) {
+    for (int i = 0; i < 2; ++i) {
+      if (x.name == kDofNames[i]) by_dof[i] = &x;
+    }
+  }
+  if (by_dof[0] == nullptr || by_dof[1] == nullptr) {
+    throw InputError("synthesize: the restrain law needs both DOFs (plunge and pitch)");
+  }
+  const sim::Scenario airfoil = sim::LoadScenario(d.airfoil_path);
+  const Json airfoil_json = ReadJsonFile(d.airfoil_path).at("airfoil");
+  const double inertia[2] = {airfoil.airfoil.mass_kg, airfoil.airfoil.inertia_kg_m2};
+
+  RestrainResult res;
+  std::string best_why;
+  bool found = false;
+  Verdict chosen;
+  auto try_laws = [&](const VirtualLaw laws[2]) {
+    ++res.candidates_tried;
+    Verdict v = Check(d, airfoil, laws, by_dof);
+    if (!v.ok) {
+      if (best_why.empty()) best_why = v.why;
+      return false;
+    }
+    res.law[0] = laws[0];
+    res.law[1] = laws[1];
+    chosen = v;
+    return true;
+  };
+  if (d.law[0] || d.law[1]) {
+    if (!d.law[0] || !d.law[1]) {
+      throw InputError("synthesize: restrain: give explicit laws for both DOFs or for neither");
+    }
+    const VirtualLaw laws[2] = {*d.law[0], *d.law[1]};
+    found = try_laws(laws);
+  } else {
+    // Softest first: pitch frequency, then plunge frequency, ascending.
+    for (double fa : d.frequencies_hz) {
+      for (double fh : d.frequencies_hz) {
+        const VirtualLaw laws[2] = {LawFor(inertia[0], fh, d.damping_ratio, "restrain plunge"),
+                                    LawFor(inertia[1], fa, d.damping_ratio, "restrain pitch")};
+        if ((found = try_laws(laws))) break;
+      }
+      if (found) break;
+    }
+  }
+  if (!found) {
+    throw InputError("synthesize: restrain: no restrain law passes its check (" +
+                     std::to_string(res.candidates_tried) + " tried; first failure: " + best_why +
+                     "); lower airspeed_max_mps or allow other frequencies_hz");
+  }
+  config::RestrainCheck& c = res.check;
+  c.airspeed_max_mps = d.airspeed_max_mps;
+  c.margin = d.margin;
+  c.checked_up_to_mps = d.margin * d.airspeed_max_mps;
+  if (chosen.flutter.found) c.flutter_speed_mps = chosen.flutter.flutter_speed_mps;
+  c.divergence_speed_mps = chosen.flutter.divergence_speed_mps;
+  c.sweep_max_mps = chosen.flutter.speed_max_mps;
+  c.wind_off_mps = d.wind_off_mps;
+  c.airfoil = airfoil_json;
+  c.airfoil_source = d.airfoil_path;
+  return res;
+}
+
+std::string RestrainResult::BriefReport() const {
+  std::ostringstream o;
+  o << "restrain: plunge k " << law[0].LinearStiffness() << " N/m, c " << law[0].damping
+    << " kg/s; pitch k " << law[1].LinearStiffness() << " N m/rad, c " << law[1].damping
+    << " kg m^2/s; no flutter or divergence up to " << check.checked_up_to_mps << " m/s";
+  if (check.flutter_speed_mps) o << " (flutter at " << *check.flutter_speed_mps << " m/s)";
+  return o.str();
+}
+
+}  // namespace vsds::synthesis
