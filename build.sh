@@ -14,33 +14,46 @@ set -euo pipefail
 cd "$(dirname "$0")"
 
 # Every Debian 12 package the build, the tests and the report need. build-essential and cmake
-# because a minimal install has no compiler.
+# because a minimal install has no compiler. pybind11-dev, python3-dev and python3-numpy build the
+# Python module (build/python/vsds), python3-pytest runs its suite.
 PACKAGES=(
   build-essential cmake pkg-config
   libeigen3-dev libceres-dev libsuitesparse-dev libnlopt-cxx-dev
   nlohmann-json3-dev libcli11-dev libmatio-dev liblapacke-dev libssl-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev libcomedi-dev
   python3 python3-matplotlib
+  pybind11-dev python3-dev python3-numpy python3-pytest
   clang-format
   clang libclang-rt-14-dev
 )
+# Test-only: installed by `bash build.sh test` alone, never a runtime or build dependency. Octave
+# loads the MAT files vsds writes and checks their values (tests/matfile/octave_mat_test.py).
+TEST_PACKAGES=(octave)
 
-missing=()
-for p in "${PACKAGES[@]}"; do
-  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
-    missing+=("$p")
+# Installs what is missing of the packages given (apt-get as root; otherwise prints the line).
+install_missing() {
+  local missing=()
+  for p in "$@"; do
+    if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+      missing+=("$p")
+    fi
+  done
+  if [ ${#missing[@]} -gt 0 ]; then
+    if [ "$(id -u)" -ne 0 ]; then
+      echo "vsds: these Debian packages are missing; install them as root and re-run:" >&2
+      echo "  apt-get update && apt-get install -y ${missing[*]}" >&2
+      exit 2
+    fi
+    echo "vsds: installing ${missing[*]}"
+    export DEBIAN_FRONTEND=noninteractive
+    apt-get update -qq
+    apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
   fi
-done
-if [ ${#missing[@]} -gt 0 ]; then
-  if [ "$(id -u)" -ne 0 ]; then
-    echo "vsds: these Debian packages are missing; install them as root and re-run:" >&2
-    echo "  apt-get update && apt-get install -y ${missing[*]}" >&2
-    exit 2
-  fi
-  echo "vsds: installing ${missing[*]}"
-  export DEBIAN_FRONTEND=noninteractive
-  apt-get update -qq
-  apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+}
+if [ "${1:-demo}" = "test" ]; then
+  install_missing "${PACKAGES[@]}" "${TEST_PACKAGES[@]}"
+else
+  install_missing "${PACKAGES[@]}"
 fi
 
 # The C++ sources clang-format checks (bash build.sh test) and rewrites (bash build.sh format).

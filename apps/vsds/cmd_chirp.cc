@@ -7,6 +7,7 @@
 
 #include "apps/vsds/commands.h"
 #include "common/error.h"
+#include "matfile/mat_writer.h"
 #include "sim/chirp.h"
 #include "sim/rig.h"
 
@@ -17,6 +18,7 @@ struct ChirpArgs {
   std::string rig = "sim";
   std::string rig_params;
   std::string out;
+  std::string mat_version = "5";
   sim::ChirpOptions options;
 };
 
@@ -44,6 +46,21 @@ std::vector<std::string> Keys(const std::map<std::string, sim::Sweep>& m) {
   return k;
 }
 
+// The chirp log as a MAT file: the CSV's columns as named vectors with their units, the CSV's
+// metadata lines as the metadata struct (src/matfile/mat_writer.h).
+void WriteChirpMat(const std::string& path, matfile::MatVersion version, sim::Dof dof,
+                   const sim::ChirpLog& log) {
+  const char* y_unit =
+      dof == sim::Dof::kPlunge ? "N" : "N*m";  // the CSV's own spelling (its columns metadata)
+  matfile::MatWriter w(path, version);
+  w.WriteLog({{"t", "s", &log.t},
+              {"u", "V", &log.u},
+              {"y", y_unit, &log.y},
+              {"y_true", y_unit, &log.y_true}},
+             {log.metadata.begin(), log.metadata.end()});
+  w.Commit();
+}
+
 void AddChirp(CLI::App& app, const char* name, const char* purpose) {
   auto a = std::make_shared<ChirpArgs>();
   CLI::App* sub = app.add_subcommand(name, purpose);
@@ -69,7 +86,13 @@ void AddChirp(CLI::App& app, const char* name, const char* purpose) {
   sub->add_option("--duration", a->options.duration_s, "Duration, s")->capture_default_str();
   sub->add_option("--rate-hz", a->options.rate_hz, "Loop and log rate, Hz")->capture_default_str();
   sub->add_option("--seed", a->options.seed, "Noise seed")->capture_default_str();
-  sub->add_option("--out", a->out, "Log CSV to write (t,u,y,y_true)")->required();
+  sub->add_option(
+         "--out", a->out,
+         "Log to write (t,u,y,y_true): CSV, or a MATLAB/Octave MAT file when it ends in .mat")
+      ->required();
+  sub->add_option("--mat-version", a->mat_version, "MAT file version for a .mat --out: 5 or 7.3")
+      ->check(CLI::IsMember({"5", "7.3"}))
+      ->capture_default_str();
   sub->callback([a]() {
     std::string why;
     if (!a->options.IsValid(&why)) throw InputError("vsds chirp: " + why);
@@ -77,7 +100,12 @@ void AddChirp(CLI::App& app, const char* name, const char* purpose) {
         a->rig_params.empty() ? sim::DefaultRigParameters() : sim::LoadRigParameters(a->rig_params);
     sim::ChirpSummary summary;
     const sim::ChirpLog log = sim::RunChirp(rig, a->options, &summary);
-    sim::WriteChirpLog(a->out, log);
+    if (matfile::IsMatPath(a->out)) {
+      WriteChirpMat(a->out, matfile::ParseMatVersion(a->mat_version, "--mat-version"),
+                    a->options.dof, log);
+    } else {
+      sim::WriteChirpLog(a->out, log);
+    }
     std::printf("%s chirp on the simulated rig (%s), %s sweep %.4g-%.4g Hz, %.4g s at %.6g Hz\n",
                 sim::DofName(a->options.dof), log.metadata.at("rig_parameters").c_str(),
                 a->options.sweep == sim::Sweep::kLog ? "log" : "linear", a->options.f0_hz,

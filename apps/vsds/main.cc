@@ -45,6 +45,7 @@ const PlannedCommand kCommands[] = {
     {"flutter", "Find the linear flutter and divergence boundaries of a scenario"},
     {"run",
      "Execute a controller config on the rig (sim, ideal springs or UDP) with safety limits"},
+    {"export", "Export a model or a controller config as a MATLAB/Octave MAT struct"},
     {"rig-server", "Serve the simulated rig over the vsds UDP rig protocol"},
     {"demo", "Run the whole workflow on the simulated rig and write the report"},
 };

@@ -21,6 +21,12 @@ std::string EscapeText(std::string_view s, bool escape_backslash);
 // with the 0-based byte offset of the defect in `*bad_offset`.
 bool UnescapeText(std::string_view s, std::string* out, size_t* bad_offset);
 
+// UTF-16 code units of UTF-8 text (MATLAB's char arrays are UTF-16). A byte that is not part of a
+// well-formed UTF-8 sequence becomes U+FFFD.
+std::u16string Utf8ToUtf16(std::string_view s);
+// UTF-8 of UTF-16 code units; an unpaired surrogate becomes U+FFFD.
+std::string Utf16ToUtf8(std::u16string_view s);
+
 // A double for a message: shortest round-trip %g-style form ("1e+308", never 309 digits of %f).
 std::string FormatDouble(double v);
 

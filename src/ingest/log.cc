@@ -541,8 +541,8 @@ std::string MatString(matvar_t* v) {
   if (n > v->nbytes / width) return "";
   std::string s;
   if (wide) {
-    const uint16_t* p = static_cast<const uint16_t*>(v->data);
-    for (size_t k = 0; k < n; ++k) s.push_back(static_cast<char>(p[k] & 0x7f));
+    const char16_t* p = static_cast<const char16_t*>(v->data);
+    s = Utf16ToUtf8(std::u16string_view(p, n));
   } else {
     const char* p = static_cast<const char*>(v->data);
     s.assign(p, p + n);
@@ -830,6 +830,22 @@ void ReadMatPlainVariables(const std::string& path, mat_t* mat, const MatInvento
   if (inv.Has(sel.time)) {
     raw->t = read_var(sel.time);
     raw->has_time = true;
+  }
+  // The logs vsds writes (src/matfile/mat_writer.h) carry the CSV's `# key: value` lines as a
+  // struct `metadata` of char fields: read back, so a MAT log round-trips like its CSV twin.
+  if (inv.Has("metadata")) {
+    MatVar m(Mat_VarRead(mat, "metadata"));
+    size_t numel = 0;
+    if (MatStructIsSane(m.get()) && MatNumel(m.get(), &numel) && numel == 1) {
+      char* const* fields = Mat_VarGetStructFieldnames(m.get());
+      const unsigned nf = Mat_VarGetNumberOfFields(m.get());
+      for (unsigned f = 0; f < nf; ++f) {
+        matvar_t* value = MatField(m.get(), fields[f], 0);
+        if (value != nullptr && value->class_type == MAT_C_CHAR) {
+          raw->metadata[fields[f]] = MatString(value);
+        }
+      }
+    }
   }
 }
 
