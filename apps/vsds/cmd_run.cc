@@ -53,8 +53,9 @@ void AddRunCommand(CLI::App& app, const char* name, const char* purpose) {
   sub->add_option("--priority", options->realtime_options.fifo_priority,
                   "SCHED_FIFO priority (--realtime; 0 = default scheduler)")
       ->capture_default_str();
-  sub->add_option("--log", options->log_path,
-                  "CSV log (written as OUT.partial, renamed when complete)");
+  sub->add_option(
+      "--log", options->log_path,
+      "Log: CSV, or MAT v7.3 when it ends in .mat (written as OUT.partial, renamed when complete)");
   sub->add_option("--summary", options->summary_path, "Summary JSON");
   sub->add_option("--expect-hash", options->expected_config_hash,
                   "Refuse to arm unless the config's content hash is this one");

@@ -177,13 +177,17 @@ Var FromJson(const char* name, const Json& j, const std::string& where) {
 }  // namespace
 
 struct MatWriter::State {
-  explicit State(const std::string& path) : file(path) {}
+  State(const std::string& path, const AtomicFileWriter::Options& options) : file(path, options) {}
   AtomicFileWriter file;
   mat_t* mat = nullptr;
 };
 
 MatWriter::MatWriter(const std::string& path, MatVersion version)
-    : path_(path), version_(version), state_(std::make_unique<State>(path)) {
+    : MatWriter(path, version, AtomicFileWriter::Options()) {}
+
+MatWriter::MatWriter(const std::string& path, MatVersion version,
+                     const AtomicFileWriter::Options& file_options)
+    : path_(path), version_(version), state_(std::make_unique<State>(path, file_options)) {
   // matio creates the file by name: it reopens (and truncates) the temporary file that
   // AtomicFileWriter created with O_EXCL, and Commit() fsyncs and renames that same file.
   state_->mat = Mat_CreateVer(state_->file.temporary_path().c_str(), nullptr,
@@ -214,6 +218,36 @@ void MatWriter::Put(void* var) {
     throw Error(path_ + ": writing variable '" + name + "' failed (disk full?)");
   }
   names_.push_back(name);
+}
+
+const std::string& MatWriter::temporary_path() const { return state_->file.temporary_path(); }
+
+void MatWriter::AppendColumn(const std::string& name, const double* data, size_t n) {
+  if (version_ != MatVersion::kV73) {
+    throw InputError(path_ + ": appending to a variable needs MAT v7.3 (v5 variables are whole)");
+  }
+  const bool first = std::find(appending_.begin(), appending_.end(), name) == appending_.end();
+  if (first) {
+    if (!IsValidMatName(name) || std::find(names_.begin(), names_.end(), name) != names_.end()) {
+      Put(DoubleMatrix(name.c_str(), data, 0, 0, true).release());  // throws the naming error
+    }
+    if (n == 0) {
+      throw Error(path_ + ": the first chunk of column '" + name + "' is empty");
+    }
+  } else if (n == 0) {
+    return;
+  }
+  if (state_->mat == nullptr) throw Error(path_ + ": MAT file already closed");
+  Var v = DoubleMatrix(name.c_str(), data, n, 1, false);
+  // Dimension 1 (1-based): the rows of the column vector grow. The first call creates the
+  // variable as an extendible (chunked) HDF5 dataset.
+  if (Mat_VarWriteAppend(state_->mat, v.get(), MAT_COMPRESSION_ZLIB, 1) != 0) {
+    throw Error(path_ + ": appending to variable '" + name + "' failed (disk full?)");
+  }
+  if (first) {
+    appending_.push_back(name);
+    names_.push_back(name);
+  }
 }
 
 void MatWriter::WriteColumn(const std::string& name, const double* data, size_t n) {

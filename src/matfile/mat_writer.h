@@ -25,6 +25,7 @@
 #include <utility>
 #include <vector>
 
+#include "common/atomic_file.h"
 #include "common/json_io.h"
 
 namespace vsds::matfile {
@@ -54,12 +55,19 @@ class MatWriter {
   // Creates the temporary file and opens it with matio. Throws InputError naming `path` when it
   // cannot be created.
   MatWriter(const std::string& path, MatVersion version);
+  // With the temporary file's options (a run log's kept ".partial").
+  MatWriter(const std::string& path, MatVersion version,
+            const AtomicFileWriter::Options& file_options);
   ~MatWriter();  // without Commit(): the temporary file is removed, the destination untouched
   MatWriter(const MatWriter&) = delete;
   MatWriter& operator=(const MatWriter&) = delete;
 
   // A double column vector (n x 1). Throws InputError for an invalid name or one written twice.
   void WriteColumn(const std::string& name, const double* data, size_t n);
+  // v7.3 only: appends `n` values to the column vector `name` (created by the first call), so a
+  // long log is written in chunks with bounded memory (matio's Mat_VarWriteAppend). InputError on
+  // a v5 file, whose variables are written whole.
+  void AppendColumn(const std::string& name, const double* data, size_t n);
   // A double matrix given column-major (rows x cols).
   void WriteMatrix(const std::string& name, const double* column_major, size_t rows, size_t cols);
   // A struct of char fields in the given order (units, metadata). Every key must be a valid name.
@@ -79,6 +87,7 @@ class MatWriter {
   void Commit();
 
   const std::string& path() const { return path_; }
+  const std::string& temporary_path() const;
   MatVersion version() const { return version_; }
 
  private:
@@ -88,6 +97,7 @@ class MatWriter {
   MatVersion version_;
   std::unique_ptr<State> state_;
   std::vector<std::string> names_;
+  std::vector<std::string> appending_;  // columns AppendColumn has created
 };
 
 // Writes one JSON document (a model or controller config as read from its file) as the single

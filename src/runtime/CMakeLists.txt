@@ -3,7 +3,7 @@
 # when available). Links no simulator, no analysis, no observer tuning, neither Ceres nor NLopt:
 # the bundled pieces that `vsds run` adds are in src/bundle.
 set(runtime_sources
-  backend_registry.cc log_writer.cc loop.cc metrics.cc netft.cc safety.cc timing.cc
+  backend_registry.cc log_writer.cc mat_log_sink.cc loop.cc metrics.cc netft.cc safety.cc timing.cc
   udp_protocol.cc udp_rig.cc comedi_config.cc)
 if(VSDS_HAVE_COMEDI)
   list(APPEND runtime_sources comedi_backend.cc)
@@ -11,7 +11,7 @@ endif()
 vsds_add_library(runtime
   SOURCES ${runtime_sources}
   DEPS vsds::common Threads::Threads
-  PRIVATE_DEPS ZLIB::ZLIB OpenSSL::Crypto)
+  PRIVATE_DEPS ZLIB::ZLIB OpenSSL::Crypto vsds::matfile)
 if(VSDS_HAVE_COMEDI)
   target_compile_definitions(vsds_runtime PUBLIC VSDS_HAVE_COMEDI=1)
   target_include_directories(vsds_runtime PRIVATE "${COMEDI_INCLUDE_DIR}")

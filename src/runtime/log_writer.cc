@@ -7,16 +7,58 @@
 #include "common/atomic_file.h"
 #include "common/error.h"
 #include "common/log_metadata.h"
+#include "matfile/mat_writer.h"
+#include "runtime/mat_log_sink.h"
 
 namespace vsds::runtime {
 
+const std::vector<LogColumn>& LogColumns() {
+  using R = const LogRecord&;
+  static const std::vector<LogColumn> columns = {
+      {"t", "s", false, [](R r) { return r.t_s; }},
+      {"sequence", "", true, [](R r) { return static_cast<double>(r.sequence); }},
+      {"state", "", true, [](R r) { return static_cast<double>(r.state); }},
+      {"fault", "", true, [](R r) { return static_cast<double>(r.fault); }},
+      {"enc_plunge", "counts", true, [](R r) { return static_cast<double>(r.encoder_counts[0]); }},
+      {"enc_pitch", "counts", true, [](R r) { return static_cast<double>(r.encoder_counts[1]); }},
+      {"h_m", "m", false, [](R r) { return r.q_measured[0]; }},
+      {"alpha_rad", "rad", false, [](R r) { return r.q_measured[1]; }},
+      {"h_hat_m", "m", false, [](R r) { return r.q_hat[0]; }},
+      {"alpha_hat_rad", "rad", false, [](R r) { return r.q_hat[1]; }},
+      {"h_dot_hat_m_s", "m/s", false, [](R r) { return r.q_dot_hat[0]; }},
+      {"alpha_dot_hat_rad_s", "rad/s", false, [](R r) { return r.q_dot_hat[1]; }},
+      {"law_scale", "", false, [](R r) { return r.law_scale; }},
+      {"ref_plunge_n", "N", false, [](R r) { return r.reference[0]; }},
+      {"ref_pitch_nm", "N*m", false, [](R r) { return r.reference[1]; }},
+      {"force_n", "N", false, [](R r) { return r.measured[0]; }},
+      {"torque_nm", "N*m", false, [](R r) { return r.measured[1]; }},
+      {"u_raw_plunge_v", "V", false, [](R r) { return r.u_raw_v[0]; }},
+      {"u_raw_pitch_v", "V", false, [](R r) { return r.u_raw_v[1]; }},
+      {"u_plunge_v", "V", false, [](R r) { return r.u_v[0]; }},
+      {"u_pitch_v", "V", false, [](R r) { return r.u_v[1]; }},
+      {"d_hat_plunge_v", "V", false, [](R r) { return r.disturbance_v[0]; }},
+      {"d_hat_pitch_v", "V", false, [](R r) { return r.disturbance_v[1]; }},
+      {"y_hat_plunge_n", "N", false, [](R r) { return r.output_estimate[0]; }},
+      {"y_hat_pitch_nm", "N*m", false, [](R r) { return r.output_estimate[1]; }},
+      {"true_h_m", "m", false, [](R r) { return r.truth_q[0]; }},
+      {"true_alpha_rad", "rad", false, [](R r) { return r.truth_q[1]; }},
+      {"true_h_dot_m_s", "m/s", false, [](R r) { return r.truth_q_dot[0]; }},
+      {"true_alpha_dot_rad_s", "rad/s", false, [](R r) { return r.truth_q_dot[1]; }},
+      {"true_force_n", "N", false, [](R r) { return r.truth_measured[0]; }},
+      {"true_torque_nm", "N*m", false, [](R r) { return r.truth_measured[1]; }},
+      {"step_ns", "ns", false, [](R r) { return r.step_ns; }},
+      {"wake_latency_ns", "ns", false, [](R r) { return r.wake_latency_ns; }},
+  };
+  return columns;
+}
+
 const char* LogHeader() {
-  return "t,sequence,state,fault,enc_plunge,enc_pitch,h_m,alpha_rad,h_hat_m,alpha_hat_rad,"
-         "h_dot_hat_m_s,alpha_dot_hat_rad_s,law_scale,ref_plunge_n,ref_pitch_nm,force_n,torque_nm,"
-         "u_raw_plunge_v,u_raw_pitch_v,u_plunge_v,u_pitch_v,d_hat_plunge_v,d_hat_pitch_v,"
-         "y_hat_plunge_n,y_hat_pitch_nm,true_h_m,true_alpha_rad,true_h_dot_m_s,true_alpha_dot_rad_"
-         "s,"
-         "true_force_n,true_torque_nm,step_ns,wake_latency_ns";
+  static const std::string header = [] {
+    std::string h;
+    for (const LogColumn& c : LogColumns()) h += (h.empty() ? "" : ",") + std::string(c.name);
+    return h;
+  }();
+  return header.c_str();
 }
 
 bool LogWriterOptions::IsValid(std::string* error) const {
@@ -46,9 +88,15 @@ LogWriter::~LogWriter() {
 
 void LogWriter::Open(const std::string& path,
                      const std::vector<std::pair<std::string, std::string>>& metadata) {
-  VSDS_CHECK(file_ == nullptr, "LogWriter::Open called twice");
+  VSDS_CHECK(!is_open(), "LogWriter::Open called twice");
   path_ = path;
   partial_path_ = path + ".partial";
+  if (matfile::IsMatPath(path)) {
+    mat_ = std::make_unique<MatLogSink>(path, metadata);
+    stop_.store(false);
+    thread_ = std::thread([this] { WriterThread(); });
+    return;
+  }
   // The one safe-write facility: the log only replaces a regular file, its .partial is created
   // exclusively (a planted link is never written through) and kept when the run's log fails.
   AtomicFileWriter::Options fo;
@@ -72,7 +120,7 @@ bool LogWriter::Push(const LogRecord& record) noexcept {
 }
 
 void LogWriter::WaitForSpace(size_t records) const noexcept {
-  while (file_ != nullptr && ring_.capacity() - ring_.SizeApprox() < records) {
+  while (is_open() && ring_.capacity() - ring_.SizeApprox() < records) {
     std::this_thread::sleep_for(std::chrono::microseconds(100));
   }
 }
@@ -117,45 +165,26 @@ void AppendInt(std::string* s, I v) {
 }  // namespace
 
 void LogWriter::WriteRecord(const LogRecord& r) {
-  std::string& s = line_;
-  s.clear();
-  AppendDouble(&s, r.t_s);
-  s.push_back(',');
-  AppendInt(&s, r.sequence);
-  s.push_back(',');
-  AppendInt(&s, r.state);
-  s.push_back(',');
-  AppendInt(&s, r.fault);
-  for (int i = 0; i < 2; ++i) {
-    s.push_back(',');
-    AppendInt(&s, r.encoder_counts[i]);
-  }
-  const double* pairs[] = {r.q_measured, r.q_hat, r.q_dot_hat};
-  for (const double* p : pairs) {
-    for (int i = 0; i < 2; ++i) {
-      s.push_back(',');
-      AppendDouble(&s, p[i]);
-    }
-  }
-  s.push_back(',');
-  AppendDouble(&s, r.law_scale);
-  const double* more[] = {r.reference, r.measured,      r.u_raw_v,
-                          r.u_v,       r.disturbance_v, r.output_estimate,
-                          r.truth_q,   r.truth_q_dot,   r.truth_measured};
-  for (const double* p : more) {
-    for (int i = 0; i < 2; ++i) {
-      s.push_back(',');
-      AppendDouble(&s, p[i]);
-    }
-  }
-  s.push_back(',');
-  AppendDouble(&s, r.step_ns);
-  s.push_back(',');
-  AppendDouble(&s, r.wake_latency_ns);
-  s.push_back('\n');
   if (!io_failed_) {
     try {
-      file_->Write(s);
+      if (mat_) {
+        mat_->Write(r);
+      } else {
+        std::string& s = line_;
+        s.clear();
+        const std::vector<LogColumn>& columns = LogColumns();
+        for (size_t c = 0; c < columns.size(); ++c) {
+          if (c > 0) s.push_back(',');
+          const double v = columns[c].get(r);
+          if (columns[c].integral) {
+            AppendInt(&s, static_cast<int64_t>(v));
+          } else {
+            AppendDouble(&s, v);
+          }
+        }
+        s.push_back('\n');
+        file_->Write(s);
+      }
     } catch (const Error& e) {  // disk full, size limit: reported by Close()
       io_failed_ = true;
       io_error_ = e.what();
@@ -167,7 +196,7 @@ void LogWriter::WriteRecord(const LogRecord& r) {
 LogWriterSummary LogWriter::Close(const std::vector<std::pair<std::string, std::string>>& trailer) {
   LogWriterSummary summary;
   summary.path = partial_path_;
-  if (file_ == nullptr) return summary;
+  if (!is_open()) return summary;
   summary.opened = true;
   stop_.store(true, std::memory_order_release);
   if (thread_.joinable()) thread_.join();
@@ -175,16 +204,22 @@ LogWriterSummary LogWriter::Close(const std::vector<std::pair<std::string, std::
   summary.records_dropped = dropped_.load();
   try {
     if (io_failed_) throw Error(io_error_);
-    std::string tail;
-    for (const auto& kv : trailer) tail += FormatMetadataLine(kv.first, kv.second);
-    file_->Write(tail);
-    file_->Commit();
+    if (mat_) {
+      mat_->Close(trailer);
+    } else {
+      std::string tail;
+      for (const auto& kv : trailer) tail += FormatMetadataLine(kv.first, kv.second);
+      file_->Write(tail);
+      file_->Commit();
+    }
   } catch (const Error& e) {
     summary.error = e.what();
     file_.reset();  // keeps the .partial
+    mat_.reset();
     return summary;
   }
   file_.reset();
+  mat_.reset();
   summary.closed_cleanly = true;
   summary.path = path_;
   return summary;

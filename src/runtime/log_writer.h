@@ -1,7 +1,8 @@
 #pragma once
 // Run log: the real-time loop pushes fixed-size LogRecords into a lock-free SPSC ring; a writer
 // thread drains it into CSV (the format `vsds identify` reads: `# key: value` metadata lines, one
-// header row, columns selected by name). The file is written as OUT.partial and renamed to OUT only
+// header row, columns selected by name), or into a MAT v7.3 file when the path ends in .mat
+// (runtime/mat_log_sink.h). The file is written as OUT.partial and renamed to OUT only
 // on a clean Close(), so a crash or kill leaves an obviously incomplete `.partial` and never a
 // plausible truncated log. Records that do not fit in the ring are dropped (never waited for) and
 // counted.
@@ -18,6 +19,10 @@
 
 namespace vsds {
 class AtomicFileWriter;  // common/atomic_file.h
+}
+
+namespace vsds::runtime {
+class MatLogSink;  // runtime/mat_log_sink.h
 }
 
 namespace vsds::runtime {
@@ -45,6 +50,16 @@ struct LogRecord {
   double step_ns = 0;          // computation time of this period
   double wake_latency_ns = 0;  // real-time mode: lateness of the wake-up (0 in lock-step)
 };
+
+// The run log's columns, in order: the one table the CSV and the MAT sink both write from (a
+// column added to LogRecord is added there once, in log_writer.cc).
+struct LogColumn {
+  const char* name;  // CSV header entry and MAT variable name
+  const char* unit;  // "" when dimensionless (counts, states, the law scale)
+  bool integral;     // an integer field (printed as one in the CSV; exact in a double up to 2^53)
+  double (*get)(const LogRecord& r);
+};
+const std::vector<LogColumn>& LogColumns();
 
 // The CSV column names, in order, joined by commas (no newline).
 const char* LogHeader();
@@ -92,7 +107,7 @@ class LogWriter {
   // Producer side, NOT for real-time use: sleeps until at least `records` slots are free (lock-step
   // runs have no deadline, so they wait for the disk instead of dropping records).
   void WaitForSpace(size_t records) const noexcept;
-  bool is_open() const noexcept { return file_ != nullptr; }
+  bool is_open() const noexcept { return file_ != nullptr || mat_ != nullptr; }
 
  private:
   void WriterThread();
@@ -101,7 +116,8 @@ class LogWriter {
 
   LogWriterOptions options_;
   SpscRing<LogRecord> ring_;
-  std::unique_ptr<AtomicFileWriter> file_;  // null: not open
+  std::unique_ptr<AtomicFileWriter> file_;  // CSV sink; null: not open as CSV
+  std::unique_ptr<MatLogSink> mat_;         // MAT sink; null: not open as MAT
   std::string path_, partial_path_;
   std::thread thread_;
   std::atomic<bool> stop_{false};

@@ -17,7 +17,6 @@
 #include "common/error.h"
 #include "common/json_io.h"
 #include "ingest/log.h"
-#include "matfile/export.h"
 #include "matfile/mat_writer.h"
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"
@@ -248,18 +247,14 @@ TEST(MatWriterFailure, UncommittedWriterLeavesTheDestinationAsItWas) {
   EXPECT_EQ(content, "previous");
 }
 
-TEST(MatExport, RefusesOtherFormatsNamingTheKey) {
+TEST(MatCli, ExportRefusesOtherFormatsNamingTheKey) {
   const std::string dir = testing::MakeTempDir("matfile_export");
-  { std::ofstream(dir + "/s.json") << R"({"format": "vsds.scenario/1"})"; }
-  try {
-    ExportToMat(dir + "/s.json", dir + "/s.mat", MatVersion::kV5);
-    FAIL();
-  } catch (const InputError& e) {
-    EXPECT_EQ(std::string(e.what()),
-              dir +
-                  "/s.json: key 'format': expected vsds.model/1 or vsds.controller/1, got "
-                  "'vsds.scenario/1'");
-  }
+  testing::WriteTextFile(dir + "/s.json", R"({"format": "vsds.scenario/1"})");
+  const auto r = testing::RunVsds({"export", dir + "/s.json", "--mat", dir + "/s.mat"});
+  EXPECT_EQ(r.exit_status, 2);
+  EXPECT_EQ(r.err, "vsds: error: " + dir +
+                       "/s.json: key 'format': expected vsds.model/1 or vsds.controller/1, got "
+                       "'vsds.scenario/1'\n");
   EXPECT_FALSE(Exists(dir + "/s.mat"));
 }
 

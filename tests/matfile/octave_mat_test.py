@@ -11,6 +11,10 @@ test is skipped (exit 77). What is checked, for files the CLI writes:
     walks the struct and prints every leaf (doubles with %.17g, so equal text = equal bits); this
     script walks the JSON with the mapping of src/matfile/mat_writer.h written out independently;
     the two listings must be identical line for line.
+  * a run log (`vsds run --log RUN.mat`, always v7.3) against the same lock-step run logged as
+    CSV: every column but the two measured timings equals the CSV's to the bit, the metadata the
+    CSV's (but the start time); the record count, RUNNING samples, final state and dropped records
+    Octave computes from it equal the run's summary.
   * the same exports as v7.3: Octave 7 reads a v7.3 file's numeric arrays and structs but not its
     cell arrays (it warns and leaves them out) and reads char as uint16 codes; the leaves it does
     read must equal the JSON's, and A, B, C, D and every gain must be among them. (The v7.3 file
@@ -196,6 +200,53 @@ def check_chirp(work, vsds, failures):
     return len(rows)
 
 
+# Measured wall-clock times: they differ between two runs of the same simulation.
+TIMING_COLUMNS = ("step_ns", "wake_latency_ns")
+
+
+def check_run(work, vsds, source, controller, failures):
+    """`vsds run --log RUN.mat` (v7.3) against the same lock-step run logged as CSV (shortest
+    round-trip decimals, so equal %.17g text is equal doubles), and numbers of its summary."""
+    common = [vsds, "run", "--config", controller, "--scenario",
+              os.path.join(source, "data/scenarios/case1.json"), "--duration", "0.3"]
+    csv = os.path.join(work, "run.csv")
+    mat = os.path.join(work, "run.mat")
+    run(common + ["--log", csv, "--summary", os.path.join(work, "run_csv.json")])
+    run(common + ["--log", mat, "--summary", os.path.join(work, "run_mat.json")])
+    with open(os.path.join(work, "run_mat.json")) as f:
+        summary = json.load(f)
+    meta, header, rows = read_csv_log(csv)
+    lines, _ = octave_dump(work, mat, None, True)
+    got = {l.split("|")[0]: l for l in lines}
+    for c, name in enumerate(header):
+        if name in TIMING_COLUMNS:
+            continue
+        want = "%s|double|%dx1|%s" % (name, len(rows), " ".join(fmt17(float(r[c])) for r in rows))
+        if got.get(name) != want:
+            failures.append("run v7.3: column %s differs from the CSV" % name)
+    for key, value in meta.items():
+        if key != "start_time" and got.get("metadata." + key) != \
+                "metadata.%s|char|1x%d|%s" % (key, len(value), value):
+            failures.append("run v7.3: metadata %s differs from the CSV's: %s" %
+                            (key, got.get("metadata." + key)))
+    # Octave reproduces numbers of the run's summary from the MAT log.
+    script = os.path.join(work, "run_summary.m")
+    out = os.path.join(work, "run_summary.txt")
+    with open(script, "w") as f:
+        f.write("s = load('%s');\nfid = fopen('%s', 'w');\n" % (mat, out))
+        f.write("fprintf(fid, '%d %d %s %s\\n', numel(s.t), sum(s.state == 2), "
+                "char(s.metadata.final_state), char(s.metadata.records_dropped));\nfclose(fid);\n")
+    run(["octave", "--no-gui", "--norc", "--quiet", script], cwd=work)
+    with open(out) as f:
+        periods, running, final_state, dropped = f.read().split()
+    want = (str(summary["periods"]), str(summary["running_samples"]), summary["final_state"],
+            str(summary["log"]["records_dropped"]))
+    if (periods, running, final_state, dropped) != want:
+        failures.append("run v7.3: Octave's periods, RUNNING samples, final state, dropped %s, "
+                        "the summary's %s" % ((periods, running, final_state, dropped), want))
+    return len(rows)
+
+
 def check_json_export(work, vsds, json_path, var, extra, failures):
     with open(json_path) as f:
         doc = json.load(f)
@@ -262,12 +313,14 @@ def main():
     ts = m.get("sample_time_s", 0.0) if m["time_domain"] == "discrete" else 0.0
     nm = check_json_export(a.work, a.vsds, model, "model", {"Ts": ts}, failures)
     nc = check_json_export(a.work, a.vsds, controller, "controller", {}, failures)
+    nr = check_run(a.work, a.vsds, a.source, controller, failures)
     for f in failures:
         print("FAIL:", f)
     if failures:
         return 1
     print("Octave read the chirp log (%d samples x 4 signals, v5 and v7.3), the model (%d leaves) "
-          "and the controller config (%d leaves) as their CSV/JSON" % (n, nm, nc))
+          "the controller config (%d leaves) as their CSV/JSON, and the run log (%d records, v7.3) as "
+          "its CSV and summary" % (n, nm, nc, nr))
     return 0
 
 
