@@ -104,11 +104,14 @@ if(VSDS_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
+# The Python module (python/; after enable_testing() so that its pytest suite registers).
+add_subdirectory(python)
+
 # An include that crosses the stage rules fails configuration (cmake/VsdsStageBoundaries.cmake), and
 # so does a NEVER_LINK library on a stage's link line; the rules and the layout picture the README
 # embeds are written into the build directory.
 get_property(vsds_stage_targets GLOBAL PROPERTY VSDS_STAGE_TARGETS)
-vsds_check_stage_boundaries(STAGES ${vsds_stage_targets} CONSUMER_DIRS apps tests
+vsds_check_stage_boundaries(STAGES ${vsds_stage_targets} CONSUMER_DIRS apps python tests
   RULES "${CMAKE_BINARY_DIR}/stage_rules.cmake" GRAPH "${CMAKE_BINARY_DIR}/stage_graph.md"
   NEVER_LINK runtime=Ceres::ceres runtime=NLopt::nlopt runtime=vsds::sim runtime=vsds::analysis
              runtime=vsds::observer_tuning)
