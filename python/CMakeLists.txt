@@ -35,6 +35,10 @@ add_dependencies(vsds_python vsds_python_package)
 # `cmake --build build` (README) builds it with everything else.
 set_target_properties(vsds_python PROPERTIES EXCLUDE_FROM_ALL FALSE)
 
+if(TARGET python_bench)  # tests/bench/python_bench.cc times this module against the CLI
+  add_dependencies(python_bench vsds_python)
+endif()
+
 if(VSDS_BUILD_TESTS)
   find_program(VSDS_PYTEST pytest-3 NAMES pytest-3 pytest)
   if(VSDS_PYTEST)

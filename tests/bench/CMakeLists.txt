@@ -14,6 +14,12 @@ foreach(src ${vsds_bench_sources})
   add_custom_target(run_${name} COMMAND ${name} --benchmark_min_time=0.2 DEPENDS ${name})
   list(APPEND vsds_bench_programs ${name})
 endforeach()
+# python_bench spawns the CLI and the Python module (python/): it needs both built.
+if(TARGET python_bench)
+  target_compile_definitions(python_bench PRIVATE VSDS_BINARY="$<TARGET_FILE:vsds>"
+                             VSDS_PYTHON_DIR="${CMAKE_BINARY_DIR}/python")
+  add_dependencies(python_bench vsds)  # and vsds_python (python/CMakeLists.txt adds it)
+endif()
 add_custom_target(bench
   COMMAND /usr/bin/python3 "${CMAKE_CURRENT_SOURCE_DIR}/make_tables.py" --build-dir "${CMAKE_BINARY_DIR}"
   DEPENDS ${vsds_bench_programs}
