@@ -14,6 +14,12 @@ if(NOT pybind11_FOUND OR NOT Python3_FOUND)
   return()
 endif()
 
+# A sanitized extension cannot be loaded by an uninstrumented interpreter (bash build.sh sanitize).
+if(VSDS_SANITIZE)
+  message(STATUS "vsds: sanitizer build: the Python module is not built")
+  return()
+endif()
+
 set(vsds_python_dir "${CMAKE_BINARY_DIR}/python/vsds")
 # NO_EXTRAS: no link-time optimization (minutes of serial LTRANS on two cores for no gain here).
 pybind11_add_module(vsds_python MODULE NO_EXTRAS vsds_module.cc

@@ -200,11 +200,7 @@ py::dict MesoTune(const py::dict& options, const std::string& out) {
     o.evaluation = set.options();
     const observer_tuning::MesoTuneSummary s = observer_tuning::TuneMeso(o, set);
     const observer_tuning::Comparison cmp = observer_tuning::CompareWithBaselines(s.params, set);
-    observer::MesoFile file;
-    file.params = s.params;
-    file.rate_hz = o.evaluation.rate_hz;
-    file.metrics = s.MetricsJson(o);
-    file.metrics["comparison"] = cmp.ToJson();
+    const observer::MesoFile file = observer_tuning::TunedMesoFile(s, o, cmp);
     if (!out.empty()) observer::SaveMesoFile(out, file);
     file_json = observer::MesoFileToJson(file);
     report = s.FullReport() + "\n" + cmp.Table();

@@ -128,11 +128,7 @@ void AddMeso(CLI::App& app, const char* name, const char* purpose) {
     o.evaluation = set.options();
     const observer_tuning::MesoTuneSummary s = observer_tuning::TuneMeso(o, set);
     const observer_tuning::Comparison cmp = observer_tuning::CompareWithBaselines(s.params, set);
-    observer::MesoFile file;
-    file.params = s.params;
-    file.rate_hz = o.evaluation.rate_hz;
-    file.metrics = s.MetricsJson(o);
-    file.metrics["comparison"] = cmp.ToJson();
+    const observer::MesoFile file = observer_tuning::TunedMesoFile(s, o, cmp);
     observer::SaveMesoFile(*out, file);
     std::cout << s.FullReport() << "\n"
               << Header(set.options()) << cmp.Table() << "wrote " << *out << "\n";

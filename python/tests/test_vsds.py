@@ -183,12 +183,12 @@ def test_identify_releases_the_gil(work):
         done.set()
         t.join()
     during = [x for x in ticks if start <= x <= end]
-    gaps = np.diff([start] + during + [end])
-    # Held GIL: the ticker would stall for the whole call (about a second). Released: it wakes
-    # every millisecond; 100 ms allows for a loaded machine and the parsing done with the GIL.
+    # Held GIL: the ticker could not run at all inside the call (at most a tick or two at its
+    # edges). Released: it ticks about every millisecond of a call of about a second; ten ticks
+    # is progress on however loaded a machine, without making this a timing test.
     assert end - start > 0.2, "identify too short to tell"
-    assert gaps.max() < 0.1, "the ticker stalled %.3f s of a %.3f s identify" % (gaps.max(),
-                                                                                  end - start)
+    assert len(during) >= 10, "the second thread ticked %d times during a %.3f s identify" % (
+        len(during), end - start)
 
 
 def readme_example():

@@ -363,4 +363,14 @@ Json MesoTuneSummary::MetricsJson(const MesoTuneOptions& o) const {
   return j;
 }
 
+observer::MesoFile TunedMesoFile(const MesoTuneSummary& summary, const MesoTuneOptions& options,
+                                 const Comparison& comparison) {
+  observer::MesoFile file;
+  file.params = summary.params;
+  file.rate_hz = options.evaluation.rate_hz;
+  file.metrics = summary.MetricsJson(options);
+  file.metrics["comparison"] = comparison.ToJson();
+  return file;
+}
+
 }  // namespace vsds::observer_tuning

@@ -24,6 +24,7 @@
 
 #include "common/json_io.h"
 #include "observer/meso.h"
+#include "observer/meso_file.h"
 #include "observer_tuning/evaluation.h"
 
 namespace vsds::observer_tuning {
@@ -105,5 +106,11 @@ struct MesoTuneSummary {
 
 // Throws InputError for invalid options, ComputationError when no feasible gains were found.
 MesoTuneSummary TuneMeso(const MesoTuneOptions& options, const EvaluationSet& set);
+
+// The vsds.meso/1 file of a tuning: its gains, the rate they were tuned at and the metrics, with
+// `comparison` (CompareWithBaselines on the same set) under "comparison": what `vsds meso tune
+// --out` writes and the Python module's meso_tune returns.
+observer::MesoFile TunedMesoFile(const MesoTuneSummary& summary, const MesoTuneOptions& options,
+                                 const Comparison& comparison);
 
 }  // namespace vsds::observer_tuning

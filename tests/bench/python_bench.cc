@@ -62,6 +62,10 @@ double Seconds(std::chrono::steady_clock::time_point a, std::chrono::steady_cloc
 }
 
 void BM_PythonIdentifyVsCli200k(benchmark::State& state) {
+  if (!std::ifstream(std::string(VSDS_PYTHON_DIR) + "/vsds/__init__.py")) {
+    state.SkipWithError("the Python module is not built (pybind11-dev and python3-dev missing)");
+    return;
+  }
   const std::string dir = vsds::testing::MakeTempDir("python_bench");
   const std::string log = dir + "/chirp200k.csv";
   Spawn({VSDS_BINARY, "chirp", "--rig", "sim", "--dof", "plunge", "--out", log}, {}, dir);

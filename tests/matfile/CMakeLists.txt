@@ -1,5 +1,5 @@
 vsds_add_test(matfile_test SOURCES matfile_test.cc
-              DEPS vsds::matfile vsds::ingest vsds::common MATIO::matio)
+              DEPS vsds::matfile vsds::ingest vsds::runtime vsds::common MATIO::matio)
 
 # Octave (test-only, never a runtime dependency; build.sh installs it for `bash build.sh test`)
 # loads every kind of MAT file vsds writes and its values equal their CSV/JSON counterparts

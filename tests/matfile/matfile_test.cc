@@ -18,6 +18,7 @@
 #include "common/json_io.h"
 #include "ingest/log.h"
 #include "matfile/mat_writer.h"
+#include "runtime/log_writer.h"
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"
 
@@ -256,6 +257,55 @@ TEST(MatCli, ExportRefusesOtherFormatsNamingTheKey) {
                        "/s.json: key 'format': expected vsds.model/1 or vsds.controller/1, got "
                        "'vsds.scenario/1'\n");
   EXPECT_FALSE(Exists(dir + "/s.mat"));
+}
+
+// The run log's MAT sink: every column of the one column table, across several append chunks, with
+// the metadata and the trailer, and nothing at the destination before Close().
+TEST(MatRunLog, LogWriterWritesEveryColumnInChunks) {
+  const std::string dir = testing::MakeTempDir("matfile_runlog");
+  const std::string path = dir + "/run.mat";
+  const size_t n = 9000;  // over two chunks of 4096 records
+  runtime::LogWriter w;
+  w.Open(path, {{"format", "vsds.runlog/1"}, {"scenario", "case1"}});
+  for (size_t k = 0; k < n; ++k) {
+    runtime::LogRecord r;
+    r.t_s = k * 1e-4;
+    r.sequence = k;
+    r.encoder_counts[1] = -static_cast<int64_t>(k);
+    r.u_v[0] = std::sin(0.01 * k) / 3.0;
+    r.wake_latency_ns = std::numeric_limits<double>::quiet_NaN();
+    w.WaitForSpace(1);
+    ASSERT_TRUE(w.Push(r));
+  }
+  EXPECT_FALSE(Exists(path));
+  const runtime::LogWriterSummary s = w.Close({{"final_state", "SAFE"}});
+  ASSERT_TRUE(s.closed_cleanly) << s.error;
+  EXPECT_EQ(s.records_written, n);
+  EXPECT_FALSE(Exists(path + ".partial"));
+  const std::vector<Var> vars = ReadAll(path);
+  const auto& columns = runtime::LogColumns();
+  ASSERT_EQ(vars.size(), columns.size() + 2);  // + units, metadata
+  for (const auto& v : vars) {
+    const std::string name = v->name;
+    if (name == "units" || name == "metadata") continue;
+    ASSERT_EQ(v->dims[0], n) << name;
+    const double* d = static_cast<const double*>(v->data);
+    if (name == "u_plunge_v") {
+      for (size_t k = 0; k < n; ++k) ASSERT_EQ(d[k], std::sin(0.01 * k) / 3.0) << k;
+    } else if (name == "enc_pitch") {
+      EXPECT_EQ(d[n - 1], -static_cast<double>(n - 1));
+    } else if (name == "wake_latency_ns") {
+      EXPECT_TRUE(std::isnan(d[0]));
+    }
+  }
+  ingest::LogSelection sel;
+  sel.input = "u_plunge_v";
+  sel.output = "enc_pitch";
+  sel.detrend = ingest::Detrend::kNone;
+  const ingest::Log log = ingest::LoadLog(path, sel);  // what `vsds identify` reads
+  EXPECT_EQ(log.metadata.at("scenario"), "case1");
+  EXPECT_EQ(log.metadata.at("final_state"), "SAFE");
+  EXPECT_EQ(log.num_samples(), static_cast<int>(n));
 }
 
 // `vsds chirp --out X.mat` then `vsds identify --log X.mat`: the CLI reads its own MAT logs, v5 and
