@@ -112,13 +112,40 @@ py::dict LoadLog(const std::string& path, const std::string& input, const std::s
   return d;
 }
 
-// `vsds identify FLAGS...` as a call: the CLI's own parser and run (apps/vsds/identify_flags.h).
-py::dict Identify(const std::vector<std::string>& flags) {
+// Array logs from dicts {"u", "y", "sample_time_s"[, "label"]} (what load_log returns works too).
+std::vector<cli::ArrayLog> ArrayLogs(const std::vector<py::dict>& dicts, const char* what) {
+  std::vector<cli::ArrayLog> logs;
+  for (size_t k = 0; k < dicts.size(); ++k) {
+    const py::dict& d = dicts[k];
+    for (const char* key : {"u", "y", "sample_time_s"}) {
+      if (!d.contains(key)) {
+        throw vsds::InputError(std::string(what) + "[" + std::to_string(k) + "]: key '" + key +
+                               "' missing (a log as arrays is {\"u\", \"y\", \"sample_time_s\"})");
+      }
+    }
+    cli::ArrayLog l;
+    l.label = d.contains("label") ? py::str(d["label"]).cast<std::string>()
+                                  : std::string(what) + "[" + std::to_string(k) + "]";
+    // One copy into the log (MakeLog preprocesses its own vectors anyway).
+    l.u = d["u"].cast<Eigen::VectorXd>();
+    l.y = d["y"].cast<Eigen::VectorXd>();
+    l.sample_time_s = d["sample_time_s"].cast<double>();
+    logs.push_back(std::move(l));
+  }
+  return logs;
+}
+
+// `vsds identify FLAGS...` as a call: the CLI's own parser and run (apps/vsds/identify_flags.h),
+// with logs given as arrays after the --log / --validate files.
+py::dict Identify(const std::vector<std::string>& flags, const std::vector<py::dict>& arrays,
+                  const std::vector<py::dict>& validation_arrays) {
+  const std::vector<cli::ArrayLog> logs = ArrayLogs(arrays, "log");
+  const std::vector<cli::ArrayLog> validation = ArrayLogs(validation_arrays, "validate");
   identify::IdentifyResult r;
   std::string out;
   {
     py::gil_scoped_release release;
-    r = cli::IdentifyWithFlags(flags, &out);
+    r = cli::IdentifyWithFlags(flags, &out, logs, validation);
   }
   py::dict d = ModelArrays(r.model);
   d["model"] = ToPython(ModelToJson(r.model));
@@ -313,7 +340,8 @@ PYBIND11_MODULE(_vsds, m) {
   m.def("load_log", &LoadLog, py::arg("path"), py::arg("input") = "u", py::arg("output") = "y",
         py::arg("time") = "t", py::arg("sample_time_s") = 0.0, py::arg("detrend") = "mean",
         py::arg("decimate") = 1);
-  m.def("identify", &Identify, py::arg("flags"));
+  m.def("identify", &Identify, py::arg("flags"), py::arg("arrays") = std::vector<py::dict>(),
+        py::arg("validation_arrays") = std::vector<py::dict>());
   m.def("synthesize", &Synthesize, py::arg("design_path"), py::arg("rate_hz") = 0.0,
         py::arg("discretization") = "", py::arg("out") = "");
   m.def("meso_tune", &MesoTune, py::arg("options"), py::arg("out") = "");

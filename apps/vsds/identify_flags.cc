@@ -127,7 +127,8 @@ identify::IdentifyOptions Options(const IdentifyArgs& a, bool mimo) {
 
 }  // namespace
 
-identify::IdentifyResult RunIdentify(const IdentifyArgs& a) {
+identify::IdentifyResult RunIdentify(const IdentifyArgs& a, const std::vector<ArrayLog>& arrays,
+                                     const std::vector<ArrayLog>& array_validation) {
   ingest::LogSelection sel = a.selection;
   sel.input = a.inputs.front();
   sel.output = a.outputs.front();
@@ -139,7 +140,11 @@ identify::IdentifyResult RunIdentify(const IdentifyArgs& a) {
   vsel.window_start_s = a.validate_start_s;
   vsel.window_end_s = a.validate_end_s;
   if (!vsel.IsValid(&err)) throw InputError("vsds identify: validation window: " + err);
+  if (a.logs.empty() && arrays.empty()) throw InputError("vsds identify: --log is required");
   identify::IdentifyResult r;
+  if (mimo && (!arrays.empty() || !array_validation.empty())) {
+    throw InputError("vsds identify: logs given as arrays are SISO (one input, one output)");
+  }
   if (mimo) {
     std::vector<identify::MimoLog> logs, validation;
     for (const auto& path : a.logs)
@@ -152,6 +157,12 @@ identify::IdentifyResult RunIdentify(const IdentifyArgs& a) {
     std::vector<ingest::Log> logs, validation;
     for (const auto& path : a.logs) logs.push_back(ingest::LoadLog(path, sel));
     for (const auto& path : a.validate) validation.push_back(ingest::LoadLog(path, vsel));
+    for (const ArrayLog& l : arrays) {
+      logs.push_back(ingest::MakeLog(l.label, l.u, l.y, l.sample_time_s, sel));
+    }
+    for (const ArrayLog& l : array_validation) {
+      validation.push_back(ingest::MakeLog(l.label, l.u, l.y, l.sample_time_s, vsel));
+    }
     r = identify::Identify(logs, o, validation);
   }
   if (!a.out.empty()) SaveModel(a.out, r.model);
@@ -170,7 +181,7 @@ void AddIdentifyFlags(CLI::App* sub, IdentifyArgs* args, bool out_required) {
   sub->add_option("--log", args->logs,
                   "Estimation log (CSV, headerless .dat, .mat); repeat for "
                   "several experiments of one plant")
-      ->required();
+      ->required(out_required);
   sub->add_option("--input", args->inputs,
                   "Input column: name, or 1-based index for headerless files; repeat for several "
                   "inputs (MIMO)")
@@ -250,8 +261,9 @@ void AddIdentifyFlags(CLI::App* sub, IdentifyArgs* args, bool out_required) {
       ->capture_default_str();
 }
 
-identify::IdentifyResult IdentifyWithFlags(const std::vector<std::string>& flags,
-                                           std::string* out) {
+identify::IdentifyResult IdentifyWithFlags(const std::vector<std::string>& flags, std::string* out,
+                                           const std::vector<ArrayLog>& logs,
+                                           const std::vector<ArrayLog>& validation) {
   IdentifyArgs args;
   CLI::App app("vsds identify", "identify");
   AddIdentifyFlags(&app, &args, false);
@@ -262,7 +274,7 @@ identify::IdentifyResult IdentifyWithFlags(const std::vector<std::string>& flags
     throw InputError(std::string("vsds identify: ") + e.what());
   }
   if (out != nullptr) *out = args.out;
-  return RunIdentify(args);
+  return RunIdentify(args, logs, validation);
 }
 
 }  // namespace vsds::cli

@@ -3,6 +3,7 @@
 // (python/, vsds.identify): one parser, so the module takes the CLI's options with the CLI's
 // checks and messages and gives the CLI's model to the last bit.
 #include <CLI/CLI.hpp>
+#include <Eigen/Dense>
 #include <limits>
 #include <string>
 #include <vector>
@@ -35,17 +36,30 @@ struct IdentifyArgs {
   std::string input_delay = "0";
 };
 
-// Adds every flag of `vsds identify` to `sub`, bound to `*args`. `out_required`: --out is
-// required (the CLI) or optional (the module returns the model and saves it only when --out is
-// given).
+// Adds every flag of `vsds identify` to `sub`, bound to `*args`. `out_required`: --log and --out
+// are required (the CLI) or optional (the module may pass array logs, returns the model and saves
+// it only when --out is given).
 void AddIdentifyFlags(CLI::App* sub, IdentifyArgs* args, bool out_required);
 
-// Loads the logs, identifies and saves the model when --out was given (the CLI's Run).
-identify::IdentifyResult RunIdentify(const IdentifyArgs& args);
+// A log given as arrays instead of a file (the Python module's NumPy input): the flags'
+// preprocessing (detrend, decimation, window) applies to it as to a loaded file.
+struct ArrayLog {
+  std::string label;
+  Eigen::VectorXd u, y;
+  double sample_time_s = 0.0;
+};
+
+// Loads the logs, identifies and saves the model when --out was given (the CLI's Run). The array
+// logs (SISO only) come after the --log / --validate files.
+identify::IdentifyResult RunIdentify(const IdentifyArgs& args,
+                                     const std::vector<ArrayLog>& logs = {},
+                                     const std::vector<ArrayLog>& validation = {});
 
 // Both in one: parses `flags` (what follows `vsds identify` on a command line) and identifies.
 // A flag the CLI refuses is an InputError with CLI11's message; `*out` gets the --out path (""
 // when none was given).
-identify::IdentifyResult IdentifyWithFlags(const std::vector<std::string>& flags, std::string* out);
+identify::IdentifyResult IdentifyWithFlags(const std::vector<std::string>& flags, std::string* out,
+                                           const std::vector<ArrayLog>& logs = {},
+                                           const std::vector<ArrayLog>& validation = {});
 
 }  // namespace vsds::cli

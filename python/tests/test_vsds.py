@@ -46,6 +46,18 @@ def test_identify_out_writes_the_cli_file(work, logs):
     assert load(path)["A"] == model.json["A"]
 
 
+def test_identify_from_arrays_equals_from_the_file(logs):
+    """A log given as NumPy arrays identifies to the model of the same log given as its file."""
+    raw = vsds.load_log(logs[("plunge", 1)], detrend="none")
+    from_file, _ = vsds.identify(logs[("plunge", 1)], order=2, name="plunge")
+    from_arrays, _ = vsds.identify({"u": raw["u"], "y": raw["y"],
+                                    "sample_time_s": raw["sample_time_s"]}, order=2, name="plunge")
+    for key in ("A", "B", "C", "D"):
+        assert from_arrays.json[key] == from_file.json[key], key
+    with pytest.raises(vsds.InputError, match="key 'sample_time_s' missing"):
+        vsds.identify({"u": raw["u"], "y": raw["y"]})
+
+
 def test_load_log_arrays(logs):
     log = vsds.load_log(logs[("plunge", 1)])
     assert log["u"].dtype == np.float64 and log["u"].shape == (20001,)

@@ -94,12 +94,27 @@ def load_log(path, input="u", output="y", time="t", sample_time_s=0.0, detrend="
     return _vsds.load_log(path, input, output, time, sample_time_s, detrend, decimate)
 
 
+def _split_logs(logs):
+    """File paths and logs given as arrays ({"u", "y", "sample_time_s"} dicts)."""
+    if logs is None:
+        return [], []
+    if isinstance(logs, (str, _os.PathLike, dict)):
+        logs = [logs]
+    paths = [_os.fspath(x) for x in logs if not isinstance(x, dict)]
+    arrays = [x for x in logs if isinstance(x, dict)]
+    return paths, arrays
+
+
 def identify(log, **options):
     """`vsds identify --log LOG [options]`: the CLI's options as keywords (order=2 or "auto",
     input_delay=0.0 or "auto", validate=PATH or [PATHS], name=..., fit_d=True, out=PATH, ...),
-    parsed by the CLI's own parser. Returns (Model, Report); out=PATH also writes the file."""
-    options = dict(options, log=log)
-    r = _vsds.identify(_flags(options))
+    parsed by the CLI's own parser. A log (estimation or validation) may also be given as arrays:
+    {"u": ..., "y": ..., "sample_time_s": ...} (NumPy float64 vectors; load_log's result works).
+    Returns (Model, Report); out=PATH also writes the model file."""
+    paths, arrays = _split_logs(log)
+    vpaths, varrays = _split_logs(options.pop("validate", None))
+    options = dict(options, log=paths, validate=vpaths)
+    r = _vsds.identify(_flags(options), arrays, varrays)
     model = Model(r, r["model"])
     return model, Report(r["brief_report"], r["full_report"], r["model"]["identification"])
 
