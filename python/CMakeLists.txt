@@ -46,12 +46,13 @@ if(TARGET python_bench)  # tests/bench/python_bench.cc times this module against
 endif()
 
 if(VSDS_BUILD_TESTS)
-  find_program(VSDS_PYTEST pytest-3 NAMES pytest-3 pytest)
+  find_program(VSDS_PYTEST NAMES pytest-3 pytest)
   if(VSDS_PYTEST)
     add_test(NAME python.pytest
-             COMMAND "${VSDS_PYTEST}" -q -p no:cacheprovider "${CMAKE_CURRENT_SOURCE_DIR}/tests")
+             COMMAND "${VSDS_PYTEST}" -q -p no:cacheprovider
+                     "--basetemp=${CMAKE_BINARY_DIR}/tmp/python" "${CMAKE_CURRENT_SOURCE_DIR}/tests")
     set_tests_properties(python.pytest PROPERTIES
-      ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;VSDS_BINARY=$<TARGET_FILE:vsds>;VSDS_SOURCE_DIR=${PROJECT_SOURCE_DIR};VSDS_TEST_TMP=${CMAKE_BINARY_DIR}/tmp/python"
+      ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;VSDS_BINARY=$<TARGET_FILE:vsds>;VSDS_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
       TIMEOUT 900 LABELS python)
   else()
     message(STATUS "vsds: pytest not found: the Python tests are not registered")

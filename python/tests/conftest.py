@@ -3,7 +3,6 @@ source tree and chirp logs written once per session by the CLI."""
 import json
 import os
 import subprocess
-import sys
 
 import pytest
 
@@ -23,10 +22,7 @@ def cli(*args, check=True):
 
 @pytest.fixture(scope="session")
 def work(tmp_path_factory):
-    root = os.environ.get("VSDS_TEST_TMP")
-    if root:
-        os.makedirs(root, exist_ok=True)
-        return str(tmp_path_factory.mktemp("vsds", numbered=True))
+    """A scratch folder for the session (CTest puts pytest's base under build/tmp/python)."""
     return str(tmp_path_factory.mktemp("vsds"))
 
 
