@@ -173,10 +173,9 @@ def test_computation_error_has_the_cli_message(work):
     assert isinstance(e.value, vsds.Error)
 
 
-def test_identify_releases_the_gil(work):
-    """A second Python thread keeps running during a long identify (200 000 samples)."""
-    log = os.path.join(work, "long.csv")
-    cli("chirp", "--rig", "sim", "--dof", "plunge", "--out", log)  # 20 s at 10 kHz
+def ticks_during(call):
+    """How often a second Python thread ticked (about every millisecond) while `call` ran, and
+    how long the call took."""
     done = threading.Event()
     ticks = []
 
@@ -187,20 +186,34 @@ def test_identify_releases_the_gil(work):
 
     t = threading.Thread(target=ticker)
     t.start()
+    time.sleep(0.02)  # the ticker is running
     start = time.perf_counter()
     try:
-        vsds.identify(log, order=2)
+        call()
     finally:
         end = time.perf_counter()
         done.set()
         t.join()
-    during = [x for x in ticks if start <= x <= end]
-    # Held GIL: the ticker could not run at all inside the call (at most a tick or two at its
-    # edges). Released: it ticks about every millisecond of a call of about a second; ten ticks
-    # is progress on however loaded a machine, without making this a timing test.
-    assert end - start > 0.2, "identify too short to tell"
-    assert len(during) >= 10, "the second thread ticked %d times during a %.3f s identify" % (
-        len(during), end - start)
+    return len([x for x in ticks if start <= x <= end]), end - start
+
+
+def test_identify_releases_the_gil(work):
+    """A second Python thread keeps running during a long identify (200 000 samples)."""
+    log = os.path.join(work, "long.csv")
+    cli("chirp", "--rig", "sim", "--dof", "plunge", "--out", log)  # 20 s at 10 kHz
+    # The detector first, on a call that holds the GIL (the regex engine's backtracking never
+    # releases it): the ticker cannot run inside it, a tick or two at its edges at most.
+    # Longer inputs until the call lasts a tenth of a second (the work grows ~1.6x per character).
+    for length in range(28, 45):
+        held, held_s = ticks_during(lambda: re.match(r"(a|aa)+$", "a" * length + "b"))
+        if held_s > 0.1:
+            break
+    assert held_s > 0.1 and held < 10, (held, held_s)
+    # Released: it ticks about every millisecond of a call of about a second; ten ticks is
+    # progress on however loaded a machine, without making this a timing test.
+    n, seconds = ticks_during(lambda: vsds.identify(log, order=2))
+    assert seconds > 0.2, "identify too short to tell"
+    assert n >= 10, "the second thread ticked %d times during a %.3f s identify" % (n, seconds)
 
 
 def readme_example():
