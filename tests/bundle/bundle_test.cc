@@ -168,7 +168,7 @@ TEST_F(Bundled, LateCycleBurstFaultsOnTheOverrunBudget) {
   };
   const RunReport r = ExecuteRun(o);
   EXPECT_EQ(r.fault, "overrun_consecutive");
-  // The 10th consecutive overrun is known after its period's write; the next period writes zero.
+  // The 10th consecutive overrun is known after its period's write; the next period begins the stop.
   const testing::ParsedRunLog log = testing::ParseRunLog(o.log_path);
   ASSERT_TRUE(log.readable) << log.problem;
   // Overruns leave the sensors trustworthy: the stop blends into the restrain law (issue 20).
@@ -178,7 +178,9 @@ TEST_F(Bundled, LateCycleBurstFaultsOnTheOverrunBudget) {
   EXPECT_EQ(log.At(first, "state"), double(SafetyState::kStopping));
   EXPECT_EQ(r.summary.stop.path, "restrain");
   EXPECT_LE(first, 1000u + 10u);
-  for (size_t i = first; i < log.rows.size(); ++i) ASSERT_EQ(log.At(i, "u_plunge_v"), 0.0);
+  // Still driving (the restrain law), never braking.
+  EXPECT_NE(log.At(first + 10, "u_plunge_v"), 0.0);
+  for (size_t i = first; i < log.rows.size(); ++i) ASSERT_EQ(log.At(i, "brake"), 0.0) << i;
   const Json summary = ReadJsonFile(o.summary_path);
   EXPECT_GE(summary["overruns"]["longest_consecutive"].get<int>(), 10);
   EXPECT_GE(summary["wake_latency_ns"]["count"].get<int>(), 1000);
