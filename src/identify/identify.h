@@ -151,6 +151,8 @@ struct StartCandidate {
   std::string label;                                               // e.g. "PO-MOESP s=20"
   double start_cost = std::numeric_limits<double>::quiet_NaN();    // ½Σr² of the subspace model
   double refined_cost = std::numeric_limits<double>::quiet_NaN();  // after the short refinement
+  // MIMO starts refined fully: Σ_o ln σ_o (noise std per output) at the end; least wins.
+  double full_criterion = std::numeric_limits<double>::quiet_NaN();
   bool selected = false;
   std::string failure;  // non-empty: this start could not be computed (why)
 };
@@ -260,6 +262,13 @@ struct IdentifySummary {
   std::vector<double> validation_output_percent;       // per output, worst validation log
   Eigen::MatrixXd dc_gain_matrix, dc_gain_matrix_std;  // p x m
   MimoRefineResult mimo_refinement;
+  // MIMO: the scale-invariant cost. The refinement minimizes ½ Σ_o w_o² ‖y_o − ŷ_o‖² with
+  // w_o = 1/σ_o, σ_o the output's noise standard deviation estimated from the residuals (output
+  // units); the subspace starts and their choice use the outputs divided by their standard
+  // deviations. output_weighting says which weights the final refinement used.
+  std::vector<double> output_std, output_noise_std, output_weights;
+  std::string output_weighting = "not run";
+  int weighting_rounds = 0;  // full refinements until the noise estimates settled
   bool mimo() const { return num_inputs > 1 || num_outputs > 1; }
 
   // Text reports (report.cc); the model file's JSON blocks come from the one writer of

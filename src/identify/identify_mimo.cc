@@ -282,40 +282,44 @@ MimoStart StartAtLogRate(const SubspaceResult& sr, const std::string& label,
   return st;
 }
 
-// Every start of `specs` with its simulation cost on the estimation data, in sum->starts (same
-// order as the result). A failing start is recorded as such (an empty model) unless it is the
-// only one; the first start's block rows and singular values are the report's.
-std::vector<MimoStart> ComputeStarts(const OrderInputs& in, const std::vector<StartSpec>& specs,
-                                     bool multi_start, const SubspaceData& sub, int decimation,
-                                     IdentifySummary* sum) {
+// Every start of `specs` computed from `sub`, appended to *starts and sum->starts (same order)
+// with its simulation cost on the estimation data of `in`; `to_cost_units` scales the outputs of
+// a model of `sub` into those of `in` (ones when `sub` holds in's records), `suffix` is added to
+// the labels. A failing start is recorded as such (an empty model) unless it is the only one; the
+// first start of the first set gives the report's block rows and singular values.
+void ComputeStarts(const OrderInputs& in, const std::vector<StartSpec>& specs, bool multi_start,
+                   const SubspaceData& sub, int decimation, const Eigen::VectorXd& to_cost_units,
+                   const std::string& suffix, std::vector<MimoStart>* starts,
+                   IdentifySummary* sum) {
+  const bool first_set = starts->empty();
   SubspaceOptions so = in.o.subspace;
   so.estimate_d = in.o.fit_d;
   so.bd_method = BdMethod::kSimulation;
-  std::vector<MimoStart> starts;
   for (size_t i = 0; i < specs.size(); ++i) {
     StartCandidate sc;
-    sc.label = specs[i].label;
+    sc.label = specs[i].label + suffix;
     SubspaceOptions si = so;
     si.block_rows = specs[i].s;
     si.ac_weighting = specs[i].w;
     try {
       const SubspaceResult sr = SubspaceIdentifyMimo(sub.ex, in.s.n, si);
-      if (i == 0) {
+      if (i == 0 && first_set) {
         sum->subspace_block_rows = sr.block_rows;
         sum->subspace_singular_values = sr.singular_values;
       }
-      const MimoStart st = StartAtLogRate(sr, sc.label, in.o, in.ts, decimation);
+      MimoStart st = StartAtLogRate(sr, sc.label, in.o, in.ts, decimation);
+      st.C = to_cost_units.asDiagonal() * st.C;
+      st.D = to_cost_units.asDiagonal() * st.D;
       Eigen::MatrixXd x0;
       sc.start_cost = SimulationCost(st.A, st.B, st.C, st.D, in.ex, &x0);
-      starts.push_back(st);
+      starts->push_back(st);
     } catch (const std::exception& e) {
       if (i == 0 && !multi_start) throw;
       sc.failure = e.what();
-      starts.push_back({sc.label, {}, {}, {}, {}});
+      starts->push_back({sc.label, {}, {}, {}, {}});
     }
     sum->starts.push_back(sc);
   }
-  return starts;
 }
 
 // Index of the first start that has not failed, -1 when all have.
@@ -359,33 +363,32 @@ MimoFitted FittedFromStart(const OrderInputs& in, const MimoStart& st) {
 }
 
 // With several starts, a short refinement (options.multi_start_iterations, no covariance) of
-// each usable one, its cost in sum->starts; a failing one is marked failed. Returns the start of
-// the least refined cost, its result in *best_short; -1 with a single start (nothing refined).
-int ShortRefineStarts(const OrderInputs& in, const std::vector<MimoStart>& starts,
-                      IdentifySummary* sum, MimoRefineResult* best_short) {
+// each usable one, its cost in sum->starts and its result in the returned vector (one entry per
+// start; a failing one is marked failed and left empty). With a single start nothing is refined
+// and the vector is empty.
+std::vector<MimoFitted> ShortRefineStarts(const OrderInputs& in,
+                                          const std::vector<MimoStart>& starts,
+                                          IdentifySummary* sum) {
+  std::vector<MimoFitted> refined;
+  if (starts.size() <= 1) return refined;
+  refined.resize(starts.size());
   RefineOptions short_opts = in.o.refinement;
   short_opts.max_iterations = in.o.multi_start_iterations;
   short_opts.compute_covariance = false;
-  const bool several = starts.size() > 1;
-  int best = -1;
   for (size_t i = 0; i < starts.size(); ++i) {
     if (!sum->starts[i].failure.empty()) continue;
     const MimoStart& st = starts[i];
     Eigen::MatrixXd xs;
     SimulationCost(st.A, st.B, st.C, st.D, in.ex, &xs);
-    if (!several) break;
     try {
-      MimoRefineResult rr = RefineMimo(in.s, st.A, st.B, st.C, st.D, in.ex, xs, short_opts);
+      const MimoRefineResult rr = RefineMimo(in.s, st.A, st.B, st.C, st.D, in.ex, xs, short_opts);
       sum->starts[i].refined_cost = rr.final_cost;
-      if (best < 0 || rr.final_cost < best_short->final_cost) {
-        best = static_cast<int>(i);
-        *best_short = std::move(rr);
-      }
+      refined[i] = {rr.A, rr.B, rr.C, rr.D, rr.x0};
     } catch (const ComputationError& e) {
       sum->starts[i].failure = e.what();
     }
   }
-  return best;
+  return refined;
 }
 
 // The full refinement's figures in the report's generic refinement fields (shared with SISO);
@@ -403,28 +406,199 @@ void CopyRefinementSummary(double initial, IdentifySummary* sum) {
   sum->refinement.ceres_full_report = r.ceres_full_report;
 }
 
-// Short refinement of every start, then the best by estimation cost (or the single start) in
-// full with the options' refinement settings; the winner is marked selected.
-MimoFitted RefineBestStart(const OrderInputs& in, const std::vector<MimoStart>& starts,
-                           IdentifySummary* sum) {
-  MimoRefineResult best_short;
-  int best = ShortRefineStarts(in, starts, sum, &best_short);
-  MimoFitted f;
-  if (best < 0) {  // a single start: refine it directly
-    best = FirstUsableStart(*sum);
-    f = FittedFromStart(in, starts[best]);
-  } else {
-    f = {best_short.A, best_short.B, best_short.C, best_short.D, best_short.x0};
+// Starts refined fully: the best two by their short refinement's cost. Eight iterations tell a
+// start in a poor basin from a good one, but not always the better of two good ones (CD-player
+// arm, order 4: the runner-up after 8 iterations ends higher); the full refinement of both,
+// compared by one criterion, decides.
+constexpr int kFullyRefinedStarts = 2;
+
+// One start the full refinement begins from: its index and the model (after the short
+// refinement when there was one).
+struct RefinementStart {
+  int index = 0;
+  MimoFitted model;
+};
+
+// With several starts the kFullyRefinedStarts of least estimation cost after their short
+// refinement, with one the start itself.
+std::vector<RefinementStart> RefinementStarts(const OrderInputs& in,
+                                              const std::vector<MimoStart>& starts,
+                                              IdentifySummary* sum) {
+  const std::vector<MimoFitted> refined = ShortRefineStarts(in, starts, sum);
+  std::vector<RefinementStart> r;
+  if (refined.empty()) {
+    const int first = FirstUsableStart(*sum);
+    r.push_back({first, FittedFromStart(in, starts[first])});
+    return r;
   }
-  sum->starts[best].selected = true;
-  sum->winning_start = sum->starts[best].label;
-  sum->mimo_refinement = RefineMimo(in.s, f.A, f.B, f.C, f.D, in.ex, f.x0, in.o.refinement);
-  const double initial = sum->starts[best].start_cost;
-  sum->mimo_refinement.initial_cost = initial;
-  const MimoRefineResult& r = sum->mimo_refinement;
-  f = {r.A, r.B, r.C, r.D, r.x0};
-  CopyRefinementSummary(initial, sum);
+  std::vector<int> ranked;
+  for (size_t i = 0; i < starts.size(); ++i) {
+    if (sum->starts[i].failure.empty() && std::isfinite(sum->starts[i].refined_cost)) {
+      ranked.push_back(static_cast<int>(i));
+    }
+  }
+  if (ranked.empty()) {
+    throw ComputationError("identify: the short refinement failed from every subspace start: " +
+                           sum->starts[0].failure);
+  }
+  std::stable_sort(ranked.begin(), ranked.end(), [&](int a, int b) {
+    return sum->starts[a].refined_cost < sum->starts[b].refined_cost;
+  });
+  for (int i = 0; i < std::min<int>(kFullyRefinedStarts, static_cast<int>(ranked.size())); ++i) {
+    r.push_back({ranked[i], refined[ranked[i]]});
+  }
+  return r;
+}
+
+// ---- The scale-invariant cost ----
+// Weighting the outputs by w (cost ½ Σ_o w_o² ‖y_o − ŷ_o‖²) is the raw cost of the scaled data
+// y_o → w_o y_o fitted by the model with rows w_o C_o, w_o D_o (A, B and the states unchanged),
+// so the starts' costs and the refinement run unchanged on scaled copies of the records, and the
+// model is scaled back.
+
+std::vector<MimoLog> ScaleOutputs(const std::vector<MimoLog>& logs, const Eigen::VectorXd& w) {
+  std::vector<MimoLog> r = logs;
+  for (auto& l : r) l.y = l.y * w.asDiagonal();
+  return r;
+}
+
+// The model of outputs scaled by `ratio` (C and D rows times ratio_o).
+MimoFitted ScaleModelOutputs(MimoFitted f, const Eigen::VectorXd& ratio) {
+  f.C = ratio.asDiagonal() * f.C;
+  f.D = ratio.asDiagonal() * f.D;
   return f;
+}
+
+// Standard deviation of each output pooled over the records (about each record's mean).
+// InputError for an output constant on every record (no dynamics to identify, no scale).
+Eigen::VectorXd OutputStd(const std::vector<MimoLog>& logs) {
+  const Eigen::Index p = logs.front().y.cols();
+  Eigen::VectorXd ss = Eigen::VectorXd::Zero(p);
+  double n = 0;
+  for (const auto& l : logs) {
+    ss += (l.y.rowwise() - l.y.colwise().mean()).colwise().squaredNorm().transpose();
+    n += static_cast<double>(l.num_samples());
+  }
+  Eigen::VectorXd sd = (ss / n).cwiseSqrt();
+  for (Eigen::Index j = 0; j < p; ++j) {
+    if (!(sd[j] > 0) || !std::isfinite(sd[j])) {
+      throw InputError("identify: output " + logs.front().output_names[j] +
+                       " is constant on every estimation record (" + logs.front().source +
+                       "): it has no dynamics to identify");
+    }
+  }
+  return sd;
+}
+
+// RMS residual of each output of f (initial states f.x0) on the records of `in`, their units.
+Eigen::VectorXd ResidualRms(const OrderInputs& in, const MimoFitted& f) {
+  Eigen::VectorXd ss = Eigen::VectorXd::Zero(in.s.p);
+  double n = 0;
+  for (size_t e = 0; e < in.logs.size(); ++e) {
+    const Eigen::MatrixXd r =
+        in.logs[e].y - SimulateMimo(f.A, f.B, f.C, f.D, f.x0.col(e), in.logs[e].u);
+    ss += r.colwise().squaredNorm().transpose();
+    n += static_cast<double>(r.rows());
+  }
+  return (ss / n).cwiseSqrt();
+}
+
+// A noise estimate below this fraction of its output's standard deviation (a fit above
+// 99.9999 %) is rounding, not noise: it is raised to it, so that noise-free outputs keep finite,
+// equal normalized weights instead of weights decided by rounding.
+constexpr double kMinRelativeNoise = 1e-6;
+// The noise estimates have settled when none moves by more than this between rounds (10 %: the
+// weights then change the cost's optimum by far less than the noise does).
+constexpr double kNoiseSettled = 0.10;
+// Full refinements at most: the start's residuals overstate the noise of a poor start; one
+// re-estimate from the refined model is normally the last.
+constexpr int kMaxWeightRounds = 3;
+
+// The result of the weighted refinement: the model (output units), the final weights and the
+// noise std per output (output units) of the final model.
+struct WeightedFit {
+  MimoFitted model;
+  Eigen::VectorXd w, sigma;
+};
+
+// The full refinement with the outputs weighted by 1/σ_o, σ_o the RMS residual per output of the
+// current model (the maximum-likelihood weights of independent Gaussian output noise),
+// re-estimated from the refined model and the fit repeated until no σ_o moves by more than
+// kNoiseSettled (at most kMaxWeightRounds). `f`: the start after its short refinement, output
+// units; `start`: the start as computed (output units), whose cost under the final weights is
+// the report's initial cost.
+WeightedFit RefineWeighted(const OrderInputs& in, const Eigen::VectorXd& output_std, MimoFitted f,
+                           const MimoFitted& start, IdentifySummary* sum) {
+  WeightedFit wf;
+  Eigen::VectorXd sigma = ResidualRms(in, f).cwiseMax(kMinRelativeNoise * output_std);
+  for (int round = 1;; ++round) {
+    const Eigen::VectorXd w = sigma.cwiseInverse();
+    const std::vector<MimoLog> wlogs = ScaleOutputs(in.logs, w);
+    const std::vector<MimoExperiment> wex = Experiments(wlogs);
+    const MimoFitted fw = ScaleModelOutputs(f, w);
+    sum->mimo_refinement = RefineMimo(in.s, fw.A, fw.B, fw.C, fw.D, wex, fw.x0, in.o.refinement);
+    const MimoRefineResult& r = sum->mimo_refinement;
+    f = ScaleModelOutputs({r.A, r.B, r.C, r.D, r.x0}, sigma);
+    sum->weighting_rounds = round;
+    wf.w = w;
+    const Eigen::VectorXd next = ResidualRms(in, f).cwiseMax(kMinRelativeNoise * output_std);
+    wf.sigma = next;
+    const double moved = ((next - sigma).array().abs() / sigma.array()).maxCoeff();
+    if (!(moved > kNoiseSettled) || round >= kMaxWeightRounds) {
+      const MimoFitted sw = ScaleModelOutputs(start, w);
+      Eigen::MatrixXd x0;
+      const double initial = SimulationCost(sw.A, sw.B, sw.C, sw.D, wex, &x0);
+      sum->mimo_refinement.initial_cost = initial;
+      CopyRefinementSummary(initial, sum);
+      break;
+    }
+    sigma = next;
+  }
+  wf.model = f;
+  return wf;
+}
+
+// The full refinement (RefineWeighted) of each of RefinementStarts; the winner is the one of
+// least Σ_o ln σ_o, the negative log-likelihood (per sample) of independent Gaussian output noise
+// with its variances estimated: the criterion the weights minimize, comparable across different
+// weights and units. Its summary fields are the report's; the winner is marked selected.
+// `scaled`: the records with every output divided by its std (the starts' units).
+WeightedFit RefineBestStarts(const OrderInputs& in, const OrderInputs& scaled,
+                             const std::vector<MimoStart>& starts,
+                             const Eigen::VectorXd& output_std, IdentifySummary* sum) {
+  const std::vector<RefinementStart> candidates = RefinementStarts(scaled, starts, sum);
+  WeightedFit best;
+  IdentifySummary best_sum;
+  int best_index = -1;
+  double best_criterion = std::numeric_limits<double>::infinity();
+  std::string failure;
+  for (const RefinementStart& c : candidates) {
+    IdentifySummary trial = *sum;
+    try {
+      const MimoFitted from = ScaleModelOutputs(c.model, output_std);
+      const MimoFitted start =
+          ScaleModelOutputs(FittedFromStart(scaled, starts[c.index]), output_std);
+      const WeightedFit wf = RefineWeighted(in, output_std, from, start, &trial);
+      const double criterion = wf.sigma.array().log().sum();
+      sum->starts[c.index].full_criterion = criterion;
+      if (criterion < best_criterion) {
+        best_criterion = criterion;
+        best = wf;
+        best_sum = std::move(trial);
+        best_index = c.index;
+      }
+    } catch (const ComputationError& e) {
+      failure = e.what();
+      sum->starts[c.index].failure = failure;
+    }
+  }
+  if (best_index < 0) throw ComputationError(failure);
+  sum->mimo_refinement = std::move(best_sum.mimo_refinement);
+  sum->refinement = std::move(best_sum.refinement);
+  sum->weighting_rounds = best_sum.weighting_rounds;
+  sum->starts[best_index].selected = true;
+  sum->winning_start = sum->starts[best_index].label;
+  return best;
 }
 
 // --no-refine: the first usable start as it stands, marked selected, the refinement reported as
@@ -437,10 +611,6 @@ MimoFitted UnrefinedStart(const OrderInputs& in, const std::vector<MimoStart>& s
   sum->winning_start = sum->starts[best].label;
   sum->refinement.termination = "refinement skipped";
   sum->refinement.covariance_message = "refinement skipped";
-  sum->mimo_refinement.A = f.A;
-  sum->mimo_refinement.B = f.B;
-  sum->mimo_refinement.C = f.C;
-  sum->mimo_refinement.D = f.D;
   return f;
 }
 
@@ -492,13 +662,16 @@ double EvaluateEstimation(const OrderInputs& in, const MimoFitted& f, IdentifySu
   return Np * std::log(std::max(num_total, 1e-300) / Np) + 2.0 * P;
 }
 
-// Fits and residual tests of every validation record (initial state by least squares, residuals
-// appended to *records); per output and overall, the worst record's fit is the report's.
-void EvaluateValidation(const OrderInputs& in, const MimoFitted& f, IdentifySummary* sum,
-                        std::vector<ResidualRecord>* records) {
+// Fits and residual tests of every validation record (initial state by least squares under the
+// output weights w, as in the refinement; residuals appended to *records); per output and
+// overall, the worst record's fit is the report's.
+void EvaluateValidation(const OrderInputs& in, const MimoFitted& f, const Eigen::VectorXd& w,
+                        IdentifySummary* sum, std::vector<ResidualRecord>* records) {
+  const MimoFitted fw = ScaleModelOutputs(f, w);
   for (const auto& v : in.validation) {
-    const MimoExperiment ve(v.u, v.y);
-    const Eigen::VectorXd xv = EstimateInitialStateMimo(f.A, f.B, f.C, f.D, ve);
+    const Eigen::MatrixXd yw = v.y * w.asDiagonal();
+    const MimoExperiment ve(v.u, yw);
+    const Eigen::VectorXd xv = EstimateInitialStateMimo(fw.A, fw.B, fw.C, fw.D, ve);
     const Eigen::MatrixXd yhat = SimulateMimo(f.A, f.B, f.C, f.D, xv, v.u);
     sum->validation.push_back(EvaluateRecord(v, yhat, in.o.correlation_lags));
     records->push_back({v.source, 0.0, in.ts, v.y - yhat});
@@ -517,14 +690,27 @@ void EvaluateValidation(const OrderInputs& in, const MimoFitted& f, IdentifySumm
 }
 
 // Poles, DC gains and their standard deviations of the fitted model (the refinement's
-// covariance, when it has one), and the warning when they are poorly determined.
-void ModelStatistics(const OrderInputs& in, const MimoFitted& f, IdentifySummary* sum) {
+// covariance, when it has one, is of the model of the outputs weighted by w: its DC-gain rows and
+// their standard deviations are scaled back by 1/w_o), and the warning when they are poorly
+// determined.
+void ModelStatistics(const OrderInputs& in, const MimoFitted& f, const Eigen::VectorXd& w,
+                     IdentifySummary* sum) {
   MimoRefineResult stats = sum->mimo_refinement;
-  stats.A = f.A;
-  stats.B = f.B;
-  stats.C = f.C;
-  stats.D = f.D;
+  const MimoFitted fw = ScaleModelOutputs(f, w);
+  stats.A = fw.A;
+  stats.B = fw.B;
+  stats.C = fw.C;
+  stats.D = fw.D;
   MimoPoleStatistics(in.s, stats, in.o.time_domain, in.ts, sum);
+  const Eigen::VectorXd unscale = w.cwiseInverse();
+  if (sum->dc_gain_matrix.size() > 0) {
+    sum->dc_gain_matrix = unscale.asDiagonal() * sum->dc_gain_matrix;
+    sum->dc_gain = sum->dc_gain_matrix(0, 0);
+  }
+  if (sum->dc_gain_matrix_std.size() > 0) {
+    sum->dc_gain_matrix_std = unscale.asDiagonal() * sum->dc_gain_matrix_std;
+    sum->dc_gain_std = sum->dc_gain_matrix_std(0, 0);
+  }
   const std::string poorly = PoorlyDeterminedWarning(*sum, in.o);
   if (!poorly.empty()) sum->warnings.push_back(poorly);
 }
@@ -568,32 +754,68 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
   IdentifySummary& sum = c.summary;
   const MimoStructure s = StartSummary(logs, o, order, &sum);
   const OrderInputs in{logs, validation, o, s, logs.front().sample_time_s, Experiments(logs)};
+  // The starts' costs and the choice among them see every output divided by its standard
+  // deviation (`scaled`): no output's units decide them.
+  const Eigen::VectorXd output_std = OutputStd(logs);
+  const Eigen::VectorXd w_scale = output_std.cwiseInverse();
+  const std::vector<MimoLog> scaled_logs = ScaleOutputs(logs, w_scale);
+  const OrderInputs scaled{scaled_logs, validation, o, s, in.ts, Experiments(scaled_logs)};
 
   const auto t_sub = std::chrono::steady_clock::now();
   const int decimation = SubspaceDecimation(logs, o);
-  SubspaceData sub;
-  SubspaceExperiments(logs, decimation, &sub);
   const bool multi_start = UseMultiStart(o, sum.estimation_samples);
   const std::vector<StartSpec> specs =
       StartSpecs(o, order, s.p, sum.estimation_samples, multi_start);
-  const std::vector<MimoStart> starts =
-      ComputeStarts(in, specs, multi_start, sub, decimation, &sum);
+  std::vector<MimoStart> starts;
+  {
+    // The subspace step on the outputs divided by their std (the default and single start).
+    SubspaceData sub;
+    SubspaceExperiments(scaled_logs, decimation, &sub);
+    ComputeStarts(scaled, specs, multi_start, sub, decimation, Eigen::VectorXd::Ones(s.p), "",
+                  &starts, &sum);
+  }
+  if (multi_start) {
+    // With several starts, the same specs on the outputs as recorded: PO-MOESP's weighting of
+    // the outputs is part of each start's bias, and on some records the recorded units' start is
+    // the better one (CD-player arm, order 4: its N4SID start ends 5 points of validation fit
+    // higher on the second output). These starts depend on the units; their costs and the
+    // choice among all starts do not.
+    SubspaceData sub;
+    SubspaceExperiments(logs, decimation, &sub);
+    ComputeStarts(scaled, specs, multi_start, sub, decimation, w_scale, ", recorded units", &starts,
+                  &sum);
+  }
   sum.subspace_decimation = decimation;
-  FirstStartFit(in, starts, &sum);
+  FirstStartFit(scaled, starts, &sum);
   sum.subspace_seconds = SecondsSince(t_sub);
 
   const auto t_ref = std::chrono::steady_clock::now();
-  const MimoFitted f =
-      o.refine ? RefineBestStart(in, starts, &sum) : UnrefinedStart(in, starts, &sum);
+  MimoFitted f;
+  Eigen::VectorXd w = w_scale;
+  sum.output_std.assign(output_std.data(), output_std.data() + output_std.size());
+  if (o.refine) {
+    const WeightedFit wf = RefineBestStarts(in, scaled, starts, output_std, &sum);
+    f = wf.model;
+    w = wf.w;
+    sum.output_noise_std.assign(wf.sigma.data(), wf.sigma.data() + wf.sigma.size());
+    sum.output_weighting =
+        "1/noise std per output (RMS residual of the refined model, re-estimated until it "
+        "settled); starts compared on the outputs divided by their std, the two best refined "
+        "fully and compared by the sum of ln(noise std)";
+  } else {
+    f = ScaleModelOutputs(UnrefinedStart(scaled, starts, &sum), output_std);
+    sum.output_weighting = "1/output std (no refinement: no noise estimate)";
+  }
+  sum.output_weights.assign(w.data(), w.data() + w.size());
   sum.refinement_seconds = SecondsSince(t_ref);
 
   const auto t_val = std::chrono::steady_clock::now();
   c.model = MimoModel(in, f);
   std::vector<ResidualRecord> records;
   c.aic = EvaluateEstimation(in, f, &sum, &records);
-  EvaluateValidation(in, f, &sum, &records);
+  EvaluateValidation(in, f, w, &sum, &records);
   CheckDataAgainstModel(logs, validation, in.ts, logs.front().input_names, c.model, true, &sum);
-  ModelStatistics(in, f, &sum);
+  ModelStatistics(in, f, w, &sum);
   ClippingWarnings(in, &sum);
   OutlierAndConvergenceWarnings(in, records, &sum);
   sum.validation_seconds = SecondsSince(t_val);

@@ -73,6 +73,17 @@ std::string MimoBriefReport(const IdentifySummary& s) {
   os << "  refinement: single shooting, DDLC, " << s.refinement.single_shooting_iterations
      << " it., cost " << Fmt("%.4g", s.refinement.initial_cost) << " -> "
      << Fmt("%.4g", s.refinement.final_cost) << ", " << s.refinement.termination << "\n";
+  if (!s.output_weights.empty()) {
+    os << "  output weights (" << (s.output_noise_std.empty() ? "1/output std" : "1/noise std")
+       << (s.weighting_rounds > 1 ? ", " + std::to_string(s.weighting_rounds) + " rounds" : "")
+       << "):";
+    for (size_t j = 0; j < s.output_weights.size(); ++j) {
+      os << (j ? "," : "") << " y" << j + 1 << " " << Fmt("%.4g", s.output_weights[j]);
+      if (j < s.output_noise_std.size())
+        os << " (noise std " << Fmt("%.3g", s.output_noise_std[j]) << ")";
+    }
+    os << "\n";
+  }
   os << "  poles" << (s.time_domain == TimeDomain::kContinuous ? " [rad/s]" : " [z]") << ":\n";
   for (const auto& pl : s.poles) os << "    " << PoleText(pl) << "\n";
   if (s.dc_gain_matrix.size() > 0) {
@@ -182,7 +193,10 @@ std::string IdentifySummary::FullReport() const {
       char line[256];
       std::snprintf(line, sizeof line, "  %-38s %14.6g %22.6g%s", st.label.c_str(), st.start_cost,
                     st.refined_cost, st.selected ? "  <- refined fully" : "");
-      os << line << (st.failure.empty() ? "" : "  (failed: " + st.failure + ")") << "\n";
+      os << line << (st.failure.empty() ? "" : "  (failed: " + st.failure + ")");
+      if (std::isfinite(st.full_criterion))
+        os << "  (refined fully: sum ln noise std " << Fmt("%.6g", st.full_criterion) << ")";
+      os << "\n";
     }
   }
   os << "Experiments:\n";

@@ -135,6 +135,7 @@ Json StartsJson(const std::vector<StartCandidate>& starts) {
               {"selected", s.selected},
               {"start_cost", FiniteOrNull(s.start_cost)},
               {"refined_cost", FiniteOrNull(s.refined_cost)}};
+    if (std::isfinite(s.full_criterion)) e["full_refinement_sum_ln_noise_std"] = s.full_criterion;
     if (!s.failure.empty()) e["failure"] = s.failure;
     st.push_back(e);
   }
@@ -232,6 +233,11 @@ Json MimoMethodJson(const IdentifySummary& s) {
   j["refinement"] = RefinementJson(s.refinement);
   j["refinement"]["shooting"] = "single";
   j["refinement"]["iterations"] = s.refinement.single_shooting_iterations;
+  j["output_weighting"] = {{"method", s.output_weighting},
+                           {"weights", s.output_weights},
+                           {"noise_std", s.output_noise_std},
+                           {"output_std", s.output_std},
+                           {"rounds", s.weighting_rounds}};
   j["poles"] = PolesToJson(s.poles);
   if (s.dc_gain_matrix.size() > 0) j["dc_gain"] = MatrixToJson(s.dc_gain_matrix);
   if (s.dc_gain_matrix_std.size() > 0) j["dc_gain_std"] = MatrixToJson(s.dc_gain_matrix_std);

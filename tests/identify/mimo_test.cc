@@ -228,6 +228,98 @@ TEST(IdentifyMimoRealData, CdPlayerArmOrderEightIsStable) {
   EXPECT_GE(r.summary.validation_output_percent[1], 77.9);
 }
 
+// ---- The scale-invariant cost (issue 18) ----
+
+// The outputs of `y` with white noise of `relative` times each output's standard deviation.
+Eigen::MatrixXd WithNoise(Eigen::MatrixXd y, double relative, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> g;
+  for (Eigen::Index j = 0; j < y.cols(); ++j) {
+    const double sd = std::sqrt((y.col(j).array() - y.col(j).mean()).square().mean());
+    for (Eigen::Index i = 0; i < y.rows(); ++i) y(i, j) += relative * sd * g(rng);
+  }
+  return y;
+}
+
+// The known 2x2 system with 10 % output noise, identified once as it is and once with its second
+// output in units 1000x smaller (values 1000x larger): the cost weights each output by its noise
+// std, so both fits recover the true poles and fit every output within 1 point of each other
+// (the issue's criterion), and the weights reported differ by the scale.
+TEST(IdentifyMimoScale, OutputsDifferingThousandfoldFitAsTheScaleFreeCase) {
+  const StateSpaceModel truth = TwoByTwo();
+  const Eigen::MatrixXd u = WhiteInputs(2000, 2, 31), uv = WhiteInputs(1000, 2, 32);
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(4);
+  const Eigen::MatrixXd y =
+      WithNoise(SimulateDiscrete(truth.A, truth.B, truth.C, truth.D, zero, u), 0.1, 33);
+  const Eigen::MatrixXd yv =
+      WithNoise(SimulateDiscrete(truth.A, truth.B, truth.C, truth.D, zero, uv), 0.1, 34);
+  constexpr double kScale = 1000.0;
+  Eigen::MatrixXd ys = y, yvs = yv;
+  ys.col(1) *= kScale;
+  yvs.col(1) *= kScale;
+  IdentifyOptions o;
+  o.order = 4;
+  o.time_domain = TimeDomain::kDiscrete;
+  const IdentifyResult plain =
+      IdentifyMimo({MakeMimoLog("est", u, y, 1.0)}, o, {MakeMimoLog("val", uv, yv, 1.0)});
+  const IdentifyResult scaled =
+      IdentifyMimo({MakeMimoLog("est", u, ys, 1.0)}, o, {MakeMimoLog("val", uv, yvs, 1.0)});
+  SCOPED_TRACE(plain.summary.FullReport() + "\n" + scaled.summary.FullReport());
+  // 10 % noise on 2000 samples: the poles' standard deviations are ~0.3 % (the reports'); 2 %
+  // is several of them while a model that ignores an output is off by far more.
+  constexpr double kNoisyPoleRelTol = 0.02;
+  EXPECT_LT(WorstPoleError(Poles(plain.model), Poles(truth)), kNoisyPoleRelTol);
+  EXPECT_LT(WorstPoleError(Poles(scaled.model), Poles(truth)), kNoisyPoleRelTol);
+  constexpr double kSameFitPoints = 1.0;  // the issue's criterion
+  for (int j = 0; j < 2; ++j) {
+    EXPECT_NEAR(scaled.summary.estimation_output_percent[j],
+                plain.summary.estimation_output_percent[j], kSameFitPoints);
+    EXPECT_NEAR(scaled.summary.validation_output_percent[j],
+                plain.summary.validation_output_percent[j], kSameFitPoints);
+  }
+  // The noise std estimates are the injected ones (10 % of the output std; 20 % tolerance: the
+  // RMS residual of a fitted model over 2000 samples) and carry the scale.
+  ASSERT_EQ(scaled.summary.output_weights.size(), 2u);
+  ASSERT_EQ(scaled.summary.output_noise_std.size(), 2u);
+  for (int j = 0; j < 2; ++j) {
+    EXPECT_NEAR(scaled.summary.output_noise_std[j] / scaled.summary.output_std[j], 0.1, 0.02);
+  }
+  EXPECT_NEAR(scaled.summary.output_weights[0] / scaled.summary.output_weights[1],
+              kScale * plain.summary.output_weights[0] / plain.summary.output_weights[1],
+              0.01 * kScale);
+  // The DC-gain matrix comes back in each output's own units.
+  const Eigen::MatrixXd G = DcGain(truth);
+  EXPECT_NEAR(scaled.summary.dc_gain_matrix(1, 0) / kScale, G(1, 0), 0.05 * G.norm());
+  // The report and the model file state the weights.
+  EXPECT_NE(scaled.summary.BriefReport().find("output weights (1/noise std"), std::string::npos);
+  EXPECT_EQ(scaled.model.identification["output_weighting"]["weights"].size(), 2u);
+}
+
+// The DaISy CD-player arm with its second output in units 1000x smaller: a least-squares cost
+// in raw units would fit that output alone (its residual is 10^6 times heavier); the weighted
+// cost still validates both outputs above n4sid's figures. (Not within 1 point of the unscaled
+// record: the multi-start includes starts computed in the recorded units, which differ.)
+TEST(IdentifyMimoRealData, CdPlayerArmScaledOutputStillBeatsN4sid) {
+  VSDS_REQUIRE_SHARED();
+  const CdData d = LoadCdPlayer();
+  IdentifyOptions o;
+  o.order = 4;
+  o.time_domain = TimeDomain::kDiscrete;
+  o.subspace.block_rows = 15;
+  constexpr double kScale = 1000.0;
+  const auto scaled_log = [&](const MimoLog& l) {
+    Eigen::MatrixXd y = l.y;
+    y.col(1) *= kScale;
+    return MakeMimoLog(l.source, l.u, y, 1.0);
+  };
+  const IdentifyResult r = IdentifyMimo({scaled_log(d.est)}, o, {scaled_log(d.val)});
+  SCOPED_TRACE(r.summary.FullReport());
+  std::printf("CD_player_arm order 4, output 2 x1000: validation [%.2f %.2f] %%\n",
+              r.summary.validation_output_percent[0], r.summary.validation_output_percent[1]);
+  EXPECT_GE(r.summary.validation_output_percent[0], 64.2);
+  EXPECT_GE(r.summary.validation_output_percent[1], 77.9);
+}
+
 // ---- The model file: channel arrays for MIMO, the single objects for SISO ----
 TEST(ModelFileChannels, MimoArraysRoundTripAndSisoUnchanged) {
   const std::string dir = testing::MakeTempDir("mimo_model");
