@@ -372,9 +372,11 @@ std::vector<Start> ComputeStarts(const std::vector<StartSpec>& specs, const Subs
     StartCandidate sc;
     sc.label = specs[i].label;
     try {
-      starts[i] = ComputeStart(specs[i], d, s, order, logs, i == 0, &sc, sum);
+      // The report's block rows and singular values: of the first start that computes.
+      starts[i] = ComputeStart(specs[i], d, s, order, logs,
+                               sum->subspace_singular_values.size() == 0, &sc, sum);
     } catch (const std::exception& e) {
-      if (i == 0) throw;  // the default start must exist (as without multi-start)
+      if (specs.size() == 1) throw;  // the only start: its error is the identification's
       sc.failure = e.what();
     }
     sum->starts.push_back(sc);
@@ -443,13 +445,15 @@ RefineOptions FitRefineOptions(const IdentifyOptions& o, const Start& start,
 }
 
 // A short refinement of every usable start; the lowest estimation cost wins (index returned,
-// its refined θ and x0 in *theta, *x0). With one usable start (or no refinement) the default.
-int SelectStart(const std::vector<Start>& starts, const std::vector<SubspaceExperiment>& refs,
-                const IdentifyOptions& o, const RefineOptions& ro, IdentifySummary* sum,
-                Eigen::VectorXd* theta, Eigen::MatrixXd* x0) {
-  int best = 0;
-  *theta = starts.front().theta;
-  *x0 = starts.front().x0;
+// its refined θ and x0 in *theta, *x0). With one usable start (or no refinement), or when every
+// short refinement fails, the default `first` (pipeline.h FirstUsableStart).
+int SelectStart(const std::vector<Start>& starts, int first,
+                const std::vector<SubspaceExperiment>& refs, const IdentifyOptions& o,
+                const RefineOptions& ro, IdentifySummary* sum, Eigen::VectorXd* theta,
+                Eigen::MatrixXd* x0) {
+  int best = first;
+  *theta = starts[first].theta;
+  *x0 = starts[first].x0;
   int usable = 0;
   for (const auto& st : starts) usable += st.ok ? 1 : 0;
   if (!o.refine || usable <= 1) return best;
@@ -527,9 +531,10 @@ void RefineStep(const std::vector<Start>& starts, const std::vector<ingest::Log>
                 Eigen::MatrixXd* x0, bool* stabilized, IdentifySummary* sum) {
   const auto t_ref = std::chrono::steady_clock::now();
   const auto refs = Refs(logs);
-  const RefineOptions ro = FitRefineOptions(o, starts.front(), logs, sum);
+  const int first = FirstUsableStart(sum->starts);
+  const RefineOptions ro = FitRefineOptions(o, starts[first], logs, sum);
   Eigen::VectorXd theta_start;
-  const int best = SelectStart(starts, refs, o, ro, sum, &theta_start, x0);
+  const int best = SelectStart(starts, first, refs, o, ro, sum, &theta_start, x0);
   *s = starts[best].structure;
   sum->starts[best].selected = true;
   sum->winning_start = sum->starts[best].label;
@@ -684,7 +689,7 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
   }
   const std::vector<Start> starts =
       ComputeStarts(StartSpecs(so, o, order, sum.estimation_samples), d, s, order, logs, &sum);
-  ReportDefaultStart(starts.front(), logs, &sum);
+  ReportDefaultStart(starts[FirstUsableStart(sum.starts)], logs, &sum);
   sum.subspace_seconds = SecondsSince(t_sub);
 
   // ---- 3. Refinement ----

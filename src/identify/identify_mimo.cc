@@ -285,13 +285,13 @@ MimoStart StartAtLogRate(const SubspaceResult& sr, const std::string& label,
 // Every start of `specs` computed from `sub`, appended to *starts and sum->starts (same order)
 // with its simulation cost on the estimation data of `in`; `to_cost_units` scales the outputs of
 // a model of `sub` into those of `in` (ones when `sub` holds in's records), `suffix` is added to
-// the labels. A failing start is recorded as such (an empty model) unless it is the only one; the
-// first start of the first set gives the report's block rows and singular values.
+// the labels. A failing start is recorded as such (an empty model) unless it is the only one
+// (pipeline.h FirstUsableStart); the first start that computes gives the report's block rows and
+// singular values.
 void ComputeStarts(const OrderInputs& in, const std::vector<StartSpec>& specs, bool multi_start,
                    const SubspaceData& sub, int decimation, const Eigen::VectorXd& to_cost_units,
                    const std::string& suffix, std::vector<MimoStart>* starts,
                    IdentifySummary* sum) {
-  const bool first_set = starts->empty();
   SubspaceOptions so = in.o.subspace;
   so.estimate_d = in.o.fit_d;
   so.bd_method = BdMethod::kSimulation;
@@ -303,7 +303,7 @@ void ComputeStarts(const OrderInputs& in, const std::vector<StartSpec>& specs, b
     si.ac_weighting = specs[i].w;
     try {
       const SubspaceResult sr = SubspaceIdentifyMimo(sub.ex, in.s.n, si);
-      if (i == 0 && first_set) {
+      if (sum->subspace_singular_values.size() == 0) {  // the first start that computes
         sum->subspace_block_rows = sr.block_rows;
         sum->subspace_singular_values = sr.singular_values;
       }
@@ -322,22 +322,11 @@ void ComputeStarts(const OrderInputs& in, const std::vector<StartSpec>& specs, b
   }
 }
 
-// Index of the first start that has not failed, -1 when all have.
-int FirstUsableStart(const IdentifySummary& sum) {
-  for (size_t i = 0; i < sum.starts.size(); ++i)
-    if (sum.starts[i].failure.empty()) return static_cast<int>(i);
-  return -1;
-}
-
 // The first usable start's estimation fit (what the single-start path reports as the subspace
 // fit); ComputationError when no start could be computed.
 void FirstStartFit(const OrderInputs& in, const std::vector<MimoStart>& starts,
                    IdentifySummary* sum) {
-  const int first = FirstUsableStart(*sum);
-  if (first < 0)
-    throw ComputationError("identify: no subspace start could be computed: " +
-                           sum->starts[0].failure);
-  const MimoStart& st = starts[first];
+  const MimoStart& st = starts[FirstUsableStart(sum->starts)];
   Eigen::MatrixXd x0;
   SimulationCost(st.A, st.B, st.C, st.D, in.ex, &x0);
   double num = 0, den = 0;
@@ -424,10 +413,10 @@ struct RefinementStart {
 std::vector<RefinementStart> RefinementStarts(const OrderInputs& in,
                                               const std::vector<MimoStart>& starts,
                                               IdentifySummary* sum) {
+  const int first = FirstUsableStart(sum->starts);
   const std::vector<MimoFitted> refined = ShortRefineStarts(in, starts, sum);
   std::vector<RefinementStart> r;
   if (refined.empty()) {
-    const int first = FirstUsableStart(*sum);
     r.push_back({first, FittedFromStart(in, starts[first])});
     return r;
   }
@@ -437,9 +426,9 @@ std::vector<RefinementStart> RefinementStarts(const OrderInputs& in,
       ranked.push_back(static_cast<int>(i));
     }
   }
-  if (ranked.empty()) {
-    throw ComputationError("identify: the short refinement failed from every subspace start: " +
-                           sum->starts[0].failure);
+  if (ranked.empty()) {  // every short refinement failed: the default start, as SISO
+    r.push_back({first, FittedFromStart(in, starts[first])});
+    return r;
   }
   std::stable_sort(ranked.begin(), ranked.end(), [&](int a, int b) {
     return sum->starts[a].refined_cost < sum->starts[b].refined_cost;
@@ -605,7 +594,7 @@ WeightedFit RefineBestStarts(const OrderInputs& in, const OrderInputs& scaled,
 // skipped.
 MimoFitted UnrefinedStart(const OrderInputs& in, const std::vector<MimoStart>& starts,
                           IdentifySummary* sum) {
-  const int best = FirstUsableStart(*sum);
+  const int best = FirstUsableStart(sum->starts);
   const MimoFitted f = FittedFromStart(in, starts[best]);
   sum->starts[best].selected = true;
   sum->winning_start = sum->starts[best].label;

@@ -90,6 +90,14 @@ void CheckOptionsAgainstData(const IdentifyOptions& o, int shortest, int inputs,
   }
 }
 
+int FirstUsableStart(const std::vector<StartCandidate>& starts) {
+  for (size_t i = 0; i < starts.size(); ++i) {
+    if (starts[i].failure.empty()) return static_cast<int>(i);
+  }
+  throw ComputationError("identify: no subspace start could be computed: " +
+                         (starts.empty() ? std::string("no starts") : starts.front().failure));
+}
+
 std::string PoorlyDeterminedWarning(const IdentifySummary& sum, const IdentifyOptions& o) {
   bool poorly = false;
   for (const auto& pe : sum.poles) {

@@ -131,6 +131,52 @@ void BM_IdentifyMimo2x2Order4(benchmark::State& state) {
 }
 BENCHMARK(BM_IdentifyMimo2x2Order4)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
 
+// Issue 18's MIMO speed target: 4 inputs, 4 outputs, order 6 (three modes at 0.04, 0.11 and 0.23
+// cycles/sample, radii 0.95, 0.9, 0.8, every mode in every output), 5000 samples of white
+// inputs, 2 % output noise, outputs in scales 1, 10, 100, 1000 (the weighting's case), discrete,
+// end to end through IdentifyMimo with the defaults (multi-start below 20 000 samples). Target:
+// within 1 s. The counters give the parts and the full refinement's iterations.
+void BM_IdentifyMimo4x4Order6_5000(benchmark::State& state) {
+  static const identify::MimoLog log = [] {
+    StateSpaceModel m;
+    m.A = Eigen::MatrixXd::Zero(6, 6);
+    const double f[3] = {0.04, 0.11, 0.23}, r[3] = {0.95, 0.9, 0.8};
+    for (int i = 0; i < 3; ++i) {
+      const double c = r[i] * std::cos(2 * M_PI * f[i]), sn = r[i] * std::sin(2 * M_PI * f[i]);
+      m.A.block(2 * i, 2 * i, 2, 2) << c, sn, -sn, c;
+    }
+    std::mt19937 rng(18);
+    std::normal_distribution<double> g;
+    m.B.resize(6, 4);
+    m.C.resize(4, 6);
+    for (Eigen::Index i = 0; i < m.B.size(); ++i) m.B.data()[i] = g(rng);
+    for (Eigen::Index i = 0; i < m.C.size(); ++i) m.C.data()[i] = g(rng);
+    for (int o = 0; o < 4; ++o) m.C.row(o) *= std::pow(10.0, o);
+    m.D = Eigen::MatrixXd::Zero(4, 4);
+    Eigen::MatrixXd u(5000, 4);
+    for (Eigen::Index i = 0; i < u.size(); ++i) u.data()[i] = g(rng);
+    Eigen::MatrixXd y = SimulateDiscrete(m.A, m.B, m.C, m.D, Eigen::VectorXd::Zero(6), u);
+    for (int o = 0; o < 4; ++o) {
+      const double sd = std::sqrt((y.col(o).array() - y.col(o).mean()).square().mean());
+      for (Eigen::Index k = 0; k < y.rows(); ++k) y(k, o) += 0.02 * sd * g(rng);
+    }
+    return identify::MakeMimoLog("bench4x4", u, y, 1.0);
+  }();
+  identify::IdentifyOptions o;
+  o.order = 6;
+  o.time_domain = TimeDomain::kDiscrete;
+  identify::IdentifySummary s;
+  for (auto _ : state) s = identify::IdentifyMimo({log}, o).summary;
+  state.counters["worst_output_fit_pct"] = s.estimation_percent;
+  state.counters["subspace_s"] = s.subspace_seconds;
+  state.counters["refine_s"] = s.refinement_seconds;
+  state.counters["iterations"] = s.refinement.single_shooting_iterations;
+  state.counters["weight_rounds"] = s.weighting_rounds;
+  state.SetLabel(s.refinement.converged ? "converged"
+                                        : "NOT converged: " + s.refinement.termination);
+}
+BENCHMARK(BM_IdentifyMimo4x4Order6_5000)->Unit(benchmark::kMillisecond)->Iterations(1);
+
 // A DaISy-sized discrete SISO record: 600 samples of a lightly damped order-8 system (modes at
 // 0.05, 0.07, 0.13 and 0.3 cycles/sample) driven by low-passed noise, 2 % output noise; order 8
 // with D, end to end through Identify (five subspace starts, short refinements, the full

@@ -69,6 +69,14 @@ RecordInfo RecordCommon(const LogT& l) {
 void CheckOptionsAgainstData(const IdentifyOptions& options, int shortest_samples, int inputs,
                              int outputs, double sample_time_s);
 
+// The one failed-start policy of the SISO and MIMO paths: a start that cannot be computed, or
+// whose cost is not finite, is recorded with its failure (StartCandidate::failure) and skipped,
+// unless it is the only start (its own error is then the identification's); the first usable
+// start is the default (the report's subspace fit, the single start, the --no-refine model, and
+// the fallback when every short refinement fails). This returns its index; ComputationError
+// naming the first failure when no start is usable.
+int FirstUsableStart(const std::vector<StartCandidate>& starts);
+
 // The warning that the poles' relative standard deviations exceed
 // options.poorly_determined_relative_std, or that the covariance is missing (empty otherwise).
 std::string PoorlyDeterminedWarning(const IdentifySummary& sum, const IdentifyOptions& options);
