@@ -231,7 +231,14 @@ void AddIdentify(CLI::App& app, const char* name, const char* purpose) {
   sub->add_option("--sampling-tolerance", args->selection.sampling_tolerance,
                   "Largest accepted time-stamp deviation from the uniform grid, in samples")
       ->capture_default_str();
-  sub->add_flag("--fit-d", args->options.fit_d, "Estimate a feedthrough D (default D = 0)");
+  CLI::Option* fit_d = sub->add_flag(
+      "--fit-d", args->options.fit_d,
+      "Estimate a feedthrough D (default, SISO: D = 0 unless the score test at the D = 0 fit "
+      "finds it significant; MIMO: D = 0)");
+  sub->add_flag_callback(
+         "--no-fit-d", [args] { args->options.test_feedthrough = false; },
+         "D = 0 without the feedthrough test")
+      ->excludes(fit_d);
   sub->add_flag(
       "--allow-unstable", args->options.allow_unstable,
       "Discrete SISO models: admit unstable poles (open-loop unstable or integrating plants "

@@ -48,8 +48,14 @@ struct IdentifyOptions {
   // Continuous (the drive models of the rig) or discrete (data with unknown sample time or
   // dynamics up to Nyquist, like the DaISy sets).
   TimeDomain time_domain = TimeDomain::kContinuous;
-  // Fit a feedthrough D (default D = 0: a drive cannot respond instantly to a voltage step).
+  // Fit a feedthrough D (forced: --fit-d).
   bool fit_d = false;
+  // Without fit_d, let the data decide (SISO): the D = 0 fit is tested for a feedthrough by the
+  // score (Lagrange-multiplier) test at its optimum, and refitted with D when the statistic
+  // exceeds kFeedthroughScoreThreshold (FeedthroughDecision holds the evidence). false
+  // (--no-fit-d): D = 0 without a test. A drive cannot respond instantly to a voltage step, so
+  // its models keep D = 0 unless the data demand it.
+  bool test_feedthrough = true;
   // Discrete SISO models only: admit unstable poles (up to model_structure.h
   // UnstablePoleRadiusBound of the longest estimation record) for open-loop unstable or
   // integrating plants identified from closed-loop data. Off by default: drive models are stable,
@@ -216,6 +222,24 @@ struct RobustFitReport {
   int rounds = 0;  // refinements until the scale settled
 };
 
+// The score test's threshold: the 99.9 % quantile of χ²(1). Under D = 0 the statistic is χ²(1)
+// distributed, so a feedthrough is added to a model that has none in one fit of a thousand; a
+// D that matters to the fit gives statistics in the hundreds or more.
+constexpr double kFeedthroughScoreThreshold = 10.828;
+
+// How the feedthrough D was decided (IdentifyOptions::fit_d, test_feedthrough).
+struct FeedthroughDecision {
+  std::string mode = "not run";  // "forced (--fit-d)", "forced D = 0 (--no-fit-d)", "score test"
+  bool tested = false;
+  std::string not_tested_reason;  // when the test could not apply (D = 0 then)
+  // Score statistic r'X(X'X)⁻¹X'r / σ² at the D = 0 optimum, X the sensitivities of the
+  // simulated output to (θ, x0, D), σ² = r'r / (N − parameters); χ²(1) under D = 0.
+  double score_statistic = std::numeric_limits<double>::quiet_NaN();
+  double threshold = kFeedthroughScoreThreshold;
+  bool fitted = false;  // the model has a fitted D
+  double estimation_percent_without_d = std::numeric_limits<double>::quiet_NaN();
+};
+
 struct IdentifySummary {
   bool run = false;  // false: nothing below is meaningful ("not run")
   // The options identification ran with (the report's "options" block) and the records it used.
@@ -237,6 +261,7 @@ struct IdentifySummary {
   bool initial_model_stabilized = false;
   // Refinement.
   RefineResult refinement;
+  FeedthroughDecision feedthrough;
   // Input delay τ = (input_delay_samples + input_delay_fraction)·Ts, fixed or estimated; the
   // standard deviation (from the parameter covariance) only when estimated.
   double input_delay_s = 0;

@@ -149,6 +149,19 @@ std::string IdentifySummary::BriefReport() const {
      << ", " << refinement.single_shooting_iterations << " it., cost "
      << Fmt("%.4g", refinement.initial_cost) << " -> " << Fmt("%.4g", refinement.final_cost) << ", "
      << refinement.termination << "\n";
+  if (feedthrough.tested) {
+    os << "  feedthrough: " << (feedthrough.fitted ? "D fitted" : "D = 0") << " (score test "
+       << Fmt("%.4g", feedthrough.score_statistic) << (feedthrough.fitted ? " > " : " <= ")
+       << Fmt("%.5g", feedthrough.threshold) << ", the 99.9 % quantile of chi2(1)";
+    if (feedthrough.fitted) {
+      os << "; estimation fit without D " << Fmt("%.2f", feedthrough.estimation_percent_without_d)
+         << " %";
+    }
+    os << ")\n";
+  } else if (!feedthrough.not_tested_reason.empty()) {
+    os << "  feedthrough: D = 0 (not tested: " << feedthrough.not_tested_reason
+       << "; --fit-d fits it)\n";
+  }
   os << "  poles" << (time_domain == TimeDomain::kContinuous ? " [rad/s]" : " [z]") << ":\n";
   for (const auto& p : poles) os << "    " << PoleText(p) << "\n";
   if (input_delay_estimated || input_delay_s != 0.0) {

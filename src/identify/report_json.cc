@@ -181,6 +181,17 @@ Json RefinementJson(const RefineResult& r) {
 
 Json SisoMethodJson(const IdentifySummary& s) {
   Json j = Json::object();
+  const FeedthroughDecision& f = s.feedthrough;
+  j["feedthrough"] = {{"mode", f.mode}, {"fitted", f.fitted}, {"tested", f.tested}};
+  if (f.tested) {
+    j["feedthrough"]["criterion"] =
+        "score (Lagrange-multiplier) test of D = 0 at the D = 0 optimum, chi2(1)";
+    j["feedthrough"]["score_statistic"] = FiniteOrNull(f.score_statistic);
+    j["feedthrough"]["threshold"] = f.threshold;
+    if (f.fitted) j["feedthrough"]["estimation_percent_without_d"] = f.estimation_percent_without_d;
+  } else if (!f.not_tested_reason.empty()) {
+    j["feedthrough"]["not_tested"] = f.not_tested_reason;
+  }
   j["method"] = "PO-MOESP subspace initialization + Ceres output-error refinement";
   j["parameterization"] =
       s.time_domain == TimeDomain::kContinuous
@@ -282,6 +293,7 @@ Json OptionsJson(const IdentifySummary& s) {
   Json j = {{"order", o.auto_order ? Json("auto") : Json(o.order)},
             {"time_domain", TimeDomainName(o.time_domain)},
             {"fit_d", o.fit_d},
+            {"test_feedthrough", o.test_feedthrough},
             {"refine", o.refine}};
   if (s.mimo()) {
     j["shooting"] = "single";

@@ -468,5 +468,85 @@ TEST(IdentifyExperiments, SeveralLogsOnePlant) {
   }
 }
 
+// ---- The feedthrough decided by the data (issue 18) ----
+
+// The robot arm's output is an acceleration: it responds to the torque within a sample. Without
+// --fit-d the score test at the D = 0 fit finds the feedthrough and the model meets the floor
+// that the forced --fit-d meets (strictly proper it stays far below, README).
+TEST(IdentifyRealData, RobotArmFeedthroughDecidedByTheData) {
+  VSDS_REQUIRE_SHARED();
+  const IdentifyResult r = RunRealCase({"robot_arm.dat", 512, 4, 20, false, 96.4});
+  const FeedthroughDecision& f = r.summary.feedthrough;
+  EXPECT_TRUE(f.tested);
+  EXPECT_TRUE(f.fitted);
+  EXPECT_GT(f.score_statistic, f.threshold);
+  EXPECT_NE(r.model.D(0, 0), 0.0);
+  EXPECT_GT(r.summary.estimation_percent, f.estimation_percent_without_d);
+}
+
+// A drive (plunge, continuous, D = 0) with 30 dB white sensor noise: the statistic is χ²(1)
+// distributed, so D stays 0 (at the 99.9 % threshold, in all but one fit of a thousand); the
+// report says so. The seed is fixed, so the test is deterministic.
+TEST(IdentifyFeedthrough, DriveWithoutFeedthroughKeepsDZero) {
+  constexpr double kRateHz = 10000, kTs = 1.0 / kRateHz;
+  const StateSpaceModel truth = Plunge();
+  std::mt19937 rng(7);
+  std::normal_distribution<double> g;
+  const Eigen::VectorXd u = LogChirp(1, 150, 2.0, kRateHz);
+  Eigen::VectorXd y = Simulate(truth, u, kTs);
+  const double sigma = std::sqrt((y.array() - y.mean()).square().mean()) / 31.6;
+  for (Eigen::Index k = 0; k < y.size(); ++k) y[k] += sigma * g(rng);
+  const IdentifyResult r = Identify({ingest::MakeLog("plunge", u, y, kTs)}, IdentifyOptions());
+  SCOPED_TRACE(r.summary.BriefReport());
+  const FeedthroughDecision& f = r.summary.feedthrough;
+  EXPECT_TRUE(f.tested);
+  EXPECT_FALSE(f.fitted);
+  EXPECT_LT(f.score_statistic, f.threshold);
+  EXPECT_EQ(r.model.D(0, 0), 0.0);
+  EXPECT_NE(r.summary.BriefReport().find("feedthrough: D = 0 (score test"), std::string::npos);
+}
+
+// A discrete order-2 system with D = 0.5 (modes 0.8 ± 0.3j), white input, 5 % output noise: the
+// score test fits D, and the estimate agrees with the truth (independent check: the simulated
+// system) within 4 of its standard deviations from the covariance; --no-fit-d forces D = 0.
+TEST(IdentifyFeedthrough, DiscreteSystemWithFeedthroughGetsIt) {
+  StateSpaceModel truth;
+  truth.time_domain = TimeDomain::kDiscrete;
+  truth.sample_time_s = 1.0;
+  truth.A = (Eigen::MatrixXd(2, 2) << 0.8, 0.3, -0.3, 0.8).finished();
+  truth.B = (Eigen::MatrixXd(2, 1) << 1.0, 0.5).finished();
+  truth.C = (Eigen::MatrixXd(1, 2) << 1.0, -0.4).finished();
+  truth.D = (Eigen::MatrixXd(1, 1) << 0.5).finished();
+  std::mt19937 rng(11);
+  std::normal_distribution<double> g;
+  Eigen::MatrixXd u(2000, 1);
+  for (Eigen::Index k = 0; k < u.rows(); ++k) u(k, 0) = g(rng);
+  Eigen::VectorXd y =
+      SimulateDiscrete(truth.A, truth.B, truth.C, truth.D, Eigen::VectorXd::Zero(2), u).col(0);
+  const double sigma = 0.05 * std::sqrt((y.array() - y.mean()).square().mean());
+  for (Eigen::Index k = 0; k < y.size(); ++k) y[k] += sigma * g(rng);
+  const ingest::Log log = ingest::MakeLog("with_d", u.col(0), y, 1.0);
+  IdentifyOptions o;
+  o.order = 2;
+  o.time_domain = TimeDomain::kDiscrete;
+  const IdentifyResult r = Identify({log}, o);
+  SCOPED_TRACE(r.summary.FullReport());
+  const FeedthroughDecision& f = r.summary.feedthrough;
+  EXPECT_TRUE(f.tested);
+  EXPECT_TRUE(f.fitted);
+  EXPECT_GT(f.score_statistic, f.threshold);
+  ASSERT_TRUE(r.summary.refinement.covariance_ok);
+  const int kD = 2 * o.order;  // θ = [structure | D] (model_structure.h)
+  const double d_std = std::sqrt(r.summary.refinement.theta_covariance(kD, kD));
+  EXPECT_NEAR(r.model.D(0, 0), 0.5, 4 * d_std);
+  EXPECT_LT(d_std, 0.05);
+  o.test_feedthrough = false;
+  const IdentifyResult forced = Identify({log}, o);
+  EXPECT_EQ(forced.model.D(0, 0), 0.0);
+  EXPECT_FALSE(forced.summary.feedthrough.tested);
+  EXPECT_EQ(forced.summary.feedthrough.mode, "forced D = 0 (--no-fit-d)");
+  EXPECT_LT(forced.summary.estimation_percent, r.summary.estimation_percent);
+}
+
 }  // namespace
 }  // namespace vsds::identify

@@ -120,8 +120,12 @@ TEST(IdentifyInputDelay, FixedDelayAtTheTrueValueGivesTheSameModel) {
 
 // Ignoring the dead time: the order-2 model cannot produce 3.7 samples of delay, and the
 // simulation fit drops visibly (numbers in src/identify/README.md) with biased poles.
+// D = 0 (--no-fit-d): the feedthrough test would add a D here, a biproper approximation of part
+// of the delay (src/identify/README.md), which is another claim than "the delay is ignored".
 TEST(IdentifyInputDelay, IgnoringTheDelayFitsVisiblyWorse) {
-  const IdentifyResult r = Identify({NoiselessLog()}, IdentifyOptions());
+  IdentifyOptions o;
+  o.test_feedthrough = false;
+  const IdentifyResult r = Identify({NoiselessLog()}, o);
   SCOPED_TRACE(r.summary.BriefReport());
   std::printf("noise-free, delay ignored: pole error %.2g, fit %.4f %%\n",
               WorstPoleError(r.model, PlungeModel()), r.summary.estimation_percent);
