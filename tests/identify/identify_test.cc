@@ -63,6 +63,19 @@ double WorstPoleError(const StateSpaceModel& est, const StateSpaceModel& truth) 
   return worst;
 }
 
+// The plunge drive's response to a log chirp f0 → f1 Hz with 30 dB white sensor noise (noise std
+// the output's RMS / 31.6), seeded.
+ingest::Log NoisyPlungeChirp(const char* name, double f0, double f1, double duration_s,
+                             double rate_hz, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> g;
+  const Eigen::VectorXd u = LogChirp(f0, f1, duration_s, rate_hz);
+  Eigen::VectorXd y = Simulate(Plunge(), u, 1.0 / rate_hz);
+  const double sigma = std::sqrt((y.array() - y.mean()).square().mean()) / 31.6;
+  for (Eigen::Index k = 0; k < y.size(); ++k) y[k] += sigma * g(rng);
+  return ingest::MakeLog(name, u, y, 1.0 / rate_hz);
+}
+
 struct SyntheticCase {
   const char* name;
   StateSpaceModel model;
@@ -123,15 +136,8 @@ TEST(IdentifySynthetic, ThirtyDbNoise) {
 
 // The source's narrow 2-5 Hz chirp does not excite the 50-70 Hz poles: the report must say so.
 TEST(IdentifySynthetic, NarrowChirpIsFlaggedAsPoorlyDetermined) {
-  constexpr double kRateHz = 10000, kTs = 1.0 / kRateHz;
-  const StateSpaceModel truth = Plunge();
-  std::mt19937 rng(3);
-  std::normal_distribution<double> g;
-  const Eigen::VectorXd u = LogChirp(2, 5, 5.0, kRateHz);
-  Eigen::VectorXd y = Simulate(truth, u, kTs);
-  const double sigma = std::sqrt((y.array() - y.mean()).square().mean()) / 31.6;
-  for (Eigen::Index k = 0; k < y.size(); ++k) y[k] += sigma * g(rng);
-  const IdentifyResult r = Identify({ingest::MakeLog("narrow", u, y, kTs)}, IdentifyOptions());
+  const IdentifyResult r =
+      Identify({NoisyPlungeChirp("narrow", 2, 5, 5.0, 10000, 3)}, IdentifyOptions());
   const std::string report = r.summary.BriefReport();
   SCOPED_TRACE(report);
   bool excitation = false, poorly = false;
@@ -488,15 +494,8 @@ TEST(IdentifyRealData, RobotArmFeedthroughDecidedByTheData) {
 // distributed, so D stays 0 (at the 99.9 % threshold, in all but one fit of a thousand); the
 // report says so. The seed is fixed, so the test is deterministic.
 TEST(IdentifyFeedthrough, DriveWithoutFeedthroughKeepsDZero) {
-  constexpr double kRateHz = 10000, kTs = 1.0 / kRateHz;
-  const StateSpaceModel truth = Plunge();
-  std::mt19937 rng(7);
-  std::normal_distribution<double> g;
-  const Eigen::VectorXd u = LogChirp(1, 150, 2.0, kRateHz);
-  Eigen::VectorXd y = Simulate(truth, u, kTs);
-  const double sigma = std::sqrt((y.array() - y.mean()).square().mean()) / 31.6;
-  for (Eigen::Index k = 0; k < y.size(); ++k) y[k] += sigma * g(rng);
-  const IdentifyResult r = Identify({ingest::MakeLog("plunge", u, y, kTs)}, IdentifyOptions());
+  const IdentifyResult r =
+      Identify({NoisyPlungeChirp("plunge", 1, 150, 2.0, 10000, 7)}, IdentifyOptions());
   SCOPED_TRACE(r.summary.BriefReport());
   const FeedthroughDecision& f = r.summary.feedthrough;
   EXPECT_TRUE(f.tested);

@@ -189,13 +189,19 @@ CdData LoadCdPlayer() {
           MakeMimoLog("cd[val]", all.u.bottomRows(1024), all.y.bottomRows(1024), 1.0)};
 }
 
+// The options of the CD-player tests: discrete, s = 15, the given order.
+IdentifyOptions CdOptions(int order) {
+  IdentifyOptions o;
+  o.order = order;
+  o.time_domain = TimeDomain::kDiscrete;
+  o.subspace.block_rows = 15;
+  return o;
+}
+
 TEST(IdentifyMimoRealData, CdPlayerArmOrderFourBeatsN4sid) {
   VSDS_REQUIRE_SHARED();
   const CdData d = LoadCdPlayer();
-  IdentifyOptions o;
-  o.order = 4;
-  o.time_domain = TimeDomain::kDiscrete;
-  o.subspace.block_rows = 15;
+  const IdentifyOptions o = CdOptions(4);
   const IdentifyResult r = IdentifyMimo({d.est}, o, {d.val});
   SCOPED_TRACE(r.summary.FullReport());
   std::printf(
@@ -211,10 +217,7 @@ TEST(IdentifyMimoRealData, CdPlayerArmOrderFourBeatsN4sid) {
 TEST(IdentifyMimoRealData, CdPlayerArmOrderEightIsStable) {
   VSDS_REQUIRE_SHARED();
   const CdData d = LoadCdPlayer();
-  IdentifyOptions o;
-  o.order = 8;
-  o.time_domain = TimeDomain::kDiscrete;
-  o.subspace.block_rows = 15;
+  const IdentifyOptions o = CdOptions(8);
   const IdentifyResult r = IdentifyMimo({d.est}, o, {d.val});
   SCOPED_TRACE(r.summary.FullReport());
   std::printf(
@@ -302,10 +305,7 @@ TEST(IdentifyMimoScale, OutputsDifferingThousandfoldFitAsTheScaleFreeCase) {
 TEST(IdentifyMimoRealData, CdPlayerArmScaledOutputStillBeatsN4sid) {
   VSDS_REQUIRE_SHARED();
   const CdData d = LoadCdPlayer();
-  IdentifyOptions o;
-  o.order = 4;
-  o.time_domain = TimeDomain::kDiscrete;
-  o.subspace.block_rows = 15;
+  const IdentifyOptions o = CdOptions(4);
   constexpr double kScale = 1000.0;
   const auto scaled_log = [&](const MimoLog& l) {
     Eigen::MatrixXd y = l.y;
