@@ -123,5 +123,31 @@ TEST(IdentifyCli, AllowUnstableOnlyForDiscreteSiso) {
   EXPECT_FALSE(std::filesystem::exists(out));
 }
 
+// The feedthrough flags: by default the model file records the score test's evidence;
+// --no-fit-d forces D = 0 without it; both flags together are refused with exit 2 and nothing
+// written.
+TEST(IdentifyCli, FeedthroughTestAndItsFlags) {
+  const std::string dir = testing::MakeTempDir("identify_cli");
+  testing::WriteTextFile(dir + "/est.csv", ChirpCsv(5));
+  const std::string out = dir + "/m.json";
+  auto r = testing::RunVsds({"identify", "--log", dir + "/est.csv", "--out", out});
+  ASSERT_EQ(r.exit_status, 0) << r.err;
+  EXPECT_NE(r.out.find("feedthrough: D = 0 (score test"), std::string::npos) << r.out;
+  StateSpaceModel m = LoadModel(out);
+  EXPECT_TRUE(m.identification["feedthrough"]["tested"].get<bool>());
+  EXPECT_TRUE(m.identification["feedthrough"].contains("score_statistic"));
+  r = testing::RunVsds({"identify", "--log", dir + "/est.csv", "--no-fit-d", "--out", out});
+  ASSERT_EQ(r.exit_status, 0) << r.err;
+  m = LoadModel(out);
+  EXPECT_EQ(m.identification["feedthrough"]["mode"], "forced D = 0 (--no-fit-d)");
+  EXPECT_FALSE(m.identification["feedthrough"]["tested"].get<bool>());
+  const std::string out2 = dir + "/m2.json";
+  r = testing::RunVsds(
+      {"identify", "--log", dir + "/est.csv", "--fit-d", "--no-fit-d", "--out", out2});
+  EXPECT_EQ(r.exit_status, 2);
+  EXPECT_NE(r.err.find("--fit-d excludes --no-fit-d"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(out2));
+}
+
 }  // namespace
 }  // namespace vsds
