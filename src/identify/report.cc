@@ -68,11 +68,23 @@ std::string MimoBriefReport(const IdentifySummary& s) {
      << " % (all outputs together)\n";
   if (s.starts.size() > 1) {
     os << "  start: " << s.winning_start << " (best of " << s.starts.size()
-       << " by estimation cost after a short refinement; --verbose lists them)\n";
+       << ": the two of least estimation cost after a short refinement refined fully, compared "
+          "by sum ln noise std; --verbose lists them)\n";
   }
   os << "  refinement: single shooting, DDLC, " << s.refinement.single_shooting_iterations
      << " it., cost " << Fmt("%.4g", s.refinement.initial_cost) << " -> "
      << Fmt("%.4g", s.refinement.final_cost) << ", " << s.refinement.termination << "\n";
+  if (!s.output_weights.empty()) {
+    os << "  output weights (" << (s.output_noise_std.empty() ? "1/output std" : "1/noise std")
+       << (s.weighting_rounds > 1 ? ", " + std::to_string(s.weighting_rounds) + " rounds" : "")
+       << "):";
+    for (size_t j = 0; j < s.output_weights.size(); ++j) {
+      os << (j ? "," : "") << " y" << j + 1 << " " << Fmt("%.4g", s.output_weights[j]);
+      if (j < s.output_noise_std.size())
+        os << " (noise std " << Fmt("%.3g", s.output_noise_std[j]) << ")";
+    }
+    os << "\n";
+  }
   os << "  poles" << (s.time_domain == TimeDomain::kContinuous ? " [rad/s]" : " [z]") << ":\n";
   for (const auto& pl : s.poles) os << "    " << PoleText(pl) << "\n";
   if (s.dc_gain_matrix.size() > 0) {
@@ -137,6 +149,19 @@ std::string IdentifySummary::BriefReport() const {
      << ", " << refinement.single_shooting_iterations << " it., cost "
      << Fmt("%.4g", refinement.initial_cost) << " -> " << Fmt("%.4g", refinement.final_cost) << ", "
      << refinement.termination << "\n";
+  if (feedthrough.tested) {
+    os << "  feedthrough: " << (feedthrough.fitted ? "D fitted" : "D = 0") << " (score test "
+       << Fmt("%.4g", feedthrough.score_statistic) << (feedthrough.fitted ? " > " : " <= ")
+       << Fmt("%.5g", feedthrough.threshold) << ", the 99.9 % quantile of chi2(1)";
+    if (feedthrough.fitted) {
+      os << "; estimation fit without D " << Fmt("%.2f", feedthrough.estimation_percent_without_d)
+         << " %";
+    }
+    os << ")\n";
+  } else if (!feedthrough.not_tested_reason.empty()) {
+    os << "  feedthrough: D = 0 (not tested: " << feedthrough.not_tested_reason
+       << "; --fit-d fits it)\n";
+  }
   os << "  poles" << (time_domain == TimeDomain::kContinuous ? " [rad/s]" : " [z]") << ":\n";
   for (const auto& p : poles) os << "    " << PoleText(p) << "\n";
   if (input_delay_estimated || input_delay_s != 0.0) {
@@ -176,13 +201,18 @@ std::string IdentifySummary::FullReport() const {
   os << BriefReport() << "\n";
   if (!starts.empty()) {
     os << "Initialization starts (short refinement of " << (starts.size() > 1 ? "each" : "one")
-       << ", the lowest estimation cost is refined fully):\n";
+       << (mimo() ? ", the two lowest estimation costs refined fully, the least sum ln noise std "
+                    "selected):\n"
+                  : ", the lowest estimation cost is refined fully):\n");
     os << "  start                                   cost at start   after short refinement\n";
     for (const auto& st : starts) {
       char line[256];
       std::snprintf(line, sizeof line, "  %-38s %14.6g %22.6g%s", st.label.c_str(), st.start_cost,
                     st.refined_cost, st.selected ? "  <- refined fully" : "");
-      os << line << (st.failure.empty() ? "" : "  (failed: " + st.failure + ")") << "\n";
+      os << line << (st.failure.empty() ? "" : "  (failed: " + st.failure + ")");
+      if (std::isfinite(st.full_criterion))
+        os << "  (refined fully: sum ln noise std " << Fmt("%.6g", st.full_criterion) << ")";
+      os << "\n";
     }
   }
   os << "Experiments:\n";

@@ -135,6 +135,7 @@ Json StartsJson(const std::vector<StartCandidate>& starts) {
               {"selected", s.selected},
               {"start_cost", FiniteOrNull(s.start_cost)},
               {"refined_cost", FiniteOrNull(s.refined_cost)}};
+    if (std::isfinite(s.full_criterion)) e["full_refinement_sum_ln_noise_std"] = s.full_criterion;
     if (!s.failure.empty()) e["failure"] = s.failure;
     st.push_back(e);
   }
@@ -180,6 +181,17 @@ Json RefinementJson(const RefineResult& r) {
 
 Json SisoMethodJson(const IdentifySummary& s) {
   Json j = Json::object();
+  const FeedthroughDecision& f = s.feedthrough;
+  j["feedthrough"] = {{"mode", f.mode}, {"fitted", f.fitted}, {"tested", f.tested}};
+  if (f.tested) {
+    j["feedthrough"]["criterion"] =
+        "score (Lagrange-multiplier) test of D = 0 at the D = 0 optimum, chi2(1)";
+    j["feedthrough"]["score_statistic"] = FiniteOrNull(f.score_statistic);
+    j["feedthrough"]["threshold"] = f.threshold;
+    if (f.fitted) j["feedthrough"]["estimation_percent_without_d"] = f.estimation_percent_without_d;
+  } else if (!f.not_tested_reason.empty()) {
+    j["feedthrough"]["not_tested"] = f.not_tested_reason;
+  }
   j["method"] = "PO-MOESP subspace initialization + Ceres output-error refinement";
   j["parameterization"] =
       s.time_domain == TimeDomain::kContinuous
@@ -232,6 +244,11 @@ Json MimoMethodJson(const IdentifySummary& s) {
   j["refinement"] = RefinementJson(s.refinement);
   j["refinement"]["shooting"] = "single";
   j["refinement"]["iterations"] = s.refinement.single_shooting_iterations;
+  j["output_weighting"] = {{"method", s.output_weighting},
+                           {"weights", s.output_weights},
+                           {"noise_std", s.output_noise_std},
+                           {"output_std", s.output_std},
+                           {"rounds", s.weighting_rounds}};
   j["poles"] = PolesToJson(s.poles);
   if (s.dc_gain_matrix.size() > 0) j["dc_gain"] = MatrixToJson(s.dc_gain_matrix);
   if (s.dc_gain_matrix_std.size() > 0) j["dc_gain_std"] = MatrixToJson(s.dc_gain_matrix_std);
@@ -276,6 +293,7 @@ Json OptionsJson(const IdentifySummary& s) {
   Json j = {{"order", o.auto_order ? Json("auto") : Json(o.order)},
             {"time_domain", TimeDomainName(o.time_domain)},
             {"fit_d", o.fit_d},
+            {"test_feedthrough", o.test_feedthrough},
             {"refine", o.refine}};
   if (s.mimo()) {
     j["shooting"] = "single";
