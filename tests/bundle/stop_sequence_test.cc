@@ -42,13 +42,16 @@ class StopSequence : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = vsds::testing::MakeTempDir("stop_sequence");
-    config_ = dir_ + "/controller.json";
-    // The tuned design (its UIE-LQG lets flutter develop as on ideal springs; the default
-    // design's standard weights damp it, so its runs would barely move).
-    const auto r = vsds::testing::RunVsds({"synthesize", "--design",
-                                           vsds::testing::SourceDir() + "/data/designs/tuned.json",
-                                           "--out", config_});
-    ASSERT_EQ(r.exit_status, 0) << r.err;
+    // The demo's design (reports/demo: the models identified from the simulated rig's chirps, the
+    // tuned MESO, data/designs/tuned.json's weights): its UIE-LQG lets flutter develop as on ideal
+    // springs, so the stops below restrain a real limit cycle.
+    config_ = Synthesize(DemoDesign(), "controller");
+    // The same with a pitch envelope of +-0.05 rad (2.9 deg): above the onset the growing limit
+    // cycle leaves it, a real envelope fault with the airfoil in motion.
+    Json tight = DemoDesign();
+    tight["dofs"]["pitch"]["limits"]["position_min"] = -0.05;
+    tight["dofs"]["pitch"]["limits"]["position_max"] = 0.05;
+    tight_config_ = Synthesize(tight, "tight_controller");
     cases_.clear();
     for (const char* c : {"case1", "case2"}) {
       const std::string src = vsds::testing::SourceDir() + "/data/scenarios/" + c + ".json";
@@ -65,27 +68,30 @@ class StopSequence : public ::testing::Test {
         cases_.push_back({name, path});
       }
     }
-    // The default design with a pitch envelope of +-0.05 rad (2.9 deg): above the onset the
-    // growing limit cycle leaves it, a real envelope fault with the airfoil in motion.
-    Json design = ReadJsonFile(vsds::testing::SourceDir() + "/data/designs/tuned.json");
-    for (const char* dof : {"plunge", "pitch"}) {
-      design["dofs"][dof]["model"] =
-          vsds::testing::SourceDir() + "/data/models/" + std::string(dof) + ".json";
-    }
-    design["restrain"]["airfoil"] = vsds::testing::SourceDir() + "/data/scenarios/case1.json";
-    design["dofs"]["pitch"]["limits"]["position_min"] = -0.05;
-    design["dofs"]["pitch"]["limits"]["position_max"] = 0.05;
-    vsds::testing::WriteTextFile(dir_ + "/tight_design.json", design.dump());
-    tight_config_ = dir_ + "/tight_controller.json";
-    const auto t = vsds::testing::RunVsds(
-        {"synthesize", "--design", dir_ + "/tight_design.json", "--out", tight_config_});
-    ASSERT_EQ(t.exit_status, 0) << t.err;
     // The same rig with a tunnel that spins down 10x faster, for the real-time runs (the hold
     // until wind off is wall-clock time there).
     Json rig = ReadJsonFile(vsds::testing::SourceDir() + "/data/rig/default.json");
     rig["tunnel"]["wind_down_mps_per_s"] = 20.0;
     fast_tunnel_rig_ = dir_ + "/fast_tunnel_rig.json";
     vsds::testing::WriteTextFile(fast_tunnel_rig_, rig.dump());
+  }
+  // reports/demo/design.json with its relative paths made absolute.
+  static Json DemoDesign() {
+    const std::string demo = vsds::testing::SourceDir() + "/reports/demo/";
+    Json d = ReadJsonFile(demo + "design.json");
+    for (const char* dof : {"plunge", "pitch"}) {
+      d["dofs"][dof]["model"] = demo + d["dofs"][dof]["model"].get<std::string>();
+    }
+    d["meso"]["file"] = demo + d["meso"]["file"].get<std::string>();
+    d["restrain"]["airfoil"] = demo + d["restrain"]["airfoil"].get<std::string>();
+    return d;
+  }
+  static std::string Synthesize(const Json& design, const std::string& name) {
+    const std::string path = dir_ + "/" + name + "_design.json", out = dir_ + "/" + name + ".json";
+    vsds::testing::WriteTextFile(path, design.dump());
+    const auto r = vsds::testing::RunVsds({"synthesize", "--design", path, "--out", out});
+    EXPECT_EQ(r.exit_status, 0) << r.err;
+    return out;
   }
   RunOptions Options(const Case& c, const std::string& tag, double duration_s) {
     RunOptions o;
@@ -133,7 +139,7 @@ TEST_F(StopSequence, AShortRunStartsRestrainedAndEndsAtRest) {
 
 TEST_F(StopSequence, TheEndOfTheDurationRestrainsTheLimitCycle) {
   for (const Case& c : cases_) {
-    const RunReport r = ExecuteRun(Options(c, "duration", 20.0));
+    const RunReport r = ExecuteRun(Options(c, "duration", 15.0));
     ExpectRestrainedToRest(r, c.name);
     EXPECT_EQ(r.fault, "none");
     // Not a trivial stop: flutter had grown (> 1 deg) when the stop began.
@@ -177,10 +183,10 @@ TEST_F(StopSequence, ASignalRestrainsTheAirfoil) {
 
 TEST_F(StopSequence, APositionEnvelopeFaultRestrainsTheAirfoil) {
   for (const Case& c : cases_) {
-    RunOptions o = Options(c, "envelope", 60.0);
+    RunOptions o = Options(c, "envelope", 30.0);
     o.config_path = tight_config_;
     const RunReport r = ExecuteRun(o);
-    EXPECT_LT(r.fault_time_s, 60.0) << c.name;  // the limit cycle left the envelope
+    EXPECT_LT(r.fault_time_s, 30.0) << c.name;  // the limit cycle left the envelope
     ExpectRestrainedToRest(r, c.name);
     EXPECT_EQ(r.fault, "position_envelope");
     EXPECT_EQ(r.summary.stop.cause, "fault");
@@ -268,7 +274,8 @@ TEST_F(StopSequence, AnAirfoilReleasedOnPurposeHitsTheEndStops) {
   EXPECT_GT(std::max(r.summary.end_stops->peak_force[0], r.summary.end_stops->peak_force[1]), 0.0);
 }
 
-// The restrain law was checked for a campaign up to 21 m/s: a faster scenario is refused.
+// The restrain law was checked for a campaign up to 21 m/s (the demo's design, like
+// data/designs/tuned.json): a faster scenario is refused.
 TEST_F(StopSequence, AScenarioFasterThanTheRestrainCheckIsRefused) {
   Json s = ReadJsonFile(cases_.front().scenario);
   s["airspeed_mps"] = 30.0;
