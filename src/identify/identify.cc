@@ -924,7 +924,11 @@ Candidate IdentifyOrderWithFeedthrough(const std::vector<ingest::Log>& logs,
   d.tested = true;
   d.score_statistic = FeedthroughScore(c, logs, o.correlation_lags);
   d.estimation_percent_without_d = c.summary.estimation_percent;
-  if (d.score_statistic > d.threshold) {
+  if (d.score_statistic > d.threshold && o.time_domain == TimeDomain::kContinuous) {
+    d.kept_zero_note =
+        "significant, but a continuous-time drive model keeps D = 0 (synthesis needs it): an "
+        "unmodelled input delay looks like a feedthrough, try --input-delay auto; --fit-d fits D";
+  } else if (d.score_statistic > d.threshold) {
     IdentifyOptions with_d = o;
     with_d.fit_d = true;
     c = IdentifyOrderWithDelay(logs, with_d, order, validation);

@@ -237,6 +237,10 @@ struct FeedthroughDecision {
   double score_statistic = std::numeric_limits<double>::quiet_NaN();
   double threshold = kFeedthroughScoreThreshold;
   bool fitted = false;  // the model has a fitted D
+  // Set when the test found D significant but D was kept 0: a continuous-time model is a drive
+  // model for synthesis (UIE-LQG needs D = 0), and there a significant D is most often an
+  // unmodelled input delay; the note says what to do (--input-delay auto, or --fit-d).
+  std::string kept_zero_note;
   double estimation_percent_without_d = std::numeric_limits<double>::quiet_NaN();
 };
 

@@ -151,12 +151,14 @@ std::string IdentifySummary::BriefReport() const {
      << refinement.termination << "\n";
   if (feedthrough.tested) {
     os << "  feedthrough: " << (feedthrough.fitted ? "D fitted" : "D = 0") << " (score test "
-       << Fmt("%.4g", feedthrough.score_statistic) << (feedthrough.fitted ? " > " : " <= ")
+       << Fmt("%.4g", feedthrough.score_statistic)
+       << (feedthrough.score_statistic > feedthrough.threshold ? " > " : " <= ")
        << Fmt("%.5g", feedthrough.threshold) << ", the 99.9 % quantile of chi2(1)";
     if (feedthrough.fitted) {
       os << "; estimation fit without D " << Fmt("%.2f", feedthrough.estimation_percent_without_d)
          << " %";
     }
+    if (!feedthrough.kept_zero_note.empty()) os << "; " << feedthrough.kept_zero_note;
     os << ")\n";
   } else if (!feedthrough.not_tested_reason.empty()) {
     os << "  feedthrough: D = 0 (not tested: " << feedthrough.not_tested_reason

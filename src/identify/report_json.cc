@@ -189,6 +189,7 @@ Json SisoMethodJson(const IdentifySummary& s) {
     j["feedthrough"]["score_statistic"] = FiniteOrNull(f.score_statistic);
     j["feedthrough"]["threshold"] = f.threshold;
     if (f.fitted) j["feedthrough"]["estimation_percent_without_d"] = f.estimation_percent_without_d;
+    if (!f.kept_zero_note.empty()) j["feedthrough"]["kept_zero"] = f.kept_zero_note;
   } else if (!f.not_tested_reason.empty()) {
     j["feedthrough"]["not_tested"] = f.not_tested_reason;
   }

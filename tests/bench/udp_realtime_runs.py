@@ -1,0 +1,118 @@
+#!/usr/bin/env python3
+"""Issue 20's acceptance figure for the real-time UDP path: N consecutive real-time runs of the
+demo's controller over the loopback UDP link (rig server and loop each pinned to its own CPU under
+SCHED_FIFO when permitted), each 3 s of RUNNING plus the stop sequence, and a killed server in both
+modes. Writes reports/bench/udp_realtime.md (a timing benchmark: never a pass/fail test).
+
+usage: python3 tests/bench/udp_realtime_runs.py [--build-dir build] [--runs 10]
+"""
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def fifo(cmd, cpu):
+    """cmd pinned to `cpu` under SCHED_FIFO 80 when the tools and the permission are there."""
+    if os.geteuid() == 0 and subprocess.run(["which", "chrt"], capture_output=True).returncode == 0:
+        return ["taskset", "-c", str(cpu), "chrt", "-f", "80"] + cmd
+    return ["taskset", "-c", str(cpu)] + cmd
+
+
+def start_server(vsds, tmp, key, scenario):
+    port_file = os.path.join(tmp, "port")
+    if os.path.exists(port_file):
+        os.remove(port_file)
+    srv = subprocess.Popen(fifo([vsds, "rig-server", "--scenario", scenario, "--key", key, "--port",
+                                 "0", "--port-file", port_file, "--once"], 1),
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    for _ in range(500):
+        if os.path.exists(port_file) and open(port_file).read().strip():
+            return srv, int(open(port_file).read().strip())
+        time.sleep(0.01)
+    srv.kill()
+    raise RuntimeError("rig-server did not start: " + srv.stderr.read())
+
+
+def run_client(vsds, cfg, scenario, port, key, summary, realtime, duration="3", timeout=120):
+    cmd = [vsds, "run", "--config", cfg, "--scenario", scenario, "--rig",
+           "udp://127.0.0.1:%d?key=%s" % (port, key), "--duration", duration, "--summary", summary]
+    if realtime:
+        cmd = fifo(cmd + ["--realtime", "--cpu", "0", "--priority", "80"], 0)
+    t0 = time.monotonic()
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+    return p, time.monotonic() - t0
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--build-dir", default=os.path.join(ROOT, "build"))
+    ap.add_argument("--runs", type=int, default=10)
+    a = ap.parse_args()
+    vsds = os.path.join(a.build_dir, "bin", "vsds")
+    cfg = os.path.join(ROOT, "reports", "demo", "controller.json")
+    scenario = os.path.join(ROOT, "data", "scenarios", "case1.json")
+    tmp = tempfile.mkdtemp(prefix="vsds_udp_rt_")
+    key = os.path.join(tmp, "rig.key")
+    with open(key, "w") as f:
+        f.write(os.urandom(32).hex() + "\n")
+    os.chmod(key, 0o600)
+    rows = []
+    for i in range(a.runs):
+        srv, port = start_server(vsds, tmp, key, scenario)
+        summary = os.path.join(tmp, "s%d.json" % i)
+        p, wall = run_client(vsds, cfg, scenario, port, key, summary, True)
+        srv.wait(timeout=30)
+        s = json.load(open(summary))
+        stop = s.get("stop", {})
+        udp = s.get("udp", {})
+        rows.append((i + 1, s["final_state"], (s.get("safe_stop") or {}).get("reason", "none"),
+                     stop.get("path"), stop.get("held_s"), udp.get("lost", 0),
+                     udp.get("reads_without_sample", 0), s["overruns"]["total"],
+                     s["realtime_setup"]["fifo_scheduling"], s["realtime_setup"]["cpu_pinned"],
+                     wall))
+        print("run %d: %s %s" % rows[-1][:3], file=sys.stderr)
+    # A killed server, both modes: how long until the loop notices (stale budget 20 periods = 2 ms).
+    kills = []
+    for realtime in (False, True):
+        srv, port = start_server(vsds, tmp, key, scenario)
+        summary = os.path.join(tmp, "kill_%d.json" % realtime)
+        cmd_thread = subprocess.Popen(
+            (fifo([vsds, "run", "--config", cfg, "--scenario", scenario, "--rig",
+                   "udp://127.0.0.1:%d?key=%s" % (port, key), "--duration", "30", "--summary",
+                   summary, "--realtime", "--cpu", "0", "--priority", "80"], 0) if realtime else
+             [vsds, "run", "--config", cfg, "--scenario", scenario, "--rig",
+              "udp://127.0.0.1:%d?key=%s" % (port, key), "--duration", "30", "--summary",
+              summary]), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(2.0)
+        t_kill = time.monotonic()
+        srv.send_signal(signal.SIGKILL)
+        cmd_thread.wait(timeout=60)
+        t_end = time.monotonic() - t_kill
+        s = json.load(open(summary))
+        kills.append(("real time" if realtime else "lock-step",
+                      (s.get("safe_stop") or {}).get("reason"), s.get("stop", {}).get("path"),
+                      t_end))
+    out = os.path.join(ROOT, "reports", "bench", "udp_realtime.md")
+    with open(out, "w") as f:
+        f.write("<!-- generated by tests/bench/udp_realtime_runs.py; do not edit -->\n")
+        f.write("| run | final state | fault | stop path | held until wind off [s] | datagrams "
+                "lost | reads without a sample | overruns | SCHED_FIFO | CPU pinned | wall [s] |\n")
+        f.write("|---|---|---|---|---|---|---|---|---|---|---|\n")
+        for r in rows:
+            f.write("| %d | %s | %s | %s | %.2f | %d | %d | %d | %s | %s | %.1f |\n" % r)
+        f.write("\n| killed server | fault | stop path | process exit after the kill [s] |\n")
+        f.write("|---|---|---|---|\n")
+        for k in kills:
+            f.write("| %s | %s | %s | %.2f |\n" % k)
+    print(open(out).read())
+
+
+if __name__ == "__main__":
+    main()
