@@ -6,6 +6,7 @@
 
 #include <cerrno>
 #include <cstring>
+#include <filesystem>
 
 #include "common/error.h"
 
@@ -67,6 +68,12 @@ std::string ReadRegularFile(const std::string& path, const std::string& what, si
   }
   text.resize(got);
   return text;
+}
+
+std::string ResolveRelativeTo(const std::string& referring_file, const std::string& path) {
+  const std::filesystem::path p(path);
+  if (p.is_absolute()) return path;
+  return (std::filesystem::path(referring_file).parent_path() / p).lexically_normal().string();
 }
 
 }  // namespace vsds

@@ -12,6 +12,10 @@ namespace vsds {
 std::string ReadRegularFile(const std::string& path, const std::string& what,
                             size_t max_bytes = size_t{4} << 30);
 
+// `path` as named inside the file `referring_file` (a design naming its models): absolute paths
+// as they are, relative ones relative to that file's folder, lexically normalized.
+std::string ResolveRelativeTo(const std::string& referring_file, const std::string& path);
+
 // "a directory", "a FIFO", "a character device", ... for a st_mode (messages).
 const char* FileTypeName(unsigned mode);
 

@@ -8,18 +8,13 @@
 
 #include "common/concepts_json.h"
 #include "common/error.h"
+#include "common/read_file.h"
 #include "common/version.h"
 #include "observer/meso_file.h"
 
 namespace vsds::synthesis {
 
 namespace {
-
-std::string Resolve(const std::string& design_path, const std::string& p) {
-  const std::filesystem::path fp(p);
-  if (fp.is_absolute()) return p;
-  return (std::filesystem::path(design_path).parent_path() / fp).lexically_normal().string();
-}
 
 // Weight: scalar s ⇒ s·I, or a full k×k matrix; must be symmetric (checked by the Riccati step).
 Eigen::MatrixXd Weight(const JsonReader& r, const std::string& key, int k) {
@@ -53,7 +48,7 @@ DesignDof ReadDof(const JsonReader& dofs, const std::string& name, const std::st
   const JsonReader dr = dofs.Child(name);
   DesignDof dd;
   dd.name = name;
-  dd.model_path = Resolve(path, dr.GetString("model"));
+  dd.model_path = ResolveRelativeTo(path, dr.GetString("model"));
   try {
     dd.model = LoadModel(dd.model_path);
   } catch (const InputError& e) {
@@ -74,7 +69,7 @@ void ReadMeso(const JsonReader& r, const std::string& path, Design* d) {
     d->meso = ReadMesoGains(meso);
     return;
   }
-  const std::string mp = Resolve(path, meso.GetString("file"));
+  const std::string mp = ResolveRelativeTo(path, meso.GetString("file"));
   observer::MesoFile f;
   try {
     f = observer::ReadMesoFile(mp);

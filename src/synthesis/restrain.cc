@@ -10,6 +10,7 @@
 #include "common/concepts_json.h"
 #include "common/error.h"
 #include "common/linear_systems.h"
+#include "common/read_file.h"
 #include "sim/scenario.h"
 
 namespace vsds::synthesis {
@@ -17,12 +18,6 @@ namespace vsds::synthesis {
 namespace {
 
 constexpr const char* kDofNames[2] = {"plunge", "pitch"};
-
-std::string ResolveNextTo(const std::string& design_path, const std::string& p) {
-  const std::filesystem::path fp(p);
-  if (fp.is_absolute()) return p;
-  return (std::filesystem::path(design_path).parent_path() / fp).lexically_normal().string();
-}
 
 // The source airfoil (system.md section 2) when a design names none: data/scenarios/case1.json,
 // or $VSDS_DATA_DIR/scenarios/case1.json for a relocated tree.
@@ -110,8 +105,8 @@ RestrainDesign ReadRestrainDesign(const JsonReader& r, const std::string& design
   r.RequireKnownKeys({"airfoil", "airspeed_max_mps", "margin", "wind_off_mps", "damping_ratio",
                       "frequencies_hz", "bandwidth_ratio", "plunge", "pitch"});
   RestrainDesign d;
-  d.airfoil_path =
-      r.Has("airfoil") ? ResolveNextTo(design_path, r.GetString("airfoil")) : DefaultAirfoilPath();
+  d.airfoil_path = r.Has("airfoil") ? ResolveRelativeTo(design_path, r.GetString("airfoil"))
+                                    : DefaultAirfoilPath();
   d.airspeed_max_mps = r.GetDouble("airspeed_max_mps");
   if (!(d.airspeed_max_mps >= 0) || !std::isfinite(d.airspeed_max_mps))
     r.Fail("airspeed_max_mps", "expected the campaign's highest airspeed, >= 0 m/s");

@@ -168,7 +168,8 @@ TEST_F(Bundled, LateCycleBurstFaultsOnTheOverrunBudget) {
   };
   const RunReport r = ExecuteRun(o);
   EXPECT_EQ(r.fault, "overrun_consecutive");
-  // The 10th consecutive overrun is known after its period's write; the next period begins the stop.
+  // The 10th consecutive overrun is known after its period's write; the next period begins the
+  // stop.
   const testing::ParsedRunLog log = testing::ParseRunLog(o.log_path);
   ASSERT_TRUE(log.readable) << log.problem;
   // Overruns leave the sensors trustworthy: the stop blends into the restrain law (issue 20).
