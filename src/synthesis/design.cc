@@ -177,7 +177,8 @@ void SetMeso(const Design& design, config::ControllerConfig* c) {
 }
 
 // The restrain laws (restrain.h), designed and checked on the design's airfoil.
-void SetRestrain(const Design& design, config::ControllerConfig* c) {
+void SetRestrain(const Design& design, SynthesisResult* res) {
+  config::ControllerConfig* c = &res->config;
   std::vector<RestrainDof> dofs;
   for (const DesignDof& dd : design.dofs) dofs.push_back({dd.name, dd.limits, dd.model});
   if (dofs.size() != 2) return;  // a one-DOF config drives no airfoil: the runtime refuses it
@@ -185,6 +186,7 @@ void SetRestrain(const Design& design, config::ControllerConfig* c) {
   c->dofs.at("plunge").restrain = r.law[0];
   c->dofs.at("pitch").restrain = r.law[1];
   c->restrain = r.check;
+  res->restrain_report = r.BriefReport();
 }
 
 }  // namespace
@@ -207,7 +209,7 @@ SynthesisResult Synthesize(const Design& design, SynthesisOptions o) {
     res.dofs.push_back(std::move(s));
   }
   SetMeso(design, &res.config);
-  SetRestrain(design, &res.config);
+  SetRestrain(design, &res);
   res.config.raw = SynthesisReportToJson(res);
   res.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return res;

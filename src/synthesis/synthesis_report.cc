@@ -59,6 +59,7 @@ std::string SynthesisResult::FullReport() const {
   for (const DofSynthesisSummary& d : dofs) s << d.FullReport();
   s << "  MESO: p1=" << config.meso.p1 << " p2=" << config.meso.p2 << " p3=" << config.meso.p3
     << " at " << config.rate_hz << " Hz\n";
+  if (!restrain_report.empty()) s << "  " << restrain_report << "\n";
   s << "  total " << time_s * 1e3 << " ms\n";
   return s.str();
 }

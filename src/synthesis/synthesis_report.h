@@ -19,6 +19,7 @@ struct SynthesisResult {
   Json design_content = Json::object();  // the design file as read
   std::string meso_source = "design";    // "design" or the MESO file's path
   Json meso_metrics = Json::object();    // the MESO file's metrics (empty for literal p's)
+  std::string restrain_report;           // RestrainResult::BriefReport() ("" for one DOF)
   double time_s = 0.0;
 
   std::string FullReport() const;

@@ -2,3 +2,5 @@ vsds_add_test(synthesis_test SOURCES riccati_test.cc uie_lqg_test.cc synthesis_t
               DEPS vsds::synthesis vsds::config)
 vsds_add_test(synthesis_delay_test SOURCES input_delay_test.cc
               DEPS vsds::synthesis vsds::config vsds::control vsds::sim)
+vsds_add_test(synthesis_restrain_test SOURCES restrain_test.cc
+              DEPS vsds::synthesis vsds::analysis vsds::sim)
