@@ -610,8 +610,8 @@ std::string RunRealtime(const DemoOptions& o, const std::string& src, Json* R,
   ro.summary_path = o.out_dir + "/summary_case1_uie-lqg_realtime.json";
   const bundle::RunReport rr = bundle::ExecuteRun(ro);
   if (rr.fault != "none") {
-    warnings->push_back("real-time run: fault " + rr.fault + " (stop path " +
-                        rr.summary.stop.path + ", final state " + rr.final_state + ")");
+    warnings->push_back("real-time run: fault " + rr.fault + " (stop path " + rr.summary.stop.path +
+                        ", final state " + rr.final_state + ")");
   }
   for (const std::string& w : rr.warnings) warnings->push_back("real-time run: " + w);
   (*R)["realtime_run"] = bundle::RunSummaryToJson(rr.summary);
