@@ -155,42 +155,35 @@ runtime::LogWriterSummary ReadLog(const JsonReader& r) {
   return l;
 }
 
-Json Optional(const std::optional<double>& v) { return v ? Json(*v) : Json(nullptr); }
-
-std::optional<double> ReadOptional(const JsonReader& r, const std::string& key) {
-  if (IsNull(r, key)) return std::nullopt;
-  return r.GetDouble(key);
-}
-
 Json ToJson(const StopSummary& s) {
   return Json{{"path", s.path},
               {"cause", s.cause},
-              {"request_s", Optional(s.request_s)},
-              {"restrained_s", Optional(s.restrained_s)},
-              {"wind_off_s", Optional(s.wind_off_s)},
-              {"released_s", Optional(s.released_s)},
-              {"brake_s", Optional(s.brake_s)},
-              {"tunnel_stop_s", Optional(s.tunnel_stop_s)},
+              {"request_s", OptionalNumberToJson(s.request_s)},
+              {"restrained_s", OptionalNumberToJson(s.restrained_s)},
+              {"wind_off_s", OptionalNumberToJson(s.wind_off_s)},
+              {"released_s", OptionalNumberToJson(s.released_s)},
+              {"brake_s", OptionalNumberToJson(s.brake_s)},
+              {"tunnel_stop_s", OptionalNumberToJson(s.tunnel_stop_s)},
               {"held_s", s.held_s},
               {"peak_h_m", s.peak_h_m},
               {"peak_alpha_rad", s.peak_alpha_rad},
-              {"at_rest_after_s", Optional(s.at_rest_after_s)}};
+              {"at_rest_after_s", OptionalNumberToJson(s.at_rest_after_s)}};
 }
 
 StopSummary ReadStop(const JsonReader& r) {
   StopSummary s;
   s.path = r.GetString("path");
   s.cause = r.GetString("cause");
-  s.request_s = ReadOptional(r, "request_s");
-  s.restrained_s = ReadOptional(r, "restrained_s");
-  s.wind_off_s = ReadOptional(r, "wind_off_s");
-  s.released_s = ReadOptional(r, "released_s");
-  s.brake_s = ReadOptional(r, "brake_s");
-  s.tunnel_stop_s = ReadOptional(r, "tunnel_stop_s");
+  s.request_s = r.GetOptionalDouble("request_s");
+  s.restrained_s = r.GetOptionalDouble("restrained_s");
+  s.wind_off_s = r.GetOptionalDouble("wind_off_s");
+  s.released_s = r.GetOptionalDouble("released_s");
+  s.brake_s = r.GetOptionalDouble("brake_s");
+  s.tunnel_stop_s = r.GetOptionalDouble("tunnel_stop_s");
   s.held_s = r.GetDouble("held_s");
   s.peak_h_m = r.GetDouble("peak_h_m");
   s.peak_alpha_rad = r.GetDouble("peak_alpha_rad");
-  s.at_rest_after_s = ReadOptional(r, "at_rest_after_s");
+  s.at_rest_after_s = r.GetOptionalDouble("at_rest_after_s");
   return s;
 }
 

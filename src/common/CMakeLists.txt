@@ -5,3 +5,5 @@ vsds_add_library(common
   DEPS Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE_DEPS OpenSSL::Crypto)
 target_include_directories(vsds_common PUBLIC "${CMAKE_CURRENT_BINARY_DIR}/generated")
+# The committed data/ folder (DataFile(); $VSDS_DATA_DIR overrides it for a relocated tree).
+target_compile_definitions(vsds_common PRIVATE VSDS_SOURCE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")

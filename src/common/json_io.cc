@@ -348,6 +348,13 @@ double JsonReader::GetDouble(const std::string& key) const {
   return x;
 }
 
+std::optional<double> JsonReader::GetOptionalDouble(const std::string& key) const {
+  if (Get(key).is_null()) return std::nullopt;
+  return GetDouble(key);
+}
+
+Json OptionalNumberToJson(const std::optional<double>& v) { return v ? Json(*v) : Json(nullptr); }
+
 double JsonReader::GetDouble(const std::string& key, double default_value) const {
   return Has(key) ? GetDouble(key) : default_value;
 }

@@ -20,6 +20,8 @@ using Json = nlohmann::json;
 // Converts a matrix to an array of rows. Non-finite entries are written as null (JSON has no NaN)
 // and rejected on reading.
 Json MatrixToJson(const Eigen::MatrixXd& m);
+// A number that may be absent: the number, or null (read back by JsonReader::GetOptionalDouble).
+Json OptionalNumberToJson(const std::optional<double>& v);
 // A vector as a flat JSON array (for pole lists etc., not for matrices).
 Json VectorToJson(const Eigen::VectorXd& v);
 
@@ -64,6 +66,8 @@ class JsonReader {
 
   double GetDouble(const std::string& key) const;
   double GetDouble(const std::string& key, double default_value) const;
+  // A finite number or null (nullopt); the key must be present.
+  std::optional<double> GetOptionalDouble(const std::string& key) const;
   // A number that must be > 0 (rates, time constants, weights that define norms).
   double GetPositiveDouble(const std::string& key) const;
   // An integer in the range of int (4294967297 is refused, not wrapped to 1).

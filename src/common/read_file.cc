@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 
@@ -68,6 +69,12 @@ std::string ReadRegularFile(const std::string& path, const std::string& what, si
   }
   text.resize(got);
   return text;
+}
+
+std::string DataFile(const std::string& relative) {
+  const char* dir = std::getenv("VSDS_DATA_DIR");
+  const std::string root = dir != nullptr && *dir != '\0' ? dir : VSDS_SOURCE_DATA_DIR;
+  return root + "/" + relative;
 }
 
 std::string ResolveRelativeTo(const std::string& referring_file, const std::string& path) {

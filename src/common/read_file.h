@@ -12,6 +12,10 @@ namespace vsds {
 std::string ReadRegularFile(const std::string& path, const std::string& what,
                             size_t max_bytes = size_t{4} << 30);
 
+// A committed data file by its path under data/ ("rig/default.json"): $VSDS_DATA_DIR/<relative>
+// when that variable is set (an installed or relocated tree), else the source tree's data/.
+std::string DataFile(const std::string& relative);
+
 // `path` as named inside the file `referring_file` (a design naming its models): absolute paths
 // as they are, relative ones relative to that file's folder, lexically normalized.
 std::string ResolveRelativeTo(const std::string& referring_file, const std::string& path);

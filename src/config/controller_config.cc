@@ -83,19 +83,12 @@ DofConfig DofFromJson(const JsonReader& r, const std::string& name) {
   return d;
 }
 
-Json OptionalNumber(const std::optional<double>& v) { return v ? Json(*v) : Json(nullptr); }
-
-std::optional<double> ReadOptionalNumber(const JsonReader& r, const std::string& key) {
-  if (r.Raw().contains(key) && r.Raw().at(key).is_null()) return std::nullopt;
-  return r.GetDouble(key);
-}
-
 Json RestrainCheckToJson(const RestrainCheck& c) {
   return Json{{"airspeed_max_mps", c.airspeed_max_mps},
               {"margin", c.margin},
               {"checked_up_to_mps", c.checked_up_to_mps},
-              {"flutter_speed_mps", OptionalNumber(c.flutter_speed_mps)},
-              {"divergence_speed_mps", OptionalNumber(c.divergence_speed_mps)},
+              {"flutter_speed_mps", OptionalNumberToJson(c.flutter_speed_mps)},
+              {"divergence_speed_mps", OptionalNumberToJson(c.divergence_speed_mps)},
               {"sweep_max_mps", c.sweep_max_mps},
               {"wind_off_mps", c.wind_off_mps},
               {"airfoil", c.airfoil},
@@ -112,8 +105,8 @@ RestrainCheck RestrainCheckFromJson(const JsonReader& r) {
   c.margin = r.GetDouble("margin");
   if (!(c.margin >= 1)) r.Fail("margin", "expected a margin >= 1");
   c.checked_up_to_mps = r.GetDouble("checked_up_to_mps");
-  c.flutter_speed_mps = ReadOptionalNumber(r, "flutter_speed_mps");
-  c.divergence_speed_mps = ReadOptionalNumber(r, "divergence_speed_mps");
+  c.flutter_speed_mps = r.GetOptionalDouble("flutter_speed_mps");
+  c.divergence_speed_mps = r.GetOptionalDouble("divergence_speed_mps");
   c.sweep_max_mps = r.GetDouble("sweep_max_mps");
   c.wind_off_mps = r.GetDouble("wind_off_mps");
   if (!(c.wind_off_mps >= 0)) r.Fail("wind_off_mps", "expected an airspeed >= 0 m/s");

@@ -10,6 +10,7 @@
 
 #include "common/error.h"
 #include "identify/internal/pipeline.h"
+#include "identify/internal/refine.h"
 
 namespace vsds::identify {
 
@@ -234,26 +235,6 @@ Eigen::Index AddMimoResiduals(const MimoStructure& s,
   return total;
 }
 
-// Levenberg-Marquardt, silent and single-threaded, with the options' limits and tolerances.
-ceres::Solver::Options MimoSolverOptions(const RefineOptions& options, Eigen::Index residuals) {
-  ceres::Solver::Options so;
-  so.minimizer_type = ceres::TRUST_REGION;
-  so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-  // QR for short records (the DaISy sets are ill-conditioned), normal equations beyond 2·10^4
-  // residuals (as the SISO refinement).
-  constexpr Eigen::Index kNormalEquationsResiduals = 20000;
-  so.linear_solver_type =
-      residuals > kNormalEquationsResiduals ? ceres::DENSE_NORMAL_CHOLESKY : ceres::DENSE_QR;
-  so.max_num_iterations = options.max_iterations;
-  so.function_tolerance = options.function_tolerance;
-  so.parameter_tolerance = options.parameter_tolerance;
-  so.gradient_tolerance = options.gradient_tolerance;
-  so.num_threads = 1;
-  so.logging_type = ceres::SILENT;
-  so.minimizer_progress_to_stdout = false;
-  return so;
-}
-
 // The solution and how the solver ended into *r; ComputationError when it is not usable.
 void StoreSolution(const MimoStructure& s, const Eigen::VectorXd& z,
                    const std::vector<Eigen::VectorXd>& x0, const ceres::Solver::Summary& summary,
@@ -356,7 +337,8 @@ MimoRefineResult RefineMimo(const MimoStructure& s, const Eigen::MatrixXd& A0,
   r.num_parameters = s.tangent_size() + s.n * num_exp;
   problem.Evaluate(ceres::Problem::EvaluateOptions(), &r.initial_cost, nullptr, nullptr, nullptr);
   ceres::Solver::Summary summary;
-  ceres::Solve(MimoSolverOptions(options, total), &problem, &summary);
+  ceres::Solve(SolverOptions(options, /*sparse=*/false, options.max_iterations, total), &problem,
+               &summary);
   StoreSolution(s, z, x0, summary, &r);
   if (options.compute_covariance) {
     MimoCovariance(s, z, x0, costs, total, &r);

@@ -380,6 +380,8 @@ class CompressedCost : public ceres::CostFunction {
   std::vector<int> sizes_;
 };
 
+}  // namespace
+
 ceres::Solver::Options SolverOptions(const RefineOptions& o, bool sparse, int max_iterations,
                                      Eigen::Index num_residuals) {
   ceres::Solver::Options so;
@@ -402,8 +404,6 @@ ceres::Solver::Options SolverOptions(const RefineOptions& o, bool sparse, int ma
   so.minimizer_progress_to_stdout = false;
   return so;
 }
-
-}  // namespace
 
 Eigen::VectorXd ShiftInput(const Eigen::VectorXd& u, int samples) {
   Eigen::VectorXd v = Eigen::VectorXd::Zero(u.size());

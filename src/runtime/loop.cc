@@ -139,13 +139,9 @@ void RuntimeLoop::Step(double wake_latency_ns) noexcept {
   const double wv = safety.virtual_weight(), wr = safety.restrain_weight();  // of this period
   DriveCommand cmd;
   safety.LimitCommand(u_raw, &cmd, t);
-  if (c_.rig->Write(cmd) != WriteStatus::kOk) {
-    safety.Fault(FaultReason::kBackendIo, t);
-    // The brake and the zero command go out in the same period (a best effort on a failed device).
-    DriveCommand brake;
-    brake.brake = brake.tunnel_stop = true;
-    c_.rig->Write(brake);
-  }
+  // A failed write is a FAULT; the zero command with the brake goes out with the next write (one
+  // write per period: a second one would advance a lock-step rig by an extra period).
+  if (c_.rig->Write(cmd) != WriteStatus::kOk) safety.Fault(FaultReason::kBackendIo, t);
   const int64_t t1 = MonotonicNowNs();
   // After the limiter and the write: a fault they found shows in this period's row.
   const SafetyState state_now = safety.state();

@@ -256,7 +256,7 @@ bool SafetySupervisor::ResetFault() noexcept {
 bool SafetySupervisor::CheckSensors(ReadStatus status, const SensorFrame& frame,
                                     const double q_measured[kDofs], double t_s) noexcept {
   if (state_ == SafetyState::kFault) return false;
-  // Restrain-class faults keep the loop acting, so their checks end in `return CanAct()`.
+  // Restrain-class faults keep the loop acting, so their checks end in `return can_act()`.
   auto can_act = [this] { return state_ != SafetyState::kFault; };
   if (status == ReadStatus::kIoError) {
     Fault(FaultReason::kBackendIo, t_s);

@@ -10,6 +10,7 @@
 #include "common/error.h"
 #include "common/json_io.h"
 #include "common/linear_systems.h"
+#include "common/read_file.h"
 
 namespace vsds::sim {
 
@@ -171,12 +172,7 @@ RigParameters LoadRigParameters(const std::string& path) {
   return rig;
 }
 
-std::string DefaultRigParametersPath() {
-  // An installed or relocated tree points VSDS_DATA_DIR at its data/ folder.
-  const char* dir = std::getenv("VSDS_DATA_DIR");
-  if (dir != nullptr && *dir != '\0') return std::string(dir) + "/rig/default.json";
-  return VSDS_DEFAULT_RIG_PATH;
-}
+std::string DefaultRigParametersPath() { return DataFile("rig/default.json"); }
 
 RigParameters DefaultRigParameters() { return LoadRigParameters(DefaultRigParametersPath()); }
 

@@ -8,5 +8,3 @@ vsds_add_library(synthesis
           internal/problem_checks.cc internal/residuals.cc internal/schur_solve.cc
   DEPS vsds::common vsds::config vsds::control vsds::observer vsds::analysis vsds::sim
   PRIVATE_DEPS vsds::lapacke)
-target_compile_definitions(vsds_synthesis PRIVATE
-  VSDS_DEFAULT_AIRFOIL_PATH="${PROJECT_SOURCE_DIR}/data/scenarios/case1.json")

@@ -19,13 +19,8 @@ namespace {
 
 constexpr const char* kDofNames[2] = {"plunge", "pitch"};
 
-// The source airfoil (system.md section 2) when a design names none: data/scenarios/case1.json,
-// or $VSDS_DATA_DIR/scenarios/case1.json for a relocated tree.
-std::string DefaultAirfoilPath() {
-  const char* dir = std::getenv("VSDS_DATA_DIR");
-  if (dir != nullptr && *dir != '\0') return std::string(dir) + "/scenarios/case1.json";
-  return VSDS_DEFAULT_AIRFOIL_PATH;
-}
+// The source airfoil (system.md section 2) when a design names none.
+std::string DefaultAirfoilPath() { return DataFile("scenarios/case1.json"); }
 
 // One candidate's verdict.
 struct Verdict {

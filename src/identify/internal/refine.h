@@ -22,6 +22,8 @@
 // damped plant on a long record smooth (single shooting has many local minima there). It is
 // followed by a short single-shooting polish so that the reported model and fit are those of one
 // continuous simulation.
+#include <ceres/solver.h>
+
 #include <Eigen/Dense>
 #include <string>
 #include <vector>
@@ -52,6 +54,12 @@ StructureSensitivity SimulateStructureSensitivity(const ModelStructure& s,
                                                   const Eigen::VectorXd& theta,
                                                   const Eigen::VectorXd& x0,
                                                   const Eigen::VectorXd& u);
+
+// The Levenberg-Marquardt options of every output-error refinement (SISO and MIMO): silent and
+// single-threaded, the options' tolerances, `max_iterations`; dense QR for short records,
+// normal equations beyond 2·10^4 residuals, sparse normal Cholesky (SuiteSparse) when `sparse`.
+ceres::Solver::Options SolverOptions(const RefineOptions& o, bool sparse, int max_iterations,
+                                     Eigen::Index num_residuals);
 
 // u delayed by `samples` whole samples, zeros before the start: v[k] = u[k − samples].
 Eigen::VectorXd ShiftInput(const Eigen::VectorXd& u, int samples);
