@@ -188,6 +188,8 @@ py::dict MesoTune(const py::dict& options, const std::string& out) {
       o.seed = value.cast<uint64_t>();
     } else if (k == "max_phase_lag_deg") {
       o.max_phase_lag_deg = value.cast<double>();
+    } else if (k == "max_gain_error_percent") {
+      o.max_gain_error_percent = value.cast<double>();
     } else if (k == "max_standstill_noise_counts_per_s") {
       o.max_standstill_noise_counts_per_s = value.cast<double>();
     } else if (k == "min_decay_rate_rad_s") {
@@ -210,10 +212,11 @@ py::dict MesoTune(const py::dict& options, const std::string& out) {
     } else if (k == "counts_per_rev") {
       e.encoder.counts_per_rev = value.cast<double>();
     } else {
-      throw InputError("meso_tune: unknown option '" + k +
-                       "' (seed, max_phase_lag_deg, max_standstill_noise_counts_per_s, "
-                       "min_decay_rate_rad_s, no_worse_than_reference, global_evaluations, "
-                       "local_evaluations, global_algorithm, rate_hz, counts_per_rev)");
+      throw InputError(
+          "meso_tune: unknown option '" + k +
+          "' (seed, max_phase_lag_deg, max_gain_error_percent, max_standstill_noise_counts_per_s, "
+          "min_decay_rate_rad_s, no_worse_than_reference, global_evaluations, "
+          "local_evaluations, global_algorithm, rate_hz, counts_per_rev)");
     }
   }
   e.seed = o.seed;  // as `vsds meso tune --seed`: the global stage and the encoder noise

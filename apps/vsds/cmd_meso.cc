@@ -98,6 +98,9 @@ void AddMeso(CLI::App& app, const char* name, const char* purpose) {
   tune->add_option("--max-phase-lag-deg", topt->max_phase_lag_deg,
                    "Bound on the velocity phase lag at 2-3 Hz")
       ->capture_default_str();
+  tune->add_option("--max-gain-error-percent", topt->max_gain_error_percent,
+                   "Bound on the velocity gain error at 2-3 Hz, %")
+      ->capture_default_str();
   tune->add_option("--max-standstill-noise-counts-per-s", topt->max_standstill_noise_counts_per_s,
                    "Bound on the RMS velocity at standstill, counts/s")
       ->capture_default_str();

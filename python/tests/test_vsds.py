@@ -134,9 +134,13 @@ def test_run_equals_cli(work, design):
 
 def test_meso_tune_equals_cli(work):
     out = os.path.join(work, "cli_meso.json")
-    budget = ["--global-evaluations", "20", "--local-evaluations", "10", "--seed", "3"]
+    # A small budget (~160 evaluations: about the fewest that meet the velocity-gain bound); this
+    # checks that both paths give the same tuning, not the tuning's quality.
+    budget = ["--global-evaluations", "120", "--local-evaluations", "40", "--seed", "3",
+              "--max-gain-error-percent", "0.5"]
     cli("meso", "tune", *budget, "--out", out)
-    meso, report = vsds.meso_tune(global_evaluations=20, local_evaluations=10, seed=3)
+    meso, report = vsds.meso_tune(global_evaluations=120, local_evaluations=40, seed=3,
+                                  max_gain_error_percent=0.5)
     want = load(out)
     assert (meso["p1"], meso["p2"], meso["p3"]) == (want["p1"], want["p2"], want["p3"])
     assert "p1" in report

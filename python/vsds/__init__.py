@@ -150,7 +150,8 @@ def synthesize(design, rate_hz=None, discretization=None, out=None, base_dir=Non
 
 
 def meso_tune(out=None, **options):
-    """`vsds meso tune`: options seed, max_phase_lag_deg, max_standstill_noise_counts_per_s,
+    """`vsds meso tune`: options seed, max_phase_lag_deg, max_gain_error_percent,
+    max_standstill_noise_counts_per_s,
     min_decay_rate_rad_s, no_worse_than_reference, global_evaluations, local_evaluations,
     global_algorithm ("crs2"/"direct"), rate_hz, counts_per_rev. Returns the vsds.meso/1 dict
     (p1, p2, p3, rate_hz, metrics) and the report text."""

@@ -81,6 +81,8 @@ namespace {
 
 const char* const kDofs[2] = {"plunge", "pitch"};
 const char* const kControllers[2] = {"uie-lqg", "lqg"};
+// UIE-LQG with the fidelity design (controller_fidelity.json).
+const char* const kFidelityRun = "uie-lqg-fidelity";
 
 std::string SourceDir(const DemoOptions& o) {
   return o.source_dir.empty() ? std::string(VSDS_SOURCE_DIR) : o.source_dir;
@@ -500,13 +502,47 @@ std::string TuneObserver(const DemoOptions& o, const sim::RigParameters& rig, Js
   return "p = " + Fmt(ts.params.p1) + " / " + Fmt(ts.params.p2) + " / " + Fmt(ts.params.p3);
 }
 
-// Step 4, first half: design.json = the weights of data/designs/tuned.json on the identified
-// models and the tuned MESO, at the demo's loop rate.
-void WriteDesign(const DemoOptions& o, const std::string& src) {
-  Json design = ReadJsonFile(src + "/data/designs/tuned.json");
+// One DOF's synthesis figures as results.json holds them: margins, the force loop's tracking and
+// its disturbance rejection (synthesis/rejection.h), for UIE-LQG and standard LQG.
+Json SynthesisFigures(const synthesis::DofSynthesisSummary& d) {
+  const synthesis::LoopReport& l = d.sampled_loop;
+  return {{"spectral_radius", d.spectral_radius},
+          {"stability_margin", d.stability_margin},
+          {"gain_margin_db", l.gain_margin_db},
+          {"phase_margin_deg", l.phase_margin_deg},
+          {"bandwidth_hz", l.bandwidth_hz},
+          {"force_loop_phase_lag_2hz_deg", l.phase_lag_2hz_deg},
+          {"force_loop_phase_lag_3hz_deg", l.phase_lag_3hz_deg},
+          {"sensitivity_2hz", l.sensitivity_2hz},
+          {"sensitivity_3hz", l.sensitivity_3hz},
+          {"sensitivity_peak", l.sensitivity_peak},
+          {"integral_weight_scale", d.integral_weight_scale},
+          {"lqg_gain_margin_db", d.sampled_lqg_loop.gain_margin_db},
+          {"lqg_phase_margin_deg", d.sampled_lqg_loop.phase_margin_deg}};
+}
+
+// The demo's two designs: data/designs/tuned.json (the source's controller structure: the LQG vs
+// UIE-LQG claims) and data/designs/fidelity.json (the same weights plus the flutter-band
+// disturbance-rejection requirement: the spring-fidelity design), each written as `<stem>.json`
+// and synthesized to `controller<suffix>.json`.
+struct DemoDesign {
+  const char* source;  // under data/designs/
+  const char* stem;    // design file in the output folder
+  const char* suffix;  // of controller<suffix>.json and synthesize<suffix>_report.txt
+  const char* key;     // results.json key of its synthesis figures
+};
+constexpr DemoDesign kDesigns[2] = {
+    {"tuned.json", "design", "", "synthesis"},
+    {"fidelity.json", "design_fidelity", "_fidelity", "synthesis_fidelity"}};
+
+// Step 4, first half: the design's weights on the identified models and the tuned MESO, at the
+// demo's loop rate.
+void WriteDesign(const DemoOptions& o, const std::string& src, const DemoDesign& dd) {
+  const std::string from = src + "/data/designs/" + dd.source;
+  Json design = ReadJsonFile(from);
   for (const char* dof : kDofs) {
     if (!design["dofs"].contains(dof)) {
-      throw InputError(src + "/data/designs/tuned.json: key 'dofs." + dof + "': missing");
+      throw InputError(from + ": key 'dofs." + dof + "': missing");
     }
     design["dofs"][dof]["model"] = std::string("model_") + dof + ".json";
   }
@@ -518,43 +554,43 @@ void WriteDesign(const DemoOptions& o, const std::string& src) {
   // The restrain law is checked on the source airfoil, named relative to the design's folder.
   design["restrain"]["airfoil"] =
       std::filesystem::proximate(src + "/data/scenarios/case1.json", o.out_dir).string();
-  WriteJsonFileAtomically(o.out_dir + "/design.json", design);
+  WriteJsonFileAtomically(o.out_dir + "/" + dd.stem + ".json", design);
 }
 
-// Step 4: synthesize controller.json from design.json and record the loops' margins.
+// Step 4: synthesize controller.json from design.json (and controller_fidelity.json from
+// design_fidelity.json) and record the loops' margins.
 std::string SynthesizeController(const DemoOptions& o, const std::string& src, Json* R) {
   const std::string out = o.out_dir;
-  WriteDesign(o, src);
-  const synthesis::SynthesisResult sr =
-      synthesis::Synthesize(synthesis::LoadDesign(out + "/design.json"));
-  config::SaveControllerConfig(out + "/controller.json", sr.config);
-  WriteFileAtomically(out + "/synthesize_report.txt", sr.FullReport() + "\n");
-  for (const synthesis::DofSynthesisSummary& d : sr.dofs) {
-    (*R)["synthesis"][d.name] = {{"spectral_radius", d.spectral_radius},
-                                 {"stability_margin", d.stability_margin},
-                                 {"gain_margin_db", d.sampled_loop.gain_margin_db},
-                                 {"phase_margin_deg", d.sampled_loop.phase_margin_deg},
-                                 {"bandwidth_hz", d.sampled_loop.bandwidth_hz},
-                                 {"force_loop_phase_lag_2hz_deg", d.sampled_loop.phase_lag_2hz_deg},
-                                 {"force_loop_phase_lag_3hz_deg", d.sampled_loop.phase_lag_3hz_deg},
-                                 {"lqg_gain_margin_db", d.sampled_lqg_loop.gain_margin_db},
-                                 {"lqg_phase_margin_deg", d.sampled_lqg_loop.phase_margin_deg}};
+  std::string brief;
+  for (const DemoDesign& dd : kDesigns) {
+    WriteDesign(o, src, dd);
+    const synthesis::SynthesisResult sr =
+        synthesis::Synthesize(synthesis::LoadDesign(out + "/" + dd.stem + ".json"));
+    const std::string config = std::string("controller") + dd.suffix + ".json";
+    config::SaveControllerConfig(out + "/" + config, sr.config);
+    WriteFileAtomically(out + "/synthesize" + dd.suffix + "_report.txt", sr.FullReport() + "\n");
+    for (const synthesis::DofSynthesisSummary& d : sr.dofs) {
+      (*R)[dd.key][d.name] = SynthesisFigures(d);
+    }
+    // Loading verifies the content hash the runtime will check before arming.
+    const std::string hash = config::LoadControllerConfig(out + "/" + config).content_hash;
+    (*R)[std::string("controller") + dd.suffix + "_hash"] = hash;
+    brief += (brief.empty() ? "" : "; ") + config + ", content hash " + hash.substr(0, 16);
   }
-  // Loading verifies the content hash the runtime will check before arming.
-  const std::string hash = config::LoadControllerConfig(out + "/controller.json").content_hash;
-  (*R)["controller_hash"] = hash;
-  return "controller.json, content hash " + hash.substr(0, 16);
+  return brief;
 }
 
 // Step 5, one run: scenario `case_name` under controller `ctrl` ("ideal": the ideal-spring rig)
 // for the run duration; writes log, summary and figure data, collects faults and warnings, and
 // returns the run's summary as results.json holds it.
+// `run_name` names the files ("uie-lqg-fidelity": UIE-LQG with controller_fidelity.json).
 Json RunOneController(const DemoOptions& o, const std::string& src, const char* case_name,
                       const sim::Scenario& scenario, const char* ctrl,
-                      std::vector<std::string>* warnings) {
+                      std::vector<std::string>* warnings, const char* config = "controller.json",
+                      const char* run_name = nullptr) {
   const std::string out = o.out_dir;
   bundle::RunOptions ro;
-  ro.config_path = out + "/controller.json";
+  ro.config_path = out + "/" + config;
   ro.scenario_path = src + "/data/scenarios/" + case_name + ".json";
   ro.rig = std::string(ctrl) == "ideal" ? "ideal" : "sim";
   // The ideal rig ignores commands; its runs name the default controller.
@@ -563,9 +599,10 @@ Json RunOneController(const DemoOptions& o, const std::string& src, const char* 
   }
   ro.duration_s = o.run_duration_s;
   ro.seed = o.seed;
-  const std::string stem = std::string("run_") + case_name + "_" + ctrl;
+  const std::string name = run_name ? run_name : ctrl;
+  const std::string stem = std::string("run_") + case_name + "_" + name;
   ro.log_path = out + "/" + stem + ".csv";
-  ro.summary_path = out + "/summary_" + case_name + "_" + ctrl + ".json";
+  ro.summary_path = out + "/summary_" + case_name + "_" + name + ".json";
   const bundle::RunReport rr = bundle::ExecuteRun(ro);
   if (rr.fault != "none") {
     warnings->push_back(stem + " ended in FAULT: " + rr.fault);
@@ -573,11 +610,12 @@ Json RunOneController(const DemoOptions& o, const std::string& src, const char* 
   for (const std::string& w : rr.warnings) warnings->push_back(stem + ": " + w);
   WriteRunPlot(ro.log_path, out + "/plot_" + stem + ".csv", scenario);
   Json run = bundle::RunSummaryToJson(rr.summary);
-  run["summary_file"] = "summary_" + std::string(case_name) + "_" + ctrl + ".json";
+  run["summary_file"] = "summary_" + std::string(case_name) + "_" + name + ".json";
   return run;
 }
 
-// Step 5: both scenarios under the ideal springs, UIE-LQG and standard LQG.
+// Step 5: both scenarios under the ideal springs, UIE-LQG and standard LQG, and UIE-LQG with the
+// fidelity design.
 void RunScenarios(const DemoOptions& o, const std::string& src, Json* R,
                   std::vector<std::string>* warnings) {
   Json scenarios = Json::array();
@@ -590,6 +628,8 @@ void RunScenarios(const DemoOptions& o, const std::string& src, Json* R,
     for (const char* ctrl : {"ideal", kControllers[0], kControllers[1]}) {
       sc["runs"][ctrl] = RunOneController(o, src, case_name, scenario, ctrl, warnings);
     }
+    sc["runs"][kFidelityRun] = RunOneController(o, src, case_name, scenario, kControllers[0],
+                                                warnings, "controller_fidelity.json", kFidelityRun);
     scenarios.push_back(sc);
   }
   (*R)["scenarios"] = scenarios;
@@ -623,8 +663,8 @@ std::string RunRealtime(const DemoOptions& o, const std::string& src, Json* R,
 std::string RunClosedLoop(const DemoOptions& o, const std::string& src, Json* R,
                           std::vector<std::string>* warnings) {
   RunScenarios(o, src, R, warnings);
-  std::string brief =
-      "2 scenarios x (ideal, UIE-LQG, LQG), " + Fmt(o.run_duration_s, 3) + " s each";
+  std::string brief = "2 scenarios x (ideal, UIE-LQG, LQG, UIE-LQG fidelity design), " +
+                      Fmt(o.run_duration_s, 3) + " s each";
   if (o.realtime_run_s > 0) {
     const std::string final_state = RunRealtime(o, src, R, warnings);
     brief += "; real-time " + Fmt(o.realtime_run_s, 3) + " s, " + final_state;

@@ -50,17 +50,22 @@ const char* ResultName(nlopt::result r) {
   }
 }
 
+// The search coordinates (tuner.h): x = [log10 p1, log10(p2/p1), log10(p3/p1)].
 MesoParams FromLog(const double* x) {
-  return MesoParams{std::pow(10.0, x[0]), std::pow(10.0, x[1]), std::pow(10.0, x[2])};
+  return MesoParams{std::pow(10.0, x[0]), std::pow(10.0, x[0] + x[1]), std::pow(10.0, x[0] + x[2])};
+}
+std::vector<double> ToLog(const MesoParams& p) {
+  return {std::log10(p.p1), std::log10(p.p2 / p.p1), std::log10(p.p3 / p.p1)};
 }
 
 struct Violations {
-  double stab, lag, noise, ref;  // ≤ 0 when satisfied, normalized by the bound
+  double stab, lag, gain, noise, ref;  // ≤ 0 when satisfied, normalized by the bound
 };
 
 Violations ViolationsOf(const MesoCandidateScore& s, const MesoTuneOptions& o) {
   return {(o.min_decay_rate_rad_s - s.decay_rate_rad_s) / o.min_decay_rate_rad_s,
           (s.phase_lag_deg - o.max_phase_lag_deg) / o.max_phase_lag_deg,
+          (s.gain_error_percent - o.max_gain_error_percent) / o.max_gain_error_percent,
           (s.standstill_noise_counts_per_s - o.max_standstill_noise_counts_per_s) /
               o.max_standstill_noise_counts_per_s,
           std::isfinite(s.reference_ratio_max) ? s.reference_ratio_max - 1.0 : 0.0};
@@ -102,8 +107,9 @@ double PenalizedObjective(unsigned, const double* x, double*, void* data) {
     return kUnstableValue * (1.0 + std::log10(p.p3 / (p.p1 * p.p2)));
   }
   const Violations v = ViolationsOf(s, *pr.options);
-  return s.objective_percent + kPenaltyWeight * (std::max(0.0, v.stab) + std::max(0.0, v.lag) +
-                                                 std::max(0.0, v.noise) + std::max(0.0, v.ref));
+  return s.objective_percent +
+         kPenaltyWeight * (std::max(0.0, v.stab) + std::max(0.0, v.lag) + std::max(0.0, v.gain) +
+                           std::max(0.0, v.noise) + std::max(0.0, v.ref));
 }
 
 double LocalObjective(unsigned, const double* x, double*, void* data) {
@@ -123,7 +129,8 @@ double Constraint(unsigned, const double* x, double*, void* data) {
     return kWhich == 0 ? 1.0 + std::log10(p.p3 / (p.p1 * p.p2)) : 0.0;
   }
   const Violations v = ViolationsOf(s, *pr.options);
-  return kWhich == 0 ? v.stab : kWhich == 1 ? v.lag : kWhich == 2 ? v.noise : v.ref;
+  const double all[5] = {v.stab, v.lag, v.noise, v.ref, v.gain};
+  return all[kWhich];
 }
 
 std::string Num(double x) {
@@ -142,6 +149,9 @@ bool MesoTuneOptions::IsValid(std::string* error) const {
   if (!(max_phase_lag_deg > 0 && max_phase_lag_deg < 90)) {
     return fail("max_phase_lag_deg must be in (0, 90)");
   }
+  if (!(max_gain_error_percent > 0 && max_gain_error_percent < 100)) {
+    return fail("max_gain_error_percent must be in (0, 100)");
+  }
   if (!(max_standstill_noise_counts_per_s > 0) ||
       !std::isfinite(max_standstill_noise_counts_per_s)) {
     return fail("max_standstill_noise_counts_per_s must be a finite number > 0");
@@ -150,9 +160,9 @@ bool MesoTuneOptions::IsValid(std::string* error) const {
     return fail("min_decay_rate_rad_s must be a finite number > 0");
   }
   for (int i = 0; i < 3; ++i) {
-    if (!(log10_lower[i] < log10_upper[i]) || !std::isfinite(log10_lower[i]) ||
-        !std::isfinite(log10_upper[i])) {
-      return fail("the search box must have log10_lower < log10_upper for every p");
+    if (!(search_lower[i] < search_upper[i]) || !std::isfinite(search_lower[i]) ||
+        !std::isfinite(search_upper[i])) {
+      return fail("the search box must have search_lower < search_upper in every coordinate");
     }
   }
   if (global_evaluations < 10) return fail("global_evaluations must be >= 10");
@@ -171,9 +181,11 @@ MesoCandidateScore ScoreMesoCandidate(const MesoParams& p, const MesoTuneOptions
   s.decay_rate_rad_s = -poles.real().maxCoeff();
   s.discrete_spectral_radius = std::exp(-s.decay_rate_rad_s / rate);
   s.phase_lag_deg = -INFINITY;
+  s.gain_error_percent = -INFINITY;
   for (double f : kLagFrequenciesHz) {
-    s.phase_lag_deg =
-        std::max(s.phase_lag_deg, -std::arg(MesoVelocityResponse(p, rate, f)) * 180.0 / kPi);
+    const std::complex<double> g = MesoVelocityResponse(p, rate, f);
+    s.phase_lag_deg = std::max(s.phase_lag_deg, -std::arg(g) * 180.0 / kPi);
+    s.gain_error_percent = std::max(s.gain_error_percent, 100.0 * std::abs(std::abs(g) - 1.0));
   }
   observer::DiscreteMeso meso(p, rate);
   const std::vector<double> errors = set.TuningErrors(meso);
@@ -192,7 +204,7 @@ MesoCandidateScore ScoreMesoCandidate(const MesoParams& p, const MesoTuneOptions
     return s;
   }
   const Violations v = ViolationsOf(s, o);
-  s.feasible = v.stab <= 0 && v.lag <= 0 && v.noise <= 0 && v.ref <= 0;
+  s.feasible = v.stab <= 0 && v.lag <= 0 && v.gain <= 0 && v.noise <= 0 && v.ref <= 0;
   return s;
 }
 
@@ -208,7 +220,7 @@ std::vector<double> ReferenceErrors(const MesoTuneOptions& options, const Evalua
 }
 
 // Stage 1: global search of the log10 box on the penalized objective (DIRECT-L or CRS2-LM,
-// seeded), from the centre of the box. Leaves its optimum in *x, *fx; an NLopt failure is
+// seeded). Leaves its optimum in *x, *fx; an NLopt failure is
 // reported in the summary, not thrown, because stage 2 and the best feasible point still count.
 void RunGlobalStage(const MesoTuneOptions& options, const std::vector<double>& lo,
                     const std::vector<double>& hi, Problem* pr, std::vector<double>* x, double* fx,
@@ -221,7 +233,14 @@ void RunGlobalStage(const MesoTuneOptions& options, const std::vector<double>& l
   global.set_upper_bounds(hi);
   global.set_min_objective(PenalizedObjective, pr);
   global.set_maxeval(options.global_evaluations);
+  // From the box's centre; with no_worse_than_reference from the reference gains, which lie on
+  // that constraint's boundary (ratio 1), next to its small feasible set: CRS2 keeps the starting
+  // point in its population (DIRECT ignores it).
   for (int i = 0; i < 3; ++i) (*x)[i] = 0.5 * (lo[i] + hi[i]);
+  if (options.no_worse_than_reference) {
+    const std::vector<double> r = ToLog(options.reference);
+    for (int i = 0; i < 3; ++i) (*x)[i] = std::clamp(r[i], lo[i], hi[i]);
+  }
   try {
     sum->global_result = ResultName(global.optimize(*x, *fx));
   } catch (const std::exception& e) {
@@ -238,8 +257,7 @@ void RunLocalStage(const MesoTuneOptions& options, const std::vector<double>& lo
                    const std::vector<double>& hi, Problem* pr, std::vector<double>* x, double* fx,
                    MesoTuneSummary* sum) {
   if (pr->have_best) {
-    *x = {std::log10(pr->best_params.p1), std::log10(pr->best_params.p2),
-          std::log10(pr->best_params.p3)};
+    *x = ToLog(pr->best_params);
   }
   nlopt::opt local(nlopt::LN_COBYLA, 3);
   sum->local_algorithm = "COBYLA";
@@ -250,6 +268,7 @@ void RunLocalStage(const MesoTuneOptions& options, const std::vector<double>& lo
   local.add_inequality_constraint(Constraint<1>, pr, 0.0);
   local.add_inequality_constraint(Constraint<2>, pr, 0.0);
   if (options.no_worse_than_reference) local.add_inequality_constraint(Constraint<3>, pr, 0.0);
+  local.add_inequality_constraint(Constraint<4>, pr, 0.0);
   local.set_maxeval(options.local_evaluations);
   local.set_initial_step(kLocalInitialStepDecades);
   local.set_xtol_abs(kLocalToleranceDecades);
@@ -267,8 +286,8 @@ void RunLocalStage(const MesoTuneOptions& options, const std::vector<double>& lo
 [[noreturn]] void ThrowNoFeasibleGains(const MesoTuneOptions& options, int evaluations) {
   std::ostringstream o;
   o << "meso tune: no gains in the search box meet the constraints (phase lag <= "
-    << options.max_phase_lag_deg
-    << " deg at 2-3 Hz, standstill noise <= " << options.max_standstill_noise_counts_per_s
+    << options.max_phase_lag_deg << " deg and gain error <= " << options.max_gain_error_percent
+    << " % at 2-3 Hz, standstill noise <= " << options.max_standstill_noise_counts_per_s
     << " counts/s, decay >= " << options.min_decay_rate_rad_s << " rad/s"
     << (options.no_worse_than_reference ? ", no tuning motion worse than the reference gains" : "")
     << ") after " << evaluations << " evaluations; relax a bound";
@@ -290,8 +309,8 @@ MesoTuneSummary TuneMeso(const MesoTuneOptions& options, const EvaluationSet& se
   Problem pr{&options, &set, options.no_worse_than_reference ? &reference_errors : nullptr,
              {},       {},   0,
              false,    {},   {}};
-  const std::vector<double> lo(options.log10_lower.data(), options.log10_lower.data() + 3);
-  const std::vector<double> hi(options.log10_upper.data(), options.log10_upper.data() + 3);
+  const std::vector<double> lo(options.search_lower.data(), options.search_lower.data() + 3);
+  const std::vector<double> hi(options.search_upper.data(), options.search_upper.data() + 3);
   std::vector<double> x(3);
   double fx = 0;
   RunGlobalStage(options, lo, hi, &pr, &x, &fx, &sum);
@@ -308,7 +327,8 @@ std::string MesoTuneSummary::BriefReport() const {
   std::ostringstream o;
   o << "MESO tuning: p1=" << Num(params.p1) << " p2=" << Num(params.p2) << " p3=" << Num(params.p3)
     << "; objective " << Num(score.objective_percent) << " % (mean relative RMS velocity error on "
-    << "the tuning motions), phase lag " << Num(score.phase_lag_deg) << " deg, standstill "
+    << "the tuning motions), phase lag " << Num(score.phase_lag_deg) << " deg, gain error "
+    << Num(score.gain_error_percent) << " %, standstill "
     << Num(score.standstill_noise_counts_per_s) << " counts/s; " << global_evaluations << "+"
     << local_evaluations << " evaluations in " << Num(time_s) << " s";
   return o.str();
@@ -337,6 +357,7 @@ Json MesoTuneSummary::MetricsJson(const MesoTuneOptions& o) const {
   j["objective"] = "mean relative RMS velocity error (%) over the tuning motions and both DOFs";
   j["tuning_objective_percent"] = score.objective_percent;
   j["phase_lag_deg_max_2_3_hz"] = score.phase_lag_deg;
+  j["gain_error_percent_max_2_3_hz"] = score.gain_error_percent;
   j["standstill_noise_counts_per_s_max"] = score.standstill_noise_counts_per_s;
   j["slowest_pole_decay_rad_s"] = score.decay_rate_rad_s;
   j["discrete_spectral_radius"] = score.discrete_spectral_radius;
@@ -344,6 +365,7 @@ Json MesoTuneSummary::MetricsJson(const MesoTuneOptions& o) const {
     j["reference_error_ratio_max"] = score.reference_ratio_max;
   j["constraints"] = {
       {"max_phase_lag_deg", o.max_phase_lag_deg},
+      {"max_gain_error_percent", o.max_gain_error_percent},
       {"max_standstill_noise_counts_per_s", o.max_standstill_noise_counts_per_s},
       {"min_decay_rate_rad_s", o.min_decay_rate_rad_s},
       {"no_worse_than_reference", o.no_worse_than_reference},

@@ -7,12 +7,15 @@
 //   maps
 //            it to |z| = exp(−σ T) < 1, so this is the discrete stability margin as well);
 //   g_lag:   phase lag of the discrete linearized observer ≤ max_phase_lag_deg at 2, 2.5 and 3 Hz;
+//   g_gain:  |gain − 1| of the same response ≤ max_gain_error_percent at 2, 2.5 and 3 Hz (the
+//            reference c q̂̇ carries the velocity's gain error into the realized damping 1:1);
 //   g_noise: RMS velocity at standstill (count toggling) ≤ max_standstill_noise_counts_per_s on
 //   both DOFs; g_ref:   (optional, off by default) on every tuning motion and DOF, the relative RMS
 //   error is no
 //            larger than that of a reference observer (the source's hand-tuned gains): the tuned
 //            gains must not trade one regime (e.g. low speed) for another.
-// Search in log-space because the p's span decades and the objective is smooth in log p.
+// Search in log-space because the p's span decades and the objective is smooth in log p (the
+// coordinates are log10 p1 and the log10 ratios p2/p1, p3/p1: MesoTuneOptions::search_lower).
 // Stage 1 (global): CRS2 with local mutation (seeded) or DIRECT-L, neither of which takes
 // nonlinear constraints, on the objective plus an exact-penalty term on the normalized violations.
 // Stage 2 (local polish): COBYLA from the global best with the constraints as real inequality
@@ -38,6 +41,15 @@ struct MesoTuneOptions {
   // source's hand-tuned gains lag 2.9° at 2 Hz and 4.6° at 3 Hz; 1° keeps the observer's share of
   // the 4° budget of system.md section 6 small.
   double max_phase_lag_deg = 1.0;
+  // Upper bound on the velocity estimate's gain error at 2-3 Hz, in %. The linearized MESO's
+  // velocity response is (p2 s + p3) / (s³ + p1 s² + p2 s + p3) ≈ 1 + p1 ω² / p3 at low ω, so a
+  // wide-p1, lightly damped tuning overshoots in the flutter band: without this bound the tuner
+  // chose gains 1.3 % high at 2 Hz and 3 % at 3 Hz, which the virtual law's c q̂̇ turns into as
+  // much extra damping on both DOFs (measured 1.2 % at 1.9 Hz on the ideal rig, the reference
+  // against the true state), and the VSDS's onset moved up. 0.5 % is the tightest bound the
+  // standstill-noise bound leaves feasible with the default encoder (0.25 % has no feasible point
+  // in the search box); the damping error then stays at or below 0.2 % at 2 Hz.
+  double max_gain_error_percent = 0.5;
   // Upper bound on the RMS velocity estimate of an encoder toggling between two counts at rest, in
   // counts/s (plunge: × 41.5 µm, pitch: × 0.63 mrad with the default encoder). 50 counts/s is
   // 2 mm/s on the plunge (0.03 N of c_h ḣ with c_h = 14 kg/s) and 31 mrad/s on the pitch
@@ -54,10 +66,15 @@ struct MesoTuneOptions {
   // it is off by default and documented as the conservative alternative (README).
   bool no_worse_than_reference = false;
   observer::MesoParams reference = HandTunedMesoGains();
-  // Search box, log10 of [p1, p2, p3]. The discretization is exact at any p, so the box only
-  // bounds the bandwidth (p1 ≤ 1e4 rad/s, i.e. well below the 10 kHz Nyquist rate).
-  Eigen::Vector3d log10_lower{0.0, 1.0, 1.0};
-  Eigen::Vector3d log10_upper{4.0, 8.0, 11.0};
+  // Search box in x = [log10 p1, log10(p2/p1), log10(p3/p1)]. The linearized observer is p1's
+  // fast pole times the pair s² + (p2/p1) s + p3/p1 (for large p1), and the band bounds depend on
+  // the ratios (gain error ≈ p1 ω²/p3), so in these coordinates the feasible set is a slab along
+  // p1 that a global search finds with a few hundred evaluations; in log10 [p1, p2, p3] it was a
+  // thin tube (p2 ≈ 130 p1, p3 ≈ 7e4 p1) that CRS2 missed for some seeds even with 400. The
+  // discretization is exact at any p, so the box only bounds the bandwidth: p1 ≤ 10^4.4 =
+  // 2.5e4 rad/s, 0.8 × the 10 kHz loop's Nyquist rate. The ratios span the old box's range.
+  Eigen::Vector3d search_lower{0.0, -2.0, -2.0};
+  Eigen::Vector3d search_upper{4.4, 6.0, 8.0};
   GlobalAlgorithm global_algorithm = GlobalAlgorithm::kCrs2;
   // Each evaluation simulates the tuning motions and the standstill record (~4 ms); CRS2 has
   // converged to within 0.1 % of its final objective by ~600 evaluations on the default set.
@@ -73,6 +90,7 @@ struct MesoCandidateScore {
   bool stable = false;
   double objective_percent = NAN;
   double phase_lag_deg = NAN;                  // max over 2, 2.5, 3 Hz
+  double gain_error_percent = NAN;             // max |gain − 1| (%) over 2, 2.5, 3 Hz
   double standstill_noise_counts_per_s = NAN;  // max over DOFs
   double decay_rate_rad_s = NAN;               // −max Re(pole)
   double discrete_spectral_radius = NAN;

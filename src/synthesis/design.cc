@@ -59,6 +59,9 @@ DesignDof ReadDof(const JsonReader& dofs, const std::string& name, const std::st
   const Limits defaults = DefaultLimits(name);
   dd.limits = dr.Has("limits") ? ReadLimits(dr.Child("limits"), &defaults) : defaults;
   if (dr.Has("virtual")) dd.law = ReadVirtualLaw(dr.Child("virtual"));
+  if (dr.Has("disturbance_rejection")) {
+    dd.rejection = ReadRejectionDesign(dr.Child("disturbance_rejection"));
+  }
   return dd;
 }
 
@@ -105,6 +108,9 @@ Design LoadDesign(const std::string& path) {
   for (const std::string& name : dofs.Keys()) d.dofs.push_back(ReadDof(dofs, name, path));
   if (d.dofs.empty()) r.Fail("dofs", "expected at least one DOF");
   ReadMeso(r, path, &d);
+  if (r.Has("disturbance_rejection")) {
+    d.rejection = ReadRejectionDesign(r.Child("disturbance_rejection"));
+  }
   if (r.Has("restrain")) {
     d.restrain = ReadRestrainDesign(r.Child("restrain"), path);
   } else {
@@ -203,10 +209,12 @@ SynthesisResult Synthesize(const Design& design, SynthesisOptions o) {
   res.meso_metrics = design.meso_metrics;
   res.config.rate_hz = design.rate_hz;
   for (const DesignDof& dd : design.dofs) {
-    DofSynthesisSummary s =
-        SynthesizeDof(dd.name, DesignPlant(design, dd, o.rate_hz), dd.weights, o);
-    res.config.dofs[dd.name] = DofConfigFrom(dd, s);
-    res.dofs.push_back(std::move(s));
+    RejectionResult r =
+        SynthesizeDofForRejection(dd.name, DesignPlant(design, dd, o.rate_hz), dd.weights,
+                                  dd.rejection.enabled ? dd.rejection : design.rejection, o);
+    r.summary.integral_weight_scale = r.weight_scale;
+    res.config.dofs[dd.name] = DofConfigFrom(dd, r.summary);
+    res.dofs.push_back(std::move(r.summary));
   }
   SetMeso(design, &res.config);
   SetRestrain(design, &res);

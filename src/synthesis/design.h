@@ -8,6 +8,7 @@
 #include "common/state_space.h"
 #include "config/controller_config.h"
 #include "config/discretization.h"
+#include "synthesis/rejection.h"
 #include "synthesis/restrain.h"
 #include "synthesis/synthesis_report.h"
 #include "synthesis/uie_lqg.h"
@@ -21,6 +22,8 @@ struct DesignDof {
   DofWeights weights;
   Limits limits;                  // common/limits.h; DefaultLimits(name) for omitted keys
   std::optional<VirtualLaw> law;  // "virtual" (optional: the scenario may supply it)
+  // The DOF's own "disturbance_rejection" (rejection.h); replaces the design-level one.
+  RejectionDesign rejection;
 };
 
 struct Design {
@@ -42,6 +45,9 @@ struct Design {
   // "restrain" (restrain.h); absent: the source airfoil, checked for no wind only (a run with
   // wind is then refused until the design names its campaign's airspeed_max_mps).
   RestrainDesign restrain;
+  // "disturbance_rejection" (rejection.h) for every DOF without its own; absent: the weights as
+  // given, no band requirement.
+  RejectionDesign rejection;
   Json raw;
 };
 

@@ -23,7 +23,12 @@ Json LoopReportToJson(const LoopReport& l) {
               {"phase_lag_3hz_deg", NumberOrNull(l.phase_lag_3hz_deg)},
               {"magnitude_2hz", NumberOrNull(l.magnitude_2hz)},
               {"magnitude_3hz", NumberOrNull(l.magnitude_3hz)},
-              {"dc_gain", NumberOrNull(l.dc_gain)}};
+              {"dc_gain", NumberOrNull(l.dc_gain)},
+              {"sensitivity_2hz", NumberOrNull(l.sensitivity_2hz)},
+              {"sensitivity_3hz", NumberOrNull(l.sensitivity_3hz)},
+              {"sensitivity_band_max", NumberOrNull(l.sensitivity_band_max)},
+              {"sensitivity_peak", NumberOrNull(l.sensitivity_peak)},
+              {"sensitivity_peak_frequency_hz", NumberOrNull(l.sensitivity_peak_frequency_hz)}};
 }
 
 Json DofReportToJson(const DofSynthesisSummary& s) {
@@ -31,6 +36,7 @@ Json DofReportToJson(const DofSynthesisSummary& s) {
               {"sampled", LoopReportToJson(s.sampled_loop)},
               {"sampled_lqg", LoopReportToJson(s.sampled_lqg_loop)},
               {"decay_rate_per_s", s.decay_rate_per_s},
+              {"integral_weight_scale", s.integral_weight_scale},
               {"riccati", s.riccati_reports}};
 }
 

@@ -482,6 +482,14 @@ void SweepMargins(const PlantSs& P, const ControllerSs& K, const ClosedLoopSyste
     return -kv * pv;
   };
   SweepPoint prev{f_lo, loop(f_lo), std::abs(T(f_lo))};
+  auto track_peak = [&](const SweepPoint& pt) {
+    const double sens = 1.0 / std::abs(1.0 + pt.loop);
+    if (!(sens <= rep->sensitivity_peak)) {
+      rep->sensitivity_peak = sens;
+      rep->sensitivity_peak_frequency_hz = pt.f_hz;
+    }
+  };
+  track_peak(prev);
   bool bw_found = false;
   const double bw_level = rep->dc_gain / std::sqrt(2.0);
   for (int i = 1; i < npts; ++i) {
@@ -489,6 +497,7 @@ void SweepMargins(const PlantSs& P, const ControllerSs& K, const ClosedLoopSyste
     SweepPoint cur{f, loop(f), prev.tracking};
     UpdateGainMargin(prev, cur, rep);
     UpdatePhaseMargin(prev, cur, rep);
+    track_peak(cur);
     if (!bw_found) {
       cur.tracking = std::abs(T(f));
       if (cur.tracking < bw_level && prev.tracking >= bw_level) {
@@ -501,10 +510,31 @@ void SweepMargins(const PlantSs& P, const ControllerSs& K, const ClosedLoopSyste
   }
 }
 
+// |S| = 1 / |1 + L| at 2 and 3 Hz and its largest value over [band_lo, band_hi] (200 log-spaced
+// points: |S| is smooth there, far below the loop's crossover).
+void SensitivityFigures(const PlantSs& P, const ControllerSs& K, double Ts, double band_lo,
+                        double band_hi, LoopReport* rep) {
+  auto sens = [&](double f) {
+    const cd lam = FrequencyVariable(f, Ts);
+    const cd loop =
+        -Response(K.Ak, K.By, K.Ck, K.Dy, lam) * Response(P.A, P.B, P.C, MatrixXd(), lam);
+    return 1.0 / std::abs(1.0 + loop);
+  };
+  rep->sensitivity_2hz = sens(2.0);
+  rep->sensitivity_3hz = sens(3.0);
+  if (!(band_lo > 0.0 && band_hi >= band_lo)) return;
+  constexpr int kBandPoints = 200;
+  rep->sensitivity_band_max = 0.0;
+  for (int i = 0; i < kBandPoints; ++i) {
+    const double f = band_lo * std::pow(band_hi / band_lo, i / (kBandPoints - 1.0));
+    rep->sensitivity_band_max = std::max(rep->sensitivity_band_max, sens(f));
+  }
+}
+
 }  // namespace
 
 LoopReport AnalyzeLoop(const StateSpaceModel& model, const config::GainSet& gains, bool sampled,
-                       bool use_uie, int points_per_decade) {
+                       bool use_uie, int points_per_decade, double band_lo_hz, double band_hi_hz) {
   const double Ts = sampled ? gains.sample_time_s : 0.0;
   const PlantSs P = TruePlant(model, Ts);
   const ControllerSs K = ControllerStateSpace(gains, use_uie);
@@ -516,6 +546,7 @@ LoopReport AnalyzeLoop(const StateSpaceModel& model, const config::GainSet& gain
   if (model.num_inputs() != 1 || model.num_outputs() != 1) return rep;
   TrackingFigures(cl, &rep);
   SweepMargins(P, K, cl, points_per_decade, &rep);
+  SensitivityFigures(P, K, Ts, band_lo_hz, band_hi_hz, &rep);
   return rep;
 }
 
@@ -569,6 +600,13 @@ std::string LoopText(const LoopReport& r, const char* title, double Ts) {
     << Num(r.phase_lag_2hz_deg, 4) << " deg at 2 Hz, " << Num(r.phase_lag_3hz_deg, 4)
     << " deg at 3 Hz (negative: lead); |T| " << Num(r.magnitude_2hz, 5) << " / "
     << Num(r.magnitude_3hz, 5) << " at 2 / 3 Hz\n";
+  s << "      disturbance rejection |S|: " << Num(r.sensitivity_2hz, 4) << " / "
+    << Num(r.sensitivity_3hz, 4) << " at 2 / 3 Hz";
+  if (std::isfinite(r.sensitivity_band_max)) {
+    s << ", at most " << Num(r.sensitivity_band_max, 4) << " over the design band";
+  }
+  s << "; peak " << Num(r.sensitivity_peak, 4) << " at " << Num(r.sensitivity_peak_frequency_hz, 4)
+    << " Hz\n";
   return s.str();
 }
 
@@ -685,8 +723,11 @@ DofSynthesisSummary SynthesizeDof(const std::string& name, const StateSpaceModel
   s.discrete = DiscreteGains(model, s.continuous, w, 1.0 / o.rate_hz, o.method, o.riccati,
                              &s.riccati_reports);
   s.continuous_loop = AnalyzeLoop(model, s.continuous, false, true, o.points_per_decade);
-  s.sampled_loop = AnalyzeLoop(model, s.discrete, true, true, o.points_per_decade);
-  s.sampled_lqg_loop = AnalyzeLoop(model, s.discrete, true, false, o.points_per_decade);
+  const double* band = o.disturbance_band_hz;
+  s.sampled_loop =
+      AnalyzeLoop(model, s.discrete, true, true, o.points_per_decade, band[0], band[1]);
+  s.sampled_lqg_loop =
+      AnalyzeLoop(model, s.discrete, true, false, o.points_per_decade, band[0], band[1]);
   s.plant_input_delay_s = model.input_delay_s;
   s.spectral_radius = SpectralRadius(s.sampled_loop.closed_loop_poles);
   s.stability_margin = 1.0 - s.spectral_radius;
@@ -727,6 +768,10 @@ std::string DofSynthesisSummary::FullReport() const {
     << "\n                      L=" << MatText(discrete.L.transpose())
     << "^T Kd=" << MatText(discrete.Kd) << " Af=" << MatText(discrete.Af)
     << " Bf=" << MatText(discrete.Bf) << "\n";
+  if (integral_weight_scale != 1.0) {
+    s << "    LQI integral weight x" << Num(integral_weight_scale, 4)
+      << " (the design's disturbance_rejection requirement)\n";
+  }
   for (const std::string& r : riccati_reports) s << "    " << r << "\n";
   s << LoopText(continuous_loop, "continuous loop (plant + continuous UIE-LQG, no delay)", 0.0);
   const std::string delay_text =

@@ -60,6 +60,10 @@ struct SynthesisOptions {
   double max_search_rate_hz = 2e6;
   // Frequency grid for margins and tracking (log spaced, points per decade).
   int points_per_decade = 400;
+  // Band of the disturbance-rejection figure LoopReport::sensitivity_band_max (NaN: none;
+  // rejection.h sets it from the design's "disturbance_rejection" block).
+  double disturbance_band_hz[2] = {std::numeric_limits<double>::quiet_NaN(),
+                                   std::numeric_limits<double>::quiet_NaN()};
 
   bool IsValid(std::string* error) const;
 };
@@ -77,6 +81,16 @@ struct LoopReport {
   double magnitude_2hz = std::numeric_limits<double>::quiet_NaN();  // |T(r→y)| at 2 Hz
   double magnitude_3hz = std::numeric_limits<double>::quiet_NaN();
   double dc_gain = std::numeric_limits<double>::quiet_NaN();  // T(r→y) at 0
+  // Disturbance rejection: |S| = 1 / |1 + L| of an additive disturbance on the measured force (the
+  // rig's own inertia m_r q̈ and friction, system.md section 3: F_s = F_d + m_r q̈ + F_f), which
+  // the loop leaves in the force the airfoil feels. |S| at 2 and 3 Hz, its largest value over the
+  // design band (disturbance_band_hz; NaN when no band was given) and its peak over all
+  // frequencies (M_s: 1/M_s is the distance of L to −1, a robustness figure).
+  double sensitivity_2hz = std::numeric_limits<double>::quiet_NaN();
+  double sensitivity_3hz = std::numeric_limits<double>::quiet_NaN();
+  double sensitivity_band_max = std::numeric_limits<double>::quiet_NaN();
+  double sensitivity_peak = std::numeric_limits<double>::quiet_NaN();
+  double sensitivity_peak_frequency_hz = std::numeric_limits<double>::quiet_NaN();
 };
 
 struct DofSynthesisSummary {
@@ -90,7 +104,10 @@ struct DofSynthesisSummary {
   double spectral_radius = std::numeric_limits<double>::quiet_NaN();
   double stability_margin = std::numeric_limits<double>::quiet_NaN();  // 1 − ρ
   double decay_rate_per_s = std::numeric_limits<double>::quiet_NaN();  // −ln ρ · rate
-  double plant_input_delay_s = 0.0;          // the model's input_delay_s the sampled loop includes
+  double plant_input_delay_s = 0.0;  // the model's input_delay_s the sampled loop includes
+  // The factor synthesize applied to the design's LQI integral weight to meet its
+  // disturbance_rejection requirement (rejection.h; 1: the weight as given).
+  double integral_weight_scale = 1.0;
   std::vector<std::string> riccati_reports;  // one brief line per Riccati solve
   double time_s = 0.0;
 
@@ -119,8 +136,11 @@ ClosedLoopSystem ContinuousClosedLoop(const StateSpaceModel& model,
                                       const config::GainSet& continuous, bool use_uie);
 // Loop figures: poles, margins at the plant input, tracking bandwidth, phase lags (the last
 // four for SISO loops only; MIMO loops get poles, the rest stays NaN/inf).
+// `band_lo_hz`..`band_hi_hz`: the disturbance band of LoopReport::sensitivity_band_max (NaN: none).
 LoopReport AnalyzeLoop(const StateSpaceModel& model, const config::GainSet& gains, bool sampled,
-                       bool use_uie, int points_per_decade);
+                       bool use_uie, int points_per_decade,
+                       double band_lo_hz = std::numeric_limits<double>::quiet_NaN(),
+                       double band_hi_hz = std::numeric_limits<double>::quiet_NaN());
 
 // Full per-DOF synthesis. Throws InputError for a bad model/weights and ComputationError for
 // no stabilizing Riccati solution or an unstable sampled loop; the latter's message names the

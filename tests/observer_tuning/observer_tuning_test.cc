@@ -169,11 +169,13 @@ TEST(Metrics, PositionNoiseIsDitherForMesoAndNoiseForTheFilteredDerivative) {
   EXPECT_EQ(b.TuningObjective(meso), b2.TuningObjective(meso));
 }
 
-// A lean budget (the full one is in the benchmark and the CLI): ~160 evaluations per run.
+// A lean budget (the full one is in the benchmark and the CLI): ~260 evaluations per run, about
+// the fewest that find the velocity-gain bound's feasible region (at the box's p1 edge) for every
+// seed tried.
 MesoTuneOptions LeanOptions(uint64_t seed) {
   MesoTuneOptions o;
-  o.global_evaluations = 120;
-  o.local_evaluations = 40;
+  o.global_evaluations = 200;
+  o.local_evaluations = 60;
   o.seed = seed;
   return o;
 }
@@ -182,6 +184,8 @@ TEST(Tuner, ReturnsAStableFeasibleObserverFromSeveralSeeds) {
   const EvaluationSet set{EvaluationOptions{}};
   DiscreteMeso hand(HandTunedMesoGains(), 10000);
   const double hand_objective = set.TuningObjective(hand);
+  const MesoCandidateScore hand_score =
+      ScoreMesoCandidate(HandTunedMesoGains(), LeanOptions(1), set);
   std::vector<double> objectives;
   for (uint64_t seed : {1u, 7u, 42u}) {
     const MesoTuneOptions o = LeanOptions(seed);
@@ -197,7 +201,14 @@ TEST(Tuner, ReturnsAStableFeasibleObserverFromSeveralSeeds) {
     // The reported objective is the set's objective of the returned gains.
     DiscreteMeso tuned(s.params, 10000);
     EXPECT_NEAR(set.TuningObjective(tuned), s.score.objective_percent, 1e-9);
-    EXPECT_LT(s.score.objective_percent, hand_objective) << "seed " << seed;
+    EXPECT_LE(s.score.gain_error_percent, o.max_gain_error_percent);
+    // The hand-tuned gains meet neither band bound (2.9° lag at 2 Hz; tuner.h): the tuned ones
+    // buy the band accuracy with more broadband error on the tuning motions (the mean objective
+    // is ~30 % against the hand-tuned 14 %), which the virtual law's fidelity does not see
+    // (data/designs/README.md measures it end to end).
+    EXPECT_GT(hand_score.phase_lag_deg, o.max_phase_lag_deg);
+    EXPECT_FALSE(hand_score.feasible);
+    EXPECT_LT(s.score.objective_percent, 2.5 * hand_objective) << "seed " << seed;
     objectives.push_back(s.score.objective_percent);
   }
   // Different seeds land on the same optimum to within 10 % of the objective even with this
@@ -216,6 +227,10 @@ TEST(Tuner, IsDeterministicForASeedAndSupportsDirect) {
   EXPECT_EQ(a.params.p2, b.params.p2);
   EXPECT_EQ(a.params.p3, b.params.p3);
   o.global_algorithm = GlobalAlgorithm::kDirect;
+  // DIRECT's deterministic trisection does not land in the 0.5 % velocity-gain bound's narrow
+  // feasible band (between the gain and the standstill-noise bounds) even with 400 evaluations;
+  // CRS2 (the default) does with ~160. Checked here with a 2 % bound.
+  o.max_gain_error_percent = 2.0;
   const MesoTuneSummary d = TuneMeso(o, set);
   EXPECT_EQ(d.global_algorithm, "DIRECT-L");
   EXPECT_TRUE(d.score.feasible);
@@ -231,6 +246,9 @@ TEST(Tuner, NoWorseThanReferenceHoldsOnEveryTuningMotion) {
   o.global_evaluations = 250;
   o.no_worse_than_reference = true;
   o.max_phase_lag_deg = 4.5;
+  // The conservative mode gives up the band bounds: with the 0.5 % velocity-gain bound it is as
+  // infeasible as with a 1° lag bound (below).
+  o.max_gain_error_percent = 50;
   o.min_decay_rate_rad_s = 1.0;
   const MesoTuneSummary s = TuneMeso(o, set);
   DiscreteMeso tuned(s.params, 10000), hand(HandTunedMesoGains(), 10000);
@@ -251,6 +269,36 @@ TEST(Tuner, NoWorseThanReferenceHoldsOnEveryTuningMotion) {
     EXPECT_NE(std::string(e.what()).find("no tuning motion worse than the reference"),
               std::string::npos);
   }
+}
+
+// The velocity gain bound (tuner.h): the tuned gains meet it, the score's gain error is the
+// linearized observer's closed form |(p2 s + p3) / (s³ + p1 s² + p2 s + p3)| − 1 (continuous; the
+// exact discretization at 10 kHz differs from it by O((ωT)²) ~ 1e-6 relative at 3 Hz, far below
+// the 1e-3 percentage points allowed), and the default tuning's gains without the bound (the
+// demo's earlier ones, 1.3 % high at 2 Hz) score as infeasible.
+TEST(Tuner, VelocityGainErrorBoundHoldsAndMatchesTheClosedForm) {
+  const EvaluationSet set{EvaluationOptions{}};
+  MesoTuneOptions o = LeanOptions(1);
+  const MesoTuneSummary s = TuneMeso(o, set);
+  EXPECT_LE(s.score.gain_error_percent, o.max_gain_error_percent * (1 + 1e-9));
+  auto closed_form = [](const MesoParams& p) {
+    double worst = 0;
+    for (double f : {2.0, 2.5, 3.0}) {
+      const std::complex<double> jw(0, 2 * M_PI * f);
+      const std::complex<double> h =
+          (p.p2 * jw + p.p3) / (jw * jw * jw + p.p1 * jw * jw + p.p2 * jw + p.p3);
+      worst = std::max(worst, 100 * std::abs(std::abs(h) - 1));
+    }
+    return worst;
+  };
+  EXPECT_NEAR(s.score.gain_error_percent, closed_form(s.params), 1e-3);
+  const MesoParams unbounded{10000, 431926.3, 1.18538e8};
+  const MesoCandidateScore u = ScoreMesoCandidate(unbounded, o, set);
+  EXPECT_NEAR(u.gain_error_percent, closed_form(unbounded), 1e-3);
+  EXPECT_GT(u.gain_error_percent, 2.5);  // 1 + p1 ω² / p3 at 3 Hz: +3.0 %
+  EXPECT_FALSE(u.feasible);
+  o.max_gain_error_percent = 0;
+  EXPECT_THROW(TuneMeso(o, set), InputError);
 }
 
 TEST(Tuner, ReportsInfeasibleBoundsAndInvalidOptions) {
@@ -275,9 +323,9 @@ TEST(Tuner, ReportsInfeasibleBoundsAndInvalidOptions) {
 TEST(MesoCli, TuneWritesAFileThatEvaluateAndLoadMesoFileAccept) {
   const std::string dir = testing::MakeTempDir("meso_cli");
   const std::string out = dir + "/meso.json";
-  const testing::CliResult t =
-      testing::RunVsds({"meso", "tune", "--seed", "2", "--global-evaluations", "60",
-                        "--local-evaluations", "10", "--out", out});
+  // The default budget (~1000 evaluations, ~3 s): smaller ones do not find the velocity-gain
+  // bound's feasible region for every seed (seed 2 needs more than 260).
+  const testing::CliResult t = testing::RunVsds({"meso", "tune", "--seed", "2", "--out", out});
   ASSERT_EQ(t.exit_status, 0) << t.err;
   EXPECT_NE(t.out.find("MESO tuning: p1="), std::string::npos) << t.out;
   EXPECT_NE(t.out.find("filtered deriv."), std::string::npos);

@@ -1,0 +1,139 @@
+#include "synthesis/rejection.h"
+
+#include <cmath>
+#include <optional>
+#include <sstream>
+
+#include "common/error.h"
+
+namespace vsds::synthesis {
+
+RejectionDesign ReadRejectionDesign(const JsonReader& r) {
+  r.RequireKnownKeys({"band_hz", "max_sensitivity", "max_peak_sensitivity", "max_weight_scale"});
+  RejectionDesign d;
+  d.enabled = true;
+  const Eigen::VectorXd band = r.GetVector("band_hz");
+  if (band.size() != 2 || !(band(0) > 0.0) || !(band(1) >= band(0)) || !std::isfinite(band(1))) {
+    r.Fail("band_hz", "expected [lo, hi] in Hz with 0 < lo <= hi");
+  }
+  d.band_lo_hz = band(0);
+  d.band_hi_hz = band(1);
+  d.max_sensitivity = r.GetPositiveDouble("max_sensitivity");
+  if (!(d.max_sensitivity < 1.0)) r.Fail("max_sensitivity", "expected a number in (0, 1)");
+  d.max_peak_sensitivity = r.GetDouble("max_peak_sensitivity", d.max_peak_sensitivity);
+  if (!(d.max_peak_sensitivity > 1.0) || !std::isfinite(d.max_peak_sensitivity)) {
+    r.Fail("max_peak_sensitivity", "expected a finite number > 1 (|S| >= 1 somewhere always)");
+  }
+  d.max_weight_scale = r.GetDouble("max_weight_scale", d.max_weight_scale);
+  if (!(d.max_weight_scale >= 1.0) || !std::isfinite(d.max_weight_scale)) {
+    r.Fail("max_weight_scale", "expected a finite number >= 1");
+  }
+  return d;
+}
+
+namespace {
+
+struct Trial {
+  std::optional<DofSynthesisSummary> summary;  // empty: the design failed (unstable loop, ...)
+  bool passes = false;
+};
+
+Trial TryScale(const std::string& name, const StateSpaceModel& model, const DofWeights& w,
+               double scale, const RejectionDesign& rej, const SynthesisOptions& o) {
+  DofWeights scaled = w;
+  scaled.lqi_integral_weight *= scale;
+  Trial t;
+  try {
+    t.summary = SynthesizeDof(name, model, scaled, o);
+  } catch (const ComputationError&) {
+    return t;
+  }
+  const LoopReport& l = t.summary->sampled_loop;
+  t.passes = l.sensitivity_band_max <= rej.max_sensitivity &&
+             l.sensitivity_peak <= rej.max_peak_sensitivity;
+  return t;
+}
+
+std::string Num(double v) {
+  std::ostringstream s;
+  s.precision(4);
+  s << v;
+  return s.str();
+}
+
+}  // namespace
+
+RejectionResult SynthesizeDofForRejection(const std::string& name, const StateSpaceModel& model,
+                                          const DofWeights& w, const RejectionDesign& rej,
+                                          SynthesisOptions o) {
+  RejectionResult res;
+  if (rej.enabled) {
+    o.disturbance_band_hz[0] = rej.band_lo_hz;
+    o.disturbance_band_hz[1] = rej.band_hi_hz;
+  }
+  if (!rej.enabled) {
+    res.summary = SynthesizeDof(name, model, w, o);
+    res.designs_tried = 1;
+    return res;
+  }
+  double best_band = std::numeric_limits<double>::infinity();
+  double fail_scale = 0.0;  // largest factor known to fail below the first pass
+  std::optional<Trial> pass;
+  double pass_scale = 0.0;
+  const double step = std::sqrt(10.0);
+  for (double s = 1.0; s <= rej.max_weight_scale * (1.0 + 1e-12); s *= step) {
+    Trial t = TryScale(name, model, w, s, rej, o);
+    ++res.designs_tried;
+    if (t.summary) best_band = std::min(best_band, t.summary->sampled_loop.sensitivity_band_max);
+    if (t.passes) {
+      pass = std::move(t);
+      pass_scale = s;
+      break;
+    }
+    fail_scale = s;
+  }
+  if (!pass) {
+    std::ostringstream m;
+    m << "synthesize: DOF '" << name
+      << "': disturbance_rejection: no LQI integral weight factor up "
+      << "to " << Num(rej.max_weight_scale) << " gives |S| <= " << Num(rej.max_sensitivity)
+      << " over " << Num(rej.band_lo_hz) << "-" << Num(rej.band_hi_hz)
+      << " Hz with a stable sampled loop and peak |S| <= " << Num(rej.max_peak_sensitivity)
+      << " (best band |S| " << Num(best_band)
+      << "); relax max_sensitivity, raise rate_hz or change the LQI/UIE weights";
+    throw ComputationError(m.str());
+  }
+  // Bisection in log between the last failing and the first passing factor: 5 halvings of the
+  // √10 step (2 % in the factor) are far finer than the weights' own precision.
+  if (fail_scale > 0.0) {
+    double lo = fail_scale, hi = pass_scale;
+    for (int it = 0; it < 5; ++it) {
+      const double mid = std::sqrt(lo * hi);
+      Trial t = TryScale(name, model, w, mid, rej, o);
+      ++res.designs_tried;
+      if (t.passes) {
+        hi = mid;
+        pass = std::move(t);
+      } else {
+        lo = mid;
+      }
+    }
+    pass_scale = hi;
+  }
+  res.summary = std::move(*pass->summary);
+  res.weight_scale = pass_scale;
+  return res;
+}
+
+std::string RejectionResult::BriefReport() const {
+  const LoopReport& l = summary.sampled_loop;
+  std::ostringstream s;
+  s.precision(4);
+  s << summary.name << ": LQI integral weight x" << weight_scale << " (" << designs_tried
+    << " designs): |S| " << l.sensitivity_2hz << " / " << l.sensitivity_3hz
+    << " at 2 / 3 Hz, at most " << l.sensitivity_band_max << " over the band, peak "
+    << l.sensitivity_peak << " at " << l.sensitivity_peak_frequency_hz << " Hz";
+  return s.str();
+}
+
+}  // namespace vsds::synthesis
