@@ -91,7 +91,8 @@ class Results:
 
 
 DOF_UNITS = {"plunge": "N/V", "pitch": "N·m/V"}
-RIG_NAMES = {"ideal": "ideal springs", "uie-lqg": "UIE-LQG", "lqg": "standard LQG"}
+RIG_NAMES = {"ideal": "ideal springs", "uie-lqg": "UIE-LQG", "lqg": "standard LQG",
+             "uie-lqg-fidelity": "UIE-LQG, fidelity design"}
 
 
 def demo_identification(r):
@@ -144,7 +145,7 @@ def demo_runs(r):
     for si, _ in enumerate(r.get("scenarios")):
         name = r.get("scenarios", si, "name")
         ideal_alpha = r.get("scenarios", si, "runs", "ideal", "flutter", "alpha_amplitude_rad")
-        for rig in ("ideal", "uie-lqg", "lqg"):
+        for rig in ("ideal", "uie-lqg", "lqg", "uie-lqg-fidelity"):
             g = lambda *k: r.get("scenarios", si, "runs", rig, *k)  # noqa: E731
             alpha = g("flutter", "alpha_amplitude_rad")
             if rig == "ideal":
@@ -157,7 +158,7 @@ def demo_runs(r):
                         f"{_num(1e3 * g('flutter', 'h_amplitude_m'), 1)} | "
                         f"{_num(alpha * 180 / 3.141592653589793, 2)} | "
                         f"{_num(g('flutter', 'frequency_hz'), 2)} | "
-                        f"{_num(alpha / ideal_alpha, 2)} | {tracking} | {lag} |")
+                        f"{_num(alpha / ideal_alpha, 3)} | {tracking} | {lag} |")
     return rows
 
 

@@ -4,7 +4,9 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <cstdlib>
 #include <filesystem>
 
@@ -33,9 +35,30 @@ std::string MakeTempDir(const std::string& tag) {
   for (char& c : name) {
     if (c == '/') c = '_';
   }
-  const std::filesystem::path dir =
-      std::filesystem::path(VSDS_TEST_TMP_DIR) /
-      (name + "_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
+  const std::filesystem::path root(VSDS_TEST_TMP_DIR);
+  const std::string mine = name + "_" + std::to_string(::getpid()) + "_";
+  // Earlier runs of the same test (other processes: one test never runs twice at once) are
+  // removed, so the folder holds one run per test, not one per run: a demo test leaves ~1.5 GB of
+  // logs, and repeated suites had filled a 250 GB disk.
+  std::error_code ec;
+  if (std::filesystem::is_directory(root, ec)) {
+    for (const auto& e : std::filesystem::directory_iterator(root, ec)) {
+      const std::string n = e.path().filename().string();
+      if (n.rfind(name + "_", 0) == 0 && n.rfind(mine, 0) != 0) {
+        // Exactly "<pid>_<k>": not another test whose name extends this one ("Case" / "Case_1").
+        const std::string rest = n.substr(name.size() + 1);
+        const size_t us = rest.find('_');
+        const auto digits = [](const std::string& t) {
+          return !t.empty() && std::all_of(t.begin(), t.end(),
+                                           [](unsigned char c) { return std::isdigit(c) != 0; });
+        };
+        if (us != std::string::npos && digits(rest.substr(0, us)) && digits(rest.substr(us + 1))) {
+          std::filesystem::remove_all(e.path(), ec);
+        }
+      }
+    }
+  }
+  const std::filesystem::path dir = root / (mine + std::to_string(counter++));
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir.string();
