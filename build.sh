@@ -15,7 +15,8 @@ cd "$(dirname "$0")"
 
 # Every Debian 12 package the build, the tests and the report need. build-essential and cmake
 # because a minimal install has no compiler. pybind11-dev, python3-dev and python3-numpy build the
-# Python module (build/python/vsds), python3-pytest runs its suite.
+# Python module (build/python/vsds), python3-pytest runs its suite. libcpp-httplib-dev serves the
+# live monitor (src/monitor) and libjs-dygraphs is the charting library its page loads from vsds.
 PACKAGES=(
   build-essential cmake pkg-config
   libeigen3-dev libceres-dev libsuitesparse-dev libnlopt-cxx-dev
@@ -25,10 +26,13 @@ PACKAGES=(
   pybind11-dev python3-dev python3-numpy python3-pytest
   clang-format
   clang libclang-rt-14-dev
+  libcpp-httplib-dev libjs-dygraphs
 )
 # Test-only: installed by `bash build.sh test` alone, never a runtime or build dependency. Octave
 # loads the MAT files vsds writes and checks their values (tests/matfile/octave_mat_test.py).
-TEST_PACKAGES=(octave)
+# chromium, chromium-driver and python3-selenium drive the monitor page in a headless browser
+# (tests/monitor/browser_e2e.py).
+TEST_PACKAGES=(octave chromium chromium-driver python3-selenium)
 
 # Installs what is missing of the packages given (apt-get as root; otherwise prints the line).
 install_missing() {

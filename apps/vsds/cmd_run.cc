@@ -1,12 +1,15 @@
 // vsds run: execute a controller config on a rig backend of the registry (bundle/backends.h).
+#include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <memory>
+#include <thread>
 
 #include "apps/vsds/commands.h"
 #include "bundle/backends.h"
 #include "bundle/run.h"
 #include "common/error.h"
+#include "monitor/monitor.h"
 
 namespace vsds::cli {
 namespace {
@@ -23,8 +26,57 @@ CLI::Validator RigCheck() {
                         bundle::RunBackends().UsageList(), "RIG");
 }
 
+// `--monitor [ADDR:PORT]`: the live page (src/monitor) and its controls, for one run.
+struct MonitorFlags {
+  bool enabled = false;
+  std::string endpoint;    // "" = the default
+  std::string token_file;  // also write the token here (mode 0600)
+  double linger_s = 0;     // keep serving the final state this long after the run
+  double sample_rate_hz = 200;
+};
+
+// Runs `options` with the monitor serving it; the monitor outlives the run by linger_s.
+bundle::RunReport RunMonitored(bundle::RunOptions options, const MonitorFlags& f) {
+  monitor::MonitorOptions mo;
+  mo.endpoint =
+      monitor::ParseEndpoint(f.endpoint.empty() ? "127.0.0.1:8716" : f.endpoint, "--monitor");
+  mo.token = monitor::NewToken();
+  mo.sample_rate_hz = f.sample_rate_hz;
+  mo.default_ramp_s = options.ramp_s;
+  runtime::ParamSlot slot;
+  std::atomic<bool> stop{false}, wind_off{false};
+  monitor::Monitor mon(mo);
+  mon.AttachLive({&slot, &stop, &wind_off});
+  std::string error;
+  if (!mon.Start(&error)) throw InputError(error);
+  if (!monitor::IsLoopback(mo.endpoint.host)) {
+    std::fprintf(stderr,
+                 "vsds run: warning: the monitor listens on %s, not loopback: anyone who can "
+                 "reach it sees the run (POSTs still need the token)\n",
+                 mo.endpoint.host.c_str());
+  }
+  if (!f.token_file.empty()) monitor::WriteTokenFile(f.token_file, mo.token);
+  std::fprintf(stderr, "vsds run: monitor at %s\n", mon.Url().c_str());
+  std::fflush(stderr);
+  options.live_changes = &slot;
+  options.operator_stop = &stop;
+  options.operator_wind_off = &wind_off;
+  options.record_tap = &mon;
+  options.on_start = [&mon](const bundle::LiveRunInfo& info) { mon.OnRunStart(info); };
+  try {
+    const bundle::RunReport report = bundle::ExecuteRun(options);
+    mon.OnRunEnd(bundle::RunSummaryToJson(report.summary));
+    std::this_thread::sleep_for(std::chrono::duration<double>(f.linger_s));
+    return report;
+  } catch (...) {
+    mon.OnRunEnd(Json{{"final_state", "not run"}});
+    throw;
+  }
+}
+
 void AddRunCommand(CLI::App& app, const char* name, const char* purpose) {
   auto options = std::make_shared<bundle::RunOptions>();
+  auto mflags = std::make_shared<MonitorFlags>();
   CLI::App* sub = app.add_subcommand(name, purpose);
   sub->add_option("--config", options->config_path, "Controller config (vsds.controller/1)")
       ->required();
@@ -82,7 +134,22 @@ void AddRunCommand(CLI::App& app, const char* name, const char* purpose) {
   sub->add_option("--overrun-total", options->overrun_total_max,
                   "Overrun budget: total overruns before FAULT")
       ->capture_default_str();
-  sub->callback([options]() {
+  sub->add_option("--monitor", mflags->endpoint,
+                  "Serve the live monitor page on ADDR:PORT (default 127.0.0.1:8716; port 0: any "
+                  "free one): plots, state, live changes of the virtual law (vsds set), stop; "
+                  "prints its URL with the run's token on stderr. Needs --log")
+      ->expected(0, 1);
+  sub->add_option("--monitor-token-file", mflags->token_file,
+                  "Also write the monitor's token to this file (mode 0600; vsds set --token-file)");
+  sub->add_option("--monitor-linger", mflags->linger_s,
+                  "Keep serving the monitor page this many seconds after the run ended")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 3600.0));
+  sub->add_option("--monitor-rate", mflags->sample_rate_hz,
+                  "Samples per second on the monitor's stream")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 10000.0));
+  sub->callback([options, mflags, sub]() {
     struct sigaction sa {};
     sa.sa_handler = OnStopSignal;
     sigemptyset(&sa.sa_mask);
@@ -95,7 +162,9 @@ void AddRunCommand(CLI::App& app, const char* name, const char* purpose) {
     sigemptyset(&wo.sa_mask);
     sigaction(SIGUSR1, &wo, nullptr);
     options->wind_off_confirmed = &g_wind_off;
-    const bundle::RunReport report = bundle::ExecuteRun(*options);
+    if (sub->count("--monitor") > 0) mflags->enabled = true;
+    const bundle::RunReport report =
+        mflags->enabled ? RunMonitored(*options, *mflags) : bundle::ExecuteRun(*options);
     for (const std::string& w : report.warnings)
       std::fprintf(stderr, "vsds run: warning: %s\n", w.c_str());
     std::printf("%s\n", report.BriefReport().c_str());

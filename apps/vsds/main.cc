@@ -48,6 +48,9 @@ const PlannedCommand kCommands[] = {
     {"export", "Export a model or a controller config as a MATLAB/Octave MAT struct"},
     {"rig-server", "Serve the simulated rig over the vsds UDP rig protocol"},
     {"demo", "Run the whole workflow on the simulated rig and write the report"},
+    {"set",
+     "Change the virtual law of a run live (vsds run --monitor), within the config's bounds"},
+    {"view", "Serve the monitor page over a finished run log (plots, zoom, live changes)"},
 };
 
 int Main(int argc, char** argv) {

@@ -8,6 +8,7 @@
 #include "bundle/adapters.h"
 #include "bundle/backends.h"
 #include "bundle/sim_backend.h"
+#include "common/concepts_json.h"
 #include "common/error.h"
 #include "common/hash.h"
 #include "common/version.h"
@@ -36,6 +37,9 @@ bool RunOptions::IsValid(std::string* error) const {
       overrun_total_max < 1)
     return fail("watchdog periods and overrun budgets must be >= 1");
   if (!(udp_read_timeout_s > 0)) return fail("UDP read timeout must be > 0");
+  if (record_tap != nullptr && log_path.empty()) {
+    return fail("--monitor needs --log (the monitor reads the log writer's side of the run)");
+  }
   return realtime_options.IsValid(error);
 }
 
@@ -285,6 +289,9 @@ runtime::LoopComponents Components(const RunOptions& o, RunParts& p) {
   c.safety = p.safety.get();
   c.stop_request = o.stop_request;
   c.wind_off_confirmed = o.wind_off_confirmed;
+  c.live_changes = o.live_changes;
+  c.operator_stop = o.operator_stop;
+  c.operator_wind_off = o.operator_wind_off;
   return c;
 }
 
@@ -295,14 +302,30 @@ std::optional<SafeStop> SafeStopOf(const LoopResult& r) {
   return std::nullopt;
 }
 
+// A live change as one JSON object (the log's trailer and the summary).
+Json LiveChangeToJson(const runtime::LiveChangeEvent& e) {
+  Json j{{"id", e.id}, {"t_s", e.t_s}, {"ramp_s", e.ramp_s}};
+  for (int i = 0; i < 2; ++i) {
+    j[kDofNames[i]] =
+        Json{{"from", VirtualLawToJson(e.from[i])}, {"to", VirtualLawToJson(e.to[i])}};
+  }
+  return j;
+}
+
 runtime::LogWriterSummary CloseLog(runtime::LogWriter* log, const LoopResult& r) {
-  return log->Close({{"final_state", SafetyStateName(r.final_state)},
-                     {"safe_stop", r.fault != FaultReason::kNone ? FaultReasonName(r.fault)
-                                   : r.stop.cause == runtime::StopCause::kSignal ? "signal"
-                                                                                 : "none"},
-                     {"stop_path", runtime::StopPathName(r.stop)},
-                     {"fault_time_s", Num(r.fault_time_s)},
-                     {"records_dropped", std::to_string(log->dropped())}});
+  LogMetadata trailer = {{"final_state", SafetyStateName(r.final_state)},
+                         {"safe_stop", r.fault != FaultReason::kNone ? FaultReasonName(r.fault)
+                                       : r.stop.cause == runtime::StopCause::kSignal ? "signal"
+                                                                                     : "none"},
+                         {"stop_path", runtime::StopPathName(r.stop)},
+                         {"fault_time_s", Num(r.fault_time_s)},
+                         {"records_dropped", std::to_string(log->dropped())}};
+  // The live changes, one `# live_change: {...}` line each, in the order the loop took them:
+  // with the log's live_change column they replay the run (runtime/README.md, "Live changes").
+  for (const runtime::LiveChangeEvent& e : r.live_changes) {
+    trailer.emplace_back("live_change", LiveChangeToJson(e).dump());
+  }
+  return log->Close(trailer);
 }
 
 std::optional<double> Time(double t) { return t >= 0 ? std::optional<double>(t) : std::nullopt; }
@@ -358,6 +381,8 @@ RunSummary Summarize(const RunOptions& o, const std::string& hash, const std::st
   }
   s.tracking_against = r.trace.has_truth ? "true_state" : "encoder_and_observer";
   s.flutter = analysis::MeasureLco(r.trace.t_s, r.trace.q[0], r.trace.q[1]);
+  for (const runtime::LiveChangeEvent& e : r.live_changes)
+    s.live_changes.push_back(LiveChangeToJson(e));
   if (!rig.diagnostics_key().empty())
     s.backend = BackendDiagnostics{rig.diagnostics_key(), rig.Diagnostics()};
   if (const auto* sim_rig = dynamic_cast<const SimRigBackend*>(&rig)) {
@@ -389,8 +414,21 @@ RunReport ExecuteRun(const RunOptions& o) {
   runtime::LoopComponents comp = Components(o, parts);
   runtime::LogWriter log;
   if (!o.log_path.empty()) {
+    log.SetTap(o.record_tap);
     log.Open(o.log_path, meta);
     comp.log = &log;
+  }
+  if (o.on_start) {
+    LiveRunInfo info;
+    info.metadata = meta;
+    info.rate_hz = cfg.rate_hz;
+    for (int i = 0; i < 2; ++i) {
+      info.laws[i] = parts.laws[i];
+      info.live_bounds[i] = cfg.dofs.at(kDofNames[i]).live_bounds;
+    }
+    info.max_live_changes = parts.loop.max_live_changes;
+    info.log = comp.log;
+    o.on_start(info);
   }
 
   const LoopResult r = runtime::RunLoop(parts.loop, comp, hash.actual);

@@ -16,6 +16,8 @@
 
 namespace vsds::bundle {
 
+using runtime::LiveRunInfo;
+
 struct RunOptions {
   std::string config_path;      // vsds.controller/1 (required)
   std::string scenario_path;    // vsds.scenario/1 (required: airfoil, laws, initial state)
@@ -44,6 +46,14 @@ struct RunOptions {
   // Decorates the rig backend (fault injection in tests, like ros2_control's mock hardware): called
   // with the built backend, returns the one the loop drives (not owned; must outlive the run).
   std::function<runtime::RigBackend*(runtime::RigBackend* built)> decorate_rig;
+  // The live side (all optional; not owned): changes of the virtual laws (the loop takes them once
+  // per period), the operator's stop and wind-off confirmation, a tap on the log writer thread
+  // (needs log_path), and on_start, called once the run is assembled, before the loop.
+  runtime::ParamSlot* live_changes = nullptr;
+  const std::atomic<bool>* operator_stop = nullptr;
+  const std::atomic<bool>* operator_wind_off = nullptr;
+  runtime::RecordTap* record_tap = nullptr;
+  std::function<void(const LiveRunInfo&)> on_start;
   bool IsValid(std::string* error) const;
 };
 

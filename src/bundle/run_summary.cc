@@ -253,6 +253,7 @@ Json RunSummaryToJson(const RunSummary& s) {
         Json{{"plunge", Json{{"impacts", e.impacts[0]}, {"peak_force_n", e.peak_force[0]}}},
              {"pitch", Json{{"impacts", e.impacts[1]}, {"peak_torque_nm", e.peak_force[1]}}}};
   }
+  if (!s.live_changes.empty()) j["live_changes"] = s.live_changes;
   if (s.backend) {
     Json b = Json::object();
     for (const auto& [name, value] : s.backend->counters) b[name] = value;
@@ -305,6 +306,10 @@ RunSummary RunSummaryFromJson(const Json& j, const std::string& source) {
     es.peak_force[0] = ep.GetDouble("peak_force_n");
     es.peak_force[1] = ea.GetDouble("peak_torque_nm");
     s.end_stops = es;
+  }
+  if (r.Has("live_changes")) {
+    if (!r.Raw().at("live_changes").is_array()) r.Fail("live_changes", "expected an array");
+    for (const Json& e : r.Raw().at("live_changes")) s.live_changes.push_back(e);
   }
   if (r.Has("udp")) {
     BackendDiagnostics b;

@@ -91,6 +91,9 @@ struct RunSummary {
   std::optional<runtime::LogWriterSummary> log;  // none: no --log
   std::optional<BackendDiagnostics> backend;
   std::optional<EndStopSummary> end_stops;  // simulated rig only
+  // The live changes of the virtual laws, in the order the loop took them (written only when there
+  // were any): {"id", "t_s", "ramp_s", "plunge": {"from", "to"}, "pitch": {...}}.
+  std::vector<Json> live_changes;
 };
 
 // The `--summary` document (interfaces.md).

@@ -42,6 +42,7 @@ Json DofToJson(const DofConfig& d) {
   j["limits"] = LimitsToJson(d.limits);
   j["virtual"] = LawToJson(d.law);
   j["restrain"] = VirtualLawToJson(d.restrain);
+  j["live_bounds"] = LiveBoundsToJson(d.live_bounds);
   j["closed_loop_poles"] = d.closed_loop_poles;
   j["spectral_radius"] = d.spectral_radius;
   j["stability_margin"] = d.stability_margin;
@@ -74,6 +75,12 @@ DofConfig DofFromJson(const JsonReader& r, const std::string& name) {
            "configs lack it): re-run vsds synthesize");
   }
   d.restrain = ReadVirtualLaw(r.Child("restrain"));
+  if (!r.Has("live_bounds")) {
+    r.Fail("live_bounds",
+           "missing (the bounds of live changes of the virtual law, vsds set; older configs lack "
+           "it): re-run vsds synthesize");
+  }
+  d.live_bounds = LiveBoundsFromJson(r.Child("live_bounds"));
   if (!r.Raw().contains("closed_loop_poles") || !r.Raw().at("closed_loop_poles").is_object()) {
     r.Fail("closed_loop_poles", "expected an object {\"continuous\": ..., \"sampled\": ...}");
   }
@@ -245,6 +252,44 @@ ControllerConfig ControllerConfigFromJson(const Json& j, const std::string& sour
 ControllerConfig LoadControllerConfig(const std::string& path) {
   const Json j = ReadJsonFile(path);
   return ControllerConfigFromJson(j, path);
+}
+
+namespace {
+Json RangeToJson(const LiveRange& range) { return Json::array({range.min, range.max}); }
+LiveRange RangeFromJson(const JsonReader& r, const std::string& key, const Json& v) {
+  if (!v.is_array() || v.size() != 2 || !v[0].is_number() || !v[1].is_number()) {
+    r.Fail(key, "expected [min, max] (two numbers)");
+  }
+  return {v[0].get<double>(), v[1].get<double>()};
+}
+}  // namespace
+
+Json LiveBoundsToJson(const LiveBounds& b) {
+  Json k = Json::array();
+  for (int i = 0; i < b.terms; ++i) k.push_back(RangeToJson(b.stiffness[i]));
+  return Json{{"stiffness_poly", k}, {"damping", RangeToJson(b.damping)}};
+}
+
+LiveBounds LiveBoundsFromJson(const JsonReader& r) {
+  r.RequireKnownKeys({"stiffness_poly", "damping"});
+  LiveBounds b;
+  if (!r.Has("stiffness_poly") || !r.Raw().at("stiffness_poly").is_array()) {
+    r.Fail("stiffness_poly", "expected an array of [min, max] per coefficient");
+  }
+  const Json& k = r.Raw().at("stiffness_poly");
+  if (k.empty() || k.size() > size_t(VirtualLaw::kMaxTerms)) {
+    r.Fail("stiffness_poly", "expected 1 to 8 [min, max] ranges");
+  }
+  b.terms = int(k.size());
+  for (int i = 0; i < b.terms; ++i) {
+    b.stiffness[i] = RangeFromJson(r, "stiffness_poly[" + std::to_string(i) + "]", k[size_t(i)]);
+  }
+  if (!r.Has("damping")) r.Fail("damping", "missing");
+  b.damping = RangeFromJson(r, "damping", r.Raw().at("damping"));
+  const std::string problem = b.Validate();
+  if (!problem.empty())
+    r.Fail(problem.substr(0, problem.find(':')), problem.substr(problem.find(':') + 2));
+  return b;
 }
 
 }  // namespace vsds::config

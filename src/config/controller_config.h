@@ -23,6 +23,7 @@
 
 #include "common/json_io.h"
 #include "common/limits.h"
+#include "common/live_bounds.h"
 #include "common/meso_gains.h"
 #include "common/virtual_law.h"
 #include "config/discretization.h"
@@ -40,6 +41,8 @@ struct DofConfig {
   // The restrain law to the rest position q = 0 (runtime/safety.h): what holds the airfoil from the
   // first period of a run and after every stop, designed and checked by `vsds synthesize`.
   VirtualLaw restrain;
+  // What a live change of the virtual law may set (common/live_bounds.h; `live_bounds`, required).
+  LiveBounds live_bounds;
   // {"continuous": [[re, im]...], "sampled": [[re, im]...]}: continuous closed loop (plant +
   // continuous controller) and sampled-data loop (ZOH plant + delay + discrete controller).
   Json closed_loop_poles = Json::object();
@@ -87,6 +90,9 @@ Json ControllerConfigToJson(const ControllerConfig& config);
 
 Json GainSetToJson(const GainSet& g);
 GainSet GainSetFromJson(const JsonReader& r);
+// The `live_bounds` block: {"stiffness_poly": [[min, max], ...], "damping": [min, max]}.
+Json LiveBoundsToJson(const LiveBounds& b);
+LiveBounds LiveBoundsFromJson(const JsonReader& r);
 
 // vsds.meso/1 files are read by observer::ReadMesoFile (src/observer/meso_file.h).
 

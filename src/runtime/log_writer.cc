@@ -52,6 +52,8 @@ const std::vector<LogColumn>& LogColumns() {
       {"brake", "", true, [](R r) { return static_cast<double>(r.brake); }},
       {"tunnel_stop", "", true, [](R r) { return static_cast<double>(r.tunnel_stop); }},
       {"airspeed_mps", "m/s", false, [](R r) { return r.airspeed_mps; }},
+      {"live_change", "", true, [](R r) { return static_cast<double>(r.live_change); }},
+      {"overruns", "", true, [](R r) { return static_cast<double>(r.overruns); }},
   };
   return columns;
 }
@@ -195,6 +197,8 @@ void LogWriter::WriteRecord(const LogRecord& r) {
     }
   }
   ++written_;
+  written_count_.store(written_, std::memory_order_relaxed);
+  if (tap_ != nullptr) tap_->OnRecord(r);
 }
 
 LogWriterSummary LogWriter::Close(const std::vector<std::pair<std::string, std::string>>& trailer) {

@@ -53,6 +53,16 @@ struct LogRecord {
   double truth_measured[2] = {0, 0};
   double step_ns = 0;          // computation time of this period
   double wake_latency_ns = 0;  // real-time mode: lateness of the wake-up (0 in lock-step)
+  int64_t live_change = 0;     // id of the last live change of the laws taken (0: none yet)
+  uint64_t overruns = 0;       // real-time mode: overruns of the periods before this one
+};
+
+// The non-real-time side of the log (the monitor, src/monitor): the writer thread hands it every
+// record it has written. OnRecord must not block for long (it delays the writer, never the loop).
+class RecordTap {
+ public:
+  virtual ~RecordTap() = default;
+  virtual void OnRecord(const LogRecord& record) noexcept = 0;
 };
 
 // The run log's columns, in order: the one table the CSV and the MAT sink both write from (a
@@ -112,6 +122,10 @@ class LogWriter {
   // runs have no deadline, so they wait for the disk instead of dropping records).
   void WaitForSpace(size_t records) const noexcept;
   bool is_open() const noexcept { return file_ != nullptr || mat_ != nullptr; }
+  // Before Open(): every record written is also handed to `tap` (on the writer thread).
+  void SetTap(RecordTap* tap) noexcept { tap_ = tap; }
+  // Records written so far (the writer thread's count; exact after Close()).
+  uint64_t written() const noexcept { return written_count_.load(std::memory_order_relaxed); }
 
  private:
   void WriterThread();
@@ -127,6 +141,8 @@ class LogWriter {
   std::atomic<bool> stop_{false};
   std::atomic<uint64_t> dropped_{0};
   uint64_t written_ = 0;
+  std::atomic<uint64_t> written_count_{0};
+  RecordTap* tap_ = nullptr;
   bool io_failed_ = false;
   std::string io_error_;  // the first write failure, writer thread only until Close()
   std::string line_;      // formatting buffer, writer thread only

@@ -57,6 +57,7 @@ bool RuntimeLoop::Prepare(const std::string& config_hash, std::string* error) {
                        ? options_.trace_capacity
                        : size_t(std::ceil(options_.duration_s * options_.rate_hz)) + 1;
   result_.trace.Reserve(n);
+  result_.live_changes.reserve(options_.max_live_changes);
   c_.controllers[0]->Reset();
   c_.controllers[1]->Reset();
   c_.safety->Start(0);
@@ -93,6 +94,37 @@ void RuntimeLoop::MoveRestrainAnchor() noexcept {
   anchor_[1] = anchor_stop_[1] * f;
 }
 
+void RuntimeLoop::TakeLiveChange(double t) noexcept {
+  if (c_.live_changes == nullptr) return;
+  if (c_.live_changes->TryTake(&change_)) {
+    LiveChangeEvent e;
+    e.id = change_.id;
+    e.t_s = t;
+    e.ramp_s = change_.ramp_s;
+    for (int i = 0; i < 2; ++i) {
+      ramp_from_[i] = c_.laws[i];
+      e.from[i] = c_.laws[i];
+      e.to[i] = change_.target[i];
+    }
+    // The writer accepts no more than max_live_changes: push_back stays within the reservation.
+    if (result_.live_changes.size() < result_.live_changes.capacity()) {
+      result_.live_changes.push_back(e);
+    }
+    ramp_start_k_ = k_;
+    ramp_periods_ = uint64_t(std::max(1.0, std::round(change_.ramp_s * options_.rate_hz)));
+    ramping_ = true;
+    rec_.live_change = int64_t(change_.id);
+  }
+  if (!ramping_) return;
+  // Period k of the ramp applies the fraction (k + 1) / N: the target is in effect in period N - 1.
+  const double s = std::min(1.0, double(k_ - ramp_start_k_ + 1) / double(ramp_periods_));
+  for (int i = 0; i < 2; ++i) c_.laws[i] = BlendLaws(ramp_from_[i], change_.target[i], s);
+  if (s >= 1.0) {
+    for (int i = 0; i < 2; ++i) c_.laws[i] = change_.target[i];  // exactly, not 1e-16 off
+    ramping_ = false;
+  }
+}
+
 void RuntimeLoop::Step(double wake_latency_ns) noexcept {
   const int64_t t0 = MonotonicNowNs();
   const double t = double(k_) * period_s_;
@@ -100,7 +132,11 @@ void RuntimeLoop::Step(double wake_latency_ns) noexcept {
   if (c_.stop_request != nullptr && c_.stop_request->load(std::memory_order_relaxed)) {
     safety.RequestStop(t, StopCause::kSignal);
   }
+  if (c_.operator_stop != nullptr && c_.operator_stop->load(std::memory_order_relaxed)) {
+    safety.RequestStop(t, StopCause::kOperator);
+  }
   if (t >= options_.duration_s) safety.RequestStop(t, StopCause::kDuration);
+  TakeLiveChange(t);
 
   const ReadStatus status = c_.rig->Read(&frame_);
   double q_meas[2] = {double(frame_.encoder_counts[0]) * scale_[0],
@@ -129,7 +165,9 @@ void RuntimeLoop::Step(double wake_latency_ns) noexcept {
     const double est[6] = {q_hat[0], q_hat[1], q_dot_hat[0], q_dot_hat[1], ref[0], ref[1]};
     ok = safety.CheckFinite(est, 6, FaultReason::kNonFiniteEstimate, t);
     const bool wind_off =
-        c_.wind_off_confirmed != nullptr && c_.wind_off_confirmed->load(std::memory_order_relaxed);
+        (c_.wind_off_confirmed != nullptr &&
+         c_.wind_off_confirmed->load(std::memory_order_relaxed)) ||
+        (c_.operator_wind_off != nullptr && c_.operator_wind_off->load(std::memory_order_relaxed));
     safety.UpdateWind(frame_.airspeed_mps, wind_off, t);
     if (ok && safety.acting()) {
       for (int i = 0; i < 2; ++i) u_raw[i] = c_.controllers[i]->Step(ref[i], measured[i]);
@@ -195,6 +233,7 @@ void RuntimeLoop::Step(double wake_latency_ns) noexcept {
   rec_.truth_q_dot[1] = frame_.has_truth ? frame_.truth_alpha_dot_rad_s : nan;
   rec_.truth_measured[0] = frame_.has_truth ? frame_.truth_force_n : nan;
   rec_.truth_measured[1] = frame_.has_truth ? frame_.truth_torque_nm : nan;
+  rec_.overruns = result_.timing.overruns;
   rec_.step_ns = double(t1 - t0);
   rec_.wake_latency_ns = wake_latency_ns;
   if (c_.log != nullptr) {

@@ -13,6 +13,7 @@
 
 #include "runtime/control_law.h"
 #include "runtime/log_writer.h"
+#include "runtime/param_slot.h"
 #include "runtime/rig_backend.h"
 #include "runtime/safety.h"
 #include "runtime/timing.h"
@@ -29,6 +30,9 @@ struct LoopOptions {
   // The airfoil is "at rest" within these of the rest position q = 0 (plunge m, pitch rad): 1 mm
   // and 0.5 deg, a tenth of the source's smallest LCO amplitudes.
   double rest_tolerance[2] = {1e-3, 0.5 * 3.14159265358979323846 / 180};
+  // Live changes of the virtual laws a run records (LoopResult::live_changes, preallocated); the
+  // writer of LoopComponents::live_changes accepts no more than this many.
+  size_t max_live_changes = 256;
   bool IsValid(std::string* error) const;
 };
 
@@ -61,6 +65,11 @@ struct LoopComponents {
   // Optional: the operator's "the wind is off" (SIGUSR1 in `vsds run`), for rigs without an
   // airspeed signal.
   const std::atomic<bool>* wind_off_confirmed = nullptr;
+  // Optional: the live side (src/monitor). Changes of the virtual laws, taken once per period and
+  // ramped in (param_slot.h); the operator's stop (StopCause::kOperator) and wind-off confirmation.
+  ParamSlot* live_changes = nullptr;
+  const std::atomic<bool>* operator_stop = nullptr;
+  const std::atomic<bool>* operator_wind_off = nullptr;
 };
 
 // The airfoil's motion from the stop request on (true state when the rig knows it, else encoders).
@@ -83,6 +92,7 @@ struct LoopResult {
   StopMotion stop_motion;     // what the airfoil did meanwhile
   uint64_t held_periods = 0;  // periods in RESTRAINED (waiting for the wind to go off)
   uint64_t log_records_pushed = 0;
+  std::vector<LiveChangeEvent> live_changes;  // in the order taken (capacity max_live_changes)
   RunTrace trace;
 };
 
@@ -101,6 +111,8 @@ class RuntimeLoop {
   const SafetySupervisor& safety() const noexcept { return *c_.safety; }
   uint64_t period_index() const noexcept { return k_; }
   const LogRecord& last_record() const noexcept { return rec_; }
+  // The virtual law of DOF i in effect (after the live changes and their ramps so far).
+  const VirtualLaw& law(int i) const noexcept { return c_.laws[i]; }
 
  private:
   LoopOptions options_;
@@ -114,6 +126,11 @@ class RuntimeLoop {
   LoopResult result_;
   void TrackStopMotion(double t, const double q[2]) noexcept;
   void MoveRestrainAnchor() noexcept;
+  void TakeLiveChange(double t) noexcept;
+  LawChange change_;         // the change being ramped in (or the last one)
+  VirtualLaw ramp_from_[2];  // laws in effect when it was taken
+  uint64_t ramp_start_k_ = 0, ramp_periods_ = 0;
+  bool ramping_ = false;
   double anchor_[2] = {0, 0};       // restrain law's rest position now
   double anchor_stop_[2] = {0, 0};  // ... when the stop blend began
   double w_virtual_stop_ = -1;      // virtual weight when the stop blend began (-1: not yet)

@@ -59,6 +59,8 @@ DesignDof ReadDof(const JsonReader& dofs, const std::string& name, const std::st
   const Limits defaults = DefaultLimits(name);
   dd.limits = dr.Has("limits") ? ReadLimits(dr.Child("limits"), &defaults) : defaults;
   if (dr.Has("virtual")) dd.law = ReadVirtualLaw(dr.Child("virtual"));
+  dd.live_bounds = dr.Has("live_bounds") ? config::LiveBoundsFromJson(dr.Child("live_bounds"))
+                                         : DefaultLiveBounds(dd.limits);
   return dd;
 }
 
@@ -160,6 +162,7 @@ config::DofConfig DofConfigFrom(const DesignDof& dd, const DofSynthesisSummary& 
   dof.model_hash = ModelHash(dd.model);
   dof.limits = dd.limits;
   dof.law = dd.law;
+  dof.live_bounds = dd.live_bounds;
   // Replaced by SetRestrain for a two-DOF design; a one-DOF config holds no airfoil.
   dof.restrain = VirtualLaw::FromCoefficients({0.0}, 0.0, "restrain");
   dof.closed_loop_poles = ClosedLoopPolesToJson(s);

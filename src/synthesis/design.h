@@ -21,6 +21,7 @@ struct DesignDof {
   DofWeights weights;
   Limits limits;                  // common/limits.h; DefaultLimits(name) for omitted keys
   std::optional<VirtualLaw> law;  // "virtual" (optional: the scenario may supply it)
+  LiveBounds live_bounds;         // "live_bounds"; DefaultLiveBounds(limits) when omitted
 };
 
 struct Design {

@@ -50,6 +50,7 @@ ControllerConfig SomeConfig() {
     if (std::string(name) == "plunge") d.law = VirtualLaw::FromCoefficients({50, 0, 300}, 14, name);
     d.restrain = VirtualLaw::FromCoefficients({std::string(name) == "plunge" ? 209.97 : 3.455},
                                               std::string(name) == "plunge" ? 6.68 : 0.0458, name);
+    d.live_bounds = vsds::DefaultLiveBounds(d.limits);
     d.closed_loop_poles =
         Json{{"continuous", Json::array()}, {"sampled", Json::array({Json::array({0.5, 0.1})})}};
     d.spectral_radius = 0.9992;
@@ -160,6 +161,15 @@ TEST(ControllerConfig, FormatAndKeysChecked) {
   j = good;
   j.erase("restrain");
   expect_error(j, "key 'restrain': missing");
+  j = good;
+  j["dofs"]["plunge"].erase("live_bounds");
+  expect_error(j, "key 'dofs.plunge.live_bounds': missing");
+  j = good;
+  j["dofs"]["plunge"]["live_bounds"]["damping"] = Json::array({5.0, 1.0});
+  expect_error(j, "key 'dofs.plunge.live_bounds.damping'");
+  j = good;
+  j["dofs"]["pitch"]["live_bounds"]["stiffness_poly"][1] = Json::array({0.0});
+  expect_error(j, "key 'dofs.pitch.live_bounds.stiffness_poly[1]': expected [min, max]");
   j = good;
   j["restrain"]["margin"] = 0.5;
   expect_error(j, "key 'restrain.margin'");

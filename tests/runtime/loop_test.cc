@@ -317,5 +317,99 @@ TEST(RuntimeLoop, StepAllocatesNothing) {
   log.Close({});
 }
 
+// A live change is taken in the period after it is published, ramps in linearly over its length
+// (exactly the target at the end), is recorded with its loop time and shows in the log's column.
+TEST(RuntimeLoop, LiveChangeRampsInAndIsRecorded) {
+  Harness h;
+  h.loop_options.duration_s = 0.3;
+  ParamSlot slot;
+  LoopComponents c = h.Components();
+  c.live_changes = &slot;
+  LogWriter log;
+  const std::string path = vsds::testing::MakeTempDir("loop_live") + "/run.csv";
+  log.Open(path, {});
+  c.log = &log;
+  RuntimeLoop loop(h.loop_options, c);
+  std::string e;
+  ASSERT_TRUE(loop.Prepare("cfg", &e)) << e;
+  for (int k = 0; k < 1000; ++k) loop.Step(0);
+  LawChange change;
+  change.id = 1;
+  change.target[0] = VirtualLaw::FromCoefficients({50}, 28, "plunge");
+  change.target[1] = c.laws[1];
+  change.ramp_s = 0.01;  // 100 periods
+  ASSERT_TRUE(slot.TryPublish(change));
+  for (int k = 1; k <= 100; ++k) {
+    loop.Step(0);
+    EXPECT_NEAR(loop.law(0).damping, 14 + 14 * k / 100.0, 1e-12) << k;
+    EXPECT_EQ(loop.law(1), c.laws[1]);
+  }
+  EXPECT_EQ(loop.law(0), change.target[0]);  // exactly, from the ramp's last period on
+  EXPECT_FALSE(slot.Pending());
+  while (!loop.Finished()) loop.Step(0);
+  const LoopResult& r = loop.result();
+  ASSERT_EQ(r.live_changes.size(), 1u);
+  EXPECT_EQ(r.live_changes[0].id, 1u);
+  EXPECT_NEAR(r.live_changes[0].t_s, 1000 / kRate, 1e-12);
+  EXPECT_EQ(r.live_changes[0].from[0], c.laws[0]);
+  EXPECT_EQ(r.live_changes[0].to[0], change.target[0]);
+  log.Close({});
+  const testing::ParsedRunLog parsed = testing::ParseRunLog(path);
+  ASSERT_TRUE(parsed.readable) << parsed.problem;
+  EXPECT_EQ(parsed.At(999, "live_change"), 0.0);
+  EXPECT_EQ(parsed.At(1000, "live_change"), 1.0);
+  EXPECT_EQ(parsed.At(parsed.rows.size() - 1, "live_change"), 1.0);
+}
+
+TEST(RuntimeLoop, OperatorStopAndWindOffEndTheRun) {
+  Harness h;
+  h.loop_options.duration_s = 5;
+  std::atomic<bool> stop{false}, wind_off{false};
+  LoopComponents c = h.Components();
+  c.operator_stop = &stop;
+  c.operator_wind_off = &wind_off;
+  RuntimeLoop loop(h.loop_options, c);
+  std::string e;
+  ASSERT_TRUE(loop.Prepare("cfg", &e)) << e;
+  for (int k = 0; k < 500; ++k) loop.Step(0);
+  stop = true;
+  for (int k = 0; k < 10000 && !loop.Finished(); ++k) loop.Step(0);
+  EXPECT_TRUE(loop.Finished());
+  EXPECT_EQ(loop.safety().stop().cause, StopCause::kOperator);
+  EXPECT_NEAR(loop.safety().stop().request_s, 500 / kRate, 1e-12);
+  EXPECT_EQ(loop.safety().state(), SafetyState::kSafe);
+}
+
+TEST(RuntimeLoop, StepAllocatesNothingWhileTakingAndRampingALiveChange) {
+  Harness h;
+  h.loop_options.duration_s = 2;
+  ParamSlot slot;
+  LoopComponents c = h.Components();
+  c.live_changes = &slot;
+  LogWriter log;
+  log.Open(vsds::testing::MakeTempDir("loop_live_alloc") + "/run.csv", {});
+  c.log = &log;
+  RuntimeLoop loop(h.loop_options, c);
+  std::string e;
+  ASSERT_TRUE(loop.Prepare("cfg", &e)) << e;
+  loop.Step(0);
+  LawChange change;
+  change.id = 1;
+  change.target[0] = VirtualLaw::FromCoefficients({60, 0, 300}, 20, "plunge");
+  change.target[1] = VirtualLaw::FromCoefficients({0.35}, 0.05, "pitch");
+  change.ramp_s = 0.05;
+  ASSERT_TRUE(slot.TryPublish(change));  // pending when the counted periods begin
+  uint64_t allocations = 0;
+  {
+    vsds::testing::AllocationCounter counter;
+    for (int k = 0; k < 2000; ++k) loop.Step(0);
+    allocations = counter.count();
+  }
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_EQ(loop.result().live_changes.size(), 1u);
+  EXPECT_EQ(loop.law(0), change.target[0]);
+  log.Close({});
+}
+
 }  // namespace
 }  // namespace vsds::runtime

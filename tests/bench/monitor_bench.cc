@@ -1,0 +1,115 @@
+// Monitor benchmarks (issue 16): does a connected monitor page cost the real-time loop anything?
+//   BM_Realtime10kHz/0: a 10 s run of case 1 at 10 kHz under the absolute-deadline timer (no RT
+//     kernel here), logged, no monitor.
+//   BM_Realtime10kHz/1: the same run with `vsds run --monitor`'s server and one SSE client reading
+//     the stream the whole time (what the page's EventSource does; the browser's drawing is not
+//     in the process and only competes for the CPUs).
+// Counters: step time p50/p99/max, overruns and wake-up latency of the loop; records dropped by the
+// log ring; samples the monitor's queue dropped and stream bytes read by the client.
+// The criterion (issue 16): step p99 and overruns with a client within 10 % of those without.
+#include <benchmark/benchmark.h>
+
+#include <atomic>
+#include <thread>
+
+#include "bundle/run.h"
+#include "common/json_io.h"
+#include "config/controller_config.h"
+#include "monitor/monitor.h"
+#include "synthesis/design.h"
+#include "testing/cli_runner.h"
+#include "testing/test_paths.h"
+
+// Last: httplib.h includes <resolv.h>, whose `_res` macro breaks Eigen's headers included after it.
+#include <httplib.h>
+
+namespace vsds::monitor {
+namespace {
+
+struct Files {
+  std::string config, scenario, rig;
+  Files() {
+    const std::string src = vsds::testing::SourceDir(), dir = vsds::testing::MakeTempDir("mbench");
+    config::ControllerConfig cfg =
+        synthesis::Synthesize(synthesis::LoadDesign(src + "/data/designs/default.json")).config;
+    config = dir + "/controller.json";
+    config::SaveControllerConfig(config, cfg);
+    scenario = src + "/data/scenarios/case1.json";
+    // A tunnel that spins down fast: the restrained hold after the stop is short.
+    Json rig = ReadJsonFile(src + "/data/rig/default.json");
+    rig["tunnel"]["wind_down_mps_per_s"] = 20.0;
+    this->rig = dir + "/rig.json";
+    vsds::testing::WriteTextFile(this->rig, rig.dump());
+  }
+};
+
+void BM_Realtime10kHz(benchmark::State& state) {
+  static const Files files;
+  const bool with_client = state.range(0) != 0;
+  for (auto _ : state) {
+    bundle::RunOptions o;
+    o.config_path = files.config;
+    o.scenario_path = files.scenario;
+    o.rig_params_path = files.rig;
+    o.duration_s = 10;
+    o.realtime = true;
+    o.overrun_consecutive_max = o.overrun_total_max = 1 << 30;  // measure, do not stop
+    o.log_path = vsds::testing::MakeTempDir("mbench_run") + "/run.csv";
+    MonitorOptions mo;
+    mo.endpoint = ParseEndpoint("127.0.0.1:0", "bench");
+    mo.token = NewToken();
+    Monitor mon(mo);
+    runtime::ParamSlot slot;
+    std::atomic<bool> stop{false}, wind_off{false}, done{false};
+    std::atomic<uint64_t> bytes{0};
+    std::thread client;
+    if (with_client) {
+      mon.AttachLive({&slot, &stop, &wind_off});
+      std::string error;
+      if (!mon.Start(&error)) state.SkipWithError(error.c_str());
+      o.live_changes = &slot;
+      o.operator_stop = &stop;
+      o.operator_wind_off = &wind_off;
+      o.record_tap = &mon;
+      o.on_start = [&mon](const bundle::LiveRunInfo& info) { mon.OnRunStart(info); };
+      client = std::thread([&] {
+        httplib::Client c("127.0.0.1", mon.port());
+        c.set_read_timeout(2);
+        while (!done.load()) {
+          c.Get("/api/stream", [&](const char*, size_t n) {
+            bytes += n;
+            return !done.load();
+          });
+        }
+      });
+    }
+    const bundle::RunReport r = bundle::ExecuteRun(o);
+    done = true;
+    if (client.joinable()) client.join();
+    const bundle::TimingSummary& t = r.summary.timing;
+    state.counters["periods"] = double(r.summary.periods);
+    state.counters["overruns"] = double(t.overruns_total);
+    state.counters["step_p50_us"] = t.step_time_ns.p50 * 1e-3;
+    state.counters["step_p99_us"] = t.step_time_ns.p99 * 1e-3;
+    state.counters["step_max_us"] = t.step_time_ns.max * 1e-3;
+    if (t.wake_latency_ns) {
+      state.counters["wake_p99_us"] = t.wake_latency_ns->p99 * 1e-3;
+      state.counters["wake_max_us"] = t.wake_latency_ns->max * 1e-3;
+    }
+    state.counters["log_dropped"] = r.summary.log ? double(r.summary.log->records_dropped) : 0;
+    state.counters["monitor_dropped"] = double(mon.counters().samples_dropped);
+    state.counters["stream_kB"] = double(bytes.load()) * 1e-3;
+    mon.Stop();
+  }
+}
+BENCHMARK(BM_Realtime10kHz)
+    ->ArgName("client")
+    ->Arg(0)
+    ->Arg(1)
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond);
+
+}  // namespace
+}  // namespace vsds::monitor
+
+BENCHMARK_MAIN();
