@@ -1,7 +1,9 @@
 // Monitor benchmarks (issue 16): does a connected monitor page cost the real-time loop anything?
-//   BM_Realtime10kHz/0: a 10 s run of case 1 at 10 kHz under the absolute-deadline timer (no RT
+//   BM_Realtime10kHz/client:0: an 8 s run of case 1 at 10 kHz under the absolute-deadline timer (no
+//   RT
 //     kernel here), logged, no monitor.
-//   BM_Realtime10kHz/1: the same run with `vsds run --monitor`'s server and one SSE client reading
+//   BM_Realtime10kHz/client:1: the same run with `vsds run --monitor`'s server and one SSE client
+//   reading
 //     the stream the whole time (what the page's EventSource does; the browser's drawing is not
 //     in the process and only competes for the CPUs).
 // Counters: step time p50/p99/max, overruns and wake-up latency of the loop; records dropped by the
@@ -51,7 +53,7 @@ void BM_Realtime10kHz(benchmark::State& state) {
     o.config_path = files.config;
     o.scenario_path = files.scenario;
     o.rig_params_path = files.rig;
-    o.duration_s = 10;
+    o.duration_s = 8;
     o.realtime = true;
     o.overrun_consecutive_max = o.overrun_total_max = 1 << 30;  // measure, do not stop
     o.log_path = vsds::testing::MakeTempDir("mbench_run") + "/run.csv";
@@ -102,10 +104,16 @@ void BM_Realtime10kHz(benchmark::State& state) {
     mon.Stop();
   }
 }
+// Three rounds, without and with the client interleaved, so that a change of the machine's load
+// during the benchmark hits both alike.
 BENCHMARK(BM_Realtime10kHz)
-    ->ArgName("client")
-    ->Arg(0)
-    ->Arg(1)
+    ->ArgNames({"client", "round"})
+    ->Args({0, 1})
+    ->Args({1, 1})
+    ->Args({0, 2})
+    ->Args({1, 2})
+    ->Args({0, 3})
+    ->Args({1, 3})
     ->Iterations(1)
     ->Unit(benchmark::kSecond);
 
