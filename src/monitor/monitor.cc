@@ -607,6 +607,10 @@ void Monitor::LoadFinishedLog(const std::string& path) {
   Json meta = Json::object(), events = Json::array();
   std::vector<int> index;  // of SampleColumns() in the file's header
   std::vector<std::vector<double>> rows;
+  // The timing columns, when present: the same histograms as the run's summary.
+  int step_col = -1, wake_col = -1, overrun_col = -1;
+  runtime::DurationHistogram step_ns, wake_ns;
+  double overruns = 0;
   std::string line, key, value, err;
   int line_no = 0;
   bool header = false;
@@ -641,9 +645,24 @@ void Monitor::LoadFinishedLog(const std::string& path) {
         }
         index.push_back(int(it - cells.begin()));
       }
+      auto column = [&](const char* name) {
+        const auto it = std::find(cells.begin(), cells.end(), name);
+        return it == cells.end() ? -1 : int(it - cells.begin());
+      };
+      step_col = column("step_ns");
+      wake_col = column("wake_latency_ns");
+      overrun_col = column("overruns");
       header = true;
       continue;
     }
+    auto timing = [&](int col) {
+      return col >= 0 && size_t(col) < cells.size()
+                 ? std::strtod(cells[size_t(col)].c_str(), nullptr)
+                 : 0.0;
+    };
+    if (step_col >= 0) step_ns.Add(timing(step_col));
+    if (timing(wake_col) > 0) wake_ns.Add(timing(wake_col));
+    if (overrun_col >= 0) overruns = timing(overrun_col);
     std::vector<double> row;
     for (int i : index) {
       if (size_t(i) >= cells.size()) {
@@ -676,9 +695,18 @@ void Monitor::LoadFinishedLog(const std::string& path) {
   std::lock_guard<std::mutex> lock(mu_);
   mode_ = "view";
   metadata_ = meta;
+  const Json timing{{"step_ns",
+                     {{"p50", step_ns.Percentile(0.5)},
+                      {"p99", step_ns.Percentile(0.99)},
+                      {"max", step_ns.max_ns()}}},
+                    {"wake_latency_ns",
+                     {{"p50", wake_ns.Percentile(0.5)},
+                      {"p99", wake_ns.Percentile(0.99)},
+                      {"max", wake_ns.max_ns()}}},
+                    {"overruns", overruns}};
   log_json_ = Json{
       {"path", path},  {"columns", SampleColumns()}, {"samples", samples}, {"rows", rows.size()},
-      {"every", step}, {"events", events},           {"metadata", meta}};
+      {"every", step}, {"events", events},           {"metadata", meta},   {"timing", timing}};
 }
 
 }  // namespace vsds::monitor

@@ -185,6 +185,10 @@ async function main() {
     $("state").textContent = md.final_state || "-"; $("state").className = "state-" + md.final_state;
     setText("fault", md.safe_stop); setText("stop_path", md.stop_path);
     setText("records_written", log.rows, 0); setText("records_dropped", md.records_dropped);
+    const tm = log.timing;
+    setText("step_p50", tm.step_ns.p50, 0); setText("step_p99", tm.step_ns.p99, 0); setText("step_max", tm.step_ns.max, 0);
+    setText("wake_p50", tm.wake_latency_ns.p50, 0); setText("wake_p99", tm.wake_latency_ns.p99, 0);
+    setText("wake_max", tm.wake_latency_ns.max, 0); setText("overruns", tm.overruns, 0);
     $("finished").textContent = "finished log " + log.path + " (" + log.rows + " records, every " + log.every + ". shown)";
     showChanges(log.events.map((e) => Object.assign({set: {plunge: e.plunge.to, pitch: e.pitch.to}}, e)));
     $("window").value = "1e9";

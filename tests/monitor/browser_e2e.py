@@ -181,13 +181,14 @@ def main():
         check(text("state") == "RUNNING", "the page shows the run RUNNING")
         check(text("scenario") == "case1_x1.3", "the page shows the scenario")
         check(text("mode") == "live run", "the page is live")
-        # Let the LCO grow and settle, then double the plunge damping from the page's form.
-        wait.until(lambda b: loop_time() >= 8.0)
+        # Let the LCO grow and settle, then raise the plunge damping from the page's form.
+        wait.until(lambda b: loop_time() >= 4.0)
         Select(browser.find_element(By.ID, "param")).select_by_value("plunge.damping")
         browser.find_element(By.ID, "value").send_keys(str(damping_after))
         ramp = browser.find_element(By.ID, "ramp")
         ramp.clear()
         ramp.send_keys("0.5")
+        t_click = loop_time()
         browser.find_element(By.ID, "apply").click()
         wait.until(lambda b: text("set_result") != "")
         check("accepted" in browser.find_element(By.ID, "set_result").get_attribute("class"),
@@ -201,8 +202,7 @@ def main():
         wait.until(lambda b: "refused" in text("set_result"))
         check("outside the config's live_bounds" in text("set_result"),
               f"an out-of-range change is refused: {text('set_result')}")
-        t_change_page = loop_time()
-        wait.until(lambda b: loop_time() >= t_change_page + 7.0)
+        wait.until(lambda b: loop_time() >= t_click + 4.5)
         browser.find_element(By.ID, "stop").click()
         wait.until(lambda b: text("cmd_result") != "")
         check("requested" in text("cmd_result"), "the page's stop is requested")
@@ -240,8 +240,8 @@ def main():
         check(abs(float(page[key]) - s["step_time_ns"][name]) <= 0.5 + 1e-9,
               f"page and summary: step time {name} {page[key]} vs {s['step_time_ns'][name]}")
     # The page's overruns are those before the last record's period: the summary may count one more.
-    check(0 <= s["overruns"] - int(page["overruns"]) <= 1,
-          f"page and summary: overruns {page['overruns']} vs {s['overruns']}")
+    check(0 <= s["overruns"]["total"] - int(page["overruns"]) <= 1,
+          f"page and summary: overruns {page['overruns']} vs {s['overruns']['total']}")
 
     meta, changes, cols, rows = read_log(log)
     check(len(changes) == 1, f"the log's trailer holds the one accepted change ({len(changes)})")
@@ -254,15 +254,51 @@ def main():
     first = next(k for k, r in enumerate(rows) if r[ci] == 1)
     check(rows[first][ti] == c["t_s"] and rows[first - 1][ci] == 0,
           f"the log's live_change column switches at the change's time t = {c['t_s']} s")
-    check(abs(c["t_s"] - t_change_page) < 2.0, "the change took effect when the page made it")
+    # The page's loop time lags the loop by its stream period and the browser's polling.
+    check(0 <= c["t_s"] - t_click < 2.0,
+          f"the change took effect when the page made it (clicked at t = {t_click} s)")
     t = [r[ti] for r in rows]
     h = [r[cols.index("true_h_m")] for r in rows]
     tc, ts = c["t_s"], s["stop"]["request_s"]
-    before = amplitude(t, h, tc - 3.0, tc)
-    after = amplitude(t, h, ts - 3.0, ts)
+    # 2 s windows: the LCO (about 3 Hz) has settled 2 s after the start and after the ramp.
+    before = amplitude(t, h, tc - 2.0, tc)
+    after = amplitude(t, h, ts - 2.0, ts)
     print(f"LCO plunge amplitude: {before * 1e3:.2f} mm before, {after * 1e3:.2f} mm after")
     check(math.isfinite(before) and math.isfinite(after) and after < before,
           "more plunge damping: a smaller LCO amplitude")
+    # The same page over the finished log (vsds view): the run's final state, its records and its
+    # live change.
+    view = subprocess.Popen([a.vsds, "view", log, "--monitor", "127.0.0.1:0", "--duration", "120"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = view.stderr.readline()
+    m = re.search(r"at (http://\S+/)", line)
+    if not m:
+        view.kill()
+        fail(f"vsds view printed no URL: {line}")
+    browser = webdriver.Chrome(service=Service(driver_path), options=opts)
+    try:
+        browser.get(m.group(1))
+        text = lambda id_: browser.find_element(By.ID, id_).text
+        WebDriverWait(browser, 60, poll_frequency=0.1).until(
+            lambda b: text("finished").startswith("finished log"))
+        check(text("mode") == "finished log", "vsds view: the page shows a finished log")
+        check(text("state") == s["final_state"], "vsds view: the log's final state")
+        check(int(text("records_written")) == s["log"]["records_written"], "vsds view: the records")
+        check(abs(float(text("step_p99")) - s["step_time_ns"]["p99"]) <= 0.5 + 1e-9,
+              "vsds view: the step-time p99 of the log's records is the summary's")
+        shown = text("changes")
+        t_shown = float(shown.split("in effect from t = ")[1].split(" ")[0])
+        # The page prints 4 significant digits.
+        check("#1 " in shown and abs(t_shown - c["t_s"]) <= 5e-4 * c["t_s"],
+              f"vsds view: the live change and its time ({shown})")
+        shot = os.path.join(a.source, "reports", "monitor", "view_e2e.png")
+        browser.save_screenshot(shot)
+        print("screenshot:", shot)
+    finally:
+        browser.quit()
+        view.terminate()
+        view.wait(timeout=30)
+    check(view.returncode == 0, f"vsds view ends cleanly on SIGTERM (exit {view.returncode})")
     print("PASSED")
 
 

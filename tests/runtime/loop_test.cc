@@ -319,19 +319,34 @@ TEST(RuntimeLoop, StepAllocatesNothing) {
 
 // A live change is taken in the period after it is published, ramps in linearly over its length
 // (exactly the target at the end), is recorded with its loop time and shows in the log's column.
-TEST(RuntimeLoop, LiveChangeRampsInAndIsRecorded) {
+// The harness's loop with a live-change slot and a log, prepared.
+struct LiveLoop {
   Harness h;
-  h.loop_options.duration_s = 0.3;
   ParamSlot slot;
-  LoopComponents c = h.Components();
-  c.live_changes = &slot;
   LogWriter log;
-  const std::string path = vsds::testing::MakeTempDir("loop_live") + "/run.csv";
-  log.Open(path, {});
-  c.log = &log;
-  RuntimeLoop loop(h.loop_options, c);
-  std::string e;
-  ASSERT_TRUE(loop.Prepare("cfg", &e)) << e;
+  std::string path;
+  LoopComponents c;
+  std::unique_ptr<RuntimeLoop> loop;
+  LiveLoop(double duration_s, const std::string& tag) {
+    h.loop_options.duration_s = duration_s;
+    c = h.Components();
+    c.live_changes = &slot;
+    path = vsds::testing::MakeTempDir(tag) + "/run.csv";
+    log.Open(path, {});
+    c.log = &log;
+    loop = std::make_unique<RuntimeLoop>(h.loop_options, c);
+    std::string e;
+    EXPECT_TRUE(loop->Prepare("cfg", &e)) << e;
+  }
+};
+
+TEST(RuntimeLoop, LiveChangeRampsInAndIsRecorded) {
+  LiveLoop live(0.3, "loop_live");
+  RuntimeLoop& loop = *live.loop;
+  ParamSlot& slot = live.slot;
+  const LoopComponents& c = live.c;
+  LogWriter& log = live.log;
+  const std::string& path = live.path;
   for (int k = 0; k < 1000; ++k) loop.Step(0);
   LawChange change;
   change.id = 1;
@@ -381,24 +396,15 @@ TEST(RuntimeLoop, OperatorStopAndWindOffEndTheRun) {
 }
 
 TEST(RuntimeLoop, StepAllocatesNothingWhileTakingAndRampingALiveChange) {
-  Harness h;
-  h.loop_options.duration_s = 2;
-  ParamSlot slot;
-  LoopComponents c = h.Components();
-  c.live_changes = &slot;
-  LogWriter log;
-  log.Open(vsds::testing::MakeTempDir("loop_live_alloc") + "/run.csv", {});
-  c.log = &log;
-  RuntimeLoop loop(h.loop_options, c);
-  std::string e;
-  ASSERT_TRUE(loop.Prepare("cfg", &e)) << e;
+  LiveLoop live(2, "loop_live_alloc");
+  RuntimeLoop& loop = *live.loop;
   loop.Step(0);
   LawChange change;
   change.id = 1;
   change.target[0] = VirtualLaw::FromCoefficients({60, 0, 300}, 20, "plunge");
   change.target[1] = VirtualLaw::FromCoefficients({0.35}, 0.05, "pitch");
   change.ramp_s = 0.05;
-  ASSERT_TRUE(slot.TryPublish(change));  // pending when the counted periods begin
+  ASSERT_TRUE(live.slot.TryPublish(change));  // pending when the counted periods begin
   uint64_t allocations = 0;
   {
     vsds::testing::AllocationCounter counter;
@@ -408,7 +414,7 @@ TEST(RuntimeLoop, StepAllocatesNothingWhileTakingAndRampingALiveChange) {
   EXPECT_EQ(allocations, 0u);
   EXPECT_EQ(loop.result().live_changes.size(), 1u);
   EXPECT_EQ(loop.law(0), change.target[0]);
-  log.Close({});
+  live.log.Close({});
 }
 
 }  // namespace
