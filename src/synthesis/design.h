@@ -24,6 +24,7 @@ struct DesignDof {
   std::optional<VirtualLaw> law;  // "virtual" (optional: the scenario may supply it)
   // The DOF's own "disturbance_rejection" (rejection.h); replaces the design-level one.
   RejectionDesign rejection;
+  LiveBounds live_bounds;  // "live_bounds"; DefaultLiveBounds(limits) when omitted
 };
 
 struct Design {
