@@ -43,6 +43,8 @@ const PlannedCommand kCommands[] = {
     {"meso", "Evaluate and tune the MESO velocity observer for the rig's encoders"},
     {"synthesize", "Synthesize UIE-LQG gains from a design file and emit the controller config"},
     {"flutter", "Find the linear flutter and divergence boundaries of a scenario"},
+    {"sweep", "Run an airspeed campaign: modal damping, LCO amplitudes and the onset speed"},
+    {"fidelity", "Identify the springs a run realized from its log, against the commanded law"},
     {"run",
      "Execute a controller config on the rig (sim, ideal springs or UDP) with safety limits"},
     {"export", "Export a model or a controller config as a MATLAB/Octave MAT struct"},

@@ -128,6 +128,7 @@ LogMetadata RunLogMetadata(const RunOptions& o, const std::string& hash,
           {"config", o.config_path},
           {"config_hash", hash},
           {"scenario", scenario},
+          {"scenario_file", o.scenario_path},
           {"rig", o.rig},
           {"controller", control::ToString(o.controller)},
           {"realtime", o.realtime ? "true" : "false"},
@@ -393,7 +394,7 @@ RunReport ExecuteRun(const RunOptions& o) {
     comp.log = &log;
   }
 
-  const LoopResult r = runtime::RunLoop(parts.loop, comp, hash.actual);
+  LoopResult r = runtime::RunLoop(parts.loop, comp, hash.actual);
   std::optional<runtime::LogWriterSummary> log_summary;
   if (comp.log != nullptr) log_summary = CloseLog(&log, r);
   if (!r.started) throw InputError("vsds run: " + parts.rig->Describe() + ": " + r.start_error);
@@ -411,6 +412,7 @@ RunReport ExecuteRun(const RunOptions& o) {
   if (!o.summary_path.empty()) {
     WriteJsonFileAtomically(o.summary_path, RunSummaryToJson(report.summary));
   }
+  if (o.trace_out != nullptr) *o.trace_out = std::move(r.trace);
   return report;
 }
 

@@ -44,6 +44,9 @@ struct RunOptions {
   // Decorates the rig backend (fault injection in tests, like ros2_control's mock hardware): called
   // with the built backend, returns the one the loop drives (not owned; must outlive the run).
   std::function<runtime::RigBackend*(runtime::RigBackend* built)> decorate_rig;
+  // When set, receives the run's in-memory trace (moved out after the summary is computed): the
+  // per-period samples for analyses beyond the summary (campaign/sweep.h's modal fit).
+  runtime::RunTrace* trace_out = nullptr;
   bool IsValid(std::string* error) const;
 };
 

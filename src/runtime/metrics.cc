@@ -14,13 +14,26 @@ std::complex<double> Dft(const std::vector<double>& x, size_t begin, size_t end,
   double mean = 0;
   for (size_t i = begin; i < end; ++i) mean += x[i];
   mean /= double(n);
-  std::complex<double> acc(0, 0);
+  // The phasors e^{-iwi} and the Hann window's e^{2πi i/n} advance by one rotation per sample
+  // (no sin/cos in the loop: the dominant-frequency search evaluates this thousands of times).
+  // After the 20000 samples DominantFrequencyHz allows, the rotation's rounding is ~1e-12.
   const double w = 2 * M_PI * f_hz / rate_hz;
+  const double step_re = std::cos(w * double(stride)), step_im = -std::sin(w * double(stride));
+  const double hann_angle = 2 * M_PI * double(stride) / double(n);
+  const double hstep_re = std::cos(hann_angle), hstep_im = std::sin(hann_angle);
+  double z_re = 1, z_im = 0, h_re = 1, h_im = 0, acc_re = 0, acc_im = 0;
   for (size_t i = 0; i < n; i += stride) {
-    const double hann = 0.5 - 0.5 * std::cos(2 * M_PI * double(i) / double(n));
-    acc += hann * (x[begin + i] - mean) * std::polar(1.0, -w * double(i));
+    const double v = (0.5 - 0.5 * h_re) * (x[begin + i] - mean);
+    acc_re += v * z_re;
+    acc_im += v * z_im;
+    const double zr = z_re * step_re - z_im * step_im;
+    z_im = z_re * step_im + z_im * step_re;
+    z_re = zr;
+    const double hr = h_re * hstep_re - h_im * hstep_im;
+    h_im = h_re * hstep_im + h_im * hstep_re;
+    h_re = hr;
   }
-  return acc;
+  return {acc_re, acc_im};
 }
 }  // namespace
 

@@ -1,0 +1,320 @@
+#include "campaign/fidelity.h"
+
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "bundle/run.h"
+#include "common/concepts_json.h"
+#include "common/error.h"
+#include "config/controller_config.h"
+#include "ingest/log.h"
+#include "runtime/metrics.h"
+#include "sim/scenario.h"
+
+namespace vsds::campaign {
+
+bool FidelityOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    *error = m;
+    return false;
+  };
+  if (log_path.empty()) return fail("a run log is required");
+  if (!(differentiator_half_window_s > 0) || differentiator_half_window_s > 1)
+    return fail("--differentiator-half-window must be in (0, 1] s");
+  if (!(f_min_hz > 0) || !(f_max_hz > f_min_hz))
+    return fail("phase band must have 0 < f_min < f_max");
+  if (!(max_phase_window_s > 0)) return fail("phase window must be > 0 s");
+  if (!(min_term_share >= 0) || min_term_share > 1) return fail("term share must be in [0, 1]");
+  return true;
+}
+
+namespace {
+
+constexpr const char* kDofs[2] = {"plunge", "pitch"};
+
+// Two columns of the log, no preprocessing (ingest's reader: its checks and messages).
+struct ColumnPair {
+  std::vector<double> a, b;
+  double sample_time_s = 0.0;
+  std::map<std::string, std::string> metadata;
+};
+ColumnPair Load(const std::string& path, const std::string& a, const std::string& b) {
+  ingest::LogSelection sel;
+  sel.input = a;
+  sel.output = b;
+  sel.detrend = ingest::Detrend::kNone;
+  const ingest::Log l = ingest::LoadLog(path, sel);
+  ColumnPair p;
+  p.a.assign(l.u.data(), l.u.data() + l.u.size());
+  p.b.assign(l.y.data(), l.y.data() + l.y.size());
+  p.sample_time_s = l.sample_time_s;
+  p.metadata = l.metadata;
+  return p;
+}
+
+// Savitzky-Golay first derivative (quadratic or linear fit over ±m samples, the same weights):
+// ẋ_k = Σ_j j x_{k+j} / (Ts Σ_j j²). The ends use the nearest full window's estimate.
+std::vector<double> SmoothDerivative(const std::vector<double>& x, int m, double ts) {
+  const int n = static_cast<int>(x.size());
+  std::vector<double> d(x.size(), 0.0);
+  if (n < 2 * m + 1) return d;
+  const double norm = ts * m * (m + 1.0) * (2.0 * m + 1.0) / 3.0;
+  for (int k = m; k < n - m; ++k) {
+    double s = 0;
+    for (int j = 1; j <= m; ++j) s += j * (x[k + j] - x[k - j]);
+    d[k] = s / norm;
+  }
+  for (int k = 0; k < m; ++k) d[k] = d[m];
+  for (int k = n - m; k < n; ++k) d[k] = d[n - m - 1];
+  return d;
+}
+
+double WrapDeg(double deg) {
+  while (deg > 180) deg -= 360;
+  while (deg <= -180) deg += 360;
+  return deg;
+}
+
+std::string Pct(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%+.3f %%", v);
+  return buf;
+}
+
+}  // namespace
+
+FidelityReport IdentifyRealizedSprings(const FidelityOptions& o) {
+  std::string why;
+  if (!o.IsValid(&why)) throw InputError("vsds fidelity: " + why);
+  FidelityReport rep;
+  rep.log_path = o.log_path;
+  const ColumnPair scales = Load(o.log_path, "law_scale", "restrain_scale");
+  const ColumnPair force = Load(o.log_path, "force_n", "torque_nm");
+  const ColumnPair time = Load(o.log_path, "t", "law_scale");
+  const double ts = scales.sample_time_s;
+  rep.rate_hz = 1.0 / ts;
+
+  // The commanded law: the config's when it carries one, else the scenario's (bundle::LawFor).
+  auto meta = [&](const char* key) {
+    const auto it = scales.metadata.find(key);
+    return it == scales.metadata.end() ? std::string() : it->second;
+  };
+  const std::string config_path = o.config_path.empty() ? meta("config") : o.config_path;
+  const std::string scenario_path =
+      o.scenario_path.empty() ? meta("scenario_file") : o.scenario_path;
+  if (config_path.empty()) {
+    throw InputError(o.log_path + ": metadata 'config': missing (give --config)");
+  }
+  const config::ControllerConfig cfg = config::LoadControllerConfig(config_path);
+  std::optional<sim::Scenario> scenario;
+  VirtualLaw laws[2];
+  std::string sources[2];
+  for (int i = 0; i < 2; ++i) {
+    const auto it = cfg.dofs.find(kDofs[i]);
+    if (it == cfg.dofs.end())
+      throw InputError(config_path + ": key 'dofs." + kDofs[i] + "': missing");
+    if (it->second.law) {
+      laws[i] = *it->second.law;
+      sources[i] = config_path;
+      continue;
+    }
+    if (scenario_path.empty()) {
+      throw InputError(o.log_path +
+                       ": metadata 'scenario_file': missing and the config carries no law (give "
+                       "--scenario)");
+    }
+    if (!scenario) scenario = sim::LoadScenario(scenario_path);
+    laws[i] = bundle::LawFor(it->second, i == 0 ? scenario->plunge : scenario->pitch);
+    sources[i] = scenario_path;
+  }
+  rep.law_source =
+      sources[0] == sources[1] ? sources[0] : sources[0] + " (plunge), " + sources[1] + " (pitch)";
+
+  // State: the truth columns (NaN when the rig does not know it) or the encoders.
+  bool use_truth = o.state == StateSource::kTrue;
+  if (o.state == StateSource::kAuto) {
+    const std::string rig = meta("rig");
+    use_truth = rig == "sim" || rig == "ideal";
+  }
+  std::vector<double> q[2], qd[2];
+  if (use_truth) {
+    const ColumnPair pos = Load(o.log_path, "true_h_m", "true_alpha_rad");
+    const ColumnPair vel = Load(o.log_path, "true_h_dot_m_s", "true_alpha_dot_rad_s");
+    q[0] = pos.a;
+    q[1] = pos.b;
+    qd[0] = vel.a;
+    qd[1] = vel.b;
+    rep.state_source = "true state (true_h_m, true_alpha_rad and their rates)";
+  } else {
+    const ColumnPair pos = Load(o.log_path, "h_m", "alpha_rad");
+    const int m = std::max(1, static_cast<int>(std::lround(o.differentiator_half_window_s / ts)));
+    q[0] = pos.a;
+    q[1] = pos.b;
+    for (int i = 0; i < 2; ++i) qd[i] = SmoothDerivative(q[i], m, ts);
+    rep.state_source = "encoders (h_m, alpha_rad) and a Savitzky-Golay differentiator over +-" +
+                       std::to_string(m) + " samples";
+  }
+
+  std::vector<size_t> rows;
+  for (size_t k = 0; k < scales.a.size(); ++k) {
+    if (scales.a[k] >= 1.0 - 1e-9 && scales.b[k] <= 1e-9) rows.push_back(k);
+  }
+  if (rows.size() < 100) {
+    throw InputError(o.log_path +
+                     ": columns 'law_scale', 'restrain_scale': " + std::to_string(rows.size()) +
+                     " samples with the virtual law fully on (at least 100 needed)");
+  }
+  rep.samples = rows.size();
+  rep.window_start_s = time.a[rows.front()];
+  rep.window_end_s = time.a[rows.back()];
+  // The phase window: the last contiguous stretch of law-on samples, at most max_phase_window_s.
+  size_t phase_begin = rows.back();
+  const size_t phase_end = rows.back() + 1;
+  const size_t max_phase = static_cast<size_t>(o.max_phase_window_s / ts);
+  while (phase_begin > 0 && phase_end - phase_begin < max_phase &&
+         scales.a[phase_begin - 1] >= 1.0 - 1e-9 && scales.b[phase_begin - 1] <= 1e-9) {
+    --phase_begin;
+  }
+
+  for (int i = 0; i < 2; ++i) {
+    DofFidelity& d = rep.dofs[i];
+    d.dof = kDofs[i];
+    d.commanded = laws[i];
+    const std::vector<double>& F = i == 0 ? force.a : force.b;
+    double qmax = 0;
+    for (size_t k : rows) qmax = std::max(qmax, std::abs(q[i][k]));
+    const double linear_share = std::abs(laws[i].stiffness_poly[0]) * qmax;
+    for (int t = 0; t < laws[i].terms; ++t) {
+      const double kt = laws[i].stiffness_poly[t];
+      if (kt == 0.0) continue;
+      if (t > 0 && std::abs(kt) * std::pow(qmax, t + 1) < o.min_term_share * linear_share) {
+        d.held_terms.push_back(t);
+      } else {
+        d.terms.push_back(t);
+      }
+    }
+    const int p = static_cast<int>(d.terms.size()) + 2;  // + damping + bias
+    Eigen::MatrixXd X(rows.size(), p);
+    Eigen::VectorXd y(rows.size());
+    for (size_t r = 0; r < rows.size(); ++r) {
+      const size_t k = rows[r];
+      for (size_t c = 0; c < d.terms.size(); ++c) X(r, c) = std::pow(q[i][k], d.terms[c] + 1);
+      X(r, p - 2) = qd[i][k];
+      X(r, p - 1) = 1.0;
+      y[r] = F[k];
+      for (int t : d.held_terms) y[r] -= laws[i].stiffness_poly[t] * std::pow(q[i][k], t + 1);
+      if (!std::isfinite(X.row(r).sum()) || !std::isfinite(y[r])) {
+        throw InputError(o.log_path + ": row at t = " + std::to_string(time.a[k]) +
+                         ": non-finite state or force (use --state encoder for a log without "
+                         "the true state)");
+      }
+    }
+    // Columns scaled to unit norm: q³ is ~1e-6 of q on these motions.
+    const Eigen::VectorXd scale = X.colwise().norm().cwiseMax(1e-300).transpose();
+    const Eigen::MatrixXd Xs = X * scale.cwiseInverse().asDiagonal();
+    Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(Xs);
+    if (qr.rank() < p) {
+      throw ComputationError(o.log_path + ": " + d.dof +
+                             ": the regressors are rank deficient (no motion with the law on?)");
+    }
+    const Eigen::VectorXd theta = qr.solve(y).cwiseQuotient(scale);
+    const Eigen::VectorXd res = y - X * theta;
+    const double sigma2 = res.squaredNorm() / double(rows.size() - p);
+    // Standard errors from σ²(XᵀX)⁻¹ (white residuals assumed: with the loop's colored tracking
+    // error they are optimistic, a lower bound).
+    const Eigen::MatrixXd cov = sigma2 * (Xs.transpose() * Xs).inverse();
+    for (size_t c = 0; c < d.terms.size(); ++c) {
+      d.stiffness.push_back(theta[c]);
+      d.stiffness_std.push_back(std::sqrt(cov(c, c)) / scale[c]);
+      const double k = laws[i].stiffness_poly[d.terms[c]];
+      d.stiffness_error_percent.push_back(100.0 * (theta[c] - k) / k);
+    }
+    d.damping = theta[p - 2];
+    d.damping_std = std::sqrt(cov(p - 2, p - 2)) / scale[p - 2];
+    d.bias = theta[p - 1];
+    d.damping_error_percent =
+        laws[i].damping != 0 ? 100.0 * (d.damping - laws[i].damping) / laws[i].damping : 0.0;
+    d.residual_rms = std::sqrt(res.squaredNorm() / double(rows.size()));
+    const double ymean = y.mean();
+    d.fit_percent = 100.0 * (1.0 - res.norm() / (y.array() - ymean).matrix().norm());
+
+    std::vector<double> law_force(F.size(), 0.0);
+    for (size_t k = phase_begin; k < phase_end; ++k)
+      law_force[k] = laws[i].Force(q[i][k], qd[i][k]);
+    d.dominant_frequency_hz = runtime::DominantFrequencyHz(q[i], phase_begin, phase_end,
+                                                           rep.rate_hz, o.f_min_hz, o.f_max_hz);
+    if (d.dominant_frequency_hz > 0) {
+      const double f = d.dominant_frequency_hz;
+      const double pq = runtime::PhaseAtFrequency(q[i], phase_begin, phase_end, rep.rate_hz, f);
+      const double pf = runtime::PhaseAtFrequency(F, phase_begin, phase_end, rep.rate_hz, f);
+      const double pl =
+          runtime::PhaseAtFrequency(law_force, phase_begin, phase_end, rep.rate_hz, f);
+      d.displacement_to_force_phase_deg = WrapDeg((pf - pq) * 180 / M_PI);
+      d.law_phase_deg = WrapDeg((pl - pq) * 180 / M_PI);
+    }
+  }
+  return rep;
+}
+
+std::string FidelityReport::BriefReport() const {
+  std::ostringstream s;
+  s << "fidelity of " << log_path << ": " << samples << " samples with the law on ("
+    << window_start_s << " to " << window_end_s << " s), state from " << state_source
+    << ", law from " << law_source;
+  for (const DofFidelity& d : dofs) {
+    s << "\n  " << d.dof << ":";
+    for (size_t c = 0; c < d.terms.size(); ++c) {
+      s << " k" << d.terms[c] << " " << d.stiffness[c] << " +- " << d.stiffness_std[c]
+        << " (commanded " << d.commanded.stiffness_poly[d.terms[c]] << ", "
+        << Pct(d.stiffness_error_percent[c]) << ");";
+    }
+    for (int t : d.held_terms) {
+      s << " k" << t << " held at " << d.commanded.stiffness_poly[t] << " (not identifiable);";
+    }
+    s << " c " << d.damping << " +- " << d.damping_std << " (commanded " << d.commanded.damping
+      << ", " << Pct(d.damping_error_percent) << "); fit " << d.fit_percent << " %"
+      << "\n    displacement-to-force phase at " << d.dominant_frequency_hz
+      << " Hz: " << d.displacement_to_force_phase_deg << " deg (commanded law " << d.law_phase_deg
+      << " deg)";
+  }
+  return s.str();
+}
+
+Json FidelityToJson(const FidelityReport& r) {
+  Json j = {{"format", "vsds.fidelity/1"},
+            {"log", r.log_path},
+            {"state_source", r.state_source},
+            {"law_source", r.law_source},
+            {"samples", r.samples},
+            {"rate_hz", r.rate_hz},
+            {"window_s", {r.window_start_s, r.window_end_s}}};
+  for (const DofFidelity& d : r.dofs) {
+    Json terms = Json::array();
+    for (size_t c = 0; c < d.terms.size(); ++c) {
+      terms.push_back({{"term", d.terms[c]},
+                       {"commanded", d.commanded.stiffness_poly[d.terms[c]]},
+                       {"identified", d.stiffness[c]},
+                       {"std", d.stiffness_std[c]},
+                       {"error_percent", d.stiffness_error_percent[c]}});
+    }
+    j["dofs"][d.dof] = {{"commanded", VirtualLawToJson(d.commanded)},
+                        {"stiffness_terms", terms},
+                        {"held_terms", d.held_terms},
+                        {"damping",
+                         {{"commanded", d.commanded.damping},
+                          {"identified", d.damping},
+                          {"std", d.damping_std},
+                          {"error_percent", d.damping_error_percent}}},
+                        {"bias", d.bias},
+                        {"residual_rms", d.residual_rms},
+                        {"fit_percent", d.fit_percent},
+                        {"dominant_frequency_hz", d.dominant_frequency_hz},
+                        {"displacement_to_force_phase_deg", d.displacement_to_force_phase_deg},
+                        {"law_phase_deg", d.law_phase_deg},
+                        {"phase_error_deg", d.displacement_to_force_phase_deg - d.law_phase_deg}};
+  }
+  return j;
+}
+
+}  // namespace vsds::campaign

@@ -1,0 +1,575 @@
+#include "campaign/sweep.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <complex>
+#include <cstdio>
+#include <filesystem>
+#include <mutex>
+#include <sstream>
+
+#include "analysis/flutter.h"
+#include "bundle/run.h"
+#include "campaign/parallel.h"
+#include "common/atomic_file.h"
+#include "common/error.h"
+#include "common/version.h"
+#include "runtime/loop.h"
+#include "sim/scenario.h"
+
+namespace vsds::campaign {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+bool ParseNumber(const std::string& cell, double* v) {
+  size_t used = 0;
+  try {
+    *v = std::stod(cell, &used);
+  } catch (const std::exception&) {
+    return false;
+  }
+  while (used < cell.size() && std::isspace(static_cast<unsigned char>(cell[used]))) ++used;
+  return used == cell.size() && std::isfinite(*v);
+}
+
+std::string Fixed(double v, int digits) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.*f", digits, v);
+  return buf;
+}
+
+}  // namespace
+
+std::vector<double> ParseAirspeeds(const std::string& text, const std::string& what) {
+  auto fail = [&](const std::string& m) -> std::vector<double> {
+    throw InputError(what + ": '" + text + "': " + m);
+  };
+  std::vector<double> speeds;
+  if (text.find(':') != std::string::npos) {
+    std::vector<std::string> parts;
+    std::stringstream ss(text);
+    for (std::string p; std::getline(ss, p, ':');) parts.push_back(p);
+    double a = 0, step = 0, b = 0;
+    if (parts.size() != 3 || !ParseNumber(parts[0], &a) || !ParseNumber(parts[1], &step) ||
+        !ParseNumber(parts[2], &b)) {
+      return fail("expected START:STEP:STOP in m/s, e.g. 12:0.5:16");
+    }
+    if (!(step > 0)) return fail("the step must be > 0");
+    if (b < a) return fail("STOP must not be below START");
+    const double count = std::floor((b - a) / step + 1e-3) + 1;
+    if (count > kMaxAirspeeds)
+      return fail("more than " + std::to_string(kMaxAirspeeds) + " airspeeds");
+    for (int i = 0; i < static_cast<int>(count); ++i) speeds.push_back(a + i * step);
+  } else {
+    std::stringstream ss(text);
+    for (std::string p; std::getline(ss, p, ',');) {
+      double v = 0;
+      if (!ParseNumber(p, &v)) return fail("expected a comma-separated list of airspeeds in m/s");
+      speeds.push_back(v);
+    }
+    if (speeds.size() > static_cast<size_t>(kMaxAirspeeds)) {
+      return fail("more than " + std::to_string(kMaxAirspeeds) + " airspeeds");
+    }
+  }
+  if (speeds.empty()) return fail("no airspeed given");
+  std::sort(speeds.begin(), speeds.end());
+  for (size_t i = 0; i < speeds.size(); ++i) {
+    if (!(speeds[i] > 0)) return fail("airspeeds must be > 0 m/s");
+    if (i > 0 && speeds[i] == speeds[i - 1])
+      return fail("airspeed " + Fixed(speeds[i], 4) + " twice");
+  }
+  return speeds;
+}
+
+bool SweepOptions::IsValid(std::string* error) const {
+  auto fail = [&](const std::string& m) {
+    *error = m;
+    return false;
+  };
+  if (config_path.empty()) return fail("--config is required");
+  if (scenario_path.empty()) return fail("--scenario is required");
+  if (out_dir.empty()) return fail("--out is required");
+  if (airspeeds.empty()) return fail("--airspeeds: no airspeed given");
+  if (!std::is_sorted(airspeeds.begin(), airspeeds.end()) || !(airspeeds.front() > 0))
+    return fail("--airspeeds must be positive and ascending");
+  if (!(duration_s > 0) || duration_s > 3600) return fail("--duration must be in (0, 3600] s");
+  if (jobs < 0 || jobs > 256) return fail("--jobs must be in [0, 256] (0 = one per core)");
+  if (!(bisection_relative_tolerance > 0) || bisection_relative_tolerance > 0.1)
+    return fail("bisection tolerance must be in (0, 0.1]");
+  if (max_bisection_runs < 0 || max_bisection_runs > 60)
+    return fail("bisection runs must be in [0, 60]");
+  if (extrapolation_points < 2) return fail("the damping extrapolation needs at least 2 points");
+  return modal.IsValid(error);
+}
+
+LinearModes LinearModesAt(const sim::Scenario& scenario, double airspeed_mps) {
+  const Eigen::Matrix4d A = sim::LinearizeAboutEquilibrium(scenario, airspeed_mps).A;
+  const Eigen::Vector4cd lam = Eigen::EigenSolver<Eigen::Matrix4d>(A).eigenvalues();
+  LinearModes m;
+  for (int i = 0; i < 4; ++i) {
+    if (lam[i].imag() >= 0) m.modes.push_back(ModeFromEigenvalue(lam[i].real(), lam[i].imag()));
+  }
+  SortModes(&m.modes);
+  for (size_t i = 0; i < m.modes.size(); ++i) {
+    if (m.modes[i].oscillatory &&
+        (m.flutter_mode < 0 || m.modes[i].damping_ratio < m.modes[m.flutter_mode].damping_ratio)) {
+      m.flutter_mode = static_cast<int>(i);
+    }
+  }
+  return m;
+}
+
+bool SustainedOscillation(const LcoMetricsView& m, double max_decay) {
+  const analysis::LcoOptions lo;
+  return m.alpha_amplitude_rad >= lo.min_alpha_amplitude_rad && m.cycles >= lo.min_cycles &&
+         m.amplitude_ratio >= 1.0 - max_decay;
+}
+
+namespace {
+
+struct Context {
+  const SweepOptions& o;
+  Json scenario_json;
+  sim::Scenario scenario;
+  std::mutex progress_mutex;
+  const std::function<void(const std::string&)>& progress;
+  size_t runs_done = 0, runs_planned = 0;
+  void Report(const std::string& line) {
+    std::lock_guard<std::mutex> lock(progress_mutex);
+    ++runs_done;
+    if (progress)
+      progress("[" + std::to_string(runs_done) + "/" + std::to_string(runs_planned) + "] " + line);
+  }
+};
+
+std::string RigTag(const std::string& rig) {
+  std::string tag;
+  for (char c : rig) tag += std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
+  return tag;
+}
+
+double RmsAboutMean(const std::vector<double>& x, size_t begin) {
+  if (begin >= x.size()) return 0.0;
+  double mean = 0;
+  for (size_t i = begin; i < x.size(); ++i) mean += x[i];
+  mean /= double(x.size() - begin);
+  double ss = 0;
+  for (size_t i = begin; i < x.size(); ++i) ss += (x[i] - mean) * (x[i] - mean);
+  return std::sqrt(ss / double(x.size() - begin));
+}
+
+SweepPoint RunOne(Context& c, const std::string& rig, double airspeed, bool bisection) {
+  const SweepOptions& o = c.o;
+  const auto t0 = std::chrono::steady_clock::now();
+  // One scenario file per run (rig and airspeed in the name): the runs are re-playable by hand
+  // with `vsds run`, and concurrent runs never share a file being written.
+  Json sj = c.scenario_json;
+  sj["airspeed_mps"] = airspeed;
+  const std::string path =
+      (fs::path(o.out_dir) / "scenarios" /
+       (c.scenario.name + "_" + RigTag(rig) + "_" + Fixed(airspeed, 5) + ".json"))
+          .string();
+  WriteJsonFileAtomically(path, sj);
+
+  bundle::RunOptions ro;
+  ro.config_path = o.config_path;
+  ro.scenario_path = path;
+  ro.rig = rig;
+  ro.rig_params_path = o.rig_params_path;
+  ro.controller = o.controller;
+  ro.duration_s = o.duration_s;
+  ro.seed = o.seed;
+  runtime::RunTrace trace;
+  ro.trace_out = &trace;
+  const bundle::RunReport report = bundle::ExecuteRun(ro);
+  const auto t_run = std::chrono::steady_clock::now();
+  const bundle::RunSummary& s = report.summary;
+
+  SweepPoint p;
+  p.rig = rig;
+  p.airspeed_mps = airspeed;
+  p.bisection = bisection;
+  p.final_state = report.final_state;
+  p.lco = s.flutter.lco;
+  p.amplitude_ratio = s.flutter.amplitude_ratio;
+  p.sustained = SustainedOscillation(
+      {s.flutter.alpha_amplitude_rad, s.flutter.amplitude_ratio, s.flutter.cycles}, o.max_decay);
+  p.h_amplitude_m = s.flutter.h_amplitude_m;
+  p.alpha_amplitude_rad = s.flutter.alpha_amplitude_rad;
+  p.lco_frequency_hz = s.flutter.frequency_hz;
+  for (int i = 0; i < 2; ++i) p.tracking_nrmse_percent[i] = s.dofs[i].tracking_nrmse_percent;
+  // The same last quarter as the LCO metrics (analysis::LcoOptions::window_fraction).
+  const size_t quarter = trace.size() - trace.size() / 4;
+  p.residual_h_rms_m = RmsAboutMean(trace.q[0], quarter);
+  p.residual_alpha_rms_rad = RmsAboutMean(trace.q[1], quarter);
+  p.linear = LinearModesAt(c.scenario, airspeed);
+  if (p.sustained) {
+    p.fit.failure = "above flutter (sustained oscillation)";
+  } else if (report.fault != "none") {
+    p.fit.failure = "the run ended in FAULT (" + report.fault + ")";
+  } else {
+    // The release: the first sample with the virtual law fully on (the ramp from the restrain
+    // hold is over).
+    double release_s = trace.size() ? trace.t_s.back() : 0.0;
+    for (size_t i = 0; i < trace.size(); ++i) {
+      if (trace.law_scale[i] >= 1.0 - 1e-12) {
+        release_s = trace.t_s[i];
+        break;
+      }
+    }
+    p.fit = FitFreeDecay(trace.t_s, trace.q[0], trace.q[1], s.rate_hz, release_s, o.modal);
+    if (p.fit.ok && p.linear.flutter_mode >= 0) {
+      p.fit_flutter_mode =
+          NearestOscillatoryMode(p.fit.modes, p.linear.modes[p.linear.flutter_mode].frequency_hz);
+    }
+  }
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::string line =
+      rig + " " + Fixed(airspeed, 4) + " m/s" + (bisection ? " (bisection)" : "") + ": ";
+  if (p.sustained) {
+    line += std::string(p.lco ? "LCO" : "growing") + ", alpha " +
+            Fixed(p.alpha_amplitude_rad * 180 / M_PI, 3) + " deg, " + Fixed(p.lco_frequency_hz, 3) +
+            " Hz";
+  } else if (p.fit.ok && p.fit_flutter_mode >= 0) {
+    const ModeEstimate& m = p.fit.modes[p.fit_flutter_mode];
+    const ModeEstimate& l = p.linear.modes[p.linear.flutter_mode];
+    line += "decays, flutter mode " + Fixed(m.frequency_hz, 3) + " Hz zeta " +
+            Fixed(m.damping_ratio, 4) + " +- " + Fixed(m.damping_std, 4) + " (linear " +
+            Fixed(l.frequency_hz, 3) + " Hz zeta " + Fixed(l.damping_ratio, 4) + ")";
+  } else if (p.fit.ok) {
+    line += "decays, no oscillatory mode in the fit";
+  } else {
+    line += "decays, no modal fit (" + p.fit.failure + ")";
+  }
+  const double run_secs = std::chrono::duration<double>(t_run - t0).count();
+  c.Report(line + " [run " + Fixed(run_secs, 1) + " s, analysis " + Fixed(secs - run_secs, 1) +
+           " s]");
+  return p;
+}
+
+std::vector<const SweepPoint*> PointsOf(const std::vector<SweepPoint>& points,
+                                        const std::string& rig) {
+  std::vector<const SweepPoint*> r;
+  for (const SweepPoint& p : points) {
+    if (p.rig == rig) r.push_back(&p);
+  }
+  std::sort(r.begin(), r.end(), [](const SweepPoint* a, const SweepPoint* b) {
+    return a->airspeed_mps < b->airspeed_mps;
+  });
+  return r;
+}
+
+// The grid's bracket: the last airspeed without an LCO below the first one with it.
+OnsetEstimate Bracket(const std::vector<const SweepPoint*>& grid) {
+  OnsetEstimate e;
+  e.method = "bisection";
+  size_t first = grid.size();
+  for (size_t i = 0; i < grid.size(); ++i) {
+    if (grid[i]->sustained) {
+      first = i;
+      break;
+    }
+  }
+  if (first == grid.size()) {
+    e.note = "no sustained oscillation up to " + Fixed(grid.back()->airspeed_mps, 4) + " m/s";
+  } else if (first == 0) {
+    e.note = "sustained oscillation already at the lowest airspeed " +
+             Fixed(grid.front()->airspeed_mps, 4) + " m/s";
+  } else {
+    e.found = true;
+    e.bracket_low_mps = grid[first - 1]->airspeed_mps;
+    e.bracket_high_mps = grid[first]->airspeed_mps;
+    for (size_t i = first; i < grid.size(); ++i) {
+      if (!grid[i]->sustained) {
+        e.note = "no sustained oscillation again at " + Fixed(grid[i]->airspeed_mps, 4) +
+                 " m/s above the first LCO (the bracket is the lowest one)";
+        break;
+      }
+    }
+  }
+  return e;
+}
+
+OnsetEstimate Extrapolate(const std::vector<const SweepPoint*>& points, int count,
+                          double below_mps) {
+  OnsetEstimate e;
+  e.method = "damping extrapolation";
+  std::vector<const SweepPoint*> sub;
+  for (const SweepPoint* p : points) {
+    if (!p->sustained && p->fit_flutter_mode >= 0 && p->airspeed_mps < below_mps) sub.push_back(p);
+  }
+  if (sub.size() < 2) {
+    e.note = "fewer than 2 subcritical airspeeds with a modal fit";
+    return e;
+  }
+  if (sub.size() > static_cast<size_t>(count)) sub.erase(sub.begin(), sub.end() - count);
+  // Least-squares line ζ = a + b U through the points, root U = −a / b.
+  double su = 0, sz = 0, suu = 0, suz = 0;
+  const double n = double(sub.size());
+  for (const SweepPoint* p : sub) {
+    const double u = p->airspeed_mps, z = p->fit.modes[p->fit_flutter_mode].damping_ratio;
+    su += u;
+    sz += z;
+    suu += u * u;
+    suz += u * z;
+    e.points_mps.push_back(u);
+  }
+  const double b = (n * suz - su * sz) / (n * suu - su * su), a = (sz - b * su) / n;
+  if (!(b < 0)) {
+    e.note = "the flutter mode's damping does not fall with airspeed over the points used";
+    return e;
+  }
+  e.found = true;
+  e.speed_mps = -a / b;
+  e.note =
+      "straight line through the " + std::to_string(sub.size()) + " highest subcritical airspeeds";
+  return e;
+}
+
+Json ModesJson(const std::vector<ModeEstimate>& modes, bool with_std) {
+  Json a = Json::array();
+  for (const ModeEstimate& m : modes) {
+    Json j = {{"oscillatory", m.oscillatory},
+              {"eigenvalue", {m.real_per_s, m.imag_rad_s}},
+              {"frequency_hz", m.frequency_hz},
+              {"damping_ratio", m.damping_ratio}};
+    if (with_std) {
+      j["frequency_std_hz"] = m.frequency_std_hz;
+      j["damping_std"] = m.damping_std;
+    }
+    a.push_back(j);
+  }
+  return a;
+}
+
+Json OnsetJson(const OnsetEstimate& e) {
+  Json j = {{"method", e.method}, {"found", e.found}, {"note", e.note}};
+  j["speed_mps"] = e.found ? Json(e.speed_mps) : Json(nullptr);
+  if (e.method == "bisection") {
+    j["bracket_low_mps"] = e.found ? Json(e.bracket_low_mps) : Json(nullptr);
+    j["bracket_high_mps"] = e.found ? Json(e.bracket_high_mps) : Json(nullptr);
+    j["runs"] = e.runs;
+  } else {
+    j["points_mps"] = e.points_mps;
+  }
+  return j;
+}
+
+}  // namespace
+
+LinearModes LinearModesAt(const std::string& scenario_path, double airspeed_mps) {
+  return LinearModesAt(sim::LoadScenario(scenario_path), airspeed_mps);
+}
+
+std::string SweepResult::BriefReport() const {
+  std::ostringstream s;
+  s << "sweep " << scenario_name << ": " << points.size() << " runs in " << Fixed(seconds, 1)
+    << " s";
+  if (linear_flutter_found) {
+    s << "\n  linear flutter (ideal springs, vsds flutter): " << Fixed(linear_flutter_speed_mps, 4)
+      << " m/s, " << Fixed(linear_flutter_frequency_hz, 3) << " Hz";
+  }
+  for (const RigSweep& r : rigs) {
+    s << "\n  " << r.rig << ": onset ";
+    for (const OnsetEstimate* e : {&r.bisection, &r.extrapolation}) {
+      s << (e == &r.bisection ? "" : "; ") << e->method << " ";
+      if (e->found) {
+        s << Fixed(e->speed_mps, 4) << " m/s";
+        if (linear_flutter_found) {
+          s << " (" << Fixed(100 * (e->speed_mps / linear_flutter_speed_mps - 1), 2)
+            << " % vs linear)";
+        }
+      } else {
+        s << "not found (" << e->note << ")";
+      }
+    }
+  }
+  return s.str();
+}
+
+SweepResult RunSweep(const SweepOptions& o,
+                     const std::function<void(const std::string&)>& progress) {
+  std::string why;
+  if (!o.IsValid(&why)) throw InputError("vsds sweep: " + why);
+  const auto t0 = std::chrono::steady_clock::now();
+  Context c{o, ReadJsonFile(o.scenario_path), sim::LoadScenario(o.scenario_path), {}, progress};
+  fs::create_directories(fs::path(o.out_dir) / "scenarios");
+
+  SweepResult result;
+  result.scenario_name = c.scenario.name;
+  const analysis::FlutterResult linear =
+      analysis::FindFlutterBoundary(c.scenario, analysis::FlutterOptions());
+  result.linear_flutter_found = linear.found;
+  if (linear.found) {
+    result.linear_flutter_speed_mps = linear.flutter_speed_mps;
+    result.linear_flutter_frequency_hz = linear.flutter_frequency_hz;
+  }
+
+  std::vector<std::string> rigs{o.rig};
+  if (o.with_ideal.value_or(o.rig == "sim") && o.rig != "ideal") rigs.push_back("ideal");
+  const size_t n = o.airspeeds.size();
+  c.runs_planned = rigs.size() * n;
+  std::vector<SweepPoint> grid(rigs.size() * n);
+  RunParallel(grid.size(), o.jobs,
+              [&](size_t k) { grid[k] = RunOne(c, rigs[k / n], o.airspeeds[k % n], false); });
+
+  // Bisection: one sequential chain per rig, the chains in parallel.
+  std::vector<std::vector<SweepPoint>> extra(rigs.size());
+  std::vector<RigSweep> rig_sweeps(rigs.size());
+  {
+    std::lock_guard<std::mutex> lock(c.progress_mutex);
+    c.runs_planned += o.bisect ? rigs.size() * o.max_bisection_runs : 0;
+  }
+  RunParallel(rigs.size(), o.jobs, [&](size_t r) {
+    RigSweep& rs = rig_sweeps[r];
+    rs.rig = rigs[r];
+    rs.bisection = Bracket(PointsOf(grid, rigs[r]));
+    OnsetEstimate& b = rs.bisection;
+    if (b.found && o.bisect) {
+      double lo = b.bracket_low_mps, hi = b.bracket_high_mps;
+      while ((hi - lo) / lo > o.bisection_relative_tolerance && b.runs < o.max_bisection_runs) {
+        const double mid = 0.5 * (lo + hi);
+        extra[r].push_back(RunOne(c, rigs[r], mid, true));
+        ++b.runs;
+        (extra[r].back().sustained ? hi : lo) = mid;
+      }
+      b.bracket_low_mps = lo;
+      b.bracket_high_mps = hi;
+      if ((hi - lo) / lo > o.bisection_relative_tolerance) {
+        b.note += (b.note.empty() ? "" : "; ") +
+                  std::string("stopped at the run limit before the tolerance");
+      }
+    }
+    if (b.found) b.speed_mps = 0.5 * (b.bracket_low_mps + b.bracket_high_mps);
+  });
+  for (size_t r = 0; r < rigs.size(); ++r) {
+    for (size_t i = 0; i < n; ++i) result.points.push_back(grid[r * n + i]);
+    for (SweepPoint& p : extra[r]) result.points.push_back(p);
+  }
+  std::stable_sort(result.points.begin(), result.points.end(),
+                   [&](const SweepPoint& a, const SweepPoint& b) {
+                     const size_t ra = std::find(rigs.begin(), rigs.end(), a.rig) - rigs.begin();
+                     const size_t rb = std::find(rigs.begin(), rigs.end(), b.rig) - rigs.begin();
+                     return ra != rb ? ra < rb : a.airspeed_mps < b.airspeed_mps;
+                   });
+  for (RigSweep& rs : rig_sweeps) {
+    const double below = rs.bisection.found ? rs.bisection.bracket_high_mps : 1e300;
+    rs.extrapolation = Extrapolate(PointsOf(result.points, rs.rig), o.extrapolation_points, below);
+  }
+  result.rigs = rig_sweeps;
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  WriteJsonFileAtomically((fs::path(o.out_dir) / "sweep.json").string(), SweepToJson(o, result));
+  WriteFileAtomically((fs::path(o.out_dir) / "sweep.csv").string(), SweepToCsv(result));
+  return result;
+}
+
+Json SweepToJson(const SweepOptions& o, const SweepResult& r) {
+  Json j;
+  j["format"] = "vsds.sweep/1";
+  j["vsds_version"] = kVersion;
+  const Json cfg = ReadJsonFile(o.config_path);
+  j["inputs"] = {{"config", o.config_path},
+                 {"config_hash", cfg.value("content_hash", "")},
+                 {"scenario", o.scenario_path},
+                 {"scenario_name", r.scenario_name},
+                 {"rig", o.rig},
+                 {"controller", control::ToString(o.controller)},
+                 {"duration_s", o.duration_s},
+                 {"seed", o.seed},
+                 {"airspeeds_mps", o.airspeeds}};
+  j["method"] = {
+      {"lco_criterion",
+       "analysis::LcoMetrics.lco over the last quarter of each run: alpha amplitude >= 5e-3 rad, "
+       "amplitude steady within 10 %, at least 3 cycles"},
+      {"bisection_relative_tolerance", o.bisection_relative_tolerance},
+      {"max_bisection_runs", o.max_bisection_runs},
+      {"extrapolation_points", o.extrapolation_points},
+      {"modal_fit",
+       {{"fit_rate_hz", o.modal.fit_rate_hz},
+        {"window_s", o.modal.window_s},
+        {"model", "identify::IdentifyMimo, order 4, the free decay as an impulse response"}}}};
+  j["linear"] = {{"found", r.linear_flutter_found},
+                 {"flutter_speed_mps",
+                  r.linear_flutter_found ? Json(r.linear_flutter_speed_mps) : Json(nullptr)},
+                 {"flutter_frequency_hz",
+                  r.linear_flutter_found ? Json(r.linear_flutter_frequency_hz) : Json(nullptr)}};
+  Json rigs = Json::array();
+  for (const RigSweep& s : r.rigs) {
+    rigs.push_back(
+        {{"rig", s.rig},
+         {"onset",
+          {{"bisection", OnsetJson(s.bisection)}, {"extrapolation", OnsetJson(s.extrapolation)}}}});
+  }
+  j["rigs"] = rigs;
+  Json pts = Json::array();
+  for (const SweepPoint& p : r.points) {
+    Json pj = {
+        {"rig", p.rig},
+        {"airspeed_mps", p.airspeed_mps},
+        {"bisection", p.bisection},
+        {"final_state", p.final_state},
+        {"lco", p.lco},
+        {"sustained", p.sustained},
+        {"amplitude_ratio", p.amplitude_ratio},
+        {"h_amplitude_m", p.h_amplitude_m},
+        {"alpha_amplitude_rad", p.alpha_amplitude_rad},
+        {"lco_frequency_hz", p.lco_frequency_hz},
+        {"residual_h_rms_m", p.residual_h_rms_m},
+        {"residual_alpha_rms_rad", p.residual_alpha_rms_rad},
+        {"tracking_nrmse_percent", {p.tracking_nrmse_percent[0], p.tracking_nrmse_percent[1]}}};
+    if (p.fit.ok) {
+      pj["modal_fit"] = {{"modes", ModesJson(p.fit.modes, true)},
+                         {"flutter_mode", p.fit_flutter_mode},
+                         {"window_floor_limited", p.fit.floor_limited},
+                         {"covariance_ok", p.fit.covariance_ok},
+                         {"fit_percent", {p.fit.fit_percent_h, p.fit.fit_percent_alpha}},
+                         {"samples", p.fit.samples},
+                         {"window_s", {p.fit.window_start_s, p.fit.window_end_s}}};
+    } else {
+      pj["modal_fit"] = {{"failure", p.fit.failure}};
+    }
+    pj["linear"] = {{"modes", ModesJson(p.linear.modes, false)},
+                    {"flutter_mode", p.linear.flutter_mode}};
+    pts.push_back(pj);
+  }
+  j["points"] = pts;
+  return j;
+}
+
+std::string SweepToCsv(const SweepResult& r) {
+  std::ostringstream s;
+  s.precision(10);
+  s << "rig,airspeed_mps,bisection,final_state,lco,sustained,h_amplitude_m,alpha_amplitude_rad,"
+       "lco_frequency_hz,amplitude_ratio,residual_h_rms_m,residual_alpha_rms_rad,fit_ok,"
+       "flutter_frequency_hz,flutter_frequency_std_hz,flutter_damping_ratio,flutter_damping_std,"
+       "fit_oscillatory_modes,linear_flutter_frequency_hz,linear_flutter_damping_ratio\n";
+  for (const SweepPoint& p : r.points) {
+    s << p.rig << "," << p.airspeed_mps << "," << (p.bisection ? 1 : 0) << "," << p.final_state
+      << "," << (p.lco ? 1 : 0) << "," << (p.sustained ? 1 : 0) << "," << p.h_amplitude_m << ","
+      << p.alpha_amplitude_rad << "," << p.lco_frequency_hz << "," << p.amplitude_ratio << ","
+      << p.residual_h_rms_m << "," << p.residual_alpha_rms_rad << "," << (p.fit.ok ? 1 : 0);
+    if (p.fit.ok && p.fit_flutter_mode >= 0) {
+      const ModeEstimate& m = p.fit.modes[p.fit_flutter_mode];
+      s << "," << m.frequency_hz << "," << m.frequency_std_hz << "," << m.damping_ratio << ","
+        << m.damping_std;
+    } else {
+      s << ",,,,";
+    }
+    int oscillatory = 0;
+    for (const ModeEstimate& m : p.fit.modes) oscillatory += m.oscillatory ? 1 : 0;
+    s << "," << oscillatory;
+    if (p.linear.flutter_mode >= 0) {
+      const ModeEstimate& l = p.linear.modes[p.linear.flutter_mode];
+      s << "," << l.frequency_hz << "," << l.damping_ratio;
+    } else {
+      s << ",,";
+    }
+    s << "\n";
+  }
+  return s.str();
+}
+
+}  // namespace vsds::campaign

@@ -1,0 +1,138 @@
+#pragma once
+// `vsds sweep`: a flutter-test campaign on one rig. For a scenario and a list of airspeeds, one
+// seeded run per airspeed on the rig under test and, when that rig is simulated, on the ideal
+// springs beside it (the reference a physical spring would give), measured the same way on both:
+//   * below flutter: the free-decay modal fit after the tap (modal_fit.h), the residual motion;
+//   * above flutter: the LCO amplitudes of h and α and the LCO frequency (analysis/lco.h);
+//   * the onset speed: bisection on the LCO criterion between the grid's last airspeed without an
+//     LCO and its first with one, cross-checked by extrapolating the subcritical damping ratio of
+//     the flutter mode to zero (flutter-test practice);
+//   * beside each: the linear prediction of the ideal springs (analysis/flutter.h, the
+//     eigenvalues of sim::LinearizeAboutEquilibrium at that airspeed).
+// Runs go over a thread pool (parallel.h); every run has the same seed, so the result does not
+// depend on --jobs. The format of the JSON and CSV is in src/campaign/README.md (vsds.sweep/1).
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "campaign/modal_fit.h"
+#include "common/json_io.h"
+#include "control/controller_kind.h"
+#include "sim/scenario.h"
+
+namespace vsds::campaign {
+
+// "12:0.5:16" (start:step:stop, inclusive within step/1000) or "13,14.5,15" -> airspeeds in m/s,
+// ascending. InputError naming `what` for anything else (empty, non-numeric, step <= 0,
+// non-positive speeds, more than kMaxAirspeeds, duplicates).
+constexpr int kMaxAirspeeds = 1000;
+std::vector<double> ParseAirspeeds(const std::string& text, const std::string& what);
+
+struct SweepOptions {
+  std::string config_path;        // vsds.controller/1
+  std::string scenario_path;      // vsds.scenario/1: airfoil, laws, tap; its airspeed is replaced
+  std::vector<double> airspeeds;  // m/s, ascending
+  std::string rig = "sim";        // sim, ideal or udp://... (a bundle backend)
+  std::string rig_params_path;    // vsds.rig/1 for the simulated rig ("" = default)
+  control::ControllerKind controller = control::ControllerKind::kUieLqg;
+  double duration_s = 60.0;  // RUNNING time per run (the LCO metrics use its last quarter)
+  uint64_t seed = 1;         // every run's rig noise seed
+  int jobs = 0;              // workers; 0 = one per core
+  // Compare with the ideal springs (default: when the rig is the simulated one).
+  std::optional<bool> with_ideal;
+  std::string out_dir;  // sweep.json, sweep.csv and the per-airspeed scenario files
+  // Bisection on the LCO criterion inside the grid's bracket, until the bracket is below this
+  // relative width. 1e-3: a third of the 0.3 % onset agreement the issue asks for, so the
+  // bisection's resolution is not what decides it; about 7 runs from a 0.5 m/s grid at 14 m/s.
+  bool bisect = true;
+  double bisection_relative_tolerance = 1e-3;
+  int max_bisection_runs = 12;
+  // The onset criterion's decay bound (SustainedOscillation). 0.02: a decaying tap passes it only
+  // when ζ < ln(1/0.98) / (ω T/2), 2.4e-4 for the 1.8 Hz flutter mode over the 7.5 s half
+  // window of a 60 s run; LcoOptions' 10 % would pass ζ up to 1.2e-3 and put the onset 0.3 %
+  // low on the ideal springs (measured on case 1).
+  double max_decay = 0.02;
+  // Subcritical points (highest airspeeds with a valid modal fit and no LCO) in the straight-line
+  // extrapolation of the flutter mode's damping ratio to zero. 3: the fewest that show whether
+  // the curve is straight, near enough to the onset that it is.
+  int extrapolation_points = 3;
+  ModalFitOptions modal;
+  bool IsValid(std::string* error) const;
+};
+
+// The linear prediction of the ideal springs at one airspeed: the eigenvalues of the linearized
+// airfoil as modes (SortModes order; the std fields are 0), and which one flutters.
+struct LinearModes {
+  std::vector<ModeEstimate> modes;
+  int flutter_mode = -1;  // the least damped complex pair (-1: none)
+};
+LinearModes LinearModesAt(const sim::Scenario& scenario, double airspeed_mps);
+LinearModes LinearModesAt(const std::string& scenario_path, double airspeed_mps);
+
+// The onset criterion: over the last quarter of the run (analysis/lco.h's window), the α amplitude
+// is at least LcoOptions::min_alpha_amplitude_rad (5e-3 rad: drive noise alone keeps α moving by
+// 1-2e-3 rad on the simulated rig), it spans at least LcoOptions::min_cycles cycles, and it does
+// not decay: second half / first half >= 1 − max_decay (growing oscillations count: flutter that
+// has not yet saturated). Near a Hopf point the transient is slow on both sides (a tap decays
+// slowly below the onset, approaches its small limit cycle slowly above it); this bound makes
+// the ambiguous band narrow and about symmetric around the onset.
+struct LcoMetricsView {
+  double alpha_amplitude_rad, amplitude_ratio;
+  int cycles;
+};
+bool SustainedOscillation(const LcoMetricsView& m, double max_decay);
+
+struct SweepPoint {
+  std::string rig;
+  double airspeed_mps = 0.0;
+  bool bisection = false;  // a bisection run (not a grid point)
+  std::string final_state;
+  bool lco = false;  // LcoMetrics::lco (analysis/lco.h): a settled limit cycle
+  // The onset criterion: a sustained oscillation (SustainedOscillation).
+  bool sustained = false;
+  double amplitude_ratio = 0.0;  // LcoMetrics::amplitude_ratio
+  double h_amplitude_m = 0.0, alpha_amplitude_rad = 0.0, lco_frequency_hz = 0.0;
+  // RMS of h and α about their mean over the last quarter: what is left of the motion.
+  double residual_h_rms_m = 0.0, residual_alpha_rms_rad = 0.0;
+  double tracking_nrmse_percent[2] = {0.0, 0.0};
+  ModalFit fit;  // fitted when no sustained oscillation (below flutter); else "above flutter"
+  int fit_flutter_mode = -1;  // the fit's oscillatory mode nearest the linear flutter mode
+  LinearModes linear;
+};
+
+struct OnsetEstimate {
+  bool found = false;
+  std::string method;  // "bisection" or "damping extrapolation"
+  std::string note;    // why not found, or the bracket / points used
+  double speed_mps = 0.0;
+  double bracket_low_mps = 0.0, bracket_high_mps = 0.0;  // bisection: last no-LCO, first LCO
+  int runs = 0;                                          // bisection runs
+  std::vector<double> points_mps;                        // extrapolation: airspeeds used
+};
+
+struct RigSweep {
+  std::string rig;
+  OnsetEstimate bisection, extrapolation;
+};
+
+struct SweepResult {
+  std::string scenario_name;
+  double linear_flutter_speed_mps = 0.0, linear_flutter_frequency_hz = 0.0;
+  bool linear_flutter_found = false;
+  std::vector<RigSweep> rigs;
+  std::vector<SweepPoint> points;  // grid and bisection runs, by rig then airspeed
+  double seconds = 0.0;
+  std::string BriefReport() const;
+};
+
+// Runs the sweep and writes out_dir/sweep.json and out_dir/sweep.csv. Progress lines go to
+// `progress` (may be called from worker threads, never concurrently). InputError for bad options
+// or files (before any run), ComputationError when a run fails.
+SweepResult RunSweep(const SweepOptions& options,
+                     const std::function<void(const std::string&)>& progress);
+
+Json SweepToJson(const SweepOptions& options, const SweepResult& result);
+std::string SweepToCsv(const SweepResult& result);
+
+}  // namespace vsds::campaign
