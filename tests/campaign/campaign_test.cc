@@ -1,0 +1,248 @@
+// The campaign tools checked against something independent: the modal fit and the onset against
+// the linear eigenvalues of `vsds flutter` (ideal springs), `vsds fidelity` against laws known
+// exactly (the ideal rig) and a deliberately mis-scaled law, and the thread pool against itself.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "analysis/flutter.h"
+#include "campaign/fidelity.h"
+#include "campaign/parallel.h"
+#include "campaign/sweep.h"
+#include "common/error.h"
+#include "common/json_io.h"
+#include "sim/scenario.h"
+#include "testing/cli_runner.h"
+#include "testing/test_paths.h"
+
+namespace vsds::campaign {
+namespace {
+
+std::string Scenario(const char* name) {
+  return vsds::testing::SourceDir() + "/data/scenarios/" + name + ".json";
+}
+
+class Campaign : public ::testing::Test {
+ protected:
+  // The demo's design (reports/demo: models identified from the simulated rig's chirps, the tuned
+  // MESO, data/designs/tuned.json's weights), synthesized by this build.
+  static void SetUpTestSuite() {
+    dir_ = vsds::testing::MakeTempDir("campaign");
+    const std::string demo = vsds::testing::SourceDir() + "/reports/demo/";
+    Json d = ReadJsonFile(demo + "design.json");
+    for (const char* dof : {"plunge", "pitch"}) {
+      d["dofs"][dof]["model"] = demo + d["dofs"][dof]["model"].get<std::string>();
+    }
+    d["meso"]["file"] = demo + d["meso"]["file"].get<std::string>();
+    d["restrain"]["airfoil"] = demo + d["restrain"]["airfoil"].get<std::string>();
+    const std::string design = dir_ + "/design.json";
+    vsds::testing::WriteTextFile(design, d.dump());
+    config_ = dir_ + "/controller.json";
+    const auto r = vsds::testing::RunVsds({"synthesize", "--design", design, "--out", config_});
+    ASSERT_EQ(r.exit_status, 0) << r.err;
+  }
+  static SweepOptions Options(const std::string& tag) {
+    SweepOptions o;
+    o.config_path = config_;
+    o.scenario_path = Scenario("case1");
+    o.out_dir = vsds::testing::MakeTempDir(tag);
+    o.jobs = 2;
+    return o;
+  }
+  // A scenario file: case 1 at `airspeed` with its laws scaled (stiffness k, damping c).
+  static std::string ScaledScenario(const std::string& name, double airspeed, double k, double c) {
+    Json s = ReadJsonFile(Scenario("case1"));
+    s["airspeed_mps"] = airspeed;
+    for (const char* dof : {"plunge", "pitch"}) {
+      Json& law = s["virtual"][dof];
+      for (Json& ki : law["stiffness_poly"]) ki = ki.get<double>() * k;
+      law["damping"] = law["damping"].get<double>() * c;
+    }
+    const std::string path = dir_ + "/" + name + ".json";
+    vsds::testing::WriteTextFile(path, s.dump());
+    return path;
+  }
+  static std::string Run(const std::string& scenario, const std::string& rig, double duration_s,
+                         const std::string& name) {
+    const std::string log = dir_ + "/" + name + ".csv";
+    const auto r =
+        vsds::testing::RunVsds({"run", "--config", config_, "--scenario", scenario, "--rig", rig,
+                                "--duration", std::to_string(duration_s), "--log", log});
+    EXPECT_EQ(r.exit_status, 0) << r.err;
+    return log;
+  }
+  static std::string dir_, config_;
+};
+std::string Campaign::dir_, Campaign::config_;
+
+TEST(ParseAirspeeds, RangesListsAndRefusals) {
+  const std::vector<double> r = ParseAirspeeds("12:0.5:14", "--airspeeds");
+  ASSERT_EQ(r.size(), 5u);
+  EXPECT_DOUBLE_EQ(r.back(), 14.0);
+  EXPECT_EQ(ParseAirspeeds("15,13,14.5", "--airspeeds"), (std::vector<double>{13, 14.5, 15}));
+  for (const char* bad : {"", "12:0:14", "14:0.5:12", "12:x:14", "13,13", "-1,2", "1:2", "a"}) {
+    EXPECT_THROW(ParseAirspeeds(bad, "--airspeeds"), InputError) << bad;
+  }
+}
+
+TEST(RunParallel, SlotsIndependentOfWorkersAndLowestErrorRethrown) {
+  for (int jobs : {1, 2, 5}) {
+    std::vector<int> out(37, -1);
+    RunParallel(out.size(), jobs, [&](size_t i) { out[i] = static_cast<int>(i * i); });
+    for (size_t i = 0; i < out.size(); ++i) EXPECT_EQ(out[i], static_cast<int>(i * i));
+    try {
+      RunParallel(10, jobs, [](size_t i) {
+        if (i == 3 || i == 7) throw InputError("task " + std::to_string(i));
+      });
+      ADD_FAILURE() << "no exception";
+    } catch (const InputError& e) {
+      EXPECT_STREQ(e.what(), "task 3");
+    }
+  }
+}
+
+// Ideal springs below and above flutter: the free-decay fit of the flutter mode against the
+// linearized airfoil's eigenvalue at the same airspeed, and the bisected onset against
+// `vsds flutter`'s linear boundary.
+TEST_F(Campaign, IdealRigModalFitAndOnsetMatchTheFlutterEigenvalues) {
+  SweepOptions o = Options("sweep_ideal");
+  o.rig = "ideal";
+  o.airspeeds = {12.0, 13.5, 14.5};
+  const SweepResult r = RunSweep(o, nullptr);
+  const analysis::FlutterResult f =
+      analysis::FindFlutterBoundary(sim::LoadScenario(Scenario("case1")), {});
+  ASSERT_TRUE(f.found);
+  EXPECT_NEAR(r.linear_flutter_speed_mps, f.flutter_speed_mps, 1e-9);
+  int fitted = 0;
+  for (const SweepPoint& p : r.points) {
+    if (p.bisection || p.airspeed_mps > 14) continue;
+    ASSERT_TRUE(p.fit.ok) << p.airspeed_mps << ": " << p.fit.failure;
+    ASSERT_GE(p.fit_flutter_mode, 0);
+    const ModeEstimate& m = p.fit.modes[p.fit_flutter_mode];
+    const ModeEstimate& l = p.linear.modes[p.linear.flutter_mode];
+    // The tap (α0 = 0.01 rad) meets the cubic pitch law k(α) = 0.3 + 30 α²: 1 % stiffer at the
+    // tap, less as it decays, so the nonlinear decay runs up to ~0.3 % faster in frequency and a
+    // few % off in damping than the linearization. Measured: 0.06 % and 0.3 %.
+    EXPECT_NEAR(m.frequency_hz / l.frequency_hz, 1.0, 3e-3) << p.airspeed_mps;
+    EXPECT_NEAR(m.damping_ratio / l.damping_ratio, 1.0, 0.03) << p.airspeed_mps;
+    // The covariance is that of a noise-free record: tiny, but there.
+    EXPECT_TRUE(p.fit.covariance_ok);
+    EXPECT_LT(m.damping_std, 1e-3);
+    ++fitted;
+  }
+  EXPECT_EQ(fitted, 2);
+  ASSERT_EQ(r.rigs.size(), 1u);
+  const RigSweep& s = r.rigs[0];
+  ASSERT_TRUE(s.bisection.found) << s.bisection.note;
+  // 0.2 %: the bisection's bracket (0.1 %) plus the sustained-oscillation criterion's ambiguous
+  // band over a 60 s run (about ±0.06 % around the Hopf point, sweep.h max_decay). Measured
+  // +0.04 %.
+  EXPECT_NEAR(s.bisection.speed_mps / f.flutter_speed_mps, 1.0, 2e-3);
+  EXPECT_LE(
+      (s.bisection.bracket_high_mps - s.bisection.bracket_low_mps) / s.bisection.bracket_low_mps,
+      o.bisection_relative_tolerance);
+  // The damping extrapolation: a straight line through the three highest subcritical points,
+  // which lie within 0.5 % of the onset after the bisection. 0.5 %: the line's curvature error
+  // over that span. Measured +0.08 %.
+  ASSERT_TRUE(s.extrapolation.found) << s.extrapolation.note;
+  EXPECT_NEAR(s.extrapolation.speed_mps / f.flutter_speed_mps, 1.0, 5e-3);
+}
+
+// Identical results for any number of workers (the simulated rig's noise included).
+TEST_F(Campaign, JobsDoNotChangeTheResult) {
+  std::string dumps[2];
+  for (int jobs : {1, 2}) {
+    SweepOptions o = Options("sweep_jobs" + std::to_string(jobs));
+    o.airspeeds = {13.0, 15.0};
+    o.duration_s = 4.0;
+    o.bisect = false;
+    o.jobs = jobs;
+    const SweepResult r = RunSweep(o, nullptr);
+    EXPECT_EQ(r.points.size(), 4u);  // sim and ideal at both airspeeds
+    dumps[jobs - 1] = SweepToJson(o, r).dump();
+    EXPECT_EQ(dumps[jobs - 1], ReadJsonFile(o.out_dir + "/sweep.json").dump());
+  }
+  EXPECT_EQ(dumps[0], dumps[1]);
+}
+
+// The ideal rig realizes its law exactly: identified = commanded (rounding), also for a law
+// scaled k x0.9, c x1.2 identified against the unscaled one (error -10 % / +20 %).
+TEST_F(Campaign, FidelityOnTheIdealRigIsExact) {
+  const std::string nominal =
+      Run(ScaledScenario("ideal_nominal", 17.2, 1.0, 1.0), "ideal", 8.0, "ideal_nominal");
+  const std::string scaled = ScaledScenario("ideal_scaled", 17.2, 0.9, 1.2);
+  const std::string scaled_log = Run(scaled, "ideal", 8.0, "ideal_scaled");
+  FidelityOptions fo;
+  fo.log_path = nominal;
+  const FidelityReport a = IdentifyRealizedSprings(fo);
+  fo.log_path = scaled_log;
+  fo.scenario_path = Scenario("case1");  // the unscaled law as the "commanded" one
+  const FidelityReport b = IdentifyRealizedSprings(fo);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_NE(a.state_source.find("true state"), std::string::npos);
+    // 1e-6 %: the regression on an exact law leaves only rounding (measured ~1e-12 %).
+    for (double e : a.dofs[i].stiffness_error_percent) EXPECT_NEAR(e, 0.0, 1e-6);
+    EXPECT_NEAR(a.dofs[i].damping_error_percent, 0.0, 1e-6);
+    EXPECT_NEAR(a.dofs[i].displacement_to_force_phase_deg, a.dofs[i].law_phase_deg, 1e-6);
+    // A held higher term stays at the unscaled law's value, 1/0.9 of what the rig realized; its
+    // share of the force (< FidelityOptions::min_term_share) then leaks into k0: measured 0.007
+    // percentage points on the plunge (cubic share 0.06 %).
+    EXPECT_NEAR(b.dofs[i].stiffness_error_percent[0], -10.0,
+                b.dofs[i].held_terms.empty() ? 1e-6 : 0.05);
+    EXPECT_NEAR(b.dofs[i].damping_error_percent, 20.0, 1e-6);
+  }
+  // The pitch cubic carries a third of the torque at these amplitudes: identified, not held.
+  EXPECT_TRUE(a.dofs[1].held_terms.empty());
+  EXPECT_EQ(a.dofs[1].terms, (std::vector<int>{0, 2}));
+}
+
+// The simulated rig with a law mis-scaled on purpose (k x0.9, c x1.2 through the scenario, which
+// the rig tracks): the tool sees the scaling. The dampings come out within 1 % of the scaled law
+// (measured +0.2 % plunge, +0.5 % pitch). The stiffnesses carry the design's own fidelity gap
+// (measured +5.1 % plunge, -2.4 % pitch against the scaled law, the same as against the nominal
+// law in a nominal run, +3.9 % / -2.1 %): this test holds them within 7 %, far from the -10 % of
+// the unscaled law, until the design that closes the gap lands (issue 15: 1 %).
+TEST_F(Campaign, FidelityRecoversAMisScaledLawOnTheSimulatedRig) {
+  const std::string scaled = ScaledScenario("sim_scaled", 17.2, 0.9, 1.2);
+  FidelityOptions fo;
+  fo.log_path = Run(scaled, "sim", 20.0, "sim_scaled");
+  const FidelityReport r = IdentifyRealizedSprings(fo);
+  for (int i = 0; i < 2; ++i) {
+    const DofFidelity& d = r.dofs[i];
+    EXPECT_NEAR(d.damping_error_percent, 0.0, 1.0) << d.dof;
+    EXPECT_NEAR(d.stiffness_error_percent[0], 0.0, 7.0) << d.dof;
+    EXPECT_NEAR(d.commanded.damping /
+                    ReadJsonFile(Scenario("case1"))["virtual"][d.dof]["damping"].get<double>(),
+                1.2, 1e-12);
+  }
+  // The encoder state with the smoothing differentiator gives the same springs within 0.5 % of
+  // the law (quantization of 1e-4 rad-class counts on a 0.1 rad motion).
+  fo.state = StateSource::kEncoder;
+  const FidelityReport e = IdentifyRealizedSprings(fo);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_NEAR(e.dofs[i].damping, r.dofs[i].damping, 5e-3 * r.dofs[i].commanded.damping);
+    EXPECT_NEAR(e.dofs[i].stiffness[0], r.dofs[i].stiffness[0],
+                5e-3 * r.dofs[i].commanded.stiffness_poly[0]);
+  }
+}
+
+TEST_F(Campaign, BadInputExitsWithStatus2) {
+  const auto a =
+      vsds::testing::RunVsds({"sweep", "--config", config_, "--scenario", Scenario("case1"),
+                              "--airspeeds", "16:0.5:12", "--out", dir_ + "/bad"});
+  EXPECT_EQ(a.exit_status, 2);
+  EXPECT_NE(a.err.find("--airspeeds"), std::string::npos) << a.err;
+  const auto b = vsds::testing::RunVsds({"fidelity", dir_ + "/no_such_log.csv"});
+  EXPECT_EQ(b.exit_status, 2);
+  EXPECT_NE(b.err.find("no_such_log.csv"), std::string::npos) << b.err;
+  const auto c =
+      vsds::testing::RunVsds({"sweep", "--config", config_, "--scenario", Scenario("case1"),
+                              "--airspeeds", "13", "--duration", "-1", "--out", dir_ + "/bad"});
+  EXPECT_EQ(c.exit_status, 2);
+  EXPECT_NE(c.err.find("--duration"), std::string::npos) << c.err;
+}
+
+}  // namespace
+}  // namespace vsds::campaign
