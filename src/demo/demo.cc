@@ -14,6 +14,7 @@
 
 #include "analysis/flutter.h"
 #include "bundle/run.h"
+#include "campaign/sweep.h"
 #include "common/atomic_file.h"
 #include "common/error.h"
 #include "common/linear_systems.h"
@@ -60,6 +61,11 @@ bool DemoOptions::IsValid(std::string* error) const {
   }
   if (!(rate_hz >= 1000.0 && rate_hz <= 20000.0)) {
     *error = "demo: rate_hz must be within 1-20 kHz";
+    return false;
+  }
+  if (campaign && (campaign_factors.empty() || !(campaign_run_s >= 4.0) ||
+                   !(campaign_bisection_tolerance > 0))) {
+    *error = "demo: the campaign needs factors, runs of at least 4 s and a bisection tolerance";
     return false;
   }
   if (meso_global_evaluations < 10 || meso_local_evaluations < 0) {
@@ -195,13 +201,13 @@ class Progress {
     name_ = name;
     step_start_ = Clock::now();
     ++index_;
-    if (sink_) sink_("[" + std::to_string(index_) + "/7] " + name + " ...");
+    if (sink_) sink_("[" + std::to_string(index_) + "/8] " + name + " ...");
   }
   void End(const std::string& brief) {
     const double s = Seconds(step_start_);
     summary_->steps.push_back({name_, s, brief});
     if (sink_) {
-      sink_("[" + std::to_string(index_) + "/7] " + name_ + " done in " + Fmt(s, 3) + " s (total " +
+      sink_("[" + std::to_string(index_) + "/8] " + name_ + " done in " + Fmt(s, 3) + " s (total " +
             Fmt(Seconds(start_), 3) + " s): " + brief);
     }
   }
@@ -648,7 +654,118 @@ std::string FindFlutterBoundaries(const DemoOptions& o, const std::string& src, 
   return brief;
 }
 
-// Step 7: results.json (written once before the figures, which the plotting script reads from
+// Step 7 helpers: one sweep point as results.json holds it (null when the sweep has none there).
+Json CampaignPointJson(const campaign::SweepResult& r, const std::string& rig, double airspeed) {
+  for (const campaign::SweepPoint& p : r.points) {
+    if (p.rig != rig || p.bisection || std::abs(p.airspeed_mps - airspeed) > 1e-9) continue;
+    Json j = {{"sustained", p.sustained},
+              {"lco", p.lco},
+              {"h_amplitude_m", p.h_amplitude_m},
+              {"alpha_amplitude_rad", p.alpha_amplitude_rad},
+              {"lco_frequency_hz", p.lco_frequency_hz},
+              {"residual_alpha_rms_rad", p.residual_alpha_rms_rad}};
+    if (p.fit.ok && p.fit_flutter_mode >= 0) {
+      const campaign::ModeEstimate& m = p.fit.modes[p.fit_flutter_mode];
+      j["flutter_mode"] = {{"frequency_hz", m.frequency_hz},
+                           {"frequency_std_hz", m.frequency_std_hz},
+                           {"damping_ratio", m.damping_ratio},
+                           {"damping_std", m.damping_std}};
+    } else {
+      j["flutter_mode"] = nullptr;
+    }
+    if (p.linear.flutter_mode >= 0) {
+      const campaign::ModeEstimate& l = p.linear.modes[p.linear.flutter_mode];
+      j["linear_flutter_mode"] = {{"frequency_hz", l.frequency_hz},
+                                  {"damping_ratio", l.damping_ratio}};
+    }
+    return j;
+  }
+  return nullptr;
+}
+
+Json CampaignOnsetJson(const campaign::SweepResult& r, const std::string& rig) {
+  for (const campaign::RigSweep& s : r.rigs) {
+    if (s.rig != rig) continue;
+    return {
+        {"bisection", s.bisection.found ? Json(s.bisection.speed_mps) : Json(nullptr)},
+        {"bisection_bracket_mps", {s.bisection.bracket_low_mps, s.bisection.bracket_high_mps}},
+        {"bisection_note", s.bisection.note},
+        {"extrapolation", s.extrapolation.found ? Json(s.extrapolation.speed_mps) : Json(nullptr)},
+        {"extrapolation_note", s.extrapolation.note}};
+  }
+  return nullptr;
+}
+
+// Step 7: the campaign (`vsds sweep`) of each scenario around its linear onset: the ideal springs
+// and UIE-LQG with the onset bisection, then standard LQG on the same airspeeds (grid only: it
+// suppresses flutter, there is nothing to bisect).
+std::string RunCampaign(const DemoOptions& o, const std::string& src, Json* R,
+                        std::vector<std::string>* warnings) {
+  if (!o.campaign) return "skipped";
+  Json cases = Json::array();
+  std::string brief;
+  for (Json& sc : (*R)["scenarios"]) {
+    if (!sc["flutter"]["found"].get<bool>()) continue;
+    const std::string name = sc["name"].get<std::string>();
+    const double uf = sc["flutter"]["flutter_speed_mps"].get<double>();
+    campaign::SweepOptions so;
+    so.config_path = o.out_dir + "/controller.json";
+    so.scenario_path = src + "/" + sc["file"].get<std::string>();
+    for (double f : o.campaign_factors) so.airspeeds.push_back(f * uf);
+    so.duration_s = o.campaign_run_s;
+    so.seed = o.seed;
+    so.bisection_relative_tolerance = o.campaign_bisection_tolerance;
+    so.out_dir = o.out_dir + "/sweep_" + name;
+    const campaign::SweepResult vsds_sweep = campaign::RunSweep(so, nullptr);
+    campaign::SweepOptions lo = so;
+    lo.controller = control::ControllerKind::kLqg;
+    lo.with_ideal = false;
+    lo.bisect = false;
+    lo.airspeeds.clear();
+    for (double f : o.campaign_factors) {
+      if (f > 1) lo.airspeeds.push_back(f * uf);
+    }
+    lo.out_dir = o.out_dir + "/sweep_" + name + "_lqg";
+    campaign::SweepResult lqg_sweep;
+    if (!lo.airspeeds.empty()) lqg_sweep = campaign::RunSweep(lo, nullptr);
+    Json c = {{"name", name},
+              {"linear_onset_mps", uf},
+              {"sweep_file", "sweep_" + name + "/sweep.csv"},
+              {"lqg_sweep_file", "sweep_" + name + "_lqg/sweep.csv"},
+              {"run_duration_s", o.campaign_run_s},
+              {"bisection_tolerance", o.campaign_bisection_tolerance},
+              {"onset",
+               {{"ideal", CampaignOnsetJson(vsds_sweep, "ideal")},
+                {"uie-lqg", CampaignOnsetJson(vsds_sweep, "sim")}}}};
+    c["points"] = Json::array();
+    for (size_t i = 0; i < so.airspeeds.size(); ++i) {
+      const double u = so.airspeeds[i];
+      c["points"].push_back({{"factor", o.campaign_factors[i]},
+                             {"airspeed_mps", u},
+                             {"ideal", CampaignPointJson(vsds_sweep, "ideal", u)},
+                             {"uie-lqg", CampaignPointJson(vsds_sweep, "sim", u)},
+                             {"lqg", CampaignPointJson(lqg_sweep, "sim", u)}});
+    }
+    for (const campaign::SweepPoint& p : vsds_sweep.points) {
+      if (p.final_state == "FAULT")
+        warnings->push_back("campaign " + name + ": a run ended in FAULT");
+    }
+    cases.push_back(c);
+    const Json& on = c["onset"];
+    brief +=
+        name + " onset ideal " +
+        (on["ideal"]["bisection"].is_null() ? std::string("-")
+                                            : Fmt(on["ideal"]["bisection"].get<double>())) +
+        " / UIE-LQG " +
+        (on["uie-lqg"]["bisection"].is_null() ? std::string("-")
+                                              : Fmt(on["uie-lqg"]["bisection"].get<double>())) +
+        " m/s; ";
+  }
+  (*R)["campaign"] = cases;
+  return brief;
+}
+
+// Step 8: results.json (written once before the figures, which the plotting script reads from
 // it, and again with the step times and warnings), the figures, then REPORT.md.
 void WriteResultsAndReport(const DemoOptions& o, const Progress& progress, DemoSummary* summary) {
   const std::string out = o.out_dir;
@@ -700,6 +817,9 @@ DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::st
 
   progress.Begin("flutter");
   progress.End(FindFlutterBoundaries(o, src, R));
+
+  progress.Begin("campaign");
+  progress.End(RunCampaign(o, src, R, &summary.warnings));
 
   progress.Begin("report");
   WriteResultsAndReport(o, progress, &summary);

@@ -8,7 +8,9 @@
 //   5 run       runtime::ExecuteRun          both scenarios: UIE-LQG, standard LQG, ideal springs;
 //                                            plus one short real-time run for the timing figures
 //   6 flutter   analysis::FindFlutterBoundary
-//   7 report    REPORT.md + results.json + figures (src/report/plot_demo.py, python3-matplotlib)
+//   7 campaign  campaign::RunSweep            both scenarios around the onset: ideal springs,
+//                                            UIE-LQG (with the onset bisection) and standard LQG
+//   8 report    REPORT.md + results.json + figures (src/report/plot_demo.py, python3-matplotlib)
 #include <functional>
 #include <string>
 #include <vector>
@@ -33,6 +35,18 @@ struct DemoOptions {
   // p99 and a worst case, and short enough to stay inside the 1000-overrun budget on a loaded VM
   // (~1 % of periods overrun here). Its motion is not used for the flutter figures.
   double realtime_run_s = 5.0;
+  // The campaign step (`vsds sweep`): per scenario, runs at these multiples of the linear flutter
+  // speed (the 0.8x / 0.9x damping points, 1.03-1.3x LCO points, and 0.97x so that the
+  // bisection starts from a 6 % bracket), the onset bisected to `campaign_bisection_tolerance` on
+  // the ideal springs and UIE-LQG; standard LQG at the factors above 1 (it suppresses flutter:
+  // below the onset it has nothing to show). 60 s runs: at 1.03x the limit cycle needs ~30 s to
+  // grow from the tap, and the LCO window is the last quarter.
+  bool campaign = true;
+  std::vector<double> campaign_factors = {0.8, 0.9, 0.97, 1.03, 1.1, 1.2, 1.3};
+  double campaign_run_s = 60.0;
+  // 0.2 %: the bracket's midpoint is within 0.1 % of the criterion's switch, a third of the
+  // issue's 0.3 % onset agreement; 5 runs from the 0.97-1.03 bracket.
+  double campaign_bisection_tolerance = 2e-3;
   double rate_hz = 10000.0;  // loop rate of chirp, observer, controller and runs
   uint64_t seed = 1;         // rig noise seed of the estimation chirp and the runs (+1: validation)
   // NLopt budget of the MESO tuning (global, local evaluations); the defaults of vsds meso tune.

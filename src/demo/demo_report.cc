@@ -322,6 +322,76 @@ void WriteRunsAndFlutter(std::ostringstream& md, const std::string& out, const J
   md << Figure(out, "flutter_vg.png", "V-g / V-f");
 }
 
+// The campaign (`vsds sweep`): onset, subcritical damping of the flutter mode and the limit
+// cycle against the ideal springs, per scenario, then the V-g and bifurcation figures.
+std::string OrDash(const Json& v, int decimals) {
+  return v.is_null() ? "-" : F(v.get<double>(), decimals);
+}
+
+void WriteCampaign(std::ostringstream& md, const std::string& out, const Json& R) {
+  if (!R.contains("campaign")) return;
+  md << "## Campaign (`vsds sweep`)\n\n"
+     << "Per scenario, runs at multiples of the linear flutter speed on the ideal springs, under "
+        "UIE-LQG and under standard LQG (the same tap, seed and duration on every rig), the "
+        "onset bisected on the sustained-oscillation criterion (src/campaign/README.md) and "
+        "cross-checked by extrapolating the flutter mode's subcritical damping to zero.\n\n"
+     << "| case | linear onset [m/s] | onset ideal: bisection / extrapolation [m/s] | onset "
+        "UIE-LQG: bisection / extrapolation [m/s] | UIE-LQG / ideal onset |\n"
+        "|---|---|---|---|---|\n";
+  for (const Json& c : Array(R, "campaign")) {
+    const Json& oi = At(At(c, "onset"), "ideal");
+    const Json& ov = At(At(c, "onset"), "uie-lqg");
+    const Json& bi = At(oi, "bisection");
+    const Json& bv = At(ov, "bisection");
+    md << "| " << Str(c, "name") << " | " << F(Num(c, "linear_onset_mps"), 3) << " | "
+       << OrDash(bi, 3) << " / " << OrDash(At(oi, "extrapolation"), 3) << " | " << OrDash(bv, 3)
+       << " / " << OrDash(At(ov, "extrapolation"), 3) << " | "
+       << (bi.is_null() || bv.is_null() ? "-" : F(bv.get<double>() / bi.get<double>(), 4))
+       << " |\n";
+  }
+  md << "\n| case | x onset | airspeed [m/s] | flutter mode ideal: f [Hz], ζ | UIE-LQG: f [Hz], "
+        "ζ | ζ UIE-LQG / ideal | α LCO ideal / UIE-LQG / LQG [deg] | α ratio | h ratio | f "
+        "ratio |\n|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const Json& c : Array(R, "campaign")) {
+    for (const Json& p : Array(c, "points")) {
+      const Json& i = At(p, "ideal");
+      const Json& v = At(p, "uie-lqg");
+      const Json& l = At(p, "lqg");
+      auto mode = [](const Json& x) -> std::string {
+        if (x.is_null() || x.at("flutter_mode").is_null()) return "-";
+        const Json& m = x.at("flutter_mode");
+        return F(m.at("frequency_hz").get<double>(), 3) + ", " +
+               F(m.at("damping_ratio").get<double>(), 4);
+      };
+      std::string zr = "-";
+      if (!i.is_null() && !v.is_null() && !i.at("flutter_mode").is_null() &&
+          !v.at("flutter_mode").is_null()) {
+        zr = F(v.at("flutter_mode").at("damping_ratio").get<double>() /
+                   i.at("flutter_mode").at("damping_ratio").get<double>(),
+               3);
+      }
+      auto amp = [](const Json& x) {
+        return x.is_null() ? std::string("-")
+                           : F(x.at("alpha_amplitude_rad").get<double>() * 180 / M_PI, 2);
+      };
+      auto ratio = [&](const char* key) -> std::string {
+        if (i.is_null() || v.is_null() || !i.at("sustained").get<bool>()) return "-";
+        return F(v.at(key).get<double>() / i.at(key).get<double>(), 3);
+      };
+      md << "| " << Str(c, "name") << " | " << F(Num(p, "factor"), 2) << " | "
+         << F(Num(p, "airspeed_mps"), 3) << " | " << mode(i) << " | " << mode(v) << " | " << zr
+         << " | " << amp(i) << " / " << amp(v) << " / " << amp(l) << " | "
+         << ratio("alpha_amplitude_rad") << " | " << ratio("h_amplitude_m") << " | "
+         << ratio("lco_frequency_hz") << " |\n";
+    }
+  }
+  md << "\n";
+  for (const Json& c : Array(R, "campaign")) {
+    md << Figure(out, "campaign_vg_" + Str(c, "name") + ".png", Str(c, "name") + " V-g campaign");
+  }
+  md << Figure(out, "campaign_lco.png", "LCO bifurcation diagram");
+}
+
 // Step-time figures of the lock-step runs (no deadline there, so no misses by construction).
 void WriteLockstepTiming(std::ostringstream& md, const Json& R) {
   md << "### Runtime step time (lock-step on the simulated rig)\n\n"
@@ -447,6 +517,7 @@ void WriteReport(const std::string& out, const Json& R) {
   WriteSynthesis(md, R);
   RunClaims claims;
   WriteRunsAndFlutter(md, out, R, &claims);
+  WriteCampaign(md, out, R);
   WriteLockstepTiming(md, R);
   WriteStops(md, R);
   WriteRealtimeRun(md, R);

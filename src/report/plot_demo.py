@@ -217,6 +217,104 @@ def fig_flutter(out_dir, cases):
     save(fig, out_dir, "flutter_vg.png")
 
 
+def read_sweep(path):
+    """The vsds.sweep/1 CSV as a list of row dicts (numbers as floats, empty cells as NaN)."""
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    out = []
+    for r in rows:
+        d = {}
+        for k, v in r.items():
+            try:
+                d[k] = float(v) if v != "" else math.nan
+            except ValueError:
+                d[k] = v
+        out.append(d)
+    return out
+
+
+RIG_STYLE = {"ideal": ("ideal springs", "C0", "o"), "sim": ("UIE-LQG", "C3", "s"),
+             "lqg": ("standard LQG", "C2", "^")}
+
+
+def fig_campaign_vg(out_dir, case):
+    """V-g / V-f of the flutter mode: the free-decay fits of the campaign (ideal springs, UIE-LQG)
+    beside the linearized airfoil (`vsds flutter --vg`)."""
+    path = os.path.join(out_dir, case["sweep_file"])
+    vg_path = os.path.join(out_dir, f"flutter_{case['name']}_vg.csv")
+    if not os.path.exists(path) or not os.path.exists(vg_path):
+        return
+    rows = read_sweep(path)
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(WIDTH_IN, 6.0), sharex=True)
+    speeds = [r["airspeed_mps"] for r in rows]
+    lo, hi = min(speeds) * 0.95, max(speeds) * 1.02
+    vg = read_csv(vg_path)
+    for m in range(1, 5):
+        imag = vg[f"mode{m}_imag"]
+        if not any(v > 0 for v in imag):
+            continue
+        pts = [(u, z, f) for u, z, f, im in zip(vg["speed_mps"], vg[f"mode{m}_damping_ratio"],
+                                                 vg[f"mode{m}_frequency_hz"], imag)
+               if im > 0 and lo <= u <= hi]
+        if pts:
+            a1.plot([p[0] for p in pts], [p[1] for p in pts], "k-", lw=1.0,
+                    label="linear (vsds flutter)")
+            a2.plot([p[0] for p in pts], [p[2] for p in pts], "k-", lw=1.0)
+    for rig in ("ideal", "sim"):
+        pts = [r for r in rows if r["rig"] == rig and r["fit_ok"] == 1 and
+               not math.isnan(r["flutter_damping_ratio"])]
+        if not pts:
+            continue
+        label, color, marker = RIG_STYLE[rig]
+        u = [r["airspeed_mps"] for r in pts]
+        a1.errorbar(u, [r["flutter_damping_ratio"] for r in pts],
+                    yerr=[r["flutter_damping_std"] for r in pts], fmt=marker, color=color, ms=4,
+                    capsize=2, label=f"{label}, free-decay fit")
+        a2.errorbar(u, [r["flutter_frequency_hz"] for r in pts],
+                    yerr=[r["flutter_frequency_std_hz"] for r in pts], fmt=marker, color=color,
+                    ms=4, capsize=2)
+    onset = case["linear_onset_mps"]
+    for ax in (a1, a2):
+        ax.axvline(onset, ls=":", lw=1.0, color="k")
+        ax.grid(alpha=0.3)
+    a1.axhline(0.0, color="k", lw=0.6)
+    a1.set_ylabel("flutter-mode damping ratio ζ [-]")
+    a2.set_ylabel("flutter-mode frequency [Hz]")
+    a2.set_xlabel("airspeed U [m/s]")
+    a2.set_xlim(lo, hi)
+    a1.legend(fontsize=7)
+    a1.set_title(f"{case['name']}: V-g / V-f, experiment (free decay) vs linear prediction")
+    save(fig, out_dir, f"campaign_vg_{case['name']}.png")
+
+
+def fig_campaign_lco(out_dir, campaign):
+    """LCO bifurcation diagram: α amplitude against airspeed / linear onset, every rig."""
+    if not campaign:
+        return
+    fig, axes = plt.subplots(1, len(campaign), figsize=(WIDTH_IN, 3.6), squeeze=False)
+    for ax, case in zip(axes[0], campaign):
+        onset = case["linear_onset_mps"]
+        for key, file in (("sim", case["sweep_file"]), ("lqg", case["lqg_sweep_file"])):
+            path = os.path.join(out_dir, file)
+            if not os.path.exists(path):
+                continue
+            rows = read_sweep(path)
+            rigs = ("ideal", "sim") if key == "sim" else ("sim",)
+            for rig in rigs:
+                style = RIG_STYLE["lqg" if key == "lqg" else rig]
+                pts = sorted((r["airspeed_mps"] / onset, r["alpha_amplitude_rad"] * 180 / math.pi)
+                             for r in rows if r["rig"] == rig)
+                ax.plot([p[0] for p in pts], [p[1] for p in pts], marker=style[2], color=style[1],
+                        ms=3, lw=1.0, label=style[0])
+        ax.axvline(1.0, ls=":", lw=1.0, color="k")
+        ax.set_xlabel("U / linear onset [-]")
+        ax.set_title(case["name"], fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("α amplitude, last quarter [deg]")
+    axes[0][0].legend(fontsize=7)
+    save(fig, out_dir, "campaign_lco.png")
+
+
 def main():
     out_dir = sys.argv[1] if len(sys.argv) > 1 else "reports/demo"
     results_path = os.path.join(out_dir, "results.json")
@@ -232,6 +330,9 @@ def main():
         fig_tracking(out_dir, case)
         fig_response(out_dir, case)
     fig_flutter(out_dir, cases)
+    for case in results.get("campaign", []):
+        fig_campaign_vg(out_dir, case)
+    fig_campaign_lco(out_dir, results.get("campaign", []))
 
 
 if __name__ == "__main__":

@@ -25,7 +25,7 @@ void CheckEveryArtifactIsWritten([[maybe_unused]] const DemoSummary& summary,
         "flutter_case1_vg.csv", "results.json", "REPORT.md"}) {
     EXPECT_TRUE(std::filesystem::exists(out + "/" + f)) << f;
   }
-  EXPECT_EQ(summary.steps.size(), 7u);
+  EXPECT_EQ(summary.steps.size(), 8u);
 }
 
 void CheckBothDriveModelsFitAtLeast90Percent([[maybe_unused]] const DemoSummary& summary,
@@ -93,6 +93,20 @@ void CheckUieLqgTracksAtLeastThreeTimesBetterThanLqg([[maybe_unused]] const Demo
   }
 }
 
+// The campaign step (issue 15): both scenarios swept, the ideal springs' bisected onset near the
+// linear boundary. 2 %: the shortened campaign's 2 % bisection bracket (its midpoint within 1 %)
+// plus the criterion's wider ambiguous band over 20 s runs.
+void CheckCampaignFindsTheIdealOnset([[maybe_unused]] const DemoSummary& summary,
+                                     [[maybe_unused]] const std::string& out) {
+  ASSERT_EQ(summary.results["campaign"].size(), 2u);
+  for (const Json& c : summary.results["campaign"]) {
+    const Json& b = c["onset"]["ideal"]["bisection"];
+    ASSERT_TRUE(b.is_number()) << c["name"] << ": " << c["onset"]["ideal"]["bisection_note"];
+    EXPECT_NEAR(b.get<double>() / c["linear_onset_mps"].get<double>(), 1.0, 0.02) << c["name"];
+    EXPECT_TRUE(std::filesystem::exists(out + "/" + c["sweep_file"].get<std::string>()));
+  }
+}
+
 void CheckReportStatesTheClaimsWithNumbers([[maybe_unused]] const DemoSummary& summary,
                                            [[maybe_unused]] const std::string& out) {
   const std::string md = vsds::testing::ReadTextFile(out + "/REPORT.md");
@@ -121,6 +135,10 @@ TEST(DemoEndToEnd, WholeWorkflowOnTheSimulatedRigMeetsTheClaims) {
   o.meso_global_evaluations = 200;
   o.meso_local_evaluations = 60;
   o.make_figures = false;
+  // The campaign at two airspeeds, 20 s runs, a 2 % bisection bracket: the step runs end to end.
+  o.campaign_factors = {0.9, 1.1};
+  o.campaign_run_s = 20;
+  o.campaign_bisection_tolerance = 0.02;
   const DemoSummary summary = RunDemo(o, nullptr);
   {
     SCOPED_TRACE("EveryArtifactIsWritten");
@@ -137,6 +155,10 @@ TEST(DemoEndToEnd, WholeWorkflowOnTheSimulatedRigMeetsTheClaims) {
   {
     SCOPED_TRACE("UieLqgTracksAtLeastThreeTimesBetterThanLqg");
     CheckUieLqgTracksAtLeastThreeTimesBetterThanLqg(summary, o.out_dir);
+  }
+  {
+    SCOPED_TRACE("CampaignFindsTheIdealOnset");
+    CheckCampaignFindsTheIdealOnset(summary, o.out_dir);
   }
   {
     SCOPED_TRACE("ReportStatesTheClaimsWithNumbers");

@@ -198,6 +198,45 @@ def demo_realtime(r):
     ]
 
 
+def demo_campaign(r):
+    """The campaign step (issue 15): onsets, then per scenario the flutter mode's damping at
+    0.8x/0.9x the linear onset and the LCO ratios at 1.03-1.3x, UIE-LQG against the ideal springs."""
+    def opt(v, digits):
+        return "-" if v is None else _num(v, digits)
+    rows = ["| case | linear onset [m/s] | ideal springs: bisection / damping extrapolation [m/s] | "
+            "UIE-LQG: bisection / damping extrapolation [m/s] | UIE-LQG onset / ideal |",
+            "|---|---|---|---|---|"]
+    for ci, _ in enumerate(r.get("campaign")):
+        c = lambda *k: r.get("campaign", ci, *k)  # noqa: E731
+        bi, bv = c("onset", "ideal", "bisection"), c("onset", "uie-lqg", "bisection")
+        rows.append(f"| {c('name')} | {_num(c('linear_onset_mps'), 3)} | {opt(bi, 3)} / "
+                    f"{opt(c('onset', 'ideal', 'extrapolation'), 3)} | {opt(bv, 3)} / "
+                    f"{opt(c('onset', 'uie-lqg', 'extrapolation'), 3)} | "
+                    f"{'-' if bi is None or bv is None else _num(bv / bi, 4)} |")
+    rows += ["", "| case | × linear onset | flutter-mode ζ ideal / UIE-LQG (ratio) | frequency ideal / "
+             "UIE-LQG [Hz] | α amplitude ideal / UIE-LQG / LQG [deg] | α / h / frequency ratio "
+             "UIE-LQG ÷ ideal |", "|---|---|---|---|---|---|"]
+    for ci, _ in enumerate(r.get("campaign")):
+        for pi, _ in enumerate(r.get("campaign", ci, "points")):
+            p = lambda *k: r.get("campaign", ci, "points", pi, *k)  # noqa: E731
+            ideal, vsds, lqg = p("ideal"), p("uie-lqg"), p("lqg")
+            zeta = freq = ratios = "-"
+            if ideal and vsds and ideal.get("flutter_mode") and vsds.get("flutter_mode"):
+                zi = ideal["flutter_mode"]["damping_ratio"]
+                zv = vsds["flutter_mode"]["damping_ratio"]
+                zeta = f"{_num(zi, 4)} / {_num(zv, 4)} ({_num(zv / zi, 2)})"
+                freq = (f"{_num(ideal['flutter_mode']['frequency_hz'], 3)} / "
+                        f"{_num(vsds['flutter_mode']['frequency_hz'], 3)}")
+            if ideal and vsds and ideal["sustained"]:
+                ratios = " / ".join(_num(vsds[k] / ideal[k], 3) for k in
+                                    ("alpha_amplitude_rad", "h_amplitude_m", "lco_frequency_hz"))
+            amp = " / ".join("-" if x is None else _num(x["alpha_amplitude_rad"] * 180 / 3.141592653589793, 2)
+                             for x in (ideal, vsds, lqg))
+            rows.append(f"| {r.get('campaign', ci, 'name')} | {p('factor'):g} | {zeta} | {freq} | "
+                        f"{amp} | {ratios} |")
+    return rows
+
+
 def demo_steps(r):
     rows = ["| step | wall time [s] |", "|---|---|"]
     for s in r.get("steps"):
@@ -213,6 +252,7 @@ DEMO_RENDERERS = {
     "runs": demo_runs,
     "flutter": demo_flutter,
     "realtime": demo_realtime,
+    "campaign": demo_campaign,
     "steps": demo_steps,
 }
 

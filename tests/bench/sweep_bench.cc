@@ -1,0 +1,43 @@
+// The campaign benchmark (issue 15): a 20-airspeed sweep of case 1, the simulated rig and the
+// ideal springs beside it, 60 s runs, on one worker per core, with the onset bisection. Target:
+// under 60 s wall time on the 2-core machine. Wall time is the figure (UseRealTime): the sweep is
+// parallel, so CPU time is about workers x wall time.
+#include <benchmark/benchmark.h>
+
+#include <string>
+
+#include "campaign/parallel.h"
+#include "campaign/sweep.h"
+#include "testing/cli_runner.h"
+#include "testing/test_paths.h"
+
+namespace {
+
+void BM_Sweep20Airspeeds(benchmark::State& state) {
+  vsds::campaign::SweepOptions o;
+  o.config_path = vsds::testing::SourceDir() + "/reports/demo/controller.json";
+  o.scenario_path = vsds::testing::SourceDir() + "/data/scenarios/case1.json";
+  o.airspeeds = vsds::campaign::ParseAirspeeds("11:0.3:16.7", "airspeeds");  // 20 airspeeds
+  o.duration_s = 60.0;
+  o.bisect = state.range(0) != 0;
+  o.out_dir = vsds::testing::MakeTempDir("sweep_bench");
+  size_t runs = 0;
+  for (auto _ : state) {
+    const vsds::campaign::SweepResult r = vsds::campaign::RunSweep(o, nullptr);
+    runs = r.points.size();
+    benchmark::DoNotOptimize(r.points.back().alpha_amplitude_rad);
+  }
+  state.counters["runs"] = static_cast<double>(runs);
+  state.counters["workers"] = vsds::campaign::WorkerCount(o.jobs);
+}
+BENCHMARK(BM_Sweep20Airspeeds)
+    ->Arg(0)
+    ->Arg(1)
+    ->ArgName("bisect")
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
+
+}  // namespace
+
+BENCHMARK_MAIN();
