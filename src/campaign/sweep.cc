@@ -444,6 +444,10 @@ SweepResult RunSweep(const SweepOptions& o,
       }
     }
     if (b.found) b.speed_mps = 0.5 * (b.bracket_low_mps + b.bracket_high_mps);
+    if (b.found && !o.bisect) {
+      b.note +=
+          (b.note.empty() ? "" : "; ") + std::string("the grid bracket's midpoint (no bisection)");
+    }
   });
   for (size_t r = 0; r < rigs.size(); ++r) {
     for (size_t i = 0; i < n; ++i) result.points.push_back(grid[r * n + i]);

@@ -27,20 +27,14 @@ std::string Scenario(const char* name) {
 class Campaign : public ::testing::Test {
  protected:
   // The demo's design (reports/demo: models identified from the simulated rig's chirps, the tuned
-  // MESO, data/designs/tuned.json's weights), synthesized by this build.
+  // MESO, data/designs/tuned.json's weights; its paths are relative to the design file),
+  // synthesized by this build.
   static void SetUpTestSuite() {
     dir_ = vsds::testing::MakeTempDir("campaign");
-    const std::string demo = vsds::testing::SourceDir() + "/reports/demo/";
-    Json d = ReadJsonFile(demo + "design.json");
-    for (const char* dof : {"plunge", "pitch"}) {
-      d["dofs"][dof]["model"] = demo + d["dofs"][dof]["model"].get<std::string>();
-    }
-    d["meso"]["file"] = demo + d["meso"]["file"].get<std::string>();
-    d["restrain"]["airfoil"] = demo + d["restrain"]["airfoil"].get<std::string>();
-    const std::string design = dir_ + "/design.json";
-    vsds::testing::WriteTextFile(design, d.dump());
     config_ = dir_ + "/controller.json";
-    const auto r = vsds::testing::RunVsds({"synthesize", "--design", design, "--out", config_});
+    const auto r = vsds::testing::RunVsds({"synthesize", "--design",
+                                           vsds::testing::SourceDir() + "/reports/demo/design.json",
+                                           "--out", config_});
     ASSERT_EQ(r.exit_status, 0) << r.err;
   }
   static SweepOptions Options(const std::string& tag) {
