@@ -1,8 +1,10 @@
 // The campaign benchmark (issue 15): a 20-airspeed sweep of case 1, the simulated rig and the
 // ideal springs beside it, 60 s runs, on one worker per core, with the onset bisection. Target:
-// under 60 s wall time on the 2-core machine. Wall time is the figure (UseRealTime): the sweep is
-// parallel, so CPU time is about workers x wall time.
+// under 60 s wall time on the 2-core machine. Wall time is the figure (UseRealTime); the sweep's
+// own CPU time is in the work threads, so the process's (getrusage) is the counter cpu_s, the
+// steadier figure on a loaded machine: wall time on an idle machine is about cpu_s / workers.
 #include <benchmark/benchmark.h>
+#include <sys/resource.h>
 
 #include <string>
 
@@ -13,6 +15,12 @@
 
 namespace {
 
+double ProcessCpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_utime.tv_sec + u.ru_stime.tv_sec + 1e-6 * (u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
 void BM_Sweep20Airspeeds(benchmark::State& state) {
   vsds::campaign::SweepOptions o;
   o.config_path = vsds::testing::SourceDir() + "/reports/demo/controller.json";
@@ -22,12 +30,14 @@ void BM_Sweep20Airspeeds(benchmark::State& state) {
   o.bisect = state.range(0) != 0;
   o.out_dir = vsds::testing::MakeTempDir("sweep_bench");
   size_t runs = 0;
+  const double cpu0 = ProcessCpuSeconds();
   for (auto _ : state) {
     const vsds::campaign::SweepResult r = vsds::campaign::RunSweep(o, nullptr);
     runs = r.points.size();
     benchmark::DoNotOptimize(r.points.back().alpha_amplitude_rad);
   }
   state.counters["runs"] = static_cast<double>(runs);
+  state.counters["cpu_s"] = (ProcessCpuSeconds() - cpu0) / static_cast<double>(state.iterations());
   state.counters["workers"] = vsds::campaign::WorkerCount(o.jobs);
 }
 BENCHMARK(BM_Sweep20Airspeeds)
