@@ -18,6 +18,11 @@ bool ModalFitOptions::IsValid(std::string* error) const {
     *error = "modal fit window must be > 0 s";
     return false;
   }
+  if (!(floor_factor >= 0) || !(relative_floor >= 0 && relative_floor < 1) ||
+      !(envelope_block_s > 0) || !(min_window_s > 0)) {
+    *error = "modal fit floors must be >= 0 (relative floor < 1), blocks and windows > 0 s";
+    return false;
+  }
   if (rest_samples < 2) {
     *error = "modal fit needs at least 2 samples at rest";
     return false;
@@ -98,9 +103,15 @@ ModalFit FitFreeDecay(const std::vector<double>& t, const std::vector<double>& h
         o.floor_factor * std::sqrt(2.0 * ss / double(std::max<size_t>(1, t.size() - late)));
     const size_t block = std::max<size_t>(1, static_cast<size_t>(o.envelope_block_s * rate_hz));
     bool above = false;
+    double first_envelope = -1;
     for (size_t b0 = begin; b0 + block <= t.size(); b0 += block) {
       const auto [lo, hi] = std::minmax_element(alpha.begin() + b0, alpha.begin() + b0 + block);
       const double envelope = 0.5 * (*hi - *lo);
+      if (first_envelope < 0) first_envelope = envelope;
+      if (envelope < o.relative_floor * first_envelope) {
+        window_s = std::clamp(t[b0 + block - 1] - t[begin], o.min_window_s, o.window_s);
+        break;
+      }
       if (envelope >= floor) {
         above = true;
       } else if (above) {

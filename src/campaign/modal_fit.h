@@ -31,6 +31,10 @@ struct ModalFitOptions {
   // tap decays slowly against the record, so the last quarter still holds it, or the residual is
   // as large as the tap), the whole window is fitted. 1.5: the decay still dominates at the end.
   double floor_factor = 1.5;
+  // ... and at the latest where the envelope has fallen to this fraction of its first block's:
+  // 60 dB down, the decay adds nothing its start does not carry, and on a noise-free record (the
+  // ideal springs) the rest is rounding that only slows the fit's noise weighting down.
+  double relative_floor = 1e-3;
   double envelope_block_s = 0.5;  // about one period of the 1.2-3 Hz modes
   double min_window_s = 2.0;      // at least 3 periods of the slowest mode
   // Samples at rest before the impulse (see above: 2 suffice, 4 for margin).
