@@ -54,6 +54,9 @@ struct RunOptions {
   const std::atomic<bool>* operator_wind_off = nullptr;
   runtime::RecordTap* record_tap = nullptr;
   std::function<void(const LiveRunInfo&)> on_start;
+  // When set, receives the run's in-memory trace (moved out after the summary is computed): the
+  // per-period samples for analyses beyond the summary (campaign/sweep.h's modal fit).
+  runtime::RunTrace* trace_out = nullptr;
   bool IsValid(std::string* error) const;
 };
 
