@@ -151,6 +151,8 @@ case "${1:-demo}" in
     # Every tests/bench/*_bench program, one table per stage into reports/bench/ (stamped with the
     # commit, date, CPU and load; the READMEs link to or embed them).
     /usr/bin/python3 tests/bench/make_tables.py --build-dir build
+    # The fidelity design on five perturbed rigs, the workflow re-run on each (~5 min on 2 cores).
+    /usr/bin/python3 tests/bench/fidelity_robustness.py --build-dir build
     ;;
   *)
     echo "usage: bash build.sh [demo|test|build|bench|format|sanitize]" >&2
