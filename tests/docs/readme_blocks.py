@@ -244,6 +244,8 @@ def render_bench_tables():
         if name.endswith(".json"):
             stage = name[:-5]
             data = json.loads(read(os.path.join(BENCH_DIR, name)))
+            if "context" not in data:
+                continue  # not a Google Benchmark record: its script writes its own .md
             out[f"{stage}.md"] = mt.render_table(stage, data, mt.command_text(stage, data))
     return out
 
