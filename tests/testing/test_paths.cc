@@ -39,9 +39,11 @@ std::string MakeTempDir(const std::string& tag) {
   const std::string mine = name + "_" + std::to_string(::getpid()) + "_";
   // Earlier runs of the same test (other processes: one test never runs twice at once) are
   // removed, so the folder holds one run per test, not one per run: a demo test leaves ~1.5 GB of
-  // logs, and repeated suites had filled a 250 GB disk.
+  // logs, and repeated suites had filled a 250 GB disk. Only inside a test: a suite fixture's
+  // SetUpTestSuite (no current test) names its folder by the tag alone, and CTest runs that
+  // suite's tests in parallel processes that each set it up.
   std::error_code ec;
-  if (std::filesystem::is_directory(root, ec)) {
+  if (info != nullptr && std::filesystem::is_directory(root, ec)) {
     for (const auto& e : std::filesystem::directory_iterator(root, ec)) {
       const std::string n = e.path().filename().string();
       if (n.rfind(name + "_", 0) == 0 && n.rfind(mine, 0) != 0) {
