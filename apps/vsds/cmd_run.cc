@@ -139,6 +139,10 @@ void AddRunCommand(CLI::App& app, const char* name, const char* purpose) {
                   "free one): plots, state, live changes of the virtual law (vsds set), stop; "
                   "prints its URL with the run's token on stderr. Needs --log")
       ->expected(0, 1);
+  sub->add_option(
+      "--replay-changes", options->replay_changes_path,
+      "Take the live changes logged in this run log (vsds set, the monitor) at the "
+      "same periods: with the same config, scenario, rig and seed, a replay of that run");
   sub->add_option("--monitor-token-file", mflags->token_file,
                   "Also write the monitor's token to this file (mode 0600; vsds set --token-file)");
   sub->add_option("--monitor-linger", mflags->linger_s,

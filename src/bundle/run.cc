@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <ctime>
+#include <fstream>
 #include <memory>
 #include <sstream>
 
@@ -11,6 +12,7 @@
 #include "common/concepts_json.h"
 #include "common/error.h"
 #include "common/hash.h"
+#include "common/log_metadata.h"
 #include "common/version.h"
 #include "runtime/metrics.h"
 #include "sim/scenario.h"
@@ -37,6 +39,9 @@ bool RunOptions::IsValid(std::string* error) const {
       overrun_total_max < 1)
     return fail("watchdog periods and overrun budgets must be >= 1");
   if (!(udp_read_timeout_s > 0)) return fail("UDP read timeout must be > 0");
+  if (!replay_changes_path.empty() && live_changes != nullptr) {
+    return fail("--replay-changes and --monitor: a run takes its changes from one of them");
+  }
   if (record_tap != nullptr && log_path.empty()) {
     return fail("--monitor needs --log (the monitor reads the log writer's side of the run)");
   }
@@ -71,6 +76,43 @@ std::string RunReport::BriefReport() const {
 
 std::string RunReport::FullReport() const {
   return BriefReport() + "\n" + RunSummaryToJson(summary).dump(2);
+}
+
+std::vector<runtime::ScheduledChange> ReadLoggedChanges(const std::string& log_path,
+                                                        double rate_hz) {
+  std::ifstream in(log_path);
+  if (!in) throw InputError(log_path + ": cannot open the run log to replay");
+  std::vector<runtime::ScheduledChange> out;
+  std::string line, key, value, error;
+  for (int n = 1; std::getline(in, line); ++n) {
+    if (line.empty() || line[0] != '#' || !ParseMetadataLine(line, &key, &value, &error) ||
+        key != "live_change") {
+      continue;
+    }
+    const std::string where = log_path + ":" + std::to_string(n);
+    if (!error.empty()) throw InputError(where + ": " + error);
+    Json j;
+    try {
+      j = Json::parse(value);
+    } catch (const std::exception& e) {
+      throw InputError(where + ": live_change: not JSON (" + e.what() + ")");
+    }
+    const JsonReader r(j, where, "live_change");
+    runtime::ScheduledChange c;
+    c.change.id = uint64_t(r.GetInt("id"));
+    c.change.ramp_s = r.GetDouble("ramp_s");
+    const double t_s = r.GetDouble("t_s");
+    if (!(t_s >= 0) || !(c.change.ramp_s >= 0)) r.Fail("t_s", "expected t_s, ramp_s >= 0");
+    c.period = uint64_t(std::llround(t_s * rate_hz));
+    for (int i = 0; i < 2; ++i) {
+      c.change.target[i] = ReadVirtualLaw(r.Child(i == 0 ? "plunge" : "pitch").Child("to"));
+    }
+    if (!out.empty() && c.period <= out.back().period) {
+      r.Fail("t_s", "the changes must be in the order the loop took them, one per period");
+    }
+    out.push_back(c);
+  }
+  return out;
 }
 
 VirtualLaw LawFor(const config::DofConfig& dof, const VirtualLaw& scenario_law) {
@@ -412,6 +454,15 @@ RunReport ExecuteRun(const RunOptions& o) {
 
   RunParts parts = AssembleParts(o, cfg, scenario, hash.expected);
   runtime::LoopComponents comp = Components(o, parts);
+  std::vector<runtime::ScheduledChange> replay;
+  if (!o.replay_changes_path.empty()) {
+    replay = ReadLoggedChanges(o.replay_changes_path, cfg.rate_hz);
+    if (replay.size() > parts.loop.max_live_changes) {
+      throw InputError(o.replay_changes_path + ": more live changes than a run records (" +
+                       std::to_string(parts.loop.max_live_changes) + ")");
+    }
+    comp.scheduled_changes = &replay;
+  }
   runtime::LogWriter log;
   if (!o.log_path.empty()) {
     log.SetTap(o.record_tap);

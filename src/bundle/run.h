@@ -54,6 +54,9 @@ struct RunOptions {
   const std::atomic<bool>* operator_wind_off = nullptr;
   runtime::RecordTap* record_tap = nullptr;
   std::function<void(const LiveRunInfo&)> on_start;
+  // A run log whose live changes (its `# live_change:` trailer lines) this run takes at the same
+  // periods: with the same config, scenario, rig and seed, a lock-step replay of that run.
+  std::string replay_changes_path;
   bool IsValid(std::string* error) const;
 };
 
@@ -72,6 +75,11 @@ struct RunReport {
 // config_hash_mismatch FAULT first, then reported as InputError); returns the report otherwise,
 // also when the run ended in FAULT (the caller maps that to exit status 1).
 RunReport ExecuteRun(const RunOptions& options);
+
+// The live changes logged in a run log's trailer, as the loop takes them at `rate_hz`. Throws
+// InputError naming the file and line for a malformed change or one out of order.
+std::vector<runtime::ScheduledChange> ReadLoggedChanges(const std::string& log_path,
+                                                        double rate_hz);
 
 // The virtual law a run uses for one DOF: the config's when it carries one, else the scenario's.
 VirtualLaw LawFor(const config::DofConfig& dof, const VirtualLaw& scenario_law);

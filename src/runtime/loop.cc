@@ -95,8 +95,14 @@ void RuntimeLoop::MoveRestrainAnchor() noexcept {
 }
 
 void RuntimeLoop::TakeLiveChange(double t) noexcept {
-  if (c_.live_changes == nullptr) return;
-  if (c_.live_changes->TryTake(&change_)) {
+  bool taken = c_.live_changes != nullptr && c_.live_changes->TryTake(&change_);
+  const std::vector<ScheduledChange>* schedule = c_.scheduled_changes;
+  if (!taken && schedule != nullptr && next_scheduled_ < schedule->size() &&
+      (*schedule)[next_scheduled_].period == k_) {
+    change_ = (*schedule)[next_scheduled_++].change;
+    taken = true;
+  }
+  if (taken) {
     LiveChangeEvent e;
     e.id = change_.id;
     e.t_s = t;

@@ -68,6 +68,8 @@ struct LoopComponents {
   // Optional: the live side (src/monitor). Changes of the virtual laws, taken once per period and
   // ramped in (param_slot.h); the operator's stop (StopCause::kOperator) and wind-off confirmation.
   ParamSlot* live_changes = nullptr;
+  // Optional: changes taken at their periods instead (a replay; sorted by period, not owned).
+  const std::vector<ScheduledChange>* scheduled_changes = nullptr;
   const std::atomic<bool>* operator_stop = nullptr;
   const std::atomic<bool>* operator_wind_off = nullptr;
 };
@@ -131,6 +133,7 @@ class RuntimeLoop {
   VirtualLaw ramp_from_[2];  // laws in effect when it was taken
   uint64_t ramp_start_k_ = 0, ramp_periods_ = 0;
   bool ramping_ = false;
+  size_t next_scheduled_ = 0;       // in scheduled_changes
   double anchor_[2] = {0, 0};       // restrain law's rest position now
   double anchor_stop_[2] = {0, 0};  // ... when the stop blend began
   double w_virtual_stop_ = -1;      // virtual weight when the stop blend began (-1: not yet)

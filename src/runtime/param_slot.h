@@ -75,6 +75,12 @@ class ParamSlot {
   uint64_t seen_ = 0;  // reader only
 };
 
+// A change to take at a given period (a replay of a logged run: `vsds run --replay-changes`).
+struct ScheduledChange {
+  uint64_t period = 0;  // the loop period that takes it (LiveChangeEvent::t_s * rate)
+  LawChange change;
+};
+
 // What the live side learns of a run once it is assembled, before the loop (not real-time).
 struct LiveRunInfo {
   std::vector<std::pair<std::string, std::string>> metadata;  // the log's (config_hash, ...)

@@ -55,8 +55,9 @@ def run_vsds(vsds, *args):
     return p.stdout
 
 
-def read_log(path):
-    """The run log: metadata lines (repeated keys kept in order), columns, rows."""
+def read_log(path, raw=False):
+    """The run log: metadata lines (repeated keys kept in order), columns, rows (of numbers, or of
+    the cells as written when raw)."""
     meta, changes, cols, rows = {}, [], None, []
     with open(path) as f:
         for line in f:
@@ -72,7 +73,7 @@ def read_log(path):
             if cols is None:
                 cols = cells
             else:
-                rows.append([float(c) for c in cells])
+                rows.append(cells if raw else [float(c) for c in cells])
     return meta, changes, cols, rows
 
 
@@ -266,6 +267,21 @@ def main():
     print(f"LCO plunge amplitude: {before * 1e3:.2f} mm before, {after * 1e3:.2f} mm after")
     check(math.isfinite(before) and math.isfinite(after) and after < before,
           "more plunge damping: a smaller LCO amplitude")
+    # Replay: the same config, scenario, rig and seed in lock-step, taking the logged change at its
+    # period and stopping where the operator did, gives the same run, bit for bit (everything but
+    # the timing columns).
+    replay_log = os.path.join(a.work, "replay.csv")
+    run_vsds(a.vsds, "run", "--config", config, "--scenario", scenario_path, "--rig-params",
+             rig_path, "--duration", repr(ts), "--replay-changes", log, "--log", replay_log)
+    _, replay_changes, replay_cols, replay_rows = read_log(replay_log, raw=True)
+    check(replay_changes == changes, "the replay takes the logged change at the same time")
+    timing = {"step_ns", "wake_latency_ns", "overruns"}
+    _, _, _, raw_rows = read_log(log, raw=True)
+    same = replay_cols == cols and len(replay_rows) == len(raw_rows) and all(
+        a_ == b_ for ra, rb in zip(raw_rows, replay_rows)
+        for name, a_, b_ in zip(cols, ra, rb) if name not in timing)
+    check(same, f"the lock-step replay reproduces the real-time run exactly ({len(rows)} rows)")
+
     # The same page over the finished log (vsds view): the run's final state, its records and its
     # live change.
     view = subprocess.Popen([a.vsds, "view", log, "--monitor", "127.0.0.1:0", "--duration", "120"],

@@ -363,6 +363,16 @@ TEST(MonitorCli, UsageErrorsAreExitTwoWithTheReason) {
                               src + "/data/scenarios/case1.json", "--monitor", "127.0.0.1:0"});
   EXPECT_EQ(r.exit_status, 2);
   EXPECT_NE(r.err.find("--monitor needs --log"), std::string::npos) << r.err;
+  vsds::testing::WriteTextFile(dir + "/bad.csv", "# live_change: {\"id\": 1}\n");
+  const auto synth = vsds::testing::RunVsds(
+      {"synthesize", "--design", src + "/data/designs/default.json", "--out", dir + "/c.json"});
+  ASSERT_EQ(synth.exit_status, 0) << synth.err;
+  r = vsds::testing::RunVsds({"run", "--config", dir + "/c.json", "--scenario",
+                              src + "/data/scenarios/case1.json", "--duration", "0.01",
+                              "--replay-changes", dir + "/bad.csv"});
+  EXPECT_EQ(r.exit_status, 2);
+  EXPECT_NE(r.err.find("bad.csv:1"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("ramp_s"), std::string::npos) << r.err;
 }
 
 }  // namespace
