@@ -327,10 +327,12 @@ struct LiveLoop {
   std::string path;
   LoopComponents c;
   std::unique_ptr<RuntimeLoop> loop;
-  LiveLoop(double duration_s, const std::string& tag) {
+  LiveLoop(double duration_s, const std::string& tag,
+           const std::vector<ScheduledChange>* schedule = nullptr) {
     h.loop_options.duration_s = duration_s;
     c = h.Components();
     c.live_changes = &slot;
+    c.scheduled_changes = schedule;
     path = vsds::testing::MakeTempDir(tag) + "/run.csv";
     log.Open(path, {});
     c.log = &log;
@@ -414,6 +416,32 @@ TEST(RuntimeLoop, StepAllocatesNothingWhileTakingAndRampingALiveChange) {
   EXPECT_EQ(allocations, 0u);
   EXPECT_EQ(loop.result().live_changes.size(), 1u);
   EXPECT_EQ(loop.law(0), change.target[0]);
+  live.log.Close({});
+}
+
+// A replay: scheduled changes are taken exactly at their periods, in order.
+TEST(RuntimeLoop, ScheduledChangesAreTakenAtTheirPeriods) {
+  std::vector<ScheduledChange> schedule(2);
+  schedule[0].period = 500;
+  schedule[0].change.id = 1;
+  schedule[0].change.target[0] = VirtualLaw::FromCoefficients({50}, 20, "plunge");
+  schedule[0].change.target[1] = VirtualLaw::FromCoefficients({0.3}, 0.042, "pitch");
+  schedule[1] = schedule[0];
+  schedule[1].period = 900;
+  schedule[1].change.id = 2;
+  schedule[1].change.target[0].damping = 10;
+  LiveLoop live(0.2, "loop_scheduled", &schedule);
+  RuntimeLoop& loop = *live.loop;
+  for (int k = 0; k < 500; ++k) loop.Step(0);
+  EXPECT_EQ(loop.law(0).damping, 14.0);
+  loop.Step(0);  // period 500, ramp_s 0: in effect at once
+  EXPECT_EQ(loop.law(0).damping, 20.0);
+  while (!loop.Finished()) loop.Step(0);
+  EXPECT_EQ(loop.law(0).damping, 10.0);
+  ASSERT_EQ(loop.result().live_changes.size(), 2u);
+  EXPECT_DOUBLE_EQ(loop.result().live_changes[0].t_s, 500 / kRate);
+  EXPECT_DOUBLE_EQ(loop.result().live_changes[1].t_s, 900 / kRate);
+  EXPECT_EQ(loop.result().live_changes[1].from[0].damping, 20.0);
   live.log.Close({});
 }
 
