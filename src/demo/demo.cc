@@ -737,7 +737,8 @@ Json CampaignOnsetJson(const campaign::SweepResult& r, const std::string& rig) {
 }
 
 // Step 7: the campaign (`vsds sweep`) of each scenario around its linear onset: the ideal springs
-// and UIE-LQG with the onset bisection, then standard LQG on the same airspeeds (grid only: it
+// and UIE-LQG (the fidelity design) with the onset bisection, then standard LQG (tuned.json's
+// structure) on the same airspeeds (grid only: it
 // suppresses flutter, there is nothing to bisect).
 std::string RunCampaign(const DemoOptions& o, const std::string& src, Json* R,
                         std::vector<std::string>* warnings) {
@@ -749,7 +750,8 @@ std::string RunCampaign(const DemoOptions& o, const std::string& src, Json* R,
     const std::string name = sc["name"].get<std::string>();
     const double uf = sc["flutter"]["flutter_speed_mps"].get<double>();
     campaign::SweepOptions so;
-    so.config_path = o.out_dir + "/controller.json";
+    // The campaign measures the product's spring fidelity: UIE-LQG with the fidelity design.
+    so.config_path = o.out_dir + "/controller_fidelity.json";
     so.scenario_path = src + "/" + sc["file"].get<std::string>();
     for (double f : o.campaign_factors) so.airspeeds.push_back(f * uf);
     so.duration_s = o.campaign_run_s;
@@ -758,6 +760,9 @@ std::string RunCampaign(const DemoOptions& o, const std::string& src, Json* R,
     so.out_dir = o.out_dir + "/sweep_" + name;
     const campaign::SweepResult vsds_sweep = campaign::RunSweep(so, nullptr);
     campaign::SweepOptions lo = so;
+    // Standard LQG is the source's baseline: its structure (controller.json), where it suppresses
+    // flutter (with the fidelity design's integral action it does not).
+    lo.config_path = o.out_dir + "/controller.json";
     lo.controller = control::ControllerKind::kLqg;
     lo.with_ideal = false;
     lo.bisect = false;

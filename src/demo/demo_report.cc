@@ -377,7 +377,8 @@ void WriteCampaign(std::ostringstream& md, const std::string& out, const Json& R
   if (!R.contains("campaign")) return;
   md << "## Campaign (`vsds sweep`)\n\n"
      << "Per scenario, runs at multiples of the linear flutter speed on the ideal springs, under "
-        "UIE-LQG and under standard LQG (the same tap, seed and duration on every rig), the "
+        "UIE-LQG with the fidelity design (`controller_fidelity.json`) and under standard LQG "
+        "(`controller.json`; the same tap, seed and duration on every rig), the "
         "onset bisected on the sustained-oscillation criterion (src/campaign/README.md) and "
         "cross-checked by extrapolating the flutter mode's subcritical damping to zero.\n\n"
      << "| case | linear onset [m/s] | onset ideal: bisection / extrapolation [m/s] | onset "
