@@ -26,15 +26,15 @@ std::string Scenario(const char* name) {
 
 class Campaign : public ::testing::Test {
  protected:
-  // The demo's design (reports/demo: models identified from the simulated rig's chirps, the tuned
-  // MESO, data/designs/tuned.json's weights; its paths are relative to the design file),
-  // synthesized by this build.
+  // The demo's fidelity design (reports/demo: models identified from the simulated rig's chirps,
+  // the tuned MESO, data/designs/fidelity.json's weights and requirement; its paths are relative
+  // to the design file), synthesized by this build.
   static void SetUpTestSuite() {
     dir_ = vsds::testing::MakeTempDir("campaign");
     config_ = dir_ + "/controller.json";
-    const auto r = vsds::testing::RunVsds({"synthesize", "--design",
-                                           vsds::testing::SourceDir() + "/reports/demo/design.json",
-                                           "--out", config_});
+    const auto r = vsds::testing::RunVsds(
+        {"synthesize", "--design",
+         vsds::testing::SourceDir() + "/reports/demo/design_fidelity.json", "--out", config_});
     ASSERT_EQ(r.exit_status, 0) << r.err;
   }
   static SweepOptions Options(const std::string& tag) {
@@ -193,11 +193,11 @@ TEST_F(Campaign, FidelityOnTheIdealRigIsExact) {
 }
 
 // The simulated rig with a law mis-scaled on purpose (k x0.9, c x1.2 through the scenario, which
-// the rig tracks): the tool sees the scaling. The dampings come out within 1 % of the scaled law
-// (measured +0.2 % plunge, +0.5 % pitch). The stiffnesses carry the design's own fidelity gap
-// (measured +5.1 % plunge, -2.4 % pitch against the scaled law, the same as against the nominal
-// law in a nominal run, +3.9 % / -2.1 %): this test holds them within 7 %, far from the -10 % of
-// the unscaled law, until the design that closes the gap lands (issue 15: 1 %).
+// the rig tracks) under the fidelity design (the suite's config): the tool sees the scaling.
+// Measured against the scaled law: dampings +0.14 % (plunge) / +0.22 % (pitch), stiffnesses
+// +1.3 % / +0.3 % (the plunge k0 with its cubic held at the commanded value: at these amplitudes
+// it is not identifiable, and the k0 estimate absorbs what of it the rig does not realize). Held
+// within 1 % (damping) and 2 % (stiffness), far from the -10 % / +20 % of the unscaled law.
 TEST_F(Campaign, FidelityRecoversAMisScaledLawOnTheSimulatedRig) {
   const std::string scaled = ScaledScenario("sim_scaled", 17.2, 0.9, 1.2);
   FidelityOptions fo;
@@ -206,7 +206,7 @@ TEST_F(Campaign, FidelityRecoversAMisScaledLawOnTheSimulatedRig) {
   for (int i = 0; i < 2; ++i) {
     const DofFidelity& d = r.dofs[i];
     EXPECT_NEAR(d.damping_error_percent, 0.0, 1.0) << d.dof;
-    EXPECT_NEAR(d.stiffness_error_percent[0], 0.0, 7.0) << d.dof;
+    EXPECT_NEAR(d.stiffness_error_percent[0], 0.0, 2.0) << d.dof;
     EXPECT_NEAR(d.commanded.damping /
                     ReadJsonFile(Scenario("case1"))["virtual"][d.dof]["damping"].get<double>(),
                 1.2, 1e-12);
