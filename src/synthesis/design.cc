@@ -215,7 +215,6 @@ SynthesisResult Synthesize(const Design& design, SynthesisOptions o) {
     RejectionResult r =
         SynthesizeDofForRejection(dd.name, DesignPlant(design, dd, o.rate_hz), dd.weights,
                                   dd.rejection.enabled ? dd.rejection : design.rejection, o);
-    r.summary.integral_weight_scale = r.weight_scale;
     res.config.dofs[dd.name] = DofConfigFrom(dd, r.summary);
     res.dofs.push_back(std::move(r.summary));
   }

@@ -121,7 +121,7 @@ RejectionResult SynthesizeDofForRejection(const std::string& name, const StateSp
     pass_scale = hi;
   }
   res.summary = std::move(*pass->summary);
-  res.weight_scale = pass_scale;
+  res.summary.integral_weight_scale = pass_scale;
   return res;
 }
 
@@ -129,8 +129,8 @@ std::string RejectionResult::BriefReport() const {
   const LoopReport& l = summary.sampled_loop;
   std::ostringstream s;
   s.precision(4);
-  s << summary.name << ": LQI integral weight x" << weight_scale << " (" << designs_tried
-    << " designs): |S| " << l.sensitivity_2hz << " / " << l.sensitivity_3hz
+  s << summary.name << ": LQI integral weight x" << summary.integral_weight_scale << " ("
+    << designs_tried << " designs): |S| " << l.sensitivity_2hz << " / " << l.sensitivity_3hz
     << " at 2 / 3 Hz, at most " << l.sensitivity_band_max << " over the band, peak "
     << l.sensitivity_peak << " at " << l.sensitivity_peak_frequency_hz << " Hz";
   return s.str();

@@ -41,8 +41,7 @@ struct RejectionDesign {
 RejectionDesign ReadRejectionDesign(const JsonReader& block);
 
 struct RejectionResult {
-  DofSynthesisSummary summary;  // of the chosen weights
-  double weight_scale = 1.0;    // the factor on the LQI integral weight
+  DofSynthesisSummary summary;  // of the chosen weights; its integral_weight_scale is the factor
   int designs_tried = 0;
   std::string BriefReport() const;
 };

@@ -428,6 +428,11 @@ void TrackingFigures(const ClosedLoopSystem& cl, LoopReport* rep) {
   rep->magnitude_3hz = std::abs(t3);
 }
 
+// Loop gain at the plant input, L = −K_y P at λ (1 + L = 0 is the characteristic equation).
+cd LoopGain(const PlantSs& P, const ControllerSs& K, cd lambda) {
+  return -Response(K.Ak, K.By, K.Ck, K.Dy, lambda) * Response(P.A, P.B, P.C, MatrixXd(), lambda);
+}
+
 // One point of the frequency sweep: the loop gain at the plant input and |T(r→y)|.
 struct SweepPoint {
   double f_hz;
@@ -474,13 +479,7 @@ void SweepMargins(const PlantSs& P, const ControllerSs& K, const ClosedLoopSyste
   auto T = [&](double f) {
     return Response(cl.A, cl.B, cl.C, MatrixXd(), FrequencyVariable(f, Ts));
   };
-  // Loop gain at the plant input: L = −K_y P (1 + L = 0 is the characteristic equation).
-  auto loop = [&](double f) {
-    const cd lam = FrequencyVariable(f, Ts);
-    const cd pv = Response(P.A, P.B, P.C, MatrixXd(), lam);
-    const cd kv = Response(K.Ak, K.By, K.Ck, K.Dy, lam);
-    return -kv * pv;
-  };
+  auto loop = [&](double f) { return LoopGain(P, K, FrequencyVariable(f, Ts)); };
   SweepPoint prev{f_lo, loop(f_lo), std::abs(T(f_lo))};
   auto track_peak = [&](const SweepPoint& pt) {
     const double sens = 1.0 / std::abs(1.0 + pt.loop);
@@ -515,10 +514,7 @@ void SweepMargins(const PlantSs& P, const ControllerSs& K, const ClosedLoopSyste
 void SensitivityFigures(const PlantSs& P, const ControllerSs& K, double Ts, double band_lo,
                         double band_hi, LoopReport* rep) {
   auto sens = [&](double f) {
-    const cd lam = FrequencyVariable(f, Ts);
-    const cd loop =
-        -Response(K.Ak, K.By, K.Ck, K.Dy, lam) * Response(P.A, P.B, P.C, MatrixXd(), lam);
-    return 1.0 / std::abs(1.0 + loop);
+    return 1.0 / std::abs(1.0 + LoopGain(P, K, FrequencyVariable(f, Ts)));
   };
   rep->sensitivity_2hz = sens(2.0);
   rep->sensitivity_3hz = sens(3.0);

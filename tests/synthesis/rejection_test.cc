@@ -128,9 +128,10 @@ TEST(DisturbanceRejection, ChosenFactorMeetsTheRequirementAndIsMinimal) {
     EXPECT_LE(l.sensitivity_peak, d.rejection.max_peak_sensitivity) << name;
     EXPECT_GE(l.sensitivity_band_max, l.sensitivity_2hz) << name;
     EXPECT_LT(r.summary.spectral_radius, 1.0) << name;
-    EXPECT_GT(r.weight_scale, 1.0) << name << ": the design's own weights already meet it";
+    EXPECT_GT(r.summary.integral_weight_scale, 1.0)
+        << name << ": the design's own weights already meet it";
     DofWeights less = dd.weights;
-    less.lqi_integral_weight *= r.weight_scale / 1.04;
+    less.lqi_integral_weight *= r.summary.integral_weight_scale / 1.04;
     const DofSynthesisSummary s = SynthesizeDof(name, dd.model, less, Options(d.rejection));
     EXPECT_GT(s.sampled_loop.sensitivity_band_max, d.rejection.max_sensitivity) << name;
     EXPECT_NE(r.BriefReport().find("LQI integral weight x"), std::string::npos);
