@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <unsupported/Eigen/FFT>
+#include <vector>
 
 namespace vsds::runtime {
 
@@ -46,12 +48,31 @@ double DominantFrequencyHz(const std::vector<double>& x, size_t begin, size_t en
   // and at most 20000 samples per DFT evaluation.
   const size_t stride = std::max<size_t>({1, size_t(rate_hz / 2000), n / 20000});
   const double df = 1.0 / (4 * duration);
+  // The coarse search is one FFT (Eigen's) of the same mean-removed, Hann-windowed, decimated
+  // sequence Dft() sums, zero-padded to a power of two of at least 4x its length, so the bins are
+  // at most df apart: bin j is the DFT at f = j rate / (stride * n_fft).
+  const size_t m = (n + stride - 1) / stride;
+  size_t n_fft = 1;
+  while (n_fft < 4 * m) n_fft *= 2;
+  double mean = 0;
+  for (size_t i = begin; i < end; ++i) mean += x[i];
+  mean /= double(n);
+  std::vector<double> v(n_fft, 0.0);
+  for (size_t k = 0; k < m; ++k) {
+    const double hann = 0.5 - 0.5 * std::cos(2 * M_PI * double(k * stride) / double(n));
+    v[k] = hann * (x[begin + k * stride] - mean);
+  }
+  std::vector<std::complex<double>> spectrum;
+  Eigen::FFT<double> fft;
+  fft.fwd(spectrum, v);
+  const double bin_hz = rate_hz / (double(stride) * double(n_fft));
   double best_f = 0, best_mag = 0;
-  for (double f = f_min_hz; f <= f_max_hz; f += df) {
-    const double m = std::abs(Dft(x, begin, end, rate_hz, f, stride));
-    if (m > best_mag) {
-      best_mag = m;
-      best_f = f;
+  for (size_t j = size_t(std::ceil(f_min_hz / bin_hz));
+       j < n_fft / 2 && double(j) * bin_hz <= f_max_hz; ++j) {
+    const double mag = std::abs(spectrum[j]);
+    if (mag > best_mag) {
+      best_mag = mag;
+      best_f = double(j) * bin_hz;
     }
   }
   if (best_mag == 0) return 0;

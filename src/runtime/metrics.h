@@ -8,9 +8,9 @@
 
 namespace vsds::runtime {
 
-// Dominant frequency of x (mean removed, Hann window) between f_min and f_max: a grid search of the
-// DFT magnitude with spacing rate/(4N) followed by a golden-section refinement. 0 when x is empty
-// or constant.
+// Dominant frequency of x (mean removed, Hann window) between f_min and f_max: the largest bin of
+// one zero-padded FFT (bins at most rate/(4N) apart) followed by a golden-section refinement of the
+// DFT magnitude. 0 when x is empty or constant.
 double DominantFrequencyHz(const std::vector<double>& x, size_t begin, size_t end, double rate_hz,
                            double f_min_hz, double f_max_hz);
 
@@ -38,8 +38,8 @@ struct MetricsOptions {
   double analysis_fraction = 0.25;  // phase over the last quarter, the same window as the LCO
   double f_min_hz = 0.2;            // dominant-frequency search band: flutter is 2-3 Hz
   double f_max_hz = 50;
-  // The phase window is the last quarter but at most this long: the DFT search costs
-  // O(window samples x window length), and 30 s hold 60-90 flutter cycles, plenty for the phase.
+  // The phase window is the last quarter but at most this long: 30 s hold 60-90 flutter cycles,
+  // plenty for the phase, and the window's samples are what a streamed run must keep.
   double max_analysis_s = 30;
 };
 
