@@ -43,6 +43,7 @@ bundle::RunReport RunMonitored(bundle::RunOptions options, const MonitorFlags& f
   mo.token = monitor::NewToken();
   mo.sample_rate_hz = f.sample_rate_hz;
   mo.default_ramp_s = options.ramp_s;
+  mo.housekeeping = options.Housekeeping();
   runtime::ParamSlot slot;
   std::atomic<bool> stop{false}, wind_off{false};
   monitor::Monitor mon(mo);
@@ -105,7 +106,8 @@ void AddRunCommand(CLI::App& app, const char* name, const char* purpose) {
   sub->add_flag("--realtime", options->realtime,
                 "Absolute-deadline periodic timer, mlockall, SCHED_FIFO (when permitted)");
   sub->add_option("--cpu", options->realtime_options.cpu,
-                  "Pin the loop thread to this CPU (--realtime)");
+                  "Pin the loop thread to this CPU (--realtime); the log writer and the monitor "
+                  "then keep off it");
   sub->add_option("--priority", options->realtime_options.fifo_priority,
                   "SCHED_FIFO priority (--realtime; 0 = default scheduler)")
       ->capture_default_str();

@@ -464,7 +464,9 @@ RunReport ExecuteRun(const RunOptions& o) {
     }
     comp.scheduled_changes = &replay;
   }
-  runtime::LogWriter log;
+  runtime::LogWriterOptions log_options;
+  log_options.housekeeping = o.Housekeeping();
+  runtime::LogWriter log(log_options);
   if (!o.log_path.empty()) {
     log.SetTap(o.record_tap);
     log.Open(o.log_path, meta);

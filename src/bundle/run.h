@@ -27,10 +27,14 @@ struct RunOptions {
   double duration_s = 10;                     // RUNNING time before the ramped stop
   bool realtime = false;                      // absolute-deadline timer; else lock-step
   runtime::RealtimeOptions realtime_options;  // mlockall / SCHED_FIFO / CPU, each when permitted
-  std::string log_path;                       // CSV log ("" = none)
-  std::string summary_path;                   // summary JSON ("" = none; the report still has it)
-  std::string expected_config_hash;           // "" = the hash stored in the config (verified)
-  uint64_t seed = 1;                          // simulated rig noise seed
+  // Where the run's other threads (log writer, monitor) go: off the loop's CPU, below it.
+  runtime::HousekeepingOptions Housekeeping() const {
+    return {realtime, realtime ? realtime_options.cpu : -1};
+  }
+  std::string log_path;              // CSV log ("" = none)
+  std::string summary_path;          // summary JSON ("" = none; the report still has it)
+  std::string expected_config_hash;  // "" = the hash stored in the config (verified)
+  uint64_t seed = 1;                 // simulated rig noise seed
   double ramp_s = 0.2;  // blends restrain -> virtual law at the start, back at the stop, release
   int stale_sensor_periods = 20;  // watchdog: 2 ms at 10 kHz
   int max_sequence_gap = 0;  // watchdog: largest sequence jump from lost samples; 0 = stale budget

@@ -586,8 +586,15 @@ bool Monitor::Start(std::string* error) {
     }
     port_ = options_.endpoint.port;
   }
-  server_thread_ = std::thread([this] { server_->listen_after_bind(); });
-  publisher_thread_ = std::thread([this] { Publisher(); });
+  // The HTTP worker pool is created by the listener thread and inherits its place.
+  server_thread_ = std::thread([this] {
+    runtime::ConfineHousekeepingThread(options_.housekeeping);
+    server_->listen_after_bind();
+  });
+  publisher_thread_ = std::thread([this] {
+    runtime::ConfineHousekeepingThread(options_.housekeeping);
+    Publisher();
+  });
   return true;
 }
 

@@ -91,6 +91,9 @@ struct MonitorOptions {
   double publish_period_s = 0.1;  // one SSE message per this
   double history_s = 120;         // samples a newly connected page receives first
   double default_ramp_s = 0.5;    // ramp of a change that names none
+  // The server's threads (its listener, HTTP workers, publisher) beside a real-time loop:
+  // bundle::RunOptions::Housekeeping() of the run it serves.
+  runtime::HousekeepingOptions housekeeping;
   bool IsValid(std::string* error) const;
 };
 

@@ -132,6 +132,7 @@ void LogWriter::WaitForSpace(size_t records) const noexcept {
 }
 
 void LogWriter::WriterThread() {
+  ConfineHousekeepingThread(options_.housekeeping);
   while (!stop_.load(std::memory_order_acquire)) {
     if (ring_.SizeApprox() == 0) {
       std::this_thread::sleep_for(std::chrono::microseconds(options_.idle_sleep_us));

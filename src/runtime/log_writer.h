@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "runtime/spsc_ring.h"
+#include "runtime/timing.h"
 
 namespace vsds {
 class AtomicFileWriter;  // common/atomic_file.h
@@ -85,6 +86,8 @@ struct LogWriterOptions {
   // How long the writer sleeps when the ring is empty. Short enough that the ring never fills at
   // 10 kHz (1 ms = 10 records), long enough not to burn a core.
   int idle_sleep_us = 1000;
+  // The writer thread's place beside a real-time loop (ConfineHousekeepingThread).
+  HousekeepingOptions housekeeping;
   bool IsValid(std::string* error) const;
 };
 

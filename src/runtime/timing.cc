@@ -4,7 +4,10 @@
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstring>
@@ -97,6 +100,21 @@ RealtimeSetupReport SetUpRealtime(const RealtimeOptions& options) {
     }
   }
   return report;
+}
+
+bool ConfineHousekeepingThread(const HousekeepingOptions& options) noexcept {
+  if (!options.enabled) return true;
+  // Linux: setpriority on a thread id sets that thread's nice value only.
+  bool ok = setpriority(PRIO_PROCESS, id_t(syscall(SYS_gettid)), options.nice) == 0;
+  if (options.loop_cpu >= 0 && options.loop_cpu < CPU_SETSIZE) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    if (pthread_getaffinity_np(pthread_self(), sizeof(set), &set) != 0) return false;
+    CPU_CLR(options.loop_cpu, &set);
+    ok =
+        CPU_COUNT(&set) > 0 && pthread_setaffinity_np(pthread_self(), sizeof(set), &set) == 0 && ok;
+  }
+  return ok;
 }
 
 PeriodicTimer::PeriodicTimer(double rate_hz) : period_ns_(int64_t(std::llround(1e9 / rate_hz))) {}

@@ -51,6 +51,21 @@ struct RealtimeSetupReport {
 // permitted (no CAP_SYS_NICE, RLIMIT_MEMLOCK, no such CPU) becomes a warning.
 RealtimeSetupReport SetUpRealtime(const RealtimeOptions& options);
 
+// The threads that serve a real-time run but are not its loop (the log writer, the monitor's
+// server, workers and publisher): what they may take from the loop.
+struct HousekeepingOptions {
+  bool enabled = false;  // a real-time run: confine these threads; lock-step: leave them alone
+  int loop_cpu = -1;     // the loop's CPU (RealtimeOptions::cpu); -1 = the loop is not pinned
+  int nice = 10;         // their nice value under the default scheduler (the loop is SCHED_FIFO)
+};
+
+// NOT real-time safe. Call at the start of such a thread. When enabled, it lowers the calling
+// thread to options.nice and, when the loop is pinned, keeps it on the other online CPUs, so that
+// neither its work nor the kernel's on its behalf (the loopback TCP stack, file writes) runs on the
+// CPU where the loop wakes. Threads it creates afterwards inherit both. Best effort: false when
+// something was not permitted or there is no other CPU.
+bool ConfineHousekeepingThread(const HousekeepingOptions& options) noexcept;
+
 // Per-run timing figures.
 struct TimingStats {
   uint64_t periods = 0;

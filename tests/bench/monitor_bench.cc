@@ -48,6 +48,7 @@ struct Files {
 void BM_Realtime10kHz(benchmark::State& state) {
   static const Files files;
   const bool with_client = state.range(0) != 0;
+  const bool pinned = state.range(2) != 0;
   for (auto _ : state) {
     bundle::RunOptions o;
     o.config_path = files.config;
@@ -55,11 +56,15 @@ void BM_Realtime10kHz(benchmark::State& state) {
     o.rig_params_path = files.rig;
     o.duration_s = 8;
     o.realtime = true;
+    // pinned: the loop on the last CPU, the writer and the monitor's threads confined to the others
+    // (what `vsds run --realtime --cpu N` does); else the loop floats (SCHED_FIFO only).
+    if (pinned) o.realtime_options.cpu = int(std::thread::hardware_concurrency()) - 1;
     o.overrun_consecutive_max = o.overrun_total_max = 1 << 30;  // measure, do not stop
     o.log_path = vsds::testing::MakeTempDir("mbench_run") + "/run.csv";
     MonitorOptions mo;
     mo.endpoint = ParseEndpoint("127.0.0.1:0", "bench");
     mo.token = NewToken();
+    mo.housekeeping = o.Housekeeping();
     Monitor mon(mo);
     runtime::ParamSlot slot;
     std::atomic<bool> stop{false}, wind_off{false}, done{false};
@@ -107,13 +112,15 @@ void BM_Realtime10kHz(benchmark::State& state) {
 // Three rounds, without and with the client interleaved, so that a change of the machine's load
 // during the benchmark hits both alike.
 BENCHMARK(BM_Realtime10kHz)
-    ->ArgNames({"client", "round"})
-    ->Args({0, 1})
-    ->Args({1, 1})
-    ->Args({0, 2})
-    ->Args({1, 2})
-    ->Args({0, 3})
-    ->Args({1, 3})
+    ->ArgNames({"client", "round", "pinned"})
+    ->Apply([](benchmark::internal::Benchmark* b) {
+      for (int pinned = 1; pinned >= 0; --pinned) {
+        for (int round = 1; round <= 3; ++round) {
+          b->Args({0, round, pinned});
+          b->Args({1, round, pinned});
+        }
+      }
+    })
     ->Iterations(1)
     ->Unit(benchmark::kSecond);
 

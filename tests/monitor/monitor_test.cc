@@ -17,6 +17,7 @@
 #include "runtime/param_slot.h"
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"
+#include "testing/threads.h"
 
 // Last: httplib.h includes <resolv.h>, whose `_res` macro breaks Eigen's headers included after it.
 #include <httplib.h>
@@ -42,7 +43,8 @@ struct LiveServer {
   MonitorOptions options;
   std::unique_ptr<Monitor> monitor;
   std::unique_ptr<httplib::Client> client;
-  LiveServer() {
+  explicit LiveServer(runtime::HousekeepingOptions housekeeping = {}) {
+    options.housekeeping = housekeeping;
     options.endpoint = ParseEndpoint("127.0.0.1:0", "test");
     options.token = NewToken();
     options.publish_period_s = 0.02;
@@ -95,6 +97,29 @@ TEST(Monitor, ServesThePageAndTheChartingLibrary) {
   EXPECT_EQ(j["mode"], "live");
   EXPECT_EQ(j["metadata"]["config_hash"], "abc123");
   EXPECT_EQ(j["laws"]["plunge"]["damping"], 14.0);
+}
+
+// Beside a real-time loop pinned to CPU 0, every thread the monitor starts (listener, publisher,
+// cpp-httplib's workers, created by the listener) keeps off CPU 0 and runs at nice 10, and a page
+// answered by them still works.
+TEST(Monitor, ItsThreadsLeaveTheLoopsCpuAndYieldToIt) {
+  if (std::thread::hardware_concurrency() < 2) GTEST_SKIP() << "needs two CPUs";
+  const size_t before = vsds::testing::ProcessThreads().size();
+  LiveServer s({true, 0});
+  auto state = s.client->Get("/api/state");  // answered: the worker pool exists
+  ASSERT_TRUE(state);
+  EXPECT_EQ(state->status, 200);
+  const auto threads = vsds::testing::ProcessThreads();
+  ASSERT_GE(threads.size(), before + 3);  // listener, publisher and at least one worker
+  size_t confined = 0;
+  for (const auto& t : threads) {
+    if (t.tid == vsds::testing::CurrentTid()) continue;
+    // Every thread but the test's own is the monitor's (this test starts nothing else).
+    EXPECT_FALSE(t.Allows(0)) << "thread " << t.tid;
+    EXPECT_EQ(t.nice, 10) << "thread " << t.tid;
+    ++confined;
+  }
+  EXPECT_EQ(confined, threads.size() - 1);
 }
 
 TEST(Monitor, AcceptedChangeReachesTheSlotWithinBounds) {

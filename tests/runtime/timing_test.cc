@@ -5,6 +5,10 @@
 #include <random>
 #include <thread>
 
+#include "runtime/log_writer.h"
+#include "testing/test_paths.h"
+#include "testing/threads.h"
+
 namespace vsds::runtime {
 namespace {
 
@@ -95,6 +99,31 @@ TEST(Realtime, SetUpNeverFailsAndExplainsWhatWasRefused) {
   bad.fifo_priority = 200;
   std::string e;
   EXPECT_FALSE(bad.IsValid(&e));
+}
+
+// The log writer of a real-time run with its loop on CPU 0 keeps off CPU 0 and runs at nice 10;
+// in a lock-step run (not enabled) it is left where it was created.
+TEST(Housekeeping, TheLogWriterLeavesTheLoopsCpuAndYieldsToIt) {
+  if (std::thread::hardware_concurrency() < 2) GTEST_SKIP() << "needs two CPUs";
+  const pid_t self = vsds::testing::CurrentTid();
+  for (const bool enabled : {true, false}) {
+    LogWriterOptions o;
+    o.housekeeping = {enabled, 0};
+    LogWriter log(o);
+    log.Open(vsds::testing::MakeTempDir("housekeeping") + "/run.csv", {});
+    // The writer confines itself first thing; give its thread a moment to start.
+    std::vector<vsds::testing::ThreadPlace> writer;
+    for (int attempt = 0; attempt < 200 && writer.empty(); ++attempt) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      for (const auto& t : vsds::testing::ProcessThreads()) {
+        if (t.tid != self && (!enabled || t.nice == 10)) writer.push_back(t);
+      }
+    }
+    ASSERT_EQ(writer.size(), 1u) << "enabled " << enabled;
+    EXPECT_EQ(writer[0].Allows(0), !enabled);
+    EXPECT_EQ(writer[0].nice, enabled ? 10 : 0);
+    log.Close({});
+  }
 }
 
 }  // namespace
