@@ -157,6 +157,9 @@ case "${1:-demo}" in
     /usr/bin/python3 tests/bench/make_tables.py --build-dir build
     # The fidelity design on five perturbed rigs, the workflow re-run on each (~5 min on 2 cores).
     /usr/bin/python3 tests/bench/fidelity_robustness.py --build-dir build
+    # The monitor's end-to-end run in headless chromium, its two pages saved for the report.
+    /usr/bin/python3 tests/monitor/browser_e2e.py --vsds build/bin/vsds --source . \
+      --work build/tmp/monitor_e2e_bench --screenshots reports/monitor
     ;;
   *)
     echo "usage: bash build.sh [demo|test|build|bench|format|sanitize]" >&2

@@ -15,7 +15,8 @@ the printed URL in headless chromium through chromium-driver and selenium, and c
      final state SAFE, at rest), and the page's final figures (state, records written and dropped,
      step-time p50/p99/max) equal the run's own summary.
 
-Saves the page as reports/monitor/monitor_e2e.png. Exits 77 (CTest: skipped) with a message when
+Saves the pages as monitor_e2e.png and view_e2e.png in --screenshots (default: the work folder;
+`bash build.sh bench` passes reports/monitor, so a test run never rewrites tracked files). Exits 77 (CTest: skipped) with a message when
 chromium, chromium-driver or python3-selenium is absent.
 """
 
@@ -88,7 +89,9 @@ def main():
     ap.add_argument("--vsds", required=True)
     ap.add_argument("--source", required=True)
     ap.add_argument("--work", required=True)
+    ap.add_argument("--screenshots", help="folder for the pages' screenshots (default: --work)")
     a = ap.parse_args()
+    a.screenshots = os.path.abspath(a.screenshots or a.work)
     a.source, a.work, a.vsds = (os.path.abspath(p) for p in (a.source, a.work, a.vsds))
 
     chromium = shutil.which("chromium")
@@ -209,7 +212,7 @@ def main():
         check("requested" in text("cmd_result"), "the page's stop is requested")
         wait.until(lambda b: text("state") in ("STOPPING", "RESTRAINED", "RELEASING", "SAFE"))
         wait.until(lambda b: text("finished").startswith("finished"))
-        shot = os.path.join(a.source, "reports", "monitor", "monitor_e2e.png")
+        shot = os.path.join(a.screenshots, "monitor_e2e.png")
         os.makedirs(os.path.dirname(shot), exist_ok=True)
         browser.save_screenshot(shot)
         print("screenshot:", shot)
@@ -307,7 +310,7 @@ def main():
         # The page prints 4 significant digits.
         check("#1 " in shown and abs(t_shown - c["t_s"]) <= 5e-4 * c["t_s"],
               f"vsds view: the live change and its time ({shown})")
-        shot = os.path.join(a.source, "reports", "monitor", "view_e2e.png")
+        shot = os.path.join(a.screenshots, "view_e2e.png")
         browser.save_screenshot(shot)
         print("screenshot:", shot)
     finally:
