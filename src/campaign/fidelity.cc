@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <cstdio>
+#include <map>
+#include <optional>
 #include <sstream>
 
 #include "bundle/run.h"
@@ -33,24 +35,30 @@ namespace {
 
 constexpr const char* kDofs[2] = {"plunge", "pitch"};
 
-// Two columns of the log, no preprocessing (ingest's reader: its checks and messages).
-struct ColumnPair {
-  std::vector<double> a, b;
-  double sample_time_s = 0.0;
-  std::map<std::string, std::string> metadata;
-};
-ColumnPair Load(const std::string& path, const std::string& a, const std::string& b) {
-  ingest::LogSelection sel;
-  sel.input = a;
-  sel.output = b;
-  sel.detrend = ingest::Detrend::kNone;
-  const ingest::Log l = ingest::LoadLog(path, sel);
-  ColumnPair p;
-  p.a.assign(l.u.data(), l.u.data() + l.u.size());
-  p.b.assign(l.y.data(), l.y.data() + l.y.size());
-  p.sample_time_s = l.sample_time_s;
-  p.metadata = l.metadata;
-  return p;
+const std::vector<std::string> kTruthColumns = {"true_h_m",       "true_alpha_rad",
+                                                "true_h_dot_m_s", "true_alpha_dot_rad_s",
+                                                "true_force_n",   "true_torque_nm"};
+
+// The columns the fidelity needs, in one pass over a text log (ingest's reader and checks). The
+// truth columns are read with the rest unless the encoder state is asked for; a MAT log reads
+// them only when the rig knows them (its variables must be finite).
+ingest::LogTable LoadColumns(const std::string& path, StateSource state) {
+  std::vector<std::string> names = {"t",         "law_scale",    "restrain_scale", "force_n",
+                                    "torque_nm", "ref_plunge_n", "ref_pitch_nm",   "h_m",
+                                    "alpha_rad"};
+  const bool mat = path.size() > 4 && path.substr(path.size() - 4) == ".mat";
+  if (state == StateSource::kTrue || (state == StateSource::kAuto && !mat)) {
+    names.insert(names.end(), kTruthColumns.begin(), kTruthColumns.end());
+  }
+  ingest::LogTable t = ingest::LoadLogColumns(path, names);
+  const auto rig = t.metadata.find("rig");
+  const bool knows_truth =
+      rig != t.metadata.end() && (rig->second == "sim" || rig->second == "ideal");
+  if (state == StateSource::kAuto && mat && knows_truth) {
+    ingest::LogTable truth = ingest::LoadLogColumns(path, kTruthColumns);
+    for (auto& [name, v] : truth.columns) t.columns[name] = std::move(v);
+  }
+  return t;
 }
 
 // Savitzky-Golay first derivative (quadratic or linear fit over ±m samples, the same weights):
@@ -89,16 +97,19 @@ FidelityReport IdentifyRealizedSprings(const FidelityOptions& o) {
   if (!o.IsValid(&why)) throw InputError("vsds fidelity: " + why);
   FidelityReport rep;
   rep.log_path = o.log_path;
-  const ColumnPair scales = Load(o.log_path, "law_scale", "restrain_scale");
-  const ColumnPair force = Load(o.log_path, "force_n", "torque_nm");
-  const ColumnPair time = Load(o.log_path, "t", "law_scale");
-  const double ts = scales.sample_time_s;
+  const ingest::LogTable log = LoadColumns(o.log_path, o.state);
+  const std::vector<double>&law_scale = log.at("law_scale"),
+        &restrain_scale = log.at("restrain_scale");
+  const std::vector<double>* force[2] = {&log.at("force_n"), &log.at("torque_nm")};
+  const std::vector<double>* reference[2] = {&log.at("ref_plunge_n"), &log.at("ref_pitch_nm")};
+  const double ts = log.sample_time_s;
   rep.rate_hz = 1.0 / ts;
+  const std::vector<double>& time = log.at("t");
 
   // The commanded law: the config's when it carries one, else the scenario's (bundle::LawFor).
   auto meta = [&](const char* key) {
-    const auto it = scales.metadata.find(key);
-    return it == scales.metadata.end() ? std::string() : it->second;
+    const auto it = log.metadata.find(key);
+    return it == log.metadata.end() ? std::string() : it->second;
   };
   const std::string config_path = o.config_path.empty() ? meta("config") : o.config_path;
   const std::string scenario_path =
@@ -138,27 +149,31 @@ FidelityReport IdentifyRealizedSprings(const FidelityOptions& o) {
     use_truth = rig == "sim" || rig == "ideal";
   }
   std::vector<double> q[2], qd[2];
+  const std::vector<double>* true_force[2] = {nullptr, nullptr};
   if (use_truth) {
-    const ColumnPair pos = Load(o.log_path, "true_h_m", "true_alpha_rad");
-    const ColumnPair vel = Load(o.log_path, "true_h_dot_m_s", "true_alpha_dot_rad_s");
-    q[0] = pos.a;
-    q[1] = pos.b;
-    qd[0] = vel.a;
-    qd[1] = vel.b;
+    if (log.columns.count("true_h_m") == 0) {
+      throw InputError(o.log_path + ": the log's rig ('" + meta("rig") +
+                       "') does not know the true state (use --state encoder)");
+    }
+    true_force[0] = &log.at("true_force_n");
+    true_force[1] = &log.at("true_torque_nm");
+    q[0] = log.at("true_h_m");
+    q[1] = log.at("true_alpha_rad");
+    qd[0] = log.at("true_h_dot_m_s");
+    qd[1] = log.at("true_alpha_dot_rad_s");
     rep.state_source = "true state (true_h_m, true_alpha_rad and their rates)";
   } else {
-    const ColumnPair pos = Load(o.log_path, "h_m", "alpha_rad");
     const int m = std::max(1, static_cast<int>(std::lround(o.differentiator_half_window_s / ts)));
-    q[0] = pos.a;
-    q[1] = pos.b;
+    q[0] = log.at("h_m");
+    q[1] = log.at("alpha_rad");
     for (int i = 0; i < 2; ++i) qd[i] = SmoothDerivative(q[i], m, ts);
     rep.state_source = "encoders (h_m, alpha_rad) and a Savitzky-Golay differentiator over +-" +
                        std::to_string(m) + " samples";
   }
 
   std::vector<size_t> rows;
-  for (size_t k = 0; k < scales.a.size(); ++k) {
-    if (scales.a[k] >= 1.0 - 1e-9 && scales.b[k] <= 1e-9) rows.push_back(k);
+  for (size_t k = 0; k < law_scale.size(); ++k) {
+    if (law_scale[k] >= 1.0 - 1e-9 && restrain_scale[k] <= 1e-9) rows.push_back(k);
   }
   if (rows.size() < 100) {
     throw InputError(o.log_path +
@@ -166,14 +181,14 @@ FidelityReport IdentifyRealizedSprings(const FidelityOptions& o) {
                      " samples with the virtual law fully on (at least 100 needed)");
   }
   rep.samples = rows.size();
-  rep.window_start_s = time.a[rows.front()];
-  rep.window_end_s = time.a[rows.back()];
+  rep.window_start_s = time[rows.front()];
+  rep.window_end_s = time[rows.back()];
   // The phase window: the last contiguous stretch of law-on samples, at most max_phase_window_s.
   size_t phase_begin = rows.back();
   const size_t phase_end = rows.back() + 1;
   const size_t max_phase = static_cast<size_t>(o.max_phase_window_s / ts);
   while (phase_begin > 0 && phase_end - phase_begin < max_phase &&
-         scales.a[phase_begin - 1] >= 1.0 - 1e-9 && scales.b[phase_begin - 1] <= 1e-9) {
+         law_scale[phase_begin - 1] >= 1.0 - 1e-9 && restrain_scale[phase_begin - 1] <= 1e-9) {
     --phase_begin;
   }
 
@@ -181,7 +196,7 @@ FidelityReport IdentifyRealizedSprings(const FidelityOptions& o) {
     DofFidelity& d = rep.dofs[i];
     d.dof = kDofs[i];
     d.commanded = laws[i];
-    const std::vector<double>& F = i == 0 ? force.a : force.b;
+    const std::vector<double>& F = *force[i];
     double qmax = 0;
     for (size_t k : rows) qmax = std::max(qmax, std::abs(q[i][k]));
     const double linear_share = std::abs(laws[i].stiffness_poly[0]) * qmax;
@@ -205,7 +220,7 @@ FidelityReport IdentifyRealizedSprings(const FidelityOptions& o) {
       y[r] = F[k];
       for (int t : d.held_terms) y[r] -= laws[i].stiffness_poly[t] * std::pow(q[i][k], t + 1);
       if (!std::isfinite(X.row(r).sum()) || !std::isfinite(y[r])) {
-        throw InputError(o.log_path + ": row at t = " + std::to_string(time.a[k]) +
+        throw InputError(o.log_path + ": row at t = " + std::to_string(time[k]) +
                          ": non-finite state or force (use --state encoder for a log without "
                          "the true state)");
       }
@@ -238,6 +253,27 @@ FidelityReport IdentifyRealizedSprings(const FidelityOptions& o) {
     d.residual_rms = std::sqrt(res.squaredNorm() / double(rows.size()));
     const double ymean = y.mean();
     d.fit_percent = 100.0 * (1.0 - res.norm() / (y.array() - ymean).matrix().norm());
+
+    {
+      const std::vector<double>& ref = *reference[i];
+      const std::vector<double>* truth = true_force[i];
+      double mean_target = 0;
+      for (size_t k : rows) mean_target += laws[i].Force(q[i][k], qd[i][k]);
+      mean_target /= double(rows.size());
+      double spread = 0, total = 0, observer = 0, loop = 0, sensor = 0;
+      for (size_t k : rows) {
+        const double target = laws[i].Force(q[i][k], qd[i][k]);
+        spread += (target - mean_target) * (target - mean_target);
+        total += (F[k] - target) * (F[k] - target);
+        observer += (ref[k] - target) * (ref[k] - target);
+        loop += (F[k] - ref[k]) * (F[k] - ref[k]);
+        if (truth) sensor += (F[k] - (*truth)[k]) * (F[k] - (*truth)[k]);
+      }
+      if (spread > 0) {
+        auto pct = [&](double se) { return 100.0 * std::sqrt(se / spread); };
+        d.tracking = {pct(total), pct(observer), pct(loop), truth ? pct(sensor) : NAN};
+      }
+    }
 
     std::vector<double> law_force(F.size(), 0.0);
     for (size_t k = phase_begin; k < phase_end; ++k)
@@ -276,7 +312,12 @@ std::string FidelityReport::BriefReport() const {
       << ", " << Pct(d.damping_error_percent) << "); fit " << d.fit_percent << " %"
       << "\n    displacement-to-force phase at " << d.dominant_frequency_hz
       << " Hz: " << d.displacement_to_force_phase_deg << " deg (commanded law " << d.law_phase_deg
-      << " deg)";
+      << " deg)"
+      << "\n    tracking NRMSE " << d.tracking.total << " %: observer (reference - target) "
+      << d.tracking.observer << " %, loop (measured - reference) " << d.tracking.loop << " %";
+    if (std::isfinite(d.tracking.sensor)) {
+      s << ", transducer (measured - true) " << d.tracking.sensor << " %";
+    }
   }
   return s.str();
 }
@@ -298,21 +339,27 @@ Json FidelityToJson(const FidelityReport& r) {
                        {"std", d.stiffness_std[c]},
                        {"error_percent", d.stiffness_error_percent[c]}});
     }
-    j["dofs"][d.dof] = {{"commanded", VirtualLawToJson(d.commanded)},
-                        {"stiffness_terms", terms},
-                        {"held_terms", d.held_terms},
-                        {"damping",
-                         {{"commanded", d.commanded.damping},
-                          {"identified", d.damping},
-                          {"std", d.damping_std},
-                          {"error_percent", d.damping_error_percent}}},
-                        {"bias", d.bias},
-                        {"residual_rms", d.residual_rms},
-                        {"fit_percent", d.fit_percent},
-                        {"dominant_frequency_hz", d.dominant_frequency_hz},
-                        {"displacement_to_force_phase_deg", d.displacement_to_force_phase_deg},
-                        {"law_phase_deg", d.law_phase_deg},
-                        {"phase_error_deg", d.displacement_to_force_phase_deg - d.law_phase_deg}};
+    j["dofs"][d.dof] = {
+        {"commanded", VirtualLawToJson(d.commanded)},
+        {"stiffness_terms", terms},
+        {"held_terms", d.held_terms},
+        {"damping",
+         {{"commanded", d.commanded.damping},
+          {"identified", d.damping},
+          {"std", d.damping_std},
+          {"error_percent", d.damping_error_percent}}},
+        {"bias", d.bias},
+        {"residual_rms", d.residual_rms},
+        {"fit_percent", d.fit_percent},
+        {"dominant_frequency_hz", d.dominant_frequency_hz},
+        {"displacement_to_force_phase_deg", d.displacement_to_force_phase_deg},
+        {"law_phase_deg", d.law_phase_deg},
+        {"phase_error_deg", d.displacement_to_force_phase_deg - d.law_phase_deg},
+        {"tracking_nrmse_percent",
+         {{"total", d.tracking.total},
+          {"observer", d.tracking.observer},
+          {"loop", d.tracking.loop},
+          {"sensor", std::isfinite(d.tracking.sensor) ? Json(d.tracking.sensor) : Json()}}}};
   }
   return j;
 }

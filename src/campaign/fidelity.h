@@ -43,6 +43,18 @@ struct FidelityOptions {
   bool IsValid(std::string* error) const;
 };
 
+// Where the force tracking error comes from: NRMSE parts, each in % of the RMS of (target − its
+// mean) over the law-on samples, the figure the run summary's tracking_nrmse_percent uses. The
+// target is the commanded law on the state used here; the reference is what the loop was asked
+// for (the law on its own estimated state: encoder and MESO). total = observer + loop as vectors,
+// so the parts are not additive in RMS unless uncorrelated.
+struct TrackingBudget {
+  double total = 0.0;     // measured − target
+  double observer = 0.0;  // reference − target: the law on the estimated state vs on this state
+  double loop = 0.0;      // measured − reference: the force loop's tracking
+  double sensor = NAN;    // measured − true force: the transducer (NaN: the log has no truth)
+};
+
 struct DofFidelity {
   std::string dof;
   VirtualLaw commanded;
@@ -56,6 +68,7 @@ struct DofFidelity {
   double dominant_frequency_hz = 0.0;
   double displacement_to_force_phase_deg = 0.0;  // phase of F minus phase of q
   double law_phase_deg = 0.0;                    // the same for the commanded law on that motion
+  TrackingBudget tracking;
 };
 
 struct FidelityReport {

@@ -121,55 +121,6 @@ void WriteColumns(const std::string& path, const std::vector<std::string>& names
 
 std::vector<double> ToStd(const Eigen::VectorXd& v) { return {v.data(), v.data() + v.size()}; }
 
-// Reads the named columns of a runtime log (`# ...` metadata, header row, numbers).
-std::map<std::string, std::vector<double>> ReadLogColumns(const std::string& path,
-                                                          const std::vector<std::string>& wanted) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot open the run log");
-  std::string line;
-  std::vector<std::string> header;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    std::stringstream ss(line);
-    std::string cell;
-    while (std::getline(ss, cell, ',')) header.push_back(cell);
-    break;
-  }
-  std::vector<int> index;
-  for (const std::string& w : wanted) {
-    int found = -1;
-    for (size_t i = 0; i < header.size(); ++i) {
-      if (header[i] == w) found = static_cast<int>(i);
-    }
-    if (found < 0) throw InputError(path + ": the run log has no column '" + w + "'");
-    index.push_back(found);
-  }
-  std::map<std::string, std::vector<double>> out;
-  std::vector<double> row;
-  size_t line_no = 0;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (line.empty() || line[0] == '#') continue;
-    row.clear();
-    const char* p = line.c_str();
-    while (*p != '\0') {
-      char* end = nullptr;
-      row.push_back(std::strtod(p, &end));
-      if (end == p) row.back() = std::nan("");
-      p = end;
-      while (*p != '\0' && *p != ',') ++p;
-      if (*p == ',') ++p;
-    }
-    if (row.size() < header.size()) {
-      throw InputError(path + ": data line " + std::to_string(line_no) + " has " +
-                       std::to_string(row.size()) + " cells, the header " +
-                       std::to_string(header.size()));
-    }
-    for (size_t i = 0; i < wanted.size(); ++i) out[wanted[i]].push_back(row[index[i]]);
-  }
-  return out;
-}
-
 Json PolesJson(const StateSpaceModel& m) {
   Json poles = Json::array();
   const Eigen::VectorXcd p = Poles(m);
@@ -342,7 +293,7 @@ void WriteMesoCloseup(const std::string& out, const observer::MesoParams& p, dou
 // ---- step 5 helper: figure data from a run log ----
 void WriteRunPlot(const std::string& log_path, const std::string& plot_path,
                   const sim::Scenario& s) {
-  const auto c = ReadLogColumns(
+  const ingest::LogTable c = ingest::LoadLogColumns(
       log_path, {"t", "law_scale", "force_n", "torque_nm", "true_h_m", "true_alpha_rad",
                  "true_h_dot_m_s", "true_alpha_dot_rad_s", "h_m", "alpha_rad"});
   const size_t n = c.at("t").size();

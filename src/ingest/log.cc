@@ -1087,16 +1087,12 @@ Log MakeLog(const std::string& label, const Eigen::VectorXd& u, const Eigen::Vec
                     selection, {}, 0.0);
 }
 
-Log LoadLog(const std::string& path, const LogSelection& sel) {
-  std::string err;
-  if (!sel.IsValid(&err)) throw InputError(path + ": " + err);
-  const std::string ext = Extension(path);
-  RawSignals raw = ext == "mat" ? ReadMat(path, sel) : ReadText(path, sel, ext == "csv");
-  const size_t n = raw.u.size();
-  if (n < static_cast<size_t>(sel.min_samples)) {
-    throw InputError(path + ": too short: " + std::to_string(n) + " samples, at least " +
-                     std::to_string(sel.min_samples) + " needed");
-  }
+// The sample time of a log: from its time column when it has one (increasing, uniform within
+// sel.sampling_tolerance, agreeing with a given --sample-time), else the given one. `worst`: the
+// largest deviation from the uniform grid, in samples.
+double SampleTimeOf(const std::string& path, const RawSignals& raw, const LogSelection& sel,
+                    double* worst_out) {
+  const size_t n = raw.has_time ? raw.t.size() : 0;
   double ts = sel.sample_time_s;
   double worst = 0.0;
   if (raw.has_time) {
@@ -1140,6 +1136,108 @@ Log LoadLog(const std::string& path, const LogSelection& sel) {
                           : std::string(" '") + sel.time + "'") +
                      ": give the sample time (--sample-time S)");
   }
+  *worst_out = worst;
+  return ts;
+}
+
+// LoadLogColumns on a text log: one pass over the rows, each of the header's width; the named
+// cells must parse as numbers (NaN and Inf included: a run log's truth columns on a real rig).
+void ReadTextTable(const std::string& path, const std::vector<std::string>& names,
+                   const LogSelection& sel, RawSignals* raw, LogTable* table) {
+  const std::string text = ReadRegularFile(path, "log file");
+  std::string_view body = text;
+  if (body.substr(0, 3) == "\xEF\xBB\xBF") body.remove_prefix(3);
+  const TextLines lines = SplitLines(body);
+  const size_t first = ReadTextMetadata(path, lines, raw);
+  const TextHeader h = ReadTextHeader(path, lines, first, Extension(path) == "csv", raw);
+  std::vector<int> cols;
+  for (const std::string& name : names)
+    cols.push_back(TextColumnOf(path, h, "log", name, true, ""));
+  const int tcol = TextColumnOf(path, h, "time", sel.time, false, "");
+  raw->has_time = tcol >= 0;
+  std::vector<std::vector<double>*> out;
+  for (const std::string& name : names) out.push_back(&table->columns[name]);
+  const size_t expected = lines.size() - h.data_begin;
+  for (auto* v : out) v->reserve(expected);
+  std::vector<std::string_view> cells;
+  for (size_t li = h.data_begin; li < lines.size(); ++li) {
+    const auto& [number, line] = lines[li];
+    if (IsBlankOrComment(line)) continue;
+    SplitCells(h.comma, line, &cells);
+    const auto where = [&, number = number] { return path + ":" + std::to_string(number); };
+    if (static_cast<int>(cells.size()) != h.width()) {
+      throw InputError(where() + ": ragged row: expected " + std::to_string(h.width()) +
+                       " fields (as the header), got " + std::to_string(cells.size()));
+    }
+    auto cell = [&](int c) {
+      double v;
+      if (!ParseDouble(cells[c], &v)) {
+        throw InputError(where() + ": column '" + h.names[c] + "': non-numeric cell '" +
+                         std::string(cells[c]) + "'; expected a number");
+      }
+      return v;
+    };
+    for (size_t i = 0; i < cols.size(); ++i) out[i]->push_back(cell(cols[i]));
+    if (raw->has_time) raw->t.push_back(cell(tcol));
+    raw->line_of_sample.push_back(number);
+  }
+  if (raw->has_time) CheckFinite(path, *raw, raw->t, sel.time);
+}
+
+const std::vector<double>& LogTable::at(const std::string& name) const {
+  const auto it = columns.find(name);
+  if (it == columns.end()) throw InputError(source + ": column '" + name + "' was not loaded");
+  return it->second;
+}
+
+LogTable LoadLogColumns(const std::string& path, const std::vector<std::string>& names,
+                        const LogSelection& sel) {
+  std::string err;
+  if (!sel.IsValid(&err)) throw InputError(path + ": " + err);
+  if (names.empty()) throw InputError(path + ": no columns asked for");
+  LogTable table;
+  table.source = path;
+  RawSignals raw;
+  if (Extension(path) == "mat") {
+    // MAT variables are read one by one anyway: two per ReadMat (its input and output; an odd
+    // last one is paired with the first), with ReadMat's checks, finite values included.
+    for (size_t i = 0; i < names.size(); i += 2) {
+      LogSelection pair = sel;
+      pair.input = names[i];
+      pair.output = i + 1 < names.size() ? names[i + 1] : names[0];
+      if (pair.input == pair.output) pair.output = names.size() > 1 ? names[1] : sel.time;
+      RawSignals r = ReadMat(path, pair);
+      table.columns[pair.input] = std::move(r.u);
+      table.columns[pair.output] = std::move(r.y);
+      if (i == 0) raw = std::move(r);
+    }
+  } else {
+    ReadTextTable(path, names, sel, &raw, &table);
+  }
+  const size_t n = table.columns.at(names[0]).size();
+  if (n < static_cast<size_t>(sel.min_samples)) {
+    throw InputError(path + ": too short: " + std::to_string(n) + " samples, at least " +
+                     std::to_string(sel.min_samples) + " needed");
+  }
+  double worst = 0.0;
+  table.sample_time_s = SampleTimeOf(path, raw, sel, &worst);
+  table.format = raw.format;
+  table.metadata = std::move(raw.metadata);
+  return table;
+}
+
+Log LoadLog(const std::string& path, const LogSelection& sel) {
+  std::string err;
+  if (!sel.IsValid(&err)) throw InputError(path + ": " + err);
+  const std::string ext = Extension(path);
+  RawSignals raw = ext == "mat" ? ReadMat(path, sel) : ReadText(path, sel, ext == "csv");
+  const size_t n = raw.u.size();
+  if (n < static_cast<size_t>(sel.min_samples)) {
+    throw InputError(path + ": too short: " + std::to_string(n) + " samples, at least " +
+                     std::to_string(sel.min_samples) + " needed");
+  }
+  double worst = 0.0;
+  const double ts = SampleTimeOf(path, raw, sel, &worst);
   Log log = Preprocess(path, raw.format, std::move(raw.t), raw.has_time, std::move(raw.u),
                        std::move(raw.y), ts, sel, raw.line_of_sample, worst);
   log.metadata = std::move(raw.metadata);

@@ -76,6 +76,22 @@ struct Log {
   int num_samples() const { return static_cast<int>(u.size()); }
 };
 
+// Named columns of a log as they are in the file, read in one pass (a text log) with LoadLog's
+// checks: metadata, header, rows of the header's width, numbers in the named cells (NaN allowed
+// in a text log: a run log's truth columns on a real rig; a MAT file's variables must be finite),
+// and the sample time from the time column `selection.time` (uniform within its tolerance) or
+// `selection.sample_time_s`. No windowing, decimation or detrending; `selection.input`/`output`
+// are not used.
+struct LogTable {
+  std::string source, format;
+  double sample_time_s = 0.0;
+  std::map<std::string, std::string> metadata;
+  std::map<std::string, std::vector<double>> columns;  // every name asked for
+  const std::vector<double>& at(const std::string& name) const;
+};
+LogTable LoadLogColumns(const std::string& path, const std::vector<std::string>& names,
+                        const LogSelection& selection = LogSelection());
+
 // Loads and preprocesses a log. Format by extension: .csv → CSV, .mat → MATLAB, anything else is
 // text whose first data line decides: numeric → headerless, otherwise a header row.
 Log LoadLog(const std::string& path, const LogSelection& selection);

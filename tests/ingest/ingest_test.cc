@@ -104,6 +104,54 @@ TEST(IngestCsv, DefectsNameFileAndLine) {
   ExpectInputError(good, wrong_ts, {"good.csv", "disagrees with the time column"});
 }
 
+// LoadLogColumns: the named columns in one pass, the same values LoadLog gives pair by pair, NaN
+// cells kept (a run log's truth on a real rig), and LoadLog's defects with their file and line.
+TEST(IngestColumns, ReadsNamedColumnsInOnePassWithLoadLogsChecks) {
+  const std::string dir = testing::MakeTempDir("ingest_columns");
+  const std::string path = dir + "/log.csv";
+  WriteTextFile(path, Csv(100));
+  const LogTable t = LoadLogColumns(path, {"y", "h_m", "u"});
+  LogSelection sel;
+  sel.detrend = Detrend::kNone;
+  const Log pair = LoadLog(path, sel);
+  ASSERT_EQ(t.at("u").size(), 100u);
+  for (int k = 0; k < 100; ++k) {
+    EXPECT_EQ(t.at("u")[k], pair.u[k]);
+    EXPECT_EQ(t.at("y")[k], pair.y[k]);
+    EXPECT_EQ(t.at("h_m")[k], double(k));
+  }
+  EXPECT_EQ(t.sample_time_s, pair.sample_time_s);
+  EXPECT_EQ(t.metadata.at("rig"), "sim");
+  EXPECT_EQ(t.format, "csv");
+  EXPECT_THROW(t.at("t"), InputError);  // not asked for
+  // A NaN cell is a value here (LoadLog refuses it in its input and output).
+  std::string text = Csv(50);
+  const size_t row = text.find("\n", text.find("t,u,y,h_m")) + 1;
+  text.replace(row, text.find('\n', row) - row, "0.000000000,nan,1,0");
+  WriteTextFile(dir + "/nan.csv", text);
+  EXPECT_TRUE(std::isnan(LoadLogColumns(dir + "/nan.csv", {"u"}).at("u")[0]));
+  auto expect_error = [](const std::string& p, const std::vector<std::string>& names,
+                         const std::vector<std::string>& parts) {
+    try {
+      LoadLogColumns(p, names);
+      ADD_FAILURE() << "no error for " << p;
+    } catch (const InputError& e) {
+      for (const auto& part : parts)
+        EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
+    }
+  };
+  expect_error(path, {"u", "force"}, {"log.csv:3:", "unknown log column 'force'", "t, u, y, h_m"});
+  text = Csv(50);
+  text += "0.050,1,2\n";
+  WriteTextFile(dir + "/ragged.csv", text);
+  expect_error(dir + "/ragged.csv", {"u"}, {"ragged.csv:54:", "expected 4 fields", "got 3"});
+  text = Csv(50);
+  text += "0.0504,1,2,50\n";
+  WriteTextFile(dir + "/jitter.csv", text);
+  expect_error(dir + "/jitter.csv", {"u"}, {"jitter.csv:", "non-uniform sampling"});
+  expect_error(path, {}, {"no columns"});
+}
+
 TEST(IngestText, HeaderlessByIndexNeedsSampleTime) {
   const std::string dir = testing::MakeTempDir("ingest");
   const std::string path = dir + "/data.dat";
