@@ -58,12 +58,14 @@ class Campaign : public ::testing::Test {
     vsds::testing::WriteTextFile(path, s.dump());
     return path;
   }
+  // The run's log; its summary is beside it as NAME.summary.json.
   static std::string Run(const std::string& scenario, const std::string& rig, double duration_s,
                          const std::string& name) {
     const std::string log = dir_ + "/" + name + ".csv";
     const auto r =
         vsds::testing::RunVsds({"run", "--config", config_, "--scenario", scenario, "--rig", rig,
-                                "--duration", std::to_string(duration_s), "--log", log});
+                                "--duration", std::to_string(duration_s), "--log", log, "--summary",
+                                dir_ + "/" + name + ".summary.json"});
     EXPECT_EQ(r.exit_status, 0) << r.err;
     return log;
   }
@@ -179,6 +181,9 @@ TEST_F(Campaign, FidelityOnTheIdealRigIsExact) {
     // 1e-6 %: the regression on an exact law leaves only rounding (measured ~1e-12 %).
     for (double e : a.dofs[i].stiffness_error_percent) EXPECT_NEAR(e, 0.0, 1e-6);
     EXPECT_NEAR(a.dofs[i].damping_error_percent, 0.0, 1e-6);
+    // The ideal rig's force is the law on the true state: no tracking error at all.
+    EXPECT_NEAR(a.dofs[i].tracking.total, 0.0, 1e-6);
+    EXPECT_NEAR(a.dofs[i].tracking.sensor, 0.0, 1e-6);
     EXPECT_NEAR(a.dofs[i].displacement_to_force_phase_deg, a.dofs[i].law_phase_deg, 1e-6);
     // A held higher term stays at the unscaled law's value, 1/0.9 of what the rig realized; its
     // share of the force (< FidelityOptions::min_term_share) then leaks into k0: measured 0.007
@@ -193,11 +198,12 @@ TEST_F(Campaign, FidelityOnTheIdealRigIsExact) {
 }
 
 // The simulated rig with a law mis-scaled on purpose (k x0.9, c x1.2 through the scenario, which
-// the rig tracks) under the fidelity design (the suite's config): the tool sees the scaling.
-// Measured against the scaled law: dampings +0.14 % (plunge) / +0.22 % (pitch), stiffnesses
-// +1.3 % / +0.3 % (the plunge k0 with its cubic held at the commanded value: at these amplitudes
-// it is not identifiable, and the k0 estimate absorbs what of it the rig does not realize). Held
-// within 1 % (damping) and 2 % (stiffness), far from the -10 % / +20 % of the unscaled law.
+// the rig tracks) under the fidelity design (the suite's config): the tool sees the scaling, and
+// the rig realizes it. Measured against the scaled law: dampings +0.20 % (plunge) / +0.22 %
+// (pitch), stiffnesses +0.69 % / +0.34 %. What is left is the force loop's leak, |S| times the
+// carriage's inertia force (the plunge k0 came out +1.3 % when the plunge loop had the pitch's
+// |S|, +5.2 % under tuned.json's loops). Held within 1 %, the figure, far from the
+// -10 % / +20 % of the unscaled law.
 TEST_F(Campaign, FidelityRecoversAMisScaledLawOnTheSimulatedRig) {
   const std::string scaled = ScaledScenario("sim_scaled", 17.2, 0.9, 1.2);
   FidelityOptions fo;
@@ -206,7 +212,18 @@ TEST_F(Campaign, FidelityRecoversAMisScaledLawOnTheSimulatedRig) {
   for (int i = 0; i < 2; ++i) {
     const DofFidelity& d = r.dofs[i];
     EXPECT_NEAR(d.damping_error_percent, 0.0, 1.0) << d.dof;
-    EXPECT_NEAR(d.stiffness_error_percent[0], 0.0, 2.0) << d.dof;
+    // The budget's total is the run summary's tracking NRMSE, computed by the runtime from the
+    // same samples (the law fully on after the ramp); 0.5 %: the ramp's end rounded to a period.
+    const double summary_nrmse =
+        ReadJsonFile(dir_ + "/sim_scaled.summary.json")["dofs"][d.dof]["tracking_nrmse_percent"]
+            .get<double>();
+    EXPECT_NEAR(d.tracking.total, summary_nrmse, 5e-3 * summary_nrmse) << d.dof;
+    // Its parts: the law on the loop's estimate, the loop, and the transducer (the sim knows
+    // the true force), each below the total's own size plus the other's (the triangle).
+    EXPECT_GT(d.tracking.observer, 0.0);
+    EXPECT_LE(d.tracking.total, d.tracking.observer + d.tracking.loop + 1e-9);
+    EXPECT_TRUE(std::isfinite(d.tracking.sensor));
+    EXPECT_NEAR(d.stiffness_error_percent[0], 0.0, 1.0) << d.dof;
     EXPECT_NEAR(d.commanded.damping /
                     ReadJsonFile(Scenario("case1"))["virtual"][d.dof]["damping"].get<double>(),
                 1.2, 1e-12);
