@@ -14,6 +14,7 @@
 
 #include "analysis/flutter.h"
 #include "bundle/run.h"
+#include "campaign/fidelity.h"
 #include "campaign/sweep.h"
 #include "common/atomic_file.h"
 #include "common/error.h"
@@ -567,6 +568,13 @@ Json RunOneController(const DemoOptions& o, const std::string& src, const char* 
   for (const std::string& w : rr.warnings) warnings->push_back(stem + ": " + w);
   WriteRunPlot(ro.log_path, out + "/plot_" + stem + ".csv", scenario);
   Json run = bundle::RunSummaryToJson(rr.summary);
+  // The springs the VSDS realized (`vsds fidelity` on the run's log), for the UIE-LQG runs: the
+  // ideal rig realizes its law exactly, and standard LQG barely moves the airfoil.
+  if (ro.rig != "ideal" && ro.controller == control::ControllerKind::kUieLqg) {
+    campaign::FidelityOptions fo;
+    fo.log_path = ro.log_path;
+    run["realized_springs"] = campaign::FidelityToJson(campaign::IdentifyRealizedSprings(fo));
+  }
   run["summary_file"] = "summary_" + std::string(case_name) + "_" + name + ".json";
   return run;
 }

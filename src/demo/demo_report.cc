@@ -336,8 +336,9 @@ void WriteRunsAndFlutter(std::ostringstream& md, const std::string& out, const J
 void WriteFidelityDesign(std::ostringstream& md, const Json& R) {
   md << "### Spring fidelity design (`data/designs/fidelity.json`)\n\n"
      << "`tuned.json` plus a disturbance-rejection requirement: `vsds synthesize` raises each "
-        "DOF's LQI integral weight until the sampled force loop leaves at most 1 % of an additive "
-        "force disturbance (the rig's own inertia and friction) over 0.5-4 Hz, with peak |S| <= 2 "
+        "DOF's LQI integral weight until the sampled force loop leaves at most the design's "
+        "`max_sensitivity` of an additive force disturbance (the rig's own inertia and friction) "
+        "over its band, with peak |S| <= 2 "
         "(`design_fidelity.json` -> `controller_fidelity.json`, report "
         "`synthesize_fidelity_report.txt`). Ratios are to the ideal springs; |S| is the sampled "
         "loop's disturbance sensitivity at 2 Hz.\n\n"
@@ -362,6 +363,43 @@ void WriteFidelityDesign(std::ostringstream& md, const Json& R) {
          << G(Num(At(syn, "pitch"), "integral_weight_scale"), 3) << " | "
          << G(Num(At(syn, "plunge"), "sensitivity_2hz"), 3) << " / "
          << G(Num(At(syn, "pitch"), "sensitivity_2hz"), 3) << " |\n";
+    }
+  }
+  md << "\n";
+}
+
+// The springs each UIE-LQG run realized (`vsds fidelity` on its log): the identified stiffness
+// and damping against the commanded law, the phase error, and where the tracking error comes
+// from (campaign/fidelity.h's budget).
+void WriteRealizedSprings(std::ostringstream& md, const Json& R) {
+  md << "### Realized springs (`vsds fidelity` on each run's log)\n\n"
+     << "Per UIE-LQG run: force/torque regressed on the true state with the law fully on (errors "
+        "against the commanded law, %), the displacement-to-force phase against the law's on the "
+        "same motion (deg), and the tracking NRMSE with its parts: the law on the loop's "
+        "estimated state against the law on the true state (observer), the measured force "
+        "against its reference (loop), and the transducer's own error (measured against true "
+        "force).\n\n"
+     << "| case | design | DOF | k0 error | k2 error | c error | phase error | NRMSE | observer | "
+        "loop | transducer |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const Json& sc : Array(R, "scenarios")) {
+    for (const auto& [label, run] : {std::pair<const char*, const char*>{"tuned.json", "uie-lqg"},
+                                     {"fidelity.json", "uie-lqg-fidelity"}}) {
+      const Json& springs = At(At(At(sc, "runs"), run), "realized_springs");
+      for (const char* dof : {"plunge", "pitch"}) {
+        const Json& d = At(At(springs, "dofs"), dof);
+        std::string k0 = "-", k2 = "held";
+        for (const Json& t : Array(d, "stiffness_terms")) {
+          const std::string e = F(Num(t, "error_percent"), 2);
+          if (Num(t, "term") == 0) k0 = e;
+          if (Num(t, "term") == 2) k2 = e;
+        }
+        const Json& nrmse = At(d, "tracking_nrmse_percent");
+        md << "| " << Str(sc, "name") << " | " << label << " | " << dof << " | " << k0 << " | "
+           << k2 << " | " << F(Num(At(d, "damping"), "error_percent"), 2) << " | "
+           << F(Num(d, "phase_error_deg"), 2) << " | " << F(Num(nrmse, "total"), 2) << " | "
+           << F(Num(nrmse, "observer"), 2) << " | " << F(Num(nrmse, "loop"), 2) << " | "
+           << F(Num(nrmse, "sensor"), 2) << " |\n";
+      }
     }
   }
   md << "\n";
@@ -566,6 +604,7 @@ void WriteReport(const std::string& out, const Json& R) {
   RunClaims claims;
   WriteRunsAndFlutter(md, out, R, &claims);
   WriteFidelityDesign(md, R);
+  WriteRealizedSprings(md, R);
   WriteCampaign(md, out, R);
   WriteLockstepTiming(md, R);
   WriteStops(md, R);
