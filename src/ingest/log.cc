@@ -325,16 +325,16 @@ TextColumns SelectTextColumns(const std::string& path, const TextHeader& h,
   return c;
 }
 
-// Rows step of ReadText: every non-blank, non-comment line after the header is a row of exactly
-// the header's width; the selected cells must be numbers (every cell, in a headerless file).
-// Cells are views into the file text, reused between rows (no allocation per row).
+// Rows step of ReadText (and of LoadLogColumns): every non-blank, non-comment line after the
+// header is a row of exactly the header's width; the cells of `cols` must be numbers (every cell,
+// in a headerless file) and go to `outs` in order. Cells are views into the file text, reused
+// between rows (no allocation per row).
 void ReadTextRows(const std::string& path, const TextLines& lines, const TextHeader& h,
-                  const TextColumns& col, RawSignals* raw) {
+                  const std::vector<int>& cols, const std::vector<std::vector<double>*>& outs,
+                  RawSignals* raw) {
   const int width = h.width();
   const size_t expected = lines.size() - h.data_begin;
-  raw->u.reserve(expected);
-  raw->y.reserve(expected);
-  if (raw->has_time) raw->t.reserve(expected);
+  for (std::vector<double>* v : outs) v->reserve(expected);
   raw->line_of_sample.reserve(expected);
   std::vector<std::string_view> cells;
   cells.reserve(h.names.size());
@@ -359,17 +359,14 @@ void ReadTextRows(const std::string& path, const TextLines& lines, const TextHea
         }
       }
     }
-    auto cell = [&](int c) {
+    for (size_t i = 0; i < cols.size(); ++i) {
       double v;
-      if (!ParseDouble(cells[c], &v)) {
-        throw InputError(where() + ": column '" + h.names[c] + "': non-numeric cell '" +
-                         std::string(cells[c]) + "'; expected a number");
+      if (!ParseDouble(cells[cols[i]], &v)) {
+        throw InputError(where() + ": column '" + h.names[cols[i]] + "': non-numeric cell '" +
+                         std::string(cells[cols[i]]) + "'; expected a number");
       }
-      return v;
-    };
-    raw->u.push_back(cell(col.u));
-    raw->y.push_back(cell(col.y));
-    if (raw->has_time) raw->t.push_back(cell(col.t));
+      outs[i]->push_back(v);
+    }
     raw->line_of_sample.push_back(number);
   }
 }
@@ -388,7 +385,13 @@ RawSignals ReadText(const std::string& path, const LogSelection& sel, bool force
   const TextHeader header = ReadTextHeader(path, lines, first, force_csv, &raw);
   const TextColumns col = SelectTextColumns(path, header, sel);
   raw.has_time = col.t >= 0;
-  ReadTextRows(path, lines, header, col, &raw);
+  std::vector<int> cols = {col.u, col.y};
+  std::vector<std::vector<double>*> outs = {&raw.u, &raw.y};
+  if (raw.has_time) {
+    cols.push_back(col.t);
+    outs.push_back(&raw.t);
+  }
+  ReadTextRows(path, lines, header, cols, outs, &raw);
   CheckFinite(path, raw, raw.u, header.names[col.u]);
   CheckFinite(path, raw, raw.y, header.names[col.y]);
   if (raw.has_time) CheckFinite(path, raw, raw.t, header.names[col.t]);
@@ -1155,32 +1158,13 @@ void ReadTextTable(const std::string& path, const std::vector<std::string>& name
     cols.push_back(TextColumnOf(path, h, "log", name, true, ""));
   const int tcol = TextColumnOf(path, h, "time", sel.time, false, "");
   raw->has_time = tcol >= 0;
-  std::vector<std::vector<double>*> out;
-  for (const std::string& name : names) out.push_back(&table->columns[name]);
-  const size_t expected = lines.size() - h.data_begin;
-  for (auto* v : out) v->reserve(expected);
-  std::vector<std::string_view> cells;
-  for (size_t li = h.data_begin; li < lines.size(); ++li) {
-    const auto& [number, line] = lines[li];
-    if (IsBlankOrComment(line)) continue;
-    SplitCells(h.comma, line, &cells);
-    const auto where = [&, number = number] { return path + ":" + std::to_string(number); };
-    if (static_cast<int>(cells.size()) != h.width()) {
-      throw InputError(where() + ": ragged row: expected " + std::to_string(h.width()) +
-                       " fields (as the header), got " + std::to_string(cells.size()));
-    }
-    auto cell = [&](int c) {
-      double v;
-      if (!ParseDouble(cells[c], &v)) {
-        throw InputError(where() + ": column '" + h.names[c] + "': non-numeric cell '" +
-                         std::string(cells[c]) + "'; expected a number");
-      }
-      return v;
-    };
-    for (size_t i = 0; i < cols.size(); ++i) out[i]->push_back(cell(cols[i]));
-    if (raw->has_time) raw->t.push_back(cell(tcol));
-    raw->line_of_sample.push_back(number);
+  std::vector<std::vector<double>*> outs;
+  for (const std::string& name : names) outs.push_back(&table->columns[name]);
+  if (raw->has_time) {
+    cols.push_back(tcol);
+    outs.push_back(&raw->t);
   }
+  ReadTextRows(path, lines, h, cols, outs, raw);
   if (raw->has_time) CheckFinite(path, *raw, raw->t, sel.time);
 }
 
