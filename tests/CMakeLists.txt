@@ -34,7 +34,6 @@ foreach(dir ${vsds_test_dirs})
   endif()
 endforeach()
 
-if(VSDS_BUILD_BENCHMARKS)
-  find_package(benchmark REQUIRED)
-  add_subdirectory(bench)
-endif()
+# Always a build directory (it returns early without VSDS_BUILD_BENCHMARKS, like tests/fuzz without
+# VSDS_FUZZ), so the stage include rules treat tests/bench as its own scope in every configuration.
+add_subdirectory(bench)

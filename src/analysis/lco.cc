@@ -44,18 +44,23 @@ LcoMetrics MeasureLco(const std::vector<double>& t, const std::vector<double>& h
 
 LcoMetrics MeasureLco(const std::vector<double>& t, const std::vector<double>& h,
                       const std::vector<double>& alpha, const LcoOptions& o) {
+  if (t.size() < 8) return MeasureLcoWindow(t, h, alpha, 0, o);  // checks, then "too short"
+  const double t_start = t.back() - o.window_fraction * (t.back() - t.front());
+  const size_t begin =
+      static_cast<size_t>(std::lower_bound(t.begin(), t.end(), t_start) - t.begin());
+  return MeasureLcoWindow(t, h, alpha, begin, o);
+}
+
+LcoMetrics MeasureLcoWindow(const std::vector<double>& t, const std::vector<double>& h,
+                            const std::vector<double>& alpha, size_t begin, const LcoOptions& o) {
   std::string why;
   if (!o.IsValid(&why)) throw InputError("LCO options: " + why);
   if (t.size() != h.size() || t.size() != alpha.size()) {
     throw InputError("LCO: t, h and alpha must have the same length");
   }
   LcoMetrics m;
-  if (t.size() < 8) return m;
-  const double t_start = t.back() - o.window_fraction * (t.back() - t.front());
-  const size_t begin =
-      static_cast<size_t>(std::lower_bound(t.begin(), t.end(), t_start) - t.begin());
   const size_t end = t.size();
-  if (end - begin < 8) return m;
+  if (begin > end || end - begin < 8) return m;
   const size_t middle = begin + (end - begin) / 2;
   m.h_amplitude_m = HalfPeakToPeak(h, begin, end);
   m.alpha_amplitude_rad = HalfPeakToPeak(alpha, begin, end);

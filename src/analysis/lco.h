@@ -32,5 +32,10 @@ LcoMetrics MeasureLco(const std::vector<double>& t, const std::vector<double>& h
                       const std::vector<double>& alpha);
 LcoMetrics MeasureLco(const std::vector<double>& t, const std::vector<double>& h,
                       const std::vector<double>& alpha, const LcoOptions& options);
+// The same over samples [begin, t.size()) as the window (options.window_fraction unused): for a
+// record whose window was chosen elsewhere (a run's bounded tail, bundle/run.cc).
+LcoMetrics MeasureLcoWindow(const std::vector<double>& t, const std::vector<double>& h,
+                            const std::vector<double>& alpha, size_t begin,
+                            const LcoOptions& options);
 
 }  // namespace vsds::analysis

@@ -1,5 +1,6 @@
 #include "bundle/run.h"
 
+#include <algorithm>
 #include <cmath>
 #include <ctime>
 #include <fstream>
@@ -182,26 +183,9 @@ LogMetadata RunLogMetadata(const RunOptions& o, const std::string& hash,
           {"start_time", UtcNow()}};
 }
 
-// The supervisor refuses to arm: log the FAULT (complete log, summary), then report bad input.
-[[noreturn]] void RefuseToArm(const RunOptions& o, const HashCheck& h, const LogMetadata& meta) {
-  runtime::SafetyOptions so;
-  so.expected_config_hash = h.expected;
-  runtime::SafetySupervisor refuse(so);
-  std::string error;
-  refuse.Arm(h.actual, &error);
-  if (!o.log_path.empty()) {
-    runtime::LogWriter log;
-    log.Open(o.log_path, meta);
-    log.Close({{"final_state", "FAULT"},
-               {"safe_stop", "config_hash_mismatch"},
-               {"records_dropped", "0"}});
-  }
-  RunSummary s;
-  s.config_hash = h.actual;
-  s.expected_config_hash = h.expected;
-  s.final_state = "FAULT";
-  s.safe_stop = SafeStop{runtime::FaultReasonName(FaultReason::kConfigHashMismatch), 0.0};
-  if (!o.summary_path.empty()) WriteJsonFileAtomically(o.summary_path, RunSummaryToJson(s));
+// The supervisor refuses to arm: report bad input. A run that did not start writes no log and no
+// summary, so the previous run's outputs at those paths stay as they were (issue 19).
+[[noreturn]] void RefuseToArm(const RunOptions& o, const HashCheck& h) {
   throw InputError(
       o.config_path + ": key 'content_hash': " +
       (h.stored != h.actual
@@ -260,6 +244,17 @@ runtime::LoopOptions LoopOptionsFor(const RunOptions& o, double rate_hz) {
   lo.duration_s = o.duration_s;
   lo.realtime = o.realtime;
   lo.realtime_options = o.realtime_options;
+  lo.metrics.skip_s = o.ramp_s;  // tracking ignores the soft-start ramp
+  if (o.trace_out != nullptr) {
+    const double samples = std::ceil(o.duration_s * rate_hz) + 1;
+    if (!(samples <= double(runtime::kMaxFullTraceSamples))) {
+      throw InputError("vsds run: --duration " + Num(o.duration_s) + " s at " + Num(rate_hz) +
+                       " Hz: an in-process run with its full trace holds at most " +
+                       std::to_string(runtime::kMaxFullTraceSamples) +
+                       " samples (600 s at 10 kHz); run `vsds run --log` and analyse the log");
+    }
+    lo.full_trace_samples = size_t(samples);
+  }
   return lo;
 }
 
@@ -394,10 +389,26 @@ StopSummary SummarizeStop(const LoopResult& r, double rate_hz) {
   return s;
 }
 
+// The LCO figures over the last quarter of the RUNNING time (from its first sample), at most
+// `max_analysis_s` of samples: the window the frequency and phase figures use, and what the
+// bounded tail holds (runtime/metrics.h).
+analysis::LcoMetrics MeasureRunLco(const runtime::StreamingFigures& f, double rate_hz,
+                                   const runtime::MetricsOptions& mo) {
+  const runtime::RunTrace tail = f.Tail(f.tail_size());
+  const analysis::LcoOptions lo;
+  if (tail.size() == 0) return analysis::MeasureLcoWindow(tail.t_s, tail.q[0], tail.q[1], 0, lo);
+  const double t_start = tail.t_s.back() - lo.window_fraction * (tail.t_s.back() - f.first_t_s());
+  size_t begin =
+      size_t(std::lower_bound(tail.t_s.begin(), tail.t_s.end(), t_start) - tail.t_s.begin());
+  const size_t most = size_t(mo.max_analysis_s * rate_hz);
+  if (tail.size() - begin > most) begin = tail.size() - most;
+  return analysis::MeasureLcoWindow(tail.t_s, tail.q[0], tail.q[1], begin, lo);
+}
+
 // Step 4: the figures of merit and diagnostics of the finished run.
 RunSummary Summarize(const RunOptions& o, const std::string& hash, const std::string& scenario,
                      double rate_hz, const LoopResult& r, const std::vector<std::string>& warnings,
-                     const runtime::RigBackend& rig) {
+                     const runtime::RigBackend& rig, const runtime::MetricsOptions& metrics) {
   RunSummary s;
   s.armed = true;
   s.timing = SummarizeTiming(r.timing, o.realtime);
@@ -410,20 +421,15 @@ RunSummary Summarize(const RunOptions& o, const std::string& hash, const std::st
   s.duration_s = o.duration_s;
   s.realtime = o.realtime;
   s.periods = r.periods;
-  s.running_samples = r.trace.size();
+  s.running_samples = r.figures.samples();
   s.final_state = SafetyStateName(r.final_state);
   s.safe_stop = SafeStopOf(r);
   s.stop = SummarizeStop(r, rate_hz);
   s.warnings = warnings;
   s.realtime_setup = r.realtime_setup;
-  runtime::MetricsOptions mo;
-  mo.skip_s = o.ramp_s;
-  for (int i = 0; i < 2; ++i) {
-    s.dofs[i] = runtime::ComputeDofMetrics(r.trace.t_s, r.trace.q[i], r.trace.measured[i],
-                                           r.trace.target[i], rate_hz, mo);
-  }
-  s.tracking_against = r.trace.has_truth ? "true_state" : "encoder_and_observer";
-  s.flutter = analysis::MeasureLco(r.trace.t_s, r.trace.q[0], r.trace.q[1]);
+  for (int i = 0; i < 2; ++i) s.dofs[i] = r.figures.Dof(i, rate_hz, metrics);
+  s.tracking_against = r.has_truth ? "true_state" : "encoder_and_observer";
+  s.flutter = MeasureRunLco(r.figures, rate_hz, metrics);
   for (const runtime::LiveChangeEvent& e : r.live_changes)
     s.live_changes.push_back(LiveChangeToJson(e));
   if (!rig.diagnostics_key().empty())
@@ -448,7 +454,7 @@ RunReport ExecuteRun(const RunOptions& o) {
   const HashCheck hash = CheckConfigHash(o);
   const sim::Scenario scenario = sim::LoadScenario(o.scenario_path);
   LogMetadata meta = RunLogMetadata(o, hash.actual, scenario.name);
-  if (!hash.ok()) RefuseToArm(o, hash, meta);
+  if (!hash.ok()) RefuseToArm(o, hash);
   const config::ControllerConfig cfg = LoadBothDofs(o.config_path);
   CheckRestrainCovers(o, cfg, scenario);
   meta.emplace_back("rate_hz", Num(cfg.rate_hz));
@@ -484,9 +490,13 @@ RunReport ExecuteRun(const RunOptions& o) {
   }
 
   LoopResult r = runtime::RunLoop(parts.loop, comp, hash.actual);
+  if (!r.started) {
+    // Never renamed over the previous run's log: the .partial goes, OUT stays as it was.
+    log.Discard();
+    throw InputError("vsds run: " + parts.rig->Describe() + ": " + r.start_error);
+  }
   std::optional<runtime::LogWriterSummary> log_summary;
   if (comp.log != nullptr) log_summary = CloseLog(&log, r);
-  if (!r.started) throw InputError("vsds run: " + parts.rig->Describe() + ": " + r.start_error);
 
   RunReport report;
   report.started = true;
@@ -495,8 +505,8 @@ RunReport ExecuteRun(const RunOptions& o) {
   report.fault_time_s = r.fault_time_s;
   report.warnings = parts.warnings;
   for (const std::string& w : r.realtime_setup.warnings) report.warnings.push_back(w);
-  report.summary =
-      Summarize(o, hash.actual, scenario.name, cfg.rate_hz, r, report.warnings, *parts.rig);
+  report.summary = Summarize(o, hash.actual, scenario.name, cfg.rate_hz, r, report.warnings,
+                             *parts.rig, parts.loop.metrics);
   report.summary.log = log_summary;
   if (!o.summary_path.empty()) {
     WriteJsonFileAtomically(o.summary_path, RunSummaryToJson(report.summary));

@@ -1,5 +1,7 @@
 #include "runtime/log_writer.h"
 
+#include <unistd.h>
+
 #include <charconv>
 #include <chrono>
 #include <cmath>
@@ -199,6 +201,18 @@ void LogWriter::WriteRecord(const LogRecord& r) {
   ++written_;
   written_count_.store(written_, std::memory_order_relaxed);
   if (tap_ != nullptr) tap_->OnRecord(r);
+}
+
+void LogWriter::Discard() noexcept {
+  const bool was_open = is_open();
+  if (thread_.joinable()) {
+    stop_.store(true, std::memory_order_release);
+    thread_.join();
+  }
+  file_.reset();  // kept as .partial (keep_on_failure), removed here
+  mat_.reset();
+  // unlink(2): our own .partial, created with O_EXCL; a link planted since goes, not its target.
+  if (was_open) ::unlink(partial_path_.c_str());
 }
 
 LogWriterSummary LogWriter::Close(const std::vector<std::pair<std::string, std::string>>& trailer) {

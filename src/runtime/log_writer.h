@@ -116,6 +116,9 @@ class LogWriter {
   // and renames OUT.partial to OUT. Returns the summary (also after an I/O error, which it
   // reports).
   LogWriterSummary Close(const std::vector<std::pair<std::string, std::string>>& trailer);
+  // NOT real-time safe. For a run that never started: stops the writer and removes OUT.partial
+  // without renaming it, so a previous OUT stays as it was. Nothing when not open.
+  void Discard() noexcept;
 
   uint64_t dropped() const noexcept { return dropped_.load(std::memory_order_relaxed); }
   // Producer side, NOT for real-time use: sleeps until at least `records` slots are free (lock-step

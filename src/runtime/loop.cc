@@ -19,17 +19,13 @@ bool LoopOptions::IsValid(std::string* error) const {
     *error = "post_fault_s must be >= 0";
     return false;
   }
-  return realtime_options.IsValid(error);
-}
-
-void RunTrace::Reserve(size_t n) {
-  t_s.reserve(n);
-  law_scale.reserve(n);
-  for (int i = 0; i < 2; ++i) {
-    q[i].reserve(n);
-    measured[i].reserve(n);
-    target[i].reserve(n);
+  if (full_trace_samples > kMaxFullTraceSamples) {
+    *error = "a full in-memory trace of " + std::to_string(full_trace_samples) +
+             " samples is more than the " + std::to_string(kMaxFullTraceSamples) +
+             " it holds (600 s at 10 kHz); read the streamed log instead";
+    return false;
   }
+  return realtime_options.IsValid(error);
 }
 
 RuntimeLoop::RuntimeLoop(const LoopOptions& options, const LoopComponents& components)
@@ -53,10 +49,12 @@ bool RuntimeLoop::Prepare(const std::string& config_hash, std::string* error) {
     *error = c_.rig->Describe() + ": encoder scale factors must be > 0";
     return false;
   }
-  const size_t n = options_.trace_capacity > 0
-                       ? options_.trace_capacity
-                       : size_t(std::ceil(options_.duration_s * options_.rate_hz)) + 1;
-  result_.trace.Reserve(n);
+  // RUNNING lasts duration_s: at most this many samples (a NaN or huge product was refused above).
+  const double planned = std::ceil(options_.duration_s * options_.rate_hz) + 1;
+  const size_t tail = StreamingFigures::TailCapacity(
+      planned < 1e18 ? size_t(planned) : size_t(1e18), options_.rate_hz, options_.metrics);
+  result_.figures.Reset(tail, options_.metrics.skip_s);
+  result_.trace.Reserve(options_.full_trace_samples);
   result_.live_changes.reserve(options_.max_live_changes);
   c_.controllers[0]->Reset();
   c_.controllers[1]->Reset();
@@ -192,20 +190,24 @@ void RuntimeLoop::Step(double wake_latency_ns) noexcept {
 
   const double qt[2] = {frame_.has_truth ? frame_.truth_h_m : q_meas[0],
                         frame_.has_truth ? frame_.truth_alpha_rad : q_meas[1]};
-  // Trace for the summary: the RUNNING phase only (the stop sequence is not the motion under test).
-  if (state_now == SafetyState::kRunning &&
-      result_.trace.t_s.size() < result_.trace.t_s.capacity()) {
-    RunTrace& tr = result_.trace;
-    tr.has_truth = frame_.has_truth;
-    tr.t_s.push_back(t);
-    tr.law_scale.push_back(wv);
+  // The summary's figures: the RUNNING phase only (the stop sequence is not the motion under test).
+  if (state_now == SafetyState::kRunning) {
+    TraceSample s;
+    s.t_s = t;
+    s.law_scale = wv;
     const double qdt[2] = {frame_.has_truth ? frame_.truth_h_dot_m_s : q_dot_hat[0],
                            frame_.has_truth ? frame_.truth_alpha_dot_rad_s : q_dot_hat[1]};
     for (int i = 0; i < 2; ++i) {
-      tr.q[i].push_back(qt[i]);
-      tr.measured[i].push_back(measured[i]);
-      tr.target[i].push_back(wv * c_.laws[i].Force(qt[i], qdt[i]) +
-                             wr * c_.restrain[i].Force(qt[i] - anchor_[i], qdt[i]));
+      s.q[i] = qt[i];
+      s.measured[i] = measured[i];
+      s.target[i] = wv * c_.laws[i].Force(qt[i], qdt[i]) +
+                    wr * c_.restrain[i].Force(qt[i] - anchor_[i], qdt[i]);
+    }
+    result_.has_truth = frame_.has_truth;
+    result_.figures.Add(s);
+    if (result_.trace.size() < options_.full_trace_samples) {
+      result_.trace.has_truth = frame_.has_truth;
+      result_.trace.Append(s);
     }
   }
   if (safety.stop().request_s >= 0) TrackStopMotion(t, qt);

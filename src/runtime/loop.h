@@ -3,7 +3,8 @@
 //   Read sensors -> safety checks (watchdogs, envelopes, NaN) -> estimator (MESO) ->
 //   reference w_v F_virtual(q_hat, q_dot_hat) + w_r F_restrain(q_hat, q_dot_hat) with the
 //   supervisor's blend weights -> force controller per DOF -> limits (saturation, slew, NaN ->
-//   FAULT), brake and tunnel outputs -> Write -> log record + in-memory trace.
+//   FAULT), brake and tunnel outputs -> Write -> log record + the summary's figures (metrics.h:
+//   memory fixed at Prepare, whatever the duration) + the opt-in full in-memory trace.
 // RuntimeLoop::Step() is the real-time part: no allocation, no exception, no printing (tested with
 // a counting operator new). RunLoop() wraps it with the set-up, the timer and the teardown.
 #include <atomic>
@@ -13,6 +14,7 @@
 
 #include "runtime/control_law.h"
 #include "runtime/log_writer.h"
+#include "runtime/metrics.h"
 #include "runtime/param_slot.h"
 #include "runtime/rig_backend.h"
 #include "runtime/safety.h"
@@ -26,7 +28,13 @@ struct LoopOptions {
   bool realtime = false;   // absolute-deadline timer; otherwise lock-step, as fast as possible
   RealtimeOptions realtime_options;
   double post_fault_s = 0.01;  // after a FAULT keep commanding zero (and logging) this long
-  size_t trace_capacity = 0;   // in-memory trace samples for the summary; 0 = duration * rate + 1
+  // The summary's figures (metrics.h): tracking skips the soft-start ramp (skip_s); the tail they
+  // keep is sized from the duration, the rate and the analysis window (at most max_analysis_s).
+  MetricsOptions metrics;
+  // Opt-in full in-memory trace (LoopResult::trace) of the first this many RUNNING periods, for
+  // short in-process runs that analyse every sample (the sweep's modal fit, tests); 0 = none.
+  // At most kMaxFullTraceSamples (Prepare refuses more): longer runs read the streamed log.
+  size_t full_trace_samples = 0;
   // The airfoil is "at rest" within these of the rest position q = 0 (plunge m, pitch rad): 1 mm
   // and 0.5 deg, a tenth of the source's smallest LCO amplitudes.
   double rest_tolerance[2] = {1e-3, 0.5 * 3.14159265358979323846 / 180};
@@ -36,17 +44,8 @@ struct LoopOptions {
   bool IsValid(std::string* error) const;
 };
 
-// What the summary needs, one sample per RUNNING period (preallocated; fills up, never grows).
-struct RunTrace {
-  std::vector<double> t_s;
-  std::vector<double> q[2];         // true position when the rig knows it, else the encoders
-  std::vector<double> measured[2];  // force_n / torque_nm
-  std::vector<double> target[2];    // the blended laws on the true state (what a spring would give)
-  std::vector<double> law_scale;    // the virtual law's blend weight
-  bool has_truth = false;
-  size_t size() const { return t_s.size(); }
-  void Reserve(size_t n);
-};
+// The full trace's cap: 600 s at 10 kHz, 8 columns of doubles = 384 MB.
+constexpr size_t kMaxFullTraceSamples = 6000001;
 
 // Everything the loop drives. Pointers are not owned; controllers[i] may not be null.
 struct LoopComponents {
@@ -95,14 +94,17 @@ struct LoopResult {
   uint64_t held_periods = 0;  // periods in RESTRAINED (waiting for the wind to go off)
   uint64_t log_records_pushed = 0;
   std::vector<LiveChangeEvent> live_changes;  // in the order taken (capacity max_live_changes)
-  RunTrace trace;
+  StreamingFigures figures;                   // every RUNNING period, in memory fixed at Prepare
+  bool has_truth = false;  // the figures' q is the true state (else the encoders)
+  RunTrace trace;          // the first LoopOptions::full_trace_samples RUNNING periods (opt-in)
 };
 
 class RuntimeLoop {
  public:
   RuntimeLoop(const LoopOptions& options, const LoopComponents& components);
 
-  // NOT real-time: starts the rig, arms the supervisor with `config_hash`, allocates the trace.
+  // NOT real-time: starts the rig, arms the supervisor with `config_hash`, allocates the figures'
+  // tail and the opt-in full trace.
   bool Prepare(const std::string& config_hash, std::string* error);
   // Real-time safe: one period at loop time t = period_index / rate. `wake_latency_ns` is recorded.
   void Step(double wake_latency_ns) noexcept;

@@ -83,47 +83,120 @@ double WrapDeg(double d) {
 }
 }  // namespace
 
-DofMetrics ComputeDofMetrics(const std::vector<double>& t_s, const std::vector<double>& x,
-                             const std::vector<double>& measured, const std::vector<double>& target,
-                             double rate_hz, const MetricsOptions& options) {
-  DofMetrics m;
-  const size_t n = t_s.size();
-  if (n < 16 || x.size() != n || measured.size() != n || target.size() != n) return m;
-  size_t first = 0;
-  while (first < n && t_s[first] < t_s[0] + options.skip_s) ++first;
-  if (n - first >= 16) {
-    double se = 0, mean_t = 0;
-    for (size_t i = first; i < n; ++i) mean_t += target[i];
-    mean_t /= double(n - first);
-    double st = 0;
-    for (size_t i = first; i < n; ++i) {
-      const double e = measured[i] - target[i];
-      se += e * e;
-      st += (target[i] - mean_t) * (target[i] - mean_t);
-    }
-    m.tracking_rms = std::sqrt(se / double(n - first));
-    m.tracking_nrmse_percent = st > 0 ? 100 * std::sqrt(se / st) : 0;
+void RunTrace::Reserve(size_t n) {
+  t_s.reserve(n);
+  law_scale.reserve(n);
+  for (int i = 0; i < 2; ++i) {
+    q[i].reserve(n);
+    measured[i].reserve(n);
+    target[i].reserve(n);
   }
-  size_t window = size_t(double(n) * options.analysis_fraction);
-  window = std::min(window, size_t(options.max_analysis_s * rate_hz));
-  const size_t begin = n - window;
+}
+
+void RunTrace::Append(const TraceSample& s) noexcept {
+  t_s.push_back(s.t_s);
+  law_scale.push_back(s.law_scale);
+  for (int i = 0; i < 2; ++i) {
+    q[i].push_back(s.q[i]);
+    measured[i].push_back(s.measured[i]);
+    target[i].push_back(s.target[i]);
+  }
+}
+
+size_t StreamingFigures::TailCapacity(size_t planned_samples, double rate_hz,
+                                      const MetricsOptions& o) {
+  const double window = std::ceil(o.max_analysis_s * rate_hz) + 2;
+  if (!(window < double(planned_samples))) return planned_samples;  // also a NaN or Inf bound
+  return size_t(window);
+}
+
+void StreamingFigures::Reset(size_t tail_capacity, double skip_s) {
+  tail_.assign(tail_capacity, TraceSample());
+  next_ = 0;
+  count_ = 0;
+  skip_s_ = skip_s;
+  t0_ = 0;
+  tracking_[0] = tracking_[1] = Tracking();
+}
+
+void StreamingFigures::Add(const TraceSample& s) noexcept {
+  if (count_ == 0) t0_ = s.t_s;
+  ++count_;
+  if (!tail_.empty()) {
+    tail_[next_] = s;
+    next_ = next_ + 1 == tail_.size() ? 0 : next_ + 1;
+  }
+  if (s.t_s < t0_ + skip_s_) return;  // the soft-start ramp
+  for (int i = 0; i < 2; ++i) {
+    Tracking& tr = tracking_[i];
+    ++tr.n;
+    const double e = s.measured[i] - s.target[i];
+    tr.sum_e2 += e * e;
+    const double d = s.target[i] - tr.mean_target;
+    tr.mean_target += d / double(tr.n);
+    tr.m2_target += d * (s.target[i] - tr.mean_target);
+  }
+}
+
+RunTrace StreamingFigures::Tail(size_t n) const {
+  n = std::min(n, tail_size());
+  RunTrace r;
+  r.Reserve(n);
+  if (n == 0) return r;
+  const size_t cap = tail_.size();
+  for (size_t k = 0, j = (next_ + cap - n) % cap; k < n; ++k, j = j + 1 == cap ? 0 : j + 1) {
+    r.Append(tail_[j]);
+  }
+  return r;
+}
+
+DofMetrics StreamingFigures::Dof(int i, double rate_hz, const MetricsOptions& options) const {
+  DofMetrics m;
+  if (count_ < 16) return m;
+  const Tracking& tr = tracking_[i];
+  if (tr.n >= 16) {
+    m.tracking_rms = std::sqrt(tr.sum_e2 / double(tr.n));
+    m.tracking_nrmse_percent = tr.m2_target > 0 ? 100 * std::sqrt(tr.sum_e2 / tr.m2_target) : 0;
+  }
+  size_t window = size_t(double(count_) * options.analysis_fraction);
+  window = std::min({window, size_t(options.max_analysis_s * rate_hz), tail_size()});
+  const RunTrace w = Tail(window);
+  const std::vector<double>& x = w.q[i];
   m.dominant_frequency_hz =
-      DominantFrequencyHz(x, begin, n, rate_hz, options.f_min_hz, options.f_max_hz);
+      DominantFrequencyHz(x, 0, window, rate_hz, options.f_min_hz, options.f_max_hz);
   double mean_x = 0, var_x = 0;
-  for (size_t i = begin; i < n; ++i) mean_x += x[i];
-  mean_x /= double(n - begin);
-  for (size_t i = begin; i < n; ++i) var_x += (x[i] - mean_x) * (x[i] - mean_x);
-  m.displacement_amplitude = std::sqrt(2 * var_x / double(n - begin));
+  for (size_t k = 0; k < window; ++k) mean_x += x[k];
+  mean_x /= double(window);
+  for (size_t k = 0; k < window; ++k) var_x += (x[k] - mean_x) * (x[k] - mean_x);
+  m.displacement_amplitude = std::sqrt(2 * var_x / double(window));
   if (m.dominant_frequency_hz > 0) {
     const double f = m.dominant_frequency_hz;
-    const double p_meas = PhaseAtFrequency(measured, begin, n, rate_hz, f);
-    const double p_target = PhaseAtFrequency(target, begin, n, rate_hz, f);
-    const double p_x = PhaseAtFrequency(x, begin, n, rate_hz, f);
+    const double p_meas = PhaseAtFrequency(w.measured[i], 0, window, rate_hz, f);
+    const double p_target = PhaseAtFrequency(w.target[i], 0, window, rate_hz, f);
+    const double p_x = PhaseAtFrequency(x, 0, window, rate_hz, f);
     m.phase_lag_deg = WrapDeg((p_target - p_meas) * 180 / M_PI);
     m.displacement_to_force_phase_deg = WrapDeg((p_x - p_meas) * 180 / M_PI);
   }
   m.valid = true;
   return m;
+}
+
+DofMetrics ComputeDofMetrics(const std::vector<double>& t_s, const std::vector<double>& x,
+                             const std::vector<double>& measured, const std::vector<double>& target,
+                             double rate_hz, const MetricsOptions& options) {
+  const size_t n = t_s.size();
+  if (n < 16 || x.size() != n || measured.size() != n || target.size() != n) return DofMetrics();
+  StreamingFigures f;
+  f.Reset(StreamingFigures::TailCapacity(n, rate_hz, options), options.skip_s);
+  for (size_t k = 0; k < n; ++k) {
+    TraceSample s;
+    s.t_s = t_s[k];
+    s.q[0] = x[k];
+    s.measured[0] = measured[k];
+    s.target[0] = target[k];
+    f.Add(s);
+  }
+  return f.Dof(0, rate_hz, options);
 }
 
 }  // namespace vsds::runtime

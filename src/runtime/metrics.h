@@ -1,9 +1,11 @@
 #pragma once
-// Post-run figures of merit (system.md section 7), computed from the loop's trace after the run:
-// force/torque tracking against what the virtual springs would give on the true state, and the
-// phase lag of the generated force behind the ideal spring force at the motion's dominant
-// frequency.
+// Post-run figures of merit (system.md section 7): force/torque tracking against what the virtual
+// springs would give on the true state, and the phase lag of the generated force behind the ideal
+// spring force at the motion's dominant frequency. The loop gathers them in memory that does not
+// grow with the run (StreamingFigures): online sums for the tracking figures, and a bounded tail
+// of the last samples for the frequency, the phases and the LCO window.
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 namespace vsds::runtime {
@@ -43,6 +45,67 @@ struct MetricsOptions {
   double max_analysis_s = 30;
 };
 
+// One RUNNING period as the figures see it.
+struct TraceSample {
+  double t_s = 0;
+  double q[2] = {0, 0};         // true position when the rig knows it, else the encoders
+  double measured[2] = {0, 0};  // force_n / torque_nm
+  double target[2] = {0, 0};    // the blended laws on the true state (what a spring would give)
+  double law_scale = 0;         // the virtual law's blend weight
+};
+
+// Samples as columns: the opt-in full trace of a run (loop.h) and the tail of StreamingFigures.
+struct RunTrace {
+  std::vector<double> t_s;
+  std::vector<double> q[2];
+  std::vector<double> measured[2];
+  std::vector<double> target[2];
+  std::vector<double> law_scale;
+  bool has_truth = false;  // q is the true state (else the encoders)
+  size_t size() const { return t_s.size(); }
+  void Reserve(size_t n);
+  // Real-time safe while size() < capacity (no reallocation).
+  void Append(const TraceSample& s) noexcept;
+};
+
+// The inputs of the figures, one sample per RUNNING period, in memory fixed at Reset(): the
+// tracking sums over every sample after `skip_s` (Welford's mean and squared deviations of the
+// target, the sum of squared errors), and a ring buffer of the last tail_capacity() samples.
+class StreamingFigures {
+ public:
+  // Tail samples the figures of a run of `planned_samples` RUNNING periods need: the analysis
+  // window (the last `analysis_fraction`, at most `max_analysis_s`) and two samples of margin for
+  // the LCO window's time rounding; never more than the run.
+  static size_t TailCapacity(size_t planned_samples, double rate_hz, const MetricsOptions& o);
+  // NOT real-time: allocates the tail and clears everything.
+  void Reset(size_t tail_capacity, double skip_s);
+  // Real-time safe: O(1), no allocation.
+  void Add(const TraceSample& s) noexcept;
+  uint64_t samples() const noexcept { return count_; }
+  size_t tail_size() const noexcept {
+    return count_ < tail_.size() ? size_t(count_) : tail_.size();
+  }
+  size_t tail_capacity() const noexcept { return tail_.size(); }
+  double first_t_s() const noexcept { return t0_; }  // of the first sample (0 when none)
+  // The last n <= tail_size() samples, oldest first (NOT real-time: allocates).
+  RunTrace Tail(size_t n) const;
+  // The figures of DOF i (0 plunge, 1 pitch): tracking over every sample after skip_s, the rest
+  // over the last `analysis_fraction` of the samples, at most `max_analysis_s` (in the tail).
+  DofMetrics Dof(int i, double rate_hz, const MetricsOptions& options) const;
+
+ private:
+  std::vector<TraceSample> tail_;
+  size_t next_ = 0;  // where the next sample goes in tail_
+  uint64_t count_ = 0;
+  double skip_s_ = 0, t0_ = 0;
+  struct Tracking {
+    uint64_t n = 0;
+    double sum_e2 = 0;                      // sum of (measured - target)^2
+    double mean_target = 0, m2_target = 0;  // Welford: mean and sum of squared deviations
+  } tracking_[2];
+};
+
+// The same figures from whole columns (tests, offline traces).
 // x: true displacement, measured: force, target: ideal spring force on the true state.
 DofMetrics ComputeDofMetrics(const std::vector<double>& t_s, const std::vector<double>& x,
                              const std::vector<double>& measured, const std::vector<double>& target,

@@ -2,6 +2,10 @@
 # Run them all and write one table per stage into reports/bench/ (make_tables.py, which the READMEs
 # link to or embed): cmake --build build --target bench (= bash build.sh bench). One program, without
 # writing tables: cmake --build build --target run_<stage>_bench.
+if(NOT VSDS_BUILD_BENCHMARKS)
+  return()
+endif()
+find_package(benchmark REQUIRED)
 file(GLOB vsds_bench_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cc")
 set(vsds_bench_programs "")
 foreach(src ${vsds_bench_sources})

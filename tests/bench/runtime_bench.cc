@@ -173,7 +173,6 @@ void BM_LoopPeriod_Sim(benchmark::State& state) {
   LoopOptions lo;
   lo.rate_hz = b.cfg.rate_hz;
   lo.duration_s = 3600;
-  lo.trace_capacity = 16;
   RuntimeLoop loop(lo, s.comp);
   std::string e;
   if (!loop.Prepare(b.cfg.content_hash, &e)) state.SkipWithError(e.c_str());

@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <iterator>
 #include <thread>
 
 #include "bundle/adapters.h"
@@ -187,6 +188,54 @@ TEST_F(Bundled, LateCycleBurstFaultsOnTheOverrunBudget) {
   EXPECT_GE(summary["wake_latency_ns"]["count"].get<int>(), 1000);
 }
 
+// A previous run's log and summary, and the check that a run that did not start left them alone
+// (byte for byte, no .partial beside them).
+const char kPreviousLog[] = "# format: vsds.runlog/1\nt\n0\n";
+const char kPreviousSummary[] = "{\"previous\": true}\n";
+void PlantPreviousOutputs(const RunOptions& o) {
+  std::ofstream(o.log_path) << kPreviousLog;
+  std::ofstream(o.summary_path) << kPreviousSummary;
+}
+std::string FileText(const std::string& path) {
+  std::ifstream in(path);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+void ExpectPreviousOutputs(const RunOptions& o) {
+  EXPECT_EQ(FileText(o.log_path), kPreviousLog);
+  EXPECT_EQ(FileText(o.summary_path), kPreviousSummary);
+  EXPECT_FALSE(std::ifstream(o.log_path + ".partial").good());
+}
+
+// A rig that cannot start (a Comedi device or UDP server that is not there).
+class NotStartingRig : public FaultInjectingRig {
+ public:
+  using FaultInjectingRig::FaultInjectingRig;
+  bool Start(std::string* e) override {
+    *e = "the rig is switched off";
+    return false;
+  }
+};
+
+TEST_F(Bundled, ARigThatDoesNotStartLeavesThePreviousOutputsAlone) {
+  for (const char* name : {"run.csv", "run.mat"}) {
+    RunOptions o = Options("no_start", 0.5);
+    o.log_path = o.log_path.substr(0, o.log_path.rfind('/') + 1) + name;
+    std::unique_ptr<NotStartingRig> f;
+    o.decorate_rig = [&](RigBackend* b) {
+      f.reset(new NotStartingRig(b, FaultInjectingRig::Fault::kNone, 0));
+      return f.get();
+    };
+    PlantPreviousOutputs(o);
+    try {
+      ExecuteRun(o);
+      ADD_FAILURE() << "expected InputError";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("switched off"), std::string::npos) << e.what();
+    }
+    ExpectPreviousOutputs(o);
+  }
+}
+
 TEST_F(Bundled, WrongConfigHashIsRefusedBeforeArming) {
   // A hand-edited gain: the content no longer matches the stored hash.
   Json cfg = ReadJsonFile(config_);
@@ -196,17 +245,16 @@ TEST_F(Bundled, WrongConfigHashIsRefusedBeforeArming) {
   WriteJsonFileAtomically(tampered, cfg);
   RunOptions o = Options("hash", 0.5);
   o.config_path = tampered;
+  // The previous run's outputs at the same paths stay as they were (issue 19: a refusal used to
+  // replace them with a metadata-only record).
+  PlantPreviousOutputs(o);
   try {
     ExecuteRun(o);
     FAIL() << "expected InputError";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("content_hash"), std::string::npos) << e.what();
   }
-  const testing::ParsedRunLog log = testing::ParseRunLog(o.log_path);
-  ASSERT_TRUE(log.readable) << log.problem;
-  EXPECT_EQ(log.rows.size(), 0u);  // never armed, nothing commanded
-  EXPECT_EQ(log.meta.at("safe_stop"), "config_hash_mismatch");
-  EXPECT_EQ(ReadJsonFile(o.summary_path)["safe_stop"]["reason"], "config_hash_mismatch");
+  ExpectPreviousOutputs(o);
   // A correct file with a different pinned hash is refused the same way.
   RunOptions pinned = Options("pinned", 0.5);
   pinned.expected_config_hash = std::string(64, '0');

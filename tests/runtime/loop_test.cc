@@ -88,6 +88,7 @@ double DampedOscillator(double m, double c, double k, double q0, double t) {
 TEST(RuntimeLoop, ToyAirfoilRidesTheVirtualSpringAsTheClosedFormSays) {
   Harness h;
   h.loop_options.duration_s = 1.0;
+  h.loop_options.full_trace_samples = 10001;  // opt-in: this test checks every sample
   const LoopResult r = h.Run();
   ASSERT_TRUE(r.started) << r.start_error;
   EXPECT_EQ(r.final_state, SafetyState::kSafe);
@@ -100,6 +101,7 @@ TEST(RuntimeLoop, ToyAirfoilRidesTheVirtualSpringAsTheClosedFormSays) {
   EXPECT_NEAR(r.stop.released_s - r.stop.wind_off_s, 0.02, 2.0 / kRate);
   EXPECT_LT(r.stop.brake_s, 0);
   ASSERT_EQ(r.trace.size(), 10000u);
+  EXPECT_EQ(r.figures.samples(), 10000u);
   // The loop's only departures from the ideal spring are the one-sample actuation delay, the
   // encoder quantization and the estimator's 2 ms velocity filter: 2 % of the initial amplitude
   // covers them.
@@ -315,6 +317,37 @@ TEST(RuntimeLoop, StepAllocatesNothing) {
   }
   EXPECT_EQ(allocations, 0u);
   log.Close({});
+}
+
+// Issue 19: a 24 h run holds a bounded footprint. Prepared for the documented maximum duration,
+// the loop keeps no full trace and a tail of 30 s + 2 samples for the summary's figures, and the
+// tail wrapping around (past 300002 RUNNING periods) allocates nothing.
+TEST(RuntimeLoop, ADayLongRunKeepsABoundedTailAndAllocatesNothingWhenItWraps) {
+  Harness h;
+  h.loop_options.duration_s = 86400;
+  LoopComponents c = h.Components();
+  RuntimeLoop loop(h.loop_options, c);  // no log: the loop's own memory only
+  std::string e;
+  ASSERT_TRUE(loop.Prepare("cfg", &e)) << e;
+  EXPECT_EQ(loop.result().trace.t_s.capacity(), 0u);
+  const size_t tail = loop.result().figures.tail_capacity();
+  EXPECT_EQ(tail, size_t(30 * kRate) + 2);
+  for (size_t k = 0; k < tail - 10; ++k) loop.Step(0);
+  uint64_t allocations = 0;
+  {
+    vsds::testing::AllocationCounter counter;
+    for (int k = 0; k < 100; ++k) loop.Step(0);  // across the wrap
+    allocations = counter.count();
+  }
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_EQ(loop.result().figures.tail_capacity(), tail);
+  EXPECT_EQ(loop.result().figures.samples(), tail + 90);
+  EXPECT_EQ(loop.result().figures.tail_size(), tail);
+  // The full trace stays opt-in and capped.
+  h.loop_options.full_trace_samples = kMaxFullTraceSamples + 1;
+  RuntimeLoop refused(h.loop_options, h.Components());
+  EXPECT_FALSE(refused.Prepare("cfg", &e));
+  EXPECT_NE(e.find("full in-memory trace"), std::string::npos) << e;
 }
 
 // A live change is taken in the period after it is published, ramps in linearly over its length

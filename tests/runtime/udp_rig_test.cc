@@ -556,7 +556,6 @@ LoopResult RunToyLoop(RigBackend* rig, double duration_s, LogWriter* log = nullp
   LoopOptions lo;
   lo.duration_s = duration_s;
   lo.post_fault_s = post_fault_s;
-  lo.trace_capacity = 1000;
   LoopComponents comp;
   comp.rig = rig;
   comp.estimator = &est;
