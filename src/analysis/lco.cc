@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "common/error.h"
+#include "common/text.h"
 
 namespace vsds::analysis {
 
@@ -24,9 +25,10 @@ std::string LcoMetrics::BriefReport() const {
   char b[256];
   std::snprintf(b, sizeof(b),
                 "%s: h amplitude %.4g m, alpha amplitude %.4g rad (%.3g deg), frequency %.4g Hz, "
-                "%d cycles, amplitude ratio %.4f",
+                "%d cycles, amplitude ratio %s",
                 lco ? "limit cycle" : "no limit cycle", h_amplitude_m, alpha_amplitude_rad,
-                alpha_amplitude_rad * 180.0 / M_PI, frequency_hz, cycles, amplitude_ratio);
+                alpha_amplitude_rad * 180.0 / M_PI, frequency_hz, cycles,
+                FormatNumber("%.4f", amplitude_ratio).c_str());
   return b;
 }
 

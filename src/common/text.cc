@@ -197,4 +197,24 @@ std::string FormatDouble(double v) {
   return std::string(buf, res.ptr);
 }
 
+std::string FormatNumber(const char* format, double v) {
+  const std::string_view f(format);
+  if (!f.empty() && f.back() == 'f' && !(std::fabs(v) < 1e9)) {
+    // The width: the digits after '%' and its flags.
+    size_t i = f.find('%');
+    bool left = false;
+    for (++i; i < f.size() && std::string_view("-+ #0").find(f[i]) != std::string_view::npos; ++i) {
+      left = left || f[i] == '-';
+    }
+    size_t width = 0;
+    for (; i < f.size() && f[i] >= '0' && f[i] <= '9'; ++i) width = 10 * width + size_t(f[i] - '0');
+    std::string s = FormatDouble(v);
+    if (s.size() < width) s.insert(left ? s.end() : s.begin(), width - s.size(), ' ');
+    return s;
+  }
+  char buf[64];  // 1e9 > |v|: at most 10 integer digits, and the reports' precisions are small
+  std::snprintf(buf, sizeof buf, format, v);
+  return buf;
+}
+
 }  // namespace vsds

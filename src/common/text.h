@@ -30,4 +30,10 @@ std::string Utf16ToUtf8(std::u16string_view s);
 // A double for a message: shortest round-trip %g-style form ("1e+308", never 309 digits of %f).
 std::string FormatDouble(double v);
 
+// One number with a printf format of one conversion ("%12.2f", "%.4g"), except that a fixed-point
+// conversion (f) of a number not below 1e9 in magnitude, or not finite, prints FormatDouble's short
+// form padded to the format's width (left-aligned with '-'): a report or message never shows 309
+// digits of %f, nor a number cut at a buffer's end.
+std::string FormatNumber(const char* format, double v);
+
 }  // namespace vsds

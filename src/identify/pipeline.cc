@@ -4,6 +4,7 @@
 #include <cstdio>
 
 #include "common/error.h"
+#include "common/text.h"
 #include "identify/validation.h"
 
 namespace vsds::identify {
@@ -12,11 +13,7 @@ double SecondsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-std::string Fmt(const char* format, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, format, v);
-  return buf;
-}
+std::string Fmt(const char* format, double v) { return FormatNumber(format, v); }
 
 std::string OneLine(const std::string& message) {
   std::string s;

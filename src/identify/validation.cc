@@ -10,6 +10,7 @@
 
 #include "common/error.h"
 #include "common/linear_systems.h"
+#include "common/text.h"
 
 namespace vsds::identify {
 
@@ -131,11 +132,11 @@ std::string SlowPoleWarning(const StateSpaceModel& model, double record_s, bool 
   if (!(tau > kSlowPoleRecordMultiple * record_s)) return "";
   std::snprintf(
       buf, sizeof buf,
-      "a pole decays with time constant %.3g s, %.0f times the longest estimation record "
+      "a pole decays with time constant %.3g s, %s times the longest estimation record "
       "(%.3g s): these data cannot tell it from an integrating or unstable mode. The model "
       "structure is stable, so an integrating or unstable plant comes out as its best "
       "stable approximation (discrete SISO models: --allow-unstable fits it as it is)",
-      tau, tau / record_s, record_s);
+      tau, FormatNumber("%.0f", tau / record_s).c_str(), record_s);
   return buf;
 }
 

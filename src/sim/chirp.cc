@@ -8,6 +8,7 @@
 #include "common/error.h"
 #include "common/linear_systems.h"
 #include "common/log_metadata.h"
+#include "common/text.h"
 
 namespace vsds::sim {
 
@@ -40,8 +41,9 @@ std::string ChirpSummary::BriefReport() const {
   char buf[256];
   std::snprintf(buf, sizeof(buf),
                 "chirp: %zu samples, u rms %.4g V, y rms %.4g, saturated %.2f %%, true drive "
-                "model fit %.2f %%",
-                samples, u_rms_v, y_rms, 100.0 * saturated_fraction, true_model_fit_percent);
+                "model fit %s %%",
+                samples, u_rms_v, y_rms, 100.0 * saturated_fraction,
+                FormatNumber("%.2f", true_model_fit_percent).c_str());
   return buf;
 }
 

@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
+
 #include "common/error.h"
 #include "common/log_metadata.h"
 
@@ -56,6 +59,20 @@ TEST(FormatDouble, ShortestRoundTrip) {
   EXPECT_EQ(FormatDouble(0.1), "0.1");
   EXPECT_EQ(FormatDouble(-2.5), "-2.5");
   EXPECT_EQ(std::stod(FormatDouble(1.0 / 3.0)), 1.0 / 3.0);
+}
+
+// Issue 19: "%f" printed a 309-digit number for 1e308 (and a 64-byte buffer cut it silently).
+TEST(FormatNumber, FixedPointOnlyForModestNumbers) {
+  EXPECT_EQ(FormatNumber("%.2f", 3.14159), "3.14");
+  EXPECT_EQ(FormatNumber("%12.2f", -42.5), "      -42.50");
+  EXPECT_EQ(FormatNumber("%.2f", 999999999.994), "999999999.99");  // just below the 1e9 bound
+  EXPECT_EQ(FormatNumber("%.2f", -1e300), "-1e+300");
+  EXPECT_EQ(FormatNumber("%12.2f", 1e308), "      1e+308");  // the width is kept
+  EXPECT_EQ(FormatNumber("%-9.1f", 2e9), "2e+09    ");       // '-': left-aligned
+  EXPECT_EQ(FormatNumber("%3.1f", -1.5e200), "-1.5e+200");   // wider than the width: as is
+  EXPECT_EQ(FormatNumber("%.0f", std::numeric_limits<double>::infinity()), "inf");
+  EXPECT_EQ(FormatNumber("%8.3f", std::nan("")), "     nan");
+  EXPECT_EQ(FormatNumber("%.4g", 1e308), "1e+308");  // %g is short already: printf's own
 }
 
 // Issue 19: a scenario name with a newline and a fake header injected raw lines into a run log.

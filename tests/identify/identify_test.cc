@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cctype>
 #include <complex>
 #include <random>
 
@@ -545,6 +546,35 @@ TEST(IdentifyFeedthrough, DiscreteSystemWithFeedthroughGetsIt) {
   EXPECT_FALSE(forced.summary.feedthrough.tested);
   EXPECT_EQ(forced.summary.feedthrough.mode, "forced D = 0 (--no-fit-d)");
   EXPECT_LT(forced.summary.estimation_percent, r.summary.estimation_percent);
+}
+
+// Issue 19: the text reports printed unbounded figures with %f: a diverged fit of -1e300 % came out
+// as 301 digits (cut at the formatting buffer's 63rd). Now every figure is short.
+TEST(IdentifyReport, HugeFiguresPrintShort) {
+  IdentifySummary s;
+  s.run = true;
+  s.order = 2;
+  s.estimation_percent = -1e300;
+  s.subspace_estimation_percent = -3e250;
+  s.total_seconds = 1e12;
+  OrderCandidate c;
+  c.order = 2;
+  c.estimation_percent = -1e300;
+  c.validation_percent = -1e299;
+  c.aic = 1e305;
+  s.order_candidates.push_back(c);
+  for (const std::string& report : {s.BriefReport(), s.FullReport()}) {
+    SCOPED_TRACE(report);
+    EXPECT_NE(report.find("-1e+300 %"), std::string::npos);
+    EXPECT_NE(report.find("-3e+250 %"), std::string::npos);
+    size_t digits = 0, longest = 0;
+    for (char ch : report) {
+      digits = std::isdigit(static_cast<unsigned char>(ch)) ? digits + 1 : 0;
+      longest = std::max(longest, digits);
+    }
+    EXPECT_LE(longest, 17u);  // a double's round-trip digits at most
+  }
+  EXPECT_NE(s.FullReport().find("1e+305"), std::string::npos);
 }
 
 }  // namespace

@@ -14,7 +14,8 @@
 namespace vsds::identify {
 
 double SecondsSince(std::chrono::steady_clock::time_point t0);
-// printf-style formatting of one number (the reports' figures).
+// printf-style formatting of one number (the reports' figures): FormatNumber (common/text.h), so a
+// huge or non-finite figure prints short, never 309 digits of %f.
 std::string Fmt(const char* format, double v);
 // A library's multi-line diagnostic (Ceres' solver messages) as one line: newlines and runs of
 // blanks become one space, so an error stays the one line the error policy promises.
