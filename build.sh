@@ -6,9 +6,12 @@
 # write their tables to reports/bench/), bash build.sh format (clang-format the C++ sources),
 #   bash build.sh sanitize (clang AddressSanitizer + UBSan build in build-sanitize/: the test suite
 #   and every libFuzzer target of tests/fuzz, its corpus and VSDS_FUZZ_SECONDS (20) of new inputs).
-#   bash build.sh test runs the sanitize stage after the normal suite when VSDS_SANITIZE_IN_TEST=1.
-#   It is off by default until one full sanitize run has been measured against CI's 90-minute budget
-#   on a quiet machine (issue 19; the default then flips to on, which is all .ci/run needs).
+#   VSDS_SANITIZE_SCOPE=full (the default here) builds and runs the whole suite under the
+#   sanitizers; =ci only the share that fits CI's budget: every fuzz target and the test programs
+#   of the parsing stages (SANITIZE_CI_TESTS below; the whole suite under ASan takes too long on
+#   CI's 2 cores, see .ci/run).
+#   bash build.sh test runs the sanitize stage after the normal suite when VSDS_SANITIZE_IN_TEST=1
+#   (.ci/run sets it), with VSDS_SANITIZE_SCOPE=ci unless given.
 # Idempotent: packages already installed are not touched, an up-to-date build does nothing.
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -85,10 +88,14 @@ if ! cmake --build build -j"$JOBS" >build/build.log 2>&1; then
   exit 1
 fi
 
+# The test programs of VSDS_SANITIZE_SCOPE=ci: the parsers and writers of bad input (JSON, text,
+# atomic files; logs and MAT files; the controller config; the UDP, Net F/T and log-writer paths).
+SANITIZE_CI_TESTS=(common_test ingest_test matfile_test config_test runtime_test)
+
 # The checking build: the suite under AddressSanitizer + UBSan, then the fuzz targets. Its own
 # folder and compiler (clang, for libFuzzer); the normal build above stays g++.
 sanitize_stage() {
-  local dir=build-sanitize
+  local dir=build-sanitize scope=${1:-full}
   mkdir -p "$dir"
   if [ ! -f "$dir/CMakeCache.txt" ] || [ "${CI:-}" = "true" ]; then
     local args=(-S . -B "$dir" -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -DNDEBUG"
@@ -101,7 +108,15 @@ sanitize_stage() {
       return 1
     fi
   fi
-  if ! cmake --build "$dir" -j"$JOBS" >"$dir/build.log" 2>&1; then
+  local targets=()
+  if [ "$scope" = ci ]; then
+    mapfile -t targets <"$dir/fuzz/targets.txt"
+    targets=(--target "${targets[@]}" "${SANITIZE_CI_TESTS[@]}")
+  elif [ "$scope" != full ]; then
+    echo "vsds: VSDS_SANITIZE_SCOPE must be full or ci, not '$scope'" >&2
+    return 2
+  fi
+  if ! cmake --build "$dir" -j"$JOBS" "${targets[@]}" >"$dir/build.log" 2>&1; then
     grep -E -B2 -A12 'error|Error' "$dir/build.log" | head -n 200 >&2 || tail -n 100 "$dir/build.log" >&2
     echo "vsds: sanitize build failed (full log: $dir/build.log)" >&2
     return 1
@@ -109,7 +124,14 @@ sanitize_stage() {
   # Undefined behaviour and memory errors abort the test that hit them, with a stack trace.
   export ASAN_OPTIONS="abort_on_error=1:detect_leaks=1:strict_string_checks=1:check_initialization_order=1"
   export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
-  ctest --test-dir "$dir" --output-on-failure -j"$JOBS"
+  # Scope ci runs its test programs (each labelled with its name) and the fuzz corpora.
+  local select=()
+  if [ "$scope" = ci ]; then
+    local labels
+    labels=$(IFS='|'; echo "fuzz|${SANITIZE_CI_TESTS[*]}")
+    select=(-L "^($labels)\$")
+  fi
+  ctest --test-dir "$dir" --output-on-failure -j"$JOBS" "${select[@]}"
   # New inputs for a bounded time per target, from its committed corpus; new interesting inputs go
   # to a scratch folder (the committed corpus stays as reviewed), crashes to fuzz-artifacts/.
   local seconds=${VSDS_FUZZ_SECONDS:-20} failed=0
@@ -141,10 +163,10 @@ case "${1:-demo}" in
       exit 1
     fi
     ctest --test-dir build --output-on-failure -j"$JOBS"
-    if [ "${VSDS_SANITIZE_IN_TEST:-0}" = "1" ]; then sanitize_stage; fi
+    if [ "${VSDS_SANITIZE_IN_TEST:-0}" = "1" ]; then sanitize_stage "${VSDS_SANITIZE_SCOPE:-ci}"; fi
     ;;
   sanitize)
-    sanitize_stage
+    sanitize_stage "${VSDS_SANITIZE_SCOPE:-full}"
     ;;
   build)
     ;;

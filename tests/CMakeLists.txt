@@ -20,6 +20,10 @@ function(vsds_add_test name)
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 600)
   endif()
+  # Labelled with the program's name unless given labels (ctest -L common_test: build.sh sanitize).
+  if(NOT ARG_LABELS)
+    set(ARG_LABELS ${name})
+  endif()
   gtest_discover_tests(${name} WORKING_DIRECTORY "${CMAKE_BINARY_DIR}"
                        PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}"
                        DISCOVERY_TIMEOUT 60)

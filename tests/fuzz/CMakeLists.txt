@@ -33,7 +33,7 @@ foreach(kind config design model scenario rig meso riccati)
                   DEPS vsds::common vsds::config vsds::synthesis vsds::sim vsds::observer
                   DEFINITIONS VSDS_FUZZ_JSON_KIND=${kind})
 endforeach()
-vsds_add_fuzzer(fuzz_udp_datagram SOURCES fuzz_udp_datagram.cc DEPS vsds::runtime)
+vsds_add_fuzzer(fuzz_udp_datagram SOURCES fuzz_udp_datagram.cc DEPS vsds::runtime ZLIB::ZLIB)
 vsds_add_fuzzer(fuzz_netft SOURCES fuzz_netft.cc DEPS vsds::runtime)
 
 # The list build.sh sanitize runs with new inputs.

@@ -9,7 +9,7 @@
 #include "sim/rig.h"
 #include "sim/scenario.h"
 #include "synthesis/design.h"
-#include "synthesis/riccati.h"
+#include "synthesis/riccati_io.h"
 
 #define VSDS_KIND_config 1
 #define VSDS_KIND_design 2

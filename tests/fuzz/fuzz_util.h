@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <exception>
 #include <string>
+#include <vector>
 
 #include "common/error.h"
 
@@ -33,6 +34,13 @@ void ExpectCleanOutcome(F parse) {
     std::fprintf(stderr, "fuzz finding: exception outside the error policy: %s\n", e.what());
     std::abort();
   }
+}
+
+// The shared key of fuzz_udp_datagram and its seeds (make_seeds.cc): 32 bytes 0x00..0x1f.
+inline std::vector<uint8_t> UdpFuzzKey() {
+  std::vector<uint8_t> key(32);
+  for (size_t i = 0; i < key.size(); ++i) key[i] = uint8_t(i);
+  return key;
 }
 
 }  // namespace vsds::fuzz

@@ -11,6 +11,7 @@
 #include <iterator>
 #include <string>
 
+#include "fuzz_util.h"
 #include "ingest/mat_fixtures.h"
 #include "runtime/netft.h"
 #include "runtime/udp_protocol.h"
@@ -60,24 +61,29 @@ int main(int argc, char** argv) {
   auto save = [&](const std::string& name, size_t n) {
     Spit(corpus + "/" + name, std::string(reinterpret_cast<const char*>(buf), n));
   };
+  // Signed with the fuzz key in one session, numbered from 1 as each side does.
+  const udp::Authenticator auth(vsds::fuzz::UdpFuzzKey());
+  const udp::SessionNonce hello_session{0x0123456789abcdefULL, 0};
+  const udp::SessionNonce session{0x0123456789abcdefULL, 0xfedcba9876543210ULL};
   udp::Hello hello;
   hello.rate_hz = 10000;
-  hello.client_nonce = 0x0123456789abcdefULL;
-  save("fuzz_udp_datagram/hello.bin", udp::EncodeHello(1, hello, buf));
+  hello.voltage_limit_v[0] = hello.voltage_limit_v[1] = 10;
+  save("fuzz_udp_datagram/hello.bin", udp::EncodeHello(auth, hello_session, 1, hello, buf));
   udp::Command command;
   command.u_v[0] = 1.5;
   command.u_v[1] = -0.25;
-  save("fuzz_udp_datagram/command.bin", udp::EncodeCommand(2, command, buf));
+  command.flags = udp::kCommandBrake;
+  save("fuzz_udp_datagram/command.bin", udp::EncodeCommand(auth, session, 2, command, buf));
   udp::Sensor sensor;
-  sensor.status = 1;
+  sensor.status = udp::kStatusRigError;
   sensor.command_sequence = 2;
-  save("fuzz_udp_datagram/sensor.bin", udp::EncodeSensor(3, sensor, buf));
+  save("fuzz_udp_datagram/sensor.bin", udp::EncodeSensor(auth, session, 3, sensor, buf));
   udp::Info info;
   info.rate_hz = 10000;
   info.plunge_m_per_count = 1e-6;
   std::snprintf(info.rig_name, sizeof(info.rig_name), "sim");
-  save("fuzz_udp_datagram/info.bin", udp::EncodeInfo(4, info, buf));
-  save("fuzz_udp_datagram/bye.bin", udp::EncodeBye(5, buf));
+  save("fuzz_udp_datagram/info.bin", udp::EncodeInfo(auth, session, 1, info, buf));
+  save("fuzz_udp_datagram/bye.bin", udp::EncodeBye(auth, session, 4, buf));
 
   namespace netft = vsds::runtime::netft;
   netft::Request request;
