@@ -179,6 +179,8 @@ case "${1:-demo}" in
     /usr/bin/python3 tests/bench/make_tables.py --build-dir build
     # The fidelity design on five perturbed rigs, the workflow re-run on each (~5 min on 2 cores).
     /usr/bin/python3 tests/bench/fidelity_robustness.py --build-dir build
+    # Resident memory after a 1- and a 10-minute lock-step run (issue 19: long runs stream; ~1 min).
+    /usr/bin/python3 tests/bench/long_run_memory.py --build-dir build
     ;;
   *)
     echo "usage: bash build.sh [demo|test|build|bench|format|sanitize]" >&2
