@@ -20,6 +20,10 @@ function(vsds_add_test name)
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 600)
   endif()
+  # Labelled with the program's name unless given labels (ctest -L common_test: build.sh sanitize).
+  if(NOT ARG_LABELS)
+    set(ARG_LABELS ${name})
+  endif()
   gtest_discover_tests(${name} WORKING_DIRECTORY "${CMAKE_BINARY_DIR}"
                        PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}"
                        DISCOVERY_TIMEOUT 60)
@@ -34,7 +38,6 @@ foreach(dir ${vsds_test_dirs})
   endif()
 endforeach()
 
-if(VSDS_BUILD_BENCHMARKS)
-  find_package(benchmark REQUIRED)
-  add_subdirectory(bench)
-endif()
+# Always a build directory (it returns early without VSDS_BUILD_BENCHMARKS, like tests/fuzz without
+# VSDS_FUZZ), so the stage include rules treat tests/bench as its own scope in every configuration.
+add_subdirectory(bench)

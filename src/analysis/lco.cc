@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "common/error.h"
+#include "common/text.h"
 
 namespace vsds::analysis {
 
@@ -24,9 +25,10 @@ std::string LcoMetrics::BriefReport() const {
   char b[256];
   std::snprintf(b, sizeof(b),
                 "%s: h amplitude %.4g m, alpha amplitude %.4g rad (%.3g deg), frequency %.4g Hz, "
-                "%d cycles, amplitude ratio %.4f",
+                "%d cycles, amplitude ratio %s",
                 lco ? "limit cycle" : "no limit cycle", h_amplitude_m, alpha_amplitude_rad,
-                alpha_amplitude_rad * 180.0 / M_PI, frequency_hz, cycles, amplitude_ratio);
+                alpha_amplitude_rad * 180.0 / M_PI, frequency_hz, cycles,
+                FormatNumber("%.4f", amplitude_ratio).c_str());
   return b;
 }
 
@@ -44,18 +46,23 @@ LcoMetrics MeasureLco(const std::vector<double>& t, const std::vector<double>& h
 
 LcoMetrics MeasureLco(const std::vector<double>& t, const std::vector<double>& h,
                       const std::vector<double>& alpha, const LcoOptions& o) {
+  if (t.size() < 8) return MeasureLcoWindow(t, h, alpha, 0, o);  // checks, then "too short"
+  const double t_start = t.back() - o.window_fraction * (t.back() - t.front());
+  const size_t begin =
+      static_cast<size_t>(std::lower_bound(t.begin(), t.end(), t_start) - t.begin());
+  return MeasureLcoWindow(t, h, alpha, begin, o);
+}
+
+LcoMetrics MeasureLcoWindow(const std::vector<double>& t, const std::vector<double>& h,
+                            const std::vector<double>& alpha, size_t begin, const LcoOptions& o) {
   std::string why;
   if (!o.IsValid(&why)) throw InputError("LCO options: " + why);
   if (t.size() != h.size() || t.size() != alpha.size()) {
     throw InputError("LCO: t, h and alpha must have the same length");
   }
   LcoMetrics m;
-  if (t.size() < 8) return m;
-  const double t_start = t.back() - o.window_fraction * (t.back() - t.front());
-  const size_t begin =
-      static_cast<size_t>(std::lower_bound(t.begin(), t.end(), t_start) - t.begin());
   const size_t end = t.size();
-  if (end - begin < 8) return m;
+  if (begin > end || end - begin < 8) return m;
   const size_t middle = begin + (end - begin) / 2;
   m.h_amplitude_m = HalfPeakToPeak(h, begin, end);
   m.alpha_amplitude_rad = HalfPeakToPeak(alpha, begin, end);
