@@ -48,6 +48,13 @@ bundle::RunReport RunMonitored(bundle::RunOptions options, const MonitorFlags& f
   std::atomic<bool> stop{false}, wind_off{false};
   monitor::Monitor mon(mo);
   mon.AttachLive({&slot, &stop, &wind_off});
+  options.live_changes = &slot;
+  options.operator_stop = &stop;
+  options.operator_wind_off = &wind_off;
+  options.record_tap = &mon;
+  options.on_start = [&mon](const bundle::LiveRunInfo& info) { mon.OnRunStart(info); };
+  // A run that would be refused serves no page and writes no token file.
+  bundle::CheckRun(options);
   std::string error;
   if (!mon.Start(&error)) throw InputError(error);
   if (!monitor::IsLoopback(mo.endpoint.host)) {
@@ -59,11 +66,6 @@ bundle::RunReport RunMonitored(bundle::RunOptions options, const MonitorFlags& f
   if (!f.token_file.empty()) monitor::WriteTokenFile(f.token_file, mo.token);
   std::fprintf(stderr, "vsds run: monitor at %s\n", mon.Url().c_str());
   std::fflush(stderr);
-  options.live_changes = &slot;
-  options.operator_stop = &stop;
-  options.operator_wind_off = &wind_off;
-  options.record_tap = &mon;
-  options.on_start = [&mon](const bundle::LiveRunInfo& info) { mon.OnRunStart(info); };
   try {
     const bundle::RunReport report = bundle::ExecuteRun(options);
     mon.OnRunEnd(bundle::RunSummaryToJson(report.summary));

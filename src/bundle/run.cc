@@ -448,15 +448,38 @@ RunSummary Summarize(const RunOptions& o, const std::string& hash, const std::st
 
 }  // namespace
 
-RunReport ExecuteRun(const RunOptions& o) {
+namespace {
+
+// What a run is checked against before anything starts: the options, the config's hash, the
+// scenario, both DOFs of the config and the restrain law's coverage. InputError otherwise.
+struct CheckedInputs {
+  HashCheck hash;
+  sim::Scenario scenario;
+  config::ControllerConfig cfg;
+};
+
+CheckedInputs CheckRunInputs(const RunOptions& o) {
   std::string error;
   if (!o.IsValid(&error)) throw InputError("vsds run: " + error);
-  const HashCheck hash = CheckConfigHash(o);
-  const sim::Scenario scenario = sim::LoadScenario(o.scenario_path);
+  CheckedInputs in;
+  in.hash = CheckConfigHash(o);
+  in.scenario = sim::LoadScenario(o.scenario_path);
+  if (!in.hash.ok()) RefuseToArm(o, in.hash);
+  in.cfg = LoadBothDofs(o.config_path);
+  CheckRestrainCovers(o, in.cfg, in.scenario);
+  return in;
+}
+
+}  // namespace
+
+void CheckRun(const RunOptions& o) { CheckRunInputs(o); }
+
+RunReport ExecuteRun(const RunOptions& o) {
+  const CheckedInputs in = CheckRunInputs(o);
+  const HashCheck& hash = in.hash;
+  const sim::Scenario& scenario = in.scenario;
+  const config::ControllerConfig& cfg = in.cfg;
   LogMetadata meta = RunLogMetadata(o, hash.actual, scenario.name);
-  if (!hash.ok()) RefuseToArm(o, hash);
-  const config::ControllerConfig cfg = LoadBothDofs(o.config_path);
-  CheckRestrainCovers(o, cfg, scenario);
   meta.emplace_back("rate_hz", Num(cfg.rate_hz));
 
   RunParts parts = AssembleParts(o, cfg, scenario, hash.expected);

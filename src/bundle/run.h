@@ -78,10 +78,15 @@ struct RunReport {
   std::string FullReport() const;  // BriefReport and the summary JSON, pretty-printed
 };
 
-// Throws InputError for bad options/files (a config whose hash does not match is logged as a
-// config_hash_mismatch FAULT first, then reported as InputError); returns the report otherwise,
-// also when the run ended in FAULT (the caller maps that to exit status 1).
+// Throws InputError for bad options/files (a config whose hash does not match is refused before
+// anything is written); returns the report otherwise, also when the run ended in FAULT (the caller
+// maps that to exit status 1).
 RunReport ExecuteRun(const RunOptions& options);
+
+// The checks ExecuteRun makes before it starts anything (options, config hash, scenario, both
+// DOFs, the restrain law's coverage), for a caller that starts something of its own first (the
+// monitor's server): InputError as ExecuteRun would throw it.
+void CheckRun(const RunOptions& options);
 
 // The live changes logged in a run log's trailer, as the loop takes them at `rate_hz`. Throws
 // InputError naming the file and line for a malformed change or one out of order.

@@ -398,6 +398,19 @@ TEST(MonitorCli, UsageErrorsAreExitTwoWithTheReason) {
   EXPECT_EQ(r.exit_status, 2);
   EXPECT_NE(r.err.find("bad.csv:1"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("ramp_s"), std::string::npos) << r.err;
+  // A run its own checks refuse (here a scenario beyond the airspeed the restrain law was checked
+  // for) serves no page and writes no token file: refused before the monitor starts.
+  Json fast = ReadJsonFile(src + "/data/scenarios/case1.json");
+  fast["airspeed_mps"] = 80.0;
+  vsds::testing::WriteTextFile(dir + "/fast.json", fast.dump());
+  r = vsds::testing::RunVsds({"run", "--config", dir + "/c.json", "--scenario", dir + "/fast.json",
+                              "--log", dir + "/fast.csv", "--monitor", "127.0.0.1:0",
+                              "--monitor-token-file", dir + "/token"});
+  EXPECT_EQ(r.exit_status, 2);
+  EXPECT_NE(r.err.find("airspeed_mps"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("monitor at"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/token"));
+  EXPECT_FALSE(std::filesystem::exists(dir + "/fast.csv"));
 }
 
 }  // namespace
