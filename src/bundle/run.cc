@@ -9,7 +9,6 @@
 
 #include "bundle/adapters.h"
 #include "bundle/backends.h"
-#include "bundle/sim_backend.h"
 #include "common/concepts_json.h"
 #include "common/error.h"
 #include "common/hash.h"
@@ -434,15 +433,7 @@ RunSummary Summarize(const RunOptions& o, const std::string& hash, const std::st
     s.live_changes.push_back(LiveChangeToJson(e));
   if (!rig.diagnostics_key().empty())
     s.backend = BackendDiagnostics{rig.diagnostics_key(), rig.Diagnostics()};
-  if (const auto* sim_rig = dynamic_cast<const SimRigBackend*>(&rig)) {
-    const sim::EndStopStats& st = sim_rig->rig().end_stop_stats();
-    EndStopSummary e;
-    for (int i = 0; i < 2; ++i) {
-      e.impacts[i] = st.impacts[i];
-      e.peak_force[i] = st.peak_force[i];
-    }
-    s.end_stops = e;
-  }
+  s.end_stops = rig.end_stops();
   return s;
 }
 

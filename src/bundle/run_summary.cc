@@ -248,7 +248,7 @@ Json RunSummaryToJson(const RunSummary& s) {
   j["flutter"] = ToJson(s.flutter);
   j["log"] = s.log ? ToJson(*s.log) : Json(nullptr);
   if (s.end_stops) {
-    const EndStopSummary& e = *s.end_stops;
+    const runtime::EndStopReport& e = *s.end_stops;
     j["end_stops"] =
         Json{{"plunge", Json{{"impacts", e.impacts[0]}, {"peak_force_n", e.peak_force[0]}}},
              {"pitch", Json{{"impacts", e.impacts[1]}, {"peak_torque_nm", e.peak_force[1]}}}};
@@ -300,7 +300,7 @@ RunSummary RunSummaryFromJson(const Json& j, const std::string& source) {
   if (r.Has("end_stops")) {
     const JsonReader e = r.Child("end_stops");
     const JsonReader ep = e.Child("plunge"), ea = e.Child("pitch");
-    EndStopSummary es;
+    runtime::EndStopReport es;
     es.impacts[0] = U64(ep, "impacts");
     es.impacts[1] = U64(ea, "impacts");
     es.peak_force[0] = ep.GetDouble("peak_force_n");

@@ -14,6 +14,7 @@
 #include "common/json_io.h"
 #include "runtime/log_writer.h"
 #include "runtime/metrics.h"
+#include "runtime/rig_backend.h"
 #include "runtime/timing.h"
 
 namespace vsds::bundle {
@@ -45,13 +46,6 @@ struct SafeStop {
 struct BackendDiagnostics {
   std::string key;
   std::vector<std::pair<std::string, uint64_t>> counters;
-};
-
-// The simulated rig's end stops (sim/end_stops.h) over the run: what a real rig's hard stops would
-// have taken. Present for `--rig sim` only.
-struct EndStopSummary {
-  uint64_t impacts[2] = {0, 0};       // [plunge, pitch]: entries into contact
-  double peak_force[2] = {0.0, 0.0};  // largest contact force: N (plunge), N·m (pitch)
 };
 
 // The stop sequence (runtime/safety.h) and what the airfoil did during it. Times are loop times in
@@ -90,7 +84,8 @@ struct RunSummary {
   analysis::LcoMetrics flutter;                  // over the last quarter of the run
   std::optional<runtime::LogWriterSummary> log;  // none: no --log
   std::optional<BackendDiagnostics> backend;
-  std::optional<EndStopSummary> end_stops;  // simulated rig only
+  // The backend's end-stop contacts (runtime/rig_backend.h): the simulated rig's, for one.
+  std::optional<runtime::EndStopReport> end_stops;
   // The live changes of the virtual laws, in the order the loop took them (written only when there
   // were any): {"id", "t_s", "ramp_s", "plunge": {"from", "to"}, "pitch": {...}}.
   std::vector<Json> live_changes;

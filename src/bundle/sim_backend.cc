@@ -18,6 +18,16 @@ runtime::ReadStatus SimRigBackend::Read(SensorFrame* f) noexcept {
   return runtime::ReadStatus::kNewSample;
 }
 
+std::optional<runtime::EndStopReport> SimRigBackend::end_stops() const {
+  const sim::EndStopStats& st = rig_.end_stop_stats();
+  runtime::EndStopReport e;
+  for (int i = 0; i < 2; ++i) {
+    e.impacts[i] = st.impacts[i];
+    e.peak_force[i] = st.peak_force[i];
+  }
+  return e;
+}
+
 runtime::WriteStatus SimRigBackend::Write(const runtime::DriveCommand& c) noexcept {
   // The simulated rig has no brake mechanism: the brake output is an event (the run log's brake
   // column and the summary's stop block). The interlock spins the simulated tunnel down.

@@ -22,6 +22,7 @@ class SimRigBackend : public runtime::RigBackend {
   double plunge_m_per_count() const noexcept override { return rig_.plunge_m_per_count(); }
   double pitch_rad_per_count() const noexcept override { return rig_.pitch_rad_per_count(); }
   const sim::SimulatedRig& rig() const { return rig_; }
+  std::optional<runtime::EndStopReport> end_stops() const override;
 
  private:
   sim::SimulatedRig rig_;

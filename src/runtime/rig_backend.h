@@ -7,6 +7,7 @@
 // Backends are registered by name in a BackendRegistry (backend_registry.h); the runtime knows
 // nothing else of them. Tests wrap backends in fault injectors (tests/runtime).
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -27,6 +28,13 @@ enum class ReadStatus : uint8_t {
 
 // Outcome of one Write().
 enum class WriteStatus : uint8_t { kOk = 0, kIoError };
+
+// Contact with the rig's hard end stops over a run, as a backend knows it (the simulated rig's
+// contact model, sim/end_stops.h; on hardware, limit switches its backend reads).
+struct EndStopReport {
+  uint64_t impacts[2] = {0, 0};       // [plunge, pitch]: entries into contact
+  double peak_force[2] = {0.0, 0.0};  // largest contact force: N (plunge), N·m (pitch)
+};
 
 // Drive voltages for one period, [plunge, pitch] in V, and the rig's safety outputs (digital
 // outputs on hardware, events on a simulated rig): the mechanical brake and the tunnel interlock.
@@ -64,6 +72,8 @@ class RigBackend {
   virtual std::vector<std::pair<std::string, uint64_t>> Diagnostics() const { return {}; }
   // NOT real-time safe. Set-up warnings the operator should see (e.g. a key file others can read).
   virtual std::vector<std::string> Warnings() const { return {}; }
+  // NOT real-time safe. End-stop contacts so far; none when the backend cannot know them.
+  virtual std::optional<EndStopReport> end_stops() const { return std::nullopt; }
 };
 
 }  // namespace vsds::runtime
