@@ -91,21 +91,31 @@ DofConfig DofFromJson(const JsonReader& r, const std::string& name) {
 }
 
 Json RestrainCheckToJson(const RestrainCheck& c) {
-  return Json{{"airspeed_max_mps", c.airspeed_max_mps},
-              {"margin", c.margin},
-              {"checked_up_to_mps", c.checked_up_to_mps},
-              {"flutter_speed_mps", OptionalNumberToJson(c.flutter_speed_mps)},
-              {"divergence_speed_mps", OptionalNumberToJson(c.divergence_speed_mps)},
-              {"sweep_max_mps", c.sweep_max_mps},
-              {"wind_off_mps", c.wind_off_mps},
-              {"airfoil", c.airfoil},
-              {"airfoil_source", c.airfoil_source}};
+  Json j{{"airspeed_max_mps", c.airspeed_max_mps},
+         {"margin", c.margin},
+         {"checked_up_to_mps", c.checked_up_to_mps},
+         {"flutter_speed_mps", OptionalNumberToJson(c.flutter_speed_mps)},
+         {"divergence_speed_mps", OptionalNumberToJson(c.divergence_speed_mps)},
+         {"sweep_max_mps", c.sweep_max_mps},
+         {"wind_off_mps", c.wind_off_mps},
+         {"airfoil", c.airfoil},
+         {"airfoil_source", c.airfoil_source}};
+  if (c.realized) {
+    const RestrainCheck::Realized& x = *c.realized;
+    j["realized_loop"] = Json{{"rig_source", x.rig_source},
+                              {"required_damping_ratio", x.required_damping_ratio},
+                              {"min_damping_ratio", x.min_damping_ratio},
+                              {"min_damping_airspeed_mps", x.min_damping_airspeed_mps},
+                              {"spectral_radius_max", x.spectral_radius_max},
+                              {"airspeeds_checked", x.airspeeds_checked}};
+  }
+  return j;
 }
 
 RestrainCheck RestrainCheckFromJson(const JsonReader& r) {
   r.RequireKnownKeys({"airspeed_max_mps", "margin", "checked_up_to_mps", "flutter_speed_mps",
                       "divergence_speed_mps", "sweep_max_mps", "wind_off_mps", "airfoil",
-                      "airfoil_source"});
+                      "airfoil_source", "realized_loop"});
   RestrainCheck c;
   c.airspeed_max_mps = r.GetDouble("airspeed_max_mps");
   if (!(c.airspeed_max_mps >= 0)) r.Fail("airspeed_max_mps", "expected an airspeed >= 0 m/s");
@@ -120,6 +130,19 @@ RestrainCheck RestrainCheckFromJson(const JsonReader& r) {
   if (!r.Has("airfoil")) r.Fail("airfoil", "missing (null when no airfoil was checked)");
   c.airfoil = r.Raw().at("airfoil");
   c.airfoil_source = r.GetString("airfoil_source");
+  if (r.Has("realized_loop")) {
+    const JsonReader x = r.Child("realized_loop");
+    x.RequireKnownKeys({"rig_source", "required_damping_ratio", "min_damping_ratio",
+                        "min_damping_airspeed_mps", "spectral_radius_max", "airspeeds_checked"});
+    RestrainCheck::Realized v;
+    v.rig_source = x.GetString("rig_source");
+    v.required_damping_ratio = x.GetDouble("required_damping_ratio");
+    v.min_damping_ratio = x.GetDouble("min_damping_ratio");
+    v.min_damping_airspeed_mps = x.GetDouble("min_damping_airspeed_mps");
+    v.spectral_radius_max = x.GetDouble("spectral_radius_max");
+    v.airspeeds_checked = x.GetInt("airspeeds_checked");
+    c.realized = v;
+  }
   return c;
 }
 

@@ -65,6 +65,19 @@ struct RestrainCheck {
   double wind_off_mps = 0.5;   // the airspeed at which the stop sequence may release the airfoil
   Json airfoil = Json();       // the scenario "airfoil" block checked (null: none checked)
   std::string airfoil_source;  // the scenario file it came from
+  // The restrain laws as the VSDS realizes them (synthesis/vsds_loop.h: the linearized sampled
+  // loop of drive models, rig parasitics, MESO and UIE-LQG gains), on a grid of airspeeds from 0
+  // to checked_up_to_mps: every closed-loop pole inside the unit disc and every aeroelastic mode
+  // damped at least required_damping_ratio. Absent in configs written before the check existed.
+  struct Realized {
+    std::string rig_source;  // the vsds.rig/1 file whose parasitics and I/O delay were used
+    double required_damping_ratio = 0.0;
+    double min_damping_ratio = 0.0;  // least damped aeroelastic mode over the grid
+    double min_damping_airspeed_mps = 0.0;
+    double spectral_radius_max = 0.0;  // of the whole loop over the grid
+    int airspeeds_checked = 0;
+  };
+  std::optional<Realized> realized;
 };
 
 struct ControllerConfig {

@@ -189,9 +189,12 @@ void SetMeso(const Design& design, config::ControllerConfig* c) {
 void SetRestrain(const Design& design, SynthesisResult* res) {
   config::ControllerConfig* c = &res->config;
   std::vector<RestrainDof> dofs;
-  for (const DesignDof& dd : design.dofs) dofs.push_back({dd.name, dd.limits, dd.model});
+  for (const DesignDof& dd : design.dofs) {
+    dofs.push_back({dd.name, dd.limits, dd.model, DesignPlant(design, dd, design.rate_hz),
+                    c->dofs.at(dd.name).discrete});
+  }
   if (dofs.size() != 2) return;  // a one-DOF config drives no airfoil: the runtime refuses it
-  const RestrainResult r = DesignRestrain(design.restrain, dofs);
+  const RestrainResult r = DesignRestrain(design.restrain, dofs, {design.meso, design.rate_hz});
   c->dofs.at("plunge").restrain = r.law[0];
   c->dofs.at("pitch").restrain = r.law[1];
   c->restrain = r.check;

@@ -11,7 +11,9 @@
 #include "common/error.h"
 #include "common/linear_systems.h"
 #include "common/read_file.h"
+#include "sim/rig.h"
 #include "sim/scenario.h"
+#include "synthesis/vsds_loop.h"
 
 namespace vsds::synthesis {
 
@@ -27,7 +29,54 @@ struct Verdict {
   bool ok = false;
   std::string why;  // the first condition it failed
   analysis::FlutterResult flutter;
+  config::RestrainCheck::Realized realized;
 };
+
+// What check (3) needs besides the laws: the loop model with everything but the laws filled in.
+struct RealizedContext {
+  VsdsLoop loop;
+  std::string rig_source;
+};
+
+// Check (3): the restrain laws through the linearized VSDS loop on the airspeed grid.
+bool CheckRealized(const RestrainDesign& d, const RealizedContext& ctx, const VirtualLaw law[2],
+                   Verdict* v) {
+  VsdsLoop loop = ctx.loop;
+  for (int i = 0; i < 2; ++i) loop.dof[i].law = law[i];
+  const double top = d.margin * d.airspeed_max_mps;
+  const int intervals = std::max(1, static_cast<int>(std::ceil(top / kRealizedGridStepMps)));
+  config::RestrainCheck::Realized& r = v->realized;
+  r.rig_source = ctx.rig_source;
+  r.required_damping_ratio = d.min_damping_ratio;
+  r.min_damping_ratio = std::numeric_limits<double>::infinity();
+  for (int k = 0; k <= intervals; ++k) {
+    const double u = top * k / intervals;
+    const VsdsLoopPoint p = AnalyzeVsdsLoop(loop, u);
+    ++r.airspeeds_checked;
+    r.spectral_radius_max = std::max(r.spectral_radius_max, p.spectral_radius);
+    if (!(p.spectral_radius < 1.0)) {
+      v->why = "the restrain laws as the VSDS realizes them are unstable at " + std::to_string(u) +
+               " m/s (closed-loop pole at " + std::to_string(p.growth_frequency_hz) +
+               " Hz growing at " + std::to_string(p.max_real_per_s) +
+               " 1/s; the force loop cannot render that stiffness)";
+      return false;
+    }
+    for (const VsdsMode& m : p.modes) {
+      if (m.damping_ratio < r.min_damping_ratio) {
+        r.min_damping_ratio = m.damping_ratio;
+        r.min_damping_airspeed_mps = u;
+      }
+    }
+  }
+  if (r.min_damping_ratio < d.min_damping_ratio) {
+    v->why = "the restrain laws as the VSDS realizes them leave an aeroelastic mode damped " +
+             std::to_string(r.min_damping_ratio) + " at " +
+             std::to_string(r.min_damping_airspeed_mps) + " m/s, below min_damping_ratio " +
+             std::to_string(d.min_damping_ratio);
+    return false;
+  }
+  return true;
+}
 
 // The slowest pole of the drive model, Hz: a force loop renders a spring faithfully only well
 // below its drive's own dynamics.
@@ -39,7 +88,7 @@ double SlowestPoleHz(const StateSpaceModel& m) {
 }
 
 Verdict Check(const RestrainDesign& d, const sim::Scenario& airfoil, const VirtualLaw law[2],
-              const RestrainDof* dofs[2]) {
+              const RestrainDof* dofs[2], const RealizedContext& ctx) {
   Verdict v;
   const double inertia[2] = {airfoil.airfoil.mass_kg, airfoil.airfoil.inertia_kg_m2};
   for (int i = 0; i < 2; ++i) {
@@ -85,7 +134,7 @@ Verdict Check(const RestrainDesign& d, const sim::Scenario& airfoil, const Virtu
             std::to_string(need) + " m/s";
     return v;
   }
-  v.ok = true;
+  v.ok = CheckRealized(d, ctx, law, &v);
   return v;
 }
 
@@ -98,7 +147,8 @@ VirtualLaw LawFor(double inertia, double frequency_hz, double zeta, const std::s
 
 RestrainDesign ReadRestrainDesign(const JsonReader& r, const std::string& design_path) {
   r.RequireKnownKeys({"airfoil", "airspeed_max_mps", "margin", "wind_off_mps", "damping_ratio",
-                      "frequencies_hz", "bandwidth_ratio", "plunge", "pitch"});
+                      "frequencies_hz", "bandwidth_ratio", "plunge", "pitch", "rig",
+                      "min_damping_ratio"});
   RestrainDesign d;
   d.airfoil_path = r.Has("airfoil") ? ResolveRelativeTo(design_path, r.GetString("airfoil"))
                                     : DefaultAirfoilPath();
@@ -128,10 +178,16 @@ RestrainDesign ReadRestrainDesign(const JsonReader& r, const std::string& design
   for (int i = 0; i < 2; ++i) {
     if (r.Has(kDofNames[i])) d.law[i] = ReadVirtualLaw(r.Child(kDofNames[i]));
   }
+  d.rig_path = r.Has("rig") ? ResolveRelativeTo(design_path, r.GetString("rig"))
+                            : sim::DefaultRigParametersPath();
+  d.min_damping_ratio = r.GetDouble("min_damping_ratio", d.min_damping_ratio);
+  if (!(d.min_damping_ratio >= 0) || !(d.min_damping_ratio < 1))
+    r.Fail("min_damping_ratio", "expected a damping ratio in [0, 1)");
   return d;
 }
 
-RestrainResult DesignRestrain(const RestrainDesign& d, const std::vector<RestrainDof>& dofs) {
+RestrainResult DesignRestrain(const RestrainDesign& d, const std::vector<RestrainDof>& dofs,
+                              const RestrainLoop& loop) {
   const RestrainDof* by_dof[2] = {nullptr, nullptr};
   for (const RestrainDof& x : dofs) {
     for (int i = 0; i < 2; ++i) {
@@ -144,6 +200,27 @@ RestrainResult DesignRestrain(const RestrainDesign& d, const std::vector<Restrai
   const sim::Scenario airfoil = sim::LoadScenario(d.airfoil_path);
   const Json airfoil_json = ReadJsonFile(d.airfoil_path).at("airfoil");
   const double inertia[2] = {airfoil.airfoil.mass_kg, airfoil.airfoil.inertia_kg_m2};
+  RealizedContext ctx;
+  ctx.rig_source = d.rig_path.empty() ? sim::DefaultRigParametersPath() : d.rig_path;
+  const sim::RigParameters rig = sim::LoadRigParameters(ctx.rig_source);
+  const sim::DriveChainParameters* chains[2] = {&rig.plunge, &rig.pitch};
+  ctx.loop.airfoil = airfoil;
+  ctx.loop.meso = loop.meso;
+  ctx.loop.rate_hz = loop.rate_hz;
+  for (int i = 0; i < 2; ++i) {
+    if (by_dof[i]->gains.A.size() == 0) {
+      throw InputError(std::string("synthesize: restrain: the ") + kDofNames[i] +
+                       " DOF has no discrete gains to check the realized restrain law with");
+    }
+    VsdsLoopDof& x = ctx.loop.dof[i];
+    // The design's view of the force path: its plant and the one-sample computation delay the
+    // gains were designed with; the rig file adds only what the design cannot see.
+    x.drive = by_dof[i]->design_plant;
+    x.io_delay_samples = 1;
+    x.moving_inertia = chains[i]->moving_inertia;
+    x.viscous_friction = chains[i]->friction.viscous;
+    x.gains = by_dof[i]->gains;
+  }
 
   RestrainResult res;
   std::string best_why;
@@ -151,7 +228,7 @@ RestrainResult DesignRestrain(const RestrainDesign& d, const std::vector<Restrai
   Verdict chosen;
   auto try_laws = [&](const VirtualLaw laws[2]) {
     ++res.candidates_tried;
-    Verdict v = Check(d, airfoil, laws, by_dof);
+    Verdict v = Check(d, airfoil, laws, by_dof, ctx);
     if (!v.ok) {
       if (best_why.empty()) best_why = v.why;
       return false;
@@ -193,6 +270,7 @@ RestrainResult DesignRestrain(const RestrainDesign& d, const std::vector<Restrai
   c.wind_off_mps = d.wind_off_mps;
   c.airfoil = airfoil_json;
   c.airfoil_source = d.airfoil_path;
+  c.realized = chosen.realized;
   return res;
 }
 
@@ -202,6 +280,11 @@ std::string RestrainResult::BriefReport() const {
     << " kg/s; pitch k " << law[1].LinearStiffness() << " N m/rad, c " << law[1].damping
     << " kg m^2/s; no flutter or divergence up to " << check.checked_up_to_mps << " m/s";
   if (check.flutter_speed_mps) o << " (flutter at " << *check.flutter_speed_mps << " m/s)";
+  if (check.realized) {
+    o << "; as the VSDS realizes it: stable, aeroelastic damping >= "
+      << check.realized->min_damping_ratio << " (at " << check.realized->min_damping_airspeed_mps
+      << " m/s; required " << check.realized->required_damping_ratio << ")";
+  }
   return o.str();
 }
 

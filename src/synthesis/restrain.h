@@ -12,7 +12,12 @@
 // flutter analysis of analysis/flutter.h) has no flutter and no divergence below margin *
 // airspeed_max_mps, and (2) holding the airfoil at the edge of the DOF's position envelope takes
 // no more than the drive can give at its voltage limit (|k_r| q_max <= |DC gain| V_max) and no
-// more than the force envelope. Of the passing candidates the softest is chosen (lowest
+// more than the force envelope, and (3) the restrain laws as the VSDS realizes them (vsds_loop.h:
+// the linearized sampled loop of the design's drive models with the one-sample computation delay,
+// the rig file's parasitic inertia and viscous friction, the MESO and the DOFs' UIE-LQG gains) are
+// stable at every airspeed of a grid from 0 to margin * airspeed_max_mps (at most
+// kRealizedGridStepMps apart), every aeroelastic mode damped at least min_damping_ratio. Of the
+// passing candidates the softest is chosen (lowest
 // restrain frequencies, lexicographically pitch then plunge): the least demand on the force loop
 // and on the structure. Explicit laws in the design are checked the same way, never changed.
 #include <optional>
@@ -21,6 +26,7 @@
 
 #include "common/json_io.h"
 #include "common/limits.h"
+#include "common/meso_gains.h"
 #include "common/state_space.h"
 #include "common/virtual_law.h"
 #include "config/controller_config.h"
@@ -45,7 +51,21 @@ struct RestrainDesign {
   double bandwidth_ratio = 10;
   std::vector<double> frequencies_hz = {2.5, 3, 3.5, 4, 4.5, 5, 5.5, 6, 6.5, 7, 8};  // ω_r / 2π
   std::optional<VirtualLaw> law[2];  // explicit [plunge, pitch] laws
+  // Check (3): the rig file whose moving inertia, viscous friction and I/O delay the realized loop
+  // uses ("rig"; default data/rig/default.json: the simulated rig the demo runs on), and the least
+  // damping ratio every aeroelastic mode of the realized loop keeps ("min_damping_ratio").
+  // Default 0.02: a stability margin, not a settling requirement (the least damped restrained
+  // mode is the aeroelastic one near the top of the checked range, where even ideal springs are
+  // close to their flutter speed: the demo designs' chosen laws keep 0.040 there, ideal and
+  // realized alike). 0.02 is twice the largest realized-vs-ideal damping error the linear loop
+  // shows for the demo designs' force loops below flutter (0.015, reports/bench/vsds_linear.md).
+  std::string rig_path;
+  double min_damping_ratio = 0.02;
 };
+
+// Grid spacing of check (3): the realized loop's poles move smoothly with U (quadratic in U);
+// 0.25 m/s is 1/50 of the lowest campaign flutter speed, fine enough to see any crossing.
+inline constexpr double kRealizedGridStepMps = 0.25;
 
 // Reads the block (paths relative to the design file). InputError naming the key.
 RestrainDesign ReadRestrainDesign(const JsonReader& block, const std::string& design_path);
@@ -55,6 +75,16 @@ struct RestrainDof {
   std::string name;  // "plunge" | "pitch"
   Limits limits;
   StateSpaceModel model;  // voltage -> force: its DC gain bounds the holding force
+  // The model the gains were designed on (with the input delay the design counts besides its
+  // one-sample computation delay) and the DOF's discrete UIE-LQG gains: check (3)'s force loop.
+  StateSpaceModel design_plant;
+  config::GainSet gains;
+};
+
+// The loop-wide parts of check (3).
+struct RestrainLoop {
+  MesoGains meso;
+  double rate_hz = 0.0;
 };
 
 struct RestrainResult {
@@ -66,6 +96,7 @@ struct RestrainResult {
 
 // Designs (or checks the explicit laws) for `dofs` (plunge and pitch, in any order). Throws
 // InputError when no candidate passes, saying which condition failed for the best one.
-RestrainResult DesignRestrain(const RestrainDesign& design, const std::vector<RestrainDof>& dofs);
+RestrainResult DesignRestrain(const RestrainDesign& design, const std::vector<RestrainDof>& dofs,
+                              const RestrainLoop& loop);
 
 }  // namespace vsds::synthesis

@@ -102,11 +102,7 @@ DiscretePair Discretize(const MatrixXd& F, const MatrixXd& G, double Ts, Discret
   return DiscretizeZoh(F, G, Ts);
 }
 
-// The controller as a linear system from (r, y) to u, state ξ = [ẑ; x_w; x_f] (x_f omitted
-// without UIE): ξ⁺ = Ak ξ + Br r + By y (or ξ̇), u = Ck ξ + Dr r + Dy y.
-struct ControllerSs {
-  MatrixXd Ak, Br, By, Ck, Dr, Dy;
-};
+}  // namespace
 
 ControllerSs ControllerStateSpace(const config::GainSet& g, bool use_uie) {
   const bool discrete = g.sample_time_s > 0.0;
@@ -146,6 +142,8 @@ ControllerSs ControllerStateSpace(const config::GainSet& g, bool use_uie) {
   }
   return c;
 }
+
+namespace {
 
 // Plant seen by the controller: continuous (A, B, C) or ZOH with the one-sample input delay.
 struct PlantSs {

@@ -123,6 +123,14 @@ config::GainSet DiscreteGains(const StateSpaceModel& model, const config::GainSe
                               const DofWeights& w, double Ts, config::Discretization method,
                               const RiccatiOptions& ro, std::vector<std::string>* reports);
 
+// The discrete (or continuous) controller as a linear system from (r, y) to u, exactly what
+// control::DofController executes: state ξ = [ẑ; x_w; x_f] (x_f omitted without UIE),
+// ξ⁺ = Ak ξ + Br r + By y (or ξ̇), u = Ck ξ + Dr r + Dy y.
+struct ControllerSs {
+  Eigen::MatrixXd Ak, Br, By, Ck, Dr, Dy;
+};
+ControllerSs ControllerStateSpace(const config::GainSet& gains, bool use_uie);
+
 // A linear closed loop from r to y: x⁺ = A x + B r (or ẋ), y = C x.
 struct ClosedLoopSystem {
   Eigen::MatrixXd A, B, C;

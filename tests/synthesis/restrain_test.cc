@@ -10,6 +10,7 @@
 
 #include "analysis/flutter.h"
 #include "common/error.h"
+#include "sim/rig.h"
 #include "sim/scenario.h"
 #include "synthesis/design.h"
 #include "testing/test_paths.h"
@@ -19,12 +20,22 @@ namespace {
 
 std::string Case1() { return vsds::testing::SourceDir() + "/data/scenarios/case1.json"; }
 
+const Design& DefaultDesign() {
+  static const Design d = LoadDesign(vsds::testing::SourceDir() + "/data/designs/default.json");
+  return d;
+}
+
+// The default design's DOFs with their synthesized discrete gains (check (3)'s force loops).
 std::vector<RestrainDof> DefaultDofs() {
-  const Design d = LoadDesign(vsds::testing::SourceDir() + "/data/designs/default.json");
+  static const SynthesisResult s = Synthesize(DefaultDesign());
   std::vector<RestrainDof> dofs;
-  for (const DesignDof& dd : d.dofs) dofs.push_back({dd.name, dd.limits, dd.model});
+  for (const DesignDof& dd : DefaultDesign().dofs) {
+    dofs.push_back({dd.name, dd.limits, dd.model, dd.model, s.config.dofs.at(dd.name).discrete});
+  }
   return dofs;
 }
+
+RestrainLoop DefaultLoop() { return {DefaultDesign().meso, DefaultDesign().rate_hz}; }
 
 RestrainDesign Campaign(double airspeed_max, double margin) {
   RestrainDesign r;
@@ -35,7 +46,7 @@ RestrainDesign Campaign(double airspeed_max, double margin) {
 }
 
 TEST(Restrain, TheChosenLawIsFlutterFreeByTheSecondAlgorithm) {
-  const RestrainResult r = DesignRestrain(Campaign(21.0, 1.05), DefaultDofs());
+  const RestrainResult r = DesignRestrain(Campaign(21.0, 1.05), DefaultDofs(), DefaultLoop());
   sim::Scenario s = sim::LoadScenario(Case1());
   s.plunge = r.law[0];
   s.pitch = r.law[1];
@@ -57,8 +68,8 @@ TEST(Restrain, TheChosenLawIsFlutterFreeByTheSecondAlgorithm) {
 
 // The softest passing candidate: a lower campaign speed gets a softer (or equal) pitch law.
 TEST(Restrain, ASlowerCampaignGetsASofterLaw) {
-  const RestrainResult fast = DesignRestrain(Campaign(21.0, 1.05), DefaultDofs());
-  const RestrainResult slow = DesignRestrain(Campaign(15.0, 1.05), DefaultDofs());
+  const RestrainResult fast = DesignRestrain(Campaign(21.0, 1.05), DefaultDofs(), DefaultLoop());
+  const RestrainResult slow = DesignRestrain(Campaign(15.0, 1.05), DefaultDofs(), DefaultLoop());
   EXPECT_LE(slow.law[1].LinearStiffness(), fast.law[1].LinearStiffness());
   EXPECT_LT(slow.law[1].LinearStiffness() + slow.law[0].LinearStiffness(),
             fast.law[1].LinearStiffness() + fast.law[0].LinearStiffness());
@@ -71,7 +82,7 @@ TEST(Restrain, LawsThatFailACheckAreRefusedSayingWhich) {
   d.law[0] = VirtualLaw::FromCoefficients({210}, 6.7, "plunge");
   d.law[1] = VirtualLaw::FromCoefficients({ia * w8 * w8}, 2 * 0.25 * ia * w8, "pitch");
   try {
-    DesignRestrain(d, DefaultDofs());
+    DesignRestrain(d, DefaultDofs(), DefaultLoop());
     FAIL();
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("pitch: restrain frequency"), std::string::npos)
@@ -81,13 +92,59 @@ TEST(Restrain, LawsThatFailACheckAreRefusedSayingWhich) {
   d.law[0] = VirtualLaw::FromCoefficients({50}, 14, "plunge");
   d.law[1] = VirtualLaw::FromCoefficients({0.3}, 0.042, "pitch");
   try {
-    DesignRestrain(d, DefaultDofs());
+    DesignRestrain(d, DefaultDofs(), DefaultLoop());
     FAIL();
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("flutters at 13.98"), std::string::npos) << e.what();
   }
   // No candidate can hold a 60 m/s campaign.
-  EXPECT_THROW(DesignRestrain(Campaign(60.0, 1.05), DefaultDofs()), InputError);
+  EXPECT_THROW(DesignRestrain(Campaign(60.0, 1.05), DefaultDofs(), DefaultLoop()), InputError);
+}
+
+// Issue 20: restrain laws the ideal-spring check accepts but the VSDS cannot render. With the
+// bandwidth heuristic relaxed (ratio 2), pitch laws of 7-9 Hz pass conditions (0)-(2) (stiffer
+// than the chosen 6 Hz one, so they flutter even later), but through the sampled force loop they
+// are unstable already with no wind: refused, saying so. The independent evidence is the time
+// domain: on the default rig an 8 Hz pitch restrain law went unstable in the loop, 6 Hz at
+// zeta 0.25 held (tests/bundle, restrain.h's damping_ratio note); here 6 Hz passes.
+TEST(Restrain, ALawTheForceLoopCannotRenderIsRefused) {
+  RestrainDesign d = Campaign(21.0, 1.05);
+  d.bandwidth_ratio = 2;
+  const double ia = 2.431e-3;
+  d.law[0] = VirtualLaw::FromCoefficients({210}, 6.7, "plunge");
+  for (double f : {6.0, 7.0, 8.0, 9.0}) {
+    const double w = 2 * M_PI * f;
+    d.law[1] = VirtualLaw::FromCoefficients({ia * w * w}, 2 * 0.25 * ia * w, "pitch");
+    // The ideal-spring analysis alone: no flutter up to the campaign's 22.05 m/s.
+    sim::Scenario s = sim::LoadScenario(Case1());
+    s.plunge = *d.law[0];
+    s.pitch = *d.law[1];
+    const analysis::HurwitzBoundary h = analysis::HurwitzFlutterBoundary(s, {});
+    ASSERT_TRUE(!h.found || h.flutter_speed_mps > 21.0 * 1.05) << f;
+    if (f == 6.0) {
+      EXPECT_NO_THROW(DesignRestrain(d, DefaultDofs(), DefaultLoop()));
+      continue;
+    }
+    try {
+      DesignRestrain(d, DefaultDofs(), DefaultLoop());
+      ADD_FAILURE() << "a " << f << " Hz pitch restrain law was accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("as the VSDS realizes them are unstable at 0.0"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+}
+
+// The chosen law carries the realized-loop figures, and they meet the requirement.
+TEST(Restrain, TheChosenLawIsDampedAsTheVsdsRealizesIt) {
+  const RestrainResult r = DesignRestrain(Campaign(21.0, 1.05), DefaultDofs(), DefaultLoop());
+  ASSERT_TRUE(r.check.realized);
+  const config::RestrainCheck::Realized& x = *r.check.realized;
+  EXPECT_GE(x.min_damping_ratio, x.required_damping_ratio);
+  EXPECT_LT(x.spectral_radius_max, 1.0);
+  EXPECT_EQ(x.airspeeds_checked, 90);  // 0..22.05 m/s at most 0.25 m/s apart: 89 intervals
+  EXPECT_EQ(x.rig_source, sim::DefaultRigParametersPath());
 }
 
 }  // namespace
