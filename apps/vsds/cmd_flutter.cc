@@ -1,15 +1,19 @@
 // vsds flutter: linear flutter and divergence boundaries of a scenario (src/analysis/flutter.h).
+#include <cmath>
 #include <cstdio>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "analysis/flutter.h"
 #include "analysis/lco.h"
 #include "apps/vsds/commands.h"
 #include "common/error.h"
 #include "common/json_io.h"
+#include "config/controller_config.h"
 #include "sim/rig.h"
 #include "sim/scenario.h"
+#include "synthesis/vsds_loop.h"
 
 namespace vsds::cli {
 namespace {
@@ -24,7 +28,54 @@ struct FlutterArgs {
   std::string trajectory_path;
   bool uncompensated = false;
   std::string rig_params;
+  std::string vsds_config;  // --vsds: the linearized VSDS loop of this controller config
+  bool lqg = false;
+  std::vector<double> factors = {0.8, 0.9, 0.97};
 };
+
+// --vsds: the linearized sampled-data VSDS loop (synthesis/vsds_loop.h) of a controller config on
+// the rig file's drives, beside the ideal springs: its onset and, at each factor of the ideal
+// onset, the flutter mode's damping ratio and frequency.
+Json VsdsLinear(const FlutterArgs& a, const sim::Scenario& s, const sim::RigParameters& rig,
+                const analysis::FlutterResult& ideal) {
+  const config::ControllerConfig cfg = config::LoadControllerConfig(a.vsds_config);
+  VirtualLaw laws[2] = {s.plunge, s.pitch};
+  const char* names[2] = {"plunge", "pitch"};
+  for (int i = 0; i < 2; ++i) {
+    const auto it = cfg.dofs.find(names[i]);
+    if (it != cfg.dofs.end() && it->second.law) laws[i] = *it->second.law;  // as the run does
+  }
+  const synthesis::VsdsLoop loop = synthesis::VsdsLoopOnRig(cfg, rig, s, laws, !a.lqg);
+  const synthesis::VsdsOnset o = synthesis::FindVsdsOnset(
+      loop, a.options.speed_min_mps, a.options.speed_max_mps, a.options.sweep_points);
+  Json j = {{"config", a.vsds_config},
+            {"rig_parameters", rig.source_path},
+            {"controller", a.lqg ? "lqg" : "uie-lqg"},
+            {"rate_hz", cfg.rate_hz},
+            {"onset_found", o.found},
+            {"onset_speed_mps", o.found ? Json(o.speed_mps) : Json()},
+            {"onset_frequency_hz", o.found ? Json(o.frequency_hz) : Json()},
+            {"onset_aeroelastic", o.aeroelastic},
+            {"onset_relative_to_ideal",
+             o.found && ideal.found ? Json(o.speed_mps / ideal.flutter_speed_mps - 1) : Json()}};
+  Json pts = Json::array();
+  if (ideal.found) {
+    for (double f : a.factors) {
+      const double u = f * ideal.flutter_speed_mps;
+      const synthesis::VsdsLoopPoint p = synthesis::AnalyzeVsdsLoop(loop, u);
+      Json q = {{"factor", f}, {"airspeed_mps", u}, {"spectral_radius", p.spectral_radius}};
+      if (p.flutter_mode >= 0) {
+        const synthesis::VsdsMode& m = p.modes[p.flutter_mode];
+        q["vsds"] = {{"damping_ratio", m.damping_ratio}, {"frequency_hz", m.frequency_hz}};
+        q["ideal"] = {{"damping_ratio", -m.ideal.real() / std::abs(m.ideal)},
+                      {"frequency_hz", std::abs(m.ideal.imag()) / (2 * M_PI)}};
+      }
+      pts.push_back(q);
+    }
+  }
+  j["points"] = pts;
+  return j;
+}
 
 void AddFlutter(CLI::App& app, const char* name, const char* purpose) {
   auto args = std::make_shared<FlutterArgs>();
@@ -50,7 +101,17 @@ void AddFlutter(CLI::App& app, const char* name, const char* purpose) {
                 "Simulate (and find the boundary) with the rig's own inertia and friction felt "
                 "by the airfoil, as a VSDS that does not compensate them");
   sub->add_option("--rig-params", args->rig_params,
-                  "Rig parameters for --uncompensated (default data/rig/default.json)");
+                  "Rig parameters for --uncompensated and --vsds (default data/rig/default.json)");
+  CLI::Option* vsds_opt = sub->add_option(
+      "--vsds", args->vsds_config,
+      "Also analyse the linearized sampled-data VSDS loop of this controller config "
+      "(vsds.controller/1) on the rig's drives: its onset, and the flutter mode's damping and "
+      "frequency beside the ideal springs' at --vsds-factors");
+  sub->add_flag("--lqg", args->lqg, "With --vsds: the standard LQG (no UIE)")->needs(vsds_opt);
+  sub->add_option("--vsds-factors", args->factors,
+                  "With --vsds: airspeeds as factors of the ideal onset (default 0.8 0.9 0.97)")
+      ->delimiter(',')
+      ->needs(vsds_opt);
   sub->callback([args]() {
     std::string why;
     if (!args->options.IsValid(&why)) throw InputError("vsds flutter: " + why);
@@ -65,12 +126,20 @@ void AddFlutter(CLI::App& app, const char* name, const char* purpose) {
     }
     const sim::Scenario scenario = sim::LoadScenario(args->scenario);
     sim::RigParameters rig;
-    if (args->uncompensated) {
+    if (args->uncompensated || !args->vsds_config.empty()) {
       rig = args->rig_params.empty() ? sim::DefaultRigParameters()
                                      : sim::LoadRigParameters(args->rig_params);
+    }
+    if (args->uncompensated) {
       args->options.added_mass << rig.plunge.moving_inertia, rig.pitch.moving_inertia;
     }
+    for (double f : args->factors) {
+      if (!(f > 0.0 && f <= 2.0)) {
+        throw InputError("vsds flutter: --vsds-factors: expected factors in (0, 2]");
+      }
+    }
     const analysis::FlutterResult r = analysis::FindFlutterBoundary(scenario, args->options);
+    const Json vsds = args->vsds_config.empty() ? Json() : VsdsLinear(*args, scenario, rig, r);
     if (!args->vg_path.empty()) analysis::WriteVgCsv(args->vg_path, r);
     analysis::LcoMetrics lco;
     if (args->simulate_s > 0.0) {
@@ -97,6 +166,7 @@ void AddFlutter(CLI::App& app, const char* name, const char* purpose) {
                            {"alpha_amplitude_rad", lco.alpha_amplitude_rad},
                            {"frequency_hz", lco.frequency_hz}};
       }
+      if (!vsds.is_null()) j["vsds_linear"] = vsds;
       std::printf("%s\n", j.dump(2).c_str());
       return;
     }
@@ -116,6 +186,30 @@ void AddFlutter(CLI::App& app, const char* name, const char* purpose) {
       std::printf("%s, %.4g s at %.6g Hz: %s\n",
                   args->uncompensated ? "uncompensated rig" : "ideal springs", args->simulate_s,
                   args->sim_rate_hz, lco.BriefReport().c_str());
+    }
+    if (!vsds.is_null()) {
+      std::printf("linearized VSDS loop (%s, %s, rig %s):", args->vsds_config.c_str(),
+                  vsds["controller"].get<std::string>().c_str(), rig.source_path.c_str());
+      if (vsds["onset_found"].get<bool>()) {
+        std::printf(" onset %.6g m/s (%+.3f %% of the ideal springs'), %.4g Hz%s\n",
+                    vsds["onset_speed_mps"].get<double>(),
+                    vsds["onset_relative_to_ideal"].is_null()
+                        ? 0.0
+                        : 100 * vsds["onset_relative_to_ideal"].get<double>(),
+                    vsds["onset_frequency_hz"].get<double>(),
+                    vsds["onset_aeroelastic"].get<bool>() ? "" : " (not an aeroelastic mode)");
+      } else {
+        std::printf(" stable up to %.4g m/s\n", args->options.speed_max_mps);
+      }
+      for (const Json& q : vsds["points"]) {
+        if (!q.contains("vsds")) continue;
+        std::printf(
+            "  %.3g x onset (%.4g m/s): flutter mode damping %.5f (ideal %.5f), %.5g Hz "
+            "(ideal %.5g Hz)\n",
+            q["factor"].get<double>(), q["airspeed_mps"].get<double>(),
+            q["vsds"]["damping_ratio"].get<double>(), q["ideal"]["damping_ratio"].get<double>(),
+            q["vsds"]["frequency_hz"].get<double>(), q["ideal"]["frequency_hz"].get<double>());
+      }
     }
     if (!args->vg_path.empty()) {
       std::printf("V-g/V-f data: %s (%zu speeds)\n", args->vg_path.c_str(), r.vg.size());
