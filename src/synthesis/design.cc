@@ -135,13 +135,6 @@ void OverrideRate(Design* d, double rate_hz) {
   d->rate_hz = rate_hz;
 }
 
-namespace {
-
-// The model a DOF is designed on. With model_delay_includes_computation_delay the model was
-// identified from a log of this loop: one period of its delay is the computation delay the design
-// adds itself. Up to half a period shorter than that rounds to no extra delay (the estimate of a
-// pure one-sample delay scatters around it); shorter still means the model was not identified
-// that way.
 StateSpaceModel DesignPlant(const Design& design, const DesignDof& dd, double rate_hz) {
   StateSpaceModel plant = dd.model;
   if (!design.model_delay_includes_computation_delay || !(plant.input_delay_s > 0.0)) return plant;
@@ -156,6 +149,8 @@ StateSpaceModel DesignPlant(const Design& design, const DesignDof& dd, double ra
   plant.input_delay_s = extra_s > 0.0 ? extra_s : 0.0;
   return plant;
 }
+
+namespace {
 
 // The DOF's entry of the controller config from its design and synthesis summary.
 config::DofConfig DofConfigFrom(const DesignDof& dd, const DofSynthesisSummary& s) {

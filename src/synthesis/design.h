@@ -59,6 +59,13 @@ Design LoadDesign(const std::string& path);
 // different rate (its p's are rate-specific).
 void OverrideRate(Design* design, double rate_hz);
 
+// The model a DOF is designed on. With model_delay_includes_computation_delay the model was
+// identified from a log of this loop: one period of its delay is the computation delay the design
+// adds itself. Up to half a period shorter than that rounds to no extra delay (the estimate of a
+// pure one-sample delay scatters around it); shorter still means the model was not identified
+// that way (InputError).
+StateSpaceModel DesignPlant(const Design& design, const DesignDof& dof, double rate_hz);
+
 // `options.rate_hz` and `options.method` are taken from the design.
 SynthesisResult Synthesize(const Design& design, SynthesisOptions options = {});
 

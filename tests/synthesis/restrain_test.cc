@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 
 #include "analysis/flutter.h"
 #include "common/error.h"
@@ -133,6 +134,35 @@ TEST(Restrain, ALawTheForceLoopCannotRenderIsRefused) {
                 std::string::npos)
           << e.what();
     }
+  }
+}
+
+// The case that made issue 20's check necessary: on the demo's identified models (reports/demo,
+// written by the demo), the 6 Hz pitch law the ideal-spring check chose holds with no wind but, as
+// realized, flutters below the checked 22.05 m/s (ideal springs: 22.52 m/s). synthesize now takes
+// the next candidate, and the old law given explicitly is refused naming the airspeed.
+TEST(Restrain, OnTheDemosModelsTheIdealSpringChoiceFluttersAsRealized) {
+  const std::string path = vsds::testing::SourceDir() + "/reports/demo/design.json";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << path << " (written by the demo)";
+  const Design design = LoadDesign(path);
+  const SynthesisResult s = Synthesize(design);
+  const double ia = 2.431e-3, w6 = 2 * M_PI * 6;
+  EXPECT_GT(s.config.dofs.at("pitch").restrain.LinearStiffness(), 1.01 * ia * w6 * w6);
+  std::vector<RestrainDof> dofs;
+  for (const DesignDof& dd : design.dofs) {
+    dofs.push_back({dd.name, dd.limits, dd.model, DesignPlant(design, dd, design.rate_hz),
+                    s.config.dofs.at(dd.name).discrete});
+  }
+  RestrainDesign d = design.restrain;
+  d.law[0] = s.config.dofs.at("plunge").restrain;
+  d.law[1] = VirtualLaw::FromCoefficients({ia * w6 * w6}, 2 * 0.25 * ia * w6, "pitch");
+  try {
+    DesignRestrain(d, dofs, {design.meso, design.rate_hz});
+    ADD_FAILURE() << "the 6 Hz pitch law was accepted on the demo's models";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("as the VSDS realizes them are unstable at 21."),
+              std::string::npos)
+        << e.what();
   }
 }
 
