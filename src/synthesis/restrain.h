@@ -58,7 +58,7 @@ struct RestrainDesign {
   // mode is the aeroelastic one near the top of the checked range, where even ideal springs are
   // close to their flutter speed: the demo designs' chosen laws keep 0.040 there, ideal and
   // realized alike). 0.02 is over ten times the realized-vs-ideal damping difference the linear
-  // loop shows for the demo's fidelity design below flutter (0.0013, reports/bench/vsds_linear.md).
+  // loop shows for the demo's fidelity design below flutter (0.0015, reports/bench/vsds_linear.md).
   std::string rig_path;
   double min_damping_ratio = 0.02;
 };
