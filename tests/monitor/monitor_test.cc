@@ -211,17 +211,23 @@ TEST(Monitor, StreamCarriesDecimatedSamplesAndState) {
   LiveServer s;
   // 10 kHz records for 0.1 s: every 50th reaches the 200 Hz stream.
   for (int k = 0; k < 1000; ++k) s.Record(k / 1e4, 2);
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));  // a few publish periods
-  std::string got;
-  httplib::Client c("127.0.0.1", s.monitor->port());
-  c.set_read_timeout(5);
-  c.Get("/api/stream", [&](const char* data, size_t n) {
-    got.append(data, n);
-    return got.find("\n\n") == std::string::npos;  // the first whole event is enough
-  });
-  ASSERT_EQ(got.rfind("event: update\ndata: ", 0), 0u) << got.substr(0, 200);
-  const size_t start = got.find("data: ") + 6;
-  const Json m = Json::parse(got.substr(start, got.find("\n\n") - start));
+  // A newly connected client first gets the history published so far: wait (up to 5 s on a loaded
+  // machine) until the publisher has published all 20 samples.
+  Json m;
+  for (int attempt = 0; attempt < 50; ++attempt) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));  // a few publish periods
+    std::string got;
+    httplib::Client c("127.0.0.1", s.monitor->port());
+    c.set_read_timeout(5);
+    c.Get("/api/stream", [&](const char* data, size_t n) {
+      got.append(data, n);
+      return got.find("\n\n") == std::string::npos;  // the first whole event is enough
+    });
+    ASSERT_EQ(got.rfind("event: update\ndata: ", 0), 0u) << got.substr(0, 200);
+    const size_t start = got.find("data: ") + 6;
+    m = Json::parse(got.substr(start, got.find("\n\n") - start));
+    if (m["samples"].size() >= 20u) break;
+  }
   EXPECT_EQ(m["samples"].size(), 20u);
   EXPECT_EQ(m["samples"][1][0], 50 / 1e4);
   EXPECT_EQ(m["state"]["state"], "RUNNING");

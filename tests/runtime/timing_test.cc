@@ -113,7 +113,8 @@ TEST(Housekeeping, TheLogWriterLeavesTheLoopsCpuAndYieldsToIt) {
     log.Open(vsds::testing::MakeTempDir("housekeeping") + "/run.csv", {});
     // The writer confines itself first thing; give its thread a moment to start.
     std::vector<vsds::testing::ThreadPlace> writer;
-    for (int attempt = 0; attempt < 200 && writer.empty(); ++attempt) {
+    // Up to 20 s: on a loaded machine the new thread may wait long for its first slice.
+    for (int attempt = 0; attempt < 4000 && writer.empty(); ++attempt) {
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
       for (const auto& t : vsds::testing::ProcessThreads()) {
         if (t.tid != self && (!enabled || t.nice == 10)) writer.push_back(t);
