@@ -4,6 +4,7 @@
 // wrapper around any RigBackend (freeze, NaN, late-cycle burst, position offset, I/O error).
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <string>
 
 #include "runtime/control_law.h"
@@ -11,6 +12,25 @@
 #include "runtime/timing.h"
 
 namespace vsds::runtime::testing {
+
+// Two frames equal field by field, bit for bit (a NaN airspeed equals itself). A memcmp of the
+// whole struct also compares the padding after has_truth, which a copy need not preserve (it
+// differed in the clang sanitizer build).
+template <typename T>
+bool SameBits(const T& x, const T& y) {
+  return std::memcmp(&x, &y, sizeof(T)) == 0;
+}
+inline bool SameFrame(const SensorFrame& a, const SensorFrame& b) {
+  return SameBits(a.sequence, b.sequence) && SameBits(a.time_s, b.time_s) &&
+         SameBits(a.encoder_counts, b.encoder_counts) && SameBits(a.force_n, b.force_n) &&
+         SameBits(a.torque_nm, b.torque_nm) && a.has_truth == b.has_truth &&
+         SameBits(a.superseded, b.superseded) && SameBits(a.truth_h_m, b.truth_h_m) &&
+         SameBits(a.truth_alpha_rad, b.truth_alpha_rad) &&
+         SameBits(a.truth_h_dot_m_s, b.truth_h_dot_m_s) &&
+         SameBits(a.truth_alpha_dot_rad_s, b.truth_alpha_dot_rad_s) &&
+         SameBits(a.truth_force_n, b.truth_force_n) &&
+         SameBits(a.truth_torque_nm, b.truth_torque_nm) && SameBits(a.airspeed_mps, b.airspeed_mps);
+}
 
 // Two independent DOFs, each a mass m held by the drive force F (the transducer reading) with a
 // one-sample actuation delay: F[k+1] = drive_gain * u[k]; m q'' = -F (semi-implicit Euler).

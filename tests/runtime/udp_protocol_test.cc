@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "doubles.h"
 #include "test_key.h"
 
 namespace vsds::runtime::udp {
@@ -52,7 +53,7 @@ TEST(UdpProtocol, SensorRoundTripIsBitExact) {
   EXPECT_EQ(h.session, kSession);
   Sensor out;
   DecodeSensor(buf, &out);
-  EXPECT_EQ(std::memcmp(&out.frame, &in.frame, sizeof(SensorFrame)), 0);
+  EXPECT_TRUE(testing::SameFrame(out.frame, in.frame));
   EXPECT_EQ(out.command_sequence, 77u);
   // No airspeed signal travels as "none" (NaN), never as a number.
   Sensor quiet = in;

@@ -98,7 +98,7 @@ TEST(UdpRig, LockStepOverLoopbackEqualsTheInProcessRig) {
     SensorFrame a, b;
     ASSERT_EQ(client.Read(&a), ReadStatus::kNewSample) << "period " << k;
     ASSERT_EQ(local.Read(&b), ReadStatus::kNewSample);
-    ASSERT_EQ(std::memcmp(&a, &b, sizeof(SensorFrame)), 0) << "period " << k;
+    ASSERT_TRUE(testing::SameFrame(a, b)) << "period " << k;
     DriveCommand c;
     c.u_v[0] = 0.01 * std::sin(0.01 * k);
     c.u_v[1] = -0.002 * k / 2000.0;
