@@ -43,10 +43,18 @@ bundle::RunReport RunMonitored(bundle::RunOptions options, const MonitorFlags& f
   mo.token = monitor::NewToken();
   mo.sample_rate_hz = f.sample_rate_hz;
   mo.default_ramp_s = options.ramp_s;
+  mo.housekeeping = options.Housekeeping();
   runtime::ParamSlot slot;
   std::atomic<bool> stop{false}, wind_off{false};
   monitor::Monitor mon(mo);
   mon.AttachLive({&slot, &stop, &wind_off});
+  options.live_changes = &slot;
+  options.operator_stop = &stop;
+  options.operator_wind_off = &wind_off;
+  options.record_tap = &mon;
+  options.on_start = [&mon](const bundle::LiveRunInfo& info) { mon.OnRunStart(info); };
+  // A run that would be refused serves no page and writes no token file.
+  bundle::CheckRun(options);
   std::string error;
   if (!mon.Start(&error)) throw InputError(error);
   if (!monitor::IsLoopback(mo.endpoint.host)) {
@@ -58,11 +66,6 @@ bundle::RunReport RunMonitored(bundle::RunOptions options, const MonitorFlags& f
   if (!f.token_file.empty()) monitor::WriteTokenFile(f.token_file, mo.token);
   std::fprintf(stderr, "vsds run: monitor at %s\n", mon.Url().c_str());
   std::fflush(stderr);
-  options.live_changes = &slot;
-  options.operator_stop = &stop;
-  options.operator_wind_off = &wind_off;
-  options.record_tap = &mon;
-  options.on_start = [&mon](const bundle::LiveRunInfo& info) { mon.OnRunStart(info); };
   try {
     const bundle::RunReport report = bundle::ExecuteRun(options);
     mon.OnRunEnd(bundle::RunSummaryToJson(report.summary));
@@ -105,7 +108,8 @@ void AddRunCommand(CLI::App& app, const char* name, const char* purpose) {
   sub->add_flag("--realtime", options->realtime,
                 "Absolute-deadline periodic timer, mlockall, SCHED_FIFO (when permitted)");
   sub->add_option("--cpu", options->realtime_options.cpu,
-                  "Pin the loop thread to this CPU (--realtime)");
+                  "Pin the loop thread to this CPU (--realtime); the log writer and the monitor "
+                  "then keep off it");
   sub->add_option("--priority", options->realtime_options.fifo_priority,
                   "SCHED_FIFO priority (--realtime; 0 = default scheduler)")
       ->capture_default_str();

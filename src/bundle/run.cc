@@ -9,7 +9,6 @@
 
 #include "bundle/adapters.h"
 #include "bundle/backends.h"
-#include "bundle/sim_backend.h"
 #include "common/concepts_json.h"
 #include "common/error.h"
 #include "common/hash.h"
@@ -434,29 +433,44 @@ RunSummary Summarize(const RunOptions& o, const std::string& hash, const std::st
     s.live_changes.push_back(LiveChangeToJson(e));
   if (!rig.diagnostics_key().empty())
     s.backend = BackendDiagnostics{rig.diagnostics_key(), rig.Diagnostics()};
-  if (const auto* sim_rig = dynamic_cast<const SimRigBackend*>(&rig)) {
-    const sim::EndStopStats& st = sim_rig->rig().end_stop_stats();
-    EndStopSummary e;
-    for (int i = 0; i < 2; ++i) {
-      e.impacts[i] = st.impacts[i];
-      e.peak_force[i] = st.peak_force[i];
-    }
-    s.end_stops = e;
-  }
+  s.end_stops = rig.end_stops();
   return s;
 }
 
 }  // namespace
 
-RunReport ExecuteRun(const RunOptions& o) {
+namespace {
+
+// What a run is checked against before anything starts: the options, the config's hash, the
+// scenario, both DOFs of the config and the restrain law's coverage. InputError otherwise.
+struct CheckedInputs {
+  HashCheck hash;
+  sim::Scenario scenario;
+  config::ControllerConfig cfg;
+};
+
+CheckedInputs CheckRunInputs(const RunOptions& o) {
   std::string error;
   if (!o.IsValid(&error)) throw InputError("vsds run: " + error);
-  const HashCheck hash = CheckConfigHash(o);
-  const sim::Scenario scenario = sim::LoadScenario(o.scenario_path);
+  CheckedInputs in;
+  in.hash = CheckConfigHash(o);
+  in.scenario = sim::LoadScenario(o.scenario_path);
+  if (!in.hash.ok()) RefuseToArm(o, in.hash);
+  in.cfg = LoadBothDofs(o.config_path);
+  CheckRestrainCovers(o, in.cfg, in.scenario);
+  return in;
+}
+
+}  // namespace
+
+void CheckRun(const RunOptions& o) { CheckRunInputs(o); }
+
+RunReport ExecuteRun(const RunOptions& o) {
+  const CheckedInputs in = CheckRunInputs(o);
+  const HashCheck& hash = in.hash;
+  const sim::Scenario& scenario = in.scenario;
+  const config::ControllerConfig& cfg = in.cfg;
   LogMetadata meta = RunLogMetadata(o, hash.actual, scenario.name);
-  if (!hash.ok()) RefuseToArm(o, hash);
-  const config::ControllerConfig cfg = LoadBothDofs(o.config_path);
-  CheckRestrainCovers(o, cfg, scenario);
   meta.emplace_back("rate_hz", Num(cfg.rate_hz));
 
   RunParts parts = AssembleParts(o, cfg, scenario, hash.expected);
@@ -470,7 +484,9 @@ RunReport ExecuteRun(const RunOptions& o) {
     }
     comp.scheduled_changes = &replay;
   }
-  runtime::LogWriter log;
+  runtime::LogWriterOptions log_options;
+  log_options.housekeeping = o.Housekeeping();
+  runtime::LogWriter log(log_options);
   if (!o.log_path.empty()) {
     log.SetTap(o.record_tap);
     log.Open(o.log_path, meta);

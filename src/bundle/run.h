@@ -27,10 +27,14 @@ struct RunOptions {
   double duration_s = 10;                     // RUNNING time before the ramped stop
   bool realtime = false;                      // absolute-deadline timer; else lock-step
   runtime::RealtimeOptions realtime_options;  // mlockall / SCHED_FIFO / CPU, each when permitted
-  std::string log_path;                       // CSV log ("" = none)
-  std::string summary_path;                   // summary JSON ("" = none; the report still has it)
-  std::string expected_config_hash;           // "" = the hash stored in the config (verified)
-  uint64_t seed = 1;                          // simulated rig noise seed
+  // Where the run's other threads (log writer, monitor) go: off the loop's CPU, below it.
+  runtime::HousekeepingOptions Housekeeping() const {
+    return {realtime, realtime ? realtime_options.cpu : -1};
+  }
+  std::string log_path;              // CSV log ("" = none)
+  std::string summary_path;          // summary JSON ("" = none; the report still has it)
+  std::string expected_config_hash;  // "" = the hash stored in the config (verified)
+  uint64_t seed = 1;                 // simulated rig noise seed
   double ramp_s = 0.2;  // blends restrain -> virtual law at the start, back at the stop, release
   int stale_sensor_periods = 20;  // watchdog: 2 ms at 10 kHz
   int max_sequence_gap = 0;  // watchdog: largest sequence jump from lost samples; 0 = stale budget
@@ -74,10 +78,15 @@ struct RunReport {
   std::string FullReport() const;  // BriefReport and the summary JSON, pretty-printed
 };
 
-// Throws InputError for bad options/files (a config whose hash does not match is logged as a
-// config_hash_mismatch FAULT first, then reported as InputError); returns the report otherwise,
-// also when the run ended in FAULT (the caller maps that to exit status 1).
+// Throws InputError for bad options/files (a config whose hash does not match is refused before
+// anything is written); returns the report otherwise, also when the run ended in FAULT (the caller
+// maps that to exit status 1).
 RunReport ExecuteRun(const RunOptions& options);
+
+// The checks ExecuteRun makes before it starts anything (options, config hash, scenario, both
+// DOFs, the restrain law's coverage), for a caller that starts something of its own first (the
+// monitor's server): InputError as ExecuteRun would throw it.
+void CheckRun(const RunOptions& options);
 
 // The live changes logged in a run log's trailer, as the loop takes them at `rate_hz`. Throws
 // InputError naming the file and line for a malformed change or one out of order.
