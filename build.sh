@@ -10,8 +10,9 @@
 #   sanitizers; =ci only the share that fits CI's budget: every fuzz target and the test programs
 #   of the parsing stages (SANITIZE_CI_TESTS below; the whole suite under ASan takes too long on
 #   CI's 2 cores, see .ci/run).
-#   bash build.sh test runs the sanitize stage after the normal suite when VSDS_SANITIZE_IN_TEST=1
-#   (.ci/run sets it), with VSDS_SANITIZE_SCOPE=ci unless given.
+#   bash build.sh test (the README's second command, which .ci/run calls) runs the sanitize stage
+#   after the normal suite, with VSDS_SANITIZE_SCOPE=ci unless given; VSDS_SANITIZE_IN_TEST=0
+#   skips it (a quick local run).
 # Idempotent: packages already installed are not touched, an up-to-date build does nothing.
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -163,7 +164,7 @@ case "${1:-demo}" in
       exit 1
     fi
     ctest --test-dir build --output-on-failure -j"$JOBS"
-    if [ "${VSDS_SANITIZE_IN_TEST:-0}" = "1" ]; then sanitize_stage "${VSDS_SANITIZE_SCOPE:-ci}"; fi
+    if [ "${VSDS_SANITIZE_IN_TEST:-1}" = "1" ]; then sanitize_stage "${VSDS_SANITIZE_SCOPE:-ci}"; fi
     ;;
   sanitize)
     sanitize_stage "${VSDS_SANITIZE_SCOPE:-full}"
