@@ -85,7 +85,7 @@ void AddChirp(CLI::App& app, const char* name, const char* purpose) {
       ->default_str("log");
   sub->add_option("--duration", a->options.duration_s, "Duration, s")->capture_default_str();
   sub->add_option("--rate-hz", a->options.rate_hz, "Loop and log rate, Hz")->capture_default_str();
-  sub->add_option("--seed", a->options.seed, "Noise seed")->capture_default_str();
+  AddSeedOption(sub, &a->options.seed, "Noise seed");
   sub->add_option(
          "--out", a->out,
          "Log to write (t,u,y,y_true): CSV, or a MATLAB/Octave MAT file when it ends in .mat")

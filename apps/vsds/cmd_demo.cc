@@ -23,7 +23,7 @@ void AddDemoCommand(CLI::App& app, const char* name, const char* purpose) {
                   "Seconds of the extra real-time run for the timing figures (0: skip it)")
       ->capture_default_str();
   sub->add_option("--rate-hz", opts->rate_hz, "Loop rate")->capture_default_str();
-  sub->add_option("--seed", opts->seed, "Rig noise seed")->capture_default_str();
+  AddSeedOption(sub, &opts->seed, "Rig noise seed");
   sub->add_option("--meso-evaluations", opts->meso_global_evaluations,
                   "Global NLopt evaluations of the MESO tuning")
       ->capture_default_str();

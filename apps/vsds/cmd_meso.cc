@@ -93,8 +93,7 @@ void AddMeso(CLI::App& app, const char* name, const char* purpose) {
   auto seed = std::make_shared<uint64_t>(1);
   auto global = std::make_shared<std::string>("crs2");
   AddRigFlags(tune, rig.get());
-  tune->add_option("--seed", *seed, "Seed of the global stage (CRS2) and of the encoder noise")
-      ->capture_default_str();
+  AddSeedOption(tune, seed.get(), "Seed of the global stage (CRS2) and of the encoder noise");
   tune->add_option("--max-phase-lag-deg", topt->max_phase_lag_deg,
                    "Bound on the velocity phase lag at 2-3 Hz")
       ->capture_default_str();
@@ -156,7 +155,7 @@ void AddMeso(CLI::App& app, const char* name, const char* purpose) {
   p1->needs(p2)->needs(p3);
   p2->needs(p1)->needs(p3);
   p3->needs(p1)->needs(p2);
-  eval->add_option("--seed", *eseed, "Seed of the encoder noise")->capture_default_str();
+  AddSeedOption(eval, eseed.get(), "Seed of the encoder noise");
   eval->add_flag("--json", *json, "Print the comparison as JSON");
   eval->callback([=]() {
     if (fopt->count() == 0 && p1->count() == 0) {

@@ -47,7 +47,7 @@ void AddRigServerCommand(CLI::App& app, const char* name, const char* purpose) {
       ->capture_default_str();
   sub->add_option("--rate-hz", a->rate_hz, "Loop rate the served rig steps at")
       ->capture_default_str();
-  sub->add_option("--seed", a->seed, "Noise seed")->capture_default_str();
+  AddSeedOption(sub, &a->seed, "Noise seed");
   sub->add_option("--key", a->key_path,
                   "Shared key file of the pair (hex, e.g. `openssl rand -hex 32 > rig.key`); the "
                   "client names the same file: --rig udp://HOST:PORT?key=FILE")

@@ -119,7 +119,7 @@ void AddRunCommand(CLI::App& app, const char* name, const char* purpose) {
   sub->add_option("--summary", options->summary_path, "Summary JSON");
   sub->add_option("--expect-hash", options->expected_config_hash,
                   "Refuse to arm unless the config's content hash is this one");
-  sub->add_option("--seed", options->seed, "Simulated rig noise seed")->capture_default_str();
+  AddSeedOption(sub, &options->seed, "Simulated rig noise seed");
   sub->add_option("--ramp", options->ramp_s,
                   "Blend time in s: restrain -> virtual law at the start, back at the stop, and "
                   "the release once the wind is off")

@@ -8,6 +8,8 @@
 // callback. Callbacks throw vsds::InputError for bad usage or input (exit 2) and
 // vsds::ComputationError when the computation fails (exit 1); they print reports to stdout.
 #include <CLI/CLI.hpp>
+#include <cstdint>
+#include <string>
 
 namespace vsds::cli {
 
@@ -19,5 +21,13 @@ struct CommandRegistration {
 
 // The registrar for `name`, or nullptr.
 CommandRegistrar FindCommand(const char* name);
+
+// The noise seed every simulating command takes: a non-negative integer (CLI11 alone reads "-1"
+// into the unsigned seed as 2^64 - 1, a silently different run).
+inline CLI::Option* AddSeedOption(CLI::App* sub, uint64_t* seed, const std::string& help) {
+  return sub->add_option("--seed", *seed, help)
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+}
 
 }  // namespace vsds::cli

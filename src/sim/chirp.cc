@@ -32,6 +32,13 @@ bool ChirpOptions::IsValid(std::string* error) const {
   if (!(rate_hz > 0.0) || !std::isfinite(rate_hz)) return fail("rate must be > 0");
   if (f1_hz >= 0.5 * rate_hz) return fail("f1 must be below the Nyquist frequency rate/2");
   if (!(duration_s > 0.0) || duration_s > 3600.0) return fail("duration must be in (0, 3600] s");
+  // Bounded against the machine: a chirp is held in memory (six columns of doubles) before it is
+  // written. 1 MHz is far above any rig loop; 4e7 samples (3600 s at 10 kHz fits) are ~2 GB.
+  if (rate_hz > 1e6) return fail("rate must be at most 1e6 Hz");
+  if (duration_s * rate_hz > 4e7) {
+    return fail("duration x rate is " + FormatDouble(duration_s * rate_hz) +
+                " samples; at most 4e7 (shorten the chirp or lower the rate)");
+  }
   if (duration_s * f0_hz < 1.0) return fail("duration must cover at least one cycle of f0");
   return true;
 }

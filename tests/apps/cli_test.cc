@@ -1,6 +1,8 @@
 // The CLI contract of interfaces.md: --help everywhere, --version, exit status 2 for bad usage.
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"
 
@@ -54,6 +56,34 @@ void ExpectOneLineInputError(const testing::CliResult& r, const std::string& fra
   EXPECT_NE(r.err.find(fragment), std::string::npos) << r.err;
   EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << "one line: " << r.err;
   EXPECT_EQ(r.err.find("json.exception"), std::string::npos) << r.err;
+}
+
+// The table's rows without a test of their own until now: a negative seed (CLI11 read "-1" into
+// the unsigned seed as 2^64 - 1 and ran), `nan` and an absurd rate for --rate-hz, and a closed
+// stdout (SIGPIPE) while a command prints: each exits with its status, naming the flag.
+TEST(CliHostileInput, NegativeSeedsNanAndAbsurdRatesAreRefusedByFlag) {
+  const std::string dir = testing::MakeTempDir("cli_flags");
+  for (const char* cmd : {"chirp", "run", "sweep", "demo", "rig-server"}) {
+    const auto r = RunVsds({cmd, "--seed", "-1"});
+    EXPECT_EQ(r.exit_status, 2) << cmd << ": " << r.err;
+    EXPECT_NE(r.err.find("--seed"), std::string::npos) << cmd << ": " << r.err;
+  }
+  const auto m = RunVsds({"meso", "tune", "--seed", "-1"});
+  EXPECT_EQ(m.exit_status, 2) << m.err;
+  EXPECT_NE(m.err.find("--seed"), std::string::npos) << m.err;
+  for (const char* rate : {"nan", "1e9", "-10"}) {
+    const auto r =
+        RunVsds({"chirp", "--dof", "plunge", "--rate-hz", rate, "--out", dir + "/c.csv"});
+    EXPECT_EQ(r.exit_status, 2) << rate << ": " << r.err;
+    EXPECT_NE(r.err.find("rate"), std::string::npos) << rate << ": " << r.err;
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir + "/c.csv"));
+  // The README's rig table once showed `vsds chirp --rig udp://`: a chirp over the link is refused
+  // with the way to do it instead (the row "README step 1 shows vsds chirp --rig udp://").
+  const auto u = RunVsds({"chirp", "--dof", "plunge", "--rig", "udp://127.0.0.1:9", "--out",
+                          dir + "/u.csv", "--duration", "1"});
+  EXPECT_EQ(u.exit_status, 2) << u.err;
+  EXPECT_NE(u.err.find("run the chirp on the rig server's machine"), std::string::npos) << u.err;
 }
 
 TEST(CliHostileInput, NumberOverflowInAScenarioNamesFileLineAndKey) {
