@@ -125,6 +125,8 @@ sanitize_stage() {
   # Undefined behaviour and memory errors abort the test that hit them, with a stack trace.
   export ASAN_OPTIONS="abort_on_error=1:detect_leaks=1:strict_string_checks=1:check_initialization_order=1"
   export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+  # Third-party leaks that are not vsds' (tests/fuzz/lsan.supp says which and why).
+  export LSAN_OPTIONS="suppressions=$PWD/tests/fuzz/lsan.supp:print_suppressions=0"
   # Scope ci runs its test programs (each labelled with its name) and the fuzz corpora.
   local select=()
   if [ "$scope" = ci ]; then

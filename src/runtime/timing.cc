@@ -9,6 +9,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -104,8 +105,12 @@ RealtimeSetupReport SetUpRealtime(const RealtimeOptions& options) {
 
 bool ConfineHousekeepingThread(const HousekeepingOptions& options) noexcept {
   if (!options.enabled) return true;
-  // Linux: setpriority on a thread id sets that thread's nice value only.
-  bool ok = setpriority(PRIO_PROCESS, id_t(syscall(SYS_gettid)), options.nice) == 0;
+  // Linux: setpriority on a thread id sets that thread's nice value only. Relative to the nice it
+  // was started with (a run started under `nice` stays below its loop), at most 19.
+  const id_t tid = id_t(syscall(SYS_gettid));
+  errno = 0;
+  const int base = getpriority(PRIO_PROCESS, tid);
+  bool ok = errno == 0 && setpriority(PRIO_PROCESS, tid, std::min(19, base + options.nice)) == 0;
   if (options.loop_cpu >= 0 && options.loop_cpu < CPU_SETSIZE) {
     cpu_set_t set;
     CPU_ZERO(&set);

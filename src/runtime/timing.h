@@ -56,7 +56,7 @@ RealtimeSetupReport SetUpRealtime(const RealtimeOptions& options);
 struct HousekeepingOptions {
   bool enabled = false;  // a real-time run: confine these threads; lock-step: leave them alone
   int loop_cpu = -1;     // the loop's CPU (RealtimeOptions::cpu); -1 = the loop is not pinned
-  int nice = 10;         // their nice value under the default scheduler (the loop is SCHED_FIFO)
+  int nice = 10;  // how much nicer than the process they run (at most 19; the loop is SCHED_FIFO)
 };
 
 // NOT real-time safe. Call at the start of such a thread. When enabled, it lowers the calling

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -105,6 +106,8 @@ TEST(Monitor, ServesThePageAndTheChartingLibrary) {
 TEST(Monitor, ItsThreadsLeaveTheLoopsCpuAndYieldToIt) {
   if (std::thread::hardware_concurrency() < 2) GTEST_SKIP() << "needs two CPUs";
   const size_t before = vsds::testing::ProcessThreads().size();
+  const int base = getpriority(PRIO_PROCESS, id_t(vsds::testing::CurrentTid()));
+  if (base >= 19) GTEST_SKIP() << "the test already runs at nice 19";
   LiveServer s({true, 0});
   auto state = s.client->Get("/api/state");  // answered: the worker pool exists
   ASSERT_TRUE(state);
@@ -116,7 +119,7 @@ TEST(Monitor, ItsThreadsLeaveTheLoopsCpuAndYieldToIt) {
     if (t.tid == vsds::testing::CurrentTid()) continue;
     // Every thread but the test's own is the monitor's (this test starts nothing else).
     EXPECT_FALSE(t.Allows(0)) << "thread " << t.tid;
-    EXPECT_EQ(t.nice, 10) << "thread " << t.tid;
+    EXPECT_EQ(t.nice, std::min(19, base + 10)) << "thread " << t.tid;
     ++confined;
   }
   EXPECT_EQ(confined, threads.size() - 1);

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 #include <thread>
 
@@ -106,6 +107,10 @@ TEST(Realtime, SetUpNeverFailsAndExplainsWhatWasRefused) {
 TEST(Housekeeping, TheLogWriterLeavesTheLoopsCpuAndYieldsToIt) {
   if (std::thread::hardware_concurrency() < 2) GTEST_SKIP() << "needs two CPUs";
   const pid_t self = vsds::testing::CurrentTid();
+  // Relative to the test's own nice (ctest may itself run under `nice`).
+  const int base = getpriority(PRIO_PROCESS, id_t(self));
+  const int lowered = std::min(19, base + 10);
+  if (lowered == base) GTEST_SKIP() << "the test already runs at nice 19";
   for (const bool enabled : {true, false}) {
     LogWriterOptions o;
     o.housekeeping = {enabled, 0};
@@ -117,12 +122,12 @@ TEST(Housekeeping, TheLogWriterLeavesTheLoopsCpuAndYieldsToIt) {
     for (int attempt = 0; attempt < 4000 && writer.empty(); ++attempt) {
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
       for (const auto& t : vsds::testing::ProcessThreads()) {
-        if (t.tid != self && (!enabled || t.nice == 10)) writer.push_back(t);
+        if (t.tid != self && (!enabled || t.nice == lowered)) writer.push_back(t);
       }
     }
     ASSERT_EQ(writer.size(), 1u) << "enabled " << enabled;
     EXPECT_EQ(writer[0].Allows(0), !enabled);
-    EXPECT_EQ(writer[0].nice, enabled ? 10 : 0);
+    EXPECT_EQ(writer[0].nice, enabled ? lowered : base);
     log.Close({});
   }
 }
