@@ -10,6 +10,7 @@
 #include "apps/vsds/commands.h"
 #include "common/error.h"
 #include "common/json_io.h"
+#include "common/text.h"
 #include "config/controller_config.h"
 #include "sim/rig.h"
 #include "sim/scenario.h"
@@ -77,6 +78,137 @@ Json VsdsLinear(const FlutterArgs& a, const sim::Scenario& s, const sim::RigPara
   return j;
 }
 
+// The flags' ranges beyond what FlutterOptions checks (InputError naming the flag).
+void CheckFlutterArgs(const FlutterArgs& a) {
+  std::string why;
+  if (!a.options.IsValid(&why)) throw InputError("vsds flutter: " + why);
+  if (a.simulate_s < 0.0 || a.simulate_s > 3600.0) {
+    throw InputError("vsds flutter: --simulate: expected a duration in [0, 3600] s");
+  }
+  if (!(a.sim_rate_hz >= 10.0 && a.sim_rate_hz <= 1e6)) {
+    throw InputError("vsds flutter: --sim-rate: expected 10..1e6 Hz");
+  }
+  if (!a.trajectory_path.empty() && a.simulate_s <= 0.0) {
+    throw InputError("vsds flutter: --trajectory needs --simulate S");
+  }
+  for (double f : a.factors) {
+    if (!(f > 0.0 && f <= 2.0)) {
+      throw InputError("vsds flutter: --vsds-factors: expected factors in (0, 2]");
+    }
+  }
+}
+
+// Everything `vsds flutter` computes: the linear boundary, the --vsds loop, the --simulate LCO.
+struct FlutterOutcome {
+  sim::Scenario scenario;
+  sim::RigParameters rig;
+  analysis::FlutterResult boundary;
+  Json vsds;  // null without --vsds
+  analysis::LcoMetrics lco;
+};
+
+FlutterOutcome AnalyseFlutter(FlutterArgs& a) {
+  FlutterOutcome out;
+  out.scenario = sim::LoadScenario(a.scenario);
+  if (a.uncompensated || !a.vsds_config.empty()) {
+    out.rig =
+        a.rig_params.empty() ? sim::DefaultRigParameters() : sim::LoadRigParameters(a.rig_params);
+  }
+  if (a.uncompensated) {
+    a.options.added_mass << out.rig.plunge.moving_inertia, out.rig.pitch.moving_inertia;
+  }
+  out.boundary = analysis::FindFlutterBoundary(out.scenario, a.options);
+  if (!a.vsds_config.empty()) out.vsds = VsdsLinear(a, out.scenario, out.rig, out.boundary);
+  if (!a.vg_path.empty()) analysis::WriteVgCsv(a.vg_path, out.boundary);
+  if (a.simulate_s > 0.0) {
+    const sim::Trajectory tr =
+        a.uncompensated
+            ? sim::SimulateUncompensatedRig(out.scenario, out.rig, a.simulate_s, a.sim_rate_hz)
+            : sim::SimulateIdealSprings(out.scenario, a.simulate_s, a.sim_rate_hz);
+    out.lco = analysis::MeasureLco(tr.t, tr.h, tr.alpha);
+    if (!a.trajectory_path.empty()) {
+      sim::WriteTrajectoryCsv(a.trajectory_path, tr,
+                              std::string(a.uncompensated ? "uncompensated rig" : "ideal springs") +
+                                  ", scenario " + a.scenario);
+    }
+  }
+  return out;
+}
+
+// --json: the boundary's JSON with the simulation and the VSDS loop.
+void PrintFlutterJson(const FlutterArgs& a, const FlutterOutcome& out) {
+  const analysis::FlutterResult& r = out.boundary;
+  const analysis::LcoMetrics& lco = out.lco;
+  const Json& vsds = out.vsds;
+  Json j = Json::parse(r.ToJson());
+  j["rig_inertia_felt"] = a.uncompensated;
+  if (a.simulate_s > 0.0) {
+    j["simulation"] = {{"duration_s", a.simulate_s},
+                       {"springs", a.uncompensated ? "uncompensated rig" : "ideal"},
+                       {"lco", lco.lco},
+                       {"h_amplitude_m", lco.h_amplitude_m},
+                       {"alpha_amplitude_rad", lco.alpha_amplitude_rad},
+                       {"frequency_hz", lco.frequency_hz}};
+  }
+  if (!vsds.is_null()) j["vsds_linear"] = vsds;
+  std::printf("%s\n", j.dump(2).c_str());
+}
+
+void PrintFlutterText(const FlutterArgs& a, const FlutterOutcome& out) {
+  const sim::Scenario& scenario = out.scenario;
+  const analysis::FlutterResult& r = out.boundary;
+  const analysis::LcoMetrics& lco = out.lco;
+  const Json& vsds = out.vsds;
+  const sim::RigParameters& rig = out.rig;
+  std::printf("scenario %s (%s): airspeed %.4g m/s\n", scenario.name.c_str(), a.scenario.c_str(),
+              scenario.airspeed_mps);
+  std::printf("%s\n", r.BriefReport().c_str());
+  if (r.found) {
+    const double margin = scenario.airspeed_mps / r.flutter_speed_mps - 1.0;
+    std::printf("scenario airspeed is %s %% %s the flutter boundary\n",
+                FormatNumber("%.2f", 100.0 * std::abs(margin)).c_str(),
+                margin >= 0.0 ? "above" : "below");
+  }
+  if (a.uncompensated) {
+    std::printf("(with the rig's moving inertia felt: +%.4g kg plunge, +%.4g kg m^2 pitch)\n",
+                a.options.added_mass(0), a.options.added_mass(1));
+  }
+  if (a.simulate_s > 0.0) {
+    std::printf("%s, %.4g s at %.6g Hz: %s\n",
+                a.uncompensated ? "uncompensated rig" : "ideal springs", a.simulate_s,
+                a.sim_rate_hz, lco.BriefReport().c_str());
+  }
+  if (!vsds.is_null()) {
+    std::printf("linearized VSDS loop (%s, %s, rig %s):", a.vsds_config.c_str(),
+                vsds["controller"].get<std::string>().c_str(), rig.source_path.c_str());
+    if (vsds["onset_found"].get<bool>()) {
+      std::printf(" onset %.6g m/s (%s %% of the ideal springs'), %.4g Hz%s\n",
+                  vsds["onset_speed_mps"].get<double>(),
+                  FormatNumber("%+.3f", vsds["onset_relative_to_ideal"].is_null()
+                                            ? 0.0
+                                            : 100 * vsds["onset_relative_to_ideal"].get<double>())
+                      .c_str(),
+                  vsds["onset_frequency_hz"].get<double>(),
+                  vsds["onset_aeroelastic"].get<bool>() ? "" : " (not an aeroelastic mode)");
+    } else {
+      std::printf(" stable up to %.4g m/s\n", a.options.speed_max_mps);
+    }
+    for (const Json& q : vsds["points"]) {
+      if (!q.contains("vsds")) continue;
+      std::printf(
+          "  %.3g x onset (%.4g m/s): flutter mode damping %s (ideal %s), %.5g Hz "
+          "(ideal %.5g Hz)\n",
+          q["factor"].get<double>(), q["airspeed_mps"].get<double>(),
+          FormatNumber("%.5f", q["vsds"]["damping_ratio"].get<double>()).c_str(),
+          FormatNumber("%.5f", q["ideal"]["damping_ratio"].get<double>()).c_str(),
+          q["vsds"]["frequency_hz"].get<double>(), q["ideal"]["frequency_hz"].get<double>());
+    }
+  }
+  if (!a.vg_path.empty()) {
+    std::printf("V-g/V-f data: %s (%zu speeds)\n", a.vg_path.c_str(), r.vg.size());
+  }
+}
+
 void AddFlutter(CLI::App& app, const char* name, const char* purpose) {
   auto args = std::make_shared<FlutterArgs>();
   CLI::App* sub = app.add_subcommand(name, purpose);
@@ -113,106 +245,12 @@ void AddFlutter(CLI::App& app, const char* name, const char* purpose) {
       ->delimiter(',')
       ->needs(vsds_opt);
   sub->callback([args]() {
-    std::string why;
-    if (!args->options.IsValid(&why)) throw InputError("vsds flutter: " + why);
-    if (args->simulate_s < 0.0 || args->simulate_s > 3600.0) {
-      throw InputError("vsds flutter: --simulate: expected a duration in [0, 3600] s");
-    }
-    if (!(args->sim_rate_hz >= 10.0 && args->sim_rate_hz <= 1e6)) {
-      throw InputError("vsds flutter: --sim-rate: expected 10..1e6 Hz");
-    }
-    if (!args->trajectory_path.empty() && args->simulate_s <= 0.0) {
-      throw InputError("vsds flutter: --trajectory needs --simulate S");
-    }
-    const sim::Scenario scenario = sim::LoadScenario(args->scenario);
-    sim::RigParameters rig;
-    if (args->uncompensated || !args->vsds_config.empty()) {
-      rig = args->rig_params.empty() ? sim::DefaultRigParameters()
-                                     : sim::LoadRigParameters(args->rig_params);
-    }
-    if (args->uncompensated) {
-      args->options.added_mass << rig.plunge.moving_inertia, rig.pitch.moving_inertia;
-    }
-    for (double f : args->factors) {
-      if (!(f > 0.0 && f <= 2.0)) {
-        throw InputError("vsds flutter: --vsds-factors: expected factors in (0, 2]");
-      }
-    }
-    const analysis::FlutterResult r = analysis::FindFlutterBoundary(scenario, args->options);
-    const Json vsds = args->vsds_config.empty() ? Json() : VsdsLinear(*args, scenario, rig, r);
-    if (!args->vg_path.empty()) analysis::WriteVgCsv(args->vg_path, r);
-    analysis::LcoMetrics lco;
-    if (args->simulate_s > 0.0) {
-      const sim::Trajectory tr =
-          args->uncompensated
-              ? sim::SimulateUncompensatedRig(scenario, rig, args->simulate_s, args->sim_rate_hz)
-              : sim::SimulateIdealSprings(scenario, args->simulate_s, args->sim_rate_hz);
-      lco = analysis::MeasureLco(tr.t, tr.h, tr.alpha);
-      if (!args->trajectory_path.empty()) {
-        sim::WriteTrajectoryCsv(
-            args->trajectory_path, tr,
-            std::string(args->uncompensated ? "uncompensated rig" : "ideal springs") +
-                ", scenario " + args->scenario);
-      }
-    }
+    CheckFlutterArgs(*args);
+    const FlutterOutcome out = AnalyseFlutter(*args);
     if (args->json) {
-      Json j = Json::parse(r.ToJson());
-      j["rig_inertia_felt"] = args->uncompensated;
-      if (args->simulate_s > 0.0) {
-        j["simulation"] = {{"duration_s", args->simulate_s},
-                           {"springs", args->uncompensated ? "uncompensated rig" : "ideal"},
-                           {"lco", lco.lco},
-                           {"h_amplitude_m", lco.h_amplitude_m},
-                           {"alpha_amplitude_rad", lco.alpha_amplitude_rad},
-                           {"frequency_hz", lco.frequency_hz}};
-      }
-      if (!vsds.is_null()) j["vsds_linear"] = vsds;
-      std::printf("%s\n", j.dump(2).c_str());
-      return;
-    }
-    std::printf("scenario %s (%s): airspeed %.4g m/s\n", scenario.name.c_str(),
-                args->scenario.c_str(), scenario.airspeed_mps);
-    std::printf("%s\n", r.BriefReport().c_str());
-    if (r.found) {
-      const double margin = scenario.airspeed_mps / r.flutter_speed_mps - 1.0;
-      std::printf("scenario airspeed is %.2f %% %s the flutter boundary\n",
-                  100.0 * std::abs(margin), margin >= 0.0 ? "above" : "below");
-    }
-    if (args->uncompensated) {
-      std::printf("(with the rig's moving inertia felt: +%.4g kg plunge, +%.4g kg m^2 pitch)\n",
-                  args->options.added_mass(0), args->options.added_mass(1));
-    }
-    if (args->simulate_s > 0.0) {
-      std::printf("%s, %.4g s at %.6g Hz: %s\n",
-                  args->uncompensated ? "uncompensated rig" : "ideal springs", args->simulate_s,
-                  args->sim_rate_hz, lco.BriefReport().c_str());
-    }
-    if (!vsds.is_null()) {
-      std::printf("linearized VSDS loop (%s, %s, rig %s):", args->vsds_config.c_str(),
-                  vsds["controller"].get<std::string>().c_str(), rig.source_path.c_str());
-      if (vsds["onset_found"].get<bool>()) {
-        std::printf(" onset %.6g m/s (%+.3f %% of the ideal springs'), %.4g Hz%s\n",
-                    vsds["onset_speed_mps"].get<double>(),
-                    vsds["onset_relative_to_ideal"].is_null()
-                        ? 0.0
-                        : 100 * vsds["onset_relative_to_ideal"].get<double>(),
-                    vsds["onset_frequency_hz"].get<double>(),
-                    vsds["onset_aeroelastic"].get<bool>() ? "" : " (not an aeroelastic mode)");
-      } else {
-        std::printf(" stable up to %.4g m/s\n", args->options.speed_max_mps);
-      }
-      for (const Json& q : vsds["points"]) {
-        if (!q.contains("vsds")) continue;
-        std::printf(
-            "  %.3g x onset (%.4g m/s): flutter mode damping %.5f (ideal %.5f), %.5g Hz "
-            "(ideal %.5g Hz)\n",
-            q["factor"].get<double>(), q["airspeed_mps"].get<double>(),
-            q["vsds"]["damping_ratio"].get<double>(), q["ideal"]["damping_ratio"].get<double>(),
-            q["vsds"]["frequency_hz"].get<double>(), q["ideal"]["frequency_hz"].get<double>());
-      }
-    }
-    if (!args->vg_path.empty()) {
-      std::printf("V-g/V-f data: %s (%zu speeds)\n", args->vg_path.c_str(), r.vg.size());
+      PrintFlutterJson(*args, out);
+    } else {
+      PrintFlutterText(*args, out);
     }
   });
 }

@@ -99,7 +99,7 @@ void AddRigServerCommand(CLI::App& app, const char* name, const char* purpose) {
     std::printf("vsds rig-server: serving the simulated rig (%s) on udp://%s:%d at %g Hz%s\n",
                 scenario.name.c_str(), a->bind.c_str(), server.port(), a->rate_hz,
                 server.loopback() ? "" : " (NOT loopback: reachable from the network)");
-    std::fflush(stdout);
+    FlushStandardOutput();
     if (!a->port_file.empty())
       WriteFileAtomically(a->port_file, std::to_string(server.port()) + "\n");
     const runtime::RigServerSummary summary = server.Serve();

@@ -77,6 +77,61 @@ bundle::RunReport RunMonitored(bundle::RunOptions options, const MonitorFlags& f
   }
 }
 
+// The monitor's flags (--monitor and its options).
+void AddMonitorFlags(CLI::App* sub, MonitorFlags* mflags) {
+  sub->add_option("--monitor", mflags->endpoint,
+                  "Serve the live monitor page on ADDR:PORT (default 127.0.0.1:8716; port 0: any "
+                  "free one): plots, state, live changes of the virtual law (vsds set), stop; "
+                  "prints its URL with the run's token on stderr. Needs --log")
+      ->expected(0, 1);
+  sub->add_option("--monitor-token-file", mflags->token_file,
+                  "Also write the monitor's token to this file (mode 0600; vsds set --token-file)");
+  sub->add_option("--monitor-linger", mflags->linger_s,
+                  "Keep serving the monitor page this many seconds after the run ended")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 3600.0));
+  sub->add_option("--monitor-rate", mflags->sample_rate_hz,
+                  "Samples per second on the monitor's stream")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 10000.0));
+}
+
+// `vsds run` once its flags are parsed: the stop and wind-off signals wired to the loop, the run
+// (monitored or not), its brief report, and a non-zero status for a fault or a failed log.
+void RunFromCli(bundle::RunOptions& options, MonitorFlags& mflags) {
+  struct sigaction sa {};
+  sa.sa_handler = OnStopSignal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  options.stop_request = &g_stop_request;
+  // SIGUSR1: the operator confirms the wind is off (for rigs without an airspeed signal).
+  struct sigaction wo {};
+  wo.sa_handler = OnWindOffSignal;
+  sigemptyset(&wo.sa_mask);
+  sigaction(SIGUSR1, &wo, nullptr);
+  options.wind_off_confirmed = &g_wind_off;
+  const bundle::RunReport report =
+      mflags.enabled ? RunMonitored(options, mflags) : bundle::ExecuteRun(options);
+  for (const std::string& w : report.warnings)
+    std::fprintf(stderr, "vsds run: warning: %s\n", w.c_str());
+  std::printf("%s\n", report.BriefReport().c_str());
+  FlushStandardOutput();
+  if (report.fault != "none") {
+    const bundle::StopSummary& st = report.summary.stop;
+    throw ComputationError("run ended by fault " + report.fault + " at t = " +
+                           std::to_string(report.fault_time_s) + " s (stop path " + st.path +
+                           (st.path == "restrain" ? ": airfoil restrained until wind off)"
+                                                  : ": zero volts, brake engaged)"));
+  }
+  // A run whose log could not be written completely is not a success: the lab would lose the
+  // record without noticing (the summary says why; the incomplete log stays as .partial).
+  if (report.summary.log && !report.summary.log->error.empty()) {
+    throw ComputationError("run log failed: " + report.summary.log->error +
+                           " (the run itself ended " + report.final_state + ")");
+  }
+}
+
 void AddRunCommand(CLI::App& app, const char* name, const char* purpose) {
   auto options = std::make_shared<bundle::RunOptions>();
   auto mflags = std::make_shared<MonitorFlags>();
@@ -138,58 +193,14 @@ void AddRunCommand(CLI::App& app, const char* name, const char* purpose) {
   sub->add_option("--overrun-total", options->overrun_total_max,
                   "Overrun budget: total overruns before FAULT")
       ->capture_default_str();
-  sub->add_option("--monitor", mflags->endpoint,
-                  "Serve the live monitor page on ADDR:PORT (default 127.0.0.1:8716; port 0: any "
-                  "free one): plots, state, live changes of the virtual law (vsds set), stop; "
-                  "prints its URL with the run's token on stderr. Needs --log")
-      ->expected(0, 1);
   sub->add_option(
       "--replay-changes", options->replay_changes_path,
       "Take the live changes logged in this run log (vsds set, the monitor) at the "
       "same periods: with the same config, scenario, rig and seed, a replay of that run");
-  sub->add_option("--monitor-token-file", mflags->token_file,
-                  "Also write the monitor's token to this file (mode 0600; vsds set --token-file)");
-  sub->add_option("--monitor-linger", mflags->linger_s,
-                  "Keep serving the monitor page this many seconds after the run ended")
-      ->capture_default_str()
-      ->check(CLI::Range(0.0, 3600.0));
-  sub->add_option("--monitor-rate", mflags->sample_rate_hz,
-                  "Samples per second on the monitor's stream")
-      ->capture_default_str()
-      ->check(CLI::Range(1.0, 10000.0));
+  AddMonitorFlags(sub, mflags.get());
   sub->callback([options, mflags, sub]() {
-    struct sigaction sa {};
-    sa.sa_handler = OnStopSignal;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, nullptr);
-    sigaction(SIGTERM, &sa, nullptr);
-    options->stop_request = &g_stop_request;
-    // SIGUSR1: the operator confirms the wind is off (for rigs without an airspeed signal).
-    struct sigaction wo {};
-    wo.sa_handler = OnWindOffSignal;
-    sigemptyset(&wo.sa_mask);
-    sigaction(SIGUSR1, &wo, nullptr);
-    options->wind_off_confirmed = &g_wind_off;
     if (sub->count("--monitor") > 0) mflags->enabled = true;
-    const bundle::RunReport report =
-        mflags->enabled ? RunMonitored(*options, *mflags) : bundle::ExecuteRun(*options);
-    for (const std::string& w : report.warnings)
-      std::fprintf(stderr, "vsds run: warning: %s\n", w.c_str());
-    std::printf("%s\n", report.BriefReport().c_str());
-    std::fflush(stdout);
-    if (report.fault != "none") {
-      const bundle::StopSummary& st = report.summary.stop;
-      throw ComputationError("run ended by fault " + report.fault + " at t = " +
-                             std::to_string(report.fault_time_s) + " s (stop path " + st.path +
-                             (st.path == "restrain" ? ": airfoil restrained until wind off)"
-                                                    : ": zero volts, brake engaged)"));
-    }
-    // A run whose log could not be written completely is not a success: the lab would lose the
-    // record without noticing (the summary says why; the incomplete log stays as .partial).
-    if (report.summary.log && !report.summary.log->error.empty()) {
-      throw ComputationError("run log failed: " + report.summary.log->error +
-                             " (the run itself ended " + report.final_state + ")");
-    }
+    RunFromCli(*options, *mflags);
   });
 }
 

@@ -22,6 +22,10 @@ struct CommandRegistration {
 // The registrar for `name`, or nullptr.
 CommandRegistrar FindCommand(const char* name);
 
+// Flushes the standard output now (a run's report before its exit message), remembering the
+// first write error: main() then exits non-zero naming the standard output.
+void FlushStandardOutput();
+
 // The noise seed every simulating command takes: a non-negative integer (CLI11 alone reads "-1"
 // into the unsigned seed as 2^64 - 1, a silently different run).
 inline CLI::Option* AddSeedOption(CLI::App* sub, uint64_t* seed, const std::string& help) {

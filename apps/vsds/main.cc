@@ -1,6 +1,9 @@
 // vsds: command-line entry point and subcommand dispatcher.
 #include <CLI/CLI.hpp>
+#include <cerrno>
+#include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <exception>
 #include <map>
 #include <string>
@@ -16,10 +19,19 @@ std::map<std::string, CommandRegistrar>& Registry() {
   static std::map<std::string, CommandRegistrar> registry;
   return registry;
 }
+// The first error writing the standard output (errno), 0 while every write went through.
+int g_stdout_error = 0;
 }  // namespace
 
 CommandRegistration::CommandRegistration(const char* name, CommandRegistrar add) {
   Registry()[name] = add;
+}
+
+void FlushStandardOutput() {
+  errno = 0;
+  if ((std::fflush(stdout) != 0 || std::ferror(stdout)) && g_stdout_error == 0) {
+    g_stdout_error = errno != 0 ? errno : EIO;
+  }
 }
 
 CommandRegistrar FindCommand(const char* name) {
@@ -85,7 +97,24 @@ int Main(int argc, char** argv) {
   return 0;
 }
 
+// What a command printed must have reached standard output: a full disk or a reader that quit
+// (`vsds identify ... | head -1`) is an error naming stdout, never a silent exit 0.
+int FinishStandardOutput(int status) {
+  FlushStandardOutput();
+  if (g_stdout_error == 0) return status;
+  std::fprintf(stderr, "vsds: error: cannot write the standard output: %s\n",
+               std::strerror(g_stdout_error));
+  return status == 0 ? 1 : status;
+}
+
 }  // namespace
 }  // namespace vsds::cli
 
-int main(int argc, char** argv) { return vsds::cli::Main(argc, argv); }
+int main(int argc, char** argv) {
+  // A closed standard output must not kill vsds by SIGPIPE: a run would end without its safe stop
+  // and its summary (the loop's own threads never print). Writes to it fail with EPIPE instead,
+  // and FinishStandardOutput reports them. A monitor page closed mid-send likewise fails the
+  // send (EPIPE) instead of ending the process.
+  std::signal(SIGPIPE, SIG_IGN);
+  return vsds::cli::FinishStandardOutput(vsds::cli::Main(argc, argv));
+}

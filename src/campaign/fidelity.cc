@@ -9,6 +9,7 @@
 #include "bundle/run.h"
 #include "common/concepts_json.h"
 #include "common/error.h"
+#include "common/text.h"
 #include "config/controller_config.h"
 #include "ingest/log.h"
 #include "runtime/metrics.h"
@@ -78,48 +79,32 @@ std::vector<double> SmoothDerivative(const std::vector<double>& x, int m, double
   return d;
 }
 
+// Into (-180, 180]; a closed form, so a huge or non-finite phase cannot loop.
 double WrapDeg(double deg) {
-  while (deg > 180) deg -= 360;
-  while (deg <= -180) deg += 360;
-  return deg;
+  const double w = std::remainder(deg, 360.0);
+  return w == -180.0 ? 180.0 : w;
 }
 
-std::string Pct(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%+.3f %%", v);
-  return buf;
+std::string Pct(double v) { return FormatNumber("%+.3f", v) + " %"; }
+
+// A "# key: value" line of the log's metadata, "" when absent.
+std::string Meta(const ingest::LogTable& log, const char* key) {
+  const auto it = log.metadata.find(key);
+  return it == log.metadata.end() ? std::string() : it->second;
 }
 
-}  // namespace
-
-FidelityReport IdentifyRealizedSprings(const FidelityOptions& o) {
-  std::string why;
-  if (!o.IsValid(&why)) throw InputError("vsds fidelity: " + why);
-  FidelityReport rep;
-  rep.log_path = o.log_path;
-  const ingest::LogTable log = LoadColumns(o.log_path, o.state);
-  const std::vector<double>&law_scale = log.at("law_scale"),
-        &restrain_scale = log.at("restrain_scale");
-  const std::vector<double>* force[2] = {&log.at("force_n"), &log.at("torque_nm")};
-  const std::vector<double>* reference[2] = {&log.at("ref_plunge_n"), &log.at("ref_pitch_nm")};
-  const double ts = log.sample_time_s;
-  rep.rate_hz = 1.0 / ts;
-  const std::vector<double>& time = log.at("t");
-
-  // The commanded law: the config's when it carries one, else the scenario's (bundle::LawFor).
-  auto meta = [&](const char* key) {
-    const auto it = log.metadata.find(key);
-    return it == log.metadata.end() ? std::string() : it->second;
-  };
-  const std::string config_path = o.config_path.empty() ? meta("config") : o.config_path;
+// The commanded law per DOF: the config's when it carries one, else the scenario's
+// (bundle::LawFor); `*source` names where it came from.
+void CommandedLaws(const FidelityOptions& o, const ingest::LogTable& log, VirtualLaw laws[2],
+                   std::string* source) {
+  const std::string config_path = o.config_path.empty() ? Meta(log, "config") : o.config_path;
   const std::string scenario_path =
-      o.scenario_path.empty() ? meta("scenario_file") : o.scenario_path;
+      o.scenario_path.empty() ? Meta(log, "scenario_file") : o.scenario_path;
   if (config_path.empty()) {
     throw InputError(o.log_path + ": metadata 'config': missing (give --config)");
   }
   const config::ControllerConfig cfg = config::LoadControllerConfig(config_path);
   std::optional<sim::Scenario> scenario;
-  VirtualLaw laws[2];
   std::string sources[2];
   for (int i = 0; i < 2; ++i) {
     const auto it = cfg.dofs.find(kDofs[i]);
@@ -139,156 +124,217 @@ FidelityReport IdentifyRealizedSprings(const FidelityOptions& o) {
     laws[i] = bundle::LawFor(it->second, i == 0 ? scenario->plunge : scenario->pitch);
     sources[i] = scenario_path;
   }
-  rep.law_source =
+  *source =
       sources[0] == sources[1] ? sources[0] : sources[0] + " (plunge), " + sources[1] + " (pitch)";
+}
 
-  // State: the truth columns (NaN when the rig does not know it) or the encoders.
-  bool use_truth = o.state == StateSource::kTrue;
-  if (o.state == StateSource::kAuto) {
-    const std::string rig = meta("rig");
-    use_truth = rig == "sim" || rig == "ideal";
-  }
+// The airfoil's state the springs are judged against: the truth columns (a simulated rig) or the
+// encoders with a smoothing differentiator.
+struct MotionState {
   std::vector<double> q[2], qd[2];
   const std::vector<double>* true_force[2] = {nullptr, nullptr};
+  std::string source;
+};
+
+MotionState StateOf(const FidelityOptions& o, const ingest::LogTable& log) {
+  bool use_truth = o.state == StateSource::kTrue;
+  if (o.state == StateSource::kAuto) {
+    const std::string rig = Meta(log, "rig");
+    use_truth = rig == "sim" || rig == "ideal";
+  }
+  MotionState m;
   if (use_truth) {
     if (log.columns.count("true_h_m") == 0) {
-      throw InputError(o.log_path + ": the log's rig ('" + meta("rig") +
+      throw InputError(o.log_path + ": the log's rig ('" + Meta(log, "rig") +
                        "') does not know the true state (use --state encoder)");
     }
-    true_force[0] = &log.at("true_force_n");
-    true_force[1] = &log.at("true_torque_nm");
-    q[0] = log.at("true_h_m");
-    q[1] = log.at("true_alpha_rad");
-    qd[0] = log.at("true_h_dot_m_s");
-    qd[1] = log.at("true_alpha_dot_rad_s");
-    rep.state_source = "true state (true_h_m, true_alpha_rad and their rates)";
+    m.true_force[0] = &log.at("true_force_n");
+    m.true_force[1] = &log.at("true_torque_nm");
+    m.q[0] = log.at("true_h_m");
+    m.q[1] = log.at("true_alpha_rad");
+    m.qd[0] = log.at("true_h_dot_m_s");
+    m.qd[1] = log.at("true_alpha_dot_rad_s");
+    m.source = "true state (true_h_m, true_alpha_rad and their rates)";
   } else {
-    const int m = std::max(1, static_cast<int>(std::lround(o.differentiator_half_window_s / ts)));
-    q[0] = log.at("h_m");
-    q[1] = log.at("alpha_rad");
-    for (int i = 0; i < 2; ++i) qd[i] = SmoothDerivative(q[i], m, ts);
-    rep.state_source = "encoders (h_m, alpha_rad) and a Savitzky-Golay differentiator over +-" +
-                       std::to_string(m) + " samples";
+    const double ts = log.sample_time_s;
+    const int half =
+        std::max(1, static_cast<int>(std::lround(o.differentiator_half_window_s / ts)));
+    m.q[0] = log.at("h_m");
+    m.q[1] = log.at("alpha_rad");
+    for (int i = 0; i < 2; ++i) m.qd[i] = SmoothDerivative(m.q[i], half, ts);
+    m.source = "encoders (h_m, alpha_rad) and a Savitzky-Golay differentiator over +-" +
+               std::to_string(half) + " samples";
   }
+  return m;
+}
 
+// The samples with the virtual law fully on and the restrain law off, and the phase window: the
+// last contiguous stretch of them, at most max_phase_window_s long.
+struct LawOnWindow {
   std::vector<size_t> rows;
+  size_t phase_begin = 0, phase_end = 0;
+};
+
+LawOnWindow LawOnSamples(const FidelityOptions& o, const ingest::LogTable& log) {
+  const std::vector<double>&law_scale = log.at("law_scale"),
+        &restrain_scale = log.at("restrain_scale");
+  auto law_on = [&](size_t k) { return law_scale[k] >= 1.0 - 1e-9 && restrain_scale[k] <= 1e-9; };
+  LawOnWindow w;
   for (size_t k = 0; k < law_scale.size(); ++k) {
-    if (law_scale[k] >= 1.0 - 1e-9 && restrain_scale[k] <= 1e-9) rows.push_back(k);
+    if (law_on(k)) w.rows.push_back(k);
   }
-  if (rows.size() < 100) {
+  if (w.rows.size() < 100) {
     throw InputError(o.log_path +
-                     ": columns 'law_scale', 'restrain_scale': " + std::to_string(rows.size()) +
+                     ": columns 'law_scale', 'restrain_scale': " + std::to_string(w.rows.size()) +
                      " samples with the virtual law fully on (at least 100 needed)");
   }
-  rep.samples = rows.size();
-  rep.window_start_s = time[rows.front()];
-  rep.window_end_s = time[rows.back()];
-  // The phase window: the last contiguous stretch of law-on samples, at most max_phase_window_s.
-  size_t phase_begin = rows.back();
-  const size_t phase_end = rows.back() + 1;
-  const size_t max_phase = static_cast<size_t>(o.max_phase_window_s / ts);
-  while (phase_begin > 0 && phase_end - phase_begin < max_phase &&
-         law_scale[phase_begin - 1] >= 1.0 - 1e-9 && restrain_scale[phase_begin - 1] <= 1e-9) {
-    --phase_begin;
-  }
+  w.phase_end = w.rows.back() + 1;
+  w.phase_begin = w.rows.back();
+  const size_t max_phase = static_cast<size_t>(o.max_phase_window_s / log.sample_time_s);
+  while (w.phase_begin > 0 && w.phase_end - w.phase_begin < max_phase && law_on(w.phase_begin - 1))
+    --w.phase_begin;
+  return w;
+}
 
+// The springs realized on one DOF: force = Σ k_t q^(t+1) + c q̇ + bias by least squares over the
+// law-on rows, terms too small on this motion held at their commanded value.
+void FitSprings(const FidelityOptions& o, const std::vector<double>& time,
+                const std::vector<size_t>& rows, const std::vector<double>& q,
+                const std::vector<double>& qd, const std::vector<double>& F, DofFidelity* d) {
+  const VirtualLaw& law = d->commanded;
+  double qmax = 0;
+  for (size_t k : rows) qmax = std::max(qmax, std::abs(q[k]));
+  const double linear_share = std::abs(law.stiffness_poly[0]) * qmax;
+  for (int t = 0; t < law.terms; ++t) {
+    const double kt = law.stiffness_poly[t];
+    if (kt == 0.0) continue;
+    if (t > 0 && std::abs(kt) * std::pow(qmax, t + 1) < o.min_term_share * linear_share) {
+      d->held_terms.push_back(t);
+    } else {
+      d->terms.push_back(t);
+    }
+  }
+  const int p = static_cast<int>(d->terms.size()) + 2;  // + damping + bias
+  Eigen::MatrixXd X(rows.size(), p);
+  Eigen::VectorXd y(rows.size());
+  for (size_t r = 0; r < rows.size(); ++r) {
+    const size_t k = rows[r];
+    for (size_t c = 0; c < d->terms.size(); ++c) X(r, c) = std::pow(q[k], d->terms[c] + 1);
+    X(r, p - 2) = qd[k];
+    X(r, p - 1) = 1.0;
+    y[r] = F[k];
+    for (int t : d->held_terms) y[r] -= law.stiffness_poly[t] * std::pow(q[k], t + 1);
+    if (!std::isfinite(X.row(r).sum()) || !std::isfinite(y[r])) {
+      throw InputError(o.log_path + ": row at t = " + std::to_string(time[k]) +
+                       ": non-finite state or force (use --state encoder for a log without "
+                       "the true state)");
+    }
+  }
+  // Columns scaled to unit norm: q³ is ~1e-6 of q on these motions.
+  const Eigen::VectorXd scale = X.colwise().norm().cwiseMax(1e-300).transpose();
+  const Eigen::MatrixXd Xs = X * scale.cwiseInverse().asDiagonal();
+  Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(Xs);
+  if (qr.rank() < p) {
+    throw ComputationError(o.log_path + ": " + d->dof +
+                           ": the regressors are rank deficient (no motion with the law on?)");
+  }
+  const Eigen::VectorXd theta = qr.solve(y).cwiseQuotient(scale);
+  const Eigen::VectorXd res = y - X * theta;
+  const double sigma2 = res.squaredNorm() / double(rows.size() - p);
+  // Standard errors from σ²(XᵀX)⁻¹ (white residuals assumed: with the loop's colored tracking
+  // error they are optimistic, a lower bound).
+  const Eigen::MatrixXd cov = sigma2 * (Xs.transpose() * Xs).inverse();
+  for (size_t c = 0; c < d->terms.size(); ++c) {
+    d->stiffness.push_back(theta[c]);
+    d->stiffness_std.push_back(std::sqrt(cov(c, c)) / scale[c]);
+    const double k = law.stiffness_poly[d->terms[c]];
+    d->stiffness_error_percent.push_back(100.0 * (theta[c] - k) / k);
+  }
+  d->damping = theta[p - 2];
+  d->damping_std = std::sqrt(cov(p - 2, p - 2)) / scale[p - 2];
+  d->bias = theta[p - 1];
+  d->damping_error_percent =
+      law.damping != 0 ? 100.0 * (d->damping - law.damping) / law.damping : 0.0;
+  d->residual_rms = std::sqrt(res.squaredNorm() / double(rows.size()));
+  const double ymean = y.mean();
+  d->fit_percent = 100.0 * (1.0 - res.norm() / (y.array() - ymean).matrix().norm());
+}
+
+// The tracking NRMSE against the commanded law's force on the true motion, split into the
+// observer's part (reference - target), the loop's (measured - reference) and the transducer's
+// (measured - true, when the rig knows it); `target` holds the law's force per row.
+TrackingBudget TrackingOf(const std::vector<size_t>& rows, const std::vector<double>& target,
+                          const std::vector<double>& F, const std::vector<double>& ref,
+                          const std::vector<double>* truth) {
+  double mean_target = 0;
+  for (double v : target) mean_target += v;
+  mean_target /= double(rows.size());
+  double spread = 0, total = 0, observer = 0, loop = 0, sensor = 0;
+  for (size_t r = 0; r < rows.size(); ++r) {
+    const size_t k = rows[r];
+    spread += (target[r] - mean_target) * (target[r] - mean_target);
+    total += (F[k] - target[r]) * (F[k] - target[r]);
+    observer += (ref[k] - target[r]) * (ref[k] - target[r]);
+    loop += (F[k] - ref[k]) * (F[k] - ref[k]);
+    if (truth) sensor += (F[k] - (*truth)[k]) * (F[k] - (*truth)[k]);
+  }
+  TrackingBudget b;
+  if (spread > 0) {
+    auto pct = [&](double se) { return 100.0 * std::sqrt(se / spread); };
+    b = {pct(total), pct(observer), pct(loop), truth ? pct(sensor) : NAN};
+  }
+  return b;
+}
+
+// The dominant frequency of the motion in the phase window and the phase from displacement to
+// measured force there, beside the commanded law's (its force on the same motion, `law_force`).
+void PhaseOf(const FidelityOptions& o, double rate_hz, const LawOnWindow& w,
+             const std::vector<double>& q, const std::vector<double>& F,
+             const std::vector<double>& law_force, DofFidelity* d) {
+  d->dominant_frequency_hz =
+      runtime::DominantFrequencyHz(q, w.phase_begin, w.phase_end, rate_hz, o.f_min_hz, o.f_max_hz);
+  if (!(d->dominant_frequency_hz > 0)) return;
+  const double f = d->dominant_frequency_hz;
+  const double pq = runtime::PhaseAtFrequency(q, w.phase_begin, w.phase_end, rate_hz, f);
+  const double pf = runtime::PhaseAtFrequency(F, w.phase_begin, w.phase_end, rate_hz, f);
+  const double pl = runtime::PhaseAtFrequency(law_force, w.phase_begin, w.phase_end, rate_hz, f);
+  d->displacement_to_force_phase_deg = WrapDeg((pf - pq) * 180 / M_PI);
+  d->law_phase_deg = WrapDeg((pl - pq) * 180 / M_PI);
+}
+
+}  // namespace
+
+FidelityReport IdentifyRealizedSprings(const FidelityOptions& o) {
+  std::string why;
+  if (!o.IsValid(&why)) throw InputError("vsds fidelity: " + why);
+  FidelityReport rep;
+  rep.log_path = o.log_path;
+  const ingest::LogTable log = LoadColumns(o.log_path, o.state);
+  rep.rate_hz = 1.0 / log.sample_time_s;
+  VirtualLaw laws[2];
+  CommandedLaws(o, log, laws, &rep.law_source);
+  const MotionState m = StateOf(o, log);
+  rep.state_source = m.source;
+  const LawOnWindow w = LawOnSamples(o, log);
+  const std::vector<double>& time = log.at("t");
+  rep.samples = w.rows.size();
+  rep.window_start_s = time[w.rows.front()];
+  rep.window_end_s = time[w.rows.back()];
+  const std::vector<double>* force[2] = {&log.at("force_n"), &log.at("torque_nm")};
+  const std::vector<double>* reference[2] = {&log.at("ref_plunge_n"), &log.at("ref_pitch_nm")};
   for (int i = 0; i < 2; ++i) {
     DofFidelity& d = rep.dofs[i];
     d.dof = kDofs[i];
     d.commanded = laws[i];
-    const std::vector<double>& F = *force[i];
-    double qmax = 0;
-    for (size_t k : rows) qmax = std::max(qmax, std::abs(q[i][k]));
-    const double linear_share = std::abs(laws[i].stiffness_poly[0]) * qmax;
-    for (int t = 0; t < laws[i].terms; ++t) {
-      const double kt = laws[i].stiffness_poly[t];
-      if (kt == 0.0) continue;
-      if (t > 0 && std::abs(kt) * std::pow(qmax, t + 1) < o.min_term_share * linear_share) {
-        d.held_terms.push_back(t);
-      } else {
-        d.terms.push_back(t);
-      }
-    }
-    const int p = static_cast<int>(d.terms.size()) + 2;  // + damping + bias
-    Eigen::MatrixXd X(rows.size(), p);
-    Eigen::VectorXd y(rows.size());
-    for (size_t r = 0; r < rows.size(); ++r) {
-      const size_t k = rows[r];
-      for (size_t c = 0; c < d.terms.size(); ++c) X(r, c) = std::pow(q[i][k], d.terms[c] + 1);
-      X(r, p - 2) = qd[i][k];
-      X(r, p - 1) = 1.0;
-      y[r] = F[k];
-      for (int t : d.held_terms) y[r] -= laws[i].stiffness_poly[t] * std::pow(q[i][k], t + 1);
-      if (!std::isfinite(X.row(r).sum()) || !std::isfinite(y[r])) {
-        throw InputError(o.log_path + ": row at t = " + std::to_string(time[k]) +
-                         ": non-finite state or force (use --state encoder for a log without "
-                         "the true state)");
-      }
-    }
-    // Columns scaled to unit norm: q³ is ~1e-6 of q on these motions.
-    const Eigen::VectorXd scale = X.colwise().norm().cwiseMax(1e-300).transpose();
-    const Eigen::MatrixXd Xs = X * scale.cwiseInverse().asDiagonal();
-    Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(Xs);
-    if (qr.rank() < p) {
-      throw ComputationError(o.log_path + ": " + d.dof +
-                             ": the regressors are rank deficient (no motion with the law on?)");
-    }
-    const Eigen::VectorXd theta = qr.solve(y).cwiseQuotient(scale);
-    const Eigen::VectorXd res = y - X * theta;
-    const double sigma2 = res.squaredNorm() / double(rows.size() - p);
-    // Standard errors from σ²(XᵀX)⁻¹ (white residuals assumed: with the loop's colored tracking
-    // error they are optimistic, a lower bound).
-    const Eigen::MatrixXd cov = sigma2 * (Xs.transpose() * Xs).inverse();
-    for (size_t c = 0; c < d.terms.size(); ++c) {
-      d.stiffness.push_back(theta[c]);
-      d.stiffness_std.push_back(std::sqrt(cov(c, c)) / scale[c]);
-      const double k = laws[i].stiffness_poly[d.terms[c]];
-      d.stiffness_error_percent.push_back(100.0 * (theta[c] - k) / k);
-    }
-    d.damping = theta[p - 2];
-    d.damping_std = std::sqrt(cov(p - 2, p - 2)) / scale[p - 2];
-    d.bias = theta[p - 1];
-    d.damping_error_percent =
-        laws[i].damping != 0 ? 100.0 * (d.damping - laws[i].damping) / laws[i].damping : 0.0;
-    d.residual_rms = std::sqrt(res.squaredNorm() / double(rows.size()));
-    const double ymean = y.mean();
-    d.fit_percent = 100.0 * (1.0 - res.norm() / (y.array() - ymean).matrix().norm());
-
-    {
-      const std::vector<double>& ref = *reference[i];
-      const std::vector<double>* truth = true_force[i];
-      double mean_target = 0;
-      for (size_t k : rows) mean_target += laws[i].Force(q[i][k], qd[i][k]);
-      mean_target /= double(rows.size());
-      double spread = 0, total = 0, observer = 0, loop = 0, sensor = 0;
-      for (size_t k : rows) {
-        const double target = laws[i].Force(q[i][k], qd[i][k]);
-        spread += (target - mean_target) * (target - mean_target);
-        total += (F[k] - target) * (F[k] - target);
-        observer += (ref[k] - target) * (ref[k] - target);
-        loop += (F[k] - ref[k]) * (F[k] - ref[k]);
-        if (truth) sensor += (F[k] - (*truth)[k]) * (F[k] - (*truth)[k]);
-      }
-      if (spread > 0) {
-        auto pct = [&](double se) { return 100.0 * std::sqrt(se / spread); };
-        d.tracking = {pct(total), pct(observer), pct(loop), truth ? pct(sensor) : NAN};
-      }
-    }
-
-    std::vector<double> law_force(F.size(), 0.0);
-    for (size_t k = phase_begin; k < phase_end; ++k)
-      law_force[k] = laws[i].Force(q[i][k], qd[i][k]);
-    d.dominant_frequency_hz = runtime::DominantFrequencyHz(q[i], phase_begin, phase_end,
-                                                           rep.rate_hz, o.f_min_hz, o.f_max_hz);
-    if (d.dominant_frequency_hz > 0) {
-      const double f = d.dominant_frequency_hz;
-      const double pq = runtime::PhaseAtFrequency(q[i], phase_begin, phase_end, rep.rate_hz, f);
-      const double pf = runtime::PhaseAtFrequency(F, phase_begin, phase_end, rep.rate_hz, f);
-      const double pl =
-          runtime::PhaseAtFrequency(law_force, phase_begin, phase_end, rep.rate_hz, f);
-      d.displacement_to_force_phase_deg = WrapDeg((pf - pq) * 180 / M_PI);
-      d.law_phase_deg = WrapDeg((pl - pq) * 180 / M_PI);
-    }
+    FitSprings(o, time, w.rows, m.q[i], m.qd[i], *force[i], &d);
+    std::vector<double> target(w.rows.size());  // the commanded law's force on the true motion
+    for (size_t r = 0; r < w.rows.size(); ++r)
+      target[r] = laws[i].Force(m.q[i][w.rows[r]], m.qd[i][w.rows[r]]);
+    d.tracking = TrackingOf(w.rows, target, *force[i], *reference[i], m.true_force[i]);
+    std::vector<double> law_force(force[i]->size(), 0.0);
+    for (size_t k = w.phase_begin; k < w.phase_end; ++k)
+      law_force[k] = laws[i].Force(m.q[i][k], m.qd[i][k]);
+    PhaseOf(o, rep.rate_hz, w, m.q[i], *force[i], law_force, &d);
   }
   return rep;
 }

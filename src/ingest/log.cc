@@ -7,12 +7,14 @@
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <memory>
 #include <sstream>
 #include <string_view>
 
 #include "common/error.h"
+#include "common/isolated.h"
 #include "common/log_metadata.h"
 #include "common/read_file.h"
 #include "common/text.h"
@@ -44,6 +46,8 @@ bool LogSelection::IsValid(std::string* error) const {
     return fail("sampling tolerance must be in (0, 0.5) samples");
   if (min_samples < 2) return fail("min_samples must be at least 2");
   if (decimation < 1) return fail("decimation factor must be >= 1");
+  if (!(mat73_time_limit_s >= 0.0 && mat73_time_limit_s <= 86400.0))
+    return fail("the MAT v7.3 read deadline must be in [0, 86400] s (0 = from the file size)");
   if (!std::isnan(window_start_s) && !std::isnan(window_end_s) && window_end_s <= window_start_s)
     return fail("time window end must be after its start");
   return true;
@@ -575,6 +579,7 @@ class MatV5Walker {
     }
     const uint16_t version = U16(124);
     if (version != 0x0100) return "";  // 0x0200 is v7.3 (HDF5)
+    v5_ = true;
     size_t pos = 128;
     while (pos + 8 <= b_.size()) {
       const uint32_t type = U32(pos), size = U32(pos + 4);
@@ -586,6 +591,9 @@ class MatV5Walker {
     }
     return "";
   }
+
+  // After Check(): the header says MATLAB v5 (read by matio without HDF5).
+  bool IsV5() const { return v5_; }
 
  private:
   static constexpr uint32_t kMiMatrix = 14, kMiInt32 = 5, kMiInt8 = 1, kMiUint32 = 6;
@@ -738,6 +746,7 @@ class MatV5Walker {
 
   const std::string& b_;
   bool swap_ = false;
+  bool v5_ = false;
   std::string error_;
 };
 
@@ -933,13 +942,7 @@ void CheckMatSignals(const std::string& path, const LogSelection& sel, const Raw
 // matio reads it), open, variable lookup, then the plain-variable or the dSPACE struct layout,
 // then the length/finiteness checks. The flat layout wins whenever the selected input or output
 // is a top-level variable.
-RawSignals ReadMat(const std::string& path, const LogSelection& sel) {
-  {
-    const std::string defect = MatV5Walker(ReadRegularFile(path, "log file")).Check();
-    if (!defect.empty()) {
-      throw InputError(path + ": corrupt MATLAB v5 file: " + defect + " (file damaged?)");
-    }
-  }
+RawSignals ReadMatUnguarded(const std::string& path, const LogSelection& sel) {
   QuietMatioAndHdf5();
   MatFile mat(Mat_Open(path.c_str(), MAT_ACC_RDONLY));
   if (!mat) {
@@ -957,6 +960,139 @@ RawSignals ReadMat(const std::string& path, const LogSelection& sel) {
   }
   CheckMatSignals(path, sel, raw);
   return raw;
+}
+
+// RawSignals of a .mat file across the isolation pipe (below): a status byte ('S' signals, 'I' an
+// InputError, 'E' any other error) and then the signals or the message.
+void PutSize(std::string* b, size_t n) { b->append(reinterpret_cast<const char*>(&n), sizeof n); }
+void PutString(std::string* b, const std::string& s) {
+  PutSize(b, s.size());
+  b->append(s);
+}
+void PutDoubles(std::string* b, const std::vector<double>& v) {
+  PutSize(b, v.size());
+  b->append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(double));
+}
+
+class Unpacker {
+ public:
+  explicit Unpacker(const std::string& b) : b_(b) {}
+  size_t Size() {
+    size_t n = 0;
+    Take(&n, sizeof n);
+    return n;
+  }
+  std::string String() {
+    const size_t n = Size();
+    Need(n);
+    std::string s = b_.substr(pos_, n);
+    pos_ += n;
+    return s;
+  }
+  std::vector<double> Doubles() {
+    const size_t n = Size();
+    if (n > (b_.size() - pos_) / sizeof(double)) Need(b_.size() + 1);
+    std::vector<double> v(n);
+    Take(v.data(), n * sizeof(double));
+    return v;
+  }
+  char Byte() {
+    char c = 0;
+    Take(&c, 1);
+    return c;
+  }
+
+ private:
+  void Need(size_t n) const {
+    if (n > b_.size() - pos_)
+      throw ComputationError("MAT reader: truncated result from its process");
+  }
+  void Take(void* dst, size_t n) {
+    Need(n);
+    std::memcpy(dst, b_.data() + pos_, n);
+    pos_ += n;
+  }
+  const std::string& b_;
+  size_t pos_ = 0;
+};
+
+std::string EncodeMatRead(const std::string& path, const LogSelection& sel) {
+  std::string b;
+  try {
+    const RawSignals raw = ReadMatUnguarded(path, sel);
+    b.push_back('S');
+    PutString(&b, raw.format);
+    b.push_back(raw.has_time ? 1 : 0);
+    PutDoubles(&b, raw.t);
+    PutDoubles(&b, raw.u);
+    PutDoubles(&b, raw.y);
+    PutSize(&b, raw.metadata.size());
+    for (const auto& [k, v] : raw.metadata) {
+      PutString(&b, k);
+      PutString(&b, v);
+    }
+  } catch (const InputError& e) {
+    b = "I";
+    PutString(&b, e.what());
+  } catch (const std::bad_alloc&) {
+    b = "I";
+    PutString(&b, path + ": the MAT reader ran out of memory on this file (damaged, or larger " +
+                      "than its bound)");
+  } catch (const std::exception& e) {
+    b = "E";
+    PutString(&b, e.what());
+  }
+  return b;
+}
+
+RawSignals DecodeMatRead(const std::string& bytes) {
+  Unpacker in(bytes);
+  const char status = in.Byte();
+  if (status == 'I') throw InputError(in.String());
+  if (status != 'S') throw ComputationError(in.String());
+  RawSignals raw;
+  raw.format = in.String();
+  raw.has_time = in.Byte() != 0;
+  raw.t = in.Doubles();
+  raw.u = in.Doubles();
+  raw.y = in.Doubles();
+  for (size_t k = 0, n = in.Size(); k < n; ++k) {
+    std::string key = in.String();
+    raw.metadata[key] = in.String();
+  }
+  return raw;
+}
+
+// A .mat log. An uncompressed v5 file is walked first (MatV5Walker: a damaged one is refused
+// before matio reads it) and read in this process. Anything else, a v7.3 (HDF5) file above all,
+// is read in a child process with a deadline and a memory bound: libhdf5 loops for minutes inside
+// H5HG_read on some corrupt v7.3 files (fuzz_mat_log found one, tests/fuzz/corpus/fuzz_mat_log/
+// hdf5_loop_on_corrupt_v73), and no check of ours can rule that out before the call.
+RawSignals ReadMat(const std::string& path, const LogSelection& sel) {
+  const std::string bytes = ReadRegularFile(path, "log file");
+  MatV5Walker walker(bytes);
+  const std::string defect = walker.Check();
+  if (!defect.empty()) {
+    throw InputError(path + ": corrupt MATLAB v5 file: " + defect + " (file damaged?)");
+  }
+  if (walker.IsV5()) return ReadMatUnguarded(path, sel);
+  IsolationLimits limits;
+  // 20 s and 1 s per 10 MB: a healthy v7.3 log reads at well over 100 MB/s; 4 GB and 16 bytes per
+  // byte of the file bound its (possibly compressed) contents in memory.
+  limits.time_s = sel.mat73_time_limit_s > 0 ? sel.mat73_time_limit_s
+                                             : 20.0 + static_cast<double>(bytes.size()) / 1e7;
+  limits.memory_bytes = (size_t{4} << 30) + 16 * bytes.size();
+  IsolationFailure failure;
+  const std::string result =
+      RunIsolated([&] { return EncodeMatRead(path, sel); }, limits, &failure);
+  if (failure.kind == IsolationFailure::Kind::kSystem) {
+    throw ComputationError(path + ": cannot read the MAT file: " + failure.detail);
+  }
+  if (failure.kind != IsolationFailure::Kind::kNone) {
+    throw InputError(path + ": the MATLAB v7.3 (HDF5) reader " + failure.detail +
+                     " on this file: it is damaged or not a MAT file");
+  }
+  return DecodeMatRead(result);
 }
 
 // Symmetric windowed-sinc low-pass for decimation by `factor`: cutoff at 80 % of the new Nyquist

@@ -398,12 +398,13 @@ void Monitor::Publisher() {
   }
 }
 
-void Monitor::Routes() {
+// The page, its charting library (Debian's libjs-dygraphs, no internet needed) and the read-only
+// API: info, state, a finished log (vsds view) and the live stream (Server-Sent Events).
+void Monitor::ReadRoutes() {
   httplib::Server& s = *server_;
   s.Get("/", [](const httplib::Request&, httplib::Response& res) {
     res.set_content(PageHtml(), "text/html; charset=utf-8");
   });
-  // The charting library from Debian's libjs-dygraphs (no internet needed).
   for (const char* file : {"dygraph.min.js", "dygraph.min.css"}) {
     const std::string name = file;
     s.Get("/" + name, [name](const httplib::Request&, httplib::Response& res) {
@@ -441,129 +442,149 @@ void Monitor::Routes() {
     res.set_header("Cache-Control", "no-cache");
     res.set_chunked_content_provider(
         "text/event-stream",
-        [this, next](size_t, httplib::DataSink& sink) {
-          std::unique_lock<std::mutex> lock(mu_);
-          if (*next == 0) {  // a new client: the history first
-            ++counters_.stream_clients;
-            Json samples = Json::array();
-            for (const Sample& h : history_) samples.push_back(SampleToJson(h.v));
-            const std::string msg = "event: update\ndata: " +
-                                    Json{{"samples", samples}, {"state", StateJson()}}.dump() +
-                                    "\n\n";
-            *next = next_message_;
-            lock.unlock();
-            return sink.write(msg.data(), msg.size());
-          }
-          cv_.wait_for(lock, std::chrono::seconds(1), [&] {
-            return stopping_.load() || (!messages_.empty() && messages_.back().first >= *next);
-          });
-          if (stopping_.load()) return false;
-          std::string out;
-          for (const auto& [seq, msg] : messages_) {
-            if (seq >= *next) out += msg;
-          }
-          if (!messages_.empty()) *next = messages_.back().first + 1;
-          lock.unlock();
-          if (out.empty()) out = ": keep-alive\n\n";
-          return sink.write(out.data(), out.size());
-        },
+        [this, next](size_t, httplib::DataSink& sink) { return StreamChunk(next.get(), sink); },
         [this](bool) {
           std::lock_guard<std::mutex> lock(mu_);
           if (counters_.stream_clients > 0) --counters_.stream_clients;
         });
   });
-  auto authorized = [this](const httplib::Request& req, httplib::Response& res) {
-    if (!req.has_header("X-Vsds-Token")) {
-      Refuse(res, 401, "missing X-Vsds-Token header (the run's token, printed by vsds run)");
-      return false;
-    }
-    if (!Authorized(req.get_header_value("X-Vsds-Token"))) {
-      Refuse(res, 403, "wrong token");
-      return false;
-    }
-    return true;
+}
+
+// One chunk of a client's event stream: its history first, then every message from `*next` on
+// (a keep-alive comment after a quiet second). False ends the stream (the monitor stops).
+bool Monitor::StreamChunk(uint64_t* next, httplib::DataSink& sink) {
+  std::unique_lock<std::mutex> lock(mu_);
+  if (*next == 0) {  // a new client: the history first
+    ++counters_.stream_clients;
+    Json samples = Json::array();
+    for (const Sample& h : history_) samples.push_back(SampleToJson(h.v));
+    const std::string msg =
+        "event: update\ndata: " + Json{{"samples", samples}, {"state", StateJson()}}.dump() +
+        "\n\n";
+    *next = next_message_;
+    lock.unlock();
+    return sink.write(msg.data(), msg.size());
+  }
+  cv_.wait_for(lock, std::chrono::seconds(1), [&] {
+    return stopping_.load() || (!messages_.empty() && messages_.back().first >= *next);
+  });
+  if (stopping_.load()) return false;
+  std::string out;
+  for (const auto& [seq, msg] : messages_) {
+    if (seq >= *next) out += msg;
+  }
+  if (!messages_.empty()) *next = messages_.back().first + 1;
+  lock.unlock();
+  if (out.empty()) out = ": keep-alive\n\n";
+  return sink.write(out.data(), out.size());
+}
+
+// A control request carries the run's token (401 without, 403 when wrong).
+bool Monitor::AuthorizedRequest(const httplib::Request& req, httplib::Response& res) const {
+  if (!req.has_header("X-Vsds-Token")) {
+    Refuse(res, 401, "missing X-Vsds-Token header (the run's token, printed by vsds run)");
+    return false;
+  }
+  if (!Authorized(req.get_header_value("X-Vsds-Token"))) {
+    Refuse(res, 403, "wrong token");
+    return false;
+  }
+  return true;
+}
+
+// Controls act on a live run that has not ended (409 otherwise). mu_ held.
+bool Monitor::LiveAndRunning(httplib::Response& res) const {
+  if (mode_ != "live") {
+    Refuse(res, 409, "a finished log cannot be changed (vsds view)");
+    return false;
+  }
+  if (finished_) {
+    Refuse(res, 409, "the run has ended");
+    return false;
+  }
+  return true;
+}
+
+// POST /api/set: a live change of the virtual law, refused with a reason unless the run is
+// RUNNING, the request parses, and every value is within the config's bounds; then published to
+// the loop's single-writer slot and recorded.
+void Monitor::HandleSet(const httplib::Request& req, httplib::Response& res) {
+  if (!AuthorizedRequest(req, res)) return;
+  std::unique_lock<std::mutex> lock(mu_);
+  if (!LiveAndRunning(res)) return;
+  auto refuse = [&](int status, const std::string& reason) {
+    ++counters_.changes_refused;
+    Refuse(res, status, reason);
   };
-  auto live_running = [this](httplib::Response& res) {  // mu_ held
-    if (mode_ != "live") {
-      Refuse(res, 409, "a finished log cannot be changed (vsds view)");
-      return false;
-    }
-    if (finished_) {
-      Refuse(res, 409, "the run has ended");
-      return false;
-    }
-    return true;
-  };
+  if (controls_.slot == nullptr) return refuse(409, "this run takes no live changes");
+  if (have_last_ && runtime::SafetyState(last_.state) != runtime::SafetyState::kRunning) {
+    return refuse(409, std::string("the run is ") +
+                           runtime::SafetyStateName(runtime::SafetyState(last_.state)) +
+                           ": the virtual law is changed only while RUNNING");
+  }
+  if (counters_.changes_accepted >= max_changes_) {
+    return refuse(
+        409, "this run records at most " + std::to_string(max_changes_) + " live changes; refused");
+  }
+  ChangeRequest request;
+  std::string problem = ParseChangeRequest(req.body, options_.default_ramp_s, &request);
+  if (!problem.empty()) return refuse(400, problem);
+  runtime::LawChange change;
+  problem = ApplyChange(request, target_, bounds_, change.target);
+  if (!problem.empty()) return refuse(422, problem);
+  change.id = counters_.changes_accepted + 1;
+  change.ramp_s = request.ramp_s;
+  // The loop takes a published change within one period; the previous one first.
+  bool published = false;
+  for (int i = 0; i < 200 && !(published = controls_.slot->TryPublish(change)); ++i) {
+    lock.unlock();
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    lock.lock();
+    if (finished_) break;
+  }
+  if (!published) return refuse(503, "the loop has not taken the previous change; try again");
+  ++counters_.changes_accepted;
+  target_[0] = change.target[0];
+  target_[1] = change.target[1];
+  Json set = Json::object();
+  for (const auto& [key, value] : request.values) set[ParamName(key)] = value;
+  Json c{{"id", change.id},
+         {"set", set},
+         {"ramp_s", change.ramp_s},
+         {"t_s", nullptr},
+         {"plunge", VirtualLawToJson(change.target[0])},
+         {"pitch", VirtualLawToJson(change.target[1])}};
+  changes_.push_back(c);
+  Reply(res, c);
+}
+
+// The control API: live changes, the operator stop and the wind-off confirmation.
+void Monitor::ControlRoutes() {
+  httplib::Server& s = *server_;
   s.Post("/api/set",
-         [this, authorized, live_running](const httplib::Request& req, httplib::Response& res) {
-           if (!authorized(req, res)) return;
-           std::unique_lock<std::mutex> lock(mu_);
-           if (!live_running(res)) return;
-           auto refuse = [&](int status, const std::string& reason) {
-             ++counters_.changes_refused;
-             Refuse(res, status, reason);
-           };
-           if (controls_.slot == nullptr) return refuse(409, "this run takes no live changes");
-           if (have_last_ && runtime::SafetyState(last_.state) != runtime::SafetyState::kRunning) {
-             return refuse(409, std::string("the run is ") +
-                                    runtime::SafetyStateName(runtime::SafetyState(last_.state)) +
-                                    ": the virtual law is changed only while RUNNING");
-           }
-           if (counters_.changes_accepted >= max_changes_) {
-             return refuse(409, "this run records at most " + std::to_string(max_changes_) +
-                                    " live changes; refused");
-           }
-           ChangeRequest request;
-           std::string problem = ParseChangeRequest(req.body, options_.default_ramp_s, &request);
-           if (!problem.empty()) return refuse(400, problem);
-           runtime::LawChange change;
-           problem = ApplyChange(request, target_, bounds_, change.target);
-           if (!problem.empty()) return refuse(422, problem);
-           change.id = counters_.changes_accepted + 1;
-           change.ramp_s = request.ramp_s;
-           // The loop takes a published change within one period; the previous one first.
-           bool published = false;
-           for (int i = 0; i < 200 && !(published = controls_.slot->TryPublish(change)); ++i) {
-             lock.unlock();
-             std::this_thread::sleep_for(std::chrono::milliseconds(1));
-             lock.lock();
-             if (finished_) break;
-           }
-           if (!published)
-             return refuse(503, "the loop has not taken the previous change; try again");
-           ++counters_.changes_accepted;
-           target_[0] = change.target[0];
-           target_[1] = change.target[1];
-           Json set = Json::object();
-           for (const auto& [key, value] : request.values) set[ParamName(key)] = value;
-           Json c{{"id", change.id},
-                  {"set", set},
-                  {"ramp_s", change.ramp_s},
-                  {"t_s", nullptr},
-                  {"plunge", VirtualLawToJson(change.target[0])},
-                  {"pitch", VirtualLawToJson(change.target[1])}};
-           changes_.push_back(c);
-           Reply(res, c);
-         });
-  s.Post("/api/stop",
-         [this, authorized, live_running](const httplib::Request& req, httplib::Response& res) {
-           if (!authorized(req, res)) return;
-           std::lock_guard<std::mutex> lock(mu_);
-           if (!live_running(res)) return;
-           if (controls_.stop == nullptr) return Refuse(res, 409, "this run has no operator stop");
-           controls_.stop->store(true);
-           Reply(res, Json{{"stop", "requested"}});
-         });
-  s.Post("/api/wind_off",
-         [this, authorized, live_running](const httplib::Request& req, httplib::Response& res) {
-           if (!authorized(req, res)) return;
-           std::lock_guard<std::mutex> lock(mu_);
-           if (!live_running(res)) return;
-           if (controls_.wind_off == nullptr)
-             return Refuse(res, 409, "this run has no wind-off input");
-           controls_.wind_off->store(true);
-           Reply(res, Json{{"wind_off", "confirmed"}});
-         });
+         [this](const httplib::Request& req, httplib::Response& res) { HandleSet(req, res); });
+  // A one-shot flag the loop polls, behind the token and a live, unfinished run.
+  auto flag_route = [this](const char* path, std::atomic<bool>* LiveControls::*flag,
+                           const char* absent, Json reply) {
+    server_->Post(path,
+                  [this, flag, absent, reply](const httplib::Request& req, httplib::Response& res) {
+                    if (!AuthorizedRequest(req, res)) return;
+                    std::lock_guard<std::mutex> lock(mu_);
+                    if (!LiveAndRunning(res)) return;
+                    if (controls_.*flag == nullptr) return Refuse(res, 409, absent);
+                    (controls_.*flag)->store(true);
+                    Reply(res, reply);
+                  });
+  };
+  flag_route("/api/stop", &LiveControls::stop, "this run has no operator stop",
+             Json{{"stop", "requested"}});
+  flag_route("/api/wind_off", &LiveControls::wind_off, "this run has no wind-off input",
+             Json{{"wind_off", "confirmed"}});
+}
+
+void Monitor::Routes() {
+  ReadRoutes();
+  ControlRoutes();
 }
 
 bool Monitor::Start(std::string* error) {

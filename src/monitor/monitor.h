@@ -37,7 +37,10 @@
 
 namespace httplib {
 class Server;
-}
+class DataSink;
+struct Request;
+struct Response;
+}  // namespace httplib
 
 namespace vsds::monitor {
 
@@ -145,6 +148,12 @@ class Monitor : public runtime::RecordTap {
     double v[11];
   };
   void Routes();
+  void ReadRoutes();
+  void ControlRoutes();
+  bool StreamChunk(uint64_t* next, httplib::DataSink& sink);
+  bool AuthorizedRequest(const httplib::Request& req, httplib::Response& res) const;
+  bool LiveAndRunning(httplib::Response& res) const;  // mu_ held
+  void HandleSet(const httplib::Request& req, httplib::Response& res);
   void Publisher();
   Json StateJson() const;  // mu_ held
   Json InfoJson() const;   // mu_ held

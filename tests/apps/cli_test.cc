@@ -59,8 +59,8 @@ void ExpectOneLineInputError(const testing::CliResult& r, const std::string& fra
 }
 
 // The table's rows without a test of their own until now: a negative seed (CLI11 read "-1" into
-// the unsigned seed as 2^64 - 1 and ran), `nan` and an absurd rate for --rate-hz, and a closed
-// stdout (SIGPIPE) while a command prints: each exits with its status, naming the flag.
+// the unsigned seed as 2^64 - 1 and ran) and `nan` or an absurd rate for --rate-hz: each exits
+// with status 2, naming the flag.
 TEST(CliHostileInput, NegativeSeedsNanAndAbsurdRatesAreRefusedByFlag) {
   const std::string dir = testing::MakeTempDir("cli_flags");
   for (const char* cmd : {"chirp", "run", "sweep", "demo", "rig-server"}) {
@@ -84,6 +84,28 @@ TEST(CliHostileInput, NegativeSeedsNanAndAbsurdRatesAreRefusedByFlag) {
                           dir + "/u.csv", "--duration", "1"});
   EXPECT_EQ(u.exit_status, 2) << u.err;
   EXPECT_NE(u.err.find("run the chirp on the rig server's machine"), std::string::npos) << u.err;
+}
+
+// The table's SIGPIPE row: a reader that quit (`vsds flutter ... | head -1` once head exits) or a
+// full disk behind the standard output is exit status 1 with one line naming the standard output,
+// neither a silent exit 0 with the report lost nor a death by SIGPIPE.
+TEST(CliHostileInput, AnUnwritableStandardOutputIsAnErrorNamingIt) {
+  const std::vector<std::string> flutter = {"flutter", "--scenario",
+                                            DataFile("scenarios/case1.json")};
+  const auto captured = RunVsds(flutter);
+  ASSERT_EQ(captured.exit_status, 0) << captured.err;
+  ASSERT_FALSE(captured.out.empty());  // the command prints, so the cases below write to stdout
+  const auto piped = RunVsds(flutter, testing::StandardOutput::kClosedPipe);
+  EXPECT_EQ(piped.exit_status, 1) << piped.err;
+  EXPECT_EQ(piped.err, "vsds: error: cannot write the standard output: Broken pipe\n");
+  const auto full = RunVsds(flutter, testing::StandardOutput::kFullDevice);
+  EXPECT_EQ(full.exit_status, 1) << full.err;
+  EXPECT_EQ(full.err, "vsds: error: cannot write the standard output: No space left on device\n");
+  // A command that already failed keeps its own status and message.
+  const auto failed =
+      RunVsds({"flutter", "--scenario", "/nonexistent.json"}, testing::StandardOutput::kClosedPipe);
+  EXPECT_EQ(failed.exit_status, 2) << failed.err;
+  EXPECT_NE(failed.err.find("/nonexistent.json"), std::string::npos) << failed.err;
 }
 
 TEST(CliHostileInput, NumberOverflowInAScenarioNamesFileLineAndKey) {

@@ -409,6 +409,24 @@ TEST_F(Bundled, CliRunWhoseLogFailsExitsNonZero) {
   EXPECT_FALSE(s.at("log").at("error").get<std::string>().empty());
 }
 
+// A reader of the run's standard output that quits mid-run (a pager, `| head`) must not end the
+// run by SIGPIPE: the run completes with its log and summary and exits 1 naming the stdout.
+TEST_F(Bundled, CliRunWithAClosedStandardOutputCompletesAndSaysSo) {
+  const std::string d = vsds::testing::MakeTempDir("cli_run_closed_stdout");
+  const auto r =
+      vsds::testing::RunVsds({"run", "--config", config_, "--scenario", Case1(), "--duration",
+                              "0.5", "--log", d + "/run.csv", "--summary", d + "/s.json"},
+                             vsds::testing::StandardOutput::kClosedPipe);
+  EXPECT_EQ(r.exit_status, 1) << r.err;
+  EXPECT_NE(r.err.find("cannot write the standard output: Broken pipe"), std::string::npos)
+      << r.err;
+  const Json s = ReadJsonFile(d + "/s.json");
+  EXPECT_TRUE(s["safe_stop"].is_null());
+  EXPECT_TRUE(s.at("log").at("error").get<std::string>().empty());
+  const testing::ParsedRunLog log = testing::ParseRunLog(d + "/run.csv");
+  EXPECT_TRUE(log.readable) << log.problem;
+}
+
 TEST_F(Bundled, CliRunWritesTheSummaryOfTheContract) {
   const std::string d = vsds::testing::MakeTempDir("cli_run");
   const auto r =

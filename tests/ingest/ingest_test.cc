@@ -373,6 +373,30 @@ TEST(IngestMat, DamagedV73FileGivesOneLineAndNoHdf5Stack) {
   EXPECT_EQ(err, "") << "diagnostics printed by a library";
 }
 
+// Issue 19: libhdf5 loops for minutes inside H5HG_read on this corrupt v7.3 file (found by
+// fuzz_mat_log; it is in that target's corpus). The read now ends at its deadline with a one-line
+// InputError naming the file; healthy v7.3 files go through the same isolated reader
+// (FlatAndDspaceLayoutsInV5AndV73 above).
+TEST(IngestMat, AV73FileOnWhichLibhdf5LoopsEndsAtTheDeadline) {
+  const std::string dir = testing::MakeTempDir("ingest");
+  const std::string path = dir + "/loop.mat";
+  WriteBytes(path, ReadBytes(testing::SourceDir() +
+                             "/tests/fuzz/corpus/fuzz_mat_log/hdf5_loop_on_corrupt_v73"));
+  LogSelection sel;
+  sel.mat73_time_limit_s = 1;
+  try {
+    LoadLog(path, sel);
+    ADD_FAILURE() << "loaded";
+  } catch (const InputError& e) {
+    const std::string msg = e.what();
+    EXPECT_EQ(msg, path +
+                       ": the MATLAB v7.3 (HDF5) reader did not finish within 1 s on this file: it "
+                       "is damaged or not a MAT file");
+  }
+  sel.mat73_time_limit_s = -1;
+  ExpectInputError(path, sel, {"read deadline"});
+}
+
 TEST(IngestCsv, Utf8ByteOrderMarkIsStripped) {
   const std::string dir = testing::MakeTempDir("ingest");
   const std::string csv = Csv(40);
