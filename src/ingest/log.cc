@@ -1282,7 +1282,8 @@ double SampleTimeOf(const std::string& path, const RawSignals& raw, const LogSel
 // LoadLogColumns on a text log: one pass over the rows, each of the header's width; the named
 // cells must parse as numbers (NaN and Inf included: a run log's truth columns on a real rig).
 void ReadTextTable(const std::string& path, const std::vector<std::string>& names,
-                   const LogSelection& sel, RawSignals* raw, LogTable* table) {
+                   const std::vector<std::string>& optional_names, const LogSelection& sel,
+                   RawSignals* raw, LogTable* table) {
   const std::string text = ReadRegularFile(path, "log file");
   std::string_view body = text;
   if (body.substr(0, 3) == "\xEF\xBB\xBF") body.remove_prefix(3);
@@ -1290,18 +1291,36 @@ void ReadTextTable(const std::string& path, const std::vector<std::string>& name
   const size_t first = ReadTextMetadata(path, lines, raw);
   const TextHeader h = ReadTextHeader(path, lines, first, Extension(path) == "csv", raw);
   std::vector<int> cols;
-  for (const std::string& name : names)
+  std::vector<std::vector<double>*> outs;
+  for (const std::string& name : names) {
     cols.push_back(TextColumnOf(path, h, "log", name, true, ""));
+    outs.push_back(&table->columns[name]);
+  }
+  for (const std::string& name : optional_names) {
+    const int c = h.headerless ? -1 : TextColumnOf(path, h, "log", name, false, "");
+    if (c < 0 || table->columns.count(name) > 0) continue;
+    cols.push_back(c);
+    outs.push_back(&table->columns[name]);
+  }
   const int tcol = TextColumnOf(path, h, "time", sel.time, false, "");
   raw->has_time = tcol >= 0;
-  std::vector<std::vector<double>*> outs;
-  for (const std::string& name : names) outs.push_back(&table->columns[name]);
   if (raw->has_time) {
     cols.push_back(tcol);
     outs.push_back(&raw->t);
   }
   ReadTextRows(path, lines, h, cols, outs, raw);
   if (raw->has_time) CheckFinite(path, *raw, raw->t, sel.time);
+  // The trailer: metadata lines after the header (ReadTextRows skips them as comments).
+  for (size_t li = h.data_begin; li < lines.size(); ++li) {
+    const std::string_view t = TrimView(lines[li].second);
+    if (t.empty() || t[0] != '#') continue;
+    std::string key, value, error;
+    if (!ParseMetadataLine(t, &key, &value, &error)) continue;
+    if (!error.empty()) {
+      throw InputError(path + ":" + std::to_string(lines[li].first) + ": " + error);
+    }
+    table->trailer.emplace_back(std::move(key), std::move(value));
+  }
 }
 
 const std::vector<double>& LogTable::at(const std::string& name) const {
@@ -1311,7 +1330,7 @@ const std::vector<double>& LogTable::at(const std::string& name) const {
 }
 
 LogTable LoadLogColumns(const std::string& path, const std::vector<std::string>& names,
-                        const LogSelection& sel) {
+                        const LogSelection& sel, const std::vector<std::string>& optional_names) {
   std::string err;
   if (!sel.IsValid(&err)) throw InputError(path + ": " + err);
   if (names.empty()) throw InputError(path + ": no columns asked for");
@@ -1319,6 +1338,9 @@ LogTable LoadLogColumns(const std::string& path, const std::vector<std::string>&
   table.source = path;
   RawSignals raw;
   if (Extension(path) == "mat") {
+    if (!optional_names.empty()) {
+      throw InputError(path + ": a MAT log cannot be read here (expected a text or CSV log)");
+    }
     // MAT variables are read one by one anyway: two per ReadMat (its input and output; an odd
     // last one is paired with the first), with ReadMat's checks, finite values included.
     for (size_t i = 0; i < names.size(); i += 2) {
@@ -1332,7 +1354,7 @@ LogTable LoadLogColumns(const std::string& path, const std::vector<std::string>&
       if (i == 0) raw = std::move(r);
     }
   } else {
-    ReadTextTable(path, names, sel, &raw, &table);
+    ReadTextTable(path, names, optional_names, sel, &raw, &table);
   }
   const size_t n = table.columns.at(names[0]).size();
   if (n < static_cast<size_t>(sel.min_samples)) {

@@ -84,16 +84,21 @@ struct Log {
 // in a text log: a run log's truth columns on a real rig; a MAT file's variables must be finite),
 // and the sample time from the time column `selection.time` (uniform within its tolerance) or
 // `selection.sample_time_s`. No windowing, decimation or detrending; `selection.input`/`output`
-// are not used.
+// are not used. `optional_names` (text logs only) are loaded when the header has them.
 struct LogTable {
   std::string source, format;
   double sample_time_s = 0.0;
   std::map<std::string, std::string> metadata;
-  std::map<std::string, std::vector<double>> columns;  // every name asked for
+  // "# key: value" lines after the rows, in order, a key possibly more than once: a run log's
+  // final state and its live changes (text logs; a MAT log's trailer is in `metadata`).
+  std::vector<std::pair<std::string, std::string>> trailer;
+  std::map<std::string, std::vector<double>> columns;  // every name asked for (and found)
   const std::vector<double>& at(const std::string& name) const;
+  bool has(const std::string& name) const { return columns.count(name) > 0; }
 };
 LogTable LoadLogColumns(const std::string& path, const std::vector<std::string>& names,
-                        const LogSelection& selection = LogSelection());
+                        const LogSelection& selection = LogSelection(),
+                        const std::vector<std::string>& optional_names = {});
 
 // Loads and preprocesses a log. Format by extension: .csv → CSV, .mat → MATLAB, anything else is
 // text whose first data line decides: numeric → headerless, otherwise a header row.

@@ -7,5 +7,5 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 vsds_add_library(monitor
   SOURCES monitor.cc page.cc
-  DEPS vsds::runtime vsds::common PkgConfig::HTTPLIB
+  DEPS vsds::runtime vsds::ingest vsds::common PkgConfig::HTTPLIB
   PRIVATE_DEPS OpenSSL::Crypto Threads::Threads)

@@ -17,6 +17,7 @@
 #include "common/concepts_json.h"
 #include "common/error.h"
 #include "common/log_metadata.h"
+#include "ingest/log.h"
 #include "monitor/page.h"
 #include "runtime/safety.h"
 
@@ -630,94 +631,45 @@ void Monitor::Stop() {
 }
 
 void Monitor::LoadFinishedLog(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot open");
+  // The run log through ingest's reader (its checks, line numbers and messages); the timing
+  // columns, when present, give the same histograms as the run's summary.
+  const ingest::LogTable log = ingest::LoadLogColumns(path, SampleColumns(), ingest::LogSelection(),
+                                                      {"step_ns", "wake_latency_ns", "overruns"});
   Json meta = Json::object(), events = Json::array();
-  std::vector<int> index;  // of SampleColumns() in the file's header
-  std::vector<std::vector<double>> rows;
-  // The timing columns, when present: the same histograms as the run's summary.
-  int step_col = -1, wake_col = -1, overrun_col = -1;
-  runtime::DurationHistogram step_ns, wake_ns;
-  double overruns = 0;
-  std::string line, key, value, err;
-  int line_no = 0;
-  bool header = false;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (line.empty()) continue;
-    if (line[0] == '#') {
-      if (!ParseMetadataLine(line, &key, &value, &err)) continue;
-      if (!err.empty()) throw InputError(path + ":" + std::to_string(line_no) + ": " + err);
-      if (key == "live_change") {
-        try {
-          events.push_back(Json::parse(value));
-        } catch (const std::exception& e) {
-          throw InputError(path + ":" + std::to_string(line_no) + ": live_change: not JSON (" +
-                           e.what() + ")");
-        }
-      } else {
-        meta[key] = value;
-      }
+  for (const auto& [key, value] : log.metadata) meta[key] = value;
+  for (const auto& [key, value] : log.trailer) {
+    if (key != "live_change") {
+      meta[key] = value;
       continue;
     }
-    std::vector<std::string> cells;
-    std::stringstream ls(line);
-    std::string cell;
-    while (std::getline(ls, cell, ',')) cells.push_back(cell);
-    if (!header) {
-      for (const std::string& c : SampleColumns()) {
-        const auto it = std::find(cells.begin(), cells.end(), c);
-        if (it == cells.end()) {
-          throw InputError(path + ":" + std::to_string(line_no) + ": the header has no column '" +
-                           c + "' (expected a vsds run log)");
-        }
-        index.push_back(int(it - cells.begin()));
-      }
-      auto column = [&](const char* name) {
-        const auto it = std::find(cells.begin(), cells.end(), name);
-        return it == cells.end() ? -1 : int(it - cells.begin());
-      };
-      step_col = column("step_ns");
-      wake_col = column("wake_latency_ns");
-      overrun_col = column("overruns");
-      header = true;
-      continue;
+    try {
+      events.push_back(Json::parse(value));
+    } catch (const std::exception& e) {
+      throw InputError(path + ": metadata 'live_change': not JSON (" + e.what() + ")");
     }
-    auto timing = [&](int col) {
-      return col >= 0 && size_t(col) < cells.size()
-                 ? std::strtod(cells[size_t(col)].c_str(), nullptr)
-                 : 0.0;
-    };
-    if (step_col >= 0) step_ns.Add(timing(step_col));
-    if (timing(wake_col) > 0) wake_ns.Add(timing(wake_col));
-    if (overrun_col >= 0) overruns = timing(overrun_col);
-    std::vector<double> row;
-    for (int i : index) {
-      if (size_t(i) >= cells.size()) {
-        throw InputError(path + ":" + std::to_string(line_no) + ": expected " +
-                         std::to_string(index.size()) + "+ columns");
-      }
-      char* end = nullptr;
-      const double v = std::strtod(cells[size_t(i)].c_str(), &end);
-      if (end == cells[size_t(i)].c_str()) {
-        throw InputError(path + ":" + std::to_string(line_no) + ": column " +
-                         SampleColumns()[row.size()] + ": not a number ('" + cells[size_t(i)] +
-                         "')");
-      }
-      row.push_back(v);
-    }
-    rows.push_back(row);
   }
-  if (!header) throw InputError(path + ": no header row (expected a vsds run log)");
   if (meta.value("format", "") != "vsds.runlog/1") {
     throw InputError(path + ": key 'format': expected vsds.runlog/1");
   }
+  runtime::DurationHistogram step_ns, wake_ns;
+  double overruns = 0;
+  const size_t n = log.at("t").size();
+  if (log.has("step_ns")) {
+    for (double v : log.at("step_ns")) step_ns.Add(v);
+  }
+  if (log.has("wake_latency_ns")) {
+    for (double v : log.at("wake_latency_ns"))
+      if (v > 0) wake_ns.Add(v);
+  }
+  if (log.has("overruns") && n > 0) overruns = log.at("overruns").back();
+  std::vector<const std::vector<double>*> columns;
+  for (const std::string& c : SampleColumns()) columns.push_back(&log.at(c));
   // At most ~20000 points per series on the page: every Nth row (zooming shows the kept ones).
-  const size_t step = rows.size() / 20000 + 1;
+  const size_t step = n / 20000 + 1;
   Json samples = Json::array();
-  for (size_t k = 0; k < rows.size(); k += step) {
+  for (size_t k = 0; k < n; k += step) {
     Json a = Json::array();
-    for (double v : rows[k]) a.push_back(Finite(v));
+    for (const std::vector<double>* c : columns) a.push_back(Finite((*c)[k]));
     samples.push_back(a);
   }
   std::lock_guard<std::mutex> lock(mu_);
@@ -732,9 +684,9 @@ void Monitor::LoadFinishedLog(const std::string& path) {
                       {"p99", wake_ns.Percentile(0.99)},
                       {"max", wake_ns.max_ns()}}},
                     {"overruns", overruns}};
-  log_json_ = Json{
-      {"path", path},  {"columns", SampleColumns()}, {"samples", samples}, {"rows", rows.size()},
-      {"every", step}, {"events", events},           {"metadata", meta},   {"timing", timing}};
+  log_json_ =
+      Json{{"path", path},  {"columns", SampleColumns()}, {"samples", samples}, {"rows", n},
+           {"every", step}, {"events", events},           {"metadata", meta},   {"timing", timing}};
 }
 
 }  // namespace vsds::monitor

@@ -104,6 +104,23 @@ TEST(IngestCsv, DefectsNameFileAndLine) {
   ExpectInputError(good, wrong_ts, {"good.csv", "disagrees with the time column"});
 }
 
+// A run log's trailer (metadata after the rows: the final state, one line per live change) comes
+// back in order with its repeated keys, and optional columns are loaded only when present.
+TEST(IngestColumns, TrailerInOrderAndOptionalColumns) {
+  const std::string dir = testing::MakeTempDir("ingest_columns");
+  const std::string path = dir + "/log.csv";
+  WriteTextFile(path, Csv(40) + "# final_state: SAFE\n# live_change: {\"id\": 1}\n" +
+                          "# live_change: {\"id\": 2}\n");
+  const LogTable t = LoadLogColumns(path, {"u"}, LogSelection(), {"h_m", "step_ns"});
+  ASSERT_EQ(t.trailer.size(), 3u);
+  EXPECT_EQ(t.trailer[0], std::make_pair(std::string("final_state"), std::string("SAFE")));
+  EXPECT_EQ(t.trailer[2].second, "{\"id\": 2}");
+  EXPECT_EQ(t.metadata.count("final_state"), 0u);  // the header's metadata only
+  EXPECT_TRUE(t.has("h_m"));
+  EXPECT_EQ(t.at("h_m").size(), 40u);
+  EXPECT_FALSE(t.has("step_ns"));
+}
+
 // LoadLogColumns: the named columns in one pass, the same values LoadLog gives pair by pair, NaN
 // cells kept (a run log's truth on a real rig), and LoadLog's defects with their file and line.
 TEST(IngestColumns, ReadsNamedColumnsInOnePassWithLoadLogsChecks) {

@@ -290,7 +290,7 @@ TEST(Monitor, ViewsAFinishedLogWithItsLiveChanges) {
     bad.LoadFinishedLog(dir + "/bad.csv");
     ADD_FAILURE();
   } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("bad.csv:1: the header has no column 't'"),
+    EXPECT_NE(std::string(e.what()).find("bad.csv:1: unknown log column 't' (header has: a, b)"),
               std::string::npos)
         << e.what();
   }
