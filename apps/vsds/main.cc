@@ -45,6 +45,7 @@ const PlannedCommand kCommands[] = {
     {"flutter", "Find the linear flutter and divergence boundaries of a scenario"},
     {"sweep", "Run an airspeed campaign: modal damping, LCO amplitudes and the onset speed"},
     {"fidelity", "Identify the springs a run realized from its log, against the commanded law"},
+    {"friction", "Estimate the rig's friction per DOF from run logs, for the friction feedforward"},
     {"run",
      "Execute a controller config on the rig (sim, ideal springs or UDP) with safety limits"},
     {"export", "Export a model or a controller config as a MATLAB/Octave MAT struct"},

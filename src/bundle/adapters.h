@@ -37,6 +37,9 @@ class UieLqgController : public runtime::ForceController {
   double Step(double reference, double measured) noexcept override {
     return c_.Step(reference, measured);
   }
+  double StepWithVelocity(double reference, double measured, double velocity) noexcept override {
+    return c_.Step(reference, measured, velocity);
+  }
   double disturbance_estimate() const noexcept override { return c_.disturbance_estimate(); }
   double output_estimate() const noexcept override { return c_.output_estimate(); }
 

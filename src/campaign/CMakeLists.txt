@@ -2,6 +2,6 @@
 # onset speed) and the realized springs of a run log (`vsds fidelity`). Runs go through
 # bundle::ExecuteRun; the modal fit is the identification stage's MIMO fit.
 vsds_add_library(campaign
-  SOURCES parallel.cc modal_fit.cc fidelity.cc sweep.cc
-  DEPS vsds::bundle vsds::identify vsds::analysis vsds::sim vsds::runtime vsds::common
+  SOURCES parallel.cc modal_fit.cc fidelity.cc sweep.cc friction.cc
+  DEPS vsds::bundle vsds::synthesis vsds::identify vsds::analysis vsds::sim vsds::runtime vsds::common
        Threads::Threads)

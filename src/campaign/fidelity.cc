@@ -61,8 +61,20 @@ ingest::LogTable LoadColumns(const std::string& path, StateSource state) {
   return t;
 }
 
-// Savitzky-Golay first derivative (quadratic or linear fit over ±m samples, the same weights):
-// ẋ_k = Σ_j j x_{k+j} / (Ts Σ_j j²). The ends use the nearest full window's estimate.
+double WrapDeg(double deg) {
+  while (deg > 180) deg -= 360;
+  while (deg <= -180) deg += 360;
+  return deg;
+}
+
+std::string Pct(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%+.3f %%", v);
+  return buf;
+}
+
+}  // namespace
+
 std::vector<double> SmoothDerivative(const std::vector<double>& x, int m, double ts) {
   const int n = static_cast<int>(x.size());
   std::vector<double> d(x.size(), 0.0);
@@ -77,20 +89,6 @@ std::vector<double> SmoothDerivative(const std::vector<double>& x, int m, double
   for (int k = n - m; k < n; ++k) d[k] = d[n - m - 1];
   return d;
 }
-
-double WrapDeg(double deg) {
-  while (deg > 180) deg -= 360;
-  while (deg <= -180) deg += 360;
-  return deg;
-}
-
-std::string Pct(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%+.3f %%", v);
-  return buf;
-}
-
-}  // namespace
 
 FidelityReport IdentifyRealizedSprings(const FidelityOptions& o) {
   std::string why;

@@ -71,6 +71,10 @@ struct DofFidelity {
   TrackingBudget tracking;
 };
 
+// Savitzky-Golay first derivative (quadratic or linear fit over ±m samples, the same weights):
+// ẋ_k = Σ_j j x_{k+j} / (Ts Σ_j j²), zero phase. The ends use the nearest full window's estimate.
+std::vector<double> SmoothDerivative(const std::vector<double>& x, int m, double ts);
+
 struct FidelityReport {
   std::string log_path, state_source, law_source;
   size_t samples = 0;

@@ -43,6 +43,9 @@ Json DofToJson(const DofConfig& d) {
   j["virtual"] = LawToJson(d.law);
   j["restrain"] = VirtualLawToJson(d.restrain);
   j["live_bounds"] = LiveBoundsToJson(d.live_bounds);
+  if (d.friction_compensation) {
+    j["friction_compensation"] = FrictionCompensationToJson(*d.friction_compensation);
+  }
   j["closed_loop_poles"] = d.closed_loop_poles;
   j["spectral_radius"] = d.spectral_radius;
   j["stability_margin"] = d.stability_margin;
@@ -81,6 +84,9 @@ DofConfig DofFromJson(const JsonReader& r, const std::string& name) {
            "it): re-run vsds synthesize");
   }
   d.live_bounds = LiveBoundsFromJson(r.Child("live_bounds"));
+  if (r.Has("friction_compensation")) {
+    d.friction_compensation = FrictionCompensationFromJson(r.Child("friction_compensation"));
+  }
   if (!r.Raw().contains("closed_loop_poles") || !r.Raw().at("closed_loop_poles").is_object()) {
     r.Fail("closed_loop_poles", "expected an object {\"continuous\": ..., \"sampled\": ...}");
   }
@@ -216,6 +222,8 @@ Json ControllerConfigToJson(const ControllerConfig& c) {
         if (!dj.contains(it.key())) dj[it.key()] = it.value();
       }
     }
+    // The DofConfig decides: a compensation removed from it must not come back from raw.
+    if (!d.friction_compensation) dj.erase("friction_compensation");
     dofs[name] = dj;
   }
   j["dofs"] = dofs;
@@ -313,6 +321,56 @@ LiveBounds LiveBoundsFromJson(const JsonReader& r) {
   if (!problem.empty())
     r.Fail(problem.substr(0, problem.find(':')), problem.substr(problem.find(':') + 2));
   return b;
+}
+
+std::string FrictionCompensation::Validate() const {
+  const FrictionModel& m = model;
+  auto finite = [](double v) { return std::isfinite(v); };
+  if (!finite(m.coulomb) || m.coulomb < 0) return "coulomb: expected a level >= 0";
+  if (!finite(m.breakaway) || m.breakaway < m.coulomb)
+    return "breakaway: expected a level >= the Coulomb level";
+  if (!finite(m.stribeck_velocity) || !(m.stribeck_velocity > 0))
+    return "stribeck_velocity: expected a velocity > 0";
+  if (!finite(m.smoothing_velocity) || !(m.smoothing_velocity > 0))
+    return "smoothing_velocity: expected a velocity > 0";
+  if (m.viscous != 0) return "viscous: the feedforward carries dry friction only (expected 0)";
+  if (!finite(volts_per_unit) || !(volts_per_unit != 0))
+    return "volts_per_unit: expected a finite non-zero gain (1 / the drive's DC gain)";
+  if (!finite(max_voltage_v) || max_voltage_v < 0) return "max_voltage_v: expected >= 0 V";
+  return "";
+}
+
+Json FrictionCompensationToJson(const FrictionCompensation& f) {
+  return Json{{"coulomb", f.model.coulomb},
+              {"breakaway", f.model.breakaway},
+              {"stribeck_velocity", f.model.stribeck_velocity},
+              {"smoothing_velocity", f.model.smoothing_velocity},
+              {"volts_per_unit", f.volts_per_unit},
+              {"max_voltage_v", f.max_voltage_v},
+              {"source", f.source},
+              {"source_hash", f.source_hash}};
+}
+
+FrictionCompensation FrictionCompensationFromJson(const JsonReader& r) {
+  r.RequireKnownKeys({"coulomb", "breakaway", "stribeck_velocity", "smoothing_velocity",
+                      "volts_per_unit", "max_voltage_v", "source", "source_hash"});
+  FrictionCompensation f;
+  f.model.coulomb = r.GetDouble("coulomb");
+  f.model.breakaway = r.GetDouble("breakaway");
+  f.model.stribeck_velocity = r.GetDouble("stribeck_velocity");
+  f.model.smoothing_velocity = r.GetDouble("smoothing_velocity");
+  f.volts_per_unit = r.GetDouble("volts_per_unit");
+  f.max_voltage_v = r.GetDouble("max_voltage_v");
+  f.source = r.GetString("source");
+  f.source_hash = r.GetString("source_hash");
+  const std::string problem = f.Validate();
+  if (!problem.empty()) {
+    r.Fail(problem.substr(0, problem.find(':')), problem.substr(problem.find(':') + 2));
+  }
+  if (f.max_voltage_v > f.model.breakaway * std::abs(f.volts_per_unit) * (1 + 1e-12)) {
+    r.Fail("max_voltage_v", "expected at most breakaway * |volts_per_unit|");
+  }
+  return f;
 }
 
 }  // namespace vsds::config

@@ -27,6 +27,7 @@
 #include "common/meso_gains.h"
 #include "common/virtual_law.h"
 #include "config/discretization.h"
+#include "config/friction_compensation.h"
 #include "config/gain_set.h"
 
 namespace vsds::config {
@@ -43,6 +44,9 @@ struct DofConfig {
   VirtualLaw restrain;
   // What a live change of the virtual law may set (common/live_bounds.h; `live_bounds`, required).
   LiveBounds live_bounds;
+  // The dry-friction feedforward (config/friction_compensation.h; key "friction_compensation",
+  // optional: absent = off, and a config without it hashes as it did before the key existed).
+  std::optional<FrictionCompensation> friction_compensation;
   // {"continuous": [[re, im]...], "sampled": [[re, im]...]}: continuous closed loop (plant +
   // continuous controller) and sampled-data loop (ZOH plant + delay + discrete controller).
   Json closed_loop_poles = Json::object();
@@ -106,6 +110,10 @@ GainSet GainSetFromJson(const JsonReader& r);
 // The `live_bounds` block: {"stiffness_poly": [[min, max], ...], "damping": [min, max]}.
 Json LiveBoundsToJson(const LiveBounds& b);
 LiveBounds LiveBoundsFromJson(const JsonReader& r);
+// The `friction_compensation` block: {"coulomb", "breakaway", "stribeck_velocity",
+// "smoothing_velocity", "volts_per_unit", "max_voltage_v", "source", "source_hash"}.
+Json FrictionCompensationToJson(const FrictionCompensation& f);
+FrictionCompensation FrictionCompensationFromJson(const JsonReader& r);
 
 // vsds.meso/1 files are read by observer::ReadMesoFile (src/observer/meso_file.h).
 

@@ -23,6 +23,13 @@ DofController::DofController(const config::DofConfig& dof, bool use_uie)
     throw InputError(where + ": inconsistent matrix shapes");
   }
   if (!(Ts_ > 0.0)) throw InputError(where + ": sample_time_s must be > 0");
+  if (dof.friction_compensation && use_uie_) {
+    const std::string problem = dof.friction_compensation->Validate();
+    if (!problem.empty()) {
+      throw InputError("controller config: dofs." + dof.name + ".friction_compensation." + problem);
+    }
+    friction_ = dof.friction_compensation;
+  }
   z_ = Eigen::VectorXd::Zero(n);
   z_next_ = Eigen::VectorXd::Zero(n);
   xf_ = Eigen::VectorXd::Zero(g_.Af.rows());
@@ -33,10 +40,10 @@ void DofController::Reset() noexcept {
   z_.setZero();
   xf_.setZero();
   xw_ = 0.0;
-  d_hat_ = y_hat_ = u_c_ = 0.0;
+  d_hat_ = y_hat_ = u_c_ = u_ff_ = 0.0;
 }
 
-double DofController::Step(double r, double y) noexcept {
+double DofController::Step(double r, double y, double velocity) noexcept {
   if (!std::isfinite(r) || !std::isfinite(y)) return 0.0;
   const Eigen::Index n = z_.size(), nf = xf_.size();
   // Plain loops: no temporaries, no allocation.
@@ -70,7 +77,8 @@ double DofController::Step(double r, double y) noexcept {
   d_hat_ = d;
   y_hat_ = yh;
   u_c_ = uc;
-  return uc - d;
+  u_ff_ = friction_ ? friction_->Voltage(velocity) : 0.0;
+  return uc - d + u_ff_;
 }
 
 }  // namespace vsds::control

@@ -25,6 +25,12 @@ class ForceController {
   virtual void Reset() noexcept = 0;
   // Drive voltage before the runtime's limits, from the reference and the measured force.
   virtual double Step(double reference, double measured) noexcept = 0;
+  // The same with the DOF's estimated velocity, for a controller with a friction feedforward
+  // (control/dof_controller.h); the loop calls this one. Default: the velocity is not used.
+  virtual double StepWithVelocity(double reference, double measured, double velocity) noexcept {
+    (void)velocity;
+    return Step(reference, measured);
+  }
   virtual double disturbance_estimate() const noexcept { return 0; }        // d_e, for the log
   virtual double output_estimate() const noexcept { return std::nan(""); }  // y_hat, for the log
 };

@@ -174,7 +174,9 @@ void RuntimeLoop::Step(double wake_latency_ns) noexcept {
         (c_.operator_wind_off != nullptr && c_.operator_wind_off->load(std::memory_order_relaxed));
     safety.UpdateWind(frame_.airspeed_mps, wind_off, t);
     if (ok && safety.acting()) {
-      for (int i = 0; i < 2; ++i) u_raw[i] = c_.controllers[i]->Step(ref[i], measured[i]);
+      for (int i = 0; i < 2; ++i) {
+        u_raw[i] = c_.controllers[i]->StepWithVelocity(ref[i], measured[i], q_dot_hat[i]);
+      }
     }
   }
   const int64_t tc1 = MonotonicNowNs();

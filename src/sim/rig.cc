@@ -14,17 +14,6 @@
 
 namespace vsds::sim {
 
-double FrictionParameters::Force(double v) const noexcept {
-  const double r2 = (v / stribeck_velocity) * (v / stribeck_velocity);
-  // Beyond r² = 50 the Stribeck term is below 2e-22 of its peak; skipping exp there also avoids
-  // libm's slow underflow path, which otherwise dominates the step time at LCO speeds.
-  const double level = r2 < 50.0 ? coulomb + (breakaway - coulomb) * std::exp(-r2) : coulomb;
-  // Algebraic sigmoid v/√(v² + v_eps²) in place of sign(v): the same slope at zero as
-  // tanh(v/v_eps), smooth, and ~5x cheaper (it runs 8 times per simulated period).
-  const double s = v / smoothing_velocity;
-  return level * s / std::sqrt(1.0 + s * s) + viscous * v;
-}
-
 // ---------------------------------------------------------------------------------------------
 // Loading
 

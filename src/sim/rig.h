@@ -28,6 +28,7 @@
 #include <string>
 #include <vector>
 
+#include "common/friction_model.h"
 #include "common/sensor_frame.h"
 #include "common/state_space.h"
 #include "sim/end_stops.h"
@@ -35,17 +36,8 @@
 
 namespace vsds::sim {
 
-// Smooth viscous + Coulomb + Stribeck friction along one chain (N or N·m as a function of m/s or
-// rad/s). The smooth sign σ(s) = s/√(1+s²) keeps it integrable at a fixed step.
-struct FrictionParameters {
-  double viscous = 0.0;              // b: N·s/m or N·m·s/rad
-  double coulomb = 0.0;              // F_C: sliding level
-  double breakaway = 0.0;            // F_S >= F_C: level near zero speed (Stribeck peak)
-  double stribeck_velocity = 1.0;    // v_S: speed over which the level falls from F_S to F_C
-  double smoothing_velocity = 1e-3;  // v_eps: width of the smooth sign
-
-  double Force(double v) const noexcept;
-};
+// Smooth viscous + Coulomb + Stribeck friction along one chain (common/friction_model.h).
+using FrictionParameters = FrictionModel;
 
 // One drive chain (plunge: linear, SI in N, m; pitch: rotary, N·m, rad).
 struct DriveChainParameters {

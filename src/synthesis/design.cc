@@ -113,6 +113,16 @@ Design LoadDesign(const std::string& path) {
   if (r.Has("disturbance_rejection")) {
     d.rejection = ReadRejectionDesign(r.Child("disturbance_rejection"));
   }
+  if (r.Has("friction_compensation")) {
+    const JsonReader fr = r.Child("friction_compensation");
+    fr.RequireKnownKeys({"file"});
+    const std::string fp = ResolveRelativeTo(path, fr.GetString("file"));
+    try {
+      d.friction = LoadFrictionEstimate(fp);
+    } catch (const InputError& e) {
+      throw InputError(fr.Where("file") + ": " + e.what());
+    }
+  }
   if (r.Has("restrain")) {
     d.restrain = ReadRestrainDesign(r.Child("restrain"), path);
   } else {
@@ -153,7 +163,8 @@ StateSpaceModel DesignPlant(const Design& design, const DesignDof& dd, double ra
 namespace {
 
 // The DOF's entry of the controller config from its design and synthesis summary.
-config::DofConfig DofConfigFrom(const DesignDof& dd, const DofSynthesisSummary& s) {
+config::DofConfig DofConfigFrom(const Design& design, const DesignDof& dd,
+                                const DofSynthesisSummary& s) {
   config::DofConfig dof;
   dof.name = dd.name;
   dof.continuous = s.continuous;
@@ -164,6 +175,15 @@ config::DofConfig DofConfigFrom(const DesignDof& dd, const DofSynthesisSummary& 
   dof.limits = dd.limits;
   dof.law = dd.law;
   dof.live_bounds = dd.live_bounds;
+  if (design.friction) {
+    for (const DofFrictionEstimate& e : design.friction->dofs) {
+      if (e.dof != dd.name) continue;
+      dof.friction_compensation = DesignFrictionCompensation(
+          e, dd.model, dd.limits, design.friction->source_path, design.friction->content_hash,
+          design.path + ": friction_compensation (" + design.friction->source_path + "), " +
+              dd.name);
+    }
+  }
   // Replaced by SetRestrain for a two-DOF design; a one-DOF config holds no airfoil.
   dof.restrain = VirtualLaw::FromCoefficients({0.0}, 0.0, "restrain");
   dof.closed_loop_poles = ClosedLoopPolesToJson(s);
@@ -213,7 +233,7 @@ SynthesisResult Synthesize(const Design& design, SynthesisOptions o) {
     RejectionResult r =
         SynthesizeDofForRejection(dd.name, DesignPlant(design, dd, o.rate_hz), dd.weights,
                                   dd.rejection.enabled ? dd.rejection : design.rejection, o);
-    res.config.dofs[dd.name] = DofConfigFrom(dd, r.summary);
+    res.config.dofs[dd.name] = DofConfigFrom(design, dd, r.summary);
     res.dofs.push_back(std::move(r.summary));
   }
   SetMeso(design, &res.config);

@@ -8,6 +8,7 @@
 #include "common/state_space.h"
 #include "config/controller_config.h"
 #include "config/discretization.h"
+#include "synthesis/friction.h"
 #include "synthesis/rejection.h"
 #include "synthesis/restrain.h"
 #include "synthesis/synthesis_report.h"
@@ -49,6 +50,9 @@ struct Design {
   // "disturbance_rejection" (rejection.h) for every DOF without its own; absent: the weights as
   // given, no band requirement.
   RejectionDesign rejection;
+  // "friction_compensation": {"file": FRICTION.json} (friction.h; path relative to the design
+  // file): the dry-friction feedforward of every DOF the estimate covers. Absent: none.
+  std::optional<FrictionEstimate> friction;
   Json raw;
 };
 

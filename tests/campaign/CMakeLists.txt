@@ -3,3 +3,7 @@ vsds_add_test(campaign_test
   SOURCES campaign_test.cc
   DEPS vsds::campaign vsds::analysis vsds::sim
   TIMEOUT 600)
+# Issue 15: the friction estimate from a run log against the simulated rig's true friction.
+vsds_add_test(campaign_friction_test
+  SOURCES friction_test.cc
+  DEPS vsds::campaign vsds::synthesis vsds::sim vsds::config)

@@ -187,5 +187,52 @@ TEST(ControllerConfig, SaveIsAtomicAndRejectsEmpty) {
   EXPECT_THROW(SaveControllerConfig(dir + "/missing_dir/c.json", SomeConfig()), InputError);
 }
 
+// Issue 15: the optional per-DOF friction feedforward. Present: round-trips bit-exactly inside the
+// hash; absent: the document has no such key, so a config written before the key existed hashes
+// and loads as it did (the committed demo config, synthesized before it, still verifies).
+TEST(ControllerConfig, FrictionCompensationIsOptionalAndRoundTrips) {
+  const std::string dir = vsds::testing::MakeTempDir("config_friction");
+  ControllerConfig c = SomeConfig();
+  EXPECT_FALSE(ControllerConfigToJson(c)["dofs"]["plunge"].contains("friction_compensation"));
+  FrictionCompensation f;
+  f.model.coulomb = 0.8;
+  f.model.breakaway = 1.2;
+  f.model.stribeck_velocity = 0.01;
+  f.model.smoothing_velocity = 1.0 / 300.0;  // not exactly representable
+  f.volts_per_unit = 1.0 / 4.12;
+  f.max_voltage_v = 1.2 / 4.12;
+  f.source = "friction.json";
+  f.source_hash = std::string(64, 'b');
+  c.dofs.at("plunge").friction_compensation = f;
+  SaveControllerConfig(dir + "/c.json", c);
+  const ControllerConfig r = LoadControllerConfig(dir + "/c.json");
+  ASSERT_TRUE(r.dofs.at("plunge").friction_compensation.has_value());
+  EXPECT_FALSE(r.dofs.at("pitch").friction_compensation.has_value());
+  const FrictionCompensation& g = *r.dofs.at("plunge").friction_compensation;
+  EXPECT_EQ(g.model.smoothing_velocity, f.model.smoothing_velocity);
+  EXPECT_EQ(g.volts_per_unit, f.volts_per_unit);
+  EXPECT_EQ(g.model.breakaway, 1.2);
+  EXPECT_EQ(g.source_hash, f.source_hash);
+  // Removing it from the DofConfig removes it from the file (raw does not bring it back).
+  ControllerConfig off = r;
+  off.dofs.at("plunge").friction_compensation.reset();
+  EXPECT_FALSE(ControllerConfigToJson(off)["dofs"]["plunge"].contains("friction_compensation"));
+  EXPECT_EQ(ControllerConfigToJson(off)["content_hash"],
+            ControllerConfigToJson(SomeConfig())["content_hash"]);
+  // An inconsistent block is refused naming the key.
+  Json j = ReadJsonFile(dir + "/c.json");
+  j["dofs"]["plunge"]["friction_compensation"]["breakaway"] = 0.1;
+  j["content_hash"] = JsonContentHash(j, "content_hash");
+  try {
+    ControllerConfigFromJson(j, "t.json");
+    FAIL() << "expected InputError";
+  } catch (const vsds::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("friction_compensation.breakaway"), std::string::npos)
+        << e.what();
+  }
+  EXPECT_NO_THROW(
+      LoadControllerConfig(vsds::testing::SourceDir() + "/reports/demo/controller_fidelity.json"));
+}
+
 }  // namespace
 }  // namespace vsds::config

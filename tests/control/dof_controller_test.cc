@@ -220,5 +220,72 @@ TEST(DofController, RefusesNonSisoAndInconsistentGainSets) {
   EXPECT_THROW(DofController(bad, false), InputError);
 }
 
+// The friction feedforward of data/rig/default.json's plunge chain as `vsds synthesize` would
+// emit it (1 / the drive's DC gain of 4.12 N/V; smoothing 5 mm/s).
+config::FrictionCompensation PlungeFriction(const StateSpaceModel& model) {
+  config::FrictionCompensation c;
+  c.model.coulomb = 0.8;
+  c.model.breakaway = 1.2;
+  c.model.stribeck_velocity = 0.01;
+  c.model.smoothing_velocity = 5e-3;
+  c.volts_per_unit = 1.0 / DcGain(model)(0, 0);
+  c.max_voltage_v = c.model.breakaway * c.volts_per_unit;
+  c.source = "test";
+  return c;
+}
+
+// u = u_c − d̂_e + u_ff with u_ff = −F̂_dry(v)/G: the gains' part is the controller without the
+// feedforward sample for sample (the feedforward is outside the observer: ẑ follows u_c), and the
+// feedforward is the closed form. Under standard LQG there is none (the source's comparison).
+TEST(DofController, FrictionFeedforwardAddsTheDryFrictionThroughTheDriveGain) {
+  const Fixture f = Plunge();
+  config::DofConfig with = f.dof;
+  with.friction_compensation = PlungeFriction(f.model);
+  DofController a(f.dof, true), b(with, true), lqg(with, false);
+  EXPECT_TRUE(b.has_friction_compensation());
+  EXPECT_FALSE(lqg.has_friction_compensation());
+  DofController lqg_plain(f.dof, false);
+  const double gain = DcGain(f.model)(0, 0);
+  for (int k = 0; k < 400; ++k) {
+    const double v = 0.05 * std::sin(2 * kPi * 2.0 * k * 1e-4 * 10);  // crosses zero 3 times
+    const double r = std::sin(0.01 * k), y = 0.9 * std::sin(0.01 * k - 0.1);
+    const double ua = a.Step(r, y, v), ub = b.Step(r, y, v);
+    const FrictionModel& m = with.friction_compensation->model;
+    // 1e-12 V: the sum's rounding at |u| of a few volts.
+    EXPECT_NEAR(ub - ua, -m.DryForce(v) / gain, 1e-12) << k;
+    EXPECT_NEAR(b.friction_feedforward(), -m.DryForce(v) / gain, 1e-15);
+    EXPECT_EQ(lqg.Step(r, y, v), lqg_plain.Step(r, y, v));
+  }
+  // At rest and with an unknown velocity: no feedforward, the command is the gains' alone.
+  EXPECT_EQ(b.Step(0.3, 0.2, 0.0), a.Step(0.3, 0.2, 0.0));
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double u_nan = b.Step(0.3, 0.2, nan);
+  EXPECT_EQ(u_nan, a.Step(0.3, 0.2, nan));
+  EXPECT_TRUE(std::isfinite(u_nan));
+  EXPECT_EQ(b.friction_feedforward(), 0.0);
+  // Bounded: never more than F_S / G, however fast.
+  b.Step(0.3, 0.2, 1e9);
+  EXPECT_LE(std::abs(b.friction_feedforward()), 1.2 / gain * (1 + 1e-12));
+}
+
+TEST(DofController, FrictionFeedforwardStepAllocatesNothingAndBadCompensationIsRefused) {
+  const Fixture f = Plunge();
+  config::DofConfig with = f.dof;
+  with.friction_compensation = PlungeFriction(f.model);
+  DofController ctrl(with, true);
+  const long before = g_allocations.load();
+  double acc = 0.0;
+  for (int k = 0; k < 1000; ++k) acc += ctrl.Step(1.0, 0.001 * k, 0.01 * std::sin(0.01 * k));
+  ctrl.Reset();
+  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_TRUE(std::isfinite(acc));
+  config::DofConfig bad = with;
+  bad.friction_compensation->model.breakaway = 0.5;  // below the Coulomb level
+  EXPECT_THROW(DofController(bad, true), InputError);
+  bad = with;
+  bad.friction_compensation->model.smoothing_velocity = 0.0;
+  EXPECT_THROW(DofController(bad, true), InputError);
+}
+
 }  // namespace
 }  // namespace vsds::control

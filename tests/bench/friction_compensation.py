@@ -1,0 +1,208 @@
+#!/usr/bin/env python3
+"""Issue 15: the force loop's friction feedforward, measured against the ideal springs.
+
+The lab's workflow on the default simulated rig, from the demo's artefacts (reports/demo):
+  1. a 20 s case-1 run of the demo's fidelity controller (controller_fidelity.json), logged;
+  2. `vsds friction` on that log with the demo's identified drive models (the estimate is checked
+     against data/rig/default.json's true friction in the table below, never used from it);
+  3. `vsds synthesize` of the demo's fidelity design plus "friction_compensation": that estimate;
+  4. `vsds sweep` (the settings of tests/bench/vsds_linear.py: 0.8, 0.9, 0.97, 1.03 x the linear
+     ideal onset, 60 s runs, onset bisection to 0.2 %, seed 1) of both scenarios with the
+     feedforward on the default rig, and, for robustness, on copies of the rig with its friction
+     (viscous, Coulomb, breakaway) x0.7 and x1.3 (the feedforward over- and under-estimating it
+     by 30 %), each beside the same rig without the feedforward.
+The ideal springs and the default rig without the feedforward are the demo's own sweeps
+(reports/demo/sweep_case*). "Residual" is the RMS motion the sweep measures below flutter
+(no LCO): hunting or a limit cycle at rest would show there.
+Writes reports/bench/friction_compensation.md and .json.
+
+    /usr/bin/python3 tests/bench/friction_compensation.py --build-dir build [--work DIR] [--jobs 2]
+
+--work DIR keeps the log, estimate, configs and sweeps in DIR (reused when present); without it
+they go to a temporary folder that is deleted afterwards.
+"""
+import argparse
+import copy
+import datetime
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import vsds_linear as vl  # noqa: E402 (sweep_summary, at, setv, run, SWEEP_FACTORS)
+
+ROOT = vl.ROOT
+DEMO = os.path.join(ROOT, "reports/demo")
+CONFIG = os.path.join(DEMO, "controller_fidelity.json")
+SCALES = (0.7, 1.3)
+
+
+def scaled_rig(base, s):
+    r = copy.deepcopy(base)
+    for d in ("plunge", "pitch"):
+        f = r[d]["friction"]
+        for k in ("viscous", "coulomb", "breakaway"):
+            v = f[k]["value"] if isinstance(f[k], dict) else f[k]
+            vl.setv(f, k, v * s)
+    r["name"] = "default-friction-x%g" % s
+    return r
+
+
+def residual(path, rig, u):
+    for p in json.load(open(path))["points"]:
+        if p["rig"] == rig and not p.get("bisection") and abs(p["airspeed_mps"] - u) <= 1e-6 * u:
+            return {"h_m": p.get("residual_h_rms_m"), "alpha_rad": p.get("residual_alpha_rms_rad"),
+                    "lco": p.get("lco")}
+    return None
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--build-dir", default="build")
+    ap.add_argument("--work", default="")
+    ap.add_argument("--jobs", type=int, default=2)
+    a = ap.parse_args()
+    vsds = os.path.join(ROOT, a.build_dir, "bin", "vsds")
+    tmp = tempfile.TemporaryDirectory(prefix="vsds_friction_")
+    work = os.path.abspath(a.work) if a.work else tmp.name
+    os.makedirs(work, exist_ok=True)
+    run = vl.run
+
+    # 1-2. The log and the estimate.
+    est = os.path.join(work, "friction.json")
+    if not os.path.exists(est):
+        log = os.path.join(work, "run_case1.csv")
+        run([vsds, "run", "--config", CONFIG, "--scenario", "data/scenarios/case1.json", "--rig",
+             "sim", "--duration", "20", "--log", log])
+        run([vsds, "friction", "--log", log, "--plunge-model", DEMO + "/model_plunge.json",
+             "--pitch-model", DEMO + "/model_pitch.json", "--out", est])
+        os.remove(log)  # ~90 MB
+    # 3. The design with the feedforward (the demo's, its paths made absolute).
+    design = json.load(open(os.path.join(DEMO, "design_fidelity.json")))
+    for d in ("plunge", "pitch"):
+        design["dofs"][d]["model"] = os.path.join(DEMO, design["dofs"][d]["model"])
+    design["meso"]["file"] = os.path.join(DEMO, design["meso"]["file"])
+    design["restrain"]["airfoil"] = os.path.normpath(os.path.join(DEMO, design["restrain"]["airfoil"]))
+    design["friction_compensation"] = {"file": est}
+    dpath = os.path.join(work, "design_friction.json")
+    json.dump(design, open(dpath, "w"), indent=1)
+    cfg = os.path.join(work, "controller_friction.json")
+    run([vsds, "synthesize", "--design", dpath, "--out", cfg])
+
+    base = json.load(open(os.path.join(ROOT, "data/rig/default.json")))
+    rigs = {"default": None}
+    for s in SCALES:
+        p = os.path.join(work, "rig_x%g.json" % s)
+        json.dump(scaled_rig(base, s), open(p, "w"), indent=1)
+        rigs["x%g" % s] = p
+    estimate = json.load(open(est))
+    out = {"generator": "tests/bench/friction_compensation.py",
+           "date": datetime.datetime.utcnow().strftime("%Y-%m-%d %H:%M UTC"),
+           "estimate": estimate["dofs"], "truth": {d: {k: (v["value"] if isinstance(v, dict) else v)
+                                                        for k, v in base[d]["friction"].items()}
+                                                    for d in ("plunge", "pitch")},
+           "feedforward": {d: json.load(open(cfg))["dofs"][d].get("friction_compensation")
+                           for d in ("plunge", "pitch")},
+           "cases": {}}
+    for case in ("case1", "case2"):
+        scen = "data/scenarios/%s.json" % case
+        uf = json.loads(run([vsds, "flutter", "--scenario", scen, "--json"]))["flutter_speed_mps"]
+        speeds = [f * uf for f in vl.SWEEP_FACTORS]
+        demo = os.path.join(DEMO, "sweep_%s/sweep.json" % case)
+        cols = {"ideal": (demo, "ideal"), "before": (demo, "sim")}
+        for rig, rp in rigs.items():
+            for tag, c in (("ff", cfg), ("none", CONFIG)):
+                if rig == "default" and tag == "none":
+                    continue
+                d = os.path.join(work, "sweep_%s_%s_%s" % (rig, tag, case))
+                if not os.path.exists(os.path.join(d, "sweep.json")):
+                    cmd = [vsds, "sweep", "--config", c, "--scenario", scen, "--airspeeds",
+                           ",".join(repr(u) for u in speeds), "--rig", "sim", "--no-ideal",
+                           "--bisection-tolerance", "0.002", "--duration", "60", "--jobs",
+                           str(a.jobs), "--out", d]
+                    if rp:
+                        cmd += ["--rig-params", rp]
+                    run(cmd)
+                cols["%s_%s" % (rig, tag)] = (os.path.join(d, "sweep.json"), "sim")
+        c = {"ideal_linear_onset_mps": uf, "columns": {}}
+        for k, (path, rig) in cols.items():
+            s = vl.sweep_summary(path, rig)
+            s["residual"] = {repr(f): residual(path, rig, f * uf) for f in vl.FACTORS}
+            s["points"] = {repr(u): v for u, v in s["points"].items()}
+            c["columns"][k] = s
+        out["cases"][case] = c
+    json.dump(out, open(os.path.join(ROOT, "reports/bench/friction_compensation.json"), "w"),
+              indent=1, default=str)
+    open(os.path.join(ROOT, "reports/bench/friction_compensation.md"), "w").write(render(out))
+
+
+TITLES = [("ideal", "ideal springs"), ("before", "default rig, no feedforward"),
+          ("default_ff", "default rig, feedforward"),
+          ("x0.7_none", "friction x0.7, none"), ("x0.7_ff", "friction x0.7, feedforward"),
+          ("x1.3_none", "friction x1.3, none"), ("x1.3_ff", "friction x1.3, feedforward")]
+
+
+def render(out):
+    L = ["**Friction feedforward in the force loop** (issue 15), generated by "
+         "`tests/bench/friction_compensation.py` on %s; do not edit." % out["date"], "",
+         "Estimate (`vsds friction`, one 20 s case-1 log of the demo's fidelity controller, the "
+         "demo's identified drive models) against the simulated rig's true friction "
+         "(data/rig/default.json), and the feedforward `vsds synthesize` made of it:", "",
+         "| DOF | Coulomb (true) | breakaway (true) | Stribeck velocity (true) | viscous (true) | "
+         "observer velocity error RMS | feedforward smoothing velocity | largest feedforward [V] |",
+         "|---|---|---|---|---|---|---|---|"]
+    for d in ("plunge", "pitch"):
+        e, t, ff = out["estimate"][d], out["truth"][d], out["feedforward"][d]
+        L.append("| %s | %.4g (%.4g) | %.4g (%.4g)%s | %.3g (%.3g) | %.3g (%.3g) | %.3g | %.3g | %.3g |" % (
+            d, e["coulomb"], t["coulomb"], e["breakaway"], t["breakaway"],
+            "" if e["stribeck_resolved"] else " not resolved", e["stribeck_velocity"],
+            t["stribeck_velocity"], e["viscous"], t["viscous"], e["observer_velocity_error_rms"],
+            ff["smoothing_velocity"], ff["max_voltage_v"]))
+    L += ["", "Sweeps: onset by bisection on the LCO criterion (0.2 % bracket), in brackets "
+          "relative to the ideal springs' sweep onset; flutter-mode damping ratio and frequency at "
+          "0.8 / 0.9 / 0.97 x the linear ideal onset (free-decay modal fit; in brackets the ratio "
+          "to the ideal springs'); residual plunge / pitch RMS motion below flutter.", ""]
+    for case, c in out["cases"].items():
+        uf = c["ideal_linear_onset_mps"]
+        cols = [k for k, _ in TITLES if k in c["columns"]]
+        L += ["| %s | %s |" % (case, " | ".join(t for k, t in TITLES if k in cols)),
+              "|---" * (len(cols) + 1) + "|"]
+        ideal = c["columns"]["ideal"]
+        ref = ideal["onset_mps"]
+
+        def onset(k):
+            u = c["columns"][k]["onset_mps"]
+            return "-" if u is None else "%.3f (%+.2f %%)" % (u, 100 * (u / ref - 1))
+        L.append("| onset [m/s] | " + " | ".join(onset(k) for k in cols) + " |")
+        for j, name in ((0, "damping ratio"), (1, "frequency [Hz]")):
+            for f in vl.FACTORS:
+                u = f * uf
+                cells = []
+                iv = at(ideal, u)
+                for k in cols:
+                    m = at(c["columns"][k], u)
+                    cells.append("-" if not m else "%.4f (%.3f)" % (m[j], m[j] / iv[j]) if iv
+                                 else "%.4f" % m[j])
+                L.append("| %s at %.2f x | %s |" % (name, f, " | ".join(cells)))
+        for f in vl.FACTORS:
+            cells = []
+            for k in cols:
+                r = c["columns"][k]["residual"].get(repr(f))
+                cells.append("-" if not r or r["h_m"] is None else "%.2g m / %.2g rad%s" % (
+                    r["h_m"], r["alpha_rad"], " LCO" if r["lco"] else ""))
+            L.append("| residual at %.2f x | %s |" % (f, " | ".join(cells)))
+        L.append("")
+    return "\n".join(L)
+
+
+def at(summary, u):
+    for k, v in summary["points"].items():
+        if abs(float(k) - u) <= 1e-6 * u:
+            return v
+    return None
+
+
+if __name__ == "__main__":
+    main()
