@@ -15,6 +15,7 @@
 #include "analysis/flutter.h"
 #include "bundle/run.h"
 #include "campaign/fidelity.h"
+#include "campaign/friction.h"
 #include "campaign/sweep.h"
 #include "common/atomic_file.h"
 #include "common/error.h"
@@ -515,27 +516,68 @@ void WriteDesign(const DemoOptions& o, const std::string& src, const DemoDesign&
   WriteJsonFileAtomically(o.out_dir + "/" + dd.stem + ".json", design);
 }
 
+// Step 4, second half: synthesize one design into controller<suffix>.json and record the loop's
+// margins; returns the brief.
+std::string SynthesizeOne(const DemoOptions& o, const DemoDesign& dd, Json* R) {
+  const std::string out = o.out_dir;
+  const synthesis::SynthesisResult sr =
+      synthesis::Synthesize(synthesis::LoadDesign(out + "/" + dd.stem + ".json"));
+  const std::string config = std::string("controller") + dd.suffix + ".json";
+  config::SaveControllerConfig(out + "/" + config, sr.config);
+  WriteFileAtomically(out + "/synthesize" + dd.suffix + "_report.txt", sr.FullReport() + "\n");
+  for (const synthesis::DofSynthesisSummary& d : sr.dofs) {
+    (*R)[dd.key][d.name] = SynthesisFigures(d);
+  }
+  // Loading verifies the content hash the runtime will check before arming.
+  const std::string hash = config::LoadControllerConfig(out + "/" + config).content_hash;
+  (*R)[std::string("controller") + dd.suffix + "_hash"] = hash;
+  return config + ", content hash " + hash.substr(0, 16);
+}
+
 // Step 4: synthesize controller.json from design.json (and controller_fidelity.json from
 // design_fidelity.json) and record the loops' margins.
 std::string SynthesizeController(const DemoOptions& o, const std::string& src, Json* R) {
-  const std::string out = o.out_dir;
   std::string brief;
   for (const DemoDesign& dd : kDesigns) {
     WriteDesign(o, src, dd);
-    const synthesis::SynthesisResult sr =
-        synthesis::Synthesize(synthesis::LoadDesign(out + "/" + dd.stem + ".json"));
-    const std::string config = std::string("controller") + dd.suffix + ".json";
-    config::SaveControllerConfig(out + "/" + config, sr.config);
-    WriteFileAtomically(out + "/synthesize" + dd.suffix + "_report.txt", sr.FullReport() + "\n");
-    for (const synthesis::DofSynthesisSummary& d : sr.dofs) {
-      (*R)[dd.key][d.name] = SynthesisFigures(d);
-    }
-    // Loading verifies the content hash the runtime will check before arming.
-    const std::string hash = config::LoadControllerConfig(out + "/" + config).content_hash;
-    (*R)[std::string("controller") + dd.suffix + "_hash"] = hash;
-    brief += (brief.empty() ? "" : "; ") + config + ", content hash " + hash.substr(0, 16);
+    brief += (brief.empty() ? "" : "; ") + SynthesizeOne(o, dd, R);
   }
   return brief;
+}
+
+// Step 4b (issue 15): the rig's friction as a lab measures it (`vsds friction`): a case-1 run
+// of the fidelity controller as first synthesized, its log analysed with the identified drive
+// models (friction.json); then the fidelity design again with "friction_compensation" naming
+// it, so controller_fidelity.json carries the force loop's friction feedforward. The log is
+// deleted after the estimate (~90 MB of CSV for 20 s).
+std::string EstimateRigFriction(const DemoOptions& o, const std::string& src, Json* R) {
+  const std::string out = o.out_dir;
+  bundle::RunOptions ro;
+  ro.config_path = out + "/controller_fidelity.json";
+  ro.scenario_path = src + "/data/scenarios/case1.json";
+  ro.rig = "sim";
+  ro.controller = control::ControllerKind::kUieLqg;
+  ro.duration_s = std::min(20.0, o.run_duration_s);
+  ro.seed = o.seed;
+  ro.log_path = out + "/friction_run_case1.csv";
+  bundle::ExecuteRun(ro);
+  campaign::FrictionOptions fo;
+  fo.log_paths = {ro.log_path};
+  fo.plunge_model_path = out + "/model_plunge.json";
+  fo.pitch_model_path = out + "/model_pitch.json";
+  const synthesis::FrictionEstimate e = campaign::EstimateFriction(fo);
+  std::filesystem::remove(ro.log_path);
+  synthesis::SaveFrictionEstimate(out + "/friction.json", e);
+  (*R)["friction"] = synthesis::FrictionEstimateToJson(e);
+  const DemoDesign& dd = kDesigns[1];
+  Json design = ReadJsonFile(out + "/" + dd.stem + ".json");
+  design["friction_compensation"] = {{"file", "friction.json"}};
+  WriteJsonFileAtomically(out + "/" + dd.stem + ".json", design);
+  std::string brief = "friction.json from a " + Fmt(ro.duration_s, 3) + " s case-1 log:";
+  for (const synthesis::DofFrictionEstimate& d : e.dofs) {
+    brief += " " + d.dof + " Coulomb " + Fmt(d.friction.coulomb, 3) + ",";
+  }
+  return brief + " " + SynthesizeOne(o, dd, R);
 }
 
 // Step 5, one run: scenario `case_name` under controller `ctrl` ("ideal": the ideal-spring rig)
@@ -815,6 +857,9 @@ DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::st
 
   progress.Begin("synthesize");
   progress.End(SynthesizeController(o, src, R));
+
+  progress.Begin("friction");
+  progress.End(EstimateRigFriction(o, src, R));
 
   progress.Begin("run");
   progress.End(RunClosedLoop(o, src, R, &summary.warnings));

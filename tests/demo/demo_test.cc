@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "common/json_io.h"
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"
 
@@ -23,11 +24,16 @@ void CheckEveryArtifactIsWritten([[maybe_unused]] const DemoSummary& summary,
         "meso.json", "design.json", "controller.json", "summary_case1_uie-lqg.json",
         "summary_case2_lqg.json", "design_fidelity.json", "controller_fidelity.json",
         "summary_case1_uie-lqg-fidelity.json", "summary_case2_ideal.json",
-        "summary_case1_uie-lqg_realtime.json", "flutter_case1_vg.csv", "results.json",
-        "REPORT.md"}) {
+        "summary_case1_uie-lqg_realtime.json", "flutter_case1_vg.csv", "results.json", "REPORT.md",
+        "friction.json"}) {
     EXPECT_TRUE(std::filesystem::exists(out + "/" + f)) << f;
   }
-  EXPECT_EQ(summary.steps.size(), 8u);
+  EXPECT_EQ(summary.steps.size(), 9u);
+  // Issue 15: the fidelity controller carries the friction feedforward from the demo's estimate.
+  const Json fidelity = ReadJsonFile(out + "/controller_fidelity.json");
+  for (const char* dof : {"plunge", "pitch"}) {
+    EXPECT_TRUE(fidelity["dofs"][dof].contains("friction_compensation")) << dof;
+  }
 }
 
 void CheckBothDriveModelsFitAtLeast90Percent([[maybe_unused]] const DemoSummary& summary,
