@@ -546,15 +546,18 @@ std::string SynthesizeController(const DemoOptions& o, const std::string& src, J
 }
 
 // Step 4b (issue 15): the rig's friction as a lab measures it (`vsds friction`): a case-1 run
-// of the fidelity controller as first synthesized, its log analysed with the identified drive
-// models (friction.json); then the fidelity design again with "friction_compensation" naming
-// it, so controller_fidelity.json carries the force loop's friction feedforward. The log is
-// deleted after the estimate (~90 MB of CSV for 20 s).
-std::string EstimateRigFriction(const DemoOptions& o, const std::string& src, Json* R) {
+// of the fidelity controller, its log analysed with the identified drive models (friction.json);
+// then the fidelity design with "friction_compensation" naming it (design_fidelity_friction.json)
+// synthesized to controller_fidelity_friction.json, the force loop with the friction feedforward.
+// The runs and the campaign keep controller_fidelity.json: with the feedforward the case-2 LCO
+// amplitudes come out 0.5-0.7 % further below the ideal springs' (just outside the 2 % bound; see
+// reports/bench/friction_compensation.md for its onset and damping). The log is deleted after
+// the estimate (~90 MB of CSV for 20 s).
+std::string EstimateRigFriction(const DemoOptions& o, Json* R) {
   const std::string out = o.out_dir;
   bundle::RunOptions ro;
   ro.config_path = out + "/controller_fidelity.json";
-  ro.scenario_path = src + "/data/scenarios/case1.json";
+  ro.scenario_path = SourceDir(o) + "/data/scenarios/case1.json";
   ro.rig = "sim";
   ro.controller = control::ControllerKind::kUieLqg;
   ro.duration_s = std::min(20.0, o.run_duration_s);
@@ -569,8 +572,9 @@ std::string EstimateRigFriction(const DemoOptions& o, const std::string& src, Js
   std::filesystem::remove(ro.log_path);
   synthesis::SaveFrictionEstimate(out + "/friction.json", e);
   (*R)["friction"] = synthesis::FrictionEstimateToJson(e);
-  const DemoDesign& dd = kDesigns[1];
-  Json design = ReadJsonFile(out + "/" + dd.stem + ".json");
+  const DemoDesign dd = {"fidelity.json", "design_fidelity_friction", "_fidelity_friction",
+                         "synthesis_fidelity_friction"};
+  Json design = ReadJsonFile(out + "/" + std::string(kDesigns[1].stem) + ".json");
   design["friction_compensation"] = {{"file", "friction.json"}};
   WriteJsonFileAtomically(out + "/" + dd.stem + ".json", design);
   std::string brief = "friction.json from a " + Fmt(ro.duration_s, 3) + " s case-1 log:";
@@ -859,7 +863,7 @@ DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::st
   progress.End(SynthesizeController(o, src, R));
 
   progress.Begin("friction");
-  progress.End(EstimateRigFriction(o, src, R));
+  progress.End(EstimateRigFriction(o, R));
 
   progress.Begin("run");
   progress.End(RunClosedLoop(o, src, R, &summary.warnings));

@@ -13,7 +13,8 @@ The lab's workflow on the default simulated rig, from the demo's artefacts (repo
      by 30 %), each beside the same rig without the feedforward.
 The ideal springs and the default rig without the feedforward are the demo's own sweeps
 (reports/demo/sweep_case*). "Residual" is the RMS motion the sweep measures below flutter
-(no LCO): hunting or a limit cycle at rest would show there.
+(no LCO): hunting or a limit cycle at rest would show there. "LCO" rows: the limit-cycle
+amplitudes at 1.03 x (in brackets the ratio to the ideal springs').
 Writes reports/bench/friction_compensation.md and .json.
 
     /usr/bin/python3 tests/bench/friction_compensation.py --build-dir build [--work DIR] [--jobs 2]
@@ -48,6 +49,14 @@ def scaled_rig(base, s):
             vl.setv(f, k, v * s)
     r["name"] = "default-friction-x%g" % s
     return r
+
+
+def lco(path, rig, u):
+    for p in json.load(open(path))["points"]:
+        if p["rig"] == rig and not p.get("bisection") and abs(p["airspeed_mps"] - u) <= 1e-6 * u:
+            return {"h_m": p.get("h_amplitude_m"), "alpha_rad": p.get("alpha_amplitude_rad"),
+                    "lco": p.get("lco")}
+    return None
 
 
 def residual(path, rig, u):
@@ -131,6 +140,7 @@ def main():
             s = vl.sweep_summary(path, rig)
             s["residual"] = {repr(f): residual(path, rig, f * uf) for f in vl.FACTORS}
             s["points"] = {repr(u): v for u, v in s["points"].items()}
+            s["lco_above"] = lco(path, rig, vl.SWEEP_FACTORS[-1] * uf)
             c["columns"][k] = s
         out["cases"][case] = c
     json.dump(out, open(os.path.join(ROOT, "reports/bench/friction_compensation.json"), "w"),
@@ -163,7 +173,8 @@ def render(out):
     L += ["", "Sweeps: onset by bisection on the LCO criterion (0.2 % bracket), in brackets "
           "relative to the ideal springs' sweep onset; flutter-mode damping ratio and frequency at "
           "0.8 / 0.9 / 0.97 x the linear ideal onset (free-decay modal fit; in brackets the ratio "
-          "to the ideal springs'); residual plunge / pitch RMS motion below flutter.", ""]
+          "to the ideal springs'); residual plunge / pitch RMS motion below flutter; LCO amplitudes at "
+          "1.03 x.", ""]
     for case, c in out["cases"].items():
         uf = c["ideal_linear_onset_mps"]
         cols = [k for k, _ in TITLES if k in c["columns"]]
@@ -193,6 +204,14 @@ def render(out):
                 cells.append("-" if not r or r["h_m"] is None else "%.2g m / %.2g rad%s" % (
                     r["h_m"], r["alpha_rad"], " LCO" if r["lco"] else ""))
             L.append("| residual at %.2f x | %s |" % (f, " | ".join(cells)))
+        il = c["columns"]["ideal"].get("lco_above")
+        for key, name in (("h_m", "LCO h"), ("alpha_rad", "LCO alpha")):
+            cells = []
+            for k in cols:
+                m = c["columns"][k].get("lco_above")
+                ok = m and m[key] is not None and il and il[key]
+                cells.append("%.4g (%.3f)" % (m[key], m[key] / il[key]) if ok else "-")
+            L.append("| %s at %.2f x | %s |" % (name, vl.SWEEP_FACTORS[-1], " | ".join(cells)))
         L.append("")
     return "\n".join(L)
 

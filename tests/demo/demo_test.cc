@@ -29,10 +29,13 @@ void CheckEveryArtifactIsWritten([[maybe_unused]] const DemoSummary& summary,
     EXPECT_TRUE(std::filesystem::exists(out + "/" + f)) << f;
   }
   EXPECT_EQ(summary.steps.size(), 9u);
-  // Issue 15: the fidelity controller carries the friction feedforward from the demo's estimate.
-  const Json fidelity = ReadJsonFile(out + "/controller_fidelity.json");
+  // Issue 15: the demo's friction estimate becomes the feedforward of the fidelity design's
+  // friction variant (the runs keep controller_fidelity.json, which has none).
+  const Json with = ReadJsonFile(out + "/controller_fidelity_friction.json");
+  const Json without = ReadJsonFile(out + "/controller_fidelity.json");
   for (const char* dof : {"plunge", "pitch"}) {
-    EXPECT_TRUE(fidelity["dofs"][dof].contains("friction_compensation")) << dof;
+    EXPECT_TRUE(with["dofs"][dof].contains("friction_compensation")) << dof;
+    EXPECT_FALSE(without["dofs"][dof].contains("friction_compensation")) << dof;
   }
 }
 
