@@ -51,20 +51,16 @@ def scaled_rig(base, s):
     return r
 
 
-def lco(path, rig, u):
+def point(path, rig, u, keys):
+    """keys (h, alpha) of the sweep's non-bisection point at airspeed u, with its LCO flag."""
     for p in json.load(open(path))["points"]:
         if p["rig"] == rig and not p.get("bisection") and abs(p["airspeed_mps"] - u) <= 1e-6 * u:
-            return {"h_m": p.get("h_amplitude_m"), "alpha_rad": p.get("alpha_amplitude_rad"),
-                    "lco": p.get("lco")}
+            return {"h_m": p.get(keys[0]), "alpha_rad": p.get(keys[1]), "lco": p.get("lco")}
     return None
 
 
-def residual(path, rig, u):
-    for p in json.load(open(path))["points"]:
-        if p["rig"] == rig and not p.get("bisection") and abs(p["airspeed_mps"] - u) <= 1e-6 * u:
-            return {"h_m": p.get("residual_h_rms_m"), "alpha_rad": p.get("residual_alpha_rms_rad"),
-                    "lco": p.get("lco")}
-    return None
+LCO_KEYS = ("h_amplitude_m", "alpha_amplitude_rad")
+RESIDUAL_KEYS = ("residual_h_rms_m", "residual_alpha_rms_rad")
 
 
 def main():
@@ -138,9 +134,9 @@ def main():
         c = {"ideal_linear_onset_mps": uf, "columns": {}}
         for k, (path, rig) in cols.items():
             s = vl.sweep_summary(path, rig)
-            s["residual"] = {repr(f): residual(path, rig, f * uf) for f in vl.FACTORS}
+            s["residual"] = {repr(f): point(path, rig, f * uf, RESIDUAL_KEYS) for f in vl.FACTORS}
             s["points"] = {repr(u): v for u, v in s["points"].items()}
-            s["lco_above"] = lco(path, rig, vl.SWEEP_FACTORS[-1] * uf)
+            s["lco_above"] = point(path, rig, vl.SWEEP_FACTORS[-1] * uf, LCO_KEYS)
             c["columns"][k] = s
         out["cases"][case] = c
     json.dump(out, open(os.path.join(ROOT, "reports/bench/friction_compensation.json"), "w"),
