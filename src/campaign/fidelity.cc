@@ -62,8 +62,8 @@ ingest::LogTable LoadColumns(const std::string& path, StateSource state) {
   return t;
 }
 
-// Savitzky-Golay first derivative (quadratic or linear fit over ±m samples, the same weights):
-// ẋ_k = Σ_j j x_{k+j} / (Ts Σ_j j²). The ends use the nearest full window's estimate.
+}  // namespace
+
 std::vector<double> SmoothDerivative(const std::vector<double>& x, int m, double ts) {
   const int n = static_cast<int>(x.size());
   std::vector<double> d(x.size(), 0.0);
@@ -78,6 +78,8 @@ std::vector<double> SmoothDerivative(const std::vector<double>& x, int m, double
   for (int k = n - m; k < n; ++k) d[k] = d[n - m - 1];
   return d;
 }
+
+namespace {
 
 // Into (-180, 180]; a closed form, so a huge or non-finite phase cannot loop.
 double WrapDeg(double deg) {
