@@ -247,6 +247,11 @@ void AddIdentifyFlags(CLI::App* sub, IdentifyArgs* args, bool out_required) {
                   "(default none); its scale comes from the MAD of the residuals, so a few "
                   "glitches cannot decide the model (SISO)")
       ->transform(EnumChoice(identify::kRobustLosses, identify::RobustLossToString));
+  sub->add_option("--noise-model", args->options.noise_model,
+                  "output-error (default: the simulation error) or innovations (prediction "
+                  "error with a jointly estimated Kalman gain, for closed-loop or coloured-noise "
+                  "data; SISO)")
+      ->transform(EnumChoice(identify::kNoiseModels, identify::NoiseModelToString));
   sub->add_option("--input-unit", args->input_units,
                   "Unit of the input (once for all inputs, or once per input)")
       ->capture_default_str();

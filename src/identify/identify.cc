@@ -12,6 +12,7 @@
 #include "identify/internal/model_structure.h"
 #include "identify/internal/order_selection.h"
 #include "identify/internal/pipeline.h"
+#include "identify/internal/prediction_error.h"
 #include "identify/internal/refine.h"
 #include "identify/internal/report_json.h"
 
@@ -54,6 +55,10 @@ bool IdentifyOptions::IsValid(std::string* error) const {
   if (!(robust_scale_sigmas >= 0.0) || !std::isfinite(robust_scale_sigmas))
     return fail("robust_scale_sigmas must be a finite number >= 0 (0 = the loss's own tuning)");
   if (!(outlier_threshold_sigmas > 0.0)) return fail("outlier_threshold_sigmas must be > 0");
+  if (noise_model == NoiseModel::kInnovations && !refine)
+    return fail("--noise-model innovations needs the refinement (drop --no-refine)");
+  if (noise_model == NoiseModel::kInnovations && refinement.robust_loss != RobustLoss::kNone)
+    return fail("--noise-model innovations is least squares (drop --robust-loss)");
   std::string sub;
   if (!subspace.IsValid(&sub)) return fail(sub);
   if (!refinement.IsValid(&sub)) return fail(sub);
@@ -569,6 +574,56 @@ void RefineStep(const std::vector<Start>& starts, const std::vector<ingest::Log>
   sum->refinement_seconds = SecondsSince(t_ref);
 }
 
+// Step 3b (--noise-model innovations): the prediction-error fit from the output-error optimum
+// (prediction_error.h). θ becomes the innovations model's, the covariance its; *x0 the
+// simulation initial states of the new θ (least squares per record, as every simulation fit),
+// so that the fits below are simulation fits as for output error; the one-step-ahead fits and the
+// innovations' whiteness are added.
+void PredictionErrorStep(const ModelStructure& s, const std::vector<ingest::Log>& logs,
+                         const std::vector<ingest::Log>& validation, const IdentifyOptions& o,
+                         Eigen::VectorXd* theta, Eigen::MatrixXd* x0, IdentifySummary* sum) {
+  const auto t_pe = std::chrono::steady_clock::now();
+  auto& pe = sum->prediction;
+  pe.run = true;
+  double num = 0, den = 0;
+  for (size_t e = 0; e < logs.size(); ++e) {
+    num += (logs[e].y - SimulateStructure(s, *theta, x0->col(e), logs[e].u)).squaredNorm();
+    den += (logs[e].y.array() - logs[e].y.mean()).square().sum();
+  }
+  pe.output_error_estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
+  pe.fit = RefinePredictionError(s, *theta, Refs(logs), o.refinement);
+  *theta = pe.fit.theta;
+  sum->refinement.theta_covariance = pe.fit.theta_covariance;
+  sum->refinement.covariance_ok = pe.fit.covariance_ok;
+  sum->refinement.covariance_message = pe.fit.covariance_message;
+  if (!pe.fit.converged) {
+    sum->warnings.push_back("prediction-error refinement stopped before convergence: " +
+                            pe.fit.termination);
+  }
+  num = 0;
+  Eigen::VectorXd innovations(sum->estimation_samples);
+  Eigen::Index at = 0;
+  for (size_t e = 0; e < logs.size(); ++e) {
+    x0->col(e) = EstimateStructureInitialState(s, *theta, logs[e].u, logs[e].y);
+    const Eigen::VectorXd r =
+        logs[e].y - PredictStructure(s, *theta, pe.fit.K, pe.fit.x0.col(e), logs[e].u, logs[e].y);
+    num += r.squaredNorm();
+    innovations.segment(at, r.size()) = r;
+    at += r.size();
+  }
+  pe.estimation_one_step_percent = 100.0 * (1.0 - std::sqrt(num / den));
+  pe.innovation_std = std::sqrt(num / static_cast<double>(at));
+  pe.whiteness = ResidualWhitenessTest(innovations, o.correlation_lags);
+  for (const auto& v : validation) {
+    const Eigen::VectorXd xv = EstimatePredictorInitialState(s, *theta, pe.fit.K, v.u, v.y);
+    const double f = FitPercent(v.y, PredictStructure(s, *theta, pe.fit.K, xv, v.u, v.y));
+    pe.validation_one_step_percents.push_back(f);
+    if (std::isnan(pe.validation_one_step_percent) || f < pe.validation_one_step_percent)
+      pe.validation_one_step_percent = f;
+  }
+  sum->refinement_seconds += SecondsSince(t_pe);
+}
+
 void ReportDelay(const ModelStructure& s, const Eigen::VectorXd& theta, IdentifySummary* sum) {
   sum->input_delay_s = s.DelaySeconds(theta.data());
   sum->input_delay_estimated = s.fit_delay;
@@ -700,6 +755,8 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
   Eigen::MatrixXd x0;
   bool stabilized = false;
   RefineStep(starts, logs, o, &s, &theta, &x0, &stabilized, &sum);
+  if (o.noise_model == NoiseModel::kInnovations)
+    PredictionErrorStep(s, logs, validation, o, &theta, &x0, &sum);
   ReportDelay(s, theta, &sum);
   c.structure = s;
   c.theta = theta;
@@ -847,6 +904,8 @@ std::string FeedthroughUntestable(const IdentifyOptions& o, const ModelStructure
   if (s.delay_fraction > 0.0) return "fractional input delay";
   if (o.refinement.robust_loss != RobustLoss::kNone)
     return "robust loss (the test is least squares)";
+  if (o.noise_model != NoiseModel::kOutputError)
+    return "prediction-error fit (the test is of the output-error fit's sensitivities)";
   return "";
 }
 

@@ -86,6 +86,10 @@ struct IdentifyOptions {
   int subspace_decimation = 0;
   // Output-error refinement (skipping it leaves the subspace model, for comparison).
   bool refine = true;
+  // Output error (default) or prediction error with an innovations noise model (types.h
+  // NoiseModel): the latter refines the output-error optimum further with a jointly estimated
+  // Kalman gain (SISO; needs the refinement; least squares only).
+  NoiseModel noise_model = NoiseModel::kOutputError;
   // refinement.robust_loss: a robust loss (SISO), whose scale (refinement.robust_scale = 0:
   // automatic) is robust_scale_mads times the MAD-based noise estimate 1.4826·MAD of the start
   // model's residuals, re-estimated from the refined model's residuals until it settles.
@@ -265,6 +269,22 @@ struct IdentifySummary {
   bool initial_model_stabilized = false;
   // Refinement.
   RefineResult refinement;
+  // Prediction error (options.noise_model = kInnovations; `run` false otherwise): the innovations
+  // model fitted from the output-error optimum, its Kalman gain, and the one-step-ahead fits
+  // (predictor initial state by least squares on each record) beside the simulation fits above.
+  struct PredictionErrorReport {
+    bool run = false;
+    PredictionErrorResult fit;
+    double estimation_one_step_percent = std::numeric_limits<double>::quiet_NaN();
+    double validation_one_step_percent = std::numeric_limits<double>::quiet_NaN();  // worst log
+    std::vector<double> validation_one_step_percents;  // per validation log
+    // Innovations e = y − ŷ(k|k−1) on the estimation records: their standard deviation and
+    // whiteness (a consistent innovations model leaves white innovations).
+    double innovation_std = std::numeric_limits<double>::quiet_NaN();
+    CorrelationTest whiteness;
+    // The output-error fit it started from (simulation fit on the estimation records).
+    double output_error_estimation_percent = std::numeric_limits<double>::quiet_NaN();
+  } prediction;
   FeedthroughDecision feedthrough;
   // Input delay τ = (input_delay_samples + input_delay_fraction)·Ts, fixed or estimated; the
   // standard deviation (from the parameter covariance) only when estimated.

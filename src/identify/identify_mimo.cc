@@ -910,6 +910,11 @@ IdentifyResult IdentifyMimo(const std::vector<MimoLog>& logs, const IdentifyOpti
         "identify: --robust-loss is supported for SISO models only (one --input, "
         "one --output); MIMO fits report outliers but use least squares");
   }
+  if (options_in.noise_model != NoiseModel::kOutputError) {
+    throw InputError(
+        "identify: --noise-model innovations is supported for SISO models only (one --input, "
+        "one --output) so far; MIMO fits are output error");
+  }
   const double ts = logs.front().sample_time_s;
   const Eigen::Index m = logs.front().u.cols(), p = logs.front().y.cols();
   int shortest = logs.front().num_samples();

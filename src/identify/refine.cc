@@ -313,31 +313,6 @@ class SegmentCost : public ceres::CostFunction {
   const double* ud_;
 };
 
-// The inputs the recursion of structure `s` sees for one experiment (see SegmentCost).
-// Pointers are computed on access, so the struct can be moved freely.
-struct StructureInputs {
-  const Eigen::VectorXd* original = nullptr;
-  bool shifted = false, fractional = false, feedthrough_on_u1 = false;
-  Eigen::VectorXd u0, u1;  // u[k−d], u[k−d−1] (empty when not needed)
-  const double* u() const { return shifted ? u0.data() : original->data(); }
-  const double* u1_ptr() const { return fractional ? u1.data() : nullptr; }
-  const double* ud() const { return feedthrough_on_u1 ? u1.data() : u(); }
-};
-StructureInputs InputsFor(const ModelStructure& s, const Eigen::VectorXd& u) {
-  StructureInputs in;
-  in.original = &u;
-  if (!s.has_delay()) return in;
-  in.shifted = true;
-  in.u0 = ShiftInput(u, s.delay_samples);
-  if (s.has_fractional_delay()) {
-    in.fractional = true;
-    in.u1 = ShiftInput(u, s.delay_samples + 1);
-    // The feedthrough sees u(t_k − τ), the value held since (k−d−1)Ts when ε > 0.
-    in.feedthrough_on_u1 = s.delay_fraction > 0.0 && !s.fit_delay;
-  }
-  return in;
-}
-
 // r = R (z − z*) over the concatenated parameter blocks: the compressed least-squares problem with
 // the normal equations RᵀR of the full one (for the covariance).
 class CompressedCost : public ceres::CostFunction {
@@ -409,6 +384,21 @@ Eigen::VectorXd ShiftInput(const Eigen::VectorXd& u, int samples) {
   Eigen::VectorXd v = Eigen::VectorXd::Zero(u.size());
   if (samples < u.size()) v.tail(u.size() - samples) = u.head(u.size() - samples);
   return v;
+}
+
+StructureInputs InputsFor(const ModelStructure& s, const Eigen::VectorXd& u) {
+  StructureInputs in;
+  in.original = &u;
+  if (!s.has_delay()) return in;
+  in.shifted = true;
+  in.u0 = ShiftInput(u, s.delay_samples);
+  if (s.has_fractional_delay()) {
+    in.fractional = true;
+    in.u1 = ShiftInput(u, s.delay_samples + 1);
+    // The feedthrough sees u(t_k − τ), the value held since (k−d−1)Ts when ε > 0.
+    in.feedthrough_on_u1 = s.delay_fraction > 0.0 && !s.fit_delay;
+  }
+  return in;
 }
 
 Eigen::VectorXd SimulateStructure(const ModelStructure& s, const Eigen::VectorXd& theta,

@@ -4,6 +4,7 @@
 // simulation) are internal: identify/internal/refine.h and identify/internal/mimo_refine.h.
 #include <Eigen/Dense>
 #include <string>
+#include <vector>
 
 #include "identify/types.h"
 
@@ -63,6 +64,37 @@ struct RefineResult {
   std::string termination = "not run";
   double multiple_shooting_seconds = 0.0, single_shooting_seconds = 0.0, covariance_seconds = 0.0;
   std::string ceres_brief_report, ceres_full_report;  // of the last solve
+};
+
+// The prediction-error refinement (IdentifyOptions::noise_model = kInnovations,
+// identify/internal/prediction_error.h): the innovations form of the structure's discrete model
+// at the data's sample time, x⁺ = Ad x + Bd u + K e, y = C x + D u + e, fitted by minimizing ½Σe²
+// of the one-step-ahead predictor x⁺ = (Ad − K C) x + (Bd − K D) u + K y.
+struct PredictionErrorResult {
+  Eigen::VectorXd theta;  // model parameters (the structure's θ)
+  // Kalman gain (n), in the state coordinates of the structure's discrete model (for a continuous
+  // structure: of its ZOH discretization at the data's sample time).
+  Eigen::VectorXd K;
+  Eigen::MatrixXd x0;  // the predictor's initial state per experiment (n x experiments)
+  // Covariance of θ (K and x0 marginalized) scaled by σ² = 2·cost/(N − P); empty if not computed.
+  Eigen::MatrixXd theta_covariance;
+  bool covariance_ok = false;
+  std::string covariance_message = "not run";
+  // ½Σe² of the predictor at the start (the output-error model with the Riccati gain of
+  // `start_noise_ratio`) and at the end.
+  double initial_cost = 0.0, final_cost = 0.0;
+  int iterations = 0;
+  bool converged = false;
+  std::string termination = "not run";
+  int num_residuals = 0, num_parameters = 0;
+  // The Riccati starts: for each ratio ρ of process to measurement noise the predictor cost of the
+  // Kalman gain (NaN: no stabilizing solution); the least is the start.
+  std::vector<double> start_noise_ratios, start_costs;
+  double start_noise_ratio = 0.0;
+  // Spectral radius of the predictor matrix Ad − K C at the end (< 1: a stable predictor).
+  double predictor_radius = 0.0;
+  double seconds = 0.0;
+  std::string ceres_brief_report;
 };
 
 struct MimoRefineResult {

@@ -164,6 +164,28 @@ std::string IdentifySummary::BriefReport() const {
     os << "  feedthrough: D = 0 (not tested: " << feedthrough.not_tested_reason
        << "; --fit-d fits it)\n";
   }
+  if (prediction.run) {
+    const PredictionErrorResult& f = prediction.fit;
+    os << "  prediction error (innovations form, Kalman gain estimated): " << f.iterations
+       << " it., cost " << Fmt("%.4g", f.initial_cost) << " -> " << Fmt("%.4g", f.final_cost)
+       << " (Riccati start, noise ratio " << Fmt("%.0e", f.start_noise_ratio)
+       << "), predictor radius " << Fmt("%.4g", f.predictor_radius) << ", " << f.termination
+       << "\n";
+    os << "  fit (one-step-ahead prediction): estimation "
+       << Fmt("%.2f", prediction.estimation_one_step_percent) << " %";
+    for (size_t i = 0; i < prediction.validation_one_step_percents.size() && i < validation.size();
+         ++i) {
+      os << ", validation " << Fmt("%.2f", prediction.validation_one_step_percents[i]) << " % ("
+         << validation[i].source << ")";
+    }
+    os << "; the output-error fit it started from: estimation "
+       << Fmt("%.2f", prediction.output_error_estimation_percent) << " % (simulation)\n";
+    os << "  innovations: std " << Fmt("%.4g", prediction.innovation_std) << ", whiteness (99 %) "
+       << (prediction.whiteness.pass ? "pass" : "FAIL") << " (" << prediction.whiteness.lags_outside
+       << "/" << prediction.whiteness.lags_tested << " lags outside); K [";
+    for (Eigen::Index i = 0; i < f.K.size(); ++i) os << (i ? " " : "") << Fmt("%.6g", f.K[i]);
+    os << "]\n";
+  }
   os << "  poles" << (time_domain == TimeDomain::kContinuous ? " [rad/s]" : " [z]") << ":\n";
   for (const auto& p : poles) os << "    " << PoleText(p) << "\n";
   if (input_delay_estimated || input_delay_s != 0.0) {

@@ -194,6 +194,42 @@ Json SisoMethodJson(const IdentifySummary& s) {
     j["feedthrough"]["not_tested"] = f.not_tested_reason;
   }
   j["method"] = "PO-MOESP subspace initialization + Ceres output-error refinement";
+  if (s.prediction.run) {
+    const auto& pe = s.prediction;
+    const PredictionErrorResult& f = pe.fit;
+    j["method"] =
+        "PO-MOESP subspace initialization + Ceres output-error refinement + prediction-error "
+        "refinement of the innovations form";
+    Json val = Json::array();
+    for (double v : pe.validation_one_step_percents) val.push_back(FiniteOrNull(v));
+    Json ratios = Json::array(), costs = Json::array();
+    for (size_t i = 0; i < f.start_noise_ratios.size(); ++i) {
+      ratios.push_back(f.start_noise_ratios[i]);
+      costs.push_back(FiniteOrNull(f.start_costs[i]));
+    }
+    j["noise_model"] = {
+        {"model", "innovations"},
+        {"form", "x[k+1] = Ad x + Bd u + K e, y = C x + D u + e (Ad, Bd: the model at Ts)"},
+        {"K", std::vector<double>(f.K.data(), f.K.data() + f.K.size())},
+        {"predictor_radius", f.predictor_radius},
+        {"initial_cost", f.initial_cost},
+        {"final_cost", f.final_cost},
+        {"iterations", f.iterations},
+        {"converged", f.converged},
+        {"termination", f.termination},
+        {"riccati_start",
+         {{"noise_ratios", ratios},
+          {"costs", costs},
+          {"selected_noise_ratio", f.start_noise_ratio}}},
+        {"one_step_estimation_percent", FiniteOrNull(pe.estimation_one_step_percent)},
+        {"one_step_validation_percent", val},
+        {"output_error_estimation_percent", FiniteOrNull(pe.output_error_estimation_percent)},
+        {"innovation_std", FiniteOrNull(pe.innovation_std)},
+        {"innovation_whiteness",
+         {{"pass", pe.whiteness.pass},
+          {"lags_outside", pe.whiteness.lags_outside},
+          {"lags_tested", pe.whiteness.lags_tested}}}};
+  }
   j["parameterization"] =
       s.time_domain == TimeDomain::kContinuous
           ? "Schwarz form, b_k = exp(theta_k) (stable by construction), exact ZOH"
@@ -296,6 +332,9 @@ Json OptionsJson(const IdentifySummary& s) {
             {"fit_d", o.fit_d},
             {"test_feedthrough", o.test_feedthrough},
             {"refine", o.refine}};
+  // Written only when not the default, so output-error model files stay as they were.
+  if (o.noise_model != NoiseModel::kOutputError)
+    j["noise_model"] = NoiseModelToString(o.noise_model);
   if (s.mimo()) {
     j["shooting"] = "single";
     j["multi_start"] = o.multi_start;

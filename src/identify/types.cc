@@ -34,6 +34,20 @@ bool StringToRobustLoss(const std::string& name, RobustLoss* l) {
   return StringToEnum(name, kRobustLosses, RobustLossToString, l);
 }
 
+const char* NoiseModelToString(NoiseModel m) {
+  switch (m) {
+    case NoiseModel::kOutputError:
+      return "output-error";
+    case NoiseModel::kInnovations:
+      return "innovations";
+  }
+  return "?";
+}
+
+bool StringToNoiseModel(const std::string& name, NoiseModel* m) {
+  return StringToEnum(name, kNoiseModels, NoiseModelToString, m);
+}
+
 bool StringToTimeDomain(const std::string& name, TimeDomain* d) {
   return StringToEnum(name, kTimeDomains, TimeDomainName, d);
 }

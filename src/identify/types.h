@@ -28,6 +28,17 @@ constexpr std::array<RobustLoss, 3> kRobustLosses{RobustLoss::kNone, RobustLoss:
 const char* RobustLossToString(RobustLoss l);  // "none" / "huber" / "cauchy"
 bool StringToRobustLoss(const std::string& name, RobustLoss* l);
 
+// The noise model of the refinement. kOutputError: ŷ is simulated from the input alone and the
+// residual is the whole disturbance (the default: a simulation model for synthesis).
+// kInnovations: prediction error, the innovations form x⁺ = A x + B u + K e, y = C x + D u + e
+// with the Kalman gain K estimated jointly, ŷ the one-step-ahead prediction (consistent for
+// closed-loop data and coloured noise, where output error is biased).
+enum class NoiseModel { kOutputError, kInnovations };
+constexpr std::array<NoiseModel, 2> kNoiseModels{NoiseModel::kOutputError,
+                                                 NoiseModel::kInnovations};
+const char* NoiseModelToString(NoiseModel m);  // "output-error" / "innovations"
+bool StringToNoiseModel(const std::string& name, NoiseModel* m);
+
 // The parse halves of the names common/state_space.h (TimeDomainName) and ingest/log.h
 // (DetrendName) define; they loop over those names, so the spelling stays theirs.
 constexpr std::array<TimeDomain, 2> kTimeDomains{TimeDomain::kContinuous, TimeDomain::kDiscrete};

@@ -64,6 +64,19 @@ ceres::Solver::Options SolverOptions(const RefineOptions& o, bool sparse, int ma
 // u delayed by `samples` whole samples, zeros before the start: v[k] = u[k − samples].
 Eigen::VectorXd ShiftInput(const Eigen::VectorXd& u, int samples);
 
+// The inputs the recursion of structure `s` sees for one record: u[k−d] (on Bd), u[k−d−1] (on
+// Bd1, fractional delay only) and the input the feedthrough D sees. Pointers are computed on
+// access, so the struct can be moved freely; it points into `u`, which must outlive it.
+struct StructureInputs {
+  const Eigen::VectorXd* original = nullptr;
+  bool shifted = false, fractional = false, feedthrough_on_u1 = false;
+  Eigen::VectorXd u0, u1;  // u[k−d], u[k−d−1] (empty when not needed)
+  const double* u() const { return shifted ? u0.data() : original->data(); }
+  const double* u1_ptr() const { return fractional ? u1.data() : nullptr; }
+  const double* ud() const { return feedthrough_on_u1 ? u1.data() : u(); }
+};
+StructureInputs InputsFor(const ModelStructure& s, const Eigen::VectorXd& u);
+
 // Least-squares initial state of the structure's model on one record (EstimateInitialState of
 // subspace.h, with the forced response simulated through the structure's input delay).
 Eigen::VectorXd EstimateStructureInitialState(const ModelStructure& s, const Eigen::VectorXd& theta,

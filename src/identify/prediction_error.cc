@@ -1,0 +1,313 @@
+#include "identify/internal/prediction_error.h"
+
+#include <ceres/ceres.h>
+#include <glog/logging.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <exception>
+#include <limits>
+
+#include "common/error.h"
+#include "identify/internal/pipeline.h"
+#include "identify/internal/refine.h"
+#include "synthesis/riccati.h"
+
+namespace vsds::identify {
+
+namespace {
+
+double SpectralRadius(const Eigen::MatrixXd& M) {
+  if (M.size() == 0) return 0.0;
+  Eigen::EigenSolver<Eigen::MatrixXd> es(M, false);
+  if (es.info() != Eigen::Success) return std::numeric_limits<double>::infinity();
+  return es.eigenvalues().cwiseAbs().maxCoeff();
+}
+
+// The predictor recursion from x0 on one record: innovations e = y − ŷ into *e.
+void PredictorInnovations(const DiscretizedModel& dm, const Eigen::VectorXd& K,
+                          const Eigen::VectorXd& x0, const StructureInputs& in,
+                          const Eigen::VectorXd& y, Eigen::VectorXd* e) {
+  const Eigen::Index N = y.size();
+  e->resize(N);
+  Eigen::VectorXd x = x0, xn(x0.size());
+  const bool frac = in.u1_ptr() != nullptr;
+  for (Eigen::Index k = 0; k < N; ++k) {
+    const double ek = y[k] - dm.C.row(0).dot(x) - dm.D(0, 0) * in.ud()[k];
+    (*e)[k] = ek;
+    xn.noalias() = dm.Ad * x + dm.Bd.col(0) * in.u()[k] + K * ek;
+    if (frac) xn += dm.Bd1.col(0) * in.u1_ptr()[k];
+    x.swap(xn);
+  }
+}
+
+// Least-squares predictor state: the innovations are affine in x0, e = e(0) − O x0 with
+// O_k = C (Ad − K C)^k, so x0 fits the free response of (Ad − K C, C) to e(0).
+Eigen::VectorXd PredictorInitialState(const DiscretizedModel& dm, const Eigen::VectorXd& K,
+                                      const StructureInputs& in, const Eigen::VectorXd& u,
+                                      const Eigen::VectorXd& y) {
+  const Eigen::Index n = dm.n;
+  Eigen::VectorXd e0;
+  PredictorInnovations(dm, K, Eigen::VectorXd::Zero(n), in, y, &e0);
+  const Eigen::MatrixXd Ap = dm.Ad - K * dm.C;
+  return EstimateInitialState(Ap, Eigen::MatrixXd::Zero(n, 1), dm.C, Eigen::MatrixXd::Zero(1, 1), u,
+                              e0);
+}
+
+// Residuals r = ŷ − y = −e of one record (Ceres' sign convention) with the exact Jacobians of the
+// predictor recursion. Parameter blocks: θ (p), K (n), x0 (n).
+class PredictionCost : public ceres::CostFunction {
+ public:
+  PredictionCost(const ModelStructure& s, const StructureInputs* in, const Eigen::VectorXd* y)
+      : s_(s), in_(in), y_(y) {
+    set_num_residuals(static_cast<int>(y->size()));
+    mutable_parameter_block_sizes()->push_back(s.num_params());
+    mutable_parameter_block_sizes()->push_back(s.order);
+    mutable_parameter_block_sizes()->push_back(s.order);
+  }
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    const DiscretizedModel dm = Discretize(s_, parameters[0]);
+    if (!dm.AllFinite()) return false;
+    const int n = s_.order, p = s_.num_params();
+    const Eigen::Map<const Eigen::VectorXd> K(parameters[1], n);
+    // A predictor at or beyond the stability bound is refused as a step.
+    if (!(SpectralRadius(dm.Ad - K * dm.C) < kMaxPredictorRadius)) return false;
+    double* J_theta = jacobians != nullptr ? jacobians[0] : nullptr;
+    double* J_k = jacobians != nullptr ? jacobians[1] : nullptr;
+    double* J_x = jacobians != nullptr ? jacobians[2] : nullptr;
+    const bool frac = in_->u1_ptr() != nullptr;
+    const Eigen::Index N = y_->size();
+    Eigen::VectorXd x = Eigen::Map<const Eigen::VectorXd>(parameters[2], n), xn(n);
+    // Sensitivities of x̂ (columns: parameters), and the rows g = ∂ŷ/∂(·) of the current sample.
+    Eigen::MatrixXd S = Eigen::MatrixXd::Zero(n, p), Sk = Eigen::MatrixXd::Zero(n, n);
+    Eigen::MatrixXd Sx = Eigen::MatrixXd::Identity(n, n), Tmp(n, std::max(n, p));
+    Eigen::RowVectorXd g(p), gk(n), gx(n);
+    const Eigen::RowVectorXd C = dm.C.row(0);
+    const double D = dm.D(0, 0);
+    for (Eigen::Index t = 0; t < N; ++t) {
+      const double ut = in_->u()[t], udt = in_->ud()[t], u1t = frac ? in_->u1_ptr()[t] : 0.0;
+      const double r = C.dot(x) + D * udt - (*y_)[t];
+      residuals[t] = r;
+      const double e = -r;
+      if (J_theta != nullptr) {
+        g.noalias() = C * S;
+        for (int k = 0; k < p; ++k) g[k] += dm.dC[k].row(0).dot(x) + dm.dD[k](0, 0) * udt;
+        std::copy(g.data(), g.data() + p, J_theta + t * p);
+        // S⁺ = Ad S + ∂Ad x + ∂Bd u (+ ∂Bd1 u1) + K ∂e, ∂e = −g.
+        Tmp.leftCols(p).noalias() = dm.Ad * S;
+        for (int k = 0; k < p; ++k) {
+          Tmp.col(k) += dm.dAd[k] * x + dm.dBd[k].col(0) * ut - K * g[k];
+          if (frac) Tmp.col(k) += dm.dBd1[k].col(0) * u1t;
+        }
+        S = Tmp.leftCols(p);
+      }
+      if (J_k != nullptr) {
+        gk.noalias() = C * Sk;
+        std::copy(gk.data(), gk.data() + n, J_k + t * n);
+        Tmp.leftCols(n).noalias() = dm.Ad * Sk - K * gk;
+        Tmp.leftCols(n).diagonal().array() += e;  // ∂(K e)/∂K_j = e·e_j
+        Sk = Tmp.leftCols(n);
+      }
+      if (J_x != nullptr) {
+        gx.noalias() = C * Sx;
+        std::copy(gx.data(), gx.data() + n, J_x + t * n);
+        Tmp.leftCols(n).noalias() = dm.Ad * Sx - K * gx;
+        Sx = Tmp.leftCols(n);
+      }
+      xn.noalias() = dm.Ad * x + dm.Bd.col(0) * ut + K * e;
+      if (frac) xn += dm.Bd1.col(0) * u1t;
+      x.swap(xn);
+    }
+    // An overflowed recursion is a refused step.
+    if (!Eigen::Map<const Eigen::VectorXd>(residuals, N).allFinite()) return false;
+    for (auto [J, cols] : {std::pair<double*, int>{J_theta, p}, {J_k, n}, {J_x, n}}) {
+      if (J != nullptr && !Eigen::Map<const Eigen::VectorXd>(J, N * cols).allFinite()) return false;
+    }
+    return true;
+  }
+
+ private:
+  ModelStructure s_;
+  const StructureInputs* in_;
+  const Eigen::VectorXd* y_;
+};
+
+// The Kalman predictor gain of (Ad, C) for Q = q·Bd Bdᵀ, R = r (prediction_error.h); empty when
+// the Riccati equation has no stabilizing solution.
+Eigen::VectorXd RiccatiGain(const DiscretizedModel& dm, double q, double r) {
+  synthesis::RiccatiProblem pr;
+  pr.A = dm.Ad.transpose();
+  pr.B = dm.C.transpose();
+  pr.Q = q * dm.Bd * dm.Bd.transpose();
+  pr.Q = 0.5 * (pr.Q + pr.Q.transpose());
+  pr.R = Eigen::MatrixXd::Constant(1, 1, r);
+  synthesis::RiccatiOptions ro;
+  ro.estimate_condition = false;
+  try {
+    const synthesis::RiccatiSummary sol = synthesis::SolveDare(pr, ro);
+    if (!sol.solved || !sol.K.allFinite()) return {};
+    return sol.K.transpose();  // dual problem: the filter gain is the transposed control gain
+  } catch (const std::exception&) {
+    return {};
+  }
+}
+
+}  // namespace
+
+Eigen::VectorXd PredictStructure(const ModelStructure& s, const Eigen::VectorXd& theta,
+                                 const Eigen::VectorXd& K, const Eigen::VectorXd& x0,
+                                 const Eigen::VectorXd& u, const Eigen::VectorXd& y) {
+  const DiscretizedModel dm = Discretize(s, theta.data());
+  const StructureInputs in = InputsFor(s, u);
+  Eigen::VectorXd e;
+  PredictorInnovations(dm, K, x0, in, y, &e);
+  return y - e;
+}
+
+Eigen::VectorXd EstimatePredictorInitialState(const ModelStructure& s, const Eigen::VectorXd& theta,
+                                              const Eigen::VectorXd& K, const Eigen::VectorXd& u,
+                                              const Eigen::VectorXd& y) {
+  const DiscretizedModel dm = Discretize(s, theta.data());
+  return PredictorInitialState(dm, K, InputsFor(s, u), u, y);
+}
+
+PredictionErrorResult RefinePredictionError(const ModelStructure& s, const Eigen::VectorXd& theta0,
+                                            const std::vector<SubspaceExperiment>& experiments,
+                                            const RefineOptions& options) {
+  const auto t0 = std::chrono::steady_clock::now();
+  FLAGS_minloglevel = std::max(FLAGS_minloglevel, google::GLOG_FATAL);
+  FLAGS_logtostderr = false;
+  const int n = s.order, p = s.num_params();
+  const int num_exp = static_cast<int>(experiments.size());
+  VSDS_CHECK(theta0.size() == p && num_exp > 0, "RefinePredictionError: sizes");
+  PredictionErrorResult r;
+  std::vector<StructureInputs> inputs;
+  Eigen::Index total = 0;
+  for (const auto& e : experiments) {
+    inputs.push_back(InputsFor(s, *e.u));
+    total += e.u->size();
+  }
+  const DiscretizedModel dm = Discretize(s, theta0.data());
+  VSDS_CHECK(dm.AllFinite(), "RefinePredictionError: non-finite start model");
+
+  // ---- Riccati starts (prediction_error.h) ----
+  // σ² of the output-error model (least-squares initial state per record): the measurement noise.
+  double sse = 0;
+  for (int e = 0; e < num_exp; ++e) {
+    const Eigen::VectorXd x0 =
+        EstimateStructureInitialState(s, theta0, *experiments[e].u, *experiments[e].y);
+    sse += (SimulateStructure(s, theta0, x0, *experiments[e].u) - *experiments[e].y).squaredNorm();
+  }
+  const double sigma2 = std::max(sse / static_cast<double>(total), 1e-300);
+  double h = 0;  // Σ_{k<n} (C Ad^k Bd)²: the output variance per unit input variance, roughly
+  Eigen::VectorXd v = dm.Bd.col(0);
+  for (int k = 0; k < n; ++k, v = dm.Ad * v) h += std::pow(dm.C.row(0).dot(v), 2);
+  h = std::max(h, 1e-300);
+  double best = std::numeric_limits<double>::infinity();
+  Eigen::VectorXd K0;
+  Eigen::MatrixXd x0_start(n, num_exp);
+  for (int decade = -4; decade <= 4; ++decade) {
+    const double rho = std::pow(10.0, decade);
+    r.start_noise_ratios.push_back(rho);
+    const Eigen::VectorXd K = RiccatiGain(dm, rho * sigma2 / h, sigma2);
+    double cost = std::numeric_limits<double>::quiet_NaN();
+    Eigen::MatrixXd x0s(n, num_exp);
+    if (K.size() == n && SpectralRadius(dm.Ad - K * dm.C) < kMaxPredictorRadius) {
+      cost = 0;
+      for (int e = 0; e < num_exp; ++e) {
+        x0s.col(e) = PredictorInitialState(dm, K, inputs[e], *experiments[e].u, *experiments[e].y);
+        Eigen::VectorXd innov;
+        PredictorInnovations(dm, K, x0s.col(e), inputs[e], *experiments[e].y, &innov);
+        cost += 0.5 * innov.squaredNorm();
+      }
+      if (!std::isfinite(cost)) cost = std::numeric_limits<double>::quiet_NaN();
+    }
+    r.start_costs.push_back(cost);
+    if (cost < best) {
+      best = cost;
+      K0 = K;
+      x0_start = x0s;
+      r.start_noise_ratio = rho;
+    }
+  }
+  if (K0.size() != n) {
+    throw ComputationError(
+        "prediction-error refinement: no Riccati start gave a stable predictor (the output-error "
+        "model's (A, C) is not detectable, or its B does not reach its unstable modes)");
+  }
+
+  // ---- The solve ----
+  ceres::Problem::Options po;
+  po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+  ceres::Problem problem(po);
+  Eigen::VectorXd theta = theta0, K = K0;
+  std::vector<Eigen::VectorXd> x0(num_exp);
+  for (int e = 0; e < num_exp; ++e) {
+    x0[e] = x0_start.col(e);
+    problem.AddResidualBlock(new PredictionCost(s, &inputs[e], experiments[e].y), nullptr,
+                             theta.data(), K.data(), x0[e].data());
+  }
+  if (s.fit_delay) {
+    problem.SetParameterLowerBound(theta.data(), s.delay_param_index(), 0.0);
+    problem.SetParameterUpperBound(theta.data(), s.delay_param_index(), 1.0);
+  }
+  r.initial_cost = best;
+  ceres::Solver::Summary summary;
+  ceres::Solve(SolverOptions(options, false, options.max_iterations, total), &problem, &summary);
+  if (!summary.IsSolutionUsable() || !theta.allFinite() || !K.allFinite()) {
+    throw ComputationError("prediction-error refinement failed (" +
+                           std::string(ceres::TerminationTypeToString(summary.termination_type)) +
+                           "): " + OneLine(summary.message));
+  }
+  r.theta = theta;
+  r.K = K;
+  r.x0.resize(n, num_exp);
+  for (int e = 0; e < num_exp; ++e) r.x0.col(e) = x0[e];
+  r.final_cost = summary.final_cost;
+  r.iterations = static_cast<int>(summary.iterations.size()) - 1;
+  r.converged = summary.termination_type == ceres::CONVERGENCE;
+  r.termination = std::string(ceres::TerminationTypeToString(summary.termination_type)) + ": " +
+                  OneLine(summary.message);
+  r.ceres_brief_report = summary.BriefReport();
+  r.num_residuals = static_cast<int>(total);
+  r.num_parameters = p + n + n * num_exp;
+  const DiscretizedModel dm_end = Discretize(s, theta.data());
+  r.predictor_radius = SpectralRadius(dm_end.Ad - K * dm_end.C);
+
+  // ---- Covariance of θ: (JᵀJ)⁻¹ σ², σ² = 2·cost/(N − P), K and x0 marginalized ----
+  if (options.compute_covariance) {
+    std::vector<double*> blocks{theta.data(), K.data()};
+    for (auto& x : x0) blocks.push_back(x.data());
+    ceres::Problem::EvaluateOptions eo;
+    eo.parameter_blocks = blocks;
+    eo.num_threads = 1;
+    ceres::CRSMatrix J;
+    problem.Evaluate(eo, nullptr, nullptr, nullptr, &J);
+    Eigen::MatrixXd JtJ = Eigen::MatrixXd::Zero(J.num_cols, J.num_cols);
+    for (int row = 0; row < J.num_rows; ++row) {
+      for (int a = J.rows[row]; a < J.rows[row + 1]; ++a) {
+        for (int b = a; b < J.rows[row + 1]; ++b)
+          JtJ(J.cols[a], J.cols[b]) += J.values[a] * J.values[b];
+      }
+    }
+    JtJ = JtJ.selfadjointView<Eigen::Upper>();
+    Eigen::LLT<Eigen::MatrixXd> llt(JtJ);
+    r.covariance_message = "rank-deficient Jacobian: parameters not identifiable from these data";
+    if (llt.info() == Eigen::Success) {
+      const Eigen::MatrixXd inv = llt.solve(Eigen::MatrixXd::Identity(J.num_cols, J.num_cols));
+      const double dof = std::max<double>(1.0, static_cast<double>(total - r.num_parameters));
+      r.theta_covariance = inv.topLeftCorner(p, p) * (2.0 * r.final_cost / dof);
+      r.covariance_ok = r.theta_covariance.allFinite();
+      r.covariance_message = r.covariance_ok ? "ok" : "non-finite covariance";
+    }
+  } else {
+    r.covariance_message = "not requested";
+  }
+  r.seconds = SecondsSince(t0);
+  return r;
+}
+
+}  // namespace vsds::identify
