@@ -715,7 +715,9 @@ void AddWarnings(const StateSpaceModel& model, const SubspaceData& d,
         "the subspace model was unstable; its unstable poles were reflected "
         "into the stable region before refinement");
   }
-  if (o.refine && !sum->refinement.converged) {
+  // With --noise-model innovations the output-error fit is the prediction-error fit's start (its
+  // own convergence is reported by PredictionErrorStep).
+  if (o.refine && !sum->refinement.converged && o.noise_model == NoiseModel::kOutputError) {
     sum->warnings.push_back("refinement stopped before convergence: " +
                             sum->refinement.termination);
   }

@@ -6,13 +6,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <exception>
 #include <limits>
 
 #include "common/error.h"
 #include "identify/internal/pipeline.h"
 #include "identify/internal/refine.h"
-#include "synthesis/riccati.h"
 
 namespace vsds::identify {
 
@@ -135,27 +133,39 @@ class PredictionCost : public ceres::CostFunction {
   const Eigen::VectorXd* y_;
 };
 
-// The Kalman predictor gain of (Ad, C) for Q = q·Bd Bdᵀ, R = r (prediction_error.h); empty when
-// the Riccati equation has no stabilizing solution.
-Eigen::VectorXd RiccatiGain(const DiscretizedModel& dm, double q, double r) {
-  synthesis::RiccatiProblem pr;
-  pr.A = dm.Ad.transpose();
-  pr.B = dm.C.transpose();
-  pr.Q = q * dm.Bd * dm.Bd.transpose();
-  pr.Q = 0.5 * (pr.Q + pr.Q.transpose());
-  pr.R = Eigen::MatrixXd::Constant(1, 1, r);
-  synthesis::RiccatiOptions ro;
-  ro.estimate_condition = false;
-  try {
-    const synthesis::RiccatiSummary sol = synthesis::SolveDare(pr, ro);
-    if (!sol.solved || !sol.K.allFinite()) return {};
-    return sol.K.transpose();  // dual problem: the filter gain is the transposed control gain
-  } catch (const std::exception&) {
-    return {};
-  }
-}
-
 }  // namespace
+
+Eigen::VectorXd KalmanPredictorGain(const Eigen::MatrixXd& Ad, const Eigen::MatrixXd& C,
+                                    const Eigen::MatrixXd& Q, double r, Eigen::MatrixXd* P) {
+  const Eigen::Index n = Ad.rows();
+  const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(n, n);
+  Eigen::MatrixXd A = Ad.transpose();
+  Eigen::MatrixXd G = C.transpose() * C / r;
+  Eigen::MatrixXd H = 0.5 * (Q + Q.transpose());
+  // Each step squares the convergence factor; 60 steps cover any factor below 1 − 1e-16.
+  constexpr int kMaxDoublings = 60;
+  // Relative change of H at which the doubling has converged to rounding.
+  constexpr double kTolerance = 1e-13;
+  for (int k = 0; k < kMaxDoublings; ++k) {
+    const Eigen::PartialPivLU<Eigen::MatrixXd> lu(I + G * H);
+    const Eigen::MatrixXd WA = lu.solve(A);  // (I + G H)⁻¹ A
+    const Eigen::MatrixXd WG = lu.solve(G);  // (I + G H)⁻¹ G
+    const Eigen::MatrixXd H_next = H + A.transpose() * H * WA;
+    G = G + A * WG * A.transpose();
+    A = A * WA;
+    const double change = (H_next - H).norm();
+    H = 0.5 * (H_next + H_next.transpose());
+    if (!H.allFinite() || !G.allFinite() || !A.allFinite()) return {};
+    if (change <= kTolerance * std::max(H.norm(), 1e-300)) {
+      const double s = C.row(0).dot(H * C.row(0).transpose()) + r;
+      const Eigen::VectorXd K = Ad * H * C.row(0).transpose() / s;
+      if (!K.allFinite()) return {};
+      if (P != nullptr) *P = H;
+      return K;
+    }
+  }
+  return {};
+}
 
 Eigen::VectorXd PredictStructure(const ModelStructure& s, const Eigen::VectorXd& theta,
                                  const Eigen::VectorXd& K, const Eigen::VectorXd& x0,
@@ -212,7 +222,8 @@ PredictionErrorResult RefinePredictionError(const ModelStructure& s, const Eigen
   for (int decade = -4; decade <= 4; ++decade) {
     const double rho = std::pow(10.0, decade);
     r.start_noise_ratios.push_back(rho);
-    const Eigen::VectorXd K = RiccatiGain(dm, rho * sigma2 / h, sigma2);
+    const Eigen::VectorXd K =
+        KalmanPredictorGain(dm.Ad, dm.C, (rho * sigma2 / h) * dm.Bd * dm.Bd.transpose(), sigma2);
     double cost = std::numeric_limits<double>::quiet_NaN();
     Eigen::MatrixXd x0s(n, num_exp);
     if (K.size() == n && SpectralRadius(dm.Ad - K * dm.C) < kMaxPredictorRadius) {

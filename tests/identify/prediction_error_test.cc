@@ -2,6 +2,8 @@
 // identify/internal/prediction_error.h): a synthetic closed-loop plant with coloured noise, where
 // output error is biased and prediction error is consistent, and the DaISy ball-and-beam record
 // against Octave's n4sid.
+#include "identify/internal/prediction_error.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -128,6 +130,33 @@ TEST(IdentifyPredictionError, ReportedInnovationsFollowFromTheModelAndItsGain) {
   // The predictor matrix is stable and its radius is the reported one.
   Eigen::EigenSolver<Eigen::MatrixXd> es(A - K * C);
   EXPECT_NEAR(es.eigenvalues().cwiseAbs().maxCoeff(), f.fit.predictor_radius, 1e-12);
+}
+
+// The Riccati start: the returned P solves the filter Riccati equation (its residual, relative to
+// its terms, at rounding level: 1e-10 allows the conditioning of a marginal mode) and the gain
+// makes the predictor stable, for a stable plant and for an unstable one (an unstable plant in
+// closed loop, the ball and beam's case).
+TEST(IdentifyPredictionError, KalmanGainSolvesTheFilterRiccatiEquation) {
+  for (const double pole : {0.5, 1.05}) {
+    const Eigen::Matrix3d Ad =
+        (Eigen::Matrix3d() << pole, 0.3, 0.0, 0.0, 0.8, 0.4, 0.0, -0.4, 0.8).finished();
+    const Eigen::RowVector3d C(1.0, 0.5, -0.2);
+    const Eigen::Vector3d Bd(0.2, 1.0, 0.5);
+    const Eigen::Matrix3d Q = 0.7 * Bd * Bd.transpose() + 1e-3 * Eigen::Matrix3d::Identity();
+    const double r = 0.3;
+    Eigen::MatrixXd P;
+    const Eigen::VectorXd K = KalmanPredictorGain(Ad, C, Q, r, &P);
+    ASSERT_EQ(K.size(), 3);
+    const double s = C.dot(P * C.transpose()) + r;
+    const Eigen::MatrixXd APC = Ad * P * C.transpose();
+    const Eigen::MatrixXd res = Ad * P * Ad.transpose() - APC * APC.transpose() / s + Q - P;
+    const double scale =
+        (Ad * P * Ad.transpose()).norm() + (APC * APC.transpose()).norm() / s + Q.norm() + P.norm();
+    EXPECT_LT(res.norm(), 1e-10 * scale) << "pole " << pole;
+    EXPECT_LT((K - APC / s).norm(), 1e-12 * K.norm());
+    Eigen::EigenSolver<Eigen::MatrixXd> es(Ad - K * C);
+    EXPECT_LT(es.eigenvalues().cwiseAbs().maxCoeff(), 1.0) << "pole " << pole;
+  }
 }
 
 TEST(IdentifyPredictionError, OptionsThatCannotApplyAreRefused) {

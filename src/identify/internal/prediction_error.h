@@ -17,8 +17,9 @@
 // entering with the input, Q = q·Bd Bdᵀ, and measurement noise R = σ² (σ² the output-error
 // residual variance), q = ρ·σ²/h with h = Σ_{k<n} (C Ad^k Bd)² so that ρ is the ratio of the
 // process noise's output variance to the measurement noise's; ρ = 10^-4..10^4 in decades, each
-// gain from the discrete Riccati equation (synthesis/riccati.h SolveDare, which guarantees a
-// stable predictor), and the one of least predictor cost starts the solve.
+// gain from the stabilizing solution of the filter Riccati equation (doubling algorithm; a
+// stabilizing solution gives a stable predictor), and the one of least predictor cost starts the
+// solve.
 #include <Eigen/Dense>
 #include <vector>
 
@@ -38,6 +39,19 @@ constexpr double kMaxPredictorRadius = 1.0 - 1e-6;
 PredictionErrorResult RefinePredictionError(const ModelStructure& s, const Eigen::VectorXd& theta0,
                                             const std::vector<SubspaceExperiment>& experiments,
                                             const RefineOptions& options);
+
+// The Kalman predictor gain K = Ad P Cᵀ (C P Cᵀ + r)⁻¹ of (Ad, C) (C: 1 x n) for process noise
+// covariance Q and measurement noise variance r, with P (in *P when not null) the stabilizing
+// solution of the filter Riccati equation
+//   P = Ad P Adᵀ − Ad P Cᵀ (C P Cᵀ + r)⁻¹ C P Adᵀ + Q,
+// by the structure-preserving doubling algorithm (Chu, Fan, Lin & Wang 2004, on the dual control
+// equation in (Adᵀ, Cᵀ)): A₀ = Adᵀ, G₀ = Cᵀ r⁻¹ C, H₀ = Q, W = (I + G H)⁻¹,
+//   A⁺ = A W A,  G⁺ = G + A W G Aᵀ,  H⁺ = H + Aᵀ H W A,   H → P quadratically.
+// (synthesis/riccati.h SolveDare is downstream of identification.) Empty when the doubling does not
+// converge or the gain is not finite (no stabilizing solution).
+Eigen::VectorXd KalmanPredictorGain(const Eigen::MatrixXd& Ad, const Eigen::MatrixXd& C,
+                                    const Eigen::MatrixXd& Q, double r,
+                                    Eigen::MatrixXd* P = nullptr);
 
 // One-step-ahead prediction ŷ(k|k−1) of the innovations model (θ, K) from predictor state x0.
 Eigen::VectorXd PredictStructure(const ModelStructure& s, const Eigen::VectorXd& theta,

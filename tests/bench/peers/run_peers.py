@@ -497,6 +497,10 @@ def render_gains(rows, have_vsds):
 DAISY_SETS = [
     {"name": "ballbeam", "file": "ballbeam.dat", "split": 500, "inputs": [1], "outputs": [2], "orders": [2, 3, 4],
      "s": 15, "vsds_args": ["--allow-unstable"]},
+    # The same record with vsds's prediction-error fit (issue 18): output error is biased on closed-loop
+    # data; the innovations model is scored like every other row (simulation fit on the validation part).
+    {"name": "ballbeam_innovations", "file": "ballbeam.dat", "split": 500, "inputs": [1], "outputs": [2],
+     "orders": [2, 3, 4], "s": 15, "vsds_args": ["--allow-unstable", "--noise-model", "innovations"]},
     {"name": "dryer", "file": "dryer.dat", "split": 500, "inputs": [1], "outputs": [2], "orders": [2, 3, 4], "s": 15},
     {"name": "robot_arm", "file": "robot_arm.dat", "split": 512, "inputs": [1], "outputs": [2], "orders": [2, 4, 6],
      "s": 20},
@@ -508,6 +512,23 @@ CHIRP_SAMPLES = 200000
 CHIRP_RATE_HZ = 10000.0
 CHIRP_ORDER = 2
 CHIRP_BLOCK_ROWS = 15
+
+
+def mimo_summary(have):
+  """The MIMO rows (several outputs) of the identification section for the summary: validation fit per
+  output against n4sid's and both times."""
+  parts = []
+  for r in have:
+    v, o = r["tools"]["vsds"], r["tools"].get("Octave n4sid", {})
+    if len(v.get("val_fit", [])) < 2:
+      continue
+    fits = "/".join("%.1f" % x for x in v["val_fit"])
+    ofits = "/".join("%.1f" % x for x in o["val_fit"]) if "val_fit" in o else "—"
+    vt = "%.1f ms" % (1e3 * v["time_s"]) if v.get("time_s") else "—"
+    ot = "%.1f ms" % (1e3 * o["time_s"]) if o.get("time_s") else "—"
+    parts.append("%s n=%d validation %s %% (n4sid %s %%), time %s (n4sid %s)" % (
+        r["case"]["name"], r["case"]["order"], fits, ofits, vt, ot))
+  return "; MIMO rows: " + "; ".join(parts) if parts else ""
 
 
 def prepare_daisy(shared, out_dir):
@@ -608,7 +629,9 @@ def ident_case(vsds, octave, have_identify, case, repeats):
               "inputs": [str(x) for x in case["oct_in"]], "outputs": [str(x) for x in case["oct_out"]],
               "sample_time": case["sample_time"] if case["format"] == "dat" else None,
               "order": case["order"], "discrete": "discrete" in va, "block_rows": case["s"],
-              "fit_d": "--fit-d" in va, "allow_unstable": "--allow-unstable" in va, "repeats": repeats})
+              "fit_d": "--fit-d" in va, "allow_unstable": "--allow-unstable" in va,
+              "noise_model": va[va.index("--noise-model") + 1] if "--noise-model" in va else "output-error",
+              "repeats": repeats})
           r["time_s"] = t["time_s"]
           r["timing"] = "in-process (vsds_peers_timer), %d runs" % t["repeats"]
           # The timed runs must be the run scored above (same options, same data).
@@ -761,7 +784,8 @@ def render_ident(results, have_identify):
           "block rows s as in the benchmarks README (vsds: `--block-rows s --detrend none --fit-d`, so both tools "
           "fit exactly the file they are given and the same model class: Octave's n4sid estimates the "
           "feedthrough D, so vsds fits D too on these rows and on the chirp rows (its default for drive models is D = 0); vsds "
-          "then refines the best of several subspace starts by output error). MIMO rows (CD_player_arm) "
+          "then refines the best of several subspace starts by output error; the ballbeam_innovations rows "
+          "fit the same data with `--noise-model innovations`, vsds's prediction-error fit, scored alike). MIMO rows (CD_player_arm) "
           "pass both inputs and both outputs to every tool (`--input 1 --input 2 --output 3 --output 4`). Times: Octave = median of in-process runs of "
           "(read the file + n4sid/moesp); vsds = median of in-process runs of (read both logs + "
           "identify::Identify, which includes the multi-start, the refinement, the covariance and the "
@@ -1010,7 +1034,7 @@ def summarize(ric, gains, ident, step):
                              r["tools"]["Octave n4sid"]["val_fit"][0] - r["tools"]["vsds"]["val_fit"][0],
                              below_reason(r))
                          for r in have if r not in better and "val_fit" in r["tools"]["Octave n4sid"]),
-                     "%.2g" % statistics.median(ratios) if ratios else "—"),
+                     "%.2g" % statistics.median(ratios) if ratios else "—") + mimo_summary(have),
                  "n4sid and moesp rows in the table below", "no subspace identification in SciPy"])
   # step
   v = step.get("vsds")

@@ -11,7 +11,8 @@
 //       one period = DiscreteMeso::Step + the virtual spring-damper references + two
 //       DofController::Step (UIE-LQG) + slew/voltage limits, i.e. the law the peers evaluate.
 //   {"op":"ident","est":FILE,"val":FILE,"inputs":[..],"outputs":[..],"sample_time":S|null,
-//    "order":n,"discrete":bool,"block_rows":s,"fit_d":bool,"allow_unstable":bool,"repeats":R}
+//    "order":n,"discrete":bool,"block_rows":s,"fit_d":bool,"allow_unstable":bool,
+//    "noise_model":"output-error"|"innovations","repeats":R}
 //       -> {"time_s": median, "time_min_s", "repeats", "validation_percent"}  of (read both logs +
 //       identify::Identify / IdentifyMimo with the CLI's defaults otherwise, detrend none), i.e.
 //       what `vsds identify` does minus writing the model file; the Octave column times (read the
@@ -98,6 +99,10 @@ vsds::Json TimeIdentify(const vsds::Json& req) {
   o.subspace.block_rows = req.value("block_rows", 0);
   o.fit_d = req.value("fit_d", false);
   o.allow_unstable = req.value("allow_unstable", false);
+  if (!id::StringToNoiseModel(req.value("noise_model", std::string("output-error")),
+                              &o.noise_model)) {
+    throw vsds::InputError("vsds_peers_timer: unknown noise_model");
+  }
   const bool mimo = inputs.size() > 1 || outputs.size() > 1;
   if (mimo) {
     for (const auto& i : inputs) o.inputs.push_back({i, "V"});
