@@ -159,6 +159,35 @@ TEST(IdentifyPredictionError, KalmanGainSolvesTheFilterRiccatiEquation) {
   }
 }
 
+// White measurement noise (data/logs/pitch_chirp_*.csv, simulated by SciPy with white sensor
+// noise, a continuous model): the output-error model is already the innovations model with K = 0,
+// so the prediction-error fit must stay there: a gain that hardly moves the prediction (|K·C| small
+// beside the predictor's own dynamics), the same poles within a tenth of their standard
+// deviation, and innovations no smaller than the output-error residual by more than 0.1 % (the
+// gain can only fit a little of the white noise).
+TEST(IdentifyPredictionError, WhiteNoiseKeepsTheOutputErrorModel) {
+  const std::string dir = testing::SourceDir() + "/data/logs/";
+  const ingest::Log est = ingest::LoadLog(dir + "pitch_chirp_est.csv", ingest::LogSelection());
+  IdentifyOptions o;
+  const IdentifyResult oe = Identify({est}, o);
+  o.noise_model = NoiseModel::kInnovations;
+  const IdentifyResult pe = Identify({est}, o);
+  SCOPED_TRACE(pe.summary.BriefReport());
+  ASSERT_TRUE(pe.summary.prediction.run);
+  const auto& f = pe.summary.prediction;
+  ASSERT_EQ(oe.summary.poles.size(), pe.summary.poles.size());
+  for (size_t i = 0; i < pe.summary.poles.size(); ++i) {
+    const PoleEstimate &a = oe.summary.poles[i], &b = pe.summary.poles[i];
+    EXPECT_LT(std::hypot(a.real - b.real, a.imag - b.imag),
+              0.1 * std::hypot(a.std_real, a.std_imag));
+  }
+  const double oe_rms = std::sqrt(2.0 * oe.summary.refinement.final_cost / est.num_samples());
+  EXPECT_GT(f.innovation_std, 0.999 * oe_rms);
+  EXPECT_LE(f.innovation_std, oe_rms * (1.0 + 1e-9));
+  EXPECT_LT(f.fit.K.norm() * pe.model.C.norm(), 0.01);
+  EXPECT_TRUE(f.whiteness.pass);
+}
+
 TEST(IdentifyPredictionError, OptionsThatCannotApplyAreRefused) {
   IdentifyOptions o;
   o.noise_model = NoiseModel::kInnovations;
