@@ -292,23 +292,12 @@ PredictionErrorResult RefinePredictionError(const ModelStructure& s, const Eigen
   if (options.compute_covariance) {
     std::vector<double*> blocks{theta.data(), K.data()};
     for (auto& x : x0) blocks.push_back(x.data());
-    ceres::Problem::EvaluateOptions eo;
-    eo.parameter_blocks = blocks;
-    eo.num_threads = 1;
-    ceres::CRSMatrix J;
-    problem.Evaluate(eo, nullptr, nullptr, nullptr, &J);
-    Eigen::MatrixXd JtJ = Eigen::MatrixXd::Zero(J.num_cols, J.num_cols);
-    for (int row = 0; row < J.num_rows; ++row) {
-      for (int a = J.rows[row]; a < J.rows[row + 1]; ++a) {
-        for (int b = a; b < J.rows[row + 1]; ++b)
-          JtJ(J.cols[a], J.cols[b]) += J.values[a] * J.values[b];
-      }
-    }
-    JtJ = JtJ.selfadjointView<Eigen::Upper>();
+    const Eigen::MatrixXd JtJ = NormalMatrix(&problem, blocks);
+    const Eigen::Index cols = JtJ.cols();
     Eigen::LLT<Eigen::MatrixXd> llt(JtJ);
     r.covariance_message = "rank-deficient Jacobian: parameters not identifiable from these data";
     if (llt.info() == Eigen::Success) {
-      const Eigen::MatrixXd inv = llt.solve(Eigen::MatrixXd::Identity(J.num_cols, J.num_cols));
+      const Eigen::MatrixXd inv = llt.solve(Eigen::MatrixXd::Identity(cols, cols));
       const double dof = std::max<double>(1.0, static_cast<double>(total - r.num_parameters));
       r.theta_covariance = inv.topLeftCorner(p, p) * (2.0 * r.final_cost / dof);
       r.covariance_ok = r.theta_covariance.allFinite();

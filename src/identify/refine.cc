@@ -357,6 +357,22 @@ class CompressedCost : public ceres::CostFunction {
 
 }  // namespace
 
+Eigen::MatrixXd NormalMatrix(ceres::Problem* problem, const std::vector<double*>& blocks) {
+  ceres::Problem::EvaluateOptions eo;
+  eo.parameter_blocks = blocks;
+  eo.num_threads = 1;
+  ceres::CRSMatrix J;
+  problem->Evaluate(eo, nullptr, nullptr, nullptr, &J);
+  Eigen::MatrixXd JtJ = Eigen::MatrixXd::Zero(J.num_cols, J.num_cols);
+  for (int row = 0; row < J.num_rows; ++row) {
+    for (int a = J.rows[row]; a < J.rows[row + 1]; ++a) {
+      for (int b = a; b < J.rows[row + 1]; ++b)
+        JtJ(J.cols[a], J.cols[b]) += J.values[a] * J.values[b];
+    }
+  }
+  return JtJ.selfadjointView<Eigen::Upper>();
+}
+
 ceres::Solver::Options SolverOptions(const RefineOptions& o, bool sparse, int max_iterations,
                                      Eigen::Index num_residuals) {
   ceres::Solver::Options so;
@@ -620,20 +636,7 @@ void Covariance(SingleShootingProblem* ssp, int p, int n, Eigen::Index total, do
     blocks.push_back(x.data());
     sizes.push_back(n);
   }
-  ceres::Problem::EvaluateOptions eo;
-  eo.parameter_blocks = blocks;
-  eo.num_threads = 1;
-  ceres::CRSMatrix J;
-  ssp->problem.Evaluate(eo, nullptr, nullptr, nullptr, &J);
-  const int P = J.num_cols;
-  Eigen::MatrixXd JtJ = Eigen::MatrixXd::Zero(P, P);
-  for (int row = 0; row < J.num_rows; ++row) {
-    for (int a = J.rows[row]; a < J.rows[row + 1]; ++a) {
-      for (int b = a; b < J.rows[row + 1]; ++b)
-        JtJ(J.cols[a], J.cols[b]) += J.values[a] * J.values[b];
-    }
-  }
-  JtJ = JtJ.selfadjointView<Eigen::Upper>();
+  const Eigen::MatrixXd JtJ = NormalMatrix(&ssp->problem, blocks);
   Eigen::LLT<Eigen::MatrixXd> llt(JtJ);
   r->covariance_message = "rank-deficient Jacobian: parameters not identifiable from these data";
   if (llt.info() == Eigen::Success) {

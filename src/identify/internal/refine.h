@@ -22,6 +22,7 @@
 // damped plant on a long record smooth (single shooting has many local minima there). It is
 // followed by a short single-shooting polish so that the reported model and fit are those of one
 // continuous simulation.
+#include <ceres/problem.h>
 #include <ceres/solver.h>
 
 #include <Eigen/Dense>
@@ -60,6 +61,10 @@ StructureSensitivity SimulateStructureSensitivity(const ModelStructure& s,
 // normal equations beyond 2·10^4 residuals, sparse normal Cholesky (SuiteSparse) when `sparse`.
 ceres::Solver::Options SolverOptions(const RefineOptions& o, bool sparse, int max_iterations,
                                      Eigen::Index num_residuals);
+
+// JᵀJ of the problem's Jacobian at its current parameters, columns in the order of `blocks` (all
+// of the problem's parameter blocks): one evaluation, for the parameter covariances.
+Eigen::MatrixXd NormalMatrix(ceres::Problem* problem, const std::vector<double*>& blocks);
 
 // u delayed by `samples` whole samples, zeros before the start: v[k] = u[k − samples].
 Eigen::VectorXd ShiftInput(const Eigen::VectorXd& u, int samples);
