@@ -123,6 +123,35 @@ TEST(IdentifyCli, AllowUnstableOnlyForDiscreteSiso) {
   EXPECT_FALSE(std::filesystem::exists(out));
 }
 
+// --noise-model innovations: the report prints the one-step-ahead fit and the innovations, the
+// model file holds identification.noise_model (K with one entry per state) and the option; an
+// unknown model name, and a MIMO fit with it, exit 2 with nothing written.
+TEST(IdentifyCli, NoiseModelInnovations) {
+  const std::string dir = testing::MakeTempDir("identify_cli");
+  testing::WriteTextFile(dir + "/est.csv", ChirpCsv(1));
+  const std::string out = dir + "/m.json";
+  auto r = testing::RunVsds(
+      {"identify", "--log", dir + "/est.csv", "--noise-model", "innovations", "--out", out});
+  ASSERT_EQ(r.exit_status, 0) << r.err;
+  EXPECT_NE(r.out.find("fit (one-step-ahead prediction)"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("innovations: std"), std::string::npos) << r.out;
+  const StateSpaceModel m = LoadModel(out);
+  ASSERT_TRUE(m.identification.contains("noise_model"));
+  EXPECT_EQ(m.identification["noise_model"]["K"].size(), 2u);
+  EXPECT_EQ(m.identification["options"]["noise_model"], "innovations");
+  std::filesystem::remove(out);
+  r = testing::RunVsds(
+      {"identify", "--log", dir + "/est.csv", "--noise-model", "armax", "--out", out});
+  EXPECT_EQ(r.exit_status, 2);
+  EXPECT_NE(r.err.find("--noise-model"), std::string::npos) << r.err;
+  r = testing::RunVsds({"identify", "--log", dir + "/est.csv", "--input", "u", "--input", "t",
+                        "--output", "y", "--time-domain", "discrete", "--noise-model",
+                        "innovations", "--out", out});
+  EXPECT_EQ(r.exit_status, 2);
+  EXPECT_NE(r.err.find("SISO models only"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(out));
+}
+
 // The feedthrough flags: by default the model file records the score test's evidence;
 // --no-fit-d forces D = 0 without it; both flags together are refused with exit 2 and nothing
 // written.
