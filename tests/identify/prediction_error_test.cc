@@ -13,6 +13,7 @@
 #include "common/error.h"
 #include "common/linear_systems.h"
 #include "identify/identify.h"
+#include "identify/internal/model_structure.h"
 #include "testing/test_paths.h"
 
 namespace vsds::identify {
@@ -130,6 +131,50 @@ TEST(IdentifyPredictionError, ReportedInnovationsFollowFromTheModelAndItsGain) {
   // The predictor matrix is stable and its radius is the reported one.
   Eigen::EigenSolver<Eigen::MatrixXd> es(A - K * C);
   EXPECT_NEAR(es.eigenvalues().cwiseAbs().maxCoeff(), f.fit.predictor_radius, 1e-12);
+}
+
+// The refinement's derivatives, checked independently: at the reported optimum the gradient of
+// ½Σe² by central differences of the plain predictor recursion (PredictStructure, no
+// sensitivities) vanishes in every θ and K direction, relative to its scale ‖e‖·‖∂e/∂p‖ (a wrong
+// analytic Jacobian would have stopped Levenberg-Marquardt elsewhere). 1e-4: the solve stops at
+// a relative cost change of 1e-10, i.e. relative gradients of order 1e-5; differences with steps
+// of 1e-6 add ~1e-7. With D fitted and one sample of input delay, so those terms are checked too.
+TEST(IdentifyPredictionError, GradientVanishesAtTheReportedOptimum) {
+  const ClosedLoopRecord a = SimulateClosedLoop(4, 1500);
+  const ingest::Log log = ingest::MakeLog("cl", a.u, a.y, 1.0);
+  IdentifyOptions o;
+  o.order = 2;
+  o.time_domain = TimeDomain::kDiscrete;
+  o.fit_d = true;
+  o.input_delay_s = 1.0;
+  o.noise_model = NoiseModel::kInnovations;
+  const IdentifyResult r = Identify({log}, o);
+  const auto& f = r.summary.prediction.fit;
+  ASSERT_TRUE(f.converged) << f.termination;
+  ModelStructure s;
+  s.time_domain = TimeDomain::kDiscrete;
+  s.order = 2;
+  s.fit_d = true;
+  s.delay_samples = 1;
+  ASSERT_EQ(f.theta.size(), s.num_params());
+  const Eigen::VectorXd x0 = f.x0.col(0);
+  auto innovations = [&](const Eigen::VectorXd& th, const Eigen::VectorXd& K) {
+    return Eigen::VectorXd(log.y - PredictStructure(s, th, K, x0, log.u, log.y));
+  };
+  const Eigen::VectorXd e = innovations(f.theta, f.K);
+  EXPECT_NEAR(std::sqrt(e.squaredNorm() / e.size()), r.summary.prediction.innovation_std,
+              1e-9 * r.summary.prediction.innovation_std);
+  const int p = static_cast<int>(f.theta.size()), n = static_cast<int>(f.K.size());
+  for (int k = 0; k < p + n; ++k) {
+    Eigen::VectorXd tp = f.theta, tm = f.theta, kp = f.K, km = f.K;
+    double& vp = k < p ? tp[k] : kp[k - p];
+    double& vm = k < p ? tm[k] : km[k - p];
+    const double h = 1e-6 * std::max(1.0, std::abs(vp));
+    vp += h;
+    vm -= h;
+    const Eigen::VectorXd de = (innovations(tp, kp) - innovations(tm, km)) / (2 * h);
+    EXPECT_LT(std::abs(e.dot(de)), 1e-4 * e.norm() * de.norm()) << "parameter " << k;
+  }
 }
 
 // The Riccati start: the returned P solves the filter Riccati equation (its residual, relative to
