@@ -337,8 +337,21 @@ MimoRefineResult RefineMimo(const MimoStructure& s, const Eigen::MatrixXd& A0,
   r.num_parameters = s.tangent_size() + s.n * num_exp;
   problem.Evaluate(ceres::Problem::EvaluateOptions(), &r.initial_cost, nullptr, nullptr, nullptr);
   ceres::Solver::Summary summary;
-  ceres::Solve(SolverOptions(options, /*sparse=*/false, options.max_iterations, total), &problem,
-               &summary);
+  ceres::Solver::Options so =
+      SolverOptions(options, /*sparse=*/false, options.max_iterations, total);
+  // Above kNormalEquationsWork = N·P (residuals times parameters) the normal equations replace
+  // the dense QR: Ceres' QR copies the N x P Jacobian into a fresh augmented matrix and runs a
+  // column-pivoting Householder QR (matrix-vector work, ~2·N·P² flops) for every trial step, while
+  // JᵀJ is formed once per Jacobian as a rank update (~N·P², matrix-matrix work) and factored at
+  // P x P. Measured on identify_bench's 4x4 order-6 case (N·P ≈ 1.1e6; perf stat task-clock,
+  // alternating binaries on the shared machine): about a sixth less CPU time end to end, the same
+  // fit. The squared condition number is harmless in DDLC coordinates, which are well conditioned
+  // at every minimal model (Ceres also Jacobi-scales the columns). 1e6 keeps every record of
+  // DaISy size (N·P ≈ 4e4 on the CD-player arm) on the QR, as before.
+  constexpr double kNormalEquationsWork = 1e6;
+  if (static_cast<double>(total) * r.num_parameters > kNormalEquationsWork)
+    so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+  ceres::Solve(so, &problem, &summary);
   StoreSolution(s, z, x0, summary, &r);
   if (options.compute_covariance) {
     MimoCovariance(s, z, x0, costs, total, &r);
