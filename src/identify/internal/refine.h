@@ -22,6 +22,7 @@
 // damped plant on a long record smooth (single shooting has many local minima there). It is
 // followed by a short single-shooting polish so that the reported model and fit are those of one
 // continuous simulation.
+#include <ceres/problem.h>
 #include <ceres/solver.h>
 
 #include <Eigen/Dense>
@@ -61,8 +62,25 @@ StructureSensitivity SimulateStructureSensitivity(const ModelStructure& s,
 ceres::Solver::Options SolverOptions(const RefineOptions& o, bool sparse, int max_iterations,
                                      Eigen::Index num_residuals);
 
+// JᵀJ of the problem's Jacobian at its current parameters, columns in the order of `blocks` (all
+// of the problem's parameter blocks): one evaluation, for the parameter covariances.
+Eigen::MatrixXd NormalMatrix(ceres::Problem* problem, const std::vector<double*>& blocks);
+
 // u delayed by `samples` whole samples, zeros before the start: v[k] = u[k − samples].
 Eigen::VectorXd ShiftInput(const Eigen::VectorXd& u, int samples);
+
+// The inputs the recursion of structure `s` sees for one record: u[k−d] (on Bd), u[k−d−1] (on
+// Bd1, fractional delay only) and the input the feedthrough D sees. Pointers are computed on
+// access, so the struct can be moved freely; it points into `u`, which must outlive it.
+struct StructureInputs {
+  const Eigen::VectorXd* original = nullptr;
+  bool shifted = false, fractional = false, feedthrough_on_u1 = false;
+  Eigen::VectorXd u0, u1;  // u[k−d], u[k−d−1] (empty when not needed)
+  const double* u() const { return shifted ? u0.data() : original->data(); }
+  const double* u1_ptr() const { return fractional ? u1.data() : nullptr; }
+  const double* ud() const { return feedthrough_on_u1 ? u1.data() : u(); }
+};
+StructureInputs InputsFor(const ModelStructure& s, const Eigen::VectorXd& u);
 
 // Least-squares initial state of the structure's model on one record (EstimateInitialState of
 // subspace.h, with the forced response simulated through the structure's input delay).
