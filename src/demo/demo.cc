@@ -148,28 +148,38 @@ double PoleError(const StateSpaceModel& a, const StateSpaceModel& b) {
   return worst;
 }
 
+// The demo's steps, in order: Progress counts them from here.
+const char* const kDemoSteps[] = {"chirp", "identify", "meso",     "synthesize", "friction",
+                                  "run",   "flutter",  "campaign", "report"};
+constexpr int kDemoStepCount = static_cast<int>(sizeof kDemoSteps / sizeof kDemoSteps[0]);
+
 class Progress {
  public:
   Progress(const std::function<void(const std::string&)>& sink, DemoSummary* summary)
       : sink_(sink), summary_(summary), start_(Clock::now()), step_start_(start_) {}
+  // The next step of kDemoSteps begins (its name, checked: the list and the calls agree).
   void Begin(const std::string& name) {
+    VSDS_CHECK(index_ < kDemoStepCount && name == kDemoSteps[index_], "demo step " + name);
     name_ = name;
     step_start_ = Clock::now();
     ++index_;
-    if (sink_) sink_("[" + std::to_string(index_) + "/8] " + name + " ...");
+    if (sink_) sink_(Counter() + name + " ...");
   }
   void End(const std::string& brief) {
     const double s = Seconds(step_start_);
     summary_->steps.push_back({name_, s, brief});
     if (sink_) {
-      sink_("[" + std::to_string(index_) + "/8] " + name_ + " done in " + Fmt(s, 3) + " s (total " +
-            Fmt(Seconds(start_), 3) + " s): " + brief);
+      sink_(Counter() + name_ + " done in " + Fmt(s, 3) + " s (total " + Fmt(Seconds(start_), 3) +
+            " s): " + brief);
     }
   }
   double Total() const { return Seconds(start_); }
 
  private:
   using Clock = std::chrono::steady_clock;
+  std::string Counter() const {
+    return "[" + std::to_string(index_) + "/" + std::to_string(kDemoStepCount) + "] ";
+  }
   static double Seconds(Clock::time_point t0) {
     return std::chrono::duration<double>(Clock::now() - t0).count();
   }
