@@ -1077,10 +1077,12 @@ RawSignals ReadMat(const std::string& path, const LogSelection& sel) {
   }
   if (walker.IsV5()) return ReadMatUnguarded(path, sel);
   IsolationLimits limits;
-  // 20 s and 1 s per 10 MB: a healthy v7.3 log reads at well over 100 MB/s; 4 GB and 16 bytes per
-  // byte of the file bound its (possibly compressed) contents in memory.
-  limits.time_s = sel.mat73_time_limit_s > 0 ? sel.mat73_time_limit_s
-                                             : 20.0 + static_cast<double>(bytes.size()) / 1e7;
+  // 30 s and 1 s per 2 MB of file: identify_bench's BM_LoadMat200k reads a 4.8 MB v7.3 log in
+  // ~0.3 s on a loaded 2-CPU machine (~17 MB/s), so a healthy file has 8x margin or more. 4 GB and
+  // 16 bytes per byte of the file bound its (possibly compressed) contents in memory.
+  limits.time_s = sel.mat73_time_limit_s > 0
+                      ? sel.mat73_time_limit_s
+                      : std::ceil(30.0 + static_cast<double>(bytes.size()) / 2e6);
   limits.memory_bytes = (size_t{4} << 30) + 16 * bytes.size();
   IsolationFailure failure;
   const std::string result =

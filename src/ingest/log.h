@@ -52,7 +52,7 @@ struct LogSelection {
   double window_start_s = std::numeric_limits<double>::quiet_NaN();
   double window_end_s = std::numeric_limits<double>::quiet_NaN();
   // Deadline of a .mat file that is not MATLAB v5 (a v7.3 file, read by libhdf5 in a child
-  // process, since libhdf5 can loop on a damaged file): 0 = 20 s plus 1 s per 10 MB of file.
+  // process, since libhdf5 can loop on a damaged file): 0 = 30 s plus 1 s per 2 MB of file.
   double mat73_time_limit_s = 0.0;
 
   bool IsValid(std::string* error) const;

@@ -14,6 +14,7 @@
 #include "common/linear_systems.h"
 #include "identify/identify.h"
 #include "ingest/log.h"
+#include "matfile/mat_writer.h"
 
 namespace {
 
@@ -68,6 +69,31 @@ void BM_LoadCsv200k(benchmark::State& state) {
     benchmark::DoNotOptimize(ingest::LoadLog(d.csv_path, ingest::LogSelection()));
 }
 BENCHMARK(BM_LoadCsv200k)->Unit(benchmark::kMillisecond);
+
+// The same record as MAT files (t, u, y): a v5 file is read in this process; a v7.3 (HDF5) file in
+// a child process with a deadline (ingest's guard against libhdf5 looping on a damaged file), so
+// the difference between the two rows is libhdf5 plus the isolation. The child's CPU time is not
+// in the CPU column: the wall time is the cost.
+void BM_LoadMat200k(benchmark::State& state) {
+  const Data& d = Chirp200k();
+  const bool v73 = state.range(0) == 1;
+  const std::string path = (std::filesystem::temp_directory_path() /
+                            (std::string("vsds_identify_bench_") + (v73 ? "v73" : "v5") + ".mat"))
+                               .string();
+  {
+    std::vector<double> t(d.u.size());
+    for (size_t k = 0; k < t.size(); ++k) t[k] = double(k) / 10000.0;  // Chirp200k's rate
+    matfile::MatWriter w(path, v73 ? matfile::MatVersion::kV73 : matfile::MatVersion::kV5);
+    w.WriteColumn("t", t.data(), t.size());
+    w.WriteColumn("u", d.u.data(), size_t(d.u.size()));
+    w.WriteColumn("y", d.y.data(), size_t(d.y.size()));
+    w.Commit();
+  }
+  for (auto _ : state) benchmark::DoNotOptimize(ingest::LoadLog(path, ingest::LogSelection()));
+  state.SetLabel(v73 ? "v7.3, in a child process" : "v5, in process");
+  std::filesystem::remove(path);
+}
+BENCHMARK(BM_LoadMat200k)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 // End to end with the default (auto → multiple shooting for this length), parts as counters.
 void BM_IdentifyEndToEnd200k(benchmark::State& state) {
