@@ -91,7 +91,6 @@ void AddMeso(CLI::App& app, const char* name, const char* purpose) {
   auto topt = std::make_shared<observer_tuning::MesoTuneOptions>();
   auto out = std::make_shared<std::string>();
   auto seed = std::make_shared<uint64_t>(1);
-  auto global = std::make_shared<std::string>("crs2");
   AddRigFlags(tune, rig.get());
   AddSeedOption(tune, seed.get(), "Seed of the global stage (CRS2) and of the encoder noise");
   tune->add_option("--max-phase-lag-deg", topt->max_phase_lag_deg,
@@ -116,16 +115,15 @@ void AddMeso(CLI::App& app, const char* name, const char* purpose) {
       ->capture_default_str();
   tune->add_option("--local-evaluations", topt->local_evaluations, "Budget of the local polish")
       ->capture_default_str();
-  tune->add_option("--global-algorithm", *global, "crs2 or direct")
-      ->check(CLI::IsMember({"crs2", "direct"}))
-      ->capture_default_str();
+  tune->add_option("--global-algorithm", topt->global_algorithm,
+                   "Global stage: crs2 (CRS2-LM) or direct (DIRECT-L)")
+      ->transform(EnumChoice(observer_tuning::kGlobalAlgorithms, observer_tuning::ToString))
+      ->default_str(observer_tuning::ToString(topt->global_algorithm));
   tune->add_option("--out", *out, "Output vsds.meso/1 file")->required();
   tune->callback([=]() {
     observer_tuning::MesoTuneOptions o = *topt;
     o.seed = *seed;
     o.no_worse_than_reference = *with_ref;
-    o.global_algorithm = *global == "direct" ? observer_tuning::GlobalAlgorithm::kDirect
-                                             : observer_tuning::GlobalAlgorithm::kCrs2;
     const observer_tuning::EvaluationSet set = MakeSet(*rig, *seed);
     o.evaluation = set.options();
     const observer_tuning::MesoTuneSummary s = observer_tuning::TuneMeso(o, set);

@@ -11,6 +11,8 @@
 #include <cstdint>
 #include <string>
 
+#include "apps/vsds/enum_choice.h"
+
 namespace vsds::cli {
 
 using CommandRegistrar = void (*)(CLI::App& app, const char* name, const char* purpose);

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "apps/vsds/enum_choice.h"
 #include "common/error.h"
 #include "common/state_space.h"
 #include "identify/identify.h"
@@ -22,22 +23,6 @@ namespace {
 // Largest --decimate factor: beyond 1000 a 10 kHz log keeps less than 10 Hz of bandwidth, below
 // the drives' dynamics, and the anti-aliasing filter's length grows with the factor.
 constexpr int kMaxLogDecimation = 1000;
-
-// A CLI11 transformer from an enum's name table: the name becomes the enum's value, anything
-// else is "expected a, b or c, got 'x'" (CLI11 prefixes the flag).
-template <typename Enum, size_t N>
-CLI::Validator EnumChoice(const std::array<Enum, N>& values, const char* (*to_string)(Enum)) {
-  const std::string list = identify::EnumNameList(values, to_string);
-  const auto map = identify::EnumNameMap(values, to_string);
-  return CLI::Validator(
-      [map, list](std::string& input) -> std::string {
-        const auto it = map.find(input);
-        if (it == map.end()) return "expected " + list + ", got '" + input + "'";
-        input = std::to_string(static_cast<int>(it->second));
-        return std::string();
-      },
-      "{" + list + "}");
-}
 
 // --order: an integer 1..kMaxOrder or "auto".
 CLI::Validator OrderChoice() {

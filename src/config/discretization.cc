@@ -1,5 +1,7 @@
 #include "config/discretization.h"
 
+#include "common/enum_names.h"
+
 namespace vsds::config {
 
 const char* ToString(Discretization d) {
@@ -15,23 +17,11 @@ const char* ToString(Discretization d) {
 }
 
 bool StringToDiscretization(const std::string& name, Discretization* d) {
-  for (Discretization candidate : kAllDiscretizations) {
-    if (name == ToString(candidate)) {
-      *d = candidate;
-      return true;
-    }
-  }
-  return false;
+  return StringToEnum(name, kAllDiscretizations, ToString, d);
 }
 
 std::string UnknownDiscretizationMessage(const std::string& name) {
-  std::string names = "expected ";
-  const size_t count = sizeof(kAllDiscretizations) / sizeof(kAllDiscretizations[0]);
-  for (size_t i = 0; i < count; ++i) {
-    if (i > 0) names += i + 1 == count ? " or " : ", ";
-    names += std::string("\"") + ToString(kAllDiscretizations[i]) + "\"";
-  }
-  return names + ", got \"" + name + "\"";
+  return "expected " + EnumNameList(kAllDiscretizations, ToString, "\"") + ", got \"" + name + "\"";
 }
 
 }  // namespace vsds::config

@@ -1,5 +1,7 @@
 #include "control/controller_kind.h"
 
+#include "common/enum_names.h"
+
 namespace vsds::control {
 
 namespace {
@@ -17,19 +19,9 @@ const char* ToString(ControllerKind kind) {
 }
 
 bool StringToControllerKind(const std::string& name, ControllerKind* kind) {
-  for (ControllerKind k : kKinds) {
-    if (name == ToString(k)) {
-      *kind = k;
-      return true;
-    }
-  }
-  return false;
+  return StringToEnum(name, kKinds, ToString, kind);
 }
 
-std::vector<std::string> ControllerKindNames() {
-  std::vector<std::string> names;
-  for (ControllerKind k : kKinds) names.push_back(ToString(k));
-  return names;
-}
+std::vector<std::string> ControllerKindNames() { return EnumNames(kKinds, ToString); }
 
 }  // namespace vsds::control

@@ -3,9 +3,9 @@
 // types.h: XToString / StringToX), and the table of all values that help texts and the CLI's
 // transformers are built from, so a mode's spelling lives in exactly one place.
 #include <array>
-#include <map>
 #include <string>
 
+#include "common/enum_names.h"
 #include "common/state_space.h"
 #include "ingest/log.h"
 
@@ -47,36 +47,9 @@ constexpr std::array<ingest::Detrend, 3> kDetrends{ingest::Detrend::kNone, inges
                                                    ingest::Detrend::kLinear};
 bool StringToDetrend(const std::string& name, ingest::Detrend* d);
 
-// name → value for every value of an enum (CLI11's CheckedTransformer takes this map).
-template <typename Enum, size_t N>
-std::map<std::string, Enum> EnumNameMap(const std::array<Enum, N>& values,
-                                        const char* (*to_string)(Enum)) {
-  std::map<std::string, Enum> m;
-  for (Enum v : values) m.emplace(to_string(v), v);
-  return m;
-}
-
-// "a, b or c": the accepted names, for messages.
-template <typename Enum, size_t N>
-std::string EnumNameList(const std::array<Enum, N>& values, const char* (*to_string)(Enum)) {
-  std::string s;
-  for (size_t i = 0; i < N; ++i) {
-    s += (i == 0 ? "" : i + 1 == N ? " or " : ", ") + std::string(to_string(values[i]));
-  }
-  return s;
-}
-
-// The parse of a name through the table: false (and *value untouched) for an unknown name.
-template <typename Enum, size_t N>
-bool StringToEnum(const std::string& name, const std::array<Enum, N>& values,
-                  const char* (*to_string)(Enum), Enum* value) {
-  for (Enum v : values) {
-    if (name == to_string(v)) {
-      *value = v;
-      return true;
-    }
-  }
-  return false;
-}
+// The table helpers (StringToEnum, EnumNameList, EnumNameMap) are common/enum_names.h's.
+using vsds::EnumNameList;
+using vsds::EnumNameMap;
+using vsds::StringToEnum;
 
 }  // namespace vsds::identify

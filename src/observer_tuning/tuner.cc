@@ -8,9 +8,24 @@
 #include <nlopt.hpp>
 #include <sstream>
 
+#include "common/enum_names.h"
 #include "common/error.h"
 
 namespace vsds::observer_tuning {
+
+const char* ToString(GlobalAlgorithm a) {
+  switch (a) {
+    case GlobalAlgorithm::kCrs2:
+      return "crs2";
+    case GlobalAlgorithm::kDirect:
+      return "direct";
+  }
+  return "unknown";
+}
+
+bool StringToGlobalAlgorithm(const std::string& name, GlobalAlgorithm* a) {
+  return StringToEnum(name, kGlobalAlgorithms, ToString, a);
+}
 
 using observer::MesoParams;
 

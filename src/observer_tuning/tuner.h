@@ -32,7 +32,12 @@
 
 namespace vsds::observer_tuning {
 
+// The global stage's NLopt algorithm: "crs2" (CRS2-LM, the default) or "direct" (DIRECT-L), the
+// names of `vsds meso tune --global-algorithm`.
 enum class GlobalAlgorithm { kCrs2, kDirect };
+constexpr GlobalAlgorithm kGlobalAlgorithms[] = {GlobalAlgorithm::kCrs2, GlobalAlgorithm::kDirect};
+const char* ToString(GlobalAlgorithm a);
+bool StringToGlobalAlgorithm(const std::string& name, GlobalAlgorithm* a);
 
 struct MesoTuneOptions {
   // Rate, encoder, noise: the conditions the gains are tuned for.

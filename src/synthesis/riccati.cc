@@ -8,6 +8,7 @@
 #include <string>
 #include <utility>
 
+#include "common/enum_names.h"
 #include "common/error.h"
 #include "synthesis/internal/bartels_stewart.h"
 #include "synthesis/internal/condition.h"
@@ -136,13 +137,7 @@ const char* ToString(RiccatiEquation equation) {
 bool StringToRiccatiEquation(const std::string& name, RiccatiEquation* equation) {
   std::string upper = name;
   for (char& c : upper) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
-  for (RiccatiEquation e : kAllRiccatiEquations) {
-    if (upper == ToString(e)) {
-      *equation = e;
-      return true;
-    }
-  }
-  return false;
+  return StringToEnum(upper, kAllRiccatiEquations, ToString, equation);
 }
 
 bool RiccatiOptions::IsValid(std::string* error) const {

@@ -71,6 +71,11 @@ TEST(CliHostileInput, NegativeSeedsNanAndAbsurdRatesAreRefusedByFlag) {
   const auto m = RunVsds({"meso", "tune", "--seed", "-1"});
   EXPECT_EQ(m.exit_status, 2) << m.err;
   EXPECT_NE(m.err.find("--seed"), std::string::npos) << m.err;
+  // A mode name is checked by its enum's table (common/enum_names.h), naming the choices.
+  const auto g = RunVsds({"meso", "tune", "--global-algorithm", "foo", "--out", "/dev/null"});
+  EXPECT_EQ(g.exit_status, 2) << g.err;
+  EXPECT_NE(g.err.find("--global-algorithm: expected crs2 or direct, got 'foo'"), std::string::npos)
+      << g.err;
   for (const char* rate : {"nan", "1e9", "-10"}) {
     const auto r =
         RunVsds({"chirp", "--dof", "plunge", "--rate-hz", rate, "--out", dir + "/c.csv"});
