@@ -235,6 +235,30 @@ Eigen::Index AddMimoResiduals(const MimoStructure& s,
   return total;
 }
 
+// ½Σr² at the start, from the cost functions themselves into one reused residual buffer, summed
+// block by block as Ceres sums it (0.5·squaredNorm per block, in block order): the same number as
+// Problem::Evaluate, which instead builds a whole evaluator whose per-block Jacobian scratch
+// (residuals x ambient size, 16 MB on identify_bench's 4x4 order-6 record) is allocated and zeroed
+// for a cost-only call; on the multi-start 4x4 fit that scratch was a third of all page faults.
+// A refused point (non-finite residuals) is left to Problem::Evaluate, as before.
+double StartCost(const Eigen::VectorXd& z, const std::vector<Eigen::VectorXd>& x0,
+                 const std::vector<const MimoCost*>& costs, ceres::Problem* problem) {
+  double cost = 0.0;
+  std::vector<double> residuals;
+  for (size_t e = 0; e < costs.size(); ++e) {
+    residuals.resize(static_cast<size_t>(costs[e]->num_residuals()));
+    const double* params[2] = {z.data(), x0[e].data()};
+    const Eigen::Map<const Eigen::VectorXd> r(residuals.data(), costs[e]->num_residuals());
+    if (!costs[e]->Evaluate(params, residuals.data(), nullptr) || !r.allFinite()) {
+      double ceres_cost = 0.0;
+      problem->Evaluate(ceres::Problem::EvaluateOptions(), &ceres_cost, nullptr, nullptr, nullptr);
+      return ceres_cost;
+    }
+    cost += 0.5 * r.squaredNorm();
+  }
+  return cost;
+}
+
 // The solution and how the solver ended into *r; ComputationError when it is not usable.
 void StoreSolution(const MimoStructure& s, const Eigen::VectorXd& z,
                    const std::vector<Eigen::VectorXd>& x0, const ceres::Solver::Summary& summary,
@@ -335,7 +359,7 @@ MimoRefineResult RefineMimo(const MimoStructure& s, const Eigen::MatrixXd& A0,
   const Eigen::Index total = AddMimoResiduals(s, experiments, x0_init, &z, &x0, &problem, &costs);
   r.num_residuals = static_cast<int>(total);
   r.num_parameters = s.tangent_size() + s.n * num_exp;
-  problem.Evaluate(ceres::Problem::EvaluateOptions(), &r.initial_cost, nullptr, nullptr, nullptr);
+  r.initial_cost = StartCost(z, x0, costs, &problem);
   ceres::Solver::Summary summary;
   ceres::Solver::Options so =
       SolverOptions(options, /*sparse=*/false, options.max_iterations, total);

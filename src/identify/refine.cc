@@ -455,15 +455,14 @@ StructureSensitivity SimulateStructureSensitivity(const ModelStructure& s,
   const Eigen::VectorXd zero = Eigen::VectorXd::Zero(N);  // y = 0: the residual is the output
   const SegmentCost cost(&cache, n, p, in.u(), zero.data(), static_cast<int>(N), false, 0.0,
                          in.u1_ptr(), in.ud());
-  // Ceres's row-major Jacobian layout.
-  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> jt(N, p), jx(N, n);
+  // Written in place (Ceres's row-major Jacobian layout): no N x (p + n) copies.
   StructureSensitivity r;
   r.y.resize(N);
+  r.d_theta.resize(N, p);
+  r.d_x0.resize(N, n);
   const double* params[2] = {theta.data(), x0.data()};
-  double* jacobians[2] = {jt.data(), jx.data()};
+  double* jacobians[2] = {r.d_theta.data(), r.d_x0.data()};
   VSDS_CHECK(cost.Evaluate(params, r.y.data(), jacobians), "SimulateStructureSensitivity");
-  r.d_theta = jt;
-  r.d_x0 = jx;
   return r;
 }
 
@@ -598,6 +597,7 @@ struct SingleShootingProblem {
   ceres::Problem problem;
   Eigen::VectorXd theta;
   std::vector<Eigen::VectorXd> x0;
+  std::vector<const SegmentCost*> costs;  // one per experiment (owned by the problem)
 
   SingleShootingProblem(const ModelStructure& s, const std::vector<SubspaceExperiment>& experiments,
                         const std::vector<StructureInputs>& inputs, const RefineResult& start,
@@ -610,6 +610,7 @@ struct SingleShootingProblem {
       auto* cost = new SegmentCost(&cache, n, p, in.u(), experiments[e].y->data(),
                                    static_cast<int>(experiments[e].u->size()), false, 0.0,
                                    in.u1_ptr(), in.ud(), loss);
+      costs.push_back(cost);
       problem.AddResidualBlock(cost, nullptr, theta.data(), x0[e].data());
     }
     BoundDelay(s, &problem, theta.data());
@@ -620,6 +621,43 @@ struct SingleShootingProblem {
     return po;
   }
 };
+
+// JᵀJ of the single-shooting problem (NormalMatrix's number, bit for bit): each experiment's
+// cost function evaluated into one reused residual and Jacobian buffer, and the products summed
+// in NormalMatrix's order (rows in block order; in each row θ's columns, then x0[e]'s at
+// p + n·e; entry (a, b ≥ a) += J_a·J_b). Problem::Evaluate's CRS Jacobian is built and then
+// copied (values and column indices) into a CRSMatrix: on the 200 000-sample chirp that was a
+// ninth of the end-to-end page faults. A refused evaluation is left to NormalMatrix, as before.
+Eigen::MatrixXd SingleShootingNormalMatrix(SingleShootingProblem* ssp, int p, int n,
+                                           const std::vector<double*>& blocks) {
+  const int num_exp = static_cast<int>(ssp->costs.size());
+  const int P = p + n * num_exp, w = p + n;
+  Eigen::MatrixXd JtJ = Eigen::MatrixXd::Zero(P, P);
+  std::vector<double> residuals, jt, jx, v(static_cast<size_t>(w));
+  std::vector<int> col(static_cast<size_t>(w));
+  for (int e = 0; e < num_exp; ++e) {
+    const SegmentCost& cost = *ssp->costs[e];
+    const size_t rows = static_cast<size_t>(cost.num_residuals());
+    residuals.resize(rows);
+    jt.resize(rows * p);
+    jx.resize(rows * n);
+    const double* params[2] = {ssp->theta.data(), ssp->x0[e].data()};
+    double* jacobians[2] = {jt.data(), jx.data()};
+    if (!cost.Evaluate(params, residuals.data(), jacobians)) {
+      return NormalMatrix(&ssp->problem, blocks);
+    }
+    for (int k = 0; k < p; ++k) col[k] = k;
+    for (int j = 0; j < n; ++j) col[p + j] = p + n * e + j;
+    for (size_t t = 0; t < rows; ++t) {
+      for (int k = 0; k < p; ++k) v[k] = jt[t * p + k];
+      for (int j = 0; j < n; ++j) v[p + j] = jx[t * n + j];
+      for (int a = 0; a < w; ++a) {
+        for (int b = a; b < w; ++b) JtJ(col[a], col[b]) += v[a] * v[b];
+      }
+    }
+  }
+  return JtJ.selfadjointView<Eigen::Upper>();
+}
 
 // The covariance is (JᵀJ)⁻¹ at the optimum, scaled by σ² = 2·cost/(N − P). JᵀJ of a long record is
 // formed once from the problem's Jacobian (one evaluation), factored JᵀJ = RᵀR, and
@@ -636,7 +674,7 @@ void Covariance(SingleShootingProblem* ssp, int p, int n, Eigen::Index total, do
     blocks.push_back(x.data());
     sizes.push_back(n);
   }
-  const Eigen::MatrixXd JtJ = NormalMatrix(&ssp->problem, blocks);
+  const Eigen::MatrixXd JtJ = SingleShootingNormalMatrix(ssp, p, n, blocks);
   Eigen::LLT<Eigen::MatrixXd> llt(JtJ);
   r->covariance_message = "rank-deficient Jacobian: parameters not identifiable from these data";
   if (llt.info() == Eigen::Success) {

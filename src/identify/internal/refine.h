@@ -47,9 +47,11 @@ Eigen::VectorXd SimulateStructure(const ModelStructure& s, const Eigen::VectorXd
 
 // The simulated output of SimulateStructure and its exact derivatives with respect to θ (N × p)
 // and x0 (N × n), from the sensitivity recursion the refinement's Jacobian uses (one segment).
+// Row-major: the layout the sensitivity recursion writes (Ceres's), so it fills them in place.
 struct StructureSensitivity {
+  using RowMajorMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   Eigen::VectorXd y;
-  Eigen::MatrixXd d_theta, d_x0;
+  RowMajorMatrix d_theta, d_x0;
 };
 StructureSensitivity SimulateStructureSensitivity(const ModelStructure& s,
                                                   const Eigen::VectorXd& theta,
