@@ -53,11 +53,44 @@ Eigen::MatrixXd ReflectUnstable(const Eigen::MatrixXd& A, bool* changed) {
 struct HankelFactor {
   int s = 0, m = 0, p = 0;
   Eigen::Index cols = 0;
-  Eigen::MatrixXd HT, L;  // Hᵀ (one row per Hankel column) and L
+  Eigen::MatrixXd L;
   bool used_gram = false;
   Eigen::MatrixXd U;  // s·p x s·p left singular vectors (Γ = U(:, 1:n))
   Eigen::VectorXd singular_values;
 };
+
+// Hankel columns first .. first + count − 1 of one record, as rows of Hᵀ (block row i of U_f holds
+// u_{k+s+i}, of U_p u_{k+i}, of Y_p y_{k+i}, of Y_f y_{k+s+i}).
+void FillHankelTranspose(const MimoExperiment& e, Eigen::Index s, Eigen::Index first,
+                         Eigen::Index count, Eigen::Ref<Eigen::MatrixXd> out) {
+  const Eigen::Index m = e.u.cols(), p = e.y.cols();
+  const Eigen::Index uf = 0, up = s * m, yp = 2 * s * m, yf = 2 * s * m + s * p;
+  for (Eigen::Index i = 0; i < s; ++i) {
+    out.middleCols(uf + i * m, m) = e.u.middleRows(first + s + i, count);
+    out.middleCols(up + i * m, m) = e.u.middleRows(first + i, count);
+    out.middleCols(yp + i * p, p) = e.y.middleRows(first + i, count);
+    out.middleCols(yf + i * p, p) = e.y.middleRows(first + s + i, count);
+  }
+}
+
+// Hᵀ of all records, one row per Hankel column (the records' columns one after the other).
+Eigen::MatrixXd HankelTranspose(const std::vector<MimoExperiment>& experiments, Eigen::Index s) {
+  const Eigen::Index m = experiments.front().u.cols(), p = experiments.front().y.cols();
+  Eigen::Index cols = 0;
+  for (const auto& e : experiments) cols += e.u.rows() - 2 * s + 1;
+  Eigen::MatrixXd HT(cols, 2 * s * (m + p));
+  Eigen::Index c = 0;
+  for (const auto& e : experiments) {
+    const Eigen::Index j = e.u.rows() - 2 * s + 1;
+    FillHankelTranspose(e, s, 0, j, HT.middleRows(c, j));
+    c += j;
+  }
+  return HT;
+}
+
+// Hankel columns per block of the streamed Gram product: 4096 x 40 doubles (1.3 MB, SISO with
+// s = 10) keeps the block in L2/L3 and the rank update BLAS-3 sized.
+constexpr Eigen::Index kGramBlockColumns = 4096;
 
 HankelFactor FactorHankel(const std::vector<MimoExperiment>& experiments, int order,
                           const SubspaceOptions& options) {
@@ -98,22 +131,20 @@ HankelFactor FactorHankel(const std::vector<MimoExperiment>& experiments, int or
                      ") for subspace identification with " + std::to_string(s) +
                      " block rows: need at least " + std::to_string(rows + 2 * s - 1));
   }
-  const Eigen::Index uf = 0, up = s * m, yp = 2 * s * m, yf = 2 * s * m + s * p;
-  f.HT.resize(cols, rows);
-  Eigen::Index c = 0;
-  for (const auto& e : experiments) {
-    const Eigen::Index j = e.u.rows() - 2 * s + 1;
-    for (int i = 0; i < s; ++i) {
-      f.HT.block(c, uf + i * m, j, m) = e.u.middleRows(s + i, j);
-      f.HT.block(c, up + i * m, j, m) = e.u.middleRows(i, j);
-      f.HT.block(c, yp + i * p, j, p) = e.y.middleRows(i, j);
-      f.HT.block(c, yf + i * p, j, p) = e.y.middleRows(s + i, j);
-    }
-    c += j;
-  }
+  const Eigen::Index uf = 0, up = s * m, yf = 2 * s * m + s * p;
   if (cols > options.gram_threshold_columns) {
+    // H Hᵀ accumulated over blocks of Hankel columns: Hᵀ itself (cols x rows, 64 MB for a
+    // 200k-sample SISO record) is never formed, only one block at a time in a reused buffer.
     Eigen::MatrixXd G = Eigen::MatrixXd::Zero(rows, rows);
-    G.selfadjointView<Eigen::Lower>().rankUpdate(f.HT.transpose());
+    Eigen::MatrixXd block(std::min<Eigen::Index>(cols, kGramBlockColumns), rows);
+    for (const auto& e : experiments) {
+      const Eigen::Index j = e.u.rows() - 2 * s + 1;
+      for (Eigen::Index first = 0; first < j; first += block.rows()) {
+        const Eigen::Index count = std::min(block.rows(), j - first);
+        FillHankelTranspose(e, s, first, count, block.topRows(count));
+        G.selfadjointView<Eigen::Lower>().rankUpdate(block.topRows(count).transpose());
+      }
+    }
     Eigen::LLT<Eigen::MatrixXd> llt(G.selfadjointView<Eigen::Lower>());
     if (llt.info() == Eigen::Success) {
       f.L = llt.matrixL();
@@ -121,7 +152,9 @@ HankelFactor FactorHankel(const std::vector<MimoExperiment>& experiments, int or
     }
   }
   if (!f.used_gram) {
-    Eigen::HouseholderQR<Eigen::MatrixXd> qr(f.HT);
+    // In place: Hᵀ is factored where it was filled, without the decomposition's own copy.
+    Eigen::MatrixXd HT = HankelTranspose(experiments, s);
+    Eigen::HouseholderQR<Eigen::Ref<Eigen::MatrixXd>> qr(HT);
     f.L = qr.matrixQR().topRows(rows).triangularView<Eigen::Upper>().transpose();
   }
   const int wp = s * (m + p);
@@ -227,7 +260,6 @@ SubspaceResult SubspaceIdentify(const std::vector<SubspaceExperiment>& experimen
   const HankelFactor hf = FactorHankel(mimo, order, options);
   const int s = hf.s;
   const Eigen::Index cols = hf.cols;
-  const Eigen::MatrixXd& HT = hf.HT;
   const Eigen::MatrixXd& L = hf.L;
   const Eigen::MatrixXd Gamma = hf.U.leftCols(order);
   SubspaceResult r;
@@ -323,8 +355,9 @@ SubspaceResult SubspaceIdentify(const std::vector<SubspaceExperiment>& experimen
     // Solve Z L22 = L32 for Z (L22 lower triangular); a pseudo-inverse guards rank deficiency.
     const Eigen::MatrixXd Z =
         L22.transpose().completeOrthogonalDecomposition().solve(L32w.transpose()).transpose();
-    const Eigen::MatrixXd G = Gamma.transpose() * Z;                    // n x 2s
-    const Eigen::MatrixXd X = G * HT.middleCols(s, 2 * s).transpose();  // n x cols
+    const Eigen::MatrixXd G = Gamma.transpose() * Z;  // n x 2s
+    const Eigen::MatrixXd X =
+        G * HankelTranspose(mimo, s).middleCols(s, 2 * s).transpose();  // n x cols
     // D (and the residual e) by least squares over all columns.
     Eigen::VectorXd yk(cols), uk(cols);
     Eigen::Index c = 0;

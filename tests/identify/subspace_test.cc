@@ -101,6 +101,51 @@ TEST(Subspace, RecoversNoiselessSystemExactly) {
   EXPECT_LT((yr - y).norm() / y.norm(), 1e-8);
 }
 
+// The two factorizations of the Hankel matrix: the Householder QR of Hᵀ and the Cholesky factor
+// of H Hᵀ accumulated over blocks of 4096 columns (never forming Hᵀ). Two records of lengths
+// that are not multiples of the block (the blocks cross no record boundary, and the last block of
+// each is partial) with measurement noise: both give the same model.
+TEST(Subspace, StreamedGramFactorAgreesWithTheQrOfTheHankelMatrix) {
+  Eigen::MatrixXd A(2, 2), B(2, 1), C(1, 2), D = Eigen::MatrixXd::Zero(1, 1);
+  A << 0.95, 0.15, -0.15, 0.95;
+  B << 1.0, 0.5;
+  C << 0.7, -0.4;
+  std::mt19937 rng(11);
+  std::normal_distribution<double> g;
+  std::vector<Eigen::VectorXd> us, ys;
+  for (int len : {9001, 5333}) {
+    Eigen::MatrixXd u(len, 1);
+    for (int k = 0; k < len; ++k) u(k, 0) = g(rng);
+    Eigen::VectorXd y = SimulateDiscrete(A, B, C, D, Eigen::Vector2d(0.2, -0.1), u).col(0);
+    for (Eigen::Index k = 0; k < y.size(); ++k) y[k] += 0.05 * g(rng);
+    us.push_back(u.col(0));
+    ys.push_back(y);
+  }
+  SubspaceOptions qr, gram;
+  qr.gram_threshold_columns = 1 << 30;
+  gram.gram_threshold_columns = 1;
+  const std::vector<SubspaceExperiment> ex = {{&us[0], &ys[0]}, {&us[1], &ys[1]}};
+  const SubspaceResult rq = SubspaceIdentify(ex, 2, qr), rg = SubspaceIdentify(ex, 2, gram);
+  ASSERT_FALSE(rq.used_gram);
+  ASSERT_TRUE(rg.used_gram);
+  // The Gram route squares the condition number of H (rows 40, well-excited white input: κ(H)
+  // ~ 10), so the singular values and the model agree to ~κ² ε relative, far inside 1e-9.
+  constexpr double kFactorTol = 1e-9;
+  ASSERT_EQ(rq.singular_values.size(), rg.singular_values.size());
+  for (Eigen::Index i = 0; i < rq.singular_values.size(); ++i) {
+    EXPECT_NEAR(rq.singular_values[i], rg.singular_values[i], kFactorTol * rq.singular_values[0])
+        << i;
+  }
+  const auto eq = SortedEig(rq.A), eg = SortedEig(rg.A);
+  for (int i = 0; i < 2; ++i) EXPECT_LT(std::abs(eq[i] - eg[i]), kFactorTol) << i;
+  Eigen::MatrixXd Aq = Eigen::MatrixXd::Identity(2, 2), Ag = Aq;
+  for (int k = 0; k < 6; ++k) {
+    EXPECT_NEAR((rq.C * Aq * rq.B)(0, 0), (rg.C * Ag * rg.B)(0, 0), kFactorTol) << k;
+    Aq = Aq * rq.A;
+    Ag = Ag * rg.A;
+  }
+}
+
 TEST(Subspace, TooShortIsInputError) {
   const Eigen::VectorXd u = Eigen::VectorXd::Random(30), y = Eigen::VectorXd::Random(30);
   SubspaceOptions o;
