@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 namespace vsds::runtime {
 
@@ -285,8 +286,11 @@ LoopResult RunLoop(const LoopOptions& options, const LoopComponents& components,
   auto within_bound = [&] {
     return loop.period_index() - loop.result().held_periods < max_periods;
   };
+  // Real-time set-up until the rig is stopped below, then undone (RealtimeScope).
+  std::optional<RealtimeScope> realtime;
   if (options.realtime) {
-    loop.result().realtime_setup = SetUpRealtime(options.realtime_options);
+    realtime.emplace(options.realtime_options);
+    loop.result().realtime_setup = realtime->report();
     PeriodicTimer timer(options.rate_hz);
     timer.Start();
     while (!loop.Finished() && within_bound()) {
@@ -309,6 +313,7 @@ LoopResult RunLoop(const LoopOptions& options, const LoopComponents& components,
   last.tunnel_stop = components.safety->stop().tunnel_stop_s >= 0;
   components.rig->Write(last);
   components.rig->Stop();
+  realtime.reset();
   LoopResult r = std::move(loop.result());
   r.final_state = components.safety->state();
   r.fault = components.safety->fault();

@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 
 namespace vsds::runtime {
@@ -103,19 +104,69 @@ RealtimeSetupReport SetUpRealtime(const RealtimeOptions& options) {
   return report;
 }
 
+namespace {
+
+// The process's locked memory in kB (VmLck of /proc/self/status); -1 when it cannot be read.
+long LockedMemoryKb() {
+  FILE* f = std::fopen("/proc/self/status", "r");
+  if (f == nullptr) return -1;
+  char line[256];
+  long kb = -1;
+  while (std::fgets(line, sizeof line, f) != nullptr) {
+    if (std::sscanf(line, "VmLck: %ld kB", &kb) == 1) break;
+  }
+  std::fclose(f);
+  return kb;
+}
+
+}  // namespace
+
+RealtimeScope::RealtimeScope(const RealtimeOptions& options) {
+  have_policy_ = pthread_getschedparam(pthread_self(), &policy_, &param_) == 0;
+  have_affinity_ = pthread_getaffinity_np(pthread_self(), sizeof(affinity_), &affinity_) == 0;
+  // Unlock at the end only what this run locked: a process that locked its memory itself keeps it.
+  const bool was_unlocked = LockedMemoryKb() == 0;
+  report_ = SetUpRealtime(options);
+  unlock_memory_ = report_.memory_locked && was_unlocked;
+}
+
+RealtimeScope::~RealtimeScope() {
+  if (report_.fifo_scheduling && have_policy_)
+    pthread_setschedparam(pthread_self(), policy_, &param_);
+  if (report_.cpu_pinned && have_affinity_) {
+    pthread_setaffinity_np(pthread_self(), sizeof(affinity_), &affinity_);
+  }
+  if (unlock_memory_) munlockall();
+}
+
 bool ConfineHousekeepingThread(const HousekeepingOptions& options) noexcept {
   if (!options.enabled) return true;
+  // Created by a real-time thread, it inherited SCHED_FIFO: the nice value below would not apply.
+  int policy = SCHED_OTHER;
+  sched_param param{};
+  bool ok = pthread_getschedparam(pthread_self(), &policy, &param) == 0;
+  if (ok && policy != SCHED_OTHER) {
+    param.sched_priority = 0;
+    ok = pthread_setschedparam(pthread_self(), SCHED_OTHER, &param) == 0;
+  }
   // Linux: setpriority on a thread id sets that thread's nice value only. Relative to the nice it
   // was started with (a run started under `nice` stays below its loop), at most 19.
   const id_t tid = id_t(syscall(SYS_gettid));
   errno = 0;
   const int base = getpriority(PRIO_PROCESS, tid);
-  bool ok = errno == 0 && setpriority(PRIO_PROCESS, tid, std::min(19, base + options.nice)) == 0;
+  ok = errno == 0 && setpriority(PRIO_PROCESS, tid, std::min(19, base + options.nice)) == 0 && ok;
   if (options.loop_cpu >= 0 && options.loop_cpu < CPU_SETSIZE) {
     cpu_set_t set;
     CPU_ZERO(&set);
     if (pthread_getaffinity_np(pthread_self(), sizeof(set), &set) != 0) return false;
     CPU_CLR(options.loop_cpu, &set);
+    if (CPU_COUNT(&set) == 0) {
+      // Created by the pinned loop thread: every online CPU but the loop's.
+      const long online = sysconf(_SC_NPROCESSORS_ONLN);
+      for (long c = 0; c < online && c < CPU_SETSIZE; ++c) {
+        if (c != options.loop_cpu) CPU_SET(int(c), &set);
+      }
+    }
     ok =
         CPU_COUNT(&set) > 0 && pthread_setaffinity_np(pthread_self(), sizeof(set), &set) == 0 && ok;
   }

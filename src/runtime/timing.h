@@ -4,6 +4,8 @@
 // real-time (mlockall, SCHED_FIFO, CPU affinity: each when permitted, otherwise a warning and go
 // on), and the accounting: overruns (total, worst, longest consecutive run), wake-up latency and
 // step-time histograms with p50/p99/max. All per-period methods are real-time safe.
+#include <sched.h>
+
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -48,8 +50,32 @@ struct RealtimeSetupReport {
 };
 
 // NOT real-time safe. Call from the loop thread before the loop. Never fails: anything not
-// permitted (no CAP_SYS_NICE, RLIMIT_MEMLOCK, no such CPU) becomes a warning.
+// permitted (no CAP_SYS_NICE, RLIMIT_MEMLOCK, no such CPU) becomes a warning. RealtimeScope undoes
+// it; prefer that.
 RealtimeSetupReport SetUpRealtime(const RealtimeOptions& options);
+
+// The loop thread's real-time set-up for one run (SetUpRealtime), undone when the scope ends: the
+// thread's scheduling policy, priority and CPU affinity return to what they were, and memory
+// locked here is unlocked (memory the process had locked before stays locked). Without it a
+// process that runs more than once (a notebook through the Python module, the benchmarks) keeps a
+// SCHED_FIFO thread pinned to the loop's CPU after the run, and every thread it creates later
+// inherits that policy: the next run's log writer and monitor threads then compete with their
+// loop as real-time threads. NOT real-time safe; construct and destroy on the loop thread.
+class RealtimeScope {
+ public:
+  explicit RealtimeScope(const RealtimeOptions& options);
+  ~RealtimeScope();
+  RealtimeScope(const RealtimeScope&) = delete;
+  RealtimeScope& operator=(const RealtimeScope&) = delete;
+  const RealtimeSetupReport& report() const noexcept { return report_; }
+
+ private:
+  RealtimeSetupReport report_;
+  int policy_ = 0;
+  sched_param param_{};
+  cpu_set_t affinity_{};
+  bool have_policy_ = false, have_affinity_ = false, unlock_memory_ = false;
+};
 
 // The threads that serve a real-time run but are not its loop (the log writer, the monitor's
 // server, workers and publisher): what they may take from the loop.
@@ -59,8 +85,9 @@ struct HousekeepingOptions {
   int nice = 10;  // how much nicer than the process they run (at most 19; the loop is SCHED_FIFO)
 };
 
-// NOT real-time safe. Call at the start of such a thread. When enabled, it lowers the calling
-// thread to options.nice and, when the loop is pinned, keeps it on the other online CPUs, so that
+// NOT real-time safe. Call at the start of such a thread. When enabled, it puts the calling thread
+// under the default scheduler (a thread created by a real-time thread inherits SCHED_FIFO), lowers
+// it to options.nice and, when the loop is pinned, keeps it on the other online CPUs, so that
 // neither its work nor the kernel's on its behalf (the loopback TCP stack, file writes) runs on the
 // CPU where the loop wakes. Threads it creates afterwards inherit both. Best effort: false when
 // something was not permitted or there is no other CPU.

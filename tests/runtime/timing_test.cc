@@ -1,9 +1,13 @@
 #include "runtime/timing.h"
 
 #include <gtest/gtest.h>
+#include <pthread.h>
+#include <sched.h>
 
 #include <algorithm>
+#include <fstream>
 #include <random>
+#include <string>
 #include <thread>
 
 #include "runtime/log_writer.h"
@@ -100,6 +104,82 @@ TEST(Realtime, SetUpNeverFailsAndExplainsWhatWasRefused) {
   bad.fifo_priority = 200;
   std::string e;
   EXPECT_FALSE(bad.IsValid(&e));
+}
+
+// A run's real-time set-up ends with the run: the loop thread's policy, priority and affinity are
+// what they were before, and memory locked for the run is unlocked. Before RealtimeScope a second
+// run in the same process (a notebook, the benchmarks) started from a SCHED_FIFO thread pinned to
+// the loop's CPU, and its log writer and monitor threads were created real-time.
+TEST(Realtime, TheScopeRestoresTheThreadAndTheProcessAfterTheRun) {
+  if (std::thread::hardware_concurrency() < 2) GTEST_SKIP() << "needs two CPUs";
+  RealtimeOptions o;
+  o.fifo_priority = 10;
+  o.cpu = 1;
+  o.lock_memory = true;
+  bool inside_fifo = false, inside_pinned = false, permitted = false;
+  int policy_after = -1;
+  cpu_set_t before, after;
+  std::thread t([&] {
+    pthread_getaffinity_np(pthread_self(), sizeof(before), &before);
+    {
+      RealtimeScope scope(o);
+      permitted = scope.report().fifo_scheduling && scope.report().cpu_pinned;
+      int policy = -1;
+      sched_param p{};
+      pthread_getschedparam(pthread_self(), &policy, &p);
+      inside_fifo = policy == SCHED_FIFO && p.sched_priority == 10;
+      cpu_set_t now;
+      pthread_getaffinity_np(pthread_self(), sizeof(now), &now);
+      inside_pinned = CPU_COUNT(&now) == 1 && CPU_ISSET(1, &now);
+    }
+    sched_param p{};
+    pthread_getschedparam(pthread_self(), &policy_after, &p);
+    pthread_getaffinity_np(pthread_self(), sizeof(after), &after);
+  });
+  t.join();
+  if (!permitted) GTEST_SKIP() << "SCHED_FIFO or pinning not permitted here";
+  EXPECT_TRUE(inside_fifo);
+  EXPECT_TRUE(inside_pinned);
+  EXPECT_EQ(policy_after, SCHED_OTHER);
+  EXPECT_TRUE(CPU_EQUAL(&before, &after));
+  // The test process locked nothing itself, so nothing stays locked (VmLck).
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  long locked_kb = -1;
+  while (std::getline(status, line)) {
+    if (line.rfind("VmLck:", 0) == 0) locked_kb = std::stol(line.substr(6));
+  }
+  EXPECT_EQ(locked_kb, 0);
+}
+
+// A housekeeping thread created by a real-time thread pinned to the loop's CPU inherits SCHED_FIFO
+// and that one CPU: confining it puts it under the default scheduler on the other CPUs.
+TEST(Housekeeping, AThreadCreatedByTheLoopThreadLeavesItsPolicyAndCpu) {
+  if (std::thread::hardware_concurrency() < 2) GTEST_SKIP() << "needs two CPUs";
+  RealtimeOptions o;
+  o.fifo_priority = 10;
+  o.cpu = 0;
+  o.lock_memory = false;
+  bool permitted = false, confined = false, off_loop_cpu = false;
+  int child_policy = -1;
+  std::thread t([&] {
+    RealtimeScope scope(o);
+    permitted = scope.report().fifo_scheduling && scope.report().cpu_pinned;
+    std::thread child([&] {
+      confined = ConfineHousekeepingThread({true, 0});
+      sched_param p{};
+      pthread_getschedparam(pthread_self(), &child_policy, &p);
+      cpu_set_t now;
+      pthread_getaffinity_np(pthread_self(), sizeof(now), &now);
+      off_loop_cpu = CPU_COUNT(&now) > 0 && !CPU_ISSET(0, &now);
+    });
+    child.join();
+  });
+  t.join();
+  if (!permitted) GTEST_SKIP() << "SCHED_FIFO or pinning not permitted here";
+  EXPECT_TRUE(confined);
+  EXPECT_EQ(child_policy, SCHED_OTHER);
+  EXPECT_TRUE(off_loop_cpu);
 }
 
 // The log writer of a real-time run with its loop on CPU 0 keeps off CPU 0 and runs at nice 10;
