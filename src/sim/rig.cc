@@ -14,6 +14,18 @@
 
 namespace vsds::sim {
 
+namespace {
+
+// splitmix64's output function (Steele, Lea & Flood 2014): a bijection of 64-bit words that
+// scatters neighbouring inputs over the whole range.
+constexpr uint64_t SplitMix64Finalize(uint64_t z) noexcept {
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return z ^ (z >> 31);
+}
+
+}  // namespace
+
 // ---------------------------------------------------------------------------------------------
 // Loading
 
@@ -287,7 +299,10 @@ void SimulatedRig::InitChain(const DriveChainParameters& p, Chain* c) {
 }
 
 void SimulatedRig::Reset() noexcept {
-  rng_state_ = options_.seed * 0x9E3779B97F4A7C15ULL + 0x632BE59BD9B4E019ULL;
+  // The seed goes through splitmix64's finalizer once. The stream steps its state by the golden
+  // gamma, so a state of seed x gamma (as before) made seed s + k the stream of seed s k draws
+  // later: "independent" seeds of a sweep ensemble shared all but k of their draws.
+  rng_state_ = SplitMix64Finalize(options_.seed + 0x632BE59BD9B4E019ULL);
   has_spare_gaussian_ = false;
   for (Chain* c : {&plunge_, &pitch_}) {
     c->x.setZero();
@@ -360,10 +375,7 @@ double SimulatedRig::NextGaussian() noexcept {
     return spare_gaussian_;
   }
   auto next_uniform = [this]() {  // splitmix64 -> (0, 1]
-    uint64_t z = (rng_state_ += 0x9E3779B97F4A7C15ULL);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-    z ^= z >> 31;
+    const uint64_t z = SplitMix64Finalize(rng_state_ += 0x9E3779B97F4A7C15ULL);
     return (static_cast<double>(z >> 11) + 1.0) * (1.0 / 9007199254740992.0);
   };
   // Marsaglia's polar method: no trigonometry (Box–Muller's sin/cos were a fifth of the step).

@@ -136,6 +136,47 @@ TEST(SimulatedRig, SameSeedSameRunOtherSeedOtherNoise) {
   EXPECT_NE(run(7), run(8));
 }
 
+// Seeds are independent streams, not one stream at different offsets: with the state seeded as
+// seed x gamma (splitmix64's own step), seed s + 2 replayed seed s's Gaussians one pair later, so
+// seeds 1 and 3 gave the same noise one draw apart. The force noise of two seeds, at every lag up
+// to a few periods' draws, is uncorrelated (|r| < 0.1; for independent white samples of this
+// length the standard error of r is 1/sqrt(4000) = 0.016).
+TEST(SimulatedRig, NeighbouringSeedsAreIndependentStreams) {
+  RigParameters rig = DefaultRigParameters();
+  const Scenario s = Case(1);
+  RigOptions o;
+  o.restrained = true;  // held at rest: the measured force is the transducer noise
+  auto noise = [&](uint64_t seed) {
+    o.seed = seed;
+    SimulatedRig sim(rig, s, o);
+    std::vector<double> out;
+    double last = 0.0;
+    for (int k = 0; k < 4001; ++k) {
+      sim.Step(0.0, 0.0);
+      // Successive differences: the transducer's white noise, without the slow drive-noise part
+      // whose few effective samples would correlate two independent runs by chance.
+      if (k > 0) out.push_back(sim.measurement().force_n - last);
+      last = sim.measurement().force_n;
+    }
+    return out;
+  };
+  const std::vector<double> a = noise(1);
+  for (uint64_t other : {2u, 3u, 5u}) {
+    const std::vector<double> b = noise(other);
+    for (int lag = -4; lag <= 4; ++lag) {
+      double sa = 0, sb = 0, saa = 0, sbb = 0, sab = 0;
+      int n = 0;
+      for (int k = 8; k + 8 < int(a.size()); ++k, ++n) {
+        const double x = a[size_t(k)], y = b[size_t(k + lag)];
+        sa += x, sb += y, saa += x * x, sbb += y * y, sab += x * y;
+      }
+      const double cov = sab / n - sa / n * sb / n;
+      const double r = cov / std::sqrt((saa / n - sa / n * sa / n) * (sbb / n - sb / n * sb / n));
+      EXPECT_LT(std::abs(r), 0.1) << "seed 1 and " << other << " at lag " << lag;
+    }
+  }
+}
+
 // The transducer measures the internal force: the airfoil's own equation of motion, with F_s the
 // noiseless transducer force and q̈ from central differences of the true velocities (error
 // O(T² q⁗) ≈ 1e-7 relative at 10 kHz), must balance. 1e-4 of the force scale is far below what a
