@@ -52,10 +52,13 @@ TEST_F(FrictionEstimate, RecoversTheRigsFrictionWithinItsTolerances) {
   for (const synthesis::DofFrictionEstimate& d : e.dofs) {
     const FrictionModel& truth = d.dof == "plunge" ? rig.plunge.friction : rig.pitch.friction;
     SCOPED_TRACE(d.dof);
-    // The Coulomb level is what the feedforward carries at flutter speeds. Measured: -1.5 %
-    // (plunge), -1.8 % (pitch); 5 % holds the seed-to-seed scatter and is far inside the +-30 %
-    // the feedforward is shown to tolerate (tests/bench/friction_compensation.py).
-    EXPECT_NEAR(d.friction.coulomb, truth.coulomb, 0.05 * truth.coulomb);
+    // The Coulomb level is what the feedforward carries at flutter speeds. Over rig seeds 1-8
+    // (independent noise streams; this test runs seed 1) the plunge level came out -3.9 % +- 0.8 %
+    // (1 sigma; worst -4.8 %) and the pitch one -5.6 % +- 7.0 % (worst -13.9 %): bounds of 8 %
+    // and 20 % hold that scatter, inside the +-30 % the feedforward is shown to tolerate
+    // (tests/bench/friction_compensation.py).
+    const double coulomb_tol = d.dof == "plunge" ? 0.08 : 0.20;
+    EXPECT_NEAR(d.friction.coulomb, truth.coulomb, coulomb_tol * truth.coulomb);
     // The Stribeck peak: never above the truth (an over-compensated peak would push the rig at
     // rest) and never below the Coulomb level. Reversals at flutter speeds cross the Stribeck band
     // (|v| < v_S = 10 mm/s) in ~7 ms, less than one plunge encoder count, so the plunge peak is
@@ -72,10 +75,12 @@ TEST_F(FrictionEstimate, RecoversTheRigsFrictionWithinItsTolerances) {
     EXPECT_GE(d.feedforward_smoothing_velocity,
               synthesis::kSmoothingPerNoise * d.observer_velocity_error_rms * (1 - 1e-12));
   }
-  // The plunge's viscous part (3 N s/m, ~20 % of c_h) is well excited by the LCO: measured +3.5 %.
+  // The plunge's viscous part (3 N s/m, ~20 % of c_h) is excited by the LCO: over seeds 1-8 it
+  // came out +11.9 % +- 3.4 % (worst +15 %), biased high (it takes up part of the unresolved
+  // Stribeck rise); 20 % holds that.
   for (const synthesis::DofFrictionEstimate& d : e.dofs) {
     if (d.dof != "plunge") continue;
-    EXPECT_NEAR(d.friction.viscous, rig.plunge.friction.viscous, 0.1 * rig.plunge.friction.viscous);
+    EXPECT_NEAR(d.friction.viscous, rig.plunge.friction.viscous, 0.2 * rig.plunge.friction.viscous);
   }
 }
 

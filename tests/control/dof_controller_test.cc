@@ -2,7 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <limits>
@@ -11,16 +10,8 @@
 #include "common/linear_systems.h"
 #include "synthesis/design.h"
 #include "synthesis/uie_lqg.h"
+#include "testing/alloc_counter.h"
 #include "testing/test_paths.h"
-
-// Counts heap allocations so the real-time test can assert that Step allocates nothing. Eigen
-// and operator new both end in malloc, which glibc lets an executable interpose.
-static std::atomic<long> g_allocations{0};
-extern "C" void* __libc_malloc(std::size_t n);
-extern "C" void* malloc(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return __libc_malloc(n);
-}
 
 namespace vsds::control {
 namespace {
@@ -170,12 +161,16 @@ TEST(DofController, ResetRestartsAndBadSamplesAreIgnored) {
 TEST(DofController, StepAndResetAllocateNothing) {
   const Fixture f = Plunge();
   DofController ctrl(f.dof, true);
-  const long before = g_allocations.load();
   double acc = 0.0;
-  for (int k = 0; k < 1000; ++k) acc += ctrl.Step(1.0, 0.001 * k);
-  ctrl.Reset();
-  acc += ctrl.disturbance_estimate() + ctrl.output_estimate();
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  uint64_t allocations = 0;
+  {
+    vsds::testing::AllocationCounter counter;
+    for (int k = 0; k < 1000; ++k) acc += ctrl.Step(1.0, 0.001 * k);
+    ctrl.Reset();
+    acc += ctrl.disturbance_estimate() + ctrl.output_estimate();
+    allocations = counter.count();
+  }
+  EXPECT_EQ(allocations, 0u);
   EXPECT_TRUE(std::isfinite(acc));
 }
 
@@ -199,11 +194,15 @@ TEST(DofController, DelayAugmentedStateIsAllocationFree) {
   dof.discrete = s.discrete;
   DofController ctrl(dof, true);
   EXPECT_EQ(ctrl.num_states(), 7);
-  const long before = g_allocations.load();
   double acc = 0.0;
-  for (int k = 0; k < 1000; ++k) acc += ctrl.Step(1.0, 0.001 * k);
-  ctrl.Reset();
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  uint64_t allocations = 0;
+  {
+    vsds::testing::AllocationCounter counter;
+    for (int k = 0; k < 1000; ++k) acc += ctrl.Step(1.0, 0.001 * k);
+    ctrl.Reset();
+    allocations = counter.count();
+  }
+  EXPECT_EQ(allocations, 0u);
   EXPECT_TRUE(std::isfinite(acc));
 }
 
@@ -273,11 +272,15 @@ TEST(DofController, FrictionFeedforwardStepAllocatesNothingAndBadCompensationIsR
   config::DofConfig with = f.dof;
   with.friction_compensation = PlungeFriction(f.model);
   DofController ctrl(with, true);
-  const long before = g_allocations.load();
   double acc = 0.0;
-  for (int k = 0; k < 1000; ++k) acc += ctrl.Step(1.0, 0.001 * k, 0.01 * std::sin(0.01 * k));
-  ctrl.Reset();
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  uint64_t allocations = 0;
+  {
+    vsds::testing::AllocationCounter counter;
+    for (int k = 0; k < 1000; ++k) acc += ctrl.Step(1.0, 0.001 * k, 0.01 * std::sin(0.01 * k));
+    ctrl.Reset();
+    allocations = counter.count();
+  }
+  EXPECT_EQ(allocations, 0u);
   EXPECT_TRUE(std::isfinite(acc));
   config::DofConfig bad = with;
   bad.friction_compensation->model.breakaway = 0.5;  // below the Coulomb level

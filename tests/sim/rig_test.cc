@@ -5,24 +5,14 @@
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
-#include <new>
 
 #include "common/error.h"
 #include "common/linear_systems.h"
 #include "sim/chirp.h"
 #include "sim_fixtures.h"
+#include "testing/alloc_counter.h"
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"
-
-// Counts heap allocations so the real-time contract of SimulatedRig::Step can be tested.
-static std::atomic<long> g_allocations{0};
-void* operator new(std::size_t n) {
-  ++g_allocations;
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace vsds::sim {
 namespace {
@@ -270,15 +260,19 @@ TEST(SimulatedRig, StepDoesNotAllocate) {
   Scenario s = Case(2);
   s.initial = {0.1, 0.6, 2.0, 20.0};
   SimulatedRig released(DefaultRigParameters(), s, RigOptions{});
-  const long before = g_allocations.load();
   double acc = 0.0;
-  for (int k = 0; k < 2000; ++k) {
-    sim.Step(0.1 * std::sin(k * 0.003), 0.01);
-    acc += sim.measurement().force_n + sim.truth().torque_nm;
-    released.Step(0.0, 0.0);
+  uint64_t allocations = 0;
+  {
+    vsds::testing::AllocationCounter counter;
+    for (int k = 0; k < 2000; ++k) {
+      sim.Step(0.1 * std::sin(k * 0.003), 0.01);
+      acc += sim.measurement().force_n + sim.truth().torque_nm;
+      released.Step(0.0, 0.0);
+    }
+    sim.Reset();
+    allocations = counter.count();
   }
-  sim.Reset();
-  EXPECT_EQ(g_allocations.load(), before);
+  EXPECT_EQ(allocations, 0u);
   EXPECT_TRUE(std::isfinite(acc));
   EXPECT_GT(released.end_stop_stats().total_impacts(), 0u);
 }

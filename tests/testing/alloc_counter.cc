@@ -1,29 +1,58 @@
 #include "testing/alloc_counter.h"
 
-#include <cstdlib>
-#include <new>
+#include <cstddef>
+
+// AddressSanitizer owns malloc: it reports every allocation (operator new included) to the hooks
+// installed below. Otherwise the executable interposes malloc, calloc and realloc (glibc lets an
+// executable do so) and forwards to glibc's own; operator new and Eigen's aligned allocator both
+// end in malloc, so one counter sees them all.
+#if defined(__SANITIZE_ADDRESS__)
+#define VSDS_ALLOC_COUNTER_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define VSDS_ALLOC_COUNTER_ASAN 1
+#endif
+#endif
 
 namespace {
+// Constant-initialized thread-locals of the executable: reading them allocates nothing.
 thread_local bool g_counting = false;
 thread_local uint64_t g_allocations = 0;
+
+inline void Count() noexcept {
+  if (g_counting) ++g_allocations;
+}
 }  // namespace
 
-// Replacements (kept in their own translation unit so the compiler does not pair malloc/free
-// across inlined call sites and warn).
-void* operator new(std::size_t n) {
-  if (g_counting) ++g_allocations;
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
+#ifdef VSDS_ALLOC_COUNTER_ASAN
+#include <sanitizer/allocator_interface.h>
+
+namespace {
+void CountingMallocHook(const volatile void*, std::size_t) { Count(); }
+void IgnoreFree(const volatile void*) {}
+const int g_hooks_installed =
+    __sanitizer_install_malloc_and_free_hooks(CountingMallocHook, IgnoreFree);
+}  // namespace
+#else
+extern "C" {
+void* __libc_malloc(std::size_t n);
+void* __libc_calloc(std::size_t count, std::size_t n);
+void* __libc_realloc(void* p, std::size_t n);
+
+void* malloc(std::size_t n) {
+  Count();
+  return __libc_malloc(n);
 }
-void* operator new[](std::size_t n) { return operator new(n); }
-void* operator new(std::size_t n, const std::nothrow_t&) noexcept {
-  if (g_counting) ++g_allocations;
-  return std::malloc(n == 0 ? 1 : n);
+void* calloc(std::size_t count, std::size_t n) {
+  Count();
+  return __libc_calloc(count, n);
 }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void* realloc(void* p, std::size_t n) {
+  Count();
+  return __libc_realloc(p, n);
+}
+}
+#endif
 
 namespace vsds::testing {
 AllocationCounter::AllocationCounter() {
