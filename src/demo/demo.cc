@@ -22,6 +22,7 @@
 #include "common/linear_systems.h"
 #include "common/version.h"
 #include "config/controller_config.h"
+#include "demo/demo_results.h"
 #include "identify/identify.h"
 #include "identify/subspace.h"
 #include "identify/validation.h"
@@ -123,15 +124,12 @@ void WriteColumns(const std::string& path, const std::vector<std::string>& names
 
 std::vector<double> ToStd(const Eigen::VectorXd& v) { return {v.data(), v.data() + v.size()}; }
 
-Json PolesJson(const StateSpaceModel& m) {
-  Json poles = Json::array();
+std::vector<PoleFigures> PoleList(const StateSpaceModel& m) {
+  std::vector<PoleFigures> poles;
   const Eigen::VectorXcd p = Poles(m);
   for (Eigen::Index i = 0; i < p.size(); ++i) {
     const double wn = std::abs(p(i));
-    poles.push_back({{"real", p(i).real()},
-                     {"imag", p(i).imag()},
-                     {"natural_frequency_hz", wn / (2 * M_PI)},
-                     {"damping_ratio", wn > 0 ? -p(i).real() / wn : 0.0}});
+    poles.push_back({p(i).real(), p(i).imag(), wn / (2 * M_PI), wn > 0 ? -p(i).real() / wn : 0.0});
   }
   return poles;
 }
@@ -193,7 +191,7 @@ class Progress {
 // ---- step 2 helpers: what the identification figures show ----
 void WriteIdentificationPlots(const std::string& out, const std::string& dof,
                               const ingest::Log& val, const StateSpaceModel& model,
-                              const StateSpaceModel& true_drive, Json* result) {
+                              const StateSpaceModel& true_drive, DriveIdentification* result) {
   const double ts = val.sample_time_s;
   // The delay-augmented ZOH model (identical to the plain ZOH one without input_delay_s).
   const StateSpaceModel d = DelayAugmentedDiscrete(model, ts);
@@ -243,18 +241,10 @@ void WriteIdentificationPlots(const std::string& out, const std::string& dof,
   }
   WriteColumns(out + "/plot_ident_" + dof + "_residuals.csv",
                {"lag", "autocorrelation", "cross_correlation", "band"}, {&lag, &ac, &cc, &band});
-  (*result)["validation_fit_recomputed_percent"] = identify::FitPercent(val.y, yhat.col(0));
-  (*result)["residual_whiteness"] = {{"pass", w.pass},
-                                     {"worst", w.worst},
-                                     {"band", w.band},
-                                     {"lags_outside", w.lags_outside},
-                                     {"lags", w.lags_tested}};
-  (*result)["input_residual"] = {{"pass", x.pass},
-                                 {"worst", x.worst},
-                                 {"band", x.band},
-                                 {"lags_outside", x.lags_outside},
-                                 {"lags", x.lags_tested}};
-  (*result)["frequency_median_relative_error"] = fm.median_relative_error;
+  result->validation_fit_recomputed_percent = identify::FitPercent(val.y, yhat.col(0));
+  result->residual_whiteness = {w.pass, w.worst, w.band, w.lags_outside, w.lags_tested};
+  result->input_residual = {x.pass, x.worst, x.band, x.lags_outside, x.lags_tested};
+  result->frequency_median_relative_error = fm.median_relative_error;
 }
 
 // ---- step 3 helper: the close-up of the MESO against the filtered derivative ----
@@ -388,7 +378,7 @@ std::string RunChirps(const DemoOptions& o, const sim::RigParameters& rig, Json*
 // Step 2, one DOF (0 plunge, 1 pitch): identify its drive (order 2, continuous) from the
 // estimation chirp, validated on the second one; writes the model, its report and figure data, and
 // returns its results.json entry with the rig's true drive model alongside for comparison.
-Json IdentifyDrive(const DemoOptions& o, const sim::RigParameters& rig, int i) {
+DriveIdentification IdentifyDrive(const DemoOptions& o, const sim::RigParameters& rig, int i) {
   const std::string out = o.out_dir;
   const std::string dof = kDofs[i];
   const ingest::Log est = ingest::LoadLog(out + "/chirp_" + dof + ".csv", ingest::LogSelection());
@@ -405,20 +395,20 @@ Json IdentifyDrive(const DemoOptions& o, const sim::RigParameters& rig, int i) {
   SaveModel(out + "/model_" + dof + ".json", ir.model);
   WriteFileAtomically(out + "/identify_" + dof + ".txt", ir.summary.FullReport() + "\n");
   const StateSpaceModel& truth = i == 0 ? rig.plunge.drive : rig.pitch.drive;
-  Json r = {
-      {"model", "model_" + dof + ".json"},
-      {"estimation_percent", ir.summary.estimation_percent},
-      {"validation_percent", ir.summary.validation_percent},
-      {"poles", PolesJson(ir.model)},
-      {"true_poles", PolesJson(truth)},
-      {"pole_relative_error", PoleError(ir.model, truth)},
-      {"input_delay_s", ir.summary.input_delay_s},
-      {"input_delay_std_s", ir.summary.input_delay_std_s},
-      {"true_input_delay_s", (rig.io_delay_samples + truth.input_delay_s * o.rate_hz) / o.rate_hz},
-      {"dc_gain", DcGain(ir.model)(0, 0)},
-      {"true_dc_gain", DcGain(truth)(0, 0)},
-      {"warnings", ir.summary.warnings},
-      {"seconds", ir.summary.total_seconds}};
+  DriveIdentification r;
+  r.model = "model_" + dof + ".json";
+  r.estimation_percent = ir.summary.estimation_percent;
+  r.validation_percent = ir.summary.validation_percent;
+  r.poles = PoleList(ir.model);
+  r.true_poles = PoleList(truth);
+  r.pole_relative_error = PoleError(ir.model, truth);
+  r.input_delay_s = ir.summary.input_delay_s;
+  r.input_delay_std_s = ir.summary.input_delay_std_s;
+  r.true_input_delay_s = (rig.io_delay_samples + truth.input_delay_s * o.rate_hz) / o.rate_hz;
+  r.dc_gain = DcGain(ir.model)(0, 0);
+  r.true_dc_gain = DcGain(truth)(0, 0);
+  r.warnings = ir.summary.warnings;
+  r.seconds = ir.summary.total_seconds;
   WriteIdentificationPlots(out, dof, val, ir.model, truth, &r);
   return r;
 }
@@ -427,11 +417,10 @@ Json IdentifyDrive(const DemoOptions& o, const sim::RigParameters& rig, int i) {
 std::string IdentifyDrives(const DemoOptions& o, const sim::RigParameters& rig, Json* R) {
   std::string brief;
   for (int i = 0; i < 2; ++i) {
-    const Json r = IdentifyDrive(o, rig, i);
-    // The fits as results.json holds them (a double round-trips exactly through Json).
-    brief += std::string(kDofs[i]) + " fit " + Fmt(r.at("estimation_percent").get<double>()) +
-             " / " + Fmt(r.at("validation_percent").get<double>()) + " % ";
-    (*R)["identification"][kDofs[i]] = r;
+    const DriveIdentification r = IdentifyDrive(o, rig, i);
+    brief += std::string(kDofs[i]) + " fit " + Fmt(r.estimation_percent) + " / " +
+             Fmt(r.validation_percent) + " % ";
+    (*R)["identification"][kDofs[i]] = DriveIdentificationToJson(r);
   }
   return brief + "(estimation / validation)";
 }
@@ -473,21 +462,21 @@ std::string TuneObserver(const DemoOptions& o, const sim::RigParameters& rig, Js
 
 // One DOF's synthesis figures as results.json holds them: margins, the force loop's tracking and
 // its disturbance rejection (synthesis/rejection.h), for UIE-LQG and standard LQG.
-Json SynthesisFigures(const synthesis::DofSynthesisSummary& d) {
+SynthesisFigures Figures(const synthesis::DofSynthesisSummary& d) {
   const synthesis::LoopReport& l = d.sampled_loop;
-  return {{"spectral_radius", d.spectral_radius},
-          {"stability_margin", d.stability_margin},
-          {"gain_margin_db", l.gain_margin_db},
-          {"phase_margin_deg", l.phase_margin_deg},
-          {"bandwidth_hz", l.bandwidth_hz},
-          {"force_loop_phase_lag_2hz_deg", l.phase_lag_2hz_deg},
-          {"force_loop_phase_lag_3hz_deg", l.phase_lag_3hz_deg},
-          {"sensitivity_2hz", l.sensitivity_2hz},
-          {"sensitivity_3hz", l.sensitivity_3hz},
-          {"sensitivity_peak", l.sensitivity_peak},
-          {"integral_weight_scale", d.integral_weight_scale},
-          {"lqg_gain_margin_db", d.sampled_lqg_loop.gain_margin_db},
-          {"lqg_phase_margin_deg", d.sampled_lqg_loop.phase_margin_deg}};
+  return {d.spectral_radius,
+          d.stability_margin,
+          l.gain_margin_db,
+          l.phase_margin_deg,
+          l.bandwidth_hz,
+          l.phase_lag_2hz_deg,
+          l.phase_lag_3hz_deg,
+          l.sensitivity_2hz,
+          l.sensitivity_3hz,
+          l.sensitivity_peak,
+          d.integral_weight_scale,
+          d.sampled_lqg_loop.gain_margin_db,
+          d.sampled_lqg_loop.phase_margin_deg};
 }
 
 // The demo's two designs: data/designs/tuned.json (the source's controller structure: the LQG vs
@@ -536,7 +525,7 @@ std::string SynthesizeOne(const DemoOptions& o, const DemoDesign& dd, Json* R) {
   config::SaveControllerConfig(out + "/" + config, sr.config);
   WriteFileAtomically(out + "/synthesize" + dd.suffix + "_report.txt", sr.FullReport() + "\n");
   for (const synthesis::DofSynthesisSummary& d : sr.dofs) {
-    (*R)[dd.key][d.name] = SynthesisFigures(d);
+    (*R)[dd.key][d.name] = SynthesisFiguresToJson(Figures(d));
   }
   // Loading verifies the content hash the runtime will check before arming.
   const std::string hash = config::LoadControllerConfig(out + "/" + config).content_hash;
@@ -710,45 +699,49 @@ std::string FindFlutterBoundaries(const DemoOptions& o, const std::string& src, 
 }
 
 // Step 7 helpers: one sweep point as results.json holds it (null when the sweep has none there).
-Json CampaignPointJson(const campaign::SweepResult& r, const std::string& rig, double airspeed) {
+std::optional<CampaignPointFigures> CampaignPoint(const campaign::SweepResult& r,
+                                                  const std::string& rig, double airspeed) {
   for (const campaign::SweepPoint& p : r.points) {
     if (p.rig != rig || p.bisection || std::abs(p.airspeed_mps - airspeed) > 1e-9) continue;
-    Json j = {{"sustained", p.sustained},
-              {"lco", p.lco},
-              {"h_amplitude_m", p.h_amplitude_m},
-              {"alpha_amplitude_rad", p.alpha_amplitude_rad},
-              {"lco_frequency_hz", p.lco_frequency_hz},
-              {"residual_alpha_rms_rad", p.residual_alpha_rms_rad}};
+    CampaignPointFigures j;
+    j.sustained = p.sustained;
+    j.lco = p.lco;
+    j.h_amplitude_m = p.h_amplitude_m;
+    j.alpha_amplitude_rad = p.alpha_amplitude_rad;
+    j.lco_frequency_hz = p.lco_frequency_hz;
+    j.residual_alpha_rms_rad = p.residual_alpha_rms_rad;
     if (p.fit.ok && p.fit_flutter_mode >= 0) {
       const campaign::ModeEstimate& m = p.fit.modes[p.fit_flutter_mode];
-      j["flutter_mode"] = {{"frequency_hz", m.frequency_hz},
-                           {"frequency_std_hz", m.frequency_std_hz},
-                           {"damping_ratio", m.damping_ratio},
-                           {"damping_std", m.damping_std}};
-    } else {
-      j["flutter_mode"] = nullptr;
+      j.flutter_mode =
+          CampaignMode{m.frequency_hz, m.frequency_std_hz, m.damping_ratio, m.damping_std};
     }
     if (p.linear.flutter_mode >= 0) {
       const campaign::ModeEstimate& l = p.linear.modes[p.linear.flutter_mode];
-      j["linear_flutter_mode"] = {{"frequency_hz", l.frequency_hz},
-                                  {"damping_ratio", l.damping_ratio}};
+      j.linear_flutter_mode = CampaignLinearMode{l.frequency_hz, l.damping_ratio};
     }
     return j;
   }
-  return nullptr;
+  return std::nullopt;
 }
 
-Json CampaignOnsetJson(const campaign::SweepResult& r, const std::string& rig) {
+std::optional<CampaignOnset> Onset(const campaign::SweepResult& r, const std::string& rig) {
   for (const campaign::RigSweep& s : r.rigs) {
     if (s.rig != rig) continue;
-    return {
-        {"bisection", s.bisection.found ? Json(s.bisection.speed_mps) : Json(nullptr)},
-        {"bisection_bracket_mps", {s.bisection.bracket_low_mps, s.bisection.bracket_high_mps}},
-        {"bisection_note", s.bisection.note},
-        {"extrapolation", s.extrapolation.found ? Json(s.extrapolation.speed_mps) : Json(nullptr)},
-        {"extrapolation_note", s.extrapolation.note}};
+    CampaignOnset o;
+    if (s.bisection.found) o.bisection = s.bisection.speed_mps;
+    o.bracket_low_mps = s.bisection.bracket_low_mps;
+    o.bracket_high_mps = s.bisection.bracket_high_mps;
+    o.bisection_note = s.bisection.note;
+    if (s.extrapolation.found) o.extrapolation = s.extrapolation.speed_mps;
+    o.extrapolation_note = s.extrapolation.note;
+    return o;
   }
-  return nullptr;
+  return std::nullopt;
+}
+
+// "-" or the onset's bisection speed, for the step's brief line.
+std::string BisectionBrief(const std::optional<CampaignOnset>& o) {
+  return o && o->bisection ? Fmt(*o->bisection) : std::string("-");
 }
 
 // Step 7: the campaign (`vsds sweep`) of each scenario around its linear onset: the ideal springs
@@ -788,38 +781,27 @@ std::string RunCampaign(const DemoOptions& o, const std::string& src, Json* R,
     lo.out_dir = o.out_dir + "/sweep_" + name + "_lqg";
     campaign::SweepResult lqg_sweep;
     if (!lo.airspeeds.empty()) lqg_sweep = campaign::RunSweep(lo, nullptr);
-    Json c = {{"name", name},
-              {"linear_onset_mps", uf},
-              {"sweep_file", "sweep_" + name + "/sweep.csv"},
-              {"lqg_sweep_file", "sweep_" + name + "_lqg/sweep.csv"},
-              {"run_duration_s", o.campaign_run_s},
-              {"bisection_tolerance", o.campaign_bisection_tolerance},
-              {"onset",
-               {{"ideal", CampaignOnsetJson(vsds_sweep, "ideal")},
-                {"uie-lqg", CampaignOnsetJson(vsds_sweep, "sim")}}}};
-    c["points"] = Json::array();
+    CampaignCase c;
+    c.name = name;
+    c.linear_onset_mps = uf;
+    c.sweep_file = "sweep_" + name + "/sweep.csv";
+    c.lqg_sweep_file = "sweep_" + name + "_lqg/sweep.csv";
+    c.run_duration_s = o.campaign_run_s;
+    c.bisection_tolerance = o.campaign_bisection_tolerance;
+    c.onset_ideal = Onset(vsds_sweep, "ideal");
+    c.onset_uie_lqg = Onset(vsds_sweep, "sim");
     for (size_t i = 0; i < so.airspeeds.size(); ++i) {
       const double u = so.airspeeds[i];
-      c["points"].push_back({{"factor", o.campaign_factors[i]},
-                             {"airspeed_mps", u},
-                             {"ideal", CampaignPointJson(vsds_sweep, "ideal", u)},
-                             {"uie-lqg", CampaignPointJson(vsds_sweep, "sim", u)},
-                             {"lqg", CampaignPointJson(lqg_sweep, "sim", u)}});
+      c.points.push_back({o.campaign_factors[i], u, CampaignPoint(vsds_sweep, "ideal", u),
+                          CampaignPoint(vsds_sweep, "sim", u), CampaignPoint(lqg_sweep, "sim", u)});
     }
     for (const campaign::SweepPoint& p : vsds_sweep.points) {
       if (p.final_state == "FAULT")
         warnings->push_back("campaign " + name + ": a run ended in FAULT");
     }
-    cases.push_back(c);
-    const Json& on = c["onset"];
-    brief +=
-        name + " onset ideal " +
-        (on["ideal"]["bisection"].is_null() ? std::string("-")
-                                            : Fmt(on["ideal"]["bisection"].get<double>())) +
-        " / UIE-LQG " +
-        (on["uie-lqg"]["bisection"].is_null() ? std::string("-")
-                                              : Fmt(on["uie-lqg"]["bisection"].get<double>())) +
-        " m/s; ";
+    cases.push_back(CampaignCaseToJson(c));
+    brief += name + " onset ideal " + BisectionBrief(c.onset_ideal) + " / UIE-LQG " +
+             BisectionBrief(c.onset_uie_lqg) + " m/s; ";
   }
   (*R)["campaign"] = cases;
   return brief;

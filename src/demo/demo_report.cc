@@ -10,6 +10,7 @@
 #include "common/atomic_file.h"
 #include "common/error.h"
 #include "demo/demo.h"
+#include "demo/demo_results.h"
 
 namespace vsds::demo {
 
@@ -38,12 +39,6 @@ std::string Str(const Json& j, const std::string& key) {
   const Json& v = At(j, key);
   if (!v.is_string()) Missing(key, "a string");
   return v.get<std::string>();
-}
-
-bool Flag(const Json& j, const std::string& key) {
-  const Json& v = At(j, key);
-  if (!v.is_boolean()) Missing(key, "true or false");
-  return v.get<bool>();
 }
 
 const Json& Array(const Json& j, const std::string& key) {
@@ -108,14 +103,33 @@ void WriteStepTimes(std::ostringstream& md, const Json& R) {
 }
 
 // The upper-half-plane poles of a pole list as "f Hz / ζ" (one entry per conjugate pair).
-std::string PolesCell(const Json& p) {
+std::string PolesCell(const std::vector<PoleFigures>& p) {
   std::string s;
-  for (const Json& x : p) {
-    if (Num(x, "imag") < 0) continue;
-    s += (s.empty() ? "" : ", ") + F(Num(x, "natural_frequency_hz"), 1) + " Hz / " +
-         F(Num(x, "damping_ratio"), 3);
+  for (const PoleFigures& x : p) {
+    if (x.imag < 0) continue;
+    s += (s.empty() ? "" : ", ") + F(x.natural_frequency_hz, 1) + " Hz / " + F(x.damping_ratio, 3);
   }
   return s;
+}
+
+// The typed sections of results.json, through their one reader each (demo/demo_results.h).
+DriveIdentification Identification(const Json& R, const std::string& dof) {
+  return DriveIdentificationFromJson(At(At(R, "identification"), dof), "results.json",
+                                     "identification." + dof);
+}
+
+SynthesisFigures Synthesis(const Json& R, const std::string& key, const std::string& dof) {
+  return SynthesisFiguresFromJson(At(At(R, key), dof), "results.json", key + "." + dof);
+}
+
+std::vector<CampaignCase> Campaign(const Json& R) {
+  std::vector<CampaignCase> cases;
+  const Json& a = Array(R, "campaign");
+  for (size_t i = 0; i < a.size(); ++i) {
+    cases.push_back(
+        CampaignCaseFromJson(a[i], "results.json", "campaign[" + std::to_string(i) + "]"));
+  }
+  return cases;
 }
 
 // Section 1-2: the commands, then one table row per DOF comparing the identified model with the
@@ -134,17 +148,14 @@ void WriteIdentificationTable(std::ostringstream& md, const Json& R) {
         "(identified / true) | input delay identified ± std / rig's [ms] | residual whiteness | "
         "input-residual |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const char* dof : {"plunge", "pitch"}) {
-    const Json& r = At(At(R, "identification"), dof);
-    md << "| " << dof << " | " << F(Num(r, "estimation_percent")) << " | "
-       << F(Num(r, "validation_percent")) << " | "
-       << F(Num(At(At(At(R, "chirp"), dof), "validation"), "true_drive_model_fit_percent")) << " | "
-       << PolesCell(At(r, "poles")) << " | " << PolesCell(At(r, "true_poles")) << " | "
-       << F(100 * Num(r, "pole_relative_error")) << " % | " << G(Num(r, "dc_gain")) << " / "
-       << G(Num(r, "true_dc_gain")) << " | " << F(1e3 * Num(r, "input_delay_s"), 4) << " ± "
-       << F(1e3 * Num(r, "input_delay_std_s"), 4) << " / "
-       << F(1e3 * Num(r, "true_input_delay_s"), 4) << " | "
-       << (Flag(At(r, "residual_whiteness"), "pass") ? "pass" : "fail") << " | "
-       << (Flag(At(r, "input_residual"), "pass") ? "pass" : "fail") << " |\n";
+    const DriveIdentification r = Identification(R, dof);
+    md << "| " << dof << " | " << F(r.estimation_percent) << " | " << F(r.validation_percent)
+       << " | " << F(Num(At(At(At(R, "chirp"), dof), "validation"), "true_drive_model_fit_percent"))
+       << " | " << PolesCell(r.poles) << " | " << PolesCell(r.true_poles) << " | "
+       << F(100 * r.pole_relative_error) << " % | " << G(r.dc_gain) << " / " << G(r.true_dc_gain)
+       << " | " << F(1e3 * r.input_delay_s, 4) << " ± " << F(1e3 * r.input_delay_std_s, 4) << " / "
+       << F(1e3 * r.true_input_delay_s, 4) << " | " << (r.residual_whiteness.pass ? "pass" : "fail")
+       << " | " << (r.input_residual.pass ? "pass" : "fail") << " |\n";
   }
 }
 
@@ -204,11 +215,10 @@ void WriteSynthesis(std::ostringstream& md, const Json& R) {
      << "| DOF | sampled-loop spectral radius | gain margin [dB] | phase margin [deg] | force-loop "
         "bandwidth [Hz] | force-loop phase lag 2 Hz / 3 Hz [deg] |\n|---|---|---|---|---|---|\n";
   for (const char* dof : {"plunge", "pitch"}) {
-    const Json& s = At(At(R, "synthesis"), dof);
-    md << "| " << dof << " | " << G(Num(s, "spectral_radius"), 6) << " | "
-       << F(Num(s, "gain_margin_db"), 1) << " | " << F(Num(s, "phase_margin_deg"), 1) << " | "
-       << F(Num(s, "bandwidth_hz"), 0) << " | " << F(Num(s, "force_loop_phase_lag_2hz_deg"))
-       << " / " << F(Num(s, "force_loop_phase_lag_3hz_deg")) << " |\n";
+    const SynthesisFigures s = Synthesis(R, "synthesis", dof);
+    md << "| " << dof << " | " << G(s.spectral_radius, 6) << " | " << F(s.gain_margin_db, 1)
+       << " | " << F(s.phase_margin_deg, 1) << " | " << F(s.bandwidth_hz, 0) << " | "
+       << F(s.force_loop_phase_lag_2hz_deg) << " / " << F(s.force_loop_phase_lag_3hz_deg) << " |\n";
   }
   md << "\n";
 }
@@ -351,18 +361,16 @@ void WriteFidelityDesign(std::ostringstream& md, const Json& R) {
          {std::tuple<const char*, const char*, const char*>{"tuned.json", "uie-lqg", "synthesis"},
           {"fidelity.json", "uie-lqg-fidelity", "synthesis_fidelity"}}) {
       const bundle::RunSummary r = Run(sc, run);
-      const Json& syn = At(R, key);
+      const SynthesisFigures sp = Synthesis(R, key, "plunge"), sa = Synthesis(R, key, "pitch");
       md << "| " << Str(sc, "name") << " | " << label << " | "
          << F(r.flutter.alpha_amplitude_rad / ideal.flutter.alpha_amplitude_rad, 4) << " | "
          << F(r.flutter.h_amplitude_m / ideal.flutter.h_amplitude_m, 4) << " | "
          << F(r.flutter.frequency_hz / ideal.flutter.frequency_hz, 4) << " | "
          << F(r.dofs[0].tracking_nrmse_percent, 1) << " / "
          << F(r.dofs[1].tracking_nrmse_percent, 1) << " | " << F(r.dofs[0].phase_lag_deg, 2)
-         << " / " << F(r.dofs[1].phase_lag_deg, 2) << " | "
-         << G(Num(At(syn, "plunge"), "integral_weight_scale"), 3) << " / "
-         << G(Num(At(syn, "pitch"), "integral_weight_scale"), 3) << " | "
-         << G(Num(At(syn, "plunge"), "sensitivity_2hz"), 3) << " / "
-         << G(Num(At(syn, "pitch"), "sensitivity_2hz"), 3) << " |\n";
+         << " / " << F(r.dofs[1].phase_lag_deg, 2) << " | " << G(sp.integral_weight_scale, 3)
+         << " / " << G(sa.integral_weight_scale, 3) << " | " << G(sp.sensitivity_2hz, 3) << " / "
+         << G(sa.sensitivity_2hz, 3) << " |\n";
     }
   }
   md << "\n";
@@ -407,12 +415,49 @@ void WriteRealizedSprings(std::ostringstream& md, const Json& R) {
 
 // The campaign (`vsds sweep`): onset, subcritical damping of the flutter mode and the limit
 // cycle against the ideal springs, per scenario, then the V-g and bifurcation figures.
-std::string OrDash(const Json& v, int decimals) {
-  return v.is_null() ? "-" : F(v.get<double>(), decimals);
+std::string OrDash(const std::optional<double>& v, int decimals) {
+  return v ? F(*v, decimals) : "-";
+}
+
+// The onset speed found by bisection or extrapolation ("-": that rig's sweep has none).
+std::optional<double> Bisection(const std::optional<CampaignOnset>& o) {
+  return o ? o->bisection : std::nullopt;
+}
+std::optional<double> Extrapolation(const std::optional<CampaignOnset>& o) {
+  return o ? o->extrapolation : std::nullopt;
+}
+
+// One campaign table row's cells from its points (null: that rig's sweep has none there).
+std::string ModeCell(const std::optional<CampaignPointFigures>& x) {
+  if (!x || !x->flutter_mode) return "-";
+  return F(x->flutter_mode->frequency_hz, 3) + ", " + F(x->flutter_mode->damping_ratio, 4);
+}
+
+std::string AmplitudeCell(const std::optional<CampaignPointFigures>& x) {
+  return x ? F(x->alpha_amplitude_rad * 180 / M_PI, 2) : std::string("-");
+}
+
+void WriteCampaignRow(std::ostringstream& md, const CampaignCase& c, const CampaignPointRow& p) {
+  const std::optional<CampaignPointFigures>&i = p.ideal, &v = p.uie_lqg;
+  std::string zr = "-";
+  if (i && v && i->flutter_mode && v->flutter_mode) {
+    zr = F(v->flutter_mode->damping_ratio / i->flutter_mode->damping_ratio, 3);
+  }
+  auto ratio = [&](double CampaignPointFigures::*field) -> std::string {
+    if (!i || !v || !i->sustained) return "-";
+    return F((*v).*field / (*i).*field, 3);
+  };
+  md << "| " << c.name << " | " << F(p.factor, 2) << " | " << F(p.airspeed_mps, 3) << " | "
+     << ModeCell(i) << " | " << ModeCell(v) << " | " << zr << " | " << AmplitudeCell(i) << " / "
+     << AmplitudeCell(v) << " / " << AmplitudeCell(p.lqg) << " | "
+     << ratio(&CampaignPointFigures::alpha_amplitude_rad) << " | "
+     << ratio(&CampaignPointFigures::h_amplitude_m) << " | "
+     << ratio(&CampaignPointFigures::lco_frequency_hz) << " |\n";
 }
 
 void WriteCampaign(std::ostringstream& md, const std::string& out, const Json& R) {
   if (!R.contains("campaign")) return;
+  const std::vector<CampaignCase> cases = Campaign(R);
   md << "## Campaign (`vsds sweep`)\n\n"
      << "Per scenario, runs at multiples of the linear flutter speed on the ideal springs, under "
         "UIE-LQG with the fidelity design (`controller_fidelity.json`) and under standard LQG "
@@ -422,56 +467,22 @@ void WriteCampaign(std::ostringstream& md, const std::string& out, const Json& R
      << "| case | linear onset [m/s] | onset ideal: bisection / extrapolation [m/s] | onset "
         "UIE-LQG: bisection / extrapolation [m/s] | UIE-LQG / ideal onset |\n"
         "|---|---|---|---|---|\n";
-  for (const Json& c : Array(R, "campaign")) {
-    const Json& oi = At(At(c, "onset"), "ideal");
-    const Json& ov = At(At(c, "onset"), "uie-lqg");
-    const Json& bi = At(oi, "bisection");
-    const Json& bv = At(ov, "bisection");
-    md << "| " << Str(c, "name") << " | " << F(Num(c, "linear_onset_mps"), 3) << " | "
-       << OrDash(bi, 3) << " / " << OrDash(At(oi, "extrapolation"), 3) << " | " << OrDash(bv, 3)
-       << " / " << OrDash(At(ov, "extrapolation"), 3) << " | "
-       << (bi.is_null() || bv.is_null() ? "-" : F(bv.get<double>() / bi.get<double>(), 4))
+  for (const CampaignCase& c : cases) {
+    const std::optional<double> bi = Bisection(c.onset_ideal), bv = Bisection(c.onset_uie_lqg);
+    md << "| " << c.name << " | " << F(c.linear_onset_mps, 3) << " | " << OrDash(bi, 3) << " / "
+       << OrDash(Extrapolation(c.onset_ideal), 3) << " | " << OrDash(bv, 3) << " / "
+       << OrDash(Extrapolation(c.onset_uie_lqg), 3) << " | " << (bi && bv ? F(*bv / *bi, 4) : "-")
        << " |\n";
   }
   md << "\n| case | x onset | airspeed [m/s] | flutter mode ideal: f [Hz], ζ | UIE-LQG: f [Hz], "
         "ζ | ζ UIE-LQG / ideal | α LCO ideal / UIE-LQG / LQG [deg] | α ratio | h ratio | f "
         "ratio |\n|---|---|---|---|---|---|---|---|---|---|\n";
-  for (const Json& c : Array(R, "campaign")) {
-    for (const Json& p : Array(c, "points")) {
-      const Json& i = At(p, "ideal");
-      const Json& v = At(p, "uie-lqg");
-      const Json& l = At(p, "lqg");
-      auto mode = [](const Json& x) -> std::string {
-        if (x.is_null() || x.at("flutter_mode").is_null()) return "-";
-        const Json& m = x.at("flutter_mode");
-        return F(m.at("frequency_hz").get<double>(), 3) + ", " +
-               F(m.at("damping_ratio").get<double>(), 4);
-      };
-      std::string zr = "-";
-      if (!i.is_null() && !v.is_null() && !i.at("flutter_mode").is_null() &&
-          !v.at("flutter_mode").is_null()) {
-        zr = F(v.at("flutter_mode").at("damping_ratio").get<double>() /
-                   i.at("flutter_mode").at("damping_ratio").get<double>(),
-               3);
-      }
-      auto amp = [](const Json& x) {
-        return x.is_null() ? std::string("-")
-                           : F(x.at("alpha_amplitude_rad").get<double>() * 180 / M_PI, 2);
-      };
-      auto ratio = [&](const char* key) -> std::string {
-        if (i.is_null() || v.is_null() || !i.at("sustained").get<bool>()) return "-";
-        return F(v.at(key).get<double>() / i.at(key).get<double>(), 3);
-      };
-      md << "| " << Str(c, "name") << " | " << F(Num(p, "factor"), 2) << " | "
-         << F(Num(p, "airspeed_mps"), 3) << " | " << mode(i) << " | " << mode(v) << " | " << zr
-         << " | " << amp(i) << " / " << amp(v) << " / " << amp(l) << " | "
-         << ratio("alpha_amplitude_rad") << " | " << ratio("h_amplitude_m") << " | "
-         << ratio("lco_frequency_hz") << " |\n";
-    }
+  for (const CampaignCase& c : cases) {
+    for (const CampaignPointRow& p : c.points) WriteCampaignRow(md, c, p);
   }
   md << "\n";
-  for (const Json& c : Array(R, "campaign")) {
-    md << Figure(out, "campaign_vg_" + Str(c, "name") + ".png", Str(c, "name") + " V-g campaign");
+  for (const CampaignCase& c : cases) {
+    md << Figure(out, "campaign_vg_" + c.name + ".png", c.name + " V-g campaign");
   }
   md << Figure(out, "campaign_lco.png", "LCO bifurcation diagram");
 }
@@ -553,18 +564,18 @@ void WriteRealtimeRun(std::ostringstream& md, const Json& R) {
 // The claims table: each of the source's claims with its measured number and verdict, then the
 // per-scenario numbers behind the flutter and tracking claims.
 void WriteClaims(std::ostringstream& md, const Json& R, const RunClaims& claims) {
+  const DriveIdentification plunge = Identification(R, "plunge"),
+                            pitch = Identification(R, "pitch");
   bool fits = true;
-  for (const char* dof : {"plunge", "pitch"}) {
-    fits = fits && Num(At(At(R, "identification"), dof), "validation_percent") >= 90.0 &&
-           Num(At(At(R, "identification"), dof), "estimation_percent") >= 90.0;
+  for (const DriveIdentification* d : {&plunge, &pitch}) {
+    fits = fits && d->validation_percent >= 90.0 && d->estimation_percent >= 90.0;
   }
   md << "## What matches the source's claims, and what does not\n\n"
      << "| claim (system.md section 6, and the issue's targets) | measured | verdict "
         "|\n|---|---|---|\n"
      << "| order-2 drive models fit ≥ 90 % (source: 93.88 % / 94.04 %) | plunge "
-     << F(Num(At(At(R, "identification"), "plunge"), "validation_percent")) << " %, pitch "
-     << F(Num(At(At(R, "identification"), "pitch"), "validation_percent")) << " % (validation) | "
-     << Verdict(fits) << " |\n"
+     << F(plunge.validation_percent) << " %, pitch " << F(pitch.validation_percent)
+     << " % (validation) | " << Verdict(fits) << " |\n"
      << "| under UIE-LQG flutter starts and develops into an LCO (both cases) | see below | "
      << Verdict(claims.uie_develops) << " |\n"
      << "| under standard LQG flutter fails to start although the airspeed is above the boundary | "
