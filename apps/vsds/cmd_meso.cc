@@ -79,106 +79,145 @@ std::string Header(const EvaluationOptions& o) {
   return b;
 }
 
-void AddMeso(CLI::App& app, const char* name, const char* purpose) {
-  CLI::App* meso = app.add_subcommand(name, purpose);
-  meso->require_subcommand(1, 1);
+// What `vsds meso tune` reads from its flags.
+struct TuneFlags {
+  RigFlags rig;
+  observer_tuning::MesoTuneOptions options;
+  std::string out;
+  uint64_t seed = 1;
+  bool no_worse_than_reference = false;
+};
 
-  // ---- tune ----
-  CLI::App* tune = meso->add_subcommand(
-      "tune",
-      "Choose p1, p2, p3 with NLopt (global CRS2/DIRECT, then COBYLA) and write vsds.meso/1");
-  auto rig = std::make_shared<RigFlags>();
-  auto topt = std::make_shared<observer_tuning::MesoTuneOptions>();
-  auto out = std::make_shared<std::string>();
-  auto seed = std::make_shared<uint64_t>(1);
-  AddRigFlags(tune, rig.get());
-  AddSeedOption(tune, seed.get(), "Seed of the global stage (CRS2) and of the encoder noise");
-  tune->add_option("--max-phase-lag-deg", topt->max_phase_lag_deg,
+// The tuner's bounds on the observer (phase lag, gain error, standstill noise, decay rate, and
+// the hand-tuned reference).
+void AddTuneBoundFlags(CLI::App* tune, TuneFlags* f) {
+  tune->add_option("--max-phase-lag-deg", f->options.max_phase_lag_deg,
                    "Bound on the velocity phase lag at 2-3 Hz")
       ->capture_default_str();
-  tune->add_option("--max-gain-error-percent", topt->max_gain_error_percent,
+  tune->add_option("--max-gain-error-percent", f->options.max_gain_error_percent,
                    "Bound on the velocity gain error at 2-3 Hz, %")
       ->capture_default_str();
-  tune->add_option("--max-standstill-noise-counts-per-s", topt->max_standstill_noise_counts_per_s,
+  tune->add_option("--max-standstill-noise-counts-per-s",
+                   f->options.max_standstill_noise_counts_per_s,
                    "Bound on the RMS velocity at standstill, counts/s")
       ->capture_default_str();
-  tune->add_option("--min-decay-rate-rad-s", topt->min_decay_rate_rad_s,
+  tune->add_option("--min-decay-rate-rad-s", f->options.min_decay_rate_rad_s,
                    "Minimum decay rate of the slowest observer pole")
       ->capture_default_str();
-  auto with_ref = std::make_shared<bool>(false);
   tune->add_flag(
-      "--no-worse-than-reference", *with_ref,
+      "--no-worse-than-reference", f->no_worse_than_reference,
       "Require every tuning motion to score at least as well as with the source's "
       "hand-tuned gains (90/20000/80000); needs a phase-lag bound of ~4.5 deg and a decay "
       "bound of ~1 rad/s with the default encoder");
-  tune->add_option("--global-evaluations", topt->global_evaluations, "Budget of the global stage")
+}
+
+// The optimizer's budget and global algorithm.
+void AddTuneSearchFlags(CLI::App* tune, TuneFlags* f) {
+  tune->add_option("--global-evaluations", f->options.global_evaluations,
+                   "Budget of the global stage")
       ->capture_default_str();
-  tune->add_option("--local-evaluations", topt->local_evaluations, "Budget of the local polish")
+  tune->add_option("--local-evaluations", f->options.local_evaluations,
+                   "Budget of the local polish")
       ->capture_default_str();
-  tune->add_option("--global-algorithm", topt->global_algorithm,
+  tune->add_option("--global-algorithm", f->options.global_algorithm,
                    "Global stage: crs2 (CRS2-LM) or direct (DIRECT-L)")
       ->transform(EnumChoice(observer_tuning::kGlobalAlgorithms, observer_tuning::ToString))
-      ->default_str(observer_tuning::ToString(topt->global_algorithm));
-  tune->add_option("--out", *out, "Output vsds.meso/1 file")->required();
-  tune->callback([=]() {
-    observer_tuning::MesoTuneOptions o = *topt;
-    o.seed = *seed;
-    o.no_worse_than_reference = *with_ref;
-    const observer_tuning::EvaluationSet set = MakeSet(*rig, *seed);
-    o.evaluation = set.options();
-    const observer_tuning::MesoTuneSummary s = observer_tuning::TuneMeso(o, set);
-    const observer_tuning::Comparison cmp = observer_tuning::CompareWithBaselines(s.params, set);
-    const observer::MesoFile file = observer_tuning::TunedMesoFile(s, o, cmp);
-    observer::SaveMesoFile(*out, file);
-    std::cout << s.FullReport() << "\n"
-              << Header(set.options()) << cmp.Table() << "wrote " << *out << "\n";
-  });
+      ->default_str(observer_tuning::ToString(f->options.global_algorithm));
+}
 
-  // ---- evaluate ----
-  CLI::App* eval = meso->add_subcommand(
-      "evaluate",
-      "Compare a MESO with the hand-tuned gains, the best filtered derivative and the "
-      "best linear ESO on the built-in test motions");
-  auto erig = std::make_shared<RigFlags>();
-  auto file = std::make_shared<std::string>();
-  auto p = std::make_shared<observer::MesoParams>();
-  auto json = std::make_shared<bool>(false);
-  auto eseed = std::make_shared<uint64_t>(1);
-  AddRigFlags(eval, erig.get());
-  CLI::Option* fopt = eval->add_option("--meso", *file, "vsds.meso/1 file");
-  CLI::Option* p1 = eval->add_option("--p1", p->p1, "MESO gain p1 (1/s)");
-  CLI::Option* p2 = eval->add_option("--p2", p->p2, "MESO gain p2 (1/s^2)");
-  CLI::Option* p3 = eval->add_option("--p3", p->p3, "MESO gain p3 (1/s^3)");
+// Tunes, compares with the baselines, writes vsds.meso/1 and prints both reports.
+void RunTune(const TuneFlags& f) {
+  observer_tuning::MesoTuneOptions o = f.options;
+  o.seed = f.seed;
+  o.no_worse_than_reference = f.no_worse_than_reference;
+  const observer_tuning::EvaluationSet set = MakeSet(f.rig, f.seed);
+  o.evaluation = set.options();
+  const observer_tuning::MesoTuneSummary s = observer_tuning::TuneMeso(o, set);
+  const observer_tuning::Comparison cmp = observer_tuning::CompareWithBaselines(s.params, set);
+  const observer::MesoFile file = observer_tuning::TunedMesoFile(s, o, cmp);
+  observer::SaveMesoFile(f.out, file);
+  std::cout << s.FullReport() << "\n"
+            << Header(set.options()) << cmp.Table() << "wrote " << f.out << "\n";
+}
+
+void AddMesoTune(CLI::App* meso) {
+  CLI::App* tune = meso->add_subcommand(
+      "tune",
+      "Choose p1, p2, p3 with NLopt (global CRS2/DIRECT, then COBYLA) and write vsds.meso/1");
+  auto f = std::make_shared<TuneFlags>();
+  AddRigFlags(tune, &f->rig);
+  AddSeedOption(tune, &f->seed, "Seed of the global stage (CRS2) and of the encoder noise");
+  AddTuneBoundFlags(tune, f.get());
+  AddTuneSearchFlags(tune, f.get());
+  tune->add_option("--out", f->out, "Output vsds.meso/1 file")->required();
+  tune->callback([f]() { RunTune(*f); });
+}
+
+// What `vsds meso evaluate` reads from its flags: a MESO file or its three gains.
+struct EvaluateFlags {
+  RigFlags rig;
+  std::string file;
+  observer::MesoParams params;
+  bool json = false;
+  uint64_t seed = 1;
+  CLI::Option *file_option = nullptr, *p1_option = nullptr;
+};
+
+// --meso FILE, or all three of --p1 --p2 --p3 (never both).
+void AddMesoGainFlags(CLI::App* eval, EvaluateFlags* f) {
+  CLI::Option* fopt = eval->add_option("--meso", f->file, "vsds.meso/1 file");
+  CLI::Option* p1 = eval->add_option("--p1", f->params.p1, "MESO gain p1 (1/s)");
+  CLI::Option* p2 = eval->add_option("--p2", f->params.p2, "MESO gain p2 (1/s^2)");
+  CLI::Option* p3 = eval->add_option("--p3", f->params.p3, "MESO gain p3 (1/s^3)");
   fopt->excludes(p1)->excludes(p2)->excludes(p3);
   p1->needs(p2)->needs(p3);
   p2->needs(p1)->needs(p3);
   p3->needs(p1)->needs(p2);
-  AddSeedOption(eval, eseed.get(), "Seed of the encoder noise");
-  eval->add_flag("--json", *json, "Print the comparison as JSON");
-  eval->callback([=]() {
-    if (fopt->count() == 0 && p1->count() == 0) {
-      throw InputError("vsds meso evaluate: give --meso FILE or --p1 --p2 --p3");
-    }
-    observer::MesoParams params = *p;
-    if (fopt->count()) {
-      const observer::MesoFile f = observer::ReadMesoFile(*file);
-      params = f.params;
-    }
-    std::string why;
-    if (!params.IsValid(&why)) throw InputError("vsds meso evaluate: " + why);
-    const observer_tuning::EvaluationSet set = MakeSet(*erig, *eseed);
-    const observer_tuning::Comparison cmp = observer_tuning::CompareWithBaselines(params, set);
-    if (*json) {
-      Json j;
-      j["rate_hz"] = set.options().rate_hz;
-      j["resolution"] = {{"plunge_m_per_count", set.options().encoder.resolution()[0]},
-                         {"pitch_rad_per_count", set.options().encoder.resolution()[1]}};
-      j["observers"] = cmp.ToJson();
-      std::cout << j.dump(2) << "\n";
-    } else {
-      std::cout << Header(set.options()) << cmp.Table();
-    }
-  });
+  f->file_option = fopt;
+  f->p1_option = p1;
+}
+
+// Scores the given MESO against the baselines and prints the table (or JSON).
+void RunEvaluate(const EvaluateFlags& f) {
+  if (f.file_option->count() == 0 && f.p1_option->count() == 0) {
+    throw InputError("vsds meso evaluate: give --meso FILE or --p1 --p2 --p3");
+  }
+  observer::MesoParams params = f.params;
+  if (f.file_option->count()) params = observer::ReadMesoFile(f.file).params;
+  std::string why;
+  if (!params.IsValid(&why)) throw InputError("vsds meso evaluate: " + why);
+  const observer_tuning::EvaluationSet set = MakeSet(f.rig, f.seed);
+  const observer_tuning::Comparison cmp = observer_tuning::CompareWithBaselines(params, set);
+  if (f.json) {
+    Json j;
+    j["rate_hz"] = set.options().rate_hz;
+    j["resolution"] = {{"plunge_m_per_count", set.options().encoder.resolution()[0]},
+                       {"pitch_rad_per_count", set.options().encoder.resolution()[1]}};
+    j["observers"] = cmp.ToJson();
+    std::cout << j.dump(2) << "\n";
+  } else {
+    std::cout << Header(set.options()) << cmp.Table();
+  }
+}
+
+void AddMesoEvaluate(CLI::App* meso) {
+  CLI::App* eval = meso->add_subcommand(
+      "evaluate",
+      "Compare a MESO with the hand-tuned gains, the best filtered derivative and the "
+      "best linear ESO on the built-in test motions");
+  auto f = std::make_shared<EvaluateFlags>();
+  AddRigFlags(eval, &f->rig);
+  AddMesoGainFlags(eval, f.get());
+  AddSeedOption(eval, &f->seed, "Seed of the encoder noise");
+  eval->add_flag("--json", f->json, "Print the comparison as JSON");
+  eval->callback([f]() { RunEvaluate(*f); });
+}
+
+void AddMeso(CLI::App& app, const char* name, const char* purpose) {
+  CLI::App* meso = app.add_subcommand(name, purpose);
+  meso->require_subcommand(1, 1);
+  AddMesoTune(meso);
+  AddMesoEvaluate(meso);
 }
 
 const CommandRegistration kRegistration{"meso", &AddMeso};

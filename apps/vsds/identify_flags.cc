@@ -154,15 +154,10 @@ identify::IdentifyResult RunIdentify(const IdentifyArgs& a, const std::vector<Ar
   return r;
 }
 
-void AddIdentifyFlags(CLI::App* sub, IdentifyArgs* args, bool out_required) {
-  sub->footer(
-      "Fit percent: 100*(1 - |y - yhat| / |y - mean(y)|) of the simulated output, initial state "
-      "estimated by least squares on each log.\nExamples:\n"
-      "  vsds identify --log chirp.csv --out plunge.json\n"
-      "  vsds identify --log dryer.dat --input 1 --output 2 --sample-time 1 --time-domain "
-      "discrete --order 3 --out dryer.json\n"
-      "  vsds identify --log cd.dat --input 1 --input 2 --output 3 --output 4 --sample-time 1 "
-      "--time-domain discrete --order 4 --out cd.json   (MIMO: fit per output)");
+namespace {
+
+// The estimation logs and their columns.
+void AddLogFlags(CLI::App* sub, IdentifyArgs* args, bool out_required) {
   sub->add_option("--log", args->logs,
                   "Estimation log (CSV, headerless .dat, .mat); repeat for "
                   "several experiments of one plant")
@@ -177,18 +172,31 @@ void AddIdentifyFlags(CLI::App* sub, IdentifyArgs* args, bool out_required) {
   sub->add_option("--time", args->selection.time, "Time column (seconds)")->capture_default_str();
   sub->add_option("--sample-time", args->selection.sample_time_s,
                   "Sample time in seconds (required without a time column)");
+}
+
+// The model structure: order and time domain.
+void AddModelFlags(CLI::App* sub, IdentifyArgs* args) {
   sub->add_option("--order", args->order, "Model order 1..8, or 'auto' (tries 1..4)")
       ->check(OrderChoice())
       ->capture_default_str();
   sub->add_option("--time-domain", args->options.time_domain,
                   "continuous or discrete (default continuous)")
       ->transform(EnumChoice(identify::kTimeDomains, TimeDomainName));
+}
+
+// The validation logs, the model file written and the report's detail.
+void AddValidationAndOutputFlags(CLI::App* sub, IdentifyArgs* args, bool out_required) {
   sub->add_option("--validate", args->validate, "Validation log; repeatable");
   sub->add_option("--name", args->options.name, "Model name written into the model file")
       ->capture_default_str();
   sub->add_option("--out", args->out, "Model file to write (vsds.model/1)")->required(out_required);
   sub->add_flag("--verbose", args->verbose,
                 "Full report (per-log tests, frequency response, Ceres)");
+}
+
+// What each log goes through before the fit: detrending, decimation, time windows, the
+// sampling-grid check.
+void AddPreprocessingFlags(CLI::App* sub, IdentifyArgs* args) {
   sub->add_option("--detrend", args->selection.detrend,
                   "none, mean or linear (applied to each log; default mean)")
       ->transform(EnumChoice(identify::kDetrends, ingest::DetrendName));
@@ -205,6 +213,10 @@ void AddIdentifyFlags(CLI::App* sub, IdentifyArgs* args, bool out_required) {
   sub->add_option("--sampling-tolerance", args->selection.sampling_tolerance,
                   "Largest accepted time-stamp deviation from the uniform grid, in samples")
       ->capture_default_str();
+}
+
+// The fit itself: feedthrough, stability, shooting, subspace rows, loss and noise model.
+void AddFitFlags(CLI::App* sub, IdentifyArgs* args) {
   CLI::Option* fit_d = sub->add_flag(
       "--fit-d", args->options.fit_d,
       "Estimate a feedthrough D (default, SISO: D = 0 unless the score test at the D = 0 fit "
@@ -237,16 +249,28 @@ void AddIdentifyFlags(CLI::App* sub, IdentifyArgs* args, bool out_required) {
                   "error with a jointly estimated Kalman gain, for closed-loop or coloured-noise "
                   "data; SISO)")
       ->transform(EnumChoice(identify::kNoiseModels, identify::NoiseModelToString));
+}
+
+// The units written into the model.
+void AddUnitFlags(CLI::App* sub, IdentifyArgs* args) {
   sub->add_option("--input-unit", args->input_units,
                   "Unit of the input (once for all inputs, or once per input)")
       ->capture_default_str();
   sub->add_option("--output-unit", args->output_units,
                   "Unit of the output (N, N*m; once for all outputs, or once per output)");
+}
+
+// Which starting points are refined (or none).
+void AddStartFlags(CLI::App* sub, IdentifyArgs* args) {
   sub->add_flag("--single-start", args->single_start,
                 "Refine only the default subspace start (no multi-start initialization)");
   sub->add_flag("--multi-start", args->multi_start,
                 "Multi-start initialization even on records over 20 000 samples (slower)");
   sub->add_flag("--no-refine", args->no_refine, "Stop after the subspace step (for comparison)");
+}
+
+// The input dead time: given, or estimated up to a bound.
+void AddDelayFlags(CLI::App* sub, IdentifyArgs* args) {
   sub->add_option("--input-delay", args->input_delay,
                   "Input dead time in seconds (honoured in the fit and every simulation), or "
                   "'auto' to estimate it (continuous models)")
@@ -256,6 +280,27 @@ void AddIdentifyFlags(CLI::App* sub, IdentifyArgs* args, bool out_required) {
                   "Largest delay --input-delay auto considers, seconds")
       ->check(Seconds(false))
       ->capture_default_str();
+}
+
+}  // namespace
+
+void AddIdentifyFlags(CLI::App* sub, IdentifyArgs* args, bool out_required) {
+  sub->footer(
+      "Fit percent: 100*(1 - |y - yhat| / |y - mean(y)|) of the simulated output, initial state "
+      "estimated by least squares on each log.\nExamples:\n"
+      "  vsds identify --log chirp.csv --out plunge.json\n"
+      "  vsds identify --log dryer.dat --input 1 --output 2 --sample-time 1 --time-domain "
+      "discrete --order 3 --out dryer.json\n"
+      "  vsds identify --log cd.dat --input 1 --input 2 --output 3 --output 4 --sample-time 1 "
+      "--time-domain discrete --order 4 --out cd.json   (MIMO: fit per output)");
+  AddLogFlags(sub, args, out_required);
+  AddModelFlags(sub, args);
+  AddValidationAndOutputFlags(sub, args, out_required);
+  AddPreprocessingFlags(sub, args);
+  AddFitFlags(sub, args);
+  AddUnitFlags(sub, args);
+  AddStartFlags(sub, args);
+  AddDelayFlags(sub, args);
 }
 
 identify::IdentifyResult IdentifyWithFlags(const std::vector<std::string>& flags, std::string* out,
