@@ -24,6 +24,7 @@
 #include "common/error.h"
 #include "common/json_io.h"
 #include "common/state_space.h"
+#include "common/state_space_json.h"
 #include "config/controller_config.h"
 #include "config/discretization.h"
 #include "identify/types.h"

@@ -15,6 +15,7 @@
 #include "common/error.h"
 #include "common/json_io.h"
 #include "common/state_space.h"
+#include "common/state_space_json.h"
 #include "common/text.h"
 #include "config/controller_config.h"
 #include "matfile/mat_writer.h"

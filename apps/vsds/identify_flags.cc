@@ -13,6 +13,7 @@
 #include "apps/vsds/enum_choice.h"
 #include "common/error.h"
 #include "common/state_space.h"
+#include "common/state_space_json.h"
 #include "identify/identify.h"
 #include "identify/types.h"
 #include "ingest/log.h"

@@ -6,6 +6,7 @@
 #include "campaign/fidelity.h"
 #include "common/error.h"
 #include "common/linear_systems.h"
+#include "common/state_space_json.h"
 #include "ingest/log.h"
 
 namespace vsds::campaign {

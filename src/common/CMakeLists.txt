@@ -1,7 +1,7 @@
 configure_file(version.h.in "${CMAKE_CURRENT_BINARY_DIR}/generated/common/version.h" @ONLY)
 vsds_add_library(common
   SOURCES error.cc text.cc read_file.cc atomic_file.cc json_io.cc log_metadata.cc state_space.cc
-          linear_systems.cc hash.cc virtual_law.cc limits.cc meso_gains.cc concepts_json.cc
+          state_space_json.cc linear_systems.cc hash.cc virtual_law.cc limits.cc meso_gains.cc concepts_json.cc
           isolated.cc
   DEPS Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE_DEPS OpenSSL::Crypto)

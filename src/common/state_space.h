@@ -1,16 +1,15 @@
 #pragma once
-// The state-space model type shared by identification, synthesis and simulation, and its JSON form
-// vsds.model/1 (see ../shared/spec/interfaces.md):
+// The state-space model type shared by identification, synthesis, simulation and the real-time
+// code (its JSON form vsds.model/1, see ../shared/spec/interfaces.md, is common/state_space_json.h,
+// so this header pulls in no JSON library):
 //   continuous:  x' = A x + B u,          y = C x + D u
 //   discrete:    x[k+1] = A x[k] + B u[k], y[k] = C x[k] + D u[k],  sample time sample_time_s
 // with an optional pure input delay τ = input_delay_s (u(t − τ), u[k − τ/Ts]) in front of B and D.
-// JSON key "input_delay_s" (absent = 0, written only when nonzero so that delay-free files and
-// their hashes are unchanged); a discrete model's delay must be a whole number of samples.
+// A discrete model's delay must be a whole number of samples.
 #include <Eigen/Dense>
+#include <memory>
 #include <string>
 #include <vector>
-
-#include "common/json_io.h"
 
 namespace vsds {
 
@@ -22,6 +21,9 @@ struct SignalInfo {
   std::string name;  // column / signal name in the log
   std::string unit;  // physical unit, e.g. "V", "N", "N*m"
 };
+
+// The model file's free-form "fit" and "identification" blocks (common/state_space_json.h).
+struct ModelNotes;
 
 struct StateSpaceModel {
   std::string name = "model";
@@ -38,9 +40,10 @@ struct StateSpaceModel {
   // MIMO models: every channel (written as JSON arrays under "input"/"output"; `input`/`output`
   // then hold the first channel). Empty for SISO models, whose file keeps the single objects.
   std::vector<SignalInfo> inputs, outputs;
-  // Free-form blocks carried through unchanged: fit percentages and identification diagnostics.
-  Json fit = Json::object();
-  Json identification = Json::object();
+  // Free-form blocks carried through unchanged: fit percentages and identification diagnostics
+  // (read and set with ModelFit / ModelIdentification / SetModelNotes, common/state_space_json.h).
+  // Immutable and shared, so a copy of the model copies a pointer; null: both blocks empty.
+  std::shared_ptr<const ModelNotes> notes;
 
   int num_states() const { return static_cast<int>(A.rows()); }
   int num_inputs() const { return static_cast<int>(B.cols()); }
@@ -55,13 +58,8 @@ struct StateSpaceModel {
 constexpr double kWholeSampleTolerance = 1e-9;
 bool IsWholeNumberOfSamples(double delay_s, double sample_time_s);
 
-// vsds.model/1. ModelFromJson validates and throws InputError naming the file and key.
-Json ModelToJson(const StateSpaceModel& model);
-StateSpaceModel ModelFromJson(const JsonReader& reader);
-StateSpaceModel LoadModel(const std::string& path);
-void SaveModel(const std::string& path, const StateSpaceModel& model);  // atomic
-
-// SHA-256 of the model's canonical JSON (what synthesize records as the source model's hash).
+// SHA-256 of the model's canonical JSON, vsds.model/1 (what synthesize records as the source
+// model's hash; defined with the JSON form in state_space_json.cc).
 std::string ModelHash(const StateSpaceModel& model);
 
 }  // namespace vsds

@@ -20,6 +20,7 @@
 #include "common/atomic_file.h"
 #include "common/error.h"
 #include "common/linear_systems.h"
+#include "common/state_space_json.h"
 #include "common/version.h"
 #include "config/controller_config.h"
 #include "demo/demo_results.h"

@@ -396,8 +396,7 @@ Json IdentificationJson(const IdentifySummary& s) {
 }
 
 void AttachReport(const IdentifySummary& summary, StateSpaceModel* model) {
-  model->fit = FitJson(summary);
-  model->identification = IdentificationJson(summary);
+  SetModelNotes(model, FitJson(summary), IdentificationJson(summary));
 }
 
 }  // namespace vsds::identify

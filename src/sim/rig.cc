@@ -11,6 +11,7 @@
 #include "common/json_io.h"
 #include "common/linear_systems.h"
 #include "common/read_file.h"
+#include "common/state_space_json.h"
 
 namespace vsds::sim {
 

@@ -9,6 +9,7 @@
 #include "common/concepts_json.h"
 #include "common/error.h"
 #include "common/read_file.h"
+#include "common/state_space_json.h"
 #include "common/version.h"
 #include "observer/meso_file.h"
 

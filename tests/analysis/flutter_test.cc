@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "common/error.h"
+#include "common/json_io.h"
 #include "sim/rig.h"
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"

@@ -3,6 +3,7 @@
 
 #include "common/linear_systems.h"
 #include "common/state_space.h"
+#include "common/state_space_json.h"
 
 namespace {
 

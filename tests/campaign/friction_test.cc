@@ -13,6 +13,7 @@
 #include "common/hash.h"
 #include "common/json_io.h"
 #include "common/linear_systems.h"
+#include "common/state_space_json.h"
 #include "config/controller_config.h"
 #include "sim/rig.h"
 #include "testing/cli_runner.h"

@@ -10,6 +10,7 @@
 #include "common/error.h"
 #include "common/linear_systems.h"
 #include "common/state_space.h"
+#include "common/state_space_json.h"
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"
 

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "common/error.h"
+#include "common/state_space_json.h"
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"
 
@@ -21,7 +22,7 @@ StateSpaceModel PlungeModel() {
   m.C << 25.53, 3.903;
   m.D = Eigen::MatrixXd::Zero(1, 1);
   m.output = {"F", "N"};
-  m.fit = {{"estimation_percent", 93.9}};
+  SetModelNotes(&m, {{"estimation_percent", 93.9}}, Json::object());
   return m;
 }
 
@@ -37,7 +38,7 @@ TEST(StateSpaceModel, JsonRoundTripThroughFile) {
   EXPECT_EQ(back.name, "plunge");
   EXPECT_EQ(back.output.unit, "N");
   EXPECT_EQ(back.time_domain, TimeDomain::kContinuous);
-  EXPECT_DOUBLE_EQ(back.fit["estimation_percent"].get<double>(), 93.9);
+  EXPECT_DOUBLE_EQ(ModelFit(back).at("estimation_percent").get<double>(), 93.9);
   EXPECT_EQ(ModelHash(back), ModelHash(m));
 }
 

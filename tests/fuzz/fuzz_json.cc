@@ -3,6 +3,7 @@
 // target and seed corpus.
 #include "common/json_io.h"
 #include "common/state_space.h"
+#include "common/state_space_json.h"
 #include "config/controller_config.h"
 #include "fuzz_util.h"
 #include "observer/meso_file.h"

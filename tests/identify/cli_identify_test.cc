@@ -9,6 +9,7 @@
 #include "common/json_io.h"
 #include "common/linear_systems.h"
 #include "common/state_space.h"
+#include "common/state_space_json.h"
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"
 
@@ -61,12 +62,12 @@ TEST(IdentifyCli, ChirpLogToModelFile) {
   EXPECT_EQ(m.output.unit, "N*m");
   EXPECT_DOUBLE_EQ(m.D(0, 0), 0.0);
   // 30 dB SNR: fit ≈ 96.8 % on both logs.
-  EXPECT_NEAR(m.fit["estimation_percent"].get<double>(), 96.8, 0.5);
-  EXPECT_NEAR(m.fit["validation_percent"].get<double>(), 96.8, 0.5);
-  EXPECT_TRUE(m.identification.contains("poles"));
-  EXPECT_TRUE(m.identification["poles"][0].contains("std_real"));
-  EXPECT_TRUE(m.identification.contains("frequency_response"));
-  EXPECT_TRUE(m.identification["estimation"][0].contains("residual_whiteness"));
+  EXPECT_NEAR(ModelFit(m).at("estimation_percent").get<double>(), 96.8, 0.5);
+  EXPECT_NEAR(ModelFit(m).at("validation_percent").get<double>(), 96.8, 0.5);
+  EXPECT_TRUE(ModelIdentification(m).contains("poles"));
+  EXPECT_TRUE(ModelIdentification(m).at("poles")[0].contains("std_real"));
+  EXPECT_TRUE(ModelIdentification(m).contains("frequency_response"));
+  EXPECT_TRUE(ModelIdentification(m).at("estimation")[0].contains("residual_whiteness"));
   // --verbose adds the frequency table and the Ceres report.
   const auto v =
       testing::RunVsds({"identify", "--log", dir + "/est.csv", "--verbose", "--out", out});
@@ -89,7 +90,7 @@ TEST(IdentifyCli, OrderAutoPrintsTheTable) {
   // The plant is second order: order 1 fits clearly worse; 3 and 4 cannot beat 2 by more than
   // noise, so the choice is 2 or (by a hair) higher; the table holds four candidates.
   EXPECT_GE(m.num_states(), 2);
-  EXPECT_EQ(m.identification["order_selection"].size(), 4u);
+  EXPECT_EQ(ModelIdentification(m).at("order_selection").size(), 4u);
 }
 
 TEST(IdentifyCli, DiscreteDatWithSampleTime) {
@@ -136,9 +137,9 @@ TEST(IdentifyCli, NoiseModelInnovations) {
   EXPECT_NE(r.out.find("fit (one-step-ahead prediction)"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("innovations: std"), std::string::npos) << r.out;
   const StateSpaceModel m = LoadModel(out);
-  ASSERT_TRUE(m.identification.contains("noise_model"));
-  EXPECT_EQ(m.identification["noise_model"]["K"].size(), 2u);
-  EXPECT_EQ(m.identification["options"]["noise_model"], "innovations");
+  ASSERT_TRUE(ModelIdentification(m).contains("noise_model"));
+  EXPECT_EQ(ModelIdentification(m).at("noise_model").at("K").size(), 2u);
+  EXPECT_EQ(ModelIdentification(m).at("options").at("noise_model"), "innovations");
   std::filesystem::remove(out);
   r = testing::RunVsds(
       {"identify", "--log", dir + "/est.csv", "--noise-model", "armax", "--out", out});
@@ -163,13 +164,13 @@ TEST(IdentifyCli, FeedthroughTestAndItsFlags) {
   ASSERT_EQ(r.exit_status, 0) << r.err;
   EXPECT_NE(r.out.find("feedthrough: D = 0 (score test"), std::string::npos) << r.out;
   StateSpaceModel m = LoadModel(out);
-  EXPECT_TRUE(m.identification["feedthrough"]["tested"].get<bool>());
-  EXPECT_TRUE(m.identification["feedthrough"].contains("score_statistic"));
+  EXPECT_TRUE(ModelIdentification(m).at("feedthrough").at("tested").get<bool>());
+  EXPECT_TRUE(ModelIdentification(m).at("feedthrough").contains("score_statistic"));
   r = testing::RunVsds({"identify", "--log", dir + "/est.csv", "--no-fit-d", "--out", out});
   ASSERT_EQ(r.exit_status, 0) << r.err;
   m = LoadModel(out);
-  EXPECT_EQ(m.identification["feedthrough"]["mode"], "forced D = 0 (--no-fit-d)");
-  EXPECT_FALSE(m.identification["feedthrough"]["tested"].get<bool>());
+  EXPECT_EQ(ModelIdentification(m).at("feedthrough").at("mode"), "forced D = 0 (--no-fit-d)");
+  EXPECT_FALSE(ModelIdentification(m).at("feedthrough").at("tested").get<bool>());
   const std::string out2 = dir + "/m2.json";
   r = testing::RunVsds(
       {"identify", "--log", dir + "/est.csv", "--fit-d", "--no-fit-d", "--out", out2});

@@ -12,6 +12,7 @@
 
 #include "common/error.h"
 #include "common/linear_systems.h"
+#include "common/state_space_json.h"
 #include "identify/identify.h"
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"
@@ -99,9 +100,9 @@ TEST(IdentifyInputDelay, AutoEstimatesTheDelayExactlyWithoutNoise) {
   ASSERT_EQ(r.summary.delay_candidates.size(), 11u);
   EXPECT_TRUE(r.summary.delay_candidates[3].selected);
   // Reported in the model file's identification block, with its standard deviation.
-  ASSERT_TRUE(r.model.identification.contains("input_delay"));
-  EXPECT_TRUE(r.model.identification["input_delay"]["estimated"].get<bool>());
-  EXPECT_TRUE(r.model.identification["input_delay"].contains("std_s"));
+  ASSERT_TRUE(ModelIdentification(r.model).contains("input_delay"));
+  EXPECT_TRUE(ModelIdentification(r.model).at("input_delay").at("estimated").get<bool>());
+  EXPECT_TRUE(ModelIdentification(r.model).at("input_delay").contains("std_s"));
   EXPECT_NE(r.summary.BriefReport().find("input delay: 0.3"), std::string::npos);
 }
 
@@ -132,7 +133,7 @@ TEST(IdentifyInputDelay, IgnoringTheDelayFitsVisiblyWorse) {
   EXPECT_EQ(r.model.input_delay_s, 0.0);
   EXPECT_LT(r.summary.estimation_percent, 99.5);                              // measured 95.9 %
   EXPECT_GT(WorstPoleError(r.model, PlungeModel()), 10 * kNoiselessPoleTol);  // measured 2.3 %
-  EXPECT_FALSE(r.model.identification.contains("input_delay"));
+  EXPECT_FALSE(ModelIdentification(r.model).contains("input_delay"));
 }
 
 TEST(IdentifyInputDelay, SingleShootingEstimatesTheDelayToo) {

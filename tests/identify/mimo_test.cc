@@ -10,6 +10,7 @@
 #include "common/error.h"
 #include "common/linear_systems.h"
 #include "common/state_space.h"
+#include "common/state_space_json.h"
 #include "identify/identify.h"
 #include "identify/internal/mimo_refine.h"
 #include "testing/cli_runner.h"
@@ -93,8 +94,8 @@ TEST(IdentifyMimo, KnownTwoByTwoOrderFourIdentifiesBack) {
                           [](const StartCandidate& s) { return s.selected; }),
             1);
   // The model file block: one fit per output.
-  EXPECT_EQ(r.model.fit["estimation_percent"].size(), 2u);
-  EXPECT_EQ(r.model.fit["validation_percent"].size(), 2u);
+  EXPECT_EQ(ModelFit(r.model).at("estimation_percent").size(), 2u);
+  EXPECT_EQ(ModelFit(r.model).at("validation_percent").size(), 2u);
 }
 
 // Continuous MIMO: the plunge and pitch drives of system.md side by side (2 inputs, 2 outputs,
@@ -295,7 +296,7 @@ TEST(IdentifyMimoScale, OutputsDifferingThousandfoldFitAsTheScaleFreeCase) {
   EXPECT_NEAR(scaled.summary.dc_gain_matrix(1, 0) / kScale, G(1, 0), 0.05 * G.norm());
   // The report and the model file state the weights.
   EXPECT_NE(scaled.summary.BriefReport().find("output weights (1/noise std"), std::string::npos);
-  EXPECT_EQ(scaled.model.identification["output_weighting"]["weights"].size(), 2u);
+  EXPECT_EQ(ModelIdentification(scaled.model).at("output_weighting").at("weights").size(), 2u);
 }
 
 // The DaISy CD-player arm with its second output in units 1000x smaller: a least-squares cost
@@ -419,7 +420,7 @@ TEST(IdentifyMimoCli, SeveralInputsAndOutputs) {
   EXPECT_EQ(m.outputs[1].unit, "N*m");
   EXPECT_EQ(m.inputs[1].unit, "V");
   for (int j = 0; j < 2; ++j)
-    EXPECT_GE(m.fit["validation_percent"][j].get<double>(), kNoiseFreeFitPercent);
+    EXPECT_GE(ModelFit(m).at("validation_percent")[j].get<double>(), kNoiseFreeFitPercent);
 }
 
 TEST(IdentifyMimoCli, BadChannelsAreInputErrors) {

@@ -8,6 +8,7 @@
 
 #include "common/error.h"
 #include "common/json_io.h"
+#include "common/state_space_json.h"
 #include "sim/chirp.h"
 #include "sim/rig.h"
 #include "sim_fixtures.h"

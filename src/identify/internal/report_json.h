@@ -3,7 +3,7 @@
 // model file (vsds.model/1, common/state_space.h) carries it in its free-form "fit" and
 // "identification" blocks; nothing reads those back, so there is a writer and no reader.
 #include "common/json_io.h"
-#include "common/state_space.h"
+#include "common/state_space_json.h"
 #include "identify/identify.h"
 
 namespace vsds::identify {
