@@ -1,0 +1,198 @@
+#!/usr/bin/env python3
+"""Issue 15: where the subcritical flutter-mode frequency and damping gap comes from.
+
+For both scenarios and the demo's fidelity controller (reports/demo/controller_fidelity.json), at
+0.8 and 0.9 x the linear ideal onset, the flutter mode's frequency and damping ratio from:
+  (a) the linear `vsds flutter` of the ideal airfoil, against the ideal springs' free-decay modal
+      fit (`vsds sweep --rig ideal` side): is the measurement method itself right?
+  (b) the linearized sampled-data VSDS loop (`vsds flutter --vsds`, synthesis/vsds_loop.h);
+  (c) `vsds sweep` on the simulated rig: the default rig, copies of data/rig/default.json with only
+      ONE of its nonlinear or random parts left on (Coulomb/Stribeck friction; quantization of the
+      encoders and the transducer; drive and transducer noise with the transducer bias; the
+      variants of tests/bench/vsds_linear.py, which switches them off one at a time), all three
+      off ("linear rig"), the default rig with another noise seed, and the default rig with a
+      larger tap (the scenario's initial alpha x2 and x5, the ideal springs re-run with that tap);
+  (d) `vsds fidelity` on a 2.5 s run log of the default rig at 0.9 x (the decay; beyond it the
+      record is residual noise): the realized k0 and c per DOF against the commanded law.
+Sweeps: --no-bisect, 60 s runs, seed 1 unless stated, --jobs as given. In brackets: the ratio to
+the ideal springs' sweep value with the same tap. Writes reports/bench/subcritical_fid.md, .json.
+
+    /usr/bin/python3 tests/bench/subcritical_fid.py --build-dir build [--work DIR] [--jobs 2]
+
+--work DIR keeps the rigs, scenarios and sweeps there (reused when present); without it they go
+to a temporary folder that is deleted afterwards. The run log of (d) (~20 MB) is always deleted.
+"""
+import argparse
+import copy
+import datetime
+import json
+import os
+import sys
+import tempfile
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import vsds_linear as vl  # noqa: E402 (ROOT, run, setv)
+
+ROOT = vl.ROOT
+CONFIG = os.path.join(ROOT, "reports/demo/controller_fidelity.json")
+FACTORS = (0.8, 0.9)
+# Rig variants: which of (friction, quantization, noise) stay on.
+VARIANTS = [("friction_only", (1, 0, 0), "friction only"),
+            ("quant_only", (0, 1, 0), "quantization only"),
+            ("noise_only", (0, 0, 1), "noise and bias only"),
+            ("linear", (0, 0, 0), "all three off")]
+TAPS = (2, 5)  # multiples of the scenario's initial alpha
+FIDELITY_S = 2.5  # the decay at 0.9 x is below the residual motion after ~3 s (modal fit window)
+
+
+def rig_variant(base, on):
+    fr, qu, no = on
+    r = copy.deepcopy(base)
+    for d in ("plunge", "pitch"):
+        c = r[d]
+        if not fr:
+            vl.setv(c["friction"], "coulomb", 0.0)
+            vl.setv(c["friction"], "breakaway", 0.0)
+        if not qu:
+            vl.setv(c["encoder"], "counts_per_rev", 1e9)
+            vl.setv(c["transducer"], "resolution", 0.0)
+        if not no:
+            vl.setv(c, "input_noise_v", 0.0)
+            vl.setv(c["transducer"], "noise", 0.0)
+            vl.setv(c["transducer"], "bias", 0.0)
+    return r
+
+
+def modes(path):
+    """{(rig, airspeed): (frequency_hz, damping_ratio, window_end_s)} of the flutter mode."""
+    out = {}
+    for p in json.load(open(path))["points"]:
+        mf = p.get("modal_fit") or {}
+        j = mf.get("flutter_mode", -1)
+        if mf.get("modes") and j is not None and j >= 0:
+            m = mf["modes"][j]
+            out[(p["rig"], round(p["airspeed_mps"], 6))] = (m["frequency_hz"], m["damping_ratio"])
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--build-dir", default="build")
+    ap.add_argument("--work", default="")
+    ap.add_argument("--jobs", type=int, default=2)
+    a = ap.parse_args()
+    vsds = os.path.join(ROOT, a.build_dir, "bin", "vsds")
+    tmp = tempfile.TemporaryDirectory(prefix="vsds_subcritical_")
+    work = os.path.abspath(a.work) if a.work else tmp.name
+    os.makedirs(work, exist_ok=True)
+    run = vl.run
+    base = json.load(open(os.path.join(ROOT, "data/rig/default.json")))
+    rigs = {}
+    for name, on, _ in VARIANTS:
+        rigs[name] = os.path.join(work, "rig_%s.json" % name)
+        json.dump(rig_variant(base, on), open(rigs[name], "w"), indent=1)
+    out = {"generator": "tests/bench/subcritical_fid.py", "config": os.path.relpath(CONFIG, ROOT),
+           "date": datetime.datetime.utcnow().strftime("%Y-%m-%d %H:%M UTC"), "cases": {}}
+
+    def sweep(tag, scen, speeds, rig=None, ideal=False, seed=1):
+        d = os.path.join(work, tag)
+        if not os.path.exists(os.path.join(d, "sweep.json")):
+            cmd = [vsds, "sweep", "--config", CONFIG, "--scenario", scen, "--airspeeds",
+                   ",".join(repr(u) for u in speeds), "--rig", "sim", "--no-bisect", "--duration",
+                   "60", "--seed", str(seed), "--jobs", str(a.jobs), "--out", d]
+            if rig:
+                cmd += ["--rig-params", rig]
+            if not ideal:
+                cmd.append("--no-ideal")
+            run(cmd)
+        return modes(os.path.join(d, "sweep.json"))
+
+    for case in ("case1", "case2"):
+        scen = os.path.join(ROOT, "data/scenarios/%s.json" % case)
+        lin = json.loads(run([vsds, "flutter", "--scenario", scen, "--vsds", CONFIG, "--json",
+                              "--vsds-factors", ",".join(str(f) for f in FACTORS)]))
+        uf = lin["flutter_speed_mps"]
+        speeds = [f * uf for f in FACTORS]
+        keys = [round(u, 6) for u in speeds]
+        c = {"ideal_linear_onset_mps": uf, "rows": {}}
+
+        def put(name, m, rig, ref):
+            c["rows"][name] = [{"factor": f, "frequency_hz": m[(rig, k)][0],
+                                "damping_ratio": m[(rig, k)][1],
+                                "ref": None if ref is None else list(ref[("ideal", k)])}
+                               for f, k in zip(FACTORS, keys)]
+
+        for row, key in (("linear: ideal airfoil", "ideal"), ("linear: VSDS loop", "vsds")):
+            c["rows"][row] = [{"factor": p["factor"], "frequency_hz": p[key]["frequency_hz"],
+                               "damping_ratio": p[key]["damping_ratio"], "ref": None}
+                              for p in lin["vsds_linear"]["points"]]
+        m = sweep("default_%s" % case, scen, speeds, ideal=True)
+        put("sweep: ideal springs", m, "ideal", m)
+        put("sweep: default rig", m, "sim", m)
+        for name, _, title in VARIANTS:
+            put("sweep: " + title, sweep("%s_%s" % (name, case), scen, speeds, rigs[name]), "sim", m)
+        put("sweep: default rig, seed 2", sweep("seed2_%s" % case, scen, speeds, seed=2), "sim", m)
+        s0 = json.load(open(scen))
+        for x in TAPS:
+            s = copy.deepcopy(s0)
+            s["initial"]["alpha_rad"] = x * s0["initial"]["alpha_rad"]
+            p = os.path.join(work, "%s_tap%g.json" % (case, x))
+            json.dump(s, open(p, "w"), indent=1)
+            mt = sweep("tap%g_%s" % (x, case), p, speeds, ideal=True)
+            put("sweep: default rig, tap x%g (alpha0 %g rad)" % (x, s["initial"]["alpha_rad"]), mt,
+                "sim", mt)
+        # (d) the realized law over the decay at 0.9 x.
+        s = copy.deepcopy(s0)
+        s["airspeed_mps"] = speeds[1]
+        p = os.path.join(work, "%s_09.json" % case)
+        json.dump(s, open(p, "w"), indent=1)
+        log = os.path.join(work, "run09_%s.csv" % case)
+        fid = os.path.join(work, "fidelity09_%s.json" % case)
+        run([vsds, "run", "--config", CONFIG, "--scenario", p, "--rig", "sim", "--duration",
+             str(FIDELITY_S), "--log", log])
+        run([vsds, "fidelity", log, "--out", fid])
+        os.remove(log)
+        c["fidelity_0.9"] = json.load(open(fid))["dofs"]
+        out["cases"][case] = c
+    json.dump(out, open(os.path.join(ROOT, "reports/bench/subcritical_fid.json"), "w"), indent=1)
+    open(os.path.join(ROOT, "reports/bench/subcritical_fid.md"), "w").write(render(out))
+
+
+def render(out):
+    L = ["**The subcritical flutter-mode gap, attributed** (issue 15), generated by "
+         "`tests/bench/subcritical_fid.py` on %s; controller `%s`; do not edit." %
+         (out["date"], out["config"]), "",
+         "Flutter-mode frequency and damping ratio at 0.8 / 0.9 x the linear ideal onset. Sweeps: "
+         "free-decay modal fit, 60 s runs, seed 1 unless stated; in brackets the ratio to the ideal "
+         "springs' sweep with the same tap (targets: frequency within 1 %, damping within 10 %). "
+         "Rig variants keep only the named part of data/rig/default.json's friction (Coulomb, "
+         "Stribeck), quantization (encoders, transducer) and noise (drive, transducer, bias) on.", ""]
+    for case, c in out["cases"].items():
+        L += ["| %s | f at 0.8 x [Hz] | zeta at 0.8 x | f at 0.9 x [Hz] | zeta at 0.9 x |" % case,
+              "|---|---|---|---|---|"]
+        for name, pts in c["rows"].items():
+            cells = []
+            for p in pts:
+                for j, k in ((0, "frequency_hz"), (1, "damping_ratio")):
+                    v = p[k]
+                    cells.append("%.4f (%.3f)" % (v, v / p["ref"][j]) if p["ref"] else "%.4f" % v)
+            L.append("| %s | %s |" % (name, " | ".join(cells)))
+        L += ["", "`vsds fidelity` of a %g s %s run at 0.9 x on the default rig (true state):" %
+              (FIDELITY_S, case), "",
+              "| DOF | k0 (commanded) | c (commanded) | fit % | phase at the dominant frequency "
+              "(law) |", "|---|---|---|---|---|"]
+        for d, f in c["fidelity_0.9"].items():
+            k = f["stiffness_terms"][0]
+            L.append("| %s | %.4g +- %.2g (%.4g, %+.1f %%) | %.4g +- %.2g (%.4g, %+.1f %%) | %.1f | "
+                     "%.1f deg at %.3g Hz (%.1f deg) |" % (
+                         d, k["identified"], k["std"], k["commanded"], k["error_percent"],
+                         f["damping"]["identified"], f["damping"]["std"], f["damping"]["commanded"],
+                         f["damping"]["error_percent"], f["fit_percent"],
+                         f["displacement_to_force_phase_deg"], f["dominant_frequency_hz"],
+                         f["law_phase_deg"]))
+        L.append("")
+    return "\n".join(L)
+
+
+if __name__ == "__main__":
+    main()
