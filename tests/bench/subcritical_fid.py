@@ -12,8 +12,18 @@ For both scenarios and the demo's fidelity controller (reports/demo/controller_f
       variants of tests/bench/vsds_linear.py, which switches them off one at a time), all three
       off ("linear rig"), the default rig with another noise seed, and the default rig with a
       larger tap (the scenario's initial alpha x2 and x5, the ideal springs re-run with that tap);
+      The same with one part of one DOF on (friction, encoder, transducer resolution of plunge or
+      pitch). Seeds: splitmix64 streams of seeds s and s + k are the same stream k draws apart
+      (sim/rig.cc seeds with s times the stream's own increment), so the extra seeds are 1e7
+      apart (a shift of ~2e6 loop periods, beyond a 60 s record): mean and standard deviation
+      over 5 seeds;
   (d) `vsds fidelity` on a 2.5 s run log of the default rig at 0.9 x (the decay; beyond it the
-      record is residual noise): the realized k0 and c per DOF against the commanded law.
+      record is residual noise): the realized k0 and c per DOF against the commanded law;
+  (e) the friction feedforward (the lab's workflow of tests/bench/friction_compensation.py: a 20 s
+      case-1 log, `vsds friction`, `vsds synthesize`), and, as a diagnostic oracle only, the same
+      design with the rig's TRUE friction levels (data/rig/default.json) in the estimate, with the
+      estimate's feedforward smoothing velocity and with the rig's own: on the rig with only the
+      plunge friction on, and on the default rig.
 Sweeps: --no-bisect, 60 s runs, seed 1 unless stated, --jobs as given. In brackets: the ratio to
 the ideal springs' sweep value with the same tap. Writes reports/bench/subcritical_fid.md, .json.
 
@@ -25,6 +35,7 @@ to a temporary folder that is deleted afterwards. The run log of (d) (~20 MB) is
 import argparse
 import copy
 import datetime
+import hashlib
 import json
 import os
 import sys
@@ -42,25 +53,92 @@ VARIANTS = [("friction_only", (1, 0, 0), "friction only"),
             ("noise_only", (0, 0, 1), "noise and bias only"),
             ("linear", (0, 0, 0), "all three off")]
 TAPS = (2, 5)  # multiples of the scenario's initial alpha
+FF_TITLES = {"estimate": "vsds friction estimate", "oracle": "oracle: true levels",
+             "oracle_sharp": "oracle: true levels and smoothing"}
 FIDELITY_S = 2.5  # the decay at 0.9 x is below the residual motion after ~3 s (modal fit window)
 
 
-def rig_variant(base, on):
+PARTS = [("plunge_fric", "plunge friction"), ("pitch_fric", "pitch friction"),
+         ("plunge_enc", "plunge encoder"), ("pitch_enc", "pitch encoder"),
+         ("plunge_tres", "plunge transducer resolution"),
+         ("pitch_tres", "pitch transducer resolution")]
+SEEDS = (10000001, 20000001, 30000001, 40000001)
+
+
+def val(x):
+    return x["value"] if isinstance(x, dict) and "value" in x else x
+
+
+def rig_variant(base, on, parts=()):
+    """`on`: (friction, quantization, noise) of both DOFs; `parts`: DOF_part names put back."""
     fr, qu, no = on
     r = copy.deepcopy(base)
     for d in ("plunge", "pitch"):
         c = r[d]
-        if not fr:
+        if not fr and d + "_fric" not in parts:
             vl.setv(c["friction"], "coulomb", 0.0)
             vl.setv(c["friction"], "breakaway", 0.0)
-        if not qu:
+        if not qu and d + "_enc" not in parts:
             vl.setv(c["encoder"], "counts_per_rev", 1e9)
+        if not qu and d + "_tres" not in parts:
             vl.setv(c["transducer"], "resolution", 0.0)
         if not no:
             vl.setv(c, "input_noise_v", 0.0)
             vl.setv(c["transducer"], "noise", 0.0)
             vl.setv(c["transducer"], "bias", 0.0)
     return r
+
+
+def content_hashed(doc):
+    """doc with its content_hash (common/hash.h: SHA-256 of the compact sorted dump)."""
+    doc = dict(doc)
+    doc.pop("content_hash", None)
+    dump = json.dumps(doc, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
+    doc["content_hash"] = hashlib.sha256(dump.encode()).hexdigest()
+    return doc
+
+
+def feedforward_configs(vsds, work, base):
+    """{tag: controller config}: the estimate's feedforward and the two oracles."""
+    demo = os.path.join(ROOT, "reports/demo")
+    est = os.path.join(work, "friction.json")
+    if not os.path.exists(est):
+        log = os.path.join(work, "run_case1.csv")
+        vl.run([vsds, "run", "--config", CONFIG, "--scenario", "data/scenarios/case1.json",
+                "--rig", "sim", "--duration", "20", "--log", log])
+        vl.run([vsds, "friction", "--log", log, "--plunge-model", demo + "/model_plunge.json",
+                "--pitch-model", demo + "/model_pitch.json", "--out", est])
+        os.remove(log)
+    e = json.load(open(est))
+    oracle = copy.deepcopy(e)
+    for d in ("plunge", "pitch"):
+        f = base[d]["friction"]
+        oracle["dofs"][d].update(coulomb=val(f["coulomb"]), breakaway=val(f["breakaway"]),
+                                 stribeck_velocity=val(f["stribeck_velocity"]),
+                                 stribeck_resolved=True)
+    sharp = copy.deepcopy(oracle)
+    for d in ("plunge", "pitch"):
+        sharp["dofs"][d]["feedforward_smoothing_velocity"] = val(
+            base[d]["friction"]["smoothing_velocity"])
+    files = {"estimate": est}
+    for tag, doc in (("oracle", oracle), ("oracle_sharp", sharp)):
+        files[tag] = os.path.join(work, "friction_%s.json" % tag)
+        json.dump(content_hashed(doc), open(files[tag], "w"), indent=1)
+    design = json.load(open(os.path.join(demo, "design_fidelity.json")))
+    for d in ("plunge", "pitch"):
+        design["dofs"][d]["model"] = os.path.join(demo, design["dofs"][d]["model"])
+    design["meso"]["file"] = os.path.join(demo, design["meso"]["file"])
+    design["restrain"]["airfoil"] = os.path.normpath(os.path.join(demo,
+                                                                  design["restrain"]["airfoil"]))
+    cfgs = {}
+    for tag, f in files.items():
+        design["friction_compensation"] = {"file": f}
+        dp = os.path.join(work, "design_%s.json" % tag)
+        json.dump(design, open(dp, "w"), indent=1)
+        cfgs[tag] = os.path.join(work, "controller_%s.json" % tag)
+        if not os.path.exists(cfgs[tag]):
+            vl.run([vsds, "synthesize", "--design", dp, "--out", cfgs[tag]])
+    return cfgs
 
 
 def modes(path):
@@ -94,10 +172,17 @@ def main():
     out = {"generator": "tests/bench/subcritical_fid.py", "config": os.path.relpath(CONFIG, ROOT),
            "date": datetime.datetime.utcnow().strftime("%Y-%m-%d %H:%M UTC"), "cases": {}}
 
-    def sweep(tag, scen, speeds, rig=None, ideal=False, seed=1):
+    for name, _ in PARTS:
+        rigs[name] = os.path.join(work, "rig_%s.json" % name)
+        json.dump(rig_variant(base, (0, 0, 0), (name,)), open(rigs[name], "w"), indent=1)
+    cfgs = feedforward_configs(vsds, work, base)
+    out["feedforward"] = {t: json.load(open(c))["dofs"]["plunge"]["friction_compensation"]
+                          for t, c in cfgs.items()}
+
+    def sweep(tag, scen, speeds, rig=None, ideal=False, seed=1, config=CONFIG):
         d = os.path.join(work, tag)
         if not os.path.exists(os.path.join(d, "sweep.json")):
-            cmd = [vsds, "sweep", "--config", CONFIG, "--scenario", scen, "--airspeeds",
+            cmd = [vsds, "sweep", "--config", config, "--scenario", scen, "--airspeeds",
                    ",".join(repr(u) for u in speeds), "--rig", "sim", "--no-bisect", "--duration",
                    "60", "--seed", str(seed), "--jobs", str(a.jobs), "--out", d]
             if rig:
@@ -131,7 +216,17 @@ def main():
         put("sweep: default rig", m, "sim", m)
         for name, _, title in VARIANTS:
             put("sweep: " + title, sweep("%s_%s" % (name, case), scen, speeds, rigs[name]), "sim", m)
-        put("sweep: default rig, seed 2", sweep("seed2_%s" % case, scen, speeds, seed=2), "sim", m)
+        for name, title in PARTS:
+            put("sweep: %s only" % title, sweep("%s_%s" % (name, case), scen, speeds, rigs[name]),
+                "sim", m)
+        ens = [m] + [sweep("seed%d_%s" % (sd, case), scen, speeds, seed=sd) for sd in SEEDS]
+        c["seeds"] = {"seeds": [1] + list(SEEDS), "ideal": [list(m[("ideal", k)]) for k in keys],
+                      "values": [[list(e[("sim", k)]) for k in keys] for e in ens]}
+        for tag, cfg in cfgs.items():
+            for rname, rp in (("plunge friction only", rigs["plunge_fric"]), ("default rig", None)):
+                mf = sweep("ff_%s_%s_%s" % (tag, rname.split()[0], case), scen, speeds, rp,
+                           config=cfg)
+                put("feedforward (%s): %s" % (FF_TITLES[tag], rname), mf, "sim", m)
         s0 = json.load(open(scen))
         for x in TAPS:
             s = copy.deepcopy(s0)
@@ -177,6 +272,16 @@ def render(out):
                     v = p[k]
                     cells.append("%.4f (%.3f)" % (v, v / p["ref"][j]) if p["ref"] else "%.4f" % v)
             L.append("| %s | %s |" % (name, " | ".join(cells)))
+        sd = c["seeds"]
+        cells = []
+        for i in range(len(FACTORS)):
+            for j in range(2):
+                v = [x[i][j] / sd["ideal"][i][j] for x in sd["values"]]
+                mu = sum(v) / len(v)
+                std = (sum((x - mu) ** 2 for x in v) / (len(v) - 1)) ** 0.5
+                cells.append("(%.3f +- %.3f)" % (mu, std))
+        L.append("| default rig, mean +- std over seeds %s | %s |" % (
+            ", ".join(str(x) for x in sd["seeds"]), " | ".join(cells)))
         L += ["", "`vsds fidelity` of a %g s %s run at 0.9 x on the default rig (true state):" %
               (FIDELITY_S, case), "",
               "| DOF | k0 (commanded) | c (commanded) | fit % | phase at the dominant frequency "
@@ -191,6 +296,15 @@ def render(out):
                          f["displacement_to_force_phase_deg"], f["dominant_frequency_hz"],
                          f["law_phase_deg"]))
         L.append("")
+    L += ["Plunge feedforward of (e) (`vsds synthesize`; the rig's truth: Coulomb 0.8 N, breakaway "
+          "1.2 N, Stribeck velocity 0.01 m/s, smoothing 0.0005 m/s):", "",
+          "| feedforward | Coulomb | breakaway | Stribeck velocity | smoothing velocity |",
+          "|---|---|---|---|---|"]
+    for tag, f in out["feedforward"].items():
+        L.append("| %s | %.4g | %.4g | %.3g | %.3g |" % (FF_TITLES[tag], f["coulomb"],
+                                                         f["breakaway"], f["stribeck_velocity"],
+                                                         f["smoothing_velocity"]))
+    L.append("")
     return "\n".join(L)
 
 
