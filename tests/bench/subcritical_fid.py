@@ -23,7 +23,8 @@ For both scenarios and the demo's fidelity controller (reports/demo/controller_f
       case-1 log, `vsds friction`, `vsds synthesize`), and, as a diagnostic oracle only, the same
       design with the rig's TRUE friction levels (data/rig/default.json) in the estimate, with the
       estimate's feedforward smoothing velocity and with the rig's own: on the rig with only the
-      plunge friction on, and on the default rig.
+      plunge friction on, on the default rig, and on the default rig with exact encoders
+      (1e9 counts per revolution: the position a sub-count interpolation would give).
 Sweeps: --no-bisect, 60 s runs, seed 1 unless stated, --jobs as given. In brackets: the ratio to
 the ideal springs' sweep value with the same tap. Writes reports/bench/subcritical_fid.md, .json.
 
@@ -175,6 +176,11 @@ def main():
     for name, _ in PARTS:
         rigs[name] = os.path.join(work, "rig_%s.json" % name)
         json.dump(rig_variant(base, (0, 0, 0), (name,)), open(rigs[name], "w"), indent=1)
+    fine = copy.deepcopy(base)
+    for d in ("plunge", "pitch"):
+        vl.setv(fine[d]["encoder"], "counts_per_rev", 1e9)
+    rigs["fine_enc"] = os.path.join(work, "rig_fine_enc.json")
+    json.dump(fine, open(rigs["fine_enc"], "w"), indent=1)
     cfgs = feedforward_configs(vsds, work, base)
     out["feedforward"] = {t: json.load(open(c))["dofs"]["plunge"]["friction_compensation"]
                           for t, c in cfgs.items()}
@@ -214,6 +220,8 @@ def main():
         m = sweep("default_%s" % case, scen, speeds, ideal=True)
         put("sweep: ideal springs", m, "ideal", m)
         put("sweep: default rig", m, "sim", m)
+        put("sweep: default rig, exact encoders",
+            sweep("fine_enc_%s" % case, scen, speeds, rigs["fine_enc"]), "sim", m)
         for name, _, title in VARIANTS:
             put("sweep: " + title, sweep("%s_%s" % (name, case), scen, speeds, rigs[name]), "sim", m)
         for name, title in PARTS:
@@ -223,9 +231,10 @@ def main():
         c["seeds"] = {"seeds": [1] + list(SEEDS), "ideal": [list(m[("ideal", k)]) for k in keys],
                       "values": [[list(e[("sim", k)]) for k in keys] for e in ens]}
         for tag, cfg in cfgs.items():
-            for rname, rp in (("plunge friction only", rigs["plunge_fric"]), ("default rig", None)):
-                mf = sweep("ff_%s_%s_%s" % (tag, rname.split()[0], case), scen, speeds, rp,
-                           config=cfg)
+            for rname, rp in (("plunge friction only", rigs["plunge_fric"]), ("default rig", None),
+                              ("default rig, exact encoders", rigs["fine_enc"])):
+                mf = sweep("ff_%s_%s_%s" % (tag, rname.replace(" ", "_").replace(",", ""), case),
+                           scen, speeds, rp, config=cfg)
                 put("feedforward (%s): %s" % (FF_TITLES[tag], rname), mf, "sim", m)
         s0 = json.load(open(scen))
         for x in TAPS:
@@ -296,6 +305,19 @@ def render(out):
                          f["displacement_to_force_phase_deg"], f["dominant_frequency_hz"],
                          f["law_phase_deg"]))
         L.append("")
+    L += ["Reading: the measurement (ideal springs' fit against the linear prediction) and the "
+          "linear design (linearized loop; rig with friction, quantization and noise off) both "
+          "agree with the ideal airfoil, and the gap shrinks as the tap grows: it is a "
+          "small-amplitude effect of the rig's nonlinear parts, not inertia through |S| or a "
+          "drive lag. The single parts that move the frequency most are the plunge friction "
+          "(the force loop leaves a residual of the Coulomb/Stribeck force, many times the "
+          "plunge spring force at the tap's plunge amplitude) and the pitch encoder's "
+          "quantization; the frequency deficit is systematic across seeds, the damping ratio "
+          "of one tap scatters by several percent. The feedforward closes the plunge friction's "
+          "share only with the true levels and smoothing AND exact encoders: with the encoders' "
+          "counts the sharper feedforward rides on the observer's count noise and helps nothing; "
+          "with the `vsds friction` estimate (Stribeck hump not resolved on plunge, smoothing "
+          "from the observer's velocity noise) the case-2 frequency stays outside 1 %.", ""]
     L += ["Plunge feedforward of (e) (`vsds synthesize`; the rig's truth: Coulomb 0.8 N, breakaway "
           "1.2 N, Stribeck velocity 0.01 m/s, smoothing 0.0005 m/s):", "",
           "| feedforward | Coulomb | breakaway | Stribeck velocity | smoothing velocity |",
