@@ -27,7 +27,6 @@ import copy
 import datetime
 import json
 import os
-import subprocess
 import sys
 import tempfile
 
@@ -63,38 +62,55 @@ LCO_KEYS = ("h_amplitude_m", "alpha_amplitude_rad")
 RESIDUAL_KEYS = ("residual_h_rms_m", "residual_alpha_rms_rad")
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def bench_setup(doc, prefix):
+    """(vsds binary, work folder, its TemporaryDirectory or None, jobs) from the command line
+    (--build-dir, --work, --jobs) of a benchmark script with docstring `doc`."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
     ap.add_argument("--build-dir", default="build")
     ap.add_argument("--work", default="")
     ap.add_argument("--jobs", type=int, default=2)
     a = ap.parse_args()
-    vsds = os.path.join(ROOT, a.build_dir, "bin", "vsds")
-    tmp = tempfile.TemporaryDirectory(prefix="vsds_friction_")
+    tmp = None if a.work else tempfile.TemporaryDirectory(prefix=prefix)
     work = os.path.abspath(a.work) if a.work else tmp.name
     os.makedirs(work, exist_ok=True)
-    run = vl.run
+    return os.path.join(ROOT, a.build_dir, "bin", "vsds"), work, tmp, a.jobs
 
-    # 1-2. The log and the estimate.
+
+def estimate_friction(vsds, work):
+    """Steps 1-2: the 20 s case-1 log and its `vsds friction` estimate (work/friction.json)."""
     est = os.path.join(work, "friction.json")
     if not os.path.exists(est):
         log = os.path.join(work, "run_case1.csv")
-        run([vsds, "run", "--config", CONFIG, "--scenario", "data/scenarios/case1.json", "--rig",
-             "sim", "--duration", "20", "--log", log])
-        run([vsds, "friction", "--log", log, "--plunge-model", DEMO + "/model_plunge.json",
-             "--pitch-model", DEMO + "/model_pitch.json", "--out", est])
+        vl.run([vsds, "run", "--config", CONFIG, "--scenario", "data/scenarios/case1.json",
+                "--rig", "sim", "--duration", "20", "--log", log])
+        vl.run([vsds, "friction", "--log", log, "--plunge-model", DEMO + "/model_plunge.json",
+                "--pitch-model", DEMO + "/model_pitch.json", "--out", est])
         os.remove(log)  # ~90 MB
-    # 3. The design with the feedforward (the demo's, its paths made absolute).
+    return est
+
+
+def synthesize_with_feedforward(vsds, friction_file, design_path, config_path):
+    """Step 3: the demo's fidelity design (its paths made absolute) with the feedforward of
+    `friction_file`, written to design_path and synthesized to config_path."""
     design = json.load(open(os.path.join(DEMO, "design_fidelity.json")))
     for d in ("plunge", "pitch"):
         design["dofs"][d]["model"] = os.path.join(DEMO, design["dofs"][d]["model"])
     design["meso"]["file"] = os.path.join(DEMO, design["meso"]["file"])
     design["restrain"]["airfoil"] = os.path.normpath(os.path.join(DEMO, design["restrain"]["airfoil"]))
-    design["friction_compensation"] = {"file": est}
-    dpath = os.path.join(work, "design_friction.json")
-    json.dump(design, open(dpath, "w"), indent=1)
+    design["friction_compensation"] = {"file": friction_file}
+    json.dump(design, open(design_path, "w"), indent=1)
+    vl.run([vsds, "synthesize", "--design", design_path, "--out", config_path])
+
+
+def main():
+    vsds, work, _tmp, jobs = bench_setup(__doc__, "vsds_friction_")
+    run = vl.run
+
+    # 1-2. The log and the estimate.
+    est = estimate_friction(vsds, work)
+    # 3. The design with the feedforward.
     cfg = os.path.join(work, "controller_friction.json")
-    run([vsds, "synthesize", "--design", dpath, "--out", cfg])
+    synthesize_with_feedforward(vsds, est, os.path.join(work, "design_friction.json"), cfg)
 
     base = json.load(open(os.path.join(ROOT, "data/rig/default.json")))
     rigs = {"default": None}
@@ -126,7 +142,7 @@ def main():
                     cmd = [vsds, "sweep", "--config", c, "--scenario", scen, "--airspeeds",
                            ",".join(repr(u) for u in speeds), "--rig", "sim", "--no-ideal",
                            "--bisection-tolerance", "0.002", "--duration", "60", "--jobs",
-                           str(a.jobs), "--out", d]
+                           str(jobs), "--out", d]
                     if rp:
                         cmd += ["--rig-params", rp]
                     run(cmd)

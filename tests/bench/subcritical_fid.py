@@ -33,16 +33,15 @@ the ideal springs' sweep value with the same tap. Writes reports/bench/subcritic
 --work DIR keeps the rigs, scenarios and sweeps there (reused when present); without it they go
 to a temporary folder that is deleted afterwards. The run log of (d) (~20 MB) is always deleted.
 """
-import argparse
 import copy
 import datetime
 import hashlib
 import json
 import os
 import sys
-import tempfile
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import friction_compensation as fc  # noqa: E402 (bench_setup, the feedforward's workflow)
 import vsds_linear as vl  # noqa: E402 (ROOT, run, setv)
 
 ROOT = vl.ROOT
@@ -101,15 +100,7 @@ def content_hashed(doc):
 
 def feedforward_configs(vsds, work, base):
     """{tag: controller config}: the estimate's feedforward and the two oracles."""
-    demo = os.path.join(ROOT, "reports/demo")
-    est = os.path.join(work, "friction.json")
-    if not os.path.exists(est):
-        log = os.path.join(work, "run_case1.csv")
-        vl.run([vsds, "run", "--config", CONFIG, "--scenario", "data/scenarios/case1.json",
-                "--rig", "sim", "--duration", "20", "--log", log])
-        vl.run([vsds, "friction", "--log", log, "--plunge-model", demo + "/model_plunge.json",
-                "--pitch-model", demo + "/model_pitch.json", "--out", est])
-        os.remove(log)
+    est = fc.estimate_friction(vsds, work)
     e = json.load(open(est))
     oracle = copy.deepcopy(e)
     for d in ("plunge", "pitch"):
@@ -125,20 +116,12 @@ def feedforward_configs(vsds, work, base):
     for tag, doc in (("oracle", oracle), ("oracle_sharp", sharp)):
         files[tag] = os.path.join(work, "friction_%s.json" % tag)
         json.dump(content_hashed(doc), open(files[tag], "w"), indent=1)
-    design = json.load(open(os.path.join(demo, "design_fidelity.json")))
-    for d in ("plunge", "pitch"):
-        design["dofs"][d]["model"] = os.path.join(demo, design["dofs"][d]["model"])
-    design["meso"]["file"] = os.path.join(demo, design["meso"]["file"])
-    design["restrain"]["airfoil"] = os.path.normpath(os.path.join(demo,
-                                                                  design["restrain"]["airfoil"]))
     cfgs = {}
     for tag, f in files.items():
-        design["friction_compensation"] = {"file": f}
-        dp = os.path.join(work, "design_%s.json" % tag)
-        json.dump(design, open(dp, "w"), indent=1)
         cfgs[tag] = os.path.join(work, "controller_%s.json" % tag)
         if not os.path.exists(cfgs[tag]):
-            vl.run([vsds, "synthesize", "--design", dp, "--out", cfgs[tag]])
+            fc.synthesize_with_feedforward(vsds, f, os.path.join(work, "design_%s.json" % tag),
+                                           cfgs[tag])
     return cfgs
 
 
@@ -155,15 +138,7 @@ def modes(path):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--build-dir", default="build")
-    ap.add_argument("--work", default="")
-    ap.add_argument("--jobs", type=int, default=2)
-    a = ap.parse_args()
-    vsds = os.path.join(ROOT, a.build_dir, "bin", "vsds")
-    tmp = tempfile.TemporaryDirectory(prefix="vsds_subcritical_")
-    work = os.path.abspath(a.work) if a.work else tmp.name
-    os.makedirs(work, exist_ok=True)
+    vsds, work, _tmp, jobs = fc.bench_setup(__doc__, "vsds_subcritical_")
     run = vl.run
     base = json.load(open(os.path.join(ROOT, "data/rig/default.json")))
     rigs = {}
@@ -190,7 +165,7 @@ def main():
         if not os.path.exists(os.path.join(d, "sweep.json")):
             cmd = [vsds, "sweep", "--config", config, "--scenario", scen, "--airspeeds",
                    ",".join(repr(u) for u in speeds), "--rig", "sim", "--no-bisect", "--duration",
-                   "60", "--seed", str(seed), "--jobs", str(a.jobs), "--out", d]
+                   "60", "--seed", str(seed), "--jobs", str(jobs), "--out", d]
             if rig:
                 cmd += ["--rig-params", rig]
             if not ideal:
