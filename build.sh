@@ -90,8 +90,10 @@ if ! cmake --build build -j"$JOBS" >build/build.log 2>&1; then
 fi
 
 # The test programs of VSDS_SANITIZE_SCOPE=ci: the parsers and writers of bad input (JSON, text,
-# atomic files; logs and MAT files; the controller config; the UDP, Net F/T and log-writer paths).
-SANITIZE_CI_TESTS=(common_test ingest_test matfile_test config_test runtime_test)
+# atomic files; logs and MAT files; the controller config; the UDP, Net F/T and log-writer paths),
+# and the simulated rig's and the controller's real-time steps (their allocation counter runs
+# through ASan's hooks there).
+SANITIZE_CI_TESTS=(common_test ingest_test matfile_test config_test runtime_test sim_test control_test)
 
 # The checking build: the suite under AddressSanitizer + UBSan, then the fuzz targets. Its own
 # folder and compiler (clang, for libFuzzer); the normal build above stays g++.
