@@ -30,7 +30,7 @@ namespace {
 // The child's side: bound the address space, run the work, hand its bytes to the parent, and end
 // without running the caller's atexit handlers or destructors (they belong to the parent).
 [[noreturn]] void ChildMain(int fd, const std::function<std::string()>& work,
-                            const IsolationLimits& limits) {
+                            [[maybe_unused]] const IsolationLimits& limits) {
   ::prctl(PR_SET_PDEATHSIG, SIGKILL);
 #ifndef VSDS_ISOLATED_ASAN
   if (limits.memory_bytes > 0) {

@@ -123,10 +123,15 @@ TEST(Validation, ExcitationCoverageDefinition) {
   const ExcitationCoverage same = CompareExcitation({est}, Sinusoids(band_a, 2000, &rng), 1.0);
   EXPECT_LT(same.uncovered_fraction, 1e-3);
   EXPECT_TRUE(ExcitationCoverageWarning("v.csv", same, {"u"}).empty());
-  // Half of the power in each: 0.5. Tolerance 0.02: the leakage of band A's edge tones beyond the
-  // estimation spectrum's own (equal) leakage, a fraction of a bin of 20 tones' mainlobes.
-  const Eigen::MatrixXd mixed = Sinusoids(band_a, 2000, &rng) + Sinusoids(band_b, 2000, &rng);
-  EXPECT_NEAR(CompareExcitation({est}, mixed, 1.0).uncovered_fraction, 0.5, 0.02);
+  // Half of the power in each: 0.5. Tolerance 0.05: band A's 20 tones are 0.8 bins apart in the
+  // 512-sample segments, so their cross terms move each band's estimated power with the phases
+  // (0.477 here; within 0.02 of 0.5 for the other draw order), plus the edge tones' leakage beyond
+  // the estimation spectrum's own (a fraction of a bin). Drawn in sequence: the operands of + are
+  // evaluated in an unspecified order (g++ and clang++ differ), which gave the two compilers
+  // different phases.
+  const Eigen::MatrixXd mixed_a = Sinusoids(band_a, 2000, &rng);
+  const Eigen::MatrixXd mixed = mixed_a + Sinusoids(band_b, 2000, &rng);
+  EXPECT_NEAR(CompareExcitation({est}, mixed, 1.0).uncovered_fraction, 0.5, 0.05);
   // Two estimation records, one per band, cover both; the segment follows the shortest record
   // (at least 4 half-overlapping segments: 512 samples of a 2000-sample record).
   const ExcitationCoverage both =
