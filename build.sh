@@ -103,7 +103,7 @@ sanitize_stage() {
   if [ ! -f "$dir/CMakeCache.txt" ] || [ "${CI:-}" = "true" ]; then
     local args=(-S . -B "$dir" -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -DNDEBUG"
       -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DVSDS_FUZZ=ON
-      -DVSDS_BUILD_BENCHMARKS=OFF)
+      -DVSDS_BUILD_BENCHMARKS=OFF -DVSDS_TEST_TIMEOUT_SCALE=4)
     if command -v ccache >/dev/null; then args+=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache); fi
     if ! cmake "${args[@]}" >"$dir/configure.log" 2>&1; then
       cat "$dir/configure.log" >&2

@@ -11,6 +11,14 @@ target_compile_definitions(vsds_testing PRIVATE
   VSDS_BINARY="$<TARGET_FILE:vsds>")
 add_dependencies(vsds_testing vsds)
 
+# Test timeouts are set for the normal build; the sanitizer build (AddressSanitizer + UBSan at -O1,
+# build.sh sanitize) runs the same tests several times slower and scales them by this factor.
+set(VSDS_TEST_TIMEOUT_SCALE 1 CACHE STRING "Factor on every test's timeout (sanitizer builds)")
+function(vsds_test_timeout out seconds)
+  math(EXPR scaled "${seconds} * ${VSDS_TEST_TIMEOUT_SCALE}")
+  set(${out} ${scaled} PARENT_SCOPE)
+endfunction()
+
 # vsds_add_test(NAME SOURCES... DEPS ...): one GoogleTest executable per stage, discovered by CTest.
 function(vsds_add_test name)
   cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
@@ -20,6 +28,7 @@ function(vsds_add_test name)
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 600)
   endif()
+  vsds_test_timeout(ARG_TIMEOUT ${ARG_TIMEOUT})
   # Labelled with the program's name unless given labels (ctest -L common_test: build.sh sanitize).
   if(NOT ARG_LABELS)
     set(ARG_LABELS ${name})

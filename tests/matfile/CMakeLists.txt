@@ -8,5 +8,6 @@ add_test(NAME matfile.octave_reads_vsds_mat_files
          COMMAND /usr/bin/python3 "${CMAKE_CURRENT_SOURCE_DIR}/octave_mat_test.py"
                  --vsds "$<TARGET_FILE:vsds>" --source "${PROJECT_SOURCE_DIR}"
                  --work "${CMAKE_BINARY_DIR}/tmp/octave_mat_test")
+vsds_test_timeout(octave_timeout 300)
 set_tests_properties(matfile.octave_reads_vsds_mat_files PROPERTIES
-                     SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS matfile)
+                     SKIP_RETURN_CODE 77 TIMEOUT ${octave_timeout} LABELS matfile)

@@ -9,5 +9,6 @@ if(EXISTS /usr/bin/python3)
            COMMAND /usr/bin/python3 "${CMAKE_CURRENT_SOURCE_DIR}/browser_e2e.py"
                    --vsds "$<TARGET_FILE:vsds>" --source "${PROJECT_SOURCE_DIR}"
                    --work "${CMAKE_BINARY_DIR}/tmp/monitor_e2e")
-  set_tests_properties(monitor_browser_e2e PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+  vsds_test_timeout(e2e_timeout 300)
+  set_tests_properties(monitor_browser_e2e PROPERTIES TIMEOUT ${e2e_timeout} SKIP_RETURN_CODE 77)
 endif()
