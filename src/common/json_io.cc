@@ -384,10 +384,49 @@ int JsonReader::GetInt(const std::string& key, int default_value) const {
 }
 
 bool JsonReader::GetBool(const std::string& key, bool default_value) const {
-  if (!Has(key)) return default_value;
+  return Has(key) ? GetBool(key) : default_value;
+}
+
+uint64_t JsonReader::GetUint64(const std::string& key) const {
+  const Json& v = Get(key);
+  const bool ok =
+      v.is_number_unsigned() || (v.is_number_integer() && v.get<Json::number_integer_t>() >= 0);
+  if (!ok) Fail(key, "expected a non-negative integer, got " + JsonTypeName(v));
+  return v.get<uint64_t>();
+}
+
+bool JsonReader::GetBool(const std::string& key) const {
   const Json& v = Get(key);
   if (!v.is_boolean()) Fail(key, "expected true or false, got " + JsonTypeName(v));
   return v.get<bool>();
+}
+
+double JsonReader::GetDoubleOrNan(const std::string& key) const {
+  return Get(key).is_null() ? NAN : GetDouble(key);
+}
+
+std::vector<std::string> JsonReader::GetStrings(const std::string& key) const {
+  const Json& v = Get(key);
+  if (!v.is_array()) Fail(key, "expected an array of strings, got " + JsonTypeName(v));
+  std::vector<std::string> out;
+  for (size_t i = 0; i < v.size(); ++i) {
+    if (!v[i].is_string()) {
+      Fail(key,
+           "entry " + std::to_string(i + 1) + " is " + JsonTypeName(v[i]) + ", expected a string");
+    }
+    out.push_back(v[i].get<std::string>());
+  }
+  return out;
+}
+
+std::vector<JsonReader> JsonReader::GetObjects(const std::string& key) const {
+  const Json& v = Get(key);
+  if (!v.is_array()) Fail(key, "expected an array of objects, got " + JsonTypeName(v));
+  std::vector<JsonReader> out;
+  for (size_t i = 0; i < v.size(); ++i) {
+    out.emplace_back(v[i], source_, KeyPath(key) + "[" + std::to_string(i) + "]");
+  }
+  return out;
 }
 
 std::string JsonReader::GetString(const std::string& key) const {

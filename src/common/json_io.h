@@ -6,6 +6,7 @@
 //   design.json: key 'dofs.plunge.lqi.output_weight': expected a number or a matrix, got a string
 // Matrices are arrays of rows ([[a11, a12], [a21, a22]]; a column vector is [[b1], [b2]]).
 #include <Eigen/Dense>
+#include <cstdint>
 #include <initializer_list>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -58,6 +59,7 @@ class JsonReader {
   bool Has(const std::string& key) const;
   const Json& Raw() const { return node_; }
   const std::string& source() const { return source_; }
+  const std::string& path() const { return path_; }  // the key path of this object
   // "file: key 'a.b'" (or "file" for the root), for composing messages.
   std::string Where(const std::string& key = "") const;
 
@@ -74,6 +76,18 @@ class JsonReader {
   int GetInt(const std::string& key) const;
   int GetInt(const std::string& key, int default_value) const;
   bool GetBool(const std::string& key, bool default_value) const;
+  // A non-negative integer in the range of uint64_t (counts, seeds).
+  uint64_t GetUint64(const std::string& key) const;
+  // A required true or false.
+  bool GetBool(const std::string& key) const;
+  // A number, or null read as NaN: how the writers store a non-finite figure (an infinite gain
+  // margin, an undefined ratio) in a report. The key must be present; a report prints NaN "n/a".
+  double GetDoubleOrNan(const std::string& key) const;
+  // An array of strings.
+  std::vector<std::string> GetStrings(const std::string& key) const;
+  // The objects of the array at `key`, each a reader with its own key path ("key[2]"), so a
+  // message names the element. The readers refer into this node: it must outlive them.
+  std::vector<JsonReader> GetObjects(const std::string& key) const;
   std::string GetString(const std::string& key) const;
   std::string GetString(const std::string& key, const std::string& default_value) const;
   Eigen::MatrixXd GetMatrix(const std::string& key) const;

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 #include <limits>
 
@@ -100,6 +101,37 @@ TEST(JsonReader, ErrorsNameFileAndKeyPath) {
   }
   EXPECT_DOUBLE_EQ(plunge.GetDouble("missing", 2.5), 2.5);
   EXPECT_EQ(root.RequireFormat("vsds.design", {1}), 1);
+}
+
+// The report readers' getters: a required bool, a number that may be null (NaN), a list of
+// strings, the objects of an array each with its own key path, and an unsigned count.
+TEST(JsonReader, ReportGettersAreStrictAndNameTheElement) {
+  const Json j = ParseJson(
+      R"({"ok": true, "bad": 1, "x": null, "y": 2.5, "s": ["a", "b"], "t": ["a", 3],
+          "rows": [{"v": 1}, {"w": 2}], "n": 18446744073709551615, "m": -1})",
+      "r.json");
+  const JsonReader r(j, "r.json", "top");
+  EXPECT_TRUE(r.GetBool("ok"));
+  EXPECT_THROW(r.GetBool("bad"), InputError);
+  EXPECT_THROW(r.GetBool("absent"), InputError);  // no default: required
+  EXPECT_TRUE(std::isnan(r.GetDoubleOrNan("x")));
+  EXPECT_EQ(r.GetDoubleOrNan("y"), 2.5);
+  EXPECT_THROW(r.GetDoubleOrNan("absent"), InputError);
+  EXPECT_THROW(r.GetDoubleOrNan("s"), InputError);
+  EXPECT_EQ(r.GetStrings("s"), (std::vector<std::string>{"a", "b"}));
+  EXPECT_THROW(r.GetStrings("t"), InputError);
+  EXPECT_EQ(r.GetUint64("n"), std::numeric_limits<uint64_t>::max());
+  EXPECT_THROW(r.GetUint64("m"), InputError);
+  const std::vector<JsonReader> rows = r.GetObjects("rows");
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0].GetDouble("v"), 1.0);
+  try {
+    rows[1].GetDouble("v");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_STREQ(e.what(), "r.json: key 'top.rows[1].v': missing required key");
+  }
+  EXPECT_THROW(r.GetObjects("s"), InputError);  // strings, not objects
 }
 
 TEST(JsonReader, RequireFormatRejectsUnknownVersionAndKind) {
