@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <numeric>
 
+#include "analysis/flutter_json.h"
 #include "common/atomic_file.h"
 #include "common/error.h"
 #include "common/json_io.h"
@@ -166,15 +167,7 @@ std::string FlutterResult::BriefReport() const {
   return out;
 }
 
-std::string FlutterResult::ToJson() const {
-  Json j;
-  j["flutter_speed_mps"] = found ? Json(flutter_speed_mps) : Json(nullptr);
-  j["flutter_frequency_hz"] = found ? Json(flutter_frequency_hz) : Json(nullptr);
-  j["divergence_speed_mps"] = divergence_speed_mps ? Json(*divergence_speed_mps) : Json(nullptr);
-  j["speed_range_mps"] = {speed_min_mps, speed_max_mps};
-  j["method"] = "eigenvalue sweep of the linearized 4x4 system with bisection refinement";
-  return j.dump(2);
-}
+std::string FlutterResult::ToJson() const { return FlutterResultToJson(*this).dump(2); }
 
 void WriteVgCsv(const std::string& path, const FlutterResult& r) {
   WriteFileAtomically(path, [&](std::ostream& os) {

@@ -402,7 +402,7 @@ Json FidelityToJson(const FidelityReport& r) {
         {"dominant_frequency_hz", d.dominant_frequency_hz},
         {"displacement_to_force_phase_deg", d.displacement_to_force_phase_deg},
         {"law_phase_deg", d.law_phase_deg},
-        {"phase_error_deg", d.displacement_to_force_phase_deg - d.law_phase_deg},
+        {"phase_error_deg", d.phase_error_deg()},
         {"tracking_nrmse_percent",
          {{"total", d.tracking.total},
           {"observer", d.tracking.observer},
@@ -410,6 +410,57 @@ Json FidelityToJson(const FidelityReport& r) {
           {"sensor", std::isfinite(d.tracking.sensor) ? Json(d.tracking.sensor) : Json()}}}};
   }
   return j;
+}
+
+namespace {
+
+DofFidelity DofFidelityFromJson(const JsonReader& r, const std::string& dof) {
+  DofFidelity d;
+  d.dof = dof;
+  d.commanded = ReadVirtualLaw(r.Child("commanded"));
+  for (const JsonReader& t : r.GetObjects("stiffness_terms")) {
+    d.terms.push_back(t.GetInt("term"));
+    d.stiffness.push_back(t.GetDoubleOrNan("identified"));
+    d.stiffness_std.push_back(t.GetDoubleOrNan("std"));
+    d.stiffness_error_percent.push_back(t.GetDoubleOrNan("error_percent"));
+  }
+  const Eigen::VectorXd held = r.GetVector("held_terms");
+  for (Eigen::Index i = 0; i < held.size(); ++i) d.held_terms.push_back(int(held(i)));
+  const JsonReader damping = r.Child("damping");
+  d.damping = damping.GetDoubleOrNan("identified");
+  d.damping_std = damping.GetDoubleOrNan("std");
+  d.damping_error_percent = damping.GetDoubleOrNan("error_percent");
+  d.bias = r.GetDoubleOrNan("bias");
+  d.residual_rms = r.GetDoubleOrNan("residual_rms");
+  d.fit_percent = r.GetDoubleOrNan("fit_percent");
+  d.dominant_frequency_hz = r.GetDoubleOrNan("dominant_frequency_hz");
+  d.displacement_to_force_phase_deg = r.GetDoubleOrNan("displacement_to_force_phase_deg");
+  d.law_phase_deg = r.GetDoubleOrNan("law_phase_deg");
+  const JsonReader nrmse = r.Child("tracking_nrmse_percent");
+  d.tracking = {nrmse.GetDoubleOrNan("total"), nrmse.GetDoubleOrNan("observer"),
+                nrmse.GetDoubleOrNan("loop"), nrmse.GetDoubleOrNan("sensor")};
+  return d;
+}
+
+}  // namespace
+
+FidelityReport FidelityFromJson(const JsonReader& r) {
+  r.RequireFormat("vsds.fidelity", {1});
+  FidelityReport rep;
+  rep.log_path = r.GetString("log");
+  rep.state_source = r.GetString("state_source");
+  rep.law_source = r.GetString("law_source");
+  const int samples = r.GetInt("samples");
+  if (samples < 0) r.Fail("samples", "expected a count >= 0");
+  rep.samples = size_t(samples);
+  rep.rate_hz = r.GetDoubleOrNan("rate_hz");
+  const Eigen::VectorXd window = r.GetVector("window_s");
+  if (window.size() != 2) r.Fail("window_s", "expected [start, end]");
+  rep.window_start_s = window(0);
+  rep.window_end_s = window(1);
+  const JsonReader dofs = r.Child("dofs");
+  for (int i = 0; i < 2; ++i) rep.dofs[i] = DofFidelityFromJson(dofs.Child(kDofs[i]), kDofs[i]);
+  return rep;
 }
 
 }  // namespace vsds::campaign

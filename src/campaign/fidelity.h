@@ -68,6 +68,7 @@ struct DofFidelity {
   double dominant_frequency_hz = 0.0;
   double displacement_to_force_phase_deg = 0.0;  // phase of F minus phase of q
   double law_phase_deg = 0.0;                    // the same for the commanded law on that motion
+  double phase_error_deg() const { return displacement_to_force_phase_deg - law_phase_deg; }
   TrackingBudget tracking;
 };
 
@@ -86,6 +87,11 @@ struct FidelityReport {
 // InputError for a log or law that cannot be used (naming the file and column or key),
 // ComputationError when the regression is singular (no motion).
 FidelityReport IdentifyRealizedSprings(const FidelityOptions& options);
+// `vsds fidelity --out` and the demo's results.json "realized_springs" (vsds.fidelity/1): one
+// writer and one reader, the same key names. Values the writer derives from others (each term's
+// and the damping's commanded value, phase_error_deg) are not read back; a non-finite figure is
+// null. The reader throws InputError naming the key path.
 Json FidelityToJson(const FidelityReport& report);
+FidelityReport FidelityFromJson(const JsonReader& r);
 
 }  // namespace vsds::campaign

@@ -17,6 +17,8 @@ using observer::VelocityObserver;
 
 namespace {
 constexpr double kRadToDeg = 180.0 / kPi;
+// The DOF keys of the JSON figures, index 0 plunge, 1 pitch.
+const char* const kDofNames[2] = {"plunge", "pitch"};
 // Standstill: scoring starts after the initial half-count error has decayed (every observer
 // compared here settles from a half-count step far faster than this).
 constexpr double kStandstillWarmupS = 0.2;
@@ -413,13 +415,12 @@ Json ScoreToJson(const ObserverScore& s) {
   j["validation_objective_percent"] = s.validation_objective;
   j["max_phase_lag_deg"] = s.max_phase_lag_deg;
   Json motions = Json::array();
-  const char* dof_names[2] = {"plunge", "pitch"};
   for (const MotionScore& m : s.motions) {
     Json jm;
     jm["motion"] = m.motion;
     jm["tuning"] = m.tuning;
     for (int d = 0; d < 2; ++d) {
-      jm[dof_names[d]] = {{"rms_velocity_error", m.dof[d].rms_velocity_error},
+      jm[kDofNames[d]] = {{"rms_velocity_error", m.dof[d].rms_velocity_error},
                           {"peak_velocity_error", m.dof[d].peak_velocity_error},
                           {"rms_true_velocity", m.dof[d].rms_true_velocity},
                           {"relative_rms_percent", m.dof[d].relative_rms_percent()},
@@ -433,7 +434,7 @@ Json ScoreToJson(const ObserverScore& s) {
     Json jf;
     jf["frequency_hz"] = f.frequency_hz;
     for (int d = 0; d < 2; ++d) {
-      jf[dof_names[d]] = {{"phase_lag_deg", f.phase_lag_deg[d]},
+      jf[kDofNames[d]] = {{"phase_lag_deg", f.phase_lag_deg[d]},
                           {"gain_error_percent", f.gain_error_percent[d]}};
     }
     freq.push_back(jf);
@@ -442,10 +443,65 @@ Json ScoreToJson(const ObserverScore& s) {
   j["mean_position_error_counts"] = {{"plunge", s.mean_position_error_counts[0]},
                                      {"pitch", s.mean_position_error_counts[1]}};
   for (int d = 0; d < 2; ++d) {
-    j["standstill"][dof_names[d]] = {{"rms_velocity", s.standstill_noise[d]},
+    j["standstill"][kDofNames[d]] = {{"rms_velocity", s.standstill_noise[d]},
                                      {"rms_counts_per_s", s.standstill_noise_counts_per_s[d]}};
   }
   return j;
+}
+
+namespace {
+
+MotionScore MotionScoreFromJson(const JsonReader& r) {
+  MotionScore m;
+  m.motion = r.GetString("motion");
+  m.tuning = r.GetBool("tuning");
+  for (int d = 0; d < 2; ++d) {
+    const JsonReader e = r.Child(kDofNames[d]);
+    m.dof[d] = {e.GetDoubleOrNan("rms_velocity_error"), e.GetDoubleOrNan("peak_velocity_error"),
+                e.GetDoubleOrNan("rms_true_velocity"), e.GetDoubleOrNan("rms_position_error")};
+  }
+  return m;
+}
+
+FrequencyScore FrequencyScoreFromJson(const JsonReader& r) {
+  FrequencyScore f;
+  f.frequency_hz = r.GetDoubleOrNan("frequency_hz");
+  for (int d = 0; d < 2; ++d) {
+    const JsonReader e = r.Child(kDofNames[d]);
+    f.phase_lag_deg[d] = e.GetDoubleOrNan("phase_lag_deg");
+    f.gain_error_percent[d] = e.GetDoubleOrNan("gain_error_percent");
+  }
+  return f;
+}
+
+}  // namespace
+
+ObserverScore ScoreFromJson(const JsonReader& r) {
+  ObserverScore s;
+  s.observer = r.GetString("observer");
+  s.description = r.GetString("description");
+  s.tuning_objective = r.GetDoubleOrNan("tuning_objective_percent");
+  s.validation_objective = r.GetDoubleOrNan("validation_objective_percent");
+  s.max_phase_lag_deg = r.GetDoubleOrNan("max_phase_lag_deg");
+  for (const JsonReader& m : r.GetObjects("motions")) s.motions.push_back(MotionScoreFromJson(m));
+  for (const JsonReader& f : r.GetObjects("frequencies")) {
+    s.frequencies.push_back(FrequencyScoreFromJson(f));
+  }
+  const JsonReader position = r.Child("mean_position_error_counts");
+  const JsonReader standstill = r.Child("standstill");
+  for (int d = 0; d < 2; ++d) {
+    s.mean_position_error_counts[d] = position.GetDoubleOrNan(kDofNames[d]);
+    const JsonReader e = standstill.Child(kDofNames[d]);
+    s.standstill_noise[d] = e.GetDoubleOrNan("rms_velocity");
+    s.standstill_noise_counts_per_s[d] = e.GetDoubleOrNan("rms_counts_per_s");
+  }
+  return s;
+}
+
+Comparison ComparisonFromJson(const JsonReader& r, const std::string& key) {
+  Comparison c;
+  for (const JsonReader& s : r.GetObjects(key)) c.observers.push_back(ScoreFromJson(s));
+  return c;
 }
 
 Json Comparison::ToJson() const {

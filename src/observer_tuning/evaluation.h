@@ -140,6 +140,12 @@ struct Comparison {
 };
 Comparison CompareWithBaselines(const observer::MesoParams& candidate, const EvaluationSet& set);
 
+// One observer's score as `vsds meso` and the demo's results.json hold it, with its reader (the
+// same key names; InputError naming the key path). relative_rms_percent, written for readers of
+// the file, is computed from the other figures and not read back. A non-finite figure is null.
 Json ScoreToJson(const ObserverScore& s);
+ObserverScore ScoreFromJson(const JsonReader& r);
+// The comparison as an array of scores (Comparison::ToJson), from the array at `key` of `r`.
+Comparison ComparisonFromJson(const JsonReader& r, const std::string& key);
 
 }  // namespace vsds::observer_tuning

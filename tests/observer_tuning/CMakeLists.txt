@@ -1,1 +1,3 @@
 vsds_add_test(observer_tuning_test SOURCES observer_tuning_test.cc DEPS vsds::observer_tuning)
+# Issue 14: the observers' comparison JSON, its writer and its reader.
+vsds_add_test(observer_tuning_json_test SOURCES evaluation_json_test.cc DEPS vsds::observer_tuning)
