@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <mutex>
 #include <sstream>
+#include <tuple>
 
 #include "analysis/flutter.h"
 #include "bundle/run.h"
@@ -193,20 +194,25 @@ SweepPoint RunOne(Context& c, const std::string& rig, double airspeed, bool bise
   p.airspeed_mps = airspeed;
   p.bisection = bisection;
   p.final_state = report.final_state;
-  p.lco = s.flutter.lco;
+  PointFigures& f = p.figures;
+  f.lco = s.flutter.lco;
   p.amplitude_ratio = s.flutter.amplitude_ratio;
-  p.sustained = SustainedOscillation(
+  f.sustained = SustainedOscillation(
       {s.flutter.alpha_amplitude_rad, s.flutter.amplitude_ratio, s.flutter.cycles}, o.max_decay);
-  p.h_amplitude_m = s.flutter.h_amplitude_m;
-  p.alpha_amplitude_rad = s.flutter.alpha_amplitude_rad;
-  p.lco_frequency_hz = s.flutter.frequency_hz;
+  f.h_amplitude_m = s.flutter.h_amplitude_m;
+  f.alpha_amplitude_rad = s.flutter.alpha_amplitude_rad;
+  f.lco_frequency_hz = s.flutter.frequency_hz;
   for (int i = 0; i < 2; ++i) p.tracking_nrmse_percent[i] = s.dofs[i].tracking_nrmse_percent;
   // The same last quarter as the LCO metrics (analysis::LcoOptions::window_fraction).
   const size_t quarter = trace.size() - trace.size() / 4;
   p.residual_h_rms_m = RmsAboutMean(trace.q[0], quarter);
-  p.residual_alpha_rms_rad = RmsAboutMean(trace.q[1], quarter);
+  f.residual_alpha_rms_rad = RmsAboutMean(trace.q[1], quarter);
   p.linear = LinearModesAt(c.scenario, airspeed);
-  if (p.sustained) {
+  if (p.linear.flutter_mode >= 0) {
+    const ModeEstimate& l = p.linear.modes[p.linear.flutter_mode];
+    f.linear_flutter_mode = LinearModeFigures{l.frequency_hz, l.damping_ratio};
+  }
+  if (f.sustained) {
     p.fit.failure = "above flutter (sustained oscillation)";
   } else if (report.fault != "none") {
     p.fit.failure = "the run ended in FAULT (" + report.fault + ")";
@@ -221,21 +227,25 @@ SweepPoint RunOne(Context& c, const std::string& rig, double airspeed, bool bise
       }
     }
     p.fit = FitFreeDecay(trace.t_s, trace.q[0], trace.q[1], s.rate_hz, release_s, o.modal);
-    if (p.fit.ok && p.linear.flutter_mode >= 0) {
-      p.fit_flutter_mode =
-          NearestOscillatoryMode(p.fit.modes, p.linear.modes[p.linear.flutter_mode].frequency_hz);
+    if (p.fit.ok && f.linear_flutter_mode) {
+      p.fit_flutter_mode = NearestOscillatoryMode(p.fit.modes, f.linear_flutter_mode->frequency_hz);
+    }
+    if (p.fit_flutter_mode >= 0) {
+      const ModeEstimate& m = p.fit.modes[p.fit_flutter_mode];
+      f.flutter_mode =
+          FlutterModeFigures{m.frequency_hz, m.frequency_std_hz, m.damping_ratio, m.damping_std};
     }
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::string line =
       rig + " " + Fixed(airspeed, 4) + " m/s" + (bisection ? " (bisection)" : "") + ": ";
-  if (p.sustained) {
-    line += std::string(p.lco ? "LCO" : "growing") + ", alpha " +
-            Fixed(p.alpha_amplitude_rad * 180 / M_PI, 3) + " deg, " + Fixed(p.lco_frequency_hz, 3) +
+  if (f.sustained) {
+    line += std::string(f.lco ? "LCO" : "growing") + ", alpha " +
+            Fixed(f.alpha_amplitude_rad * 180 / M_PI, 3) + " deg, " + Fixed(f.lco_frequency_hz, 3) +
             " Hz";
-  } else if (p.fit.ok && p.fit_flutter_mode >= 0) {
-    const ModeEstimate& m = p.fit.modes[p.fit_flutter_mode];
-    const ModeEstimate& l = p.linear.modes[p.linear.flutter_mode];
+  } else if (f.flutter_mode) {
+    const FlutterModeFigures& m = *f.flutter_mode;
+    const LinearModeFigures& l = *f.linear_flutter_mode;
     line += "decays, flutter mode " + Fixed(m.frequency_hz, 3) + " Hz zeta " +
             Fixed(m.damping_ratio, 4) + " +- " + Fixed(m.damping_std, 4) + " (linear " +
             Fixed(l.frequency_hz, 3) + " Hz zeta " + Fixed(l.damping_ratio, 4) + ")";
@@ -268,7 +278,7 @@ OnsetEstimate Bracket(const std::vector<const SweepPoint*>& grid) {
   e.method = "bisection";
   size_t first = grid.size();
   for (size_t i = 0; i < grid.size(); ++i) {
-    if (grid[i]->sustained) {
+    if (grid[i]->figures.sustained) {
       first = i;
       break;
     }
@@ -283,7 +293,7 @@ OnsetEstimate Bracket(const std::vector<const SweepPoint*>& grid) {
     e.bracket_low_mps = grid[first - 1]->airspeed_mps;
     e.bracket_high_mps = grid[first]->airspeed_mps;
     for (size_t i = first; i < grid.size(); ++i) {
-      if (!grid[i]->sustained) {
+      if (!grid[i]->figures.sustained) {
         e.note = "no sustained oscillation again at " + Fixed(grid[i]->airspeed_mps, 4) +
                  " m/s above the first LCO (the bracket is the lowest one)";
         break;
@@ -299,7 +309,9 @@ OnsetEstimate Extrapolate(const std::vector<const SweepPoint*>& points, int coun
   e.method = "damping extrapolation";
   std::vector<const SweepPoint*> sub;
   for (const SweepPoint* p : points) {
-    if (!p->sustained && p->fit_flutter_mode >= 0 && p->airspeed_mps < below_mps) sub.push_back(p);
+    if (!p->figures.sustained && p->figures.flutter_mode && p->airspeed_mps < below_mps) {
+      sub.push_back(p);
+    }
   }
   if (sub.size() < 2) {
     e.note = "fewer than 2 subcritical airspeeds with a modal fit";
@@ -310,7 +322,7 @@ OnsetEstimate Extrapolate(const std::vector<const SweepPoint*>& points, int coun
   double su = 0, sz = 0, suu = 0, suz = 0;
   const double n = double(sub.size());
   for (const SweepPoint* p : sub) {
-    const double u = p->airspeed_mps, z = p->fit.modes[p->fit_flutter_mode].damping_ratio;
+    const double u = p->airspeed_mps, z = p->figures.flutter_mode->damping_ratio;
     su += u;
     sz += z;
     suu += u * u;
@@ -434,7 +446,7 @@ SweepResult RunSweep(const SweepOptions& o,
         const double mid = 0.5 * (lo + hi);
         extra[r].push_back(RunOne(c, rigs[r], mid, true));
         ++b.runs;
-        (extra[r].back().sustained ? hi : lo) = mid;
+        (extra[r].back().figures.sustained ? hi : lo) = mid;
       }
       b.bracket_low_mps = lo;
       b.bracket_high_mps = hi;
@@ -510,20 +522,16 @@ Json SweepToJson(const SweepOptions& o, const SweepResult& r) {
   j["rigs"] = rigs;
   Json pts = Json::array();
   for (const SweepPoint& p : r.points) {
-    Json pj = {
-        {"rig", p.rig},
-        {"airspeed_mps", p.airspeed_mps},
-        {"bisection", p.bisection},
-        {"final_state", p.final_state},
-        {"lco", p.lco},
-        {"sustained", p.sustained},
-        {"amplitude_ratio", p.amplitude_ratio},
-        {"h_amplitude_m", p.h_amplitude_m},
-        {"alpha_amplitude_rad", p.alpha_amplitude_rad},
-        {"lco_frequency_hz", p.lco_frequency_hz},
-        {"residual_h_rms_m", p.residual_h_rms_m},
-        {"residual_alpha_rms_rad", p.residual_alpha_rms_rad},
-        {"tracking_nrmse_percent", {p.tracking_nrmse_percent[0], p.tracking_nrmse_percent[1]}}};
+    // The point's figures (PointFiguresToJson's keys) beside the sweep's own.
+    Json pj = PointFiguresToJson(p.figures);
+    pj.update(
+        {{"rig", p.rig},
+         {"airspeed_mps", p.airspeed_mps},
+         {"bisection", p.bisection},
+         {"final_state", p.final_state},
+         {"amplitude_ratio", p.amplitude_ratio},
+         {"residual_h_rms_m", p.residual_h_rms_m},
+         {"tracking_nrmse_percent", {p.tracking_nrmse_percent[0], p.tracking_nrmse_percent[1]}}});
     if (p.fit.ok) {
       pj["modal_fit"] = {{"modes", ModesJson(p.fit.modes, true)},
                          {"flutter_mode", p.fit_flutter_mode},
@@ -543,6 +551,66 @@ Json SweepToJson(const SweepOptions& o, const SweepResult& r) {
   return j;
 }
 
+bool FlutterModeFigures::operator==(const FlutterModeFigures& o) const {
+  return std::tie(frequency_hz, frequency_std_hz, damping_ratio, damping_std) ==
+         std::tie(o.frequency_hz, o.frequency_std_hz, o.damping_ratio, o.damping_std);
+}
+
+bool LinearModeFigures::operator==(const LinearModeFigures& o) const {
+  return std::tie(frequency_hz, damping_ratio) == std::tie(o.frequency_hz, o.damping_ratio);
+}
+
+bool PointFigures::operator==(const PointFigures& o) const {
+  return std::tie(sustained, lco, h_amplitude_m, alpha_amplitude_rad, lco_frequency_hz,
+                  residual_alpha_rms_rad, flutter_mode, linear_flutter_mode) ==
+         std::tie(o.sustained, o.lco, o.h_amplitude_m, o.alpha_amplitude_rad, o.lco_frequency_hz,
+                  o.residual_alpha_rms_rad, o.flutter_mode, o.linear_flutter_mode);
+}
+
+Json PointFiguresToJson(const PointFigures& p) {
+  Json j = {{"sustained", p.sustained},
+            {"lco", p.lco},
+            {"h_amplitude_m", p.h_amplitude_m},
+            {"alpha_amplitude_rad", p.alpha_amplitude_rad},
+            {"lco_frequency_hz", p.lco_frequency_hz},
+            {"residual_alpha_rms_rad", p.residual_alpha_rms_rad},
+            {"flutter_mode", nullptr}};
+  if (const auto& m = p.flutter_mode) {
+    j["flutter_mode"] = {{"frequency_hz", m->frequency_hz},
+                         {"frequency_std_hz", m->frequency_std_hz},
+                         {"damping_ratio", m->damping_ratio},
+                         {"damping_std", m->damping_std}};
+  }
+  if (const auto& l = p.linear_flutter_mode) {
+    j["linear_flutter_mode"] = {{"frequency_hz", l->frequency_hz},
+                                {"damping_ratio", l->damping_ratio}};
+  }
+  return j;
+}
+
+PointFigures PointFiguresFromJson(const JsonReader& r) {
+  PointFigures p;
+  p.sustained = r.GetBool("sustained");
+  p.lco = r.GetBool("lco");
+  p.h_amplitude_m = r.GetDoubleOrNan("h_amplitude_m");
+  p.alpha_amplitude_rad = r.GetDoubleOrNan("alpha_amplitude_rad");
+  p.lco_frequency_hz = r.GetDoubleOrNan("lco_frequency_hz");
+  p.residual_alpha_rms_rad = r.GetDoubleOrNan("residual_alpha_rms_rad");
+  if (!r.Has("flutter_mode")) r.Fail("flutter_mode", "missing (an object or null)");
+  if (!r.Raw().at("flutter_mode").is_null()) {
+    const JsonReader m = r.Child("flutter_mode");
+    p.flutter_mode =
+        FlutterModeFigures{m.GetDoubleOrNan("frequency_hz"), m.GetDoubleOrNan("frequency_std_hz"),
+                           m.GetDoubleOrNan("damping_ratio"), m.GetDoubleOrNan("damping_std")};
+  }
+  if (r.Has("linear_flutter_mode")) {
+    const JsonReader l = r.Child("linear_flutter_mode");
+    p.linear_flutter_mode =
+        LinearModeFigures{l.GetDoubleOrNan("frequency_hz"), l.GetDoubleOrNan("damping_ratio")};
+  }
+  return p;
+}
+
 std::string SweepToCsv(const SweepResult& r) {
   std::ostringstream s;
   s.precision(10);
@@ -551,12 +619,13 @@ std::string SweepToCsv(const SweepResult& r) {
        "flutter_frequency_hz,flutter_frequency_std_hz,flutter_damping_ratio,flutter_damping_std,"
        "fit_oscillatory_modes,linear_flutter_frequency_hz,linear_flutter_damping_ratio\n";
   for (const SweepPoint& p : r.points) {
+    const PointFigures& f = p.figures;
     s << p.rig << "," << p.airspeed_mps << "," << (p.bisection ? 1 : 0) << "," << p.final_state
-      << "," << (p.lco ? 1 : 0) << "," << (p.sustained ? 1 : 0) << "," << p.h_amplitude_m << ","
-      << p.alpha_amplitude_rad << "," << p.lco_frequency_hz << "," << p.amplitude_ratio << ","
-      << p.residual_h_rms_m << "," << p.residual_alpha_rms_rad << "," << (p.fit.ok ? 1 : 0);
-    if (p.fit.ok && p.fit_flutter_mode >= 0) {
-      const ModeEstimate& m = p.fit.modes[p.fit_flutter_mode];
+      << "," << (f.lco ? 1 : 0) << "," << (f.sustained ? 1 : 0) << "," << f.h_amplitude_m << ","
+      << f.alpha_amplitude_rad << "," << f.lco_frequency_hz << "," << p.amplitude_ratio << ","
+      << p.residual_h_rms_m << "," << f.residual_alpha_rms_rad << "," << (p.fit.ok ? 1 : 0);
+    if (f.flutter_mode) {
+      const FlutterModeFigures& m = *f.flutter_mode;
       s << "," << m.frequency_hz << "," << m.frequency_std_hz << "," << m.damping_ratio << ","
         << m.damping_std;
     } else {
@@ -565,8 +634,8 @@ std::string SweepToCsv(const SweepResult& r) {
     int oscillatory = 0;
     for (const ModeEstimate& m : p.fit.modes) oscillatory += m.oscillatory ? 1 : 0;
     s << "," << oscillatory;
-    if (p.linear.flutter_mode >= 0) {
-      const ModeEstimate& l = p.linear.modes[p.linear.flutter_mode];
+    if (f.linear_flutter_mode) {
+      const LinearModeFigures& l = *f.linear_flutter_mode;
       s << "," << l.frequency_hz << "," << l.damping_ratio;
     } else {
       s << ",,";

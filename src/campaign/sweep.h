@@ -83,21 +83,57 @@ struct LcoMetricsView {
 };
 bool SustainedOscillation(const LcoMetricsView& m, double max_decay);
 
+// The flutter mode of one run as a campaign reports it: fitted to the free decay, with the
+// fit's standard deviations (ModeEstimate, the fit's own mode, holds the eigenvalue as well).
+struct FlutterModeFigures {
+  double frequency_hz = 0.0, frequency_std_hz = 0.0;
+  double damping_ratio = 0.0, damping_std = 0.0;
+  bool operator==(const FlutterModeFigures& o) const;
+};
+// The linear model's flutter mode at that airspeed.
+struct LinearModeFigures {
+  double frequency_hz = 0.0, damping_ratio = 0.0;
+  bool operator==(const LinearModeFigures& o) const;
+};
+
+// What one run of a sweep measured, the figures a campaign is read by: the oscillation over the
+// last quarter (analysis/lco.h's window), the onset criterion on it, what is left of the α motion,
+// and the flutter mode fitted beside the linear model's. The sweep decides its onsets and writes
+// its CSV from them; the demo's results.json holds them per airspeed through the one writer and
+// reader below (the same key names).
+struct PointFigures {
+  // The onset criterion: a sustained oscillation (SustainedOscillation).
+  bool sustained = false;
+  bool lco = false;  // LcoMetrics::lco (analysis/lco.h): a settled limit cycle
+  double h_amplitude_m = 0.0, alpha_amplitude_rad = 0.0, lco_frequency_hz = 0.0;
+  // RMS of α about its mean over the last quarter: what is left of the motion.
+  double residual_alpha_rms_rad = 0.0;
+  // The fitted flutter mode: the fit's oscillatory mode nearest the linear flutter mode (none:
+  // no fit, above flutter, or no oscillatory mode in it).
+  std::optional<FlutterModeFigures> flutter_mode;
+  std::optional<LinearModeFigures> linear_flutter_mode;  // none: the linear model has none
+  bool operator==(const PointFigures& o) const;
+};
+// {"sustained", "lco", "h_amplitude_m", "alpha_amplitude_rad", "lco_frequency_hz",
+//  "residual_alpha_rms_rad", "flutter_mode": {"frequency_hz", "frequency_std_hz",
+//  "damping_ratio", "damping_std"} or null, and "linear_flutter_mode": {"frequency_hz",
+//  "damping_ratio"} only when there is one}. The reader throws InputError naming the key path.
+Json PointFiguresToJson(const PointFigures& figures);
+PointFigures PointFiguresFromJson(const JsonReader& r);
+
 struct SweepPoint {
   std::string rig;
   double airspeed_mps = 0.0;
   bool bisection = false;  // a bisection run (not a grid point)
   std::string final_state;
-  bool lco = false;  // LcoMetrics::lco (analysis/lco.h): a settled limit cycle
-  // The onset criterion: a sustained oscillation (SustainedOscillation).
-  bool sustained = false;
-  double amplitude_ratio = 0.0;  // LcoMetrics::amplitude_ratio
-  double h_amplitude_m = 0.0, alpha_amplitude_rad = 0.0, lco_frequency_hz = 0.0;
-  // RMS of h and α about their mean over the last quarter: what is left of the motion.
-  double residual_h_rms_m = 0.0, residual_alpha_rms_rad = 0.0;
+  PointFigures figures;
+  double amplitude_ratio = 0.0;   // LcoMetrics::amplitude_ratio
+  double residual_h_rms_m = 0.0;  // RMS of h about its mean over the last quarter
   double tracking_nrmse_percent[2] = {0.0, 0.0};
   ModalFit fit;  // fitted when no sustained oscillation (below flutter); else "above flutter"
-  int fit_flutter_mode = -1;  // the fit's oscillatory mode nearest the linear flutter mode
+  // The fit's oscillatory mode nearest the linear flutter mode (-1: none); figures.flutter_mode
+  // is that mode's figures.
+  int fit_flutter_mode = -1;
   LinearModes linear;
 };
 

@@ -91,8 +91,6 @@ namespace {
 
 const char* const kDofs[2] = {"plunge", "pitch"};
 const char* const kControllers[2] = {"uie-lqg", "lqg"};
-// UIE-LQG with the fidelity design (controller_fidelity.json).
-const char* const kFidelityRun = "uie-lqg-fidelity";
 
 std::string SourceDir(const DemoOptions& o) {
   return o.source_dir.empty() ? std::string(VSDS_SOURCE_DIR) : o.source_dir;
@@ -341,11 +339,7 @@ bool RunPlotScript(const DemoOptions& o, std::string* why) {
 void StartResults(const DemoOptions& o, Json* R) {
   (*R)["format"] = "vsds.demo-results/1";
   (*R)["vsds_version"] = kVersion;
-  (*R)["options"] = {{"chirp_duration_s", o.chirp_duration_s},
-                     {"run_duration_s", o.run_duration_s},
-                     {"realtime_run_s", o.realtime_run_s},
-                     {"rate_hz", o.rate_hz},
-                     {"seed", o.seed}};
+  (*R)["options"] = RecordedOptionsToJson(o);
 }
 
 // Step 1: chirp experiments, airfoil restrained, per DOF an estimation log (seed) and a
@@ -363,14 +357,9 @@ std::string RunChirps(const DemoOptions& o, const sim::RigParameters& rig, Json*
       const sim::ChirpLog log = sim::RunChirp(rig, co, &cs);
       const std::string name = std::string("chirp_") + kDofs[i] + (v ? "_validation" : "") + ".csv";
       sim::WriteChirpLog(o.out_dir + "/" + name, log);
-      (*R)["chirp"][kDofs[i]][v ? "validation" : "estimation"] = {
-          {"log", name},
-          {"samples", cs.samples},
-          {"u_rms_v", cs.u_rms_v},
-          {"true_drive_model_fit_percent", cs.true_model_fit_percent},
-          {"saturated_fraction", cs.saturated_fraction},
-          {"f0_hz", co.f0_hz},
-          {"f1_hz", co.f1_hz}};
+      (*R)["chirp"][kDofs[i]][v ? "validation" : "estimation"] =
+          ChirpRecordToJson({name, cs.samples, cs.u_rms_v, cs.true_model_fit_percent,
+                             cs.saturated_fraction, co.f0_hz, co.f1_hz});
     }
   }
   return "4 logs of " + Fmt(o.chirp_duration_s, 3) + " s at " + Fmt(o.rate_hz, 5) + " Hz";
@@ -451,13 +440,8 @@ std::string TuneObserver(const DemoOptions& o, const sim::RigParameters& rig, Js
   WriteFileAtomically(out + "/meso_comparison.txt", cmp.Table() + "\n");
   const observer_tuning::BestBaseline best_fd = observer_tuning::BestFilteredDerivative(set);
   WriteMesoCloseup(out, ts.params, best_fd.parameter, mo.evaluation);
-  (*R)["meso"] = {{"p1", ts.params.p1},
-                  {"p2", ts.params.p2},
-                  {"p3", ts.params.p3},
-                  {"file", "meso.json"},
-                  {"tuning", ts.MetricsJson(mo)},
-                  {"comparison", cmp.ToJson()},
-                  {"best_filtered_derivative_tau_s", best_fd.parameter}};
+  (*R)["meso"] =
+      MesoResultsToJson({ts.params, "meso.json", ts.MetricsJson(mo), cmp, best_fd.parameter});
   return "p = " + Fmt(ts.params.p1) + " / " + Fmt(ts.params.p2) + " / " + Fmt(ts.params.p3);
 }
 
@@ -586,12 +570,12 @@ std::string EstimateRigFriction(const DemoOptions& o, Json* R) {
 
 // Step 5, one run: scenario `case_name` under controller `ctrl` ("ideal": the ideal-spring rig)
 // for the run duration; writes log, summary and figure data, collects faults and warnings, and
-// returns the run's summary as results.json holds it.
+// returns the run as results.json holds it.
 // `run_name` names the files ("uie-lqg-fidelity": UIE-LQG with controller_fidelity.json).
-Json RunOneController(const DemoOptions& o, const std::string& src, const char* case_name,
-                      const sim::Scenario& scenario, const char* ctrl,
-                      std::vector<std::string>* warnings, const char* config = "controller.json",
-                      const char* run_name = nullptr) {
+DemoRun RunOneController(const DemoOptions& o, const std::string& src, const char* case_name,
+                         const sim::Scenario& scenario, const char* ctrl,
+                         std::vector<std::string>* warnings, const char* config = "controller.json",
+                         const char* run_name = nullptr) {
   const std::string out = o.out_dir;
   bundle::RunOptions ro;
   ro.config_path = out + "/" + config;
@@ -613,37 +597,43 @@ Json RunOneController(const DemoOptions& o, const std::string& src, const char* 
   }
   for (const std::string& w : rr.warnings) warnings->push_back(stem + ": " + w);
   WriteRunPlot(ro.log_path, out + "/plot_" + stem + ".csv", scenario);
-  Json run = bundle::RunSummaryToJson(rr.summary);
+  DemoRun run{rr.summary, std::nullopt, "summary_" + std::string(case_name) + "_" + name + ".json"};
   // The springs the VSDS realized (`vsds fidelity` on the run's log), for the UIE-LQG runs: the
   // ideal rig realizes its law exactly, and standard LQG barely moves the airfoil.
   if (ro.rig != "ideal" && ro.controller == control::ControllerKind::kUieLqg) {
     campaign::FidelityOptions fo;
     fo.log_path = ro.log_path;
-    run["realized_springs"] = campaign::FidelityToJson(campaign::IdentifyRealizedSprings(fo));
+    run.realized_springs = campaign::IdentifyRealizedSprings(fo);
   }
-  run["summary_file"] = "summary_" + std::string(case_name) + "_" + name + ".json";
   return run;
 }
 
+// results.json "scenarios", from the typed scenarios.
+void StoreScenarios(const std::vector<ScenarioResults>& scenarios, Json* R) {
+  (*R)["scenarios"] = Json::array();
+  for (const ScenarioResults& s : scenarios) (*R)["scenarios"].push_back(ScenarioResultsToJson(s));
+}
+
 // Step 5: both scenarios under the ideal springs, UIE-LQG and standard LQG, and UIE-LQG with the
-// fidelity design.
-void RunScenarios(const DemoOptions& o, const std::string& src, Json* R,
-                  std::vector<std::string>* warnings) {
-  Json scenarios = Json::array();
+// fidelity design (kScenarioRuns order).
+std::vector<ScenarioResults> RunScenarios(const DemoOptions& o, const std::string& src,
+                                          std::vector<std::string>* warnings) {
+  std::vector<ScenarioResults> scenarios;
   for (const char* case_name : {"case1", "case2"}) {
     const sim::Scenario scenario =
         sim::LoadScenario(src + "/data/scenarios/" + case_name + ".json");
-    Json sc = {{"name", scenario.name},
-               {"airspeed_mps", scenario.airspeed_mps},
-               {"file", "data/scenarios/" + std::string(case_name) + ".json"}};
-    for (const char* ctrl : {"ideal", kControllers[0], kControllers[1]}) {
-      sc["runs"][ctrl] = RunOneController(o, src, case_name, scenario, ctrl, warnings);
+    ScenarioResults sc;
+    sc.name = scenario.name;
+    sc.airspeed_mps = scenario.airspeed_mps;
+    sc.file = "data/scenarios/" + std::string(case_name) + ".json";
+    for (int i = 0; i < 3; ++i) {
+      sc.runs[i] = RunOneController(o, src, case_name, scenario, kScenarioRuns[i], warnings);
     }
-    sc["runs"][kFidelityRun] = RunOneController(o, src, case_name, scenario, kControllers[0],
-                                                warnings, "controller_fidelity.json", kFidelityRun);
+    sc.runs[3] = RunOneController(o, src, case_name, scenario, kControllers[0], warnings,
+                                  "controller_fidelity.json", kScenarioRuns[3]);
     scenarios.push_back(sc);
   }
-  (*R)["scenarios"] = scenarios;
+  return scenarios;
 }
 
 // Step 5, last: the case-1 UIE-LQG run again with the absolute-deadline loop timer, for the
@@ -665,15 +655,17 @@ std::string RunRealtime(const DemoOptions& o, const std::string& src, Json* R,
                         ", final state " + rr.final_state + ")");
   }
   for (const std::string& w : rr.warnings) warnings->push_back("real-time run: " + w);
-  (*R)["realtime_run"] = bundle::RunSummaryToJson(rr.summary);
-  (*R)["realtime_run"]["summary_file"] = "summary_case1_uie-lqg_realtime.json";
+  (*R)["realtime_run"] =
+      DemoRunToJson({rr.summary, std::nullopt, "summary_case1_uie-lqg_realtime.json"});
   return rr.final_state;
 }
 
 // Step 5 as a whole: the lock-step runs, then (unless skipped) the real-time run.
 std::string RunClosedLoop(const DemoOptions& o, const std::string& src, Json* R,
+                          std::vector<ScenarioResults>* scenarios,
                           std::vector<std::string>* warnings) {
-  RunScenarios(o, src, R, warnings);
+  *scenarios = RunScenarios(o, src, warnings);
+  StoreScenarios(*scenarios, R);
   std::string brief = "2 scenarios x (ideal, UIE-LQG, LQG, UIE-LQG fidelity design), " +
                       Fmt(o.run_duration_s, 3) + " s each";
   if (o.realtime_run_s > 0) {
@@ -684,43 +676,26 @@ std::string RunClosedLoop(const DemoOptions& o, const std::string& src, Json* R,
 }
 
 // Step 6: the linear flutter boundary of each scenario (V-g data and the boundary's numbers).
-std::string FindFlutterBoundaries(const DemoOptions& o, const std::string& src, Json* R) {
+std::string FindFlutterBoundaries(const DemoOptions& o, const std::string& src,
+                                  std::vector<ScenarioResults>* scenarios, Json* R) {
   std::string brief;
-  for (Json& sc : (*R)["scenarios"]) {
-    const std::string name = sc["name"].get<std::string>();
-    const sim::Scenario scenario = sim::LoadScenario(src + "/" + sc["file"].get<std::string>());
-    const analysis::FlutterResult fr = analysis::FindFlutterBoundary(scenario, {});
-    analysis::WriteVgCsv(o.out_dir + "/flutter_" + name + "_vg.csv", fr);
-    sc["flutter"] = ParseJson(fr.ToJson(), "flutter");
-    sc["flutter"]["found"] = fr.found;
-    brief += name + " " + Fmt(fr.flutter_speed_mps) + " m/s at " + Fmt(fr.flutter_frequency_hz) +
-             " Hz; ";
+  for (ScenarioResults& sc : *scenarios) {
+    const sim::Scenario scenario = sim::LoadScenario(src + "/" + sc.file);
+    sc.flutter = analysis::FindFlutterBoundary(scenario, {});
+    analysis::WriteVgCsv(o.out_dir + "/flutter_" + sc.name + "_vg.csv", sc.flutter);
+    brief += sc.name + " " + Fmt(sc.flutter.flutter_speed_mps) + " m/s at " +
+             Fmt(sc.flutter.flutter_frequency_hz) + " Hz; ";
   }
+  StoreScenarios(*scenarios, R);
   return brief;
 }
 
 // Step 7 helpers: one sweep point as results.json holds it (null when the sweep has none there).
-std::optional<CampaignPointFigures> CampaignPoint(const campaign::SweepResult& r,
-                                                  const std::string& rig, double airspeed) {
+std::optional<campaign::PointFigures> CampaignPoint(const campaign::SweepResult& r,
+                                                    const std::string& rig, double airspeed) {
   for (const campaign::SweepPoint& p : r.points) {
     if (p.rig != rig || p.bisection || std::abs(p.airspeed_mps - airspeed) > 1e-9) continue;
-    CampaignPointFigures j;
-    j.sustained = p.sustained;
-    j.lco = p.lco;
-    j.h_amplitude_m = p.h_amplitude_m;
-    j.alpha_amplitude_rad = p.alpha_amplitude_rad;
-    j.lco_frequency_hz = p.lco_frequency_hz;
-    j.residual_alpha_rms_rad = p.residual_alpha_rms_rad;
-    if (p.fit.ok && p.fit_flutter_mode >= 0) {
-      const campaign::ModeEstimate& m = p.fit.modes[p.fit_flutter_mode];
-      j.flutter_mode =
-          CampaignMode{m.frequency_hz, m.frequency_std_hz, m.damping_ratio, m.damping_std};
-    }
-    if (p.linear.flutter_mode >= 0) {
-      const campaign::ModeEstimate& l = p.linear.modes[p.linear.flutter_mode];
-      j.linear_flutter_mode = CampaignLinearMode{l.frequency_hz, l.damping_ratio};
-    }
-    return j;
+    return p.figures;
   }
   return std::nullopt;
 }
@@ -749,19 +724,20 @@ std::string BisectionBrief(const std::optional<CampaignOnset>& o) {
 // and UIE-LQG (the fidelity design) with the onset bisection, then standard LQG (tuned.json's
 // structure) on the same airspeeds (grid only: it
 // suppresses flutter, there is nothing to bisect).
-std::string RunCampaign(const DemoOptions& o, const std::string& src, Json* R,
+std::string RunCampaign(const DemoOptions& o, const std::string& src,
+                        const std::vector<ScenarioResults>& scenarios, Json* R,
                         std::vector<std::string>* warnings) {
   if (!o.campaign) return "skipped";
   Json cases = Json::array();
   std::string brief;
-  for (Json& sc : (*R)["scenarios"]) {
-    if (!sc["flutter"]["found"].get<bool>()) continue;
-    const std::string name = sc["name"].get<std::string>();
-    const double uf = sc["flutter"]["flutter_speed_mps"].get<double>();
+  for (const ScenarioResults& sc : scenarios) {
+    if (!sc.flutter.found) continue;
+    const std::string& name = sc.name;
+    const double uf = sc.flutter.flutter_speed_mps;
     campaign::SweepOptions so;
     // The campaign measures the product's spring fidelity: UIE-LQG with the fidelity design.
     so.config_path = o.out_dir + "/controller_fidelity.json";
-    so.scenario_path = src + "/" + sc["file"].get<std::string>();
+    so.scenario_path = src + "/" + sc.file;
     for (double f : o.campaign_factors) so.airspeeds.push_back(f * uf);
     so.duration_s = o.campaign_run_s;
     so.seed = o.seed;
@@ -820,9 +796,7 @@ void WriteResultsAndReport(const DemoOptions& o, const Progress& progress, DemoS
   }
   summary->total_seconds = progress.Total();
   R["total_seconds"] = summary->total_seconds;
-  R["steps"] = Json::array();
-  for (const DemoStep& s : summary->steps)
-    R["steps"].push_back({{"name", s.name}, {"seconds", s.seconds}});
+  R["steps"] = StepsToJson(summary->steps);
   R["warnings"] = summary->warnings;
   WriteJsonFileAtomically(out + "/results.json", R);
   WriteReport(out, R);
@@ -859,13 +833,14 @@ DemoSummary RunDemo(const DemoOptions& o, const std::function<void(const std::st
   progress.End(EstimateRigFriction(o, R));
 
   progress.Begin("run");
-  progress.End(RunClosedLoop(o, src, R, &summary.warnings));
+  std::vector<ScenarioResults> scenarios;
+  progress.End(RunClosedLoop(o, src, R, &scenarios, &summary.warnings));
 
   progress.Begin("flutter");
-  progress.End(FindFlutterBoundaries(o, src, R));
+  progress.End(FindFlutterBoundaries(o, src, &scenarios, R));
 
   progress.Begin("campaign");
-  progress.End(RunCampaign(o, src, R, &summary.warnings));
+  progress.End(RunCampaign(o, src, scenarios, R, &summary.warnings));
 
   progress.Begin("report");
   WriteResultsAndReport(o, progress, &summary);

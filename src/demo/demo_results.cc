@@ -3,65 +3,22 @@
 #include <cmath>
 #include <tuple>
 
+#include "analysis/flutter_json.h"
+#include "common/concepts_json.h"
 #include "common/error.h"
 
 namespace vsds::demo {
 
 namespace {
 
-// A number of results.json: present, a number or null (a non-finite value, read as NaN).
-double Num(const JsonReader& r, const std::string& key) {
-  return r.GetOptionalDouble(key).value_or(NAN);
-}
+const char* const kDofs[2] = {"plunge", "pitch"};
 
-bool Bool(const JsonReader& r, const std::string& key) {
-  if (!r.Has(key)) r.Fail(key, "missing");
-  const Json& v = r.Raw().at(key);
-  if (!v.is_boolean()) r.Fail(key, "expected true or false, got " + JsonTypeName(v));
-  return v.get<bool>();
-}
-
-// The elements of the array at `key` of the object at `path`, each read by `read` with its own
-// key path ("path.key[i]"), so a message names the element.
+// An object that may be null (nullopt), read by `read`; the key must be present.
 template <typename T, typename Read>
-std::vector<T> Elements(const JsonReader& r, const std::string& path, const std::string& key,
-                        Read read) {
-  if (!r.Has(key)) r.Fail(key, "missing");
-  const Json& a = r.Raw().at(key);
-  if (!a.is_array()) r.Fail(key, "expected an array, got " + JsonTypeName(a));
-  std::vector<T> out;
-  const std::string base = (path.empty() ? "" : path + ".") + key;
-  for (size_t i = 0; i < a.size(); ++i) {
-    out.push_back(read(a[i], base + "[" + std::to_string(i) + "]"));
-  }
-  return out;
-}
-
-std::vector<std::string> Strings(const JsonReader& r, const std::string& path,
-                                 const std::string& key) {
-  return Elements<std::string>(r, path, key, [&](const Json& e, const std::string& where) {
-    if (!e.is_string()) {
-      throw InputError(r.source() + ": key '" + where + "': expected a string, got " +
-                       JsonTypeName(e));
-    }
-    return e.get<std::string>();
-  });
-}
-
-// A child object's reader and its key path.
-std::pair<JsonReader, std::string> Child(const JsonReader& r, const std::string& path,
-                                         const std::string& key) {
-  return {r.Child(key), (path.empty() ? "" : path + ".") + key};
-}
-
-// An object that may be null (nullopt), read by `read`.
-template <typename T, typename Read>
-std::optional<T> Nullable(const JsonReader& r, const std::string& path, const std::string& key,
-                          Read read) {
-  if (!r.Has(key)) r.Fail(key, "missing");
+std::optional<T> Nullable(const JsonReader& r, const std::string& key, Read read) {
+  if (!r.Has(key)) r.Fail(key, "missing (an object or null)");
   if (r.Raw().at(key).is_null()) return std::nullopt;
-  const auto [c, where] = Child(r, path, key);
-  return read(c, where);
+  return read(r.Child(key));
 }
 
 template <typename T>
@@ -76,9 +33,15 @@ Json PoleToJson(const PoleFigures& p) {
           {"damping_ratio", p.damping_ratio}};
 }
 
-PoleFigures PoleFromJson(const Json& j, const std::string& source, const std::string& path) {
-  const JsonReader r(j, source, path);
-  return {Num(r, "real"), Num(r, "imag"), Num(r, "natural_frequency_hz"), Num(r, "damping_ratio")};
+PoleFigures PoleFromJson(const JsonReader& r) {
+  return {r.GetDoubleOrNan("real"), r.GetDoubleOrNan("imag"),
+          r.GetDoubleOrNan("natural_frequency_hz"), r.GetDoubleOrNan("damping_ratio")};
+}
+
+std::vector<PoleFigures> PolesFromJson(const JsonReader& r, const std::string& key) {
+  std::vector<PoleFigures> poles;
+  for (const JsonReader& p : r.GetObjects(key)) poles.push_back(PoleFromJson(p));
+  return poles;
 }
 
 Json CorrelationToJson(const CorrelationFigures& c) {
@@ -90,57 +53,14 @@ Json CorrelationToJson(const CorrelationFigures& c) {
 }
 
 CorrelationFigures CorrelationFromJson(const JsonReader& r) {
-  return {Bool(r, "pass"), Num(r, "worst"), Num(r, "band"), r.GetInt("lags_outside"),
-          r.GetInt("lags")};
+  return {r.GetBool("pass"), r.GetDoubleOrNan("worst"), r.GetDoubleOrNan("band"),
+          r.GetInt("lags_outside"), r.GetInt("lags")};
 }
 
 Json PolesToJson(const std::vector<PoleFigures>& poles) {
   Json a = Json::array();
   for (const PoleFigures& p : poles) a.push_back(PoleToJson(p));
   return a;
-}
-
-Json ModeToJson(const CampaignMode& m) {
-  return {{"frequency_hz", m.frequency_hz},
-          {"frequency_std_hz", m.frequency_std_hz},
-          {"damping_ratio", m.damping_ratio},
-          {"damping_std", m.damping_std}};
-}
-
-Json LinearModeToJson(const CampaignLinearMode& m) {
-  return {{"frequency_hz", m.frequency_hz}, {"damping_ratio", m.damping_ratio}};
-}
-
-Json PointToJson(const CampaignPointFigures& p) {
-  Json j = {{"sustained", p.sustained},
-            {"lco", p.lco},
-            {"h_amplitude_m", p.h_amplitude_m},
-            {"alpha_amplitude_rad", p.alpha_amplitude_rad},
-            {"lco_frequency_hz", p.lco_frequency_hz},
-            {"residual_alpha_rms_rad", p.residual_alpha_rms_rad},
-            {"flutter_mode", NullableToJson(p.flutter_mode, &ModeToJson)}};
-  if (p.linear_flutter_mode) j["linear_flutter_mode"] = LinearModeToJson(*p.linear_flutter_mode);
-  return j;
-}
-
-CampaignPointFigures PointFromJson(const JsonReader& r, const std::string& path) {
-  CampaignPointFigures p;
-  p.sustained = Bool(r, "sustained");
-  p.lco = Bool(r, "lco");
-  p.h_amplitude_m = Num(r, "h_amplitude_m");
-  p.alpha_amplitude_rad = Num(r, "alpha_amplitude_rad");
-  p.lco_frequency_hz = Num(r, "lco_frequency_hz");
-  p.residual_alpha_rms_rad = Num(r, "residual_alpha_rms_rad");
-  p.flutter_mode =
-      Nullable<CampaignMode>(r, path, "flutter_mode", [](const JsonReader& m, const std::string&) {
-        return CampaignMode{Num(m, "frequency_hz"), Num(m, "frequency_std_hz"),
-                            Num(m, "damping_ratio"), Num(m, "damping_std")};
-      });
-  if (r.Has("linear_flutter_mode")) {
-    const JsonReader l = r.Child("linear_flutter_mode");
-    p.linear_flutter_mode = CampaignLinearMode{Num(l, "frequency_hz"), Num(l, "damping_ratio")};
-  }
-  return p;
 }
 
 Json OnsetToJson(const CampaignOnset& o) {
@@ -151,7 +71,7 @@ Json OnsetToJson(const CampaignOnset& o) {
           {"extrapolation_note", o.extrapolation_note}};
 }
 
-CampaignOnset OnsetFromJson(const JsonReader& r, const std::string&) {
+CampaignOnset OnsetFromJson(const JsonReader& r) {
   CampaignOnset o;
   o.bisection = r.GetOptionalDouble("bisection");
   const Eigen::VectorXd bracket = r.GetVector("bisection_bracket_mps");
@@ -167,19 +87,18 @@ CampaignOnset OnsetFromJson(const JsonReader& r, const std::string&) {
 Json RowToJson(const CampaignPointRow& p) {
   return {{"factor", p.factor},
           {"airspeed_mps", p.airspeed_mps},
-          {"ideal", NullableToJson(p.ideal, &PointToJson)},
-          {"uie-lqg", NullableToJson(p.uie_lqg, &PointToJson)},
-          {"lqg", NullableToJson(p.lqg, &PointToJson)}};
+          {"ideal", NullableToJson(p.ideal, &campaign::PointFiguresToJson)},
+          {"uie-lqg", NullableToJson(p.uie_lqg, &campaign::PointFiguresToJson)},
+          {"lqg", NullableToJson(p.lqg, &campaign::PointFiguresToJson)}};
 }
 
-CampaignPointRow RowFromJson(const Json& j, const std::string& source, const std::string& path) {
-  const JsonReader r(j, source, path);
+CampaignPointRow RowFromJson(const JsonReader& r) {
   CampaignPointRow p;
-  p.factor = Num(r, "factor");
-  p.airspeed_mps = Num(r, "airspeed_mps");
-  p.ideal = Nullable<CampaignPointFigures>(r, path, "ideal", PointFromJson);
-  p.uie_lqg = Nullable<CampaignPointFigures>(r, path, "uie-lqg", PointFromJson);
-  p.lqg = Nullable<CampaignPointFigures>(r, path, "lqg", PointFromJson);
+  p.factor = r.GetDoubleOrNan("factor");
+  p.airspeed_mps = r.GetDoubleOrNan("airspeed_mps");
+  p.ideal = Nullable<campaign::PointFigures>(r, "ideal", campaign::PointFiguresFromJson);
+  p.uie_lqg = Nullable<campaign::PointFigures>(r, "uie-lqg", campaign::PointFiguresFromJson);
+  p.lqg = Nullable<campaign::PointFigures>(r, "lqg", campaign::PointFiguresFromJson);
   return p;
 }
 
@@ -230,27 +149,24 @@ Json DriveIdentificationToJson(const DriveIdentification& d) {
 DriveIdentification DriveIdentificationFromJson(const Json& j, const std::string& source,
                                                 const std::string& path) {
   const JsonReader r(j, source, path);
-  const auto pole = [&](const Json& e, const std::string& where) {
-    return PoleFromJson(e, source, where);
-  };
   DriveIdentification d;
   d.model = r.GetString("model");
-  d.estimation_percent = Num(r, "estimation_percent");
-  d.validation_percent = Num(r, "validation_percent");
-  d.poles = Elements<PoleFigures>(r, path, "poles", pole);
-  d.true_poles = Elements<PoleFigures>(r, path, "true_poles", pole);
-  d.pole_relative_error = Num(r, "pole_relative_error");
-  d.input_delay_s = Num(r, "input_delay_s");
-  d.input_delay_std_s = Num(r, "input_delay_std_s");
-  d.true_input_delay_s = Num(r, "true_input_delay_s");
-  d.dc_gain = Num(r, "dc_gain");
-  d.true_dc_gain = Num(r, "true_dc_gain");
-  d.warnings = Strings(r, path, "warnings");
-  d.seconds = Num(r, "seconds");
-  d.validation_fit_recomputed_percent = Num(r, "validation_fit_recomputed_percent");
+  d.estimation_percent = r.GetDoubleOrNan("estimation_percent");
+  d.validation_percent = r.GetDoubleOrNan("validation_percent");
+  d.poles = PolesFromJson(r, "poles");
+  d.true_poles = PolesFromJson(r, "true_poles");
+  d.pole_relative_error = r.GetDoubleOrNan("pole_relative_error");
+  d.input_delay_s = r.GetDoubleOrNan("input_delay_s");
+  d.input_delay_std_s = r.GetDoubleOrNan("input_delay_std_s");
+  d.true_input_delay_s = r.GetDoubleOrNan("true_input_delay_s");
+  d.dc_gain = r.GetDoubleOrNan("dc_gain");
+  d.true_dc_gain = r.GetDoubleOrNan("true_dc_gain");
+  d.warnings = r.GetStrings("warnings");
+  d.seconds = r.GetDoubleOrNan("seconds");
+  d.validation_fit_recomputed_percent = r.GetDoubleOrNan("validation_fit_recomputed_percent");
   d.residual_whiteness = CorrelationFromJson(r.Child("residual_whiteness"));
   d.input_residual = CorrelationFromJson(r.Child("input_residual"));
-  d.frequency_median_relative_error = Num(r, "frequency_median_relative_error");
+  d.frequency_median_relative_error = r.GetDoubleOrNan("frequency_median_relative_error");
   return d;
 }
 
@@ -285,36 +201,20 @@ SynthesisFigures SynthesisFiguresFromJson(const Json& j, const std::string& sour
                                           const std::string& path) {
   const JsonReader r(j, source, path);
   SynthesisFigures s;
-  s.spectral_radius = Num(r, "spectral_radius");
-  s.stability_margin = Num(r, "stability_margin");
-  s.gain_margin_db = Num(r, "gain_margin_db");
-  s.phase_margin_deg = Num(r, "phase_margin_deg");
-  s.bandwidth_hz = Num(r, "bandwidth_hz");
-  s.force_loop_phase_lag_2hz_deg = Num(r, "force_loop_phase_lag_2hz_deg");
-  s.force_loop_phase_lag_3hz_deg = Num(r, "force_loop_phase_lag_3hz_deg");
-  s.sensitivity_2hz = Num(r, "sensitivity_2hz");
-  s.sensitivity_3hz = Num(r, "sensitivity_3hz");
-  s.sensitivity_peak = Num(r, "sensitivity_peak");
-  s.integral_weight_scale = Num(r, "integral_weight_scale");
-  s.lqg_gain_margin_db = Num(r, "lqg_gain_margin_db");
-  s.lqg_phase_margin_deg = Num(r, "lqg_phase_margin_deg");
+  s.spectral_radius = r.GetDoubleOrNan("spectral_radius");
+  s.stability_margin = r.GetDoubleOrNan("stability_margin");
+  s.gain_margin_db = r.GetDoubleOrNan("gain_margin_db");
+  s.phase_margin_deg = r.GetDoubleOrNan("phase_margin_deg");
+  s.bandwidth_hz = r.GetDoubleOrNan("bandwidth_hz");
+  s.force_loop_phase_lag_2hz_deg = r.GetDoubleOrNan("force_loop_phase_lag_2hz_deg");
+  s.force_loop_phase_lag_3hz_deg = r.GetDoubleOrNan("force_loop_phase_lag_3hz_deg");
+  s.sensitivity_2hz = r.GetDoubleOrNan("sensitivity_2hz");
+  s.sensitivity_3hz = r.GetDoubleOrNan("sensitivity_3hz");
+  s.sensitivity_peak = r.GetDoubleOrNan("sensitivity_peak");
+  s.integral_weight_scale = r.GetDoubleOrNan("integral_weight_scale");
+  s.lqg_gain_margin_db = r.GetDoubleOrNan("lqg_gain_margin_db");
+  s.lqg_phase_margin_deg = r.GetDoubleOrNan("lqg_phase_margin_deg");
   return s;
-}
-
-bool CampaignMode::operator==(const CampaignMode& o) const {
-  return std::tie(frequency_hz, frequency_std_hz, damping_ratio, damping_std) ==
-         std::tie(o.frequency_hz, o.frequency_std_hz, o.damping_ratio, o.damping_std);
-}
-
-bool CampaignLinearMode::operator==(const CampaignLinearMode& o) const {
-  return std::tie(frequency_hz, damping_ratio) == std::tie(o.frequency_hz, o.damping_ratio);
-}
-
-bool CampaignPointFigures::operator==(const CampaignPointFigures& o) const {
-  return std::tie(sustained, lco, h_amplitude_m, alpha_amplitude_rad, lco_frequency_hz,
-                  residual_alpha_rms_rad, flutter_mode, linear_flutter_mode) ==
-         std::tie(o.sustained, o.lco, o.h_amplitude_m, o.alpha_amplitude_rad, o.lco_frequency_hz,
-                  o.residual_alpha_rms_rad, o.flutter_mode, o.linear_flutter_mode);
 }
 
 bool CampaignOnset::operator==(const CampaignOnset& o) const {
@@ -356,18 +256,191 @@ CampaignCase CampaignCaseFromJson(const Json& j, const std::string& source,
   const JsonReader r(j, source, path);
   CampaignCase c;
   c.name = r.GetString("name");
-  c.linear_onset_mps = Num(r, "linear_onset_mps");
+  c.linear_onset_mps = r.GetDoubleOrNan("linear_onset_mps");
   c.sweep_file = r.GetString("sweep_file");
   c.lqg_sweep_file = r.GetString("lqg_sweep_file");
-  c.run_duration_s = Num(r, "run_duration_s");
-  c.bisection_tolerance = Num(r, "bisection_tolerance");
-  const auto [onset, onset_path] = Child(r, path, "onset");
-  c.onset_ideal = Nullable<CampaignOnset>(onset, onset_path, "ideal", OnsetFromJson);
-  c.onset_uie_lqg = Nullable<CampaignOnset>(onset, onset_path, "uie-lqg", OnsetFromJson);
-  c.points = Elements<CampaignPointRow>(
-      r, path, "points",
-      [&](const Json& e, const std::string& w) { return RowFromJson(e, source, w); });
+  c.run_duration_s = r.GetDoubleOrNan("run_duration_s");
+  c.bisection_tolerance = r.GetDoubleOrNan("bisection_tolerance");
+  const JsonReader onset = r.Child("onset");
+  c.onset_ideal = Nullable<CampaignOnset>(onset, "ideal", OnsetFromJson);
+  c.onset_uie_lqg = Nullable<CampaignOnset>(onset, "uie-lqg", OnsetFromJson);
+  for (const JsonReader& p : r.GetObjects("points")) c.points.push_back(RowFromJson(p));
   return c;
+}
+
+Json RecordedOptionsToJson(const DemoOptions& o) {
+  return {{"chirp_duration_s", o.chirp_duration_s},
+          {"run_duration_s", o.run_duration_s},
+          {"realtime_run_s", o.realtime_run_s},
+          {"rate_hz", o.rate_hz},
+          {"seed", o.seed}};
+}
+
+DemoOptions RecordedOptionsFromJson(const JsonReader& r) {
+  DemoOptions o;
+  o.chirp_duration_s = r.GetDouble("chirp_duration_s");
+  o.run_duration_s = r.GetDouble("run_duration_s");
+  o.realtime_run_s = r.GetDouble("realtime_run_s");
+  o.rate_hz = r.GetDouble("rate_hz");
+  o.seed = r.GetUint64("seed");
+  return o;
+}
+
+Json StepsToJson(const std::vector<DemoStep>& steps) {
+  Json a = Json::array();
+  for (const DemoStep& s : steps) a.push_back({{"name", s.name}, {"seconds", s.seconds}});
+  return a;
+}
+
+std::vector<DemoStep> StepsFromJson(const JsonReader& r, const std::string& key) {
+  std::vector<DemoStep> steps;
+  for (const JsonReader& s : r.GetObjects(key)) {
+    steps.push_back({s.GetString("name"), s.GetDouble("seconds"), ""});
+  }
+  return steps;
+}
+
+bool ChirpRecord::operator==(const ChirpRecord& o) const {
+  return std::tie(log, samples, u_rms_v, true_drive_model_fit_percent, saturated_fraction, f0_hz,
+                  f1_hz) == std::tie(o.log, o.samples, o.u_rms_v, o.true_drive_model_fit_percent,
+                                     o.saturated_fraction, o.f0_hz, o.f1_hz);
+}
+
+Json ChirpRecordToJson(const ChirpRecord& c) {
+  return {{"log", c.log},
+          {"samples", c.samples},
+          {"u_rms_v", c.u_rms_v},
+          {"true_drive_model_fit_percent", c.true_drive_model_fit_percent},
+          {"saturated_fraction", c.saturated_fraction},
+          {"f0_hz", c.f0_hz},
+          {"f1_hz", c.f1_hz}};
+}
+
+ChirpRecord ChirpRecordFromJson(const JsonReader& r) {
+  ChirpRecord c;
+  c.log = r.GetString("log");
+  c.samples = r.GetUint64("samples");
+  c.u_rms_v = r.GetDoubleOrNan("u_rms_v");
+  c.true_drive_model_fit_percent = r.GetDoubleOrNan("true_drive_model_fit_percent");
+  c.saturated_fraction = r.GetDoubleOrNan("saturated_fraction");
+  c.f0_hz = r.GetDouble("f0_hz");
+  c.f1_hz = r.GetDouble("f1_hz");
+  return c;
+}
+
+Json MesoResultsToJson(const MesoResults& m) {
+  Json j = {{"file", m.file},
+            {"tuning", m.tuning},
+            {"comparison", m.comparison.ToJson()},
+            {"best_filtered_derivative_tau_s", m.best_filtered_derivative_tau_s}};
+  WriteMesoGains(m.gains, &j);
+  return j;
+}
+
+MesoResults MesoResultsFromJson(const JsonReader& r) {
+  MesoResults m;
+  m.gains = ReadMesoGains(r);
+  m.file = r.GetString("file");
+  m.tuning = r.Child("tuning").Raw();
+  m.comparison = observer_tuning::ComparisonFromJson(r, "comparison");
+  m.best_filtered_derivative_tau_s = r.GetDoubleOrNan("best_filtered_derivative_tau_s");
+  return m;
+}
+
+Json DemoRunToJson(const DemoRun& r) {
+  Json j = bundle::RunSummaryToJson(r.summary);
+  if (r.realized_springs) j["realized_springs"] = campaign::FidelityToJson(*r.realized_springs);
+  j["summary_file"] = r.summary_file;
+  return j;
+}
+
+DemoRun DemoRunFromJson(const Json& j, const std::string& source, const std::string& path) {
+  DemoRun run;
+  run.summary = bundle::RunSummaryFromJson(j, source + ": " + path);
+  const JsonReader r(j, source, path);
+  if (r.Has("realized_springs")) {
+    run.realized_springs = campaign::FidelityFromJson(r.Child("realized_springs"));
+  }
+  run.summary_file = r.GetString("summary_file");
+  return run;
+}
+
+const DemoRun& ScenarioResults::Run(const std::string& run) const {
+  for (int i = 0; i < 4; ++i) {
+    if (run == kScenarioRuns[i]) return runs[i];
+  }
+  throw ComputationError("ScenarioResults: no run '" + run + "'");
+}
+
+Json ScenarioResultsToJson(const ScenarioResults& s) {
+  Json j = {{"name", s.name}, {"airspeed_mps", s.airspeed_mps}, {"file", s.file}};
+  for (int i = 0; i < 4; ++i) j["runs"][kScenarioRuns[i]] = DemoRunToJson(s.runs[i]);
+  j["flutter"] = analysis::FlutterResultToJson(s.flutter);
+  j["flutter"]["found"] = s.flutter.found;
+  return j;
+}
+
+ScenarioResults ScenarioResultsFromJson(const JsonReader& r) {
+  ScenarioResults s;
+  s.name = r.GetString("name");
+  s.airspeed_mps = r.GetDouble("airspeed_mps");
+  s.file = r.GetString("file");
+  const JsonReader runs = r.Child("runs");
+  for (int i = 0; i < 4; ++i) {
+    s.runs[i] = DemoRunFromJson(runs.Child(kScenarioRuns[i]).Raw(), r.source(),
+                                runs.path() + "." + kScenarioRuns[i]);
+  }
+  const JsonReader flutter = r.Child("flutter");
+  s.flutter = analysis::FlutterResultFromJson(flutter);
+  if (flutter.GetBool("found") != s.flutter.found) {
+    flutter.Fail("found", "disagrees with flutter_speed_mps");
+  }
+  return s;
+}
+
+namespace {
+
+// The synthesis figures of both DOFs at `key` ("synthesis", "synthesis_fidelity").
+void SynthesisFromJson(const JsonReader& r, const std::string& key, SynthesisFigures out[2]) {
+  const JsonReader s = r.Child(key);
+  for (int i = 0; i < 2; ++i) {
+    const JsonReader dof = s.Child(kDofs[i]);
+    out[i] = SynthesisFiguresFromJson(dof.Raw(), r.source(), dof.path());
+  }
+}
+
+}  // namespace
+
+DemoResults DemoResultsFromJson(const Json& j, const std::string& source) {
+  const JsonReader r(j, source);
+  DemoResults d;
+  d.vsds_version = r.GetString("vsds_version");
+  d.total_seconds = r.GetDouble("total_seconds");
+  d.options = RecordedOptionsFromJson(r.Child("options"));
+  d.steps = StepsFromJson(r, "steps");
+  d.warnings = r.GetStrings("warnings");
+  const JsonReader chirp = r.Child("chirp"), identification = r.Child("identification");
+  for (int i = 0; i < 2; ++i) {
+    d.chirp_validation[i] = ChirpRecordFromJson(chirp.Child(kDofs[i]).Child("validation"));
+    const JsonReader id = identification.Child(kDofs[i]);
+    d.identification[i] = DriveIdentificationFromJson(id.Raw(), source, id.path());
+  }
+  d.meso = MesoResultsFromJson(r.Child("meso"));
+  SynthesisFromJson(r, "synthesis", d.synthesis);
+  SynthesisFromJson(r, "synthesis_fidelity", d.synthesis_fidelity);
+  for (const JsonReader& s : r.GetObjects("scenarios")) {
+    d.scenarios.push_back(ScenarioResultsFromJson(s));
+  }
+  if (r.Has("realtime_run")) {
+    d.realtime_run = DemoRunFromJson(r.Child("realtime_run").Raw(), source, "realtime_run");
+  }
+  if (r.Has("campaign")) {
+    d.campaign.emplace();
+    for (const JsonReader& c : r.GetObjects("campaign")) {
+      d.campaign->push_back(CampaignCaseFromJson(c.Raw(), source, c.path()));
+    }
+  }
+  return d;
 }
 
 }  // namespace vsds::demo

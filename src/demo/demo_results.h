@@ -1,17 +1,28 @@
 #pragma once
-// The typed sections of the demo's results.json that are not stage reports already: the drive
-// identification against the rig's truth, the synthesized loops' figures and the campaign's
-// per-point figures. Each struct has its one JSON writer and its one reader here (same key names,
-// one place): RunDemo writes results.json through the writers, WriteReport reads it through the
-// readers, so a renamed or missing key is an InputError naming the key and the file, never "nan".
-// The runs are bundle::RunSummary (bundle/run_summary.h, its own writer and reader).
+// The typed sections of the demo's results.json, and the one reader of the whole file the report
+// goes through (DemoResultsFromJson). Each section has its one JSON writer and its one reader on
+// the same key names: here for what only the demo writes (its options, steps, chirps, the drive
+// identification against the rig's truth, the synthesized loops' figures, the MESO section, the
+// scenarios' runs, the campaign's table), and next to their writers in the stages that own the
+// rest: the runs (bundle::RunSummary, bundle/run_summary.h), the observers' comparison
+// (observer_tuning/evaluation.h), the flutter boundary (analysis/flutter_json.h), the realized
+// springs (campaign/fidelity.h) and a campaign point's figures (campaign/sweep.h). RunDemo writes
+// results.json through the writers, WriteReport reads it through the readers, so a renamed or
+// missing key is an InputError naming the key path and the file, never "nan".
 // A number the writer stores as null (a non-finite value: an infinite gain margin) reads back as
 // NaN, which the report prints as "n/a"; a missing key is an error.
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "analysis/flutter.h"
+#include "bundle/run_summary.h"
+#include "campaign/fidelity.h"
+#include "campaign/sweep.h"
 #include "common/json_io.h"
+#include "common/meso_gains.h"
+#include "demo/demo.h"
+#include "observer_tuning/evaluation.h"
 
 namespace vsds::demo {
 
@@ -66,28 +77,6 @@ Json SynthesisFiguresToJson(const SynthesisFigures& s);
 SynthesisFigures SynthesisFiguresFromJson(const Json& j, const std::string& source,
                                           const std::string& path);
 
-// The flutter mode fitted at one campaign point (campaign::ModeEstimate).
-struct CampaignMode {
-  double frequency_hz = 0.0, frequency_std_hz = 0.0;
-  double damping_ratio = 0.0, damping_std = 0.0;
-  bool operator==(const CampaignMode& o) const;
-};
-// The linear model's flutter mode at that airspeed.
-struct CampaignLinearMode {
-  double frequency_hz = 0.0, damping_ratio = 0.0;
-  bool operator==(const CampaignLinearMode& o) const;
-};
-
-// One rig's run at one campaign airspeed.
-struct CampaignPointFigures {
-  bool sustained = false, lco = false;
-  double h_amplitude_m = 0.0, alpha_amplitude_rad = 0.0, lco_frequency_hz = 0.0;
-  double residual_alpha_rms_rad = 0.0;
-  std::optional<CampaignMode> flutter_mode;               // null: the fit found none
-  std::optional<CampaignLinearMode> linear_flutter_mode;  // absent: the linear model has none
-  bool operator==(const CampaignPointFigures& o) const;
-};
-
 // The onset of one rig's sweep.
 struct CampaignOnset {
   std::optional<double> bisection;  // null: not found
@@ -98,10 +87,11 @@ struct CampaignOnset {
   bool operator==(const CampaignOnset& o) const;
 };
 
-// One airspeed of the campaign: a point per rig, null where that rig's sweep has none.
+// One airspeed of the campaign: a point per rig (campaign::PointFigures, its reader and writer
+// in campaign/sweep.h), null where that rig's sweep has none.
 struct CampaignPointRow {
   double factor = 0.0, airspeed_mps = 0.0;
-  std::optional<CampaignPointFigures> ideal, uie_lqg, lqg;
+  std::optional<campaign::PointFigures> ideal, uie_lqg, lqg;
   bool operator==(const CampaignPointRow& o) const;
 };
 
@@ -118,5 +108,87 @@ struct CampaignCase {
 Json CampaignCaseToJson(const CampaignCase& c);
 CampaignCase CampaignCaseFromJson(const Json& j, const std::string& source,
                                   const std::string& path);
+
+// results.json "options": the options the results depend on (chirp and run durations, the
+// real-time run, the loop rate, the seed). The reader sets those and leaves the others at their
+// defaults.
+Json RecordedOptionsToJson(const DemoOptions& o);
+DemoOptions RecordedOptionsFromJson(const JsonReader& r);
+
+// results.json "steps": each step's name and wall time (the brief line is not recorded).
+Json StepsToJson(const std::vector<DemoStep>& steps);
+std::vector<DemoStep> StepsFromJson(const JsonReader& r, const std::string& key);
+
+// results.json "chirp.<dof>.estimation|validation": one chirp experiment (sim::RunChirp).
+struct ChirpRecord {
+  std::string log;  // CSV in the demo folder
+  uint64_t samples = 0;
+  double u_rms_v = 0.0;
+  double true_drive_model_fit_percent = 0.0;  // sim::ChirpSummary::true_model_fit_percent
+  double saturated_fraction = 0.0;
+  double f0_hz = 0.0, f1_hz = 0.0;
+  bool operator==(const ChirpRecord& o) const;
+};
+Json ChirpRecordToJson(const ChirpRecord& c);
+ChirpRecord ChirpRecordFromJson(const JsonReader& r);
+
+// results.json "meso": the tuned gains, the tuner's metrics as it wrote them
+// (observer_tuning::MesoTuneSummary::MetricsJson, carried and not read), the comparison with the
+// baseline observers and the best filtered derivative's time constant.
+struct MesoResults {
+  MesoGains gains;
+  std::string file;  // meso.json in the demo folder
+  Json tuning = Json::object();
+  observer_tuning::Comparison comparison;
+  double best_filtered_derivative_tau_s = 0.0;
+};
+Json MesoResultsToJson(const MesoResults& m);
+MesoResults MesoResultsFromJson(const JsonReader& r);
+
+// results.json "scenarios[i].runs.<run>" and "realtime_run": one run's summary, the springs it
+// realized (`vsds fidelity` on its log: the UIE-LQG runs on the simulated rig) and the summary's
+// file in the demo folder.
+struct DemoRun {
+  bundle::RunSummary summary;
+  std::optional<campaign::FidelityReport> realized_springs;
+  std::string summary_file;
+};
+Json DemoRunToJson(const DemoRun& r);
+// `path` is the run's key path ("scenarios[0].runs.lqg"), for the messages.
+DemoRun DemoRunFromJson(const Json& j, const std::string& source, const std::string& path);
+
+// The runs of each scenario, by the name results.json files them under.
+inline constexpr const char* kScenarioRuns[4] = {"ideal", "uie-lqg", "lqg", "uie-lqg-fidelity"};
+
+// results.json "scenarios[i]": one scenario's runs (kScenarioRuns order) and its linear flutter
+// boundary.
+struct ScenarioResults {
+  std::string name;
+  double airspeed_mps = 0.0;
+  std::string file;  // the scenario, relative to the source tree
+  DemoRun runs[4];
+  analysis::FlutterResult flutter;  // step 6 (`vsds flutter`); not found until then
+  const DemoRun& Run(const std::string& run) const;  // by its name in kScenarioRuns
+};
+Json ScenarioResultsToJson(const ScenarioResults& s);
+ScenarioResults ScenarioResultsFromJson(const JsonReader& r);
+
+// What REPORT.md is written from: the sections of results.json it reads, typed.
+struct DemoResults {
+  std::string vsds_version;
+  double total_seconds = 0.0;
+  DemoOptions options;  // RecordedOptionsFromJson
+  std::vector<DemoStep> steps;
+  std::vector<std::string> warnings;
+  ChirpRecord chirp_validation[2];  // plunge, pitch
+  DriveIdentification identification[2];
+  MesoResults meso;
+  SynthesisFigures synthesis[2], synthesis_fidelity[2];  // tuned.json's design, fidelity.json's
+  std::vector<ScenarioResults> scenarios;
+  std::optional<DemoRun> realtime_run;                // absent: the demo skipped it
+  std::optional<std::vector<CampaignCase>> campaign;  // absent: the demo skipped it
+};
+// `source` names the file in the messages ("results.json").
+DemoResults DemoResultsFromJson(const Json& j, const std::string& source);
 
 }  // namespace vsds::demo

@@ -34,7 +34,7 @@ void BM_Sweep20Airspeeds(benchmark::State& state) {
   for (auto _ : state) {
     const vsds::campaign::SweepResult r = vsds::campaign::RunSweep(o, nullptr);
     runs = r.points.size();
-    benchmark::DoNotOptimize(r.points.back().alpha_amplitude_rad);
+    benchmark::DoNotOptimize(r.points.back().figures.alpha_amplitude_rad);
   }
   state.counters["runs"] = static_cast<double>(runs);
   state.counters["cpu_s"] = (ProcessCpuSeconds() - cpu0) / static_cast<double>(state.iterations());

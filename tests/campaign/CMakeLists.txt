@@ -7,3 +7,7 @@ vsds_add_test(campaign_test
 vsds_add_test(campaign_friction_test
   SOURCES friction_test.cc
   DEPS vsds::campaign vsds::synthesis vsds::sim vsds::config)
+# Issue 14: the campaign's JSON readers beside their writers (realized springs, point figures).
+vsds_add_test(campaign_json_test
+  SOURCES campaign_json_test.cc
+  DEPS vsds::campaign)

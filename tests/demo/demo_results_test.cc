@@ -119,11 +119,17 @@ CampaignCase SampleCampaign() {
   c.onset_ideal = CampaignOnset{13.996241177941553, 13.983131991699334, 14.00935036418377, "",
                                 13.98953999564723,  "straight line"};
   c.onset_uie_lqg = CampaignOnset{std::nullopt, 13.8, 13.9, "not bracketed", std::nullopt, "-"};
-  CampaignPointFigures ideal{false, false,   5.5e-43,      4.1e-42,
-                             1.6,   6.3e-43, std::nullopt, CampaignLinearMode{1.686, 0.186}};
-  CampaignPointFigures uie{
-      true,        true, 2.5e-5, 1.9e-4, 1.66, 4.9e-5, CampaignMode{1.6609, 0.0018, 0.1974, 0.0012},
-      std::nullopt};
+  campaign::PointFigures ideal{
+      false, false,   5.5e-43,      4.1e-42,
+      1.6,   6.3e-43, std::nullopt, campaign::LinearModeFigures{1.686, 0.186}};
+  campaign::PointFigures uie{true,
+                             true,
+                             2.5e-5,
+                             1.9e-4,
+                             1.66,
+                             4.9e-5,
+                             campaign::FlutterModeFigures{1.6609, 0.0018, 0.1974, 0.0012},
+                             std::nullopt};
   c.points = {{0.8, 11.186505593359469, ideal, uie, std::nullopt},
               {1.1, 15.38, std::nullopt, uie, ideal}};
   return c;
@@ -188,6 +194,72 @@ TEST(DemoResults, TheCommittedSectionsReadAndWrittenAgainAreUnchanged) {
   for (const Json& c : R.at("campaign")) {
     EXPECT_EQ(CampaignCaseToJson(CampaignCaseFromJson(c, "results.json", "campaign")), c);
   }
+  // The sections the report read by key before they were typed: options, steps, chirps, the MESO
+  // section (the observers' comparison through observer_tuning's reader), every scenario (its
+  // runs, their realized springs through campaign's reader, the flutter boundary through
+  // analysis') and the real-time run.
+  const JsonReader root(R, "results.json");
+  EXPECT_EQ(RecordedOptionsToJson(RecordedOptionsFromJson(root.Child("options"))), R.at("options"));
+  EXPECT_EQ(StepsToJson(StepsFromJson(root, "steps")), R.at("steps"));
+  for (const char* dof : {"plunge", "pitch"}) {
+    for (const char* log : {"estimation", "validation"}) {
+      const JsonReader c = root.Child("chirp").Child(dof).Child(log);
+      EXPECT_EQ(ChirpRecordToJson(ChirpRecordFromJson(c)), c.Raw()) << dof << " " << log;
+    }
+  }
+  EXPECT_EQ(MesoResultsToJson(MesoResultsFromJson(root.Child("meso"))), R.at("meso"));
+  const std::vector<JsonReader> scenarios = root.GetObjects("scenarios");
+  ASSERT_EQ(scenarios.size(), 2u);
+  for (const JsonReader& sc : scenarios) {
+    EXPECT_EQ(ScenarioResultsToJson(ScenarioResultsFromJson(sc)), sc.Raw()) << sc.path();
+  }
+  EXPECT_EQ(DemoRunToJson(DemoRunFromJson(R.at("realtime_run"), "results.json", "realtime_run")),
+            R.at("realtime_run"));
+}
+
+// A number the report reads, removed from the committed results.json: the error names the file
+// and the key's full path (before these sections were typed, only the last key was named: "key
+// 'loop': missing"), and no report is written.
+TEST(DemoResults, AMissingKeyOfEveryTypedSectionIsNamedByItsFullPath) {
+  const std::string demo = testing::SourceDir() + "/reports/demo";
+  if (!std::filesystem::exists(demo + "/results.json")) GTEST_SKIP() << "no committed demo";
+  const Json committed = ReadJsonFile(demo + "/results.json");
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"/options/run_duration_s", "options.run_duration_s"},
+      {"/steps/3/seconds", "steps[3].seconds"},
+      {"/warnings", "warnings"},
+      {"/chirp/pitch/validation/true_drive_model_fit_percent",
+       "chirp.pitch.validation.true_drive_model_fit_percent"},
+      {"/meso/p2", "meso.p2"},
+      {"/meso/comparison/2/standstill/plunge/rms_counts_per_s",
+       "meso.comparison[2].standstill.plunge.rms_counts_per_s"},
+      {"/meso/comparison/1/frequencies/0/plunge/phase_lag_deg",
+       "meso.comparison[1].frequencies[0].plunge.phase_lag_deg"},
+      {"/scenarios/0/airspeed_mps", "scenarios[0].airspeed_mps"},
+      {"/scenarios/0/flutter/flutter_frequency_hz", "scenarios[0].flutter.flutter_frequency_hz"},
+      {"/scenarios/1/runs/uie-lqg-fidelity/realized_springs/dofs/pitch/tracking_nrmse_percent/loop",
+       "scenarios[1].runs.uie-lqg-fidelity.realized_springs.dofs.pitch.tracking_nrmse_percent."
+       "loop"},
+      {"/scenarios/1/runs/uie-lqg/realized_springs/dofs/plunge/stiffness_terms/0/error_percent",
+       "scenarios[1].runs.uie-lqg.realized_springs.dofs.plunge.stiffness_terms[0].error_percent"},
+      {"/campaign/1/points/2/ideal/sustained", "campaign[1].points[2].ideal.sustained"},
+  };
+  const std::string out = testing::MakeTempDir("demo_report_missing_paths");
+  for (const auto& [pointer, path] : cases) {
+    Json R = committed;
+    const Json::json_pointer key(pointer);
+    ASSERT_EQ(R.at(key.parent_pointer()).erase(key.back()), 1u) << pointer;
+    try {
+      WriteReport(out, R);
+      ADD_FAILURE() << "no error for a missing " << path;
+    } catch (const InputError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("results.json"), std::string::npos) << what;
+      EXPECT_NE(what.find("'" + path + "'"), std::string::npos) << what;
+    }
+  }
+  EXPECT_FALSE(std::filesystem::exists(out + "/REPORT.md"));
+  std::filesystem::remove_all(out);
 }
 
 // A key the report needs, removed from the committed results.json: an error naming it.
