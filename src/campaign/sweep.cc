@@ -162,22 +162,104 @@ double RmsAboutMean(const std::vector<double>& x, size_t begin) {
   return std::sqrt(ss / double(x.size() - begin));
 }
 
-SweepPoint RunOne(Context& c, const std::string& rig, double airspeed, bool bisection) {
-  const SweepOptions& o = c.o;
-  const auto t0 = std::chrono::steady_clock::now();
-  // One scenario file per run (rig and airspeed in the name): the runs are re-playable by hand
-  // with `vsds run`, and concurrent runs never share a file being written.
+// One scenario file per run (rig and airspeed in the name): the runs are re-playable by hand
+// with `vsds run`, and concurrent runs never share a file being written. Returns its path.
+std::string WriteRunScenario(const Context& c, const std::string& rig, double airspeed) {
   Json sj = c.scenario_json;
   sj["airspeed_mps"] = airspeed;
   const std::string path =
-      (fs::path(o.out_dir) / "scenarios" /
+      (fs::path(c.o.out_dir) / "scenarios" /
        (c.scenario.name + "_" + RigTag(rig) + "_" + Fixed(airspeed, 5) + ".json"))
           .string();
   WriteJsonFileAtomically(path, sj);
+  return path;
+}
 
+// The oscillation of a finished run over its last quarter, the onset criterion on it and the
+// linear model's modes at its airspeed (the fit comes after: FitBelowFlutter).
+void MeasureOscillation(const Context& c, const bundle::RunSummary& s,
+                        const runtime::RunTrace& trace, SweepPoint* p) {
+  PointFigures& f = p->figures;
+  f.lco = s.flutter.lco;
+  p->amplitude_ratio = s.flutter.amplitude_ratio;
+  f.sustained = SustainedOscillation(
+      {s.flutter.alpha_amplitude_rad, s.flutter.amplitude_ratio, s.flutter.cycles}, c.o.max_decay);
+  f.h_amplitude_m = s.flutter.h_amplitude_m;
+  f.alpha_amplitude_rad = s.flutter.alpha_amplitude_rad;
+  f.lco_frequency_hz = s.flutter.frequency_hz;
+  for (int i = 0; i < 2; ++i) p->tracking_nrmse_percent[i] = s.dofs[i].tracking_nrmse_percent;
+  // The same last quarter as the LCO metrics (analysis::LcoOptions::window_fraction).
+  const size_t quarter = trace.size() - trace.size() / 4;
+  p->residual_h_rms_m = RmsAboutMean(trace.q[0], quarter);
+  f.residual_alpha_rms_rad = RmsAboutMean(trace.q[1], quarter);
+  p->linear = LinearModesAt(c.scenario, p->airspeed_mps);
+  if (p->linear.flutter_mode >= 0) {
+    const ModeEstimate& l = p->linear.modes[p->linear.flutter_mode];
+    f.linear_flutter_mode = LinearModeFigures{l.frequency_hz, l.damping_ratio};
+  }
+}
+
+// Below flutter (no sustained oscillation, no fault): the free-decay modal fit from the release,
+// and its mode nearest the linear flutter mode as the point's flutter mode.
+void FitBelowFlutter(const Context& c, const bundle::RunReport& report,
+                     const runtime::RunTrace& trace, SweepPoint* p) {
+  PointFigures& f = p->figures;
+  if (f.sustained) {
+    p->fit.failure = "above flutter (sustained oscillation)";
+    return;
+  }
+  if (report.fault != "none") {
+    p->fit.failure = "the run ended in FAULT (" + report.fault + ")";
+    return;
+  }
+  // The release: the first sample with the virtual law fully on (the ramp from the restrain hold
+  // is over).
+  double release_s = trace.size() ? trace.t_s.back() : 0.0;
+  for (size_t i = 0; i < trace.size(); ++i) {
+    if (trace.law_scale[i] >= 1.0 - 1e-12) {
+      release_s = trace.t_s[i];
+      break;
+    }
+  }
+  p->fit =
+      FitFreeDecay(trace.t_s, trace.q[0], trace.q[1], report.summary.rate_hz, release_s, c.o.modal);
+  if (p->fit.ok && f.linear_flutter_mode) {
+    p->fit_flutter_mode = NearestOscillatoryMode(p->fit.modes, f.linear_flutter_mode->frequency_hz);
+  }
+  if (p->fit_flutter_mode >= 0) {
+    const ModeEstimate& m = p->fit.modes[p->fit_flutter_mode];
+    f.flutter_mode =
+        FlutterModeFigures{m.frequency_hz, m.frequency_std_hz, m.damping_ratio, m.damping_std};
+  }
+}
+
+// The progress line of one point (without its timings).
+std::string PointLine(const SweepPoint& p) {
+  const PointFigures& f = p.figures;
+  std::string line =
+      p.rig + " " + Fixed(p.airspeed_mps, 4) + " m/s" + (p.bisection ? " (bisection)" : "") + ": ";
+  if (f.sustained) {
+    return line + (f.lco ? "LCO" : "growing") + ", alpha " +
+           Fixed(f.alpha_amplitude_rad * 180 / M_PI, 3) + " deg, " + Fixed(f.lco_frequency_hz, 3) +
+           " Hz";
+  }
+  if (f.flutter_mode) {
+    const FlutterModeFigures& m = *f.flutter_mode;
+    const LinearModeFigures& l = *f.linear_flutter_mode;
+    return line + "decays, flutter mode " + Fixed(m.frequency_hz, 3) + " Hz zeta " +
+           Fixed(m.damping_ratio, 4) + " +- " + Fixed(m.damping_std, 4) + " (linear " +
+           Fixed(l.frequency_hz, 3) + " Hz zeta " + Fixed(l.damping_ratio, 4) + ")";
+  }
+  if (p.fit.ok) return line + "decays, no oscillatory mode in the fit";
+  return line + "decays, no modal fit (" + p.fit.failure + ")";
+}
+
+SweepPoint RunOne(Context& c, const std::string& rig, double airspeed, bool bisection) {
+  const SweepOptions& o = c.o;
+  const auto t0 = std::chrono::steady_clock::now();
   bundle::RunOptions ro;
   ro.config_path = o.config_path;
-  ro.scenario_path = path;
+  ro.scenario_path = WriteRunScenario(c, rig, airspeed);
   ro.rig = rig;
   ro.rig_params_path = o.rig_params_path;
   ro.controller = o.controller;
@@ -187,76 +269,18 @@ SweepPoint RunOne(Context& c, const std::string& rig, double airspeed, bool bise
   ro.trace_out = &trace;
   const bundle::RunReport report = bundle::ExecuteRun(ro);
   const auto t_run = std::chrono::steady_clock::now();
-  const bundle::RunSummary& s = report.summary;
 
   SweepPoint p;
   p.rig = rig;
   p.airspeed_mps = airspeed;
   p.bisection = bisection;
   p.final_state = report.final_state;
-  PointFigures& f = p.figures;
-  f.lco = s.flutter.lco;
-  p.amplitude_ratio = s.flutter.amplitude_ratio;
-  f.sustained = SustainedOscillation(
-      {s.flutter.alpha_amplitude_rad, s.flutter.amplitude_ratio, s.flutter.cycles}, o.max_decay);
-  f.h_amplitude_m = s.flutter.h_amplitude_m;
-  f.alpha_amplitude_rad = s.flutter.alpha_amplitude_rad;
-  f.lco_frequency_hz = s.flutter.frequency_hz;
-  for (int i = 0; i < 2; ++i) p.tracking_nrmse_percent[i] = s.dofs[i].tracking_nrmse_percent;
-  // The same last quarter as the LCO metrics (analysis::LcoOptions::window_fraction).
-  const size_t quarter = trace.size() - trace.size() / 4;
-  p.residual_h_rms_m = RmsAboutMean(trace.q[0], quarter);
-  f.residual_alpha_rms_rad = RmsAboutMean(trace.q[1], quarter);
-  p.linear = LinearModesAt(c.scenario, airspeed);
-  if (p.linear.flutter_mode >= 0) {
-    const ModeEstimate& l = p.linear.modes[p.linear.flutter_mode];
-    f.linear_flutter_mode = LinearModeFigures{l.frequency_hz, l.damping_ratio};
-  }
-  if (f.sustained) {
-    p.fit.failure = "above flutter (sustained oscillation)";
-  } else if (report.fault != "none") {
-    p.fit.failure = "the run ended in FAULT (" + report.fault + ")";
-  } else {
-    // The release: the first sample with the virtual law fully on (the ramp from the restrain
-    // hold is over).
-    double release_s = trace.size() ? trace.t_s.back() : 0.0;
-    for (size_t i = 0; i < trace.size(); ++i) {
-      if (trace.law_scale[i] >= 1.0 - 1e-12) {
-        release_s = trace.t_s[i];
-        break;
-      }
-    }
-    p.fit = FitFreeDecay(trace.t_s, trace.q[0], trace.q[1], s.rate_hz, release_s, o.modal);
-    if (p.fit.ok && f.linear_flutter_mode) {
-      p.fit_flutter_mode = NearestOscillatoryMode(p.fit.modes, f.linear_flutter_mode->frequency_hz);
-    }
-    if (p.fit_flutter_mode >= 0) {
-      const ModeEstimate& m = p.fit.modes[p.fit_flutter_mode];
-      f.flutter_mode =
-          FlutterModeFigures{m.frequency_hz, m.frequency_std_hz, m.damping_ratio, m.damping_std};
-    }
-  }
+  MeasureOscillation(c, report.summary, trace, &p);
+  FitBelowFlutter(c, report, trace, &p);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::string line =
-      rig + " " + Fixed(airspeed, 4) + " m/s" + (bisection ? " (bisection)" : "") + ": ";
-  if (f.sustained) {
-    line += std::string(f.lco ? "LCO" : "growing") + ", alpha " +
-            Fixed(f.alpha_amplitude_rad * 180 / M_PI, 3) + " deg, " + Fixed(f.lco_frequency_hz, 3) +
-            " Hz";
-  } else if (f.flutter_mode) {
-    const FlutterModeFigures& m = *f.flutter_mode;
-    const LinearModeFigures& l = *f.linear_flutter_mode;
-    line += "decays, flutter mode " + Fixed(m.frequency_hz, 3) + " Hz zeta " +
-            Fixed(m.damping_ratio, 4) + " +- " + Fixed(m.damping_std, 4) + " (linear " +
-            Fixed(l.frequency_hz, 3) + " Hz zeta " + Fixed(l.damping_ratio, 4) + ")";
-  } else if (p.fit.ok) {
-    line += "decays, no oscillatory mode in the fit";
-  } else {
-    line += "decays, no modal fit (" + p.fit.failure + ")";
-  }
   const double run_secs = std::chrono::duration<double>(t_run - t0).count();
-  c.Report(line + " [run " + Fixed(run_secs, 1) + " s, analysis " + Fixed(secs - run_secs, 1) +
-           " s]");
+  c.Report(PointLine(p) + " [run " + Fixed(run_secs, 1) + " s, analysis " +
+           Fixed(secs - run_secs, 1) + " s]");
   return p;
 }
 
