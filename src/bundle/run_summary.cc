@@ -17,39 +17,11 @@ Json ToJson(const DurationFigures& f) {
   return Json{{"p50", f.p50}, {"p99", f.p99}, {"max", f.max}, {"mean", f.mean}, {"count", f.count}};
 }
 
-// ---- typed reads with the key path in every error (JsonReader has no unsigned/bool getters)
-
-const Json& Field(const JsonReader& r, const std::string& key) {
+// An object that may be null; the key must be present.
+bool IsNull(const JsonReader& r, const std::string& key) {
   if (!r.Has(key)) r.Fail(key, "missing (expected in a " + std::string(kFormat) + ")");
-  return r.Raw().at(key);
+  return r.Raw().at(key).is_null();
 }
-
-uint64_t U64(const JsonReader& r, const std::string& key) {
-  const Json& v = Field(r, key);
-  if (!v.is_number_unsigned() && !(v.is_number_integer() && v.get<int64_t>() >= 0)) {
-    r.Fail(key, "expected a non-negative integer");
-  }
-  return v.get<uint64_t>();
-}
-
-bool Bool(const JsonReader& r, const std::string& key) {
-  const Json& v = Field(r, key);
-  if (!v.is_boolean()) r.Fail(key, "expected true or false");
-  return v.get<bool>();
-}
-
-std::vector<std::string> Strings(const JsonReader& r, const std::string& key) {
-  const Json& v = Field(r, key);
-  if (!v.is_array()) r.Fail(key, "expected an array of strings");
-  std::vector<std::string> out;
-  for (const Json& s : v) {
-    if (!s.is_string()) r.Fail(key, "expected an array of strings");
-    out.push_back(s.get<std::string>());
-  }
-  return out;
-}
-
-bool IsNull(const JsonReader& r, const std::string& key) { return Field(r, key).is_null(); }
 
 DurationFigures ReadFigures(const JsonReader& r) {
   DurationFigures f;
@@ -57,7 +29,7 @@ DurationFigures ReadFigures(const JsonReader& r) {
   f.p99 = r.GetDouble("p99");
   f.max = r.GetDouble("max");
   f.mean = r.GetDouble("mean");
-  f.count = U64(r, "count");
+  f.count = r.GetUint64("count");
   return f;
 }
 
@@ -82,12 +54,12 @@ void WriteTiming(const TimingSummary& t, Json* j) {
 
 TimingSummary ReadTiming(const JsonReader& r) {
   TimingSummary t;
-  t.deadline_misses = U64(r, "deadline_misses");
+  t.deadline_misses = r.GetUint64("deadline_misses");
   const JsonReader o = r.Child("overruns");
-  t.overruns_total = U64(o, "total");
-  t.longest_consecutive = U64(o, "longest_consecutive");
+  t.overruns_total = o.GetUint64("total");
+  t.longest_consecutive = o.GetUint64("longest_consecutive");
   t.worst_overrun_ns = o.GetDouble("worst_ns");
-  t.missed_periods = U64(o, "missed_periods");
+  t.missed_periods = o.GetUint64("missed_periods");
   t.step_time_ns = ReadFigures(r.Child("step_time_ns"));
   t.control_time_ns = ReadFigures(r.Child("control_time_ns"));
   if (!IsNull(r, "wake_latency_ns")) t.wake_latency_ns = ReadFigures(r.Child("wake_latency_ns"));
@@ -112,7 +84,7 @@ runtime::DofMetrics ReadDofMetrics(const JsonReader& r) {
   m.displacement_to_force_phase_deg = r.GetDouble("displacement_to_force_phase_deg");
   m.dominant_frequency_hz = r.GetDouble("dominant_frequency_hz");
   m.displacement_amplitude = r.GetDouble("displacement_amplitude");
-  m.valid = Bool(r, "valid");
+  m.valid = r.GetBool("valid");
   return m;
 }
 
@@ -127,7 +99,7 @@ Json ToJson(const analysis::LcoMetrics& l) {
 
 analysis::LcoMetrics ReadLco(const JsonReader& r) {
   analysis::LcoMetrics l;
-  l.lco = Bool(r, "lco");
+  l.lco = r.GetBool("lco");
   l.h_amplitude_m = r.GetDouble("h_amplitude_m");
   l.alpha_amplitude_rad = r.GetDouble("alpha_amplitude_rad");
   l.frequency_hz = r.GetDouble("frequency_hz");
@@ -148,9 +120,9 @@ runtime::LogWriterSummary ReadLog(const JsonReader& r) {
   runtime::LogWriterSummary l;
   l.opened = true;
   l.path = r.GetString("path");
-  l.records_written = U64(r, "records_written");
-  l.records_dropped = U64(r, "records_dropped");
-  l.closed_cleanly = Bool(r, "closed_cleanly");
+  l.records_written = r.GetUint64("records_written");
+  l.records_dropped = r.GetUint64("records_dropped");
+  l.closed_cleanly = r.GetBool("closed_cleanly");
   l.error = r.GetString("error");
   return l;
 }
@@ -270,7 +242,7 @@ RunSummary RunSummaryFromJson(const Json& j, const std::string& source) {
   s.config_hash = r.GetString("config_hash");
   s.final_state = r.GetString("final_state");
   if (!IsNull(r, "safe_stop")) s.safe_stop = ReadSafeStop(r.Child("safe_stop"));
-  s.periods = U64(r, "periods");
+  s.periods = r.GetUint64("periods");
   s.armed = !r.Has("expected_config_hash");
   if (!s.armed) {
     s.expected_config_hash = r.GetString("expected_config_hash");
@@ -283,15 +255,15 @@ RunSummary RunSummaryFromJson(const Json& j, const std::string& source) {
   s.controller = r.GetString("controller");
   s.rate_hz = r.GetDouble("rate_hz");
   s.duration_s = r.GetDouble("duration_s");
-  s.realtime = Bool(r, "realtime");
-  s.running_samples = U64(r, "running_samples");
+  s.realtime = r.GetBool("realtime");
+  s.running_samples = r.GetUint64("running_samples");
   s.stop = ReadStop(r.Child("stop"));
-  s.warnings = Strings(r, "warnings");
+  s.warnings = r.GetStrings("warnings");
   const JsonReader setup = r.Child("realtime_setup");
-  s.realtime_setup.memory_locked = Bool(setup, "memory_locked");
-  s.realtime_setup.fifo_scheduling = Bool(setup, "fifo_scheduling");
-  s.realtime_setup.cpu_pinned = Bool(setup, "cpu_pinned");
-  s.realtime_setup.warnings = Strings(setup, "warnings");
+  s.realtime_setup.memory_locked = setup.GetBool("memory_locked");
+  s.realtime_setup.fifo_scheduling = setup.GetBool("fifo_scheduling");
+  s.realtime_setup.cpu_pinned = setup.GetBool("cpu_pinned");
+  s.realtime_setup.warnings = setup.GetStrings("warnings");
   const JsonReader dofs = r.Child("dofs");
   for (int i = 0; i < 2; ++i) s.dofs[i] = ReadDofMetrics(dofs.Child(kDofNames[i]));
   s.tracking_against = r.GetString("tracking_against");
@@ -301,8 +273,8 @@ RunSummary RunSummaryFromJson(const Json& j, const std::string& source) {
     const JsonReader e = r.Child("end_stops");
     const JsonReader ep = e.Child("plunge"), ea = e.Child("pitch");
     runtime::EndStopReport es;
-    es.impacts[0] = U64(ep, "impacts");
-    es.impacts[1] = U64(ea, "impacts");
+    es.impacts[0] = ep.GetUint64("impacts");
+    es.impacts[1] = ea.GetUint64("impacts");
     es.peak_force[0] = ep.GetDouble("peak_force_n");
     es.peak_force[1] = ea.GetDouble("peak_torque_nm");
     s.end_stops = es;
@@ -315,7 +287,7 @@ RunSummary RunSummaryFromJson(const Json& j, const std::string& source) {
     BackendDiagnostics b;
     b.key = "udp";
     const JsonReader u = r.Child("udp");
-    for (const std::string& k : u.Keys()) b.counters.emplace_back(k, U64(u, k));
+    for (const std::string& k : u.Keys()) b.counters.emplace_back(k, u.GetUint64(k));
     s.backend = b;
   }
   return s;
