@@ -10,11 +10,9 @@
 #include "common/error.h"
 #include "common/linear_systems.h"
 #include "identify/internal/model_structure.h"
-#include "identify/internal/order_selection.h"
 #include "identify/internal/pipeline.h"
 #include "identify/internal/prediction_error.h"
 #include "identify/internal/refine.h"
-#include "identify/internal/report_json.h"
 
 namespace vsds::identify {
 
@@ -71,18 +69,6 @@ std::vector<SubspaceExperiment> Refs(const std::vector<ingest::Log>& logs) {
   std::vector<SubspaceExperiment> r;
   for (const auto& l : logs) r.push_back({&l.u, &l.y});
   return r;
-}
-
-void CheckSampleTimes(const std::vector<ingest::Log>& logs, double ts) {
-  // Relative 1e-6: logs of one rig at one rate agree to the digits their time stamps carry.
-  constexpr double kSampleTimeRelTol = 1e-6;
-  for (const auto& l : logs) {
-    if (std::abs(l.sample_time_s - ts) > kSampleTimeRelTol * ts) {
-      throw InputError(l.source + ": sample time " + Fmt("%.9g", l.sample_time_s) +
-                       " s differs from the first estimation log's " + Fmt("%.9g", ts) +
-                       " s (one model needs one sample time; resample or decimate)");
-    }
-  }
 }
 
 // The result for one order, with the fitted structure, parameters and initial states.
@@ -204,32 +190,11 @@ struct SubspaceData {
   SubspaceData& operator=(const SubspaceData&) = delete;
 };
 
-// Decimation of a continuous fit's subspace step: as given, or the largest factor ≤ 10 keeping
-// the decimated Nyquist frequency ≥ 10× the top of the excited band, with ≥ 400 samples left.
-int SubspaceDecimation(const std::vector<ingest::Log>& logs, const IdentifyOptions& o,
-                       double band_hi_hz) {
-  if (o.time_domain != TimeDomain::kContinuous) return 1;
-  int decimation = o.subspace_decimation;
-  if (decimation <= 0) {
-    const double nyquist = 0.5 / logs.front().sample_time_s;
-    // Factor 10 between the decimated Nyquist frequency and the excited band keeps the plant's
-    // response in the band (and the poles the band can reveal) well inside the decimated range.
-    constexpr double kNyquistOverBand = 10.0;
-    constexpr int kMaxAutoDecimation = 10;
-    decimation = std::clamp(static_cast<int>(nyquist / (kNyquistOverBand * band_hi_hz)), 1,
-                            kMaxAutoDecimation);
-  }
-  // Keep enough decimated samples for the Hankel matrices.
-  int shortest = logs.front().num_samples();
-  for (const auto& l : logs) shortest = std::min(shortest, l.num_samples());
-  while (decimation > 1 && shortest / decimation < 400) --decimation;
-  return decimation;
-}
-
 void PrepareSubspaceData(const std::vector<ingest::Log>& logs, const IdentifyOptions& o,
                          const DelaySetting& delay, SubspaceData* d) {
   InputExcitedBand(logs.front().u, logs.front().sample_time_s, &d->band_lo_hz, &d->band_hi_hz);
-  d->decimation = SubspaceDecimation(logs, o, d->band_hi_hz);
+  d->decimation =
+      SubspaceDecimation(o, logs.front().sample_time_s, ShortestRecord(logs), d->band_hi_hz);
   d->du.resize(logs.size());
   d->dy.resize(logs.size());
   d->su.resize(logs.size());
@@ -273,46 +238,6 @@ void RankBySubspaceFit(const SubspaceData& d, int order, const SubspaceOptions& 
     den += (d.refs[e].y->array() - d.refs[e].y->mean()).square().sum();
   }
   sum->subspace_estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
-}
-
-struct StartSpec {
-  SubspaceOptions options;
-  std::string label;
-};
-
-// The starts: the subspace model of the options first (what a single-start run uses), then, for
-// the multi-start, PO-MOESP at 1.5x and 0.6x the block rows, the N4SID-weighted Γ, and the N4SID
-// B, D regression.
-std::vector<StartSpec> StartSpecs(const SubspaceOptions& so, const IdentifyOptions& o, int order,
-                                  int estimation_samples) {
-  const int s0 = so.block_rows > 0 ? so.block_rows : std::max(10, 2 * order + 2);
-  std::vector<StartSpec> specs;
-  SubspaceOptions first = so;
-  first.block_rows = s0;
-  specs.push_back({first, "PO-MOESP s=" + std::to_string(s0)});
-  const bool multi_start =
-      o.multi_start && (o.force_multi_start || estimation_samples <= o.multi_start_max_samples);
-  if (o.multi_start && !multi_start) {
-    specs.front().label += " (single start: " + std::to_string(estimation_samples) + " samples > " +
-                           std::to_string(o.multi_start_max_samples) + ")";
-  }
-  if (!multi_start) return specs;
-  for (int sv : {static_cast<int>(std::lround(1.5 * s0)),
-                 std::max(order + 2, static_cast<int>(std::lround(0.6 * s0)))}) {
-    if (sv == s0) continue;
-    SubspaceOptions v = so;
-    v.block_rows = sv;
-    specs.push_back({v, "PO-MOESP s=" + std::to_string(sv)});
-  }
-  SubspaceOptions w = so;
-  w.block_rows = s0;
-  w.ac_weighting = AcWeighting::kN4sid;
-  specs.push_back({w, "N4SID-weighted s=" + std::to_string(s0)});
-  SubspaceOptions bd = so;
-  bd.block_rows = s0;
-  bd.bd_method = BdMethod::kN4sid;
-  specs.push_back({bd, "PO-MOESP s=" + std::to_string(s0) + ", N4SID B,D"});
-  return specs;
 }
 
 // One start: the structured parameters of a subspace model and its initial states.
@@ -747,8 +672,8 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
     RankBySubspaceFit(d, order, so, &sum);
     return c;
   }
-  const std::vector<Start> starts =
-      ComputeStarts(StartSpecs(so, o, order, sum.estimation_samples), d, s, order, logs, &sum);
+  const std::vector<Start> starts = ComputeStarts(
+      StartSpecs(so, o, order, 1, sum.estimation_samples, true), d, s, order, logs, &sum);
   ReportDefaultStart(starts[FirstUsableStart(sum.starts)], logs, &sum);
   sum.subspace_seconds = SecondsSince(t_sub);
 
@@ -999,64 +924,14 @@ Candidate IdentifyOrderWithFeedthrough(const std::vector<ingest::Log>& logs,
   return c;
 }
 
-RecordInfo RecordOf(const ingest::Log& l) {
-  RecordInfo r = RecordCommon(l);
-  r.worst_sampling_deviation_samples = l.worst_sampling_deviation;
-  r.inputs = {l.input_name};
-  r.outputs = {l.output_name};
-  r.input_offsets = {l.input_offset};
-  r.output_offsets = {l.output_offset};
-  return r;
-}
-
-// The order of the options, or --order auto's choice with its table.
-Candidate IdentifyOrders(const std::vector<ingest::Log>& logs, const IdentifyOptions& options,
-                         const std::vector<ingest::Log>& validation) {
-  if (!options.auto_order) {
-    return IdentifyOrderWithFeedthrough(logs, options, options.order, validation);
-  }
-  std::vector<OrderCandidate> table;
-  Candidate c = SelectOrder<Candidate>(
-      options.max_auto_order, !validation.empty(),
-      [&](int n) { return IdentifyOrderWithFeedthrough(logs, options, n, validation); }, &table);
-  c.summary.order_candidates = table;
-  return c;
-}
-
 }  // namespace
 
 IdentifyResult Identify(const std::vector<ingest::Log>& logs, const IdentifyOptions& options,
                         const std::vector<ingest::Log>& validation) {
-  std::string err;
-  if (!options.IsValid(&err)) throw InputError("identify: " + err);
-  if (logs.empty()) throw InputError("identify: at least one estimation log is needed");
-  const double ts = logs.front().sample_time_s;
-  CheckSampleTimes(logs, ts);
-  CheckSampleTimes(validation, ts);
-  int shortest = logs.front().num_samples();
-  for (const auto& l : logs) shortest = std::min(shortest, l.num_samples());
-  CheckOptionsAgainstData(options, shortest, 1, 1, ts);
-  const auto t0 = std::chrono::steady_clock::now();
-  Candidate c;
-  try {
-    c = IdentifyOrders(logs, options, validation);
-  } catch (const ComputationError& e) {
-    throw ComputationError(
-        "identify " + logs.front().source +
-        (logs.size() > 1 ? " (+" + std::to_string(logs.size() - 1) + " logs)" : std::string()) +
-        ": " + OneLine(e.what()));
-  }
-  IdentifyResult result;
-  result.model = std::move(c.model);
-  result.summary = std::move(c.summary);
-  result.summary.total_seconds = SecondsSince(t0);
-  result.summary.options = options;
-  for (const auto& l : logs) result.summary.estimation_data.push_back(RecordOf(l));
-  for (const auto& l : validation) result.summary.validation_data.push_back(RecordOf(l));
-  AttachReport(result.summary, &result.model);
-  const std::string problem = result.model.Validate();
-  if (!problem.empty()) throw ComputationError("identify produced an invalid model: " + problem);
-  return result;
+  CheckRecordsAgainstOptions(options, logs, validation);
+  return IdentifyRecords<Candidate>(logs, options, validation, [&](int n) {
+    return IdentifyOrderWithFeedthrough(logs, options, n, validation);
+  });
 }
 
 }  // namespace vsds::identify

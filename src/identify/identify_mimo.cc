@@ -13,9 +13,7 @@
 #include "identify/identify.h"
 #include "identify/internal/mimo_refine.h"
 #include "identify/internal/model_structure.h"
-#include "identify/internal/order_selection.h"
 #include "identify/internal/pipeline.h"
-#include "identify/internal/report_json.h"
 
 namespace vsds::identify {
 
@@ -172,26 +170,6 @@ MimoStructure StartSummary(const std::vector<MimoLog>& logs, const IdentifyOptio
   return s;
 }
 
-// The decimation of the data for the subspace step only: as the SISO path, heavily oversampled
-// data of a continuous model are decimated (the option, or Nyquist ≥ 10× the excited band, at
-// most 10, keeping ≥ 400 samples of the shortest record); discrete models use the log's rate.
-int SubspaceDecimation(const std::vector<MimoLog>& logs, const IdentifyOptions& o) {
-  if (o.time_domain != TimeDomain::kContinuous) return 1;
-  const double ts = logs.front().sample_time_s;
-  double lo = 0, hi = 0;
-  InputExcitedBand(logs.front().u.col(0), ts, &lo, &hi);
-  constexpr double kNyquistOverBand = 10.0;
-  constexpr int kMaxAutoDecimation = 10;
-  int decimation =
-      o.subspace_decimation > 0
-          ? o.subspace_decimation
-          : std::clamp(static_cast<int>(0.5 / ts / (kNyquistOverBand * hi)), 1, kMaxAutoDecimation);
-  int shortest = logs.front().num_samples();
-  for (const auto& l : logs) shortest = std::min(shortest, l.num_samples());
-  while (decimation > 1 && shortest / decimation < 400) --decimation;
-  return decimation;
-}
-
 // The subspace step's data: the records themselves, or each channel through the same
 // anti-aliasing decimator (equal output lengths). `ex` views `u` / `y` or the records.
 struct SubspaceData {
@@ -219,42 +197,6 @@ void SubspaceExperiments(const std::vector<MimoLog>& logs, int decimation, Subsp
     }
     d->ex.emplace_back(d->u[e], d->y[e]);
   }
-}
-
-// One subspace start: block rows, weighting and the label the report shows.
-struct StartSpec {
-  int s;
-  AcWeighting w;
-  std::string label;
-};
-
-// As the SISO path: long records get the default start only unless forced.
-bool UseMultiStart(const IdentifyOptions& o, int estimation_samples) {
-  return o.multi_start && (o.force_multi_start || estimation_samples <= o.multi_start_max_samples);
-}
-
-// The starts to compute: PO-MOESP at the default block rows s0 first; with several starts also
-// PO-MOESP at 1.5·s0 and 0.6·s0 (at least n/p + 2, each block-row count once) and N4SID-weighted
-// at s0. The single start's label says why when multi-start was asked for but not used.
-std::vector<StartSpec> StartSpecs(const IdentifyOptions& o, int order, int p,
-                                  int estimation_samples, bool multi_start) {
-  const int s0 =
-      o.subspace.block_rows > 0 ? o.subspace.block_rows : std::max(10, (2 * order + 2 + p - 1) / p);
-  std::vector<StartSpec> specs{{s0, AcWeighting::kMoesp, "PO-MOESP s=" + std::to_string(s0)}};
-  if (o.multi_start && !multi_start) {
-    specs.front().label += " (single start: " + std::to_string(estimation_samples) + " samples > " +
-                           std::to_string(o.multi_start_max_samples) + ")";
-  }
-  if (!multi_start) return specs;
-  const int s_min = order / p + 2;
-  std::set<int> seen{s0};
-  for (int sv : {static_cast<int>(std::lround(1.5 * s0)),
-                 std::max(s_min, static_cast<int>(std::lround(0.6 * s0)))}) {
-    if (seen.insert(sv).second)
-      specs.push_back({sv, AcWeighting::kMoesp, "PO-MOESP s=" + std::to_string(sv)});
-  }
-  specs.push_back({s0, AcWeighting::kN4sid, "N4SID-weighted s=" + std::to_string(s0)});
-  return specs;
 }
 
 // A subspace model as a start of the refinement, whose domain is discrete at the log's rate: a
@@ -292,17 +234,11 @@ void ComputeStarts(const OrderInputs& in, const std::vector<StartSpec>& specs, b
                    const SubspaceData& sub, int decimation, const Eigen::VectorXd& to_cost_units,
                    const std::string& suffix, std::vector<MimoStart>* starts,
                    IdentifySummary* sum) {
-  SubspaceOptions so = in.o.subspace;
-  so.estimate_d = in.o.fit_d;
-  so.bd_method = BdMethod::kSimulation;
   for (size_t i = 0; i < specs.size(); ++i) {
     StartCandidate sc;
     sc.label = specs[i].label + suffix;
-    SubspaceOptions si = so;
-    si.block_rows = specs[i].s;
-    si.ac_weighting = specs[i].w;
     try {
-      const SubspaceResult sr = SubspaceIdentifyMimo(sub.ex, in.s.n, si);
+      const SubspaceResult sr = SubspaceIdentifyMimo(sub.ex, in.s.n, specs[i].options);
       if (sum->subspace_singular_values.size() == 0) {  // the first start that computes
         sum->subspace_block_rows = sr.block_rows;
         sum->subspace_singular_values = sr.singular_values;
@@ -751,10 +687,14 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
   const OrderInputs scaled{scaled_logs, validation, o, s, in.ts, Experiments(scaled_logs)};
 
   const auto t_sub = std::chrono::steady_clock::now();
-  const int decimation = SubspaceDecimation(logs, o);
+  double band_lo_hz = 0, band_hi_hz = 0;
+  InputExcitedBand(logs.front().u.col(0), in.ts, &band_lo_hz, &band_hi_hz);
+  const int decimation = SubspaceDecimation(o, in.ts, ShortestRecord(logs), band_hi_hz);
   const bool multi_start = UseMultiStart(o, sum.estimation_samples);
-  const std::vector<StartSpec> specs =
-      StartSpecs(o, order, s.p, sum.estimation_samples, multi_start);
+  SubspaceOptions so = o.subspace;
+  so.estimate_d = o.fit_d;
+  so.bd_method = BdMethod::kSimulation;  // the MIMO B, D step (subspace.h)
+  const std::vector<StartSpec> specs = StartSpecs(so, o, order, s.p, sum.estimation_samples, false);
   std::vector<MimoStart> starts;
   {
     // The subspace step on the outputs divided by their std (the default and single start).
@@ -811,15 +751,6 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
   sum.total_seconds = SecondsSince(t_start);
   sum.run = true;
   return c;
-}
-
-RecordInfo RecordOf(const MimoLog& l) {
-  RecordInfo r = RecordCommon(l);
-  r.inputs = l.input_names;
-  r.outputs = l.output_names;
-  r.input_offsets = l.input_offsets;
-  r.output_offsets = l.output_offsets;
-  return r;
 }
 
 }  // namespace
@@ -897,9 +828,6 @@ MimoLog MakeMimoLog(const std::string& label, const Eigen::MatrixXd& u, const Ei
 
 IdentifyResult IdentifyMimo(const std::vector<MimoLog>& logs, const IdentifyOptions& options_in,
                             const std::vector<MimoLog>& validation) {
-  std::string err;
-  if (!options_in.IsValid(&err)) throw InputError("identify: " + err);
-  if (logs.empty()) throw InputError("identify: at least one estimation log is needed");
   if (options_in.estimate_input_delay || options_in.input_delay_s != 0.0) {
     throw InputError(
         "identify: an input delay is supported for SISO models only (one --input, "
@@ -915,26 +843,8 @@ IdentifyResult IdentifyMimo(const std::vector<MimoLog>& logs, const IdentifyOpti
         "identify: --noise-model innovations is supported for SISO models only (one --input, "
         "one --output) so far; MIMO fits are output error");
   }
-  const double ts = logs.front().sample_time_s;
+  CheckRecordsAgainstOptions(options_in, logs, validation);
   const Eigen::Index m = logs.front().u.cols(), p = logs.front().y.cols();
-  int shortest = logs.front().num_samples();
-  for (const auto& l : logs) shortest = std::min(shortest, l.num_samples());
-  CheckOptionsAgainstData(options_in, shortest, static_cast<int>(m), static_cast<int>(p), ts);
-  // Relative 1e-6, as CheckSampleTimes of the SISO path.
-  constexpr double kSampleTimeRelTol = 1e-6;
-  for (const auto* set : {&logs, &validation}) {
-    for (const auto& l : *set) {
-      if (std::abs(l.sample_time_s - ts) > kSampleTimeRelTol * ts) {
-        throw InputError(l.source + ": sample time " + Fmt("%.9g", l.sample_time_s) +
-                         " s differs from the first estimation log's " + Fmt("%.9g", ts) + " s");
-      }
-      if (l.u.cols() != m || l.y.cols() != p) {
-        throw InputError(l.source + ": has " + std::to_string(l.u.cols()) + " inputs and " +
-                         std::to_string(l.y.cols()) + " outputs, the first estimation log " +
-                         std::to_string(m) + " and " + std::to_string(p));
-      }
-    }
-  }
   IdentifyOptions options = options_in;
   if (options.inputs.empty()) {
     for (const auto& n : logs.front().input_names)
@@ -950,29 +860,9 @@ IdentifyResult IdentifyMimo(const std::vector<MimoLog>& logs, const IdentifyOpti
                      std::to_string(options.outputs.size()) + " output names for data with " +
                      std::to_string(m) + " inputs and " + std::to_string(p) + " outputs");
   }
-  const auto t0 = std::chrono::steady_clock::now();
-  IdentifyResult result;
-  if (!options.auto_order) {
-    MimoCandidate c = IdentifyMimoOrder(logs, options, options.order, validation);
-    result.model = std::move(c.model);
-    result.summary = std::move(c.summary);
-  } else {
-    std::vector<OrderCandidate> table;
-    MimoCandidate c = SelectOrder<MimoCandidate>(
-        options.max_auto_order, !validation.empty(),
-        [&](int n) { return IdentifyMimoOrder(logs, options, n, validation); }, &table);
-    result.model = std::move(c.model);
-    result.summary = std::move(c.summary);
-    result.summary.order_candidates = table;
-  }
-  result.summary.total_seconds = SecondsSince(t0);
-  result.summary.options = options;
-  for (const auto& l : logs) result.summary.estimation_data.push_back(RecordOf(l));
-  for (const auto& l : validation) result.summary.validation_data.push_back(RecordOf(l));
-  AttachReport(result.summary, &result.model);
-  const std::string problem = result.model.Validate();
-  if (!problem.empty()) throw ComputationError("identify produced an invalid model: " + problem);
-  return result;
+  return IdentifyRecords<MimoCandidate>(logs, options, validation, [&](int n) {
+    return IdentifyMimoOrder(logs, options, n, validation);
+  });
 }
 
 }  // namespace vsds::identify

@@ -2,9 +2,11 @@
 
 #include <cmath>
 #include <cstdio>
+#include <set>
 
 #include "common/error.h"
 #include "common/text.h"
+#include "identify/internal/report_json.h"
 #include "identify/validation.h"
 
 namespace vsds::identify {
@@ -41,6 +43,75 @@ void CheckValidationCoverage(const std::vector<Eigen::MatrixXd>& est_u,
     f.coverage_checked = true;
     const std::string w = ExcitationCoverageWarning(f.source, f.coverage, input_names);
     if (!w.empty()) sum->warnings.push_back(w);
+  }
+}
+
+namespace {
+// The fields of a record both log types share; the caller adds the channel names and offsets.
+template <typename LogT>
+RecordInfo RecordCommon(const LogT& l) {
+  RecordInfo r;
+  r.source = l.source;
+  r.format = l.format;
+  r.samples = l.num_samples();
+  r.raw_samples = l.raw_samples;
+  r.sample_time_s = l.sample_time_s;
+  r.detrend = l.detrend;
+  r.decimation = l.decimation;
+  return r;
+}
+}  // namespace
+
+RecordInfo RecordOf(const ingest::Log& l) {
+  RecordInfo r = RecordCommon(l);
+  r.worst_sampling_deviation_samples = l.worst_sampling_deviation;
+  r.inputs = {l.input_name};
+  r.outputs = {l.output_name};
+  r.input_offsets = {l.input_offset};
+  r.output_offsets = {l.output_offset};
+  return r;
+}
+
+RecordInfo RecordOf(const MimoLog& l) {
+  RecordInfo r = RecordCommon(l);
+  r.inputs = l.input_names;
+  r.outputs = l.output_names;
+  r.input_offsets = l.input_offsets;
+  r.output_offsets = l.output_offsets;
+  return r;
+}
+
+IdentifyResult FinishResult(StateSpaceModel model, IdentifySummary summary,
+                            const IdentifyOptions& o, std::vector<RecordInfo> estimation,
+                            std::vector<RecordInfo> validation,
+                            std::chrono::steady_clock::time_point t0) {
+  IdentifyResult result;
+  result.model = std::move(model);
+  result.summary = std::move(summary);
+  result.summary.total_seconds = SecondsSince(t0);
+  result.summary.options = o;
+  result.summary.estimation_data = std::move(estimation);
+  result.summary.validation_data = std::move(validation);
+  AttachReport(result.summary, &result.model);
+  const std::string problem = result.model.Validate();
+  if (!problem.empty()) throw ComputationError("identify produced an invalid model: " + problem);
+  return result;
+}
+
+void CheckRecordMatches(const std::string& source, double ts, Eigen::Index inputs,
+                        Eigen::Index outputs, double ts0, Eigen::Index inputs0,
+                        Eigen::Index outputs0) {
+  // Relative 1e-6: logs of one rig at one rate agree to the digits their time stamps carry.
+  constexpr double kSampleTimeRelTol = 1e-6;
+  if (std::abs(ts - ts0) > kSampleTimeRelTol * ts0) {
+    throw InputError(source + ": sample time " + Fmt("%.9g", ts) +
+                     " s differs from the first estimation log's " + Fmt("%.9g", ts0) +
+                     " s (one model needs one sample time; resample or decimate)");
+  }
+  if (inputs != inputs0 || outputs != outputs0) {
+    throw InputError(source + ": has " + std::to_string(inputs) + " inputs and " +
+                     std::to_string(outputs) + " outputs, the first estimation log " +
+                     std::to_string(inputs0) + " and " + std::to_string(outputs0));
   }
 }
 
@@ -85,6 +156,60 @@ void CheckOptionsAgainstData(const IdentifyOptions& o, int shortest, int inputs,
                      " leaves too few samples of the shortest record (" + std::to_string(shortest) +
                      ")");
   }
+}
+
+int SubspaceDecimation(const IdentifyOptions& o, double ts, int shortest, double band_hi_hz) {
+  if (o.time_domain != TimeDomain::kContinuous) return 1;
+  int decimation = o.subspace_decimation;
+  if (decimation <= 0) {
+    const double nyquist = 0.5 / ts;
+    // Factor 10 between the decimated Nyquist frequency and the excited band keeps the plant's
+    // response in the band (and the poles the band can reveal) well inside the decimated range.
+    constexpr double kNyquistOverBand = 10.0;
+    constexpr int kMaxAutoDecimation = 10;
+    decimation = std::clamp(static_cast<int>(nyquist / (kNyquistOverBand * band_hi_hz)), 1,
+                            kMaxAutoDecimation);
+  }
+  // Keep enough decimated samples for the Hankel matrices.
+  constexpr int kMinDecimatedSamples = 400;
+  while (decimation > 1 && shortest / decimation < kMinDecimatedSamples) --decimation;
+  return decimation;
+}
+
+bool UseMultiStart(const IdentifyOptions& o, int estimation_samples) {
+  return o.multi_start && (o.force_multi_start || estimation_samples <= o.multi_start_max_samples);
+}
+
+std::vector<StartSpec> StartSpecs(const SubspaceOptions& so, const IdentifyOptions& o, int order,
+                                  int p, int estimation_samples, bool bd_regression) {
+  const int s0 = so.block_rows > 0 ? so.block_rows : std::max(10, (2 * order + 2 + p - 1) / p);
+  const auto at = [&](int block_rows) {
+    SubspaceOptions v = so;
+    v.block_rows = block_rows;
+    return v;
+  };
+  std::vector<StartSpec> specs{{at(s0), "PO-MOESP s=" + std::to_string(s0)}};
+  const bool multi_start = UseMultiStart(o, estimation_samples);
+  if (o.multi_start && !multi_start) {
+    specs.front().label += " (single start: " + std::to_string(estimation_samples) + " samples > " +
+                           std::to_string(o.multi_start_max_samples) + ")";
+  }
+  if (!multi_start) return specs;
+  const int s_min = order / p + 2;
+  std::set<int> seen{s0};
+  for (int sv : {static_cast<int>(std::lround(1.5 * s0)),
+                 std::max(s_min, static_cast<int>(std::lround(0.6 * s0)))}) {
+    if (seen.insert(sv).second) specs.push_back({at(sv), "PO-MOESP s=" + std::to_string(sv)});
+  }
+  StartSpec weighted{at(s0), "N4SID-weighted s=" + std::to_string(s0)};
+  weighted.options.ac_weighting = AcWeighting::kN4sid;
+  specs.push_back(weighted);
+  if (bd_regression) {
+    StartSpec bd{at(s0), "PO-MOESP s=" + std::to_string(s0) + ", N4SID B,D"};
+    bd.options.bd_method = BdMethod::kN4sid;
+    specs.push_back(bd);
+  }
+  return specs;
 }
 
 int FirstUsableStart(const std::vector<StartCandidate>& starts) {

@@ -1,15 +1,18 @@
 #pragma once
-// Steps the SISO (identify.cc) and MIMO (identify_mimo.cc) pipelines share: timing and number
-// formatting for the reports, one-line library messages, the data checks against the model, the
-// bounds of the options against the data, the robust noise scale and the outlier report.
+// Steps the SISO (identify.cc) and MIMO (identify_mimo.cc) pipelines share: the driver (order,
+// errors, result), timing and number formatting for the reports, one-line library messages, the
+// data checks against the model, the bounds of the options against the data, the subspace
+// starts and the failed-start policy, the robust noise scale and the outlier report.
 #include <Eigen/Dense>
 #include <algorithm>
 #include <chrono>
 #include <string>
 #include <vector>
 
+#include "common/error.h"
 #include "common/state_space.h"
 #include "identify/identify.h"
+#include "identify/internal/order_selection.h"
 
 namespace vsds::identify {
 
@@ -48,20 +51,61 @@ void CheckDataAgainstModel(const std::vector<LogT>& logs, const std::vector<LogT
   if (!w.empty()) sum->warnings.push_back(w);
 }
 
-// The fields of a record both log types share (ingest::Log, MimoLog); the caller adds the
-// channel names and offsets.
-template <typename LogT>
-RecordInfo RecordCommon(const LogT& l) {
-  RecordInfo r;
-  r.source = l.source;
-  r.format = l.format;
-  r.samples = l.num_samples();
-  r.raw_samples = l.raw_samples;
-  r.sample_time_s = l.sample_time_s;
-  r.detrend = l.detrend;
-  r.decimation = l.decimation;
-  return r;
+// The record's entry of the model file's "data" block.
+RecordInfo RecordOf(const ingest::Log& l);
+RecordInfo RecordOf(const MimoLog& l);
+
+// The result of both paths from the chosen order's model and summary: the time since t0, the
+// options and the records in the summary, the report attached to the model file (report_json.h),
+// the model validated (ComputationError if it is not).
+IdentifyResult FinishResult(StateSpaceModel model, IdentifySummary summary,
+                            const IdentifyOptions& o, std::vector<RecordInfo> estimation,
+                            std::vector<RecordInfo> validation,
+                            std::chrono::steady_clock::time_point t0);
+
+// The driver of both paths, for options checked against the records: the options' order, or
+// --order auto's choice among 1..max_auto_order (order_selection.h), by identify_order(n) (a
+// Candidate of order n, or ComputationError); a failure becomes a ComputationError naming the
+// estimation records; then FinishResult.
+template <typename Candidate, typename LogT, typename IdentifyOrder>
+IdentifyResult IdentifyRecords(const std::vector<LogT>& logs, const IdentifyOptions& o,
+                               const std::vector<LogT>& validation, IdentifyOrder identify_order) {
+  const auto t0 = std::chrono::steady_clock::now();
+  Candidate c;
+  try {
+    if (!o.auto_order) {
+      c = identify_order(o.order);
+    } else {
+      std::vector<OrderCandidate> table;
+      c = SelectOrder<Candidate>(o.max_auto_order, !validation.empty(), identify_order, &table);
+      c.summary.order_candidates = table;
+    }
+  } catch (const ComputationError& e) {
+    throw ComputationError(
+        "identify " + logs.front().source +
+        (logs.size() > 1 ? " (+" + std::to_string(logs.size() - 1) + " logs)" : std::string()) +
+        ": " + OneLine(e.what()));
+  }
+  std::vector<RecordInfo> est, val;
+  for (const auto& l : logs) est.push_back(RecordOf(l));
+  for (const auto& l : validation) val.push_back(RecordOf(l));
+  return FinishResult(std::move(c.model), std::move(c.summary), o, std::move(est), std::move(val),
+                      t0);
 }
+
+// The samples of the shortest record (what every size the options ask of the data is bounded by).
+template <typename LogT>
+int ShortestRecord(const std::vector<LogT>& logs) {
+  int shortest = logs.front().num_samples();
+  for (const auto& l : logs) shortest = std::min(shortest, l.num_samples());
+  return shortest;
+}
+
+// One record against the first estimation record: the same sample time (relative 1e-6) and the
+// same numbers of inputs and outputs, InputError naming the record otherwise.
+void CheckRecordMatches(const std::string& source, double sample_time_s, Eigen::Index inputs,
+                        Eigen::Index outputs, double first_sample_time_s, Eigen::Index first_inputs,
+                        Eigen::Index first_outputs);
 
 // Every size, delay and count of the options bounded against the data (the shortest estimation
 // record, its channels and sample time) before any of them sizes an allocation or a loop:
@@ -69,6 +113,54 @@ RecordInfo RecordCommon(const LogT& l) {
 // still ask for more than the records hold.
 void CheckOptionsAgainstData(const IdentifyOptions& options, int shortest_samples, int inputs,
                              int outputs, double sample_time_s);
+
+// The options and the records of both paths (ingest::Log: one column each): the options valid
+// (IdentifyOptions::IsValid), at least one estimation record, every record (estimation, then
+// validation) matching the first (CheckRecordMatches), and the options bounded by the data
+// (CheckOptionsAgainstData).
+template <typename LogT>
+void CheckRecordsAgainstOptions(const IdentifyOptions& o, const std::vector<LogT>& logs,
+                                const std::vector<LogT>& validation) {
+  std::string err;
+  if (!o.IsValid(&err)) throw InputError("identify: " + err);
+  if (logs.empty()) throw InputError("identify: at least one estimation log is needed");
+  const LogT& first = logs.front();
+  for (const auto* set : {&logs, &validation}) {
+    for (const auto& l : *set) {
+      CheckRecordMatches(l.source, l.sample_time_s, l.u.cols(), l.y.cols(), first.sample_time_s,
+                         first.u.cols(), first.y.cols());
+    }
+  }
+  CheckOptionsAgainstData(o, ShortestRecord(logs), static_cast<int>(first.u.cols()),
+                          static_cast<int>(first.y.cols()), first.sample_time_s);
+}
+
+// Decimation of the data for the subspace step only: continuous fits of heavily oversampled data
+// are decimated (their poles crowd at z = 1 and make the subspace problem ill-conditioned): the
+// option, or (0 = automatic) the largest factor <= 10 keeping the decimated Nyquist frequency
+// >= 10x `band_hi_hz` (the top of the first record's excited band), reduced while fewer than 400
+// samples of the shortest record would be left. Discrete models use the records' rate (1).
+int SubspaceDecimation(const IdentifyOptions& o, double sample_time_s, int shortest_samples,
+                       double band_hi_hz);
+
+// Whether the multi-start initialization runs: asked for, and (unless forced) the estimation
+// records together no longer than options.multi_start_max_samples.
+bool UseMultiStart(const IdentifyOptions& o, int estimation_samples);
+
+// One subspace start: the subspace options it is computed with and the label the report shows.
+struct StartSpec {
+  SubspaceOptions options;
+  std::string label;
+};
+
+// The starts of both paths, from the subspace options `so` of the fit: PO-MOESP at the default
+// block rows s0 = max(10, ceil((2n + 2) / p)) first (the single start); with the multi-start
+// (UseMultiStart) also PO-MOESP at 1.5 s0 and 0.6 s0 (at least n/p + 2; each block-row count
+// once), N4SID-weighted at s0 and, when `bd_regression`, the N4SID B, D regression at s0 (a SISO
+// subspace option). The single start's label says why when the multi-start was asked for but not
+// used.
+std::vector<StartSpec> StartSpecs(const SubspaceOptions& so, const IdentifyOptions& o, int order,
+                                  int outputs, int estimation_samples, bool bd_regression);
 
 // The one failed-start policy of the SISO and MIMO paths: a start that cannot be computed, or
 // whose cost is not finite, is recorded with its failure (StartCandidate::failure) and skipped,
