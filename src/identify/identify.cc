@@ -246,7 +246,6 @@ struct Start {
   Eigen::VectorXd theta;
   Eigen::MatrixXd x0;
   bool stabilized = false;
-  bool ok = false;
 };
 
 // Residuals y − ŷ of the structure at θ on each record, from the initial states x0 (columns).
@@ -292,29 +291,7 @@ Start ComputeStart(const StartSpec& spec, const SubspaceData& d, const ModelStru
     cost += 0.5 * (logs[e].y - yhat).squaredNorm();
   }
   sc->start_cost = cost;
-  st.ok = std::isfinite(cost);
-  if (!st.ok) sc->failure = "non-finite cost";
   return st;
-}
-
-std::vector<Start> ComputeStarts(const std::vector<StartSpec>& specs, const SubspaceData& d,
-                                 const ModelStructure& s, int order,
-                                 const std::vector<ingest::Log>& logs, IdentifySummary* sum) {
-  std::vector<Start> starts(specs.size());
-  for (size_t i = 0; i < specs.size(); ++i) {
-    StartCandidate sc;
-    sc.label = specs[i].label;
-    try {
-      // The report's block rows and singular values: of the first start that computes.
-      starts[i] = ComputeStart(specs[i], d, s, order, logs,
-                               sum->subspace_singular_values.size() == 0, &sc, sum);
-    } catch (const std::exception& e) {
-      if (specs.size() == 1) throw;  // the only start: its error is the identification's
-      sc.failure = e.what();
-    }
-    sum->starts.push_back(sc);
-  }
-  return starts;
 }
 
 // The default start's fit and stabilization (the report's "subspace" line).
@@ -377,40 +354,22 @@ RefineOptions FitRefineOptions(const IdentifyOptions& o, const Start& start,
   return ro;
 }
 
-// A short refinement of every usable start; the lowest estimation cost wins (index returned,
-// its refined θ and x0 in *theta, *x0). With one usable start (or no refinement), or when every
-// short refinement fails, the default `first` (pipeline.h FirstUsableStart).
-int SelectStart(const std::vector<Start>& starts, int first,
-                const std::vector<SubspaceExperiment>& refs, const IdentifyOptions& o,
-                const RefineOptions& ro, IdentifySummary* sum, Eigen::VectorXd* theta,
-                Eigen::MatrixXd* x0) {
-  int best = first;
-  *theta = starts[first].theta;
-  *x0 = starts[first].x0;
-  int usable = 0;
-  for (const auto& st : starts) usable += st.ok ? 1 : 0;
-  if (!o.refine || usable <= 1) return best;
-  RefineOptions short_opts = ro;
-  short_opts.max_iterations = o.multi_start_iterations;
-  short_opts.polish_max_iterations = o.multi_start_iterations;
-  short_opts.compute_covariance = false;
-  double best_cost = std::numeric_limits<double>::infinity();
-  for (size_t i = 0; i < starts.size(); ++i) {
-    if (!starts[i].ok) continue;
-    try {
-      const RefineResult rr =
-          Refine(starts[i].structure, starts[i].theta, refs, starts[i].x0, short_opts);
-      sum->starts[i].refined_cost = rr.final_cost;
-      if (rr.final_cost < best_cost) {
-        best_cost = rr.final_cost;
-        best = static_cast<int>(i);
-        *theta = rr.theta;
-        *x0 = rr.x0;
-      }
-    } catch (const ComputationError& e) {
-      sum->starts[i].failure = e.what();
-    }
-  }
+// A short refinement of every usable start (pipeline.h RankStarts); the lowest estimation cost
+// wins (index returned; in *theta, *x0 what the full refinement starts from: the winner's short
+// refinement, or the start itself when it had none).
+int SelectStart(const std::vector<Start>& starts, const std::vector<SubspaceExperiment>& refs,
+                const IdentifyOptions& o, const RefineOptions& ro, IdentifySummary* sum,
+                Eigen::VectorXd* theta, Eigen::MatrixXd* x0) {
+  const RefineOptions short_opts = ShortRefineOptions(ro, o);
+  std::vector<RefineResult> refined(starts.size());
+  const auto short_refine = [&](int i) {
+    refined[i] = Refine(starts[i].structure, starts[i].theta, refs, starts[i].x0, short_opts);
+    return refined[i].final_cost;
+  };
+  const int best = RankStarts(o.refine, short_refine, &sum->starts).front();
+  const bool short_refined = std::isfinite(sum->starts[best].refined_cost);
+  *theta = short_refined ? refined[best].theta : starts[best].theta;
+  *x0 = short_refined ? refined[best].x0 : starts[best].x0;
   return best;
 }
 
@@ -467,7 +426,7 @@ void RefineStep(const std::vector<Start>& starts, const std::vector<ingest::Log>
   const int first = FirstUsableStart(sum->starts);
   const RefineOptions ro = FitRefineOptions(o, starts[first], logs, sum);
   Eigen::VectorXd theta_start;
-  const int best = SelectStart(starts, first, refs, o, ro, sum, &theta_start, x0);
+  const int best = SelectStart(starts, refs, o, ro, sum, &theta_start, x0);
   *s = starts[best].structure;
   sum->starts[best].selected = true;
   sum->winning_start = sum->starts[best].label;
@@ -672,8 +631,14 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
     RankBySubspaceFit(d, order, so, &sum);
     return c;
   }
-  const std::vector<Start> starts = ComputeStarts(
-      StartSpecs(so, o, order, 1, sum.estimation_samples, true), d, s, order, logs, &sum);
+  std::vector<Start> starts;
+  const auto compute = [&](const StartSpec& spec, StartCandidate* sc) {
+    // The report's block rows and singular values: of the first start that computes.
+    return ComputeStart(spec, d, s, order, logs, sum.subspace_singular_values.size() == 0, sc,
+                        &sum);
+  };
+  ComputeStarts(StartSpecs(so, o, order, 1, sum.estimation_samples, true), "", compute, &starts,
+                &sum.starts);
   ReportDefaultStart(starts[FirstUsableStart(sum.starts)], logs, &sum);
   sum.subspace_seconds = SecondsSince(t_sub);
 

@@ -39,7 +39,6 @@ double SimulationCost(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const 
 }
 
 struct MimoStart {
-  std::string label;
   Eigen::MatrixXd A, B, C, D;  // discrete at the data's sample time
 };
 
@@ -202,9 +201,9 @@ void SubspaceExperiments(const std::vector<MimoLog>& logs, int decimation, Subsp
 // A subspace model as a start of the refinement, whose domain is discrete at the log's rate: a
 // model of decimated data for a continuous fit goes decimated rate → continuous → ZOH at the
 // log's rate. ComputationError unless strictly stable.
-MimoStart StartAtLogRate(const SubspaceResult& sr, const std::string& label,
-                         const IdentifyOptions& o, double ts, int decimation) {
-  MimoStart st{label, sr.A, sr.B, sr.C, sr.D};
+MimoStart StartAtLogRate(const SubspaceResult& sr, const IdentifyOptions& o, double ts,
+                         int decimation) {
+  MimoStart st{sr.A, sr.B, sr.C, sr.D};
   if (o.time_domain == TimeDomain::kContinuous && decimation > 1) {
     StateSpaceModel dm;
     dm.time_domain = TimeDomain::kDiscrete;
@@ -224,38 +223,36 @@ MimoStart StartAtLogRate(const SubspaceResult& sr, const std::string& label,
   return st;
 }
 
-// Every start of `specs` computed from `sub`, appended to *starts and sum->starts (same order)
-// with its simulation cost on the estimation data of `in`; `to_cost_units` scales the outputs of
-// a model of `sub` into those of `in` (ones when `sub` holds in's records), `suffix` is added to
-// the labels. A failing start is recorded as such (an empty model) unless it is the only one
-// (pipeline.h FirstUsableStart); the first start that computes gives the report's block rows and
+// The start of one spec computed from `sub`, with its simulation cost on the estimation data of
+// `in` in *sc; `to_cost_units` scales the outputs of a model of `sub` into those of `in` (ones
+// when `sub` holds in's records). The first start that computes gives the report's block rows and
 // singular values.
-void ComputeStarts(const OrderInputs& in, const std::vector<StartSpec>& specs, bool multi_start,
-                   const SubspaceData& sub, int decimation, const Eigen::VectorXd& to_cost_units,
-                   const std::string& suffix, std::vector<MimoStart>* starts,
-                   IdentifySummary* sum) {
-  for (size_t i = 0; i < specs.size(); ++i) {
-    StartCandidate sc;
-    sc.label = specs[i].label + suffix;
-    try {
-      const SubspaceResult sr = SubspaceIdentifyMimo(sub.ex, in.s.n, specs[i].options);
-      if (sum->subspace_singular_values.size() == 0) {  // the first start that computes
-        sum->subspace_block_rows = sr.block_rows;
-        sum->subspace_singular_values = sr.singular_values;
-      }
-      MimoStart st = StartAtLogRate(sr, sc.label, in.o, in.ts, decimation);
-      st.C = to_cost_units.asDiagonal() * st.C;
-      st.D = to_cost_units.asDiagonal() * st.D;
-      Eigen::MatrixXd x0;
-      sc.start_cost = SimulationCost(st.A, st.B, st.C, st.D, in.ex, &x0);
-      starts->push_back(st);
-    } catch (const std::exception& e) {
-      if (i == 0 && !multi_start) throw;
-      sc.failure = e.what();
-      starts->push_back({sc.label, {}, {}, {}, {}});
-    }
-    sum->starts.push_back(sc);
+MimoStart ComputeStart(const OrderInputs& in, const StartSpec& spec, const SubspaceData& sub,
+                       int decimation, const Eigen::VectorXd& to_cost_units, StartCandidate* sc,
+                       IdentifySummary* sum) {
+  const SubspaceResult sr = SubspaceIdentifyMimo(sub.ex, in.s.n, spec.options);
+  if (sum->subspace_singular_values.size() == 0) {
+    sum->subspace_block_rows = sr.block_rows;
+    sum->subspace_singular_values = sr.singular_values;
   }
+  MimoStart st = StartAtLogRate(sr, in.o, in.ts, decimation);
+  st.C = to_cost_units.asDiagonal() * st.C;
+  st.D = to_cost_units.asDiagonal() * st.D;
+  Eigen::MatrixXd x0;
+  sc->start_cost = SimulationCost(st.A, st.B, st.C, st.D, in.ex, &x0);
+  return st;
+}
+
+// Every start of `specs` from `sub` (ComputeStart), appended to *starts and sum->starts under the
+// failed-start policy of pipeline.h ComputeStarts; `suffix` is added to the labels.
+void ComputeStartsFrom(const OrderInputs& in, const std::vector<StartSpec>& specs,
+                       const SubspaceData& sub, int decimation,
+                       const Eigen::VectorXd& to_cost_units, const std::string& suffix,
+                       std::vector<MimoStart>* starts, IdentifySummary* sum) {
+  const auto compute = [&](const StartSpec& spec, StartCandidate* sc) {
+    return ComputeStart(in, spec, sub, decimation, to_cost_units, sc, sum);
+  };
+  ComputeStarts(specs, suffix, compute, starts, &sum->starts);
 }
 
 // The first usable start's estimation fit (what the single-start path reports as the subspace
@@ -287,35 +284,6 @@ MimoFitted FittedFromStart(const OrderInputs& in, const MimoStart& st) {
   return f;
 }
 
-// With several starts, a short refinement (options.multi_start_iterations, no covariance) of
-// each usable one, its cost in sum->starts and its result in the returned vector (one entry per
-// start; a failing one is marked failed and left empty). With a single start nothing is refined
-// and the vector is empty.
-std::vector<MimoFitted> ShortRefineStarts(const OrderInputs& in,
-                                          const std::vector<MimoStart>& starts,
-                                          IdentifySummary* sum) {
-  std::vector<MimoFitted> refined;
-  if (starts.size() <= 1) return refined;
-  refined.resize(starts.size());
-  RefineOptions short_opts = in.o.refinement;
-  short_opts.max_iterations = in.o.multi_start_iterations;
-  short_opts.compute_covariance = false;
-  for (size_t i = 0; i < starts.size(); ++i) {
-    if (!sum->starts[i].failure.empty()) continue;
-    const MimoStart& st = starts[i];
-    Eigen::MatrixXd xs;
-    SimulationCost(st.A, st.B, st.C, st.D, in.ex, &xs);
-    try {
-      const MimoRefineResult rr = RefineMimo(in.s, st.A, st.B, st.C, st.D, in.ex, xs, short_opts);
-      sum->starts[i].refined_cost = rr.final_cost;
-      refined[i] = {rr.A, rr.B, rr.C, rr.D, rr.x0};
-    } catch (const ComputationError& e) {
-      sum->starts[i].failure = e.what();
-    }
-  }
-  return refined;
-}
-
 // The full refinement's figures in the report's generic refinement fields (shared with SISO);
 // `initial` is the winning start's cost.
 void CopyRefinementSummary(double initial, IdentifySummary* sum) {
@@ -344,33 +312,25 @@ struct RefinementStart {
   MimoFitted model;
 };
 
-// With several starts the kFullyRefinedStarts of least estimation cost after their short
-// refinement, with one the start itself.
+// The kFullyRefinedStarts of least estimation cost after their short refinement (pipeline.h
+// RankStarts), each from its short refinement's model (or, unrefined, the start itself).
 std::vector<RefinementStart> RefinementStarts(const OrderInputs& in,
                                               const std::vector<MimoStart>& starts,
                                               IdentifySummary* sum) {
-  const int first = FirstUsableStart(sum->starts);
-  const std::vector<MimoFitted> refined = ShortRefineStarts(in, starts, sum);
+  const RefineOptions short_opts = ShortRefineOptions(in.o.refinement, in.o);
+  std::vector<MimoFitted> refined(starts.size());
+  const auto short_refine = [&](int i) {
+    const MimoFitted st = FittedFromStart(in, starts[i]);
+    const MimoRefineResult rr = RefineMimo(in.s, st.A, st.B, st.C, st.D, in.ex, st.x0, short_opts);
+    refined[i] = {rr.A, rr.B, rr.C, rr.D, rr.x0};
+    return rr.final_cost;
+  };
+  const std::vector<int> ranked = RankStarts(true, short_refine, &sum->starts);
   std::vector<RefinementStart> r;
-  if (refined.empty()) {
-    r.push_back({first, FittedFromStart(in, starts[first])});
-    return r;
-  }
-  std::vector<int> ranked;
-  for (size_t i = 0; i < starts.size(); ++i) {
-    if (sum->starts[i].failure.empty() && std::isfinite(sum->starts[i].refined_cost)) {
-      ranked.push_back(static_cast<int>(i));
-    }
-  }
-  if (ranked.empty()) {  // every short refinement failed: the default start, as SISO
-    r.push_back({first, FittedFromStart(in, starts[first])});
-    return r;
-  }
-  std::stable_sort(ranked.begin(), ranked.end(), [&](int a, int b) {
-    return sum->starts[a].refined_cost < sum->starts[b].refined_cost;
-  });
   for (int i = 0; i < std::min<int>(kFullyRefinedStarts, static_cast<int>(ranked.size())); ++i) {
-    r.push_back({ranked[i], refined[ranked[i]]});
+    const int k = ranked[i];
+    r.push_back({k, std::isfinite(sum->starts[k].refined_cost) ? refined[k]
+                                                               : FittedFromStart(in, starts[k])});
   }
   return r;
 }
@@ -700,8 +660,8 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
     // The subspace step on the outputs divided by their std (the default and single start).
     SubspaceData sub;
     SubspaceExperiments(scaled_logs, decimation, &sub);
-    ComputeStarts(scaled, specs, multi_start, sub, decimation, Eigen::VectorXd::Ones(s.p), "",
-                  &starts, &sum);
+    ComputeStartsFrom(scaled, specs, sub, decimation, Eigen::VectorXd::Ones(s.p), "", &starts,
+                      &sum);
   }
   if (multi_start) {
     // With several starts, the same specs on the outputs as recorded: PO-MOESP's weighting of
@@ -711,8 +671,7 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
     // choice among all starts do not.
     SubspaceData sub;
     SubspaceExperiments(logs, decimation, &sub);
-    ComputeStarts(scaled, specs, multi_start, sub, decimation, w_scale, ", recorded units", &starts,
-                  &sum);
+    ComputeStartsFrom(scaled, specs, sub, decimation, w_scale, ", recorded units", &starts, &sum);
   }
   sum.subspace_decimation = decimation;
   FirstStartFit(scaled, starts, &sum);

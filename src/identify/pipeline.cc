@@ -220,6 +220,14 @@ int FirstUsableStart(const std::vector<StartCandidate>& starts) {
                          (starts.empty() ? std::string("no starts") : starts.front().failure));
 }
 
+RefineOptions ShortRefineOptions(const RefineOptions& ro, const IdentifyOptions& o) {
+  RefineOptions r = ro;
+  r.max_iterations = o.multi_start_iterations;
+  r.polish_max_iterations = o.multi_start_iterations;
+  r.compute_covariance = false;
+  return r;
+}
+
 std::string PoorlyDeterminedWarning(const IdentifySummary& sum, const IdentifyOptions& o) {
   bool poorly = false;
   for (const auto& pe : sum.poles) {

@@ -6,6 +6,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,7 @@
 #include "common/state_space.h"
 #include "identify/identify.h"
 #include "identify/internal/order_selection.h"
+#include "identify/refine_types.h"
 
 namespace vsds::identify {
 
@@ -169,6 +171,66 @@ std::vector<StartSpec> StartSpecs(const SubspaceOptions& so, const IdentifyOptio
 // the fallback when every short refinement fails). This returns its index; ComputationError
 // naming the first failure when no start is usable.
 int FirstUsableStart(const std::vector<StartCandidate>& starts);
+
+// Every start of `specs` by compute(spec, &candidate) (a Start; it sets the candidate's
+// start_cost and may extend its label, which is the spec's plus `suffix`), appended to *starts
+// and *candidates in the same order under the policy of FirstUsableStart: a failed start is an
+// empty Start and a candidate with its failure.
+template <typename Start, typename Compute>
+void ComputeStarts(const std::vector<StartSpec>& specs, const std::string& suffix, Compute compute,
+                   std::vector<Start>* starts, std::vector<StartCandidate>* candidates) {
+  for (const StartSpec& spec : specs) {
+    StartCandidate sc;
+    sc.label = spec.label + suffix;
+    Start st{};
+    try {
+      st = compute(spec, &sc);
+      if (!std::isfinite(sc.start_cost)) sc.failure = "non-finite cost";
+    } catch (const std::exception& e) {
+      if (specs.size() == 1) throw;  // the only start: its error is the identification's
+      sc.failure = e.what();
+    }
+    starts->push_back(std::move(st));
+    candidates->push_back(sc);
+  }
+}
+
+// The refinement options of a start's short refinement: options.multi_start_iterations (the
+// multiple-shooting polish too), no covariance.
+RefineOptions ShortRefineOptions(const RefineOptions& ro, const IdentifyOptions& o);
+
+// The one start-selection policy of both paths. With `refine` and more than one usable start, a
+// short refinement of each: short_refine(i) returns start i's estimation cost after it (its
+// refined_cost; a ComputationError becomes the start's failure); the returned indices are the
+// starts with a finite cost, least first (ties in their order). Otherwise, or when every short
+// refinement fails, the default start alone (FirstUsableStart): its refined_cost stays NaN when it
+// was not refined, so a caller tells a short-refined start by a finite refined_cost.
+template <typename ShortRefine>
+std::vector<int> RankStarts(bool refine, ShortRefine short_refine,
+                            std::vector<StartCandidate>* starts) {
+  const int first = FirstUsableStart(*starts);
+  std::vector<int> usable;
+  for (size_t i = 0; i < starts->size(); ++i) {
+    if ((*starts)[i].failure.empty()) usable.push_back(static_cast<int>(i));
+  }
+  if (!refine || usable.size() <= 1) return {first};
+  std::vector<int> ranked;
+  for (int i : usable) {
+    StartCandidate& sc = (*starts)[i];
+    try {
+      sc.refined_cost = short_refine(i);
+    } catch (const ComputationError& e) {
+      sc.failure = e.what();
+      continue;
+    }
+    if (std::isfinite(sc.refined_cost)) ranked.push_back(i);
+  }
+  if (ranked.empty()) return {first};
+  std::stable_sort(ranked.begin(), ranked.end(), [&](int a, int b) {
+    return (*starts)[a].refined_cost < (*starts)[b].refined_cost;
+  });
+  return ranked;
+}
 
 // The warning that the poles' relative standard deviations exceed
 // options.poorly_determined_relative_std, or that the covariance is missing (empty otherwise).
