@@ -81,69 +81,21 @@ struct Candidate {
   Eigen::MatrixXd x0;
 };
 
-// Pole derivatives dλ_i/dθ_k = (V⁻¹ ∂A/∂θ_k V)_ii and the covariance of (Re, Im).
-void PoleStatistics(const ModelStructure& s, const Eigen::VectorXd& theta,
-                    const Eigen::MatrixXd& cov, bool cov_ok, IdentifySummary* sum) {
-  const int n = s.order, p = s.num_params();
+// The structure's matrices at θ and their derivatives with respect to θ (exact, by jets).
+ModelSensitivity StructureMatrixDerivatives(const ModelStructure& s, const Eigen::VectorXd& theta) {
+  const int p = s.num_params();
   std::vector<ParamJet> th(p);
   for (int i = 0; i < p; ++i) th[i] = ParamJet(theta[i], i);
   MatrixT<ParamJet> Aj, Bj, Cj, Dj;
   BuildStateSpace(s, th.data(), &Aj, &Bj, &Cj, &Dj);
-  const auto value = [](const MatrixT<ParamJet>& m) { return JetValues(m); };
-  const auto deriv = [](const MatrixT<ParamJet>& m, int k) { return JetDerivatives(m, k); };
-  const Eigen::MatrixXd A = value(Aj), B = value(Bj), C = value(Cj), D = value(Dj);
-  Eigen::EigenSolver<Eigen::MatrixXd> es(A);
-  const Eigen::VectorXcd lam = es.eigenvalues();
-  const Eigen::MatrixXcd V = es.eigenvectors();
-  Eigen::FullPivLU<Eigen::MatrixXcd> lu(V);
-  const bool have_cov = cov_ok && lu.isInvertible();
-  Eigen::MatrixXcd Vinv;
-  if (have_cov) Vinv = lu.inverse();
-  sum->poles.clear();
-  for (int i = 0; i < n; ++i) {
-    PoleEstimate pe;
-    pe.real = lam[i].real();
-    pe.imag = lam[i].imag();
-    std::complex<double> sc = lam[i];
-    if (s.time_domain == TimeDomain::kDiscrete) {
-      const std::complex<double> z = std::abs(lam[i]) > 0 ? lam[i] : std::complex<double>(1e-300);
-      sc = std::log(z) / s.sample_time_s;
-    }
-    pe.natural_frequency_hz = std::abs(sc) / (2 * M_PI);
-    pe.damping_ratio = std::abs(sc) > 0 ? -sc.real() / std::abs(sc) : 1.0;
-    if (have_cov) {
-      Eigen::RowVectorXd jr(p), ji(p);
-      for (int k = 0; k < p; ++k) {
-        const std::complex<double> d =
-            (Vinv.row(i) * deriv(Aj, k).cast<std::complex<double>>() * V.col(i))(0, 0);
-        jr[k] = d.real();
-        ji[k] = d.imag();
-      }
-      const double vr = (jr * cov * jr.transpose())(0, 0);
-      const double vi = (ji * cov * ji.transpose())(0, 0);
-      pe.std_real = std::sqrt(std::max(vr, 0.0));
-      pe.std_imag = std::sqrt(std::max(vi, 0.0));
-      pe.relative_std = std::sqrt(std::max(vr + vi, 0.0)) / std::max(std::abs(lam[i]), 1e-300);
-    }
-    sum->poles.push_back(pe);
+  ModelSensitivity ms{JetValues(Aj), JetValues(Bj), JetValues(Cj), JetValues(Dj), {}, {}, {}, {}};
+  for (int k = 0; k < p; ++k) {
+    ms.dA.push_back(JetDerivatives(Aj, k));
+    ms.dB.push_back(JetDerivatives(Bj, k));
+    ms.dC.push_back(JetDerivatives(Cj, k));
+    ms.dD.push_back(JetDerivatives(Dj, k));
   }
-  // DC gain G = C M⁻¹ B + D, M = −A or I − A; dG = dC x + w dB + w dA x + dD, x = M⁻¹B, w = C M⁻¹.
-  const Eigen::MatrixXd M = s.time_domain == TimeDomain::kContinuous
-                                ? Eigen::MatrixXd(-A)
-                                : Eigen::MatrixXd(Eigen::MatrixXd::Identity(n, n) - A);
-  Eigen::FullPivLU<Eigen::MatrixXd> mlu(M);
-  if (!mlu.isInvertible()) return;
-  const Eigen::VectorXd x = mlu.solve(B);
-  const Eigen::RowVectorXd w = M.transpose().fullPivLu().solve(C.transpose()).transpose();
-  sum->dc_gain = C.row(0).dot(x) + D(0, 0);
-  if (have_cov || cov_ok) {
-    Eigen::RowVectorXd j(p);
-    for (int k = 0; k < p; ++k) {
-      j[k] = deriv(Cj, k).row(0).dot(x) + w.dot(deriv(Bj, k).col(0)) +
-             (w * deriv(Aj, k) * x)(0, 0) + deriv(Dj, k)(0, 0);
-    }
-    sum->dc_gain_std = std::sqrt(std::max((j * cov * j.transpose())(0, 0), 0.0));
-  }
+  return ms;
 }
 
 // The input delay one IdentifyOrder call works with: τ = (samples + fraction)·Ts, the fraction
@@ -520,18 +472,6 @@ void ReportDelay(const ModelStructure& s, const Eigen::VectorXd& theta, Identify
   }
 }
 
-ExperimentFit EvaluateRecord(const ingest::Log& l, const Eigen::VectorXd& yhat, int lags) {
-  const Eigen::VectorXd res = l.y - yhat;
-  ExperimentFit f;
-  f.source = l.source;
-  f.samples = l.num_samples();
-  f.sample_time_s = l.sample_time_s;
-  f.fit_percent = FitPercent(l.y, yhat);
-  f.whiteness = ResidualWhitenessTest(res, lags);
-  f.cross_correlation = InputResidualTest(l.u, res, lags);
-  return f;
-}
-
 // Step 4a: fits and residual tests on every record, the AIC, the outliers.
 void EvaluateFits(const ModelStructure& s, const Eigen::VectorXd& theta, const Eigen::MatrixXd& x0,
                   const std::vector<ingest::Log>& logs, const std::vector<ingest::Log>& validation,
@@ -582,16 +522,7 @@ void AddWarnings(const StateSpaceModel& model, const SubspaceData& d,
   }
   const std::string poorly = PoorlyDeterminedWarning(*sum, o);
   if (!poorly.empty()) sum->warnings.push_back(poorly);
-  for (const auto* set : {&logs, &validation}) {
-    for (const auto& l : *set) {
-      double frac = 0;
-      if (LooksClipped(l.y, &frac)) {
-        sum->warnings.push_back(
-            l.source + ": the output appears clipped (" + Fmt("%.2g", 100 * frac) +
-            " % of samples at its extremes): saturation is not linear dynamics");
-      }
-    }
-  }
+  ClippingWarnings(logs, validation, sum);
   const std::string outliers = OutlierWarning(sum->outliers, sum->robust.loss);
   if (!outliers.empty()) sum->warnings.push_back(outliers);
   if (stabilized) {
@@ -662,7 +593,8 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
   c.model.output = o.output;
   EvaluateFits(s, theta, x0, logs, validation, o, &sum, &c.aic);
   CheckDataAgainstModel(logs, validation, ts, {o.input.name}, c.model, !o.allow_unstable, &sum);
-  PoleStatistics(s, theta, sum.refinement.theta_covariance, sum.refinement.covariance_ok, &sum);
+  PoleAndGainStatistics(StructureMatrixDerivatives(s, theta), s.time_domain, s.time_domain, ts,
+                        sum.refinement.theta_covariance, sum.refinement.covariance_ok, &sum);
   sum.frequency =
       CompareFrequencyResponse(logs.front().u, logs.front().y, ts, c.model, o.frequency_points);
   AddWarnings(c.model, d, logs, validation, o, stabilized, &sum);

@@ -48,97 +48,6 @@ struct MimoCandidate {
   double aic = std::numeric_limits<double>::quiet_NaN();
 };
 
-// Pole (and its standard deviation from the tangent covariance) of the discrete A, reported in
-// the model's time domain (continuous: s = ln z / Ts, dλ_s = dz / (z Ts)).
-void MimoPoleStatistics(const MimoStructure& s, const MimoRefineResult& r, TimeDomain domain,
-                        double ts, IdentifySummary* sum) {
-  const int n = s.n, m = s.m, p = s.p, P = s.ambient_size();
-  Eigen::EigenSolver<Eigen::MatrixXd> es(r.A);
-  const Eigen::VectorXcd lam = es.eigenvalues();
-  const Eigen::MatrixXcd V = es.eigenvectors();
-  Eigen::FullPivLU<Eigen::MatrixXcd> lu(V);
-  const bool have_cov = r.covariance_ok && lu.isInvertible();
-  Eigen::MatrixXcd Vinv;
-  if (have_cov) Vinv = lu.inverse();
-  sum->poles.clear();
-  for (int i = 0; i < n; ++i) {
-    std::complex<double> z = lam[i];
-    std::complex<double> sc = std::log(std::abs(z) > 0 ? z : std::complex<double>(1e-300)) / ts;
-    const std::complex<double> shown = domain == TimeDomain::kContinuous ? sc : z;
-    PoleEstimate pe;
-    pe.real = shown.real();
-    pe.imag = shown.imag();
-    pe.natural_frequency_hz = std::abs(sc) / (2 * M_PI);
-    pe.damping_ratio = std::abs(sc) > 0 ? -sc.real() / std::abs(sc) : 1.0;
-    if (have_cov) {
-      // dλ/dA(j, k) = Vinv(i, j) V(k, i); A(j, k) sits at ambient index k·n + j.
-      const std::complex<double> scale =
-          domain == TimeDomain::kContinuous ? 1.0 / (z * ts) : std::complex<double>(1.0);
-      Eigen::VectorXcd g = Eigen::VectorXcd::Zero(P);
-      for (int k = 0; k < n; ++k)
-        for (int j = 0; j < n; ++j) g[k * n + j] = scale * Vinv(i, j) * V(k, i);
-      const Eigen::RowVectorXcd gt = g.transpose() * r.tangent_basis.cast<std::complex<double>>();
-      const Eigen::RowVectorXd gr = gt.real(), gi = gt.imag();
-      const double vr = (gr * r.tangent_covariance * gr.transpose())(0, 0);
-      const double vi = (gi * r.tangent_covariance * gi.transpose())(0, 0);
-      pe.std_real = std::sqrt(std::max(vr, 0.0));
-      pe.std_imag = std::sqrt(std::max(vi, 0.0));
-      pe.relative_std = std::sqrt(std::max(vr + vi, 0.0)) / std::max(std::abs(shown), 1e-300);
-    }
-    sum->poles.push_back(pe);
-  }
-  // DC gain G = C (I − A)⁻¹ B + D (the ZOH equivalent has the continuous model's DC gain).
-  const Eigen::MatrixXd M = Eigen::MatrixXd::Identity(n, n) - r.A;
-  Eigen::FullPivLU<Eigen::MatrixXd> mlu(M);
-  if (!mlu.isInvertible()) return;
-  const Eigen::MatrixXd X = mlu.solve(r.B);                                                // n x m
-  const Eigen::MatrixXd W = M.transpose().fullPivLu().solve(r.C.transpose()).transpose();  // p x n
-  sum->dc_gain_matrix = r.C * X + r.D;
-  sum->dc_gain = sum->dc_gain_matrix(0, 0);
-  if (!have_cov) return;
-  sum->dc_gain_matrix_std.resize(p, m);
-  const int cB = n * n, cC = cB + n * m, cD = cC + p * n;
-  for (int o = 0; o < p; ++o) {
-    for (int k = 0; k < m; ++k) {
-      Eigen::VectorXd g = Eigen::VectorXd::Zero(P);
-      for (int j = 0; j < n; ++j)
-        for (int i = 0; i < n; ++i) g[j * n + i] = W(o, i) * X(j, k);
-      for (int i = 0; i < n; ++i) g[cB + k * n + i] = W(o, i);
-      for (int j = 0; j < n; ++j) g[cC + j * p + o] = X(j, k);
-      if (s.fit_d) g[cD + k * p + o] = 1.0;
-      const Eigen::RowVectorXd gt = g.transpose() * r.tangent_basis;
-      sum->dc_gain_matrix_std(o, k) =
-          std::sqrt(std::max((gt * r.tangent_covariance * gt.transpose())(0, 0), 0.0));
-    }
-  }
-  sum->dc_gain_std = sum->dc_gain_matrix_std(0, 0);
-}
-
-// Fits, residual tests per output for one record.
-ExperimentFit EvaluateRecord(const MimoLog& log, const Eigen::MatrixXd& yhat, int lags) {
-  ExperimentFit f;
-  f.source = log.source;
-  f.samples = log.num_samples();
-  f.sample_time_s = log.sample_time_s;
-  const Eigen::MatrixXd res = log.y - yhat;
-  const int p = static_cast<int>(log.y.cols()), m = static_cast<int>(log.u.cols());
-  for (int o = 0; o < p; ++o) {
-    f.output_fit_percent.push_back(FitPercent(log.y.col(o), yhat.col(o)));
-    f.output_whiteness.push_back(ResidualWhitenessTest(res.col(o), lags));
-    for (int k = 0; k < m; ++k) {
-      f.output_cross_correlation.push_back(InputResidualTest(log.u.col(k), res.col(o), lags));
-    }
-  }
-  // The scalar fields: the worst output (and the worst tests).
-  f.fit_percent = *std::min_element(f.output_fit_percent.begin(), f.output_fit_percent.end());
-  f.whiteness = *std::max_element(f.output_whiteness.begin(), f.output_whiteness.end(),
-                                  [](const auto& a, const auto& b) { return a.worst < b.worst; });
-  f.cross_correlation = *std::max_element(
-      f.output_cross_correlation.begin(), f.output_cross_correlation.end(),
-      [](const auto& a, const auto& b) { return a.worst / a.band < b.worst / b.band; });
-  return f;
-}
-
 // What every step of one order's identification reads: the records, the options, the model
 // structure, the sample time and the estimation experiments (views of `logs`, which must outlive
 // this).
@@ -580,13 +489,21 @@ void EvaluateValidation(const OrderInputs& in, const MimoFitted& f, const Eigen:
 // determined.
 void ModelStatistics(const OrderInputs& in, const MimoFitted& f, const Eigen::VectorXd& w,
                      IdentifySummary* sum) {
-  MimoRefineResult stats = sum->mimo_refinement;
+  const MimoRefineResult& r = sum->mimo_refinement;
   const MimoFitted fw = ScaleModelOutputs(f, w);
-  stats.A = fw.A;
-  stats.B = fw.B;
-  stats.C = fw.C;
-  stats.D = fw.D;
-  MimoPoleStatistics(in.s, stats, in.o.time_domain, in.ts, sum);
+  // The weighted model and its derivatives along the refinement's DDLC tangent basis, the
+  // coordinates of its covariance.
+  ModelSensitivity ms{fw.A, fw.B, fw.C, fw.D, {}, {}, {}, {}};
+  for (Eigen::Index k = 0; r.covariance_ok && k < r.tangent_basis.cols(); ++k) {
+    Eigen::MatrixXd dA, dB, dC, dD;
+    UnpackMimo(in.s, r.tangent_basis.col(k).data(), &dA, &dB, &dC, &dD);
+    ms.dA.push_back(dA);
+    ms.dB.push_back(dB);
+    ms.dC.push_back(dC);
+    ms.dD.push_back(dD);
+  }
+  PoleAndGainStatistics(ms, TimeDomain::kDiscrete, in.o.time_domain, in.ts, r.tangent_covariance,
+                        r.covariance_ok, sum);
   const Eigen::VectorXd unscale = w.cwiseInverse();
   if (sum->dc_gain_matrix.size() > 0) {
     sum->dc_gain_matrix = unscale.asDiagonal() * sum->dc_gain_matrix;
@@ -598,22 +515,6 @@ void ModelStatistics(const OrderInputs& in, const MimoFitted& f, const Eigen::Ve
   }
   const std::string poorly = PoorlyDeterminedWarning(*sum, in.o);
   if (!poorly.empty()) sum->warnings.push_back(poorly);
-}
-
-// A warning for every output of every record (estimation, then validation) that looks clipped.
-void ClippingWarnings(const OrderInputs& in, IdentifySummary* sum) {
-  for (const auto* set : {&in.logs, &in.validation}) {
-    for (const auto& l : *set) {
-      for (int j = 0; j < in.s.p; ++j) {
-        double frac = 0;
-        if (LooksClipped(l.y.col(j), &frac)) {
-          sum->warnings.push_back(l.source + ": output " + l.output_names[j] +
-                                  " appears clipped (" + Fmt("%.2g", 100 * frac) +
-                                  " % of samples at its extremes)");
-        }
-      }
-    }
-  }
 }
 
 // The outliers of all residuals (least squares: MIMO has no robust loss) and, when the
@@ -704,7 +605,7 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
   EvaluateValidation(in, f, w, &sum, &records);
   CheckDataAgainstModel(logs, validation, in.ts, logs.front().input_names, c.model, true, &sum);
   ModelStatistics(in, f, w, &sum);
-  ClippingWarnings(in, &sum);
+  ClippingWarnings(logs, validation, &sum);
   OutlierAndConvergenceWarnings(in, records, &sum);
   sum.validation_seconds = SecondsSince(t_val);
   sum.total_seconds = SecondsSince(t_start);

@@ -1,6 +1,7 @@
 #include "identify/internal/pipeline.h"
 
 #include <cmath>
+#include <complex>
 #include <cstdio>
 #include <set>
 
@@ -240,6 +241,124 @@ std::string PoorlyDeterminedWarning(const IdentifySummary& sum, const IdentifyOp
                     Fmt("%.0f", 100 * o.poorly_determined_relative_std) + " %"
               : "parameter covariance unavailable (" + sum.refinement.covariance_message + ")") +
          "; do not design a controller on these pole locations without better excitation";
+}
+
+ExperimentFit EvaluateRecord(const std::string& source, double ts,
+                             const Eigen::Ref<const Eigen::MatrixXd>& u,
+                             const Eigen::Ref<const Eigen::MatrixXd>& y,
+                             const Eigen::Ref<const Eigen::MatrixXd>& yhat, int lags) {
+  ExperimentFit f;
+  f.source = source;
+  f.samples = static_cast<int>(y.rows());
+  f.sample_time_s = ts;
+  const Eigen::MatrixXd res = y - yhat;
+  const int p = static_cast<int>(y.cols()), m = static_cast<int>(u.cols());
+  for (int o = 0; o < p; ++o) {
+    f.output_fit_percent.push_back(FitPercent(y.col(o), yhat.col(o)));
+    f.output_whiteness.push_back(ResidualWhitenessTest(res.col(o), lags));
+    for (int k = 0; k < m; ++k) {
+      f.output_cross_correlation.push_back(InputResidualTest(u.col(k), res.col(o), lags));
+    }
+  }
+  f.fit_percent = *std::min_element(f.output_fit_percent.begin(), f.output_fit_percent.end());
+  f.whiteness = *std::max_element(f.output_whiteness.begin(), f.output_whiteness.end(),
+                                  [](const auto& a, const auto& b) { return a.worst < b.worst; });
+  f.cross_correlation = *std::max_element(
+      f.output_cross_correlation.begin(), f.output_cross_correlation.end(),
+      [](const auto& a, const auto& b) { return a.worst / a.band < b.worst / b.band; });
+  return f;
+}
+
+namespace {
+
+// The poles of A with their standard deviations (PoleAndGainStatistics).
+void PoleStatistics(const ModelSensitivity& ms, TimeDomain a_domain, TimeDomain shown, double ts,
+                    const Eigen::MatrixXd& cov, bool cov_ok, IdentifySummary* sum) {
+  const int n = static_cast<int>(ms.A.rows()), P = static_cast<int>(ms.dA.size());
+  Eigen::EigenSolver<Eigen::MatrixXd> es(ms.A);
+  const Eigen::VectorXcd lam = es.eigenvalues();
+  const Eigen::MatrixXcd V = es.eigenvectors();
+  Eigen::FullPivLU<Eigen::MatrixXcd> lu(V);
+  const bool have_cov = cov_ok && lu.isInvertible();
+  Eigen::MatrixXcd Vinv;
+  if (have_cov) Vinv = lu.inverse();
+  const bool to_continuous = a_domain == TimeDomain::kDiscrete && shown == TimeDomain::kContinuous;
+  sum->poles.clear();
+  for (int i = 0; i < n; ++i) {
+    std::complex<double> sc = lam[i], pole = lam[i];
+    if (a_domain == TimeDomain::kDiscrete) {
+      const std::complex<double> z = std::abs(lam[i]) > 0 ? lam[i] : std::complex<double>(1e-300);
+      sc = std::log(z) / ts;
+      if (to_continuous) pole = sc;
+    }
+    PoleEstimate pe;
+    pe.real = pole.real();
+    pe.imag = pole.imag();
+    pe.natural_frequency_hz = std::abs(sc) / (2 * M_PI);
+    pe.damping_ratio = std::abs(sc) > 0 ? -sc.real() / std::abs(sc) : 1.0;
+    if (have_cov) {
+      Eigen::RowVectorXd jr(P), ji(P);
+      for (int k = 0; k < P; ++k) {
+        std::complex<double> d =
+            (Vinv.row(i) * ms.dA[k].cast<std::complex<double>>() * V.col(i))(0, 0);
+        if (to_continuous) d /= lam[i] * ts;  // ds = dz / (z Ts)
+        jr[k] = d.real();
+        ji[k] = d.imag();
+      }
+      const double vr = (jr * cov * jr.transpose())(0, 0);
+      const double vi = (ji * cov * ji.transpose())(0, 0);
+      pe.std_real = std::sqrt(std::max(vr, 0.0));
+      pe.std_imag = std::sqrt(std::max(vi, 0.0));
+      pe.relative_std = std::sqrt(std::max(vr + vi, 0.0)) / std::max(std::abs(pole), 1e-300);
+    }
+    sum->poles.push_back(pe);
+  }
+}
+
+}  // namespace
+
+void PoleAndGainStatistics(const ModelSensitivity& ms, TimeDomain a_domain, TimeDomain shown,
+                           double ts, const Eigen::MatrixXd& cov, bool cov_ok,
+                           IdentifySummary* sum) {
+  PoleStatistics(ms, a_domain, shown, ts, cov, cov_ok, sum);
+  const Eigen::Index n = ms.A.rows(), m = ms.B.cols(), p = ms.C.rows();
+  const int P = static_cast<int>(ms.dA.size());
+  const Eigen::MatrixXd M = a_domain == TimeDomain::kContinuous
+                                ? Eigen::MatrixXd(-ms.A)
+                                : Eigen::MatrixXd(Eigen::MatrixXd::Identity(n, n) - ms.A);
+  Eigen::FullPivLU<Eigen::MatrixXd> mlu(M);
+  if (!mlu.isInvertible()) return;
+  const Eigen::MatrixXd W = M.transpose().fullPivLu().solve(ms.C.transpose()).transpose();
+  sum->dc_gain_matrix.resize(p, m);
+  if (cov_ok) sum->dc_gain_matrix_std.resize(p, m);
+  for (Eigen::Index k = 0; k < m; ++k) {
+    // A matrix right-hand side (FullPivLU solves in the right-hand side's type): the blocked
+    // triangular solve every column of B went through when the SISO and MIMO paths had their own.
+    const Eigen::MatrixXd b = ms.B.col(k);
+    const Eigen::VectorXd x = mlu.solve(b);
+    for (Eigen::Index o = 0; o < p; ++o) {
+      const Eigen::RowVectorXd w = W.row(o);
+      sum->dc_gain_matrix(o, k) = ms.C.row(o).dot(x) + ms.D(o, k);
+      if (!cov_ok) continue;
+      Eigen::RowVectorXd j(P);
+      for (int q = 0; q < P; ++q) {
+        j[q] = ms.dC[q].row(o).dot(x) + w.dot(ms.dB[q].col(k)) + (w * ms.dA[q] * x)(0, 0) +
+               ms.dD[q](o, k);
+      }
+      sum->dc_gain_matrix_std(o, k) = std::sqrt(std::max((j * cov * j.transpose())(0, 0), 0.0));
+    }
+  }
+  sum->dc_gain = sum->dc_gain_matrix(0, 0);
+  if (cov_ok) sum->dc_gain_std = sum->dc_gain_matrix_std(0, 0);
+}
+
+std::string ClippingWarning(const std::string& source, const Eigen::Ref<const Eigen::MatrixXd>& y,
+                            int j, const std::vector<std::string>& names) {
+  double frac = 0;
+  if (!LooksClipped(y.col(j), &frac)) return "";
+  const std::string which = y.cols() == 1 ? std::string("the output") : "output " + names[j];
+  return source + ": " + which + " appears clipped (" + Fmt("%.2g", 100 * frac) +
+         " % of samples at its extremes): saturation is not linear dynamics";
 }
 
 double RobustSigma(const Eigen::Ref<const Eigen::VectorXd>& values) {

@@ -248,7 +248,7 @@ std::string IdentifySummary::FullReport() const {
                               : std::string();
   };
   auto row = [&](const char* kind, const ExperimentFit& f) {
-    if (!f.output_fit_percent.empty()) {
+    if (mimo()) {
       os << "  " << kind << " " << f.source << ": " << f.samples << " samples";
       for (size_t o = 0; o < f.output_fit_percent.size(); ++o) {
         os << "; y" << o + 1 << " fit " << Fmt("%.3f", f.output_fit_percent[o])

@@ -236,6 +236,58 @@ std::vector<int> RankStarts(bool refine, ShortRefine short_refine,
 // options.poorly_determined_relative_std, or that the covariance is missing (empty otherwise).
 std::string PoorlyDeterminedWarning(const IdentifySummary& sum, const IdentifyOptions& options);
 
+// Fits and residual tests of one record (u N x m, y and the model's yhat N x p): per output the
+// fit, the residual whiteness and the residual's correlation with each input (index o*m + k); the
+// scalar fields hold the worst output's (a SISO record's only one).
+ExperimentFit EvaluateRecord(const std::string& source, double sample_time_s,
+                             const Eigen::Ref<const Eigen::MatrixXd>& u,
+                             const Eigen::Ref<const Eigen::MatrixXd>& y,
+                             const Eigen::Ref<const Eigen::MatrixXd>& yhat, int lags);
+template <typename LogT>
+ExperimentFit EvaluateRecord(const LogT& l, const Eigen::Ref<const Eigen::MatrixXd>& yhat,
+                             int lags) {
+  return EvaluateRecord(l.source, l.sample_time_s, l.u, l.y, yhat, lags);
+}
+
+// A model's matrices and their derivatives with respect to the parameters its covariance is of
+// (SISO: the structure's θ; MIMO: the DDLC tangent coordinates), one matrix per parameter (none
+// when there is no covariance).
+struct ModelSensitivity {
+  Eigen::MatrixXd A, B, C, D;
+  std::vector<Eigen::MatrixXd> dA, dB, dC, dD;
+};
+
+// The poles of `ms` and its DC-gain matrix, with their standard deviations from the parameters'
+// covariance `cov` (when cov_ok; the poles' also need A diagonalizable): dλ_i/dθ_k =
+// (V⁻¹ ∂A/∂θ_k V)_ii, dG = dC X + W dB + W dA X + dD (X = M⁻¹B, W = C M⁻¹, M = −A or I − A). A is
+// of `a_domain`; a discrete A is shown as the continuous poles s = ln z / Ts when `shown` is
+// continuous (the ZOH model has the continuous one's DC gain either way).
+void PoleAndGainStatistics(const ModelSensitivity& ms, TimeDomain a_domain, TimeDomain shown,
+                           double sample_time_s, const Eigen::MatrixXd& cov, bool cov_ok,
+                           IdentifySummary* sum);
+
+// The output names of a record (ingest::Log: its one output).
+inline std::vector<std::string> OutputNames(const ingest::Log& l) { return {l.output_name}; }
+inline const std::vector<std::string>& OutputNames(const MimoLog& l) { return l.output_names; }
+
+// The warning when output j of a record looks clipped (validation.h LooksClipped); empty
+// otherwise. The output is named when the record has several.
+std::string ClippingWarning(const std::string& source, const Eigen::Ref<const Eigen::MatrixXd>& y,
+                            int j, const std::vector<std::string>& output_names);
+// A warning for every output of every record (estimation, then validation) that looks clipped.
+template <typename LogT>
+void ClippingWarnings(const std::vector<LogT>& logs, const std::vector<LogT>& validation,
+                      IdentifySummary* sum) {
+  for (const auto* set : {&logs, &validation}) {
+    for (const auto& l : *set) {
+      for (int j = 0; j < static_cast<int>(l.y.cols()); ++j) {
+        const std::string w = ClippingWarning(l.source, l.y, j, OutputNames(l));
+        if (!w.empty()) sum->warnings.push_back(w);
+      }
+    }
+  }
+}
+
 // Largest number of whole-sample candidates the delay search ranks (each is one subspace
 // identification). 200: 20 ms at 10 kHz, two orders of magnitude above the drives' latencies,
 // and a search of at most a few seconds on the records of this rig.
