@@ -472,35 +472,21 @@ void ReportDelay(const ModelStructure& s, const Eigen::VectorXd& theta, Identify
   }
 }
 
-// Step 4a: fits and residual tests on every record, the AIC, the outliers.
-void EvaluateFits(const ModelStructure& s, const Eigen::VectorXd& theta, const Eigen::MatrixXd& x0,
-                  const std::vector<ingest::Log>& logs, const std::vector<ingest::Log>& validation,
-                  const IdentifyOptions& o, IdentifySummary* sum, double* aic) {
-  double num = 0, den = 0;
-  std::vector<ResidualRecord> records;
-  for (size_t e = 0; e < logs.size(); ++e) {
-    const Eigen::VectorXd yhat = SimulateStructure(s, theta, x0.col(e), logs[e].u);
-    sum->estimation.push_back(EvaluateRecord(logs[e], yhat, o.correlation_lags));
-    const Eigen::VectorXd res = logs[e].y - yhat;
-    num += res.squaredNorm();
-    den += (logs[e].y.array() - logs[e].y.mean()).square().sum();
-    records.push_back({logs[e].source, logs[e].start_time_s, logs[e].sample_time_s, res});
-  }
-  sum->estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
-  const int P = s.num_params() + s.order * static_cast<int>(logs.size());
-  *aic =
-      sum->estimation_samples * std::log(std::max(num, 1e-300) / sum->estimation_samples) + 2.0 * P;
-  for (const auto& v : validation) {
-    const Eigen::VectorXd xv = EstimateStructureInitialState(s, theta, v.u, v.y);
-    const Eigen::VectorXd yhat = SimulateStructure(s, theta, xv, v.u);
-    const ExperimentFit f = EvaluateRecord(v, yhat, o.correlation_lags);
-    sum->validation.push_back(f);
-    if (std::isnan(sum->validation_percent) || f.fit_percent < sum->validation_percent) {
-      sum->validation_percent = f.fit_percent;
-    }
-    records.push_back({v.source, v.start_time_s, v.sample_time_s, v.y - yhat});
-  }
-  sum->outliers = FindOutliers(records, o.outlier_threshold_sigmas);
+// Step 4a (pipeline.h EvaluateFits): the estimation records from the refined initial states x0,
+// the validation records from least-squares ones. Returns the AIC (θ and the initial states
+// counted).
+double EvaluateStructureFits(const ModelStructure& s, const Eigen::VectorXd& theta,
+                             const Eigen::MatrixXd& x0, const std::vector<ingest::Log>& logs,
+                             const std::vector<ingest::Log>& validation, const IdentifyOptions& o,
+                             IdentifySummary* sum) {
+  const auto estimation_yhat = [&](size_t e) {
+    return SimulateStructure(s, theta, x0.col(static_cast<Eigen::Index>(e)), logs[e].u);
+  };
+  const auto validation_yhat = [&](const ingest::Log& v) {
+    return SimulateStructure(s, theta, EstimateStructureInitialState(s, theta, v.u, v.y), v.u);
+  };
+  const int parameters = s.num_params() + s.order * static_cast<int>(logs.size());
+  return EvaluateFits(logs, validation, parameters, o, estimation_yhat, validation_yhat, sum);
 }
 
 // Step 4b: what the user must not overlook.
@@ -591,7 +577,7 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
   c.model.name = o.name;
   c.model.input = o.input;
   c.model.output = o.output;
-  EvaluateFits(s, theta, x0, logs, validation, o, &sum, &c.aic);
+  c.aic = EvaluateStructureFits(s, theta, x0, logs, validation, o, &sum);
   CheckDataAgainstModel(logs, validation, ts, {o.input.name}, c.model, !o.allow_unstable, &sum);
   PoleAndGainStatistics(StructureMatrixDerivatives(s, theta), s.time_domain, s.time_domain, ts,
                         sum.refinement.theta_covariance, sum.refinement.covariance_ok, &sum);

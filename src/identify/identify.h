@@ -343,7 +343,8 @@ IdentifyResult Identify(const std::vector<ingest::Log>& logs, const IdentifyOpti
 struct MimoLog {
   std::string source, format;
   double sample_time_s = 0.0;
-  Eigen::MatrixXd u, y;  // N x m, N x p
+  double start_time_s = 0.0;  // of the first sample, in the log's time (outlier reports)
+  Eigen::MatrixXd u, y;       // N x m, N x p
   std::vector<std::string> input_names, output_names;
   std::vector<double> input_offsets, output_offsets;
   ingest::Detrend detrend = ingest::Detrend::kNone;

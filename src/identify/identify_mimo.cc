@@ -427,60 +427,24 @@ StateSpaceModel MimoModel(const OrderInputs& in, const MimoFitted& f) {
   return model;
 }
 
-// Fits and residual tests of every estimation record (their residuals appended to *records),
-// the fit per output pooled over the records and the worst one. Returns the AIC of the fit
-// (N·p·ln(SSE / (N·p)) + 2·parameters, the initial states counted).
-double EvaluateEstimation(const OrderInputs& in, const MimoFitted& f, IdentifySummary* sum,
-                          std::vector<ResidualRecord>* records) {
-  const int p = in.s.p;
-  double num_total = 0;
-  std::vector<double> num(p, 0.0), den(p, 0.0);
-  for (size_t e = 0; e < in.logs.size(); ++e) {
-    const MimoLog& l = in.logs[e];
-    const Eigen::MatrixXd yhat = SimulateMimo(f.A, f.B, f.C, f.D, f.x0.col(e), l.u);
-    sum->estimation.push_back(EvaluateRecord(l, yhat, in.o.correlation_lags));
-    records->push_back({l.source, 0.0, in.ts, l.y - yhat});
-    for (int j = 0; j < p; ++j) {
-      num[j] += (l.y.col(j) - yhat.col(j)).squaredNorm();
-      den[j] += (l.y.col(j).array() - l.y.col(j).mean()).square().sum();
-    }
-  }
-  for (int j = 0; j < p; ++j) {
-    sum->estimation_output_percent.push_back(100.0 * (1.0 - std::sqrt(num[j] / den[j])));
-    num_total += num[j];
-  }
-  sum->estimation_percent = *std::min_element(sum->estimation_output_percent.begin(),
-                                              sum->estimation_output_percent.end());
-  const int P = in.s.tangent_size() + in.s.n * static_cast<int>(in.logs.size());
-  const double Np = static_cast<double>(sum->estimation_samples) * p;
-  return Np * std::log(std::max(num_total, 1e-300) / Np) + 2.0 * P;
-}
-
-// Fits and residual tests of every validation record (initial state by least squares under the
-// output weights w, as in the refinement; residuals appended to *records); per output and
-// overall, the worst record's fit is the report's.
-void EvaluateValidation(const OrderInputs& in, const MimoFitted& f, const Eigen::VectorXd& w,
-                        IdentifySummary* sum, std::vector<ResidualRecord>* records) {
+// Step 4a (pipeline.h EvaluateFits): the estimation records from the refinement's initial states,
+// the validation records from the initial state by least squares under the output weights w, as
+// in the refinement. Returns the AIC (the tangent coordinates and the initial states counted).
+double EvaluateMimoFits(const OrderInputs& in, const MimoFitted& f, const Eigen::VectorXd& w,
+                        IdentifySummary* sum) {
   const MimoFitted fw = ScaleModelOutputs(f, w);
-  for (const auto& v : in.validation) {
+  const auto estimation_yhat = [&](size_t e) {
+    return SimulateMimo(f.A, f.B, f.C, f.D, f.x0.col(e), in.logs[e].u);
+  };
+  const auto validation_yhat = [&](const MimoLog& v) {
     const Eigen::MatrixXd yw = v.y * w.asDiagonal();
-    const MimoExperiment ve(v.u, yw);
-    const Eigen::VectorXd xv = EstimateInitialStateMimo(fw.A, fw.B, fw.C, fw.D, ve);
-    const Eigen::MatrixXd yhat = SimulateMimo(f.A, f.B, f.C, f.D, xv, v.u);
-    sum->validation.push_back(EvaluateRecord(v, yhat, in.o.correlation_lags));
-    records->push_back({v.source, 0.0, in.ts, v.y - yhat});
-    const ExperimentFit& fit = sum->validation.back();
-    if (sum->validation_output_percent.empty()) {
-      sum->validation_output_percent = fit.output_fit_percent;
-    } else {
-      for (int j = 0; j < in.s.p; ++j)
-        sum->validation_output_percent[j] =
-            std::min(sum->validation_output_percent[j], fit.output_fit_percent[j]);
-    }
-    if (std::isnan(sum->validation_percent) || fit.fit_percent < sum->validation_percent) {
-      sum->validation_percent = fit.fit_percent;
-    }
-  }
+    const Eigen::VectorXd xv =
+        EstimateInitialStateMimo(fw.A, fw.B, fw.C, fw.D, MimoExperiment(v.u, yw));
+    return SimulateMimo(f.A, f.B, f.C, f.D, xv, v.u);
+  };
+  const int parameters = in.s.tangent_size() + in.s.n * static_cast<int>(in.logs.size());
+  return EvaluateFits(in.logs, in.validation, parameters, in.o, estimation_yhat, validation_yhat,
+                      sum);
 }
 
 // Poles, DC gains and their standard deviations of the fitted model (the refinement's
@@ -517,12 +481,9 @@ void ModelStatistics(const OrderInputs& in, const MimoFitted& f, const Eigen::Ve
   if (!poorly.empty()) sum->warnings.push_back(poorly);
 }
 
-// The outliers of all residuals (least squares: MIMO has no robust loss) and, when the
-// refinement ran but stopped early, the warning saying so.
-void OutlierAndConvergenceWarnings(const OrderInputs& in,
-                                   const std::vector<ResidualRecord>& records,
-                                   IdentifySummary* sum) {
-  sum->outliers = FindOutliers(records, in.o.outlier_threshold_sigmas);
+// The outliers' warning (least squares: MIMO has no robust loss) and, when the refinement ran
+// but stopped early, the warning saying so.
+void OutlierAndConvergenceWarnings(const OrderInputs& in, IdentifySummary* sum) {
   const std::string outliers = OutlierWarning(sum->outliers, RobustLoss::kNone);
   if (!outliers.empty()) sum->warnings.push_back(outliers);
   if (in.o.refine && !sum->refinement.converged) {
@@ -600,13 +561,11 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
 
   const auto t_val = std::chrono::steady_clock::now();
   c.model = MimoModel(in, f);
-  std::vector<ResidualRecord> records;
-  c.aic = EvaluateEstimation(in, f, &sum, &records);
-  EvaluateValidation(in, f, w, &sum, &records);
+  c.aic = EvaluateMimoFits(in, f, w, &sum);
   CheckDataAgainstModel(logs, validation, in.ts, logs.front().input_names, c.model, true, &sum);
   ModelStatistics(in, f, w, &sum);
   ClippingWarnings(logs, validation, &sum);
-  OutlierAndConvergenceWarnings(in, records, &sum);
+  OutlierAndConvergenceWarnings(in, &sum);
   sum.validation_seconds = SecondsSince(t_val);
   sum.total_seconds = SecondsSince(t_start);
   sum.run = true;
@@ -642,6 +601,7 @@ MimoLog LoadMimoLog(const std::string& path, const ingest::LogSelection& selecti
     if (i == 0) {
       r.format = l.format;
       r.sample_time_s = l.sample_time_s;
+      r.start_time_s = l.start_time_s;
       r.u.resize(l.num_samples(), static_cast<Eigen::Index>(m));
       r.y.resize(l.num_samples(), static_cast<Eigen::Index>(p));
       r.input_offsets.assign(m, 0.0);

@@ -466,5 +466,44 @@ TEST(IdentifyMimoCli, BadChannelsAreInputErrors) {
   EXPECT_NE(val.err.find("y2"), std::string::npos) << val.err;
 }
 
+// The outlier report of both paths gives a glitch's time in the log's time, as the SISO path
+// always did (the MIMO path used to count from the record's first sample). A 2x2 record whose
+// time column starts at 100 s, outputs with white noise of std 0.01, and one glitch of +1 (100
+// noise sigma) in y2 at sample 300: the only sample beyond the 6-sigma threshold (a Gaussian
+// sample exceeds it with probability 2e-9, once in 10^6 records of this size).
+TEST(IdentifyMimo, OutlierIsReportedInTheLogsTime) {
+  const StateSpaceModel truth = TwoByTwo();
+  const Eigen::MatrixXd u = WhiteInputs(500, 2, 21);
+  Eigen::MatrixXd y =
+      SimulateDiscrete(truth.A, truth.B, truth.C, truth.D, Eigen::VectorXd::Zero(4), u);
+  std::mt19937 rng(22);
+  std::normal_distribution<double> g;
+  constexpr double kNoiseStd = 0.01, kGlitch = 1.0, kStart = 100.0;
+  constexpr int kGlitchSample = 300;
+  for (Eigen::Index i = 0; i < y.size(); ++i) y.data()[i] += kNoiseStd * g(rng);
+  y(kGlitchSample, 1) += kGlitch;
+  std::string csv = "t,u1,u2,y1,y2\n";
+  char buf[160];
+  for (int i = 0; i < 500; ++i) {
+    std::snprintf(buf, sizeof buf, "%.1f,%.17g,%.17g,%.17g,%.17g\n", kStart + i, u(i, 0), u(i, 1),
+                  y(i, 0), y(i, 1));
+    csv += buf;
+  }
+  const std::string dir = testing::MakeTempDir("identify_mimo_outlier");
+  testing::WriteTextFile(dir + "/est.csv", csv);
+  ingest::LogSelection sel;
+  sel.detrend = ingest::Detrend::kNone;
+  const MimoLog log = LoadMimoLog(dir + "/est.csv", sel, {"u1", "u2"}, {"y1", "y2"});
+  IdentifyOptions o;
+  o.time_domain = TimeDomain::kDiscrete;
+  o.order = 4;
+  const IdentifyResult r = IdentifyMimo({log}, o);
+  ASSERT_EQ(r.summary.outliers.count, 1);
+  ASSERT_EQ(r.summary.outliers.samples.size(), 1u);
+  EXPECT_EQ(r.summary.outliers.samples[0].index, kGlitchSample);
+  // The time column's values are whole seconds: exact in double.
+  EXPECT_EQ(r.summary.outliers.samples[0].time_s, kStart + kGlitchSample);
+}
+
 }  // namespace
 }  // namespace vsds::identify

@@ -312,4 +312,55 @@ OutlierReport FindOutliers(const std::vector<ResidualRecord>& records, double th
 // The report's warning (empty when there are none).
 std::string OutlierWarning(const OutlierReport& outliers, RobustLoss loss);
 
+// Step 4a of both paths: the fits and residual tests of every estimation record (the model's
+// output estimation_yhat(e) from the record's estimated initial state) and validation record
+// (validation_yhat(v), initial state by least squares), the fit per output pooled over the
+// estimation records and the worst validation record's per output (the scalar fields: the worst
+// output), and the outliers of all residuals. Returns the AIC N·p·ln(SSE / (N·p)) + 2·parameters
+// (the initial states counted among the parameters).
+template <typename LogT, typename EstimationYhat, typename ValidationYhat>
+double EvaluateFits(const std::vector<LogT>& logs, const std::vector<LogT>& validation,
+                    int parameters, const IdentifyOptions& o, EstimationYhat estimation_yhat,
+                    ValidationYhat validation_yhat, IdentifySummary* sum) {
+  const Eigen::Index p = logs.front().y.cols();
+  std::vector<ResidualRecord> records;
+  Eigen::VectorXd num = Eigen::VectorXd::Zero(p), den = Eigen::VectorXd::Zero(p);
+  for (size_t e = 0; e < logs.size(); ++e) {
+    const LogT& l = logs[e];
+    const auto yhat = estimation_yhat(e);
+    sum->estimation.push_back(EvaluateRecord(l, yhat, o.correlation_lags));
+    Eigen::MatrixXd res = l.y - yhat;
+    for (Eigen::Index j = 0; j < p; ++j) {
+      num[j] += res.col(j).squaredNorm();
+      den[j] += (l.y.col(j).array() - l.y.col(j).mean()).square().sum();
+    }
+    records.push_back({l.source, l.start_time_s, l.sample_time_s, std::move(res)});
+  }
+  sum->estimation_output_percent.clear();
+  for (Eigen::Index j = 0; j < p; ++j)
+    sum->estimation_output_percent.push_back(100.0 * (1.0 - std::sqrt(num[j] / den[j])));
+  sum->estimation_percent = *std::min_element(sum->estimation_output_percent.begin(),
+                                              sum->estimation_output_percent.end());
+  for (const auto& v : validation) {
+    const auto yhat = validation_yhat(v);
+    const ExperimentFit f = EvaluateRecord(v, yhat, o.correlation_lags);
+    if (sum->validation_output_percent.empty())
+      sum->validation_output_percent = f.output_fit_percent;
+    for (Eigen::Index j = 0; j < p; ++j) {
+      sum->validation_output_percent[j] =
+          std::min(sum->validation_output_percent[j], f.output_fit_percent[j]);
+    }
+    if (std::isnan(sum->validation_percent) || f.fit_percent < sum->validation_percent) {
+      sum->validation_percent = f.fit_percent;
+    }
+    sum->validation.push_back(f);
+    records.push_back({v.source, v.start_time_s, v.sample_time_s, v.y - yhat});
+  }
+  sum->outliers = FindOutliers(records, o.outlier_threshold_sigmas);
+  double sse = 0;
+  for (Eigen::Index j = 0; j < p; ++j) sse += num[j];
+  const double Np = static_cast<double>(sum->estimation_samples) * static_cast<double>(p);
+  return Np * std::log(std::max(sse, 1e-300) / Np) + 2.0 * parameters;
+}
+
 }  // namespace vsds::identify
