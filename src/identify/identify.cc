@@ -182,14 +182,13 @@ void RankBySubspaceFit(const SubspaceData& d, int order, const SubspaceOptions& 
   const SubspaceResult sr = SubspaceIdentify(d.refs, order, so);
   sum->subspace_block_rows = sr.block_rows;
   sum->subspace_singular_values = sr.singular_values;
-  double num = 0, den = 0;
+  PooledFit fit;
   for (size_t e = 0; e < d.refs.size(); ++e) {
     const Eigen::VectorXd yhat =
         SimulateDiscrete(sr.A, sr.B, sr.C, sr.D, sr.x0.col(e), *d.refs[e].u).col(0);
-    num += (*d.refs[e].y - yhat).squaredNorm();
-    den += (d.refs[e].y->array() - d.refs[e].y->mean()).square().sum();
+    fit.Add(*d.refs[e].y, yhat);
   }
-  sum->subspace_estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
+  sum->subspace_estimation_percent = fit.PooledPercent();
 }
 
 // One start: the structured parameters of a subspace model and its initial states.
@@ -250,13 +249,11 @@ Start ComputeStart(const StartSpec& spec, const SubspaceData& d, const ModelStru
 void ReportDefaultStart(const Start& st, const std::vector<ingest::Log>& logs,
                         IdentifySummary* sum) {
   sum->initial_model_stabilized = st.stabilized;
-  double num = 0, den = 0;
-  const auto res = StructureResiduals(st.structure, st.theta, st.x0, logs);
+  PooledFit fit;
   for (size_t e = 0; e < logs.size(); ++e) {
-    num += res[e].squaredNorm();
-    den += (logs[e].y.array() - logs[e].y.mean()).square().sum();
+    fit.Add(logs[e].y, SimulateStructure(st.structure, st.theta, st.x0.col(e), logs[e].u));
   }
-  sum->subspace_estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
+  sum->subspace_estimation_percent = fit.PooledPercent();
 }
 
 // 1.4826·MAD of the structure's residuals on all estimation records.
@@ -421,12 +418,10 @@ void PredictionErrorStep(const ModelStructure& s, const std::vector<ingest::Log>
   const auto t_pe = std::chrono::steady_clock::now();
   auto& pe = sum->prediction;
   pe.run = true;
-  double num = 0, den = 0;
-  for (size_t e = 0; e < logs.size(); ++e) {
-    num += (logs[e].y - SimulateStructure(s, *theta, x0->col(e), logs[e].u)).squaredNorm();
-    den += (logs[e].y.array() - logs[e].y.mean()).square().sum();
-  }
-  pe.output_error_estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
+  PooledFit output_error;
+  for (size_t e = 0; e < logs.size(); ++e)
+    output_error.Add(logs[e].y, SimulateStructure(s, *theta, x0->col(e), logs[e].u));
+  pe.output_error_estimation_percent = output_error.PooledPercent();
   pe.fit = RefinePredictionError(s, *theta, Refs(logs), o.refinement);
   *theta = pe.fit.theta;
   sum->refinement.theta_covariance = pe.fit.theta_covariance;
@@ -436,19 +431,19 @@ void PredictionErrorStep(const ModelStructure& s, const std::vector<ingest::Log>
     sum->warnings.push_back("prediction-error refinement stopped before convergence: " +
                             pe.fit.termination);
   }
-  num = 0;
+  PooledFit one_step;
   Eigen::VectorXd innovations(sum->estimation_samples);
   Eigen::Index at = 0;
   for (size_t e = 0; e < logs.size(); ++e) {
     x0->col(e) = EstimateStructureInitialState(s, *theta, logs[e].u, logs[e].y);
-    const Eigen::VectorXd r =
-        logs[e].y - PredictStructure(s, *theta, pe.fit.K, pe.fit.x0.col(e), logs[e].u, logs[e].y);
-    num += r.squaredNorm();
-    innovations.segment(at, r.size()) = r;
-    at += r.size();
+    const Eigen::VectorXd yhat =
+        PredictStructure(s, *theta, pe.fit.K, pe.fit.x0.col(e), logs[e].u, logs[e].y);
+    one_step.Add(logs[e].y, yhat);
+    innovations.segment(at, yhat.size()) = logs[e].y - yhat;
+    at += yhat.size();
   }
-  pe.estimation_one_step_percent = 100.0 * (1.0 - std::sqrt(num / den));
-  pe.innovation_std = std::sqrt(num / static_cast<double>(at));
+  pe.estimation_one_step_percent = one_step.PooledPercent();
+  pe.innovation_std = std::sqrt(one_step.SquaredError() / static_cast<double>(at));
   pe.whiteness = ResidualWhitenessTest(innovations, o.correlation_lags);
   for (const auto& v : validation) {
     const Eigen::VectorXd xv = EstimatePredictorInitialState(s, *theta, pe.fit.K, v.u, v.y);

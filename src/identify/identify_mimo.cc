@@ -171,13 +171,12 @@ void FirstStartFit(const OrderInputs& in, const std::vector<MimoStart>& starts,
   const MimoStart& st = starts[FirstUsableStart(sum->starts)];
   Eigen::MatrixXd x0;
   SimulationCost(st.A, st.B, st.C, st.D, in.ex, &x0);
-  double num = 0, den = 0;
+  PooledFit fit;
   for (size_t e = 0; e < in.logs.size(); ++e) {
     const MimoLog& l = in.logs[e];
-    num += (SimulateMimo(st.A, st.B, st.C, st.D, x0.col(e), l.u) - l.y).squaredNorm();
-    den += (l.y.rowwise() - l.y.colwise().mean()).squaredNorm();
+    fit.Add(l.y, SimulateMimo(st.A, st.B, st.C, st.D, x0.col(e), l.u));
   }
-  sum->subspace_estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
+  sum->subspace_estimation_percent = fit.PooledPercent();
 }
 
 // The discrete model (at the log's rate) the validation step evaluates, with the estimation

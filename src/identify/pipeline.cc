@@ -269,6 +269,36 @@ ExperimentFit EvaluateRecord(const std::string& source, double ts,
   return f;
 }
 
+void PooledFit::Add(const Eigen::Ref<const Eigen::MatrixXd>& y,
+                    const Eigen::Ref<const Eigen::MatrixXd>& yhat) {
+  if (sse_.size() == 0) {
+    sse_ = Eigen::VectorXd::Zero(y.cols());
+    sst_ = Eigen::VectorXd::Zero(y.cols());
+  }
+  VSDS_CHECK(y.cols() == sse_.size() && yhat.cols() == y.cols() && yhat.rows() == y.rows(),
+             "PooledFit: record shapes differ");
+  for (Eigen::Index j = 0; j < y.cols(); ++j) {
+    sse_[j] += (y.col(j) - yhat.col(j)).squaredNorm();
+    sst_[j] += (y.col(j).array() - y.col(j).mean()).square().sum();
+  }
+}
+
+double PooledFit::Percent(Eigen::Index j) const {
+  return 100.0 * (1.0 - std::sqrt(sse_[j] / sst_[j]));
+}
+
+double PooledFit::SquaredError() const {
+  double sse = 0;
+  for (Eigen::Index j = 0; j < sse_.size(); ++j) sse += sse_[j];
+  return sse;
+}
+
+double PooledFit::PooledPercent() const {
+  double sst = 0;
+  for (Eigen::Index j = 0; j < sst_.size(); ++j) sst += sst_[j];
+  return 100.0 * (1.0 - std::sqrt(SquaredError() / sst));
+}
+
 namespace {
 
 // The poles of A with their standard deviations (PoleAndGainStatistics).

@@ -312,6 +312,22 @@ OutlierReport FindOutliers(const std::vector<ResidualRecord>& records, double th
 // The report's warning (empty when there are none).
 std::string OutlierWarning(const OutlierReport& outliers, RobustLoss loss);
 
+// The fit 100·(1 − ‖y − ŷ‖ / ‖y − ȳ‖) of records added one by one (each about its own mean), per
+// output and pooled over the outputs: the one definition behind every fit percent of a pipeline
+// (the subspace start's, the estimation fit, the prediction-error fits).
+class PooledFit {
+ public:
+  void Add(const Eigen::Ref<const Eigen::MatrixXd>& y,
+           const Eigen::Ref<const Eigen::MatrixXd>& yhat);
+  double Percent(Eigen::Index output) const;
+  double PooledPercent() const;
+  double SquaredError() const;  // Σ‖y − ŷ‖² over the records and outputs
+  Eigen::Index outputs() const { return sse_.size(); }
+
+ private:
+  Eigen::VectorXd sse_, sst_;
+};
+
 // Step 4a of both paths: the fits and residual tests of every estimation record (the model's
 // output estimation_yhat(e) from the record's estimated initial state) and validation record
 // (validation_yhat(v), initial state by least squares), the fit per output pooled over the
@@ -324,21 +340,16 @@ double EvaluateFits(const std::vector<LogT>& logs, const std::vector<LogT>& vali
                     ValidationYhat validation_yhat, IdentifySummary* sum) {
   const Eigen::Index p = logs.front().y.cols();
   std::vector<ResidualRecord> records;
-  Eigen::VectorXd num = Eigen::VectorXd::Zero(p), den = Eigen::VectorXd::Zero(p);
+  PooledFit fit;
   for (size_t e = 0; e < logs.size(); ++e) {
     const LogT& l = logs[e];
     const auto yhat = estimation_yhat(e);
     sum->estimation.push_back(EvaluateRecord(l, yhat, o.correlation_lags));
-    Eigen::MatrixXd res = l.y - yhat;
-    for (Eigen::Index j = 0; j < p; ++j) {
-      num[j] += res.col(j).squaredNorm();
-      den[j] += (l.y.col(j).array() - l.y.col(j).mean()).square().sum();
-    }
-    records.push_back({l.source, l.start_time_s, l.sample_time_s, std::move(res)});
+    fit.Add(l.y, yhat);
+    records.push_back({l.source, l.start_time_s, l.sample_time_s, l.y - yhat});
   }
   sum->estimation_output_percent.clear();
-  for (Eigen::Index j = 0; j < p; ++j)
-    sum->estimation_output_percent.push_back(100.0 * (1.0 - std::sqrt(num[j] / den[j])));
+  for (Eigen::Index j = 0; j < p; ++j) sum->estimation_output_percent.push_back(fit.Percent(j));
   sum->estimation_percent = *std::min_element(sum->estimation_output_percent.begin(),
                                               sum->estimation_output_percent.end());
   for (const auto& v : validation) {
@@ -357,10 +368,8 @@ double EvaluateFits(const std::vector<LogT>& logs, const std::vector<LogT>& vali
     records.push_back({v.source, v.start_time_s, v.sample_time_s, v.y - yhat});
   }
   sum->outliers = FindOutliers(records, o.outlier_threshold_sigmas);
-  double sse = 0;
-  for (Eigen::Index j = 0; j < p; ++j) sse += num[j];
   const double Np = static_cast<double>(sum->estimation_samples) * static_cast<double>(p);
-  return Np * std::log(std::max(sse, 1e-300) / Np) + 2.0 * parameters;
+  return Np * std::log(std::max(fit.SquaredError(), 1e-300) / Np) + 2.0 * parameters;
 }
 
 }  // namespace vsds::identify
