@@ -505,5 +505,68 @@ TEST(IdentifyMimo, OutlierIsReportedInTheLogsTime) {
   EXPECT_EQ(r.summary.outliers.samples[0].time_s, kStart + kGlitchSample);
 }
 
+// SISO data through both paths: the SISO structure (companion form, reflection coefficients) and
+// the MIMO one (full A, B, C with DDLC coordinates) parameterize the same model set, so the poles'
+// and DC gain's standard deviations, first-order invariant under a change of coordinates, must
+// agree: a check of the one statistics path (PoleAndGainStatistics) through two independent sets
+// of derivatives (jets of θ, and the unpacked tangent basis). Discrete order 2 (z = 0.9 ± 0.2j),
+// 2000 samples of white input, output noise of 5 % of the output's std.
+//
+// The two refinements do not end at the same point: the MIMO one stops on Ceres' function
+// tolerance 0.0015 points of fit short of the SISO optimum (94.9106 % against 94.9122 %, poles
+// 0.14 standard deviations apart), so the models are compared at the scale of their uncertainty,
+// not of rounding, and the MIMO fit is only required not to beat the SISO one.
+TEST(IdentifyBothPaths, SisoDataGiveTheSameModelAndStatisticsThroughEither) {
+  StateSpaceModel truth;
+  truth.time_domain = TimeDomain::kDiscrete;
+  truth.sample_time_s = 1.0;
+  truth.A = (Eigen::MatrixXd(2, 2) << 0.9, 0.2, -0.2, 0.9).finished();
+  truth.B = (Eigen::MatrixXd(2, 1) << 1, 0.5).finished();
+  truth.C = (Eigen::MatrixXd(1, 2) << 1, 0.3).finished();
+  truth.D = Eigen::MatrixXd::Zero(1, 1);
+  const Eigen::MatrixXd u = WhiteInputs(2000, 1, 31);
+  Eigen::MatrixXd y =
+      SimulateDiscrete(truth.A, truth.B, truth.C, truth.D, Eigen::VectorXd::Zero(2), u);
+  const double noise = 0.05 * std::sqrt((y.array() - y.mean()).square().mean());
+  std::mt19937 rng(32);
+  std::normal_distribution<double> g;
+  for (Eigen::Index i = 0; i < y.rows(); ++i) y(i, 0) += noise * g(rng);
+  IdentifyOptions o;
+  o.time_domain = TimeDomain::kDiscrete;
+  o.order = 2;
+  o.test_feedthrough = false;  // D = 0 in both (the MIMO path has no feedthrough test)
+  const IdentifyResult siso = Identify({ingest::MakeLog("siso", u.col(0), y.col(0), 1.0)}, o);
+  const IdentifyResult mimo = IdentifyMimo({MakeMimoLog("mimo", u, y, 1.0)}, o);
+  ASSERT_TRUE(siso.summary.refinement.covariance_ok);
+  ASSERT_TRUE(mimo.summary.refinement.covariance_ok);
+  // Both at the output-error optimum to within a hundredth of a point (see above), the MIMO path
+  // never above the SISO one by more than rounding.
+  constexpr double kFitPoints = 0.01;
+  EXPECT_NEAR(siso.summary.estimation_percent, mimo.summary.estimation_percent, kFitPoints);
+  EXPECT_LE(mimo.summary.estimation_percent, siso.summary.estimation_percent + 1e-9);
+  const auto sorted = [](const std::vector<PoleEstimate>& poles) {
+    std::vector<PoleEstimate> p = poles;
+    std::sort(p.begin(), p.end(), [](const auto& a, const auto& b) { return a.imag < b.imag; });
+    return p;
+  };
+  const auto ps = sorted(siso.summary.poles), pm = sorted(mimo.summary.poles);
+  ASSERT_EQ(ps.size(), 2u);
+  ASSERT_EQ(pm.size(), 2u);
+  // Locations within half a standard deviation (they are 0.14 apart); standard deviations within
+  // 2 % (they differ by 0.4 % here, from the two end points): a wrong derivative, a covariance in
+  // other coordinates than its derivatives or a missing σ² scale is off by factors.
+  constexpr double kLocationSigmas = 0.5, kStdRelTol = 0.02;
+  for (size_t i = 0; i < 2; ++i) {
+    EXPECT_NEAR(ps[i].real, pm[i].real, kLocationSigmas * ps[i].std_real) << i;
+    EXPECT_NEAR(ps[i].imag, pm[i].imag, kLocationSigmas * ps[i].std_imag) << i;
+    EXPECT_NEAR(ps[i].std_real, pm[i].std_real, kStdRelTol * ps[i].std_real) << i;
+    EXPECT_NEAR(ps[i].std_imag, pm[i].std_imag, kStdRelTol * ps[i].std_imag) << i;
+  }
+  EXPECT_NEAR(siso.summary.dc_gain, mimo.summary.dc_gain,
+              kLocationSigmas * siso.summary.dc_gain_std);
+  EXPECT_NEAR(siso.summary.dc_gain_std, mimo.summary.dc_gain_std,
+              kStdRelTol * siso.summary.dc_gain_std);
+}
+
 }  // namespace
 }  // namespace vsds::identify
