@@ -511,12 +511,8 @@ void AddWarnings(const StateSpaceModel& model, const SubspaceData& d,
         "the subspace model was unstable; its unstable poles were reflected "
         "into the stable region before refinement");
   }
-  // With --noise-model innovations the output-error fit is the prediction-error fit's start (its
-  // own convergence is reported by PredictionErrorStep).
-  if (o.refine && !sum->refinement.converged && o.noise_model == NoiseModel::kOutputError) {
-    sum->warnings.push_back("refinement stopped before convergence: " +
-                            sum->refinement.termination);
-  }
+  const std::string unconverged = ConvergenceWarning(o, *sum);
+  if (!unconverged.empty()) sum->warnings.push_back(unconverged);
 }
 
 // One order with one delay setting: subspace starts (1-2), refinement (3), validation (4).

@@ -485,10 +485,8 @@ void ModelStatistics(const OrderInputs& in, const MimoFitted& f, const Eigen::Ve
 void OutlierAndConvergenceWarnings(const OrderInputs& in, IdentifySummary* sum) {
   const std::string outliers = OutlierWarning(sum->outliers, RobustLoss::kNone);
   if (!outliers.empty()) sum->warnings.push_back(outliers);
-  if (in.o.refine && !sum->refinement.converged) {
-    sum->warnings.push_back("refinement stopped before convergence: " +
-                            sum->refinement.termination);
-  }
+  const std::string unconverged = ConvergenceWarning(in.o, *sum);
+  if (!unconverged.empty()) sum->warnings.push_back(unconverged);
 }
 
 // One order's identification: subspace starts (on decimated data for a heavily oversampled

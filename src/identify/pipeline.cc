@@ -391,6 +391,11 @@ std::string ClippingWarning(const std::string& source, const Eigen::Ref<const Ei
          " % of samples at its extremes): saturation is not linear dynamics";
 }
 
+std::string ConvergenceWarning(const IdentifyOptions& o, const IdentifySummary& sum) {
+  if (!o.refine || sum.refinement.converged || o.noise_model != NoiseModel::kOutputError) return "";
+  return "refinement stopped before convergence: " + sum.refinement.termination;
+}
+
 double RobustSigma(const Eigen::Ref<const Eigen::VectorXd>& values) {
   if (values.size() == 0) return 0.0;
   std::vector<double> v(values.data(), values.data() + values.size());

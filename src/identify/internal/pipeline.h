@@ -288,6 +288,11 @@ void ClippingWarnings(const std::vector<LogT>& logs, const std::vector<LogT>& va
   }
 }
 
+// The warning that the output-error refinement stopped before convergence (empty when it
+// converged or did not run). With --noise-model innovations the output-error fit is the
+// prediction-error fit's start, whose own convergence is reported where it runs.
+std::string ConvergenceWarning(const IdentifyOptions& o, const IdentifySummary& sum);
+
 // Largest number of whole-sample candidates the delay search ranks (each is one subspace
 // identification). 200: 20 ms at 10 kHz, two orders of magnitude above the drives' latencies,
 // and a search of at most a few seconds on the records of this rig.
