@@ -324,31 +324,38 @@ int SelectStart(const std::vector<Start>& starts, const std::vector<SubspaceExpe
 
 // The full refinement from the selected start. With a robust loss whose scale came from the
 // data, the scale is re-estimated from the refined model's residuals and the fit repeated until
-// it moves by less than 10 % (at most 3 rounds: the start's residuals overstate the noise when
-// the start is poor; the refined ones are the estimate the loss should use).
+// it has settled (pipeline.h RefineUntilScaleSettles: the start's residuals overstate the noise
+// when the start is poor; the refined ones are the estimate the loss should use).
 RefineResult RefineFully(const ModelStructure& s, const Eigen::VectorXd& theta_start,
                          const Eigen::MatrixXd& x0_start,
                          const std::vector<SubspaceExperiment>& refs,
                          const std::vector<ingest::Log>& logs, const IdentifyOptions& o,
                          RefineOptions ro, IdentifySummary* sum) {
-  RefineResult r = Refine(s, theta_start, refs, x0_start, ro);
-  sum->robust.rounds = 1;
-  const bool rescale = ro.robust_loss != RobustLoss::kNone && o.refinement.robust_scale <= 0;
-  constexpr int kMaxRobustRounds = 3;
-  constexpr double kScaleSettled = 0.10;
-  while (rescale && sum->robust.rounds < kMaxRobustRounds) {
-    const double sigma = ResidualSigma(s, r.theta, r.x0, logs);
-    const double scale = RobustScale(o, sigma);
-    if (std::abs(scale - ro.robust_scale) <= kScaleSettled * ro.robust_scale) break;
+  RefineResult r;
+  if (ro.robust_loss == RobustLoss::kNone || o.refinement.robust_scale > 0) {
+    r = Refine(s, theta_start, refs, x0_start, ro);
+    sum->robust.rounds = 1;
+    return r;
+  }
+  double sigma = 0, scale = 0;
+  const auto refine = [&](int round) {
+    const double initial_cost = r.initial_cost;
+    r = round == 1 ? Refine(s, theta_start, refs, x0_start, ro)
+                   : Refine(s, r.theta, refs, r.x0, ro);
+    if (round > 1) r.initial_cost = initial_cost;
+  };
+  const auto moved = [&] {
+    sigma = ResidualSigma(s, r.theta, r.x0, logs);
+    scale = RobustScale(o, sigma);
+    return std::abs(scale - ro.robust_scale) / ro.robust_scale;
+  };
+  const auto take = [&] {
     ro.robust_scale = scale;
     sum->robust.noise_sigma = sigma;
     sum->robust.scale = scale;
     sum->robust.scale_source = "1.4826*MAD of the refined model's residuals";
-    const double initial_cost = r.initial_cost;
-    r = Refine(s, r.theta, refs, r.x0, ro);
-    r.initial_cost = initial_cost;
-    ++sum->robust.rounds;
-  }
+  };
+  sum->robust.rounds = RefineUntilScaleSettles(refine, moved, take);
   return r;
 }
 

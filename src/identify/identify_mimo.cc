@@ -300,12 +300,6 @@ Eigen::VectorXd ResidualRms(const OrderInputs& in, const MimoFitted& f) {
 // 99.9999 %) is rounding, not noise: it is raised to it, so that noise-free outputs keep finite,
 // equal normalized weights instead of weights decided by rounding.
 constexpr double kMinRelativeNoise = 1e-6;
-// The noise estimates have settled when none moves by more than this between rounds (10 %: the
-// weights then change the cost's optimum by far less than the noise does).
-constexpr double kNoiseSettled = 0.10;
-// Full refinements at most: the start's residuals overstate the noise of a poor start; one
-// re-estimate from the refined model is normally the last.
-constexpr int kMaxWeightRounds = 3;
 
 // The result of the weighted refinement: the model (output units), the final weights and the
 // noise std per output (output units) of the final model.
@@ -317,36 +311,34 @@ struct WeightedFit {
 // The full refinement with the outputs weighted by 1/σ_o, σ_o the RMS residual per output of the
 // current model (the maximum-likelihood weights of independent Gaussian output noise),
 // re-estimated from the refined model and the fit repeated until no σ_o moves by more than
-// kNoiseSettled (at most kMaxWeightRounds). `f`: the start after its short refinement, output
-// units; `start`: the start as computed (output units), whose cost under the final weights is
-// the report's initial cost.
+// pipeline.h kScaleSettled (RefineUntilScaleSettles). `f`: the start after its short refinement,
+// output units; `start`: the start as computed (output units), whose cost under the final weights
+// is the report's initial cost.
 WeightedFit RefineWeighted(const OrderInputs& in, const Eigen::VectorXd& output_std, MimoFitted f,
                            const MimoFitted& start, IdentifySummary* sum) {
   WeightedFit wf;
   Eigen::VectorXd sigma = ResidualRms(in, f).cwiseMax(kMinRelativeNoise * output_std);
-  for (int round = 1;; ++round) {
-    const Eigen::VectorXd w = sigma.cwiseInverse();
-    const std::vector<MimoLog> wlogs = ScaleOutputs(in.logs, w);
-    const std::vector<MimoExperiment> wex = Experiments(wlogs);
-    const MimoFitted fw = ScaleModelOutputs(f, w);
-    sum->mimo_refinement = RefineMimo(in.s, fw.A, fw.B, fw.C, fw.D, wex, fw.x0, in.o.refinement);
+  const auto refine = [&](int round) {
+    wf.w = sigma.cwiseInverse();
+    const MimoFitted fw = ScaleModelOutputs(f, wf.w);
+    const std::vector<MimoLog> wlogs = ScaleOutputs(in.logs, wf.w);
+    sum->mimo_refinement =
+        RefineMimo(in.s, fw.A, fw.B, fw.C, fw.D, Experiments(wlogs), fw.x0, in.o.refinement);
     const MimoRefineResult& r = sum->mimo_refinement;
     f = ScaleModelOutputs({r.A, r.B, r.C, r.D, r.x0}, sigma);
     sum->weighting_rounds = round;
-    wf.w = w;
-    const Eigen::VectorXd next = ResidualRms(in, f).cwiseMax(kMinRelativeNoise * output_std);
-    wf.sigma = next;
-    const double moved = ((next - sigma).array().abs() / sigma.array()).maxCoeff();
-    if (!(moved > kNoiseSettled) || round >= kMaxWeightRounds) {
-      const MimoFitted sw = ScaleModelOutputs(start, w);
-      Eigen::MatrixXd x0;
-      const double initial = SimulationCost(sw.A, sw.B, sw.C, sw.D, wex, &x0);
-      sum->mimo_refinement.initial_cost = initial;
-      CopyRefinementSummary(initial, sum);
-      break;
-    }
-    sigma = next;
-  }
+  };
+  const auto moved = [&] {
+    wf.sigma = ResidualRms(in, f).cwiseMax(kMinRelativeNoise * output_std);
+    return ((wf.sigma - sigma).array().abs() / sigma.array()).maxCoeff();
+  };
+  RefineUntilScaleSettles(refine, moved, [&] { sigma = wf.sigma; });
+  const MimoFitted sw = ScaleModelOutputs(start, wf.w);
+  const std::vector<MimoLog> wlogs = ScaleOutputs(in.logs, wf.w);
+  Eigen::MatrixXd x0;
+  const double initial = SimulationCost(sw.A, sw.B, sw.C, sw.D, Experiments(wlogs), &x0);
+  sum->mimo_refinement.initial_cost = initial;
+  CopyRefinementSummary(initial, sum);
   wf.model = f;
   return wf;
 }

@@ -293,6 +293,26 @@ void ClippingWarnings(const std::vector<LogT>& logs, const std::vector<LogT>& va
 // prediction-error fit's start, whose own convergence is reported where it runs.
 std::string ConvergenceWarning(const IdentifyOptions& o, const IdentifySummary& sum);
 
+// The scale a full refinement depends on (the robust loss's scale, the output weights' noise σ)
+// is estimated from the start's residuals and re-estimated from the refined model's: a new scale
+// is taken while it moved by more than kScaleSettled from the one in use (10 %: the scale then
+// changes the optimum by far less than the noise does), for at most kMaxScaleRounds refinements
+// (the start's residuals overstate the noise of a poor start; one re-estimate from the refined
+// model is normally the last).
+constexpr double kScaleSettled = 0.10;
+constexpr int kMaxScaleRounds = 3;
+// That loop, for both paths: refine(round) runs refinement round = 1, 2, ... with the scale in
+// use; moved() re-estimates the scale from its result and returns the largest relative change;
+// take() makes the estimate the scale in use. Returns the refinements run.
+template <typename Refine, typename Moved, typename Take>
+int RefineUntilScaleSettles(Refine refine, Moved moved, Take take) {
+  for (int round = 1;; ++round) {
+    refine(round);
+    if (!(moved() > kScaleSettled) || round >= kMaxScaleRounds) return round;
+    take();
+  }
+}
+
 // Largest number of whole-sample candidates the delay search ranks (each is one subspace
 // identification). 200: 20 ms at 10 kHz, two orders of magnitude above the drives' latencies,
 // and a search of at most a few seconds on the records of this rig.
