@@ -10,11 +10,9 @@
 #include "common/error.h"
 #include "common/linear_systems.h"
 #include "identify/internal/model_structure.h"
-#include "identify/internal/order_selection.h"
 #include "identify/internal/pipeline.h"
 #include "identify/internal/prediction_error.h"
 #include "identify/internal/refine.h"
-#include "identify/internal/report_json.h"
 
 namespace vsds::identify {
 
@@ -73,18 +71,6 @@ std::vector<SubspaceExperiment> Refs(const std::vector<ingest::Log>& logs) {
   return r;
 }
 
-void CheckSampleTimes(const std::vector<ingest::Log>& logs, double ts) {
-  // Relative 1e-6: logs of one rig at one rate agree to the digits their time stamps carry.
-  constexpr double kSampleTimeRelTol = 1e-6;
-  for (const auto& l : logs) {
-    if (std::abs(l.sample_time_s - ts) > kSampleTimeRelTol * ts) {
-      throw InputError(l.source + ": sample time " + Fmt("%.9g", l.sample_time_s) +
-                       " s differs from the first estimation log's " + Fmt("%.9g", ts) +
-                       " s (one model needs one sample time; resample or decimate)");
-    }
-  }
-}
-
 // The result for one order, with the fitted structure, parameters and initial states.
 struct Candidate {
   StateSpaceModel model;
@@ -95,69 +81,21 @@ struct Candidate {
   Eigen::MatrixXd x0;
 };
 
-// Pole derivatives dλ_i/dθ_k = (V⁻¹ ∂A/∂θ_k V)_ii and the covariance of (Re, Im).
-void PoleStatistics(const ModelStructure& s, const Eigen::VectorXd& theta,
-                    const Eigen::MatrixXd& cov, bool cov_ok, IdentifySummary* sum) {
-  const int n = s.order, p = s.num_params();
+// The structure's matrices at θ and their derivatives with respect to θ (exact, by jets).
+ModelSensitivity StructureMatrixDerivatives(const ModelStructure& s, const Eigen::VectorXd& theta) {
+  const int p = s.num_params();
   std::vector<ParamJet> th(p);
   for (int i = 0; i < p; ++i) th[i] = ParamJet(theta[i], i);
   MatrixT<ParamJet> Aj, Bj, Cj, Dj;
   BuildStateSpace(s, th.data(), &Aj, &Bj, &Cj, &Dj);
-  const auto value = [](const MatrixT<ParamJet>& m) { return JetValues(m); };
-  const auto deriv = [](const MatrixT<ParamJet>& m, int k) { return JetDerivatives(m, k); };
-  const Eigen::MatrixXd A = value(Aj), B = value(Bj), C = value(Cj), D = value(Dj);
-  Eigen::EigenSolver<Eigen::MatrixXd> es(A);
-  const Eigen::VectorXcd lam = es.eigenvalues();
-  const Eigen::MatrixXcd V = es.eigenvectors();
-  Eigen::FullPivLU<Eigen::MatrixXcd> lu(V);
-  const bool have_cov = cov_ok && lu.isInvertible();
-  Eigen::MatrixXcd Vinv;
-  if (have_cov) Vinv = lu.inverse();
-  sum->poles.clear();
-  for (int i = 0; i < n; ++i) {
-    PoleEstimate pe;
-    pe.real = lam[i].real();
-    pe.imag = lam[i].imag();
-    std::complex<double> sc = lam[i];
-    if (s.time_domain == TimeDomain::kDiscrete) {
-      const std::complex<double> z = std::abs(lam[i]) > 0 ? lam[i] : std::complex<double>(1e-300);
-      sc = std::log(z) / s.sample_time_s;
-    }
-    pe.natural_frequency_hz = std::abs(sc) / (2 * M_PI);
-    pe.damping_ratio = std::abs(sc) > 0 ? -sc.real() / std::abs(sc) : 1.0;
-    if (have_cov) {
-      Eigen::RowVectorXd jr(p), ji(p);
-      for (int k = 0; k < p; ++k) {
-        const std::complex<double> d =
-            (Vinv.row(i) * deriv(Aj, k).cast<std::complex<double>>() * V.col(i))(0, 0);
-        jr[k] = d.real();
-        ji[k] = d.imag();
-      }
-      const double vr = (jr * cov * jr.transpose())(0, 0);
-      const double vi = (ji * cov * ji.transpose())(0, 0);
-      pe.std_real = std::sqrt(std::max(vr, 0.0));
-      pe.std_imag = std::sqrt(std::max(vi, 0.0));
-      pe.relative_std = std::sqrt(std::max(vr + vi, 0.0)) / std::max(std::abs(lam[i]), 1e-300);
-    }
-    sum->poles.push_back(pe);
+  ModelSensitivity ms{JetValues(Aj), JetValues(Bj), JetValues(Cj), JetValues(Dj), {}, {}, {}, {}};
+  for (int k = 0; k < p; ++k) {
+    ms.dA.push_back(JetDerivatives(Aj, k));
+    ms.dB.push_back(JetDerivatives(Bj, k));
+    ms.dC.push_back(JetDerivatives(Cj, k));
+    ms.dD.push_back(JetDerivatives(Dj, k));
   }
-  // DC gain G = C M⁻¹ B + D, M = −A or I − A; dG = dC x + w dB + w dA x + dD, x = M⁻¹B, w = C M⁻¹.
-  const Eigen::MatrixXd M = s.time_domain == TimeDomain::kContinuous
-                                ? Eigen::MatrixXd(-A)
-                                : Eigen::MatrixXd(Eigen::MatrixXd::Identity(n, n) - A);
-  Eigen::FullPivLU<Eigen::MatrixXd> mlu(M);
-  if (!mlu.isInvertible()) return;
-  const Eigen::VectorXd x = mlu.solve(B);
-  const Eigen::RowVectorXd w = M.transpose().fullPivLu().solve(C.transpose()).transpose();
-  sum->dc_gain = C.row(0).dot(x) + D(0, 0);
-  if (have_cov || cov_ok) {
-    Eigen::RowVectorXd j(p);
-    for (int k = 0; k < p; ++k) {
-      j[k] = deriv(Cj, k).row(0).dot(x) + w.dot(deriv(Bj, k).col(0)) +
-             (w * deriv(Aj, k) * x)(0, 0) + deriv(Dj, k)(0, 0);
-    }
-    sum->dc_gain_std = std::sqrt(std::max((j * cov * j.transpose())(0, 0), 0.0));
-  }
+  return ms;
 }
 
 // The input delay one IdentifyOrder call works with: τ = (samples + fraction)·Ts, the fraction
@@ -204,32 +142,11 @@ struct SubspaceData {
   SubspaceData& operator=(const SubspaceData&) = delete;
 };
 
-// Decimation of a continuous fit's subspace step: as given, or the largest factor ≤ 10 keeping
-// the decimated Nyquist frequency ≥ 10× the top of the excited band, with ≥ 400 samples left.
-int SubspaceDecimation(const std::vector<ingest::Log>& logs, const IdentifyOptions& o,
-                       double band_hi_hz) {
-  if (o.time_domain != TimeDomain::kContinuous) return 1;
-  int decimation = o.subspace_decimation;
-  if (decimation <= 0) {
-    const double nyquist = 0.5 / logs.front().sample_time_s;
-    // Factor 10 between the decimated Nyquist frequency and the excited band keeps the plant's
-    // response in the band (and the poles the band can reveal) well inside the decimated range.
-    constexpr double kNyquistOverBand = 10.0;
-    constexpr int kMaxAutoDecimation = 10;
-    decimation = std::clamp(static_cast<int>(nyquist / (kNyquistOverBand * band_hi_hz)), 1,
-                            kMaxAutoDecimation);
-  }
-  // Keep enough decimated samples for the Hankel matrices.
-  int shortest = logs.front().num_samples();
-  for (const auto& l : logs) shortest = std::min(shortest, l.num_samples());
-  while (decimation > 1 && shortest / decimation < 400) --decimation;
-  return decimation;
-}
-
 void PrepareSubspaceData(const std::vector<ingest::Log>& logs, const IdentifyOptions& o,
                          const DelaySetting& delay, SubspaceData* d) {
   InputExcitedBand(logs.front().u, logs.front().sample_time_s, &d->band_lo_hz, &d->band_hi_hz);
-  d->decimation = SubspaceDecimation(logs, o, d->band_hi_hz);
+  d->decimation =
+      SubspaceDecimation(o, logs.front().sample_time_s, ShortestRecord(logs), d->band_hi_hz);
   d->du.resize(logs.size());
   d->dy.resize(logs.size());
   d->su.resize(logs.size());
@@ -265,54 +182,13 @@ void RankBySubspaceFit(const SubspaceData& d, int order, const SubspaceOptions& 
   const SubspaceResult sr = SubspaceIdentify(d.refs, order, so);
   sum->subspace_block_rows = sr.block_rows;
   sum->subspace_singular_values = sr.singular_values;
-  double num = 0, den = 0;
+  PooledFit fit;
   for (size_t e = 0; e < d.refs.size(); ++e) {
     const Eigen::VectorXd yhat =
         SimulateDiscrete(sr.A, sr.B, sr.C, sr.D, sr.x0.col(e), *d.refs[e].u).col(0);
-    num += (*d.refs[e].y - yhat).squaredNorm();
-    den += (d.refs[e].y->array() - d.refs[e].y->mean()).square().sum();
+    fit.Add(*d.refs[e].y, yhat);
   }
-  sum->subspace_estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
-}
-
-struct StartSpec {
-  SubspaceOptions options;
-  std::string label;
-};
-
-// The starts: the subspace model of the options first (what a single-start run uses), then, for
-// the multi-start, PO-MOESP at 1.5x and 0.6x the block rows, the N4SID-weighted Γ, and the N4SID
-// B, D regression.
-std::vector<StartSpec> StartSpecs(const SubspaceOptions& so, const IdentifyOptions& o, int order,
-                                  int estimation_samples) {
-  const int s0 = so.block_rows > 0 ? so.block_rows : std::max(10, 2 * order + 2);
-  std::vector<StartSpec> specs;
-  SubspaceOptions first = so;
-  first.block_rows = s0;
-  specs.push_back({first, "PO-MOESP s=" + std::to_string(s0)});
-  const bool multi_start =
-      o.multi_start && (o.force_multi_start || estimation_samples <= o.multi_start_max_samples);
-  if (o.multi_start && !multi_start) {
-    specs.front().label += " (single start: " + std::to_string(estimation_samples) + " samples > " +
-                           std::to_string(o.multi_start_max_samples) + ")";
-  }
-  if (!multi_start) return specs;
-  for (int sv : {static_cast<int>(std::lround(1.5 * s0)),
-                 std::max(order + 2, static_cast<int>(std::lround(0.6 * s0)))}) {
-    if (sv == s0) continue;
-    SubspaceOptions v = so;
-    v.block_rows = sv;
-    specs.push_back({v, "PO-MOESP s=" + std::to_string(sv)});
-  }
-  SubspaceOptions w = so;
-  w.block_rows = s0;
-  w.ac_weighting = AcWeighting::kN4sid;
-  specs.push_back({w, "N4SID-weighted s=" + std::to_string(s0)});
-  SubspaceOptions bd = so;
-  bd.block_rows = s0;
-  bd.bd_method = BdMethod::kN4sid;
-  specs.push_back({bd, "PO-MOESP s=" + std::to_string(s0) + ", N4SID B,D"});
-  return specs;
+  sum->subspace_estimation_percent = fit.PooledPercent();
 }
 
 // One start: the structured parameters of a subspace model and its initial states.
@@ -321,7 +197,6 @@ struct Start {
   Eigen::VectorXd theta;
   Eigen::MatrixXd x0;
   bool stabilized = false;
-  bool ok = false;
 };
 
 // Residuals y − ŷ of the structure at θ on each record, from the initial states x0 (columns).
@@ -367,42 +242,18 @@ Start ComputeStart(const StartSpec& spec, const SubspaceData& d, const ModelStru
     cost += 0.5 * (logs[e].y - yhat).squaredNorm();
   }
   sc->start_cost = cost;
-  st.ok = std::isfinite(cost);
-  if (!st.ok) sc->failure = "non-finite cost";
   return st;
-}
-
-std::vector<Start> ComputeStarts(const std::vector<StartSpec>& specs, const SubspaceData& d,
-                                 const ModelStructure& s, int order,
-                                 const std::vector<ingest::Log>& logs, IdentifySummary* sum) {
-  std::vector<Start> starts(specs.size());
-  for (size_t i = 0; i < specs.size(); ++i) {
-    StartCandidate sc;
-    sc.label = specs[i].label;
-    try {
-      // The report's block rows and singular values: of the first start that computes.
-      starts[i] = ComputeStart(specs[i], d, s, order, logs,
-                               sum->subspace_singular_values.size() == 0, &sc, sum);
-    } catch (const std::exception& e) {
-      if (specs.size() == 1) throw;  // the only start: its error is the identification's
-      sc.failure = e.what();
-    }
-    sum->starts.push_back(sc);
-  }
-  return starts;
 }
 
 // The default start's fit and stabilization (the report's "subspace" line).
 void ReportDefaultStart(const Start& st, const std::vector<ingest::Log>& logs,
                         IdentifySummary* sum) {
   sum->initial_model_stabilized = st.stabilized;
-  double num = 0, den = 0;
-  const auto res = StructureResiduals(st.structure, st.theta, st.x0, logs);
+  PooledFit fit;
   for (size_t e = 0; e < logs.size(); ++e) {
-    num += res[e].squaredNorm();
-    den += (logs[e].y.array() - logs[e].y.mean()).square().sum();
+    fit.Add(logs[e].y, SimulateStructure(st.structure, st.theta, st.x0.col(e), logs[e].u));
   }
-  sum->subspace_estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
+  sum->subspace_estimation_percent = fit.PooledPercent();
 }
 
 // 1.4826·MAD of the structure's residuals on all estimation records.
@@ -452,70 +303,59 @@ RefineOptions FitRefineOptions(const IdentifyOptions& o, const Start& start,
   return ro;
 }
 
-// A short refinement of every usable start; the lowest estimation cost wins (index returned,
-// its refined θ and x0 in *theta, *x0). With one usable start (or no refinement), or when every
-// short refinement fails, the default `first` (pipeline.h FirstUsableStart).
-int SelectStart(const std::vector<Start>& starts, int first,
-                const std::vector<SubspaceExperiment>& refs, const IdentifyOptions& o,
-                const RefineOptions& ro, IdentifySummary* sum, Eigen::VectorXd* theta,
-                Eigen::MatrixXd* x0) {
-  int best = first;
-  *theta = starts[first].theta;
-  *x0 = starts[first].x0;
-  int usable = 0;
-  for (const auto& st : starts) usable += st.ok ? 1 : 0;
-  if (!o.refine || usable <= 1) return best;
-  RefineOptions short_opts = ro;
-  short_opts.max_iterations = o.multi_start_iterations;
-  short_opts.polish_max_iterations = o.multi_start_iterations;
-  short_opts.compute_covariance = false;
-  double best_cost = std::numeric_limits<double>::infinity();
-  for (size_t i = 0; i < starts.size(); ++i) {
-    if (!starts[i].ok) continue;
-    try {
-      const RefineResult rr =
-          Refine(starts[i].structure, starts[i].theta, refs, starts[i].x0, short_opts);
-      sum->starts[i].refined_cost = rr.final_cost;
-      if (rr.final_cost < best_cost) {
-        best_cost = rr.final_cost;
-        best = static_cast<int>(i);
-        *theta = rr.theta;
-        *x0 = rr.x0;
-      }
-    } catch (const ComputationError& e) {
-      sum->starts[i].failure = e.what();
-    }
-  }
+// A short refinement of every usable start (pipeline.h RankStarts); the lowest estimation cost
+// wins (index returned; in *theta, *x0 what the full refinement starts from: the winner's short
+// refinement, or the start itself when it had none).
+int SelectStart(const std::vector<Start>& starts, const std::vector<SubspaceExperiment>& refs,
+                const IdentifyOptions& o, const RefineOptions& ro, IdentifySummary* sum,
+                Eigen::VectorXd* theta, Eigen::MatrixXd* x0) {
+  const RefineOptions short_opts = ShortRefineOptions(ro, o);
+  std::vector<RefineResult> refined(starts.size());
+  const auto short_refine = [&](int i) {
+    refined[i] = Refine(starts[i].structure, starts[i].theta, refs, starts[i].x0, short_opts);
+    return refined[i].final_cost;
+  };
+  const int best = RankStarts(o.refine, short_refine, &sum->starts).front();
+  const bool short_refined = std::isfinite(sum->starts[best].refined_cost);
+  *theta = short_refined ? refined[best].theta : starts[best].theta;
+  *x0 = short_refined ? refined[best].x0 : starts[best].x0;
   return best;
 }
 
 // The full refinement from the selected start. With a robust loss whose scale came from the
 // data, the scale is re-estimated from the refined model's residuals and the fit repeated until
-// it moves by less than 10 % (at most 3 rounds: the start's residuals overstate the noise when
-// the start is poor; the refined ones are the estimate the loss should use).
+// it has settled (pipeline.h RefineUntilScaleSettles: the start's residuals overstate the noise
+// when the start is poor; the refined ones are the estimate the loss should use).
 RefineResult RefineFully(const ModelStructure& s, const Eigen::VectorXd& theta_start,
                          const Eigen::MatrixXd& x0_start,
                          const std::vector<SubspaceExperiment>& refs,
                          const std::vector<ingest::Log>& logs, const IdentifyOptions& o,
                          RefineOptions ro, IdentifySummary* sum) {
-  RefineResult r = Refine(s, theta_start, refs, x0_start, ro);
-  sum->robust.rounds = 1;
-  const bool rescale = ro.robust_loss != RobustLoss::kNone && o.refinement.robust_scale <= 0;
-  constexpr int kMaxRobustRounds = 3;
-  constexpr double kScaleSettled = 0.10;
-  while (rescale && sum->robust.rounds < kMaxRobustRounds) {
-    const double sigma = ResidualSigma(s, r.theta, r.x0, logs);
-    const double scale = RobustScale(o, sigma);
-    if (std::abs(scale - ro.robust_scale) <= kScaleSettled * ro.robust_scale) break;
+  RefineResult r;
+  if (ro.robust_loss == RobustLoss::kNone || o.refinement.robust_scale > 0) {
+    r = Refine(s, theta_start, refs, x0_start, ro);
+    sum->robust.rounds = 1;
+    return r;
+  }
+  double sigma = 0, scale = 0;
+  const auto refine = [&](int round) {
+    const double initial_cost = r.initial_cost;
+    r = round == 1 ? Refine(s, theta_start, refs, x0_start, ro)
+                   : Refine(s, r.theta, refs, r.x0, ro);
+    if (round > 1) r.initial_cost = initial_cost;
+  };
+  const auto moved = [&] {
+    sigma = ResidualSigma(s, r.theta, r.x0, logs);
+    scale = RobustScale(o, sigma);
+    return std::abs(scale - ro.robust_scale) / ro.robust_scale;
+  };
+  const auto take = [&] {
     ro.robust_scale = scale;
     sum->robust.noise_sigma = sigma;
     sum->robust.scale = scale;
     sum->robust.scale_source = "1.4826*MAD of the refined model's residuals";
-    const double initial_cost = r.initial_cost;
-    r = Refine(s, r.theta, refs, r.x0, ro);
-    r.initial_cost = initial_cost;
-    ++sum->robust.rounds;
-  }
+  };
+  sum->robust.rounds = RefineUntilScaleSettles(refine, moved, take);
   return r;
 }
 
@@ -542,7 +382,7 @@ void RefineStep(const std::vector<Start>& starts, const std::vector<ingest::Log>
   const int first = FirstUsableStart(sum->starts);
   const RefineOptions ro = FitRefineOptions(o, starts[first], logs, sum);
   Eigen::VectorXd theta_start;
-  const int best = SelectStart(starts, first, refs, o, ro, sum, &theta_start, x0);
+  const int best = SelectStart(starts, refs, o, ro, sum, &theta_start, x0);
   *s = starts[best].structure;
   sum->starts[best].selected = true;
   sum->winning_start = sum->starts[best].label;
@@ -585,12 +425,10 @@ void PredictionErrorStep(const ModelStructure& s, const std::vector<ingest::Log>
   const auto t_pe = std::chrono::steady_clock::now();
   auto& pe = sum->prediction;
   pe.run = true;
-  double num = 0, den = 0;
-  for (size_t e = 0; e < logs.size(); ++e) {
-    num += (logs[e].y - SimulateStructure(s, *theta, x0->col(e), logs[e].u)).squaredNorm();
-    den += (logs[e].y.array() - logs[e].y.mean()).square().sum();
-  }
-  pe.output_error_estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
+  PooledFit output_error;
+  for (size_t e = 0; e < logs.size(); ++e)
+    output_error.Add(logs[e].y, SimulateStructure(s, *theta, x0->col(e), logs[e].u));
+  pe.output_error_estimation_percent = output_error.PooledPercent();
   pe.fit = RefinePredictionError(s, *theta, Refs(logs), o.refinement);
   *theta = pe.fit.theta;
   sum->refinement.theta_covariance = pe.fit.theta_covariance;
@@ -600,19 +438,19 @@ void PredictionErrorStep(const ModelStructure& s, const std::vector<ingest::Log>
     sum->warnings.push_back("prediction-error refinement stopped before convergence: " +
                             pe.fit.termination);
   }
-  num = 0;
+  PooledFit one_step;
   Eigen::VectorXd innovations(sum->estimation_samples);
   Eigen::Index at = 0;
   for (size_t e = 0; e < logs.size(); ++e) {
     x0->col(e) = EstimateStructureInitialState(s, *theta, logs[e].u, logs[e].y);
-    const Eigen::VectorXd r =
-        logs[e].y - PredictStructure(s, *theta, pe.fit.K, pe.fit.x0.col(e), logs[e].u, logs[e].y);
-    num += r.squaredNorm();
-    innovations.segment(at, r.size()) = r;
-    at += r.size();
+    const Eigen::VectorXd yhat =
+        PredictStructure(s, *theta, pe.fit.K, pe.fit.x0.col(e), logs[e].u, logs[e].y);
+    one_step.Add(logs[e].y, yhat);
+    innovations.segment(at, yhat.size()) = logs[e].y - yhat;
+    at += yhat.size();
   }
-  pe.estimation_one_step_percent = 100.0 * (1.0 - std::sqrt(num / den));
-  pe.innovation_std = std::sqrt(num / static_cast<double>(at));
+  pe.estimation_one_step_percent = one_step.PooledPercent();
+  pe.innovation_std = std::sqrt(one_step.SquaredError() / static_cast<double>(at));
   pe.whiteness = ResidualWhitenessTest(innovations, o.correlation_lags);
   for (const auto& v : validation) {
     const Eigen::VectorXd xv = EstimatePredictorInitialState(s, *theta, pe.fit.K, v.u, v.y);
@@ -636,47 +474,21 @@ void ReportDelay(const ModelStructure& s, const Eigen::VectorXd& theta, Identify
   }
 }
 
-ExperimentFit EvaluateRecord(const ingest::Log& l, const Eigen::VectorXd& yhat, int lags) {
-  const Eigen::VectorXd res = l.y - yhat;
-  ExperimentFit f;
-  f.source = l.source;
-  f.samples = l.num_samples();
-  f.sample_time_s = l.sample_time_s;
-  f.fit_percent = FitPercent(l.y, yhat);
-  f.whiteness = ResidualWhitenessTest(res, lags);
-  f.cross_correlation = InputResidualTest(l.u, res, lags);
-  return f;
-}
-
-// Step 4a: fits and residual tests on every record, the AIC, the outliers.
-void EvaluateFits(const ModelStructure& s, const Eigen::VectorXd& theta, const Eigen::MatrixXd& x0,
-                  const std::vector<ingest::Log>& logs, const std::vector<ingest::Log>& validation,
-                  const IdentifyOptions& o, IdentifySummary* sum, double* aic) {
-  double num = 0, den = 0;
-  std::vector<ResidualRecord> records;
-  for (size_t e = 0; e < logs.size(); ++e) {
-    const Eigen::VectorXd yhat = SimulateStructure(s, theta, x0.col(e), logs[e].u);
-    sum->estimation.push_back(EvaluateRecord(logs[e], yhat, o.correlation_lags));
-    const Eigen::VectorXd res = logs[e].y - yhat;
-    num += res.squaredNorm();
-    den += (logs[e].y.array() - logs[e].y.mean()).square().sum();
-    records.push_back({logs[e].source, logs[e].start_time_s, logs[e].sample_time_s, res});
-  }
-  sum->estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
-  const int P = s.num_params() + s.order * static_cast<int>(logs.size());
-  *aic =
-      sum->estimation_samples * std::log(std::max(num, 1e-300) / sum->estimation_samples) + 2.0 * P;
-  for (const auto& v : validation) {
-    const Eigen::VectorXd xv = EstimateStructureInitialState(s, theta, v.u, v.y);
-    const Eigen::VectorXd yhat = SimulateStructure(s, theta, xv, v.u);
-    const ExperimentFit f = EvaluateRecord(v, yhat, o.correlation_lags);
-    sum->validation.push_back(f);
-    if (std::isnan(sum->validation_percent) || f.fit_percent < sum->validation_percent) {
-      sum->validation_percent = f.fit_percent;
-    }
-    records.push_back({v.source, v.start_time_s, v.sample_time_s, v.y - yhat});
-  }
-  sum->outliers = FindOutliers(records, o.outlier_threshold_sigmas);
+// Step 4a (pipeline.h EvaluateFits): the estimation records from the refined initial states x0,
+// the validation records from least-squares ones. Returns the AIC (θ and the initial states
+// counted).
+double EvaluateStructureFits(const ModelStructure& s, const Eigen::VectorXd& theta,
+                             const Eigen::MatrixXd& x0, const std::vector<ingest::Log>& logs,
+                             const std::vector<ingest::Log>& validation, const IdentifyOptions& o,
+                             IdentifySummary* sum) {
+  const auto estimation_yhat = [&](size_t e) {
+    return SimulateStructure(s, theta, x0.col(static_cast<Eigen::Index>(e)), logs[e].u);
+  };
+  const auto validation_yhat = [&](const ingest::Log& v) {
+    return SimulateStructure(s, theta, EstimateStructureInitialState(s, theta, v.u, v.y), v.u);
+  };
+  const int parameters = s.num_params() + s.order * static_cast<int>(logs.size());
+  return EvaluateFits(logs, validation, parameters, o, estimation_yhat, validation_yhat, sum);
 }
 
 // Step 4b: what the user must not overlook.
@@ -698,16 +510,7 @@ void AddWarnings(const StateSpaceModel& model, const SubspaceData& d,
   }
   const std::string poorly = PoorlyDeterminedWarning(*sum, o);
   if (!poorly.empty()) sum->warnings.push_back(poorly);
-  for (const auto* set : {&logs, &validation}) {
-    for (const auto& l : *set) {
-      double frac = 0;
-      if (LooksClipped(l.y, &frac)) {
-        sum->warnings.push_back(
-            l.source + ": the output appears clipped (" + Fmt("%.2g", 100 * frac) +
-            " % of samples at its extremes): saturation is not linear dynamics");
-      }
-    }
-  }
+  ClippingWarnings(logs, validation, sum);
   const std::string outliers = OutlierWarning(sum->outliers, sum->robust.loss);
   if (!outliers.empty()) sum->warnings.push_back(outliers);
   if (stabilized) {
@@ -715,12 +518,8 @@ void AddWarnings(const StateSpaceModel& model, const SubspaceData& d,
         "the subspace model was unstable; its unstable poles were reflected "
         "into the stable region before refinement");
   }
-  // With --noise-model innovations the output-error fit is the prediction-error fit's start (its
-  // own convergence is reported by PredictionErrorStep).
-  if (o.refine && !sum->refinement.converged && o.noise_model == NoiseModel::kOutputError) {
-    sum->warnings.push_back("refinement stopped before convergence: " +
-                            sum->refinement.termination);
-  }
+  const std::string unconverged = ConvergenceWarning(o, *sum);
+  if (!unconverged.empty()) sum->warnings.push_back(unconverged);
 }
 
 // One order with one delay setting: subspace starts (1-2), refinement (3), validation (4).
@@ -747,8 +546,14 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
     RankBySubspaceFit(d, order, so, &sum);
     return c;
   }
-  const std::vector<Start> starts =
-      ComputeStarts(StartSpecs(so, o, order, sum.estimation_samples), d, s, order, logs, &sum);
+  std::vector<Start> starts;
+  const auto compute = [&](const StartSpec& spec, StartCandidate* sc) {
+    // The report's block rows and singular values: of the first start that computes.
+    return ComputeStart(spec, d, s, order, logs, sum.subspace_singular_values.size() == 0, sc,
+                        &sum);
+  };
+  ComputeStarts(StartSpecs(so, o, order, 1, sum.estimation_samples, true), "", compute, &starts,
+                &sum.starts);
   ReportDefaultStart(starts[FirstUsableStart(sum.starts)], logs, &sum);
   sum.subspace_seconds = SecondsSince(t_sub);
 
@@ -770,9 +575,10 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
   c.model.name = o.name;
   c.model.input = o.input;
   c.model.output = o.output;
-  EvaluateFits(s, theta, x0, logs, validation, o, &sum, &c.aic);
+  c.aic = EvaluateStructureFits(s, theta, x0, logs, validation, o, &sum);
   CheckDataAgainstModel(logs, validation, ts, {o.input.name}, c.model, !o.allow_unstable, &sum);
-  PoleStatistics(s, theta, sum.refinement.theta_covariance, sum.refinement.covariance_ok, &sum);
+  PoleAndGainStatistics(StructureMatrixDerivatives(s, theta), s.time_domain, s.time_domain, ts,
+                        sum.refinement.theta_covariance, sum.refinement.covariance_ok, &sum);
   sum.frequency =
       CompareFrequencyResponse(logs.front().u, logs.front().y, ts, c.model, o.frequency_points);
   AddWarnings(c.model, d, logs, validation, o, stabilized, &sum);
@@ -999,64 +805,14 @@ Candidate IdentifyOrderWithFeedthrough(const std::vector<ingest::Log>& logs,
   return c;
 }
 
-RecordInfo RecordOf(const ingest::Log& l) {
-  RecordInfo r = RecordCommon(l);
-  r.worst_sampling_deviation_samples = l.worst_sampling_deviation;
-  r.inputs = {l.input_name};
-  r.outputs = {l.output_name};
-  r.input_offsets = {l.input_offset};
-  r.output_offsets = {l.output_offset};
-  return r;
-}
-
-// The order of the options, or --order auto's choice with its table.
-Candidate IdentifyOrders(const std::vector<ingest::Log>& logs, const IdentifyOptions& options,
-                         const std::vector<ingest::Log>& validation) {
-  if (!options.auto_order) {
-    return IdentifyOrderWithFeedthrough(logs, options, options.order, validation);
-  }
-  std::vector<OrderCandidate> table;
-  Candidate c = SelectOrder<Candidate>(
-      options.max_auto_order, !validation.empty(),
-      [&](int n) { return IdentifyOrderWithFeedthrough(logs, options, n, validation); }, &table);
-  c.summary.order_candidates = table;
-  return c;
-}
-
 }  // namespace
 
 IdentifyResult Identify(const std::vector<ingest::Log>& logs, const IdentifyOptions& options,
                         const std::vector<ingest::Log>& validation) {
-  std::string err;
-  if (!options.IsValid(&err)) throw InputError("identify: " + err);
-  if (logs.empty()) throw InputError("identify: at least one estimation log is needed");
-  const double ts = logs.front().sample_time_s;
-  CheckSampleTimes(logs, ts);
-  CheckSampleTimes(validation, ts);
-  int shortest = logs.front().num_samples();
-  for (const auto& l : logs) shortest = std::min(shortest, l.num_samples());
-  CheckOptionsAgainstData(options, shortest, 1, 1, ts);
-  const auto t0 = std::chrono::steady_clock::now();
-  Candidate c;
-  try {
-    c = IdentifyOrders(logs, options, validation);
-  } catch (const ComputationError& e) {
-    throw ComputationError(
-        "identify " + logs.front().source +
-        (logs.size() > 1 ? " (+" + std::to_string(logs.size() - 1) + " logs)" : std::string()) +
-        ": " + OneLine(e.what()));
-  }
-  IdentifyResult result;
-  result.model = std::move(c.model);
-  result.summary = std::move(c.summary);
-  result.summary.total_seconds = SecondsSince(t0);
-  result.summary.options = options;
-  for (const auto& l : logs) result.summary.estimation_data.push_back(RecordOf(l));
-  for (const auto& l : validation) result.summary.validation_data.push_back(RecordOf(l));
-  AttachReport(result.summary, &result.model);
-  const std::string problem = result.model.Validate();
-  if (!problem.empty()) throw ComputationError("identify produced an invalid model: " + problem);
-  return result;
+  CheckRecordsAgainstOptions(options, logs, validation);
+  return IdentifyRecords<Candidate>(logs, options, validation, [&](int n) {
+    return IdentifyOrderWithFeedthrough(logs, options, n, validation);
+  });
 }
 
 }  // namespace vsds::identify

@@ -13,9 +13,7 @@
 #include "identify/identify.h"
 #include "identify/internal/mimo_refine.h"
 #include "identify/internal/model_structure.h"
-#include "identify/internal/order_selection.h"
 #include "identify/internal/pipeline.h"
-#include "identify/internal/report_json.h"
 
 namespace vsds::identify {
 
@@ -41,7 +39,6 @@ double SimulationCost(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const 
 }
 
 struct MimoStart {
-  std::string label;
   Eigen::MatrixXd A, B, C, D;  // discrete at the data's sample time
 };
 
@@ -50,97 +47,6 @@ struct MimoCandidate {
   IdentifySummary summary;
   double aic = std::numeric_limits<double>::quiet_NaN();
 };
-
-// Pole (and its standard deviation from the tangent covariance) of the discrete A, reported in
-// the model's time domain (continuous: s = ln z / Ts, dλ_s = dz / (z Ts)).
-void MimoPoleStatistics(const MimoStructure& s, const MimoRefineResult& r, TimeDomain domain,
-                        double ts, IdentifySummary* sum) {
-  const int n = s.n, m = s.m, p = s.p, P = s.ambient_size();
-  Eigen::EigenSolver<Eigen::MatrixXd> es(r.A);
-  const Eigen::VectorXcd lam = es.eigenvalues();
-  const Eigen::MatrixXcd V = es.eigenvectors();
-  Eigen::FullPivLU<Eigen::MatrixXcd> lu(V);
-  const bool have_cov = r.covariance_ok && lu.isInvertible();
-  Eigen::MatrixXcd Vinv;
-  if (have_cov) Vinv = lu.inverse();
-  sum->poles.clear();
-  for (int i = 0; i < n; ++i) {
-    std::complex<double> z = lam[i];
-    std::complex<double> sc = std::log(std::abs(z) > 0 ? z : std::complex<double>(1e-300)) / ts;
-    const std::complex<double> shown = domain == TimeDomain::kContinuous ? sc : z;
-    PoleEstimate pe;
-    pe.real = shown.real();
-    pe.imag = shown.imag();
-    pe.natural_frequency_hz = std::abs(sc) / (2 * M_PI);
-    pe.damping_ratio = std::abs(sc) > 0 ? -sc.real() / std::abs(sc) : 1.0;
-    if (have_cov) {
-      // dλ/dA(j, k) = Vinv(i, j) V(k, i); A(j, k) sits at ambient index k·n + j.
-      const std::complex<double> scale =
-          domain == TimeDomain::kContinuous ? 1.0 / (z * ts) : std::complex<double>(1.0);
-      Eigen::VectorXcd g = Eigen::VectorXcd::Zero(P);
-      for (int k = 0; k < n; ++k)
-        for (int j = 0; j < n; ++j) g[k * n + j] = scale * Vinv(i, j) * V(k, i);
-      const Eigen::RowVectorXcd gt = g.transpose() * r.tangent_basis.cast<std::complex<double>>();
-      const Eigen::RowVectorXd gr = gt.real(), gi = gt.imag();
-      const double vr = (gr * r.tangent_covariance * gr.transpose())(0, 0);
-      const double vi = (gi * r.tangent_covariance * gi.transpose())(0, 0);
-      pe.std_real = std::sqrt(std::max(vr, 0.0));
-      pe.std_imag = std::sqrt(std::max(vi, 0.0));
-      pe.relative_std = std::sqrt(std::max(vr + vi, 0.0)) / std::max(std::abs(shown), 1e-300);
-    }
-    sum->poles.push_back(pe);
-  }
-  // DC gain G = C (I − A)⁻¹ B + D (the ZOH equivalent has the continuous model's DC gain).
-  const Eigen::MatrixXd M = Eigen::MatrixXd::Identity(n, n) - r.A;
-  Eigen::FullPivLU<Eigen::MatrixXd> mlu(M);
-  if (!mlu.isInvertible()) return;
-  const Eigen::MatrixXd X = mlu.solve(r.B);                                                // n x m
-  const Eigen::MatrixXd W = M.transpose().fullPivLu().solve(r.C.transpose()).transpose();  // p x n
-  sum->dc_gain_matrix = r.C * X + r.D;
-  sum->dc_gain = sum->dc_gain_matrix(0, 0);
-  if (!have_cov) return;
-  sum->dc_gain_matrix_std.resize(p, m);
-  const int cB = n * n, cC = cB + n * m, cD = cC + p * n;
-  for (int o = 0; o < p; ++o) {
-    for (int k = 0; k < m; ++k) {
-      Eigen::VectorXd g = Eigen::VectorXd::Zero(P);
-      for (int j = 0; j < n; ++j)
-        for (int i = 0; i < n; ++i) g[j * n + i] = W(o, i) * X(j, k);
-      for (int i = 0; i < n; ++i) g[cB + k * n + i] = W(o, i);
-      for (int j = 0; j < n; ++j) g[cC + j * p + o] = X(j, k);
-      if (s.fit_d) g[cD + k * p + o] = 1.0;
-      const Eigen::RowVectorXd gt = g.transpose() * r.tangent_basis;
-      sum->dc_gain_matrix_std(o, k) =
-          std::sqrt(std::max((gt * r.tangent_covariance * gt.transpose())(0, 0), 0.0));
-    }
-  }
-  sum->dc_gain_std = sum->dc_gain_matrix_std(0, 0);
-}
-
-// Fits, residual tests per output for one record.
-ExperimentFit EvaluateRecord(const MimoLog& log, const Eigen::MatrixXd& yhat, int lags) {
-  ExperimentFit f;
-  f.source = log.source;
-  f.samples = log.num_samples();
-  f.sample_time_s = log.sample_time_s;
-  const Eigen::MatrixXd res = log.y - yhat;
-  const int p = static_cast<int>(log.y.cols()), m = static_cast<int>(log.u.cols());
-  for (int o = 0; o < p; ++o) {
-    f.output_fit_percent.push_back(FitPercent(log.y.col(o), yhat.col(o)));
-    f.output_whiteness.push_back(ResidualWhitenessTest(res.col(o), lags));
-    for (int k = 0; k < m; ++k) {
-      f.output_cross_correlation.push_back(InputResidualTest(log.u.col(k), res.col(o), lags));
-    }
-  }
-  // The scalar fields: the worst output (and the worst tests).
-  f.fit_percent = *std::min_element(f.output_fit_percent.begin(), f.output_fit_percent.end());
-  f.whiteness = *std::max_element(f.output_whiteness.begin(), f.output_whiteness.end(),
-                                  [](const auto& a, const auto& b) { return a.worst < b.worst; });
-  f.cross_correlation = *std::max_element(
-      f.output_cross_correlation.begin(), f.output_cross_correlation.end(),
-      [](const auto& a, const auto& b) { return a.worst / a.band < b.worst / b.band; });
-  return f;
-}
 
 // What every step of one order's identification reads: the records, the options, the model
 // structure, the sample time and the estimation experiments (views of `logs`, which must outlive
@@ -172,26 +78,6 @@ MimoStructure StartSummary(const std::vector<MimoLog>& logs, const IdentifyOptio
   return s;
 }
 
-// The decimation of the data for the subspace step only: as the SISO path, heavily oversampled
-// data of a continuous model are decimated (the option, or Nyquist ≥ 10× the excited band, at
-// most 10, keeping ≥ 400 samples of the shortest record); discrete models use the log's rate.
-int SubspaceDecimation(const std::vector<MimoLog>& logs, const IdentifyOptions& o) {
-  if (o.time_domain != TimeDomain::kContinuous) return 1;
-  const double ts = logs.front().sample_time_s;
-  double lo = 0, hi = 0;
-  InputExcitedBand(logs.front().u.col(0), ts, &lo, &hi);
-  constexpr double kNyquistOverBand = 10.0;
-  constexpr int kMaxAutoDecimation = 10;
-  int decimation =
-      o.subspace_decimation > 0
-          ? o.subspace_decimation
-          : std::clamp(static_cast<int>(0.5 / ts / (kNyquistOverBand * hi)), 1, kMaxAutoDecimation);
-  int shortest = logs.front().num_samples();
-  for (const auto& l : logs) shortest = std::min(shortest, l.num_samples());
-  while (decimation > 1 && shortest / decimation < 400) --decimation;
-  return decimation;
-}
-
 // The subspace step's data: the records themselves, or each channel through the same
 // anti-aliasing decimator (equal output lengths). `ex` views `u` / `y` or the records.
 struct SubspaceData {
@@ -221,48 +107,12 @@ void SubspaceExperiments(const std::vector<MimoLog>& logs, int decimation, Subsp
   }
 }
 
-// One subspace start: block rows, weighting and the label the report shows.
-struct StartSpec {
-  int s;
-  AcWeighting w;
-  std::string label;
-};
-
-// As the SISO path: long records get the default start only unless forced.
-bool UseMultiStart(const IdentifyOptions& o, int estimation_samples) {
-  return o.multi_start && (o.force_multi_start || estimation_samples <= o.multi_start_max_samples);
-}
-
-// The starts to compute: PO-MOESP at the default block rows s0 first; with several starts also
-// PO-MOESP at 1.5·s0 and 0.6·s0 (at least n/p + 2, each block-row count once) and N4SID-weighted
-// at s0. The single start's label says why when multi-start was asked for but not used.
-std::vector<StartSpec> StartSpecs(const IdentifyOptions& o, int order, int p,
-                                  int estimation_samples, bool multi_start) {
-  const int s0 =
-      o.subspace.block_rows > 0 ? o.subspace.block_rows : std::max(10, (2 * order + 2 + p - 1) / p);
-  std::vector<StartSpec> specs{{s0, AcWeighting::kMoesp, "PO-MOESP s=" + std::to_string(s0)}};
-  if (o.multi_start && !multi_start) {
-    specs.front().label += " (single start: " + std::to_string(estimation_samples) + " samples > " +
-                           std::to_string(o.multi_start_max_samples) + ")";
-  }
-  if (!multi_start) return specs;
-  const int s_min = order / p + 2;
-  std::set<int> seen{s0};
-  for (int sv : {static_cast<int>(std::lround(1.5 * s0)),
-                 std::max(s_min, static_cast<int>(std::lround(0.6 * s0)))}) {
-    if (seen.insert(sv).second)
-      specs.push_back({sv, AcWeighting::kMoesp, "PO-MOESP s=" + std::to_string(sv)});
-  }
-  specs.push_back({s0, AcWeighting::kN4sid, "N4SID-weighted s=" + std::to_string(s0)});
-  return specs;
-}
-
 // A subspace model as a start of the refinement, whose domain is discrete at the log's rate: a
 // model of decimated data for a continuous fit goes decimated rate → continuous → ZOH at the
 // log's rate. ComputationError unless strictly stable.
-MimoStart StartAtLogRate(const SubspaceResult& sr, const std::string& label,
-                         const IdentifyOptions& o, double ts, int decimation) {
-  MimoStart st{label, sr.A, sr.B, sr.C, sr.D};
+MimoStart StartAtLogRate(const SubspaceResult& sr, const IdentifyOptions& o, double ts,
+                         int decimation) {
+  MimoStart st{sr.A, sr.B, sr.C, sr.D};
   if (o.time_domain == TimeDomain::kContinuous && decimation > 1) {
     StateSpaceModel dm;
     dm.time_domain = TimeDomain::kDiscrete;
@@ -282,44 +132,36 @@ MimoStart StartAtLogRate(const SubspaceResult& sr, const std::string& label,
   return st;
 }
 
-// Every start of `specs` computed from `sub`, appended to *starts and sum->starts (same order)
-// with its simulation cost on the estimation data of `in`; `to_cost_units` scales the outputs of
-// a model of `sub` into those of `in` (ones when `sub` holds in's records), `suffix` is added to
-// the labels. A failing start is recorded as such (an empty model) unless it is the only one
-// (pipeline.h FirstUsableStart); the first start that computes gives the report's block rows and
+// The start of one spec computed from `sub`, with its simulation cost on the estimation data of
+// `in` in *sc; `to_cost_units` scales the outputs of a model of `sub` into those of `in` (ones
+// when `sub` holds in's records). The first start that computes gives the report's block rows and
 // singular values.
-void ComputeStarts(const OrderInputs& in, const std::vector<StartSpec>& specs, bool multi_start,
-                   const SubspaceData& sub, int decimation, const Eigen::VectorXd& to_cost_units,
-                   const std::string& suffix, std::vector<MimoStart>* starts,
-                   IdentifySummary* sum) {
-  SubspaceOptions so = in.o.subspace;
-  so.estimate_d = in.o.fit_d;
-  so.bd_method = BdMethod::kSimulation;
-  for (size_t i = 0; i < specs.size(); ++i) {
-    StartCandidate sc;
-    sc.label = specs[i].label + suffix;
-    SubspaceOptions si = so;
-    si.block_rows = specs[i].s;
-    si.ac_weighting = specs[i].w;
-    try {
-      const SubspaceResult sr = SubspaceIdentifyMimo(sub.ex, in.s.n, si);
-      if (sum->subspace_singular_values.size() == 0) {  // the first start that computes
-        sum->subspace_block_rows = sr.block_rows;
-        sum->subspace_singular_values = sr.singular_values;
-      }
-      MimoStart st = StartAtLogRate(sr, sc.label, in.o, in.ts, decimation);
-      st.C = to_cost_units.asDiagonal() * st.C;
-      st.D = to_cost_units.asDiagonal() * st.D;
-      Eigen::MatrixXd x0;
-      sc.start_cost = SimulationCost(st.A, st.B, st.C, st.D, in.ex, &x0);
-      starts->push_back(st);
-    } catch (const std::exception& e) {
-      if (i == 0 && !multi_start) throw;
-      sc.failure = e.what();
-      starts->push_back({sc.label, {}, {}, {}, {}});
-    }
-    sum->starts.push_back(sc);
+MimoStart ComputeStart(const OrderInputs& in, const StartSpec& spec, const SubspaceData& sub,
+                       int decimation, const Eigen::VectorXd& to_cost_units, StartCandidate* sc,
+                       IdentifySummary* sum) {
+  const SubspaceResult sr = SubspaceIdentifyMimo(sub.ex, in.s.n, spec.options);
+  if (sum->subspace_singular_values.size() == 0) {
+    sum->subspace_block_rows = sr.block_rows;
+    sum->subspace_singular_values = sr.singular_values;
   }
+  MimoStart st = StartAtLogRate(sr, in.o, in.ts, decimation);
+  st.C = to_cost_units.asDiagonal() * st.C;
+  st.D = to_cost_units.asDiagonal() * st.D;
+  Eigen::MatrixXd x0;
+  sc->start_cost = SimulationCost(st.A, st.B, st.C, st.D, in.ex, &x0);
+  return st;
+}
+
+// Every start of `specs` from `sub` (ComputeStart), appended to *starts and sum->starts under the
+// failed-start policy of pipeline.h ComputeStarts; `suffix` is added to the labels.
+void ComputeStartsFrom(const OrderInputs& in, const std::vector<StartSpec>& specs,
+                       const SubspaceData& sub, int decimation,
+                       const Eigen::VectorXd& to_cost_units, const std::string& suffix,
+                       std::vector<MimoStart>* starts, IdentifySummary* sum) {
+  const auto compute = [&](const StartSpec& spec, StartCandidate* sc) {
+    return ComputeStart(in, spec, sub, decimation, to_cost_units, sc, sum);
+  };
+  ComputeStarts(specs, suffix, compute, starts, &sum->starts);
 }
 
 // The first usable start's estimation fit (what the single-start path reports as the subspace
@@ -329,13 +171,12 @@ void FirstStartFit(const OrderInputs& in, const std::vector<MimoStart>& starts,
   const MimoStart& st = starts[FirstUsableStart(sum->starts)];
   Eigen::MatrixXd x0;
   SimulationCost(st.A, st.B, st.C, st.D, in.ex, &x0);
-  double num = 0, den = 0;
+  PooledFit fit;
   for (size_t e = 0; e < in.logs.size(); ++e) {
     const MimoLog& l = in.logs[e];
-    num += (SimulateMimo(st.A, st.B, st.C, st.D, x0.col(e), l.u) - l.y).squaredNorm();
-    den += (l.y.rowwise() - l.y.colwise().mean()).squaredNorm();
+    fit.Add(l.y, SimulateMimo(st.A, st.B, st.C, st.D, x0.col(e), l.u));
   }
-  sum->subspace_estimation_percent = 100.0 * (1.0 - std::sqrt(num / den));
+  sum->subspace_estimation_percent = fit.PooledPercent();
 }
 
 // The discrete model (at the log's rate) the validation step evaluates, with the estimation
@@ -349,35 +190,6 @@ MimoFitted FittedFromStart(const OrderInputs& in, const MimoStart& st) {
   MimoFitted f{st.A, st.B, st.C, st.D, {}};
   SimulationCost(f.A, f.B, f.C, f.D, in.ex, &f.x0);
   return f;
-}
-
-// With several starts, a short refinement (options.multi_start_iterations, no covariance) of
-// each usable one, its cost in sum->starts and its result in the returned vector (one entry per
-// start; a failing one is marked failed and left empty). With a single start nothing is refined
-// and the vector is empty.
-std::vector<MimoFitted> ShortRefineStarts(const OrderInputs& in,
-                                          const std::vector<MimoStart>& starts,
-                                          IdentifySummary* sum) {
-  std::vector<MimoFitted> refined;
-  if (starts.size() <= 1) return refined;
-  refined.resize(starts.size());
-  RefineOptions short_opts = in.o.refinement;
-  short_opts.max_iterations = in.o.multi_start_iterations;
-  short_opts.compute_covariance = false;
-  for (size_t i = 0; i < starts.size(); ++i) {
-    if (!sum->starts[i].failure.empty()) continue;
-    const MimoStart& st = starts[i];
-    Eigen::MatrixXd xs;
-    SimulationCost(st.A, st.B, st.C, st.D, in.ex, &xs);
-    try {
-      const MimoRefineResult rr = RefineMimo(in.s, st.A, st.B, st.C, st.D, in.ex, xs, short_opts);
-      sum->starts[i].refined_cost = rr.final_cost;
-      refined[i] = {rr.A, rr.B, rr.C, rr.D, rr.x0};
-    } catch (const ComputationError& e) {
-      sum->starts[i].failure = e.what();
-    }
-  }
-  return refined;
 }
 
 // The full refinement's figures in the report's generic refinement fields (shared with SISO);
@@ -408,33 +220,25 @@ struct RefinementStart {
   MimoFitted model;
 };
 
-// With several starts the kFullyRefinedStarts of least estimation cost after their short
-// refinement, with one the start itself.
+// The kFullyRefinedStarts of least estimation cost after their short refinement (pipeline.h
+// RankStarts), each from its short refinement's model (or, unrefined, the start itself).
 std::vector<RefinementStart> RefinementStarts(const OrderInputs& in,
                                               const std::vector<MimoStart>& starts,
                                               IdentifySummary* sum) {
-  const int first = FirstUsableStart(sum->starts);
-  const std::vector<MimoFitted> refined = ShortRefineStarts(in, starts, sum);
+  const RefineOptions short_opts = ShortRefineOptions(in.o.refinement, in.o);
+  std::vector<MimoFitted> refined(starts.size());
+  const auto short_refine = [&](int i) {
+    const MimoFitted st = FittedFromStart(in, starts[i]);
+    const MimoRefineResult rr = RefineMimo(in.s, st.A, st.B, st.C, st.D, in.ex, st.x0, short_opts);
+    refined[i] = {rr.A, rr.B, rr.C, rr.D, rr.x0};
+    return rr.final_cost;
+  };
+  const std::vector<int> ranked = RankStarts(true, short_refine, &sum->starts);
   std::vector<RefinementStart> r;
-  if (refined.empty()) {
-    r.push_back({first, FittedFromStart(in, starts[first])});
-    return r;
-  }
-  std::vector<int> ranked;
-  for (size_t i = 0; i < starts.size(); ++i) {
-    if (sum->starts[i].failure.empty() && std::isfinite(sum->starts[i].refined_cost)) {
-      ranked.push_back(static_cast<int>(i));
-    }
-  }
-  if (ranked.empty()) {  // every short refinement failed: the default start, as SISO
-    r.push_back({first, FittedFromStart(in, starts[first])});
-    return r;
-  }
-  std::stable_sort(ranked.begin(), ranked.end(), [&](int a, int b) {
-    return sum->starts[a].refined_cost < sum->starts[b].refined_cost;
-  });
   for (int i = 0; i < std::min<int>(kFullyRefinedStarts, static_cast<int>(ranked.size())); ++i) {
-    r.push_back({ranked[i], refined[ranked[i]]});
+    const int k = ranked[i];
+    r.push_back({k, std::isfinite(sum->starts[k].refined_cost) ? refined[k]
+                                                               : FittedFromStart(in, starts[k])});
   }
   return r;
 }
@@ -496,12 +300,6 @@ Eigen::VectorXd ResidualRms(const OrderInputs& in, const MimoFitted& f) {
 // 99.9999 %) is rounding, not noise: it is raised to it, so that noise-free outputs keep finite,
 // equal normalized weights instead of weights decided by rounding.
 constexpr double kMinRelativeNoise = 1e-6;
-// The noise estimates have settled when none moves by more than this between rounds (10 %: the
-// weights then change the cost's optimum by far less than the noise does).
-constexpr double kNoiseSettled = 0.10;
-// Full refinements at most: the start's residuals overstate the noise of a poor start; one
-// re-estimate from the refined model is normally the last.
-constexpr int kMaxWeightRounds = 3;
 
 // The result of the weighted refinement: the model (output units), the final weights and the
 // noise std per output (output units) of the final model.
@@ -513,36 +311,34 @@ struct WeightedFit {
 // The full refinement with the outputs weighted by 1/σ_o, σ_o the RMS residual per output of the
 // current model (the maximum-likelihood weights of independent Gaussian output noise),
 // re-estimated from the refined model and the fit repeated until no σ_o moves by more than
-// kNoiseSettled (at most kMaxWeightRounds). `f`: the start after its short refinement, output
-// units; `start`: the start as computed (output units), whose cost under the final weights is
-// the report's initial cost.
+// pipeline.h kScaleSettled (RefineUntilScaleSettles). `f`: the start after its short refinement,
+// output units; `start`: the start as computed (output units), whose cost under the final weights
+// is the report's initial cost.
 WeightedFit RefineWeighted(const OrderInputs& in, const Eigen::VectorXd& output_std, MimoFitted f,
                            const MimoFitted& start, IdentifySummary* sum) {
   WeightedFit wf;
   Eigen::VectorXd sigma = ResidualRms(in, f).cwiseMax(kMinRelativeNoise * output_std);
-  for (int round = 1;; ++round) {
-    const Eigen::VectorXd w = sigma.cwiseInverse();
-    const std::vector<MimoLog> wlogs = ScaleOutputs(in.logs, w);
-    const std::vector<MimoExperiment> wex = Experiments(wlogs);
-    const MimoFitted fw = ScaleModelOutputs(f, w);
-    sum->mimo_refinement = RefineMimo(in.s, fw.A, fw.B, fw.C, fw.D, wex, fw.x0, in.o.refinement);
+  const auto refine = [&](int round) {
+    wf.w = sigma.cwiseInverse();
+    const MimoFitted fw = ScaleModelOutputs(f, wf.w);
+    const std::vector<MimoLog> wlogs = ScaleOutputs(in.logs, wf.w);
+    sum->mimo_refinement =
+        RefineMimo(in.s, fw.A, fw.B, fw.C, fw.D, Experiments(wlogs), fw.x0, in.o.refinement);
     const MimoRefineResult& r = sum->mimo_refinement;
     f = ScaleModelOutputs({r.A, r.B, r.C, r.D, r.x0}, sigma);
     sum->weighting_rounds = round;
-    wf.w = w;
-    const Eigen::VectorXd next = ResidualRms(in, f).cwiseMax(kMinRelativeNoise * output_std);
-    wf.sigma = next;
-    const double moved = ((next - sigma).array().abs() / sigma.array()).maxCoeff();
-    if (!(moved > kNoiseSettled) || round >= kMaxWeightRounds) {
-      const MimoFitted sw = ScaleModelOutputs(start, w);
-      Eigen::MatrixXd x0;
-      const double initial = SimulationCost(sw.A, sw.B, sw.C, sw.D, wex, &x0);
-      sum->mimo_refinement.initial_cost = initial;
-      CopyRefinementSummary(initial, sum);
-      break;
-    }
-    sigma = next;
-  }
+  };
+  const auto moved = [&] {
+    wf.sigma = ResidualRms(in, f).cwiseMax(kMinRelativeNoise * output_std);
+    return ((wf.sigma - sigma).array().abs() / sigma.array()).maxCoeff();
+  };
+  RefineUntilScaleSettles(refine, moved, [&] { sigma = wf.sigma; });
+  const MimoFitted sw = ScaleModelOutputs(start, wf.w);
+  const std::vector<MimoLog> wlogs = ScaleOutputs(in.logs, wf.w);
+  Eigen::MatrixXd x0;
+  const double initial = SimulationCost(sw.A, sw.B, sw.C, sw.D, Experiments(wlogs), &x0);
+  sum->mimo_refinement.initial_cost = initial;
+  CopyRefinementSummary(initial, sum);
   wf.model = f;
   return wf;
 }
@@ -622,60 +418,24 @@ StateSpaceModel MimoModel(const OrderInputs& in, const MimoFitted& f) {
   return model;
 }
 
-// Fits and residual tests of every estimation record (their residuals appended to *records),
-// the fit per output pooled over the records and the worst one. Returns the AIC of the fit
-// (N·p·ln(SSE / (N·p)) + 2·parameters, the initial states counted).
-double EvaluateEstimation(const OrderInputs& in, const MimoFitted& f, IdentifySummary* sum,
-                          std::vector<ResidualRecord>* records) {
-  const int p = in.s.p;
-  double num_total = 0;
-  std::vector<double> num(p, 0.0), den(p, 0.0);
-  for (size_t e = 0; e < in.logs.size(); ++e) {
-    const MimoLog& l = in.logs[e];
-    const Eigen::MatrixXd yhat = SimulateMimo(f.A, f.B, f.C, f.D, f.x0.col(e), l.u);
-    sum->estimation.push_back(EvaluateRecord(l, yhat, in.o.correlation_lags));
-    records->push_back({l.source, 0.0, in.ts, l.y - yhat});
-    for (int j = 0; j < p; ++j) {
-      num[j] += (l.y.col(j) - yhat.col(j)).squaredNorm();
-      den[j] += (l.y.col(j).array() - l.y.col(j).mean()).square().sum();
-    }
-  }
-  for (int j = 0; j < p; ++j) {
-    sum->estimation_output_percent.push_back(100.0 * (1.0 - std::sqrt(num[j] / den[j])));
-    num_total += num[j];
-  }
-  sum->estimation_percent = *std::min_element(sum->estimation_output_percent.begin(),
-                                              sum->estimation_output_percent.end());
-  const int P = in.s.tangent_size() + in.s.n * static_cast<int>(in.logs.size());
-  const double Np = static_cast<double>(sum->estimation_samples) * p;
-  return Np * std::log(std::max(num_total, 1e-300) / Np) + 2.0 * P;
-}
-
-// Fits and residual tests of every validation record (initial state by least squares under the
-// output weights w, as in the refinement; residuals appended to *records); per output and
-// overall, the worst record's fit is the report's.
-void EvaluateValidation(const OrderInputs& in, const MimoFitted& f, const Eigen::VectorXd& w,
-                        IdentifySummary* sum, std::vector<ResidualRecord>* records) {
+// Step 4a (pipeline.h EvaluateFits): the estimation records from the refinement's initial states,
+// the validation records from the initial state by least squares under the output weights w, as
+// in the refinement. Returns the AIC (the tangent coordinates and the initial states counted).
+double EvaluateMimoFits(const OrderInputs& in, const MimoFitted& f, const Eigen::VectorXd& w,
+                        IdentifySummary* sum) {
   const MimoFitted fw = ScaleModelOutputs(f, w);
-  for (const auto& v : in.validation) {
+  const auto estimation_yhat = [&](size_t e) {
+    return SimulateMimo(f.A, f.B, f.C, f.D, f.x0.col(e), in.logs[e].u);
+  };
+  const auto validation_yhat = [&](const MimoLog& v) {
     const Eigen::MatrixXd yw = v.y * w.asDiagonal();
-    const MimoExperiment ve(v.u, yw);
-    const Eigen::VectorXd xv = EstimateInitialStateMimo(fw.A, fw.B, fw.C, fw.D, ve);
-    const Eigen::MatrixXd yhat = SimulateMimo(f.A, f.B, f.C, f.D, xv, v.u);
-    sum->validation.push_back(EvaluateRecord(v, yhat, in.o.correlation_lags));
-    records->push_back({v.source, 0.0, in.ts, v.y - yhat});
-    const ExperimentFit& fit = sum->validation.back();
-    if (sum->validation_output_percent.empty()) {
-      sum->validation_output_percent = fit.output_fit_percent;
-    } else {
-      for (int j = 0; j < in.s.p; ++j)
-        sum->validation_output_percent[j] =
-            std::min(sum->validation_output_percent[j], fit.output_fit_percent[j]);
-    }
-    if (std::isnan(sum->validation_percent) || fit.fit_percent < sum->validation_percent) {
-      sum->validation_percent = fit.fit_percent;
-    }
-  }
+    const Eigen::VectorXd xv =
+        EstimateInitialStateMimo(fw.A, fw.B, fw.C, fw.D, MimoExperiment(v.u, yw));
+    return SimulateMimo(f.A, f.B, f.C, f.D, xv, v.u);
+  };
+  const int parameters = in.s.tangent_size() + in.s.n * static_cast<int>(in.logs.size());
+  return EvaluateFits(in.logs, in.validation, parameters, in.o, estimation_yhat, validation_yhat,
+                      sum);
 }
 
 // Poles, DC gains and their standard deviations of the fitted model (the refinement's
@@ -684,13 +444,21 @@ void EvaluateValidation(const OrderInputs& in, const MimoFitted& f, const Eigen:
 // determined.
 void ModelStatistics(const OrderInputs& in, const MimoFitted& f, const Eigen::VectorXd& w,
                      IdentifySummary* sum) {
-  MimoRefineResult stats = sum->mimo_refinement;
+  const MimoRefineResult& r = sum->mimo_refinement;
   const MimoFitted fw = ScaleModelOutputs(f, w);
-  stats.A = fw.A;
-  stats.B = fw.B;
-  stats.C = fw.C;
-  stats.D = fw.D;
-  MimoPoleStatistics(in.s, stats, in.o.time_domain, in.ts, sum);
+  // The weighted model and its derivatives along the refinement's DDLC tangent basis, the
+  // coordinates of its covariance.
+  ModelSensitivity ms{fw.A, fw.B, fw.C, fw.D, {}, {}, {}, {}};
+  for (Eigen::Index k = 0; r.covariance_ok && k < r.tangent_basis.cols(); ++k) {
+    Eigen::MatrixXd dA, dB, dC, dD;
+    UnpackMimo(in.s, r.tangent_basis.col(k).data(), &dA, &dB, &dC, &dD);
+    ms.dA.push_back(dA);
+    ms.dB.push_back(dB);
+    ms.dC.push_back(dC);
+    ms.dD.push_back(dD);
+  }
+  PoleAndGainStatistics(ms, TimeDomain::kDiscrete, in.o.time_domain, in.ts, r.tangent_covariance,
+                        r.covariance_ok, sum);
   const Eigen::VectorXd unscale = w.cwiseInverse();
   if (sum->dc_gain_matrix.size() > 0) {
     sum->dc_gain_matrix = unscale.asDiagonal() * sum->dc_gain_matrix;
@@ -704,34 +472,13 @@ void ModelStatistics(const OrderInputs& in, const MimoFitted& f, const Eigen::Ve
   if (!poorly.empty()) sum->warnings.push_back(poorly);
 }
 
-// A warning for every output of every record (estimation, then validation) that looks clipped.
-void ClippingWarnings(const OrderInputs& in, IdentifySummary* sum) {
-  for (const auto* set : {&in.logs, &in.validation}) {
-    for (const auto& l : *set) {
-      for (int j = 0; j < in.s.p; ++j) {
-        double frac = 0;
-        if (LooksClipped(l.y.col(j), &frac)) {
-          sum->warnings.push_back(l.source + ": output " + l.output_names[j] +
-                                  " appears clipped (" + Fmt("%.2g", 100 * frac) +
-                                  " % of samples at its extremes)");
-        }
-      }
-    }
-  }
-}
-
-// The outliers of all residuals (least squares: MIMO has no robust loss) and, when the
-// refinement ran but stopped early, the warning saying so.
-void OutlierAndConvergenceWarnings(const OrderInputs& in,
-                                   const std::vector<ResidualRecord>& records,
-                                   IdentifySummary* sum) {
-  sum->outliers = FindOutliers(records, in.o.outlier_threshold_sigmas);
+// The outliers' warning (least squares: MIMO has no robust loss) and, when the refinement ran
+// but stopped early, the warning saying so.
+void OutlierAndConvergenceWarnings(const OrderInputs& in, IdentifySummary* sum) {
   const std::string outliers = OutlierWarning(sum->outliers, RobustLoss::kNone);
   if (!outliers.empty()) sum->warnings.push_back(outliers);
-  if (in.o.refine && !sum->refinement.converged) {
-    sum->warnings.push_back("refinement stopped before convergence: " +
-                            sum->refinement.termination);
-  }
+  const std::string unconverged = ConvergenceWarning(in.o, *sum);
+  if (!unconverged.empty()) sum->warnings.push_back(unconverged);
 }
 
 // One order's identification: subspace starts (on decimated data for a heavily oversampled
@@ -751,17 +498,21 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
   const OrderInputs scaled{scaled_logs, validation, o, s, in.ts, Experiments(scaled_logs)};
 
   const auto t_sub = std::chrono::steady_clock::now();
-  const int decimation = SubspaceDecimation(logs, o);
+  double band_lo_hz = 0, band_hi_hz = 0;
+  InputExcitedBand(logs.front().u.col(0), in.ts, &band_lo_hz, &band_hi_hz);
+  const int decimation = SubspaceDecimation(o, in.ts, ShortestRecord(logs), band_hi_hz);
   const bool multi_start = UseMultiStart(o, sum.estimation_samples);
-  const std::vector<StartSpec> specs =
-      StartSpecs(o, order, s.p, sum.estimation_samples, multi_start);
+  SubspaceOptions so = o.subspace;
+  so.estimate_d = o.fit_d;
+  so.bd_method = BdMethod::kSimulation;  // the MIMO B, D step (subspace.h)
+  const std::vector<StartSpec> specs = StartSpecs(so, o, order, s.p, sum.estimation_samples, false);
   std::vector<MimoStart> starts;
   {
     // The subspace step on the outputs divided by their std (the default and single start).
     SubspaceData sub;
     SubspaceExperiments(scaled_logs, decimation, &sub);
-    ComputeStarts(scaled, specs, multi_start, sub, decimation, Eigen::VectorXd::Ones(s.p), "",
-                  &starts, &sum);
+    ComputeStartsFrom(scaled, specs, sub, decimation, Eigen::VectorXd::Ones(s.p), "", &starts,
+                      &sum);
   }
   if (multi_start) {
     // With several starts, the same specs on the outputs as recorded: PO-MOESP's weighting of
@@ -771,8 +522,7 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
     // choice among all starts do not.
     SubspaceData sub;
     SubspaceExperiments(logs, decimation, &sub);
-    ComputeStarts(scaled, specs, multi_start, sub, decimation, w_scale, ", recorded units", &starts,
-                  &sum);
+    ComputeStartsFrom(scaled, specs, sub, decimation, w_scale, ", recorded units", &starts, &sum);
   }
   sum.subspace_decimation = decimation;
   FirstStartFit(scaled, starts, &sum);
@@ -800,26 +550,15 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
 
   const auto t_val = std::chrono::steady_clock::now();
   c.model = MimoModel(in, f);
-  std::vector<ResidualRecord> records;
-  c.aic = EvaluateEstimation(in, f, &sum, &records);
-  EvaluateValidation(in, f, w, &sum, &records);
+  c.aic = EvaluateMimoFits(in, f, w, &sum);
   CheckDataAgainstModel(logs, validation, in.ts, logs.front().input_names, c.model, true, &sum);
   ModelStatistics(in, f, w, &sum);
-  ClippingWarnings(in, &sum);
-  OutlierAndConvergenceWarnings(in, records, &sum);
+  ClippingWarnings(logs, validation, &sum);
+  OutlierAndConvergenceWarnings(in, &sum);
   sum.validation_seconds = SecondsSince(t_val);
   sum.total_seconds = SecondsSince(t_start);
   sum.run = true;
   return c;
-}
-
-RecordInfo RecordOf(const MimoLog& l) {
-  RecordInfo r = RecordCommon(l);
-  r.inputs = l.input_names;
-  r.outputs = l.output_names;
-  r.input_offsets = l.input_offsets;
-  r.output_offsets = l.output_offsets;
-  return r;
 }
 
 }  // namespace
@@ -851,6 +590,7 @@ MimoLog LoadMimoLog(const std::string& path, const ingest::LogSelection& selecti
     if (i == 0) {
       r.format = l.format;
       r.sample_time_s = l.sample_time_s;
+      r.start_time_s = l.start_time_s;
       r.u.resize(l.num_samples(), static_cast<Eigen::Index>(m));
       r.y.resize(l.num_samples(), static_cast<Eigen::Index>(p));
       r.input_offsets.assign(m, 0.0);
@@ -897,9 +637,6 @@ MimoLog MakeMimoLog(const std::string& label, const Eigen::MatrixXd& u, const Ei
 
 IdentifyResult IdentifyMimo(const std::vector<MimoLog>& logs, const IdentifyOptions& options_in,
                             const std::vector<MimoLog>& validation) {
-  std::string err;
-  if (!options_in.IsValid(&err)) throw InputError("identify: " + err);
-  if (logs.empty()) throw InputError("identify: at least one estimation log is needed");
   if (options_in.estimate_input_delay || options_in.input_delay_s != 0.0) {
     throw InputError(
         "identify: an input delay is supported for SISO models only (one --input, "
@@ -915,26 +652,8 @@ IdentifyResult IdentifyMimo(const std::vector<MimoLog>& logs, const IdentifyOpti
         "identify: --noise-model innovations is supported for SISO models only (one --input, "
         "one --output) so far; MIMO fits are output error");
   }
-  const double ts = logs.front().sample_time_s;
+  CheckRecordsAgainstOptions(options_in, logs, validation);
   const Eigen::Index m = logs.front().u.cols(), p = logs.front().y.cols();
-  int shortest = logs.front().num_samples();
-  for (const auto& l : logs) shortest = std::min(shortest, l.num_samples());
-  CheckOptionsAgainstData(options_in, shortest, static_cast<int>(m), static_cast<int>(p), ts);
-  // Relative 1e-6, as CheckSampleTimes of the SISO path.
-  constexpr double kSampleTimeRelTol = 1e-6;
-  for (const auto* set : {&logs, &validation}) {
-    for (const auto& l : *set) {
-      if (std::abs(l.sample_time_s - ts) > kSampleTimeRelTol * ts) {
-        throw InputError(l.source + ": sample time " + Fmt("%.9g", l.sample_time_s) +
-                         " s differs from the first estimation log's " + Fmt("%.9g", ts) + " s");
-      }
-      if (l.u.cols() != m || l.y.cols() != p) {
-        throw InputError(l.source + ": has " + std::to_string(l.u.cols()) + " inputs and " +
-                         std::to_string(l.y.cols()) + " outputs, the first estimation log " +
-                         std::to_string(m) + " and " + std::to_string(p));
-      }
-    }
-  }
   IdentifyOptions options = options_in;
   if (options.inputs.empty()) {
     for (const auto& n : logs.front().input_names)
@@ -950,29 +669,9 @@ IdentifyResult IdentifyMimo(const std::vector<MimoLog>& logs, const IdentifyOpti
                      std::to_string(options.outputs.size()) + " output names for data with " +
                      std::to_string(m) + " inputs and " + std::to_string(p) + " outputs");
   }
-  const auto t0 = std::chrono::steady_clock::now();
-  IdentifyResult result;
-  if (!options.auto_order) {
-    MimoCandidate c = IdentifyMimoOrder(logs, options, options.order, validation);
-    result.model = std::move(c.model);
-    result.summary = std::move(c.summary);
-  } else {
-    std::vector<OrderCandidate> table;
-    MimoCandidate c = SelectOrder<MimoCandidate>(
-        options.max_auto_order, !validation.empty(),
-        [&](int n) { return IdentifyMimoOrder(logs, options, n, validation); }, &table);
-    result.model = std::move(c.model);
-    result.summary = std::move(c.summary);
-    result.summary.order_candidates = table;
-  }
-  result.summary.total_seconds = SecondsSince(t0);
-  result.summary.options = options;
-  for (const auto& l : logs) result.summary.estimation_data.push_back(RecordOf(l));
-  for (const auto& l : validation) result.summary.validation_data.push_back(RecordOf(l));
-  AttachReport(result.summary, &result.model);
-  const std::string problem = result.model.Validate();
-  if (!problem.empty()) throw ComputationError("identify produced an invalid model: " + problem);
-  return result;
+  return IdentifyRecords<MimoCandidate>(logs, options, validation, [&](int n) {
+    return IdentifyMimoOrder(logs, options, n, validation);
+  });
 }
 
 }  // namespace vsds::identify

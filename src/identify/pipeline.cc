@@ -1,10 +1,13 @@
 #include "identify/internal/pipeline.h"
 
 #include <cmath>
+#include <complex>
 #include <cstdio>
+#include <set>
 
 #include "common/error.h"
 #include "common/text.h"
+#include "identify/internal/report_json.h"
 #include "identify/validation.h"
 
 namespace vsds::identify {
@@ -41,6 +44,75 @@ void CheckValidationCoverage(const std::vector<Eigen::MatrixXd>& est_u,
     f.coverage_checked = true;
     const std::string w = ExcitationCoverageWarning(f.source, f.coverage, input_names);
     if (!w.empty()) sum->warnings.push_back(w);
+  }
+}
+
+namespace {
+// The fields of a record both log types share; the caller adds the channel names and offsets.
+template <typename LogT>
+RecordInfo RecordCommon(const LogT& l) {
+  RecordInfo r;
+  r.source = l.source;
+  r.format = l.format;
+  r.samples = l.num_samples();
+  r.raw_samples = l.raw_samples;
+  r.sample_time_s = l.sample_time_s;
+  r.detrend = l.detrend;
+  r.decimation = l.decimation;
+  return r;
+}
+}  // namespace
+
+RecordInfo RecordOf(const ingest::Log& l) {
+  RecordInfo r = RecordCommon(l);
+  r.worst_sampling_deviation_samples = l.worst_sampling_deviation;
+  r.inputs = {l.input_name};
+  r.outputs = {l.output_name};
+  r.input_offsets = {l.input_offset};
+  r.output_offsets = {l.output_offset};
+  return r;
+}
+
+RecordInfo RecordOf(const MimoLog& l) {
+  RecordInfo r = RecordCommon(l);
+  r.inputs = l.input_names;
+  r.outputs = l.output_names;
+  r.input_offsets = l.input_offsets;
+  r.output_offsets = l.output_offsets;
+  return r;
+}
+
+IdentifyResult FinishResult(StateSpaceModel model, IdentifySummary summary,
+                            const IdentifyOptions& o, std::vector<RecordInfo> estimation,
+                            std::vector<RecordInfo> validation,
+                            std::chrono::steady_clock::time_point t0) {
+  IdentifyResult result;
+  result.model = std::move(model);
+  result.summary = std::move(summary);
+  result.summary.total_seconds = SecondsSince(t0);
+  result.summary.options = o;
+  result.summary.estimation_data = std::move(estimation);
+  result.summary.validation_data = std::move(validation);
+  AttachReport(result.summary, &result.model);
+  const std::string problem = result.model.Validate();
+  if (!problem.empty()) throw ComputationError("identify produced an invalid model: " + problem);
+  return result;
+}
+
+void CheckRecordMatches(const std::string& source, double ts, Eigen::Index inputs,
+                        Eigen::Index outputs, double ts0, Eigen::Index inputs0,
+                        Eigen::Index outputs0) {
+  // Relative 1e-6: logs of one rig at one rate agree to the digits their time stamps carry.
+  constexpr double kSampleTimeRelTol = 1e-6;
+  if (std::abs(ts - ts0) > kSampleTimeRelTol * ts0) {
+    throw InputError(source + ": sample time " + Fmt("%.9g", ts) +
+                     " s differs from the first estimation log's " + Fmt("%.9g", ts0) +
+                     " s (one model needs one sample time; resample or decimate)");
+  }
+  if (inputs != inputs0 || outputs != outputs0) {
+    throw InputError(source + ": has " + std::to_string(inputs) + " inputs and " +
+                     std::to_string(outputs) + " outputs, the first estimation log " +
+                     std::to_string(inputs0) + " and " + std::to_string(outputs0));
   }
 }
 
@@ -87,12 +159,74 @@ void CheckOptionsAgainstData(const IdentifyOptions& o, int shortest, int inputs,
   }
 }
 
+int SubspaceDecimation(const IdentifyOptions& o, double ts, int shortest, double band_hi_hz) {
+  if (o.time_domain != TimeDomain::kContinuous) return 1;
+  int decimation = o.subspace_decimation;
+  if (decimation <= 0) {
+    const double nyquist = 0.5 / ts;
+    // Factor 10 between the decimated Nyquist frequency and the excited band keeps the plant's
+    // response in the band (and the poles the band can reveal) well inside the decimated range.
+    constexpr double kNyquistOverBand = 10.0;
+    constexpr int kMaxAutoDecimation = 10;
+    decimation = std::clamp(static_cast<int>(nyquist / (kNyquistOverBand * band_hi_hz)), 1,
+                            kMaxAutoDecimation);
+  }
+  // Keep enough decimated samples for the Hankel matrices.
+  constexpr int kMinDecimatedSamples = 400;
+  while (decimation > 1 && shortest / decimation < kMinDecimatedSamples) --decimation;
+  return decimation;
+}
+
+bool UseMultiStart(const IdentifyOptions& o, int estimation_samples) {
+  return o.multi_start && (o.force_multi_start || estimation_samples <= o.multi_start_max_samples);
+}
+
+std::vector<StartSpec> StartSpecs(const SubspaceOptions& so, const IdentifyOptions& o, int order,
+                                  int p, int estimation_samples, bool bd_regression) {
+  const int s0 = so.block_rows > 0 ? so.block_rows : std::max(10, (2 * order + 2 + p - 1) / p);
+  const auto at = [&](int block_rows) {
+    SubspaceOptions v = so;
+    v.block_rows = block_rows;
+    return v;
+  };
+  std::vector<StartSpec> specs{{at(s0), "PO-MOESP s=" + std::to_string(s0)}};
+  const bool multi_start = UseMultiStart(o, estimation_samples);
+  if (o.multi_start && !multi_start) {
+    specs.front().label += " (single start: " + std::to_string(estimation_samples) + " samples > " +
+                           std::to_string(o.multi_start_max_samples) + ")";
+  }
+  if (!multi_start) return specs;
+  const int s_min = order / p + 2;
+  std::set<int> seen{s0};
+  for (int sv : {static_cast<int>(std::lround(1.5 * s0)),
+                 std::max(s_min, static_cast<int>(std::lround(0.6 * s0)))}) {
+    if (seen.insert(sv).second) specs.push_back({at(sv), "PO-MOESP s=" + std::to_string(sv)});
+  }
+  StartSpec weighted{at(s0), "N4SID-weighted s=" + std::to_string(s0)};
+  weighted.options.ac_weighting = AcWeighting::kN4sid;
+  specs.push_back(weighted);
+  if (bd_regression) {
+    StartSpec bd{at(s0), "PO-MOESP s=" + std::to_string(s0) + ", N4SID B,D"};
+    bd.options.bd_method = BdMethod::kN4sid;
+    specs.push_back(bd);
+  }
+  return specs;
+}
+
 int FirstUsableStart(const std::vector<StartCandidate>& starts) {
   for (size_t i = 0; i < starts.size(); ++i) {
     if (starts[i].failure.empty()) return static_cast<int>(i);
   }
   throw ComputationError("identify: no subspace start could be computed: " +
                          (starts.empty() ? std::string("no starts") : starts.front().failure));
+}
+
+RefineOptions ShortRefineOptions(const RefineOptions& ro, const IdentifyOptions& o) {
+  RefineOptions r = ro;
+  r.max_iterations = o.multi_start_iterations;
+  r.polish_max_iterations = o.multi_start_iterations;
+  r.compute_covariance = false;
+  return r;
 }
 
 std::string PoorlyDeterminedWarning(const IdentifySummary& sum, const IdentifyOptions& o) {
@@ -107,6 +241,159 @@ std::string PoorlyDeterminedWarning(const IdentifySummary& sum, const IdentifyOp
                     Fmt("%.0f", 100 * o.poorly_determined_relative_std) + " %"
               : "parameter covariance unavailable (" + sum.refinement.covariance_message + ")") +
          "; do not design a controller on these pole locations without better excitation";
+}
+
+ExperimentFit EvaluateRecord(const std::string& source, double ts,
+                             const Eigen::Ref<const Eigen::MatrixXd>& u,
+                             const Eigen::Ref<const Eigen::MatrixXd>& y,
+                             const Eigen::Ref<const Eigen::MatrixXd>& yhat, int lags) {
+  ExperimentFit f;
+  f.source = source;
+  f.samples = static_cast<int>(y.rows());
+  f.sample_time_s = ts;
+  const Eigen::MatrixXd res = y - yhat;
+  const int p = static_cast<int>(y.cols()), m = static_cast<int>(u.cols());
+  for (int o = 0; o < p; ++o) {
+    f.output_fit_percent.push_back(FitPercent(y.col(o), yhat.col(o)));
+    f.output_whiteness.push_back(ResidualWhitenessTest(res.col(o), lags));
+    for (int k = 0; k < m; ++k) {
+      f.output_cross_correlation.push_back(InputResidualTest(u.col(k), res.col(o), lags));
+    }
+  }
+  f.fit_percent = *std::min_element(f.output_fit_percent.begin(), f.output_fit_percent.end());
+  f.whiteness = *std::max_element(f.output_whiteness.begin(), f.output_whiteness.end(),
+                                  [](const auto& a, const auto& b) { return a.worst < b.worst; });
+  f.cross_correlation = *std::max_element(
+      f.output_cross_correlation.begin(), f.output_cross_correlation.end(),
+      [](const auto& a, const auto& b) { return a.worst / a.band < b.worst / b.band; });
+  return f;
+}
+
+void PooledFit::Add(const Eigen::Ref<const Eigen::MatrixXd>& y,
+                    const Eigen::Ref<const Eigen::MatrixXd>& yhat) {
+  if (sse_.size() == 0) {
+    sse_ = Eigen::VectorXd::Zero(y.cols());
+    sst_ = Eigen::VectorXd::Zero(y.cols());
+  }
+  VSDS_CHECK(y.cols() == sse_.size() && yhat.cols() == y.cols() && yhat.rows() == y.rows(),
+             "PooledFit: record shapes differ");
+  for (Eigen::Index j = 0; j < y.cols(); ++j) {
+    sse_[j] += (y.col(j) - yhat.col(j)).squaredNorm();
+    sst_[j] += (y.col(j).array() - y.col(j).mean()).square().sum();
+  }
+}
+
+double PooledFit::Percent(Eigen::Index j) const {
+  return 100.0 * (1.0 - std::sqrt(sse_[j] / sst_[j]));
+}
+
+double PooledFit::SquaredError() const {
+  double sse = 0;
+  for (Eigen::Index j = 0; j < sse_.size(); ++j) sse += sse_[j];
+  return sse;
+}
+
+double PooledFit::PooledPercent() const {
+  double sst = 0;
+  for (Eigen::Index j = 0; j < sst_.size(); ++j) sst += sst_[j];
+  return 100.0 * (1.0 - std::sqrt(SquaredError() / sst));
+}
+
+namespace {
+
+// The poles of A with their standard deviations (PoleAndGainStatistics).
+void PoleStatistics(const ModelSensitivity& ms, TimeDomain a_domain, TimeDomain shown, double ts,
+                    const Eigen::MatrixXd& cov, bool cov_ok, IdentifySummary* sum) {
+  const int n = static_cast<int>(ms.A.rows()), P = static_cast<int>(ms.dA.size());
+  Eigen::EigenSolver<Eigen::MatrixXd> es(ms.A);
+  const Eigen::VectorXcd lam = es.eigenvalues();
+  const Eigen::MatrixXcd V = es.eigenvectors();
+  Eigen::FullPivLU<Eigen::MatrixXcd> lu(V);
+  const bool have_cov = cov_ok && lu.isInvertible();
+  Eigen::MatrixXcd Vinv;
+  if (have_cov) Vinv = lu.inverse();
+  const bool to_continuous = a_domain == TimeDomain::kDiscrete && shown == TimeDomain::kContinuous;
+  sum->poles.clear();
+  for (int i = 0; i < n; ++i) {
+    std::complex<double> sc = lam[i], pole = lam[i];
+    if (a_domain == TimeDomain::kDiscrete) {
+      const std::complex<double> z = std::abs(lam[i]) > 0 ? lam[i] : std::complex<double>(1e-300);
+      sc = std::log(z) / ts;
+      if (to_continuous) pole = sc;
+    }
+    PoleEstimate pe;
+    pe.real = pole.real();
+    pe.imag = pole.imag();
+    pe.natural_frequency_hz = std::abs(sc) / (2 * M_PI);
+    pe.damping_ratio = std::abs(sc) > 0 ? -sc.real() / std::abs(sc) : 1.0;
+    if (have_cov) {
+      Eigen::RowVectorXd jr(P), ji(P);
+      for (int k = 0; k < P; ++k) {
+        std::complex<double> d =
+            (Vinv.row(i) * ms.dA[k].cast<std::complex<double>>() * V.col(i))(0, 0);
+        if (to_continuous) d /= lam[i] * ts;  // ds = dz / (z Ts)
+        jr[k] = d.real();
+        ji[k] = d.imag();
+      }
+      const double vr = (jr * cov * jr.transpose())(0, 0);
+      const double vi = (ji * cov * ji.transpose())(0, 0);
+      pe.std_real = std::sqrt(std::max(vr, 0.0));
+      pe.std_imag = std::sqrt(std::max(vi, 0.0));
+      pe.relative_std = std::sqrt(std::max(vr + vi, 0.0)) / std::max(std::abs(pole), 1e-300);
+    }
+    sum->poles.push_back(pe);
+  }
+}
+
+}  // namespace
+
+void PoleAndGainStatistics(const ModelSensitivity& ms, TimeDomain a_domain, TimeDomain shown,
+                           double ts, const Eigen::MatrixXd& cov, bool cov_ok,
+                           IdentifySummary* sum) {
+  PoleStatistics(ms, a_domain, shown, ts, cov, cov_ok, sum);
+  const Eigen::Index n = ms.A.rows(), m = ms.B.cols(), p = ms.C.rows();
+  const int P = static_cast<int>(ms.dA.size());
+  const Eigen::MatrixXd M = a_domain == TimeDomain::kContinuous
+                                ? Eigen::MatrixXd(-ms.A)
+                                : Eigen::MatrixXd(Eigen::MatrixXd::Identity(n, n) - ms.A);
+  Eigen::FullPivLU<Eigen::MatrixXd> mlu(M);
+  if (!mlu.isInvertible()) return;
+  const Eigen::MatrixXd W = M.transpose().fullPivLu().solve(ms.C.transpose()).transpose();
+  sum->dc_gain_matrix.resize(p, m);
+  if (cov_ok) sum->dc_gain_matrix_std.resize(p, m);
+  for (Eigen::Index k = 0; k < m; ++k) {
+    // A matrix right-hand side (FullPivLU solves in the right-hand side's type): the blocked
+    // triangular solve every column of B went through when the SISO and MIMO paths had their own.
+    const Eigen::MatrixXd b = ms.B.col(k);
+    const Eigen::VectorXd x = mlu.solve(b);
+    for (Eigen::Index o = 0; o < p; ++o) {
+      const Eigen::RowVectorXd w = W.row(o);
+      sum->dc_gain_matrix(o, k) = ms.C.row(o).dot(x) + ms.D(o, k);
+      if (!cov_ok) continue;
+      Eigen::RowVectorXd j(P);
+      for (int q = 0; q < P; ++q) {
+        j[q] = ms.dC[q].row(o).dot(x) + w.dot(ms.dB[q].col(k)) + (w * ms.dA[q] * x)(0, 0) +
+               ms.dD[q](o, k);
+      }
+      sum->dc_gain_matrix_std(o, k) = std::sqrt(std::max((j * cov * j.transpose())(0, 0), 0.0));
+    }
+  }
+  sum->dc_gain = sum->dc_gain_matrix(0, 0);
+  if (cov_ok) sum->dc_gain_std = sum->dc_gain_matrix_std(0, 0);
+}
+
+std::string ClippingWarning(const std::string& source, const Eigen::Ref<const Eigen::MatrixXd>& y,
+                            int j, const std::vector<std::string>& names) {
+  double frac = 0;
+  if (!LooksClipped(y.col(j), &frac)) return "";
+  const std::string which = y.cols() == 1 ? std::string("the output") : "output " + names[j];
+  return source + ": " + which + " appears clipped (" + Fmt("%.2g", 100 * frac) +
+         " % of samples at its extremes): saturation is not linear dynamics";
+}
+
+std::string ConvergenceWarning(const IdentifyOptions& o, const IdentifySummary& sum) {
+  if (!o.refine || sum.refinement.converged || o.noise_model != NoiseModel::kOutputError) return "";
+  return "refinement stopped before convergence: " + sum.refinement.termination;
 }
 
 double RobustSigma(const Eigen::Ref<const Eigen::VectorXd>& values) {

@@ -1,15 +1,20 @@
 #pragma once
-// Steps the SISO (identify.cc) and MIMO (identify_mimo.cc) pipelines share: timing and number
-// formatting for the reports, one-line library messages, the data checks against the model, the
-// bounds of the options against the data, the robust noise scale and the outlier report.
+// Steps the SISO (identify.cc) and MIMO (identify_mimo.cc) pipelines share: the driver (order,
+// errors, result), timing and number formatting for the reports, one-line library messages, the
+// data checks against the model, the bounds of the options against the data, the subspace
+// starts and the failed-start policy, the robust noise scale and the outlier report.
 #include <Eigen/Dense>
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <string>
 #include <vector>
 
+#include "common/error.h"
 #include "common/state_space.h"
 #include "identify/identify.h"
+#include "identify/internal/order_selection.h"
+#include "identify/refine_types.h"
 
 namespace vsds::identify {
 
@@ -48,20 +53,61 @@ void CheckDataAgainstModel(const std::vector<LogT>& logs, const std::vector<LogT
   if (!w.empty()) sum->warnings.push_back(w);
 }
 
-// The fields of a record both log types share (ingest::Log, MimoLog); the caller adds the
-// channel names and offsets.
-template <typename LogT>
-RecordInfo RecordCommon(const LogT& l) {
-  RecordInfo r;
-  r.source = l.source;
-  r.format = l.format;
-  r.samples = l.num_samples();
-  r.raw_samples = l.raw_samples;
-  r.sample_time_s = l.sample_time_s;
-  r.detrend = l.detrend;
-  r.decimation = l.decimation;
-  return r;
+// The record's entry of the model file's "data" block.
+RecordInfo RecordOf(const ingest::Log& l);
+RecordInfo RecordOf(const MimoLog& l);
+
+// The result of both paths from the chosen order's model and summary: the time since t0, the
+// options and the records in the summary, the report attached to the model file (report_json.h),
+// the model validated (ComputationError if it is not).
+IdentifyResult FinishResult(StateSpaceModel model, IdentifySummary summary,
+                            const IdentifyOptions& o, std::vector<RecordInfo> estimation,
+                            std::vector<RecordInfo> validation,
+                            std::chrono::steady_clock::time_point t0);
+
+// The driver of both paths, for options checked against the records: the options' order, or
+// --order auto's choice among 1..max_auto_order (order_selection.h), by identify_order(n) (a
+// Candidate of order n, or ComputationError); a failure becomes a ComputationError naming the
+// estimation records; then FinishResult.
+template <typename Candidate, typename LogT, typename IdentifyOrder>
+IdentifyResult IdentifyRecords(const std::vector<LogT>& logs, const IdentifyOptions& o,
+                               const std::vector<LogT>& validation, IdentifyOrder identify_order) {
+  const auto t0 = std::chrono::steady_clock::now();
+  Candidate c;
+  try {
+    if (!o.auto_order) {
+      c = identify_order(o.order);
+    } else {
+      std::vector<OrderCandidate> table;
+      c = SelectOrder<Candidate>(o.max_auto_order, !validation.empty(), identify_order, &table);
+      c.summary.order_candidates = table;
+    }
+  } catch (const ComputationError& e) {
+    throw ComputationError(
+        "identify " + logs.front().source +
+        (logs.size() > 1 ? " (+" + std::to_string(logs.size() - 1) + " logs)" : std::string()) +
+        ": " + OneLine(e.what()));
+  }
+  std::vector<RecordInfo> est, val;
+  for (const auto& l : logs) est.push_back(RecordOf(l));
+  for (const auto& l : validation) val.push_back(RecordOf(l));
+  return FinishResult(std::move(c.model), std::move(c.summary), o, std::move(est), std::move(val),
+                      t0);
 }
+
+// The samples of the shortest record (what every size the options ask of the data is bounded by).
+template <typename LogT>
+int ShortestRecord(const std::vector<LogT>& logs) {
+  int shortest = logs.front().num_samples();
+  for (const auto& l : logs) shortest = std::min(shortest, l.num_samples());
+  return shortest;
+}
+
+// One record against the first estimation record: the same sample time (relative 1e-6) and the
+// same numbers of inputs and outputs, InputError naming the record otherwise.
+void CheckRecordMatches(const std::string& source, double sample_time_s, Eigen::Index inputs,
+                        Eigen::Index outputs, double first_sample_time_s, Eigen::Index first_inputs,
+                        Eigen::Index first_outputs);
 
 // Every size, delay and count of the options bounded against the data (the shortest estimation
 // record, its channels and sample time) before any of them sizes an allocation or a loop:
@@ -69,6 +115,54 @@ RecordInfo RecordCommon(const LogT& l) {
 // still ask for more than the records hold.
 void CheckOptionsAgainstData(const IdentifyOptions& options, int shortest_samples, int inputs,
                              int outputs, double sample_time_s);
+
+// The options and the records of both paths (ingest::Log: one column each): the options valid
+// (IdentifyOptions::IsValid), at least one estimation record, every record (estimation, then
+// validation) matching the first (CheckRecordMatches), and the options bounded by the data
+// (CheckOptionsAgainstData).
+template <typename LogT>
+void CheckRecordsAgainstOptions(const IdentifyOptions& o, const std::vector<LogT>& logs,
+                                const std::vector<LogT>& validation) {
+  std::string err;
+  if (!o.IsValid(&err)) throw InputError("identify: " + err);
+  if (logs.empty()) throw InputError("identify: at least one estimation log is needed");
+  const LogT& first = logs.front();
+  for (const auto* set : {&logs, &validation}) {
+    for (const auto& l : *set) {
+      CheckRecordMatches(l.source, l.sample_time_s, l.u.cols(), l.y.cols(), first.sample_time_s,
+                         first.u.cols(), first.y.cols());
+    }
+  }
+  CheckOptionsAgainstData(o, ShortestRecord(logs), static_cast<int>(first.u.cols()),
+                          static_cast<int>(first.y.cols()), first.sample_time_s);
+}
+
+// Decimation of the data for the subspace step only: continuous fits of heavily oversampled data
+// are decimated (their poles crowd at z = 1 and make the subspace problem ill-conditioned): the
+// option, or (0 = automatic) the largest factor <= 10 keeping the decimated Nyquist frequency
+// >= 10x `band_hi_hz` (the top of the first record's excited band), reduced while fewer than 400
+// samples of the shortest record would be left. Discrete models use the records' rate (1).
+int SubspaceDecimation(const IdentifyOptions& o, double sample_time_s, int shortest_samples,
+                       double band_hi_hz);
+
+// Whether the multi-start initialization runs: asked for, and (unless forced) the estimation
+// records together no longer than options.multi_start_max_samples.
+bool UseMultiStart(const IdentifyOptions& o, int estimation_samples);
+
+// One subspace start: the subspace options it is computed with and the label the report shows.
+struct StartSpec {
+  SubspaceOptions options;
+  std::string label;
+};
+
+// The starts of both paths, from the subspace options `so` of the fit: PO-MOESP at the default
+// block rows s0 = max(10, ceil((2n + 2) / p)) first (the single start); with the multi-start
+// (UseMultiStart) also PO-MOESP at 1.5 s0 and 0.6 s0 (at least n/p + 2; each block-row count
+// once), N4SID-weighted at s0 and, when `bd_regression`, the N4SID B, D regression at s0 (a SISO
+// subspace option). The single start's label says why when the multi-start was asked for but not
+// used.
+std::vector<StartSpec> StartSpecs(const SubspaceOptions& so, const IdentifyOptions& o, int order,
+                                  int outputs, int estimation_samples, bool bd_regression);
 
 // The one failed-start policy of the SISO and MIMO paths: a start that cannot be computed, or
 // whose cost is not finite, is recorded with its failure (StartCandidate::failure) and skipped,
@@ -78,9 +172,146 @@ void CheckOptionsAgainstData(const IdentifyOptions& options, int shortest_sample
 // naming the first failure when no start is usable.
 int FirstUsableStart(const std::vector<StartCandidate>& starts);
 
+// Every start of `specs` by compute(spec, &candidate) (a Start; it sets the candidate's
+// start_cost and may extend its label, which is the spec's plus `suffix`), appended to *starts
+// and *candidates in the same order under the policy of FirstUsableStart: a failed start is an
+// empty Start and a candidate with its failure.
+template <typename Start, typename Compute>
+void ComputeStarts(const std::vector<StartSpec>& specs, const std::string& suffix, Compute compute,
+                   std::vector<Start>* starts, std::vector<StartCandidate>* candidates) {
+  for (const StartSpec& spec : specs) {
+    StartCandidate sc;
+    sc.label = spec.label + suffix;
+    Start st{};
+    try {
+      st = compute(spec, &sc);
+      if (!std::isfinite(sc.start_cost)) sc.failure = "non-finite cost";
+    } catch (const std::exception& e) {
+      if (specs.size() == 1) throw;  // the only start: its error is the identification's
+      sc.failure = e.what();
+    }
+    starts->push_back(std::move(st));
+    candidates->push_back(sc);
+  }
+}
+
+// The refinement options of a start's short refinement: options.multi_start_iterations (the
+// multiple-shooting polish too), no covariance.
+RefineOptions ShortRefineOptions(const RefineOptions& ro, const IdentifyOptions& o);
+
+// The one start-selection policy of both paths. With `refine` and more than one usable start, a
+// short refinement of each: short_refine(i) returns start i's estimation cost after it (its
+// refined_cost; a ComputationError becomes the start's failure); the returned indices are the
+// starts with a finite cost, least first (ties in their order). Otherwise, or when every short
+// refinement fails, the default start alone (FirstUsableStart): its refined_cost stays NaN when it
+// was not refined, so a caller tells a short-refined start by a finite refined_cost.
+template <typename ShortRefine>
+std::vector<int> RankStarts(bool refine, ShortRefine short_refine,
+                            std::vector<StartCandidate>* starts) {
+  const int first = FirstUsableStart(*starts);
+  std::vector<int> usable;
+  for (size_t i = 0; i < starts->size(); ++i) {
+    if ((*starts)[i].failure.empty()) usable.push_back(static_cast<int>(i));
+  }
+  if (!refine || usable.size() <= 1) return {first};
+  std::vector<int> ranked;
+  for (int i : usable) {
+    StartCandidate& sc = (*starts)[i];
+    try {
+      sc.refined_cost = short_refine(i);
+    } catch (const ComputationError& e) {
+      sc.failure = e.what();
+      continue;
+    }
+    if (std::isfinite(sc.refined_cost)) ranked.push_back(i);
+  }
+  if (ranked.empty()) return {first};
+  std::stable_sort(ranked.begin(), ranked.end(), [&](int a, int b) {
+    return (*starts)[a].refined_cost < (*starts)[b].refined_cost;
+  });
+  return ranked;
+}
+
 // The warning that the poles' relative standard deviations exceed
 // options.poorly_determined_relative_std, or that the covariance is missing (empty otherwise).
 std::string PoorlyDeterminedWarning(const IdentifySummary& sum, const IdentifyOptions& options);
+
+// Fits and residual tests of one record (u N x m, y and the model's yhat N x p): per output the
+// fit, the residual whiteness and the residual's correlation with each input (index o*m + k); the
+// scalar fields hold the worst output's (a SISO record's only one).
+ExperimentFit EvaluateRecord(const std::string& source, double sample_time_s,
+                             const Eigen::Ref<const Eigen::MatrixXd>& u,
+                             const Eigen::Ref<const Eigen::MatrixXd>& y,
+                             const Eigen::Ref<const Eigen::MatrixXd>& yhat, int lags);
+template <typename LogT>
+ExperimentFit EvaluateRecord(const LogT& l, const Eigen::Ref<const Eigen::MatrixXd>& yhat,
+                             int lags) {
+  return EvaluateRecord(l.source, l.sample_time_s, l.u, l.y, yhat, lags);
+}
+
+// A model's matrices and their derivatives with respect to the parameters its covariance is of
+// (SISO: the structure's θ; MIMO: the DDLC tangent coordinates), one matrix per parameter (none
+// when there is no covariance).
+struct ModelSensitivity {
+  Eigen::MatrixXd A, B, C, D;
+  std::vector<Eigen::MatrixXd> dA, dB, dC, dD;
+};
+
+// The poles of `ms` and its DC-gain matrix, with their standard deviations from the parameters'
+// covariance `cov` (when cov_ok; the poles' also need A diagonalizable): dλ_i/dθ_k =
+// (V⁻¹ ∂A/∂θ_k V)_ii, dG = dC X + W dB + W dA X + dD (X = M⁻¹B, W = C M⁻¹, M = −A or I − A). A is
+// of `a_domain`; a discrete A is shown as the continuous poles s = ln z / Ts when `shown` is
+// continuous (the ZOH model has the continuous one's DC gain either way).
+void PoleAndGainStatistics(const ModelSensitivity& ms, TimeDomain a_domain, TimeDomain shown,
+                           double sample_time_s, const Eigen::MatrixXd& cov, bool cov_ok,
+                           IdentifySummary* sum);
+
+// The output names of a record (ingest::Log: its one output).
+inline std::vector<std::string> OutputNames(const ingest::Log& l) { return {l.output_name}; }
+inline const std::vector<std::string>& OutputNames(const MimoLog& l) { return l.output_names; }
+
+// The warning when output j of a record looks clipped (validation.h LooksClipped); empty
+// otherwise. The output is named when the record has several.
+std::string ClippingWarning(const std::string& source, const Eigen::Ref<const Eigen::MatrixXd>& y,
+                            int j, const std::vector<std::string>& output_names);
+// A warning for every output of every record (estimation, then validation) that looks clipped.
+template <typename LogT>
+void ClippingWarnings(const std::vector<LogT>& logs, const std::vector<LogT>& validation,
+                      IdentifySummary* sum) {
+  for (const auto* set : {&logs, &validation}) {
+    for (const auto& l : *set) {
+      for (int j = 0; j < static_cast<int>(l.y.cols()); ++j) {
+        const std::string w = ClippingWarning(l.source, l.y, j, OutputNames(l));
+        if (!w.empty()) sum->warnings.push_back(w);
+      }
+    }
+  }
+}
+
+// The warning that the output-error refinement stopped before convergence (empty when it
+// converged or did not run). With --noise-model innovations the output-error fit is the
+// prediction-error fit's start, whose own convergence is reported where it runs.
+std::string ConvergenceWarning(const IdentifyOptions& o, const IdentifySummary& sum);
+
+// The scale a full refinement depends on (the robust loss's scale, the output weights' noise σ)
+// is estimated from the start's residuals and re-estimated from the refined model's: a new scale
+// is taken while it moved by more than kScaleSettled from the one in use (10 %: the scale then
+// changes the optimum by far less than the noise does), for at most kMaxScaleRounds refinements
+// (the start's residuals overstate the noise of a poor start; one re-estimate from the refined
+// model is normally the last).
+constexpr double kScaleSettled = 0.10;
+constexpr int kMaxScaleRounds = 3;
+// That loop, for both paths: refine(round) runs refinement round = 1, 2, ... with the scale in
+// use; moved() re-estimates the scale from its result and returns the largest relative change;
+// take() makes the estimate the scale in use. Returns the refinements run.
+template <typename Refine, typename Moved, typename Take>
+int RefineUntilScaleSettles(Refine refine, Moved moved, Take take) {
+  for (int round = 1;; ++round) {
+    refine(round);
+    if (!(moved() > kScaleSettled) || round >= kMaxScaleRounds) return round;
+    take();
+  }
+}
 
 // Largest number of whole-sample candidates the delay search ranks (each is one subspace
 // identification). 200: 20 ms at 10 kHz, two orders of magnitude above the drives' latencies,
@@ -105,5 +336,65 @@ constexpr double kMaxGlitchFraction = 0.005;
 OutlierReport FindOutliers(const std::vector<ResidualRecord>& records, double threshold_sigmas);
 // The report's warning (empty when there are none).
 std::string OutlierWarning(const OutlierReport& outliers, RobustLoss loss);
+
+// The fit 100·(1 − ‖y − ŷ‖ / ‖y − ȳ‖) of records added one by one (each about its own mean), per
+// output and pooled over the outputs: the one definition behind every fit percent of a pipeline
+// (the subspace start's, the estimation fit, the prediction-error fits).
+class PooledFit {
+ public:
+  void Add(const Eigen::Ref<const Eigen::MatrixXd>& y,
+           const Eigen::Ref<const Eigen::MatrixXd>& yhat);
+  double Percent(Eigen::Index output) const;
+  double PooledPercent() const;
+  double SquaredError() const;  // Σ‖y − ŷ‖² over the records and outputs
+  Eigen::Index outputs() const { return sse_.size(); }
+
+ private:
+  Eigen::VectorXd sse_, sst_;
+};
+
+// Step 4a of both paths: the fits and residual tests of every estimation record (the model's
+// output estimation_yhat(e) from the record's estimated initial state) and validation record
+// (validation_yhat(v), initial state by least squares), the fit per output pooled over the
+// estimation records and the worst validation record's per output (the scalar fields: the worst
+// output), and the outliers of all residuals. Returns the AIC N·p·ln(SSE / (N·p)) + 2·parameters
+// (the initial states counted among the parameters).
+template <typename LogT, typename EstimationYhat, typename ValidationYhat>
+double EvaluateFits(const std::vector<LogT>& logs, const std::vector<LogT>& validation,
+                    int parameters, const IdentifyOptions& o, EstimationYhat estimation_yhat,
+                    ValidationYhat validation_yhat, IdentifySummary* sum) {
+  const Eigen::Index p = logs.front().y.cols();
+  std::vector<ResidualRecord> records;
+  PooledFit fit;
+  for (size_t e = 0; e < logs.size(); ++e) {
+    const LogT& l = logs[e];
+    const auto yhat = estimation_yhat(e);
+    sum->estimation.push_back(EvaluateRecord(l, yhat, o.correlation_lags));
+    fit.Add(l.y, yhat);
+    records.push_back({l.source, l.start_time_s, l.sample_time_s, l.y - yhat});
+  }
+  sum->estimation_output_percent.clear();
+  for (Eigen::Index j = 0; j < p; ++j) sum->estimation_output_percent.push_back(fit.Percent(j));
+  sum->estimation_percent = *std::min_element(sum->estimation_output_percent.begin(),
+                                              sum->estimation_output_percent.end());
+  for (const auto& v : validation) {
+    const auto yhat = validation_yhat(v);
+    const ExperimentFit f = EvaluateRecord(v, yhat, o.correlation_lags);
+    if (sum->validation_output_percent.empty())
+      sum->validation_output_percent = f.output_fit_percent;
+    for (Eigen::Index j = 0; j < p; ++j) {
+      sum->validation_output_percent[j] =
+          std::min(sum->validation_output_percent[j], f.output_fit_percent[j]);
+    }
+    if (std::isnan(sum->validation_percent) || f.fit_percent < sum->validation_percent) {
+      sum->validation_percent = f.fit_percent;
+    }
+    sum->validation.push_back(f);
+    records.push_back({v.source, v.start_time_s, v.sample_time_s, v.y - yhat});
+  }
+  sum->outliers = FindOutliers(records, o.outlier_threshold_sigmas);
+  const double Np = static_cast<double>(sum->estimation_samples) * static_cast<double>(p);
+  return Np * std::log(std::max(fit.SquaredError(), 1e-300) / Np) + 2.0 * parameters;
+}
 
 }  // namespace vsds::identify
