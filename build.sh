@@ -6,13 +6,12 @@
 # write their tables to reports/bench/), bash build.sh format (clang-format the C++ sources),
 #   bash build.sh sanitize (clang AddressSanitizer + UBSan build in build-sanitize/: the test suite
 #   and every libFuzzer target of tests/fuzz, its corpus and VSDS_FUZZ_SECONDS (20) of new inputs).
-#   VSDS_SANITIZE_SCOPE=full (the default here) builds and runs the whole suite under the
-#   sanitizers; =ci only the share that fits CI's budget: every fuzz target and the test programs
-#   of the parsing stages (SANITIZE_CI_TESTS below; the whole suite under ASan takes too long on
-#   CI's 2 cores, see .ci/run).
+#   VSDS_SANITIZE_SCOPE=full (the default) builds and runs the whole suite under the sanitizers;
+#   =ci a quicker share: every fuzz target and the test programs of the parsing stages and the
+#   real-time steps (SANITIZE_CI_TESTS below).
 #   bash build.sh test (the README's second command, which .ci/run calls) runs the sanitize stage
-#   after the normal suite, with VSDS_SANITIZE_SCOPE=ci unless given; VSDS_SANITIZE_IN_TEST=0
-#   skips it (a quick local run).
+#   after the normal suite: the whole suite and every fuzz corpus, with no new fuzz inputs unless
+#   VSDS_FUZZ_SECONDS says so; VSDS_SANITIZE_IN_TEST=0 skips it (a quick local run).
 # Idempotent: packages already installed are not touched, an up-to-date build does nothing.
 set -euo pipefail
 cd "$(dirname "$0")"
@@ -98,7 +97,7 @@ SANITIZE_CI_TESTS=(common_test ingest_test matfile_test config_test runtime_test
 # The checking build: the suite under AddressSanitizer + UBSan, then the fuzz targets. Its own
 # folder and compiler (clang, for libFuzzer); the normal build above stays g++.
 sanitize_stage() {
-  local dir=build-sanitize scope=${1:-full}
+  local dir=build-sanitize scope=${1:-full} default_seconds=${2:-20}
   mkdir -p "$dir"
   if [ ! -f "$dir/CMakeCache.txt" ] || [ "${CI:-}" = "true" ]; then
     local args=(-S . -B "$dir" -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O1 -DNDEBUG"
@@ -139,11 +138,9 @@ sanitize_stage() {
   ctest --test-dir "$dir" --output-on-failure -j"$JOBS" "${select[@]}"
   # New inputs for a bounded time per target, from its committed corpus; new interesting inputs go
   # to a scratch folder (the committed corpus stays as reviewed), crashes to fuzz-artifacts/.
-  # Scope ci runs the corpora only (above, deterministic): new inputs for a time budget explore a
+  # `test` runs the corpora only (above, deterministic): new inputs for a time budget explore a
   # machine-dependent number of inputs, and found a libhdf5 hang on a corrupt v7.3 file that vsds
   # does not guard yet (tests/fuzz/README.md). VSDS_FUZZ_SECONDS=N turns them on in any scope.
-  local default_seconds=20
-  if [ "$scope" = ci ]; then default_seconds=0; fi
   local seconds=${VSDS_FUZZ_SECONDS:-$default_seconds} failed=0
   if [ "$seconds" = 0 ]; then return 0; fi
   mkdir -p "$dir/fuzz-artifacts"
@@ -174,7 +171,7 @@ case "${1:-demo}" in
       exit 1
     fi
     ctest --test-dir build --output-on-failure -j"$JOBS"
-    if [ "${VSDS_SANITIZE_IN_TEST:-1}" = "1" ]; then sanitize_stage "${VSDS_SANITIZE_SCOPE:-ci}"; fi
+    if [ "${VSDS_SANITIZE_IN_TEST:-1}" = "1" ]; then sanitize_stage "${VSDS_SANITIZE_SCOPE:-full}" 0; fi
     ;;
   sanitize)
     sanitize_stage "${VSDS_SANITIZE_SCOPE:-full}"
