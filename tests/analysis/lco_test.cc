@@ -78,8 +78,9 @@ TEST(IdealSprings, BelowTheBoundaryTheMotionDecays) {
 // Calibration target (c): without compensation of the rig's inertia and friction the force the
 // airfoil feels differs from the virtual law by much more than a VSDS may (the source's UIE-LQG
 // tracking deviations were "barely visible", a few %), and flutter no longer starts. Measured
-// (README): plunge 132 % / 163 % (the carriage outweighs the airfoil), pitch 10.1 % / 8.9 %
-// (rig inertia 12 % of I_α plus bearing friction); the bounds leave margin below those.
+// (reports/bench/rig_calibration.inertia.md, tests/bench/rig_calibration.py): well above 100 % in
+// plunge (the carriage outweighs the airfoil) and about 10 % in pitch (rig inertia plus bearing
+// friction); the bounds leave margin below those.
 constexpr double kMinUncompensatedErrorPercent[2] = {50.0, 5.0};
 
 TEST(UncompensatedRig, ForceFeltDiffersAndFlutterIsSuppressed) {
