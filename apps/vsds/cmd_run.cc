@@ -164,7 +164,9 @@ void AddRunCommand(CLI::App& app, const char* name, const char* purpose) {
                 "Absolute-deadline periodic timer, mlockall, SCHED_FIFO (when permitted)");
   sub->add_option("--cpu", options->realtime_options.cpu,
                   "Pin the loop thread to this CPU (--realtime); the log writer and the monitor "
-                  "then keep off it");
+                  "then keep off it. -2: the last CPU the process may use, when it may use two "
+                  "or more; -1: no pinning (the loop floats)")
+      ->capture_default_str();
   sub->add_option("--priority", options->realtime_options.fifo_priority,
                   "SCHED_FIFO priority (--realtime; 0 = default scheduler)")
       ->capture_default_str();

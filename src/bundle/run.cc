@@ -243,7 +243,8 @@ runtime::LoopOptions LoopOptionsFor(const RunOptions& o, double rate_hz) {
   lo.duration_s = o.duration_s;
   lo.realtime = o.realtime;
   lo.realtime_options = o.realtime_options;
-  lo.metrics.skip_s = o.ramp_s;  // tracking ignores the soft-start ramp
+  lo.realtime_options.cpu = o.LoopCpu();  // resolved once: the log writer and monitor avoid it
+  lo.metrics.skip_s = o.ramp_s;           // tracking ignores the soft-start ramp
   if (o.trace_out != nullptr) {
     const double samples = std::ceil(o.duration_s * rate_hz) + 1;
     if (!(samples <= double(runtime::kMaxFullTraceSamples))) {

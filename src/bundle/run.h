@@ -27,10 +27,11 @@ struct RunOptions {
   double duration_s = 10;                     // RUNNING time before the ramped stop
   bool realtime = false;                      // absolute-deadline timer; else lock-step
   runtime::RealtimeOptions realtime_options;  // mlockall / SCHED_FIFO / CPU, each when permitted
+  // The loop's CPU in a real-time run (runtime::ResolveLoopCpu of realtime_options.cpu); -1 when
+  // it floats or the run is lock-step.
+  int LoopCpu() const { return realtime ? runtime::ResolveLoopCpu(realtime_options.cpu) : -1; }
   // Where the run's other threads (log writer, monitor) go: off the loop's CPU, below it.
-  runtime::HousekeepingOptions Housekeeping() const {
-    return {realtime, realtime ? realtime_options.cpu : -1};
-  }
+  runtime::HousekeepingOptions Housekeeping() const { return {realtime, LoopCpu()}; }
   std::string log_path;              // CSV log ("" = none)
   std::string summary_path;          // summary JSON ("" = none; the report still has it)
   std::string expected_config_hash;  // "" = the hash stored in the config (verified)

@@ -203,6 +203,7 @@ Json RunSummaryToJson(const RunSummary& s) {
   j["realtime_setup"] = {{"memory_locked", s.realtime_setup.memory_locked},
                          {"fifo_scheduling", s.realtime_setup.fifo_scheduling},
                          {"cpu_pinned", s.realtime_setup.cpu_pinned},
+                         {"cpu", s.realtime_setup.cpu},
                          {"warnings", s.realtime_setup.warnings}};
   // Per DOF in full, and the contract's flat per-DOF maps of the headline figures.
   Json dofs = Json::object(), rms = Json::object(), nrmse = Json::object(), lag = Json::object();
@@ -263,6 +264,7 @@ RunSummary RunSummaryFromJson(const Json& j, const std::string& source) {
   s.realtime_setup.memory_locked = setup.GetBool("memory_locked");
   s.realtime_setup.fifo_scheduling = setup.GetBool("fifo_scheduling");
   s.realtime_setup.cpu_pinned = setup.GetBool("cpu_pinned");
+  s.realtime_setup.cpu = setup.GetInt("cpu");
   s.realtime_setup.warnings = setup.GetStrings("warnings");
   const JsonReader dofs = r.Child("dofs");
   for (int i = 0; i < 2; ++i) s.dofs[i] = ReadDofMetrics(dofs.Child(kDofNames[i]));

@@ -60,11 +60,23 @@ bool RealtimeOptions::IsValid(std::string* error) const {
     *error = "fifo_priority must be in [0, 99]";
     return false;
   }
-  if (cpu < -1) {
-    *error = "cpu must be -1 (no pinning) or a CPU index";
+  if (cpu < kAutoCpu) {
+    *error = "cpu must be -2 (automatic), -1 (no pinning) or a CPU index";
     return false;
   }
   return true;
+}
+
+int ResolveLoopCpu(int cpu) noexcept {
+  if (cpu != RealtimeOptions::kAutoCpu) return cpu;
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (pthread_getaffinity_np(pthread_self(), sizeof(set), &set) != 0 || CPU_COUNT(&set) < 2)
+    return RealtimeOptions::kNoCpu;
+  for (int c = CPU_SETSIZE - 1; c >= 0; --c) {
+    if (CPU_ISSET(c, &set)) return c;
+  }
+  return RealtimeOptions::kNoCpu;
 }
 
 RealtimeSetupReport SetUpRealtime(const RealtimeOptions& options) {
@@ -89,15 +101,17 @@ RealtimeSetupReport SetUpRealtime(const RealtimeOptions& options) {
                                 std::strerror(rc) + "): running under the default scheduler");
     }
   }
-  if (options.cpu >= 0) {
+  const int cpu = ResolveLoopCpu(options.cpu);
+  if (cpu >= 0) {
     cpu_set_t set;
     CPU_ZERO(&set);
-    CPU_SET(options.cpu, &set);
+    CPU_SET(cpu, &set);
     const int rc = pthread_setaffinity_np(pthread_self(), sizeof(set), &set);
     if (rc == 0) {
       report.cpu_pinned = true;
+      report.cpu = cpu;
     } else {
-      report.warnings.push_back("cannot pin to CPU " + std::to_string(options.cpu) + " (" +
+      report.warnings.push_back("cannot pin to CPU " + std::to_string(cpu) + " (" +
                                 std::strerror(rc) + "): not pinned");
     }
   }

@@ -38,14 +38,26 @@ class DurationHistogram {
 struct RealtimeOptions {
   bool lock_memory = true;  // mlockall(MCL_CURRENT | MCL_FUTURE): no page faults in the loop
   int fifo_priority = 80;   // SCHED_FIFO priority of the loop thread; 0 = leave the scheduler alone
-  int cpu = -1;             // pin the loop thread to this CPU; -1 = no pinning
+  // Pin the loop thread to this CPU; kNoCpu = no pinning; kAutoCpu (the default) = the last CPU
+  // the process may use, when it may use two or more (ResolveLoopCpu).
+  int cpu = kAutoCpu;
+  static constexpr int kNoCpu = -1;
+  static constexpr int kAutoCpu = -2;
   bool IsValid(std::string* error) const;
 };
+
+// The CPU the loop is pinned to for RealtimeOptions::cpu: that CPU when one is given, -1 for
+// kNoCpu, and for kAutoCpu the highest CPU in the calling thread's affinity mask when the mask
+// holds at least two (the others are left to the log writer, the monitor and the rest of the
+// machine), else -1. A floating loop shares every CPU with the threads that serve it and with the
+// monitor's client; pinned, those keep off its CPU (ConfineHousekeepingThread). NOT real-time safe.
+int ResolveLoopCpu(int cpu) noexcept;
 
 struct RealtimeSetupReport {
   bool memory_locked = false;
   bool fifo_scheduling = false;
   bool cpu_pinned = false;
+  int cpu = -1;                       // the loop's CPU when pinned
   std::vector<std::string> warnings;  // what was not permitted and why (the caller prints them)
 };
 

@@ -56,9 +56,9 @@ void BM_Realtime10kHz(benchmark::State& state) {
     o.rig_params_path = files.rig;
     o.duration_s = 8;
     o.realtime = true;
-    // pinned: the loop on the last CPU, the writer and the monitor's threads confined to the others
-    // (what `vsds run --realtime --cpu N` does); else the loop floats (SCHED_FIFO only).
-    if (pinned) o.realtime_options.cpu = int(std::thread::hardware_concurrency()) - 1;
+    // pinned: the default (--cpu -2), the loop on the last CPU, the writer and the monitor's
+    // threads confined to the others; else `--cpu -1`, the loop floats (SCHED_FIFO only).
+    if (!pinned) o.realtime_options.cpu = runtime::RealtimeOptions::kNoCpu;
     o.overrun_consecutive_max = o.overrun_total_max = 1 << 30;  // measure, do not stop
     o.log_path = vsds::testing::MakeTempDir("mbench_run") + "/run.csv";
     MonitorOptions mo;

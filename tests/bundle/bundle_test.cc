@@ -186,6 +186,10 @@ TEST_F(Bundled, LateCycleBurstFaultsOnTheOverrunBudget) {
   const Json summary = ReadJsonFile(o.summary_path);
   EXPECT_GE(summary["overruns"]["longest_consecutive"].get<int>(), 10);
   EXPECT_GE(summary["wake_latency_ns"]["count"].get<int>(), 1000);
+  // No --cpu: the loop ran pinned to the last CPU it may use (on two or more), and says where.
+  const int cpu = runtime::ResolveLoopCpu(runtime::RealtimeOptions::kAutoCpu);
+  EXPECT_EQ(summary["realtime_setup"]["cpu"].get<int>(), cpu);
+  EXPECT_EQ(summary["realtime_setup"]["cpu_pinned"].get<bool>(), cpu >= 0);
 }
 
 // A previous run's log and summary, and the check that a run that did not start left them alone

@@ -104,6 +104,61 @@ TEST(Realtime, SetUpNeverFailsAndExplainsWhatWasRefused) {
   bad.fifo_priority = 200;
   std::string e;
   EXPECT_FALSE(bad.IsValid(&e));
+  RealtimeOptions bad_cpu;
+  bad_cpu.cpu = -3;
+  EXPECT_FALSE(bad_cpu.IsValid(&e));
+  EXPECT_NE(e.find("cpu"), std::string::npos);
+}
+
+// By default a real-time loop is pinned to the last CPU it may use, so that the log writer, the
+// monitor and a monitor's client (a browser) keep off it; with a single CPU it floats, and an
+// explicit CPU or kNoCpu is kept. A floating loop let a connected page raise the overruns (issue
+// 16: 146 against 261 over nine rounds).
+TEST(Realtime, TheLoopIsPinnedToTheLastAllowedCpuByDefault) {
+  EXPECT_EQ(RealtimeOptions{}.cpu, RealtimeOptions::kAutoCpu);
+  EXPECT_EQ(ResolveLoopCpu(RealtimeOptions::kNoCpu), -1);
+  EXPECT_EQ(ResolveLoopCpu(0), 0);
+  EXPECT_EQ(ResolveLoopCpu(5), 5);
+  cpu_set_t mask;
+  ASSERT_EQ(pthread_getaffinity_np(pthread_self(), sizeof(mask), &mask), 0);
+  int last = -1;
+  for (int c = 0; c < CPU_SETSIZE; ++c) {
+    if (CPU_ISSET(c, &mask)) last = c;
+  }
+  EXPECT_EQ(ResolveLoopCpu(RealtimeOptions::kAutoCpu), CPU_COUNT(&mask) >= 2 ? last : -1);
+  // A thread confined to one CPU has no other CPU to give its housekeeping: the loop floats.
+  int single = -2, report_cpu = -2;
+  bool pinned = true;
+  std::thread t([&] {
+    cpu_set_t one;
+    CPU_ZERO(&one);
+    CPU_SET(last, &one);
+    pthread_setaffinity_np(pthread_self(), sizeof(one), &one);
+    single = ResolveLoopCpu(RealtimeOptions::kAutoCpu);
+    RealtimeOptions o;
+    o.lock_memory = false;
+    o.fifo_priority = 0;
+    const RealtimeSetupReport r = SetUpRealtime(o);
+    pinned = r.cpu_pinned;
+    report_cpu = r.cpu;
+  });
+  t.join();
+  EXPECT_EQ(single, -1);
+  EXPECT_FALSE(pinned);
+  EXPECT_EQ(report_cpu, -1);
+  if (CPU_COUNT(&mask) >= 2) {
+    std::thread u([&] {
+      RealtimeOptions o;
+      o.lock_memory = false;
+      o.fifo_priority = 0;
+      const RealtimeSetupReport r = SetUpRealtime(o);
+      pinned = r.cpu_pinned;
+      report_cpu = r.cpu;
+    });
+    u.join();
+    EXPECT_TRUE(pinned);
+    EXPECT_EQ(report_cpu, last);
+  }
 }
 
 // A run's real-time set-up ends with the run: the loop thread's policy, priority and affinity are
