@@ -264,7 +264,9 @@ RunSummary RunSummaryFromJson(const Json& j, const std::string& source) {
   s.realtime_setup.memory_locked = setup.GetBool("memory_locked");
   s.realtime_setup.fifo_scheduling = setup.GetBool("fifo_scheduling");
   s.realtime_setup.cpu_pinned = setup.GetBool("cpu_pinned");
-  s.realtime_setup.cpu = setup.GetInt("cpu");
+  // Added within /1 (the loop's CPU, issue 16): a summary written before it has no "cpu" and
+  // reads as -1, the report's "not pinned to a known CPU".
+  s.realtime_setup.cpu = setup.GetInt("cpu", -1);
   s.realtime_setup.warnings = setup.GetStrings("warnings");
   const JsonReader dofs = r.Child("dofs");
   for (int i = 0; i < 2; ++i) s.dofs[i] = ReadDofMetrics(dofs.Child(kDofNames[i]));

@@ -77,6 +77,18 @@ TEST(RunSummary, WriterAndReaderRoundTripEveryField) {
   EXPECT_EQ(r.log->records_written, 27001u);
 }
 
+TEST(RunSummary, ASummaryWrittenBeforeTheLoopsCpuWasRecordedStillReads) {
+  RunSummary s = SomeSummary();
+  s.realtime_setup.cpu_pinned = true;
+  s.realtime_setup.cpu = 1;
+  Json j = RunSummaryToJson(s);
+  j["realtime_setup"].erase("cpu");  // the /1 layout before issue 16
+  const RunSummary r = RunSummaryFromJson(j, "summary.json");
+  EXPECT_EQ(r.realtime_setup.cpu, -1);
+  EXPECT_TRUE(r.realtime_setup.cpu_pinned);
+  EXPECT_TRUE(r.realtime_setup.memory_locked);
+}
+
 TEST(RunSummary, WritesTheContractsKeys) {
   RunSummary s = SomeSummary();
   s.realtime = false;

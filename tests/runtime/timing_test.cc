@@ -9,6 +9,7 @@
 #include <random>
 #include <string>
 #include <thread>
+#include <utility>
 
 #include "runtime/log_writer.h"
 #include "testing/test_paths.h"
@@ -126,38 +127,36 @@ TEST(Realtime, TheLoopIsPinnedToTheLastAllowedCpuByDefault) {
     if (CPU_ISSET(c, &mask)) last = c;
   }
   EXPECT_EQ(ResolveLoopCpu(RealtimeOptions::kAutoCpu), CPU_COUNT(&mask) >= 2 ? last : -1);
-  // A thread confined to one CPU has no other CPU to give its housekeeping: the loop floats.
-  int single = -2, report_cpu = -2;
-  bool pinned = true;
-  std::thread t([&] {
-    cpu_set_t one;
-    CPU_ZERO(&one);
-    CPU_SET(last, &one);
-    pthread_setaffinity_np(pthread_self(), sizeof(one), &one);
-    single = ResolveLoopCpu(RealtimeOptions::kAutoCpu);
-    RealtimeOptions o;
-    o.lock_memory = false;
-    o.fifo_priority = 0;
-    const RealtimeSetupReport r = SetUpRealtime(o);
-    pinned = r.cpu_pinned;
-    report_cpu = r.cpu;
-  });
-  t.join();
-  EXPECT_EQ(single, -1);
-  EXPECT_FALSE(pinned);
-  EXPECT_EQ(report_cpu, -1);
-  if (CPU_COUNT(&mask) >= 2) {
-    std::thread u([&] {
+  // The default set-up on a fresh thread, confined to `only_cpu` first when it is >= 0.
+  const auto default_setup_on_a_thread = [](int only_cpu) {
+    RealtimeSetupReport report;
+    int resolved = -2;
+    std::thread t([&] {
+      if (only_cpu >= 0) {
+        cpu_set_t one;
+        CPU_ZERO(&one);
+        CPU_SET(only_cpu, &one);
+        pthread_setaffinity_np(pthread_self(), sizeof(one), &one);
+      }
+      resolved = ResolveLoopCpu(RealtimeOptions::kAutoCpu);
       RealtimeOptions o;
       o.lock_memory = false;
       o.fifo_priority = 0;
-      const RealtimeSetupReport r = SetUpRealtime(o);
-      pinned = r.cpu_pinned;
-      report_cpu = r.cpu;
+      report = SetUpRealtime(o);
     });
-    u.join();
-    EXPECT_TRUE(pinned);
-    EXPECT_EQ(report_cpu, last);
+    t.join();
+    return std::make_pair(resolved, report);
+  };
+  // A thread confined to one CPU has no other CPU to give its housekeeping: the loop floats.
+  const auto [single, confined] = default_setup_on_a_thread(last);
+  EXPECT_EQ(single, -1);
+  EXPECT_FALSE(confined.cpu_pinned);
+  EXPECT_EQ(confined.cpu, -1);
+  if (CPU_COUNT(&mask) >= 2) {
+    const auto [resolved, free] = default_setup_on_a_thread(-1);
+    EXPECT_EQ(resolved, last);
+    EXPECT_TRUE(free.cpu_pinned);
+    EXPECT_EQ(free.cpu, last);
   }
 }
 
