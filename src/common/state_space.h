@@ -58,8 +58,10 @@ struct StateSpaceModel {
 constexpr double kWholeSampleTolerance = 1e-9;
 bool IsWholeNumberOfSamples(double delay_s, double sample_time_s);
 
-// SHA-256 of the model's canonical JSON, vsds.model/1 (what synthesize records as the source
-// model's hash; defined with the JSON form in state_space_json.cc).
+// SHA-256 of the model's canonical JSON, vsds.model/1, without its free-form notes (what
+// synthesize records as the source model's hash; defined with the JSON form in
+// state_space_json.cc): the dynamics, channels, delay and time domain, so identifying the same
+// record twice gives the same hash, and so the same controller content hash.
 std::string ModelHash(const StateSpaceModel& model);
 
 }  // namespace vsds

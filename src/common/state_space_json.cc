@@ -118,6 +118,13 @@ void SaveModel(const std::string& path, const StateSpaceModel& model) {
   WriteJsonFileAtomically(path, ModelToJson(model));
 }
 
-std::string ModelHash(const StateSpaceModel& model) { return Sha256Hex(ModelToJson(model).dump()); }
+std::string ModelHash(const StateSpaceModel& model) {
+  Json j = ModelToJson(model);
+  // The notes are diagnostics (fit percentages, the identification's starts and its wall-clock
+  // timings), not the model: with them, identifying the same record twice gave two hashes.
+  j.erase("fit");
+  j.erase("identification");
+  return Sha256Hex(j.dump());
+}
 
 }  // namespace vsds

@@ -395,8 +395,7 @@ Json MesoTuneSummary::MetricsJson(const MesoTuneOptions& o) const {
                     {"local", local_algorithm},
                     {"local_evaluations", local_evaluations},
                     {"local_result", local_result},
-                    {"seed", seed},
-                    {"time_s", time_s}};
+                    {"seed", seed}};  // no wall time: the file and its hash are reproducible
   return j;
 }
 

@@ -3,6 +3,7 @@
 
 #include <filesystem>
 
+#include "common/json_io.h"
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"
 
@@ -160,6 +161,36 @@ TEST(CliHostileInput, NonUtf8InAMessageIsEscaped) {
   const auto r =
       testing::RunVsds({"identify", "--log", dir + "/n\xff\x1b[2Jo.csv", "--out", dir + "/m.json"});
   ExpectOneLineInputError(r, "n\\xFF\\x1B[2Jo.csv: cannot open log file");
+}
+
+// The workflow is reproducible to the hash: identifying the same chirp record twice and
+// synthesizing from each model gives the same model hash and the same controller content hash.
+// Before, the model files carried the identification's wall-clock timings inside the hashed
+// content, so every run of the same workflow gave a new controller hash.
+TEST(Workflow, TheSameRecordsGiveTheSameModelAndControllerHashes) {
+  const std::string dir = testing::MakeTempDir("reproducible");
+  const std::string logs = testing::SourceDir() + "/data/logs/";
+  const std::string model = dir + "/pitch.json", design_path = dir + "/design.json";
+  Json design = ReadJsonFile(testing::SourceDir() + "/data/designs/default.json");
+  design["dofs"]["pitch"]["model"] = model;
+  design["dofs"]["plunge"]["model"] = testing::SourceDir() + "/data/models/plunge.json";
+  WriteJsonFileAtomically(design_path, design);
+  std::string hashes[2], models[2], timings[2];
+  for (int i = 0; i < 2; ++i) {  // the same paths both times: a path is part of the content
+    const auto id = RunVsds({"identify", "--log", logs + "pitch_chirp_est.csv", "--validate",
+                             logs + "pitch_chirp_val.csv", "--name", "pitch", "--out", model});
+    ASSERT_EQ(id.exit_status, 0) << id.err;
+    timings[i] = ReadJsonFile(model)["identification"]["seconds"].dump();
+    const std::string config = dir + "/c" + std::to_string(i) + ".json";
+    const auto sy = RunVsds({"synthesize", "--design", design_path, "--out", config});
+    ASSERT_EQ(sy.exit_status, 0) << sy.err;
+    const Json c = ReadJsonFile(config);
+    hashes[i] = c["content_hash"];
+    models[i] = c["dofs"]["pitch"]["model"]["hash"];
+  }
+  EXPECT_NE(timings[0], timings[1]);  // the files do differ, in their diagnostics
+  EXPECT_EQ(models[0], models[1]);
+  EXPECT_EQ(hashes[0], hashes[1]);
 }
 
 }  // namespace

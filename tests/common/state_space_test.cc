@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "common/error.h"
 #include "common/state_space_json.h"
 #include "testing/cli_runner.h"
@@ -40,6 +42,30 @@ TEST(StateSpaceModel, JsonRoundTripThroughFile) {
   EXPECT_EQ(back.time_domain, TimeDomain::kContinuous);
   EXPECT_DOUBLE_EQ(ModelFit(back).at("estimation_percent").get<double>(), 93.9);
   EXPECT_EQ(ModelHash(back), ModelHash(m));
+}
+
+// The hash is the model's, not its diagnostics': identifying the same record twice writes
+// different wall-clock timings into the notes, and must give the same hash (and so the same
+// controller content hash); any change to the dynamics or channels must change it.
+TEST(StateSpaceModel, HashCoversTheDynamicsAndChannelsButNotTheNotes) {
+  const StateSpaceModel m = PlungeModel();
+  StateSpaceModel timed = m;
+  SetModelNotes(&timed, {{"estimation_percent", 93.9}},
+                {{"seconds", {{"total", 1.09}}}, {"termination", "CONVERGENCE"}});
+  EXPECT_EQ(ModelHash(timed), ModelHash(m));
+  StateSpaceModel a = m;
+  a.A(1, 0) = std::nextafter(a.A(1, 0), 0.0);
+  EXPECT_NE(ModelHash(a), ModelHash(m));
+  StateSpaceModel d = m;
+  d.D(0, 0) = 1e-12;
+  EXPECT_NE(ModelHash(d), ModelHash(m));
+  StateSpaceModel unit = m;
+  unit.output.unit = "kN";
+  EXPECT_NE(ModelHash(unit), ModelHash(m));
+  StateSpaceModel discrete = m;
+  discrete.time_domain = TimeDomain::kDiscrete;
+  discrete.sample_time_s = 1e-4;
+  EXPECT_NE(ModelHash(discrete), ModelHash(m));
 }
 
 TEST(StateSpaceModel, DiscreteKeepsSampleTime) {

@@ -226,6 +226,8 @@ TEST(Tuner, IsDeterministicForASeedAndSupportsDirect) {
   EXPECT_EQ(a.params.p1, b.params.p1);
   EXPECT_EQ(a.params.p2, b.params.p2);
   EXPECT_EQ(a.params.p3, b.params.p3);
+  // The metrics the MESO file (and so the controller config and its content hash) carries.
+  EXPECT_EQ(a.MetricsJson(o), b.MetricsJson(o));
   o.global_algorithm = GlobalAlgorithm::kDirect;
   // DIRECT's deterministic trisection does not land in the 0.5 % velocity-gain bound's narrow
   // feasible band (between the gain and the standstill-noise bounds) even with 400 evaluations;
