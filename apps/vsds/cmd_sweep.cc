@@ -44,6 +44,10 @@ void AddSweep(CLI::App& app, const char* name, const char* purpose) {
       ->default_str(control::ToString(o.controller));
   sub->add_option("--duration", o.duration_s, "Running time of each run, s")->capture_default_str();
   AddSeedOption(sub, &o.seed, "Rig noise seed of every run");
+  sub->add_option("--taps", o.taps,
+                  "Free-decay taps per airspeed below flutter, each with its own seed (1 = the "
+                  "grid run alone)")
+      ->capture_default_str();
   sub->add_option("--jobs", o.jobs, "Parallel runs (0 = one per core)")->capture_default_str();
   sub->add_flag("--no-ideal", args->no_ideal, "Do not run the ideal springs beside --rig sim");
   sub->add_flag("--no-bisect", args->no_bisect, "Grid only: no bisection of the onset speed");

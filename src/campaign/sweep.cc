@@ -103,6 +103,8 @@ bool SweepOptions::IsValid(std::string* error) const {
   if (max_bisection_runs < 0 || max_bisection_runs > 60)
     return fail("bisection runs must be in [0, 60]");
   if (extrapolation_points < 2) return fail("the damping extrapolation needs at least 2 points");
+  if (taps < 1 || taps > kMaxTaps)
+    return fail("--taps must be in [1, " + std::to_string(kMaxTaps) + "]");
   return modal.IsValid(error);
 }
 
@@ -121,6 +123,29 @@ LinearModes LinearModesAt(const sim::Scenario& scenario, double airspeed_mps) {
     }
   }
   return m;
+}
+
+uint64_t TapSeed(uint64_t seed, int tap) {
+  if (tap == 0) return seed;
+  // SplitMix64 (Steele, Lea, Flood 2014) of the seed offset by the tap: a bijection of its input,
+  // so distinct taps of one seed get distinct seeds.
+  uint64_t z = seed + 0x9E3779B97F4A7C15ull * static_cast<uint64_t>(tap);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+EnsembleRatio RatioOfEnsembles(const EnsembleFigures& a, const EnsembleFigures& b) {
+  auto ratio = [](double x, double ux, double y, double uy, double* r, double* ur) {
+    *r = x / y;
+    *ur = std::abs(*r) * std::hypot(ux / x, uy / y);
+  };
+  EnsembleRatio r;
+  ratio(a.frequency_hz, a.frequency_standard_error_hz, b.frequency_hz,
+        b.frequency_standard_error_hz, &r.frequency, &r.frequency_standard_error);
+  ratio(a.damping_ratio, a.damping_standard_error, b.damping_ratio, b.damping_standard_error,
+        &r.damping, &r.damping_standard_error);
+  return r;
 }
 
 bool SustainedOscillation(const LcoMetricsView& m, double max_decay) {
@@ -236,8 +261,9 @@ void FitBelowFlutter(const Context& c, const bundle::RunReport& report,
 // The progress line of one point (without its timings).
 std::string PointLine(const SweepPoint& p) {
   const PointFigures& f = p.figures;
-  std::string line =
-      p.rig + " " + Fixed(p.airspeed_mps, 4) + " m/s" + (p.bisection ? " (bisection)" : "") + ": ";
+  std::string line = p.rig + " " + Fixed(p.airspeed_mps, 4) + " m/s" +
+                     (p.bisection ? " (bisection)" : "") +
+                     (p.tap > 0 ? " (tap " + std::to_string(p.tap + 1) + ")" : "") + ": ";
   if (f.sustained) {
     return line + (f.lco ? "LCO" : "growing") + ", alpha " +
            Fixed(f.alpha_amplitude_rad * 180 / M_PI, 3) + " deg, " + Fixed(f.lco_frequency_hz, 3) +
@@ -254,7 +280,8 @@ std::string PointLine(const SweepPoint& p) {
   return line + "decays, no modal fit (" + p.fit.failure + ")";
 }
 
-SweepPoint RunOne(Context& c, const std::string& rig, double airspeed, bool bisection) {
+SweepPoint RunOne(Context& c, const std::string& rig, double airspeed, bool bisection,
+                  int tap = 0) {
   const SweepOptions& o = c.o;
   const auto t0 = std::chrono::steady_clock::now();
   bundle::RunOptions ro;
@@ -264,7 +291,7 @@ SweepPoint RunOne(Context& c, const std::string& rig, double airspeed, bool bise
   ro.rig_params_path = o.rig_params_path;
   ro.controller = o.controller;
   ro.duration_s = o.duration_s;
-  ro.seed = o.seed;
+  ro.seed = TapSeed(o.seed, tap);
   runtime::RunTrace trace;
   ro.trace_out = &trace;
   const bundle::RunReport report = bundle::ExecuteRun(ro);
@@ -274,6 +301,7 @@ SweepPoint RunOne(Context& c, const std::string& rig, double airspeed, bool bise
   p.rig = rig;
   p.airspeed_mps = airspeed;
   p.bisection = bisection;
+  p.tap = tap;
   p.final_state = report.final_state;
   MeasureOscillation(c, report.summary, trace, &p);
   FitBelowFlutter(c, report, trace, &p);
@@ -282,6 +310,56 @@ SweepPoint RunOne(Context& c, const std::string& rig, double airspeed, bool bise
   c.Report(PointLine(p) + " [run " + Fixed(run_secs, 1) + " s, analysis " +
            Fixed(secs - run_secs, 1) + " s]");
   return p;
+}
+
+// A grid point whose tap decayed without a fault: the ensemble's airspeeds.
+bool BelowFlutter(const SweepPoint& p) { return !p.figures.sustained && p.final_state != "FAULT"; }
+
+// The ideal springs ignore the seed (bundle::IdealRigBackend replays the noise-free simulation):
+// their taps would all repeat the grid run.
+bool SeedDependent(const std::string& rig) { return rig != "ideal"; }
+
+TapFit TapOf(const SweepPoint& p, uint64_t seed) {
+  TapFit t;
+  t.seed = seed;
+  t.final_state = p.final_state;
+  t.sustained = p.figures.sustained;
+  t.flutter_mode = p.figures.flutter_mode;
+  if (!t.flutter_mode) t.failure = p.fit.ok ? "no oscillatory mode in the fit" : p.fit.failure;
+  return t;
+}
+
+// Mean, sample standard deviation and standard error of the taps' flutter modes.
+std::optional<EnsembleFigures> EnsembleOf(const std::vector<TapFit>& taps, bool deterministic,
+                                          int taps_represented) {
+  EnsembleFigures e;
+  e.taps = taps_represented;
+  e.deterministic = deterministic;
+  std::vector<const FlutterModeFigures*> m;
+  for (const TapFit& t : taps) {
+    if (t.flutter_mode) m.push_back(&*t.flutter_mode);
+  }
+  if (m.empty()) return std::nullopt;
+  e.fitted = deterministic ? taps_represented : static_cast<int>(m.size());
+  auto stats = [&](double FlutterModeFigures::*field, double* mean, double* scatter, double* se) {
+    double s = 0, ss = 0;
+    for (const FlutterModeFigures* x : m) s += x->*field;
+    *mean = s / double(m.size());
+    for (const FlutterModeFigures* x : m) ss += (x->*field - *mean) * (x->*field - *mean);
+    if (deterministic) {
+      *scatter = *se = 0.0;
+    } else if (m.size() < 2) {
+      *scatter = *se = std::nan("");
+    } else {
+      *scatter = std::sqrt(ss / double(m.size() - 1));
+      *se = *scatter / std::sqrt(double(m.size()));
+    }
+  };
+  stats(&FlutterModeFigures::frequency_hz, &e.frequency_hz, &e.frequency_scatter_hz,
+        &e.frequency_standard_error_hz);
+  stats(&FlutterModeFigures::damping_ratio, &e.damping_ratio, &e.damping_scatter,
+        &e.damping_standard_error);
+  return e;
 }
 
 std::vector<const SweepPoint*> PointsOf(const std::vector<SweepPoint>& points,
@@ -394,6 +472,41 @@ Json OnsetJson(const OnsetEstimate& e) {
   return j;
 }
 
+Json FlutterModeJson(const FlutterModeFigures& m) {
+  return {{"frequency_hz", m.frequency_hz},
+          {"frequency_std_hz", m.frequency_std_hz},
+          {"damping_ratio", m.damping_ratio},
+          {"damping_std", m.damping_std}};
+}
+
+Json TapsJson(const std::vector<TapFit>& taps) {
+  Json a = Json::array();
+  for (const TapFit& t : taps) {
+    Json j = {{"seed", t.seed},
+              {"final_state", t.final_state},
+              {"sustained", t.sustained},
+              {"flutter_mode", t.flutter_mode ? FlutterModeJson(*t.flutter_mode) : Json(nullptr)}};
+    if (!t.failure.empty()) j["failure"] = t.failure;
+    a.push_back(j);
+  }
+  return a;
+}
+
+// A finite value, or null (JSON has no NaN).
+Json NumberOrNull(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
+
+// The ensemble of `p` (a point of the rig under test) over the ideal springs' at its airspeed.
+std::optional<EnsembleRatio> RatioToIdeal(const SweepResult& r, const SweepPoint& p) {
+  if (p.rig == "ideal" || p.bisection || !p.figures.ensemble) return std::nullopt;
+  for (const SweepPoint& q : r.points) {
+    if (q.rig == "ideal" && !q.bisection && q.airspeed_mps == p.airspeed_mps &&
+        q.figures.ensemble) {
+      return RatioOfEnsembles(*p.figures.ensemble, *q.figures.ensemble);
+    }
+  }
+  return std::nullopt;
+}
+
 }  // namespace
 
 LinearModes LinearModesAt(const std::string& scenario_path, double airspeed_mps) {
@@ -452,14 +565,33 @@ SweepResult RunSweep(const SweepOptions& o,
   RunParallel(grid.size(), o.jobs,
               [&](size_t k) { grid[k] = RunOne(c, rigs[k / n], o.airspeeds[k % n], false); });
 
-  // Bisection: one sequential chain per rig, the chains in parallel.
+  // Then, over the same pool, one task per rig for its bisection (a sequential chain) and one per
+  // ensemble tap (taps 2..N of each grid point below flutter on a seeded rig): the chains first,
+  // so that they start at once and the taps fill the other workers.
+  struct TapTask {
+    size_t point;
+    int tap;
+  };
+  std::vector<TapTask> tap_tasks;
+  for (size_t k = 0; k < grid.size(); ++k) {
+    if (!BelowFlutter(grid[k]) || !SeedDependent(grid[k].rig)) continue;
+    for (int t = 1; t < o.taps; ++t) tap_tasks.push_back({k, t});
+  }
+  std::vector<SweepPoint> tap_runs(tap_tasks.size());
   std::vector<std::vector<SweepPoint>> extra(rigs.size());
   std::vector<RigSweep> rig_sweeps(rigs.size());
   {
     std::lock_guard<std::mutex> lock(c.progress_mutex);
-    c.runs_planned += o.bisect ? rigs.size() * o.max_bisection_runs : 0;
+    c.runs_planned += (o.bisect ? rigs.size() * o.max_bisection_runs : 0) + tap_tasks.size();
   }
-  RunParallel(rigs.size(), o.jobs, [&](size_t r) {
+  RunParallel(rigs.size() + tap_tasks.size(), o.jobs, [&](size_t task) {
+    if (task >= rigs.size()) {
+      const TapTask& t = tap_tasks[task - rigs.size()];
+      tap_runs[task - rigs.size()] =
+          RunOne(c, grid[t.point].rig, grid[t.point].airspeed_mps, false, t.tap);
+      return;
+    }
+    const size_t r = task;
     RigSweep& rs = rig_sweeps[r];
     rs.rig = rigs[r];
     rs.bisection = Bracket(PointsOf(grid, rigs[r]));
@@ -485,6 +617,18 @@ SweepResult RunSweep(const SweepOptions& o,
           (b.note.empty() ? "" : "; ") + std::string("the grid bracket's midpoint (no bisection)");
     }
   });
+  for (size_t k = 0; k < grid.size(); ++k) {
+    if (!BelowFlutter(grid[k])) continue;
+    SweepPoint& p = grid[k];
+    p.taps.push_back(TapOf(p, o.seed));
+    for (size_t i = 0; i < tap_tasks.size(); ++i) {
+      if (tap_tasks[i].point == k)
+        p.taps.push_back(TapOf(tap_runs[i], TapSeed(o.seed, tap_tasks[i].tap)));
+    }
+    const bool deterministic = !SeedDependent(p.rig);
+    p.figures.ensemble =
+        EnsembleOf(p.taps, deterministic, deterministic ? o.taps : int(p.taps.size()));
+  }
   for (size_t r = 0; r < rigs.size(); ++r) {
     for (size_t i = 0; i < n; ++i) result.points.push_back(grid[r * n + i]);
     for (SweepPoint& p : extra[r]) result.points.push_back(p);
@@ -519,6 +663,7 @@ Json SweepToJson(const SweepOptions& o, const SweepResult& r) {
                  {"controller", control::ToString(o.controller)},
                  {"duration_s", o.duration_s},
                  {"seed", o.seed},
+                 {"taps", o.taps},
                  {"airspeeds_mps", o.airspeeds}};
   j["method"] = {
       {"lco_criterion",
@@ -527,6 +672,10 @@ Json SweepToJson(const SweepOptions& o, const SweepResult& r) {
       {"bisection_relative_tolerance", o.bisection_relative_tolerance},
       {"max_bisection_runs", o.max_bisection_runs},
       {"extrapolation_points", o.extrapolation_points},
+      {"tap_ensemble",
+       "below flutter, taps free decays per grid airspeed, tap k with seed TapSeed(seed, k) "
+       "(tap 0: the grid run); mean, sample standard deviation and standard error of the "
+       "fitted flutter modes; the ideal springs ignore the seed: one run, standard error 0"},
       {"modal_fit",
        {{"fit_rate_hz", o.modal.fit_rate_hz},
         {"window_s", o.modal.window_s},
@@ -569,6 +718,13 @@ Json SweepToJson(const SweepOptions& o, const SweepResult& r) {
     }
     pj["linear"] = {{"modes", ModesJson(p.linear.modes, false)},
                     {"flutter_mode", p.linear.flutter_mode}};
+    if (!p.taps.empty()) pj["taps"] = TapsJson(p.taps);
+    if (const std::optional<EnsembleRatio> q = RatioToIdeal(r, p)) {
+      pj["ensemble_ratio_to_ideal"] = {{"frequency", q->frequency},
+                                       {"frequency_standard_error", q->frequency_standard_error},
+                                       {"damping_ratio", q->damping},
+                                       {"damping_standard_error", q->damping_standard_error}};
+    }
     pts.push_back(pj);
   }
   j["points"] = pts;
@@ -584,11 +740,21 @@ bool LinearModeFigures::operator==(const LinearModeFigures& o) const {
   return std::tie(frequency_hz, damping_ratio) == std::tie(o.frequency_hz, o.damping_ratio);
 }
 
+bool EnsembleFigures::operator==(const EnsembleFigures& o) const {
+  // NaN (fewer than 2 fitted taps) equals NaN here: the figures are the same.
+  auto same = [](double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); };
+  return std::tie(taps, fitted, deterministic) == std::tie(o.taps, o.fitted, o.deterministic) &&
+         same(frequency_hz, o.frequency_hz) && same(frequency_scatter_hz, o.frequency_scatter_hz) &&
+         same(frequency_standard_error_hz, o.frequency_standard_error_hz) &&
+         same(damping_ratio, o.damping_ratio) && same(damping_scatter, o.damping_scatter) &&
+         same(damping_standard_error, o.damping_standard_error);
+}
+
 bool PointFigures::operator==(const PointFigures& o) const {
   return std::tie(sustained, lco, h_amplitude_m, alpha_amplitude_rad, lco_frequency_hz,
-                  residual_alpha_rms_rad, flutter_mode, linear_flutter_mode) ==
+                  residual_alpha_rms_rad, flutter_mode, linear_flutter_mode, ensemble) ==
          std::tie(o.sustained, o.lco, o.h_amplitude_m, o.alpha_amplitude_rad, o.lco_frequency_hz,
-                  o.residual_alpha_rms_rad, o.flutter_mode, o.linear_flutter_mode);
+                  o.residual_alpha_rms_rad, o.flutter_mode, o.linear_flutter_mode, o.ensemble);
 }
 
 Json PointFiguresToJson(const PointFigures& p) {
@@ -599,15 +765,21 @@ Json PointFiguresToJson(const PointFigures& p) {
             {"lco_frequency_hz", p.lco_frequency_hz},
             {"residual_alpha_rms_rad", p.residual_alpha_rms_rad},
             {"flutter_mode", nullptr}};
-  if (const auto& m = p.flutter_mode) {
-    j["flutter_mode"] = {{"frequency_hz", m->frequency_hz},
-                         {"frequency_std_hz", m->frequency_std_hz},
-                         {"damping_ratio", m->damping_ratio},
-                         {"damping_std", m->damping_std}};
-  }
+  if (p.flutter_mode) j["flutter_mode"] = FlutterModeJson(*p.flutter_mode);
   if (const auto& l = p.linear_flutter_mode) {
     j["linear_flutter_mode"] = {{"frequency_hz", l->frequency_hz},
                                 {"damping_ratio", l->damping_ratio}};
+  }
+  if (const auto& e = p.ensemble) {
+    j["ensemble"] = {{"taps", e->taps},
+                     {"fitted", e->fitted},
+                     {"deterministic", e->deterministic},
+                     {"frequency_hz", e->frequency_hz},
+                     {"frequency_scatter_hz", NumberOrNull(e->frequency_scatter_hz)},
+                     {"frequency_standard_error_hz", NumberOrNull(e->frequency_standard_error_hz)},
+                     {"damping_ratio", e->damping_ratio},
+                     {"damping_scatter", NumberOrNull(e->damping_scatter)},
+                     {"damping_standard_error", NumberOrNull(e->damping_standard_error)}};
   }
   return j;
 }
@@ -632,6 +804,20 @@ PointFigures PointFiguresFromJson(const JsonReader& r) {
     p.linear_flutter_mode =
         LinearModeFigures{l.GetDoubleOrNan("frequency_hz"), l.GetDoubleOrNan("damping_ratio")};
   }
+  if (r.Has("ensemble")) {
+    const JsonReader e = r.Child("ensemble");
+    EnsembleFigures f;
+    f.taps = e.GetInt("taps");
+    f.fitted = e.GetInt("fitted");
+    f.deterministic = e.GetBool("deterministic");
+    f.frequency_hz = e.GetDoubleOrNan("frequency_hz");
+    f.frequency_scatter_hz = e.GetDoubleOrNan("frequency_scatter_hz");
+    f.frequency_standard_error_hz = e.GetDoubleOrNan("frequency_standard_error_hz");
+    f.damping_ratio = e.GetDoubleOrNan("damping_ratio");
+    f.damping_scatter = e.GetDoubleOrNan("damping_scatter");
+    f.damping_standard_error = e.GetDoubleOrNan("damping_standard_error");
+    p.ensemble = f;
+  }
   return p;
 }
 
@@ -641,7 +827,10 @@ std::string SweepToCsv(const SweepResult& r) {
   s << "rig,airspeed_mps,bisection,final_state,lco,sustained,h_amplitude_m,alpha_amplitude_rad,"
        "lco_frequency_hz,amplitude_ratio,residual_h_rms_m,residual_alpha_rms_rad,fit_ok,"
        "flutter_frequency_hz,flutter_frequency_std_hz,flutter_damping_ratio,flutter_damping_std,"
-       "fit_oscillatory_modes,linear_flutter_frequency_hz,linear_flutter_damping_ratio\n";
+       "fit_oscillatory_modes,linear_flutter_frequency_hz,linear_flutter_damping_ratio,"
+       "ensemble_taps,ensemble_fitted,ensemble_frequency_hz,ensemble_frequency_se_hz,"
+       "ensemble_damping_ratio,ensemble_damping_se,ratio_frequency,ratio_frequency_se,"
+       "ratio_damping,ratio_damping_se\n";
   for (const SweepPoint& p : r.points) {
     const PointFigures& f = p.figures;
     s << p.rig << "," << p.airspeed_mps << "," << (p.bisection ? 1 : 0) << "," << p.final_state
@@ -663,6 +852,27 @@ std::string SweepToCsv(const SweepResult& r) {
       s << "," << l.frequency_hz << "," << l.damping_ratio;
     } else {
       s << ",,";
+    }
+    auto cell = [&](double v) {
+      s << ",";
+      if (std::isfinite(v)) s << v;
+    };
+    if (const auto& e = f.ensemble) {
+      s << "," << e->taps << "," << e->fitted;
+      for (double v : {e->frequency_hz, e->frequency_standard_error_hz, e->damping_ratio,
+                       e->damping_standard_error}) {
+        cell(v);
+      }
+    } else {
+      s << ",,,,,,";
+    }
+    if (const std::optional<EnsembleRatio> q = RatioToIdeal(r, p)) {
+      for (double v :
+           {q->frequency, q->frequency_standard_error, q->damping, q->damping_standard_error}) {
+        cell(v);
+      }
+    } else {
+      s << ",,,,";
     }
     s << "\n";
   }

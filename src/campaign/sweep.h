@@ -9,8 +9,12 @@
 //     the flutter mode to zero (flutter-test practice);
 //   * beside each: the linear prediction of the ideal springs (analysis/flutter.h, the
 //     eigenvalues of sim::LinearizeAboutEquilibrium at that airspeed).
-// Runs go over a thread pool (parallel.h); every run has the same seed, so the result does not
-// depend on --jobs. The format of the JSON and CSV is in src/campaign/README.md (vsds.sweep/1).
+// Below flutter, each grid airspeed gets a tap ensemble: `taps` free decays, tap k with the seed
+// TapSeed(seed, k) (tap 0 is the grid run itself), and the flutter mode's mean and standard error
+// over them (EnsembleFigures). Runs go over a thread pool (parallel.h); every run's seed is fixed
+// by its airspeed and tap, so the result does not depend on --jobs. The format of the JSON and CSV
+// is in src/campaign/README.md (vsds.sweep/1).
+#include <cstdint>
 #include <functional>
 #include <optional>
 #include <string>
@@ -27,6 +31,7 @@ namespace vsds::campaign {
 // ascending. InputError naming `what` for anything else (empty, non-numeric, step <= 0,
 // non-positive speeds, more than kMaxAirspeeds, duplicates).
 constexpr int kMaxAirspeeds = 1000;
+constexpr int kMaxTaps = 100;  // SweepOptions::taps
 std::vector<double> ParseAirspeeds(const std::string& text, const std::string& what);
 
 struct SweepOptions {
@@ -57,6 +62,12 @@ struct SweepOptions {
   // extrapolation of the flutter mode's damping ratio to zero. 3: the fewest that show whether
   // the curve is straight, near enough to the onset that it is.
   int extrapolation_points = 3;
+  // Taps per grid airspeed below flutter (the first is the grid run). One tap's damping ratio
+  // scatters by 1.6-6 % (relative, one standard deviation) across seeds on the default rig, its
+  // frequency by 0.1-0.3 % (reports/bench/subcritical_fid.md): 8 taps put the standard error of
+  // the mean damping at 0.6-2.1 %, a fifth of the 10 % damping band at worst, and of the
+  // frequency at about 0.1 %, a tenth of its 1 % band. 1 = no ensemble runs (the grid run alone).
+  int taps = 8;
   ModalFitOptions modal;
   bool IsValid(std::string* error) const;
 };
@@ -96,6 +107,33 @@ struct LinearModeFigures {
   bool operator==(const LinearModeFigures& o) const;
 };
 
+// The flutter mode over the tap ensemble of one airspeed: the mean of the taps' fitted flutter
+// modes, their sample standard deviation (the tap-to-tap scatter) and the standard error of the
+// mean (scatter / sqrt(fitted)). `deterministic`: the rig ignores the seed (the ideal springs),
+// so every tap would repeat the grid run; it is run once and its scatter and standard error are
+// 0 by construction. With fewer than 2 fitted taps on a seeded rig scatter and standard error
+// are NaN (null in JSON).
+struct EnsembleFigures {
+  int taps = 0;    // taps run (or represented, when deterministic)
+  int fitted = 0;  // taps with a fitted flutter mode: the statistics are over these
+  bool deterministic = false;
+  double frequency_hz = 0.0, frequency_scatter_hz = 0.0, frequency_standard_error_hz = 0.0;
+  double damping_ratio = 0.0, damping_scatter = 0.0, damping_standard_error = 0.0;
+  bool operator==(const EnsembleFigures& o) const;
+};
+
+// The rig's ensemble over the ideal springs' at one airspeed, with standard errors propagated to
+// first order from the two means' (independent): u(a/b) = (a/b) sqrt((u_a/a)^2 + (u_b/b)^2).
+struct EnsembleRatio {
+  double frequency = 0.0, frequency_standard_error = 0.0;
+  double damping = 0.0, damping_standard_error = 0.0;
+};
+EnsembleRatio RatioOfEnsembles(const EnsembleFigures& rig, const EnsembleFigures& ideal);
+
+// Tap k's rig noise seed: tap 0 is the sweep's seed (the grid run), later taps a SplitMix64 hash
+// of (seed, k): reproducible, distinct for distinct k, and independent of the order runs finish.
+uint64_t TapSeed(uint64_t seed, int tap);
+
 // What one run of a sweep measured, the figures a campaign is read by: the oscillation over the
 // last quarter (analysis/lco.h's window), the onset criterion on it, what is left of the α motion,
 // and the flutter mode fitted beside the linear model's. The sweep decides its onsets and writes
@@ -112,17 +150,32 @@ struct PointFigures {
   // no fit, above flutter, or no oscillatory mode in it).
   std::optional<FlutterModeFigures> flutter_mode;
   std::optional<LinearModeFigures> linear_flutter_mode;  // none: the linear model has none
+  // The tap ensemble (grid points below flutter with at least one fitted tap; none otherwise).
+  std::optional<EnsembleFigures> ensemble;
   bool operator==(const PointFigures& o) const;
 };
 // {"sustained", "lco", "h_amplitude_m", "alpha_amplitude_rad", "lco_frequency_hz",
 //  "residual_alpha_rms_rad", "flutter_mode": {"frequency_hz", "frequency_std_hz",
 //  "damping_ratio", "damping_std"} or null, and "linear_flutter_mode": {"frequency_hz",
-//  "damping_ratio"} only when there is one}. The reader throws InputError naming the key path.
+//  "damping_ratio"} only when there is one, "ensemble": {"taps", "fitted", "deterministic",
+//  "frequency_hz", "frequency_scatter_hz", "frequency_standard_error_hz", "damping_ratio",
+//  "damping_scatter", "damping_standard_error"} only when there is one}. The reader throws
+//  InputError naming the key path.
 Json PointFiguresToJson(const PointFigures& figures);
 PointFigures PointFiguresFromJson(const JsonReader& r);
 
+// One tap of an ensemble: its seed and what its free decay gave (tap 0 is the grid run).
+struct TapFit {
+  uint64_t seed = 0;
+  std::string final_state;
+  bool sustained = false;
+  std::optional<FlutterModeFigures> flutter_mode;  // none: `failure` says why
+  std::string failure;
+};
+
 struct SweepPoint {
   std::string rig;
+  int tap = 0;  // the tap this run is (ensemble runs; grid and bisection runs are tap 0)
   double airspeed_mps = 0.0;
   bool bisection = false;  // a bisection run (not a grid point)
   std::string final_state;
@@ -135,6 +188,7 @@ struct SweepPoint {
   // is that mode's figures.
   int fit_flutter_mode = -1;
   LinearModes linear;
+  std::vector<TapFit> taps;  // the ensemble's taps, tap 0 first (grid points below flutter)
 };
 
 struct OnsetEstimate {

@@ -95,7 +95,8 @@ TEST(CampaignJson, ASweepJsonPointCarriesItsFigures) {
                1.3,
                2e-3,
                FlutterModeFigures{1.73, 1e-3, 0.13, 2e-3},
-               LinearModeFigures{1.74, 0.12}};
+               LinearModeFigures{1.74, 0.12},
+               std::nullopt};
   p.amplitude_ratio = 0.9;
   r.points = {p};
   const Json j = SweepToJson(o, r);
@@ -103,6 +104,29 @@ TEST(CampaignJson, ASweepJsonPointCarriesItsFigures) {
   EXPECT_TRUE(PointFiguresFromJson(JsonReader(point, "sweep.json")) == p.figures);
   EXPECT_EQ(point.at("amplitude_ratio").get<double>(), 0.9);
   EXPECT_EQ(point.at("rig").get<std::string>(), "sim");
+  // With a tap ensemble (one fitted tap: no scatter, null in JSON, NaN again when read), and the
+  // ideal springs' beside it: the ratio with its standard error on the rig's point.
+  p.figures.ensemble = EnsembleFigures{3, 1, false, 1.72, NAN, NAN, 0.14, NAN, NAN};
+  SweepPoint ideal = p;
+  ideal.rig = "ideal";
+  ideal.figures.ensemble = EnsembleFigures{3, 3, true, 1.76, 0, 0, 0.125, 0, 0};
+  r.points = {p, ideal};
+  const Json k = SweepToJson(o, r);
+  EXPECT_TRUE(k.at("points")[0].at("ensemble").at("damping_standard_error").is_null());
+  EXPECT_TRUE(PointFiguresFromJson(JsonReader(k.at("points")[0], "sweep.json")) == p.figures);
+  EXPECT_TRUE(PointFiguresFromJson(JsonReader(k.at("points")[1], "sweep.json")) == ideal.figures);
+  EXPECT_DOUBLE_EQ(
+      k.at("points")[0].at("ensemble_ratio_to_ideal").at("damping_ratio").get<double>(),
+      0.14 / 0.125);
+  EXPECT_FALSE(k.at("points")[1].contains("ensemble_ratio_to_ideal"));
+  Json bad = k.at("points")[0];
+  bad["ensemble"].erase("fitted");
+  try {
+    PointFiguresFromJson(JsonReader(bad, "sweep.json"));
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("ensemble.fitted"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

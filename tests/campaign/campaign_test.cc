@@ -3,6 +3,7 @@
 // exactly (the ideal rig) and a deliberately mis-scaled law, and the thread pool against itself.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -99,6 +100,35 @@ TEST(RunParallel, SlotsIndependentOfWorkersAndLowestErrorRethrown) {
   }
 }
 
+TEST(TapSeed, TheFirstTapIsTheSweepSeedAndTheOthersAreDistinct) {
+  EXPECT_EQ(TapSeed(7, 0), 7u);
+  std::vector<uint64_t> seeds;
+  for (uint64_t base : {1ull, 2ull}) {
+    for (int k = 0; k < kMaxTaps; ++k) seeds.push_back(TapSeed(base, k));
+  }
+  std::sort(seeds.begin(), seeds.end());
+  EXPECT_EQ(std::adjacent_find(seeds.begin(), seeds.end()), seeds.end());
+  EXPECT_EQ(TapSeed(1, 5), TapSeed(1, 5));
+}
+
+// The ratio's standard error is the first-order propagation of the two means' (by hand:
+// 1.0/2.0 = 0.5, u = 0.5 sqrt((0.03/1)^2 + (0.08/2)^2) = 0.5 * 0.05).
+TEST(RatioOfEnsembles, PropagatesBothStandardErrors) {
+  EnsembleFigures a, b;
+  a.frequency_hz = 1.0;
+  a.frequency_standard_error_hz = 0.03;
+  b.frequency_hz = 2.0;
+  b.frequency_standard_error_hz = 0.08;
+  a.damping_ratio = 0.1;
+  a.damping_standard_error = 0.002;
+  b.damping_ratio = 0.1;  // the ideal springs': standard error 0
+  const EnsembleRatio r = RatioOfEnsembles(a, b);
+  EXPECT_DOUBLE_EQ(r.frequency, 0.5);
+  EXPECT_NEAR(r.frequency_standard_error, 0.025, 1e-15);
+  EXPECT_DOUBLE_EQ(r.damping, 1.0);
+  EXPECT_NEAR(r.damping_standard_error, 0.02, 1e-15);
+}
+
 // Ideal springs below and above flutter: the free-decay fit of the flutter mode against the
 // linearized airfoil's eigenvalue at the same airspeed, and the bisected onset against
 // `vsds flutter`'s linear boundary.
@@ -126,6 +156,19 @@ TEST_F(Campaign, IdealRigModalFitAndOnsetMatchTheFlutterEigenvalues) {
     // The covariance is that of a noise-free record: tiny, but there.
     EXPECT_TRUE(p.fit.covariance_ok);
     EXPECT_LT(m.damping_std, 1e-3);
+    // The ideal springs ignore the seed: the ensemble is the grid run's tap, standard error 0,
+    // so the linear prediction is met within the tap's nonlinearity bounds above alone.
+    ASSERT_TRUE(p.figures.ensemble);
+    const EnsembleFigures& e = *p.figures.ensemble;
+    EXPECT_TRUE(e.deterministic);
+    EXPECT_EQ(e.taps, o.taps);
+    EXPECT_EQ(e.fitted, o.taps);
+    EXPECT_EQ(p.taps.size(), 1u);
+    EXPECT_EQ(e.frequency_hz, m.frequency_hz);
+    EXPECT_EQ(e.damping_ratio, m.damping_ratio);
+    EXPECT_EQ(e.frequency_standard_error_hz, 0.0);
+    EXPECT_EQ(e.damping_standard_error, 0.0);
+    EXPECT_NEAR(e.frequency_hz / l.frequency_hz, 1.0, 3e-3 + 3 * e.frequency_standard_error_hz);
     ++fitted;
   }
   EXPECT_EQ(fitted, 2);
@@ -146,7 +189,8 @@ TEST_F(Campaign, IdealRigModalFitAndOnsetMatchTheFlutterEigenvalues) {
   EXPECT_NEAR(s.extrapolation.speed_mps / f.flutter_speed_mps, 1.0, 5e-3);
 }
 
-// Identical results for any number of workers (the simulated rig's noise included).
+// Identical results for any number of workers (the simulated rig's noise and the tap ensemble
+// included: each tap's seed is fixed by its index, not by the worker that runs it).
 TEST_F(Campaign, JobsDoNotChangeTheResult) {
   std::string dumps[2];
   for (int jobs : {1, 2}) {
@@ -154,13 +198,57 @@ TEST_F(Campaign, JobsDoNotChangeTheResult) {
     o.airspeeds = {13.0, 15.0};
     o.duration_s = 4.0;
     o.bisect = false;
+    o.taps = 3;
     o.jobs = jobs;
     const SweepResult r = RunSweep(o, nullptr);
     EXPECT_EQ(r.points.size(), 4u);  // sim and ideal at both airspeeds
+    // 13 m/s decays: three taps on the simulated rig, with their own seeds.
+    ASSERT_EQ(r.points[0].taps.size(), 3u);
+    EXPECT_EQ(r.points[0].taps[2].seed, TapSeed(o.seed, 2));
+    ASSERT_TRUE(r.points[0].taps[1].flutter_mode && r.points[0].taps[2].flutter_mode);
+    EXPECT_NE(r.points[0].taps[1].flutter_mode->damping_ratio,
+              r.points[0].taps[2].flutter_mode->damping_ratio);
     dumps[jobs - 1] = SweepToJson(o, r).dump();
     EXPECT_EQ(dumps[jobs - 1], ReadJsonFile(o.out_dir + "/sweep.json").dump());
   }
   EXPECT_EQ(dumps[0], dumps[1]);
+}
+
+// The ensemble's standard error on a seeded rig, checked by independent repetition: two
+// ensembles from different sweep seeds (disjoint taps) estimate the same mode, so their means
+// differ by a normal deviate of standard deviation sqrt(se1^2 + se2^2). 4 of those: a false
+// failure once in ~16 000 per figure if the standard error is right; a standard error several
+// times too small (scatter / taps instead of / sqrt(taps), or taps sharing one seed) fails.
+// Also the ensemble is what its taps say: mean and sample standard deviation of their fits.
+TEST_F(Campaign, EnsembleMeansOfIndependentSeedsAgreeWithinTheirStandardErrors) {
+  EnsembleFigures e[2];
+  for (int k = 0; k < 2; ++k) {
+    SweepOptions o = Options("sweep_ensemble" + std::to_string(k));
+    o.airspeeds = {12.58};  // 0.9 x the linear onset
+    o.duration_s = 20.0;
+    o.bisect = false;
+    o.with_ideal = false;
+    o.seed = 1 + 1000 * k;
+    const SweepResult r = RunSweep(o, nullptr);
+    ASSERT_EQ(r.points.size(), 1u);
+    const SweepPoint& p = r.points[0];
+    ASSERT_TRUE(p.figures.ensemble);
+    e[k] = *p.figures.ensemble;
+    EXPECT_FALSE(e[k].deterministic);
+    ASSERT_EQ(e[k].fitted, o.taps);
+    double sum = 0, ss = 0;
+    for (const TapFit& t : p.taps) sum += t.flutter_mode->damping_ratio;
+    for (const TapFit& t : p.taps) {
+      ss += std::pow(t.flutter_mode->damping_ratio - sum / o.taps, 2);
+    }
+    EXPECT_NEAR(e[k].damping_ratio, sum / o.taps, 1e-12);
+    EXPECT_NEAR(e[k].damping_standard_error, std::sqrt(ss / (o.taps - 1) / o.taps), 1e-12);
+    EXPECT_GT(e[k].damping_standard_error, 0.0);
+  }
+  EXPECT_NEAR(e[0].frequency_hz, e[1].frequency_hz,
+              4 * std::hypot(e[0].frequency_standard_error_hz, e[1].frequency_standard_error_hz));
+  EXPECT_NEAR(e[0].damping_ratio, e[1].damping_ratio,
+              4 * std::hypot(e[0].damping_standard_error, e[1].damping_standard_error));
 }
 
 // The ideal rig realizes its law exactly: identified = commanded (rounding), also for a law
