@@ -68,8 +68,12 @@ bool DemoOptions::IsValid(std::string* error) const {
     return false;
   }
   if (campaign && (campaign_factors.empty() || !(campaign_run_s >= 4.0) ||
-                   !(campaign_bisection_tolerance > 0))) {
-    *error = "demo: the campaign needs factors, runs of at least 4 s and a bisection tolerance";
+                   !(campaign_bisection_tolerance > 0) || campaign_taps < 1 ||
+                   campaign_taps > campaign::kMaxTaps)) {
+    *error =
+        "demo: the campaign needs factors, runs of at least 4 s, a bisection tolerance and "
+        "1 to " +
+        std::to_string(campaign::kMaxTaps) + " taps";
     return false;
   }
   if (meso_global_evaluations < 10 || meso_local_evaluations < 0) {
@@ -742,6 +746,7 @@ std::string RunCampaign(const DemoOptions& o, const std::string& src,
     so.duration_s = o.campaign_run_s;
     so.seed = o.seed;
     so.bisection_relative_tolerance = o.campaign_bisection_tolerance;
+    so.taps = o.campaign_taps;
     so.out_dir = o.out_dir + "/sweep_" + name;
     const campaign::SweepResult vsds_sweep = campaign::RunSweep(so, nullptr);
     campaign::SweepOptions lo = so;
@@ -751,6 +756,7 @@ std::string RunCampaign(const DemoOptions& o, const std::string& src,
     lo.controller = control::ControllerKind::kLqg;
     lo.with_ideal = false;
     lo.bisect = false;
+    lo.taps = 1;  // its points are limit cycles (suppressed ones): nothing for the ensemble
     lo.airspeeds.clear();
     for (double f : o.campaign_factors) {
       if (f > 1) lo.airspeeds.push_back(f * uf);

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "campaign/sweep.h"
 #include "common/json_io.h"
 
 namespace vsds::demo {
@@ -47,6 +48,10 @@ struct DemoOptions {
   // 0.2 %: the bracket's midpoint is within 0.1 % of the criterion's switch, a third of the
   // issue's 0.3 % onset agreement; 5 runs from the 0.97-1.03 bracket.
   double campaign_bisection_tolerance = 2e-3;
+  // Free-decay taps per airspeed below flutter (campaign::SweepOptions::taps, its default and its
+  // reasoning): the 0.8x / 0.9x damping ratios are judged on the ensemble's mean and standard
+  // error.
+  int campaign_taps = campaign::SweepOptions().taps;
   double rate_hz = 10000.0;  // loop rate of chirp, observer, controller and runs
   uint64_t seed = 1;         // rig noise seed of the estimation chirp and the runs (+1: validation)
   // NLopt budget of the MESO tuning (global, local evaluations); the defaults of vsds meso tune.

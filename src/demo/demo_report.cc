@@ -393,6 +393,19 @@ std::string AmplitudeCell(const std::optional<campaign::PointFigures>& x) {
   return x ? F(x->alpha_amplitude_rad * 180 / M_PI, 2) : std::string("-");
 }
 
+// The tap ensembles' UIE-LQG / ideal ratios with their standard errors ("-": no ensemble).
+std::string EnsembleCells(const std::optional<campaign::PointFigures>& i,
+                          const std::optional<campaign::PointFigures>& v) {
+  if (!i || !v || !i->ensemble || !v->ensemble) return "- | -";
+  const campaign::EnsembleRatio r = campaign::RatioOfEnsembles(*v->ensemble, *i->ensemble);
+  const std::string n = " (" + std::to_string(v->ensemble->fitted) + " taps)";
+  auto cell = [&](double x, double se, int digits) {
+    return F(x, digits) + (std::isfinite(se) ? " ± " + F(se, digits) : std::string()) + n;
+  };
+  return cell(r.frequency, r.frequency_standard_error, 4) + " | " +
+         cell(r.damping, r.damping_standard_error, 3);
+}
+
 void WriteCampaignRow(std::ostringstream& md, const CampaignCase& c, const CampaignPointRow& p) {
   const std::optional<campaign::PointFigures>&i = p.ideal, &v = p.uie_lqg;
   std::string zr = "-";
@@ -404,8 +417,8 @@ void WriteCampaignRow(std::ostringstream& md, const CampaignCase& c, const Campa
     return F((*v).*field / (*i).*field, 3);
   };
   md << "| " << c.name << " | " << F(p.factor, 2) << " | " << F(p.airspeed_mps, 3) << " | "
-     << ModeCell(i) << " | " << ModeCell(v) << " | " << zr << " | " << AmplitudeCell(i) << " / "
-     << AmplitudeCell(v) << " / " << AmplitudeCell(p.lqg) << " | "
+     << ModeCell(i) << " | " << ModeCell(v) << " | " << zr << " | " << EnsembleCells(i, v) << " | "
+     << AmplitudeCell(i) << " / " << AmplitudeCell(v) << " / " << AmplitudeCell(p.lqg) << " | "
      << ratio(&campaign::PointFigures::alpha_amplitude_rad) << " | "
      << ratio(&campaign::PointFigures::h_amplitude_m) << " | "
      << ratio(&campaign::PointFigures::lco_frequency_hz) << " |\n";
@@ -419,7 +432,11 @@ void WriteCampaign(std::ostringstream& md, const std::string& out, const DemoRes
         "UIE-LQG with the fidelity design (`controller_fidelity.json`) and under standard LQG "
         "(`controller.json`; the same tap, seed and duration on every rig), the "
         "onset bisected on the sustained-oscillation criterion (src/campaign/README.md) and "
-        "cross-checked by extrapolating the flutter mode's subcritical damping to zero.\n\n"
+        "cross-checked by extrapolating the flutter mode's subcritical damping to zero. Below "
+        "flutter the flutter mode is also measured over a tap ensemble (`vsds sweep --taps`: "
+        "each tap its own rig noise seed; the ideal springs ignore the seed): the ratio of the "
+        "ensembles' means with its standard error, where the single tap's ratio scatters by "
+        "several percent in damping.\n\n"
      << "| case | linear onset [m/s] | onset ideal: bisection / extrapolation [m/s] | onset "
         "UIE-LQG: bisection / extrapolation [m/s] | UIE-LQG / ideal onset |\n"
         "|---|---|---|---|---|\n";
@@ -431,8 +448,9 @@ void WriteCampaign(std::ostringstream& md, const std::string& out, const DemoRes
        << " |\n";
   }
   md << "\n| case | x onset | airspeed [m/s] | flutter mode ideal: f [Hz], ζ | UIE-LQG: f [Hz], "
-        "ζ | ζ UIE-LQG / ideal | α LCO ideal / UIE-LQG / LQG [deg] | α ratio | h ratio | f "
-        "ratio |\n|---|---|---|---|---|---|---|---|---|---|\n";
+        "ζ | ζ UIE-LQG / ideal | tap ensemble f UIE-LQG / ideal ± s.e. | tap ensemble ζ UIE-LQG "
+        "/ ideal ± s.e. | α LCO ideal / UIE-LQG / LQG [deg] | α ratio | h ratio | f "
+        "ratio |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const CampaignCase& c : cases) {
     for (const CampaignPointRow& p : c.points) WriteCampaignRow(md, c, p);
   }

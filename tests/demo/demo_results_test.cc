@@ -120,16 +120,19 @@ CampaignCase SampleCampaign() {
                                 13.98953999564723,  "straight line"};
   c.onset_uie_lqg = CampaignOnset{std::nullopt, 13.8, 13.9, "not bracketed", std::nullopt, "-"};
   campaign::PointFigures ideal{
-      false, false,   5.5e-43,      4.1e-42,
-      1.6,   6.3e-43, std::nullopt, campaign::LinearModeFigures{1.686, 0.186}};
-  campaign::PointFigures uie{true,
-                             true,
-                             2.5e-5,
-                             1.9e-4,
-                             1.66,
-                             4.9e-5,
-                             campaign::FlutterModeFigures{1.6609, 0.0018, 0.1974, 0.0012},
-                             std::nullopt};
+      false,       false,   5.5e-43,      4.1e-42,
+      1.6,         6.3e-43, std::nullopt, campaign::LinearModeFigures{1.686, 0.186},
+      std::nullopt};
+  campaign::PointFigures uie{
+      true,
+      true,
+      2.5e-5,
+      1.9e-4,
+      1.66,
+      4.9e-5,
+      campaign::FlutterModeFigures{1.6609, 0.0018, 0.1974, 0.0012},
+      std::nullopt,
+      campaign::EnsembleFigures{8, 8, false, 1.6587, 0.0059, 0.0021, 0.198, 0.0044, 0.0015}};
   c.points = {{0.8, 11.186505593359469, ideal, uie, std::nullopt},
               {1.1, 15.38, std::nullopt, uie, ideal}};
   return c;

@@ -145,6 +145,27 @@ void CheckCampaignFindsTheIdealOnset([[maybe_unused]] const DemoSummary& summary
   }
 }
 
+// The campaign's tap ensemble (issue 15): below flutter (0.9x) UIE-LQG's flutter mode is measured
+// over `campaign_taps` seeded taps, the ideal springs' once (they ignore the seed), and the
+// report states the ensemble ratio with its standard error.
+void CheckCampaignMeasuresATapEnsembleBelowFlutter([[maybe_unused]] const DemoSummary& summary,
+                                                   [[maybe_unused]] const std::string& out,
+                                                   int taps) {
+  for (const Json& c : summary.results["campaign"]) {
+    const Json& p = c["points"][0];  // 0.9 x
+    ASSERT_TRUE(p["uie-lqg"].contains("ensemble")) << c["name"];
+    const Json& v = p["uie-lqg"]["ensemble"];
+    const Json& i = p["ideal"]["ensemble"];
+    EXPECT_EQ(v["taps"].get<int>(), taps) << c["name"];
+    EXPECT_FALSE(v["deterministic"].get<bool>());
+    EXPECT_TRUE(i["deterministic"].get<bool>());
+    ASSERT_GE(v["fitted"].get<int>(), 2) << c["name"];
+    EXPECT_GT(v["damping_standard_error"].get<double>(), 0.0) << c["name"];
+  }
+  const std::string md = vsds::testing::ReadTextFile(out + "/REPORT.md");
+  EXPECT_NE(md.find(" taps) |"), std::string::npos);
+}
+
 void CheckReportStatesTheClaimsWithNumbers([[maybe_unused]] const DemoSummary& summary,
                                            [[maybe_unused]] const std::string& out) {
   const std::string md = vsds::testing::ReadTextFile(out + "/REPORT.md");
@@ -177,6 +198,8 @@ TEST(DemoEndToEnd, WholeWorkflowOnTheSimulatedRigMeetsTheClaims) {
   o.campaign_factors = {0.9, 1.1};
   o.campaign_run_s = 20;
   o.campaign_bisection_tolerance = 0.02;
+  // Three taps: the ensemble's mechanism end to end at a small cost (four extra 20 s runs).
+  o.campaign_taps = 3;
   const DemoSummary summary = RunDemo(o, nullptr);
   {
     SCOPED_TRACE("EveryArtifactIsWritten");
@@ -201,6 +224,10 @@ TEST(DemoEndToEnd, WholeWorkflowOnTheSimulatedRigMeetsTheClaims) {
   {
     SCOPED_TRACE("CampaignFindsTheIdealOnset");
     CheckCampaignFindsTheIdealOnset(summary, o.out_dir);
+  }
+  {
+    SCOPED_TRACE("CampaignMeasuresATapEnsembleBelowFlutter");
+    CheckCampaignMeasuresATapEnsembleBelowFlutter(summary, o.out_dir, o.campaign_taps);
   }
   {
     SCOPED_TRACE("ReportStatesTheClaimsWithNumbers");

@@ -199,6 +199,19 @@ def demo_realtime(r):
     ]
 
 
+def ensemble_ratios(v, i):
+    """"f ± se, ζ ± se (n taps)": the tap ensembles' ratio with the standard error propagated as
+    campaign::RatioOfEnsembles does (first order, the two means independent)."""
+    def ratio(key, se_key, digits):
+        q = v[key] / i[key]
+        sv, si = v.get(se_key), i.get(se_key)
+        if sv is None or si is None:
+            return _num(q, digits)
+        return f"{_num(q, digits)} ± {_num(abs(q) * ((sv / v[key]) ** 2 + (si / i[key]) ** 2) ** 0.5, digits)}"
+    return (f"{ratio('frequency_hz', 'frequency_standard_error_hz', 4)}, "
+            f"{ratio('damping_ratio', 'damping_standard_error', 3)} ({v['fitted']} taps)")
+
+
 def demo_campaign(r):
     """The campaign step (issue 15): onsets, then per scenario the flutter mode's damping at
     0.8x/0.9x the linear onset and the LCO ratios at 1.03-1.3x, UIE-LQG against the ideal springs."""
@@ -215,8 +228,9 @@ def demo_campaign(r):
                     f"{opt(c('onset', 'uie-lqg', 'extrapolation'), 3)} | "
                     f"{'-' if bi is None or bv is None else _num(bv / bi, 4)} |")
     rows += ["", "| case | × linear onset | flutter-mode ζ ideal / UIE-LQG (ratio) | frequency ideal / "
-             "UIE-LQG [Hz] | α amplitude ideal / UIE-LQG / LQG [deg] | α / h / frequency ratio "
-             "UIE-LQG ÷ ideal |", "|---|---|---|---|---|---|"]
+             "UIE-LQG [Hz] | tap ensemble UIE-LQG ÷ ideal: frequency, ζ (± standard error) | "
+             "α amplitude ideal / UIE-LQG / LQG [deg] | α / h / frequency ratio "
+             "UIE-LQG ÷ ideal |", "|---|---|---|---|---|---|---|"]
     for ci, _ in enumerate(r.get("campaign")):
         for pi, _ in enumerate(r.get("campaign", ci, "points")):
             p = lambda *k: r.get("campaign", ci, "points", pi, *k)  # noqa: E731
@@ -228,13 +242,16 @@ def demo_campaign(r):
                 zeta = f"{_num(zi, 4)} / {_num(zv, 4)} ({_num(zv / zi, 2)})"
                 freq = (f"{_num(ideal['flutter_mode']['frequency_hz'], 3)} / "
                         f"{_num(vsds['flutter_mode']['frequency_hz'], 3)}")
+            ensemble = "-"
+            if ideal and vsds and ideal.get("ensemble") and vsds.get("ensemble"):
+                ensemble = ensemble_ratios(vsds["ensemble"], ideal["ensemble"])
             if ideal and vsds and ideal["sustained"]:
                 ratios = " / ".join(_num(vsds[k] / ideal[k], 3) for k in
                                     ("alpha_amplitude_rad", "h_amplitude_m", "lco_frequency_hz"))
             amp = " / ".join("-" if x is None else _num(x["alpha_amplitude_rad"] * 180 / 3.141592653589793, 2)
                              for x in (ideal, vsds, lqg))
             rows.append(f"| {r.get('campaign', ci, 'name')} | {p('factor'):g} | {zeta} | {freq} | "
-                        f"{amp} | {ratios} |")
+                        f"{ensemble} | {amp} | {ratios} |")
     return rows
 
 
