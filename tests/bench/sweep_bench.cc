@@ -3,6 +3,8 @@
 // under 60 s wall time on the 2-core machine. Wall time is the figure (UseRealTime); the sweep's
 // own CPU time is in the work threads, so the process's (getrusage) is the counter cpu_s, the
 // steadier figure on a loaded machine: wall time on an idle machine is about cpu_s / workers.
+// The target is for one tap per airspeed (taps 1); taps 8 (vsds sweep's default) adds
+// the tap ensemble below flutter, its cost beside it (the counter runs counts every run).
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
 
@@ -28,12 +30,16 @@ void BM_Sweep20Airspeeds(benchmark::State& state) {
   o.airspeeds = vsds::campaign::ParseAirspeeds("11:0.3:16.7", "airspeeds");  // 20 airspeeds
   o.duration_s = 60.0;
   o.bisect = state.range(0) != 0;
+  o.taps = static_cast<int>(state.range(1));
   o.out_dir = vsds::testing::MakeTempDir("sweep_bench");
   size_t runs = 0;
   const double cpu0 = ProcessCpuSeconds();
   for (auto _ : state) {
     const vsds::campaign::SweepResult r = vsds::campaign::RunSweep(o, nullptr);
     runs = r.points.size();
+    for (const vsds::campaign::SweepPoint& p : r.points) {
+      if (p.rig != "ideal" && !p.taps.empty()) runs += p.taps.size() - 1;  // the ensemble's taps
+    }
     benchmark::DoNotOptimize(r.points.back().figures.alpha_amplitude_rad);
   }
   state.counters["runs"] = static_cast<double>(runs);
@@ -41,9 +47,10 @@ void BM_Sweep20Airspeeds(benchmark::State& state) {
   state.counters["workers"] = vsds::campaign::WorkerCount(o.jobs);
 }
 BENCHMARK(BM_Sweep20Airspeeds)
-    ->Arg(0)
-    ->Arg(1)
-    ->ArgName("bisect")
+    ->Args({0, 1})
+    ->Args({1, 1})
+    ->Args({1, 8})
+    ->ArgNames({"bisect", "taps"})
     ->Unit(benchmark::kSecond)
     ->Iterations(1)
     ->UseRealTime();
