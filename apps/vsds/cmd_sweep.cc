@@ -48,6 +48,10 @@ void AddSweep(CLI::App& app, const char* name, const char* purpose) {
                   "Free-decay taps per airspeed below flutter, each with its own seed (1 = the "
                   "grid run alone)")
       ->capture_default_str();
+  sub->add_option("--tap-duration", o.tap_duration_s,
+                  "Running time of the extra taps and the record every tap is fitted over, s (at "
+                  "most --duration)")
+      ->capture_default_str();
   sub->add_option("--jobs", o.jobs, "Parallel runs (0 = one per core)")->capture_default_str();
   sub->add_flag("--no-ideal", args->no_ideal, "Do not run the ideal springs beside --rig sim");
   sub->add_flag("--no-bisect", args->no_bisect, "Grid only: no bisection of the onset speed");

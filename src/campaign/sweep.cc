@@ -103,6 +103,8 @@ bool SweepOptions::IsValid(std::string* error) const {
   if (max_bisection_runs < 0 || max_bisection_runs > 60)
     return fail("bisection runs must be in [0, 60]");
   if (extrapolation_points < 2) return fail("the damping extrapolation needs at least 2 points");
+  if (!(tap_duration_s >= 4.0) || tap_duration_s > 3600)
+    return fail("--tap-duration must be in [4, 3600] s");
   if (taps < 1 || taps > kMaxTaps)
     return fail("--taps must be in [1, " + std::to_string(kMaxTaps) + "]");
   return modal.IsValid(error);
@@ -224,6 +226,54 @@ void MeasureOscillation(const Context& c, const bundle::RunSummary& s,
   }
 }
 
+// A grid point whose tap decayed without a fault: the ensemble's airspeeds.
+bool BelowFlutter(const SweepPoint& p) { return !p.figures.sustained && p.final_state != "FAULT"; }
+
+// The ideal springs ignore the seed (bundle::IdealRigBackend replays the noise-free simulation):
+// their taps would all repeat the grid run.
+bool SeedDependent(const std::string& rig) { return rig != "ideal"; }
+
+TapFit TapOf(const SweepPoint& p, uint64_t seed) {
+  TapFit t;
+  t.seed = seed;
+  t.final_state = p.final_state;
+  t.sustained = p.figures.sustained;
+  t.flutter_mode = p.figures.flutter_mode;
+  if (!t.flutter_mode) t.failure = p.fit.ok ? "no oscillatory mode in the fit" : p.fit.failure;
+  return t;
+}
+
+// The free-decay fit of the first `n` samples of a run's trace, from the release (the first
+// sample with the virtual law fully on: the ramp from the restrain hold is over).
+ModalFit FitTrace(const Context& c, const runtime::RunTrace& trace, size_t n, double rate_hz) {
+  n = std::min(n, trace.size());
+  double release_s = n ? trace.t_s[n - 1] : 0.0;
+  for (size_t i = 0; i < n; ++i) {
+    if (trace.law_scale[i] >= 1.0 - 1e-12) {
+      release_s = trace.t_s[i];
+      break;
+    }
+  }
+  auto head = [n](const std::vector<double>& x) {
+    return std::vector<double>(x.begin(), x.begin() + static_cast<std::ptrdiff_t>(n));
+  };
+  return FitFreeDecay(head(trace.t_s), head(trace.q[0]), head(trace.q[1]), rate_hz, release_s,
+                      c.o.modal);
+}
+
+// The fit's oscillatory mode nearest the linear flutter mode (-1: none) and its figures.
+int FlutterModeOf(const ModalFit& fit, const PointFigures& f,
+                  std::optional<FlutterModeFigures>* figures) {
+  if (!fit.ok || !f.linear_flutter_mode) return -1;
+  const int k = NearestOscillatoryMode(fit.modes, f.linear_flutter_mode->frequency_hz);
+  if (k >= 0) {
+    const ModeEstimate& m = fit.modes[k];
+    *figures =
+        FlutterModeFigures{m.frequency_hz, m.frequency_std_hz, m.damping_ratio, m.damping_std};
+  }
+  return k;
+}
+
 // Below flutter (no sustained oscillation, no fault): the free-decay modal fit from the release,
 // and its mode nearest the linear flutter mode as the point's flutter mode.
 void FitBelowFlutter(const Context& c, const bundle::RunReport& report,
@@ -237,25 +287,21 @@ void FitBelowFlutter(const Context& c, const bundle::RunReport& report,
     p->fit.failure = "the run ended in FAULT (" + report.fault + ")";
     return;
   }
-  // The release: the first sample with the virtual law fully on (the ramp from the restrain hold
-  // is over).
-  double release_s = trace.size() ? trace.t_s.back() : 0.0;
-  for (size_t i = 0; i < trace.size(); ++i) {
-    if (trace.law_scale[i] >= 1.0 - 1e-12) {
-      release_s = trace.t_s[i];
-      break;
-    }
+  p->fit = FitTrace(c, trace, trace.size(), report.summary.rate_hz);
+  p->fit_flutter_mode = FlutterModeOf(p->fit, f, &f.flutter_mode);
+  // The grid run is its ensemble's tap 0, fitted over the taps' shorter record when they have one
+  // (SweepOptions::tap_duration_s), so that every tap is measured the same way.
+  if (p->bisection || p->tap > 0 || c.o.taps < 2) return;
+  const size_t n = static_cast<size_t>(std::lround(c.o.TapDuration() * report.summary.rate_hz)) + 1;
+  if (n >= trace.size()) {
+    p->taps.push_back(TapOf(*p, c.o.seed));
+    return;
   }
-  p->fit =
-      FitFreeDecay(trace.t_s, trace.q[0], trace.q[1], report.summary.rate_hz, release_s, c.o.modal);
-  if (p->fit.ok && f.linear_flutter_mode) {
-    p->fit_flutter_mode = NearestOscillatoryMode(p->fit.modes, f.linear_flutter_mode->frequency_hz);
-  }
-  if (p->fit_flutter_mode >= 0) {
-    const ModeEstimate& m = p->fit.modes[p->fit_flutter_mode];
-    f.flutter_mode =
-        FlutterModeFigures{m.frequency_hz, m.frequency_std_hz, m.damping_ratio, m.damping_std};
-  }
+  SweepPoint short_record = *p;
+  short_record.figures.flutter_mode.reset();
+  short_record.fit = FitTrace(c, trace, n, report.summary.rate_hz);
+  FlutterModeOf(short_record.fit, f, &short_record.figures.flutter_mode);
+  p->taps.push_back(TapOf(short_record, c.o.seed));
 }
 
 // The progress line of one point (without its timings).
@@ -290,7 +336,7 @@ SweepPoint RunOne(Context& c, const std::string& rig, double airspeed, bool bise
   ro.rig = rig;
   ro.rig_params_path = o.rig_params_path;
   ro.controller = o.controller;
-  ro.duration_s = o.duration_s;
+  ro.duration_s = tap > 0 ? o.TapDuration() : o.duration_s;
   ro.seed = TapSeed(o.seed, tap);
   runtime::RunTrace trace;
   ro.trace_out = &trace;
@@ -310,23 +356,6 @@ SweepPoint RunOne(Context& c, const std::string& rig, double airspeed, bool bise
   c.Report(PointLine(p) + " [run " + Fixed(run_secs, 1) + " s, analysis " +
            Fixed(secs - run_secs, 1) + " s]");
   return p;
-}
-
-// A grid point whose tap decayed without a fault: the ensemble's airspeeds.
-bool BelowFlutter(const SweepPoint& p) { return !p.figures.sustained && p.final_state != "FAULT"; }
-
-// The ideal springs ignore the seed (bundle::IdealRigBackend replays the noise-free simulation):
-// their taps would all repeat the grid run.
-bool SeedDependent(const std::string& rig) { return rig != "ideal"; }
-
-TapFit TapOf(const SweepPoint& p, uint64_t seed) {
-  TapFit t;
-  t.seed = seed;
-  t.final_state = p.final_state;
-  t.sustained = p.figures.sustained;
-  t.flutter_mode = p.figures.flutter_mode;
-  if (!t.flutter_mode) t.failure = p.fit.ok ? "no oscillatory mode in the fit" : p.fit.failure;
-  return t;
 }
 
 // Mean, sample standard deviation and standard error of the taps' flutter modes.
@@ -515,8 +544,13 @@ LinearModes LinearModesAt(const std::string& scenario_path, double airspeed_mps)
 
 std::string SweepResult::BriefReport() const {
   std::ostringstream s;
-  s << "sweep " << scenario_name << ": " << points.size() << " runs in " << Fixed(seconds, 1)
-    << " s";
+  size_t tap_runs = 0;
+  for (const SweepPoint& p : points) {
+    if (!p.taps.empty()) tap_runs += p.taps.size() - 1;
+  }
+  s << "sweep " << scenario_name << ": " << points.size() << " runs";
+  if (tap_runs > 0) s << " and " << tap_runs << " more taps below flutter";
+  s << " in " << Fixed(seconds, 1) << " s";
   if (linear_flutter_found) {
     s << "\n  linear flutter (ideal springs, vsds flutter): " << Fixed(linear_flutter_speed_mps, 4)
       << " m/s, " << Fixed(linear_flutter_frequency_hz, 3) << " Hz";
@@ -618,9 +652,8 @@ SweepResult RunSweep(const SweepOptions& o,
     }
   });
   for (size_t k = 0; k < grid.size(); ++k) {
-    if (!BelowFlutter(grid[k])) continue;
     SweepPoint& p = grid[k];
-    p.taps.push_back(TapOf(p, o.seed));
+    if (!BelowFlutter(p) || p.taps.empty()) continue;  // p.taps: tap 0 (FitBelowFlutter)
     for (size_t i = 0; i < tap_tasks.size(); ++i) {
       if (tap_tasks[i].point == k)
         p.taps.push_back(TapOf(tap_runs[i], TapSeed(o.seed, tap_tasks[i].tap)));
@@ -664,6 +697,7 @@ Json SweepToJson(const SweepOptions& o, const SweepResult& r) {
                  {"duration_s", o.duration_s},
                  {"seed", o.seed},
                  {"taps", o.taps},
+                 {"tap_duration_s", o.TapDuration()},
                  {"airspeeds_mps", o.airspeeds}};
   j["method"] = {
       {"lco_criterion",
@@ -674,7 +708,8 @@ Json SweepToJson(const SweepOptions& o, const SweepResult& r) {
       {"extrapolation_points", o.extrapolation_points},
       {"tap_ensemble",
        "below flutter, taps free decays per grid airspeed, tap k with seed TapSeed(seed, k) "
-       "(tap 0: the grid run); mean, sample standard deviation and standard error of the "
+       "(tap 0: the grid run), each fitted over its first tap_duration_s; mean, sample standard "
+       "deviation and standard error of the "
        "fitted flutter modes; the ideal springs ignore the seed: one run, standard error 0"},
       {"modal_fit",
        {{"fit_rate_hz", o.modal.fit_rate_hz},

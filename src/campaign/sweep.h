@@ -14,6 +14,7 @@
 // over them (EnsembleFigures). Runs go over a thread pool (parallel.h); every run's seed is fixed
 // by its airspeed and tap, so the result does not depend on --jobs. The format of the JSON and CSV
 // is in src/campaign/README.md (vsds.sweep/1).
+#include <algorithm>
 #include <cstdint>
 #include <functional>
 #include <optional>
@@ -68,6 +69,12 @@ struct SweepOptions {
   // the mean damping at 0.6-2.1 %, a fifth of the 10 % damping band at worst, and of the
   // frequency at about 0.1 %, a tenth of its 1 % band. 1 = no ensemble runs (the grid run alone).
   int taps = 8;
+  // RUNNING time of taps 2..N, and the record every tap's fit is made over (tap 0's, the grid
+  // run's, cut to it), at most duration_s. 30 s: a free decay needs the fit window
+  // (ModalFitOptions::window_s, 20 s from the release) and a last quarter of residual motion after
+  // it (22.5-30 s) for the window's floor, not the 60 s an LCO needs to settle; half the cost.
+  double tap_duration_s = 30.0;
+  double TapDuration() const { return std::min(tap_duration_s, duration_s); }
   ModalFitOptions modal;
   bool IsValid(std::string* error) const;
 };
@@ -188,7 +195,9 @@ struct SweepPoint {
   // is that mode's figures.
   int fit_flutter_mode = -1;
   LinearModes linear;
-  std::vector<TapFit> taps;  // the ensemble's taps, tap 0 first (grid points below flutter)
+  // The ensemble's taps, tap 0 first (grid points below flutter, when SweepOptions::taps > 1);
+  // tap 0 is this run fitted over the taps' record (SweepOptions::tap_duration_s).
+  std::vector<TapFit> taps;
 };
 
 struct OnsetEstimate {

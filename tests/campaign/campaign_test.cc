@@ -157,7 +157,9 @@ TEST_F(Campaign, IdealRigModalFitAndOnsetMatchTheFlutterEigenvalues) {
     EXPECT_TRUE(p.fit.covariance_ok);
     EXPECT_LT(m.damping_std, 1e-3);
     // The ideal springs ignore the seed: the ensemble is the grid run's tap, standard error 0,
-    // so the linear prediction is met within the tap's nonlinearity bounds above alone.
+    // so the linear prediction is met within the tap's nonlinearity bounds above alone. (Its
+    // refit over the 30 s tap record is the same fit: the noise-free decay reaches the window's
+    // relative floor well inside it.)
     ASSERT_TRUE(p.figures.ensemble);
     const EnsembleFigures& e = *p.figures.ensemble;
     EXPECT_TRUE(e.deterministic);
@@ -341,6 +343,13 @@ TEST_F(Campaign, BadInputExitsWithStatus2) {
                               "--airspeeds", "13", "--duration", "-1", "--out", dir_ + "/bad"});
   EXPECT_EQ(c.exit_status, 2);
   EXPECT_NE(c.err.find("--duration"), std::string::npos) << c.err;
+  for (const char* flag : {"--taps", "--tap-duration"}) {
+    const auto d =
+        vsds::testing::RunVsds({"sweep", "--config", config_, "--scenario", Scenario("case1"),
+                                "--airspeeds", "13", flag, "0", "--out", dir_ + "/bad"});
+    EXPECT_EQ(d.exit_status, 2) << flag;
+    EXPECT_NE(d.err.find(flag), std::string::npos) << d.err;
+  }
 }
 
 }  // namespace
