@@ -165,7 +165,10 @@ def main():
         if not os.path.exists(os.path.join(d, "sweep.json")):
             cmd = [vsds, "sweep", "--config", config, "--scenario", scen, "--airspeeds",
                    ",".join(repr(u) for u in speeds), "--rig", "sim", "--no-bisect", "--duration",
-                   "60", "--seed", str(seed), "--jobs", str(jobs), "--out", d]
+                   "60", "--seed", str(seed), "--jobs", str(jobs), "--out", d,
+                   # one tap per sweep: the table's single-tap figures and their seed row as
+                   # generated (the tap ensemble, vsds sweep --taps, is the demo campaign's)
+                   "--taps", "1"]
             if rig:
                 cmd += ["--rig-params", rig]
             if not ideal:
