@@ -440,20 +440,22 @@ OnsetEstimate Extrapolate(const std::vector<const SweepPoint*>& points, int coun
   e.method = "damping extrapolation";
   std::vector<const SweepPoint*> sub;
   for (const SweepPoint* p : points) {
-    if (!p->figures.sustained && p->figures.flutter_mode && p->airspeed_mps < below_mps) {
-      sub.push_back(p);
-    }
+    const bool fitted = p->figures.flutter_mode || p->figures.ensemble;
+    if (!p->figures.sustained && fitted && p->airspeed_mps < below_mps) sub.push_back(p);
   }
   if (sub.size() < 2) {
     e.note = "fewer than 2 subcritical airspeeds with a modal fit";
     return e;
   }
   if (sub.size() > static_cast<size_t>(count)) sub.erase(sub.begin(), sub.end() - count);
-  // Least-squares line ζ = a + b U through the points, root U = −a / b.
+  // Least-squares line ζ = a + b U through the points, root U = −a / b; ζ is the tap
+  // ensemble's mean where the point has one (a single tap's ζ scatters by 1.6-6 %).
   double su = 0, sz = 0, suu = 0, suz = 0;
   const double n = double(sub.size());
   for (const SweepPoint* p : sub) {
-    const double u = p->airspeed_mps, z = p->figures.flutter_mode->damping_ratio;
+    const PointFigures& f = p->figures;
+    const double u = p->airspeed_mps,
+                 z = f.ensemble ? f.ensemble->damping_ratio : f.flutter_mode->damping_ratio;
     su += u;
     sz += z;
     suu += u * u;

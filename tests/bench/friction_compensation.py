@@ -141,8 +141,8 @@ def main():
                 if not os.path.exists(os.path.join(d, "sweep.json")):
                     cmd = [vsds, "sweep", "--config", c, "--scenario", scen, "--airspeeds",
                            ",".join(repr(u) for u in speeds), "--rig", "sim", "--no-ideal",
-                           "--bisection-tolerance", "0.002", "--duration", "60", "--jobs",
-                           str(jobs), "--out", d]
+                           "--bisection-tolerance", "0.002", "--duration", "60", "--taps", "1",
+                           "--jobs", str(jobs), "--out", d]
                     if rp:
                         cmd += ["--rig-params", rp]
                     run(cmd)

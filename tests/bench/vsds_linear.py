@@ -119,7 +119,7 @@ def main():
                 run([vsds, "sweep", "--config", CONFIG, "--scenario", scen, "--airspeeds",
                      ",".join(repr(u) for u in speeds), "--rig", "sim", "--rig-params", rig,
                      "--no-ideal", "--bisection-tolerance", "0.002", "--duration", "60",
-                     "--jobs", str(a.jobs), "--out", d])
+                     "--taps", "1", "--jobs", str(a.jobs), "--out", d])
             c[v] = sweep_summary(os.path.join(d, "sweep.json"), "sim")
         out["cases"][case] = c
     json.dump(out, open(os.path.join(ROOT, "reports/bench/vsds_linear.json"), "w"), indent=1,
