@@ -137,6 +137,8 @@ struct SubspaceData {
   double band_lo_hz = 0, band_hi_hz = 0;  // the first log's excited band
   std::vector<Eigen::VectorXd> du, dy, su;
   std::vector<SubspaceExperiment> refs;
+  // Shared by the starts (the same records at up to three block-row counts); a cache.
+  mutable SubspaceFactorCache factors;
   SubspaceData() = default;
   SubspaceData(const SubspaceData&) = delete;
   SubspaceData& operator=(const SubspaceData&) = delete;
@@ -218,7 +220,7 @@ Start ComputeStart(const StartSpec& spec, const SubspaceData& d, const ModelStru
                    const std::vector<ingest::Log>& logs, bool first, StartCandidate* sc,
                    IdentifySummary* sum) {
   Start st;
-  const SubspaceResult sr = SubspaceIdentify(d.refs, order, spec.options);
+  const SubspaceResult sr = SubspaceIdentify(d.refs, order, spec.options, &d.factors);
   if (first) {
     sum->subspace_block_rows = sr.block_rows;
     sum->subspace_singular_values = sr.singular_values;

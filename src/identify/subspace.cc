@@ -20,6 +20,27 @@ bool SubspaceOptions::IsValid(std::string* error) const {
   return true;
 }
 
+// The Hankel data matrix H = [U_f; U_p; Y_p; Y_f] (block row i of U_f holds u_{k+s+i}, m rows;
+// of U_p u_{k+i}; of Y_p y_{k+i}, p rows; of Y_f y_{k+s+i}), its lower-triangular factor H = L Qᵀ,
+// and the left singular vectors of the weighted subspace that estimates Γ_s.
+struct HankelFactor {
+  int s = 0, m = 0, p = 0;
+  Eigen::Index cols = 0;
+  Eigen::MatrixXd L;
+  bool used_gram = false;
+  Eigen::MatrixXd U;  // s·p x s·p left singular vectors (Γ = U(:, 1:n))
+  Eigen::VectorXd singular_values;
+};
+
+struct SubspaceFactorCache::Entry {
+  int gram_threshold_columns = 0;
+  AcWeighting weighting = AcWeighting::kMoesp;
+  HankelFactor factor;
+};
+
+SubspaceFactorCache::SubspaceFactorCache() = default;
+SubspaceFactorCache::~SubspaceFactorCache() = default;
+
 namespace {
 
 // Moves eigenvalues on or outside the unit circle to their reflection 1/conj(λ) (same frequency,
@@ -46,18 +67,6 @@ Eigen::MatrixXd ReflectUnstable(const Eigen::MatrixXd& A, bool* changed) {
   const Eigen::MatrixXcd V = es.eigenvectors();
   return (V * lambda.asDiagonal() * V.inverse()).real();
 }
-
-// The Hankel data matrix H = [U_f; U_p; Y_p; Y_f] (block row i of U_f holds u_{k+s+i}, m rows;
-// of U_p u_{k+i}; of Y_p y_{k+i}, p rows; of Y_f y_{k+s+i}), its lower-triangular factor H = L Qᵀ,
-// and the left singular vectors of the weighted subspace that estimates Γ_s.
-struct HankelFactor {
-  int s = 0, m = 0, p = 0;
-  Eigen::Index cols = 0;
-  Eigen::MatrixXd L;
-  bool used_gram = false;
-  Eigen::MatrixXd U;  // s·p x s·p left singular vectors (Γ = U(:, 1:n))
-  Eigen::VectorXd singular_values;
-};
 
 // Hankel columns first .. first + count − 1 of one record, as rows of Hᵀ (block row i of U_f holds
 // u_{k+s+i}, of U_p u_{k+i}, of Y_p y_{k+i}, of Y_f y_{k+s+i}).
@@ -92,20 +101,11 @@ Eigen::MatrixXd HankelTranspose(const std::vector<MimoExperiment>& experiments, 
 // s = 10) keeps the block in L2/L3 and the rank update BLAS-3 sized.
 constexpr Eigen::Index kGramBlockColumns = 4096;
 
-HankelFactor FactorHankel(const std::vector<MimoExperiment>& experiments, int order,
-                          const SubspaceOptions& options) {
-  VSDS_CHECK(order >= 1, "SubspaceIdentify: order must be positive");
-  VSDS_CHECK(!experiments.empty(), "SubspaceIdentify: no experiments");
-  HankelFactor f;
-  const int m = static_cast<int>(experiments.front().u.cols());
-  const int p = static_cast<int>(experiments.front().y.cols());
-  for (const auto& e : experiments) {
-    VSDS_CHECK(e.u.cols() == m && e.y.cols() == p && e.u.rows() == e.y.rows(),
-               "SubspaceIdentify: experiments disagree in channels or length");
-  }
-  // Automatic block rows: s·p must exceed the order with margin (max(10, 2n + 2) for SISO).
-  // Sizes in 64 bits: a huge block-row count must reach the length checks below as the number it
-  // is (2s overflowed int once), and every size is checked against the data before it sizes H.
+// The block rows s of the options for `order` (InputError when s·p does not exceed the order).
+// Automatic: s·p must exceed the order with margin (max(10, 2n + 2) for SISO). Sizes in 64 bits: a
+// huge block-row count must reach the length checks of TriangularFactor as the number it is (2s
+// overflowed int once), and every size is checked against the data before it sizes H.
+Eigen::Index BlockRows(int order, int p, const SubspaceOptions& options) {
   const Eigen::Index s = options.block_rows > 0
                              ? Eigen::Index{options.block_rows}
                              : Eigen::Index{std::max(10, (2 * order + 2 + p - 1) / p)};
@@ -113,6 +113,19 @@ HankelFactor FactorHankel(const std::vector<MimoExperiment>& experiments, int or
     throw InputError("subspace block rows (" + std::to_string(s) +
                      (p > 1 ? " x " + std::to_string(p) + " outputs" : std::string()) +
                      ") must exceed the order (" + std::to_string(order) + ")");
+  }
+  return s;
+}
+
+// The lower-triangular factor H = L Qᵀ of the records' Hankel matrix with s block rows (f->L, s,
+// m, p, cols, used_gram).
+void TriangularFactor(const std::vector<MimoExperiment>& experiments, Eigen::Index s,
+                      const SubspaceOptions& options, HankelFactor* f) {
+  const int m = static_cast<int>(experiments.front().u.cols());
+  const int p = static_cast<int>(experiments.front().y.cols());
+  for (const auto& e : experiments) {
+    VSDS_CHECK(e.u.cols() == m && e.y.cols() == p && e.u.rows() == e.y.rows(),
+               "SubspaceIdentify: experiments disagree in channels or length");
   }
   // Columns: j_e = N_e - 2s + 1 per experiment.
   Eigen::Index cols = 0;
@@ -131,7 +144,6 @@ HankelFactor FactorHankel(const std::vector<MimoExperiment>& experiments, int or
                      ") for subspace identification with " + std::to_string(s) +
                      " block rows: need at least " + std::to_string(rows + 2 * s - 1));
   }
-  const Eigen::Index uf = 0, up = s * m, yf = 2 * s * m + s * p;
   if (cols > options.gram_threshold_columns) {
     // H Hᵀ accumulated over blocks of Hankel columns: Hᵀ itself (cols x rows, 64 MB for a
     // 200k-sample SISO record) is never formed, only one block at a time in a reused buffer.
@@ -147,38 +159,76 @@ HankelFactor FactorHankel(const std::vector<MimoExperiment>& experiments, int or
     }
     Eigen::LLT<Eigen::MatrixXd> llt(G.selfadjointView<Eigen::Lower>());
     if (llt.info() == Eigen::Success) {
-      f.L = llt.matrixL();
-      f.used_gram = true;
+      f->L = llt.matrixL();
+      f->used_gram = true;
     }
   }
-  if (!f.used_gram) {
+  if (!f->used_gram) {
     // In place: Hᵀ is factored where it was filled, without the decomposition's own copy.
     Eigen::MatrixXd HT = HankelTranspose(experiments, s);
     Eigen::HouseholderQR<Eigen::Ref<Eigen::MatrixXd>> qr(HT);
-    f.L = qr.matrixQR().topRows(rows).triangularView<Eigen::Upper>().transpose();
+    f->L = qr.matrixQR().topRows(rows).triangularView<Eigen::Upper>().transpose();
   }
-  const int wp = s * (m + p);
-  const Eigen::MatrixXd L32 = f.L.block(yf, up, s * p, wp);
+  f->s = static_cast<int>(s);  // s ≤ N/2 here (checked above)
+  f->m = m;
+  f->p = p;
+  f->cols = cols;
+}
+
+// The left singular vectors and singular values of the subspace weighted as
+// options.ac_weighting, from f->L.
+void WeightedSvd(const SubspaceOptions& options, HankelFactor* f) {
+  const Eigen::Index s = f->s, m = f->m, p = f->p;
+  const Eigen::Index uf = 0, up = s * m, yf = 2 * s * m + s * p;
+  const Eigen::Index wp = s * (m + p);
+  const Eigen::MatrixXd L32 = f->L.block(yf, up, s * p, wp);
   Eigen::MatrixXd W;
   if (options.ac_weighting == AcWeighting::kMoesp) {
     W = L32;
   } else {
     // O = L32 L22⁻¹ [L21 L22] (Q's U_f and W_p columns); L22 may be singular for a poorly
     // exciting input, hence the minimum-norm solve.
-    const Eigen::MatrixXd L21 = f.L.block(up, uf, wp, s * m);
-    const Eigen::MatrixXd L22 = f.L.block(up, up, wp, wp);
+    const Eigen::MatrixXd L21 = f->L.block(up, uf, wp, s * m);
+    const Eigen::MatrixXd L22 = f->L.block(up, up, wp, wp);
     const Eigen::MatrixXd X =
         L22.transpose().completeOrthogonalDecomposition().solve(L32.transpose()).transpose();
     W.resize(s * p, s * m + wp);
     W << X * L21, L32;
   }
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(W, Eigen::ComputeFullU);
-  f.U = svd.matrixU();
-  f.singular_values = svd.singularValues();
-  f.s = static_cast<int>(s);  // s ≤ N/2 here (checked above)
-  f.m = m;
-  f.p = p;
-  f.cols = cols;
+  f->U = svd.matrixU();
+  f->singular_values = svd.singularValues();
+}
+
+// The factorization for `order` and the options: from *cache when an earlier call computed it
+// (or its triangular factor) on the same records, computed (and kept there) otherwise.
+HankelFactor FactorHankel(const std::vector<MimoExperiment>& experiments, int order,
+                          const SubspaceOptions& options,
+                          std::vector<std::unique_ptr<SubspaceFactorCache::Entry>>* cache) {
+  VSDS_CHECK(order >= 1, "SubspaceIdentify: order must be positive");
+  VSDS_CHECK(!experiments.empty(), "SubspaceIdentify: no experiments");
+  const Eigen::Index s = BlockRows(order, static_cast<int>(experiments.front().y.cols()), options);
+  const SubspaceFactorCache::Entry* same_l = nullptr;
+  for (size_t i = 0; cache != nullptr && i < cache->size(); ++i) {
+    const SubspaceFactorCache::Entry& e = *(*cache)[i];
+    if (e.factor.s != s || e.gram_threshold_columns != options.gram_threshold_columns) continue;
+    if (e.weighting == options.ac_weighting) return e.factor;
+    same_l = &e;
+  }
+  HankelFactor f;
+  if (same_l != nullptr) {
+    f = same_l->factor;
+  } else {
+    TriangularFactor(experiments, s, options, &f);
+  }
+  WeightedSvd(options, &f);
+  if (cache != nullptr) {
+    auto e = std::make_unique<SubspaceFactorCache::Entry>();
+    e->gram_threshold_columns = options.gram_threshold_columns;
+    e->weighting = options.ac_weighting;
+    e->factor = f;
+    cache->push_back(std::move(e));
+  }
   return f;
 }
 
@@ -250,14 +300,24 @@ Eigen::VectorXd EstimateInitialState(const Eigen::MatrixXd& Ad, const Eigen::Mat
 }
 
 SubspaceResult SubspaceIdentify(const std::vector<SubspaceExperiment>& experiments, int order,
-                                const SubspaceOptions& options) {
+                                const SubspaceOptions& options, SubspaceFactorCache* cache) {
   std::string err;
   if (!options.IsValid(&err)) throw InputError(err);
   VSDS_CHECK(order >= 1, "SubspaceIdentify: order must be positive");
   VSDS_CHECK(!experiments.empty(), "SubspaceIdentify: no experiments");
   std::vector<MimoExperiment> mimo;
   for (const auto& e : experiments) mimo.emplace_back(*e.u, *e.y);
-  const HankelFactor hf = FactorHankel(mimo, order, options);
+  if (cache != nullptr) {
+    std::vector<std::pair<const double*, Eigen::Index>> records;
+    for (const auto& e : experiments) {
+      records.emplace_back(e.u->data(), e.u->size());
+      records.emplace_back(e.y->data(), e.y->size());
+    }
+    if (cache->records_.empty()) cache->records_ = records;
+    VSDS_CHECK(cache->records_ == records, "SubspaceIdentify: the cache holds other records");
+  }
+  const HankelFactor hf =
+      FactorHankel(mimo, order, options, cache != nullptr ? &cache->entries_ : nullptr);
   const int s = hf.s;
   const Eigen::Index cols = hf.cols;
   const Eigen::MatrixXd& L = hf.L;
@@ -510,7 +570,7 @@ SubspaceResult SubspaceIdentifyMimo(const std::vector<MimoExperiment>& experimen
   if (!options.IsValid(&err)) throw InputError(err);
   VSDS_CHECK(options.bd_method == BdMethod::kSimulation,
              "SubspaceIdentifyMimo: only the simulation B, D estimate is implemented for MIMO");
-  const HankelFactor hf = FactorHankel(experiments, order, options);
+  const HankelFactor hf = FactorHankel(experiments, order, options, nullptr);
   const int s = hf.s, p = hf.p;
   const Eigen::MatrixXd Gamma = hf.U.leftCols(order);
   SubspaceResult r;

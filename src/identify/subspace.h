@@ -12,6 +12,8 @@
 //   matrix Γ_s: its n leading left singular vectors give Γ; C = Γ(1:l, :) and A solves the
 //   shift-invariance equation Γ_up A = Γ_down in the least-squares sense.
 #include <Eigen/Dense>
+#include <memory>
+#include <utility>
 #include <vector>
 
 namespace vsds::identify {
@@ -98,9 +100,36 @@ struct SubspaceResult {
   bool used_gram = false;
 };
 
-// Throws InputError when the data are too short for `order` and the block rows.
+struct HankelFactor;  // subspace.cc: the triangular factor of the Hankel matrix and its SVD
+
+// The Hankel factorizations of one set of records, kept between SubspaceIdentify calls on those
+// records. The multi-start computes up to five starts per order, three of them at the same block
+// rows (PO-MOESP, N4SID-weighted, N4SID B, D), and the QR of the Hankel matrix was a quarter of a
+// 500-sample DaISy fit; with the cache a start that differs from an earlier one only in its
+// weighting, B, D method or order reuses the triangular factor of its block rows (and, for the
+// same weighting, the SVD): the same numbers bit for bit, computed once. Every call must pass the
+// same records (checked by their addresses and lengths).
+class SubspaceFactorCache {
+ public:
+  SubspaceFactorCache();
+  ~SubspaceFactorCache();
+  SubspaceFactorCache(const SubspaceFactorCache&) = delete;
+  SubspaceFactorCache& operator=(const SubspaceFactorCache&) = delete;
+
+  struct Entry;
+
+ private:
+  friend SubspaceResult SubspaceIdentify(const std::vector<SubspaceExperiment>&, int,
+                                         const SubspaceOptions&, SubspaceFactorCache*);
+  std::vector<std::pair<const double*, Eigen::Index>> records_;
+  std::vector<std::unique_ptr<Entry>> entries_;
+};
+
+// Throws InputError when the data are too short for `order` and the block rows. With `cache`,
+// factorizations of earlier calls on the same records are reused (SubspaceFactorCache).
 SubspaceResult SubspaceIdentify(const std::vector<SubspaceExperiment>& experiments, int order,
-                                const SubspaceOptions& options);
+                                const SubspaceOptions& options,
+                                SubspaceFactorCache* cache = nullptr);
 
 // Least-squares B, D (when estimate_d) and x0 per experiment for given A, C: the output is linear
 // in them. Used after the subspace step and to re-fit B, D on other data. Returns B (n x 1), D

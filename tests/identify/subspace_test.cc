@@ -146,6 +146,47 @@ TEST(Subspace, StreamedGramFactorAgreesWithTheQrOfTheHankelMatrix) {
   }
 }
 
+// The factor cache (the multi-start's starts share their block rows' Hankel factorization) must
+// change nothing: every start of a multi-start sequence, with and without a cache, bit for bit;
+// the orders share one cache too, and a cache refuses other records.
+TEST(Subspace, FactorCacheGivesTheSameStartsBitForBit) {
+  VSDS_REQUIRE_SHARED();
+  ingest::LogSelection sel;
+  sel.input = "1";
+  sel.output = "2";
+  sel.sample_time_s = 1.0;
+  const ingest::Log log = ingest::LoadLog(testing::BenchmarkData("dryer.dat"), sel);
+  const std::vector<SubspaceExperiment> ex = {{&log.u, &log.y}};
+  SubspaceFactorCache cache;
+  int calls = 0;
+  for (int order : {2, 4}) {
+    for (int s : {15, 23, 9}) {
+      for (AcWeighting w : {AcWeighting::kMoesp, AcWeighting::kN4sid}) {
+        for (BdMethod bd : {BdMethod::kSimulation, BdMethod::kN4sid}) {
+          SubspaceOptions o;
+          o.block_rows = s;
+          o.ac_weighting = w;
+          o.bd_method = bd;
+          o.estimate_d = true;
+          const SubspaceResult plain = SubspaceIdentify(ex, order, o);
+          const SubspaceResult cached = SubspaceIdentify(ex, order, o, &cache);
+          ++calls;
+          EXPECT_EQ(plain.singular_values, cached.singular_values) << calls;
+          EXPECT_EQ(plain.A, cached.A) << calls;
+          EXPECT_EQ(plain.B, cached.B) << calls;
+          EXPECT_EQ(plain.C, cached.C) << calls;
+          EXPECT_EQ(plain.D, cached.D) << calls;
+          EXPECT_EQ(plain.x0, cached.x0) << calls;
+        }
+      }
+    }
+  }
+  const Eigen::VectorXd other = log.y.reverse();
+  SubspaceOptions o;
+  o.block_rows = 15;
+  EXPECT_DEATH(SubspaceIdentify({{&log.u, &other}}, 2, o, &cache), "the cache holds other records");
+}
+
 TEST(Subspace, TooShortIsInputError) {
   const Eigen::VectorXd u = Eigen::VectorXd::Random(30), y = Eigen::VectorXd::Random(30);
   SubspaceOptions o;
