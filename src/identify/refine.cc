@@ -50,6 +50,16 @@ struct Sparsity {
     double value;
   };
   std::vector<std::vector<Entry>> dA;  // nonzeros of ∂Ad/∂θ for each dynamic parameter
+  // The output map's derivatives for every parameter: the nonzeros of ∂C/∂θ_k (state j) and
+  // ∂D/∂θ_k. Only the numerator and feedthrough enter them (one entry each in the structures of
+  // model_structure.h), so ∂ŷ/∂θ_k = ∂C/∂θ_k x + ∂D/∂θ_k u costs one product where the dense sum
+  // took n + 1 for every one of the p parameters; the skipped terms are exact zeros.
+  struct OutputEntry {
+    int j;
+    double value;
+  };
+  std::vector<std::vector<OutputEntry>> dC;
+  std::vector<double> dD;
 };
 
 Sparsity ComputeSparsity(const DiscretizedModel& dm) {
@@ -79,6 +89,14 @@ Sparsity ComputeSparsity(const DiscretizedModel& dm) {
       }
     }
     sp.dA.push_back(std::move(entries));
+  }
+  sp.dC.resize(dm.dC.size());
+  sp.dD.resize(dm.dD.size());
+  for (size_t k = 0; k < dm.dC.size(); ++k) {
+    for (Eigen::Index j = 0; j < dm.dC[k].size(); ++j) {
+      if (dm.dC[k](0, j) != 0.0) sp.dC[k].push_back({static_cast<int>(j), dm.dC[k](0, j)});
+    }
+    sp.dD[k] = dm.dD[k](0, 0);
   }
   return sp;
 }
@@ -188,9 +206,8 @@ class SegmentCost : public ceres::CostFunction {
       if (J_theta != nullptr) {
         double* row = J_theta + static_cast<size_t>(t) * p;
         for (int k = 0; k < p; ++k) {
-          const double* dC = dm.dC[k].data();
-          double v = dm.dD[k](0, 0) * udt;
-          for (int i = 0; i < n; ++i) v += dC[i] * x[i];
+          double v = sp.dD[k] * udt;
+          for (const auto& [j, value] : sp.dC[k]) v += value * x[j];
           row[k] = v;
         }
         for (int kk = 0; kk < pd; ++kk) {
