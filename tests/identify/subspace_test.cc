@@ -28,16 +28,21 @@ std::vector<std::complex<double>> SortedEig(const Eigen::MatrixXd& A) {
   return v;
 }
 
-// SLICOT IB01BD example (../shared/data/benchmarks/README.md): raw dryer data (not detrended),
-// 15 block rows, order 4: eig(A) = {0.4758 ± 0.2001i, 0.7455, 0.9611}, D = -0.0041.
-TEST(Subspace, DryerMatchesSlicotIb01bd) {
-  VSDS_REQUIRE_SHARED();
+// DaISy dryer.dat as it is (not detrended), sample time 1: SLICOT's example runs on the raw data.
+ingest::Log RawDryer() {
   ingest::LogSelection sel;
   sel.input = "1";
   sel.output = "2";
   sel.sample_time_s = 1.0;
-  sel.detrend = ingest::Detrend::kNone;  // SLICOT's example runs on the raw data
-  const ingest::Log log = ingest::LoadLog(testing::BenchmarkData("dryer.dat"), sel);
+  sel.detrend = ingest::Detrend::kNone;
+  return ingest::LoadLog(testing::BenchmarkData("dryer.dat"), sel);
+}
+
+// SLICOT IB01BD example (../shared/data/benchmarks/README.md): raw dryer data (not detrended),
+// 15 block rows, order 4: eig(A) = {0.4758 ± 0.2001i, 0.7455, 0.9611}, D = -0.0041.
+TEST(Subspace, DryerMatchesSlicotIb01bd) {
+  VSDS_REQUIRE_SHARED();
+  const ingest::Log log = RawDryer();
   ASSERT_EQ(log.num_samples(), 1000);
   SubspaceOptions o;
   o.block_rows = 15;
@@ -151,11 +156,7 @@ TEST(Subspace, StreamedGramFactorAgreesWithTheQrOfTheHankelMatrix) {
 // the orders share one cache too, and a cache refuses other records.
 TEST(Subspace, FactorCacheGivesTheSameStartsBitForBit) {
   VSDS_REQUIRE_SHARED();
-  ingest::LogSelection sel;
-  sel.input = "1";
-  sel.output = "2";
-  sel.sample_time_s = 1.0;
-  const ingest::Log log = ingest::LoadLog(testing::BenchmarkData("dryer.dat"), sel);
+  const ingest::Log log = RawDryer();
   const std::vector<SubspaceExperiment> ex = {{&log.u, &log.y}};
   SubspaceFactorCache cache;
   int calls = 0;
