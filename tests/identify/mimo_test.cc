@@ -505,17 +505,56 @@ TEST(IdentifyMimo, OutlierIsReportedInTheLogsTime) {
   EXPECT_EQ(r.summary.outliers.samples[0].time_s, kStart + kGlitchSample);
 }
 
-// SISO data through both paths: the SISO structure (companion form, reflection coefficients) and
-// the MIMO one (full A, B, C with DDLC coordinates) parameterize the same model set, so the poles'
-// and DC gain's standard deviations, first-order invariant under a change of coordinates, must
-// agree: a check of the one statistics path (PoleAndGainStatistics) through two independent sets
-// of derivatives (jets of θ, and the unpacked tangent basis). Discrete order 2 (z = 0.9 ± 0.2j),
-// 2000 samples of white input, output noise of 5 % of the output's std.
-//
-// The two refinements do not end at the same point: the MIMO one stops on Ceres' function
-// tolerance 0.0015 points of fit short of the SISO optimum (94.9106 % against 94.9122 %, poles
-// 0.14 standard deviations apart), so the models are compared at the scale of their uncertainty,
-// not of rounding, and the MIMO fit is only required not to beat the SISO one.
+// The poles of a result, ordered by imaginary then real part (conjugate pairs side by side).
+std::vector<PoleEstimate> SortedPoles(const IdentifyResult& r) {
+  std::vector<PoleEstimate> p = r.summary.poles;
+  std::sort(p.begin(), p.end(), [](const auto& a, const auto& b) {
+    return a.imag != b.imag ? a.imag < b.imag : a.real < b.real;
+  });
+  return p;
+}
+
+// SISO data through both paths: the SISO structure (companion form, reflection coefficients, or
+// the continuous drive structure) and the MIMO one (full discrete A, B, C, D in DDLC
+// coordinates) parameterize the same model set, so both refinements must end at the same
+// output-error optimum, the SISO path's being the independent reference. Tolerances: the fit
+// within 1e-3 points and every pole within 0.01 of its standard deviation (issue 18's
+// criterion; both are reached to ~1e-9 points and ~1e-4 sigma, the refinements' function
+// tolerance); the poles' and the DC gain's standard deviations, first-order invariant under a
+// change of coordinates and computed through two independent sets of derivatives (jets of θ,
+// and the unpacked DDLC tangent basis), within 0.1 % (a wrong derivative, a covariance in other
+// coordinates than its derivatives or a missing σ² scale is off by factors).
+void ExpectSameOptimum(const ingest::Log& log, IdentifyOptions o) {
+  o.test_feedthrough = false;  // D as the options say in both (the MIMO path has no test)
+  const IdentifyResult siso = Identify({log}, o);
+  // The SISO record's samples as loaded (its preprocessing, e.g. the mean removed): MakeMimoLog
+  // takes signals as they are.
+  const IdentifyResult mimo = IdentifyMimo(
+      {MakeMimoLog(log.source, Eigen::MatrixXd(log.u), Eigen::MatrixXd(log.y), log.sample_time_s)},
+      o);
+  SCOPED_TRACE(log.source + "\n" + siso.summary.BriefReport() + "\n" + mimo.summary.BriefReport());
+  ASSERT_TRUE(siso.summary.refinement.covariance_ok);
+  ASSERT_TRUE(mimo.summary.refinement.covariance_ok);
+  EXPECT_TRUE(mimo.summary.refinement.converged) << mimo.summary.refinement.termination;
+  constexpr double kFitPoints = 1e-3, kPoleSigmas = 0.01, kStdRelTol = 1e-3;
+  EXPECT_NEAR(siso.summary.estimation_percent, mimo.summary.estimation_percent, kFitPoints);
+  const std::vector<PoleEstimate> ps = SortedPoles(siso), pm = SortedPoles(mimo);
+  ASSERT_EQ(ps.size(), pm.size());
+  for (size_t i = 0; i < ps.size(); ++i) {
+    EXPECT_NEAR(ps[i].real, pm[i].real, kPoleSigmas * ps[i].std_real) << i;
+    EXPECT_NEAR(ps[i].imag, pm[i].imag, kPoleSigmas * std::max(ps[i].std_imag, ps[i].std_real))
+        << i;
+    EXPECT_NEAR(ps[i].std_real, pm[i].std_real, kStdRelTol * ps[i].std_real) << i;
+  }
+  EXPECT_NEAR(siso.summary.dc_gain, mimo.summary.dc_gain, kPoleSigmas * siso.summary.dc_gain_std);
+  EXPECT_NEAR(siso.summary.dc_gain_std, mimo.summary.dc_gain_std,
+              kStdRelTol * siso.summary.dc_gain_std);
+}
+
+// Discrete order 2 (z = 0.9 ± 0.2j), 2000 samples of white input, output noise of 5 % of the
+// output's std. (This test once compared the MIMO path on the raw signals with the SISO path on
+// MakeLog's record, whose means are removed: two data sets, whose optima are 0.0015 points of
+// fit and 0.14 pole standard deviations apart; on the same samples the two paths agree.)
 TEST(IdentifyBothPaths, SisoDataGiveTheSameModelAndStatisticsThroughEither) {
   StateSpaceModel truth;
   truth.time_domain = TimeDomain::kDiscrete;
@@ -534,38 +573,34 @@ TEST(IdentifyBothPaths, SisoDataGiveTheSameModelAndStatisticsThroughEither) {
   IdentifyOptions o;
   o.time_domain = TimeDomain::kDiscrete;
   o.order = 2;
-  o.test_feedthrough = false;  // D = 0 in both (the MIMO path has no feedthrough test)
-  const IdentifyResult siso = Identify({ingest::MakeLog("siso", u.col(0), y.col(0), 1.0)}, o);
-  const IdentifyResult mimo = IdentifyMimo({MakeMimoLog("mimo", u, y, 1.0)}, o);
-  ASSERT_TRUE(siso.summary.refinement.covariance_ok);
-  ASSERT_TRUE(mimo.summary.refinement.covariance_ok);
-  // Both at the output-error optimum to within a hundredth of a point (see above), the MIMO path
-  // never above the SISO one by more than rounding.
-  constexpr double kFitPoints = 0.01;
-  EXPECT_NEAR(siso.summary.estimation_percent, mimo.summary.estimation_percent, kFitPoints);
-  EXPECT_LE(mimo.summary.estimation_percent, siso.summary.estimation_percent + 1e-9);
-  const auto sorted = [](const std::vector<PoleEstimate>& poles) {
-    std::vector<PoleEstimate> p = poles;
-    std::sort(p.begin(), p.end(), [](const auto& a, const auto& b) { return a.imag < b.imag; });
-    return p;
+  ExpectSameOptimum(ingest::MakeLog("siso", u.col(0), y.col(0), 1.0), o);
+}
+
+// Real SISO records through both paths: DaISy dryer (order 3) and robot arm (order 4 with D;
+// the estimation parts of IdentifyRealData, discrete), and the SciPy-generated pitch chirp with
+// the defaults (continuous: the SISO drive structure against the MIMO discrete fit mapped back
+// by the inverse ZOH, the same model set).
+TEST(IdentifyBothPaths, RealSisoRecordsReachTheSameOptimumThroughEither) {
+  VSDS_REQUIRE_SHARED();
+  const auto daisy = [](const char* file, int split) {
+    ingest::LogSelection sel;
+    sel.input = "1";
+    sel.output = "2";
+    sel.sample_time_s = 1.0;
+    sel.detrend = ingest::Detrend::kNone;
+    const ingest::Log all = ingest::LoadLog(testing::BenchmarkData(file), sel);
+    return ingest::MakeLog(file, all.u.head(split), all.y.head(split), 1.0);
   };
-  const auto ps = sorted(siso.summary.poles), pm = sorted(mimo.summary.poles);
-  ASSERT_EQ(ps.size(), 2u);
-  ASSERT_EQ(pm.size(), 2u);
-  // Locations within half a standard deviation (they are 0.14 apart); standard deviations within
-  // 2 % (they differ by 0.4 % here, from the two end points): a wrong derivative, a covariance in
-  // other coordinates than its derivatives or a missing σ² scale is off by factors.
-  constexpr double kLocationSigmas = 0.5, kStdRelTol = 0.02;
-  for (size_t i = 0; i < 2; ++i) {
-    EXPECT_NEAR(ps[i].real, pm[i].real, kLocationSigmas * ps[i].std_real) << i;
-    EXPECT_NEAR(ps[i].imag, pm[i].imag, kLocationSigmas * ps[i].std_imag) << i;
-    EXPECT_NEAR(ps[i].std_real, pm[i].std_real, kStdRelTol * ps[i].std_real) << i;
-    EXPECT_NEAR(ps[i].std_imag, pm[i].std_imag, kStdRelTol * ps[i].std_imag) << i;
-  }
-  EXPECT_NEAR(siso.summary.dc_gain, mimo.summary.dc_gain,
-              kLocationSigmas * siso.summary.dc_gain_std);
-  EXPECT_NEAR(siso.summary.dc_gain_std, mimo.summary.dc_gain_std,
-              kStdRelTol * siso.summary.dc_gain_std);
+  IdentifyOptions o;
+  o.time_domain = TimeDomain::kDiscrete;
+  o.order = 3;
+  ExpectSameOptimum(daisy("dryer.dat", 500), o);
+  o.order = 4;
+  o.fit_d = true;
+  ExpectSameOptimum(daisy("robot_arm.dat", 512), o);
+  const std::string dir = testing::SourceDir() + "/data/logs/";
+  ExpectSameOptimum(ingest::LoadLog(dir + "pitch_chirp_est.csv", ingest::LogSelection()),
+                    IdentifyOptions());
 }
 
 }  // namespace
