@@ -6,7 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <mutex>
+#include <memory>
 
 #include "common/error.h"
 #include "identify/internal/pipeline.h"
@@ -80,115 +80,87 @@ Eigen::MatrixXd SimilarityComplementBasis(const MimoStructure& s, const double* 
 
 namespace {
 
-// DDLC: Plus(z, δ) = z + Q⊥(z) δ, re-centred at every point Ceres asks about. The basis of the
-// most recent point is cached (Ceres asks for PlusJacobian and Plus at the same iterate).
-class SimilarityComplementManifold : public ceres::Manifold {
- public:
-  explicit SimilarityComplementManifold(const MimoStructure& s) : s_(s) {}
-  int AmbientSize() const override { return s_.ambient_size(); }
-  int TangentSize() const override { return s_.tangent_size(); }
-  bool Plus(const double* x, const double* delta, double* x_plus_delta) const override {
-    const Eigen::MatrixXd& Q = Basis(x);
-    Eigen::Map<Eigen::VectorXd>(x_plus_delta, AmbientSize()) =
-        Eigen::Map<const Eigen::VectorXd>(x, AmbientSize()) +
-        Q * Eigen::Map<const Eigen::VectorXd>(delta, TangentSize());
-    return true;
-  }
-  bool PlusJacobian(const double* x, double* jacobian) const override {
-    Eigen::Map<RowMajorMatrix>(jacobian, AmbientSize(), TangentSize()) = Basis(x);
-    return true;
-  }
-  bool Minus(const double* y, const double* x, double* y_minus_x) const override {
-    const Eigen::MatrixXd& Q = Basis(x);
-    Eigen::Map<Eigen::VectorXd>(y_minus_x, TangentSize()) =
-        Q.transpose() * (Eigen::Map<const Eigen::VectorXd>(y, AmbientSize()) -
-                         Eigen::Map<const Eigen::VectorXd>(x, AmbientSize()));
-    return true;
-  }
-  bool MinusJacobian(const double* x, double* jacobian) const override {
-    Eigen::Map<RowMajorMatrix>(jacobian, TangentSize(), AmbientSize()) = Basis(x).transpose();
-    return true;
-  }
+// The DDLC chart of the solve: z(δ) = z_c + Q (δ − δ_c) with Q = SimilarityComplementBasis at
+// the centre z_c = z(δ_c), and Q's rows regrouped as the derivatives of each column of A, B and
+// each column of C, D along δ (row-major n x T or p x T blocks, contiguous), which the
+// sensitivity recursion reads. Ceres holds δ; the chart is re-centred at the point of every
+// Jacobian evaluation (MimoCost::Evaluate), with its origin δ_c at the δ Ceres holds there, so
+// the point, its cost and Ceres' state are unchanged while the linearization and every trial step
+// from it, z + Q(z) Δ, are those of a chart centred at the current iterate: the DDLC rule.
+struct Chart {
+  Eigen::VectorXd centre, origin;
+  Eigen::MatrixXd basis;               // ambient x tangent
+  std::vector<RowMajorMatrix> dA, dB;  // dA[j] = ∂A(:, j)/∂δ (n x T), dB[k] = ∂B(:, k)/∂δ
+  std::vector<RowMajorMatrix> dC, dD;  // dC[j] = ∂C(:, j)/∂δ (p x T), dD[k] = ∂D(:, k)/∂δ
 
- private:
-  const Eigen::MatrixXd& Basis(const double* x) const {
-    std::lock_guard<std::mutex> lock(mu_);
-    const int P = s_.ambient_size();
-    if (!(last_x_.size() == P && std::equal(x, x + P, last_x_.data()))) {
-      last_x_ = Eigen::Map<const Eigen::VectorXd>(x, P);
-      basis_ = SimilarityComplementBasis(s_, x);
-    }
-    return basis_;
+  void Centre(const MimoStructure& s, const Eigen::VectorXd& z, const Eigen::VectorXd& at) {
+    centre = z;
+    origin = at;
+    basis = SimilarityComplementBasis(s, z.data());
+    const int n = s.n, m = s.m, p = s.p, cB = n * n, cC = cB + n * m, cD = cC + p * n;
+    dA.clear();
+    dB.clear();
+    dC.clear();
+    dD.clear();
+    for (int j = 0; j < n; ++j) dA.emplace_back(basis.middleRows(j * n, n));
+    for (int k = 0; k < m; ++k) dB.emplace_back(basis.middleRows(cB + k * n, n));
+    for (int j = 0; j < n; ++j) dC.emplace_back(basis.middleRows(cC + j * p, p));
+    for (int k = 0; s.fit_d && k < m; ++k) dD.emplace_back(basis.middleRows(cD + k * p, p));
   }
-  MimoStructure s_;
-  mutable std::mutex mu_;
-  mutable Eigen::VectorXd last_x_;
-  mutable Eigen::MatrixXd basis_;
+  Eigen::VectorXd At(const double* delta) const {
+    return centre + basis * (Eigen::Map<const Eigen::VectorXd>(delta, basis.cols()) - origin);
+  }
+  // Re-centres at z(δ) unless δ is the origin already.
+  void CentreAt(const MimoStructure& s, const double* delta) {
+    const Eigen::Map<const Eigen::VectorXd> d(delta, basis.cols());
+    if (d == origin) return;
+    const Eigen::VectorXd z = At(delta);
+    Centre(s, z, d);
+  }
 };
 
-// Output error of one experiment, residual index t·p + o. Parameter blocks: z (ambient), x0 (n).
+// Output error of one experiment, residual index t·p + o. Parameter blocks: the chart
+// coordinates δ (tangent size) and x0 (n). The Jacobian is computed in the chart's coordinates
+// directly: the state sensitivity S = ∂x/∂δ (n x T) follows
+//     S⁺ = A S + Σ_j x_j ∂A(:, j)/∂δ + Σ_k u_k ∂B(:, k)/∂δ,
+//     ∂ŷ/∂δ = C S + Σ_j x_j ∂C(:, j)/∂δ + Σ_k u_k ∂D(:, k)/∂δ,
+// about 7·10³ flops per sample on identify_bench's 4x4 order-6 case, where the ambient
+// sensitivities (n x P) projected by Ceres' manifold (a generic P x T product per residual row)
+// took about 2·10⁴ and were a quarter of the fit's CPU time (perf record).
 class MimoCost : public ceres::CostFunction {
  public:
-  MimoCost(const MimoStructure& s, const MimoExperiment& e) : s_(s), u_(e.u), y_(e.y) {
+  MimoCost(const MimoStructure& s, const MimoExperiment& e, Chart* chart)
+      : s_(s), u_(e.u), y_(e.y), chart_(chart) {
     set_num_residuals(static_cast<int>(e.u.rows()) * s.p);
-    mutable_parameter_block_sizes()->push_back(s.ambient_size());
+    mutable_parameter_block_sizes()->push_back(s.tangent_size());
     mutable_parameter_block_sizes()->push_back(s.n);
   }
 
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override {
-    const int n = s_.n, m = s_.m, p = s_.p, P = s_.ambient_size();
+    const int n = s_.n, T = s_.tangent_size();
+    if (jacobians != nullptr && jacobians[0] != nullptr) chart_->CentreAt(s_, parameters[0]);
     Eigen::MatrixXd A, B, C, D;
-    UnpackMimo(s_, parameters[0], &A, &B, &C, &D);
+    const Eigen::VectorXd z = chart_->At(parameters[0]);
+    UnpackMimo(s_, z.data(), &A, &B, &C, &D);
     // The stability constraint: refuse the point, Ceres shrinks the step.
     if (!(SpectralRadius(A) < kMaxMimoPoleRadius)) return false;
     const Eigen::Index N = u_.rows();
-    Eigen::VectorXd x = Eigen::Map<const Eigen::VectorXd>(parameters[1], n), xn(n);
+    Eigen::VectorXd x = Eigen::Map<const Eigen::VectorXd>(parameters[1], n), xn(n), yhat(s_.p);
     double* Jz = jacobians != nullptr ? jacobians[0] : nullptr;
     double* Jx = jacobians != nullptr ? jacobians[1] : nullptr;
-    // Sensitivity of x to the (A, B) entries (C and D do not move the state): n x (n² + n·m).
-    const int Pab = n * n + n * m;
-    Eigen::MatrixXd S, Sn, Sx, Sxn, CS;
-    if (Jz != nullptr) {
-      S = Eigen::MatrixXd::Zero(n, Pab);
-      Sn.resize(n, Pab);
-      CS.resize(p, Pab);
-    }
-    if (Jx != nullptr) {
-      Sx = Eigen::MatrixXd::Identity(n, n);
-      Sxn.resize(n, n);
-    }
-    Eigen::VectorXd yhat(p);
-    const int cC = n * n + n * m, cD = cC + p * n;
+    RowMajorMatrix S, Sn, Sx, Sxn;
+    if (Jz != nullptr) S = RowMajorMatrix::Zero(n, T);
+    if (Jx != nullptr) Sx = RowMajorMatrix::Identity(n, n);
     for (Eigen::Index t = 0; t < N; ++t) {
       const auto ut = u_.row(t).transpose();
       yhat.noalias() = C * x;
       yhat.noalias() += D * ut;
-      for (int o = 0; o < p; ++o) residuals[t * p + o] = yhat[o] - y_(t, o);
-      if (Jz != nullptr) {
-        Eigen::Map<RowMajorMatrix> J(Jz + static_cast<size_t>(t) * p * P, p, P);
-        CS.noalias() = C * S;
-        J.leftCols(Pab) = CS;
-        J.rightCols(P - Pab).setZero();
-        for (int j = 0; j < n; ++j) {
-          for (int o = 0; o < p; ++o) J(o, cC + j * p + o) = x[j];
-        }
-        if (s_.fit_d) {
-          for (int k = 0; k < m; ++k) {
-            for (int o = 0; o < p; ++o) J(o, cD + k * p + o) = ut[k];
-          }
-        }
-        Sn.noalias() = A * S;
-        for (int j = 0; j < n; ++j) {
-          for (int i = 0; i < n; ++i) Sn(i, j * n + i) += x[j];  // ∂/∂A(i, j)
-        }
-        for (int k = 0; k < m; ++k) {
-          for (int i = 0; i < n; ++i) Sn(i, n * n + k * n + i) += ut[k];  // ∂/∂B(i, k)
-        }
-        S.swap(Sn);
-      }
+      for (int o = 0; o < s_.p; ++o) residuals[t * s_.p + o] = yhat[o] - y_(t, o);
+      if (Jz != nullptr) TangentStep(A, C, x, ut, Jz + static_cast<size_t>(t) * s_.p * T, &S, &Sn);
       if (Jx != nullptr) {
-        Eigen::Map<RowMajorMatrix>(Jx + static_cast<size_t>(t) * p * n, p, n) = C * Sx;
+        Eigen::Map<RowMajorMatrix>(Jx + static_cast<size_t>(t) * s_.p * n, s_.p, n).noalias() =
+            C * Sx;
         Sxn.noalias() = A * Sx;
         Sx.swap(Sxn);
       }
@@ -200,8 +172,28 @@ class MimoCost : public ceres::CostFunction {
   }
 
  private:
+  // One sample of the sensitivity recursion: the Jacobian rows (p x T) at `jac`, S advanced.
+  template <typename U>
+  void TangentStep(const Eigen::MatrixXd& A, const Eigen::MatrixXd& C, const Eigen::VectorXd& x,
+                   const U& ut, double* jac, RowMajorMatrix* S, RowMajorMatrix* Sn) const {
+    const Chart& ch = *chart_;
+    Eigen::Map<RowMajorMatrix> J(jac, s_.p, s_.tangent_size());
+    J.noalias() = C * *S;
+    Sn->noalias() = A * *S;
+    for (int j = 0; j < s_.n; ++j) {
+      J += x[j] * ch.dC[j];
+      *Sn += x[j] * ch.dA[j];
+    }
+    for (int k = 0; k < s_.m; ++k) {
+      *Sn += ut[k] * ch.dB[k];
+      if (s_.fit_d) J += ut[k] * ch.dD[k];
+    }
+    S->swap(*Sn);
+  }
+
   MimoStructure s_;
   Eigen::Map<const Eigen::MatrixXd> u_, y_;
+  Chart* chart_;  // shared by the experiments' costs (Ceres evaluates them on one thread)
 };
 
 // The start fits the structure (x0 one column per experiment) and is strictly stable:
@@ -214,45 +206,60 @@ void CheckRefineStart(const MimoStructure& s, const Eigen::MatrixXd& A0, int num
   }
 }
 
-// One residual block per experiment on the shared parameters z (with the DDLC manifold) and the
-// experiment's initial state x0[e] (sized and filled here from x0_init). *costs views the blocks
-// (the problem owns them). Returns the number of residuals.
-Eigen::Index AddMimoResiduals(const MimoStructure& s,
-                              const std::vector<MimoExperiment>& experiments,
-                              const Eigen::MatrixXd& x0_init, Eigen::VectorXd* z,
-                              std::vector<Eigen::VectorXd>* x0, ceres::Problem* problem,
-                              std::vector<const MimoCost*>* costs) {
-  Eigen::Index total = 0;
-  x0->resize(experiments.size());
-  for (size_t e = 0; e < experiments.size(); ++e) {
-    (*x0)[e] = x0_init.col(static_cast<Eigen::Index>(e));
-    auto* cost = new MimoCost(s, experiments[e]);
-    costs->push_back(cost);
-    problem->AddResidualBlock(cost, nullptr, z->data(), (*x0)[e].data());
-    total += experiments[e].u.rows() * s.p;
-  }
-  problem->SetManifold(z->data(), new SimilarityComplementManifold(s));
-  return total;
-}
+// The refinement's state: the experiments' cost functions on the chart coordinates `delta` and
+// their initial states x0[e], and the chart they are evaluated in (the problem's blocks point
+// into this, so it is built in place and never copied).
+struct ChartProblem {
+  Chart chart;
+  Eigen::VectorXd delta;
+  std::vector<Eigen::VectorXd> x0;
+  ceres::Problem problem{Options()};
+  std::vector<const MimoCost*> costs;  // one per experiment (owned by the problem)
+  Eigen::Index total = 0;              // residuals
 
-// ½Σr² at the start, from the cost functions themselves into one reused residual buffer, summed
-// block by block as Ceres sums it (0.5·squaredNorm per block, in block order): the same number as
-// Problem::Evaluate, which instead builds a whole evaluator whose per-block Jacobian scratch
-// (residuals x ambient size, 16 MB on identify_bench's 4x4 order-6 record) is allocated and zeroed
-// for a cost-only call; on the multi-start 4x4 fit that scratch was a third of all page faults.
-// A refused point (non-finite residuals) is left to Problem::Evaluate, as before.
-double StartCost(const Eigen::VectorXd& z, const std::vector<Eigen::VectorXd>& x0,
-                 const std::vector<const MimoCost*>& costs, ceres::Problem* problem) {
+  // The chart centred at z with its origin at a δ of norm ‖z‖ (along z's own chart coordinates,
+  // or the first axis): Ceres' parameter tolerance, ‖Δ‖ ≤ tol·(‖δ‖ + tol), then compares the
+  // step with the size of the parameters, as it did when Ceres held z itself.
+  ChartProblem(const MimoStructure& s, const Eigen::VectorXd& z,
+               const std::vector<MimoExperiment>& experiments, const Eigen::MatrixXd& x0_init) {
+    const Eigen::MatrixXd Q = SimilarityComplementBasis(s, z.data());
+    delta = Q.transpose() * z;
+    if (delta.norm() > 0) {
+      delta *= z.norm() / delta.norm();
+    } else {
+      delta = Eigen::VectorXd::Unit(s.tangent_size(), 0) * z.norm();
+    }
+    chart.Centre(s, z, delta);
+    for (size_t e = 0; e < experiments.size(); ++e) {
+      x0.push_back(x0_init.col(static_cast<Eigen::Index>(e)));
+    }
+    for (size_t e = 0; e < experiments.size(); ++e) {
+      auto* cost = new MimoCost(s, experiments[e], &chart);
+      costs.push_back(cost);
+      problem.AddResidualBlock(cost, nullptr, delta.data(), x0[e].data());
+      total += experiments[e].u.rows() * s.p;
+    }
+  }
+  static ceres::Problem::Options Options() {
+    ceres::Problem::Options po;
+    po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+    return po;
+  }
+  Eigen::VectorXd Point() const { return chart.At(delta.data()); }
+};
+
+// ½Σr² at the current point, from the cost functions themselves (summed block by block as Ceres
+// sums them); +∞ when the point is refused or its simulation is not finite. Problem::Evaluate
+// would build a whole evaluator with per-block Jacobian scratch for a cost-only call.
+double CurrentCost(const ChartProblem& cp) {
   double cost = 0.0;
   std::vector<double> residuals;
-  for (size_t e = 0; e < costs.size(); ++e) {
-    residuals.resize(static_cast<size_t>(costs[e]->num_residuals()));
-    const double* params[2] = {z.data(), x0[e].data()};
-    const Eigen::Map<const Eigen::VectorXd> r(residuals.data(), costs[e]->num_residuals());
-    if (!costs[e]->Evaluate(params, residuals.data(), nullptr) || !r.allFinite()) {
-      double ceres_cost = 0.0;
-      problem->Evaluate(ceres::Problem::EvaluateOptions(), &ceres_cost, nullptr, nullptr, nullptr);
-      return ceres_cost;
+  for (size_t e = 0; e < cp.costs.size(); ++e) {
+    residuals.resize(static_cast<size_t>(cp.costs[e]->num_residuals()));
+    const double* params[2] = {cp.delta.data(), cp.x0[e].data()};
+    const Eigen::Map<const Eigen::VectorXd> r(residuals.data(), cp.costs[e]->num_residuals());
+    if (!cp.costs[e]->Evaluate(params, residuals.data(), nullptr) || !r.allFinite()) {
+      return std::numeric_limits<double>::infinity();
     }
     cost += 0.5 * r.squaredNorm();
   }
@@ -260,15 +267,15 @@ double StartCost(const Eigen::VectorXd& z, const std::vector<Eigen::VectorXd>& x
 }
 
 // The solution and how the solver ended into *r; ComputationError when it is not usable.
-void StoreSolution(const MimoStructure& s, const Eigen::VectorXd& z,
-                   const std::vector<Eigen::VectorXd>& x0, const ceres::Solver::Summary& summary,
-                   MimoRefineResult* r) {
+void StoreSolution(const MimoStructure& s, const ChartProblem& cp,
+                   const ceres::Solver::Summary& summary, MimoRefineResult* r) {
+  const Eigen::VectorXd z = cp.Point();
   if (!summary.IsSolutionUsable() || !z.allFinite()) {
     throw ComputationError("MIMO output-error refinement failed: " + OneLine(summary.message));
   }
   UnpackMimo(s, z.data(), &r->A, &r->B, &r->C, &r->D);
-  r->x0.resize(s.n, static_cast<Eigen::Index>(x0.size()));
-  for (size_t e = 0; e < x0.size(); ++e) r->x0.col(static_cast<Eigen::Index>(e)) = x0[e];
+  r->x0.resize(s.n, static_cast<Eigen::Index>(cp.x0.size()));
+  for (size_t e = 0; e < cp.x0.size(); ++e) r->x0.col(static_cast<Eigen::Index>(e)) = cp.x0[e];
   r->final_cost = summary.final_cost;
   r->iterations = static_cast<int>(summary.iterations.size()) - 1;
   r->converged = summary.termination_type == ceres::CONVERGENCE;
@@ -278,28 +285,24 @@ void StoreSolution(const MimoStructure& s, const Eigen::VectorXd& z,
   r->ceres_full_report = summary.FullReport();
 }
 
-// Covariance of the identifiable coordinates: J = [J_z Q⊥ | J_x0] at the optimum,
-// Σ = σ² (JᵀJ)⁻¹ with σ² = 2·cost / (residuals − parameters); the x0 blocks are marginalized by
-// taking the δ block of the inverse. A rank-deficient Jacobian is reported, not thrown.
-void MimoCovariance(const MimoStructure& s, const Eigen::VectorXd& z,
-                    const std::vector<Eigen::VectorXd>& x0,
-                    const std::vector<const MimoCost*>& costs, Eigen::Index total,
-                    MimoRefineResult* r) {
-  const int n = s.n, num_exp = static_cast<int>(x0.size());
-  const Eigen::MatrixXd Q = SimilarityComplementBasis(s, z.data());
-  const int T = s.tangent_size(), P = s.ambient_size();
-  const int cols = T + n * num_exp;
+// Covariance of the identifiable coordinates: J = [J_δ | J_x0] in the chart centred at the
+// optimum (the Jacobian evaluation centres it there), Σ = σ² (JᵀJ)⁻¹ with σ² = 2·cost / (residuals
+// − parameters); the x0 blocks are marginalized by taking the δ block of the inverse. A
+// rank-deficient Jacobian is reported, not thrown.
+void MimoCovariance(const MimoStructure& s, const ChartProblem& cp, MimoRefineResult* r) {
+  const int n = s.n, num_exp = static_cast<int>(cp.x0.size());
+  const int T = s.tangent_size(), cols = T + n * num_exp;
   Eigen::MatrixXd JtJ = Eigen::MatrixXd::Zero(cols, cols);
   bool ok = true;
   for (int e = 0; e < num_exp && ok; ++e) {
-    const int rows = costs[e]->num_residuals();
+    const int rows = cp.costs[e]->num_residuals();
     std::vector<double> res(rows);
-    RowMajorMatrix Jz(rows, P), Jx(rows, n);
-    double* jac[2] = {Jz.data(), Jx.data()};
-    const double* params[2] = {z.data(), x0[e].data()};
-    ok = costs[e]->Evaluate(params, res.data(), jac);
+    RowMajorMatrix Jd(rows, T), Jx(rows, n);
+    double* jac[2] = {Jd.data(), Jx.data()};
+    const double* params[2] = {cp.delta.data(), cp.x0[e].data()};
+    ok = cp.costs[e]->Evaluate(params, res.data(), jac);
     Eigen::MatrixXd Je = Eigen::MatrixXd::Zero(rows, cols);
-    Je.leftCols(T) = Jz * Q;
+    Je.leftCols(T) = Jd;
     Je.middleCols(T + n * e, n) = Jx;
     JtJ.selfadjointView<Eigen::Lower>().rankUpdate(Je.transpose());
   }
@@ -310,11 +313,30 @@ void MimoCovariance(const MimoStructure& s, const Eigen::VectorXd& z,
     return;
   }
   const Eigen::MatrixXd inv = llt.solve(Eigen::MatrixXd::Identity(cols, cols));
-  const double dof = std::max<double>(1.0, static_cast<double>(total - r->num_parameters));
+  const double dof = std::max<double>(1.0, static_cast<double>(cp.total - r->num_parameters));
   r->tangent_covariance = inv.topLeftCorner(T, T) * (2.0 * r->final_cost / dof);
-  r->tangent_basis = Q;
+  r->tangent_basis = cp.chart.basis;
   r->covariance_ok = r->tangent_covariance.allFinite();
   r->covariance_message = r->covariance_ok ? "ok" : "non-finite covariance";
+}
+
+// The solver's options for `iterations` more iterations on a problem of `total` residuals.
+ceres::Solver::Options MimoSolverOptions(const RefineOptions& options, int iterations,
+                                         Eigen::Index total, int parameters) {
+  ceres::Solver::Options so = SolverOptions(options, /*sparse=*/false, iterations, total);
+  // Above kNormalEquationsWork = N·P (residuals times parameters) the normal equations replace
+  // the dense QR: Ceres' QR copies the N x P Jacobian into a fresh augmented matrix and runs a
+  // column-pivoting Householder QR (matrix-vector work, ~2·N·P² flops) for every trial step,
+  // while JᵀJ is formed once per Jacobian as a rank update (~N·P², matrix-matrix work) and
+  // factored at P x P. Measured on identify_bench's 4x4 order-6 case (N·P ≈ 1.1e6; perf stat
+  // task-clock, alternating binaries on the shared machine): about a sixth less CPU time end to
+  // end, the same fit. The squared condition number is harmless in DDLC coordinates, which are
+  // well conditioned at every minimal model (Ceres also Jacobi-scales the columns). 1e6 keeps
+  // every record of DaISy size (N·P ≈ 4e4 on the CD-player arm) on the QR, as before.
+  constexpr double kNormalEquationsWork = 1e6;
+  if (static_cast<double>(total) * parameters > kNormalEquationsWork)
+    so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+  return so;
 }
 
 }  // namespace
@@ -349,36 +371,16 @@ MimoRefineResult RefineMimo(const MimoStructure& s, const Eigen::MatrixXd& A0,
   const int num_exp = static_cast<int>(experiments.size());
   CheckRefineStart(s, A0, num_exp, x0_init);
   MimoRefineResult r;
-  Eigen::VectorXd z = PackMimo(s, A0, B0, C0, D0);
-  std::vector<Eigen::VectorXd> x0;
-  ceres::Problem::Options po;
-  po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
-  po.manifold_ownership = ceres::TAKE_OWNERSHIP;
-  ceres::Problem problem(po);
-  std::vector<const MimoCost*> costs;
-  const Eigen::Index total = AddMimoResiduals(s, experiments, x0_init, &z, &x0, &problem, &costs);
-  r.num_residuals = static_cast<int>(total);
+  ChartProblem cp(s, PackMimo(s, A0, B0, C0, D0), experiments, x0_init);
+  r.num_residuals = static_cast<int>(cp.total);
   r.num_parameters = s.tangent_size() + s.n * num_exp;
-  r.initial_cost = StartCost(z, x0, costs, &problem);
+  r.initial_cost = CurrentCost(cp);
   ceres::Solver::Summary summary;
-  ceres::Solver::Options so =
-      SolverOptions(options, /*sparse=*/false, options.max_iterations, total);
-  // Above kNormalEquationsWork = N·P (residuals times parameters) the normal equations replace
-  // the dense QR: Ceres' QR copies the N x P Jacobian into a fresh augmented matrix and runs a
-  // column-pivoting Householder QR (matrix-vector work, ~2·N·P² flops) for every trial step, while
-  // JᵀJ is formed once per Jacobian as a rank update (~N·P², matrix-matrix work) and factored at
-  // P x P. Measured on identify_bench's 4x4 order-6 case (N·P ≈ 1.1e6; perf stat task-clock,
-  // alternating binaries on the shared machine): about a sixth less CPU time end to end, the same
-  // fit. The squared condition number is harmless in DDLC coordinates, which are well conditioned
-  // at every minimal model (Ceres also Jacobi-scales the columns). 1e6 keeps every record of
-  // DaISy size (N·P ≈ 4e4 on the CD-player arm) on the QR, as before.
-  constexpr double kNormalEquationsWork = 1e6;
-  if (static_cast<double>(total) * r.num_parameters > kNormalEquationsWork)
-    so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
-  ceres::Solve(so, &problem, &summary);
-  StoreSolution(s, z, x0, summary, &r);
+  ceres::Solve(MimoSolverOptions(options, options.max_iterations, cp.total, r.num_parameters),
+               &cp.problem, &summary);
+  StoreSolution(s, cp, summary, &r);
   if (options.compute_covariance) {
-    MimoCovariance(s, z, x0, costs, total, &r);
+    MimoCovariance(s, cp, &r);
   } else {
     r.covariance_message = "not requested";
   }

@@ -162,6 +162,9 @@ TEST(IdentifyMimo, DdlcRefinementRecoversFromPerturbedStart) {
   const Eigen::VectorXd z = PackMimo(s, r.A, r.B, r.C, r.D);
   const Eigen::MatrixXd Q = SimilarityComplementBasis(s, z.data());
   EXPECT_EQ(Q.cols(), s.tangent_size());
+  // The covariance's coordinates are those of the chart centred at the result (the last Jacobian
+  // evaluation's): the same basis, bit for bit.
+  EXPECT_EQ(r.tangent_basis, Q);
   EXPECT_LT((Q.transpose() * Q - Eigen::MatrixXd::Identity(Q.cols(), Q.cols())).norm(), 1e-10);
   const double eps = 1e-6;
   Eigen::MatrixXd T = Eigen::MatrixXd::Identity(4, 4);

@@ -6,15 +6,17 @@
 // Deistler): the model set is invariant under similarity (A, B, C) → (T A T⁻¹, T B, C T⁻¹), whose
 // n² tangent directions at z,
 //     X ↦ (X A − A X, X B, −C X, 0),
-// leave the outputs unchanged and make the normal equations singular. A Ceres Manifold restricts
-// every update to the orthogonal complement of that tangent space at the current point,
-//     Plus(z, δ) = z + Q⊥(z) δ,   δ ∈ R^{P − n²},
-// and since Ceres evaluates the manifold at each new iterate, the local chart is re-centred at
-// every iteration (the DDLC rule). Why not an observability-indices canonical form: for a p-output
-// system there are many index structures, the generic one is badly conditioned near the others
-// (the CD-player arm's two outputs are nearly collinear at low frequency), and a wrong choice
-// loses models; DDLC needs no structure choice and is locally well conditioned at every
-// minimal model.
+// leave the outputs unchanged and make the normal equations singular. Ceres minimizes over the
+// coordinates δ ∈ R^{P − n²} of a chart z = z_c + Q⊥(z_c) (δ − δ_c), Q⊥ an orthonormal basis of
+// the orthogonal complement of that tangent space at z_c, re-centred (z_c, δ_c the current point)
+// at every Jacobian evaluation, i.e. at every iterate: the DDLC rule, every step taken in the
+// complement at the current point. The Jacobian is computed in δ directly (the sensitivities
+// along the chart's directions); with a Ceres Manifold instead, Ceres projected the N·p x P
+// ambient Jacobian through the basis at every evaluation, a quarter of a 4x4 fit's CPU time.
+// Why not an observability-indices canonical form: for a p-output system there are many index
+// structures, the generic one is badly conditioned near the others (the CD-player arm's two
+// outputs are nearly collinear at low frequency), and a wrong choice loses models; DDLC needs no
+// structure choice and is locally well conditioned at every minimal model.
 //
 // Stability: the cost function refuses (returns false for) any parameter value whose A has a
 // spectral radius ≥ kMaxMimoPoleRadius; Ceres then rejects the step and shrinks its trust region,
@@ -22,7 +24,7 @@
 // reparameterization, which DDLC does not have).
 //
 // Single shooting only (no multiple shooting for MIMO; the DaISy MIMO records are short).
-// Derivatives are exact: the state sensitivities ∂x/∂z and ∂x/∂x0 are propagated alongside the
+// Derivatives are exact: the state sensitivities ∂x/∂δ and ∂x/∂x0 are propagated alongside the
 // simulation. Continuous MIMO models are obtained by fitting the discrete model at the log's
 // sample time and mapping it back by the inverse ZOH (DiscreteToContinuous), which is the same
 // model set as a continuous fit with exact ZOH as long as no pole sits on the negative real axis.
