@@ -212,6 +212,12 @@ void CopyRefinementSummary(double initial, IdentifySummary* sum) {
 // arm, order 4: the runner-up after 8 iterations ends higher); the full refinement of both,
 // compared by one criterion, decides.
 constexpr int kFullyRefinedStarts = 2;
+// Unless they are one: a start whose short refinement converged to the cost of an earlier-ranked
+// converged one within this relative difference is at the same optimum (the refinement's
+// function tolerance is 1e-10: one optimum's costs agree far closer, two optima's rarely do), and
+// its full refinement, from the same model and the same noise estimates, would repeat the
+// other's (identify_bench's 4x4 order-6 case: all eight starts end at one cost).
+constexpr double kSameOptimumRelativeCost = 1e-8;
 
 // One start the full refinement begins from: its index and the model (after the short
 // refinement when there was one).
@@ -220,23 +226,40 @@ struct RefinementStart {
   MimoFitted model;
 };
 
-// The kFullyRefinedStarts of least estimation cost after their short refinement (pipeline.h
-// RankStarts), each from its short refinement's model (or, unrefined, the start itself).
+// Whether start k's short refinement converged to the cost of one already in *r.
+bool RepeatsAnOptimum(const std::vector<RefinementStart>& r, int k,
+                      const std::vector<bool>& converged, const IdentifySummary& sum) {
+  if (!converged[k]) return false;
+  for (const RefinementStart& c : r) {
+    const double a = sum.starts[c.index].refined_cost, b = sum.starts[k].refined_cost;
+    if (converged[c.index] && std::abs(a - b) <= kSameOptimumRelativeCost * std::abs(a)) {
+      return true;
+    }
+  }
+  return false;
+}
+
+// Up to kFullyRefinedStarts of least estimation cost after their short refinement (pipeline.h
+// RankStarts), none at the optimum of another (RepeatsAnOptimum), each from its short
+// refinement's model (or, unrefined, the start itself).
 std::vector<RefinementStart> RefinementStarts(const OrderInputs& in,
                                               const std::vector<MimoStart>& starts,
                                               IdentifySummary* sum) {
   const RefineOptions short_opts = ShortRefineOptions(in.o.refinement, in.o);
   std::vector<MimoFitted> refined(starts.size());
+  std::vector<bool> converged(starts.size(), false);
   const auto short_refine = [&](int i) {
     const MimoFitted st = FittedFromStart(in, starts[i]);
     const MimoRefineResult rr = RefineMimo(in.s, st.A, st.B, st.C, st.D, in.ex, st.x0, short_opts);
     refined[i] = {rr.A, rr.B, rr.C, rr.D, rr.x0};
+    converged[i] = rr.converged;
     return rr.final_cost;
   };
   const std::vector<int> ranked = RankStarts(true, short_refine, &sum->starts);
   std::vector<RefinementStart> r;
-  for (int i = 0; i < std::min<int>(kFullyRefinedStarts, static_cast<int>(ranked.size())); ++i) {
+  for (size_t i = 0; i < ranked.size() && r.size() < kFullyRefinedStarts; ++i) {
     const int k = ranked[i];
+    if (RepeatsAnOptimum(r, k, converged, *sum)) continue;
     r.push_back({k, std::isfinite(sum->starts[k].refined_cost) ? refined[k]
                                                                : FittedFromStart(in, starts[k])});
   }

@@ -68,8 +68,8 @@ std::string MimoBriefReport(const IdentifySummary& s) {
      << " % (all outputs together)\n";
   if (s.starts.size() > 1) {
     os << "  start: " << s.winning_start << " (best of " << s.starts.size()
-       << ": the two of least estimation cost after a short refinement refined fully, compared "
-          "by sum ln noise std; --verbose lists them)\n";
+       << ": the two of least estimation cost at distinct optima after a short refinement "
+          "refined fully, compared by sum ln noise std; --verbose lists them)\n";
   }
   os << "  refinement: single shooting, DDLC, " << s.refinement.single_shooting_iterations
      << " it., cost " << Fmt("%.4g", s.refinement.initial_cost) << " -> "
@@ -225,8 +225,9 @@ std::string IdentifySummary::FullReport() const {
   os << BriefReport() << "\n";
   if (!starts.empty()) {
     os << "Initialization starts (short refinement of " << (starts.size() > 1 ? "each" : "one")
-       << (mimo() ? ", the two lowest estimation costs refined fully, the least sum ln noise std "
-                    "selected):\n"
+       << (mimo() ? ", the two lowest estimation costs at distinct optima refined fully, the least "
+                    "sum "
+                    "ln noise std selected):\n"
                   : ", the lowest estimation cost is refined fully):\n");
     os << "  start                                   cost at start   after short refinement\n";
     for (const auto& st : starts) {
