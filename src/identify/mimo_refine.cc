@@ -81,31 +81,40 @@ Eigen::MatrixXd SimilarityComplementBasis(const MimoStructure& s, const double* 
 namespace {
 
 // The DDLC chart of the solve: z(δ) = z_c + Q (δ − δ_c) with Q = SimilarityComplementBasis at
-// the centre z_c = z(δ_c), and Q's rows regrouped as the derivatives of each column of A, B and
-// each column of C, D along δ (row-major n x T or p x T blocks, contiguous), which the
-// sensitivity recursion reads. Ceres holds δ; the chart is re-centred at the point of every
+// the centre z_c = z(δ_c), and Q's rows regrouped for the sensitivity recursion (state_drive,
+// output_drive). Ceres holds δ; the chart is re-centred at the point of every
 // Jacobian evaluation (MimoCost::Evaluate), with its origin δ_c at the δ Ceres holds there, so
 // the point, its cost and Ceres' state are unchanged while the linearization and every trial step
 // from it, z + Q(z) Δ, are those of a chart centred at the current iterate: the DDLC rule.
 struct Chart {
   Eigen::VectorXd centre, origin;
-  Eigen::MatrixXd basis;               // ambient x tangent
-  std::vector<RowMajorMatrix> dA, dB;  // dA[j] = ∂A(:, j)/∂δ (n x T), dB[k] = ∂B(:, k)/∂δ
-  std::vector<RowMajorMatrix> dC, dD;  // dC[j] = ∂C(:, j)/∂δ (p x T), dD[k] = ∂D(:, k)/∂δ
+  Eigen::MatrixXd basis;  // ambient x tangent
+  // How the state and the output move along δ per unit of [x; u]: column j < n of state_drive
+  // is ∂A(:, j)/∂δ and column n + k is ∂B(:, k)/∂δ, each an n x T row-major block flattened;
+  // output_drive likewise with ∂C(:, j)/∂δ and ∂D(:, k)/∂δ (p x T; zero without D). One
+  // matrix-vector product per sample then gives Σ_j x_j ∂A(:, j)/∂δ + Σ_k u_k ∂B(:, k)/∂δ.
+  Eigen::MatrixXd state_drive, output_drive;
 
   void Centre(const MimoStructure& s, const Eigen::VectorXd& z, const Eigen::VectorXd& at) {
     centre = z;
     origin = at;
     basis = SimilarityComplementBasis(s, z.data());
-    const int n = s.n, m = s.m, p = s.p, cB = n * n, cC = cB + n * m, cD = cC + p * n;
-    dA.clear();
-    dB.clear();
-    dC.clear();
-    dD.clear();
-    for (int j = 0; j < n; ++j) dA.emplace_back(basis.middleRows(j * n, n));
-    for (int k = 0; k < m; ++k) dB.emplace_back(basis.middleRows(cB + k * n, n));
-    for (int j = 0; j < n; ++j) dC.emplace_back(basis.middleRows(cC + j * p, p));
-    for (int k = 0; s.fit_d && k < m; ++k) dD.emplace_back(basis.middleRows(cD + k * p, p));
+    const int n = s.n, m = s.m, p = s.p, T = s.tangent_size();
+    const int cB = n * n, cC = cB + n * m, cD = cC + p * n;
+    state_drive.resize(static_cast<Eigen::Index>(n) * T, n + m);
+    output_drive = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(p) * T, n + m);
+    const auto flatten = [&](int first_row, int rows, Eigen::MatrixXd* drive, int col) {
+      Eigen::Map<RowMajorMatrix>(drive->col(col).data(), rows, T) =
+          basis.middleRows(first_row, rows);
+    };
+    for (int j = 0; j < n; ++j) {
+      flatten(j * n, n, &state_drive, j);
+      flatten(cC + j * p, p, &output_drive, j);
+    }
+    for (int k = 0; k < m; ++k) {
+      flatten(cB + k * n, n, &state_drive, n + k);
+      if (s.fit_d) flatten(cD + k * p, p, &output_drive, n + k);
+    }
   }
   Eigen::VectorXd At(const double* delta) const {
     return centre + basis * (Eigen::Map<const Eigen::VectorXd>(delta, basis.cols()) - origin);
@@ -123,10 +132,11 @@ struct Chart {
 // coordinates δ (tangent size) and x0 (n). The Jacobian is computed in the chart's coordinates
 // directly: the state sensitivity S = ∂x/∂δ (n x T) follows
 //     S⁺ = A S + Σ_j x_j ∂A(:, j)/∂δ + Σ_k u_k ∂B(:, k)/∂δ,
-//     ∂ŷ/∂δ = C S + Σ_j x_j ∂C(:, j)/∂δ + Σ_k u_k ∂D(:, k)/∂δ,
-// about 7·10³ flops per sample on identify_bench's 4x4 order-6 case, where the ambient
-// sensitivities (n x P) projected by Ceres' manifold (a generic P x T product per residual row)
-// took about 2·10⁴ and were a quarter of the fit's CPU time (perf record).
+//     ∂ŷ/∂δ = C S + Σ_j x_j ∂C(:, j)/∂δ + Σ_k u_k ∂D(:, k)/∂δ
+// (the sums one matrix-vector product each, Chart's drives), about 7·10³ flops per sample on
+// identify_bench's 4x4 order-6 case, where the ambient sensitivities (n x P) projected by Ceres'
+// manifold (a generic P x T product per residual row) took about 2·10⁴ and were a quarter of the
+// fit's CPU time (perf record).
 class MimoCost : public ceres::CostFunction {
  public:
   MimoCost(const MimoStructure& s, const MimoExperiment& e, Chart* chart)
@@ -150,14 +160,21 @@ class MimoCost : public ceres::CostFunction {
     double* Jz = jacobians != nullptr ? jacobians[0] : nullptr;
     double* Jx = jacobians != nullptr ? jacobians[1] : nullptr;
     RowMajorMatrix S, Sn, Sx, Sxn;
-    if (Jz != nullptr) S = RowMajorMatrix::Zero(n, T);
+    Eigen::VectorXd xu(n + s_.m);
+    if (Jz != nullptr) {
+      S = RowMajorMatrix::Zero(n, T);
+      Sn.resize(n, T);
+    }
     if (Jx != nullptr) Sx = RowMajorMatrix::Identity(n, n);
     for (Eigen::Index t = 0; t < N; ++t) {
       const auto ut = u_.row(t).transpose();
       yhat.noalias() = C * x;
       yhat.noalias() += D * ut;
       for (int o = 0; o < s_.p; ++o) residuals[t * s_.p + o] = yhat[o] - y_(t, o);
-      if (Jz != nullptr) TangentStep(A, C, x, ut, Jz + static_cast<size_t>(t) * s_.p * T, &S, &Sn);
+      if (Jz != nullptr) {
+        xu << x, ut;
+        TangentStep(A, C, xu, Jz + static_cast<size_t>(t) * s_.p * T, &S, &Sn);
+      }
       if (Jx != nullptr) {
         Eigen::Map<RowMajorMatrix>(Jx + static_cast<size_t>(t) * s_.p * n, s_.p, n).noalias() =
             C * Sx;
@@ -172,22 +189,16 @@ class MimoCost : public ceres::CostFunction {
   }
 
  private:
-  // One sample of the sensitivity recursion: the Jacobian rows (p x T) at `jac`, S advanced.
-  template <typename U>
-  void TangentStep(const Eigen::MatrixXd& A, const Eigen::MatrixXd& C, const Eigen::VectorXd& x,
-                   const U& ut, double* jac, RowMajorMatrix* S, RowMajorMatrix* Sn) const {
-    const Chart& ch = *chart_;
-    Eigen::Map<RowMajorMatrix> J(jac, s_.p, s_.tangent_size());
-    J.noalias() = C * *S;
-    Sn->noalias() = A * *S;
-    for (int j = 0; j < s_.n; ++j) {
-      J += x[j] * ch.dC[j];
-      *Sn += x[j] * ch.dA[j];
-    }
-    for (int k = 0; k < s_.m; ++k) {
-      *Sn += ut[k] * ch.dB[k];
-      if (s_.fit_d) J += ut[k] * ch.dD[k];
-    }
+  // One sample of the sensitivity recursion: the Jacobian rows (p x T) at `jac`, S advanced;
+  // xu = [x; u] (n + m).
+  void TangentStep(const Eigen::MatrixXd& A, const Eigen::MatrixXd& C, const Eigen::VectorXd& xu,
+                   double* jac, RowMajorMatrix* S, RowMajorMatrix* Sn) const {
+    const int T = s_.tangent_size();
+    Eigen::Map<Eigen::VectorXd>(jac, static_cast<Eigen::Index>(s_.p) * T).noalias() =
+        chart_->output_drive * xu;
+    Eigen::Map<RowMajorMatrix>(jac, s_.p, T).noalias() += C * *S;
+    Eigen::Map<Eigen::VectorXd>(Sn->data(), Sn->size()).noalias() = chart_->state_drive * xu;
+    Sn->noalias() += A * *S;
     S->swap(*Sn);
   }
 
