@@ -16,6 +16,7 @@
 #include "common/atomic_file.h"
 #include "common/error.h"
 #include "common/version.h"
+#include "config/controller_config.h"
 #include "runtime/loop.h"
 #include "sim/scenario.h"
 
@@ -575,10 +576,25 @@ std::string SweepResult::BriefReport() const {
   return s.str();
 }
 
+// Every run of a sweep keeps its full trace in memory (the LCO metrics and the modal fit read it),
+// so its duration at the config's rate must fit runtime::kMaxFullTraceSamples. Checked before
+// anything is written; without it a sweep failed in its first run with `vsds run`'s message.
+void RequireTraceFits(const SweepOptions& o) {
+  const double rate_hz = config::LoadControllerConfig(o.config_path).rate_hz;
+  const double samples = std::ceil(std::max(o.duration_s, o.TapDuration()) * rate_hz) + 1;
+  if (!(samples <= double(runtime::kMaxFullTraceSamples))) {
+    throw InputError(
+        "vsds sweep: --duration " + Fixed(o.duration_s, 1) + " s at " + Fixed(rate_hz, 0) +
+        " Hz (" + o.config_path + "): a sweep run keeps its full trace in memory, at most " +
+        std::to_string(runtime::kMaxFullTraceSamples - 1) + " samples (600 s at 10 kHz)");
+  }
+}
+
 SweepResult RunSweep(const SweepOptions& o,
                      const std::function<void(const std::string&)>& progress) {
   std::string why;
   if (!o.IsValid(&why)) throw InputError("vsds sweep: " + why);
+  RequireTraceFits(o);
   const auto t0 = std::chrono::steady_clock::now();
   Context c{o, ReadJsonFile(o.scenario_path), sim::LoadScenario(o.scenario_path), {}, progress};
   fs::create_directories(fs::path(o.out_dir) / "scenarios");

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -343,6 +344,15 @@ TEST_F(Campaign, BadInputExitsWithStatus2) {
                               "--airspeeds", "13", "--duration", "-1", "--out", dir_ + "/bad"});
   EXPECT_EQ(c.exit_status, 2);
   EXPECT_NE(c.err.find("--duration"), std::string::npos) << c.err;
+  // Within --duration's range but not within a run's in-memory trace (600 s at 10 kHz): refused
+  // before any run, and nothing is written.
+  const auto longer =
+      vsds::testing::RunVsds({"sweep", "--config", config_, "--scenario", Scenario("case1"),
+                              "--airspeeds", "13", "--duration", "700", "--out", dir_ + "/long"});
+  EXPECT_EQ(longer.exit_status, 2);
+  EXPECT_NE(longer.err.find("--duration 700.0 s at 10000 Hz"), std::string::npos) << longer.err;
+  EXPECT_NE(longer.err.find("at most 6000000 samples"), std::string::npos) << longer.err;
+  EXPECT_FALSE(std::filesystem::exists(dir_ + "/long"));
   for (const char* flag : {"--taps", "--tap-duration"}) {
     const auto d =
         vsds::testing::RunVsds({"sweep", "--config", config_, "--scenario", Scenario("case1"),
