@@ -336,7 +336,7 @@ RefineResult RefineFully(const ModelStructure& s, const Eigen::VectorXd& theta_s
   RefineResult r;
   if (ro.robust_loss == RobustLoss::kNone || o.refinement.robust_scale > 0) {
     r = Refine(s, theta_start, refs, x0_start, ro);
-    sum->robust.rounds = 1;
+    sum->robust.loop = {1, 0.0, true, false};
     return r;
   }
   double sigma = 0, scale = 0;
@@ -357,7 +357,7 @@ RefineResult RefineFully(const ModelStructure& s, const Eigen::VectorXd& theta_s
     sum->robust.scale = scale;
     sum->robust.scale_source = "1.4826*MAD of the refined model's residuals";
   };
-  sum->robust.rounds = RefineUntilScaleSettles(refine, moved, take);
+  sum->robust.loop = RefineUntilScaleSettles(refine, moved, take);
   return r;
 }
 

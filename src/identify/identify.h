@@ -217,13 +217,24 @@ struct OutlierReport {
 };
 constexpr int kMaxListedOutliers = 20;
 
+// A refinement repeated while a scale estimated from its residuals (the robust loss's scale, the
+// MIMO output weights) moved by more than internal/pipeline.h kScaleSettled, for at most
+// kMaxScaleRounds refinements: how many ran, and why the repetition stopped.
+struct ScaleLoopReport {
+  int rounds = 0;
+  double last_change = 0;   // the largest relative change of the scale after the last refinement
+  bool settled = true;      // false: it stopped at the round cap with the scale still moving
+  bool estimated = true;    // false: the scale was given (one refinement, nothing re-estimated)
+  std::string Why() const;  // "settled: ..." / "stopped at the cap of N rounds: ..."
+};
+
 // The robust loss as it was applied (loss kNone: least squares).
 struct RobustFitReport {
   RobustLoss loss = RobustLoss::kNone;
   double scale = 0;        // the loss's scale a, output units
   double noise_sigma = 0;  // 1.4826·MAD of the residuals it was derived from
   std::string scale_source = "not run";
-  int rounds = 0;  // refinements until the scale settled
+  ScaleLoopReport loop;  // refinements until the scale settled (1: the scale was given)
 };
 
 // The score test's threshold: the 99.9 % quantile of χ²(1). Under D = 0 the statistic is χ²(1)
@@ -317,7 +328,7 @@ struct IdentifySummary {
   // deviations. output_weighting says which weights the final refinement used.
   std::vector<double> output_std, output_noise_std, output_weights;
   std::string output_weighting = "not run";
-  int weighting_rounds = 0;  // full refinements until the noise estimates settled
+  ScaleLoopReport weighting;  // full refinements until the noise estimates settled
   bool mimo() const { return num_inputs > 1 || num_outputs > 1; }
 
   // Text reports (report.cc); the model file's JSON blocks come from the one writer of

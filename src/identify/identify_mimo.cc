@@ -341,7 +341,7 @@ WeightedFit RefineWeighted(const OrderInputs& in, const Eigen::VectorXd& output_
                            const MimoFitted& start, IdentifySummary* sum) {
   WeightedFit wf;
   Eigen::VectorXd sigma = ResidualRms(in, f).cwiseMax(kMinRelativeNoise * output_std);
-  const auto refine = [&](int round) {
+  const auto refine = [&](int /*round*/) {
     wf.w = sigma.cwiseInverse();
     const MimoFitted fw = ScaleModelOutputs(f, wf.w);
     const std::vector<MimoLog> wlogs = ScaleOutputs(in.logs, wf.w);
@@ -349,13 +349,12 @@ WeightedFit RefineWeighted(const OrderInputs& in, const Eigen::VectorXd& output_
         RefineMimo(in.s, fw.A, fw.B, fw.C, fw.D, Experiments(wlogs), fw.x0, in.o.refinement);
     const MimoRefineResult& r = sum->mimo_refinement;
     f = ScaleModelOutputs({r.A, r.B, r.C, r.D, r.x0}, sigma);
-    sum->weighting_rounds = round;
   };
   const auto moved = [&] {
     wf.sigma = ResidualRms(in, f).cwiseMax(kMinRelativeNoise * output_std);
     return ((wf.sigma - sigma).array().abs() / sigma.array()).maxCoeff();
   };
-  RefineUntilScaleSettles(refine, moved, [&] { sigma = wf.sigma; });
+  sum->weighting = RefineUntilScaleSettles(refine, moved, [&] { sigma = wf.sigma; });
   const MimoFitted sw = ScaleModelOutputs(start, wf.w);
   const std::vector<MimoLog> wlogs = ScaleOutputs(in.logs, wf.w);
   Eigen::MatrixXd x0;
@@ -403,7 +402,7 @@ WeightedFit RefineBestStarts(const OrderInputs& in, const OrderInputs& scaled,
   if (best_index < 0) throw ComputationError(failure);
   sum->mimo_refinement = std::move(best_sum.mimo_refinement);
   sum->refinement = std::move(best_sum.refinement);
-  sum->weighting_rounds = best_sum.weighting_rounds;
+  sum->weighting = best_sum.weighting;
   sum->starts[best_index].selected = true;
   sum->winning_start = sum->starts[best_index].label;
   return best;

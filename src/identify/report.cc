@@ -7,6 +7,16 @@
 #include "identify/internal/pipeline.h"
 
 namespace vsds::identify {
+
+std::string ScaleLoopReport::Why() const {
+  if (!estimated) return "the scale was given: one refinement";
+  const std::string change = Fmt("%.2g", 100 * last_change) + " %";
+  const std::string bound = Fmt("%.0f", 100 * kScaleSettled) + " %";
+  const std::string n = std::to_string(rounds) + (rounds == 1 ? " round" : " rounds");
+  if (settled) return "settled after " + n + ": the scale last moved by " + change + " <= " + bound;
+  return "stopped at the cap of " + n + ": the scale still moved by " + change + " > " + bound;
+}
+
 namespace {
 
 std::string PoleText(const PoleEstimate& p) {
@@ -43,8 +53,8 @@ void OrderTable(const IdentifySummary& s, const char* criterion, std::ostringstr
 void ReportTail(const IdentifySummary& s, std::ostringstream* os) {
   if (s.robust.loss != RobustLoss::kNone) {
     *os << "  robust loss: " << RobustLossToString(s.robust.loss) << ", scale "
-        << Fmt("%.4g", s.robust.scale) << " (" << s.robust.scale_source << ", " << s.robust.rounds
-        << " round" << (s.robust.rounds == 1 ? "" : "s") << ")\n";
+        << Fmt("%.4g", s.robust.scale) << " (" << s.robust.scale_source << "; "
+        << s.robust.loop.Why() << ")\n";
   }
   for (const auto& w : s.warnings) *os << "  WARNING: " << w << "\n";
   *os << "  time: " << Fmt("%.3f", s.total_seconds) << " s (subspace "
@@ -76,8 +86,7 @@ std::string MimoBriefReport(const IdentifySummary& s) {
      << Fmt("%.4g", s.refinement.final_cost) << ", " << s.refinement.termination << "\n";
   if (!s.output_weights.empty()) {
     os << "  output weights (" << (s.output_noise_std.empty() ? "1/output std" : "1/noise std")
-       << (s.weighting_rounds > 1 ? ", " + std::to_string(s.weighting_rounds) + " rounds" : "")
-       << "):";
+       << "; " << s.weighting.Why() << "):";
     for (size_t j = 0; j < s.output_weights.size(); ++j) {
       os << (j ? "," : "") << " y" << j + 1 << " " << Fmt("%.4g", s.output_weights[j]);
       if (j < s.output_noise_std.size())

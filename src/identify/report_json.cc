@@ -150,7 +150,8 @@ void AddRobustnessJson(const IdentifySummary& s, Json* j) {
                            {"scale", s.robust.scale},
                            {"scale_source", s.robust.scale_source},
                            {"noise_sigma_mad", s.robust.noise_sigma},
-                           {"rounds", s.robust.rounds}};
+                           {"rounds", s.robust.loop.rounds},
+                           {"stop", s.robust.loop.Why()}};
   }
   const OutlierReport& o = s.outliers;
   if (!o.checked || o.count == 0) return;
@@ -281,11 +282,9 @@ Json MimoMethodJson(const IdentifySummary& s) {
   j["refinement"] = RefinementJson(s.refinement);
   j["refinement"]["shooting"] = "single";
   j["refinement"]["iterations"] = s.refinement.single_shooting_iterations;
-  j["output_weighting"] = {{"method", s.output_weighting},
-                           {"weights", s.output_weights},
-                           {"noise_std", s.output_noise_std},
-                           {"output_std", s.output_std},
-                           {"rounds", s.weighting_rounds}};
+  j["output_weighting"] = {{"method", s.output_weighting},    {"weights", s.output_weights},
+                           {"noise_std", s.output_noise_std}, {"output_std", s.output_std},
+                           {"rounds", s.weighting.rounds},    {"stop", s.weighting.Why()}};
   j["poles"] = PolesToJson(s.poles);
   if (s.dc_gain_matrix.size() > 0) j["dc_gain"] = MatrixToJson(s.dc_gain_matrix);
   if (s.dc_gain_matrix_std.size() > 0) j["dc_gain_std"] = MatrixToJson(s.dc_gain_matrix_std);

@@ -197,7 +197,7 @@ void BM_IdentifyMimo4x4Order6_5000(benchmark::State& state) {
   state.counters["subspace_s"] = s.subspace_seconds;
   state.counters["refine_s"] = s.refinement_seconds;
   state.counters["full_refine_iterations"] = s.refinement.single_shooting_iterations;
-  state.counters["weight_rounds"] = s.weighting_rounds;
+  state.counters["weight_rounds"] = s.weighting.rounds;
   state.SetLabel(s.refinement.converged ? "converged"
                                         : "NOT converged: " + s.refinement.termination);
 }

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <random>
 #include <sstream>
+#include <vector>
 
 #include "common/json_io.h"
 #include "common/linear_systems.h"
@@ -194,6 +195,30 @@ TEST(IdentifyClipping, QuantizedPeakIsNotClippingButSaturationIs) {
   for (int i = 0; i < kN; ++i)
     smooth_clipped[i] = std::clamp(3.1 * std::sin(2 * M_PI * 1.3 * i / kRate), -2.5, 2.5);
   EXPECT_TRUE(LooksClipped(smooth_clipped, &frac));
+}
+
+// The scale loop (robust-loss scale, MIMO output weights) says why it stopped: settled when the
+// re-estimated scale moved by at most kScaleSettled, or at the kMaxScaleRounds cap while still
+// moving; take() runs between rounds only.
+TEST(ScaleLoop, SaysWhetherItSettledOrStoppedAtTheCap) {
+  const auto run = [](std::vector<double> changes, int* takes) {
+    size_t next = 0;
+    return RefineUntilScaleSettles([](int) {}, [&] { return changes.at(next++); },
+                                   [&] { ++*takes; });
+  };
+  int takes = 0;
+  const ScaleLoopReport settled = run({0.5, 0.04}, &takes);
+  EXPECT_EQ(settled.rounds, 2);
+  EXPECT_TRUE(settled.settled);
+  EXPECT_EQ(takes, 1);
+  EXPECT_EQ(settled.Why(), "settled after 2 rounds: the scale last moved by 4 % <= 10 %");
+  takes = 0;
+  const ScaleLoopReport capped = run({0.5, 0.3, 0.2}, &takes);
+  EXPECT_EQ(capped.rounds, kMaxScaleRounds);
+  EXPECT_FALSE(capped.settled);
+  EXPECT_EQ(takes, kMaxScaleRounds - 1);
+  EXPECT_EQ(capped.Why(), "stopped at the cap of 3 rounds: the scale still moved by 20 % > 10 %");
+  EXPECT_EQ((ScaleLoopReport{1, 0.0, true, false}.Why()), "the scale was given: one refinement");
 }
 
 }  // namespace

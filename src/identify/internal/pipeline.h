@@ -303,12 +303,14 @@ constexpr double kScaleSettled = 0.10;
 constexpr int kMaxScaleRounds = 3;
 // That loop, for both paths: refine(round) runs refinement round = 1, 2, ... with the scale in
 // use; moved() re-estimates the scale from its result and returns the largest relative change;
-// take() makes the estimate the scale in use. Returns the refinements run.
+// take() makes the estimate the scale in use. Returns the refinements run and why it stopped.
 template <typename Refine, typename Moved, typename Take>
-int RefineUntilScaleSettles(Refine refine, Moved moved, Take take) {
+ScaleLoopReport RefineUntilScaleSettles(Refine refine, Moved moved, Take take) {
   for (int round = 1;; ++round) {
     refine(round);
-    if (!(moved() > kScaleSettled) || round >= kMaxScaleRounds) return round;
+    const double change = moved();
+    const bool settled = !(change > kScaleSettled);
+    if (settled || round >= kMaxScaleRounds) return {round, change, settled};
     take();
   }
 }
