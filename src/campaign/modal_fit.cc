@@ -158,7 +158,11 @@ ModalFit FitFreeDecay(const std::vector<double>& t, const std::vector<double>& h
   io.outputs = {{"h", "mm"}, {"alpha", "mrad"}};
   identify::IdentifyResult r;
   try {
-    r = identify::IdentifyMimo({identify::MakeMimoLog("free decay", u, y, ts)}, io);
+    // As recorded: the decay is about the equilibrium the model's zero is, and a removed mean
+    // (of a decay, not the equilibrium) would bias the fitted modes.
+    ingest::LogSelection as_recorded;
+    as_recorded.detrend = ingest::Detrend::kNone;
+    r = identify::IdentifyMimo({identify::MakeMimoLog("free decay", u, y, ts, as_recorded)}, io);
   } catch (const Error& e) {
     fit.failure = std::string("identification failed: ") + e.what();
     return fit;

@@ -371,9 +371,12 @@ MimoLog LoadMimoLog(const std::string& path, const ingest::LogSelection& selecti
                     const std::vector<std::string>& inputs,
                     const std::vector<std::string>& outputs);
 
-// A MIMO log from signals in memory (no preprocessing).
+// A MIMO log from signals in memory, every channel preprocessed as `selection` says, exactly as
+// ingest::MakeLog does for one channel (by default the means are removed; selection.input/output
+// are ignored). InputError on mismatched lengths, non-finite or too few samples.
 MimoLog MakeMimoLog(const std::string& label, const Eigen::MatrixXd& u, const Eigen::MatrixXd& y,
-                    double sample_time_s);
+                    double sample_time_s,
+                    const ingest::LogSelection& selection = ingest::LogSelection());
 
 // MIMO identification: multi-start PO-MOESP, output-error refinement in full (A, B, C, D) with
 // data-driven local coordinates (identify/mimo_refine.h), validation per output. options.inputs /

@@ -585,6 +585,45 @@ MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const Identify
 
 }  // namespace
 
+namespace {
+
+// A MIMO log assembled channel by channel: one_pair(input i, output j) is the single-channel
+// log of that pair (ingest's preprocessing, checks and messages); i and j run over every channel,
+// the shorter list repeating its last entry.
+template <typename OnePair>
+MimoLog AssembleMimoLog(const std::string& source, size_t m, size_t p, OnePair one_pair) {
+  MimoLog r;
+  r.source = source;
+  const size_t loads = std::max(m, p);
+  for (size_t i = 0; i < loads; ++i) {
+    const ingest::Log l = one_pair(std::min(i, m - 1), std::min(i, p - 1));
+    if (i == 0) {
+      r.format = l.format;
+      r.sample_time_s = l.sample_time_s;
+      r.start_time_s = l.start_time_s;
+      r.u.resize(l.num_samples(), static_cast<Eigen::Index>(m));
+      r.y.resize(l.num_samples(), static_cast<Eigen::Index>(p));
+      r.input_offsets.assign(m, 0.0);
+      r.output_offsets.assign(p, 0.0);
+      r.detrend = l.detrend;
+      r.decimation = l.decimation;
+      r.raw_samples = l.raw_samples;
+    }
+    VSDS_CHECK(l.num_samples() == r.u.rows(), "AssembleMimoLog: channel lengths differ");
+    if (i < m) {
+      r.u.col(i) = l.u;
+      r.input_offsets[i] = l.input_offset;
+    }
+    if (i < p) {
+      r.y.col(i) = l.y;
+      r.output_offsets[i] = l.output_offset;
+    }
+  }
+  return r;
+}
+
+}  // namespace
+
 MimoLog LoadMimoLog(const std::string& path, const ingest::LogSelection& selection,
                     const std::vector<std::string>& inputs,
                     const std::vector<std::string>& outputs) {
@@ -599,61 +638,31 @@ MimoLog LoadMimoLog(const std::string& path, const ingest::LogSelection& selecti
       }
     }
   }
-  MimoLog r;
-  r.source = path;
-  const size_t m = inputs.size(), p = outputs.size(), loads = std::max(m, p);
   // One ingest pass per (input, output) pair: every channel gets exactly the single-channel
   // preprocessing (detrend, decimation, window) and error messages.
-  for (size_t i = 0; i < loads; ++i) {
+  MimoLog r = AssembleMimoLog(path, inputs.size(), outputs.size(), [&](size_t i, size_t j) {
     ingest::LogSelection sel = selection;
-    sel.input = inputs[std::min(i, m - 1)];
-    sel.output = outputs[std::min(i, p - 1)];
-    const ingest::Log l = ingest::LoadLog(path, sel);
-    if (i == 0) {
-      r.format = l.format;
-      r.sample_time_s = l.sample_time_s;
-      r.start_time_s = l.start_time_s;
-      r.u.resize(l.num_samples(), static_cast<Eigen::Index>(m));
-      r.y.resize(l.num_samples(), static_cast<Eigen::Index>(p));
-      r.input_offsets.assign(m, 0.0);
-      r.output_offsets.assign(p, 0.0);
-      r.detrend = l.detrend;
-      r.decimation = l.decimation;
-      r.raw_samples = l.raw_samples;
-    }
-    VSDS_CHECK(l.num_samples() == r.u.rows(), "LoadMimoLog: channel lengths differ");
-    if (i < m) {
-      r.u.col(i) = l.u;
-      r.input_offsets[i] = l.input_offset;
-    }
-    if (i < p) {
-      r.y.col(i) = l.y;
-      r.output_offsets[i] = l.output_offset;
-    }
-  }
+    sel.input = inputs[i];
+    sel.output = outputs[j];
+    return ingest::LoadLog(path, sel);
+  });
   r.input_names = inputs;
   r.output_names = outputs;
   return r;
 }
 
 MimoLog MakeMimoLog(const std::string& label, const Eigen::MatrixXd& u, const Eigen::MatrixXd& y,
-                    double sample_time_s) {
+                    double sample_time_s, const ingest::LogSelection& selection) {
   if (u.rows() != y.rows() || u.cols() < 1 || y.cols() < 1) {
     throw InputError(label + ": inputs and outputs need the same number of samples (" +
                      std::to_string(u.rows()) + " vs " + std::to_string(y.rows()) + ")");
   }
-  if (!u.allFinite() || !y.allFinite()) throw InputError(label + ": non-finite samples");
-  MimoLog r;
-  r.source = label;
-  r.format = "memory";
-  r.sample_time_s = sample_time_s;
-  r.u = u;
-  r.y = y;
-  r.raw_samples = static_cast<int>(u.rows());
+  MimoLog r = AssembleMimoLog(label, size_t(u.cols()), size_t(y.cols()), [&](size_t i, size_t j) {
+    return ingest::MakeLog(label, u.col(Eigen::Index(i)), y.col(Eigen::Index(j)), sample_time_s,
+                           selection);
+  });
   for (Eigen::Index k = 0; k < u.cols(); ++k) r.input_names.push_back("u" + std::to_string(k + 1));
   for (Eigen::Index j = 0; j < y.cols(); ++j) r.output_names.push_back("y" + std::to_string(j + 1));
-  r.input_offsets.assign(u.cols(), 0.0);
-  r.output_offsets.assign(y.cols(), 0.0);
   return r;
 }
 

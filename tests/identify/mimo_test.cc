@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <complex>
 #include <random>
 
@@ -25,6 +26,14 @@ namespace {
 constexpr double kNoiseFreePoleRelTol = 1e-6;
 // Noise-free fit: issue 3's synthetic criterion.
 constexpr double kNoiseFreeFitPercent = 99.9;
+// Noise-free records simulated from rest, taken as generated: removing their means (MakeMimoLog's
+// default, as MakeLog's) would make them inexact (a transient's mean is not the response to the
+// input's mean) and the exact-recovery bounds above meaningless.
+ingest::LogSelection AsGenerated() {
+  ingest::LogSelection s;
+  s.detrend = ingest::Detrend::kNone;
+  return s;
+}
 
 // A 2-input 2-output discrete system of order 4 with two modes (z = 0.9 ± 0.3j, 0.7 ± 0.2j)
 // coupled to both inputs and outputs.
@@ -63,6 +72,41 @@ double WorstPoleError(const Eigen::VectorXcd& est, const Eigen::VectorXcd& truth
   return worst;
 }
 
+// The in-memory MIMO log is preprocessed as the single-channel one is, channel by channel: the
+// same samples and offsets as ingest::MakeLog for every (input, output) pair, with its defaults
+// (the means removed) and with a selection (linear detrend, decimation). Before, MakeMimoLog
+// took the signals as they were, and a SISO-against-MIMO comparison fed the two paths different
+// samples (a 0.0015-point difference that looked like a convergence fault).
+TEST(MimoLog, InMemoryChannelsArePreprocessedAsMakeLogDoes) {
+  const Eigen::MatrixXd u = WhiteInputs(400, 2, 5).array() + 3.0;
+  Eigen::MatrixXd y(400, 3);
+  for (int k = 0; k < 400; ++k) {
+    y.row(k) << 1.0 + 0.01 * k + u(k, 0), -2.0 + std::sin(0.1 * k), 0.5 * u(k, 1);
+  }
+  ingest::LogSelection decimated;
+  decimated.detrend = ingest::Detrend::kLinear;
+  decimated.decimation = 2;
+  for (const ingest::LogSelection& sel : {ingest::LogSelection(), decimated}) {
+    const MimoLog m = MakeMimoLog("mem", u, y, 0.01, sel);
+    ASSERT_EQ(m.u.cols(), 2);
+    ASSERT_EQ(m.y.cols(), 3);
+    for (int j = 0; j < 3; ++j) {
+      const ingest::Log l = ingest::MakeLog("mem", u.col(std::min(j, 1)), y.col(j), 0.01, sel);
+      ASSERT_EQ(m.y.rows(), l.y.size());
+      EXPECT_EQ(Eigen::VectorXd(m.y.col(j)), l.y);
+      EXPECT_EQ(m.output_offsets[j], l.output_offset);
+      if (j < 2) {
+        EXPECT_EQ(Eigen::VectorXd(m.u.col(j)), l.u);
+        EXPECT_EQ(m.input_offsets[j], l.input_offset);
+      }
+    }
+    EXPECT_EQ(m.decimation, sel.decimation);
+    EXPECT_EQ(m.detrend, sel.detrend);
+  }
+  EXPECT_NEAR(MakeMimoLog("mem", u, y, 0.01).y.col(1).mean(), 0.0, 1e-12);  // means removed
+  EXPECT_THROW(MakeMimoLog("mem", u.topRows(10), y.topRows(10), 0.01), InputError);  // too short
+}
+
 TEST(IdentifyMimo, KnownTwoByTwoOrderFourIdentifiesBack) {
   const StateSpaceModel truth = TwoByTwo();
   const Eigen::MatrixXd u = WhiteInputs(800, 2, 1), uv = WhiteInputs(600, 2, 2);
@@ -73,8 +117,8 @@ TEST(IdentifyMimo, KnownTwoByTwoOrderFourIdentifiesBack) {
   IdentifyOptions o;
   o.order = 4;
   o.time_domain = TimeDomain::kDiscrete;
-  const IdentifyResult r =
-      IdentifyMimo({MakeMimoLog("est", u, y, 1.0)}, o, {MakeMimoLog("val", uv, yv, 1.0)});
+  const IdentifyResult r = IdentifyMimo({MakeMimoLog("est", u, y, 1.0, AsGenerated())}, o,
+                                        {MakeMimoLog("val", uv, yv, 1.0, AsGenerated())});
   SCOPED_TRACE(r.summary.FullReport());
   ASSERT_EQ(r.model.num_inputs(), 2);
   ASSERT_EQ(r.model.num_outputs(), 2);
@@ -120,7 +164,7 @@ TEST(IdentifyMimo, ContinuousTwoDrivesIdentifyBack) {
       SimulateDiscrete(d.Ad, d.Bd, truth.C, truth.D, Eigen::VectorXd::Zero(4), u);
   IdentifyOptions o;
   o.order = 4;
-  const IdentifyResult r = IdentifyMimo({MakeMimoLog("drives", u, y, kTs)}, o);
+  const IdentifyResult r = IdentifyMimo({MakeMimoLog("drives", u, y, kTs, AsGenerated())}, o);
   SCOPED_TRACE(r.summary.FullReport());
   EXPECT_EQ(r.model.time_domain, TimeDomain::kContinuous);
   EXPECT_LT(WorstPoleError(Poles(r.model), Poles(truth)), kNoiseFreePoleRelTol);
