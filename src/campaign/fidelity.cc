@@ -387,27 +387,26 @@ Json FidelityToJson(const FidelityReport& r) {
                        {"std", d.stiffness_std[c]},
                        {"error_percent", d.stiffness_error_percent[c]}});
     }
-    j["dofs"][d.dof] = {
-        {"commanded", VirtualLawToJson(d.commanded)},
-        {"stiffness_terms", terms},
-        {"held_terms", d.held_terms},
-        {"damping",
-         {{"commanded", d.commanded.damping},
-          {"identified", d.damping},
-          {"std", d.damping_std},
-          {"error_percent", d.damping_error_percent}}},
-        {"bias", d.bias},
-        {"residual_rms", d.residual_rms},
-        {"fit_percent", d.fit_percent},
-        {"dominant_frequency_hz", d.dominant_frequency_hz},
-        {"displacement_to_force_phase_deg", d.displacement_to_force_phase_deg},
-        {"law_phase_deg", d.law_phase_deg},
-        {"phase_error_deg", d.phase_error_deg()},
-        {"tracking_nrmse_percent",
-         {{"total", d.tracking.total},
-          {"observer", d.tracking.observer},
-          {"loop", d.tracking.loop},
-          {"sensor", std::isfinite(d.tracking.sensor) ? Json(d.tracking.sensor) : Json()}}}};
+    j["dofs"][d.dof] = {{"commanded", VirtualLawToJson(d.commanded)},
+                        {"stiffness_terms", terms},
+                        {"held_terms", d.held_terms},
+                        {"damping",
+                         {{"commanded", d.commanded.damping},
+                          {"identified", d.damping},
+                          {"std", d.damping_std},
+                          {"error_percent", d.damping_error_percent}}},
+                        {"bias", d.bias},
+                        {"residual_rms", d.residual_rms},
+                        {"fit_percent", d.fit_percent},
+                        {"dominant_frequency_hz", d.dominant_frequency_hz},
+                        {"displacement_to_force_phase_deg", d.displacement_to_force_phase_deg},
+                        {"law_phase_deg", d.law_phase_deg},
+                        {"phase_error_deg", d.phase_error_deg()},
+                        {"tracking_nrmse_percent",
+                         {{"total", d.tracking.total},
+                          {"observer", d.tracking.observer},
+                          {"loop", d.tracking.loop},
+                          {"sensor", FiniteOrNull(d.tracking.sensor)}}}};
   }
   return j;
 }

@@ -15,6 +15,7 @@
 #include "campaign/parallel.h"
 #include "common/atomic_file.h"
 #include "common/error.h"
+#include "common/hash.h"
 #include "common/version.h"
 #include "config/controller_config.h"
 #include "runtime/loop.h"
@@ -130,12 +131,9 @@ LinearModes LinearModesAt(const sim::Scenario& scenario, double airspeed_mps) {
 
 uint64_t TapSeed(uint64_t seed, int tap) {
   if (tap == 0) return seed;
-  // SplitMix64 (Steele, Lea, Flood 2014) of the seed offset by the tap: a bijection of its input,
-  // so distinct taps of one seed get distinct seeds.
-  uint64_t z = seed + 0x9E3779B97F4A7C15ull * static_cast<uint64_t>(tap);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
+  // SplitMix64 of the seed offset by the tap: a bijection of its input, so distinct taps of one
+  // seed get distinct seeds.
+  return SplitMix64Finalize(seed + 0x9E3779B97F4A7C15ULL * static_cast<uint64_t>(tap));
 }
 
 EnsembleRatio RatioOfEnsembles(const EnsembleFigures& a, const EnsembleFigures& b) {
@@ -524,9 +522,6 @@ Json TapsJson(const std::vector<TapFit>& taps) {
   return a;
 }
 
-// A finite value, or null (JSON has no NaN).
-Json NumberOrNull(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
-
 // The ensemble of `p` (a point of the rig under test) over the ideal springs' at its airspeed.
 std::optional<EnsembleRatio> RatioToIdeal(const SweepResult& r, const SweepPoint& p) {
   if (p.rig == "ideal" || p.bisection || !p.figures.ensemble) return std::nullopt;
@@ -828,11 +823,11 @@ Json PointFiguresToJson(const PointFigures& p) {
                      {"fitted", e->fitted},
                      {"deterministic", e->deterministic},
                      {"frequency_hz", e->frequency_hz},
-                     {"frequency_scatter_hz", NumberOrNull(e->frequency_scatter_hz)},
-                     {"frequency_standard_error_hz", NumberOrNull(e->frequency_standard_error_hz)},
+                     {"frequency_scatter_hz", FiniteOrNull(e->frequency_scatter_hz)},
+                     {"frequency_standard_error_hz", FiniteOrNull(e->frequency_standard_error_hz)},
                      {"damping_ratio", e->damping_ratio},
-                     {"damping_scatter", NumberOrNull(e->damping_scatter)},
-                     {"damping_standard_error", NumberOrNull(e->damping_standard_error)}};
+                     {"damping_scatter", FiniteOrNull(e->damping_scatter)},
+                     {"damping_standard_error", FiniteOrNull(e->damping_standard_error)}};
   }
   return j;
 }

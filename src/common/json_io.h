@@ -6,6 +6,7 @@
 //   design.json: key 'dofs.plunge.lqi.output_weight': expected a number or a matrix, got a string
 // Matrices are arrays of rows ([[a11, a12], [a21, a22]]; a column vector is [[b1], [b2]]).
 #include <Eigen/Dense>
+#include <cmath>
 #include <cstdint>
 #include <initializer_list>
 #include <nlohmann/json.hpp>
@@ -29,6 +30,9 @@ Json VectorToJson(const Eigen::VectorXd& v);
 // Parses an array of rows. `where` names the source for errors ("file: key 'A'"). Throws
 // InputError for non-arrays, empty or ragged rows, non-numbers and non-finite values.
 Eigen::MatrixXd MatrixFromJson(const Json& j, const std::string& where);
+
+// A finite number, or null (JSON has no NaN or infinity; JsonReader::GetDoubleOrNan reads it back).
+inline Json FiniteOrNull(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
 
 // Deepest nesting of arrays and objects accepted. vsds files nest at most about 8 levels (a matrix
 // row inside a DOF inside "dofs"); deeper input is refused while parsing, before anything recurses

@@ -8,7 +8,6 @@ namespace vsds::identify {
 namespace {
 
 // A finite number, or null (JSON has no NaN/Inf).
-Json FiniteOrNull(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
 
 // Poles with their standard deviations when the covariance gave them.
 Json PolesToJson(const std::vector<PoleEstimate>& poles) {

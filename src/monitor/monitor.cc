@@ -39,11 +39,9 @@ void FillSample(const runtime::LogRecord& r, double v[11]) {
   for (int i = 0; i < 11; ++i) v[i] = s[i];
 }
 
-Json Finite(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
-
 Json SampleToJson(const double v[11]) {
   Json a = Json::array();
-  for (int i = 0; i < 11; ++i) a.push_back(Finite(v[i]));
+  for (int i = 0; i < 11; ++i) a.push_back(FiniteOrNull(v[i]));
   return a;
 }
 
@@ -352,7 +350,7 @@ Json Monitor::StateJson() const {
            (state == runtime::SafetyState::kSafe && last_.t_s > 0))
             ? "restrain"
             : "none";
-    s["airspeed_mps"] = Finite(last_.airspeed_mps);
+    s["airspeed_mps"] = FiniteOrNull(last_.airspeed_mps);
     s["overruns"] = last_.overruns;
     s["law_scale"] = last_.law_scale;
     s["restrain_scale"] = last_.restrain_scale;
@@ -669,7 +667,7 @@ void Monitor::LoadFinishedLog(const std::string& path) {
   Json samples = Json::array();
   for (size_t k = 0; k < n; k += step) {
     Json a = Json::array();
-    for (const std::vector<double>* c : columns) a.push_back(Finite((*c)[k]));
+    for (const std::vector<double>* c : columns) a.push_back(FiniteOrNull((*c)[k]));
     samples.push_back(a);
   }
   std::lock_guard<std::mutex> lock(mu_);

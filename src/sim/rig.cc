@@ -8,24 +8,13 @@
 
 #include "common/atomic_file.h"
 #include "common/error.h"
+#include "common/hash.h"
 #include "common/json_io.h"
 #include "common/linear_systems.h"
 #include "common/read_file.h"
 #include "common/state_space_json.h"
 
 namespace vsds::sim {
-
-namespace {
-
-// splitmix64's output function (Steele, Lea & Flood 2014): a bijection of 64-bit words that
-// scatters neighbouring inputs over the whole range.
-constexpr uint64_t SplitMix64Finalize(uint64_t z) noexcept {
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-  return z ^ (z >> 31);
-}
-
-}  // namespace
 
 // ---------------------------------------------------------------------------------------------
 // Loading

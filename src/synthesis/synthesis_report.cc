@@ -7,28 +7,24 @@
 
 namespace vsds::synthesis {
 
-namespace {
-
-Json NumberOrNull(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
-
-}  // namespace
+namespace {}  // namespace
 
 Json LoopReportToJson(const LoopReport& l) {
-  return Json{{"gain_margin_db", NumberOrNull(l.gain_margin_db)},
-              {"gain_margin_frequency_hz", NumberOrNull(l.gain_margin_frequency_hz)},
-              {"phase_margin_deg", NumberOrNull(l.phase_margin_deg)},
-              {"crossover_frequency_hz", NumberOrNull(l.crossover_frequency_hz)},
-              {"bandwidth_hz", NumberOrNull(l.bandwidth_hz)},
-              {"phase_lag_2hz_deg", NumberOrNull(l.phase_lag_2hz_deg)},
-              {"phase_lag_3hz_deg", NumberOrNull(l.phase_lag_3hz_deg)},
-              {"magnitude_2hz", NumberOrNull(l.magnitude_2hz)},
-              {"magnitude_3hz", NumberOrNull(l.magnitude_3hz)},
-              {"dc_gain", NumberOrNull(l.dc_gain)},
-              {"sensitivity_2hz", NumberOrNull(l.sensitivity_2hz)},
-              {"sensitivity_3hz", NumberOrNull(l.sensitivity_3hz)},
-              {"sensitivity_band_max", NumberOrNull(l.sensitivity_band_max)},
-              {"sensitivity_peak", NumberOrNull(l.sensitivity_peak)},
-              {"sensitivity_peak_frequency_hz", NumberOrNull(l.sensitivity_peak_frequency_hz)}};
+  return Json{{"gain_margin_db", FiniteOrNull(l.gain_margin_db)},
+              {"gain_margin_frequency_hz", FiniteOrNull(l.gain_margin_frequency_hz)},
+              {"phase_margin_deg", FiniteOrNull(l.phase_margin_deg)},
+              {"crossover_frequency_hz", FiniteOrNull(l.crossover_frequency_hz)},
+              {"bandwidth_hz", FiniteOrNull(l.bandwidth_hz)},
+              {"phase_lag_2hz_deg", FiniteOrNull(l.phase_lag_2hz_deg)},
+              {"phase_lag_3hz_deg", FiniteOrNull(l.phase_lag_3hz_deg)},
+              {"magnitude_2hz", FiniteOrNull(l.magnitude_2hz)},
+              {"magnitude_3hz", FiniteOrNull(l.magnitude_3hz)},
+              {"dc_gain", FiniteOrNull(l.dc_gain)},
+              {"sensitivity_2hz", FiniteOrNull(l.sensitivity_2hz)},
+              {"sensitivity_3hz", FiniteOrNull(l.sensitivity_3hz)},
+              {"sensitivity_band_max", FiniteOrNull(l.sensitivity_band_max)},
+              {"sensitivity_peak", FiniteOrNull(l.sensitivity_peak)},
+              {"sensitivity_peak_frequency_hz", FiniteOrNull(l.sensitivity_peak_frequency_hz)}};
 }
 
 Json DofReportToJson(const DofSynthesisSummary& s) {
