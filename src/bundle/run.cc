@@ -246,14 +246,13 @@ runtime::LoopOptions LoopOptionsFor(const RunOptions& o, double rate_hz) {
   lo.realtime_options.cpu = o.LoopCpu();  // resolved once: the log writer and monitor avoid it
   lo.metrics.skip_s = o.ramp_s;           // tracking ignores the soft-start ramp
   if (o.trace_out != nullptr) {
-    const double samples = std::ceil(o.duration_s * rate_hz) + 1;
-    if (!(samples <= double(runtime::kMaxFullTraceSamples))) {
+    if (!runtime::FullTraceFits(o.duration_s, rate_hz)) {
       throw InputError("vsds run: --duration " + Num(o.duration_s) + " s at " + Num(rate_hz) +
                        " Hz: an in-process run with its full trace holds at most " +
                        std::to_string(runtime::kMaxFullTraceSamples) +
                        " samples (600 s at 10 kHz); run `vsds run --log` and analyse the log");
     }
-    lo.full_trace_samples = size_t(samples);
+    lo.full_trace_samples = size_t(runtime::FullTraceSamples(o.duration_s, rate_hz));
   }
   return lo;
 }

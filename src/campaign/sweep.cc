@@ -576,12 +576,11 @@ std::string SweepResult::BriefReport() const {
 // anything is written; without it a sweep failed in its first run with `vsds run`'s message.
 void RequireTraceFits(const SweepOptions& o) {
   const double rate_hz = config::LoadControllerConfig(o.config_path).rate_hz;
-  const double samples = std::ceil(std::max(o.duration_s, o.TapDuration()) * rate_hz) + 1;
-  if (!(samples <= double(runtime::kMaxFullTraceSamples))) {
-    throw InputError(
-        "vsds sweep: --duration " + Fixed(o.duration_s, 1) + " s at " + Fixed(rate_hz, 0) +
-        " Hz (" + o.config_path + "): a sweep run keeps its full trace in memory, at most " +
-        std::to_string(runtime::kMaxFullTraceSamples - 1) + " samples (600 s at 10 kHz)");
+  if (!runtime::FullTraceFits(std::max(o.duration_s, o.TapDuration()), rate_hz)) {
+    throw InputError("vsds sweep: --duration " + Fixed(o.duration_s, 1) + " s at " +
+                     Fixed(rate_hz, 0) + " Hz (" + o.config_path +
+                     "): a sweep run keeps its full trace in memory, at most " +
+                     std::to_string(runtime::kMaxFullTraceSamples) + " samples (600 s at 10 kHz)");
   }
 }
 

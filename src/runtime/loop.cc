@@ -29,6 +29,14 @@ bool LoopOptions::IsValid(std::string* error) const {
   return realtime_options.IsValid(error);
 }
 
+double FullTraceSamples(double duration_s, double rate_hz) {
+  return std::ceil(duration_s * rate_hz) + 1;
+}
+
+bool FullTraceFits(double duration_s, double rate_hz) {
+  return FullTraceSamples(duration_s, rate_hz) <= double(kMaxFullTraceSamples);
+}
+
 RuntimeLoop::RuntimeLoop(const LoopOptions& options, const LoopComponents& components)
     : options_(options), c_(components), period_s_(1.0 / options.rate_hz) {
   VSDS_CHECK(c_.rig && c_.estimator && c_.controllers[0] && c_.controllers[1] && c_.safety,

@@ -46,6 +46,12 @@ struct LoopOptions {
 
 // The full trace's cap: 600 s at 10 kHz, 8 columns of doubles = 384 MB.
 constexpr size_t kMaxFullTraceSamples = 6000001;
+// The samples the full trace of a duration_s run at rate_hz holds (one at t = 0 and one per
+// period), as a double so that an absurd duration compares instead of overflowing; and whether
+// they fit kMaxFullTraceSamples. The callers that size a trace (vsds run, vsds sweep) check it
+// before they write anything.
+double FullTraceSamples(double duration_s, double rate_hz);
+bool FullTraceFits(double duration_s, double rate_hz);
 
 // Everything the loop drives. Pointers are not owned; controllers[i] may not be null.
 struct LoopComponents {

@@ -351,7 +351,7 @@ TEST_F(Campaign, BadInputExitsWithStatus2) {
                               "--airspeeds", "13", "--duration", "700", "--out", dir_ + "/long"});
   EXPECT_EQ(longer.exit_status, 2);
   EXPECT_NE(longer.err.find("--duration 700.0 s at 10000 Hz"), std::string::npos) << longer.err;
-  EXPECT_NE(longer.err.find("at most 6000000 samples"), std::string::npos) << longer.err;
+  EXPECT_NE(longer.err.find("at most 6000001 samples"), std::string::npos) << longer.err;
   EXPECT_FALSE(std::filesystem::exists(dir_ + "/long"));
   for (const char* flag : {"--taps", "--tap-duration"}) {
     const auto d =
