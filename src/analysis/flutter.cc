@@ -10,6 +10,7 @@
 #include "common/atomic_file.h"
 #include "common/error.h"
 #include "common/json_io.h"
+#include "common/text.h"
 
 namespace vsds::analysis {
 
@@ -77,12 +78,6 @@ double Bisect(F f, double lo, double hi, double rel_tol, int* evaluations) {
   return 0.5 * (lo + hi);
 }
 
-std::string Num(double v) {
-  char b[64];
-  std::snprintf(b, sizeof(b), "%.10g", v);
-  return b;
-}
-
 }  // namespace
 
 bool FlutterOptions::IsValid(std::string* error) const {
@@ -116,7 +111,8 @@ FlutterResult FindFlutterBoundary(const sim::Scenario& s, const FlutterOptions& 
     Eigen::Vector4cd ev = Eigenvalues(s, u, added);
     ++r.eigen_evaluations;
     if (!ev.allFinite()) {
-      throw ComputationError("flutter: non-finite eigenvalues at U = " + Num(u) + " m/s");
+      throw ComputationError("flutter: non-finite eigenvalues at U = " + FormatSignificant(u, 10) +
+                             " m/s");
     }
     if (!r.vg.empty()) ev = Track(r.vg.back().eigenvalues, ev);
     r.vg.push_back({u, ev});
@@ -143,7 +139,7 @@ FlutterResult FindFlutterBoundary(const sim::Scenario& s, const FlutterOptions& 
       }
     } else if (f_ind > 0.0) {
       throw ComputationError("flutter: the airfoil is already unstable at the sweep start U = " +
-                             Num(u) + " m/s (negative damping or stiffness?)");
+                             FormatSignificant(u, 10) + " m/s (negative damping or stiffness?)");
     }
     prev_flutter = f_ind;
     prev_div = d_ind;
@@ -155,15 +151,17 @@ FlutterResult FindFlutterBoundary(const sim::Scenario& s, const FlutterOptions& 
 std::string FlutterResult::BriefReport() const {
   std::string out;
   if (!found) {
-    out = "no flutter between " + Num(speed_min_mps) + " and " + Num(speed_max_mps) + " m/s";
+    out = "no flutter between " + FormatSignificant(speed_min_mps, 10) + " and " +
+          FormatSignificant(speed_max_mps, 10) + " m/s";
   } else {
     char b[200];
     std::snprintf(b, sizeof(b), "flutter speed %.6g m/s, flutter frequency %.5g Hz",
                   flutter_speed_mps, flutter_frequency_hz);
     out = b;
   }
-  out += divergence_speed_mps ? ", divergence speed " + Num(*divergence_speed_mps) + " m/s"
-                              : ", no divergence in the swept range";
+  out += divergence_speed_mps
+             ? ", divergence speed " + FormatSignificant(*divergence_speed_mps, 10) + " m/s"
+             : ", no divergence in the swept range";
   return out;
 }
 
@@ -181,7 +179,7 @@ void WriteVgCsv(const std::string& path, const FlutterResult& r) {
     os << "\n";
     char b[96];
     for (const VgPoint& p : r.vg) {
-      os << Num(p.speed_mps);
+      os << FormatSignificant(p.speed_mps, 10);
       for (int i = 0; i < 4; ++i) {
         const std::complex<double> l = p.eigenvalues(i);
         const double mag = std::abs(l);

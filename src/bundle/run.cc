@@ -13,6 +13,7 @@
 #include "common/error.h"
 #include "common/hash.h"
 #include "common/log_metadata.h"
+#include "common/text.h"
 #include "common/version.h"
 #include "runtime/metrics.h"
 #include "sim/scenario.h"
@@ -143,13 +144,6 @@ std::string UtcNow() {
   return buf;
 }
 
-std::string Num(double v) {
-  std::ostringstream s;
-  s.precision(10);
-  s << v;
-  return s.str();
-}
-
 // Step 1: the config's content hash, before anything else touches the rig.
 struct HashCheck {
   std::string stored, actual, expected;
@@ -178,7 +172,7 @@ LogMetadata RunLogMetadata(const RunOptions& o, const std::string& hash,
           {"rig", o.rig},
           {"controller", control::ToString(o.controller)},
           {"realtime", o.realtime ? "true" : "false"},
-          {"duration_s", Num(o.duration_s)},
+          {"duration_s", FormatSignificant(o.duration_s, 10)},
           {"start_time", UtcNow()}};
 }
 
@@ -199,8 +193,9 @@ void CheckRestrainCovers(const RunOptions& o, const config::ControllerConfig& cf
                          const sim::Scenario& scenario) {
   const config::RestrainCheck& c = cfg.restrain;
   if (scenario.airspeed_mps > c.airspeed_max_mps) {
-    throw InputError(o.scenario_path + ": key 'airspeed_mps': " + Num(scenario.airspeed_mps) +
-                     " m/s is above the " + Num(c.airspeed_max_mps) +
+    throw InputError(o.scenario_path +
+                     ": key 'airspeed_mps': " + FormatSignificant(scenario.airspeed_mps, 10) +
+                     " m/s is above the " + FormatSignificant(c.airspeed_max_mps, 10) +
                      " m/s the config's restrain law was checked for (" + o.config_path +
                      ", restrain.airspeed_max_mps); raise the design's restrain.airspeed_max_mps "
                      "and re-run vsds synthesize");
@@ -247,7 +242,8 @@ runtime::LoopOptions LoopOptionsFor(const RunOptions& o, double rate_hz) {
   lo.metrics.skip_s = o.ramp_s;           // tracking ignores the soft-start ramp
   if (o.trace_out != nullptr) {
     if (!runtime::FullTraceFits(o.duration_s, rate_hz)) {
-      throw InputError("vsds run: --duration " + Num(o.duration_s) + " s at " + Num(rate_hz) +
+      throw InputError("vsds run: --duration " + FormatSignificant(o.duration_s, 10) + " s at " +
+                       FormatSignificant(rate_hz, 10) +
                        " Hz: an in-process run with its full trace holds at most " +
                        std::to_string(runtime::kMaxFullTraceSamples) +
                        " samples (600 s at 10 kHz); run `vsds run --log` and analyse the log");
@@ -355,7 +351,7 @@ runtime::LogWriterSummary CloseLog(runtime::LogWriter* log, const LoopResult& r)
                                        : r.stop.cause == runtime::StopCause::kSignal ? "signal"
                                                                                      : "none"},
                          {"stop_path", runtime::StopPathName(r.stop)},
-                         {"fault_time_s", Num(r.fault_time_s)},
+                         {"fault_time_s", FormatSignificant(r.fault_time_s, 10)},
                          {"records_dropped", std::to_string(log->dropped())}};
   // The live changes, one `# live_change: {...}` line each, in the order the loop took them:
   // with the log's live_change column they replay the run (runtime/README.md, "Live changes").
@@ -471,7 +467,7 @@ RunReport ExecuteRun(const RunOptions& o) {
   const sim::Scenario& scenario = in.scenario;
   const config::ControllerConfig& cfg = in.cfg;
   LogMetadata meta = RunLogMetadata(o, hash.actual, scenario.name);
-  meta.emplace_back("rate_hz", Num(cfg.rate_hz));
+  meta.emplace_back("rate_hz", FormatSignificant(cfg.rate_hz, 10));
 
   RunParts parts = AssembleParts(o, cfg, scenario, hash.expected);
   runtime::LoopComponents comp = Components(o, parts);

@@ -16,6 +16,7 @@
 #include "common/atomic_file.h"
 #include "common/error.h"
 #include "common/hash.h"
+#include "common/text.h"
 #include "common/version.h"
 #include "config/controller_config.h"
 #include "runtime/loop.h"
@@ -38,11 +39,7 @@ bool ParseNumber(const std::string& cell, double* v) {
   return used == cell.size() && std::isfinite(*v);
 }
 
-std::string Fixed(double v, int digits) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.*f", digits, v);
-  return buf;
-}
+std::string Fixed(double v, int digits) { return FormatFixed(v, digits); }
 
 }  // namespace
 

@@ -1,5 +1,6 @@
 #include "common/text.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -215,6 +216,17 @@ std::string FormatNumber(const char* format, double v) {
   char buf[64];  // 1e9 > |v|: at most 10 integer digits, and the reports' precisions are small
   std::snprintf(buf, sizeof buf, format, v);
   return buf;
+}
+
+std::string FormatSignificant(double v, int digits) {
+  char buf[64];  // digits beyond 17 add nothing to a double
+  std::snprintf(buf, sizeof buf, "%.*g", std::clamp(digits, 1, 17), v);
+  return buf;
+}
+
+std::string FormatFixed(double v, int digits) {
+  const std::string format = "%." + std::to_string(std::clamp(digits, 0, 17)) + "f";
+  return FormatNumber(format.c_str(), v);
 }
 
 }  // namespace vsds

@@ -36,4 +36,11 @@ std::string FormatDouble(double v);
 // digits of %f, nor a number cut at a buffer's end.
 std::string FormatNumber(const char* format, double v);
 
+// v with `digits` significant digits in %g form ("%.*g", what an ostream prints at that
+// precision): the one way a message or report prints a number to a given precision.
+std::string FormatSignificant(double v, int digits);
+// v with `digits` digits after the point ("%.*f"), through FormatNumber's guard: a huge or
+// non-finite v prints in the short form.
+std::string FormatFixed(double v, int digits);
+
 }  // namespace vsds

@@ -21,6 +21,7 @@
 #include "common/error.h"
 #include "common/linear_systems.h"
 #include "common/state_space_json.h"
+#include "common/text.h"
 #include "common/version.h"
 #include "config/controller_config.h"
 #include "demo/demo_results.h"
@@ -100,11 +101,7 @@ std::string SourceDir(const DemoOptions& o) {
   return o.source_dir.empty() ? std::string(VSDS_SOURCE_DIR) : o.source_dir;
 }
 
-std::string Fmt(double x, int digits = 4) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*g", digits, x);
-  return buf;
-}
+std::string Fmt(double x, int digits = 4) { return FormatSignificant(x, digits); }
 
 // Writes named columns as CSV, every `stride`-th row, atomically.
 void WriteColumns(const std::string& path, const std::vector<std::string>& names,

@@ -17,6 +17,7 @@
 #include "common/concepts_json.h"
 #include "common/error.h"
 #include "common/log_metadata.h"
+#include "common/text.h"
 #include "ingest/log.h"
 #include "monitor/page.h"
 #include "runtime/safety.h"
@@ -58,13 +59,6 @@ void Reply(httplib::Response& res, const Json& j) {
 std::string ParamName(const ParamKey& k) {
   return std::string(kDofNames[k.dof]) + "." +
          (k.term < 0 ? std::string("damping") : "k" + std::to_string(k.term));
-}
-
-std::string Num(double v) {
-  std::ostringstream s;
-  s.precision(10);
-  s << v;
-  return s.str();
 }
 
 }  // namespace
@@ -198,8 +192,9 @@ std::string ApplyChange(const ChangeRequest& request, const VirtualLaw current[2
       range = &b.stiffness[key.term];
     }
     if (!range->Contains(value)) {
-      return ParamName(key) + " = " + Num(value) + " is outside the config's live_bounds [" +
-             Num(range->min) + ", " + Num(range->max) + "]; refused (never clamped)";
+      return ParamName(key) + " = " + FormatSignificant(value, 10) +
+             " is outside the config's live_bounds [" + FormatSignificant(range->min, 10) + ", " +
+             FormatSignificant(range->max, 10) + "]; refused (never clamped)";
     }
     if (key.term < 0) {
       t[key.dof].damping = value;

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "common/error.h"
+#include "common/text.h"
 
 namespace vsds::observer_tuning {
 
@@ -304,12 +305,9 @@ BestBaseline BestLinearEso(const EvaluationSet& set) {
 }
 
 namespace {
-std::string Fmt(const char* f, double a) {
-  char b[64];
-  std::snprintf(b, sizeof b, f, a);
-  return b;
+std::string Pair(const char* f, double a, double b) {
+  return FormatNumber(f, a) + " / " + FormatNumber(f, b);
 }
-std::string Pair(const char* f, double a, double b) { return Fmt(f, a) + " / " + Fmt(f, b); }
 std::string Describe(const MesoParams& p) {
   char b[128];
   std::snprintf(b, sizeof b, "p1=%.5g p2=%.5g p3=%.5g", p.p1, p.p2, p.p3);
@@ -329,11 +327,12 @@ Comparison CompareWithBaselines(const MesoParams& candidate, const EvaluationSet
   FilteredDerivative fdo(fd.parameter, rate);
   c.observers.push_back(
       set.Score(fdo, "filtered deriv.",
-                Fmt("tau=%.4g ms", 1e3 * fd.parameter) + " (best on tuning motions)"));
+                FormatNumber("tau=%.4g ms", 1e3 * fd.parameter) + " (best on tuning motions)"));
   const BestBaseline le = BestLinearEso(set);
   LinearEso leo(le.parameter, rate);
-  c.observers.push_back(set.Score(
-      leo, "linear ESO", Fmt("omega=%.4g rad/s", le.parameter) + " (best on tuning motions)"));
+  c.observers.push_back(
+      set.Score(leo, "linear ESO",
+                FormatNumber("omega=%.4g rad/s", le.parameter) + " (best on tuning motions)"));
   return c;
 }
 
@@ -367,8 +366,9 @@ std::string Comparison::Table() const {
     }
   }
   row("  mean, validation",
-      [](const ObserverScore& s) { return Fmt("%.3f", s.validation_objective); });
-  row("  mean, tuning*", [](const ObserverScore& s) { return Fmt("%.3f", s.tuning_objective); });
+      [](const ObserverScore& s) { return FormatNumber("%.3f", s.validation_objective); });
+  row("  mean, tuning*",
+      [](const ObserverScore& s) { return FormatNumber("%.3f", s.tuning_objective); });
   o << "RMS / peak velocity error on validation motions, mm/s / mrad/s\n";
   if (!observers.empty()) {
     for (size_t m = 0; m < observers[0].motions.size(); ++m) {
@@ -386,10 +386,10 @@ std::string Comparison::Table() const {
   if (!observers.empty()) {
     for (size_t f = 0; f < observers[0].frequencies.size(); ++f) {
       const double hz = observers[0].frequencies[f].frequency_hz;
-      row("phase lag " + Fmt("%g", hz) + " Hz, deg", [&](const ObserverScore& s) {
+      row("phase lag " + FormatNumber("%g", hz) + " Hz, deg", [&](const ObserverScore& s) {
         return Pair("%.3f", s.frequencies[f].phase_lag_deg[0], s.frequencies[f].phase_lag_deg[1]);
       });
-      row("gain error " + Fmt("%g", hz) + " Hz, %", [&](const ObserverScore& s) {
+      row("gain error " + FormatNumber("%g", hz) + " Hz, %", [&](const ObserverScore& s) {
         return Pair("%.3f", s.frequencies[f].gain_error_percent[0],
                     s.frequencies[f].gain_error_percent[1]);
       });

@@ -10,6 +10,7 @@
 
 #include "common/enum_names.h"
 #include "common/error.h"
+#include "common/text.h"
 
 namespace vsds::observer_tuning {
 
@@ -148,11 +149,6 @@ double Constraint(unsigned, const double* x, double*, void* data) {
   return all[kWhich];
 }
 
-std::string Num(double x) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.6g", x);
-  return b;
-}
 }  // namespace
 
 bool MesoTuneOptions::IsValid(std::string* error) const {
@@ -340,12 +336,15 @@ MesoTuneSummary TuneMeso(const MesoTuneOptions& options, const EvaluationSet& se
 std::string MesoTuneSummary::BriefReport() const {
   if (!run) return "MESO tuning: not run";
   std::ostringstream o;
-  o << "MESO tuning: p1=" << Num(params.p1) << " p2=" << Num(params.p2) << " p3=" << Num(params.p3)
-    << "; objective " << Num(score.objective_percent) << " % (mean relative RMS velocity error on "
-    << "the tuning motions), phase lag " << Num(score.phase_lag_deg) << " deg, gain error "
-    << Num(score.gain_error_percent) << " %, standstill "
-    << Num(score.standstill_noise_counts_per_s) << " counts/s; " << global_evaluations << "+"
-    << local_evaluations << " evaluations in " << Num(time_s) << " s";
+  o << "MESO tuning: p1=" << FormatSignificant(params.p1, 6)
+    << " p2=" << FormatSignificant(params.p2, 6) << " p3=" << FormatSignificant(params.p3, 6)
+    << "; objective " << FormatSignificant(score.objective_percent, 6)
+    << " % (mean relative RMS velocity error on "
+    << "the tuning motions), phase lag " << FormatSignificant(score.phase_lag_deg, 6)
+    << " deg, gain error " << FormatSignificant(score.gain_error_percent, 6) << " %, standstill "
+    << FormatSignificant(score.standstill_noise_counts_per_s, 6) << " counts/s; "
+    << global_evaluations << "+" << local_evaluations << " evaluations in "
+    << FormatSignificant(time_s, 6) << " s";
   return o.str();
 }
 
@@ -355,14 +354,15 @@ std::string MesoTuneSummary::FullReport() const {
   o << BriefReport() << "\n"
     << "  global stage: " << global_algorithm << " (seed " << seed << "), " << global_evaluations
     << " evaluations, " << global_result << ", best penalized objective "
-    << Num(global_best_objective_percent) << "\n"
+    << FormatSignificant(global_best_objective_percent, 6) << "\n"
     << "  local stage:  " << local_algorithm << ", " << local_evaluations << " evaluations, "
     << local_result << "\n"
-    << "  slowest pole decay " << Num(score.decay_rate_rad_s) << " rad/s, discrete spectral radius "
-    << Num(score.discrete_spectral_radius) << "\n";
+    << "  slowest pole decay " << FormatSignificant(score.decay_rate_rad_s, 6)
+    << " rad/s, discrete spectral radius " << FormatSignificant(score.discrete_spectral_radius, 6)
+    << "\n";
   if (std::isfinite(score.reference_ratio_max)) {
     o << "  worst tuning-motion error relative to the reference gains: "
-      << Num(score.reference_ratio_max) << "\n";
+      << FormatSignificant(score.reference_ratio_max, 6) << "\n";
   }
   return o.str();
 }

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "common/error.h"
+#include "common/text.h"
 
 namespace vsds::synthesis {
 
@@ -54,12 +55,7 @@ Trial TryScale(const std::string& name, const StateSpaceModel& model, const DofW
   return t;
 }
 
-std::string Num(double v) {
-  std::ostringstream s;
-  s.precision(4);
-  s << v;
-  return s.str();
-}
+std::string Num(double v) { return FormatSignificant(v, 4); }
 
 }  // namespace
 

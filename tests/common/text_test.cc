@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <limits>
+#include <sstream>
 
 #include "common/error.h"
 #include "common/log_metadata.h"
@@ -73,6 +74,29 @@ TEST(FormatNumber, FixedPointOnlyForModestNumbers) {
   EXPECT_EQ(FormatNumber("%.0f", std::numeric_limits<double>::infinity()), "inf");
   EXPECT_EQ(FormatNumber("%8.3f", std::nan("")), "     nan");
   EXPECT_EQ(FormatNumber("%.4g", 1e308), "1e+308");  // %g is short already: printf's own
+}
+
+// The one significant-digits and fixed-digits formatting every stage's messages use: the same
+// text an ostream prints at that precision (what the stages' own helpers printed before).
+TEST(FormatSignificant, PrintsWhatAnOstreamPrintsAtThatPrecision) {
+  for (double v : {0.0, -0.0, 1.0, -2.5, 1.0 / 3.0, 123456789.0, 1e-300, 6.02214076e23,
+                   std::numeric_limits<double>::infinity(), -1e308}) {
+    for (int digits : {1, 4, 6, 10, 17}) {
+      std::ostringstream s;
+      s.precision(digits);
+      s << v;
+      EXPECT_EQ(FormatSignificant(v, digits), s.str()) << v << " at " << digits;
+    }
+  }
+  EXPECT_EQ(FormatSignificant(1.0 / 3.0, 0), "0.3");  // clamped to 1 digit
+  EXPECT_EQ(FormatSignificant(std::nan(""), 4), "nan");
+}
+
+TEST(FormatFixed, IsFormatNumbersFixedPoint) {
+  EXPECT_EQ(FormatFixed(3.14159, 2), "3.14");
+  EXPECT_EQ(FormatFixed(-0.5, 0), "-0");
+  EXPECT_EQ(FormatFixed(1e308, 1), "1e+308");  // the guard against 309 digits
+  EXPECT_EQ(FormatFixed(2.0, 3), FormatNumber("%.3f", 2.0));
 }
 
 // Issue 19: a scenario name with a newline and a fake header injected raw lines into a run log.

@@ -2,14 +2,11 @@
 
 #include <sstream>
 
+#include "common/text.h"
+
 namespace vsds::synthesis::internal {
 
-std::string Num(double v, int precision) {
-  std::ostringstream s;
-  s.precision(precision);
-  s << v;
-  return s.str();
-}
+std::string Num(double v, int precision) { return FormatSignificant(v, precision); }
 
 std::string Shape(const Eigen::MatrixXd& m) {
   return std::to_string(m.rows()) + "x" + std::to_string(m.cols());
