@@ -1,9 +1,10 @@
 include(GoogleTest)
 
-# Shared test utilities: locating ../shared and the build's vsds binary, running the CLI.
-add_library(vsds_testing STATIC testing/test_paths.cc testing/cli_runner.cc)
+# Shared test utilities: locating ../shared and the build's vsds binary, running the CLI, the
+# spec's drive models.
+add_library(vsds_testing STATIC testing/test_paths.cc testing/cli_runner.cc testing/drive_models.cc)
 target_include_directories(vsds_testing PUBLIC "${PROJECT_SOURCE_DIR}/tests")
-target_link_libraries(vsds_testing PUBLIC vsds::build_flags GTest::gtest)
+target_link_libraries(vsds_testing PUBLIC vsds::build_flags vsds::common GTest::gtest)
 target_compile_definitions(vsds_testing PRIVATE
   VSDS_SHARED_DIR="${VSDS_SHARED_DIR}"
   VSDS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -12,6 +12,7 @@
 #include "common/state_space.h"
 #include "common/state_space_json.h"
 #include "testing/cli_runner.h"
+#include "testing/drive_models.h"
 #include "testing/test_paths.h"
 
 namespace vsds {
@@ -25,20 +26,6 @@ constexpr double kExpTol = 1e-13;
 // taken as Ts − ε) is off by O(1e-1) relative.
 constexpr double kFineStepRelTol = 1e-9;
 
-StateSpaceModel Plunge() {
-  StateSpaceModel m;
-  m.name = "plunge";
-  m.A.resize(2, 2);
-  m.A << -8.791, 364, -273.8, -165.9;
-  m.B.resize(2, 1);
-  m.B << 45.5, 29.19;
-  m.C.resize(1, 2);
-  m.C << 25.53, 3.903;
-  m.D = Eigen::MatrixXd::Zero(1, 1);
-  m.output = {"F", "N"};
-  return m;
-}
-
 TEST(DiscretizeZohDelayed, ScalarMatchesClosedForm) {
   const double a = -3.0, b = 2.0, T = 0.01, eps = 0.3 * T, tau = 2 * T + eps;
   const DelayedDiscretePair p = DiscretizeZohDelayed(Eigen::MatrixXd::Constant(1, 1, a),
@@ -51,7 +38,7 @@ TEST(DiscretizeZohDelayed, ScalarMatchesClosedForm) {
 }
 
 TEST(DiscretizeZohDelayed, WholeSamplesAndSumProperty) {
-  const StateSpaceModel m = Plunge();
+  const StateSpaceModel m = testing::SpecPlungeDrive();
   const double T = 1e-4;
   const DiscretePair plain = DiscretizeZoh(m.A, m.B, T);
   // A delay written as 3·Ts in decimal is exactly 3 samples: no spurious ε, Γ₁ = 0.
@@ -110,7 +97,7 @@ TEST(DelayAugmentedDiscrete, MatchesFineStepSimulation) {
   const double Ts = 1e-4;
   const Eigen::VectorXd u = RandomHeldInput(400);
   for (double tau : {0.0, 3.7e-4 /* 3.7 samples */, 0.25e-4, 2e-4}) {
-    StateSpaceModel m = Plunge();
+    StateSpaceModel m = testing::SpecPlungeDrive();
     m.input_delay_s = tau;
     const StateSpaceModel aug = DelayAugmentedDiscrete(m, Ts);
     EXPECT_EQ(aug.num_states(), 2 + DelayStates(tau, Ts)) << tau;
@@ -122,7 +109,7 @@ TEST(DelayAugmentedDiscrete, MatchesFineStepSimulation) {
     EXPECT_LT((y_aug - y_ref).norm(), kFineStepRelTol * y_ref.norm()) << "tau " << tau;
     // The delay-free model is visibly different (the test can fail).
     if (tau > 0) {
-      StateSpaceModel m0 = Plunge();
+      StateSpaceModel m0 = testing::SpecPlungeDrive();
       const StateSpaceModel a0 = DelayAugmentedDiscrete(m0, Ts);
       const Eigen::VectorXd y0 =
           SimulateDiscrete(a0.A, a0.B, a0.C, a0.D, Eigen::VectorXd::Zero(2), u).col(0);
@@ -134,7 +121,7 @@ TEST(DelayAugmentedDiscrete, MatchesFineStepSimulation) {
 TEST(DelayAugmentedDiscrete, FeedthroughActsOnTheDelayedInput) {
   const double Ts = 1e-4;
   const Eigen::VectorXd u = RandomHeldInput(300);
-  StateSpaceModel m = Plunge();
+  StateSpaceModel m = testing::SpecPlungeDrive();
   m.D(0, 0) = 0.8;
   for (double tau : {1.5e-4, 2e-4}) {
     m.input_delay_s = tau;
@@ -148,7 +135,7 @@ TEST(DelayAugmentedDiscrete, FeedthroughActsOnTheDelayedInput) {
 }
 
 TEST(DelayAugmentedDiscrete, DiscreteModelsNeedWholeSamples) {
-  StateSpaceModel m = Plunge();
+  StateSpaceModel m = testing::SpecPlungeDrive();
   const double Ts = 1e-4;
   StateSpaceModel d = ToDiscreteZoh(m, Ts);
   d.input_delay_s = 2e-4;
@@ -181,7 +168,7 @@ std::string ErrorOf(const Json& j) {
 }
 
 TEST(ModelInputDelay, JsonRoundTripAndHashOfDelayFreeModelsUnchanged) {
-  StateSpaceModel m = Plunge();
+  StateSpaceModel m = testing::SpecPlungeDrive();
   const Json plain = ModelToJson(m);
   EXPECT_FALSE(plain.contains("input_delay_s"));  // existing files and hashes unchanged
   EXPECT_EQ(ModelFromJson(JsonReader(plain, "m.json")).input_delay_s, 0.0);
@@ -190,14 +177,14 @@ TEST(ModelInputDelay, JsonRoundTripAndHashOfDelayFreeModelsUnchanged) {
   ASSERT_TRUE(j.contains("input_delay_s"));
   const StateSpaceModel back = ModelFromJson(JsonReader(j, "m.json"));
   EXPECT_EQ(back.input_delay_s, 3.7e-4);
-  EXPECT_NE(ModelHash(back), ModelHash(Plunge()));
+  EXPECT_NE(ModelHash(back), ModelHash(testing::SpecPlungeDrive()));
   const std::string dir = testing::MakeTempDir("delay_model");
   SaveModel(dir + "/m.json", m);
   EXPECT_EQ(LoadModel(dir + "/m.json").input_delay_s, 3.7e-4);
 }
 
 TEST(ModelInputDelay, BadValuesNameTheKey) {
-  const Json good = ModelToJson(Plunge());
+  const Json good = ModelToJson(testing::SpecPlungeDrive());
   Json v = good;
   v["input_delay_s"] = -1e-4;
   EXPECT_NE(ErrorOf(v).find("model.json: key 'input_delay_s': expected a delay in seconds >= 0"),
@@ -225,7 +212,7 @@ TEST(ModelInputDelay, BadValuesNameTheKey) {
 
 TEST(ModelInputDelay, CliRefusesBadDelayWithExitStatus2) {
   const std::string dir = testing::MakeTempDir("delay_cli");
-  Json model = ModelToJson(Plunge());
+  Json model = ModelToJson(testing::SpecPlungeDrive());
   model["input_delay_s"] = -0.001;
   WriteJsonFileAtomically(dir + "/plunge.json", model);
   Json design = ReadJsonFile(testing::SourceDir() + "/data/designs/default.json");

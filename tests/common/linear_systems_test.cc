@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "common/error.h"
+#include "testing/drive_models.h"
 
 namespace vsds {
 namespace {
@@ -33,14 +34,7 @@ TEST(DiscretizeZoh, DoubleIntegratorMatchesClosedForm) {
 }
 
 TEST(DcGain, ContinuousAndItsZohEquivalentAgree) {
-  StateSpaceModel m;
-  m.A.resize(2, 2);
-  m.A << -8.791, 364, -273.8, -165.9;
-  m.B.resize(2, 1);
-  m.B << 45.5, 29.19;
-  m.C.resize(1, 2);
-  m.C << 25.53, 3.903;
-  m.D = Eigen::MatrixXd::Zero(1, 1);
+  const StateSpaceModel m = testing::SpecPlungeDrive();
   const double g = DcGain(m)(0, 0);
   // -C A^-1 B by hand: det(A) = 8.791*165.9 + 364*273.8.
   const double det = 8.791 * 165.9 + 364 * 273.8;

@@ -7,23 +7,14 @@
 #include "common/error.h"
 #include "common/state_space_json.h"
 #include "testing/cli_runner.h"
+#include "testing/drive_models.h"
 #include "testing/test_paths.h"
 
 namespace vsds {
 namespace {
 
 StateSpaceModel PlungeModel() {
-  // Drive model of system.md section 3 (plunge).
-  StateSpaceModel m;
-  m.name = "plunge";
-  m.A.resize(2, 2);
-  m.A << -8.791, 364, -273.8, -165.9;
-  m.B.resize(2, 1);
-  m.B << 45.5, 29.19;
-  m.C.resize(1, 2);
-  m.C << 25.53, 3.903;
-  m.D = Eigen::MatrixXd::Zero(1, 1);
-  m.output = {"F", "N"};
+  StateSpaceModel m = testing::SpecPlungeDrive();
   SetModelNotes(&m, {{"estimation_percent", 93.9}}, Json::object());
   return m;
 }

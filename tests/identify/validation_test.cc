@@ -8,6 +8,7 @@
 #include <random>
 
 #include "common/linear_systems.h"
+#include "testing/drive_models.h"
 
 namespace vsds::identify {
 namespace {
@@ -57,11 +58,7 @@ TEST(Validation, WhiteNoisePassesAndStructureFails) {
 }
 
 TEST(Validation, WelchMatchesKnownSystem) {
-  StateSpaceModel m;
-  m.A = (Eigen::MatrixXd(2, 2) << -8.791, 364, -273.8, -165.9).finished();
-  m.B = (Eigen::MatrixXd(2, 1) << 45.5, 29.19).finished();
-  m.C = (Eigen::MatrixXd(1, 2) << 25.53, 3.903).finished();
-  m.D = Eigen::MatrixXd::Zero(1, 1);
+  const StateSpaceModel m = testing::SpecPlungeDrive();
   const double ts = 1e-3;
   std::mt19937 rng(5);
   std::normal_distribution<double> g;
