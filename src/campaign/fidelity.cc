@@ -1,10 +1,13 @@
 #include "campaign/fidelity.h"
 
+#include <algorithm>
 #include <cmath>
+#include <complex>
 #include <cstdio>
 #include <map>
 #include <optional>
 #include <sstream>
+#include <unsupported/Eigen/FFT>
 
 #include "bundle/run.h"
 #include "common/concepts_json.h"
@@ -29,6 +32,7 @@ bool FidelityOptions::IsValid(std::string* error) const {
     return fail("phase band must have 0 < f_min < f_max");
   if (!(max_phase_window_s > 0)) return fail("phase window must be > 0 s");
   if (!(min_term_share >= 0) || min_term_share > 1) return fail("term share must be in [0, 1]");
+  if (!(tracking_band_hz > 0)) return fail("tracking band must be > 0 Hz");
   return true;
 }
 
@@ -267,7 +271,7 @@ void FitSprings(const FidelityOptions& o, const std::vector<double>& time,
 // (measured - true, when the rig knows it); `target` holds the law's force per row.
 TrackingBudget TrackingOf(const std::vector<size_t>& rows, const std::vector<double>& target,
                           const std::vector<double>& F, const std::vector<double>& ref,
-                          const std::vector<double>* truth) {
+                          const std::vector<double>* truth, double rate_hz, double band_hz) {
   double mean_target = 0;
   for (double v : target) mean_target += v;
   mean_target /= double(rows.size());
@@ -284,6 +288,11 @@ TrackingBudget TrackingOf(const std::vector<size_t>& rows, const std::vector<dou
   if (spread > 0) {
     auto pct = [&](double se) { return 100.0 * std::sqrt(se / spread); };
     b = {pct(total), pct(observer), pct(loop), truth ? pct(sensor) : NAN};
+    std::vector<double> e(rows.size());
+    for (size_t r = 0; r < rows.size(); ++r) e[r] = F[rows[r]] - target[r];
+    const SpectralSplit split = SplitAtFrequency(e, rate_hz, band_hz);
+    b.total_in_band = 100.0 * std::sqrt(split.in_band_mean_square * double(rows.size()) / spread);
+    b.band_hz = band_hz;
   }
   return b;
 }
@@ -305,6 +314,26 @@ void PhaseOf(const FidelityOptions& o, double rate_hz, const LawOnWindow& w,
 }
 
 }  // namespace
+
+SpectralSplit SplitAtFrequency(const std::vector<double>& e, double rate_hz, double band_hz) {
+  SpectralSplit s;
+  size_t n = 0;  // the largest 2^a 3^b 5^c <= e.size()
+  for (size_t p2 = 1; p2 <= e.size(); p2 *= 2)
+    for (size_t p3 = p2; p3 <= e.size(); p3 *= 3)
+      for (size_t p5 = p3; p5 <= e.size(); p5 *= 5) n = std::max(n, p5);
+  s.samples = n;
+  if (n == 0) return s;
+  std::vector<double> x(e.end() - std::ptrdiff_t(n), e.end());
+  std::vector<std::complex<double>> X;
+  Eigen::FFT<double> fft;
+  fft.fwd(X, x);
+  for (size_t k = 0; k < n; ++k) {
+    const double f = double(std::min(k, n - k)) * rate_hz / double(n);  // |frequency| of bin k
+    const double power = std::norm(X[k]) / (double(n) * double(n));  // Parseval: Σ = mean square
+    (f <= band_hz ? s.in_band_mean_square : s.above_mean_square) += power;
+  }
+  return s;
+}
 
 FidelityReport IdentifyRealizedSprings(const FidelityOptions& o) {
   std::string why;
@@ -332,7 +361,8 @@ FidelityReport IdentifyRealizedSprings(const FidelityOptions& o) {
     std::vector<double> target(w.rows.size());  // the commanded law's force on the true motion
     for (size_t r = 0; r < w.rows.size(); ++r)
       target[r] = laws[i].Force(m.q[i][w.rows[r]], m.qd[i][w.rows[r]]);
-    d.tracking = TrackingOf(w.rows, target, *force[i], *reference[i], m.true_force[i]);
+    d.tracking = TrackingOf(w.rows, target, *force[i], *reference[i], m.true_force[i], rep.rate_hz,
+                            o.tracking_band_hz);
     std::vector<double> law_force(force[i]->size(), 0.0);
     for (size_t k = w.phase_begin; k < w.phase_end; ++k)
       law_force[k] = laws[i].Force(m.q[i][k], m.qd[i][k]);
@@ -365,6 +395,10 @@ std::string FidelityReport::BriefReport() const {
       << d.tracking.observer << " %, loop (measured - reference) " << d.tracking.loop << " %";
     if (std::isfinite(d.tracking.sensor)) {
       s << ", transducer (measured - true) " << d.tracking.sensor << " %";
+    }
+    if (std::isfinite(d.tracking.total_in_band)) {
+      s << "; at or below " << d.tracking.band_hz << " Hz " << d.tracking.total_in_band
+        << " % (the rest is ripple above the airfoil's band)";
     }
   }
   return s.str();
@@ -407,6 +441,11 @@ Json FidelityToJson(const FidelityReport& r) {
                           {"observer", d.tracking.observer},
                           {"loop", d.tracking.loop},
                           {"sensor", FiniteOrNull(d.tracking.sensor)}}}};
+    if (std::isfinite(d.tracking.band_hz)) {  // a file read without the band split stays without
+      Json& t = j["dofs"][d.dof]["tracking_nrmse_percent"];
+      t["total_in_band"] = FiniteOrNull(d.tracking.total_in_band);
+      t["band_hz"] = d.tracking.band_hz;
+    }
   }
   return j;
 }
@@ -436,8 +475,16 @@ DofFidelity DofFidelityFromJson(const JsonReader& r, const std::string& dof) {
   d.displacement_to_force_phase_deg = r.GetDoubleOrNan("displacement_to_force_phase_deg");
   d.law_phase_deg = r.GetDoubleOrNan("law_phase_deg");
   const JsonReader nrmse = r.Child("tracking_nrmse_percent");
-  d.tracking = {nrmse.GetDoubleOrNan("total"), nrmse.GetDoubleOrNan("observer"),
-                nrmse.GetDoubleOrNan("loop"), nrmse.GetDoubleOrNan("sensor")};
+  d.tracking = {nrmse.GetDoubleOrNan("total"),
+                nrmse.GetDoubleOrNan("observer"),
+                nrmse.GetDoubleOrNan("loop"),
+                nrmse.GetDoubleOrNan("sensor"),
+                NAN,
+                NAN};
+  if (nrmse.Has("total_in_band")) {  // absent in files written before the band split
+    d.tracking.total_in_band = nrmse.GetDoubleOrNan("total_in_band");
+    d.tracking.band_hz = nrmse.GetDoubleOrNan("band_hz");
+  }
   return d;
 }
 

@@ -40,6 +40,11 @@ struct FidelityOptions {
   // and the noise (measured: the plunge cubic of case 1 at a 12 mm LCO carries 0.06 % and its
   // free fit came out at -55000 instead of 300, dragging k0 by 4 N/m).
   double min_term_share = 0.05;
+  // The tracking NRMSE's in-band part is the error's spectrum at or below this (DC included). 20 Hz
+  // is over 6x the aeroelastic modes' 1-3 Hz: a mass-dominated airfoil moves under a force above
+  // it by less than (3/20)^2 ≈ 2 % of what the same force does at 3 Hz, so the part above is
+  // ripple the springs' motion barely feels.
+  double tracking_band_hz = 20.0;
   bool IsValid(std::string* error) const;
 };
 
@@ -53,7 +58,20 @@ struct TrackingBudget {
   double observer = 0.0;  // reference − target: the law on the estimated state vs on this state
   double loop = 0.0;      // measured − reference: the force loop's tracking
   double sensor = NAN;    // measured − true force: the transducer (NaN: the log has no truth)
+  // The part of `total` at or below band_hz (FidelityOptions::tracking_band_hz), from the error's
+  // spectrum: total² = in_band² + (the part above)². NaN when not computed (an older file).
+  double total_in_band = NAN;
+  double band_hz = NAN;
 };
+
+// The mean square of e split at band_hz by its discrete Fourier transform (Parseval): the part at
+// or below band_hz, DC included, and the part above. Over the last `samples` values of e, the
+// largest 2^a 3^b 5^c not above e.size() (a fast transform length; at most a few % of e dropped).
+struct SpectralSplit {
+  double in_band_mean_square = 0.0, above_mean_square = 0.0;
+  size_t samples = 0;
+};
+SpectralSplit SplitAtFrequency(const std::vector<double>& e, double rate_hz, double band_hz);
 
 struct DofFidelity {
   std::string dof;

@@ -11,3 +11,7 @@ vsds_add_test(campaign_friction_test
 vsds_add_test(campaign_json_test
   SOURCES campaign_json_test.cc
   DEPS vsds::campaign)
+# Issue 15: the tracking NRMSE's split at the airfoil's band, against closed forms.
+vsds_add_test(campaign_fidelity_test
+  SOURCES fidelity_test.cc
+  DEPS vsds::campaign)

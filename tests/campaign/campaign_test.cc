@@ -275,6 +275,8 @@ TEST_F(Campaign, FidelityOnTheIdealRigIsExact) {
     // The ideal rig's force is the law on the true state: no tracking error at all.
     EXPECT_NEAR(a.dofs[i].tracking.total, 0.0, 1e-6);
     EXPECT_NEAR(a.dofs[i].tracking.sensor, 0.0, 1e-6);
+    EXPECT_NEAR(a.dofs[i].tracking.total_in_band, 0.0, 1e-6);
+    EXPECT_EQ(a.dofs[i].tracking.band_hz, fo.tracking_band_hz);
     EXPECT_NEAR(a.dofs[i].displacement_to_force_phase_deg, a.dofs[i].law_phase_deg, 1e-6);
     // A held higher term stays at the unscaled law's value, 1/0.9 of what the rig realized; its
     // share of the force (< FidelityOptions::min_term_share) then leaks into k0: measured 0.007
@@ -314,6 +316,10 @@ TEST_F(Campaign, FidelityRecoversAMisScaledLawOnTheSimulatedRig) {
     EXPECT_GT(d.tracking.observer, 0.0);
     EXPECT_LE(d.tracking.total, d.tracking.observer + d.tracking.loop + 1e-9);
     EXPECT_TRUE(std::isfinite(d.tracking.sensor));
+    // The in-band part is a part of the whole: at most it, up to the few % of samples the
+    // transform's length leaves out (SplitAtFrequency).
+    EXPECT_GE(d.tracking.total_in_band, 0.0);
+    EXPECT_LE(d.tracking.total_in_band, 1.05 * d.tracking.total);
     EXPECT_NEAR(d.stiffness_error_percent[0], 0.0, 1.0) << d.dof;
     EXPECT_NEAR(d.commanded.damping /
                     ReadJsonFile(Scenario("case1"))["virtual"][d.dof]["damping"].get<double>(),
