@@ -38,6 +38,9 @@ void AddFidelity(CLI::App& app, const char* name, const char* purpose) {
   sub->add_option("--differentiator-half-window", o.differentiator_half_window_s,
                   "Half window of the encoder differentiator, s")
       ->capture_default_str();
+  sub->add_option("--tracking-band", o.tracking_band_hz,
+                  "The tracking NRMSE's in-band part is its spectrum at or below this, Hz")
+      ->capture_default_str();
   sub->add_option("--out", args->out, "Write the report as JSON (vsds.fidelity/1)");
   sub->callback([args]() {
     const campaign::FidelityReport r = campaign::IdentifyRealizedSprings(args->options);

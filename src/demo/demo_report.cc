@@ -9,6 +9,7 @@
 #include "bundle/run_summary.h"
 #include "common/atomic_file.h"
 #include "common/error.h"
+#include "common/text.h"
 #include "demo/demo.h"
 #include "demo/demo_results.h"
 
@@ -334,15 +335,23 @@ void WriteFidelityDesign(std::ostringstream& md, const DemoResults& R) {
 // and damping against the commanded law, the phase error, and where the tracking error comes
 // from (campaign/fidelity.h's budget).
 void WriteRealizedSprings(std::ostringstream& md, const DemoResults& R) {
+  const std::string band =
+      FormatSignificant(campaign::FidelityOptions().tracking_band_hz, 3) + " Hz";
   md << "### Realized springs (`vsds fidelity` on each run's log)\n\n"
      << "Per UIE-LQG run: force/torque regressed on the true state with the law fully on (errors "
         "against the commanded law, %), the displacement-to-force phase against the law's on the "
         "same motion (deg), and the tracking NRMSE with its parts: the law on the loop's "
         "estimated state against the law on the true state (observer), the measured force "
         "against its reference (loop), and the transducer's own error (measured against true "
-        "force).\n\n"
+        "force); then the NRMSE's part at or below "
+     << band
+     << ", the airfoil's band (the rest is force ripple above it, which the airfoil's mass "
+        "filters).\n\n"
      << "| case | design | DOF | k0 error | k2 error | c error | phase error | NRMSE | observer | "
-        "loop | transducer |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+        "loop | transducer | NRMSE at or below "
+     << band
+     << " |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const ScenarioResults& sc : R.scenarios) {
     for (const auto& [label, run] : {std::pair<const char*, const char*>{"tuned.json", "uie-lqg"},
                                      {"fidelity.json", "uie-lqg-fidelity"}}) {
@@ -362,7 +371,7 @@ void WriteRealizedSprings(std::ostringstream& md, const DemoResults& R) {
         md << "| " << sc.name << " | " << label << " | " << d.dof << " | " << k0 << " | " << k2
            << " | " << F(d.damping_error_percent, 2) << " | " << F(d.phase_error_deg(), 2) << " | "
            << F(nrmse.total, 2) << " | " << F(nrmse.observer, 2) << " | " << F(nrmse.loop, 2)
-           << " | " << F(nrmse.sensor, 2) << " |\n";
+           << " | " << F(nrmse.sensor, 2) << " | " << F(nrmse.total_in_band, 2) << " |\n";
       }
     }
   }
