@@ -32,10 +32,10 @@
 #include "observer/meso_file.h"
 #include "observer_tuning/evaluation.h"
 #include "observer_tuning/tuner.h"
+#include "riccati/riccati.h"
+#include "riccati/riccati_io.h"
 #include "sim/scenario.h"
 #include "synthesis/design.h"
-#include "synthesis/riccati.h"
-#include "synthesis/riccati_io.h"
 
 namespace py = pybind11;
 
@@ -291,20 +291,20 @@ py::dict Run(const std::string& config, const std::string& scenario, const std::
 py::dict Riccati(bool discrete, const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
                  const Eigen::MatrixXd& Q, const Eigen::MatrixXd& R, const Eigen::MatrixXd& S,
                  const Eigen::MatrixXd& G) {
-  synthesis::RiccatiProblem p;
+  riccati::RiccatiProblem p;
   p.A = A;
   p.B = B;
   p.Q = Q;
   p.R = R;
   p.S = S;
   p.G = G;
-  synthesis::RiccatiSummary s;
+  riccati::RiccatiSummary s;
   Json json;
   {
     py::gil_scoped_release release;
-    s = synthesis::SolveRiccati(
-        discrete ? synthesis::RiccatiEquation::kDare : synthesis::RiccatiEquation::kCare, p);
-    json = synthesis::RiccatiSummaryToJson(s);
+    s = riccati::SolveRiccati(
+        discrete ? riccati::RiccatiEquation::kDare : riccati::RiccatiEquation::kCare, p);
+    json = riccati::RiccatiSummaryToJson(s);
   }
   py::dict d;
   d["X"] = Owned(std::move(s.X));

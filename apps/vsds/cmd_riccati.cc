@@ -5,28 +5,28 @@
 
 #include "apps/vsds/commands.h"
 #include "common/json_io.h"
-#include "synthesis/riccati.h"
-#include "synthesis/riccati_io.h"
+#include "riccati/riccati.h"
+#include "riccati/riccati_io.h"
 
 namespace vsds::cli {
 namespace {
 
 struct RiccatiArgs {
   std::string problem;
-  synthesis::RiccatiEquation equation = synthesis::RiccatiEquation::kCare;
+  riccati::RiccatiEquation equation = riccati::RiccatiEquation::kCare;
   bool discrete = false;  // --discrete: shorthand for --equation dare
   bool no_balance = false;
   bool require_detectable = false;
   bool extended_pencil = false;
 };
 
-// --equation through the enum's own parse (synthesis/riccati.h: "care" or "dare", any case); the
+// --equation through the enum's own parse (riccati/riccati.h: "care" or "dare", any case); the
 // option then holds the enum's value.
 CLI::Validator EquationName() {
   return CLI::Validator(
       [](std::string& value) {
-        synthesis::RiccatiEquation e = synthesis::RiccatiEquation::kCare;
-        if (!synthesis::StringToRiccatiEquation(value, &e)) {
+        riccati::RiccatiEquation e = riccati::RiccatiEquation::kCare;
+        if (!riccati::StringToRiccatiEquation(value, &e)) {
           return "expected care or dare, got \"" + value + "\"";
         }
         value = std::to_string(static_cast<int>(e));
@@ -56,14 +56,14 @@ void AddRiccati(CLI::App& app, const char* name, const char* purpose) {
   sub->callback([args]() {
     Json storage;
     const JsonReader r = JsonReader::FromFile(args->problem, &storage);
-    const synthesis::RiccatiProblem p = synthesis::RiccatiProblemFromJson(r);
-    synthesis::RiccatiOptions o;
+    const riccati::RiccatiProblem p = riccati::RiccatiProblemFromJson(r);
+    riccati::RiccatiOptions o;
     o.balance = !args->no_balance;
     o.require_detectable = args->require_detectable;
     o.force_extended_pencil = args->extended_pencil;
-    const synthesis::RiccatiSummary s = synthesis::SolveRiccati(
-        args->discrete ? synthesis::RiccatiEquation::kDare : args->equation, p, o);
-    std::printf("%s\n", synthesis::RiccatiSummaryToJson(s).dump(2).c_str());
+    const riccati::RiccatiSummary s = riccati::SolveRiccati(
+        args->discrete ? riccati::RiccatiEquation::kDare : args->equation, p, o);
+    std::printf("%s\n", riccati::RiccatiSummaryToJson(s).dump(2).c_str());
   });
 }
 

@@ -229,4 +229,12 @@ std::string FormatFixed(double v, int digits) {
   return FormatNumber(format.c_str(), v);
 }
 
+std::string FormatComplex(std::complex<double> z, int digits, bool omit_zero_imaginary) {
+  std::string s = FormatSignificant(z.real(), digits);
+  if (!omit_zero_imaginary || z.imag() != 0.0) {
+    s += (z.imag() < 0 ? "-" : "+") + FormatSignificant(std::abs(z.imag()), digits) + "i";
+  }
+  return s;
+}
+
 }  // namespace vsds

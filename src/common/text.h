@@ -2,6 +2,7 @@
 // Text that comes from users (file contents, flags, key names) and goes into messages or into the
 // line-oriented metadata of logs: one escaping for both, so that neither a non-UTF-8 byte nor a
 // control character (a newline that would end a message or fake a log line) gets through raw.
+#include <complex>
 #include <string>
 #include <string_view>
 
@@ -42,5 +43,8 @@ std::string FormatSignificant(double v, int digits);
 // v with `digits` digits after the point ("%.*f"), through FormatNumber's guard: a huge or
 // non-finite v prints in the short form.
 std::string FormatFixed(double v, int digits);
+// z as "re+imi" / "re-imi", each part with `digits` significant digits (FormatSignificant); with
+// omit_zero_imaginary a real z prints as "re".
+std::string FormatComplex(std::complex<double> z, int digits = 6, bool omit_zero_imaginary = false);
 
 }  // namespace vsds

@@ -11,6 +11,7 @@
 #include "common/error.h"
 #include "identify/internal/pipeline.h"
 #include "identify/internal/refine.h"
+#include "riccati/riccati.h"
 
 namespace vsds::identify {
 
@@ -137,34 +138,22 @@ class PredictionCost : public ceres::CostFunction {
 
 Eigen::VectorXd KalmanPredictorGain(const Eigen::MatrixXd& Ad, const Eigen::MatrixXd& C,
                                     const Eigen::MatrixXd& Q, double r, Eigen::MatrixXd* P) {
-  const Eigen::Index n = Ad.rows();
-  const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(n, n);
-  Eigen::MatrixXd A = Ad.transpose();
-  Eigen::MatrixXd G = C.transpose() * C / r;
-  Eigen::MatrixXd H = 0.5 * (Q + Q.transpose());
-  // Each step squares the convergence factor; 60 steps cover any factor below 1 − 1e-16.
-  constexpr int kMaxDoublings = 60;
-  // Relative change of H at which the doubling has converged to rounding.
-  constexpr double kTolerance = 1e-13;
-  for (int k = 0; k < kMaxDoublings; ++k) {
-    const Eigen::PartialPivLU<Eigen::MatrixXd> lu(I + G * H);
-    const Eigen::MatrixXd WA = lu.solve(A);  // (I + G H)⁻¹ A
-    const Eigen::MatrixXd WG = lu.solve(G);  // (I + G H)⁻¹ G
-    const Eigen::MatrixXd H_next = H + A.transpose() * H * WA;
-    G = G + A * WG * A.transpose();
-    A = A * WA;
-    const double change = (H_next - H).norm();
-    H = 0.5 * (H_next + H_next.transpose());
-    if (!H.allFinite() || !G.allFinite() || !A.allFinite()) return {};
-    if (change <= kTolerance * std::max(H.norm(), 1e-300)) {
-      const double s = C.row(0).dot(H * C.row(0).transpose()) + r;
-      const Eigen::VectorXd K = Ad * H * C.row(0).transpose() / s;
-      if (!K.allFinite()) return {};
-      if (P != nullptr) *P = H;
-      return K;
-    }
+  // The filter equation is the control DARE of the dual system (Adᵀ, Cᵀ) with weights Q and r.
+  riccati::RiccatiProblem dual;
+  dual.A = Ad.transpose();
+  dual.B = C.transpose();
+  dual.Q = 0.5 * (Q + Q.transpose());
+  dual.R = Eigen::MatrixXd::Constant(1, 1, r);
+  riccati::RiccatiSummary s;
+  try {
+    s = riccati::SolveDare(dual);
+  } catch (const ComputationError&) {
+    return {};  // no stabilizing solution: this start gives no stable predictor
   }
-  return {};
+  const Eigen::VectorXd K = s.K.transpose();  // (r + C X Cᵀ)⁻¹ C X Adᵀ, transposed
+  if (!K.allFinite()) return {};
+  if (P != nullptr) *P = s.X;
+  return K;
 }
 
 Eigen::VectorXd PredictStructure(const ModelStructure& s, const Eigen::VectorXd& theta,

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <sstream>
 
-#include "synthesis/riccati_io.h"
+#include "riccati/riccati_io.h"
 
 namespace vsds::synthesis {
 
@@ -37,9 +37,9 @@ Json DofReportToJson(const DofSynthesisSummary& s) {
 }
 
 Json ClosedLoopPolesToJson(const DofSynthesisSummary& s) {
-  return Json{{"continuous", ComplexVectorToJson(s.continuous_loop.closed_loop_poles)},
-              {"sampled", ComplexVectorToJson(s.sampled_loop.closed_loop_poles)},
-              {"sampled_lqg", ComplexVectorToJson(s.sampled_lqg_loop.closed_loop_poles)}};
+  return Json{{"continuous", riccati::ComplexVectorToJson(s.continuous_loop.closed_loop_poles)},
+              {"sampled", riccati::ComplexVectorToJson(s.sampled_loop.closed_loop_poles)},
+              {"sampled_lqg", riccati::ComplexVectorToJson(s.sampled_lqg_loop.closed_loop_poles)}};
 }
 
 Json SynthesisReportToJson(const SynthesisResult& r) {

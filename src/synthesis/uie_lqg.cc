@@ -9,7 +9,7 @@
 
 #include "common/error.h"
 #include "common/linear_systems.h"
-#include "synthesis/internal/numeric_text.h"
+#include "common/text.h"
 
 namespace vsds::synthesis {
 
@@ -20,12 +20,11 @@ using Eigen::MatrixXd;
 using Eigen::VectorXcd;
 using cd = std::complex<double>;
 using config::Discretization;
-using internal::Num;
 
 constexpr double kPi = 3.14159265358979323846;
 
 // A pole for the reports: 5 digits, real poles without "+0i".
-std::string PoleText(cd z) { return internal::ComplexText(z, 5, true); }
+std::string PoleText(cd z) { return FormatComplex(z, 5, true); }
 
 MatrixXd Pinv(const MatrixXd& M) { return M.completeOrthogonalDecomposition().pseudoInverse(); }
 
@@ -35,27 +34,27 @@ MatrixXd InverseOrPinv(const MatrixXd& M, const std::string& what) {
     Eigen::FullPivLU<MatrixXd> lu(M);
     if (lu.rcond() > 1e-14) return lu.inverse();
     throw ComputationError("synthesize: " + what + " is singular (reciprocal condition " +
-                           Num(lu.rcond()) + ")");
+                           FormatSignificant(lu.rcond(), 6) + ")");
   }
   return Pinv(M);
 }
 
-RiccatiEquation Equation(bool discrete) {
-  return discrete ? RiccatiEquation::kDare : RiccatiEquation::kCare;
+riccati::RiccatiEquation Equation(bool discrete) {
+  return discrete ? riccati::RiccatiEquation::kDare : riccati::RiccatiEquation::kCare;
 }
 
 // Gain of a dual (estimator-form) Riccati design for the pair (A, C): L = P Cᵀ V⁻¹ (continuous) or
 // the predictor gain A P Cᵀ (V + C P Cᵀ)⁻¹ (discrete).
 MatrixXd EstimatorGain(const MatrixXd& A, const MatrixXd& C, const MatrixXd& W, const MatrixXd& V,
-                       bool discrete, const RiccatiOptions& ro, const std::string& what,
+                       bool discrete, const riccati::RiccatiOptions& ro, const std::string& what,
                        std::vector<std::string>* reports) {
-  RiccatiProblem p;
+  riccati::RiccatiProblem p;
   p.A = A.transpose();
   p.B = C.transpose();
   p.Q = W;
   p.R = V;
   try {
-    const RiccatiSummary s = SolveRiccati(Equation(discrete), p, ro);
+    const riccati::RiccatiSummary s = riccati::SolveRiccati(Equation(discrete), p, ro);
     if (reports) reports->push_back(what + ": " + s.BriefReport());
     return s.K.transpose();
   } catch (const ComputationError& e) {
@@ -66,15 +65,15 @@ MatrixXd EstimatorGain(const MatrixXd& A, const MatrixXd& C, const MatrixXd& W, 
 }
 
 MatrixXd RegulatorGain(const MatrixXd& A, const MatrixXd& B, const MatrixXd& Q, const MatrixXd& R,
-                       bool discrete, const RiccatiOptions& ro, const std::string& what,
+                       bool discrete, const riccati::RiccatiOptions& ro, const std::string& what,
                        std::vector<std::string>* reports) {
-  RiccatiProblem p;
+  riccati::RiccatiProblem p;
   p.A = A;
   p.B = B;
   p.Q = Q;
   p.R = R;
   try {
-    const RiccatiSummary s = SolveRiccati(Equation(discrete), p, ro);
+    const riccati::RiccatiSummary s = riccati::SolveRiccati(Equation(discrete), p, ro);
     if (reports) reports->push_back(what + ": " + s.BriefReport());
     return s.K;
   } catch (const ComputationError& e) {
@@ -251,7 +250,8 @@ bool SynthesisOptions::IsValid(std::string* error) const {
 }
 
 config::GainSet ContinuousGains(const StateSpaceModel& model, const DofWeights& w,
-                                const RiccatiOptions& ro, std::vector<std::string>* reports) {
+                                const riccati::RiccatiOptions& ro,
+                                std::vector<std::string>* reports) {
   const std::string bad = model.Validate();
   if (!bad.empty()) throw InputError("synthesize: model '" + model.name + "': " + bad);
   if (model.time_domain != TimeDomain::kContinuous) {
@@ -301,7 +301,7 @@ namespace {
 // The "dare" design at Ts on the delay-augmented ZOH plant: LQI, Kalman and UIE gains by DARE,
 // the DC gain K_r of the sampled loop and the ZOH of G_f.
 config::GainSet DareGains(const StateSpaceModel& model, const DofWeights& w, double Ts,
-                          const RiccatiOptions& ro, std::vector<std::string>* reports) {
+                          const riccati::RiccatiOptions& ro, std::vector<std::string>* reports) {
   const Eigen::Index n = model.num_states(), m = model.num_inputs(), p = model.num_outputs();
   config::GainSet g;
   g.sample_time_s = Ts;
@@ -360,7 +360,8 @@ config::GainSet DiscretizedControllerGains(const StateSpaceModel& model,
   const MatrixXd &A = model.A, &B = model.B, &C = model.C;
   if (model.input_delay_s > 0.0) {
     throw InputError("synthesize: model '" + model.name + "' has input_delay_s " +
-                     Num(model.input_delay_s) + " s: discretization \"" + ToString(method) +
+                     FormatSignificant(model.input_delay_s, 6) + " s: discretization \"" +
+                     ToString(method) +
                      "\" discretizes the continuous controller, which cannot represent a delay; "
                      "use \"dare\" (designed on the delay-augmented sampled plant)");
   }
@@ -393,7 +394,8 @@ config::GainSet DiscretizedControllerGains(const StateSpaceModel& model,
 
 config::GainSet DiscreteGains(const StateSpaceModel& model, const config::GainSet& cont,
                               const DofWeights& w, double Ts, Discretization method,
-                              const RiccatiOptions& ro, std::vector<std::string>* reports) {
+                              const riccati::RiccatiOptions& ro,
+                              std::vector<std::string>* reports) {
   if (method == Discretization::kDare) return DareGains(model, w, Ts, ro, reports);
   return DiscretizedControllerGains(model, cont, Ts, method, reports);
 }
@@ -580,27 +582,28 @@ std::string LoopText(const LoopReport& r, const char* title, double Ts) {
       const cd sp = std::log(z) / Ts / (2.0 * kPi);
       s << " [" << PoleText(sp) << " Hz]";
     } else if (Ts == 0.0) {
-      s << " [" << Num(std::abs(z) / (2.0 * kPi), 4) << " Hz]";
+      s << " [" << FormatSignificant(std::abs(z) / (2.0 * kPi), 4) << " Hz]";
     }
   }
-  s << "\n      gain margin " << Num(r.gain_margin_db, 4) << " dB";
+  s << "\n      gain margin " << FormatSignificant(r.gain_margin_db, 4) << " dB";
   if (std::isfinite(r.gain_margin_frequency_hz))
-    s << " at " << Num(r.gain_margin_frequency_hz, 4) << " Hz";
-  s << ", phase margin " << Num(r.phase_margin_deg, 4) << " deg";
+    s << " at " << FormatSignificant(r.gain_margin_frequency_hz, 4) << " Hz";
+  s << ", phase margin " << FormatSignificant(r.phase_margin_deg, 4) << " deg";
   if (std::isfinite(r.crossover_frequency_hz))
-    s << " at " << Num(r.crossover_frequency_hz, 4) << " Hz";
-  s << " (loop broken at the plant input)\n      tracking: DC gain " << Num(r.dc_gain, 6)
-    << ", bandwidth " << Num(r.bandwidth_hz, 4) << " Hz, phase lag r->y "
-    << Num(r.phase_lag_2hz_deg, 4) << " deg at 2 Hz, " << Num(r.phase_lag_3hz_deg, 4)
-    << " deg at 3 Hz (negative: lead); |T| " << Num(r.magnitude_2hz, 5) << " / "
-    << Num(r.magnitude_3hz, 5) << " at 2 / 3 Hz\n";
-  s << "      disturbance rejection |S|: " << Num(r.sensitivity_2hz, 4) << " / "
-    << Num(r.sensitivity_3hz, 4) << " at 2 / 3 Hz";
+    s << " at " << FormatSignificant(r.crossover_frequency_hz, 4) << " Hz";
+  s << " (loop broken at the plant input)\n      tracking: DC gain "
+    << FormatSignificant(r.dc_gain, 6) << ", bandwidth " << FormatSignificant(r.bandwidth_hz, 4)
+    << " Hz, phase lag r->y " << FormatSignificant(r.phase_lag_2hz_deg, 4) << " deg at 2 Hz, "
+    << FormatSignificant(r.phase_lag_3hz_deg, 4) << " deg at 3 Hz (negative: lead); |T| "
+    << FormatSignificant(r.magnitude_2hz, 5) << " / " << FormatSignificant(r.magnitude_3hz, 5)
+    << " at 2 / 3 Hz\n";
+  s << "      disturbance rejection |S|: " << FormatSignificant(r.sensitivity_2hz, 4) << " / "
+    << FormatSignificant(r.sensitivity_3hz, 4) << " at 2 / 3 Hz";
   if (std::isfinite(r.sensitivity_band_max)) {
-    s << ", at most " << Num(r.sensitivity_band_max, 4) << " over the design band";
+    s << ", at most " << FormatSignificant(r.sensitivity_band_max, 4) << " over the design band";
   }
-  s << "; peak " << Num(r.sensitivity_peak, 4) << " at " << Num(r.sensitivity_peak_frequency_hz, 4)
-    << " Hz\n";
+  s << "; peak " << FormatSignificant(r.sensitivity_peak, 4) << " at "
+    << FormatSignificant(r.sensitivity_peak_frequency_hz, 4) << " Hz\n";
   return s.str();
 }
 
@@ -623,7 +626,7 @@ std::string UnstablePolesText(const VectorXcd& poles, double Ts) {
   for (Eigen::Index i = 0; i < poles.size(); ++i) {
     if (std::abs(poles(i)) >= 1.0 && poles(i).imag() >= 0.0) {
       msg << " z=" << PoleText(poles(i)) << " ("
-          << Num(std::abs(std::log(poles(i)) / Ts) / (2 * kPi), 4) << " Hz)";
+          << FormatSignificant(std::abs(std::log(poles(i)) / Ts) / (2 * kPi), 4) << " Hz)";
     }
   }
   return msg.str();
@@ -638,7 +641,7 @@ std::string FastestPolesText(const VectorXcd& continuous_poles) {
   std::sort(fast.rbegin(), fast.rend());
   std::string text;
   for (size_t i = 0; i < std::min<size_t>(3, fast.size()); ++i)
-    text += " " + Num(fast[i], 4) + " Hz";
+    text += " " + FormatSignificant(fast[i], 4) + " Hz";
   return text;
 }
 
@@ -655,7 +658,7 @@ std::string LowestStableRateAdvice(const StateSpaceModel& model, const config::G
     lo = r;
   }
   if (!(hi > 0.0)) {
-    return "; no stable rate up to " + Num(o.max_search_rate_hz, 4) +
+    return "; no stable rate up to " + FormatSignificant(o.max_search_rate_hz, 4) +
            " Hz: lower the LQI/Kalman/UIE weights (slower closed-loop poles)";
   }
   for (int it = 0; it < 14; ++it) {
@@ -683,8 +686,9 @@ std::string LowestStableRateAdvice(const StateSpaceModel& model, const config::G
   msg.precision(5);
   msg << "synthesize: DOF '" << s.name << "': the sampled-data closed loop at " << o.rate_hz
       << " Hz (ZOH plant + one-sample delay"
-      << (model.input_delay_s > 0.0 ? " + input delay " + Num(model.input_delay_s * 1e3, 4) + " ms"
-                                    : "")
+      << (model.input_delay_s > 0.0
+              ? " + input delay " + FormatSignificant(model.input_delay_s * 1e3, 4) + " ms"
+              : "")
       << " + discrete " << (lqg_unstable ? "LQG" : "UIE-LQG")
       << " controller) is unstable: spectral radius "
       << (lqg_unstable ? rho_lqg : s.spectral_radius) << "; unstable poles:"
@@ -694,7 +698,7 @@ std::string LowestStableRateAdvice(const StateSpaceModel& model, const config::G
       << "; fastest continuous closed-loop poles:"
       << FastestPolesText(s.continuous_loop.closed_loop_poles);
   if (model.input_delay_s > 0.0) {
-    msg << "; the plant's input delay of " << Num(model.input_delay_s * 1e3, 4)
+    msg << "; the plant's input delay of " << FormatSignificant(model.input_delay_s * 1e3, 4)
         << " ms limits the loop bandwidth whatever the rate: lower the UIE/LQI/Kalman weights "
            "(slower closed-loop poles)";
   } else {
@@ -731,7 +735,8 @@ DofSynthesisSummary SynthesizeDof(const std::string& name, const StateSpaceModel
     ThrowUnstableSampledLoop(s, model, w, o, rho_lqg);
   }
   s.solved = true;
-  s.message = std::string("synthesized (") + ToString(o.method) + " at " + Num(o.rate_hz) + " Hz)";
+  s.message = std::string("synthesized (") + ToString(o.method) + " at " +
+              FormatSignificant(o.rate_hz, 6) + " Hz)";
   s.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return s;
 }
@@ -751,33 +756,34 @@ std::string DofSynthesisSummary::FullReport() const {
   if (!solved) return name + ": " + message + "\n";
   std::ostringstream s;
   s.precision(6);
-  s << "  " << name << " (" << message << ", " << Num(time_s * 1e3, 3) << " ms)\n";
+  s << "  " << name << " (" << message << ", " << FormatSignificant(time_s * 1e3, 3) << " ms)\n";
   s << "    continuous gains: Kx=" << MatText(continuous.Kx) << " Kw=" << MatText(continuous.Kw)
     << " Kr=" << MatText(continuous.Kr)
     << "\n                      L=" << MatText(continuous.L.transpose())
-    << "^T Kd=" << MatText(continuous.Kd) << " Gf=1/(" << Num(-1.0 / continuous.Af(0, 0))
-    << " s + 1)\n";
+    << "^T Kd=" << MatText(continuous.Kd) << " Gf=1/("
+    << FormatSignificant(-1.0 / continuous.Af(0, 0), 6) << " s + 1)\n";
   s << "    discrete gains:   Kx=" << MatText(discrete.Kx) << " Kw=" << MatText(discrete.Kw)
     << " Kr=" << MatText(discrete.Kr)
     << "\n                      L=" << MatText(discrete.L.transpose())
     << "^T Kd=" << MatText(discrete.Kd) << " Af=" << MatText(discrete.Af)
     << " Bf=" << MatText(discrete.Bf) << "\n";
   if (integral_weight_scale != 1.0) {
-    s << "    LQI integral weight x" << Num(integral_weight_scale, 4)
+    s << "    LQI integral weight x" << FormatSignificant(integral_weight_scale, 4)
       << " (the design's disturbance_rejection requirement)\n";
   }
   for (const std::string& r : riccati_reports) s << "    " << r << "\n";
   s << LoopText(continuous_loop, "continuous loop (plant + continuous UIE-LQG, no delay)", 0.0);
   const std::string delay_text =
       plant_input_delay_s > 0.0
-          ? " + model input delay " + Num(plant_input_delay_s * 1e3, 4) + " ms"
+          ? " + model input delay " + FormatSignificant(plant_input_delay_s * 1e3, 4) + " ms"
           : "";
   s << LoopText(
       sampled_loop,
       ("sampled loop (ZOH plant + one-sample delay" + delay_text + " + discrete UIE-LQG)").c_str(),
       discrete.sample_time_s);
-  s << "      spectral radius " << Num(spectral_radius, 8) << ", margin 1-rho "
-    << Num(stability_margin, 4) << ", slowest decay " << Num(decay_rate_per_s, 4) << " 1/s\n";
+  s << "      spectral radius " << FormatSignificant(spectral_radius, 8) << ", margin 1-rho "
+    << FormatSignificant(stability_margin, 4) << ", slowest decay "
+    << FormatSignificant(decay_rate_per_s, 4) << " 1/s\n";
   s << LoopText(sampled_lqg_loop, "sampled loop, standard LQG (d_e = 0)", discrete.sample_time_s);
   return s.str();
 }

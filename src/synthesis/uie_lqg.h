@@ -23,7 +23,7 @@
 #include "common/state_space.h"
 #include "config/controller_config.h"
 #include "config/discretization.h"
-#include "synthesis/riccati.h"
+#include "riccati/riccati.h"
 
 namespace vsds::synthesis {
 
@@ -51,8 +51,8 @@ struct SynthesisOptions {
   config::Discretization method = config::Discretization::kDare;
   // For every CARE/DARE of the design. Design weights are costs and covariances: an indefinite one
   // is refused (exit 2) rather than solved as an indefinite-weight problem.
-  RiccatiOptions riccati = [] {
-    RiccatiOptions o;
+  vsds::riccati::RiccatiOptions riccati = [] {
+    vsds::riccati::RiccatiOptions o;
     o.require_psd_weights = true;
     return o;
   }();
@@ -117,11 +117,12 @@ struct DofSynthesisSummary {
 
 // Continuous UIE-LQG gains (K_x, K_w, K_r, L, K_d, G_f) on the model (D must be 0).
 config::GainSet ContinuousGains(const StateSpaceModel& model, const DofWeights& w,
-                                const RiccatiOptions& ro, std::vector<std::string>* reports);
+                                const riccati::RiccatiOptions& ro,
+                                std::vector<std::string>* reports);
 // Discrete gain set at sample time Ts by `method` (conventions in config/controller_config.h).
 config::GainSet DiscreteGains(const StateSpaceModel& model, const config::GainSet& continuous,
                               const DofWeights& w, double Ts, config::Discretization method,
-                              const RiccatiOptions& ro, std::vector<std::string>* reports);
+                              const riccati::RiccatiOptions& ro, std::vector<std::string>* reports);
 
 // The discrete (or continuous) controller as a linear system from (r, y) to u, exactly what
 // control::DofController executes: state ξ = [ẑ; x_w; x_f] (x_f omitted without UIE),

@@ -7,10 +7,10 @@
 #include "config/controller_config.h"
 #include "fuzz_util.h"
 #include "observer/meso_file.h"
+#include "riccati/riccati_io.h"
 #include "sim/rig.h"
 #include "sim/scenario.h"
 #include "synthesis/design.h"
-#include "synthesis/riccati_io.h"
 
 #define VSDS_KIND_config 1
 #define VSDS_KIND_design 2
@@ -40,7 +40,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
 #elif VSDS_KIND(VSDS_FUZZ_JSON_KIND) == VSDS_KIND_riccati
     vsds::Json storage;
     const vsds::JsonReader r = vsds::JsonReader::FromFile(path, &storage);
-    vsds::synthesis::RiccatiProblemFromJson(r);
+    vsds::riccati::RiccatiProblemFromJson(r);
 #else
 #error "VSDS_FUZZ_JSON_KIND must name a JSON format"
 #endif

@@ -1,6 +1,6 @@
 // The synthesis stage's modes as enums with name/parse pairs (config::Discretization,
-// RiccatiEquation), the CLI options built from them, and the typed synthesis report's one JSON
-// writer.
+// riccati::RiccatiEquation), the CLI options built from them, and the typed synthesis report's one
+// JSON writer.
 #include <gtest/gtest.h>
 
 #include <set>
@@ -8,8 +8,8 @@
 
 #include "common/json_io.h"
 #include "config/discretization.h"
+#include "riccati/riccati.h"
 #include "synthesis/design.h"
-#include "synthesis/riccati.h"
 #include "synthesis/synthesis_report.h"
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"
@@ -41,20 +41,11 @@ TEST(Discretization, UnknownNamesAreRefusedWithTheAcceptedOnes) {
             "expected \"dare\", \"zoh\" or \"tustin\", got \"euler\"");
 }
 
-TEST(RiccatiEquationNames, RoundTripAndAnyCase) {
-  for (RiccatiEquation e : kAllRiccatiEquations) {
-    RiccatiEquation parsed =
-        e == RiccatiEquation::kCare ? RiccatiEquation::kDare : RiccatiEquation::kCare;
-    ASSERT_TRUE(StringToRiccatiEquation(ToString(e), &parsed));
-    EXPECT_EQ(parsed, e);
-  }
-  EXPECT_STREQ(ToString(RiccatiEquation::kCare), "CARE");  // the result file's "equation"
-  EXPECT_STREQ(ToString(RiccatiEquation::kDare), "DARE");
-  RiccatiEquation e = RiccatiEquation::kCare;
-  EXPECT_TRUE(StringToRiccatiEquation("dare", &e));
-  EXPECT_EQ(e, RiccatiEquation::kDare);
-  EXPECT_FALSE(StringToRiccatiEquation("lyapunov", &e));
-  EXPECT_EQ(e, RiccatiEquation::kDare);
+// The Riccati stage's PSD-weight check is opt-in; synthesis turns it on (its LQ weights are
+// costs, never H∞-type).
+TEST(SynthesisOptions, RequirePsdRiccatiWeights) {
+  EXPECT_TRUE(SynthesisOptions().riccati.require_psd_weights);
+  EXPECT_FALSE(riccati::RiccatiOptions().require_psd_weights);
 }
 
 // Each figure lands under its own key: distinct values, so a swapped or renamed key fails.

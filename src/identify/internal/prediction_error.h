@@ -44,11 +44,8 @@ PredictionErrorResult RefinePredictionError(const ModelStructure& s, const Eigen
 // covariance Q and measurement noise variance r, with P (in *P when not null) the stabilizing
 // solution of the filter Riccati equation
 //   P = Ad P Adᵀ − Ad P Cᵀ (C P Cᵀ + r)⁻¹ C P Adᵀ + Q,
-// by the structure-preserving doubling algorithm (Chu, Fan, Lin & Wang 2004, on the dual control
-// equation in (Adᵀ, Cᵀ)): A₀ = Adᵀ, G₀ = Cᵀ r⁻¹ C, H₀ = Q, W = (I + G H)⁻¹,
-//   A⁺ = A W A,  G⁺ = G + A W G Aᵀ,  H⁺ = H + Aᵀ H W A,   H → P quadratically.
-// (synthesis/riccati.h SolveDare is downstream of identification.) Empty when the doubling does not
-// converge or the gain is not finite (no stabilizing solution).
+// the control DARE of the dual (Adᵀ, Cᵀ), solved by riccati::SolveDare (the one Riccati solver).
+// Empty when no stabilizing solution exists (no stable predictor from this start).
 Eigen::VectorXd KalmanPredictorGain(const Eigen::MatrixXd& Ad, const Eigen::MatrixXd& C,
                                     const Eigen::MatrixXd& Q, double r,
                                     Eigen::MatrixXd* P = nullptr);

@@ -222,7 +222,7 @@ def family_of(text):
 
 
 def riccati_manifest(problems_dir, notes):
-  """The repository's problem set (data/riccati/*.json with X_exact, from the synthesis stage) where it
+  """The repository's problem set (data/riccati/*.json with X_exact, from the riccati stage) where it
   exists, completed by the examples riccati_examples.py generates (BB01AD/BB02AD defaults) that the
   repository set does not already cover with the same example and size."""
   generated = riccati_examples.generate(problems_dir)

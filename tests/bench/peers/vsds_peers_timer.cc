@@ -30,8 +30,8 @@
 
 #include "common/error.h"
 #include "common/json_io.h"
-#include "synthesis/riccati.h"
-#include "synthesis/riccati_io.h"
+#include "riccati/riccati.h"
+#include "riccati/riccati_io.h"
 #if VSDS_PEERS_HAVE_IDENT
 #include "identify/identify.h"
 #include "ingest/log.h"
@@ -63,14 +63,14 @@ vsds::Json TimeRiccati(const vsds::Json& req) {
   const double budget_s = req.value("budget_s", 0.5);
   vsds::Json storage;
   const vsds::JsonReader reader = vsds::JsonReader::FromFile(path, &storage);
-  const vsds::synthesis::RiccatiProblem problem = vsds::synthesis::RiccatiProblemFromJson(reader);
+  const vsds::riccati::RiccatiProblem problem = vsds::riccati::RiccatiProblemFromJson(reader);
   std::vector<double> times;
   const Clock::time_point start = Clock::now();
   // At least 5 solves, then until the budget is spent (same rule as the Octave and SciPy servers).
   while (times.size() < 5 || (Seconds(Clock::now() - start) < budget_s && times.size() < 100000)) {
     const Clock::time_point t0 = Clock::now();
-    const vsds::synthesis::RiccatiSummary s =
-        discrete ? vsds::synthesis::SolveDare(problem) : vsds::synthesis::SolveCare(problem);
+    const vsds::riccati::RiccatiSummary s =
+        discrete ? vsds::riccati::SolveDare(problem) : vsds::riccati::SolveCare(problem);
     times.push_back(Seconds(Clock::now() - t0));
     g_sink = g_sink + s.X(0, 0);
   }

@@ -1,12 +1,12 @@
 #pragma once
-// Internal to the synthesis stage: the stabilizing Riccati solution from the stable invariant
+// Internal to the riccati stage: the stabilizing Riccati solution from the stable invariant
 // (deflating) subspace of the Hamiltonian matrix / symplectic or extended pencil, on the scaled
-// problem (method in synthesis/riccati.h).
+// problem (method in riccati/riccati.h).
 #include <Eigen/Dense>
 
-#include "synthesis/riccati.h"
+#include "riccati/riccati.h"
 
-namespace vsds::synthesis::internal {
+namespace vsds::riccati::internal {
 
 struct SchurSolution {
   Eigen::MatrixXd X;            // the (symmetric) solution of the original, unscaled problem
@@ -18,4 +18,4 @@ struct SchurSolution {
 // not n/n or the stable subspace is not a graph [I; X].
 SchurSolution SolveByOrderedSchur(const RiccatiProblem& p, bool discrete, const RiccatiOptions& o);
 
-}  // namespace vsds::synthesis::internal
+}  // namespace vsds::riccati::internal

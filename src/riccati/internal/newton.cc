@@ -1,14 +1,14 @@
-#include "synthesis/internal/newton.h"
+#include "riccati/internal/newton.h"
 
 #include <cmath>
 #include <limits>
 #include <utility>
 
 #include "common/error.h"
-#include "synthesis/internal/bartels_stewart.h"
-#include "synthesis/internal/numeric_text.h"
+#include "riccati/internal/bartels_stewart.h"
+#include "riccati/internal/numeric_text.h"
 
-namespace vsds::synthesis::internal {
+namespace vsds::riccati::internal {
 
 using Eigen::MatrixXd;
 
@@ -114,4 +114,4 @@ int NewtonRefinement::RefineWithExtendedResidual(const RiccatiOptions& o, double
   return steps;
 }
 
-}  // namespace vsds::synthesis::internal
+}  // namespace vsds::riccati::internal

@@ -1,4 +1,4 @@
-#include "synthesis/internal/problem_checks.h"
+#include "riccati/internal/problem_checks.h"
 
 #include <algorithm>
 #include <complex>
@@ -7,10 +7,11 @@
 #include <vector>
 
 #include "common/error.h"
-#include "synthesis/internal/lapack.h"
-#include "synthesis/internal/numeric_text.h"
+#include "common/text.h"
+#include "riccati/internal/lapack.h"
+#include "riccati/internal/numeric_text.h"
 
-namespace vsds::synthesis::internal {
+namespace vsds::riccati::internal {
 
 namespace {
 
@@ -116,13 +117,13 @@ void CheckUnobservableMode(cd lambda, double r, bool discrete, double a_norm,
     throw ComputationError(
         "riccati: (Q, A) has an unobservable mode on the " +
         std::string(discrete ? "unit circle" : "imaginary axis") +
-        " at λ = " + ComplexText(lambda) + " (PBH smallest singular value " + Num(r) +
+        " at λ = " + FormatComplex(lambda) + " (PBH smallest singular value " + Num(r) +
         " relative to ‖A‖); the pencil has eigenvalues on the boundary and no stabilizing "
         "solution exists");
   }
   if (o.require_detectable) {
     throw ComputationError(
-        "riccati: (Q, A) is not detectable: the unstable mode λ = " + ComplexText(lambda) +
+        "riccati: (Q, A) is not detectable: the unstable mode λ = " + FormatComplex(lambda) +
         " is unobservable from Q (PBH smallest "
         "singular value " +
         Num(r) +
@@ -153,7 +154,7 @@ void CheckPbh(const MatrixXd& Ar, const MatrixXd& control, bool control_is_symme
       const double r = RelativePbhResidual(ArT, a_norm, lambda, uncontrollable_dirs);
       if (r < o.rank_tolerance) {
         throw ComputationError(std::string("riccati: (A, ") + control_name +
-                               ") is not stabilizable: the mode λ = " + ComplexText(lambda) +
+                               ") is not stabilizable: the mode λ = " + FormatComplex(lambda) +
                                " is uncontrollable (PBH smallest singular value " + Num(r) +
                                " relative to ‖A‖); no stabilizing solution exists");
       }
@@ -261,4 +262,4 @@ void CheckProblem(const RiccatiProblem& p, bool discrete, const RiccatiOptions& 
   }
 }
 
-}  // namespace vsds::synthesis::internal
+}  // namespace vsds::riccati::internal

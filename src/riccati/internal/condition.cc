@@ -1,15 +1,15 @@
-#include "synthesis/internal/condition.h"
+#include "riccati/internal/condition.h"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
 #include "common/error.h"
-#include "synthesis/internal/bartels_stewart.h"
-#include "synthesis/internal/numeric_text.h"
-#include "synthesis/internal/residuals.h"
+#include "riccati/internal/bartels_stewart.h"
+#include "riccati/internal/numeric_text.h"
+#include "riccati/internal/residuals.h"
 
-namespace vsds::synthesis::internal {
+namespace vsds::riccati::internal {
 
 namespace {
 
@@ -65,4 +65,4 @@ double ConditionEstimate(const RiccatiProblem& p, const MatrixXd& X, const Matri
                   : omega_inv * p.Q.norm();
 }
 
-}  // namespace vsds::synthesis::internal
+}  // namespace vsds::riccati::internal

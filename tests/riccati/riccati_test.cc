@@ -1,4 +1,4 @@
-#include "synthesis/riccati.h"
+#include "riccati/riccati.h"
 
 #include <gtest/gtest.h>
 
@@ -8,12 +8,11 @@
 
 #include "common/error.h"
 #include "common/json_io.h"
-#include "synthesis/riccati_io.h"
-#include "synthesis/uie_lqg.h"
+#include "riccati/riccati_io.h"
 #include "testing/cli_runner.h"
 #include "testing/test_paths.h"
 
-namespace vsds::synthesis {
+namespace vsds::riccati {
 namespace {
 
 using Eigen::MatrixXd;
@@ -58,7 +57,7 @@ INSTANTIATE_TEST_SUITE_P(CarexDarex, Benchmark,
                          ::testing::Values("carex_1_1", "carex_1_2", "carex_2_3", "carex_3_2",
                                            "darex_1_1", "darex_1_3", "darex_2_1"));
 
-// CAREX 2.4 / 2.5 / 2.6 (tests/synthesis/reference/make_carex_boundary_cases.py): the examples a
+// CAREX 2.4 / 2.5 / 2.6 (tests/riccati/reference/make_carex_boundary_cases.py): the examples a
 // wrong existence test refuses (2.4: Q = 1e-12·I; 2.5: indefinite Q; 2.6: Q eigenvalues spanning
 // 1e-14). Each tolerance is the larger of two named bounds: the first-order error that rounding
 // the data to double can cause, κ·u with κ the exact Byers condition number stored in the file
@@ -92,7 +91,7 @@ class CarexBoundary : public ::testing::TestWithParam<BoundaryCase> {};
 TEST_P(CarexBoundary, SolvedToSlicotAccuracyOrBetter) {
   const BoundaryCase& c = GetParam();
   const std::string path =
-      vsds::testing::SourceDir() + "/tests/synthesis/reference/" + c.file + ".json";
+      vsds::testing::SourceDir() + "/tests/riccati/reference/" + c.file + ".json";
   Json storage;
   const JsonReader r = JsonReader::FromFile(path, &storage);
   const MatrixXd exact = r.GetMatrix("X_exact");
@@ -313,8 +312,6 @@ TEST(Preconditions, PsdWeightsWhenRequired) {
   g.G = MatrixXd::Identity(2, 2);
   g.Q = -MatrixXd::Identity(2, 2);
   ExpectMessage<InputError>([&] { SolveDare(g, o); }, "Q is not positive semidefinite");
-  // Synthesis turns it on by default.
-  EXPECT_TRUE(SynthesisOptions().riccati.require_psd_weights);
 }
 
 // Indefinite weights are legitimate (H∞-type and some LQ problems): only the dichotomy matters.
@@ -506,5 +503,21 @@ TEST(RiccatiCli, BoundaryModeIsExit1) {
   EXPECT_NE(rp.err.find("eigenvalue on the imaginary axis"), std::string::npos) << rp.err;
 }
 
+TEST(RiccatiEquationNames, RoundTripAndAnyCase) {
+  for (RiccatiEquation e : kAllRiccatiEquations) {
+    RiccatiEquation parsed =
+        e == RiccatiEquation::kCare ? RiccatiEquation::kDare : RiccatiEquation::kCare;
+    ASSERT_TRUE(StringToRiccatiEquation(ToString(e), &parsed));
+    EXPECT_EQ(parsed, e);
+  }
+  EXPECT_STREQ(ToString(RiccatiEquation::kCare), "CARE");  // the result file's "equation"
+  EXPECT_STREQ(ToString(RiccatiEquation::kDare), "DARE");
+  RiccatiEquation e = RiccatiEquation::kCare;
+  EXPECT_TRUE(StringToRiccatiEquation("dare", &e));
+  EXPECT_EQ(e, RiccatiEquation::kDare);
+  EXPECT_FALSE(StringToRiccatiEquation("lyapunov", &e));
+  EXPECT_EQ(e, RiccatiEquation::kDare);
+}
+
 }  // namespace
-}  // namespace vsds::synthesis
+}  // namespace vsds::riccati

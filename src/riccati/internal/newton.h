@@ -1,14 +1,14 @@
 #pragma once
-// Internal to the synthesis stage: Newton refinement of a Riccati solution (Kleinman for the
+// Internal to the riccati stage: Newton refinement of a Riccati solution (Kleinman for the
 // CARE, Hewer for the DARE) in residual-correction form, Ω_X(N) = −Res(X), one Lyapunov/Stein
 // equation per step on the real Schur form of the closed loop.
 #include <Eigen/Dense>
 
-#include "synthesis/internal/lapack.h"
-#include "synthesis/internal/residuals.h"
-#include "synthesis/riccati.h"
+#include "riccati/internal/lapack.h"
+#include "riccati/internal/residuals.h"
+#include "riccati/riccati.h"
 
-namespace vsds::synthesis::internal {
+namespace vsds::riccati::internal {
 
 // True when ‖Res(X)‖ ≤ options.newton_skip_relative_residual · (sum of the terms' norms): a
 // double-precision Newton step cannot lower it further.
@@ -62,4 +62,4 @@ class NewtonRefinement {
   bool stable_ = false;
 };
 
-}  // namespace vsds::synthesis::internal
+}  // namespace vsds::riccati::internal

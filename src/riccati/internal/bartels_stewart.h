@@ -1,14 +1,14 @@
 #pragma once
-// Internal to the synthesis stage: Lyapunov and Stein equations on the real Schur form of F by
+// Internal to the riccati stage: Lyapunov and Stein equations on the real Schur form of F by
 // Bartels–Stewart (1×1 and 2×2 diagonal blocks), the linear solves of the Newton steps and of the
 // condition estimate.
 //   Lyapunov: Fᵀ N + N F = M.     Stein: Fᵀ N F − N = M.
 #include <Eigen/Dense>
 #include <vector>
 
-#include "synthesis/internal/lapack.h"
+#include "riccati/internal/lapack.h"
 
-namespace vsds::synthesis::internal {
+namespace vsds::riccati::internal {
 
 // The closed-loop Lyapunov (Stein) operator Ω(N) = FᵀN + NF (FᵀNF − N) on the real Schur form of
 // F, computed once and reused for every right-hand side of the Newton steps and the condition
@@ -36,4 +36,4 @@ class SchurEquationSolver {
   Eigen::MatrixXd flipped_T_;
 };
 
-}  // namespace vsds::synthesis::internal
+}  // namespace vsds::riccati::internal

@@ -45,15 +45,15 @@
 // is available as an opt-in design check (RiccatiOptions::require_detectable) for users who want
 // X to be the unique PSD solution, i.e. every unstable mode penalized.
 //
-// The `vsds riccati` problem and result files are read and written by synthesis/riccati_io.h.
-// The implementation is split by concern under synthesis/internal/ (LAPACK wrappers, input and
+// The `vsds riccati` problem and result files are read and written by riccati/riccati_io.h.
+// The implementation is split by concern under riccati/internal/ (LAPACK wrappers, input and
 // PBH checks, the ordered Schur/QZ solve, Newton refinement, double-double residuals,
 // Bartels–Stewart, condition estimates); this header is the whole public API.
 #include <Eigen/Dense>
 #include <limits>
 #include <string>
 
-namespace vsds::synthesis {
+namespace vsds::riccati {
 
 // Which equation: the continuous (CARE) or the discrete (DARE) algebraic Riccati equation.
 enum class RiccatiEquation { kCare, kDare };
@@ -193,4 +193,4 @@ Eigen::MatrixXd SolveLyapunov(const Eigen::Ref<const Eigen::MatrixXd>& F,
 Eigen::MatrixXd SolveStein(const Eigen::Ref<const Eigen::MatrixXd>& F,
                            const Eigen::Ref<const Eigen::MatrixXd>& M);
 
-}  // namespace vsds::synthesis
+}  // namespace vsds::riccati

@@ -1,4 +1,4 @@
-#include "synthesis/internal/lapack.h"
+#include "riccati/internal/lapack.h"
 
 #include <lapacke.h>
 
@@ -10,7 +10,7 @@
 
 #include "common/error.h"
 
-namespace vsds::synthesis::internal {
+namespace vsds::riccati::internal {
 
 namespace {
 
@@ -158,4 +158,4 @@ OrderedDecomposition OrderedQz(const MatrixXd& L, const MatrixXd& M, StableRegio
   return d;
 }
 
-}  // namespace vsds::synthesis::internal
+}  // namespace vsds::riccati::internal

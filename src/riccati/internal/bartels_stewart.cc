@@ -1,4 +1,4 @@
-#include "synthesis/internal/bartels_stewart.h"
+#include "riccati/internal/bartels_stewart.h"
 
 #include <algorithm>
 #include <complex>
@@ -6,9 +6,9 @@
 #include <utility>
 
 #include "common/error.h"
-#include "synthesis/internal/numeric_text.h"
+#include "riccati/internal/numeric_text.h"
 
-namespace vsds::synthesis::internal {
+namespace vsds::riccati::internal {
 
 namespace {
 
@@ -168,4 +168,4 @@ MatrixXd SchurEquationSolver::SolveAdjointInSchurBasis(const MatrixXd& C) const 
   return SolveQuasiTriangular(flipped_T_, flipped_blocks_, C.reverse(), stein_).reverse();
 }
 
-}  // namespace vsds::synthesis::internal
+}  // namespace vsds::riccati::internal

@@ -1,12 +1,12 @@
 #pragma once
-// Internal to the synthesis stage: the Riccati equation evaluated at a given X (forms in
-// synthesis/riccati.h): residual (in double and in double-double), the closed loop and gain,
+// Internal to the riccati stage: the Riccati equation evaluated at a given X (forms in
+// riccati/riccati.h): residual (in double and in double-double), the closed loop and gain,
 // and the sum of the norms of the equation's terms that relative residuals divide by.
 #include <Eigen/Dense>
 
-#include "synthesis/riccati.h"
+#include "riccati/riccati.h"
 
-namespace vsds::synthesis::internal {
+namespace vsds::riccati::internal {
 
 // S, or the n × m zero matrix when the problem has no cross term.
 Eigen::MatrixXd CrossOrZero(const RiccatiProblem& p);
@@ -34,4 +34,4 @@ double TermsNorm(const RiccatiProblem& p, const Eigen::MatrixXd& X, bool discret
 Eigen::MatrixXd ExtendedResidualAt(const RiccatiProblem& p, const Eigen::MatrixXd& X,
                                    bool discrete);
 
-}  // namespace vsds::synthesis::internal
+}  // namespace vsds::riccati::internal

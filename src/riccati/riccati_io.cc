@@ -1,10 +1,10 @@
-#include "synthesis/riccati_io.h"
+#include "riccati/riccati_io.h"
 
 #include <string>
 
-#include "synthesis/internal/numeric_text.h"
+#include "riccati/internal/numeric_text.h"
 
-namespace vsds::synthesis {
+namespace vsds::riccati {
 
 namespace {
 
@@ -81,4 +81,4 @@ Json RiccatiSummaryToJson(const RiccatiSummary& s) {
   return j;
 }
 
-}  // namespace vsds::synthesis
+}  // namespace vsds::riccati

@@ -1,25 +1,15 @@
-#include "synthesis/internal/numeric_text.h"
+#include "riccati/internal/numeric_text.h"
 
 #include <sstream>
 
 #include "common/text.h"
 
-namespace vsds::synthesis::internal {
+namespace vsds::riccati::internal {
 
 std::string Num(double v, int precision) { return FormatSignificant(v, precision); }
 
 std::string Shape(const Eigen::MatrixXd& m) {
   return std::to_string(m.rows()) + "x" + std::to_string(m.cols());
-}
-
-std::string ComplexText(std::complex<double> z, int precision, bool omit_zero_imaginary) {
-  std::ostringstream s;
-  s.precision(precision);
-  s << z.real();
-  if (!omit_zero_imaginary || z.imag() != 0.0) {
-    s << (z.imag() < 0 ? "-" : "+") << std::abs(z.imag()) << "i";
-  }
-  return s.str();
 }
 
 Eigen::MatrixXd Sym(const Eigen::MatrixXd& m) { return 0.5 * (m + m.transpose()); }
@@ -36,4 +26,4 @@ double MinEigenvalue(const Eigen::MatrixXd& m) {
       .minCoeff();
 }
 
-}  // namespace vsds::synthesis::internal
+}  // namespace vsds::riccati::internal

@@ -1,9 +1,9 @@
-#include "synthesis/internal/double_double.h"
+#include "riccati/internal/double_double.h"
 
 #include <cmath>
 #include <utility>
 
-namespace vsds::synthesis::internal {
+namespace vsds::riccati::internal {
 
 DDMatrix::DDMatrix(const Eigen::MatrixXd& m) : DDMatrix(m.rows(), m.cols()) {
   for (Eigen::Index i = 0; i < rows; ++i)
@@ -70,4 +70,4 @@ bool SolveDD(DDMatrix m, DDMatrix rhs, DDMatrix* z) {
   return true;
 }
 
-}  // namespace vsds::synthesis::internal
+}  // namespace vsds::riccati::internal

@@ -1,5 +1,5 @@
 #pragma once
-// Internal to the synthesis stage: double-double arithmetic (about 32 significant digits) for the
+// Internal to the riccati stage: double-double arithmetic (about 32 significant digits) for the
 // Riccati residual that the last Newton steps need.
 //
 // The Newton correction is only as good as the residual it is fed. Evaluated in double, the
@@ -12,7 +12,7 @@
 #include <Eigen/Dense>
 #include <vector>
 
-namespace vsds::synthesis::internal {
+namespace vsds::riccati::internal {
 
 // The unevaluated sum hi + lo with |lo| ≤ ulp(hi)/2.
 struct DD {
@@ -88,4 +88,4 @@ void AddInPlace(DDMatrix* a, const DDMatrix& b, double sign);
 // when M is singular to working precision.
 bool SolveDD(DDMatrix m, DDMatrix rhs, DDMatrix* z);
 
-}  // namespace vsds::synthesis::internal
+}  // namespace vsds::riccati::internal

@@ -1,4 +1,4 @@
-#include "synthesis/internal/schur_solve.h"
+#include "riccati/internal/schur_solve.h"
 
 #include <algorithm>
 #include <cmath>
@@ -7,11 +7,12 @@
 #include <string>
 
 #include "common/error.h"
-#include "synthesis/internal/lapack.h"
-#include "synthesis/internal/numeric_text.h"
-#include "synthesis/internal/residuals.h"
+#include "common/text.h"
+#include "riccati/internal/lapack.h"
+#include "riccati/internal/numeric_text.h"
+#include "riccati/internal/residuals.h"
 
-namespace vsds::synthesis::internal {
+namespace vsds::riccati::internal {
 
 namespace {
 
@@ -100,7 +101,7 @@ void CheckDichotomy(const VectorXcd& eigenvalues, const VectorXd& beta, int sdim
                            (discrete
                                 ? "symplectic pencil has an eigenvalue on the unit circle"
                                 : "Hamiltonian pencil has an eigenvalue on the imaginary axis") +
-                           " (λ = " + ComplexText(closest) + ", relative distance " +
+                           " (λ = " + FormatComplex(closest) + ", relative distance " +
                            Num(min_dist) + "): no stabilizing solution");
   }
   if (sdim != n) {
@@ -233,4 +234,4 @@ SchurSolution SolveByOrderedSchur(const RiccatiProblem& p, bool discrete, const 
   return {Sym(sc.rho * (ti.asDiagonal() * Xs * ti.asDiagonal())), sc.rho};
 }
 
-}  // namespace vsds::synthesis::internal
+}  // namespace vsds::riccati::internal

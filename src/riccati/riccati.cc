@@ -1,4 +1,4 @@
-#include "synthesis/riccati.h"
+#include "riccati/riccati.h"
 
 #include <cctype>
 #include <chrono>
@@ -10,15 +10,16 @@
 
 #include "common/enum_names.h"
 #include "common/error.h"
-#include "synthesis/internal/bartels_stewart.h"
-#include "synthesis/internal/condition.h"
-#include "synthesis/internal/newton.h"
-#include "synthesis/internal/numeric_text.h"
-#include "synthesis/internal/problem_checks.h"
-#include "synthesis/internal/residuals.h"
-#include "synthesis/internal/schur_solve.h"
+#include "common/text.h"
+#include "riccati/internal/bartels_stewart.h"
+#include "riccati/internal/condition.h"
+#include "riccati/internal/newton.h"
+#include "riccati/internal/numeric_text.h"
+#include "riccati/internal/problem_checks.h"
+#include "riccati/internal/residuals.h"
+#include "riccati/internal/schur_solve.h"
 
-namespace vsds::synthesis {
+namespace vsds::riccati {
 
 namespace {
 
@@ -216,10 +217,10 @@ std::string RiccatiSummary::FullReport() const {
     << "  stability margin       " << stability_margin << "\n"
     << "  closed-loop poles     ";
   for (Eigen::Index i = 0; i < closed_loop_poles.size(); ++i)
-    s << " " << internal::ComplexText(closed_loop_poles(i));
+    s << " " << FormatComplex(closed_loop_poles(i));
   s << "\n  time                   " << time_s << " s (checks " << time_checks_s << ", QZ "
     << time_qz_s << ", Newton " << time_newton_s << ", condition " << time_condition_s << ")\n";
   return s.str();
 }
 
-}  // namespace vsds::synthesis
+}  // namespace vsds::riccati

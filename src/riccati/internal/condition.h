@@ -1,12 +1,12 @@
 #pragma once
-// Internal to the synthesis stage: condition and error estimates of a Riccati solution, from
+// Internal to the riccati stage: condition and error estimates of a Riccati solution, from
 // ‖Ω⁻¹‖ of the closed-loop Lyapunov (Stein) operator estimated in the closed loop's Schur basis.
 #include <Eigen/Dense>
 
-#include "synthesis/internal/lapack.h"
-#include "synthesis/riccati.h"
+#include "riccati/internal/lapack.h"
+#include "riccati/riccati.h"
 
-namespace vsds::synthesis::internal {
+namespace vsds::riccati::internal {
 
 // ‖Ω⁻¹‖ (Frobenius-induced) of the closed loop F = U T Uᵀ by power iteration (5 steps of
 // Ω⁻* Ω⁻¹) in the Schur basis (the orthogonal change of basis leaves the norm unchanged);
@@ -24,4 +24,4 @@ double ConditionEstimate(const RiccatiProblem& p, const Eigen::MatrixXd& X,
                          const Eigen::MatrixXd& F, double omega_inv, bool discrete,
                          const RiccatiOptions& o);
 
-}  // namespace vsds::synthesis::internal
+}  // namespace vsds::riccati::internal

@@ -1,10 +1,10 @@
 #pragma once
-// Internal to the synthesis stage: the LAPACK calls of the Riccati solver, over Eigen types (this
+// Internal to the riccati stage: the LAPACK calls of the Riccati solver, over Eigen types (this
 // header does not include lapacke.h). Each wrapper copies its input (LAPACK overwrites it) and
 // throws ComputationError with the LAPACK routine and info code when the routine fails.
 #include <Eigen/Dense>
 
-namespace vsds::synthesis::internal {
+namespace vsds::riccati::internal {
 
 // Eigenvalues of a real square matrix (dgeev, no vectors).
 Eigen::VectorXcd Eigenvalues(const Eigen::MatrixXd& m);
@@ -47,4 +47,4 @@ OrderedDecomposition OrderedRealSchur(const Eigen::MatrixXd& L);
 OrderedDecomposition OrderedQz(const Eigen::MatrixXd& L, const Eigen::MatrixXd& M,
                                StableRegion region);
 
-}  // namespace vsds::synthesis::internal
+}  // namespace vsds::riccati::internal

@@ -1,13 +1,13 @@
-#include "synthesis/internal/residuals.h"
+#include "riccati/internal/residuals.h"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
-#include "synthesis/internal/double_double.h"
-#include "synthesis/internal/numeric_text.h"
+#include "riccati/internal/double_double.h"
+#include "riccati/internal/numeric_text.h"
 
-namespace vsds::synthesis::internal {
+namespace vsds::riccati::internal {
 
 namespace {
 
@@ -158,4 +158,4 @@ MatrixXd ExtendedResidualAt(const RiccatiProblem& p, const MatrixXd& Xd, bool di
   return ok ? res.Rounded() : MatrixXd();
 }
 
-}  // namespace vsds::synthesis::internal
+}  // namespace vsds::riccati::internal

@@ -3,9 +3,9 @@
 #include <Eigen/Dense>
 
 #include "common/json_io.h"
-#include "synthesis/riccati.h"
+#include "riccati/riccati.h"
 
-namespace vsds::synthesis {
+namespace vsds::riccati {
 
 // The problem file: {"A","Q","B","R"[,"S"]} or {"A","G","Q"}; an optional
 // "format": "vsds.riccati/1" and free "name"/"source"/"X_exact" keys are accepted. Throws
@@ -21,4 +21,4 @@ Json RiccatiSummaryToJson(const RiccatiSummary& summary);
 // [[re, im], ...]
 Json ComplexVectorToJson(const Eigen::VectorXcd& v);
 
-}  // namespace vsds::synthesis
+}  // namespace vsds::riccati

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Writes tests/synthesis/reference/carex_2_{4,5,6}.json: the CAREX examples that test the solver's
+"""Writes tests/riccati/reference/carex_2_{4,5,6}.json: the CAREX examples that test the solver's
 existence conditions rather than its accuracy on benign data.
 
   CAREX 2.4 (Bai/Qian 1994, eps = 1e-6): Q = eps^2 I = 1e-12 I, exactly full rank but tiny against
@@ -16,7 +16,7 @@ the peer comparison score the same problems. Each file also carries the exact By
 of the closed-loop Lyapunov operator Omega(N) = F^T N + N F at X_exact, computed from its Kronecker matrix
 at 50 digits (infinite for CAREX 2.5: Omega is singular there). The tests derive their tolerances from it.
 
-Run: /usr/bin/python3 tests/synthesis/reference/make_carex_boundary_cases.py
+Run: /usr/bin/python3 tests/riccati/reference/make_carex_boundary_cases.py
 """
 import json
 import os

@@ -8,7 +8,7 @@ solution evaluated here in double precision (exact rationals / square roots; for
 cosine sum). "discrete" says which equation; the peer-comparison script feeds the same files to
 Octave and SciPy.
 
-Run: /usr/bin/python3 tests/synthesis/reference/make_riccati_problems.py
+Run: /usr/bin/python3 tests/riccati/reference/make_riccati_problems.py
 """
 import json
 import math
