@@ -247,17 +247,6 @@ Start ComputeStart(const StartSpec& spec, const SubspaceData& d, const ModelStru
   return st;
 }
 
-// The default start's fit and stabilization (the report's "subspace" line).
-void ReportDefaultStart(const Start& st, const std::vector<ingest::Log>& logs,
-                        IdentifySummary* sum) {
-  sum->initial_model_stabilized = st.stabilized;
-  PooledFit fit;
-  for (size_t e = 0; e < logs.size(); ++e) {
-    fit.Add(logs[e].y, SimulateStructure(st.structure, st.theta, st.x0.col(e), logs[e].u));
-  }
-  sum->subspace_estimation_percent = fit.PooledPercent();
-}
-
 // 1.4826·MAD of the structure's residuals on all estimation records.
 double ResidualSigma(const ModelStructure& s, const Eigen::VectorXd& theta,
                      const Eigen::MatrixXd& x0, const std::vector<ingest::Log>& logs) {
@@ -305,34 +294,15 @@ RefineOptions FitRefineOptions(const IdentifyOptions& o, const Start& start,
   return ro;
 }
 
-// A short refinement of every usable start (pipeline.h RankStarts); the lowest estimation cost
-// wins (index returned; in *theta, *x0 what the full refinement starts from: the winner's short
-// refinement, or the start itself when it had none).
-int SelectStart(const std::vector<Start>& starts, const std::vector<SubspaceExperiment>& refs,
-                const IdentifyOptions& o, const RefineOptions& ro, IdentifySummary* sum,
-                Eigen::VectorXd* theta, Eigen::MatrixXd* x0) {
-  const RefineOptions short_opts = ShortRefineOptions(ro, o);
-  std::vector<RefineResult> refined(starts.size());
-  const auto short_refine = [&](int i) {
-    refined[i] = Refine(starts[i].structure, starts[i].theta, refs, starts[i].x0, short_opts);
-    return refined[i].final_cost;
-  };
-  const int best = RankStarts(o.refine, short_refine, &sum->starts).front();
-  const bool short_refined = std::isfinite(sum->starts[best].refined_cost);
-  *theta = short_refined ? refined[best].theta : starts[best].theta;
-  *x0 = short_refined ? refined[best].x0 : starts[best].x0;
-  return best;
-}
-
 // The full refinement from the selected start. With a robust loss whose scale came from the
 // data, the scale is re-estimated from the refined model's residuals and the fit repeated until
 // it has settled (pipeline.h RefineUntilScaleSettles: the start's residuals overstate the noise
 // when the start is poor; the refined ones are the estimate the loss should use).
-RefineResult RefineFully(const ModelStructure& s, const Eigen::VectorXd& theta_start,
-                         const Eigen::MatrixXd& x0_start,
-                         const std::vector<SubspaceExperiment>& refs,
-                         const std::vector<ingest::Log>& logs, const IdentifyOptions& o,
-                         RefineOptions ro, IdentifySummary* sum) {
+RefineResult FullRefinement(const ModelStructure& s, const Eigen::VectorXd& theta_start,
+                            const Eigen::MatrixXd& x0_start,
+                            const std::vector<SubspaceExperiment>& refs,
+                            const std::vector<ingest::Log>& logs, const IdentifyOptions& o,
+                            RefineOptions ro, IdentifySummary* sum) {
   RefineResult r;
   if (ro.robust_loss == RobustLoss::kNone || o.refinement.robust_scale > 0) {
     r = Refine(s, theta_start, refs, x0_start, ro);
@@ -371,49 +341,6 @@ OutlierReport StructureOutliers(const ModelStructure& s, const Eigen::VectorXd& 
     records.push_back({logs[e].source, logs[e].start_time_s, logs[e].sample_time_s, res[e]});
   }
   return FindOutliers(records, threshold);
-}
-
-// Step 3: a short refinement of every start, the lowest estimation cost in full. A refinement
-// that fails (diverges: every step refused) is a ComputationError naming the records and, when
-// the start's residuals have outliers, where they are.
-void RefineStep(const std::vector<Start>& starts, const std::vector<ingest::Log>& logs,
-                const IdentifyOptions& o, ModelStructure* s, Eigen::VectorXd* theta,
-                Eigen::MatrixXd* x0, bool* stabilized, IdentifySummary* sum) {
-  const auto t_ref = std::chrono::steady_clock::now();
-  const auto refs = Refs(logs);
-  const int first = FirstUsableStart(sum->starts);
-  const RefineOptions ro = FitRefineOptions(o, starts[first], logs, sum);
-  Eigen::VectorXd theta_start;
-  const int best = SelectStart(starts, refs, o, ro, sum, &theta_start, x0);
-  *s = starts[best].structure;
-  sum->starts[best].selected = true;
-  sum->winning_start = sum->starts[best].label;
-  *theta = theta_start;
-  *stabilized = starts[best].stabilized;
-  if (o.refine) {
-    try {
-      sum->refinement = RefineFully(*s, theta_start, *x0, refs, logs, o, ro, sum);
-    } catch (const ComputationError& e) {
-      const OutlierReport out =
-          StructureOutliers(starts[best].structure, starts[best].theta, starts[best].x0, logs,
-                            o.outlier_threshold_sigmas);
-      std::string why = OneLine(e.what());
-      if (out.count > 0)
-        why += "; the start model's residuals show " + OutlierWarning(out, ro.robust_loss);
-      throw ComputationError(why);
-    }
-    // The report's "cost a -> b" runs from the winning subspace model, not from its short
-    // refinement (with a robust loss both ends are of the robust cost, from the full solve).
-    if (ro.robust_loss == RobustLoss::kNone) {
-      sum->refinement.initial_cost = sum->starts[best].start_cost;
-    }
-    *theta = sum->refinement.theta;
-    *x0 = sum->refinement.x0;
-  } else {
-    sum->refinement.termination = "refinement skipped";
-    sum->refinement.covariance_message = "refinement skipped";
-  }
-  sum->refinement_seconds = SecondsSince(t_ref);
 }
 
 // Step 3b (--noise-model innovations): the prediction-error fit from the output-error optimum
@@ -493,101 +420,181 @@ double EvaluateStructureFits(const ModelStructure& s, const Eigen::VectorXd& the
   return EvaluateFits(logs, validation, parameters, o, estimation_yhat, validation_yhat, sum);
 }
 
-// Step 4b: what the user must not overlook.
-void AddWarnings(const StateSpaceModel& model, const SubspaceData& d,
-                 const std::vector<ingest::Log>& logs, const std::vector<ingest::Log>& validation,
-                 const IdentifyOptions& o, bool stabilized, IdentifySummary* sum) {
-  const std::vector<double> pole_f = PoleFrequenciesHz(model);
-  for (size_t i = 0; i < pole_f.size(); ++i) {
-    // An octave of margin: a pole an octave beyond the excited band still shapes the response
-    // inside it measurably; further out its location is extrapolation.
-    if (pole_f[i] > 2.0 * d.band_hi_hz || pole_f[i] < 0.5 * d.band_lo_hz) {
-      sum->warnings.push_back("excitation: the input excites " + Fmt("%.3g", d.band_lo_hz) + "-" +
-                              Fmt("%.3g", d.band_hi_hz) +
-                              " Hz (99 % of its power) but the model has a pole at " +
-                              Fmt("%.3g", pole_f[i]) +
-                              " Hz outside that band: that pole is extrapolated, not measured");
-      break;
+// The SISO side of every step of the order driver (pipeline.h IdentifyOrderSteps): the
+// structure's parameters θ (model_structure.h) refined by refine.cc, with the steps only this
+// structure has: the robust loss's scale, the input delay, the prediction-error fit, the
+// frequency response and the excitation warning.
+struct SisoPath {
+  using Candidate = identify::Candidate;
+  using Start = identify::Start;
+  // One start's structure and parameters as refined so far (not, shortly or fully).
+  struct Fitted {
+    ModelStructure structure;
+    Eigen::VectorXd theta;
+    Eigen::MatrixXd x0;
+    bool stabilized = false;
+  };
+  // The best start after its short refinement is the one refined fully: the SISO refinement
+  // reaches the optimum its short refinement points to.
+  static constexpr int kFullyRefinedStarts = 1;
+
+  const std::vector<ingest::Log>& logs;
+  const std::vector<ingest::Log>& validation;
+  const IdentifyOptions& o;
+  const int order;
+  const DelaySetting delay;
+  const std::vector<std::string> input_names;
+  const bool stable_structure;
+  const ModelStructure s;
+  const std::vector<SubspaceExperiment> refs;
+  SubspaceData d;
+  RefineOptions ro;
+
+  SisoPath(const std::vector<ingest::Log>& l, const std::vector<ingest::Log>& v,
+           const IdentifyOptions& opt, int n, const DelaySetting& ds)
+      : logs(l),
+        validation(v),
+        o(opt),
+        order(n),
+        delay(ds),
+        input_names{opt.input.name},
+        stable_structure(!opt.allow_unstable),
+        s(MakeStructure(l, opt, n, ds)),
+        refs(Refs(l)),
+        ro(opt.refinement) {}
+
+  std::vector<Start> Starts(IdentifySummary* sum) {
+    PrepareSubspaceData(logs, o, delay, &d);
+    sum->subspace_decimation = d.decimation;
+    std::vector<Start> starts;
+    const auto compute = [&](const StartSpec& spec, StartCandidate* sc) {
+      // The report's block rows and singular values: of the first start that computes.
+      return ComputeStart(spec, d, s, order, logs, sum->subspace_singular_values.size() == 0, sc,
+                          sum);
+    };
+    ComputeStarts(StartSpecs(FitSubspaceOptions(o), o, order, 1, sum->estimation_samples, true), "",
+                  compute, &starts, &sum->starts);
+    return starts;
+  }
+
+  // The default start's fit and stabilization (the report's "subspace" line).
+  void ReportDefaultStart(const Start& st, IdentifySummary* sum) const {
+    sum->initial_model_stabilized = st.stabilized;
+    PooledFit fit;
+    for (size_t e = 0; e < logs.size(); ++e) {
+      fit.Add(logs[e].y, SimulateStructure(st.structure, st.theta, st.x0.col(e), logs[e].u));
+    }
+    sum->subspace_estimation_percent = fit.PooledPercent();
+  }
+
+  // The robust loss's scale, from the default start's residuals.
+  void PrepareRefinement(const std::vector<Start>& starts, IdentifySummary* sum) {
+    ro = FitRefineOptions(o, starts[FirstUsableStart(sum->starts)], logs, sum);
+  }
+
+  double ShortRefine(const Start& st, Fitted* f, bool* converged) const {
+    const RefineResult r = Refine(st.structure, st.theta, refs, st.x0, ShortRefineOptions(ro, o));
+    *f = {st.structure, r.theta, r.x0, st.stabilized};
+    *converged = r.converged;
+    return r.final_cost;
+  }
+
+  Fitted Unrefined(const Start& st) const { return {st.structure, st.theta, st.x0, st.stabilized}; }
+
+  // The full refinement (FullRefinement) from `from`. A refinement that fails (diverges: every
+  // step refused) is a ComputationError naming, when the start's residuals have outliers, where
+  // they are. The report's "cost a -> b" runs from the subspace model, not from its short
+  // refinement (with a robust loss both ends are of the robust cost, from the full solve).
+  std::pair<Fitted, double> RefineFully(const Start& st, const StartCandidate& sc, Fitted from,
+                                        IdentifySummary* trial) const {
+    try {
+      trial->refinement =
+          FullRefinement(from.structure, from.theta, from.x0, refs, logs, o, ro, trial);
+    } catch (const ComputationError& e) {
+      const OutlierReport out =
+          StructureOutliers(st.structure, st.theta, st.x0, logs, o.outlier_threshold_sigmas);
+      std::string why = OneLine(e.what());
+      if (out.count > 0)
+        why += "; the start model's residuals show " + OutlierWarning(out, ro.robust_loss);
+      throw ComputationError(why);
+    }
+    if (ro.robust_loss == RobustLoss::kNone) trial->refinement.initial_cost = sc.start_cost;
+    from.theta = trial->refinement.theta;
+    from.x0 = trial->refinement.x0;
+    return {from, std::numeric_limits<double>::quiet_NaN()};
+  }
+
+  void AfterRefinement(Fitted* f, IdentifySummary* sum) const {
+    if (o.noise_model == NoiseModel::kInnovations)
+      PredictionErrorStep(f->structure, logs, validation, o, &f->theta, &f->x0, sum);
+    ReportDelay(f->structure, f->theta, sum);
+  }
+
+  StateSpaceModel Model(const Fitted& f) const {
+    StateSpaceModel m = ModelFor(f.structure, f.theta);
+    m.name = o.name;
+    m.input = o.input;
+    m.output = o.output;
+    return m;
+  }
+
+  double EvaluateFits(const Fitted& f, IdentifySummary* sum) const {
+    return EvaluateStructureFits(f.structure, f.theta, f.x0, logs, validation, o, sum);
+  }
+
+  void Statistics(const Fitted& f, const StateSpaceModel& model, IdentifySummary* sum) const {
+    const double ts = s.sample_time_s;
+    PoleAndGainStatistics(StructureMatrixDerivatives(f.structure, f.theta), s.time_domain,
+                          s.time_domain, ts, sum->refinement.theta_covariance,
+                          sum->refinement.covariance_ok, sum);
+    sum->frequency =
+        CompareFrequencyResponse(logs.front().u, logs.front().y, ts, model, o.frequency_points);
+  }
+
+  // A pole outside the input's excited band.
+  void ModelWarnings(const StateSpaceModel& model, IdentifySummary* sum) const {
+    const std::vector<double> pole_f = PoleFrequenciesHz(model);
+    for (size_t i = 0; i < pole_f.size(); ++i) {
+      // An octave of margin: a pole an octave beyond the excited band still shapes the response
+      // inside it measurably; further out its location is extrapolation.
+      if (pole_f[i] > 2.0 * d.band_hi_hz || pole_f[i] < 0.5 * d.band_lo_hz) {
+        sum->warnings.push_back("excitation: the input excites " + Fmt("%.3g", d.band_lo_hz) + "-" +
+                                Fmt("%.3g", d.band_hi_hz) +
+                                " Hz (99 % of its power) but the model has a pole at " +
+                                Fmt("%.3g", pole_f[i]) +
+                                " Hz outside that band: that pole is extrapolated, not measured");
+        break;
+      }
     }
   }
-  const std::string poorly = PoorlyDeterminedWarning(*sum, o);
-  if (!poorly.empty()) sum->warnings.push_back(poorly);
-  ClippingWarnings(logs, validation, sum);
-  const std::string outliers = OutlierWarning(sum->outliers, sum->robust.loss);
-  if (!outliers.empty()) sum->warnings.push_back(outliers);
-  if (stabilized) {
-    sum->warnings.push_back(
-        "the subspace model was unstable; its unstable poles were reflected "
-        "into the stable region before refinement");
-  }
-  const std::string unconverged = ConvergenceWarning(o, *sum);
-  if (!unconverged.empty()) sum->warnings.push_back(unconverged);
-}
 
-// One order with one delay setting: subspace starts (1-2), refinement (3), validation (4).
+  std::string StartWarning(const Fitted& f) const {
+    return f.stabilized ? "the subspace model was unstable; its unstable poles were reflected "
+                          "into the stable region before refinement"
+                        : "";
+  }
+
+  void Keep(const Fitted& f, Candidate* c) const {
+    c->structure = f.structure;
+    c->theta = f.theta;
+    c->x0 = f.x0;
+  }
+};
+
+// One order with one delay setting (pipeline.h IdentifyOrderSteps); with delay.subspace_only
+// only the subspace fit that ranks a delay candidate.
 Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOptions& o, int order,
                         const std::vector<ingest::Log>& validation,
                         const DelaySetting& delay = DelaySetting()) {
-  const auto t_start = std::chrono::steady_clock::now();
-  Candidate c;
-  IdentifySummary& sum = c.summary;
-  const double ts = logs.front().sample_time_s;
-  ModelStructure s = MakeStructure(logs, o, order, delay);
-  sum.order = order;
-  sum.time_domain = o.time_domain;
-  sum.sample_time_s = ts;
-  for (const auto& l : logs) sum.estimation_samples += l.num_samples();
-
-  // ---- 1-2. Subspace initialization ----
-  const auto t_sub = std::chrono::steady_clock::now();
-  SubspaceData d;
-  PrepareSubspaceData(logs, o, delay, &d);
-  const SubspaceOptions so = FitSubspaceOptions(o);
-  sum.subspace_decimation = d.decimation;
   if (delay.subspace_only) {
-    RankBySubspaceFit(d, order, so, &sum);
+    Candidate c;
+    SubspaceData d;
+    PrepareSubspaceData(logs, o, delay, &d);
+    RankBySubspaceFit(d, order, FitSubspaceOptions(o), &c.summary);
     return c;
   }
-  std::vector<Start> starts;
-  const auto compute = [&](const StartSpec& spec, StartCandidate* sc) {
-    // The report's block rows and singular values: of the first start that computes.
-    return ComputeStart(spec, d, s, order, logs, sum.subspace_singular_values.size() == 0, sc,
-                        &sum);
-  };
-  ComputeStarts(StartSpecs(so, o, order, 1, sum.estimation_samples, true), "", compute, &starts,
-                &sum.starts);
-  ReportDefaultStart(starts[FirstUsableStart(sum.starts)], logs, &sum);
-  sum.subspace_seconds = SecondsSince(t_sub);
-
-  // ---- 3. Refinement ----
-  Eigen::VectorXd theta;
-  Eigen::MatrixXd x0;
-  bool stabilized = false;
-  RefineStep(starts, logs, o, &s, &theta, &x0, &stabilized, &sum);
-  if (o.noise_model == NoiseModel::kInnovations)
-    PredictionErrorStep(s, logs, validation, o, &theta, &x0, &sum);
-  ReportDelay(s, theta, &sum);
-  c.structure = s;
-  c.theta = theta;
-  c.x0 = x0;
-
-  // ---- 4. Validation ----
-  const auto t_val = std::chrono::steady_clock::now();
-  c.model = ModelFor(s, theta);
-  c.model.name = o.name;
-  c.model.input = o.input;
-  c.model.output = o.output;
-  c.aic = EvaluateStructureFits(s, theta, x0, logs, validation, o, &sum);
-  CheckDataAgainstModel(logs, validation, ts, {o.input.name}, c.model, !o.allow_unstable, &sum);
-  PoleAndGainStatistics(StructureMatrixDerivatives(s, theta), s.time_domain, s.time_domain, ts,
-                        sum.refinement.theta_covariance, sum.refinement.covariance_ok, &sum);
-  sum.frequency =
-      CompareFrequencyResponse(logs.front().u, logs.front().y, ts, c.model, o.frequency_points);
-  AddWarnings(c.model, d, logs, validation, o, stabilized, &sum);
-  sum.validation_seconds = SecondsSince(t_val);
-  sum.total_seconds = SecondsSince(t_start);
-  sum.run = true;
-  return c;
+  SisoPath path(logs, validation, o, order, delay);
+  return IdentifyOrderSteps(path);
 }
 
 // ---- The input delay search ----

@@ -61,20 +61,14 @@ struct OrderInputs {
 };
 
 // The structure of an order-`order` model of these logs (sizes from the first record, D fitted
-// as the options say) and the summary's fields known before any fit.
-MimoStructure StartSummary(const std::vector<MimoLog>& logs, const IdentifyOptions& o, int order,
-                           IdentifySummary* sum) {
+// as the options say).
+MimoStructure MakeMimoStructure(const std::vector<MimoLog>& logs, const IdentifyOptions& o,
+                                int order) {
   MimoStructure s;
   s.n = order;
   s.m = static_cast<int>(logs.front().u.cols());
   s.p = static_cast<int>(logs.front().y.cols());
   s.fit_d = o.fit_d;
-  sum->order = order;
-  sum->time_domain = o.time_domain;
-  sum->sample_time_s = logs.front().sample_time_s;
-  sum->num_inputs = s.m;
-  sum->num_outputs = s.p;
-  for (const auto& l : logs) sum->estimation_samples += l.num_samples();
   return s;
 }
 
@@ -164,21 +158,6 @@ void ComputeStartsFrom(const OrderInputs& in, const std::vector<StartSpec>& spec
   ComputeStarts(specs, suffix, compute, starts, &sum->starts);
 }
 
-// The first usable start's estimation fit (what the single-start path reports as the subspace
-// fit); ComputationError when no start could be computed.
-void FirstStartFit(const OrderInputs& in, const std::vector<MimoStart>& starts,
-                   IdentifySummary* sum) {
-  const MimoStart& st = starts[FirstUsableStart(sum->starts)];
-  Eigen::MatrixXd x0;
-  SimulationCost(st.A, st.B, st.C, st.D, in.ex, &x0);
-  PooledFit fit;
-  for (size_t e = 0; e < in.logs.size(); ++e) {
-    const MimoLog& l = in.logs[e];
-    fit.Add(l.y, SimulateMimo(st.A, st.B, st.C, st.D, x0.col(e), l.u));
-  }
-  sum->subspace_estimation_percent = fit.PooledPercent();
-}
-
 // The discrete model (at the log's rate) the validation step evaluates, with the estimation
 // records' initial states (n × records).
 struct MimoFitted {
@@ -205,65 +184,6 @@ void CopyRefinementSummary(double initial, IdentifySummary* sum) {
   sum->refinement.covariance_message = r.covariance_message;
   sum->refinement.ceres_brief_report = r.ceres_brief_report;
   sum->refinement.ceres_full_report = r.ceres_full_report;
-}
-
-// Starts refined fully: the best two by their short refinement's cost. Eight iterations tell a
-// start in a poor basin from a good one, but not always the better of two good ones (CD-player
-// arm, order 4: the runner-up after 8 iterations ends higher); the full refinement of both,
-// compared by one criterion, decides.
-constexpr int kFullyRefinedStarts = 2;
-// Unless they are one: a start whose short refinement converged to the cost of an earlier-ranked
-// converged one within this relative difference is at the same optimum (the refinement's
-// function tolerance is 1e-10: one optimum's costs agree far closer, two optima's rarely do), and
-// its full refinement, from the same model and the same noise estimates, would repeat the
-// other's (identify_bench's 4x4 order-6 case: all eight starts end at one cost).
-constexpr double kSameOptimumRelativeCost = 1e-8;
-
-// One start the full refinement begins from: its index and the model (after the short
-// refinement when there was one).
-struct RefinementStart {
-  int index = 0;
-  MimoFitted model;
-};
-
-// Whether start k's short refinement converged to the cost of one already in *r.
-bool RepeatsAnOptimum(const std::vector<RefinementStart>& r, int k,
-                      const std::vector<bool>& converged, const IdentifySummary& sum) {
-  if (!converged[k]) return false;
-  for (const RefinementStart& c : r) {
-    const double a = sum.starts[c.index].refined_cost, b = sum.starts[k].refined_cost;
-    if (converged[c.index] && std::abs(a - b) <= kSameOptimumRelativeCost * std::abs(a)) {
-      return true;
-    }
-  }
-  return false;
-}
-
-// Up to kFullyRefinedStarts of least estimation cost after their short refinement (pipeline.h
-// RankStarts), none at the optimum of another (RepeatsAnOptimum), each from its short
-// refinement's model (or, unrefined, the start itself).
-std::vector<RefinementStart> RefinementStarts(const OrderInputs& in,
-                                              const std::vector<MimoStart>& starts,
-                                              IdentifySummary* sum) {
-  const RefineOptions short_opts = ShortRefineOptions(in.o.refinement, in.o);
-  std::vector<MimoFitted> refined(starts.size());
-  std::vector<bool> converged(starts.size(), false);
-  const auto short_refine = [&](int i) {
-    const MimoFitted st = FittedFromStart(in, starts[i]);
-    const MimoRefineResult rr = RefineMimo(in.s, st.A, st.B, st.C, st.D, in.ex, st.x0, short_opts);
-    refined[i] = {rr.A, rr.B, rr.C, rr.D, rr.x0};
-    converged[i] = rr.converged;
-    return rr.final_cost;
-  };
-  const std::vector<int> ranked = RankStarts(true, short_refine, &sum->starts);
-  std::vector<RefinementStart> r;
-  for (size_t i = 0; i < ranked.size() && r.size() < kFullyRefinedStarts; ++i) {
-    const int k = ranked[i];
-    if (RepeatsAnOptimum(r, k, converged, *sum)) continue;
-    r.push_back({k, std::isfinite(sum->starts[k].refined_cost) ? refined[k]
-                                                               : FittedFromStart(in, starts[k])});
-  }
-  return r;
 }
 
 // ---- The scale-invariant cost ----
@@ -365,62 +285,6 @@ WeightedFit RefineWeighted(const OrderInputs& in, const Eigen::VectorXd& output_
   return wf;
 }
 
-// The full refinement (RefineWeighted) of each of RefinementStarts; the winner is the one of
-// least Σ_o ln σ_o, the negative log-likelihood (per sample) of independent Gaussian output noise
-// with its variances estimated: the criterion the weights minimize, comparable across different
-// weights and units. Its summary fields are the report's; the winner is marked selected.
-// `scaled`: the records with every output divided by its std (the starts' units).
-WeightedFit RefineBestStarts(const OrderInputs& in, const OrderInputs& scaled,
-                             const std::vector<MimoStart>& starts,
-                             const Eigen::VectorXd& output_std, IdentifySummary* sum) {
-  const std::vector<RefinementStart> candidates = RefinementStarts(scaled, starts, sum);
-  WeightedFit best;
-  IdentifySummary best_sum;
-  int best_index = -1;
-  double best_criterion = std::numeric_limits<double>::infinity();
-  std::string failure;
-  for (const RefinementStart& c : candidates) {
-    IdentifySummary trial = *sum;
-    try {
-      const MimoFitted from = ScaleModelOutputs(c.model, output_std);
-      const MimoFitted start =
-          ScaleModelOutputs(FittedFromStart(scaled, starts[c.index]), output_std);
-      const WeightedFit wf = RefineWeighted(in, output_std, from, start, &trial);
-      const double criterion = wf.sigma.array().log().sum();
-      sum->starts[c.index].full_criterion = criterion;
-      if (criterion < best_criterion) {
-        best_criterion = criterion;
-        best = wf;
-        best_sum = std::move(trial);
-        best_index = c.index;
-      }
-    } catch (const ComputationError& e) {
-      failure = e.what();
-      sum->starts[c.index].failure = failure;
-    }
-  }
-  if (best_index < 0) throw ComputationError(failure);
-  sum->mimo_refinement = std::move(best_sum.mimo_refinement);
-  sum->refinement = std::move(best_sum.refinement);
-  sum->weighting = best_sum.weighting;
-  sum->starts[best_index].selected = true;
-  sum->winning_start = sum->starts[best_index].label;
-  return best;
-}
-
-// --no-refine: the first usable start as it stands, marked selected, the refinement reported as
-// skipped.
-MimoFitted UnrefinedStart(const OrderInputs& in, const std::vector<MimoStart>& starts,
-                          IdentifySummary* sum) {
-  const int best = FirstUsableStart(sum->starts);
-  const MimoFitted f = FittedFromStart(in, starts[best]);
-  sum->starts[best].selected = true;
-  sum->winning_start = sum->starts[best].label;
-  sum->refinement.termination = "refinement skipped";
-  sum->refinement.covariance_message = "refinement skipped";
-  return f;
-}
-
 // The identified model in the options' time domain, named, with its channels.
 StateSpaceModel MimoModel(const OrderInputs& in, const MimoFitted& f) {
   StateSpaceModel discrete;
@@ -462,8 +326,7 @@ double EvaluateMimoFits(const OrderInputs& in, const MimoFitted& f, const Eigen:
 
 // Poles, DC gains and their standard deviations of the fitted model (the refinement's
 // covariance, when it has one, is of the model of the outputs weighted by w: its DC-gain rows and
-// their standard deviations are scaled back by 1/w_o), and the warning when they are poorly
-// determined.
+// their standard deviations are scaled back by 1/w_o).
 void ModelStatistics(const OrderInputs& in, const MimoFitted& f, const Eigen::VectorXd& w,
                      IdentifySummary* sum) {
   const MimoRefineResult& r = sum->mimo_refinement;
@@ -490,97 +353,146 @@ void ModelStatistics(const OrderInputs& in, const MimoFitted& f, const Eigen::Ve
     sum->dc_gain_matrix_std = unscale.asDiagonal() * sum->dc_gain_matrix_std;
     sum->dc_gain_std = sum->dc_gain_matrix_std(0, 0);
   }
-  const std::string poorly = PoorlyDeterminedWarning(*sum, in.o);
-  if (!poorly.empty()) sum->warnings.push_back(poorly);
 }
 
-// The outliers' warning (least squares: MIMO has no robust loss) and, when the refinement ran
-// but stopped early, the warning saying so.
-void OutlierAndConvergenceWarnings(const OrderInputs& in, IdentifySummary* sum) {
-  const std::string outliers = OutlierWarning(sum->outliers, RobustLoss::kNone);
-  if (!outliers.empty()) sum->warnings.push_back(outliers);
-  const std::string unconverged = ConvergenceWarning(in.o, *sum);
-  if (!unconverged.empty()) sum->warnings.push_back(unconverged);
-}
+// The MIMO side of every step of the order driver (pipeline.h IdentifyOrderSteps): the model's
+// matrices refined in DDLC tangent coordinates by mimo_refine.cc, with the outputs weighted (the
+// scale-invariant cost above). The starts' costs and the choice among them see every output
+// divided by its standard deviation (`scaled`): no output's units decide them.
+struct MimoPath {
+  using Candidate = MimoCandidate;
+  using Start = MimoStart;
+  using Fitted = WeightedFit;  // the model in output units and its weights
+  // Eight iterations tell a start in a poor basin from a good one, but not always the better of
+  // two good ones (CD-player arm, order 4: the runner-up after 8 iterations ends higher); the
+  // full refinement of the best two, compared by one criterion, decides.
+  static constexpr int kFullyRefinedStarts = 2;
 
-// One order's identification: subspace starts (on decimated data for a heavily oversampled
-// continuous fit), their refinement, validation and the data checks, each step timed.
+  const std::vector<MimoLog>& logs;
+  const std::vector<MimoLog>& validation;
+  const IdentifyOptions& o;
+  const int order;
+  const std::vector<std::string>& input_names;
+  const bool stable_structure = true;
+  const double ts;
+  const Eigen::VectorXd output_std, w_scale;
+  const std::vector<MimoLog> scaled_logs;
+  const OrderInputs in, scaled;
+
+  MimoPath(const std::vector<MimoLog>& l, const std::vector<MimoLog>& v, const IdentifyOptions& opt,
+           int n)
+      : logs(l),
+        validation(v),
+        o(opt),
+        order(n),
+        input_names(l.front().input_names),
+        ts(l.front().sample_time_s),
+        output_std(OutputStd(l)),
+        w_scale(output_std.cwiseInverse()),
+        scaled_logs(ScaleOutputs(l, w_scale)),
+        in{l, v, opt, MakeMimoStructure(l, opt, n), ts, Experiments(l)},
+        scaled{scaled_logs, v, opt, in.s, ts, Experiments(scaled_logs)} {}
+
+  std::vector<Start> Starts(IdentifySummary* sum) const {
+    double band_lo_hz = 0, band_hi_hz = 0;
+    InputExcitedBand(logs.front().u.col(0), ts, &band_lo_hz, &band_hi_hz);
+    const int decimation = SubspaceDecimation(o, ts, ShortestRecord(logs), band_hi_hz);
+    SubspaceOptions so = o.subspace;
+    so.estimate_d = o.fit_d;
+    so.bd_method = BdMethod::kSimulation;  // the MIMO B, D step (subspace.h)
+    const std::vector<StartSpec> specs =
+        StartSpecs(so, o, order, in.s.p, sum->estimation_samples, false);
+    std::vector<Start> starts;
+    {
+      // The subspace step on the outputs divided by their std (the default and single start).
+      SubspaceData sub;
+      SubspaceExperiments(scaled_logs, decimation, &sub);
+      ComputeStartsFrom(scaled, specs, sub, decimation, Eigen::VectorXd::Ones(in.s.p), "", &starts,
+                        sum);
+    }
+    if (UseMultiStart(o, sum->estimation_samples)) {
+      // With several starts, the same specs on the outputs as recorded: PO-MOESP's weighting of
+      // the outputs is part of each start's bias, and on some records the recorded units' start
+      // is the better one (CD-player arm, order 4: its N4SID start ends 5 points of validation
+      // fit higher on the second output). These starts depend on the units; their costs and the
+      // choice among all starts do not.
+      SubspaceData sub;
+      SubspaceExperiments(logs, decimation, &sub);
+      ComputeStartsFrom(scaled, specs, sub, decimation, w_scale, ", recorded units", &starts, sum);
+    }
+    sum->subspace_decimation = decimation;
+    return starts;
+  }
+
+  // The default start's estimation fit (the report's "subspace" line).
+  void ReportDefaultStart(const Start& st, IdentifySummary* sum) const {
+    const MimoFitted f = FittedFromStart(scaled, st);
+    PooledFit fit;
+    for (size_t e = 0; e < scaled_logs.size(); ++e) {
+      fit.Add(scaled_logs[e].y, SimulateMimo(f.A, f.B, f.C, f.D, f.x0.col(e), scaled_logs[e].u));
+    }
+    sum->subspace_estimation_percent = fit.PooledPercent();
+  }
+
+  void PrepareRefinement(const std::vector<Start>& /*starts*/, IdentifySummary* /*sum*/) const {}
+
+  double ShortRefine(const Start& st, Fitted* f, bool* converged) const {
+    const MimoFitted fs = FittedFromStart(scaled, st);
+    const MimoRefineResult rr = RefineMimo(in.s, fs.A, fs.B, fs.C, fs.D, scaled.ex, fs.x0,
+                                           ShortRefineOptions(o.refinement, o));
+    f->model = ScaleModelOutputs({rr.A, rr.B, rr.C, rr.D, rr.x0}, output_std);
+    *converged = rr.converged;
+    return rr.final_cost;
+  }
+
+  // A start as it stands (output units), weighted by 1/output std.
+  Fitted Unrefined(const Start& st) const {
+    return {ScaleModelOutputs(FittedFromStart(scaled, st), output_std), w_scale, {}};
+  }
+
+  // The weighted full refinement (RefineWeighted); its criterion is Σ_o ln σ_o, the negative
+  // log-likelihood (per sample) of independent Gaussian output noise with its variances
+  // estimated: the criterion the weights minimize, comparable across different weights and units.
+  std::pair<Fitted, double> RefineFully(const Start& st, const StartCandidate& /*sc*/,
+                                        const Fitted& from, IdentifySummary* trial) const {
+    const WeightedFit wf = RefineWeighted(in, output_std, from.model, Unrefined(st).model, trial);
+    return {wf, wf.sigma.array().log().sum()};
+  }
+
+  void AfterRefinement(Fitted* f, IdentifySummary* sum) const {
+    sum->output_std.assign(output_std.data(), output_std.data() + output_std.size());
+    if (o.refine) {
+      sum->output_noise_std.assign(f->sigma.data(), f->sigma.data() + f->sigma.size());
+      sum->output_weighting =
+          "1/noise std per output (RMS residual of the refined model, re-estimated until it "
+          "settled); starts compared on the outputs divided by their std, the two best refined "
+          "fully and compared by the sum of ln(noise std)";
+    } else {
+      sum->output_weighting = "1/output std (no refinement: no noise estimate)";
+    }
+    sum->output_weights.assign(f->w.data(), f->w.data() + f->w.size());
+  }
+
+  StateSpaceModel Model(const Fitted& f) const { return MimoModel(in, f.model); }
+
+  double EvaluateFits(const Fitted& f, IdentifySummary* sum) const {
+    return EvaluateMimoFits(in, f.model, f.w, sum);
+  }
+
+  void Statistics(const Fitted& f, const StateSpaceModel& /*model*/, IdentifySummary* sum) const {
+    ModelStatistics(in, f.model, f.w, sum);
+  }
+
+  void ModelWarnings(const StateSpaceModel& /*model*/, IdentifySummary* /*sum*/) const {}
+  std::string StartWarning(const Fitted& /*f*/) const { return ""; }
+  void Keep(const Fitted& /*f*/, Candidate* /*c*/) const {}
+};
+
+// One order's identification (pipeline.h IdentifyOrderSteps).
 MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const IdentifyOptions& o,
                                 int order, const std::vector<MimoLog>& validation) {
-  const auto t_start = std::chrono::steady_clock::now();
-  MimoCandidate c;
-  IdentifySummary& sum = c.summary;
-  const MimoStructure s = StartSummary(logs, o, order, &sum);
-  const OrderInputs in{logs, validation, o, s, logs.front().sample_time_s, Experiments(logs)};
-  // The starts' costs and the choice among them see every output divided by its standard
-  // deviation (`scaled`): no output's units decide them.
-  const Eigen::VectorXd output_std = OutputStd(logs);
-  const Eigen::VectorXd w_scale = output_std.cwiseInverse();
-  const std::vector<MimoLog> scaled_logs = ScaleOutputs(logs, w_scale);
-  const OrderInputs scaled{scaled_logs, validation, o, s, in.ts, Experiments(scaled_logs)};
-
-  const auto t_sub = std::chrono::steady_clock::now();
-  double band_lo_hz = 0, band_hi_hz = 0;
-  InputExcitedBand(logs.front().u.col(0), in.ts, &band_lo_hz, &band_hi_hz);
-  const int decimation = SubspaceDecimation(o, in.ts, ShortestRecord(logs), band_hi_hz);
-  const bool multi_start = UseMultiStart(o, sum.estimation_samples);
-  SubspaceOptions so = o.subspace;
-  so.estimate_d = o.fit_d;
-  so.bd_method = BdMethod::kSimulation;  // the MIMO B, D step (subspace.h)
-  const std::vector<StartSpec> specs = StartSpecs(so, o, order, s.p, sum.estimation_samples, false);
-  std::vector<MimoStart> starts;
-  {
-    // The subspace step on the outputs divided by their std (the default and single start).
-    SubspaceData sub;
-    SubspaceExperiments(scaled_logs, decimation, &sub);
-    ComputeStartsFrom(scaled, specs, sub, decimation, Eigen::VectorXd::Ones(s.p), "", &starts,
-                      &sum);
-  }
-  if (multi_start) {
-    // With several starts, the same specs on the outputs as recorded: PO-MOESP's weighting of
-    // the outputs is part of each start's bias, and on some records the recorded units' start is
-    // the better one (CD-player arm, order 4: its N4SID start ends 5 points of validation fit
-    // higher on the second output). These starts depend on the units; their costs and the
-    // choice among all starts do not.
-    SubspaceData sub;
-    SubspaceExperiments(logs, decimation, &sub);
-    ComputeStartsFrom(scaled, specs, sub, decimation, w_scale, ", recorded units", &starts, &sum);
-  }
-  sum.subspace_decimation = decimation;
-  FirstStartFit(scaled, starts, &sum);
-  sum.subspace_seconds = SecondsSince(t_sub);
-
-  const auto t_ref = std::chrono::steady_clock::now();
-  MimoFitted f;
-  Eigen::VectorXd w = w_scale;
-  sum.output_std.assign(output_std.data(), output_std.data() + output_std.size());
-  if (o.refine) {
-    const WeightedFit wf = RefineBestStarts(in, scaled, starts, output_std, &sum);
-    f = wf.model;
-    w = wf.w;
-    sum.output_noise_std.assign(wf.sigma.data(), wf.sigma.data() + wf.sigma.size());
-    sum.output_weighting =
-        "1/noise std per output (RMS residual of the refined model, re-estimated until it "
-        "settled); starts compared on the outputs divided by their std, the two best refined "
-        "fully and compared by the sum of ln(noise std)";
-  } else {
-    f = ScaleModelOutputs(UnrefinedStart(scaled, starts, &sum), output_std);
-    sum.output_weighting = "1/output std (no refinement: no noise estimate)";
-  }
-  sum.output_weights.assign(w.data(), w.data() + w.size());
-  sum.refinement_seconds = SecondsSince(t_ref);
-
-  const auto t_val = std::chrono::steady_clock::now();
-  c.model = MimoModel(in, f);
-  c.aic = EvaluateMimoFits(in, f, w, &sum);
-  CheckDataAgainstModel(logs, validation, in.ts, logs.front().input_names, c.model, true, &sum);
-  ModelStatistics(in, f, w, &sum);
-  ClippingWarnings(logs, validation, &sum);
-  OutlierAndConvergenceWarnings(in, &sum);
-  sum.validation_seconds = SecondsSince(t_val);
-  sum.total_seconds = SecondsSince(t_start);
-  sum.run = true;
-  return c;
+  MimoPath path(logs, validation, o, order);
+  return IdentifyOrderSteps(path);
 }
 
 }  // namespace

@@ -221,6 +221,34 @@ int FirstUsableStart(const std::vector<StartCandidate>& starts) {
                          (starts.empty() ? std::string("no starts") : starts.front().failure));
 }
 
+std::vector<int> FullRefinementStarts(const std::vector<int>& ranked,
+                                      const std::vector<bool>& converged, int max_starts,
+                                      const std::vector<StartCandidate>& starts) {
+  const auto repeats_an_optimum = [&](const std::vector<int>& chosen, int k) {
+    if (!converged[k]) return false;
+    for (int c : chosen) {
+      const double a = starts[c].refined_cost, b = starts[k].refined_cost;
+      if (converged[c] && std::abs(a - b) <= kSameOptimumRelativeCost * std::abs(a)) return true;
+    }
+    return false;
+  };
+  std::vector<int> chosen;
+  for (size_t i = 0; i < ranked.size() && static_cast<int>(chosen.size()) < max_starts; ++i) {
+    if (!repeats_an_optimum(chosen, ranked[i])) chosen.push_back(ranked[i]);
+  }
+  return chosen;
+}
+
+void MarkSelected(int index, IdentifySummary* sum) {
+  sum->starts[index].selected = true;
+  sum->winning_start = sum->starts[index].label;
+}
+
+void MarkRefinementSkipped(IdentifySummary* sum) {
+  sum->refinement.termination = "refinement skipped";
+  sum->refinement.covariance_message = "refinement skipped";
+}
+
 RefineOptions ShortRefineOptions(const RefineOptions& ro, const IdentifyOptions& o) {
   RefineOptions r = ro;
   r.max_iterations = o.multi_start_iterations;

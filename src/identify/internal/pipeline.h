@@ -1,12 +1,14 @@
 #pragma once
 // Steps the SISO (identify.cc) and MIMO (identify_mimo.cc) pipelines share: the driver (order,
-// errors, result), timing and number formatting for the reports, one-line library messages, the
-// data checks against the model, the bounds of the options against the data, the subspace
-// starts and the failed-start policy, the robust noise scale and the outlier report.
+// errors, result), the one order's sequence of steps (IdentifyOrderSteps, at the end), timing and
+// number formatting for the reports, one-line library messages, the data checks against the model,
+// the bounds of the options against the data, the subspace starts and the failed-start policy, the
+// robust noise scale and the outlier report.
 #include <Eigen/Dense>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -397,6 +399,154 @@ double EvaluateFits(const std::vector<LogT>& logs, const std::vector<LogT>& vali
   sum->outliers = FindOutliers(records, o.outlier_threshold_sigmas);
   const double Np = static_cast<double>(sum->estimation_samples) * static_cast<double>(p);
   return Np * std::log(std::max(fit.SquaredError(), 1e-300) / Np) + 2.0 * parameters;
+}
+
+// A start whose short refinement converged to the cost of an earlier-ranked converged one within
+// this relative difference is at the same optimum (the refinement's function tolerance is 1e-10:
+// one optimum's costs agree far closer, two optima's rarely do), and its full refinement, from
+// the same model and the same noise estimates, would repeat the other's (identify_bench's 4x4
+// order-6 case: all eight starts end at one cost).
+constexpr double kSameOptimumRelativeCost = 1e-8;
+
+// The one rule choosing the starts refined fully: the ranked starts (RankStarts) in order, up to
+// max_starts of them, skipping a start whose short refinement converged (converged[k]) to the
+// cost of one already chosen (kSameOptimumRelativeCost).
+std::vector<int> FullRefinementStarts(const std::vector<int>& ranked,
+                                      const std::vector<bool>& converged, int max_starts,
+                                      const std::vector<StartCandidate>& starts);
+
+// Start `index` is the identification's: marked selected and named in the summary.
+void MarkSelected(int index, IdentifySummary* sum);
+
+// The refinement's report when --no-refine skipped it.
+void MarkRefinementSkipped(IdentifySummary* sum);
+
+// The one comparison of fully refined starts: refine_fully(k, &trial) refines start k fully into
+// a copy of the summary (its refinement fields) and returns {fitted, criterion}; a
+// ComputationError becomes start k's failure. The least criterion wins (recorded per start as
+// StartCandidate::full_criterion when finite; a lone start needs none: NaN); the winner's
+// refinement fields become the summary's and it is marked selected. ComputationError (the last
+// failure) when every full refinement fails.
+template <typename Fitted, typename RefineFully>
+Fitted RefineChosenStarts(const std::vector<int>& chosen, RefineFully refine_fully,
+                          IdentifySummary* sum) {
+  Fitted best{};
+  IdentifySummary best_sum;
+  int best_index = -1;
+  double best_criterion = std::numeric_limits<double>::infinity();
+  std::string failure;
+  for (int k : chosen) {
+    IdentifySummary trial = *sum;
+    try {
+      auto [fitted, criterion] = refine_fully(k, &trial);
+      if (std::isfinite(criterion)) sum->starts[k].full_criterion = criterion;
+      if (best_index < 0 || criterion < best_criterion) {
+        best_criterion = criterion;
+        best = std::move(fitted);
+        best_sum = std::move(trial);
+        best_index = k;
+      }
+    } catch (const ComputationError& e) {
+      failure = e.what();
+      sum->starts[k].failure = failure;
+    }
+  }
+  if (best_index < 0) throw ComputationError(failure);
+  best_sum.starts = std::move(sum->starts);
+  *sum = std::move(best_sum);
+  MarkSelected(best_index, sum);
+  return best;
+}
+
+// One order's identification, the one sequence of both paths: the summary's sizes, the subspace
+// starts (1-2), their short refinements, ranked (RankStarts), the starts refined fully chosen
+// (FullRefinementStarts) and compared (RefineChosenStarts), or --no-refine's default start (3),
+// the steps after the refinement (3b), then the model, its fits, the data checks, the statistics
+// and the warnings (4), each step timed. `Path` is the model structure's side of every step:
+// SisoPath (identify.cc: ModelStructure and refine.cc) and MimoPath (identify_mimo.cc:
+// MimoStructure and mimo_refine.cc), each with
+//   Candidate, Start, Fitted (types); kFullyRefinedStarts; logs, validation, o, input_names,
+//   stable_structure (members);
+//   Starts(sum) -> std::vector<Start>; ReportDefaultStart(start, sum);
+//   PrepareRefinement(starts, sum); ShortRefine(start, &fitted, &converged) -> cost;
+//   Unrefined(start) -> Fitted; RefineFully(start, candidate, from, trial) -> {Fitted, criterion};
+//   AfterRefinement(&fitted, sum); Model(fitted) -> StateSpaceModel;
+//   EvaluateFits(fitted, sum) -> AIC; Statistics(fitted, model, sum);
+//   ModelWarnings(model, sum); StartWarning(fitted) -> string; Keep(fitted, &candidate).
+template <typename Path>
+typename Path::Candidate IdentifyOrderSteps(Path& path) {
+  using Fitted = typename Path::Fitted;
+  const auto t_start = std::chrono::steady_clock::now();
+  typename Path::Candidate c;
+  IdentifySummary& sum = c.summary;
+  const auto& logs = path.logs;
+  sum.order = path.order;
+  sum.time_domain = path.o.time_domain;
+  sum.sample_time_s = logs.front().sample_time_s;
+  sum.num_inputs = static_cast<int>(logs.front().u.cols());
+  sum.num_outputs = static_cast<int>(logs.front().y.cols());
+  for (const auto& l : logs) sum.estimation_samples += l.num_samples();
+
+  // ---- 1-2. Subspace starts ----
+  const auto t_sub = std::chrono::steady_clock::now();
+  const auto starts = path.Starts(&sum);
+  path.ReportDefaultStart(starts[FirstUsableStart(sum.starts)], &sum);
+  sum.subspace_seconds = SecondsSince(t_sub);
+
+  // ---- 3. Refinement ----
+  const auto t_ref = std::chrono::steady_clock::now();
+  Fitted f;
+  if (!path.o.refine) {
+    const int k = FirstUsableStart(sum.starts);
+    f = path.Unrefined(starts[k]);
+    MarkSelected(k, &sum);
+    MarkRefinementSkipped(&sum);
+  } else {
+    path.PrepareRefinement(starts, &sum);
+    std::vector<Fitted> short_refined(starts.size());
+    std::vector<bool> converged(starts.size(), false);
+    const auto short_refine = [&](int i) {
+      bool conv = false;
+      const double cost = path.ShortRefine(starts[i], &short_refined[i], &conv);
+      converged[i] = conv;
+      return cost;
+    };
+    const std::vector<int> chosen =
+        FullRefinementStarts(RankStarts(true, short_refine, &sum.starts), converged,
+                             Path::kFullyRefinedStarts, sum.starts);
+    const auto refine_fully = [&](int k, IdentifySummary* trial) {
+      const bool was_short_refined = std::isfinite(sum.starts[k].refined_cost);
+      return path.RefineFully(starts[k], sum.starts[k],
+                              was_short_refined ? short_refined[k] : path.Unrefined(starts[k]),
+                              trial);
+    };
+    f = RefineChosenStarts<Fitted>(chosen, refine_fully, &sum);
+  }
+  sum.refinement_seconds = SecondsSince(t_ref);
+  path.AfterRefinement(&f, &sum);
+
+  // ---- 4. Validation ----
+  const auto t_val = std::chrono::steady_clock::now();
+  c.model = path.Model(f);
+  c.aic = path.EvaluateFits(f, &sum);
+  CheckDataAgainstModel(logs, path.validation, sum.sample_time_s, path.input_names, c.model,
+                        path.stable_structure, &sum);
+  path.Statistics(f, c.model, &sum);
+  path.ModelWarnings(c.model, &sum);
+  const std::string poorly = PoorlyDeterminedWarning(sum, path.o);
+  if (!poorly.empty()) sum.warnings.push_back(poorly);
+  ClippingWarnings(logs, path.validation, &sum);
+  const std::string outliers = OutlierWarning(sum.outliers, sum.robust.loss);
+  if (!outliers.empty()) sum.warnings.push_back(outliers);
+  const std::string start = path.StartWarning(f);
+  if (!start.empty()) sum.warnings.push_back(start);
+  const std::string unconverged = ConvergenceWarning(path.o, sum);
+  if (!unconverged.empty()) sum.warnings.push_back(unconverged);
+  sum.validation_seconds = SecondsSince(t_val);
+  sum.total_seconds = SecondsSince(t_start);
+  sum.run = true;
+  path.Keep(f, &c);
+  return c;
 }
 
 }  // namespace vsds::identify
