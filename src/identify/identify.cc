@@ -434,8 +434,13 @@ struct SisoPath {
     Eigen::MatrixXd x0;
     bool stabilized = false;
   };
-  // The best start after its short refinement is the one refined fully: the SISO refinement
-  // reaches the optimum its short refinement points to.
+  // The best start after its short refinement is the one refined fully. Refining the best two
+  // (as MIMO does), compared by ln of the residual noise σ, was measured on every DaISy SISO row
+  // of run_peers.py and data/logs' pitch chirp: no fit moved by more than 2e-6 points except
+  // flutter order 8, where the runner-up reaches a lower estimation cost (8.03 against 8.53, both
+  // at the 100-iteration cap) that validates 13.4 points lower (41.8 % against 55.3 %: that
+  // validation input lies 92 % outside the estimation band); a second full refinement pays
+  // nowhere on SISO records.
   static constexpr int kFullyRefinedStarts = 1;
 
   const std::vector<ingest::Log>& logs;

@@ -364,8 +364,9 @@ struct MimoPath {
   using Start = MimoStart;
   using Fitted = WeightedFit;  // the model in output units and its weights
   // Eight iterations tell a start in a poor basin from a good one, but not always the better of
-  // two good ones (CD-player arm, order 4: the runner-up after 8 iterations ends higher); the
-  // full refinement of the best two, compared by one criterion, decides.
+  // two good ones (CD-player arm, order 4: the runner-up after 8 iterations ends at Σ ln σ
+  // -4.7302 against the leader's -4.7285, estimation fits 77.19/81.46 % against 77.19/81.43 %);
+  // the full refinement of the best two, compared by one criterion, decides.
   static constexpr int kFullyRefinedStarts = 2;
 
   const std::vector<MimoLog>& logs;

@@ -7,11 +7,14 @@
 #include <algorithm>
 #include <cctype>
 #include <complex>
+#include <limits>
 #include <random>
+#include <utility>
 
 #include "common/error.h"
 #include "common/linear_systems.h"
 #include "identify/internal/model_structure.h"
+#include "identify/internal/pipeline.h"
 #include "testing/test_paths.h"
 
 namespace vsds::identify {
@@ -575,6 +578,67 @@ TEST(IdentifyReport, HugeFiguresPrintShort) {
     EXPECT_LE(longest, 17u);  // a double's round-trip digits at most
   }
   EXPECT_NE(s.FullReport().find("1e+305"), std::string::npos);
+}
+
+// The one rule of both paths for the starts refined fully (pipeline.h FullRefinementStarts): the
+// ranked starts in order, at most max_starts, none whose converged short refinement ends at the
+// cost of one already chosen within kSameOptimumRelativeCost (1e-8): a difference 100x below it
+// is one optimum, 100x above it two. An unconverged short refinement repeats nothing.
+TEST(IdentifyStartChoice, OneRuleForTheStartsRefinedFully) {
+  std::vector<StartCandidate> starts(4);
+  const double same = 5.0 * (1 + 1e-10), other = 5.0 * (1 + 1e-6);
+  const std::vector<double> costs = {5.0, same, 7.0, other};
+  for (size_t i = 0; i < starts.size(); ++i) starts[i].refined_cost = costs[i];
+  const std::vector<int> ranked = {0, 1, 3, 2};
+  const std::vector<bool> all(4, true);
+  EXPECT_EQ(FullRefinementStarts(ranked, all, 2, starts), (std::vector<int>{0, 3}));
+  EXPECT_EQ(FullRefinementStarts(ranked, all, 3, starts), (std::vector<int>{0, 3, 2}));
+  EXPECT_EQ(FullRefinementStarts(ranked, all, 1, starts), (std::vector<int>{0}));
+  const std::vector<bool> second_unconverged = {true, false, true, true};
+  EXPECT_EQ(FullRefinementStarts(ranked, second_unconverged, 2, starts), (std::vector<int>{0, 1}));
+}
+
+// The one comparison of the fully refined starts (pipeline.h RefineChosenStarts): a failed full
+// refinement is that start's failure and the other start is taken; the least criterion wins and
+// is recorded per start; the winner's refinement fields are the summary's; every start failing is
+// the last failure's ComputationError; a lone start needs no criterion (NaN).
+TEST(IdentifyStartChoice, AFailedFullRefinementIsThatStartsFailure) {
+  IdentifySummary sum;
+  sum.starts.resize(3);
+  for (int i = 0; i < 3; ++i) sum.starts[i].label = "start " + std::to_string(i);
+  const auto refine = [](int k, IdentifySummary* trial) {
+    if (k == 0) throw ComputationError("diverged");
+    trial->refinement.final_cost = 10.0 * k;
+    return std::pair<int, double>{k, k == 1 ? -1.0 : -2.0};
+  };
+  IdentifySummary a = sum;
+  EXPECT_EQ(RefineChosenStarts<int>({0, 1, 2}, refine, &a), 2);
+  EXPECT_EQ(a.starts[0].failure, "diverged");
+  EXPECT_EQ(a.starts[1].full_criterion, -1.0);
+  EXPECT_EQ(a.starts[2].full_criterion, -2.0);
+  EXPECT_TRUE(a.starts[2].selected);
+  EXPECT_FALSE(a.starts[1].selected);
+  EXPECT_EQ(a.winning_start, "start 2");
+  EXPECT_EQ(a.refinement.final_cost, 20.0);
+
+  IdentifySummary b = sum;
+  const auto fail = [](int k, IdentifySummary*) -> std::pair<int, double> {
+    throw ComputationError("diverged " + std::to_string(k));
+  };
+  try {
+    RefineChosenStarts<int>({0, 2}, fail, &b);
+    ADD_FAILURE() << "every start failed, no ComputationError";
+  } catch (const ComputationError& e) {
+    EXPECT_EQ(std::string(e.what()), "diverged 2");
+  }
+
+  IdentifySummary c = sum;
+  const auto lone = [](int k, IdentifySummary*) {
+    return std::pair<int, double>{k, std::numeric_limits<double>::quiet_NaN()};
+  };
+  EXPECT_EQ(RefineChosenStarts<int>({1}, lone, &c), 1);
+  EXPECT_TRUE(std::isnan(c.starts[1].full_criterion));
+  EXPECT_EQ(c.winning_start, "start 1");
 }
 
 }  // namespace
