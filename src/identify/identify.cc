@@ -134,7 +134,6 @@ ModelStructure MakeStructure(const std::vector<ingest::Log>& logs, const Identif
 // into the vectors, so the struct is filled in place and never copied.
 struct SubspaceData {
   int decimation = 1;
-  double band_lo_hz = 0, band_hi_hz = 0;  // the first log's excited band
   std::vector<Eigen::VectorXd> du, dy, su;
   std::vector<SubspaceExperiment> refs;
   // Shared by the starts (the same records at up to three block-row counts); a cache.
@@ -145,10 +144,9 @@ struct SubspaceData {
 };
 
 void PrepareSubspaceData(const std::vector<ingest::Log>& logs, const IdentifyOptions& o,
-                         const DelaySetting& delay, SubspaceData* d) {
-  InputExcitedBand(logs.front().u, logs.front().sample_time_s, &d->band_lo_hz, &d->band_hi_hz);
+                         const DelaySetting& delay, const ExcitedBand& band, SubspaceData* d) {
   d->decimation =
-      SubspaceDecimation(o, logs.front().sample_time_s, ShortestRecord(logs), d->band_hi_hz);
+      SubspaceDecimation(o, logs.front().sample_time_s, ShortestRecord(logs), band.hi_hz);
   d->du.resize(logs.size());
   d->dy.resize(logs.size());
   d->su.resize(logs.size());
@@ -422,8 +420,8 @@ double EvaluateStructureFits(const ModelStructure& s, const Eigen::VectorXd& the
 
 // The SISO side of every step of the order driver (pipeline.h IdentifyOrderSteps): the
 // structure's parameters θ (model_structure.h) refined by refine.cc, with the steps only this
-// structure has: the robust loss's scale, the input delay, the prediction-error fit, the
-// frequency response and the excitation warning.
+// structure has: the robust loss's scale, the input delay, the prediction-error fit and the
+// frequency response.
 struct SisoPath {
   using Candidate = identify::Candidate;
   using Start = identify::Start;
@@ -468,8 +466,8 @@ struct SisoPath {
         refs(Refs(l)),
         ro(opt.refinement) {}
 
-  std::vector<Start> Starts(IdentifySummary* sum) {
-    PrepareSubspaceData(logs, o, delay, &d);
+  std::vector<Start> Starts(const ExcitedBand& band, IdentifySummary* sum) {
+    PrepareSubspaceData(logs, o, delay, band, &d);
     sum->subspace_decimation = d.decimation;
     std::vector<Start> starts;
     const auto compute = [&](const StartSpec& spec, StartCandidate* sc) {
@@ -556,23 +554,6 @@ struct SisoPath {
         CompareFrequencyResponse(logs.front().u, logs.front().y, ts, model, o.frequency_points);
   }
 
-  // A pole outside the input's excited band.
-  void ModelWarnings(const StateSpaceModel& model, IdentifySummary* sum) const {
-    const std::vector<double> pole_f = PoleFrequenciesHz(model);
-    for (size_t i = 0; i < pole_f.size(); ++i) {
-      // An octave of margin: a pole an octave beyond the excited band still shapes the response
-      // inside it measurably; further out its location is extrapolation.
-      if (pole_f[i] > 2.0 * d.band_hi_hz || pole_f[i] < 0.5 * d.band_lo_hz) {
-        sum->warnings.push_back("excitation: the input excites " + Fmt("%.3g", d.band_lo_hz) + "-" +
-                                Fmt("%.3g", d.band_hi_hz) +
-                                " Hz (99 % of its power) but the model has a pole at " +
-                                Fmt("%.3g", pole_f[i]) +
-                                " Hz outside that band: that pole is extrapolated, not measured");
-        break;
-      }
-    }
-  }
-
   std::string StartWarning(const Fitted& f) const {
     return f.stabilized ? "the subspace model was unstable; its unstable poles were reflected "
                           "into the stable region before refinement"
@@ -594,7 +575,8 @@ Candidate IdentifyOrder(const std::vector<ingest::Log>& logs, const IdentifyOpti
   if (delay.subspace_only) {
     Candidate c;
     SubspaceData d;
-    PrepareSubspaceData(logs, o, delay, &d);
+    PrepareSubspaceData(logs, o, delay,
+                        InputsExcitedBand(logs.front().u, logs.front().sample_time_s), &d);
     RankBySubspaceFit(d, order, FitSubspaceOptions(o), &c.summary);
     return c;
   }

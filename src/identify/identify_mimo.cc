@@ -394,10 +394,8 @@ struct MimoPath {
         in{l, v, opt, MakeMimoStructure(l, opt, n), ts, Experiments(l)},
         scaled{scaled_logs, v, opt, in.s, ts, Experiments(scaled_logs)} {}
 
-  std::vector<Start> Starts(IdentifySummary* sum) const {
-    double band_lo_hz = 0, band_hi_hz = 0;
-    InputExcitedBand(logs.front().u.col(0), ts, &band_lo_hz, &band_hi_hz);
-    const int decimation = SubspaceDecimation(o, ts, ShortestRecord(logs), band_hi_hz);
+  std::vector<Start> Starts(const ExcitedBand& band, IdentifySummary* sum) const {
+    const int decimation = SubspaceDecimation(o, ts, ShortestRecord(logs), band.hi_hz);
     SubspaceOptions so = o.subspace;
     so.estimate_d = o.fit_d;
     so.bd_method = BdMethod::kSimulation;  // the MIMO B, D step (subspace.h)
@@ -484,7 +482,6 @@ struct MimoPath {
     ModelStatistics(in, f.model, f.w, sum);
   }
 
-  void ModelWarnings(const StateSpaceModel& /*model*/, IdentifySummary* /*sum*/) const {}
   std::string StartWarning(const Fitted& /*f*/) const { return ""; }
   void Keep(const Fitted& /*f*/, Candidate* /*c*/) const {}
 };

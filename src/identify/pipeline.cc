@@ -159,6 +159,30 @@ void CheckOptionsAgainstData(const IdentifyOptions& o, int shortest, int inputs,
   }
 }
 
+ExcitedBand InputsExcitedBand(const Eigen::Ref<const Eigen::MatrixXd>& u, double sample_time_s) {
+  ExcitedBand band;
+  for (Eigen::Index k = 0; k < u.cols(); ++k) {
+    double lo = 0, hi = 0;
+    InputExcitedBand(u.col(k), sample_time_s, &lo, &hi);
+    band.lo_hz = k == 0 ? lo : std::min(band.lo_hz, lo);
+    band.hi_hz = k == 0 ? hi : std::max(band.hi_hz, hi);
+  }
+  return band;
+}
+
+std::string ExcitationWarning(const StateSpaceModel& model, const ExcitedBand& band, int inputs) {
+  for (double f : PoleFrequenciesHz(model)) {
+    if (f > 2.0 * band.hi_hz || f < 0.5 * band.lo_hz) {
+      return std::string("excitation: ") +
+             (inputs > 1 ? "the inputs excite " : "the input excites ") + Fmt("%.3g", band.lo_hz) +
+             "-" + Fmt("%.3g", band.hi_hz) + " Hz (99 % of " + (inputs > 1 ? "their" : "its") +
+             " power) but the model has a pole at " + Fmt("%.3g", f) +
+             " Hz outside that band: that pole is extrapolated, not measured";
+    }
+  }
+  return "";
+}
+
 int SubspaceDecimation(const IdentifyOptions& o, double ts, int shortest, double band_hi_hz) {
   if (o.time_domain != TimeDomain::kContinuous) return 1;
   int decimation = o.subspace_decimation;

@@ -641,5 +641,41 @@ TEST(IdentifyStartChoice, AFailedFullRefinementIsThatStartsFailure) {
   EXPECT_EQ(c.winning_start, "start 1");
 }
 
+// The excited band of several inputs spans all of them (pipeline.h InputsExcitedBand): MIMO used
+// only the first input's band for its decimation, so a second input excited above it was outside
+// the band. Two sines, 0.05 Hz and 0.2 Hz at 1 s sampling: the band holds both, the first
+// input's alone does not reach 0.2 Hz.
+TEST(IdentifyExcitation, TheBandOfSeveralInputsHoldsEveryInputsPower) {
+  constexpr int kN = 4096;
+  Eigen::MatrixXd u(kN, 2);
+  for (int k = 0; k < kN; ++k) {
+    u(k, 0) = std::sin(2 * M_PI * 0.05 * k);
+    u(k, 1) = std::sin(2 * M_PI * 0.2 * k);
+  }
+  const ExcitedBand both = InputsExcitedBand(u, 1.0);
+  const ExcitedBand first = InputsExcitedBand(u.col(0), 1.0);
+  EXPECT_LE(both.lo_hz, 0.05);
+  EXPECT_GE(both.hi_hz, 0.2);
+  EXPECT_LT(first.hi_hz, 0.2);
+  EXPECT_EQ(both.lo_hz, first.lo_hz);
+}
+
+// The excitation warning of both paths (pipeline.h ExcitationWarning): a pole more than an octave
+// above the band's top (or below its bottom) is named; one within an octave is not. A continuous
+// first-order pole at s = -2π rad/s is at 1 Hz.
+TEST(IdentifyExcitation, APoleAnOctaveOutsideTheBandIsNamed) {
+  StateSpaceModel m;
+  m.time_domain = TimeDomain::kContinuous;
+  m.A = Eigen::MatrixXd::Constant(1, 1, -2 * M_PI);
+  m.B = Eigen::MatrixXd::Ones(1, 2);
+  m.C = Eigen::MatrixXd::Ones(1, 1);
+  m.D = Eigen::MatrixXd::Zero(1, 2);
+  const std::string outside = ExcitationWarning(m, {0.1, 0.3}, 2);
+  EXPECT_NE(outside.find("the inputs excite 0.1-0.3 Hz"), std::string::npos) << outside;
+  EXPECT_NE(outside.find("pole at 1 Hz"), std::string::npos) << outside;
+  EXPECT_EQ(ExcitationWarning(m, {0.1, 0.6}, 2), "");
+  EXPECT_EQ(ExcitationWarning(m, {2.5, 5.0}, 1).rfind("excitation: the input excites", 0), 0u);
+}
+
 }  // namespace
 }  // namespace vsds::identify

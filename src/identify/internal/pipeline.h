@@ -139,6 +139,18 @@ void CheckRecordsAgainstOptions(const IdentifyOptions& o, const std::vector<LogT
                           static_cast<int>(first.y.cols()), first.sample_time_s);
 }
 
+// The band holding 99 % of the input power of a record's inputs (validation.h InputExcitedBand of
+// each column): from the lowest low edge to the highest high edge.
+struct ExcitedBand {
+  double lo_hz = 0, hi_hz = 0;
+};
+ExcitedBand InputsExcitedBand(const Eigen::Ref<const Eigen::MatrixXd>& u, double sample_time_s);
+
+// The warning that a pole of `model` lies more than an octave outside `band` (an octave beyond
+// the excited band still shapes the response inside it measurably; further out its location is
+// extrapolation); empty otherwise. `inputs`: how many inputs the band is of.
+std::string ExcitationWarning(const StateSpaceModel& model, const ExcitedBand& band, int inputs);
+
 // Decimation of the data for the subspace step only: continuous fits of heavily oversampled data
 // are decimated (their poles crowd at z = 1 and make the subspace problem ill-conditioned): the
 // option, or (0 = automatic) the largest factor <= 10 keeping the decimated Nyquist frequency
@@ -462,17 +474,18 @@ Fitted RefineChosenStarts(const std::vector<int>& chosen, RefineFully refine_ful
 // starts (1-2), their short refinements, ranked (RankStarts), the starts refined fully chosen
 // (FullRefinementStarts) and compared (RefineChosenStarts), or --no-refine's default start (3),
 // the steps after the refinement (3b), then the model, its fits, the data checks, the statistics
-// and the warnings (4), each step timed. `Path` is the model structure's side of every step:
-// SisoPath (identify.cc: ModelStructure and refine.cc) and MimoPath (identify_mimo.cc:
-// MimoStructure and mimo_refine.cc), each with
+// and the warnings (4), each step timed. The inputs' excited band (of the first record) sizes the
+// subspace decimation and is what the excitation warning checks the poles against. `Path` is the
+// model structure's side of every step: SisoPath (identify.cc: ModelStructure and refine.cc) and
+// MimoPath (identify_mimo.cc: MimoStructure and mimo_refine.cc), each with
 //   Candidate, Start, Fitted (types); kFullyRefinedStarts; logs, validation, o, input_names,
 //   stable_structure (members);
-//   Starts(sum) -> std::vector<Start>; ReportDefaultStart(start, sum);
+//   Starts(band, sum) -> std::vector<Start>; ReportDefaultStart(start, sum);
 //   PrepareRefinement(starts, sum); ShortRefine(start, &fitted, &converged) -> cost;
 //   Unrefined(start) -> Fitted; RefineFully(start, candidate, from, trial) -> {Fitted, criterion};
 //   AfterRefinement(&fitted, sum); Model(fitted) -> StateSpaceModel;
 //   EvaluateFits(fitted, sum) -> AIC; Statistics(fitted, model, sum);
-//   ModelWarnings(model, sum); StartWarning(fitted) -> string; Keep(fitted, &candidate).
+//   StartWarning(fitted) -> string; Keep(fitted, &candidate).
 template <typename Path>
 typename Path::Candidate IdentifyOrderSteps(Path& path) {
   using Fitted = typename Path::Fitted;
@@ -489,7 +502,8 @@ typename Path::Candidate IdentifyOrderSteps(Path& path) {
 
   // ---- 1-2. Subspace starts ----
   const auto t_sub = std::chrono::steady_clock::now();
-  const auto starts = path.Starts(&sum);
+  const ExcitedBand band = InputsExcitedBand(logs.front().u, sum.sample_time_s);
+  const auto starts = path.Starts(band, &sum);
   path.ReportDefaultStart(starts[FirstUsableStart(sum.starts)], &sum);
   sum.subspace_seconds = SecondsSince(t_sub);
 
@@ -532,7 +546,8 @@ typename Path::Candidate IdentifyOrderSteps(Path& path) {
   CheckDataAgainstModel(logs, path.validation, sum.sample_time_s, path.input_names, c.model,
                         path.stable_structure, &sum);
   path.Statistics(f, c.model, &sum);
-  path.ModelWarnings(c.model, &sum);
+  const std::string excitation = ExcitationWarning(c.model, band, sum.num_inputs);
+  if (!excitation.empty()) sum.warnings.push_back(excitation);
   const std::string poorly = PoorlyDeterminedWarning(sum, path.o);
   if (!poorly.empty()) sum.warnings.push_back(poorly);
   ClippingWarnings(logs, path.validation, &sum);
