@@ -159,6 +159,30 @@ void CheckOptionsAgainstData(const IdentifyOptions& o, int shortest, int inputs,
   }
 }
 
+ExcitedBand InputsExcitedBand(const Eigen::Ref<const Eigen::MatrixXd>& u, double sample_time_s) {
+  ExcitedBand band;
+  for (Eigen::Index k = 0; k < u.cols(); ++k) {
+    double lo = 0, hi = 0;
+    InputExcitedBand(u.col(k), sample_time_s, &lo, &hi);
+    band.lo_hz = k == 0 ? lo : std::min(band.lo_hz, lo);
+    band.hi_hz = k == 0 ? hi : std::max(band.hi_hz, hi);
+  }
+  return band;
+}
+
+std::string ExcitationWarning(const StateSpaceModel& model, const ExcitedBand& band, int inputs) {
+  for (double f : PoleFrequenciesHz(model)) {
+    if (f > 2.0 * band.hi_hz || f < 0.5 * band.lo_hz) {
+      return std::string("excitation: ") +
+             (inputs > 1 ? "the inputs excite " : "the input excites ") + Fmt("%.3g", band.lo_hz) +
+             "-" + Fmt("%.3g", band.hi_hz) + " Hz (99 % of " + (inputs > 1 ? "their" : "its") +
+             " power) but the model has a pole at " + Fmt("%.3g", f) +
+             " Hz outside that band: that pole is extrapolated, not measured";
+    }
+  }
+  return "";
+}
+
 int SubspaceDecimation(const IdentifyOptions& o, double ts, int shortest, double band_hi_hz) {
   if (o.time_domain != TimeDomain::kContinuous) return 1;
   int decimation = o.subspace_decimation;
@@ -219,6 +243,34 @@ int FirstUsableStart(const std::vector<StartCandidate>& starts) {
   }
   throw ComputationError("identify: no subspace start could be computed: " +
                          (starts.empty() ? std::string("no starts") : starts.front().failure));
+}
+
+std::vector<int> FullRefinementStarts(const std::vector<int>& ranked,
+                                      const std::vector<bool>& converged, int max_starts,
+                                      const std::vector<StartCandidate>& starts) {
+  const auto repeats_an_optimum = [&](const std::vector<int>& chosen, int k) {
+    if (!converged[k]) return false;
+    for (int c : chosen) {
+      const double a = starts[c].refined_cost, b = starts[k].refined_cost;
+      if (converged[c] && std::abs(a - b) <= kSameOptimumRelativeCost * std::abs(a)) return true;
+    }
+    return false;
+  };
+  std::vector<int> chosen;
+  for (size_t i = 0; i < ranked.size() && static_cast<int>(chosen.size()) < max_starts; ++i) {
+    if (!repeats_an_optimum(chosen, ranked[i])) chosen.push_back(ranked[i]);
+  }
+  return chosen;
+}
+
+void MarkSelected(int index, IdentifySummary* sum) {
+  sum->starts[index].selected = true;
+  sum->winning_start = sum->starts[index].label;
+}
+
+void MarkRefinementSkipped(IdentifySummary* sum) {
+  sum->refinement.termination = "refinement skipped";
+  sum->refinement.covariance_message = "refinement skipped";
 }
 
 RefineOptions ShortRefineOptions(const RefineOptions& ro, const IdentifyOptions& o) {
