@@ -4,6 +4,7 @@
 #include <glog/logging.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <memory>
@@ -172,14 +173,43 @@ class SegmentCost : public ceres::CostFunction {
 
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override {
+    static_assert(kMaxOrder == 8, "one EvaluateOrder instance per order");
+    switch (n_) {
+      case 1:
+        return EvaluateOrder<1>(parameters, residuals, jacobians);
+      case 2:
+        return EvaluateOrder<2>(parameters, residuals, jacobians);
+      case 3:
+        return EvaluateOrder<3>(parameters, residuals, jacobians);
+      case 4:
+        return EvaluateOrder<4>(parameters, residuals, jacobians);
+      case 5:
+        return EvaluateOrder<5>(parameters, residuals, jacobians);
+      case 6:
+        return EvaluateOrder<6>(parameters, residuals, jacobians);
+      case 7:
+        return EvaluateOrder<7>(parameters, residuals, jacobians);
+      default:
+        return EvaluateOrder<8>(parameters, residuals, jacobians);
+    }
+  }
+
+ private:
+  // The evaluation for order N = n_ (a compile-time constant, so the per-sample loops over the
+  // state and the dynamic parameters have fixed trip counts the compiler unrolls and vectorizes;
+  // S has the fixed row stride PD = N + 1, the most dynamic parameters a structure has: the
+  // denominator and the delay fraction, and its columns beyond pd stay zero).
+  template <int N>
+  bool EvaluateOrder(double const* const* parameters, double* residuals, double** jacobians) const {
+    constexpr int n = N, PD = N + 1;
     const auto cached = cache_->Get(parameters[0]);
     const DiscretizedModel& dm = cached->dm;
     // A step to parameters whose discretization overflowed is refused (Ceres shrinks its trust
     // region), as is one whose simulation overflows (checked on the residuals below).
     if (!cached->finite) return false;
     const Sparsity& sp = cached->sp;
-    const int n = n_, p = p_;
-    double x[kMaxOrder], xn[kMaxOrder];
+    const int p = p_;
+    double x[N], xn[N];
     for (int i = 0; i < n; ++i) x[i] = parameters[1][i];
     const double* Bd = dm.Bd.data();
     const double* C = dm.C.data();
@@ -190,12 +220,27 @@ class SegmentCost : public ceres::CostFunction {
     const bool need_s = J_theta != nullptr;
     const bool need_sx = J_x != nullptr;
     // S: n x pd sensitivity of the state to the parameters that enter the dynamics (row-major,
-    // S[i*pd + kk] for parameter sp.dynamic[kk]); the others (numerator, feedthrough) leave the
+    // S[i*PD + kk] for parameter sp.dynamic[kk]); the others (numerator, feedthrough) leave the
     // state alone, so their S column is zero throughout. Sx: n x n sensitivity to x_start.
     const int pd = static_cast<int>(sp.dynamic.size());
-    std::vector<double> S(need_s ? n * pd : 0, 0.0), Sn(S.size());
-    std::vector<double> Sx(need_sx ? n * n : 0, 0.0), Sxn(Sx.size());
-    for (int i = 0; need_sx && i < n; ++i) Sx[i * n + i] = 1.0;
+    VSDS_CHECK(pd <= PD, "SegmentCost: more dynamic parameters than the order allows");
+    // Double buffers: each sample writes the next sensitivities and swaps the pointers.
+    std::array<double, N * PD> s_now{}, s_next{};
+    std::array<double, N * N> sx_now{}, sx_next{};
+    double *S = s_now.data(), *Sn = s_next.data(), *Sx = sx_now.data(), *Sxn = sx_next.data();
+    for (int i = 0; i < n; ++i) Sx[i * n + i] = 1.0;
+    // ∂Bd/∂θ and ∂Bd1/∂θ of the dynamic parameters transposed to S's layout (n x PD, zero beyond
+    // pd; an empty ∂Bd1, a parameter that does not enter Bd1, adds nothing), and the accumulator
+    // of C S.
+    std::array<double, N * PD> dB_t{}, dB1_t{};
+    std::array<double, PD> acc{};
+    for (int kk = 0; kk < pd; ++kk) {
+      const int k = sp.dynamic[kk];
+      for (int i = 0; i < n; ++i) {
+        dB_t[i * PD + kk] = dm.dBd[k](i);
+        if (Bd1 != nullptr && dm.dBd1[k].size() > 0) dB1_t[i * PD + kk] = dm.dBd1[k](i);
+      }
+    }
     for (int t = 0; t < length_; ++t) {
       const double ut = u_[t];
       const double u1t = u1_ != nullptr ? u1_[t] : 0.0;
@@ -210,51 +255,59 @@ class SegmentCost : public ceres::CostFunction {
           for (const auto& [j, value] : sp.dC[k]) v += value * x[j];
           row[k] = v;
         }
-        for (int kk = 0; kk < pd; ++kk) {
-          double v = 0;
-          for (int i = 0; i < n; ++i) v += C[i] * S[i * pd + kk];
-          row[sp.dynamic[kk]] += v;
+        // C S, row by row of S (contiguous in kk): each sum still runs over i in order.
+        acc.fill(0.0);
+        for (int i = 0; i < n; ++i) {
+          const double* s_row = S + i * PD;
+          for (int kk = 0; kk < PD; ++kk) acc[kk] += C[i] * s_row[kk];
         }
+        for (int kk = 0; kk < pd; ++kk) row[sp.dynamic[kk]] += acc[kk];
       }
       if (J_x != nullptr) {
         double* row = J_x + static_cast<size_t>(t) * n;
-        for (int j = 0; j < n; ++j) {
-          double v = 0;
-          for (int i = 0; i < n; ++i) v += C[i] * Sx[i * n + j];
-          row[j] = v;
+        std::fill(row, row + n, 0.0);
+        for (int i = 0; i < n; ++i) {
+          const double* sx_row = Sx + i * n;
+          for (int j = 0; j < n; ++j) row[j] += C[i] * sx_row[j];
         }
       }
       if (loss_ != nullptr) Robustify(t, residuals, J_theta, J_x);
       // Sensitivities before the state update (they use x[t]):
       // S⁺ = Ad S + ∂Ad/∂θ x + ∂Bd/∂θ u (+ ∂Bd1/∂θ u1), over the nonzeros of Ad and ∂Ad/∂θ.
+      // Row by row of S (contiguous in kk), each entry's sum in the order of the per-entry loop
+      // it replaces (∂Bd u, ∂Bd1 u1, then Ad's nonzeros, then ∂Ad x): the same numbers, bit for
+      // bit, in loops the compiler vectorizes.
       if (need_s) {
-        for (int kk = 0; kk < pd; ++kk) {
-          const int k = sp.dynamic[kk];
-          const double* dB = dm.dBd[k].data();
-          const double* dB1 = Bd1 != nullptr ? dm.dBd1[k].data() : nullptr;
-          for (int i = 0; i < n; ++i) {
-            double v = dB[i] * ut;
-            if (dB1 != nullptr) v += dB1[i] * u1t;
-            for (int e = sp.row_begin[i]; e < sp.row_begin[i + 1]; ++e) {
-              v += sp.a_value[e] * S[sp.a_col[e] * pd + kk];
-            }
-            Sn[i * pd + kk] = v;
+        for (int i = 0; i < n; ++i) {
+          double* sn_row = Sn + i * PD;
+          const double* dB = dB_t.data() + i * PD;
+          for (int kk = 0; kk < PD; ++kk) sn_row[kk] = dB[kk] * ut;
+          if (Bd1 != nullptr) {
+            const double* dB1 = dB1_t.data() + i * PD;
+            for (int kk = 0; kk < PD; ++kk) sn_row[kk] += dB1[kk] * u1t;
           }
-          for (const auto& [i, j, value] : sp.dA[kk]) Sn[i * pd + kk] += value * x[j];
+          for (int e = sp.row_begin[i]; e < sp.row_begin[i + 1]; ++e) {
+            const double a = sp.a_value[e];
+            const double* s_row = S + sp.a_col[e] * PD;
+            for (int kk = 0; kk < PD; ++kk) sn_row[kk] += a * s_row[kk];
+          }
         }
-        S.swap(Sn);
+        for (int kk = 0; kk < pd; ++kk) {
+          for (const auto& [i, j, value] : sp.dA[kk]) Sn[i * PD + kk] += value * x[j];
+        }
+        std::swap(S, Sn);
       }
       if (need_sx) {
         for (int i = 0; i < n; ++i) {
-          for (int j = 0; j < n; ++j) {
-            double v = 0;
-            for (int e = sp.row_begin[i]; e < sp.row_begin[i + 1]; ++e) {
-              v += sp.a_value[e] * Sx[sp.a_col[e] * n + j];
-            }
-            Sxn[i * n + j] = v;
+          double* sxn_row = Sxn + i * n;
+          std::fill(sxn_row, sxn_row + n, 0.0);
+          for (int e = sp.row_begin[i]; e < sp.row_begin[i + 1]; ++e) {
+            const double a = sp.a_value[e];
+            const double* sx_row = Sx + sp.a_col[e] * n;
+            for (int j = 0; j < n; ++j) sxn_row[j] += a * sx_row[j];
           }
         }
-        Sx.swap(Sxn);
+        std::swap(Sx, Sxn);
       }
       for (int i = 0; i < n; ++i) {
         double v = Bd[i] * ut;
@@ -272,7 +325,7 @@ class SegmentCost : public ceres::CostFunction {
         for (int i = 0; i < n; ++i) {
           double* row = J_theta + static_cast<size_t>(length_ + i) * p;
           std::fill(row, row + p, 0.0);
-          for (int kk = 0; kk < pd; ++kk) row[sp.dynamic[kk]] = w_ * S[i * pd + kk];
+          for (int kk = 0; kk < pd; ++kk) row[sp.dynamic[kk]] = w_ * S[i * PD + kk];
         }
       }
       if (J_x != nullptr) {
@@ -297,7 +350,6 @@ class SegmentCost : public ceres::CostFunction {
     return true;
   }
 
- private:
   // The robust loss (not owned; null: least squares) on output residual t, in place: r → sign(r)
   // sqrt(ρ(r²)) and its Jacobian rows by the exact derivative ρ'(r²)|r|/sqrt(ρ(r²)) (sqrt(ρ'(0))
   // at r = 0, where ρ(s) ≈ ρ'(0) s), so the solver's ½Σr̃² is ½Σρ(r²).

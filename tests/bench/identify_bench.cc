@@ -13,6 +13,7 @@
 
 #include "common/linear_systems.h"
 #include "identify/identify.h"
+#include "identify/internal/refine.h"
 #include "ingest/log.h"
 #include "matfile/mat_writer.h"
 
@@ -254,6 +255,36 @@ void BM_IdentifyDiscreteOrder8_600(benchmark::State& state) {
   state.counters["last_refine_s"] = ref;
 }
 BENCHMARK(BM_IdentifyDiscreteOrder8_600)->Unit(benchmark::kMillisecond);
+
+// One sensitivity pass of the refinement (SimulateStructureSensitivity: the simulated output and
+// its exact derivatives with respect to θ and x0, what one Jacobian evaluation computes) of a
+// discrete structure of order n on N samples of a random input: args (n, N). The arithmetic is
+// O(n·p) per sample; this is the part of every refinement iteration that scales with the record.
+void BM_StructureSensitivity(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0)), N = static_cast<int>(state.range(1));
+  identify::ModelStructure s;
+  s.time_domain = TimeDomain::kDiscrete;
+  s.order = n;
+  s.fit_d = true;
+  std::mt19937 rng(3);
+  std::normal_distribution<double> g;
+  Eigen::VectorXd theta(s.num_params()), u(N);
+  for (int k = 0; k < n; ++k) theta[k] = 0.3;  // reflection coefficients tanh(0.3): stable
+  for (int k = n; k < s.num_params(); ++k) theta[k] = g(rng);
+  for (int k = 0; k < N; ++k) u[k] = g(rng);
+  const Eigen::VectorXd x0 = Eigen::VectorXd::Zero(n);
+  for (auto _ : state) {
+    const identify::StructureSensitivity r =
+        identify::SimulateStructureSensitivity(s, theta, x0, u);
+    benchmark::DoNotOptimize(r.d_theta.data());
+  }
+}
+BENCHMARK(BM_StructureSensitivity)
+    ->Args({2, 512})
+    ->Args({6, 512})
+    ->Args({8, 600})
+    ->Args({2, 200000})
+    ->Unit(benchmark::kMicrosecond);
 
 // The subspace step alone (decimated data, as inside Identify).
 void BM_Subspace200k(benchmark::State& state) {
