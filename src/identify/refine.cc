@@ -292,8 +292,17 @@ class SegmentCost : public ceres::CostFunction {
             for (int kk = 0; kk < PD; ++kk) sn_row[kk] += a * s_row[kk];
           }
         }
+        // ∂Ad/∂θ x: the entries come row by row (ComputeSparsity), so each row's sum is kept in a
+        // register and stored once (through memory it was a chain of dependent stores: all of a
+        // companion form's entries are in its first row).
         for (int kk = 0; kk < pd; ++kk) {
-          for (const auto& [i, j, value] : sp.dA[kk]) Sn[i * PD + kk] += value * x[j];
+          const std::vector<Sparsity::Entry>& dA = sp.dA[kk];
+          for (size_t e = 0; e < dA.size();) {
+            const int i = dA[e].i;
+            double v = Sn[i * PD + kk];
+            for (; e < dA.size() && dA[e].i == i; ++e) v += dA[e].value * x[dA[e].j];
+            Sn[i * PD + kk] = v;
+          }
         }
         std::swap(S, Sn);
       }
