@@ -310,8 +310,11 @@ TEST(ModelStructure, DiscretizationDerivativesMatchFiniteDifferences) {
 // pattern, x0 columns, the fractional-delay input, the widened unstable bound) against central
 // differences of SimulateStructure. Step 1e-6 on O(1) parameters: truncation ~1e-12 times the
 // third derivative, rounding ~1e-10 of |y|; each column must agree to 1e-6 of its norm (a wrong
-// or missing term is O(1) off).
-void ExpectSensitivitiesMatch(ModelStructure s, const StateSpaceModel& truth) {
+// or missing term is O(1) off). With `floor_per_output` the 1e-3 floor is raised to that times
+// ‖y‖, for structures whose states differ in influence by orders of magnitude (the companion
+// form at high order), where central differences' rounding of |y| dominates a tiny column.
+void ExpectSensitivitiesMatch(ModelStructure s, const StateSpaceModel& truth,
+                              double floor_per_output = 0.0) {
   std::mt19937 rng(23);
   std::normal_distribution<double> g;
   const int n_samples = 300;
@@ -339,7 +342,8 @@ void ExpectSensitivitiesMatch(ModelStructure s, const StateSpaceModel& truth) {
     zp[k] += kStep;
     zm[k] -= kStep;
     const Eigen::VectorXd fd = (simulate(zp) - simulate(zm)) / (2 * kStep);
-    EXPECT_LT((fd - J.col(k)).norm(), 1e-6 * (1e-3 + fd.norm()))
+    const double floor = std::max(1e-3, floor_per_output * sens.y.norm());
+    EXPECT_LT((fd - J.col(k)).norm(), 1e-6 * (floor + fd.norm()))
         << (k < p ? "theta " : "x0 ") << (k < p ? k : k - p);
   }
 }
@@ -386,6 +390,49 @@ TEST(Refine, SensitivitiesMatchCentralDifferences) {
   {
     SCOPED_TRACE("continuous, fitted delay");
     ExpectSensitivitiesMatch(sc, c);
+  }
+}
+
+// The recursion is compiled once per order (SegmentCost::EvaluateOrder<N>, S with the row stride
+// N + 1): every order against central differences, discrete with D, and continuous with a fitted
+// delay (N + 1 dynamic parameters, the full stride). Real poles spread over (0.2, 0.85) (discrete)
+// and −20…−160 rad/s at 1 kHz (continuous), output weights from 1 to −0.5.
+TEST(Refine, SensitivitiesMatchCentralDifferencesAtEveryOrder) {
+  for (int n = 1; n <= kMaxOrder; ++n) {
+    StateSpaceModel d;
+    d.time_domain = TimeDomain::kDiscrete;
+    d.sample_time_s = 1.0;
+    d.A = Eigen::VectorXd::LinSpaced(n, 0.2, 0.85).asDiagonal();
+    // Unit total input weight, so that |y| stays O(1) at every order (the x0 columns of the high
+    // orders are small, and central differences' rounding scales with |y|).
+    d.B = Eigen::MatrixXd::Constant(n, 1, 1.0 / n);
+    d.C = Eigen::RowVectorXd::LinSpaced(n, 1.0, -0.5);
+    d.D = (Eigen::MatrixXd(1, 1) << 0.1).finished();
+    ModelStructure sd;
+    sd.time_domain = TimeDomain::kDiscrete;
+    sd.order = n;
+    sd.fit_d = true;
+    SCOPED_TRACE("order " + std::to_string(n));
+    {
+      SCOPED_TRACE("discrete");
+      ExpectSensitivitiesMatch(sd, d, 1.0);
+    }
+    if (n > 4)
+      continue;  // the continuous structure's ZOH of a wider spread is stiff to differentiate
+    StateSpaceModel c;
+    c.A = Eigen::VectorXd::LinSpaced(n, -20.0, -160.0).asDiagonal();
+    c.B = Eigen::MatrixXd::Ones(n, 1) * 30.0;
+    c.C = Eigen::RowVectorXd::LinSpaced(n, 1.0, -0.5);
+    c.D = Eigen::MatrixXd::Zero(1, 1);
+    ModelStructure sc;
+    sc.order = n;
+    sc.sample_time_s = 1e-3;
+    sc.delay_samples = 1;
+    sc.fit_delay = true;
+    {
+      SCOPED_TRACE("continuous, fitted delay");
+      ExpectSensitivitiesMatch(sc, c, 1.0);
+    }
   }
 }
 
