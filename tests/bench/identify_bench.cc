@@ -16,6 +16,7 @@
 #include "identify/internal/refine.h"
 #include "ingest/log.h"
 #include "matfile/mat_writer.h"
+#include "testing/drive_models.h"
 
 namespace {
 
@@ -34,11 +35,7 @@ const Data& Chirp200k() {
     r.u.resize(n);
     const double k = std::log(150.0 / 1.0) / kDuration;
     for (int i = 0; i < n; ++i) r.u[i] = std::sin(2 * M_PI * (std::exp(k * i / kRate) - 1.0) / k);
-    StateSpaceModel m;
-    m.A = (Eigen::MatrixXd(2, 2) << -8.791, 364, -273.8, -165.9).finished();
-    m.B = (Eigen::MatrixXd(2, 1) << 45.5, 29.19).finished();
-    m.C = (Eigen::MatrixXd(1, 2) << 25.53, 3.903).finished();
-    m.D = Eigen::MatrixXd::Zero(1, 1);
+    StateSpaceModel m = vsds::testing::SpecPlungeDrive();
     const DiscretePair p = DiscretizeZoh(m.A, m.B, 1 / kRate);
     r.y = SimulateDiscrete(p.Ad, p.Bd, m.C, m.D, Eigen::VectorXd::Zero(2), r.u).col(0);
     std::mt19937 rng(1);
@@ -302,11 +299,7 @@ BENCHMARK(BM_Subspace200k)->Unit(benchmark::kMillisecond);
 const ingest::Log& DelayedChirp200k() {
   static const ingest::Log log = [] {
     const Data& d = Chirp200k();
-    StateSpaceModel m;
-    m.A = (Eigen::MatrixXd(2, 2) << -8.791, 364, -273.8, -165.9).finished();
-    m.B = (Eigen::MatrixXd(2, 1) << 45.5, 29.19).finished();
-    m.C = (Eigen::MatrixXd(1, 2) << 25.53, 3.903).finished();
-    m.D = Eigen::MatrixXd::Zero(1, 1);
+    StateSpaceModel m = vsds::testing::SpecPlungeDrive();
     m.input_delay_s = 0.37e-3;
     const StateSpaceModel a = DelayAugmentedDiscrete(m, 1e-4);
     Eigen::VectorXd y =

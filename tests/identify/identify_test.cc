@@ -15,28 +15,11 @@
 #include "common/linear_systems.h"
 #include "identify/internal/model_structure.h"
 #include "identify/internal/pipeline.h"
+#include "testing/drive_models.h"
 #include "testing/test_paths.h"
 
 namespace vsds::identify {
 namespace {
-
-StateSpaceModel Plunge() {
-  StateSpaceModel m;
-  m.A = (Eigen::MatrixXd(2, 2) << -8.791, 364, -273.8, -165.9).finished();
-  m.B = (Eigen::MatrixXd(2, 1) << 45.5, 29.19).finished();
-  m.C = (Eigen::MatrixXd(1, 2) << 25.53, 3.903).finished();
-  m.D = Eigen::MatrixXd::Zero(1, 1);
-  return m;
-}
-
-StateSpaceModel Pitch() {
-  StateSpaceModel m;
-  m.A = (Eigen::MatrixXd(2, 2) << 18.67, -464, 429.1, -716.3).finished();
-  m.B = (Eigen::MatrixXd(2, 1) << 5823, 7501).finished();
-  m.C = (Eigen::MatrixXd(1, 2) << 0.4412, -0.0669).finished();
-  m.D = Eigen::MatrixXd::Zero(1, 1);
-  return m;
-}
 
 // Logarithmic chirp f0 → f1 over duration_s, amplitude 1 V, sampled at rate_hz.
 Eigen::VectorXd LogChirp(double f0, double f1, double duration_s, double rate_hz) {
@@ -74,7 +57,7 @@ ingest::Log NoisyPlungeChirp(const char* name, double f0, double f1, double dura
   std::mt19937 rng(seed);
   std::normal_distribution<double> g;
   const Eigen::VectorXd u = LogChirp(f0, f1, duration_s, rate_hz);
-  Eigen::VectorXd y = Simulate(Plunge(), u, 1.0 / rate_hz);
+  Eigen::VectorXd y = Simulate(testing::SpecPlungeDrive(), u, 1.0 / rate_hz);
   const double sigma = std::sqrt((y.array() - y.mean()).square().mean()) / 31.6;
   for (Eigen::Index k = 0; k < y.size(); ++k) y[k] += sigma * g(rng);
   return ingest::MakeLog(name, u, y, 1.0 / rate_hz);
@@ -91,9 +74,10 @@ struct SyntheticCase {
 TEST(IdentifySynthetic, NoiselessDrivesIdentifyBack) {
   constexpr double kRateHz = 10000, kTs = 1.0 / kRateHz;
   constexpr double kPoleTol = 1e-3, kMinFit = 99.9;
-  for (const auto& [name, truth, duration] :
-       {std::tuple<const char*, StateSpaceModel, double>{"plunge", Plunge(), 20.0},
-        std::tuple<const char*, StateSpaceModel, double>{"pitch", Pitch(), 5.0}}) {
+  for (const auto& [name, truth, duration] : {std::tuple<const char*, StateSpaceModel, double>{
+                                                  "plunge", testing::SpecPlungeDrive(), 20.0},
+                                              std::tuple<const char*, StateSpaceModel, double>{
+                                                  "pitch", testing::SpecPitchDrive(), 5.0}}) {
     const Eigen::VectorXd u = LogChirp(1, 150, duration, kRateHz);
     const Eigen::VectorXd y = Simulate(truth, u, kTs);
     const ingest::Log log = ingest::MakeLog(name, u, y, kTs);
@@ -110,7 +94,7 @@ TEST(IdentifySynthetic, NoiselessDrivesIdentifyBack) {
 // fit ≈ 100·(1 − 0.0316) = 96.8 %), poles within 2 %, and a validation log with its own noise.
 TEST(IdentifySynthetic, ThirtyDbNoise) {
   constexpr double kRateHz = 10000, kTs = 1.0 / kRateHz;
-  const StateSpaceModel truth = Plunge();
+  const StateSpaceModel truth = testing::SpecPlungeDrive();
   std::mt19937 rng(42);
   std::normal_distribution<double> g;
   auto noisy = [&](double duration) {
@@ -328,8 +312,9 @@ TEST(IdentifySampleLogs, ScipyGeneratedPitchChirp) {
   EXPECT_EQ(est.metadata.at("dof"), "pitch");
   const IdentifyResult r = Identify({est}, IdentifyOptions(), {val});
   SCOPED_TRACE(r.summary.BriefReport());
-  EXPECT_LT(WorstPoleError(r.model, Pitch()), 0.02);
-  EXPECT_NEAR(DcGain(r.model)(0, 0), DcGain(Pitch())(0, 0), 0.02 * std::abs(DcGain(Pitch())(0, 0)));
+  EXPECT_LT(WorstPoleError(r.model, testing::SpecPitchDrive()), 0.02);
+  EXPECT_NEAR(DcGain(r.model)(0, 0), DcGain(testing::SpecPitchDrive())(0, 0),
+              0.02 * std::abs(DcGain(testing::SpecPitchDrive())(0, 0)));
   EXPECT_NEAR(r.summary.estimation_percent, 96.84, 0.5);
   EXPECT_NEAR(r.summary.validation_percent, 96.84, 0.5);
 }
@@ -349,7 +334,7 @@ struct GlitchData {
 GlitchData MakeGlitchData() {
   constexpr double kRate = 5000;
   const Eigen::VectorXd u = 0.5 * LogChirp(1.0, 150.0, 2.0, kRate);
-  Eigen::VectorXd y = Simulate(Pitch(), u, 1 / kRate);
+  Eigen::VectorXd y = Simulate(testing::SpecPitchDrive(), u, 1 / kRate);
   const double rms = std::sqrt(y.array().square().mean());
   std::mt19937 rng(7);
   std::normal_distribution<double> g;
@@ -359,7 +344,7 @@ GlitchData MakeGlitchData() {
   GlitchData d;
   d.clean = ingest::MakeLog("clean", u, y, 1 / kRate);
   d.glitched = ingest::MakeLog("glitched", u, yg, 1 / kRate);
-  d.truth = Pitch();
+  d.truth = testing::SpecPitchDrive();
   return d;
 }
 
@@ -400,7 +385,7 @@ TEST(IdentifyGlitch, RobustLossRecoversTheCleanPolesWherePlainLeastSquaresDoesNo
 TEST(IdentifyShooting, MultipleAndSingleAgree) {
   constexpr double kTs = 1e-4;
   const Eigen::VectorXd u = LogChirp(1, 150, 4.0, 1 / kTs);
-  Eigen::VectorXd y = Simulate(Plunge(), u, kTs);
+  Eigen::VectorXd y = Simulate(testing::SpecPlungeDrive(), u, kTs);
   std::mt19937 rng(9);
   std::normal_distribution<double> g;
   const double sigma = std::sqrt(y.array().square().mean()) / 31.6;
@@ -423,7 +408,7 @@ TEST(IdentifyShooting, MultipleAndSingleAgree) {
 TEST(IdentifyOrderAuto, AicWithoutValidation) {
   constexpr double kTs = 1e-4;
   const Eigen::VectorXd u = LogChirp(1, 150, 2.0, 1 / kTs);
-  Eigen::VectorXd y = Simulate(Pitch(), u, kTs);
+  Eigen::VectorXd y = Simulate(testing::SpecPitchDrive(), u, kTs);
   std::mt19937 rng(10);
   std::normal_distribution<double> g;
   const double sigma = std::sqrt(y.array().square().mean()) / 31.6;
@@ -448,7 +433,7 @@ namespace {
 // initial state each; a log at another sample time is refused naming it.
 TEST(IdentifyExperiments, SeveralLogsOnePlant) {
   constexpr double kTs = 1e-4;
-  const StateSpaceModel truth = Plunge();
+  const StateSpaceModel truth = testing::SpecPlungeDrive();
   const DiscretePair d = DiscretizeZoh(truth.A, truth.B, kTs);
   // Explicit return type: the column of a temporary matrix must be copied, not referenced.
   auto run = [&](double f0, double f1, const Eigen::Vector2d& x0) -> Eigen::VectorXd {

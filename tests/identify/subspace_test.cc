@@ -13,6 +13,7 @@
 #include "identify/internal/model_structure.h"
 #include "identify/internal/refine.h"
 #include "ingest/log.h"
+#include "testing/drive_models.h"
 #include "testing/test_paths.h"
 
 namespace vsds::identify {
@@ -198,11 +199,7 @@ TEST(Subspace, TooShortIsInputError) {
 // The parameterization reproduces a given stable model's transfer function (continuous: Schwarz
 // form via the Routh array; discrete: reflection coefficients), and its ZOH matches common's.
 TEST(ModelStructure, ContinuousRoundTripAndZoh) {
-  StateSpaceModel m;  // the plunge drive of system.md section 3
-  m.A = (Eigen::MatrixXd(2, 2) << -8.791, 364, -273.8, -165.9).finished();
-  m.B = (Eigen::MatrixXd(2, 1) << 45.5, 29.19).finished();
-  m.C = (Eigen::MatrixXd(1, 2) << 25.53, 3.903).finished();
-  m.D = Eigen::MatrixXd::Zero(1, 1);
+  StateSpaceModel m = testing::SpecPlungeDrive();  // the plunge drive of system.md section 3
   for (int order : {2}) {
     ModelStructure s;
     s.order = order;
@@ -377,11 +374,8 @@ TEST(Refine, SensitivitiesMatchCentralDifferences) {
     d.A(3, 3) = 1.02;
     ExpectSensitivitiesMatch(sd, d);
   }
-  StateSpaceModel c;  // continuous, order 2, estimated fractional input delay (dense ZOH, Bd1)
-  c.A = (Eigen::MatrixXd(2, 2) << -8.791, 364, -273.8, -165.9).finished();
-  c.B = (Eigen::MatrixXd(2, 1) << 45.5, 29.19).finished();
-  c.C = (Eigen::MatrixXd(1, 2) << 25.53, 3.903).finished();
-  c.D = Eigen::MatrixXd::Zero(1, 1);
+  StateSpaceModel c = testing::SpecPlungeDrive();  // continuous, order 2, estimated fractional
+                                                   // input delay (dense ZOH, Bd1)
   ModelStructure sc;
   sc.order = 2;
   sc.sample_time_s = 1e-3;
