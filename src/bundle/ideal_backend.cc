@@ -13,7 +13,8 @@ IdealRigBackend::IdealRigBackend(const sim::Scenario& scenario, const sim::RigPa
       duration_s_(duration_s),
       rate_hz_(rate_hz),
       m_per_count_(rig.plunge.q_per_count()),
-      rad_per_count_(rig.pitch.q_per_count()) {}
+      rad_per_count_(rig.pitch.q_per_count()),
+      quantization_{rig.plunge.encoder_quantization, rig.pitch.encoder_quantization} {}
 
 bool IdealRigBackend::Start(std::string*) {
   trajectory_ = sim::SimulateIdealSprings(scenario_, duration_s_, rate_hz_);
@@ -29,8 +30,8 @@ runtime::ReadStatus IdealRigBackend::Read(SensorFrame* f) noexcept {
   const Eigen::Vector2d force = sim::VirtualForce(scenario_, x);
   f->sequence = k + 1;
   f->time_s = trajectory_.t[k];
-  f->encoder_counts[0] = int64_t(std::floor(x[0] / m_per_count_));
-  f->encoder_counts[1] = int64_t(std::floor(x[1] / rad_per_count_));
+  f->encoder_counts[0] = QuantizeToCount(x[0], m_per_count_, quantization_[0]);
+  f->encoder_counts[1] = QuantizeToCount(x[1], rad_per_count_, quantization_[1]);
   f->force_n = force[0];
   f->torque_nm = force[1];
   f->has_truth = true;

@@ -22,11 +22,15 @@ class IdealRigBackend : public runtime::RigBackend {
   void Stop() noexcept override {}
   double plunge_m_per_count() const noexcept override { return m_per_count_; }
   double pitch_rad_per_count() const noexcept override { return rad_per_count_; }
+  EncoderQuantization encoder_quantization(int dof) const noexcept override {
+    return quantization_[dof == 0 ? 0 : 1];
+  }
 
  private:
   sim::Scenario scenario_;
   double duration_s_, rate_hz_;
   double m_per_count_, rad_per_count_;
+  EncoderQuantization quantization_[2];  // the simulated rig's encoders (the same counts)
   sim::Trajectory trajectory_;
   size_t k_ = 0;
   bool wind_off_ = false;  // the interlock was asserted

@@ -21,6 +21,9 @@ class SimRigBackend : public runtime::RigBackend {
   void Stop() noexcept override {}
   double plunge_m_per_count() const noexcept override { return rig_.plunge_m_per_count(); }
   double pitch_rad_per_count() const noexcept override { return rig_.pitch_rad_per_count(); }
+  EncoderQuantization encoder_quantization(int dof) const noexcept override {
+    return rig_.encoder_quantization(dof);
+  }
   const sim::SimulatedRig& rig() const { return rig_; }
   std::optional<runtime::EndStopReport> end_stops() const override;
 

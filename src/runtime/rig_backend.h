@@ -12,6 +12,7 @@
 #include <utility>
 #include <vector>
 
+#include "common/encoder_quantization.h"
 #include "common/sensor_frame.h"
 
 namespace vsds::runtime {
@@ -65,6 +66,14 @@ class RigBackend {
   // Scale factors of the encoder counts (constant after Start()).
   virtual double plunge_m_per_count() const noexcept = 0;
   virtual double pitch_rad_per_count() const noexcept = 0;
+  // How DOF dof's (0 plunge, 1 pitch) encoder quantizes: the cell of positions a count stands for
+  // (common/encoder_quantization.h; the loop's sub-count estimate needs it). Default floor: what a
+  // quadrature counter reports (the edges passed), the Comedi and UDP backends' case; a backend
+  // whose counts are rounded says so.
+  virtual EncoderQuantization encoder_quantization(int dof) const noexcept {
+    (void)dof;
+    return EncoderQuantization::kFloor;
+  }
 
   // NOT real-time safe (allocates). The backend's own counters for the run summary, under the key
   // `diagnostics_key()` ("" = none): e.g. the UDP link's datagram counters.

@@ -568,7 +568,7 @@ class ServeLoop {
     }
     if (in_session_) EndSession("the client started a new session");
     std::string error;
-    if (!rig_->Start(&error)) {
+    if (!rig_->Start(&error) || !FloorCounts(&error)) {
       ++summary_.rig_start_failures;
       Log("rig start failed: " + error);
       return false;
@@ -590,6 +590,19 @@ class ServeLoop {
     Log("session " + std::to_string(summary_.sessions) + " with " + Endpoint(client_) +
         " (limits " + std::to_string(limit_v_[0]) + " V, " + std::to_string(limit_v_[1]) + " V)");
     return rig_->Read(&frame_) != ReadStatus::kIoError;
+  }
+
+  // The protocol's INFO carries the encoder scales only: its client reads the counts as floor
+  // counts (RigBackend::encoder_quantization's default), so a rig that rounds is not served.
+  bool FloorCounts(std::string* error) const {
+    for (int i = 0; i < 2; ++i) {
+      if (rig_->encoder_quantization(i) != EncoderQuantization::kFloor) {
+        *error = rig_->Describe() + ": " + (i == 0 ? "plunge" : "pitch") +
+                 " encoder rounds; the UDP rig protocol carries floor counts only";
+        return false;
+      }
+    }
+    return true;
   }
 
   // The answer to a HELLO: the rig's description, then the latest sensor frame.

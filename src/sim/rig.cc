@@ -97,6 +97,14 @@ DriveChainParameters ReadChain(const JsonReader& r, const std::string& name) {
   const JsonReader e = r.Child("encoder");
   c.encoder_counts_per_rev = Positive(e, "counts_per_rev");
   c.travel_per_motor_rev = Positive(e, "travel_per_motor_rev");
+  if (e.Has("quantization")) {
+    const JsonReader qr = e.Child("quantization");
+    const std::string how = qr.GetString("value");
+    if (!StringToEncoderQuantization(how, &c.encoder_quantization)) {
+      qr.Fail("value", "unknown encoder quantization \"" + how + "\" (expected " +
+                           EncoderQuantizationNames() + ")");
+    }
+  }
   c.chirp_amplitude_v = Positive(r, "chirp_amplitude_v");
   if (c.chirp_amplitude_v > c.voltage_limit_v) {
     r.Fail("chirp_amplitude_v", "expected a chirp amplitude within the voltage limit");
@@ -286,6 +294,7 @@ void SimulatedRig::InitChain(const DriveChainParameters& p, Chain* c) {
   c->transducer_resolution = p.transducer_resolution;
   c->transducer_bias = p.transducer_bias;
   c->q_per_count = p.q_per_count();
+  c->encoder_quantization = p.encoder_quantization;
 }
 
 void SimulatedRig::Reset() noexcept {
@@ -420,8 +429,10 @@ void SimulatedRig::UpdateOutputs(const AirfoilState& dx) noexcept {
   }
   measurement_.sequence = sequence_;
   measurement_.time_s = time_s_;
-  measurement_.encoder_counts[0] = static_cast<int64_t>(std::floor(x_(0) / plunge_.q_per_count));
-  measurement_.encoder_counts[1] = static_cast<int64_t>(std::floor(x_(1) / pitch_.q_per_count));
+  measurement_.encoder_counts[0] =
+      QuantizeToCount(x_(0), plunge_.q_per_count, plunge_.encoder_quantization);
+  measurement_.encoder_counts[1] =
+      QuantizeToCount(x_(1), pitch_.q_per_count, pitch_.encoder_quantization);
   measurement_.force_n = reading[0];
   measurement_.torque_nm = reading[1];
   measurement_.has_truth = true;

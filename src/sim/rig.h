@@ -28,6 +28,7 @@
 #include <string>
 #include <vector>
 
+#include "common/encoder_quantization.h"
 #include "common/friction_model.h"
 #include "common/sensor_frame.h"
 #include "common/state_space.h"
@@ -52,8 +53,10 @@ struct DriveChainParameters {
   double transducer_bias = 0.0;           // residual offset after taring
   double encoder_counts_per_rev = 10000;  // motor encoder counts per motor revolution
   double travel_per_motor_rev = 1.0;      // m (plunge) or rad (pitch) of q per motor revolution
-  double chirp_amplitude_v = 1.0;         // default chirp amplitude for identification
-  EndStopParameters end_stops;            // hard travel limits and bumpers (end_stops.h)
+  // count = floor or round of q / q_per_count (common/encoder_quantization.h)
+  EncoderQuantization encoder_quantization = EncoderQuantization::kFloor;
+  double chirp_amplitude_v = 1.0;  // default chirp amplitude for identification
+  EndStopParameters end_stops;     // hard travel limits and bumpers (end_stops.h)
 
   double q_per_count() const { return travel_per_motor_rev / encoder_counts_per_rev; }
 };
@@ -123,6 +126,10 @@ class SimulatedRig {
   const SensorFrame& measurement() const { return measurement_; }
   const RigTruth& truth() const { return truth_; }
   double plunge_m_per_count() const { return plunge_.q_per_count; }
+  // [plunge, pitch]: how the encoders quantize (the cell a count stands for).
+  EncoderQuantization encoder_quantization(int dof) const {
+    return dof == 0 ? plunge_.encoder_quantization : pitch_.encoder_quantization;
+  }
   double pitch_rad_per_count() const { return pitch_.q_per_count; }
   double period_s() const { return period_s_; }
   int substeps() const { return substeps_; }
@@ -151,6 +158,7 @@ class SimulatedRig {
     double noise_phi = 0.0, noise_gain = 0.0;  // AR(1) input noise at the loop rate
     double transducer_noise = 0.0, transducer_resolution = 0.0, transducer_bias = 0.0;
     double q_per_count = 1.0;
+    EncoderQuantization encoder_quantization = EncoderQuantization::kFloor;
     // state
     DriveState x;
     double noise_v = 0.0;

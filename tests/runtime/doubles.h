@@ -89,6 +89,10 @@ class ToyRig : public RigBackend {
   void Stop() noexcept override {}
   double plunge_m_per_count() const noexcept override { return p_.m_per_count; }
   double pitch_rad_per_count() const noexcept override { return p_.rad_per_count; }
+  // Read() rounds (llround): the cell of count n is [n - 1/2, n + 1/2) counts.
+  EncoderQuantization encoder_quantization(int) const noexcept override {
+    return EncoderQuantization::kRound;
+  }
   const DriveCommand& last_command() const { return last_command_; }
   uint64_t writes() const { return writes_; }
   const Params& params() const { return p_; }
@@ -187,6 +191,9 @@ class FaultInjectingRig : public RigBackend {
   void Stop() noexcept override { inner_->Stop(); }
   double plunge_m_per_count() const noexcept override { return inner_->plunge_m_per_count(); }
   double pitch_rad_per_count() const noexcept override { return inner_->pitch_rad_per_count(); }
+  EncoderQuantization encoder_quantization(int dof) const noexcept override {
+    return inner_->encoder_quantization(dof);
+  }
 
   int64_t offset_counts_ = 1000000;
   int64_t delay_ns_ = 3000000;

@@ -231,6 +231,40 @@ TEST(SimulatedRig, EncoderCountsQuantizeThePosition) {
   EXPECT_NEAR(m.encoder_counts[0] * sim.plunge_m_per_count(), 0.0123, sim.plunge_m_per_count());
 }
 
+// The chain's "quantization" (common/encoder_quantization.h): the committed rig floors, a chain
+// that rounds reports round(q / res), and an unknown convention is refused naming file and key.
+TEST(SimulatedRig, EncoderQuantizationComesFromTheRigFile) {
+  const RigParameters def = DefaultRigParameters();
+  EXPECT_EQ(def.plunge.encoder_quantization, EncoderQuantization::kFloor);
+  EXPECT_EQ(def.pitch.encoder_quantization, EncoderQuantization::kFloor);
+  RigParameters rig = Noiseless();
+  rig.pitch.encoder_quantization = EncoderQuantization::kRound;
+  Scenario s = Case(1);
+  s.airspeed_mps = 0.0;
+  const double res = rig.pitch.q_per_count();
+  s.initial = {0.0, 7.75 * res, 0.0, 0.0};  // floor 7, round 8
+  SimulatedRig sim(rig, s, RigOptions{});
+  EXPECT_EQ(sim.measurement().encoder_counts[1], 8);
+  EXPECT_EQ(sim.encoder_quantization(1), EncoderQuantization::kRound);
+  EXPECT_EQ(sim.encoder_quantization(0), EncoderQuantization::kFloor);
+
+  std::string text = testing::ReadTextFile(DefaultRigParametersPath());
+  const std::string from = "\"quantization\": {\"value\": \"floor\"";
+  const size_t at = text.find(from);
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, from.size(), "\"quantization\": {\"value\": \"ceil\"");
+  const std::string path = testing::MakeTempDir("rig_quant") + "/bad.json";
+  testing::WriteTextFile(path, text);
+  try {
+    LoadRigParameters(path);
+    FAIL();
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find(path), std::string::npos) << what;
+    EXPECT_NE(what.find("plunge.encoder.quantization"), std::string::npos) << what;
+  }
+}
+
 TEST(SimulatedRig, TransducerNoiseBiasAndResolutionAsConfigured) {
   RigParameters rig = DefaultRigParameters();
   rig.plunge.input_noise_v = 0.0;
