@@ -206,6 +206,16 @@ GainSet GainSetFromJson(const JsonReader& r) {
   return g;
 }
 
+EncoderInterpolation ReadEncoderInterpolation(const JsonReader& r) {
+  EncoderInterpolation e = EncoderInterpolation::kNone;
+  const std::string name = r.GetString("encoder_interpolation", ToString(e));
+  if (!StringToEncoderInterpolation(name, &e)) {
+    r.Fail("encoder_interpolation", "unknown encoder interpolation \"" + name + "\" (expected " +
+                                        EncoderInterpolationNames() + ")");
+  }
+  return e;
+}
+
 Json ControllerConfigToJson(const ControllerConfig& c) {
   Json j = c.raw.is_object() ? c.raw : Json::object();
   j.erase("content_hash");
@@ -231,6 +241,10 @@ Json ControllerConfigToJson(const ControllerConfig& c) {
   WriteMesoGains(c.meso, &meso);
   meso["discrete"] = c.meso_discrete;
   j["meso"] = meso;
+  j.erase("encoder_interpolation");
+  if (c.encoder_interpolation != EncoderInterpolation::kNone) {
+    j["encoder_interpolation"] = ToString(c.encoder_interpolation);
+  }
   j["content_hash"] = JsonContentHash(j, "content_hash");
   return j;
 }
@@ -276,6 +290,7 @@ ControllerConfig ControllerConfigFromJson(const Json& j, const std::string& sour
   const JsonReader meso = r.Child("meso");
   c.meso = ReadMesoGains(meso);
   c.meso_discrete = meso.Child("discrete").Raw();
+  c.encoder_interpolation = ReadEncoderInterpolation(r);
   c.raw = j;
   return c;
 }

@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "common/encoder_quantization.h"
 #include "common/json_io.h"
 #include "common/limits.h"
 #include "common/live_bounds.h"
@@ -89,6 +90,10 @@ struct ControllerConfig {
   RestrainCheck restrain;
   std::map<std::string, DofConfig> dofs;  // keys "plunge", "pitch"
   MesoGains meso;
+  // "encoder_interpolation": what the observer is fed from the encoder counts
+  // (common/encoder_quantization.h, runtime/encoder_cell.h): "none" (absent; a config without the
+  // key hashes as it did before it existed) or "cell" (the sub-count estimate).
+  EncoderInterpolation encoder_interpolation = EncoderInterpolation::kNone;
   // {"rate_hz", "sample_time_s", "p1", "p2", "p3", "source", ...}; the observer's discretized
   // form is added by the observer stage.
   Json meso_discrete = Json::object();
@@ -104,6 +109,10 @@ ControllerConfig ControllerConfigFromJson(const Json& j, const std::string& sour
 void SaveControllerConfig(const std::string& path, const ControllerConfig& config);
 // The document SaveControllerConfig writes, with "content_hash" filled in.
 Json ControllerConfigToJson(const ControllerConfig& config);
+
+// The optional "encoder_interpolation" key of r (a controller config or a design): InputError
+// naming it for an unknown name.
+EncoderInterpolation ReadEncoderInterpolation(const JsonReader& r);
 
 Json GainSetToJson(const GainSet& g);
 GainSet GainSetFromJson(const JsonReader& r);

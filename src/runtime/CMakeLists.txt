@@ -3,7 +3,7 @@
 # when available). Links no simulator, no analysis, no observer tuning, neither Ceres nor NLopt:
 # the bundled pieces that `vsds run` adds are in src/bundle.
 set(runtime_sources
-  backend_registry.cc log_writer.cc mat_log_sink.cc loop.cc metrics.cc netft.cc safety.cc timing.cc
+  backend_registry.cc encoder_cell.cc log_writer.cc mat_log_sink.cc loop.cc metrics.cc netft.cc safety.cc timing.cc
   udp_protocol.cc udp_rig.cc comedi_config.cc)
 if(VSDS_HAVE_COMEDI)
   list(APPEND runtime_sources comedi_backend.cc)

@@ -50,6 +50,9 @@ bool RuntimeLoop::Prepare(const std::string& config_hash, std::string* error) {
     *error = c_.rig->Describe() + ": encoder scale factors must be > 0";
     return false;
   }
+  for (int i = 0; i < 2; ++i) {
+    cells_[i].Configure(scale_[i], c_.rig->encoder_quantization(i), options_.rate_hz);
+  }
   // RUNNING lasts duration_s: at most this many samples (a NaN or huge product was refused above).
   const double planned = std::ceil(options_.duration_s * options_.rate_hz) + 1;
   const size_t tail = StreamingFigures::TailCapacity(
@@ -130,6 +133,13 @@ void RuntimeLoop::TakeLiveChange(double t) noexcept {
   }
 }
 
+void RuntimeLoop::ObserverInput(double q[2]) noexcept {
+  if (options_.encoder_interpolation != EncoderInterpolation::kCell) return;
+  for (int i = 0; i < 2; ++i) {
+    q[i] = cells_[i].Position(frame_.encoder_counts[i], q_hat_prev_[i], q_dot_hat_prev_[i]);
+  }
+}
+
 void RuntimeLoop::Step(double wake_latency_ns) noexcept {
   const int64_t t0 = MonotonicNowNs();
   const double t = double(k_) * period_s_;
@@ -153,15 +163,21 @@ void RuntimeLoop::Step(double wake_latency_ns) noexcept {
   double q_hat[2] = {q_meas[0], q_meas[1]}, q_dot_hat[2] = {0, 0}, ref[2] = {0, 0};
   double u_raw[2] = {0, 0};
   if (ok) {
+    double q_obs[2] = {q_meas[0], q_meas[1]};
+    ObserverInput(q_obs);
     if (!estimator_initialized_) {
-      c_.estimator->Reset(q_meas);
+      c_.estimator->Reset(q_obs);
       estimator_initialized_ = true;
       anchor_[0] = q_meas[0];
       anchor_[1] = q_meas[1];
     }
     MoveRestrainAnchor();
-    c_.estimator->Step(q_meas);
+    c_.estimator->Step(q_obs);
     c_.estimator->Estimate(q_hat, q_dot_hat);
+    for (int i = 0; i < 2; ++i) {
+      q_hat_prev_[i] = q_hat[i];
+      q_dot_hat_prev_[i] = q_dot_hat[i];
+    }
     const double wv = safety.virtual_weight(), wr = safety.restrain_weight();
     for (int i = 0; i < 2; ++i) {
       ref[i] = wv * c_.laws[i].Force(q_hat[i], q_dot_hat[i]) +

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "runtime/control_law.h"
+#include "runtime/encoder_cell.h"
 #include "runtime/log_writer.h"
 #include "runtime/metrics.h"
 #include "runtime/param_slot.h"
@@ -41,6 +42,9 @@ struct LoopOptions {
   // Live changes of the virtual laws a run records (LoopResult::live_changes, preallocated); the
   // writer of LoopComponents::live_changes accepts no more than this many.
   size_t max_live_changes = 256;
+  // What the observer is fed from the encoder counts (encoder_cell.h): the counts' values, or the
+  // sub-count estimate in each count's cell (the rig backend says how its encoders quantize).
+  EncoderInterpolation encoder_interpolation = EncoderInterpolation::kNone;
   bool IsValid(std::string* error) const;
 };
 
@@ -127,6 +131,9 @@ class RuntimeLoop {
   SensorFrame frame_;
   LogRecord rec_;
   double scale_[2] = {0, 0};
+  EncoderCellEstimate cells_[2];  // options_.encoder_interpolation == kCell
+  double q_hat_prev_[2] = {0, 0}, q_dot_hat_prev_[2] = {0, 0};  // the estimate one period ago
+  void ObserverInput(double q[2]) noexcept;
   LoopResult result_;
   void TrackStopMotion(double t, const double q[2]) noexcept;
   void MoveRestrainAnchor() noexcept;

@@ -111,6 +111,7 @@ Design LoadDesign(const std::string& path) {
   for (const std::string& name : dofs.Keys()) d.dofs.push_back(ReadDof(dofs, name, path));
   if (d.dofs.empty()) r.Fail("dofs", "expected at least one DOF");
   ReadMeso(r, path, &d);
+  d.encoder_interpolation = config::ReadEncoderInterpolation(r);
   if (r.Has("disturbance_rejection")) {
     d.rejection = ReadRejectionDesign(r.Child("disturbance_rejection"));
   }
@@ -238,6 +239,7 @@ SynthesisResult Synthesize(const Design& design, SynthesisOptions o) {
     res.dofs.push_back(std::move(r.summary));
   }
   SetMeso(design, &res.config);
+  res.config.encoder_interpolation = design.encoder_interpolation;
   SetRestrain(design, &res);
   res.config.raw = SynthesisReportToJson(res);
   res.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

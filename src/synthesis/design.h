@@ -43,6 +43,9 @@ struct Design {
   MesoGains meso;
   std::string meso_source = "design";  // "design" or the MESO file's path
   double meso_file_rate_hz = 0.0;      // rate the MESO file was tuned at (0: literal p's)
+  // "encoder_interpolation": "none" (default) or "cell", what the MESO is fed from the encoder
+  // counts (runtime/encoder_cell.h), copied into the controller config.
+  EncoderInterpolation encoder_interpolation = EncoderInterpolation::kNone;
   Json meso_metrics = Json::object();
   // "restrain" (restrain.h); absent: the source airfoil, checked for no wind only (a run with
   // wind is then refused until the design names its campaign's airspeed_max_mps).

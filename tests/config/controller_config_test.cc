@@ -234,5 +234,33 @@ TEST(ControllerConfig, FrictionCompensationIsOptionalAndRoundTrips) {
       LoadControllerConfig(vsds::testing::SourceDir() + "/reports/demo/controller_fidelity.json"));
 }
 
+// "encoder_interpolation": absent means none and is not written (an old config's hash holds),
+// "cell" round-trips, an unknown name is refused naming the key.
+TEST(ControllerConfig, EncoderInterpolationIsOptionalAndRoundTrips) {
+  const std::string dir = vsds::testing::MakeTempDir("config_encoder");
+  ControllerConfig c = SomeConfig();
+  EXPECT_FALSE(ControllerConfigToJson(c).contains("encoder_interpolation"));
+  c.encoder_interpolation = EncoderInterpolation::kCell;
+  SaveControllerConfig(dir + "/c.json", c);
+  const ControllerConfig r = LoadControllerConfig(dir + "/c.json");
+  EXPECT_EQ(r.encoder_interpolation, EncoderInterpolation::kCell);
+  ControllerConfig off = r;
+  off.encoder_interpolation = EncoderInterpolation::kNone;
+  EXPECT_EQ(ControllerConfigToJson(off)["content_hash"],
+            ControllerConfigToJson(SomeConfig())["content_hash"]);
+  Json j = ReadJsonFile(dir + "/c.json");
+  j["encoder_interpolation"] = "linear";
+  j["content_hash"] = JsonContentHash(j, "content_hash");
+  try {
+    ControllerConfigFromJson(j, "t.json");
+    FAIL() << "expected InputError";
+  } catch (const vsds::InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("t.json"), std::string::npos) << what;
+    EXPECT_NE(what.find("encoder_interpolation"), std::string::npos) << what;
+    EXPECT_NE(what.find("\"cell\""), std::string::npos) << what;
+  }
+}
+
 }  // namespace
 }  // namespace vsds::config

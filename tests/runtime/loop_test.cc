@@ -161,26 +161,30 @@ TEST(RuntimeLoop, InjectedFaultsEndInFaultWithTheRightReasonAndZeroCommand) {
       {FaultInjectingRig::Fault::kFreeze, FaultReason::kStaleSensor, 300, 320},
       {FaultInjectingRig::Fault::kReadError, FaultReason::kBackendIo, 300, 300},
   };
-  for (const FaultCase& fc : cases) {
-    Harness h;
-    h.Inject(fc.fault, fc.from);
-    const LoopResult r = h.Run();
-    ASSERT_TRUE(r.started);
-    EXPECT_EQ(r.final_state, SafetyState::kFault);
-    EXPECT_EQ(r.fault, fc.expected) << FaultReasonName(r.fault);
-    EXPECT_NEAR(r.fault_time_s, double(fc.expected_fault_period) / kRate, 1e-9);
-    // The rig got zero volts and the brake in the fault period itself.
-    EXPECT_EQ(h.faulty->last_.u_v[0], 0.0);
-    EXPECT_TRUE(h.faulty->last_.brake);
-    EXPECT_STREQ(StopPathName(r.stop), "zero_and_brake");
-    const testing::ParsedRunLog log = testing::ParseRunLog(h.log_path);
-    ASSERT_TRUE(log.readable) << log.problem;
-    ASSERT_EQ(log.rows.size(), r.periods);
-    const size_t first = CheckFaultRowsZero(log);
-    EXPECT_EQ(first, fc.expected_fault_period);
-    EXPECT_EQ(log.At(first, "fault"), double(fc.expected));
-    EXPECT_NE(log.At(first - 1, "u_pitch_v"), 0.0);  // it was driving up to the fault
-  }
+  // The sub-count estimate changes what the observer is fed, never a safety path.
+  for (EncoderInterpolation interpolation : kAllEncoderInterpolations)
+    for (const FaultCase& fc : cases) {
+      SCOPED_TRACE(ToString(interpolation));
+      Harness h;
+      h.loop_options.encoder_interpolation = interpolation;
+      h.Inject(fc.fault, fc.from);
+      const LoopResult r = h.Run();
+      ASSERT_TRUE(r.started);
+      EXPECT_EQ(r.final_state, SafetyState::kFault);
+      EXPECT_EQ(r.fault, fc.expected) << FaultReasonName(r.fault);
+      EXPECT_NEAR(r.fault_time_s, double(fc.expected_fault_period) / kRate, 1e-9);
+      // The rig got zero volts and the brake in the fault period itself.
+      EXPECT_EQ(h.faulty->last_.u_v[0], 0.0);
+      EXPECT_TRUE(h.faulty->last_.brake);
+      EXPECT_STREQ(StopPathName(r.stop), "zero_and_brake");
+      const testing::ParsedRunLog log = testing::ParseRunLog(h.log_path);
+      ASSERT_TRUE(log.readable) << log.problem;
+      ASSERT_EQ(log.rows.size(), r.periods);
+      const size_t first = CheckFaultRowsZero(log);
+      EXPECT_EQ(first, fc.expected_fault_period);
+      EXPECT_EQ(log.At(first, "fault"), double(fc.expected));
+      EXPECT_NE(log.At(first - 1, "u_pitch_v"), 0.0);  // it was driving up to the fault
+    }
 }
 
 // A position-envelope fault leaves the sensors trustworthy: the loop restrains, never brakes.
@@ -299,24 +303,58 @@ TEST(RuntimeLoop, LockStepNeverDropsLogRecordsEvenWithASlowWriter) {
 }
 
 TEST(RuntimeLoop, StepAllocatesNothing) {
-  Harness h;
-  h.loop_options.duration_s = 2;
-  LoopComponents c = h.Components();
-  LogWriter log;
-  log.Open(vsds::testing::MakeTempDir("loop_alloc") + "/run.csv", {});
-  c.log = &log;
-  RuntimeLoop loop(h.loop_options, c);
-  std::string e;
-  ASSERT_TRUE(loop.Prepare("cfg", &e)) << e;
-  loop.Step(0);  // first period outside the count (nothing lazy should happen, but be fair)
-  uint64_t allocations = 0;
-  {
-    vsds::testing::AllocationCounter counter;
-    for (int k = 0; k < 5000; ++k) loop.Step(0);
-    allocations = counter.count();
+  for (EncoderInterpolation interpolation : kAllEncoderInterpolations) {
+    SCOPED_TRACE(ToString(interpolation));
+    Harness h;
+    h.loop_options.encoder_interpolation = interpolation;
+    h.loop_options.duration_s = 2;
+    LoopComponents c = h.Components();
+    LogWriter log;
+    log.Open(vsds::testing::MakeTempDir("loop_alloc") + "/run.csv", {});
+    c.log = &log;
+    RuntimeLoop loop(h.loop_options, c);
+    std::string e;
+    ASSERT_TRUE(loop.Prepare("cfg", &e)) << e;
+    loop.Step(0);  // first period outside the count (nothing lazy should happen, but be fair)
+    uint64_t allocations = 0;
+    {
+      vsds::testing::AllocationCounter counter;
+      for (int k = 0; k < 5000; ++k) loop.Step(0);
+      allocations = counter.count();
+    }
+    EXPECT_EQ(allocations, 0u);
+    log.Close({});
   }
-  EXPECT_EQ(allocations, 0u);
-  log.Close({});
+}
+
+// The observer gets the count's value without interpolation, and with "cell" a sub-count position
+// inside the cell of the rig's own convention (the toy rig rounds: [n - 1/2, n + 1/2) counts).
+// The difference estimator's q_hat is exactly what it was fed.
+TEST(RuntimeLoop, CellInterpolationFeedsTheObserverInsideTheRigsOwnCells) {
+  for (EncoderInterpolation interpolation : kAllEncoderInterpolations) {
+    SCOPED_TRACE(ToString(interpolation));
+    Harness h;
+    h.loop_options.encoder_interpolation = interpolation;
+    h.loop_options.duration_s = 0.3;
+    const LoopResult r = h.Run();
+    ASSERT_TRUE(r.started) << r.start_error;
+    const testing::ParsedRunLog log = testing::ParseRunLog(h.log_path);
+    ASSERT_TRUE(log.readable) << log.problem;
+    const double res = ToyRig::Params().rad_per_count;
+    size_t inside = 0;
+    for (size_t i = 0; i < log.rows.size(); ++i) {
+      const double counts = log.At(i, "alpha_hat_rad") / res - log.At(i, "enc_pitch");
+      if (interpolation == EncoderInterpolation::kNone) {
+        ASSERT_NEAR(counts, 0.0, 1e-9) << i;
+      } else {
+        ASSERT_GE(counts, -0.5 - 1e-9) << i;
+        ASSERT_LE(counts, 0.5 + 1e-9) << i;
+        if (std::fabs(counts) > 0.05) ++inside;
+      }
+    }
+    // The pitch swings through ~4000 counts: most periods sit between the cell's centre and edges.
+    if (interpolation == EncoderInterpolation::kCell) EXPECT_GT(inside, log.rows.size() / 2);
+  }
 }
 
 // Issue 19: a 24 h run holds a bounded footprint. Prepared for the documented maximum duration,
