@@ -59,8 +59,9 @@ class ToyRig : public RigBackend {
   ReadStatus Read(SensorFrame* f) noexcept override {
     f->sequence = seq_;
     f->time_s = t_;
-    f->encoder_counts[0] = std::llround(q_[0] / p_.m_per_count);
-    f->encoder_counts[1] = std::llround(q_[1] / p_.rad_per_count);
+    // A quadrature counter's floor (RigBackend::encoder_quantization's default).
+    f->encoder_counts[0] = int64_t(std::floor(q_[0] / p_.m_per_count));
+    f->encoder_counts[1] = int64_t(std::floor(q_[1] / p_.rad_per_count));
     f->force_n = f_[0];
     f->torque_nm = f_[1];
     f->has_truth = true;
@@ -89,10 +90,6 @@ class ToyRig : public RigBackend {
   void Stop() noexcept override {}
   double plunge_m_per_count() const noexcept override { return p_.m_per_count; }
   double pitch_rad_per_count() const noexcept override { return p_.rad_per_count; }
-  // Read() rounds (llround): the cell of count n is [n - 1/2, n + 1/2) counts.
-  EncoderQuantization encoder_quantization(int) const noexcept override {
-    return EncoderQuantization::kRound;
-  }
   const DriveCommand& last_command() const { return last_command_; }
   uint64_t writes() const { return writes_; }
   const Params& params() const { return p_; }

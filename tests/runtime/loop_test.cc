@@ -328,7 +328,7 @@ TEST(RuntimeLoop, StepAllocatesNothing) {
 }
 
 // The observer gets the count's value without interpolation, and with "cell" a sub-count position
-// inside the cell of the rig's own convention (the toy rig rounds: [n - 1/2, n + 1/2) counts).
+// inside the cell of the rig's own convention (the toy rig floors: [n, n + 1) counts).
 // The difference estimator's q_hat is exactly what it was fed.
 TEST(RuntimeLoop, CellInterpolationFeedsTheObserverInsideTheRigsOwnCells) {
   for (EncoderInterpolation interpolation : kAllEncoderInterpolations) {
@@ -347,9 +347,9 @@ TEST(RuntimeLoop, CellInterpolationFeedsTheObserverInsideTheRigsOwnCells) {
       if (interpolation == EncoderInterpolation::kNone) {
         ASSERT_NEAR(counts, 0.0, 1e-9) << i;
       } else {
-        ASSERT_GE(counts, -0.5 - 1e-9) << i;
-        ASSERT_LE(counts, 0.5 + 1e-9) << i;
-        if (std::fabs(counts) > 0.05) ++inside;
+        ASSERT_GE(counts, -1e-9) << i;
+        ASSERT_LE(counts, 1.0 + 1e-9) << i;
+        if (counts > 0.05 && counts < 0.95) ++inside;
       }
     }
     // The pitch swings through ~4000 counts: most periods sit between the cell's centre and edges.
