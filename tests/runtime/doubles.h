@@ -59,8 +59,9 @@ class ToyRig : public RigBackend {
   ReadStatus Read(SensorFrame* f) noexcept override {
     f->sequence = seq_;
     f->time_s = t_;
-    f->encoder_counts[0] = std::llround(q_[0] / p_.m_per_count);
-    f->encoder_counts[1] = std::llround(q_[1] / p_.rad_per_count);
+    // A quadrature counter's floor (RigBackend::encoder_quantization's default).
+    f->encoder_counts[0] = int64_t(std::floor(q_[0] / p_.m_per_count));
+    f->encoder_counts[1] = int64_t(std::floor(q_[1] / p_.rad_per_count));
     f->force_n = f_[0];
     f->torque_nm = f_[1];
     f->has_truth = true;
@@ -187,6 +188,9 @@ class FaultInjectingRig : public RigBackend {
   void Stop() noexcept override { inner_->Stop(); }
   double plunge_m_per_count() const noexcept override { return inner_->plunge_m_per_count(); }
   double pitch_rad_per_count() const noexcept override { return inner_->pitch_rad_per_count(); }
+  EncoderQuantization encoder_quantization(int dof) const noexcept override {
+    return inner_->encoder_quantization(dof);
+  }
 
   int64_t offset_counts_ = 1000000;
   int64_t delay_ns_ = 3000000;
