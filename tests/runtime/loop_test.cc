@@ -353,7 +353,9 @@ TEST(RuntimeLoop, CellInterpolationFeedsTheObserverInsideTheRigsOwnCells) {
       }
     }
     // The pitch swings through ~4000 counts: most periods sit between the cell's centre and edges.
-    if (interpolation == EncoderInterpolation::kCell) EXPECT_GT(inside, log.rows.size() / 2);
+    if (interpolation == EncoderInterpolation::kCell) {
+      EXPECT_GT(inside, log.rows.size() / 2);
+    }
   }
 }
 
