@@ -89,17 +89,23 @@ def estimate_friction(vsds, work):
     return est
 
 
-def synthesize_with_feedforward(vsds, friction_file, design_path, config_path):
-    """Step 3: the demo's fidelity design (its paths made absolute) with the feedforward of
-    `friction_file`, written to design_path and synthesized to config_path."""
+def synthesize_fidelity_variant(vsds, extra, design_path, config_path):
+    """The demo's fidelity design (its paths made absolute) with the top-level keys `extra` set,
+    written to design_path and synthesized to config_path."""
     design = json.load(open(os.path.join(DEMO, "design_fidelity.json")))
     for d in ("plunge", "pitch"):
         design["dofs"][d]["model"] = os.path.join(DEMO, design["dofs"][d]["model"])
     design["meso"]["file"] = os.path.join(DEMO, design["meso"]["file"])
     design["restrain"]["airfoil"] = os.path.normpath(os.path.join(DEMO, design["restrain"]["airfoil"]))
-    design["friction_compensation"] = {"file": friction_file}
+    design.update(extra)
     json.dump(design, open(design_path, "w"), indent=1)
     vl.run([vsds, "synthesize", "--design", design_path, "--out", config_path])
+
+
+def synthesize_with_feedforward(vsds, friction_file, design_path, config_path):
+    """Step 3: the demo's fidelity design with the feedforward of `friction_file`."""
+    synthesize_fidelity_variant(vsds, {"friction_compensation": {"file": friction_file}},
+                                design_path, config_path)
 
 
 def main():

@@ -24,7 +24,9 @@ For both scenarios and the demo's fidelity controller (reports/demo/controller_f
       design with the rig's TRUE friction levels (data/rig/default.json) in the estimate, with the
       estimate's feedforward smoothing velocity and with the rig's own: on the rig with only the
       plunge friction on, on the default rig, and on the default rig with exact encoders
-      (1e9 counts per revolution: the position a sub-count interpolation would give).
+      (1e9 counts per revolution: the position a sub-count interpolation would give);
+  (f) the fidelity design with the sub-count encoder estimate ("encoder_interpolation": "cell",
+      data/designs/README.md) on the default rig and on the rig with only quantization on.
 Sweeps: --no-bisect, 60 s runs, seed 1 unless stated, --jobs as given. In brackets: the ratio to
 the ideal springs' sweep value with the same tap. Writes reports/bench/subcritical_fid.md, .json.
 
@@ -159,6 +161,10 @@ def main():
     cfgs = feedforward_configs(vsds, work, base)
     out["feedforward"] = {t: json.load(open(c))["dofs"]["plunge"]["friction_compensation"]
                           for t, c in cfgs.items()}
+    cell_cfg = os.path.join(work, "controller_cell.json")
+    if not os.path.exists(cell_cfg):
+        fc.synthesize_fidelity_variant(vsds, {"encoder_interpolation": "cell"},
+                                       os.path.join(work, "design_cell.json"), cell_cfg)
 
     def sweep(tag, scen, speeds, rig=None, ideal=False, seed=1, config=CONFIG):
         d = os.path.join(work, tag)
@@ -214,6 +220,12 @@ def main():
                 mf = sweep("ff_%s_%s_%s" % (tag, rname.replace(" ", "_").replace(",", ""), case),
                            scen, speeds, rp, config=cfg)
                 put("feedforward (%s): %s" % (FF_TITLES[tag], rname), mf, "sim", m)
+        # The sub-count encoder estimate (data/designs/README.md, "encoder_interpolation": "cell")
+        # on the fidelity design, where quantization is on.
+        for rname, rp in (("default rig", None), ("quantization only", rigs["quant_only"])):
+            mc = sweep("cell_%s_%s" % (rname.replace(" ", "_"), case), scen, speeds, rp,
+                       config=cell_cfg)
+            put("sub-count estimate (cell): %s" % rname, mc, "sim", m)
         s0 = json.load(open(scen))
         for x in TAPS:
             s = copy.deepcopy(s0)
