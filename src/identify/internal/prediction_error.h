@@ -17,9 +17,9 @@
 // entering with the input, Q = q·Bd Bdᵀ, and measurement noise R = σ² (σ² the output-error
 // residual variance), q = ρ·σ²/h with h = Σ_{k<n} (C Ad^k Bd)² so that ρ is the ratio of the
 // process noise's output variance to the measurement noise's; ρ = 10^-4..10^4 in decades, each
-// gain from the stabilizing solution of the filter Riccati equation (doubling algorithm; a
-// stabilizing solution gives a stable predictor), and the one of least predictor cost starts the
-// solve.
+// gain from the stabilizing solution of the filter Riccati equation (riccati::SolveDare on the dual
+// problem; a stabilizing solution gives a stable predictor), and the one of least predictor cost
+// starts the solve.
 #include <Eigen/Dense>
 #include <vector>
 
