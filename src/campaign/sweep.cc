@@ -39,8 +39,6 @@ bool ParseNumber(const std::string& cell, double* v) {
   return used == cell.size() && std::isfinite(*v);
 }
 
-std::string Fixed(double v, int digits) { return FormatFixed(v, digits); }
-
 }  // namespace
 
 std::vector<double> ParseAirspeeds(const std::string& text, const std::string& what) {
@@ -79,7 +77,7 @@ std::vector<double> ParseAirspeeds(const std::string& text, const std::string& w
   for (size_t i = 0; i < speeds.size(); ++i) {
     if (!(speeds[i] > 0)) return fail("airspeeds must be > 0 m/s");
     if (i > 0 && speeds[i] == speeds[i - 1])
-      return fail("airspeed " + Fixed(speeds[i], 4) + " twice");
+      return fail("airspeed " + FormatFixed(speeds[i], 4) + " twice");
   }
   return speeds;
 }
@@ -192,7 +190,7 @@ std::string WriteRunScenario(const Context& c, const std::string& rig, double ai
   sj["airspeed_mps"] = airspeed;
   const std::string path =
       (fs::path(c.o.out_dir) / "scenarios" /
-       (c.scenario.name + "_" + RigTag(rig) + "_" + Fixed(airspeed, 5) + ".json"))
+       (c.scenario.name + "_" + RigTag(rig) + "_" + FormatFixed(airspeed, 5) + ".json"))
           .string();
   WriteJsonFileAtomically(path, sj);
   return path;
@@ -303,20 +301,20 @@ void FitBelowFlutter(const Context& c, const bundle::RunReport& report,
 // The progress line of one point (without its timings).
 std::string PointLine(const SweepPoint& p) {
   const PointFigures& f = p.figures;
-  std::string line = p.rig + " " + Fixed(p.airspeed_mps, 4) + " m/s" +
+  std::string line = p.rig + " " + FormatFixed(p.airspeed_mps, 4) + " m/s" +
                      (p.bisection ? " (bisection)" : "") +
                      (p.tap > 0 ? " (tap " + std::to_string(p.tap + 1) + ")" : "") + ": ";
   if (f.sustained) {
     return line + (f.lco ? "LCO" : "growing") + ", alpha " +
-           Fixed(f.alpha_amplitude_rad * 180 / M_PI, 3) + " deg, " + Fixed(f.lco_frequency_hz, 3) +
-           " Hz";
+           FormatFixed(f.alpha_amplitude_rad * 180 / M_PI, 3) + " deg, " +
+           FormatFixed(f.lco_frequency_hz, 3) + " Hz";
   }
   if (f.flutter_mode) {
     const FlutterModeFigures& m = *f.flutter_mode;
     const LinearModeFigures& l = *f.linear_flutter_mode;
-    return line + "decays, flutter mode " + Fixed(m.frequency_hz, 3) + " Hz zeta " +
-           Fixed(m.damping_ratio, 4) + " +- " + Fixed(m.damping_std, 4) + " (linear " +
-           Fixed(l.frequency_hz, 3) + " Hz zeta " + Fixed(l.damping_ratio, 4) + ")";
+    return line + "decays, flutter mode " + FormatFixed(m.frequency_hz, 3) + " Hz zeta " +
+           FormatFixed(m.damping_ratio, 4) + " +- " + FormatFixed(m.damping_std, 4) + " (linear " +
+           FormatFixed(l.frequency_hz, 3) + " Hz zeta " + FormatFixed(l.damping_ratio, 4) + ")";
   }
   if (p.fit.ok) return line + "decays, no oscillatory mode in the fit";
   return line + "decays, no modal fit (" + p.fit.failure + ")";
@@ -349,8 +347,8 @@ SweepPoint RunOne(Context& c, const std::string& rig, double airspeed, bool bise
   FitBelowFlutter(c, report, trace, &p);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const double run_secs = std::chrono::duration<double>(t_run - t0).count();
-  c.Report(PointLine(p) + " [run " + Fixed(run_secs, 1) + " s, analysis " +
-           Fixed(secs - run_secs, 1) + " s]");
+  c.Report(PointLine(p) + " [run " + FormatFixed(run_secs, 1) + " s, analysis " +
+           FormatFixed(secs - run_secs, 1) + " s]");
   return p;
 }
 
@@ -411,17 +409,17 @@ OnsetEstimate Bracket(const std::vector<const SweepPoint*>& grid) {
     }
   }
   if (first == grid.size()) {
-    e.note = "no sustained oscillation up to " + Fixed(grid.back()->airspeed_mps, 4) + " m/s";
+    e.note = "no sustained oscillation up to " + FormatFixed(grid.back()->airspeed_mps, 4) + " m/s";
   } else if (first == 0) {
     e.note = "sustained oscillation already at the lowest airspeed " +
-             Fixed(grid.front()->airspeed_mps, 4) + " m/s";
+             FormatFixed(grid.front()->airspeed_mps, 4) + " m/s";
   } else {
     e.found = true;
     e.bracket_low_mps = grid[first - 1]->airspeed_mps;
     e.bracket_high_mps = grid[first]->airspeed_mps;
     for (size_t i = first; i < grid.size(); ++i) {
       if (!grid[i]->figures.sustained) {
-        e.note = "no sustained oscillation again at " + Fixed(grid[i]->airspeed_mps, 4) +
+        e.note = "no sustained oscillation again at " + FormatFixed(grid[i]->airspeed_mps, 4) +
                  " m/s above the first LCO (the bracket is the lowest one)";
         break;
       }
@@ -545,19 +543,20 @@ std::string SweepResult::BriefReport() const {
   }
   s << "sweep " << scenario_name << ": " << points.size() << " runs";
   if (tap_runs > 0) s << " and " << tap_runs << " more taps below flutter";
-  s << " in " << Fixed(seconds, 1) << " s";
+  s << " in " << FormatFixed(seconds, 1) << " s";
   if (linear_flutter_found) {
-    s << "\n  linear flutter (ideal springs, vsds flutter): " << Fixed(linear_flutter_speed_mps, 4)
-      << " m/s, " << Fixed(linear_flutter_frequency_hz, 3) << " Hz";
+    s << "\n  linear flutter (ideal springs, vsds flutter): "
+      << FormatFixed(linear_flutter_speed_mps, 4) << " m/s, "
+      << FormatFixed(linear_flutter_frequency_hz, 3) << " Hz";
   }
   for (const RigSweep& r : rigs) {
     s << "\n  " << r.rig << ": onset ";
     for (const OnsetEstimate* e : {&r.bisection, &r.extrapolation}) {
       s << (e == &r.bisection ? "" : "; ") << e->method << " ";
       if (e->found) {
-        s << Fixed(e->speed_mps, 4) << " m/s";
+        s << FormatFixed(e->speed_mps, 4) << " m/s";
         if (linear_flutter_found) {
-          s << " (" << Fixed(100 * (e->speed_mps / linear_flutter_speed_mps - 1), 2)
+          s << " (" << FormatFixed(100 * (e->speed_mps / linear_flutter_speed_mps - 1), 2)
             << " % vs linear)";
         }
       } else {
@@ -574,8 +573,8 @@ std::string SweepResult::BriefReport() const {
 void RequireTraceFits(const SweepOptions& o) {
   const double rate_hz = config::LoadControllerConfig(o.config_path).rate_hz;
   if (!runtime::FullTraceFits(std::max(o.duration_s, o.TapDuration()), rate_hz)) {
-    throw InputError("vsds sweep: --duration " + Fixed(o.duration_s, 1) + " s at " +
-                     Fixed(rate_hz, 0) + " Hz (" + o.config_path +
+    throw InputError("vsds sweep: --duration " + FormatFixed(o.duration_s, 1) + " s at " +
+                     FormatFixed(rate_hz, 0) + " Hz (" + o.config_path +
                      "): a sweep run keeps its full trace in memory, at most " +
                      std::to_string(runtime::kMaxFullTraceSamples) + " samples (600 s at 10 kHz)");
   }

@@ -101,8 +101,6 @@ std::string SourceDir(const DemoOptions& o) {
   return o.source_dir.empty() ? std::string(VSDS_SOURCE_DIR) : o.source_dir;
 }
 
-std::string Fmt(double x, int digits = 4) { return FormatSignificant(x, digits); }
-
 // Writes named columns as CSV, every `stride`-th row, atomically.
 void WriteColumns(const std::string& path, const std::vector<std::string>& names,
                   const std::vector<const std::vector<double>*>& columns, size_t stride = 1) {
@@ -167,8 +165,8 @@ class Progress {
     const double s = Seconds(step_start_);
     summary_->steps.push_back({name_, s, brief});
     if (sink_) {
-      sink_(Counter() + name_ + " done in " + Fmt(s, 3) + " s (total " + Fmt(Seconds(start_), 3) +
-            " s): " + brief);
+      sink_(Counter() + name_ + " done in " + FormatSignificant(s, 3) + " s (total " +
+            FormatSignificant(Seconds(start_), 3) + " s): " + brief);
     }
   }
   double Total() const { return Seconds(start_); }
@@ -363,7 +361,8 @@ std::string RunChirps(const DemoOptions& o, const sim::RigParameters& rig, Json*
                              cs.saturated_fraction, co.f0_hz, co.f1_hz});
     }
   }
-  return "4 logs of " + Fmt(o.chirp_duration_s, 3) + " s at " + Fmt(o.rate_hz, 5) + " Hz";
+  return "4 logs of " + FormatSignificant(o.chirp_duration_s, 3) + " s at " +
+         FormatSignificant(o.rate_hz, 5) + " Hz";
 }
 
 // Step 2, one DOF (0 plunge, 1 pitch): identify its drive (order 2, continuous) from the
@@ -409,8 +408,8 @@ std::string IdentifyDrives(const DemoOptions& o, const sim::RigParameters& rig, 
   std::string brief;
   for (int i = 0; i < 2; ++i) {
     const DriveIdentification r = IdentifyDrive(o, rig, i);
-    brief += std::string(kDofs[i]) + " fit " + Fmt(r.estimation_percent) + " / " +
-             Fmt(r.validation_percent) + " % ";
+    brief += std::string(kDofs[i]) + " fit " + FormatSignificant(r.estimation_percent, 4) + " / " +
+             FormatSignificant(r.validation_percent, 4) + " % ";
     (*R)["identification"][kDofs[i]] = DriveIdentificationToJson(r);
   }
   return brief + "(estimation / validation)";
@@ -443,7 +442,8 @@ std::string TuneObserver(const DemoOptions& o, const sim::RigParameters& rig, Js
   WriteMesoCloseup(out, ts.params, best_fd.parameter, mo.evaluation);
   (*R)["meso"] =
       MesoResultsToJson({ts.params, "meso.json", ts.MetricsJson(mo), cmp, best_fd.parameter});
-  return "p = " + Fmt(ts.params.p1) + " / " + Fmt(ts.params.p2) + " / " + Fmt(ts.params.p3);
+  return "p = " + FormatSignificant(ts.params.p1, 4) + " / " + FormatSignificant(ts.params.p2, 4) +
+         " / " + FormatSignificant(ts.params.p3, 4);
 }
 
 // One DOF's synthesis figures as results.json holds them: margins, the force loop's tracking and
@@ -562,9 +562,10 @@ std::string EstimateRigFriction(const DemoOptions& o, Json* R) {
   Json design = ReadJsonFile(out + "/" + std::string(kDesigns[1].stem) + ".json");
   design["friction_compensation"] = {{"file", "friction.json"}};
   WriteJsonFileAtomically(out + "/" + dd.stem + ".json", design);
-  std::string brief = "friction.json from a " + Fmt(ro.duration_s, 3) + " s case-1 log:";
+  std::string brief =
+      "friction.json from a " + FormatSignificant(ro.duration_s, 3) + " s case-1 log:";
   for (const synthesis::DofFrictionEstimate& d : e.dofs) {
-    brief += " " + d.dof + " Coulomb " + Fmt(d.friction.coulomb, 3) + ",";
+    brief += " " + d.dof + " Coulomb " + FormatSignificant(d.friction.coulomb, 3) + ",";
   }
   return brief + " " + SynthesizeOne(o, dd, R);
 }
@@ -668,10 +669,10 @@ std::string RunClosedLoop(const DemoOptions& o, const std::string& src, Json* R,
   *scenarios = RunScenarios(o, src, warnings);
   StoreScenarios(*scenarios, R);
   std::string brief = "2 scenarios x (ideal, UIE-LQG, LQG, UIE-LQG fidelity design), " +
-                      Fmt(o.run_duration_s, 3) + " s each";
+                      FormatSignificant(o.run_duration_s, 3) + " s each";
   if (o.realtime_run_s > 0) {
     const std::string final_state = RunRealtime(o, src, R, warnings);
-    brief += "; real-time " + Fmt(o.realtime_run_s, 3) + " s, " + final_state;
+    brief += "; real-time " + FormatSignificant(o.realtime_run_s, 3) + " s, " + final_state;
   }
   return brief;
 }
@@ -684,8 +685,8 @@ std::string FindFlutterBoundaries(const DemoOptions& o, const std::string& src,
     const sim::Scenario scenario = sim::LoadScenario(src + "/" + sc.file);
     sc.flutter = analysis::FindFlutterBoundary(scenario, {});
     analysis::WriteVgCsv(o.out_dir + "/flutter_" + sc.name + "_vg.csv", sc.flutter);
-    brief += sc.name + " " + Fmt(sc.flutter.flutter_speed_mps) + " m/s at " +
-             Fmt(sc.flutter.flutter_frequency_hz) + " Hz; ";
+    brief += sc.name + " " + FormatSignificant(sc.flutter.flutter_speed_mps, 4) + " m/s at " +
+             FormatSignificant(sc.flutter.flutter_frequency_hz, 4) + " Hz; ";
   }
   StoreScenarios(*scenarios, R);
   return brief;
@@ -718,7 +719,7 @@ std::optional<CampaignOnset> Onset(const campaign::SweepResult& r, const std::st
 
 // "-" or the onset's bisection speed, for the step's brief line.
 std::string BisectionBrief(const std::optional<CampaignOnset>& o) {
-  return o && o->bisection ? Fmt(*o->bisection) : std::string("-");
+  return o && o->bisection ? FormatSignificant(*o->bisection, 4) : std::string("-");
 }
 
 // Step 7: the campaign (`vsds sweep`) of each scenario around its linear onset: the ideal springs

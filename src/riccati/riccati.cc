@@ -24,7 +24,6 @@ namespace vsds::riccati {
 namespace {
 
 using Eigen::MatrixXd;
-using internal::Num;
 
 using Clock = std::chrono::steady_clock;
 
@@ -56,7 +55,7 @@ void TakeSolution(const internal::NewtonRefinement& newton, bool discrete, Ricca
         "riccati: the computed solution does not stabilize the closed loop "
         "(largest " +
         std::string(discrete ? "|pole| " : "Re pole ") +
-        Num(discrete ? 1.0 - s->stability_margin : -s->stability_margin) +
+        FormatSignificant(discrete ? 1.0 - s->stability_margin : -s->stability_margin, 6) +
         "): no stabilizing solution");
   }
 }

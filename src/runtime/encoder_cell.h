@@ -39,8 +39,6 @@
 
 namespace vsds::runtime {
 
-using vsds::EncoderInterpolation;  // common/encoder_quantization.h
-
 // Mean of N(mean, sigma^2) truncated to [lo, hi] (lo < hi); sigma = 0: mean clamped into it. A
 // mean more than 20 sigma outside is taken at 20 sigma (the result is then within sigma / 20 of
 // the near edge, as the exact one). Always in [lo, hi].

@@ -62,7 +62,7 @@ bool RuntimeLoop::Prepare(const std::string& config_hash, std::string* error) {
     cells_[i].Configure(scale_[i], c_.rig->encoder_quantization(i), options_.rate_hz);
   }
   // RUNNING lasts duration_s: at most this many samples (a NaN or huge product was refused above).
-  const double planned = std::ceil(options_.duration_s * options_.rate_hz) + 1;
+  const double planned = FullTraceSamples(options_.duration_s, options_.rate_hz);
   const size_t tail = StreamingFigures::TailCapacity(
       planned < 1e18 ? size_t(planned) : size_t(1e18), options_.rate_hz, options_.metrics);
   result_.figures.Reset(tail, options_.metrics.skip_s);

@@ -55,8 +55,6 @@ Trial TryScale(const std::string& name, const StateSpaceModel& model, const DofW
   return t;
 }
 
-std::string Num(double v) { return FormatSignificant(v, 4); }
-
 }  // namespace
 
 RejectionResult SynthesizeDofForRejection(const std::string& name, const StateSpaceModel& model,
@@ -92,10 +90,12 @@ RejectionResult SynthesizeDofForRejection(const std::string& name, const StateSp
     std::ostringstream m;
     m << "synthesize: DOF '" << name
       << "': disturbance_rejection: no LQI integral weight factor up "
-      << "to " << Num(rej.max_weight_scale) << " gives |S| <= " << Num(rej.max_sensitivity)
-      << " over " << Num(rej.band_lo_hz) << "-" << Num(rej.band_hi_hz)
-      << " Hz with a stable sampled loop and peak |S| <= " << Num(rej.max_peak_sensitivity)
-      << " (best band |S| " << Num(best_band)
+      << "to " << FormatSignificant(rej.max_weight_scale, 4)
+      << " gives |S| <= " << FormatSignificant(rej.max_sensitivity, 4) << " over "
+      << FormatSignificant(rej.band_lo_hz, 4) << "-" << FormatSignificant(rej.band_hi_hz, 4)
+      << " Hz with a stable sampled loop and peak |S| <= "
+      << FormatSignificant(rej.max_peak_sensitivity, 4) << " (best band |S| "
+      << FormatSignificant(best_band, 4)
       << "); relax max_sensitivity, raise rate_hz or change the LQI/UIE weights";
     throw ComputationError(m.str());
   }

@@ -1,12 +1,8 @@
 #include "riccati/internal/numeric_text.h"
 
-#include <sstream>
-
-#include "common/text.h"
+#include <string>
 
 namespace vsds::riccati::internal {
-
-std::string Num(double v, int precision) { return FormatSignificant(v, precision); }
 
 std::string Shape(const Eigen::MatrixXd& m) {
   return std::to_string(m.rows()) + "x" + std::to_string(m.cols());

@@ -1,6 +1,6 @@
 #pragma once
-// Internal to the riccati stage: small matrix helpers and the number formatting of the Riccati
-// and UIE-LQG messages and reports (one place, so every message prints numbers the same way).
+// Internal to the riccati stage: small matrix helpers and matrix shapes for the solver's messages
+// (numbers print through common/text.h's FormatSignificant / FormatComplex).
 #include <Eigen/Dense>
 #include <complex>
 #include <limits>
@@ -10,8 +10,6 @@ namespace vsds::riccati::internal {
 
 constexpr double kEps = std::numeric_limits<double>::epsilon();
 
-// 6 significant digits (or `precision`), ostream's default notation.
-std::string Num(double v, int precision = 6);
 // "rows x cols", e.g. "2x3".
 std::string Shape(const Eigen::MatrixXd& m);
 

@@ -25,7 +25,8 @@ void RequireSymmetric(const MatrixXd& m, const char* name, const RiccatiOptions&
   const double a = RelativeAsymmetry(m);
   if (a > o.symmetry_tolerance) {
     throw InputError(std::string("riccati: ") + name + " is not symmetric (relative asymmetry " +
-                     Num(a) + " > " + Num(o.symmetry_tolerance) + ")");
+                     FormatSignificant(a, 6) + " > " + FormatSignificant(o.symmetry_tolerance, 6) +
+                     ")");
   }
 }
 
@@ -116,8 +117,8 @@ void CheckUnobservableMode(cd lambda, double r, bool discrete, double a_norm,
   if (BoundaryDistance(lambda, discrete, a_norm) <= kBoundaryModeTolerance) {
     throw ComputationError(
         "riccati: (Q, A) has an unobservable mode on the " +
-        std::string(discrete ? "unit circle" : "imaginary axis") +
-        " at λ = " + FormatComplex(lambda) + " (PBH smallest singular value " + Num(r) +
+        std::string(discrete ? "unit circle" : "imaginary axis") + " at λ = " +
+        FormatComplex(lambda) + " (PBH smallest singular value " + FormatSignificant(r, 6) +
         " relative to ‖A‖); the pencil has eigenvalues on the boundary and no stabilizing "
         "solution exists");
   }
@@ -126,7 +127,7 @@ void CheckUnobservableMode(cd lambda, double r, bool discrete, double a_norm,
         "riccati: (Q, A) is not detectable: the unstable mode λ = " + FormatComplex(lambda) +
         " is unobservable from Q (PBH smallest "
         "singular value " +
-        Num(r) +
+        FormatSignificant(r, 6) +
         " relative to ‖A‖); a stabilizing "
         "solution exists (require_detectable is an opt-in design check)");
   }
@@ -155,7 +156,8 @@ void CheckPbh(const MatrixXd& Ar, const MatrixXd& control, bool control_is_symme
       if (r < o.rank_tolerance) {
         throw ComputationError(std::string("riccati: (A, ") + control_name +
                                ") is not stabilizable: the mode λ = " + FormatComplex(lambda) +
-                               " is uncontrollable (PBH smallest singular value " + Num(r) +
+                               " is uncontrollable (PBH smallest singular value " +
+                               FormatSignificant(r, 6) +
                                " relative to ‖A‖); no stabilizing solution exists");
       }
     }
@@ -170,7 +172,8 @@ void RequirePsd(const MatrixXd& m, const char* name, const char* why, const Ricc
   const double mmin = MinEigenvalue(m);
   if (mmin < -o.psd_tolerance * std::max(1.0, m.norm())) {
     throw InputError(std::string("riccati: ") + name +
-                     " is not positive semidefinite (smallest eigenvalue " + Num(mmin) + ")" + why);
+                     " is not positive semidefinite (smallest eigenvalue " +
+                     FormatSignificant(mmin, 6) + ")" + why);
   }
 }
 
@@ -197,10 +200,10 @@ void RequirePsdWeights(const RiccatiProblem& p, const MatrixXd& S, double rmin,
       const MatrixXd Qs = p.Q - S * p.R.ldlt().solve(S.transpose());
       throw InputError(
           "riccati: Q - S R^-1 S^T is not positive semidefinite (smallest eigenvalue " +
-          Num(MinEigenvalue(Qs)) + ")");
+          FormatSignificant(MinEigenvalue(Qs), 6) + ")");
     }
     throw InputError("riccati: [Q S; S^T R] is not positive semidefinite (smallest eigenvalue " +
-                     Num(wmin) + ")");
+                     FormatSignificant(wmin, 6) + ")");
   }
 }
 
@@ -225,12 +228,12 @@ void CheckBForm(const RiccatiProblem& p, bool discrete, const RiccatiOptions& o)
   if (!discrete) {
     // Relative to ‖R‖ alone: R = 1e-12·I is as definite as R = I (cheap control, not singular).
     if (rmin <= o.psd_tolerance * p.R.norm()) {
-      throw InputError("riccati: R is not positive definite (smallest eigenvalue " + Num(rmin) +
-                       "); the CARE needs R ≻ 0");
+      throw InputError("riccati: R is not positive definite (smallest eigenvalue " +
+                       FormatSignificant(rmin, 6) + "); the CARE needs R ≻ 0");
     }
   } else if (rmin < -o.psd_tolerance * rscale) {
-    throw InputError("riccati: R is not positive semidefinite (smallest eigenvalue " + Num(rmin) +
-                     ")");
+    throw InputError("riccati: R is not positive semidefinite (smallest eigenvalue " +
+                     FormatSignificant(rmin, 6) + ")");
   }
   // Q and [Q S; Sᵀ R] may be indefinite unless the caller asks otherwise.
   if (o.require_psd_weights) RequirePsdWeights(p, S, rmin, o);

@@ -102,7 +102,7 @@ void CheckDichotomy(const VectorXcd& eigenvalues, const VectorXd& beta, int sdim
                                 ? "symplectic pencil has an eigenvalue on the unit circle"
                                 : "Hamiltonian pencil has an eigenvalue on the imaginary axis") +
                            " (λ = " + FormatComplex(closest) + ", relative distance " +
-                           Num(min_dist) + "): no stabilizing solution");
+                           FormatSignificant(min_dist, 6) + "): no stabilizing solution");
   }
   if (sdim != n) {
     throw ComputationError("riccati: the pencil has " + std::to_string(sdim) +
@@ -207,7 +207,7 @@ MatrixXd GraphSolution(const MatrixXd& U) {
     throw ComputationError(
         "riccati: the stable subspace has a singular first block (reciprocal "
         "condition " +
-        Num(rc) + "): no stabilizing solution of the form [I; X]");
+        FormatSignificant(rc, 6) + "): no stabilizing solution of the form [I; X]");
   }
   // X = U₂ U₁⁻¹  ⇔  U₁ᵀ Xᵀ = U₂ᵀ.
   const MatrixXd X = lu.solve(U2.transpose()).transpose();
