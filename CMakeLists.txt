@@ -34,6 +34,7 @@ find_package(MATIO REQUIRED)
 find_package(OpenSSL REQUIRED)  # SHA-256 content hashes of configs and models
 find_package(ZLIB REQUIRED)     # CRC-32 of the rig UDP protocol
 find_package(Threads REQUIRED)
+find_package(Boost 1.74 REQUIRED)  # Boost.Math: chi-squared quantiles of the feedthrough test
 find_package(LAPACK REQUIRED)
 find_path(LAPACKE_INCLUDE_DIR lapacke.h)
 find_library(LAPACKE_LIBRARY lapacke)

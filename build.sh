@@ -22,7 +22,7 @@ cd "$(dirname "$0")"
 # live monitor (src/monitor) and libjs-dygraphs is the charting library its page loads from vsds.
 PACKAGES=(
   build-essential cmake pkg-config
-  libeigen3-dev libceres-dev libsuitesparse-dev libnlopt-cxx-dev
+  libeigen3-dev libceres-dev libsuitesparse-dev libnlopt-cxx-dev libboost-dev
   nlohmann-json3-dev libcli11-dev libmatio-dev liblapacke-dev libssl-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev libcomedi-dev
   python3 python3-matplotlib

@@ -220,8 +220,8 @@ void AddPreprocessingFlags(CLI::App* sub, IdentifyArgs* args) {
 void AddFitFlags(CLI::App* sub, IdentifyArgs* args) {
   CLI::Option* fit_d = sub->add_flag(
       "--fit-d", args->options.fit_d,
-      "Estimate a feedthrough D (default, SISO: D = 0 unless the score test at the D = 0 fit "
-      "finds it significant; MIMO: D = 0)");
+      "Estimate a feedthrough D (default: D = 0 unless the score test at the D = 0 fit "
+      "finds it significant)");
   sub->add_flag_callback(
          "--no-fit-d", [args] { args->options.test_feedthrough = false; },
          "D = 0 without the feedthrough test")

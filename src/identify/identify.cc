@@ -9,6 +9,7 @@
 
 #include "common/error.h"
 #include "common/linear_systems.h"
+#include "identify/internal/feedthrough.h"
 #include "identify/internal/model_structure.h"
 #include "identify/internal/pipeline.h"
 #include "identify/internal/prediction_error.h"
@@ -698,107 +699,46 @@ Candidate IdentifyOrderWithDelay(const std::vector<ingest::Log>& logs, const Ide
   return best;
 }
 
-// ---- The feedthrough decided by the data ----
+// ---- The feedthrough decided by the data (internal/feedthrough.h) ----
 
-// Why the score test cannot apply to a D = 0 fit with these options and this delay (empty: it
-// can). D then stays 0.
-std::string FeedthroughUntestable(const IdentifyOptions& o, const ModelStructure& s) {
-  if (!o.refine) return "no refinement (--no-refine)";
-  if (o.estimate_input_delay) return "input delay estimated (not supported together with D)";
-  if (s.delay_fraction > 0.0) return "fractional input delay";
-  if (o.refinement.robust_loss != RobustLoss::kNone)
-    return "robust loss (the test is least squares)";
-  if (o.noise_model != NoiseModel::kOutputError)
-    return "prediction-error fit (the test is of the output-error fit's sensitivities)";
-  return "";
-}
-
-// Score (Lagrange-multiplier) statistic for adding D to the fitted D = 0 model c. The D column
-// of the sensitivities, j = ∂ŷ/∂D = u delayed, is projected off the columns of θ and of every
-// record's x0 (X₀: what the D = 0 fit already adjusts), j⊥ = j − X₀(X₀'X₀)⁻¹X₀'j; the score is
-// S = Σ_k j⊥[k] r[k] (r the residuals, orthogonal to X₀ at the optimum) and LM = S² / V, V
-// the long-run variance (times N) of the products j⊥[k] r[k] (Bartlett kernel over `lags` lags,
-// Newey & West 1987). An output-error model's residual is the coloured disturbance, not white
-// noise; the white-noise form r'r·j⊥'j⊥/N would overstate the evidence by the residual's
-// correlation time. Under D = 0 LM is χ²(1) distributed either way.
-double FeedthroughScore(const Candidate& c, const std::vector<ingest::Log>& logs, int lags) {
+// The D = 0 fit's sensitivities for the score test: X = [∂ŷ/∂θ | every record's ∂ŷ/∂x0], and
+// J_D = u delayed as the model delays it.
+FeedthroughScore SisoFeedthroughScore(const Candidate& c, const std::vector<ingest::Log>& logs,
+                                      int lags) {
   const ModelStructure& s = c.structure;
   const int P = s.num_params(), n = s.order, E = static_cast<int>(logs.size());
-  const int K0 = P + n * E;
-  std::vector<Eigen::MatrixXd> X0(E);
-  std::vector<Eigen::VectorXd> j(E), r(E);
-  Eigen::MatrixXd M = Eigen::MatrixXd::Zero(K0, K0);
-  Eigen::VectorXd cj = Eigen::VectorXd::Zero(K0);
+  std::vector<FeedthroughRecord> records(E);
   for (int e = 0; e < E; ++e) {
     const StructureSensitivity sens =
         SimulateStructureSensitivity(s, c.theta, c.x0.col(e), logs[e].u);
-    r[e] = logs[e].y - sens.y;
-    X0[e] = Eigen::MatrixXd::Zero(r[e].size(), K0);
-    X0[e].leftCols(P) = sens.d_theta;
-    X0[e].middleCols(P + n * e, n) = sens.d_x0;
-    j[e] = ShiftInput(logs[e].u, s.delay_samples);
-    M.noalias() += X0[e].transpose() * X0[e];
-    cj.noalias() += X0[e].transpose() * j[e];
+    FeedthroughRecord& rec = records[e];
+    rec.residuals = logs[e].y - sens.y;
+    rec.fitted = Eigen::MatrixXd::Zero(rec.residuals.size(), P + n * E);
+    rec.fitted.leftCols(P) = sens.d_theta;
+    rec.fitted.middleCols(P + n * e, n) = sens.d_x0;
+    rec.d_columns = ShiftInput(logs[e].u, s.delay_samples);
   }
-  const Eigen::VectorXd beta = Eigen::CompleteOrthogonalDecomposition<Eigen::MatrixXd>(M).solve(cj);
-  double score = 0;
-  // Autocovariances of j⊥·r, uncentred: their mean is 0 under D = 0, the hypothesis the variance
-  // is estimated under (the conservative form: a large D inflates V and lowers LM, never raises it
-  // spuriously; the centred form put a D into DaISy flutter's order-8 model, which then validates
-  // several points lower).
-  Eigen::VectorXd gamma = Eigen::VectorXd::Zero(lags + 1);
-  for (int e = 0; e < E; ++e) {
-    const Eigen::VectorXd prod = (j[e] - X0[e] * beta).cwiseProduct(r[e]);
-    score += prod.sum();
-    for (int l = 0; l <= lags && l < prod.size(); ++l) {
-      gamma[l] += prod.head(prod.size() - l).dot(prod.tail(prod.size() - l));
-    }
-  }
-  double v = gamma[0];
-  for (int l = 1; l <= lags; ++l) v += 2.0 * (1.0 - l / (lags + 1.0)) * gamma[l];
-  if (!(v > 0)) return std::numeric_limits<double>::infinity();
-  return score * score / v;
+  return ScoreTestOfFeedthrough(records, 1, lags);
 }
 
-// The order's fit with the feedthrough as the options say: forced, or the D = 0 fit tested by
-// the score test and refitted with D when the data demand it.
+// The order's fit with the feedthrough as the options say (DecideFeedthrough).
 Candidate IdentifyOrderWithFeedthrough(const std::vector<ingest::Log>& logs,
                                        const IdentifyOptions& o, int order,
                                        const std::vector<ingest::Log>& validation) {
-  Candidate c = IdentifyOrderWithDelay(logs, o, order, validation);
-  FeedthroughDecision d;
-  d.fitted = o.fit_d;
-  if (o.fit_d || !o.test_feedthrough) {
-    d.mode = o.fit_d ? "forced (--fit-d)" : "forced D = 0 (--no-fit-d)";
-    c.summary.feedthrough = d;
-    return c;
-  }
-  d.mode = "score test";
-  d.not_tested_reason = FeedthroughUntestable(o, c.structure);
-  // A D = 0 fit exact to rounding (noise-free data, fit above 99.9999 %) leaves nothing for D to
-  // explain; its score would be a ratio of rounding errors.
-  constexpr double kExactFitPercent = 99.9999;
-  if (d.not_tested_reason.empty() && c.summary.estimation_percent > kExactFitPercent)
-    d.not_tested_reason = "the D = 0 fit is exact to rounding";
-  if (!d.not_tested_reason.empty()) {
-    c.summary.feedthrough = d;
-    return c;
-  }
-  d.tested = true;
-  d.score_statistic = FeedthroughScore(c, logs, o.correlation_lags);
-  d.estimation_percent_without_d = c.summary.estimation_percent;
-  if (d.score_statistic > d.threshold && o.time_domain == TimeDomain::kContinuous) {
-    d.kept_zero_note =
-        "significant, but a continuous-time drive model keeps D = 0 (synthesis needs it): an "
-        "unmodelled input delay looks like a feedthrough, try --input-delay auto; --fit-d fits D";
-  } else if (d.score_statistic > d.threshold) {
-    IdentifyOptions with_d = o;
-    with_d.fit_d = true;
-    c = IdentifyOrderWithDelay(logs, with_d, order, validation);
-    d.fitted = true;
-  }
-  c.summary.feedthrough = d;
-  return c;
+  const auto fit = [&](bool with_d) {
+    IdentifyOptions fo = o;
+    fo.fit_d = with_d;
+    return IdentifyOrderWithDelay(logs, fo, order, validation);
+  };
+  // A fractional delay holds the input across the sample: a feedthrough's held input would jump
+  // with the delay fraction.
+  const auto reason = [](const Candidate& c) {
+    return c.structure.delay_fraction > 0.0 ? std::string("fractional input delay") : std::string();
+  };
+  const auto score = [&](const Candidate& c) {
+    return SisoFeedthroughScore(c, logs, o.correlation_lags);
+  };
+  return DecideFeedthrough<Candidate>(o, fit, reason, score);
 }
 
 }  // namespace

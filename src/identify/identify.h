@@ -50,9 +50,10 @@ struct IdentifyOptions {
   TimeDomain time_domain = TimeDomain::kContinuous;
   // Fit a feedthrough D (forced: --fit-d).
   bool fit_d = false;
-  // Without fit_d, let the data decide (SISO): the D = 0 fit is tested for a feedthrough by the
-  // score (Lagrange-multiplier) test at its optimum, and refitted with D when the statistic
-  // exceeds kFeedthroughScoreThreshold (FeedthroughDecision holds the evidence). false
+  // Without fit_d, let the data decide (SISO and MIMO): the D = 0 fit is tested for a
+  // feedthrough by the score (Lagrange-multiplier) test at its optimum, and refitted with D when
+  // the statistic exceeds the 99.9 % quantile of its χ² distribution (FeedthroughDecision holds
+  // the evidence). false
   // (--no-fit-d): D = 0 without a test. A drive cannot respond instantly to a voltage step, so
   // its models keep D = 0 unless the data demand it.
   bool test_feedthrough = true;
@@ -237,26 +238,27 @@ struct RobustFitReport {
   ScaleLoopReport loop;  // refinements until the scale settled (1: the scale was given)
 };
 
-// The score test's threshold: the 99.9 % quantile of χ²(1). Under D = 0 the statistic is χ²(1)
-// distributed, so a feedthrough is added to a model that has none in one fit of a thousand; a
-// D that matters to the fit gives statistics in the hundreds or more.
-constexpr double kFeedthroughScoreThreshold = 10.828;
-
-// How the feedthrough D was decided (IdentifyOptions::fit_d, test_feedthrough).
+// How the feedthrough D was decided (IdentifyOptions::fit_d, test_feedthrough;
+// identify/internal/feedthrough.h).
 struct FeedthroughDecision {
   std::string mode = "not run";  // "forced (--fit-d)", "forced D = 0 (--no-fit-d)", "score test"
   bool tested = false;
   std::string not_tested_reason;  // when the test could not apply (D = 0 then)
-  // Score statistic r'X(X'X)⁻¹X'r / σ² at the D = 0 optimum, X the sensitivities of the
-  // simulated output to (θ, x0, D), σ² = r'r / (N − parameters); χ²(1) under D = 0.
+  // Score (Lagrange-multiplier) statistic S'V⁺S at the D = 0 optimum: S the residuals' projection
+  // on the D sensitivities made orthogonal to what the D = 0 fit adjusts, V its long-run
+  // covariance; χ²(degrees_of_freedom) under D = 0, one degree per element of D (p·m) the inputs
+  // excite.
   double score_statistic = std::numeric_limits<double>::quiet_NaN();
-  double threshold = kFeedthroughScoreThreshold;
+  int degrees_of_freedom = 0;
+  // The 99.9 % quantile of χ²(degrees_of_freedom): a feedthrough is added to a model that has
+  // none in one fit of a thousand; a D that matters to the fit gives statistics in the hundreds.
+  double threshold = std::numeric_limits<double>::quiet_NaN();
   bool fitted = false;  // the model has a fitted D
   // Set when the test found D significant but D was kept 0: a continuous-time model is a drive
   // model for synthesis (UIE-LQG needs D = 0), and there a significant D is most often an
   // unmodelled input delay; the note says what to do (--input-delay auto, or --fit-d).
   std::string kept_zero_note;
-  double estimation_percent_without_d = std::numeric_limits<double>::quiet_NaN();
+  double estimation_percent_without_d = std::numeric_limits<double>::quiet_NaN();  // worst output
 };
 
 struct IdentifySummary {

@@ -11,6 +11,7 @@
 #include "common/error.h"
 #include "common/linear_systems.h"
 #include "identify/identify.h"
+#include "identify/internal/feedthrough.h"
 #include "identify/internal/mimo_refine.h"
 #include "identify/internal/model_structure.h"
 #include "identify/internal/pipeline.h"
@@ -40,12 +41,6 @@ double SimulationCost(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const 
 
 struct MimoStart {
   Eigen::MatrixXd A, B, C, D;  // discrete at the data's sample time
-};
-
-struct MimoCandidate {
-  StateSpaceModel model;
-  IdentifySummary summary;
-  double aic = std::numeric_limits<double>::quiet_NaN();
 };
 
 // What every step of one order's identification reads: the records, the options, the model
@@ -285,6 +280,13 @@ WeightedFit RefineWeighted(const OrderInputs& in, const Eigen::VectorXd& output_
   return wf;
 }
 
+struct MimoCandidate {
+  StateSpaceModel model;
+  IdentifySummary summary;
+  double aic = std::numeric_limits<double>::quiet_NaN();
+  WeightedFit fit;  // the discrete model at the log's rate and its output weights
+};
+
 // The identified model in the options' time domain, named, with its channels.
 StateSpaceModel MimoModel(const OrderInputs& in, const MimoFitted& f) {
   StateSpaceModel discrete;
@@ -483,14 +485,47 @@ struct MimoPath {
   }
 
   std::string StartWarning(const Fitted& /*f*/) const { return ""; }
-  void Keep(const Fitted& /*f*/, Candidate* /*c*/) const {}
+  void Keep(const Fitted& f, Candidate* c) const { c->fit = f; }
 };
 
-// One order's identification (pipeline.h IdentifyOrderSteps).
+// The D = 0 fit's sensitivities for the score test (internal/feedthrough.h), in the units the
+// refinement minimized (outputs divided by their noise std): X = [∂ŷ/∂δ | every record's ∂ŷ/∂x0]
+// from the refinement's own cost at the optimum, J_D = u on each output.
+FeedthroughScore MimoFeedthroughScore(const MimoCandidate& c, const std::vector<MimoLog>& logs,
+                                      const IdentifyOptions& o, int order) {
+  const MimoStructure s = MakeMimoStructure(logs, o, order);
+  const MimoFitted fw = ScaleModelOutputs(c.fit.model, c.fit.w);
+  const std::vector<MimoLog> wlogs = ScaleOutputs(logs, c.fit.w);
+  const std::vector<MimoExperiment> ex = Experiments(wlogs);
+  const std::vector<MimoLinearization> lin = LinearizeMimo(s, fw.A, fw.B, fw.C, fw.D, ex, fw.x0);
+  const int T = s.tangent_size(), n = s.n, E = static_cast<int>(logs.size());
+  std::vector<FeedthroughRecord> records(E);
+  for (int e = 0; e < E; ++e) {
+    FeedthroughRecord& rec = records[e];
+    rec.residuals = lin[e].residuals;
+    rec.fitted = Eigen::MatrixXd::Zero(rec.residuals.size(), T + n * E);
+    rec.fitted.leftCols(T) = lin[e].d_delta;
+    rec.fitted.middleCols(T + n * e, n) = lin[e].d_x0;
+    rec.d_columns = FeedthroughColumns(logs[e].u, s.p);
+  }
+  return ScoreTestOfFeedthrough(records, s.p, o.correlation_lags);
+}
+
+// One order's identification (pipeline.h IdentifyOrderSteps), the feedthrough decided by the
+// data as for SISO (DecideFeedthrough).
 MimoCandidate IdentifyMimoOrder(const std::vector<MimoLog>& logs, const IdentifyOptions& o,
                                 int order, const std::vector<MimoLog>& validation) {
-  MimoPath path(logs, validation, o, order);
-  return IdentifyOrderSteps(path);
+  const auto fit = [&](bool with_d) {
+    IdentifyOptions fo = o;
+    fo.fit_d = with_d;
+    MimoPath path(logs, validation, fo, order);
+    return IdentifyOrderSteps(path);
+  };
+  const auto reason = [](const MimoCandidate& /*c*/) { return std::string(); };
+  const auto score = [&](const MimoCandidate& c) {
+    return MimoFeedthroughScore(c, logs, o, order);
+  };
+  return DecideFeedthrough<MimoCandidate>(o, fit, reason, score);
 }
 
 }  // namespace

@@ -296,6 +296,19 @@ void StoreSolution(const MimoStructure& s, const ChartProblem& cp,
   r->ceres_full_report = summary.FullReport();
 }
 
+// Residuals and Jacobian blocks (δ, x0) of experiment e at the current point; false when the
+// point is refused.
+bool EvaluateExperiment(const ChartProblem& cp, int e, Eigen::VectorXd* res, RowMajorMatrix* Jd,
+                        RowMajorMatrix* Jx) {
+  const int rows = cp.costs[e]->num_residuals();
+  res->resize(rows);
+  Jd->resize(rows, cp.delta.size());
+  Jx->resize(rows, cp.x0[e].size());
+  double* jac[2] = {Jd->data(), Jx->data()};
+  const double* params[2] = {cp.delta.data(), cp.x0[e].data()};
+  return cp.costs[e]->Evaluate(params, res->data(), jac);
+}
+
 // Covariance of the identifiable coordinates: J = [J_δ | J_x0] in the chart centred at the
 // optimum (the Jacobian evaluation centres it there), Σ = σ² (JᵀJ)⁻¹ with σ² = 2·cost / (residuals
 // − parameters); the x0 blocks are marginalized by taking the δ block of the inverse. A
@@ -307,11 +320,9 @@ void MimoCovariance(const MimoStructure& s, const ChartProblem& cp, MimoRefineRe
   bool ok = true;
   for (int e = 0; e < num_exp && ok; ++e) {
     const int rows = cp.costs[e]->num_residuals();
-    std::vector<double> res(rows);
-    RowMajorMatrix Jd(rows, T), Jx(rows, n);
-    double* jac[2] = {Jd.data(), Jx.data()};
-    const double* params[2] = {cp.delta.data(), cp.x0[e].data()};
-    ok = cp.costs[e]->Evaluate(params, res.data(), jac);
+    Eigen::VectorXd res;
+    RowMajorMatrix Jd, Jx;
+    ok = EvaluateExperiment(cp, e, &res, &Jd, &Jx);
     Eigen::MatrixXd Je = Eigen::MatrixXd::Zero(rows, cols);
     Je.leftCols(T) = Jd;
     Je.middleCols(T + n * e, n) = Jx;
@@ -367,6 +378,25 @@ Eigen::MatrixXd SimulateMimo(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
     x.swap(xn);
   }
   return y;
+}
+
+std::vector<MimoLinearization> LinearizeMimo(const MimoStructure& s, const Eigen::MatrixXd& A,
+                                             const Eigen::MatrixXd& B, const Eigen::MatrixXd& C,
+                                             const Eigen::MatrixXd& D,
+                                             const std::vector<MimoExperiment>& experiments,
+                                             const Eigen::MatrixXd& x0) {
+  CheckRefineStart(s, A, static_cast<int>(experiments.size()), x0);
+  const ChartProblem cp(s, PackMimo(s, A, B, C, D), experiments, x0);
+  std::vector<MimoLinearization> r(experiments.size());
+  for (size_t e = 0; e < experiments.size(); ++e) {
+    RowMajorMatrix Jd, Jx;
+    if (!EvaluateExperiment(cp, static_cast<int>(e), &r[e].residuals, &Jd, &Jx)) {
+      throw ComputationError("MIMO linearization: the model is refused (not stable)");
+    }
+    r[e].d_delta = Jd;
+    r[e].d_x0 = Jx;
+  }
+  return r;
 }
 
 MimoRefineResult RefineMimo(const MimoStructure& s, const Eigen::MatrixXd& A0,

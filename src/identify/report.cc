@@ -62,6 +62,23 @@ void ReportTail(const IdentifySummary& s, std::ostringstream* os) {
       << ", validation " << Fmt("%.3f", s.validation_seconds) << ")\n";
 }
 
+// The feedthrough decision's line (none when it was not run).
+void FeedthroughLine(const FeedthroughDecision& f, std::ostream* os) {
+  if (f.tested) {
+    *os << "  feedthrough: " << (f.fitted ? "D fitted" : "D = 0") << " (score test "
+        << Fmt("%.4g", f.score_statistic) << (f.score_statistic > f.threshold ? " > " : " <= ")
+        << Fmt("%.5g", f.threshold) << ", the 99.9 % quantile of chi2(" << f.degrees_of_freedom
+        << ")";
+    if (f.fitted) {
+      *os << "; estimation fit without D " << Fmt("%.2f", f.estimation_percent_without_d) << " %";
+    }
+    if (!f.kept_zero_note.empty()) *os << "; " << f.kept_zero_note;
+    *os << ")\n";
+  } else if (!f.not_tested_reason.empty()) {
+    *os << "  feedthrough: D = 0 (not tested: " << f.not_tested_reason << "; --fit-d fits it)\n";
+  }
+}
+
 std::string MimoBriefReport(const IdentifySummary& s) {
   std::ostringstream os;
   os << "vsds identify: order " << s.order << ", " << TimeDomainName(s.time_domain) << ", "
@@ -84,6 +101,7 @@ std::string MimoBriefReport(const IdentifySummary& s) {
   os << "  refinement: single shooting, DDLC, " << s.refinement.single_shooting_iterations
      << " it., cost " << Fmt("%.4g", s.refinement.initial_cost) << " -> "
      << Fmt("%.4g", s.refinement.final_cost) << ", " << s.refinement.termination << "\n";
+  FeedthroughLine(s.feedthrough, &os);
   if (!s.output_weights.empty()) {
     os << "  output weights (" << (s.output_noise_std.empty() ? "1/output std" : "1/noise std")
        << "; " << s.weighting.Why() << "):";
@@ -158,21 +176,7 @@ std::string IdentifySummary::BriefReport() const {
      << ", " << refinement.single_shooting_iterations << " it., cost "
      << Fmt("%.4g", refinement.initial_cost) << " -> " << Fmt("%.4g", refinement.final_cost) << ", "
      << refinement.termination << "\n";
-  if (feedthrough.tested) {
-    os << "  feedthrough: " << (feedthrough.fitted ? "D fitted" : "D = 0") << " (score test "
-       << Fmt("%.4g", feedthrough.score_statistic)
-       << (feedthrough.score_statistic > feedthrough.threshold ? " > " : " <= ")
-       << Fmt("%.5g", feedthrough.threshold) << ", the 99.9 % quantile of chi2(1)";
-    if (feedthrough.fitted) {
-      os << "; estimation fit without D " << Fmt("%.2f", feedthrough.estimation_percent_without_d)
-         << " %";
-    }
-    if (!feedthrough.kept_zero_note.empty()) os << "; " << feedthrough.kept_zero_note;
-    os << ")\n";
-  } else if (!feedthrough.not_tested_reason.empty()) {
-    os << "  feedthrough: D = 0 (not tested: " << feedthrough.not_tested_reason
-       << "; --fit-d fits it)\n";
-  }
+  FeedthroughLine(feedthrough, &os);
   if (prediction.run) {
     const PredictionErrorResult& f = prediction.fit;
     os << "  prediction error (innovations form, Kalman gain estimated): " << f.iterations

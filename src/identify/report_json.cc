@@ -179,20 +179,25 @@ Json RefinementJson(const RefineResult& r) {
           {"covariance", r.covariance_message}};
 }
 
+Json FeedthroughJson(const FeedthroughDecision& f) {
+  Json j = {{"mode", f.mode}, {"fitted", f.fitted}, {"tested", f.tested}};
+  if (f.tested) {
+    j["criterion"] = "score (Lagrange-multiplier) test of D = 0 at the D = 0 optimum, chi2(" +
+                     std::to_string(f.degrees_of_freedom) + ")";
+    j["score_statistic"] = FiniteOrNull(f.score_statistic);
+    j["degrees_of_freedom"] = f.degrees_of_freedom;
+    j["threshold"] = f.threshold;
+    if (f.fitted) j["estimation_percent_without_d"] = f.estimation_percent_without_d;
+    if (!f.kept_zero_note.empty()) j["kept_zero"] = f.kept_zero_note;
+  } else if (!f.not_tested_reason.empty()) {
+    j["not_tested"] = f.not_tested_reason;
+  }
+  return j;
+}
+
 Json SisoMethodJson(const IdentifySummary& s) {
   Json j = Json::object();
-  const FeedthroughDecision& f = s.feedthrough;
-  j["feedthrough"] = {{"mode", f.mode}, {"fitted", f.fitted}, {"tested", f.tested}};
-  if (f.tested) {
-    j["feedthrough"]["criterion"] =
-        "score (Lagrange-multiplier) test of D = 0 at the D = 0 optimum, chi2(1)";
-    j["feedthrough"]["score_statistic"] = FiniteOrNull(f.score_statistic);
-    j["feedthrough"]["threshold"] = f.threshold;
-    if (f.fitted) j["feedthrough"]["estimation_percent_without_d"] = f.estimation_percent_without_d;
-    if (!f.kept_zero_note.empty()) j["feedthrough"]["kept_zero"] = f.kept_zero_note;
-  } else if (!f.not_tested_reason.empty()) {
-    j["feedthrough"]["not_tested"] = f.not_tested_reason;
-  }
+  j["feedthrough"] = FeedthroughJson(s.feedthrough);
   j["method"] = "PO-MOESP subspace initialization + Ceres output-error refinement";
   if (s.prediction.run) {
     const auto& pe = s.prediction;
@@ -281,6 +286,7 @@ Json MimoMethodJson(const IdentifySummary& s) {
   j["refinement"] = RefinementJson(s.refinement);
   j["refinement"]["shooting"] = "single";
   j["refinement"]["iterations"] = s.refinement.single_shooting_iterations;
+  j["feedthrough"] = FeedthroughJson(s.feedthrough);
   j["output_weighting"] = {{"method", s.output_weighting},    {"weights", s.output_weights},
                            {"noise_std", s.output_noise_std}, {"output_std", s.output_std},
                            {"rounds", s.weighting.rounds},    {"stop", s.weighting.Why()}};

@@ -260,6 +260,10 @@ TEST(IdentifyMimoRealData, CdPlayerArmOrderFourBeatsN4sid) {
   EXPECT_GE(r.summary.validation_output_percent[0], 64.2);
   EXPECT_GE(r.summary.validation_output_percent[1], 77.9);
   EXPECT_LT(SpectralRadius(r.model.A), 1.0);
+  // The feedthrough decided by the data, as n4sid fits D: the score test finds it (χ²(4)).
+  EXPECT_TRUE(r.summary.feedthrough.tested);
+  EXPECT_EQ(r.summary.feedthrough.degrees_of_freedom, 4);
+  EXPECT_TRUE(r.summary.feedthrough.fitted);
 }
 
 TEST(IdentifyMimoRealData, CdPlayerArmOrderEightIsStable) {

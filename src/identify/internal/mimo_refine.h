@@ -66,6 +66,21 @@ MimoRefineResult RefineMimo(const MimoStructure& s, const Eigen::MatrixXd& A0,
                             const std::vector<MimoExperiment>& experiments,
                             const Eigen::MatrixXd& x0_init, const RefineOptions& options);
 
+// The output error ŷ − y of one experiment (N·p, index t·p + o) and its Jacobian with respect to
+// the DDLC coordinates δ at the model (rows as the residuals, tangent size columns) and to the
+// experiment's initial state (n columns): the refinement's own cost function, at a given point.
+struct MimoLinearization {
+  Eigen::VectorXd residuals;
+  Eigen::MatrixXd d_delta, d_x0;
+};
+// One per experiment, at the discrete model (A, B, C, D) (A strictly stable) and the initial
+// states x0 (n x experiments). ComputationError when the model is refused.
+std::vector<MimoLinearization> LinearizeMimo(const MimoStructure& s, const Eigen::MatrixXd& A,
+                                             const Eigen::MatrixXd& B, const Eigen::MatrixXd& C,
+                                             const Eigen::MatrixXd& D,
+                                             const std::vector<MimoExperiment>& experiments,
+                                             const Eigen::MatrixXd& x0);
+
 // Simulated output (N x p) of the discrete model from x0.
 Eigen::MatrixXd SimulateMimo(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
                              const Eigen::MatrixXd& C, const Eigen::MatrixXd& D,
