@@ -4,6 +4,7 @@
 #include <glog/logging.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -70,65 +71,132 @@ class PredictionCost : public ceres::CostFunction {
                 double** jacobians) const override {
     const DiscretizedModel dm = Discretize(s_, parameters[0]);
     if (!dm.AllFinite()) return false;
-    const int n = s_.order, p = s_.num_params();
+    const int n = s_.order;
     const Eigen::Map<const Eigen::VectorXd> K(parameters[1], n);
     // A predictor at or beyond the stability bound is refused as a step.
     if (!(SpectralRadius(dm.Ad - K * dm.C) < kMaxPredictorRadius)) return false;
+    return WithOrder(n, [&](auto order) {
+      return Recursion<decltype(order)::value>(dm, K, parameters, residuals, jacobians);
+    });
+  }
+
+ private:
+  // The predictor recursion and its sensitivities for order N = s_.order (refine.h WithOrder)
+  // over the nonzeros of Ad and of the parameter derivatives (refine.h DiscretizationSparsity),
+  // in fixed-size buffers: no allocation per sample. Every column of S is propagated (through
+  // K e the numerator and feedthrough reach the state too); ∂Ad x, ∂Bd u and ∂Bd1 u1 only enter
+  // the dynamic parameters' columns.
+  template <int N>
+  bool Recursion(const DiscretizedModel& dm, const Eigen::Map<const Eigen::VectorXd>& K,
+                 double const* const* parameters, double* residuals, double** jacobians) const {
+    constexpr int n = N, kP = kMaxModelParams;
+    const int p = s_.num_params();
     double* J_theta = jacobians != nullptr ? jacobians[0] : nullptr;
     double* J_k = jacobians != nullptr ? jacobians[1] : nullptr;
     double* J_x = jacobians != nullptr ? jacobians[2] : nullptr;
     const bool frac = in_->u1_ptr() != nullptr;
-    const Eigen::Index N = y_->size();
-    Eigen::VectorXd x = Eigen::Map<const Eigen::VectorXd>(parameters[2], n), xn(n);
-    // Sensitivities of x̂ (columns: parameters), and the rows g = ∂ŷ/∂(·) of the current sample.
-    Eigen::MatrixXd S = Eigen::MatrixXd::Zero(n, p), Sk = Eigen::MatrixXd::Zero(n, n);
-    Eigen::MatrixXd Sx = Eigen::MatrixXd::Identity(n, n), Tmp(n, std::max(n, p));
-    Eigen::RowVectorXd g(p), gk(n), gx(n);
-    const Eigen::RowVectorXd C = dm.C.row(0);
+    const Eigen::Index samples = y_->size();
+    const DiscretizationSparsity sp = ComputeSparsity(dm);
+    const double* C = dm.C.data();
+    const double* Bd = dm.Bd.data();
+    const double* Bd1 = frac ? dm.Bd1.data() : nullptr;
     const double D = dm.D(0, 0);
-    for (Eigen::Index t = 0; t < N; ++t) {
+    std::array<double, N> x{}, xn{};
+    std::array<double, N * kP> s_now{}, s_next{};  // ∂x̂/∂θ, n x p row-major
+    std::array<double, N * N> sk_now{}, sk_next{}, sx_now{}, sx_next{};  // ∂x̂/∂K, ∂x̂/∂x0
+    double *S = s_now.data(), *Sn = s_next.data(), *Sk = sk_now.data(), *Skn = sk_next.data();
+    double *Sx = sx_now.data(), *Sxn = sx_next.data();
+    for (int i = 0; i < n; ++i) {
+      x[i] = parameters[2][i];
+      Sx[i * n + i] = 1.0;
+    }
+    // Ad M for an n-row, `cols`-column row-major M into out (over Ad's nonzeros).
+    const auto times_ad = [&](const double* M, int cols, double* out) {
+      for (int i = 0; i < n; ++i) {
+        double* row = out + i * cols;
+        std::fill(row, row + cols, 0.0);
+        for (int e = sp.row_begin[i]; e < sp.row_begin[i + 1]; ++e) {
+          const double a = sp.a_value[e];
+          const double* m_row = M + sp.a_col[e] * cols;
+          for (int c = 0; c < cols; ++c) row[c] += a * m_row[c];
+        }
+      }
+    };
+    // g = C M (1 x cols) into out.
+    const auto c_times = [&](const double* M, int cols, double* out) {
+      std::fill(out, out + cols, 0.0);
+      for (int i = 0; i < n; ++i) {
+        for (int c = 0; c < cols; ++c) out[c] += C[i] * M[i * cols + c];
+      }
+    };
+    for (Eigen::Index t = 0; t < samples; ++t) {
       const double ut = in_->u()[t], udt = in_->ud()[t], u1t = frac ? in_->u1_ptr()[t] : 0.0;
-      const double r = C.dot(x) + D * udt - (*y_)[t];
+      double cx = 0.0;
+      for (int i = 0; i < n; ++i) cx += C[i] * x[i];
+      const double r = cx + D * udt - (*y_)[t];
       residuals[t] = r;
       const double e = -r;
       if (J_theta != nullptr) {
-        g.noalias() = C * S;
-        for (int k = 0; k < p; ++k) g[k] += dm.dC[k].row(0).dot(x) + dm.dD[k](0, 0) * udt;
-        std::copy(g.data(), g.data() + p, J_theta + t * p);
-        // S⁺ = Ad S + ∂Ad x + ∂Bd u (+ ∂Bd1 u1) + K ∂e, ∂e = −g.
-        Tmp.leftCols(p).noalias() = dm.Ad * S;
+        double* g = J_theta + t * p;
+        c_times(S, p, g);
         for (int k = 0; k < p; ++k) {
-          Tmp.col(k) += dm.dAd[k] * x + dm.dBd[k].col(0) * ut - K * g[k];
-          if (frac) Tmp.col(k) += dm.dBd1[k].col(0) * u1t;
+          double v = sp.dD[k] * udt;
+          for (const auto& [j, value] : sp.dC[k]) v += value * x[j];
+          g[k] += v;
         }
-        S = Tmp.leftCols(p);
+        // S⁺ = Ad S + ∂Ad x + ∂Bd u (+ ∂Bd1 u1) + K ∂e, ∂e = −g.
+        times_ad(S, p, Sn);
+        for (size_t kk = 0; kk < sp.dynamic.size(); ++kk) {
+          const int k = sp.dynamic[kk];
+          for (int i = 0; i < n; ++i) {
+            double v = dm.dBd[k](i) * ut;
+            if (frac && dm.dBd1[k].size() > 0) v += dm.dBd1[k](i) * u1t;
+            Sn[i * p + k] += v;
+          }
+          for (const auto& [i, j, value] : sp.dA[kk]) Sn[i * p + k] += value * x[j];
+        }
+        for (int i = 0; i < n; ++i) {
+          for (int k = 0; k < p; ++k) Sn[i * p + k] -= K[i] * g[k];
+        }
+        std::swap(S, Sn);
       }
       if (J_k != nullptr) {
-        gk.noalias() = C * Sk;
-        std::copy(gk.data(), gk.data() + n, J_k + t * n);
-        Tmp.leftCols(n).noalias() = dm.Ad * Sk - K * gk;
-        Tmp.leftCols(n).diagonal().array() += e;  // ∂(K e)/∂K_j = e·e_j
-        Sk = Tmp.leftCols(n);
+        double* gk = J_k + t * n;
+        c_times(Sk, n, gk);
+        times_ad(Sk, n, Skn);
+        for (int i = 0; i < n; ++i) {
+          for (int j = 0; j < n; ++j) Skn[i * n + j] -= K[i] * gk[j];
+          Skn[i * n + i] += e;  // ∂(K e)/∂K_i = e·e_i
+        }
+        std::swap(Sk, Skn);
       }
       if (J_x != nullptr) {
-        gx.noalias() = C * Sx;
-        std::copy(gx.data(), gx.data() + n, J_x + t * n);
-        Tmp.leftCols(n).noalias() = dm.Ad * Sx - K * gx;
-        Sx = Tmp.leftCols(n);
+        double* gx = J_x + t * n;
+        c_times(Sx, n, gx);
+        times_ad(Sx, n, Sxn);
+        for (int i = 0; i < n; ++i) {
+          for (int j = 0; j < n; ++j) Sxn[i * n + j] -= K[i] * gx[j];
+        }
+        std::swap(Sx, Sxn);
       }
-      xn.noalias() = dm.Ad * x + dm.Bd.col(0) * ut + K * e;
-      if (frac) xn += dm.Bd1.col(0) * u1t;
-      x.swap(xn);
+      for (int i = 0; i < n; ++i) {
+        double v = Bd[i] * ut + K[i] * e;
+        if (frac) v += Bd1[i] * u1t;
+        for (int k = sp.row_begin[i]; k < sp.row_begin[i + 1]; ++k)
+          v += sp.a_value[k] * x[sp.a_col[k]];
+        xn[i] = v;
+      }
+      x = xn;
     }
     // An overflowed recursion is a refused step.
-    if (!Eigen::Map<const Eigen::VectorXd>(residuals, N).allFinite()) return false;
+    if (!Eigen::Map<const Eigen::VectorXd>(residuals, samples).allFinite()) return false;
     for (auto [J, cols] : {std::pair<double*, int>{J_theta, p}, {J_k, n}, {J_x, n}}) {
-      if (J != nullptr && !Eigen::Map<const Eigen::VectorXd>(J, N * cols).allFinite()) return false;
+      if (J != nullptr && !Eigen::Map<const Eigen::VectorXd>(J, samples * cols).allFinite())
+        return false;
     }
     return true;
   }
 
- private:
   ModelStructure s_;
   const StructureInputs* in_;
   const Eigen::VectorXd* y_;

@@ -31,40 +31,8 @@ bool RefineOptions::IsValid(std::string* error) const {
   return true;
 }
 
-namespace {
-
-// The zero pattern of a discretization, which the sensitivity recursion skips: the discrete
-// companion structure's Ad has 2n − 1 nonzeros of n², its numerator and feedthrough parameters do
-// not enter Ad, Bd or Bd1, and ∂Ad/∂θ of a denominator parameter lives in the first row. That
-// takes the recursion from O(n²·p) to O(n²) per sample there (measured end to end: DaISy flutter
-// order 8, 142 → 53 ms; identify_bench BM_IdentifyDiscreteOrder8_600, 66 → 29-41 ms), while a
-// continuous structure's dense ZOH matrices see the same work as a dense loop. The pattern is
-// recomputed for every θ, and S restarts at zero in every evaluation, so a parameter whose
-// derivatives vanish at this θ has a zero sensitivity over the whole evaluation: skipping it is
-// exact.
-struct Sparsity {
-  std::vector<int> row_begin, a_col;  // CSR of Ad (row i: entries row_begin[i]..row_begin[i+1])
-  std::vector<double> a_value;
-  std::vector<int> dynamic;  // parameters with a nonzero ∂Ad, ∂Bd or ∂Bd1
-  struct Entry {
-    int i, j;
-    double value;
-  };
-  std::vector<std::vector<Entry>> dA;  // nonzeros of ∂Ad/∂θ for each dynamic parameter
-  // The output map's derivatives for every parameter: the nonzeros of ∂C/∂θ_k (state j) and
-  // ∂D/∂θ_k. Only the numerator and feedthrough enter them (one entry each in the structures of
-  // model_structure.h), so ∂ŷ/∂θ_k = ∂C/∂θ_k x + ∂D/∂θ_k u costs one product where the dense sum
-  // took n + 1 for every one of the p parameters; the skipped terms are exact zeros.
-  struct OutputEntry {
-    int j;
-    double value;
-  };
-  std::vector<std::vector<OutputEntry>> dC;
-  std::vector<double> dD;
-};
-
-Sparsity ComputeSparsity(const DiscretizedModel& dm) {
-  Sparsity sp;
+DiscretizationSparsity ComputeSparsity(const DiscretizedModel& dm) {
+  DiscretizationSparsity sp;
   const Eigen::Index n = dm.Ad.rows();
   sp.row_begin.push_back(0);
   for (Eigen::Index i = 0; i < n; ++i) {
@@ -81,7 +49,7 @@ Sparsity ComputeSparsity(const DiscretizedModel& dm) {
                         (k < dm.dBd1.size() && dm.dBd1[k].size() > 0 && !dm.dBd1[k].isZero(0.0));
     if (!enters) continue;
     sp.dynamic.push_back(static_cast<int>(k));
-    std::vector<Sparsity::Entry> entries;
+    std::vector<DiscretizationSparsity::Entry> entries;
     for (Eigen::Index i = 0; i < n; ++i) {
       for (Eigen::Index j = 0; j < n; ++j) {
         if (dm.dAd[k](i, j) != 0.0) {
@@ -102,6 +70,8 @@ Sparsity ComputeSparsity(const DiscretizedModel& dm) {
   return sp;
 }
 
+namespace {
+
 bool AllFinite(const double* v, size_t size) {
   for (size_t i = 0; i < size; ++i) {
     if (!std::isfinite(v[i])) return false;
@@ -113,7 +83,7 @@ bool AllFinite(const double* v, size_t size) {
 struct CachedDiscretization {
   DiscretizedModel dm;
   bool finite = true;
-  Sparsity sp;
+  DiscretizationSparsity sp;
 };
 
 // The discretization (and its parameter derivatives) for the most recent θ; every segment of an
@@ -173,25 +143,9 @@ class SegmentCost : public ceres::CostFunction {
 
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override {
-    static_assert(kMaxOrder == 8, "one EvaluateOrder instance per order");
-    switch (n_) {
-      case 1:
-        return EvaluateOrder<1>(parameters, residuals, jacobians);
-      case 2:
-        return EvaluateOrder<2>(parameters, residuals, jacobians);
-      case 3:
-        return EvaluateOrder<3>(parameters, residuals, jacobians);
-      case 4:
-        return EvaluateOrder<4>(parameters, residuals, jacobians);
-      case 5:
-        return EvaluateOrder<5>(parameters, residuals, jacobians);
-      case 6:
-        return EvaluateOrder<6>(parameters, residuals, jacobians);
-      case 7:
-        return EvaluateOrder<7>(parameters, residuals, jacobians);
-      default:
-        return EvaluateOrder<8>(parameters, residuals, jacobians);
-    }
+    return WithOrder(n_, [&](auto order) {
+      return EvaluateOrder<decltype(order)::value>(parameters, residuals, jacobians);
+    });
   }
 
  private:
@@ -207,7 +161,7 @@ class SegmentCost : public ceres::CostFunction {
     // A step to parameters whose discretization overflowed is refused (Ceres shrinks its trust
     // region), as is one whose simulation overflows (checked on the residuals below).
     if (!cached->finite) return false;
-    const Sparsity& sp = cached->sp;
+    const DiscretizationSparsity& sp = cached->sp;
     const int p = p_;
     double x[N], xn[N];
     for (int i = 0; i < n; ++i) x[i] = parameters[1][i];
@@ -296,7 +250,7 @@ class SegmentCost : public ceres::CostFunction {
         // register and stored once (through memory it was a chain of dependent stores: all of a
         // companion form's entries are in its first row).
         for (int kk = 0; kk < pd; ++kk) {
-          const std::vector<Sparsity::Entry>& dA = sp.dA[kk];
+          const std::vector<DiscretizationSparsity::Entry>& dA = sp.dA[kk];
           for (size_t e = 0; e < dA.size();) {
             const int i = dA[e].i;
             double v = Sn[i * PD + kk];

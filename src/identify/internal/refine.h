@@ -27,6 +27,7 @@
 
 #include <Eigen/Dense>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "identify/internal/model_structure.h"
@@ -34,6 +35,64 @@
 #include "identify/subspace.h"
 
 namespace vsds::identify {
+
+// The zero pattern of a discretization (Discretize at one θ), which the sensitivity recursions of
+// the output-error (SegmentCost) and prediction-error (prediction_error.h) refinements skip: the
+// discrete companion structure's Ad has 2n − 1 nonzeros of n², its numerator and feedthrough
+// parameters do not enter Ad, Bd or Bd1, and ∂Ad/∂θ of a denominator parameter lives in the first
+// row. That takes the recursion from O(n²·p) to O(n²) per sample there (measured end to end: DaISy
+// flutter order 8, 142 → 53 ms; identify_bench BM_IdentifyDiscreteOrder8_600, 66 → 29-41 ms), while
+// a continuous structure's dense ZOH matrices see the same work as a dense loop. The pattern is
+// recomputed for every θ, and S restarts at zero in every evaluation, so a parameter whose
+// derivatives vanish at this θ has a zero sensitivity over the whole evaluation: skipping it is
+// exact.
+struct DiscretizationSparsity {
+  std::vector<int> row_begin, a_col;  // CSR of Ad (row i: entries row_begin[i]..row_begin[i+1])
+  std::vector<double> a_value;
+  std::vector<int> dynamic;  // parameters with a nonzero ∂Ad, ∂Bd or ∂Bd1
+  struct Entry {
+    int i, j;
+    double value;
+  };
+  std::vector<std::vector<Entry>> dA;  // nonzeros of ∂Ad/∂θ for each dynamic parameter
+  // The output map's derivatives for every parameter: the nonzeros of ∂C/∂θ_k (state j) and
+  // ∂D/∂θ_k. Only the numerator and feedthrough enter them (one entry each in the structures of
+  // model_structure.h), so ∂ŷ/∂θ_k = ∂C/∂θ_k x + ∂D/∂θ_k u costs one product where the dense sum
+  // took n + 1 for every one of the p parameters; the skipped terms are exact zeros.
+  struct OutputEntry {
+    int j;
+    double value;
+  };
+  std::vector<std::vector<OutputEntry>> dC;
+  std::vector<double> dD;
+};
+DiscretizationSparsity ComputeSparsity(const DiscretizedModel& dm);
+
+// f(std::integral_constant<int, n>()) for the model order n (1..kMaxOrder): the sensitivity
+// recursions are compiled once per order, so their per-sample loops over the state have fixed
+// trip counts the compiler unrolls and vectorizes.
+template <typename F>
+auto WithOrder(int n, F f) {
+  static_assert(kMaxOrder == 8, "one instance per order");
+  switch (n) {
+    case 1:
+      return f(std::integral_constant<int, 1>());
+    case 2:
+      return f(std::integral_constant<int, 2>());
+    case 3:
+      return f(std::integral_constant<int, 3>());
+    case 4:
+      return f(std::integral_constant<int, 4>());
+    case 5:
+      return f(std::integral_constant<int, 5>());
+    case 6:
+      return f(std::integral_constant<int, 6>());
+    case 7:
+      return f(std::integral_constant<int, 7>());
+    default:
+      return f(std::integral_constant<int, 8>());
+  }
+}
 
 // θ0: start (from ParametersFromModel); x0_init: n x experiments start states.
 RefineResult Refine(const ModelStructure& s, const Eigen::VectorXd& theta0,
