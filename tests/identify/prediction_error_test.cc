@@ -14,6 +14,7 @@
 #include "common/linear_systems.h"
 #include "identify/identify.h"
 #include "identify/internal/model_structure.h"
+#include "identify/malloc_count.h"
 #include "testing/test_paths.h"
 
 namespace vsds::identify {
@@ -100,6 +101,47 @@ TEST(IdentifyPredictionError, ClosedLoopColouredNoiseRecoversTheTruePolesWhereOu
   ASSERT_EQ(f.validation_one_step_percents.size(), 1u);
   EXPECT_GT(f.validation_one_step_percent, pe.summary.validation_percent + 10.0);
   EXPECT_NE(pe.summary.BriefReport().find("fit (one-step-ahead prediction)"), std::string::npos);
+}
+
+// The prediction-error refinement's sensitivity recursion runs in fixed buffers: its heap
+// allocations do not grow with the record (it used to allocate temporaries at every sample of
+// every evaluation: ~10^4 per evaluation on 500 samples). Two records of 400 and 4000 samples,
+// the same start (the true model, its Kalman gain from the Riccati starts) and two iterations:
+// the counts may differ by what does not scale with the samples (a different number of refused
+// steps costs a few hundred allocations of Ceres' and Eigen's per evaluation at most), never by
+// the 3600 extra samples times anything.
+TEST(IdentifyPredictionError, AllocationsDoNotGrowWithTheRecord) {
+  if (!kMallocsCounted) GTEST_SKIP() << "AddressSanitizer owns malloc: allocations are not counted";
+  ModelStructure s;
+  s.time_domain = TimeDomain::kDiscrete;
+  s.order = 2;
+  StateSpaceModel truth;
+  truth.time_domain = TimeDomain::kDiscrete;
+  truth.sample_time_s = 1.0;
+  truth.A = (Eigen::Matrix2d() << 1.6, -0.8, 1.0, 0.0).finished();
+  truth.B = Eigen::Vector2d(1.0, 0.0);
+  truth.C = Eigen::RowVector2d(0.5, 0.3);
+  truth.D = Eigen::MatrixXd::Zero(1, 1);
+  bool stabilized = false;
+  const Eigen::VectorXd theta0 = ParametersFromModel(&s, truth, &stabilized);
+  RefineOptions ro;
+  ro.max_iterations = 2;
+  long counts[2];
+  int iterations[2];
+  const int lengths[2] = {400, 4000};
+  for (int i = 0; i < 2; ++i) {
+    const ClosedLoopRecord rec = SimulateClosedLoop(7, lengths[i]);
+    const std::vector<SubspaceExperiment> ex{{&rec.u, &rec.y}};
+    const long before = CountedMallocs();
+    const PredictionErrorResult r = RefinePredictionError(s, theta0, ex, ro);
+    counts[i] = CountedMallocs() - before;
+    iterations[i] = r.iterations;
+  }
+  SCOPED_TRACE("allocations " + std::to_string(counts[0]) + " (400 samples, " +
+               std::to_string(iterations[0]) + " it.) / " + std::to_string(counts[1]) +
+               " (4000 samples, " + std::to_string(iterations[1]) + " it.)");
+  EXPECT_GT(counts[0], 0);  // the counter sees the refinement's allocations at all
+  EXPECT_LT(std::abs(counts[1] - counts[0]), 1000);
 }
 
 // The residual of the defining equation: with the identified (θ, K) the one-step prediction is the
