@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <type_traits>
 
 #include "common/error.h"
 #include "identify/internal/pipeline.h"
@@ -89,7 +90,10 @@ class PredictionCost : public ceres::CostFunction {
   template <int N>
   bool Recursion(const DiscretizedModel& dm, const Eigen::Map<const Eigen::VectorXd>& K,
                  double const* const* parameters, double* residuals, double** jacobians) const {
-    constexpr int n = N, kP = kMaxModelParams;
+    // S's row stride: the most parameters a structure of order N has (2N + D + the delay
+    // fraction), fixed so the loops over it have a fixed trip count; its columns beyond p stay 0.
+    constexpr int n = N, PS = 2 * N + 2;
+    static_assert(PS <= kMaxModelParams, "S holds every parameter");
     const int p = s_.num_params();
     double* J_theta = jacobians != nullptr ? jacobians[0] : nullptr;
     double* J_k = jacobians != nullptr ? jacobians[1] : nullptr;
@@ -102,7 +106,8 @@ class PredictionCost : public ceres::CostFunction {
     const double* Bd1 = frac ? dm.Bd1.data() : nullptr;
     const double D = dm.D(0, 0);
     std::array<double, N> x{}, xn{};
-    std::array<double, N * kP> s_now{}, s_next{};  // ∂x̂/∂θ, n x p row-major
+    std::array<double, N * PS> s_now{}, s_next{};  // ∂x̂/∂θ, n x PS row-major
+    std::array<double, PS> g{};                    // ∂ŷ/∂θ of the current sample
     std::array<double, N * N> sk_now{}, sk_next{}, sx_now{}, sx_next{};  // ∂x̂/∂K, ∂x̂/∂x0
     double *S = s_now.data(), *Sn = s_next.data(), *Sk = sk_now.data(), *Skn = sk_next.data();
     double *Sx = sx_now.data(), *Sxn = sx_next.data();
@@ -110,8 +115,10 @@ class PredictionCost : public ceres::CostFunction {
       x[i] = parameters[2][i];
       Sx[i * n + i] = 1.0;
     }
-    // Ad M for an n-row, `cols`-column row-major M into out (over Ad's nonzeros).
-    const auto times_ad = [&](const double* M, int cols, double* out) {
+    // Ad M for an n-row, `cols`-column row-major M into out (over Ad's nonzeros); `cols` is a
+    // std::integral_constant.
+    const auto times_ad = [&](auto cols_c, const double* M, double* out) {
+      constexpr int cols = decltype(cols_c)::value;
       for (int i = 0; i < n; ++i) {
         double* row = out + i * cols;
         std::fill(row, row + cols, 0.0);
@@ -123,7 +130,8 @@ class PredictionCost : public ceres::CostFunction {
       }
     };
     // g = C M (1 x cols) into out.
-    const auto c_times = [&](const double* M, int cols, double* out) {
+    const auto c_times = [&](auto cols_c, const double* M, double* out) {
+      constexpr int cols = decltype(cols_c)::value;
       std::fill(out, out + cols, 0.0);
       for (int i = 0; i < n; ++i) {
         for (int c = 0; c < cols; ++c) out[c] += C[i] * M[i * cols + c];
@@ -137,33 +145,33 @@ class PredictionCost : public ceres::CostFunction {
       residuals[t] = r;
       const double e = -r;
       if (J_theta != nullptr) {
-        double* g = J_theta + t * p;
-        c_times(S, p, g);
+        c_times(std::integral_constant<int, PS>(), S, g.data());
         for (int k = 0; k < p; ++k) {
           double v = sp.dD[k] * udt;
           for (const auto& [j, value] : sp.dC[k]) v += value * x[j];
           g[k] += v;
         }
+        std::copy(g.begin(), g.begin() + p, J_theta + t * p);
         // S⁺ = Ad S + ∂Ad x + ∂Bd u (+ ∂Bd1 u1) + K ∂e, ∂e = −g.
-        times_ad(S, p, Sn);
+        times_ad(std::integral_constant<int, PS>(), S, Sn);
         for (size_t kk = 0; kk < sp.dynamic.size(); ++kk) {
           const int k = sp.dynamic[kk];
           for (int i = 0; i < n; ++i) {
             double v = dm.dBd[k](i) * ut;
             if (frac && dm.dBd1[k].size() > 0) v += dm.dBd1[k](i) * u1t;
-            Sn[i * p + k] += v;
+            Sn[i * PS + k] += v;
           }
-          for (const auto& [i, j, value] : sp.dA[kk]) Sn[i * p + k] += value * x[j];
+          for (const auto& [i, j, value] : sp.dA[kk]) Sn[i * PS + k] += value * x[j];
         }
         for (int i = 0; i < n; ++i) {
-          for (int k = 0; k < p; ++k) Sn[i * p + k] -= K[i] * g[k];
+          for (int k = 0; k < PS; ++k) Sn[i * PS + k] -= K[i] * g[k];
         }
         std::swap(S, Sn);
       }
       if (J_k != nullptr) {
         double* gk = J_k + t * n;
-        c_times(Sk, n, gk);
-        times_ad(Sk, n, Skn);
+        c_times(std::integral_constant<int, N>(), Sk, gk);
+        times_ad(std::integral_constant<int, N>(), Sk, Skn);
         for (int i = 0; i < n; ++i) {
           for (int j = 0; j < n; ++j) Skn[i * n + j] -= K[i] * gk[j];
           Skn[i * n + i] += e;  // ∂(K e)/∂K_i = e·e_i
@@ -172,8 +180,8 @@ class PredictionCost : public ceres::CostFunction {
       }
       if (J_x != nullptr) {
         double* gx = J_x + t * n;
-        c_times(Sx, n, gx);
-        times_ad(Sx, n, Sxn);
+        c_times(std::integral_constant<int, N>(), Sx, gx);
+        times_ad(std::integral_constant<int, N>(), Sx, Sxn);
         for (int i = 0; i < n; ++i) {
           for (int j = 0; j < n; ++j) Sxn[i * n + j] -= K[i] * gx[j];
         }
