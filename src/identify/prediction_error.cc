@@ -115,20 +115,6 @@ class PredictionCost : public ceres::CostFunction {
       x[i] = parameters[2][i];
       Sx[i * n + i] = 1.0;
     }
-    // Ad M for an n-row, `cols`-column row-major M into out (over Ad's nonzeros); `cols` is a
-    // std::integral_constant.
-    const auto times_ad = [&](auto cols_c, const double* M, double* out) {
-      constexpr int cols = decltype(cols_c)::value;
-      for (int i = 0; i < n; ++i) {
-        double* row = out + i * cols;
-        std::fill(row, row + cols, 0.0);
-        for (int e = sp.row_begin[i]; e < sp.row_begin[i + 1]; ++e) {
-          const double a = sp.a_value[e];
-          const double* m_row = M + sp.a_col[e] * cols;
-          for (int c = 0; c < cols; ++c) row[c] += a * m_row[c];
-        }
-      }
-    };
     // g = C M (1 x cols) into out.
     const auto c_times = [&](auto cols_c, const double* M, double* out) {
       constexpr int cols = decltype(cols_c)::value;
@@ -153,7 +139,7 @@ class PredictionCost : public ceres::CostFunction {
         }
         std::copy(g.begin(), g.begin() + p, J_theta + t * p);
         // S⁺ = Ad S + ∂Ad x + ∂Bd u (+ ∂Bd1 u1) + K ∂e, ∂e = −g.
-        times_ad(std::integral_constant<int, PS>(), S, Sn);
+        TimesAd<N, PS>(sp, S, Sn);
         for (size_t kk = 0; kk < sp.dynamic.size(); ++kk) {
           const int k = sp.dynamic[kk];
           for (int i = 0; i < n; ++i) {
@@ -171,7 +157,7 @@ class PredictionCost : public ceres::CostFunction {
       if (J_k != nullptr) {
         double* gk = J_k + t * n;
         c_times(std::integral_constant<int, N>(), Sk, gk);
-        times_ad(std::integral_constant<int, N>(), Sk, Skn);
+        TimesAd<N, N>(sp, Sk, Skn);
         for (int i = 0; i < n; ++i) {
           for (int j = 0; j < n; ++j) Skn[i * n + j] -= K[i] * gk[j];
           Skn[i * n + i] += e;  // ∂(K e)/∂K_i = e·e_i
@@ -181,7 +167,7 @@ class PredictionCost : public ceres::CostFunction {
       if (J_x != nullptr) {
         double* gx = J_x + t * n;
         c_times(std::integral_constant<int, N>(), Sx, gx);
-        times_ad(std::integral_constant<int, N>(), Sx, Sxn);
+        TimesAd<N, N>(sp, Sx, Sxn);
         for (int i = 0; i < n; ++i) {
           for (int j = 0; j < n; ++j) Sxn[i * n + j] -= K[i] * gx[j];
         }

@@ -261,15 +261,7 @@ class SegmentCost : public ceres::CostFunction {
         std::swap(S, Sn);
       }
       if (need_sx) {
-        for (int i = 0; i < n; ++i) {
-          double* sxn_row = Sxn + i * n;
-          std::fill(sxn_row, sxn_row + n, 0.0);
-          for (int e = sp.row_begin[i]; e < sp.row_begin[i + 1]; ++e) {
-            const double a = sp.a_value[e];
-            const double* sx_row = Sx + sp.a_col[e] * n;
-            for (int j = 0; j < n; ++j) sxn_row[j] += a * sx_row[j];
-          }
-        }
+        TimesAd<N, N>(sp, Sx, Sxn);
         std::swap(Sx, Sxn);
       }
       for (int i = 0; i < n; ++i) {

@@ -26,6 +26,7 @@
 #include <ceres/solver.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -67,6 +68,21 @@ struct DiscretizationSparsity {
   std::vector<double> dD;
 };
 DiscretizationSparsity ComputeSparsity(const DiscretizedModel& dm);
+
+// out = Ad M over the nonzeros of Ad (sp's CSR), M and out N x Cols row-major: the sensitivity
+// recursions' propagation of their state sensitivities.
+template <int N, int Cols>
+void TimesAd(const DiscretizationSparsity& sp, const double* M, double* out) {
+  for (int i = 0; i < N; ++i) {
+    double* row = out + i * Cols;
+    std::fill(row, row + Cols, 0.0);
+    for (int e = sp.row_begin[i]; e < sp.row_begin[i + 1]; ++e) {
+      const double a = sp.a_value[e];
+      const double* m_row = M + sp.a_col[e] * Cols;
+      for (int c = 0; c < Cols; ++c) row[c] += a * m_row[c];
+    }
+  }
+}
 
 // f(std::integral_constant<int, n>()) for the model order n (1..kMaxOrder): the sensitivity
 // recursions are compiled once per order, so their per-sample loops over the state have fixed
