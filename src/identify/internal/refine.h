@@ -70,9 +70,11 @@ struct DiscretizationSparsity {
 DiscretizationSparsity ComputeSparsity(const DiscretizedModel& dm);
 
 // out = Ad M over the nonzeros of Ad (sp's CSR), M and out N x Cols row-major: the sensitivity
-// recursions' propagation of their state sensitivities.
+// recursions' propagation of their state sensitivities, once per sample (inlined there: GCC
+// otherwise calls it out of line from every order's recursion).
 template <int N, int Cols>
-void TimesAd(const DiscretizationSparsity& sp, const double* M, double* out) {
+[[gnu::always_inline]] inline void TimesAd(const DiscretizationSparsity& sp, const double* M,
+                                           double* out) {
   for (int i = 0; i < N; ++i) {
     double* row = out + i * Cols;
     std::fill(row, row + Cols, 0.0);
