@@ -291,6 +291,7 @@ RunParts AssembleParts(const RunOptions& o, const config::ControllerConfig& cfg,
   RunParts p;
   p.loop = LoopOptionsFor(o, cfg.rate_hz);
   p.loop.encoder_interpolation = cfg.encoder_interpolation;
+  p.loop.velocity_gain_correction_hz = cfg.velocity_gain_correction_hz;
   p.rig = MakeBackend(o, p.loop, cfg);
   for (const std::string& w : p.rig->Warnings()) p.warnings.push_back(w);
   p.estimator = std::make_unique<MesoEstimator>(cfg.meso, cfg.rate_hz);

@@ -5,6 +5,7 @@
 #include "common/concepts_json.h"
 #include "common/error.h"
 #include "common/hash.h"
+#include "common/text.h"
 
 namespace vsds::config {
 
@@ -216,6 +217,17 @@ EncoderInterpolation ReadEncoderInterpolation(const JsonReader& r) {
   return e;
 }
 
+double ReadVelocityGainCorrection(const JsonReader& r, double rate_hz) {
+  if (!r.Has("velocity_gain_correction_hz")) return 0.0;
+  const double hz = r.GetDouble("velocity_gain_correction_hz");
+  if (!(hz > 0) || !(hz <= rate_hz / 4)) {
+    r.Fail("velocity_gain_correction_hz",
+           "expected a cutoff in (0, " + FormatSignificant(rate_hz / 4, 6) +
+               "] Hz (a quarter of the loop rate); omit the key for no correction");
+  }
+  return hz;
+}
+
 Json ControllerConfigToJson(const ControllerConfig& c) {
   Json j = c.raw.is_object() ? c.raw : Json::object();
   j.erase("content_hash");
@@ -244,6 +256,10 @@ Json ControllerConfigToJson(const ControllerConfig& c) {
   j.erase("encoder_interpolation");
   if (c.encoder_interpolation != EncoderInterpolation::kNone) {
     j["encoder_interpolation"] = ToString(c.encoder_interpolation);
+  }
+  j.erase("velocity_gain_correction_hz");
+  if (c.velocity_gain_correction_hz > 0) {
+    j["velocity_gain_correction_hz"] = c.velocity_gain_correction_hz;
   }
   j["content_hash"] = JsonContentHash(j, "content_hash");
   return j;
@@ -291,6 +307,7 @@ ControllerConfig ControllerConfigFromJson(const Json& j, const std::string& sour
   c.meso = ReadMesoGains(meso);
   c.meso_discrete = meso.Child("discrete").Raw();
   c.encoder_interpolation = ReadEncoderInterpolation(r);
+  c.velocity_gain_correction_hz = ReadVelocityGainCorrection(r, c.rate_hz);
   c.raw = j;
   return c;
 }

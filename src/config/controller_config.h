@@ -94,6 +94,10 @@ struct ControllerConfig {
   // (common/encoder_quantization.h, runtime/encoder_cell.h): "none" (absent; a config without the
   // key hashes as it did before it existed) or "cell" (the sub-count estimate).
   EncoderInterpolation encoder_interpolation = EncoderInterpolation::kNone;
+  // "velocity_gain_correction_hz": cutoff of the correction of the observer's in-band velocity
+  // gain (common/velocity_gain_correction.h), Hz; 0 (absent; hashes as before the key existed):
+  // off.
+  double velocity_gain_correction_hz = 0.0;
   // {"rate_hz", "sample_time_s", "p1", "p2", "p3", "source", ...}; the observer's discretized
   // form is added by the observer stage.
   Json meso_discrete = Json::object();
@@ -113,6 +117,9 @@ Json ControllerConfigToJson(const ControllerConfig& config);
 // The optional "encoder_interpolation" key of r (a controller config or a design): InputError
 // naming it for an unknown name.
 EncoderInterpolation ReadEncoderInterpolation(const JsonReader& r);
+// The optional "velocity_gain_correction_hz" key of r (a controller config or a design) at the
+// loop rate rate_hz: 0 when absent, InputError naming it unless in (0, rate_hz / 4].
+double ReadVelocityGainCorrection(const JsonReader& r, double rate_hz);
 
 Json GainSetToJson(const GainSet& g);
 GainSet GainSetFromJson(const JsonReader& r);

@@ -26,6 +26,10 @@ bool LoopOptions::IsValid(std::string* error) const {
              " it holds (600 s at 10 kHz); read the streamed log instead";
     return false;
   }
+  if (!(velocity_gain_correction_hz >= 0) || !(velocity_gain_correction_hz <= rate_hz / 4)) {
+    *error = "velocity_gain_correction_hz must be in [0, rate_hz / 4]";
+    return false;
+  }
   return realtime_options.IsValid(error);
 }
 
@@ -60,6 +64,7 @@ bool RuntimeLoop::Prepare(const std::string& config_hash, std::string* error) {
   }
   for (int i = 0; i < 2; ++i) {
     cells_[i].Configure(scale_[i], c_.rig->encoder_quantization(i), options_.rate_hz);
+    velocity_correction_[i].Configure(options_.velocity_gain_correction_hz, options_.rate_hz);
   }
   // RUNNING lasts duration_s: at most this many samples (a NaN or huge product was refused above).
   const double planned = FullTraceSamples(options_.duration_s, options_.rate_hz);
@@ -184,7 +189,8 @@ void RuntimeLoop::Step(double wake_latency_ns) noexcept {
     c_.estimator->Estimate(q_hat, q_dot_hat);
     for (int i = 0; i < 2; ++i) {
       q_hat_prev_[i] = q_hat[i];
-      q_dot_hat_prev_[i] = q_dot_hat[i];
+      q_dot_hat_prev_[i] = q_dot_hat[i];  // the cell estimate predicts with the observer's own
+      q_dot_hat[i] = velocity_correction_[i].Correct(q_hat[i], q_dot_hat[i]);
     }
     const double wv = safety.virtual_weight(), wr = safety.restrain_weight();
     for (int i = 0; i < 2; ++i) {

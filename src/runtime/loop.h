@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "common/velocity_gain_correction.h"
 #include "runtime/control_law.h"
 #include "runtime/encoder_cell.h"
 #include "runtime/log_writer.h"
@@ -45,6 +46,9 @@ struct LoopOptions {
   // What the observer is fed from the encoder counts (encoder_cell.h): the counts' values, or the
   // sub-count estimate in each count's cell (the rig backend says how its encoders quantize).
   EncoderInterpolation encoder_interpolation = EncoderInterpolation::kNone;
+  // Cutoff of the observer's velocity gain correction (common/velocity_gain_correction.h), Hz; 0:
+  // off (the observer's velocity as it is). At most a quarter of the loop rate.
+  double velocity_gain_correction_hz = 0.0;
   bool IsValid(std::string* error) const;
 };
 
@@ -137,7 +141,8 @@ class RuntimeLoop {
   SensorFrame frame_;
   LogRecord rec_;
   double scale_[2] = {0, 0};
-  EncoderCellEstimate cells_[2];  // options_.encoder_interpolation == kCell
+  EncoderCellEstimate cells_[2];                   // options_.encoder_interpolation == kCell
+  VelocityGainCorrection velocity_correction_[2];  // options_.velocity_gain_correction_hz > 0
   double q_hat_prev_[2] = {0, 0}, q_dot_hat_prev_[2] = {0, 0};  // the estimate one period ago
   void ObserverInput(double q[2]) noexcept;
   LoopResult result_;

@@ -112,6 +112,7 @@ Design LoadDesign(const std::string& path) {
   if (d.dofs.empty()) r.Fail("dofs", "expected at least one DOF");
   ReadMeso(r, path, &d);
   d.encoder_interpolation = config::ReadEncoderInterpolation(r);
+  d.velocity_gain_correction_hz = config::ReadVelocityGainCorrection(r, d.rate_hz);
   if (r.Has("disturbance_rejection")) {
     d.rejection = ReadRejectionDesign(r.Child("disturbance_rejection"));
   }
@@ -211,7 +212,8 @@ void SetRestrain(const Design& design, SynthesisResult* res) {
                     c->dofs.at(dd.name).discrete});
   }
   if (dofs.size() != 2) return;  // a one-DOF config drives no airfoil: the runtime refuses it
-  const RestrainResult r = DesignRestrain(design.restrain, dofs, {design.meso, design.rate_hz});
+  const RestrainResult r = DesignRestrain(
+      design.restrain, dofs, {design.meso, design.rate_hz, design.velocity_gain_correction_hz});
   c->dofs.at("plunge").restrain = r.law[0];
   c->dofs.at("pitch").restrain = r.law[1];
   c->restrain = r.check;
@@ -240,6 +242,7 @@ SynthesisResult Synthesize(const Design& design, SynthesisOptions o) {
   }
   SetMeso(design, &res.config);
   res.config.encoder_interpolation = design.encoder_interpolation;
+  res.config.velocity_gain_correction_hz = design.velocity_gain_correction_hz;
   SetRestrain(design, &res);
   res.config.raw = SynthesisReportToJson(res);
   res.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

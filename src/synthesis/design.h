@@ -46,6 +46,9 @@ struct Design {
   // "encoder_interpolation": "none" (default) or "cell", what the MESO is fed from the encoder
   // counts (runtime/encoder_cell.h), copied into the controller config.
   EncoderInterpolation encoder_interpolation = EncoderInterpolation::kNone;
+  // "velocity_gain_correction_hz": cutoff of the runtime's correction of the MESO's in-band
+  // velocity gain (common/velocity_gain_correction.h), copied into the controller config; 0: off.
+  double velocity_gain_correction_hz = 0.0;
   Json meso_metrics = Json::object();
   // "restrain" (restrain.h); absent: the source airfoil, checked for no wind only (a run with
   // wind is then refused until the design names its campaign's airspeed_max_mps).

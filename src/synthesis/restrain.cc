@@ -207,6 +207,7 @@ RestrainResult DesignRestrain(const RestrainDesign& d, const std::vector<Restrai
   ctx.loop.airfoil = airfoil;
   ctx.loop.meso = loop.meso;
   ctx.loop.rate_hz = loop.rate_hz;
+  ctx.loop.velocity_gain_correction_hz = loop.velocity_gain_correction_hz;
   for (int i = 0; i < 2; ++i) {
     if (by_dof[i]->gains.A.size() == 0) {
       throw InputError(std::string("synthesize: restrain: the ") + kDofNames[i] +

@@ -85,6 +85,7 @@ struct RestrainDof {
 struct RestrainLoop {
   MesoGains meso;
   double rate_hz = 0.0;
+  double velocity_gain_correction_hz = 0.0;  // the config's (0: off)
 };
 
 struct RestrainResult {

@@ -6,6 +6,7 @@
 
 #include "common/error.h"
 #include "common/linear_systems.h"
+#include "common/velocity_gain_correction.h"
 #include "observer/meso.h"
 #include "synthesis/uie_lqg.h"
 
@@ -50,10 +51,29 @@ struct Layout {
   int nw[2] = {0, 0};   // delay states of each input
   int z0 = 0;           // MESO z_{k−1}: [z1 z2 z3] per DOF
   int yp0 = 0;          // MESO's previous measurement per DOF
+  int vc0 = 0;          // velocity gain correction's filter states [s1 s2] per DOF (nvc each)
+  int nvc = 0;          // 2 with the correction, else 0
   int xi0[2] = {0, 0};  // controller states
   int nxi[2] = {0, 0};
   int n = 0;
 };
+
+// The velocity gain correction (common/velocity_gain_correction.h) as rows of X[k], from this
+// period's MESO rows z (3 × n) and the previous period's MESO state in X: its input
+// x = (ẑ1[k] − ẑ1[k−1]) / T − (ẑ2[k] + ẑ2[k−1]) / 2 and its output y = b0 x + s1.
+struct CorrectionRows {
+  MatrixXd x, y;
+};
+CorrectionRows CorrectionSignals(const Layout& L, int i, const MatrixXd& z, double ts,
+                                 const BiquadCoefficients& c) {
+  CorrectionRows r;
+  r.x = z.row(0) / ts - 0.5 * z.row(1);
+  r.x(0, L.z0 + 3 * i) -= 1.0 / ts;
+  r.x(0, L.z0 + 3 * i + 1) -= 0.5;
+  r.y = c.b0 * r.x;
+  r.y(0, L.vc0 + 2 * i) += 1.0;
+  return r;
+}
 
 MatrixXd RealizedTransition(const VsdsLoop& loop, double u, double Ts) {
   const Eigen::Vector2d mr(loop.dof[0].moving_inertia, loop.dof[1].moving_inertia);
@@ -104,7 +124,9 @@ MatrixXd RealizedTransition(const VsdsLoop& loop, double u, double Ts) {
   L.w0[1] = L.w0[0] + L.nw[0];
   L.z0 = L.w0[1] + L.nw[1];
   L.yp0 = L.z0 + 6;
-  L.xi0[0] = L.yp0 + 2;
+  L.vc0 = L.yp0 + 2;
+  L.nvc = loop.velocity_gain_correction_hz > 0 ? 2 : 0;
+  L.xi0[0] = L.vc0 + 2 * L.nvc;
   ControllerSs K[2];
   for (int i = 0; i < 2; ++i) {
     K[i] = ControllerStateSpace(loop.dof[i].gains, loop.use_uie);
@@ -126,6 +148,10 @@ MatrixXd RealizedTransition(const VsdsLoop& loop, double u, double Ts) {
   const Eigen::Vector3d gam = observer::ExactSlopeInput(loop.meso, 1.0, loop.rate_hz);
   const Eigen::Vector3d e1 = Eigen::Vector3d::UnitX();
   MatrixXd Z[2], R = MatrixXd::Zero(2, n), U = MatrixXd::Zero(2, n);
+  const BiquadCoefficients vc =
+      L.nvc > 0 ? ButterworthLowPass(loop.velocity_gain_correction_hz, loop.rate_hz)
+                : BiquadCoefficients{};
+  CorrectionRows corr[2];
   for (int i = 0; i < 2; ++i) {
     // z[k] = Φ (z[k−1] − e1 y[k−1]) + γ (y[k] − y[k−1]) / T + e1 y[k]   (observer/meso.h)
     Z[i] = MatrixXd::Zero(3, n);
@@ -133,7 +159,12 @@ MatrixXd RealizedTransition(const VsdsLoop& loop, double u, double Ts) {
     Z[i].col(L.yp0 + i) += -phi * e1 - gam / Ts;
     Z[i] += (gam / Ts + e1) * Q.row(i);
     const VirtualLaw& law = loop.dof[i].law;
-    R.row(i) = law.LinearStiffness() * Z[i].row(0) + law.damping * Z[i].row(1);
+    MatrixXd velocity = Z[i].row(1);
+    if (L.nvc > 0) {
+      corr[i] = CorrectionSignals(L, i, Z[i], Ts, vc);
+      velocity += corr[i].y;
+    }
+    R.row(i) = law.LinearStiffness() * Z[i].row(0) + law.damping * velocity;
     U.row(i).segment(L.xi0[i], L.nxi[i]) = K[i].Ck;
     U.row(i) += K[i].Dr(0, 0) * R.row(i) + K[i].Dy(0, 0) * Y.row(i);
   }
@@ -154,6 +185,12 @@ MatrixXd RealizedTransition(const VsdsLoop& loop, double u, double Ts) {
     for (int j = 1; j < L.nw[i]; ++j) T(L.w0[i] + j, L.w0[i] + j - 1) = 1.0;
     T.middleRows(L.z0 + 3 * i, 3) = Z[i];
     T.row(L.yp0 + i) = Q.row(i);
+    if (L.nvc > 0) {  // s1' = b1 x − a1 y + s2, s2' = b2 x − a2 y
+      const int s1 = L.vc0 + 2 * i;
+      T.row(s1) = vc.b1 * corr[i].x - vc.a1 * corr[i].y;
+      T(s1, s1 + 1) += 1.0;
+      T.row(s1 + 1) = vc.b2 * corr[i].x - vc.a2 * corr[i].y;
+    }
     T.middleRows(L.xi0[i], L.nxi[i]) = K[i].Br * R.row(i) + K[i].By * Y.row(i);
     T.block(L.xi0[i], L.xi0[i], L.nxi[i], L.nxi[i]) += K[i].Ak;
   }
@@ -177,6 +214,7 @@ VsdsLoop VsdsLoopOnRig(const config::ControllerConfig& config, const sim::RigPar
   loop.airfoil = airfoil;
   loop.meso = config.meso;
   loop.rate_hz = config.rate_hz;
+  loop.velocity_gain_correction_hz = config.velocity_gain_correction_hz;
   loop.use_uie = use_uie;
   const sim::DriveChainParameters* chains[2] = {&rig.plunge, &rig.pitch};
   for (int i = 0; i < 2; ++i) {

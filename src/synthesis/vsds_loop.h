@@ -13,7 +13,8 @@
 //
 // Discrete controller at sample k (runtime/loop.cc): the linear MESO (observer/meso.h at n = 1,
 // its exact first-order-hold step Φ, γ) advances with the encoder position q[k] (no
-// quantization), the law linearized at rest gives r[k] = k_0 ẑ1 + c ẑ2, and each DOF's UIE-LQG
+// quantization), the law linearized at rest gives r[k] = k_0 ẑ1 + c v[k] with v = ẑ2 or, with the
+// velocity gain correction, its corrected value (two filter states per DOF), and each DOF's UIE-LQG
 // (ControllerStateSpace, what control::DofController runs) gives u[k] from r[k] and y[k].
 //
 // The ideal force loop (the limit of perfect tracking): F_s[k] = k_0 q[k] + c q̇[k] on the true
@@ -52,6 +53,9 @@ struct VsdsLoop {
   sim::Scenario airfoil;  // its "airfoil" block (its laws are not used: dof[i].law is)
   VsdsLoopDof dof[2];     // [plunge, pitch]
   MesoGains meso;
+  // The runtime's correction of the MESO's in-band velocity gain
+  // (common/velocity_gain_correction.h) applied to ẑ2 before the law; 0: off.
+  double velocity_gain_correction_hz = 0.0;
   double rate_hz = 0.0;
   bool use_uie = true;  // false: the standard LQG (d̂_e ≡ 0)
   ForceLoop force_loop = ForceLoop::kRealized;

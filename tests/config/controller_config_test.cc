@@ -262,5 +262,35 @@ TEST(ControllerConfig, EncoderInterpolationIsOptionalAndRoundTrips) {
   }
 }
 
+// "velocity_gain_correction_hz": absent means off and is not written (an old config's hash
+// holds), a cutoff round-trips, one above a quarter of the loop rate or not positive is refused
+// naming the key.
+TEST(ControllerConfig, VelocityGainCorrectionIsOptionalAndRoundTrips) {
+  const std::string dir = vsds::testing::MakeTempDir("config_velocity_correction");
+  ControllerConfig c = SomeConfig();
+  EXPECT_FALSE(ControllerConfigToJson(c).contains("velocity_gain_correction_hz"));
+  c.velocity_gain_correction_hz = 20;
+  SaveControllerConfig(dir + "/c.json", c);
+  const ControllerConfig r = LoadControllerConfig(dir + "/c.json");
+  EXPECT_EQ(r.velocity_gain_correction_hz, 20);
+  ControllerConfig off = r;
+  off.velocity_gain_correction_hz = 0;
+  EXPECT_EQ(ControllerConfigToJson(off)["content_hash"],
+            ControllerConfigToJson(SomeConfig())["content_hash"]);
+  for (double bad : {0.0, -1.0, r.rate_hz / 4 * 1.01}) {
+    Json j = ReadJsonFile(dir + "/c.json");
+    j["velocity_gain_correction_hz"] = bad;
+    j["content_hash"] = JsonContentHash(j, "content_hash");
+    try {
+      ControllerConfigFromJson(j, "t.json");
+      FAIL() << "expected InputError for " << bad;
+    } catch (const vsds::InputError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("t.json"), std::string::npos) << what;
+      EXPECT_NE(what.find("velocity_gain_correction_hz"), std::string::npos) << what;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace vsds::config

@@ -302,11 +302,29 @@ TEST(RuntimeLoop, LockStepNeverDropsLogRecordsEvenWithASlowWriter) {
   EXPECT_EQ(testing::ParseRunLog(path).rows.size(), r.periods);
 }
 
+// The velocity gain correction's cutoff: 0 (off) up to a quarter of the loop rate.
+TEST(RuntimeLoop, VelocityGainCorrectionCutoffIsChecked) {
+  LoopOptions o;
+  std::string e;
+  for (double hz : {0.0, 20.0, o.rate_hz / 4}) {
+    o.velocity_gain_correction_hz = hz;
+    EXPECT_TRUE(o.IsValid(&e)) << hz << ": " << e;
+  }
+  for (double hz : {-1.0, o.rate_hz / 4 * 1.01, std::nan("")}) {
+    o.velocity_gain_correction_hz = hz;
+    EXPECT_FALSE(o.IsValid(&e)) << hz;
+    EXPECT_NE(e.find("velocity_gain_correction_hz"), std::string::npos) << e;
+  }
+}
+
 TEST(RuntimeLoop, StepAllocatesNothing) {
   for (EncoderInterpolation interpolation : kAllEncoderInterpolations) {
     SCOPED_TRACE(ToString(interpolation));
     Harness h;
     h.loop_options.encoder_interpolation = interpolation;
+    // With the velocity gain correction on (common/velocity_gain_correction.h): its filter is
+    // fixed-size state too.
+    h.loop_options.velocity_gain_correction_hz = 20;
     h.loop_options.duration_s = 2;
     LoopComponents c = h.Components();
     LogWriter log;

@@ -4,7 +4,9 @@
 //      zero-order hold must;
 //  (b) its realized loop against the time response of the simulated rig (sim/rig.h: RK4 on the
 //      nonlinear airfoil, the true drive chains, the discrete MESO and DofController as the
-//      runtime steps them), fitted by the project's free-decay modal fit (campaign/modal_fit.h).
+//      runtime steps them), fitted by the project's free-decay modal fit (campaign/modal_fit.h);
+//  (c) the velocity gain correction the runtime applies to the MESO's velocity, against the
+//      linear ESO's closed-form in-band gain, and its effect on the loop's onset.
 #include "synthesis/vsds_loop.h"
 
 #include <gtest/gtest.h>
@@ -15,6 +17,7 @@
 #include "analysis/flutter.h"
 #include "campaign/modal_fit.h"
 #include "common/error.h"
+#include "common/velocity_gain_correction.h"
 #include "config/controller_config.h"
 #include "control/dof_controller.h"
 #include "observer/meso.h"
@@ -181,6 +184,77 @@ TEST(VsdsLoop, TheRealizedLoopMatchesTheSimulatedRigsFreeDecay) {
                          std::to_string(m.frequency_hz) + " Hz, rig " +
                          std::to_string(e.damping_ratio) + " / " + std::to_string(e.frequency_hz));
     }
+  }
+}
+
+// The velocity gain correction (common/velocity_gain_correction.h, issue 15) on the discrete MESO
+// of the demo's fidelity controller, fed an exact sinusoid q = A sin ωt at 10 kHz and projected
+// on e^{jωt} over whole periods after a second of settling. Independent check of the cause: the
+// linear ESO's expansion says the MESO's velocity gain in the band is 1 + p1 ω² / p3 (real); the
+// discrete MESO matches it within 5 % of the excess (its exact step adds only O(ωT) phase). The
+// corrected velocity keeps a residual of the excess times |1 − LP(jω)| (0.14 at 2 Hz with the
+// 20 Hz cutoff, 0.18 at 2.5 Hz, mostly in phase quadrature): within a fifth of the excess as a
+// complex ratio, and its magnitude within a twentieth (the part that realizes extra damping).
+TEST(VelocityGainCorrection, RemovesTheMesosInBandVelocityGainExcess) {
+  if (!std::filesystem::exists(Src(kFidelityConfig))) GTEST_SKIP() << kFidelityConfig;
+  const config::ControllerConfig cfg = config::LoadControllerConfig(Src(kFidelityConfig));
+  const double rate = cfg.rate_hz, a = 0.01;
+  for (double f : {2.0, 2.5}) {
+    const double w = 2 * M_PI * f;
+    observer::DiscreteMeso meso(cfg.meso, rate);
+    VelocityGainCorrection corr;
+    corr.Configure(20.0, rate);
+    meso.Reset(Eigen::Vector2d::Zero());
+    const int settle = int(rate), n = 2 * int(std::lround(rate / f));
+    std::complex<double> raw = 0, corrected = 0;
+    for (int k = 1; k <= settle + n; ++k) {
+      const double t = k / rate;
+      meso.Step(Eigen::Vector2d(a * std::sin(w * t), 0));
+      const double v = meso.velocity()(0);
+      const double vc = corr.Correct(meso.position()(0), v);
+      if (k <= settle) continue;
+      const std::complex<double> e = std::exp(std::complex<double>(0, -w * t));
+      raw += v * e;
+      corrected += vc * e;
+    }
+    // v = A ω cos ωt projects to A ω n / 2.
+    raw /= a * w * n / 2;
+    corrected /= a * w * n / 2;
+    const double excess = cfg.meso.p1 * w * w / cfg.meso.p3;
+    EXPECT_NEAR(std::abs(raw) - 1, excess, 0.05 * excess) << f << " Hz";
+    EXPECT_LT(std::abs(corrected - 1.0), 0.2 * excess) << f << " Hz";
+    EXPECT_LT(std::abs(std::abs(corrected) - 1), 0.05 * excess) << f << " Hz";
+    RecordProperty("gain_" + std::to_string(f), "MESO " + std::to_string(std::abs(raw)) +
+                                                    ", corrected " +
+                                                    std::to_string(std::abs(corrected)));
+  }
+}
+
+// The linearized loop (with the correction modelled as the runtime runs it) of the demo's
+// fidelity controller: the MESO's in-band excess velocity gain realizes extra damping and puts
+// the VSDS onset above the ideal springs' (+0.15 % / +0.17 % for case 1 / 2 without the
+// correction); with it the onset lies within 0.1 % of the ideal springs' (measured -0.01 % /
+// -0.06 %; 0.1 % is half the sweep's bisection bracket, what a sweep could resolve).
+TEST(VsdsLoop, TheVelocityGainCorrectionPutsTheOnsetOnTheIdealSprings) {
+  if (!std::filesystem::exists(Src(kFidelityConfig))) GTEST_SKIP() << kFidelityConfig;
+  config::ControllerConfig cfg = config::LoadControllerConfig(Src(kFidelityConfig));
+  const sim::RigParameters rig = sim::DefaultRigParameters();
+  for (const char* c : kCases) {
+    const sim::Scenario s = sim::LoadScenario(Src(c));
+    const VirtualLaw laws[2] = {s.plunge, s.pitch};
+    const analysis::FlutterResult f = analysis::FindFlutterBoundary(s, {});
+    ASSERT_TRUE(f.found) << c;
+    double onset[2] = {0, 0};
+    for (int on = 0; on < 2; ++on) {
+      cfg.velocity_gain_correction_hz = on ? 20.0 : 0.0;
+      const VsdsOnset o = FindVsdsOnset(VsdsLoopOnRig(cfg, rig, s, laws, true), 0.5, 30, 60);
+      ASSERT_TRUE(o.found && o.aeroelastic) << c;
+      onset[on] = o.speed_mps / f.flutter_speed_mps - 1;
+    }
+    EXPECT_GT(onset[0], 1e-3) << c << ": the MESO's excess gain (what the correction removes)";
+    EXPECT_LT(std::abs(onset[1]), 1e-3) << c << " with the correction";
+    RecordProperty(c, "onset vs ideal " + std::to_string(onset[0]) + " without, " +
+                          std::to_string(onset[1]) + " with the correction");
   }
 }
 
