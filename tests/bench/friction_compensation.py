@@ -89,10 +89,12 @@ def estimate_friction(vsds, work):
     return est
 
 
-def synthesize_fidelity_variant(vsds, extra, design_path, config_path):
-    """The demo's fidelity design (its paths made absolute) with the top-level keys `extra` set,
-    written to design_path and synthesized to config_path."""
+def synthesize_fidelity_variant(vsds, extra, design_path, config_path, drop=()):
+    """The demo's fidelity design (its paths made absolute) with the top-level keys `drop` removed
+    and `extra` set, written to design_path and synthesized to config_path."""
     design = json.load(open(os.path.join(DEMO, "design_fidelity.json")))
+    for k in drop:
+        design.pop(k, None)
     for d in ("plunge", "pitch"):
         design["dofs"][d]["model"] = os.path.join(DEMO, design["dofs"][d]["model"])
     design["meso"]["file"] = os.path.join(DEMO, design["meso"]["file"])
