@@ -184,5 +184,35 @@ TEST(DisturbanceRejection, BadBlocksNameTheKey) {
   }
 }
 
+// "velocity_gain_correction_hz" of a design (common/velocity_gain_correction.h): read from the
+// design file, refused naming the file and the key above a quarter of the loop rate, and copied
+// by synthesize into the controller config the runtime and the linearized loop read.
+TEST(VelocityGainCorrection, TheDesignKeyReachesTheConfig) {
+  const std::string src = vsds::testing::SourceDir();
+  Json j = ReadJsonFile(src + "/data/designs/fidelity.json");
+  for (const char* dof : {"plunge", "pitch"}) {
+    j["dofs"][dof]["model"] = src + "/data/models/" + dof + ".json";
+  }
+  const std::string dir = vsds::testing::MakeTempDir("design_velocity_correction");
+  j["velocity_gain_correction_hz"] = 20;
+  WriteJsonFileAtomically(dir + "/d.json", j);
+  Design d = LoadDesign(dir + "/d.json");
+  EXPECT_EQ(d.velocity_gain_correction_hz, 20);
+  for (DesignDof& dd : d.dofs) {
+    if (dd.name == "plunge") dd.weights.uie_state_weight *= 1e-2;  // as TunedDesign()
+  }
+  EXPECT_EQ(Synthesize(d).config.velocity_gain_correction_hz, 20);
+  j["velocity_gain_correction_hz"] = 3000;  // above 10 kHz / 4
+  WriteJsonFileAtomically(dir + "/bad.json", j);
+  try {
+    LoadDesign(dir + "/bad.json");
+    ADD_FAILURE() << "accepted a 3 kHz cutoff at 10 kHz";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("bad.json"), std::string::npos) << what;
+    EXPECT_NE(what.find("velocity_gain_correction_hz"), std::string::npos) << what;
+  }
+}
+
 }  // namespace
 }  // namespace vsds::synthesis
