@@ -77,6 +77,8 @@ MimoStructure MakeMimoStructure(const std::vector<MimoLog>& logs, const Identify
 struct SubspaceData {
   std::vector<Eigen::MatrixXd> u, y;
   std::vector<MimoExperiment> ex;
+  // Shared by the starts of these records (three block-row counts, two weightings); a cache.
+  mutable SubspaceFactorCache factors;
 };
 void SubspaceExperiments(const std::vector<MimoLog>& logs, int decimation, SubspaceData* d) {
   d->u.resize(logs.size());
@@ -133,7 +135,7 @@ MimoStart StartAtLogRate(const SubspaceResult& sr, const IdentifyOptions& o, dou
 MimoStart ComputeStart(const OrderInputs& in, const StartSpec& spec, const SubspaceData& sub,
                        int decimation, const Eigen::VectorXd& to_cost_units, StartCandidate* sc,
                        IdentifySummary* sum) {
-  const SubspaceResult sr = SubspaceIdentifyMimo(sub.ex, in.s.n, spec.options);
+  const SubspaceResult sr = SubspaceIdentifyMimo(sub.ex, in.s.n, spec.options, &sub.factors);
   if (sum->subspace_singular_values.size() == 0) {
     sum->subspace_block_rows = sr.block_rows;
     sum->subspace_singular_values = sr.singular_values;

@@ -41,6 +41,18 @@ struct SubspaceFactorCache::Entry {
 SubspaceFactorCache::SubspaceFactorCache() = default;
 SubspaceFactorCache::~SubspaceFactorCache() = default;
 
+std::vector<std::unique_ptr<SubspaceFactorCache::Entry>>* SubspaceFactorCache::EntriesFor(
+    const std::vector<MimoExperiment>& experiments) {
+  std::vector<std::pair<const double*, Eigen::Index>> records;
+  for (const auto& e : experiments) {
+    records.emplace_back(e.u.data(), e.u.size());
+    records.emplace_back(e.y.data(), e.y.size());
+  }
+  if (records_.empty()) records_ = records;
+  VSDS_CHECK(records_ == records, "SubspaceIdentify: the cache holds other records");
+  return &entries_;
+}
+
 namespace {
 
 // Moves eigenvalues on or outside the unit circle to their reflection 1/conj(λ) (same frequency,
@@ -307,17 +319,8 @@ SubspaceResult SubspaceIdentify(const std::vector<SubspaceExperiment>& experimen
   VSDS_CHECK(!experiments.empty(), "SubspaceIdentify: no experiments");
   std::vector<MimoExperiment> mimo;
   for (const auto& e : experiments) mimo.emplace_back(*e.u, *e.y);
-  if (cache != nullptr) {
-    std::vector<std::pair<const double*, Eigen::Index>> records;
-    for (const auto& e : experiments) {
-      records.emplace_back(e.u->data(), e.u->size());
-      records.emplace_back(e.y->data(), e.y->size());
-    }
-    if (cache->records_.empty()) cache->records_ = records;
-    VSDS_CHECK(cache->records_ == records, "SubspaceIdentify: the cache holds other records");
-  }
   const HankelFactor hf =
-      FactorHankel(mimo, order, options, cache != nullptr ? &cache->entries_ : nullptr);
+      FactorHankel(mimo, order, options, cache != nullptr ? cache->EntriesFor(mimo) : nullptr);
   const int s = hf.s;
   const Eigen::Index cols = hf.cols;
   const Eigen::MatrixXd& L = hf.L;
@@ -565,12 +568,13 @@ Eigen::VectorXd EstimateInitialStateMimo(const Eigen::MatrixXd& A, const Eigen::
 }
 
 SubspaceResult SubspaceIdentifyMimo(const std::vector<MimoExperiment>& experiments, int order,
-                                    const SubspaceOptions& options) {
+                                    const SubspaceOptions& options, SubspaceFactorCache* cache) {
   std::string err;
   if (!options.IsValid(&err)) throw InputError(err);
   VSDS_CHECK(options.bd_method == BdMethod::kSimulation,
              "SubspaceIdentifyMimo: only the simulation B, D estimate is implemented for MIMO");
-  const HankelFactor hf = FactorHankel(experiments, order, options, nullptr);
+  const HankelFactor hf = FactorHankel(experiments, order, options,
+                                       cache != nullptr ? cache->EntriesFor(experiments) : nullptr);
   const int s = hf.s, p = hf.p;
   const Eigen::MatrixXd Gamma = hf.U.leftCols(order);
   SubspaceResult r;

@@ -121,6 +121,11 @@ class SubspaceFactorCache {
  private:
   friend SubspaceResult SubspaceIdentify(const std::vector<SubspaceExperiment>&, int,
                                          const SubspaceOptions&, SubspaceFactorCache*);
+  friend SubspaceResult SubspaceIdentifyMimo(const std::vector<MimoExperiment>&, int,
+                                             const SubspaceOptions&, SubspaceFactorCache*);
+  // The entries, after checking that `experiments` are the records of every earlier call (the
+  // first call binds the cache to its records).
+  std::vector<std::unique_ptr<Entry>>* EntriesFor(const std::vector<MimoExperiment>& experiments);
   std::vector<std::pair<const double*, Eigen::Index>> records_;
   std::vector<std::unique_ptr<Entry>> entries_;
 };
@@ -148,9 +153,11 @@ Eigen::VectorXd EstimateInitialState(const Eigen::MatrixXd& Ad, const Eigen::Mat
 // MIMO PO-MOESP (m inputs, p outputs; the same algorithm, block rows of m and p rows): A, C from
 // Γ (weighting as options.ac_weighting), B, D, x0 by least squares on the simulated output
 // (options.bd_method must be kSimulation). Unstable eigenvalues of A are reflected into the unit
-// disc, as for SISO.
+// disc, as for SISO. With `cache`, factorizations of earlier calls on the same records are reused
+// (SubspaceFactorCache: the MIMO multi-start's N4SID-weighted start shares PO-MOESP's factor).
 SubspaceResult SubspaceIdentifyMimo(const std::vector<MimoExperiment>& experiments, int order,
-                                    const SubspaceOptions& options);
+                                    const SubspaceOptions& options,
+                                    SubspaceFactorCache* cache = nullptr);
 
 // MIMO least-squares B (n x m), D (p x m, zero unless estimate_d) and x0 (n x experiments).
 LinearFitResult FitBDx0Mimo(const Eigen::MatrixXd& A, const Eigen::MatrixXd& C,

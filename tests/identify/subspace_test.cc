@@ -189,6 +189,45 @@ TEST(Subspace, FactorCacheGivesTheSameStartsBitForBit) {
   EXPECT_DEATH(SubspaceIdentify({{&log.u, &other}}, 2, o, &cache), "the cache holds other records");
 }
 
+// The MIMO starts share the cache the same way (PO-MOESP and N4SID-weighted at three block-row
+// counts on one 2-input 2-output record): bit for bit with and without it.
+TEST(Subspace, MimoFactorCacheGivesTheSameStartsBitForBit) {
+  std::mt19937 rng(4);
+  std::normal_distribution<double> g;
+  Eigen::MatrixXd A(4, 4), B(4, 2), C(2, 4);
+  A << 0.9, 0.3, 0, 0, -0.3, 0.9, 0, 0, 0, 0, 0.7, 0.2, 0, 0, -0.2, 0.7;
+  B << 1, 0, 0.5, 1, 0, 1, 1, -0.5;
+  C << 1, 0, 0.5, 0, 0, 0.7, 1, 0.3;
+  Eigen::MatrixXd u(800, 2);
+  for (Eigen::Index i = 0; i < u.size(); ++i) u.data()[i] = g(rng);
+  Eigen::MatrixXd y =
+      SimulateDiscrete(A, B, C, Eigen::MatrixXd::Zero(2, 2), Eigen::VectorXd::Zero(4), u);
+  for (Eigen::Index i = 0; i < y.size(); ++i) y.data()[i] += 0.05 * g(rng);
+  const std::vector<MimoExperiment> ex = {MimoExperiment(u, y)};
+  SubspaceFactorCache cache;
+  int calls = 0;
+  for (int s : {10, 15, 6}) {
+    for (AcWeighting w : {AcWeighting::kMoesp, AcWeighting::kN4sid}) {
+      SubspaceOptions o;
+      o.block_rows = s;
+      o.ac_weighting = w;
+      const SubspaceResult plain = SubspaceIdentifyMimo(ex, 4, o);
+      const SubspaceResult cached = SubspaceIdentifyMimo(ex, 4, o, &cache);
+      ++calls;
+      EXPECT_EQ(plain.singular_values, cached.singular_values) << calls;
+      EXPECT_EQ(plain.A, cached.A) << calls;
+      EXPECT_EQ(plain.B, cached.B) << calls;
+      EXPECT_EQ(plain.C, cached.C) << calls;
+      EXPECT_EQ(plain.x0, cached.x0) << calls;
+    }
+  }
+  const Eigen::MatrixXd other = y.colwise().reverse();
+  SubspaceOptions o;
+  o.block_rows = 10;
+  EXPECT_DEATH(SubspaceIdentifyMimo({MimoExperiment(u, other)}, 4, o, &cache),
+               "the cache holds other records");
+}
+
 TEST(Subspace, TooShortIsInputError) {
   const Eigen::VectorXd u = Eigen::VectorXd::Random(30), y = Eigen::VectorXd::Random(30);
   SubspaceOptions o;
