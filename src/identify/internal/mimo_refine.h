@@ -25,9 +25,13 @@
 //
 // Single shooting only (no multiple shooting for MIMO; the DaISy MIMO records are short).
 // Derivatives are exact: the state sensitivities ∂x/∂δ and ∂x/∂x0 are propagated alongside the
-// simulation. Continuous MIMO models are obtained by fitting the discrete model at the log's
-// sample time and mapping it back by the inverse ZOH (DiscreteToContinuous), which is the same
-// model set as a continuous fit with exact ZOH as long as no pole sits on the negative real axis.
+// simulation. On long records (residuals x parameters above 1e6, where the normal equations are
+// solved) each record's residual block reaches Ceres compressed to parameters + 1 residuals with
+// the same cost, gradient and normal equations (mimo_refine.cc MimoCost), so Ceres' report of such
+// a fit counts those residuals, not the samples. Continuous MIMO models are obtained by fitting the
+// discrete model at the log's sample time and mapping it back by the inverse ZOH
+// (DiscreteToContinuous), which is the same model set as a continuous fit with exact ZOH as long as
+// no pole sits on the negative real axis.
 #include <Eigen/Dense>
 #include <string>
 #include <vector>
