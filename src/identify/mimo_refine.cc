@@ -436,7 +436,8 @@ struct ChartProblem {
   // or the first axis): Ceres' parameter tolerance, ‖Δ‖ ≤ tol·(‖δ‖ + tol), then compares the
   // step with the size of the parameters, as it did when Ceres held z itself.
   ChartProblem(const MimoStructure& s, const Eigen::VectorXd& z,
-               const std::vector<MimoExperiment>& experiments, const Eigen::MatrixXd& x0_init) {
+               const std::vector<MimoExperiment>& experiments, const Eigen::MatrixXd& x0_init,
+               MimoResiduals residuals) {
     const Eigen::MatrixXd Q = SimilarityComplementBasis(s, z.data());
     delta = Q.transpose() * z;
     if (delta.norm() > 0) {
@@ -449,7 +450,8 @@ struct ChartProblem {
       x0.push_back(x0_init.col(static_cast<Eigen::Index>(e)));
     }
     for (const auto& e : experiments) total += e.u.rows() * s.p;
-    compressed = UseNormalEquations(total, parameters(s));
+    compressed = residuals == MimoResiduals::kCompressed ||
+                 (residuals == MimoResiduals::kAuto && UseNormalEquations(total, parameters(s)));
     for (size_t e = 0; e < experiments.size(); ++e) {
       auto* cost = new MimoCost(s, experiments[e], &chart, compressed);
       costs.push_back(cost);
@@ -536,13 +538,17 @@ void MimoCovariance(const MimoStructure& s, const ChartProblem& cp, MimoRefineRe
   r->covariance_message = r->covariance_ok ? "ok" : "non-finite covariance";
 }
 
-// The solver's options for `iterations` more iterations on the problem: the normal equations'
-// work (kNormalEquationsWork) as Ceres' dense QR of the compressed blocks, below it the dense QR of
-// the full Jacobian (SolverOptions).
+// The solver's options for `iterations` more iterations on the problem: the compressed blocks by
+// Ceres' dense QR (of R: the normal equations' factor), the full ones by the normal equations
+// above kNormalEquationsWork and by the dense QR of the Jacobian below it (SolverOptions).
 ceres::Solver::Options MimoSolverOptions(const RefineOptions& options, int iterations,
-                                         const ChartProblem& cp) {
+                                         const ChartProblem& cp, int parameters) {
   ceres::Solver::Options so = SolverOptions(options, /*sparse=*/false, iterations, cp.total);
-  if (cp.compressed) so.linear_solver_type = ceres::DENSE_QR;
+  if (cp.compressed) {
+    so.linear_solver_type = ceres::DENSE_QR;
+  } else if (UseNormalEquations(cp.total, parameters)) {
+    so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+  }
   return so;
 }
 
@@ -569,7 +575,8 @@ MimoRefineResult RefineMimo(const MimoStructure& s, const Eigen::MatrixXd& A0,
                             const Eigen::MatrixXd& B0, const Eigen::MatrixXd& C0,
                             const Eigen::MatrixXd& D0,
                             const std::vector<MimoExperiment>& experiments,
-                            const Eigen::MatrixXd& x0_init, const RefineOptions& options) {
+                            const Eigen::MatrixXd& x0_init, const RefineOptions& options,
+                            MimoResiduals residuals) {
   std::string err;
   if (!options.IsValid(&err)) throw InputError(err);
   FLAGS_minloglevel = std::max(FLAGS_minloglevel, google::GLOG_FATAL);
@@ -578,12 +585,13 @@ MimoRefineResult RefineMimo(const MimoStructure& s, const Eigen::MatrixXd& A0,
   const int num_exp = static_cast<int>(experiments.size());
   CheckRefineStart(s, A0, num_exp, x0_init);
   MimoRefineResult r;
-  ChartProblem cp(s, PackMimo(s, A0, B0, C0, D0), experiments, x0_init);
+  ChartProblem cp(s, PackMimo(s, A0, B0, C0, D0), experiments, x0_init, residuals);
   r.num_residuals = static_cast<int>(cp.total);
   r.num_parameters = s.tangent_size() + s.n * num_exp;
   r.initial_cost = CurrentCost(cp);
   ceres::Solver::Summary summary;
-  ceres::Solve(MimoSolverOptions(options, options.max_iterations, cp), &cp.problem, &summary);
+  ceres::Solve(MimoSolverOptions(options, options.max_iterations, cp, r.num_parameters),
+               &cp.problem, &summary);
   StoreSolution(s, cp, summary, &r);
   if (options.compute_covariance) {
     MimoCovariance(s, cp, &r);

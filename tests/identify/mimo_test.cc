@@ -220,6 +220,61 @@ TEST(IdentifyMimo, DdlcRefinementRecoversFromPerturbedStart) {
   EXPECT_LT((Q.transpose() * (zt - z)).norm(), 100 * eps * eps * z.norm());
 }
 
+// The compressed residual blocks of long records (mimo_refine.cc MimoCost: [q; ρ] and [R; 0]
+// from the normal matrix of [J r]) against the full N·p residuals Ceres sees otherwise, on a noisy
+// 2x2 order-4 record with D fitted, from a start 2 % off: the same iterations, optimum, model and
+// covariance. The two solves differ only in rounding (the normal matrix summed in another order,
+// QR of R against Cholesky of JᵀJ, ~κ(J)²·ε ≈ 1e-12 on the cost here); the tolerances leave that
+// margin, while a wrong q or ρ (a gradient or a cost off by any visible amount) ends elsewhere.
+TEST(IdentifyMimo, CompressedResidualsRefineAsTheFullOnes) {
+  const StateSpaceModel truth = TwoByTwo();
+  const Eigen::MatrixXd u = WhiteInputs(3000, 2, 7);
+  Eigen::MatrixXd y =
+      SimulateDiscrete(truth.A, truth.B, truth.C, truth.D, Eigen::VectorXd::Zero(4), u);
+  std::mt19937 rng(8);
+  std::normal_distribution<double> g;
+  for (Eigen::Index i = 0; i < y.size(); ++i) y.data()[i] += 0.05 * g(rng);
+  std::uniform_real_distribution<double> d(-0.02, 0.02);
+  auto perturb = [&](Eigen::MatrixXd m) {
+    for (Eigen::Index i = 0; i < m.size(); ++i)
+      m.data()[i] += d(rng) * (1.0 + std::abs(m.data()[i]));
+    return m;
+  };
+  MimoStructure s;
+  s.n = 4;
+  s.m = 2;
+  s.p = 2;
+  s.fit_d = true;
+  const std::vector<MimoExperiment> ex{MimoExperiment(u, y)};
+  const Eigen::MatrixXd A0 = perturb(truth.A), B0 = perturb(truth.B), C0 = perturb(truth.C);
+  const Eigen::MatrixXd D0 = perturb(Eigen::MatrixXd::Zero(2, 2));
+  RefineOptions ro;
+  const Eigen::MatrixXd x0 = Eigen::MatrixXd::Zero(4, 1);
+  const MimoRefineResult full = RefineMimo(s, A0, B0, C0, D0, ex, x0, ro, MimoResiduals::kFull);
+  const MimoRefineResult comp =
+      RefineMimo(s, A0, B0, C0, D0, ex, x0, ro, MimoResiduals::kCompressed);
+  SCOPED_TRACE(full.ceres_full_report + "\n" + comp.ceres_full_report);
+  ASSERT_TRUE(full.converged);
+  ASSERT_TRUE(comp.converged);
+  EXPECT_EQ(full.iterations, comp.iterations);
+  EXPECT_NEAR(full.initial_cost, comp.initial_cost, 1e-12 * full.initial_cost);
+  constexpr double kSameOptimum = 1e-9;  // relative, on the cost and the Markov parameters
+  EXPECT_NEAR(full.final_cost, comp.final_cost, kSameOptimum * full.final_cost);
+  Eigen::MatrixXd Af = Eigen::MatrixXd::Identity(4, 4), Ac = Af;
+  EXPECT_LT((full.D - comp.D).norm(), 1e-6 * full.D.norm());
+  for (int k = 0; k < 8; ++k) {
+    const Eigen::MatrixXd mf = full.C * Af * full.B, mc = comp.C * Ac * comp.B;
+    EXPECT_LT((mf - mc).norm(), 1e-6 * mf.norm()) << k;
+    Af = Af * full.A;
+    Ac = Ac * comp.A;
+  }
+  ASSERT_TRUE(full.covariance_ok);
+  ASSERT_TRUE(comp.covariance_ok);
+  // Both in the chart centred at each one's optimum (bases equal to the optimum's agreement).
+  EXPECT_LT((full.tangent_covariance - comp.tangent_covariance).norm(),
+            1e-4 * full.tangent_covariance.norm());
+}
+
 // ---- DaISy CD-player arm (../shared/data/benchmarks/README.md): 2 inputs, 2 outputs, column
 // means removed over the record, estimate 1:1024, validate 1025:2048, s = 15, discrete, Ts = 1.
 // Octave n4sid at order 4 validates at [64.2 77.9] %: meet or beat per output. ----

@@ -62,13 +62,18 @@ void UnpackMimo(const MimoStructure& s, const double* z, Eigen::MatrixXd* A, Eig
 // Orthonormal basis (ambient x tangent) of the complement of the similarity tangent space at z.
 Eigen::MatrixXd SimilarityComplementBasis(const MimoStructure& s, const double* z);
 
+// How each record's residuals reach Ceres: kAuto compresses them on long records (above), kFull
+// and kCompressed force one form (for the tests that compare the two).
+enum class MimoResiduals { kAuto, kFull, kCompressed };
+
 // Refines the discrete model (A0, B0, C0, D0) (A0 must be stable) on the experiments from the
 // start states x0_init (n x experiments). Uses options.max_iterations and the tolerances.
 MimoRefineResult RefineMimo(const MimoStructure& s, const Eigen::MatrixXd& A0,
                             const Eigen::MatrixXd& B0, const Eigen::MatrixXd& C0,
                             const Eigen::MatrixXd& D0,
                             const std::vector<MimoExperiment>& experiments,
-                            const Eigen::MatrixXd& x0_init, const RefineOptions& options);
+                            const Eigen::MatrixXd& x0_init, const RefineOptions& options,
+                            MimoResiduals residuals = MimoResiduals::kAuto);
 
 // Simulated output (N x p) of the discrete model from x0.
 Eigen::MatrixXd SimulateMimo(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
