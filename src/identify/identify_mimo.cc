@@ -404,22 +404,23 @@ struct MimoPath {
     const std::vector<StartSpec> specs =
         StartSpecs(so, o, order, in.s.p, sum->estimation_samples, false);
     std::vector<Start> starts;
-    {
-      // The subspace step on the outputs divided by their std (the default and single start).
-      SubspaceData sub;
-      SubspaceExperiments(scaled_logs, decimation, &sub);
-      ComputeStartsFrom(scaled, specs, sub, decimation, Eigen::VectorXd::Ones(in.s.p), "", &starts,
-                        sum);
-    }
+    // The subspace step on the outputs divided by their std (the default and single start).
+    SubspaceData sub;
+    SubspaceExperiments(scaled_logs, decimation, &sub);
+    ComputeStartsFrom(scaled, specs, sub, decimation, Eigen::VectorXd::Ones(in.s.p), "", &starts,
+                      sum);
     if (UseMultiStart(o, sum->estimation_samples)) {
       // With several starts, the same specs on the outputs as recorded: PO-MOESP's weighting of
       // the outputs is part of each start's bias, and on some records the recorded units' start
       // is the better one (CD-player arm, order 4: its N4SID start ends 5 points of validation
       // fit higher on the second output). These starts depend on the units; their costs and the
-      // choice among all starts do not.
-      SubspaceData sub;
-      SubspaceExperiments(logs, decimation, &sub);
-      ComputeStartsFrom(scaled, specs, sub, decimation, w_scale, ", recorded units", &starts, sum);
+      // choice among all starts do not. Their Hankel factors are the scaled records' with the
+      // output rows times the std (SubspaceFactorCache::SeedWithScaledOutputs).
+      SubspaceData recorded;
+      SubspaceExperiments(logs, decimation, &recorded);
+      recorded.factors.SeedWithScaledOutputs(sub.factors, output_std);
+      ComputeStartsFrom(scaled, specs, recorded, decimation, w_scale, ", recorded units", &starts,
+                        sum);
     }
     sum->subspace_decimation = decimation;
     return starts;

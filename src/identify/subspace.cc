@@ -35,11 +35,36 @@ struct HankelFactor {
 struct SubspaceFactorCache::Entry {
   int gram_threshold_columns = 0;
   AcWeighting weighting = AcWeighting::kMoesp;
+  bool has_svd = true;  // false: the factor's L only (SeedWithScaledOutputs), U to be computed
   HankelFactor factor;
 };
 
 SubspaceFactorCache::SubspaceFactorCache() = default;
 SubspaceFactorCache::~SubspaceFactorCache() = default;
+
+void SubspaceFactorCache::SeedWithScaledOutputs(const SubspaceFactorCache& source,
+                                                const Eigen::VectorXd& output_scale) {
+  VSDS_CHECK(records_.empty() && entries_.empty(), "SeedWithScaledOutputs: the cache is in use");
+  for (const auto& e : source.entries_) {
+    bool seen = false;  // one factor per block-row count (the weightings share it)
+    for (const auto& mine : entries_) {
+      seen = seen || (mine->factor.s == e->factor.s &&
+                      mine->gram_threshold_columns == e->gram_threshold_columns);
+    }
+    if (seen) continue;
+    const HankelFactor& f = e->factor;
+    VSDS_CHECK(output_scale.size() == f.p, "SeedWithScaledOutputs: one scale per output");
+    auto scaled = std::make_unique<Entry>(*e);
+    scaled->has_svd = false;
+    scaled->factor.U.resize(0, 0);
+    scaled->factor.singular_values.resize(0);
+    const Eigen::Index yp = 2 * f.s * f.m;  // Y_p, then Y_f: 2s block rows of p outputs
+    for (Eigen::Index i = 0; i < 2 * f.s; ++i) {
+      for (int o = 0; o < f.p; ++o) scaled->factor.L.row(yp + i * f.p + o) *= output_scale[o];
+    }
+    entries_.push_back(std::move(scaled));
+  }
+}
 
 std::vector<std::unique_ptr<SubspaceFactorCache::Entry>>* SubspaceFactorCache::EntriesFor(
     const std::vector<MimoExperiment>& experiments) {
@@ -224,7 +249,7 @@ HankelFactor FactorHankel(const std::vector<MimoExperiment>& experiments, int or
   for (size_t i = 0; cache != nullptr && i < cache->size(); ++i) {
     const SubspaceFactorCache::Entry& e = *(*cache)[i];
     if (e.factor.s != s || e.gram_threshold_columns != options.gram_threshold_columns) continue;
-    if (e.weighting == options.ac_weighting) return e.factor;
+    if (e.has_svd && e.weighting == options.ac_weighting) return e.factor;
     same_l = &e;
   }
   HankelFactor f;

@@ -116,6 +116,17 @@ class SubspaceFactorCache {
   SubspaceFactorCache(const SubspaceFactorCache&) = delete;
   SubspaceFactorCache& operator=(const SubspaceFactorCache&) = delete;
 
+  // Seeds this (empty) cache with the triangular factors of `source` for the same records with
+  // output o multiplied by output_scale[o]: H's output rows scale by it, and a lower-triangular
+  // factor of D·H is D·L (D diagonal, the inputs' rows 1), so no Hankel matrix is factored again;
+  // the weighted SVDs are recomputed from the scaled factors. The MIMO multi-start's starts in
+  // recorded units come from its starts' factors of the outputs divided by their std. Equal to a
+  // fresh factorization of the scaled records to rounding (the records themselves differ from
+  // the source's scaled by a rounding each). This cache then binds to the records of its first
+  // call as usual.
+  void SeedWithScaledOutputs(const SubspaceFactorCache& source,
+                             const Eigen::VectorXd& output_scale);
+
   struct Entry;
 
  private:

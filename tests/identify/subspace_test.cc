@@ -228,6 +228,67 @@ TEST(Subspace, MimoFactorCacheGivesTheSameStartsBitForBit) {
                "the cache holds other records");
 }
 
+// The recorded-units starts' factors from the scaled records' (SeedWithScaledOutputs: D·L, the
+// output rows of the factor times the scale) against a fresh factorization of the records: the
+// same starts to rounding. Outputs 300x apart in size, so a scale applied to the wrong rows, or
+// its inverse, moves every start by far more than the tolerance.
+TEST(Subspace, ScaledOutputFactorsAgreeWithAFreshFactorization) {
+  std::mt19937 rng(9);
+  std::normal_distribution<double> g;
+  Eigen::MatrixXd A(4, 4), B(4, 2), C(2, 4);
+  A << 0.9, 0.3, 0, 0, -0.3, 0.9, 0, 0, 0, 0, 0.7, 0.2, 0, 0, -0.2, 0.7;
+  B << 1, 0, 0.5, 1, 0, 1, 1, -0.5;
+  C << 1, 0, 0.5, 0, 0, 210, 300, 90;
+  Eigen::MatrixXd u(900, 2);
+  for (Eigen::Index i = 0; i < u.size(); ++i) u.data()[i] = g(rng);
+  Eigen::MatrixXd y =
+      SimulateDiscrete(A, B, C, Eigen::MatrixXd::Zero(2, 2), Eigen::VectorXd::Zero(4), u);
+  // Independent noise on each output, so that H has full rank (a factor of a rank-deficient H is
+  // not unique, and its null part, rounding, is what the scale would then move).
+  for (Eigen::Index k = 0; k < y.rows(); ++k) {
+    y(k, 0) += 0.05 * g(rng);
+    y(k, 1) += 15.0 * g(rng);
+  }
+  const Eigen::Vector2d sd(1.3, 380.0);  // any positive scales: y = ys · sd
+  const Eigen::MatrixXd ys = y * sd.cwiseInverse().asDiagonal();
+  SubspaceFactorCache scaled, seeded;
+  const std::vector<MimoExperiment> exs = {MimoExperiment(u, ys)}, ex = {MimoExperiment(u, y)};
+  std::vector<SubspaceOptions> specs;
+  for (int s : {10, 15, 6}) {
+    for (AcWeighting w : {AcWeighting::kMoesp, AcWeighting::kN4sid}) {
+      SubspaceOptions o;
+      o.block_rows = s;
+      o.ac_weighting = w;
+      specs.push_back(o);
+      SubspaceIdentifyMimo(exs, 4, o, &scaled);
+    }
+  }
+  seeded.SeedWithScaledOutputs(scaled, sd);
+  // The records differ from ys·sd by a rounding per sample, and the factor's rows by a rounding
+  // per entry: the starts agree to ~κ·ε of the Hankel matrix (white inputs, κ ~ 1e3 with the
+  // outputs 300x apart), far inside 1e-8 relative; a wrong scale moves them by O(1).
+  constexpr double kSeedTol = 1e-8;
+  for (const SubspaceOptions& o : specs) {
+    const SubspaceResult fresh = SubspaceIdentifyMimo(ex, 4, o);
+    const SubspaceResult seed = SubspaceIdentifyMimo(ex, 4, o, &seeded);
+    ASSERT_EQ(fresh.singular_values.size(), seed.singular_values.size());
+    for (Eigen::Index i = 0; i < fresh.singular_values.size(); ++i) {
+      EXPECT_NEAR(seed.singular_values[i], fresh.singular_values[i],
+                  kSeedTol * fresh.singular_values[0])
+          << o.block_rows << " " << i;
+    }
+    const auto ef = SortedEig(fresh.A), es = SortedEig(seed.A);
+    for (int i = 0; i < 4; ++i) EXPECT_LT(std::abs(ef[i] - es[i]), kSeedTol) << o.block_rows;
+    Eigen::MatrixXd Af = Eigen::MatrixXd::Identity(4, 4), As = Af;
+    for (int k = 0; k < 6; ++k) {
+      const Eigen::MatrixXd mf = fresh.C * Af * fresh.B, ms = seed.C * As * seed.B;
+      EXPECT_LT((mf - ms).norm(), kSeedTol * mf.norm()) << o.block_rows << " " << k;
+      Af = Af * fresh.A;
+      As = As * seed.A;
+    }
+  }
+}
+
 TEST(Subspace, TooShortIsInputError) {
   const Eigen::VectorXd u = Eigen::VectorXd::Random(30), y = Eigen::VectorXd::Random(30);
   SubspaceOptions o;
