@@ -1193,6 +1193,14 @@ Eigen::VectorXd Decimate(const Eigen::VectorXd& x, int factor) {
   for (Eigen::Index j = 0; j < m; ++j) {
     const Eigen::Index c = j * factor;
     double acc = 0;
+    if (c >= half && c + half < n) {
+      // Inside the record: the same sum without the reflection's branches (a third of a
+      // 200 000-sample continuous fit's subspace step went to them).
+      const double* xc = x.data() + c - half;
+      for (int k = 0; k <= 2 * half; ++k) acc += h[k] * xc[k];
+      out[j] = acc;
+      continue;
+    }
     for (int k = -half; k <= half; ++k) {
       Eigen::Index i = c + k;
       // Odd (point) reflection at the ends keeps the filtered signal's level and slope there,
