@@ -185,7 +185,12 @@ Spectra Welch(const Eigen::VectorXd& u, const Eigen::VectorXd& y, int nfft = 0) 
       sy[k] = (y[j * hop + k] - ym) * win[k];
     }
     fft.fwd(fu, su);
-    fft.fwd(fy, sy);
+    // The input's own spectrum (InputExcitedBand, CompareExcitation): one transform.
+    if (&u == &y) {
+      fy = fu;
+    } else {
+      fft.fwd(fy, sy);
+    }
     for (int b = 0; b < bins; ++b) {
       puu[b] += std::norm(fu[b]);
       pyy[b] += std::norm(fy[b]);
