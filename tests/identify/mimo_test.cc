@@ -61,6 +61,16 @@ Eigen::MatrixXd WhiteInputs(int samples, int channels, unsigned seed) {
   return u;
 }
 
+// TwoByTwo's output (from x0 = 0) for inputs u with white noise of std noise_std drawn by rng.
+Eigen::MatrixXd NoisyTwoByTwoOutput(const Eigen::MatrixXd& u, double noise_std, std::mt19937* rng) {
+  const StateSpaceModel truth = TwoByTwo();
+  Eigen::MatrixXd y =
+      SimulateDiscrete(truth.A, truth.B, truth.C, truth.D, Eigen::VectorXd::Zero(4), u);
+  std::normal_distribution<double> g;
+  for (Eigen::Index i = 0; i < y.size(); ++i) y.data()[i] += noise_std * g(*rng);
+  return y;
+}
+
 double WorstPoleError(const Eigen::VectorXcd& est, const Eigen::VectorXcd& truth) {
   double worst = 0;
   for (Eigen::Index i = 0; i < truth.size(); ++i) {
@@ -229,11 +239,8 @@ TEST(IdentifyMimo, DdlcRefinementRecoversFromPerturbedStart) {
 TEST(IdentifyMimo, CompressedResidualsRefineAsTheFullOnes) {
   const StateSpaceModel truth = TwoByTwo();
   const Eigen::MatrixXd u = WhiteInputs(3000, 2, 7);
-  Eigen::MatrixXd y =
-      SimulateDiscrete(truth.A, truth.B, truth.C, truth.D, Eigen::VectorXd::Zero(4), u);
   std::mt19937 rng(8);
-  std::normal_distribution<double> g;
-  for (Eigen::Index i = 0; i < y.size(); ++i) y.data()[i] += 0.05 * g(rng);
+  const Eigen::MatrixXd y = NoisyTwoByTwoOutput(u, 0.05, &rng);
   std::uniform_real_distribution<double> d(-0.02, 0.02);
   auto perturb = [&](Eigen::MatrixXd m) {
     for (Eigen::Index i = 0; i < m.size(); ++i)
@@ -574,15 +581,11 @@ TEST(IdentifyMimoCli, BadChannelsAreInputErrors) {
 // noise sigma) in y2 at sample 300: the only sample beyond the 6-sigma threshold (a Gaussian
 // sample exceeds it with probability 2e-9, once in 10^6 records of this size).
 TEST(IdentifyMimo, OutlierIsReportedInTheLogsTime) {
-  const StateSpaceModel truth = TwoByTwo();
   const Eigen::MatrixXd u = WhiteInputs(500, 2, 21);
-  Eigen::MatrixXd y =
-      SimulateDiscrete(truth.A, truth.B, truth.C, truth.D, Eigen::VectorXd::Zero(4), u);
   std::mt19937 rng(22);
-  std::normal_distribution<double> g;
   constexpr double kNoiseStd = 0.01, kGlitch = 1.0, kStart = 100.0;
   constexpr int kGlitchSample = 300;
-  for (Eigen::Index i = 0; i < y.size(); ++i) y.data()[i] += kNoiseStd * g(rng);
+  Eigen::MatrixXd y = NoisyTwoByTwoOutput(u, kNoiseStd, &rng);
   y(kGlitchSample, 1) += kGlitch;
   std::string csv = "t,u1,u2,y1,y2\n";
   char buf[160];

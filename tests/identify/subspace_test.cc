@@ -152,6 +152,16 @@ TEST(Subspace, StreamedGramFactorAgreesWithTheQrOfTheHankelMatrix) {
   }
 }
 
+// Two subspace results equal bit for bit (call: which one, for the message).
+void ExpectBitForBit(const SubspaceResult& plain, const SubspaceResult& cached, int call) {
+  EXPECT_EQ(plain.singular_values, cached.singular_values) << call;
+  EXPECT_EQ(plain.A, cached.A) << call;
+  EXPECT_EQ(plain.B, cached.B) << call;
+  EXPECT_EQ(plain.C, cached.C) << call;
+  EXPECT_EQ(plain.D, cached.D) << call;
+  EXPECT_EQ(plain.x0, cached.x0) << call;
+}
+
 // The factor cache (the multi-start's starts share their block rows' Hankel factorization) must
 // change nothing: every start of a multi-start sequence, with and without a cache, bit for bit;
 // the orders share one cache too, and a cache refuses other records.
@@ -172,13 +182,7 @@ TEST(Subspace, FactorCacheGivesTheSameStartsBitForBit) {
           o.estimate_d = true;
           const SubspaceResult plain = SubspaceIdentify(ex, order, o);
           const SubspaceResult cached = SubspaceIdentify(ex, order, o, &cache);
-          ++calls;
-          EXPECT_EQ(plain.singular_values, cached.singular_values) << calls;
-          EXPECT_EQ(plain.A, cached.A) << calls;
-          EXPECT_EQ(plain.B, cached.B) << calls;
-          EXPECT_EQ(plain.C, cached.C) << calls;
-          EXPECT_EQ(plain.D, cached.D) << calls;
-          EXPECT_EQ(plain.x0, cached.x0) << calls;
+          ExpectBitForBit(plain, cached, ++calls);
         }
       }
     }
@@ -189,20 +193,30 @@ TEST(Subspace, FactorCacheGivesTheSameStartsBitForBit) {
   EXPECT_DEATH(SubspaceIdentify({{&log.u, &other}}, 2, o, &cache), "the cache holds other records");
 }
 
-// The MIMO starts share the cache the same way (PO-MOESP and N4SID-weighted at three block-row
-// counts on one 2-input 2-output record): bit for bit with and without it.
-TEST(Subspace, MimoFactorCacheGivesTheSameStartsBitForBit) {
-  std::mt19937 rng(4);
+// A 2-input 2-output order-4 record (two coupled modes, white inputs from `seed`) whose second
+// output row of C is scaled by c2 (1: 0.7 and 1 of its modes), with independent white noise of
+// std noise[o] on output o, so that its Hankel matrix has full rank.
+void TwoByTwoRecord(int samples, unsigned seed, const Eigen::Vector2d& c2,
+                    const Eigen::Vector2d& noise, Eigen::MatrixXd* u, Eigen::MatrixXd* y) {
+  std::mt19937 rng(seed);
   std::normal_distribution<double> g;
   Eigen::MatrixXd A(4, 4), B(4, 2), C(2, 4);
   A << 0.9, 0.3, 0, 0, -0.3, 0.9, 0, 0, 0, 0, 0.7, 0.2, 0, 0, -0.2, 0.7;
   B << 1, 0, 0.5, 1, 0, 1, 1, -0.5;
-  C << 1, 0, 0.5, 0, 0, 0.7, 1, 0.3;
-  Eigen::MatrixXd u(800, 2);
-  for (Eigen::Index i = 0; i < u.size(); ++i) u.data()[i] = g(rng);
-  Eigen::MatrixXd y =
-      SimulateDiscrete(A, B, C, Eigen::MatrixXd::Zero(2, 2), Eigen::VectorXd::Zero(4), u);
-  for (Eigen::Index i = 0; i < y.size(); ++i) y.data()[i] += 0.05 * g(rng);
+  C << 1, 0, 0.5, 0, 0, c2[1], c2[0], 0.3 * c2[0];
+  u->resize(samples, 2);
+  for (Eigen::Index i = 0; i < u->size(); ++i) u->data()[i] = g(rng);
+  *y = SimulateDiscrete(A, B, C, Eigen::MatrixXd::Zero(2, 2), Eigen::VectorXd::Zero(4), *u);
+  for (Eigen::Index k = 0; k < y->rows(); ++k) {
+    for (int o = 0; o < 2; ++o) (*y)(k, o) += noise[o] * g(rng);
+  }
+}
+
+// The MIMO starts share the cache the same way (PO-MOESP and N4SID-weighted at three block-row
+// counts on one 2-input 2-output record): bit for bit with and without it.
+TEST(Subspace, MimoFactorCacheGivesTheSameStartsBitForBit) {
+  Eigen::MatrixXd u, y;
+  TwoByTwoRecord(800, 4, Eigen::Vector2d(1.0, 0.7), Eigen::Vector2d(0.05, 0.05), &u, &y);
   const std::vector<MimoExperiment> ex = {MimoExperiment(u, y)};
   SubspaceFactorCache cache;
   int calls = 0;
@@ -213,12 +227,7 @@ TEST(Subspace, MimoFactorCacheGivesTheSameStartsBitForBit) {
       o.ac_weighting = w;
       const SubspaceResult plain = SubspaceIdentifyMimo(ex, 4, o);
       const SubspaceResult cached = SubspaceIdentifyMimo(ex, 4, o, &cache);
-      ++calls;
-      EXPECT_EQ(plain.singular_values, cached.singular_values) << calls;
-      EXPECT_EQ(plain.A, cached.A) << calls;
-      EXPECT_EQ(plain.B, cached.B) << calls;
-      EXPECT_EQ(plain.C, cached.C) << calls;
-      EXPECT_EQ(plain.x0, cached.x0) << calls;
+      ExpectBitForBit(plain, cached, ++calls);
     }
   }
   const Eigen::MatrixXd other = y.colwise().reverse();
@@ -233,22 +242,8 @@ TEST(Subspace, MimoFactorCacheGivesTheSameStartsBitForBit) {
 // same starts to rounding. Outputs 300x apart in size, so a scale applied to the wrong rows, or
 // its inverse, moves every start by far more than the tolerance.
 TEST(Subspace, ScaledOutputFactorsAgreeWithAFreshFactorization) {
-  std::mt19937 rng(9);
-  std::normal_distribution<double> g;
-  Eigen::MatrixXd A(4, 4), B(4, 2), C(2, 4);
-  A << 0.9, 0.3, 0, 0, -0.3, 0.9, 0, 0, 0, 0, 0.7, 0.2, 0, 0, -0.2, 0.7;
-  B << 1, 0, 0.5, 1, 0, 1, 1, -0.5;
-  C << 1, 0, 0.5, 0, 0, 210, 300, 90;
-  Eigen::MatrixXd u(900, 2);
-  for (Eigen::Index i = 0; i < u.size(); ++i) u.data()[i] = g(rng);
-  Eigen::MatrixXd y =
-      SimulateDiscrete(A, B, C, Eigen::MatrixXd::Zero(2, 2), Eigen::VectorXd::Zero(4), u);
-  // Independent noise on each output, so that H has full rank (a factor of a rank-deficient H is
-  // not unique, and its null part, rounding, is what the scale would then move).
-  for (Eigen::Index k = 0; k < y.rows(); ++k) {
-    y(k, 0) += 0.05 * g(rng);
-    y(k, 1) += 15.0 * g(rng);
-  }
+  Eigen::MatrixXd u, y;
+  TwoByTwoRecord(900, 9, Eigen::Vector2d(300, 210), Eigen::Vector2d(0.05, 15.0), &u, &y);
   const Eigen::Vector2d sd(1.3, 380.0);  // any positive scales: y = ys · sd
   const Eigen::MatrixXd ys = y * sd.cwiseInverse().asDiagonal();
   SubspaceFactorCache scaled, seeded;
