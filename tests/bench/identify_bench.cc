@@ -255,14 +255,18 @@ BENCHMARK(BM_IdentifyDiscreteOrder8_600)->Unit(benchmark::kMillisecond);
 
 // One sensitivity pass of the refinement (SimulateStructureSensitivity: the simulated output and
 // its exact derivatives with respect to θ and x0, what one Jacobian evaluation computes) of a
-// discrete structure of order n on N samples of a random input: args (n, N). The arithmetic is
-// O(n·p) per sample; this is the part of every refinement iteration that scales with the record.
+// structure of order n on N samples of a random input: args (n, N, continuous). Discrete with D;
+// continuous (the 200 000-sample chirp's structure: Schwarz form at 10 kHz, dense ZOH matrices)
+// without. The arithmetic is O(n·p) per sample; this is the part of every refinement iteration
+// that scales with the record.
 void BM_StructureSensitivity(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0)), N = static_cast<int>(state.range(1));
   identify::ModelStructure s;
-  s.time_domain = TimeDomain::kDiscrete;
+  s.time_domain = state.range(2) != 0 ? TimeDomain::kContinuous : TimeDomain::kDiscrete;
+  s.sample_time_s = 1e-4;
+  s.time_scale_rad_s = 300;
   s.order = n;
-  s.fit_d = true;
+  s.fit_d = state.range(2) == 0;
   std::mt19937 rng(3);
   std::normal_distribution<double> g;
   Eigen::VectorXd theta(s.num_params()), u(N);
@@ -277,10 +281,11 @@ void BM_StructureSensitivity(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_StructureSensitivity)
-    ->Args({2, 512})
-    ->Args({6, 512})
-    ->Args({8, 600})
-    ->Args({2, 200000})
+    ->Args({2, 512, 0})
+    ->Args({6, 512, 0})
+    ->Args({8, 600, 0})
+    ->Args({2, 200000, 0})
+    ->Args({2, 200000, 1})
     ->Unit(benchmark::kMicrosecond);
 
 // The subspace step alone (decimated data, as inside Identify).
