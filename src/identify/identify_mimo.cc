@@ -72,6 +72,8 @@ MimoStructure MakeMimoStructure(const std::vector<MimoLog>& logs, const Identify
 struct SubspaceData {
   std::vector<Eigen::MatrixXd> u, y;
   std::vector<MimoExperiment> ex;
+  // Shared by the starts of these records (three block-row counts, two weightings); a cache.
+  mutable SubspaceFactorCache factors;
 };
 void SubspaceExperiments(const std::vector<MimoLog>& logs, int decimation, SubspaceData* d) {
   d->u.resize(logs.size());
@@ -128,7 +130,7 @@ MimoStart StartAtLogRate(const SubspaceResult& sr, const IdentifyOptions& o, dou
 MimoStart ComputeStart(const OrderInputs& in, const StartSpec& spec, const SubspaceData& sub,
                        int decimation, const Eigen::VectorXd& to_cost_units, StartCandidate* sc,
                        IdentifySummary* sum) {
-  const SubspaceResult sr = SubspaceIdentifyMimo(sub.ex, in.s.n, spec.options);
+  const SubspaceResult sr = SubspaceIdentifyMimo(sub.ex, in.s.n, spec.options, &sub.factors);
   if (sum->subspace_singular_values.size() == 0) {
     sum->subspace_block_rows = sr.block_rows;
     sum->subspace_singular_values = sr.singular_values;
@@ -404,22 +406,23 @@ struct MimoPath {
     const std::vector<StartSpec> specs =
         StartSpecs(so, o, order, in.s.p, sum->estimation_samples, false);
     std::vector<Start> starts;
-    {
-      // The subspace step on the outputs divided by their std (the default and single start).
-      SubspaceData sub;
-      SubspaceExperiments(scaled_logs, decimation, &sub);
-      ComputeStartsFrom(scaled, specs, sub, decimation, Eigen::VectorXd::Ones(in.s.p), "", &starts,
-                        sum);
-    }
+    // The subspace step on the outputs divided by their std (the default and single start).
+    SubspaceData sub;
+    SubspaceExperiments(scaled_logs, decimation, &sub);
+    ComputeStartsFrom(scaled, specs, sub, decimation, Eigen::VectorXd::Ones(in.s.p), "", &starts,
+                      sum);
     if (UseMultiStart(o, sum->estimation_samples)) {
       // With several starts, the same specs on the outputs as recorded: PO-MOESP's weighting of
       // the outputs is part of each start's bias, and on some records the recorded units' start
       // is the better one (CD-player arm, order 4: its N4SID start ends 5 points of validation
       // fit higher on the second output). These starts depend on the units; their costs and the
-      // choice among all starts do not.
-      SubspaceData sub;
-      SubspaceExperiments(logs, decimation, &sub);
-      ComputeStartsFrom(scaled, specs, sub, decimation, w_scale, ", recorded units", &starts, sum);
+      // choice among all starts do not. Their Hankel factors are the scaled records' with the
+      // output rows times the std (SubspaceFactorCache::SeedWithScaledOutputs).
+      SubspaceData recorded;
+      SubspaceExperiments(logs, decimation, &recorded);
+      recorded.factors.SeedWithScaledOutputs(sub.factors, output_std);
+      ComputeStartsFrom(scaled, specs, recorded, decimation, w_scale, ", recorded units", &starts,
+                        sum);
     }
     sum->subspace_decimation = decimation;
     return starts;

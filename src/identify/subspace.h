@@ -116,11 +116,27 @@ class SubspaceFactorCache {
   SubspaceFactorCache(const SubspaceFactorCache&) = delete;
   SubspaceFactorCache& operator=(const SubspaceFactorCache&) = delete;
 
+  // Seeds this (empty) cache with the triangular factors of `source` for the same records with
+  // output o multiplied by output_scale[o]: H's output rows scale by it, and a lower-triangular
+  // factor of D·H is D·L (D diagonal, the inputs' rows 1), so no Hankel matrix is factored again;
+  // the weighted SVDs are recomputed from the scaled factors. The MIMO multi-start's starts in
+  // recorded units come from its starts' factors of the outputs divided by their std. Equal to a
+  // fresh factorization of the scaled records to rounding (the records themselves differ from
+  // the source's scaled by a rounding each). This cache then binds to the records of its first
+  // call as usual.
+  void SeedWithScaledOutputs(const SubspaceFactorCache& source,
+                             const Eigen::VectorXd& output_scale);
+
   struct Entry;
 
  private:
   friend SubspaceResult SubspaceIdentify(const std::vector<SubspaceExperiment>&, int,
                                          const SubspaceOptions&, SubspaceFactorCache*);
+  friend SubspaceResult SubspaceIdentifyMimo(const std::vector<MimoExperiment>&, int,
+                                             const SubspaceOptions&, SubspaceFactorCache*);
+  // The entries, after checking that `experiments` are the records of every earlier call (the
+  // first call binds the cache to its records).
+  std::vector<std::unique_ptr<Entry>>* EntriesFor(const std::vector<MimoExperiment>& experiments);
   std::vector<std::pair<const double*, Eigen::Index>> records_;
   std::vector<std::unique_ptr<Entry>> entries_;
 };
@@ -148,9 +164,11 @@ Eigen::VectorXd EstimateInitialState(const Eigen::MatrixXd& Ad, const Eigen::Mat
 // MIMO PO-MOESP (m inputs, p outputs; the same algorithm, block rows of m and p rows): A, C from
 // Γ (weighting as options.ac_weighting), B, D, x0 by least squares on the simulated output
 // (options.bd_method must be kSimulation). Unstable eigenvalues of A are reflected into the unit
-// disc, as for SISO.
+// disc, as for SISO. With `cache`, factorizations of earlier calls on the same records are reused
+// (SubspaceFactorCache: the MIMO multi-start's N4SID-weighted start shares PO-MOESP's factor).
 SubspaceResult SubspaceIdentifyMimo(const std::vector<MimoExperiment>& experiments, int order,
-                                    const SubspaceOptions& options);
+                                    const SubspaceOptions& options,
+                                    SubspaceFactorCache* cache = nullptr);
 
 // MIMO least-squares B (n x m), D (p x m, zero unless estimate_d) and x0 (n x experiments).
 LinearFitResult FitBDx0Mimo(const Eigen::MatrixXd& A, const Eigen::MatrixXd& C,

@@ -152,6 +152,16 @@ TEST(Subspace, StreamedGramFactorAgreesWithTheQrOfTheHankelMatrix) {
   }
 }
 
+// Two subspace results equal bit for bit (call: which one, for the message).
+void ExpectBitForBit(const SubspaceResult& plain, const SubspaceResult& cached, int call) {
+  EXPECT_EQ(plain.singular_values, cached.singular_values) << call;
+  EXPECT_EQ(plain.A, cached.A) << call;
+  EXPECT_EQ(plain.B, cached.B) << call;
+  EXPECT_EQ(plain.C, cached.C) << call;
+  EXPECT_EQ(plain.D, cached.D) << call;
+  EXPECT_EQ(plain.x0, cached.x0) << call;
+}
+
 // The factor cache (the multi-start's starts share their block rows' Hankel factorization) must
 // change nothing: every start of a multi-start sequence, with and without a cache, bit for bit;
 // the orders share one cache too, and a cache refuses other records.
@@ -172,13 +182,7 @@ TEST(Subspace, FactorCacheGivesTheSameStartsBitForBit) {
           o.estimate_d = true;
           const SubspaceResult plain = SubspaceIdentify(ex, order, o);
           const SubspaceResult cached = SubspaceIdentify(ex, order, o, &cache);
-          ++calls;
-          EXPECT_EQ(plain.singular_values, cached.singular_values) << calls;
-          EXPECT_EQ(plain.A, cached.A) << calls;
-          EXPECT_EQ(plain.B, cached.B) << calls;
-          EXPECT_EQ(plain.C, cached.C) << calls;
-          EXPECT_EQ(plain.D, cached.D) << calls;
-          EXPECT_EQ(plain.x0, cached.x0) << calls;
+          ExpectBitForBit(plain, cached, ++calls);
         }
       }
     }
@@ -187,6 +191,97 @@ TEST(Subspace, FactorCacheGivesTheSameStartsBitForBit) {
   SubspaceOptions o;
   o.block_rows = 15;
   EXPECT_DEATH(SubspaceIdentify({{&log.u, &other}}, 2, o, &cache), "the cache holds other records");
+}
+
+// A 2-input 2-output order-4 record (two coupled modes, white inputs from `seed`) whose second
+// output row of C is scaled by c2 (1: 0.7 and 1 of its modes), with independent white noise of
+// std noise[o] on output o, so that its Hankel matrix has full rank.
+void TwoByTwoRecord(int samples, unsigned seed, const Eigen::Vector2d& c2,
+                    const Eigen::Vector2d& noise, Eigen::MatrixXd* u, Eigen::MatrixXd* y) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> g;
+  Eigen::MatrixXd A(4, 4), B(4, 2), C(2, 4);
+  A << 0.9, 0.3, 0, 0, -0.3, 0.9, 0, 0, 0, 0, 0.7, 0.2, 0, 0, -0.2, 0.7;
+  B << 1, 0, 0.5, 1, 0, 1, 1, -0.5;
+  C << 1, 0, 0.5, 0, 0, c2[1], c2[0], 0.3 * c2[0];
+  u->resize(samples, 2);
+  for (Eigen::Index i = 0; i < u->size(); ++i) u->data()[i] = g(rng);
+  *y = SimulateDiscrete(A, B, C, Eigen::MatrixXd::Zero(2, 2), Eigen::VectorXd::Zero(4), *u);
+  for (Eigen::Index k = 0; k < y->rows(); ++k) {
+    for (int o = 0; o < 2; ++o) (*y)(k, o) += noise[o] * g(rng);
+  }
+}
+
+// The MIMO starts share the cache the same way (PO-MOESP and N4SID-weighted at three block-row
+// counts on one 2-input 2-output record): bit for bit with and without it.
+TEST(Subspace, MimoFactorCacheGivesTheSameStartsBitForBit) {
+  Eigen::MatrixXd u, y;
+  TwoByTwoRecord(800, 4, Eigen::Vector2d(1.0, 0.7), Eigen::Vector2d(0.05, 0.05), &u, &y);
+  const std::vector<MimoExperiment> ex = {MimoExperiment(u, y)};
+  SubspaceFactorCache cache;
+  int calls = 0;
+  for (int s : {10, 15, 6}) {
+    for (AcWeighting w : {AcWeighting::kMoesp, AcWeighting::kN4sid}) {
+      SubspaceOptions o;
+      o.block_rows = s;
+      o.ac_weighting = w;
+      const SubspaceResult plain = SubspaceIdentifyMimo(ex, 4, o);
+      const SubspaceResult cached = SubspaceIdentifyMimo(ex, 4, o, &cache);
+      ExpectBitForBit(plain, cached, ++calls);
+    }
+  }
+  const Eigen::MatrixXd other = y.colwise().reverse();
+  SubspaceOptions o;
+  o.block_rows = 10;
+  EXPECT_DEATH(SubspaceIdentifyMimo({MimoExperiment(u, other)}, 4, o, &cache),
+               "the cache holds other records");
+}
+
+// The recorded-units starts' factors from the scaled records' (SeedWithScaledOutputs: D·L, the
+// output rows of the factor times the scale) against a fresh factorization of the records: the
+// same starts to rounding. Outputs 300x apart in size, so a scale applied to the wrong rows, or
+// its inverse, moves every start by far more than the tolerance.
+TEST(Subspace, ScaledOutputFactorsAgreeWithAFreshFactorization) {
+  Eigen::MatrixXd u, y;
+  TwoByTwoRecord(900, 9, Eigen::Vector2d(300, 210), Eigen::Vector2d(0.05, 15.0), &u, &y);
+  const Eigen::Vector2d sd(1.3, 380.0);  // any positive scales: y = ys · sd
+  const Eigen::MatrixXd ys = y * sd.cwiseInverse().asDiagonal();
+  SubspaceFactorCache scaled, seeded;
+  const std::vector<MimoExperiment> exs = {MimoExperiment(u, ys)}, ex = {MimoExperiment(u, y)};
+  std::vector<SubspaceOptions> specs;
+  for (int s : {10, 15, 6}) {
+    for (AcWeighting w : {AcWeighting::kMoesp, AcWeighting::kN4sid}) {
+      SubspaceOptions o;
+      o.block_rows = s;
+      o.ac_weighting = w;
+      specs.push_back(o);
+      SubspaceIdentifyMimo(exs, 4, o, &scaled);
+    }
+  }
+  seeded.SeedWithScaledOutputs(scaled, sd);
+  // The records differ from ys·sd by a rounding per sample, and the factor's rows by a rounding
+  // per entry: the starts agree to ~κ·ε of the Hankel matrix (white inputs, κ ~ 1e3 with the
+  // outputs 300x apart), far inside 1e-8 relative; a wrong scale moves them by O(1).
+  constexpr double kSeedTol = 1e-8;
+  for (const SubspaceOptions& o : specs) {
+    const SubspaceResult fresh = SubspaceIdentifyMimo(ex, 4, o);
+    const SubspaceResult seed = SubspaceIdentifyMimo(ex, 4, o, &seeded);
+    ASSERT_EQ(fresh.singular_values.size(), seed.singular_values.size());
+    for (Eigen::Index i = 0; i < fresh.singular_values.size(); ++i) {
+      EXPECT_NEAR(seed.singular_values[i], fresh.singular_values[i],
+                  kSeedTol * fresh.singular_values[0])
+          << o.block_rows << " " << i;
+    }
+    const auto ef = SortedEig(fresh.A), es = SortedEig(seed.A);
+    for (int i = 0; i < 4; ++i) EXPECT_LT(std::abs(ef[i] - es[i]), kSeedTol) << o.block_rows;
+    Eigen::MatrixXd Af = Eigen::MatrixXd::Identity(4, 4), As = Af;
+    for (int k = 0; k < 6; ++k) {
+      const Eigen::MatrixXd mf = fresh.C * Af * fresh.B, ms = seed.C * As * seed.B;
+      EXPECT_LT((mf - ms).norm(), kSeedTol * mf.norm()) << o.block_rows << " " << k;
+      Af = Af * fresh.A;
+      As = As * seed.A;
+    }
+  }
 }
 
 TEST(Subspace, TooShortIsInputError) {

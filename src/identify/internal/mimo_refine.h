@@ -25,9 +25,13 @@
 //
 // Single shooting only (no multiple shooting for MIMO; the DaISy MIMO records are short).
 // Derivatives are exact: the state sensitivities ∂x/∂δ and ∂x/∂x0 are propagated alongside the
-// simulation. Continuous MIMO models are obtained by fitting the discrete model at the log's
-// sample time and mapping it back by the inverse ZOH (DiscreteToContinuous), which is the same
-// model set as a continuous fit with exact ZOH as long as no pole sits on the negative real axis.
+// simulation. On long records (residuals x parameters above 1e6, where the normal equations are
+// solved) each record's residual block reaches Ceres compressed to parameters + 1 residuals with
+// the same cost, gradient and normal equations (mimo_refine.cc MimoCost), so Ceres' report of such
+// a fit counts those residuals, not the samples. Continuous MIMO models are obtained by fitting the
+// discrete model at the log's sample time and mapping it back by the inverse ZOH
+// (DiscreteToContinuous), which is the same model set as a continuous fit with exact ZOH as long as
+// no pole sits on the negative real axis.
 #include <Eigen/Dense>
 #include <string>
 #include <vector>
@@ -58,13 +62,18 @@ void UnpackMimo(const MimoStructure& s, const double* z, Eigen::MatrixXd* A, Eig
 // Orthonormal basis (ambient x tangent) of the complement of the similarity tangent space at z.
 Eigen::MatrixXd SimilarityComplementBasis(const MimoStructure& s, const double* z);
 
+// How each record's residuals reach Ceres: kAuto compresses them on long records (above), kFull
+// and kCompressed force one form (for the tests that compare the two).
+enum class MimoResiduals { kAuto, kFull, kCompressed };
+
 // Refines the discrete model (A0, B0, C0, D0) (A0 must be stable) on the experiments from the
 // start states x0_init (n x experiments). Uses options.max_iterations and the tolerances.
 MimoRefineResult RefineMimo(const MimoStructure& s, const Eigen::MatrixXd& A0,
                             const Eigen::MatrixXd& B0, const Eigen::MatrixXd& C0,
                             const Eigen::MatrixXd& D0,
                             const std::vector<MimoExperiment>& experiments,
-                            const Eigen::MatrixXd& x0_init, const RefineOptions& options);
+                            const Eigen::MatrixXd& x0_init, const RefineOptions& options,
+                            MimoResiduals residuals = MimoResiduals::kAuto);
 
 // The output error ŷ − y of one experiment (N·p, index t·p + o) and its Jacobian with respect to
 // the DDLC coordinates δ at the model (rows as the residuals, tangent size columns) and to the
