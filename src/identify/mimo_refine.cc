@@ -506,19 +506,6 @@ void StoreSolution(const MimoStructure& s, const ChartProblem& cp,
   r->ceres_full_report = summary.FullReport();
 }
 
-// Residuals and Jacobian blocks (δ, x0) of experiment e at the current point; false when the
-// point is refused.
-bool EvaluateExperiment(const ChartProblem& cp, int e, Eigen::VectorXd* res, RowMajorMatrix* Jd,
-                        RowMajorMatrix* Jx) {
-  const int rows = cp.costs[e]->num_residuals();
-  res->resize(rows);
-  Jd->resize(rows, cp.delta.size());
-  Jx->resize(rows, cp.x0[e].size());
-  double* jac[2] = {Jd->data(), Jx->data()};
-  const double* params[2] = {cp.delta.data(), cp.x0[e].data()};
-  return cp.costs[e]->Evaluate(params, res->data(), jac);
-}
-
 // Covariance of the identifiable coordinates: J = [J_δ | J_x0] in the chart centred at the
 // optimum (the Jacobian evaluation centres it there), Σ = σ² (JᵀJ)⁻¹ with σ² = 2·cost / (residuals
 // − parameters); the x0 blocks are marginalized by taking the δ block of the inverse. A
@@ -594,8 +581,12 @@ std::vector<MimoLinearization> LinearizeMimo(const MimoStructure& s, const Eigen
   const ChartProblem cp(s, PackMimo(s, A, B, C, D), experiments, x0, MimoResiduals::kFull);
   std::vector<MimoLinearization> r(experiments.size());
   for (size_t e = 0; e < experiments.size(); ++e) {
-    RowMajorMatrix Jd, Jx;
-    if (!EvaluateExperiment(cp, static_cast<int>(e), &r[e].residuals, &Jd, &Jx)) {
+    const int rows = cp.costs[e]->num_residuals();
+    RowMajorMatrix Jd(rows, s.tangent_size()), Jx(rows, s.n);
+    r[e].residuals.resize(rows);
+    double* jac[2] = {Jd.data(), Jx.data()};
+    const double* params[2] = {cp.delta.data(), cp.x0[e].data()};
+    if (!cp.costs[e]->Evaluate(params, r[e].residuals.data(), jac)) {
       throw ComputationError("MIMO linearization: the model is refused (not stable)");
     }
     r[e].d_delta = Jd;

@@ -189,7 +189,8 @@ void RuntimeLoop::Step(double wake_latency_ns) noexcept {
     c_.estimator->Estimate(q_hat, q_dot_hat);
     for (int i = 0; i < 2; ++i) {
       q_hat_prev_[i] = q_hat[i];
-      q_dot_hat_prev_[i] = q_dot_hat[i];  // the cell estimate predicts with the observer's own
+      // The cell estimate predicts with the observer's own velocity; the law reads the corrected.
+      q_dot_hat_prev_[i] = q_dot_hat[i];
       q_dot_hat[i] = velocity_correction_[i].Correct(q_hat[i], q_dot_hat[i]);
     }
     const double wv = safety.virtual_weight(), wr = safety.restrain_weight();
