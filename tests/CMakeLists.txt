@@ -3,6 +3,9 @@ include(GoogleTest)
 # Shared test utilities: locating ../shared and the build's vsds binary, running the CLI, the
 # spec's drive models.
 add_library(vsds_testing STATIC testing/test_paths.cc testing/cli_runner.cc testing/drive_models.cc)
+# The test programs' main (testing/test_main.cc: failed suite set-ups, temporary folders).
+add_library(vsds_test_main OBJECT testing/test_main.cc)
+target_link_libraries(vsds_test_main PRIVATE vsds_testing)
 target_include_directories(vsds_testing PUBLIC "${PROJECT_SOURCE_DIR}/tests")
 target_link_libraries(vsds_testing PUBLIC vsds::build_flags vsds::common GTest::gtest)
 target_compile_definitions(vsds_testing PRIVATE
@@ -24,7 +27,7 @@ endfunction()
 function(vsds_add_test name)
   cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
-  target_link_libraries(${name} PRIVATE vsds_testing GTest::gtest_main ${ARG_DEPS})
+  target_link_libraries(${name} PRIVATE vsds_test_main vsds_testing ${ARG_DEPS})
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/tests")
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 600)

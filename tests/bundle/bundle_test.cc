@@ -44,7 +44,7 @@ std::string FastTunnelRig() {
   static const std::string path = [] {
     Json rig = ReadJsonFile(vsds::testing::SourceDir() + "/data/rig/default.json");
     rig["tunnel"]["wind_down_mps_per_s"] = 20.0;
-    const std::string p = vsds::testing::MakeTempDir("fast_tunnel") + "/rig.json";
+    const std::string p = vsds::testing::MakeProgramTempDir("fast_tunnel") + "/rig.json";
     vsds::testing::WriteTextFile(p, rig.dump());
     return p;
   }();

@@ -229,6 +229,9 @@ TEST_F(StopSequence, ASensorLossBrakesInThePeriodItIsDetected) {
     EXPECT_EQ(r.summary.stop.path, "zero_and_brake");
     ASSERT_TRUE(r.summary.stop.brake_s);
     EXPECT_DOUBLE_EQ(*r.summary.stop.brake_s, r.fault_time_s);
+    // A log that could not be written (a full disk) says why, not just that it is missing.
+    ASSERT_TRUE(r.summary.log && r.summary.log->closed_cleanly)
+        << (r.summary.log ? r.summary.log->error : "no log summary");
     const rt::ParsedRunLog log = rt::ParseRunLog(o.log_path);
     ASSERT_TRUE(log.readable) << log.problem;
     size_t first = log.rows.size();

@@ -26,7 +26,7 @@ inline std::string WriteTestKeyFile(uint8_t salt = 0) {
     text += kHex[b >> 4];
     text += kHex[b & 15];
   }
-  const std::string path = vsds::testing::MakeTempDir("rig_key") + "/rig.key";
+  const std::string path = vsds::testing::MakeProgramTempDir("rig_key") + "/rig.key";
   vsds::testing::WriteTextFile(path, text + "\n");
   chmod(path.c_str(), 0600);
   return path;

@@ -9,6 +9,8 @@
 #include <cctype>
 #include <cstdlib>
 #include <filesystem>
+#include <mutex>
+#include <vector>
 
 namespace vsds::testing {
 
@@ -27,7 +29,55 @@ std::string BenchmarkData(const std::string& file) {
 
 std::string SourceDir() { return VSDS_SOURCE_DIR; }
 
-std::string MakeTempDir(const std::string& tag) {
+namespace {
+
+// The folders made so far: the running test's, and the program's (made outside a test or by
+// MakeProgramTempDir). Tests may make folders from several threads.
+struct TempDirRegistry {
+  std::mutex mutex;
+  std::vector<std::filesystem::path> test, program;
+};
+TempDirRegistry& Registry() {
+  static TempDirRegistry r;
+  return r;
+}
+
+bool KeepEveryFolder() {
+  const char* env = std::getenv("VSDS_KEEP_TEST_TMP");
+  return env != nullptr && *env != '\0' && std::string(env) != "0";
+}
+
+void RemoveAll(std::vector<std::filesystem::path>* dirs) {
+  if (!KeepEveryFolder()) {
+    std::error_code ec;
+    for (const auto& d : *dirs) std::filesystem::remove_all(d, ec);
+  }
+  dirs->clear();
+}
+
+// A passing test's folders go when it ends (a demo test leaves ~1.8 GB of logs; a whole suite
+// run, twice in CI with the sanitizer stage, had filled a nearly full disk and failed a log
+// write); a failing test keeps them. The program's go when every test passed.
+class TempDirCleaner : public ::testing::EmptyTestEventListener {
+  void OnTestEnd(const ::testing::TestInfo& info) override {
+    TempDirRegistry& r = Registry();
+    std::lock_guard<std::mutex> lock(r.mutex);
+    if (info.result()->Failed()) {
+      r.test.clear();
+    } else {
+      RemoveAll(&r.test);
+    }
+  }
+  void OnTestProgramEnd(const ::testing::UnitTest& unit) override {
+    TempDirRegistry& r = Registry();
+    std::lock_guard<std::mutex> lock(r.mutex);
+    if (unit.Passed()) RemoveAll(&r.program);
+  }
+};
+
+enum class Scope { kTest, kProgram };
+
+std::string MakeDir(const std::string& tag, Scope scope) {
   static std::atomic<int> counter{0};
   const ::testing::TestInfo* info = ::testing::UnitTest::GetInstance()->current_test_info();
   std::string name = tag;
@@ -63,7 +113,21 @@ std::string MakeTempDir(const std::string& tag) {
   const std::filesystem::path dir = root / (mine + std::to_string(counter++));
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
+  TempDirRegistry& r = Registry();
+  std::lock_guard<std::mutex> lock(r.mutex);
+  (scope == Scope::kTest && info != nullptr ? r.test : r.program).push_back(dir);
   return dir.string();
+}
+
+}  // namespace
+
+std::string MakeTempDir(const std::string& tag) { return MakeDir(tag, Scope::kTest); }
+
+std::string MakeProgramTempDir(const std::string& tag) { return MakeDir(tag, Scope::kProgram); }
+
+void InstallTempDirCleanup() {
+  // GoogleTest owns and deletes the listener.
+  ::testing::UnitTest::GetInstance()->listeners().Append(new TempDirCleaner);
 }
 
 }  // namespace vsds::testing

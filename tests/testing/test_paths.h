@@ -13,8 +13,17 @@ std::string BenchmarkData(const std::string& file);
 // The source tree (for data/ files).
 std::string SourceDir();
 // A fresh empty directory under the build tree's tmp/ (never the source tree, whatever the
-// working directory), unique per test.
+// working directory), unique per test. Made inside a test, it is that test's: the test programs'
+// main (test_main.cc) removes it when the test passes and keeps it, as evidence, when it fails.
+// Made outside any test (a suite fixture's SetUpTestSuite), it lasts until the program ends and is
+// removed then if every test passed. VSDS_KEEP_TEST_TMP=1 keeps every folder.
 std::string MakeTempDir(const std::string& tag);
+// The same, always program-scoped: for a folder a test makes lazily and later tests of the same
+// program reuse (a function-local static).
+std::string MakeProgramTempDir(const std::string& tag);
+// The test programs' main installs this GoogleTest listener (test_main.cc); it does the removals
+// MakeTempDir describes.
+void InstallTempDirCleanup();
 
 }  // namespace vsds::testing
 
