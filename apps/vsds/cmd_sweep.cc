@@ -48,6 +48,10 @@ void AddSweep(CLI::App& app, const char* name, const char* purpose) {
                   "Free-decay taps per airspeed below flutter, each with its own seed (1 = the "
                   "grid run alone)")
       ->capture_default_str();
+  sub->add_option("--tap-counts", o.tap_counts,
+                  "The tap: the scenario's initial state scaled so that its largest displacement "
+                  "is this many encoder counts of the rig (0 = as written)")
+      ->capture_default_str();
   sub->add_option("--tap-duration", o.tap_duration_s,
                   "Running time of the extra taps and the record every tap is fitted over, s (at "
                   "most --duration)")

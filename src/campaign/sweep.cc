@@ -20,6 +20,7 @@
 #include "common/version.h"
 #include "config/controller_config.h"
 #include "runtime/loop.h"
+#include "sim/rig.h"
 #include "sim/scenario.h"
 
 namespace vsds::campaign {
@@ -102,6 +103,7 @@ bool SweepOptions::IsValid(std::string* error) const {
   if (extrapolation_points < 2) return fail("the damping extrapolation needs at least 2 points");
   if (!(tap_duration_s >= 4.0) || tap_duration_s > 3600)
     return fail("--tap-duration must be in [4, 3600] s");
+  if (!(tap_counts >= 0) || tap_counts > 1e6) return fail("--tap-counts must be in [0, 1e6]");
   if (taps < 1 || taps > kMaxTaps)
     return fail("--taps must be in [1, " + std::to_string(kMaxTaps) + "]");
   return modal.IsValid(error);
@@ -159,6 +161,7 @@ struct Context {
   std::mutex progress_mutex;
   const std::function<void(const std::string&)>& progress;
   size_t runs_done = 0, runs_planned = 0;
+  double tap_scale = 1.0;  // SweepOptions::tap_counts: the factor on the scenario's initial state
   void Report(const std::string& line) {
     std::lock_guard<std::mutex> lock(progress_mutex);
     ++runs_done;
@@ -181,6 +184,25 @@ double RmsAboutMean(const std::vector<double>& x, size_t begin) {
   double ss = 0;
   for (size_t i = begin; i < x.size(); ++i) ss += (x[i] - mean) * (x[i] - mean);
   return std::sqrt(ss / double(x.size() - begin));
+}
+
+// SweepOptions::tap_counts on `scenario` (vsds.scenario/1): its initial state scaled so that its
+// largest displacement is that many counts of the rig's encoders. Returns the factor (1 when
+// tap_counts is 0 or the scenario starts at rest).
+double SizeTapToEncoders(const SweepOptions& o, Json* scenario) {
+  if (o.tap_counts == 0 || !scenario->contains("initial")) return 1.0;
+  const sim::RigParameters rig = o.rig_params_path.empty()
+                                     ? sim::DefaultRigParameters()
+                                     : sim::LoadRigParameters(o.rig_params_path);
+  Json& x0 = (*scenario)["initial"];
+  const double counts = std::max(std::abs(x0.value("h_m", 0.0)) / rig.plunge.q_per_count(),
+                                 std::abs(x0.value("alpha_rad", 0.0)) / rig.pitch.q_per_count());
+  if (!(counts > 0)) return 1.0;
+  const double scale = o.tap_counts / counts;
+  for (const char* key : {"h_m", "alpha_rad", "h_dot_m_s", "alpha_dot_rad_s"}) {
+    if (x0.contains(key)) x0[key] = scale * x0[key].get<double>();
+  }
+  return scale;
 }
 
 // One scenario file per run (rig and airspeed in the name): the runs are re-playable by hand
@@ -233,6 +255,8 @@ TapFit TapOf(const SweepPoint& p, uint64_t seed) {
   t.final_state = p.final_state;
   t.sustained = p.figures.sustained;
   t.flutter_mode = p.figures.flutter_mode;
+  t.fit_percent_h = p.fit.fit_percent_h;
+  t.fit_percent_alpha = p.fit.fit_percent_alpha;
   if (!t.flutter_mode) t.failure = p.fit.ok ? "no oscillatory mode in the fit" : p.fit.failure;
   return t;
 }
@@ -510,7 +534,8 @@ Json TapsJson(const std::vector<TapFit>& taps) {
     Json j = {{"seed", t.seed},
               {"final_state", t.final_state},
               {"sustained", t.sustained},
-              {"flutter_mode", t.flutter_mode ? FlutterModeJson(*t.flutter_mode) : Json(nullptr)}};
+              {"flutter_mode", t.flutter_mode ? FlutterModeJson(*t.flutter_mode) : Json(nullptr)},
+              {"fit_percent", {t.fit_percent_h, t.fit_percent_alpha}}};
     if (!t.failure.empty()) j["failure"] = t.failure;
     a.push_back(j);
   }
@@ -587,6 +612,7 @@ SweepResult RunSweep(const SweepOptions& o,
   RequireTraceFits(o);
   const auto t0 = std::chrono::steady_clock::now();
   Context c{o, ReadJsonFile(o.scenario_path), sim::LoadScenario(o.scenario_path), {}, progress};
+  c.tap_scale = SizeTapToEncoders(o, &c.scenario_json);
   fs::create_directories(fs::path(o.out_dir) / "scenarios");
 
   SweepResult result;
@@ -706,6 +732,7 @@ Json SweepToJson(const SweepOptions& o, const SweepResult& r) {
                  {"seed", o.seed},
                  {"taps", o.taps},
                  {"tap_duration_s", o.TapDuration()},
+                 {"tap_counts", o.tap_counts},
                  {"airspeeds_mps", o.airspeeds}};
   j["method"] = {
       {"lco_criterion",

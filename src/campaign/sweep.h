@@ -75,6 +75,20 @@ struct SweepOptions {
   // it (22.5-30 s) for the window's floor, not the 60 s an LCO needs to settle; half the cost.
   double tap_duration_s = 30.0;
   double TapDuration() const { return std::min(tap_duration_s, duration_s); }
+  // The tap sized to the encoders: the scenario's initial state scaled (positions and rates by
+  // one factor) so that its largest displacement, in encoder counts of the rig of
+  // rig_params_path (the default rig when empty; the same counts for the ideal springs and a
+  // remote rig, so every rig gets the same tap), is tap_counts counts. 0 = the scenario's state
+  // as written. Why: a VSDS realizes its law on the encoder's counts, so a decay is a measure of
+  // the law only while it spans counts. The scenarios' 0.01 rad is 16 pitch counts; at 0.8 x the
+  // onset the flutter mode (zeta ~0.19) falls below one count in ~1.3 s, where the realized
+  // spring is the staircase, and taps of the same controller then fit zeta 0.20 or 0.40 by seed
+  // (reports/bench/tap_resolution.md). 32 counts: 6 bits of the decay above one count (a
+  // quantization SNR of 6.02 * 6 + 1.76 = 37.9 dB at the tap, about what a lab asks of a
+  // flutter test's excitation), ln 32 = 3.5 e-folds, about 3 periods at zeta 0.19 and 1.7 Hz;
+  // 0.020 rad, where case 1's cubic pitch spring adds 3/4 k2 A^2 / k0 = 3 % stiffness at the
+  // release and less as the tap decays (the ideal springs' fitted mode moves by < 0.1 %).
+  double tap_counts = 32.0;
   ModalFitOptions modal;
   bool IsValid(std::string* error) const;
 };
@@ -178,6 +192,9 @@ struct TapFit {
   bool sustained = false;
   std::optional<FlutterModeFigures> flutter_mode;  // none: `failure` says why
   std::string failure;
+  // The tap's decay fit per output (h, alpha; ModalFit::fit_percent_*): a channel that fits
+  // poorly is one the tap barely moves against the rig's residual motion.
+  double fit_percent_h = 0.0, fit_percent_alpha = 0.0;
 };
 
 struct SweepPoint {

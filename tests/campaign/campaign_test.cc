@@ -149,9 +149,11 @@ TEST_F(Campaign, IdealRigModalFitAndOnsetMatchTheFlutterEigenvalues) {
     ASSERT_GE(p.fit_flutter_mode, 0);
     const ModeEstimate& m = p.fit.modes[p.fit_flutter_mode];
     const ModeEstimate& l = p.linear.modes[p.linear.flutter_mode];
-    // The tap (α0 = 0.01 rad) meets the cubic pitch law k(α) = 0.3 + 30 α²: 1 % stiffer at the
-    // tap, less as it decays, so the nonlinear decay runs up to ~0.3 % faster in frequency and a
-    // few % off in damping than the linearization. Measured: 0.06 % and 0.3 %.
+    // The tap (32 pitch counts, α0 = 0.020 rad: SweepOptions::tap_counts) meets the cubic pitch
+    // law k(α) = 0.3 + 30 α²: 3/4 · 30 α0² / 0.3 = 3 % stiffer at the tap, less as it decays,
+    // so the nonlinear decay runs a few tenths of a % faster in frequency and a few % off in
+    // damping than the linearization. Measured: +0.08 / +0.19 % and +0.1 / +1.4 % at 12 / 13.5
+    // m/s (the scenario's 16-count tap: +0.02 / +0.05 % and +0.03 / +0.4 %).
     EXPECT_NEAR(m.frequency_hz / l.frequency_hz, 1.0, 3e-3) << p.airspeed_mps;
     EXPECT_NEAR(m.damping_ratio / l.damping_ratio, 1.0, 0.03) << p.airspeed_mps;
     // The covariance is that of a noise-free record: tiny, but there.
@@ -190,6 +192,56 @@ TEST_F(Campaign, IdealRigModalFitAndOnsetMatchTheFlutterEigenvalues) {
   // over that span. Measured +0.08 %.
   ASSERT_TRUE(s.extrapolation.found) << s.extrapolation.note;
   EXPECT_NEAR(s.extrapolation.speed_mps / f.flutter_speed_mps, 1.0, 5e-3);
+}
+
+// The demo's fidelity design with the velocity gain correction and the friction feedforward of
+// the demo's `vsds friction` estimate (issue 15's "both"), its relative paths made absolute.
+std::string CorrectedFeedforwardConfig(const std::string& dir) {
+  const std::string demo = vsds::testing::SourceDir() + "/reports/demo/";
+  Json d = ReadJsonFile(demo + "design_fidelity.json");
+  for (const char* dof : {"plunge", "pitch"}) {
+    d["dofs"][dof]["model"] = demo + d["dofs"][dof]["model"].get<std::string>();
+  }
+  d["meso"]["file"] = demo + d["meso"]["file"].get<std::string>();
+  d["restrain"]["airfoil"] = demo + d["restrain"]["airfoil"].get<std::string>();
+  d["velocity_gain_correction_hz"] = 20;
+  d["friction_compensation"] = {{"file", demo + "friction.json"}};
+  const std::string design = dir + "/design_both.json", config = dir + "/controller_both.json";
+  vsds::testing::WriteTextFile(design, d.dump());
+  const auto r = vsds::testing::RunVsds({"synthesize", "--design", design, "--out", config});
+  EXPECT_EQ(r.exit_status, 0) << r.err;
+  return config;
+}
+
+// Issue 15: the tap sized to the encoders (SweepOptions::tap_counts). The written scenario's tap
+// is 32 pitch counts of the default rig (the scenario's 0.01 rad is 16). With it, every one of
+// the 8 taps of the corrected, feedforward controller at 0.8 x case 1's onset measures the
+// flutter mode within the issue's bands of the ideal springs' (damping 10 %, frequency 1 %;
+// measured: damping 0.97-1.04x, frequency 0.994-1.006x). With the scenario's 16-count tap (the
+// old sweep, tap_counts 0) two of the same taps fail the damping bound (1.19x, 2.37x) and five
+// the frequency bound (0.94x-1.024x): the decay falls below one plunge and one pitch count
+// within ~1.3 s, where the realized spring is the encoders' staircase, not the law
+// (reports/bench/tap_resolution.md).
+TEST_F(Campaign, AnEncoderSizedTapMeasuresTheFlutterModeOnTheDefaultRig) {
+  SweepOptions o = Options("sweep_tap_counts");
+  o.config_path = CorrectedFeedforwardConfig(o.out_dir);
+  o.airspeeds = {11.1865};  // 0.8 x the linear onset
+  o.bisect = false;
+  o.duration_s = 30.0;
+  const SweepResult r = RunSweep(o, nullptr);
+  const Json tap = ReadJsonFile(o.out_dir + "/scenarios/case1_sim_11.18650.json")["initial"];
+  const double pitch_count = 2 * M_PI / 10000;  // data/rig/default.json: direct drive, 10 000
+  EXPECT_NEAR(tap["alpha_rad"].get<double>() / pitch_count, o.tap_counts, 1e-9);
+  EXPECT_EQ(tap["h_m"].get<double>(), 0.0);
+  ASSERT_EQ(r.points.size(), 2u);  // sim, then ideal
+  ASSERT_TRUE(r.points[1].figures.flutter_mode);
+  const FlutterModeFigures ideal = *r.points[1].figures.flutter_mode;
+  ASSERT_EQ(r.points[0].taps.size(), 8u);
+  for (const TapFit& t : r.points[0].taps) {
+    ASSERT_TRUE(t.flutter_mode) << t.seed << ": " << t.failure;
+    EXPECT_NEAR(t.flutter_mode->damping_ratio / ideal.damping_ratio, 1.0, 0.10) << t.seed;
+    EXPECT_NEAR(t.flutter_mode->frequency_hz / ideal.frequency_hz, 1.0, 0.01) << t.seed;
+  }
 }
 
 // Identical results for any number of workers (the simulated rig's noise and the tap ensemble
