@@ -76,6 +76,14 @@ def bench_setup(doc, prefix):
     return os.path.join(ROOT, a.build_dir, "bin", "vsds"), work, tmp, a.jobs
 
 
+def demo_tap_args(case):
+    """`vsds sweep` arguments for the tap of the demo's sweep of `case` (its inputs' tap_counts;
+    a sweep from before `--tap-counts` used the scenario's tap, 0), so that a bench's sweeps
+    compare with the demo's ideal-spring columns at the same tap."""
+    inputs = json.load(open(os.path.join(DEMO, "sweep_%s/sweep.json" % case)))["inputs"]
+    return ["--tap-counts", repr(inputs.get("tap_counts", 0))]
+
+
 def estimate_friction(vsds, work):
     """Steps 1-2: the 20 s case-1 log and its `vsds friction` estimate (work/friction.json)."""
     est = os.path.join(work, "friction.json")
@@ -150,7 +158,7 @@ def main():
                     cmd = [vsds, "sweep", "--config", c, "--scenario", scen, "--airspeeds",
                            ",".join(repr(u) for u in speeds), "--rig", "sim", "--no-ideal",
                            "--bisection-tolerance", "0.002", "--duration", "60", "--taps", "1",
-                           "--jobs", str(jobs), "--out", d]
+                           "--jobs", str(jobs), "--out", d] + demo_tap_args(case)
                     if rp:
                         cmd += ["--rig-params", rp]
                     run(cmd)

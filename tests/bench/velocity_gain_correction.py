@@ -138,7 +138,7 @@ def sweeps(vsds, work, cfgs, jobs):
                 vl.run([vsds, "sweep", "--config", cfg, "--scenario", "data/scenarios/%s.json" % case,
                         "--airspeeds", ",".join(repr(f * uf) for f in FACTORS), "--rig", "sim",
                         "--no-ideal", "--bisection-tolerance", "0.002", "--duration", "60",
-                        "--taps", "8", "--jobs", str(jobs), "--out", d])
+                        "--taps", "8", "--jobs", str(jobs), "--out", d] + fc.demo_tap_args(case))
             on, pts = summary(os.path.join(d, "sweep.json"), "sim")
             v = {"onset_ratio": on / ion if on else None, "modes": {}, "lco": {}}
             for f in (0.8, 0.9):
