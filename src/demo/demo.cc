@@ -475,6 +475,9 @@ struct DemoDesign {
   const char* suffix;  // of controller<suffix>.json and synthesize<suffix>_report.txt
   const char* key;     // results.json key of its synthesis figures
 };
+// The controller of the demo's fidelity runs and campaign: the fidelity design (with its velocity
+// gain correction) and the friction feedforward of the demo's own estimate (EstimateRigFriction).
+constexpr const char* kFidelityConfig = "controller_fidelity_friction.json";
 constexpr DemoDesign kDesigns[2] = {
     {"tuned.json", "design", "", "synthesis"},
     {"fidelity.json", "design_fidelity", "_fidelity", "synthesis_fidelity"}};
@@ -534,10 +537,11 @@ std::string SynthesizeController(const DemoOptions& o, const std::string& src, J
 // of the fidelity controller, its log analysed with the identified drive models (friction.json);
 // then the fidelity design with "friction_compensation" naming it (design_fidelity_friction.json)
 // synthesized to controller_fidelity_friction.json, the force loop with the friction feedforward.
-// The runs and the campaign keep controller_fidelity.json: with the feedforward the case-2 LCO
-// amplitudes come out 0.5-0.7 % further below the ideal springs' (just outside the 2 % bound; see
-// reports/bench/friction_compensation.md for its onset and damping). The log is deleted after
-// the estimate (~90 MB of CSV for 20 s).
+// The fidelity runs and the campaign use controller_fidelity_friction.json: the velocity gain
+// correction (fidelity.json) and the feedforward together hold the LCO and raise the onset, and
+// with the sweep's encoder-sized tap they meet the subcritical bands too
+// (reports/bench/tap_resolution.md). The log is deleted after the estimate (~90 MB of CSV for
+// 20 s).
 std::string EstimateRigFriction(const DemoOptions& o, Json* R) {
   const std::string out = o.out_dir;
   bundle::RunOptions ro;
@@ -573,7 +577,7 @@ std::string EstimateRigFriction(const DemoOptions& o, Json* R) {
 // Step 5, one run: scenario `case_name` under controller `ctrl` ("ideal": the ideal-spring rig)
 // for the run duration; writes log, summary and figure data, collects faults and warnings, and
 // returns the run as results.json holds it.
-// `run_name` names the files ("uie-lqg-fidelity": UIE-LQG with controller_fidelity.json).
+// `run_name` names the files ("uie-lqg-fidelity": UIE-LQG with kFidelityConfig).
 DemoRun RunOneController(const DemoOptions& o, const std::string& src, const char* case_name,
                          const sim::Scenario& scenario, const char* ctrl,
                          std::vector<std::string>* warnings, const char* config = "controller.json",
@@ -632,7 +636,7 @@ std::vector<ScenarioResults> RunScenarios(const DemoOptions& o, const std::strin
       sc.runs[i] = RunOneController(o, src, case_name, scenario, kScenarioRuns[i], warnings);
     }
     sc.runs[3] = RunOneController(o, src, case_name, scenario, kControllers[0], warnings,
-                                  "controller_fidelity.json", kScenarioRuns[3]);
+                                  kFidelityConfig, kScenarioRuns[3]);
     scenarios.push_back(sc);
   }
   return scenarios;
@@ -738,7 +742,7 @@ std::string RunCampaign(const DemoOptions& o, const std::string& src,
     const double uf = sc.flutter.flutter_speed_mps;
     campaign::SweepOptions so;
     // The campaign measures the product's spring fidelity: UIE-LQG with the fidelity design.
-    so.config_path = o.out_dir + "/controller_fidelity.json";
+    so.config_path = o.out_dir + "/" + kFidelityConfig;
     so.scenario_path = src + "/" + sc.file;
     for (double f : o.campaign_factors) so.airspeeds.push_back(f * uf);
     so.duration_s = o.campaign_run_s;

@@ -30,13 +30,19 @@ void CheckEveryArtifactIsWritten([[maybe_unused]] const DemoSummary& summary,
   }
   EXPECT_EQ(summary.steps.size(), 9u);
   // Issue 15: the demo's friction estimate becomes the feedforward of the fidelity design's
-  // friction variant (the runs keep controller_fidelity.json, which has none).
+  // friction variant, which the fidelity runs and the campaign use; both carry the fidelity
+  // design's velocity gain correction (data/designs/fidelity.json).
   const Json with = ReadJsonFile(out + "/controller_fidelity_friction.json");
   const Json without = ReadJsonFile(out + "/controller_fidelity.json");
   for (const char* dof : {"plunge", "pitch"}) {
     EXPECT_TRUE(with["dofs"][dof].contains("friction_compensation")) << dof;
     EXPECT_FALSE(without["dofs"][dof].contains("friction_compensation")) << dof;
   }
+  for (const Json* c : {&with, &without}) {
+    EXPECT_EQ((*c)["velocity_gain_correction_hz"].get<double>(), 20.0);
+  }
+  EXPECT_EQ(ReadJsonFile(out + "/summary_case1_uie-lqg-fidelity.json")["config_hash"],
+            with["content_hash"]);
 }
 
 void CheckBothDriveModelsFitAtLeast90Percent([[maybe_unused]] const DemoSummary& summary,
