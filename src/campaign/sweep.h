@@ -83,11 +83,13 @@ struct SweepOptions {
   // the law only while it spans counts. The scenarios' 0.01 rad is 16 pitch counts; at 0.8 x the
   // onset the flutter mode (zeta ~0.19) falls below one count in ~1.3 s, where the realized
   // spring is the staircase, and taps of the same controller then fit zeta 0.20 or 0.40 by seed
-  // (reports/bench/tap_resolution.md). 32 counts: 6 bits of the decay above one count (a
-  // quantization SNR of 6.02 * 6 + 1.76 = 37.9 dB at the tap, about what a lab asks of a
-  // flutter test's excitation), ln 32 = 3.5 e-folds, about 3 periods at zeta 0.19 and 1.7 Hz;
-  // 0.020 rad, where case 1's cubic pitch spring adds 3/4 k2 A^2 / k0 = 3 % stiffness at the
-  // release and less as the tap decays (the ideal springs' fitted mode moves by < 0.1 %).
+  // (reports/bench/tap_resolution.md). 32 counts: the tap spans 2 x 32 = 2^6 levels, a
+  // quantization SNR of 6.02 * 6 + 1.76 = 37.9 dB (a lab sizes a flutter test's excitation well
+  // above the sensor's resolution), and ln 32 = 3.5 e-folds of decay before one count, about 3
+  // periods at zeta 0.19 and 1.7 Hz. Its cost: 32 pitch counts are 0.020 rad, where case 1's
+  // cubic pitch spring adds 3/4 k2 A^2 / k0 = 3 % stiffness at the release and less as the tap
+  // decays; the ideal springs' fitted mode at 0.8 x moves by < 0.1 % against the 16-count tap's,
+  // and at 0.965 x it lies 0.2 % (frequency) and 1.4 % (damping) off the linearization.
   double tap_counts = 32.0;
   ModalFitOptions modal;
   bool IsValid(std::string* error) const;
