@@ -294,6 +294,16 @@ void WriteRunsAndFlutter(std::ostringstream& md, const std::string& out, const D
   md << Figure(out, "flutter_vg.png", "V-g / V-f");
 }
 
+// The controller file of the demo's fidelity runs (and campaign), named by the content hash the
+// case-1 run's summary records: controller_fidelity_friction.json (with the friction feedforward)
+// or controller_fidelity.json.
+const char* FidelityRunConfig(const DemoResults& R) {
+  const bool friction =
+      !R.scenarios.empty() &&
+      Run(R.scenarios[0], "uie-lqg-fidelity").config_hash == R.controller_fidelity_friction_hash;
+  return friction ? "controller_fidelity_friction.json" : "controller_fidelity.json";
+}
+
 // The fidelity design (data/designs/fidelity.json): the source-structure design's UIE-LQG and the
 // fidelity design's against the ideal springs at the scenarios' airspeeds, and what the
 // requirement did to the force loop (synthesis/rejection.h).
@@ -304,7 +314,12 @@ void WriteFidelityDesign(std::ostringstream& md, const DemoResults& R) {
         "`max_sensitivity` of an additive force disturbance (the rig's own inertia and friction) "
         "over its band, with peak |S| <= 2 "
         "(`design_fidelity.json` -> `controller_fidelity.json`, report "
-        "`synthesize_fidelity_report.txt`). Ratios are to the ideal springs; |S| is the sampled "
+        "`synthesize_fidelity_report.txt`"
+     << (std::string(FidelityRunConfig(R)) == "controller_fidelity.json"
+             ? ""
+             : "; the runs below add the friction feedforward of `friction.json`: "
+               "`controller_fidelity_friction.json`")
+     << "). Ratios are to the ideal springs; |S| is the sampled "
         "loop's disturbance sensitivity at 2 Hz.\n\n"
      << "| case | design | α / ideal | h / ideal | frequency / ideal | NRMSE plunge / pitch [%] | "
         "phase lag plunge / pitch [deg] | integral weight x plunge / pitch | |S| 2 Hz plunge / "
@@ -438,7 +453,9 @@ void WriteCampaign(std::ostringstream& md, const std::string& out, const DemoRes
   const std::vector<CampaignCase>& cases = *R.campaign;
   md << "## Campaign (`vsds sweep`)\n\n"
      << "Per scenario, runs at multiples of the linear flutter speed on the ideal springs, under "
-        "UIE-LQG with the fidelity design (`controller_fidelity.json`) and under standard LQG "
+        "UIE-LQG with the fidelity design (`"
+     << FidelityRunConfig(R)
+     << "`) and under standard LQG "
         "(`controller.json`; the same tap, seed and duration on every rig), the "
         "onset bisected on the sustained-oscillation criterion (src/campaign/README.md) and "
         "cross-checked by extrapolating the flutter mode's subcritical damping to zero. Below "

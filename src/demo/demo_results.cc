@@ -428,6 +428,7 @@ DemoResults DemoResultsFromJson(const Json& j, const std::string& source) {
   d.meso = MesoResultsFromJson(r.Child("meso"));
   SynthesisFromJson(r, "synthesis", d.synthesis);
   SynthesisFromJson(r, "synthesis_fidelity", d.synthesis_fidelity);
+  d.controller_fidelity_friction_hash = r.GetString("controller_fidelity_friction_hash");
   for (const JsonReader& s : r.GetObjects("scenarios")) {
     d.scenarios.push_back(ScenarioResultsFromJson(s));
   }

@@ -184,6 +184,9 @@ struct DemoResults {
   DriveIdentification identification[2];
   MesoResults meso;
   SynthesisFigures synthesis[2], synthesis_fidelity[2];  // tuned.json's design, fidelity.json's
+  // Content hash of controller_fidelity_friction.json (the fidelity design with the friction
+  // feedforward): the report names the controller a run used by its summary's config_hash.
+  std::string controller_fidelity_friction_hash;
   std::vector<ScenarioResults> scenarios;
   std::optional<DemoRun> realtime_run;                // absent: the demo skipped it
   std::optional<std::vector<CampaignCase>> campaign;  // absent: the demo skipped it

@@ -43,6 +43,10 @@ void CheckEveryArtifactIsWritten([[maybe_unused]] const DemoSummary& summary,
   }
   EXPECT_EQ(ReadJsonFile(out + "/summary_case1_uie-lqg-fidelity.json")["config_hash"],
             with["content_hash"]);
+  // The report names that controller (by the run's hash, demo_report.cc FidelityRunConfig).
+  EXPECT_NE(vsds::testing::ReadTextFile(out + "/REPORT.md")
+                .find("UIE-LQG with the fidelity design (`controller_fidelity_friction.json`)"),
+            std::string::npos);
 }
 
 void CheckBothDriveModelsFitAtLeast90Percent([[maybe_unused]] const DemoSummary& summary,
