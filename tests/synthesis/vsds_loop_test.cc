@@ -120,6 +120,10 @@ Decay SimulatedFreeDecay(const config::ControllerConfig& cfg, sim::Scenario s, d
   control::DofController ctl[2] = {control::DofController(cfg.dofs.at("plunge"), true),
                                    control::DofController(cfg.dofs.at("pitch"), true)};
   const VirtualLaw* laws[2] = {&s.plunge, &s.pitch};
+  // The runtime's velocity gain correction when the config sets it (runtime/loop.cc; off at 0),
+  // which the realized loop models.
+  VelocityGainCorrection corr[2];
+  for (VelocityGainCorrection& c : corr) c.Configure(cfg.velocity_gain_correction_hz, rate);
   std::vector<double> t, h, a;
   const int n = static_cast<int>(duration_s * rate);
   Decay d;
@@ -132,7 +136,8 @@ Decay SimulatedFreeDecay(const config::ControllerConfig& cfg, sim::Scenario s, d
     const double y[2] = {f.force_n, f.torque_nm};
     double u_v[2];
     for (int i = 0; i < 2; ++i) {
-      u_v[i] = ctl[i].Step(laws[i]->Force(meso.position()[i], meso.velocity()[i]), y[i]);
+      const double v = corr[i].Correct(meso.position()[i], meso.velocity()[i]);
+      u_v[i] = ctl[i].Step(laws[i]->Force(meso.position()[i], v), y[i]);
     }
     t.push_back(f.time_s);
     h.push_back(f.truth_h_m);
