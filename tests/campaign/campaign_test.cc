@@ -418,6 +418,12 @@ TEST_F(Campaign, BadInputExitsWithStatus2) {
     EXPECT_EQ(d.exit_status, 2) << flag;
     EXPECT_NE(d.err.find(flag), std::string::npos) << d.err;
   }
+  // A negative tap size (0 is valid: the scenario's own tap).
+  const auto tap =
+      vsds::testing::RunVsds({"sweep", "--config", config_, "--scenario", Scenario("case1"),
+                              "--airspeeds", "13", "--tap-counts", "-1", "--out", dir_ + "/bad"});
+  EXPECT_EQ(tap.exit_status, 2);
+  EXPECT_NE(tap.err.find("--tap-counts must be in [0, 1e6]"), std::string::npos) << tap.err;
 }
 
 }  // namespace
