@@ -163,9 +163,18 @@ RestrainDesign ReadRestrainDesign(const JsonReader& r, const std::string& design
   d.bandwidth_ratio = r.GetDouble("bandwidth_ratio", d.bandwidth_ratio);
   if (!(d.bandwidth_ratio >= 2) || d.bandwidth_ratio > 100)
     r.Fail("bandwidth_ratio", "expected a ratio in [2, 100]");
-  d.damping_ratio = r.GetDouble("damping_ratio", d.damping_ratio);
-  if (!(d.damping_ratio > 0) || d.damping_ratio > 2)
-    r.Fail("damping_ratio", "expected a damping ratio in (0, 2]");
+  if (r.Has("damping_ratio")) {
+    if (r.Raw().at("damping_ratio").is_array()) {
+      const Eigen::VectorXd z = r.GetVector("damping_ratio");
+      if (z.size() == 0) r.Fail("damping_ratio", "expected at least one damping ratio");
+      d.damping_ratios.assign(z.data(), z.data() + z.size());
+    } else {
+      d.damping_ratios = {r.GetDouble("damping_ratio")};
+    }
+  }
+  for (double z : d.damping_ratios) {
+    if (!(z > 0) || z > 2) r.Fail("damping_ratio", "expected damping ratios in (0, 2]");
+  }
   if (r.Has("frequencies_hz")) {
     const Eigen::VectorXd f = r.GetVector("frequencies_hz");
     if (f.size() == 0) r.Fail("frequencies_hz", "expected at least one frequency");
@@ -224,7 +233,11 @@ RestrainResult DesignRestrain(const RestrainDesign& d, const std::vector<Restrai
   }
 
   RestrainResult res;
-  std::string best_why;
+  // The first candidate's failure (often the softest law's ideal-spring flutter) and the realized
+  // loop's nearest miss (stable, with the highest least damping; else the last unstable one): the
+  // second says what the force loop could not do.
+  std::string best_why, realized_why;
+  double realized_score = -std::numeric_limits<double>::infinity();
   bool found = false;
   Verdict chosen;
   auto try_laws = [&](const VirtualLaw laws[2]) {
@@ -232,6 +245,14 @@ RestrainResult DesignRestrain(const RestrainDesign& d, const std::vector<Restrai
     Verdict v = Check(d, airfoil, laws, by_dof, ctx);
     if (!v.ok) {
       if (best_why.empty()) best_why = v.why;
+      if (v.realized.airspeeds_checked > 0) {
+        const double score =
+            v.realized.spectral_radius_max < 1.0 ? v.realized.min_damping_ratio : -1.0;
+        if (score >= realized_score) {
+          realized_score = score;
+          realized_why = v.why;
+        }
+      }
       return false;
     }
     res.law[0] = laws[0];
@@ -246,12 +267,15 @@ RestrainResult DesignRestrain(const RestrainDesign& d, const std::vector<Restrai
     const VirtualLaw laws[2] = {*d.law[0], *d.law[1]};
     found = try_laws(laws);
   } else {
-    // Softest first: pitch frequency, then plunge frequency, ascending.
-    for (double fa : d.frequencies_hz) {
-      for (double fh : d.frequencies_hz) {
-        const VirtualLaw laws[2] = {LawFor(inertia[0], fh, d.damping_ratio, "restrain plunge"),
-                                    LawFor(inertia[1], fa, d.damping_ratio, "restrain pitch")};
-        if ((found = try_laws(laws))) break;
+    // Each damping ratio in turn; softest first: pitch frequency, then plunge frequency, ascending.
+    for (double z : d.damping_ratios) {
+      for (double fa : d.frequencies_hz) {
+        for (double fh : d.frequencies_hz) {
+          const VirtualLaw laws[2] = {LawFor(inertia[0], fh, z, "restrain plunge"),
+                                      LawFor(inertia[1], fa, z, "restrain pitch")};
+          if ((found = try_laws(laws))) break;
+        }
+        if (found) break;
       }
       if (found) break;
     }
@@ -259,6 +283,9 @@ RestrainResult DesignRestrain(const RestrainDesign& d, const std::vector<Restrai
   if (!found) {
     throw InputError("synthesize: restrain: no restrain law passes its check (" +
                      std::to_string(res.candidates_tried) + " tried; first failure: " + best_why +
+                     (realized_why.empty() || realized_why == best_why
+                          ? std::string()
+                          : "; the realized loop's nearest miss: " + realized_why) +
                      "); lower airspeed_max_mps or allow other frequencies_hz");
   }
   config::RestrainCheck& c = res.check;

@@ -41,10 +41,13 @@ struct RestrainDesign {
   double airspeed_max_mps = 0;  // the campaign's highest airspeed
   double margin = 1.25;         // checked up to margin * airspeed_max_mps
   double wind_off_mps = 0.5;    // the stop sequence releases the airfoil at or below this
-  // ζ_r of each DOF on its own. Moderate on purpose: the realized law lags the commanded one
-  // (force loop, observer, one-sample delay), and on the default rig a pitch restrain law of
-  // 8 Hz went unstable in the loop whatever its damping, 6 Hz at ζ 0.25 held (tests/bundle).
-  double damping_ratio = 0.25;
+  // The candidates' ζ_r of each DOF on its own ("damping_ratio": a number or an array), tried in
+  // this order, each over the whole frequency grid. Moderate on purpose: the realized law lags the
+  // commanded one (force loop, observer, one-sample delay), and on the default rig a pitch
+  // restrain law of 8 Hz went unstable in the loop whatever its damping, 6 Hz at ζ 0.25 held
+  // (tests/bundle). A second, higher value is a fallback for a rig whose realized loop leaves the
+  // first too little damping margin (data/designs/README.md, fidelity.json).
+  std::vector<double> damping_ratios = {0.25};
   // The restrain frequency stays below the drive model's slowest pole / bandwidth_ratio: a force
   // loop renders a spring faithfully a decade below its plant's dynamics (default rig: plunge
   // 50.6 Hz -> 5.1 Hz, pitch 68.6 Hz -> 6.9 Hz).

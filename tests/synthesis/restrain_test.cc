@@ -11,6 +11,7 @@
 
 #include "analysis/flutter.h"
 #include "common/error.h"
+#include "common/json_io.h"
 #include "sim/rig.h"
 #include "sim/scenario.h"
 #include "synthesis/design.h"
@@ -163,6 +164,66 @@ TEST(Restrain, OnTheDemosModelsTheIdealSpringChoiceFluttersAsRealized) {
     EXPECT_NE(std::string(e.what()).find("as the VSDS realizes them are unstable at 21."),
               std::string::npos)
         << e.what();
+  }
+}
+
+// When every candidate is refused, the error names the first failure (the softest law's
+// ideal-spring flutter) and the realized loop's nearest miss, which says what the force loop could
+// not do (a near miss of min_damping_ratio reads as one, not as the softest law's flutter or the
+// stiffest law's instability).
+TEST(Restrain, ASearchWithNoPassingLawNamesTheRealizedLoopsLastRefusal) {
+  RestrainDesign d = Campaign(21.0, 1.05);
+  d.min_damping_ratio = 0.9;  // no aeroelastic mode of a 2-8 Hz, zeta 0.25 law is damped that much
+  try {
+    DesignRestrain(d, DefaultDofs(), DefaultLoop());
+    FAIL() << "a restrain law was accepted with min_damping_ratio 0.9";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("first failure: the restrained airfoil flutters at"), std::string::npos)
+        << what;
+    EXPECT_NE(what.find("the realized loop's nearest miss: the restrain laws as the VSDS "
+                        "realizes them leave an aeroelastic mode damped"),
+              std::string::npos)
+        << what;
+    EXPECT_NE(what.find("below min_damping_ratio 0.9"), std::string::npos) << what;
+  }
+}
+
+// "damping_ratio" is one number or the candidates' damping ratios in the order they are tried.
+TEST(Restrain, DampingRatiosAreANumberOrAListTriedInOrder) {
+  const auto read = [](const std::string& text) {
+    const Json j = Json::parse(text);
+    return ReadRestrainDesign(JsonReader(j, "design.json", "restrain"), "design.json");
+  };
+  EXPECT_EQ(read(R"({"airspeed_max_mps": 21})").damping_ratios, std::vector<double>{0.25});
+  EXPECT_EQ(read(R"({"airspeed_max_mps": 21, "damping_ratio": 0.3})").damping_ratios,
+            std::vector<double>{0.3});
+  EXPECT_EQ(read(R"({"airspeed_max_mps": 21, "damping_ratio": [0.25, 0.3]})").damping_ratios,
+            (std::vector<double>{0.25, 0.3}));
+  for (const char* bad : {R"({"airspeed_max_mps": 21, "damping_ratio": []})",
+                          R"({"airspeed_max_mps": 21, "damping_ratio": [0.25, -1]})",
+                          R"({"airspeed_max_mps": 21, "damping_ratio": [0.25, 3]})"}) {
+    try {
+      read(bad);
+      ADD_FAILURE() << bad << " was accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("damping_ratio"), std::string::npos) << e.what();
+    }
+  }
+  // The first ratio with a passing law wins: [0.25, 0.3] chooses what 0.25 alone chooses, and
+  // [0.3, 0.25] a law of damping ratio 0.3 (c = 2 ζ I ω at the chosen stiffness I ω²).
+  RestrainDesign d = Campaign(21.0, 1.05);
+  const RestrainResult alone = DesignRestrain(d, DefaultDofs(), DefaultLoop());
+  d.damping_ratios = {0.25, 0.3};
+  const RestrainResult first = DesignRestrain(d, DefaultDofs(), DefaultLoop());
+  d.damping_ratios = {0.3, 0.25};
+  const RestrainResult other = DesignRestrain(d, DefaultDofs(), DefaultLoop());
+  const double inertia[2] = {0.851, 2.431e-3};  // case 1's mass and pitch inertia
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_EQ(first.law[i].LinearStiffness(), alone.law[i].LinearStiffness()) << i;
+    EXPECT_EQ(first.law[i].damping, alone.law[i].damping) << i;
+    const double w = std::sqrt(other.law[i].LinearStiffness() / inertia[i]);
+    EXPECT_NEAR(other.law[i].damping, 2 * 0.3 * inertia[i] * w, 1e-9 * other.law[i].damping) << i;
   }
 }
 
