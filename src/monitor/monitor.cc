@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <future>
 #include <sstream>
 
 #include "common/concepts_json.h"
@@ -601,15 +602,25 @@ bool Monitor::Start(std::string* error) {
     }
     port_ = options_.endpoint.port;
   }
-  // The HTTP worker pool is created by the listener thread and inherits its place.
-  server_thread_ = std::thread([this] {
+  // The HTTP worker pool is created by the listener thread and inherits its place. Start returns
+  // once both threads have taken their place (off the loop's CPU, nicer), so no thread of the
+  // monitor shares the loop's CPU even for its first instant (a thread is scheduled, and visible
+  // in /proc, before it runs its first line).
+  std::promise<void> server_placed, publisher_placed;
+  std::future<void> server_ready = server_placed.get_future();
+  std::future<void> publisher_ready = publisher_placed.get_future();
+  server_thread_ = std::thread([this, placed = std::move(server_placed)]() mutable {
     runtime::ConfineHousekeepingThread(options_.housekeeping);
+    placed.set_value();
     server_->listen_after_bind();
   });
-  publisher_thread_ = std::thread([this] {
+  publisher_thread_ = std::thread([this, placed = std::move(publisher_placed)]() mutable {
     runtime::ConfineHousekeepingThread(options_.housekeeping);
+    placed.set_value();
     Publisher();
   });
+  server_ready.wait();
+  publisher_ready.wait();
   return true;
 }
 

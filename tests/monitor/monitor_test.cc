@@ -112,7 +112,18 @@ TEST(Monitor, ItsThreadsLeaveTheLoopsCpuAndYieldToIt) {
   auto state = s.client->Get("/api/state");  // answered: the worker pool exists
   ASSERT_TRUE(state);
   EXPECT_EQ(state->status, 200);
-  const auto threads = vsds::testing::ProcessThreads();
+  // Start() returns once the listener and the publisher took their place; the workers inherit it
+  // from the listener. Under a loaded machine (the suite at -j2) one thread was seen in its
+  // parent's place about once in a hundred runs: wait for the steady state, at most 2 s.
+  const auto in_place = [&](const vsds::testing::ThreadPlace& t) {
+    return t.tid == vsds::testing::CurrentTid() ||
+           (!t.Allows(0) && t.nice == std::min(19, base + 10));
+  };
+  auto threads = vsds::testing::ProcessThreads();
+  for (int i = 0; i < 200 && !std::all_of(threads.begin(), threads.end(), in_place); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    threads = vsds::testing::ProcessThreads();
+  }
   ASSERT_GE(threads.size(), before + 3);  // listener, publisher and at least one worker
   size_t confined = 0;
   for (const auto& t : threads) {
