@@ -268,17 +268,19 @@ RestrainResult DesignRestrain(const RestrainDesign& d, const std::vector<Restrai
     found = try_laws(laws);
   } else {
     // Each damping ratio in turn; softest first: pitch frequency, then plunge frequency, ascending.
-    for (double z : d.damping_ratios) {
-      for (double fa : d.frequencies_hz) {
-        for (double fh : d.frequencies_hz) {
-          const VirtualLaw laws[2] = {LawFor(inertia[0], fh, z, "restrain plunge"),
-                                      LawFor(inertia[1], fa, z, "restrain pitch")};
-          if ((found = try_laws(laws))) break;
+    const auto search = [&] {
+      for (double z : d.damping_ratios) {
+        for (double fa : d.frequencies_hz) {
+          for (double fh : d.frequencies_hz) {
+            const VirtualLaw laws[2] = {LawFor(inertia[0], fh, z, "restrain plunge"),
+                                        LawFor(inertia[1], fa, z, "restrain pitch")};
+            if (try_laws(laws)) return true;
+          }
         }
-        if (found) break;
       }
-      if (found) break;
-    }
+      return false;
+    };
+    found = search();
   }
   if (!found) {
     throw InputError("synthesize: restrain: no restrain law passes its check (" +

@@ -194,25 +194,6 @@ TEST_F(Campaign, IdealRigModalFitAndOnsetMatchTheFlutterEigenvalues) {
   EXPECT_NEAR(s.extrapolation.speed_mps / f.flutter_speed_mps, 1.0, 5e-3);
 }
 
-// The demo's fidelity design with the velocity gain correction and the friction feedforward of
-// the demo's `vsds friction` estimate (issue 15's "both"), its relative paths made absolute.
-std::string CorrectedFeedforwardConfig(const std::string& dir) {
-  const std::string demo = vsds::testing::SourceDir() + "/reports/demo/";
-  Json d = ReadJsonFile(demo + "design_fidelity.json");
-  for (const char* dof : {"plunge", "pitch"}) {
-    d["dofs"][dof]["model"] = demo + d["dofs"][dof]["model"].get<std::string>();
-  }
-  d["meso"]["file"] = demo + d["meso"]["file"].get<std::string>();
-  d["restrain"]["airfoil"] = demo + d["restrain"]["airfoil"].get<std::string>();
-  d["velocity_gain_correction_hz"] = 20;
-  d["friction_compensation"] = {{"file", demo + "friction.json"}};
-  const std::string design = dir + "/design_both.json", config = dir + "/controller_both.json";
-  vsds::testing::WriteTextFile(design, d.dump());
-  const auto r = vsds::testing::RunVsds({"synthesize", "--design", design, "--out", config});
-  EXPECT_EQ(r.exit_status, 0) << r.err;
-  return config;
-}
-
 // Issue 15: the tap sized to the encoders (SweepOptions::tap_counts). The written scenario's tap
 // is 32 pitch counts of the default rig (the scenario's 0.01 rad is 16). With it, the 8-tap
 // ensemble of the corrected, feedforward controller at 0.8 x case 1's onset measures the flutter
@@ -226,7 +207,9 @@ std::string CorrectedFeedforwardConfig(const std::string& dir) {
 // law (reports/bench/tap_resolution.md).
 TEST_F(Campaign, AnEncoderSizedTapMeasuresTheFlutterModeOnTheDefaultRig) {
   SweepOptions o = Options("sweep_tap_counts");
-  o.config_path = CorrectedFeedforwardConfig(o.out_dir);
+  // The demo's fidelity controller: the velocity gain correction of data/designs/fidelity.json and
+  // the friction feedforward of the demo's `vsds friction` estimate (issue 15's "both").
+  o.config_path = vsds::testing::SourceDir() + "/reports/demo/controller_fidelity_friction.json";
   o.airspeeds = {11.1865};  // 0.8 x the linear onset
   o.bisect = false;
   o.duration_s = 30.0;
