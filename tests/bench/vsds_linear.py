@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """The small-amplitude fidelity gap of issue 15, explained with the linearized VSDS loop.
 
-Compares, for both scenarios and the demo's fidelity controller (reports/demo/controller_fidelity.json):
+Compares, for both scenarios and the controller of the demo's campaign
+(reports/demo/controller_fidelity_friction.json: the fidelity design with the friction feedforward):
   * the ideal springs, linear (`vsds flutter`: onset, flutter-mode damping and frequency);
   * the linearized sampled-data VSDS loop on the default rig (`vsds flutter --vsds`,
     synthesis/vsds_loop.h);
@@ -11,7 +12,8 @@ Compares, for both scenarios and the demo's fidelity controller (reports/demo/co
     stays), quantization (encoder 1e9 counts/rev, transducer resolution 0), noise (drive and
     transducer noise and the transducer bias 0), and all three ("linear rig").
 Sweeps: airspeeds 0.8, 0.9, 0.97, 1.03 x the linear ideal onset, 60 s runs, onset bisection to 0.2 %,
-seed 1 (as the demo's). Writes reports/bench/vsds_linear.md and .json.
+seed 1 (as the demo's), and on every variant the tap `vsds sweep` sizes to the default rig's encoders (32 counts),
+so a variant with other encoders gets the same physical tap. Writes reports/bench/vsds_linear.md and .json.
 
     python3 tests/bench/vsds_linear.py --build-dir build [--sweeps DIR] [--jobs 2]
 
@@ -28,12 +30,14 @@ import sys
 import tempfile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-CONFIG = "reports/demo/controller_fidelity.json"
+CONFIG = "reports/demo/controller_fidelity_friction.json"
 FACTORS = (0.8, 0.9, 0.97)
 SWEEP_FACTORS = (0.8, 0.9, 0.97, 1.03)
-VARIANTS = ("nofriction", "noquant", "nonoise", "linear")
+TAP_COUNTS = 32  # vsds sweep's default --tap-counts (SweepOptions::tap_counts)
+VARIANTS = ("nofriction", "noquant", "nonoise", "linear", "plunge10x")
 TITLES = {"nofriction": "no Coulomb/Stribeck", "noquant": "no quantization",
-          "nonoise": "no noise", "linear": "all three off"}
+          "nonoise": "no noise", "linear": "all three off",
+          "plunge10x": "plunge encoder 10x finer"}
 
 
 def setv(node, key, value):
@@ -57,8 +61,31 @@ def variant(base, name):
             setv(c, "input_noise_v", 0.0)
             setv(c["transducer"], "noise", 0.0)
             setv(c["transducer"], "bias", 0.0)
+    if name == "plunge10x":
+        setv(r["plunge"]["encoder"], "counts_per_rev", 1e5)
     r["name"] = "default-" + name
     return r
+
+
+def q_per_count(rig, dof):
+    e = rig[dof]["encoder"]
+    val = lambda k: e[k]["value"] if isinstance(e[k], dict) else e[k]
+    return val("travel_per_motor_rev") / val("counts_per_rev")
+
+
+def default_rig_tap(scen_path, base, out_path):
+    """The scenario with the tap `vsds sweep` gives it on the default rig (TAP_COUNTS of that rig's
+    encoders, SizeTapToEncoders in src/campaign/sweep.cc), for runs with --tap-counts 0: every
+    variant then gets the same physical tap, not one sized to its own (changed) encoders."""
+    s = json.load(open(os.path.join(ROOT, scen_path)))
+    x0 = s["initial"]
+    counts = max(abs(x0.get("h_m", 0.0)) / q_per_count(base, "plunge"),
+                 abs(x0.get("alpha_rad", 0.0)) / q_per_count(base, "pitch"))
+    for k in ("h_m", "alpha_rad", "h_dot_m_s", "alpha_dot_rad_s"):
+        if k in x0:
+            x0[k] *= TAP_COUNTS / counts
+    json.dump(s, open(out_path, "w"), indent=1)
+    return out_path
 
 
 def run(cmd):
@@ -111,12 +138,14 @@ def main():
         demo = os.path.join(ROOT, "reports/demo/sweep_%s/sweep.json" % case)
         c = {"ideal_linear_onset_mps": uf, "vsds_linear": lin["vsds_linear"],
              "ideal_sweep": sweep_summary(demo, "ideal"), "default_sweep": sweep_summary(demo, "sim")}
+        tapped = default_rig_tap(scen, base, os.path.join(sweeps, "%s_default_tap.json" % case))
         for v in VARIANTS:
             d = os.path.join(sweeps, "sweep_%s_%s" % (v, case))
             if not os.path.exists(os.path.join(d, "sweep.json")):
                 rig = os.path.join(sweeps, "rig_%s.json" % v)
                 json.dump(variant(base, v), open(rig, "w"), indent=1)
-                run([vsds, "sweep", "--config", CONFIG, "--scenario", scen, "--airspeeds",
+                run([vsds, "sweep", "--config", CONFIG, "--scenario", tapped, "--tap-counts", "0",
+                     "--airspeeds",
                      ",".join(repr(u) for u in speeds), "--rig", "sim", "--rig-params", rig,
                      "--no-ideal", "--bisection-tolerance", "0.002", "--duration", "60",
                      "--taps", "1", "--jobs", str(a.jobs), "--out", d])
