@@ -34,10 +34,10 @@ CONFIG = "reports/demo/controller_fidelity_friction.json"
 FACTORS = (0.8, 0.9, 0.97)
 SWEEP_FACTORS = (0.8, 0.9, 0.97, 1.03)
 TAP_COUNTS = 32  # vsds sweep's default --tap-counts (SweepOptions::tap_counts)
-VARIANTS = ("nofriction", "noquant", "nonoise", "linear", "plunge10x")
+VARIANTS = ("nofriction", "noquant", "nonoise", "linear", "plunge10x", "pitch10x")
 TITLES = {"nofriction": "no Coulomb/Stribeck", "noquant": "no quantization",
           "nonoise": "no noise", "linear": "all three off",
-          "plunge10x": "plunge encoder 10x finer"}
+          "plunge10x": "plunge encoder 10x finer", "pitch10x": "pitch encoder 10x finer"}
 
 
 def setv(node, key, value):
@@ -61,8 +61,8 @@ def variant(base, name):
             setv(c, "input_noise_v", 0.0)
             setv(c["transducer"], "noise", 0.0)
             setv(c["transducer"], "bias", 0.0)
-    if name == "plunge10x":
-        setv(r["plunge"]["encoder"], "counts_per_rev", 1e5)
+    if name in ("plunge10x", "pitch10x"):
+        setv(r[name[:-3]]["encoder"], "counts_per_rev", 1e5)
     r["name"] = "default-" + name
     return r
 
