@@ -43,7 +43,9 @@ void AddSweep(CLI::App& app, const char* name, const char* purpose) {
       ->check(CLI::IsMember(control::ControllerKindNames()))
       ->default_str(control::ToString(o.controller));
   sub->add_option("--duration", o.duration_s, "Running time of each run, s")->capture_default_str();
-  AddSeedOption(sub, &o.seed, "Rig noise seed of every run");
+  AddSeedOption(sub, &o.seed,
+                "Rig noise seed of the grid and bisection runs (the taps' and onset seeds' "
+                "derive from it)");
   sub->add_option("--taps", o.taps,
                   "Free-decay taps per airspeed below flutter, each with its own seed (1 = the "
                   "grid run alone)")
@@ -59,6 +61,10 @@ void AddSweep(CLI::App& app, const char* name, const char* purpose) {
   sub->add_option("--jobs", o.jobs, "Parallel runs (0 = one per core)")->capture_default_str();
   sub->add_flag("--no-ideal", args->no_ideal, "Do not run the ideal springs beside --rig sim");
   sub->add_flag("--no-bisect", args->no_bisect, "Grid only: no bisection of the onset speed");
+  sub->add_option("--onset-seeds", o.onset_seeds,
+                  "Onset bisections per seeded rig, each with its own seed (the first: --seed); "
+                  "their mean and standard error beside the first's (the ideal springs: one)")
+      ->capture_default_str();
   sub->add_option("--bisection-tolerance", o.bisection_relative_tolerance,
                   "Relative bracket width at which the onset bisection stops")
       ->capture_default_str();

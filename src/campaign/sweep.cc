@@ -106,6 +106,8 @@ bool SweepOptions::IsValid(std::string* error) const {
   if (!(tap_counts >= 0) || tap_counts > 1e6) return fail("--tap-counts must be in [0, 1e6]");
   if (taps < 1 || taps > kMaxTaps)
     return fail("--taps must be in [1, " + std::to_string(kMaxTaps) + "]");
+  if (onset_seeds < 1 || onset_seeds > kMaxTaps)
+    return fail("--onset-seeds must be in [1, " + std::to_string(kMaxTaps) + "]");
   return modal.IsValid(error);
 }
 
@@ -325,9 +327,10 @@ void FitBelowFlutter(const Context& c, const bundle::RunReport& report,
 // The progress line of one point (without its timings).
 std::string PointLine(const SweepPoint& p) {
   const PointFigures& f = p.figures;
-  std::string line = p.rig + " " + FormatFixed(p.airspeed_mps, 4) + " m/s" +
-                     (p.bisection ? " (bisection)" : "") +
-                     (p.tap > 0 ? " (tap " + std::to_string(p.tap + 1) + ")" : "") + ": ";
+  std::string line =
+      p.rig + " " + FormatFixed(p.airspeed_mps, 4) + " m/s" + (p.bisection ? " (bisection)" : "") +
+      (p.tap > 0 ? " (tap " + std::to_string(p.tap + 1) + ")" : "") +
+      (p.chain > 0 ? " (onset seed " + std::to_string(p.chain + 1) + ")" : "") + ": ";
   if (f.sustained) {
     return line + (f.lco ? "LCO" : "growing") + ", alpha " +
            FormatFixed(f.alpha_amplitude_rad * 180 / M_PI, 3) + " deg, " +
@@ -344,8 +347,11 @@ std::string PointLine(const SweepPoint& p) {
   return line + "decays, no modal fit (" + p.fit.failure + ")";
 }
 
-SweepPoint RunOne(Context& c, const std::string& rig, double airspeed, bool bisection,
-                  int tap = 0) {
+// One run: a grid or bisection run (tap 0, the sweep's seed), a tap of the ensemble (tap > 0: its
+// seed and SweepOptions::tap_duration_s), or a run of onset chain `chain` (its seed, the full
+// duration).
+SweepPoint RunOne(Context& c, const std::string& rig, double airspeed, bool bisection, int tap = 0,
+                  int chain = 0) {
   const SweepOptions& o = c.o;
   const auto t0 = std::chrono::steady_clock::now();
   bundle::RunOptions ro;
@@ -355,7 +361,7 @@ SweepPoint RunOne(Context& c, const std::string& rig, double airspeed, bool bise
   ro.rig_params_path = o.rig_params_path;
   ro.controller = o.controller;
   ro.duration_s = tap > 0 ? o.TapDuration() : o.duration_s;
-  ro.seed = TapSeed(o.seed, tap);
+  ro.seed = TapSeed(o.seed, tap > 0 ? tap : chain);
   runtime::RunTrace trace;
   ro.trace_out = &trace;
   const bundle::RunReport report = bundle::ExecuteRun(ro);
@@ -366,6 +372,7 @@ SweepPoint RunOne(Context& c, const std::string& rig, double airspeed, bool bise
   p.airspeed_mps = airspeed;
   p.bisection = bisection;
   p.tap = tap;
+  p.chain = chain;
   p.final_state = report.final_state;
   MeasureOscillation(c, report.summary, trace, &p);
   FitBelowFlutter(c, report, trace, &p);
@@ -374,6 +381,24 @@ SweepPoint RunOne(Context& c, const std::string& rig, double airspeed, bool bise
   c.Report(PointLine(p) + " [run " + FormatFixed(run_secs, 1) + " s, analysis " +
            FormatFixed(secs - run_secs, 1) + " s]");
   return p;
+}
+
+// Mean, sample standard deviation and standard error of the mean of `x` (not empty). A
+// deterministic sample (runs that ignore the seed) has no spread: 0; fewer than two values: NaN.
+void MeanScatterError(const std::vector<double>& x, bool deterministic, double* mean,
+                      double* scatter, double* se) {
+  double s = 0, ss = 0;
+  for (double v : x) s += v;
+  *mean = s / double(x.size());
+  for (double v : x) ss += (v - *mean) * (v - *mean);
+  if (deterministic) {
+    *scatter = *se = 0.0;
+  } else if (x.size() < 2) {
+    *scatter = *se = std::nan("");
+  } else {
+    *scatter = std::sqrt(ss / double(x.size() - 1));
+    *se = *scatter / std::sqrt(double(x.size()));
+  }
 }
 
 // Mean, sample standard deviation and standard error of the taps' flutter modes.
@@ -389,18 +414,9 @@ std::optional<EnsembleFigures> EnsembleOf(const std::vector<TapFit>& taps, bool 
   if (m.empty()) return std::nullopt;
   e.fitted = deterministic ? taps_represented : static_cast<int>(m.size());
   auto stats = [&](double FlutterModeFigures::*field, double* mean, double* scatter, double* se) {
-    double s = 0, ss = 0;
-    for (const FlutterModeFigures* x : m) s += x->*field;
-    *mean = s / double(m.size());
-    for (const FlutterModeFigures* x : m) ss += (x->*field - *mean) * (x->*field - *mean);
-    if (deterministic) {
-      *scatter = *se = 0.0;
-    } else if (m.size() < 2) {
-      *scatter = *se = std::nan("");
-    } else {
-      *scatter = std::sqrt(ss / double(m.size() - 1));
-      *se = *scatter / std::sqrt(double(m.size()));
-    }
+    std::vector<double> x;
+    for (const FlutterModeFigures* f : m) x.push_back(f->*field);
+    MeanScatterError(x, deterministic, mean, scatter, se);
   };
   stats(&FlutterModeFigures::frequency_hz, &e.frequency_hz, &e.frequency_scatter_hz,
         &e.frequency_standard_error_hz);
@@ -448,6 +464,68 @@ OnsetEstimate Bracket(const std::vector<const SweepPoint*>& grid) {
         break;
       }
     }
+  }
+  return e;
+}
+
+// Onset chain `chain` of `rig` from the grid's bracket (Bracket()): chain 0 bisects it with the
+// sweep's seed; a chain > 0 first re-runs the bracket's two ends with its own seed (two of its
+// `runs`), and bisects only while they still bracket. The chain's runs are appended to `runs`.
+OnsetEstimate BisectChain(Context& c, const std::string& rig, const OnsetEstimate& grid_bracket,
+                          int chain, std::vector<SweepPoint>* runs) {
+  const SweepOptions& o = c.o;
+  OnsetEstimate b = grid_bracket;
+  if (!b.found) return b;
+  double lo = b.bracket_low_mps, hi = b.bracket_high_mps;
+  if (chain > 0) {
+    runs->push_back(RunOne(c, rig, lo, true, 0, chain));
+    const bool low_sustained = runs->back().figures.sustained;
+    runs->push_back(RunOne(c, rig, hi, true, 0, chain));
+    const bool high_sustained = runs->back().figures.sustained;
+    b.runs += 2;
+    if (low_sustained || !high_sustained) {
+      b.found = false;
+      b.note = "with seed " + std::to_string(TapSeed(o.seed, chain)) + " the grid's bracket " +
+               FormatFixed(lo, 4) + " / " + FormatFixed(hi, 4) + " m/s does not bracket (" +
+               (low_sustained ? "sustained" : "no sustained oscillation") + " at the low end, " +
+               (high_sustained ? "sustained" : "none") + " at the high end)";
+      return b;
+    }
+  }
+  const int max_runs = o.max_bisection_runs + (chain > 0 ? 2 : 0);
+  while (o.bisect && (hi - lo) / lo > o.bisection_relative_tolerance && b.runs < max_runs) {
+    const double mid = 0.5 * (lo + hi);
+    runs->push_back(RunOne(c, rig, mid, true, 0, chain));
+    ++b.runs;
+    (runs->back().figures.sustained ? hi : lo) = mid;
+  }
+  b.bracket_low_mps = lo;
+  b.bracket_high_mps = hi;
+  b.speed_mps = 0.5 * (lo + hi);
+  if (!o.bisect) {
+    b.note +=
+        (b.note.empty() ? "" : "; ") + std::string("the grid bracket's midpoint (no bisection)");
+  } else if ((hi - lo) / lo > o.bisection_relative_tolerance) {
+    b.note +=
+        (b.note.empty() ? "" : "; ") + std::string("stopped at the run limit before the tolerance");
+  }
+  return b;
+}
+
+// The chains' mean onset, scatter and standard error (OnsetEnsemble).
+OnsetEnsemble EnsembleOfChains(std::vector<OnsetEnsemble::Chain> chains, bool deterministic) {
+  OnsetEnsemble e;
+  e.chains = std::move(chains);
+  e.deterministic = deterministic;
+  std::vector<double> speeds;
+  for (const OnsetEnsemble::Chain& ch : e.chains) {
+    if (ch.bisection.found) speeds.push_back(ch.bisection.speed_mps);
+  }
+  e.found = static_cast<int>(speeds.size());
+  if (speeds.empty()) {
+    e.mean_mps = e.scatter_mps = e.standard_error_mps = std::nan("");
+  } else {
+    MeanScatterError(speeds, deterministic, &e.mean_mps, &e.scatter_mps, &e.standard_error_mps);
   }
   return e;
 }
@@ -521,6 +599,22 @@ Json OnsetJson(const OnsetEstimate& e) {
   return j;
 }
 
+Json OnsetEnsembleJson(const OnsetEnsemble& e) {
+  auto num = [](double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); };
+  Json chains = Json::array();
+  for (const OnsetEnsemble::Chain& ch : e.chains) {
+    Json j = OnsetJson(ch.bisection);
+    j["seed"] = ch.seed;
+    chains.push_back(j);
+  }
+  return {{"chains", chains},
+          {"deterministic", e.deterministic},
+          {"found", e.found},
+          {"mean_mps", num(e.mean_mps)},
+          {"scatter_mps", num(e.scatter_mps)},
+          {"standard_error_mps", num(e.standard_error_mps)}};
+}
+
 Json FlutterModeJson(const FlutterModeFigures& m) {
   return {{"frequency_hz", m.frequency_hz},
           {"frequency_std_hz", m.frequency_std_hz},
@@ -588,6 +682,16 @@ std::string SweepResult::BriefReport() const {
         s << "not found (" << e->note << ")";
       }
     }
+    if (r.onset_ensemble && !r.onset_ensemble->deterministic) {
+      const OnsetEnsemble& e = *r.onset_ensemble;
+      s << "; bisection over " << e.chains.size() << " seeds: ";
+      if (e.found == 0) {
+        s << "none found";
+      } else {
+        s << "mean " << FormatFixed(e.mean_mps, 4) << " +- " << FormatFixed(e.standard_error_mps, 4)
+          << " m/s (scatter " << FormatFixed(e.scatter_mps, 4) << ", " << e.found << " found)";
+      }
+    }
   }
   return s.str();
 }
@@ -633,9 +737,9 @@ SweepResult RunSweep(const SweepOptions& o,
   RunParallel(grid.size(), o.jobs,
               [&](size_t k) { grid[k] = RunOne(c, rigs[k / n], o.airspeeds[k % n], false); });
 
-  // Then, over the same pool, one task per rig for its bisection (a sequential chain) and one per
-  // ensemble tap (taps 2..N of each grid point below flutter on a seeded rig): the chains first,
-  // so that they start at once and the taps fill the other workers.
+  // Then, over the same pool, one task per onset chain (a sequential bisection; onset_seeds per
+  // seed-dependent rig) and one per ensemble tap (taps 2..N of each grid point below flutter on a
+  // seeded rig): the chains first, so that they start at once and the taps fill the other workers.
   struct TapTask {
     size_t point;
     int tap;
@@ -646,45 +750,53 @@ SweepResult RunSweep(const SweepOptions& o,
     for (int t = 1; t < o.taps; ++t) tap_tasks.push_back({k, t});
   }
   std::vector<SweepPoint> tap_runs(tap_tasks.size());
-  std::vector<std::vector<SweepPoint>> extra(rigs.size());
-  std::vector<RigSweep> rig_sweeps(rigs.size());
+  // The onset chains: one per seed on a seed-dependent rig, one on the ideal springs.
+  struct ChainTask {
+    size_t rig;
+    int chain;
+  };
+  std::vector<ChainTask> chain_tasks;
+  for (size_t r = 0; r < rigs.size(); ++r) {
+    const int chains = SeedDependent(rigs[r]) ? o.onset_seeds : 1;
+    for (int j = 0; j < chains; ++j) chain_tasks.push_back({r, j});
+  }
+  std::vector<OnsetEstimate> brackets(rigs.size()), chain_results(chain_tasks.size());
+  std::vector<std::vector<SweepPoint>> chain_runs(chain_tasks.size());
+  for (size_t r = 0; r < rigs.size(); ++r) brackets[r] = Bracket(PointsOf(grid, rigs[r]));
   {
     std::lock_guard<std::mutex> lock(c.progress_mutex);
-    c.runs_planned += (o.bisect ? rigs.size() * o.max_bisection_runs : 0) + tap_tasks.size();
+    for (const ChainTask& t : chain_tasks) {
+      if (brackets[t.rig].found)
+        c.runs_planned += (o.bisect ? o.max_bisection_runs : 0) + (t.chain > 0 ? 2 : 0);
+    }
+    c.runs_planned += tap_tasks.size();
   }
-  RunParallel(rigs.size() + tap_tasks.size(), o.jobs, [&](size_t task) {
-    if (task >= rigs.size()) {
-      const TapTask& t = tap_tasks[task - rigs.size()];
-      tap_runs[task - rigs.size()] =
+  RunParallel(chain_tasks.size() + tap_tasks.size(), o.jobs, [&](size_t task) {
+    if (task >= chain_tasks.size()) {
+      const TapTask& t = tap_tasks[task - chain_tasks.size()];
+      tap_runs[task - chain_tasks.size()] =
           RunOne(c, grid[t.point].rig, grid[t.point].airspeed_mps, false, t.tap);
       return;
     }
-    const size_t r = task;
-    RigSweep& rs = rig_sweeps[r];
-    rs.rig = rigs[r];
-    rs.bisection = Bracket(PointsOf(grid, rigs[r]));
-    OnsetEstimate& b = rs.bisection;
-    if (b.found && o.bisect) {
-      double lo = b.bracket_low_mps, hi = b.bracket_high_mps;
-      while ((hi - lo) / lo > o.bisection_relative_tolerance && b.runs < o.max_bisection_runs) {
-        const double mid = 0.5 * (lo + hi);
-        extra[r].push_back(RunOne(c, rigs[r], mid, true));
-        ++b.runs;
-        (extra[r].back().figures.sustained ? hi : lo) = mid;
-      }
-      b.bracket_low_mps = lo;
-      b.bracket_high_mps = hi;
-      if ((hi - lo) / lo > o.bisection_relative_tolerance) {
-        b.note += (b.note.empty() ? "" : "; ") +
-                  std::string("stopped at the run limit before the tolerance");
-      }
-    }
-    if (b.found) b.speed_mps = 0.5 * (b.bracket_low_mps + b.bracket_high_mps);
-    if (b.found && !o.bisect) {
-      b.note +=
-          (b.note.empty() ? "" : "; ") + std::string("the grid bracket's midpoint (no bisection)");
-    }
+    const ChainTask& t = chain_tasks[task];
+    chain_results[task] = BisectChain(c, rigs[t.rig], brackets[t.rig], t.chain, &chain_runs[task]);
   });
+  std::vector<RigSweep> rig_sweeps(rigs.size());
+  std::vector<std::vector<SweepPoint>> extra(rigs.size());  // chain 0's runs: the sweep's points
+  std::vector<std::vector<OnsetEnsemble::Chain>> chains(rigs.size());
+  for (size_t i = 0; i < chain_tasks.size(); ++i) {
+    const ChainTask& t = chain_tasks[i];
+    if (t.chain == 0) {
+      rig_sweeps[t.rig].bisection = chain_results[i];
+      extra[t.rig] = std::move(chain_runs[i]);
+    }
+    chains[t.rig].push_back({TapSeed(o.seed, t.chain), chain_results[i]});
+  }
+  for (size_t r = 0; r < rigs.size(); ++r) {
+    rig_sweeps[r].rig = rigs[r];
+    if (o.onset_seeds > 1)
+      rig_sweeps[r].onset_ensemble = EnsembleOfChains(chains[r], !SeedDependent(rigs[r]));
+  }
   for (size_t k = 0; k < grid.size(); ++k) {
     SweepPoint& p = grid[k];
     if (!BelowFlutter(p) || p.taps.empty()) continue;  // p.taps: tap 0 (FitBelowFlutter)
@@ -736,10 +848,14 @@ Json SweepToJson(const SweepOptions& o, const SweepResult& r) {
                  {"airspeeds_mps", o.airspeeds}};
   j["method"] = {
       {"lco_criterion",
-       "analysis::LcoMetrics.lco over the last quarter of each run: alpha amplitude >= 5e-3 rad, "
-       "amplitude steady within 10 %, at least 3 cycles"},
+       "SustainedOscillation over the last quarter of each run: alpha amplitude >= " +
+           FormatSignificant(analysis::LcoOptions().min_alpha_amplitude_rad, 3) +
+           " rad, at least " + std::to_string(analysis::LcoOptions().min_cycles) +
+           " cycles, second half's amplitude >= (1 - " + FormatSignificant(o.max_decay, 3) +
+           ") x the first half's"},
       {"bisection_relative_tolerance", o.bisection_relative_tolerance},
       {"max_bisection_runs", o.max_bisection_runs},
+      {"onset_seeds", o.onset_seeds},
       {"extrapolation_points", o.extrapolation_points},
       {"tap_ensemble",
        "below flutter, taps free decays per grid airspeed, tap k with seed TapSeed(seed, k) "
@@ -757,10 +873,10 @@ Json SweepToJson(const SweepOptions& o, const SweepResult& r) {
                   r.linear_flutter_found ? Json(r.linear_flutter_frequency_hz) : Json(nullptr)}};
   Json rigs = Json::array();
   for (const RigSweep& s : r.rigs) {
-    rigs.push_back(
-        {{"rig", s.rig},
-         {"onset",
-          {{"bisection", OnsetJson(s.bisection)}, {"extrapolation", OnsetJson(s.extrapolation)}}}});
+    Json onset = {{"bisection", OnsetJson(s.bisection)},
+                  {"extrapolation", OnsetJson(s.extrapolation)}};
+    if (s.onset_ensemble) onset["ensemble"] = OnsetEnsembleJson(*s.onset_ensemble);
+    rigs.push_back({{"rig", s.rig}, {"onset", onset}});
   }
   j["rigs"] = rigs;
   Json pts = Json::array();

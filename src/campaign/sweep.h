@@ -54,6 +54,15 @@ struct SweepOptions {
   bool bisect = true;
   double bisection_relative_tolerance = 1e-3;
   int max_bisection_runs = 12;
+  // Bisection chains per seed-dependent rig (the ideal springs' runs do not depend on the seed:
+  // one chain). Chain j runs with the seed TapSeed(seed, j); chain 0 is the grid's own seed and
+  // its bisection is RigSweep::bisection, as with 1. A chain j > 0 first re-runs the grid
+  // bracket's two ends with its seed, and bisects only when they still bracket. Why: near the
+  // onset the simulated rig's dry friction and quantization keep a small oscillation whose
+  // amplitude depends on the noise, and the bisected onset of case 2 scatters by 0.2 % (one
+  // standard deviation) from seed to seed on the default rig, two thirds of the 0.3 %
+  // band; one chain cannot judge that band, the mean of 8 (standard error ~0.07 %) can.
+  int onset_seeds = 1;
   // The onset criterion's decay bound (SustainedOscillation). 0.02: a decaying tap passes it only
   // when ζ < ln(1/0.98) / (ω T/2), 2.4e-4 for the 1.8 Hz flutter mode over the 7.5 s half
   // window of a 60 s run; LcoOptions' 10 % would pass ζ up to 1.2e-3 and put the onset 0.3 %
@@ -201,7 +210,8 @@ struct TapFit {
 
 struct SweepPoint {
   std::string rig;
-  int tap = 0;  // the tap this run is (ensemble runs; grid and bisection runs are tap 0)
+  int tap = 0;    // the tap this run is (ensemble runs; grid and bisection runs are tap 0)
+  int chain = 0;  // the onset chain of a bisection run (SweepOptions::onset_seeds)
   double airspeed_mps = 0.0;
   bool bisection = false;  // a bisection run (not a grid point)
   std::string final_state;
@@ -229,9 +239,24 @@ struct OnsetEstimate {
   std::vector<double> points_mps;                        // extrapolation: airspeeds used
 };
 
+// The bisection over SweepOptions::onset_seeds chains: each chain's estimate (chain 0 is
+// RigSweep::bisection) and the mean, sample standard deviation and standard error of the found
+// ones. deterministic: a rig whose runs ignore the seed (one chain, scatter 0).
+struct OnsetEnsemble {
+  struct Chain {
+    uint64_t seed = 0;
+    OnsetEstimate bisection;
+  };
+  std::vector<Chain> chains;
+  bool deterministic = false;
+  int found = 0;
+  double mean_mps = 0.0, scatter_mps = 0.0, standard_error_mps = 0.0;  // NaN spread: < 2 found
+};
+
 struct RigSweep {
   std::string rig;
   OnsetEstimate bisection, extrapolation;
+  std::optional<OnsetEnsemble> onset_ensemble;  // when SweepOptions::onset_seeds > 1
 };
 
 struct SweepResult {

@@ -259,6 +259,67 @@ TEST_F(Campaign, JobsDoNotChangeTheResult) {
   EXPECT_EQ(dumps[0], dumps[1]);
 }
 
+// Each onset chain is the bisection that a sweep with the chain's seed makes: the chain re-runs
+// the grid's bracket ends with its seed (the runs that sweep's grid makes) and bisects the same
+// way, so a second code path, the plain sweep, must give the same speed bit for bit. The ensemble
+// is the chains' mean and standard error; the ideal springs ignore the seed: one chain, no spread.
+TEST_F(Campaign, OnsetChainsAreTheBisectionsOfTheirOwnSeeds) {
+  SweepOptions o = Options("sweep_onset_seeds");
+  o.airspeeds = {13.5, 14.6};  // case 1: 0.965 and 1.044 x the linear onset
+  o.duration_s = 12.0;
+  o.taps = 1;
+  o.bisection_relative_tolerance = 5e-3;
+  o.onset_seeds = 3;
+  const SweepResult r = RunSweep(o, nullptr);
+  ASSERT_EQ(r.rigs.size(), 2u);
+  const RigSweep& sim = r.rigs[0];
+  const RigSweep& ideal = r.rigs[1];
+  ASSERT_TRUE(sim.onset_ensemble && ideal.onset_ensemble);
+  ASSERT_TRUE(ideal.bisection.found) << ideal.bisection.note;
+  ASSERT_EQ(ideal.onset_ensemble->chains.size(), 1u);
+  EXPECT_TRUE(ideal.onset_ensemble->deterministic);
+  EXPECT_EQ(ideal.onset_ensemble->mean_mps, ideal.bisection.speed_mps);
+  EXPECT_EQ(ideal.onset_ensemble->standard_error_mps, 0.0);
+
+  const OnsetEnsemble& e = *sim.onset_ensemble;
+  ASSERT_EQ(e.chains.size(), 3u);
+  EXPECT_FALSE(e.deterministic);
+  EXPECT_EQ(e.chains[0].seed, o.seed);
+  EXPECT_EQ(e.chains[0].bisection.speed_mps, sim.bisection.speed_mps);
+  EXPECT_EQ(e.chains[0].bisection.runs, sim.bisection.runs);
+  std::vector<double> found;
+  for (size_t j = 0; j < e.chains.size(); ++j) {
+    const OnsetEstimate& b = e.chains[j].bisection;
+    if (b.found) found.push_back(b.speed_mps);
+    if (j == 0) continue;
+    SweepOptions q = o;
+    q.seed = TapSeed(o.seed, static_cast<int>(j));
+    EXPECT_EQ(e.chains[j].seed, q.seed);
+    q.onset_seeds = 1;
+    q.with_ideal = false;
+    q.out_dir = vsds::testing::MakeTempDir("sweep_onset_seed" + std::to_string(j));
+    const OnsetEstimate alone = RunSweep(q, nullptr).rigs[0].bisection;
+    EXPECT_EQ(b.found, alone.found) << b.note << " / " << alone.note;
+    if (!b.found || !alone.found) continue;
+    EXPECT_EQ(b.speed_mps, alone.speed_mps) << "chain " << j;
+    EXPECT_EQ(b.runs, alone.runs + 2) << "chain " << j;  // + the bracket's two ends
+  }
+  ASSERT_EQ(e.found, static_cast<int>(found.size()));
+  ASSERT_GE(found.size(), 2u);
+  double mean = 0, ss = 0;
+  for (double v : found) mean += v / double(found.size());
+  for (double v : found) ss += (v - mean) * (v - mean);
+  EXPECT_NEAR(e.mean_mps, mean, 1e-12);
+  EXPECT_NEAR(e.scatter_mps, std::sqrt(ss / double(found.size() - 1)), 1e-12);
+  EXPECT_NEAR(e.standard_error_mps, e.scatter_mps / std::sqrt(double(found.size())), 1e-12);
+  // The JSON carries every chain and the figures.
+  const Json j = ReadJsonFile(o.out_dir + "/sweep.json");
+  const Json& je = j["rigs"][0]["onset"]["ensemble"];
+  EXPECT_EQ(je["chains"].size(), 3u);
+  EXPECT_EQ(je["mean_mps"].get<double>(), e.mean_mps);
+  EXPECT_EQ(j["method"]["onset_seeds"].get<int>(), 3);
+}
+
 // The ensemble's standard error on a seeded rig, checked by independent repetition: two
 // ensembles from different sweep seeds (disjoint taps) estimate the same mode, so their means
 // differ by a normal deviate of standard deviation sqrt(se1^2 + se2^2). 4 of those: a false
@@ -401,7 +462,7 @@ TEST_F(Campaign, BadInputExitsWithStatus2) {
   EXPECT_NE(longer.err.find("--duration 700.0 s at 10000 Hz"), std::string::npos) << longer.err;
   EXPECT_NE(longer.err.find("at most 6000001 samples"), std::string::npos) << longer.err;
   EXPECT_FALSE(std::filesystem::exists(dir_ + "/long"));
-  for (const char* flag : {"--taps", "--tap-duration"}) {
+  for (const char* flag : {"--taps", "--tap-duration", "--onset-seeds"}) {
     const auto d =
         vsds::testing::RunVsds({"sweep", "--config", config_, "--scenario", Scenario("case1"),
                                 "--airspeeds", "13", flag, "0", "--out", dir_ + "/bad"});
