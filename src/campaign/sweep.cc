@@ -600,7 +600,6 @@ Json OnsetJson(const OnsetEstimate& e) {
 }
 
 Json OnsetEnsembleJson(const OnsetEnsemble& e) {
-  auto num = [](double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); };
   Json chains = Json::array();
   for (const OnsetEnsemble::Chain& ch : e.chains) {
     Json j = OnsetJson(ch.bisection);
@@ -610,9 +609,9 @@ Json OnsetEnsembleJson(const OnsetEnsemble& e) {
   return {{"chains", chains},
           {"deterministic", e.deterministic},
           {"found", e.found},
-          {"mean_mps", num(e.mean_mps)},
-          {"scatter_mps", num(e.scatter_mps)},
-          {"standard_error_mps", num(e.standard_error_mps)}};
+          {"mean_mps", FiniteOrNull(e.mean_mps)},
+          {"scatter_mps", FiniteOrNull(e.scatter_mps)},
+          {"standard_error_mps", FiniteOrNull(e.standard_error_mps)}};
 }
 
 Json FlutterModeJson(const FlutterModeFigures& m) {

@@ -59,9 +59,10 @@ struct SweepOptions {
   // its bisection is RigSweep::bisection, as with 1. A chain j > 0 first re-runs the grid
   // bracket's two ends with its seed, and bisects only when they still bracket. Why: near the
   // onset the simulated rig's dry friction and quantization keep a small oscillation whose
-  // amplitude depends on the noise, and the bisected onset of case 2 scatters by 0.2 % (one
-  // standard deviation) from seed to seed on the default rig, two thirds of the 0.3 %
-  // band; one chain cannot judge that band, the mean of 8 (standard error ~0.07 %) can.
+  // amplitude depends on the noise, and the bisected onset scatters by 0.1-0.3 % (one standard
+  // deviation) from seed to seed on the default rig (reports/bench/meso_bandwidth_onset.md),
+  // up to the 0.3 % band; one chain cannot judge that band, the mean of 8 (standard
+  // error under 0.1 %) can.
   int onset_seeds = 1;
   // The onset criterion's decay bound (SustainedOscillation). 0.02: a decaying tap passes it only
   // when ζ < ln(1/0.98) / (ω T/2), 2.4e-4 for the 1.8 Hz flutter mode over the 7.5 s half

@@ -70,11 +70,12 @@ bool DemoOptions::IsValid(std::string* error) const {
   }
   if (campaign && (campaign_factors.empty() || !(campaign_run_s >= 4.0) ||
                    !(campaign_bisection_tolerance > 0) || campaign_taps < 1 ||
-                   campaign_taps > campaign::kMaxTaps)) {
+                   campaign_taps > campaign::kMaxTaps || campaign_onset_seeds < 1 ||
+                   campaign_onset_seeds > campaign::kMaxTaps)) {
     *error =
         "demo: the campaign needs factors, runs of at least 4 s, a bisection tolerance and "
         "1 to " +
-        std::to_string(campaign::kMaxTaps) + " taps";
+        std::to_string(campaign::kMaxTaps) + " taps and onset seeds";
     return false;
   }
   if (meso_global_evaluations < 10 || meso_local_evaluations < 0) {
@@ -716,6 +717,18 @@ std::optional<CampaignOnset> Onset(const campaign::SweepResult& r, const std::st
     o.bisection_note = s.bisection.note;
     if (s.extrapolation.found) o.extrapolation = s.extrapolation.speed_mps;
     o.extrapolation_note = s.extrapolation.note;
+    if (s.onset_ensemble) {
+      const campaign::OnsetEnsemble& e = *s.onset_ensemble;
+      o.seeds = static_cast<int>(e.chains.size());
+      o.seeds_found = e.found;
+      if (e.found > 0) o.seeds_mean_mps = e.mean_mps;
+      o.seeds_standard_error_mps = e.standard_error_mps;
+      o.seeds_scatter_mps = e.scatter_mps;
+    } else {
+      o.seeds_found = s.bisection.found ? 1 : 0;
+      o.seeds_mean_mps = o.bisection;
+      o.seeds_standard_error_mps = o.seeds_scatter_mps = std::nan("");
+    }
     return o;
   }
   return std::nullopt;
@@ -749,6 +762,7 @@ std::string RunCampaign(const DemoOptions& o, const std::string& src,
     so.seed = o.seed;
     so.bisection_relative_tolerance = o.campaign_bisection_tolerance;
     so.taps = o.campaign_taps;
+    so.onset_seeds = o.campaign_onset_seeds;
     so.out_dir = o.out_dir + "/sweep_" + name;
     const campaign::SweepResult vsds_sweep = campaign::RunSweep(so, nullptr);
     campaign::SweepOptions lo = so;
@@ -759,6 +773,7 @@ std::string RunCampaign(const DemoOptions& o, const std::string& src,
     lo.with_ideal = false;
     lo.bisect = false;
     lo.taps = 1;  // its points are limit cycles (suppressed ones): nothing for the ensemble
+    lo.onset_seeds = 1;
     lo.airspeeds.clear();
     for (double f : o.campaign_factors) {
       if (f > 1) lo.airspeeds.push_back(f * uf);

@@ -52,6 +52,11 @@ struct DemoOptions {
   // reasoning): the 0.8x / 0.9x damping ratios are judged on the ensemble's mean and standard
   // error.
   int campaign_taps = campaign::SweepOptions().taps;
+  // Onset bisections per scenario on the simulated rig, each with its own seed
+  // (campaign::SweepOptions::onset_seeds): one bisection's onset scatters by 0.1-0.3 % from seed
+  // to seed (reports/bench/meso_bandwidth_onset.md), up to the 0.3 % band; 8 put the
+  // standard error of the mean under 0.1 %. Cost: about 7 runs per extra seed and scenario.
+  int campaign_onset_seeds = 8;
   double rate_hz = 10000.0;  // loop rate of chirp, observer, controller and runs
   uint64_t seed = 1;         // rig noise seed of the estimation chirp and the runs (+1: validation)
   // NLopt budget of the MESO tuning (global, local evaluations); the defaults of vsds meso tune.

@@ -407,6 +407,19 @@ std::optional<double> Extrapolation(const std::optional<CampaignOnset>& o) {
   return o ? o->extrapolation : std::nullopt;
 }
 
+// The onset over seeds divided by `unit`: "mean ± s.e. (scatter), N seeds" ("-": none found; no
+// spread below two found).
+std::string SeedsCell(const std::optional<CampaignOnset>& o, double unit, int decimals) {
+  if (!o || !o->seeds_mean_mps) return "-";
+  std::string cell = F(*o->seeds_mean_mps / unit, decimals);
+  if (std::isfinite(o->seeds_standard_error_mps)) {
+    cell += " ± " + F(o->seeds_standard_error_mps / unit, decimals) + " (" +
+            F(o->seeds_scatter_mps / unit, decimals) + ")";
+  }
+  return cell + ", " + std::to_string(o->seeds_found) + " of " + std::to_string(o->seeds) +
+         " seeds";
+}
+
 // One campaign table row's cells from its points (null: that rig's sweep has none there).
 std::string ModeCell(const std::optional<campaign::PointFigures>& x) {
   if (!x || !x->flutter_mode) return "-";
@@ -463,15 +476,23 @@ void WriteCampaign(std::ostringstream& md, const std::string& out, const DemoRes
         "each tap its own rig noise seed; the ideal springs ignore the seed): the ratio of the "
         "ensembles' means with its standard error, where the single tap's ratio scatters by "
         "several percent in damping.\n\n"
+     << "The UIE-LQG onset is bisected once per seed (`vsds sweep --onset-seeds`: near the onset "
+        "the simulated rig's friction and quantization keep a small oscillation whose size "
+        "depends on the noise, and one bisection scatters from seed to seed); the ratio is the "
+        "seeds' mean over the ideal springs' onset (which ignore the seed) with its standard "
+        "error, beside the first seed's alone.\n\n"
      << "| case | linear onset [m/s] | onset ideal: bisection / extrapolation [m/s] | onset "
-        "UIE-LQG: bisection / extrapolation [m/s] | UIE-LQG / ideal onset |\n"
-        "|---|---|---|---|---|\n";
+        "UIE-LQG, first seed: bisection / extrapolation [m/s] | onset UIE-LQG over seeds: mean ± "
+        "s.e. (scatter) [m/s] | UIE-LQG / ideal onset: seeds' mean ± s.e. (first seed) |\n"
+        "|---|---|---|---|---|---|\n";
   for (const CampaignCase& c : cases) {
     const std::optional<double> bi = Bisection(c.onset_ideal), bv = Bisection(c.onset_uie_lqg);
     md << "| " << c.name << " | " << F(c.linear_onset_mps, 3) << " | " << OrDash(bi, 3) << " / "
        << OrDash(Extrapolation(c.onset_ideal), 3) << " | " << OrDash(bv, 3) << " / "
-       << OrDash(Extrapolation(c.onset_uie_lqg), 3) << " | " << (bi && bv ? F(*bv / *bi, 4) : "-")
-       << " |\n";
+       << OrDash(Extrapolation(c.onset_uie_lqg), 3) << " | " << SeedsCell(c.onset_uie_lqg, 1.0, 3)
+       << " | "
+       << (bi ? SeedsCell(c.onset_uie_lqg, *bi, 4) : std::string("-")) << " ("
+       << (bi && bv ? F(*bv / *bi, 4) : "-") << ") |\n";
   }
   md << "\n| case | x onset | airspeed [m/s] | flutter mode ideal: f [Hz], ζ | UIE-LQG: f [Hz], "
         "ζ | ζ UIE-LQG / ideal | tap ensemble f UIE-LQG / ideal ± s.e. | tap ensemble ζ UIE-LQG "

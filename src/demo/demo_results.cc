@@ -68,7 +68,13 @@ Json OnsetToJson(const CampaignOnset& o) {
           {"bisection_bracket_mps", {o.bracket_low_mps, o.bracket_high_mps}},
           {"bisection_note", o.bisection_note},
           {"extrapolation", OptionalNumberToJson(o.extrapolation)},
-          {"extrapolation_note", o.extrapolation_note}};
+          {"extrapolation_note", o.extrapolation_note},
+          {"seeds",
+           {{"chains", o.seeds},
+            {"found", o.seeds_found},
+            {"mean_mps", OptionalNumberToJson(o.seeds_mean_mps)},
+            {"standard_error_mps", FiniteOrNull(o.seeds_standard_error_mps)},
+            {"scatter_mps", FiniteOrNull(o.seeds_scatter_mps)}}}};
 }
 
 CampaignOnset OnsetFromJson(const JsonReader& r) {
@@ -81,6 +87,12 @@ CampaignOnset OnsetFromJson(const JsonReader& r) {
   o.bisection_note = r.GetString("bisection_note");
   o.extrapolation = r.GetOptionalDouble("extrapolation");
   o.extrapolation_note = r.GetString("extrapolation_note");
+  const JsonReader seeds = r.Child("seeds");
+  o.seeds = seeds.GetInt("chains");
+  o.seeds_found = seeds.GetInt("found");
+  o.seeds_mean_mps = seeds.GetOptionalDouble("mean_mps");
+  o.seeds_standard_error_mps = seeds.GetDoubleOrNan("standard_error_mps");
+  o.seeds_scatter_mps = seeds.GetDoubleOrNan("scatter_mps");
   return o;
 }
 
@@ -218,10 +230,15 @@ SynthesisFigures SynthesisFiguresFromJson(const Json& j, const std::string& sour
 }
 
 bool CampaignOnset::operator==(const CampaignOnset& o) const {
+  // NaN spreads (fewer than two seeds found) compare equal to NaN.
+  auto same = [](double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); };
   return std::tie(bisection, bracket_low_mps, bracket_high_mps, bisection_note, extrapolation,
-                  extrapolation_note) == std::tie(o.bisection, o.bracket_low_mps,
-                                                  o.bracket_high_mps, o.bisection_note,
-                                                  o.extrapolation, o.extrapolation_note);
+                  extrapolation_note, seeds, seeds_found, seeds_mean_mps) ==
+             std::tie(o.bisection, o.bracket_low_mps, o.bracket_high_mps, o.bisection_note,
+                      o.extrapolation, o.extrapolation_note, o.seeds, o.seeds_found,
+                      o.seeds_mean_mps) &&
+         same(seeds_standard_error_mps, o.seeds_standard_error_mps) &&
+         same(seeds_scatter_mps, o.seeds_scatter_mps);
 }
 
 bool CampaignPointRow::operator==(const CampaignPointRow& o) const {

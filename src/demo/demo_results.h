@@ -84,6 +84,12 @@ struct CampaignOnset {
   std::string bisection_note;
   std::optional<double> extrapolation;  // null: not found
   std::string extrapolation_note;
+  // The bisection over seeds (campaign::OnsetEnsemble; seeds = 1: the bisection alone): chains,
+  // chains found, their mean (null: none found), standard error and scatter (0 on the ideal
+  // springs, which ignore the seed; NaN below two found).
+  int seeds = 1, seeds_found = 0;
+  std::optional<double> seeds_mean_mps;
+  double seeds_standard_error_mps = 0.0, seeds_scatter_mps = 0.0;
   bool operator==(const CampaignOnset& o) const;
 };
 

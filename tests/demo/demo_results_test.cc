@@ -116,9 +116,20 @@ CampaignCase SampleCampaign() {
   c.lqg_sweep_file = "sweep_case1_lqg/sweep.csv";
   c.run_duration_s = 60;
   c.bisection_tolerance = 2e-3;
-  c.onset_ideal = CampaignOnset{13.996241177941553, 13.983131991699334, 14.00935036418377, "",
-                                13.98953999564723,  "straight line"};
-  c.onset_uie_lqg = CampaignOnset{std::nullopt, 13.8, 13.9, "not bracketed", std::nullopt, "-"};
+  c.onset_ideal = CampaignOnset{13.996241177941553,
+                                13.983131991699334,
+                                14.00935036418377,
+                                "",
+                                13.98953999564723,
+                                "straight line",
+                                1,
+                                1,
+                                13.996241177941553,
+                                0.0,
+                                0.0};
+  // Eight seeds, none bracketed: no mean, and NaN spreads (written as null, read back as NaN).
+  c.onset_uie_lqg = CampaignOnset{std::nullopt, 13.8, 13.9,         "not bracketed", std::nullopt,
+                                  "-",          8,    0,    std::nullopt, NAN,             NAN};
   campaign::PointFigures ideal{
       false,       false,   5.5e-43,      4.1e-42,
       1.6,         6.3e-43, std::nullopt, campaign::LinearModeFigures{1.686, 0.186},

@@ -152,6 +152,10 @@ void CheckCampaignFindsTheIdealOnset([[maybe_unused]] const DemoSummary& summary
     ASSERT_TRUE(b.is_number()) << c["name"] << ": " << c["onset"]["ideal"]["bisection_note"];
     EXPECT_NEAR(b.get<double>() / c["linear_onset_mps"].get<double>(), 1.0, 0.02) << c["name"];
     EXPECT_TRUE(std::filesystem::exists(out + "/" + c["sweep_file"].get<std::string>()));
+    // The onset over seeds: UIE-LQG bisected per seed, the ideal springs once (they ignore it).
+    EXPECT_EQ(c["onset"]["uie-lqg"]["seeds"]["chains"].get<int>(), 2) << c["name"];
+    EXPECT_EQ(c["onset"]["ideal"]["seeds"]["chains"].get<int>(), 1) << c["name"];
+    EXPECT_EQ(c["onset"]["ideal"]["seeds"]["mean_mps"].get<double>(), b.get<double>());
   }
 }
 
@@ -210,6 +214,8 @@ TEST(DemoEndToEnd, WholeWorkflowOnTheSimulatedRigMeetsTheClaims) {
   o.campaign_bisection_tolerance = 0.02;
   // Three taps: the ensemble's mechanism end to end at a small cost (four extra 20 s runs).
   o.campaign_taps = 3;
+  // Two onset seeds: the seeds' mean in results.json (a second chain of about four 20 s runs).
+  o.campaign_onset_seeds = 2;
   const DemoSummary summary = RunDemo(o, nullptr);
   {
     SCOPED_TRACE("EveryArtifactIsWritten");

@@ -217,16 +217,26 @@ def demo_campaign(r):
     0.8x/0.9x the linear onset and the LCO ratios at 1.03-1.3x, UIE-LQG against the ideal springs."""
     def opt(v, digits):
         return "-" if v is None else _num(v, digits)
+    def seeds(o, unit, digits):
+        """The UIE-LQG onset over seeds / unit: "mean ± se (n seeds)"."""
+        m, se = o["mean_mps"], o["standard_error_mps"]
+        if m is None:
+            return "-"
+        spread = "" if se is None else f" ± {_num(se / unit, digits)}"
+        return f"{_num(m / unit, digits)}{spread} ({o['found']} seeds)"
     rows = ["| case | linear onset [m/s] | ideal springs: bisection / damping extrapolation [m/s] | "
-            "UIE-LQG: bisection / damping extrapolation [m/s] | UIE-LQG onset / ideal |",
-            "|---|---|---|---|---|"]
+            "UIE-LQG, first seed: bisection / damping extrapolation [m/s] | UIE-LQG bisection over "
+            "seeds: mean ± standard error [m/s] | UIE-LQG onset / ideal: seeds' mean (first seed) |",
+            "|---|---|---|---|---|---|"]
     for ci, _ in enumerate(r.get("campaign")):
         c = lambda *k: r.get("campaign", ci, *k)  # noqa: E731
         bi, bv = c("onset", "ideal", "bisection"), c("onset", "uie-lqg", "bisection")
+        sv = c("onset", "uie-lqg", "seeds")
         rows.append(f"| {c('name')} | {_num(c('linear_onset_mps'), 3)} | {opt(bi, 3)} / "
                     f"{opt(c('onset', 'ideal', 'extrapolation'), 3)} | {opt(bv, 3)} / "
-                    f"{opt(c('onset', 'uie-lqg', 'extrapolation'), 3)} | "
-                    f"{'-' if bi is None or bv is None else _num(bv / bi, 4)} |")
+                    f"{opt(c('onset', 'uie-lqg', 'extrapolation'), 3)} | {seeds(sv, 1.0, 3)} | "
+                    f"{'-' if bi is None else seeds(sv, bi, 4)} "
+                    f"({'-' if bi is None or bv is None else _num(bv / bi, 4)}) |")
     rows += ["", "| case | × linear onset | flutter-mode ζ ideal / UIE-LQG (ratio) | frequency ideal / "
              "UIE-LQG [Hz] | tap ensemble UIE-LQG ÷ ideal: frequency, ζ (± standard error) | "
              "α amplitude ideal / UIE-LQG / LQG [deg] | α / h / frequency ratio "
