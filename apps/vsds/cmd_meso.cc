@@ -23,6 +23,7 @@ struct RigFlags {
   double pitch_rad_per_motor_rev = observer_tuning::EncoderOptions{}.pitch_rad_per_motor_rev;
   double position_noise_counts = 0;
   double standstill_jitter_counts = EvaluationOptions{}.standstill_jitter_counts;
+  double velocity_gain_correction_hz = 0;
   std::string log;
 };
 
@@ -43,6 +44,10 @@ void AddRigFlags(CLI::App* sub, RigFlags* f) {
   sub->add_option("--standstill-jitter-counts", f->standstill_jitter_counts,
                   "Std of the vibration of the encoder at rest on a count edge, in counts")
       ->capture_default_str();
+  sub->add_option("--velocity-gain-correction-hz", f->velocity_gain_correction_hz,
+                  "Score the velocity through the loop's gain correction at this cutoff (the "
+                  "design's velocity_gain_correction_hz); 0: the raw MESO velocity")
+      ->capture_default_str();
   sub->add_option("--log", f->log,
                   "Also score on a CSV log with columns t,h_m,alpha_rad,h_dot_m_s,alpha_dot_rad_s "
                   "sampled at the loop rate");
@@ -56,6 +61,7 @@ EvaluationOptions ToEvaluationOptions(const RigFlags& f, uint64_t seed) {
   o.encoder.pitch_rad_per_motor_rev = f.pitch_rad_per_motor_rev;
   o.encoder.position_noise_counts = f.position_noise_counts;
   o.standstill_jitter_counts = f.standstill_jitter_counts;
+  o.velocity_gain_correction_hz = f.velocity_gain_correction_hz;
   o.seed = seed;
   std::string why;
   if (!o.IsValid(&why)) throw InputError("vsds meso: " + why);
@@ -76,6 +82,10 @@ std::string Header(const EvaluationOptions& o) {
                 "urad/count; position noise %g counts; standstill jitter %g counts\n",
                 o.rate_hz, o.encoder.counts_per_rev, 1e6 * res[0], 1e6 * res[1],
                 o.encoder.position_noise_counts, o.standstill_jitter_counts);
+  if (o.velocity_gain_correction_hz > 0) {
+    return b + ("Scored: the " + observer_tuning::ScoredVelocity(o.velocity_gain_correction_hz) +
+                " (every observer)\n");
+  }
   return b;
 }
 
@@ -193,6 +203,11 @@ void RunEvaluate(const EvaluateFlags& f) {
     j["rate_hz"] = set.options().rate_hz;
     j["resolution"] = {{"plunge_m_per_count", set.options().encoder.resolution()[0]},
                        {"pitch_rad_per_count", set.options().encoder.resolution()[1]}};
+    const double cutoff = set.options().velocity_gain_correction_hz;
+    if (cutoff > 0) {
+      j["velocity_gain_correction_hz"] = cutoff;
+      j["scored_velocity"] = observer_tuning::ScoredVelocity(cutoff);
+    }
     j["observers"] = cmp.ToJson();
     std::cout << j.dump(2) << "\n";
   } else {

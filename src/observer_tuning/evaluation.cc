@@ -48,7 +48,29 @@ bool EvaluationOptions::IsValid(std::string* error) const {
   if (!(standstill_duration_s > 2 * kStandstillWarmupS)) {
     return fail("standstill_duration_s must exceed 0.4 s");
   }
+  // The runtime loop's bound (runtime/loop.cc), so that every cutoff the loop runs can be tuned
+  // for.
+  if (!(velocity_gain_correction_hz >= 0) || !(velocity_gain_correction_hz <= rate_hz / 4)) {
+    return fail("velocity_gain_correction_hz must be in [0, rate_hz / 4]");
+  }
   return true;
+}
+
+CorrectedVelocity::CorrectedVelocity(VelocityObserver& inner, double cutoff_hz, double rate_hz)
+    : inner_(inner), cutoff_hz_(cutoff_hz), rate_hz_(rate_hz) {
+  for (VelocityGainCorrection& c : correction_) c.Configure(cutoff_hz_, rate_hz_);
+}
+
+void CorrectedVelocity::Reset(const Eigen::Vector2d& q_first_measurement) noexcept {
+  inner_.Reset(q_first_measurement);
+  for (VelocityGainCorrection& c : correction_) c.Configure(cutoff_hz_, rate_hz_);
+  velocity_ = inner_.velocity();
+}
+
+void CorrectedVelocity::Step(const Eigen::Vector2d& q_measured) noexcept {
+  inner_.Step(q_measured);
+  const Eigen::Vector2d q = inner_.position(), v = inner_.velocity();
+  for (int i = 0; i < 2; ++i) velocity_[i] = correction_[i].Correct(q[i], v[i]);
 }
 
 void ScoreMotion(VelocityObserver& obs, const PreparedMotion& m, DofErrors out[2]) {
@@ -103,18 +125,35 @@ std::complex<double> FitPhasor(const Eigen::VectorXd& x, double f_hz, double rat
   return {c[0], -c[1]};
 }
 
-std::complex<double> MesoVelocityResponse(const MesoParams& p, double rate_hz, double f_hz) {
-  // z_k = Φ (z_{k−1} − e1 y_{k−1}) + γ R (y_k − y_{k−1}) + e1 y_k (meso.h), so
-  // Z = (zI − Φ)⁻¹ (z e1 − Φ e1 + γ R (z − 1)) Y and v̂ = Z[1].
+namespace {
+// The linearized discrete MESO's state [q̂, v̂, ẑ3] per unit measurement phasor at f, with the
+// timing convention above: z_k = Φ (z_{k−1} − e1 y_{k−1}) + γ R (y_k − y_{k−1}) + e1 y_k
+// (meso.h), so Z = (zI − Φ)⁻¹ (z e1 − Φ e1 + γ R (z − 1)) Y.
+Eigen::Vector3cd MesoStateResponse(const MesoParams& p, double rate_hz, double f_hz) {
   using C = std::complex<double>;
   const Eigen::Matrix3cd phi = observer::ExactTransition(p, 1.0, rate_hz).cast<C>();
   const Eigen::Vector3cd gamma = observer::ExactSlopeInput(p, 1.0, rate_hz).cast<C>();
   const Eigen::Vector3cd e1(1.0, 0.0, 0.0);
-  const double w = 2 * kPi * f_hz;
-  const C z = std::polar(1.0, w / rate_hz);
+  const C z = std::polar(1.0, 2 * kPi * f_hz / rate_hz);
   const Eigen::Vector3cd rhs = z * e1 - phi * e1 + gamma * (rate_hz * (z - 1.0));
-  const Eigen::Vector3cd x = (z * Eigen::Matrix3cd::Identity() - phi).partialPivLu().solve(rhs);
-  return x[1] / C(0.0, w);
+  return (z * Eigen::Matrix3cd::Identity() - phi).partialPivLu().solve(rhs);
+}
+}  // namespace
+
+std::complex<double> MesoVelocityResponse(const MesoParams& p, double rate_hz, double f_hz) {
+  return MesoStateResponse(p, rate_hz, f_hz)[1] / std::complex<double>(0.0, 2 * kPi * f_hz);
+}
+
+std::complex<double> CorrectedMesoVelocityResponse(const MesoParams& p, double rate_hz, double f_hz,
+                                                   double cutoff_hz) {
+  using C = std::complex<double>;
+  if (!(cutoff_hz > 0)) return MesoVelocityResponse(p, rate_hz, f_hz);
+  const Eigen::Vector3cd x = MesoStateResponse(p, rate_hz, f_hz);
+  const C zinv = std::polar(1.0, -2 * kPi * f_hz / rate_hz);
+  const BiquadCoefficients c = ButterworthLowPass(cutoff_hz, rate_hz);
+  const C lp = (c.b0 + c.b1 * zinv + c.b2 * zinv * zinv) / (1.0 + c.a1 * zinv + c.a2 * zinv * zinv);
+  const C gain_error_term = x[0] * (1.0 - zinv) * rate_hz - x[1] * (1.0 + zinv) * 0.5;
+  return (x[1] + lp * gain_error_term) / C(0.0, 2 * kPi * f_hz);
 }
 
 std::complex<double> FilteredDerivativeResponse(double tau_s, double rate_hz, double f_hz) {
@@ -169,7 +208,13 @@ void EvaluationSet::AddMotion(const TestMotion& m) {
   motions_.push_back(Prepare(m, options_.seed + 7777 * (motions_.size() + 1), 0.0));
 }
 
-std::vector<double> EvaluationSet::TuningErrors(VelocityObserver& obs) const {
+// The velocity the loop uses: bit for bit the observer's own when the correction is off.
+CorrectedVelocity EvaluationSet::LoopVelocity(VelocityObserver& observer) const {
+  return CorrectedVelocity(observer, options_.velocity_gain_correction_hz, options_.rate_hz);
+}
+
+std::vector<double> EvaluationSet::TuningErrors(VelocityObserver& observer) const {
+  CorrectedVelocity obs = LoopVelocity(observer);
   std::vector<double> errors;
   for (const PreparedMotion& m : motions_) {
     if (!m.motion.tuning) continue;
@@ -187,15 +232,17 @@ double EvaluationSet::TuningObjective(VelocityObserver& obs) const {
   return e.empty() ? NAN : sum / e.size();
 }
 
-Eigen::Vector2d EvaluationSet::StandstillNoiseCountsPerS(VelocityObserver& obs) const {
+Eigen::Vector2d EvaluationSet::StandstillNoiseCountsPerS(VelocityObserver& observer) const {
+  CorrectedVelocity obs = LoopVelocity(observer);
   DofErrors e[2];
   ScoreMotion(obs, standstill_, e);
   const Eigen::Vector2d res = options_.encoder.resolution();
   return Eigen::Vector2d(e[0].rms_velocity_error / res[0], e[1].rms_velocity_error / res[1]);
 }
 
-ObserverScore EvaluationSet::Score(VelocityObserver& obs, const std::string& name,
+ObserverScore EvaluationSet::Score(VelocityObserver& observer, const std::string& name,
                                    const std::string& description) const {
+  CorrectedVelocity obs = LoopVelocity(observer);
   ObserverScore s;
   s.observer = name;
   s.description = description;

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "common/json_io.h"
+#include "common/velocity_gain_correction.h"
 #include "observer/filtered_derivative.h"
 #include "observer/meso.h"
 #include "observer_tuning/encoder.h"
@@ -33,7 +34,31 @@ struct EvaluationOptions {
   double standstill_jitter_counts = 0.25;
   double standstill_duration_s = 1.0;
   uint64_t seed = 1;  // of the encoder noise
+  // Cutoff (Hz) of the runtime loop's velocity gain correction (common/velocity_gain_correction.h,
+  // the design key velocity_gain_correction_hz); 0: off. When set, every velocity the set scores
+  // (motions, sines, standstill) is the corrected one, the velocity the loop renders the virtual
+  // damper with (CorrectedVelocity below), so an observer is judged on what the loop really uses.
+  double velocity_gain_correction_hz = 0.0;
   bool IsValid(std::string* error) const;
+};
+
+// Any observer followed by the runtime loop's velocity gain correction, per DOF: after each
+// Step, the correction is fed the observer's position and velocity estimates of that sample, as
+// runtime/loop.cc does after the MESO. Reset restarts the correction (no transient at the first
+// sample). cutoff_hz = 0: velocity() is the observer's own.
+class CorrectedVelocity final : public observer::VelocityObserver {
+ public:
+  CorrectedVelocity(observer::VelocityObserver& inner, double cutoff_hz, double rate_hz);
+  void Reset(const Eigen::Vector2d& q_first_measurement) noexcept override;
+  void Step(const Eigen::Vector2d& q_measured) noexcept override;
+  Eigen::Vector2d position() const noexcept override { return inner_.position(); }
+  Eigen::Vector2d velocity() const noexcept override { return velocity_; }
+
+ private:
+  observer::VelocityObserver& inner_;
+  double cutoff_hz_, rate_hz_;
+  VelocityGainCorrection correction_[2];
+  Eigen::Vector2d velocity_ = Eigen::Vector2d::Zero();
 };
 
 struct DofErrors {
@@ -91,6 +116,11 @@ std::complex<double> FitPhasor(const Eigen::VectorXd& x, double frequency_hz, do
 std::complex<double> MesoVelocityResponse(const observer::MesoParams& p, double rate_hz,
                                           double frequency_hz);
 std::complex<double> FilteredDerivativeResponse(double tau_s, double rate_hz, double frequency_hz);
+// The same for the MESO followed by the velocity gain correction at cutoff_hz (0:
+// MesoVelocityResponse): the discrete correction v_c = v̂ + LP((1 − z⁻¹) q̂ / T − (1 + z⁻¹) v̂ / 2)
+// applied to the linearized observer's q̂ and v̂.
+std::complex<double> CorrectedMesoVelocityResponse(const observer::MesoParams& p, double rate_hz,
+                                                   double frequency_hz, double cutoff_hz);
 
 class EvaluationSet {
  public:
@@ -103,7 +133,8 @@ class EvaluationSet {
   const EvaluationOptions& options() const { return options_; }
   const std::vector<PreparedMotion>& motions() const { return motions_; }
 
-  // The full score of an observer.
+  // The full score of an observer: of its velocity through the loop's gain correction when
+  // options().velocity_gain_correction_hz > 0 (here and in the two methods below).
   ObserverScore Score(observer::VelocityObserver& obs, const std::string& name,
                       const std::string& description) const;
   // Mean relative RMS velocity error (%) over the tuning motions and both DOFs.
@@ -115,6 +146,8 @@ class EvaluationSet {
 
  private:
   PreparedMotion Prepare(const TestMotion& m, uint64_t seed, double extra_noise_counts) const;
+  // `observer` followed by the correction of options().velocity_gain_correction_hz.
+  CorrectedVelocity LoopVelocity(observer::VelocityObserver& observer) const;
 
   EvaluationOptions options_;
   std::vector<PreparedMotion> motions_;

@@ -194,7 +194,8 @@ MesoCandidateScore ScoreMesoCandidate(const MesoParams& p, const MesoTuneOptions
   s.phase_lag_deg = -INFINITY;
   s.gain_error_percent = -INFINITY;
   for (double f : kLagFrequenciesHz) {
-    const std::complex<double> g = MesoVelocityResponse(p, rate, f);
+    const std::complex<double> g =
+        CorrectedMesoVelocityResponse(p, rate, f, set.options().velocity_gain_correction_hz);
     s.phase_lag_deg = std::max(s.phase_lag_deg, -std::arg(g) * 180.0 / kPi);
     s.gain_error_percent = std::max(s.gain_error_percent, 100.0 * std::abs(std::abs(g) - 1.0));
   }
@@ -311,10 +312,16 @@ void RunLocalStage(const MesoTuneOptions& options, const std::vector<double>& lo
 MesoTuneSummary TuneMeso(const MesoTuneOptions& options, const EvaluationSet& set) {
   std::string why;
   if (!options.IsValid(&why)) throw InputError("meso tune: " + why);
+  // The metrics (MetricsJson) name the velocity from the options, the scores from the set.
+  if (options.evaluation.velocity_gain_correction_hz != set.options().velocity_gain_correction_hz) {
+    throw InputError(
+        "meso tune: evaluation.velocity_gain_correction_hz differs from the evaluation set's");
+  }
   const auto t0 = std::chrono::steady_clock::now();
   MesoTuneSummary sum;
   sum.run = true;
   sum.seed = options.seed;
+  sum.velocity_gain_correction_hz = set.options().velocity_gain_correction_hz;
   std::vector<double> reference_errors;
   if (options.no_worse_than_reference) reference_errors = ReferenceErrors(options, set);
   Problem pr{&options, &set, options.no_worse_than_reference ? &reference_errors : nullptr,
@@ -333,15 +340,23 @@ MesoTuneSummary TuneMeso(const MesoTuneOptions& options, const EvaluationSet& se
   return sum;
 }
 
+std::string ScoredVelocity(double velocity_gain_correction_hz) {
+  if (!(velocity_gain_correction_hz > 0)) return "raw MESO velocity";
+  return "MESO velocity through the loop's " + FormatSignificant(velocity_gain_correction_hz, 6) +
+         " Hz gain correction";
+}
+
 std::string MesoTuneSummary::BriefReport() const {
   if (!run) return "MESO tuning: not run";
   std::ostringstream o;
   o << "MESO tuning: p1=" << FormatSignificant(params.p1, 6)
     << " p2=" << FormatSignificant(params.p2, 6) << " p3=" << FormatSignificant(params.p3, 6)
     << "; objective " << FormatSignificant(score.objective_percent, 6)
-    << " % (mean relative RMS velocity error on "
-    << "the tuning motions), phase lag " << FormatSignificant(score.phase_lag_deg, 6)
-    << " deg, gain error " << FormatSignificant(score.gain_error_percent, 6) << " %, standstill "
+    << " % (mean relative RMS velocity error on the tuning motions)"
+    << (velocity_gain_correction_hz > 0 ? "; " + ScoredVelocity(velocity_gain_correction_hz) + ":"
+                                        : ",")
+    << " phase lag " << FormatSignificant(score.phase_lag_deg, 6) << " deg, gain error "
+    << FormatSignificant(score.gain_error_percent, 6) << " %, standstill "
     << FormatSignificant(score.standstill_noise_counts_per_s, 6) << " counts/s; "
     << global_evaluations << "+" << local_evaluations << " evaluations in "
     << FormatSignificant(time_s, 6) << " s";
@@ -370,6 +385,12 @@ std::string MesoTuneSummary::FullReport() const {
 Json MesoTuneSummary::MetricsJson(const MesoTuneOptions& o) const {
   Json j;
   j["objective"] = "mean relative RMS velocity error (%) over the tuning motions and both DOFs";
+  // Only when set, so that a raw tuning's file (and a config's content hash) is unchanged.
+  const double cutoff = o.evaluation.velocity_gain_correction_hz;
+  if (cutoff > 0) {
+    j["velocity_gain_correction_hz"] = cutoff;
+    j["scored_velocity"] = ScoredVelocity(cutoff);
+  }
   j["tuning_objective_percent"] = score.objective_percent;
   j["phase_lag_deg_max_2_3_hz"] = score.phase_lag_deg;
   j["gain_error_percent_max_2_3_hz"] = score.gain_error_percent;

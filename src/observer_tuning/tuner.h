@@ -14,6 +14,12 @@
 //   error is no
 //            larger than that of a reference observer (the source's hand-tuned gains): the tuned
 //            gains must not trade one regime (e.g. low speed) for another.
+// The velocity scored (objective, g_lag, g_gain, g_noise, g_ref) is the set's: with
+// EvaluationOptions::velocity_gain_correction_hz > 0 the MESO's velocity through the runtime
+// loop's gain correction (common/velocity_gain_correction.h), the one the virtual law uses when
+// the design sets velocity_gain_correction_hz; g_lag and g_gain then come from
+// CorrectedMesoVelocityResponse. The correction removes most of the in-band gain error p1 ω²/p3
+// that g_gain otherwise forces small (the raw-tuned gains sit on that bound and on g_noise).
 // Search in log-space because the p's span decades and the objective is smooth in log p (the
 // coordinates are log10 p1 and the log10 ratios p2/p1, p3/p1: MesoTuneOptions::search_lower).
 // Stage 1 (global): CRS2 with local mutation (seeded) or DIRECT-L, neither of which takes
@@ -120,6 +126,8 @@ struct MesoTuneSummary {
   int local_evaluations = 0;
   double global_best_objective_percent = NAN;
   uint64_t seed = 0;
+  // The velocity scored: the set's EvaluationOptions::velocity_gain_correction_hz (0: raw).
+  double velocity_gain_correction_hz = 0;
   double time_s = 0;
 
   std::string BriefReport() const;
@@ -127,7 +135,12 @@ struct MesoTuneSummary {
   Json MetricsJson(const MesoTuneOptions& options) const;  // the "metrics" of vsds.meso/1
 };
 
-// Throws InputError for invalid options, ComputationError when no feasible gains were found.
+// Which velocity a tuning scored, for reports and the metrics' "scored_velocity": the raw MESO
+// velocity (cutoff 0) or the one through the loop's gain correction at that cutoff.
+std::string ScoredVelocity(double velocity_gain_correction_hz);
+
+// Throws InputError for invalid options (or options.evaluation's correction cutoff differing
+// from the set's), ComputationError when no feasible gains were found.
 MesoTuneSummary TuneMeso(const MesoTuneOptions& options, const EvaluationSet& set);
 
 // The vsds.meso/1 file of a tuning: its gains, the rate they were tuned at and the metrics, with
