@@ -114,6 +114,9 @@ void AddTuneBoundFlags(CLI::App* tune, TuneFlags* f) {
   tune->add_option("--min-decay-rate-rad-s", f->options.min_decay_rate_rad_s,
                    "Minimum decay rate of the slowest observer pole")
       ->capture_default_str();
+  tune->add_option("--min-damping-ratio", f->options.min_damping_ratio,
+                   "Minimum damping ratio of every observer pole (0: no bound)")
+      ->capture_default_str();
   tune->add_flag(
       "--no-worse-than-reference", f->no_worse_than_reference,
       "Require every tuning motion to score at least as well as with the source's "

@@ -75,7 +75,7 @@ std::vector<double> ToLog(const MesoParams& p) {
 }
 
 struct Violations {
-  double stab, lag, gain, noise, ref;  // ≤ 0 when satisfied, normalized by the bound
+  double stab, lag, gain, noise, ref, damp;  // ≤ 0 when satisfied, normalized by the bound
 };
 
 Violations ViolationsOf(const MesoCandidateScore& s, const MesoTuneOptions& o) {
@@ -84,7 +84,9 @@ Violations ViolationsOf(const MesoCandidateScore& s, const MesoTuneOptions& o) {
           (s.gain_error_percent - o.max_gain_error_percent) / o.max_gain_error_percent,
           (s.standstill_noise_counts_per_s - o.max_standstill_noise_counts_per_s) /
               o.max_standstill_noise_counts_per_s,
-          std::isfinite(s.reference_ratio_max) ? s.reference_ratio_max - 1.0 : 0.0};
+          std::isfinite(s.reference_ratio_max) ? s.reference_ratio_max - 1.0 : 0.0,
+          o.min_damping_ratio > 0 ? (o.min_damping_ratio - s.damping_ratio) / o.min_damping_ratio
+                                  : -1.0};
 }
 
 // Everything the NLopt callbacks need; caches the last point so that COBYLA's objective and
@@ -125,7 +127,7 @@ double PenalizedObjective(unsigned, const double* x, double*, void* data) {
   const Violations v = ViolationsOf(s, *pr.options);
   return s.objective_percent +
          kPenaltyWeight * (std::max(0.0, v.stab) + std::max(0.0, v.lag) + std::max(0.0, v.gain) +
-                           std::max(0.0, v.noise) + std::max(0.0, v.ref));
+                           std::max(0.0, v.noise) + std::max(0.0, v.ref) + std::max(0.0, v.damp));
 }
 
 double LocalObjective(unsigned, const double* x, double*, void* data) {
@@ -145,7 +147,7 @@ double Constraint(unsigned, const double* x, double*, void* data) {
     return kWhich == 0 ? 1.0 + std::log10(p.p3 / (p.p1 * p.p2)) : 0.0;
   }
   const Violations v = ViolationsOf(s, *pr.options);
-  const double all[5] = {v.stab, v.lag, v.noise, v.ref, v.gain};
+  const double all[6] = {v.stab, v.lag, v.noise, v.ref, v.gain, v.damp};
   return all[kWhich];
 }
 
@@ -170,6 +172,9 @@ bool MesoTuneOptions::IsValid(std::string* error) const {
   if (!(min_decay_rate_rad_s > 0) || !std::isfinite(min_decay_rate_rad_s)) {
     return fail("min_decay_rate_rad_s must be a finite number > 0");
   }
+  if (!(min_damping_ratio >= 0 && min_damping_ratio < 1)) {
+    return fail("min_damping_ratio must be in [0, 1)");
+  }
   for (int i = 0; i < 3; ++i) {
     if (!(search_lower[i] < search_upper[i]) || !std::isfinite(search_lower[i]) ||
         !std::isfinite(search_upper[i])) {
@@ -190,6 +195,7 @@ MesoCandidateScore ScoreMesoCandidate(const MesoParams& p, const MesoTuneOptions
   s.stable = true;
   const Eigen::Vector3cd poles = observer::LinearizedPoles(p);
   s.decay_rate_rad_s = -poles.real().maxCoeff();
+  s.damping_ratio = (-poles.real().array() / poles.cwiseAbs().array()).minCoeff();
   s.discrete_spectral_radius = std::exp(-s.decay_rate_rad_s / rate);
   s.phase_lag_deg = -INFINITY;
   s.gain_error_percent = -INFINITY;
@@ -216,7 +222,8 @@ MesoCandidateScore ScoreMesoCandidate(const MesoParams& p, const MesoTuneOptions
     return s;
   }
   const Violations v = ViolationsOf(s, o);
-  s.feasible = v.stab <= 0 && v.lag <= 0 && v.gain <= 0 && v.noise <= 0 && v.ref <= 0;
+  s.feasible =
+      v.stab <= 0 && v.lag <= 0 && v.gain <= 0 && v.noise <= 0 && v.ref <= 0 && v.damp <= 0;
   return s;
 }
 
@@ -281,6 +288,7 @@ void RunLocalStage(const MesoTuneOptions& options, const std::vector<double>& lo
   local.add_inequality_constraint(Constraint<2>, pr, 0.0);
   if (options.no_worse_than_reference) local.add_inequality_constraint(Constraint<3>, pr, 0.0);
   local.add_inequality_constraint(Constraint<4>, pr, 0.0);
+  if (options.min_damping_ratio > 0) local.add_inequality_constraint(Constraint<5>, pr, 0.0);
   local.set_maxeval(options.local_evaluations);
   local.set_initial_step(kLocalInitialStepDecades);
   local.set_xtol_abs(kLocalToleranceDecades);
@@ -301,6 +309,9 @@ void RunLocalStage(const MesoTuneOptions& options, const std::vector<double>& lo
     << options.max_phase_lag_deg << " deg and gain error <= " << options.max_gain_error_percent
     << " % at 2-3 Hz, standstill noise <= " << options.max_standstill_noise_counts_per_s
     << " counts/s, decay >= " << options.min_decay_rate_rad_s << " rad/s"
+    << (options.min_damping_ratio > 0
+            ? ", damping ratio >= " + FormatSignificant(options.min_damping_ratio, 6)
+            : "")
     << (options.no_worse_than_reference ? ", no tuning motion worse than the reference gains" : "")
     << ") after " << evaluations << " evaluations; relax a bound";
   throw ComputationError(o.str());
@@ -374,7 +385,7 @@ std::string MesoTuneSummary::FullReport() const {
     << local_result << "\n"
     << "  slowest pole decay " << FormatSignificant(score.decay_rate_rad_s, 6)
     << " rad/s, discrete spectral radius " << FormatSignificant(score.discrete_spectral_radius, 6)
-    << "\n";
+    << ", smallest pole damping ratio " << FormatSignificant(score.damping_ratio, 4) << "\n";
   if (std::isfinite(score.reference_ratio_max)) {
     o << "  worst tuning-motion error relative to the reference gains: "
       << FormatSignificant(score.reference_ratio_max, 6) << "\n";
@@ -406,6 +417,10 @@ Json MesoTuneSummary::MetricsJson(const MesoTuneOptions& o) const {
       {"min_decay_rate_rad_s", o.min_decay_rate_rad_s},
       {"no_worse_than_reference", o.no_worse_than_reference},
       {"reference", {{"p1", o.reference.p1}, {"p2", o.reference.p2}, {"p3", o.reference.p3}}}};
+  if (o.min_damping_ratio > 0) {  // only when set: a file tuned without it is unchanged
+    j["constraints"]["min_damping_ratio"] = o.min_damping_ratio;
+    j["min_pole_damping_ratio"] = score.damping_ratio;
+  }
   j["encoder"] = {{"counts_per_rev", o.evaluation.encoder.counts_per_rev},
                   {"plunge_m_per_motor_rev", o.evaluation.encoder.plunge_m_per_motor_rev},
                   {"pitch_rad_per_motor_rev", o.evaluation.encoder.pitch_rad_per_motor_rev},

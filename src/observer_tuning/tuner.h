@@ -70,6 +70,14 @@ struct MesoTuneOptions {
   // nearly-uncontrollable pole the hand-tuned gains have (−4 rad/s), which makes the estimate
   // drift after any disturbance.
   double min_decay_rate_rad_s = 10.0;
+  // Minimum damping ratio −Re λ / |λ| of every linearized pole; 0: off (the default, the old
+  // tuning bit for bit). With the velocity gain correction the band bounds no longer limit how
+  // narrow the observer gets, and the default optimum is a lightly damped pair on the decay bound
+  // whose resonance the corrected velocity keeps (README). A decay bound of a few hundred rad/s
+  // damps it too, but its feasible set closes to a cusp at the triple pole (the bandwidth
+  // observer at −σ), which the search does not reach; a damping bound is a wedge in the pole
+  // plane with an interior.
+  double min_damping_ratio = 0.0;
   // Require no tuning motion (and DOF) to be scored worse than with `reference` gains. Without it
   // the mean objective trades the low-speed motions (where a narrow, laggy observer wins) for the
   // fast ones. With the default encoder this constraint is infeasible together with a phase-lag
@@ -104,6 +112,7 @@ struct MesoCandidateScore {
   double gain_error_percent = NAN;             // max |gain − 1| (%) over 2, 2.5, 3 Hz
   double standstill_noise_counts_per_s = NAN;  // max over DOFs
   double decay_rate_rad_s = NAN;               // −max Re(pole)
+  double damping_ratio = NAN;                  // min over poles of −Re λ / |λ|
   double discrete_spectral_radius = NAN;
   // max over tuning motions and DOFs of error / reference error (≤ 1: no worse than the reference).
   double reference_ratio_max = NAN;

@@ -223,6 +223,45 @@ TEST(CorrectedTuning, MeetsTheBoundsOnTheCorrectedVelocityAndNamesIt) {
   EXPECT_NE(why.find("velocity_gain_correction_hz"), std::string::npos);
 }
 
+// With the correction the default bounds leave the observer's pole pair lightly damped (the
+// band bounds no longer hold it); the damping bound keeps every pole at or above it, checked on
+// the roots of s³ + p1 s² + p2 s + p3 (verified as roots), and is named in the metrics only when
+// set.
+TEST(CorrectedTuning, ADampingBoundKeepsEveryPoleDampedAndIsRecorded) {
+  const EvaluationSet set(Corrected());
+  MesoTuneOptions o;
+  o.evaluation = set.options();
+  o.global_evaluations = 200;
+  o.local_evaluations = 60;
+  constexpr double kZeta = 0.7;
+  auto min_damping = [](const MesoParams& p) {
+    double zeta = 1.0;
+    for (const C& l : observer::LinearizedPoles(p)) {
+      const C d = l * l * l + p.p1 * l * l + p.p2 * l + p.p3;
+      // Rounding: relative to the terms' size, 1e-12 leaves a factor ~1000 over double's.
+      const double r = std::abs(l);
+      EXPECT_LT(std::abs(d), 1e-12 * (r * r * r + p.p1 * r * r + p.p2 * r + p.p3)) << "not a root";
+      zeta = std::min(zeta, -l.real() / std::abs(l));
+    }
+    return zeta;
+  };
+  const MesoTuneSummary free = TuneMeso(o, set);
+  EXPECT_LT(min_damping(free.params), kZeta);  // the bound below is active
+  EXPECT_FALSE(free.MetricsJson(o)["constraints"].contains("min_damping_ratio"));
+  o.min_damping_ratio = kZeta;
+  const MesoTuneSummary damped = TuneMeso(o, set);
+  ASSERT_TRUE(damped.score.feasible);
+  // COBYLA meets its constraints to rounding; the score's ratio is the roots' one.
+  EXPECT_GE(min_damping(damped.params), kZeta - 1e-9);
+  EXPECT_NEAR(damped.score.damping_ratio, min_damping(damped.params), 1e-12);
+  EXPECT_LE(damped.score.gain_error_percent, o.max_gain_error_percent);
+  const Json metrics = damped.MetricsJson(o);
+  EXPECT_EQ(metrics["constraints"]["min_damping_ratio"], kZeta);
+  EXPECT_EQ(metrics["min_pole_damping_ratio"], damped.score.damping_ratio);
+  o.min_damping_ratio = 1.0;
+  EXPECT_THROW(TuneMeso(o, set), InputError);
+}
+
 TEST(CorrectedCli, TheFlagReachesTheFileTheJsonAndBadValuesExitWith2) {
   const std::string dir = testing::MakeTempDir("meso_corrected_cli");
   const std::string out = dir + "/meso.json";
