@@ -57,6 +57,16 @@ EvaluationOptions Corrected(EvaluationOptions o = {}) {
   return o;
 }
 
+// The tuner on `set` with a lean budget (the CLI's default one is in the benchmark): about the
+// fewest evaluations that find the corrected optimum's basin (the CLI test below uses the same).
+MesoTuneOptions LeanOptions(const EvaluationSet& set) {
+  MesoTuneOptions o;
+  o.evaluation = set.options();
+  o.global_evaluations = 200;
+  o.local_evaluations = 60;
+  return o;
+}
+
 // Off is the old behaviour: the committed demo's MESO (tuned with the correction off unless its
 // metrics say otherwise) is re-tuned from the settings its metrics record, and its comparison
 // table reproduces the committed results.json's, both exactly (the tuner is deterministic for a
@@ -182,10 +192,7 @@ TEST(CorrectedScoring, TheSetScoresTheVelocityTheLoopComputes) {
 // refused.
 TEST(CorrectedTuning, MeetsTheBoundsOnTheCorrectedVelocityAndNamesIt) {
   const EvaluationSet set(Corrected());
-  MesoTuneOptions o;
-  o.evaluation = set.options();
-  o.global_evaluations = 200;
-  o.local_evaluations = 60;
+  MesoTuneOptions o = LeanOptions(set);
   const MesoTuneSummary s = TuneMeso(o, set);
   ASSERT_TRUE(s.score.feasible);
   double gain = 0, lag = -INFINITY;
@@ -229,10 +236,7 @@ TEST(CorrectedTuning, MeetsTheBoundsOnTheCorrectedVelocityAndNamesIt) {
 // set.
 TEST(CorrectedTuning, ADampingBoundKeepsEveryPoleDampedAndIsRecorded) {
   const EvaluationSet set(Corrected());
-  MesoTuneOptions o;
-  o.evaluation = set.options();
-  o.global_evaluations = 200;
-  o.local_evaluations = 60;
+  MesoTuneOptions o = LeanOptions(set);
   constexpr double kZeta = 0.7;
   auto min_damping = [](const MesoParams& p) {
     double zeta = 1.0;
