@@ -89,6 +89,8 @@ TEST(CorrectedScoring, TheCommittedDemoTuningAndComparisonAreReproducedExactly) 
   o.max_gain_error_percent = m["constraints"]["max_gain_error_percent"];
   o.max_standstill_noise_counts_per_s = m["constraints"]["max_standstill_noise_counts_per_s"];
   o.min_decay_rate_rad_s = m["constraints"]["min_decay_rate_rad_s"];
+  o.min_damping_ratio = m["constraints"].value("min_damping_ratio", 0.0);
+  o.no_worse_than_reference = m["constraints"]["no_worse_than_reference"];
   // The evaluations the tuning used (the local stage stopped on xtol within its budget).
   o.global_evaluations = m["optimizer"]["global_evaluations"];
   o.local_evaluations = m["optimizer"]["local_evaluations"];
