@@ -19,9 +19,13 @@
 //
 // (both differences centred at k − ½, so the filtered term is the gain error alone, without the
 // backward difference's half-period lag), LP a second-order Butterworth low-pass at cutoff_hz
-// (bilinear, prewarped). Below the cutoff v_c follows dq̂/dt, above it v̂: the residual gain error
-// at ω is (p1 ω² / p3) |1 − LP(jω)|, about a tenth of the raw one at 2 Hz with a 20 Hz cutoff, and
-// the encoder's quantization steps in dq̂/dt pass only through the second-order roll-off.
+// (bilinear, prewarped). Below the cutoff v_c follows dq̂/dt, above it v̂. With G the MESO's
+// velocity response and H that of the centred difference, v_c / v = G + LP e^(−jωT/2) (H − G)
+// (the filtered term's two differences are centred half a sample back); the residual complex
+// error at ω is to leading order (p1 ω² / p3) |1 − LP(jω)|, about a tenth of the raw one at 2 Hz
+// with a 20 Hz cutoff and mostly a small phase lead (its gain part is several times smaller;
+// tests/observer_tuning/velocity_correction_test.cc checks both forms), and the encoder's
+// quantization steps in dq̂/dt pass only through the second-order roll-off.
 //
 // The one implementation: the runtime's loop (runtime/loop.h) runs it, the linearized VSDS loop
 // (synthesis/vsds_loop.h) models it with the same coefficients. Plain data, Eigen-free.
