@@ -134,7 +134,8 @@ class PredictionCost : public ceres::CostFunction {
         c_times(std::integral_constant<int, PS>(), S, g.data());
         for (int k = 0; k < p; ++k) {
           double v = sp.dD[k] * udt;
-          for (const auto& [j, value] : sp.dC[k]) v += value * x[j];
+          for (int e = sp.dc_begin[k]; e < sp.dc_begin[k + 1]; ++e)
+            v += sp.dc_value[e] * x[sp.dc_j[e]];
           g[k] += v;
         }
         std::copy(g.begin(), g.begin() + p, J_theta + t * p);

@@ -31,6 +31,32 @@ bool RefineOptions::IsValid(std::string* error) const {
   return true;
 }
 
+namespace {
+
+// Sets sp->companion and its row-0 data when dm has the shift structure refine.h describes.
+void FindCompanionShift(const DiscretizedModel& dm, DiscretizationSparsity* sp) {
+  const Eigen::Index n = dm.Ad.rows();
+  const auto below_row0_zero = [n](const Eigen::MatrixXd& m) {
+    return m.size() == 0 || m.bottomRows(n - 1).isZero(0.0);
+  };
+  bool shift = dm.Bd1.size() == 0 && below_row0_zero(dm.Bd);
+  for (Eigen::Index i = 1; shift && i < n; ++i) {
+    for (Eigen::Index j = 0; shift && j < n; ++j) shift = dm.Ad(i, j) == (j == i - 1 ? 1.0 : 0.0);
+  }
+  for (const int k : sp->dynamic) {
+    shift = shift && below_row0_zero(dm.dAd[k]) && below_row0_zero(dm.dBd[k]);
+  }
+  if (!shift) return;
+  sp->companion = true;
+  for (Eigen::Index j = 0; j < n; ++j) sp->a0.push_back(dm.Ad(0, j));
+  for (const int k : sp->dynamic) {
+    for (Eigen::Index j = 0; j < n; ++j) sp->dA0.push_back(dm.dAd[k](0, j));
+    sp->dB0.push_back(dm.dBd[k](0));
+  }
+}
+
+}  // namespace
+
 DiscretizationSparsity ComputeSparsity(const DiscretizedModel& dm) {
   DiscretizationSparsity sp;
   const Eigen::Index n = dm.Ad.rows();
@@ -59,14 +85,20 @@ DiscretizationSparsity ComputeSparsity(const DiscretizedModel& dm) {
     }
     sp.dA.push_back(std::move(entries));
   }
-  sp.dC.resize(dm.dC.size());
   sp.dD.resize(dm.dD.size());
+  sp.dc_begin.push_back(0);
   for (size_t k = 0; k < dm.dC.size(); ++k) {
     for (Eigen::Index j = 0; j < dm.dC[k].size(); ++j) {
-      if (dm.dC[k](0, j) != 0.0) sp.dC[k].push_back({static_cast<int>(j), dm.dC[k](0, j)});
+      if (dm.dC[k](0, j) != 0.0) {
+        sp.dc_k.push_back(static_cast<int>(k));
+        sp.dc_j.push_back(static_cast<int>(j));
+        sp.dc_value.push_back(dm.dC[k](0, j));
+      }
     }
+    sp.dc_begin.push_back(static_cast<int>(sp.dc_j.size()));
     sp.dD[k] = dm.dD[k](0, 0);
   }
+  FindCompanionShift(dm, &sp);
   return sp;
 }
 
@@ -141,6 +173,10 @@ class SegmentCost : public ceres::CostFunction {
     if (has_next) mutable_parameter_block_sizes()->push_back(n);
   }
 
+  // Off: the general (sparse) recursion even for the companion form's shift structure, the
+  // reference the shift recursion is tested against.
+  void UseShiftRecursion(bool use) { shift_recursion_ = use; }
+
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override {
     return WithOrder(n_, [&](auto order) {
@@ -157,37 +193,131 @@ class SegmentCost : public ceres::CostFunction {
   bool EvaluateOrder(double const* const* parameters, double* residuals, double** jacobians) const {
     constexpr int n = N, PD = N + 1;
     const auto cached = cache_->Get(parameters[0]);
-    const DiscretizedModel& dm = cached->dm;
     // A step to parameters whose discretization overflowed is refused (Ceres shrinks its trust
     // region), as is one whose simulation overflows (checked on the residuals below).
     if (!cached->finite) return false;
     const DiscretizationSparsity& sp = cached->sp;
     const int p = p_;
-    double x[N], xn[N];
-    for (int i = 0; i < n; ++i) x[i] = parameters[1][i];
-    const double* Bd = dm.Bd.data();
-    const double* C = dm.C.data();
-    const double D = dm.D(0, 0);
-    const double* Bd1 = u1_ != nullptr ? dm.Bd1.data() : nullptr;
     double* J_theta = jacobians != nullptr ? jacobians[0] : nullptr;
     double* J_x = jacobians != nullptr ? jacobians[1] : nullptr;
+    const int pd = static_cast<int>(sp.dynamic.size());
+    VSDS_CHECK(pd <= PD, "SegmentCost: more dynamic parameters than the order allows");
+    // The state and its sensitivities after the segment's last sample (for the continuity
+    // residual): x, S (n x PD, row-major, columns of sp.dynamic), Sx (n x n).
+    End<N> end;
+    const bool shift = sp.companion && shift_recursion_ && u1_ == nullptr &&
+                       (J_theta == nullptr) == (J_x == nullptr);
+    if (shift && J_theta != nullptr) {
+      ShiftRecursion<N, true>(*cached, parameters[1], residuals, J_theta, J_x, &end);
+    } else if (shift) {
+      ShiftRecursion<N, false>(*cached, parameters[1], residuals, nullptr, nullptr, &end);
+    } else {
+      SparseRecursion<N>(*cached, parameters[1], residuals, J_theta, J_x, &end);
+    }
+    if (has_next_) {
+      const double* x_next = parameters[2];
+      for (int i = 0; i < n; ++i) residuals[length_ + i] = w_ * (end.x[i] - x_next[i]);
+      if (J_theta != nullptr) {
+        for (int i = 0; i < n; ++i) {
+          double* row = J_theta + static_cast<size_t>(length_ + i) * p;
+          std::fill(row, row + p, 0.0);
+          for (int kk = 0; kk < pd; ++kk) row[sp.dynamic[kk]] = w_ * end.S[i * PD + kk];
+        }
+      }
+      if (J_x != nullptr) {
+        for (int i = 0; i < n; ++i) {
+          for (int j = 0; j < n; ++j) J_x[(length_ + i) * n + j] = w_ * end.Sx[i * n + j];
+        }
+      }
+      if (jacobians != nullptr && jacobians[2] != nullptr) {
+        // The outputs of this segment do not depend on the next segment's state.
+        std::fill(jacobians[2], jacobians[2] + static_cast<size_t>(length_) * n, 0.0);
+        for (int i = 0; i < n; ++i) {
+          for (int j = 0; j < n; ++j) jacobians[2][(length_ + i) * n + j] = i == j ? -w_ : 0.0;
+        }
+      }
+    }
+    // An overflowed simulation (or sensitivity) is a refused step, not a cost for Ceres to
+    // report about: the refinement never sees a non-finite number.
+    const int rows = num_residuals();
+    if (!AllFinite(residuals, rows)) return false;
+    if (J_theta != nullptr && !AllFinite(J_theta, static_cast<size_t>(rows) * p)) return false;
+    if (J_x != nullptr && !AllFinite(J_x, static_cast<size_t>(rows) * n)) return false;
+    return true;
+  }
+
+  template <int N>
+  struct End {
+    std::array<double, N> x{};
+    std::array<double, N*(N + 1)> S{};
+    std::array<double, N * N> Sx{};
+  };
+
+  // The output rows of sample t from the state (x_i at x + i·xs) and, with the Jacobians, the
+  // state sensitivities S (n x pd, row i at S + i·ss) and Sx (n x n, row i at Sx + i·sxs): the
+  // residual, ∂ŷ/∂θ = ∂C/∂θ x + ∂D/∂θ u + C S and ∂ŷ/∂x0 = C Sx, robustified. C S is summed row
+  // by row of S (contiguous in kk): each sum still runs over i in order.
+  template <int N, int Cols>
+  [[gnu::always_inline]] void OutputRow(const CachedDiscretization& cached, int t, const double* x,
+                                        int xs, const double* S, int ss, const double* Sx, int sxs,
+                                        double* residuals, double* J_theta, double* J_x) const {
+    const DiscretizationSparsity& sp = cached.sp;
+    const double* C = cached.dm.C.data();
+    const double udt = ud_[t];
+    double yhat = cached.dm.D(0, 0) * udt;
+    for (int i = 0; i < N; ++i) yhat += C[i] * x[i * xs];
+    residuals[t] = yhat - y_[t];
+    if (J_theta != nullptr) {
+      // (Sums in local arrays: through the output row the compiler must assume aliasing.)
+      double* row = J_theta + static_cast<size_t>(t) * p_;
+      for (int k = 0; k < p_; ++k) row[k] = sp.dD[k] * udt;
+      const int nc = static_cast<int>(sp.dc_k.size());
+      for (int e = 0; e < nc; ++e) row[sp.dc_k[e]] += sp.dc_value[e] * x[sp.dc_j[e] * xs];
+      double acc[Cols] = {};
+      for (int i = 0; i < N; ++i) {
+        const double* s_row = S + i * ss;
+        for (int kk = 0; kk < Cols; ++kk) acc[kk] += C[i] * s_row[kk];
+      }
+      const int pd = static_cast<int>(sp.dynamic.size());
+      for (int kk = 0; kk < pd; ++kk) row[sp.dynamic[kk]] += acc[kk];
+    }
+    if (J_x != nullptr) {
+      double acc[N] = {};
+      for (int i = 0; i < N; ++i) {
+        const double* sx_row = Sx + i * sxs;
+        for (int j = 0; j < N; ++j) acc[j] += C[i] * sx_row[j];
+      }
+      std::copy(acc, acc + N, J_x + static_cast<size_t>(t) * N);
+    }
+    if (loss_ != nullptr) Robustify(t, residuals, J_theta, J_x);
+  }
+
+  // The general recursion, over the nonzeros of Ad and of the parameter derivatives
+  // (DiscretizationSparsity).
+  template <int N>
+  void SparseRecursion(const CachedDiscretization& cached, const double* x_start, double* residuals,
+                       double* J_theta, double* J_x, End<N>* end) const {
+    constexpr int n = N, PD = N + 1;
+    const DiscretizedModel& dm = cached.dm;
+    const DiscretizationSparsity& sp = cached.sp;
+    const int pd = static_cast<int>(sp.dynamic.size());
+    double x[N], xn[N];
+    for (int i = 0; i < n; ++i) x[i] = x_start[i];
+    const double* Bd = dm.Bd.data();
+    const double* Bd1 = u1_ != nullptr ? dm.Bd1.data() : nullptr;
     const bool need_s = J_theta != nullptr;
     const bool need_sx = J_x != nullptr;
     // S: n x pd sensitivity of the state to the parameters that enter the dynamics (row-major,
     // S[i*PD + kk] for parameter sp.dynamic[kk]); the others (numerator, feedthrough) leave the
     // state alone, so their S column is zero throughout. Sx: n x n sensitivity to x_start.
-    const int pd = static_cast<int>(sp.dynamic.size());
-    VSDS_CHECK(pd <= PD, "SegmentCost: more dynamic parameters than the order allows");
     // Double buffers: each sample writes the next sensitivities and swaps the pointers.
     std::array<double, N * PD> s_now{}, s_next{};
     std::array<double, N * N> sx_now{}, sx_next{};
     double *S = s_now.data(), *Sn = s_next.data(), *Sx = sx_now.data(), *Sxn = sx_next.data();
     for (int i = 0; i < n; ++i) Sx[i * n + i] = 1.0;
     // ∂Bd/∂θ and ∂Bd1/∂θ of the dynamic parameters transposed to S's layout (n x PD, zero beyond
-    // pd; an empty ∂Bd1, a parameter that does not enter Bd1, adds nothing), and the accumulator
-    // of C S.
+    // pd; an empty ∂Bd1, a parameter that does not enter Bd1, adds nothing).
     std::array<double, N * PD> dB_t{}, dB1_t{};
-    std::array<double, PD> acc{};
     for (int kk = 0; kk < pd; ++kk) {
       const int k = sp.dynamic[kk];
       for (int i = 0; i < n; ++i) {
@@ -198,34 +328,7 @@ class SegmentCost : public ceres::CostFunction {
     for (int t = 0; t < length_; ++t) {
       const double ut = u_[t];
       const double u1t = u1_ != nullptr ? u1_[t] : 0.0;
-      const double udt = ud_[t];
-      double yhat = D * udt;
-      for (int i = 0; i < n; ++i) yhat += C[i] * x[i];
-      residuals[t] = yhat - y_[t];
-      if (J_theta != nullptr) {
-        double* row = J_theta + static_cast<size_t>(t) * p;
-        for (int k = 0; k < p; ++k) {
-          double v = sp.dD[k] * udt;
-          for (const auto& [j, value] : sp.dC[k]) v += value * x[j];
-          row[k] = v;
-        }
-        // C S, row by row of S (contiguous in kk): each sum still runs over i in order.
-        acc.fill(0.0);
-        for (int i = 0; i < n; ++i) {
-          const double* s_row = S + i * PD;
-          for (int kk = 0; kk < PD; ++kk) acc[kk] += C[i] * s_row[kk];
-        }
-        for (int kk = 0; kk < pd; ++kk) row[sp.dynamic[kk]] += acc[kk];
-      }
-      if (J_x != nullptr) {
-        double* row = J_x + static_cast<size_t>(t) * n;
-        std::fill(row, row + n, 0.0);
-        for (int i = 0; i < n; ++i) {
-          const double* sx_row = Sx + i * n;
-          for (int j = 0; j < n; ++j) row[j] += C[i] * sx_row[j];
-        }
-      }
-      if (loss_ != nullptr) Robustify(t, residuals, J_theta, J_x);
+      OutputRow<N, PD>(cached, t, x, 1, S, PD, Sx, n, residuals, J_theta, J_x);
       // Sensitivities before the state update (they use x[t]):
       // S⁺ = Ad S + ∂Ad/∂θ x + ∂Bd/∂θ u (+ ∂Bd1/∂θ u1), over the nonzeros of Ad and ∂Ad/∂θ.
       // Row by row of S (contiguous in kk), each entry's sum in the order of the per-entry loop
@@ -273,36 +376,82 @@ class SegmentCost : public ceres::CostFunction {
       }
       for (int i = 0; i < n; ++i) x[i] = xn[i];
     }
-    if (has_next_) {
-      const double* x_next = parameters[2];
-      for (int i = 0; i < n; ++i) residuals[length_ + i] = w_ * (x[i] - x_next[i]);
-      if (J_theta != nullptr) {
-        for (int i = 0; i < n; ++i) {
-          double* row = J_theta + static_cast<size_t>(length_ + i) * p;
-          std::fill(row, row + p, 0.0);
-          for (int kk = 0; kk < pd; ++kk) row[sp.dynamic[kk]] = w_ * S[i * PD + kk];
-        }
-      }
-      if (J_x != nullptr) {
-        for (int i = 0; i < n; ++i) {
-          for (int j = 0; j < n; ++j) J_x[(length_ + i) * n + j] = w_ * Sx[i * n + j];
-        }
-      }
-      if (jacobians != nullptr && jacobians[2] != nullptr) {
-        // The outputs of this segment do not depend on the next segment's state.
-        std::fill(jacobians[2], jacobians[2] + static_cast<size_t>(length_) * n, 0.0);
-        for (int i = 0; i < n; ++i) {
-          for (int j = 0; j < n; ++j) jacobians[2][(length_ + i) * n + j] = i == j ? -w_ : 0.0;
-        }
-      }
+    std::copy(x, x + n, end->x.begin());
+    std::copy(S, S + N * PD, end->S.begin());
+    std::copy(Sx, Sx + N * N, end->Sx.begin());
+  }
+
+  // The recursion of the companion form's shift structure (DiscretizationSparsity::companion):
+  // row i of the state, of S and of Sx at sample t is row 0 at sample t − i, so only row 0 is
+  // computed, with the sparse recursion's operations in its order (its rows 1..n−1 are
+  // 0·u + 1·(row i−1): the same numbers). The rows live in sliding windows (x: one value a row,
+  // S and Sx: n): each sample's new row 0 is written just above the current rows and the window
+  // moves up by one, with one copy of its n rows back to the bottom every kWindow samples.
+  template <int N, bool kJacobians>
+  void ShiftRecursion(const CachedDiscretization& cached, const double* x_start, double* residuals,
+                      double* J_theta, double* J_x, End<N>* end) const {
+    constexpr int kWindow = 64, kRows = kWindow + N, kJRows = kJacobians ? kRows : 1;
+    const DiscretizationSparsity& sp = cached.sp;
+    const int pd = static_cast<int>(sp.dynamic.size());
+    std::array<double, kRows> xw{};
+    std::array<double, kJRows * N> sw{}, sxw{};
+    int top = kWindow;  // row i of the current sample: xw[top + i], sw[(top + i)·N], sxw[...]
+    for (int i = 0; i < N; ++i) {
+      xw[top + i] = x_start[i];
+      if (kJacobians) sxw[(top + i) * N + i] = 1.0;
     }
-    // An overflowed simulation (or sensitivity) is a refused step, not a cost for Ceres to
-    // report about: the refinement never sees a non-finite number.
-    const int rows = num_residuals();
-    if (!AllFinite(residuals, rows)) return false;
-    if (J_theta != nullptr && !AllFinite(J_theta, static_cast<size_t>(rows) * p)) return false;
-    if (J_x != nullptr && !AllFinite(J_x, static_cast<size_t>(rows) * n)) return false;
-    return true;
+    const double* a0 = sp.a0.data();
+    const double b0 = cached.dm.Bd(0);
+    // ∂Bd(0)/∂θ and row 0 of ∂Ad/∂θ transposed (dA_t[j·N + kk]) of the dynamic parameters,
+    // zero beyond pd.
+    std::array<double, N> dB{};
+    std::array<double, N * N> dA_t{};
+    for (int kk = 0; kk < pd; ++kk) {
+      dB[kk] = sp.dB0[kk];
+      for (int j = 0; j < N; ++j) dA_t[j * N + kk] = sp.dA0[kk * N + j];
+    }
+    for (int t = 0; t < length_; ++t) {
+      const double ut = u_[t];
+      OutputRow<N, N>(cached, t, xw.data() + top, 1, sw.data() + top * N, N, sxw.data() + top * N,
+                      N, residuals, J_theta, J_x);
+      if (top == 0) {
+        std::copy(xw.begin(), xw.begin() + N, xw.begin() + kWindow);
+        if (kJacobians) {
+          std::copy(sw.begin(), sw.begin() + N * N, sw.begin() + kWindow * N);
+          std::copy(sxw.begin(), sxw.begin() + N * N, sxw.begin() + kWindow * N);
+        }
+        top = kWindow;
+      }
+      const double* x = xw.data() + top;
+      double v = b0 * ut;
+      for (int j = 0; j < N; ++j) v += a0[j] * x[j];
+      xw[top - 1] = v;
+      if (kJacobians) {
+        // S⁺ row 0 = ∂Bd(0) u + a0 S + ∂Ad(0,:) x; Sx⁺ row 0 = a0 Sx.
+        const double* S = sw.data() + top * N;
+        const double* Sx = sxw.data() + top * N;
+        double Sn[N], Sxn[N] = {};
+        for (int kk = 0; kk < N; ++kk) Sn[kk] = dB[kk] * ut;
+        for (int j = 0; j < N; ++j) {
+          const double a = a0[j];
+          for (int kk = 0; kk < N; ++kk) Sn[kk] += a * S[j * N + kk];
+          for (int c = 0; c < N; ++c) Sxn[c] += a * Sx[j * N + c];
+        }
+        for (int j = 0; j < N; ++j) {
+          const double xj = x[j];
+          for (int kk = 0; kk < N; ++kk) Sn[kk] += dA_t[j * N + kk] * xj;
+        }
+        std::copy(Sn, Sn + N, sw.data() + (top - 1) * N);
+        std::copy(Sxn, Sxn + N, sxw.data() + (top - 1) * N);
+      }
+      --top;
+    }
+    for (int i = 0; i < N; ++i) {
+      end->x[i] = xw[top + i];
+      if (!kJacobians) continue;
+      for (int kk = 0; kk < N; ++kk) end->S[i * (N + 1) + kk] = sw[(top + i) * N + kk];
+      for (int j = 0; j < N; ++j) end->Sx[i * N + j] = sxw[(top + i) * N + j];
+    }
   }
 
   // The robust loss (not owned; null: least squares) on output residual t, in place: r → sign(r)
@@ -335,6 +484,7 @@ class SegmentCost : public ceres::CostFunction {
   double w_;
   const double* u1_;
   const double* ud_;
+  bool shift_recursion_ = true;
 };
 
 // r = R (z − z*) over the concatenated parameter blocks: the compressed least-squares problem with
@@ -470,15 +620,16 @@ Eigen::VectorXd SimulateStructure(const ModelStructure& s, const Eigen::VectorXd
 StructureSensitivity SimulateStructureSensitivity(const ModelStructure& s,
                                                   const Eigen::VectorXd& theta,
                                                   const Eigen::VectorXd& x0,
-                                                  const Eigen::VectorXd& u) {
+                                                  const Eigen::VectorXd& u, bool shift_recursion) {
   const int n = s.order, p = s.num_params();
   const Eigen::Index N = u.size();
   VSDS_CHECK(theta.size() == p && x0.size() == n, "SimulateStructureSensitivity: sizes");
   DiscretizationCache cache(s);
   const StructureInputs in = InputsFor(s, u);
   const Eigen::VectorXd zero = Eigen::VectorXd::Zero(N);  // y = 0: the residual is the output
-  const SegmentCost cost(&cache, n, p, in.u(), zero.data(), static_cast<int>(N), false, 0.0,
-                         in.u1_ptr(), in.ud());
+  SegmentCost cost(&cache, n, p, in.u(), zero.data(), static_cast<int>(N), false, 0.0, in.u1_ptr(),
+                   in.ud());
+  cost.UseShiftRecursion(shift_recursion);
   // Written in place (Ceres's row-major Jacobian layout): no N x (p + n) copies.
   StructureSensitivity r;
   r.y.resize(N);

@@ -525,5 +525,49 @@ TEST(Refine, SensitivitiesMatchCentralDifferencesAtEveryOrder) {
   }
 }
 
+// The discrete companion structure takes the shift recursion (DiscretizationSparsity::companion:
+// only row 0 of the state and of its sensitivities is computed, the other rows are earlier row
+// 0s). It performs the sparse recursion's operations in the same order, so the two must agree
+// bit for bit (0.0 tolerance: any reordering of a sum shows as a last-bit difference somewhere
+// in 400 samples), at every order, with and without D and with a whole-sample delay; the
+// continuous structure (dense ZOH) must not be taken for a companion form.
+TEST(Refine, ShiftRecursionEqualsSparseRecursionBitForBit) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> g;
+  std::uniform_real_distribution<double> reflection(-1.2, 1.2);
+  Eigen::VectorXd u(400);
+  for (Eigen::Index k = 0; k < u.size(); ++k) u[k] = g(rng);
+  for (int n = 1; n <= kMaxOrder; ++n) {
+    for (const int variant : {0, 1, 2}) {
+      ModelStructure s;
+      s.time_domain = TimeDomain::kDiscrete;
+      s.order = n;
+      s.fit_d = variant != 1;
+      s.delay_samples = variant == 2 ? 3 : 0;
+      s.max_pole_radius = variant == 2 ? 1.02 : kMaxDiscretePoleRadius;
+      Eigen::VectorXd theta(s.num_params());
+      for (int k = 0; k < n; ++k) theta[k] = reflection(rng);
+      for (int k = n; k < s.num_params(); ++k) theta[k] = g(rng);
+      Eigen::VectorXd x0(n);
+      for (int i = 0; i < n; ++i) x0[i] = g(rng);
+      SCOPED_TRACE("order " + std::to_string(n) + ", variant " + std::to_string(variant));
+      ASSERT_TRUE(ComputeSparsity(Discretize(s, theta.data())).companion);
+      const StructureSensitivity shift = SimulateStructureSensitivity(s, theta, x0, u, true);
+      const StructureSensitivity sparse = SimulateStructureSensitivity(s, theta, x0, u, false);
+      ASSERT_TRUE(sparse.y.allFinite() && sparse.d_theta.allFinite() && sparse.d_x0.allFinite());
+      EXPECT_EQ((shift.y - sparse.y).cwiseAbs().maxCoeff(), 0.0);
+      EXPECT_EQ((shift.d_theta - sparse.d_theta).cwiseAbs().maxCoeff(), 0.0);
+      EXPECT_EQ((shift.d_x0 - sparse.d_x0).cwiseAbs().maxCoeff(), 0.0);
+      EXPECT_GT(sparse.d_theta.norm(), 0.0);
+    }
+  }
+  ModelStructure sc;
+  sc.order = 2;
+  sc.sample_time_s = 1e-3;
+  bool stabilized = false;
+  const Eigen::VectorXd theta = ParametersFromModel(&sc, testing::SpecPlungeDrive(), &stabilized);
+  EXPECT_FALSE(ComputeSparsity(Discretize(sc, theta.data())).companion);
+}
+
 }  // namespace
 }  // namespace vsds::identify

@@ -56,16 +56,24 @@ struct DiscretizationSparsity {
     double value;
   };
   std::vector<std::vector<Entry>> dA;  // nonzeros of ∂Ad/∂θ for each dynamic parameter
-  // The output map's derivatives for every parameter: the nonzeros of ∂C/∂θ_k (state j) and
-  // ∂D/∂θ_k. Only the numerator and feedthrough enter them (one entry each in the structures of
-  // model_structure.h), so ∂ŷ/∂θ_k = ∂C/∂θ_k x + ∂D/∂θ_k u costs one product where the dense sum
-  // took n + 1 for every one of the p parameters; the skipped terms are exact zeros.
-  struct OutputEntry {
-    int j;
-    double value;
-  };
-  std::vector<std::vector<OutputEntry>> dC;
+  // The output map's derivatives for every parameter: the nonzeros of ∂C/∂θ_k (entry e: parameter
+  // dc_k[e], state dc_j[e], value dc_value[e]; parameter k's are e in dc_begin[k]..dc_begin[k+1],
+  // in order) and ∂D/∂θ_k. Only the numerator and
+  // feedthrough enter them (one entry each in the structures of model_structure.h), so
+  // ∂ŷ/∂θ_k = ∂C/∂θ_k x + ∂D/∂θ_k u costs one product where the dense sum took n + 1 for every
+  // one of the p parameters; the skipped terms are exact zeros.
+  std::vector<int> dc_begin, dc_k, dc_j;
+  std::vector<double> dc_value;
   std::vector<double> dD;
+  // The shift structure of the discrete companion form (model_structure.h): Ad's rows 1..n−1 are
+  // the unit shift (Ad(i, i−1) = 1, nothing else), Bd, ∂Bd/∂θ and ∂Ad/∂θ vanish below row 0, and
+  // there is no Bd1. Then x_i[t] = x_0[t−i], and so for the sensitivities: only row 0 of the
+  // recursion is computed and the other rows are the previous ones (refine.cc's companion path),
+  // n times less work. Row 0 dense: a0 = Ad's first row, dA0 (pd x n, row-major) = row 0 of
+  // ∂Ad/∂θ of each dynamic parameter, dB0 = ∂Bd(0)/∂θ of each (zeros included: an exact zero
+  // adds nothing the sparse sums skip).
+  bool companion = false;
+  std::vector<double> a0, dA0, dB0;
 };
 DiscretizationSparsity ComputeSparsity(const DiscretizedModel& dm);
 
@@ -130,10 +138,14 @@ struct StructureSensitivity {
   Eigen::VectorXd y;
   RowMajorMatrix d_theta, d_x0;
 };
+// `shift_recursion` false forces the general sparse recursion where the refinement would take the
+// companion form's shift recursion (DiscretizationSparsity::companion): the reference the tests
+// hold the shift recursion to.
 StructureSensitivity SimulateStructureSensitivity(const ModelStructure& s,
                                                   const Eigen::VectorXd& theta,
                                                   const Eigen::VectorXd& x0,
-                                                  const Eigen::VectorXd& u);
+                                                  const Eigen::VectorXd& u,
+                                                  bool shift_recursion = true);
 
 // The Levenberg-Marquardt options of every output-error refinement (SISO and MIMO): silent and
 // single-threaded, the options' tolerances, `max_iterations`; dense QR for short records,
