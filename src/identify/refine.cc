@@ -104,11 +104,17 @@ DiscretizationSparsity ComputeSparsity(const DiscretizedModel& dm) {
 
 namespace {
 
+// Every v[i] finite: v·0 is ±0 for a finite v and NaN for an infinite or NaN one, so the sum of
+// the v[i]·0 is 0 exactly when all are finite. Branch-free, in four independent sums the compiler
+// vectorizes (a test and branch per entry was 2-3 % of a DaISy row's instructions).
 bool AllFinite(const double* v, size_t size) {
-  for (size_t i = 0; i < size; ++i) {
-    if (!std::isfinite(v[i])) return false;
+  double acc[4] = {0.0, 0.0, 0.0, 0.0};
+  size_t i = 0;
+  for (; i + 4 <= size; i += 4) {
+    for (int l = 0; l < 4; ++l) acc[l] += v[i + l] * 0.0;
   }
-  return true;
+  for (; i < size; ++i) acc[0] += v[i] * 0.0;
+  return (acc[0] + acc[1]) + (acc[2] + acc[3]) == 0.0;
 }
 
 // A discretization with its zero pattern (computed once per θ).
@@ -205,14 +211,12 @@ class SegmentCost : public ceres::CostFunction {
     // The state and its sensitivities after the segment's last sample (for the continuity
     // residual): x, S (n x PD, row-major, columns of sp.dynamic), Sx (n x n).
     End<N> end;
-    const bool shift = sp.companion && shift_recursion_ && u1_ == nullptr &&
-                       (J_theta == nullptr) == (J_x == nullptr);
-    if (shift && J_theta != nullptr) {
+    if (!sp.companion || !shift_recursion_ || u1_ != nullptr) {
+      DenseRecursion<N>(*cached, parameters[1], residuals, J_theta, J_x, &end);
+    } else if (J_theta != nullptr || J_x != nullptr) {
       ShiftRecursion<N, true>(*cached, parameters[1], residuals, J_theta, J_x, &end);
-    } else if (shift) {
-      ShiftRecursion<N, false>(*cached, parameters[1], residuals, nullptr, nullptr, &end);
     } else {
-      SparseRecursion<N>(*cached, parameters[1], residuals, J_theta, J_x, &end);
+      ShiftRecursion<N, false>(*cached, parameters[1], residuals, nullptr, nullptr, &end);
     }
     if (has_next_) {
       const double* x_next = parameters[2];
@@ -292,21 +296,41 @@ class SegmentCost : public ceres::CostFunction {
     if (loss_ != nullptr) Robustify(t, residuals, J_theta, J_x);
   }
 
-  // The general recursion, over the nonzeros of Ad and of the parameter derivatives
-  // (DiscretizationSparsity).
+  // The general recursion, with Ad and ∂Ad/∂θ as dense fixed-size arrays (a continuous
+  // structure's ZOH matrices are dense). Each entry's sum runs in the order of the per-entry
+  // loops it replaced (∂Bd u, ∂Bd1 u1, then Ad's row, then ∂Ad x); an entry that is zero adds an
+  // exact zero, so the numbers are those of a loop over the nonzeros.
   template <int N>
-  void SparseRecursion(const CachedDiscretization& cached, const double* x_start, double* residuals,
-                       double* J_theta, double* J_x, End<N>* end) const {
+  void DenseRecursion(const CachedDiscretization& cached, const double* x_start, double* residuals,
+                      double* J_theta, double* J_x, End<N>* end) const {
     constexpr int n = N, PD = N + 1;
     const DiscretizedModel& dm = cached.dm;
     const DiscretizationSparsity& sp = cached.sp;
     const int pd = static_cast<int>(sp.dynamic.size());
     double x[N], xn[N];
     for (int i = 0; i < n; ++i) x[i] = x_start[i];
-    const double* Bd = dm.Bd.data();
-    const double* Bd1 = u1_ != nullptr ? dm.Bd1.data() : nullptr;
+    const bool frac = u1_ != nullptr;
     const bool need_s = J_theta != nullptr;
     const bool need_sx = J_x != nullptr;
+    // Ad row-major; Bd, Bd1; ∂Bd/∂θ, ∂Bd1/∂θ (n x PD) and ∂Ad/∂θ (dA_t[(i·n + j)·PD + kk]) of the
+    // dynamic parameters in S's layout, zero beyond pd (an empty ∂Bd1 adds nothing).
+    std::array<double, N * N> Ad{};
+    std::array<double, N> Bd{}, Bd1{};
+    std::array<double, N * PD> dB_t{}, dB1_t{};
+    std::array<double, N * N * PD> dA_t{};
+    for (int i = 0; i < n; ++i) {
+      for (int j = 0; j < n; ++j) Ad[i * n + j] = dm.Ad(i, j);
+      Bd[i] = dm.Bd(i);
+      if (frac) Bd1[i] = dm.Bd1(i);
+    }
+    for (int kk = 0; kk < pd; ++kk) {
+      const int k = sp.dynamic[kk];
+      for (int i = 0; i < n; ++i) {
+        dB_t[i * PD + kk] = dm.dBd[k](i);
+        if (frac && dm.dBd1[k].size() > 0) dB1_t[i * PD + kk] = dm.dBd1[k](i);
+        for (int j = 0; j < n; ++j) dA_t[(i * n + j) * PD + kk] = dm.dAd[k](i, j);
+      }
+    }
     // S: n x pd sensitivity of the state to the parameters that enter the dynamics (row-major,
     // S[i*PD + kk] for parameter sp.dynamic[kk]); the others (numerator, feedthrough) leave the
     // state alone, so their S column is zero throughout. Sx: n x n sensitivity to x_start.
@@ -315,63 +339,46 @@ class SegmentCost : public ceres::CostFunction {
     std::array<double, N * N> sx_now{}, sx_next{};
     double *S = s_now.data(), *Sn = s_next.data(), *Sx = sx_now.data(), *Sxn = sx_next.data();
     for (int i = 0; i < n; ++i) Sx[i * n + i] = 1.0;
-    // ∂Bd/∂θ and ∂Bd1/∂θ of the dynamic parameters transposed to S's layout (n x PD, zero beyond
-    // pd; an empty ∂Bd1, a parameter that does not enter Bd1, adds nothing).
-    std::array<double, N * PD> dB_t{}, dB1_t{};
-    for (int kk = 0; kk < pd; ++kk) {
-      const int k = sp.dynamic[kk];
-      for (int i = 0; i < n; ++i) {
-        dB_t[i * PD + kk] = dm.dBd[k](i);
-        if (Bd1 != nullptr && dm.dBd1[k].size() > 0) dB1_t[i * PD + kk] = dm.dBd1[k](i);
-      }
-    }
     for (int t = 0; t < length_; ++t) {
       const double ut = u_[t];
-      const double u1t = u1_ != nullptr ? u1_[t] : 0.0;
+      const double u1t = frac ? u1_[t] : 0.0;
       OutputRow<N, PD>(cached, t, x, 1, S, PD, Sx, n, residuals, J_theta, J_x);
-      // Sensitivities before the state update (they use x[t]):
-      // S⁺ = Ad S + ∂Ad/∂θ x + ∂Bd/∂θ u (+ ∂Bd1/∂θ u1), over the nonzeros of Ad and ∂Ad/∂θ.
-      // Row by row of S (contiguous in kk), each entry's sum in the order of the per-entry loop
-      // it replaces (∂Bd u, ∂Bd1 u1, then Ad's nonzeros, then ∂Ad x): the same numbers, bit for
-      // bit, in loops the compiler vectorizes.
+      // Sensitivities before the state update (they use x[t]): S⁺ = Ad S + ∂Ad/∂θ x + ∂Bd/∂θ u
+      // (+ ∂Bd1/∂θ u1), Sx⁺ = Ad Sx; rows summed in local arrays.
       if (need_s) {
         for (int i = 0; i < n; ++i) {
-          double* sn_row = Sn + i * PD;
-          const double* dB = dB_t.data() + i * PD;
-          for (int kk = 0; kk < PD; ++kk) sn_row[kk] = dB[kk] * ut;
-          if (Bd1 != nullptr) {
-            const double* dB1 = dB1_t.data() + i * PD;
-            for (int kk = 0; kk < PD; ++kk) sn_row[kk] += dB1[kk] * u1t;
+          double row[PD];
+          for (int kk = 0; kk < PD; ++kk) row[kk] = dB_t[i * PD + kk] * ut;
+          if (frac) {
+            for (int kk = 0; kk < PD; ++kk) row[kk] += dB1_t[i * PD + kk] * u1t;
           }
-          for (int e = sp.row_begin[i]; e < sp.row_begin[i + 1]; ++e) {
-            const double a = sp.a_value[e];
-            const double* s_row = S + sp.a_col[e] * PD;
-            for (int kk = 0; kk < PD; ++kk) sn_row[kk] += a * s_row[kk];
+          for (int j = 0; j < n; ++j) {
+            const double a = Ad[i * n + j];
+            for (int kk = 0; kk < PD; ++kk) row[kk] += a * S[j * PD + kk];
           }
-        }
-        // ∂Ad/∂θ x: the entries come row by row (ComputeSparsity), so each row's sum is kept in a
-        // register and stored once (through memory it was a chain of dependent stores: all of a
-        // companion form's entries are in its first row).
-        for (int kk = 0; kk < pd; ++kk) {
-          const std::vector<DiscretizationSparsity::Entry>& dA = sp.dA[kk];
-          for (size_t e = 0; e < dA.size();) {
-            const int i = dA[e].i;
-            double v = Sn[i * PD + kk];
-            for (; e < dA.size() && dA[e].i == i; ++e) v += dA[e].value * x[dA[e].j];
-            Sn[i * PD + kk] = v;
+          for (int j = 0; j < n; ++j) {
+            const double xj = x[j];
+            for (int kk = 0; kk < PD; ++kk) row[kk] += dA_t[(i * n + j) * PD + kk] * xj;
           }
+          std::copy(row, row + PD, Sn + i * PD);
         }
         std::swap(S, Sn);
       }
       if (need_sx) {
-        TimesAd<N, N>(sp, Sx, Sxn);
+        for (int i = 0; i < n; ++i) {
+          double row[N] = {};
+          for (int j = 0; j < n; ++j) {
+            const double a = Ad[i * n + j];
+            for (int c = 0; c < n; ++c) row[c] += a * Sx[j * n + c];
+          }
+          std::copy(row, row + N, Sxn + i * n);
+        }
         std::swap(Sx, Sxn);
       }
       for (int i = 0; i < n; ++i) {
         double v = Bd[i] * ut;
-        if (Bd1 != nullptr) v += Bd1[i] * u1t;
-        for (int e = sp.row_begin[i]; e < sp.row_begin[i + 1]; ++e)
-          v += sp.a_value[e] * x[sp.a_col[e]];
+        if (frac) v += Bd1[i] * u1t;
+        for (int j = 0; j < n; ++j) v += Ad[i * n + j] * x[j];
         xn[i] = v;
       }
       for (int i = 0; i < n; ++i) x[i] = xn[i];
@@ -383,7 +390,7 @@ class SegmentCost : public ceres::CostFunction {
 
   // The recursion of the companion form's shift structure (DiscretizationSparsity::companion):
   // row i of the state, of S and of Sx at sample t is row 0 at sample t − i, so only row 0 is
-  // computed, with the sparse recursion's operations in its order (its rows 1..n−1 are
+  // computed, with the general recursion's operations in its order (its rows 1..n−1 are
   // 0·u + 1·(row i−1): the same numbers). The rows live in sliding windows (x: one value a row,
   // S and Sx: n): each sample's new row 0 is written just above the current rows and the window
   // moves up by one, with one copy of its n rows back to the bottom every kWindow samples.

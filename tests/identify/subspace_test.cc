@@ -398,7 +398,7 @@ TEST(ModelStructure, DiscretizationDerivativesMatchFiniteDifferences) {
   }
 }
 
-// The refinement's sensitivity recursion (the sparse one: output rows from the structure's zero
+// The refinement's sensitivity recursion (output rows from the structure's zero
 // pattern, x0 columns, the fractional-delay input, the widened unstable bound) against central
 // differences of SimulateStructure. Step 1e-6 on O(1) parameters: truncation ~1e-12 times the
 // third derivative, rounding ~1e-10 of |y|; each column must agree to 1e-6 of its norm (a wrong
@@ -441,7 +441,7 @@ void ExpectSensitivitiesMatch(ModelStructure s, const StateSpaceModel& truth,
 }
 
 TEST(Refine, SensitivitiesMatchCentralDifferences) {
-  StateSpaceModel d;  // discrete, order 4, with D: the companion structure's sparse path
+  StateSpaceModel d;  // discrete, order 4, with D: the companion structure's shift path
   d.time_domain = TimeDomain::kDiscrete;
   d.sample_time_s = 1.0;
   d.A = Eigen::MatrixXd::Zero(4, 4);
@@ -527,11 +527,11 @@ TEST(Refine, SensitivitiesMatchCentralDifferencesAtEveryOrder) {
 
 // The discrete companion structure takes the shift recursion (DiscretizationSparsity::companion:
 // only row 0 of the state and of its sensitivities is computed, the other rows are earlier row
-// 0s). It performs the sparse recursion's operations in the same order, so the two must agree
-// bit for bit (0.0 tolerance: any reordering of a sum shows as a last-bit difference somewhere
-// in 400 samples), at every order, with and without D and with a whole-sample delay; the
+// 0s). It performs the general (dense) recursion's operations in the same order, so the two must
+// agree bit for bit (0.0 tolerance: any reordering of a sum shows as a last-bit difference
+// somewhere in 400 samples), at every order, with and without D and with a whole-sample delay; the
 // continuous structure (dense ZOH) must not be taken for a companion form.
-TEST(Refine, ShiftRecursionEqualsSparseRecursionBitForBit) {
+TEST(Refine, ShiftRecursionEqualsGeneralRecursionBitForBit) {
   std::mt19937 rng(7);
   std::normal_distribution<double> g;
   std::uniform_real_distribution<double> reflection(-1.2, 1.2);
@@ -553,12 +553,12 @@ TEST(Refine, ShiftRecursionEqualsSparseRecursionBitForBit) {
       SCOPED_TRACE("order " + std::to_string(n) + ", variant " + std::to_string(variant));
       ASSERT_TRUE(ComputeSparsity(Discretize(s, theta.data())).companion);
       const StructureSensitivity shift = SimulateStructureSensitivity(s, theta, x0, u, true);
-      const StructureSensitivity sparse = SimulateStructureSensitivity(s, theta, x0, u, false);
-      ASSERT_TRUE(sparse.y.allFinite() && sparse.d_theta.allFinite() && sparse.d_x0.allFinite());
-      EXPECT_EQ((shift.y - sparse.y).cwiseAbs().maxCoeff(), 0.0);
-      EXPECT_EQ((shift.d_theta - sparse.d_theta).cwiseAbs().maxCoeff(), 0.0);
-      EXPECT_EQ((shift.d_x0 - sparse.d_x0).cwiseAbs().maxCoeff(), 0.0);
-      EXPECT_GT(sparse.d_theta.norm(), 0.0);
+      const StructureSensitivity general = SimulateStructureSensitivity(s, theta, x0, u, false);
+      ASSERT_TRUE(general.y.allFinite() && general.d_theta.allFinite() && general.d_x0.allFinite());
+      EXPECT_EQ((shift.y - general.y).cwiseAbs().maxCoeff(), 0.0);
+      EXPECT_EQ((shift.d_theta - general.d_theta).cwiseAbs().maxCoeff(), 0.0);
+      EXPECT_EQ((shift.d_x0 - general.d_x0).cwiseAbs().maxCoeff(), 0.0);
+      EXPECT_GT(general.d_theta.norm(), 0.0);
     }
   }
   ModelStructure sc;

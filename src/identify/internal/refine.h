@@ -42,8 +42,10 @@ namespace vsds::identify {
 // discrete companion structure's Ad has 2n − 1 nonzeros of n², its numerator and feedthrough
 // parameters do not enter Ad, Bd or Bd1, and ∂Ad/∂θ of a denominator parameter lives in the first
 // row. That takes the recursion from O(n²·p) to O(n²) per sample there (measured end to end: DaISy
-// flutter order 8, 142 → 53 ms; identify_bench BM_IdentifyDiscreteOrder8_600, 66 → 29-41 ms), while
-// a continuous structure's dense ZOH matrices see the same work as a dense loop. The pattern is
+// flutter order 8, 142 → 53 ms; identify_bench BM_IdentifyDiscreteOrder8_600, 66 → 29-41 ms), and
+// the output-error recursion goes further on the companion form's shift structure (`companion`
+// below: O(n·p)), while a continuous structure's dense ZOH matrices take SegmentCost's dense loops
+// (fixed-size arrays; a sparse loop over a dense matrix only adds overhead there). The pattern is
 // recomputed for every θ, and S restarts at zero in every evaluation, so a parameter whose
 // derivatives vanish at this θ has a zero sensitivity over the whole evaluation: skipping it is
 // exact.
@@ -84,13 +86,14 @@ template <int N, int Cols>
 [[gnu::always_inline]] inline void TimesAd(const DiscretizationSparsity& sp, const double* M,
                                            double* out) {
   for (int i = 0; i < N; ++i) {
-    double* row = out + i * Cols;
-    std::fill(row, row + Cols, 0.0);
+    // Summed in a local row (through `out` the compiler must assume it aliases M: no vectors).
+    double row[Cols] = {};
     for (int e = sp.row_begin[i]; e < sp.row_begin[i + 1]; ++e) {
       const double a = sp.a_value[e];
       const double* m_row = M + sp.a_col[e] * Cols;
       for (int c = 0; c < Cols; ++c) row[c] += a * m_row[c];
     }
+    std::copy(row, row + Cols, out + i * Cols);
   }
 }
 
@@ -138,7 +141,7 @@ struct StructureSensitivity {
   Eigen::VectorXd y;
   RowMajorMatrix d_theta, d_x0;
 };
-// `shift_recursion` false forces the general sparse recursion where the refinement would take the
+// `shift_recursion` false forces the general (dense) recursion where the refinement would take the
 // companion form's shift recursion (DiscretizationSparsity::companion): the reference the tests
 // hold the shift recursion to.
 StructureSensitivity SimulateStructureSensitivity(const ModelStructure& s,
