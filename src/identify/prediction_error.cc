@@ -116,12 +116,14 @@ class PredictionCost : public ceres::CostFunction {
       Sx[i * n + i] = 1.0;
     }
     // g = C M (1 x cols) into out.
+    // (Summed in a local row: through `out` the compiler must assume it aliases M.)
     const auto c_times = [&](auto cols_c, const double* M, double* out) {
       constexpr int cols = decltype(cols_c)::value;
-      std::fill(out, out + cols, 0.0);
+      double row[cols] = {};
       for (int i = 0; i < n; ++i) {
-        for (int c = 0; c < cols; ++c) out[c] += C[i] * M[i * cols + c];
+        for (int c = 0; c < cols; ++c) row[c] += C[i] * M[i * cols + c];
       }
+      std::copy(row, row + cols, out);
     };
     for (Eigen::Index t = 0; t < samples; ++t) {
       const double ut = in_->u()[t], udt = in_->ud()[t], u1t = frac ? in_->u1_ptr()[t] : 0.0;
@@ -148,10 +150,18 @@ class PredictionCost : public ceres::CostFunction {
             if (frac && dm.dBd1[k].size() > 0) v += dm.dBd1[k](i) * u1t;
             Sn[i * PS + k] += v;
           }
-          for (const auto& [i, j, value] : sp.dA[kk]) Sn[i * PS + k] += value * x[j];
+          // ∂Ad x row by row in a register (the entries come row by row, ComputeSparsity).
+          const std::vector<DiscretizationSparsity::Entry>& dA = sp.dA[kk];
+          for (size_t e = 0; e < dA.size();) {
+            const int i = dA[e].i;
+            double v = Sn[i * PS + k];
+            for (; e < dA.size() && dA[e].i == i; ++e) v += dA[e].value * x[dA[e].j];
+            Sn[i * PS + k] = v;
+          }
         }
         for (int i = 0; i < n; ++i) {
-          for (int k = 0; k < PS; ++k) Sn[i * PS + k] -= K[i] * g[k];
+          const double Ki = K[i];  // (K points into Ceres's parameters: loaded once, not per k)
+          for (int k = 0; k < PS; ++k) Sn[i * PS + k] -= Ki * g[k];
         }
         std::swap(S, Sn);
       }
@@ -160,7 +170,8 @@ class PredictionCost : public ceres::CostFunction {
         c_times(std::integral_constant<int, N>(), Sk, gk);
         TimesAd<N, N>(sp, Sk, Skn);
         for (int i = 0; i < n; ++i) {
-          for (int j = 0; j < n; ++j) Skn[i * n + j] -= K[i] * gk[j];
+          const double Ki = K[i];
+          for (int j = 0; j < n; ++j) Skn[i * n + j] -= Ki * gk[j];
           Skn[i * n + i] += e;  // ∂(K e)/∂K_i = e·e_i
         }
         std::swap(Sk, Skn);
@@ -170,7 +181,8 @@ class PredictionCost : public ceres::CostFunction {
         c_times(std::integral_constant<int, N>(), Sx, gx);
         TimesAd<N, N>(sp, Sx, Sxn);
         for (int i = 0; i < n; ++i) {
-          for (int j = 0; j < n; ++j) Sxn[i * n + j] -= K[i] * gx[j];
+          const double Ki = K[i];
+          for (int j = 0; j < n; ++j) Sxn[i * n + j] -= Ki * gx[j];
         }
         std::swap(Sx, Sxn);
       }
