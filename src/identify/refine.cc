@@ -48,6 +48,9 @@ void FindCompanionShift(const DiscretizedModel& dm, DiscretizationSparsity* sp) 
   }
   if (!shift) return;
   sp->companion = true;
+  sp->a0.reserve(n);
+  sp->dA0.reserve(sp->dynamic.size() * n);
+  sp->dB0.reserve(sp->dynamic.size());
   for (Eigen::Index j = 0; j < n; ++j) sp->a0.push_back(dm.Ad(0, j));
   for (const int k : sp->dynamic) {
     for (Eigen::Index j = 0; j < n; ++j) sp->dA0.push_back(dm.dAd[k](0, j));
@@ -60,6 +63,17 @@ void FindCompanionShift(const DiscretizedModel& dm, DiscretizationSparsity* sp) 
 DiscretizationSparsity ComputeSparsity(const DiscretizedModel& dm) {
   DiscretizationSparsity sp;
   const Eigen::Index n = dm.Ad.rows();
+  const size_t p = dm.dAd.size();
+  // Sized once (this runs for every new θ; growing the vectors entry by entry was half its cost).
+  sp.row_begin.reserve(n + 1);
+  sp.a_col.reserve(n * n);
+  sp.a_value.reserve(n * n);
+  sp.dynamic.reserve(p);
+  sp.dA.reserve(p);
+  sp.dc_begin.reserve(p + 1);
+  sp.dc_k.reserve(p);
+  sp.dc_j.reserve(p);
+  sp.dc_value.reserve(p);
   sp.row_begin.push_back(0);
   for (Eigen::Index i = 0; i < n; ++i) {
     for (Eigen::Index j = 0; j < n; ++j) {
@@ -76,6 +90,7 @@ DiscretizationSparsity ComputeSparsity(const DiscretizedModel& dm) {
     if (!enters) continue;
     sp.dynamic.push_back(static_cast<int>(k));
     std::vector<DiscretizationSparsity::Entry> entries;
+    entries.reserve(n * n);
     for (Eigen::Index i = 0; i < n; ++i) {
       for (Eigen::Index j = 0; j < n; ++j) {
         if (dm.dAd[k](i, j) != 0.0) {
