@@ -81,10 +81,21 @@ DiscretizationSparsity ComputeSparsity(const DiscretizedModel& dm);
 
 // out = Ad M over the nonzeros of Ad (sp's CSR), M and out N x Cols row-major: the sensitivity
 // recursions' propagation of their state sensitivities, once per sample (inlined there: GCC
-// otherwise calls it out of line from every order's recursion).
+// otherwise calls it out of line from every order's recursion). With the companion form's shift
+// structure rows 1..N−1 of Ad M are rows 0..N−2 of M (0 + 1·m: the same numbers), copied.
 template <int N, int Cols>
 [[gnu::always_inline]] inline void TimesAd(const DiscretizationSparsity& sp, const double* M,
                                            double* out) {
+  if (sp.companion) {
+    double row[Cols] = {};
+    for (int j = 0; j < N; ++j) {
+      const double a = sp.a0[j];
+      for (int c = 0; c < Cols; ++c) row[c] += a * M[j * Cols + c];
+    }
+    std::copy(M, M + (N - 1) * Cols, out + Cols);
+    std::copy(row, row + Cols, out);
+    return;
+  }
   for (int i = 0; i < N; ++i) {
     // Summed in a local row (through `out` the compiler must assume it aliases M: no vectors).
     double row[Cols] = {};
