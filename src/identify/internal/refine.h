@@ -42,8 +42,10 @@ namespace vsds::identify {
 // discrete companion structure's Ad has 2n − 1 nonzeros of n², its numerator and feedthrough
 // parameters do not enter Ad, Bd or Bd1, and ∂Ad/∂θ of a denominator parameter lives in the first
 // row. That takes the recursion from O(n²·p) to O(n²) per sample there (measured end to end: DaISy
-// flutter order 8, 142 → 53 ms; identify_bench BM_IdentifyDiscreteOrder8_600, 66 → 29-41 ms), while
-// a continuous structure's dense ZOH matrices see the same work as a dense loop. The pattern is
+// flutter order 8, 142 → 53 ms; identify_bench BM_IdentifyDiscreteOrder8_600, 66 → 29-41 ms), and
+// the output-error recursion goes further on the companion form's shift structure (`companion`
+// below: O(n·p)), while a continuous structure's dense ZOH matrices take SegmentCost's dense loops
+// (fixed-size arrays; a sparse loop over a dense matrix only adds overhead there). The pattern is
 // recomputed for every θ, and S restarts at zero in every evaluation, so a parameter whose
 // derivatives vanish at this θ has a zero sensitivity over the whole evaluation: skipping it is
 // exact.
@@ -56,33 +58,53 @@ struct DiscretizationSparsity {
     double value;
   };
   std::vector<std::vector<Entry>> dA;  // nonzeros of ∂Ad/∂θ for each dynamic parameter
-  // The output map's derivatives for every parameter: the nonzeros of ∂C/∂θ_k (state j) and
-  // ∂D/∂θ_k. Only the numerator and feedthrough enter them (one entry each in the structures of
-  // model_structure.h), so ∂ŷ/∂θ_k = ∂C/∂θ_k x + ∂D/∂θ_k u costs one product where the dense sum
-  // took n + 1 for every one of the p parameters; the skipped terms are exact zeros.
-  struct OutputEntry {
-    int j;
-    double value;
-  };
-  std::vector<std::vector<OutputEntry>> dC;
+  // The output map's derivatives for every parameter: the nonzeros of ∂C/∂θ_k (entry e: parameter
+  // dc_k[e], state dc_j[e], value dc_value[e]; parameter k's are e in dc_begin[k]..dc_begin[k+1],
+  // in order) and ∂D/∂θ_k. Only the numerator and
+  // feedthrough enter them (one entry each in the structures of model_structure.h), so
+  // ∂ŷ/∂θ_k = ∂C/∂θ_k x + ∂D/∂θ_k u costs one product where the dense sum took n + 1 for every
+  // one of the p parameters; the skipped terms are exact zeros.
+  std::vector<int> dc_begin, dc_k, dc_j;
+  std::vector<double> dc_value;
   std::vector<double> dD;
+  // The shift structure of the discrete companion form (model_structure.h): Ad's rows 1..n−1 are
+  // the unit shift (Ad(i, i−1) = 1, nothing else), Bd, ∂Bd/∂θ and ∂Ad/∂θ vanish below row 0, and
+  // there is no Bd1. Then x_i[t] = x_0[t−i], and so for the sensitivities: only row 0 of the
+  // recursion is computed and the other rows are the previous ones (refine.cc's companion path),
+  // n times less work. Row 0 dense: a0 = Ad's first row, dA0 (pd x n, row-major) = row 0 of
+  // ∂Ad/∂θ of each dynamic parameter, dB0 = ∂Bd(0)/∂θ of each (zeros included: an exact zero
+  // adds nothing the sparse sums skip).
+  bool companion = false;
+  std::vector<double> a0, dA0, dB0;
 };
 DiscretizationSparsity ComputeSparsity(const DiscretizedModel& dm);
 
 // out = Ad M over the nonzeros of Ad (sp's CSR), M and out N x Cols row-major: the sensitivity
 // recursions' propagation of their state sensitivities, once per sample (inlined there: GCC
-// otherwise calls it out of line from every order's recursion).
+// otherwise calls it out of line from every order's recursion). With the companion form's shift
+// structure rows 1..N−1 of Ad M are rows 0..N−2 of M (0 + 1·m: the same numbers), copied.
 template <int N, int Cols>
 [[gnu::always_inline]] inline void TimesAd(const DiscretizationSparsity& sp, const double* M,
                                            double* out) {
+  if (sp.companion) {
+    double row[Cols] = {};
+    for (int j = 0; j < N; ++j) {
+      const double a = sp.a0[j];
+      for (int c = 0; c < Cols; ++c) row[c] += a * M[j * Cols + c];
+    }
+    std::copy(M, M + (N - 1) * Cols, out + Cols);
+    std::copy(row, row + Cols, out);
+    return;
+  }
   for (int i = 0; i < N; ++i) {
-    double* row = out + i * Cols;
-    std::fill(row, row + Cols, 0.0);
+    // Summed in a local row (through `out` the compiler must assume it aliases M: no vectors).
+    double row[Cols] = {};
     for (int e = sp.row_begin[i]; e < sp.row_begin[i + 1]; ++e) {
       const double a = sp.a_value[e];
       const double* m_row = M + sp.a_col[e] * Cols;
       for (int c = 0; c < Cols; ++c) row[c] += a * m_row[c];
     }
+    std::copy(row, row + Cols, out + i * Cols);
   }
 }
 
@@ -130,10 +152,14 @@ struct StructureSensitivity {
   Eigen::VectorXd y;
   RowMajorMatrix d_theta, d_x0;
 };
+// `shift_recursion` false forces the general (dense) recursion where the refinement would take the
+// companion form's shift recursion (DiscretizationSparsity::companion): the reference the tests
+// hold the shift recursion to.
 StructureSensitivity SimulateStructureSensitivity(const ModelStructure& s,
                                                   const Eigen::VectorXd& theta,
                                                   const Eigen::VectorXd& x0,
-                                                  const Eigen::VectorXd& u);
+                                                  const Eigen::VectorXd& u,
+                                                  bool shift_recursion = true);
 
 // The Levenberg-Marquardt options of every output-error refinement (SISO and MIMO): silent and
 // single-threaded, the options' tolerances, `max_iterations`; dense QR for short records,
