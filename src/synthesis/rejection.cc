@@ -9,16 +9,33 @@
 
 namespace vsds::synthesis {
 
+namespace {
+
+void ReadBand(const JsonReader& r, const char* key, double* lo, double* hi) {
+  const Eigen::VectorXd band = r.GetVector(key);
+  if (band.size() != 2 || !(band(0) > 0.0) || !(band(1) >= band(0)) || !std::isfinite(band(1))) {
+    r.Fail(key, "expected [lo, hi] in Hz with 0 < lo <= hi");
+  }
+  *lo = band(0);
+  *hi = band(1);
+}
+
+}  // namespace
+
 RejectionDesign ReadRejectionDesign(const JsonReader& r) {
-  r.RequireKnownKeys({"band_hz", "max_sensitivity", "max_peak_sensitivity", "max_weight_scale"});
+  r.RequireKnownKeys({"band_hz", "max_sensitivity", "max_peak_sensitivity", "max_weight_scale",
+                      "ripple_band_hz", "max_uie_weight_scale"});
   RejectionDesign d;
   d.enabled = true;
-  const Eigen::VectorXd band = r.GetVector("band_hz");
-  if (band.size() != 2 || !(band(0) > 0.0) || !(band(1) >= band(0)) || !std::isfinite(band(1))) {
-    r.Fail("band_hz", "expected [lo, hi] in Hz with 0 < lo <= hi");
+  ReadBand(r, "band_hz", &d.band_lo_hz, &d.band_hi_hz);
+  if (r.Has("ripple_band_hz")) {
+    d.ripple = true;
+    ReadBand(r, "ripple_band_hz", &d.ripple_lo_hz, &d.ripple_hi_hz);
   }
-  d.band_lo_hz = band(0);
-  d.band_hi_hz = band(1);
+  d.max_uie_weight_scale = r.GetDouble("max_uie_weight_scale", d.max_uie_weight_scale);
+  if (!(d.max_uie_weight_scale >= 1.0) || !std::isfinite(d.max_uie_weight_scale)) {
+    r.Fail("max_uie_weight_scale", "expected a finite number >= 1");
+  }
   d.max_sensitivity = r.GetPositiveDouble("max_sensitivity");
   if (!(d.max_sensitivity < 1.0)) r.Fail("max_sensitivity", "expected a number in (0, 1)");
   d.max_peak_sensitivity = r.GetDouble("max_peak_sensitivity", d.max_peak_sensitivity);
@@ -55,21 +72,11 @@ Trial TryScale(const std::string& name, const StateSpaceModel& model, const DofW
   return t;
 }
 
-}  // namespace
-
-RejectionResult SynthesizeDofForRejection(const std::string& name, const StateSpaceModel& model,
-                                          const DofWeights& w, const RejectionDesign& rej,
-                                          SynthesisOptions o) {
+// The integral-weight search of rejection.h on weights `w` (o carries the band).
+RejectionResult IntegralSearch(const std::string& name, const StateSpaceModel& model,
+                               const DofWeights& w, const RejectionDesign& rej,
+                               const SynthesisOptions& o) {
   RejectionResult res;
-  if (rej.enabled) {
-    o.disturbance_band_hz[0] = rej.band_lo_hz;
-    o.disturbance_band_hz[1] = rej.band_hi_hz;
-  }
-  if (!rej.enabled) {
-    res.summary = SynthesizeDof(name, model, w, o);
-    res.designs_tried = 1;
-    return res;
-  }
   double best_band = std::numeric_limits<double>::infinity();
   double fail_scale = 0.0;  // largest factor known to fail below the first pass
   std::optional<Trial> pass;
@@ -121,6 +128,75 @@ RejectionResult SynthesizeDofForRejection(const std::string& name, const StateSp
   return res;
 }
 
+// IntegralSearch with the UIE state weight x `scale`, its ripple-band figure set; empty when
+// the requirement cannot be met at that factor.
+std::optional<RejectionResult> TryUieScale(const std::string& name, const StateSpaceModel& model,
+                                           const DofWeights& w, double scale,
+                                           const RejectionDesign& rej, const SynthesisOptions& o,
+                                           int* designs_tried) {
+  DofWeights scaled = w;
+  scaled.uie_state_weight *= scale;
+  try {
+    RejectionResult r = IntegralSearch(name, model, scaled, rej, o);
+    *designs_tried += r.designs_tried;
+    r.summary.uie_weight_scale = scale;
+    r.summary.sensitivity_ripple_max =
+        SampledSensitivityMax(model, r.summary.discrete, true, rej.ripple_lo_hz, rej.ripple_hi_hz);
+    return r;
+  } catch (const ComputationError&) {
+    return std::nullopt;
+  }
+}
+
+// The ripple-band search of rejection.h: the factor 1 must pass (its refusal is the integral
+// search's); then x2 up to the first failing factor, and 3 bisections in log below it.
+RejectionResult RippleSearch(const std::string& name, const StateSpaceModel& model,
+                             const DofWeights& w, const RejectionDesign& rej,
+                             const SynthesisOptions& o) {
+  RejectionResult best = IntegralSearch(name, model, w, rej, o);
+  int tried = best.designs_tried;
+  best.summary.sensitivity_ripple_max =
+      SampledSensitivityMax(model, best.summary.discrete, true, rej.ripple_lo_hz, rej.ripple_hi_hz);
+  auto consider = [&](double s) {
+    std::optional<RejectionResult> r = TryUieScale(name, model, w, s, rej, o, &tried);
+    if (r && r->summary.sensitivity_ripple_max < best.summary.sensitivity_ripple_max) {
+      best = std::move(*r);
+      return true;
+    }
+    return r.has_value();
+  };
+  double pass = 1.0, fail = 0.0;
+  for (double s = 2.0; s <= rej.max_uie_weight_scale * (1.0 + 1e-12); s *= 2.0) {
+    if (!consider(s)) {
+      fail = s;
+      break;
+    }
+    pass = s;
+  }
+  for (int it = 0; fail > 0.0 && it < 3; ++it) {
+    const double mid = std::sqrt(pass * fail);
+    (consider(mid) ? pass : fail) = mid;
+  }
+  best.designs_tried = tried;
+  return best;
+}
+
+}  // namespace
+
+RejectionResult SynthesizeDofForRejection(const std::string& name, const StateSpaceModel& model,
+                                          const DofWeights& w, const RejectionDesign& rej,
+                                          SynthesisOptions o) {
+  if (!rej.enabled) {
+    RejectionResult res;
+    res.summary = SynthesizeDof(name, model, w, o);
+    res.designs_tried = 1;
+    return res;
+  }
+  o.disturbance_band_hz[0] = rej.band_lo_hz;
+  o.disturbance_band_hz[1] = rej.band_hi_hz;
+  return rej.ripple ? RippleSearch(name, model, w, rej, o) : IntegralSearch(name, model, w, rej, o);
+}
+
 std::string RejectionResult::BriefReport() const {
   const LoopReport& l = summary.sampled_loop;
   std::ostringstream s;
@@ -129,6 +205,10 @@ std::string RejectionResult::BriefReport() const {
     << designs_tried << " designs): |S| " << l.sensitivity_2hz << " / " << l.sensitivity_3hz
     << " at 2 / 3 Hz, at most " << l.sensitivity_band_max << " over the band, peak "
     << l.sensitivity_peak << " at " << l.sensitivity_peak_frequency_hz << " Hz";
+  if (std::isfinite(summary.sensitivity_ripple_max)) {
+    s << "; UIE state weight x" << summary.uie_weight_scale << ", at most "
+      << summary.sensitivity_ripple_max << " over the ripple band";
+  }
   return s.str();
 }
 

@@ -20,6 +20,18 @@
 // the UIE state weight ×100 reaches |S| 0.04 at 2 Hz with M_s 4.4 (gain margin 2.5 dB), ×1000
 // (with a faster G_f) M_s 109, while the integral weight ×1e5 gives |S| 0.005 with M_s 1.31
 // (gain margin 16 dB): integral action raises the loop gain in the band only.
+//
+// The ripple band (optional "ripple_band_hz"): above the airfoil's band the force the airfoil
+// feels carries the rig's broadband disturbances, the input-referred drive noise and the dry
+// friction's steps at the velocity reversals, which the loop leaves as |S| of them there
+// (tests/bench/tracking_budget.py measures that share of the tracking NRMSE). Integral action
+// cannot reach that band; the UIE's direct term K_d (its state weight) raises the loop gain
+// up to the crossover. With a ripple band synthesize raises the UIE state weight by factors of 2
+// from 1 up to max_uie_weight_scale, runs the integral-weight search above at each, and keeps
+// the factor whose design meets the requirement with the smallest max |S| over the ripple band;
+// the first factor that cannot meet it ends the search (a larger UIE weight only raises the
+// loop gain further, and with it the peak |S|), and 3 bisections in log between the last
+// passing and that factor refine it. The peak bound M_s is what limits the factor.
 #include <string>
 
 #include "common/json_io.h"
@@ -34,10 +46,14 @@ struct RejectionDesign {
   double max_sensitivity = 0;
   double max_peak_sensitivity = 2.0;
   double max_weight_scale = 1e8;
+  bool ripple = false;  // false: no "ripple_band_hz" (the UIE weight as given)
+  double ripple_lo_hz = 0, ripple_hi_hz = 0;
+  double max_uie_weight_scale = 256;
 };
 
 // Reads {"band_hz": [lo, hi], "max_sensitivity", "max_peak_sensitivity" (2),
-// "max_weight_scale" (1e8)}. InputError naming the key.
+// "max_weight_scale" (1e8), "ripple_band_hz": [lo, hi] (optional), "max_uie_weight_scale" (256)}.
+// InputError naming the key.
 RejectionDesign ReadRejectionDesign(const JsonReader& block);
 
 struct RejectionResult {
@@ -46,8 +62,9 @@ struct RejectionResult {
   std::string BriefReport() const;
 };
 
-// SynthesizeDof with the LQI integral weight scaled as above (`rejection.enabled` false: the plain
-// SynthesizeDof, factor 1). The summary's loops carry the band figures either way.
+// SynthesizeDof with the LQI integral weight (and, with a ripple band, the UIE state weight) scaled
+// as above (`rejection.enabled` false: the plain SynthesizeDof, factors 1). The summary's loops
+// carry the band figures either way.
 RejectionResult SynthesizeDofForRejection(const std::string& name, const StateSpaceModel& model,
                                           const DofWeights& weights,
                                           const RejectionDesign& rejection,

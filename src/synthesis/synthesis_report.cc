@@ -33,6 +33,8 @@ Json DofReportToJson(const DofSynthesisSummary& s) {
               {"sampled_lqg", LoopReportToJson(s.sampled_lqg_loop)},
               {"decay_rate_per_s", s.decay_rate_per_s},
               {"integral_weight_scale", s.integral_weight_scale},
+              {"uie_weight_scale", s.uie_weight_scale},
+              {"sensitivity_ripple_max", FiniteOrNull(s.sensitivity_ripple_max)},
               {"riccati", s.riccati_reports}};
 }
 

@@ -509,22 +509,30 @@ void SweepMargins(const PlantSs& P, const ControllerSs& K, const ClosedLoopSyste
   }
 }
 
-// |S| = 1 / |1 + L| at 2 and 3 Hz and its largest value over [band_lo, band_hi] (200 log-spaced
-// points: |S| is smooth there, far below the loop's crossover).
-void SensitivityFigures(const PlantSs& P, const ControllerSs& K, double Ts, double band_lo,
-                        double band_hi, LoopReport* rep) {
-  auto sens = [&](double f) {
-    return 1.0 / std::abs(1.0 + LoopGain(P, K, FrequencyVariable(f, Ts)));
-  };
-  rep->sensitivity_2hz = sens(2.0);
-  rep->sensitivity_3hz = sens(3.0);
-  if (!(band_lo > 0.0 && band_hi >= band_lo)) return;
+double Sensitivity(const PlantSs& P, const ControllerSs& K, double Ts, double f_hz) {
+  return 1.0 / std::abs(1.0 + LoopGain(P, K, FrequencyVariable(f_hz, Ts)));
+}
+
+// The largest |S| over [band_lo, band_hi] on 200 log-spaced points (|S| is smooth there: the
+// disturbance band lies far below the crossover, the ripple band's peak is broad).
+double BandMaxSensitivity(const PlantSs& P, const ControllerSs& K, double Ts, double band_lo,
+                          double band_hi) {
   constexpr int kBandPoints = 200;
-  rep->sensitivity_band_max = 0.0;
+  double m = 0.0;
   for (int i = 0; i < kBandPoints; ++i) {
     const double f = band_lo * std::pow(band_hi / band_lo, i / (kBandPoints - 1.0));
-    rep->sensitivity_band_max = std::max(rep->sensitivity_band_max, sens(f));
+    m = std::max(m, Sensitivity(P, K, Ts, f));
   }
+  return m;
+}
+
+// |S| = 1 / |1 + L| at 2 and 3 Hz and its largest value over [band_lo, band_hi].
+void SensitivityFigures(const PlantSs& P, const ControllerSs& K, double Ts, double band_lo,
+                        double band_hi, LoopReport* rep) {
+  rep->sensitivity_2hz = Sensitivity(P, K, Ts, 2.0);
+  rep->sensitivity_3hz = Sensitivity(P, K, Ts, 3.0);
+  if (!(band_lo > 0.0 && band_hi >= band_lo)) return;
+  rep->sensitivity_band_max = BandMaxSensitivity(P, K, Ts, band_lo, band_hi);
 }
 
 }  // namespace
@@ -544,6 +552,15 @@ LoopReport AnalyzeLoop(const StateSpaceModel& model, const config::GainSet& gain
   SweepMargins(P, K, cl, points_per_decade, &rep);
   SensitivityFigures(P, K, Ts, band_lo_hz, band_hi_hz, &rep);
   return rep;
+}
+
+double SampledSensitivityMax(const StateSpaceModel& model, const config::GainSet& discrete,
+                             bool use_uie, double lo_hz, double hi_hz) {
+  const double Ts = discrete.sample_time_s;
+  VSDS_CHECK(Ts > 0.0 && lo_hz > 0.0 && hi_hz >= lo_hz,
+             "SampledSensitivityMax needs a discrete gain set and a band");
+  return BandMaxSensitivity(TruePlant(model, Ts), ControllerStateSpace(discrete, use_uie), Ts,
+                            lo_hz, hi_hz);
 }
 
 namespace {
@@ -770,6 +787,11 @@ std::string DofSynthesisSummary::FullReport() const {
   if (integral_weight_scale != 1.0) {
     s << "    LQI integral weight x" << FormatSignificant(integral_weight_scale, 4)
       << " (the design's disturbance_rejection requirement)\n";
+  }
+  if (std::isfinite(sensitivity_ripple_max)) {
+    s << "    UIE state weight x" << FormatSignificant(uie_weight_scale, 4)
+      << " (the requirement's ripple band: |S| at most "
+      << FormatSignificant(sensitivity_ripple_max, 4) << " there)\n";
   }
   for (const std::string& r : riccati_reports) s << "    " << r << "\n";
   s << LoopText(continuous_loop, "continuous loop (plant + continuous UIE-LQG, no delay)", 0.0);

@@ -108,6 +108,10 @@ struct DofSynthesisSummary {
   // The factor synthesize applied to the design's LQI integral weight to meet its
   // disturbance_rejection requirement (rejection.h; 1: the weight as given).
   double integral_weight_scale = 1.0;
+  // The factor it applied to the UIE state weight for the requirement's ripple band, and the
+  // sampled loop's largest |S| over that band (rejection.h; 1 and NaN: no ripple band).
+  double uie_weight_scale = 1.0;
+  double sensitivity_ripple_max = std::numeric_limits<double>::quiet_NaN();
   std::vector<std::string> riccati_reports;  // one brief line per Riccati solve
   double time_s = 0.0;
 
@@ -150,6 +154,11 @@ LoopReport AnalyzeLoop(const StateSpaceModel& model, const config::GainSet& gain
                        bool use_uie, int points_per_decade,
                        double band_lo_hz = std::numeric_limits<double>::quiet_NaN(),
                        double band_hi_hz = std::numeric_limits<double>::quiet_NaN());
+
+// The largest |S| = 1 / |1 + L| of the sampled loop (AnalyzeLoop's, SISO) over [lo_hz, hi_hz]
+// on 200 log-spaced points.
+double SampledSensitivityMax(const StateSpaceModel& model, const config::GainSet& discrete,
+                             bool use_uie, double lo_hz, double hi_hz);
 
 // Full per-DOF synthesis. Throws InputError for a bad model/weights and ComputationError for
 // no stabilizing Riccati solution or an unstable sampled loop; the latter's message names the

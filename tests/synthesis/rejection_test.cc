@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "common/error.h"
@@ -130,7 +131,8 @@ TEST(DisturbanceRejection, ChosenFactorMeetsTheRequirementAndIsMinimal) {
     EXPECT_LT(r.summary.spectral_radius, 1.0) << name;
     EXPECT_GT(r.summary.integral_weight_scale, 1.0)
         << name << ": the design's own weights already meet it";
-    DofWeights less = dd.weights;
+    DofWeights less = dd.weights;  // at the UIE factor the ripple band chose
+    less.uie_state_weight *= r.summary.uie_weight_scale;
     less.lqi_integral_weight *= r.summary.integral_weight_scale / 1.04;
     const DofSynthesisSummary s = SynthesizeDof(name, dd.model, less, Options(d.rejection));
     EXPECT_GT(s.sampled_loop.sensitivity_band_max, d.rejection.max_sensitivity) << name;
@@ -143,6 +145,73 @@ TEST(DisturbanceRejection, ChosenFactorMeetsTheRequirementAndIsMinimal) {
     EXPECT_NE(s.FullReport().find("disturbance rejection |S|"), std::string::npos);
     EXPECT_DOUBLE_EQ(res.config.raw.at("dofs").at(s.name).at("report").at("integral_weight_scale"),
                      s.integral_weight_scale);
+  }
+}
+
+// The ripple band (fidelity.json's 20-200 Hz): the UIE factor chosen meets the requirement and
+// has the smallest |S| over the band of the factors around it: x1.1 (just outside the search's
+// final bracket, 2^(1/8) = 1.09) and x2 either cannot meet the requirement, whatever the integral
+// weight, or leave more |S| there. On the printed plunge model the band's |S| falls with the UIE
+// weight (the factor is > 1, |S| at least 10 % lower than the design's own weight's); on the
+// printed pitch model it does not (the peak |S| moves into the band first), and the search keeps
+// the design's weight. |S| at 50 and 100 Hz, inside the band, against the DofController on the
+// restrained rig (MeasuredSensitivity, the 2 % of the test above: at these frequencies too the rig
+// integrates the same linear drive model and delay, 200 and 400 periods in the window).
+TEST(DisturbanceRejection, RippleBandChoosesTheUieWeightWithTheLeastRipple) {
+  const Design d = TunedDesign();
+  ASSERT_TRUE(d.rejection.ripple);
+  for (const char* name : {"plunge", "pitch"}) {
+    const DesignDof& dd = Dof(d, name);
+    const RejectionDesign& rej = dd.rejection.enabled ? dd.rejection : d.rejection;
+    ASSERT_TRUE(rej.ripple) << name;
+    RejectionDesign plain_rej = rej;
+    plain_rej.ripple = false;
+    auto ripple_at = [&](double uie_scale) {  // NaN: the requirement cannot be met there
+      DofWeights w = dd.weights;
+      w.uie_state_weight *= uie_scale;
+      try {
+        const RejectionResult r =
+            SynthesizeDofForRejection(name, dd.model, w, plain_rej, Options(rej));
+        EXPECT_TRUE(std::isnan(r.summary.sensitivity_ripple_max));
+        return SampledSensitivityMax(dd.model, r.summary.discrete, true, rej.ripple_lo_hz,
+                                     rej.ripple_hi_hz);
+      } catch (const ComputationError&) {
+        return std::numeric_limits<double>::quiet_NaN();
+      }
+    };
+    const RejectionResult r =
+        SynthesizeDofForRejection(name, dd.model, dd.weights, rej, Options(rej));
+    const DofSynthesisSummary& s = r.summary;
+    EXPECT_LE(s.sampled_loop.sensitivity_band_max, rej.max_sensitivity) << name;
+    EXPECT_LE(s.sampled_loop.sensitivity_peak, rej.max_peak_sensitivity) << name;
+    EXPECT_LT(s.spectral_radius, 1.0) << name;
+    EXPECT_DOUBLE_EQ(s.sensitivity_ripple_max, ripple_at(s.uie_weight_scale)) << name;
+    for (double k : {1.1, 2.0}) {
+      const double neighbour = ripple_at(k * s.uie_weight_scale);
+      if (!std::isnan(neighbour)) {
+        EXPECT_GE(neighbour, s.sensitivity_ripple_max) << name << " at x" << k;
+      }
+    }
+    if (std::string(name) == "plunge") {
+      EXPECT_GT(s.uie_weight_scale, 1.0);
+      EXPECT_LT(s.sensitivity_ripple_max, 0.9 * ripple_at(1.0));
+      EXPECT_TRUE(std::isnan(ripple_at(1.1 * s.uie_weight_scale)))
+          << "x1.1 the chosen UIE factor still meets the requirement";
+    }
+    EXPECT_NE(r.BriefReport().find("UIE state weight x"), std::string::npos);
+    EXPECT_NE(s.FullReport().find("UIE state weight x"), std::string::npos);
+    for (double f : {50.0, 100.0}) {
+      const double predicted = SampledSensitivityMax(dd.model, s.discrete, true, f, f);
+      const double measured = MeasuredSensitivity(name, s.discrete, f);
+      EXPECT_NEAR(measured, predicted, 0.02 * predicted) << name << " at " << f << " Hz";
+    }
+  }
+  // Through the whole design: the config's report records the factor and the band's |S|.
+  const SynthesisResult res = Synthesize(d);
+  for (const DofSynthesisSummary& s : res.dofs) {
+    const Json& rep = res.config.raw.at("dofs").at(s.name).at("report");
+    EXPECT_DOUBLE_EQ(rep.at("uie_weight_scale"), s.uie_weight_scale);
+    EXPECT_DOUBLE_EQ(rep.at("sensitivity_ripple_max"), s.sensitivity_ripple_max);
   }
 }
 
@@ -165,6 +234,12 @@ TEST(DisturbanceRejection, UnreachableRequirementIsAComputationError) {
 TEST(DisturbanceRejection, BadBlocksNameTheKey) {
   auto read = [](const Json& j) { return ReadRejectionDesign(JsonReader(j, "d.json", "dr")); };
   EXPECT_NO_THROW(read({{"band_hz", {0.5, 4}}, {"max_sensitivity", 0.01}}));
+  EXPECT_FALSE(read({{"band_hz", {0.5, 4}}, {"max_sensitivity", 0.01}}).ripple);
+  const RejectionDesign rd =
+      read({{"band_hz", {0.5, 4}}, {"max_sensitivity", 0.01}, {"ripple_band_hz", {20, 200}}});
+  EXPECT_TRUE(rd.ripple);
+  EXPECT_EQ(rd.ripple_lo_hz, 20);
+  EXPECT_EQ(rd.ripple_hi_hz, 200);
   const Json bad[] = {
       {{"band_hz", {4, 0.5}}, {"max_sensitivity", 0.01}},
       {{"band_hz", {0.5}}, {"max_sensitivity", 0.01}},
@@ -173,6 +248,9 @@ TEST(DisturbanceRejection, BadBlocksNameTheKey) {
       {{"band_hz", {0.5, 4}}, {"max_sensitivity", 0.01}, {"max_peak_sensitivity", 0.9}},
       {{"band_hz", {0.5, 4}}, {"max_sensitivity", 0.01}, {"max_weight_scale", 0.5}},
       {{"band_hz", {0.5, 4}}, {"max_sensitivity", 0.01}, {"max_sensitivty", 0.01}},
+      {{"band_hz", {0.5, 4}}, {"max_sensitivity", 0.01}, {"ripple_band_hz", {200, 20}}},
+      {{"band_hz", {0.5, 4}}, {"max_sensitivity", 0.01}, {"ripple_band_hz", {20}}},
+      {{"band_hz", {0.5, 4}}, {"max_sensitivity", 0.01}, {"max_uie_weight_scale", 0.5}},
   };
   for (const Json& j : bad) {
     try {
