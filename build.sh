@@ -189,6 +189,9 @@ case "${1:-demo}" in
     /usr/bin/python3 tests/bench/fidelity_robustness.py --build-dir build
     # data/designs/README.md's weight and fidelity studies on the demo's artifacts (~1.5 min).
     /usr/bin/python3 tests/bench/design_studies.py --build-dir build
+    # The tracking NRMSE budget of the demo's fidelity runs, one rig noise source off at a time,
+    # and the same design with the ripple band (~10 min on 2 cores).
+    /usr/bin/python3 tests/bench/tracking_budget.py --build-dir build
     /usr/bin/python3 tests/bench/rig_calibration.py --build-dir build  # data/rig/README.md (~20 s CPU)
     # The monitor's end-to-end run in headless chromium, its two pages saved for the report.
     /usr/bin/python3 tests/monitor/browser_e2e.py --vsds build/bin/vsds --source . \

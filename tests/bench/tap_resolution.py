@@ -52,7 +52,8 @@ def counts_per_unit(rig):
             rig[d]["encoder"]["travel_per_motor_rev"]["value"] for d in ("plunge", "pitch")}
 
 
-def read_log(path):
+def read_log(path, cols=("t", "law_scale", "true_h_m", "true_alpha_rad")):
+    """The columns `cols` of a `vsds run` CSV log, as {name: array}."""
     with open(path) as f:
         skip = 0
         for line in f:
@@ -60,7 +61,6 @@ def read_log(path):
                 names = line.strip().split(",")
                 break
             skip += 1
-    cols = ("t", "law_scale", "true_h_m", "true_alpha_rad")
     x = np.loadtxt(path, delimiter=",", skiprows=skip + 1, usecols=[names.index(c) for c in cols])
     return {c: x[:, i] for i, c in enumerate(cols)}
 
