@@ -340,6 +340,64 @@ def summarize(res):
     return out
 
 
+def sweep_figures(path):
+    """Per `vsds sweep` file: the bisected onset ratio (VSDS / ideal springs) and per grid
+    airspeed the flutter mode's damping and frequency ratios (tap ensembles) below the onset or
+    the LCO's α, h and frequency ratios and the tracking NRMSE above it."""
+    s = json.load(open(path))
+    on = {r["rig"]: r["onset"]["bisection"]["speed_mps"] for r in s["rigs"]}
+    pts = {}
+    for p in s["points"]:
+        if not p["bisection"]:
+            pts.setdefault(p["airspeed_mps"], {})[p["rig"]] = p
+    rows = []
+    for u, d in sorted(pts.items()):
+        sim, ideal = d["sim"], d["ideal"]
+        row = {"airspeed_mps": u, "lco": bool(sim["lco"] and ideal["lco"])}
+        if row["lco"]:
+            row.update({"alpha": sim["alpha_amplitude_rad"] / ideal["alpha_amplitude_rad"],
+                        "h": sim["h_amplitude_m"] / ideal["h_amplitude_m"],
+                        "frequency": sim["lco_frequency_hz"] / ideal["lco_frequency_hz"],
+                        "nrmse": sim["tracking_nrmse_percent"]})
+        else:
+            r = sim["ensemble_ratio_to_ideal"]
+            row.update({"damping": r["damping_ratio"], "frequency": r["frequency"]})
+        rows.append(row)
+    return {"onset_ratio": on["sim"] / on["ideal"], "points": rows}
+
+
+def sweeps(vsds, work, config, jobs):
+    """`vsds sweep` of both cases with `config` at the demo's sweep airspeeds and settings
+    (reports/demo/sweep_CASE: its duration, taps, tap size, seed)."""
+    out = {}
+    for c in CASES:
+        demo = os.path.join(ROOT, "reports/demo/sweep_%s/sweep.json" % c)
+        inputs = json.load(open(demo))["inputs"]
+        d = os.path.join(work, "sweep_%s" % c)
+        if not os.path.exists(os.path.join(d, "sweep.json")):
+            vl.run([vsds, "sweep", "--config", config, "--scenario", "data/scenarios/%s.json" % c,
+                    "--airspeeds", ",".join(repr(a) for a in inputs["airspeeds_mps"]), "--rig",
+                    "sim", "--duration", repr(inputs["duration_s"]), "--taps",
+                    str(inputs["taps"]), "--tap-counts", repr(inputs["tap_counts"]), "--seed",
+                    str(inputs["seed"]), "--jobs", str(jobs), "--out", d])
+        out[c] = {"demo": sweep_figures(demo),
+                  "ripple": sweep_figures(os.path.join(d, "sweep.json"))}
+    return out
+
+
+def sweep_table(sw):
+    L = ["| case | airspeed [m/s] | demo's design | ripple band |", "|---|---|---|---|"]
+    for c in CASES:
+        L.append("| %s | bisected onset / ideal | %s |" % (c, " | ".join(
+            "%.4f" % sw[c][dn]["onset_ratio"] for dn in ("demo", "ripple"))))
+        for a, b in zip(sw[c]["demo"]["points"], sw[c]["ripple"]["points"]):
+            cell = lambda r: ("LCO α %.4f, h %.4f, f %.4f; NRMSE %.2f / %.2f" % (  # noqa: E731
+                r["alpha"], r["h"], r["frequency"], *r["nrmse"]) if r["lco"] else
+                "damping %.3f, f %.4f" % (r["damping"], r["frequency"]))
+            L.append("| %s | %.3f | %s | %s |" % (c, a["airspeed_mps"], cell(a), cell(b)))
+    return L
+
+
 def synthesis_figures(config_path):
     """The factors synthesize chose per DOF (the config's report; None: not in that config)."""
     dofs = json.load(open(config_path))["dofs"]
@@ -363,7 +421,8 @@ def main():
            "force_loop": {dn: {c: force_loop(json.load(open(designs[dn][CONFIG])), rig, json.load(
                open(os.path.join(ROOT, "data/scenarios/%s.json" % c)))) for c in CASES}
                for dn in designs},
-           "synthesis": {dn: synthesis_figures(designs[dn][CONFIG]) for dn in designs}}
+           "synthesis": {dn: synthesis_figures(designs[dn][CONFIG]) for dn in designs},
+           "sweeps": sweeps(vsds, work, ripple["with"], jobs)}
     json.dump(out, open(os.path.join(ROOT, "reports/bench/tracking_budget.json"), "w"), indent=1)
     open(os.path.join(ROOT, "reports/bench/tracking_budget.md"), "w").write(render(out))
 
@@ -538,6 +597,12 @@ def render(out):
         L.append("| %s | %s |" % (c, " | ".join("%.4f / %.4f / %.4f" % (
             s[c]["lco_default"]["alpha"], s[c]["lco_default"]["h"],
             s[c]["lco_default"]["frequency"]) for s in (dm, rp))))
+    L += ["", "`vsds sweep` of both cases at the demo's sweep airspeeds and settings (60 s runs, "
+          "8 taps of the encoder-sized tap, onset bisection): the demo's own sweeps "
+          "(reports/demo/sweep_CASE) and the ripple-band design. Ratios to the ideal springs in "
+          "the same sweep (below the onset the flutter mode's damping and frequency, tap "
+          "ensembles; above it the LCO), and the tracking NRMSE plunge / pitch of each LCO run:",
+          ""] + sweep_table(out["sweeps"])
     L += ["", "The floor of any force loop on this rig and velocity estimate: the transducer's "
           "noise (%%, Bode: the mean of |S|^2 over the Nyquist band is at least 1, the table's "
           "last column above) and the observer's part (the reference itself), in quadrature, "
@@ -561,7 +626,10 @@ READING = (
     "loop that tracks its reference up to its crossover passes (above the crossover it is "
     "filtered, so that floor is approximate). Where the floor itself is at or above the target, "
     "a 2 % NRMSE needs a quieter velocity estimate (finer encoders, or a MESO tuned against "
-    "quantization noise) or a quieter transducer, not a different force loop.")
+    "quantization noise) or a quieter transducer, not a different force loop. The NRMSE is "
+    "relative to the law's force, and none of these sources grows with the motion: in the sweeps "
+    "it falls as the limit cycle grows, and the ripple-band design meets the target on both DOFs "
+    "at the sweeps' higher airspeeds, not at the scenarios' own, just above the onset.")
 
 
 if __name__ == "__main__":
