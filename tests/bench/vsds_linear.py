@@ -126,6 +126,7 @@ def main():
     vsds = os.path.join(ROOT, a.build_dir, "bin", "vsds")
     tmp = tempfile.TemporaryDirectory(prefix="vsds_linear_")
     sweeps = a.sweeps or tmp.name
+    os.makedirs(sweeps, exist_ok=True)
     base = json.load(open(os.path.join(ROOT, "data/rig/default.json")))
     out = {"generator": "tests/bench/vsds_linear.py", "config": CONFIG,
            "date": datetime.datetime.utcnow().strftime("%Y-%m-%d %H:%M UTC"), "cases": {}}
