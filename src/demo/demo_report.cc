@@ -490,8 +490,7 @@ void WriteCampaign(std::ostringstream& md, const std::string& out, const DemoRes
     md << "| " << c.name << " | " << F(c.linear_onset_mps, 3) << " | " << OrDash(bi, 3) << " / "
        << OrDash(Extrapolation(c.onset_ideal), 3) << " | " << OrDash(bv, 3) << " / "
        << OrDash(Extrapolation(c.onset_uie_lqg), 3) << " | " << SeedsCell(c.onset_uie_lqg, 1.0, 3)
-       << " | "
-       << (bi ? SeedsCell(c.onset_uie_lqg, *bi, 4) : std::string("-")) << " ("
+       << " | " << (bi ? SeedsCell(c.onset_uie_lqg, *bi, 4) : std::string("-")) << " ("
        << (bi && bv ? F(*bv / *bi, 4) : "-") << ") |\n";
   }
   md << "\n| case | x onset | airspeed [m/s] | flutter mode ideal: f [Hz], ζ | UIE-LQG: f [Hz], "

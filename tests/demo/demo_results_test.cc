@@ -128,8 +128,8 @@ CampaignCase SampleCampaign() {
                                 0.0,
                                 0.0};
   // Eight seeds, none bracketed: no mean, and NaN spreads (written as null, read back as NaN).
-  c.onset_uie_lqg = CampaignOnset{std::nullopt, 13.8, 13.9,         "not bracketed", std::nullopt,
-                                  "-",          8,    0,    std::nullopt, NAN,             NAN};
+  c.onset_uie_lqg = CampaignOnset{
+      std::nullopt, 13.8, 13.9, "not bracketed", std::nullopt, "-", 8, 0, std::nullopt, NAN, NAN};
   campaign::PointFigures ideal{
       false,       false,   5.5e-43,      4.1e-42,
       1.6,         6.3e-43, std::nullopt, campaign::LinearModeFigures{1.686, 0.186},
