@@ -198,13 +198,14 @@ TEST_F(Campaign, IdealRigModalFitAndOnsetMatchTheFlutterEigenvalues) {
 // is 32 pitch counts of the default rig (the scenario's 0.01 rad is 16). With it, the 8-tap
 // ensemble of the corrected, feedforward controller at 0.8 x case 1's onset measures the flutter
 // mode within the bands of the ideal springs' (damping 10 %, frequency 1 %, on the
-// ensemble's mean), and every tap's frequency is within 1 % and its damping within 25 % (one
-// tap's damping scatters by about 5 % from seed to seed: 25 % is about five of those; measured:
-// taps 0.97-1.10x in damping, 0.994-1.000x in frequency, the mean 1.002 / 0.997). With the
+// ensemble's mean), and every tap's frequency is within 2.5 % and its damping within 25 % (one
+// tap's damping scatters by about 5 % from seed to seed, its frequency by about 0.7 % with the
+// ripple-band design: the demo's 8-tap standard error at 0.8 x is 0.24 %; the bounds are about
+// five and three and a half of those; one tap here fits 1.011x the frequency). With the
 // scenario's 16-count tap (the old sweep, tap_counts 0) one of the same taps fits 2.37x the
-// damping and five miss the frequency bound (0.94x-1.024x): the decay falls below one plunge and
-// one pitch count within ~1.3 s, where the realized spring is the encoders' staircase, not the
-// law (reports/bench/tap_resolution.md).
+// damping and another 0.94x the frequency: the decay falls below one plunge and one pitch count
+// within ~1.3 s, where the realized spring is the encoders' staircase, not the law
+// (reports/bench/tap_resolution.md).
 TEST_F(Campaign, AnEncoderSizedTapMeasuresTheFlutterModeOnTheDefaultRig) {
   SweepOptions o = Options("sweep_tap_counts");
   // The demo's fidelity controller: the velocity gain correction of data/designs/fidelity.json and
@@ -225,7 +226,7 @@ TEST_F(Campaign, AnEncoderSizedTapMeasuresTheFlutterModeOnTheDefaultRig) {
   for (const TapFit& t : r.points[0].taps) {
     ASSERT_TRUE(t.flutter_mode) << t.seed << ": " << t.failure;
     EXPECT_NEAR(t.flutter_mode->damping_ratio / ideal.damping_ratio, 1.0, 0.25) << t.seed;
-    EXPECT_NEAR(t.flutter_mode->frequency_hz / ideal.frequency_hz, 1.0, 0.01) << t.seed;
+    EXPECT_NEAR(t.flutter_mode->frequency_hz / ideal.frequency_hz, 1.0, 0.025) << t.seed;
   }
   ASSERT_TRUE(r.points[0].figures.ensemble);
   const EnsembleFigures& e = *r.points[0].figures.ensemble;

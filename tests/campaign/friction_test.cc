@@ -34,13 +34,13 @@ class FrictionEstimate : public ::testing::Test {
     ASSERT_EQ(r.exit_status, 0) << r.err;
     r = vsds::testing::RunVsds({"run", "--config", dir_ + "/c.json", "--scenario",
                                 vsds::testing::SourceDir() + "/data/scenarios/case1.json", "--rig",
-                                "sim", "--duration", "10", "--log", dir_ + "/run.csv"});
+                                "sim", "--duration", "20", "--log", dir_ + "/run.csv"});
     ASSERT_EQ(r.exit_status, 0) << r.err;
     r = vsds::testing::RunVsds({"friction", "--log", dir_ + "/run.csv", "--plunge-model",
                                 demo + "/model_plunge.json", "--pitch-model",
                                 demo + "/model_pitch.json", "--out", dir_ + "/friction.json"});
     ASSERT_EQ(r.exit_status, 0) << r.err;
-    std::remove((dir_ + "/run.csv").c_str());  // ~70 MB
+    std::remove((dir_ + "/run.csv").c_str());  // ~140 MB
   }
   static std::string dir_, design_;
 };
@@ -53,17 +53,19 @@ TEST_F(FrictionEstimate, RecoversTheRigsFrictionWithinItsTolerances) {
   for (const synthesis::DofFrictionEstimate& d : e.dofs) {
     const FrictionModel& truth = d.dof == "plunge" ? rig.plunge.friction : rig.pitch.friction;
     SCOPED_TRACE(d.dof);
-    // The Coulomb level is what the feedforward carries at flutter speeds. Over rig seeds 1-8
-    // (independent noise streams; this test runs seed 1) the plunge level came out -3.9 % +- 0.8 %
-    // (1 sigma; worst -4.8 %) and the pitch one -5.6 % +- 7.0 % (worst -13.9 %): bounds of 8 %
-    // and 20 % hold that scatter, inside the +-30 % the feedforward is shown to tolerate
-    // (tests/bench/friction_compensation.py).
+    // The Coulomb level is what the feedforward carries at flutter speeds. From the demo's 20 s
+    // case-1 run of the fidelity design (the ripple-band design; 10 s left the plunge level +11 %
+    // off, before the limit cycle had grown), over rig seeds 1-8 (independent noise streams; this
+    // test runs seed 1) the plunge level came out -0.7 % +- 1.8 % (1 sigma; worst -3.8 %) and the
+    // pitch one -2.1 % +- 8.6 % (worst +13.8 %): bounds of 8 % and 20 % hold that scatter, inside
+    // the +-30 % the feedforward is shown to tolerate (tests/bench/friction_compensation.py).
     const double coulomb_tol = d.dof == "plunge" ? 0.08 : 0.20;
     EXPECT_NEAR(d.friction.coulomb, truth.coulomb, coulomb_tol * truth.coulomb);
     // The Stribeck peak: never above the truth (an over-compensated peak would push the rig at
-    // rest) and never below the Coulomb level. Reversals at flutter speeds cross the Stribeck band
-    // (|v| < v_S = 10 mm/s) in ~7 ms, less than one plunge encoder count, so the plunge peak is
-    // not resolved (F_S = F_C, flagged); the pitch one comes out -12 % low.
+    // rest) and never below the Coulomb level, and equal to it when flagged unresolved. Reversals
+    // at flutter speeds cross the Stribeck band (|v| < v_S = 10 mm/s) in ~7 ms, about one plunge
+    // encoder count: over seeds 1-8 the plunge peak was resolved on all 8, at most 0.82 of the
+    // truth; the pitch one on 4, at most 0.93.
     EXPECT_LE(d.friction.breakaway, truth.breakaway * 1.05);
     EXPECT_GE(d.friction.breakaway, d.friction.coulomb);
     if (!d.stribeck_resolved) {
@@ -77,8 +79,7 @@ TEST_F(FrictionEstimate, RecoversTheRigsFrictionWithinItsTolerances) {
               synthesis::kSmoothingPerNoise * d.observer_velocity_error_rms * (1 - 1e-12));
   }
   // The plunge's viscous part (3 N s/m, ~20 % of c_h) is excited by the LCO: over seeds 1-8 it
-  // came out +11.9 % +- 3.4 % (worst +15 %), biased high (it takes up part of the unresolved
-  // Stribeck rise); 20 % holds that.
+  // came out +1.7 % +- 4.7 % (worst +9.4 %); 20 % holds that.
   for (const synthesis::DofFrictionEstimate& d : e.dofs) {
     if (d.dof != "plunge") continue;
     EXPECT_NEAR(d.friction.viscous, rig.plunge.friction.viscous, 0.2 * rig.plunge.friction.viscous);
