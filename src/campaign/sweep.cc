@@ -681,8 +681,8 @@ std::string SweepResult::BriefReport() const {
         s << "not found (" << e->note << ")";
       }
     }
-    if (r.onset_ensemble && !r.onset_ensemble->deterministic) {
-      const OnsetEnsemble& e = *r.onset_ensemble;
+    if (r.onset_ensemble.chains.size() > 1) {
+      const OnsetEnsemble& e = r.onset_ensemble;
       s << "; bisection over " << e.chains.size() << " seeds: ";
       if (e.found == 0) {
         s << "none found";
@@ -793,8 +793,7 @@ SweepResult RunSweep(const SweepOptions& o,
   }
   for (size_t r = 0; r < rigs.size(); ++r) {
     rig_sweeps[r].rig = rigs[r];
-    if (o.onset_seeds > 1)
-      rig_sweeps[r].onset_ensemble = EnsembleOfChains(chains[r], !SeedDependent(rigs[r]));
+    rig_sweeps[r].onset_ensemble = EnsembleOfChains(chains[r], !SeedDependent(rigs[r]));
   }
   for (size_t k = 0; k < grid.size(); ++k) {
     SweepPoint& p = grid[k];
@@ -874,7 +873,7 @@ Json SweepToJson(const SweepOptions& o, const SweepResult& r) {
   for (const RigSweep& s : r.rigs) {
     Json onset = {{"bisection", OnsetJson(s.bisection)},
                   {"extrapolation", OnsetJson(s.extrapolation)}};
-    if (s.onset_ensemble) onset["ensemble"] = OnsetEnsembleJson(*s.onset_ensemble);
+    onset["ensemble"] = OnsetEnsembleJson(s.onset_ensemble);
     rigs.push_back({{"rig", s.rig}, {"onset", onset}});
   }
   j["rigs"] = rigs;

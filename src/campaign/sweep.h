@@ -257,7 +257,8 @@ struct OnsetEnsemble {
 struct RigSweep {
   std::string rig;
   OnsetEstimate bisection, extrapolation;
-  std::optional<OnsetEnsemble> onset_ensemble;  // when SweepOptions::onset_seeds > 1
+  // Every chain (one when onset_seeds is 1 or the rig ignores the seed): chains[0] is `bisection`.
+  OnsetEnsemble onset_ensemble;
 };
 
 struct SweepResult {

@@ -717,18 +717,12 @@ std::optional<CampaignOnset> Onset(const campaign::SweepResult& r, const std::st
     o.bisection_note = s.bisection.note;
     if (s.extrapolation.found) o.extrapolation = s.extrapolation.speed_mps;
     o.extrapolation_note = s.extrapolation.note;
-    if (s.onset_ensemble) {
-      const campaign::OnsetEnsemble& e = *s.onset_ensemble;
-      o.seeds = static_cast<int>(e.chains.size());
-      o.seeds_found = e.found;
-      if (e.found > 0) o.seeds_mean_mps = e.mean_mps;
-      o.seeds_standard_error_mps = e.standard_error_mps;
-      o.seeds_scatter_mps = e.scatter_mps;
-    } else {
-      o.seeds_found = s.bisection.found ? 1 : 0;
-      o.seeds_mean_mps = o.bisection;
-      o.seeds_standard_error_mps = o.seeds_scatter_mps = std::nan("");
-    }
+    const campaign::OnsetEnsemble& e = s.onset_ensemble;
+    o.seeds = static_cast<int>(e.chains.size());
+    o.seeds_found = e.found;
+    if (e.found > 0) o.seeds_mean_mps = e.mean_mps;
+    o.seeds_standard_error_mps = e.standard_error_mps;
+    o.seeds_scatter_mps = e.scatter_mps;
     return o;
   }
   return std::nullopt;

@@ -275,14 +275,13 @@ TEST_F(Campaign, OnsetChainsAreTheBisectionsOfTheirOwnSeeds) {
   ASSERT_EQ(r.rigs.size(), 2u);
   const RigSweep& sim = r.rigs[0];
   const RigSweep& ideal = r.rigs[1];
-  ASSERT_TRUE(sim.onset_ensemble && ideal.onset_ensemble);
   ASSERT_TRUE(ideal.bisection.found) << ideal.bisection.note;
-  ASSERT_EQ(ideal.onset_ensemble->chains.size(), 1u);
-  EXPECT_TRUE(ideal.onset_ensemble->deterministic);
-  EXPECT_EQ(ideal.onset_ensemble->mean_mps, ideal.bisection.speed_mps);
-  EXPECT_EQ(ideal.onset_ensemble->standard_error_mps, 0.0);
+  ASSERT_EQ(ideal.onset_ensemble.chains.size(), 1u);
+  EXPECT_TRUE(ideal.onset_ensemble.deterministic);
+  EXPECT_EQ(ideal.onset_ensemble.mean_mps, ideal.bisection.speed_mps);
+  EXPECT_EQ(ideal.onset_ensemble.standard_error_mps, 0.0);
 
-  const OnsetEnsemble& e = *sim.onset_ensemble;
+  const OnsetEnsemble& e = sim.onset_ensemble;
   ASSERT_EQ(e.chains.size(), 3u);
   EXPECT_FALSE(e.deterministic);
   EXPECT_EQ(e.chains[0].seed, o.seed);
@@ -299,7 +298,11 @@ TEST_F(Campaign, OnsetChainsAreTheBisectionsOfTheirOwnSeeds) {
     q.onset_seeds = 1;
     q.with_ideal = false;
     q.out_dir = vsds::testing::MakeTempDir("sweep_onset_seed" + std::to_string(j));
-    const OnsetEstimate alone = RunSweep(q, nullptr).rigs[0].bisection;
+    const RigSweep one = RunSweep(q, nullptr).rigs[0];
+    const OnsetEstimate& alone = one.bisection;
+    // With one seed the ensemble is that one chain, the bisection itself.
+    ASSERT_EQ(one.onset_ensemble.chains.size(), 1u);
+    EXPECT_EQ(one.onset_ensemble.chains[0].bisection.speed_mps, alone.speed_mps);
     EXPECT_EQ(b.found, alone.found) << b.note << " / " << alone.note;
     if (!b.found || !alone.found) continue;
     EXPECT_EQ(b.speed_mps, alone.speed_mps) << "chain " << j;
